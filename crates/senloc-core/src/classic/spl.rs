@@ -1,0 +1,362 @@
+//! The 1975 SPL subroutine with ENTER, SHIFT and TXY (report chapters 3-4, appendix B).
+//!
+//! What the scan lost, and how it is reconstructed here (each piece pinned by a test):
+//! - SPL lines 20-35 and 48-67 (the chain walk and the bias formula) are rebuilt from
+//!   chapter 3, the surviving comments and the variable cross-reference: for each target,
+//!   `INC = 1 + NREP / M`; for each start `1..=INC` the chain start, start+INC, ... is walked;
+//!   every report of a chain goes through ENTER once; each consecutive triplet of the chain
+//!   gives one bias value; a zero first angle difference at a chain's start raises that
+//!   target's INC by one and restarts SPL from its first pass (`GO TO 401`).
+//! - The cross-reference puts W2 and W3 on the line that accumulates the bias, so a triplet's
+//!   bias enters eq. 8 with weight `W2 * W3` (the ENTER-adjusted weights of its last two
+//!   reports). The chain then shifts (1 <- 2, 2 <- 3), so triplets are consecutive even when
+//!   one is skipped.
+//! - Eq. 9 as printed takes a square root inside the sum, which is undefined for values
+//!   below the mean; we read it as the weighted standard deviation
+//!   `sqrt(sum W B^2 / sum W - BIAS^2)`, with the values wrapped about the previous bias.
+//! - On a sampled track, the report's course, speed and track line (ALA, VA, AT/BT/CT) are
+//!   the target's local ones at each report; on a leg they are the leg's, as in the listing.
+//! - FORTRAN's `DENOM .EQ. 0` test becomes a relative conditioning test, so nearly parallel
+//!   bearing lines are reported instead of giving a wild point.
+
+use crate::angle::{span, wrap_around, wrap_pi};
+use crate::error::{CoreError, Degeneracy};
+use crate::report::SensorData;
+use crate::sound::{sound_lag_angle, speed_of_sound};
+use crate::track::Trajectory;
+use std::f64::consts::PI;
+
+use super::triplet::triplet_bias;
+
+/// How SPL treats the rotation bias (the listing's KFLAG).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum BiasMode {
+    /// KFLAG = 0: estimate the bias from triplets.
+    Estimate,
+    /// KFLAG = 1: the bias is given (radians, `reported - true`).
+    Given(f64),
+}
+
+/// SPL's options.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ClassicOptions {
+    pub bias: BiasMode,
+    /// NPASS: passes over the reports; each uses the previous pass's bias and position.
+    pub passes: usize,
+    /// M, the increment factor: chains step by `1 + NREP / M` reports.
+    pub increment: usize,
+    /// Speed of sound (m/s) the locator assumes; `f64::INFINITY` for no delay.
+    pub sound_speed: f64,
+}
+
+impl Default for ClassicOptions {
+    fn default() -> Self {
+        ClassicOptions {
+            bias: BiasMode::Estimate,
+            passes: 5,
+            // The listing's example (NREP = 50 gives INC = 13) implies M = 4.
+            increment: 4,
+            sound_speed: speed_of_sound(15.0),
+        }
+    }
+}
+
+/// What SPL found for one sensor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ClassicSolution {
+    pub x: f64,
+    pub y: f64,
+    /// Bias (radians, in (-pi, pi]): estimated, or the one given.
+    pub bias: f64,
+    pub bias_estimated: bool,
+    /// Weighted spread of the triplet biases (eq. 9), radians; `None` with the bias given.
+    pub bias_spread: Option<f64>,
+    /// Triplets that gave a bias value in the last pass.
+    pub n_triplets: usize,
+    /// The increment INC used for each target pass, in order (the listing's INCSAVE).
+    pub increments: Vec<usize>,
+    /// Times SPL restarted because a chain began with a zero angle difference.
+    pub restarts: usize,
+    pub n_reports: usize,
+}
+
+/// Where the target was at a report, as the locator is told (TXY and the leg parameters).
+#[derive(Debug, Clone, Copy)]
+struct Point {
+    alpha: f64,
+    w: f64,
+    x: f64,
+    y: f64,
+    z: f64,
+    course: f64,
+    speed: f64,
+}
+
+/// The normal-equation sums of eq. 30-31.
+#[derive(Debug, Default, Clone, Copy)]
+struct Sums {
+    aa: f64,
+    bb: f64,
+    ab: f64,
+    ac: f64,
+    bc: f64,
+    n: usize,
+}
+
+impl Sums {
+    /// Solves the normal equations; `None` when the lines fix no point.
+    fn solve(&self) -> Result<(f64, f64), f64> {
+        let d = self.aa * self.bb - self.ab * self.ab;
+        let tr = self.aa + self.bb;
+        // 4 D / tr^2 is the product of the eigenvalues over their mean squared, in [0, 1].
+        let cond = if tr > 0.0 { 4.0 * d / (tr * tr) } else { 0.0 };
+        if self.n < 2 || !(cond > 1e-12) {
+            return Err(cond.max(0.0));
+        }
+        Ok((
+            (self.bc * self.ab - self.ac * self.bb) / d,
+            (self.ac * self.ab - self.bc * self.aa) / d,
+        ))
+    }
+}
+
+/// SPL's state carried from pass to pass.
+struct State {
+    estimating: bool,
+    iflag: bool,
+    jflag: bool,
+    alrot: f64,
+    x0: f64,
+    y0: f64,
+    c: f64,
+}
+
+/// ENTER: corrects one report for the speed of sound, enters its line into the sums and
+/// returns the corrected bearing (bias kept) and the adjusted weight.
+fn enter(p: &Point, st: &State, sums: &mut Sums) -> (f64, f64) {
+    let mut w = p.w;
+    if !st.iflag && st.estimating {
+        return (p.alpha, w);
+    }
+    let beta = PI + p.course - (p.alpha - st.alrot);
+    let mut ratio = if p.speed > 0.0 { st.c / p.speed } else { f64::INFINITY };
+    let mut r = 10000.0;
+    if st.jflag {
+        // Distance from the sensor to the track line through the report's point (XP, YP
+        // of eq. 23-24 need only this distance).
+        let (dx, dy) = (st.x0 - p.x, st.y0 - p.y);
+        let dist = (dx * p.course.cos() - dy * p.course.sin()).abs();
+        r = dist / beta.sin().abs();
+        ratio = ratio * r / (p.z * p.z + r * r).sqrt();
+        if !(r <= 5000.0) {
+            r = 5000.0;
+        }
+        w = 1000.0 * w * (-(r / 1000.0).powi(2)).exp();
+    }
+    let theta = if ratio.is_nan() { 0.0 } else { sound_lag_angle(beta, ratio) };
+    let calpha = (p.alpha - st.alrot) - theta;
+    let (a, b) = (calpha.cos(), -calpha.sin());
+    let c = -(a * p.x + b * p.y);
+    let den = (a * a + b * b) * r * r;
+    sums.aa += w * a * a / den;
+    sums.bb += w * b * b / den;
+    sums.ab += w * a * b / den;
+    sums.ac += w * a * c / den;
+    sums.bc += w * b * c / den;
+    sums.n += 1;
+    (p.alpha - theta, w)
+}
+
+/// Runs the 1975 Sensor Position Locator on one sensor's reports.
+pub fn locate_classic(
+    data: &SensorData<'_>,
+    opts: &ClassicOptions,
+) -> Result<ClassicSolution, CoreError> {
+    let estimating = matches!(opts.bias, BiasMode::Estimate);
+    if opts.increment == 0 {
+        return Err(CoreError::InvalidOption("the increment factor M must be at least 1".into()));
+    }
+    if opts.passes == 0 || (estimating && opts.passes < 2) {
+        return Err(CoreError::InvalidOption(format!(
+            "{} pass(es): SPL needs at least {} (the first pass with the bias estimated only \
+             estimates the bias)",
+            opts.passes,
+            if estimating { 2 } else { 1 }
+        )));
+    }
+    if !(opts.sound_speed > 0.0) {
+        return Err(CoreError::InvalidOption(format!(
+            "speed of sound {} m/s must be positive",
+            opts.sound_speed
+        )));
+    }
+
+    let passes: Vec<Vec<Point>> = data
+        .passes
+        .iter()
+        .map(|tp| {
+            tp.reports
+                .iter()
+                .map(|o| {
+                    let [x, y, z] = tp.track.position(o.time);
+                    let [vx, vy, _] = tp.track.velocity(o.time);
+                    Point {
+                        alpha: o.bearing,
+                        w: o.weight,
+                        x,
+                        y,
+                        z,
+                        course: vx.atan2(vy),
+                        speed: vx.hypot(vy),
+                    }
+                })
+                .collect()
+        })
+        .collect();
+    check_geometry(&passes, estimating)?;
+
+    let mut inc: Vec<usize> = passes.iter().map(|p| 1 + p.len() / opts.increment).collect();
+    let mut st = State {
+        estimating,
+        iflag: false,
+        jflag: false,
+        alrot: match opts.bias {
+            BiasMode::Given(b) => b,
+            BiasMode::Estimate => 0.0,
+        },
+        x0: 0.0,
+        y0: 0.0,
+        c: opts.sound_speed,
+    };
+    let mut restarts = 0;
+    let mut spread = None;
+    let mut n_triplets = 0;
+    let mut last_cond = 0.0;
+
+    'restart: loop {
+        st.iflag = false;
+        st.jflag = false;
+        for _pass in 0..opts.passes {
+            let mut sums = Sums::default();
+            let (mut bsi, mut bsi2, mut wi) = (0.0, 0.0, 0.0);
+            n_triplets = 0;
+            for (nt, pts) in passes.iter().enumerate() {
+                let n = inc[nt];
+                for start in 0..n.min(pts.len()) {
+                    let chain: Vec<usize> = (start..pts.len()).step_by(n).collect();
+                    let (mut a1, _) = enter(&pts[chain[0]], &st, &mut sums);
+                    let mut p1 = pts[chain[0]];
+                    if chain.len() < 2 {
+                        continue;
+                    }
+                    let (mut a2, mut w2) = enter(&pts[chain[1]], &st, &mut sums);
+                    let mut p2 = pts[chain[1]];
+                    if estimating && wrap_pi(a1 - a2) == 0.0 && n + 1 < pts.len() {
+                        inc[nt] += 1;
+                        restarts += 1;
+                        continue 'restart;
+                    }
+                    for &k in &chain[2..] {
+                        let (a3, w3) = enter(&pts[k], &st, &mut sums);
+                        let p3 = pts[k];
+                        if estimating {
+                            let d12 = (p2.x - p1.x).hypot(p2.y - p1.y);
+                            let d23 = (p3.x - p2.x).hypot(p3.y - p2.y);
+                            let course = (p3.x - p1.x).atan2(p3.y - p1.y);
+                            if let Some(bs) = triplet_bias(a1, a2, a3, course, d12, d23) {
+                                let bs = wrap_around(bs, st.alrot);
+                                let w = w2 * w3;
+                                bsi += w * bs;
+                                bsi2 += w * bs * bs;
+                                wi += w;
+                                n_triplets += 1;
+                            }
+                        }
+                        (a1, p1) = (a2, p2);
+                        (a2, w2, p2) = (a3, w3, p3);
+                    }
+                }
+            }
+            if estimating && wi > 0.0 {
+                let mean = bsi / wi;
+                spread = Some((bsi2 / wi - mean * mean).max(0.0).sqrt());
+                st.alrot = mean;
+                st.iflag = true;
+            }
+            match sums.solve() {
+                Ok((x, y)) if sums.n > 0 => {
+                    st.x0 = x;
+                    st.y0 = y;
+                    st.jflag = true;
+                }
+                Ok(_) => {}
+                Err(cond) => last_cond = cond,
+            }
+        }
+        break;
+    }
+
+    if estimating && !st.iflag {
+        return Err(Degeneracy::NoBiasTriplet {
+            why: "no triplet of reports had its bearings turning one way with the target \
+                  moving between them"
+                .into(),
+        }
+        .into());
+    }
+    if !st.jflag {
+        return Err(Degeneracy::ParallelLines { cond: last_cond }.into());
+    }
+    Ok(ClassicSolution {
+        x: st.x0,
+        y: st.y0,
+        bias: wrap_pi(st.alrot),
+        bias_estimated: estimating,
+        bias_spread: if estimating { spread } else { None },
+        n_triplets,
+        increments: inc,
+        restarts,
+        n_reports: data.n_reports(),
+    })
+}
+
+/// Rejects data that cannot fix a sensor, before any arithmetic can hide it.
+fn check_geometry(passes: &[Vec<Point>], estimating: bool) -> Result<(), Degeneracy> {
+    let all: Vec<&Point> = passes.iter().flatten().collect();
+    let need = if estimating { 3 } else { 2 };
+    if all.len() < need {
+        return Err(Degeneracy::TooFewReports {
+            have: all.len(),
+            need,
+            why: if estimating {
+                "position and bias need three reports".into()
+            } else {
+                "two bearing lines fix a point".into()
+            },
+        });
+    }
+    if estimating && passes.iter().all(|p| p.len() < 3) {
+        return Err(Degeneracy::TooFewReports {
+            have: passes.iter().map(Vec::len).max().unwrap_or(0),
+            need: 3,
+            why: "the triplet bias needs three reports of one target".into(),
+        });
+    }
+    let bearings: Vec<f64> = all.iter().map(|p| p.alpha).collect();
+    let sp = span(&bearings);
+    if sp < 1e-12 {
+        return Err(Degeneracy::BearingsDoNotMove {
+            n: all.len(),
+            span_deg: sp.to_degrees(),
+        });
+    }
+    let (x0, y0) = (all[0].x, all[0].y);
+    let extent = all
+        .iter()
+        .map(|p| (p.x - x0).hypot(p.y - y0))
+        .fold(0.0, f64::max);
+    if extent < 1e-3 {
+        return Err(Degeneracy::TargetNeverMoves { extent_m: extent });
+    }
+    Ok(())
+}

@@ -1,0 +1,59 @@
+//! Errors of the model and the estimators, phrased for the person who has to fix the data.
+
+use thiserror::Error;
+
+/// Why a geometry cannot give an answer.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum Degeneracy {
+    /// Fewer reports than the unknowns need.
+    #[error("{have} usable reports, at least {need} are needed ({why})")]
+    TooFewReports { have: usize, need: usize, why: String },
+    /// Every bearing is the same, so every bearing line is parallel.
+    #[error(
+        "the bearings do not move: all {n} reports lie within {span_deg:.4} degrees, so the \
+         bearing lines are parallel; a pass closer to the sensor, or one across its field, fixes it"
+    )]
+    BearingsDoNotMove { n: usize, span_deg: f64 },
+    /// The target stood still while it was heard.
+    #[error(
+        "the target never moved while this sensor heard it (all report positions within \
+         {extent_m:.3} m): every bearing line passes through one point; drive the target past \
+         the sensor"
+    )]
+    TargetNeverMoves { extent_m: f64 },
+    /// The normal equations are singular: the lines do not cross.
+    #[error(
+        "the bearing lines are (nearly) parallel and fix no point (condition {cond:.3e}); \
+         reports from a wider stretch of track, or a second leg at an angle, fix it"
+    )]
+    ParallelLines { cond: f64 },
+    /// No triplet gave a bias value.
+    #[error(
+        "no usable triplet for the bias: {why}; give the bias (--bias DEG), or pass the \
+         sensor with more reports spread along the track"
+    )]
+    NoBiasTriplet { why: String },
+}
+
+/// Errors of senloc-core.
+#[derive(Debug, Clone, PartialEq, Error)]
+pub enum CoreError {
+    #[error("degenerate geometry: {0}")]
+    Degenerate(#[from] Degeneracy),
+    #[error("track: {0}")]
+    Track(String),
+    #[error(
+        "report at t = {t_rx} s: the sound would have left the target at t = {tau:.3} s, \
+         before the track's first sample at {start} s; extend the track backwards"
+    )]
+    EmissionBeforeTrack { t_rx: f64, tau: f64, start: f64 },
+    #[error("report at t = {t} s lies outside the track's time span [{start}, {end}] s")]
+    OutsideTrack { t: f64, start: f64, end: f64 },
+    #[error(
+        "the target moves at {speed:.1} m/s, not slower than sound ({c:.1} m/s): the emission \
+         time is not unique"
+    )]
+    Supersonic { speed: f64, c: f64 },
+    #[error("invalid option: {0}")]
+    InvalidOption(String),
+}

@@ -1,0 +1,22 @@
+//! The measurement model and the estimators of senloc, free of I/O and randomness.
+//!
+//! Conventions, used everywhere in senloc:
+//! - local frame: x east, y north, z up, metres; sensors lie at z = 0 unless stated;
+//! - bearings are compass azimuths, clockwise from north; radians inside this crate,
+//!   degrees at every user-facing interface;
+//! - a sensor *reports* `alpha = true_bearing + bias + noise` (the 1975 report's
+//!   "rotational bias", ALROT);
+//! - a target course is a compass angle: velocity = speed * (sin course, cos course);
+//! - time is in seconds in one epoch per data set.
+
+pub mod angle;
+pub mod classic;
+pub mod error;
+pub mod propagation;
+pub mod report;
+pub mod sound;
+pub mod track;
+
+pub use error::{CoreError, Degeneracy};
+pub use report::{Observation, SensorData, TargetPass};
+pub use track::{Leg, SampledTrack, Track, TrackSample, Trajectory};

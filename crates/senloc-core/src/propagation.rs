@@ -1,0 +1,250 @@
+//! The exact acoustic propagation delay: when did the sound heard at time t leave the target?
+//!
+//! The emission time `tau` for a reception at `t` solves `|p(tau) - s| = c (t - tau)`,
+//! `tau <= t`. On a constant-velocity leg this is a quadratic with one admissible root while
+//! the target is subsonic; on any other track we use a safeguarded Newton iteration on
+//! `f(tau) = |p(tau) - s| - c (t - tau)`, whose derivative `u.v + c` is positive while the
+//! target is subsonic, so the root is unique and bracketed.
+
+use crate::error::CoreError;
+use crate::track::{Leg, Track, Trajectory};
+
+/// How bearings relate to the target's position in time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Propagation {
+    /// Sound at speed `c` (m/s): the bearing points where the target was at emission.
+    Acoustic { c: f64 },
+    /// No delay (radio direction finders).
+    Instant,
+}
+
+impl Propagation {
+    /// The wave speed, infinite when there is no delay.
+    pub fn speed(&self) -> f64 {
+        match self {
+            Propagation::Acoustic { c } => *c,
+            Propagation::Instant => f64::INFINITY,
+        }
+    }
+}
+
+fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
+    [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
+}
+fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// Closed-form emission time on a leg, for a sensor at `s` (3-D) and reception at `t`.
+pub fn emission_time_leg(leg: &Leg, s: [f64; 3], t: f64, c: f64) -> Result<f64, CoreError> {
+    if !c.is_finite() {
+        return Ok(t);
+    }
+    if leg.speed.abs() >= c {
+        return Err(CoreError::Supersonic {
+            speed: leg.speed.abs(),
+            c,
+        });
+    }
+    // With q = p(t) - s and delay d = t - tau: (c^2 - |v|^2) d^2 + 2 (q.v) d - |q|^2 = 0.
+    let q = sub(leg.position(t), s);
+    let v = leg.velocity(t);
+    let k = c * c - dot(v, v);
+    let qv = dot(q, v);
+    let qq = dot(q, q);
+    let root = (qv * qv + k * qq).sqrt();
+    // Two algebraically equal forms; each is free of cancellation on its side of qv = 0.
+    let d = if qv >= 0.0 {
+        if qq == 0.0 { 0.0 } else { qq / (qv + root) }
+    } else {
+        (root - qv) / k
+    };
+    Ok(t - d)
+}
+
+/// Emission time on any trajectory by safeguarded Newton (bisection when a step leaves the
+/// bracket). Converges to the root to about 1e-12 s.
+pub fn emission_time_newton<T: Trajectory + ?Sized>(
+    track: &T,
+    s: [f64; 3],
+    t: f64,
+    c: f64,
+) -> Result<f64, CoreError> {
+    if !c.is_finite() {
+        return Ok(t);
+    }
+    let vmax = track.max_speed();
+    if vmax >= c {
+        return Err(CoreError::Supersonic { speed: vmax, c });
+    }
+    let f = |tau: f64| {
+        let d = sub(track.position(tau), s);
+        let r = dot(d, d).sqrt();
+        let fv = r - c * (t - tau);
+        let u_dot_v = if r > 0.0 {
+            dot(d, track.velocity(tau)) / r
+        } else {
+            0.0
+        };
+        (fv, u_dot_v + c)
+    };
+    let (f_hi, _) = f(t);
+    if f_hi <= 0.0 {
+        return Ok(t);
+    }
+    // |p(tau) - s| <= |p(t) - s| + vmax (t - tau), so f(tau) <= 0 at t - r0 / (c - vmax).
+    let mut lo = t - f_hi / (c - vmax);
+    let mut hi = t;
+    let mut tau = t - f_hi / c;
+    for _ in 0..100 {
+        let (fv, dfv) = f(tau);
+        if fv > 0.0 {
+            hi = tau;
+        } else {
+            lo = tau;
+        }
+        if fv.abs() < 1e-9 * c.max(1.0) * 1e-3 || hi - lo < 1e-13 * t.abs().max(1.0) {
+            return Ok(tau);
+        }
+        let step = tau - fv / dfv;
+        tau = if step > lo && step < hi {
+            step
+        } else {
+            0.5 * (lo + hi)
+        };
+    }
+    Ok(tau)
+}
+
+/// Emission time on a [`Track`]: closed form on a leg, Newton on samples. On a sampled
+/// track an emission before the first sample is an error, since the track says nothing
+/// about where the target was then.
+pub fn emission_time(track: &Track, s: [f64; 3], t: f64, c: f64) -> Result<f64, CoreError> {
+    match track {
+        Track::Leg(l) => emission_time_leg(l, s, t, c),
+        Track::Sampled(tr) => {
+            let tau = emission_time_newton(tr, s, t, c)?;
+            let (start, _) = tr.span();
+            if tau < start - 1e-9 {
+                Err(CoreError::EmissionBeforeTrack { t_rx: t, tau, start })
+            } else {
+                Ok(tau)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::track::{SampledTrack, TrackSample};
+    use approx::assert_abs_diff_eq;
+
+    fn leg() -> Leg {
+        Leg {
+            course: 90f64.to_radians(),
+            speed: 50.0,
+            x_ref: 0.0,
+            y_ref: 0.0,
+            t_ref: 0.0,
+            z: 200.0,
+        }
+    }
+
+    #[test]
+    fn leg_emission_satisfies_light_cone() {
+        let l = leg();
+        let s = [2500.0, 100.0, 0.0];
+        for &t in &[0.0, 20.0, 50.0, 55.3, 90.0] {
+            let tau = emission_time_leg(&l, s, t, 340.0).unwrap();
+            let p = l.position(tau);
+            let r = ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2) + (p[2] - s[2]).powi(2)).sqrt();
+            assert!(tau <= t);
+            assert_abs_diff_eq!(r, 340.0 * (t - tau), epsilon = 1e-8);
+        }
+    }
+
+    #[test]
+    fn leg_emission_hand_value() {
+        // Target passing overhead-free: sensor at origin, target on the x axis at 30 m/s,
+        // at x = 300 at t = 10; c = 330. Delay d solves (330^2 - 30^2) d^2 + 2*300*30 d - 300^2 = 0.
+        let l = Leg {
+            course: 90f64.to_radians(),
+            speed: 30.0,
+            x_ref: 300.0,
+            y_ref: 0.0,
+            t_ref: 10.0,
+            z: 0.0,
+        };
+        let a = 330.0f64 * 330.0 - 900.0;
+        let d = (-18000.0 + (18000.0f64 * 18000.0 + 4.0 * a * 90000.0).sqrt()) / (2.0 * a);
+        let tau = emission_time_leg(&l, [0.0, 0.0, 0.0], 10.0, 330.0).unwrap();
+        assert_abs_diff_eq!(10.0 - tau, d, epsilon = 1e-12);
+        // Moving away at 30 m/s from 300 m: d = 300 / (330 + 30) exactly... but it is
+        // the target *arriving* here, 300 m out receding: |p(tau)| = 300 - 30 d = 330 d.
+        assert_abs_diff_eq!(d, 300.0 / 360.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn newton_matches_closed_form_on_a_leg() {
+        let l = leg();
+        let s = [2500.0, 100.0, 0.0];
+        for &t in &[5.0, 49.0, 50.0, 51.0, 100.0] {
+            let a = emission_time_leg(&l, s, t, 331.36).unwrap();
+            let b = emission_time_newton(&l, s, t, 331.36).unwrap();
+            assert_abs_diff_eq!(a, b, epsilon = 1e-9);
+        }
+    }
+
+    #[test]
+    fn newton_against_brute_force_on_a_turning_track() {
+        // An L-shaped track: east then north; check the root by dense bisection-free scan.
+        let tr = SampledTrack::new(vec![
+            TrackSample { t: 0.0, x: 0.0, y: 0.0, z: 100.0 },
+            TrackSample { t: 20.0, x: 1000.0, y: 0.0, z: 100.0 },
+            TrackSample { t: 40.0, x: 1000.0, y: 1000.0, z: 100.0 },
+        ])
+        .unwrap();
+        let s = [800.0, 300.0, 0.0];
+        let c = 340.0;
+        for &t in &[10.0, 21.0, 22.5, 30.0, 40.0] {
+            let tau = emission_time(&Track::Sampled(tr.clone()), s, t, c).unwrap();
+            // Brute force: scan tau on a 1 microsecond grid for the sign change of f.
+            let f = |x: f64| {
+                let p = tr.position(x);
+                ((p[0] - s[0]).powi(2) + (p[1] - s[1]).powi(2) + (p[2] - s[2]).powi(2)).sqrt()
+                    - c * (t - x)
+            };
+            let mut x = t;
+            while f(x) > 0.0 {
+                x -= 1e-4;
+            }
+            let (mut a, mut b) = (x, x + 1e-4);
+            for _ in 0..60 {
+                let m = 0.5 * (a + b);
+                if f(m) > 0.0 { b = m } else { a = m }
+            }
+            assert_abs_diff_eq!(tau, a, epsilon = 1e-9);
+        }
+    }
+
+    #[test]
+    fn errors_are_reported() {
+        let mut l = leg();
+        l.speed = 400.0;
+        assert!(matches!(
+            emission_time_leg(&l, [0.0; 3], 0.0, 340.0),
+            Err(CoreError::Supersonic { .. })
+        ));
+        let tr = SampledTrack::new(vec![
+            TrackSample { t: 0.0, x: 0.0, y: 0.0, z: 0.0 },
+            TrackSample { t: 10.0, x: 100.0, y: 0.0, z: 0.0 },
+        ])
+        .unwrap();
+        assert!(matches!(
+            emission_time(&Track::Sampled(tr), [0.0, 3000.0, 0.0], 1.0, 340.0),
+            Err(CoreError::EmissionBeforeTrack { .. })
+        ));
+        assert_eq!(emission_time_leg(&leg(), [0.0; 3], 3.0, f64::INFINITY).unwrap(), 3.0);
+    }
+}

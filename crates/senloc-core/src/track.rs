@@ -1,0 +1,272 @@
+//! Target tracks: time-ordered 3-D samples with linear interpolation, and the report's
+//! parametric constant-velocity leg.
+
+use crate::error::CoreError;
+
+/// Anything that knows where the target was at a time.
+///
+/// `z` is the target's height above the sensors' ground plane.
+pub trait Trajectory {
+    /// Position (x, y, z) at time `t` (s).
+    fn position(&self, t: f64) -> [f64; 3];
+    /// Velocity (vx, vy, vz) at time `t` (m/s).
+    fn velocity(&self, t: f64) -> [f64; 3];
+    /// The span of times the track is known over; infinite for a leg.
+    fn span(&self) -> (f64, f64);
+    /// An upper bound of the target's speed over the whole track (m/s).
+    fn max_speed(&self) -> f64;
+}
+
+/// A constant-velocity leg: the 1975 report's parametric track (SIMULATE's ALA, XA, YA,
+/// ZA, TA, VA): at time `t_ref` the target is at (`x_ref`, `y_ref`), height `z`, and it
+/// moves at `speed` along compass `course` (radians).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Leg {
+    pub course: f64,
+    pub speed: f64,
+    pub x_ref: f64,
+    pub y_ref: f64,
+    pub t_ref: f64,
+    pub z: f64,
+}
+
+impl Leg {
+    /// Horizontal velocity (vx, vy).
+    pub fn velocity_xy(&self) -> [f64; 2] {
+        [self.speed * self.course.sin(), self.speed * self.course.cos()]
+    }
+}
+
+impl Trajectory for Leg {
+    fn position(&self, t: f64) -> [f64; 3] {
+        let d = self.speed * (t - self.t_ref);
+        [
+            self.x_ref + d * self.course.sin(),
+            self.y_ref + d * self.course.cos(),
+            self.z,
+        ]
+    }
+    fn velocity(&self, _t: f64) -> [f64; 3] {
+        let [vx, vy] = self.velocity_xy();
+        [vx, vy, 0.0]
+    }
+    fn span(&self) -> (f64, f64) {
+        (f64::NEG_INFINITY, f64::INFINITY)
+    }
+    fn max_speed(&self) -> f64 {
+        self.speed.abs()
+    }
+}
+
+/// One sample of a sampled track.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackSample {
+    pub t: f64,
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+}
+
+/// A track known at sample times, linearly interpolated between them.
+///
+/// Outside its span the track is extrapolated along its end segments; callers check the
+/// span where that matters (a report outside the span is an input error).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SampledTrack {
+    samples: Vec<TrackSample>,
+    max_speed: f64,
+}
+
+impl SampledTrack {
+    /// Builds a track from samples in strictly increasing time order.
+    ///
+    /// Errors name the offending sample index (0-based); readers of files turn it into a
+    /// line number.
+    pub fn new(samples: Vec<TrackSample>) -> Result<Self, CoreError> {
+        if samples.len() < 2 {
+            return Err(CoreError::Track(format!(
+                "{} sample(s); a track needs at least 2",
+                samples.len()
+            )));
+        }
+        for (i, s) in samples.iter().enumerate() {
+            if ![s.t, s.x, s.y, s.z].iter().all(|v| v.is_finite()) {
+                return Err(CoreError::Track(format!("sample {i} is not finite")));
+            }
+        }
+        let mut max_speed: f64 = 0.0;
+        for (i, w) in samples.windows(2).enumerate() {
+            let dt = w[1].t - w[0].t;
+            if dt <= 0.0 {
+                return Err(CoreError::Track(format!(
+                    "sample {} (t = {}) does not come after sample {} (t = {}): times must \
+                     increase strictly",
+                    i + 1,
+                    w[1].t,
+                    i,
+                    w[0].t
+                )));
+            }
+            let d = ((w[1].x - w[0].x).powi(2)
+                + (w[1].y - w[0].y).powi(2)
+                + (w[1].z - w[0].z).powi(2))
+            .sqrt();
+            max_speed = max_speed.max(d / dt);
+        }
+        Ok(SampledTrack { samples, max_speed })
+    }
+
+    /// The samples, in time order.
+    pub fn samples(&self) -> &[TrackSample] {
+        &self.samples
+    }
+
+    /// Index `i` of the segment [samples[i], samples[i+1]] that serves time `t`
+    /// (end segments serve the times beyond the span).
+    fn segment(&self, t: f64) -> usize {
+        let n = self.samples.len();
+        // First sample strictly after t; the segment starts one before it.
+        let k = self.samples.partition_point(|s| s.t <= t);
+        k.clamp(1, n - 1) - 1
+    }
+}
+
+impl Trajectory for SampledTrack {
+    fn position(&self, t: f64) -> [f64; 3] {
+        let i = self.segment(t);
+        let (a, b) = (&self.samples[i], &self.samples[i + 1]);
+        let f = (t - a.t) / (b.t - a.t);
+        [
+            a.x + f * (b.x - a.x),
+            a.y + f * (b.y - a.y),
+            a.z + f * (b.z - a.z),
+        ]
+    }
+    fn velocity(&self, t: f64) -> [f64; 3] {
+        let i = self.segment(t);
+        let (a, b) = (&self.samples[i], &self.samples[i + 1]);
+        let dt = b.t - a.t;
+        [(b.x - a.x) / dt, (b.y - a.y) / dt, (b.z - a.z) / dt]
+    }
+    fn span(&self) -> (f64, f64) {
+        (self.samples[0].t, self.samples[self.samples.len() - 1].t)
+    }
+    fn max_speed(&self) -> f64 {
+        self.max_speed
+    }
+}
+
+/// A track of either kind.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Track {
+    Leg(Leg),
+    Sampled(SampledTrack),
+}
+
+impl Track {
+    /// Shifts the whole track by (dx, dy): used by invariance tests and by the simulator's
+    /// input errors.
+    pub fn translated(&self, dx: f64, dy: f64) -> Track {
+        match self {
+            Track::Leg(l) => Track::Leg(Leg {
+                x_ref: l.x_ref + dx,
+                y_ref: l.y_ref + dy,
+                ..*l
+            }),
+            Track::Sampled(s) => Track::Sampled(SampledTrack {
+                samples: s
+                    .samples
+                    .iter()
+                    .map(|p| TrackSample {
+                        x: p.x + dx,
+                        y: p.y + dy,
+                        ..*p
+                    })
+                    .collect(),
+                max_speed: s.max_speed,
+            }),
+        }
+    }
+}
+
+impl Trajectory for Track {
+    fn position(&self, t: f64) -> [f64; 3] {
+        match self {
+            Track::Leg(l) => l.position(t),
+            Track::Sampled(s) => s.position(t),
+        }
+    }
+    fn velocity(&self, t: f64) -> [f64; 3] {
+        match self {
+            Track::Leg(l) => l.velocity(t),
+            Track::Sampled(s) => s.velocity(t),
+        }
+    }
+    fn span(&self) -> (f64, f64) {
+        match self {
+            Track::Leg(l) => l.span(),
+            Track::Sampled(s) => s.span(),
+        }
+    }
+    fn max_speed(&self) -> f64 {
+        match self {
+            Track::Leg(l) => l.max_speed(),
+            Track::Sampled(s) => s.max_speed(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use approx::assert_abs_diff_eq;
+
+    fn s(t: f64, x: f64, y: f64, z: f64) -> TrackSample {
+        TrackSample { t, x, y, z }
+    }
+
+    #[test]
+    fn leg_moves_along_compass_course() {
+        let leg = Leg {
+            course: 90f64.to_radians(),
+            speed: 50.0,
+            x_ref: 10.0,
+            y_ref: 20.0,
+            t_ref: 2.0,
+            z: 200.0,
+        };
+        let p = leg.position(12.0);
+        assert_abs_diff_eq!(p[0], 510.0, epsilon = 1e-9);
+        assert_abs_diff_eq!(p[1], 20.0, epsilon = 1e-9);
+        assert_abs_diff_eq!(p[2], 200.0, epsilon = 1e-12);
+        let v = leg.velocity(0.0);
+        assert_abs_diff_eq!(v[0], 50.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(v[1], 0.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn sampled_interpolates_linearly() {
+        let tr = SampledTrack::new(vec![
+            s(0.0, 0.0, 0.0, 0.0),
+            s(10.0, 100.0, 0.0, 10.0),
+            s(20.0, 100.0, 50.0, 10.0),
+        ])
+        .unwrap();
+        assert_eq!(tr.position(5.0), [50.0, 0.0, 5.0]);
+        assert_eq!(tr.position(15.0), [100.0, 25.0, 10.0]);
+        assert_eq!(tr.position(10.0), [100.0, 0.0, 10.0]);
+        assert_eq!(tr.velocity(12.0), [0.0, 5.0, 0.0]);
+        // Extrapolation along the end segments.
+        assert_eq!(tr.position(-10.0), [-100.0, 0.0, -10.0]);
+        assert_eq!(tr.span(), (0.0, 20.0));
+        assert_abs_diff_eq!(tr.max_speed(), (100f64.powi(2) + 100.0).sqrt() / 10.0, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn sampled_rejects_bad_order() {
+        let e = SampledTrack::new(vec![s(0.0, 0.0, 0.0, 0.0), s(0.0, 1.0, 0.0, 0.0)]);
+        assert!(matches!(e, Err(CoreError::Track(m)) if m.contains("sample 1")));
+        assert!(SampledTrack::new(vec![s(0.0, 0.0, 0.0, 0.0)]).is_err());
+        assert!(SampledTrack::new(vec![s(0.0, 0.0, 0.0, 0.0), s(1.0, f64::NAN, 0.0, 0.0)]).is_err());
+    }
+}
