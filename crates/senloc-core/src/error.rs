@@ -7,7 +7,11 @@ use thiserror::Error;
 pub enum Degeneracy {
     /// Fewer reports than the unknowns need.
     #[error("{have} usable reports, at least {need} are needed ({why})")]
-    TooFewReports { have: usize, need: usize, why: String },
+    TooFewReports {
+        have: usize,
+        need: usize,
+        why: String,
+    },
     /// Every bearing is the same, so every bearing line is parallel.
     #[error(
         "the bearings do not move: all {n} reports lie within {span_deg:.4} degrees, so the \

@@ -9,13 +9,20 @@
 //! - a target course is a compass angle: velocity = speed * (sin course, cos course);
 //! - time is in seconds in one epoch per data set.
 
+// Index loops over 2x2 and 3x3 matrices read like the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod angle;
+pub mod bound;
 pub mod classic;
 pub mod error;
+pub mod fix;
+pub mod ml;
 pub mod propagation;
 pub mod report;
 pub mod sound;
 pub mod track;
+pub mod uncertainty;
 
 pub use error::{CoreError, Degeneracy};
 pub use report::{Observation, SensorData, TargetPass};

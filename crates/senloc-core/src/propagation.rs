@@ -126,7 +126,11 @@ pub fn emission_time(track: &Track, s: [f64; 3], t: f64, c: f64) -> Result<f64, 
             let tau = emission_time_newton(tr, s, t, c)?;
             let (start, _) = tr.span();
             if tau < start - 1e-9 {
-                Err(CoreError::EmissionBeforeTrack { t_rx: t, tau, start })
+                Err(CoreError::EmissionBeforeTrack {
+                    t_rx: t,
+                    tau,
+                    start,
+                })
             } else {
                 Ok(tau)
             }
@@ -200,9 +204,24 @@ mod tests {
     fn newton_against_brute_force_on_a_turning_track() {
         // An L-shaped track: east then north; check the root by dense bisection-free scan.
         let tr = SampledTrack::new(vec![
-            TrackSample { t: 0.0, x: 0.0, y: 0.0, z: 100.0 },
-            TrackSample { t: 20.0, x: 1000.0, y: 0.0, z: 100.0 },
-            TrackSample { t: 40.0, x: 1000.0, y: 1000.0, z: 100.0 },
+            TrackSample {
+                t: 0.0,
+                x: 0.0,
+                y: 0.0,
+                z: 100.0,
+            },
+            TrackSample {
+                t: 20.0,
+                x: 1000.0,
+                y: 0.0,
+                z: 100.0,
+            },
+            TrackSample {
+                t: 40.0,
+                x: 1000.0,
+                y: 1000.0,
+                z: 100.0,
+            },
         ])
         .unwrap();
         let s = [800.0, 300.0, 0.0];
@@ -237,14 +256,27 @@ mod tests {
             Err(CoreError::Supersonic { .. })
         ));
         let tr = SampledTrack::new(vec![
-            TrackSample { t: 0.0, x: 0.0, y: 0.0, z: 0.0 },
-            TrackSample { t: 10.0, x: 100.0, y: 0.0, z: 0.0 },
+            TrackSample {
+                t: 0.0,
+                x: 0.0,
+                y: 0.0,
+                z: 0.0,
+            },
+            TrackSample {
+                t: 10.0,
+                x: 100.0,
+                y: 0.0,
+                z: 0.0,
+            },
         ])
         .unwrap();
         assert!(matches!(
             emission_time(&Track::Sampled(tr), [0.0, 3000.0, 0.0], 1.0, 340.0),
             Err(CoreError::EmissionBeforeTrack { .. })
         ));
-        assert_eq!(emission_time_leg(&leg(), [0.0; 3], 3.0, f64::INFINITY).unwrap(), 3.0);
+        assert_eq!(
+            emission_time_leg(&leg(), [0.0; 3], 3.0, f64::INFINITY).unwrap(),
+            3.0
+        );
     }
 }

@@ -11,6 +11,20 @@ pub struct Observation {
     pub bearing: f64,
     /// Weight (the report's W); 1 when the sensor gives none.
     pub weight: f64,
+    /// The report's own bearing noise (radians), where the sensor gives one.
+    pub sigma: Option<f64>,
+}
+
+impl Observation {
+    /// A report with unit weight and no sigma of its own.
+    pub fn new(time: f64, bearing: f64) -> Self {
+        Observation {
+            time,
+            bearing,
+            weight: 1.0,
+            sigma: None,
+        }
+    }
 }
 
 /// The reports one sensor made of one target, with that target's track.

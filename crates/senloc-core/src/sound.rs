@@ -43,7 +43,11 @@ mod tests {
         assert_abs_diff_eq!(th, 0.5f64.atan(), epsilon = 1e-12);
         // Head-on and tail-on: no lag.
         assert_abs_diff_eq!(sound_lag_angle(0.0, 3.0), 0.0, epsilon = 1e-12);
-        assert_abs_diff_eq!(sound_lag_angle(std::f64::consts::PI, 3.0), 0.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(
+            sound_lag_angle(std::f64::consts::PI, 3.0),
+            0.0,
+            epsilon = 1e-12
+        );
         // No delay (radio): no lag.
         assert_eq!(sound_lag_angle(1.0, f64::INFINITY), 0.0);
     }

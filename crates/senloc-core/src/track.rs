@@ -33,7 +33,10 @@ pub struct Leg {
 impl Leg {
     /// Horizontal velocity (vx, vy).
     pub fn velocity_xy(&self) -> [f64; 2] {
-        [self.speed * self.course.sin(), self.speed * self.course.cos()]
+        [
+            self.speed * self.course.sin(),
+            self.speed * self.course.cos(),
+        ]
     }
 }
 
@@ -107,10 +110,9 @@ impl SampledTrack {
                     w[0].t
                 )));
             }
-            let d = ((w[1].x - w[0].x).powi(2)
-                + (w[1].y - w[0].y).powi(2)
-                + (w[1].z - w[0].z).powi(2))
-            .sqrt();
+            let d =
+                ((w[1].x - w[0].x).powi(2) + (w[1].y - w[0].y).powi(2) + (w[1].z - w[0].z).powi(2))
+                    .sqrt();
             max_speed = max_speed.max(d / dt);
         }
         Ok(SampledTrack { samples, max_speed })
@@ -259,7 +261,11 @@ mod tests {
         // Extrapolation along the end segments.
         assert_eq!(tr.position(-10.0), [-100.0, 0.0, -10.0]);
         assert_eq!(tr.span(), (0.0, 20.0));
-        assert_abs_diff_eq!(tr.max_speed(), (100f64.powi(2) + 100.0).sqrt() / 10.0, epsilon = 1e-12);
+        assert_abs_diff_eq!(
+            tr.max_speed(),
+            (100f64.powi(2) + 100.0).sqrt() / 10.0,
+            epsilon = 1e-12
+        );
     }
 
     #[test]
@@ -267,6 +273,8 @@ mod tests {
         let e = SampledTrack::new(vec![s(0.0, 0.0, 0.0, 0.0), s(0.0, 1.0, 0.0, 0.0)]);
         assert!(matches!(e, Err(CoreError::Track(m)) if m.contains("sample 1")));
         assert!(SampledTrack::new(vec![s(0.0, 0.0, 0.0, 0.0)]).is_err());
-        assert!(SampledTrack::new(vec![s(0.0, 0.0, 0.0, 0.0), s(1.0, f64::NAN, 0.0, 0.0)]).is_err());
+        assert!(
+            SampledTrack::new(vec![s(0.0, 0.0, 0.0, 0.0), s(1.0, f64::NAN, 0.0, 0.0)]).is_err()
+        );
     }
 }

@@ -33,6 +33,7 @@ fn exact_reports(l: &Leg, s: (f64, f64), bias: f64, t_end: f64, dt: f64) -> Vec<
                 time: t,
                 bearing: bearing(s.0, s.1, p[0], p[1]) + bias,
                 weight: 1.0,
+                sigma: None,
             });
         }
         t += dt;
@@ -94,4 +95,275 @@ fn noise_free_field_bias_estimated_within_half_degree() {
             assert!(db.abs() < 0.5, "sensor {off} m off: bias error {db} deg");
         }
     }
+}
+
+/// Deterministic "noise" so the invariance tests exercise a real least-squares fit, not
+/// just lines that all meet at one point.
+fn perturbed(mut r: Vec<Observation>) -> Vec<Observation> {
+    for (i, o) in r.iter_mut().enumerate() {
+        o.bearing += (0.7 * i as f64).sin() * 0.8f64.to_radians();
+    }
+    r
+}
+
+fn rotate(x: f64, y: f64, phi: f64) -> (f64, f64) {
+    // A clockwise (compass) rotation by phi: bearings increase by phi.
+    (
+        x * phi.cos() + y * phi.sin(),
+        -x * phi.sin() + y * phi.cos(),
+    )
+}
+
+#[test]
+fn eq38_track_offset_moves_answer_exactly() {
+    let l = leg(90.0, 0.0, 0.0, 200.0);
+    for &off in &[100.0, 500.0, 1000.0] {
+        let reps = perturbed(exact_reports(&l, (2500.0, off), 0.1, 120.0, 2.5));
+        for bias in [BiasMode::Estimate, BiasMode::Given(0.1)] {
+            let (x0, y0, b0) = solve(&Track::Leg(l), reps.clone(), bias);
+            for &(dx, dy) in &[(10.0, 0.0), (0.0, 10.0), (-5.0, 7.5)] {
+                let moved = Track::Leg(l).translated(dx, dy);
+                let (x1, y1, b1) = solve(&moved, reps.clone(), bias);
+                assert_abs_diff_eq!(x1 - x0, dx, epsilon = 1e-3);
+                assert_abs_diff_eq!(y1 - y0, dy, epsilon = 1e-3);
+                assert_abs_diff_eq!(b1, b0, epsilon = 1e-9);
+            }
+        }
+    }
+}
+
+#[test]
+fn rotating_the_scene_rotates_the_answer() {
+    let l = leg(90.0, 0.0, 0.0, 200.0);
+    let reps = perturbed(exact_reports(&l, (2500.0, 500.0), -0.2, 120.0, 2.5));
+    for bias in [BiasMode::Estimate, BiasMode::Given(-0.2)] {
+        let (x0, y0, b0) = solve(&Track::Leg(l), reps.clone(), bias);
+        for &phi_deg in &[30.0, 90.0, -135.0, 180.0] {
+            let phi = f64::to_radians(phi_deg);
+            let (xr, yr) = rotate(l.x_ref, l.y_ref, phi);
+            let lr = Leg {
+                course: l.course + phi,
+                x_ref: xr,
+                y_ref: yr,
+                ..l
+            };
+            let rr: Vec<Observation> = reps
+                .iter()
+                .map(|o| Observation {
+                    bearing: o.bearing + phi,
+                    ..*o
+                })
+                .collect();
+            let (x1, y1, b1) = solve(&Track::Leg(lr), rr, bias);
+            let (ex, ey) = rotate(x0, y0, phi);
+            assert_abs_diff_eq!(x1, ex, epsilon = 1e-3);
+            assert_abs_diff_eq!(y1, ey, epsilon = 1e-3);
+            assert_abs_diff_eq!(wrap_pi(b1 - b0), 0.0, epsilon = 1e-9);
+        }
+    }
+}
+
+mod degenerate {
+    use super::*;
+    use senloc_core::{CoreError, Degeneracy, SampledTrack, TrackSample};
+
+    fn run(track: &Track, reports: Vec<Observation>, bias: BiasMode) -> Result<(), CoreError> {
+        let data = SensorData {
+            sensor: "s",
+            passes: vec![TargetPass {
+                target: "t",
+                track,
+                reports,
+            }],
+        };
+        let opts = ClassicOptions {
+            bias,
+            ..ClassicOptions::default()
+        };
+        locate_classic(&data, &opts).map(|_| ())
+    }
+
+    fn obs(t: f64, b_deg: f64) -> Observation {
+        Observation::new(t, b_deg.to_radians())
+    }
+
+    #[test]
+    fn too_few_reports() {
+        let tr = Track::Leg(leg(90.0, 0.0, 0.0, 0.0));
+        let e = run(
+            &tr,
+            vec![obs(1.0, 10.0), obs(2.0, 20.0)],
+            BiasMode::Estimate,
+        );
+        assert!(matches!(
+            e,
+            Err(CoreError::Degenerate(Degeneracy::TooFewReports {
+                have: 2,
+                need: 3,
+                ..
+            }))
+        ));
+        let e = run(&tr, vec![obs(1.0, 10.0)], BiasMode::Given(0.0));
+        assert!(matches!(
+            e,
+            Err(CoreError::Degenerate(Degeneracy::TooFewReports {
+                have: 1,
+                need: 2,
+                ..
+            }))
+        ));
+    }
+
+    #[test]
+    fn bearings_that_do_not_move() {
+        let tr = Track::Leg(leg(90.0, 0.0, 0.0, 0.0));
+        let r = (0..10).map(|i| obs(i as f64, 42.0)).collect();
+        let e = run(&tr, r, BiasMode::Given(0.0));
+        assert!(matches!(
+            e,
+            Err(CoreError::Degenerate(Degeneracy::BearingsDoNotMove {
+                n: 10,
+                ..
+            }))
+        ));
+    }
+
+    #[test]
+    fn target_never_moving() {
+        let still = SampledTrack::new(vec![
+            TrackSample {
+                t: 0.0,
+                x: 5.0,
+                y: 5.0,
+                z: 0.0,
+            },
+            TrackSample {
+                t: 100.0,
+                x: 5.0,
+                y: 5.0,
+                z: 0.0,
+            },
+        ])
+        .unwrap();
+        let r = (0..10).map(|i| obs(i as f64, 10.0 + i as f64)).collect();
+        let e = run(&Track::Sampled(still), r, BiasMode::Given(0.0));
+        let Err(CoreError::Degenerate(d @ Degeneracy::TargetNeverMoves { .. })) = e else {
+            panic!("expected TargetNeverMoves, got {e:?}");
+        };
+        assert!(d.to_string().contains("drive the target past"));
+    }
+
+    #[test]
+    fn bias_triplets_that_never_turn_one_way() {
+        // Bearings zig-zag: every triplet's angle differences have opposite signs.
+        let tr = Track::Leg(leg(90.0, 0.0, 0.0, 0.0));
+        let r = (0..9)
+            .map(|i| obs(i as f64 * 10.0, if i % 2 == 0 { 10.0 } else { 20.0 }))
+            .collect();
+        let data_opts = ClassicOptions {
+            increment: 100,
+            ..ClassicOptions::default()
+        };
+        let data = SensorData {
+            sensor: "s",
+            passes: vec![TargetPass {
+                target: "t",
+                track: &tr,
+                reports: r,
+            }],
+        };
+        let e = locate_classic(&data, &data_opts);
+        assert!(matches!(
+            e,
+            Err(CoreError::Degenerate(Degeneracy::NoBiasTriplet { .. }))
+        ));
+    }
+
+    #[test]
+    fn bad_options() {
+        let tr = Track::Leg(leg(90.0, 0.0, 0.0, 0.0));
+        let r: Vec<Observation> = (0..5).map(|i| obs(i as f64, 10.0 * i as f64)).collect();
+        for opts in [
+            ClassicOptions {
+                increment: 0,
+                ..ClassicOptions::default()
+            },
+            ClassicOptions {
+                passes: 1,
+                ..ClassicOptions::default()
+            },
+            ClassicOptions {
+                sound_speed: -1.0,
+                ..ClassicOptions::default()
+            },
+        ] {
+            let data = SensorData {
+                sensor: "s",
+                passes: vec![TargetPass {
+                    target: "t",
+                    track: &tr,
+                    reports: r.clone(),
+                }],
+            };
+            assert!(matches!(
+                locate_classic(&data, &opts),
+                Err(CoreError::InvalidOption(_))
+            ));
+        }
+    }
+}
+
+#[test]
+fn increments_follow_the_listing() {
+    // NREP = 44 reports and M = 4: INC = 1 + 44 / 4 = 12 (the listing's own example is
+    // NREP = 50 -> 13).
+    let l = leg(90.0, 0.0, 0.0, 200.0);
+    let reps = exact_reports(&l, (2500.0, 500.0), 0.0, 200.0, 2.5);
+    let n = reps.len();
+    let tr = Track::Leg(l);
+    let data = SensorData {
+        sensor: "s",
+        passes: vec![TargetPass {
+            target: "t",
+            track: &tr,
+            reports: reps,
+        }],
+    };
+    let s = locate_classic(&data, &ClassicOptions::default()).unwrap();
+    assert_eq!(s.increments, vec![1 + n / 4]);
+    assert_eq!(s.restarts, 0);
+    assert!(s.n_triplets > 0);
+    assert!(s.bias_spread.unwrap() < 1e-6);
+}
+
+#[test]
+fn zero_angle_difference_raises_the_increment() {
+    // Coarse bins: neighbouring reports share a bin, so a chain that starts in one bin
+    // forces INC up (the listing's GO TO 401).
+    let l = leg(90.0, 0.0, 0.0, 200.0);
+    let bin = std::f64::consts::TAU / 64.0;
+    let reps: Vec<Observation> = exact_reports(&l, (2500.0, 1000.0), 0.0, 200.0, 1.0)
+        .into_iter()
+        .map(|o| Observation {
+            bearing: (o.bearing / bin).round() * bin,
+            ..o
+        })
+        .collect();
+    let n = reps.len();
+    let tr = Track::Leg(l);
+    let data = SensorData {
+        sensor: "s",
+        passes: vec![TargetPass {
+            target: "t",
+            track: &tr,
+            reports: reps,
+        }],
+    };
+    let opts = ClassicOptions {
+        increment: 50,
+        ..ClassicOptions::default()
+    };
+    let s = locate_classic(&data, &opts).unwrap();
+    assert!(s.restarts > 0, "expected restarts");
+    assert_eq!(s.increments[0], 1 + n / 50 + s.restarts);
 }

@@ -1,1 +1,19 @@
-//! placeholder
+//! Scenarios, the 1975 report's sensor-field simulator (SIMULATE, SENCHK) and the paper's
+//! own data (Figure 4, Runs #1 and #2), for testing and demonstrating senloc's locators.
+//!
+//! Everything random is seeded: the same scenario and seed give the same reports on any
+//! number of threads.
+
+pub mod error;
+pub mod paper;
+pub mod scenario;
+pub mod simulate;
+
+pub use error::{ScenarioError, SimError};
+pub use scenario::{
+    BiasSpec, Field, InputError, LocateSpec, Noise, Scenario, SensorSpec, TargetSpec,
+};
+pub use simulate::{
+    LocatorBias, LocatorInputs, SimReport, Simulation, Truth, input_legs, locator_inputs,
+    real_legs, simulate,
+};

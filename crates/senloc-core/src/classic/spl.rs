@@ -110,7 +110,7 @@ impl Sums {
         let tr = self.aa + self.bb;
         // 4 D / tr^2 is the product of the eigenvalues over their mean squared, in [0, 1].
         let cond = if tr > 0.0 { 4.0 * d / (tr * tr) } else { 0.0 };
-        if self.n < 2 || !(cond > 1e-12) {
+        if self.n < 2 || cond.is_nan() || cond <= 1e-12 {
             return Err(cond.max(0.0));
         }
         Ok((
@@ -139,7 +139,11 @@ fn enter(p: &Point, st: &State, sums: &mut Sums) -> (f64, f64) {
         return (p.alpha, w);
     }
     let beta = PI + p.course - (p.alpha - st.alrot);
-    let mut ratio = if p.speed > 0.0 { st.c / p.speed } else { f64::INFINITY };
+    let mut ratio = if p.speed > 0.0 {
+        st.c / p.speed
+    } else {
+        f64::INFINITY
+    };
     let mut r = 10000.0;
     if st.jflag {
         // Distance from the sensor to the track line through the report's point (XP, YP
@@ -148,12 +152,16 @@ fn enter(p: &Point, st: &State, sums: &mut Sums) -> (f64, f64) {
         let dist = (dx * p.course.cos() - dy * p.course.sin()).abs();
         r = dist / beta.sin().abs();
         ratio = ratio * r / (p.z * p.z + r * r).sqrt();
-        if !(r <= 5000.0) {
+        if r.is_nan() || r > 5000.0 {
             r = 5000.0;
         }
         w = 1000.0 * w * (-(r / 1000.0).powi(2)).exp();
     }
-    let theta = if ratio.is_nan() { 0.0 } else { sound_lag_angle(beta, ratio) };
+    let theta = if ratio.is_nan() {
+        0.0
+    } else {
+        sound_lag_angle(beta, ratio)
+    };
     let calpha = (p.alpha - st.alrot) - theta;
     let (a, b) = (calpha.cos(), -calpha.sin());
     let c = -(a * p.x + b * p.y);
@@ -174,7 +182,9 @@ pub fn locate_classic(
 ) -> Result<ClassicSolution, CoreError> {
     let estimating = matches!(opts.bias, BiasMode::Estimate);
     if opts.increment == 0 {
-        return Err(CoreError::InvalidOption("the increment factor M must be at least 1".into()));
+        return Err(CoreError::InvalidOption(
+            "the increment factor M must be at least 1".into(),
+        ));
     }
     if opts.passes == 0 || (estimating && opts.passes < 2) {
         return Err(CoreError::InvalidOption(format!(
@@ -184,7 +194,7 @@ pub fn locate_classic(
             if estimating { 2 } else { 1 }
         )));
     }
-    if !(opts.sound_speed > 0.0) {
+    if opts.sound_speed.is_nan() || opts.sound_speed <= 0.0 {
         return Err(CoreError::InvalidOption(format!(
             "speed of sound {} m/s must be positive",
             opts.sound_speed
@@ -215,7 +225,10 @@ pub fn locate_classic(
         .collect();
     check_geometry(&passes, estimating)?;
 
-    let mut inc: Vec<usize> = passes.iter().map(|p| 1 + p.len() / opts.increment).collect();
+    let mut inc: Vec<usize> = passes
+        .iter()
+        .map(|p| 1 + p.len() / opts.increment)
+        .collect();
     let mut st = State {
         estimating,
         iflag: false,

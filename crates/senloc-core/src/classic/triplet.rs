@@ -37,7 +37,9 @@ pub fn triplet_bias(
     }
     let (t1, t2) = (theta1.abs(), theta2.abs());
     let t12 = t1 + t2;
-    let a = t12.sin().atan2((d12 / d23) * t2.sin() / t1.sin() - t12.cos());
+    let a = t12
+        .sin()
+        .atan2((d12 / d23) * t2.sin() / t1.sin() - t12.cos());
     if !a.is_finite() {
         return None;
     }

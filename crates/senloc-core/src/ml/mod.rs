@@ -1,0 +1,14 @@
+//! The modern locator: maximum likelihood of (x, y, bias) with the exact propagation delay
+//! inside the model, robust losses, calibrated covariance and actionable diagnostics.
+
+mod linalg;
+mod loss;
+mod model;
+mod solve;
+mod start;
+
+pub(crate) use linalg::inv_sym;
+pub use loss::Loss;
+pub use model::{Prediction, predict};
+pub use solve::{MlOptions, MlSolution, ReportResidual, Warning, locate_ml};
+pub use start::closed_form_start;

@@ -1,0 +1,744 @@
+//! Maximum likelihood (and robust M-estimation) of a sensor's position and bias by
+//! Levenberg-Marquardt with iteratively reweighted least squares.
+
+use super::linalg::{Sym, inv_sym, mul_vec};
+use super::loss::Loss;
+use super::model::predict;
+use super::start::{StartRow, closed_form_start};
+use crate::angle::{span, wrap_pi};
+use crate::classic::BiasMode;
+use crate::error::{CoreError, Degeneracy};
+use crate::report::SensorData;
+use crate::track::{Track, Trajectory};
+use std::fmt;
+
+/// Options of the modern locator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MlOptions {
+    pub bias: BiasMode,
+    /// A prior on the bias (mean, standard deviation; radians), e.g. a compass reading.
+    pub bias_prior: Option<(f64, f64)>,
+    /// Speed of sound (m/s); `f64::INFINITY` for no propagation delay (radio).
+    pub sound_speed: f64,
+    pub loss: Loss,
+    /// Width of the sensor's bearing bins (radians): adds `width^2 / 12` to each report's
+    /// variance where the reports carry their own sigma.
+    pub bin_width: Option<f64>,
+    pub max_iter: usize,
+    /// Run the diagnostics (mirror check, identifiability); off inside the diagnostics.
+    pub diagnostics: bool,
+}
+
+impl Default for MlOptions {
+    fn default() -> Self {
+        MlOptions {
+            bias: BiasMode::Estimate,
+            bias_prior: None,
+            sound_speed: crate::sound::speed_of_sound(15.0),
+            loss: Loss::L2,
+            bin_width: None,
+            max_iter: 100,
+            diagnostics: true,
+        }
+    }
+}
+
+/// Something about a fit that a user should know and can act on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Warning {
+    /// The bearings span too little angle to tell the bias from the position.
+    SmallBearingSpan { span_deg: f64, inflation: f64 },
+    /// The track passes through, or nearly through, the sensor.
+    TrackNearSensor {
+        distance_m: f64,
+        typical_range_m: f64,
+    },
+    /// The negated bearings fit far better: the sensor is probably mirrored.
+    Mirrored { rms_deg: f64, mirrored_rms_deg: f64 },
+    /// Levenberg-Marquardt stopped before converging.
+    NotConverged { iterations: usize },
+    /// Reports the robust loss down-weighted below one half.
+    Outliers { n: usize, of: usize },
+    /// Emission times before the first track sample: the track was extrapolated.
+    ExtrapolatedTrack { n: usize },
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Warning::SmallBearingSpan {
+                span_deg,
+                inflation,
+            } => write!(
+                f,
+                "the bearings span only {span_deg:.1} degrees, too little to separate the bias \
+                 from the position: the unknown bias inflates the position uncertainty \
+                 {inflation:.1}x; a second leg on the other side of the sensor fixes it (or a \
+                 compass reading with --bias-prior)"
+            ),
+            Warning::TrackNearSensor {
+                distance_m,
+                typical_range_m,
+            } => write!(
+                f,
+                "the track passes within {distance_m:.1} m of the sensor (typical range \
+                 {typical_range_m:.0} m): bearings swing through 180 degrees there and the \
+                 position along the track is poorly fixed; a pass offset to one side fixes it"
+            ),
+            Warning::Mirrored {
+                rms_deg,
+                mirrored_rms_deg,
+            } => write!(
+                f,
+                "the negated bearings fit far better (rms {mirrored_rms_deg:.2} vs {rms_deg:.2} \
+                 degrees): the sensor reports counter-clockwise (mirrored); negate its bearings"
+            ),
+            Warning::NotConverged { iterations } => write!(
+                f,
+                "the fit did not converge in {iterations} iterations; the answer is the last \
+                 iterate and may be poor"
+            ),
+            Warning::Outliers { n, of } => write!(
+                f,
+                "{n} of {of} reports were down-weighted as outliers (see --residuals)"
+            ),
+            Warning::ExtrapolatedTrack { n } => write!(
+                f,
+                "{n} report(s) were emitted before the track's first sample; the track was \
+                 extrapolated along its first segment: extend the track backwards"
+            ),
+        }
+    }
+}
+
+/// One report's fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReportResidual {
+    /// Index of the target pass in the sensor's data, and of the report within it.
+    pub pass: usize,
+    pub index: usize,
+    pub time: f64,
+    /// Reported minus model bearing (radians), wrapped.
+    pub residual: f64,
+    /// The robust weight the report ended with (1 under L2).
+    pub weight: f64,
+    pub outlier: bool,
+}
+
+/// What the modern locator found for one sensor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MlSolution {
+    pub x: f64,
+    pub y: f64,
+    /// Bias (radians, in (-pi, pi]): estimated, or the one given.
+    pub bias: f64,
+    pub bias_estimated: bool,
+    /// Covariance of (x, y, bias) (m^2, m rad, rad^2); the bias row is zero when given.
+    pub cov: [[f64; 3]; 3],
+    /// Bearing noise (radians): estimated from the residuals, or the reports' own.
+    pub sigma: f64,
+    pub sigma_estimated: bool,
+    /// Degrees of freedom of the residuals (reports less unknowns).
+    pub dof: usize,
+    pub rms_residual: f64,
+    pub iterations: usize,
+    pub converged: bool,
+    pub residuals: Vec<ReportResidual>,
+    pub warnings: Vec<Warning>,
+    pub n_reports: usize,
+}
+
+impl MlSolution {
+    /// The factor k^2 of the 95% ellipse `d^T C^-1 d <= k^2`: the chi-square quantile with
+    /// the noise known, and `2 F(2, dof)` with it estimated from the residuals, which keeps
+    /// the coverage honest on short passes (F's quantile has a closed form for 2 and m
+    /// degrees of freedom: `m/2 ((1-p)^(-2/m) - 1)`).
+    pub fn ellipse_k2(&self) -> f64 {
+        if self.sigma_estimated && self.dof > 0 {
+            let m = self.dof as f64;
+            m * (0.05f64.powf(-2.0 / m) - 1.0)
+        } else {
+            -2.0 * 0.05f64.ln()
+        }
+    }
+
+    /// The 95% error ellipse of the position.
+    pub fn ellipse95(&self) -> crate::uncertainty::Ellipse {
+        crate::uncertainty::Ellipse::from_cov(
+            [
+                [self.cov[0][0], self.cov[0][1]],
+                [self.cov[1][0], self.cov[1][1]],
+            ],
+            self.ellipse_k2(),
+        )
+    }
+}
+
+struct Rep<'a> {
+    track: &'a Track,
+    t: f64,
+    alpha: f64,
+    /// The report's standard deviation relative to the common sigma (1/sqrt(weight)),
+    /// or its absolute one (radians) when the reports carry sigma.
+    scale: f64,
+    pass: usize,
+    index: usize,
+}
+
+/// Residuals and Jacobian rows at one parameter point.
+struct Eval {
+    r: Vec<f64>,
+    j: Vec<[f64; 3]>,
+    rho: Vec<f64>,
+    tau: Vec<f64>,
+    theta: Vec<f64>,
+}
+
+struct Problem<'a> {
+    reps: Vec<Rep<'a>>,
+    np: usize,
+    fixed_bias: f64,
+    sigma_known: bool,
+    c: f64,
+    prior: Option<(f64, f64)>,
+}
+
+impl Problem<'_> {
+    fn bias_of(&self, p: &[f64; 3]) -> f64 {
+        if self.np == 3 { p[2] } else { self.fixed_bias }
+    }
+
+    fn eval(&self, p: &[f64; 3]) -> Result<Eval, CoreError> {
+        let n = self.reps.len();
+        let mut e = Eval {
+            r: Vec::with_capacity(n),
+            j: Vec::with_capacity(n),
+            rho: Vec::with_capacity(n),
+            tau: Vec::with_capacity(n),
+            theta: Vec::with_capacity(n),
+        };
+        let b = self.bias_of(p);
+        for rep in &self.reps {
+            let pr = predict(rep.track, p[0], p[1], rep.t, self.c)?;
+            e.r.push(wrap_pi(rep.alpha - pr.theta - b));
+            e.j.push([-pr.d_dx, -pr.d_dy, -1.0]);
+            e.rho.push(pr.rho);
+            e.tau.push(pr.tau);
+            e.theta.push(pr.theta);
+        }
+        Ok(e)
+    }
+
+    /// Standard deviation of report i given the common sigma.
+    fn sd(&self, i: usize, sigma: f64) -> f64 {
+        if self.sigma_known {
+            self.reps[i].scale
+        } else {
+            self.reps[i].scale * sigma
+        }
+    }
+
+    fn cost(&self, e: &Eval, p: &[f64; 3], sigma: f64, loss: Loss) -> f64 {
+        let mut c: f64 = (0..e.r.len())
+            .map(|i| loss.rho(e.r[i] / self.sd(i, sigma)))
+            .sum();
+        if let (Some((m, sd)), 3) = (self.prior, self.np) {
+            c += 0.5 * (wrap_pi(p[2] - m) / sd).powi(2);
+        }
+        c
+    }
+
+    /// Gauss-Newton normal equations with IRLS weights: (H, g) with g the gradient.
+    fn normal(&self, e: &Eval, p: &[f64; 3], sigma: f64, loss: Loss) -> (Sym, [f64; 3]) {
+        let mut h = [[0.0; 3]; 3];
+        let mut g = [0.0; 3];
+        for i in 0..e.r.len() {
+            let sd = self.sd(i, sigma);
+            let u = e.r[i] / sd;
+            let w = loss.weight(u) / (sd * sd);
+            let ji = &e.j[i];
+            for a in 0..self.np {
+                g[a] += w * ji[a] * e.r[i];
+                for b in 0..self.np {
+                    h[a][b] += w * ji[a] * ji[b];
+                }
+            }
+        }
+        if let (Some((m, sd)), 3) = (self.prior, self.np) {
+            h[2][2] += 1.0 / (sd * sd);
+            g[2] += wrap_pi(p[2] - m) / (sd * sd);
+        }
+        (h, g)
+    }
+
+    /// Robust scale of the residuals relative to the reports' scales (1.4826 MAD).
+    fn mad_sigma(&self, e: &Eval) -> f64 {
+        let mut a: Vec<f64> = (0..e.r.len())
+            .map(|i| (e.r[i] / self.reps[i].scale).abs())
+            .collect();
+        a.sort_by(f64::total_cmp);
+        let m = if a.len() % 2 == 1 {
+            a[a.len() / 2]
+        } else {
+            0.5 * (a[a.len() / 2 - 1] + a[a.len() / 2])
+        };
+        (1.4826 * m).max(1e-9)
+    }
+
+    /// Root-mean-square sigma relative to the reports' scales, with `dof` degrees of freedom.
+    fn rms_sigma(&self, e: &Eval, dof: usize) -> f64 {
+        let s: f64 = (0..e.r.len())
+            .map(|i| (e.r[i] / self.reps[i].scale).powi(2))
+            .sum();
+        (s / dof.max(1) as f64).sqrt().max(1e-12)
+    }
+
+    /// Levenberg-Marquardt on the IRLS cost at a fixed sigma; returns the point, its
+    /// evaluation, the iterations used and whether it converged.
+    fn lm(
+        &self,
+        mut p: [f64; 3],
+        sigma: f64,
+        loss: Loss,
+        max_iter: usize,
+    ) -> Result<([f64; 3], Eval, usize, bool), CoreError> {
+        let mut e = self.eval(&p)?;
+        let mut cost = self.cost(&e, &p, sigma, loss);
+        let mut lambda = 1e-3;
+        for it in 1..=max_iter {
+            let (h, g) = self.normal(&e, &p, sigma, loss);
+            let mut accepted = false;
+            for _ in 0..30 {
+                let mut hd = h;
+                for a in 0..self.np {
+                    hd[a][a] += lambda * h[a][a].max(1e-30);
+                }
+                let Some(inv) = inv_sym(&hd, self.np) else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let d = mul_vec(&inv, &g, self.np);
+                let mut q = p;
+                for a in 0..self.np {
+                    q[a] -= d[a];
+                }
+                let eq = self.eval(&q)?;
+                let cq = self.cost(&eq, &q, sigma, loss);
+                if cq <= cost {
+                    let small = d[0].hypot(d[1]) < 1e-7 * (1.0 + p[0].hypot(p[1]) * 1e-3)
+                        && (self.np < 3 || d[2].abs() < 1e-10);
+                    let flat = cost - cq <= 1e-15 * cost.max(1e-300);
+                    p = q;
+                    e = eq;
+                    cost = cq;
+                    lambda = (lambda / 3.0).max(1e-12);
+                    accepted = true;
+                    if small || flat {
+                        return Ok((p, e, it, true));
+                    }
+                    break;
+                }
+                lambda *= 4.0;
+            }
+            if !accepted {
+                // No descent direction improves the cost: a (numerical) minimum.
+                return Ok((p, e, it, true));
+            }
+        }
+        Ok((p, e, max_iter, false))
+    }
+}
+
+/// Locates one sensor by maximum likelihood (or a robust M-estimate).
+///
+/// Every report of the sensor, from every target, enters one fit; each residual recomputes
+/// the exact emission time for the current sensor position.
+pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
+    let estimating = matches!(opts.bias, BiasMode::Estimate);
+    if opts.sound_speed.is_nan() || opts.sound_speed <= 0.0 {
+        return Err(CoreError::InvalidOption(format!(
+            "speed of sound {} m/s must be positive",
+            opts.sound_speed
+        )));
+    }
+    if let Some((m, sd)) = opts.bias_prior {
+        if !(sd > 0.0 && sd.is_finite() && m.is_finite()) {
+            return Err(CoreError::InvalidOption(
+                "the bias prior needs a finite mean and a positive standard deviation".into(),
+            ));
+        }
+    }
+    let with_sigma = data
+        .passes
+        .iter()
+        .flat_map(|p| &p.reports)
+        .filter(|o| o.sigma.is_some())
+        .count();
+    let n = data.n_reports();
+    if with_sigma != 0 && with_sigma != n {
+        return Err(CoreError::InvalidOption(format!(
+            "{with_sigma} of {n} reports give a sigma: give it for all of a sensor's reports \
+             or for none"
+        )));
+    }
+    let sigma_known = with_sigma == n && n > 0;
+    let q2 = opts.bin_width.map_or(0.0, |w| w * w / 12.0);
+    let mut reps = Vec::with_capacity(n);
+    for (pi, pass) in data.passes.iter().enumerate() {
+        for (k, o) in pass.reports.iter().enumerate() {
+            let w = o.weight.max(f64::MIN_POSITIVE);
+            let scale = match o.sigma {
+                Some(s) if sigma_known => ((s * s + q2) / w).sqrt(),
+                _ => 1.0 / w.sqrt(),
+            };
+            reps.push(Rep {
+                track: pass.track,
+                t: o.time,
+                alpha: o.bearing,
+                scale,
+                pass: pi,
+                index: k,
+            });
+        }
+    }
+    let np = if estimating { 3 } else { 2 };
+    check_geometry(&reps, np)?;
+    let prob = Problem {
+        reps,
+        np,
+        fixed_bias: match opts.bias {
+            BiasMode::Given(b) => b,
+            BiasMode::Estimate => 0.0,
+        },
+        sigma_known,
+        c: opts.sound_speed,
+        prior: opts.bias_prior,
+    };
+    let dof = n.saturating_sub(np);
+    let p0 = start(&prob, opts)?;
+
+    // Outer loop: the robust weights and the prior need a noise scale; re-estimate it
+    // from the residuals until it settles. Plain least squares without a prior does not
+    // depend on it, and converges in one round.
+    let needs_scale = !sigma_known && (opts.loss != Loss::L2 || opts.bias_prior.is_some());
+    let stages: Vec<Loss> = if opts.loss.redescending() {
+        vec![Loss::HUBER, opts.loss]
+    } else {
+        vec![opts.loss]
+    };
+    let mut p = p0;
+    let mut e = prob.eval(&p)?;
+    let mut sigma = if sigma_known {
+        1.0
+    } else if opts.loss == Loss::L2 {
+        prob.rms_sigma(&e, dof)
+    } else {
+        prob.mad_sigma(&e)
+    };
+    let mut iterations = 0;
+    let mut converged = false;
+    for loss in stages {
+        for _round in 0..20 {
+            let (q, eq, it, conv) = prob.lm(p, sigma, loss, opts.max_iter)?;
+            iterations += it;
+            converged = conv;
+            p = q;
+            e = eq;
+            if !needs_scale {
+                break;
+            }
+            let s_new = if loss == Loss::L2 {
+                prob.rms_sigma(&e, dof)
+            } else {
+                prob.mad_sigma(&e)
+            };
+            let settled = (s_new - sigma).abs() <= 1e-6 * sigma;
+            sigma = s_new;
+            if settled {
+                break;
+            }
+        }
+    }
+
+    // The noise, and the covariance of the estimate.
+    let loss = opts.loss;
+    if !sigma_known {
+        sigma = if loss == Loss::L2 {
+            prob.rms_sigma(&e, dof)
+        } else {
+            prob.mad_sigma(&e)
+        };
+    }
+    let mut info = [[0.0; 3]; 3];
+    let (mut s_psi2, mut s_dpsi) = (0.0, 0.0);
+    for i in 0..n {
+        let sd = prob.sd(i, sigma);
+        let u = e.r[i] / sd;
+        s_psi2 += loss.psi(u).powi(2);
+        s_dpsi += loss.dpsi(u);
+        for a in 0..np {
+            for b in 0..np {
+                info[a][b] += e.j[i][a] * e.j[i][b] / (sd * sd);
+            }
+        }
+    }
+    // The M-estimator's sandwich reduces to a scalar factor on the Fisher information
+    // (Huber 1981, 7.6): E psi^2 / (E psi')^2, with the small-sample dof correction.
+    let kfac = if loss == Loss::L2 {
+        1.0
+    } else {
+        let a = s_psi2 / dof.max(1) as f64;
+        let b = (s_dpsi / n as f64).max(1e-6);
+        a / (b * b)
+    };
+    let mut cov = [[0.0; 3]; 3];
+    let mut prior_info = info;
+    if let (Some((_, sd)), 3) = (opts.bias_prior, np) {
+        prior_info[2][2] += 1.0 / (sd * sd) / kfac;
+    }
+    if let Some(inv) = inv_sym(&prior_info, np) {
+        for a in 0..np {
+            for b in 0..np {
+                cov[a][b] = kfac * inv[a][b];
+            }
+        }
+    } else {
+        return Err(Degeneracy::ParallelLines { cond: 0.0 }.into());
+    }
+
+    let residuals: Vec<ReportResidual> = (0..n)
+        .map(|i| {
+            let u = e.r[i] / prob.sd(i, sigma);
+            let w = loss.weight(u);
+            ReportResidual {
+                pass: prob.reps[i].pass,
+                index: prob.reps[i].index,
+                time: prob.reps[i].t,
+                residual: e.r[i],
+                weight: w,
+                outlier: if loss == Loss::L2 {
+                    u.abs() > 3.0
+                } else {
+                    w < 0.5
+                },
+            }
+        })
+        .collect();
+    let rms = (e.r.iter().map(|r| r * r).sum::<f64>() / n as f64).sqrt();
+
+    let mut warnings = Vec::new();
+    if !converged {
+        warnings.push(Warning::NotConverged { iterations });
+    }
+    let n_out = residuals.iter().filter(|r| r.outlier).count();
+    if n_out > 0 && loss != Loss::L2 {
+        warnings.push(Warning::Outliers { n: n_out, of: n });
+    }
+    let n_extrap = prob
+        .reps
+        .iter()
+        .zip(&e.tau)
+        .filter(|(r, tau)| matches!(r.track, Track::Sampled(_)) && **tau < r.track.span().0 - 1e-9)
+        .count();
+    if n_extrap > 0 {
+        warnings.push(Warning::ExtrapolatedTrack { n: n_extrap });
+    }
+    if opts.diagnostics {
+        diagnose(&prob, &e, &info, data, opts, rms, sigma, &mut warnings)?;
+    }
+
+    Ok(MlSolution {
+        x: p[0],
+        y: p[1],
+        bias: wrap_pi(prob.bias_of(&p)),
+        bias_estimated: estimating,
+        cov,
+        sigma: if sigma_known {
+            // The reports' own: report the rms of their sigmas.
+            (prob.reps.iter().map(|r| r.scale * r.scale).sum::<f64>() / n as f64).sqrt()
+        } else {
+            sigma
+        },
+        sigma_estimated: !sigma_known,
+        dof,
+        rms_residual: rms,
+        iterations,
+        converged,
+        residuals,
+        warnings,
+        n_reports: n,
+    })
+}
+
+/// The closed-form start, iterated twice on delay-corrected positions with weights
+/// 1/(sigma rho); with a robust loss, the worst residuals are dropped before the last round.
+fn start(prob: &Problem<'_>, opts: &MlOptions) -> Result<[f64; 3], CoreError> {
+    let given = match opts.bias {
+        BiasMode::Given(b) => Some(b),
+        BiasMode::Estimate => None,
+    };
+    let mut rows: Vec<StartRow> = prob
+        .reps
+        .iter()
+        .map(|r| {
+            let p = r.track.position(r.t);
+            StartRow {
+                px: p[0],
+                py: p[1],
+                alpha: r.alpha,
+                w: 1.0 / r.scale,
+            }
+        })
+        .collect();
+    let fail = || -> CoreError { Degeneracy::ParallelLines { cond: 0.0 }.into() };
+    let (mut x, mut y, mut b) = closed_form_start(&rows, given).ok_or_else(fail)?;
+    for round in 0..3 {
+        let e = prob.eval(&[x, y, b])?;
+        let keep_all = opts.loss == Loss::L2 || round == 0;
+        let cut = if keep_all {
+            f64::INFINITY
+        } else {
+            3.0 * prob.mad_sigma(&e)
+        };
+        rows.clear();
+        for (i, r) in prob.reps.iter().enumerate() {
+            if (e.r[i] / r.scale).abs() > cut {
+                continue;
+            }
+            let pr = predict(r.track, x, y, r.t, prob.c)?;
+            rows.push(StartRow {
+                px: pr.p[0],
+                py: pr.p[1],
+                alpha: r.alpha,
+                w: 1.0 / (r.scale * pr.rho.max(1.0)),
+            });
+        }
+        match closed_form_start(&rows, given) {
+            Some(s) => (x, y, b) = s,
+            None => break,
+        }
+    }
+    if let Some((m, _)) = opts.bias_prior {
+        if given.is_none() && wrap_pi(b - m).abs() > std::f64::consts::FRAC_PI_2 {
+            // The data's branch contradicts the compass: trust the compass for the start.
+            b = m;
+        }
+    }
+    Ok([x, y, b])
+}
+
+/// Rejects data that fix no sensor before any arithmetic can hide it.
+fn check_geometry(reps: &[Rep<'_>], np: usize) -> Result<(), Degeneracy> {
+    if reps.len() < np {
+        return Err(Degeneracy::TooFewReports {
+            have: reps.len(),
+            need: np,
+            why: if np == 3 {
+                "position and bias need three reports".into()
+            } else {
+                "two bearing lines fix a point".into()
+            },
+        });
+    }
+    let bearings: Vec<f64> = reps.iter().map(|r| r.alpha).collect();
+    let sp = span(&bearings);
+    if sp < 1e-12 {
+        return Err(Degeneracy::BearingsDoNotMove {
+            n: reps.len(),
+            span_deg: sp.to_degrees(),
+        });
+    }
+    let p0 = reps[0].track.position(reps[0].t);
+    let extent = reps
+        .iter()
+        .map(|r| {
+            let p = r.track.position(r.t);
+            (p[0] - p0[0]).hypot(p[1] - p0[1])
+        })
+        .fold(0.0, f64::max);
+    if extent < 1e-3 {
+        return Err(Degeneracy::TargetNeverMoves { extent_m: extent });
+    }
+    Ok(())
+}
+
+#[allow(clippy::too_many_arguments)]
+fn diagnose(
+    prob: &Problem<'_>,
+    e: &Eval,
+    info: &Sym,
+    data: &SensorData<'_>,
+    opts: &MlOptions,
+    rms: f64,
+    sigma: f64,
+    warnings: &mut Vec<Warning>,
+) -> Result<(), CoreError> {
+    let n = e.r.len();
+    // Identifiability of the bias: how much does not knowing it cost the position?
+    if prob.np == 3 && opts.bias_prior.is_none() {
+        if let (Some(full), Some(known)) = (inv_sym(info, 3), inv_sym(info, 2)) {
+            let inflation = ((full[0][0] + full[1][1]) / (known[0][0] + known[1][1])).sqrt();
+            if inflation > 2.5 {
+                warnings.push(Warning::SmallBearingSpan {
+                    span_deg: span(&e.theta).to_degrees(),
+                    inflation,
+                });
+            }
+        }
+    }
+    let mut rhos = e.rho.clone();
+    rhos.sort_by(f64::total_cmp);
+    let median = rhos[n / 2];
+    if rhos[0] < 0.05 * median {
+        warnings.push(Warning::TrackNearSensor {
+            distance_m: rhos[0],
+            typical_range_m: median,
+        });
+    }
+    // A fit far worse than the noise: is the sensor mirrored?
+    let poor = if prob.sigma_known {
+        let chi2: f64 = (0..n).map(|i| (e.r[i] / prob.reps[i].scale).powi(2)).sum();
+        chi2 / (n.saturating_sub(prob.np).max(1) as f64) > 4.0
+    } else {
+        sigma > 3f64.to_radians()
+    };
+    if poor && n > prob.np + 1 {
+        let mirrored = SensorData {
+            sensor: data.sensor,
+            passes: data
+                .passes
+                .iter()
+                .map(|p| crate::report::TargetPass {
+                    target: p.target,
+                    track: p.track,
+                    reports: p
+                        .reports
+                        .iter()
+                        .map(|o| crate::report::Observation {
+                            bearing: -o.bearing,
+                            ..*o
+                        })
+                        .collect(),
+                })
+                .collect(),
+        };
+        let mopts = MlOptions {
+            diagnostics: false,
+            bias: match opts.bias {
+                BiasMode::Given(b) => BiasMode::Given(-b),
+                BiasMode::Estimate => BiasMode::Estimate,
+            },
+            bias_prior: None,
+            ..*opts
+        };
+        if let Ok(m) = locate_ml(&mirrored, &mopts) {
+            if m.rms_residual < 0.5 * rms {
+                warnings.push(Warning::Mirrored {
+                    rms_deg: rms.to_degrees(),
+                    mirrored_rms_deg: m.rms_residual.to_degrees(),
+                });
+            }
+        }
+    }
+    Ok(())
+}

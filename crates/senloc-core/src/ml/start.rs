@@ -1,0 +1,169 @@
+//! The closed-form start: a linear solution for (x, y, bias) with no local-minimum trouble.
+//!
+//! With `u = cos b`, `w = sin b`, a report of bearing `a` from a target at (px, py) gives
+//! `u (px cos a - py sin a) + w (px sin a + py cos a) - A cos a + B sin a = 0` with
+//! `A = u x0 + w y0`, `B = u y0 - w x0`. Eliminating (A, B) by least squares leaves a 2x2
+//! quadratic form in (u, w) whose smallest eigenvector is the bias direction; then
+//! `x0 = u A - w B`, `y0 = w A + u B`. The sign ambiguity (b or b + pi) is settled by
+//! asking the targets to lie ahead along the bias-corrected bearings. With three exact
+//! reports this is the exact three-point resection.
+
+/// One row of the start: a target position, the reported bearing, and a row weight
+/// (`1 / (sigma rho)` makes the algebraic residual approximate the angular one).
+#[derive(Debug, Clone, Copy)]
+pub struct StartRow {
+    pub px: f64,
+    pub py: f64,
+    pub alpha: f64,
+    pub w: f64,
+}
+
+/// (x0, y0, bias) from the rows; with `bias` given only the position is solved for.
+/// `None` when the rows fix no solution (parallel bearings, too few rows).
+pub fn closed_form_start(rows: &[StartRow], bias: Option<f64>) -> Option<(f64, f64, f64)> {
+    if rows.len() < 2 || (bias.is_none() && rows.len() < 3) {
+        return None;
+    }
+    // Centre the coordinates so the sums do not lose digits to large offsets.
+    let n = rows.len() as f64;
+    let cx = rows.iter().map(|r| r.px).sum::<f64>() / n;
+    let cy = rows.iter().map(|r| r.py).sum::<f64>() / n;
+    // Accumulate P^T P, P^T Q, Q^T Q with P = [p1 p2] (u, w part), Q = [-cos a, sin a].
+    let (mut pp, mut pq, mut qq) = ([[0.0; 2]; 2], [[0.0; 2]; 2], [[0.0; 2]; 2]);
+    for r in rows {
+        let (sa, ca) = r.alpha.sin_cos();
+        let (px, py) = (r.px - cx, r.py - cy);
+        let p = [r.w * (px * ca - py * sa), r.w * (px * sa + py * ca)];
+        let q = [-r.w * ca, r.w * sa];
+        for i in 0..2 {
+            for j in 0..2 {
+                pp[i][j] += p[i] * p[j];
+                pq[i][j] += p[i] * q[j];
+                qq[i][j] += q[i] * q[j];
+            }
+        }
+    }
+    let det = qq[0][0] * qq[1][1] - qq[0][1] * qq[1][0];
+    if det.is_nan() || det <= 1e-12 * (qq[0][0] + qq[1][1]).powi(2) {
+        return None;
+    }
+    let qinv = [
+        [qq[1][1] / det, -qq[0][1] / det],
+        [-qq[1][0] / det, qq[0][0] / det],
+    ];
+    // (A, B) = -(Q^T Q)^-1 Q^T P (u, w) =: G (u, w).
+    let mut g = [[0.0; 2]; 2];
+    for i in 0..2 {
+        for j in 0..2 {
+            g[i][j] = -(qinv[i][0] * pq[j][0] + qinv[i][1] * pq[j][1]);
+        }
+    }
+    let (u, w) = match bias {
+        Some(b) => (b.cos(), b.sin()),
+        None => {
+            // S = P^T P + P^T Q G, the reduced quadratic form.
+            let mut s = pp;
+            for i in 0..2 {
+                for j in 0..2 {
+                    s[i][j] += pq[i][0] * g[0][j] + pq[i][1] * g[1][j];
+                }
+            }
+            let (a, b, d) = (s[0][0], 0.5 * (s[0][1] + s[1][0]), s[1][1]);
+            let lmin = 0.5 * (a + d) - (0.25 * (a - d).powi(2) + b * b).sqrt();
+            let (v1, v2) = ((b, lmin - a), (lmin - d, b));
+            let v = if v1.0.hypot(v1.1) >= v2.0.hypot(v2.1) {
+                v1
+            } else {
+                v2
+            };
+            let norm = v.0.hypot(v.1);
+            if norm.is_nan() || norm <= 0.0 {
+                // Already diagonal: the eigenvector is an axis.
+                if a <= d { (1.0, 0.0) } else { (0.0, 1.0) }
+            } else {
+                (v.0 / norm, v.1 / norm)
+            }
+        }
+    };
+    let a_ = g[0][0] * u + g[0][1] * w;
+    let b_ = g[1][0] * u + g[1][1] * w;
+    let (x0, y0) = (u * a_ - w * b_, w * a_ + u * b_);
+    let mut bias_est = w.atan2(u);
+    if bias.is_none() {
+        // b -> b + pi flips (u, w) and (A, B) but leaves the lines, hence (x0, y0), as
+        // they are; keep the branch where the targets lie ahead along the bearings.
+        let ahead: f64 = rows
+            .iter()
+            .map(|r| {
+                let th = r.alpha - bias_est;
+                (r.px - cx - x0) * th.sin() + (r.py - cy - y0) * th.cos()
+            })
+            .sum();
+        if ahead < 0.0 {
+            bias_est += std::f64::consts::PI;
+        }
+    }
+    let out = (x0 + cx, y0 + cy, crate::angle::wrap_pi(bias_est));
+    (out.0.is_finite() && out.1.is_finite()).then_some(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::angle::{bearing, wrap_pi};
+    use approx::assert_abs_diff_eq;
+
+    fn rows(s: (f64, f64), b: f64, pts: &[(f64, f64)]) -> Vec<StartRow> {
+        pts.iter()
+            .map(|&(px, py)| StartRow {
+                px,
+                py,
+                alpha: bearing(s.0, s.1, px, py) + b,
+                w: 1.0,
+            })
+            .collect()
+    }
+
+    #[test]
+    fn three_point_resection_is_exact() {
+        for &(s, b) in &[
+            ((120.0, -40.0), 0.3),
+            ((-500.0, 900.0), -2.9),
+            ((3.0, 4.0), 3.1),
+            ((1e5, 2e5), 1.0),
+        ] {
+            let pts = [
+                (1000.0 + s.0, 0.0 + s.1),
+                (-300.0 + s.0, 700.0 + s.1),
+                (50.0 + s.0, -900.0 + s.1),
+            ];
+            let (x, y, be) = closed_form_start(&rows(s, b, &pts), None).unwrap();
+            assert_abs_diff_eq!(x, s.0, epsilon = 1e-6 * s.0.abs().max(1.0));
+            assert_abs_diff_eq!(y, s.1, epsilon = 1e-6 * s.1.abs().max(1.0));
+            assert_abs_diff_eq!(wrap_pi(be - b), 0.0, epsilon = 1e-9);
+        }
+    }
+
+    #[test]
+    fn bias_given_two_lines_intersect() {
+        let s = (10.0, 20.0);
+        let r = rows(s, 0.5, &[(100.0, 0.0), (0.0, 100.0)]);
+        let (x, y, b) = closed_form_start(&r, Some(0.5)).unwrap();
+        assert_abs_diff_eq!(x, s.0, epsilon = 1e-9);
+        assert_abs_diff_eq!(y, s.1, epsilon = 1e-9);
+        assert_abs_diff_eq!(b, 0.5, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn parallel_bearings_give_none() {
+        let r: Vec<StartRow> = (0..5)
+            .map(|i| StartRow {
+                px: i as f64 * 10.0,
+                py: 0.0,
+                alpha: 0.7,
+                w: 1.0,
+            })
+            .collect();
+        assert!(closed_form_start(&r, Some(0.0)).is_none());
+    }
+}

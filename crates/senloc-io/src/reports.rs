@@ -1,0 +1,305 @@
+//! The reports CSV: one bearing report per row, as the sensors gave them.
+
+use std::path::Path;
+
+use crate::error::InputError;
+use crate::table::{self, Column};
+
+/// The columns of a reports file, in the order the messages list them.
+pub const REPORT_COLUMNS: &[Column] = &[
+    Column {
+        name: "sensor",
+        required: true,
+    },
+    Column {
+        name: "time",
+        required: true,
+    },
+    Column {
+        name: "bearing",
+        required: true,
+    },
+    Column {
+        name: "target",
+        required: false,
+    },
+    Column {
+        name: "weight",
+        required: false,
+    },
+];
+
+/// One row of a reports file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ReportRow {
+    pub sensor: String,
+    /// `None` when the file has no `target` column.
+    pub target: Option<String>,
+    /// Reception time (s).
+    pub time: f64,
+    /// The bearing as the sensor reported it (degrees, compass, the sensor's own north).
+    pub bearing_deg: f64,
+    /// Greater than 0; 1 when the file has no `weight` column.
+    pub weight: f64,
+    /// 1-based line of the row in its file, for later messages.
+    pub line: usize,
+}
+
+/// Reads a reports CSV file.
+pub fn read_reports(path: &Path) -> Result<Vec<ReportRow>, InputError> {
+    parse_reports(&table::read_text(path)?, path)
+}
+
+/// Parses the text of a reports CSV; `path` is only used in messages.
+pub fn parse_reports(text: &str, path: &Path) -> Result<Vec<ReportRow>, InputError> {
+    let t = table::parse_table(text, path, REPORT_COLUMNS, "reports")?;
+    t.iter()
+        .map(|row| {
+            let sensor = row.required_text("sensor")?.to_string();
+            let target = row.text("target")?.map(str::to_string);
+            let time = row.required_number("time")?;
+            let bearing_deg = row.required_number("bearing")?;
+            let weight = match row.number("weight")? {
+                None => 1.0,
+                Some(w) if w > 0.0 => w,
+                Some(w) => {
+                    return Err(
+                        row.error("weight", format!("weight must be greater than 0, got {w}"))
+                    );
+                }
+            };
+            Ok(ReportRow {
+                sensor,
+                target,
+                time,
+                bearing_deg,
+                weight,
+                line: row.line,
+            })
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn parse(text: &str) -> Result<Vec<ReportRow>, InputError> {
+        parse_reports(text, Path::new("r.csv"))
+    }
+
+    fn err(text: &str) -> InputError {
+        match parse(text) {
+            Ok(rows) => panic!("expected an error, got {rows:?}"),
+            Err(e) => e,
+        }
+    }
+
+    fn located(e: &InputError, line: usize, field: &str) {
+        assert_eq!(e.line, Some(line), "{e}");
+        assert_eq!(e.field.as_deref(), Some(field), "{e}");
+        let shown = e.to_string();
+        assert!(
+            shown.starts_with(&format!("r.csv:{line}: field '{field}': ")),
+            "{shown}"
+        );
+    }
+
+    #[test]
+    fn columns_in_any_order_with_spaces_and_case() {
+        let rows = parse(
+            " Weight , BEARING,time ,  Sensor,target\n 2 , 10.5 , 3, s1 , a\n0.5,-20,4,s2,b\n",
+        )
+        .unwrap();
+        assert_eq!(
+            rows,
+            vec![
+                ReportRow {
+                    sensor: "s1".into(),
+                    target: Some("a".into()),
+                    time: 3.0,
+                    bearing_deg: 10.5,
+                    weight: 2.0,
+                    line: 2,
+                },
+                ReportRow {
+                    sensor: "s2".into(),
+                    target: Some("b".into()),
+                    time: 4.0,
+                    bearing_deg: -20.0,
+                    weight: 0.5,
+                    line: 3,
+                },
+            ]
+        );
+    }
+
+    #[test]
+    fn defaults_for_target_and_weight() {
+        let rows = parse("sensor,time,bearing\ns,1,2\n").unwrap();
+        assert_eq!(rows[0].target, None);
+        assert_eq!(rows[0].weight, 1.0);
+    }
+
+    #[test]
+    fn byte_order_mark_and_crlf() {
+        let rows = parse("\u{feff}sensor,time,bearing\r\ns,1,2\r\ns,2,3\r\n").unwrap();
+        assert_eq!(rows.len(), 2);
+        assert_eq!(rows[1].line, 3);
+    }
+
+    #[test]
+    fn line_numbers_count_blank_lines_and_line_ends() {
+        let rows = parse("sensor,time,bearing\n\ns,1,2\n\n\ns,2,3\n").unwrap();
+        assert_eq!((rows[0].line, rows[1].line), (3, 6));
+        let rows = parse("\r\n\r\nsensor,time,bearing\r\n\r\ns,1,2\r\n").unwrap();
+        assert_eq!(rows[0].line, 5);
+        let rows = parse("sensor,time,bearing\rs,1,2\rs,2,3\r").unwrap();
+        assert_eq!(rows[1].line, 3);
+        let rows = parse("sensor,time,bearing\n\"a\nb\",1,2\ns,2,3\n").unwrap();
+        assert_eq!((rows[0].line, rows[1].line), (2, 4));
+        let e = err("sensor,time,bearing\r\n\r\ns,1\r\n");
+        assert_eq!(e.line, Some(3), "{e}");
+        let e = err("\r\nsensor,time,bering\r\ns,1,2\r\n");
+        assert_eq!(e.line, Some(2), "{e}");
+    }
+
+    #[test]
+    fn missing_required_column_with_suggestion() {
+        let e = err("sensor,time,bering\ns,1,2\n");
+        located(&e, 1, "bearing");
+        assert_eq!(
+            e.message,
+            "missing column 'bearing' (found: sensor, time, bering; did you mean 'bering' for \
+             'bearing'?)"
+        );
+    }
+
+    #[test]
+    fn missing_column_without_suggestion() {
+        let e = err("sensor,bearing\ns,2\n");
+        located(&e, 1, "time");
+        assert_eq!(e.message, "missing column 'time' (found: sensor, bearing)");
+    }
+
+    #[test]
+    fn several_missing_columns() {
+        let e = err("sensor\ns\n");
+        located(&e, 1, "time");
+        assert!(
+            e.message.starts_with("missing columns 'time', 'bearing'"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn semicolon_separated_file_is_explained() {
+        let e = err("sensor;time;bearing\ns;1;2\n");
+        assert!(e.message.contains("separate columns by ';'"), "{e}");
+    }
+
+    #[test]
+    fn misspelled_optional_column() {
+        let e = err("sensor,time,bearing,Wieght\ns,1,2,1\n");
+        located(&e, 1, "Wieght");
+        assert_eq!(
+            e.message,
+            "column 'Wieght' is not one senloc reads (did you mean 'weight'?); known columns: \
+             sensor, time, bearing, target, weight"
+        );
+    }
+
+    #[test]
+    fn unknown_column_without_suggestion() {
+        let e = err("sensor,time,bearing,colour\ns,1,2,red\n");
+        located(&e, 1, "colour");
+        assert_eq!(
+            e.message,
+            "column 'colour' is not one senloc reads; known columns: sensor, time, bearing, \
+             target, weight"
+        );
+    }
+
+    #[test]
+    fn unnamed_column() {
+        let e = err("sensor,time,bearing,\ns,1,2,\n");
+        assert_eq!(e.line, Some(1));
+        assert!(
+            e.message.contains("column 4 of the header has no name"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn duplicate_column() {
+        let e = err("sensor,time,bearing,Time\ns,1,2,3\n");
+        located(&e, 1, "time");
+        assert_eq!(e.message, "column 'time' appears twice (columns 2 and 4)");
+    }
+
+    #[test]
+    fn non_numeric_value() {
+        let e = err("sensor,time,bearing\ns,1,2\ns,2,abc\n");
+        located(&e, 3, "bearing");
+        assert_eq!(e.message, "'abc' is not a number");
+    }
+
+    #[test]
+    fn non_finite_values() {
+        for bad in ["NaN", "inf", "-infinity"] {
+            let e = err(&format!("sensor,time,bearing\ns,{bad},2\n"));
+            located(&e, 2, "time");
+            assert_eq!(e.message, format!("'{bad}' is not a finite number"));
+        }
+    }
+
+    #[test]
+    fn empty_values() {
+        let e = err("sensor,time,bearing,weight\ns,1,2,1\ns,2,,1\n");
+        located(&e, 3, "bearing");
+        assert_eq!(e.message, "the value is empty");
+        let e = err("sensor,time,bearing\n  ,1,2\n");
+        located(&e, 2, "sensor");
+        let e = err("sensor,time,bearing,target\ns,1,2,\n");
+        located(&e, 2, "target");
+    }
+
+    #[test]
+    fn weight_must_be_positive() {
+        let e = err("sensor,time,bearing,weight\ns,1,2,0\n");
+        located(&e, 2, "weight");
+        assert_eq!(e.message, "weight must be greater than 0, got 0");
+        let e = err("sensor,time,bearing,weight\ns,1,2,1\ns,2,2,-0.5\n");
+        located(&e, 3, "weight");
+    }
+
+    #[test]
+    fn wrong_field_count() {
+        let e = err("sensor,time,bearing\ns,1,2\ns,2\n");
+        assert_eq!(e.line, Some(3), "{e}");
+        assert_eq!(e.message, "this row has 2 fields but the header has 3");
+        let e = err("sensor,time,bearing\ns,1,2,7\n");
+        assert_eq!(e.line, Some(2), "{e}");
+    }
+
+    #[test]
+    fn empty_file_and_header_only() {
+        for text in ["", "\n\n"] {
+            let e = err(text);
+            assert!(e.message.contains("empty"), "{e}");
+            assert!(e.message.contains("reports"), "{e}");
+        }
+        let e = err("sensor,time,bearing\n");
+        assert_eq!(
+            e.message,
+            "no reports: the file has a header but no data rows"
+        );
+    }
+
+    #[test]
+    fn quoted_values() {
+        let rows = parse("sensor,time,bearing\n\"north, hill\",1,\" 2 \"\n").unwrap();
+        assert_eq!(rows[0].sensor, "north, hill");
+        assert_eq!(rows[0].bearing_deg, 2.0);
+    }
+}

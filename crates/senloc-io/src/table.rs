@@ -1,0 +1,409 @@
+//! The CSV rules shared by every senloc input table: named columns checked against a known
+//! list, located errors, and strict parsing of values.
+
+use std::path::Path;
+
+use csv::StringRecord;
+
+use crate::error::InputError;
+
+/// One column a reader knows.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct Column {
+    /// Lower-case name, as matched (case-insensitively) against the header.
+    pub name: &'static str,
+    pub required: bool,
+}
+
+/// A file read as text, with the reason it could not be.
+pub(crate) fn read_text(path: &Path) -> Result<String, InputError> {
+    let bytes = std::fs::read(path)
+        .map_err(|e| InputError::new(path, format!("cannot read the file: {e}")))?;
+    String::from_utf8(bytes).map_err(|e| {
+        let valid = e.utf8_error().valid_up_to();
+        let line = 1 + e
+            .as_bytes()
+            .get(..valid)
+            .map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count());
+        InputError::new(path, "the file is not UTF-8 text; save it as UTF-8 CSV").with_line(line)
+    })
+}
+
+/// A parsed table: where each known column sits, and the data rows with their lines.
+pub(crate) struct Table<'a> {
+    path: &'a Path,
+    columns: &'static [Column],
+    /// For each entry of `columns`, its position in the records, if the header has it.
+    positions: Vec<Option<usize>>,
+    /// Original spelling (trimmed) of each header cell, for messages.
+    header: Vec<String>,
+    pub rows: Vec<(usize, StringRecord)>,
+}
+
+/// `what` names the things the rows are ("reports", "track samples") in the message for a
+/// file without any.
+pub(crate) fn parse_table<'a>(
+    text: &str,
+    path: &'a Path,
+    columns: &'static [Column],
+    what: &str,
+) -> Result<Table<'a>, InputError> {
+    // Spreadsheets often save a byte-order mark, which would otherwise stick to the first
+    // column name.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut reader = csv::ReaderBuilder::new()
+        .has_headers(true)
+        .flexible(false)
+        .trim(csv::Trim::All)
+        .from_reader(text.as_bytes());
+    let lines = LineIndex::new(text);
+    let header_record = reader
+        .headers()
+        .map_err(|e| csv_error(path, &lines, &e))?
+        .clone();
+    let header_line = lines.of_record(&header_record).unwrap_or(1);
+    let header: Vec<String> = header_record.iter().map(|h| h.trim().to_string()).collect();
+    if matches!(header.as_slice(), [] | [_]) && header.iter().all(String::is_empty) {
+        return Err(InputError::new(
+            path,
+            format!("the file is empty: no header and no {what}"),
+        ));
+    }
+    let positions = match_header(&header, columns, path, header_line)?;
+    let mut rows = Vec::new();
+    for record in reader.records() {
+        let record = record.map_err(|e| csv_error(path, &lines, &e))?;
+        let line = lines
+            .of_record(&record)
+            .unwrap_or(header_line + rows.len() + 1);
+        rows.push((line, record));
+    }
+    if rows.is_empty() {
+        return Err(InputError::new(
+            path,
+            format!("no {what}: the file has a header but no data rows"),
+        ));
+    }
+    Ok(Table {
+        path,
+        columns,
+        positions,
+        header,
+        rows,
+    })
+}
+
+/// Line numbers from byte offsets.
+///
+/// The csv crate's own line count is off after CRLF line ends and blank lines, while its
+/// byte offsets are right up to the line end before the record; so lines are counted here.
+struct LineIndex<'t> {
+    text: &'t [u8],
+    /// Byte offset of the start of each line.
+    starts: Vec<usize>,
+}
+
+impl<'t> LineIndex<'t> {
+    fn new(text: &'t str) -> Self {
+        let text = text.as_bytes();
+        let mut starts = vec![0];
+        for (i, &c) in text.iter().enumerate() {
+            // "\r\n", "\n" and a lone "\r" each end a line.
+            let ends = c == b'\n' || (c == b'\r' && text.get(i + 1) != Some(&b'\n'));
+            if ends {
+                starts.push(i + 1);
+            }
+        }
+        LineIndex { text, starts }
+    }
+
+    fn of_byte(&self, byte: u64) -> Option<usize> {
+        let mut at = usize::try_from(byte).ok()?;
+        // The offset may point at the end of the previous line or at blank lines; a record
+        // starts at the next character that is not a line end.
+        while matches!(self.text.get(at), Some(b'\r' | b'\n')) {
+            at += 1;
+        }
+        Some(self.starts.partition_point(|&s| s <= at))
+    }
+
+    fn of_record(&self, r: &StringRecord) -> Option<usize> {
+        r.position().and_then(|p| self.of_byte(p.byte()))
+    }
+}
+
+fn csv_error(path: &Path, lines: &LineIndex<'_>, e: &csv::Error) -> InputError {
+    let line = e.position().and_then(|p| lines.of_byte(p.byte()));
+    let message = match e.kind() {
+        csv::ErrorKind::UnequalLengths {
+            expected_len, len, ..
+        } => format!("this row has {len} fields but the header has {expected_len}"),
+        _ => e.to_string(),
+    };
+    let err = InputError::new(path, message);
+    match line {
+        Some(l) => err.with_line(l),
+        None => err,
+    }
+}
+
+fn known_list(columns: &[Column]) -> String {
+    columns
+        .iter()
+        .map(|c| c.name)
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+fn match_header(
+    header: &[String],
+    columns: &[Column],
+    path: &Path,
+    line: usize,
+) -> Result<Vec<Option<usize>>, InputError> {
+    let lower: Vec<String> = header.iter().map(|h| h.to_lowercase()).collect();
+    for (i, name) in lower.iter().enumerate() {
+        // Unnamed columns get their own message below.
+        if name.is_empty() {
+            continue;
+        }
+        if let Some(j) = lower.iter().skip(i + 1).position(|n| n == name) {
+            let field = header.get(i).map_or(name.as_str(), String::as_str);
+            return Err(InputError::at(
+                path,
+                line,
+                field,
+                format!(
+                    "column '{field}' appears twice (columns {} and {})",
+                    i + 1,
+                    i + j + 2
+                ),
+            ));
+        }
+    }
+    let positions: Vec<Option<usize>> = columns
+        .iter()
+        .map(|c| lower.iter().position(|n| n == c.name))
+        .collect();
+    let is_known = |n: &str| columns.iter().any(|c| c.name == n);
+
+    let missing: Vec<&Column> = columns
+        .iter()
+        .zip(&positions)
+        .filter(|(c, p)| c.required && p.is_none())
+        .map(|(c, _)| c)
+        .collect();
+    if let Some(first) = missing.first() {
+        let names = missing
+            .iter()
+            .map(|c| format!("'{}'", c.name))
+            .collect::<Vec<_>>()
+            .join(", ");
+        let plural = if missing.len() > 1 { "s" } else { "" };
+        let found = header.join(", ");
+        let mut hints: Vec<String> = missing
+            .iter()
+            .filter_map(|c| {
+                let unknown = header
+                    .iter()
+                    .zip(&lower)
+                    .filter(|(_, l)| !is_known(l))
+                    .map(|(h, l)| (h.as_str(), l.as_str()));
+                closest(c.name, unknown).map(|h| format!("did you mean '{h}' for '{}'?", c.name))
+            })
+            .collect();
+        if let [only] = header {
+            for sep in [';', '\t', '|'] {
+                if only.contains(sep) {
+                    let shown = if sep == '\t' {
+                        "tab".to_string()
+                    } else {
+                        format!("'{sep}'")
+                    };
+                    hints.push(format!(
+                        "the file seems to separate columns by {shown}; senloc reads \
+                         comma-separated values"
+                    ));
+                }
+            }
+        }
+        let hints = if hints.is_empty() {
+            String::new()
+        } else {
+            format!("; {}", hints.join("; "))
+        };
+        return Err(InputError::at(
+            path,
+            line,
+            first.name,
+            format!("missing column{plural} {names} (found: {found}{hints})"),
+        ));
+    }
+
+    for (i, (h, l)) in header.iter().zip(&lower).enumerate() {
+        if is_known(l) {
+            continue;
+        }
+        if l.is_empty() {
+            return Err(InputError::new(
+                path,
+                format!(
+                    "column {} of the header has no name (a trailing comma?); known columns: {}",
+                    i + 1,
+                    known_list(columns)
+                ),
+            )
+            .with_line(line));
+        }
+        // Prefer the known columns the header lacks: those are what a typo hides.
+        let absent = columns
+            .iter()
+            .zip(&positions)
+            .filter(|(_, p)| p.is_none())
+            .map(|(c, _)| (c.name, c.name));
+        let hint = closest(l, absent)
+            .map(|c| format!(" (did you mean '{c}'?)"))
+            .unwrap_or_default();
+        return Err(InputError::at(
+            path,
+            line,
+            h,
+            format!(
+                "column '{h}' is not one senloc reads{hint}; known columns: {}",
+                known_list(columns)
+            ),
+        ));
+    }
+    Ok(positions)
+}
+
+/// The candidate (shown, lower-case) closest to `target`, if close enough to be a typo.
+fn closest<'c>(
+    target: &str,
+    candidates: impl Iterator<Item = (&'c str, &'c str)>,
+) -> Option<&'c str> {
+    // A distance as large as the longer name means nothing is shared: 'w' is not "almost"
+    // 'x'.
+    let n = target.chars().count();
+    candidates
+        .map(|(shown, lower)| {
+            (
+                levenshtein(target, lower),
+                lower.chars().count().max(n),
+                shown,
+            )
+        })
+        .filter(|&(d, longer, _)| d <= 2 && d < longer)
+        .map(|(d, _, shown)| (d, shown))
+        .min_by_key(|&(d, _)| d)
+        .map(|(_, shown)| shown)
+}
+
+fn levenshtein(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    let mut cur = vec![0; b.len() + 1];
+    for (i, ca) in a.chars().enumerate() {
+        cur[0] = i + 1;
+        for (j, cb) in b.iter().enumerate() {
+            let sub = prev[j] + usize::from(ca != *cb);
+            cur[j + 1] = sub.min(prev[j + 1] + 1).min(cur[j] + 1);
+        }
+        std::mem::swap(&mut prev, &mut cur);
+    }
+    prev[b.len()]
+}
+
+/// One data row of a table, with located accessors for its values.
+pub(crate) struct Row<'t> {
+    table: &'t Table<'t>,
+    pub line: usize,
+    record: &'t StringRecord,
+}
+
+impl<'t> Table<'t> {
+    pub fn has(&self, name: &str) -> bool {
+        self.position(name).is_some()
+    }
+
+    fn position(&self, name: &str) -> Option<usize> {
+        self.columns
+            .iter()
+            .position(|c| c.name == name)
+            .and_then(|i| self.positions.get(i).copied().flatten())
+    }
+
+    pub fn iter(&'t self) -> impl Iterator<Item = Row<'t>> + 't {
+        self.rows.iter().map(move |(line, record)| Row {
+            table: self,
+            line: *line,
+            record,
+        })
+    }
+}
+
+impl Row<'_> {
+    pub fn error(&self, field: &str, message: impl Into<String>) -> InputError {
+        InputError::at(self.table.path, self.line, self.shown(field), message)
+    }
+
+    /// The column's name as the header spells it, so the user finds it in the file.
+    fn shown<'s>(&'s self, name: &'s str) -> &'s str {
+        self.table
+            .position(name)
+            .and_then(|p| self.table.header.get(p))
+            .map_or(name, String::as_str)
+    }
+
+    /// The non-empty text of a column; `None` when the header has no such column.
+    pub fn text(&self, name: &str) -> Result<Option<&str>, InputError> {
+        let Some(pos) = self.table.position(name) else {
+            return Ok(None);
+        };
+        match self.record.get(pos).map(str::trim) {
+            Some(v) if !v.is_empty() => Ok(Some(v)),
+            _ => Err(self.error(name, "the value is empty")),
+        }
+    }
+
+    pub fn required_text(&self, name: &str) -> Result<&str, InputError> {
+        self.text(name)?
+            .ok_or_else(|| self.error(name, "the column is missing"))
+    }
+
+    /// A finite number from a column; `None` when the header has no such column.
+    pub fn number(&self, name: &str) -> Result<Option<f64>, InputError> {
+        let Some(v) = self.text(name)? else {
+            return Ok(None);
+        };
+        match v.parse::<f64>() {
+            Ok(x) if x.is_finite() => Ok(Some(x)),
+            Ok(_) => Err(self.error(name, format!("'{v}' is not a finite number"))),
+            Err(_) => Err(self.error(name, format!("'{v}' is not a number"))),
+        }
+    }
+
+    pub fn required_number(&self, name: &str) -> Result<f64, InputError> {
+        self.number(name)?
+            .ok_or_else(|| self.error(name, "the column is missing"))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn edit_distance() {
+        assert_eq!(levenshtein("weight", "wieght"), 2);
+        assert_eq!(levenshtein("bearing", "bering"), 1);
+        assert_eq!(levenshtein("", "abc"), 3);
+        assert_eq!(levenshtein("time", "time"), 0);
+    }
+
+    #[test]
+    fn no_suggestion_for_one_letter_names() {
+        assert_eq!(closest("w", [("x", "x"), ("y", "y")].into_iter()), None);
+        assert_eq!(closest("tim", [("time", "time")].into_iter()), Some("time"));
+    }
+}

@@ -1,0 +1,483 @@
+//! Scenario files: the 1975 SIMULATE/INPUT deck as TOML, parsed and validated.
+//!
+//! A scenario describes a sensor field, the targets run past it, the sensors' reporting
+//! rules and noise, the errors in what the locator is told, and the SPL options. Every
+//! section but `[[sensor]]` and `[[target]]` is optional; every key of `[field]`,
+//! `[noise]`, `[input_error]` and `[locate]` has the default shown.
+//!
+//! ```toml
+//! seed = 1               # optional: the seed a caller uses when it is given none
+//!
+//! [field]
+//! range_m = 3000.0       # RANGE: a sensor hears a target within this 3-D distance (m)
+//! delta_s = 0.5          # DELTA: simulation time step (s)
+//! freq_change_s = 2.5    # FREQ(1): least time between reports when the bearing bin changes
+//! freq_same_s = 5.0      # FREQ(2): least time between reports when it does not
+//! bins = 100000          # BINS: bearing bins per circle (an integer)
+//! temperature_c = 15.0   # the real air temperature (Celsius)
+//! max_reports = 50       # reports kept per sensor and target (the listing's array size)
+//!
+//! [noise]
+//! mean_deg = 0.0         # XMEAN: mean bearing error (degrees)
+//! k = 0.0                # XK: sigma = XK / sqrt(SNCPA / (D + 1)) radians, D in m
+//! sn_cpa = 1.0           # SNCPA
+//!
+//! [[sensor]]             # one table per sensor: where it really is, and its real bias
+//! id = "S100"
+//! x = 2500.0
+//! y = 100.0
+//! bias_deg = 0.0         # optional, 0 by default
+//!
+//! [[target]]             # one table per target: a straight leg; z and t_ref default to 0
+//! id = "T1"
+//! course_deg = 90.0      # compass course
+//! x = 0.0                # at time t_ref the target is at (x, y), height z
+//! y = 0.0
+//! z = 200.0
+//! t_ref = 0.0
+//! speed = 50.0           # m/s
+//!
+//! [input_error]          # "real" vs "inputed": what the locator is told is off by these
+//! course_deg = 0.0
+//! x = 0.0
+//! y = 0.0
+//! z = 0.0
+//! speed = 0.0
+//! temperature_c = 0.0
+//!
+//! [locate]               # the SPL options the scenario suggests
+//! bias = "estimate"      # or a number b of degrees: SPL is given (true bias + b)
+//! passes = 5             # NPASS
+//! increment = 4          # M
+//! ```
+//!
+//! With `bias = "estimate"` the listing (KFLAG = 0) turns a run's bias error into XMEAN;
+//! here the two are separate keys, so a bias error under estimation is written as
+//! `noise.mean_deg`, and `mean_deg` is used as given in either mode.
+//!
+//! Unknown keys are rejected, TOML and type errors come back with toml's line and column,
+//! and values that parse but make no sense are reported with the key that holds them,
+//! e.g. `sensor[2].x` (0-based, in file order).
+
+use crate::error::ScenarioError;
+use senloc_core::sound::speed_of_sound;
+use serde::Deserialize;
+use serde::de::{self, Deserializer, Visitor};
+use std::collections::HashSet;
+use std::fmt;
+use std::path::Path;
+
+/// A whole scenario file.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Scenario {
+    /// The seed a caller uses when it is given none.
+    #[serde(default)]
+    pub seed: Option<u64>,
+    #[serde(default)]
+    pub field: Field,
+    #[serde(default)]
+    pub noise: Noise,
+    #[serde(default, rename = "sensor")]
+    pub sensors: Vec<SensorSpec>,
+    #[serde(default, rename = "target")]
+    pub targets: Vec<TargetSpec>,
+    #[serde(default)]
+    pub input_error: InputError,
+    #[serde(default)]
+    pub locate: LocateSpec,
+}
+
+/// The simulation's field parameters (INPUT's RANGE, DELTA, FREQ, RTEMP and BINS).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Field {
+    pub range_m: f64,
+    pub delta_s: f64,
+    pub freq_change_s: f64,
+    pub freq_same_s: f64,
+    pub bins: u64,
+    pub temperature_c: f64,
+    pub max_reports: usize,
+}
+
+impl Default for Field {
+    fn default() -> Self {
+        Field {
+            range_m: 3000.0,
+            delta_s: 0.5,
+            freq_change_s: 2.5,
+            freq_same_s: 5.0,
+            bins: 100_000,
+            temperature_c: 15.0,
+            max_reports: 50,
+        }
+    }
+}
+
+/// Gaussian bearing noise (XMEAN, XK, SNCPA).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Noise {
+    pub mean_deg: f64,
+    pub k: f64,
+    pub sn_cpa: f64,
+}
+
+impl Default for Noise {
+    fn default() -> Self {
+        Noise {
+            mean_deg: 0.0,
+            k: 0.0,
+            sn_cpa: 1.0,
+        }
+    }
+}
+
+/// A sensor's real position (z = 0) and real rotation bias.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SensorSpec {
+    pub id: String,
+    pub x: f64,
+    pub y: f64,
+    #[serde(default)]
+    pub bias_deg: f64,
+}
+
+/// A target's real straight leg.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    pub id: String,
+    pub course_deg: f64,
+    pub x: f64,
+    pub y: f64,
+    #[serde(default)]
+    pub z: f64,
+    #[serde(default)]
+    pub t_ref: f64,
+    pub speed: f64,
+}
+
+/// The errors in what the locator is told (the listing's SAVE(4..9, NRUN)).
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct InputError {
+    pub course_deg: f64,
+    pub x: f64,
+    pub y: f64,
+    pub z: f64,
+    pub speed: f64,
+    pub temperature_c: f64,
+}
+
+/// How the scenario wants SPL to treat the bias.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub enum BiasSpec {
+    /// KFLAG = 0: SPL estimates the bias.
+    #[default]
+    Estimate,
+    /// KFLAG = 1: SPL is given each sensor's true bias plus this many degrees.
+    OffsetDeg(f64),
+}
+
+impl<'de> Deserialize<'de> for BiasSpec {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct V;
+        impl Visitor<'_> for V {
+            type Value = BiasSpec;
+            fn expecting(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+                f.write_str(r#"the string "estimate" or a bias error in degrees (a number)"#)
+            }
+            fn visit_str<E: de::Error>(self, s: &str) -> Result<BiasSpec, E> {
+                if s == "estimate" {
+                    Ok(BiasSpec::Estimate)
+                } else {
+                    Err(E::invalid_value(de::Unexpected::Str(s), &self))
+                }
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<BiasSpec, E> {
+                Ok(BiasSpec::OffsetDeg(v))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<BiasSpec, E> {
+                Ok(BiasSpec::OffsetDeg(v as f64))
+            }
+            fn visit_u64<E: de::Error>(self, v: u64) -> Result<BiasSpec, E> {
+                Ok(BiasSpec::OffsetDeg(v as f64))
+            }
+        }
+        d.deserialize_any(V)
+    }
+}
+
+/// The SPL options the scenario suggests (KFLAG with the bias error, NPASS, M).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct LocateSpec {
+    pub bias: BiasSpec,
+    pub passes: usize,
+    pub increment: usize,
+}
+
+impl Default for LocateSpec {
+    fn default() -> Self {
+        LocateSpec {
+            bias: BiasSpec::Estimate,
+            passes: 5,
+            increment: 4,
+        }
+    }
+}
+
+/// Lowest temperature accepted: absolute zero, where the report's linear sound-speed law
+/// has long stopped meaning anything but is still positive.
+const ABSOLUTE_ZERO_C: f64 = -273.15;
+
+fn invalid(key: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+    ScenarioError::Invalid {
+        key: key.into(),
+        message: message.into(),
+    }
+}
+
+fn finite(key: &str, v: f64) -> Result<f64, ScenarioError> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(invalid(key, format!("{v} is not a finite number")))
+    }
+}
+
+fn positive(key: &str, v: f64) -> Result<f64, ScenarioError> {
+    finite(key, v)?;
+    if v > 0.0 {
+        Ok(v)
+    } else {
+        Err(invalid(key, format!("{v} must be positive")))
+    }
+}
+
+impl Scenario {
+    /// Parses and validates a scenario from TOML text.
+    pub fn from_toml_str(text: &str) -> Result<Scenario, ScenarioError> {
+        let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse(Box::new(e)))?;
+        s.validate()?;
+        Ok(s)
+    }
+
+    /// Reads, parses and validates a scenario file.
+    pub fn load(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
+        let path = path.as_ref();
+        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+            path: path.display().to_string(),
+            source: e,
+        })?;
+        Scenario::from_toml_str(&text).map_err(|e| e.in_file(path))
+    }
+
+    /// The seed to use when the caller gives none: the file's, else 0.
+    pub fn default_seed(&self) -> u64 {
+        self.seed.unwrap_or(0)
+    }
+
+    /// Checks every value; the error names the first offending key.
+    pub fn validate(&self) -> Result<(), ScenarioError> {
+        let f = &self.field;
+        positive("field.range_m", f.range_m)?;
+        positive("field.delta_s", f.delta_s)?;
+        positive("field.freq_change_s", f.freq_change_s)?;
+        positive("field.freq_same_s", f.freq_same_s)?;
+        if f.bins < 1 {
+            return Err(invalid(
+                "field.bins",
+                "there must be at least 1 bearing bin",
+            ));
+        }
+        if f.max_reports < 1 {
+            return Err(invalid(
+                "field.max_reports",
+                "at least 1 report per sensor and target must be kept",
+            ));
+        }
+        finite("field.temperature_c", f.temperature_c)?;
+        if f.temperature_c <= ABSOLUTE_ZERO_C {
+            return Err(invalid(
+                "field.temperature_c",
+                format!("{} C is below absolute zero", f.temperature_c),
+            ));
+        }
+
+        finite("noise.mean_deg", self.noise.mean_deg)?;
+        finite("noise.k", self.noise.k)?;
+        if self.noise.k < 0.0 {
+            return Err(invalid(
+                "noise.k",
+                format!("{} must not be negative", self.noise.k),
+            ));
+        }
+        positive("noise.sn_cpa", self.noise.sn_cpa)?;
+
+        let e = &self.input_error;
+        finite("input_error.course_deg", e.course_deg)?;
+        finite("input_error.x", e.x)?;
+        finite("input_error.y", e.y)?;
+        finite("input_error.z", e.z)?;
+        finite("input_error.speed", e.speed)?;
+        finite("input_error.temperature_c", e.temperature_c)?;
+        let t_in = f.temperature_c + e.temperature_c;
+        if t_in <= ABSOLUTE_ZERO_C {
+            return Err(invalid(
+                "input_error.temperature_c",
+                format!(
+                    "the locator would be told {t_in} C (field.temperature_c + \
+                     input_error.temperature_c), below absolute zero"
+                ),
+            ));
+        }
+
+        if self.sensors.is_empty() {
+            return Err(invalid("sensor", "at least one [[sensor]] table is needed"));
+        }
+        let mut ids = HashSet::new();
+        for (i, s) in self.sensors.iter().enumerate() {
+            let key = |k: &str| format!("sensor[{i}].{k}");
+            if s.id.trim().is_empty() {
+                return Err(invalid(key("id"), "the id must not be empty"));
+            }
+            if !ids.insert(s.id.as_str()) {
+                return Err(invalid(
+                    key("id"),
+                    format!("the id \"{}\" is used twice", s.id),
+                ));
+            }
+            finite(&key("x"), s.x)?;
+            finite(&key("y"), s.y)?;
+            finite(&key("bias_deg"), s.bias_deg)?;
+        }
+
+        if self.targets.is_empty() {
+            return Err(invalid("target", "at least one [[target]] table is needed"));
+        }
+        let c_real = speed_of_sound(f.temperature_c);
+        let c_in = speed_of_sound(t_in);
+        let mut ids = HashSet::new();
+        for (i, t) in self.targets.iter().enumerate() {
+            let key = |k: &str| format!("target[{i}].{k}");
+            if t.id.trim().is_empty() {
+                return Err(invalid(key("id"), "the id must not be empty"));
+            }
+            if !ids.insert(t.id.as_str()) {
+                return Err(invalid(
+                    key("id"),
+                    format!("the id \"{}\" is used twice", t.id),
+                ));
+            }
+            finite(&key("course_deg"), t.course_deg)?;
+            finite(&key("x"), t.x)?;
+            finite(&key("y"), t.y)?;
+            finite(&key("z"), t.z)?;
+            finite(&key("t_ref"), t.t_ref)?;
+            finite(&key("speed"), t.speed)?;
+            if t.speed < 0.0 {
+                return Err(invalid(
+                    key("speed"),
+                    format!("{} m/s must not be negative", t.speed),
+                ));
+            }
+            if t.speed >= c_real {
+                return Err(invalid(
+                    key("speed"),
+                    format!(
+                        "{} m/s is not slower than sound ({c_real:.2} m/s at {} C): the \
+                         emission time would not be unique",
+                        t.speed, f.temperature_c
+                    ),
+                ));
+            }
+            let v_in = t.speed + e.speed;
+            if !(0.0..c_in).contains(&v_in) {
+                return Err(invalid(
+                    "input_error.speed",
+                    format!(
+                        "target[{i}] would be told to move at {v_in} m/s (speed + \
+                         input_error.speed); it must lie in [0, {c_in:.2}) m/s, the speed of \
+                         sound the locator is told"
+                    ),
+                ));
+            }
+        }
+
+        let l = &self.locate;
+        if let BiasSpec::OffsetDeg(b) = l.bias {
+            finite("locate.bias", b)?;
+        }
+        let need = if l.bias == BiasSpec::Estimate { 2 } else { 1 };
+        if l.passes < need {
+            return Err(invalid(
+                "locate.passes",
+                format!(
+                    "{} pass(es); SPL needs at least {need}{}",
+                    l.passes,
+                    if need == 2 {
+                        " with the bias estimated (the first pass only estimates the bias)"
+                    } else {
+                        ""
+                    }
+                ),
+            ));
+        }
+        if l.increment < 1 {
+            return Err(invalid(
+                "locate.increment",
+                "the increment factor M must be at least 1",
+            ));
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    const MINIMAL: &str = r#"
+        [[sensor]]
+        id = "A"
+        x = 1.0
+        y = 2.0
+        [[target]]
+        id = "T"
+        course_deg = 90.0
+        x = 0.0
+        y = 0.0
+        speed = 10
+    "#;
+
+    #[test]
+    fn defaults_fill_every_optional_key() {
+        // `speed = 10` is a TOML integer: serde's f64 accepts it.
+        let s = Scenario::from_toml_str(MINIMAL).unwrap();
+        assert_eq!(s.field, Field::default());
+        assert_eq!(s.noise, Noise::default());
+        assert_eq!(s.input_error, InputError::default());
+        assert_eq!(s.locate, LocateSpec::default());
+        assert_eq!(s.seed, None);
+        assert_eq!(s.sensors[0].bias_deg, 0.0);
+        assert_eq!(s.targets[0].z, 0.0);
+        assert_eq!(s.targets[0].speed, 10.0);
+    }
+
+    #[test]
+    fn bias_spec_forms() {
+        let with = |v: &str| Scenario::from_toml_str(&format!("{MINIMAL}\n[locate]\nbias = {v}\n"));
+        assert_eq!(
+            with("\"estimate\"").unwrap().locate.bias,
+            BiasSpec::Estimate
+        );
+        assert_eq!(with("-2.5").unwrap().locate.bias, BiasSpec::OffsetDeg(-2.5));
+        assert_eq!(with("3").unwrap().locate.bias, BiasSpec::OffsetDeg(3.0));
+        let e = with("\"guess\"").unwrap_err().to_string();
+        assert!(e.contains("estimate") && e.contains("line"), "{e}");
+    }
+}

@@ -1,0 +1,147 @@
+//! Bad scenario files give messages that name the key, never a panic.
+
+use senloc_sim::{Scenario, ScenarioError};
+
+const GOOD: &str = r#"
+[[sensor]]
+id = "S1"
+x = 2500.0
+y = 100.0
+
+[[sensor]]
+id = "S2"
+x = 2500.0
+y = 500.0
+
+[[sensor]]
+id = "S3"
+x = 2500.0
+y = 1000.0
+
+[[target]]
+id = "T1"
+course_deg = 90.0
+x = 0.0
+y = 0.0
+z = 200.0
+speed = 50.0
+"#;
+
+fn err(text: &str) -> String {
+    match Scenario::from_toml_str(text) {
+        Ok(_) => panic!("accepted:\n{text}"),
+        Err(e) => e.to_string(),
+    }
+}
+
+#[test]
+fn the_base_file_is_good() {
+    let s = Scenario::from_toml_str(GOOD).unwrap();
+    assert_eq!(s.sensors.len(), 3);
+}
+
+#[test]
+fn unknown_keys_are_rejected_with_their_line() {
+    let e = err(&GOOD.replace("y = 500.0", "y = 500.0\nheight = 3.0"));
+    assert!(e.contains("height") && e.contains("line 11"), "{e}");
+    let e = err(&format!("{GOOD}\n[field]\nrange = 3000.0\n"));
+    assert!(e.contains("range") && e.contains("range_m"), "{e}");
+    let e = err(&format!("{GOOD}\n[bogus]\na = 1\n"));
+    assert!(e.contains("bogus"), "{e}");
+}
+
+#[test]
+fn missing_sections_and_keys() {
+    let no_sensors = GOOD.split("[[target]]").nth(1).unwrap();
+    let e = err(&format!("[[target]]{no_sensors}"));
+    assert!(e.starts_with("sensor:"), "{e}");
+    let no_targets = GOOD.split("[[target]]").next().unwrap();
+    assert!(err(no_targets).starts_with("target:"));
+    let e = err(&GOOD.replace("x = 2500.0\ny = 500.0", "y = 500.0"));
+    assert!(e.contains("missing field `x`"), "{e}");
+}
+
+#[test]
+fn bad_values_name_their_key() {
+    let cases: Vec<(String, &str)> = vec![
+        (GOOD.replace("y = 1000.0", "y = nan"), "sensor[2].y"),
+        (GOOD.replace("y = 1000.0", "y = inf"), "sensor[2].y"),
+        (GOOD.replace("id = \"S2\"", "id = \"S1\""), "sensor[1].id"),
+        (GOOD.replace("id = \"S2\"", "id = \"\""), "sensor[1].id"),
+        (
+            GOOD.replace("speed = 50.0", "speed = -1.0"),
+            "target[0].speed",
+        ),
+        (
+            GOOD.replace("speed = 50.0", "speed = 400.0"),
+            "target[0].speed",
+        ),
+        (format!("{GOOD}[field]\nrange_m = 0.0\n"), "field.range_m"),
+        (format!("{GOOD}[field]\ndelta_s = -0.5\n"), "field.delta_s"),
+        (
+            format!("{GOOD}[field]\nfreq_change_s = 0\n"),
+            "field.freq_change_s",
+        ),
+        (
+            format!("{GOOD}[field]\nfreq_same_s = nan\n"),
+            "field.freq_same_s",
+        ),
+        (format!("{GOOD}[field]\nbins = 0\n"), "field.bins"),
+        (
+            format!("{GOOD}[field]\nmax_reports = 0\n"),
+            "field.max_reports",
+        ),
+        (
+            format!("{GOOD}[field]\ntemperature_c = -300.0\n"),
+            "field.temperature_c",
+        ),
+        (format!("{GOOD}[noise]\nk = -1.0\n"), "noise.k"),
+        (format!("{GOOD}[noise]\nsn_cpa = 0.0\n"), "noise.sn_cpa"),
+        (
+            format!("{GOOD}[input_error]\nspeed = -60.0\n"),
+            "input_error.speed",
+        ),
+        (
+            format!("{GOOD}[input_error]\ntemperature_c = -400.0\n"),
+            "input_error.temperature_c",
+        ),
+        (format!("{GOOD}[locate]\npasses = 1\n"), "locate.passes"),
+        (
+            format!("{GOOD}[locate]\nincrement = 0\n"),
+            "locate.increment",
+        ),
+        (format!("{GOOD}[locate]\nbias = nan\n"), "locate.bias"),
+    ];
+    for (text, key) in cases {
+        let e = Scenario::from_toml_str(&text).unwrap_err();
+        assert_eq!(e.key(), Some(key), "{e}");
+        assert!(e.to_string().starts_with(key), "{e}");
+    }
+    // One pass is enough with the bias given.
+    Scenario::from_toml_str(&format!("{GOOD}[locate]\nbias = 0.0\npasses = 1\n")).unwrap();
+}
+
+#[test]
+fn wrong_types_come_from_toml_with_the_line() {
+    let e = err(&format!("{GOOD}[field]\nbins = 100.5\n"));
+    assert!(e.contains("line 25") && e.contains("100.5"), "{e}");
+    let e = err(&GOOD.replace("x = 2500.0\ny = 500.0", "x = \"east\"\ny = 500.0"));
+    assert!(e.contains("line 9") && e.contains("\"east\""), "{e}");
+    let e = err("[[sensor]\nid = 1");
+    assert!(e.contains("line 1"), "{e}");
+}
+
+#[test]
+fn load_names_the_file() {
+    let e = Scenario::load("/nonexistent/scenario.toml").unwrap_err();
+    assert!(matches!(e, ScenarioError::Io { .. }));
+    assert!(e.to_string().contains("/nonexistent/scenario.toml"));
+    let dir = std::env::temp_dir().join(format!("senloc-sim-test-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let p = dir.join("bad.toml");
+    std::fs::write(&p, GOOD.replace("y = 1000.0", "y = nan")).unwrap();
+    let e = Scenario::load(&p).unwrap_err();
+    assert_eq!(e.key(), Some("sensor[2].y"));
+    assert!(e.to_string().contains("bad.toml"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

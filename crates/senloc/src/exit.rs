@@ -1,0 +1,54 @@
+//! Failure classes of the CLI and their exit codes: 2 for bad usage or bad data, 1 otherwise.
+
+use std::fmt::Display;
+
+/// A failure, with the exit code it maps to.
+#[derive(Debug)]
+pub enum Failure {
+    /// The user's data or arguments are wrong: exit 2.
+    Data(anyhow::Error),
+    /// Anything else (a file that cannot be written, ...): exit 1.
+    Other(anyhow::Error),
+}
+
+impl Failure {
+    pub fn code(&self) -> i32 {
+        match self {
+            Failure::Data(_) => 2,
+            Failure::Other(_) => 1,
+        }
+    }
+    pub fn message(&self) -> String {
+        let e = match self {
+            Failure::Data(e) | Failure::Other(e) => e,
+        };
+        // anyhow's alternate form joins the context chain with ": ".
+        format!("{e:#}")
+    }
+}
+
+/// Marks an error as the user's data or arguments being wrong.
+pub trait DataContext<T> {
+    fn data_err(self) -> Result<T, Failure>;
+    fn data_ctx<C: Display + Send + Sync + 'static>(self, c: C) -> Result<T, Failure>;
+}
+
+impl<T, E: Into<anyhow::Error>> DataContext<T> for Result<T, E> {
+    fn data_err(self) -> Result<T, Failure> {
+        self.map_err(|e| Failure::Data(e.into()))
+    }
+    fn data_ctx<C: Display + Send + Sync + 'static>(self, c: C) -> Result<T, Failure> {
+        self.map_err(|e| Failure::Data(e.into().context(c)))
+    }
+}
+
+/// Marks an error as an environment failure (exit 1).
+pub trait OtherContext<T> {
+    fn other_ctx<C: Display + Send + Sync + 'static>(self, c: C) -> Result<T, Failure>;
+}
+
+impl<T, E: Into<anyhow::Error>> OtherContext<T> for Result<T, E> {
+    fn other_ctx<C: Display + Send + Sync + 'static>(self, c: C) -> Result<T, Failure> {
+        self.map_err(|e| Failure::Other(e.into().context(c)))
+    }
+}
