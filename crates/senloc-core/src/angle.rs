@@ -7,6 +7,10 @@ use std::f64::consts::{PI, TAU};
 /// Every angle *difference* in senloc goes through this, so that a sensor due north of a
 /// target (on atan2's branch cut) gets the same treatment as any other.
 pub fn wrap_pi(a: f64) -> f64 {
+    // Residuals are nearly always in range already; skip the division for them.
+    if a > -PI && a <= PI {
+        return a;
+    }
     let r = a.rem_euclid(TAU);
     if r > PI { r - TAU } else { r }
 }

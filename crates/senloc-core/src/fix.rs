@@ -10,7 +10,10 @@
 //!   iteratively reweighted least squares from the least-squares intersection.
 //!
 //! Kappa comes from the mean resultant length `C = mean cos r_i` of the residuals by
-//! inverting `A(kappa) = I1(kappa) / I0(kappa) = C`; the covariance is the inverse of the
+//! inverting `A(kappa) = I1(kappa) / I0(kappa) = C`; the M-estimators weight that mean
+//! with their own weights, re-estimating kappa at each iteration, so a rejected bearing
+//! stops inflating the spread (with Lenth's unweighted C, one wild bearing in six keeps
+//! kappa so low that Andrews never rejects it). The covariance is the inverse of the
 //! weighted information `sum w_i g_i g_i^T` (g the gradient of mu) scaled by `1/kappa`.
 
 use crate::angle::wrap_pi;
@@ -158,8 +161,13 @@ pub fn fix(obs: &[StationBearing], est: FixEstimator) -> Result<Fix, CoreError> 
             .map(|o| wrap_pi(o.bearing - mu_and_grad(o, x, y).0))
             .collect()
     };
-    let kappa_of =
-        |r: &[f64]| kappa_from_resultant(r.iter().map(|r| r.cos()).sum::<f64>() / n as f64);
+    // Kappa from the mean resultant length, weighted by the M-estimator's weights so that
+    // the bearings it rejects do not inflate the spread it standardises by.
+    let kappa_of = |r: &[f64], w: &[f64]| {
+        let ws: f64 = w.iter().sum();
+        let c: f64 = r.iter().zip(w).map(|(r, w)| w * r.cos()).sum::<f64>() / ws.max(1e-300);
+        kappa_from_resultant(c)
+    };
     let mut iterations = 0;
     let mut converged = true;
     let mut weights = vec![1.0; n];
@@ -174,7 +182,7 @@ pub fn fix(obs: &[StationBearing], est: FixEstimator) -> Result<Fix, CoreError> 
         for it in 1..=200 {
             iterations = it;
             let r = resid(x, y);
-            let kappa = kappa_of(&r).min(1e12);
+            let kappa = kappa_of(&r, &weights).min(1e12);
             let (mut h, mut g) = ([[0.0; 3]; 3], [0.0; 2]);
             for (i, o) in obs.iter().enumerate() {
                 let (_, gr) = mu_and_grad(o, x, y);
@@ -206,7 +214,7 @@ pub fn fix(obs: &[StationBearing], est: FixEstimator) -> Result<Fix, CoreError> 
         }
     }
     let r = resid(x, y);
-    let kappa = kappa_of(&r);
+    let kappa = kappa_of(&r, &weights);
     let cov = if n >= 3 && kappa.is_finite() && kappa > 0.0 {
         let mut info = [[0.0; 3]; 3];
         for (i, o) in obs.iter().enumerate() {

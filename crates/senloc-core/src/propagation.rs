@@ -7,7 +7,7 @@
 //! target is subsonic, so the root is unique and bracketed.
 
 use crate::error::CoreError;
-use crate::track::{Leg, Track, Trajectory};
+use crate::track::{Leg, SampledTrack, Track, Trajectory};
 
 /// How bearings relate to the target's position in time.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -35,6 +35,31 @@ fn dot(a: [f64; 3], b: [f64; 3]) -> f64 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
+/// The delay `d = t - tau` of a target in uniform motion `p(tau) = p(t) - v d`, with
+/// `q = p(t) - s`: the root `d >= 0` of `(c^2 - |v|^2) d^2 + 2 (q.v) d - |q|^2 = 0`.
+fn linear_delay(q: [f64; 3], v: [f64; 3], c: f64) -> f64 {
+    let k = c * c - dot(v, v);
+    let qv = dot(q, v);
+    let qq = dot(q, q);
+    let root = (qv * qv + k * qq).sqrt();
+    // Two algebraically equal forms; each is free of cancellation on its side of qv = 0.
+    if qv >= 0.0 {
+        if qq == 0.0 { 0.0 } else { qq / (qv + root) }
+    } else {
+        (root - qv) / k
+    }
+}
+
+/// Where and how the target moved when the sound heard at a reception time left it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Emission {
+    pub tau: f64,
+    /// Position at emission.
+    pub p: [f64; 3],
+    /// Velocity at emission.
+    pub v: [f64; 3],
+}
+
 /// Closed-form emission time on a leg, for a sensor at `s` (3-D) and reception at `t`.
 pub fn emission_time_leg(leg: &Leg, s: [f64; 3], t: f64, c: f64) -> Result<f64, CoreError> {
     if !c.is_finite() {
@@ -46,20 +71,96 @@ pub fn emission_time_leg(leg: &Leg, s: [f64; 3], t: f64, c: f64) -> Result<f64, 
             c,
         });
     }
-    // With q = p(t) - s and delay d = t - tau: (c^2 - |v|^2) d^2 + 2 (q.v) d - |q|^2 = 0.
-    let q = sub(leg.position(t), s);
-    let v = leg.velocity(t);
-    let k = c * c - dot(v, v);
-    let qv = dot(q, v);
-    let qq = dot(q, q);
-    let root = (qv * qv + k * qq).sqrt();
-    // Two algebraically equal forms; each is free of cancellation on its side of qv = 0.
-    let d = if qv >= 0.0 {
-        if qq == 0.0 { 0.0 } else { qq / (qv + root) }
-    } else {
-        (root - qv) / k
+    Ok(t - linear_delay(sub(leg.position(t), s), leg.velocity(t), c))
+}
+
+/// Emission on a sampled track, exact: the track is linear on each segment, so the root
+/// on a segment is a quadratic's. Start on the segment of `t - |p(t) - s| / c`, solve
+/// there, and step to the neighbouring segment while the root falls outside; since
+/// `f(tau) = |p(tau) - s| - c (t - tau)` is continuous and increasing, the walk never turns
+/// back. Beyond the ends the end segments are extended.
+pub fn emission_sampled(
+    tr: &SampledTrack,
+    s: [f64; 3],
+    t: f64,
+    c: f64,
+) -> Result<Emission, CoreError> {
+    emission_sampled_from(tr, s, t, c, None).map(|(e, _)| e)
+}
+
+/// [`emission_sampled`] starting the walk on segment `start` (the answer of a nearby
+/// earlier call, as a solver iterating on one report has), and returning the segment the
+/// root lies on. With a good start this skips both searches.
+pub fn emission_sampled_from(
+    tr: &SampledTrack,
+    s: [f64; 3],
+    t: f64,
+    c: f64,
+    start: Option<usize>,
+) -> Result<(Emission, usize), CoreError> {
+    let smp = tr.samples();
+    if !c.is_finite() {
+        let (p, v) = tr.state(t);
+        return Ok((Emission { tau: t, p, v }, tr.segment_of(t)));
+    }
+    let vmax = tr.max_speed();
+    if vmax >= c {
+        return Err(CoreError::Supersonic { speed: vmax, c });
+    }
+    let mut k = match start {
+        Some(k) if k + 1 < smp.len() => k,
+        _ => {
+            // The root for the segment under t: exact on a straight stretch, so the walk
+            // below usually ends where it starts.
+            let (p_t, v_t) = tr.state(t);
+            tr.segment_of(t - linear_delay(sub(p_t, s), v_t, c))
+        }
     };
-    Ok(t - d)
+    let mut dir = 0i8;
+    loop {
+        let (a, b) = (&smp[k], &smp[k + 1]);
+        let dt = b.t - a.t;
+        let v = [(b.x - a.x) / dt, (b.y - a.y) / dt, (b.z - a.z) / dt];
+        // The segment's line, extended to time t.
+        let pk = [
+            a.x + v[0] * (t - a.t),
+            a.y + v[1] * (t - a.t),
+            a.z + v[2] * (t - a.t),
+        ];
+        let tau = t - linear_delay(sub(pk, s), v, c);
+        let below = tau < a.t && k > 0;
+        let above = tau > b.t && k + 2 < smp.len();
+        if below && dir <= 0 {
+            k -= 1;
+            dir = -1;
+        } else if above && dir >= 0 {
+            k += 1;
+            dir = 1;
+        } else {
+            let f = (tau - a.t) / dt;
+            let p = [
+                a.x + f * (b.x - a.x),
+                a.y + f * (b.y - a.y),
+                a.z + f * (b.z - a.z),
+            ];
+            return Ok((Emission { tau, p, v }, k));
+        }
+    }
+}
+
+/// Emission on any track, extrapolating a sampled track beyond its ends.
+pub fn emission(track: &Track, s: [f64; 3], t: f64, c: f64) -> Result<Emission, CoreError> {
+    match track {
+        Track::Leg(l) => {
+            let tau = emission_time_leg(l, s, t, c)?;
+            Ok(Emission {
+                tau,
+                p: l.position(tau),
+                v: l.velocity(tau),
+            })
+        }
+        Track::Sampled(tr) => emission_sampled(tr, s, t, c),
+    }
 }
 
 /// Emission time on any trajectory by safeguarded Newton (bisection when a step leaves the
@@ -123,7 +224,7 @@ pub fn emission_time(track: &Track, s: [f64; 3], t: f64, c: f64) -> Result<f64, 
     match track {
         Track::Leg(l) => emission_time_leg(l, s, t, c),
         Track::Sampled(tr) => {
-            let tau = emission_time_newton(tr, s, t, c)?;
+            let tau = emission_sampled(tr, s, t, c)?.tau;
             let (start, _) = tr.span();
             if tau < start - 1e-9 {
                 Err(CoreError::EmissionBeforeTrack {
@@ -244,6 +345,58 @@ mod tests {
                 if f(m) > 0.0 { b = m } else { a = m }
             }
             assert_abs_diff_eq!(tau, a, epsilon = 1e-9);
+        }
+    }
+
+    #[test]
+    fn segment_walk_matches_newton_on_many_segments() {
+        // A zig-zag sampled every second: the root sits several segments back.
+        let samples: Vec<TrackSample> = (0..200)
+            .map(|i| {
+                let t = i as f64;
+                TrackSample {
+                    t,
+                    x: 40.0 * t,
+                    y: 30.0 * (0.3 * t).sin(),
+                    z: 150.0 + (0.1 * t).cos(),
+                }
+            })
+            .collect();
+        let tr = SampledTrack::new(samples).unwrap();
+        for &(sx, sy) in &[(3000.0, 500.0), (0.0, -2000.0), (7900.0, 0.0)] {
+            for &t in &[3.0, 50.5, 120.0, 199.0] {
+                let s = [sx, sy, 0.0];
+                let a = emission_sampled(&tr, s, t, 340.0).unwrap();
+                let b = emission_time_newton(&tr, s, t, 340.0).unwrap();
+                assert_abs_diff_eq!(a.tau, b, epsilon = 1e-8);
+                let p = tr.position(a.tau);
+                for i in 0..3 {
+                    assert_abs_diff_eq!(a.p[i], p[i], epsilon = 1e-6);
+                }
+                assert_eq!(a.v, tr.velocity(a.tau.clamp(0.0, 198.999)));
+            }
+        }
+    }
+
+    #[test]
+    fn walk_from_any_start_segment_finds_the_same_root() {
+        let samples: Vec<TrackSample> = (0..100)
+            .map(|i| TrackSample {
+                t: i as f64,
+                x: 30.0 * i as f64,
+                y: (i * i) as f64,
+                z: 0.0,
+            })
+            .collect();
+        let tr = SampledTrack::new(samples).unwrap();
+        let s = [1500.0, -800.0, 0.0];
+        let (e0, k0) = emission_sampled_from(&tr, s, 60.0, 330.0, None).unwrap();
+        for start in [0, 10, k0, 70, 98, 500] {
+            let (e, k) = emission_sampled_from(&tr, s, 60.0, 330.0, Some(start)).unwrap();
+            assert_abs_diff_eq!(e.tau, e0.tau, epsilon = 1e-9);
+            // A root on a knot belongs to both segments beside it.
+            assert!(k.abs_diff(k0) <= 1 && tr.samples()[k].t <= e.tau + 1e-9);
+            assert!(e.tau <= tr.samples()[k + 1].t + 1e-9);
         }
     }
 

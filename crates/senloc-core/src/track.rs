@@ -123,8 +123,22 @@ impl SampledTrack {
         &self.samples
     }
 
+    /// Position and velocity at `t` with one search.
+    pub fn state(&self, t: f64) -> ([f64; 3], [f64; 3]) {
+        let i = self.segment(t);
+        let (a, b) = (&self.samples[i], &self.samples[i + 1]);
+        let dt = b.t - a.t;
+        let v = [(b.x - a.x) / dt, (b.y - a.y) / dt, (b.z - a.z) / dt];
+        let f = t - a.t;
+        ([a.x + f * v[0], a.y + f * v[1], a.z + f * v[2]], v)
+    }
+
     /// Index `i` of the segment [samples[i], samples[i+1]] that serves time `t`
     /// (end segments serve the times beyond the span).
+    pub fn segment_of(&self, t: f64) -> usize {
+        self.segment(t)
+    }
+
     fn segment(&self, t: f64) -> usize {
         let n = self.samples.len();
         // First sample strictly after t; the segment starts one before it.

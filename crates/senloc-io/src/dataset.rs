@@ -194,7 +194,7 @@ pub fn assemble(
                     time: r.time,
                     bearing: r.bearing_deg.to_radians(),
                     weight: r.weight,
-                    sigma: None,
+                    sigma: r.sigma_deg.map(f64::to_radians),
                 },
                 r.line,
             ));

@@ -27,6 +27,10 @@ pub const REPORT_COLUMNS: &[Column] = &[
         name: "weight",
         required: false,
     },
+    Column {
+        name: "sigma",
+        required: false,
+    },
 ];
 
 /// One row of a reports file.
@@ -41,6 +45,9 @@ pub struct ReportRow {
     pub bearing_deg: f64,
     /// Greater than 0; 1 when the file has no `weight` column.
     pub weight: f64,
+    /// The report's own bearing noise (degrees, greater than 0), when the file has a
+    /// `sigma` column.
+    pub sigma_deg: Option<f64>,
     /// 1-based line of the row in its file, for later messages.
     pub line: usize,
 }
@@ -53,31 +60,38 @@ pub fn read_reports(path: &Path) -> Result<Vec<ReportRow>, InputError> {
 /// Parses the text of a reports CSV; `path` is only used in messages.
 pub fn parse_reports(text: &str, path: &Path) -> Result<Vec<ReportRow>, InputError> {
     let t = table::parse_table(text, path, REPORT_COLUMNS, "reports")?;
-    t.iter()
-        .map(|row| {
-            let sensor = row.required_text("sensor")?.to_string();
-            let target = row.text("target")?.map(str::to_string);
-            let time = row.required_number("time")?;
-            let bearing_deg = row.required_number("bearing")?;
-            let weight = match row.number("weight")? {
-                None => 1.0,
-                Some(w) if w > 0.0 => w,
-                Some(w) => {
-                    return Err(
-                        row.error("weight", format!("weight must be greater than 0, got {w}"))
-                    );
-                }
-            };
-            Ok(ReportRow {
-                sensor,
-                target,
-                time,
-                bearing_deg,
-                weight,
-                line: row.line,
-            })
+    t.map_rows(|row| {
+        let sensor = row.required_text("sensor")?.to_string();
+        let target = row.text("target")?.map(str::to_string);
+        let time = row.required_number("time")?;
+        let bearing_deg = row.required_number("bearing")?;
+        let weight = match row.number("weight")? {
+            None => 1.0,
+            Some(w) if w > 0.0 => w,
+            Some(w) => {
+                return Err(row.error("weight", format!("weight must be greater than 0, got {w}")));
+            }
+        };
+        let sigma_deg = match row.number("sigma")? {
+            None => None,
+            Some(v) if v > 0.0 => Some(v),
+            Some(v) => {
+                return Err(row.error(
+                    "sigma",
+                    format!("sigma (degrees) must be greater than 0, got {v}"),
+                ));
+            }
+        };
+        Ok(ReportRow {
+            sensor,
+            target,
+            time,
+            bearing_deg,
+            weight,
+            sigma_deg,
+            line: row.line,
         })
-        .collect()
+    })
 }
 
 #[cfg(test)]
@@ -120,6 +134,7 @@ mod tests {
                     time: 3.0,
                     bearing_deg: 10.5,
                     weight: 2.0,
+                    sigma_deg: None,
                     line: 2,
                 },
                 ReportRow {
@@ -128,6 +143,7 @@ mod tests {
                     time: 4.0,
                     bearing_deg: -20.0,
                     weight: 0.5,
+                    sigma_deg: None,
                     line: 3,
                 },
             ]
@@ -205,7 +221,22 @@ mod tests {
         assert_eq!(
             e.message,
             "column 'Wieght' is not one senloc reads (did you mean 'weight'?); known columns: \
-             sensor, time, bearing, target, weight"
+             sensor, time, bearing, target, weight, sigma"
+        );
+    }
+
+    #[test]
+    fn sigma_column_in_degrees_must_be_positive() {
+        let rows = parse("sensor,time,bearing,sigma\ns,1,2,0.5\n").unwrap();
+        assert_eq!(rows[0].sigma_deg, Some(0.5));
+        let e = err("sensor,time,bearing,sigma\ns,1,2,0.5\ns,2,2,0\n");
+        located(&e, 3, "sigma");
+        let e = err("sensor,time,bearing,sigma\ns,1,2,nan\n");
+        located(&e, 2, "sigma");
+        assert!(
+            parse("sensor,time,bearing\ns,1,2\n").unwrap()[0]
+                .sigma_deg
+                .is_none()
         );
     }
 
@@ -216,7 +247,7 @@ mod tests {
         assert_eq!(
             e.message,
             "column 'colour' is not one senloc reads; known columns: sensor, time, bearing, \
-             target, weight"
+             target, weight, sigma"
         );
     }
 

@@ -29,7 +29,7 @@ pub(crate) fn read_text(path: &Path) -> Result<String, InputError> {
     })
 }
 
-/// A parsed table: where each known column sits, and the data rows with their lines.
+/// A table's header, matched against the known columns, over the text of its data rows.
 pub(crate) struct Table<'a> {
     path: &'a Path,
     columns: &'static [Column],
@@ -37,13 +37,17 @@ pub(crate) struct Table<'a> {
     positions: Vec<Option<usize>>,
     /// Original spelling (trimmed) of each header cell, for messages.
     header: Vec<String>,
-    pub rows: Vec<(usize, StringRecord)>,
+    text: &'a str,
+    /// Byte offset of the first data row in `text`.
+    data_start: usize,
+    lines: LineIndex<'a>,
+    what: String,
 }
 
 /// `what` names the things the rows are ("reports", "track samples") in the message for a
 /// file without any.
 pub(crate) fn parse_table<'a>(
-    text: &str,
+    text: &'a str,
     path: &'a Path,
     columns: &'static [Column],
     what: &str,
@@ -51,15 +55,11 @@ pub(crate) fn parse_table<'a>(
     // Spreadsheets often save a byte-order mark, which would otherwise stick to the first
     // column name.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let mut reader = csv::ReaderBuilder::new()
-        .has_headers(true)
-        .flexible(false)
-        .trim(csv::Trim::All)
-        .from_reader(text.as_bytes());
+    let mut reader = reader_builder(true).from_reader(text.as_bytes());
     let lines = LineIndex::new(text);
     let header_record = reader
         .headers()
-        .map_err(|e| csv_error(path, &lines, &e))?
+        .map_err(|e| csv_error(path, &lines, &e, 0))?
         .clone();
     let header_line = lines.of_record(&header_record).unwrap_or(1);
     let header: Vec<String> = header_record.iter().map(|h| h.trim().to_string()).collect();
@@ -70,27 +70,127 @@ pub(crate) fn parse_table<'a>(
         ));
     }
     let positions = match_header(&header, columns, path, header_line)?;
-    let mut rows = Vec::new();
-    for record in reader.records() {
-        let record = record.map_err(|e| csv_error(path, &lines, &e))?;
-        let line = lines
-            .of_record(&record)
-            .unwrap_or(header_line + rows.len() + 1);
-        rows.push((line, record));
-    }
-    if rows.is_empty() {
-        return Err(InputError::new(
-            path,
-            format!("no {what}: the file has a header but no data rows"),
-        ));
-    }
+    let data_start = usize::try_from(reader.position().byte())
+        .unwrap_or(text.len())
+        .min(text.len());
     Ok(Table {
         path,
         columns,
         positions,
         header,
-        rows,
+        text,
+        data_start,
+        lines,
+        what: what.to_string(),
     })
+}
+
+fn reader_builder(headers: bool) -> csv::ReaderBuilder {
+    let mut b = csv::ReaderBuilder::new();
+    // No reader-side trimming: it copies every record; `Row::text` trims the fields it reads.
+    b.has_headers(headers).flexible(true);
+    b
+}
+
+/// Big data sections are split into chunks at line ends and parsed in parallel; below this
+/// size one thread is faster.
+const CHUNK_BYTES: usize = 1 << 20;
+
+impl<'a> Table<'a> {
+    /// Byte ranges of the data section that parse independently: split at line ends,
+    /// which is only safe when no field is quoted (a quoted field may hold a line end).
+    fn chunks(&self) -> Vec<(usize, usize)> {
+        let (start, end) = (self.data_start, self.text.len());
+        let data = &self.text.as_bytes()[start..end];
+        if data.len() < 2 * CHUNK_BYTES || data.contains(&b'"') {
+            return vec![(start, end)];
+        }
+        let mut out = Vec::new();
+        let mut from = start;
+        while end - from > CHUNK_BYTES {
+            let probe = from + CHUNK_BYTES;
+            match self.text.as_bytes()[probe..end]
+                .iter()
+                .position(|&c| c == b'\n')
+            {
+                Some(i) => {
+                    out.push((from, probe + i + 1));
+                    from = probe + i + 1;
+                }
+                None => break,
+            }
+        }
+        out.push((from, end));
+        out
+    }
+
+    /// Parses the rows of `start..end` in order, stopping at the first error.
+    fn parse_chunk<T>(
+        &self,
+        (start, end): (usize, usize),
+        f: &(dyn Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync),
+    ) -> Result<Vec<T>, InputError> {
+        let mut reader = reader_builder(false).from_reader(&self.text.as_bytes()[start..end]);
+        let mut record = StringRecord::new();
+        let mut out = Vec::new();
+        loop {
+            match reader.read_record(&mut record) {
+                Ok(false) => break,
+                Ok(true) => {}
+                Err(e) => return Err(csv_error(self.path, &self.lines, &e, start)),
+            }
+            let line = record
+                .position()
+                .and_then(|p| self.lines.of_byte(p.byte() + start as u64))
+                .unwrap_or(0);
+            if record.len() != self.header.len() {
+                return Err(InputError::new(
+                    self.path,
+                    format!(
+                        "this row has {} fields but the header has {}",
+                        record.len(),
+                        self.header.len()
+                    ),
+                )
+                .with_line(line));
+            }
+            out.push(f(&Row {
+                table: self,
+                line,
+                record: &record,
+            })?);
+        }
+        Ok(out)
+    }
+
+    /// Maps every data row, in file order, through `f`, in parallel for big files; the
+    /// error returned is the one of the earliest bad row.
+    pub fn map_rows<T: Send>(
+        &self,
+        f: impl Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync,
+    ) -> Result<Vec<T>, InputError> {
+        use rayon::prelude::*;
+        let chunks = self.chunks();
+        let parts: Vec<Result<Vec<T>, InputError>> = if chunks.len() == 1 {
+            vec![self.parse_chunk(chunks[0], &f)]
+        } else {
+            chunks
+                .par_iter()
+                .map(|&c| self.parse_chunk(c, &f))
+                .collect()
+        };
+        let mut out = Vec::new();
+        for p in parts {
+            out.extend(p?);
+        }
+        if out.is_empty() {
+            return Err(InputError::new(
+                self.path,
+                format!("no {}: the file has a header but no data rows", self.what),
+            ));
+        }
+        Ok(out)
+    }
 }
 
 /// Line numbers from byte offsets.
@@ -132,8 +232,11 @@ impl<'t> LineIndex<'t> {
     }
 }
 
-fn csv_error(path: &Path, lines: &LineIndex<'_>, e: &csv::Error) -> InputError {
-    let line = e.position().and_then(|p| lines.of_byte(p.byte()));
+/// `offset`: where in the text the failing reader started.
+fn csv_error(path: &Path, lines: &LineIndex<'_>, e: &csv::Error, offset: usize) -> InputError {
+    let line = e
+        .position()
+        .and_then(|p| lines.of_byte(p.byte() + offset as u64));
     let message = match e.kind() {
         csv::ErrorKind::UnequalLengths {
             expected_len, len, ..
@@ -315,13 +418,13 @@ fn levenshtein(a: &str, b: &str) -> usize {
 }
 
 /// One data row of a table, with located accessors for its values.
-pub(crate) struct Row<'t> {
+pub(crate) struct Row<'t, 'r> {
     table: &'t Table<'t>,
     pub line: usize,
-    record: &'t StringRecord,
+    record: &'r StringRecord,
 }
 
-impl<'t> Table<'t> {
+impl Table<'_> {
     pub fn has(&self, name: &str) -> bool {
         self.position(name).is_some()
     }
@@ -332,17 +435,9 @@ impl<'t> Table<'t> {
             .position(|c| c.name == name)
             .and_then(|i| self.positions.get(i).copied().flatten())
     }
-
-    pub fn iter(&'t self) -> impl Iterator<Item = Row<'t>> + 't {
-        self.rows.iter().map(move |(line, record)| Row {
-            table: self,
-            line: *line,
-            record,
-        })
-    }
 }
 
-impl Row<'_> {
+impl Row<'_, '_> {
     pub fn error(&self, field: &str, message: impl Into<String>) -> InputError {
         InputError::at(self.table.path, self.line, self.shown(field), message)
     }

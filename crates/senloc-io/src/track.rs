@@ -66,22 +66,27 @@ pub fn parse_track(text: &str, path: &Path) -> Result<TrackSet, InputError> {
     let t = table::parse_table(text, path, TRACK_COLUMNS, "track samples")?;
     let mut groups: Vec<Group> = Vec::new();
     let mut by_id: HashMap<Option<String>, usize> = HashMap::new();
-    for row in t.iter() {
+    let rows = t.map_rows(|row| {
         let time = row.required_number("time")?;
         let x = row.required_number("x")?;
         let y = row.required_number("y")?;
         let z = row.number("z")?.unwrap_or(0.0);
         let id = row.text("target")?.map(str::to_string);
-        let sample = TrackSample { t: time, x, y, z };
+        // The order check below needs the row's own error, with its spelling of 'time'.
+        let order_error = row.error("time", "");
+        Ok((row.line, id, TrackSample { t: time, x, y, z }, order_error))
+    })?;
+    for (line, id, sample, order_error) in rows {
+        let time = sample.t;
         let gi = match by_id.get(&id) {
             Some(&gi) => gi,
             None => {
                 by_id.insert(id.clone(), groups.len());
                 groups.push(Group {
                     id,
-                    first_line: row.line,
+                    first_line: line,
                     samples: Vec::new(),
-                    last_line: row.line,
+                    last_line: line,
                 });
                 groups.len() - 1
             }
@@ -103,14 +108,16 @@ pub fn parse_track(text: &str, path: &Path) -> Result<TrackSet, InputError> {
                         prev.t, g.last_line
                     )
                 };
-                return Err(row.error(
-                    "time",
-                    format!("{what}: the samples{of} must be in strictly increasing time order"),
-                ));
+                return Err(InputError {
+                    message: format!(
+                        "{what}: the samples{of} must be in strictly increasing time order"
+                    ),
+                    ..order_error
+                });
             }
         }
         g.samples.push(sample);
-        g.last_line = row.line;
+        g.last_line = line;
     }
 
     let has_target = t.has("target");

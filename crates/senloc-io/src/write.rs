@@ -22,7 +22,7 @@ pub struct TruthRow {
 
 /// One located sensor. The field names are a public contract (JSON keys and CSV columns):
 /// add fields, never rename them.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct SensorResult {
     pub id: String,
     pub x: f64,
@@ -35,6 +35,29 @@ pub struct SensorResult {
     pub n_triplets: Option<usize>,
     pub increments: Option<Vec<usize>>,
     pub passes: Option<usize>,
+    /// Standard deviations (m) and covariance (m^2) of the position; ml only.
+    pub sd_x: Option<f64>,
+    pub sd_y: Option<f64>,
+    pub cov_xy: Option<f64>,
+    /// Standard deviation of the bias (degrees); ml with the bias estimated.
+    pub sd_bias_deg: Option<f64>,
+    pub ellipse95: Option<Ellipse95>,
+    /// Bearing noise (degrees): estimated from the residuals, or the reports' own.
+    pub sigma_deg: Option<f64>,
+    pub rms_residual_deg: Option<f64>,
+    pub iterations: Option<usize>,
+    pub converged: Option<bool>,
+    /// Things about the fit a user should act on; empty when there are none.
+    pub warnings: Vec<String>,
+}
+
+/// The 95% error ellipse of a position.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct Ellipse95 {
+    pub semi_major_m: f64,
+    pub semi_minor_m: f64,
+    /// Compass direction of the major axis, degrees in [0, 180).
+    pub orientation_deg: f64,
 }
 
 /// A sensor that could not be located, and why.
@@ -50,16 +73,61 @@ fn csv_writer<W: Write>(w: W) -> csv::Writer<W> {
 
 /// Writes reports in the reports CSV format; an absent target is written as "1", the name
 /// an unnamed track's target gets.
+/// A `sigma` column is written when any row has one.
 pub fn write_reports_csv<W: Write>(w: W, rows: &[ReportRow]) -> io::Result<()> {
     let mut out = csv_writer(w);
-    out.write_record(["sensor", "target", "time", "bearing", "weight"])?;
+    let with_sigma = rows.iter().any(|r| r.sigma_deg.is_some());
+    let mut header = vec!["sensor", "target", "time", "bearing", "weight"];
+    if with_sigma {
+        header.push("sigma");
+    }
+    out.write_record(&header)?;
+    for r in rows {
+        let mut rec = vec![
+            r.sensor.clone(),
+            r.target.clone().unwrap_or_else(|| "1".into()),
+            r.time.to_string(),
+            r.bearing_deg.to_string(),
+            r.weight.to_string(),
+        ];
+        if with_sigma {
+            rec.push(opt(r.sigma_deg));
+        }
+        out.write_record(&rec)?;
+    }
+    out.flush()
+}
+
+/// One report's fit, for `--residuals`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct ResidualRow {
+    pub sensor: String,
+    pub target: String,
+    pub time: f64,
+    pub residual_deg: f64,
+    pub weight: f64,
+    pub outlier: bool,
+}
+
+/// Writes the per-report residuals: `sensor,target,time,residual_deg,weight,outlier`.
+pub fn write_residuals_csv<W: Write>(w: W, rows: &[ResidualRow]) -> io::Result<()> {
+    let mut out = csv_writer(w);
+    out.write_record([
+        "sensor",
+        "target",
+        "time",
+        "residual_deg",
+        "weight",
+        "outlier",
+    ])?;
     for r in rows {
         out.write_record([
             r.sensor.as_str(),
-            r.target.as_deref().unwrap_or("1"),
+            r.target.as_str(),
             &r.time.to_string(),
-            &r.bearing_deg.to_string(),
+            &r.residual_deg.to_string(),
             &r.weight.to_string(),
+            &r.outlier.to_string(),
         ])?;
     }
     out.flush()
@@ -125,8 +193,8 @@ fn opt<T: ToString>(v: Option<T>) -> String {
     v.map(|v| v.to_string()).unwrap_or_default()
 }
 
-/// Writes one row per located sensor; `increments` are joined by ';', absent values are
-/// empty.
+/// Writes one row per located sensor; `increments` are joined by ';', warnings by ' | ',
+/// the ellipse is flattened into `ellipse95_*` columns, absent values are empty.
 pub fn write_results_csv<W: Write>(w: W, ok: &[SensorResult]) -> io::Result<()> {
     let mut out = csv_writer(w);
     out.write_record([
@@ -141,6 +209,18 @@ pub fn write_results_csv<W: Write>(w: W, ok: &[SensorResult]) -> io::Result<()> 
         "n_triplets",
         "increments",
         "passes",
+        "sd_x",
+        "sd_y",
+        "cov_xy",
+        "sd_bias_deg",
+        "ellipse95_semi_major_m",
+        "ellipse95_semi_minor_m",
+        "ellipse95_orientation_deg",
+        "sigma_deg",
+        "rms_residual_deg",
+        "iterations",
+        "converged",
+        "warnings",
     ])?;
     for r in ok {
         let increments = r
@@ -159,6 +239,18 @@ pub fn write_results_csv<W: Write>(w: W, ok: &[SensorResult]) -> io::Result<()> 
             &opt(r.n_triplets),
             &increments.unwrap_or_default(),
             &opt(r.passes),
+            &opt(r.sd_x),
+            &opt(r.sd_y),
+            &opt(r.cov_xy),
+            &opt(r.sd_bias_deg),
+            &opt(r.ellipse95.map(|e| e.semi_major_m)),
+            &opt(r.ellipse95.map(|e| e.semi_minor_m)),
+            &opt(r.ellipse95.map(|e| e.orientation_deg)),
+            &opt(r.sigma_deg),
+            &opt(r.rms_residual_deg),
+            &opt(r.iterations),
+            &opt(r.converged),
+            &r.warnings.join(" | "),
         ])?;
     }
     out.flush()
@@ -181,6 +273,17 @@ mod tests {
             n_triplets: full.then_some(12),
             increments: full.then(|| vec![13, 14]),
             passes: full.then_some(2),
+            ellipse95: full.then_some(Ellipse95 {
+                semi_major_m: 3.0,
+                semi_minor_m: 1.0,
+                orientation_deg: 45.0,
+            }),
+            warnings: if full {
+                vec!["a".into(), "b".into()]
+            } else {
+                vec![]
+            },
+            ..SensorResult::default()
         }
     }
 
@@ -191,9 +294,11 @@ mod tests {
         assert_eq!(
             String::from_utf8(buf).unwrap(),
             "id,x,y,bias_deg,n_reports,method,bias_estimated,bias_spread_deg,n_triplets,\
-             increments,passes\n\
-             s1,2500.125,-0.1,1.5,48,classic,true,0.25,12,13;14,2\n\
-             \"s,2\",2500.125,-0.1,1.5,48,classic,false,,,,\n"
+             increments,passes,sd_x,sd_y,cov_xy,sd_bias_deg,ellipse95_semi_major_m,\
+             ellipse95_semi_minor_m,ellipse95_orientation_deg,sigma_deg,rms_residual_deg,\
+             iterations,converged,warnings\n\
+             s1,2500.125,-0.1,1.5,48,classic,true,0.25,12,13;14,2,,,,,3,1,45,,,,,a | b\n\
+             \"s,2\",2500.125,-0.1,1.5,48,classic,false,,,,,,,,,,,,,,,,\n"
         );
     }
 
@@ -208,7 +313,9 @@ mod tests {
         let s = &v["sensors"][0];
         assert_eq!(s["bias_spread_deg"], serde_json::Value::Null);
         assert_eq!(s["increments"], serde_json::Value::Null);
-        assert_eq!(s.as_object().map(|o| o.len()), Some(11));
+        assert_eq!(s.as_object().map(|o| o.len()), Some(21));
+        assert_eq!(s["warnings"], serde_json::json!([]));
+        assert_eq!(s["ellipse95"], serde_json::Value::Null);
     }
 
     #[test]

@@ -37,6 +37,7 @@ fn reports_round_trip_through_a_file() {
             time: v,
             bearing_deg: -v * 7.0,
             weight: v.abs() + 0.7,
+            sigma_deg: Some(v.abs() + 0.25),
             line: i + 2,
         })
         .collect();
@@ -59,6 +60,7 @@ fn reports_without_target_come_back_as_target_1() {
         time: 1.0,
         bearing_deg: 2.0,
         weight: 1.0,
+        sigma_deg: None,
         line: 2,
     }];
     let mut buf = Vec::new();
@@ -147,6 +149,7 @@ fn results_json_parses_back() {
             n_triplets: Some(11),
             increments: Some(vec![13]),
             passes: Some(2),
+            ..SensorResult::default()
         },
         SensorResult {
             id: "s2".into(),
@@ -160,6 +163,7 @@ fn results_json_parses_back() {
             n_triplets: None,
             increments: None,
             passes: None,
+            ..SensorResult::default()
         },
     ];
     let failed = vec![SensorFailure {
@@ -184,4 +188,34 @@ fn results_json_parses_back() {
     write_results_json(&mut buf, &[], &[]).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&buf).unwrap();
     assert_eq!(v, serde_json::json!({"sensors": [], "failed": []}));
+}
+
+#[test]
+fn big_files_parse_in_chunks_with_the_right_lines() {
+    // Over 2 MB, so the rows are parsed in parallel chunks split at line ends.
+    let mut text = String::from("sensor,time,bearing\n");
+    for i in 0..120_000 {
+        text.push_str(&format!("s{},{}.25,{}\n", i % 7, i, (i % 360) as f64 + 0.5));
+    }
+    assert!(text.len() > 2 << 20);
+    let rows = senloc_io::parse_reports(&text, Path::new("big.csv")).unwrap();
+    assert_eq!(rows.len(), 120_000);
+    for (i, r) in rows.iter().enumerate().step_by(9973) {
+        assert_eq!(r.line, i + 2);
+        assert_eq!(r.time, i as f64 + 0.25);
+        assert_eq!(r.sensor, format!("s{}", i % 7));
+    }
+    // Errors far into the file, in a later chunk, name their own line; the earliest wins.
+    let mut lines: Vec<String> = text.lines().map(str::to_string).collect();
+    lines[99_001] = "s1,oops,3".into();
+    lines[110_001] = "s1,4".into();
+    let bad = lines.join("\n") + "\n";
+    let e = senloc_io::parse_reports(&bad, Path::new("big.csv")).unwrap_err();
+    assert_eq!(e.line, Some(99_002), "{e}");
+    assert_eq!(e.field.as_deref(), Some("time"));
+    lines[99_001] = "s1,5,3".into();
+    let bad = lines.join("\n") + "\n";
+    let e = senloc_io::parse_reports(&bad, Path::new("big.csv")).unwrap_err();
+    assert_eq!(e.line, Some(110_002), "{e}");
+    assert!(e.message.contains("2 fields"), "{e}");
 }

@@ -5,6 +5,7 @@
 //! number of threads.
 
 pub mod error;
+pub mod montecarlo;
 pub mod paper;
 pub mod scenario;
 pub mod simulate;

@@ -20,9 +20,17 @@ pub enum Command {
     Locate(LocateArgs),
     /// Reproduce tables and figures of the 1975 report.
     Paper(PaperArgs),
-    /// The main job: simulate the report's appendix A field, locate every sensor, print a
-    /// table of truth, estimate and radial error.
+    /// The main job: simulate the report's appendix A field, locate every sensor both
+    /// ways (1975 and maximum likelihood), print a table of truth, estimate and error.
     Demo(DemoArgs),
+    /// The Cramér–Rao bound of each sensor's position and bias, from the truth, the track
+    /// and the reception times of the reports.
+    Crlb(CrlbArgs),
+    /// Fix emitters from bearings taken at known stations (radio telemetry, direction
+    /// finding): one fix per group.
+    Fix(FixArgs),
+    /// Benchmarks: accuracy against the bound, and locating speed.
+    Bench(BenchArgs),
 }
 
 #[derive(Debug, clap::Args)]
@@ -41,8 +49,20 @@ pub struct SimulateArgs {
 pub enum Method {
     /// The 1975 Sensor Position Locator.
     Classic,
-    /// Maximum likelihood (not yet available: runs classic, with a warning).
+    /// Maximum likelihood with the exact propagation delay, covariance and diagnostics.
     Ml,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LossArg {
+    /// Least squares: the maximum likelihood under Gaussian noise.
+    L2,
+    /// Huber (k = 1.345): resists wild bearings.
+    Huber,
+    /// Andrews' sine (a = 1.339), started from Huber: rejects wild bearings outright.
+    Andrews,
+    /// Cauchy (c = 2.385), started from Huber.
+    Cauchy,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -60,21 +80,35 @@ pub struct LocateArgs {
     /// Track CSV: columns time (s), x, y (m), optional z (m above the sensors), target.
     #[arg(long)]
     pub track: PathBuf,
-    #[arg(long, value_enum, default_value_t = Method::Classic)]
+    #[arg(long, value_enum, default_value_t = Method::Ml)]
     pub method: Method,
     /// `estimate`, or the sensors' bias in degrees (reported minus true bearing).
-    #[arg(long, default_value = "estimate")]
+    #[arg(long, default_value = "estimate", allow_hyphen_values = true)]
     pub bias: String,
+    /// A prior on the bias, `DEG,SD` in degrees (a compass reading and its accuracy); ml.
+    #[arg(long, allow_hyphen_values = true)]
+    pub bias_prior: Option<String>,
+    /// Loss of the ml fit.
+    #[arg(long, value_enum, default_value_t = LossArg::L2)]
+    pub loss: LossArg,
+    /// Bearing bins per circle of the sensors (quantisation enters the noise as
+    /// width^2/12 where the reports carry a sigma); ml.
+    #[arg(long)]
+    pub bins: Option<u32>,
+    /// Write each report's residual here (CSV: sensor, target, time, residual_deg,
+    /// weight, outlier); ml.
+    #[arg(long)]
+    pub residuals: Option<PathBuf>,
     /// Air temperature (Celsius) for the speed of sound (default 15).
     #[arg(long, conflicts_with = "sound_speed", allow_hyphen_values = true)]
     pub temperature: Option<f64>,
     /// Speed of sound (m/s), or `none` for no propagation delay (radio sensors).
     #[arg(long)]
     pub sound_speed: Option<String>,
-    /// Passes over the reports (the report's NPASS).
+    /// Passes over the reports (the report's NPASS); classic.
     #[arg(long, default_value_t = 5)]
     pub passes: usize,
-    /// Increment factor M of the bias triplets (chains step by 1 + NREP/M reports).
+    /// Increment factor M of the bias triplets (chains step by 1 + NREP/M reports); classic.
     #[arg(long, default_value_t = 4)]
     pub increment: usize,
     #[arg(long, value_enum, default_value_t = OutFormat::Json)]
@@ -119,4 +153,99 @@ pub struct DemoArgs {
     /// Seed of the simulation.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
+    /// The report's noise constant XK (sigma = XK sqrt(D + 1) radians, D in metres);
+    /// 0 gives the noise-free field of Table 1's first row.
+    #[arg(long, default_value_t = 0.0005)]
+    pub xk: f64,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct CrlbArgs {
+    /// Truth CSV: sensor, x, y, optional bias_deg (as `senloc simulate` writes it).
+    #[arg(long)]
+    pub truth: PathBuf,
+    /// Track CSV, as for `locate`.
+    #[arg(long)]
+    pub track: PathBuf,
+    /// Reports CSV giving the reception times (bearings are not used; a `sigma` column
+    /// overrides --sigma per report).
+    #[arg(long)]
+    pub reports: PathBuf,
+    /// Bearing noise, degrees.
+    #[arg(long)]
+    pub sigma: f64,
+    /// The bound with the bias known (default: unknown).
+    #[arg(long)]
+    pub bias_known: bool,
+    /// Air temperature (Celsius) for the speed of sound (default 15).
+    #[arg(long, conflicts_with = "sound_speed", allow_hyphen_values = true)]
+    pub temperature: Option<f64>,
+    /// Speed of sound (m/s), or `none`.
+    #[arg(long)]
+    pub sound_speed: Option<String>,
+    #[arg(long, value_enum, default_value_t = OutFormat::Json)]
+    pub format: OutFormat,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FixEstimatorArg {
+    /// Lenth's von Mises maximum likelihood.
+    Mle,
+    /// Lenth's Huber M-estimator.
+    Huber,
+    /// Lenth's Andrews M-estimator.
+    Andrews,
+    /// The plain least-squares intersection.
+    Lsq,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct FixArgs {
+    /// Observations CSV: group, x, y, bearing (degrees, from the station toward the
+    /// emitter).
+    #[arg(long)]
+    pub observations: PathBuf,
+    #[arg(long, value_enum, default_value_t = FixEstimatorArg::Mle)]
+    pub estimator: FixEstimatorArg,
+    /// Tuning constant c of the M-estimators.
+    #[arg(long, default_value_t = 1.5)]
+    pub tuning: f64,
+    #[arg(long, value_enum, default_value_t = OutFormat::Json)]
+    pub format: OutFormat,
+    /// Write the fixes here instead of standard output.
+    #[arg(long)]
+    pub output: Option<PathBuf>,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    pub what: BenchCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// RMSE / CRLB of ml and classic on the appendix A field (bias unknown, a report a
+    /// second, sigma 0.5 and 2 degrees).
+    Accuracy {
+        #[arg(long, default_value_t = 500)]
+        trials: u64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Times `locate` (parsing included) on a simulated field of many sensors.
+    Locate {
+        #[arg(long, default_value_t = 10_000)]
+        sensors: usize,
+        /// Reports per sensor.
+        #[arg(long, default_value_t = 60)]
+        reports: usize,
+        #[arg(long, value_enum, default_value_t = Method::Ml)]
+        method: Method,
+        /// Keep the generated files here (default: a temporary folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }

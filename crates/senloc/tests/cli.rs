@@ -76,23 +76,43 @@ fn simulate_then_locate_finds_the_truth() {
     assert!(truth.starts_with("sensor,x,y,bias_deg"));
     let r = dir.path().join("reports.csv");
     let t = dir.path().join("track.csv");
-    for bias in ["estimate", "0"] {
-        let o = locate(
-            r.to_str().unwrap(),
-            t.to_str().unwrap(),
-            &["--bias", bias, "--temperature", "15", "--passes", "8"],
-        );
-        assert!(o.status.success(), "{}", stderr(&o));
-        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
-        let sensors = v["sensors"].as_array().unwrap();
-        assert_eq!(sensors.len(), 3);
-        for s in sensors {
-            let off: f64 = s["id"].as_str().unwrap()[2..].parse().unwrap();
-            let (x, y) = (s["x"].as_f64().unwrap(), s["y"].as_f64().unwrap());
-            // Noise-free, 100000 bins: the 1975 method is within a metre.
-            assert!((x - 2500.0).hypot(y - off) < 1.0, "{s}");
-            assert_eq!(s["method"], "classic");
-            assert!(s["n_reports"].as_u64().unwrap() > 10);
+    for method in ["classic", "ml"] {
+        for bias in ["estimate", "0"] {
+            let o = locate(
+                r.to_str().unwrap(),
+                t.to_str().unwrap(),
+                &[
+                    "--method",
+                    method,
+                    "--bias",
+                    bias,
+                    "--temperature",
+                    "15",
+                    "--passes",
+                    "8",
+                ],
+            );
+            assert!(o.status.success(), "{}", stderr(&o));
+            let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+            let sensors = v["sensors"].as_array().unwrap();
+            assert_eq!(sensors.len(), 3);
+            for s in sensors {
+                let off: f64 = s["id"].as_str().unwrap()[2..].parse().unwrap();
+                let (x, y) = (s["x"].as_f64().unwrap(), s["y"].as_f64().unwrap());
+                // Noise-free, 100000 bins (0.0036 degree): both methods within a metre.
+                assert!((x - 2500.0).hypot(y - off) < 1.0, "{s}");
+                assert_eq!(s["method"], method);
+                assert!(s["n_reports"].as_u64().unwrap() > 10);
+                if method == "ml" {
+                    for k in ["sd_x", "sd_y", "cov_xy", "sigma_deg", "rms_residual_deg"] {
+                        assert!(s[k].is_number(), "{k}: {s}");
+                    }
+                    assert!(s["ellipse95"]["semi_major_m"].as_f64().unwrap() > 0.0);
+                    assert_eq!(s["converged"], true);
+                    assert!(s["warnings"].as_array().unwrap().is_empty(), "{s}");
+                    assert_eq!(s["sd_bias_deg"].is_number(), bias == "estimate");
+                }
+            }
         }
     }
     // CSV output, to a file.
@@ -100,7 +120,14 @@ fn simulate_then_locate_finds_the_truth() {
     let o = locate(
         r.to_str().unwrap(),
         t.to_str().unwrap(),
-        &["--format", "csv", "--output", out.to_str().unwrap()],
+        &[
+            "--method",
+            "classic",
+            "--format",
+            "csv",
+            "--output",
+            out.to_str().unwrap(),
+        ],
     );
     assert!(o.status.success(), "{}", stderr(&o));
     let csv = std::fs::read_to_string(out).unwrap();
@@ -233,8 +260,15 @@ fn bad_options_exit_2() {
         vec!["--bias", "north"],
         vec!["--sound-speed", "fast"],
         vec!["--temperature", "500"],
-        vec!["--passes", "1"],
-        vec!["--increment", "0"],
+        vec!["--method", "classic", "--passes", "1"],
+        vec!["--method", "classic", "--increment", "0"],
+        vec!["--method", "classic", "--loss", "huber"],
+        vec!["--bias-prior", "12"],
+        vec!["--bias-prior", "12,-1"],
+        vec!["--bias-prior", "12,2", "--bias", "3"],
+        vec!["--bins", "0"],
+        vec!["--loss", "median"],
+        vec!["--method", "fast"],
     ] {
         let o = locate(r.to_str().unwrap(), t.to_str().unwrap(), &extra);
         assert_eq!(o.status.code(), Some(2), "{extra:?}: {}", stderr(&o));
@@ -264,4 +298,250 @@ fn demo_runs_and_writes_its_files() {
         assert!(s.contains(id), "{s}");
     }
     assert!(out.join("reports.csv").exists());
+}
+
+/// A noisy field with a sigma column, simulated here: three sensors, 2 degrees of noise.
+fn noisy_field(dir: &Path, sigma_col: bool, wild_every: usize) -> (String, String) {
+    use std::fmt::Write as _;
+    let c = 340.504f64;
+    let mut track = String::from("time,x,y,z\n");
+    for i in -20..=140 {
+        let _ = writeln!(track, "{i},{},0,200", 50.0 * f64::from(i));
+    }
+    let mut reports = String::from(if sigma_col {
+        "sensor,time,bearing,sigma\n"
+    } else {
+        "sensor,time,bearing\n"
+    });
+    let mut k = 0usize;
+    for (id, sx, sy, bias) in [("A", 2500.0, 300.0, 4.0), ("B", 3000.0, -800.0, -7.0)] {
+        for i in 0..100 {
+            let t = f64::from(i) + 0.5;
+            // Emission time by fixed-point iteration on the straight track.
+            let mut tau = t;
+            for _ in 0..50 {
+                let (px, py) = (50.0 * tau, 0.0);
+                let d = ((px - sx) * (px - sx) + (py - sy) * (py - sy) + 200.0 * 200.0f64).sqrt();
+                tau = t - d / c;
+            }
+            let b = (50.0 * tau - sx).atan2(0.0 - sy).to_degrees() + bias;
+            k += 1;
+            // A fixed pseudo-noise of about 2 degrees rms, and every n-th report wild.
+            let noise = 2.0 * 1.2247 * (1.37 * k as f64).sin();
+            let b = if wild_every > 0 && k % wild_every == 0 {
+                b + 97.0
+            } else {
+                b + noise
+            };
+            if sigma_col {
+                let _ = writeln!(reports, "{id},{t},{b},2");
+            } else {
+                let _ = writeln!(reports, "{id},{t},{b}");
+            }
+        }
+    }
+    (write(dir, "r.csv", &reports), write(dir, "t.csv", &track))
+}
+
+#[test]
+fn ml_options_sigma_prior_residuals_loss_and_bins() {
+    let dir = tempfile::tempdir().unwrap();
+    let (r, t) = noisy_field(dir.path(), true, 0);
+    let json = |extra: &[&str]| -> serde_json::Value {
+        let o = locate(&r, &t, extra);
+        assert!(o.status.success(), "{extra:?}: {}", stderr(&o));
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let v = json(&[]);
+    let a = &v["sensors"][0];
+    assert_eq!(a["id"], "A");
+    // The reports' own sigma (2 degrees) is used, not estimated.
+    assert!((a["sigma_deg"].as_f64().unwrap() - 2.0).abs() < 1e-9, "{a}");
+    assert!((a["x"].as_f64().unwrap() - 2500.0).abs() < 5.0 * a["sd_x"].as_f64().unwrap());
+    // A tight compass prior pins the bias.
+    let v = json(&["--bias-prior", "4,0.001"]);
+    assert!((v["sensors"][0]["bias_deg"].as_f64().unwrap() - 4.0).abs() < 0.01);
+    // Quantised bearings widen the uncertainty.
+    let coarse = json(&["--bins", "64"]);
+    assert!(coarse["sensors"][0]["sd_x"].as_f64() > a["sd_x"].as_f64());
+    // Residuals file.
+    let res = dir.path().join("res.csv");
+    let o = locate(&r, &t, &["--residuals", res.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&res).unwrap();
+    assert!(text.starts_with("sensor,target,time,residual_deg,weight,outlier\n"));
+    assert_eq!(text.lines().count(), 201);
+    // Wild bearings: the robust loss marks them.
+    let (r2, t2) = noisy_field(dir.path(), false, 17);
+    let o = locate(
+        &r2,
+        &t2,
+        &["--loss", "andrews", "--residuals", res.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&res).unwrap();
+    let flagged = text.lines().filter(|l| l.ends_with(",true")).count();
+    assert_eq!(flagged, 200 / 17, "{text}");
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let w = v["sensors"][0]["warnings"].as_array().unwrap();
+    assert!(
+        w.iter().any(|w| w.as_str().unwrap().contains("outliers")),
+        "{w:?}"
+    );
+    // No delay (radio): accepted.
+    let o = locate(&r, &t, &["--sound-speed", "none"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_sigma_column() {
+    let dir = tempfile::tempdir().unwrap();
+    let t = write(dir.path(), "t.csv", "time,x,y\n0,0,0\n100,5000,0\n");
+    let r = write(
+        dir.path(),
+        "r.csv",
+        "sensor,time,bearing,sigma\nA,1,10,1\nA,2,20,-1\n",
+    );
+    let o = locate(&r, &t, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("r.csv:3: field 'sigma'"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn crlb_command() {
+    let dir = simulated();
+    let p = |f: &str| dir.path().join(f).to_str().unwrap().to_string();
+    let o = senloc(&[
+        "crlb",
+        "--truth",
+        &p("truth.csv"),
+        "--track",
+        &p("track.csv"),
+        "--reports",
+        &p("reports.csv"),
+        "--sigma",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let b = v["bounds"].as_array().unwrap();
+    assert_eq!(b.len(), 3);
+    let known = senloc(&[
+        "crlb",
+        "--truth",
+        &p("truth.csv"),
+        "--track",
+        &p("track.csv"),
+        "--reports",
+        &p("reports.csv"),
+        "--sigma",
+        "1",
+        "--bias-known",
+        "--format",
+        "csv",
+    ]);
+    let text = String::from_utf8_lossy(&known.stdout);
+    assert!(text.starts_with("id,n_reports,bias_known,sigma_deg,crlb_rmse_m"));
+    // Knowing the bias never hurts, and the bound scales with sigma.
+    let first: Vec<&str> = text.lines().nth(1).unwrap().split(',').collect();
+    let known_rmse: f64 = first[4].parse().unwrap();
+    assert!(known_rmse <= b[0]["crlb_rmse_m"].as_f64().unwrap());
+    let o = senloc(&[
+        "crlb",
+        "--truth",
+        &p("truth.csv"),
+        "--track",
+        &p("track.csv"),
+        "--reports",
+        &p("reports.csv"),
+        "--sigma",
+        "2",
+    ]);
+    let v2: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    let r =
+        v2["bounds"][0]["crlb_rmse_m"].as_f64().unwrap() / b[0]["crlb_rmse_m"].as_f64().unwrap();
+    assert!((r - 2.0).abs() < 1e-9);
+    let o = senloc(&[
+        "crlb",
+        "--truth",
+        &p("truth.csv"),
+        "--track",
+        &p("track.csv"),
+        "--reports",
+        &p("reports.csv"),
+        "--sigma",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn fix_command_every_estimator() {
+    let dir = tempfile::tempdir().unwrap();
+    // Four stations see an emitter at (400, 300); a fifth bearing in group g1 is wild.
+    let mut text = String::from("group,x,y,bearing\n");
+    let src = (400.0f64, 300.0f64);
+    for (i, (x, y)) in [
+        (0.0, 0.0),
+        (1000.0, 0.0),
+        (1000.0, 1000.0),
+        (0.0, 1000.0),
+        (500.0, -400.0),
+    ]
+    .iter()
+    .enumerate()
+    {
+        let b = (src.0 - x).atan2(src.1 - y).to_degrees();
+        let noise = [0.8, -0.5, 0.3, -0.9, 0.6][i];
+        text.push_str(&format!("g1,{x},{y},{}\n", b + noise));
+        text.push_str(&format!("g2,{x},{y},{}\n", b + noise));
+    }
+    text.push_str("g1,-300,200,170\n");
+    text.push_str("lonely,0,0,10\n");
+    let obs = write(dir.path(), "o.csv", &text);
+    for est in ["mle", "huber", "andrews", "lsq"] {
+        let o = senloc(&["fix", "--observations", &obs, "--estimator", est]);
+        // The lonely group has one bearing: reported, exit 2, the others still fixed.
+        assert_eq!(o.status.code(), Some(2), "{est}");
+        assert!(stderr(&o).contains("group 'lonely'"), "{}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        let f = v["fixes"].as_array().unwrap();
+        assert_eq!(f.len(), 2);
+        let g2 = &f[1];
+        assert_eq!(g2["group"], "g2");
+        assert_eq!(g2["n"], 5);
+        let (x, y) = (g2["x"].as_f64().unwrap(), g2["y"].as_f64().unwrap());
+        assert!((x - src.0).hypot(y - src.1) < 20.0, "{est}: {g2}");
+        for k in ["sd_x", "sd_y", "cov_xy"] {
+            assert!(g2[k].is_number(), "{k}");
+        }
+        assert!(g2["ellipse95"]["semi_major_m"].as_f64().unwrap() > 0.0);
+        if est == "andrews" {
+            // The wild bearing in g1 is rejected: g1 lands near the source too.
+            let g1 = &f[0];
+            let (x, y) = (g1["x"].as_f64().unwrap(), g1["y"].as_f64().unwrap());
+            assert!((x - src.0).hypot(y - src.1) < 20.0, "{g1}");
+        }
+    }
+    let o = senloc(&["fix", "--observations", &obs, "--tuning", "-1"]);
+    assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn bench_accuracy_small() {
+    let o = senloc(&["bench", "accuracy", "--trials", "20"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let s = String::from_utf8_lossy(&o.stdout);
+    assert_eq!(
+        s.lines()
+            .filter(|l| l.starts_with("| 1") || l.starts_with("| 5"))
+            .count(),
+        6,
+        "{s}"
+    );
+    assert!(s.contains("worst ml/CRLB"));
 }

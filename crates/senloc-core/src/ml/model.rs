@@ -1,8 +1,8 @@
 //! The bearing model with the exact propagation delay, and its analytic derivatives.
 
 use crate::error::CoreError;
-use crate::propagation::{emission_time_leg, emission_time_newton};
-use crate::track::{Track, Trajectory};
+use crate::propagation::{Emission, emission, emission_sampled_from};
+use crate::track::Track;
 
 /// The model bearing of one report and its gradient with respect to the sensor position.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -29,19 +29,41 @@ pub struct Prediction {
 /// first sample while the solver explores; the track is then extrapolated (the caller
 /// checks the final answer).
 pub fn predict(track: &Track, sx: f64, sy: f64, t: f64, c: f64) -> Result<Prediction, CoreError> {
-    let s = [sx, sy, 0.0];
-    let tau = match track {
-        Track::Leg(l) => emission_time_leg(l, s, t, c)?,
-        Track::Sampled(tr) => emission_time_newton(tr, s, t, c)?,
+    let em = emission(track, [sx, sy, 0.0], t, c)?;
+    Ok(from_emission(em, sx, sy, c))
+}
+
+/// [`predict`] for a solver that calls it again and again for one report: `hint` carries
+/// the track segment of the last emission from call to call (`usize::MAX` for none).
+pub fn predict_hinted(
+    track: &Track,
+    sx: f64,
+    sy: f64,
+    t: f64,
+    c: f64,
+    hint: &mut usize,
+) -> Result<Prediction, CoreError> {
+    let em = match track {
+        Track::Sampled(tr) => {
+            let start = (*hint != usize::MAX).then_some(*hint);
+            let (em, k) = emission_sampled_from(tr, [sx, sy, 0.0], t, c, start)?;
+            *hint = k;
+            em
+        }
+        Track::Leg(_) => emission(track, [sx, sy, 0.0], t, c)?,
     };
-    let p = track.position(tau);
+    Ok(from_emission(em, sx, sy, c))
+}
+
+fn from_emission(em: Emission, sx: f64, sy: f64, c: f64) -> Prediction {
+    let (tau, p) = (em.tau, em.p);
     let (e, n) = (p[0] - sx, p[1] - sy);
     let rho2 = e * e + n * n;
     let theta = e.atan2(n);
     let mut d_dx = -n / rho2;
     let mut d_dy = e / rho2;
     if c.is_finite() {
-        let v = track.velocity(tau);
+        let v = em.v;
         let r3 = (rho2 + p[2] * p[2]).sqrt();
         if r3 > 0.0 {
             let u = [e / r3, n / r3, p[2] / r3];
@@ -51,14 +73,14 @@ pub fn predict(track: &Track, sx: f64, sy: f64, t: f64, c: f64) -> Result<Predic
             d_dy += g * u[1] / denom;
         }
     }
-    Ok(Prediction {
+    Prediction {
         theta,
         d_dx,
         d_dy,
         rho: rho2.sqrt(),
         tau,
         p,
-    })
+    }
 }
 
 #[cfg(test)]

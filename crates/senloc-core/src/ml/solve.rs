@@ -3,13 +3,14 @@
 
 use super::linalg::{Sym, inv_sym, mul_vec};
 use super::loss::Loss;
-use super::model::predict;
+use super::model::predict_hinted;
 use super::start::{StartRow, closed_form_start};
 use crate::angle::{span, wrap_pi};
 use crate::classic::BiasMode;
 use crate::error::{CoreError, Degeneracy};
 use crate::report::SensorData;
 use crate::track::{Track, Trajectory};
+use std::cell::Cell;
 use std::fmt;
 
 /// Options of the modern locator.
@@ -183,6 +184,8 @@ struct Rep<'a> {
     scale: f64,
     pass: usize,
     index: usize,
+    /// The track segment of this report's last emission, to start the next search there.
+    hint: Cell<usize>,
 }
 
 /// Residuals and Jacobian rows at one parameter point.
@@ -192,6 +195,8 @@ struct Eval {
     rho: Vec<f64>,
     tau: Vec<f64>,
     theta: Vec<f64>,
+    /// Target positions at emission.
+    p: Vec<[f64; 2]>,
 }
 
 struct Problem<'a> {
@@ -216,15 +221,19 @@ impl Problem<'_> {
             rho: Vec::with_capacity(n),
             tau: Vec::with_capacity(n),
             theta: Vec::with_capacity(n),
+            p: Vec::with_capacity(n),
         };
         let b = self.bias_of(p);
         for rep in &self.reps {
-            let pr = predict(rep.track, p[0], p[1], rep.t, self.c)?;
+            let mut hint = rep.hint.get();
+            let pr = predict_hinted(rep.track, p[0], p[1], rep.t, self.c, &mut hint)?;
+            rep.hint.set(hint);
             e.r.push(wrap_pi(rep.alpha - pr.theta - b));
             e.j.push([-pr.d_dx, -pr.d_dy, -1.0]);
             e.rho.push(pr.rho);
             e.tau.push(pr.tau);
             e.theta.push(pr.theta);
+            e.p.push([pr.p[0], pr.p[1]]);
         }
         Ok(e)
     }
@@ -295,14 +304,15 @@ impl Problem<'_> {
 
     /// Levenberg-Marquardt on the IRLS cost at a fixed sigma; returns the point, its
     /// evaluation, the iterations used and whether it converged.
+    /// `e` is the evaluation at `p`.
     fn lm(
         &self,
         mut p: [f64; 3],
+        mut e: Eval,
         sigma: f64,
         loss: Loss,
         max_iter: usize,
     ) -> Result<([f64; 3], Eval, usize, bool), CoreError> {
-        let mut e = self.eval(&p)?;
         let mut cost = self.cost(&e, &p, sigma, loss);
         let mut lambda = 1e-3;
         for it in 1..=max_iter {
@@ -325,8 +335,9 @@ impl Problem<'_> {
                 let eq = self.eval(&q)?;
                 let cq = self.cost(&eq, &q, sigma, loss);
                 if cq <= cost {
-                    let small = d[0].hypot(d[1]) < 1e-7 * (1.0 + p[0].hypot(p[1]) * 1e-3)
-                        && (self.np < 3 || d[2].abs() < 1e-10);
+                    // A tenth of a millimetre and a nanoradian are far below any answer's
+                    // uncertainty; Gauss-Newton's last step before them is already exact.
+                    let small = d[0].hypot(d[1]) < 1e-4 && (self.np < 3 || d[2].abs() < 1e-9);
                     let flat = cost - cq <= 1e-15 * cost.max(1e-300);
                     p = q;
                     e = eq;
@@ -398,6 +409,7 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
                 scale,
                 pass: pi,
                 index: k,
+                hint: Cell::new(usize::MAX),
             });
         }
     }
@@ -439,7 +451,7 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
     let mut converged = false;
     for loss in stages {
         for _round in 0..20 {
-            let (q, eq, it, conv) = prob.lm(p, sigma, loss, opts.max_iter)?;
+            let (q, eq, it, conv) = prob.lm(p, e, sigma, loss, opts.max_iter)?;
             iterations += it;
             converged = conv;
             p = q;
@@ -592,10 +604,12 @@ fn start(prob: &Problem<'_>, opts: &MlOptions) -> Result<[f64; 3], CoreError> {
         .collect();
     let fail = || -> CoreError { Degeneracy::ParallelLines { cond: 0.0 }.into() };
     let (mut x, mut y, mut b) = closed_form_start(&rows, given).ok_or_else(fail)?;
-    for round in 0..3 {
+    // One weighted round on delay-corrected positions brings the start close enough for
+    // Levenberg-Marquardt; a robust loss gets a second that drops the worst residuals.
+    let rounds = if opts.loss == Loss::L2 { 1 } else { 2 };
+    for round in 0..rounds {
         let e = prob.eval(&[x, y, b])?;
-        let keep_all = opts.loss == Loss::L2 || round == 0;
-        let cut = if keep_all {
+        let cut = if round == 0 {
             f64::INFINITY
         } else {
             3.0 * prob.mad_sigma(&e)
@@ -605,12 +619,11 @@ fn start(prob: &Problem<'_>, opts: &MlOptions) -> Result<[f64; 3], CoreError> {
             if (e.r[i] / r.scale).abs() > cut {
                 continue;
             }
-            let pr = predict(r.track, x, y, r.t, prob.c)?;
             rows.push(StartRow {
-                px: pr.p[0],
-                py: pr.p[1],
+                px: e.p[i][0],
+                py: e.p[i][1],
                 alpha: r.alpha,
-                w: 1.0 / (r.scale * pr.rho.max(1.0)),
+                w: 1.0 / (r.scale * e.rho[i].max(1.0)),
             });
         }
         match closed_form_start(&rows, given) {

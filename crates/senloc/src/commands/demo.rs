@@ -1,100 +1,132 @@
 //! `senloc demo`: the main job. Simulates the report's appendix A field, writes the files,
-//! locates every sensor from those files and prints truth, estimate and error.
+//! locates every sensor from those files both ways (1975 and ml) and prints truth,
+//! estimate and error.
 
+use super::APPENDIX_A;
 use super::locate::{LocateSettings, load, locate_all, report_failures};
 use super::simulate::write_simulation;
 use crate::cli::{DemoArgs, Method};
 use crate::exit::{DataContext, Failure};
+use anyhow::anyhow;
 use senloc_core::classic::{BiasMode, ClassicOptions};
+use senloc_core::ml::MlOptions;
 use senloc_sim::Scenario;
 use std::fmt::Write;
 
-/// The report's appendix A field, shipped inside the binary so the demo runs anywhere.
-const APPENDIX_A: &str = include_str!("../../../../examples/appendix-a.toml");
-
 pub fn run(a: &DemoArgs) -> Result<(), Failure> {
-    let scenario = Scenario::from_toml_str(APPENDIX_A).data_ctx("examples/appendix-a.toml")?;
+    let mut scenario = Scenario::from_toml_str(APPENDIX_A).data_ctx("examples/appendix-a.toml")?;
+    if !a.xk.is_finite() || a.xk < 0.0 {
+        return Err(Failure::Data(anyhow!(
+            "--xk {}: expected a number >= 0",
+            a.xk
+        )));
+    }
+    scenario.noise.k = a.xk;
     let sim = senloc_sim::simulate(&scenario, a.seed).data_ctx("simulating appendix A")?;
     write_simulation(&sim, &a.out)?;
     let reports = a.out.join("reports.csv");
     let ds = load(&reports, &a.out.join("track.csv"))?;
 
-    let base = ClassicOptions {
-        sound_speed: sim.locator.sound_speed,
-        passes: sim.locator.passes,
-        increment: sim.locator.increment,
-        ..ClassicOptions::default()
-    };
-    let estimated = LocateSettings {
-        method: Method::Classic,
+    let c = sim.locator.sound_speed;
+    let settings = |method| LocateSettings {
+        method,
         classic: ClassicOptions {
             bias: BiasMode::Estimate,
-            ..base
+            sound_speed: c,
+            passes: sim.locator.passes,
+            increment: sim.locator.increment,
+        },
+        ml: MlOptions {
+            sound_speed: c,
+            ..MlOptions::default()
         },
     };
-    let (est, failed) = locate_all(&ds, &estimated);
-    report_failures(&reports, &failed, est.len())?;
+    let classic = locate_all(&ds, &settings(Method::Classic), false);
+    report_failures(&reports, &classic.failed, classic.ok.len())?;
+    let ml = locate_all(&ds, &settings(Method::Ml), false);
+    report_failures(&reports, &ml.failed, ml.ok.len())?;
 
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "senloc demo: the 1975 report's appendix A field (examples/appendix-a.toml, seed {}),\n\
-         target 50 m/s at 200 m; {} reports; files in {}/\n",
+        "senloc demo: the 1975 report's appendix A field (examples/appendix-a.toml), seed {}:\n\
+         target 50 m/s at 200 m, sensors 100, 500, 1000 m off the track, bias estimated,\n\
+         noise XK = {} (sigma = XK sqrt(D + 1) rad); {} reports; files in {}/\n",
         a.seed,
+        a.xk,
         sim.reports.len(),
         a.out.display()
     );
     let _ = writeln!(
         out,
-        "{:<8} {:>10} {:>10} {:>8} | {:<16} {:>10} {:>10} {:>9} {:>10}",
-        "sensor", "true x", "true y", "bias", "method", "x", "y", "bias", "radial m"
+        "{:<7} {:>8} {:>8} {:>6} | {:<7} {:>9} {:>9} {:>7} {:>8} | {:>9} {:>7}",
+        "sensor",
+        "true x",
+        "true y",
+        "bias",
+        "method",
+        "x",
+        "y",
+        "bias",
+        "error m",
+        "95% ell.",
+        "inside"
     );
+    let _ = writeln!(out, "{}", "-".repeat(103));
     for t in &sim.truth {
-        let Some(e) = est.iter().find(|e| e.id == t.sensor) else {
-            continue;
-        };
-        let given = LocateSettings {
-            method: Method::Classic,
-            classic: ClassicOptions {
-                bias: sim.locator.bias_for(t.bias_deg.to_radians()),
-                ..base
-            },
-        };
-        let idx = ds.sensors.iter().position(|s| s.id == t.sensor);
-        let set = idx.and_then(|i| {
-            senloc_core::classic::locate_classic(&ds.sensor_data(i), &given.classic).ok()
-        });
-        let row = |label: &str, x: f64, y: f64, b: f64| {
-            format!(
-                "{:<16} {:>10.2} {:>10.2} {:>9.3} {:>10.3}",
-                label,
-                x,
-                y,
-                b,
-                (x - t.x).hypot(y - t.y)
-            )
-        };
-        let _ = writeln!(
-            out,
-            "{:<8} {:>10.2} {:>10.2} {:>8.3} | {}",
-            t.sensor,
-            t.x,
-            t.y,
-            t.bias_deg,
-            row("classic, est.", e.x, e.y, e.bias_deg)
-        );
-        if let Some(s) = set {
+        for (label, set) in [("classic", &classic), ("ml", &ml)] {
+            let Some(e) = set.ok.iter().find(|e| e.id == t.sensor) else {
+                continue;
+            };
+            let (dx, dy) = (e.x - t.x, e.y - t.y);
+            let (ell, inside) = match e.ellipse95 {
+                Some(el) => {
+                    // Coordinates of the error along the ellipse's major and minor axes.
+                    let th = el.orientation_deg.to_radians();
+                    let along = dx * th.sin() + dy * th.cos();
+                    let across = dx * th.cos() - dy * th.sin();
+                    let m = (along / el.semi_major_m).powi(2) + (across / el.semi_minor_m).powi(2);
+                    (
+                        format!("{:.2} m", el.semi_major_m),
+                        if m <= 1.0 { "yes" } else { "no" }.to_string(),
+                    )
+                }
+                None => ("-".into(), "-".into()),
+            };
+            let first = label == "classic";
             let _ = writeln!(
                 out,
-                "{:<8} {:>10} {:>10} {:>8} | {}",
-                "",
-                "",
-                "",
-                "",
-                row("classic, set", s.x, s.y, s.bias.to_degrees())
+                "{:<7} {:>8} {:>8} {:>6} | {:<7} {:>9.2} {:>9.2} {:>7.3} {:>8.2} | {:>9} {:>7}",
+                if first { t.sensor.as_str() } else { "" },
+                if first {
+                    format!("{:.1}", t.x)
+                } else {
+                    String::new()
+                },
+                if first {
+                    format!("{:.1}", t.y)
+                } else {
+                    String::new()
+                },
+                if first {
+                    format!("{:.2}", t.bias_deg)
+                } else {
+                    String::new()
+                },
+                label,
+                e.x,
+                e.y,
+                e.bias_deg,
+                dx.hypot(dy),
+                ell,
+                inside
             );
         }
     }
+    let _ = writeln!(
+        out,
+        "\n95% ell.: semi-major axis of the ml 95% error ellipse; inside: whether it holds the truth."
+    );
     print!("{out}");
     Ok(())
 }

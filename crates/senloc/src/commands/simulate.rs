@@ -27,6 +27,7 @@ pub fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failure> {
             time: r.time,
             bearing_deg: r.bearing_deg,
             weight: r.weight,
+            sigma_deg: None,
             line: i + 2,
         })
         .collect();

@@ -1,0 +1,606 @@
+//! Reference suite for the modern locator: exact recovery, the resection, invariances,
+//! every warning, the bound's closed forms.
+
+use approx::assert_abs_diff_eq;
+use senloc_core::angle::{bearing, wrap_pi};
+use senloc_core::bound::crlb;
+use senloc_core::classic::BiasMode;
+use senloc_core::ml::{Loss, MlOptions, Warning, locate_ml};
+use senloc_core::propagation::emission_time;
+use senloc_core::{
+    Leg, Observation, SampledTrack, SensorData, TargetPass, Track, TrackSample, Trajectory,
+};
+
+const C: f64 = 340.504;
+
+fn leg(course_deg: f64, x: f64, y: f64, z: f64, speed: f64) -> Track {
+    Track::Leg(Leg {
+        course: course_deg.to_radians(),
+        speed,
+        x_ref: x,
+        y_ref: y,
+        t_ref: 0.0,
+        z,
+    })
+}
+
+/// Exact reports at the given reception times (delay included).
+fn exact(track: &Track, s: (f64, f64), bias: f64, times: &[f64], c: f64) -> Vec<Observation> {
+    times
+        .iter()
+        .map(|&t| {
+            let tau = emission_time(track, [s.0, s.1, 0.0], t, c).unwrap();
+            let p = track.position(tau);
+            Observation::new(t, bearing(s.0, s.1, p[0], p[1]) + bias)
+        })
+        .collect()
+}
+
+fn data<'a>(track: &'a Track, reports: Vec<Observation>) -> SensorData<'a> {
+    SensorData {
+        sensor: "s",
+        passes: vec![TargetPass {
+            target: "t",
+            track,
+            reports,
+        }],
+    }
+}
+
+fn times(a: f64, b: f64, dt: f64) -> Vec<f64> {
+    let mut v = Vec::new();
+    let mut t = a;
+    while t <= b {
+        v.push(t);
+        t += dt;
+    }
+    v
+}
+
+#[test]
+fn noise_free_recovery_on_legs_and_samples() {
+    let l = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let samples: Vec<TrackSample> = times(-20.0, 130.0, 1.0)
+        .iter()
+        .map(|&t| {
+            let p = l.position(t);
+            TrackSample {
+                t,
+                x: p[0],
+                y: p[1],
+                z: p[2],
+            }
+        })
+        .collect();
+    let sampled = Track::Sampled(SampledTrack::new(samples).unwrap());
+    for tr in [&l, &sampled] {
+        for &(off, b) in &[(100.0, 0.0), (500.0, -25.0f64), (1000.0, 170.0)] {
+            let s = (2500.0, off);
+            let reps = exact(tr, s, b.to_radians(), &times(0.0, 110.0, 1.0), C);
+            for bias in [BiasMode::Estimate, BiasMode::Given(b.to_radians())] {
+                let opts = MlOptions {
+                    bias,
+                    sound_speed: C,
+                    ..MlOptions::default()
+                };
+                let sol = locate_ml(&data(tr, reps.clone()), &opts).unwrap();
+                assert!(sol.converged);
+                assert_abs_diff_eq!(sol.x, s.0, epsilon = 1e-4);
+                assert_abs_diff_eq!(sol.y, s.1, epsilon = 1e-4);
+                assert_abs_diff_eq!(wrap_pi(sol.bias - b.to_radians()), 0.0, epsilon = 1e-8);
+                assert!(sol.warnings.is_empty(), "{:?}", sol.warnings);
+            }
+        }
+    }
+}
+
+#[test]
+fn three_noise_free_reports_give_the_exact_resection() {
+    // Three reports, bias unknown: three equations, three unknowns, an exact solution.
+    let tr = leg(30.0, -1000.0, -800.0, 0.0, 15.0);
+    let s = (300.0, 250.0);
+    let reps = exact(&tr, s, 0.4, &[10.0, 70.0, 140.0], C);
+    let sol = locate_ml(
+        &data(&tr, reps),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    assert_abs_diff_eq!(sol.x, s.0, epsilon = 1e-6);
+    assert_abs_diff_eq!(sol.y, s.1, epsilon = 1e-6);
+    assert_abs_diff_eq!(sol.bias, 0.4, epsilon = 1e-9);
+    assert_eq!(sol.dof, 0);
+}
+
+#[test]
+fn no_delay_for_radio() {
+    let tr = leg(0.0, 0.0, -3000.0, 0.0, 120.0);
+    let s = (700.0, 100.0);
+    let reps = exact(&tr, s, 0.0, &times(0.0, 50.0, 2.0), f64::INFINITY);
+    let opts = MlOptions {
+        sound_speed: f64::INFINITY,
+        ..MlOptions::default()
+    };
+    let sol = locate_ml(&data(&tr, reps.clone()), &opts).unwrap();
+    assert_abs_diff_eq!(sol.x, s.0, epsilon = 1e-5);
+    // The same reports read as sound are wrong by tens of metres: the delay matters.
+    let wrong = locate_ml(
+        &data(&tr, reps),
+        &MlOptions {
+            sound_speed: C,
+            ..opts
+        },
+    )
+    .unwrap();
+    assert!((wrong.x - s.0).hypot(wrong.y - s.1) > 10.0);
+}
+
+fn noisy(reps: &[Observation], sd_deg: f64) -> Vec<Observation> {
+    // A fixed, deterministic pseudo-noise (no randomness in core tests).
+    reps.iter()
+        .enumerate()
+        .map(|(i, o)| Observation {
+            bearing: o.bearing + sd_deg.to_radians() * (1.7 * (i as f64) + 0.3).sin() * 1.4,
+            ..*o
+        })
+        .collect()
+}
+
+#[test]
+fn translation_and_rotation_invariance() {
+    let l = Leg {
+        course: 1.2,
+        speed: 50.0,
+        x_ref: 0.0,
+        y_ref: 0.0,
+        t_ref: 0.0,
+        z: 200.0,
+    };
+    let tr = Track::Leg(l);
+    let reps = noisy(
+        &exact(&tr, (2500.0, 700.0), 0.1, &times(0.0, 100.0, 1.0), C),
+        1.0,
+    );
+    let base = locate_ml(
+        &data(&tr, reps.clone()),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    let moved = tr.translated(10.0, -7.0);
+    let m = locate_ml(
+        &data(&moved, reps.clone()),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    assert_abs_diff_eq!(m.x - base.x, 10.0, epsilon = 1e-3);
+    assert_abs_diff_eq!(m.y - base.y, -7.0, epsilon = 1e-3);
+    let phi: f64 = 0.9;
+    let rot = |x: f64, y: f64| {
+        (
+            x * phi.cos() + y * phi.sin(),
+            -x * phi.sin() + y * phi.cos(),
+        )
+    };
+    let (xr, yr) = rot(l.x_ref, l.y_ref);
+    let lr = Track::Leg(Leg {
+        course: l.course + phi,
+        x_ref: xr,
+        y_ref: yr,
+        ..l
+    });
+    let rr: Vec<Observation> = reps
+        .iter()
+        .map(|o| Observation {
+            bearing: o.bearing + phi,
+            ..*o
+        })
+        .collect();
+    let r = locate_ml(
+        &data(&lr, rr),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    let (ex, ey) = rot(base.x, base.y);
+    assert_abs_diff_eq!(r.x, ex, epsilon = 1e-3);
+    assert_abs_diff_eq!(r.y, ey, epsilon = 1e-3);
+    assert_abs_diff_eq!(wrap_pi(r.bias - base.bias), 0.0, epsilon = 1e-9);
+    assert_abs_diff_eq!(r.sigma, base.sigma, epsilon = 1e-9);
+}
+
+#[test]
+fn crlb_closed_form_broadside() {
+    // No delay, bias known, two reports from points at (-d, 0) and (d, 0) seen from the
+    // origin... use a sensor at (0, r) and targets at (+-a, 0): each gradient is
+    // (-n, e)/rho^2 with (e, n) = (+-a, -r); F = sum h h^T / sigma^2.
+    let tr = leg(90.0, -100.0, 0.0, 0.0, 10.0);
+    let (a, r, sig) = (100.0, 100.0, 0.01);
+    let reps = vec![Observation::new(0.0, 0.0), Observation::new(20.0, 0.0)];
+    let b = crlb(&data(&tr, reps), 0.0, r, sig, f64::INFINITY, true).unwrap();
+    let rho2 = a * a + r * r;
+    // h = (r, +-a) / rho2  ->  F = diag(2 r^2, 2 a^2) / (rho2^2 sigma^2).
+    let fxx = 2.0 * r * r / (rho2 * rho2 * sig * sig);
+    let fyy = 2.0 * a * a / (rho2 * rho2 * sig * sig);
+    assert_abs_diff_eq!(b.cov_xy[0][0], 1.0 / fxx, epsilon = 1e-9);
+    assert_abs_diff_eq!(b.cov_xy[1][1], 1.0 / fyy, epsilon = 1e-9);
+    assert_abs_diff_eq!(b.rmse, (1.0 / fxx + 1.0 / fyy).sqrt(), epsilon = 1e-9);
+    assert!(b.sd_bias.is_none());
+}
+
+#[test]
+fn unknown_bias_costs_more_and_bound_matches_fit_covariance() {
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let s = (2500.0, 500.0);
+    let t = times(0.0, 110.0, 1.0);
+    let reps = exact(&tr, s, 0.0, &t, C);
+    let sig = 0.5f64.to_radians();
+    let known = crlb(&data(&tr, reps.clone()), s.0, s.1, sig, C, true).unwrap();
+    let unknown = crlb(&data(&tr, reps.clone()), s.0, s.1, sig, C, false).unwrap();
+    assert!(unknown.rmse > known.rmse);
+    // With each report's sigma given, the fit's covariance at the truth is the bound.
+    let with_sigma: Vec<Observation> = reps
+        .iter()
+        .map(|o| Observation {
+            sigma: Some(sig),
+            ..*o
+        })
+        .collect();
+    let sol = locate_ml(
+        &data(&tr, with_sigma),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(!sol.sigma_estimated);
+    assert_abs_diff_eq!(
+        sol.cov[0][0],
+        unknown.cov_xy[0][0],
+        epsilon = 1e-6 * unknown.cov_xy[0][0]
+    );
+    assert_abs_diff_eq!(
+        sol.cov[1][1],
+        unknown.cov_xy[1][1],
+        epsilon = 1e-6 * unknown.cov_xy[1][1]
+    );
+    assert_abs_diff_eq!(
+        sol.cov[2][2].sqrt(),
+        unknown.sd_bias.unwrap(),
+        epsilon = 1e-9
+    );
+}
+
+#[test]
+fn bias_prior_pulls_the_bias() {
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let reps = noisy(
+        &exact(&tr, (2500.0, 1000.0), 0.05, &times(30.0, 60.0, 1.0), C),
+        2.0,
+    );
+    let free = locate_ml(
+        &data(&tr, reps.clone()),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    let tight = MlOptions {
+        sound_speed: C,
+        bias_prior: Some((0.05, 1e-6)),
+        ..MlOptions::default()
+    };
+    let p = locate_ml(&data(&tr, reps), &tight).unwrap();
+    assert_abs_diff_eq!(p.bias, 0.05, epsilon = 1e-5);
+    assert!(p.cov[2][2].sqrt() < 1.1e-6);
+    assert!(free.cov[2][2] > p.cov[2][2]);
+}
+
+#[test]
+fn warning_small_span() {
+    // A short stretch of a far track: bearings span a few degrees.
+    let tr = leg(90.0, 0.0, 0.0, 0.0, 10.0);
+    let reps = noisy(
+        &exact(&tr, (2500.0, 3000.0), 0.0, &times(200.0, 300.0, 2.0), C),
+        0.3,
+    );
+    let sol = locate_ml(
+        &data(&tr, reps),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    let w = sol
+        .warnings
+        .iter()
+        .find(|w| matches!(w, Warning::SmallBearingSpan { .. }));
+    let w = w.unwrap_or_else(|| panic!("{:?}", sol.warnings));
+    let text = w.to_string();
+    assert!(text.contains("second leg on the other side"), "{text}");
+    let Warning::SmallBearingSpan { span_deg, .. } = w else {
+        unreachable!()
+    };
+    assert!(*span_deg > 1.0 && *span_deg < 30.0, "{span_deg}");
+}
+
+#[test]
+fn warning_track_through_sensor() {
+    // The track passes 2 m from the sensor.
+    let tr = leg(90.0, 0.0, 0.0, 0.0, 10.0);
+    let reps = noisy(
+        &exact(&tr, (500.0, 2.0), 0.0, &times(0.0, 100.0, 1.0), C),
+        0.2,
+    );
+    let sol = locate_ml(
+        &data(&tr, reps),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(
+        sol.warnings
+            .iter()
+            .any(|w| matches!(w, Warning::TrackNearSensor { .. })),
+        "{:?}",
+        sol.warnings
+    );
+}
+
+#[test]
+fn warning_mirrored_sensor() {
+    // On one straight pass a mirrored sensor cannot be told from one mirrored across the
+    // track (reflection keeps every distance), so the check needs a turn: east, then north.
+    let tr = Track::Sampled(
+        SampledTrack::new(vec![
+            TrackSample {
+                t: 0.0,
+                x: 0.0,
+                y: 0.0,
+                z: 100.0,
+            },
+            TrackSample {
+                t: 60.0,
+                x: 3000.0,
+                y: 0.0,
+                z: 100.0,
+            },
+            TrackSample {
+                t: 120.0,
+                x: 3000.0,
+                y: 3000.0,
+                z: 100.0,
+            },
+        ])
+        .unwrap(),
+    );
+    let reps: Vec<Observation> = exact(&tr, (2200.0, 700.0), 0.3, &times(12.0, 115.0, 1.0), C)
+        .into_iter()
+        .map(|o| Observation {
+            bearing: -o.bearing,
+            ..o
+        })
+        .collect();
+    let opts = MlOptions {
+        sound_speed: C,
+        ..MlOptions::default()
+    };
+    let sol = locate_ml(&data(&tr, noisy(&reps, 0.5)), &opts).unwrap();
+    let w = sol
+        .warnings
+        .iter()
+        .find(|w| matches!(w, Warning::Mirrored { .. }));
+    assert!(
+        w.is_some(),
+        "{:?} sigma {}",
+        sol.warnings,
+        sol.sigma.to_degrees()
+    );
+    assert!(w.unwrap().to_string().contains("negate"));
+    // The same sensor reporting the right way round raises no such warning.
+    let fine = exact(&tr, (2200.0, 700.0), 0.3, &times(12.0, 115.0, 1.0), C);
+    let sol = locate_ml(&data(&tr, noisy(&fine, 0.5)), &opts).unwrap();
+    assert!(
+        !sol.warnings
+            .iter()
+            .any(|w| matches!(w, Warning::Mirrored { .. }))
+    );
+}
+
+#[test]
+fn warning_not_converged() {
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let reps = noisy(
+        &exact(&tr, (2500.0, 500.0), 0.3, &times(0.0, 110.0, 1.0), C),
+        1.0,
+    );
+    let opts = MlOptions {
+        sound_speed: C,
+        max_iter: 1,
+        ..MlOptions::default()
+    };
+    // The closed-form start ignores the noise weighting, so one step cannot settle.
+    let sol = locate_ml(&data(&tr, reps), &opts).unwrap();
+    assert!(!sol.converged);
+    let w = sol
+        .warnings
+        .iter()
+        .find(|w| matches!(w, Warning::NotConverged { .. }));
+    assert!(
+        w.unwrap().to_string().contains("did not converge"),
+        "{:?}",
+        sol.warnings
+    );
+}
+
+#[test]
+fn robust_losses_resist_wild_bearings() {
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let s = (2500.0, 500.0);
+    let mut reps = noisy(&exact(&tr, s, 0.0, &times(0.0, 110.0, 1.0), C), 0.5);
+    for i in (0..reps.len()).step_by(12) {
+        reps[i].bearing += 2.0 + 0.1 * i as f64; // wild: radians off
+    }
+    let l2 = locate_ml(
+        &data(&tr, reps.clone()),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    for loss in [Loss::HUBER, Loss::ANDREWS, Loss::CAUCHY] {
+        let sol = locate_ml(
+            &data(&tr, reps.clone()),
+            &MlOptions {
+                sound_speed: C,
+                loss,
+                ..MlOptions::default()
+            },
+        )
+        .unwrap();
+        let err = (sol.x - s.0).hypot(sol.y - s.1);
+        let err_l2 = (l2.x - s.0).hypot(l2.y - s.1);
+        assert!(err < err_l2 / 3.0, "{loss:?}: {err} vs l2 {err_l2}");
+        let flagged: Vec<usize> = sol
+            .residuals
+            .iter()
+            .filter(|r| r.outlier)
+            .map(|r| r.index)
+            .collect();
+        for i in (0..reps.len()).step_by(12) {
+            assert!(
+                flagged.contains(&i),
+                "{loss:?}: report {i} not flagged: {flagged:?}"
+            );
+        }
+        assert!(
+            sol.warnings
+                .iter()
+                .any(|w| matches!(w, Warning::Outliers { .. }))
+        );
+    }
+}
+
+#[test]
+fn bins_widen_the_noise_model() {
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let reps: Vec<Observation> = exact(&tr, (2500.0, 500.0), 0.0, &times(0.0, 110.0, 1.0), C)
+        .into_iter()
+        .map(|o| Observation {
+            sigma: Some(0.5f64.to_radians()),
+            ..o
+        })
+        .collect();
+    let plain = locate_ml(
+        &data(&tr, reps.clone()),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    let width = std::f64::consts::TAU / 256.0;
+    let binned = locate_ml(
+        &data(&tr, reps),
+        &MlOptions {
+            sound_speed: C,
+            bin_width: Some(width),
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    let s0 = 0.5f64.to_radians();
+    let ratio = (s0 * s0 + width * width / 12.0) / (s0 * s0);
+    assert_abs_diff_eq!(
+        binned.cov[0][0] / plain.cov[0][0],
+        ratio,
+        epsilon = 1e-6 * ratio
+    );
+}
+
+#[test]
+fn degenerate_inputs_are_reported() {
+    use senloc_core::{CoreError, Degeneracy};
+    let tr = leg(90.0, 0.0, 0.0, 0.0, 10.0);
+    let r2 = vec![Observation::new(0.0, 0.1), Observation::new(1.0, 0.2)];
+    assert!(matches!(
+        locate_ml(&data(&tr, r2), &MlOptions::default()),
+        Err(CoreError::Degenerate(Degeneracy::TooFewReports {
+            need: 3,
+            ..
+        }))
+    ));
+    let same: Vec<Observation> = (0..6).map(|i| Observation::new(i as f64, 0.7)).collect();
+    assert!(matches!(
+        locate_ml(&data(&tr, same), &MlOptions::default()),
+        Err(CoreError::Degenerate(Degeneracy::BearingsDoNotMove { .. }))
+    ));
+    let mixed = vec![
+        Observation {
+            sigma: Some(0.01),
+            ..Observation::new(0.0, 0.1)
+        },
+        Observation::new(1.0, 0.2),
+        Observation::new(2.0, 0.3),
+    ];
+    assert!(matches!(
+        locate_ml(&data(&tr, mixed), &MlOptions::default()),
+        Err(CoreError::InvalidOption(_))
+    ));
+}
+
+#[test]
+fn warning_extrapolated_track() {
+    // The track starts at t = 0 but the first reports were emitted before it.
+    let l = leg(90.0, 0.0, 0.0, 100.0, 50.0);
+    let samples: Vec<TrackSample> = times(0.0, 120.0, 1.0)
+        .iter()
+        .map(|&t| {
+            let p = l.position(t);
+            TrackSample {
+                t,
+                x: p[0],
+                y: p[1],
+                z: p[2],
+            }
+        })
+        .collect();
+    let sampled = Track::Sampled(SampledTrack::new(samples).unwrap());
+    let reps = exact(&l, (2500.0, 800.0), 0.0, &times(0.0, 100.0, 1.0), C);
+    let sol = locate_ml(
+        &data(&sampled, reps),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    let w = sol
+        .warnings
+        .iter()
+        .find(|w| matches!(w, Warning::ExtrapolatedTrack { .. }));
+    assert!(
+        w.unwrap()
+            .to_string()
+            .contains("extend the track backwards"),
+        "{:?}",
+        sol.warnings
+    );
+    // Straight-line extrapolation of a straight leg is exact: the answer is still right.
+    assert_abs_diff_eq!(sol.x, 2500.0, epsilon = 1e-3);
+}

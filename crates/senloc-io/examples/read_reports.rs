@@ -1,0 +1,16 @@
+//! Times reading a reports file: `cargo run --release -p senloc-io --example read_reports FILE`.
+
+fn main() {
+    let Some(path) = std::env::args().nth(1) else {
+        eprintln!("usage: read_reports FILE");
+        std::process::exit(2);
+    };
+    let t = std::time::Instant::now();
+    match senloc_io::read_reports(std::path::Path::new(&path)) {
+        Ok(rows) => println!("{} rows in {:.3} s", rows.len(), t.elapsed().as_secs_f64()),
+        Err(e) => {
+            eprintln!("{e}");
+            std::process::exit(2);
+        }
+    }
+}

@@ -1,0 +1,203 @@
+//! `senloc bench`: accuracy against the Cramér–Rao bound, and the speed of `locate`.
+
+use super::APPENDIX_A;
+use super::locate::{LocateSettings, format_results, locate_all};
+use super::simulate::write_simulation;
+use crate::cli::{BenchArgs, BenchCommand, Method};
+use crate::exit::{DataContext, Failure, OtherContext};
+use anyhow::anyhow;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use senloc_core::classic::{BiasMode, ClassicOptions};
+use senloc_core::ml::{Loss, MlOptions};
+use senloc_sim::montecarlo::{McField, McMethod, run as mc_run};
+use senloc_sim::{Scenario, SensorSpec};
+use std::path::PathBuf;
+use std::time::Instant;
+
+pub fn run(a: &BenchArgs) -> Result<(), Failure> {
+    match &a.what {
+        BenchCommand::Accuracy { trials, seed } => accuracy(*trials, *seed),
+        BenchCommand::Locate {
+            sensors,
+            reports,
+            method,
+            out,
+            seed,
+        } => locate(*sensors, *reports, *method, out.clone(), *seed),
+    }
+}
+
+/// A progress bar on a terminal; nothing when standard error is piped.
+fn progress(n: u64, what: &str) -> ProgressBar {
+    let pb = ProgressBar::with_draw_target(Some(n), ProgressDrawTarget::stderr());
+    pb.set_style(
+        ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {eta}")
+            .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    pb.set_message(what.to_string());
+    pb
+}
+
+fn accuracy(trials: u64, seed: u64) -> Result<(), Failure> {
+    if trials == 0 {
+        return Err(Failure::Data(anyhow!("--trials 0: expected at least 1")));
+    }
+    let cells = [100.0, 500.0, 1000.0]
+        .iter()
+        .flat_map(|&o| [0.5, 2.0].map(move |s| (o, s)))
+        .collect::<Vec<_>>();
+    let pb = progress(trials * 2 * cells.len() as u64, "accuracy");
+    let start = Instant::now();
+    let mut rows = Vec::new();
+    for &(off, sig) in &cells {
+        let f = McField::appendix_a(off, sig, 0.0);
+        let bound = f.bound(false).data_ctx("the bound")?;
+        let tick = || pb.inc(1);
+        let ml = mc_run(&f, McMethod::Ml(Loss::L2), false, trials, seed, &tick);
+        let cl = mc_run(&f, McMethod::Classic, false, trials, seed, &tick);
+        rows.push((off, sig, f.times[0].len(), bound.rmse, ml, cl));
+    }
+    pb.finish_and_clear();
+    println!(
+        "Accuracy on the appendix A field: sensor 100/500/1000 m off a straight 50 m/s track at \
+         200 m,\none report a second within 3000 m, Gaussian bearing noise, bias unknown; \
+         {trials} trials per cell, seed {seed}.\n"
+    );
+    println!(
+        "| offset m | sigma deg | reports | CRLB m | ml RMSE m | ml/CRLB | classic RMSE m | classic/CRLB | ml 95% coverage |"
+    );
+    println!("|---|---|---|---|---|---|---|---|---|");
+    for (off, sig, n, b, ml, cl) in &rows {
+        println!(
+            "| {off} | {sig} | {n} | {b:.3} | {:.3} | {:.3} | {:.3} | {:.3} | {:.1}% |",
+            ml.rmse,
+            ml.rmse / b,
+            cl.rmse,
+            cl.rmse / b,
+            100.0 * ml.coverage.unwrap_or(f64::NAN)
+        );
+        if ml.failures + cl.failures > 0 {
+            println!(
+                "  ({} ml and {} classic trials failed and are left out)",
+                ml.failures, cl.failures
+            );
+        }
+    }
+    let worst = rows.iter().map(|r| r.4.rmse / r.3).fold(0.0f64, f64::max);
+    println!(
+        "\nworst ml/CRLB {worst:.3} (goal <= 1.05); {:.1} s on {} threads",
+        start.elapsed().as_secs_f64(),
+        rayon::current_num_threads()
+    );
+    Ok(())
+}
+
+/// A field of `n` sensors along a straight 50 km leg, each hearing about `per` reports.
+fn big_field(n: usize, per: usize) -> Result<Scenario, Failure> {
+    let mut s = Scenario::from_toml_str(APPENDIX_A).data_ctx("examples/appendix-a.toml")?;
+    let rows = 4;
+    let cols = n.div_ceil(rows);
+    let offsets = [-400.0, -150.0, 150.0, 400.0];
+    let spacing = 50_000.0 / cols as f64;
+    s.sensors = (0..n)
+        .map(|i| SensorSpec {
+            id: format!("S{i:05}"),
+            x: 3000.0 + spacing * (i / rows) as f64,
+            y: offsets[i % rows],
+            bias_deg: ((i * 37) % 21) as f64 - 10.0,
+        })
+        .collect();
+    // Reports every 2 s over the ~122 s each sensor hears the target, capped at `per`.
+    s.field.freq_change_s = 2.0;
+    s.field.range_m = 3100.0;
+    s.field.max_reports = per;
+    s.noise.k = 0.0005;
+    Ok(s)
+}
+
+fn locate(
+    n: usize,
+    per: usize,
+    method: Method,
+    out: Option<PathBuf>,
+    seed: u64,
+) -> Result<(), Failure> {
+    if n == 0 || per < 3 {
+        return Err(Failure::Data(anyhow!(
+            "expected at least 1 sensor and 3 reports per sensor"
+        )));
+    }
+    let dir = out.unwrap_or_else(|| {
+        std::env::temp_dir().join(format!("senloc-bench-{}", std::process::id()))
+    });
+    let t0 = Instant::now();
+    let scenario = big_field(n, per)?;
+    let sim = senloc_sim::simulate(&scenario, seed).data_ctx("simulating the field")?;
+    write_simulation(&sim, &dir)?;
+    let t_sim = t0.elapsed().as_secs_f64();
+    let reports = dir.join("reports.csv");
+    let track = dir.join("track.csv");
+    let settings = LocateSettings {
+        method,
+        classic: ClassicOptions {
+            bias: BiasMode::Estimate,
+            sound_speed: sim.locator.sound_speed,
+            ..ClassicOptions::default()
+        },
+        ml: MlOptions {
+            sound_speed: sim.locator.sound_speed,
+            ..MlOptions::default()
+        },
+    };
+    // The timed part: what `senloc locate` does, parsing and output included.
+    let t1 = Instant::now();
+    let rows = senloc_io::read_reports(&reports).data_err()?;
+    let t_read = t1.elapsed().as_secs_f64();
+    let tracks = senloc_io::read_track(&track).data_err()?;
+    let ds = senloc_io::assemble(&rows, &reports, &tracks).data_err()?;
+    drop(rows);
+    let t_parse = t1.elapsed().as_secs_f64();
+    eprintln!(
+        "(reports read in {t_read:.3} s, track and assembly {:.3} s)",
+        t_parse - t_read
+    );
+    let done = locate_all(&ds, &settings, false);
+    let t_solve = t1.elapsed().as_secs_f64() - t_parse;
+    let buf = format_results(&done, crate::cli::OutFormat::Json)?;
+    std::fs::write(dir.join("results.json"), &buf).other_ctx("writing results.json")?;
+    let total = t1.elapsed().as_secs_f64();
+    let nrep = sim.reports.len();
+    let errs: Vec<f64> = done
+        .ok
+        .iter()
+        .filter_map(|r| {
+            let t = sim.truth.iter().find(|t| t.sensor == r.id)?;
+            Some((r.x - t.x).hypot(r.y - t.y))
+        })
+        .collect();
+    let mean_err = errs.iter().sum::<f64>() / errs.len().max(1) as f64;
+    println!(
+        "locate --method {}: {} sensors, {nrep} reports ({:.1} per sensor); simulated in {t_sim:.2} s\n\
+         read and check {t_parse:.3} s, solve {t_solve:.3} s, write {:.3} s; total {total:.3} s on {} \
+         threads: {:.0} reports/s, {:.0} sensors/s\n\
+         {} located, {} failed, mean radial error {mean_err:.2} m\n\
+         files in {} (time the CLI itself with: senloc locate --reports {} --track {} --output /dev/null)",
+        if method == Method::Ml {
+            "ml"
+        } else {
+            "classic"
+        },
+        sim.truth.len(),
+        nrep as f64 / sim.truth.len() as f64,
+        total - t_parse - t_solve,
+        rayon::current_num_threads(),
+        nrep as f64 / total,
+        sim.truth.len() as f64 / total,
+        done.ok.len(),
+        done.failed.len(),
+        dir.display(),
+        reports.display(),
+        track.display()
+    );
+    Ok(())
+}
