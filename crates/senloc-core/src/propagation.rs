@@ -119,8 +119,7 @@ pub fn emission_sampled_from(
     let mut dir = 0i8;
     loop {
         let (a, b) = (&smp[k], &smp[k + 1]);
-        let dt = b.t - a.t;
-        let v = [(b.x - a.x) / dt, (b.y - a.y) / dt, (b.z - a.z) / dt];
+        let v = tr.segment_velocity(k);
         // The segment's line, extended to time t.
         let pk = [
             a.x + v[0] * (t - a.t),
@@ -137,12 +136,8 @@ pub fn emission_sampled_from(
             k += 1;
             dir = 1;
         } else {
-            let f = (tau - a.t) / dt;
-            let p = [
-                a.x + f * (b.x - a.x),
-                a.y + f * (b.y - a.y),
-                a.z + f * (b.z - a.z),
-            ];
+            let f = tau - a.t;
+            let p = [a.x + f * v[0], a.y + f * v[1], a.z + f * v[2]];
             return Ok((Emission { tau, p, v }, k));
         }
     }

@@ -77,6 +77,9 @@ pub struct TrackSample {
 #[derive(Debug, Clone, PartialEq)]
 pub struct SampledTrack {
     samples: Vec<TrackSample>,
+    /// Velocity of each segment (samples[i] to samples[i+1]), kept because the emission
+    /// solver asks for it millions of times.
+    velocities: Vec<[f64; 3]>,
     max_speed: f64,
 }
 
@@ -115,7 +118,12 @@ impl SampledTrack {
                     .sqrt();
             max_speed = max_speed.max(d / dt);
         }
-        Ok(SampledTrack { samples, max_speed })
+        let velocities = velocities_of(&samples);
+        Ok(SampledTrack {
+            samples,
+            velocities,
+            max_speed,
+        })
     }
 
     /// The samples, in time order.
@@ -123,12 +131,16 @@ impl SampledTrack {
         &self.samples
     }
 
+    /// The velocity of segment `i` (from sample i to sample i + 1).
+    pub fn segment_velocity(&self, i: usize) -> [f64; 3] {
+        self.velocities[i]
+    }
+
     /// Position and velocity at `t` with one search.
     pub fn state(&self, t: f64) -> ([f64; 3], [f64; 3]) {
         let i = self.segment(t);
-        let (a, b) = (&self.samples[i], &self.samples[i + 1]);
-        let dt = b.t - a.t;
-        let v = [(b.x - a.x) / dt, (b.y - a.y) / dt, (b.z - a.z) / dt];
+        let a = &self.samples[i];
+        let v = self.velocities[i];
         let f = t - a.t;
         ([a.x + f * v[0], a.y + f * v[1], a.z + f * v[2]], v)
     }
@@ -159,10 +171,7 @@ impl Trajectory for SampledTrack {
         ]
     }
     fn velocity(&self, t: f64) -> [f64; 3] {
-        let i = self.segment(t);
-        let (a, b) = (&self.samples[i], &self.samples[i + 1]);
-        let dt = b.t - a.t;
-        [(b.x - a.x) / dt, (b.y - a.y) / dt, (b.z - a.z) / dt]
+        self.velocities[self.segment(t)]
     }
     fn span(&self) -> (f64, f64) {
         (self.samples[0].t, self.samples[self.samples.len() - 1].t)
@@ -170,6 +179,20 @@ impl Trajectory for SampledTrack {
     fn max_speed(&self) -> f64 {
         self.max_speed
     }
+}
+
+fn velocities_of(samples: &[TrackSample]) -> Vec<[f64; 3]> {
+    samples
+        .windows(2)
+        .map(|w| {
+            let dt = w[1].t - w[0].t;
+            [
+                (w[1].x - w[0].x) / dt,
+                (w[1].y - w[0].y) / dt,
+                (w[1].z - w[0].z) / dt,
+            ]
+        })
+        .collect()
 }
 
 /// A track of either kind.
@@ -199,6 +222,7 @@ impl Track {
                         ..*p
                     })
                     .collect(),
+                velocities: s.velocities.clone(),
                 max_speed: s.max_speed,
             }),
         }

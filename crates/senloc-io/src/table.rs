@@ -133,6 +133,7 @@ impl<'a> Table<'a> {
         let mut reader = reader_builder(false).from_reader(&self.text.as_bytes()[start..end]);
         let mut record = StringRecord::new();
         let mut out = Vec::new();
+        let mut cursor = LineCursor::default();
         loop {
             match reader.read_record(&mut record) {
                 Ok(false) => break,
@@ -141,7 +142,10 @@ impl<'a> Table<'a> {
             }
             let line = record
                 .position()
-                .and_then(|p| self.lines.of_byte(p.byte() + start as u64))
+                .and_then(|p| {
+                    self.lines
+                        .of_byte_from(p.byte() + start as u64, &mut cursor)
+                })
                 .unwrap_or(0);
             if record.len() != self.header.len() {
                 return Err(InputError::new(
@@ -193,6 +197,10 @@ impl<'a> Table<'a> {
     }
 }
 
+/// Where a pass over increasing offsets last was, for [`LineIndex::of_byte_from`].
+#[derive(Default)]
+struct LineCursor(Option<usize>);
+
 /// Line numbers from byte offsets.
 ///
 /// The csv crate's own line count is off after CRLF line ends and blank lines, while its
@@ -225,6 +233,24 @@ impl<'t> LineIndex<'t> {
             at += 1;
         }
         Some(self.starts.partition_point(|&s| s <= at))
+    }
+
+    /// [`LineIndex::of_byte`] for increasing offsets: walks on from the last answer
+    /// instead of searching, which makes a pass over a big file linear.
+    fn of_byte_from(&self, byte: u64, cursor: &mut LineCursor) -> Option<usize> {
+        let mut at = usize::try_from(byte).ok()?;
+        while matches!(self.text.get(at), Some(b'\r' | b'\n')) {
+            at += 1;
+        }
+        let mut k = match cursor.0 {
+            Some(k) if self.starts.get(k).is_some_and(|&s| s <= at) => k,
+            _ => self.starts.partition_point(|&s| s <= at).saturating_sub(1),
+        };
+        while self.starts.get(k + 1).is_some_and(|&s| s <= at) {
+            k += 1;
+        }
+        cursor.0 = Some(k);
+        Some(k + 1)
     }
 
     fn of_record(&self, r: &StringRecord) -> Option<usize> {

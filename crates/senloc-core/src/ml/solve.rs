@@ -335,9 +335,13 @@ impl Problem<'_> {
                 let eq = self.eval(&q)?;
                 let cq = self.cost(&eq, &q, sigma, loss);
                 if cq <= cost {
-                    // A tenth of a millimetre and a nanoradian are far below any answer's
-                    // uncertainty; Gauss-Newton's last step before them is already exact.
-                    let small = d[0].hypot(d[1]) < 1e-4 && (self.np < 3 || d[2].abs() < 1e-9);
+                    // Converged once the step is a thousandth of the estimate's own
+                    // standard deviation (inv ~ the covariance), or below a tenth of a
+                    // millimetre and a nanoradian: far below any answer's uncertainty.
+                    let tiny = |a: usize, abs: f64| {
+                        d[a].abs() < abs || d[a].abs() < 1e-3 * inv[a][a].max(0.0).sqrt()
+                    };
+                    let small = tiny(0, 1e-4) && tiny(1, 1e-4) && (self.np < 3 || tiny(2, 1e-9));
                     let flat = cost - cq <= 1e-15 * cost.max(1e-300);
                     p = q;
                     e = eq;

@@ -1,0 +1,93 @@
+//! One sensor's solve: the 1975 SPL and the modern locator on the appendix A field
+//! (`cargo bench -p senloc-core`).
+
+use criterion::{Criterion, criterion_group, criterion_main};
+use senloc_core::angle::bearing;
+use senloc_core::classic::{ClassicOptions, locate_classic};
+use senloc_core::ml::{Loss, MlOptions, locate_ml};
+use senloc_core::propagation::emission_time;
+use senloc_core::{
+    Leg, Observation, SampledTrack, SensorData, TargetPass, Track, TrackSample, Trajectory,
+};
+use std::hint::black_box;
+
+const C: f64 = 340.504;
+
+/// A sensor 500 m off the appendix A track, a report a second, a fixed pseudo-noise.
+fn field(track: &Track) -> Vec<Observation> {
+    let s = (2500.0, 500.0);
+    (0..108)
+        .map(|i| {
+            let t = i as f64;
+            let tau = emission_time(track, [s.0, s.1, 0.0], t, C).unwrap_or(t);
+            let p = track.position(tau);
+            let noise = 0.01 * (1.7 * t).sin();
+            Observation::new(t, bearing(s.0, s.1, p[0], p[1]) + 0.05 + noise)
+        })
+        .collect()
+}
+
+fn bench(c: &mut Criterion) {
+    let leg = Leg {
+        course: 90f64.to_radians(),
+        speed: 50.0,
+        x_ref: 0.0,
+        y_ref: 0.0,
+        t_ref: 0.0,
+        z: 200.0,
+    };
+    let samples: Vec<TrackSample> = (-20..=240)
+        .map(|i| {
+            let t = f64::from(i) * 0.5;
+            let p = leg.position(t);
+            TrackSample {
+                t,
+                x: p[0],
+                y: p[1],
+                z: p[2],
+            }
+        })
+        .collect();
+    let tracks = [
+        ("leg", Track::Leg(leg)),
+        (
+            "sampled",
+            Track::Sampled(SampledTrack::new(samples).expect("track")),
+        ),
+    ];
+    for (name, track) in &tracks {
+        let reports = field(track);
+        let data = SensorData {
+            sensor: "s",
+            passes: vec![TargetPass {
+                target: "t",
+                track,
+                reports,
+            }],
+        };
+        let ml = MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        };
+        c.bench_function(&format!("ml/{name}/108 reports"), |b| {
+            b.iter(|| locate_ml(black_box(&data), &ml))
+        });
+        let huber = MlOptions {
+            loss: Loss::HUBER,
+            ..ml
+        };
+        c.bench_function(&format!("ml-huber/{name}/108 reports"), |b| {
+            b.iter(|| locate_ml(black_box(&data), &huber))
+        });
+        let classic = ClassicOptions {
+            sound_speed: C,
+            ..ClassicOptions::default()
+        };
+        c.bench_function(&format!("classic/{name}/108 reports"), |b| {
+            b.iter(|| locate_classic(black_box(&data), &classic))
+        });
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
