@@ -3,6 +3,10 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
+pub use crate::commands::bench::BenchArgs;
+pub use crate::commands::locate::LocateArgs;
+pub use crate::commands::paper::PaperArgs;
+
 /// Locate unattended bearing sensors, and their compass bias, from the bearings they report
 /// while a target of known track passes by.
 #[derive(Debug, Parser)]
@@ -54,95 +58,9 @@ pub enum Method {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum LossArg {
-    /// Least squares: the maximum likelihood under Gaussian noise.
-    L2,
-    /// Huber (k = 1.345): resists wild bearings.
-    Huber,
-    /// Andrews' sine (a = 1.339), started from Huber: rejects wild bearings outright.
-    Andrews,
-    /// Cauchy (c = 2.385), started from Huber.
-    Cauchy,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum OutFormat {
     Json,
     Csv,
-}
-
-#[derive(Debug, clap::Args)]
-pub struct LocateArgs {
-    /// Reports CSV: columns sensor, time (s), bearing (deg, as reported), optional target,
-    /// weight.
-    #[arg(long)]
-    pub reports: PathBuf,
-    /// Track CSV: columns time (s), x, y (m), optional z (m above the sensors), target.
-    #[arg(long)]
-    pub track: PathBuf,
-    #[arg(long, value_enum, default_value_t = Method::Ml)]
-    pub method: Method,
-    /// `estimate`, or the sensors' bias in degrees (reported minus true bearing).
-    #[arg(long, default_value = "estimate", allow_hyphen_values = true)]
-    pub bias: String,
-    /// A prior on the bias, `DEG,SD` in degrees (a compass reading and its accuracy); ml.
-    #[arg(long, allow_hyphen_values = true)]
-    pub bias_prior: Option<String>,
-    /// Loss of the ml fit.
-    #[arg(long, value_enum, default_value_t = LossArg::L2)]
-    pub loss: LossArg,
-    /// Bearing bins per circle of the sensors (quantisation enters the noise as
-    /// width^2/12 where the reports carry a sigma); ml.
-    #[arg(long)]
-    pub bins: Option<u32>,
-    /// Write each report's residual here (CSV: sensor, target, time, residual_deg,
-    /// weight, outlier); ml.
-    #[arg(long)]
-    pub residuals: Option<PathBuf>,
-    /// Air temperature (Celsius) for the speed of sound (default 15).
-    #[arg(long, conflicts_with = "sound_speed", allow_hyphen_values = true)]
-    pub temperature: Option<f64>,
-    /// Speed of sound (m/s), or `none` for no propagation delay (radio sensors).
-    #[arg(long)]
-    pub sound_speed: Option<String>,
-    /// Passes over the reports (the report's NPASS); classic.
-    #[arg(long, default_value_t = 5)]
-    pub passes: usize,
-    /// Increment factor M of the bias triplets (chains step by 1 + NREP/M reports); classic.
-    #[arg(long, default_value_t = 4)]
-    pub increment: usize,
-    #[arg(long, value_enum, default_value_t = OutFormat::Json)]
-    pub format: OutFormat,
-    /// Write the results here instead of standard output.
-    #[arg(long)]
-    pub output: Option<PathBuf>,
-}
-
-#[derive(Debug, clap::Args)]
-pub struct PaperArgs {
-    #[command(subcommand)]
-    pub what: PaperCommand,
-}
-
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum TableFormat {
-    Md,
-    Csv,
-}
-
-#[derive(Debug, Subcommand)]
-pub enum PaperCommand {
-    /// Figure 4: the bearing error due to the speed of sound (eq. 13), computed beside the
-    /// printed values, with every disagreement marked.
-    Fig4 {
-        #[arg(long, value_enum, default_value_t = TableFormat::Md)]
-        format: TableFormat,
-    },
-    /// Runs #1 and #2 of chapter 5 on the tracks we assume for them.
-    Runs {
-        #[arg(long, value_enum, default_value_t = TableFormat::Md)]
-        format: TableFormat,
-    },
 }
 
 #[derive(Debug, clap::Args)]
@@ -215,37 +133,4 @@ pub struct FixArgs {
     /// Write the fixes here instead of standard output.
     #[arg(long)]
     pub output: Option<PathBuf>,
-}
-
-#[derive(Debug, clap::Args)]
-pub struct BenchArgs {
-    #[command(subcommand)]
-    pub what: BenchCommand,
-}
-
-#[derive(Debug, Subcommand)]
-pub enum BenchCommand {
-    /// RMSE / CRLB of ml and classic on the appendix A field (bias unknown, a report a
-    /// second, sigma 0.5 and 2 degrees).
-    Accuracy {
-        #[arg(long, default_value_t = 500)]
-        trials: u64,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-    },
-    /// Times `locate` (parsing included) on a simulated field of many sensors.
-    Locate {
-        #[arg(long, default_value_t = 10_000)]
-        sensors: usize,
-        /// Reports per sensor.
-        #[arg(long, default_value_t = 60)]
-        reports: usize,
-        #[arg(long, value_enum, default_value_t = Method::Ml)]
-        method: Method,
-        /// Keep the generated files here (default: a temporary folder).
-        #[arg(long)]
-        out: Option<PathBuf>,
-        #[arg(long, default_value_t = 1)]
-        seed: u64,
-    },
 }

@@ -3,9 +3,10 @@
 use super::APPENDIX_A;
 use super::locate::{LocateSettings, format_results, locate_all};
 use super::simulate::write_simulation;
-use crate::cli::{BenchArgs, BenchCommand, Method};
+use crate::cli::Method;
 use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
+use clap::Subcommand;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use senloc_core::classic::{BiasMode, ClassicOptions};
 use senloc_core::ml::{Loss, MlOptions};
@@ -14,6 +15,38 @@ use senloc_sim::{Scenario, SensorSpec};
 use std::path::PathBuf;
 use std::time::Instant;
 
+#[derive(Debug, clap::Args)]
+pub struct BenchArgs {
+    #[command(subcommand)]
+    pub what: BenchCommand,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum BenchCommand {
+    /// RMSE / CRLB of ml and classic on the appendix A field (bias unknown, a report a
+    /// second, sigma 0.5 and 2 degrees).
+    Accuracy {
+        #[arg(long, default_value_t = 500)]
+        trials: u64,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Times `locate` (parsing included) on a simulated field of many sensors.
+    Locate {
+        #[arg(long, default_value_t = 10_000)]
+        sensors: usize,
+        /// Reports per sensor.
+        #[arg(long, default_value_t = 60)]
+        reports: usize,
+        #[arg(long, value_enum, default_value_t = Method::Ml)]
+        method: Method,
+        /// Keep the generated files here (default: a temporary folder).
+        #[arg(long)]
+        out: Option<PathBuf>,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+}
 pub fn run(a: &BenchArgs) -> Result<(), Failure> {
     match &a.what {
         BenchCommand::Accuracy { trials, seed } => accuracy(*trials, *seed),

@@ -1,8 +1,9 @@
 //! `senloc locate`: reads reports and a track, locates every sensor, writes the results.
 
-use crate::cli::{LocateArgs, LossArg, Method, OutFormat};
+use crate::cli::{Method, OutFormat};
 use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
+use clap::ValueEnum;
 use rayon::prelude::*;
 use senloc_core::classic::{BiasMode, ClassicOptions, locate_classic};
 use senloc_core::ml::{Loss, MlOptions, MlSolution, locate_ml};
@@ -10,6 +11,66 @@ use senloc_core::sound::speed_of_sound;
 use senloc_io::{Dataset, Ellipse95, ResidualRow, SensorFailure, SensorResult};
 use std::io::Write;
 use std::path::Path;
+use std::path::PathBuf;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum LossArg {
+    /// Least squares: the maximum likelihood under Gaussian noise.
+    L2,
+    /// Huber (k = 1.345): resists wild bearings.
+    Huber,
+    /// Andrews' sine (a = 1.339), started from Huber: rejects wild bearings outright.
+    Andrews,
+    /// Cauchy (c = 2.385), started from Huber.
+    Cauchy,
+}
+
+#[derive(Debug, clap::Args)]
+pub struct LocateArgs {
+    /// Reports CSV: columns sensor, time (s), bearing (deg, as reported), optional target,
+    /// weight.
+    #[arg(long)]
+    pub reports: PathBuf,
+    /// Track CSV: columns time (s), x, y (m), optional z (m above the sensors), target.
+    #[arg(long)]
+    pub track: PathBuf,
+    #[arg(long, value_enum, default_value_t = Method::Ml)]
+    pub method: Method,
+    /// `estimate`, or the sensors' bias in degrees (reported minus true bearing).
+    #[arg(long, default_value = "estimate", allow_hyphen_values = true)]
+    pub bias: String,
+    /// A prior on the bias, `DEG,SD` in degrees (a compass reading and its accuracy); ml.
+    #[arg(long, allow_hyphen_values = true)]
+    pub bias_prior: Option<String>,
+    /// Loss of the ml fit.
+    #[arg(long, value_enum, default_value_t = LossArg::L2)]
+    pub loss: LossArg,
+    /// Bearing bins per circle of the sensors (quantisation enters the noise as
+    /// width^2/12 where the reports carry a sigma); ml.
+    #[arg(long)]
+    pub bins: Option<u32>,
+    /// Write each report's residual here (CSV: sensor, target, time, residual_deg,
+    /// weight, outlier); ml.
+    #[arg(long)]
+    pub residuals: Option<PathBuf>,
+    /// Air temperature (Celsius) for the speed of sound (default 15).
+    #[arg(long, conflicts_with = "sound_speed", allow_hyphen_values = true)]
+    pub temperature: Option<f64>,
+    /// Speed of sound (m/s), or `none` for no propagation delay (radio sensors).
+    #[arg(long)]
+    pub sound_speed: Option<String>,
+    /// Passes over the reports (the report's NPASS); classic.
+    #[arg(long, default_value_t = 5)]
+    pub passes: usize,
+    /// Increment factor M of the bias triplets (chains step by 1 + NREP/M reports); classic.
+    #[arg(long, default_value_t = 4)]
+    pub increment: usize,
+    #[arg(long, value_enum, default_value_t = OutFormat::Json)]
+    pub format: OutFormat,
+    /// Write the results here instead of standard output.
+    #[arg(long)]
+    pub output: Option<PathBuf>,
+}
 
 /// What the user asked the locator to assume.
 #[derive(Debug, Clone, Copy)]

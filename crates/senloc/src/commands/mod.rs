@@ -1,11 +1,11 @@
 //! One module per subcommand; `run` dispatches.
 
-mod bench;
+pub(crate) mod bench;
 mod crlb;
 mod demo;
 mod fix;
-mod locate;
-mod paper;
+pub(crate) mod locate;
+pub(crate) mod paper;
 mod simulate;
 
 use crate::cli::{Cli, Command};

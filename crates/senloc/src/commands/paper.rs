@@ -1,9 +1,36 @@
 //! `senloc paper`: the 1975 report's figures and runs, computed beside the printed values.
 
-use crate::cli::{PaperArgs, PaperCommand, TableFormat};
 use crate::exit::{DataContext, Failure};
+use clap::{Subcommand, ValueEnum};
 use senloc_sim::paper;
 use std::fmt::Write;
+
+#[derive(Debug, clap::Args)]
+pub struct PaperArgs {
+    #[command(subcommand)]
+    pub what: PaperCommand,
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TableFormat {
+    Md,
+    Csv,
+}
+
+#[derive(Debug, Subcommand)]
+pub enum PaperCommand {
+    /// Figure 4: the bearing error due to the speed of sound (eq. 13), computed beside the
+    /// printed values, with every disagreement marked.
+    Fig4 {
+        #[arg(long, value_enum, default_value_t = TableFormat::Md)]
+        format: TableFormat,
+    },
+    /// Runs #1 and #2 of chapter 5 on the tracks we assume for them.
+    Runs {
+        #[arg(long, value_enum, default_value_t = TableFormat::Md)]
+        format: TableFormat,
+    },
+}
 
 pub fn run(a: &PaperArgs) -> Result<(), Failure> {
     let text = match a.what {
