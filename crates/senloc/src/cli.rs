@@ -6,6 +6,7 @@ use std::path::PathBuf;
 pub use crate::commands::bench::BenchArgs;
 pub use crate::commands::locate::LocateArgs;
 pub use crate::commands::paper::PaperArgs;
+pub use crate::commands::simulate::SimulateArgs;
 
 /// Locate unattended bearing sensors, and their compass bias, from the bearings they report
 /// while a target of known track passes by.
@@ -35,18 +36,6 @@ pub enum Command {
     Fix(FixArgs),
     /// Benchmarks: accuracy against the bound, and locating speed.
     Bench(BenchArgs),
-}
-
-#[derive(Debug, clap::Args)]
-pub struct SimulateArgs {
-    /// Scenario file (TOML; see examples/appendix-a.toml).
-    pub scenario: PathBuf,
-    /// Seed of the random noise (default: the scenario's `seed`, else 1).
-    #[arg(long)]
-    pub seed: Option<u64>,
-    /// Folder to write reports.csv, track.csv and truth.csv into (created if missing).
-    #[arg(long)]
-    pub out: PathBuf,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -6,7 +6,7 @@ mod demo;
 mod fix;
 pub(crate) mod locate;
 pub(crate) mod paper;
-mod simulate;
+pub(crate) mod simulate;
 
 use crate::cli::{Cli, Command};
 use crate::exit::Failure;

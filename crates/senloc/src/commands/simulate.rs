@@ -1,12 +1,24 @@
 //! `senloc simulate`: runs a scenario through the 1975 simulator and writes its files.
 
-use crate::cli::SimulateArgs;
 use crate::exit::{DataContext, Failure, OtherContext};
 use senloc_io::{ReportRow, TruthRow};
 use senloc_sim::{Scenario, Simulation};
 use std::fs::File;
 use std::io::BufWriter;
 use std::path::Path;
+use std::path::PathBuf;
+
+#[derive(Debug, clap::Args)]
+pub struct SimulateArgs {
+    /// Scenario file (TOML; see examples/appendix-a.toml).
+    pub scenario: PathBuf,
+    /// Seed of the random noise (default: the scenario's `seed`, else 1).
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Folder to write reports.csv, track.csv and truth.csv into (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+}
 
 /// Writes reports.csv, track.csv and truth.csv of a simulation into `dir`.
 pub fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failure> {
