@@ -1,5 +1,7 @@
 //! Sensor reports, and one sensor's reports grouped by the target they heard.
 
+use crate::angle::span;
+use crate::error::Degeneracy;
 use crate::track::Track;
 
 /// One bearing report of a sensor, as the sensor gave it.
@@ -49,4 +51,42 @@ impl SensorData<'_> {
     pub fn n_reports(&self) -> usize {
         self.passes.iter().map(|p| p.reports.len()).sum()
     }
+}
+
+/// Rejects data that cannot fix a sensor, before any estimator's arithmetic can hide it:
+/// fewer reports than `unknowns` (2 for a position, 3 with the bias), bearings that never
+/// move, a target that never moved. `points` are the target positions at the reports and
+/// `bearings` the reported bearings, in the same order.
+pub fn check_geometry(
+    points: &[[f64; 2]],
+    bearings: &[f64],
+    unknowns: usize,
+) -> Result<(), Degeneracy> {
+    if points.len() < unknowns {
+        return Err(Degeneracy::TooFewReports {
+            have: points.len(),
+            need: unknowns,
+            why: if unknowns >= 3 {
+                "position and bias need three reports".into()
+            } else {
+                "two bearing lines fix a point".into()
+            },
+        });
+    }
+    let sp = span(bearings);
+    if sp < 1e-12 {
+        return Err(Degeneracy::BearingsDoNotMove {
+            n: bearings.len(),
+            span_deg: sp.to_degrees(),
+        });
+    }
+    let [x0, y0] = points[0];
+    let extent = points
+        .iter()
+        .map(|p| (p[0] - x0).hypot(p[1] - y0))
+        .fold(0.0, f64::max);
+    if extent < 1e-3 {
+        return Err(Degeneracy::TargetNeverMoves { extent_m: extent });
+    }
+    Ok(())
 }

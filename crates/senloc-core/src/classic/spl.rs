@@ -19,7 +19,7 @@
 //! - FORTRAN's `DENOM .EQ. 0` test becomes a relative conditioning test, so nearly parallel
 //!   bearing lines are reported instead of giving a wild point.
 
-use crate::angle::{span, wrap_around, wrap_pi};
+use crate::angle::{wrap_around, wrap_pi};
 use crate::error::{CoreError, Degeneracy};
 use crate::report::SensorData;
 use crate::sound::{sound_lag_angle, speed_of_sound};
@@ -333,43 +333,18 @@ pub fn locate_classic(
     })
 }
 
-/// Rejects data that cannot fix a sensor, before any arithmetic can hide it.
+/// The shared checks, plus SPL's own: the triplet bias needs three reports of one target.
 fn check_geometry(passes: &[Vec<Point>], estimating: bool) -> Result<(), Degeneracy> {
     let all: Vec<&Point> = passes.iter().flatten().collect();
-    let need = if estimating { 3 } else { 2 };
-    if all.len() < need {
-        return Err(Degeneracy::TooFewReports {
-            have: all.len(),
-            need,
-            why: if estimating {
-                "position and bias need three reports".into()
-            } else {
-                "two bearing lines fix a point".into()
-            },
-        });
-    }
+    let points: Vec<[f64; 2]> = all.iter().map(|p| [p.x, p.y]).collect();
+    let bearings: Vec<f64> = all.iter().map(|p| p.alpha).collect();
+    crate::report::check_geometry(&points, &bearings, if estimating { 3 } else { 2 })?;
     if estimating && passes.iter().all(|p| p.len() < 3) {
         return Err(Degeneracy::TooFewReports {
             have: passes.iter().map(Vec::len).max().unwrap_or(0),
             need: 3,
             why: "the triplet bias needs three reports of one target".into(),
         });
-    }
-    let bearings: Vec<f64> = all.iter().map(|p| p.alpha).collect();
-    let sp = span(&bearings);
-    if sp < 1e-12 {
-        return Err(Degeneracy::BearingsDoNotMove {
-            n: all.len(),
-            span_deg: sp.to_degrees(),
-        });
-    }
-    let (x0, y0) = (all[0].x, all[0].y);
-    let extent = all
-        .iter()
-        .map(|p| (p.x - x0).hypot(p.y - y0))
-        .fold(0.0, f64::max);
-    if extent < 1e-3 {
-        return Err(Degeneracy::TargetNeverMoves { extent_m: extent });
     }
     Ok(())
 }

@@ -644,39 +644,17 @@ fn start(prob: &Problem<'_>, opts: &MlOptions) -> Result<[f64; 3], CoreError> {
     Ok([x, y, b])
 }
 
-/// Rejects data that fix no sensor before any arithmetic can hide it.
+/// The shared checks on the reports' target positions at reception and bearings.
 fn check_geometry(reps: &[Rep<'_>], np: usize) -> Result<(), Degeneracy> {
-    if reps.len() < np {
-        return Err(Degeneracy::TooFewReports {
-            have: reps.len(),
-            need: np,
-            why: if np == 3 {
-                "position and bias need three reports".into()
-            } else {
-                "two bearing lines fix a point".into()
-            },
-        });
-    }
-    let bearings: Vec<f64> = reps.iter().map(|r| r.alpha).collect();
-    let sp = span(&bearings);
-    if sp < 1e-12 {
-        return Err(Degeneracy::BearingsDoNotMove {
-            n: reps.len(),
-            span_deg: sp.to_degrees(),
-        });
-    }
-    let p0 = reps[0].track.position(reps[0].t);
-    let extent = reps
+    let points: Vec<[f64; 2]> = reps
         .iter()
         .map(|r| {
             let p = r.track.position(r.t);
-            (p[0] - p0[0]).hypot(p[1] - p0[1])
+            [p[0], p[1]]
         })
-        .fold(0.0, f64::max);
-    if extent < 1e-3 {
-        return Err(Degeneracy::TargetNeverMoves { extent_m: extent });
-    }
-    Ok(())
+        .collect();
+    let bearings: Vec<f64> = reps.iter().map(|r| r.alpha).collect();
+    crate::report::check_geometry(&points, &bearings, np)
 }
 
 #[allow(clippy::too_many_arguments)]
