@@ -8,6 +8,7 @@ use senloc_core::{Observation, SensorData, TargetPass, Track, Trajectory};
 
 use crate::error::InputError;
 use crate::reports::ReportRow;
+use crate::time::{UtcTime, add_seconds, format_utc};
 use crate::track::TrackSet;
 
 /// Reports matched to tracks, ready for the estimators.
@@ -75,14 +76,47 @@ fn name_list(names: &[&str]) -> String {
         .join(", ")
 }
 
+/// A time in a message: seconds, and with a UTC epoch the UTC time too.
+fn show_time(t: f64, epoch: Option<UtcTime>) -> String {
+    match epoch.and_then(|e| add_seconds(e, t)) {
+        Some(u) => format!("{} ({t} s)", format_utc(u)),
+        None => t.to_string(),
+    }
+}
+
+fn show_span(start: f64, end: f64, epoch: Option<UtcTime>) -> String {
+    match (
+        epoch.and_then(|e| add_seconds(e, start)),
+        epoch.and_then(|e| add_seconds(e, end)),
+    ) {
+        (Some(a), Some(b)) => format!(
+            "{} to {} ({start} to {end} s)",
+            format_utc(a),
+            format_utc(b)
+        ),
+        _ => format!("[{start}, {end}] s"),
+    }
+}
+
 /// Matches each report to its target's track and groups the reports by sensor and target.
 ///
-/// Errors are located in the reports file (`reports_path`), at the report that does not
-/// fit.
+/// A report that names no target, when there are several, goes to the one track whose
+/// span holds its time. Errors are located in the reports file (`reports_path`), at the
+/// report that does not fit.
 pub fn assemble(
     reports: &[ReportRow],
     reports_path: &Path,
     tracks: &TrackSet,
+) -> Result<Dataset, InputError> {
+    assemble_in(reports, reports_path, tracks, None)
+}
+
+/// [`assemble`], with the UTC time of second 0 (when the data set has one) for messages.
+pub fn assemble_in(
+    reports: &[ReportRow],
+    reports_path: &Path,
+    tracks: &TrackSet,
+    epoch: Option<UtcTime>,
 ) -> Result<Dataset, InputError> {
     if tracks.targets.is_empty() {
         return Err(InputError::new(
@@ -155,16 +189,60 @@ pub fn assemble(
                 })?,
                 None if tracks.targets.len() == 1 => 0,
                 None => {
-                    return Err(InputError::new(
-                        reports_path,
-                        format!(
-                            "the reports name no target but the track file has {} targets \
-                             ({}); add a target column to the reports",
-                            tracks.targets.len(),
-                            name_list(&known)
-                        ),
-                    )
-                    .with_line(r.line));
+                    let covering: Vec<usize> = tracks
+                        .targets
+                        .iter()
+                        .enumerate()
+                        .filter(|(_, t)| {
+                            let (a, b) = t.track.span();
+                            (a..=b).contains(&r.time)
+                        })
+                        .map(|(i, _)| i)
+                        .collect();
+                    match covering.as_slice() {
+                        [only] => *only,
+                        [] => {
+                            let spans = tracks
+                                .targets
+                                .iter()
+                                .zip(&names)
+                                .map(|(t, n)| {
+                                    let (a, b) = t.track.span();
+                                    format!("'{n}' {}", show_span(a, b, epoch))
+                                })
+                                .collect::<Vec<_>>()
+                                .join(", ");
+                            return Err(InputError::at(
+                                reports_path,
+                                r.line,
+                                "time",
+                                format!(
+                                    "time {} lies outside every track ({spans}); a report \
+                                     must fall within the track of the target it heard",
+                                    show_time(r.time, epoch)
+                                ),
+                            ));
+                        }
+                        many => {
+                            let within: Vec<&str> = many
+                                .iter()
+                                .filter_map(|&i| names.get(i).map(String::as_str))
+                                .collect();
+                            return Err(InputError::new(
+                                reports_path,
+                                format!(
+                                    "the reports name no target but the track file has {} \
+                                     targets ({}), and time {} lies within the tracks of {}; \
+                                     add a target column to the reports",
+                                    tracks.targets.len(),
+                                    name_list(&known),
+                                    show_time(r.time, epoch),
+                                    name_list(&within)
+                                ),
+                            )
+                            .with_line(r.line));
+                        }
+                    }
                 }
             }
         };
@@ -178,9 +256,9 @@ pub fn assemble(
                 r.line,
                 "time",
                 format!(
-                    "time {} lies outside the track of target '{name}', which spans \
-                     [{start}, {end}] s",
-                    r.time
+                    "time {} lies outside the track of target '{name}', which spans {}",
+                    show_time(r.time, epoch),
+                    show_span(start, end, epoch)
                 ),
             ));
         }
@@ -355,5 +433,36 @@ mod tests {
         );
         let e = err("sensor,target,time,bearing\ns,a,-1,10\n", TWO);
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("time")));
+    }
+
+    #[test]
+    fn reports_without_target_go_to_the_track_that_covers_them() {
+        let two = "target,time,x,y\na,0,0,0\na,10,100,0\nb,20,0,0\nb,30,0,100\n";
+        let d = run("sensor,time,bearing\ns,5,10\ns,25,20\n", two).unwrap();
+        let p = &d.sensors[0].passes;
+        assert_eq!((p[0].track_index, p[1].track_index), (0, 1));
+        let e = err("sensor,time,bearing\ns,5,10\ns,15,20\n", two);
+        assert_eq!(
+            e.to_string(),
+            "r.csv:3: field 'time': time 15 lies outside every track ('a' [0, 10] s, 'b' [20, \
+             30] s); a report must fall within the track of the target it heard"
+        );
+    }
+
+    #[test]
+    fn messages_show_utc_with_an_epoch() {
+        let r = parse_reports(
+            "sensor,target,time,bearing\ns,a,100.5,10\n",
+            Path::new("r.csv"),
+        )
+        .unwrap();
+        let t = parse_track(TWO, Path::new("t.csv")).unwrap();
+        let epoch = crate::time::parse_rfc3339("2024-05-14T09:30:00Z").ok();
+        let e = assemble_in(&r, Path::new("r.csv"), &t, epoch).unwrap_err();
+        assert_eq!(
+            e.message,
+            "time 2024-05-14T09:31:40.500Z (100.5 s) lies outside the track of target 'a', \
+             which spans 2024-05-14T09:30:00Z to 2024-05-14T09:31:40Z (0 to 100 s)"
+        );
     }
 }

@@ -1,23 +1,40 @@
-//! File formats of senloc: reports and track CSV in, with errors that name the file, line
-//! and column; JSON and CSV results out.
+//! File formats of senloc: reports and tracks in (CSV, GPX, NMEA; local metres or WGS84),
+//! with errors that name the file, line and field; JSON, CSV, GeoJSON and KML results out.
 
 pub mod dataset;
 pub mod error;
+pub mod geo;
+pub mod gis;
+pub mod gpswrite;
+pub mod gpx;
+pub mod input;
+pub mod nmea;
 pub mod observations;
+pub mod plot;
 pub mod reports;
 mod table;
+pub mod time;
 pub mod track;
 pub mod truth;
 pub mod write;
+mod xml;
 
 pub use dataset::{Dataset, SensorPass, SensorReports, assemble};
 pub use error::InputError;
+pub use input::{LoadOptions, Loaded, load};
 pub use observations::{ObservationGroup, read_observations};
-pub use reports::{REPORT_COLUMNS, ReportRow, parse_reports, read_reports};
+pub use reports::{
+    REPORT_COLUMNS, ReportRow, TimedReport, parse_reports, parse_reports_timed, read_reports,
+    read_reports_timed,
+};
 pub use table::Column;
-pub use track::{NamedTrack, TRACK_COLUMNS, TrackSet, parse_track, read_track};
+pub use track::{
+    NamedTrack, RawTrack, SamplePos, TRACK_COLUMNS, TrackFile, TrackFormat, TrackSet, parse_track,
+    parse_track_file, read_track, read_track_file,
+};
 pub use truth::read_truth;
 pub use write::{
-    Ellipse95, ResidualRow, SensorFailure, SensorResult, TruthRow, write_reports_csv,
-    write_residuals_csv, write_results_csv, write_results_json, write_track_csv, write_truth_csv,
+    Ellipse95, OriginMeta, ResidualRow, ResultsMeta, SensorFailure, SensorResult, TruthRow,
+    write_reports_csv, write_residuals_csv, write_results_csv, write_results_json,
+    write_results_json_meta, write_track_csv, write_truth_csv,
 };

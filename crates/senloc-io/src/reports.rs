@@ -4,6 +4,7 @@ use std::path::Path;
 
 use crate::error::InputError;
 use crate::table::{self, Column};
+use crate::time::TimeValue;
 
 /// The columns of a reports file, in the order the messages list them.
 pub const REPORT_COLUMNS: &[Column] = &[
@@ -52,18 +53,50 @@ pub struct ReportRow {
     pub line: usize,
 }
 
-/// Reads a reports CSV file.
+/// A report with its time as the file gave it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TimedReport {
+    /// The report; its `time` is the seconds of a `Seconds` time and 0 for a UTC time
+    /// until the data set's epoch is known ([`crate::input::load`]).
+    pub row: ReportRow,
+    pub time: TimeValue,
+}
+
+/// Reads a reports CSV file whose times are seconds.
 pub fn read_reports(path: &Path) -> Result<Vec<ReportRow>, InputError> {
     parse_reports(&table::read_text(path)?, path)
 }
 
-/// Parses the text of a reports CSV; `path` is only used in messages.
+/// Parses the text of a reports CSV whose times are seconds; `path` is only used in
+/// messages. Reports with RFC 3339 times need the data set's epoch: [`crate::input::load`].
 pub fn parse_reports(text: &str, path: &Path) -> Result<Vec<ReportRow>, InputError> {
+    parse_reports_timed(text, path)?
+        .into_iter()
+        .map(|r| match r.time {
+            TimeValue::Seconds(_) => Ok(r.row),
+            TimeValue::Utc(_) => Err(InputError::at(
+                path,
+                r.row.line,
+                "time",
+                "this reader takes times in seconds; reports with RFC 3339 times are read \
+                 with senloc_io::load, which puts them on the data set's time base",
+            )),
+        })
+        .collect()
+}
+
+/// Reads a reports CSV file whose times are seconds or RFC 3339 (one kind in a file).
+pub fn read_reports_timed(path: &Path) -> Result<Vec<TimedReport>, InputError> {
+    parse_reports_timed(&table::read_text(path)?, path)
+}
+
+/// Parses the text of a reports CSV whose times are seconds or RFC 3339.
+pub fn parse_reports_timed(text: &str, path: &Path) -> Result<Vec<TimedReport>, InputError> {
     let t = table::parse_table(text, path, REPORT_COLUMNS, "reports")?;
-    t.map_rows(|row| {
+    let rows = t.map_rows(|row| {
         let sensor = row.required_text("sensor")?.to_string();
         let target = row.text("target")?.map(str::to_string);
-        let time = row.required_number("time")?;
+        let time = row.time("time")?;
         let bearing_deg = row.required_number("bearing")?;
         let weight = match row.number("weight")? {
             None => 1.0,
@@ -82,16 +115,46 @@ pub fn parse_reports(text: &str, path: &Path) -> Result<Vec<ReportRow>, InputErr
                 ));
             }
         };
-        Ok(ReportRow {
-            sensor,
-            target,
-            time,
-            bearing_deg,
-            weight,
-            sigma_deg,
-            line: row.line,
-        })
-    })
+        let seconds = match time {
+            TimeValue::Seconds(s) => s,
+            TimeValue::Utc(_) => 0.0,
+        };
+        let time_error = row.error("time", "");
+        Ok((
+            TimedReport {
+                row: ReportRow {
+                    sensor,
+                    target,
+                    time: seconds,
+                    bearing_deg,
+                    weight,
+                    sigma_deg,
+                    line: row.line,
+                },
+                time,
+            },
+            time_error,
+        ))
+    })?;
+    let first = rows.first().map(|(r, _)| (r.time.kind(), r.row.line));
+    let mut out = Vec::with_capacity(rows.len());
+    for (r, time_error) in rows {
+        if let Some((kind, at)) = first {
+            if r.time.kind() != kind {
+                return Err(InputError {
+                    message: format!(
+                        "this time is {} but line {at} gives {}: the times of one file must \
+                         all be of one kind",
+                        r.time.kind().describe(),
+                        kind.describe()
+                    ),
+                    ..time_error
+                });
+            }
+        }
+        out.push(r);
+    }
+    Ok(out)
 }
 
 #[cfg(test)]
@@ -332,5 +395,32 @@ mod tests {
         let rows = parse("sensor,time,bearing\n\"north, hill\",1,\" 2 \"\n").unwrap();
         assert_eq!(rows[0].sensor, "north, hill");
         assert_eq!(rows[0].bearing_deg, 2.0);
+    }
+
+    #[test]
+    fn rfc3339_times_and_one_kind_per_file() {
+        let p = Path::new("r.csv");
+        let rows =
+            parse_reports_timed("sensor,time,bearing\ns,2024-05-14T09:30:07.5Z,2\n", p).unwrap();
+        assert!(matches!(rows[0].time, TimeValue::Utc(_)));
+        let e = parse_reports_timed(
+            "sensor,time,bearing\ns,2024-05-14T09:30:07.5Z,2\ns,12,3\n",
+            p,
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "r.csv:3: field 'time': this time is seconds but line 2 gives UTC times (RFC 3339): \
+             the times of one file must all be of one kind"
+        );
+        let e = err("sensor,time,bearing\ns,2024-05-14T09:30:07.5Z,2\n");
+        located(&e, 2, "time");
+        let e = err("sensor,time,bearing\ns,yesterday,2\n");
+        located(&e, 2, "time");
+        assert!(
+            e.message
+                .starts_with("'yesterday' is neither a number of seconds nor an RFC 3339 time"),
+            "{e}"
+        );
     }
 }

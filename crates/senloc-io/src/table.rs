@@ -6,6 +6,7 @@ use std::path::Path;
 use csv::StringRecord;
 
 use crate::error::InputError;
+use crate::time::{self, TimeValue};
 
 /// One column a reader knows.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -83,6 +84,17 @@ pub(crate) fn parse_table<'a>(
         lines,
         what: what.to_string(),
     })
+}
+
+/// The header's cells, trimmed and lower-case, for readers that pick their columns by what
+/// the header holds; empty when the file has no header.
+pub(crate) fn header_names(text: &str) -> Vec<String> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let mut reader = reader_builder(true).from_reader(text.as_bytes());
+    reader
+        .headers()
+        .map(|h| h.iter().map(|c| c.trim().to_lowercase()).collect())
+        .unwrap_or_default()
 }
 
 fn reader_builder(headers: bool) -> csv::ReaderBuilder {
@@ -507,6 +519,12 @@ impl Row<'_, '_> {
     pub fn required_number(&self, name: &str) -> Result<f64, InputError> {
         self.number(name)?
             .ok_or_else(|| self.error(name, "the column is missing"))
+    }
+
+    /// A time from a required column: seconds, or an RFC 3339 time.
+    pub fn time(&self, name: &str) -> Result<TimeValue, InputError> {
+        let v = self.required_text(name)?;
+        time::parse_time(v).map_err(|m| self.error(name, m))
     }
 }
 

@@ -1,14 +1,19 @@
-//! The track CSV: the known positions of one or more targets over time.
+//! Track files: the known positions of one or more targets over time. A CSV of local x, y
+//! (metres, as senloc always read) or of WGS84 lat, lon; GPX and NMEA logs are read by
+//! [`crate::gpx`] and [`crate::nmea`]. [`read_track_file`] picks the reader from the content.
 
+use std::cmp::Ordering;
 use std::collections::HashMap;
-use std::path::Path;
+use std::path::{Path, PathBuf};
 
 use senloc_core::{SampledTrack, Track, TrackSample};
 
 use crate::error::InputError;
+use crate::geo;
 use crate::table::{self, Column};
+use crate::time::{TimeKind, TimeValue, format_utc};
 
-/// The columns of a track file, in the order the messages list them.
+/// The columns of a local track file, in the order the messages list them.
 pub const TRACK_COLUMNS: &[Column] = &[
     Column {
         name: "time",
@@ -24,6 +29,30 @@ pub const TRACK_COLUMNS: &[Column] = &[
     },
     Column {
         name: "z",
+        required: false,
+    },
+    Column {
+        name: "target",
+        required: false,
+    },
+];
+
+/// The columns of a geodetic (GPS) track CSV.
+pub const GEO_TRACK_COLUMNS: &[Column] = &[
+    Column {
+        name: "time",
+        required: true,
+    },
+    Column {
+        name: "lat",
+        required: true,
+    },
+    Column {
+        name: "lon",
+        required: true,
+    },
+    Column {
+        name: "alt",
         required: false,
     },
     Column {
@@ -49,35 +78,241 @@ pub struct NamedTrack {
     pub first_line: usize,
 }
 
-/// Reads a track CSV file.
+/// The readers of track files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackFormat {
+    /// GPX 1.0 or 1.1: `trk/trkseg/trkpt` with `time` and optional `ele`.
+    Gpx,
+    /// NMEA 0183 logs: RMC and GGA sentences from any talker.
+    Nmea,
+    /// CSV: `time`, `x`, `y` (local metres) or `time`, `lat`, `lon` (WGS84).
+    Csv,
+}
+
+impl TrackFormat {
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackFormat::Gpx => "GPX",
+            TrackFormat::Nmea => "NMEA",
+            TrackFormat::Csv => "CSV",
+        }
+    }
+}
+
+/// Where a track sample is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SamplePos {
+    /// Local metres: x east, y north, z above the sensors (0 when the file gives none).
+    Local { x: f64, y: f64, z: f64 },
+    /// WGS84 latitude and longitude (degrees) and the altitude (m, in the file's own
+    /// datum: GPX ele, NMEA GGA altitude above mean sea level), when the file gives one.
+    Geodetic {
+        lat: f64,
+        lon: f64,
+        alt: Option<f64>,
+    },
+}
+
+/// One sample as its file gave it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawSample {
+    pub line: usize,
+    pub time: TimeValue,
+    pub pos: SamplePos,
+}
+
+/// One target's samples as its file gave them, in strictly increasing time order, at least
+/// two.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawTrack {
+    /// The name the file gives it (a CSV `target`, a GPX `trk/name`), if any.
+    pub id: Option<String>,
+    pub first_line: usize,
+    pub samples: Vec<RawSample>,
+}
+
+impl RawTrack {
+    pub fn is_geodetic(&self) -> bool {
+        self.samples
+            .first()
+            .is_some_and(|s| matches!(s.pos, SamplePos::Geodetic { .. }))
+    }
+    pub fn time_kind(&self) -> TimeKind {
+        self.samples
+            .first()
+            .map_or(TimeKind::Seconds, |s| s.time.kind())
+    }
+}
+
+/// A track file read by whichever reader fits it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackFile {
+    pub path: PathBuf,
+    pub format: TrackFormat,
+    /// Every target of the file, in its order.
+    pub tracks: Vec<RawTrack>,
+    /// What the reader skipped or assumed, counted ("skipped 3 NMEA sentences with bad
+    /// checksums"), for the warnings.
+    pub notes: Vec<String>,
+}
+
+/// The reader that fits a text: GPX for XML with a `<gpx` element, NMEA for lines starting
+/// with `$`, CSV otherwise.
+pub fn detect_format(text: &str) -> TrackFormat {
+    let t = text.strip_prefix('\u{feff}').unwrap_or(text).trim_start();
+    if t.starts_with('<') && t.contains("<gpx") {
+        TrackFormat::Gpx
+    } else if t.starts_with('$') {
+        TrackFormat::Nmea
+    } else {
+        TrackFormat::Csv
+    }
+}
+
+/// Reads a track file of any format; `format` overrides the choice by content.
+pub fn read_track_file(path: &Path, format: Option<TrackFormat>) -> Result<TrackFile, InputError> {
+    parse_track_file(&table::read_text(path)?, path, format)
+}
+
+/// Parses the text of a track file of any format; `path` is used in messages.
+pub fn parse_track_file(
+    text: &str,
+    path: &Path,
+    format: Option<TrackFormat>,
+) -> Result<TrackFile, InputError> {
+    let format = format.unwrap_or_else(|| detect_format(text));
+    let (tracks, notes) = match format {
+        TrackFormat::Gpx => crate::gpx::parse_gpx(text, path)?,
+        TrackFormat::Nmea => crate::nmea::parse_nmea(text, path)?,
+        TrackFormat::Csv => (parse_track_csv(text, path)?, Vec::new()),
+    };
+    Ok(TrackFile {
+        path: path.to_path_buf(),
+        format,
+        tracks,
+        notes,
+    })
+}
+
+/// Reads a track CSV file of local x, y and seconds, as senloc always did.
 pub fn read_track(path: &Path) -> Result<TrackSet, InputError> {
     parse_track(&table::read_text(path)?, path)
+}
+
+/// A time as messages show it: seconds as Rust prints them, UTC in RFC 3339.
+pub(crate) fn show_time(t: &TimeValue) -> String {
+    match t {
+        TimeValue::Seconds(s) => s.to_string(),
+        TimeValue::Utc(u) => format_utc(*u),
+    }
+}
+
+/// Orders two times of one kind; `None` across kinds.
+pub(crate) fn time_cmp(a: &TimeValue, b: &TimeValue) -> Option<Ordering> {
+    match (a, b) {
+        (TimeValue::Seconds(a), TimeValue::Seconds(b)) => a.partial_cmp(b),
+        (TimeValue::Utc(a), TimeValue::Utc(b)) => Some(a.cmp(b)),
+        _ => None,
+    }
+}
+
+/// The error for a time that does not come after the previous sample of its track.
+pub(crate) fn order_message(
+    time: &TimeValue,
+    prev: &TimeValue,
+    prev_line: usize,
+    of: &str,
+) -> String {
+    let what = if time_cmp(time, prev) == Some(Ordering::Equal) {
+        format!(
+            "time {} repeats the time of line {prev_line}",
+            show_time(time)
+        )
+    } else {
+        format!(
+            "time {} comes before {} on line {prev_line}",
+            show_time(time),
+            show_time(prev)
+        )
+    };
+    format!("{what}: the samples{of} must be in strictly increasing time order")
 }
 
 struct Group {
     id: Option<String>,
     first_line: usize,
-    samples: Vec<TrackSample>,
+    samples: Vec<RawSample>,
     last_line: usize,
 }
 
-/// Parses the text of a track CSV; `path` is only used in messages.
-pub fn parse_track(text: &str, path: &Path) -> Result<TrackSet, InputError> {
-    let t = table::parse_table(text, path, TRACK_COLUMNS, "track samples")?;
+/// Parses a track CSV of either kind: `x`, `y` columns give local metres, `lat`, `lon`
+/// columns WGS84; `time` is seconds or RFC 3339 (one kind per file).
+pub fn parse_track_csv(text: &str, path: &Path) -> Result<Vec<RawTrack>, InputError> {
+    let header = table::header_names(text);
+    let geodetic = header.iter().any(|h| h == "lat" || h == "lon");
+    let columns = if geodetic {
+        GEO_TRACK_COLUMNS
+    } else {
+        TRACK_COLUMNS
+    };
+    let t = table::parse_table(text, path, columns, "track samples")?;
+    let rows = t.map_rows(|row| {
+        let time = row.time("time")?;
+        let pos = if geodetic {
+            let lat = row.required_number("lat")?;
+            let lon = row.required_number("lon")?;
+            if !(-90.0..=90.0).contains(&lat) {
+                return Err(row.error("lat", geo::GeoError::Latitude(lat).to_string()));
+            }
+            if !(-180.0..=180.0).contains(&lon) {
+                return Err(row.error("lon", geo::GeoError::Longitude(lon).to_string()));
+            }
+            SamplePos::Geodetic {
+                lat,
+                lon,
+                alt: row.number("alt")?,
+            }
+        } else {
+            SamplePos::Local {
+                x: row.required_number("x")?,
+                y: row.required_number("y")?,
+                z: row.number("z")?.unwrap_or(0.0),
+            }
+        };
+        let id = row.text("target")?.map(str::to_string);
+        // The checks below need the row's own error, with its spelling of 'time'.
+        let time_error = row.error("time", "");
+        Ok((
+            row.line,
+            id,
+            RawSample {
+                line: row.line,
+                time,
+                pos,
+            },
+            time_error,
+        ))
+    })?;
     let mut groups: Vec<Group> = Vec::new();
     let mut by_id: HashMap<Option<String>, usize> = HashMap::new();
-    let rows = t.map_rows(|row| {
-        let time = row.required_number("time")?;
-        let x = row.required_number("x")?;
-        let y = row.required_number("y")?;
-        let z = row.number("z")?.unwrap_or(0.0);
-        let id = row.text("target")?.map(str::to_string);
-        // The order check below needs the row's own error, with its spelling of 'time'.
-        let order_error = row.error("time", "");
-        Ok((row.line, id, TrackSample { t: time, x, y, z }, order_error))
-    })?;
-    for (line, id, sample, order_error) in rows {
-        let time = sample.t;
+    let mut first_kind: Option<(TimeKind, usize)> = None;
+    for (line, id, sample, time_error) in rows {
+        let kind = sample.time.kind();
+        match first_kind {
+            None => first_kind = Some((kind, line)),
+            Some((k, at)) if k != kind => {
+                return Err(InputError {
+                    message: format!(
+                        "this time is {} but line {at} gives {}: the times of one file must \
+                         all be of one kind",
+                        kind.describe(),
+                        k.describe()
+                    ),
+                    ..time_error
+                });
+            }
+            Some(_) => {}
+        }
         let gi = match by_id.get(&id) {
             Some(&gi) => gi,
             None => {
@@ -95,24 +330,14 @@ pub fn parse_track(text: &str, path: &Path) -> Result<TrackSet, InputError> {
             continue;
         };
         if let Some(prev) = g.samples.last() {
-            if time <= prev.t {
+            if time_cmp(&sample.time, &prev.time) != Some(Ordering::Greater) {
                 let of =
                     g.id.as_ref()
                         .map(|id| format!(" of target '{id}'"))
                         .unwrap_or_default();
-                let what = if time == prev.t {
-                    format!("time {time} repeats the time of line {}", g.last_line)
-                } else {
-                    format!(
-                        "time {time} comes before {} on line {}",
-                        prev.t, g.last_line
-                    )
-                };
                 return Err(InputError {
-                    message: format!(
-                        "{what}: the samples{of} must be in strictly increasing time order"
-                    ),
-                    ..order_error
+                    message: order_message(&sample.time, &prev.time, g.last_line, &of),
+                    ..time_error
                 });
             }
         }
@@ -121,31 +346,62 @@ pub fn parse_track(text: &str, path: &Path) -> Result<TrackSet, InputError> {
     }
 
     let has_target = t.has("target");
-    let targets = groups
+    groups
         .into_iter()
         .map(|g| {
-            let located = |message: String| {
-                let e = InputError::new(path, message).with_line(g.first_line);
-                if has_target {
-                    e.with_field("target")
-                } else {
-                    e
-                }
-            };
             if g.samples.len() < 2 {
                 let who =
                     g.id.as_ref()
                         .map_or_else(|| "the track".to_string(), |id| format!("target '{id}'"));
-                return Err(located(format!(
-                    "{who} has only {} sample; a track needs at least 2",
-                    g.samples.len()
-                )));
+                let e = InputError::new(
+                    path,
+                    format!(
+                        "{who} has only {} sample; a track needs at least 2",
+                        g.samples.len()
+                    ),
+                )
+                .with_line(g.first_line);
+                return Err(if has_target {
+                    e.with_field("target")
+                } else {
+                    e
+                });
             }
-            let track = SampledTrack::new(g.samples).map_err(|e| located(e.to_string()))?;
-            Ok(NamedTrack {
+            Ok(RawTrack {
                 id: g.id,
-                track: Track::Sampled(track),
                 first_line: g.first_line,
+                samples: g.samples,
+            })
+        })
+        .collect()
+}
+
+/// Parses the text of a track CSV of local x, y and seconds; `path` is only used in
+/// messages. Geodetic or UTC tracks need the data set's origin and epoch:
+/// [`crate::input::load`] reads those.
+pub fn parse_track(text: &str, path: &Path) -> Result<TrackSet, InputError> {
+    let raw = parse_track_csv(text, path)?;
+    let targets = raw
+        .into_iter()
+        .map(|r| {
+            let mut samples = Vec::with_capacity(r.samples.len());
+            for s in &r.samples {
+                let (TimeValue::Seconds(t), SamplePos::Local { x, y, z }) = (s.time, s.pos) else {
+                    return Err(InputError::new(
+                        path,
+                        "this track gives lat, lon or RFC 3339 times, which need the data \
+                         set's origin and time base: read it with senloc_io::load",
+                    )
+                    .with_line(s.line));
+                };
+                samples.push(TrackSample { t, x, y, z });
+            }
+            let track = SampledTrack::new(samples)
+                .map_err(|e| InputError::new(path, e.to_string()).with_line(r.first_line))?;
+            Ok(NamedTrack {
+                id: r.id,
+                track: Track::Sampled(track),
+                first_line: r.first_line,
             })
         })
         .collect::<Result<Vec<_>, _>>()?;

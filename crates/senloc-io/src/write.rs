@@ -49,6 +49,57 @@ pub struct SensorResult {
     pub converged: Option<bool>,
     /// Things about the fit a user should act on; empty when there are none.
     pub warnings: Vec<String>,
+    /// WGS84 latitude and longitude of the sensor (degrees), when the data set is on the
+    /// earth (WGS84 tracks, or `--origin`); left out of the JSON otherwise.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lat: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lon: Option<f64>,
+    /// The origin of the local frame x, y are in (degrees).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub origin_lat: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub origin_lon: Option<f64>,
+    /// The sensors' ground altitude (m, in the tracks' datum): the height of the frame's
+    /// origin, z = 0.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ground_alt_m: Option<f64>,
+    /// Grid azimuth of true north at the sensor (degrees, clockwise from the frame's y
+    /// axis). On the earth `bias_deg` is against true north: the bias in the frame is
+    /// `bias_deg - convergence_deg`.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub convergence_deg: Option<f64>,
+    /// The UTC time of second 0 of the data set's times (RFC 3339), when it has one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_epoch: Option<String>,
+}
+
+/// What the whole answer was computed in, written beside the sensors in JSON (and in the
+/// GIS files); each part is left out when absent.
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct ResultsMeta {
+    /// The UTC time of second 0 (RFC 3339).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_epoch: Option<String>,
+    /// How the epoch was chosen.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub time_epoch_source: Option<String>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub origin: Option<OriginMeta>,
+    /// What was skipped or assumed in reading the inputs.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub input_warnings: Vec<String>,
+}
+
+/// The local frame's origin.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct OriginMeta {
+    pub lat: f64,
+    pub lon: f64,
+    /// The sensors' ground altitude: target z is its altitude minus this.
+    pub ground_alt_m: f64,
+    /// How the origin was chosen ("--origin", "the centroid of the track samples").
+    pub source: String,
 }
 
 /// The 95% error ellipse of a position.
@@ -170,19 +221,32 @@ pub fn write_truth_csv<W: Write>(w: W, rows: &[TruthRow]) -> io::Result<()> {
 struct Results<'a> {
     sensors: &'a [SensorResult],
     failed: &'a [SensorFailure],
+    #[serde(flatten)]
+    meta: &'a ResultsMeta,
 }
 
 /// Writes `{"sensors": [...], "failed": [...]}`, pretty-printed, with a final newline.
 pub fn write_results_json<W: Write>(
+    w: W,
+    ok: &[SensorResult],
+    failed: &[SensorFailure],
+) -> io::Result<()> {
+    write_results_json_meta(w, ok, failed, &ResultsMeta::default())
+}
+
+/// [`write_results_json`] with the time base, origin and input warnings after `failed`.
+pub fn write_results_json_meta<W: Write>(
     mut w: W,
     ok: &[SensorResult],
     failed: &[SensorFailure],
+    meta: &ResultsMeta,
 ) -> io::Result<()> {
     serde_json::to_writer_pretty(
         &mut w,
         &Results {
             sensors: ok,
             failed,
+            meta,
         },
     )?;
     writeln!(w)?;
@@ -195,9 +259,13 @@ fn opt<T: ToString>(v: Option<T>) -> String {
 
 /// Writes one row per located sensor; `increments` are joined by ';', warnings by ' | ',
 /// the ellipse is flattened into `ellipse95_*` columns, absent values are empty.
+/// Columns `lat`, `lon`, `origin_lat`, `origin_lon`, `ground_alt_m`, `convergence_deg`
+/// follow when any sensor is on the earth, and `time_epoch` when any has one.
 pub fn write_results_csv<W: Write>(w: W, ok: &[SensorResult]) -> io::Result<()> {
     let mut out = csv_writer(w);
-    out.write_record([
+    let geo = ok.iter().any(|r| r.lat.is_some());
+    let epoch = ok.iter().any(|r| r.time_epoch.is_some());
+    let mut header = vec![
         "id",
         "x",
         "y",
@@ -221,37 +289,65 @@ pub fn write_results_csv<W: Write>(w: W, ok: &[SensorResult]) -> io::Result<()> 
         "iterations",
         "converged",
         "warnings",
-    ])?;
+    ];
+    if geo {
+        header.extend([
+            "lat",
+            "lon",
+            "origin_lat",
+            "origin_lon",
+            "ground_alt_m",
+            "convergence_deg",
+        ]);
+    }
+    if epoch {
+        header.push("time_epoch");
+    }
+    out.write_record(&header)?;
     for r in ok {
         let increments = r
             .increments
             .as_ref()
             .map(|v| v.iter().map(usize::to_string).collect::<Vec<_>>().join(";"));
-        out.write_record([
-            r.id.as_str(),
-            &r.x.to_string(),
-            &r.y.to_string(),
-            &r.bias_deg.to_string(),
-            &r.n_reports.to_string(),
-            &r.method,
-            &r.bias_estimated.to_string(),
-            &opt(r.bias_spread_deg),
-            &opt(r.n_triplets),
-            &increments.unwrap_or_default(),
-            &opt(r.passes),
-            &opt(r.sd_x),
-            &opt(r.sd_y),
-            &opt(r.cov_xy),
-            &opt(r.sd_bias_deg),
-            &opt(r.ellipse95.map(|e| e.semi_major_m)),
-            &opt(r.ellipse95.map(|e| e.semi_minor_m)),
-            &opt(r.ellipse95.map(|e| e.orientation_deg)),
-            &opt(r.sigma_deg),
-            &opt(r.rms_residual_deg),
-            &opt(r.iterations),
-            &opt(r.converged),
-            &r.warnings.join(" | "),
-        ])?;
+        let mut rec = vec![
+            r.id.clone(),
+            r.x.to_string(),
+            r.y.to_string(),
+            r.bias_deg.to_string(),
+            r.n_reports.to_string(),
+            r.method.clone(),
+            r.bias_estimated.to_string(),
+            opt(r.bias_spread_deg),
+            opt(r.n_triplets),
+            increments.unwrap_or_default(),
+            opt(r.passes),
+            opt(r.sd_x),
+            opt(r.sd_y),
+            opt(r.cov_xy),
+            opt(r.sd_bias_deg),
+            opt(r.ellipse95.map(|e| e.semi_major_m)),
+            opt(r.ellipse95.map(|e| e.semi_minor_m)),
+            opt(r.ellipse95.map(|e| e.orientation_deg)),
+            opt(r.sigma_deg),
+            opt(r.rms_residual_deg),
+            opt(r.iterations),
+            opt(r.converged),
+            r.warnings.join(" | "),
+        ];
+        if geo {
+            rec.extend([
+                opt(r.lat),
+                opt(r.lon),
+                opt(r.origin_lat),
+                opt(r.origin_lon),
+                opt(r.ground_alt_m),
+                opt(r.convergence_deg),
+            ]);
+        }
+        if epoch {
+            rec.push(r.time_epoch.clone().unwrap_or_default());
+        }
+        out.write_record(&rec)?;
     }
     out.flush()
 }
@@ -332,5 +428,44 @@ mod tests {
             String::from_utf8(buf).unwrap(),
             "sensor,x,y,bias_deg\ns1,1,2.5,-3\n"
         );
+    }
+
+    #[test]
+    fn geodetic_fields_only_when_present() {
+        let mut r = result("s1", false);
+        r.lat = Some(45.5);
+        r.lon = Some(7.25);
+        r.origin_lat = Some(45.0);
+        r.origin_lon = Some(7.0);
+        r.ground_alt_m = Some(300.0);
+        r.convergence_deg = Some(-0.1);
+        r.time_epoch = Some("2024-05-14T09:30:00Z".into());
+        let mut buf = Vec::new();
+        write_results_csv(&mut buf, &[r.clone(), result("s2", false)]).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        let mut lines = text.lines();
+        assert!(lines.next().unwrap().ends_with(
+            ",warnings,lat,lon,origin_lat,origin_lon,ground_alt_m,convergence_deg,time_epoch"
+        ));
+        assert!(
+            lines
+                .next()
+                .unwrap()
+                .ends_with(",,45.5,7.25,45,7,300,-0.1,2024-05-14T09:30:00Z")
+        );
+        assert!(lines.next().unwrap().ends_with(",,,,,,,,"));
+        let meta = ResultsMeta {
+            time_epoch: r.time_epoch.clone(),
+            input_warnings: vec!["w".into()],
+            ..ResultsMeta::default()
+        };
+        let mut buf = Vec::new();
+        write_results_json_meta(&mut buf, &[r], &[], &meta).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&buf).unwrap();
+        assert_eq!(v["sensors"][0].as_object().map(|o| o.len()), Some(28));
+        assert_eq!(v["sensors"][0]["lat"], 45.5);
+        assert_eq!(v["time_epoch"], "2024-05-14T09:30:00Z");
+        assert_eq!(v["input_warnings"], serde_json::json!(["w"]));
+        assert!(v.get("origin").is_none());
     }
 }

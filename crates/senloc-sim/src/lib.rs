@@ -9,6 +9,7 @@ pub mod montecarlo;
 pub mod paper;
 pub mod scenario;
 pub mod simulate;
+pub mod table1;
 
 pub use error::{ScenarioError, SimError};
 pub use scenario::{
@@ -18,3 +19,4 @@ pub use simulate::{
     LocatorBias, LocatorInputs, SimReport, Simulation, Truth, input_legs, locator_inputs,
     real_legs, simulate,
 };
+pub use table1::{Table1Result, Table1Row, run_table1};

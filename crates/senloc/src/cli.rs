@@ -6,6 +6,7 @@ use std::path::PathBuf;
 pub use crate::commands::bench::BenchArgs;
 pub use crate::commands::locate::LocateArgs;
 pub use crate::commands::paper::PaperArgs;
+pub use crate::commands::plot::PlotArgs;
 pub use crate::commands::simulate::SimulateArgs;
 
 /// Locate unattended bearing sensors, and their compass bias, from the bearings they report
@@ -36,6 +37,9 @@ pub enum Command {
     Fix(FixArgs),
     /// Benchmarks: accuracy against the bound, and locating speed.
     Bench(BenchArgs),
+    /// Maps of each located sensor and of the whole field (PNG and SVG), from the reports,
+    /// the track and the results of `locate`.
+    Plot(PlotArgs),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -298,6 +298,31 @@ fn demo_runs_and_writes_its_files() {
         assert!(s.contains(id), "{s}");
     }
     assert!(out.join("reports.csv").exists());
+    for f in [
+        "field.png",
+        "field.svg",
+        "sensor-DR100.png",
+        "sensor-DR1000.svg",
+    ] {
+        assert!(out.join("plots").join(f).exists(), "{f}");
+    }
+}
+
+#[test]
+fn locate_writes_plots_on_request() {
+    let dir = simulated();
+    let r = dir.path().join("reports.csv");
+    let t = dir.path().join("track.csv");
+    let plots = dir.path().join("maps");
+    let o = locate(
+        r.to_str().unwrap(),
+        t.to_str().unwrap(),
+        &["--plot", plots.to_str().unwrap()],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let png = std::fs::read(plots.join("sensor-DR500.png")).unwrap();
+    assert_eq!(&png[..8], b"\x89PNG\r\n\x1a\n");
+    assert!(plots.join("field.svg").exists());
 }
 
 /// A noisy field with a sigma column, simulated here: three sensors, 2 degrees of noise.

@@ -1,4 +1,5 @@
-//! `senloc bench`: accuracy against the Cramér–Rao bound, and the speed of `locate`.
+//! `senloc bench`: accuracy against the Cramér–Rao bound, and the speed of `locate` and of
+//! the whole of Table 1.
 
 use super::APPENDIX_A;
 use super::locate::{LocateSettings, format_results, locate_all};
@@ -46,7 +47,16 @@ pub enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Times `senloc paper table1`: every run of Table 1, with this many trials in each
+    /// Monte Carlo cell.
+    Table1 {
+        #[arg(long, default_value_t = 200)]
+        trials: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
+
 pub fn run(a: &BenchArgs) -> Result<(), Failure> {
     match &a.what {
         BenchCommand::Accuracy { trials, seed } => accuracy(*trials, *seed),
@@ -57,11 +67,12 @@ pub fn run(a: &BenchArgs) -> Result<(), Failure> {
             out,
             seed,
         } => locate(*sensors, *reports, *method, out.clone(), *seed),
+        BenchCommand::Table1 { trials, seed } => table1(*trials, *seed),
     }
 }
 
 /// A progress bar on a terminal; nothing when standard error is piped.
-fn progress(n: u64, what: &str) -> ProgressBar {
+pub(crate) fn progress(n: u64, what: &str) -> ProgressBar {
     let pb = ProgressBar::with_draw_target(Some(n), ProgressDrawTarget::stderr());
     pb.set_style(
         ProgressStyle::with_template("{msg} [{bar:40}] {pos}/{len} {eta}")
@@ -233,4 +244,19 @@ fn locate(
         track.display()
     );
     Ok(())
+}
+
+fn table1(trials: usize, seed: u64) -> Result<(), Failure> {
+    let start = Instant::now();
+    let res = super::paper::run_table1(trials, seed)?;
+    let wall = start.elapsed().as_secs_f64();
+    let n = senloc_sim::table1::total_trials(trials);
+    super::paper::write_stdout(&format!(
+        "paper table1: 58 runs x 4 conditions, {trials} trials per Monte Carlo cell, seed {seed}: \
+         {n} simulated trials (each 3 sensors, located by classic and ml) in {wall:.2} s on {} \
+         threads: {:.0} trials/s\n{}\n",
+        rayon::current_num_threads(),
+        n as f64 / wall,
+        senloc_sim::table1::summary(&res)
+    ))
 }

@@ -46,6 +46,23 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
     let ml = locate_all(&ds, &settings(Method::Ml), false);
     report_failures(&reports, &ml.failed, ml.ok.len())?;
 
+    let truth: Vec<senloc_io::TruthRow> = sim
+        .truth
+        .iter()
+        .map(|t| senloc_io::TruthRow {
+            sensor: t.sensor.clone(),
+            x: t.x,
+            y: t.y,
+            bias_deg: t.bias_deg,
+        })
+        .collect();
+    let plots = a.out.join("plots");
+    let opts = super::plot::PlotOptions {
+        sound_speed: c,
+        ..super::plot::PlotOptions::default()
+    };
+    let files = super::plot::write_plots_with(&ds, &ml.ok, Some(&truth), &plots, &opts)?;
+
     let mut out = String::new();
     let _ = writeln!(
         out,
@@ -125,7 +142,10 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
     }
     let _ = writeln!(
         out,
-        "\n95% ell.: semi-major axis of the ml 95% error ellipse; inside: whether it holds the truth."
+        "\n95% ell.: semi-major axis of the ml 95% error ellipse; inside: whether it holds the truth.\n\
+         Plots (ml): {} files in {}/ (field.png, sensor-<id>.png, and SVG).",
+        files.len(),
+        plots.display()
     );
     print!("{out}");
     Ok(())

@@ -6,6 +6,7 @@ mod demo;
 mod fix;
 pub(crate) mod locate;
 pub(crate) mod paper;
+pub(crate) mod plot;
 pub(crate) mod simulate;
 
 use crate::cli::{Cli, Command};
@@ -23,5 +24,6 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
         Command::Crlb(a) => crlb::run(&a),
         Command::Fix(a) => fix::run(&a),
         Command::Bench(a) => bench::run(&a),
+        Command::Plot(a) => plot::run(&a),
     }
 }

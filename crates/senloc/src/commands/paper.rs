@@ -1,9 +1,12 @@
-//! `senloc paper`: the 1975 report's figures and runs, computed beside the printed values.
+//! `senloc paper`: the 1975 report's figures, runs and Table 1, computed beside the printed
+//! values.
 
-use crate::exit::{DataContext, Failure};
+use crate::exit::{DataContext, Failure, OtherContext};
 use clap::{Subcommand, ValueEnum};
 use senloc_sim::paper;
+use senloc_sim::table1::{self, Table1Result};
 use std::fmt::Write;
+use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
 pub struct PaperArgs {
@@ -30,14 +33,84 @@ pub enum PaperCommand {
         #[arg(long, value_enum, default_value_t = TableFormat::Md)]
         format: TableFormat,
     },
+    /// Table 1 (appendix A): all 58 runs under the four conditions, the printed value,
+    /// the 1975 locator and maximum likelihood in every cell; noise and bins runs are
+    /// Monte Carlo means and spreads. With --out, also the data of Figures 16-22.
+    Table1 {
+        /// Trials of each Monte Carlo cell (the noise and bins runs).
+        #[arg(long, default_value_t = 50)]
+        trials: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[arg(long, value_enum, default_value_t = TableFormat::Md)]
+        format: TableFormat,
+        /// Write table1.md, table1.csv and fig16.csv .. fig22.csv into this folder.
+        #[arg(long)]
+        out: Option<PathBuf>,
+    },
 }
 
 pub fn run(a: &PaperArgs) -> Result<(), Failure> {
-    let text = match a.what {
-        PaperCommand::Fig4 { format } => fig4(format),
-        PaperCommand::Runs { format } => runs(format)?,
+    let text = match &a.what {
+        PaperCommand::Fig4 { format } => fig4(*format),
+        PaperCommand::Runs { format } => runs(*format)?,
+        PaperCommand::Table1 {
+            trials,
+            seed,
+            format,
+            out,
+        } => {
+            let res = run_table1(*trials, *seed)?;
+            if let Some(dir) = out {
+                write_table1(&res, dir)?;
+            }
+            match format {
+                TableFormat::Md => table1::to_markdown(&res),
+                TableFormat::Csv => table1::to_csv(&res),
+            }
+        }
     };
-    print!("{text}");
+    write_stdout(&text)
+}
+
+/// Writes to standard output; a reader that stops early (`| head`) is no failure.
+pub(crate) fn write_stdout(text: &str) -> Result<(), Failure> {
+    use std::io::Write as _;
+    let mut out = std::io::stdout().lock();
+    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(e).other_ctx("writing to standard output")
+        }
+        _ => Ok(()),
+    }
+}
+
+/// Runs Table 1 with a progress bar on a terminal (none when standard error is piped); a
+/// bad trial count is bad usage (exit 2).
+pub(crate) fn run_table1(trials: usize, seed: u64) -> Result<Table1Result, Failure> {
+    let pb = super::bench::progress(table1::total_trials(trials), "table 1");
+    let tick = || pb.inc(1);
+    let res = table1::run_table1(trials, seed, &tick).data_err();
+    pb.finish_and_clear();
+    res
+}
+
+/// Writes table1.md, table1.csv and the figure CSVs into `dir` (created if missing).
+fn write_table1(res: &Table1Result, dir: &Path) -> Result<(), Failure> {
+    std::fs::create_dir_all(dir).other_ctx(format!("creating {}", dir.display()))?;
+    let mut files = vec![
+        ("table1.md".to_string(), table1::to_markdown(res)),
+        ("table1.csv".to_string(), table1::to_csv(res)),
+    ];
+    for &(fig, _, _) in &table1::FIGURES {
+        if let Some(text) = table1::figure_csv(res, fig) {
+            files.push((format!("fig{fig}.csv"), text));
+        }
+    }
+    for (name, text) in files {
+        let path = dir.join(&name);
+        std::fs::write(&path, text).other_ctx(format!("writing {}", path.display()))?;
+    }
     Ok(())
 }
 

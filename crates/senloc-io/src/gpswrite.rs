@@ -1,0 +1,186 @@
+//! Writers of real-world files: GPS tracks as GPX, NMEA and lat/lon CSV, reports with
+//! RFC 3339 times, and truth in latitude and longitude. `senloc simulate --geodetic` uses
+//! them to make fixtures whose answer is known; the readers take every one back.
+//!
+//! Precision: GPX and CSV positions as Rust prints f64 (exact); NMEA positions with 7
+//! decimals of minutes (0.2 mm), times to the millisecond, altitudes to the millimetre.
+
+use std::io::{self, Write};
+
+use chrono::{Datelike, Timelike};
+
+use crate::nmea::with_checksum;
+use crate::reports::ReportRow;
+use crate::time::{UtcTime, add_seconds, format_utc};
+
+/// One GPS fix.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct GeoFix {
+    pub time: UtcTime,
+    pub lat: f64,
+    pub lon: f64,
+    /// Altitude (m), written as GPX `ele`, NMEA GGA altitude, CSV `alt`.
+    pub alt: Option<f64>,
+}
+
+/// A sensor's true place on the earth and its bias against true north.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GeoTruthRow {
+    pub sensor: String,
+    pub lat: f64,
+    pub lon: f64,
+    pub bias_deg: f64,
+}
+
+fn escape(s: &str) -> String {
+    s.replace('&', "&amp;")
+        .replace('<', "&lt;")
+        .replace('>', "&gt;")
+        .replace('"', "&quot;")
+}
+
+/// Writes a GPX 1.1 file, one `trk` (named) per target.
+pub fn write_gpx<W: Write>(mut w: W, tracks: &[(String, Vec<GeoFix>)]) -> io::Result<()> {
+    writeln!(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>")?;
+    writeln!(
+        w,
+        "<gpx version=\"1.1\" creator=\"senloc\" xmlns=\"http://www.topografix.com/GPX/1/1\">"
+    )?;
+    for (name, fixes) in tracks {
+        writeln!(
+            w,
+            "  <trk>\n    <name>{}</name>\n    <trkseg>",
+            escape(name)
+        )?;
+        for f in fixes {
+            write!(w, "      <trkpt lat=\"{}\" lon=\"{}\">", f.lat, f.lon)?;
+            if let Some(a) = f.alt {
+                write!(w, "<ele>{a}</ele>")?;
+            }
+            writeln!(w, "<time>{}</time></trkpt>", format_utc(f.time))?;
+        }
+        writeln!(w, "    </trkseg>\n  </trk>")?;
+    }
+    writeln!(w, "</gpx>")?;
+    w.flush()
+}
+
+/// `ddmm.mmmmmmm,N` or `dddmm.mmmmmmm,E`.
+fn nmea_angle(v: f64, deg_digits: usize, pos: char, neg: char) -> String {
+    let a = v.abs();
+    let mut deg = a.floor();
+    let mut min = ((a - deg) * 60.0 * 1e7).round() / 1e7;
+    if min >= 60.0 {
+        deg += 1.0;
+        min = 0.0;
+    }
+    let hemi = if v < 0.0 { neg } else { pos };
+    format!("{:0w$}{:010.7},{hemi}", deg as u32, min, w = deg_digits)
+}
+
+/// Writes an NMEA 0183 log of one receiver: per fix a GNRMC and a GPGGA sentence (two
+/// talkers, as multi-constellation receivers mix them), with checksums, CRLF line ends.
+pub fn write_nmea<W: Write>(mut w: W, fixes: &[GeoFix]) -> io::Result<()> {
+    for f in fixes {
+        // Rounded to the millisecond first, so that a time like 59.9996 s does not print
+        // as second 60.
+        let t = add_seconds(f.time, 0.0005).unwrap_or(f.time);
+        let tod = format!(
+            "{:02}{:02}{:02}.{:03}",
+            t.hour(),
+            t.minute(),
+            t.second(),
+            t.nanosecond() / 1_000_000
+        );
+        let date = format!("{:02}{:02}{:02}", t.day(), t.month(), t.year() % 100);
+        let lat = nmea_angle(f.lat, 2, 'N', 'S');
+        let lon = nmea_angle(f.lon, 3, 'E', 'W');
+        let rmc = with_checksum(&format!("$GNRMC,{tod},A,{lat},{lon},0.0,0.0,{date},,,A"));
+        write!(w, "{rmc}\r\n")?;
+        let alt = f.alt.map_or_else(String::new, |a| format!("{a:.3}"));
+        let gga = with_checksum(&format!(
+            "$GPGGA,{tod},{lat},{lon},1,12,0.8,{alt},M,0.0,M,,"
+        ));
+        write!(w, "{gga}\r\n")?;
+    }
+    w.flush()
+}
+
+/// Writes a lat/lon track CSV: `target,time,lat,lon[,alt]`, times in RFC 3339; `alt` when
+/// every fix has one.
+pub fn write_geo_track_csv<W: Write>(w: W, tracks: &[(String, Vec<GeoFix>)]) -> io::Result<()> {
+    let mut out = csv::WriterBuilder::new().has_headers(false).from_writer(w);
+    let with_alt = tracks
+        .iter()
+        .all(|(_, f)| f.iter().all(|f| f.alt.is_some()));
+    let mut header = vec!["target", "time", "lat", "lon"];
+    if with_alt {
+        header.push("alt");
+    }
+    out.write_record(&header)?;
+    for (name, fixes) in tracks {
+        for f in fixes {
+            let mut rec = vec![
+                name.clone(),
+                format_utc(f.time),
+                f.lat.to_string(),
+                f.lon.to_string(),
+            ];
+            if let (true, Some(a)) = (with_alt, f.alt) {
+                rec.push(a.to_string());
+            }
+            out.write_record(&rec)?;
+        }
+    }
+    out.flush()
+}
+
+/// Writes reports like [`crate::write_reports_csv`] but with each time as the RFC 3339
+/// time `epoch + time`, to the nanosecond.
+pub fn write_reports_utc_csv<W: Write>(w: W, rows: &[ReportRow], epoch: UtcTime) -> io::Result<()> {
+    let mut out = csv::WriterBuilder::new().has_headers(false).from_writer(w);
+    out.write_record(["sensor", "target", "time", "bearing", "weight"])?;
+    for r in rows {
+        let t = add_seconds(epoch, r.time).ok_or_else(|| {
+            io::Error::new(
+                io::ErrorKind::InvalidInput,
+                format!("time {} s is out of range", r.time),
+            )
+        })?;
+        out.write_record([
+            r.sensor.clone(),
+            r.target.clone().unwrap_or_else(|| "1".into()),
+            format_utc(t),
+            r.bearing_deg.to_string(),
+            r.weight.to_string(),
+        ])?;
+    }
+    out.flush()
+}
+
+/// Writes `sensor,lat,lon,bias_deg`.
+pub fn write_geo_truth_csv<W: Write>(w: W, rows: &[GeoTruthRow]) -> io::Result<()> {
+    let mut out = csv::WriterBuilder::new().has_headers(false).from_writer(w);
+    out.write_record(["sensor", "lat", "lon", "bias_deg"])?;
+    for r in rows {
+        out.write_record([
+            r.sensor.clone(),
+            r.lat.to_string(),
+            r.lon.to_string(),
+            r.bias_deg.to_string(),
+        ])?;
+    }
+    out.flush()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn nmea_angles_carry_rounded_minutes() {
+        assert_eq!(nmea_angle(48.1173, 2, 'N', 'S'), "4807.0380000,N");
+        assert_eq!(nmea_angle(-11.5, 3, 'E', 'W'), "01130.0000000,W");
+        assert_eq!(nmea_angle(7.999_999_999_9, 3, 'E', 'W'), "00800.0000000,E");
+    }
+}

@@ -1,0 +1,455 @@
+//! Loading a data set from real-world files: a reports CSV and any number of track files
+//! (CSV, GPX, NMEA), put on one time base (seconds after a UTC epoch when any time is UTC)
+//! and, for WGS84 tracks, into the local ground frame of [`crate::geo`].
+//!
+//! Rules, each with its message when it does not hold:
+//! - several track files, or several tracks in one, are several targets; a track the file
+//!   does not name is called after its file (`field.gpx` is target `field`), unless it is
+//!   the only track, which then takes every report as before;
+//! - times are seconds or UTC (RFC 3339, GPS); the data set's epoch is `--time-epoch` when
+//!   given (the UTC time of second 0 of the inputs in seconds), else the earliest UTC time
+//!   of the inputs, down to the whole second. Inputs in seconds cannot be put beside UTC
+//!   ones without `--time-epoch`. The time offset is added to every report time;
+//! - the origin is `--origin` or the centroid of the WGS84 samples; the sensors' ground
+//!   altitude is `--ground-alt` or the lowest altitude of the tracks (said in the notes);
+//! - a report in a gap of a GPS track longer than the largest gap allowed (10 s unless
+//!   said; local x, y tracks are only checked when a gap is given) is an error.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+use senloc_core::{SampledTrack, Track, TrackSample};
+
+use crate::dataset::{Dataset, assemble_in};
+use crate::error::InputError;
+use crate::geo::LocalFrame;
+use crate::reports::{TimedReport, read_reports_timed};
+use crate::time::{
+    RFC3339_EXAMPLE, TimeKind, TimeValue, UtcTime, add_seconds, floor_second, format_utc,
+    seconds_between,
+};
+use crate::track::{NamedTrack, SamplePos, TrackFile, TrackFormat, TrackSet, read_track_file};
+
+/// The largest gap (s) between two fixes of a GPS track that a report may fall in, unless
+/// told otherwise.
+pub const DEFAULT_MAX_GAP_S: f64 = 10.0;
+
+/// Beyond this distance from the origin (m) the ground frame's distortion, (d / R)^2 / 2,
+/// passes 3e-5 and the notes say so.
+const FAR_M: f64 = 50_000.0;
+
+/// How to read and join the inputs.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct LoadOptions {
+    /// Overrides the choice of track reader by content.
+    pub track_format: Option<TrackFormat>,
+    /// Origin of the local frame (latitude, longitude in degrees); default: the centroid of
+    /// the WGS84 track samples. Needed to put local x, y results on the earth.
+    pub origin: Option<(f64, f64)>,
+    /// The sensors' ground altitude (m, in the tracks' altitude datum).
+    pub ground_alt: Option<f64>,
+    /// Seconds added to every report time (a receiver clock that runs off).
+    pub time_offset: f64,
+    /// The UTC time of second 0 of every input whose times are seconds.
+    pub time_epoch: Option<UtcTime>,
+    /// The largest track gap (s) a report may fall in; `None`: [`DEFAULT_MAX_GAP_S`] for
+    /// GPS (WGS84) tracks, no check for local x, y tracks.
+    pub max_gap: Option<f64>,
+}
+
+/// A data set and what was assumed to build it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Loaded {
+    /// Times in seconds after `epoch` (or in the inputs' own seconds without one).
+    pub dataset: Dataset,
+    /// The ground frame (origin at the sensors' ground altitude), when the tracks are WGS84
+    /// or an origin was given.
+    pub frame: Option<LocalFrame>,
+    /// The UTC time of second 0, when any time is UTC or `time_epoch` was given.
+    pub epoch: Option<UtcTime>,
+    /// How the epoch was chosen, for the output.
+    pub epoch_source: Option<String>,
+    /// How the origin was chosen, for the output.
+    pub origin_source: Option<String>,
+    /// Whether any track was WGS84.
+    pub geodetic: bool,
+    /// Things skipped or assumed, each a sentence for the warnings.
+    pub notes: Vec<String>,
+}
+
+/// What the gap check needs of each target's track.
+struct GapInfo {
+    file: PathBuf,
+    times: Vec<f64>,
+    lines: Vec<usize>,
+    max_gap: Option<f64>,
+}
+
+fn stem(p: &Path) -> String {
+    p.file_stem().map_or_else(
+        || p.display().to_string(),
+        |s| s.to_string_lossy().into_owned(),
+    )
+}
+
+/// Reads the reports and the track files and joins them into a data set.
+pub fn load(
+    reports_path: &Path,
+    track_paths: &[PathBuf],
+    o: &LoadOptions,
+) -> Result<Loaded, InputError> {
+    if !o.time_offset.is_finite() {
+        return Err(InputError::new(
+            reports_path,
+            format!("the time offset {} is not a finite number", o.time_offset),
+        ));
+    }
+    let Some(first_track) = track_paths.first() else {
+        return Err(InputError::new(reports_path, "no track file given"));
+    };
+    let reports = read_reports_timed(reports_path)?;
+    let files: Vec<TrackFile> = track_paths
+        .iter()
+        .map(|p| read_track_file(p, o.track_format))
+        .collect::<Result<_, _>>()?;
+    let mut notes: Vec<String> = files.iter().flat_map(|f| f.notes.clone()).collect();
+
+    let names = name_tracks(&files)?;
+    let (epoch, epoch_source) = time_base(&reports, reports_path, &files, o)?;
+    let seconds = |t: &TimeValue| match (t, epoch) {
+        (TimeValue::Seconds(s), _) => *s,
+        (TimeValue::Utc(u), Some(e)) => seconds_between(e, *u),
+        (TimeValue::Utc(_), None) => 0.0,
+    };
+
+    // Geometry.
+    let geo_files: Vec<&TrackFile> = files
+        .iter()
+        .filter(|f| f.tracks.iter().any(|t| t.is_geodetic()))
+        .collect();
+    let geodetic = !geo_files.is_empty();
+    if let (Some(g), None) = (geo_files.first(), o.origin) {
+        if let Some(local) = files
+            .iter()
+            .find(|f| f.tracks.iter().any(|t| !t.is_geodetic()))
+        {
+            return Err(InputError::new(
+                &local.path,
+                format!(
+                    "this track gives x, y in metres but {} gives latitude and longitude: give \
+                     --origin LAT,LON, the point where x = y = 0, to put them in one frame",
+                    g.path.display()
+                ),
+            )
+            .with_line(local.tracks.first().map_or(1, |t| t.first_line)));
+        }
+    }
+    let geo_samples = || {
+        files.iter().flat_map(|f| {
+            f.tracks.iter().flat_map(move |t| {
+                t.samples.iter().filter_map(move |s| match s.pos {
+                    SamplePos::Geodetic { lat, lon, alt } => Some((f, s.line, lat, lon, alt)),
+                    SamplePos::Local { .. } => None,
+                })
+            })
+        })
+    };
+    let ground_alt = match o.ground_alt {
+        Some(g) => g,
+        None => {
+            let lowest = geo_samples()
+                .filter_map(|(f, line, _, _, alt)| alt.map(|a| (a, f, line)))
+                .min_by(|a, b| a.0.total_cmp(&b.0));
+            match lowest {
+                Some((a, f, line)) => {
+                    notes.push(format!(
+                        "no --ground-alt given: the sensors' ground altitude is taken as the \
+                         tracks' lowest altitude, {a} m ({}:{line}); give --ground-alt M, in \
+                         the tracks' altitude datum, for heights above the real ground",
+                        f.path.display()
+                    ));
+                    a
+                }
+                None => 0.0,
+            }
+        }
+    };
+    for f in &geo_files {
+        for (t, name) in f
+            .tracks
+            .iter()
+            .zip(names.get(&f.path).into_iter().flatten())
+        {
+            let no_alt = t
+                .samples
+                .iter()
+                .all(|s| matches!(s.pos, SamplePos::Geodetic { alt: None, .. }));
+            if t.is_geodetic() && no_alt {
+                notes.push(format!(
+                    "{}: target '{name}' has no altitudes: it is taken at the sensors' height \
+                     (z = 0), as for a ground vehicle",
+                    f.path.display()
+                ));
+            }
+        }
+    }
+    let origin = match o.origin {
+        Some(p) => Some(p),
+        None if geodetic => {
+            crate::geo::centroid(geo_samples().map(|(_, _, lat, lon, _)| (lat, lon)))
+        }
+        None => None,
+    };
+    let frame = origin
+        .map(|(lat, lon)| LocalFrame::new(lat, lon, ground_alt))
+        .transpose()
+        .map_err(|e| InputError::new(first_track, format!("the origin: {e}")))?;
+
+    // Tracks in the local frame, on the time base.
+    let mut targets = Vec::new();
+    let mut gaps = Vec::new();
+    for f in &files {
+        let file_names = names.get(&f.path).cloned().unwrap_or_default();
+        for (t, name) in f.tracks.iter().zip(file_names) {
+            let mut samples = Vec::with_capacity(t.samples.len());
+            let mut farthest: (f64, usize) = (0.0, 0);
+            for s in &t.samples {
+                let (x, y, z) = match (s.pos, &frame) {
+                    (SamplePos::Local { x, y, z }, _) => (x, y, z),
+                    (SamplePos::Geodetic { lat, lon, alt }, Some(fr)) => {
+                        let [x, y] = fr.ground_xy(lat, lon);
+                        (x, y, alt.map_or(0.0, |a| a - ground_alt))
+                    }
+                    (SamplePos::Geodetic { .. }, None) => {
+                        return Err(InputError::new(&f.path, "no origin for the WGS84 track")
+                            .with_line(s.line));
+                    }
+                };
+                let d = x.hypot(y);
+                if t.is_geodetic() && d > farthest.0 {
+                    farthest = (d, s.line);
+                }
+                samples.push(TrackSample {
+                    t: seconds(&s.time),
+                    x,
+                    y,
+                    z,
+                });
+            }
+            if farthest.0 > FAR_M {
+                notes.push(format!(
+                    "{}:{}: target '{name}' reaches {:.0} km from the origin; the flat ground \
+                     frame is meant for fields within about 20 km (give --origin near the \
+                     sensors)",
+                    f.path.display(),
+                    farthest.1,
+                    farthest.0 / 1000.0
+                ));
+            }
+            let times = samples.iter().map(|s| s.t).collect();
+            let track = SampledTrack::new(samples)
+                .map_err(|e| InputError::new(&f.path, e.to_string()).with_line(t.first_line))?;
+            gaps.push(GapInfo {
+                file: f.path.clone(),
+                times,
+                lines: t.samples.iter().map(|s| s.line).collect(),
+                max_gap: o.max_gap.or(t.is_geodetic().then_some(DEFAULT_MAX_GAP_S)),
+            });
+            targets.push(NamedTrack {
+                id: Some(name),
+                track: Track::Sampled(track),
+                first_line: t.first_line,
+            });
+        }
+    }
+    // The only track keeps the old rule: unnamed, it takes every report.
+    if let ([only], [file]) = (targets.as_mut_slice(), files.as_slice()) {
+        if file.tracks.first().is_some_and(|t| t.id.is_none()) {
+            only.id = None;
+        }
+    }
+    let set = TrackSet { targets };
+
+    let rows: Vec<_> = reports
+        .into_iter()
+        .map(|r| {
+            let mut row = r.row;
+            row.time = seconds(&r.time) + o.time_offset;
+            row
+        })
+        .collect();
+    let dataset = assemble_in(&rows, reports_path, &set, epoch)?;
+    check_gaps(&dataset, &gaps, reports_path, epoch)?;
+    Ok(Loaded {
+        dataset,
+        frame,
+        epoch,
+        epoch_source,
+        origin_source: frame.map(|_| {
+            if o.origin.is_some() {
+                "--origin".to_string()
+            } else {
+                "the centroid of the WGS84 track samples".to_string()
+            }
+        }),
+        geodetic,
+        notes,
+    })
+}
+
+/// The target name of each track of each file, in order.
+fn name_tracks(files: &[TrackFile]) -> Result<HashMap<PathBuf, Vec<String>>, InputError> {
+    let total: usize = files.iter().map(|f| f.tracks.len()).sum();
+    let mut seen: HashMap<String, (PathBuf, usize)> = HashMap::new();
+    let mut out = HashMap::new();
+    for f in files {
+        let mut v = Vec::new();
+        for (i, t) in f.tracks.iter().enumerate() {
+            let name = match &t.id {
+                Some(id) => id.clone(),
+                None if total == 1 => "1".to_string(),
+                None if f.tracks.len() == 1 => stem(&f.path),
+                None => format!("{}#{}", stem(&f.path), i + 1),
+            };
+            if let Some((p, line)) = seen.get(&name) {
+                return Err(InputError::new(
+                    &f.path,
+                    format!(
+                        "target '{name}' is also the name of the track at {}:{line}; the \
+                         targets of a data set need different names",
+                        p.display()
+                    ),
+                )
+                .with_line(t.first_line));
+            }
+            seen.insert(name.clone(), (f.path.clone(), t.first_line));
+            v.push(name);
+        }
+        if out.insert(f.path.clone(), v).is_some() {
+            return Err(InputError::new(&f.path, "this track file is given twice"));
+        }
+    }
+    Ok(out)
+}
+
+/// The epoch and how it was chosen; an error where seconds meet UTC times without one.
+fn time_base(
+    reports: &[TimedReport],
+    reports_path: &Path,
+    files: &[TrackFile],
+    o: &LoadOptions,
+) -> Result<(Option<UtcTime>, Option<String>), InputError> {
+    let report_kind = reports.first().map_or(TimeKind::Seconds, |r| r.time.kind());
+    let utc_track = files
+        .iter()
+        .find(|f| f.tracks.iter().any(|t| t.time_kind() == TimeKind::Utc));
+    let seconds_track = files
+        .iter()
+        .find(|f| f.tracks.iter().any(|t| t.time_kind() == TimeKind::Seconds));
+    let any_utc = report_kind == TimeKind::Utc || utc_track.is_some();
+    if let Some(e) = o.time_epoch {
+        return Ok((
+            Some(e),
+            Some("--time-epoch: the UTC time of second 0 of the inputs in seconds".into()),
+        ));
+    }
+    if !any_utc {
+        return Ok((None, None));
+    }
+    let fix = format!(
+        "give RFC 3339 times (such as {RFC3339_EXAMPLE}), or say which UTC time second 0 is \
+         with --time-epoch RFC3339"
+    );
+    if report_kind == TimeKind::Seconds {
+        let track = utc_track.map_or_else(String::new, |f| f.path.display().to_string());
+        return Err(InputError::at(
+            reports_path,
+            reports.first().map_or(1, |r| r.row.line),
+            "time",
+            format!(
+                "the report times are seconds but the track {track} gives UTC times: seconds \
+                 cannot be matched to UTC times; {fix}"
+            ),
+        ));
+    }
+    if let Some(f) = seconds_track {
+        return Err(InputError::at(
+            &f.path,
+            f.tracks.first().map_or(1, |t| t.first_line),
+            "time",
+            format!(
+                "the track times are seconds but the reports ({}) give UTC times: seconds \
+                 cannot be matched to UTC times; {fix}",
+                reports_path.display()
+            ),
+        ));
+    }
+    let earliest = reports
+        .iter()
+        .filter_map(|r| match r.time {
+            TimeValue::Utc(u) => add_seconds(u, o.time_offset),
+            TimeValue::Seconds(_) => None,
+        })
+        .chain(files.iter().flat_map(|f| {
+            f.tracks.iter().flat_map(|t| {
+                t.samples.iter().filter_map(|s| match s.time {
+                    TimeValue::Utc(u) => Some(u),
+                    TimeValue::Seconds(_) => None,
+                })
+            })
+        }))
+        .min();
+    Ok((
+        earliest.map(floor_second),
+        Some("the earliest time of the inputs, down to the whole second".into()),
+    ))
+}
+
+fn check_gaps(
+    ds: &Dataset,
+    gaps: &[GapInfo],
+    reports_path: &Path,
+    epoch: Option<UtcTime>,
+) -> Result<(), InputError> {
+    for s in &ds.sensors {
+        for p in &s.passes {
+            let (Some(g), Some((name, _))) =
+                (gaps.get(p.track_index), ds.tracks.get(p.track_index))
+            else {
+                continue;
+            };
+            let Some(max_gap) = g.max_gap else {
+                continue;
+            };
+            for (r, &line) in p.reports.iter().zip(&p.lines) {
+                let k = g.times.partition_point(|&t| t <= r.time);
+                if k == 0 || k >= g.times.len() {
+                    continue;
+                }
+                let (a, b) = (g.times[k - 1], g.times[k]);
+                if b - a > max_gap {
+                    let shown = match epoch.and_then(|e| add_seconds(e, r.time)) {
+                        Some(u) => format!("{} ({} s)", format_utc(u), r.time),
+                        None => r.time.to_string(),
+                    };
+                    return Err(InputError::at(
+                        reports_path,
+                        line,
+                        "time",
+                        format!(
+                            "time {shown} falls in a gap of {} s in the track of target \
+                             '{name}' (between {}:{} and line {}), longer than the {max_gap} s \
+                             allowed: the track there is a guess. Give the missing fixes, \
+                             leave the report out, or allow longer gaps with --max-gap S",
+                            b - a,
+                            g.file.display(),
+                            g.lines.get(k - 1).copied().unwrap_or(0),
+                            g.lines.get(k).copied().unwrap_or(0)
+                        ),
+                    ));
+                }
+            }
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,235 @@
+//! Drawing in pixels on the whole figure: markers, plain and dashed polylines, text. The
+//! charts map their data to pixels first, so that legends, insets and maps share these.
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::text_anchor::{HPos, Pos, VPos};
+
+use super::FAMILY;
+
+pub(crate) type DrawResult<DB> =
+    Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
+
+/// The shape of a point marker.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Marker {
+    Circle,
+    Square,
+    Triangle,
+    Diamond,
+    /// An "x".
+    Cross,
+    /// A "+".
+    Plus,
+    /// A hollow circle.
+    Ring,
+}
+
+/// Where a text's reference point lies on it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Anchor {
+    TopLeft,
+    CentreLeft,
+    CentreRight,
+    TopCentre,
+    Centre,
+}
+
+fn pos(a: Anchor) -> Pos {
+    match a {
+        Anchor::TopLeft => Pos::new(HPos::Left, VPos::Top),
+        Anchor::CentreLeft => Pos::new(HPos::Left, VPos::Center),
+        Anchor::CentreRight => Pos::new(HPos::Right, VPos::Center),
+        Anchor::TopCentre => Pos::new(HPos::Center, VPos::Top),
+        Anchor::Centre => Pos::new(HPos::Center, VPos::Center),
+    }
+}
+
+pub(crate) fn text<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    s: &str,
+    at: (i32, i32),
+    size: u32,
+    colour: RGBColor,
+    anchor: Anchor,
+) -> DrawResult<DB> {
+    let style = TextStyle::from((FAMILY, size).into_font())
+        .color(&colour)
+        .pos(pos(anchor));
+    root.draw(&Text::new(s.to_string(), at, style))
+}
+
+/// A polyline of `width` pixels; dashed with 12 px dashes and 7 px gaps when asked.
+pub(crate) fn polyline<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    pts: &[(i32, i32)],
+    colour: RGBAColor,
+    width: u32,
+    dashed: bool,
+) -> DrawResult<DB> {
+    if pts.len() < 2 {
+        return Ok(());
+    }
+    let style = ShapeStyle {
+        color: colour,
+        filled: false,
+        stroke_width: width,
+    };
+    if !dashed {
+        return root.draw(&PathElement::new(pts.to_vec(), style));
+    }
+    let (dash, gap) = (12.0, 7.0);
+    // Walk the path carrying the phase across vertices, so short segments still dash.
+    let mut phase = 0.0f64;
+    let mut on = true;
+    let mut current: Vec<(f64, f64)> = vec![(f64::from(pts[0].0), f64::from(pts[0].1))];
+    for w in pts.windows(2) {
+        let (a, b) = (
+            (f64::from(w[0].0), f64::from(w[0].1)),
+            (f64::from(w[1].0), f64::from(w[1].1)),
+        );
+        let len = (b.0 - a.0).hypot(b.1 - a.1);
+        let mut s = 0.0;
+        while s < len {
+            let left = if on { dash } else { gap } - phase;
+            let step = left.min(len - s);
+            s += step;
+            phase += step;
+            let p = (a.0 + (b.0 - a.0) * s / len, a.1 + (b.1 - a.1) * s / len);
+            if on {
+                current.push(p);
+            }
+            if phase >= if on { dash } else { gap } - 1e-9 {
+                if on {
+                    flush(root, &mut current, style)?;
+                } else {
+                    current = vec![p];
+                }
+                on = !on;
+                phase = 0.0;
+            }
+        }
+    }
+    if on {
+        flush(root, &mut current, style)?;
+    }
+    Ok(())
+}
+
+fn flush<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    current: &mut Vec<(f64, f64)>,
+    style: ShapeStyle,
+) -> DrawResult<DB> {
+    let pts: Vec<(i32, i32)> = current
+        .iter()
+        .map(|&(x, y)| (x.round() as i32, y.round() as i32))
+        .collect();
+    current.clear();
+    if pts.len() >= 2 {
+        root.draw(&PathElement::new(pts, style))?;
+    }
+    Ok(())
+}
+
+/// A marker of radius about `r` pixels centred on `at`; filled shapes get a dark edge so
+/// they stay visible over lines of their own colour.
+pub(crate) fn marker<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    at: (i32, i32),
+    m: Marker,
+    colour: RGBColor,
+    r: i32,
+) -> DrawResult<DB> {
+    let (x, y) = at;
+    let fill = colour.filled();
+    let edge = ShapeStyle {
+        color: RGBColor(30, 30, 30).to_rgba(),
+        filled: false,
+        stroke_width: 1,
+    };
+    let line = ShapeStyle {
+        color: colour.to_rgba(),
+        filled: false,
+        stroke_width: 2,
+    };
+    let poly = |pts: Vec<(i32, i32)>| -> DrawResult<DB> {
+        root.draw(&Polygon::new(pts.clone(), fill))?;
+        let mut closed = pts;
+        if let Some(&first) = closed.first() {
+            closed.push(first);
+        }
+        root.draw(&PathElement::new(closed, edge))
+    };
+    match m {
+        Marker::Circle => {
+            root.draw(&Circle::new(at, r, fill))?;
+            root.draw(&Circle::new(at, r, edge))
+        }
+        Marker::Ring => root.draw(&Circle::new(at, r, line)),
+        Marker::Square => poly(vec![
+            (x - r, y - r),
+            (x + r, y - r),
+            (x + r, y + r),
+            (x - r, y + r),
+        ]),
+        Marker::Triangle => {
+            let h = r + r / 3;
+            poly(vec![(x, y - h), (x + h, y + r), (x - h, y + r)])
+        }
+        Marker::Diamond => {
+            let h = r + r / 3;
+            poly(vec![(x, y - h), (x + h, y), (x, y + h), (x - h, y)])
+        }
+        Marker::Cross => {
+            let thick = ShapeStyle {
+                stroke_width: 3,
+                ..line
+            };
+            root.draw(&PathElement::new(
+                vec![(x - r, y - r), (x + r, y + r)],
+                thick,
+            ))?;
+            root.draw(&PathElement::new(
+                vec![(x - r, y + r), (x + r, y - r)],
+                thick,
+            ))
+        }
+        Marker::Plus => {
+            let thick = ShapeStyle {
+                stroke_width: 3,
+                ..line
+            };
+            root.draw(&PathElement::new(vec![(x - r, y), (x + r, y)], thick))?;
+            root.draw(&PathElement::new(vec![(x, y - r), (x, y + r)], thick))
+        }
+    }
+}
+
+/// A filled polygon, for the inside of an error ellipse.
+pub(crate) fn fill_polygon<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    pts: &[(i32, i32)],
+    colour: RGBAColor,
+) -> DrawResult<DB> {
+    if pts.len() < 3 {
+        return Ok(());
+    }
+    root.draw(&Polygon::new(pts.to_vec(), colour.filled()))
+}
+
+/// A frame around a box of the figure (legends, insets).
+pub(crate) fn frame<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    top_left: (i32, i32),
+    bottom_right: (i32, i32),
+) -> DrawResult<DB> {
+    root.draw(&Rectangle::new(
+        [top_left, bottom_right],
+        ShapeStyle {
+            color: RGBColor(160, 160, 160).to_rgba(),
+            filled: false,
+            stroke_width: 1,
+        },
+    ))
+}

@@ -1,0 +1,143 @@
+//! Plots for reports: line charts (the 1975 report's Figures 16-22) and sensor-field maps
+//! (its Figures 12, 13 and 15), each written as PNG and SVG with the font shipped in the
+//! repository, so that no system font is needed.
+//!
+//! ```no_run
+//! use senloc_io::plot::{LineChart, Series, line_chart};
+//! let mut chart = LineChart::new("Radial error", "course error (deg)", "radial error (m)");
+//! chart.log_y = true;
+//! chart.series.push(Series::line("classic, 100 m", vec![(0.0, 0.5), (1.0, 43.0)], 0));
+//! let files = line_chart(&chart, std::path::Path::new("fig16"))?; // fig16.png, fig16.svg
+//! # Ok::<(), senloc_io::plot::PlotError>(())
+//! ```
+
+mod draw;
+mod field;
+mod geom;
+mod line;
+
+use std::path::{Path, PathBuf};
+use std::sync::OnceLock;
+
+use plotters::coord::Shift;
+use plotters::prelude::*;
+use plotters::style::FontStyle;
+use thiserror::Error;
+
+pub use field::{BearingLines, FieldPlot, ReportMark, SensorLayer, TrackLine, field_plot};
+pub use geom::Window;
+pub use line::{LineChart, Marker, Series, SeriesStyle, line_chart};
+
+/// What went wrong writing a plot; every variant names the file.
+#[derive(Debug, Clone, PartialEq, Eq, Error)]
+pub enum PlotError {
+    /// Drawing failed before anything was written (a font or backend problem).
+    #[error("{}: could not draw the plot: {message}", file.display())]
+    Draw { file: PathBuf, message: String },
+    /// The file could not be written (no such folder, no permission, disk full).
+    #[error("{}: could not write the plot: {message}", file.display())]
+    Write { file: PathBuf, message: String },
+    /// The shipped font did not load, so no text could be drawn.
+    #[error("{}: the plot font (DejaVu Sans, shipped in assets/fonts) did not load", file.display())]
+    Font { file: PathBuf },
+}
+
+/// The two files of a plot.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlotFiles {
+    pub png: PathBuf,
+    pub svg: PathBuf,
+}
+
+impl PlotFiles {
+    /// The two paths `stem.png` and `stem.svg`; a dot in the stem (`sensor-DR1.5`) is
+    /// kept, not taken for an extension.
+    pub fn of(stem: &Path) -> PlotFiles {
+        let with = |ext: &str| {
+            let mut s = stem.as_os_str().to_owned();
+            s.push(".");
+            s.push(ext);
+            PathBuf::from(s)
+        };
+        PlotFiles {
+            png: with("png"),
+            svg: with("svg"),
+        }
+    }
+}
+
+const FONT: &[u8] = include_bytes!("../../../../assets/fonts/DejaVuSans.ttf");
+
+/// The family every text of the plots uses. plotters' own defaults ask for "sans-serif",
+/// so registering the shipped font under that name covers them too.
+pub(crate) const FAMILY: &str = "sans-serif";
+
+/// Registers the shipped font with plotters, once per process.
+fn font_ready() -> bool {
+    static READY: OnceLock<bool> = OnceLock::new();
+    *READY.get_or_init(|| plotters::style::register_font(FAMILY, FontStyle::Normal, FONT).is_ok())
+}
+
+/// Something that draws itself on any plotters backend at a fixed size in pixels.
+pub(crate) trait Figure {
+    fn size(&self) -> (u32, u32);
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+    ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>;
+}
+
+/// Draws the figure twice, into `stem.png` and `stem.svg`.
+pub(crate) fn write_figure(fig: &impl Figure, stem: &Path) -> Result<PlotFiles, PlotError> {
+    let files = PlotFiles::of(stem);
+    if !font_ready() {
+        return Err(PlotError::Font {
+            file: files.png.clone(),
+        });
+    }
+    let draw_err = |file: &Path, e: &dyn std::fmt::Display| PlotError::Draw {
+        file: file.to_path_buf(),
+        message: e.to_string(),
+    };
+    let write_err = |file: &Path, e: &dyn std::fmt::Display| PlotError::Write {
+        file: file.to_path_buf(),
+        message: e.to_string(),
+    };
+    {
+        let root = BitMapBackend::new(&files.png, fig.size()).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| draw_err(&files.png, &e))?;
+        fig.draw(&root).map_err(|e| draw_err(&files.png, &e))?;
+        root.present().map_err(|e| write_err(&files.png, &e))?;
+    }
+    // The SVG is drawn into memory and written with std, so that an unwritable path is an
+    // io::Error with its own message rather than a backend's.
+    let mut text = String::new();
+    {
+        let root = SVGBackend::with_string(&mut text, fig.size()).into_drawing_area();
+        root.fill(&WHITE).map_err(|e| draw_err(&files.svg, &e))?;
+        fig.draw(&root).map_err(|e| draw_err(&files.svg, &e))?;
+        root.present().map_err(|e| draw_err(&files.svg, &e))?;
+    }
+    std::fs::write(&files.svg, text).map_err(|e| write_err(&files.svg, &e))?;
+    Ok(files)
+}
+
+/// The colours of series and sensors (matplotlib's "tab10", which stays apart in print and
+/// for most colour-blind readers); an index wraps around.
+pub(crate) const PALETTE: [RGBColor; 10] = [
+    RGBColor(31, 119, 180),
+    RGBColor(255, 127, 14),
+    RGBColor(44, 160, 44),
+    RGBColor(214, 39, 40),
+    RGBColor(148, 103, 189),
+    RGBColor(140, 86, 75),
+    RGBColor(227, 119, 194),
+    RGBColor(127, 127, 127),
+    RGBColor(188, 189, 34),
+    RGBColor(23, 190, 207),
+];
+
+/// Palette colour `i`, wrapping.
+pub(crate) fn palette(i: usize) -> RGBColor {
+    PALETTE[i % PALETTE.len()]
+}

@@ -1,0 +1,226 @@
+//! End-to-end tests of `senloc plot`: simulate, locate, plot; the files it writes and how it
+//! refuses a bad results file.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn senloc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_senloc"))
+        .args(args)
+        .output()
+        .expect("run senloc")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+/// The appendix A field, simulated with seed 3 and located, in a fresh folder.
+struct Field {
+    dir: tempfile::TempDir,
+}
+
+impl Field {
+    fn new(method: &str) -> Field {
+        let dir = tempfile::tempdir().unwrap();
+        let scenario = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples/appendix-a.toml");
+        let o = senloc(&[
+            "simulate",
+            s(&scenario),
+            "--seed",
+            "3",
+            "--out",
+            s(dir.path()),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let f = Field { dir };
+        let o = senloc(&[
+            "locate",
+            "--reports",
+            s(&f.path("reports.csv")),
+            "--track",
+            s(&f.path("track.csv")),
+            "--method",
+            method,
+            "--output",
+            s(&f.path("results.json")),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        f
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    fn plot(&self, results: &Path, extra: &[&str]) -> Output {
+        let out = self.path("plots");
+        let (r, t, tr) = (
+            self.path("reports.csv"),
+            self.path("track.csv"),
+            self.path("truth.csv"),
+        );
+        let mut a = vec![
+            "plot",
+            "--reports",
+            s(&r),
+            "--track",
+            s(&t),
+            "--results",
+            s(results),
+            "--truth",
+            s(&tr),
+            "--out",
+            s(&out),
+        ];
+        a.extend_from_slice(extra);
+        senloc(&a)
+    }
+}
+
+fn assert_png(p: &Path) {
+    let b = std::fs::read(p).unwrap_or_else(|e| panic!("{}: {e}", p.display()));
+    assert_eq!(&b[..8], b"\x89PNG\r\n\x1a\n", "{}", p.display());
+    assert_eq!(&b[12..16], b"IHDR", "{}", p.display());
+    let w = u32::from_be_bytes([b[16], b[17], b[18], b[19]]);
+    assert_eq!(w, 1600, "{}", p.display());
+}
+
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn help() {
+    let o = senloc(&["plot", "--help"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    for flag in [
+        "--reports",
+        "--track",
+        "--results",
+        "--truth",
+        "--out",
+        "--sensor",
+    ] {
+        assert!(text.contains(flag), "no {flag} in: {text}");
+    }
+}
+
+#[test]
+fn plots_every_sensor_and_the_field() {
+    let f = Field::new("ml");
+    let o = f.plot(&f.path("results.json"), &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(stderr(&o).contains("wrote 8 plots"), "{}", stderr(&o));
+    let dir = f.path("plots");
+    assert_eq!(
+        names(&dir),
+        [
+            "field.png",
+            "field.svg",
+            "sensor-DR100.png",
+            "sensor-DR100.svg",
+            "sensor-DR1000.png",
+            "sensor-DR1000.svg",
+            "sensor-DR500.png",
+            "sensor-DR500.svg",
+        ]
+    );
+    for n in ["field", "sensor-DR100", "sensor-DR500", "sensor-DR1000"] {
+        assert_png(&dir.join(format!("{n}.png")));
+    }
+    let svg = std::fs::read_to_string(dir.join("sensor-DR500.svg")).unwrap();
+    for text in [
+        "Sensor DR500: located by ml",
+        "x (m, east)",
+        "y (m, north)",
+        "95% error ellipse",
+    ] {
+        assert!(svg.contains(text), "sensor-DR500.svg lacks '{text}'");
+    }
+    let svg = std::fs::read_to_string(dir.join("field.svg")).unwrap();
+    assert!(svg.contains("Sensor field: 3 sensors located"));
+}
+
+#[test]
+fn only_the_sensors_asked_for_and_classic_results() {
+    let f = Field::new("classic");
+    let o = f.plot(
+        &f.path("results.json"),
+        &["--sensor", "DR500", "--note", "track ASSUMED: a test"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(
+        names(&f.path("plots")),
+        [
+            "field.png",
+            "field.svg",
+            "sensor-DR500.png",
+            "sensor-DR500.svg"
+        ]
+    );
+    let svg = std::fs::read_to_string(f.path("plots/sensor-DR500.svg")).unwrap();
+    assert!(svg.contains("track ASSUMED: a test"));
+    assert!(svg.contains("located by classic"));
+
+    let o = f.plot(&f.path("results.json"), &["--sensor", "DR7"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--sensor 'DR7'"), "{}", stderr(&o));
+}
+
+#[test]
+fn bad_results_file_is_exit_2_naming_it() {
+    let f = Field::new("ml");
+    let cases = [
+        ("not-json.json", "{\"sensors\": [", vec!["not JSON"]),
+        (
+            "no-sensors.json",
+            "{\"located\": []}",
+            vec!["field 'sensors'"],
+        ),
+        (
+            "bad-x.json",
+            "{\"sensors\": [{\"id\": \"DR100\", \"x\": \"east\", \"y\": 1, \"bias_deg\": 0}]}",
+            vec!["sensor 'DR100'", "field 'x'"],
+        ),
+        (
+            "bad-ellipse.json",
+            "{\"sensors\": [{\"id\": \"DR100\", \"x\": 1, \"y\": 1, \"bias_deg\": 0, \
+             \"ellipse95\": {\"semi_major_m\": 1}}]}",
+            vec!["sensor 'DR100'", "ellipse95", "semi_minor_m"],
+        ),
+        (
+            "stranger.json",
+            "{\"sensors\": [{\"id\": \"X9\", \"x\": 1, \"y\": 1, \"bias_deg\": 0}]}",
+            vec!["sensor 'X9' is not in the reports"],
+        ),
+    ];
+    for (name, text, wants) in cases {
+        let p = f.path(name);
+        std::fs::write(&p, text).unwrap();
+        let o = f.plot(&p, &[]);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{name}: {e}");
+        assert!(
+            e.contains(s(&p)),
+            "{name}: the message does not name the file: {e}"
+        );
+        for w in wants {
+            assert!(e.contains(w), "{name}: no '{w}' in: {e}");
+        }
+    }
+    let missing = f.path("missing.json");
+    let o = f.plot(&missing, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains(s(&missing)), "{}", stderr(&o));
+}
