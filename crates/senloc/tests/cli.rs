@@ -570,3 +570,31 @@ fn bench_accuracy_small() {
     );
     assert!(s.contains("worst ml/CRLB"));
 }
+
+#[test]
+fn paper_figures_are_drawn() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let o = senloc(&["paper", "runs", "--out", out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in ["fig12.png", "fig13.svg", "fig15.png"] {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
+    let o = senloc(&["paper", "table1", "--trials", "3", "--out", out]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "fig16-bias-set-1-target.png",
+        "fig17-bias-calculated-1-target.svg",
+        "fig22-bias-set-2-targets.png",
+        "table1.md",
+        "fig19.csv",
+    ] {
+        assert!(dir.path().join(f).exists(), "{f}");
+    }
+    // Figure 16 has no bias-calculated chart: Table 1 prints none.
+    assert!(
+        !dir.path()
+            .join("fig16-bias-calculated-1-target.png")
+            .exists()
+    );
+}

@@ -6,6 +6,7 @@ mod demo;
 mod fix;
 pub(crate) mod locate;
 pub(crate) mod paper;
+mod paper_figures;
 pub(crate) mod plot;
 pub(crate) mod simulate;
 

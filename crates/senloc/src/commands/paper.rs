@@ -32,10 +32,13 @@ pub enum PaperCommand {
     Runs {
         #[arg(long, value_enum, default_value_t = TableFormat::Md)]
         format: TableFormat,
+        /// Also draw Figures 12, 13 and 15 (the bearing lines) into this folder, PNG and SVG.
+        #[arg(long)]
+        out: Option<PathBuf>,
     },
     /// Table 1 (appendix A): all 58 runs under the four conditions, the printed value,
     /// the 1975 locator and maximum likelihood in every cell; noise and bins runs are
-    /// Monte Carlo means and spreads. With --out, also the data of Figures 16-22.
+    /// Monte Carlo means and spreads. With --out, also Figures 16-22 (data and plots).
     Table1 {
         /// Trials of each Monte Carlo cell (the noise and bins runs).
         #[arg(long, default_value_t = 50)]
@@ -44,7 +47,8 @@ pub enum PaperCommand {
         seed: u64,
         #[arg(long, value_enum, default_value_t = TableFormat::Md)]
         format: TableFormat,
-        /// Write table1.md, table1.csv and fig16.csv .. fig22.csv into this folder.
+        /// Write table1.md, table1.csv, fig16.csv .. fig22.csv and the Figures 16-22 as
+        /// PNG and SVG (one per column group) into this folder.
         #[arg(long)]
         out: Option<PathBuf>,
     },
@@ -53,7 +57,17 @@ pub enum PaperCommand {
 pub fn run(a: &PaperArgs) -> Result<(), Failure> {
     let text = match &a.what {
         PaperCommand::Fig4 { format } => fig4(*format),
-        PaperCommand::Runs { format } => runs(*format)?,
+        PaperCommand::Runs { format, out } => {
+            if let Some(dir) = out {
+                let files = super::paper_figures::runs_figures(dir)?;
+                eprintln!(
+                    "senloc: wrote {} figure files to {}",
+                    files.len(),
+                    dir.display()
+                );
+            }
+            runs(*format)?
+        }
         PaperCommand::Table1 {
             trials,
             seed,
@@ -63,6 +77,12 @@ pub fn run(a: &PaperArgs) -> Result<(), Failure> {
             let res = run_table1(*trials, *seed)?;
             if let Some(dir) = out {
                 write_table1(&res, dir)?;
+                let files = super::paper_figures::table1_figures(&res, dir)?;
+                eprintln!(
+                    "senloc: wrote {} figure files to {}",
+                    files.len(),
+                    dir.display()
+                );
             }
             match format {
                 TableFormat::Md => table1::to_markdown(&res),
