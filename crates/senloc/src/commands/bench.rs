@@ -251,12 +251,13 @@ fn table1(trials: usize, seed: u64) -> Result<(), Failure> {
     let res = super::paper::run_table1(trials, seed)?;
     let wall = start.elapsed().as_secs_f64();
     let n = senloc_sim::table1::total_trials(trials);
-    super::paper::write_stdout(&format!(
+    let text = format!(
         "paper table1: 58 runs x 4 conditions, {trials} trials per Monte Carlo cell, seed {seed}: \
          {n} simulated trials (each 3 sensors, located by classic and ml) in {wall:.2} s on {} \
          threads: {:.0} trials/s\n{}\n",
         rayon::current_num_threads(),
         n as f64 / wall,
         senloc_sim::table1::summary(&res)
-    ))
+    );
+    super::emit(text.as_bytes(), None)
 }

@@ -84,7 +84,5 @@ pub fn run(a: &CrlbArgs) -> Result<(), Failure> {
             }
         }
     }
-    std::io::stdout()
-        .write_all(&out)
-        .other_ctx("writing to standard output")
+    super::emit(&out, None)
 }

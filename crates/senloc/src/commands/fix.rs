@@ -108,12 +108,7 @@ pub fn run(a: &FixArgs) -> Result<(), Failure> {
             }
         }
     }
-    match &a.output {
-        Some(p) => std::fs::write(p, &out).other_ctx(format!("writing {}", p.display()))?,
-        None => std::io::stdout()
-            .write_all(&out)
-            .other_ctx("writing to standard output")?,
-    }
+    super::emit(&out, a.output.as_deref())?;
     for f in &failed {
         eprintln!(
             "senloc: {}: group '{}': {}",

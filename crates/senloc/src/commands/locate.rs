@@ -16,7 +16,6 @@ use senloc_io::{
     Dataset, Ellipse95, LoadOptions, Loaded, OriginMeta, ResidualRow, ResultsMeta, SensorFailure,
     SensorResult, TrackFormat,
 };
-use std::io::Write;
 use std::path::Path;
 use std::path::PathBuf;
 
@@ -649,12 +648,7 @@ pub fn run(a: &LocateArgs) -> Result<(), Failure> {
         }
     }
     let buf = format_located(&loaded, &done, a.format, a.rays, settings.ml.sound_speed)?;
-    match &a.output {
-        Some(p) => std::fs::write(p, &buf).other_ctx(format!("writing {}", p.display()))?,
-        None => std::io::stdout()
-            .write_all(&buf)
-            .other_ctx("writing to standard output")?,
-    }
+    super::emit(&buf, a.output.as_deref())?;
     if let Some(p) = &a.residuals {
         let f = std::fs::File::create(p).other_ctx(format!("creating {}", p.display()))?;
         senloc_io::write_residuals_csv(std::io::BufWriter::new(f), &done.residuals)

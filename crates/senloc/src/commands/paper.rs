@@ -90,19 +90,7 @@ pub fn run(a: &PaperArgs) -> Result<(), Failure> {
             }
         }
     };
-    write_stdout(&text)
-}
-
-/// Writes to standard output; a reader that stops early (`| head`) is no failure.
-pub(crate) fn write_stdout(text: &str) -> Result<(), Failure> {
-    use std::io::Write as _;
-    let mut out = std::io::stdout().lock();
-    match out.write_all(text.as_bytes()).and_then(|()| out.flush()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            Err(e).other_ctx("writing to standard output")
-        }
-        _ => Ok(()),
-    }
+    super::emit(text.as_bytes(), None)
 }
 
 /// Runs Table 1 with a progress bar on a terminal (none when standard error is piped); a
