@@ -119,37 +119,34 @@ pub fn parse_reports_timed(text: &str, path: &Path) -> Result<Vec<TimedReport>, 
             TimeValue::Seconds(s) => s,
             TimeValue::Utc(_) => 0.0,
         };
-        let time_error = row.error("time", "");
-        Ok((
-            TimedReport {
-                row: ReportRow {
-                    sensor,
-                    target,
-                    time: seconds,
-                    bearing_deg,
-                    weight,
-                    sigma_deg,
-                    line: row.line,
-                },
-                time,
+        Ok(TimedReport {
+            row: ReportRow {
+                sensor,
+                target,
+                time: seconds,
+                bearing_deg,
+                weight,
+                sigma_deg,
+                line: row.line,
             },
-            time_error,
-        ))
+            time,
+        })
     })?;
-    let first = rows.first().map(|(r, _)| (r.time.kind(), r.row.line));
+    let first = rows.first().map(|r| (r.time.kind(), r.row.line));
     let mut out = Vec::with_capacity(rows.len());
-    for (r, time_error) in rows {
+    for r in rows {
         if let Some((kind, at)) = first {
             if r.time.kind() != kind {
-                return Err(InputError {
-                    message: format!(
+                return Err(t.error_at(
+                    r.row.line,
+                    "time",
+                    format!(
                         "this time is {} but line {at} gives {}: the times of one file must \
                          all be of one kind",
                         r.time.kind().describe(),
                         kind.describe()
                     ),
-                    ..time_error
-                });
+                ));
             }
         }
         out.push(r);

@@ -463,6 +463,17 @@ pub(crate) struct Row<'t, 'r> {
 }
 
 impl Table<'_> {
+    /// The error of a row met again after [`Table::map_rows`], located at its line and
+    /// spelled as the header spells the column; building it only when needed keeps the
+    /// per-row cost of big files down.
+    pub fn error_at(&self, line: usize, field: &str, message: impl Into<String>) -> InputError {
+        let shown = self
+            .position(field)
+            .and_then(|p| self.header.get(p))
+            .map_or(field, String::as_str);
+        InputError::at(self.path, line, shown, message)
+    }
+
     pub fn has(&self, name: &str) -> bool {
         self.position(name).is_some()
     }

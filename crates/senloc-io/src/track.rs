@@ -280,8 +280,6 @@ pub fn parse_track_csv(text: &str, path: &Path) -> Result<Vec<RawTrack>, InputEr
             }
         };
         let id = row.text("target")?.map(str::to_string);
-        // The checks below need the row's own error, with its spelling of 'time'.
-        let time_error = row.error("time", "");
         Ok((
             row.line,
             id,
@@ -290,26 +288,26 @@ pub fn parse_track_csv(text: &str, path: &Path) -> Result<Vec<RawTrack>, InputEr
                 time,
                 pos,
             },
-            time_error,
         ))
     })?;
     let mut groups: Vec<Group> = Vec::new();
     let mut by_id: HashMap<Option<String>, usize> = HashMap::new();
     let mut first_kind: Option<(TimeKind, usize)> = None;
-    for (line, id, sample, time_error) in rows {
+    for (line, id, sample) in rows {
         let kind = sample.time.kind();
         match first_kind {
             None => first_kind = Some((kind, line)),
             Some((k, at)) if k != kind => {
-                return Err(InputError {
-                    message: format!(
+                return Err(t.error_at(
+                    line,
+                    "time",
+                    format!(
                         "this time is {} but line {at} gives {}: the times of one file must \
                          all be of one kind",
                         kind.describe(),
                         k.describe()
                     ),
-                    ..time_error
-                });
+                ));
             }
             Some(_) => {}
         }
@@ -335,10 +333,11 @@ pub fn parse_track_csv(text: &str, path: &Path) -> Result<Vec<RawTrack>, InputEr
                     g.id.as_ref()
                         .map(|id| format!(" of target '{id}'"))
                         .unwrap_or_default();
-                return Err(InputError {
-                    message: order_message(&sample.time, &prev.time, g.last_line, &of),
-                    ..time_error
-                });
+                return Err(t.error_at(
+                    line,
+                    "time",
+                    order_message(&sample.time, &prev.time, g.last_line, &of),
+                ));
             }
         }
         g.samples.push(sample);
