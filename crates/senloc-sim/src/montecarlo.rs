@@ -13,7 +13,7 @@ use rayon::prelude::*;
 use senloc_core::angle::bearing;
 use senloc_core::bound::{Bound, crlb};
 use senloc_core::classic::{BiasMode, ClassicOptions, locate_classic};
-use senloc_core::ml::{Loss, MlOptions, locate_ml};
+use senloc_core::ml::{Loss, MlOptions, NoiseModel, locate_ml};
 use senloc_core::propagation::emission_time;
 use senloc_core::{CoreError, Leg, Observation, SensorData, TargetPass, Track, Trajectory};
 
@@ -29,6 +29,11 @@ pub struct McField {
     pub times: Vec<Vec<f64>>,
     /// Fraction of bearings replaced by uniformly random ones.
     pub contamination: f64,
+    /// Noise growing with range: sigma_i = `sigma * sqrt(D_i + 1)` (the report's eq. 37,
+    /// `sigma` then playing XK), D_i the 3-D distance at emission; constant when false.
+    pub range_noise: bool,
+    /// The noise model the modern locator assumes.
+    pub ml_noise: NoiseModel,
 }
 
 impl McField {
@@ -66,6 +71,8 @@ impl McField {
             sound_speed: c,
             times: vec![times],
             contamination: 0.0,
+            range_noise: false,
+            ml_noise: NoiseModel::Constant,
         }
     }
 
@@ -96,7 +103,13 @@ impl McField {
                     .map(|&t| {
                         let tau = emission_time(tr, [sx, sy, 0.0], t, self.sound_speed)?;
                         let p = tr.position(tau);
-                        Ok(Observation::new(t, bearing(sx, sy, p[0], p[1]) + self.bias))
+                        let mut o = Observation::new(t, bearing(sx, sy, p[0], p[1]) + self.bias);
+                        if self.range_noise {
+                            let d =
+                                ((p[0] - sx).powi(2) + (p[1] - sy).powi(2) + p[2] * p[2]).sqrt();
+                            o.sigma = Some(self.sigma * (d + 1.0).sqrt());
+                        }
+                        Ok(o)
                     })
                     .collect()
             })
@@ -116,8 +129,10 @@ impl McField {
                     let v = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
                     o.bearing = v * std::f64::consts::TAU;
                 } else {
-                    o.bearing += self.sigma * n;
+                    o.bearing += o.sigma.unwrap_or(self.sigma) * n;
                 }
+                // The locator is not told the noise: it estimates it (or its model's scale).
+                o.sigma = None;
             }
         }
         Ok(reps)
@@ -209,6 +224,7 @@ fn one(field: &McField, method: McMethod, bias_known: bool, seed: u64, k: u64) -
                 bias,
                 sound_speed: field.sound_speed,
                 loss,
+                noise: field.ml_noise,
                 diagnostics: false,
                 ..MlOptions::default()
             };

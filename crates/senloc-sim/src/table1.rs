@@ -17,7 +17,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::{Rng, SeedableRng};
 use rayon::prelude::*;
 use senloc_core::classic::locate_classic;
-use senloc_core::ml::{MlOptions, locate_ml};
+use senloc_core::ml::{MlOptions, NoiseModel, locate_ml};
 use std::fmt::Write;
 use thiserror::Error;
 
@@ -542,6 +542,13 @@ fn one_trial(
         let opts = MlOptions {
             bias: sim.locator.bias_for(truth_bias),
             sound_speed: sim.locator.sound_speed,
+            // The simulated noise is the listing's sigma = XK sqrt(D + 1) (SENCHK): ml is
+            // told that model, as a user of such sensors would; bins alone are constant.
+            noise: if sc.noise.k > 0.0 {
+                NoiseModel::SqrtRange
+            } else {
+                NoiseModel::Constant
+            },
             // The warnings are not used here, and the mirror check would double the cost.
             diagnostics: false,
             ..MlOptions::default()

@@ -69,3 +69,31 @@ fn results_do_not_depend_on_the_thread_count() {
     };
     assert_eq!(go(1), go(2));
 }
+
+#[test]
+fn range_noise_model_reaches_the_heteroscedastic_bound() {
+    // The report's sensor: sigma = K sqrt(D + 1) (eq. 37). The bound uses each report's
+    // true sigma; ml told the model reaches it, ml assuming constant noise does not.
+    use senloc_core::ml::NoiseModel;
+    let mut f = McField::appendix_a(500.0, 0.001f64.to_degrees(), 2.0);
+    f.range_noise = true;
+    let b = f.bound(false).unwrap().rmse;
+    f.ml_noise = NoiseModel::SqrtRange;
+    let ranged = run(&f, McMethod::Ml(Loss::L2), false, 400, 21, &|| {});
+    f.ml_noise = NoiseModel::Constant;
+    let flat = run(&f, McMethod::Ml(Loss::L2), false, 400, 21, &|| {});
+    eprintln!(
+        "crlb {b:.3}: range model {:.3}, constant {:.3}, cover {:?}",
+        ranged.rmse / b,
+        flat.rmse / b,
+        ranged.coverage
+    );
+    assert!(
+        (0.88..1.12).contains(&(ranged.rmse / b)),
+        "{}",
+        ranged.rmse / b
+    );
+    assert!(ranged.rmse < flat.rmse);
+    let c = ranged.coverage.unwrap();
+    assert!((0.92..=0.98).contains(&c), "coverage {c}");
+}

@@ -39,6 +39,11 @@ fn write(dir: &Path, name: &str, text: &str) -> String {
     p.to_str().unwrap().to_string()
 }
 
+fn json_of(o: &Output) -> serde_json::Value {
+    assert!(o.status.success(), "{}", stderr(o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
 fn locate(reports: &str, track: &str, extra: &[&str]) -> Output {
     let mut a = vec!["locate", "--reports", reports, "--track", track];
     a.extend_from_slice(extra);
@@ -263,6 +268,8 @@ fn bad_options_exit_2() {
         vec!["--method", "classic", "--passes", "1"],
         vec!["--method", "classic", "--increment", "0"],
         vec!["--method", "classic", "--loss", "huber"],
+        vec!["--method", "classic", "--noise-model", "range"],
+        vec!["--noise-model", "quadratic"],
         vec!["--bias-prior", "12"],
         vec!["--bias-prior", "12,-1"],
         vec!["--bias-prior", "12,2", "--bias", "3"],
@@ -416,6 +423,14 @@ fn ml_options_sigma_prior_residuals_loss_and_bins() {
     // No delay (radio): accepted.
     let o = locate(&r, &t, &["--sound-speed", "none"]);
     assert!(o.status.success(), "{}", stderr(&o));
+    // Noise growing with range: the estimate stays within its own uncertainty.
+    let (r3, t3) = noisy_field(dir.path(), false, 0);
+    let v = json_of(&locate(&r3, &t3, &["--noise-model", "range"]));
+    let a = &v["sensors"][0];
+    assert!(
+        (a["x"].as_f64().unwrap() - 2500.0).abs() < 5.0 * a["sd_x"].as_f64().unwrap(),
+        "{a}"
+    );
 }
 
 #[test]

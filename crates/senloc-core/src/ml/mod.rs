@@ -10,5 +10,5 @@ mod start;
 pub(crate) use linalg::inv_sym;
 pub use loss::Loss;
 pub use model::{Prediction, predict};
-pub use solve::{MlOptions, MlSolution, ReportResidual, Warning, locate_ml};
+pub use solve::{MlOptions, MlSolution, NoiseModel, ReportResidual, Warning, locate_ml};
 pub use start::closed_form_start;

@@ -13,6 +13,17 @@ use crate::track::{Track, Trajectory};
 use std::cell::Cell;
 use std::fmt;
 
+/// How a report's bearing noise depends on where the target was.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoiseModel {
+    /// The same sigma for every report (scaled by its weight or given by its own sigma).
+    Constant,
+    /// Sigma grows as `sqrt(D + 1)`, D the 3-D distance (m) from the sensor to the target
+    /// at emission: the report's own sensor model (eq. 35-37, signal to noise falling with
+    /// range). The weights follow the current estimate, so they are refined with it.
+    SqrtRange,
+}
+
 /// Options of the modern locator.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct MlOptions {
@@ -25,6 +36,7 @@ pub struct MlOptions {
     /// Width of the sensor's bearing bins (radians): adds `width^2 / 12` to each report's
     /// variance where the reports carry their own sigma.
     pub bin_width: Option<f64>,
+    pub noise: NoiseModel,
     pub max_iter: usize,
     /// Run the diagnostics (mirror check, identifiability); off inside the diagnostics.
     pub diagnostics: bool,
@@ -38,6 +50,7 @@ impl Default for MlOptions {
             sound_speed: crate::sound::speed_of_sound(15.0),
             loss: Loss::L2,
             bin_width: None,
+            noise: NoiseModel::Constant,
             max_iter: 100,
             diagnostics: true,
         }
@@ -186,6 +199,15 @@ struct Rep<'a> {
     index: usize,
     /// The track segment of this report's last emission, to start the next search there.
     hint: Cell<usize>,
+    /// The noise model's factor on `scale` at the current estimate (1 for constant noise).
+    kf: Cell<f64>,
+}
+
+impl Rep<'_> {
+    /// The report's noise scale: `scale` times the noise model's factor.
+    fn noise(&self) -> f64 {
+        self.scale * self.kf.get()
+    }
 }
 
 /// Residuals and Jacobian rows at one parameter point.
@@ -197,6 +219,8 @@ struct Eval {
     theta: Vec<f64>,
     /// Target positions at emission.
     p: Vec<[f64; 2]>,
+    /// 3-D distances from the sensor to the target at emission.
+    d: Vec<f64>,
 }
 
 struct Problem<'a> {
@@ -206,9 +230,25 @@ struct Problem<'a> {
     sigma_known: bool,
     c: f64,
     prior: Option<(f64, f64)>,
+    noise: NoiseModel,
 }
 
 impl Problem<'_> {
+    /// Sets the noise model's factors from an evaluation; returns the largest relative
+    /// change, so the caller can tell when the weights have settled.
+    fn refresh_noise(&self, e: &Eval) -> f64 {
+        if self.noise == NoiseModel::Constant {
+            return 0.0;
+        }
+        let mut change: f64 = 0.0;
+        for (rep, d) in self.reps.iter().zip(&e.d) {
+            let k = (d + 1.0).sqrt();
+            change = change.max((k / rep.kf.get() - 1.0).abs());
+            rep.kf.set(k);
+        }
+        change
+    }
+
     fn bias_of(&self, p: &[f64; 3]) -> f64 {
         if self.np == 3 { p[2] } else { self.fixed_bias }
     }
@@ -222,6 +262,7 @@ impl Problem<'_> {
             tau: Vec::with_capacity(n),
             theta: Vec::with_capacity(n),
             p: Vec::with_capacity(n),
+            d: Vec::with_capacity(n),
         };
         let b = self.bias_of(p);
         for rep in &self.reps {
@@ -234,6 +275,7 @@ impl Problem<'_> {
             e.tau.push(pr.tau);
             e.theta.push(pr.theta);
             e.p.push([pr.p[0], pr.p[1]]);
+            e.d.push(pr.rho.hypot(pr.p[2]));
         }
         Ok(e)
     }
@@ -241,9 +283,9 @@ impl Problem<'_> {
     /// Standard deviation of report i given the common sigma.
     fn sd(&self, i: usize, sigma: f64) -> f64 {
         if self.sigma_known {
-            self.reps[i].scale
+            self.reps[i].noise()
         } else {
-            self.reps[i].scale * sigma
+            self.reps[i].noise() * sigma
         }
     }
 
@@ -283,7 +325,7 @@ impl Problem<'_> {
     /// Robust scale of the residuals relative to the reports' scales (1.4826 MAD).
     fn mad_sigma(&self, e: &Eval) -> f64 {
         let mut a: Vec<f64> = (0..e.r.len())
-            .map(|i| (e.r[i] / self.reps[i].scale).abs())
+            .map(|i| (e.r[i] / self.reps[i].noise()).abs())
             .collect();
         a.sort_by(f64::total_cmp);
         let m = if a.len() % 2 == 1 {
@@ -297,7 +339,7 @@ impl Problem<'_> {
     /// Root-mean-square sigma relative to the reports' scales, with `dof` degrees of freedom.
     fn rms_sigma(&self, e: &Eval, dof: usize) -> f64 {
         let s: f64 = (0..e.r.len())
-            .map(|i| (e.r[i] / self.reps[i].scale).powi(2))
+            .map(|i| (e.r[i] / self.reps[i].noise()).powi(2))
             .sum();
         (s / dof.max(1) as f64).sqrt().max(1e-12)
     }
@@ -414,6 +456,7 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
                 pass: pi,
                 index: k,
                 hint: Cell::new(usize::MAX),
+                kf: Cell::new(1.0),
             });
         }
     }
@@ -429,6 +472,7 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
         sigma_known,
         c: opts.sound_speed,
         prior: opts.bias_prior,
+        noise: opts.noise,
     };
     let dof = n.saturating_sub(np);
     let p0 = start(&prob, opts)?;
@@ -437,6 +481,8 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
     // from the residuals until it settles. Plain least squares without a prior does not
     // depend on it, and converges in one round.
     let needs_scale = !sigma_known && (opts.loss != Loss::L2 || opts.bias_prior.is_some());
+    // A range-dependent noise model moves the weights with the estimate: iterate them too.
+    let needs_rounds = needs_scale || opts.noise != NoiseModel::Constant;
     let stages: Vec<Loss> = if opts.loss.redescending() {
         vec![Loss::HUBER, opts.loss]
     } else {
@@ -444,6 +490,7 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
     };
     let mut p = p0;
     let mut e = prob.eval(&p)?;
+    prob.refresh_noise(&e);
     let mut sigma = if sigma_known {
         1.0
     } else if opts.loss == Loss::L2 {
@@ -460,15 +507,18 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
             converged = conv;
             p = q;
             e = eq;
-            if !needs_scale {
+            if !needs_rounds {
                 break;
             }
-            let s_new = if loss == Loss::L2 {
+            let moved = prob.refresh_noise(&e);
+            let s_new = if sigma_known {
+                sigma
+            } else if loss == Loss::L2 {
                 prob.rms_sigma(&e, dof)
             } else {
                 prob.mad_sigma(&e)
             };
-            let settled = (s_new - sigma).abs() <= 1e-6 * sigma;
+            let settled = (s_new - sigma).abs() <= 1e-6 * sigma && moved <= 1e-6;
             sigma = s_new;
             if settled {
                 break;
@@ -571,7 +621,7 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
         cov,
         sigma: if sigma_known {
             // The reports' own: report the rms of their sigmas.
-            (prob.reps.iter().map(|r| r.scale * r.scale).sum::<f64>() / n as f64).sqrt()
+            (prob.reps.iter().map(|r| r.noise().powi(2)).sum::<f64>() / n as f64).sqrt()
         } else {
             sigma
         },
@@ -613,6 +663,7 @@ fn start(prob: &Problem<'_>, opts: &MlOptions) -> Result<[f64; 3], CoreError> {
     let rounds = if opts.loss == Loss::L2 { 1 } else { 2 };
     for round in 0..rounds {
         let e = prob.eval(&[x, y, b])?;
+        prob.refresh_noise(&e);
         let cut = if round == 0 {
             f64::INFINITY
         } else {
@@ -620,14 +671,14 @@ fn start(prob: &Problem<'_>, opts: &MlOptions) -> Result<[f64; 3], CoreError> {
         };
         rows.clear();
         for (i, r) in prob.reps.iter().enumerate() {
-            if (e.r[i] / r.scale).abs() > cut {
+            if (e.r[i] / r.noise()).abs() > cut {
                 continue;
             }
             rows.push(StartRow {
                 px: e.p[i][0],
                 py: e.p[i][1],
                 alpha: r.alpha,
-                w: 1.0 / (r.scale * e.rho[i].max(1.0)),
+                w: 1.0 / (r.noise() * e.rho[i].max(1.0)),
             });
         }
         match closed_form_start(&rows, given) {
@@ -692,7 +743,9 @@ fn diagnose(
     }
     // A fit far worse than the noise: is the sensor mirrored?
     let poor = if prob.sigma_known {
-        let chi2: f64 = (0..n).map(|i| (e.r[i] / prob.reps[i].scale).powi(2)).sum();
+        let chi2: f64 = (0..n)
+            .map(|i| (e.r[i] / prob.reps[i].noise()).powi(2))
+            .sum();
         chi2 / (n.saturating_sub(prob.np).max(1) as f64) > 4.0
     } else {
         sigma > 3f64.to_radians()

@@ -7,7 +7,7 @@ use anyhow::anyhow;
 use clap::ValueEnum;
 use rayon::prelude::*;
 use senloc_core::classic::{BiasMode, ClassicOptions, locate_classic};
-use senloc_core::ml::{Loss, MlOptions, MlSolution, locate_ml};
+use senloc_core::ml::{Loss, MlOptions, MlSolution, NoiseModel, locate_ml};
 use senloc_core::sound::speed_of_sound;
 use senloc_core::{Track, Trajectory};
 use senloc_io::geo::LocalFrame;
@@ -18,6 +18,14 @@ use senloc_io::{
 };
 use std::path::Path;
 use std::path::PathBuf;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum NoiseArg {
+    /// The same sigma for every report (or each report's own `sigma`).
+    Constant,
+    /// Sigma grows as sqrt(D + 1) with the range D (m).
+    Range,
+}
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum LossArg {
@@ -106,6 +114,10 @@ pub struct LocateArgs {
     /// width^2/12 where the reports carry a sigma); ml.
     #[arg(long)]
     pub bins: Option<u32>,
+    /// How the bearing noise depends on range: `constant`, or `range` for sigma growing as
+    /// sqrt(D + 1), D the 3-D distance in m (the 1975 report's eq. 37); ml.
+    #[arg(long, value_enum, default_value_t = NoiseArg::Constant)]
+    pub noise_model: NoiseArg,
     /// Write each report's residual here (CSV: sensor, target, time, residual_deg,
     /// weight, outlier); ml.
     #[arg(long)]
@@ -163,11 +175,12 @@ impl LocateSettings {
             && (bias_prior.is_some()
                 || a.loss != LossArg::L2
                 || a.bins.is_some()
+                || a.noise_model != NoiseArg::Constant
                 || a.residuals.is_some())
         {
             return Err(Failure::Data(anyhow!(
-                "--bias-prior, --loss, --bins and --residuals belong to --method ml; the 1975 \
-                 method has no such options"
+                "--bias-prior, --loss, --bins, --noise-model and --residuals belong to --method \
+                 ml; the 1975 method has no such options"
             )));
         }
         Ok(LocateSettings {
@@ -189,6 +202,10 @@ impl LocateSettings {
                     LossArg::Cauchy => Loss::CAUCHY,
                 },
                 bin_width,
+                noise: match a.noise_model {
+                    NoiseArg::Constant => NoiseModel::Constant,
+                    NoiseArg::Range => NoiseModel::SqrtRange,
+                },
                 ..MlOptions::default()
             },
         })
