@@ -9,7 +9,7 @@ use crate::cli::{DemoArgs, Method};
 use crate::exit::{DataContext, Failure};
 use anyhow::anyhow;
 use senloc_core::classic::{BiasMode, ClassicOptions};
-use senloc_core::ml::MlOptions;
+use senloc_core::ml::{MlOptions, NoiseModel};
 use senloc_sim::Scenario;
 use std::fmt::Write;
 
@@ -38,6 +38,12 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
         },
         ml: MlOptions {
             sound_speed: c,
+            // The simulated sensors' noise grows with range (eq. 37); ml is told so.
+            noise: if a.xk > 0.0 {
+                NoiseModel::SqrtRange
+            } else {
+                NoiseModel::Constant
+            },
             ..MlOptions::default()
         },
     };
@@ -68,7 +74,7 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
         out,
         "senloc demo: the 1975 report's appendix A field (examples/appendix-a.toml), seed {}:\n\
          target 50 m/s at 200 m, sensors 100, 500, 1000 m off the track, bias estimated,\n\
-         noise XK = {} (sigma = XK sqrt(D + 1) rad); {} reports; files in {}/\n",
+         noise XK = {} (sigma = XK sqrt(D + 1) rad, ml told so); {} reports; files in {}/\n",
         a.seed,
         a.xk,
         sim.reports.len(),
