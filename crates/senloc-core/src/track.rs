@@ -138,7 +138,7 @@ impl SampledTrack {
 
     /// Position and velocity at `t` with one search.
     pub fn state(&self, t: f64) -> ([f64; 3], [f64; 3]) {
-        let i = self.segment(t);
+        let i = self.segment_of(t);
         let a = &self.samples[i];
         let v = self.velocities[i];
         let f = t - a.t;
@@ -148,10 +148,6 @@ impl SampledTrack {
     /// Index `i` of the segment [samples[i], samples[i+1]] that serves time `t`
     /// (end segments serve the times beyond the span).
     pub fn segment_of(&self, t: f64) -> usize {
-        self.segment(t)
-    }
-
-    fn segment(&self, t: f64) -> usize {
         let n = self.samples.len();
         // First sample strictly after t; the segment starts one before it.
         let k = self.samples.partition_point(|s| s.t <= t);
@@ -161,7 +157,7 @@ impl SampledTrack {
 
 impl Trajectory for SampledTrack {
     fn position(&self, t: f64) -> [f64; 3] {
-        let i = self.segment(t);
+        let i = self.segment_of(t);
         let (a, b) = (&self.samples[i], &self.samples[i + 1]);
         let f = (t - a.t) / (b.t - a.t);
         [
@@ -171,7 +167,7 @@ impl Trajectory for SampledTrack {
         ]
     }
     fn velocity(&self, t: f64) -> [f64; 3] {
-        self.velocities[self.segment(t)]
+        self.velocities[self.segment_of(t)]
     }
     fn span(&self) -> (f64, f64) {
         (self.samples[0].t, self.samples[self.samples.len() - 1].t)
