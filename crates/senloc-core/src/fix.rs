@@ -155,6 +155,21 @@ pub fn fix(obs: &[StationBearing], est: FixEstimator) -> Result<Fix, CoreError> 
         }
         .into());
     }
+    let (sx, sy) = (obs[0].x, obs[0].y);
+    let spread = obs
+        .iter()
+        .map(|o| (o.x - sx).hypot(o.y - sy))
+        .fold(0.0, f64::max);
+    if spread < 1e-6 {
+        return Err(Degeneracy::TooFewReports {
+            have: 1,
+            need: 2,
+            why: "every bearing was taken at one station, and bearings from one place cross \
+                  only there: take bearings from a second station"
+                .into(),
+        }
+        .into());
+    }
     let (mut x, mut y) = lsq(obs, None).ok_or(Degeneracy::ParallelLines { cond: 0.0 })?;
     let resid = |x: f64, y: f64| -> Vec<f64> {
         obs.iter()
@@ -234,7 +249,10 @@ pub fn fix(obs: &[StationBearing], est: FixEstimator) -> Result<Fix, CoreError> 
     } else {
         None
     };
-    if !(x.is_finite() && y.is_finite()) {
+    // A fix far beyond the stations means the bearings do not meet ahead of them (or the
+    // iteration ran off): no answer is better than a wild one.
+    let far = (x - sx).hypot(y - sy) > 1e4 * spread;
+    if !(x.is_finite() && y.is_finite() && converged) || far {
         return Err(Degeneracy::ParallelLines { cond: 0.0 }.into());
     }
     Ok(Fix {
@@ -288,6 +306,54 @@ mod tests {
             let f = fix(&obs, est).unwrap();
             assert_abs_diff_eq!(f.x, src.0, epsilon = 1e-6);
             assert_abs_diff_eq!(f.y, src.1, epsilon = 1e-6);
+        }
+    }
+
+    #[test]
+    fn one_station_or_diverging_bearings_give_no_fix() {
+        let one = [
+            StationBearing {
+                x: 5.0,
+                y: 5.0,
+                bearing: 0.1,
+            },
+            StationBearing {
+                x: 5.0,
+                y: 5.0,
+                bearing: 0.7,
+            },
+            StationBearing {
+                x: 5.0,
+                y: 5.0,
+                bearing: 1.3,
+            },
+        ];
+        let e = fix(&one, FixEstimator::Mle).unwrap_err();
+        assert!(e.to_string().contains("one station"), "{e}");
+        // Bearings that meet behind the stations: 45 from (0,0), 225 from (100,0) and 135
+        // from (50,50) never cross ahead of all three; no wild fix is returned.
+        let d = std::f64::consts::PI / 4.0;
+        let behind = [
+            StationBearing {
+                x: 0.0,
+                y: 0.0,
+                bearing: d,
+            },
+            StationBearing {
+                x: 100.0,
+                y: 0.0,
+                bearing: 5.0 * d,
+            },
+            StationBearing {
+                x: 50.0,
+                y: 50.0,
+                bearing: 3.0 * d,
+            },
+        ];
+        for est in [FixEstimator::Mle, FixEstimator::Andrews(1.5)] {
+            if let Ok(f) = fix(&behind, est) {
+                assert!(f.x.hypot(f.y) < 1e6, "{est:?}: {f:?}");
+            }
         }
     }
 

@@ -604,3 +604,32 @@ fn warning_extrapolated_track() {
     // Straight-line extrapolation of a straight leg is exact: the answer is still right.
     assert_abs_diff_eq!(sol.x, 2500.0, epsilon = 1e-3);
 }
+
+#[test]
+fn weights_are_relative_when_sigma_is_estimated() {
+    // Scaling every weight by the same factor changes nothing (the weights only rank the
+    // reports); it used to push the sums under the floating range at 1e-50.
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let reps = noisy(
+        &exact(&tr, (2500.0, 500.0), 0.1, &times(0.0, 110.0, 1.0), C),
+        1.0,
+    );
+    let opts = MlOptions {
+        sound_speed: C,
+        ..MlOptions::default()
+    };
+    let base = locate_ml(&data(&tr, reps.clone()), &opts).unwrap();
+    for scale in [1e-50, 1e-150, 1e150] {
+        let scaled: Vec<Observation> = reps
+            .iter()
+            .map(|o| Observation {
+                weight: scale,
+                ..*o
+            })
+            .collect();
+        let s = locate_ml(&data(&tr, scaled), &opts).unwrap();
+        assert_abs_diff_eq!(s.x, base.x, epsilon = 1e-6);
+        assert_abs_diff_eq!(s.cov[0][0], base.cov[0][0], epsilon = 1e-9 * base.cov[0][0]);
+        assert_abs_diff_eq!(s.sigma, base.sigma, epsilon = 1e-12);
+    }
+}

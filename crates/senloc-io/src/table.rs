@@ -303,12 +303,14 @@ fn match_header(
     line: usize,
 ) -> Result<Vec<Option<usize>>, InputError> {
     let lower: Vec<String> = header.iter().map(|h| h.to_lowercase()).collect();
-    for (i, name) in lower.iter().enumerate() {
+    // The first column of each name: a wide header is checked in linear time.
+    let mut first: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
+    for (k, name) in lower.iter().enumerate() {
         // Unnamed columns get their own message below.
         if name.is_empty() {
             continue;
         }
-        if let Some(j) = lower.iter().skip(i + 1).position(|n| n == name) {
+        if let Some(&i) = first.get(name.as_str()) {
             let field = header.get(i).map_or(name.as_str(), String::as_str);
             return Err(InputError::at(
                 path,
@@ -317,10 +319,11 @@ fn match_header(
                 format!(
                     "column '{field}' appears twice (columns {} and {})",
                     i + 1,
-                    i + j + 2
+                    k + 1
                 ),
             ));
         }
+        first.insert(name.as_str(), k);
     }
     let positions: Vec<Option<usize>> = columns
         .iter()

@@ -6,6 +6,9 @@
 //! processing instructions, a DOCTYPE, CDATA, the five named entities and character
 //! references. Namespace prefixes are dropped from names (`gpx:trkpt` is `trkpt`).
 
+/// The deepest nesting of elements the reader accepts.
+const MAX_DEPTH: usize = 64;
+
 /// An element of the tree.
 #[derive(Debug, Clone, PartialEq)]
 pub(crate) struct Element {
@@ -275,6 +278,16 @@ pub(crate) fn parse(text: &str) -> Result<Element, XmlError> {
                     None => root = Some(e),
                 }
             } else {
+                // Real GPX nests a handful of levels; a limit keeps a hostile file from
+                // exhausting the stack (here and when the tree is dropped).
+                if stack.len() >= MAX_DEPTH {
+                    return Err(XmlError {
+                        line,
+                        message: format!(
+                            "elements are nested more than {MAX_DEPTH} deep; this is no GPX file"
+                        ),
+                    });
+                }
                 stack.push((e, full));
             }
             pos = i;

@@ -363,7 +363,15 @@ fn sample_leg(
         TrackSample { t, x, y, z }
     };
     let lead_in = -(2.0 * range / c_in).max(delta);
-    let last = (last_reception.max(0.0) / delta).ceil() as u64 + 1;
+    let steps = (last_reception.max(0.0) / delta).ceil();
+    if steps.is_nan() || steps >= MAX_STEPS as f64 {
+        return Err(CoreError::Track(format!(
+            "sampling the track every field.delta_s = {delta} s up to the last report at \
+             {last_reception:.1} s would take {steps:.0} samples (at most {MAX_STEPS}); raise \
+             field.delta_s or shorten field.range_m"
+        )));
+    }
+    let last = steps as u64 + 1;
     let samples = std::iter::once(at(lead_in))
         .chain((0..=last).map(|k| at(k as f64 * delta)))
         .collect();

@@ -269,6 +269,7 @@ fn bad_options_exit_2() {
         vec!["--method", "classic", "--increment", "0"],
         vec!["--method", "classic", "--loss", "huber"],
         vec!["--method", "classic", "--noise-model", "range"],
+        vec!["--method", "classic", "--passes", "1000000"],
         vec!["--noise-model", "quadratic"],
         vec!["--bias-prior", "12"],
         vec!["--bias-prior", "12,-1"],
@@ -612,4 +613,65 @@ fn paper_figures_are_drawn() {
             .join("fig16-bias-calculated-1-target.png")
             .exists()
     );
+}
+
+#[test]
+fn hostile_inputs_are_refused_not_crashed_on() {
+    let dir = simulated();
+    let r = dir.path().join("reports.csv");
+    let t = dir.path().join("track.csv");
+    // A GPX nested 100,000 deep: refused, not a stack overflow.
+    let n = 100_000;
+    let deep = format!(
+        "<?xml version=\"1.0\"?>\n<gpx>{}{}</gpx>\n",
+        "<a>".repeat(n),
+        "</a>".repeat(n)
+    );
+    let g = write(dir.path(), "deep.gpx", &deep);
+    let o = locate(r.to_str().unwrap(), &g, &[]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(stderr(&o).contains("nested"), "{}", stderr(&o));
+    // Results with a position of 1e308: refused by `plot`, not a hang.
+    let res = dir.path().join("res.json");
+    let o = locate(
+        r.to_str().unwrap(),
+        t.to_str().unwrap(),
+        &["--output", res.to_str().unwrap()],
+    );
+    assert!(o.status.success());
+    let text = std::fs::read_to_string(&res).unwrap();
+    let v: serde_json::Value = serde_json::from_str(&text).unwrap();
+    let x = v["sensors"][0]["x"].to_string();
+    let bad = write(dir.path(), "bad.json", &text.replacen(&x, "1e308", 1));
+    let o = senloc(&[
+        "plot",
+        "--reports",
+        r.to_str().unwrap(),
+        "--track",
+        t.to_str().unwrap(),
+        "--results",
+        &bad,
+        "--out",
+        dir.path().join("p").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("too large"), "{}", stderr(&o));
+    // A scenario whose track would need 10^8 samples: refused before allocating.
+    let sc = std::fs::read_to_string(examples().join("appendix-a.toml")).unwrap();
+    let sc = sc
+        .replace("range_m = 3000.0", "range_m = 340000000.0")
+        .replace("delta_s = 0.5", "delta_s = 0.01")
+        .replace("y = 1000.0", "y = 339999000.0");
+    let scp = write(dir.path(), "huge.toml", &sc);
+    let o = senloc(&[
+        "simulate",
+        &scp,
+        "--out",
+        dir.path().join("h").to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains("delta_s") || e.contains("range"), "{e}");
+    let o = senloc(&["bench", "locate", "--sensors", "1000000000"]);
+    assert_eq!(o.status.code(), Some(2));
 }

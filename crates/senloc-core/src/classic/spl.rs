@@ -186,6 +186,12 @@ pub fn locate_classic(
             "the increment factor M must be at least 1".into(),
         ));
     }
+    if opts.passes > 1000 {
+        return Err(CoreError::InvalidOption(format!(
+            "{} passes: SPL converges in a handful; at most 1000",
+            opts.passes
+        )));
+    }
     if opts.passes == 0 || (estimating && opts.passes < 2) {
         return Err(CoreError::InvalidOption(format!(
             "{} pass(es): SPL needs at least {} (the first pass with the bias estimated only \

@@ -440,10 +440,27 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
     }
     let sigma_known = with_sigma == n && n > 0;
     let q2 = opts.bin_width.map_or(0.0, |w| w * w / 12.0);
+    // Without the reports' own sigma the weights are relative: scale them to a mean of one,
+    // so that their absolute size cannot push the sums under or over the floating range.
+    let mean_w = if sigma_known {
+        1.0
+    } else {
+        let s: f64 = data
+            .passes
+            .iter()
+            .flat_map(|p| &p.reports)
+            .map(|o| o.weight)
+            .sum();
+        if s > 0.0 && s.is_finite() {
+            s / n as f64
+        } else {
+            1.0
+        }
+    };
     let mut reps = Vec::with_capacity(n);
     for (pi, pass) in data.passes.iter().enumerate() {
         for (k, o) in pass.reports.iter().enumerate() {
-            let w = o.weight.max(f64::MIN_POSITIVE);
+            let w = (o.weight / mean_w).max(f64::MIN_POSITIVE);
             let scale = match o.sigma {
                 Some(s) if sigma_known => ((s * s + q2) / w).sqrt(),
                 _ => 1.0 / w.sqrt(),

@@ -60,6 +60,9 @@ impl Window {
             .all(|v| v.is_finite())
             && self.width() > 0.0
             && self.height() > 0.0
+            // Plotters' tick search needs a finite span; nothing on a map is 1e9 m wide.
+            && self.width() < 1e9
+            && self.height() < 1e9
     }
 
     /// Grows each side by `frac` of the larger span, and to at least `min_span` in each

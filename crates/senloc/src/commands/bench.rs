@@ -166,9 +166,9 @@ fn locate(
     out: Option<PathBuf>,
     seed: u64,
 ) -> Result<(), Failure> {
-    if n == 0 || per < 3 {
+    if n == 0 || per < 3 || n > 1_000_000 || per > 10_000 {
         return Err(Failure::Data(anyhow!(
-            "expected at least 1 sensor and 3 reports per sensor"
+            "expected 1 to 1,000,000 sensors and 3 to 10,000 reports per sensor"
         )));
     }
     let dir = out.unwrap_or_else(|| {

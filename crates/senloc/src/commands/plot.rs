@@ -510,7 +510,11 @@ fn number(o: &Map<String, Value>, key: &str, required: bool) -> Result<Option<f6
         None | Some(Value::Null) if !required => Ok(None),
         None => Err(format!("field '{key}': missing")),
         Some(v) => match v.as_f64() {
-            Some(x) if x.is_finite() => Ok(Some(x)),
+            // A map is drawn in metres about the field: beyond 1e9 m no value is a place.
+            Some(x) if x.is_finite() && x.abs() < 1e9 => Ok(Some(x)),
+            Some(x) if x.is_finite() => Err(format!(
+                "field '{key}': {x:e} is too large for a position or size in metres"
+            )),
             _ => Err(format!(
                 "field '{key}': expected a number, found {}",
                 kind(v)

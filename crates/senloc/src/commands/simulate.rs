@@ -207,8 +207,9 @@ pub fn run(a: &SimulateArgs) -> Result<(), Failure> {
         eprintln!(
             "senloc: on the earth too: {out}/{{track.gpx,{nmea},track-latlon.csv,\
              reports-utc.csv,truth-latlon.csv}}; e.g. senloc locate --reports \
-             {out}/reports-utc.csv --track {out}/track.gpx --temperature {t}",
-            t = sim.locator.temperature_c
+             {out}/reports-utc.csv --track {out}/track.gpx --temperature {t} --ground-alt {g}",
+            t = sim.locator.temperature_c,
+            g = a.ground_alt
         );
     }
     Ok(())
