@@ -58,6 +58,17 @@ pub enum CoreError {
          time is not unique"
     )]
     Supersonic { speed: f64, c: f64 },
+    #[error(
+        "the track moves at {speed:.1} m/s between t = {from} s and t = {to} s, not slower than \
+         sound ({c:.1} m/s): a glitch in the track's fixes there? (the emission time is not \
+         unique)"
+    )]
+    SupersonicSegment {
+        speed: f64,
+        c: f64,
+        from: f64,
+        to: f64,
+    },
     #[error("invalid option: {0}")]
     InvalidOption(String),
 }

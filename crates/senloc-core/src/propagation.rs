@@ -103,10 +103,6 @@ pub fn emission_sampled_from(
         let (p, v) = tr.state(t);
         return Ok((Emission { tau: t, p, v }, tr.segment_of(t)));
     }
-    let vmax = tr.max_speed();
-    if vmax >= c {
-        return Err(CoreError::Supersonic { speed: vmax, c });
-    }
     let mut k = match start {
         Some(k) if k + 1 < smp.len() => k,
         _ => {
@@ -120,6 +116,17 @@ pub fn emission_sampled_from(
     loop {
         let (a, b) = (&smp[k], &smp[k + 1]);
         let v = tr.segment_velocity(k);
+        // Only the segments the sound comes from matter: one GPS glitch elsewhere on a
+        // long track must not stop every sensor.
+        let speed = dot(v, v).sqrt();
+        if speed >= c {
+            return Err(CoreError::SupersonicSegment {
+                speed,
+                c,
+                from: a.t,
+                to: b.t,
+            });
+        }
         // The segment's line, extended to time t.
         let pk = [
             a.x + v[0] * (t - a.t),
@@ -393,6 +400,33 @@ mod tests {
             assert!(k.abs_diff(k0) <= 1 && tr.samples()[k].t <= e.tau + 1e-9);
             assert!(e.tau <= tr.samples()[k + 1].t + 1e-9);
         }
+    }
+
+    #[test]
+    fn a_fast_segment_only_matters_where_the_sound_comes_from() {
+        // A GPS glitch (a 9 km jump in one second) at t = 80 s on a 50 m/s track.
+        let samples: Vec<TrackSample> = (0..100)
+            .map(|i| {
+                let t = i as f64;
+                let jump = if i >= 80 { 9000.0 } else { 0.0 };
+                TrackSample {
+                    t,
+                    x: 50.0 * t + jump,
+                    y: 0.0,
+                    z: 0.0,
+                }
+            })
+            .collect();
+        let tr = SampledTrack::new(samples).unwrap();
+        let s = [1000.0, 300.0, 0.0];
+        assert!(emission_sampled(&tr, s, 30.0, 340.0).is_ok());
+        // Heard from right beside the jump: the sound left the target during it.
+        let e = emission_sampled(&tr, [3970.0, 50.0, 0.0], 79.5, 340.0).unwrap_err();
+        assert!(
+            matches!(e, CoreError::SupersonicSegment { from, .. } if from == 79.0),
+            "{e}"
+        );
+        assert!(e.to_string().contains("glitch"));
     }
 
     #[test]
