@@ -27,7 +27,9 @@ pub enum BenchCommand {
     /// RMSE / CRLB of ml and classic on the appendix A field (bias unknown, a report a
     /// second, sigma 0.5 and 2 degrees).
     Accuracy {
-        #[arg(long, default_value_t = 500)]
+        /// Trials per cell; at 2000 the coverage is known to about 0.5% and RMSE/CRLB
+        /// to about 1.6% (one standard error).
+        #[arg(long, default_value_t = 2000)]
         trials: u64,
         #[arg(long, default_value_t = 1)]
         seed: u64,
