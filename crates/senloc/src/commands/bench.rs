@@ -2,7 +2,7 @@
 //! the whole of Table 1.
 
 use super::APPENDIX_A;
-use super::locate::{LocateSettings, format_results, locate_all};
+use super::locate::{LocateSettings, format_results, load, locate_all};
 use super::simulate::write_simulation;
 use crate::cli::Method;
 use crate::exit::{DataContext, Failure, OtherContext};
@@ -197,16 +197,8 @@ fn locate(
     };
     // The timed part: what `senloc locate` does, parsing and output included.
     let t1 = Instant::now();
-    let rows = senloc_io::read_reports(&reports).data_err()?;
-    let t_read = t1.elapsed().as_secs_f64();
-    let tracks = senloc_io::read_track(&track).data_err()?;
-    let ds = senloc_io::assemble(&rows, &reports, &tracks).data_err()?;
-    drop(rows);
+    let ds = load(&reports, &track)?;
     let t_parse = t1.elapsed().as_secs_f64();
-    eprintln!(
-        "(reports read in {t_read:.3} s, track and assembly {:.3} s)",
-        t_parse - t_read
-    );
     let done = locate_all(&ds, &settings, false);
     let t_solve = t1.elapsed().as_secs_f64() - t_parse;
     let buf = format_results(&done, crate::cli::OutFormat::Json)?;

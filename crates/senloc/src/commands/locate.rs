@@ -483,18 +483,22 @@ pub fn locate_all_on_earth(
     let out: Vec<One> = (0..ds.sensors.len())
         .into_par_iter()
         .map(|i| {
-            let first = locate_one(ds, i, s, residuals)?;
-            let at = |r: &SensorResult| {
+            let on_earth = |r: &SensorResult| {
                 let (lat, lon) = frame.ground_to_geodetic(r.x, r.y);
-                frame.convergence(lat, lon)
+                (lat, lon, frame.convergence(lat, lon))
             };
+            let first = locate_one(ds, i, s, residuals)?;
             let (mut r, rows) = if given {
-                locate_one(ds, i, &settings_in_frame(s, at(&first.0)), residuals)?
+                locate_one(
+                    ds,
+                    i,
+                    &settings_in_frame(s, on_earth(&first.0).2),
+                    residuals,
+                )?
             } else {
                 first
             };
-            let (lat, lon) = frame.ground_to_geodetic(r.x, r.y);
-            let g = frame.convergence(lat, lon);
+            let (lat, lon, g) = on_earth(&r);
             r.bias_deg += g.to_degrees();
             r.lat = Some(lat);
             r.lon = Some(lon);
