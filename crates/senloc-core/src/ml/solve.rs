@@ -478,7 +478,7 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
         }
     }
     let np = if estimating { 3 } else { 2 };
-    check_geometry(&reps, np)?;
+    let at_reception = check_geometry(&reps, np)?;
     let prob = Problem {
         reps,
         np,
@@ -492,7 +492,7 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
         noise: opts.noise,
     };
     let dof = n.saturating_sub(np);
-    let p0 = start(&prob, opts)?;
+    let p0 = start(&prob, opts, &at_reception)?;
 
     // Outer loop: the robust weights and the prior need a noise scale; re-estimate it
     // from the residuals until it settles. Plain least squares without a prior does not
@@ -655,7 +655,11 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
 
 /// The closed-form start, iterated twice on delay-corrected positions with weights
 /// 1/(sigma rho); with a robust loss, the worst residuals are dropped before the last round.
-fn start(prob: &Problem<'_>, opts: &MlOptions) -> Result<[f64; 3], CoreError> {
+fn start(
+    prob: &Problem<'_>,
+    opts: &MlOptions,
+    at_reception: &[[f64; 2]],
+) -> Result<[f64; 3], CoreError> {
     let given = match opts.bias {
         BiasMode::Given(b) => Some(b),
         BiasMode::Estimate => None,
@@ -663,14 +667,12 @@ fn start(prob: &Problem<'_>, opts: &MlOptions) -> Result<[f64; 3], CoreError> {
     let mut rows: Vec<StartRow> = prob
         .reps
         .iter()
-        .map(|r| {
-            let p = r.track.position(r.t);
-            StartRow {
-                px: p[0],
-                py: p[1],
-                alpha: r.alpha,
-                w: 1.0 / r.scale,
-            }
+        .zip(at_reception)
+        .map(|(r, p)| StartRow {
+            px: p[0],
+            py: p[1],
+            alpha: r.alpha,
+            w: 1.0 / r.noise(),
         })
         .collect();
     let fail = || -> CoreError { Degeneracy::ParallelLines { cond: 0.0 }.into() };
@@ -712,8 +714,9 @@ fn start(prob: &Problem<'_>, opts: &MlOptions) -> Result<[f64; 3], CoreError> {
     Ok([x, y, b])
 }
 
-/// The shared checks on the reports' target positions at reception and bearings.
-fn check_geometry(reps: &[Rep<'_>], np: usize) -> Result<(), Degeneracy> {
+/// The shared checks on the reports' target positions at reception and bearings; the
+/// positions are returned for the start, which begins from them.
+fn check_geometry(reps: &[Rep<'_>], np: usize) -> Result<Vec<[f64; 2]>, Degeneracy> {
     let points: Vec<[f64; 2]> = reps
         .iter()
         .map(|r| {
@@ -722,7 +725,8 @@ fn check_geometry(reps: &[Rep<'_>], np: usize) -> Result<(), Degeneracy> {
         })
         .collect();
     let bearings: Vec<f64> = reps.iter().map(|r| r.alpha).collect();
-    crate::report::check_geometry(&points, &bearings, np)
+    crate::report::check_geometry(&points, &bearings, np)?;
+    Ok(points)
 }
 
 #[allow(clippy::too_many_arguments)]
