@@ -18,6 +18,7 @@ pub mod classic;
 pub mod error;
 pub mod fix;
 pub mod ml;
+pub mod normal;
 pub mod propagation;
 pub mod report;
 pub mod sound;

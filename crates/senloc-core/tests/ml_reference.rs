@@ -633,3 +633,161 @@ fn weights_are_relative_when_sigma_is_estimated() {
         assert_abs_diff_eq!(s.sigma, base.sigma, epsilon = 1e-12);
     }
 }
+
+#[test]
+fn a_given_bias_the_bearings_contradict_is_estimated_with_a_warning() {
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let truth = (2500.0, 500.0);
+    let b = 7f64.to_radians();
+    let reps = noisy(&exact(&tr, truth, b, &times(0.0, 110.0, 1.0), C), 0.5);
+    let run = |given: f64, check: bool| {
+        locate_ml(
+            &data(&tr, reps.clone()),
+            &MlOptions {
+                bias: BiasMode::Given(given),
+                sound_speed: C,
+                check_given_bias: check,
+                ..MlOptions::default()
+            },
+        )
+        .unwrap()
+    };
+    let free = locate_ml(
+        &data(&tr, reps.clone()),
+        &MlOptions {
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    // The true bias stands: 0.5 degree noise on 111 reports puts it well inside the test.
+    let right = run(b, true);
+    assert!(!right.bias_estimated && right.warnings.is_empty());
+    assert_eq!(right.bias, b);
+    // 3 degrees off is dozens of the estimate's standard deviations: overruled, and the
+    // answer is exactly the fit with the bias estimated.
+    let wrong = run(b + 3f64.to_radians(), true);
+    assert!(wrong.bias_estimated);
+    assert_eq!((wrong.x, wrong.y, wrong.bias), (free.x, free.y, free.bias));
+    let Some(Warning::GivenBiasRejected {
+        given_deg,
+        estimated_deg,
+        sd_deg,
+        z,
+    }) = wrong.warnings.last()
+    else {
+        panic!("{:?}", wrong.warnings)
+    };
+    assert_abs_diff_eq!(*given_deg, 10.0, epsilon = 1e-9);
+    assert_abs_diff_eq!(*estimated_deg, free.bias.to_degrees(), epsilon = 1e-12);
+    assert_abs_diff_eq!(*sd_deg, free.cov[2][2].sqrt().to_degrees(), epsilon = 1e-12);
+    assert!(*z < -10.0, "{z}");
+    // Trusted, the wrong bias is kept and pulls the position off by metres.
+    let kept = run(b + 3f64.to_radians(), false);
+    assert!(!kept.bias_estimated && kept.warnings.is_empty());
+    assert!((kept.x - truth.0).hypot(kept.y - truth.1) > 20.0);
+    // Too few reports to overrule anyone: the given bias stands.
+    let few: Vec<Observation> = reps.iter().step_by(12).copied().collect();
+    assert!(few.len() - 2 < senloc_core::ml::GIVEN_BIAS_MIN_DOF);
+    let sol = locate_ml(
+        &data(&tr, few),
+        &MlOptions {
+            bias: BiasMode::Given(b + 3f64.to_radians()),
+            sound_speed: C,
+            ..MlOptions::default()
+        },
+    )
+    .unwrap();
+    assert!(!sol.bias_estimated);
+}
+
+/// Noise-free reports of a sensor with `bins` bins per circle (rounded to the nearest bin
+/// centre, as the simulator and the 1975 SENCHK do).
+fn binned(reps: &[Observation], bins: f64) -> Vec<Observation> {
+    let w = std::f64::consts::TAU / bins;
+    reps.iter()
+        .map(|o| Observation {
+            bearing: (o.bearing / w).round() * w,
+            ..*o
+        })
+        .collect()
+}
+
+#[test]
+fn the_binned_likelihood_keeps_every_bearing_in_its_bin_and_beats_least_squares() {
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let bins = 128.0;
+    let w = std::f64::consts::TAU / bins;
+    let (mut err_ls, mut err_bin) = (0.0, 0.0);
+    let offsets = [150.0, 320.0, 555.0, 810.0, 1000.0, 1370.0];
+    for (k, &off) in offsets.iter().enumerate() {
+        let truth = (2400.0 + 37.0 * k as f64, off);
+        let b = (5.0 * k as f64).to_radians();
+        let reps = binned(&exact(&tr, truth, b, &times(0.0, 110.0, 0.5), C), bins);
+        for bias in [BiasMode::Estimate, BiasMode::Given(b)] {
+            let opts = |bin_width| MlOptions {
+                bias,
+                sound_speed: C,
+                bin_width,
+                ..MlOptions::default()
+            };
+            let ls = locate_ml(&data(&tr, reps.clone()), &opts(None)).unwrap();
+            let bn = locate_ml(&data(&tr, reps.clone()), &opts(Some(w))).unwrap();
+            assert!(bn.converged && bn.warnings.is_empty(), "{:?}", bn.warnings);
+            // The truth lies where every bearing is within half a bin of its report, and so
+            // does the binned answer, to within the likelihood's soft walls (its noise floor
+            // is w / 25).
+            for r in &bn.residuals {
+                assert!(r.residual.abs() <= 0.5 * w * 1.03, "{off}: {r:?}");
+            }
+            assert!(ls.residuals.iter().any(|r| r.residual.abs() > 0.5 * w));
+            err_ls += (ls.x - truth.0).hypot(ls.y - truth.1);
+            err_bin += (bn.x - truth.0).hypot(bn.y - truth.1);
+        }
+    }
+    // Least squares counts runs of reports in one bin as independent errors; the binned
+    // likelihood's feasible set shrinks like 1/n. Over these twelve fits its summed error
+    // is 0.39 of least squares' (6.4 m against 16.5 m).
+    assert!(
+        err_bin < 0.5 * err_ls,
+        "binned {err_bin} vs least squares {err_ls}"
+    );
+}
+
+#[test]
+fn binned_likelihood_estimates_the_noise_beside_the_bins() {
+    // Bins narrow against the noise: the binned fit is least squares' to a fraction of
+    // its standard deviation, as it must be when the bins carry no information.
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let truth = (2500.0, 500.0);
+    let reps = binned(
+        &noisy(&exact(&tr, truth, 0.0, &times(0.0, 110.0, 1.0), C), 2.0),
+        4096.0,
+    );
+    let opts = |bin_width| MlOptions {
+        sound_speed: C,
+        bin_width,
+        ..MlOptions::default()
+    };
+    let ls = locate_ml(&data(&tr, reps.clone()), &opts(None)).unwrap();
+    let bn = locate_ml(
+        &data(&tr, reps),
+        &opts(Some(std::f64::consts::TAU / 4096.0)),
+    )
+    .unwrap();
+    let sd = ls.cov[0][0].sqrt().max(ls.cov[1][1].sqrt());
+    assert!((bn.x - ls.x).hypot(bn.y - ls.y) < 0.05 * sd);
+    // Invalid widths are refused.
+    for bad in [0.0, -1.0, f64::NAN, f64::INFINITY] {
+        assert!(
+            locate_ml(
+                &data(
+                    &tr,
+                    noisy(&exact(&tr, truth, 0.0, &times(0.0, 20.0, 1.0), C), 1.0)
+                ),
+                &opts(Some(bad))
+            )
+            .is_err()
+        );
+    }
+}

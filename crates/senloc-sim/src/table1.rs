@@ -541,6 +541,8 @@ fn one_trial(
             .and_then(|s| err(s.x, s.y));
         let opts = MlOptions {
             bias: sim.locator.bias_for(truth_bias),
+            // The sensors' bins, as a user of such sensors tells the locator (`--bins`).
+            bin_width: Some(std::f64::consts::TAU / sc.field.bins as f64),
             sound_speed: sim.locator.sound_speed,
             // The simulated noise is the listing's sigma = XK sqrt(D + 1) (SENCHK): ml is
             // told that model, as a user of such sensors would; bins alone are constant.
@@ -806,24 +808,9 @@ pub fn paired_test(classic: &[Option<f64>], ml: &[Option<f64>]) -> PairedTest {
     }
 }
 
-/// The standard normal distribution function, from erfc (W. J. Cody's rational
-/// Chebyshev form as in Numerical Recipes' `erfcc`, relative error below 1.2e-7, far
-/// finer than any level a test is read at).
+/// The standard normal distribution function ([`senloc_core::normal::cdf`]).
 pub fn normal_cdf(z: f64) -> f64 {
-    let x = -z / std::f64::consts::SQRT_2;
-    let t = 1.0 / (1.0 + 0.5 * x.abs());
-    let y = t
-        * (-x * x - 1.26551223
-            + t * (1.00002368
-                + t * (0.37409196
-                    + t * (0.09678418
-                        + t * (-0.18628806
-                            + t * (0.27886807
-                                + t * (-1.13520398
-                                    + t * (1.48851587 + t * (-0.82215223 + t * 0.17087277)))))))))
-            .exp();
-    let erfc = if x >= 0.0 { y } else { 2.0 - y };
-    0.5 * erfc
+    senloc_core::normal::cdf(z)
 }
 
 /// DR100 with the bias set wrong, one target.
@@ -916,8 +903,12 @@ Choices the text leaves open (see examples/table1.toml and table1-two-targets.to
 - Monte Carlo runs (XK, and the coarse bins of runs 48-58): each trial has its own random
   stream and a random clock phase, U(0, FREQ(1)) added to every target's t_ref; without it
   runs 48-52 and 57-58 would give one value only.
-- ml: senloc_core::ml::locate_ml on the same reports, sampled track and sound speed, the
-  bias estimated or given exactly as classic's.";
+- ml: senloc_core::ml::locate_ml on the same reports, sampled track and sound speed, told
+  the sensors' bins (it then maximises the binned reports' exact likelihood) and, with the
+  bias set, given classic's bias, which it tests against the bearings: where they put the
+  bias elsewhere at the 0.1% level it estimates the bias and says so, as `senloc locate`
+  does without --trust-bias. That is why ml's bias-set errors in runs 2-9 and 57-58 are
+  near zero: the bearings overrule the wrong bias.";
 
 fn num(v: f64) -> String {
     if !v.is_finite() {

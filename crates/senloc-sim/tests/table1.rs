@@ -395,31 +395,54 @@ fn huge_noise_runs_are_pinned_statistically() {
 }
 
 #[test]
-fn ml_is_no_worse_than_classic_where_it_estimates_the_bias() {
+fn ml_is_no_worse_than_classic_in_any_row_with_noise_bins_or_bias() {
+    // Requirement 3 over the Monte Carlo rows: the Holm-corrected paired test finds ml
+    // significantly worse in no cell.
     for r in table().rows.iter().filter(|r| r.row.is_monte_carlo()) {
         for (i, c) in r.cells.iter().enumerate() {
             let t = c.test.expect("a Monte Carlo cell has a paired test");
-            if t.verdict != Verdict::Worse {
-                continue;
-            }
-            // ml is worse only where both are given the bias: runs 57-58 give it wrong (ml
-            // takes it as exact and fits every report with equal weight, where SPL's range
-            // weight keeps to the near reports, which a bias error moves least), and in
-            // the bins runs the errors are not independent Gaussian ones (see the report).
-            assert_eq!(
-                CONDITIONS[i / 3].bias,
-                BiasCondition::Set,
-                "run {} cell {i}",
-                r.row.run
-            );
-            assert!(
-                [10, 48, 49, 50, 51, 52, 53, 57, 58].contains(&r.row.run),
+            assert_ne!(
+                t.verdict,
+                Verdict::Worse,
                 "run {} cell {i}: ml worse, ratio {:?}",
                 r.row.run,
                 c.ratio
             );
         }
     }
+    // The deterministic bias rows (2-9) run once, so ml's error is compared outright. With
+    // the bias calculated both are at the 100,000 bins' floor (a few cm at most); with it
+    // set wrong, ml tests the bias against the bearings, overrules it, and is within 5 cm
+    // of the truth where SPL, which takes it as exact, is metres to hundreds of metres off.
+    for run in 2..=9 {
+        for (i, c) in row(run).cells.iter().enumerate() {
+            match CONDITIONS[i / 3].bias {
+                BiasCondition::Calculated => {
+                    assert!(
+                        c.ml.mean <= c.classic.mean + 0.01,
+                        "run {run} cell {i}: {c:?}"
+                    )
+                }
+                BiasCondition::Set => {
+                    assert!(
+                        c.classic.mean > 2.5 && c.ml.mean < 0.05,
+                        "run {run} cell {i}: {c:?}"
+                    )
+                }
+            }
+        }
+    }
+    // The coarse bins (runs 48-52: 1024 down to 64 bins per circle) are where least squares
+    // counts one quantisation error many times; the binned likelihood makes ml
+    // significantly better in most of their cells, with the bias set or not.
+    let (mut better, mut n) = (0, 0);
+    for run in 48..=52 {
+        for c in &row(run).cells {
+            n += 1;
+            better += usize::from(c.test.unwrap().verdict == Verdict::Better);
+        }
+    }
+    assert!(better * 4 >= n * 3, "{better} of {n}");
     // Where the noise is large enough to matter (XK >= 0.001) and the bias is estimated,
     // ml is significantly better in (nearly) every cell; at 40 trials 33 of the 36.
     let (mut better, mut n) = (0, 0);

@@ -275,6 +275,8 @@ fn bad_options_exit_2() {
         vec!["--bias-prior", "12,-1"],
         vec!["--bias-prior", "12,2", "--bias", "3"],
         vec!["--bins", "0"],
+        vec!["--trust-bias"],
+        vec!["--method", "classic", "--bias", "3", "--trust-bias"],
         vec!["--loss", "median"],
         vec!["--method", "fast"],
     ] {
@@ -674,4 +676,43 @@ fn hostile_inputs_are_refused_not_crashed_on() {
     assert!(e.contains("delta_s") || e.contains("range"), "{e}");
     let o = senloc(&["bench", "locate", "--sensors", "1000000000"]);
     assert_eq!(o.status.code(), Some(2));
+}
+
+#[test]
+fn a_wrong_given_bias_is_overruled_unless_trusted() {
+    // The appendix A field's sensors have bias 0; the compass says 3 degrees.
+    let dir = simulated();
+    let r = dir.path().join("reports.csv");
+    let t = dir.path().join("track.csv");
+    let (r, t) = (r.to_str().unwrap(), t.to_str().unwrap());
+    let checked = locate(r, t, &["--temperature", "15", "--bias", "3"]);
+    let j = json_of(&checked);
+    let err = stderr(&checked);
+    for s in j["sensors"].as_array().unwrap() {
+        assert_eq!(s["bias_estimated"], true, "{s}");
+        assert!(s["bias_deg"].as_f64().unwrap().abs() < 0.01, "{s}");
+        let w = s["warnings"][0].as_str().unwrap();
+        assert!(
+            w.contains("from the 3.0") && w.contains("--trust-bias"),
+            "{w}"
+        );
+        assert!(err.contains(w), "{err}");
+    }
+    let trusted = locate(
+        r,
+        t,
+        &["--temperature", "15", "--bias", "3", "--trust-bias"],
+    );
+    let j = json_of(&trusted);
+    for s in j["sensors"].as_array().unwrap() {
+        assert_eq!(s["bias_estimated"], false, "{s}");
+        assert!((s["bias_deg"].as_f64().unwrap() - 3.0).abs() < 1e-9, "{s}");
+        assert!(s["warnings"].as_array().unwrap().is_empty(), "{s}");
+    }
+    // The true bias is kept, without a warning.
+    let right = json_of(&locate(r, t, &["--temperature", "15", "--bias", "0"]));
+    for s in right["sensors"].as_array().unwrap() {
+        assert_eq!(s["bias_estimated"], false, "{s}");
+        assert!(s["warnings"].as_array().unwrap().is_empty(), "{s}");
+    }
 }

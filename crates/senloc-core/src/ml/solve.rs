@@ -1,6 +1,7 @@
 //! Maximum likelihood (and robust M-estimation) of a sensor's position and bias by
 //! Levenberg-Marquardt with iteratively reweighted least squares.
 
+use super::binned::{bin_nll, bin_term};
 use super::linalg::{Sym, inv_sym, mul_vec};
 use super::loss::Loss;
 use super::model::predict_hinted;
@@ -33,14 +34,40 @@ pub struct MlOptions {
     /// Speed of sound (m/s); `f64::INFINITY` for no propagation delay (radio).
     pub sound_speed: f64,
     pub loss: Loss,
-    /// Width of the sensor's bearing bins (radians): adds `width^2 / 12` to each report's
-    /// variance where the reports carry their own sigma.
+    /// Width of the sensor's bearing bins (radians): the least-squares stage adds
+    /// `width^2 / 12` to each report's variance where the reports carry their own sigma,
+    /// and the answer is then refined by the binned reports' exact likelihood (see
+    /// [`super::binned`]; not with a robust loss). The covariance stays least squares'
+    /// with the bins as noise of variance `width^2 / 12`: where the bins dominate, the
+    /// binned answer is usually closer than that says (the likelihood is flat inside the set of
+    /// positions consistent with every bin, so its curvature would be no honest guide).
     pub bin_width: Option<f64>,
     pub noise: NoiseModel,
     pub max_iter: usize,
     /// Run the diagnostics (mirror check, identifiability); off inside the diagnostics.
     pub diagnostics: bool,
+    /// With the bias given, test it against the bearings: where the bias they imply
+    /// differs from it at the 0.1% level ([`GIVEN_BIAS_LEVEL`]), the answer is the fit with
+    /// the bias estimated, with a [`Warning::GivenBiasRejected`]. Off: the given bias is
+    /// taken as exact whatever the bearings say.
+    pub check_given_bias: bool,
 }
+
+/// The binned likelihood's floor on the noise, as a fraction of the bin width. Where the
+/// bins are all the noise, the likelihood is flat over the set of positions that put every
+/// bearing in its bin, and a fit with hard walls stops at the edge it came in by; walls
+/// softened by a 25th of a bin centre it. Table 1's bins runs chose the value: a 100th
+/// (and a 200th) left ml 8-11% worse than SPL 100 m from the track at 512 bins (1000
+/// trials), a 50th 8%, a 25th level with it, and a 14th gave up a fifth of the gain at 64
+/// bins.
+const BIN_NOISE_FLOOR: f64 = 0.04;
+
+/// Two-sided level of the test of a given bias against the bearings.
+pub const GIVEN_BIAS_LEVEL: f64 = 1e-3;
+
+/// Fewest residual degrees of freedom for the test of a given bias: below them the
+/// estimated bias's own uncertainty is too rough to overrule anyone's compass.
+pub const GIVEN_BIAS_MIN_DOF: usize = 10;
 
 impl Default for MlOptions {
     fn default() -> Self {
@@ -53,6 +80,7 @@ impl Default for MlOptions {
             noise: NoiseModel::Constant,
             max_iter: 100,
             diagnostics: true,
+            check_given_bias: true,
         }
     }
 }
@@ -75,6 +103,13 @@ pub enum Warning {
     Outliers { n: usize, of: usize },
     /// Emission times before the first track sample: the track was extrapolated.
     ExtrapolatedTrack { n: usize },
+    /// The bearings contradict the bias given: the answer has the bias estimated.
+    GivenBiasRejected {
+        given_deg: f64,
+        estimated_deg: f64,
+        sd_deg: f64,
+        z: f64,
+    },
 }
 
 impl fmt::Display for Warning {
@@ -116,6 +151,23 @@ impl fmt::Display for Warning {
                 f,
                 "{n} of {of} reports were down-weighted as outliers (see --residuals)"
             ),
+            Warning::GivenBiasRejected {
+                given_deg,
+                estimated_deg,
+                sd_deg,
+                z,
+            } => {
+                // Enough decimals for two significant digits of the standard deviation.
+                let d = (1.0 - sd_deg.log10().floor()).clamp(2.0, 8.0) as usize;
+                write!(
+                    f,
+                    "the bearings put the bias at {estimated_deg:.d$} ± {sd_deg:.d$} degrees, \
+                     {:.1} standard deviations from the {given_deg:.d$} given: the given bias \
+                     is wrong (or the data are), so the bias was estimated; check the sensor's \
+                     orientation, or pass --trust-bias to keep the given one",
+                    z.abs()
+                )
+            }
             Warning::ExtrapolatedTrack { n } => write!(
                 f,
                 "{n} report(s) were emitted before the track's first sample; the track was \
@@ -195,6 +247,8 @@ struct Rep<'a> {
     /// The report's standard deviation relative to the common sigma (1/sqrt(weight)),
     /// or its absolute one (radians) when the reports carry sigma.
     scale: f64,
+    /// The report's relative weight (mean one without the reports' own sigma).
+    weight: f64,
     pass: usize,
     index: usize,
     /// The track segment of this report's last emission, to start the next search there.
@@ -221,6 +275,15 @@ struct Eval {
     p: Vec<[f64; 2]>,
     /// 3-D distances from the sensor to the target at emission.
     d: Vec<f64>,
+}
+
+/// What Levenberg-Marquardt minimises.
+enum Objective<'s> {
+    /// Sum of the loss of the standardised residuals (L2: least squares).
+    M(Loss),
+    /// The binned reports' negative log-likelihood: bin half-width and each report's noise
+    /// (radians).
+    Binned { half: f64, s: &'s [f64] },
 }
 
 struct Problem<'a> {
@@ -289,27 +352,45 @@ impl Problem<'_> {
         }
     }
 
-    fn cost(&self, e: &Eval, p: &[f64; 3], sigma: f64, loss: Loss) -> f64 {
-        let mut c: f64 = (0..e.r.len())
-            .map(|i| loss.rho(e.r[i] / self.sd(i, sigma)))
-            .sum();
+    fn cost(&self, e: &Eval, p: &[f64; 3], sigma: f64, obj: &Objective<'_>) -> f64 {
+        let mut c: f64 = match obj {
+            Objective::M(loss) => (0..e.r.len())
+                .map(|i| loss.rho(e.r[i] / self.sd(i, sigma)))
+                .sum(),
+            Objective::Binned { half, s } => (0..e.r.len())
+                .map(|i| bin_term(e.r[i], *half, s[i]).cost)
+                .sum(),
+        };
         if let (Some((m, sd)), 3) = (self.prior, self.np) {
             c += 0.5 * (wrap_pi(p[2] - m) / sd).powi(2);
         }
         c
     }
 
-    /// Gauss-Newton normal equations with IRLS weights: (H, g) with g the gradient.
-    fn normal(&self, e: &Eval, p: &[f64; 3], sigma: f64, loss: Loss) -> (Sym, [f64; 3]) {
+    /// Gauss-Newton normal equations with IRLS weights (Newton's, per report, for binned
+    /// reports): (H, g) with g the gradient.
+    fn normal(&self, e: &Eval, p: &[f64; 3], sigma: f64, obj: &Objective<'_>) -> (Sym, [f64; 3]) {
         let mut h = [[0.0; 3]; 3];
         let mut g = [0.0; 3];
         for i in 0..e.r.len() {
-            let sd = self.sd(i, sigma);
-            let u = e.r[i] / sd;
-            let w = loss.weight(u) / (sd * sd);
+            // (curvature, gradient) of the report's term in its residual.
+            let (w, gi) = match obj {
+                Objective::M(loss) => {
+                    let sd = self.sd(i, sigma);
+                    let w = loss.weight(e.r[i] / sd) / (sd * sd);
+                    (w, w * e.r[i])
+                }
+                Objective::Binned { half, s } => {
+                    let t = bin_term(e.r[i], *half, s[i]);
+                    // Deep inside its bin a report's term is flat; a floor of 1% of the
+                    // least-squares curvature keeps the steps finite there.
+                    let floor = 0.01 / (half * half / 3.0 + s[i] * s[i]);
+                    (t.curv.max(floor), t.grad)
+                }
+            };
             let ji = &e.j[i];
             for a in 0..self.np {
-                g[a] += w * ji[a] * e.r[i];
+                g[a] += gi * ji[a];
                 for b in 0..self.np {
                     h[a][b] += w * ji[a] * ji[b];
                 }
@@ -336,6 +417,81 @@ impl Problem<'_> {
         (1.4826 * m).max(1e-9)
     }
 
+    /// Each report's noise without its bins (radians) for the binned likelihood, given
+    /// the common sigma (ignored with the reports' own sigma, which then stands less its
+    /// bins' share), at least [`BIN_NOISE_FLOOR`] of a bin.
+    fn bin_noise(&self, width: f64, sigma: f64) -> Vec<f64> {
+        let floor = width * BIN_NOISE_FLOOR;
+        let q2 = width * width / 12.0;
+        self.reps
+            .iter()
+            .map(|r| {
+                let own2 = if self.sigma_known {
+                    (r.noise().powi(2) - q2 / r.weight).max(0.0)
+                } else {
+                    (sigma * r.noise()).powi(2)
+                };
+                (own2 + floor * floor).sqrt()
+            })
+            .collect()
+    }
+
+    /// The binned reports' negative log-likelihood at residuals `r`.
+    fn bin_nll(&self, e: &Eval, half: f64, s: &[f64]) -> f64 {
+        e.r.iter()
+            .zip(s)
+            .map(|(r, si)| bin_nll(*r, half, *si))
+            .sum()
+    }
+
+    /// The binned stage (see [`super::binned`]): from the least-squares answer, maximise
+    /// the binned likelihood over the position (and bias), and over the noise without the
+    /// bins unless the reports give theirs, in turn until the noise settles. Returns the
+    /// point, its evaluation, the iterations and whether the last fit converged.
+    fn binned_stage(
+        &self,
+        mut p: [f64; 3],
+        mut e: Eval,
+        width: f64,
+        dof: usize,
+        max_iter: usize,
+    ) -> Result<([f64; 3], Eval, usize, bool), CoreError> {
+        let half = 0.5 * width;
+        // The least-squares residuals bound the noise from above: they hold the bins too.
+        let n = e.r.len() as f64;
+        let ss: f64 = e.r.iter().map(|r| r * r).sum::<f64>() * n / dof.max(1) as f64;
+        let kk: f64 = self.reps.iter().map(|r| r.noise().powi(2)).sum();
+        let upper = (ss / kk).sqrt();
+        // Start from the method of moments: the residuals' variance less the bins'.
+        let mut sigma = ((ss - n * width * width / 12.0) / kk).max(0.0).sqrt();
+        let (mut iterations, mut converged) = (0, true);
+        for _round in 0..10 {
+            let s = self.bin_noise(width, sigma);
+            // Bins far finer than the noise change nothing.
+            if !s.iter().any(|&si| half > 0.05 * si) {
+                break;
+            }
+            let obj = Objective::Binned { half, s: &s };
+            let (q, eq, it, conv) = self.lm(p, e, 1.0, &obj, max_iter)?;
+            iterations += it;
+            converged = conv;
+            p = q;
+            e = eq;
+            if self.sigma_known {
+                break;
+            }
+            let next = golden_min(0.0, upper, |sg| {
+                self.bin_nll(&e, half, &self.bin_noise(width, sg))
+            });
+            let settled = (next - sigma).abs() <= 1e-2 * upper;
+            sigma = next;
+            if settled {
+                break;
+            }
+        }
+        Ok((p, e, iterations, converged))
+    }
+
     /// Root-mean-square sigma relative to the reports' scales, with `dof` degrees of freedom.
     fn rms_sigma(&self, e: &Eval, dof: usize) -> f64 {
         let s: f64 = (0..e.r.len())
@@ -352,13 +508,13 @@ impl Problem<'_> {
         mut p: [f64; 3],
         mut e: Eval,
         sigma: f64,
-        loss: Loss,
+        obj: &Objective<'_>,
         max_iter: usize,
     ) -> Result<([f64; 3], Eval, usize, bool), CoreError> {
-        let mut cost = self.cost(&e, &p, sigma, loss);
+        let mut cost = self.cost(&e, &p, sigma, obj);
         let mut lambda = 1e-3;
         for it in 1..=max_iter {
-            let (h, g) = self.normal(&e, &p, sigma, loss);
+            let (h, g) = self.normal(&e, &p, sigma, obj);
             let mut accepted = false;
             for _ in 0..30 {
                 let mut hd = h;
@@ -375,7 +531,7 @@ impl Problem<'_> {
                     q[a] -= d[a];
                 }
                 let eq = self.eval(&q)?;
-                let cq = self.cost(&eq, &q, sigma, loss);
+                let cq = self.cost(&eq, &q, sigma, obj);
                 if cq <= cost {
                     // Converged once the step is a thousandth of the estimate's own
                     // standard deviation (inv ~ the covariance), or below a tenth of a
@@ -409,8 +565,88 @@ impl Problem<'_> {
 /// Locates one sensor by maximum likelihood (or a robust M-estimate).
 ///
 /// Every report of the sensor, from every target, enters one fit; each residual recomputes
-/// the exact emission time for the current sensor position.
+/// the exact emission time for the current sensor position. A given bias is tested
+/// against the bearings unless [`MlOptions::check_given_bias`] is off.
 pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
+    let given = fit(data, opts)?;
+    let BiasMode::Given(b0) = opts.bias else {
+        return Ok(given);
+    };
+    if !opts.check_given_bias || given.dof < GIVEN_BIAS_MIN_DOF {
+        return Ok(given);
+    }
+    let free_opts = MlOptions {
+        bias: BiasMode::Estimate,
+        bias_prior: None,
+        ..*opts
+    };
+    // Where the bias cannot be estimated at all, the given one stands.
+    let Ok(mut free) = fit(data, &free_opts) else {
+        return Ok(given);
+    };
+    let sd = free.cov[2][2].sqrt();
+    // Below ten nanoradians a difference is the fits' convergence, not the data.
+    let z = wrap_pi(free.bias - b0) / sd.max(1e-8);
+    let crit = if free.sigma_estimated {
+        t_given_bias(free.dof)
+    } else {
+        Z_GIVEN_BIAS
+    };
+    if !(sd > 0.0 && z.abs() > crit && free.converged) {
+        return Ok(given);
+    }
+    free.warnings.push(Warning::GivenBiasRejected {
+        given_deg: b0.to_degrees(),
+        estimated_deg: free.bias.to_degrees(),
+        sd_deg: sd.to_degrees(),
+        z,
+    });
+    Ok(free)
+}
+
+/// The standard normal's 1 - GIVEN_BIAS_LEVEL / 2 quantile.
+const Z_GIVEN_BIAS: f64 = 3.290_526_731_491_9;
+
+/// Student's t quantile at 1 - GIVEN_BIAS_LEVEL / 2 with `dof` degrees of freedom, by the
+/// Cornish-Fisher expansion about the normal quantile (Abramowitz & Stegun 26.7.5): 4.577
+/// for 10 dof against the exact 4.587, and closer above.
+fn t_given_bias(dof: usize) -> f64 {
+    let z = Z_GIVEN_BIAS;
+    let v = dof.max(1) as f64;
+    let (z3, z5, z7) = (z.powi(3), z.powi(5), z.powi(7));
+    z + (z3 + z) / (4.0 * v)
+        + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * v * v)
+        + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
+}
+
+/// The minimiser of `f` on `[lo, hi]` by golden-section search to a hundredth of the
+/// interval (the binned likelihood is unimodal in the noise for fixed residuals).
+fn golden_min(lo: f64, hi: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = (lo, hi);
+    let mut c = b - g * (b - a);
+    let mut d = a + g * (b - a);
+    let (mut fc, mut fd) = (f(c), f(d));
+    while b - a > 1e-2 * (hi - lo) {
+        if fc <= fd {
+            b = d;
+            d = c;
+            fd = fc;
+            c = b - g * (b - a);
+            fc = f(c);
+        } else {
+            a = c;
+            c = d;
+            fc = fd;
+            d = a + g * (b - a);
+            fd = f(d);
+        }
+    }
+    0.5 * (a + b)
+}
+
+/// [`locate_ml`] without the test of a given bias.
+fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
     let estimating = matches!(opts.bias, BiasMode::Estimate);
     if opts.sound_speed.is_nan() || opts.sound_speed <= 0.0 {
         return Err(CoreError::InvalidOption(format!(
@@ -439,6 +675,13 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
         )));
     }
     let sigma_known = with_sigma == n && n > 0;
+    if let Some(w) = opts.bin_width {
+        if !(w > 0.0 && w.is_finite()) {
+            return Err(CoreError::InvalidOption(format!(
+                "bin width {w} rad must be positive and finite"
+            )));
+        }
+    }
     let q2 = opts.bin_width.map_or(0.0, |w| w * w / 12.0);
     // Without the reports' own sigma the weights are relative: scale them to a mean of one,
     // so that their absolute size cannot push the sums under or over the floating range.
@@ -470,6 +713,7 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
                 t: o.time,
                 alpha: o.bearing,
                 scale,
+                weight: w,
                 pass: pi,
                 index: k,
                 hint: Cell::new(usize::MAX),
@@ -519,7 +763,7 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
     let mut converged = false;
     for loss in stages {
         for _round in 0..20 {
-            let (q, eq, it, conv) = prob.lm(p, e, sigma, loss, opts.max_iter)?;
+            let (q, eq, it, conv) = prob.lm(p, e, sigma, &Objective::M(loss), opts.max_iter)?;
             iterations += it;
             converged = conv;
             p = q;
@@ -541,6 +785,17 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
                 break;
             }
         }
+    }
+
+    // Binned reports: refine by their exact likelihood (see `binned`), from the least
+    // squares answer. A robust loss keeps its own objective, since under the interval
+    // likelihood one wild bearing would weigh as much as its distance from its bin.
+    if let (Some(width), Loss::L2) = (opts.bin_width, opts.loss) {
+        let (q, eq, it, conv) = prob.binned_stage(p, e, width, dof, opts.max_iter)?;
+        iterations += it;
+        converged = conv;
+        p = q;
+        e = eq;
     }
 
     // The noise, and the covariance of the estimate.

@@ -101,17 +101,24 @@ pub struct LocateArgs {
     pub rays: bool,
     #[arg(long, value_enum, default_value_t = Method::Ml)]
     pub method: Method,
-    /// `estimate`, or the sensors' bias in degrees (reported minus true bearing).
+    /// `estimate`, or the sensors' bias in degrees (reported minus true bearing). With ml a
+    /// given bias is tested against the bearings; where they contradict it (0.1% level) the
+    /// bias is estimated instead, with a warning.
     #[arg(long, default_value = "estimate", allow_hyphen_values = true)]
     pub bias: String,
+    /// Keep the --bias DEG given even where the bearings contradict it; ml.
+    #[arg(long)]
+    pub trust_bias: bool,
     /// A prior on the bias, `DEG,SD` in degrees (a compass reading and its accuracy); ml.
     #[arg(long, allow_hyphen_values = true)]
     pub bias_prior: Option<String>,
     /// Loss of the ml fit.
     #[arg(long, value_enum, default_value_t = LossArg::L2)]
     pub loss: LossArg,
-    /// Bearing bins per circle of the sensors (quantisation enters the noise as
-    /// width^2/12 where the reports carry a sigma); ml.
+    /// Bearing bins per circle of the sensors: ml fits the binned reports' exact
+    /// likelihood (each bearing lies within half a bin of the one reported), which beats
+    /// treating the bins as noise of variance width^2/12 where a bin is wider than the
+    /// noise; ml.
     #[arg(long)]
     pub bins: Option<u32>,
     /// How the bearing noise depends on range: `constant`, or `range` for sigma growing as
@@ -171,16 +178,23 @@ impl LocateSettings {
             Some(n) => Some(std::f64::consts::TAU / f64::from(n)),
             None => None,
         };
+        if a.trust_bias && !matches!(bias, BiasMode::Given(_)) {
+            return Err(Failure::Data(anyhow!(
+                "--trust-bias keeps a given bias: it needs --bias DEG"
+            )));
+        }
         if a.method == Method::Classic
             && (bias_prior.is_some()
+                || a.trust_bias
                 || a.loss != LossArg::L2
                 || a.bins.is_some()
                 || a.noise_model != NoiseArg::Constant
                 || a.residuals.is_some())
         {
             return Err(Failure::Data(anyhow!(
-                "--bias-prior, --loss, --bins, --noise-model and --residuals belong to --method \
-                 ml; the 1975 method has no such options"
+                "--bias-prior, --trust-bias, --loss, --bins, --noise-model and --residuals belong \
+                 to --method ml; the 1975 method has no such options (it takes a given bias as \
+                 exact)"
             )));
         }
         Ok(LocateSettings {
@@ -206,6 +220,7 @@ impl LocateSettings {
                     NoiseArg::Constant => NoiseModel::Constant,
                     NoiseArg::Range => NoiseModel::SqrtRange,
                 },
+                check_given_bias: !a.trust_bias,
                 ..MlOptions::default()
             },
         })
