@@ -226,6 +226,9 @@ fn one(field: &McField, method: McMethod, bias_known: bool, seed: u64, k: u64) -
                 loss,
                 noise: field.ml_noise,
                 diagnostics: false,
+                // A known bias is the true one here, and the bound it is held to takes it
+                // as exact.
+                check_given_bias: false,
                 ..MlOptions::default()
             };
             match locate_ml(&data, &opts) {
