@@ -421,26 +421,29 @@ impl Problem<'_> {
     /// the common sigma (ignored with the reports' own sigma, which then stands less its
     /// bins' share), at least [`BIN_NOISE_FLOOR`] of a bin.
     fn bin_noise(&self, width: f64, sigma: f64) -> Vec<f64> {
-        let floor = width * BIN_NOISE_FLOOR;
-        let q2 = width * width / 12.0;
         self.reps
             .iter()
-            .map(|r| {
-                let own2 = if self.sigma_known {
-                    (r.noise().powi(2) - q2 / r.weight).max(0.0)
-                } else {
-                    (sigma * r.noise()).powi(2)
-                };
-                (own2 + floor * floor).sqrt()
-            })
+            .map(|r| self.bin_sd(r, width, sigma))
             .collect()
     }
 
-    /// The binned reports' negative log-likelihood at residuals `r`.
-    fn bin_nll(&self, e: &Eval, half: f64, s: &[f64]) -> f64 {
+    /// One report's noise of [`Problem::bin_noise`].
+    fn bin_sd(&self, r: &Rep<'_>, width: f64, sigma: f64) -> f64 {
+        let floor = width * BIN_NOISE_FLOOR;
+        let own2 = if self.sigma_known {
+            (r.noise().powi(2) - width * width / 12.0 / r.weight).max(0.0)
+        } else {
+            (sigma * r.noise()).powi(2)
+        };
+        (own2 + floor * floor).sqrt()
+    }
+
+    /// The binned reports' negative log-likelihood at residuals `e.r` with the common
+    /// sigma `sigma`: the golden-section search's objective, so without allocating.
+    fn bin_nll(&self, e: &Eval, width: f64, sigma: f64) -> f64 {
         e.r.iter()
-            .zip(s)
-            .map(|(r, si)| bin_nll(*r, half, *si))
+            .zip(&self.reps)
+            .map(|(r, rep)| bin_nll(*r, 0.5 * width, self.bin_sd(rep, width, sigma)))
             .sum()
     }
 
@@ -480,9 +483,7 @@ impl Problem<'_> {
             if self.sigma_known {
                 break;
             }
-            let next = golden_min(0.0, upper, |sg| {
-                self.bin_nll(&e, half, &self.bin_noise(width, sg))
-            });
+            let next = golden_min(0.0, upper, |sg| self.bin_nll(&e, width, sg));
             let settled = (next - sigma).abs() <= 1e-2 * upper;
             sigma = next;
             if settled {
@@ -575,13 +576,16 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
     if !opts.check_given_bias || given.dof < GIVEN_BIAS_MIN_DOF {
         return Ok(given);
     }
+    // The test needs only the free fit's bias and covariance: its diagnostics (the mirror
+    // check is a fit of its own) are run only where the free fit becomes the answer.
     let free_opts = MlOptions {
         bias: BiasMode::Estimate,
         bias_prior: None,
+        diagnostics: false,
         ..*opts
     };
     // Where the bias cannot be estimated at all, the given one stands.
-    let Ok(mut free) = fit(data, &free_opts) else {
+    let Ok(free) = fit(data, &free_opts) else {
         return Ok(given);
     };
     let sd = free.cov[2][2].sqrt();
@@ -595,6 +599,20 @@ pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, 
     if !(sd > 0.0 && z.abs() > crit && free.converged) {
         return Ok(given);
     }
+    let mut free = if opts.diagnostics {
+        let Ok(full) = fit(
+            data,
+            &MlOptions {
+                diagnostics: true,
+                ..free_opts
+            },
+        ) else {
+            return Ok(given);
+        };
+        full
+    } else {
+        free
+    };
     free.warnings.push(Warning::GivenBiasRejected {
         given_deg: b0.to_degrees(),
         estimated_deg: free.bias.to_degrees(),
