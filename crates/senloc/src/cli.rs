@@ -50,6 +50,15 @@ pub enum Method {
     Ml,
 }
 
+impl From<Method> for senloc_app::Method {
+    fn from(m: Method) -> Self {
+        match m {
+            Method::Classic => senloc_app::Method::Classic,
+            Method::Ml => senloc_app::Method::Ml,
+        }
+    }
+}
+
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum OutFormat {
     Json,

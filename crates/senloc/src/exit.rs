@@ -1,12 +1,21 @@
-//! Failure classes of the CLI and their exit codes: 2 for bad usage or bad data, 1 otherwise.
+//! Failure classes of the CLI and their exit codes, one meaning each: 0 every sensor (or
+//! fix) solved; 3 results written, but some sensors failed or are unreliable; 2 bad input or
+//! usage, nothing written; 1 an internal or environment failure.
 
 use std::fmt::Display;
+
+/// The exit code of a run whose results were written with some sensors failed or
+/// unreliable.
+pub const PARTIAL: i32 = 3;
 
 /// A failure, with the exit code it maps to.
 #[derive(Debug)]
 pub enum Failure {
-    /// The user's data or arguments are wrong: exit 2.
+    /// The user's data or arguments are wrong, and nothing was written: exit 2.
     Data(anyhow::Error),
+    /// The results were written, but some sensors (or fixes) failed or are unreliable:
+    /// exit 3.
+    Partial(anyhow::Error),
     /// Anything else (a file that cannot be written, ...): exit 1.
     Other(anyhow::Error),
 }
@@ -15,12 +24,13 @@ impl Failure {
     pub fn code(&self) -> i32 {
         match self {
             Failure::Data(_) => 2,
+            Failure::Partial(_) => PARTIAL,
             Failure::Other(_) => 1,
         }
     }
     pub fn message(&self) -> String {
         let e = match self {
-            Failure::Data(e) | Failure::Other(e) => e,
+            Failure::Data(e) | Failure::Partial(e) | Failure::Other(e) => e,
         };
         // anyhow's alternate form joins the context chain with ": ".
         format!("{e:#}")

@@ -244,7 +244,7 @@ fn one_bad_sensor_does_not_stop_the_others() {
     let r = write(dir.path(), "r2.csv", &text);
     let t = dir.path().join("track.csv");
     let o = locate(&r, t.to_str().unwrap(), &[]);
-    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(o.status.code(), Some(3));
     let e = stderr(&o);
     assert!(e.contains("sensor 'FEW'") && e.contains("3"), "{e}");
     assert!(

@@ -61,6 +61,40 @@ impl Default for ClassicOptions {
     }
 }
 
+impl ClassicOptions {
+    /// Checks the options before any sensor is solved, so that a bad option is one error,
+    /// not one per sensor.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        let estimating = matches!(self.bias, BiasMode::Estimate);
+        if self.increment == 0 {
+            return Err(CoreError::InvalidOption(
+                "the increment factor M must be at least 1".into(),
+            ));
+        }
+        if self.passes > 1000 {
+            return Err(CoreError::InvalidOption(format!(
+                "{} passes: SPL converges in a handful; at most 1000",
+                self.passes
+            )));
+        }
+        if self.passes == 0 || (estimating && self.passes < 2) {
+            return Err(CoreError::InvalidOption(format!(
+                "{} pass(es): SPL needs at least {} (the first pass with the bias estimated only \
+                 estimates the bias)",
+                self.passes,
+                if estimating { 2 } else { 1 }
+            )));
+        }
+        if self.sound_speed.is_nan() || self.sound_speed <= 0.0 {
+            return Err(CoreError::InvalidOption(format!(
+                "speed of sound {} m/s must be positive",
+                self.sound_speed
+            )));
+        }
+        Ok(())
+    }
+}
+
 /// What SPL found for one sensor.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ClassicSolution {
@@ -181,31 +215,7 @@ pub fn locate_classic(
     opts: &ClassicOptions,
 ) -> Result<ClassicSolution, CoreError> {
     let estimating = matches!(opts.bias, BiasMode::Estimate);
-    if opts.increment == 0 {
-        return Err(CoreError::InvalidOption(
-            "the increment factor M must be at least 1".into(),
-        ));
-    }
-    if opts.passes > 1000 {
-        return Err(CoreError::InvalidOption(format!(
-            "{} passes: SPL converges in a handful; at most 1000",
-            opts.passes
-        )));
-    }
-    if opts.passes == 0 || (estimating && opts.passes < 2) {
-        return Err(CoreError::InvalidOption(format!(
-            "{} pass(es): SPL needs at least {} (the first pass with the bias estimated only \
-             estimates the bias)",
-            opts.passes,
-            if estimating { 2 } else { 1 }
-        )));
-    }
-    if opts.sound_speed.is_nan() || opts.sound_speed <= 0.0 {
-        return Err(CoreError::InvalidOption(format!(
-            "speed of sound {} m/s must be positive",
-            opts.sound_speed
-        )));
-    }
+    opts.validate()?;
 
     let passes: Vec<Vec<Point>> = data
         .passes

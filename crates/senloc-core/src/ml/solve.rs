@@ -85,6 +85,34 @@ impl Default for MlOptions {
     }
 }
 
+impl MlOptions {
+    /// Checks the options before any sensor is solved, so that a bad option is one error,
+    /// not one per sensor.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        if self.sound_speed.is_nan() || self.sound_speed <= 0.0 {
+            return Err(CoreError::InvalidOption(format!(
+                "speed of sound {} m/s must be positive",
+                self.sound_speed
+            )));
+        }
+        if let Some((m, sd)) = self.bias_prior {
+            if !(sd > 0.0 && sd.is_finite() && m.is_finite()) {
+                return Err(CoreError::InvalidOption(
+                    "the bias prior needs a finite mean and a positive standard deviation".into(),
+                ));
+            }
+        }
+        if let Some(w) = self.bin_width {
+            if !(w > 0.0 && w.is_finite()) {
+                return Err(CoreError::InvalidOption(format!(
+                    "bin width {w} rad must be positive and finite"
+                )));
+            }
+        }
+        Ok(())
+    }
+}
+
 /// Something about a fit that a user should know and can act on.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Warning {
@@ -666,19 +694,7 @@ fn golden_min(lo: f64, hi: f64, f: impl Fn(f64) -> f64) -> f64 {
 /// [`locate_ml`] without the test of a given bias.
 fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
     let estimating = matches!(opts.bias, BiasMode::Estimate);
-    if opts.sound_speed.is_nan() || opts.sound_speed <= 0.0 {
-        return Err(CoreError::InvalidOption(format!(
-            "speed of sound {} m/s must be positive",
-            opts.sound_speed
-        )));
-    }
-    if let Some((m, sd)) = opts.bias_prior {
-        if !(sd > 0.0 && sd.is_finite() && m.is_finite()) {
-            return Err(CoreError::InvalidOption(
-                "the bias prior needs a finite mean and a positive standard deviation".into(),
-            ));
-        }
-    }
+    opts.validate()?;
     let with_sigma = data
         .passes
         .iter()
@@ -693,13 +709,6 @@ fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError>
         )));
     }
     let sigma_known = with_sigma == n && n > 0;
-    if let Some(w) = opts.bin_width {
-        if !(w > 0.0 && w.is_finite()) {
-            return Err(CoreError::InvalidOption(format!(
-                "bin width {w} rad must be positive and finite"
-            )));
-        }
-    }
     let q2 = opts.bin_width.map_or(0.0, |w| w * w / 12.0);
     // Without the reports' own sigma the weights are relative: scale them to a mean of one,
     // so that their absolute size cannot push the sums under or over the floating range.

@@ -2,13 +2,14 @@
 //! the whole of Table 1.
 
 use super::APPENDIX_A;
-use super::locate::{LocateSettings, format_results, load, locate_all};
+use super::locate::output_failure;
 use super::simulate::write_simulation;
 use crate::cli::Method;
 use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
 use clap::Subcommand;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use senloc_app::{LocateSettings, ResultFormat};
 use senloc_core::classic::{BiasMode, ClassicOptions};
 use senloc_core::ml::{Loss, MlOptions};
 use senloc_sim::montecarlo::{McField, McMethod, run as mc_run};
@@ -184,7 +185,7 @@ fn locate(
     let reports = dir.join("reports.csv");
     let track = dir.join("track.csv");
     let settings = LocateSettings {
-        method,
+        method: method.into(),
         classic: ClassicOptions {
             bias: BiasMode::Estimate,
             sound_speed: sim.locator.sound_speed,
@@ -197,11 +198,23 @@ fn locate(
     };
     // The timed part: what `senloc locate` does, parsing and output included.
     let t1 = Instant::now();
-    let ds = load(&reports, &track)?;
+    let loaded = senloc_io::load(
+        &reports,
+        std::slice::from_ref(&track),
+        &senloc_io::LoadOptions::default(),
+    )
+    .data_err()?;
     let t_parse = t1.elapsed().as_secs_f64();
-    let done = locate_all(&ds, &settings, false);
+    let done = senloc_app::locate(&loaded, &settings, false);
     let t_solve = t1.elapsed().as_secs_f64() - t_parse;
-    let buf = format_results(&done, crate::cli::OutFormat::Json)?;
+    let buf = senloc_app::format_located(
+        &loaded,
+        &done,
+        ResultFormat::Json,
+        false,
+        settings.sound_speed(),
+    )
+    .map_err(output_failure)?;
     std::fs::write(dir.join("results.json"), &buf).other_ctx("writing results.json")?;
     let total = t1.elapsed().as_secs_f64();
     let nrep = sim.reports.len();

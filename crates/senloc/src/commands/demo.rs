@@ -3,11 +3,12 @@
 //! estimate and error.
 
 use super::APPENDIX_A;
-use super::locate::{LocateSettings, load, locate_all, report_failures};
+use super::locate::{load, report_failures};
 use super::simulate::write_simulation;
 use crate::cli::{DemoArgs, Method};
 use crate::exit::{DataContext, Failure};
 use anyhow::anyhow;
+use senloc_app::{LocateSettings, locate_planar};
 use senloc_core::classic::{BiasMode, ClassicOptions};
 use senloc_core::ml::{MlOptions, NoiseModel};
 use senloc_sim::Scenario;
@@ -28,8 +29,8 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
     let ds = load(&reports, &a.out.join("track.csv"))?;
 
     let c = sim.locator.sound_speed;
-    let settings = |method| LocateSettings {
-        method,
+    let settings = |method: Method| LocateSettings {
+        method: method.into(),
         classic: ClassicOptions {
             bias: BiasMode::Estimate,
             sound_speed: c,
@@ -47,9 +48,9 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
             ..MlOptions::default()
         },
     };
-    let classic = locate_all(&ds, &settings(Method::Classic), false);
+    let classic = locate_planar(&ds, &settings(Method::Classic), false);
     report_failures(&reports, &classic.failed, classic.ok.len())?;
-    let ml = locate_all(&ds, &settings(Method::Ml), false);
+    let ml = locate_planar(&ds, &settings(Method::Ml), false);
     report_failures(&reports, &ml.failed, ml.ok.len())?;
 
     let truth: Vec<senloc_io::TruthRow> = sim
