@@ -9,5 +9,7 @@ pub mod pipeline;
 pub mod settings;
 
 pub use output::{OutputError, ResultFormat, format_located, rays, results_meta};
-pub use pipeline::{Located, classic_record, locate, locate_on_earth, locate_planar, ml_record};
+pub use pipeline::{
+    HintText, Located, classic_record, locate, locate_on_earth, locate_planar, ml_record, no_hints,
+};
 pub use settings::{LocateSettings, Method};

@@ -3,7 +3,7 @@
 
 use senloc_core::{Track, Trajectory};
 use senloc_io::gis::{GisInput, LocalRay};
-use senloc_io::{Dataset, Loaded, OriginMeta, ResultsMeta};
+use senloc_io::{Dataset, Loaded, OriginMeta, ResultsMeta, RunMeta};
 
 use crate::pipeline::Located;
 
@@ -89,8 +89,9 @@ pub fn rays(ds: &Dataset, done: &Located, sound_speed: f64) -> Vec<LocalRay> {
     out
 }
 
-/// The time base, origin and input notes of a loaded data set, for the outputs.
-pub fn results_meta(l: &Loaded) -> ResultsMeta {
+/// The time base, origin and input notes of a loaded data set, and the record of the run
+/// when given, for the outputs.
+pub fn results_meta(l: &Loaded, run: Option<&RunMeta>) -> ResultsMeta {
     ResultsMeta {
         time_epoch: l.epoch.map(senloc_io::time::format_utc),
         time_epoch_source: l.epoch.and(l.epoch_source.clone()),
@@ -101,6 +102,8 @@ pub fn results_meta(l: &Loaded) -> ResultsMeta {
             source: l.origin_source.clone().unwrap_or_default(),
         }),
         input_warnings: l.notes.clone(),
+        run: run.cloned(),
+        unattributed_bad_rows: l.bad_rows.iter().filter(|b| b.owner.is_none()).count(),
     }
 }
 
@@ -112,14 +115,15 @@ pub fn format_located(
     format: ResultFormat,
     with_rays: bool,
     sound_speed: f64,
+    run: Option<&RunMeta>,
 ) -> Result<Vec<u8>, OutputError> {
-    let meta = results_meta(l);
+    let meta = results_meta(l, run);
     let mut buf = Vec::new();
     match format {
         ResultFormat::Json => {
             senloc_io::write_results_json_meta(&mut buf, &done.ok, &done.failed, &meta)?
         }
-        ResultFormat::Csv => senloc_io::write_results_csv(&mut buf, &done.ok)?,
+        ResultFormat::Csv => senloc_io::write_results_csv(&mut buf, &done.ok, &done.failed)?,
         ResultFormat::Geojson | ResultFormat::Kml => {
             let Some(frame) = &l.frame else {
                 return Err(OutputError::NoOrigin { format });

@@ -2,10 +2,17 @@
 //! result records every output format writes.
 
 use rayon::prelude::*;
+use senloc_core::SensorData;
 use senloc_core::classic::{BiasMode, ClassicSolution, locate_classic};
 use senloc_core::ml::{MlSolution, locate_ml};
+use senloc_core::reliability::{Unreliable, assess_classic};
+use senloc_core::screen::locate_screened;
+use senloc_core::warning::Hint;
 use senloc_io::geo::LocalFrame;
-use senloc_io::{Dataset, Ellipse95, Loaded, ResidualRow, SensorFailure, SensorResult};
+use senloc_io::write::SKIP_LINES_LISTED;
+use senloc_io::{
+    Dataset, Ellipse95, Loaded, ResidualRow, SensorFailure, SensorResult, SkipGroup, Status,
+};
 
 use crate::settings::{LocateSettings, Method};
 
@@ -18,9 +25,29 @@ pub struct Located {
     pub residuals: Vec<ResidualRow>,
 }
 
-/// The output record of an ml solution.
-pub fn ml_record(id: &str, s: &MlSolution) -> SensorResult {
+/// How a front end names what a user can do about a warning ([`Hint`]): the CLI by its
+/// flags, the station by its settings. `None` adds nothing to the message.
+pub type HintText = fn(Hint) -> Option<String>;
+
+/// No words for any hint: the messages as the model gives them.
+pub fn no_hints(_: Hint) -> Option<String> {
+    None
+}
+
+/// A message with its hint, when the front end has words for it.
+fn with_hint(message: String, hint: Option<Hint>, hints: HintText) -> String {
+    match hint.and_then(hints) {
+        Some(h) => format!("{message} ({h})"),
+        None => message,
+    }
+}
+
+/// The output record of an ml solution. Where the noise was estimated from an exact fit
+/// (no residual degrees of freedom), the covariance is zero and means nothing: it is left
+/// out, never given as a confident ellipse.
+pub fn ml_record(id: &str, s: &MlSolution, hints: HintText) -> SensorResult {
     let e = s.ellipse95();
+    let known = s.uncertainty_known();
     SensorResult {
         id: id.to_string(),
         x: s.x,
@@ -29,28 +56,43 @@ pub fn ml_record(id: &str, s: &MlSolution) -> SensorResult {
         n_reports: s.n_reports,
         method: Method::Ml.name().into(),
         bias_estimated: s.bias_estimated,
-        sd_x: Some(s.cov[0][0].sqrt()),
-        sd_y: Some(s.cov[1][1].sqrt()),
-        cov_xy: Some(s.cov[0][1]),
-        sd_bias_deg: s.bias_estimated.then(|| s.cov[2][2].sqrt().to_degrees()),
-        ellipse95: Some(Ellipse95 {
+        sd_x: known.then(|| s.cov[0][0].sqrt()),
+        sd_y: known.then(|| s.cov[1][1].sqrt()),
+        cov_xy: known.then_some(s.cov[0][1]),
+        sd_bias_deg: (known && s.bias_estimated).then(|| s.cov[2][2].sqrt().to_degrees()),
+        ellipse95: known.then_some(Ellipse95 {
             semi_major_m: e.semi_major,
             semi_minor_m: e.semi_minor,
             orientation_deg: e.orientation.to_degrees(),
         }),
-        sigma_deg: Some(s.sigma.to_degrees()),
+        sigma_deg: known.then(|| s.sigma.to_degrees()),
         rms_residual_deg: Some(s.rms_residual.to_degrees()),
         iterations: Some(s.iterations),
         converged: Some(s.converged),
-        warnings: s.warnings.iter().map(ToString::to_string).collect(),
+        termination: Some(s.termination.code().to_string()),
+        warnings: s
+            .warnings
+            .iter()
+            .map(|w| with_hint(w.to_string(), w.hint(), hints))
+            .collect(),
         ..SensorResult::default()
     }
+    .with_status(&s.unreliable, hints)
 }
 
-/// The output record of a 1975 solution; `passes` is the NPASS it ran with.
-pub fn classic_record(id: &str, s: &ClassicSolution, passes: usize) -> SensorResult {
+/// The output record of a 1975 solution; `passes` is the NPASS it ran with. The same
+/// diagnostics as the modern method's are run on it ([`assess_classic`]).
+pub fn classic_record(
+    data: &SensorData<'_>,
+    s: &ClassicSolution,
+    passes: usize,
+    c: f64,
+    hints: HintText,
+) -> SensorResult {
+    let (warnings, unreliable) =
+        assess_classic(data, (s.x, s.y, s.bias), s.bias_estimated, s.bias_spread, c);
     SensorResult {
-        id: id.to_string(),
+        id: data.sensor.to_string(),
         x: s.x,
         y: s.y,
         bias_deg: s.bias.to_degrees(),
@@ -61,48 +103,156 @@ pub fn classic_record(id: &str, s: &ClassicSolution, passes: usize) -> SensorRes
         n_triplets: s.bias_estimated.then_some(s.n_triplets),
         increments: Some(s.increments.clone()),
         passes: Some(passes),
+        warnings: warnings
+            .iter()
+            .map(|w| with_hint(w.to_string(), w.hint(), hints))
+            .collect(),
         ..SensorResult::default()
     }
+    .with_status(&unreliable, hints)
+}
+
+/// Marks a record unreliable with its reasons, where there are any.
+trait WithStatus {
+    fn with_status(self, why: &[Unreliable], hints: HintText) -> Self;
+}
+
+impl WithStatus for SensorResult {
+    fn with_status(mut self, why: &[Unreliable], hints: HintText) -> Self {
+        if !why.is_empty() {
+            self.status = Status::Unreliable;
+            self.status_reasons = why
+                .iter()
+                .map(|u| with_hint(u.to_string(), u.hint(), hints))
+                .collect();
+        }
+        self
+    }
+}
+
+/// The skipped reports of a sensor, grouped by reason (in order of first appearance),
+/// with the first of their lines; the count over all reasons.
+fn skip_groups(
+    items: impl IntoIterator<Item = (usize, String, String)>,
+) -> (usize, Vec<SkipGroup>) {
+    let mut groups: Vec<SkipGroup> = Vec::new();
+    let mut total = 0;
+    for (line, code, message) in items {
+        total += 1;
+        match groups
+            .iter_mut()
+            .find(|g| g.reason == code && g.message == message)
+        {
+            Some(g) => {
+                g.count += 1;
+                if g.lines.len() < SKIP_LINES_LISTED {
+                    g.lines.push(line);
+                }
+            }
+            None => groups.push(SkipGroup {
+                reason: code,
+                message,
+                count: 1,
+                lines: vec![line],
+            }),
+        }
+    }
+    (total, groups)
 }
 
 type One = Result<(SensorResult, Vec<ResidualRow>), SensorFailure>;
 
-/// Locates sensor `i` of a data set.
-fn locate_one(ds: &Dataset, i: usize, s: &LocateSettings, residuals: bool) -> One {
+/// Locates sensor `i` of a data set on the reports its tracks cover at emission
+/// ([`locate_screened`]); the reports left out while loading and while screening are
+/// counted in the record with their reasons.
+fn locate_one(ds: &Dataset, i: usize, s: &LocateSettings, residuals: bool, hints: HintText) -> One {
+    let sensor = &ds.sensors[i];
     let data = ds.sensor_data(i);
-    let fail = |e: senloc_core::CoreError| SensorFailure {
-        id: data.sensor.to_string(),
-        error: e.to_string(),
+    let c = s.sound_speed();
+    let line_of = |pass: usize, index: usize| {
+        sensor
+            .passes
+            .get(pass)
+            .and_then(|p| p.lines.get(index))
+            .copied()
+            .unwrap_or(0)
+    };
+    let load_skips = sensor
+        .skipped
+        .iter()
+        .map(|k| (k.line, k.reason.code().to_string(), k.reason.to_string()));
+    // Groups stay few (a reason each, a gap each), so the linear search in them is cheap.
+    let screened_skips =
+        |sk: &[senloc_core::screen::SkippedReport]| -> Vec<(usize, String, String)> {
+            sk.iter()
+                .map(|k| {
+                    (
+                        line_of(k.pass, k.index),
+                        k.reason.code().to_string(),
+                        k.reason.to_string(),
+                    )
+                })
+                .collect()
+        };
+    let fail =
+        |e: senloc_core::CoreError, n_reports: usize, skipped: Vec<(usize, String, String)>| {
+            let (n_skipped, groups) = skip_groups(load_skips.clone().chain(skipped));
+            SensorFailure {
+                n_reports,
+                n_skipped,
+                skipped: groups,
+                ..SensorFailure::new(data.sensor, e.to_string())
+            }
+        };
+    let finish = |mut r: SensorResult, skipped: Vec<(usize, String, String)>| {
+        let (n_skipped, groups) = skip_groups(load_skips.clone().chain(skipped));
+        r.n_skipped = n_skipped;
+        r.skipped = groups;
+        r
     };
     match s.method {
-        Method::Classic => locate_classic(&data, &s.classic)
-            .map(|sol| {
-                (
-                    classic_record(data.sensor, &sol, s.classic.passes),
-                    Vec::new(),
-                )
-            })
-            .map_err(fail),
-        Method::Ml => locate_ml(&data, &s.ml)
-            .map(|sol| {
-                let rows = if residuals {
-                    sol.residuals
-                        .iter()
-                        .map(|r| ResidualRow {
-                            sensor: data.sensor.to_string(),
-                            target: data.passes[r.pass].target.to_string(),
-                            time: r.time,
-                            residual_deg: r.residual.to_degrees(),
-                            weight: r.weight,
-                            outlier: r.outlier,
-                        })
-                        .collect()
-                } else {
-                    Vec::new()
-                };
-                (ml_record(data.sensor, &sol), rows)
-            })
-            .map_err(fail),
+        Method::Classic => {
+            let sc = locate_screened(&data, c, |d| locate_classic(d, &s.classic), |m| [m.x, m.y]);
+            let used = data.n_reports() - sc.skipped.len();
+            let skipped = screened_skips(&sc.skipped);
+            match &sc.result {
+                Ok(sol) => {
+                    let kept = sc.kept(&data);
+                    let r = classic_record(&kept, sol, s.classic.passes, c, hints);
+                    Ok((finish(r, skipped), Vec::new()))
+                }
+                Err(e) => Err(fail(e.clone(), used, skipped)),
+            }
+        }
+        Method::Ml => {
+            let sc = locate_screened(&data, c, |d| locate_ml(d, &s.ml), |m| [m.x, m.y]);
+            let used = data.n_reports() - sc.skipped.len();
+            let skipped = screened_skips(&sc.skipped);
+            match &sc.result {
+                Ok(sol) => {
+                    let rows = if residuals {
+                        sol.residuals
+                            .iter()
+                            .filter_map(|r| {
+                                let (p, _) = sc.original(r.pass, r.index)?;
+                                Some(ResidualRow {
+                                    sensor: data.sensor.to_string(),
+                                    target: data.passes.get(p)?.target.to_string(),
+                                    time: r.time,
+                                    residual_deg: r.residual.to_degrees(),
+                                    weight: r.weight,
+                                    outlier: r.outlier,
+                                })
+                            })
+                            .collect()
+                    } else {
+                        Vec::new()
+                    };
+                    Ok((finish(ml_record(data.sensor, sol, hints), skipped), rows))
+                }
+                Err(e) => Err(fail(e.clone(), used, skipped)),
+            }
+        }
     }
 }
 
@@ -122,11 +272,16 @@ fn collect(out: Vec<One>) -> Located {
 
 /// Locates every sensor of a data set in its own plane, in parallel; the order of the
 /// results is the order of the sensors in the file, whatever the thread count.
-pub fn locate_planar(ds: &Dataset, s: &LocateSettings, residuals: bool) -> Located {
+pub fn locate_planar(
+    ds: &Dataset,
+    s: &LocateSettings,
+    residuals: bool,
+    hints: HintText,
+) -> Located {
     collect(
         (0..ds.sensors.len())
             .into_par_iter()
-            .map(|i| locate_one(ds, i, s, residuals))
+            .map(|i| locate_one(ds, i, s, residuals, hints))
             .collect(),
     )
 }
@@ -155,6 +310,7 @@ pub fn locate_on_earth(
     s: &LocateSettings,
     residuals: bool,
     frame: &LocalFrame,
+    hints: HintText,
 ) -> Located {
     let given = match s.method {
         Method::Classic => !matches!(s.classic.bias, BiasMode::Estimate),
@@ -167,13 +323,14 @@ pub fn locate_on_earth(
                 let (lat, lon) = frame.ground_to_geodetic(r.x, r.y);
                 (lat, lon, frame.convergence(lat, lon))
             };
-            let first = locate_one(ds, i, s, residuals)?;
+            let first = locate_one(ds, i, s, residuals, hints)?;
             let (mut r, rows) = if given {
                 locate_one(
                     ds,
                     i,
                     &settings_in_frame(s, on_earth(&first.0).2),
                     residuals,
+                    hints,
                 )?
             } else {
                 first
@@ -194,10 +351,10 @@ pub fn locate_on_earth(
 
 /// Locates every sensor of a loaded data set: on the earth when it has a frame, in its
 /// plane otherwise; each record carries the data set's UTC epoch when it has one.
-pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool) -> Located {
+pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool, hints: HintText) -> Located {
     let mut done = match &l.frame {
-        Some(f) => locate_on_earth(&l.dataset, s, residuals, f),
-        None => locate_planar(&l.dataset, s, residuals),
+        Some(f) => locate_on_earth(&l.dataset, s, residuals, f, hints),
+        None => locate_planar(&l.dataset, s, residuals, hints),
     };
     if let Some(e) = l.epoch {
         let t = senloc_io::time::format_utc(e);

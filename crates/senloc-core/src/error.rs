@@ -31,10 +31,17 @@ pub enum Degeneracy {
          reports from a wider stretch of track, or a second leg at an angle, fix it"
     )]
     ParallelLines { cond: f64 },
+    /// The information of the fit is singular at the answer: some unknown is not fixed.
+    #[error(
+        "the reports carry no information on the position (or the bias) at the answer: the \
+         bearing lines are parallel there, or the weights leave too few reports that count; \
+         reports from a wider stretch of track fix it"
+    )]
+    SingularInformation,
     /// No triplet gave a bias value.
     #[error(
-        "no usable triplet for the bias: {why}; give the bias (--bias DEG), or pass the \
-         sensor with more reports spread along the track"
+        "no usable triplet for the bias: {why}; give the bias, or pass the sensor with more \
+         reports spread along the track"
     )]
     NoBiasTriplet { why: String },
 }

@@ -13,18 +13,24 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod angle;
+pub mod bias;
 pub mod bound;
 pub mod classic;
 pub mod error;
 pub mod fix;
+pub mod fmt;
 pub mod ml;
 pub mod normal;
 pub mod propagation;
+pub mod reliability;
 pub mod report;
+pub mod screen;
 pub mod sound;
 pub mod track;
 pub mod uncertainty;
+pub mod warning;
 
+pub use bias::BiasMode;
 pub use error::{CoreError, Degeneracy};
 pub use report::{Observation, SensorData, TargetPass};
-pub use track::{Leg, SampledTrack, Track, TrackSample, Trajectory};
+pub use track::{Leg, SampledTrack, Track, TrackSample, Trajectory, Uncovered};

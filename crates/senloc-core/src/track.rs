@@ -81,6 +81,26 @@ pub struct SampledTrack {
     /// solver asks for it millions of times.
     velocities: Vec<[f64; 3]>,
     max_speed: f64,
+    /// The segments longer than the largest gap allowed, in time order: the track there
+    /// is a straight line between two fixes, a guess that no report may rest on.
+    long_gaps: Vec<usize>,
+}
+
+/// How far (s) beyond either end of a sampled track an emission may fall and still be
+/// used, the track extrapolated along its end segment: one second, the interval of a
+/// common GPS log, so that an emission a moment before the first fix (or after the last)
+/// is not lost, while no report rests on a guess of more than one fix.
+pub const END_ALLOWANCE_S: f64 = 1.0;
+
+/// Where a time falls outside what a track knows.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Uncovered {
+    /// More than [`END_ALLOWANCE_S`] before the first sample at `start`.
+    BeforeStart { start: f64 },
+    /// More than [`END_ALLOWANCE_S`] after the last sample at `end`.
+    AfterEnd { end: f64 },
+    /// Inside a gap between fixes at `from` and `to` longer than the largest allowed.
+    InGap { from: f64, to: f64 },
 }
 
 impl SampledTrack {
@@ -123,7 +143,50 @@ impl SampledTrack {
             samples,
             velocities,
             max_speed,
+            long_gaps: Vec::new(),
         })
+    }
+
+    /// The track with the segments longer than `max_gap` (s) marked as gaps: emissions in
+    /// them are [`Uncovered::InGap`]. A `max_gap` that is not a positive number marks none.
+    pub fn with_max_gap(mut self, max_gap: f64) -> Self {
+        self.long_gaps = if max_gap > 0.0 {
+            self.samples
+                .windows(2)
+                .enumerate()
+                .filter(|(_, w)| w[1].t - w[0].t > max_gap)
+                .map(|(i, _)| i)
+                .collect()
+        } else {
+            Vec::new()
+        };
+        self
+    }
+
+    /// The gaps marked by [`SampledTrack::with_max_gap`], as (from, to) times.
+    pub fn long_gaps(&self) -> impl Iterator<Item = (f64, f64)> + '_ {
+        self.long_gaps
+            .iter()
+            .map(|&i| (self.samples[i].t, self.samples[i + 1].t))
+    }
+
+    /// Whether the track knows where the target was at `t`: within its span (and
+    /// [`END_ALLOWANCE_S`] beyond its ends), and not in a long gap.
+    pub fn uncovered(&self, t: f64) -> Option<Uncovered> {
+        let (start, end) = self.span();
+        if t < start - END_ALLOWANCE_S {
+            return Some(Uncovered::BeforeStart { start });
+        }
+        if t > end + END_ALLOWANCE_S {
+            return Some(Uncovered::AfterEnd { end });
+        }
+        if self.long_gaps.is_empty() {
+            return None;
+        }
+        let i = self.segment_of(t);
+        let (from, to) = (self.samples[i].t, self.samples[i + 1].t);
+        (self.long_gaps.binary_search(&i).is_ok() && t > from && t < to)
+            .then_some(Uncovered::InGap { from, to })
     }
 
     /// The samples, in time order.
@@ -199,6 +262,15 @@ pub enum Track {
 }
 
 impl Track {
+    /// Whether the track knows where the target was at `t` (a leg always does); see
+    /// [`SampledTrack::uncovered`].
+    pub fn uncovered(&self, t: f64) -> Option<Uncovered> {
+        match self {
+            Track::Leg(_) => None,
+            Track::Sampled(s) => s.uncovered(t),
+        }
+    }
+
     /// Shifts the whole track by (dx, dy): used by invariance tests and by the simulator's
     /// input errors.
     pub fn translated(&self, dx: f64, dy: f64) -> Track {
@@ -220,6 +292,7 @@ impl Track {
                     .collect(),
                 velocities: s.velocities.clone(),
                 max_speed: s.max_speed,
+                long_gaps: s.long_gaps.clone(),
             }),
         }
     }

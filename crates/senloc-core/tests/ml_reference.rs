@@ -597,7 +597,7 @@ fn warning_extrapolated_track() {
     assert!(
         w.unwrap()
             .to_string()
-            .contains("extend the track backwards"),
+            .contains("give the track the fixes before and after the pass"),
         "{:?}",
         sol.warnings
     );

@@ -1,15 +1,31 @@
-//! Joining reports to tracks: which target each report heard, checked against the track's
-//! span, grouped into the per-sensor passes the estimators take.
+//! Joining reports to tracks: which target each report heard, grouped into the per-sensor
+//! passes the estimators take, with every report that cannot be joined skipped and counted
+//! against its sensor with the reason (it never stops the other reports).
+//!
+//! Whether a track covers a report is judged later, by the report's emission time at the
+//! sensor's estimate ([`senloc_core::screen`]); here a report is only matched to a target.
+//! Memory grows with the reports, not with sensors times targets: passes are kept only for
+//! the (sensor, target) pairs that occur.
 
-use std::collections::HashMap;
+use std::collections::{HashMap, HashSet};
+use std::fmt;
 use std::path::Path;
 
+use senloc_core::track::END_ALLOWANCE_S;
 use senloc_core::{Observation, SensorData, TargetPass, Track, Trajectory};
 
 use crate::error::InputError;
 use crate::reports::ReportRow;
 use crate::time::{UtcTime, add_seconds, format_utc};
 use crate::track::TrackSet;
+
+/// One sensor's reports of one track, with their lines, in file order.
+type Unsorted = Vec<(Observation, usize)>;
+
+/// How long (s) after a track's last fix a report naming no target may still be matched
+/// to that track when no track spans its time: sound heard a minute after the last fix
+/// left the target some 20 km away, beyond any acoustic sensor's range.
+pub const LATE_REPORT_S: f64 = 60.0;
 
 /// Reports matched to tracks, ready for the estimators.
 #[derive(Debug, Clone, PartialEq)]
@@ -26,6 +42,8 @@ pub struct SensorReports {
     pub id: String,
     /// One pass per target the sensor heard, in the order of `Dataset::tracks`.
     pub passes: Vec<SensorPass>,
+    /// The sensor's reports that could not be used at all, in file order.
+    pub skipped: Vec<LoadSkip>,
 }
 
 /// One sensor's reports of one target.
@@ -37,6 +55,76 @@ pub struct SensorPass {
     pub reports: Vec<Observation>,
     /// The file line of each report, in the same order.
     pub lines: Vec<usize>,
+}
+
+/// A report left out while reading and joining, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LoadSkip {
+    /// Its line in the reports file.
+    pub line: usize,
+    pub reason: LoadSkipReason,
+}
+
+/// Why a report was left out while reading and joining.
+#[derive(Debug, Clone, PartialEq)]
+pub enum LoadSkipReason {
+    /// The row could not be read (skipped on request); `message` says why.
+    BadRow {
+        field: Option<String>,
+        message: String,
+    },
+    /// Its weight is 0: "ignore this report".
+    ZeroWeight,
+    /// It names a target that no track gives.
+    UnknownTarget { target: String, known: String },
+    /// It names no target, and its time lies within no track.
+    OutsideEveryTrack { spans: String },
+    /// It names no target, and its time lies within the tracks of several.
+    AmbiguousTarget { within: String },
+}
+
+impl LoadSkipReason {
+    /// A stable short name of the reason, for machine-readable outputs.
+    pub fn code(&self) -> &'static str {
+        match self {
+            LoadSkipReason::BadRow { .. } => "bad_row",
+            LoadSkipReason::ZeroWeight => "weight_zero",
+            LoadSkipReason::UnknownTarget { .. } => "unknown_target",
+            LoadSkipReason::OutsideEveryTrack { .. } => "outside_every_track",
+            LoadSkipReason::AmbiguousTarget { .. } => "ambiguous_target",
+        }
+    }
+}
+
+impl fmt::Display for LoadSkipReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            LoadSkipReason::BadRow { field, message } => match field {
+                Some(fl) => write!(f, "bad row: field '{fl}': {message}"),
+                None => write!(f, "bad row: {message}"),
+            },
+            LoadSkipReason::ZeroWeight => write!(f, "weight 0: ignored as asked"),
+            LoadSkipReason::UnknownTarget { target, known } => {
+                write!(f, "target '{target}' has no track (the tracks are {known})")
+            }
+            LoadSkipReason::OutsideEveryTrack { spans } => write!(
+                f,
+                "no target named, and the time lies outside every track ({spans})"
+            ),
+            LoadSkipReason::AmbiguousTarget { within } => write!(
+                f,
+                "no target named, and the time lies within the tracks of {within}: add a \
+                 target column to the reports"
+            ),
+        }
+    }
+}
+
+impl SensorReports {
+    /// The reports of every pass.
+    pub fn n_reports(&self) -> usize {
+        self.passes.iter().map(|p| p.reports.len()).sum()
+    }
 }
 
 impl Dataset {
@@ -65,59 +153,122 @@ impl Dataset {
     }
 }
 
-/// One sensor's reports of one track, with their lines, in file order.
-type Unsorted = Vec<(Observation, usize)>;
-
-fn name_list(names: &[&str]) -> String {
+fn name_list<'a>(names: impl IntoIterator<Item = &'a str>) -> String {
     names
-        .iter()
+        .into_iter()
         .map(|n| format!("'{n}'"))
         .collect::<Vec<_>>()
         .join(", ")
 }
 
-/// A time in a message: seconds, and with a UTC epoch the UTC time too.
-fn show_time(t: f64, epoch: Option<UtcTime>) -> String {
-    match epoch.and_then(|e| add_seconds(e, t)) {
-        Some(u) => format!("{} ({t} s)", format_utc(u)),
-        None => t.to_string(),
-    }
-}
-
 fn show_span(start: f64, end: f64, epoch: Option<UtcTime>) -> String {
+    let (a, b) = (
+        senloc_core::fmt::seconds(start),
+        senloc_core::fmt::seconds(end),
+    );
     match (
         epoch.and_then(|e| add_seconds(e, start)),
         epoch.and_then(|e| add_seconds(e, end)),
     ) {
-        (Some(a), Some(b)) => format!(
-            "{} to {} ({start} to {end} s)",
-            format_utc(a),
-            format_utc(b)
-        ),
-        _ => format!("[{start}, {end}] s"),
+        (Some(u), Some(v)) => format!("{} to {} ({a} to {b} s)", format_utc(u), format_utc(v)),
+        _ => format!("[{a}, {b}] s"),
     }
+}
+
+/// Which of a set of time spans (widened by `before` and `after`) hold a time, the first
+/// two by index: a sweep over the spans' ends cuts the time line into pieces, each with
+/// the spans that hold all of it, so a query is one binary search whatever the overlaps.
+struct SpanIndex {
+    /// Start of each piece, increasing; a piece ends where the next starts.
+    starts: Vec<f64>,
+    /// The first two spans (by index) holding each piece, both ends included.
+    holders: Vec<Vec<usize>>,
+}
+
+impl SpanIndex {
+    fn new(spans: &[(f64, f64)], before: f64, after: f64) -> Self {
+        let mut cuts: Vec<f64> = spans
+            .iter()
+            .flat_map(|&(a, b)| [a - before, b + after])
+            .collect();
+        cuts.sort_by(f64::total_cmp);
+        cuts.dedup();
+        // Events: spans opening at each cut, and closing just after it (ends included).
+        let mut opening: Vec<(f64, usize)> = spans
+            .iter()
+            .enumerate()
+            .map(|(i, &(a, _))| (a - before, i))
+            .collect();
+        let mut closing: Vec<(f64, usize)> = spans
+            .iter()
+            .enumerate()
+            .map(|(i, &(_, b))| (b + after, i))
+            .collect();
+        opening.sort_by(|x, y| x.0.total_cmp(&y.0));
+        closing.sort_by(|x, y| x.0.total_cmp(&y.0));
+        let (mut o, mut c) = (0, 0);
+        let mut active = std::collections::BTreeSet::new();
+        let mut starts = Vec::with_capacity(2 * cuts.len());
+        let mut holders = Vec::with_capacity(2 * cuts.len());
+        for &t in &cuts {
+            while o < opening.len() && opening[o].0 <= t {
+                active.insert(opening[o].1);
+                o += 1;
+            }
+            // The cut itself: spans open at it or closing at it hold it.
+            starts.push(t);
+            holders.push(active.iter().take(2).copied().collect());
+            while c < closing.len() && closing[c].0 <= t {
+                active.remove(&closing[c].1);
+                c += 1;
+            }
+            // The open piece after the cut, up to the next one.
+            starts.push(next_up(t));
+            holders.push(active.iter().take(2).copied().collect());
+        }
+        SpanIndex { starts, holders }
+    }
+
+    fn covering(&self, t: f64) -> Vec<usize> {
+        let k = self.starts.partition_point(|&s| s <= t);
+        match k.checked_sub(1) {
+            Some(i) => self.holders[i].clone(),
+            None => Vec::new(),
+        }
+    }
+}
+
+/// The next float above `t` (finite `t`): the first time after a cut.
+fn next_up(t: f64) -> f64 {
+    if t == 0.0 {
+        return f64::from_bits(1);
+    }
+    let b = t.to_bits();
+    f64::from_bits(if t > 0.0 { b + 1 } else { b - 1 })
 }
 
 /// Matches each report to its target's track and groups the reports by sensor and target.
 ///
 /// A report that names no target, when there are several, goes to the one track whose
-/// span holds its time. Errors are located in the reports file (`reports_path`), at the
-/// report that does not fit.
+/// span holds its time (or, where none does, the one that ended less than
+/// [`LATE_REPORT_S`] before it). Reports that cannot be matched are skipped and counted
+/// against their sensor; errors are kept for what makes the whole file unusable.
 pub fn assemble(
     reports: &[ReportRow],
     reports_path: &Path,
     tracks: &TrackSet,
 ) -> Result<Dataset, InputError> {
-    assemble_in(reports, reports_path, tracks, None)
+    assemble_in(reports, reports_path, tracks, None).map(|(d, _)| d)
 }
 
-/// [`assemble`], with the UTC time of second 0 (when the data set has one) for messages.
+/// [`assemble`], with the UTC time of second 0 (when the data set has one) for messages;
+/// also returns the notes on what was assumed.
 pub fn assemble_in(
     reports: &[ReportRow],
     reports_path: &Path,
     tracks: &TrackSet,
     epoch: Option<UtcTime>,
-) -> Result<Dataset, InputError> {
+) -> Result<(Dataset, Vec<String>), InputError> {
     if tracks.targets.is_empty() {
         return Err(InputError::new(
             reports_path,
@@ -127,6 +278,7 @@ pub fn assemble_in(
     if reports.is_empty() {
         return Err(InputError::new(reports_path, "there are no reports"));
     }
+    let mut notes = Vec::new();
     let names: Vec<String> = tracks
         .targets
         .iter()
@@ -135,10 +287,12 @@ pub fn assemble_in(
         .collect();
     let unnamed_single = matches!(tracks.targets.as_slice(), [only] if only.id.is_none());
 
+    // The targets the reports name, in order of first appearance (a set keeps it linear).
     let mut report_targets: Vec<&str> = Vec::new();
+    let mut seen_targets: HashSet<&str> = HashSet::new();
     for r in reports {
         if let Some(t) = r.target.as_deref() {
-            if !report_targets.contains(&t) {
+            if seen_targets.insert(t) {
                 report_targets.push(t);
             }
         }
@@ -156,157 +310,150 @@ pub fn assemble_in(
                 "the track file has one unnamed target but the reports name {} targets ({}); \
                  add a target column to the track file",
                 report_targets.len(),
-                name_list(&report_targets)
+                name_list(report_targets.iter().take(10).copied())
             ),
         ));
     }
 
-    let index_of: HashMap<&str, usize> = tracks
+    let mut index_of: HashMap<&str, usize> = tracks
         .targets
         .iter()
         .enumerate()
         .filter_map(|(i, t)| t.id.as_deref().map(|id| (id, i)))
         .collect();
-    let known: Vec<&str> = names.iter().map(String::as_str).collect();
+    // One named track, and reports that name one other target: that is the track (a GPX
+    // trk name seldom matches the name the sensors' network gives the target).
+    if let ([only], [named]) = (tracks.targets.as_slice(), report_targets.as_slice()) {
+        if let Some(id) = only.id.as_deref() {
+            if id != *named {
+                index_of.insert(named, 0);
+                notes.push(format!(
+                    "the reports name target '{named}' and the only track is '{id}': it is \
+                     taken as that target's track"
+                ));
+            }
+        }
+    }
+    let known = name_list(names.iter().take(20).map(String::as_str));
+    let all_spans = || {
+        tracks
+            .targets
+            .iter()
+            .zip(&names)
+            .take(20)
+            .map(|(t, n)| {
+                let (a, b) = t.track.span();
+                format!("'{n}' {}", show_span(a, b, epoch))
+            })
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+
+    // Untargeted reports against several tracks: which tracks hold a time, built only
+    // when needed.
+    let spans: Vec<(f64, f64)> = tracks.targets.iter().map(|t| t.track.span()).collect();
+    let untargeted =
+        !unnamed_single && tracks.targets.len() > 1 && reports.iter().any(|r| r.target.is_none());
+    let strict_index = untargeted.then(|| SpanIndex::new(&spans, 0.0, 0.0));
+    let wide_index = untargeted.then(|| SpanIndex::new(&spans, END_ALLOWANCE_S, LATE_REPORT_S));
 
     let mut sensor_index: HashMap<&str, usize> = HashMap::new();
-    let mut grouped: Vec<(String, Vec<Unsorted>)> = Vec::new();
+    let mut sensors: Vec<SensorReports> = Vec::new();
+    // Passes of the (sensor, target) pairs that occur, with their reports and lines.
+    let mut pass_index: HashMap<(usize, usize), usize> = HashMap::new();
+    let mut passes: Vec<(usize, usize, Unsorted)> = Vec::new();
     for r in reports {
+        let si = *sensor_index.entry(r.sensor.as_str()).or_insert_with(|| {
+            sensors.push(SensorReports {
+                id: r.sensor.clone(),
+                passes: Vec::new(),
+                skipped: Vec::new(),
+            });
+            sensors.len() - 1
+        });
+        let skip = |reason| LoadSkip {
+            line: r.line,
+            reason,
+        };
+        if r.weight == 0.0 {
+            sensors[si].skipped.push(skip(LoadSkipReason::ZeroWeight));
+            continue;
+        }
         let ti = if unnamed_single {
-            0
+            Ok(0)
         } else {
             match r.target.as_deref() {
-                Some(t) => *index_of.get(t).ok_or_else(|| {
-                    InputError::at(
-                        reports_path,
-                        r.line,
-                        "target",
-                        format!(
-                            "target '{t}' is not in the track file; its targets are {}",
-                            name_list(&known)
-                        ),
-                    )
-                })?,
-                None if tracks.targets.len() == 1 => 0,
+                Some(t) => index_of
+                    .get(t)
+                    .copied()
+                    .ok_or_else(|| LoadSkipReason::UnknownTarget {
+                        target: t.to_string(),
+                        known: known.clone(),
+                    }),
+                None if tracks.targets.len() == 1 => Ok(0),
                 None => {
-                    let covering: Vec<usize> = tracks
-                        .targets
-                        .iter()
-                        .enumerate()
-                        .filter(|(_, t)| {
-                            let (a, b) = t.track.span();
-                            (a..=b).contains(&r.time)
-                        })
-                        .map(|(i, _)| i)
-                        .collect();
-                    match covering.as_slice() {
-                        [only] => *only,
-                        [] => {
-                            let spans = tracks
-                                .targets
-                                .iter()
-                                .zip(&names)
-                                .map(|(t, n)| {
-                                    let (a, b) = t.track.span();
-                                    format!("'{n}' {}", show_span(a, b, epoch))
-                                })
-                                .collect::<Vec<_>>()
-                                .join(", ");
-                            return Err(InputError::at(
-                                reports_path,
-                                r.line,
-                                "time",
-                                format!(
-                                    "time {} lies outside every track ({spans}); a report \
-                                     must fall within the track of the target it heard",
-                                    show_time(r.time, epoch)
-                                ),
-                            ));
-                        }
-                        many => {
-                            let within: Vec<&str> = many
-                                .iter()
-                                .filter_map(|&i| names.get(i).map(String::as_str))
-                                .collect();
-                            return Err(InputError::new(
-                                reports_path,
-                                format!(
-                                    "the reports name no target but the track file has {} \
-                                     targets ({}), and time {} lies within the tracks of {}; \
-                                     add a target column to the reports",
-                                    tracks.targets.len(),
-                                    name_list(&known),
-                                    show_time(r.time, epoch),
-                                    name_list(&within)
-                                ),
-                            )
-                            .with_line(r.line));
-                        }
+                    let (Some(strict), Some(wide)) = (&strict_index, &wide_index) else {
+                        return Err(InputError::new(reports_path, "no track index"));
+                    };
+                    let mut hit = strict.covering(r.time);
+                    if hit.is_empty() {
+                        hit = wide.covering(r.time);
+                    }
+                    match hit.as_slice() {
+                        [only] => Ok(*only),
+                        [] => Err(LoadSkipReason::OutsideEveryTrack { spans: all_spans() }),
+                        _ => Err(LoadSkipReason::AmbiguousTarget {
+                            within: name_list(
+                                hit.iter().filter_map(|&i| names.get(i).map(String::as_str)),
+                            ),
+                        }),
                     }
                 }
             }
         };
-        let (Some(target), Some(name)) = (tracks.targets.get(ti), names.get(ti)) else {
-            continue;
+        let ti = match ti {
+            Ok(ti) => ti,
+            Err(reason) => {
+                sensors[si].skipped.push(skip(reason));
+                continue;
+            }
         };
-        let (start, end) = target.track.span();
-        if !(start..=end).contains(&r.time) {
-            return Err(InputError::at(
-                reports_path,
-                r.line,
-                "time",
-                format!(
-                    "time {} lies outside the track of target '{name}', which spans {}",
-                    show_time(r.time, epoch),
-                    show_span(start, end, epoch)
-                ),
-            ));
-        }
-        let si = *sensor_index.entry(r.sensor.as_str()).or_insert_with(|| {
-            grouped.push((r.sensor.clone(), vec![Vec::new(); tracks.targets.len()]));
-            grouped.len() - 1
+        let k = *pass_index.entry((si, ti)).or_insert_with(|| {
+            passes.push((si, ti, Vec::new()));
+            passes.len() - 1
         });
-        if let Some(pass) = grouped.get_mut(si).and_then(|(_, p)| p.get_mut(ti)) {
-            pass.push((
-                Observation {
-                    time: r.time,
-                    bearing: r.bearing_deg.to_radians(),
-                    weight: r.weight,
-                    sigma: r.sigma_deg.map(f64::to_radians),
-                },
-                r.line,
-            ));
-        }
+        passes[k].2.push((
+            Observation {
+                time: r.time,
+                bearing: r.bearing_deg.to_radians(),
+                weight: r.weight,
+                sigma: r.sigma_deg.map(f64::to_radians),
+            },
+            r.line,
+        ));
     }
-
-    let sensors = grouped
-        .into_iter()
-        .map(|(id, per_track)| SensorReports {
-            id,
-            passes: per_track
+    // Each sensor's passes in the order of the tracks.
+    passes.sort_by_key(|p| (p.0, p.1));
+    for (si, ti, mut reps) in passes {
+        // Stable, so reports at one time keep their file order.
+        reps.sort_by(|a, b| a.0.time.total_cmp(&b.0.time));
+        let (reports, lines) = reps.into_iter().unzip();
+        sensors[si].passes.push(SensorPass {
+            track_index: ti,
+            reports,
+            lines,
+        });
+    }
+    Ok((
+        Dataset {
+            tracks: names
                 .into_iter()
-                .enumerate()
-                .filter(|(_, reps)| !reps.is_empty())
-                .map(|(track_index, mut reps)| {
-                    // Stable, so reports at one time keep their file order.
-                    reps.sort_by(|a, b| a.0.time.total_cmp(&b.0.time));
-                    let (reports, lines) = reps.into_iter().unzip();
-                    SensorPass {
-                        track_index,
-                        reports,
-                        lines,
-                    }
-                })
+                .zip(tracks.targets.iter().map(|t| t.track.clone()))
                 .collect(),
-        })
-        .collect();
-    Ok(Dataset {
-        tracks: names
-            .into_iter()
-            .zip(tracks.targets.iter().map(|t| t.track.clone()))
-            .collect(),
-        sensors,
-    })
+            sensors,
+        },
+        notes,
+    ))
 }
 
 #[cfg(test)]
@@ -396,14 +543,31 @@ mod tests {
         );
     }
 
+    /// The reasons of the reports skipped for each sensor, with their lines.
+    fn skips(d: &Dataset) -> Vec<(String, usize, String)> {
+        d.sensors
+            .iter()
+            .flat_map(|s| {
+                s.skipped
+                    .iter()
+                    .map(|k| (s.id.clone(), k.line, k.reason.to_string()))
+            })
+            .collect()
+    }
+
     #[test]
-    fn reports_without_target_need_a_single_track() {
-        let e = err("sensor,time,bearing\ns,1,10\n", TWO);
-        assert_eq!(e.line, Some(2));
-        assert!(
-            e.message
-                .contains("the track file has 2 targets ('a', 'b')"),
-            "{e}"
+    fn reports_without_target_against_several_tracks_are_skipped_with_the_reason() {
+        // Both tracks span t = 1: no telling which target the report heard.
+        let d = run("sensor,time,bearing\ns,1,10\n", TWO).unwrap();
+        assert_eq!(
+            skips(&d),
+            vec![(
+                "s".to_string(),
+                2,
+                "no target named, and the time lies within the tracks of 'a', 'b': add a \
+                 target column to the reports"
+                    .to_string()
+            )]
         );
         let d = run(
             "sensor,time,bearing\ns,1,10\n",
@@ -411,28 +575,64 @@ mod tests {
         )
         .unwrap();
         assert_eq!(d.tracks[0].0, "only");
+        assert!(skips(&d).is_empty());
     }
 
     #[test]
-    fn unknown_target() {
-        let e = err("sensor,target,time,bearing\ns,a,1,10\ns,c,2,10\n", TWO);
+    fn an_unknown_target_is_skipped_and_the_others_kept() {
+        let d = run("sensor,target,time,bearing\ns,a,1,10\ns,c,2,10\n", TWO).unwrap();
+        assert_eq!(d.sensors[0].passes[0].reports.len(), 1);
         assert_eq!(
-            e.to_string(),
-            "r.csv:3: field 'target': target 'c' is not in the track file; its targets are 'a', \
-             'b'"
+            skips(&d),
+            vec![(
+                "s".to_string(),
+                3,
+                "target 'c' has no track (the tracks are 'a', 'b')".to_string()
+            )]
         );
     }
 
     #[test]
-    fn report_outside_track_span() {
-        let e = err("sensor,target,time,bearing\ns,a,100,10\ns,b,50.5,10\n", TWO);
+    fn the_only_track_named_otherwise_takes_the_reports_single_target() {
+        let r = parse_reports(
+            "sensor,target,time,bearing\ns,T1,1,10\n",
+            Path::new("r.csv"),
+        )
+        .unwrap();
+        let t = parse_track(
+            "target,time,x,y\nMorning drive,0,0,0\nMorning drive,10,1,0\n",
+            Path::new("t.csv"),
+        )
+        .unwrap();
+        let (d, notes) = assemble_in(&r, Path::new("r.csv"), &t, None).unwrap();
+        assert_eq!(d.sensors[0].passes[0].reports.len(), 1);
         assert_eq!(
-            e.to_string(),
-            "r.csv:3: field 'time': time 50.5 lies outside the track of target 'b', which spans \
-             [0, 50] s"
+            notes,
+            vec![
+                "the reports name target 'T1' and the only track is 'Morning drive': it is taken \
+                 as that target's track"
+            ]
         );
-        let e = err("sensor,target,time,bearing\ns,a,-1,10\n", TWO);
-        assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("time")));
+    }
+
+    #[test]
+    fn reception_times_beyond_the_track_are_kept_for_the_emission_test() {
+        // Received after the last fix: may have been emitted inside the track, which only
+        // the sensor's estimate tells (senloc_core::screen).
+        let d = run("sensor,target,time,bearing\ns,a,100,10\ns,b,50.5,10\n", TWO).unwrap();
+        assert_eq!(d.sensors[0].n_reports(), 2);
+        assert!(skips(&d).is_empty());
+    }
+
+    #[test]
+    fn weight_zero_is_skipped_and_counted() {
+        let d = run(
+            "sensor,target,time,bearing,weight\ns,a,1,10,1\ns,a,2,10,0\n",
+            TWO,
+        )
+        .unwrap();
+        assert_eq!(d.sensors[0].n_reports(), 1);
+        assert_eq!(skips(&d)[0].2, "weight 0: ignored as asked");
     }
 
     #[test]
@@ -441,28 +641,66 @@ mod tests {
         let d = run("sensor,time,bearing\ns,5,10\ns,25,20\n", two).unwrap();
         let p = &d.sensors[0].passes;
         assert_eq!((p[0].track_index, p[1].track_index), (0, 1));
-        let e = err("sensor,time,bearing\ns,5,10\ns,15,20\n", two);
+        // Between the tracks: within a minute after 'a' ended, and not yet 'b': it goes to
+        // 'a', whose last sound may still be arriving.
+        let d = run("sensor,time,bearing\ns,5,10\ns,15,20\n", two).unwrap();
+        assert_eq!(d.sensors[0].passes[0].reports.len(), 2);
+        // Long after both: outside every track, said with the spans.
+        let d = run("sensor,time,bearing\ns,5,10\ns,200,20\n", two).unwrap();
         assert_eq!(
-            e.to_string(),
-            "r.csv:3: field 'time': time 15 lies outside every track ('a' [0, 10] s, 'b' [20, \
-             30] s); a report must fall within the track of the target it heard"
+            skips(&d)[0].2,
+            "no target named, and the time lies outside every track ('a' [0, 10] s, 'b' \
+             [20, 30] s)"
         );
     }
 
     #[test]
     fn messages_show_utc_with_an_epoch() {
-        let r = parse_reports(
-            "sensor,target,time,bearing\ns,a,100.5,10\n",
-            Path::new("r.csv"),
-        )
-        .unwrap();
+        let r = parse_reports("sensor,time,bearing\ns,500.5,10\n", Path::new("r.csv")).unwrap();
         let t = parse_track(TWO, Path::new("t.csv")).unwrap();
         let epoch = crate::time::parse_rfc3339("2024-05-14T09:30:00Z").ok();
-        let e = assemble_in(&r, Path::new("r.csv"), &t, epoch).unwrap_err();
+        let (d, _) = assemble_in(&r, Path::new("r.csv"), &t, epoch).unwrap();
         assert_eq!(
-            e.message,
-            "time 2024-05-14T09:31:40.500Z (100.5 s) lies outside the track of target 'a', \
-             which spans 2024-05-14T09:30:00Z to 2024-05-14T09:31:40Z (0 to 100 s)"
+            skips(&d)[0].2,
+            "no target named, and the time lies outside every track ('a' \
+             2024-05-14T09:30:00Z to 2024-05-14T09:31:40Z (0 to 100 s), 'b' \
+             2024-05-14T09:30:00Z to 2024-05-14T09:30:50Z (0 to 50 s))"
         );
+    }
+
+    #[test]
+    fn span_index_finds_the_spans_that_hold_a_time() {
+        let spans = [(0.0, 10.0), (5.0, 20.0), (30.0, 40.0)];
+        let ix = SpanIndex::new(&spans, 0.0, 0.0);
+        assert_eq!(ix.covering(-1.0), Vec::<usize>::new());
+        assert_eq!(ix.covering(0.0), vec![0]);
+        assert_eq!(ix.covering(7.0), vec![0, 1]);
+        assert_eq!(ix.covering(10.0), vec![0, 1]);
+        assert_eq!(ix.covering(10.5), vec![1]);
+        assert_eq!(ix.covering(25.0), Vec::<usize>::new());
+        assert_eq!(ix.covering(40.0), vec![2]);
+        assert_eq!(ix.covering(40.1), Vec::<usize>::new());
+        // Many nested spans: still only the first two.
+        let many: Vec<(f64, f64)> = (0..10_000).map(|i| (-(i as f64), i as f64)).collect();
+        let ix = SpanIndex::new(&many, 0.0, 0.0);
+        assert_eq!(ix.covering(0.0), vec![0, 1]);
+        assert_eq!(ix.covering(9_999.0), vec![9_999]);
+    }
+
+    #[test]
+    fn many_sensors_and_targets_keep_only_the_passes_that_occur() {
+        // 2,000 sensors and 2,000 targets, one report each: memory must follow the reports
+        // (a pass per sensor and target would be 4 million).
+        let mut track = String::from("target,time,x,y\n");
+        let mut reports = String::from("sensor,target,time,bearing\n");
+        for i in 0..2000 {
+            track.push_str(&format!("t{i},0,0,0\nt{i},10,100,0\n"));
+            reports.push_str(&format!("s{i},t{i},5,10\n"));
+        }
+        let d = run(&reports, &track).unwrap();
+        assert_eq!(d.sensors.len(), 2000);
+        let passes: usize = d.sensors.iter().map(|s| s.passes.len()).sum();
+        assert_eq!(passes, 2000);
+        assert_eq!(d.sensors[1999].passes[0].track_index, 1999);
     }
 }

@@ -12,21 +12,25 @@
 //!   ones without `--time-epoch`. The time offset is added to every report time;
 //! - the origin is `--origin` or the centroid of the WGS84 samples; the sensors' ground
 //!   altitude is `--ground-alt` or the lowest altitude of the tracks (said in the notes);
-//! - a report in a gap of a GPS track longer than the largest gap allowed (10 s unless
-//!   said; local x, y tracks are only checked when a gap is given) is an error.
+//! - a gap of a GPS track longer than the largest allowed (10 s unless said; local x, y
+//!   tracks are only checked when a gap is given) is named in the notes, and the reports
+//!   emitted in it are skipped when the sensors are located ([`senloc_core::screen`]);
+//! - bad rows of the reports are all found in one pass: an error listing them
+//!   ([`LoadError::BadRows`]), or, when asked to skip them, counted against their sensors
+//!   and kept for a rejects file.
 
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 
 use senloc_core::{SampledTrack, Track, TrackSample};
 
-use crate::dataset::{Dataset, assemble_in};
+use crate::badrows::{BadRow, BadRows};
+use crate::dataset::{Dataset, LoadSkip, LoadSkipReason, SensorReports, assemble_in};
 use crate::error::InputError;
 use crate::geo::LocalFrame;
-use crate::reports::{TimedReport, read_reports_timed};
+use crate::reports::{TimedReport, read_reports_all};
 use crate::time::{
-    RFC3339_EXAMPLE, TimeKind, TimeValue, UtcTime, add_seconds, floor_second, format_utc,
-    seconds_between,
+    RFC3339_EXAMPLE, TimeKind, TimeValue, UtcTime, add_seconds, floor_second, seconds_between,
 };
 use crate::track::{NamedTrack, SamplePos, TrackFile, TrackFormat, TrackSet, read_track_file};
 
@@ -37,6 +41,10 @@ pub const DEFAULT_MAX_GAP_S: f64 = 10.0;
 /// Beyond this distance from the origin (m) the ground frame's distortion, (d / R)^2 / 2,
 /// passes 3e-5 and the notes say so.
 const FAR_M: f64 = 50_000.0;
+
+/// Beyond this distance (m) between the origin and a GPS fix, the data cannot be one field:
+/// latitude and longitude swapped (45.07,7.68 for 7.68,45.07), or a fix from elsewhere.
+pub const IMPLAUSIBLE_M: f64 = 200_000.0;
 
 /// How to read and join the inputs.
 #[derive(Debug, Clone, Default, PartialEq)]
@@ -55,6 +63,20 @@ pub struct LoadOptions {
     /// The largest track gap (s) a report may fall in; `None`: [`DEFAULT_MAX_GAP_S`] for
     /// GPS (WGS84) tracks, no check for local x, y tracks.
     pub max_gap: Option<f64>,
+    /// Skip the reports' bad rows (counted against their sensors, and kept in
+    /// [`Loaded::bad_rows`]) instead of failing with all of them listed.
+    pub skip_bad_rows: bool,
+}
+
+/// Why a data set could not be loaded.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum LoadError {
+    /// A file cannot be used as a whole.
+    #[error(transparent)]
+    Input(#[from] InputError),
+    /// The reports have bad rows, and skipping them was not asked for.
+    #[error(transparent)]
+    BadRows(#[from] BadRows),
 }
 
 /// A data set and what was assumed to build it.
@@ -75,14 +97,8 @@ pub struct Loaded {
     pub geodetic: bool,
     /// Things skipped or assumed, each a sentence for the warnings.
     pub notes: Vec<String>,
-}
-
-/// What the gap check needs of each target's track.
-struct GapInfo {
-    file: PathBuf,
-    times: Vec<f64>,
-    lines: Vec<usize>,
-    max_gap: Option<f64>,
+    /// The reports' bad rows that were skipped, in file order.
+    pub bad_rows: Vec<BadRow>,
 }
 
 fn stem(p: &Path) -> String {
@@ -97,17 +113,26 @@ pub fn load(
     reports_path: &Path,
     track_paths: &[PathBuf],
     o: &LoadOptions,
-) -> Result<Loaded, InputError> {
+) -> Result<Loaded, LoadError> {
     if !o.time_offset.is_finite() {
         return Err(InputError::new(
             reports_path,
             format!("the time offset {} is not a finite number", o.time_offset),
-        ));
+        )
+        .into());
     }
     let Some(first_track) = track_paths.first() else {
-        return Err(InputError::new(reports_path, "no track file given"));
+        return Err(InputError::new(reports_path, "no track file given").into());
     };
-    let reports = read_reports_timed(reports_path)?;
+    let (reports, bad_rows) = read_reports_all(reports_path)?;
+    if !bad_rows.is_empty() && !o.skip_bad_rows {
+        return Err(BadRows {
+            file: reports_path.to_path_buf(),
+            rows: bad_rows,
+            good: reports.len(),
+        }
+        .into());
+    }
     let files: Vec<TrackFile> = track_paths
         .iter()
         .map(|p| read_track_file(p, o.track_format))
@@ -141,7 +166,8 @@ pub fn load(
                     g.path.display()
                 ),
             )
-            .with_line(local.tracks.first().map_or(1, |t| t.first_line)));
+            .with_line(local.tracks.first().map_or(1, |t| t.first_line))
+            .into());
         }
     }
     let geo_samples = || {
@@ -207,7 +233,6 @@ pub fn load(
 
     // Tracks in the local frame, on the time base.
     let mut targets = Vec::new();
-    let mut gaps = Vec::new();
     for f in &files {
         let file_names = names.get(&f.path).cloned().unwrap_or_default();
         for (t, name) in f.tracks.iter().zip(file_names) {
@@ -222,7 +247,8 @@ pub fn load(
                     }
                     (SamplePos::Geodetic { .. }, None) => {
                         return Err(InputError::new(&f.path, "no origin for the WGS84 track")
-                            .with_line(s.line));
+                            .with_line(s.line)
+                            .into());
                     }
                 };
                 let d = x.hypot(y);
@@ -236,6 +262,34 @@ pub fn load(
                     z,
                 });
             }
+            if farthest.0 > IMPLAUSIBLE_M {
+                let shown = match frame {
+                    Some(fr) => format!(
+                        "{}, {}",
+                        senloc_core::fmt::rounded(fr.origin_lat, 5),
+                        senloc_core::fmt::rounded(fr.origin_lon, 5)
+                    ),
+                    None => String::new(),
+                };
+                let why = if o.origin.is_some() {
+                    "the origin given"
+                } else {
+                    "the centroid of the tracks"
+                };
+                return Err(InputError::new(
+                    &f.path,
+                    format!(
+                        "target '{name}' has a fix {:.0} km from {why} (latitude, longitude \
+                         {shown}), more than the {:.0} km one field can span: were latitude and \
+                         longitude swapped (LAT,LON is wanted, e.g. 45.07,7.68), or is this fix \
+                         from elsewhere?",
+                        farthest.0 / 1000.0,
+                        IMPLAUSIBLE_M / 1000.0
+                    ),
+                )
+                .with_line(farthest.1)
+                .into());
+            }
             if farthest.0 > FAR_M {
                 notes.push(format!(
                     "{}:{}: target '{name}' reaches {:.0} km from the origin; the flat ground \
@@ -246,15 +300,28 @@ pub fn load(
                     farthest.0 / 1000.0
                 ));
             }
-            let times = samples.iter().map(|s| s.t).collect();
-            let track = SampledTrack::new(samples)
+            let mut track = SampledTrack::new(samples)
                 .map_err(|e| InputError::new(&f.path, e.to_string()).with_line(t.first_line))?;
-            gaps.push(GapInfo {
-                file: f.path.clone(),
-                times,
-                lines: t.samples.iter().map(|s| s.line).collect(),
-                max_gap: o.max_gap.or(t.is_geodetic().then_some(DEFAULT_MAX_GAP_S)),
-            });
+            if let Some(g) = o.max_gap.or(t.is_geodetic().then_some(DEFAULT_MAX_GAP_S)) {
+                track = track.with_max_gap(g);
+                let lines: Vec<usize> = t.samples.iter().map(|s| s.line).collect();
+                let mut k = 0;
+                for (from, to) in track.long_gaps() {
+                    // The gaps come in time order: find each one's fixes walking on.
+                    while k + 1 < track.samples().len() && track.samples()[k].t < from {
+                        k += 1;
+                    }
+                    notes.push(format!(
+                        "{}:{}: target '{name}' has a gap of {} between fixes (to line {}), \
+                         longer than the {} allowed: the reports emitted in it are skipped",
+                        f.path.display(),
+                        lines.get(k).copied().unwrap_or(0),
+                        senloc_core::fmt::duration(to - from),
+                        lines.get(k + 1).copied().unwrap_or(0),
+                        senloc_core::fmt::duration(g)
+                    ));
+                }
+            }
             targets.push(NamedTrack {
                 id: Some(name),
                 track: Track::Sampled(track),
@@ -278,8 +345,9 @@ pub fn load(
             row
         })
         .collect();
-    let dataset = assemble_in(&rows, reports_path, &set, epoch)?;
-    check_gaps(&dataset, &gaps, reports_path, epoch)?;
+    let (mut dataset, joined) = assemble_in(&rows, reports_path, &set, epoch)?;
+    notes.extend(joined);
+    attribute_bad_rows(&mut dataset, &bad_rows);
     Ok(Loaded {
         dataset,
         frame,
@@ -294,7 +362,40 @@ pub fn load(
         }),
         geodetic,
         notes,
+        bad_rows,
     })
+}
+
+/// Counts each skipped bad row against its sensor (a sensor all of whose rows are bad
+/// still appears, with no reports), in file order.
+fn attribute_bad_rows(ds: &mut Dataset, bad: &[BadRow]) {
+    let mut index: HashMap<String, usize> = ds
+        .sensors
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.id.clone(), i))
+        .collect();
+    for b in bad {
+        let Some(owner) = &b.owner else { continue };
+        let i = *index.entry(owner.clone()).or_insert_with(|| {
+            ds.sensors.push(SensorReports {
+                id: owner.clone(),
+                passes: Vec::new(),
+                skipped: Vec::new(),
+            });
+            ds.sensors.len() - 1
+        });
+        ds.sensors[i].skipped.push(LoadSkip {
+            line: b.line,
+            reason: LoadSkipReason::BadRow {
+                field: b.error.field.clone(),
+                message: b.error.message.clone(),
+            },
+        });
+    }
+    for s in &mut ds.sensors {
+        s.skipped.sort_by_key(|k| k.line);
+    }
 }
 
 /// The target name of each track of each file, in order.
@@ -403,53 +504,4 @@ fn time_base(
         earliest.map(floor_second),
         Some("the earliest time of the inputs, down to the whole second".into()),
     ))
-}
-
-fn check_gaps(
-    ds: &Dataset,
-    gaps: &[GapInfo],
-    reports_path: &Path,
-    epoch: Option<UtcTime>,
-) -> Result<(), InputError> {
-    for s in &ds.sensors {
-        for p in &s.passes {
-            let (Some(g), Some((name, _))) =
-                (gaps.get(p.track_index), ds.tracks.get(p.track_index))
-            else {
-                continue;
-            };
-            let Some(max_gap) = g.max_gap else {
-                continue;
-            };
-            for (r, &line) in p.reports.iter().zip(&p.lines) {
-                let k = g.times.partition_point(|&t| t <= r.time);
-                if k == 0 || k >= g.times.len() {
-                    continue;
-                }
-                let (a, b) = (g.times[k - 1], g.times[k]);
-                if b - a > max_gap {
-                    let shown = match epoch.and_then(|e| add_seconds(e, r.time)) {
-                        Some(u) => format!("{} ({} s)", format_utc(u), r.time),
-                        None => r.time.to_string(),
-                    };
-                    return Err(InputError::at(
-                        reports_path,
-                        line,
-                        "time",
-                        format!(
-                            "time {shown} falls in a gap of {} s in the track of target \
-                             '{name}' (between {}:{} and line {}), longer than the {max_gap} s \
-                             allowed: the track there is a guess. Give the missing fixes, \
-                             leave the report out, or allow longer gaps with --max-gap S",
-                            b - a,
-                            g.file.display(),
-                            g.lines.get(k - 1).copied().unwrap_or(0),
-                            g.lines.get(k).copied().unwrap_or(0)
-                        ),
-                    ));
-                }
-            }
-        }
-    }
-    Ok(())
 }

@@ -1,6 +1,7 @@
 //! File formats of senloc: reports and tracks in (CSV, GPX, NMEA; local metres or WGS84),
 //! with errors that name the file, line and field; JSON, CSV, GeoJSON and KML results out.
 
+pub mod badrows;
 pub mod dataset;
 pub mod error;
 pub mod geo;
@@ -19,9 +20,10 @@ pub mod truth;
 pub mod write;
 mod xml;
 
-pub use dataset::{Dataset, SensorPass, SensorReports, assemble};
+pub use badrows::{BadRow, BadRows};
+pub use dataset::{Dataset, LoadSkip, LoadSkipReason, SensorPass, SensorReports, assemble};
 pub use error::InputError;
-pub use input::{LoadOptions, Loaded, load};
+pub use input::{LoadError, LoadOptions, Loaded, load};
 pub use observations::{ObservationGroup, read_observations};
 pub use reports::{
     REPORT_COLUMNS, ReportRow, TimedReport, parse_reports, parse_reports_timed, read_reports,
@@ -34,7 +36,8 @@ pub use track::{
 };
 pub use truth::read_truth;
 pub use write::{
-    Ellipse95, OriginMeta, ResidualRow, ResultsMeta, SensorFailure, SensorResult, TruthRow,
-    write_reports_csv, write_residuals_csv, write_results_csv, write_results_json,
-    write_results_json_meta, write_track_csv, write_truth_csv,
+    Ellipse95, OriginMeta, ResidualRow, ResultsFile, ResultsMeta, RunMeta, SensorFailure,
+    SensorResult, SkipGroup, Status, TruthRow, write_reports_csv, write_residuals_csv,
+    write_results_csv, write_results_json, write_results_json_meta, write_track_csv,
+    write_truth_csv,
 };

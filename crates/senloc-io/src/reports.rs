@@ -1,10 +1,33 @@
 //! The reports CSV: one bearing report per row, as the sensors gave them.
+//!
+//! Columns by name, in any order (case and spaces ignored; common other names such as
+//! `sensor_id`, `azimuth` and `timestamp` are taken too): `sensor`, `time` (seconds or RFC
+//! 3339), `bearing` (degrees), optional `target`, `weight`, `sigma` (degrees) and `snr`.
+//! Lines starting with `#` are comments. Values beyond sense are bad rows, each named with
+//! its line and field: a bearing outside +-720 degrees, a time in seconds beyond 1e10
+//! (317 years), a weight other than 0 or 1e-9 to 1e9 (0 means "ignore this report"), a
+//! sigma outside 1e-6 to 180 degrees, an SNR that is not a positive number up to 1e12.
+//! Every bad row of a file is found in one pass.
 
 use std::path::Path;
 
+use crate::badrows::BadRow;
 use crate::error::InputError;
 use crate::table::{self, Column};
 use crate::time::TimeValue;
+
+/// The largest bearing (degrees, either sign) a report may give: twice round the circle
+/// covers any sensor that does not wrap its output; beyond is a typo.
+pub const MAX_BEARING_DEG: f64 = 720.0;
+/// The largest time (s, either sign) in seconds a report may give.
+pub const MAX_SECONDS: f64 = 1e10;
+/// The range of a weight other than 0: weights are relative, and beyond nine orders of
+/// magnitude either way one report would drown (or vanish beside) all others.
+pub const WEIGHT_RANGE: (f64, f64) = (1e-9, 1e9);
+/// The range of a report's own sigma (degrees).
+pub const SIGMA_RANGE_DEG: (f64, f64) = (1e-6, 180.0);
+/// The largest signal-to-noise ratio a report may give.
+pub const MAX_SNR: f64 = 1e12;
 
 /// The columns of a reports file, in the order the messages list them.
 pub const REPORT_COLUMNS: &[Column] = &[
@@ -32,6 +55,10 @@ pub const REPORT_COLUMNS: &[Column] = &[
         name: "sigma",
         required: false,
     },
+    Column {
+        name: "snr",
+        required: false,
+    },
 ];
 
 /// One row of a reports file.
@@ -44,11 +71,15 @@ pub struct ReportRow {
     pub time: f64,
     /// The bearing as the sensor reported it (degrees, compass, the sensor's own north).
     pub bearing_deg: f64,
-    /// Greater than 0; 1 when the file has no `weight` column.
+    /// 0 ("ignore this report"), or greater than 0; 1 when the file has no `weight`
+    /// column.
     pub weight: f64,
     /// The report's own bearing noise (degrees, greater than 0), when the file has a
     /// `sigma` column.
     pub sigma_deg: Option<f64>,
+    /// The sensor's signal-to-noise ratio for this report, when the file has an `snr`
+    /// column: the report's noise is K1 / SNR (the 1975 report's eq. 35).
+    pub snr: Option<f64>,
     /// 1-based line of the row in its file, for later messages.
     pub line: usize,
 }
@@ -90,28 +121,111 @@ pub fn read_reports_timed(path: &Path) -> Result<Vec<TimedReport>, InputError> {
     parse_reports_timed(&table::read_text(path)?, path)
 }
 
-/// Parses the text of a reports CSV whose times are seconds or RFC 3339.
+/// Parses the text of a reports CSV whose times are seconds or RFC 3339; the first bad
+/// row is the error.
 pub fn parse_reports_timed(text: &str, path: &Path) -> Result<Vec<TimedReport>, InputError> {
+    let (rows, bad) = parse_reports_all(text, path)?;
+    match bad.into_iter().next() {
+        Some(b) => Err(b.error),
+        None => Ok(rows),
+    }
+}
+
+/// Reads a reports CSV file, going on past bad rows: the good reports and every bad row,
+/// each counted against its sensor where that can be read.
+pub fn read_reports_all(path: &Path) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
+    parse_reports_all(&table::read_text(path)?, path)
+}
+
+/// A number of a row within `[lo, hi]`, or the row's error naming the range.
+fn within(
+    row: &table::Row<'_, '_>,
+    field: &str,
+    v: f64,
+    (lo, hi): (f64, f64),
+    what: &str,
+) -> Result<f64, InputError> {
+    if (lo..=hi).contains(&v) {
+        Ok(v)
+    } else {
+        Err(row.error(
+            field,
+            format!(
+                "{what} {} is beyond sense: expected {} to {}",
+                senloc_core::fmt::number(v),
+                senloc_core::fmt::number(lo),
+                senloc_core::fmt::number(hi)
+            ),
+        ))
+    }
+}
+
+/// [`read_reports_all`] on the text of a file.
+pub fn parse_reports_all(
+    text: &str,
+    path: &Path,
+) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
     let t = table::parse_table(text, path, REPORT_COLUMNS, "reports")?;
-    let rows = t.map_rows(|row| {
+    let (rows, mut bad) = t.map_rows_all("sensor", |row| {
         let sensor = row.required_text("sensor")?.to_string();
         let target = row.text("target")?.map(str::to_string);
         let time = row.time("time")?;
+        if let TimeValue::Seconds(s) = time {
+            within(row, "time", s, (-MAX_SECONDS, MAX_SECONDS), "the time (s)")?;
+        }
         let bearing_deg = row.required_number("bearing")?;
+        within(
+            row,
+            "bearing",
+            bearing_deg,
+            (-MAX_BEARING_DEG, MAX_BEARING_DEG),
+            "the bearing (degrees)",
+        )?;
         let weight = match row.number("weight")? {
             None => 1.0,
-            Some(w) if w > 0.0 => w,
-            Some(w) => {
-                return Err(row.error("weight", format!("weight must be greater than 0, got {w}")));
+            Some(0.0) => 0.0,
+            Some(w) if w < 0.0 => {
+                return Err(row.error(
+                    "weight",
+                    format!(
+                        "a weight must not be negative, got {} (0 ignores the report)",
+                        senloc_core::fmt::number(w)
+                    ),
+                ));
             }
+            Some(w) => within(row, "weight", w, WEIGHT_RANGE, "the weight")?,
         };
         let sigma_deg = match row.number("sigma")? {
             None => None,
-            Some(v) if v > 0.0 => Some(v),
+            Some(v) if v > 0.0 => {
+                Some(within(row, "sigma", v, SIGMA_RANGE_DEG, "sigma (degrees)")?)
+            }
             Some(v) => {
                 return Err(row.error(
                     "sigma",
-                    format!("sigma (degrees) must be greater than 0, got {v}"),
+                    format!(
+                        "sigma (degrees) must be greater than 0, got {}",
+                        senloc_core::fmt::number(v)
+                    ),
+                ));
+            }
+        };
+        let snr = match row.number("snr")? {
+            None => None,
+            Some(v) if v > 0.0 => Some(within(
+                row,
+                "snr",
+                v,
+                (f64::MIN_POSITIVE, MAX_SNR),
+                "the SNR",
+            )?),
+            Some(v) => {
+                return Err(row.error(
+                    "snr",
+                    format!(
+                        "the signal-to-noise ratio must be greater than 0, got {}",
+                        senloc_core::fmt::number(v)
+                    ),
                 ));
             }
         };
@@ -127,17 +241,20 @@ pub fn parse_reports_timed(text: &str, path: &Path) -> Result<Vec<TimedReport>, 
                 bearing_deg,
                 weight,
                 sigma_deg,
+                snr,
                 line: row.line,
             },
             time,
         })
     })?;
+    // One kind of time per file: the first good row's kind rules.
     let first = rows.first().map(|r| (r.time.kind(), r.row.line));
     let mut out = Vec::with_capacity(rows.len());
+    let mut mixed = Vec::new();
     for r in rows {
         if let Some((kind, at)) = first {
             if r.time.kind() != kind {
-                return Err(t.error_at(
+                let error = t.error_at(
                     r.row.line,
                     "time",
                     format!(
@@ -146,12 +263,23 @@ pub fn parse_reports_timed(text: &str, path: &Path) -> Result<Vec<TimedReport>, 
                         r.time.kind().describe(),
                         kind.describe()
                     ),
-                ));
+                );
+                mixed.push(BadRow {
+                    line: r.row.line,
+                    owner: Some(r.row.sensor.clone()),
+                    text: String::new(),
+                    error,
+                });
+                continue;
             }
         }
         out.push(r);
     }
-    Ok(out)
+    if !mixed.is_empty() {
+        bad.extend(mixed);
+        bad.sort_by_key(|b| b.line);
+    }
+    Ok((out, bad))
 }
 
 #[cfg(test)]
@@ -195,6 +323,7 @@ mod tests {
                     bearing_deg: 10.5,
                     weight: 2.0,
                     sigma_deg: None,
+                    snr: None,
                     line: 2,
                 },
                 ReportRow {
@@ -204,6 +333,7 @@ mod tests {
                     bearing_deg: -20.0,
                     weight: 0.5,
                     sigma_deg: None,
+                    snr: None,
                     line: 3,
                 },
             ]
@@ -281,7 +411,7 @@ mod tests {
         assert_eq!(
             e.message,
             "column 'Wieght' is not one senloc reads (did you mean 'weight'?); known columns: \
-             sensor, time, bearing, target, weight, sigma"
+             sensor, time, bearing, target, weight, sigma, snr"
         );
     }
 
@@ -307,7 +437,7 @@ mod tests {
         assert_eq!(
             e.message,
             "column 'colour' is not one senloc reads; known columns: sensor, time, bearing, \
-             target, weight, sigma"
+             target, weight, sigma, snr"
         );
     }
 
@@ -356,12 +486,61 @@ mod tests {
     }
 
     #[test]
-    fn weight_must_be_positive() {
-        let e = err("sensor,time,bearing,weight\ns,1,2,0\n");
-        located(&e, 2, "weight");
-        assert_eq!(e.message, "weight must be greater than 0, got 0");
+    fn weight_zero_ignores_and_negative_is_an_error() {
+        let rows = parse("sensor,time,bearing,weight\ns,1,2,0\n").unwrap();
+        assert_eq!(rows[0].weight, 0.0);
         let e = err("sensor,time,bearing,weight\ns,1,2,1\ns,2,2,-0.5\n");
         located(&e, 3, "weight");
+        assert_eq!(
+            e.message,
+            "a weight must not be negative, got -0.5 (0 ignores the report)"
+        );
+        let e = err("sensor,time,bearing,weight\ns,1,2,1e300\n");
+        located(&e, 2, "weight");
+        assert_eq!(
+            e.message,
+            "the weight 1e300 is beyond sense: expected 1e-9 to 1e9"
+        );
+    }
+
+    #[test]
+    fn absurd_values_are_bad_rows_named_by_field() {
+        let e = err("sensor,time,bearing\ns,1,1e308\n");
+        located(&e, 2, "bearing");
+        assert_eq!(
+            e.message,
+            "the bearing (degrees) 1e308 is beyond sense: expected -720 to 720"
+        );
+        let e = err("sensor,time,bearing\ns,1e308,2\n");
+        located(&e, 2, "time");
+        let e = err("sensor,time,bearing,sigma\ns,1,2,1e-300\n");
+        located(&e, 2, "sigma");
+        let e = err("sensor,time,bearing,snr\ns,1,2,-3\n");
+        located(&e, 2, "snr");
+        let rows = parse("sensor,time,bearing,snr\ns,1,2,12.5\n").unwrap();
+        assert_eq!(rows[0].snr, Some(12.5));
+    }
+
+    #[test]
+    fn every_bad_row_in_one_pass_with_its_sensor() {
+        let mut text = String::from("# a comment before the header\nsensor,time,bearing\n");
+        for i in 0..1000 {
+            text.push_str(&format!("s{},{i},{}\n", i % 3, i % 360));
+        }
+        text.push_str("s1,1001,2 63\n# a comment\ns2,1002,NaN\nhello there\ns0,1003,5\n");
+        let (rows, bad) = parse_reports_all(&text, Path::new("r.csv")).unwrap();
+        assert_eq!(rows.len(), 1001);
+        let lines: Vec<usize> = bad.iter().map(|b| b.line).collect();
+        assert_eq!(lines, vec![1003, 1005, 1006]);
+        assert_eq!(bad[0].owner.as_deref(), Some("s1"));
+        assert_eq!(bad[0].error.field.as_deref(), Some("bearing"));
+        assert_eq!(bad[0].text, "s1,1001,2 63");
+        assert_eq!(bad[1].error.message, "'NaN' is not a finite number");
+        assert_eq!(bad[2].owner, None);
+        assert_eq!(
+            bad[2].error.message,
+            "this row has 1 fields but the header has 3"
+        );
     }
 
     #[test]

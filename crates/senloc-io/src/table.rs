@@ -5,6 +5,7 @@ use std::path::Path;
 
 use csv::StringRecord;
 
+use crate::badrows::BadRow;
 use crate::error::InputError;
 use crate::time::{self, TimeValue};
 
@@ -100,7 +101,8 @@ pub(crate) fn header_names(text: &str) -> Vec<String> {
 fn reader_builder(headers: bool) -> csv::ReaderBuilder {
     let mut b = csv::ReaderBuilder::new();
     // No reader-side trimming: it copies every record; `Row::text` trims the fields it reads.
-    b.has_headers(headers).flexible(true);
+    // Lines starting with `#` are comments, in the header position too.
+    b.has_headers(headers).flexible(true).comment(Some(b'#'));
     b
 }
 
@@ -136,21 +138,33 @@ impl<'a> Table<'a> {
         out
     }
 
-    /// Parses the rows of `start..end` in order, stopping at the first error.
+    /// Parses the rows of `start..end` in order: the good ones through `f`, the bad ones
+    /// (a bad value, a row with the wrong number of fields) kept with their error.
+    /// `strict` stops at the first bad row. `owner` names the column (e.g. the sensor) a
+    /// bad row is counted against, where its value can be read.
     fn parse_chunk<T>(
         &self,
         (start, end): (usize, usize),
         f: &(dyn Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync),
-    ) -> Result<Vec<T>, InputError> {
+        owner: Option<&str>,
+        strict: bool,
+    ) -> (Vec<T>, Vec<BadRow>) {
         let mut reader = reader_builder(false).from_reader(&self.text.as_bytes()[start..end]);
         let mut record = StringRecord::new();
         let mut out = Vec::new();
+        let mut bad = Vec::new();
         let mut cursor = LineCursor::default();
         loop {
             match reader.read_record(&mut record) {
                 Ok(false) => break,
                 Ok(true) => {}
-                Err(e) => return Err(csv_error(self.path, &self.lines, &e, start)),
+                Err(e) => {
+                    // The reader's place is lost: nothing after this can be trusted.
+                    let error = csv_error(self.path, &self.lines, &e, start);
+                    let line = error.line.unwrap_or(0);
+                    bad.push(self.bad_row(line, error, None));
+                    break;
+                }
             }
             let line = record
                 .position()
@@ -159,8 +173,17 @@ impl<'a> Table<'a> {
                         .of_byte_from(p.byte() + start as u64, &mut cursor)
                 })
                 .unwrap_or(0);
-            if record.len() != self.header.len() {
-                return Err(InputError::new(
+            let row = Row {
+                table: self,
+                line,
+                record: &record,
+            };
+            // A row of the wrong width has its fields out of place: no owner is read.
+            let aligned = record.len() == self.header.len();
+            let result = if aligned {
+                f(&row)
+            } else {
+                Err(InputError::new(
                     self.path,
                     format!(
                         "this row has {} fields but the header has {}",
@@ -168,15 +191,60 @@ impl<'a> Table<'a> {
                         self.header.len()
                     ),
                 )
-                .with_line(line));
+                .with_line(line))
+            };
+            match result {
+                Ok(v) => out.push(v),
+                Err(error) => {
+                    let who = owner
+                        .filter(|_| aligned)
+                        .and_then(|o| row.text(o).ok().flatten().map(str::to_string));
+                    bad.push(self.bad_row(line, error, who));
+                    if strict {
+                        break;
+                    }
+                }
             }
-            out.push(f(&Row {
-                table: self,
-                line,
-                record: &record,
-            })?);
         }
-        Ok(out)
+        (out, bad)
+    }
+
+    fn bad_row(&self, line: usize, error: InputError, owner: Option<String>) -> BadRow {
+        BadRow {
+            line,
+            owner,
+            text: self.lines.text_of(line, MAX_REJECT_BYTES),
+            error,
+        }
+    }
+
+    fn map_chunks<T: Send>(
+        &self,
+        f: &(dyn Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync),
+        owner: Option<&str>,
+        strict: bool,
+    ) -> (Vec<T>, Vec<BadRow>) {
+        use rayon::prelude::*;
+        let chunks = self.chunks();
+        let parts: Vec<(Vec<T>, Vec<BadRow>)> = if chunks.len() == 1 {
+            vec![self.parse_chunk(chunks[0], f, owner, strict)]
+        } else {
+            chunks
+                .par_iter()
+                .map(|&c| self.parse_chunk(c, f, owner, strict))
+                .collect()
+        };
+        let mut out = Vec::new();
+        let mut bad = Vec::new();
+        for (rows, b) in parts {
+            if strict && !b.is_empty() {
+                bad.extend(b);
+                break;
+            }
+            out.extend(rows);
+            bad.extend(b);
+        }
+        (out, bad)
     }
 
     /// Maps every data row, in file order, through `f`, in parallel for big files; the
@@ -185,29 +253,41 @@ impl<'a> Table<'a> {
         &self,
         f: impl Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync,
     ) -> Result<Vec<T>, InputError> {
-        use rayon::prelude::*;
-        let chunks = self.chunks();
-        let parts: Vec<Result<Vec<T>, InputError>> = if chunks.len() == 1 {
-            vec![self.parse_chunk(chunks[0], &f)]
-        } else {
-            chunks
-                .par_iter()
-                .map(|&c| self.parse_chunk(c, &f))
-                .collect()
-        };
-        let mut out = Vec::new();
-        for p in parts {
-            out.extend(p?);
+        let (out, bad) = self.map_chunks(&f, None, true);
+        if let Some(b) = bad.into_iter().next() {
+            return Err(b.error);
         }
         if out.is_empty() {
-            return Err(InputError::new(
-                self.path,
-                format!("no {}: the file has a header but no data rows", self.what),
-            ));
+            return Err(self.no_rows());
         }
         Ok(out)
     }
+
+    /// Maps every data row through `f` like [`Table::map_rows`], but goes on past bad rows
+    /// and returns them all, in file order, beside the good ones; each is counted against
+    /// the value of column `owner` where it can be read.
+    pub fn map_rows_all<T: Send>(
+        &self,
+        owner: &str,
+        f: impl Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync,
+    ) -> Result<(Vec<T>, Vec<BadRow>), InputError> {
+        let (out, bad) = self.map_chunks(&f, Some(owner), false);
+        if out.is_empty() && bad.is_empty() {
+            return Err(self.no_rows());
+        }
+        Ok((out, bad))
+    }
+
+    fn no_rows(&self) -> InputError {
+        InputError::new(
+            self.path,
+            format!("no {}: the file has a header but no data rows", self.what),
+        )
+    }
 }
+
+/// The most bytes of a bad row's text kept for the rejects file.
+const MAX_REJECT_BYTES: usize = 4096;
 
 /// Where a pass over increasing offsets last was, for [`LineIndex::of_byte_from`].
 #[derive(Default)]
@@ -238,22 +318,36 @@ impl<'t> LineIndex<'t> {
     }
 
     fn of_byte(&self, byte: u64) -> Option<usize> {
-        let mut at = usize::try_from(byte).ok()?;
-        // The offset may point at the end of the previous line or at blank lines; a record
-        // starts at the next character that is not a line end.
-        while matches!(self.text.get(at), Some(b'\r' | b'\n')) {
-            at += 1;
-        }
+        let at = self.record_start(usize::try_from(byte).ok()?);
         Some(self.starts.partition_point(|&s| s <= at))
+    }
+
+    /// Where the record whose reader position is `at` starts: the offset may point at the
+    /// end of the previous line, at blank lines or at comment lines (`#` first), which the
+    /// reader skipped.
+    fn record_start(&self, mut at: usize) -> usize {
+        loop {
+            while matches!(self.text.get(at), Some(b'\r' | b'\n')) {
+                at += 1;
+            }
+            let line_start = at == 0 || matches!(self.text.get(at - 1), Some(b'\r' | b'\n'));
+            if !(line_start && self.text.get(at) == Some(&b'#')) {
+                return at;
+            }
+            match self.text[at..]
+                .iter()
+                .position(|&c| c == b'\n' || c == b'\r')
+            {
+                Some(k) => at += k,
+                None => return self.text.len(),
+            }
+        }
     }
 
     /// [`LineIndex::of_byte`] for increasing offsets: walks on from the last answer
     /// instead of searching, which makes a pass over a big file linear.
     fn of_byte_from(&self, byte: u64, cursor: &mut LineCursor) -> Option<usize> {
-        let mut at = usize::try_from(byte).ok()?;
-        while matches!(self.text.get(at), Some(b'\r' | b'\n')) {
-            at += 1;
-        }
+        let at = self.record_start(usize::try_from(byte).ok()?);
         let mut k = match cursor.0 {
             Some(k) if self.starts.get(k).is_some_and(|&s| s <= at) => k,
             _ => self.starts.partition_point(|&s| s <= at).saturating_sub(1),
@@ -263,6 +357,23 @@ impl<'t> LineIndex<'t> {
         }
         cursor.0 = Some(k);
         Some(k + 1)
+    }
+
+    /// The text of 1-based line `line`, without its line end, cut to at most `max` bytes
+    /// (at a character boundary).
+    fn text_of(&self, line: usize, max: usize) -> String {
+        let Some(&from) = line.checked_sub(1).and_then(|i| self.starts.get(i)) else {
+            return String::new();
+        };
+        let to = self.starts.get(line).copied().unwrap_or(self.text.len());
+        let raw = &self.text[from..to.max(from)];
+        let raw = raw.strip_suffix(b"\n").unwrap_or(raw);
+        let raw = raw.strip_suffix(b"\r").unwrap_or(raw);
+        let mut end = raw.len().min(max);
+        while end > 0 && std::str::from_utf8(&raw[..end]).is_err() {
+            end -= 1;
+        }
+        String::from_utf8_lossy(&raw[..end]).into_owned()
     }
 
     fn of_record(&self, r: &StringRecord) -> Option<usize> {
@@ -286,6 +397,26 @@ fn csv_error(path: &Path, lines: &LineIndex<'_>, e: &csv::Error, offset: usize) 
         Some(l) => err.with_line(l),
         None => err,
     }
+}
+
+/// Other names a column goes by in files from other tools, matched like the name itself.
+const ALIASES: &[(&str, &[&str])] = &[
+    ("sensor", &["sensor_id", "sensorid", "sensor_name"]),
+    ("bearing", &["azimuth", "bearing_deg", "azimuth_deg"]),
+    ("time", &["timestamp", "time_s", "datetime"]),
+    ("target", &["target_id"]),
+    ("sigma", &["sigma_deg"]),
+    ("lat", &["latitude"]),
+    ("lon", &["longitude", "lng"]),
+    ("alt", &["altitude", "ele", "elevation"]),
+];
+
+/// The other names of column `name`.
+fn aliases(name: &str) -> &'static [&'static str] {
+    ALIASES
+        .iter()
+        .find(|(n, _)| *n == name)
+        .map_or(&[], |(_, a)| a)
 }
 
 fn known_list(columns: &[Column]) -> String {
@@ -325,11 +456,31 @@ fn match_header(
         }
         first.insert(name.as_str(), k);
     }
-    let positions: Vec<Option<usize>> = columns
-        .iter()
-        .map(|c| lower.iter().position(|n| n == c.name))
-        .collect();
-    let is_known = |n: &str| columns.iter().any(|c| c.name == n);
+    let mut positions: Vec<Option<usize>> = Vec::with_capacity(columns.len());
+    for c in columns {
+        let names = std::iter::once(c.name).chain(aliases(c.name).iter().copied());
+        let found: Vec<usize> = names.filter_map(|n| first.get(n).copied()).collect();
+        if let [a, b, ..] = found.as_slice() {
+            let (a, b) = ((*a).min(*b), (*a).max(*b));
+            return Err(InputError::at(
+                path,
+                line,
+                header.get(b).map_or(c.name, String::as_str),
+                format!(
+                    "columns '{}' and '{}' both give the {}: keep one",
+                    header.get(a).map_or("", String::as_str),
+                    header.get(b).map_or("", String::as_str),
+                    c.name
+                ),
+            ));
+        }
+        positions.push(found.first().copied());
+    }
+    let is_known = |n: &str| {
+        columns
+            .iter()
+            .any(|c| c.name == n || aliases(c.name).contains(&n))
+    };
 
     let missing: Vec<&Column> = columns
         .iter()

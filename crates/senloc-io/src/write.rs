@@ -7,7 +7,7 @@
 use std::io::{self, Write};
 
 use senloc_core::SampledTrack;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use crate::reports::ReportRow;
 
@@ -20,16 +20,60 @@ pub struct TruthRow {
     pub bias_deg: f64,
 }
 
+fn yes() -> bool {
+    true
+}
+
+/// Whether a sensor's answer can be used.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Status {
+    /// Located, with an uncertainty that means something.
+    #[default]
+    Located,
+    /// An answer was computed, but the data cannot support it: `status_reasons` say why.
+    Unreliable,
+    /// No answer: `error` says why.
+    Failed,
+}
+
+impl Status {
+    /// The word the outputs use.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            Status::Located => "located",
+            Status::Unreliable => "unreliable",
+            Status::Failed => "failed",
+        }
+    }
+}
+
+/// The reports of a sensor left out for one reason: `reason` a stable code, `message` the
+/// sentence, `count` how many, `lines` the first of their lines in the reports file.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct SkipGroup {
+    pub reason: String,
+    pub message: String,
+    pub count: usize,
+    pub lines: Vec<usize>,
+}
+
+/// How many lines a [`SkipGroup`] lists.
+pub const SKIP_LINES_LISTED: usize = 10;
+
 /// One located sensor. The field names are a public contract (JSON keys and CSV columns):
 /// add fields, never rename them.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct SensorResult {
     pub id: String,
     pub x: f64,
     pub y: f64,
     pub bias_deg: f64,
+    #[serde(default)]
     pub n_reports: usize,
+    #[serde(default)]
     pub method: String,
+    #[serde(default = "yes")]
     pub bias_estimated: bool,
     pub bias_spread_deg: Option<f64>,
     pub n_triplets: Option<usize>,
@@ -48,6 +92,7 @@ pub struct SensorResult {
     pub iterations: Option<usize>,
     pub converged: Option<bool>,
     /// Things about the fit a user should act on; empty when there are none.
+    #[serde(default)]
     pub warnings: Vec<String>,
     /// WGS84 latitude and longitude of the sensor (degrees), when the data set is on the
     /// earth (WGS84 tracks, or `--origin`); left out of the JSON otherwise.
@@ -72,11 +117,26 @@ pub struct SensorResult {
     /// The UTC time of second 0 of the data set's times (RFC 3339), when it has one.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub time_epoch: Option<String>,
+    /// `located`, or `unreliable` with the reasons in `status_reasons`.
+    #[serde(default)]
+    pub status: Status,
+    /// Why the answer is unreliable, each with what would fix it; empty when located.
+    #[serde(default)]
+    pub status_reasons: Vec<String>,
+    /// Reports of this sensor left out of its fit, and why.
+    #[serde(default)]
+    pub n_skipped: usize,
+    #[serde(default)]
+    pub skipped: Vec<SkipGroup>,
+    /// How the solver stopped (ml): `step_small`, `cost_flat`, `no_descent_at_minimum`,
+    /// `no_descent`, `max_iterations`.
+    pub termination: Option<String>,
 }
 
 /// What the whole answer was computed in, written beside the sensors in JSON (and in the
 /// GIS files); each part is left out when absent.
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct ResultsMeta {
     /// The UTC time of second 0 (RFC 3339).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -89,10 +149,53 @@ pub struct ResultsMeta {
     /// What was skipped or assumed in reading the inputs.
     #[serde(skip_serializing_if = "Vec::is_empty")]
     pub input_warnings: Vec<String>,
+    /// The run: senloc's version, the method and every option that changes the answer.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub run: Option<RunMeta>,
+    /// Bad rows of the reports skipped that no sensor could be named for.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub unattributed_bad_rows: usize,
+}
+
+fn is_zero(n: &usize) -> bool {
+    *n == 0
+}
+
+/// What a run assumed: enough to compute the same answer again, and for `plot` and
+/// `crlb` to work in the same frame and with the same sound.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct RunMeta {
+    pub senloc_version: String,
+    /// `ml` or `classic`.
+    pub method: String,
+    /// The speed of sound (m/s); `null` for no propagation delay.
+    pub sound_speed_m_s: Option<f64>,
+    /// The air temperature (C) the speed of sound came from, when it was given so.
+    pub temperature_c: Option<f64>,
+    /// `estimate`, or the given bias (degrees, against true north on the earth).
+    pub bias: String,
+    /// A bias prior (degrees): mean and standard deviation.
+    pub bias_prior_deg: Option<[f64; 2]>,
+    pub trust_bias: bool,
+    /// ml's loss: `l2`, `huber`, `andrews`, `cauchy`.
+    pub loss: Option<String>,
+    /// Bearing bins per circle (ml).
+    pub bins: Option<u32>,
+    /// ml's noise model: `constant`, `range`.
+    pub noise_model: Option<String>,
+    /// classic's NPASS and increment factor M.
+    pub passes: Option<usize>,
+    pub increment: Option<usize>,
+    /// Seconds added to every report time.
+    pub time_offset_s: f64,
+    /// The largest track gap allowed (s), when one was given.
+    pub max_gap_s: Option<f64>,
+    pub skip_bad_rows: bool,
 }
 
 /// The local frame's origin.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct OriginMeta {
     pub lat: f64,
     pub lon: f64,
@@ -103,7 +206,7 @@ pub struct OriginMeta {
 }
 
 /// The 95% error ellipse of a position.
-#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Ellipse95 {
     pub semi_major_m: f64,
     pub semi_minor_m: f64,
@@ -112,10 +215,42 @@ pub struct Ellipse95 {
 }
 
 /// A sensor that could not be located, and why.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
 pub struct SensorFailure {
     pub id: String,
     pub error: String,
+    /// Always `failed`.
+    pub status: Status,
+    /// Reports the sensor had that were not skipped.
+    pub n_reports: usize,
+    /// Reports of this sensor left out, and why.
+    pub n_skipped: usize,
+    pub skipped: Vec<SkipGroup>,
+}
+
+impl Default for SensorFailure {
+    fn default() -> Self {
+        SensorFailure {
+            id: String::new(),
+            error: String::new(),
+            status: Status::Failed,
+            n_reports: 0,
+            n_skipped: 0,
+            skipped: Vec::new(),
+        }
+    }
+}
+
+impl SensorFailure {
+    /// A failure with its error and no report counts.
+    pub fn new(id: impl Into<String>, error: impl Into<String>) -> Self {
+        SensorFailure {
+            id: id.into(),
+            error: error.into(),
+            ..SensorFailure::default()
+        }
+    }
 }
 
 fn csv_writer<W: Write>(w: W) -> csv::Writer<W> {
@@ -150,7 +285,7 @@ pub fn write_reports_csv<W: Write>(w: W, rows: &[ReportRow]) -> io::Result<()> {
 }
 
 /// One report's fit, for `--residuals`.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct ResidualRow {
     pub sensor: String,
     pub target: String,
@@ -225,6 +360,83 @@ struct Results<'a> {
     meta: &'a ResultsMeta,
 }
 
+/// A results file as `locate` writes it, read back: every field the writer emits.
+#[derive(Debug, Clone, Default, PartialEq, Deserialize)]
+pub struct ResultsFile {
+    pub sensors: Vec<SensorResult>,
+    #[serde(default)]
+    pub failed: Vec<SensorFailure>,
+    #[serde(flatten)]
+    pub meta: ResultsMeta,
+}
+
+/// The largest coordinate or length (m) a results file may hold: a map is drawn in metres
+/// about the field, and beyond 1e9 m no value is a place.
+pub const MAX_RESULT_M: f64 = 1e9;
+
+/// Reads back the results JSON that `locate` writes; errors name the file, the line and
+/// column of bad JSON, and the sensor and field of a value beyond sense.
+pub fn parse_results_json(
+    text: &str,
+    path: &std::path::Path,
+) -> Result<ResultsFile, crate::InputError> {
+    let shape = "expected {\"sensors\": [...], \"failed\": [...]} as `senloc locate` writes \
+                 it in JSON";
+    let de = &mut serde_json::Deserializer::from_str(text);
+    let r: ResultsFile = serde_path_to_error::deserialize(de).map_err(|e| {
+        let at = e.path().to_string();
+        let inner = e.into_inner();
+        // serde_json's message ends with " at line L column C": the location is given
+        // before the message instead.
+        let message = inner.to_string();
+        let message = message
+            .rsplit_once(" at line ")
+            .map_or(message.as_str(), |(m, _)| m)
+            .to_string();
+        let err = if inner.is_syntax() || inner.is_eof() {
+            crate::InputError::new(
+                path,
+                format!("not JSON ({message}, column {}); {shape}", inner.column()),
+            )
+        } else if at == "." {
+            crate::InputError::new(path, format!("{message}; {shape}"))
+        } else {
+            crate::InputError::new(path, message).with_field(at)
+        };
+        err.with_line(inner.line())
+    })?;
+    for s in &r.sensors {
+        let bad = |field: &str, why: String| {
+            crate::InputError::new(path, format!("sensor '{}': {why}", s.id)).with_field(field)
+        };
+        for (field, v) in [("x", s.x), ("y", s.y)] {
+            if v.is_nan() || v.abs() >= MAX_RESULT_M {
+                return Err(bad(
+                    field,
+                    format!(
+                        "{} is too large for a position in metres",
+                        senloc_core::fmt::number(v)
+                    ),
+                ));
+            }
+        }
+        if let Some(e) = s.ellipse95 {
+            let (a, b) = (e.semi_major_m, e.semi_minor_m);
+            if !(a >= 0.0 && b >= 0.0 && a < MAX_RESULT_M && b < MAX_RESULT_M) {
+                return Err(bad(
+                    "ellipse95",
+                    format!(
+                        "semi-axes {} and {} m: expected lengths of 0 to 1e9 m",
+                        senloc_core::fmt::number(a),
+                        senloc_core::fmt::number(b)
+                    ),
+                ));
+            }
+        }
+    }
+    Ok(r)
+}
+
 /// Writes `{"sensors": [...], "failed": [...]}`, pretty-printed, with a final newline.
 pub fn write_results_json<W: Write>(
     w: W,
@@ -257,11 +469,37 @@ fn opt<T: ToString>(v: Option<T>) -> String {
     v.map(|v| v.to_string()).unwrap_or_default()
 }
 
-/// Writes one row per located sensor; `increments` are joined by ';', warnings by ' | ',
-/// the ellipse is flattened into `ellipse95_*` columns, absent values are empty.
-/// Columns `lat`, `lon`, `origin_lat`, `origin_lon`, `ground_alt_m`, `convergence_deg`
-/// follow when any sensor is on the earth, and `time_epoch` when any has one.
-pub fn write_results_csv<W: Write>(w: W, ok: &[SensorResult]) -> io::Result<()> {
+/// A text cell that a spreadsheet would run as a formula (`=`, `+`, `-`, `@` first, or a
+/// tab or carriage return) is written with a leading `'`, as OWASP advises; numbers are
+/// never text cells here, so a negative number is untouched.
+fn cell(text: &str) -> String {
+    if text.starts_with(['=', '+', '-', '@', '\t', '\r']) {
+        format!("'{text}")
+    } else {
+        text.to_string()
+    }
+}
+
+fn skipped_cell(groups: &[SkipGroup]) -> String {
+    groups
+        .iter()
+        .map(|g| format!("{}: {}", g.message, g.count))
+        .collect::<Vec<_>>()
+        .join(" | ")
+}
+
+/// Writes one row per sensor, located, unreliable or failed (`status`); `increments` are
+/// joined by ';', warnings by ' | ', the ellipse is flattened into `ellipse95_*` columns,
+/// absent values are empty. Columns `lat`, `lon`, `origin_lat`, `origin_lon`,
+/// `ground_alt_m`, `convergence_deg` follow when any sensor is on the earth, and
+/// `time_epoch` when any has one; then `status`, `status_reasons`, `n_skipped`, `skipped`
+/// (each reason with its count), `termination` and `error`. Text that a spreadsheet would
+/// run as a formula starts with `'`.
+pub fn write_results_csv<W: Write>(
+    w: W,
+    ok: &[SensorResult],
+    failed: &[SensorFailure],
+) -> io::Result<()> {
     let mut out = csv_writer(w);
     let geo = ok.iter().any(|r| r.lat.is_some());
     let epoch = ok.iter().any(|r| r.time_epoch.is_some());
@@ -290,19 +528,28 @@ pub fn write_results_csv<W: Write>(w: W, ok: &[SensorResult]) -> io::Result<()> 
         "converged",
         "warnings",
     ];
+    let geo_columns = [
+        "lat",
+        "lon",
+        "origin_lat",
+        "origin_lon",
+        "ground_alt_m",
+        "convergence_deg",
+    ];
     if geo {
-        header.extend([
-            "lat",
-            "lon",
-            "origin_lat",
-            "origin_lon",
-            "ground_alt_m",
-            "convergence_deg",
-        ]);
+        header.extend(geo_columns);
     }
     if epoch {
         header.push("time_epoch");
     }
+    header.extend([
+        "status",
+        "status_reasons",
+        "n_skipped",
+        "skipped",
+        "termination",
+        "error",
+    ]);
     out.write_record(&header)?;
     for r in ok {
         let increments = r
@@ -310,7 +557,7 @@ pub fn write_results_csv<W: Write>(w: W, ok: &[SensorResult]) -> io::Result<()> 
             .as_ref()
             .map(|v| v.iter().map(usize::to_string).collect::<Vec<_>>().join(";"));
         let mut rec = vec![
-            r.id.clone(),
+            cell(&r.id),
             r.x.to_string(),
             r.y.to_string(),
             r.bias_deg.to_string(),
@@ -332,7 +579,7 @@ pub fn write_results_csv<W: Write>(w: W, ok: &[SensorResult]) -> io::Result<()> 
             opt(r.rms_residual_deg),
             opt(r.iterations),
             opt(r.converged),
-            r.warnings.join(" | "),
+            cell(&r.warnings.join(" | ")),
         ];
         if geo {
             rec.extend([
@@ -347,6 +594,35 @@ pub fn write_results_csv<W: Write>(w: W, ok: &[SensorResult]) -> io::Result<()> 
         if epoch {
             rec.push(r.time_epoch.clone().unwrap_or_default());
         }
+        rec.extend([
+            r.status.as_str().to_string(),
+            cell(&r.status_reasons.join(" | ")),
+            r.n_skipped.to_string(),
+            cell(&skipped_cell(&r.skipped)),
+            r.termination.clone().unwrap_or_default(),
+            String::new(),
+        ]);
+        out.write_record(&rec)?;
+    }
+    for f in failed {
+        let mut rec = vec![cell(&f.id)];
+        rec.extend(std::iter::repeat_n(String::new(), 3));
+        rec.push(f.n_reports.to_string());
+        rec.extend(std::iter::repeat_n(String::new(), 18));
+        if geo {
+            rec.extend(std::iter::repeat_n(String::new(), geo_columns.len()));
+        }
+        if epoch {
+            rec.push(String::new());
+        }
+        rec.extend([
+            Status::Failed.as_str().to_string(),
+            String::new(),
+            f.n_skipped.to_string(),
+            cell(&skipped_cell(&f.skipped)),
+            String::new(),
+            cell(&f.error),
+        ]);
         out.write_record(&rec)?;
     }
     out.flush()
@@ -384,18 +660,176 @@ mod tests {
     }
 
     #[test]
-    fn results_csv() {
+    fn results_csv_has_every_sensor_with_its_status() {
         let mut buf = Vec::new();
-        write_results_csv(&mut buf, &[result("s1", true), result("s,2", false)]).unwrap();
+        let mut unreliable = result("s,2", false);
+        unreliable.status = Status::Unreliable;
+        unreliable.status_reasons = vec!["why".into()];
+        unreliable.n_skipped = 3;
+        unreliable.skipped = vec![SkipGroup {
+            reason: "weight_zero".into(),
+            message: "weight 0".into(),
+            count: 3,
+            lines: vec![4, 5, 6],
+        }];
+        let failed = SensorFailure {
+            n_reports: 2,
+            ..SensorFailure::new("=cmd", "too few reports")
+        };
+        write_results_csv(&mut buf, &[result("s1", true), unreliable], &[failed]).unwrap();
         assert_eq!(
             String::from_utf8(buf).unwrap(),
             "id,x,y,bias_deg,n_reports,method,bias_estimated,bias_spread_deg,n_triplets,\
              increments,passes,sd_x,sd_y,cov_xy,sd_bias_deg,ellipse95_semi_major_m,\
              ellipse95_semi_minor_m,ellipse95_orientation_deg,sigma_deg,rms_residual_deg,\
-             iterations,converged,warnings\n\
-             s1,2500.125,-0.1,1.5,48,classic,true,0.25,12,13;14,2,,,,,3,1,45,,,,,a | b\n\
-             \"s,2\",2500.125,-0.1,1.5,48,classic,false,,,,,,,,,,,,,,,,\n"
+             iterations,converged,warnings,status,status_reasons,n_skipped,skipped,\
+             termination,error\n\
+             s1,2500.125,-0.1,1.5,48,classic,true,0.25,12,13;14,2,,,,,3,1,45,,,,,a | b,\
+             located,,0,,,\n\
+             \"s,2\",2500.125,-0.1,1.5,48,classic,false,,,,,,,,,,,,,,,,,unreliable,why,3,\
+             weight 0: 3,,\n\
+             '=cmd,,,,2,,,,,,,,,,,,,,,,,,,failed,,0,,,too few reports\n"
         );
+    }
+
+    #[test]
+    fn formula_cells_are_escaped_and_numbers_are_not() {
+        assert_eq!(cell("=SUM(A1)"), "'=SUM(A1)");
+        assert_eq!(cell("+1"), "'+1");
+        assert_eq!(cell("-x"), "'-x");
+        assert_eq!(cell("@x"), "'@x");
+        assert_eq!(cell("DR100"), "DR100");
+        let mut buf = Vec::new();
+        let mut r = result("ok", false);
+        r.x = -3.5;
+        write_results_csv(&mut buf, &[r], &[]).unwrap();
+        assert!(String::from_utf8(buf).unwrap().contains("\nok,-3.5,"));
+    }
+
+    #[test]
+    fn results_json_round_trips_every_field() {
+        let full = SensorResult {
+            id: "DR1".into(),
+            x: 1.25,
+            y: -2.5,
+            bias_deg: 3.0,
+            n_reports: 40,
+            method: "ml".into(),
+            bias_estimated: true,
+            bias_spread_deg: Some(0.5),
+            n_triplets: Some(9),
+            increments: Some(vec![13]),
+            passes: Some(5),
+            sd_x: Some(1.0),
+            sd_y: Some(2.0),
+            cov_xy: Some(0.1),
+            sd_bias_deg: Some(0.2),
+            ellipse95: Some(Ellipse95 {
+                semi_major_m: 3.0,
+                semi_minor_m: 1.0,
+                orientation_deg: 45.0,
+            }),
+            sigma_deg: Some(0.5),
+            rms_residual_deg: Some(0.49),
+            iterations: Some(4),
+            converged: Some(true),
+            warnings: vec!["w".into()],
+            lat: Some(45.0),
+            lon: Some(7.0),
+            origin_lat: Some(45.0),
+            origin_lon: Some(7.0),
+            ground_alt_m: Some(250.0),
+            convergence_deg: Some(0.01),
+            time_epoch: Some("2024-05-14T09:30:00Z".into()),
+            status: Status::Unreliable,
+            status_reasons: vec!["r".into()],
+            n_skipped: 2,
+            skipped: vec![SkipGroup {
+                reason: "bad_row".into(),
+                message: "m".into(),
+                count: 2,
+                lines: vec![7, 9],
+            }],
+            termination: Some("step_small".into()),
+        };
+        let failed = SensorFailure {
+            n_reports: 1,
+            n_skipped: 1,
+            skipped: full.skipped.clone(),
+            ..SensorFailure::new("F", "too few")
+        };
+        let meta = ResultsMeta {
+            time_epoch: Some("2024-05-14T09:30:00Z".into()),
+            time_epoch_source: Some("s".into()),
+            origin: Some(OriginMeta {
+                lat: 45.0,
+                lon: 7.0,
+                ground_alt_m: 250.0,
+                source: "--origin".into(),
+            }),
+            input_warnings: vec!["i".into()],
+            run: Some(RunMeta {
+                senloc_version: "0.1.0".into(),
+                method: "ml".into(),
+                sound_speed_m_s: Some(340.5),
+                temperature_c: Some(15.0),
+                bias: "estimate".into(),
+                bias_prior_deg: Some([1.0, 2.0]),
+                trust_bias: false,
+                loss: Some("huber".into()),
+                bins: Some(512),
+                noise_model: Some("range".into()),
+                passes: None,
+                increment: None,
+                time_offset_s: 0.5,
+                max_gap_s: Some(10.0),
+                skip_bad_rows: true,
+            }),
+            unattributed_bad_rows: 4,
+        };
+        let mut buf = Vec::new();
+        write_results_json_meta(
+            &mut buf,
+            std::slice::from_ref(&full),
+            std::slice::from_ref(&failed),
+            &meta,
+        )
+        .unwrap();
+        let back = parse_results_json(
+            std::str::from_utf8(&buf).unwrap(),
+            std::path::Path::new("r"),
+        )
+        .unwrap();
+        assert_eq!(back.sensors, vec![full]);
+        assert_eq!(back.failed, vec![failed]);
+        assert_eq!(back.meta, meta);
+    }
+
+    #[test]
+    fn results_json_errors_name_file_line_sensor_and_field() {
+        let err = |t: &str| parse_results_json(t, std::path::Path::new("res.json")).unwrap_err();
+        let e = err("{");
+        assert_eq!(e.line, Some(1));
+        assert!(e.message.contains("as `senloc locate` writes it"), "{e}");
+        assert!(e.message.starts_with("not JSON (EOF while parsing"), "{e}");
+        let e = err("{\"sensors\": [{\"x\": 1}]}");
+        assert_eq!(e.field.as_deref(), Some("sensors[0]"), "{e}");
+        assert!(e.message.contains("missing field `id`"), "{e}");
+        let e = err("{\"sensors\": [{\"id\": \"DR1\", \"x\": \"a\", \"y\": 1, \"bias_deg\": 0}]}");
+        assert_eq!(
+            e.to_string(),
+            "res.json:1: field 'sensors[0].x': invalid type: string \"a\", expected f64"
+        );
+        let e = err("{\"sensors\": [{\"id\": \"DR1\", \"x\": 1e300, \"y\": 1, \"bias_deg\": 0}]}");
+        assert_eq!(
+            e.to_string(),
+            "res.json: field 'x': sensor 'DR1': 1e300 is too large for a position in metres"
+        );
+        let e = err(
+            "{\"sensors\": [{\"id\": \"s\", \"x\": 1, \"y\": 1, \"bias_deg\": 0, \
+             \"ellipse95\": {\"semi_major_m\": 1, \"semi_minor_m\": -1, \"orientation_deg\": 0}}]}",
+        );
+        assert_eq!(e.field.as_deref(), Some("ellipse95"));
     }
 
     #[test]
@@ -409,7 +843,8 @@ mod tests {
         let s = &v["sensors"][0];
         assert_eq!(s["bias_spread_deg"], serde_json::Value::Null);
         assert_eq!(s["increments"], serde_json::Value::Null);
-        assert_eq!(s.as_object().map(|o| o.len()), Some(21));
+        assert_eq!(s.as_object().map(|o| o.len()), Some(26));
+        assert_eq!(s["status"], "located");
         assert_eq!(s["warnings"], serde_json::json!([]));
         assert_eq!(s["ellipse95"], serde_json::Value::Null);
     }
@@ -441,19 +876,20 @@ mod tests {
         r.convergence_deg = Some(-0.1);
         r.time_epoch = Some("2024-05-14T09:30:00Z".into());
         let mut buf = Vec::new();
-        write_results_csv(&mut buf, &[r.clone(), result("s2", false)]).unwrap();
+        write_results_csv(&mut buf, &[r.clone(), result("s2", false)], &[]).unwrap();
         let text = String::from_utf8(buf).unwrap();
         let mut lines = text.lines();
         assert!(lines.next().unwrap().ends_with(
-            ",warnings,lat,lon,origin_lat,origin_lon,ground_alt_m,convergence_deg,time_epoch"
+            ",warnings,lat,lon,origin_lat,origin_lon,ground_alt_m,convergence_deg,time_epoch,\
+             status,status_reasons,n_skipped,skipped,termination,error"
         ));
         assert!(
             lines
                 .next()
                 .unwrap()
-                .ends_with(",,45.5,7.25,45,7,300,-0.1,2024-05-14T09:30:00Z")
+                .ends_with(",,45.5,7.25,45,7,300,-0.1,2024-05-14T09:30:00Z,located,,0,,,")
         );
-        assert!(lines.next().unwrap().ends_with(",,,,,,,,"));
+        assert!(lines.next().unwrap().ends_with(",,,,,,,,located,,0,,,"));
         let meta = ResultsMeta {
             time_epoch: r.time_epoch.clone(),
             input_warnings: vec!["w".into()],
@@ -462,7 +898,7 @@ mod tests {
         let mut buf = Vec::new();
         write_results_json_meta(&mut buf, &[r], &[], &meta).unwrap();
         let v: serde_json::Value = serde_json::from_slice(&buf).unwrap();
-        assert_eq!(v["sensors"][0].as_object().map(|o| o.len()), Some(28));
+        assert_eq!(v["sensors"][0].as_object().map(|o| o.len()), Some(33));
         assert_eq!(v["sensors"][0]["lat"], 45.5);
         assert_eq!(v["time_epoch"], "2024-05-14T09:30:00Z");
         assert_eq!(v["input_warnings"], serde_json::json!(["w"]));

@@ -34,10 +34,12 @@ fn reports_round_trip_through_a_file() {
                 "s\"2\"".into()
             },
             target: Some(format!("t{}", i % 3)),
-            time: v,
-            bearing_deg: -v * 7.0,
-            weight: v.abs() + 0.7,
-            sigma_deg: Some(v.abs() + 0.25),
+            // Awkward digits within the readers' limits of sense (fmod is exact).
+            time: v % 1e10,
+            bearing_deg: (-v * 7.0) % 720.0,
+            weight: (v.abs() % 1e8) + 0.7,
+            sigma_deg: Some((v.abs() % 179.0) + 0.25),
+            snr: None,
             line: i + 2,
         })
         .collect();
@@ -61,6 +63,7 @@ fn reports_without_target_come_back_as_target_1() {
         bearing_deg: 2.0,
         weight: 1.0,
         sigma_deg: None,
+        snr: None,
         line: 2,
     }];
     let mut buf = Vec::new();
@@ -166,10 +169,10 @@ fn results_json_parses_back() {
             ..SensorResult::default()
         },
     ];
-    let failed = vec![SensorFailure {
-        id: "s3".into(),
-        error: "degenerate geometry: the bearings do not move".into(),
-    }];
+    let failed = vec![SensorFailure::new(
+        "s3",
+        "degenerate geometry: the bearings do not move",
+    )];
     let mut buf = Vec::new();
     write_results_json(&mut buf, &ok, &failed).unwrap();
     let v: serde_json::Value = serde_json::from_slice(&buf).unwrap();

@@ -52,10 +52,7 @@ fn fixture() -> Fixture {
             to: [s.x + 100.0, s.y + 1000.0],
         }],
         sensors: vec![s],
-        failed: vec![SensorFailure {
-            id: "bad".into(),
-            error: "too few reports".into(),
-        }],
+        failed: vec![SensorFailure::new("bad", "too few reports")],
         tracks: vec![("T1".into(), vec![[-3000.0, 0.0], [3000.0, 0.0]])],
         meta: ResultsMeta {
             time_epoch: Some("2024-05-14T09:30:00Z".into()),

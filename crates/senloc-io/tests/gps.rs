@@ -100,6 +100,14 @@ fn every_writer_reads_back() {
     }
 }
 
+/// The one file error of a load that must fail as a whole.
+fn input_err(r: Result<senloc_io::Loaded, senloc_io::LoadError>) -> senloc_io::InputError {
+    match r {
+        Err(senloc_io::LoadError::Input(e)) => e,
+        other => panic!("expected a file error, got {other:?}"),
+    }
+}
+
 fn opts() -> LoadOptions {
     LoadOptions::default()
 }
@@ -170,7 +178,7 @@ fn seconds_do_not_meet_utc_without_an_epoch() {
     let tracks = vec![("truck".to_string(), fixes(&secs(30)))];
     let gpx = write_file(dir.path(), "t.gpx", |b| write_gpx(b, &tracks).unwrap());
     let reports = text(dir.path(), "r.csv", "sensor,time,bearing\na,5,10\na,6,12\n");
-    let e = load(&reports, std::slice::from_ref(&gpx), &opts()).unwrap_err();
+    let e = input_err(load(&reports, std::slice::from_ref(&gpx), &opts()));
     assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("time")), "{e}");
     assert!(
         e.message.contains("seconds cannot be matched to UTC times")
@@ -196,7 +204,7 @@ fn seconds_do_not_meet_utc_without_an_epoch() {
         "u.csv",
         "sensor,time,bearing\na,2024-05-14T09:30:05Z,1\n",
     );
-    let e = load(&utc, &[local], &opts()).unwrap_err();
+    let e = input_err(load(&utc, &[local], &opts()));
     assert!(e.file.ends_with("l.csv") && e.line == Some(2), "{e}");
     assert!(e.message.contains("seconds cannot be matched"), "{e}");
 }
@@ -213,20 +221,32 @@ fn gaps_and_reports_outside_every_track() {
         "r.csv",
         "sensor,time,bearing\na,2024-05-14T09:30:05Z,1\na,2024-05-14T09:30:20Z,1\n",
     );
-    let e = load(&r, std::slice::from_ref(&gpx), &opts()).unwrap_err();
-    assert_eq!((e.line, e.field.as_deref()), (Some(3), Some("time")), "{e}");
+    // The gap is named in the notes, and the track knows it: a report emitted in it is
+    // skipped when the sensor is located, never a failure of the whole file.
+    let l = load(&r, std::slice::from_ref(&gpx), &opts()).unwrap();
     assert!(
-        e.message
-            .contains("falls in a gap of 21 s in the track of target 'truck'")
-            && e.message.contains("t.gpx:15 and line 16")
-            && e.message.contains("--max-gap"),
-        "{e}"
+        l.notes.iter().any(|n| n.contains(
+            "t.gpx:15: target 'truck' has a gap of 21 s \
+             between fixes (to line 16), longer than the 10 s allowed"
+        )),
+        "{:?}",
+        l.notes
     );
+    let track = &l.dataset.tracks[0].1;
+    assert!(matches!(
+        track.uncovered(20.0),
+        Some(senloc_core::Uncovered::InGap {
+            from: 9.0,
+            to: 30.0
+        })
+    ));
+    assert_eq!(track.uncovered(5.0), None);
     let ok = LoadOptions {
         max_gap: Some(25.0),
         ..opts()
     };
-    assert!(load(&r, std::slice::from_ref(&gpx), &ok).is_ok());
+    let l = load(&r, std::slice::from_ref(&gpx), &ok).unwrap();
+    assert_eq!(l.dataset.tracks[0].1.uncovered(20.0), None);
 
     // Two targets from two files, named by the files; the reports name none, and each
     // goes to the track its time lies on.
@@ -252,12 +272,24 @@ fn gaps_and_reports_outside_every_track() {
         "r3.csv",
         "sensor,time,bearing\nx,2024-05-14T09:30:25Z,1\nx,2024-05-14T09:30:15Z,2\n",
     );
-    let e = load(&r, &[a, b], &opts()).unwrap_err();
-    assert_eq!((e.line, e.field.as_deref()), (Some(3), Some("time")), "{e}");
+    // Between the tracks, within a minute after 'a' ended: 'a' may still be heard.
+    let l = load(&r, &[a.clone(), b.clone()], &opts()).unwrap();
+    assert_eq!(l.dataset.sensors[0].passes[0].track_index, 0);
+    assert!(l.dataset.sensors[0].skipped.is_empty());
+    let r = text(
+        dir.path(),
+        "r4.csv",
+        "sensor,time,bearing\nx,2024-05-14T09:30:25Z,1\nx,2024-05-14T09:35:15Z,2\n",
+    );
+    let l = load(&r, &[a, b], &opts()).unwrap();
+    let skipped = &l.dataset.sensors[0].skipped;
+    assert_eq!(skipped[0].line, 3);
     assert!(
-        e.message
+        skipped[0]
+            .reason
+            .to_string()
             .contains("lies outside every track ('a' 2024-05-14T09:30:00Z"),
-        "{e}"
+        "{skipped:?}"
     );
 }
 
@@ -278,7 +310,7 @@ fn local_and_geodetic_tracks_need_an_origin() {
         "sensor,target,time,bearing\ns,l,2024-05-14T09:30:05Z,1\ns,g,2024-05-14T09:30:06Z,1\n",
     );
     let tracks = [gpx, local];
-    let e = load(&r, &tracks, &opts()).unwrap_err();
+    let e = input_err(load(&r, &tracks, &opts()));
     assert!(e.file.ends_with("l.csv"), "{e}");
     assert!(e.message.contains("give --origin LAT,LON"), "{e}");
     let l = load(

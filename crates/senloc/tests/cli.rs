@@ -167,11 +167,6 @@ fn bad_report_files_name_file_line_and_field() {
         ),
         ("sensor,time,bearing\nA,1,inf\n", "r.csv:2", &["bearing"]),
         (
-            "sensor,time,bearing\nA,1,2\nA,25,3\n",
-            "r.csv:3",
-            &["time", "span"],
-        ),
-        (
             "sensor,time,bearing,weight\nA,1,2,-1\n",
             "r.csv:2",
             &["weight"],

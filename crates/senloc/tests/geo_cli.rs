@@ -417,10 +417,6 @@ fn bad_gps_input_names_file_and_line() {
             "lat.gpx:5: field 'lat': latitude 95 is outside [-90, 90] degrees",
         ),
         (
-            &gap,
-            "r.csv:2: field 'time': time 2024-05-14T09:30:05Z (5 s) falls in a gap of 30 s",
-        ),
-        (
             &nmea,
             "bad.nmea:2: 'not a sentence' is not an NMEA sentence",
         ),
@@ -430,6 +426,15 @@ fn bad_gps_input_names_file_and_line() {
         assert_eq!(o.status.code(), Some(2), "{track}");
         assert!(stderr(&o).contains(want), "{track}: {}", stderr(&o));
     }
+    // A report in a gap is skipped with the gap named, and its sensor (with nothing else
+    // left) fails: results are written, exit 3, never a failure of the whole file.
+    let o = senloc(&["locate", "--reports", &reports, "--track", &gap]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("gap.gpx:4: target '1' has a gap of 30 s between fixes (to line 5)"),
+        "{e}"
+    );
     // Forcing the format overrides the content.
     let o = senloc(&[
         "locate",

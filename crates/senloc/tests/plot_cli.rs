@@ -186,18 +186,18 @@ fn bad_results_file_is_exit_2_naming_it() {
         (
             "no-sensors.json",
             "{\"located\": []}",
-            vec!["field 'sensors'"],
+            vec!["missing field `sensors`"],
         ),
         (
             "bad-x.json",
             "{\"sensors\": [{\"id\": \"DR100\", \"x\": \"east\", \"y\": 1, \"bias_deg\": 0}]}",
-            vec!["sensor 'DR100'", "field 'x'"],
+            vec!["field 'sensors[0].x'", "expected f64"],
         ),
         (
             "bad-ellipse.json",
             "{\"sensors\": [{\"id\": \"DR100\", \"x\": 1, \"y\": 1, \"bias_deg\": 0, \
              \"ellipse95\": {\"semi_major_m\": 1}}]}",
-            vec!["sensor 'DR100'", "ellipse95", "semi_minor_m"],
+            vec!["field 'sensors[0].ellipse95'", "semi_minor_m"],
         ),
         (
             "stranger.json",

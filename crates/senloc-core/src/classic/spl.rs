@@ -20,6 +20,7 @@
 //!   bearing lines are reported instead of giving a wild point.
 
 use crate::angle::{wrap_around, wrap_pi};
+pub use crate::bias::BiasMode;
 use crate::error::{CoreError, Degeneracy};
 use crate::report::SensorData;
 use crate::sound::{sound_lag_angle, speed_of_sound};
@@ -27,15 +28,6 @@ use crate::track::Trajectory;
 use std::f64::consts::PI;
 
 use super::triplet::triplet_bias;
-
-/// How SPL treats the rotation bias (the listing's KFLAG).
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum BiasMode {
-    /// KFLAG = 0: estimate the bias from triplets.
-    Estimate,
-    /// KFLAG = 1: the bias is given (radians, `reported - true`).
-    Given(f64),
-}
 
 /// SPL's options.
 #[derive(Debug, Clone, Copy, PartialEq)]

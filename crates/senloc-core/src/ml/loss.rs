@@ -18,6 +18,16 @@ impl Loss {
     pub const ANDREWS: Loss = Loss::Andrews(1.339);
     pub const CAUCHY: Loss = Loss::Cauchy(2.385);
 
+    /// The loss's name, as the outputs give it.
+    pub fn name(&self) -> &'static str {
+        match self {
+            Loss::L2 => "l2",
+            Loss::Huber(_) => "huber",
+            Loss::Andrews(_) => "andrews",
+            Loss::Cauchy(_) => "cauchy",
+        }
+    }
+
     /// Whether the loss is redescending, so it needs a start inside the basin (we start
     /// it from the Huber fit).
     pub fn redescending(&self) -> bool {

@@ -1,18 +1,57 @@
 //! The modern locator: maximum likelihood of (x, y, bias) with the exact propagation delay
 //! inside the model, robust losses, calibrated covariance and actionable diagnostics.
+//!
+//! Read in this order, a stage a file:
+//! - [`options`](MlOptions): what the fit assumes (bias given or estimated, a bias prior,
+//!   the loss, bins, the noise model) and the levels of its tests;
+//! - `model` and `problem`: each report's model bearing with the exact emission time and
+//!   its analytic gradient; the residuals, the Jacobian and the costs;
+//! - `start`: a closed-form start, free of local minima, refined on delay-corrected
+//!   positions;
+//! - `lm`: Levenberg-Marquardt with iteratively reweighted least squares, stopping with a
+//!   [`Termination`] reason;
+//! - `fit`: the pipeline of one fit: least squares (or Huber, then the robust loss), the
+//!   binned stage (`binned_stage`, the exact likelihood of binned bearings, `binned`), the
+//!   noise, the covariance (`covariance`), the residuals and the diagnostics
+//!   (`diagnostics`);
+//! - `given_bias`: with the bias given, the test of it against the bearings.
 
 pub mod binned;
+mod binned_stage;
+mod covariance;
+mod diagnostics;
+mod fit;
+mod given_bias;
 mod linalg;
+mod lm;
 mod loss;
 mod model;
-mod solve;
+mod options;
+mod problem;
+mod solution;
 mod start;
 
+pub use crate::warning::Warning;
 pub(crate) use linalg::inv_sym;
 pub use loss::Loss;
 pub use model::{Prediction, predict};
-pub use solve::{
-    GIVEN_BIAS_LEVEL, GIVEN_BIAS_MIN_DOF, MlOptions, MlSolution, NoiseModel, ReportResidual,
-    Warning, locate_ml,
-};
+pub use options::{GIVEN_BIAS_LEVEL, GIVEN_BIAS_MIN_DOF, MlOptions, NoiseModel};
+pub use solution::{MlSolution, ReportResidual, Termination};
 pub use start::closed_form_start;
+
+use crate::bias::BiasMode;
+use crate::error::CoreError;
+use crate::report::SensorData;
+
+/// Locates one sensor by maximum likelihood (or a robust M-estimate).
+///
+/// Every report of the sensor, from every target, enters one fit; each residual recomputes
+/// the exact emission time for the current sensor position. A given bias is tested
+/// against the bearings unless [`MlOptions::check_given_bias`] is off.
+pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
+    let sol = fit::fit(data, opts)?;
+    Ok(match opts.bias {
+        BiasMode::Given(_) => given_bias::test_given_bias(data, opts, sol),
+        BiasMode::Estimate => sol,
+    })
+}

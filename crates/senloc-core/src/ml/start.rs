@@ -8,6 +8,13 @@
 //! asking the targets to lie ahead along the bias-corrected bearings. With three exact
 //! reports this is the exact three-point resection.
 
+use super::loss::Loss;
+use super::options::MlOptions;
+use super::problem::Problem;
+use crate::angle::wrap_pi;
+use crate::bias::BiasMode;
+use crate::error::{CoreError, Degeneracy};
+
 /// One row of the start: a target position, the reported bearing, and a row weight
 /// (`1 / (sigma rho)` makes the algebraic residual approximate the angular one).
 #[derive(Debug, Clone, Copy)]
@@ -105,6 +112,67 @@ pub fn closed_form_start(rows: &[StartRow], bias: Option<f64>) -> Option<(f64, f
     }
     let out = (x0 + cx, y0 + cy, crate::angle::wrap_pi(bias_est));
     (out.0.is_finite() && out.1.is_finite()).then_some(out)
+}
+
+/// The closed-form start, iterated twice on delay-corrected positions with weights
+/// 1/(sigma rho); with a robust loss, the worst residuals are dropped before the last round.
+pub(super) fn start(
+    prob: &Problem<'_>,
+    opts: &MlOptions,
+    at_reception: &[[f64; 2]],
+) -> Result<[f64; 3], CoreError> {
+    let given = match opts.bias {
+        BiasMode::Given(b) => Some(b),
+        BiasMode::Estimate => None,
+    };
+    let mut rows: Vec<StartRow> = prob
+        .reps
+        .iter()
+        .zip(at_reception)
+        .map(|(r, p)| StartRow {
+            px: p[0],
+            py: p[1],
+            alpha: r.alpha,
+            w: 1.0 / r.noise(),
+        })
+        .collect();
+    let fail = || -> CoreError { Degeneracy::ParallelLines { cond: 0.0 }.into() };
+    let (mut x, mut y, mut b) = closed_form_start(&rows, given).ok_or_else(fail)?;
+    // One weighted round on delay-corrected positions brings the start close enough for
+    // Levenberg-Marquardt; a robust loss gets a second that drops the worst residuals.
+    let rounds = if opts.loss == Loss::L2 { 1 } else { 2 };
+    for round in 0..rounds {
+        let e = prob.eval(&[x, y, b])?;
+        prob.refresh_noise(&e);
+        let cut = if round == 0 {
+            f64::INFINITY
+        } else {
+            3.0 * prob.mad_sigma(&e)
+        };
+        rows.clear();
+        for (i, r) in prob.reps.iter().enumerate() {
+            if (e.r[i] / r.noise()).abs() > cut {
+                continue;
+            }
+            rows.push(StartRow {
+                px: e.p[i][0],
+                py: e.p[i][1],
+                alpha: r.alpha,
+                w: 1.0 / (r.noise() * e.rho[i].max(1.0)),
+            });
+        }
+        match closed_form_start(&rows, given) {
+            Some(s) => (x, y, b) = s,
+            None => break,
+        }
+    }
+    if let Some((m, _)) = opts.bias_prior {
+        if given.is_none() && wrap_pi(b - m).abs() > std::f64::consts::FRAC_PI_2 {
+            // The data's branch contradicts the compass: trust the compass for the start.
+            b = m;
+        }
+    }
+    Ok([x, y, b])
 }
 
 #[cfg(test)]

@@ -195,6 +195,7 @@ fn locate(
             sound_speed: sim.locator.sound_speed,
             ..MlOptions::default()
         },
+        temperature_c: None,
     };
     // The timed part: what `senloc locate` does, parsing and output included.
     let t1 = Instant::now();
@@ -205,7 +206,7 @@ fn locate(
     )
     .data_err()?;
     let t_parse = t1.elapsed().as_secs_f64();
-    let done = senloc_app::locate(&loaded, &settings, false);
+    let done = senloc_app::locate(&loaded, &settings, false, super::locate::cli_hint);
     let t_solve = t1.elapsed().as_secs_f64() - t_parse;
     let buf = senloc_app::format_located(
         &loaded,
@@ -213,6 +214,7 @@ fn locate(
         ResultFormat::Json,
         false,
         settings.sound_speed(),
+        None,
     )
     .map_err(output_failure)?;
     std::fs::write(dir.join("results.json"), &buf).other_ctx("writing results.json")?;

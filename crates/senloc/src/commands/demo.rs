@@ -3,7 +3,7 @@
 //! estimate and error.
 
 use super::APPENDIX_A;
-use super::locate::{load, report_failures};
+use super::locate::{cli_hint, load, report_failures};
 use super::simulate::write_simulation;
 use crate::cli::{DemoArgs, Method};
 use crate::exit::{DataContext, Failure};
@@ -47,11 +47,12 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
             },
             ..MlOptions::default()
         },
+        temperature_c: None,
     };
-    let classic = locate_planar(&ds, &settings(Method::Classic), false);
-    report_failures(&reports, &classic.failed, classic.ok.len())?;
-    let ml = locate_planar(&ds, &settings(Method::Ml), false);
-    report_failures(&reports, &ml.failed, ml.ok.len())?;
+    let classic = locate_planar(&ds, &settings(Method::Classic), false, cli_hint);
+    let classic_status = report_failures(&reports, &classic);
+    let ml = locate_planar(&ds, &settings(Method::Ml), false, cli_hint);
+    let ml_status = report_failures(&reports, &ml);
 
     let truth: Vec<senloc_io::TruthRow> = sim
         .truth
@@ -155,5 +156,5 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
         plots.display()
     );
     print!("{out}");
-    Ok(())
+    classic_status.and(ml_status)
 }

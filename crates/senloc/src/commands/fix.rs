@@ -64,10 +64,7 @@ pub fn run(a: &FixArgs) -> Result<(), Failure> {
                     converged: f.converged,
                 });
             }
-            Err(e) => failed.push(SensorFailure {
-                id: g.group.clone(),
-                error: e.to_string(),
-            }),
+            Err(e) => failed.push(SensorFailure::new(g.group.clone(), e.to_string())),
         }
     }
     let mut out = Vec::new();

@@ -5,11 +5,12 @@ use crate::cli::Method;
 use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
 use clap::ValueEnum;
-use senloc_app::{LocateSettings, OutputError, ResultFormat};
+use senloc_app::{LocateSettings, Located, OutputError, ResultFormat};
 use senloc_core::classic::{BiasMode, ClassicOptions};
 use senloc_core::ml::{Loss, MlOptions, NoiseModel};
 use senloc_core::sound::speed_of_sound;
-use senloc_io::{Dataset, LoadOptions, SensorFailure, TrackFormat};
+use senloc_core::warning::Hint;
+use senloc_io::{Dataset, LoadError, LoadOptions, Status, TrackFormat};
 use std::path::Path;
 use std::path::PathBuf;
 
@@ -89,6 +90,15 @@ pub struct LocateArgs {
     /// GPS tracks; x, y tracks are checked only when this is given).
     #[arg(long)]
     pub max_gap: Option<f64>,
+    /// Skip the reports' bad rows (a bearing of `2 63`, `NaN`, a stray text line), each
+    /// counted against its sensor in the output, instead of stopping with all of them
+    /// listed.
+    #[arg(long)]
+    pub skip_bad_rows: bool,
+    /// With --skip-bad-rows: write the skipped rows here (CSV: file, line, field, reason,
+    /// row).
+    #[arg(long, requires = "skip_bad_rows")]
+    pub rejects: Option<PathBuf>,
     /// With --format geojson or kml: a line per report, from the sensor along its bearing
     /// less the bias.
     #[arg(long)]
@@ -106,6 +116,11 @@ pub struct LocateArgs {
     /// A prior on the bias, `DEG,SD` in degrees (a compass reading and its accuracy); ml.
     #[arg(long, allow_hyphen_values = true)]
     pub bias_prior: Option<String>,
+    /// The bearing noise (degrees) of every report without a `sigma` of its own, known
+    /// instead of estimated from the residuals (the 95% ellipse then takes the chi-square
+    /// quantile, 5.99; with sigma estimated it takes 2 F(2, dof)); ml.
+    #[arg(long)]
+    pub sigma: Option<f64>,
     /// Loss of the ml fit.
     #[arg(long, value_enum, default_value_t = LossArg::L2)]
     pub loss: LossArg,
@@ -175,14 +190,25 @@ pub fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
             || a.loss != LossArg::L2
             || a.bins.is_some()
             || a.noise_model != NoiseArg::Constant
-            || a.residuals.is_some())
+            || a.residuals.is_some()
+            || a.sigma.is_some())
     {
         return Err(Failure::Data(anyhow!(
-            "--bias-prior, --trust-bias, --loss, --bins, --noise-model and --residuals belong \
-             to --method ml; the 1975 method has no such options (it takes a given bias as \
-             exact)"
+            "--bias-prior, --trust-bias, --loss, --bins, --noise-model, --sigma and \
+             --residuals belong to --method ml; the 1975 method has no such options (it takes \
+             a given bias as exact)"
         )));
     }
+    let sigma = match a.sigma {
+        Some(s) if s.is_finite() && (1e-6..=180.0).contains(&s) => Some(s.to_radians()),
+        Some(s) => {
+            return Err(Failure::Data(anyhow!(
+                "--sigma {}: expected a bearing noise in degrees, 1e-6 to 180",
+                senloc_core::fmt::number(s)
+            )));
+        }
+        None => None,
+    };
     let settings = LocateSettings {
         method: a.method.into(),
         classic: ClassicOptions {
@@ -207,8 +233,10 @@ pub fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
                 NoiseArg::Range => NoiseModel::SqrtRange,
             },
             check_given_bias: !a.trust_bias,
+            sigma,
             ..MlOptions::default()
         },
+        temperature_c: a.temperature.filter(|_| a.sound_speed.is_none()),
     };
     settings.validate().data_err()?;
     Ok(settings)
@@ -270,7 +298,8 @@ pub fn sound_speed(temperature: Option<f64>, speed: Option<&str>) -> Result<f64,
 /// Reads and checks the reports and track files (any track format, default options);
 /// notes on the input go to standard error.
 pub fn load(reports: &Path, track: &Path) -> Result<Dataset, Failure> {
-    let l = senloc_io::load(reports, &[track.to_path_buf()], &LoadOptions::default()).data_err()?;
+    let l = senloc_io::load(reports, &[track.to_path_buf()], &LoadOptions::default())
+        .map_err(load_failure)?;
     for n in &l.notes {
         eprintln!("senloc: warning: {n}");
     }
@@ -336,6 +365,7 @@ pub fn load_options(a: &LocateArgs) -> Result<LoadOptions, Failure> {
         time_offset: a.time_offset,
         time_epoch,
         max_gap: a.max_gap,
+        skip_bad_rows: a.skip_bad_rows,
     })
 }
 
@@ -362,6 +392,32 @@ pub fn output_failure(e: OutputError) -> Failure {
     }
 }
 
+/// The words of the command line for what a user can do about a warning.
+pub fn cli_hint(h: Hint) -> Option<String> {
+    Some(
+        match h {
+            Hint::BiasPrior => "--bias-prior DEG,SD gives a compass reading",
+            Hint::Residuals => "--residuals FILE shows each report's residual",
+            Hint::TrustBias => "--trust-bias keeps the given bias",
+            Hint::GiveBias => "--bias DEG gives it",
+            Hint::RobustLoss => "--loss huber or --loss andrews",
+            Hint::GiveSigma => "--sigma DEG, or a sigma column, gives the noise",
+        }
+        .to_string(),
+    )
+}
+
+/// The CLI's words for a data set that could not be loaded.
+pub fn load_failure(e: LoadError) -> Failure {
+    match e {
+        LoadError::BadRows(b) => Failure::Data(anyhow!(
+            "{b}\ngive --skip-bad-rows to locate from the good rows (each bad one counted \
+             against its sensor), and --rejects FILE to keep the bad ones with their reason"
+        )),
+        LoadError::Input(e) => Failure::Data(e.into()),
+    }
+}
+
 pub fn run(a: &LocateArgs) -> Result<(), Failure> {
     let settings = settings_from_args(a)?;
     let options = load_options(a)?;
@@ -371,21 +427,45 @@ pub fn run(a: &LocateArgs) -> Result<(), Failure> {
             "--rays draws bearing rays in --format geojson or kml"
         )));
     }
-    let loaded = senloc_io::load(&a.reports, &a.track, &options).data_err()?;
+    let loaded = senloc_io::load(&a.reports, &a.track, &options).map_err(load_failure)?;
     for n in &loaded.notes {
         eprintln!("senloc: warning: {n}");
     }
     if loaded.frame.is_none() && format.is_geographic() {
         return Err(output_failure(OutputError::NoOrigin { format }));
     }
-    let done = senloc_app::locate(&loaded, &settings, a.residuals.is_some());
-    let buf = senloc_app::format_located(&loaded, &done, format, a.rays, settings.sound_speed())
-        .map_err(output_failure)?;
+    let done = senloc_app::locate(&loaded, &settings, a.residuals.is_some(), cli_hint);
+    let run = settings.run_meta(&options);
+    let buf = senloc_app::format_located(
+        &loaded,
+        &done,
+        format,
+        a.rays,
+        settings.sound_speed(),
+        Some(&run),
+    )
+    .map_err(output_failure)?;
     super::emit(&buf, a.output.as_deref())?;
+    if let Some(p) = &a.rejects {
+        let mut out = Vec::new();
+        senloc_io::badrows::write_rejects_csv(
+            &mut out,
+            &a.reports.display().to_string(),
+            &loaded.bad_rows,
+        )
+        .other_ctx("formatting the rejects")?;
+        super::emit(&out, Some(p))?;
+        eprintln!(
+            "senloc: wrote {} rejected row(s) to {}",
+            loaded.bad_rows.len(),
+            p.display()
+        );
+    }
     if let Some(p) = &a.residuals {
-        let f = std::fs::File::create(p).other_ctx(format!("creating {}", p.display()))?;
-        senloc_io::write_residuals_csv(std::io::BufWriter::new(f), &done.residuals)
-            .other_ctx(format!("writing {}", p.display()))?;
+        let mut out = Vec::new();
+        senloc_io::write_residuals_csv(&mut out, &done.residuals)
+            .other_ctx("formatting the residuals")?;
+        super::emit(&out, Some(p))?;
     }
     if let Some(dir) = &a.plot {
         let opts = super::plot::PlotOptions {
@@ -400,20 +480,55 @@ pub fn run(a: &LocateArgs) -> Result<(), Failure> {
         for w in &r.warnings {
             eprintln!("senloc: warning: sensor '{}': {w}", r.id);
         }
+        for w in &r.status_reasons {
+            eprintln!("senloc: sensor '{}' is unreliable: {w}", r.id);
+        }
     }
-    report_failures(&a.reports, &done.failed, done.ok.len())
+    report_skipped(&done);
+    report_failures(&a.reports, &done)
 }
 
-/// Names every sensor that could not be located; a partial result (exit 3) when any failed.
-pub fn report_failures(
-    reports: &Path,
-    failed: &[SensorFailure],
-    n_ok: usize,
-) -> Result<(), Failure> {
-    if failed.is_empty() {
+/// Sums up on standard error the reports left out, by reason, over every sensor.
+pub fn report_skipped(done: &Located) {
+    let mut by_reason: Vec<(String, usize, usize)> = Vec::new();
+    let groups = done
+        .ok
+        .iter()
+        .map(|r| &r.skipped)
+        .chain(done.failed.iter().map(|f| &f.skipped));
+    for sensor in groups {
+        for g in sensor {
+            match by_reason.iter_mut().find(|(m, _, _)| *m == g.message) {
+                Some(e) => {
+                    e.1 += g.count;
+                    e.2 += 1;
+                }
+                None => by_reason.push((g.message.clone(), g.count, 1)),
+            }
+        }
+    }
+    let total: usize = by_reason.iter().map(|e| e.1).sum();
+    if total == 0 {
+        return;
+    }
+    eprintln!("senloc: skipped {total} report(s), each counted in its sensor's n_skipped:");
+    for (message, n, sensors) in &by_reason {
+        eprintln!("senloc:   {n} of {sensors} sensor(s): {message}");
+    }
+}
+
+/// Names every sensor that could not be located or is unreliable; a partial result
+/// (exit 3) when any is.
+pub fn report_failures(reports: &Path, done: &Located) -> Result<(), Failure> {
+    let unreliable = done
+        .ok
+        .iter()
+        .filter(|r| r.status == Status::Unreliable)
+        .count();
+    if done.failed.is_empty() && unreliable == 0 {
         return Ok(());
     }
-    for f in failed {
+    for f in &done.failed {
         eprintln!(
             "senloc: {}: sensor '{}': {}",
             reports.display(),
@@ -421,9 +536,16 @@ pub fn report_failures(
             f.error
         );
     }
+    let total = done.ok.len() + done.failed.len();
+    let mut parts = Vec::new();
+    if !done.failed.is_empty() {
+        parts.push(format!("{} could not be located", done.failed.len()));
+    }
+    if unreliable > 0 {
+        parts.push(format!("{unreliable} are unreliable"));
+    }
     Err(Failure::Partial(anyhow!(
-        "{} of {} sensors could not be located (the others are in the output)",
-        failed.len(),
-        failed.len() + n_ok
+        "of {total} sensors, {} (all are in the output, with their status)",
+        parts.join(" and ")
     )))
 }

@@ -14,8 +14,7 @@ use senloc_core::{Track, Trajectory};
 use senloc_io::plot::{
     BearingLines, FieldPlot, ReportMark, SensorLayer, TrackLine, Window, field_plot,
 };
-use senloc_io::{Dataset, Ellipse95, SensorFailure, SensorResult, TruthRow};
-use serde_json::{Map, Value};
+use senloc_io::{Dataset, ResultsFile, SensorFailure, SensorResult, TruthRow};
 
 use crate::commands::locate;
 use crate::exit::{DataContext, Failure, OtherContext};
@@ -85,7 +84,11 @@ pub fn run(a: &PlotArgs) -> Result<(), Failure> {
     let sound_speed = locate::sound_speed(a.temperature, a.sound_speed.as_deref())?;
     let window = a.window.as_deref().map(parse_window).transpose()?;
     let ds = locate::load(&a.reports, &a.track)?;
-    let (results, failed) = read_results(&a.results)?;
+    let ResultsFile {
+        sensors: results,
+        failed,
+        ..
+    } = read_results(&a.results)?;
     for r in &results {
         if !ds.sensors.iter().any(|s| s.id == r.id) {
             return Err(Failure::Data(anyhow!(
@@ -427,230 +430,20 @@ fn parse_window(s: &str) -> Result<Window, Failure> {
 }
 
 /// Reads the results JSON of `senloc locate`; errors name the file and, where they can,
-/// the sensor and the field.
-pub fn read_results(path: &Path) -> Result<(Vec<SensorResult>, Vec<SensorFailure>), Failure> {
+/// the line, the sensor and the field.
+pub fn read_results(path: &Path) -> Result<ResultsFile, Failure> {
     let text = std::fs::read_to_string(path)
         .data_ctx(format!("{}: cannot read the results", path.display()))?;
     parse_results(&text, path)
 }
 
-fn parse_results(
-    text: &str,
-    path: &Path,
-) -> Result<(Vec<SensorResult>, Vec<SensorFailure>), Failure> {
-    let file = path.display();
-    let shape = "expected {\"sensors\": [...], \"failed\": [...]} as `senloc locate --format \
-                 json` writes it";
-    let v: Value = serde_json::from_str(text)
-        .map_err(|e| Failure::Data(anyhow!("{file}: not JSON ({e}); {shape}")))?;
-    let Value::Object(top) = v else {
-        return Err(Failure::Data(anyhow!("{file}: not an object; {shape}")));
-    };
-    let Some(Value::Array(sensors)) = top.get("sensors") else {
-        return Err(Failure::Data(anyhow!(
-            "{file}: field 'sensors': missing or not a list; {shape}"
-        )));
-    };
-    let mut ok = Vec::new();
-    for (i, s) in sensors.iter().enumerate() {
-        let Value::Object(o) = s else {
-            return Err(Failure::Data(anyhow!(
-                "{file}: sensors[{i}]: not an object"
-            )));
-        };
-        let id = match o.get("id") {
-            Some(Value::String(id)) => id.clone(),
-            _ => {
-                return Err(Failure::Data(anyhow!(
-                    "{file}: sensors[{i}]: field 'id': missing or not a string"
-                )));
-            }
-        };
-        let r = sensor_result(o, id.clone())
-            .map_err(|e| Failure::Data(anyhow!("{file}: sensor '{id}': {e}")))?;
-        ok.push(r);
-    }
-    let mut failed = Vec::new();
-    match top.get("failed") {
-        None | Some(Value::Null) => {}
-        Some(Value::Array(list)) => {
-            for (i, f) in list.iter().enumerate() {
-                let (Some(Value::String(id)), error) = (f.get("id"), f.get("error")) else {
-                    return Err(Failure::Data(anyhow!(
-                        "{file}: failed[{i}]: field 'id': missing or not a string"
-                    )));
-                };
-                failed.push(SensorFailure {
-                    id: id.clone(),
-                    error: error.and_then(Value::as_str).unwrap_or("").to_string(),
-                });
-            }
-        }
-        Some(_) => {
-            return Err(Failure::Data(anyhow!("{file}: field 'failed': not a list")));
-        }
-    }
-    Ok((ok, failed))
-}
-
-fn kind(v: &Value) -> &'static str {
-    match v {
-        Value::Null => "null",
-        Value::Bool(_) => "a boolean",
-        Value::Number(_) => "a number",
-        Value::String(_) => "a string",
-        Value::Array(_) => "a list",
-        Value::Object(_) => "an object",
-    }
-}
-
-/// A finite number at `key`; `Ok(None)` when absent or null and not `required`.
-fn number(o: &Map<String, Value>, key: &str, required: bool) -> Result<Option<f64>, String> {
-    match o.get(key) {
-        None | Some(Value::Null) if !required => Ok(None),
-        None => Err(format!("field '{key}': missing")),
-        Some(v) => match v.as_f64() {
-            // A map is drawn in metres about the field: beyond 1e9 m no value is a place.
-            Some(x) if x.is_finite() && x.abs() < 1e9 => Ok(Some(x)),
-            Some(x) if x.is_finite() => Err(format!(
-                "field '{key}': {x:e} is too large for a position or size in metres"
-            )),
-            _ => Err(format!(
-                "field '{key}': expected a number, found {}",
-                kind(v)
-            )),
-        },
-    }
-}
-
-fn sensor_result(o: &Map<String, Value>, id: String) -> Result<SensorResult, String> {
-    let req = |k: &str| number(o, k, true).map(|v| v.unwrap_or(0.0));
-    let ellipse95 = match o.get("ellipse95") {
-        None | Some(Value::Null) => None,
-        Some(Value::Object(e)) => {
-            let f = |k: &str| {
-                number(e, k, true)
-                    .map(|v| v.unwrap_or(0.0))
-                    .map_err(|m| format!("ellipse95: {m}"))
-            };
-            let (a, b, o) = (
-                f("semi_major_m")?,
-                f("semi_minor_m")?,
-                f("orientation_deg")?,
-            );
-            if a < 0.0 || b < 0.0 {
-                return Err(format!(
-                    "ellipse95: semi-axes {a} and {b} m: expected lengths of at least 0"
-                ));
-            }
-            Some(Ellipse95 {
-                semi_major_m: a,
-                semi_minor_m: b,
-                orientation_deg: o,
-            })
-        }
-        Some(v) => {
-            return Err(format!(
-                "field 'ellipse95': expected an object or null, found {}",
-                kind(v)
-            ));
-        }
-    };
-    let text = |k: &str| o.get(k).and_then(Value::as_str).unwrap_or("").to_string();
-    let warnings = match o.get("warnings") {
-        Some(Value::Array(w)) => w
-            .iter()
-            .filter_map(|x| x.as_str().map(str::to_string))
-            .collect(),
-        _ => Vec::new(),
-    };
-    Ok(SensorResult {
-        id,
-        x: req("x")?,
-        y: req("y")?,
-        bias_deg: req("bias_deg")?,
-        n_reports: o.get("n_reports").and_then(Value::as_u64).unwrap_or(0) as usize,
-        method: text("method"),
-        bias_estimated: o
-            .get("bias_estimated")
-            .and_then(Value::as_bool)
-            .unwrap_or(true),
-        sd_bias_deg: number(o, "sd_bias_deg", false)?,
-        ellipse95,
-        sigma_deg: number(o, "sigma_deg", false)?,
-        warnings,
-        ..SensorResult::default()
-    })
+fn parse_results(text: &str, path: &Path) -> Result<ResultsFile, Failure> {
+    senloc_io::write::parse_results_json(text, path).data_err()
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    fn err(text: &str) -> String {
-        match parse_results(text, Path::new("res.json")) {
-            Ok(_) => panic!("expected an error"),
-            Err(e) => {
-                assert_eq!(e.code(), 2);
-                e.message()
-            }
-        }
-    }
-
-    #[test]
-    fn reads_what_locate_writes() {
-        let mut buf = Vec::new();
-        let r = SensorResult {
-            id: "a".into(),
-            x: 1.5,
-            y: -2.0,
-            bias_deg: 0.25,
-            method: "ml".into(),
-            ellipse95: Some(Ellipse95 {
-                semi_major_m: 3.0,
-                semi_minor_m: 1.0,
-                orientation_deg: 45.0,
-            }),
-            ..SensorResult::default()
-        };
-        let f = SensorFailure {
-            id: "b".into(),
-            error: "too few reports".into(),
-        };
-        senloc_io::write_results_json(&mut buf, std::slice::from_ref(&r), std::slice::from_ref(&f))
-            .unwrap();
-        let (ok, failed) =
-            parse_results(std::str::from_utf8(&buf).unwrap(), Path::new("r")).unwrap();
-        assert_eq!((ok[0].x, ok[0].y, ok[0].bias_deg), (1.5, -2.0, 0.25));
-        assert_eq!(ok[0].ellipse95, r.ellipse95);
-        assert_eq!(failed, vec![f]);
-    }
-
-    #[test]
-    fn errors_name_file_sensor_and_field() {
-        assert!(err("{").starts_with("res.json: not JSON"));
-        assert!(err("[]").starts_with("res.json: not an object"));
-        assert!(err("{\"x\": 1}").starts_with("res.json: field 'sensors'"));
-        assert_eq!(
-            err("{\"sensors\": [{\"x\": 1}]}"),
-            "res.json: sensors[0]: field 'id': missing or not a string"
-        );
-        assert_eq!(
-            err("{\"sensors\": [{\"id\": \"DR1\", \"x\": \"a\", \"y\": 1, \"bias_deg\": 0}]}"),
-            "res.json: sensor 'DR1': field 'x': expected a number, found a string"
-        );
-        assert_eq!(
-            err("{\"sensors\": [{\"id\": \"DR1\", \"x\": 1, \"bias_deg\": 0}]}"),
-            "res.json: sensor 'DR1': field 'y': missing"
-        );
-        assert!(
-            err(
-                "{\"sensors\": [{\"id\": \"s\", \"x\": 1, \"y\": 1, \"bias_deg\": 0, \
-                 \"ellipse95\": {\"semi_major_m\": 1, \"semi_minor_m\": -1, \"orientation_deg\": 0}}]}"
-            )
-            .contains("sensor 's': ellipse95: semi-axes")
-        );
-    }
 
     #[test]
     fn sanitised_names() {

@@ -147,6 +147,7 @@ fn report_rows(sim: &Simulation) -> Vec<ReportRow> {
             bearing_deg: r.bearing_deg,
             weight: r.weight,
             sigma_deg: None,
+            snr: None,
             line: i + 2,
         })
         .collect()

@@ -1,0 +1,241 @@
+//! One fit of the modern locator, as a pipeline of its stages: the problem, the start, the
+//! (robust) least-squares stages, the binned stage, the noise, the covariance, the
+//! residuals and the diagnostics.
+
+use super::covariance::{covariance, residual_rows};
+use super::diagnostics::{Context, diagnose};
+use super::linalg::inv_sym;
+use super::lm::LmRun;
+use super::loss::Loss;
+use super::options::{MlOptions, NoiseModel};
+use super::problem::{Objective, Problem};
+use super::solution::MlSolution;
+use super::solution::{Termination, ellipse_k2};
+use super::start::start;
+use crate::angle::wrap_pi;
+use crate::bias::BiasMode;
+use crate::error::CoreError;
+use crate::reliability::assess;
+use crate::report::SensorData;
+use crate::track::{Track, Trajectory};
+use crate::warning::{RMS_ABOVE_SIGMA, WILD_BEARING_SD, Warning};
+
+/// [`super::locate_ml`] without the test of a given bias.
+pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
+    opts.validate()?;
+    let (prob, at_reception) = Problem::new(data, opts)?;
+    let p0 = start(&prob, opts, &at_reception)?;
+    let mut run = m_stages(&prob, opts, p0)?;
+    // Binned reports: refine by their exact likelihood, from the least-squares answer. A
+    // robust loss keeps its own objective, since under the interval likelihood one wild
+    // bearing would weigh as much as its distance from its bin.
+    if let (Some(width), Loss::L2) = (opts.bin_width, opts.loss) {
+        run = prob.binned_stage(run, width, opts.max_iter)?;
+    }
+    let sigma = if prob.sigma_known {
+        1.0
+    } else {
+        prob.scale_for(opts.loss, &run.e)
+    };
+    let cov = covariance(&prob, &run.e, sigma, opts)?;
+    let residuals = residual_rows(&prob, &run.e, sigma, opts.loss);
+    let n = prob.n();
+    let rms = (run.e.r.iter().map(|r| r * r).sum::<f64>() / n as f64).sqrt();
+
+    let mut warnings = Vec::new();
+    if !run.termination.converged() {
+        warnings.push(Warning::NotConverged {
+            iterations: run.iterations,
+        });
+    }
+    let n_out = residuals.iter().filter(|r| r.outlier).count();
+    if n_out > 0 && opts.loss != Loss::L2 {
+        // Said only where the down-weighting mattered: the robust answer stands more than
+        // a standard deviation from least squares' from the same point.
+        let moved = moved_from_least_squares(&prob, &run, sigma, &cov.cov, opts.max_iter)?;
+        if moved > 1.0 {
+            warnings.push(Warning::Outliers {
+                n: n_out,
+                of: n,
+                moved_sd: moved,
+            });
+        }
+    }
+    if opts.loss == Loss::L2 && n > prob.np {
+        // A robust scale, so one wild bearing does not hide itself by inflating sigma.
+        let scale = if prob.sigma_known {
+            1.0
+        } else {
+            prob.mad_sigma(&run.e)
+        };
+        let (wild, worst) = (0..n)
+            .map(|i| (run.e.r[i] / prob.sd(i, scale)).abs())
+            .filter(|u| *u > WILD_BEARING_SD)
+            .fold((0, 0.0f64), |(k, w), u| (k + 1, w.max(u)));
+        if wild > 0 {
+            warnings.push(Warning::WildBearings {
+                n: wild,
+                of: n,
+                worst_sd: worst,
+            });
+        }
+    }
+    if prob.sigma_known && n > prob.np {
+        let given = (prob.reps.iter().map(|r| r.noise().powi(2)).sum::<f64>() / n as f64).sqrt();
+        if rms > RMS_ABOVE_SIGMA * given {
+            warnings.push(Warning::RmsAboveSigma {
+                rms_deg: rms.to_degrees(),
+                sigma_deg: given.to_degrees(),
+            });
+        }
+    }
+    let n_extrap = prob
+        .reps
+        .iter()
+        .zip(&run.e.tau)
+        .filter(|(r, tau)| {
+            let (a, b) = r.track.span();
+            matches!(r.track, Track::Sampled(_)) && (**tau < a - 1e-9 || **tau > b + 1e-9)
+        })
+        .count();
+    if n_extrap > 0 {
+        warnings.push(Warning::ExtrapolatedTrack { n: n_extrap });
+    }
+    if opts.diagnostics {
+        let ctx = Context {
+            prob: &prob,
+            e: &run.e,
+            info: &cov.info,
+            data,
+            opts,
+            rms,
+            sigma,
+        };
+        diagnose(&ctx, &mut warnings)?;
+    }
+
+    let closest = run.e.rho.iter().copied().fold(f64::INFINITY, f64::min);
+    let estimating = matches!(opts.bias, BiasMode::Estimate);
+    let ellipse = crate::uncertainty::Ellipse::from_cov(
+        [
+            [cov.cov[0][0], cov.cov[0][1]],
+            [cov.cov[1][0], cov.cov[1][1]],
+        ],
+        ellipse_k2(!prob.sigma_known, prob.dof()),
+    );
+    let unreliable = assess(
+        n,
+        prob.np,
+        !prob.sigma_known,
+        estimating.then(|| cov.cov[2][2].sqrt()),
+        ellipse.semi_major,
+        closest,
+        run.termination.converged(),
+    );
+
+    Ok(MlSolution {
+        x: run.p[0],
+        y: run.p[1],
+        bias: wrap_pi(prob.bias_of(&run.p)),
+        bias_estimated: estimating,
+        cov: cov.cov,
+        sigma: if prob.sigma_known {
+            // The reports' own: report the rms of their sigmas.
+            (prob.reps.iter().map(|r| r.noise().powi(2)).sum::<f64>() / n as f64).sqrt()
+        } else {
+            sigma
+        },
+        sigma_estimated: !prob.sigma_known,
+        dof: prob.dof(),
+        rms_residual: rms,
+        iterations: run.iterations,
+        converged: run.termination.converged(),
+        termination: run.termination,
+        residuals,
+        warnings,
+        unreliable,
+        closest_range_m: closest,
+        n_reports: n,
+    })
+}
+
+/// The least-squares stage, or the robust stages (Huber first for a redescending loss),
+/// from `p0`. The robust weights and a bias prior need a noise scale: it is re-estimated
+/// from the residuals until it settles, as are the weights of a range-dependent noise
+/// model. Plain least squares without a prior does not depend on the scale, and takes one
+/// round.
+fn m_stages(prob: &Problem<'_>, opts: &MlOptions, p0: [f64; 3]) -> Result<LmRun, CoreError> {
+    let needs_scale = !prob.sigma_known && (opts.loss != Loss::L2 || opts.bias_prior.is_some());
+    let needs_rounds = needs_scale || opts.noise != NoiseModel::Constant;
+    let stages: &[Loss] = if opts.loss.redescending() {
+        &[Loss::HUBER, opts.loss]
+    } else {
+        std::slice::from_ref(&opts.loss)
+    };
+    let e = prob.eval(&p0)?;
+    prob.refresh_noise(&e);
+    let mut sigma = if prob.sigma_known {
+        1.0
+    } else {
+        prob.scale_for(opts.loss, &e)
+    };
+    let mut run = LmRun {
+        p: p0,
+        e,
+        iterations: 0,
+        termination: Termination::MaxIterations,
+    };
+    for &loss in stages {
+        for _round in 0..20 {
+            let before = run.iterations;
+            run = prob.lm(run.p, run.e, sigma, &Objective::M(loss), opts.max_iter)?;
+            run.iterations += before;
+            if !needs_rounds {
+                break;
+            }
+            let moved = prob.refresh_noise(&run.e);
+            let s_new = if prob.sigma_known {
+                sigma
+            } else {
+                prob.scale_for(loss, &run.e)
+            };
+            let settled = (s_new - sigma).abs() <= 1e-6 * sigma && moved <= 1e-6;
+            sigma = s_new;
+            if settled {
+                break;
+            }
+        }
+    }
+    Ok(run)
+}
+
+/// How far (in standard deviations, the Mahalanobis distance under `cov`) the answer of
+/// `run` stands from least squares' started at it.
+fn moved_from_least_squares(
+    prob: &Problem<'_>,
+    run: &LmRun,
+    sigma: f64,
+    cov: &[[f64; 3]; 3],
+    max_iter: usize,
+) -> Result<f64, CoreError> {
+    let e = prob.eval(&run.p)?;
+    let l2 = prob.lm(run.p, e, sigma, &Objective::M(Loss::L2), max_iter)?;
+    let np = prob.np;
+    let Some(inv) = inv_sym(cov, np) else {
+        return Ok(f64::INFINITY);
+    };
+    let mut d = [0.0; 3];
+    for a in 0..np {
+        d[a] = l2.p[a] - run.p[a];
+    }
+    if np == 3 {
+        d[2] = wrap_pi(d[2]);
+    }
+    let mut q = 0.0;
+    for a in 0..np {
+        for b in 0..np {
+            q += d[a] * inv[a][b] * d[b];
+        }
+    }
+    Ok(q.max(0.0).sqrt())
+}

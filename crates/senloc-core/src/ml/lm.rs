@@ -1,0 +1,111 @@
+//! Levenberg-Marquardt on the problem's cost at a fixed noise scale, with the reason it
+//! stopped.
+//!
+//! Hand-written rather than taken from a crate: the problem has two or three unknowns, the
+//! cost is a sum over reports whose residuals need the exact emission time recomputed at
+//! every trial point (with a per-report search hint), and the binned objective needs
+//! Newton's per-report curvature in place of Gauss-Newton's; a 3x3 solve per step is all
+//! the linear algebra.
+
+use super::linalg::{inv_sym, mul_vec};
+use super::problem::{Eval, Objective, Problem};
+use super::solution::Termination;
+use crate::error::CoreError;
+
+/// Where a run of Levenberg-Marquardt ended.
+pub(super) struct LmRun {
+    pub(super) p: [f64; 3],
+    pub(super) e: Eval,
+    pub(super) iterations: usize,
+    pub(super) termination: Termination,
+}
+
+/// Damping tries per iteration before the step is given up.
+const MAX_DAMPING_TRIES: usize = 30;
+
+impl Problem<'_> {
+    /// Levenberg-Marquardt on the IRLS cost at a fixed sigma from `p` (`e` its
+    /// evaluation).
+    pub(super) fn lm(
+        &self,
+        mut p: [f64; 3],
+        mut e: Eval,
+        sigma: f64,
+        obj: &Objective<'_>,
+        max_iter: usize,
+    ) -> Result<LmRun, CoreError> {
+        let mut cost = self.cost(&e, &p, sigma, obj);
+        let mut lambda = 1e-3;
+        for it in 1..=max_iter {
+            let (h, g) = self.normal(&e, &p, sigma, obj);
+            let mut accepted = false;
+            for _ in 0..MAX_DAMPING_TRIES {
+                let mut hd = h;
+                for a in 0..self.np {
+                    hd[a][a] += lambda * h[a][a].max(1e-30);
+                }
+                let Some(inv) = inv_sym(&hd, self.np) else {
+                    lambda *= 10.0;
+                    continue;
+                };
+                let d = mul_vec(&inv, &g, self.np);
+                let mut q = p;
+                for a in 0..self.np {
+                    q[a] -= d[a];
+                }
+                let eq = self.eval(&q)?;
+                let cq = self.cost(&eq, &q, sigma, obj);
+                if cq <= cost {
+                    // Converged once the step is a thousandth of the estimate's own
+                    // standard deviation (inv ~ the covariance), or below a tenth of a
+                    // millimetre and a nanoradian: far below any answer's uncertainty.
+                    let tiny = |a: usize, abs: f64| {
+                        d[a].abs() < abs || d[a].abs() < 1e-3 * inv[a][a].max(0.0).sqrt()
+                    };
+                    let small = tiny(0, 1e-4) && tiny(1, 1e-4) && (self.np < 3 || tiny(2, 1e-9));
+                    let flat = cost - cq <= 1e-15 * cost.max(1e-300);
+                    p = q;
+                    e = eq;
+                    cost = cq;
+                    lambda = (lambda / 3.0).max(1e-12);
+                    accepted = true;
+                    if small || flat {
+                        let termination = if small {
+                            Termination::StepSmall
+                        } else {
+                            Termination::CostFlat
+                        };
+                        return Ok(LmRun {
+                            p,
+                            e,
+                            iterations: it,
+                            termination,
+                        });
+                    }
+                    break;
+                }
+                lambda *= 4.0;
+            }
+            if !accepted {
+                // No damped step lowers the cost. At a minimum the undamped Newton step
+                // is itself below the estimate's uncertainty: the arithmetic's floor.
+                let at_minimum = inv_sym(&h, self.np).is_some_and(|inv| {
+                    let d = mul_vec(&inv, &g, self.np);
+                    (0..self.np).all(|a| d[a].abs() <= 1e-2 * inv[a][a].max(0.0).sqrt())
+                });
+                return Ok(LmRun {
+                    p,
+                    e,
+                    iterations: it,
+                    termination: Termination::NoDescent { at_minimum },
+                });
+            }
+        }
+        Ok(LmRun {
+            p,
+            e,
+            iterations: max_iter,
+            termination: Termination::MaxIterations,
+        })
+    }
+}

@@ -1,0 +1,107 @@
+//! The options of the modern locator: what it assumes, and the levels of its tests.
+
+use super::loss::Loss;
+use crate::bias::BiasMode;
+use crate::error::CoreError;
+
+/// How a report's bearing noise depends on where the target was.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NoiseModel {
+    /// The same sigma for every report (scaled by its weight or given by its own sigma).
+    Constant,
+    /// Sigma grows as `sqrt(D + 1)`, D the 3-D distance (m) from the sensor to the target
+    /// at emission: the report's own sensor model (eq. 35-37, signal to noise falling with
+    /// range). The weights follow the current estimate, so they are refined with it.
+    SqrtRange,
+}
+
+/// Options of the modern locator.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MlOptions {
+    pub bias: BiasMode,
+    /// A prior on the bias (mean, standard deviation; radians), e.g. a compass reading.
+    pub bias_prior: Option<(f64, f64)>,
+    /// Speed of sound (m/s); `f64::INFINITY` for no propagation delay (radio).
+    pub sound_speed: f64,
+    pub loss: Loss,
+    /// Width of the sensor's bearing bins (radians): the least-squares stage adds
+    /// `width^2 / 12` to each report's variance where the reports carry their own sigma,
+    /// and the answer is then refined by the binned reports' exact likelihood (see
+    /// [`super::binned`]; not with a robust loss). The covariance stays least squares'
+    /// with the bins as noise of variance `width^2 / 12`: where the bins dominate, the
+    /// binned answer is usually closer than that says (the likelihood is flat inside the set of
+    /// positions consistent with every bin, so its curvature would be no honest guide).
+    pub bin_width: Option<f64>,
+    pub noise: NoiseModel,
+    /// The bearing noise (radians) of every report that gives none of its own, known
+    /// instead of estimated from the residuals: the ellipse then uses the chi-square
+    /// quantile.
+    pub sigma: Option<f64>,
+    pub max_iter: usize,
+    /// Run the diagnostics (mirror check, identifiability); off inside the diagnostics.
+    pub diagnostics: bool,
+    /// With the bias given, test it against the bearings: where the bias they imply
+    /// differs from it at the 0.1% level ([`GIVEN_BIAS_LEVEL`]), the answer is the fit with
+    /// the bias estimated, with a [`Warning::GivenBiasRejected`]. Off: the given bias is
+    /// taken as exact whatever the bearings say.
+    pub check_given_bias: bool,
+}
+
+/// Two-sided level of the test of a given bias against the bearings.
+pub const GIVEN_BIAS_LEVEL: f64 = 1e-3;
+
+/// Fewest residual degrees of freedom for the test of a given bias: below them the
+/// estimated bias's own uncertainty is too rough to overrule anyone's compass.
+pub const GIVEN_BIAS_MIN_DOF: usize = 10;
+
+impl Default for MlOptions {
+    fn default() -> Self {
+        MlOptions {
+            bias: BiasMode::Estimate,
+            bias_prior: None,
+            sound_speed: crate::sound::speed_of_sound(15.0),
+            loss: Loss::L2,
+            bin_width: None,
+            noise: NoiseModel::Constant,
+            sigma: None,
+            max_iter: 100,
+            diagnostics: true,
+            check_given_bias: true,
+        }
+    }
+}
+
+impl MlOptions {
+    /// Checks the options before any sensor is solved, so that a bad option is one error,
+    /// not one per sensor.
+    pub fn validate(&self) -> Result<(), CoreError> {
+        if self.sound_speed.is_nan() || self.sound_speed <= 0.0 {
+            return Err(CoreError::InvalidOption(format!(
+                "speed of sound {} m/s must be positive",
+                self.sound_speed
+            )));
+        }
+        if let Some((m, sd)) = self.bias_prior {
+            if !(sd > 0.0 && sd.is_finite() && m.is_finite()) {
+                return Err(CoreError::InvalidOption(
+                    "the bias prior needs a finite mean and a positive standard deviation".into(),
+                ));
+            }
+        }
+        if let Some(s) = self.sigma {
+            if !(s > 0.0 && s.is_finite()) {
+                return Err(CoreError::InvalidOption(format!(
+                    "bearing noise {s} rad must be positive and finite"
+                )));
+            }
+        }
+        if let Some(w) = self.bin_width {
+            if !(w > 0.0 && w.is_finite()) {
+                return Err(CoreError::InvalidOption(format!(
+                    "bin width {w} rad must be positive and finite"
+                )));
+            }
+        }
+        Ok(())
+    }
+}

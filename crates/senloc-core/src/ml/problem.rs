@@ -1,0 +1,329 @@
+//! The problem the modern locator solves: each report's residual (reported minus model
+//! bearing, with the exact delay) and Jacobian row at a parameter point, and the costs
+//! Levenberg-Marquardt minimises.
+
+use std::cell::Cell;
+
+use super::binned::bin_term;
+use super::linalg::Sym;
+use super::loss::Loss;
+use super::model::predict_hinted;
+use super::options::{MlOptions, NoiseModel};
+use crate::angle::wrap_pi;
+use crate::bias::BiasMode;
+use crate::error::{CoreError, Degeneracy};
+use crate::report::SensorData;
+use crate::track::{Track, Trajectory};
+
+pub(super) struct Rep<'a> {
+    pub(super) track: &'a Track,
+    pub(super) t: f64,
+    pub(super) alpha: f64,
+    /// The report's standard deviation relative to the common sigma (1/sqrt(weight)),
+    /// or its absolute one (radians) when the reports carry sigma.
+    pub(super) scale: f64,
+    /// The report's relative weight (mean one without the reports' own sigma).
+    pub(super) weight: f64,
+    pub(super) pass: usize,
+    pub(super) index: usize,
+    /// The track segment of this report's last emission, to start the next search there.
+    pub(super) hint: Cell<usize>,
+    /// The noise model's factor on `scale` at the current estimate (1 for constant noise).
+    pub(super) kf: Cell<f64>,
+}
+
+impl Rep<'_> {
+    /// The report's noise scale: `scale` times the noise model's factor.
+    pub(super) fn noise(&self) -> f64 {
+        self.scale * self.kf.get()
+    }
+}
+
+/// Residuals and Jacobian rows at one parameter point.
+pub(super) struct Eval {
+    pub(super) r: Vec<f64>,
+    pub(super) j: Vec<[f64; 3]>,
+    pub(super) rho: Vec<f64>,
+    pub(super) tau: Vec<f64>,
+    pub(super) theta: Vec<f64>,
+    /// Target positions at emission.
+    pub(super) p: Vec<[f64; 2]>,
+    /// 3-D distances from the sensor to the target at emission.
+    pub(super) d: Vec<f64>,
+}
+
+/// What Levenberg-Marquardt minimises.
+pub(super) enum Objective<'s> {
+    /// Sum of the loss of the standardised residuals (L2: least squares).
+    M(Loss),
+    /// The binned reports' negative log-likelihood: bin half-width and each report's noise
+    /// (radians).
+    Binned { half: f64, s: &'s [f64] },
+}
+
+pub(super) struct Problem<'a> {
+    pub(super) reps: Vec<Rep<'a>>,
+    pub(super) np: usize,
+    pub(super) fixed_bias: f64,
+    pub(super) sigma_known: bool,
+    pub(super) c: f64,
+    pub(super) prior: Option<(f64, f64)>,
+    pub(super) noise: NoiseModel,
+}
+
+impl Problem<'_> {
+    /// Sets the noise model's factors from an evaluation; returns the largest relative
+    /// change, so the caller can tell when the weights have settled.
+    pub(super) fn refresh_noise(&self, e: &Eval) -> f64 {
+        if self.noise == NoiseModel::Constant {
+            return 0.0;
+        }
+        let mut change: f64 = 0.0;
+        for (rep, d) in self.reps.iter().zip(&e.d) {
+            let k = (d + 1.0).sqrt();
+            change = change.max((k / rep.kf.get() - 1.0).abs());
+            rep.kf.set(k);
+        }
+        change
+    }
+
+    pub(super) fn bias_of(&self, p: &[f64; 3]) -> f64 {
+        if self.np == 3 { p[2] } else { self.fixed_bias }
+    }
+
+    pub(super) fn eval(&self, p: &[f64; 3]) -> Result<Eval, CoreError> {
+        let n = self.reps.len();
+        let mut e = Eval {
+            r: Vec::with_capacity(n),
+            j: Vec::with_capacity(n),
+            rho: Vec::with_capacity(n),
+            tau: Vec::with_capacity(n),
+            theta: Vec::with_capacity(n),
+            p: Vec::with_capacity(n),
+            d: Vec::with_capacity(n),
+        };
+        let b = self.bias_of(p);
+        for rep in &self.reps {
+            let mut hint = rep.hint.get();
+            let pr = predict_hinted(rep.track, p[0], p[1], rep.t, self.c, &mut hint)?;
+            rep.hint.set(hint);
+            e.r.push(wrap_pi(rep.alpha - pr.theta - b));
+            e.j.push([-pr.d_dx, -pr.d_dy, -1.0]);
+            e.rho.push(pr.rho);
+            e.tau.push(pr.tau);
+            e.theta.push(pr.theta);
+            e.p.push([pr.p[0], pr.p[1]]);
+            e.d.push(pr.rho.hypot(pr.p[2]));
+        }
+        Ok(e)
+    }
+
+    /// Standard deviation of report i given the common sigma.
+    pub(super) fn sd(&self, i: usize, sigma: f64) -> f64 {
+        if self.sigma_known {
+            self.reps[i].noise()
+        } else {
+            self.reps[i].noise() * sigma
+        }
+    }
+
+    pub(super) fn cost(&self, e: &Eval, p: &[f64; 3], sigma: f64, obj: &Objective<'_>) -> f64 {
+        let mut c: f64 = match obj {
+            Objective::M(loss) => (0..e.r.len())
+                .map(|i| loss.rho(e.r[i] / self.sd(i, sigma)))
+                .sum(),
+            Objective::Binned { half, s } => (0..e.r.len())
+                .map(|i| bin_term(e.r[i], *half, s[i]).cost)
+                .sum(),
+        };
+        if let (Some((m, sd)), 3) = (self.prior, self.np) {
+            c += 0.5 * (wrap_pi(p[2] - m) / sd).powi(2);
+        }
+        c
+    }
+
+    /// Gauss-Newton normal equations with IRLS weights (Newton's, per report, for binned
+    /// reports): (H, g) with g the gradient.
+    pub(super) fn normal(
+        &self,
+        e: &Eval,
+        p: &[f64; 3],
+        sigma: f64,
+        obj: &Objective<'_>,
+    ) -> (Sym, [f64; 3]) {
+        let mut h = [[0.0; 3]; 3];
+        let mut g = [0.0; 3];
+        for i in 0..e.r.len() {
+            // (curvature, gradient) of the report's term in its residual.
+            let (w, gi) = match obj {
+                Objective::M(loss) => {
+                    let sd = self.sd(i, sigma);
+                    let w = loss.weight(e.r[i] / sd) / (sd * sd);
+                    (w, w * e.r[i])
+                }
+                Objective::Binned { half, s } => {
+                    let t = bin_term(e.r[i], *half, s[i]);
+                    // Deep inside its bin a report's term is flat; a floor of 1% of the
+                    // least-squares curvature keeps the steps finite there.
+                    let floor = 0.01 / (half * half / 3.0 + s[i] * s[i]);
+                    (t.curv.max(floor), t.grad)
+                }
+            };
+            let ji = &e.j[i];
+            for a in 0..self.np {
+                g[a] += gi * ji[a];
+                for b in 0..self.np {
+                    h[a][b] += w * ji[a] * ji[b];
+                }
+            }
+        }
+        if let (Some((m, sd)), 3) = (self.prior, self.np) {
+            h[2][2] += 1.0 / (sd * sd);
+            g[2] += wrap_pi(p[2] - m) / (sd * sd);
+        }
+        (h, g)
+    }
+
+    /// Robust scale of the residuals relative to the reports' scales (1.4826 MAD).
+    pub(super) fn mad_sigma(&self, e: &Eval) -> f64 {
+        let mut a: Vec<f64> = (0..e.r.len())
+            .map(|i| (e.r[i] / self.reps[i].noise()).abs())
+            .collect();
+        a.sort_by(f64::total_cmp);
+        let m = if a.len() % 2 == 1 {
+            a[a.len() / 2]
+        } else {
+            0.5 * (a[a.len() / 2 - 1] + a[a.len() / 2])
+        };
+        (1.4826 * m).max(1e-9)
+    }
+
+    /// Root-mean-square sigma relative to the reports' scales, with `dof` degrees of freedom.
+    pub(super) fn rms_sigma(&self, e: &Eval, dof: usize) -> f64 {
+        let s: f64 = (0..e.r.len())
+            .map(|i| (e.r[i] / self.reps[i].noise()).powi(2))
+            .sum();
+        (s / dof.max(1) as f64).sqrt().max(1e-12)
+    }
+}
+
+impl<'a> Problem<'a> {
+    /// The problem of one sensor's reports: each report's noise scale from its weight (or
+    /// its own sigma, with the bins' variance added), and the parameters the options leave
+    /// free. Returns the target positions at reception beside it, for the start; an error
+    /// where the data cannot fix the sensor at all.
+    pub(super) fn new(
+        data: &SensorData<'a>,
+        opts: &MlOptions,
+    ) -> Result<(Self, Vec<[f64; 2]>), CoreError> {
+        let own = |o: &crate::report::Observation| o.sigma.or(opts.sigma);
+        let with_sigma = data
+            .passes
+            .iter()
+            .flat_map(|p| p.reports.iter())
+            .filter(|o| own(o).is_some())
+            .count();
+        let n = data.n_reports();
+        if with_sigma != 0 && with_sigma != n {
+            return Err(CoreError::InvalidOption(format!(
+                "{with_sigma} of {n} reports give a sigma: give it for all of a sensor's \
+                 reports or for none"
+            )));
+        }
+        let sigma_known = with_sigma == n && n > 0;
+        let q2 = opts.bin_width.map_or(0.0, |w| w * w / 12.0);
+        // Without the reports' own sigma the weights are relative: scale them to a mean of
+        // one, so that their absolute size cannot push the sums under or over the floating
+        // range.
+        let mean_w = if sigma_known {
+            1.0
+        } else {
+            let s: f64 = data
+                .passes
+                .iter()
+                .flat_map(|p| p.reports.iter())
+                .map(|o| o.weight)
+                .sum();
+            if s > 0.0 && s.is_finite() {
+                s / n as f64
+            } else {
+                1.0
+            }
+        };
+        let mut reps = Vec::with_capacity(n);
+        for (pi, pass) in data.passes.iter().enumerate() {
+            for (k, o) in pass.reports.iter().enumerate() {
+                let w = (o.weight / mean_w).max(f64::MIN_POSITIVE);
+                let scale = match own(o) {
+                    Some(s) if sigma_known => ((s * s + q2) / w).sqrt(),
+                    _ => 1.0 / w.sqrt(),
+                };
+                reps.push(Rep {
+                    track: pass.track,
+                    t: o.time,
+                    alpha: o.bearing,
+                    scale,
+                    weight: w,
+                    pass: pi,
+                    index: k,
+                    hint: Cell::new(usize::MAX),
+                    kf: Cell::new(1.0),
+                });
+            }
+        }
+        let np = if matches!(opts.bias, BiasMode::Estimate) {
+            3
+        } else {
+            2
+        };
+        let at_reception = check_geometry(&reps, np)?;
+        let prob = Problem {
+            reps,
+            np,
+            fixed_bias: match opts.bias {
+                BiasMode::Given(b) => b,
+                BiasMode::Estimate => 0.0,
+            },
+            sigma_known,
+            c: opts.sound_speed,
+            prior: opts.bias_prior,
+            noise: opts.noise,
+        };
+        Ok((prob, at_reception))
+    }
+
+    /// The number of reports.
+    pub(super) fn n(&self) -> usize {
+        self.reps.len()
+    }
+
+    /// Degrees of freedom of the residuals: reports less free parameters.
+    pub(super) fn dof(&self) -> usize {
+        self.n().saturating_sub(self.np)
+    }
+
+    /// The noise scale estimate the loss goes with: rms for least squares, a robust one
+    /// otherwise.
+    pub(super) fn scale_for(&self, loss: Loss, e: &Eval) -> f64 {
+        if loss == Loss::L2 {
+            self.rms_sigma(e, self.dof())
+        } else {
+            self.mad_sigma(e)
+        }
+    }
+}
+
+/// The shared checks on the reports' target positions at reception and bearings; the
+/// positions are returned for the start, which begins from them.
+fn check_geometry(reps: &[Rep<'_>], np: usize) -> Result<Vec<[f64; 2]>, Degeneracy> {
+    let points: Vec<[f64; 2]> = reps
+        .iter()
+        .map(|r| {
+            let p = r.track.position(r.t);
+            [p[0], p[1]]
+        })
+        .collect();
+    let bearings: Vec<f64> = reps.iter().map(|r| r.alpha).collect();
+    crate::report::check_geometry(&points, &bearings, np)?;
+    Ok(points)
+}

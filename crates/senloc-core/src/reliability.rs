@@ -1,0 +1,226 @@
+//! When an answer cannot be trusted: the documented thresholds past which a sensor that
+//! the locator solved is called unreliable instead of located, each with its reason and
+//! what would fix it. An unreliable answer is still given, with its uncertainty where one
+//! exists, but never as a clean one.
+
+use std::fmt;
+
+use crate::warning::Hint;
+
+/// A bias standard deviation (degrees) above this leaves the bias unknown in all but name.
+pub const MAX_BIAS_SD_DEG: f64 = 30.0;
+
+/// Fewest residual degrees of freedom for an estimated noise to mean something: with 3,
+/// the 95% interval of sigma spans a factor 6.6; with 2 a factor 12, with 1 a factor 71.
+pub const MIN_NOISE_DOF: usize = 3;
+
+/// The classic locator's triplet-bias spread (eq. 9, degrees) above which its answer is
+/// unreliable: the triplets then disagree on the bias by more than a right angle's third.
+pub const MAX_BIAS_SPREAD_DEG: f64 = 30.0;
+
+/// Why an answer is unreliable.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Unreliable {
+    /// As many reports as unknowns, with the noise estimated: the fit is exact and no
+    /// uncertainty can be estimated.
+    NoNoiseDof { n: usize, unknowns: usize },
+    /// Too few residual degrees of freedom for the noise estimate to mean anything.
+    FewNoiseDof { dof: usize },
+    /// The bias is all but unknown.
+    BiasSd { sd_deg: f64 },
+    /// The 95% ellipse is larger than the sensor's distance to the track: the data do not
+    /// tell even which side of the track the sensor is on. `bound` when the ellipse is
+    /// the Cramér-Rao bound at the answer (for the 1975 method, which has none of its
+    /// own): the answer's own uncertainty is at least that.
+    EllipseBeyondTrack {
+        semi_major_m: f64,
+        distance_m: f64,
+        bound: bool,
+    },
+    /// The solver stopped before it converged.
+    NotConverged,
+    /// The classic locator's triplets disagree on the bias.
+    BiasSpread { spread_deg: f64 },
+}
+
+impl Unreliable {
+    /// What the user can do, where a front end has words for it.
+    pub fn hint(&self) -> Option<Hint> {
+        match self {
+            Unreliable::NoNoiseDof { .. } | Unreliable::FewNoiseDof { .. } => Some(Hint::GiveSigma),
+            Unreliable::BiasSd { .. } => Some(Hint::BiasPrior),
+            _ => None,
+        }
+    }
+}
+
+impl fmt::Display for Unreliable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Unreliable::NoNoiseDof { n, unknowns } => write!(
+                f,
+                "{n} reports fix {unknowns} unknowns exactly: no uncertainty can be \\
+                 estimated; give the bearing noise, or more reports"
+            ),
+            Unreliable::FewNoiseDof { dof } => write!(
+                f,
+                "only {dof} degree(s) of freedom are left to estimate the bearing noise (at \\
+                 least {MIN_NOISE_DOF} are needed for it to mean something): give the bearing \\
+                 noise, or more reports"
+            ),
+            Unreliable::BiasSd { sd_deg } => write!(
+                f,
+                "the bias is known only to ± {sd_deg:.0} degrees (more than \\
+                 {MAX_BIAS_SD_DEG:.0}): the bearings cannot tell the bias from the position; a \\
+                 second leg at an angle, a pass on the other side, or a compass reading of the \\
+                 bias fixes it"
+            ),
+            Unreliable::EllipseBeyondTrack {
+                semi_major_m,
+                distance_m,
+                bound,
+            } => write!(
+                f,
+                "the 95% ellipse{} ({}) is larger than the sensor's distance to the track \\
+                 ({}): the data do not fix the sensor; more reports, or a pass closer to it, \\
+                 fix it",
+                if *bound {
+                    " of the Cramér-Rao bound at this answer"
+                } else {
+                    ""
+                },
+                crate::fmt::metres(*semi_major_m),
+                crate::fmt::metres(*distance_m)
+            ),
+            Unreliable::NotConverged => write!(
+                f,
+                "the solver did not converge: the answer is where it stopped"
+            ),
+            Unreliable::BiasSpread { spread_deg } => write!(
+                f,
+                "the triplet biases spread {spread_deg:.0} degrees (more than \\
+                 {MAX_BIAS_SPREAD_DEG:.0}): the 1975 method's bias, and so its position, are \\
+                 not fixed; the modern method tells by how much"
+            ),
+        }
+    }
+}
+
+/// The checks on an answer with a covariance: noise degrees of freedom (when the noise is
+/// estimated), the bias's standard deviation (when estimated, radians), the 95% ellipse's
+/// semi-major axis against the closest range to the track (m), convergence.
+pub fn assess(
+    n: usize,
+    unknowns: usize,
+    sigma_estimated: bool,
+    sd_bias: Option<f64>,
+    semi_major_m: f64,
+    closest_m: f64,
+    converged: bool,
+) -> Vec<Unreliable> {
+    let mut out = Vec::new();
+    let dof = n.saturating_sub(unknowns);
+    if sigma_estimated && dof == 0 {
+        out.push(Unreliable::NoNoiseDof { n, unknowns });
+        return out;
+    }
+    if sigma_estimated && dof < MIN_NOISE_DOF {
+        out.push(Unreliable::FewNoiseDof { dof });
+    }
+    if let Some(sd) = sd_bias {
+        if sd.to_degrees() > MAX_BIAS_SD_DEG || !sd.is_finite() {
+            out.push(Unreliable::BiasSd {
+                sd_deg: sd.to_degrees(),
+            });
+        }
+    }
+    // A NaN ellipse is no answer either.
+    if semi_major_m.is_nan() || semi_major_m > closest_m {
+        out.push(Unreliable::EllipseBeyondTrack {
+            semi_major_m,
+            distance_m: closest_m,
+            bound: false,
+        });
+    }
+    if !converged {
+        out.push(Unreliable::NotConverged);
+    }
+    out
+}
+
+/// The warnings and unreliability of a 1975 answer at (`x`, `y`) with bias `bias`
+/// (radians; `bias_estimated` as SPL ran), from the same diagnostics the modern method
+/// runs: the bearing span (from the Fisher information at the answer), a track through the
+/// sensor, the triplets' bias spread (eq. 9, radians, where SPL estimated the bias), and
+/// the Cramér-Rao bound's 95% ellipse at the answer against the distance to the track
+/// (the noise estimated from the answer's own residuals). `c` is the speed of sound.
+pub fn assess_classic(
+    data: &crate::report::SensorData<'_>,
+    (x, y, bias): (f64, f64, f64),
+    bias_estimated: bool,
+    bias_spread: Option<f64>,
+    c: f64,
+) -> (Vec<crate::warning::Warning>, Vec<Unreliable>) {
+    use crate::warning::{BIAS_SPREAD_WARN_DEG, Warning, small_span_warning, track_near_warning};
+    let mut warnings = Vec::new();
+    let mut unreliable = Vec::new();
+    let np = if bias_estimated { 3 } else { 2 };
+    let mut info = [[0.0; 3]; 3];
+    let (mut rhos, mut thetas) = (Vec::new(), Vec::new());
+    let mut ss = 0.0;
+    for p in &data.passes {
+        for o in p.reports.iter() {
+            let Ok(pr) = crate::ml::predict(p.track, x, y, o.time, c) else {
+                continue;
+            };
+            let r = crate::angle::wrap_pi(o.bearing - pr.theta - bias);
+            ss += r * r;
+            let j = [-pr.d_dx, -pr.d_dy, -1.0];
+            for a in 0..np {
+                for b in 0..np {
+                    info[a][b] += j[a] * j[b];
+                }
+            }
+            rhos.push(pr.rho);
+            thetas.push(pr.theta);
+        }
+    }
+    let n = rhos.len();
+    if np == 3 {
+        warnings.extend(small_span_warning(&info, &thetas));
+    }
+    warnings.extend(track_near_warning(&rhos));
+    if let Some(s) = bias_spread.filter(|_| bias_estimated) {
+        let deg = s.to_degrees();
+        if deg > BIAS_SPREAD_WARN_DEG {
+            warnings.push(Warning::BiasSpread { spread_deg: deg });
+        }
+        if deg > MAX_BIAS_SPREAD_DEG {
+            unreliable.push(Unreliable::BiasSpread { spread_deg: deg });
+        }
+    }
+    let dof = n.saturating_sub(np);
+    if dof == 0 {
+        unreliable.push(Unreliable::NoNoiseDof { n, unknowns: np });
+        return (warnings, unreliable);
+    }
+    let s2 = ss / dof as f64;
+    let closest = rhos.iter().copied().fold(f64::INFINITY, f64::min);
+    if let Some(inv) = crate::ml::inv_sym(&info, np) {
+        let cov = [
+            [s2 * inv[0][0], s2 * inv[0][1]],
+            [s2 * inv[1][0], s2 * inv[1][1]],
+        ];
+        let m = dof as f64;
+        let k2 = m * (0.05f64.powf(-2.0 / m) - 1.0);
+        let e = crate::uncertainty::Ellipse::from_cov(cov, k2);
+        if e.semi_major.is_nan() || e.semi_major > closest {
+            unreliable.push(Unreliable::EllipseBeyondTrack {
+                semi_major_m: e.semi_major,
+                distance_m: closest,
+                bound: true,
+            });
+        }
+    }
+    (warnings, unreliable)
+}

@@ -1,0 +1,312 @@
+//! Which reports a track can place: a report is used only where the track knows where the
+//! target was when its sound left, judged by the emission time at the sensor's estimate,
+//! never by the reception time alone.
+//!
+//! A GPS log often stops when the vehicle stops, while the last reports arrive seconds
+//! later: a report received 9 s after the last fix may have been emitted 3 km away, inside
+//! the track. So the reports are screened by their emission time, which needs the sensor's
+//! position: a first fit uses the reports the track covers at their reception time, then
+//! every report is judged at that fit's position and the sensor is solved again on the
+//! reports the track covers at emission, until the set settles (at most
+//! [`MAX_SCREEN_ROUNDS`] solves). Reports emitted more than
+//! [`crate::track::END_ALLOWANCE_S`] before the track's first fix or after its last, or
+//! inside a gap longer than the largest allowed, are skipped with their reason; they never
+//! stop the other reports.
+
+use std::fmt;
+
+use crate::error::CoreError;
+use crate::propagation::emission;
+use crate::report::{SensorData, TargetPass};
+use crate::track::{END_ALLOWANCE_S, Track, Trajectory, Uncovered};
+
+/// Most solves of one sensor while the set of reports the track covers settles.
+pub const MAX_SCREEN_ROUNDS: usize = 4;
+
+/// Why a report was left out of a sensor's fit.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SkipReason {
+    /// Its sound left the target before the track's first fix (`tau`, the emission time
+    /// at the estimate, where known).
+    EmittedBeforeTrack { tau: Option<f64>, start: f64 },
+    /// Its sound left the target after the track's last fix.
+    EmittedAfterTrack { tau: Option<f64>, end: f64 },
+    /// Its sound left the target inside a gap of the track between fixes at `from` and
+    /// `to`.
+    EmittedInGap {
+        tau: Option<f64>,
+        from: f64,
+        to: f64,
+    },
+}
+
+impl SkipReason {
+    fn from_uncovered(u: Uncovered, tau: Option<f64>) -> Self {
+        match u {
+            Uncovered::BeforeStart { start } => SkipReason::EmittedBeforeTrack { tau, start },
+            Uncovered::AfterEnd { end } => SkipReason::EmittedAfterTrack { tau, end },
+            Uncovered::InGap { from, to } => SkipReason::EmittedInGap { tau, from, to },
+        }
+    }
+
+    /// A stable short name of the reason, for machine-readable outputs.
+    pub fn code(&self) -> &'static str {
+        match self {
+            SkipReason::EmittedBeforeTrack { .. } => "emitted_before_track",
+            SkipReason::EmittedAfterTrack { .. } => "emitted_after_track",
+            SkipReason::EmittedInGap { .. } => "emitted_in_track_gap",
+        }
+    }
+}
+
+impl fmt::Display for SkipReason {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            SkipReason::EmittedBeforeTrack { start, .. } => write!(
+                f,
+                "emitted before the track's first fix (t = {}), more than {END_ALLOWANCE_S} \
+                 s before it",
+                crate::fmt::seconds(*start)
+            ),
+            SkipReason::EmittedAfterTrack { end, .. } => write!(
+                f,
+                "emitted after the track's last fix (t = {}), more than {END_ALLOWANCE_S} \
+                 s after it",
+                crate::fmt::seconds(*end)
+            ),
+            SkipReason::EmittedInGap { from, to, .. } => write!(
+                f,
+                "emitted in a gap of {} between fixes at t = {} and t = {}",
+                crate::fmt::duration(to - from),
+                crate::fmt::seconds(*from),
+                crate::fmt::seconds(*to)
+            ),
+        }
+    }
+}
+
+/// A report left out of a sensor's fit: `pass` and `index` are its place in the sensor's
+/// data as given, `time` its reception time.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SkippedReport {
+    pub pass: usize,
+    pub index: usize,
+    pub time: f64,
+    pub reason: SkipReason,
+}
+
+/// A sensor's answer from the reports the track covers, with the reports left out.
+#[derive(Debug, Clone)]
+pub struct Screened<S> {
+    pub result: Result<S, CoreError>,
+    pub skipped: Vec<SkippedReport>,
+    /// For each pass of the data the fit saw, the pass of the data as given.
+    pub pass_of: Vec<usize>,
+    /// For each pass of the data the fit saw, the index of each of its reports in that
+    /// pass as given.
+    pub index_of: Vec<Vec<usize>>,
+}
+
+impl<S> Screened<S> {
+    /// The data the fit saw: `data` (as given to [`locate_screened`]) less the skipped
+    /// reports.
+    pub fn kept<'a>(&self, data: &SensorData<'a>) -> SensorData<'a> {
+        SensorData {
+            sensor: data.sensor,
+            passes: self
+                .pass_of
+                .iter()
+                .zip(&self.index_of)
+                .filter_map(|(&p, idx)| {
+                    let pass = data.passes.get(p)?;
+                    Some(TargetPass {
+                        target: pass.target,
+                        track: pass.track,
+                        reports: idx
+                            .iter()
+                            .filter_map(|&k| pass.reports.get(k).copied())
+                            .collect(),
+                    })
+                })
+                .collect(),
+        }
+    }
+
+    /// The place in the data as given of report `index` of pass `pass` of the data the
+    /// fit saw.
+    pub fn original(&self, pass: usize, index: usize) -> Option<(usize, usize)> {
+        let p = *self.pass_of.get(pass)?;
+        let i = *self.index_of.get(pass)?.get(index)?;
+        Some((p, i))
+    }
+}
+
+/// Which reports are used, per pass of the data as given.
+type Mask = Vec<Vec<bool>>;
+
+/// Solves one sensor with `fit` on the reports its tracks cover at emission, as the
+/// module doc says; `at` gives a solution's position (x, y) and `c` is the speed of sound
+/// (m/s, infinite for none). Tracks that are legs cover every time, so the data go to
+/// `fit` as they are.
+pub fn locate_screened<S>(
+    data: &SensorData<'_>,
+    c: f64,
+    fit: impl Fn(&SensorData<'_>) -> Result<S, CoreError>,
+    at: impl Fn(&S) -> [f64; 2],
+) -> Screened<S> {
+    let identity = |data: &SensorData<'_>| {
+        (
+            (0..data.passes.len()).collect(),
+            data.passes
+                .iter()
+                .map(|p| (0..p.reports.len()).collect())
+                .collect(),
+        )
+    };
+    if data.passes.iter().all(|p| matches!(p.track, Track::Leg(_))) {
+        let (pass_of, index_of) = identity(data);
+        return Screened {
+            result: fit(data),
+            skipped: Vec::new(),
+            pass_of,
+            index_of,
+        };
+    }
+    // First the reports the track covers at reception. A report received before the
+    // track's start (less the allowance) was surely emitted before it; without a delay
+    // the reception time is the emission time.
+    let mut reasons: Vec<Vec<Option<SkipReason>>> = data
+        .passes
+        .iter()
+        .map(|p| {
+            p.reports
+                .iter()
+                .map(|o| {
+                    let u = p.track.uncovered(o.time)?;
+                    let sure = !c.is_finite() || matches!(u, Uncovered::BeforeStart { .. });
+                    sure.then(|| SkipReason::from_uncovered(u, (!c.is_finite()).then_some(o.time)))
+                })
+                .collect()
+        })
+        .collect();
+    let at_reception: Mask = data
+        .passes
+        .iter()
+        .map(|p| {
+            p.reports
+                .iter()
+                .map(|o| p.track.uncovered(o.time).is_none())
+                .collect()
+        })
+        .collect();
+    let sure: Mask = reasons
+        .iter()
+        .map(|r| r.iter().map(Option::is_none).collect())
+        .collect();
+    let mut mask = at_reception;
+    let mut result = fit(&subset(data, &mask).0);
+    if result.is_err() && mask != sure {
+        mask = sure;
+        result = fit(&subset(data, &mask).0);
+    }
+    for _ in 1..MAX_SCREEN_ROUNDS {
+        let Ok(sol) = &result else { break };
+        let [x, y] = at(sol);
+        let (next, why) = at_emission(data, x, y, c);
+        if next == mask {
+            reasons = why;
+            break;
+        }
+        mask = next;
+        reasons = why;
+        result = fit(&subset(data, &mask).0);
+    }
+    let (_, pass_of, index_of) = subset(data, &mask);
+    let mut skipped = Vec::new();
+    for (pi, (p, used)) in data.passes.iter().zip(&mask).enumerate() {
+        for (k, (o, &u)) in p.reports.iter().zip(used).enumerate() {
+            if u {
+                continue;
+            }
+            let reason = reasons[pi][k].unwrap_or_else(|| {
+                // Left out by the reception test and never judged at an estimate.
+                let u = p.track.uncovered(o.time).unwrap_or(Uncovered::AfterEnd {
+                    end: p.track.span().1,
+                });
+                SkipReason::from_uncovered(u, None)
+            });
+            skipped.push(SkippedReport {
+                pass: pi,
+                index: k,
+                time: o.time,
+                reason,
+            });
+        }
+    }
+    Screened {
+        result,
+        skipped,
+        pass_of,
+        index_of,
+    }
+}
+
+/// Which reports the tracks cover at their emission time for a sensor at (x, y), and why
+/// the others are not covered.
+fn at_emission(
+    data: &SensorData<'_>,
+    x: f64,
+    y: f64,
+    c: f64,
+) -> (Mask, Vec<Vec<Option<SkipReason>>>) {
+    let mut mask = Vec::with_capacity(data.passes.len());
+    let mut why = Vec::with_capacity(data.passes.len());
+    for p in &data.passes {
+        let mut m = Vec::with_capacity(p.reports.len());
+        let mut w = Vec::with_capacity(p.reports.len());
+        for o in p.reports.iter() {
+            // A track the emission cannot be solved on is left to the fit to report.
+            let reason = emission(p.track, [x, y, 0.0], o.time, c)
+                .ok()
+                .and_then(|e| {
+                    p.track
+                        .uncovered(e.tau)
+                        .map(|u| SkipReason::from_uncovered(u, Some(e.tau)))
+                });
+            m.push(reason.is_none());
+            w.push(reason);
+        }
+        mask.push(m);
+        why.push(w);
+    }
+    (mask, why)
+}
+
+/// The data with only the reports `mask` keeps, passes left empty dropped; and for each
+/// kept pass its index in `data`, and for each kept report its index in its pass.
+fn subset<'a>(data: &SensorData<'a>, mask: &Mask) -> (SensorData<'a>, Vec<usize>, Vec<Vec<usize>>) {
+    let mut passes = Vec::new();
+    let mut pass_of = Vec::new();
+    let mut index_of = Vec::new();
+    for (pi, (p, used)) in data.passes.iter().zip(mask).enumerate() {
+        let idx: Vec<usize> = (0..p.reports.len()).filter(|&k| used[k]).collect();
+        if idx.is_empty() {
+            continue;
+        }
+        passes.push(TargetPass {
+            target: p.target,
+            track: p.track,
+            reports: idx.iter().map(|&k| p.reports[k]).collect(),
+        });
+        pass_of.push(pi);
+        index_of.push(idx);
+    }
+    (
+        SensorData {
+            sensor: data.sensor,
+            passes,
+        },
+        pass_of,
+        index_of,
+    )
+}

@@ -1,0 +1,209 @@
+//! Warnings: what a user should know about a sensor's answer, and can act on. Both
+//! locators give them; each says what is wrong and what would fix it.
+
+use std::fmt;
+
+use crate::angle::span;
+use crate::ml::inv_sym;
+
+/// How much not knowing the bias may inflate the position's standard error before the
+/// bearing span is called too small.
+pub const SPAN_INFLATION_LIMIT: f64 = 2.5;
+
+/// The closest approach, as a share of the median range, below which the track is said
+/// to pass through the sensor.
+pub const NEAR_TRACK_SHARE: f64 = 0.05;
+
+/// What a user can do about a warning, typed: each front end names it in its own terms
+/// (a flag of the command line, a setting of the station), so the model's messages name
+/// none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Hint {
+    /// Give a compass reading of the bias as a prior.
+    BiasPrior,
+    /// Look at each report's residual.
+    Residuals,
+    /// Keep the given bias whatever the bearings say.
+    TrustBias,
+    /// Give the bias.
+    GiveBias,
+    /// Fit with a robust loss (Huber or Andrews).
+    RobustLoss,
+    /// Give the bearing noise (sigma) instead of estimating it.
+    GiveSigma,
+}
+
+/// How many standard deviations a least-squares residual may reach before the bearing is
+/// called wild: under Gaussian noise one report in 16,000 goes beyond 4.
+pub const WILD_BEARING_SD: f64 = 4.0;
+
+/// The rms residual, as a multiple of the noise the reports give, above which the fit is
+/// said to be far worse than the noise.
+pub const RMS_ABOVE_SIGMA: f64 = 3.0;
+
+/// The classic locator's spread of triplet biases (eq. 9, degrees) above which it warns.
+pub const BIAS_SPREAD_WARN_DEG: f64 = 10.0;
+
+/// Something about a fit that a user should know and can act on.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Warning {
+    /// The bearings span too little angle to tell the bias from the position.
+    SmallBearingSpan { span_deg: f64, inflation: f64 },
+    /// The track passes through, or nearly through, the sensor.
+    TrackNearSensor {
+        distance_m: f64,
+        typical_range_m: f64,
+    },
+    /// The negated bearings fit far better: the sensor is probably mirrored.
+    Mirrored { rms_deg: f64, mirrored_rms_deg: f64 },
+    /// Levenberg-Marquardt stopped before converging.
+    NotConverged { iterations: usize },
+    /// Reports the robust loss down-weighted below one half, where that moved the answer
+    /// by more than its standard deviation from least squares'.
+    Outliers { n: usize, of: usize, moved_sd: f64 },
+    /// Emission times just beyond the track's ends (within the allowance): the track was
+    /// extrapolated.
+    ExtrapolatedTrack { n: usize },
+    /// The bearings contradict the bias given: the answer has the bias estimated.
+    GivenBiasRejected {
+        given_deg: f64,
+        estimated_deg: f64,
+        sd_deg: f64,
+        z: f64,
+    },
+    /// Under least squares, residuals beyond [`WILD_BEARING_SD`] standard deviations.
+    WildBearings { n: usize, of: usize, worst_sd: f64 },
+    /// The rms residual is far above the noise the reports give.
+    RmsAboveSigma { rms_deg: f64, sigma_deg: f64 },
+    /// The classic locator's triplet biases disagree (eq. 9's spread).
+    BiasSpread { spread_deg: f64 },
+}
+
+impl Warning {
+    /// What the user can do, where a front end has words for it.
+    pub fn hint(&self) -> Option<Hint> {
+        match self {
+            Warning::SmallBearingSpan { .. } => Some(Hint::BiasPrior),
+            Warning::Outliers { .. } => Some(Hint::Residuals),
+            Warning::GivenBiasRejected { .. } => Some(Hint::TrustBias),
+            Warning::WildBearings { .. } => Some(Hint::RobustLoss),
+            Warning::RmsAboveSigma { .. } => Some(Hint::Residuals),
+            _ => None,
+        }
+    }
+}
+
+impl fmt::Display for Warning {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        match self {
+            Warning::SmallBearingSpan {
+                span_deg,
+                inflation,
+            } => write!(
+                f,
+                "the bearings span only {span_deg:.1} degrees, too little to separate the bias \
+                 from the position: the unknown bias inflates the position uncertainty \
+                 {inflation:.1}x; a second leg on the other side of the sensor fixes it, or a \
+                 compass reading of the bias"
+            ),
+            Warning::TrackNearSensor {
+                distance_m,
+                typical_range_m,
+            } => write!(
+                f,
+                "the track passes within {distance_m:.1} m of the sensor (typical range \
+                 {typical_range_m:.0} m): bearings swing through 180 degrees there and the \
+                 position along the track is poorly fixed; a pass offset to one side fixes it"
+            ),
+            Warning::Mirrored {
+                rms_deg,
+                mirrored_rms_deg,
+            } => write!(
+                f,
+                "the negated bearings fit far better (rms {mirrored_rms_deg:.2} vs {rms_deg:.2} \
+                 degrees): the sensor reports counter-clockwise (mirrored); negate its bearings"
+            ),
+            Warning::NotConverged { iterations } => write!(
+                f,
+                "the fit did not converge in {iterations} iterations; the answer is the last \
+                 iterate and may be poor"
+            ),
+            Warning::Outliers { n, of, moved_sd } => write!(
+                f,
+                "{n} of {of} reports were down-weighted as outliers, which moved the answer \
+                 {moved_sd:.1} standard deviations from least squares'"
+            ),
+            Warning::GivenBiasRejected {
+                given_deg,
+                estimated_deg,
+                sd_deg,
+                z,
+            } => {
+                // Enough decimals for two significant digits of the standard deviation.
+                let d = (1.0 - sd_deg.log10().floor()).clamp(2.0, 8.0) as usize;
+                write!(
+                    f,
+                    "the bearings put the bias at {estimated_deg:.d$} ± {sd_deg:.d$} degrees, \
+                     {:.1} standard deviations from the {given_deg:.d$} given: the given bias \
+                     is wrong (or the data are), so the bias was estimated; check the sensor's \
+                     orientation, or keep the given bias whatever the bearings say",
+                    z.abs()
+                )
+            }
+            Warning::ExtrapolatedTrack { n } => write!(
+                f,
+                "{n} report(s) were emitted just beyond the track's ends; the track was \
+                 extrapolated along its end segments there: give the track the fixes before \
+                 and after the pass"
+            ),
+            Warning::WildBearings { n, of, worst_sd } => write!(
+                f,
+                "{n} of {of} bearings lie more than {WILD_BEARING_SD} standard deviations \
+                 from the fit (the worst {worst_sd:.0}): wild bearings pull a least-squares \
+                 answer; a robust loss resists them"
+            ),
+            Warning::RmsAboveSigma { rms_deg, sigma_deg } => write!(
+                f,
+                "the rms residual, {} degrees, is {:.0} times the {} degrees the reports \
+                 give as their noise: the reports' sigma is too small, or the model does not \
+                 fit (a wrong track, clock or sound speed)",
+                crate::fmt::degrees(*rms_deg),
+                rms_deg / sigma_deg,
+                crate::fmt::degrees(*sigma_deg)
+            ),
+            Warning::BiasSpread { spread_deg } => write!(
+                f,
+                "the triplet biases spread {spread_deg:.1} degrees (eq. 9): the bearings do \
+                 not agree on one bias, so the 1975 answer is poorly fixed; the modern method \
+                 tells how poorly"
+            ),
+        }
+    }
+}
+
+/// A [`Warning::SmallBearingSpan`] where the bias, unknown, inflates the position's
+/// standard error more than [`SPAN_INFLATION_LIMIT`] times; `info` is the Fisher
+/// information of (x, y, bias) and `thetas` the model bearings.
+pub(crate) fn small_span_warning(info: &[[f64; 3]; 3], thetas: &[f64]) -> Option<Warning> {
+    let (full, known) = (inv_sym(info, 3)?, inv_sym(info, 2)?);
+    let inflation = ((full[0][0] + full[1][1]) / (known[0][0] + known[1][1])).sqrt();
+    (inflation > SPAN_INFLATION_LIMIT).then(|| Warning::SmallBearingSpan {
+        span_deg: span(thetas).to_degrees(),
+        inflation,
+    })
+}
+
+/// A [`Warning::TrackNearSensor`] where the closest range to the target, among `rhos`
+/// (horizontal ranges at emission), is below [`NEAR_TRACK_SHARE`] of the median.
+pub(crate) fn track_near_warning(rhos: &[f64]) -> Option<Warning> {
+    if rhos.is_empty() {
+        return None;
+    }
+    let mut sorted = rhos.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    let median = sorted[sorted.len() / 2];
+    (sorted[0] < NEAR_TRACK_SHARE * median).then(|| Warning::TrackNearSensor {
+        distance_m: sorted[0],
+        typical_range_m: median,
+    })
+}

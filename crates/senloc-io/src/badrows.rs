@@ -1,0 +1,74 @@
+//! Bad rows of an input table: every one found in a run, so that one bad line among
+//! thousands is told with all the others at once, and can be skipped and written out with
+//! its reason.
+
+use std::fmt;
+use std::io::{self, Write};
+use std::path::PathBuf;
+
+use crate::error::InputError;
+
+/// How many bad rows a message lists before it only counts the rest.
+pub const LISTED_BAD_ROWS: usize = 20;
+
+/// One row that could not be read, and why.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BadRow {
+    /// 1-based line in its file.
+    pub line: usize,
+    /// The value of the row's owner column (the sensor of a report) where it could be
+    /// read, so the row is counted against it.
+    pub owner: Option<String>,
+    /// The row as the file has it (cut at 4 KiB), for a rejects file.
+    pub text: String,
+    /// What is wrong, located at the file, line and field.
+    pub error: InputError,
+}
+
+/// Every bad row of one file: the error of a run that was not told to skip them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BadRows {
+    pub file: PathBuf,
+    /// In file order.
+    pub rows: Vec<BadRow>,
+    /// Rows read well, for the message.
+    pub good: usize,
+}
+
+impl fmt::Display for BadRows {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        let n = self.rows.len();
+        write!(
+            f,
+            "{}: {n} bad row{} (and {} good)",
+            self.file.display(),
+            if n == 1 { "" } else { "s" },
+            self.good
+        )?;
+        for r in self.rows.iter().take(LISTED_BAD_ROWS) {
+            write!(f, "\n  {}", r.error)?;
+        }
+        if n > LISTED_BAD_ROWS {
+            write!(f, "\n  ... and {} more", n - LISTED_BAD_ROWS)?;
+        }
+        Ok(())
+    }
+}
+
+impl std::error::Error for BadRows {}
+
+/// Writes bad rows as CSV: `line,field,reason,row`, the row as its file had it.
+pub fn write_rejects_csv<W: Write>(w: W, file: &str, rows: &[BadRow]) -> io::Result<()> {
+    let mut out = csv::WriterBuilder::new().has_headers(false).from_writer(w);
+    out.write_record(["file", "line", "field", "reason", "row"])?;
+    for r in rows {
+        out.write_record([
+            file,
+            &r.line.to_string(),
+            r.error.field.as_deref().unwrap_or(""),
+            &r.error.message,
+            &r.text,
+        ])?;
+    }
+    out.flush()
+}
