@@ -33,6 +33,22 @@ pub fn ln_upper_tail(x: f64) -> f64 {
 }
 
 /// The distribution function `P(Z <= x)`.
+/// The `x` whose upper tail `P(Z > x)` is `p` (0 < p <= 1/2), by bisection on the
+/// log-space tail: 60 halvings of [0, 40] leave it exact to the last bit that matters.
+pub fn upper_quantile(p: f64) -> f64 {
+    let target = p.clamp(f64::MIN_POSITIVE, 0.5).ln();
+    let (mut lo, mut hi) = (0.0, 40.0);
+    for _ in 0..60 {
+        let mid = 0.5 * (lo + hi);
+        if ln_upper_tail(mid) > target {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    0.5 * (lo + hi)
+}
+
 pub fn cdf(x: f64) -> f64 {
     ln_upper_tail(-x).exp()
 }
@@ -57,6 +73,15 @@ pub fn ln_interval(lo: f64, hi: f64) -> f64 {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn quantiles_match_tabulated_values() {
+        // Abramowitz & Stegun 26.2: z(0.025) = 1.959964, z(0.001) = 3.090232,
+        // z(1e-6) = 4.753424.
+        assert!((upper_quantile(0.025) - 1.959_964).abs() < 1e-6);
+        assert!((upper_quantile(1e-3) - 3.090_232).abs() < 1e-6);
+        assert!((upper_quantile(1e-6) - 4.753_424).abs() < 1e-6);
+    }
 
     #[test]
     fn matches_tabulated_values() {

@@ -62,23 +62,7 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
         }
     }
     if opts.loss == Loss::L2 && n > prob.np {
-        // A robust scale, so one wild bearing does not hide itself by inflating sigma.
-        let scale = if prob.sigma_known {
-            1.0
-        } else {
-            prob.mad_sigma(&run.e)
-        };
-        let (wild, worst) = (0..n)
-            .map(|i| (run.e.r[i] / prob.sd(i, scale)).abs())
-            .filter(|u| *u > WILD_BEARING_SD)
-            .fold((0, 0.0f64), |(k, w), u| (k + 1, w.max(u)));
-        if wild > 0 {
-            warnings.push(Warning::WildBearings {
-                n: wild,
-                of: n,
-                worst_sd: worst,
-            });
-        }
+        warnings.extend(wild_bearings(&prob, &run.e, sigma, &cov.cov));
     }
     if prob.sigma_known && n > prob.np {
         let given = (prob.reps.iter().map(|r| r.noise().powi(2)).sum::<f64>() / n as f64).sqrt();
@@ -238,4 +222,55 @@ fn moved_from_least_squares(
         }
     }
     Ok(q.max(0.0).sqrt())
+}
+
+/// Under least squares, the bearings far from the fit that pull the answer: a residual
+/// beyond [`WILD_BEARING_SD`] robust standard deviations (and beyond what the largest of
+/// `n` Gaussian residuals reaches at the 0.1% level), whose removal would move the answer
+/// by more than its standard deviation. The robust scale keeps one wild bearing from
+/// hiding itself by inflating sigma; the move, from the report's influence with its
+/// leverage, keeps the noise that merely grows with range from being called wild.
+fn wild_bearings(
+    prob: &Problem<'_>,
+    e: &super::problem::Eval,
+    sigma: f64,
+    cov: &[[f64; 3]; 3],
+) -> Option<Warning> {
+    let n = prob.n();
+    let np = prob.np;
+    let robust = if prob.sigma_known {
+        1.0
+    } else {
+        prob.mad_sigma(e)
+    };
+    let limit = WILD_BEARING_SD.max(crate::normal::upper_quantile(1e-3 / (2.0 * n as f64)));
+    let (mut count, mut worst) = (0, 0.0f64);
+    for i in 0..n {
+        let u = (e.r[i] / prob.sd(i, robust)).abs();
+        if u <= limit {
+            continue;
+        }
+        // The answer without report i: dp = C g / (1 - h), g its gradient contribution.
+        let sd = prob.sd(i, sigma);
+        let j = &e.j[i];
+        let mut cj = [0.0; 3];
+        for a in 0..np {
+            for b in 0..np {
+                cj[a] += cov[a][b] * j[b];
+            }
+        }
+        let h: f64 = (0..np).map(|a| j[a] * cj[a]).sum::<f64>() / (sd * sd);
+        // The move's Mahalanobis length: |r| / sd^2 sqrt(j C j) / (1 - h).
+        let moved =
+            (e.r[i].abs() / (sd * sd)) * (h * sd * sd).max(0.0).sqrt() / (1.0 - h).max(1e-9);
+        if moved > 1.0 {
+            count += 1;
+            worst = worst.max(u);
+        }
+    }
+    (count > 0).then_some(Warning::WildBearings {
+        n: count,
+        of: n,
+        worst_sd: worst,
+    })
 }
