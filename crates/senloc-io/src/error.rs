@@ -49,6 +49,64 @@ impl InputError {
     }
 }
 
+/// The most characters of a value from a file that a message repeats whole; a longer value
+/// (a run-away quoted cell can be megabytes) is cut by [`show_value`].
+pub const SHOWN_CHARS: usize = 80;
+
+/// How many characters of a longer value [`show_value`] keeps.
+const KEPT_CHARS: usize = 60;
+
+/// A value from a file as a message shows it: in quotes, whole when it has at most
+/// [`SHOWN_CHARS`] characters, else its first characters, an ellipsis and its length.
+/// Control characters are escaped so that the message stays on one line.
+///
+/// ```
+/// use senloc_io::error::show_value;
+/// assert_eq!(show_value("north"), "'north'");
+/// assert_eq!(show_value("a\tb"), "'a\\tb'");
+/// let long = "9".repeat(1000);
+/// assert_eq!(show_value(&long), format!("'{}…' (1000 characters)", "9".repeat(60)));
+/// ```
+pub fn show_value(value: &str) -> String {
+    let long = value.chars().nth(SHOWN_CHARS).is_some();
+    let kept = if long { KEPT_CHARS } else { SHOWN_CHARS };
+    let mut out = String::with_capacity(kept + 24);
+    out.push('\'');
+    for c in value.chars().take(kept) {
+        if c.is_control() {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    if long {
+        out.push_str(&format!("…' ({} characters)", value.chars().count()));
+    } else {
+        out.push('\'');
+    }
+    out
+}
+
+/// A number as a message shows it: as Rust prints it (the shortest text that reads back
+/// the same) between 1e-4 and 1e15, in scientific notation outside (`1e308`, not 309
+/// digits).
+///
+/// ```
+/// use senloc_io::error::show_number;
+/// assert_eq!(show_number(1e308), "1e308");
+/// assert_eq!(show_number(-2.5e-7), "-2.5e-7");
+/// assert_eq!(show_number(12.25), "12.25");
+/// assert_eq!(show_number(0.0), "0");
+/// ```
+pub fn show_number(x: f64) -> String {
+    let a = x.abs();
+    if a == 0.0 || !a.is_finite() || (1e-4..1e15).contains(&a) {
+        x.to_string()
+    } else {
+        format!("{x:e}")
+    }
+}
+
 /// The `{file}:{line}: field '{field}': ` prefix of the message.
 struct Location<'a>(&'a InputError);
 
@@ -88,5 +146,29 @@ mod tests {
             "r.csv: field 'target': no reports"
         );
         assert_eq!(InputError::new(p, "empty").to_string(), "r.csv: empty");
+    }
+
+    #[test]
+    fn values_are_cut_and_numbers_readable() {
+        let v = "x".repeat(SHOWN_CHARS);
+        assert_eq!(show_value(&v), format!("'{v}'"));
+        let v = "é".repeat(SHOWN_CHARS + 1);
+        let shown = show_value(&v);
+        assert_eq!(
+            shown,
+            format!(
+                "'{}…' ({} characters)",
+                "é".repeat(KEPT_CHARS),
+                SHOWN_CHARS + 1
+            )
+        );
+        assert_eq!(show_value("a\nb"), "'a\\nb'");
+        assert_eq!(show_number(1e308), "1e308");
+        assert_eq!(show_number(f64::MAX), "1.7976931348623157e308");
+        assert_eq!(show_number(1e15), "1e15");
+        assert_eq!(show_number(999_999_999_999_999.0), "999999999999999");
+        assert_eq!(show_number(1e-5), "1e-5");
+        assert_eq!(show_number(0.0001), "0.0001");
+        assert_eq!(show_number(-0.0), "-0");
     }
 }

@@ -9,9 +9,9 @@ use std::io::{self, Write};
 
 use chrono::{Datelike, Timelike};
 
-use crate::nmea::with_checksum;
 use crate::reports::ReportRow;
 use crate::time::{UtcTime, add_seconds, format_utc};
+use crate::track::nmea::with_checksum;
 
 /// One GPS fix.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -6,18 +6,18 @@ pub mod error;
 pub mod geo;
 pub mod gis;
 pub mod gpswrite;
-pub mod gpx;
 pub mod input;
-pub mod nmea;
 pub mod observations;
 pub mod plot;
 pub mod reports;
 mod table;
+pub mod text;
 pub mod time;
 pub mod track;
 pub mod truth;
 pub mod write;
-mod xml;
+
+pub use track::{gpx, nmea};
 
 pub use dataset::{Dataset, SensorPass, SensorReports, assemble};
 pub use error::InputError;
@@ -28,6 +28,7 @@ pub use reports::{
     read_reports_timed,
 };
 pub use table::Column;
+pub use text::{MAX_INPUT_BYTES, read_text};
 pub use track::{
     NamedTrack, RawTrack, SamplePos, TRACK_COLUMNS, TrackFile, TrackFormat, TrackSet, parse_track,
     parse_track_file, read_track, read_track_file,

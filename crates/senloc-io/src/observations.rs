@@ -38,7 +38,7 @@ pub struct ObservationGroup {
 
 /// Reads an observations CSV, grouped by `group` in order of first appearance.
 pub fn read_observations(path: &Path) -> Result<Vec<ObservationGroup>, InputError> {
-    parse_observations(&table::read_text(path)?, path)
+    parse_observations(&crate::text::read_text(path)?, path)
 }
 
 /// Parses the text of an observations CSV; `path` is only used in messages.

@@ -64,7 +64,7 @@ pub struct TimedReport {
 
 /// Reads a reports CSV file whose times are seconds.
 pub fn read_reports(path: &Path) -> Result<Vec<ReportRow>, InputError> {
-    parse_reports(&table::read_text(path)?, path)
+    parse_reports(&crate::text::read_text(path)?, path)
 }
 
 /// Parses the text of a reports CSV whose times are seconds; `path` is only used in
@@ -87,7 +87,7 @@ pub fn parse_reports(text: &str, path: &Path) -> Result<Vec<ReportRow>, InputErr
 
 /// Reads a reports CSV file whose times are seconds or RFC 3339 (one kind in a file).
 pub fn read_reports_timed(path: &Path) -> Result<Vec<TimedReport>, InputError> {
-    parse_reports_timed(&table::read_text(path)?, path)
+    parse_reports_timed(&crate::text::read_text(path)?, path)
 }
 
 /// Parses the text of a reports CSV whose times are seconds or RFC 3339.

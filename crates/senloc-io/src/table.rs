@@ -5,7 +5,7 @@ use std::path::Path;
 
 use csv::StringRecord;
 
-use crate::error::InputError;
+use crate::error::{InputError, SHOWN_CHARS, show_value};
 use crate::time::{self, TimeValue};
 
 /// One column a reader knows.
@@ -14,20 +14,6 @@ pub struct Column {
     /// Lower-case name, as matched (case-insensitively) against the header.
     pub name: &'static str,
     pub required: bool,
-}
-
-/// A file read as text, with the reason it could not be.
-pub(crate) fn read_text(path: &Path) -> Result<String, InputError> {
-    let bytes = std::fs::read(path)
-        .map_err(|e| InputError::new(path, format!("cannot read the file: {e}")))?;
-    String::from_utf8(bytes).map_err(|e| {
-        let valid = e.utf8_error().valid_up_to();
-        let line = 1 + e
-            .as_bytes()
-            .get(..valid)
-            .map_or(0, |b| b.iter().filter(|&&c| c == b'\n').count());
-        InputError::new(path, "the file is not UTF-8 text; save it as UTF-8 CSV").with_line(line)
-    })
 }
 
 /// A table's header, matched against the known columns, over the text of its data rows.
@@ -56,8 +42,11 @@ pub(crate) fn parse_table<'a>(
     // Spreadsheets often save a byte-order mark, which would otherwise stick to the first
     // column name.
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
-    let mut reader = reader_builder(true).from_reader(text.as_bytes());
     let lines = LineIndex::new(text);
+    if let Some(q) = unterminated_quote(text.as_bytes()) {
+        return Err(quote_error(text, path, &lines, q));
+    }
+    let mut reader = reader_builder(true).from_reader(text.as_bytes());
     let header_record = reader
         .headers()
         .map_err(|e| csv_error(path, &lines, &e, 0))?
@@ -94,6 +83,97 @@ pub(crate) fn header_names(text: &str) -> Vec<String> {
     reader
         .headers()
         .map(|h| h.iter().map(|c| c.trim().to_lowercase()).collect())
+        .unwrap_or_default()
+}
+
+/// An opening quote that no quote closes: where it is, and which field of its record it
+/// opens (0-based).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct OpenQuote {
+    byte: usize,
+    record: usize,
+    field: usize,
+}
+
+/// The quote that opens a field and is never closed, if any, read by the rules the csv
+/// reader follows (no comment lines, `""` inside quotes is a quote): a quote opens a field
+/// only at its start, and inside an unquoted field it is an ordinary character.
+///
+/// The csv reader itself takes such a quote to run to the end of the file, which would turn
+/// the rest of the file into one value (and the message into one about field counts).
+fn unterminated_quote(text: &[u8]) -> Option<OpenQuote> {
+    #[derive(Clone, Copy)]
+    enum State {
+        FieldStart,
+        Unquoted,
+        Quoted(OpenQuote),
+        /// A quote seen inside quotes: it closes them unless another follows.
+        QuoteInQuoted(OpenQuote),
+    }
+    // Most files hold no quote at all; they cost one fast search.
+    if !text.contains(&b'"') {
+        return None;
+    }
+    let (mut record, mut field) = (0usize, 0usize);
+    let mut state = State::FieldStart;
+    for (i, &c) in text.iter().enumerate() {
+        let line_end = c == b'\n' || c == b'\r';
+        state = match state {
+            State::Quoted(q) if c == b'"' => State::QuoteInQuoted(q),
+            State::Quoted(q) => State::Quoted(q),
+            State::QuoteInQuoted(q) if c == b'"' => State::Quoted(q),
+            State::FieldStart if c == b'"' => State::Quoted(OpenQuote {
+                byte: i,
+                record,
+                field,
+            }),
+            _ if c == b',' => {
+                field += 1;
+                State::FieldStart
+            }
+            _ if line_end => {
+                // Blank lines (and the "\n" of "\r\n") end no record.
+                if field > 0 || !matches!(state, State::FieldStart) {
+                    record += 1;
+                }
+                field = 0;
+                State::FieldStart
+            }
+            _ => State::Unquoted,
+        };
+    }
+    match state {
+        State::Quoted(q) => Some(q),
+        _ => None,
+    }
+}
+
+fn quote_error(text: &str, path: &Path, lines: &LineIndex<'_>, q: OpenQuote) -> InputError {
+    let line = lines.of_byte(q.byte as u64).unwrap_or(1);
+    let e = InputError::new(
+        path,
+        format!(
+            "unterminated quote starting at line {line}: no quote closes it, so the rest of the \
+             file would be one value; close the quote (a quote inside a quoted value is \
+             written twice, \"\") or remove it"
+        ),
+    )
+    .with_line(line);
+    if q.record == 0 {
+        return e;
+    }
+    match header_names_original(text).get(q.field) {
+        Some(name) if !name.is_empty() => e.with_field(name.clone()),
+        _ => e,
+    }
+}
+
+/// The header's cells, trimmed, as the file spells them.
+fn header_names_original(text: &str) -> Vec<String> {
+    let mut reader = reader_builder(true).from_reader(text.as_bytes());
+    reader
+        .headers()
+        .map(|h| h.iter().map(|c| c.trim().to_string()).collect())
         .unwrap_or_default()
 }
 
@@ -525,8 +605,8 @@ impl Row<'_, '_> {
         };
         match v.parse::<f64>() {
             Ok(x) if x.is_finite() => Ok(Some(x)),
-            Ok(_) => Err(self.error(name, format!("'{v}' is not a finite number"))),
-            Err(_) => Err(self.error(name, format!("'{v}' is not a number"))),
+            Ok(_) => Err(self.error(name, format!("{} is not a finite number", show_value(v)))),
+            Err(_) => Err(self.error(name, format!("{} is not a number", show_value(v)))),
         }
     }
 
@@ -538,7 +618,15 @@ impl Row<'_, '_> {
     /// A time from a required column: seconds, or an RFC 3339 time.
     pub fn time(&self, name: &str) -> Result<TimeValue, InputError> {
         let v = self.required_text(name)?;
-        time::parse_time(v).map_err(|m| self.error(name, m))
+        time::parse_time(v).map_err(|m| {
+            // The time reader's message quotes the value whole; a long one is cut here.
+            let m = if v.chars().nth(SHOWN_CHARS).is_some() {
+                m.replacen(&format!("'{v}'"), &show_value(v), 1)
+            } else {
+                m
+            };
+            self.error(name, m)
+        })
     }
 }
 

@@ -29,7 +29,7 @@ pub const TRUTH_COLUMNS: &[Column] = &[
 
 /// Reads a truth CSV; a missing `bias_deg` column reads as 0.
 pub fn read_truth(path: &Path) -> Result<Vec<TruthRow>, InputError> {
-    parse_truth(&table::read_text(path)?, path)
+    parse_truth(&crate::text::read_text(path)?, path)
 }
 
 /// Parses the text of a truth CSV; `path` is only used in messages.

@@ -75,7 +75,8 @@ fn reports_without_target_come_back_as_target_1() {
 fn track_round_trip_and_assembly() {
     let a = SampledTrack::new(vec![
         sample(0.0, AWKWARD[0], AWKWARD[1], 150.0),
-        sample(AWKWARD[2], 1000.0, -AWKWARD[4], AWKWARD[3]),
+        // A long decimal within the 10^7 m a local coordinate may be.
+        sample(AWKWARD[2], 1000.0, -AWKWARD[4] / 100.0, AWKWARD[3]),
         sample(100.0, 2000.0, 0.0, 150.0),
     ])
     .unwrap();

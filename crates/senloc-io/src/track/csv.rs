@@ -1,17 +1,21 @@
-//! Track files: the known positions of one or more targets over time. A CSV of local x, y
-//! (metres, as senloc always read) or of WGS84 lat, lon; GPX and NMEA logs are read by
-//! [`crate::gpx`] and [`crate::nmea`]. [`read_track_file`] picks the reader from the content.
+//! Track CSV files: `time`, `x`, `y` (local metres east and north, `z` above the sensors)
+//! or `time`, `lat`, `lon` (WGS84 degrees, `alt` in metres), with an optional `target`
+//! column for several targets in one file; the CSV rules are those of every table
+//! (`table.rs`).
 
 use std::cmp::Ordering;
 use std::collections::HashMap;
-use std::path::{Path, PathBuf};
+use std::path::Path;
 
 use senloc_core::{SampledTrack, Track, TrackSample};
 
+use super::{
+    NamedTrack, RawSample, RawTrack, SamplePos, TrackSet, altitude_problem, check_intervals,
+    latitude_problem, local_problem, longitude_problem, order_message, seconds_problem, time_cmp,
+};
 use crate::error::InputError;
-use crate::geo;
 use crate::table::{self, Column};
-use crate::time::{TimeKind, TimeValue, format_utc};
+use crate::time::{TimeKind, TimeValue};
 
 /// The columns of a local track file, in the order the messages list them.
 pub const TRACK_COLUMNS: &[Column] = &[
@@ -61,183 +65,6 @@ pub const GEO_TRACK_COLUMNS: &[Column] = &[
     },
 ];
 
-/// Every target of a track file, in order of first appearance.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrackSet {
-    pub targets: Vec<NamedTrack>,
-}
-
-/// One target's track.
-#[derive(Debug, Clone, PartialEq)]
-pub struct NamedTrack {
-    /// `None` when the file has no `target` column (then it holds this one target only).
-    pub id: Option<String>,
-    /// Always `Track::Sampled`.
-    pub track: Track,
-    /// Line of the target's first sample.
-    pub first_line: usize,
-}
-
-/// The readers of track files.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum TrackFormat {
-    /// GPX 1.0 or 1.1: `trk/trkseg/trkpt` with `time` and optional `ele`.
-    Gpx,
-    /// NMEA 0183 logs: RMC and GGA sentences from any talker.
-    Nmea,
-    /// CSV: `time`, `x`, `y` (local metres) or `time`, `lat`, `lon` (WGS84).
-    Csv,
-}
-
-impl TrackFormat {
-    pub fn name(self) -> &'static str {
-        match self {
-            TrackFormat::Gpx => "GPX",
-            TrackFormat::Nmea => "NMEA",
-            TrackFormat::Csv => "CSV",
-        }
-    }
-}
-
-/// Where a track sample is.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum SamplePos {
-    /// Local metres: x east, y north, z above the sensors (0 when the file gives none).
-    Local { x: f64, y: f64, z: f64 },
-    /// WGS84 latitude and longitude (degrees) and the altitude (m, in the file's own
-    /// datum: GPX ele, NMEA GGA altitude above mean sea level), when the file gives one.
-    Geodetic {
-        lat: f64,
-        lon: f64,
-        alt: Option<f64>,
-    },
-}
-
-/// One sample as its file gave it.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct RawSample {
-    pub line: usize,
-    pub time: TimeValue,
-    pub pos: SamplePos,
-}
-
-/// One target's samples as its file gave them, in strictly increasing time order, at least
-/// two.
-#[derive(Debug, Clone, PartialEq)]
-pub struct RawTrack {
-    /// The name the file gives it (a CSV `target`, a GPX `trk/name`), if any.
-    pub id: Option<String>,
-    pub first_line: usize,
-    pub samples: Vec<RawSample>,
-}
-
-impl RawTrack {
-    pub fn is_geodetic(&self) -> bool {
-        self.samples
-            .first()
-            .is_some_and(|s| matches!(s.pos, SamplePos::Geodetic { .. }))
-    }
-    pub fn time_kind(&self) -> TimeKind {
-        self.samples
-            .first()
-            .map_or(TimeKind::Seconds, |s| s.time.kind())
-    }
-}
-
-/// A track file read by whichever reader fits it.
-#[derive(Debug, Clone, PartialEq)]
-pub struct TrackFile {
-    pub path: PathBuf,
-    pub format: TrackFormat,
-    /// Every target of the file, in its order.
-    pub tracks: Vec<RawTrack>,
-    /// What the reader skipped or assumed, counted ("skipped 3 NMEA sentences with bad
-    /// checksums"), for the warnings.
-    pub notes: Vec<String>,
-}
-
-/// The reader that fits a text: GPX for XML with a `<gpx` element, NMEA for lines starting
-/// with `$`, CSV otherwise.
-pub fn detect_format(text: &str) -> TrackFormat {
-    let t = text.strip_prefix('\u{feff}').unwrap_or(text).trim_start();
-    if t.starts_with('<') && t.contains("<gpx") {
-        TrackFormat::Gpx
-    } else if t.starts_with('$') {
-        TrackFormat::Nmea
-    } else {
-        TrackFormat::Csv
-    }
-}
-
-/// Reads a track file of any format; `format` overrides the choice by content.
-pub fn read_track_file(path: &Path, format: Option<TrackFormat>) -> Result<TrackFile, InputError> {
-    parse_track_file(&table::read_text(path)?, path, format)
-}
-
-/// Parses the text of a track file of any format; `path` is used in messages.
-pub fn parse_track_file(
-    text: &str,
-    path: &Path,
-    format: Option<TrackFormat>,
-) -> Result<TrackFile, InputError> {
-    let format = format.unwrap_or_else(|| detect_format(text));
-    let (tracks, notes) = match format {
-        TrackFormat::Gpx => crate::gpx::parse_gpx(text, path)?,
-        TrackFormat::Nmea => crate::nmea::parse_nmea(text, path)?,
-        TrackFormat::Csv => (parse_track_csv(text, path)?, Vec::new()),
-    };
-    Ok(TrackFile {
-        path: path.to_path_buf(),
-        format,
-        tracks,
-        notes,
-    })
-}
-
-/// Reads a track CSV file of local x, y and seconds, as senloc always did.
-pub fn read_track(path: &Path) -> Result<TrackSet, InputError> {
-    parse_track(&table::read_text(path)?, path)
-}
-
-/// A time as messages show it: seconds as Rust prints them, UTC in RFC 3339.
-pub(crate) fn show_time(t: &TimeValue) -> String {
-    match t {
-        TimeValue::Seconds(s) => s.to_string(),
-        TimeValue::Utc(u) => format_utc(*u),
-    }
-}
-
-/// Orders two times of one kind; `None` across kinds.
-pub(crate) fn time_cmp(a: &TimeValue, b: &TimeValue) -> Option<Ordering> {
-    match (a, b) {
-        (TimeValue::Seconds(a), TimeValue::Seconds(b)) => a.partial_cmp(b),
-        (TimeValue::Utc(a), TimeValue::Utc(b)) => Some(a.cmp(b)),
-        _ => None,
-    }
-}
-
-/// The error for a time that does not come after the previous sample of its track.
-pub(crate) fn order_message(
-    time: &TimeValue,
-    prev: &TimeValue,
-    prev_line: usize,
-    of: &str,
-) -> String {
-    let what = if time_cmp(time, prev) == Some(Ordering::Equal) {
-        format!(
-            "time {} repeats the time of line {prev_line}",
-            show_time(time)
-        )
-    } else {
-        format!(
-            "time {} comes before {} on line {prev_line}",
-            show_time(time),
-            show_time(prev)
-        )
-    };
-    format!("{what}: the samples{of} must be in strictly increasing time order")
-}
-
 struct Group {
     id: Option<String>,
     first_line: usize,
@@ -258,25 +85,33 @@ pub fn parse_track_csv(text: &str, path: &Path) -> Result<Vec<RawTrack>, InputEr
     let t = table::parse_table(text, path, columns, "track samples")?;
     let rows = t.map_rows(|row| {
         let time = row.time("time")?;
+        if let TimeValue::Seconds(s) = time {
+            if let Some(m) = seconds_problem(s) {
+                return Err(row.error("time", m));
+            }
+        }
+        let checked = |name: &str, v: f64, problem: Option<String>| match problem {
+            Some(m) => Err(row.error(name, m)),
+            None => Ok(v),
+        };
         let pos = if geodetic {
             let lat = row.required_number("lat")?;
+            let lat = checked("lat", lat, latitude_problem(lat))?;
             let lon = row.required_number("lon")?;
-            if !(-90.0..=90.0).contains(&lat) {
-                return Err(row.error("lat", geo::GeoError::Latitude(lat).to_string()));
-            }
-            if !(-180.0..=180.0).contains(&lon) {
-                return Err(row.error("lon", geo::GeoError::Longitude(lon).to_string()));
-            }
-            SamplePos::Geodetic {
-                lat,
-                lon,
-                alt: row.number("alt")?,
-            }
+            let lon = checked("lon", lon, longitude_problem(lon))?;
+            let alt = match row.number("alt")? {
+                Some(a) => Some(checked("alt", a, altitude_problem(a))?),
+                None => None,
+            };
+            SamplePos::Geodetic { lat, lon, alt }
         } else {
+            let x = row.required_number("x")?;
+            let y = row.required_number("y")?;
+            let z = row.number("z")?.unwrap_or(0.0);
             SamplePos::Local {
-                x: row.required_number("x")?,
-                y: row.required_number("y")?,
-                z: row.number("z")?.unwrap_or(0.0),
+                x: checked("x", x, local_problem("x", x))?,
+                y: checked("y", y, local_problem("y", y))?,
+                z: checked("z", z, local_problem("z", z))?,
             }
         };
         let id = row.text("target")?.map(str::to_string);
@@ -366,11 +201,14 @@ pub fn parse_track_csv(text: &str, path: &Path) -> Result<Vec<RawTrack>, InputEr
                     e
                 });
             }
-            Ok(RawTrack {
+            let track = RawTrack {
                 id: g.id,
                 first_line: g.first_line,
                 samples: g.samples,
-            })
+            };
+            check_intervals(&track, path, "time")
+                .map_err(|e| t.error_at(e.line.unwrap_or(0), "time", e.message))?;
+            Ok(track)
         })
         .collect()
 }

@@ -1,25 +1,33 @@
 //! NMEA 0183 logs: one GPS receiver's fixes, from RMC and GGA sentences of any talker
 //! (GP, GN, GL, GA, ...). RMC gives the date, which GGA lacks; GGA gives the altitude.
 //!
-//! Parsed here rather than with the nmea crate: a log needs sentences with bad checksums
-//! told apart from sentences that do not parse (the first are skipped and counted, the
-//! second are errors), and each error named by its line and field, which the crate's
-//! parser errors do not give.
+//! Parsed here rather than with the nmea crate. That crate does tell a bad checksum apart
+//! from a sentence that does not parse (its `ChecksumMismatch` error), so that is no
+//! reason; these are: its parse errors name no field (a `nom` error on the rest of the
+//! sentence), where senloc's messages say `file:line: field 'latitude': ...`, and it keeps
+//! the GGA altitude as an f32 (seven digits), where senloc carries f64 from the file on.
+//! Two sentence types need little code, tested below against published sentences.
 //!
 //! Every line must be a sentence (`$...*hh`) or blank. Skipped and counted, in the notes:
 //! sentences with a bad or missing checksum (a log cut off mid-line ends in one), fixes
-//! without a position (RMC status V, GGA quality 0), and sentences of other types. When the
-//! log has GGA fixes the track is theirs (with altitudes) and RMC serves for the dates;
-//! otherwise it is the RMC fixes', without altitudes.
+//! without a position (RMC status V, GGA quality 0), and sentences of other types. A fix
+//! repeated at the same time and place as the fix before it is skipped, and the note names
+//! its lines. When the log has GGA fixes the track is theirs (with altitudes) and RMC
+//! serves for the dates; otherwise it is the RMC fixes', without altitudes. Receivers send
+//! both sentences for every fix, and then the choice changes nothing but the altitudes: a
+//! note speaks of it only when RMC fixes at times no GGA fix has are left out of the track.
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashSet};
 use std::path::Path;
 
 use chrono::{NaiveDate, NaiveDateTime, NaiveTime, TimeDelta};
 
-use crate::error::InputError;
+use super::{
+    RawSample, RawTrack, SamplePos, altitude_problem, check_intervals, order_message, plural,
+    show_time, some_lines,
+};
+use crate::error::{InputError, show_number, show_value};
 use crate::time::TimeValue;
-use crate::track::{RawSample, RawTrack, SamplePos, order_message};
 
 #[derive(Debug, Clone, Copy, PartialEq)]
 enum Kind {
@@ -36,14 +44,6 @@ struct Fix {
     lat: f64,
     lon: f64,
     alt: Option<f64>,
-}
-
-fn plural(n: usize, one: &str, many: &str) -> String {
-    if n == 1 {
-        format!("{n} {one}")
-    } else {
-        format!("{n} {many}")
-    }
 }
 
 struct Line<'a> {
@@ -64,7 +64,12 @@ impl Line<'_> {
 
     /// hhmmss or hhmmss.sss
     fn time(&self, s: &str) -> Result<NaiveTime, InputError> {
-        let bad = || self.err("time", format!("'{s}' is not a time of day hhmmss.ss"));
+        let bad = || {
+            self.err(
+                "time",
+                format!("{} is not a time of day hhmmss.ss", show_value(s)),
+            )
+        };
         let (whole, frac) = s.split_once('.').unwrap_or((s, ""));
         if whole.len() != 6 || !whole.bytes().all(|c| c.is_ascii_digit()) {
             return Err(bad());
@@ -83,7 +88,7 @@ impl Line<'_> {
 
     /// ddmmyy
     fn date(&self, s: &str) -> Result<NaiveDate, InputError> {
-        let bad = || self.err("date", format!("'{s}' is not a date ddmmyy"));
+        let bad = || self.err("date", format!("{} is not a date ddmmyy", show_value(s)));
         if s.len() != 6 || !s.bytes().all(|c| c.is_ascii_digit()) {
             return Err(bad());
         }
@@ -110,7 +115,7 @@ impl Line<'_> {
         } else {
             "dddmm.mmmm"
         };
-        let bad = || self.err(field, format!("'{v}' is not a {field} {form}"));
+        let bad = || self.err(field, format!("{} is not a {field} {form}", show_value(v)));
         let int_len = v.find('.').unwrap_or(v.len());
         if int_len < 3 || !v.bytes().all(|c| c.is_ascii_digit() || c == b'.') {
             return Err(bad());
@@ -118,14 +123,25 @@ impl Line<'_> {
         let deg: f64 = v[..int_len - 2].parse().map_err(|_| bad())?;
         let min: f64 = v[int_len - 2..].parse().map_err(|_| bad())?;
         if min >= 60.0 {
-            return Err(self.err(field, format!("'{v}': minutes {min} are not below 60")));
+            return Err(self.err(
+                field,
+                format!(
+                    "{}: minutes {} are not below 60",
+                    show_value(v),
+                    show_number(min)
+                ),
+            ));
         }
         let value = deg + min / 60.0;
         let limit = if deg_digits == 2 { 90.0 } else { 180.0 };
         if value > limit {
             return Err(self.err(
                 field,
-                format!("'{v}' is {value} degrees, outside [-{limit}, {limit}]"),
+                format!(
+                    "{} is {} degrees, outside [-{limit}, {limit}]",
+                    show_value(v),
+                    show_number(value)
+                ),
             ));
         }
         let h = hemi.trim();
@@ -134,7 +150,10 @@ impl Line<'_> {
         } else if h.len() == 1 && h.starts_with(neg) {
             Ok(-value)
         } else {
-            Err(self.err(field, format!("hemisphere '{h}' is not {pos} or {neg}")))
+            Err(self.err(
+                field,
+                format!("hemisphere {} is not {pos} or {neg}", show_value(h)),
+            ))
         }
     }
 }
@@ -190,15 +209,26 @@ fn parse_gga(l: &Line<'_>, f: &[&str]) -> Result<Parsed, InputError> {
         return Ok(Parsed::NoFix);
     }
     if !quality.bytes().all(|c| c.is_ascii_digit()) {
-        return Err(l.err("quality", format!("'{quality}' is not a fix quality 0-8")));
+        return Err(l.err(
+            "quality",
+            format!("{} is not a fix quality 0-8", show_value(quality)),
+        ));
     }
     let alt_text = field(f, 9);
     let alt = if alt_text.is_empty() {
         None
     } else {
         match alt_text.parse::<f64>() {
-            Ok(a) if a.is_finite() => Some(a),
-            _ => return Err(l.err("altitude", format!("'{alt_text}' is not a number"))),
+            Ok(a) if a.is_finite() => match altitude_problem(a) {
+                Some(m) => return Err(l.err("altitude", m)),
+                None => Some(a),
+            },
+            _ => {
+                return Err(l.err(
+                    "altitude",
+                    format!("{} is not a number", show_value(alt_text)),
+                ));
+            }
         }
     };
     Ok(Parsed::Fix(Fix {
@@ -210,6 +240,18 @@ fn parse_gga(l: &Line<'_>, f: &[&str]) -> Result<Parsed, InputError> {
         lon: l.angle("longitude", field(f, 4), field(f, 5), 3, 'E', 'W')?,
         alt,
     }))
+}
+
+/// A sentence type as the notes list it: an address is a few letters, but a damaged one may
+/// be of any length.
+fn short_kind(s: &str) -> String {
+    const MAX: usize = 12;
+    if s.chars().nth(MAX).is_some() {
+        let kept: String = s.chars().take(MAX).collect();
+        format!("{kept}…")
+    } else {
+        s.to_string()
+    }
 }
 
 fn checksum_ok(body: &str, given: &str) -> bool {
@@ -239,12 +281,12 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
             continue;
         }
         if !s.starts_with('$') {
-            let shown: String = s.chars().take(40).collect();
             return Err(InputError::new(
                 path,
                 format!(
-                    "'{shown}' is not an NMEA sentence (they start with '$'); an NMEA log \
-                     holds one sentence per line"
+                    "{} is not an NMEA sentence (they start with '$'); an NMEA log holds one \
+                     sentence per line",
+                    show_value(s)
                 ),
             )
             .with_line(line));
@@ -261,7 +303,7 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
         let f: Vec<&str> = body.split(',').collect();
         let address = f.first().copied().unwrap_or("");
         if address.len() < 5 || address.starts_with('P') {
-            *others.entry(address.to_string()).or_default() += 1;
+            *others.entry(short_kind(address)).or_default() += 1;
             continue;
         }
         // `get`, not indexing: the address may hold non-ASCII bytes.
@@ -284,7 +326,7 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
                 &f,
             )?,
             _ => {
-                *others.entry(kind.to_string()).or_default() += 1;
+                *others.entry(short_kind(kind)).or_default() += 1;
                 continue;
             }
         };
@@ -316,11 +358,16 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
     }
     if !others.is_empty() {
         let n: usize = others.values().sum();
-        let kinds = others
+        const LISTED: usize = 10;
+        let mut kinds = others
             .iter()
+            .take(LISTED)
             .map(|(k, v)| format!("{k} {v}"))
             .collect::<Vec<_>>()
             .join(", ");
+        if others.len() > LISTED {
+            kinds.push_str(&format!(" and {} more types", others.len() - LISTED));
+        }
         notes.push(format!(
             "{p}: ignored {} of other types ({kinds}): senloc reads RMC and GGA",
             plural(n, "sentence", "sentences")
@@ -365,8 +412,32 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
     } else {
         Kind::Rmc
     };
+    if use_kind == Kind::Gga {
+        // RMC fixes at times no GGA fix has are left out: say so, with their lines, since
+        // they would have made the track longer or denser.
+        let gga_times: HashSet<NaiveDateTime> = dated
+            .iter()
+            .filter(|(_, f)| f.kind == Kind::Gga)
+            .map(|(t, _)| *t)
+            .collect();
+        let left_out: Vec<String> = dated
+            .iter()
+            .filter(|(t, f)| f.kind == Kind::Rmc && !gga_times.contains(t))
+            .map(|(_, f)| format!("line {}", f.line))
+            .collect();
+        if !left_out.is_empty() {
+            let rmc = dated.iter().filter(|(_, f)| f.kind == Kind::Rmc).count();
+            notes.push(format!(
+                "{p}: the track is the GGA fixes (they give altitudes); {} of the {} are at \
+                 times no GGA fix has and were left out ({})",
+                left_out.len(),
+                plural(rmc, "RMC fix", "RMC fixes"),
+                some_lines(&left_out)
+            ));
+        }
+    }
     let mut samples: Vec<RawSample> = Vec::new();
-    let mut repeats = 0usize;
+    let mut repeats: Vec<String> = Vec::new();
     let mut alt_line: Option<(bool, usize)> = None;
     for (dt, fx) in dated.into_iter().filter(|(_, f)| f.kind == use_kind) {
         let time = TimeValue::Utc(dt.and_utc());
@@ -396,10 +467,23 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
                 continue;
             };
             if dt.and_utc() == lt && pos == last.pos {
-                repeats += 1;
+                repeats.push(format!("line {} (as line {})", fx.line, last.line));
                 continue;
             }
-            if dt.and_utc() <= lt {
+            if dt.and_utc() == lt {
+                return Err(InputError::at(
+                    path,
+                    fx.line,
+                    "time",
+                    format!(
+                        "time {} repeats the time of line {} at another place: a receiver is \
+                         in one place at a time, so one of the two fixes is wrong",
+                        show_time(&time),
+                        last.line
+                    ),
+                ));
+            }
+            if dt.and_utc() < lt {
                 return Err(InputError::at(
                     path,
                     fx.line,
@@ -414,17 +498,11 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
             pos,
         });
     }
-    if repeats > 0 {
+    if !repeats.is_empty() {
         notes.push(format!(
-            "{p}: skipped {} (same time and place as the fix before)",
-            plural(repeats, "repeated fix", "repeated fixes")
-        ));
-    }
-    if use_kind == Kind::Gga {
-        let rmc = fixes.iter().filter(|f| f.kind == Kind::Rmc).count();
-        notes.push(format!(
-            "{p}: the track is the GGA fixes (with altitudes); the {} gave the dates",
-            plural(rmc, "RMC fix", "RMC fixes")
+            "{p}: skipped {}, each at the same time and place as the fix before it: {}",
+            plural(repeats.len(), "repeated fix", "repeated fixes"),
+            some_lines(&repeats)
         ));
     }
     if samples.len() < 2 {
@@ -436,14 +514,13 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
             ),
         ));
     }
-    Ok((
-        vec![RawTrack {
-            id: None,
-            first_line: samples[0].line,
-            samples,
-        }],
-        notes,
-    ))
+    let track = RawTrack {
+        id: None,
+        first_line: samples.first().map_or(1, |s| s.line),
+        samples,
+    };
+    check_intervals(&track, path, "time")?;
+    Ok((vec![track], notes))
 }
 
 /// Appends `*hh`, the checksum, to a sentence body (`$` included, `*` not).
@@ -574,5 +651,100 @@ mod tests {
         ))
         .unwrap_err();
         assert!(e.message.contains("no RMC sentence"), "{e}");
+    }
+
+    fn rmc(hms: &str, lat: &str) -> String {
+        with_checksum(&format!(
+            "$GPRMC,{hms},A,{lat},N,01131.000,E,022.4,084.4,150524,003.1,W"
+        ))
+    }
+
+    fn gga(hms: &str, lat: &str, alt: &str) -> String {
+        with_checksum(&format!(
+            "$GPGGA,{hms},{lat},N,01131.000,E,1,08,0.9,{alt},M,46.9,M,,"
+        ))
+    }
+
+    #[test]
+    fn the_gga_notice_only_when_rmc_fixes_are_left_out() {
+        // A receiver that sends both for every fix: the choice changes nothing to say.
+        let both = [
+            rmc("120000", "4807.000"),
+            gga("120000", "4807.000", "545.4"),
+            rmc("120001", "4807.010"),
+            gga("120001", "4807.010", "545.5"),
+        ]
+        .join("\n");
+        let (tracks, notes) = parse(&both).unwrap();
+        assert_eq!(tracks[0].samples.len(), 2);
+        assert!(notes.is_empty(), "{notes:?}");
+        // GGA stops after two fixes while RMC goes on: the track is shorter than the log.
+        let more = [
+            both.clone(),
+            rmc("120002", "4807.020"),
+            rmc("120003", "4807.030"),
+        ]
+        .join("\n");
+        let (tracks, notes) = parse(&more).unwrap();
+        assert_eq!(tracks[0].samples.len(), 2);
+        assert_eq!(
+            notes,
+            vec![
+                "t.nmea: the track is the GGA fixes (they give altitudes); 2 of the 4 RMC fixes \
+                 are at times no GGA fix has and were left out (line 5, line 6)"
+            ]
+        );
+    }
+
+    #[test]
+    fn repeated_fixes_are_noted_by_line_and_a_moved_repeat_is_an_error() {
+        let text = [
+            rmc("120000", "4807.000"),
+            rmc("120000", "4807.000"),
+            rmc("120001", "4807.010"),
+            rmc("120002", "4807.020"),
+        ]
+        .join("\n");
+        let (tracks, notes) = parse(&text).unwrap();
+        assert_eq!(tracks[0].samples.len(), 3);
+        assert_eq!(
+            notes,
+            vec![
+                "t.nmea: skipped 1 repeated fix, each at the same time and place as the fix \
+                 before it: line 2 (as line 1)"
+            ]
+        );
+        let text = [rmc("120000", "4807.000"), rmc("120000", "4807.001")].join("\n");
+        let e = parse(&text).unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("time")), "{e}");
+        assert!(e.message.contains("at another place"), "{e}");
+    }
+
+    #[test]
+    fn altitudes_and_values_beyond_sense() {
+        let text = [
+            rmc("120000", "4807.000"),
+            gga("120000", "4807.000", "545.4"),
+            gga("120001", "4807.010", "1e6"),
+        ]
+        .join("\n");
+        let e = parse(&text).unwrap_err();
+        assert_eq!(
+            (e.line, e.field.as_deref()),
+            (Some(3), Some("altitude")),
+            "{e}"
+        );
+        assert!(
+            e.message
+                .contains("altitude 1000000 m is outside -1000 to 100000 m"),
+            "{e}"
+        );
+        let long = "9".repeat(10_000);
+        let text = [rmc("120000", "4807.000"), rmc("120001", &long)].join("\n");
+        let e = parse(&text).unwrap_err();
+        assert!(e.message.len() < 300, "{}", e.message.len());
+        assert!(e.message.contains("(10000 characters)"), "{e}");
+        let e = parse(&"x".repeat(10_000)).unwrap_err();
+        assert!(e.message.len() < 300, "{}", e.message.len());
     }
 }

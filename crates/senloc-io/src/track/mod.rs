@@ -1,0 +1,443 @@
+//! Track files: the known positions of one or more targets over time. A CSV of local x, y
+//! (metres, as senloc always read) or of WGS84 lat, lon ([`csv`]); GPX ([`gpx`]) and NMEA
+//! ([`nmea`]) logs. [`read_track_file`] picks the reader from the content.
+//!
+//! Every reader gives [`RawTrack`]s whose samples are in strictly increasing time order and
+//! within physical sense, each refused value named by its file, line and field:
+//! - times in seconds within ±[`MAX_SECONDS`] (10^10 s, 317 years: Unix times fit, and an
+//!   f64 there still holds microseconds); `1e308` is a typo, not a time;
+//! - no interval between two samples more than [`MAX_INTERVAL_RATIO`] (10^6) times the
+//!   track's median interval (a logger that pauses overnight at one fix a second is at
+//!   4 10^4; a time with a digit too many is far beyond);
+//! - local x, y within ±[`MAX_LOCAL_XY_M`] (10^7 m, a quarter of the earth) and z within
+//!   ±[`MAX_LOCAL_Z_M`] (10^5 m) of the sensors;
+//! - altitudes (GPX `ele`, NMEA GGA altitude, CSV `alt`) within [`MIN_ALTITUDE_M`] to
+//!   [`MAX_ALTITUDE_M`] (-1000 to 100 000 m: the Dead Sea shore to the edge of space).
+
+use std::cmp::Ordering;
+use std::path::{Path, PathBuf};
+
+use senloc_core::Track;
+
+use crate::error::{InputError, show_number};
+use crate::text::read_text;
+use crate::time::{TimeKind, TimeValue, format_utc, seconds_between};
+
+pub mod csv;
+pub mod gpx;
+pub mod nmea;
+
+pub use self::csv::{GEO_TRACK_COLUMNS, TRACK_COLUMNS, parse_track, parse_track_csv};
+
+/// The largest magnitude (s) of a time given in seconds.
+pub const MAX_SECONDS: f64 = 1e10;
+
+/// The most median intervals that two neighbouring samples of a track may be apart.
+pub const MAX_INTERVAL_RATIO: f64 = 1e6;
+
+/// The largest magnitude (m) of a local x or y.
+pub const MAX_LOCAL_XY_M: f64 = 1e7;
+
+/// The largest magnitude (m) of a local z, the height above the sensors.
+pub const MAX_LOCAL_Z_M: f64 = 1e5;
+
+/// The lowest altitude (m) a track may give.
+pub const MIN_ALTITUDE_M: f64 = -1000.0;
+
+/// The highest altitude (m) a track may give.
+pub const MAX_ALTITUDE_M: f64 = 100_000.0;
+
+/// Every target of a track file, in order of first appearance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackSet {
+    pub targets: Vec<NamedTrack>,
+}
+
+/// One target's track.
+#[derive(Debug, Clone, PartialEq)]
+pub struct NamedTrack {
+    /// `None` when the file has no `target` column (then it holds this one target only).
+    pub id: Option<String>,
+    /// Always `Track::Sampled`.
+    pub track: Track,
+    /// Line of the target's first sample.
+    pub first_line: usize,
+}
+
+/// The readers of track files.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum TrackFormat {
+    /// GPX 1.0 or 1.1: `trk/trkseg/trkpt` with `time` and optional `ele`.
+    Gpx,
+    /// NMEA 0183 logs: RMC and GGA sentences from any talker.
+    Nmea,
+    /// CSV: `time`, `x`, `y` (local metres) or `time`, `lat`, `lon` (WGS84).
+    Csv,
+}
+
+impl TrackFormat {
+    pub fn name(self) -> &'static str {
+        match self {
+            TrackFormat::Gpx => "GPX",
+            TrackFormat::Nmea => "NMEA",
+            TrackFormat::Csv => "CSV",
+        }
+    }
+}
+
+/// Where a track sample is.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SamplePos {
+    /// Local metres: x east, y north, z above the sensors (0 when the file gives none).
+    Local { x: f64, y: f64, z: f64 },
+    /// WGS84 latitude and longitude (degrees) and the altitude (m, in the file's own
+    /// datum: GPX ele, NMEA GGA altitude above mean sea level), when the file gives one.
+    Geodetic {
+        lat: f64,
+        lon: f64,
+        alt: Option<f64>,
+    },
+}
+
+/// One sample as its file gave it.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RawSample {
+    pub line: usize,
+    pub time: TimeValue,
+    pub pos: SamplePos,
+}
+
+/// One target's samples as its file gave them, in strictly increasing time order, at least
+/// two.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RawTrack {
+    /// The name the file gives it (a CSV `target`, a GPX `trk/name`), if any.
+    pub id: Option<String>,
+    pub first_line: usize,
+    pub samples: Vec<RawSample>,
+}
+
+impl RawTrack {
+    pub fn is_geodetic(&self) -> bool {
+        self.samples
+            .first()
+            .is_some_and(|s| matches!(s.pos, SamplePos::Geodetic { .. }))
+    }
+    pub fn time_kind(&self) -> TimeKind {
+        self.samples
+            .first()
+            .map_or(TimeKind::Seconds, |s| s.time.kind())
+    }
+}
+
+/// A track file read by whichever reader fits it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackFile {
+    pub path: PathBuf,
+    pub format: TrackFormat,
+    /// Every target of the file, in its order.
+    pub tracks: Vec<RawTrack>,
+    /// What the reader skipped or assumed, counted ("skipped 3 NMEA sentences with bad
+    /// checksums"), for the warnings.
+    pub notes: Vec<String>,
+}
+
+/// The reader that fits a text: GPX for XML with a `<gpx` element, NMEA for lines starting
+/// with `$`, CSV otherwise.
+pub fn detect_format(text: &str) -> TrackFormat {
+    let t = text.strip_prefix('\u{feff}').unwrap_or(text).trim_start();
+    if t.starts_with('<') && t.contains("<gpx") {
+        TrackFormat::Gpx
+    } else if t.starts_with('$') {
+        TrackFormat::Nmea
+    } else {
+        TrackFormat::Csv
+    }
+}
+
+/// Reads a track file of any format; `format` overrides the choice by content.
+pub fn read_track_file(path: &Path, format: Option<TrackFormat>) -> Result<TrackFile, InputError> {
+    parse_track_file(&read_text(path)?, path, format)
+}
+
+/// Parses the text of a track file of any format; `path` is used in messages.
+pub fn parse_track_file(
+    text: &str,
+    path: &Path,
+    format: Option<TrackFormat>,
+) -> Result<TrackFile, InputError> {
+    let format = format.unwrap_or_else(|| detect_format(text));
+    let (tracks, notes) = match format {
+        TrackFormat::Gpx => gpx::parse_gpx(text, path)?,
+        TrackFormat::Nmea => nmea::parse_nmea(text, path)?,
+        TrackFormat::Csv => (parse_track_csv(text, path)?, Vec::new()),
+    };
+    Ok(TrackFile {
+        path: path.to_path_buf(),
+        format,
+        tracks,
+        notes,
+    })
+}
+
+/// Reads a track CSV file of local x, y and seconds, as senloc always did.
+pub fn read_track(path: &Path) -> Result<TrackSet, InputError> {
+    parse_track(&read_text(path)?, path)
+}
+
+/// A time as messages show it: seconds in a readable form, UTC in RFC 3339.
+pub(crate) fn show_time(t: &TimeValue) -> String {
+    match t {
+        TimeValue::Seconds(s) => show_number(*s),
+        TimeValue::Utc(u) => format_utc(*u),
+    }
+}
+
+/// Orders two times of one kind; `None` across kinds.
+pub(crate) fn time_cmp(a: &TimeValue, b: &TimeValue) -> Option<Ordering> {
+    match (a, b) {
+        (TimeValue::Seconds(a), TimeValue::Seconds(b)) => a.partial_cmp(b),
+        (TimeValue::Utc(a), TimeValue::Utc(b)) => Some(a.cmp(b)),
+        _ => None,
+    }
+}
+
+/// The error for a time that does not come after the previous sample of its track.
+pub(crate) fn order_message(
+    time: &TimeValue,
+    prev: &TimeValue,
+    prev_line: usize,
+    of: &str,
+) -> String {
+    let what = if time_cmp(time, prev) == Some(Ordering::Equal) {
+        format!(
+            "time {} repeats the time of line {prev_line}",
+            show_time(time)
+        )
+    } else {
+        format!(
+            "time {} comes before {} on line {prev_line}",
+            show_time(time),
+            show_time(prev)
+        )
+    };
+    format!("{what}: the samples{of} must be in strictly increasing time order")
+}
+
+/// Why a time in seconds is beyond sense, if it is.
+pub(crate) fn seconds_problem(t: f64) -> Option<String> {
+    (t.abs() > MAX_SECONDS).then(|| {
+        format!(
+            "time {} s is more than 10^10 s (317 years) from second 0: a typo? (times in \
+             seconds count from the data set's own second 0)",
+            show_number(t)
+        )
+    })
+}
+
+/// Why a local coordinate (`name` x, y or z) is beyond sense, if it is.
+pub(crate) fn local_problem(name: &str, v: f64) -> Option<String> {
+    let (limit, what) = if name == "z" {
+        (MAX_LOCAL_Z_M, "10^5 m (100 km) above or below the sensors")
+    } else {
+        (MAX_LOCAL_XY_M, "10^7 m (10 000 km) from the origin")
+    };
+    (v.abs() > limit).then(|| {
+        format!(
+            "{name} = {} m is more than {what}, beyond any sensor field: a typo, or not \
+             metres?",
+            show_number(v)
+        )
+    })
+}
+
+/// Why a latitude (degrees) is outside its range, if it is.
+pub(crate) fn latitude_problem(lat: f64) -> Option<String> {
+    (!(-90.0..=90.0).contains(&lat))
+        .then(|| format!("latitude {} is outside [-90, 90] degrees", show_number(lat)))
+}
+
+/// Why a longitude (degrees) is outside its range, if it is.
+pub(crate) fn longitude_problem(lon: f64) -> Option<String> {
+    (!(-180.0..=180.0).contains(&lon)).then(|| {
+        format!(
+            "longitude {} is outside [-180, 180] degrees",
+            show_number(lon)
+        )
+    })
+}
+
+/// Why an altitude is beyond sense, if it is.
+pub(crate) fn altitude_problem(a: f64) -> Option<String> {
+    (!(MIN_ALTITUDE_M..=MAX_ALTITUDE_M).contains(&a)).then(|| {
+        format!(
+            "altitude {} m is outside {} to {} m: a typo, or not metres (feet?)",
+            show_number(a),
+            show_number(MIN_ALTITUDE_M),
+            show_number(MAX_ALTITUDE_M)
+        )
+    })
+}
+
+/// Seconds from `a` to `b`, times of one kind.
+fn interval(a: &TimeValue, b: &TimeValue) -> f64 {
+    match (a, b) {
+        (TimeValue::Seconds(a), TimeValue::Seconds(b)) => b - a,
+        (TimeValue::Utc(a), TimeValue::Utc(b)) => seconds_between(*a, *b),
+        _ => 0.0,
+    }
+}
+
+/// Refuses a track one of whose intervals is more than [`MAX_INTERVAL_RATIO`] times its
+/// median interval (the lower median: with two intervals, the shorter). Linear: the median
+/// is found by selection. A track of two samples has no scale to judge by.
+pub(crate) fn check_intervals(
+    track: &RawTrack,
+    path: &Path,
+    field: &str,
+) -> Result<(), InputError> {
+    let s = &track.samples;
+    if s.len() < 3 {
+        return Ok(());
+    }
+    let gaps: Vec<f64> = s
+        .windows(2)
+        .map(|w| interval(&w[0].time, &w[1].time))
+        .collect();
+    let mut sorted = gaps.clone();
+    let k = (sorted.len() - 1) / 2;
+    let (_, &mut median, _) = sorted.select_nth_unstable_by(k, f64::total_cmp);
+    // Strictly increasing times give positive intervals; the guard keeps a division by 0
+    // out all the same.
+    if median.partial_cmp(&0.0) != Some(Ordering::Greater) {
+        return Ok(());
+    }
+    let Some(i) = gaps.iter().position(|&g| g > MAX_INTERVAL_RATIO * median) else {
+        return Ok(());
+    };
+    let (a, b) = (&s[i], &s[i + 1]);
+    let gap = gaps[i];
+    let ratio = show_number((gap / median).round());
+    let why = format!(
+        "{ratio} times the track's median interval of {} s: a typo? (a log that pauses this \
+         long is better given as two tracks)",
+        show_number(median)
+    );
+    // The first interval is long when the first time is wrong; any other, when the later.
+    let (at, message) = if i == 0 {
+        (
+            a,
+            format!(
+                "time {} is {} s before the next sample (line {}), {why}",
+                show_time(&a.time),
+                show_number(gap),
+                b.line
+            ),
+        )
+    } else {
+        (
+            b,
+            format!(
+                "time {} is {} s after the sample before it (line {}), {why}",
+                show_time(&b.time),
+                show_number(gap),
+                a.line
+            ),
+        )
+    };
+    Err(InputError::at(path, at.line, field, message))
+}
+
+/// A list of lines for a note: the first five, then how many more.
+pub(crate) fn some_lines(lines: &[String]) -> String {
+    const SHOWN: usize = 5;
+    let mut out = lines
+        .iter()
+        .take(SHOWN)
+        .cloned()
+        .collect::<Vec<_>>()
+        .join(", ");
+    if lines.len() > SHOWN {
+        out.push_str(&format!(" and {} more", lines.len() - SHOWN));
+    }
+    out
+}
+
+/// `n` with the singular or plural noun.
+pub(crate) fn plural(n: usize, one: &str, many: &str) -> String {
+    if n == 1 {
+        format!("{n} {one}")
+    } else {
+        format!("{n} {many}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn track(times: &[f64]) -> RawTrack {
+        RawTrack {
+            id: None,
+            first_line: 2,
+            samples: times
+                .iter()
+                .enumerate()
+                .map(|(i, &t)| RawSample {
+                    line: i + 2,
+                    time: TimeValue::Seconds(t),
+                    pos: SamplePos::Local {
+                        x: 0.0,
+                        y: 0.0,
+                        z: 0.0,
+                    },
+                })
+                .collect(),
+        }
+    }
+
+    #[test]
+    fn an_interval_far_beyond_the_median_is_refused() {
+        let p = Path::new("t.csv");
+        // A day's pause in a log at one fix a second: 86400 intervals, well inside.
+        assert!(check_intervals(&track(&[0.0, 1.0, 2.0, 86_402.0, 86_403.0]), p, "time").is_ok());
+        // A last time with six digits too many.
+        let e = check_intervals(&track(&[0.0, 1.0, 2.0, 3.0, 3e6 + 4.0]), p, "time").unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(6), Some("time")), "{e}");
+        assert!(
+            e.message.starts_with(
+                "time 3000004 is 3000001 s after the sample before it (line 5), 3000001 times \
+                 the track's median interval of 1 s"
+            ),
+            "{e}"
+        );
+        // A wrong first time is blamed on the first sample.
+        let e = check_intervals(&track(&[-5e9, 0.0, 1.0, 2.0]), p, "time").unwrap_err();
+        assert_eq!(e.line, Some(2), "{e}");
+        assert!(e.message.contains("before the next sample (line 3)"), "{e}");
+        assert!(e.message.contains("5000000000 times"), "{e}");
+        // Two samples give no scale.
+        assert!(check_intervals(&track(&[0.0, 1e9]), p, "time").is_ok());
+    }
+
+    #[test]
+    fn limits_explain_themselves() {
+        assert!(seconds_problem(1e10).is_none());
+        let m = seconds_problem(1e308).unwrap();
+        assert!(m.starts_with("time 1e308 s is more than 10^10 s"), "{m}");
+        assert!(local_problem("x", -1e7).is_none());
+        let m = local_problem("y", 2.5e7).unwrap();
+        assert!(m.starts_with("y = 25000000 m is more than 10^7 m"), "{m}");
+        assert!(
+            local_problem("z", 1.5e5)
+                .unwrap()
+                .contains("above or below the sensors")
+        );
+        assert!(altitude_problem(-1000.0).is_none() && altitude_problem(1e5).is_none());
+        let m = altitude_problem(-1e4).unwrap();
+        assert_eq!(
+            m,
+            "altitude -10000 m is outside -1000 to 100000 m: a typo, or not metres (feet?)"
+        );
+    }
+}
