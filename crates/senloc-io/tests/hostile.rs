@@ -13,22 +13,22 @@ use senloc_io::{InputError, LoadOptions, TrackFormat};
 /// The seed files, shared with the fuzz targets' corpus: what `senloc simulate` writes for
 /// `examples/appendix-a.toml` (cut to a few rows), with `--geodetic` for the GPS files.
 const SEEDS: &[(&str, &str)] = &[
-    ("reports", include_str!("../../../fuzz/seeds/reports.csv")),
+    ("reports", include_str!("../../../fuzz/seeds/reports/reports.csv")),
     (
         "reports",
-        include_str!("../../../fuzz/seeds/reports-utc.csv"),
+        include_str!("../../../fuzz/seeds/reports/reports-utc.csv"),
     ),
-    ("track_csv", include_str!("../../../fuzz/seeds/track.csv")),
+    ("track_csv", include_str!("../../../fuzz/seeds/track_csv/track.csv")),
     (
         "track_csv",
-        include_str!("../../../fuzz/seeds/track-latlon.csv"),
+        include_str!("../../../fuzz/seeds/track_csv/track-latlon.csv"),
     ),
-    ("gpx", include_str!("../../../fuzz/seeds/track.gpx")),
-    ("nmea", include_str!("../../../fuzz/seeds/track.nmea")),
-    ("truth", include_str!("../../../fuzz/seeds/truth.csv")),
+    ("gpx", include_str!("../../../fuzz/seeds/gpx/track.gpx")),
+    ("nmea", include_str!("../../../fuzz/seeds/nmea/track.nmea")),
+    ("truth", include_str!("../../../fuzz/seeds/truth/truth.csv")),
     (
         "observations",
-        include_str!("../../../fuzz/seeds/observations.csv"),
+        include_str!("../../../fuzz/seeds/observations/observations.csv"),
     ),
 ];
 

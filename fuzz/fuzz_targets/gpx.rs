@@ -1,0 +1,14 @@
+//! The GPX reader (quick-xml events, line-numbered errors, nesting limit).
+#![no_main]
+
+use std::path::Path;
+
+use libfuzzer_sys::fuzz_target;
+use senloc_io::TrackFormat;
+
+fuzz_target!(|data: &[u8]| {
+    let Ok(text) = std::str::from_utf8(data) else {
+        return;
+    };
+    let _ = senloc_io::parse_track_file(text, Path::new("track.gpx"), Some(TrackFormat::Gpx));
+});
