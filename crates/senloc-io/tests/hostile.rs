@@ -13,12 +13,18 @@ use senloc_io::{InputError, LoadOptions, TrackFormat};
 /// The seed files, shared with the fuzz targets' corpus: what `senloc simulate` writes for
 /// `examples/appendix-a.toml` (cut to a few rows), with `--geodetic` for the GPS files.
 const SEEDS: &[(&str, &str)] = &[
-    ("reports", include_str!("../../../fuzz/seeds/reports/reports.csv")),
+    (
+        "reports",
+        include_str!("../../../fuzz/seeds/reports/reports.csv"),
+    ),
     (
         "reports",
         include_str!("../../../fuzz/seeds/reports/reports-utc.csv"),
     ),
-    ("track_csv", include_str!("../../../fuzz/seeds/track_csv/track.csv")),
+    (
+        "track_csv",
+        include_str!("../../../fuzz/seeds/track_csv/track.csv"),
+    ),
     (
         "track_csv",
         include_str!("../../../fuzz/seeds/track_csv/track-latlon.csv"),
