@@ -140,7 +140,9 @@ fn every_gps_format_finds_the_truth() {
     assert_eq!(v["sensors"][0]["time_epoch"], "2024-05-14T09:29:43Z");
     assert_eq!(v["origin"]["ground_alt_m"], 250.0);
     assert!(v["sensors"][0]["origin_lat"].is_number());
-    // The NMEA log says what it did with its sentences.
+    // The simulated log gives an RMC and a GGA sentence for every fix: taking the GGA
+    // fixes leaves nothing out, and nothing is said of it (the reader's tests show the
+    // notice where RMC fixes are left out).
     let o = locate(
         dir.path(),
         "reports-utc.csv",
@@ -148,7 +150,7 @@ fn every_gps_format_finds_the_truth() {
         &["--ground-alt", GROUND],
     );
     assert!(
-        stderr(&o).contains("the track is the GGA fixes"),
+        !stderr(&o).contains("the track is the GGA fixes"),
         "{}",
         stderr(&o)
     );
