@@ -95,7 +95,7 @@ pub struct TimedReport {
 
 /// Reads a reports CSV file whose times are seconds.
 pub fn read_reports(path: &Path) -> Result<Vec<ReportRow>, InputError> {
-    parse_reports(&table::read_text(path)?, path)
+    parse_reports(&crate::text::read_text(path)?, path)
 }
 
 /// Parses the text of a reports CSV whose times are seconds; `path` is only used in
@@ -118,7 +118,7 @@ pub fn parse_reports(text: &str, path: &Path) -> Result<Vec<ReportRow>, InputErr
 
 /// Reads a reports CSV file whose times are seconds or RFC 3339 (one kind in a file).
 pub fn read_reports_timed(path: &Path) -> Result<Vec<TimedReport>, InputError> {
-    parse_reports_timed(&table::read_text(path)?, path)
+    parse_reports_timed(&crate::text::read_text(path)?, path)
 }
 
 /// Parses the text of a reports CSV whose times are seconds or RFC 3339; the first bad
@@ -134,7 +134,7 @@ pub fn parse_reports_timed(text: &str, path: &Path) -> Result<Vec<TimedReport>, 
 /// Reads a reports CSV file, going on past bad rows: the good reports and every bad row,
 /// each counted against its sensor where that can be read.
 pub fn read_reports_all(path: &Path) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
-    parse_reports_all(&table::read_text(path)?, path)
+    parse_reports_all(&crate::read_text(path)?, path)
 }
 
 /// A number of a row within `[lo, hi]`, or the row's error naming the range.
