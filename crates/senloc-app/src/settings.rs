@@ -84,6 +84,8 @@ impl LocateSettings {
                 .bin_width
                 .filter(|_| ml)
                 .map(|w| (std::f64::consts::TAU / w).round() as u32),
+            sigma_deg: self.ml.sigma.filter(|_| ml).map(f64::to_degrees),
+            k1_deg: self.ml.k1.filter(|_| ml).map(f64::to_degrees),
             noise_model: ml.then(|| {
                 match self.ml.noise {
                     NoiseModel::Constant => "constant",

@@ -15,6 +15,9 @@ pub struct Observation {
     pub weight: f64,
     /// The report's own bearing noise (radians), where the sensor gives one.
     pub sigma: Option<f64>,
+    /// The sensor's signal-to-noise ratio for this report, where it gives one: the
+    /// report's noise is `K1 / snr` (the 1975 report's eq. 35), K1 estimated like sigma.
+    pub snr: Option<f64>,
 }
 
 impl Observation {
@@ -25,6 +28,7 @@ impl Observation {
             bearing,
             weight: 1.0,
             sigma: None,
+            snr: None,
         }
     }
 }

@@ -34,6 +34,7 @@ fn exact_reports(l: &Leg, s: (f64, f64), bias: f64, t_end: f64, dt: f64) -> Vec<
                 bearing: bearing(s.0, s.1, p[0], p[1]) + bias,
                 weight: 1.0,
                 sigma: None,
+                snr: None,
             });
         }
         t += dt;

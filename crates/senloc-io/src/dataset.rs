@@ -428,6 +428,7 @@ pub fn assemble_in(
                 bearing: r.bearing_deg.to_radians(),
                 weight: r.weight,
                 sigma: r.sigma_deg.map(f64::to_radians),
+                snr: r.snr,
             },
             r.line,
         ));

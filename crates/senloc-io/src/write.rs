@@ -182,6 +182,10 @@ pub struct RunMeta {
     pub loss: Option<String>,
     /// Bearing bins per circle (ml).
     pub bins: Option<u32>,
+    /// The bearing noise given (degrees), known instead of estimated (ml).
+    pub sigma_deg: Option<f64>,
+    /// The K1 of eq. 35 given (degrees): each report's noise K1 / SNR (ml).
+    pub k1_deg: Option<f64>,
     /// ml's noise model: `constant`, `range`.
     pub noise_model: Option<String>,
     /// classic's NPASS and increment factor M.
@@ -778,6 +782,8 @@ mod tests {
                 trust_bias: false,
                 loss: Some("huber".into()),
                 bins: Some(512),
+                sigma_deg: Some(0.5),
+                k1_deg: None,
                 noise_model: Some("range".into()),
                 passes: None,
                 increment: None,

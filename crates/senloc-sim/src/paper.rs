@@ -197,6 +197,7 @@ fn observations(rows: &[(f64, f64, f64)]) -> Vec<Observation> {
             bearing: b.to_radians(),
             weight,
             sigma: None,
+            snr: None,
         })
         .collect()
 }

@@ -121,6 +121,7 @@ impl Simulation {
                 bearing: r.bearing_deg.to_radians(),
                 weight: r.weight,
                 sigma: None,
+                snr: None,
             })
             .collect()
     }

@@ -37,6 +37,9 @@ pub struct MlOptions {
     /// instead of estimated from the residuals: the ellipse then uses the chi-square
     /// quantile.
     pub sigma: Option<f64>,
+    /// The constant K1 of the report's eq. 35 (radians): with every report giving its SNR,
+    /// each report's noise is `K1 / snr`, known instead of K1 being estimated like sigma.
+    pub k1: Option<f64>,
     pub max_iter: usize,
     /// Run the diagnostics (mirror check, identifiability); off inside the diagnostics.
     pub diagnostics: bool,
@@ -64,6 +67,7 @@ impl Default for MlOptions {
             bin_width: None,
             noise: NoiseModel::Constant,
             sigma: None,
+            k1: None,
             max_iter: 100,
             diagnostics: true,
             check_given_bias: true,
@@ -86,6 +90,13 @@ impl MlOptions {
                 return Err(CoreError::InvalidOption(
                     "the bias prior needs a finite mean and a positive standard deviation".into(),
                 ));
+            }
+        }
+        if let Some(k) = self.k1 {
+            if !(k > 0.0 && k.is_finite()) {
+                return Err(CoreError::InvalidOption(format!(
+                    "K1 {k} rad must be positive and finite"
+                )));
             }
         }
         if let Some(s) = self.sigma {

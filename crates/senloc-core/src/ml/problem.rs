@@ -216,14 +216,32 @@ impl<'a> Problem<'a> {
         data: &SensorData<'a>,
         opts: &MlOptions,
     ) -> Result<(Self, Vec<[f64; 2]>), CoreError> {
-        let own = |o: &crate::report::Observation| o.sigma.or(opts.sigma);
+        let n = data.n_reports();
+        let with_snr = data
+            .passes
+            .iter()
+            .flat_map(|p| p.reports.iter())
+            .filter(|o| o.snr.is_some())
+            .count();
+        if with_snr != 0 && with_snr != n {
+            return Err(CoreError::InvalidOption(format!(
+                "{with_snr} of {n} reports give an SNR: give it for all of a sensor's reports \
+                 or for none"
+            )));
+        }
+        // Eq. 35: the noise is K1 / SNR; each report's scale relative to K1 is 1 / SNR.
+        let snr_scale = |o: &crate::report::Observation| o.snr.map_or(1.0, |s| 1.0 / s);
+        let own = |o: &crate::report::Observation| {
+            o.sigma
+                .or_else(|| opts.k1.zip(o.snr).map(|(k, s)| k / s))
+                .or(opts.sigma)
+        };
         let with_sigma = data
             .passes
             .iter()
             .flat_map(|p| p.reports.iter())
             .filter(|o| own(o).is_some())
             .count();
-        let n = data.n_reports();
         if with_sigma != 0 && with_sigma != n {
             return Err(CoreError::InvalidOption(format!(
                 "{with_sigma} of {n} reports give a sigma: give it for all of a sensor's \
@@ -256,7 +274,7 @@ impl<'a> Problem<'a> {
                 let w = (o.weight / mean_w).max(f64::MIN_POSITIVE);
                 let scale = match own(o) {
                     Some(s) if sigma_known => ((s * s + q2) / w).sqrt(),
-                    _ => 1.0 / w.sqrt(),
+                    _ => snr_scale(o) / w.sqrt(),
                 };
                 reps.push(Rep {
                     track: pass.track,

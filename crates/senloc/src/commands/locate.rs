@@ -121,6 +121,10 @@ pub struct LocateArgs {
     /// quantile, 5.99; with sigma estimated it takes 2 F(2, dof)); ml.
     #[arg(long)]
     pub sigma: Option<f64>,
+    /// With an `snr` column: the constant K1 of the 1975 report's eq. 35 (degrees), each
+    /// report's noise being K1 / SNR, known instead of estimated like sigma; ml.
+    #[arg(long)]
+    pub k1: Option<f64>,
     /// Loss of the ml fit.
     #[arg(long, value_enum, default_value_t = LossArg::L2)]
     pub loss: LossArg,
@@ -191,24 +195,25 @@ pub fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
             || a.bins.is_some()
             || a.noise_model != NoiseArg::Constant
             || a.residuals.is_some()
-            || a.sigma.is_some())
+            || a.sigma.is_some()
+            || a.k1.is_some())
     {
         return Err(Failure::Data(anyhow!(
-            "--bias-prior, --trust-bias, --loss, --bins, --noise-model, --sigma and \
+            "--bias-prior, --trust-bias, --loss, --bins, --noise-model, --sigma, --k1 and \
              --residuals belong to --method ml; the 1975 method has no such options (it takes \
              a given bias as exact)"
         )));
     }
-    let sigma = match a.sigma {
-        Some(s) if s.is_finite() && (1e-6..=180.0).contains(&s) => Some(s.to_radians()),
-        Some(s) => {
-            return Err(Failure::Data(anyhow!(
-                "--sigma {}: expected a bearing noise in degrees, 1e-6 to 180",
-                senloc_core::fmt::number(s)
-            )));
-        }
-        None => None,
+    let degrees = |flag: &str, v: Option<f64>| match v {
+        Some(s) if s.is_finite() && (1e-6..=1e6).contains(&s) => Ok(Some(s.to_radians())),
+        Some(s) => Err(Failure::Data(anyhow!(
+            "{flag} {}: expected degrees, 1e-6 to 1e6",
+            senloc_core::fmt::number(s)
+        ))),
+        None => Ok(None),
     };
+    let sigma = degrees("--sigma", a.sigma)?;
+    let k1 = degrees("--k1", a.k1)?;
     let settings = LocateSettings {
         method: a.method.into(),
         classic: ClassicOptions {
@@ -234,6 +239,7 @@ pub fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
             },
             check_given_bias: !a.trust_bias,
             sigma,
+            k1,
             ..MlOptions::default()
         },
         temperature_c: a.temperature.filter(|_| a.sound_speed.is_none()),
