@@ -59,20 +59,20 @@ impl fmt::Display for Unreliable {
         match self {
             Unreliable::NoNoiseDof { n, unknowns } => write!(
                 f,
-                "{n} reports fix {unknowns} unknowns exactly: no uncertainty can be \\
+                "{n} reports fix {unknowns} unknowns exactly: no uncertainty can be \
                  estimated; give the bearing noise, or more reports"
             ),
             Unreliable::FewNoiseDof { dof } => write!(
                 f,
-                "only {dof} degree(s) of freedom are left to estimate the bearing noise (at \\
-                 least {MIN_NOISE_DOF} are needed for it to mean something): give the bearing \\
+                "only {dof} degree(s) of freedom are left to estimate the bearing noise (at \
+                 least {MIN_NOISE_DOF} are needed for it to mean something): give the bearing \
                  noise, or more reports"
             ),
             Unreliable::BiasSd { sd_deg } => write!(
                 f,
-                "the bias is known only to ± {sd_deg:.0} degrees (more than \\
-                 {MAX_BIAS_SD_DEG:.0}): the bearings cannot tell the bias from the position; a \\
-                 second leg at an angle, a pass on the other side, or a compass reading of the \\
+                "the bias is known only to ± {sd_deg:.0} degrees (more than \
+                 {MAX_BIAS_SD_DEG:.0}): the bearings cannot tell the bias from the position; a \
+                 second leg at an angle, a pass on the other side, or a compass reading of the \
                  bias fixes it"
             ),
             Unreliable::EllipseBeyondTrack {
@@ -81,8 +81,8 @@ impl fmt::Display for Unreliable {
                 bound,
             } => write!(
                 f,
-                "the 95% ellipse{} ({}) is larger than the sensor's distance to the track \\
-                 ({}): the data do not fix the sensor; more reports, or a pass closer to it, \\
+                "the 95% ellipse{} ({}) is larger than the sensor's distance to the track \
+                 ({}): the data do not fix the sensor; more reports, or a pass closer to it, \
                  fix it",
                 if *bound {
                     " of the Cramér-Rao bound at this answer"
@@ -98,8 +98,8 @@ impl fmt::Display for Unreliable {
             ),
             Unreliable::BiasSpread { spread_deg } => write!(
                 f,
-                "the triplet biases spread {spread_deg:.0} degrees (more than \\
-                 {MAX_BIAS_SPREAD_DEG:.0}): the 1975 method's bias, and so its position, are \\
+                "the triplet biases spread {spread_deg:.0} degrees (more than \
+                 {MAX_BIAS_SPREAD_DEG:.0}): the 1975 method's bias, and so its position, are \
                  not fixed; the modern method tells by how much"
             ),
         }

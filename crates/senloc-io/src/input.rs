@@ -231,6 +231,14 @@ pub fn load(
         .transpose()
         .map_err(|e| InputError::new(first_track, format!("the origin: {e}")))?;
 
+    if let (Some(fr), Some((lat, lon))) = (&frame, o.origin) {
+        check_origin_near_fixes(
+            fr,
+            (lat, lon),
+            geo_samples().map(|(f, line, la, lo, _)| (f, line, la, lo)),
+        )?;
+    }
+
     // Tracks in the local frame, on the time base.
     let mut targets = Vec::new();
     for f in &files {
@@ -263,26 +271,11 @@ pub fn load(
                 });
             }
             if farthest.0 > IMPLAUSIBLE_M {
-                let shown = match frame {
-                    Some(fr) => format!(
-                        "{}, {}",
-                        senloc_core::fmt::rounded(fr.origin_lat, 5),
-                        senloc_core::fmt::rounded(fr.origin_lon, 5)
-                    ),
-                    None => String::new(),
-                };
-                let why = if o.origin.is_some() {
-                    "the origin given"
-                } else {
-                    "the centroid of the tracks"
-                };
                 return Err(InputError::new(
                     &f.path,
                     format!(
-                        "target '{name}' has a fix {:.0} km from {why} (latitude, longitude \
-                         {shown}), more than the {:.0} km one field can span: were latitude and \
-                         longitude swapped (LAT,LON is wanted, e.g. 45.07,7.68), or is this fix \
-                         from elsewhere?",
+                        "target '{name}' has a fix {:.0} km from the origin, more than the {:.0} \
+                         km one field can span: a fix from elsewhere (a GPS glitch)? remove it",
                         farthest.0 / 1000.0,
                         IMPLAUSIBLE_M / 1000.0
                     ),
@@ -396,6 +389,55 @@ fn attribute_bad_rows(ds: &mut Dataset, bad: &[BadRow]) {
     for s in &mut ds.sensors {
         s.skipped.sort_by_key(|k| k.line);
     }
+}
+
+/// An origin given more than [`IMPLAUSIBLE_M`] from every GPS fix is no origin of this
+/// field: the error says how far, and whether latitude and longitude swapped would fit.
+fn check_origin_near_fixes<'f>(
+    frame: &LocalFrame,
+    (lat, lon): (f64, f64),
+    fixes: impl Iterator<Item = (&'f TrackFile, usize, f64, f64)>,
+) -> Result<(), InputError> {
+    let mut nearest: Option<(f64, &Path, usize, f64, f64)> = None;
+    for (f, line, la, lo) in fixes {
+        let [x, y] = frame.ground_xy(la, lo);
+        let d = x.hypot(y);
+        if nearest.is_none_or(|n| d < n.0) {
+            nearest = Some((d, f.path.as_path(), line, la, lo));
+        }
+    }
+    let Some((d, path, line, la, lo)) = nearest else {
+        return Ok(());
+    };
+    if d <= IMPLAUSIBLE_M {
+        return Ok(());
+    }
+    let swapped = LocalFrame::new(lon, lat, 0.0).ok().map(|sw| {
+        let [x, y] = sw.ground_xy(la, lo);
+        x.hypot(y)
+    });
+    let hint = match swapped {
+        Some(s) if s <= IMPLAUSIBLE_M => format!(
+            "latitude and longitude look swapped: {}, {} is {:.1} km from it (LAT,LON is \
+             wanted)",
+            senloc_core::fmt::rounded(lon, 5),
+            senloc_core::fmt::rounded(lat, 5),
+            s / 1000.0
+        ),
+        _ => "were latitude and longitude swapped (LAT,LON is wanted, e.g. 45.07,7.68)?".into(),
+    };
+    Err(InputError::new(
+        path,
+        format!(
+            "the origin {}, {} is {:.0} km from the nearest fix of the tracks (this one), more \
+             than the {:.0} km one field can span: {hint}",
+            senloc_core::fmt::rounded(lat, 5),
+            senloc_core::fmt::rounded(lon, 5),
+            d / 1000.0,
+            IMPLAUSIBLE_M / 1000.0
+        ),
+    )
+    .with_line(line))
 }
 
 /// The target name of each track of each file, in order.

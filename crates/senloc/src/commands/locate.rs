@@ -490,12 +490,21 @@ pub fn run(a: &LocateArgs) -> Result<(), Failure> {
             eprintln!("senloc: sensor '{}' is unreliable: {w}", r.id);
         }
     }
-    report_skipped(&done);
+    report_skipped(
+        &done,
+        loaded.bad_rows.iter().filter(|b| b.owner.is_none()).count(),
+    );
     report_failures(&a.reports, &done)
 }
 
 /// Sums up on standard error the reports left out, by reason, over every sensor.
-pub fn report_skipped(done: &Located) {
+pub fn report_skipped(done: &Located, unattributed_bad_rows: usize) {
+    if unattributed_bad_rows > 0 {
+        eprintln!(
+            "senloc: skipped {unattributed_bad_rows} bad row(s) that name no sensor (see \
+             unattributed_bad_rows in the output)"
+        );
+    }
     let mut by_reason: Vec<(String, usize, usize)> = Vec::new();
     let groups = done
         .ok
@@ -548,7 +557,10 @@ pub fn report_failures(reports: &Path, done: &Located) -> Result<(), Failure> {
         parts.push(format!("{} could not be located", done.failed.len()));
     }
     if unreliable > 0 {
-        parts.push(format!("{unreliable} are unreliable"));
+        parts.push(format!(
+            "{unreliable} {} unreliable",
+            if unreliable == 1 { "is" } else { "are" }
+        ));
     }
     Err(Failure::Partial(anyhow!(
         "of {total} sensors, {} (all are in the output, with their status)",
