@@ -2,7 +2,7 @@
 
 use approx::assert_abs_diff_eq;
 use senloc_core::angle::{bearing, wrap_pi};
-use senloc_core::classic::{BiasMode, ClassicOptions, locate_classic};
+use senloc_core::classic::{BiasMode, ClassicOptions, Update, locate_classic};
 use senloc_core::propagation::emission_time_leg;
 use senloc_core::sound::speed_of_sound;
 use senloc_core::{Leg, Observation, SensorData, TargetPass, Track};
@@ -55,6 +55,7 @@ fn solve(track: &Track, reports: Vec<Observation>, bias: BiasMode) -> (f64, f64,
         passes: 8,
         increment: 4,
         sound_speed: C,
+        ..ClassicOptions::default()
     };
     let s = locate_classic(&data, &opts).unwrap();
     (s.x, s.y, s.bias)
@@ -331,6 +332,24 @@ fn increments_follow_the_listing() {
     };
     let s = locate_classic(&data, &ClassicOptions::default()).unwrap();
     assert_eq!(s.increments, vec![1 + n / 4]);
+    // The listing's own example: NREP = 50 gives INC = 13 (a report every 2 s, kept to
+    // the listing's 50).
+    let mut every_2s = exact_reports(&l, (2500.0, 500.0), 0.0, 200.0, 2.0);
+    assert!(every_2s.len() > 50);
+    every_2s.truncate(50);
+    let fifty = TargetPass {
+        reports: every_2s,
+        ..data.passes[0].clone()
+    };
+    let s50 = locate_classic(
+        &SensorData {
+            sensor: "s",
+            passes: vec![fifty],
+        },
+        &ClassicOptions::default(),
+    )
+    .unwrap();
+    assert_eq!(s50.increments, vec![13]);
     assert_eq!(s.restarts, 0);
     assert!(s.n_triplets > 0);
     assert!(s.bias_spread.unwrap() < 1e-6);
@@ -366,4 +385,144 @@ fn zero_angle_difference_raises_the_increment() {
     let s = locate_classic(&data, &opts).unwrap();
     assert!(s.restarts > 0, "expected restarts");
     assert_eq!(s.increments[0], 1 + n / 50 + s.restarts);
+}
+
+/// The least-squares point of lines `a x + b y + c = 0` with weights `w` (eq. 30-31).
+fn weighted_point(lines: &[(f64, f64, f64, f64)]) -> (f64, f64) {
+    let (mut aa, mut bb, mut ab, mut ac, mut bc) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(w, a, b, c) in lines {
+        aa += w * a * a;
+        bb += w * b * b;
+        ab += w * a * b;
+        ac += w * a * c;
+        bc += w * b * c;
+    }
+    let d = aa * bb - ab * ab;
+    ((bc * ab - ac * bb) / d, (ac * ab - bc * aa) / d)
+}
+
+#[test]
+fn the_update_runs_at_the_end_of_every_chain_as_the_listing_does() {
+    // Four reports, M = 4: INC = 1 + 4/4 = 2, chains (1, 3) and (2, 4). The bias is given,
+    // there is no delay (c infinite) and the target is on the ground, so ENTER's lines are
+    // the reported bearings (less the bias) through the target's positions, and only the
+    // weights change. Per the listing (lines 00068-00077 before 470 CONTINUE), after the
+    // first chain the position is the crossing of lines 1 and 3 (r = 10000 for both, JFLAG
+    // = 0); the second chain then enters lines 2 and 4 with ENTER's range weights from that
+    // position, 1000 exp(-(r/1000)^2) / r^2, r = distance to the track / |sin beta|.
+    let l = leg(90.0, 0.0, 0.0, 0.0);
+    let (sx, sy) = (600.0, 300.0);
+    let bias = 0.05;
+    let times = [2.0, 8.0, 14.0, 20.0];
+    let wiggle = [0.6f64, -0.9, 0.4, -0.7];
+    let reports: Vec<Observation> = times
+        .iter()
+        .zip(wiggle)
+        .map(|(&t, w)| {
+            let [px, py, _] = senloc_core::Trajectory::position(&l, t);
+            Observation::new(t, bearing(sx, sy, px, py) + bias + w.to_radians())
+        })
+        .collect();
+    let line = |k: usize| {
+        let [px, py, _] = senloc_core::Trajectory::position(&l, reports[k].time);
+        let al = reports[k].bearing - bias;
+        let (a, b) = (al.cos(), -al.sin());
+        (a, b, -(a * px + b * py), al)
+    };
+    let unit = 1.0 / 1e8;
+    let first: Vec<(f64, f64, f64, f64)> = [0, 2]
+        .iter()
+        .map(|&k| {
+            let (a, b, c, _) = line(k);
+            (unit, a, b, c)
+        })
+        .collect();
+    let p1 = weighted_point(&first);
+    let mut all = first.clone();
+    for k in [1, 3] {
+        let (a, b, c, al) = line(k);
+        // The track is y = 0 (east): the distance from p1 to it is |y|.
+        let beta = std::f64::consts::PI + l.course - al;
+        let r = (p1.1.abs() / beta.sin().abs()).min(5000.0);
+        all.push((1000.0 * (-(r / 1000.0).powi(2)).exp() / (r * r), a, b, c));
+    }
+    let want_chain = weighted_point(&all);
+    let equal: Vec<(f64, f64, f64, f64)> = (0..4)
+        .map(|k| {
+            let (a, b, c, _) = line(k);
+            (unit, a, b, c)
+        })
+        .collect();
+    let want_pass = weighted_point(&equal);
+    // The two readings differ here by far more than the tolerance.
+    assert!((want_chain.0 - want_pass.0).hypot(want_chain.1 - want_pass.1) > 1.0);
+
+    let tr = Track::Leg(l);
+    let data = SensorData {
+        sensor: "s",
+        passes: vec![TargetPass {
+            target: "t",
+            track: &tr,
+            reports,
+        }],
+    };
+    let opts = ClassicOptions {
+        bias: BiasMode::Given(bias),
+        passes: 1,
+        increment: 4,
+        sound_speed: f64::INFINITY,
+        ..ClassicOptions::default()
+    };
+    assert_eq!(opts.update, Update::PerChain, "per chain is the default");
+    let s = locate_classic(&data, &opts).unwrap();
+    assert_eq!(s.increments, vec![2]);
+    assert_abs_diff_eq!(s.x, want_chain.0, epsilon = 1e-6);
+    assert_abs_diff_eq!(s.y, want_chain.1, epsilon = 1e-6);
+    // The other reading, kept as an option: one update after all the chains of the pass.
+    let per_pass = ClassicOptions {
+        update: Update::PerPass,
+        ..opts
+    };
+    let s = locate_classic(&data, &per_pass).unwrap();
+    assert_abs_diff_eq!(s.x, want_pass.0, epsilon = 1e-6);
+    assert_abs_diff_eq!(s.y, want_pass.1, epsilon = 1e-6);
+}
+
+#[test]
+fn with_the_bias_estimated_the_first_pass_already_places_the_sensor() {
+    // Per chain, the first chain of the first pass only estimates the bias (ENTER returns
+    // before the sums while IFLAG = 0); the second chain already enters its lines, so the
+    // first pass ends with a position. Updating once per pass, the first pass has none.
+    let l = leg(90.0, 0.0, 0.0, 200.0);
+    let tr = Track::Leg(l);
+    let reps = exact_reports(&l, (2500.0, 500.0), 0.1, 120.0, 2.5);
+    let data = SensorData {
+        sensor: "s",
+        passes: vec![TargetPass {
+            target: "t",
+            track: &tr,
+            reports: reps,
+        }],
+    };
+    let opts = ClassicOptions {
+        sound_speed: C,
+        ..ClassicOptions::default()
+    };
+    let chain = locate_classic(&data, &opts).unwrap();
+    assert!(chain.pass_positions[0].0.is_finite());
+    assert_eq!(chain.pass_positions.len(), 5);
+    assert_eq!(chain.pass_positions[4], (chain.x, chain.y));
+    let pass = locate_classic(
+        &data,
+        &ClassicOptions {
+            update: Update::PerPass,
+            ..opts
+        },
+    )
+    .unwrap();
+    assert!(pass.pass_positions[0].0.is_nan());
+    // Noise-free, both end on the sensor.
+    for s in [&chain, &pass] {
+        assert!((s.x - 2500.0).hypot(s.y - 500.0) < 1.0, "{s:?}");
+    }
 }

@@ -94,6 +94,7 @@ impl LocatorInputs {
             passes: self.passes,
             increment: self.increment,
             sound_speed: self.sound_speed,
+            ..ClassicOptions::default()
         }
     }
 }

@@ -1,10 +1,12 @@
-//! Table 1 of the 1975 report against our simulation: the printed values, eq. 38, the rules
-//! of agreement, the paired comparison of ml with classic, and thread-count independence.
+//! Table 1 of the 1975 report against our simulation: the printed values, the honest score
+//! (to the printed digit), eq. 38, the iteration that does not settle, the doubted prints,
+//! the single runs of the bins rows, ml's overruled bias and `--trust-bias`, the paired
+//! comparison of ml with classic, and thread-count independence.
 
 use senloc_sim::table1::{
-    BiasCondition, CONDITIONS, Cell, ErrorType, NOTE_HUGE_NOISE, NOTE_MISPRINT, NOTE_T2, RowResult,
+    BiasCondition, CONDITIONS, Cell, Class, Construction, ErrorType, NPASS_SHOWN, Note, RowResult,
     TABLE1, Table1Error, Table1Result, Verdict, normal_cdf, paired_test, run_table1,
-    run_table1_runs, to_csv, total_trials,
+    run_table1_runs, score, to_csv, to_markdown, total_trials,
 };
 use std::sync::OnceLock;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -23,6 +25,15 @@ fn row(run: u32) -> &'static RowResult {
     &table().rows[run as usize - 1]
 }
 
+fn cell(run: u32, i: usize) -> &'static Cell {
+    &row(run).cells[i]
+}
+
+/// Our single deterministic run of a cell (the value the score holds to the print).
+fn single(run: u32, i: usize) -> f64 {
+    cell(run, i).scored_value().expect("a single run")
+}
+
 fn cells_of(error: ErrorType) -> impl Iterator<Item = (u32, usize, &'static Cell)> {
     table()
         .rows
@@ -38,7 +49,7 @@ fn cells_of(error: ErrorType) -> impl Iterator<Item = (u32, usize, &'static Cell
 
 #[test]
 fn the_printed_table_is_the_reports() {
-    // Independent of the copy in table1.rs: summed from the scanned report's Table 1 (648
+    // Independent of the copy in printed.rs: summed from the scanned report's Table 1 (648
     // numbers and 48 dashes in 58 rows of 12 cells).
     let mut sum = 0.0;
     let (mut numbers, mut dashes) = (0, 0);
@@ -76,10 +87,121 @@ fn the_printed_table_is_the_reports() {
         };
         assert_eq!(r.bins, bins, "run {}", r.run);
     }
+    // Every group of repeated runs: the first half +, the second - (examples/table1.toml).
+    for (first, last) in [
+        (2, 9),
+        (14, 21),
+        (22, 25),
+        (26, 29),
+        (30, 35),
+        (36, 41),
+        (42, 47),
+    ] {
+        let half = (last - first + 1) / 2;
+        for run in first..=last {
+            let a = TABLE1[run as usize - 1].amount;
+            assert_eq!(a > 0.0, run < first + half, "run {run}");
+        }
+    }
 }
 
 #[test]
-fn x_and_y_errors_move_the_answer_by_eq_38() {
+fn at_least_140_of_the_180_one_target_informative_cells_agree_to_the_printed_digit() {
+    // The issue's target, counted by the stated rule: within half a unit of the printed
+    // value's last digit (no tolerance), the single deterministic run of SPL as the listing
+    // runs it (per-chain update, 2.0 s, 50 reports, INC 13, 0 C, first halves +).
+    let s = score(table());
+    assert_eq!(s.one_target.n, 180);
+    assert_eq!(s.two_targets.n, 180);
+    assert!(s.one_target.within[0] >= 140, "{:?}", s.one_target);
+    assert_eq!(s.one_target.within, [143, 165, 175, 176]);
+    // Cells that hold by construction are apart: 12 of run 1, 96 of eq. 38, 48 "-".
+    let cons: Vec<(usize, usize)> = s.construction.iter().map(|c| (c.n, c.holds)).collect();
+    assert_eq!(cons, vec![(12, 12), (96, 96), (48, 48)]);
+    assert_eq!(s.draws, 8 * 12);
+    assert_eq!((s.bins_one_target.n, s.bins_two_targets.n), (42, 42));
+}
+
+/// The one-target informative cells that miss the printed digit, with the tolerance each
+/// meets (index into TOLERANCES: 1 = 2%, 2 = 5%, 3 = 15%; None beyond): pinned against the
+/// printed table. The four beyond 15% or near it are the 20-degree DR100 cells whose
+/// iteration does not settle (runs 2, 9, 14, 21) and run 42's doubted 2.3.
+const MISSES: [(u32, usize, Option<usize>); 37] = [
+    (2, 3, None),
+    (2, 4, Some(1)),
+    (8, 3, Some(1)),
+    (9, 3, None),
+    (14, 3, None),
+    (15, 4, Some(1)),
+    (16, 3, Some(1)),
+    (17, 0, Some(1)),
+    (18, 0, Some(1)),
+    (21, 3, Some(3)),
+    (21, 4, Some(1)),
+    (30, 1, Some(2)),
+    (30, 2, Some(2)),
+    (31, 1, Some(2)),
+    (31, 2, Some(1)),
+    (34, 1, Some(2)),
+    (34, 2, Some(1)),
+    (35, 1, Some(1)),
+    (35, 2, Some(2)),
+    (36, 1, Some(1)),
+    (36, 2, Some(1)),
+    (37, 2, Some(1)),
+    (37, 4, Some(1)),
+    (38, 2, Some(1)),
+    (38, 5, Some(1)),
+    (39, 2, Some(1)),
+    (42, 1, Some(1)),
+    (42, 2, Some(2)),
+    (42, 4, None),
+    (43, 1, Some(1)),
+    (43, 2, Some(2)),
+    (44, 2, Some(1)),
+    (45, 2, Some(2)),
+    (46, 0, Some(1)),
+    (46, 2, Some(2)),
+    (47, 1, Some(1)),
+    (47, 2, Some(2)),
+];
+
+#[test]
+fn the_one_target_misses_are_pinned_against_the_print() {
+    let mut got = Vec::new();
+    for r in &table().rows {
+        for (i, c) in r.cells.iter().enumerate().take(6) {
+            if c.class == Class::Informative && c.within != Some(0) {
+                got.push((r.row.run, i, c.within));
+            }
+        }
+    }
+    assert_eq!(got, MISSES.to_vec());
+    // So every ΔV and ΔALA cell, and every bias-set ΔZ and ΔTEMP cell but the doubted one,
+    // is within 2% of the print where SPL settles; the bias-calculated ΔZ and ΔTEMP cells
+    // at DR500 and DR1000 within 5%.
+}
+
+#[test]
+fn a_course_error_with_the_bias_calculated_rotates_the_answer_about_the_reference_point() {
+    // 2 R sin(dA/2), R = |sensor - reference point|, the reference 2500 m before the
+    // sensors: 43.7, 44.5, 47.0 m per degree (printed 43, 44, 47).
+    for (k, &y) in [100.0f64, 500.0, 1000.0].iter().enumerate() {
+        let r = 2500f64.hypot(y);
+        for run in [14, 17, 18, 21] {
+            let da = TABLE1[run as usize - 1].amount.abs().to_radians();
+            let want = 2.0 * r * (da / 2.0).sin();
+            let got = single(run, k);
+            assert!(
+                (got - want).abs() < 0.05,
+                "run {run} DR{y}: {got} vs {want}"
+            );
+        }
+    }
+}
+
+#[test]
+fn x_and_y_errors_move_the_answer_by_eq_38_and_are_not_scored() {
     // A translation of the whole track moves every bearing line with it: both locators
     // answer the true position shifted by (dX, dY). 0.1 m holds the base error of the
     // 100,000-bin bearings (under 3 cm in run 1).
@@ -88,12 +210,13 @@ fn x_and_y_errors_move_the_answer_by_eq_38() {
             let want = TABLE1[run as usize - 1].amount.abs();
             assert!((c.classic.mean - want).abs() <= 0.1, "run {run} cell {i}");
             assert!((c.ml.mean - want).abs() <= 0.1, "run {run} cell {i} ml");
-            assert_eq!(c.agrees, Some(true));
-            assert_eq!(c.printed, Some(want));
+            assert_eq!(c.class, Class::Construction(Construction::Eq38(want)));
+            assert_eq!((c.agrees, c.within), (Some(true), None));
         }
     }
     for c in &row(1).cells {
         assert!(c.classic.mean < 0.03 && c.ml.mean < 0.03);
+        assert_eq!(c.class, Class::Construction(Construction::NoError));
     }
 }
 
@@ -108,110 +231,142 @@ fn a_calculated_bias_absorbs_the_noise_mean() {
                     c.classic.mean < 0.1 && c.ml.mean < 0.1,
                     "run {run} cell {i}"
                 );
+                assert_eq!(c.class, Class::Construction(Construction::NotPrinted));
             }
         }
     }
 }
 
 #[test]
-fn course_and_speed_with_one_target_agree_within_15_percent() {
-    for e in [ErrorType::Course, ErrorType::Speed] {
-        for (run, i, c) in cells_of(e) {
-            let one_target = i < 6;
-            if one_target && !(run == 14 && i == 3) {
-                // 15%: the requirement; all but one cell are within 5%.
-                assert_eq!(c.agrees, Some(true), "run {run} cell {i}: {c:?}");
-            }
-            if c.agrees == Some(false) {
-                assert!(
-                    c.note.is_some(),
-                    "run {run} cell {i} misses without a reason"
-                );
-            }
-        }
+fn the_20_degree_dr100_cells_do_not_settle_and_the_print_lies_on_the_cycle() {
+    // Runs 2, 9, 14 and 21 at DR100 with the bias set, one target: the answer jumps with
+    // NPASS (a cycle of about three passes), so the note says so with the numbers.
+    for run in [2, 9, 14, 21] {
+        let c = cell(run, 3);
+        let seq = c.unsettled.as_ref().expect("not settled");
+        assert_eq!(seq.len(), NPASS_SHOWN);
+        assert!(c.notes.contains(&Note::NotSettled));
+        let tail: Vec<f64> = seq[5..].iter().map(|v| v.unwrap()).collect();
+        let (lo, hi) = tail
+            .iter()
+            .fold((f64::INFINITY, 0.0f64), |(l, h), &v| (l.min(v), h.max(v)));
+        assert!(hi > 2.0 * lo, "run {run}: {seq:?}");
+        // NPASS = 5 is the value the scenario runs.
+        assert_eq!(seq[4], c.scored_value());
+        // The same sensors at 500 and 1000 m settle.
+        assert!(cell(run, 4).unsettled.is_none() && cell(run, 5).unsettled.is_none());
     }
-    // With the bias calculated a course error rotates the track about the reference point,
-    // 2500 m before the sensors: 2 R sin(dA/2), R = |sensor - reference|.
-    for (k, &y) in [100.0f64, 500.0, 1000.0].iter().enumerate() {
-        let r = 2500f64.hypot(y);
-        for run in [14, 17] {
-            let da = TABLE1[run as usize - 1].amount.abs().to_radians();
-            let want = 2.0 * r * (da / 2.0).sin();
-            let got = row(run).cells[k].classic.mean;
+    // The printed 96 (run 2) and 960 (run 14) are what SPL gives at NPASS = 4 and 10, the
+    // phase of the cycle they print: within 2%.
+    for (run, printed) in [(2, 96.0), (14, 960.0)] {
+        let seq = cell(run, 3).unsettled.as_ref().unwrap();
+        for npass in [4, 10] {
+            let v = seq[npass - 1].unwrap();
             assert!(
-                (got - want).abs() < 0.05,
-                "run {run} DR{y}: {got} vs {want}"
+                (v - printed).abs() <= 0.02 * printed,
+                "run {run} NPASS {npass}: {v}"
             );
         }
     }
-}
-
-#[test]
-fn altitude_and_temperature_agree_within_a_factor_of_2() {
-    for e in [ErrorType::Z, ErrorType::Temperature] {
-        for (run, i, c) in cells_of(e) {
-            assert_eq!(c.agrees, Some(true), "run {run} cell {i}: {c:?}");
-            // The one-target cells are much closer than the rule: within 20%, but for run
-            // 42 DR500 with the bias set (3.15 against 2.3, where runs 43-47 agree).
-            if i < 6 {
-                let p = c.printed.unwrap();
-                let tol = if (run, i) == (42, 4) { 0.4 } else { 0.2 };
-                assert!((c.classic.mean - p).abs() <= tol * p, "run {run} cell {i}");
-            }
-        }
-    }
-}
-
-#[test]
-fn bias_set_agrees_within_25_percent_away_from_the_track() {
-    for run in (2..=9).chain([57, 58]) {
-        for (i, c) in row(run).cells.iter().enumerate() {
-            if CONDITIONS[i / 3].bias != BiasCondition::Set {
-                continue;
-            }
-            if i == 4 || i == 5 {
-                // DR500 and DR1000, one target: within 5% of the printed values (runs 57-58,
-                // Monte Carlo means against a single printed draw, within 7%).
-                let p = c.printed.unwrap();
-                let tol = if run >= 57 { 0.07 } else { 0.05 };
-                assert!((c.classic.mean - p).abs() <= tol * p, "run {run} cell {i}");
-            }
-            if c.agrees == Some(false) {
+    // Every other one-target informative cell has settled.
+    for r in &table().rows {
+        for (i, c) in r.cells.iter().enumerate().take(6) {
+            if c.unsettled.is_some() {
                 assert!(
-                    c.note.is_some(),
-                    "run {run} cell {i} misses without a reason"
+                    [2, 9, 14, 21].contains(&r.row.run) && i == 3,
+                    "run {} cell {i}",
+                    r.row.run
                 );
             }
         }
     }
-    // Runs 57-58 print 239 and 37 at DR100: read as 23.9 and 3.7 (see NOTE_MISPRINT).
-    for (run, read) in [(57, 23.9), (58, 3.7)] {
-        let c = &row(run).cells[3];
-        assert_eq!(c.note, Some(NOTE_MISPRINT));
-        assert!((c.classic.mean - read).abs() <= 0.25 * read, "run {run}");
-    }
+    let md = to_markdown(table());
+    assert!(md.contains("SPL's iteration does not settle: the answer jumps with NPASS"));
 }
 
-/// Whether the pairs of runs `(a, b)` are ordered, at each one-target bias-set sensor, as
-/// the printed pair is.
-fn ordered_as_printed(a: u32, b: u32) {
-    for i in 3..6 {
-        let (pa, pb) = (
-            TABLE1[a as usize - 1].printed_value(i).unwrap(),
-            TABLE1[b as usize - 1].printed_value(i).unwrap(),
-        );
-        let (ca, cb) = (row(a).cells[i].classic.mean, row(b).cells[i].classic.mean);
-        assert_eq!(
-            pa < pb,
-            ca < cb,
-            "runs {a}/{b} cell {i}: printed {pa}/{pb}, ours {ca}/{cb}"
-        );
+#[test]
+fn doubted_prints_are_marked_and_scored_as_printed() {
+    // Runs 57-58 DR100 print 239 and 37 where 23.9 and 3.7 fit; run 42 DR500 prints 2.3.
+    for (run, i, reading) in [(57, 3, Some(23.9)), (58, 3, Some(3.7)), (42, 4, None)] {
+        let c = cell(run, i);
+        let d = c.doubt.expect("doubted");
+        assert!(c.notes.contains(&Note::Doubt));
+        // Scored as printed: a miss at every tolerance.
+        assert_eq!(c.within, None, "run {run}");
+        assert_eq!(c.printed, TABLE1[run as usize - 1].printed_value(i));
+        if let Some(v) = reading {
+            assert_eq!(d.reading, format!("{v}?"));
+            // Our single run meets the suspected reading within 2%.
+            let ours = single(run, i);
+            assert!((ours - v).abs() <= 0.02 * v, "run {run}: {ours}");
+        }
+    }
+    let md = to_markdown(table());
+    assert!(
+        md.contains("239 (doubt: 23.9?)"),
+        "doubt not beside the print"
+    );
+    assert!(md.contains("37 (doubt: 3.7?)"));
+}
+
+#[test]
+fn runs_without_noise_are_single_deterministic_runs() {
+    for r in &table().rows {
+        let det = r.row.error != ErrorType::Noise;
+        for c in &r.cells {
+            assert_eq!(c.single.is_some(), det, "run {}", r.row.run);
+        }
+        // The bins runs have their Monte Carlo spread beside the single run.
+        let bins = r.row.bins < 100_000 && det;
+        assert_eq!(r.trials, if bins || !det { TRIALS } else { 1 });
+    }
+    // The single run has the clock at t = 0 and no noise: the seed does not move it.
+    let other = run_table1_runs(&[48, 52, 57], 3, 99, &|| {}).unwrap();
+    for r in &other.rows {
+        for (i, c) in r.cells.iter().enumerate() {
+            assert_eq!(c.single, cell(r.row.run, i).single, "run {} {i}", r.row.run);
+        }
     }
 }
 
 #[test]
-fn the_signs_and_sides_order_every_pair_as_printed() {
-    // The choices of examples/table1.toml: runs 2-5 +BIAS, 14-17 -dALA, DR500 south.
+fn ml_marks_an_overruled_bias_and_trust_bias_gives_the_bias_set_comparison() {
+    for run in 2..=9 {
+        for i in [3, 4, 5, 9, 10, 11] {
+            let c = cell(run, i);
+            let s = c.single.unwrap();
+            // The bearings overrule the wrong bias: ml's answer is no bias-set result.
+            assert!(s.ml_overruled, "run {run} cell {i}");
+            assert!(s.ml.unwrap() < 0.05, "run {run} cell {i}");
+            // Taking the wrong bias as exact, ml is metres to hundreds of metres off, as
+            // SPL is.
+            let t = s.ml_trust.unwrap();
+            assert!(
+                t > 2.5 && c.ratio_trust.is_some(),
+                "run {run} cell {i}: {t}"
+            );
+        }
+    }
+    // The true bias given, no error: nothing to overrule; trusting it changes nothing.
+    for i in [3, 4, 5, 9, 10, 11] {
+        let s = cell(1, i).single.unwrap();
+        assert!(!s.ml_overruled);
+        assert_eq!(s.ml_trust, s.ml);
+    }
+    // With the bias calculated there is no given bias and no --trust-bias column.
+    for c in &row(4).cells[..3] {
+        assert!(c.ml_trust.is_none() && c.single.unwrap().ml_trust.is_none());
+    }
+    let md = to_markdown(table());
+    assert!(md.contains("| bias overruled |"));
+    assert!(md.contains("## Bias set 1 target: ml with --trust-bias"));
+}
+
+#[test]
+fn the_signs_and_sides_order_every_settled_pair_as_printed() {
+    // The choices of examples/table1.toml: the first half of every group +, DR100 and
+    // DR1000 south of the track, DR500 north. Each pair of the one-target bias-set column
+    // is ordered as printed wherever SPL settles.
     for (a, b) in [
         (2, 9),
         (3, 8),
@@ -221,161 +376,86 @@ fn the_signs_and_sides_order_every_pair_as_printed() {
         (16, 19),
         (17, 18),
     ] {
-        ordered_as_printed(a, b);
+        for i in 3..6 {
+            if cell(a, i).unsettled.is_some() || cell(b, i).unsettled.is_some() {
+                continue;
+            }
+            let (pa, pb) = (cell(a, i).printed.unwrap(), cell(b, i).printed.unwrap());
+            let (ca, cb) = (single(a, i), single(b, i));
+            assert_eq!(
+                pa < pb,
+                ca < cb,
+                "runs {a}/{b} cell {i}: printed {pa}/{pb}, ours {ca}/{cb}"
+            );
+        }
     }
     // dZ: the + half is the larger at DR500 and DR1000, printed and ours.
     for (a, b) in [(30, 35), (31, 34)] {
         for i in [1, 2, 4, 5] {
-            assert!(row(a).cells[i].classic.mean > row(b).cells[i].classic.mean);
-            assert!(
-                TABLE1[a as usize - 1].printed_value(i) > TABLE1[b as usize - 1].printed_value(i)
+            assert!(single(a, i) > single(b, i));
+            assert!(cell(a, i).printed > cell(b, i).printed);
+        }
+    }
+}
+
+#[test]
+fn notes_are_where_they_belong() {
+    for r in &table().rows {
+        for (i, c) in r.cells.iter().enumerate() {
+            if c.notes.contains(&Note::TwoTargets) {
+                assert!(i >= 6 && c.agrees == Some(false));
+            }
+            assert_eq!(c.notes.contains(&Note::NotSettled), c.unsettled.is_some());
+            assert_eq!(c.notes.contains(&Note::Doubt), c.doubt.is_some());
+            assert_eq!(
+                c.notes.contains(&Note::HugeNoise),
+                matches!(r.row.run, 13 | 56)
             );
         }
     }
 }
 
 #[test]
-fn every_miss_has_a_reason() {
-    for r in &table().rows {
-        for (i, c) in r.cells.iter().enumerate() {
-            if c.agrees == Some(false) {
-                assert!(c.note.is_some(), "run {} cell {i}", r.row.run);
-            }
-            if c.note == Some(NOTE_T2) {
-                assert!(i >= 6);
-            }
-        }
-    }
-    for run in [13, 56] {
-        assert!(
-            row(run)
-                .cells
-                .iter()
-                .all(|c| c.note == Some(NOTE_HUGE_NOISE))
-        );
-    }
-}
-
-/// Our classic value of each deterministic cell that misses its rule, pinned to 1%: the
-/// runs are deterministic, so only a change of the simulator or of SPL moves them, and 1%
-/// lets through numerical changes (an emission-time tolerance, summation order) but not a
-/// changed algorithm.
-const PINNED: [(u32, usize, f64); 52] = [
-    (2, 3, 203.32),
-    (3, 3, 103.19),
-    (3, 9, 115.46),
-    (4, 3, 33.10),
-    (4, 9, 35.94),
-    (5, 9, 3.53),
-    (7, 3, 34.21),
-    (7, 9, 29.58),
-    (7, 10, 81.23),
-    (8, 3, 115.43),
-    (8, 9, 73.11),
-    (8, 10, 194.49),
-    (9, 9, 203.19),
-    (9, 10, 458.97),
-    (14, 3, 1172.32),
-    (14, 8, 914.52),
-    (14, 9, 1167.99),
-    (14, 10, 507.92),
-    (14, 11, 1264.62),
-    (15, 8, 394.94),
-    (15, 10, 275.76),
-    (16, 9, 245.67),
-    (16, 10, 139.15),
-    (17, 6, 42.93),
-    (17, 7, 35.10),
-    (17, 9, 43.15),
-    (17, 10, 28.44),
-    (17, 11, 6.76),
-    (18, 10, 29.28),
-    (18, 11, 12.26),
-    (19, 9, 142.80),
-    (19, 10, 151.03),
-    (19, 11, 197.18),
-    (20, 6, 302.17),
-    (20, 7, 322.70),
-    (20, 9, 321.84),
-    (20, 10, 333.67),
-    (21, 6, 545.97),
-    (21, 9, 1332.07),
-    (21, 10, 928.79),
-    (36, 7, 985.99),
-    (36, 10, 975.58),
-    (37, 7, 494.08),
-    (37, 10, 489.21),
-    (38, 7, 246.90),
-    (38, 10, 244.49),
-    (39, 10, 252.70),
-    (40, 7, 485.55),
-    (40, 10, 473.64),
-    (41, 7, 886.86),
-    (41, 10, 871.37),
-    (41, 11, 1190.38),
-];
-
-#[test]
-fn deterministic_misses_are_pinned() {
-    let mut misses = Vec::new();
-    for r in table().rows.iter().filter(|r| r.trials == 1) {
-        for (i, c) in r.cells.iter().enumerate() {
-            if c.agrees == Some(false) {
-                misses.push((r.row.run, i));
-            }
-        }
-    }
-    let pinned: Vec<(u32, usize)> = PINNED.iter().map(|p| (p.0, p.1)).collect();
-    assert_eq!(misses, pinned, "the cells that miss their rule changed");
-    for &(run, i, v) in &PINNED {
-        let got = row(run).cells[i].classic.mean;
-        assert!(
-            (got - v).abs() <= 0.01 * v,
-            "run {run} cell {i}: {got} vs {v}"
-        );
-    }
-}
-
-#[test]
 fn huge_noise_runs_are_pinned_statistically() {
-    // Reference means of classic and ml (told the sqrt(D + 1) noise model) from 2000
-    // trials with another seed (7). The test's
-    // 100 trials have a standard error of sd / 10; 4 of them (plus the reference's own, a
-    // fifth of that) bound a correct run with probability about 0.99994 per value, and
-    // catch a change of the noise model or of either locator by a fraction of it.
+    // OUR OWN reference means of classic and ml (told the sqrt(D + 1) noise model), from
+    // 2000 trials with another seed (7), regenerated when issue 11 changed the scenario
+    // (2.0 s, 0 C, mirrored field) and SPL's update: a check against drift, not against the
+    // print. The test's 100 trials have a standard error of sd / 10; 4 of them (plus the
+    // reference's own, a fifth of that) bound a correct run with probability about 0.99994
+    // per value, and catch a change of the noise model or of either locator by a fraction.
     const REF: [(u32, usize, f64, f64, f64); 24] = [
         // (run, cell, classic mean, ml mean, classic sd)
-        (13, 0, 750.2, 30.6, 638.8),
-        (13, 1, 727.1, 95.5, 474.3),
-        (13, 2, 1219.7, 229.7, 751.1),
-        (13, 3, 843.7, 39.4, 1081.3),
-        (13, 4, 847.6, 76.4, 634.0),
-        (13, 5, 1078.2, 159.9, 715.3),
-        (13, 6, 584.6, 20.1, 357.0),
-        (13, 7, 433.1, 78.5, 245.2),
-        (13, 8, 454.1, 127.1, 272.9),
-        (13, 9, 515.6, 19.2, 347.2),
-        (13, 10, 278.7, 68.0, 164.5),
-        (13, 11, 258.8, 103.4, 160.8),
-        (56, 0, 757.5, 28.3, 708.0),
-        (56, 1, 738.0, 93.8, 493.1),
-        (56, 2, 1184.0, 228.2, 719.7),
-        (56, 3, 833.5, 44.5, 926.2),
-        (56, 4, 853.0, 77.9, 601.3),
-        (56, 5, 1089.1, 163.6, 739.7),
-        (56, 6, 590.4, 20.8, 354.1),
-        (56, 7, 424.7, 77.5, 238.3),
-        (56, 8, 446.2, 122.3, 266.7),
-        (56, 9, 515.8, 19.2, 364.6),
-        (56, 10, 280.8, 65.0, 172.4),
-        (56, 11, 263.2, 103.0, 161.5),
+        (13, 0, 2678.5, 18.8, 12615.4),
+        (13, 1, 1774.9, 87.1, 3382.7),
+        (13, 2, 2768.4, 211.7, 11804.4),
+        (13, 3, 2225.9, 18.3, 12551.8),
+        (13, 4, 1319.6, 69.0, 3241.9),
+        (13, 5, 1765.3, 146.9, 4907.4),
+        (13, 6, 1415.5, 17.8, 3451.5),
+        (13, 7, 756.2, 70.9, 2685.9),
+        (13, 8, 919.4, 120.1, 2256.6),
+        (13, 9, 2078.0, 17.2, 21954.4),
+        (13, 10, 645.6, 62.0, 7518.2),
+        (13, 11, 673.8, 93.4, 4394.2),
+        (56, 0, 3104.0, 19.1, 16624.9),
+        (56, 1, 1700.3, 85.9, 2527.3),
+        (56, 2, 2431.7, 207.1, 4067.0),
+        (56, 3, 2020.3, 19.4, 5404.9),
+        (56, 4, 1269.5, 69.8, 1962.4),
+        (56, 5, 1737.5, 144.5, 3316.0),
+        (56, 6, 1736.7, 17.7, 5428.4),
+        (56, 7, 834.2, 71.4, 3375.9),
+        (56, 8, 1037.8, 113.4, 3260.2),
+        (56, 9, 1493.1, 17.4, 5230.6),
+        (56, 10, 997.2, 58.1, 17388.4),
+        (56, 11, 565.6, 94.7, 1961.8),
     ];
     let n = 100;
     let t = run_table1_runs(&[13, 56], n, 1, &|| {}).unwrap();
     for (run, i, cl, ml, sd) in REF {
         let r = t.rows.iter().find(|r| r.row.run == run).unwrap();
         let c = &r.cells[i];
-        assert_eq!(c.note, Some(NOTE_HUGE_NOISE));
+        assert!(c.notes.contains(&Note::HugeNoise));
         let se = (c.classic.sd / (n as f64).sqrt()).hypot(sd / 2000f64.sqrt());
         assert!(
             (c.classic.mean - cl).abs() <= 4.0 * se,
@@ -396,8 +476,8 @@ fn huge_noise_runs_are_pinned_statistically() {
 
 #[test]
 fn ml_is_no_worse_than_classic_in_any_row_with_noise_bins_or_bias() {
-    // Requirement 3 over the Monte Carlo rows: the Holm-corrected paired test finds ml
-    // significantly worse in no cell.
+    // Over the Monte Carlo rows the Holm-corrected paired test finds ml (as `senloc locate`
+    // runs it) significantly worse in no cell.
     for r in table().rows.iter().filter(|r| r.row.is_monte_carlo()) {
         for (i, c) in r.cells.iter().enumerate() {
             let t = c.test.expect("a Monte Carlo cell has a paired test");
@@ -408,28 +488,16 @@ fn ml_is_no_worse_than_classic_in_any_row_with_noise_bins_or_bias() {
                 r.row.run,
                 c.ratio
             );
+            assert_eq!(
+                c.test_trust.is_some(),
+                CONDITIONS[i / 3].bias == BiasCondition::Set
+            );
         }
     }
-    // The deterministic bias rows (2-9) run once, so ml's error is compared outright. With
-    // the bias calculated both are at the 100,000 bins' floor (a few cm at most); with it
-    // set wrong, ml tests the bias against the bearings, overrules it, and is within 5 cm
-    // of the truth where SPL, which takes it as exact, is metres to hundreds of metres off.
+    // With the bias calculated in runs 2-9 both are at the 100,000 bins' floor.
     for run in 2..=9 {
-        for (i, c) in row(run).cells.iter().enumerate() {
-            match CONDITIONS[i / 3].bias {
-                BiasCondition::Calculated => {
-                    assert!(
-                        c.ml.mean <= c.classic.mean + 0.01,
-                        "run {run} cell {i}: {c:?}"
-                    )
-                }
-                BiasCondition::Set => {
-                    assert!(
-                        c.classic.mean > 2.5 && c.ml.mean < 0.05,
-                        "run {run} cell {i}: {c:?}"
-                    )
-                }
-            }
+        for c in &row(run).cells[..3] {
+            assert!(c.ml.mean <= c.classic.mean + 0.01, "run {run}: {c:?}");
         }
     }
     // The coarse bins (runs 48-52: 1024 down to 64 bins per circle) are where least squares
@@ -444,7 +512,7 @@ fn ml_is_no_worse_than_classic_in_any_row_with_noise_bins_or_bias() {
     }
     assert!(better * 4 >= n * 3, "{better} of {n}");
     // Where the noise is large enough to matter (XK >= 0.001) and the bias is estimated,
-    // ml is significantly better in (nearly) every cell; at 40 trials 33 of the 36.
+    // ml is significantly better in (nearly) every cell.
     let (mut better, mut n) = (0, 0);
     for run in [11, 12, 13, 54, 55, 56] {
         for (i, c) in row(run).cells.iter().enumerate() {
@@ -505,8 +573,9 @@ fn ticks_once_per_trial_and_bad_counts_are_errors() {
     };
     run_table1(2, 1, &tick).unwrap();
     assert_eq!(n.load(Ordering::Relaxed), total_trials(2));
-    // 43 deterministic runs once and 15 Monte Carlo runs twice, under 4 conditions.
-    assert_eq!(total_trials(2), 4 * (43 + 15 * 2));
+    // 50 runs without noise once (the 7 bins runs among them also twice as Monte Carlo),
+    // and the 8 XK runs twice, under 4 conditions.
+    assert_eq!(total_trials(2), 4 * (50 + 15 * 2));
     assert!(matches!(
         run_table1(0, 1, &|| {}),
         Err(Table1Error::NoTrials(0))

@@ -1,4 +1,5 @@
-//! `senloc paper table1` and `senloc bench table1` end to end: output, files, exit codes.
+//! `senloc paper table1`, `senloc paper runs` and `senloc bench table1` end to end: output,
+//! files, exit codes.
 
 use std::process::{Command, Output};
 
@@ -24,14 +25,22 @@ fn table1_markdown_has_every_condition_and_the_notes() {
         "## Bias set 1 target",
         "## Bias calculated 2 targets",
         "## Bias set 2 targets",
+        "## Bias set 1 target: ml with --trust-bias",
+        "## Bias set 2 targets: ml with --trust-bias",
+        "## Score",
+        "**One target (the headline): ",
+        "to the printed digit",
+        "bias overruled",
+        "239 (doubt: 23.9?)",
+        "SPL's iteration does not settle",
         "## Notes",
         "## Summary",
         "mean ± sd over 2 trials",
     ] {
         assert!(md.contains(want), "missing {want:?}");
     }
-    // 58 runs in each of the four tables.
-    assert_eq!(md.lines().filter(|l| l.starts_with("| 58 |")).count(), 4);
+    // 58 runs in each of the four tables and the two --trust-bias ones.
+    assert_eq!(md.lines().filter(|l| l.starts_with("| 58 |")).count(), 6);
     // Piped standard error: no progress bar, nothing at all.
     assert!(o.stderr.is_empty(), "{}", text(&o.stderr));
 }
@@ -62,6 +71,13 @@ fn table1_csv_and_out_folder() {
             .starts_with("run,error_type,printed_amount,amount,")
     );
     assert_eq!(lines.count(), 58 * 12);
+    // The columns of earlier versions come first, unchanged; the new ones follow.
+    assert!(csv.lines().next().unwrap().starts_with(
+        "run,error_type,printed_amount,amount,bins,condition,bias,targets,distance,trials,\
+         printed,classic,classic_sd,classic_failed,ml,ml_sd,ml_failed,ml_over_classic,\
+         test_pairs,p_ml_worse,p_ml_better,verdict,printed_percentile,rule,agrees,note,\
+         printed_text,"
+    ));
     // The file is what was printed.
     assert_eq!(
         std::fs::read_to_string(out.join("table1.csv")).unwrap(),
@@ -112,7 +128,36 @@ fn bench_table1_reports_its_speed() {
     let o = senloc(&["bench", "table1", "--trials", "2"]);
     assert!(o.status.success(), "{}", text(&o.stderr));
     let s = text(&o.stdout);
-    // 43 deterministic runs once, 15 Monte Carlo runs twice, under four conditions.
-    assert!(s.contains("292 simulated trials"), "{s}");
+    // 50 runs without noise once, 15 Monte Carlo runs (7 of them also among the 50) twice,
+    // under four conditions.
+    assert!(s.contains("320 simulated trials"), "{s}");
+    assert!(s.contains("to the printed digit"), "{s}");
     assert!(s.contains("trials/s"), "{s}");
+}
+
+#[test]
+fn paper_runs_shows_the_recovered_tracks_beside_the_printed_results() {
+    let o = senloc(&["paper", "runs"]);
+    assert!(o.status.success(), "{}", text(&o.stderr));
+    let md = text(&o.stdout);
+    for want in [
+        "## Run #1",
+        "## Run #2",
+        "Recovered track: course 289.2",
+        "least squares on the wrapped bearing residuals",
+        "exact propagation delay",
+        "What the reports imply:",
+        "| rotational bias set -25 degrees | -3.74 | 103.15 | -25.00 | 4.89 |",
+        "implies a bias of -5.79 degrees",
+    ] {
+        assert!(md.contains(want), "missing {want:?} in\n{md}");
+    }
+    let o = senloc(&["paper", "runs", "--format", "csv"]);
+    assert!(o.status.success());
+    let csv = text(&o.stdout);
+    assert!(csv.starts_with(
+        "run,case,printed_x,printed_y,printed_alrot_deg,printed_radial_error,x,y,alrot_deg,\
+         radial_error,"
+    ));
+    assert_eq!(csv.lines().count(), 1 + 5);
 }

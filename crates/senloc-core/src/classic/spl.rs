@@ -1,5 +1,20 @@
 //! The 1975 SPL subroutine with ENTER, SHIFT and TXY (report chapters 3-4, appendix B).
 //!
+//! When SPL updates its answer. The bias mean and the position are recomputed at the end
+//! of every chain (every starting report NFIRST), not once per pass. The listing's lines
+//! 00068-00077 (`IF (WI .EQ. 0.0 .OR. KFLAG .EQ. 1) GO TO 465`, `ALROT(NS)=BSI/WI`,
+//! `IFLAG=1`, `465 DENOM=...`, `X0(NS)=...`, `Y0(NS)=...`, `JFLAG=1`) stand before
+//! `470 CONTINUE`, `480 CONTINUE` and `490 CONTINUE` (the ends of the NFIRST, NT and NP
+//! loops), under the comment "WE HAVE NOW FINISHED ONE LOOP THROUGH THE ARRAYS. CONTROL WILL
+//! BE HERE ABOUT INC(NT) TIMES FOR EACH TARGET AND FOR EACH PASS AND FOR EACH SENSOR". The
+//! sums and BSI/WI are reset only at the start of a pass (lines 00013-00019, "EACH PASS
+//! STARTS WITH FRESH SUMS"), so each update uses everything the pass has summed so far, and
+//! later chains of a pass use the bias and position of the earlier ones: with the bias
+//! estimated, the first chain of the first pass only estimates the bias, and the second
+//! already enters its lines. [`Update::PerPass`] keeps the other reading (one update after
+//! the target loop), which the comment at line 00013, "BUT USES THE CALCULATIONS FROM THE
+//! PREVIOUS PASS", might suggest; it is a named option for comparison, never the default.
+//!
 //! What the scan lost, and how it is reconstructed here (each piece pinned by a test):
 //! - SPL lines 20-35 and 48-67 (the chain walk and the bias formula) are rebuilt from
 //!   chapter 3, the surviving comments and the variable cross-reference: for each target,
@@ -7,13 +22,16 @@
 //!   every report of a chain goes through ENTER once; each consecutive triplet of the chain
 //!   gives one bias value; a zero first angle difference at a chain's start raises that
 //!   target's INC by one and restarts SPL from its first pass (`GO TO 401`).
+//! - A chain of fewer than two reports still reaches the update (the listing's update
+//!   stands at the end of the NFIRST loop, and nothing survives that would skip it).
 //! - The cross-reference puts W2 and W3 on the line that accumulates the bias, so a triplet's
 //!   bias enters eq. 8 with weight `W2 * W3` (the ENTER-adjusted weights of its last two
 //!   reports). The chain then shifts (1 <- 2, 2 <- 3), so triplets are consecutive even when
 //!   one is skipped.
 //! - Eq. 9 as printed takes a square root inside the sum, which is undefined for values
 //!   below the mean; we read it as the weighted standard deviation
-//!   `sqrt(sum W B^2 / sum W - BIAS^2)`, with the values wrapped about the previous bias.
+//!   `sqrt(sum W B^2 / sum W - BIAS^2)`, with the values wrapped about the previous bias,
+//!   over the last pass's triplets (the listing keeps no sum of squares: it is ours).
 //! - On a sampled track, the report's course, speed and track line (ALA, VA, AT/BT/CT) are
 //!   the target's local ones at each report; on a leg they are the leg's, as in the listing.
 //! - FORTRAN's `DENOM .EQ. 0` test becomes a relative conditioning test, so nearly parallel
@@ -37,6 +55,16 @@ pub enum BiasMode {
     Given(f64),
 }
 
+/// When SPL recomputes the bias mean and the position (see the module comment).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Update {
+    /// At the end of every chain, as the listing's lines 00068-00077 stand (the default).
+    #[default]
+    PerChain,
+    /// Once per pass, after all targets' chains: not the listing; kept for comparison.
+    PerPass,
+}
+
 /// SPL's options.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClassicOptions {
@@ -47,6 +75,8 @@ pub struct ClassicOptions {
     pub increment: usize,
     /// Speed of sound (m/s) the locator assumes; `f64::INFINITY` for no delay.
     pub sound_speed: f64,
+    /// When the bias and position are updated: per chain, as the listing does.
+    pub update: Update,
 }
 
 impl Default for ClassicOptions {
@@ -57,6 +87,7 @@ impl Default for ClassicOptions {
             // The listing's example (NREP = 50 gives INC = 13) implies M = 4.
             increment: 4,
             sound_speed: speed_of_sound(15.0),
+            update: Update::PerChain,
         }
     }
 }
@@ -73,6 +104,9 @@ pub struct ClassicSolution {
     pub bias_spread: Option<f64>,
     /// Triplets that gave a bias value in the last pass.
     pub n_triplets: usize,
+    /// Position after each pass (the last is `(x, y)`), for a look at whether SPL's
+    /// iteration settles; `NaN` where a pass had no position yet.
+    pub pass_positions: Vec<(f64, f64)>,
     /// The increment INC used for each target pass, in order (the listing's INCSAVE).
     pub increments: Vec<usize>,
     /// Times SPL restarted because a chain began with a zero angle difference.
@@ -175,6 +209,77 @@ fn enter(p: &Point, st: &State, sums: &mut Sums) -> (f64, f64) {
     (p.alpha - theta, w)
 }
 
+/// The weighted sums of the triplet biases of eq. 8-9 (BSI, WI and our sum of squares).
+#[derive(Debug, Default, Clone, Copy)]
+struct BiasSums {
+    b: f64,
+    b2: f64,
+    w: f64,
+    n: usize,
+}
+
+/// Walks one chain (`start`, `start + n`, ...): every report through ENTER, and with the
+/// bias estimated each consecutive triplet's bias into `acc`. Returns `true` when the chain
+/// begins with a zero angle difference and SPL must restart with a larger increment.
+fn walk_chain(
+    pts: &[Point],
+    start: usize,
+    n: usize,
+    st: &State,
+    sums: &mut Sums,
+    acc: &mut BiasSums,
+) -> bool {
+    let mut chain = (start..pts.len()).step_by(n).map(|k| &pts[k]);
+    let Some(p1) = chain.next() else {
+        return false;
+    };
+    let (mut a1, _) = enter(p1, st, sums);
+    let Some(p2) = chain.next() else {
+        return false;
+    };
+    let (mut a2, mut w2) = enter(p2, st, sums);
+    if st.estimating && wrap_pi(a1 - a2) == 0.0 && n + 1 < pts.len() {
+        return true;
+    }
+    let (mut p1, mut p2) = (p1, p2);
+    for p3 in chain {
+        let (a3, w3) = enter(p3, st, sums);
+        if st.estimating {
+            let d12 = (p2.x - p1.x).hypot(p2.y - p1.y);
+            let d23 = (p3.x - p2.x).hypot(p3.y - p2.y);
+            let course = (p3.x - p1.x).atan2(p3.y - p1.y);
+            if let Some(bs) = triplet_bias(a1, a2, a3, course, d12, d23) {
+                let bs = wrap_around(bs, st.alrot);
+                let w = w2 * w3;
+                acc.b += w * bs;
+                acc.b2 += w * bs * bs;
+                acc.w += w;
+                acc.n += 1;
+            }
+        }
+        (a1, p1) = (a2, p2);
+        (a2, w2, p2) = (a3, w3, p3);
+    }
+    false
+}
+
+/// The listing's lines 00068-00077: the bias mean (with the bias estimated and a triplet
+/// summed) and the position (where the sums fix a point) from what the pass summed so far.
+fn update(st: &mut State, sums: &Sums, acc: &BiasSums, last_cond: &mut f64) {
+    if st.estimating && acc.w > 0.0 {
+        st.alrot = acc.b / acc.w;
+        st.iflag = true;
+    }
+    match sums.solve() {
+        Ok((x, y)) => {
+            st.x0 = x;
+            st.y0 = y;
+            st.jflag = true;
+        }
+        Err(cond) => *last_cond = cond,
+    }
+}
+
 /// Runs the 1975 Sensor Position Locator on one sensor's reports.
 pub fn locate_classic(
     data: &SensorData<'_>,
@@ -194,8 +299,8 @@ pub fn locate_classic(
     }
     if opts.passes == 0 || (estimating && opts.passes < 2) {
         return Err(CoreError::InvalidOption(format!(
-            "{} pass(es): SPL needs at least {} (the first pass with the bias estimated only \
-             estimates the bias)",
+            "{} pass(es): SPL needs at least {} (with the bias estimated, the first pass enters \
+             its lines before the bias is known and, updating once per pass, places nothing)",
             opts.passes,
             if estimating { 2 } else { 1 }
         )));
@@ -251,66 +356,42 @@ pub fn locate_classic(
     let mut spread = None;
     let mut n_triplets = 0;
     let mut last_cond = 0.0;
+    let mut pass_positions = Vec::with_capacity(opts.passes);
+    let per_chain = opts.update == Update::PerChain;
 
     'restart: loop {
         st.iflag = false;
         st.jflag = false;
+        pass_positions.clear();
         for _pass in 0..opts.passes {
             let mut sums = Sums::default();
-            let (mut bsi, mut bsi2, mut wi) = (0.0, 0.0, 0.0);
-            n_triplets = 0;
+            let mut acc = BiasSums::default();
             for (nt, pts) in passes.iter().enumerate() {
                 let n = inc[nt];
                 for start in 0..n.min(pts.len()) {
-                    let chain: Vec<usize> = (start..pts.len()).step_by(n).collect();
-                    let (mut a1, _) = enter(&pts[chain[0]], &st, &mut sums);
-                    let mut p1 = pts[chain[0]];
-                    if chain.len() < 2 {
-                        continue;
-                    }
-                    let (mut a2, mut w2) = enter(&pts[chain[1]], &st, &mut sums);
-                    let mut p2 = pts[chain[1]];
-                    if estimating && wrap_pi(a1 - a2) == 0.0 && n + 1 < pts.len() {
+                    if walk_chain(pts, start, n, &st, &mut sums, &mut acc) {
                         inc[nt] += 1;
                         restarts += 1;
                         continue 'restart;
                     }
-                    for &k in &chain[2..] {
-                        let (a3, w3) = enter(&pts[k], &st, &mut sums);
-                        let p3 = pts[k];
-                        if estimating {
-                            let d12 = (p2.x - p1.x).hypot(p2.y - p1.y);
-                            let d23 = (p3.x - p2.x).hypot(p3.y - p2.y);
-                            let course = (p3.x - p1.x).atan2(p3.y - p1.y);
-                            if let Some(bs) = triplet_bias(a1, a2, a3, course, d12, d23) {
-                                let bs = wrap_around(bs, st.alrot);
-                                let w = w2 * w3;
-                                bsi += w * bs;
-                                bsi2 += w * bs * bs;
-                                wi += w;
-                                n_triplets += 1;
-                            }
-                        }
-                        (a1, p1) = (a2, p2);
-                        (a2, w2, p2) = (a3, w3, p3);
+                    if per_chain {
+                        update(&mut st, &sums, &acc, &mut last_cond);
                     }
                 }
             }
-            if estimating && wi > 0.0 {
-                let mean = bsi / wi;
-                spread = Some((bsi2 / wi - mean * mean).max(0.0).sqrt());
-                st.alrot = mean;
-                st.iflag = true;
+            if !per_chain {
+                update(&mut st, &sums, &acc, &mut last_cond);
             }
-            match sums.solve() {
-                Ok((x, y)) if sums.n > 0 => {
-                    st.x0 = x;
-                    st.y0 = y;
-                    st.jflag = true;
-                }
-                Ok(_) => {}
-                Err(cond) => last_cond = cond,
+            if estimating && acc.w > 0.0 {
+                let mean = acc.b / acc.w;
+                spread = Some((acc.b2 / acc.w - mean * mean).max(0.0).sqrt());
             }
+            n_triplets = acc.n;
+            pass_positions.push(if st.jflag {
+                (st.x0, st.y0)
+            } else {
+                (f64::NAN, f64::NAN)
+            });
         }
         break;
     }
@@ -333,6 +414,7 @@ pub fn locate_classic(
         bias_estimated: estimating,
         bias_spread: if estimating { spread } else { None },
         n_triplets,
+        pass_positions,
         increments: inc,
         restarts,
         n_reports: data.n_reports(),

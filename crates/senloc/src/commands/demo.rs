@@ -35,6 +35,7 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
             sound_speed: c,
             passes: sim.locator.passes,
             increment: sim.locator.increment,
+            ..ClassicOptions::default()
         },
         ml: MlOptions {
             sound_speed: c,

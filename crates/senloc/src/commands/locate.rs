@@ -204,6 +204,7 @@ impl LocateSettings {
                 passes: a.passes,
                 increment: a.increment,
                 sound_speed,
+                ..ClassicOptions::default()
             },
             ml: MlOptions {
                 bias,

@@ -28,7 +28,8 @@ pub enum PaperCommand {
         #[arg(long, value_enum, default_value_t = TableFormat::Md)]
         format: TableFormat,
     },
-    /// Runs #1 and #2 of chapter 5 on the tracks we assume for them.
+    /// Runs #1 and #2 of chapter 5 on straight tracks recovered from their printed reports,
+    /// beside the printed results, with what the reports imply.
     Runs {
         #[arg(long, value_enum, default_value_t = TableFormat::Md)]
         format: TableFormat,
@@ -179,40 +180,94 @@ pub fn fig4(format: TableFormat) -> String {
 
 fn runs(format: TableFormat) -> Result<String, Failure> {
     let mut out = String::new();
-    if format == TableFormat::Csv {
-        out.push_str("run,case,printed_x,printed_y,printed_alrot_deg,printed_radial_error,x,y,alrot_deg,radial_error\n");
-    } else {
+    let csv = format == TableFormat::Csv;
+    if csv {
         out.push_str(
-            "Runs #1 and #2 of chapter 5. Their tracks (Figures 11 and 14) are not in the \
-             text: these use ASSUMED straight tracks built from the prose, so the printed \
-             values are not expected to be reproduced.\n\n\
-             | run | case | printed x | printed y | printed ALROT | printed radial | x | y | ALROT | radial |\n\
-             |---|---|---|---|---|---|---|---|---|---|\n",
+            "run,case,printed_x,printed_y,printed_alrot_deg,printed_radial_error,x,y,alrot_deg,\
+             radial_error,from_printed,west_x,west_y,west_alrot_deg,west_radial_error,\
+             west_from_printed,track_course_deg,track_distance_m,track_speed,track_t_cpa,\
+             track_rms_deg,bias_if_due_west_deg\n",
+        );
+    } else {
+        let _ = write!(
+            out,
+            "# Runs #1 and #2 of chapter 5\n\n\
+             Their tracks (Figures 11 and 14, with the stake times) are lost. A straight \
+             constant-speed track is recovered from the printed reports themselves: the sensor \
+             at its surveyed position, the bearings corrected by the bias the prose gives, the \
+             speed the prose gives, and course, time of closest approach and distance from the \
+             sensor fitted by least squares on the wrapped bearing residuals, each with the \
+             exact propagation delay (sound at 15 C; the text gives no temperature). The fit \
+             and the course trade against the bias one for one, so each case is also run on \
+             the same track turned due west (the printed frame's). SPL: NPASS 5, M 4. A printed \
+             point counts as reproduced where ours lies within {} m of it.\n",
+            paper::REPRODUCED_WITHIN_M
         );
     }
     for run in [paper::run1(), paper::run2()] {
-        for c in paper::locate_run(&run).data_err()? {
-            let sep = if format == TableFormat::Csv {
-                ","
-            } else {
-                " | "
-            };
-            let cells = [
-                run.name.to_string(),
-                c.printed.label.to_string(),
-                format!("{:.2}", c.printed.printed_x),
-                format!("{:.2}", c.printed.printed_y),
-                format!("{:.2}", c.printed.printed_alrot_deg),
-                format!("{:.2}", c.printed.printed_radial_error),
-                format!("{:.2}", c.x),
-                format!("{:.2}", c.y),
-                format!("{:.2}", c.bias_deg),
-                format!("{:.2}", c.radial_error),
+        let f = &run.fit;
+        let sensor = (run.truth.x, run.truth.y);
+        let west = f.due_west(sensor);
+        let on_fit = paper::locate_run(&run).data_err()?;
+        let on_west = paper::locate_run_on(&run, &west).data_err()?;
+        if !csv {
+            let _ = writeln!(
+                out,
+                "\n## {}\n\n\
+                 Recovered track: course {:.1} ± {:.1} deg, {:.1} ± {:.1} m from the sensor, \
+                 closest at t = {:.2} ± {:.2} s, {:.2} m/s (held), bias {:.0} deg (held); \
+                 rms residual {:.2} deg, largest {:.1} deg, {} reports.\n\n\
+                 | case | printed x | printed y | printed ALROT | printed radial | x | y | ALROT | radial | from printed | due west: x | y | ALROT | radial | from printed |\n\
+                 |---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|",
+                run.name,
+                f.course_deg,
+                f.course_sd_deg,
+                f.distance_m,
+                f.distance_sd_m,
+                f.t_cpa,
+                f.t_cpa_sd,
+                f.speed,
+                f.bias_deg,
+                f.rms_deg,
+                f.max_abs_deg,
+                f.n_reports
+            );
+        }
+        for (a, w) in on_fit.iter().zip(&on_west) {
+            let p = &a.printed;
+            let mut cells = vec![
+                format!("{:.2}", p.printed_x),
+                format!("{:.2}", p.printed_y),
+                format!("{:.2}", p.printed_alrot_deg),
+                format!("{:.2}", p.printed_radial_error),
             ];
-            if format == TableFormat::Csv {
-                let _ = writeln!(out, "{}", cells.join(sep));
+            for o in [a, w] {
+                cells.extend([
+                    format!("{:.2}", o.x),
+                    format!("{:.2}", o.y),
+                    format!("{:.2}", o.bias_deg),
+                    format!("{:.2}", o.radial_error),
+                    format!("{:.2}", o.from_printed),
+                ]);
+            }
+            if csv {
+                cells.extend([
+                    format!("{:.4}", f.course_deg),
+                    format!("{:.3}", f.distance_m),
+                    format!("{:.4}", f.speed),
+                    format!("{:.3}", f.t_cpa),
+                    format!("{:.4}", f.rms_deg),
+                    format!("{:.4}", f.bias_if_due_west_deg),
+                ]);
+                let _ = writeln!(out, "{},{},{}", run.name, p.label, cells.join(","));
             } else {
-                let _ = writeln!(out, "| {} |", cells.join(sep));
+                let _ = writeln!(out, "| {} | {} |", p.label, cells.join(" | "));
+            }
+        }
+        if !csv {
+            out.push_str("\nWhat the reports imply:\n\n");
+            for line in paper::findings(&run).data_err()? {
+                let _ = writeln!(out, "- {line}");
             }
         }
     }

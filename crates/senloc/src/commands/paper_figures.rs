@@ -1,6 +1,6 @@
 //! The report's figures drawn from our runs: Figures 16-22 (radial error against each
 //! error source, from Table 1) and Figures 12, 13 and 15 (bearing lines of Runs #1 and #2,
-//! on the tracks we assume for them).
+//! on the straight tracks recovered from their printed reports).
 
 use crate::exit::{DataContext, Failure, OtherContext};
 use senloc_core::Trajectory;
@@ -130,7 +130,7 @@ pub fn runs_figures(dir: &Path) -> Result<Vec<PathBuf>, Failure> {
         let t0 = run.reports.first().map_or(0.0, |r| r.time) - 15.0;
         let t1 = run.reports.last().map_or(0.0, |r| r.time) + 15.0;
         let track = TrackLine {
-            name: "(assumed)".into(),
+            name: "(recovered)".into(),
             points: [t0, t1]
                 .iter()
                 .map(|&t| {
@@ -165,8 +165,8 @@ pub fn runs_figures(dir: &Path) -> Result<Vec<PathBuf>, Failure> {
             run.name, o.printed.label
         ));
         plot.note = Some(
-            "track ASSUMED: the report's Figures 11 and 14 are lost; a straight track built from \
-             the text (speed, 100 m CPA, side of the sensor)"
+            "track RECOVERED: the report's Figures 11 and 14 are lost; the straight constant-speed \
+             track that best fits the printed reports (the prose's bias and speed, exact delay)"
                 .into(),
         );
         plot.tracks = vec![track];
