@@ -106,6 +106,35 @@ fn the_printed_table_is_the_reports() {
 }
 
 #[test]
+fn the_scenario_is_the_listings_and_the_appendixs() {
+    // A report every 2.0 s reaches the listing's cap of 50 per sensor and target, so INC =
+    // 1 + 50/4 = 13 ("IF NREP(NS,1)=50 THEN INC(1) WOULD BE 13"); the air at 0 C
+    // ("temp = 0 degrees"), sound at 331.36 m/s; SPL updates per chain.
+    use senloc_core::classic::{Update, locate_classic};
+    use senloc_sim::simulate;
+    use senloc_sim::table1::scenario;
+    for cond in CONDITIONS {
+        let sc = scenario(&TABLE1[0], cond).unwrap();
+        assert_eq!(sc.field.freq_change_s, 2.0);
+        assert_eq!(sc.field.temperature_c, 0.0);
+        assert_eq!(sc.field.max_reports, 50);
+        assert_eq!((sc.locate.passes, sc.locate.increment), (5, 4));
+        let sim = simulate(&sc, 1).unwrap();
+        assert!((sim.locator.sound_speed - 331.36).abs() < 1e-12);
+        let tracks = sim.locator_tracks();
+        for t in &sim.truth {
+            let data = sim.sensor_data(&t.sensor, &tracks);
+            let opts = sim.locator.options_for(0.0);
+            assert_eq!(opts.update, Update::PerChain);
+            let s = locate_classic(&data, &opts).unwrap();
+            // T1 always gives 50 reports; the guessed T2 gives DR500 49 (INC 13 as well).
+            assert_eq!(data.passes[0].reports.len(), 50, "{}", t.sensor);
+            assert_eq!(s.increments, vec![13; cond.targets], "{}", t.sensor);
+        }
+    }
+}
+
+#[test]
 fn at_least_140_of_the_180_one_target_informative_cells_agree_to_the_printed_digit() {
     // The target, counted by the stated rule: within half a unit of the printed
     // value's last digit (no tolerance), the single deterministic run of SPL as the listing

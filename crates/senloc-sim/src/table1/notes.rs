@@ -80,11 +80,15 @@ pub fn text(note: Note, row: &Table1Row, i: usize, cell: &Cell) -> String {
     match note {
         Note::NotSettled => not_settled(row, i, cell),
         Note::Doubt => cell.doubt.map_or(String::new(), |d| {
+            let reading = if d.reading == "?" {
+                String::new()
+            } else {
+                format!(" (reading {})", d.reading)
+            };
             format!(
-                "{}: printed {}, doubted (reading {}): {}. Scored as printed.",
+                "{}: printed {}, doubted{reading}: {}. Scored as printed.",
                 where_(row, i),
                 cell.printed_text,
-                d.reading,
                 d.why
             )
         }),
@@ -116,7 +120,7 @@ fn not_settled(row: &Table1Row, i: usize, cell: &Cell) -> String {
             .collect::<Vec<_>>()
             .join(", "),
         if seq.first().is_some_and(Option::is_none) {
-            " (\"-\": one pass cannot estimate the bias and place the sensor)"
+            " (\"-\": with the bias estimated, SPL here runs at least 2 passes)"
         } else {
             ""
         }
