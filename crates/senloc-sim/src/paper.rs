@@ -367,9 +367,9 @@ fn solve_spd<const N: usize>(a: &[[f64; N]; N], b: &[f64; N]) -> Option<[f64; N]
 /// Recovers a straight constant-speed track from one sensor's reports, given where the
 /// sensor is and its bias (radians): course, time of closest approach and (by `unknowns`)
 /// the distance or the speed, by Levenberg-Marquardt on the wrapped bearing residuals,
-/// each with the exact emission time on the candidate track (sound at `c`). `start` must
-/// pass on the right side of the sensor: a bearings-only fit cannot tell a track from its
-/// mirror through the sensor's line of sight only when the bearings do not turn.
+/// each with the exact emission time on the candidate track (sound at `c`). The fit is
+/// local: `start` should lie in the right basin (for the chapter 5 runs a test checks that
+/// no start on a grid of courses, offsets and times finds a smaller misfit).
 pub fn recover_track(
     reports: &[Observation],
     sensor: (f64, f64),
