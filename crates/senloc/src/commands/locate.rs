@@ -221,6 +221,7 @@ pub fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
             passes: a.passes,
             increment: a.increment,
             sound_speed,
+            ..ClassicOptions::default()
         },
         ml: MlOptions {
             bias,
