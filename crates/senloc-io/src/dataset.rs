@@ -128,6 +128,20 @@ impl SensorReports {
 }
 
 impl Dataset {
+    /// The box (x min, x max, y min, y max) of every sampled track's fixes; `None` for
+    /// legs only.
+    pub fn track_extent(&self) -> Option<[f64; 4]> {
+        let mut b: Option<[f64; 4]> = None;
+        for (_, t) in &self.tracks {
+            let Track::Sampled(s) = t else { continue };
+            for p in s.samples() {
+                let e = b.get_or_insert([p.x, p.x, p.y, p.y]);
+                *e = [e[0].min(p.x), e[1].max(p.x), e[2].min(p.y), e[3].max(p.y)];
+            }
+        }
+        b
+    }
+
     /// The borrowed view of sensor `i` the estimators take.
     ///
     /// # Panics

@@ -95,6 +95,8 @@ pub struct Loaded {
     pub origin_source: Option<String>,
     /// Whether any track was WGS84.
     pub geodetic: bool,
+    /// Whether the frame's origin was given (not the tracks' centroid).
+    pub origin_given: bool,
     /// Things skipped or assumed, each a sentence for the warnings.
     pub notes: Vec<String>,
     /// The reports' bad rows that were skipped, in file order.
@@ -354,9 +356,23 @@ pub fn load(
             }
         }),
         geodetic,
+        origin_given: o.origin.is_some(),
         notes,
         bad_rows,
     })
+}
+
+impl Loaded {
+    /// The frame a truth file must be in to be compared with this data set.
+    pub fn truth_frame(&self) -> crate::truth::TruthFrame<'_> {
+        match &self.frame {
+            Some(frame) => crate::truth::TruthFrame::Earth {
+                frame,
+                origin_given: self.origin_given,
+            },
+            None => crate::truth::TruthFrame::Local,
+        }
+    }
 }
 
 /// Counts each skipped bad row against its sensor (a sensor all of whose rows are bad

@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
 pub use crate::commands::bench::BenchArgs;
+pub use crate::commands::crlb::CrlbArgs;
 pub use crate::commands::locate::LocateArgs;
 pub use crate::commands::paper::PaperArgs;
 pub use crate::commands::plot::PlotArgs;
@@ -77,34 +78,6 @@ pub struct DemoArgs {
     /// 0 gives the noise-free field of Table 1's first row.
     #[arg(long, default_value_t = 0.0005)]
     pub xk: f64,
-}
-
-#[derive(Debug, clap::Args)]
-pub struct CrlbArgs {
-    /// Truth CSV: sensor, x, y, optional bias_deg (as `senloc simulate` writes it).
-    #[arg(long)]
-    pub truth: PathBuf,
-    /// Track CSV, as for `locate`.
-    #[arg(long)]
-    pub track: PathBuf,
-    /// Reports CSV giving the reception times (bearings are not used; a `sigma` column
-    /// overrides --sigma per report).
-    #[arg(long)]
-    pub reports: PathBuf,
-    /// Bearing noise, degrees.
-    #[arg(long)]
-    pub sigma: f64,
-    /// The bound with the bias known (default: unknown).
-    #[arg(long)]
-    pub bias_known: bool,
-    /// Air temperature (Celsius) for the speed of sound (default 15).
-    #[arg(long, conflicts_with = "sound_speed", allow_hyphen_values = true)]
-    pub temperature: Option<f64>,
-    /// Speed of sound (m/s), or `none`.
-    #[arg(long)]
-    pub sound_speed: Option<String>,
-    #[arg(long, value_enum, default_value_t = OutFormat::Json)]
-    pub format: OutFormat,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -1,11 +1,13 @@
 //! `senloc crlb`: the Cramér–Rao bound of each sensor, at its true position.
 
-use super::locate::{load, sound_speed};
-use crate::cli::{CrlbArgs, OutFormat};
+use super::input::{InputArgs, SoundArgs};
+use crate::cli::OutFormat;
 use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
 use serde::Serialize;
+use std::collections::HashMap;
 use std::io::Write;
+use std::path::PathBuf;
 
 /// One sensor's bound. Field names are a contract, like `locate`'s.
 #[derive(Debug, Serialize)]
@@ -21,19 +23,46 @@ struct BoundRow {
     sd_bias_deg: Option<f64>,
 }
 
+/// The Cramér–Rao bound at each sensor's true position, in the same frame as `locate`.
+#[derive(Debug, clap::Args)]
+pub struct CrlbArgs {
+    /// Truth CSV as `senloc simulate` writes it: sensor, x, y (m, in the data's frame) or
+    /// sensor, lat, lon (WGS84, e.g. truth-latlon.csv), optional bias_deg.
+    #[arg(long)]
+    pub truth: PathBuf,
+    /// The reports, the tracks and their frame, exactly as for `locate` (the bearings are
+    /// not used, only the reception times; a `sigma` column overrides --sigma per report).
+    #[command(flatten)]
+    pub input: InputArgs,
+    /// Bearing noise, degrees.
+    #[arg(long)]
+    pub sigma: f64,
+    /// The bound with the bias known (default: unknown).
+    #[arg(long)]
+    pub bias_known: bool,
+    #[command(flatten)]
+    pub sound: SoundArgs,
+    #[arg(long, value_enum, default_value_t = OutFormat::Json)]
+    pub format: OutFormat,
+}
+
 pub fn run(a: &CrlbArgs) -> Result<(), Failure> {
-    if !(a.sigma.is_finite() && a.sigma > 0.0) {
+    if !(a.sigma.is_finite() && a.sigma > 0.0 && a.sigma <= 180.0) {
         return Err(Failure::Data(anyhow!(
-            "--sigma {}: expected a bearing noise in degrees, greater than 0",
-            a.sigma
+            "--sigma {}: expected a bearing noise in degrees, greater than 0 and at most 180",
+            senloc_core::fmt::number(a.sigma)
         )));
     }
-    let c = sound_speed(a.temperature, a.sound_speed.as_deref())?;
-    let truth = senloc_io::read_truth(&a.truth).data_err()?;
-    let ds = load(&a.reports, &a.track)?;
+    let c = a.sound.speed();
+    let loaded = a.input.load_with(&a.input.load_options())?;
+    let ds = &loaded.dataset;
+    let truth = senloc_io::truth::read_truth_in(&a.truth, loaded.truth_frame(), ds.track_extent())
+        .data_err()?;
+    let by_id: HashMap<&str, &senloc_io::TruthRow> =
+        truth.iter().map(|t| (t.sensor.as_str(), t)).collect();
     let mut rows = Vec::new();
     for (i, s) in ds.sensors.iter().enumerate() {
-        let Some(t) = truth.iter().find(|t| t.sensor == s.id) else {
+        let Some(t) = by_id.get(s.id.as_str()) else {
             eprintln!(
                 "senloc: warning: sensor '{}' has reports but no row in {}",
                 s.id,

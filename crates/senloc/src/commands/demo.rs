@@ -3,7 +3,8 @@
 //! estimate and error.
 
 use super::APPENDIX_A;
-use super::locate::{cli_hint, load, report_failures};
+use super::input::load_failure;
+use super::locate::{cli_hint, report_failures};
 use super::simulate::write_simulation;
 use crate::cli::{DemoArgs, Method};
 use crate::exit::{DataContext, Failure};
@@ -26,7 +27,13 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
     let sim = senloc_sim::simulate(&scenario, a.seed).data_ctx("simulating appendix A")?;
     write_simulation(&sim, &a.out)?;
     let reports = a.out.join("reports.csv");
-    let ds = load(&reports, &a.out.join("track.csv"))?;
+    let loaded = senloc_io::load(
+        &reports,
+        &[a.out.join("track.csv")],
+        &senloc_io::LoadOptions::default(),
+    )
+    .map_err(load_failure)?;
+    let ds = loaded.dataset;
 
     let c = sim.locator.sound_speed;
     let settings = |method: Method| LocateSettings {

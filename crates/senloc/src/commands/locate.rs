@@ -8,9 +8,10 @@ use clap::ValueEnum;
 use senloc_app::{LocateSettings, Located, OutputError, ResultFormat};
 use senloc_core::classic::{BiasMode, ClassicOptions};
 use senloc_core::ml::{Loss, MlOptions, NoiseModel};
-use senloc_core::sound::speed_of_sound;
 use senloc_core::warning::Hint;
-use senloc_io::{Dataset, LoadError, LoadOptions, Status, TrackFormat};
+use senloc_io::Status;
+
+pub use super::input::{InputArgs, SoundArgs};
 use std::path::Path;
 use std::path::PathBuf;
 
@@ -34,16 +35,6 @@ pub enum LossArg {
     Cauchy,
 }
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum TrackFormatArg {
-    /// GPX 1.1 (trk/trkseg/trkpt with time, ele).
-    Gpx,
-    /// NMEA 0183 (RMC, GGA; any talker).
-    Nmea,
-    /// CSV: time, x, y (m) or time, lat, lon (WGS84).
-    Csv,
-}
-
 /// Output formats of `locate`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum LocateFormat {
@@ -59,46 +50,8 @@ pub enum LocateFormat {
 
 #[derive(Debug, clap::Args)]
 pub struct LocateArgs {
-    /// Reports CSV: columns sensor, time (s, or RFC 3339 UTC), bearing (deg, as reported),
-    /// optional target, weight, sigma.
-    #[arg(long)]
-    pub reports: PathBuf,
-    /// Track file: CSV (time, x, y in m, optional z, target; or time, lat, lon, optional
-    /// alt, target), GPX or NMEA, chosen by content. Give it again for more targets: a file
-    /// (or a GPX trk) is a target, named by its file (or trk name).
-    #[arg(long, required = true)]
-    pub track: Vec<PathBuf>,
-    /// Read the track files as this format instead of choosing by content.
-    #[arg(long, value_enum)]
-    pub track_format: Option<TrackFormatArg>,
-    /// Origin of the local frame, LAT,LON in degrees (default: the centroid of the GPS
-    /// tracks). With x, y tracks it places the answer on the earth.
-    #[arg(long, allow_hyphen_values = true)]
-    pub origin: Option<String>,
-    /// The sensors' ground altitude (m, in the tracks' altitude datum); the target's z is
-    /// its altitude minus this (default: the tracks' lowest altitude).
-    #[arg(long, allow_hyphen_values = true)]
-    pub ground_alt: Option<f64>,
-    /// Seconds added to every report time (a sensor clock that runs off).
-    #[arg(long, allow_hyphen_values = true, default_value_t = 0.0)]
-    pub time_offset: f64,
-    /// The UTC time (RFC 3339) of second 0 of the inputs whose times are seconds, e.g.
-    /// reports in seconds beside a GPS track.
-    #[arg(long)]
-    pub time_epoch: Option<String>,
-    /// The longest gap (s) between track fixes that a report may fall in (default 10 for
-    /// GPS tracks; x, y tracks are checked only when this is given).
-    #[arg(long)]
-    pub max_gap: Option<f64>,
-    /// Skip the reports' bad rows (a bearing of `2 63`, `NaN`, a stray text line), each
-    /// counted against its sensor in the output, instead of stopping with all of them
-    /// listed.
-    #[arg(long)]
-    pub skip_bad_rows: bool,
-    /// With --skip-bad-rows: write the skipped rows here (CSV: file, line, field, reason,
-    /// row).
-    #[arg(long, requires = "skip_bad_rows")]
-    pub rejects: Option<PathBuf>,
+    #[command(flatten)]
+    pub input: InputArgs,
     /// With --format geojson or kml: a line per report, from the sensor along its bearing
     /// less the bias.
     #[arg(long)]
@@ -147,12 +100,8 @@ pub struct LocateArgs {
     /// its 95% ellipse).
     #[arg(long)]
     pub plot: Option<PathBuf>,
-    /// Air temperature (Celsius) for the speed of sound (default 15).
-    #[arg(long, conflicts_with = "sound_speed", allow_hyphen_values = true)]
-    pub temperature: Option<f64>,
-    /// Speed of sound (m/s), or `none` for no propagation delay (radio sensors).
-    #[arg(long)]
-    pub sound_speed: Option<String>,
+    #[command(flatten)]
+    pub sound: SoundArgs,
     /// Passes over the reports (the report's NPASS); classic.
     #[arg(long, default_value_t = 5)]
     pub passes: usize,
@@ -169,7 +118,7 @@ pub struct LocateArgs {
 /// The locator settings of `locate`'s flags.
 pub fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
     let bias = parse_bias(&a.bias)?;
-    let sound_speed = sound_speed(a.temperature, a.sound_speed.as_deref())?;
+    let sound_speed = a.sound.speed();
     let bias_prior = a.bias_prior.as_deref().map(parse_prior).transpose()?;
     if bias_prior.is_some() && matches!(bias, BiasMode::Given(_)) {
         return Err(Failure::Data(anyhow!(
@@ -243,7 +192,7 @@ pub fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
             k1,
             ..MlOptions::default()
         },
-        temperature_c: a.temperature.filter(|_| a.sound_speed.is_none()),
+        temperature_c: a.sound.temperature_c(),
     };
     settings.validate().data_err()?;
     Ok(settings)
@@ -274,106 +223,6 @@ fn parse_prior(s: &str) -> Result<(f64, f64), Failure> {
         return Err(bad());
     }
     Ok((m.to_radians(), sd.to_radians()))
-}
-
-/// The speed of sound from `--sound-speed` (m/s or `none`) or `--temperature` (C).
-pub fn sound_speed(temperature: Option<f64>, speed: Option<&str>) -> Result<f64, Failure> {
-    match (speed, temperature) {
-        (Some(s), _) => {
-            if s.eq_ignore_ascii_case("none") {
-                return Ok(f64::INFINITY);
-            }
-            match s.trim().parse::<f64>() {
-                Ok(c) if c.is_finite() && c > 0.0 => Ok(c),
-                _ => Err(Failure::Data(anyhow!(
-                    "--sound-speed '{s}': expected a speed in m/s or `none`"
-                ))),
-            }
-        }
-        (None, Some(t)) => {
-            if !t.is_finite() || !(-90.0..=70.0).contains(&t) {
-                return Err(Failure::Data(anyhow!(
-                    "--temperature {t}: expected air temperature in Celsius, -90 to 70"
-                )));
-            }
-            Ok(speed_of_sound(t))
-        }
-        (None, None) => Ok(speed_of_sound(15.0)),
-    }
-}
-
-/// Reads and checks the reports and track files (any track format, default options);
-/// notes on the input go to standard error.
-pub fn load(reports: &Path, track: &Path) -> Result<Dataset, Failure> {
-    let l = senloc_io::load(reports, &[track.to_path_buf()], &LoadOptions::default())
-        .map_err(load_failure)?;
-    for n in &l.notes {
-        eprintln!("senloc: warning: {n}");
-    }
-    Ok(l.dataset)
-}
-
-fn parse_origin(s: &str) -> Result<(f64, f64), Failure> {
-    let bad = |why: &str| {
-        Failure::Data(anyhow!(
-            "--origin '{s}': {why}; expected LAT,LON in degrees, e.g. 45.07,7.68"
-        ))
-    };
-    let (a, b) = s.split_once(',').ok_or_else(|| bad("no comma"))?;
-    let lat: f64 = a
-        .trim()
-        .parse()
-        .map_err(|_| bad("the latitude is not a number"))?;
-    let lon: f64 = b
-        .trim()
-        .parse()
-        .map_err(|_| bad("the longitude is not a number"))?;
-    senloc_io::geo::check_geodetic(lat, lon, 0.0).map_err(|e| bad(&e.to_string()))?;
-    Ok((lat, lon))
-}
-
-/// The reading options of `locate` from its flags.
-pub fn load_options(a: &LocateArgs) -> Result<LoadOptions, Failure> {
-    let origin = a.origin.as_deref().map(parse_origin).transpose()?;
-    let time_epoch = a
-        .time_epoch
-        .as_deref()
-        .map(|t| {
-            senloc_io::time::parse_rfc3339(t)
-                .map_err(|e| Failure::Data(anyhow!("--time-epoch '{t}': {e}")))
-        })
-        .transpose()?;
-    if let Some(g) = a.max_gap {
-        if !(g.is_finite() && g > 0.0) {
-            return Err(Failure::Data(anyhow!(
-                "--max-gap {g}: expected a number of seconds greater than 0"
-            )));
-        }
-    }
-    if let Some(g) = a.ground_alt {
-        if !g.is_finite() {
-            return Err(Failure::Data(anyhow!("--ground-alt {g}: expected metres")));
-        }
-    }
-    if !a.time_offset.is_finite() {
-        return Err(Failure::Data(anyhow!(
-            "--time-offset {}: expected seconds",
-            a.time_offset
-        )));
-    }
-    Ok(LoadOptions {
-        track_format: a.track_format.map(|f| match f {
-            TrackFormatArg::Gpx => TrackFormat::Gpx,
-            TrackFormatArg::Nmea => TrackFormat::Nmea,
-            TrackFormatArg::Csv => TrackFormat::Csv,
-        }),
-        origin,
-        ground_alt: a.ground_alt,
-        time_offset: a.time_offset,
-        time_epoch,
-        max_gap: a.max_gap,
-        skip_bad_rows: a.skip_bad_rows,
-    })
 }
 
 impl From<LocateFormat> for ResultFormat {
@@ -414,30 +263,16 @@ pub fn cli_hint(h: Hint) -> Option<String> {
     )
 }
 
-/// The CLI's words for a data set that could not be loaded.
-pub fn load_failure(e: LoadError) -> Failure {
-    match e {
-        LoadError::BadRows(b) => Failure::Data(anyhow!(
-            "{b}\ngive --skip-bad-rows to locate from the good rows (each bad one counted \
-             against its sensor), and --rejects FILE to keep the bad ones with their reason"
-        )),
-        LoadError::Input(e) => Failure::Data(e.into()),
-    }
-}
-
 pub fn run(a: &LocateArgs) -> Result<(), Failure> {
     let settings = settings_from_args(a)?;
-    let options = load_options(a)?;
+    let options = a.input.load_options();
     let format = ResultFormat::from(a.format);
     if a.rays && !format.is_geographic() {
         return Err(Failure::Data(anyhow!(
             "--rays draws bearing rays in --format geojson or kml"
         )));
     }
-    let loaded = senloc_io::load(&a.reports, &a.track, &options).map_err(load_failure)?;
-    for n in &loaded.notes {
-        eprintln!("senloc: warning: {n}");
-    }
+    let loaded = a.input.load_with(&options)?;
     if loaded.frame.is_none() && format.is_geographic() {
         return Err(output_failure(OutputError::NoOrigin { format }));
     }
@@ -453,11 +288,11 @@ pub fn run(a: &LocateArgs) -> Result<(), Failure> {
     )
     .map_err(output_failure)?;
     super::emit(&buf, a.output.as_deref())?;
-    if let Some(p) = &a.rejects {
+    if let Some(p) = &a.input.rejects {
         let mut out = Vec::new();
         senloc_io::badrows::write_rejects_csv(
             &mut out,
-            &a.reports.display().to_string(),
+            &a.input.reports.display().to_string(),
             &loaded.bad_rows,
         )
         .other_ctx("formatting the rejects")?;
@@ -495,7 +330,7 @@ pub fn run(a: &LocateArgs) -> Result<(), Failure> {
         &done,
         loaded.bad_rows.iter().filter(|b| b.owner.is_none()).count(),
     );
-    report_failures(&a.reports, &done)
+    report_failures(&a.input.reports, &done)
 }
 
 /// Sums up on standard error the reports left out, by reason, over every sensor.

@@ -1,9 +1,10 @@
 //! One module per subcommand; `run` dispatches.
 
 pub(crate) mod bench;
-mod crlb;
+pub(crate) mod crlb;
 mod demo;
 mod fix;
+pub(crate) mod input;
 pub(crate) mod locate;
 pub(crate) mod paper;
 mod paper_figures;

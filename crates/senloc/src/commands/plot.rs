@@ -16,21 +16,21 @@ use senloc_io::plot::{
 };
 use senloc_io::{Dataset, ResultsFile, SensorFailure, SensorResult, TruthRow};
 
-use crate::commands::locate;
+use crate::commands::input::{InputArgs, SoundArgs};
 use crate::exit::{DataContext, Failure, OtherContext};
 
 #[derive(Debug, clap::Args)]
 pub struct PlotArgs {
-    /// Reports CSV, as for `locate`.
-    #[arg(long)]
-    pub reports: PathBuf,
-    /// Track CSV, as for `locate`.
-    #[arg(long)]
-    pub track: PathBuf,
+    /// The reports and tracks `locate` read. The frame (origin, ground altitude), the time
+    /// offset, the largest gap and the speed of sound are those the results file records,
+    /// unless given here.
+    #[command(flatten)]
+    pub input: InputArgs,
     /// Results JSON, as `senloc locate --output FILE` writes it.
     #[arg(long)]
     pub results: PathBuf,
-    /// Truth CSV (sensor, x, y, optional bias_deg), as `senloc simulate` writes it.
+    /// Truth CSV as `senloc simulate` writes it: sensor, x, y (m, in the results' frame)
+    /// or sensor, lat, lon (WGS84, truth-latlon.csv), optional bias_deg.
     #[arg(long)]
     pub truth: Option<PathBuf>,
     /// Folder for the plots (made if missing): field.png/.svg and sensor-ID.png/.svg.
@@ -39,13 +39,10 @@ pub struct PlotArgs {
     /// Map only this sensor (repeat for more); the whole-field map still shows every one.
     #[arg(long = "sensor", value_name = "ID")]
     pub sensors: Vec<String>,
-    /// Air temperature (Celsius) for the speed of sound that places the target at each
-    /// report (default 15); give what `locate` was given.
-    #[arg(long, conflicts_with = "sound_speed", allow_hyphen_values = true)]
-    pub temperature: Option<f64>,
-    /// Speed of sound (m/s), or `none`.
-    #[arg(long)]
-    pub sound_speed: Option<String>,
+    /// The speed of sound that places the target at each report (default: the one the
+    /// results record).
+    #[command(flatten)]
+    pub sound: SoundArgs,
     /// A line printed under every map, e.g. "track ASSUMED: not given in the report".
     #[arg(long)]
     pub note: Option<String>,
@@ -81,28 +78,53 @@ impl Default for PlotOptions {
 }
 
 pub fn run(a: &PlotArgs) -> Result<(), Failure> {
-    let sound_speed = locate::sound_speed(a.temperature, a.sound_speed.as_deref())?;
     let window = a.window.as_deref().map(parse_window).transpose()?;
-    let ds = locate::load(&a.reports, &a.track)?;
     let ResultsFile {
         sensors: results,
         failed,
-        ..
+        meta,
     } = read_results(&a.results)?;
+    // The frame, time base and sound of the run that made the results, unless overridden.
+    let mut options = a.input.load_options();
+    if let Some(o) = &meta.origin {
+        options.origin = options.origin.or(Some((o.lat, o.lon)));
+        options.ground_alt = options.ground_alt.or(Some(o.ground_alt_m));
+    }
+    if let Some(run) = &meta.run {
+        if a.input.time_offset == 0.0 {
+            options.time_offset = run.time_offset_s;
+        }
+        options.max_gap = options.max_gap.or(run.max_gap_s);
+        options.skip_bad_rows |= run.skip_bad_rows;
+    }
+    if options.time_epoch.is_none() {
+        options.time_epoch = meta
+            .time_epoch
+            .as_deref()
+            .and_then(|t| senloc_io::time::parse_rfc3339(t).ok());
+    }
+    let sound_speed = match (&meta.run, a.sound.given()) {
+        (Some(run), false) => run.sound_speed_m_s.unwrap_or(f64::INFINITY),
+        _ => a.sound.speed(),
+    };
+    let loaded = a.input.load_with(&options)?;
+    let ds = &loaded.dataset;
+    let ids: HashSet<&str> = ds.sensors.iter().map(|s| s.id.as_str()).collect();
     for r in &results {
-        if !ds.sensors.iter().any(|s| s.id == r.id) {
+        if !ids.contains(r.id.as_str()) {
             return Err(Failure::Data(anyhow!(
                 "{}: sensor '{}' is not in the reports {} (its sensors: {}); are these the \
                  results of those reports?",
                 a.results.display(),
                 r.id,
-                a.reports.display(),
+                a.input.reports.display(),
                 id_list(ds.sensors.iter().map(|s| s.id.as_str()))
             )));
         }
     }
+    let located: HashSet<&str> = results.iter().map(|r| r.id.as_str()).collect();
     for id in &a.sensors {
-        if !results.iter().any(|r| &r.id == id) {
+        if !located.contains(id.as_str()) {
             return Err(Failure::Data(anyhow!(
                 "--sensor '{id}': not among the located sensors of {} ({})",
                 a.results.display(),
@@ -113,7 +135,7 @@ pub fn run(a: &PlotArgs) -> Result<(), Failure> {
     let truth = a
         .truth
         .as_deref()
-        .map(senloc_io::read_truth)
+        .map(|t| senloc_io::truth::read_truth_in(t, loaded.truth_frame(), ds.track_extent()))
         .transpose()
         .data_err()?;
     let opts = PlotOptions {
@@ -123,7 +145,7 @@ pub fn run(a: &PlotArgs) -> Result<(), Failure> {
         only: (!a.sensors.is_empty()).then(|| a.sensors.clone()),
         failed,
     };
-    let files = write_plots_with(&ds, &results, truth.as_deref(), &a.out, &opts)?;
+    let files = write_plots_with(ds, &results, truth.as_deref(), &a.out, &opts)?;
     eprintln!(
         "senloc: wrote {} plots to {} ({})",
         files.len(),

@@ -1,0 +1,216 @@
+//! The flags every command that reads a data set shares (`locate`, `crlb`, `plot`): the
+//! files, the frame they go in, the time base and the sound, turned into typed options by
+//! clap value parsers.
+
+use std::path::PathBuf;
+
+use anyhow::anyhow;
+use clap::ValueEnum;
+use senloc_core::sound::speed_of_sound;
+use senloc_io::time::UtcTime;
+use senloc_io::{LoadError, LoadOptions, Loaded, TrackFormat};
+
+use crate::exit::Failure;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TrackFormatArg {
+    /// GPX 1.1 (trk/trkseg/trkpt with time, ele).
+    Gpx,
+    /// NMEA 0183 (RMC, GGA; any talker).
+    Nmea,
+    /// CSV: time, x, y (m) or time, lat, lon (WGS84).
+    Csv,
+}
+
+/// The reports, the tracks and how to put them in one frame and on one time base.
+#[derive(Debug, Clone, clap::Args)]
+pub struct InputArgs {
+    /// Reports CSV: columns sensor, time (s, or RFC 3339 UTC), bearing (deg, as reported),
+    /// optional target, weight, sigma (deg), snr; `#` starts a comment line.
+    #[arg(long)]
+    pub reports: PathBuf,
+    /// Track file: CSV (time, x, y in m, optional z, target; or time, lat, lon, optional
+    /// alt, target), GPX 1.1 or NMEA 0183, chosen by content. Give it again for more
+    /// targets: a file (or a GPX trk) is a target, named by its file (or trk name).
+    #[arg(long, required = true)]
+    pub track: Vec<PathBuf>,
+    /// Read the track files as this format instead of choosing by content.
+    #[arg(long, value_enum)]
+    pub track_format: Option<TrackFormatArg>,
+    /// Origin of the local frame, LAT,LON in degrees (default: the centroid of the GPS
+    /// tracks). With x, y tracks it places the answer on the earth. An origin more than
+    /// 200 km from every GPS fix is refused (latitude and longitude swapped?).
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_origin, value_name = "LAT,LON")]
+    pub origin: Option<(f64, f64)>,
+    /// The sensors' ground altitude (m, in the tracks' altitude datum); the target's z is
+    /// its altitude minus this (default: the tracks' lowest altitude).
+    #[arg(long, allow_hyphen_values = true, value_parser = finite_metres)]
+    pub ground_alt: Option<f64>,
+    /// Seconds added to every report time (a sensor clock that runs off).
+    #[arg(long, allow_hyphen_values = true, default_value_t = 0.0, value_parser = finite_seconds)]
+    pub time_offset: f64,
+    /// The UTC time (RFC 3339) of second 0 of the inputs whose times are seconds, e.g.
+    /// reports in seconds beside a GPS track.
+    #[arg(long, value_parser = parse_epoch)]
+    pub time_epoch: Option<UtcTime>,
+    /// The longest gap (s) between track fixes the track is trusted across (default 10 for
+    /// GPS tracks; x, y tracks are checked only when this is given): reports emitted in a
+    /// longer gap are skipped and counted.
+    #[arg(long, value_parser = positive_seconds)]
+    pub max_gap: Option<f64>,
+    /// Skip the reports' bad rows (a bearing of `2 63`, `NaN`, a stray text line), each
+    /// counted against its sensor in the output, instead of stopping with all of them
+    /// listed.
+    #[arg(long)]
+    pub skip_bad_rows: bool,
+    /// With --skip-bad-rows: write the skipped rows here (CSV: file, line, field, reason,
+    /// row).
+    #[arg(long, requires = "skip_bad_rows")]
+    pub rejects: Option<PathBuf>,
+}
+
+impl InputArgs {
+    /// The reading options these flags ask for.
+    pub fn load_options(&self) -> LoadOptions {
+        LoadOptions {
+            track_format: self.track_format.map(|f| match f {
+                TrackFormatArg::Gpx => TrackFormat::Gpx,
+                TrackFormatArg::Nmea => TrackFormat::Nmea,
+                TrackFormatArg::Csv => TrackFormat::Csv,
+            }),
+            origin: self.origin,
+            ground_alt: self.ground_alt,
+            time_offset: self.time_offset,
+            time_epoch: self.time_epoch,
+            max_gap: self.max_gap,
+            skip_bad_rows: self.skip_bad_rows,
+        }
+    }
+
+    /// Loads the data set with `options` (these flags' own, or adjusted by the caller);
+    /// the notes on the input go to standard error.
+    pub fn load_with(&self, options: &LoadOptions) -> Result<Loaded, Failure> {
+        let l = senloc_io::load(&self.reports, &self.track, options).map_err(load_failure)?;
+        for n in &l.notes {
+            eprintln!("senloc: warning: {n}");
+        }
+        Ok(l)
+    }
+}
+
+/// The CLI's words for a data set that could not be loaded.
+pub fn load_failure(e: LoadError) -> Failure {
+    match e {
+        LoadError::BadRows(b) => Failure::Data(anyhow!(
+            "{b}\ngive --skip-bad-rows to locate from the good rows (each bad one counted \
+             against its sensor), and --rejects FILE to keep the bad ones with their reason"
+        )),
+        LoadError::Input(e) => Failure::Data(e.into()),
+    }
+}
+
+/// The speed of sound, from the air temperature or given.
+#[derive(Debug, Clone, clap::Args)]
+pub struct SoundArgs {
+    /// Air temperature (Celsius, -90 to 70) for the speed of sound (default 15: 340.5 m/s).
+    #[arg(long, conflicts_with = "sound_speed", allow_hyphen_values = true, value_parser = parse_temperature)]
+    pub temperature: Option<f64>,
+    /// Speed of sound (m/s), or `none` for no propagation delay (radio sensors).
+    #[arg(long, value_parser = parse_sound_speed)]
+    pub sound_speed: Option<f64>,
+}
+
+impl SoundArgs {
+    /// The speed of sound (m/s; infinite for none).
+    pub fn speed(&self) -> f64 {
+        match (self.sound_speed, self.temperature) {
+            (Some(c), _) => c,
+            (None, Some(t)) => speed_of_sound(t),
+            (None, None) => speed_of_sound(15.0),
+        }
+    }
+
+    /// Whether either flag was given.
+    pub fn given(&self) -> bool {
+        self.sound_speed.is_some() || self.temperature.is_some()
+    }
+
+    /// The temperature the speed came from, when it came from one.
+    pub fn temperature_c(&self) -> Option<f64> {
+        self.temperature.filter(|_| self.sound_speed.is_none())
+    }
+}
+
+fn parse_origin(s: &str) -> Result<(f64, f64), String> {
+    let bad = |why: &str| format!("{why}; expected LAT,LON in degrees, e.g. 45.07,7.68");
+    let (a, b) = s.split_once(',').ok_or_else(|| bad("no comma"))?;
+    let lat: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| bad("the latitude is not a number"))?;
+    let lon: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| bad("the longitude is not a number"))?;
+    senloc_io::geo::check_geodetic(lat, lon, 0.0).map_err(|e| bad(&e.to_string()))?;
+    Ok((lat, lon))
+}
+
+fn number(s: &str) -> Result<f64, String> {
+    s.trim()
+        .parse::<f64>()
+        .map_err(|_| format!("'{}' is not a number", senloc_io::error::show_value(s)))
+}
+
+fn finite_metres(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v.is_finite() && v.abs() <= 1e5 {
+        Ok(v)
+    } else {
+        Err("expected metres, -100000 to 100000".into())
+    }
+}
+
+fn finite_seconds(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v.is_finite() && v.abs() <= 1e9 {
+        Ok(v)
+    } else {
+        Err("expected seconds, at most 1e9 either way".into())
+    }
+}
+
+fn positive_seconds(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    if v.is_finite() && v > 0.0 {
+        Ok(v)
+    } else {
+        Err("expected a number of seconds greater than 0".into())
+    }
+}
+
+fn parse_epoch(s: &str) -> Result<UtcTime, String> {
+    senloc_io::time::parse_rfc3339(s)
+}
+
+fn parse_temperature(s: &str) -> Result<f64, String> {
+    let t = number(s)?;
+    if t.is_finite() && (-90.0..=70.0).contains(&t) {
+        Ok(t)
+    } else {
+        Err("expected air temperature in Celsius, -90 to 70".into())
+    }
+}
+
+fn parse_sound_speed(s: &str) -> Result<f64, String> {
+    if s.trim().eq_ignore_ascii_case("none") {
+        return Ok(f64::INFINITY);
+    }
+    match s.trim().parse::<f64>() {
+        // Sound in any gas or liquid a sensor sits in: from 200 m/s (cold heavy gas) to
+        // 2000 m/s (water is 1500).
+        Ok(c) if c.is_finite() && (200.0..=2000.0).contains(&c) => Ok(c),
+        Ok(_) => Err("expected a speed of sound of 200 to 2000 m/s, or `none`".into()),
+        Err(_) => Err("expected a speed in m/s or `none`".into()),
+    }
+}
