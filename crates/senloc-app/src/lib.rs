@@ -1,12 +1,15 @@
 //! The application layer of senloc: the pipeline every front end shares (the `senloc` CLI,
-//! and the central station), from loaded files to result records and output files.
+//! and the central station), from loaded files to result records and output files; the
+//! emitter fixes of `fix`; tables for a terminal.
 //!
 //! Front ends turn their own inputs (flags, HTTP requests) into the typed options here and
 //! render the typed errors; nothing in this crate knows a flag name or an HTTP status.
 
+pub mod fix;
 pub mod output;
 pub mod pipeline;
 pub mod settings;
+pub mod table;
 
 pub use output::{OutputError, ResultFormat, format_located, rays, results_meta};
 pub use pipeline::{Located, classic_record, locate, locate_on_earth, locate_planar, ml_record};

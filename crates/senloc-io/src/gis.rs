@@ -1,13 +1,17 @@
-//! The answer on the earth, for GIS tools: each located sensor as a point with its estimate
-//! and uncertainty, its 95% ellipse as a polygon, optionally the bearing rays, and the
-//! tracks, written as GeoJSON (RFC 7946) or KML (Google Earth).
+//! The answer on the earth, for GIS tools: each located sensor (or emitter fix) as a point
+//! with its estimate and uncertainty, its 95% ellipse as a polygon, optionally the bearing
+//! rays, and the tracks, written as GeoJSON (RFC 7946) or KML (Google Earth).
 //!
 //! Everything is computed in the local ground frame and mapped to WGS84 point by point
 //! ([`LocalFrame::ground_to_geodetic`]), so the ellipse is the one the covariance gives in
 //! metres. RFC 7946 rules kept: longitude before latitude, exterior rings counter-clockwise
 //! (the ellipse is traced counter-clockwise in x east, y north, and the map to longitude,
-//! latitude keeps the sense), first position = last. Rings are not split at the
-//! antimeridian.
+//! latitude keeps the sense), first position = last, and a ring or line that crosses the
+//! antimeridian is cut there (section 3.1.9) into a MultiPolygon or MultiLineString whose
+//! parts meet at longitude 180 and -180, so that GIS tools do not draw it around the globe.
+//! The cut interpolates linearly in longitude and latitude, which over the few kilometres
+//! of a ring's edge is the geodesic to well under a millimetre; a ring around a pole is
+//! left whole.
 
 use std::collections::HashMap;
 use std::io::{self, Write};
@@ -16,6 +20,8 @@ use geojson::{Feature, FeatureCollection, Geometry, JsonObject, JsonValue};
 
 use crate::geo::LocalFrame;
 use crate::write::{Ellipse95, ResultsMeta, SensorFailure, SensorResult};
+
+pub use geojson::JsonObject as Properties;
 
 /// Vertices of an ellipse polygon (the ring has one more, the first repeated).
 pub const ELLIPSE_VERTICES: usize = 72;
@@ -73,6 +79,197 @@ fn lon_lat(frame: &LocalFrame, x: f64, y: f64) -> [f64; 2] {
     [lon, lat]
 }
 
+/// A point a GIS file shows: a located sensor or an emitter fix, with its 95% ellipse.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GisPoint {
+    pub id: String,
+    /// The point's `kind` property ("sensor", "fix").
+    pub kind: &'static str,
+    /// Local frame (m).
+    pub x: f64,
+    pub y: f64,
+    pub ellipse95: Option<Ellipse95>,
+    /// The properties of the point (its result record); `kind` is added.
+    pub properties: Properties,
+    /// The KML placemark's description.
+    pub description: Option<String>,
+}
+
+/// A line a GIS file shows: a bearing ray or a track, in the local frame.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GisLine {
+    /// The line's `kind` property ("ray", "track").
+    pub kind: &'static str,
+    /// The KML placemark's name.
+    pub name: String,
+    pub points: Vec<[f64; 2]>,
+    /// The properties of the line; `kind` is added.
+    pub properties: Properties,
+}
+
+/// Everything a GIS file shows, in any application's terms.
+#[derive(Debug, Clone, Copy)]
+pub struct GisLayers<'a> {
+    pub frame: &'a LocalFrame,
+    pub points: &'a [GisPoint],
+    pub lines: &'a [GisLine],
+    /// Members of the GeoJSON FeatureCollection beside its features (failed items, the
+    /// time base, the origin).
+    pub foreign: &'a Properties,
+    /// Items with no place on the map (name, description), as KML placemarks without
+    /// geometry.
+    pub unplaced: &'a [(String, String)],
+    /// The KML document's description.
+    pub description: Option<&'a str>,
+}
+
+/// Unwraps longitudes so that consecutive ones never differ by more than 180 degrees.
+fn unwrap_lon(points: &[[f64; 2]]) -> Vec<[f64; 2]> {
+    let mut out: Vec<[f64; 2]> = Vec::with_capacity(points.len());
+    for &[lon, lat] in points {
+        let next = match out.last() {
+            Some(&[prev, _]) => {
+                let d = (lon - prev).rem_euclid(360.0);
+                prev + if d > 180.0 { d - 360.0 } else { d }
+            }
+            None => lon,
+        };
+        out.push([next, lat]);
+    }
+    out
+}
+
+/// Which 360-degree band an unwrapped longitude lies in (band 0 is [-180, 180)).
+fn band(lon: f64) -> i64 {
+    ((lon + 180.0) / 360.0).floor() as i64
+}
+
+fn push_distinct(v: &mut Vec<[f64; 2]>, p: [f64; 2]) {
+    if v.last() != Some(&p) {
+        v.push(p);
+    }
+}
+
+/// A line of [lon, lat] cut where it crosses the antimeridian: one part when it does not,
+/// else parts that end and start at longitude 180 and -180 (RFC 7946 section 3.1.9).
+pub fn split_line(points: &[[f64; 2]]) -> Vec<Vec<[f64; 2]>> {
+    let u = unwrap_lon(points);
+    let mut parts: Vec<Vec<[f64; 2]>> = Vec::new();
+    let Some(&first) = u.first() else {
+        return parts;
+    };
+    let shift = |p: [f64; 2], m: i64| [p[0] - 360.0 * m as f64, p[1]];
+    let mut m = band(first[0]);
+    let mut cur = vec![shift(first, m)];
+    for w in u.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let mb = band(b[0]);
+        while mb != m {
+            // The boundary between band m and the next one toward b.
+            let east = mb > m;
+            let edge = if east { 180.0 } else { -180.0 } + 360.0 * m as f64;
+            let t = if b[0] == a[0] {
+                0.0
+            } else {
+                ((edge - a[0]) / (b[0] - a[0])).clamp(0.0, 1.0)
+            };
+            let lat = a[1] + t * (b[1] - a[1]);
+            push_distinct(&mut cur, [if east { 180.0 } else { -180.0 }, lat]);
+            if cur.len() >= 2 {
+                parts.push(std::mem::take(&mut cur));
+            } else {
+                cur.clear();
+            }
+            m += if east { 1 } else { -1 };
+            cur.push([if east { -180.0 } else { 180.0 }, lat]);
+        }
+        push_distinct(&mut cur, shift(b, m));
+    }
+    if cur.len() >= 2 {
+        parts.push(cur);
+    }
+    parts
+}
+
+/// The part of a polygon (open ring, no closing vertex) with `sign * (lon - edge) >= 0`
+/// (Sutherland-Hodgman against one vertical line); the ring's orientation is kept.
+fn clip(ring: &[[f64; 2]], edge: f64, sign: f64) -> Vec<[f64; 2]> {
+    let inside = |p: [f64; 2]| sign * (p[0] - edge) >= 0.0;
+    let cross = |a: [f64; 2], b: [f64; 2]| {
+        let t = (edge - a[0]) / (b[0] - a[0]);
+        [edge, a[1] + t * (b[1] - a[1])]
+    };
+    let mut out = Vec::new();
+    for k in 0..ring.len() {
+        let a = ring[k];
+        let b = ring[(k + 1) % ring.len()];
+        match (inside(a), inside(b)) {
+            (true, true) => push_distinct(&mut out, b),
+            (true, false) => push_distinct(&mut out, cross(a, b)),
+            (false, true) => {
+                push_distinct(&mut out, cross(a, b));
+                push_distinct(&mut out, b);
+            }
+            (false, false) => {}
+        }
+    }
+    out
+}
+
+/// A closed ring of [lon, lat] cut where it crosses the antimeridian: the ring itself when
+/// it does not (or when it winds around a pole), else one closed ring per side, each
+/// along the meridian at 180 or -180 (RFC 7946 section 3.1.9); orientation is kept.
+pub fn split_ring(ring: &[[f64; 2]]) -> Vec<Vec<[f64; 2]>> {
+    let u = unwrap_lon(ring);
+    let (Some(first), Some(last)) = (u.first(), u.last()) else {
+        return Vec::new();
+    };
+    if (last[0] - first[0]).abs() > 180.0 {
+        // Around a pole: no cut makes two rings of it.
+        return vec![ring.to_vec()];
+    }
+    let closed = ring.len() > 1 && ring.first() == ring.last();
+    let open: &[[f64; 2]] = if closed { &u[..u.len() - 1] } else { &u };
+    let lo = open.iter().map(|p| band(p[0])).min().unwrap_or(0);
+    let hi = open.iter().map(|p| band(p[0])).max().unwrap_or(0);
+    if lo == hi {
+        return vec![ring.to_vec()];
+    }
+    let mut parts = Vec::new();
+    for m in lo..=hi {
+        let west = -180.0 + 360.0 * m as f64;
+        let mut piece = clip(&clip(open, west, 1.0), west + 360.0, -1.0);
+        if piece.len() < 3 {
+            continue;
+        }
+        for p in &mut piece {
+            p[0] -= 360.0 * m as f64;
+        }
+        let start = piece[0];
+        piece.push(start);
+        parts.push(piece);
+    }
+    parts
+}
+
+fn line_geometry(points: &[[f64; 2]]) -> Geometry {
+    let mut parts = split_line(points);
+    if parts.len() == 1 {
+        Geometry::new_line_string(parts.remove(0))
+    } else {
+        Geometry::new_multi_line_string(parts)
+    }
+}
+
+fn ring_geometry(ring: &[[f64; 2]]) -> Geometry {
+    let mut parts = split_ring(ring);
+    if parts.len() == 1 {
+        Geometry::new_polygon([parts.remove(0)])
+    } else {
+        Geometry::new_multi_polygon(parts.into_iter().map(|r| [r]))
+    }
+}
+
 fn props(pairs: impl IntoIterator<Item = (&'static str, JsonValue)>) -> JsonObject {
     pairs.into_iter().map(|(k, v)| (k.to_string(), v)).collect()
 }
@@ -85,77 +282,148 @@ fn feature(geometry: Geometry, properties: JsonObject) -> Feature {
     }
 }
 
-fn sensor_properties(r: &SensorResult) -> JsonObject {
-    let mut p = match serde_json::to_value(r) {
-        Ok(JsonValue::Object(o)) => o,
-        _ => JsonObject::new(),
-    };
-    p.insert("kind".into(), "sensor".into());
-    p
+/// A feature with its KML placemark's name and description.
+struct Named {
+    feature: Feature,
+    name: String,
+    description: Option<String>,
 }
 
-/// The features, in order: per sensor its point then its ellipse; the rays; the tracks.
-fn features(g: &GisInput<'_>) -> Vec<Feature> {
+/// The features, in order: per point its point then its ellipse; then the lines.
+fn layer_features(g: &GisLayers<'_>) -> Vec<Named> {
     let mut out = Vec::new();
-    for r in g.sensors {
-        let [lon, lat] = lon_lat(g.frame, r.x, r.y);
-        out.push(feature(
-            Geometry::new_point([lon, lat]),
-            sensor_properties(r),
-        ));
-        if let Some(e) = &r.ellipse95 {
-            out.push(feature(
-                Geometry::new_polygon([ellipse_ring(g.frame, r.x, r.y, e)]),
-                props([
-                    ("kind", "ellipse95".into()),
-                    ("id", r.id.clone().into()),
-                    ("semi_major_m", e.semi_major_m.into()),
-                    ("semi_minor_m", e.semi_minor_m.into()),
-                    ("orientation_deg", e.orientation_deg.into()),
-                ]),
-            ));
+    for pt in g.points {
+        let [lon, lat] = lon_lat(g.frame, pt.x, pt.y);
+        let mut p = pt.properties.clone();
+        p.insert("kind".into(), pt.kind.into());
+        out.push(Named {
+            feature: feature(Geometry::new_point([lon, lat]), p),
+            name: pt.id.clone(),
+            description: pt.description.clone(),
+        });
+        if let Some(e) = &pt.ellipse95 {
+            out.push(Named {
+                feature: feature(
+                    ring_geometry(&ellipse_ring(g.frame, pt.x, pt.y, e)),
+                    props([
+                        ("kind", "ellipse95".into()),
+                        ("id", pt.id.clone().into()),
+                        ("semi_major_m", e.semi_major_m.into()),
+                        ("semi_minor_m", e.semi_minor_m.into()),
+                        ("orientation_deg", e.orientation_deg.into()),
+                    ]),
+                ),
+                name: format!("{} 95% ellipse", pt.id),
+                description: None,
+            });
         }
     }
-    for ray in g.rays {
-        out.push(feature(
-            Geometry::new_line_string([
-                lon_lat(g.frame, ray.from[0], ray.from[1]),
-                lon_lat(g.frame, ray.to[0], ray.to[1]),
-            ]),
-            props([
-                ("kind", "ray".into()),
+    for l in g.lines {
+        let mut p = l.properties.clone();
+        p.insert("kind".into(), l.kind.into());
+        let pts: Vec<[f64; 2]> = l
+            .points
+            .iter()
+            .map(|q| lon_lat(g.frame, q[0], q[1]))
+            .collect();
+        out.push(Named {
+            feature: feature(line_geometry(&pts), p),
+            name: l.name.clone(),
+            description: None,
+        });
+    }
+    out
+}
+
+/// Writes a GeoJSON FeatureCollection (RFC 7946), pretty-printed, with the foreign
+/// members.
+pub fn write_layers_geojson<W: Write>(mut w: W, g: &GisLayers<'_>) -> io::Result<()> {
+    let fc = FeatureCollection {
+        bbox: None,
+        features: layer_features(g).into_iter().map(|n| n.feature).collect(),
+        foreign_members: Some(g.foreign.clone()),
+    };
+    serde_json::to_writer_pretty(&mut w, &fc)?;
+    writeln!(w)?;
+    w.flush()
+}
+
+fn describe(r: &SensorResult) -> String {
+    let mut d = format!(
+        "x {:.2} m, y {:.2} m, bias {:.4} deg ({}, {} reports)",
+        r.x, r.y, r.bias_deg, r.method, r.n_reports
+    );
+    if let Some(e) = &r.ellipse95 {
+        d.push_str(&format!(
+            "; 95% ellipse {:.2} x {:.2} m at {:.1} deg",
+            e.semi_major_m, e.semi_minor_m, e.orientation_deg
+        ));
+    }
+    d
+}
+
+/// The located sensors' layers: each sensor, its rays, the tracks.
+fn sensor_layers(g: &GisInput<'_>) -> (Vec<GisPoint>, Vec<GisLine>) {
+    let points = g
+        .sensors
+        .iter()
+        .map(|r| GisPoint {
+            id: r.id.clone(),
+            kind: "sensor",
+            x: r.x,
+            y: r.y,
+            ellipse95: r.ellipse95,
+            properties: match serde_json::to_value(r) {
+                Ok(JsonValue::Object(o)) => o,
+                _ => JsonObject::new(),
+            },
+            description: Some(describe(r)),
+        })
+        .collect();
+    let mut lines: Vec<GisLine> = g
+        .rays
+        .iter()
+        .map(|ray| GisLine {
+            kind: "ray",
+            name: format!("{} ray", ray.sensor),
+            points: vec![ray.from, ray.to],
+            properties: props([
                 ("id", ray.sensor.clone().into()),
                 ("target", ray.target.clone().into()),
                 ("time", ray.time.into()),
                 ("bearing_deg", ray.bearing_deg.into()),
             ]),
-        ));
-    }
-    for (name, pts) in g.tracks {
-        out.push(feature(
-            Geometry::new_line_string(pts.iter().map(|p| lon_lat(g.frame, p[0], p[1]))),
-            props([("kind", "track".into()), ("target", name.clone().into())]),
-        ));
-    }
-    out
+        })
+        .collect();
+    lines.extend(g.tracks.iter().map(|(name, pts)| GisLine {
+        kind: "track",
+        name: format!("track {name}"),
+        points: pts.clone(),
+        properties: props([("target", name.clone().into())]),
+    }));
+    (points, lines)
 }
 
 /// Writes a GeoJSON FeatureCollection (RFC 7946), pretty-printed, with the failed sensors
 /// and the time base, origin and input warnings as foreign members.
-pub fn write_geojson<W: Write>(mut w: W, g: &GisInput<'_>) -> io::Result<()> {
+pub fn write_geojson<W: Write>(w: W, g: &GisInput<'_>) -> io::Result<()> {
     let mut foreign = JsonObject::new();
     foreign.insert("failed".into(), serde_json::to_value(g.failed)?);
     if let Ok(JsonValue::Object(m)) = serde_json::to_value(g.meta) {
         foreign.extend(m);
     }
-    let fc = FeatureCollection {
-        bbox: None,
-        features: features(g),
-        foreign_members: Some(foreign),
-    };
-    serde_json::to_writer_pretty(&mut w, &fc)?;
-    writeln!(w)?;
-    w.flush()
+    let (points, lines) = sensor_layers(g);
+    write_layers_geojson(
+        w,
+        &GisLayers {
+            frame: g.frame,
+            points: &points,
+            lines: &lines,
+            foreign: &foreign,
+            unplaced: &[],
+            description: None,
+        },
+    )
 }
 
 fn text_element(name: &str, content: String) -> kml::types::Element {
@@ -213,88 +481,76 @@ fn placemark(
     })
 }
 
-fn describe(r: &SensorResult) -> String {
-    let mut d = format!(
-        "x {:.2} m, y {:.2} m, bias {:.4} deg ({}, {} reports)",
-        r.x, r.y, r.bias_deg, r.method, r.n_reports
-    );
-    if let Some(e) = &r.ellipse95 {
-        d.push_str(&format!(
-            "; 95% ellipse {:.2} x {:.2} m at {:.1} deg",
-            e.semi_major_m, e.semi_minor_m, e.orientation_deg
-        ));
-    }
-    d
+/// A KML geometry of a GeoJSON one (lines and polygons cut at the antimeridian become a
+/// MultiGeometry of their parts).
+fn kml_geometry(v: &geojson::GeometryValue) -> Option<kml::types::Geometry> {
+    use kml::types::{Geometry as G, LineString, LinearRing, MultiGeometry, Point, Polygon};
+    let polygon = |rings: &Vec<Vec<geojson::Position>>| {
+        let outer = rings
+            .first()
+            .map(|r| coords(r.iter().map(|p| [p[0], p[1]])))
+            .unwrap_or_default();
+        G::Polygon(Polygon {
+            outer: LinearRing {
+                coords: outer,
+                ..Default::default()
+            },
+            tessellate: true,
+            ..Default::default()
+        })
+    };
+    let line = |pts: &Vec<geojson::Position>| {
+        G::LineString(LineString {
+            coords: coords(pts.iter().map(|p| [p[0], p[1]])),
+            tessellate: true,
+            ..Default::default()
+        })
+    };
+    Some(match v {
+        geojson::GeometryValue::Point { coordinates } => G::Point(Point {
+            coord: kml::types::Coord {
+                x: coordinates[0],
+                y: coordinates[1],
+                z: None,
+            },
+            ..Default::default()
+        }),
+        geojson::GeometryValue::Polygon { coordinates } => polygon(coordinates),
+        geojson::GeometryValue::MultiPolygon { coordinates } => G::MultiGeometry(
+            MultiGeometry::new(coordinates.iter().map(polygon).collect()),
+        ),
+        geojson::GeometryValue::LineString { coordinates } => line(coordinates),
+        geojson::GeometryValue::MultiLineString { coordinates } => {
+            G::MultiGeometry(MultiGeometry::new(coordinates.iter().map(line).collect()))
+        }
+        _ => return None,
+    })
 }
 
 /// Writes a KML 2.2 document: the same features as the GeoJSON, as placemarks with their
-/// properties in `ExtendedData`.
-pub fn write_kml<W: Write>(mut w: W, g: &GisInput<'_>) -> io::Result<()> {
+/// properties in `ExtendedData`, then the unplaced items as placemarks without geometry.
+pub fn write_layers_kml<W: Write>(mut w: W, g: &GisLayers<'_>) -> io::Result<()> {
     let mut elements = Vec::new();
-    let fs = features(g);
-    for f in &fs {
-        let (Some(geom), Some(p)) = (&f.geometry, &f.properties) else {
+    for n in layer_features(g) {
+        let (Some(geom), Some(p)) = (&n.feature.geometry, &n.feature.properties) else {
             continue;
         };
-        let kind = p.get("kind").and_then(JsonValue::as_str).unwrap_or("");
-        let id = p
-            .get("id")
-            .or_else(|| p.get("target"))
-            .and_then(JsonValue::as_str)
-            .unwrap_or("")
-            .to_string();
-        let geometry = match &geom.value {
-            geojson::GeometryValue::Point { coordinates } => {
-                kml::types::Geometry::Point(kml::types::Point {
-                    coord: kml::types::Coord {
-                        x: coordinates[0],
-                        y: coordinates[1],
-                        z: None,
-                    },
-                    ..Default::default()
-                })
-            }
-            geojson::GeometryValue::Polygon { coordinates } => {
-                let outer = coordinates
-                    .first()
-                    .map(|r| coords(r.iter().map(|p| [p[0], p[1]])))
-                    .unwrap_or_default();
-                kml::types::Geometry::Polygon(kml::types::Polygon {
-                    outer: kml::types::LinearRing {
-                        coords: outer,
-                        ..Default::default()
-                    },
-                    tessellate: true,
-                    ..Default::default()
-                })
-            }
-            geojson::GeometryValue::LineString { coordinates } => {
-                kml::types::Geometry::LineString(kml::types::LineString {
-                    coords: coords(coordinates.iter().map(|p| [p[0], p[1]])),
-                    tessellate: true,
-                    ..Default::default()
-                })
-            }
-            _ => continue,
+        let Some(geometry) = kml_geometry(&geom.value) else {
+            continue;
         };
-        let (name, description) = match kind {
-            "sensor" => (
-                id.clone(),
-                g.sensors.iter().find(|r| r.id == id).map(describe),
-            ),
-            "ellipse95" => (format!("{id} 95% ellipse"), None),
-            "ray" => (format!("{id} ray"), None),
-            _ => (format!("track {id}"), None),
-        };
-        elements.push(placemark(name, description, p, geometry));
+        elements.push(placemark(n.name, n.description, p, geometry));
+    }
+    for (name, description) in g.unplaced {
+        elements.push(kml::Kml::Placemark(kml::types::Placemark {
+            name: Some(name.clone()),
+            description: Some(description.clone()),
+            ..Default::default()
+        }));
     }
     let mut doc_children = Vec::new();
     doc_children.push(kml::Kml::Element(text_element("name", "senloc".into())));
-    if let Some(t) = &g.meta.time_epoch {
-        doc_children.push(kml::Kml::Element(text_element(
-            "description",
-            format!("times are seconds after {t}"),
-        )));
+    if let Some(d) = g.description {
+        doc_children.push(kml::Kml::Element(text_element("description", d.into())));
     }
     doc_children.extend(elements);
     let doc = kml::Kml::KmlDocument(kml::KmlDocument {
@@ -313,4 +569,26 @@ pub fn write_kml<W: Write>(mut w: W, g: &GisInput<'_>) -> io::Result<()> {
     kw.write(&doc).map_err(io::Error::other)?;
     writeln!(w)?;
     w.flush()
+}
+
+/// Writes a KML 2.2 document: the same features as the GeoJSON, as placemarks with their
+/// properties in `ExtendedData`.
+pub fn write_kml<W: Write>(w: W, g: &GisInput<'_>) -> io::Result<()> {
+    let (points, lines) = sensor_layers(g);
+    let description = g
+        .meta
+        .time_epoch
+        .as_ref()
+        .map(|t| format!("times are seconds after {t}"));
+    write_layers_kml(
+        w,
+        &GisLayers {
+            frame: g.frame,
+            points: &points,
+            lines: &lines,
+            foreign: &JsonObject::new(),
+            unplaced: &[],
+            description: description.as_deref(),
+        },
+    )
 }

@@ -22,7 +22,7 @@ mod xml;
 pub use dataset::{Dataset, SensorPass, SensorReports, assemble};
 pub use error::InputError;
 pub use input::{LoadOptions, Loaded, load};
-pub use observations::{ObservationGroup, read_observations};
+pub use observations::{ObservationGroup, Observations, read_observations};
 pub use reports::{
     REPORT_COLUMNS, ReportRow, TimedReport, parse_reports, parse_reports_timed, read_reports,
     read_reports_timed,

@@ -1,5 +1,9 @@
-//! Reading station bearings for emitter fixes: `group,x,y,bearing` (bearing in degrees,
-//! from the station toward the emitter).
+//! Reading station bearings for emitter fixes: `group`, the station's position as `x, y`
+//! (local metres) or `lat, lon` (WGS84 degrees), `bearing` (degrees, from the station
+//! toward the emitter), optionally `station` (a name for messages).
+//!
+//! Limits: a bearing must lie within [-720, 720] degrees and a coordinate in metres within
+//! 1e8 m (a value beyond is a typo or another unit, not a station).
 
 use std::path::Path;
 
@@ -16,58 +20,155 @@ pub const OBSERVATION_COLUMNS: &[Column] = &[
     },
     Column {
         name: "x",
-        required: true,
+        required: false,
     },
     Column {
         name: "y",
-        required: true,
+        required: false,
     },
     Column {
         name: "bearing",
         required: true,
     },
+    Column {
+        name: "lat",
+        required: false,
+    },
+    Column {
+        name: "lon",
+        required: false,
+    },
+    Column {
+        name: "station",
+        required: false,
+    },
 ];
+
+/// The largest bearing magnitude (degrees) read as a bearing.
+pub const MAX_BEARING_DEG: f64 = 720.0;
+/// The largest coordinate magnitude (m) read as a station position in metres.
+pub const MAX_COORDINATE_M: f64 = 1e8;
 
 /// The bearings of one group (one emitter), in file order, with their lines.
 #[derive(Debug, Clone, PartialEq)]
 pub struct ObservationGroup {
     pub group: String,
+    /// The bearings; with geodetic stations `x, y` are 0 until a frame places them.
     pub bearings: Vec<StationBearing>,
     pub lines: Vec<usize>,
+    /// Each bearing's station name, when the file has a `station` column.
+    pub stations: Vec<Option<String>>,
+    /// Each station's latitude and longitude (degrees), when the file gives them.
+    pub lat_lon: Vec<[f64; 2]>,
+}
+
+/// An observations file: its groups, in order of first appearance.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Observations {
+    /// Whether the stations are given as latitude and longitude.
+    pub geodetic: bool,
+    pub groups: Vec<ObservationGroup>,
 }
 
 /// Reads an observations CSV, grouped by `group` in order of first appearance.
-pub fn read_observations(path: &Path) -> Result<Vec<ObservationGroup>, InputError> {
+pub fn read_observations(path: &Path) -> Result<Observations, InputError> {
     parse_observations(&table::read_text(path)?, path)
 }
 
 /// Parses the text of an observations CSV; `path` is only used in messages.
-pub fn parse_observations(text: &str, path: &Path) -> Result<Vec<ObservationGroup>, InputError> {
+pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, InputError> {
     let t = table::parse_table(text, path, OBSERVATION_COLUMNS, "observations")?;
-    let mut groups: Vec<ObservationGroup> = Vec::new();
-    let mut index = std::collections::HashMap::new();
+    let planar = t.has("x") || t.has("y");
+    let geodetic = t.has("lat") || t.has("lon");
+    let header_error = |field: &str, message: String| InputError::at(path, 1, field, message);
+    if planar && geodetic {
+        return Err(header_error(
+            if t.has("x") { "x" } else { "y" },
+            "the stations are given both as x, y and as lat, lon: give one of them (x, y in \
+             local metres, or lat, lon in WGS84 degrees)"
+                .into(),
+        ));
+    }
+    let (a, b) = if geodetic { ("lat", "lon") } else { ("x", "y") };
+    for c in [a, b] {
+        if !t.has(c) {
+            return Err(header_error(
+                c,
+                format!(
+                    "missing column '{c}': the stations' positions are columns x, y (local \
+                     metres) or lat, lon (WGS84 degrees)"
+                ),
+            ));
+        }
+    }
+    let with_names = t.has("station");
     let rows = t.map_rows(|row| {
         let g = row.required_text("group")?.to_string();
-        let b = StationBearing {
-            x: row.required_number("x")?,
-            y: row.required_number("y")?,
-            bearing: row.required_number("bearing")?.to_radians(),
+        let deg = row.required_number("bearing")?;
+        if deg.abs() > MAX_BEARING_DEG {
+            return Err(row.error(
+                "bearing",
+                format!(
+                    "{deg} is not a bearing in degrees (expected within [-{MAX_BEARING_DEG}, \
+                     {MAX_BEARING_DEG}])"
+                ),
+            ));
+        }
+        let (p, q) = (row.required_number(a)?, row.required_number(b)?);
+        let (xy, ll) = if geodetic {
+            crate::geo::check_geodetic(p, q, 0.0).map_err(|e| {
+                let field = if (-90.0..=90.0).contains(&p) { b } else { a };
+                row.error(field, e.to_string())
+            })?;
+            ([0.0, 0.0], Some([p, q]))
+        } else {
+            for (v, c) in [(p, a), (q, b)] {
+                if v.abs() > MAX_COORDINATE_M {
+                    return Err(row.error(
+                        c,
+                        format!(
+                            "{v} m is beyond any station (|{c}| up to {MAX_COORDINATE_M:e} m): \
+                             another unit?"
+                        ),
+                    ));
+                }
+            }
+            ([p, q], None)
         };
-        Ok((row.line, g, b))
+        let name = if with_names {
+            Some(row.required_text("station")?.to_string())
+        } else {
+            None
+        };
+        let bearing = StationBearing {
+            x: xy[0],
+            y: xy[1],
+            bearing: deg.to_radians(),
+        };
+        Ok((row.line, g, bearing, ll, name))
     })?;
-    for (line, g, b) in rows {
+    let mut groups: Vec<ObservationGroup> = Vec::new();
+    let mut index = std::collections::HashMap::new();
+    for (line, g, b, ll, name) in rows {
         let i = *index.entry(g.clone()).or_insert_with(|| {
             groups.push(ObservationGroup {
                 group: g,
                 bearings: Vec::new(),
                 lines: Vec::new(),
+                stations: Vec::new(),
+                lat_lon: Vec::new(),
             });
             groups.len() - 1
         });
-        groups[i].bearings.push(b);
-        groups[i].lines.push(line);
+        let grp = &mut groups[i];
+        grp.bearings.push(b);
+        grp.lines.push(line);
+        grp.stations.push(name);
+        if let Some(ll) = ll {
+            grp.lat_lon.push(ll);
+        }
     }
-    Ok(groups)
+    Ok(Observations { geodetic, groups })
 }
 
 #[cfg(test)]
@@ -77,14 +178,55 @@ mod tests {
     #[test]
     fn groups_in_order_and_errors_located() {
         let p = Path::new("o.csv");
-        let g = parse_observations("group,x,y,bearing\nb,0,0,90\na,1,1,0\nb,2,2,45\n", p).unwrap();
+        let o = parse_observations("group,x,y,bearing\nb,0,0,90\na,1,1,0\nb,2,2,45\n", p).unwrap();
+        let g = &o.groups;
+        assert!(!o.geodetic);
         assert_eq!(g.len(), 2);
         assert_eq!(g[0].group, "b");
         assert_eq!(g[0].lines, vec![2, 4]);
+        assert_eq!(g[0].stations, vec![None, None]);
         assert_eq!(g[0].bearings[0].bearing, 90f64.to_radians());
         let e = parse_observations("group,x,y,bearing\na,0,0,north\n", p).unwrap_err();
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("bearing")));
         let e = parse_observations("group,x,y,bearng\n", p).unwrap_err();
         assert!(e.message.contains("did you mean"), "{e}");
+    }
+
+    #[test]
+    fn stations_by_latitude_and_longitude_with_names() {
+        let p = Path::new("o.csv");
+        let o = parse_observations(
+            "group,station,lat,lon,bearing\ng,T1,45.0,7.0,10\ng,T2,45.01,7.02,300\n",
+            p,
+        )
+        .unwrap();
+        assert!(o.geodetic);
+        assert_eq!(o.groups[0].lat_lon, vec![[45.0, 7.0], [45.01, 7.02]]);
+        assert_eq!(o.groups[0].stations[1].as_deref(), Some("T2"));
+        let e = parse_observations("group,lat,lon,bearing\ng,95,7,10\n", p).unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("lat")), "{e}");
+        let e = parse_observations("group,lat,lon,bearing\ng,45,190,10\n", p).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("lon"), "{e}");
+    }
+
+    #[test]
+    fn positions_must_be_one_kind_and_complete() {
+        let p = Path::new("o.csv");
+        let e = parse_observations("group,x,y,lat,lon,bearing\ng,0,0,1,1,5\n", p).unwrap_err();
+        assert!(e.message.contains("both as x, y and as lat, lon"), "{e}");
+        let e = parse_observations("group,x,bearing\ng,0,5\n", p).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("y"), "{e}");
+        let e = parse_observations("group,bearing\ng,5\n", p).unwrap_err();
+        assert!(e.message.contains("x, y (local metres) or lat, lon"), "{e}");
+    }
+
+    #[test]
+    fn absurd_values_are_refused_with_the_field() {
+        let p = Path::new("o.csv");
+        let e = parse_observations("group,x,y,bearing\ng,0,0,1e308\n", p).unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("bearing")));
+        assert!(e.message.contains("not a bearing in degrees"), "{e}");
+        let e = parse_observations("group,x,y,bearing\ng,0,1e12,5\n", p).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("y"), "{e}");
     }
 }

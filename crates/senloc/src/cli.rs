@@ -119,19 +119,68 @@ pub enum FixEstimatorArg {
     Lsq,
 }
 
+/// Output formats of `fix`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum FixFormatArg {
+    /// JSON: fixes (located and unreliable), failed, summary.
+    Json,
+    /// CSV: one row per group, failed ones included, with its status.
+    Csv,
+    /// A GeoJSON FeatureCollection (RFC 7946): fixes with their 95% ellipses (cut at the
+    /// antimeridian), optionally the rays; failed groups as a foreign member.
+    Geojson,
+    /// KML for Google Earth: the same, failed groups as placemarks without a place.
+    Kml,
+    /// The table printed on a terminal.
+    Table,
+}
+
+/// What `fix --help` says after the options.
+const FIX_AFTER_HELP: &str = "\
+The 95% ellipse is d' C^-1 d <= k2: k2 = 5.991, the chi-square quantile with 2 degrees of
+freedom, when --sigma gives the bearing error; k2 = 2 F(2, n - 2) at 95% (n bearings used)
+when the error is estimated from the group's residuals.
+
+Each group gets a status: located; unreliable (a fix is given, with the reason its
+uncertainty cannot be trusted: the error estimated from fewer than 2 degrees of freedom,
+that is under 4 bearings without --sigma; residuals all zero; no convergence; or a 95%
+ellipse larger than the fix's distance to its farthest station); failed (no fix, with the
+reason). A likelihood that peaks on a station gives that station's position, with a
+warning naming it.
+
+Exit codes: 0 every group located; 3 the results were written but some groups failed or
+are unreliable; 2 bad input or usage, nothing written; 1 an internal error (a file that
+cannot be written, ...).";
+
 #[derive(Debug, clap::Args)]
+#[command(after_help = FIX_AFTER_HELP)]
 pub struct FixArgs {
-    /// Observations CSV: group, x, y, bearing (degrees, from the station toward the
-    /// emitter).
+    /// Observations CSV: group, the station as x, y (local metres) or lat, lon (WGS84
+    /// degrees), bearing (degrees from the station toward the emitter; against true north
+    /// with lat, lon), optional station (a name for the messages).
     #[arg(long)]
     pub observations: PathBuf,
     #[arg(long, value_enum, default_value_t = FixEstimatorArg::Mle)]
     pub estimator: FixEstimatorArg,
     /// Tuning constant c of the M-estimators.
-    #[arg(long, default_value_t = 1.5)]
+    #[arg(long, default_value_t = 1.5, allow_hyphen_values = true)]
     pub tuning: f64,
-    #[arg(long, value_enum, default_value_t = OutFormat::Json)]
-    pub format: OutFormat,
+    /// The bearing error's standard deviation in degrees, when it is known (from beacon
+    /// trials): the covariance and the 95% ellipse then use it (chi-square quantile), and
+    /// the M-estimators scale by it. Without it the error is estimated from each group.
+    #[arg(long, allow_hyphen_values = true)]
+    pub sigma: Option<f64>,
+    /// Origin of the local frame, LAT,LON in degrees (default: the stations' centroid).
+    /// With x, y stations it places them on the earth.
+    #[arg(long, allow_hyphen_values = true)]
+    pub origin: Option<String>,
+    /// Output format (default: a table when standard output is a terminal, JSON
+    /// otherwise).
+    #[arg(long, value_enum)]
+    pub format: Option<FixFormatArg>,
+    /// With --format geojson or kml: each bearing's ray from its station.
+    #[arg(long)]
+    pub rays: bool,
     /// Write the fixes here instead of standard output.
     #[arg(long)]
     pub output: Option<PathBuf>,

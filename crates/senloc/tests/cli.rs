@@ -548,8 +548,9 @@ fn fix_command_every_estimator() {
     let obs = write(dir.path(), "o.csv", &text);
     for est in ["mle", "huber", "andrews", "lsq"] {
         let o = senloc(&["fix", "--observations", &obs, "--estimator", est]);
-        // The lonely group has one bearing: reported, exit 2, the others still fixed.
-        assert_eq!(o.status.code(), Some(2), "{est}");
+        // The lonely group has one bearing: reported, exit 3 (results written, one group
+        // failed), the others still fixed.
+        assert_eq!(o.status.code(), Some(3), "{est}");
         assert!(stderr(&o).contains("group 'lonely'"), "{}", stderr(&o));
         let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
         let f = v["fixes"].as_array().unwrap();

@@ -1,129 +1,139 @@
-//! `senloc fix`: emitter fixes from bearings taken at known stations (Lenth 1981).
+//! `senloc fix`: emitter fixes from bearings taken at known stations (Lenth 1981); the
+//! flags become [`senloc_app::fix::FixSettings`], the library fixes every group.
 
-use crate::cli::{FixArgs, FixEstimatorArg, OutFormat};
-use crate::exit::{DataContext, Failure, OtherContext};
+use crate::cli::{FixArgs, FixEstimatorArg, FixFormatArg};
+use crate::exit::{DataContext, Failure};
 use anyhow::anyhow;
-use senloc_core::fix::{FixEstimator, fix};
-use senloc_io::{Ellipse95, SensorFailure};
-use serde::Serialize;
-use std::io::Write;
+use senloc_app::fix::{FixFormat, FixOutputError, FixSettings, FixStatus, GroupOutcome};
+use senloc_core::fix::{FixEstimator, FixOptions};
+use std::io::IsTerminal;
 
-/// One fix. Field names are a contract: extend, never rename.
-#[derive(Debug, Serialize)]
-struct FixRow {
-    group: String,
-    x: f64,
-    y: f64,
-    sd_x: Option<f64>,
-    sd_y: Option<f64>,
-    cov_xy: Option<f64>,
-    ellipse95: Option<Ellipse95>,
-    n: usize,
-    kappa: Option<f64>,
-    estimator: &'static str,
-    iterations: usize,
-    converged: bool,
+impl From<FixFormatArg> for FixFormat {
+    fn from(f: FixFormatArg) -> Self {
+        match f {
+            FixFormatArg::Json => FixFormat::Json,
+            FixFormatArg::Csv => FixFormat::Csv,
+            FixFormatArg::Geojson => FixFormat::Geojson,
+            FixFormatArg::Kml => FixFormat::Kml,
+            FixFormatArg::Table => FixFormat::Table,
+        }
+    }
 }
 
-pub fn run(a: &FixArgs) -> Result<(), Failure> {
+fn parse_origin(s: &str) -> Result<(f64, f64), Failure> {
+    let bad = |why: &str| {
+        Failure::Data(anyhow!(
+            "--origin '{s}': {why}; expected LAT,LON in degrees, e.g. 45.07,7.68"
+        ))
+    };
+    let (a, b) = s.split_once(',').ok_or_else(|| bad("no comma"))?;
+    let lat: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| bad("the latitude is not a number"))?;
+    let lon: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| bad("the longitude is not a number"))?;
+    senloc_io::geo::check_geodetic(lat, lon, 0.0).map_err(|e| bad(&e.to_string()))?;
+    Ok((lat, lon))
+}
+
+/// The settings of `fix`'s flags.
+fn settings(a: &FixArgs) -> Result<FixSettings, Failure> {
     if !(a.tuning.is_finite() && a.tuning > 0.0) {
         return Err(Failure::Data(anyhow!(
             "--tuning {}: expected a positive constant",
             a.tuning
         )));
     }
-    let (est, name) = match a.estimator {
-        FixEstimatorArg::Mle => (FixEstimator::Mle, "mle"),
-        FixEstimatorArg::Huber => (FixEstimator::Huber(a.tuning), "huber"),
-        FixEstimatorArg::Andrews => (FixEstimator::Andrews(a.tuning), "andrews"),
-        FixEstimatorArg::Lsq => (FixEstimator::Lsq, "lsq"),
+    if let Some(s) = a.sigma {
+        if !(s.is_finite() && s > 0.0 && s < 90.0) {
+            return Err(Failure::Data(anyhow!(
+                "--sigma {s}: expected the bearing error in degrees, above 0 and below 90"
+            )));
+        }
+    }
+    let estimator = match a.estimator {
+        FixEstimatorArg::Mle => FixEstimator::Mle,
+        FixEstimatorArg::Huber => FixEstimator::Huber(a.tuning),
+        FixEstimatorArg::Andrews => FixEstimator::Andrews(a.tuning),
+        FixEstimatorArg::Lsq => FixEstimator::Lsq,
     };
-    let groups = senloc_io::read_observations(&a.observations).data_err()?;
-    let mut rows = Vec::new();
-    let mut failed = Vec::new();
-    for g in &groups {
-        match fix(&g.bearings, est) {
-            Ok(f) => {
-                let e = f.ellipse95();
-                rows.push(FixRow {
-                    group: g.group.clone(),
-                    x: f.x,
-                    y: f.y,
-                    sd_x: f.cov.map(|c| c[0][0].sqrt()),
-                    sd_y: f.cov.map(|c| c[1][1].sqrt()),
-                    cov_xy: f.cov.map(|c| c[0][1]),
-                    ellipse95: e.map(|e| Ellipse95 {
-                        semi_major_m: e.semi_major,
-                        semi_minor_m: e.semi_minor,
-                        orientation_deg: e.orientation.to_degrees(),
-                    }),
-                    n: f.n,
-                    kappa: f.kappa.is_finite().then_some(f.kappa),
-                    estimator: name,
-                    iterations: f.iterations,
-                    converged: f.converged,
-                });
-            }
-            Err(e) => failed.push(SensorFailure {
-                id: g.group.clone(),
-                error: e.to_string(),
-            }),
-        }
+    let options = FixOptions {
+        estimator,
+        sigma: a.sigma.map(f64::to_radians),
+        ..FixOptions::default()
+    };
+    options.validate().data_err()?;
+    Ok(FixSettings {
+        options,
+        sigma_deg: a.sigma,
+        origin: a.origin.as_deref().map(parse_origin).transpose()?,
+    })
+}
+
+pub fn run(a: &FixArgs) -> Result<(), Failure> {
+    let settings = settings(a)?;
+    let format = match a.format {
+        Some(f) => FixFormat::from(f),
+        None if a.output.is_none() && std::io::stdout().is_terminal() => FixFormat::Table,
+        None => FixFormat::Json,
+    };
+    if a.rays && !format.is_geographic() {
+        return Err(Failure::Data(anyhow!(
+            "--rays draws the bearing rays in --format geojson or kml"
+        )));
     }
-    let mut out = Vec::new();
-    match a.format {
-        OutFormat::Json => {
-            serde_json::to_writer_pretty(
-                &mut out,
-                &serde_json::json!({ "fixes": rows, "failed": failed }),
-            )
-            .other_ctx("formatting")?;
-            out.push(b'\n');
-        }
-        OutFormat::Csv => {
-            out.extend_from_slice(
-                b"group,x,y,sd_x,sd_y,cov_xy,ellipse95_semi_major_m,ellipse95_semi_minor_m,\
-                  ellipse95_orientation_deg,n,kappa,estimator,iterations,converged\n",
-            );
-            let o = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
-            for r in &rows {
-                let _ = writeln!(
-                    out,
-                    "{},{},{},{},{},{},{},{},{},{},{},{},{},{}",
-                    r.group,
-                    r.x,
-                    r.y,
-                    o(r.sd_x),
-                    o(r.sd_y),
-                    o(r.cov_xy),
-                    o(r.ellipse95.map(|e| e.semi_major_m)),
-                    o(r.ellipse95.map(|e| e.semi_minor_m)),
-                    o(r.ellipse95.map(|e| e.orientation_deg)),
-                    r.n,
-                    o(r.kappa),
-                    r.estimator,
-                    r.iterations,
-                    r.converged
-                );
+    let obs = senloc_io::read_observations(&a.observations).data_err()?;
+    if format.is_geographic() && !obs.geodetic && settings.origin.is_none() {
+        return Err(Failure::Data(anyhow!(
+            "--format {} places the fixes on the earth, but the stations are x, y in local \
+             metres: give --origin LAT,LON, the WGS84 point where x = y = 0 (or the \
+             stations as lat, lon)",
+            format.name()
+        )));
+    }
+    let run = senloc_app::fix::fix_observations(obs, &settings).data_err()?;
+    let buf = senloc_app::fix::format_fixes(&run, format, a.rays).map_err(|e| match e {
+        FixOutputError::NoOrigin { .. } => Failure::Data(anyhow!(e)),
+        FixOutputError::Io(e) => Failure::Other(anyhow!(e).context("formatting the fixes")),
+    })?;
+    super::emit(&buf, a.output.as_deref())?;
+    // The table shows every reason and warning; the other formats get them on stderr.
+    let file = a.observations.display();
+    if format != FixFormat::Table || a.output.is_some() {
+        for o in &run.outcomes {
+            match o {
+                GroupOutcome::Fixed(r) => {
+                    if let Some(reason) = &r.reason {
+                        eprintln!("senloc: {file}: group '{}': unreliable: {reason}", r.group);
+                    }
+                    for w in &r.warnings {
+                        eprintln!("senloc: warning: {file}: group '{}': {w}", r.group);
+                    }
+                }
+                GroupOutcome::Failed(f) => {
+                    eprintln!("senloc: {file}: group '{}': failed: {}", f.group, f.error);
+                }
             }
         }
     }
-    super::emit(&out, a.output.as_deref())?;
-    for f in &failed {
-        eprintln!(
-            "senloc: {}: group '{}': {}",
-            a.observations.display(),
-            f.id,
-            f.error
-        );
+    let s = run.summary();
+    if s.located == s.groups {
+        return Ok(());
     }
-    if failed.is_empty() {
-        Ok(())
-    } else {
-        Err(Failure::Data(anyhow!(
-            "{} of {} groups could not be fixed (the others are in the output)",
-            failed.len(),
-            groups.len()
-        )))
-    }
+    debug_assert!(
+        run.outcomes
+            .iter()
+            .any(|o| o.status() != FixStatus::Located)
+    );
+    Err(Failure::Partial(anyhow!(
+        "{} groups: {} located, {} unreliable, {} failed (every group is in the output with \
+         its status)",
+        s.groups,
+        s.located,
+        s.unreliable,
+        s.failed
+    )))
 }

@@ -1,0 +1,801 @@
+//! Emitter fixes of a whole observations file (the telemetry dual): the stations put in
+//! one local frame, every group solved (in parallel, results in file order), each group a
+//! record with its status, and the records in every output format.
+//!
+//! Statuses: `located` (a fix whose uncertainty the bearings support), `unreliable` (a fix
+//! is given, with the reason its uncertainty cannot be trusted), `failed` (no fix, with the
+//! reason). One group's trouble never stops the others.
+//!
+//! Stations given as latitude and longitude are solved in a local east-north-up frame
+//! ([`LocalFrame`]) about the given origin or the stations' centroid; their bearings
+//! (against true north) are turned into the frame's by the convergence of the meridians at
+//! each station. An origin more than [`MAX_FRAME_DISTANCE_M`] from every station, or a
+//! station that far from the origin, is refused: the first is most often latitude and
+//! longitude swapped, the second a frame too wide for one plane.
+
+use rayon::prelude::*;
+use senloc_core::fix::{self as core_fix, Fix, FixError, FixOptions, fmt_length};
+use senloc_io::geo::{self, GeoError, LocalFrame};
+use senloc_io::gis::{GisLayers, GisLine, GisPoint, Properties};
+use senloc_io::{Ellipse95, ObservationGroup, Observations};
+use serde::Serialize;
+use serde_json::Value;
+
+use crate::table::{Align, TextTable, decimals_for, fmt_sig};
+
+/// The farthest an origin may lie from every station, and a station from the origin (m).
+pub const MAX_FRAME_DISTANCE_M: f64 = 200_000.0;
+
+/// What the fixes assume.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FixSettings {
+    /// The solver's options; its `sigma` is set from `sigma_deg`.
+    pub options: FixOptions,
+    /// The bearing error's standard deviation (degrees), when known.
+    pub sigma_deg: Option<f64>,
+    /// The WGS84 origin (latitude, longitude in degrees) of the local frame: with x, y
+    /// stations it places them on the earth; with lat, lon stations it replaces their
+    /// centroid.
+    pub origin: Option<(f64, f64)>,
+}
+
+/// A group's status.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum FixStatus {
+    Located,
+    Unreliable,
+    Failed,
+}
+
+impl FixStatus {
+    pub fn name(self) -> &'static str {
+        match self {
+            FixStatus::Located => "located",
+            FixStatus::Unreliable => "unreliable",
+            FixStatus::Failed => "failed",
+        }
+    }
+}
+
+/// One fix (located or unreliable). Field names are a contract: extend, never rename.
+/// The position and ellipse are in the local frame (x east, y north, m); `lat`, `lon` are
+/// written when the frame is on the earth.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FixRecord {
+    /// The group, as `id` is the sensor in `locate`'s records.
+    pub id: String,
+    pub group: String,
+    pub status: FixStatus,
+    pub x: f64,
+    pub y: f64,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lat: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub lon: Option<f64>,
+    pub sd_x: Option<f64>,
+    pub sd_y: Option<f64>,
+    /// m^2.
+    pub cov_xy: Option<f64>,
+    pub ellipse95: Option<Ellipse95>,
+    /// The ellipse's quantile `k^2` (the ellipse is `d^T C^-1 d <= k^2`): 5.991 with the
+    /// bearing error given, `2 F(2, dof)` at 95% with it estimated.
+    pub ellipse_quantile: Option<f64>,
+    /// Bearings in the group.
+    pub n: usize,
+    /// Bearings the fix rests on (all but a station's own at a peak on that station).
+    pub n_used: usize,
+    pub kappa: Option<f64>,
+    /// The bearing error (degrees): given, or estimated from the residuals.
+    pub sigma_deg: Option<f64>,
+    pub sigma_estimated: bool,
+    /// Degrees of freedom of the residuals: the bearings used (not rejected) less 2.
+    pub dof: f64,
+    pub estimator: &'static str,
+    pub iterations: usize,
+    pub starts: usize,
+    pub converged: bool,
+    /// Why the solver stopped: "converged", "closed form", "step small", "no descent",
+    /// "max iterations", "on station".
+    pub termination: &'static str,
+    /// The station the fix is on, where the likelihood peaks on a station.
+    pub on_station: Option<String>,
+    /// Why the status is `unreliable`; absent when located.
+    pub reason: Option<String>,
+    pub warnings: Vec<String>,
+    /// The file's line of the group's first bearing.
+    pub line: usize,
+}
+
+/// A group with no fix, and why.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FixFailure {
+    pub id: String,
+    pub group: String,
+    pub status: FixStatus,
+    pub n: usize,
+    pub error: String,
+    pub line: usize,
+}
+
+/// One group's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub enum GroupOutcome {
+    Fixed(Box<FixRecord>),
+    Failed(FixFailure),
+}
+
+impl GroupOutcome {
+    pub fn status(&self) -> FixStatus {
+        match self {
+            GroupOutcome::Fixed(r) => r.status,
+            GroupOutcome::Failed(_) => FixStatus::Failed,
+        }
+    }
+    pub fn group(&self) -> &str {
+        match self {
+            GroupOutcome::Fixed(r) => &r.group,
+            GroupOutcome::Failed(f) => &f.group,
+        }
+    }
+}
+
+/// The counts of each status.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize)]
+pub struct FixSummary {
+    pub groups: usize,
+    pub located: usize,
+    pub unreliable: usize,
+    pub failed: usize,
+}
+
+/// Where the frame's origin came from.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct FixOrigin {
+    pub lat: f64,
+    pub lon: f64,
+    /// "given", or "the stations' centroid".
+    pub source: String,
+}
+
+/// Every group's outcome, in file order, and the frame they were solved in.
+#[derive(Debug, Clone)]
+pub struct FixRun {
+    pub outcomes: Vec<GroupOutcome>,
+    pub frame: Option<LocalFrame>,
+    pub origin: Option<FixOrigin>,
+    pub settings: FixSettings,
+    /// The groups as solved: stations in the frame, bearings against its y axis.
+    pub groups: Vec<ObservationGroup>,
+}
+
+impl FixRun {
+    pub fn fixes(&self) -> impl Iterator<Item = &FixRecord> {
+        self.outcomes.iter().filter_map(|o| match o {
+            GroupOutcome::Fixed(r) => Some(r.as_ref()),
+            GroupOutcome::Failed(_) => None,
+        })
+    }
+    pub fn failures(&self) -> impl Iterator<Item = &FixFailure> {
+        self.outcomes.iter().filter_map(|o| match o {
+            GroupOutcome::Failed(f) => Some(f),
+            GroupOutcome::Fixed(_) => None,
+        })
+    }
+    pub fn summary(&self) -> FixSummary {
+        let mut s = FixSummary {
+            groups: self.outcomes.len(),
+            ..FixSummary::default()
+        };
+        for o in &self.outcomes {
+            match o.status() {
+                FixStatus::Located => s.located += 1,
+                FixStatus::Unreliable => s.unreliable += 1,
+                FixStatus::Failed => s.failed += 1,
+            }
+        }
+        s
+    }
+}
+
+/// Why no group could be solved at all.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum FixRunError {
+    #[error("{0}")]
+    Options(FixError),
+    #[error("the origin: {0}")]
+    Origin(#[from] GeoError),
+    #[error(
+        "the origin {lat}, {lon} lies {} from the nearest station, more than {} from every \
+         one: are latitude and longitude swapped (the origin is LAT,LON)?",
+        fmt_length(*distance_m),
+        fmt_length(MAX_FRAME_DISTANCE_M)
+    )]
+    OriginFar { lat: f64, lon: f64, distance_m: f64 },
+    #[error(
+        "a station (group '{group}', line {line}) lies {} from the origin {lat}, {lon}, more \
+         than the {} one local frame covers: fix stations that far apart in separate files, \
+         or check that column's latitude and longitude are not swapped",
+        fmt_length(*distance_m),
+        fmt_length(MAX_FRAME_DISTANCE_M)
+    )]
+    StationFar {
+        group: String,
+        line: usize,
+        lat: f64,
+        lon: f64,
+        distance_m: f64,
+    },
+}
+
+/// The name of a group's `i`-th bearing's station, for messages: its name when the file
+/// has one, else its position; with its line.
+pub fn station_label(g: &ObservationGroup, i: usize) -> String {
+    let line = g.lines.get(i).copied().unwrap_or(0);
+    if let Some(Some(name)) = g.stations.get(i) {
+        return format!("station '{name}' (line {line})");
+    }
+    if let Some([lat, lon]) = g.lat_lon.get(i) {
+        return format!("the station at {lat:.5}, {lon:.5} (line {line})");
+    }
+    let b = g.bearings.get(i).map_or([0.0, 0.0], |b| [b.x, b.y]);
+    format!(
+        "the station at x {}, y {} (line {line})",
+        fmt_sig(b[0], 7),
+        fmt_sig(b[1], 7)
+    )
+}
+
+fn distance_m(a: (f64, f64), b: (f64, f64)) -> f64 {
+    let (p, q) = (
+        geo::geodetic_to_ecef(a.0, a.1, 0.0),
+        geo::geodetic_to_ecef(b.0, b.1, 0.0),
+    );
+    ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2) + (p[2] - q[2]).powi(2)).sqrt()
+}
+
+/// The frame of the observations, with the stations put into it: `None` for x, y stations
+/// without an origin.
+fn frame_of(
+    obs: &mut Observations,
+    origin: Option<(f64, f64)>,
+) -> Result<Option<(LocalFrame, FixOrigin)>, FixRunError> {
+    if !obs.geodetic {
+        let Some((lat, lon)) = origin else {
+            return Ok(None);
+        };
+        let frame = LocalFrame::new(lat, lon, 0.0)?;
+        return Ok(Some((
+            frame,
+            FixOrigin {
+                lat,
+                lon,
+                source: "given".into(),
+            },
+        )));
+    }
+    let all = || obs.groups.iter().flat_map(|g| g.lat_lon.iter());
+    let (lat, lon, source) = match origin {
+        Some((lat, lon)) => (lat, lon, "given"),
+        None => {
+            let (lat, lon) = geo::centroid(all().map(|p| (p[0], p[1]))).unwrap_or((0.0, 0.0));
+            (lat, lon, "the stations' centroid")
+        }
+    };
+    let frame = LocalFrame::new(lat, lon, 0.0)?;
+    let nearest = all()
+        .map(|p| distance_m((lat, lon), (p[0], p[1])))
+        .fold(f64::INFINITY, f64::min);
+    if nearest > MAX_FRAME_DISTANCE_M {
+        return Err(FixRunError::OriginFar {
+            lat,
+            lon,
+            distance_m: nearest,
+        });
+    }
+    for g in &mut obs.groups {
+        for (k, p) in g.lat_lon.iter().enumerate() {
+            let d = distance_m((lat, lon), (p[0], p[1]));
+            if d > MAX_FRAME_DISTANCE_M {
+                return Err(FixRunError::StationFar {
+                    group: g.group.clone(),
+                    line: g.lines.get(k).copied().unwrap_or(0),
+                    lat,
+                    lon,
+                    distance_m: d,
+                });
+            }
+            let [x, y] = frame.ground_xy(p[0], p[1]);
+            let b = &mut g.bearings[k];
+            b.x = x;
+            b.y = y;
+            // A true azimuth A is the frame azimuth A + convergence.
+            b.bearing += frame.convergence(p[0], p[1]);
+        }
+    }
+    Ok(Some((
+        frame,
+        FixOrigin {
+            lat,
+            lon,
+            source: source.into(),
+        },
+    )))
+}
+
+/// The record of one group's fix; `given_deg` is the bearing error given, in degrees.
+pub fn fix_record(
+    g: &ObservationGroup,
+    f: &Fix,
+    opts: &FixOptions,
+    given_deg: Option<f64>,
+    frame: Option<&LocalFrame>,
+) -> FixRecord {
+    let label = |i: usize| station_label(g, i);
+    let e = f.ellipse95();
+    let (lat, lon) = match frame {
+        Some(fr) => {
+            let (lat, lon) = fr.ground_to_geodetic(f.x, f.y);
+            (Some(lat), Some(lon))
+        }
+        None => (None, None),
+    };
+    let status = if f.is_reliable() {
+        FixStatus::Located
+    } else {
+        FixStatus::Unreliable
+    };
+    FixRecord {
+        id: g.group.clone(),
+        group: g.group.clone(),
+        status,
+        x: f.x,
+        y: f.y,
+        lat,
+        lon,
+        sd_x: f.cov.map(|c| c[0][0].sqrt()),
+        sd_y: f.cov.map(|c| c[1][1].sqrt()),
+        cov_xy: f.cov.map(|c| c[0][1]),
+        ellipse95: e.map(|e| Ellipse95 {
+            semi_major_m: e.semi_major,
+            semi_minor_m: e.semi_minor,
+            orientation_deg: e.orientation.to_degrees(),
+        }),
+        ellipse_quantile: f.cov.and(f.quantile95()),
+        n: f.n,
+        n_used: f.n_used,
+        kappa: (f.kappa.is_finite() && f.kappa > 0.0).then_some(f.kappa),
+        sigma_deg: match given_deg {
+            Some(d) if !f.sigma_estimated => Some(d),
+            _ => f.sigma.map(f64::to_degrees),
+        },
+        sigma_estimated: f.sigma_estimated,
+        dof: f.dof,
+        estimator: opts.estimator.name(),
+        iterations: f.iterations,
+        starts: f.starts,
+        converged: f.converged,
+        termination: f.termination.name(),
+        on_station: f.on_station.map(label),
+        reason: (!f.unreliable.is_empty()).then(|| {
+            f.unreliable
+                .iter()
+                .map(ToString::to_string)
+                .collect::<Vec<_>>()
+                .join("; ")
+        }),
+        warnings: f.warnings.iter().map(|w| w.message(&label)).collect(),
+        line: g.lines.first().copied().unwrap_or(0),
+    }
+}
+
+fn solve_group(g: &ObservationGroup, s: &FixSettings, frame: Option<&LocalFrame>) -> GroupOutcome {
+    match core_fix::fix(&g.bearings, &s.options) {
+        Ok(f) => GroupOutcome::Fixed(Box::new(fix_record(g, &f, &s.options, s.sigma_deg, frame))),
+        Err(e) => GroupOutcome::Failed(FixFailure {
+            id: g.group.clone(),
+            group: g.group.clone(),
+            status: FixStatus::Failed,
+            n: g.bearings.len(),
+            error: e.to_string(),
+            line: g.lines.first().copied().unwrap_or(0),
+        }),
+    }
+}
+
+/// Fixes every group of an observations file: the stations put in one frame, the groups
+/// solved in parallel, their outcomes in file order whatever the thread count.
+pub fn fix_observations(
+    mut obs: Observations,
+    settings: &FixSettings,
+) -> Result<FixRun, FixRunError> {
+    let mut settings = *settings;
+    settings.options.sigma = settings.sigma_deg.map(f64::to_radians);
+    settings.options.validate().map_err(FixRunError::Options)?;
+    let framed = frame_of(&mut obs, settings.origin)?;
+    let frame = framed.as_ref().map(|f| f.0);
+    let outcomes = obs
+        .groups
+        .par_iter()
+        .map(|g| solve_group(g, &settings, frame.as_ref()))
+        .collect();
+    Ok(FixRun {
+        outcomes,
+        frame,
+        origin: framed.map(|f| f.1),
+        settings,
+        groups: obs.groups,
+    })
+}
+
+/// The formats fixes are written in.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FixFormat {
+    /// JSON: fixes, failed, summary (and the origin on the earth).
+    Json,
+    /// CSV: one row per group, failed ones included.
+    Csv,
+    /// A GeoJSON FeatureCollection (RFC 7946): fixes, 95% ellipses, rays.
+    Geojson,
+    /// KML: the same features, failed groups as placemarks without a place.
+    Kml,
+    /// A table for a terminal.
+    Table,
+}
+
+impl FixFormat {
+    pub fn is_geographic(self) -> bool {
+        matches!(self, FixFormat::Geojson | FixFormat::Kml)
+    }
+    pub fn name(self) -> &'static str {
+        match self {
+            FixFormat::Json => "json",
+            FixFormat::Csv => "csv",
+            FixFormat::Geojson => "geojson",
+            FixFormat::Kml => "kml",
+            FixFormat::Table => "table",
+        }
+    }
+}
+
+/// Why fixes could not be formatted.
+#[derive(Debug, thiserror::Error)]
+pub enum FixOutputError {
+    #[error(
+        "{} places the fixes on the earth, but the stations are x, y in local metres and no \
+         origin ties them to the earth",
+        format.name()
+    )]
+    NoOrigin { format: FixFormat },
+    #[error("formatting the fixes: {0}")]
+    Io(#[from] std::io::Error),
+}
+
+/// The run's JSON document.
+pub fn fixes_json(run: &FixRun) -> Value {
+    let fixes: Vec<&FixRecord> = run.fixes().collect();
+    let failed: Vec<&FixFailure> = run.failures().collect();
+    let mut doc = serde_json::json!({
+        "fixes": fixes,
+        "failed": failed,
+        "summary": run.summary(),
+        "estimator": run.settings.options.estimator.name(),
+        "sigma_deg_given": run.settings.sigma_deg,
+    });
+    if let (Some(o), Value::Object(m)) = (&run.origin, &mut doc) {
+        m.insert("origin".into(), serde_json::json!(o));
+    }
+    doc
+}
+
+/// The CSV columns; the first 14 are the original contract, in its order.
+pub const FIX_CSV_COLUMNS: &[&str] = &[
+    "group",
+    "x",
+    "y",
+    "sd_x",
+    "sd_y",
+    "cov_xy",
+    "ellipse95_semi_major_m",
+    "ellipse95_semi_minor_m",
+    "ellipse95_orientation_deg",
+    "n",
+    "kappa",
+    "estimator",
+    "iterations",
+    "converged",
+    "status",
+    "lat",
+    "lon",
+    "sigma_deg",
+    "sigma_estimated",
+    "dof",
+    "n_used",
+    "termination",
+    "on_station",
+    "reason",
+    "warnings",
+];
+
+fn fixes_csv(run: &FixRun) -> Result<Vec<u8>, FixOutputError> {
+    let mut w = csv::Writer::from_writer(Vec::new());
+    w.write_record(FIX_CSV_COLUMNS).map_err(csv_io)?;
+    let o = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
+    let est = run.settings.options.estimator.name();
+    for out in &run.outcomes {
+        let row: Vec<String> = match out {
+            GroupOutcome::Fixed(r) => vec![
+                r.group.clone(),
+                r.x.to_string(),
+                r.y.to_string(),
+                o(r.sd_x),
+                o(r.sd_y),
+                o(r.cov_xy),
+                o(r.ellipse95.map(|e| e.semi_major_m)),
+                o(r.ellipse95.map(|e| e.semi_minor_m)),
+                o(r.ellipse95.map(|e| e.orientation_deg)),
+                r.n.to_string(),
+                o(r.kappa),
+                r.estimator.into(),
+                r.iterations.to_string(),
+                r.converged.to_string(),
+                r.status.name().into(),
+                o(r.lat),
+                o(r.lon),
+                o(r.sigma_deg),
+                r.sigma_estimated.to_string(),
+                r.dof.to_string(),
+                r.n_used.to_string(),
+                r.termination.into(),
+                r.on_station.clone().unwrap_or_default(),
+                r.reason.clone().unwrap_or_default(),
+                r.warnings.join("; "),
+            ],
+            GroupOutcome::Failed(f) => {
+                let mut v = vec![String::new(); FIX_CSV_COLUMNS.len()];
+                v[0] = f.group.clone();
+                v[9] = f.n.to_string();
+                v[11] = est.into();
+                v[14] = f.status.name().into();
+                v[23] = f.error.clone();
+                v
+            }
+        };
+        w.write_record(&row).map_err(csv_io)?;
+    }
+    w.into_inner()
+        .map_err(|e| FixOutputError::Io(std::io::Error::other(e.to_string())))
+}
+
+fn csv_io(e: csv::Error) -> FixOutputError {
+    FixOutputError::Io(std::io::Error::other(e))
+}
+
+/// The table of the fixes for a terminal, then the notes its rows point to.
+pub fn fixes_table(run: &FixRun) -> String {
+    let geo = run.frame.is_some();
+    let (a, b) = if geo { ("lat", "lon") } else { ("x m", "y m") };
+    let mut t = TextTable::new(&[
+        ("group", Align::Left),
+        ("n", Align::Right),
+        (a, Align::Right),
+        (b, Align::Right),
+        ("95% ellipse m", Align::Right),
+        ("at deg", Align::Right),
+        ("sigma deg", Align::Right),
+        ("status", Align::Left),
+        ("notes", Align::Left),
+    ]);
+    let mut notes: Vec<String> = Vec::new();
+    let mut note = |text: String| {
+        notes.push(text);
+        format!("[{}]", notes.len())
+    };
+    for out in &run.outcomes {
+        match out {
+            GroupOutcome::Fixed(r) => {
+                let sd = r.sd_x.zip(r.sd_y).map(|(a, b)| a.min(b));
+                let d = decimals_for(sd);
+                let (p, q) = match (r.lat, r.lon) {
+                    (Some(lat), Some(lon)) => (
+                        format!("{lat:.*}", (d + 5).min(8)),
+                        format!("{lon:.*}", (d + 5).min(8)),
+                    ),
+                    _ => (format!("{:.*}", d, r.x), format!("{:.*}", d, r.y)),
+                };
+                let (ell, at) = match r.ellipse95 {
+                    Some(e) => (
+                        format!(
+                            "{} x {}",
+                            fmt_sig(e.semi_major_m, 3),
+                            fmt_sig(e.semi_minor_m, 3)
+                        ),
+                        format!("{:.0}", e.orientation_deg),
+                    ),
+                    None => ("-".into(), "-".into()),
+                };
+                let sigma = match r.sigma_deg {
+                    Some(s) if r.sigma_estimated => fmt_sig(s, 2),
+                    Some(s) => format!("{} given", fmt_sig(s, 2)),
+                    None => "-".into(),
+                };
+                let mut marks = Vec::new();
+                if let Some(reason) = &r.reason {
+                    marks.push(note(format!("{}: {reason}", r.group)));
+                }
+                for w in &r.warnings {
+                    marks.push(note(format!("{}: {w}", r.group)));
+                }
+                t.push(vec![
+                    r.group.clone(),
+                    r.n.to_string(),
+                    p,
+                    q,
+                    ell,
+                    at,
+                    sigma,
+                    r.status.name().into(),
+                    marks.join(" "),
+                ]);
+            }
+            GroupOutcome::Failed(f) => {
+                let mark = note(format!("{}: {}", f.group, f.error));
+                t.push(vec![
+                    f.group.clone(),
+                    f.n.to_string(),
+                    "-".into(),
+                    "-".into(),
+                    "-".into(),
+                    "-".into(),
+                    "-".into(),
+                    "failed".into(),
+                    mark,
+                ]);
+            }
+        }
+    }
+    let s = run.summary();
+    let mut out = t.render();
+    out.push_str(&format!(
+        "\n{} groups: {} located, {} unreliable, {} failed. 95% ellipse: semi-axes (m) and the \
+         compass direction of the major axis; {}.\n",
+        s.groups,
+        s.located,
+        s.unreliable,
+        s.failed,
+        if run.settings.sigma_deg.is_some() {
+            "chi-square quantile 5.991 with the bearing error given"
+        } else {
+            "quantile 2 F(2, n - 2) at 95% with the bearing error estimated"
+        }
+    ));
+    if let Some(o) = &run.origin {
+        out.push_str(&format!(
+            "Frame origin {:.6}, {:.6} ({}).\n",
+            o.lat, o.lon, o.source
+        ));
+    }
+    if !notes.is_empty() {
+        out.push('\n');
+        for (k, n) in notes.iter().enumerate() {
+            out.push_str(&format!("[{}] {n}\n", k + 1));
+        }
+    }
+    out
+}
+
+/// Each bearing's ray in the frame: from its station along its bearing, as far as the fix
+/// is from the station (to the station's distance to the fix, and at least a tenth of the
+/// stations' spread where the fix is on the station).
+pub fn fix_rays(run: &FixRun) -> Vec<GisLine> {
+    let mut out = Vec::new();
+    for (g, o) in run.groups.iter().zip(&run.outcomes) {
+        let GroupOutcome::Fixed(r) = o else {
+            continue;
+        };
+        let spread = g
+            .bearings
+            .iter()
+            .map(|b| (b.x - g.bearings[0].x).hypot(b.y - g.bearings[0].y))
+            .fold(0.0, f64::max);
+        for (i, b) in g.bearings.iter().enumerate() {
+            let len = (r.x - b.x).hypot(r.y - b.y).max(0.1 * spread);
+            let (s, c) = b.bearing.sin_cos();
+            let mut p = Properties::new();
+            p.insert("id".into(), g.group.clone().into());
+            p.insert("station".into(), station_label(g, i).into());
+            p.insert("line".into(), g.lines.get(i).copied().unwrap_or(0).into());
+            out.push(GisLine {
+                kind: "ray",
+                name: format!("{} ray {}", g.group, i + 1),
+                points: vec![[b.x, b.y], [b.x + len * s, b.y + len * c]],
+                properties: p,
+            });
+        }
+    }
+    out
+}
+
+/// Formats the run in any format; `with_rays` adds each bearing's ray to the GIS formats.
+pub fn format_fixes(
+    run: &FixRun,
+    format: FixFormat,
+    with_rays: bool,
+) -> Result<Vec<u8>, FixOutputError> {
+    match format {
+        FixFormat::Json => {
+            let mut buf = serde_json::to_vec_pretty(&fixes_json(run))
+                .map_err(|e| FixOutputError::Io(e.into()))?;
+            buf.push(b'\n');
+            Ok(buf)
+        }
+        FixFormat::Csv => fixes_csv(run),
+        FixFormat::Table => Ok(fixes_table(run).into_bytes()),
+        FixFormat::Geojson | FixFormat::Kml => {
+            let Some(frame) = &run.frame else {
+                return Err(FixOutputError::NoOrigin { format });
+            };
+            let points: Vec<GisPoint> = run
+                .fixes()
+                .map(|r| GisPoint {
+                    id: r.group.clone(),
+                    kind: "fix",
+                    x: r.x,
+                    y: r.y,
+                    ellipse95: r.ellipse95,
+                    properties: match serde_json::to_value(r) {
+                        Ok(Value::Object(o)) => o,
+                        _ => Properties::new(),
+                    },
+                    description: Some(describe(r)),
+                })
+                .collect();
+            let lines = if with_rays { fix_rays(run) } else { Vec::new() };
+            let mut foreign = Properties::new();
+            let failed: Vec<&FixFailure> = run.failures().collect();
+            foreign.insert("failed".into(), serde_json::json!(failed));
+            foreign.insert("summary".into(), serde_json::json!(run.summary()));
+            if let Some(o) = &run.origin {
+                foreign.insert("origin".into(), serde_json::json!(o));
+            }
+            let unplaced: Vec<(String, String)> = run
+                .failures()
+                .map(|f| (f.group.clone(), format!("failed: {}", f.error)))
+                .collect();
+            let layers = GisLayers {
+                frame,
+                points: &points,
+                lines: &lines,
+                foreign: &foreign,
+                unplaced: &unplaced,
+                description: Some("emitter fixes from station bearings (senloc fix)"),
+            };
+            let mut buf = Vec::new();
+            if format == FixFormat::Kml {
+                senloc_io::gis::write_layers_kml(&mut buf, &layers)?;
+            } else {
+                senloc_io::gis::write_layers_geojson(&mut buf, &layers)?;
+            }
+            Ok(buf)
+        }
+    }
+}
+
+fn describe(r: &FixRecord) -> String {
+    let mut d = format!("{} ({} bearings)", r.status.name(), r.n);
+    if let Some(e) = &r.ellipse95 {
+        d.push_str(&format!(
+            "; 95% ellipse {} x {} m at {:.0} deg",
+            fmt_sig(e.semi_major_m, 3),
+            fmt_sig(e.semi_minor_m, 3),
+            e.orientation_deg
+        ));
+    }
+    if let Some(reason) = &r.reason {
+        d.push_str(&format!("; {reason}"));
+    }
+    for w in &r.warnings {
+        d.push_str(&format!("; {w}"));
+    }
+    d
+}
