@@ -215,7 +215,7 @@ pub enum FixRunError {
     #[error(
         "a station (group '{group}', line {line}) lies {} from the origin {lat}, {lon}, more \
          than the {} one local frame covers: fix stations that far apart in separate files, \
-         or check that column's latitude and longitude are not swapped",
+         or check that the file's lat and lon columns are not swapped",
         fmt_length(*distance_m),
         fmt_length(MAX_FRAME_DISTANCE_M)
     )]

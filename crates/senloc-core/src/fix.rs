@@ -51,8 +51,10 @@
 //! of freedom (2 bearings fix 2 unknowns exactly, 3 leave one degree of freedom: an
 //! estimate of sigma from one degree is off by more than a factor of 2 in 43% of cases,
 //! and its 95% ellipse must be 8 times wider than with sigma known), residuals that are all
-//! zero, a solver that did not converge, or a 95% ellipse larger than the distance from the
-//! fix to its farthest station (the bearings barely cross).
+//! zero, a solver that did not converge, residuals far beyond a given error (their
+//! chi-square above its 99.9% point: a wild bearing, or the error understated), or a 95%
+//! ellipse larger than the distance from the fix to its farthest station (the bearings
+//! barely cross).
 //!
 //! Cost: linear in the bearings of a group. The starts are the pairs of up to 8 bearings
 //! spread through the group (4 above 64 bearings, 2 above 10,000), and the station check
@@ -309,6 +311,14 @@ pub enum Unreliable {
     SingularInformation,
     /// The 95% ellipse is larger than the distance to the farthest station used.
     EllipseTooLarge { semi_major_m: f64, reach_m: f64 },
+    /// With the bearing error given, the residuals are far larger than it: their
+    /// chi-square (`sum (2 sin(r/2))^2 / sigma^2`) exceeds its 99.9% quantile at `dof`.
+    ResidualsTooLarge {
+        rms_deg: f64,
+        sigma_deg: f64,
+        chi2: f64,
+        dof: f64,
+    },
 }
 
 impl fmt::Display for Unreliable {
@@ -346,6 +356,22 @@ impl fmt::Display for Unreliable {
                 "the bearings used are parallel at the fix, which they do not pin down; \
                  a bearing from a station off their line fixes it"
             ),
+            Unreliable::ResidualsTooLarge {
+                rms_deg,
+                sigma_deg,
+                chi2,
+                dof,
+            } => write!(
+                f,
+                "the bearings miss the fix by {} degrees rms against the {} degrees given \
+                 (chi-square {} on {} degrees of freedom, beyond its 99.9% point): the \
+                 ellipse from the given error is too small; a wild bearing (a robust \
+                 estimator, Andrews, rejects it) or a larger error than given",
+                sig3(*rms_deg),
+                sig3(*sigma_deg),
+                sig3(*chi2),
+                fmt_dof(*dof)
+            ),
             Unreliable::EllipseTooLarge {
                 semi_major_m,
                 reach_m,
@@ -369,6 +395,19 @@ fn fmt_dof(d: f64) -> String {
     }
 }
 
+/// The 99.9% quantile of chi-square with `d` degrees of freedom: exact for 1 to 4,
+/// Wilson and Hilferty's cube-root normal form above (within 1% there).
+pub fn chi2_999(d: f64) -> f64 {
+    const EXACT: [f64; 4] = [10.828, 13.816, 16.266, 18.467];
+    let k = d.round();
+    if (1.0..=4.0).contains(&k) && (d - k).abs() < 1e-9 {
+        return EXACT[k as usize - 1];
+    }
+    let z = 3.090_232; // the standard normal's 99.9% point
+    let a = 2.0 / (9.0 * d);
+    d * (1.0 - a + z * a.sqrt()).powi(3)
+}
+
 /// A length in words: metres below 10 km, kilometres above, 3 significant digits.
 pub fn fmt_length(m: f64) -> String {
     if !m.is_finite() {
@@ -386,7 +425,12 @@ fn sig3(v: f64) -> String {
         return "0".into();
     }
     let digits = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
-    format!("{v:.digits$}")
+    let s = format!("{v:.digits$}");
+    if s.contains('.') {
+        s.trim_end_matches('0').trim_end_matches('.').to_string()
+    } else {
+        s
+    }
 }
 
 /// Why a group gives no fix at all.
@@ -1184,6 +1228,26 @@ fn finish(
     if !termination.converged() {
         unreliable.push(Unreliable::NotConverged(termination));
     }
+    // The residuals against a given error: a chi-square on dof degrees of freedom.
+    if let Some(sg) = opts.sigma {
+        if dof >= 1.0 {
+            let ss: f64 = residuals
+                .iter()
+                .zip(&weights)
+                .filter(|(_, w)| **w > 0.0)
+                .map(|(r, w)| w * pseudo_sq(*r))
+                .sum();
+            let chi2 = ss / (sg * sg);
+            if chi2 > chi2_999(dof) {
+                unreliable.push(Unreliable::ResidualsTooLarge {
+                    rms_deg: (ss / n_used as f64).sqrt().to_degrees(),
+                    sigma_deg: sg.to_degrees(),
+                    chi2,
+                    dof,
+                });
+            }
+        }
+    }
     let mut fix = Fix {
         x: s[0] + p.ox,
         y: s[1] + p.oy,
@@ -1397,10 +1461,20 @@ mod tests {
     }
 
     #[test]
+    fn chi_square_quantiles() {
+        // -2 ln 0.001 for 2 degrees of freedom; tables for 10 and 30: 29.588, 59.703.
+        assert_abs_diff_eq!(chi2_999(2.0), -2.0 * 0.001f64.ln(), epsilon = 1e-3);
+        assert!((chi2_999(10.0) / 29.588 - 1.0).abs() < 0.01);
+        assert!((chi2_999(30.0) / 59.703 - 1.0).abs() < 0.01);
+    }
+
+    #[test]
     fn lengths_read_well() {
         assert_eq!(fmt_length(1234.567), "1235 m");
         assert_eq!(fmt_length(12.3456), "12.3 m");
         assert_eq!(fmt_length(123_456.0), "123 km");
         assert_eq!(fmt_length(0.012345), "0.0123 m");
+        assert_eq!(fmt_length(2.5), "2.5 m");
+        assert_eq!(fmt_length(5.0), "5 m");
     }
 }

@@ -143,10 +143,11 @@ when the error is estimated from the group's residuals.
 
 Each group gets a status: located; unreliable (a fix is given, with the reason its
 uncertainty cannot be trusted: the error estimated from fewer than 2 degrees of freedom,
-that is under 4 bearings without --sigma; residuals all zero; no convergence; or a 95%
-ellipse larger than the fix's distance to its farthest station); failed (no fix, with the
-reason). A likelihood that peaks on a station gives that station's position, with a
-warning naming it.
+that is under 4 bearings without --sigma; residuals all zero; no convergence; residuals
+far beyond the --sigma given (chi-square above its 99.9% point); or a 95% ellipse larger
+than the fix's distance to its farthest station); failed (no fix, with the reason). A
+likelihood that peaks on a station gives that station's position, with a warning naming
+it.
 
 Exit codes: 0 every group located; 3 the results were written but some groups failed or
 are unreliable; 2 bad input or usage, nothing written; 1 an internal error (a file that

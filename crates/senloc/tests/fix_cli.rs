@@ -195,15 +195,41 @@ fn a_known_bearing_error_sets_the_ellipse() {
             assert!((k2 - 5.991_464_547_107_979).abs() < 1e-12);
         }
     }
-    // With the error known, 4 bearings need no degrees of freedom for it: more groups are
-    // located than with it estimated.
-    let est = json(&fix(&data("otter-synthetic.csv"), &[]));
-    assert!(
-        v["summary"]["located"].as_u64() > est["summary"]["located"].as_u64(),
-        "{} {}",
-        v["summary"],
-        est["summary"]
-    );
+    // With the error known, a fix whose residuals are far beyond it is unreliable: their
+    // chi-square, computed here from the file, lies beyond its 99.9% point on n - 2
+    // degrees of freedom (13.816 for the 4 bearings of most groups), and within it for
+    // every located fix.
+    let mut groups: HashMap<String, Vec<(f64, f64, f64)>> = HashMap::new();
+    for l in std::fs::read_to_string(data("otter-synthetic.csv"))
+        .unwrap()
+        .lines()
+        .skip(1)
+    {
+        let f: Vec<&str> = l.split(',').collect();
+        let p = |k: usize| f[k].parse::<f64>().unwrap();
+        groups
+            .entry(f[0].to_string())
+            .or_default()
+            .push((p(2), p(3), p(4)));
+    }
+    let mut too_wide = 0;
+    for r in v["fixes"].as_array().unwrap() {
+        let b = &groups[r["group"].as_str().unwrap()];
+        if b.len() != 4 || r["on_station"].is_string() {
+            continue;
+        }
+        let chi2 = objective(b, r["x"].as_f64().unwrap(), r["y"].as_f64().unwrap())
+            / 3f64.to_radians().powi(2);
+        let flagged = r["reason"]
+            .as_str()
+            .is_some_and(|s| s.contains("degrees rms against the 3 degrees given"));
+        assert_eq!(flagged, chi2 > 13.816, "{chi2}: {r}");
+        if r["status"] == "located" {
+            assert!(chi2 <= 13.816);
+        }
+        too_wide += usize::from(flagged);
+    }
+    assert!(too_wide >= 5, "the wild bearings show: {too_wide}");
     let o = fix(&data("otter-synthetic.csv"), &["--sigma", "0"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("--sigma 0"), "{}", stderr(&o));
@@ -281,15 +307,23 @@ fn radiotrk_real_azimuths_against_the_fixes_radiotrk_printed() {
         by["1984-09-15T16:07:11"]["on_station"],
         "station 'T8' (line 716)"
     );
-    // With the towers' bearing error known every group but those whose bearings barely
-    // cross is located.
+    // With a bearing error of 5 degrees given, most groups are located; the others' bearings
+    // barely cross or miss the fix by far more than 5 degrees.
     let v = json(&fix(&obs, &["--sigma", "5"]));
     assert_eq!(v["summary"]["failed"], 0);
     assert!(
-        v["summary"]["located"].as_u64().unwrap() >= 270,
+        v["summary"]["located"].as_u64().unwrap() >= 250,
         "{}",
         v["summary"]
     );
+    for r in v["fixes"].as_array().unwrap() {
+        if let Some(why) = r["reason"].as_str() {
+            assert!(
+                why.contains("against the 5 degrees given") || why.contains("barely cross"),
+                "{why}"
+            );
+        }
+    }
 }
 
 #[test]
