@@ -11,7 +11,7 @@ pub mod pipeline;
 pub mod settings;
 pub mod table;
 
-pub use output::{OutputError, ResultFormat, format_located, rays, results_meta};
+pub use output::{OutputError, ResultFormat, format_located, located_table, rays, results_meta};
 pub use pipeline::{
     HintText, Located, classic_record, locate, locate_on_earth, locate_planar, ml_record, no_hints,
 };

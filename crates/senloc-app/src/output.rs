@@ -6,6 +6,7 @@ use senloc_io::gis::{GisInput, LocalRay};
 use senloc_io::{Dataset, Loaded, OriginMeta, ResultsMeta, RunMeta};
 
 use crate::pipeline::Located;
+use crate::table::{Align, TextTable, decimals_for, fmt_sig};
 
 /// The formats results are written in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -18,6 +19,9 @@ pub enum ResultFormat {
     Geojson,
     /// KML for Google Earth: the same features.
     Kml,
+    /// A table for a terminal: id, position, bias, 95% ellipse, status, with the
+    /// warnings and reasons as numbered notes below.
+    Table,
 }
 
 impl ResultFormat {
@@ -32,6 +36,7 @@ impl ResultFormat {
             ResultFormat::Csv => "csv",
             ResultFormat::Geojson => "geojson",
             ResultFormat::Kml => "kml",
+            ResultFormat::Table => "table",
         }
     }
 }
@@ -124,6 +129,7 @@ pub fn format_located(
             senloc_io::write_results_json_meta(&mut buf, &done.ok, &done.failed, &meta)?
         }
         ResultFormat::Csv => senloc_io::write_results_csv(&mut buf, &done.ok, &done.failed)?,
+        ResultFormat::Table => buf.extend_from_slice(located_table(done).as_bytes()),
         ResultFormat::Geojson | ResultFormat::Kml => {
             let Some(frame) = &l.frame else {
                 return Err(OutputError::NoOrigin { format });
@@ -161,4 +167,117 @@ pub fn format_located(
         }
     }
     Ok(buf)
+}
+
+/// The located sensors as a table for a terminal, as the demo prints them: id, position
+/// (x, y, or latitude and longitude on the earth) to a tenth of its standard deviation,
+/// bias, 95% ellipse, status; warnings, reasons and errors as numbered notes below.
+pub fn located_table(done: &Located) -> String {
+    let geo = done.ok.iter().any(|r| r.lat.is_some());
+    let (a, b) = if geo { ("lat", "lon") } else { ("x m", "y m") };
+    let mut t = TextTable::new(&[
+        ("sensor", Align::Left),
+        ("n", Align::Right),
+        (a, Align::Right),
+        (b, Align::Right),
+        ("bias deg", Align::Right),
+        ("95% ellipse m", Align::Right),
+        ("at deg", Align::Right),
+        ("status", Align::Left),
+        ("notes", Align::Left),
+    ]);
+    let mut notes: Vec<String> = Vec::new();
+    let mut note = |text: String| {
+        notes.push(text);
+        format!("[{}]", notes.len())
+    };
+    for r in &done.ok {
+        let sd = r.sd_x.zip(r.sd_y).map(|(a, b)| a.min(b));
+        let d = decimals_for(sd);
+        let (p, q) = match (r.lat, r.lon) {
+            (Some(lat), Some(lon)) => (
+                format!("{lat:.*}", (d + 5).min(8)),
+                format!("{lon:.*}", (d + 5).min(8)),
+            ),
+            _ => (format!("{:.*}", d, r.x), format!("{:.*}", d, r.y)),
+        };
+        let bias_d = r
+            .sd_bias_deg
+            .map_or(2, |s| decimals_for(Some(s)).max(1));
+        let (ell, at) = match r.ellipse95 {
+            Some(e) => (
+                format!(
+                    "{} x {}",
+                    fmt_sig(e.semi_major_m, 3),
+                    fmt_sig(e.semi_minor_m, 3)
+                ),
+                format!("{:.0}", e.orientation_deg),
+            ),
+            None => ("-".into(), "-".into()),
+        };
+        let mut marks = Vec::new();
+        for w in r.status_reasons.iter().chain(&r.warnings) {
+            marks.push(note(format!("{}: {w}", r.id)));
+        }
+        if r.n_skipped > 0 {
+            let why: Vec<String> = r
+                .skipped
+                .iter()
+                .map(|g| format!("{} {}", g.count, g.message))
+                .collect();
+            marks.push(note(format!(
+                "{}: {} report(s) skipped: {}",
+                r.id,
+                r.n_skipped,
+                why.join("; ")
+            )));
+        }
+        t.push(vec![
+            r.id.clone(),
+            r.n_reports.to_string(),
+            p,
+            q,
+            format!("{:.*}", bias_d, r.bias_deg),
+            ell,
+            at,
+            r.status.as_str().into(),
+            marks.join(" "),
+        ]);
+    }
+    for f in &done.failed {
+        let mark = note(format!("{}: {}", f.id, f.error));
+        t.push(vec![
+            f.id.clone(),
+            f.n_reports.to_string(),
+            "-".into(),
+            "-".into(),
+            "-".into(),
+            "-".into(),
+            "-".into(),
+            "failed".into(),
+            mark,
+        ]);
+    }
+    let unreliable = done
+        .ok
+        .iter()
+        .filter(|r| r.status == senloc_io::Status::Unreliable)
+        .count();
+    let mut out = t.render();
+    out.push_str(&format!(
+        "\n{} sensors: {} located, {} unreliable, {} failed. 95% ellipse: semi-axes (m) and the \
+         compass direction of the major axis. Bias: reported minus true bearing{}.\n",
+        done.ok.len() + done.failed.len(),
+        done.ok.len() - unreliable,
+        unreliable,
+        done.failed.len(),
+        if geo { ", against true north" } else { "" }
+    ));
+    if !notes.is_empty() {
+        out.push('\n');
+        for (k, n) in notes.iter().enumerate() {
+            out.push_str(&format!("[{}] {n}\n", k + 1));
+        }
+    }
+    out
 }

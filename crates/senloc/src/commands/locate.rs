@@ -12,6 +12,7 @@ use senloc_core::warning::Hint;
 use senloc_io::Status;
 
 pub use super::input::{InputArgs, SoundArgs};
+use std::io::IsTerminal;
 use std::path::Path;
 use std::path::PathBuf;
 
@@ -46,9 +47,35 @@ pub enum LocateFormat {
     Geojson,
     /// KML for Google Earth: the same features.
     Kml,
+    /// A table for reading: id, position, bias, 95% ellipse, status, notes.
+    Table,
 }
 
+/// What `locate --help` says after the options.
+const LOCATE_AFTER_HELP: &str = "\
+Reports are judged by their emission time at the sensor's estimate: one emitted more than
+1 s before the track's first fix or after its last, or inside a track gap longer than
+--max-gap, is skipped and counted in the sensor's n_skipped with the reason, never an
+error. Bad rows stop the run with all of them listed, or are skipped and counted with
+--skip-bad-rows.
+
+The 95% ellipse (ml) is d' C^-1 d <= k2: k2 = 5.991, the chi-square quantile, when the
+noise is known (--sigma, a sigma column, --k1 with an snr column); k2 = 2 F(2, dof) when
+it is estimated from the residuals.
+
+Each sensor gets a status: located; unreliable (an answer is given, with the reasons it
+cannot be trusted: no degrees of freedom left for the noise (the ellipse is then left
+out), fewer than 3, a bias standard deviation over 30 degrees, a 95% ellipse larger than
+the sensor's distance to the track, no convergence, or with --method classic a triplet
+bias spread over 30 degrees or the Cramér-Rao ellipse at its answer larger than that
+distance); failed (no answer, with the reason). Every sensor appears in every format.
+
+Exit codes: 0 every sensor located; 3 the results were written but some sensors failed or
+are unreliable; 2 bad input or usage, nothing written; 1 an internal error (a file that
+cannot be written, ...).";
+
 #[derive(Debug, clap::Args)]
+#[command(after_help = LOCATE_AFTER_HELP)]
 pub struct LocateArgs {
     #[command(flatten)]
     pub input: InputArgs,
@@ -108,8 +135,10 @@ pub struct LocateArgs {
     /// Increment factor M of the bias triplets (chains step by 1 + NREP/M reports); classic.
     #[arg(long, default_value_t = 4)]
     pub increment: usize,
-    #[arg(long, value_enum, default_value_t = LocateFormat::Json)]
-    pub format: LocateFormat,
+    /// The output format (default: a table when standard output is a terminal, JSON
+    /// when it is piped or goes to --output).
+    #[arg(long, value_enum)]
+    pub format: Option<LocateFormat>,
     /// Write the results here instead of standard output.
     #[arg(long)]
     pub output: Option<PathBuf>,
@@ -232,6 +261,7 @@ impl From<LocateFormat> for ResultFormat {
             LocateFormat::Csv => ResultFormat::Csv,
             LocateFormat::Geojson => ResultFormat::Geojson,
             LocateFormat::Kml => ResultFormat::Kml,
+            LocateFormat::Table => ResultFormat::Table,
         }
     }
 }
@@ -266,7 +296,11 @@ pub fn cli_hint(h: Hint) -> Option<String> {
 pub fn run(a: &LocateArgs) -> Result<(), Failure> {
     let settings = settings_from_args(a)?;
     let options = a.input.load_options();
-    let format = ResultFormat::from(a.format);
+    let format = match a.format {
+        Some(f) => ResultFormat::from(f),
+        None if a.output.is_none() && std::io::stdout().is_terminal() => ResultFormat::Table,
+        None => ResultFormat::Json,
+    };
     if a.rays && !format.is_geographic() {
         return Err(Failure::Data(anyhow!(
             "--rays draws bearing rays in --format geojson or kml"
