@@ -201,9 +201,7 @@ pub fn located_table(done: &Located) -> String {
             ),
             _ => (format!("{:.*}", d, r.x), format!("{:.*}", d, r.y)),
         };
-        let bias_d = r
-            .sd_bias_deg
-            .map_or(2, |s| decimals_for(Some(s)).max(1));
+        let bias_d = r.sd_bias_deg.map_or(2, |s| decimals_for(Some(s)).max(1));
         let (ell, at) = match r.ellipse95 {
             Some(e) => (
                 format!(

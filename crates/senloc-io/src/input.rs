@@ -28,11 +28,11 @@ use crate::badrows::{BadRow, BadRows};
 use crate::dataset::{Dataset, LoadSkip, LoadSkipReason, SensorReports, assemble_in};
 use crate::error::InputError;
 use crate::geo::LocalFrame;
-use crate::reports::{TimedReport, read_reports_all};
+use crate::reports::{TimedReport, read_reports_all_in};
 use crate::time::{
     RFC3339_EXAMPLE, TimeKind, TimeValue, UtcTime, add_seconds, floor_second, seconds_between,
 };
-use crate::track::{NamedTrack, SamplePos, TrackFile, TrackFormat, TrackSet, read_track_file};
+use crate::track::{NamedTrack, SamplePos, TrackFile, TrackFormat, TrackSet, read_track_file_in};
 
 /// The largest gap (s) between two fixes of a GPS track that a report may fall in, unless
 /// told otherwise.
@@ -63,6 +63,8 @@ pub struct LoadOptions {
     /// The largest track gap (s) a report may fall in; `None`: [`DEFAULT_MAX_GAP_S`] for
     /// GPS (WGS84) tracks, no check for local x, y tracks.
     pub max_gap: Option<f64>,
+    /// The UTC offset of the times, in reports or CSV tracks, that give none.
+    pub time_zone: Option<crate::time::Zone>,
     /// Skip the reports' bad rows (counted against their sensors, and kept in
     /// [`Loaded::bad_rows`]) instead of failing with all of them listed.
     pub skip_bad_rows: bool,
@@ -126,7 +128,7 @@ pub fn load(
     let Some(first_track) = track_paths.first() else {
         return Err(InputError::new(reports_path, "no track file given").into());
     };
-    let (reports, bad_rows) = read_reports_all(reports_path)?;
+    let (reports, bad_rows) = read_reports_all_in(reports_path, o.time_zone)?;
     if !bad_rows.is_empty() && !o.skip_bad_rows {
         return Err(BadRows {
             file: reports_path.to_path_buf(),
@@ -137,7 +139,7 @@ pub fn load(
     }
     let files: Vec<TrackFile> = track_paths
         .iter()
-        .map(|p| read_track_file(p, o.track_format))
+        .map(|p| read_track_file_in(p, o.track_format, o.time_zone))
         .collect::<Result<_, _>>()?;
     let mut notes: Vec<String> = files.iter().flat_map(|f| f.notes.clone()).collect();
 

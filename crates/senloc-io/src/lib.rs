@@ -4,6 +4,7 @@
 pub mod badrows;
 pub mod dataset;
 pub mod error;
+pub mod files;
 pub mod geo;
 pub mod gis;
 pub mod gpswrite;

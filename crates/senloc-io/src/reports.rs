@@ -134,7 +134,15 @@ pub fn parse_reports_timed(text: &str, path: &Path) -> Result<Vec<TimedReport>, 
 /// Reads a reports CSV file, going on past bad rows: the good reports and every bad row,
 /// each counted against its sensor where that can be read.
 pub fn read_reports_all(path: &Path) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
-    parse_reports_all(&crate::read_text(path)?, path)
+    read_reports_all_in(path, None)
+}
+
+/// [`read_reports_all`], with the zone of times that give no UTC offset.
+pub fn read_reports_all_in(
+    path: &Path,
+    zone: Option<crate::time::Zone>,
+) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
+    parse_reports_all_in(&crate::read_text(path)?, path, zone)
 }
 
 /// A number of a row within `[lo, hi]`, or the row's error naming the range.
@@ -165,7 +173,16 @@ pub fn parse_reports_all(
     text: &str,
     path: &Path,
 ) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
-    let t = table::parse_table(text, path, REPORT_COLUMNS, "reports")?;
+    parse_reports_all_in(text, path, None)
+}
+
+/// [`parse_reports_all`], with the zone of times that give no UTC offset.
+pub fn parse_reports_all_in(
+    text: &str,
+    path: &Path,
+    zone: Option<crate::time::Zone>,
+) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
+    let t = table::parse_table(text, path, REPORT_COLUMNS, "reports")?.with_zone(zone);
     let (rows, mut bad) = t.map_rows_all("sensor", |row| {
         let sensor = row.required_text("sensor")?.to_string();
         let target = row.text("target")?.map(str::to_string);

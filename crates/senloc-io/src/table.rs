@@ -30,6 +30,8 @@ pub(crate) struct Table<'a> {
     data_start: usize,
     lines: LineIndex<'a>,
     what: String,
+    /// The zone of times that give no UTC offset.
+    zone: Option<time::Zone>,
 }
 
 /// `what` names the things the rows are ("reports", "track samples") in the message for a
@@ -73,6 +75,7 @@ pub(crate) fn parse_table<'a>(
         data_start,
         lines,
         what: what.to_string(),
+        zone: None,
     })
 }
 
@@ -196,6 +199,12 @@ fn reader_builder(headers: bool) -> csv::ReaderBuilder {
 const CHUNK_BYTES: usize = 1 << 20;
 
 impl<'a> Table<'a> {
+    /// The table with `zone` for its times that give no UTC offset.
+    pub fn with_zone(mut self, zone: Option<time::Zone>) -> Self {
+        self.zone = zone;
+        self
+    }
+
     /// Byte ranges of the data section that parse independently: split at line ends,
     /// which is only safe when no field is quoted (a quoted field may hold a line end).
     fn chunks(&self) -> Vec<(usize, usize)> {
@@ -774,7 +783,7 @@ impl Row<'_, '_> {
     /// A time from a required column: seconds, or an RFC 3339 time.
     pub fn time(&self, name: &str) -> Result<TimeValue, InputError> {
         let v = self.required_text(name)?;
-        time::parse_time(v).map_err(|m| {
+        time::parse_time_in(v, self.table.zone).map_err(|m| {
             // The time reader's message quotes the value whole; a long one is cut here.
             let m = if v.chars().nth(SHOWN_CHARS).is_some() {
                 m.replacen(&format!("'{v}'"), &show_value(v), 1)

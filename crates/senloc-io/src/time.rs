@@ -58,10 +58,53 @@ impl TimeKind {
 /// An example shown in messages about times.
 pub const RFC3339_EXAMPLE: &str = "2024-05-14T09:30:07.25Z";
 
+/// A UTC offset for times that give none (`+02:00`, `-05:30`, `Z`), as a clock on the
+/// wall of the field would show them.
+pub type Zone = chrono::FixedOffset;
+
+/// Parses a zone: `Z`, `UTC`, `+HH:MM`, `-HH:MM`, `+HHMM` or `+HH`.
+pub fn parse_zone(text: &str) -> Result<Zone, String> {
+    let t = text.trim();
+    if t.eq_ignore_ascii_case("z") || t.eq_ignore_ascii_case("utc") {
+        return Zone::east_opt(0).ok_or_else(|| "no zone".to_string());
+    }
+    let bad = || format!("'{t}' is no UTC offset; expected e.g. +02:00, -05:30 or Z");
+    let (sign, rest) = match t.as_bytes().first() {
+        Some(b'+') => (1, &t[1..]),
+        Some(b'-') => (-1, &t[1..]),
+        _ => return Err(bad()),
+    };
+    let digits: String = rest.chars().filter(|c| *c != ':').collect();
+    let (h, m) = match digits.len() {
+        2 => (digits.parse::<i32>().map_err(|_| bad())?, 0),
+        4 => (
+            digits[..2].parse::<i32>().map_err(|_| bad())?,
+            digits[2..].parse::<i32>().map_err(|_| bad())?,
+        ),
+        _ => return Err(bad()),
+    };
+    if h > 14 || m > 59 {
+        return Err(bad());
+    }
+    Zone::east_opt(sign * (h * 3600 + m * 60)).ok_or_else(bad)
+}
+
 /// A time from a table cell: a finite number of seconds, or an RFC 3339 time with its
 /// offset. The error is the message, without a location.
 pub fn parse_time(text: &str) -> Result<TimeValue, String> {
+    parse_time_in(text, None)
+}
+
+/// [`parse_time`], with the zone of times that give no UTC offset of their own.
+pub fn parse_time_in(text: &str, zone: Option<Zone>) -> Result<TimeValue, String> {
     let text = text.trim();
+    if let Some(n) = zoneless(text) {
+        return match zone.map(|z| (z, n.and_local_timezone(z))) {
+            Some((_, chrono::LocalResult::Single(d))) => Ok(TimeValue::Utc(d.with_timezone(&Utc))),
+            Some((z, _)) => Err(format!("'{text}' is not a time in the zone {z}")),
+            None => Err(format!("'{text}' has no UTC offset: {NO_OFFSET_FIX}")),
+        };
+    }
     match text.parse::<f64>() {
         Ok(s) if s.is_finite() => return Ok(TimeValue::Seconds(s)),
         Ok(_) => return Err(format!("'{text}' is not a finite number")),
@@ -72,6 +115,17 @@ pub fn parse_time(text: &str) -> Result<TimeValue, String> {
     })
 }
 
+/// What to do about a time with no UTC offset.
+const NO_OFFSET_FIX: &str = "add Z for UTC, e.g. 2024-05-14T09:30:07.25Z, or give the zone of \
+                             such times (--time-zone +02:00)";
+
+/// A date and time with no UTC offset, as `2024-05-14T11:30:00` or `2024-05-14 11:30:00`.
+fn zoneless(text: &str) -> Option<NaiveDateTime> {
+    ["%Y-%m-%dT%H:%M:%S%.f", "%Y-%m-%d %H:%M:%S%.f"]
+        .iter()
+        .find_map(|f| NaiveDateTime::parse_from_str(text, f).ok())
+}
+
 /// An RFC 3339 time such as `2024-05-14T09:30:07.25Z` or `...+02:00`.
 pub fn parse_rfc3339(text: &str) -> Result<UtcTime, String> {
     let text = text.trim();
@@ -80,12 +134,8 @@ pub fn parse_rfc3339(text: &str) -> Result<UtcTime, String> {
         Err(e) => {
             // A time without its zone is the commonest slip; say so rather than "premature
             // end of input".
-            if NaiveDateTime::parse_from_str(text, "%Y-%m-%dT%H:%M:%S%.f").is_ok()
-                || NaiveDateTime::parse_from_str(text, "%Y-%m-%d %H:%M:%S%.f").is_ok()
-            {
-                Err(format!(
-                    "the time has no UTC offset; add Z for UTC, e.g. {RFC3339_EXAMPLE}"
-                ))
+            if zoneless(text).is_some() {
+                Err(format!("the time has no UTC offset: {NO_OFFSET_FIX}"))
             } else {
                 Err(format!("{e}; expected e.g. {RFC3339_EXAMPLE}"))
             }
@@ -142,6 +192,31 @@ mod tests {
     }
 
     #[test]
+    fn zones_apply_to_times_without_one() {
+        let z = parse_zone("+02:00").unwrap();
+        assert_eq!(parse_zone("+0200").unwrap(), z);
+        assert_eq!(parse_zone("Z").unwrap().local_minus_utc(), 0);
+        assert_eq!(parse_zone("-05:30").unwrap().local_minus_utc(), -19_800);
+        assert!(parse_zone("2").is_err() && parse_zone("+25:00").is_err());
+        let t = parse_time_in("2024-05-14T11:30:00", Some(z)).unwrap();
+        assert_eq!(
+            t,
+            TimeValue::Utc(parse_rfc3339("2024-05-14T09:30:00Z").unwrap())
+        );
+        // A time with its own offset keeps it.
+        let t = parse_time_in("2024-05-14T11:30:00+01:00", Some(z)).unwrap();
+        assert_eq!(
+            t,
+            TimeValue::Utc(parse_rfc3339("2024-05-14T10:30:00Z").unwrap())
+        );
+        let e = parse_time_in("2024-05-14T11:30:00", None).unwrap_err();
+        assert!(
+            e.contains("add Z for UTC") && e.contains("--time-zone"),
+            "{e}"
+        );
+    }
+
+    #[test]
     fn seconds_and_rfc3339_cells() {
         assert_eq!(parse_time(" 12.5 "), Ok(TimeValue::Seconds(12.5)));
         assert_eq!(
@@ -151,7 +226,7 @@ mod tests {
         let t = parse_time("2024-05-14T11:30:07.25+02:00").unwrap();
         assert_eq!(t, TimeValue::Utc(utc("2024-05-14T09:30:07.250Z")));
         let e = parse_time("2024-05-14T09:30:07").unwrap_err();
-        assert!(e.contains("no UTC offset; add Z"), "{e}");
+        assert!(e.contains("no UTC offset: add Z"), "{e}");
         let e = parse_time("abc").unwrap_err();
         assert!(
             e.starts_with("'abc' is neither a number of seconds nor an RFC 3339 time"),

@@ -186,9 +186,18 @@ fn bad_rows_are_all_named_in_one_run_and_skipped_on_request() {
     assert!(o.stdout.is_empty());
     let e = stderr(&o);
     assert!(e.contains("3 bad rows"), "{e}");
-    assert!(e.contains("messy.csv:21: field 'bearing': '2 63' is not a number"), "{e}");
-    assert!(e.contains("messy.csv:61: field 'bearing': 'NaN' is not a finite number"), "{e}");
-    assert!(e.contains("messy.csv:81: this row has 1 fields but the header has 5"), "{e}");
+    assert!(
+        e.contains("messy.csv:21: field 'bearing': '2 63' is not a number"),
+        "{e}"
+    );
+    assert!(
+        e.contains("messy.csv:61: field 'bearing': 'NaN' is not a finite number"),
+        "{e}"
+    );
+    assert!(
+        e.contains("messy.csv:81: this row has 1 fields but the header has 5"),
+        "{e}"
+    );
     assert!(e.contains("--skip-bad-rows"), "{e}");
 
     let rejects = d.path().join("rejects.csv");
@@ -207,7 +216,10 @@ fn bad_rows_are_all_named_in_one_run_and_skipped_on_request() {
             .clone()
     };
     assert_eq!(by_id("DR100")["skipped"][0]["reason"], "bad_row");
-    assert_eq!(by_id("DR100")["skipped"][0]["lines"], serde_json::json!([21]));
+    assert_eq!(
+        by_id("DR100")["skipped"][0]["lines"],
+        serde_json::json!([21])
+    );
     assert_eq!(by_id("DR500")["skipped"][0]["reason"], "bad_row");
     assert_eq!(by_id("DR1000")["skipped"][0]["reason"], "weight_zero");
     assert_eq!(v["unattributed_bad_rows"], 1);
@@ -280,7 +292,10 @@ fn crlb_and_plot_work_in_the_frame_of_locate() {
     // The truth in lat/lon, or in metres with the simulation's own origin: one bound.
     let latlon = bound(s(&d.path().join("truth-latlon.csv")), &[]);
     let metres = bound(s(&d.path().join("truth.csv")), &["--origin", "45.07,7.68"]);
-    assert!((latlon - metres).abs() < 1e-3 * metres, "{latlon} vs {metres}");
+    assert!(
+        (latlon - metres).abs() < 1e-3 * metres,
+        "{latlon} vs {metres}"
+    );
     // And it is the bound of DR100 100 m from the track, about a metre at 0.5 degree.
     assert!(latlon > 0.2 && latlon < 3.0, "{latlon}");
 
@@ -370,7 +385,11 @@ fn too_few_reports_is_unreliable_with_no_ellipse_and_exit_3() {
             .starts_with("3 reports fix 3 unknowns exactly: no uncertainty can be estimated"),
         "{dr500}"
     );
-    assert!(stderr(&o).contains("sensor 'DR500' is unreliable"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("sensor 'DR500' is unreliable"),
+        "{}",
+        stderr(&o)
+    );
     // Every sensor is in the CSV too, with its status.
     let o = senloc(&[
         "locate",
@@ -384,7 +403,10 @@ fn too_few_reports_is_unreliable_with_no_ellipse_and_exit_3() {
     assert_eq!(o.status.code(), Some(3));
     let csv = String::from_utf8(o.stdout).unwrap();
     assert_eq!(csv.lines().count(), 4, "{csv}");
-    assert!(csv.lines().any(|l| l.starts_with("DR500,") && l.contains(",unreliable,")));
+    assert!(
+        csv.lines()
+            .any(|l| l.starts_with("DR500,") && l.contains(",unreliable,"))
+    );
 }
 
 #[test]
@@ -414,7 +436,15 @@ fn one_wild_bearing_under_least_squares_is_named_with_the_robust_fix() {
     let r = dir.path().join("wild.csv");
     std::fs::write(&r, lines.join("\n") + "\n").unwrap();
     let track = dir.path().join("track.csv");
-    let o = senloc(&["locate", "--reports", s(&r), "--track", s(&track), "--format", "json"]);
+    let o = senloc(&[
+        "locate",
+        "--reports",
+        s(&r),
+        "--track",
+        s(&track),
+        "--format",
+        "json",
+    ]);
     let e = stderr(&o);
     assert!(
         e.contains("sensor 'DR500': 1 of") && e.contains("--loss huber or --loss andrews"),
@@ -422,7 +452,14 @@ fn one_wild_bearing_under_least_squares_is_named_with_the_robust_fix() {
     );
     // Under Huber the bearing is down-weighted, and said so since it moved the answer.
     let o = senloc(&[
-        "locate", "--reports", s(&r), "--track", s(&track), "--format", "json", "--loss",
+        "locate",
+        "--reports",
+        s(&r),
+        "--track",
+        s(&track),
+        "--format",
+        "json",
+        "--loss",
         "huber",
     ]);
     let e = stderr(&o);
@@ -501,7 +538,11 @@ fn every_field_written_is_documented() {
     let text = std::fs::read_to_string(&reports).unwrap();
     // One bad row and one the reader cannot attribute, so the skip fields appear.
     let messy = p("messy.csv");
-    std::fs::write(&messy, format!("{text}DR100,T1,2024-05-14T09:31:00Z,x,1\nstray\n")).unwrap();
+    std::fs::write(
+        &messy,
+        format!("{text}DR100,T1,2024-05-14T09:31:00Z,x,1\nstray\n"),
+    )
+    .unwrap();
     let track = p("track.gpx");
     let base = |extra: &[&str]| {
         let mut a = vec![
@@ -534,7 +575,11 @@ fn every_field_written_is_documented() {
         base(&["--format", "json", "--method", "classic"]),
         base(&["--format", "geojson", "--rays"]),
     ] {
-        assert!(o.status.code().is_some_and(|c| c == 0 || c == 3), "{}", stderr(&o));
+        assert!(
+            o.status.code().is_some_and(|c| c == 0 || c == 3),
+            "{}",
+            stderr(&o)
+        );
         keys(&json(&o), &mut fields);
     }
     fields.extend(csv_header(&base(&["--format", "csv"])));
@@ -573,4 +618,111 @@ fn every_field_written_is_documented() {
         missing.is_empty(),
         "fields written but not in docs/output.md: {missing:?}"
     );
+}
+
+#[test]
+fn outputs_never_overwrite_inputs_and_a_plot_file_is_named_as_such() {
+    let d = geodetic();
+    let reports = d.path().join("reports-utc.csv");
+    let before = std::fs::read(&reports).unwrap();
+    let track = d.path().join("track.gpx");
+    for (flag, target) in [("--output", &reports), ("--residuals", &track)] {
+        let o = senloc(&[
+            "locate",
+            "--reports",
+            s(&reports),
+            "--track",
+            s(&track),
+            flag,
+            s(target),
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(
+            stderr(&o).contains("never writes over an input"),
+            "{}",
+            stderr(&o)
+        );
+    }
+    assert_eq!(std::fs::read(&reports).unwrap(), before);
+    let out = d.path().join("same.json");
+    let o = senloc(&[
+        "locate",
+        "--reports",
+        s(&reports),
+        "--track",
+        s(&track),
+        "--output",
+        s(&out),
+        "--residuals",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("each output needs its own file"),
+        "{}",
+        stderr(&o)
+    );
+    let file = d.path().join("notes.txt");
+    std::fs::write(&file, "a file").unwrap();
+    let o = senloc(&[
+        "locate",
+        "--reports",
+        s(&reports),
+        "--track",
+        s(&track),
+        "--plot",
+        s(&file),
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("this is a file, not a folder"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn other_tools_column_names_and_zoneless_times_with_a_zone() {
+    let d = geodetic();
+    let text = std::fs::read_to_string(d.path().join("reports-utc.csv")).unwrap();
+    // Another tool's names, and times on the field's wall clock (UTC+2) without a zone.
+    let mut out = String::from("sensor_id,target,timestamp,azimuth,weight\n");
+    for l in text.lines().skip(1) {
+        let f: Vec<&str> = l.split(',').collect();
+        let t = senloc_io::time::parse_rfc3339(f[2]).unwrap();
+        let t = senloc_io::time::add_seconds(t, 7200.0).unwrap();
+        let local = senloc_io::time::format_utc(t)
+            .trim_end_matches('Z')
+            .to_string();
+        out.push_str(&format!("{},{},{local},{},{}\n", f[0], f[1], f[3], f[4]));
+    }
+    let r = d.path().join("other.csv");
+    std::fs::write(&r, out).unwrap();
+    let track = d.path().join("track.gpx");
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "locate",
+            "--reports",
+            s(&r),
+            "--track",
+            s(&track),
+            "--ground-alt",
+            "250",
+            "--format",
+            "json",
+        ];
+        a.extend_from_slice(extra);
+        senloc(&a)
+    };
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(
+        e.contains("field 'timestamp': '2024-05-14T11:30:") && e.contains("has no UTC offset"),
+        "{e}"
+    );
+    assert!(e.contains("--time-zone"), "{e}");
+    let o = run(&["--time-zone", "+02:00"]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert_eq!(json(&o)["sensors"].as_array().unwrap().len(), 3);
 }

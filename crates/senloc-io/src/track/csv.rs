@@ -75,6 +75,15 @@ struct Group {
 /// Parses a track CSV of either kind: `x`, `y` columns give local metres, `lat`, `lon`
 /// columns WGS84; `time` is seconds or RFC 3339 (one kind per file).
 pub fn parse_track_csv(text: &str, path: &Path) -> Result<Vec<RawTrack>, InputError> {
+    parse_track_csv_in(text, path, None)
+}
+
+/// [`parse_track_csv`], with the zone of times that give no UTC offset.
+pub fn parse_track_csv_in(
+    text: &str,
+    path: &Path,
+    zone: Option<crate::time::Zone>,
+) -> Result<Vec<RawTrack>, InputError> {
     let header = table::header_names(text);
     let geodetic = header.iter().any(|h| h == "lat" || h == "lon");
     let columns = if geodetic {
@@ -82,7 +91,7 @@ pub fn parse_track_csv(text: &str, path: &Path) -> Result<Vec<RawTrack>, InputEr
     } else {
         TRACK_COLUMNS
     };
-    let t = table::parse_table(text, path, columns, "track samples")?;
+    let t = table::parse_table(text, path, columns, "track samples")?.with_zone(zone);
     let rows = t.map_rows(|row| {
         let time = row.time("time")?;
         if let TimeValue::Seconds(s) = time {

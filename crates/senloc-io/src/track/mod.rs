@@ -157,7 +157,16 @@ pub fn detect_format(text: &str) -> TrackFormat {
 
 /// Reads a track file of any format; `format` overrides the choice by content.
 pub fn read_track_file(path: &Path, format: Option<TrackFormat>) -> Result<TrackFile, InputError> {
-    parse_track_file(&read_text(path)?, path, format)
+    read_track_file_in(path, format, None)
+}
+
+/// [`read_track_file`], with the zone of CSV times that give no UTC offset.
+pub fn read_track_file_in(
+    path: &Path,
+    format: Option<TrackFormat>,
+    zone: Option<crate::time::Zone>,
+) -> Result<TrackFile, InputError> {
+    parse_track_file_in(&read_text(path)?, path, format, zone)
 }
 
 /// Parses the text of a track file of any format; `path` is used in messages.
@@ -166,11 +175,21 @@ pub fn parse_track_file(
     path: &Path,
     format: Option<TrackFormat>,
 ) -> Result<TrackFile, InputError> {
+    parse_track_file_in(text, path, format, None)
+}
+
+/// [`parse_track_file`], with the zone of CSV times that give no UTC offset.
+pub fn parse_track_file_in(
+    text: &str,
+    path: &Path,
+    format: Option<TrackFormat>,
+    zone: Option<crate::time::Zone>,
+) -> Result<TrackFile, InputError> {
     let format = format.unwrap_or_else(|| detect_format(text));
     let (tracks, notes) = match format {
         TrackFormat::Gpx => gpx::parse_gpx(text, path)?,
         TrackFormat::Nmea => nmea::parse_nmea(text, path)?,
-        TrackFormat::Csv => (parse_track_csv(text, path)?, Vec::new()),
+        TrackFormat::Csv => (csv::parse_track_csv_in(text, path, zone)?, Vec::new()),
     };
     Ok(TrackFile {
         path: path.to_path_buf(),

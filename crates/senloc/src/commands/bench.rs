@@ -174,9 +174,22 @@ fn locate(
             "expected 1 to 1,000,000 sensors and 3 to 10,000 reports per sensor"
         )));
     }
-    let dir = out.unwrap_or_else(|| {
-        std::env::temp_dir().join(format!("senloc-bench-{}", std::process::id()))
-    });
+    // A temporary folder, removed when the benchmark ends (or fails), unless --out
+    // keeps the files.
+    let temp = match &out {
+        Some(_) => None,
+        None => Some(
+            tempfile::Builder::new()
+                .prefix("senloc-bench-")
+                .tempdir()
+                .other_ctx("making a temporary folder")?,
+        ),
+    };
+    let dir = match (&out, &temp) {
+        (Some(d), _) => d.clone(),
+        (None, Some(t)) => t.path().to_path_buf(),
+        (None, None) => return Err(Failure::Other(anyhow!("no folder for the benchmark"))),
+    };
     let t0 = Instant::now();
     let scenario = big_field(n, per)?;
     let sim = senloc_sim::simulate(&scenario, seed).data_ctx("simulating the field")?;
@@ -220,11 +233,13 @@ fn locate(
     std::fs::write(dir.join("results.json"), &buf).other_ctx("writing results.json")?;
     let total = t1.elapsed().as_secs_f64();
     let nrep = sim.reports.len();
+    let truth: std::collections::HashMap<&str, &senloc_sim::simulate::Truth> =
+        sim.truth.iter().map(|t| (t.sensor.as_str(), t)).collect();
     let errs: Vec<f64> = done
         .ok
         .iter()
         .filter_map(|r| {
-            let t = sim.truth.iter().find(|t| t.sensor == r.id)?;
+            let t = truth.get(r.id.as_str())?;
             Some((r.x - t.x).hypot(r.y - t.y))
         })
         .collect();
@@ -234,7 +249,7 @@ fn locate(
          read and check {t_parse:.3} s, solve {t_solve:.3} s, write {:.3} s; total {total:.3} s on {} \
          threads: {:.0} reports/s, {:.0} sensors/s\n\
          {} located, {} failed, mean radial error {mean_err:.2} m\n\
-         files in {} (time the CLI itself with: senloc locate --reports {} --track {} --output /dev/null)",
+         {}",
         if method == Method::Ml {
             "ml"
         } else {
@@ -248,9 +263,19 @@ fn locate(
         sim.truth.len() as f64 / total,
         done.ok.len(),
         done.failed.len(),
-        dir.display(),
-        reports.display(),
-        track.display()
+        if temp.is_some() {
+            "the generated files are removed (give --out DIR to keep them, and time the CLI \
+             itself on them)"
+                .to_string()
+        } else {
+            format!(
+                "files in {} (time the CLI itself with: senloc locate --reports {} --track {} \
+                 --output /dev/null)",
+                dir.display(),
+                reports.display(),
+                track.display()
+            )
+        }
     );
     Ok(())
 }

@@ -74,6 +74,13 @@ fn settings(a: &FixArgs) -> Result<FixSettings, Failure> {
 }
 
 pub fn run(a: &FixArgs) -> Result<(), Failure> {
+    if let Some(out) = &a.output {
+        senloc_io::files::check_outputs(
+            &[("--observations", a.observations.as_path())],
+            &[("--output", out.as_path())],
+        )
+        .map_err(|e| Failure::Data(anyhow!(e)))?;
+    }
     let settings = settings(a)?;
     let format = match a.format {
         Some(f) => FixFormat::from(f),

@@ -53,6 +53,10 @@ pub struct InputArgs {
     /// reports in seconds beside a GPS track.
     #[arg(long, value_parser = parse_epoch)]
     pub time_epoch: Option<UtcTime>,
+    /// The UTC offset (e.g. +02:00, -05:30, Z) of RFC 3339 times that give none, in the
+    /// reports and CSV tracks (GPX times without one are UTC, as the GPX schema says).
+    #[arg(long, allow_hyphen_values = true, value_parser = senloc_io::time::parse_zone)]
+    pub time_zone: Option<senloc_io::time::Zone>,
     /// The longest gap (s) between track fixes the track is trusted across (default 10 for
     /// GPS tracks; x, y tracks are checked only when this is given): reports emitted in a
     /// longer gap are skipped and counted.
@@ -82,6 +86,7 @@ impl InputArgs {
             ground_alt: self.ground_alt,
             time_offset: self.time_offset,
             time_epoch: self.time_epoch,
+            time_zone: self.time_zone,
             max_gap: self.max_gap,
             skip_bad_rows: self.skip_bad_rows,
         }

@@ -293,7 +293,37 @@ pub fn cli_hint(h: Hint) -> Option<String> {
     )
 }
 
+/// Refuses, before anything is read or written, outputs over the inputs or each other, and
+/// a plot folder that is a file.
+fn check_files(a: &LocateArgs) -> Result<(), Failure> {
+    let mut inputs: Vec<(&str, &Path)> = vec![("--reports", a.input.reports.as_path())];
+    inputs.extend(a.input.track.iter().map(|t| ("--track", t.as_path())));
+    let mut outputs: Vec<(&str, &Path)> = Vec::new();
+    for (flag, p) in [
+        ("--output", &a.output),
+        ("--residuals", &a.residuals),
+        ("--rejects", &a.input.rejects),
+        ("--plot", &a.plot),
+    ] {
+        if let Some(p) = p {
+            outputs.push((flag, p.as_path()));
+        }
+    }
+    senloc_io::files::check_outputs(&inputs, &outputs).map_err(|e| Failure::Data(anyhow!(e)))?;
+    if let Some(dir) = &a.plot {
+        if dir.exists() && !dir.is_dir() {
+            return Err(Failure::Data(anyhow!(
+                "--plot {}: this is a file, not a folder: the plots are written into a folder \
+                 (made if missing); give a folder's name",
+                dir.display()
+            )));
+        }
+    }
+    Ok(())
+}
+
 pub fn run(a: &LocateArgs) -> Result<(), Failure> {
+    check_files(a)?;
     let settings = settings_from_args(a)?;
     let options = a.input.load_options();
     let format = match a.format {

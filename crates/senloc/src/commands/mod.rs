@@ -30,13 +30,15 @@ pub fn run(cli: Cli) -> Result<(), Failure> {
     }
 }
 
-/// Writes a command's output to `output`, or to standard output when none is given; a
-/// reader that stops early (`| head`) is no failure.
+/// Writes a command's output to `output` (atomically: a temporary file, then a rename), or
+/// to standard output when none is given; a reader that stops early (`| head`) is no
+/// failure.
 pub(crate) fn emit(bytes: &[u8], output: Option<&std::path::Path>) -> Result<(), Failure> {
     use crate::exit::OtherContext;
     use std::io::Write as _;
     if let Some(p) = output {
-        return std::fs::write(p, bytes).other_ctx(format!("writing {}", p.display()));
+        return senloc_io::files::write_atomic(p, bytes)
+            .other_ctx(format!("writing {}", p.display()));
     }
     let mut out = std::io::stdout().lock();
     match out.write_all(bytes).and_then(|()| out.flush()) {
