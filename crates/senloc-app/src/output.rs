@@ -60,9 +60,13 @@ pub enum OutputError {
 /// reported bearing less the frame bias, as long as the horizontal range to the target at
 /// its (approximate) emission time.
 pub fn rays(ds: &Dataset, done: &Located, sound_speed: f64) -> Vec<LocalRay> {
+    // One lookup per located sensor: a search through the sensors for each would be
+    // quadratic in their number.
+    let index: std::collections::HashMap<&str, &senloc_io::SensorReports> =
+        ds.sensors.iter().map(|s| (s.id.as_str(), s)).collect();
     let mut out = Vec::new();
     for r in &done.ok {
-        let Some(sensor) = ds.sensors.iter().find(|s| s.id == r.id) else {
+        let Some(sensor) = index.get(r.id.as_str()) else {
             continue;
         };
         let bias = (r.bias_deg - r.convergence_deg.unwrap_or(0.0)).to_radians();

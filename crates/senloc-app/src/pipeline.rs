@@ -136,25 +136,30 @@ fn skip_groups(
     items: impl IntoIterator<Item = (usize, String, String)>,
 ) -> (usize, Vec<SkipGroup>) {
     let mut groups: Vec<SkipGroup> = Vec::new();
+    // A group per reason and message (a gap each): indexed, so that a track with many gaps
+    // costs no search per report.
+    let mut index: std::collections::HashMap<(String, String), usize> =
+        std::collections::HashMap::new();
     let mut total = 0;
     for (line, code, message) in items {
         total += 1;
-        match groups
-            .iter_mut()
-            .find(|g| g.reason == code && g.message == message)
-        {
-            Some(g) => {
+        match index.get(&(code.clone(), message.clone())) {
+            Some(&k) => {
+                let g = &mut groups[k];
                 g.count += 1;
                 if g.lines.len() < SKIP_LINES_LISTED {
                     g.lines.push(line);
                 }
             }
-            None => groups.push(SkipGroup {
-                reason: code,
-                message,
-                count: 1,
-                lines: vec![line],
-            }),
+            None => {
+                index.insert((code.clone(), message.clone()), groups.len());
+                groups.push(SkipGroup {
+                    reason: code,
+                    message,
+                    count: 1,
+                    lines: vec![line],
+                });
+            }
         }
     }
     (total, groups)
@@ -181,7 +186,6 @@ fn locate_one(ds: &Dataset, i: usize, s: &LocateSettings, residuals: bool, hints
         .skipped
         .iter()
         .map(|k| (k.line, k.reason.code().to_string(), k.reason.to_string()));
-    // Groups stay few (a reason each, a gap each), so the linear search in them is cheap.
     let screened_skips =
         |sk: &[senloc_core::screen::SkippedReport]| -> Vec<(usize, String, String)> {
             sk.iter()

@@ -31,6 +31,14 @@ pub enum Degeneracy {
          reports from a wider stretch of track, or a second leg at an angle, fix it"
     )]
     ParallelLines { cond: f64 },
+    /// The reports' weights (or own sigmas) span more than floating point can weigh
+    /// together.
+    #[error(
+        "the reports' weights (or their own sigmas) span a ratio of {ratio:.1e}, beyond what \
+         can be weighed together: one report would drown all others; check the weight and \
+         sigma columns"
+    )]
+    WeightsOutOfRange { ratio: f64 },
     /// The information of the fit is singular at the answer: some unknown is not fixed.
     #[error(
         "the reports carry no information on the position (or the bias) at the answer: the \

@@ -791,3 +791,268 @@ fn binned_likelihood_estimates_the_noise_beside_the_bins() {
         );
     }
 }
+
+#[test]
+fn extreme_weights_and_sigmas_name_their_true_cause() {
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let base = exact(&tr, (2500.0, 500.0), 0.0, &times(0.0, 110.0, 1.0), C);
+    // One report weighs 1e300 times the others: no floating sum can weigh them together.
+    let mut heavy = base.clone();
+    heavy[10].weight = 1e300;
+    let e = locate_ml(&data(&tr, heavy), &MlOptions::default()).unwrap_err();
+    assert!(
+        e.to_string()
+            .contains("weights (or their own sigmas) span a ratio"),
+        "{e}"
+    );
+    // A sigma of 1e-300 radians beside ordinary ones: the same cause, not parallel lines.
+    let tiny: Vec<Observation> = base
+        .iter()
+        .enumerate()
+        .map(|(i, o)| Observation {
+            sigma: Some(if i == 5 { 1e-300 } else { 0.01 }),
+            ..*o
+        })
+        .collect();
+    let e = locate_ml(&data(&tr, tiny), &MlOptions::default()).unwrap_err();
+    assert!(!e.to_string().contains("parallel"), "{e}");
+}
+
+#[test]
+fn three_reports_with_the_bias_estimated_are_unreliable_with_no_uncertainty() {
+    use senloc_core::reliability::Unreliable;
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let reps = exact(&tr, (2500.0, 500.0), 0.1, &[20.0, 50.0, 80.0], C);
+    let sol = locate_ml(&data(&tr, reps), &MlOptions::default()).unwrap();
+    assert_eq!(sol.dof, 0);
+    assert!(!sol.uncertainty_known());
+    assert_eq!(
+        sol.unreliable,
+        vec![Unreliable::NoNoiseDof { n: 3, unknowns: 3 }]
+    );
+    // Five reports leave 2 degrees of freedom: still too few for the noise to mean much.
+    let noisy: Vec<Observation> = exact(
+        &tr,
+        (2500.0, 500.0),
+        0.1,
+        &[10.0, 30.0, 50.0, 70.0, 90.0],
+        C,
+    )
+    .into_iter()
+    .enumerate()
+    .map(|(i, o)| Observation {
+        bearing: o.bearing + [1e-3, -2e-3, 1.5e-3, -0.5e-3, 1e-3][i],
+        ..o
+    })
+    .collect();
+    let sol = locate_ml(&data(&tr, noisy.clone()), &MlOptions::default()).unwrap();
+    assert!(sol.uncertainty_known());
+    assert!(
+        sol.unreliable.contains(&Unreliable::FewNoiseDof { dof: 2 }),
+        "{:?}",
+        sol.unreliable
+    );
+    // Given the noise, the same reports are located with the chi-square ellipse.
+    let known = MlOptions {
+        sigma: Some(1e-3),
+        ..MlOptions::default()
+    };
+    let sol = locate_ml(&data(&tr, noisy), &known).unwrap();
+    assert!(!sol.sigma_estimated);
+    assert!(
+        !sol.unreliable
+            .iter()
+            .any(|u| matches!(u, Unreliable::FewNoiseDof { .. })),
+        "{:?}",
+        sol.unreliable
+    );
+}
+
+#[test]
+fn an_ellipse_larger_than_the_distance_to_the_track_is_unreliable() {
+    use senloc_core::reliability::Unreliable;
+    // A short stretch of track far from the sensor, with noise: the data cannot fix it.
+    let tr = leg(90.0, 0.0, 0.0, 0.0, 20.0);
+    let reps: Vec<Observation> = exact(
+        &tr,
+        (0.0, 3000.0),
+        0.0,
+        &times(0.0, 6.0, 1.0),
+        f64::INFINITY,
+    )
+    .into_iter()
+    .enumerate()
+    .map(|(i, o)| Observation {
+        bearing: o.bearing + 0.02 * [1.0, -1.0, 0.5, -0.5, 1.0, -1.0, 0.3][i],
+        ..o
+    })
+    .collect();
+    let opts = MlOptions {
+        sound_speed: f64::INFINITY,
+        ..MlOptions::default()
+    };
+    let sol = locate_ml(&data(&tr, reps), &opts).unwrap();
+    assert!(
+        sol.unreliable.iter().any(|u| matches!(
+            u,
+            Unreliable::EllipseBeyondTrack { .. } | Unreliable::BiasSd { .. }
+        )),
+        "{:?} ellipse {:?} closest {}",
+        sol.unreliable,
+        sol.ellipse95(),
+        sol.closest_range_m
+    );
+}
+
+#[test]
+fn reports_emitted_beyond_the_track_are_skipped_by_their_emission_time() {
+    use senloc_core::screen::{SkipReason, locate_screened};
+    // A GPS log of a straight pass that stops at t = 60 s; reports keep arriving until
+    // 75 s. The sensor is 1500 m off: a report received at 62 s left the target at about
+    // 57.6 s, inside the track, while one received at 75 s left it at about 70.5 s.
+    let l = leg(90.0, 0.0, 0.0, 0.0, 30.0);
+    let samples: Vec<TrackSample> = times(0.0, 60.0, 1.0)
+        .iter()
+        .map(|&t| {
+            let p = l.position(t);
+            TrackSample {
+                t,
+                x: p[0],
+                y: p[1],
+                z: p[2],
+            }
+        })
+        .collect();
+    let sampled = Track::Sampled(SampledTrack::new(samples).unwrap());
+    let s = (900.0, 1500.0);
+    let reps = exact(&l, s, 0.05, &times(6.0, 75.0, 1.0), C);
+    let opts = MlOptions {
+        sound_speed: C,
+        ..MlOptions::default()
+    };
+    let d = data(&sampled, reps.clone());
+    let sc = locate_screened(&d, C, |d| locate_ml(d, &opts), |m| [m.x, m.y]);
+    let sol = sc.result.as_ref().unwrap();
+    assert_abs_diff_eq!(sol.x, s.0, epsilon = 1e-3);
+    assert_abs_diff_eq!(sol.y, s.1, epsilon = 1e-3);
+    // Exactly the reports whose emission falls more than 1 s after the last fix.
+    let expected: Vec<f64> = reps
+        .iter()
+        .filter(|o| emission_time(&l, [s.0, s.1, 0.0], o.time, C).unwrap() > 61.0)
+        .map(|o| o.time)
+        .collect();
+    let skipped: Vec<f64> = sc.skipped.iter().map(|k| k.time).collect();
+    assert_eq!(skipped, expected);
+    assert!(!expected.is_empty() && expected[0] > 60.0);
+    // Received after the last fix, yet used: emitted within the track.
+    assert!(
+        reps.iter()
+            .any(|o| o.time > 61.0 && !skipped.contains(&o.time))
+    );
+    for k in &sc.skipped {
+        assert!(
+            matches!(k.reason, SkipReason::EmittedAfterTrack { end: 60.0, .. }),
+            "{k:?}"
+        );
+    }
+    // A gap: the track is trusted across 10 s at most; reports emitted in a 20 s gap go.
+    let samples: Vec<TrackSample> = times(0.0, 60.0, 1.0)
+        .iter()
+        .filter(|&&t| !(20.0..40.0).contains(&t) || t == 20.0)
+        .map(|&t| {
+            let p = l.position(t);
+            TrackSample {
+                t,
+                x: p[0],
+                y: p[1],
+                z: p[2],
+            }
+        })
+        .collect();
+    let gapped = Track::Sampled(SampledTrack::new(samples).unwrap().with_max_gap(10.0));
+    let d = data(&gapped, reps.clone());
+    let sc = locate_screened(&d, C, |d| locate_ml(d, &opts), |m| [m.x, m.y]);
+    assert!(sc.result.is_ok());
+    let in_gap: Vec<f64> = reps
+        .iter()
+        .filter(|o| {
+            let tau = emission_time(&l, [s.0, s.1, 0.0], o.time, C).unwrap();
+            tau > 20.0 && tau < 40.0
+        })
+        .map(|o| o.time)
+        .collect();
+    let gap_skips: Vec<f64> = sc
+        .skipped
+        .iter()
+        .filter(|k| {
+            matches!(
+                k.reason,
+                SkipReason::EmittedInGap {
+                    from: 20.0,
+                    to: 40.0,
+                    ..
+                }
+            )
+        })
+        .map(|k| k.time)
+        .collect();
+    assert_eq!(gap_skips, in_gap);
+    // Shifting the whole scene by 10 m shifts the answer by 10 m and skips the same.
+    let shifted = gapped.translated(10.0, -10.0);
+    let d2 = data(&shifted, reps);
+    let sc2 = locate_screened(&d2, C, |d| locate_ml(d, &opts), |m| [m.x, m.y]);
+    let (a, b) = (sc.result.unwrap(), sc2.result.unwrap());
+    assert_abs_diff_eq!(b.x - a.x, 10.0, epsilon = 1e-6);
+    assert_abs_diff_eq!(b.y - a.y, -10.0, epsilon = 1e-6);
+    assert_eq!(sc.skipped.len(), sc2.skipped.len());
+}
+
+#[test]
+fn snr_weights_follow_eq_35() {
+    // Each report's noise K1 / SNR: scaling every SNR leaves the estimate and its
+    // covariance unchanged with K1 estimated, and with K1 given the covariance is the
+    // bound of the reports' own sigmas K1 / SNR.
+    let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
+    let s = (2500.0, 500.0);
+    let ts = times(0.0, 110.0, 1.0);
+    let reps = exact(&tr, s, 0.0, &ts, C);
+    let with_snr = |k: f64| -> Vec<Observation> {
+        reps.iter()
+            .enumerate()
+            .map(|(i, o)| Observation {
+                bearing: o.bearing + 1e-3 * ((i * 7919 % 13) as f64 - 6.0) / 6.0,
+                snr: Some(k * (1.0 + (i % 5) as f64)),
+                ..*o
+            })
+            .collect()
+    };
+    let a = locate_ml(&data(&tr, with_snr(1.0)), &MlOptions::default()).unwrap();
+    let b = locate_ml(&data(&tr, with_snr(1000.0)), &MlOptions::default()).unwrap();
+    assert_abs_diff_eq!(a.x, b.x, epsilon = 1e-6);
+    assert_abs_diff_eq!(a.cov[0][0], b.cov[0][0], epsilon = 1e-9 * a.cov[0][0]);
+    let k1 = 2e-3;
+    let known = MlOptions {
+        k1: Some(k1),
+        ..MlOptions::default()
+    };
+    let c = locate_ml(&data(&tr, with_snr(1.0)), &known).unwrap();
+    assert!(!c.sigma_estimated);
+    let own: Vec<Observation> = with_snr(1.0)
+        .iter()
+        .map(|o| Observation {
+            sigma: Some(k1 / o.snr.unwrap()),
+            snr: None,
+            ..*o
+        })
+        .collect();
+    let bound = crlb(&data(&tr, own), s.0, s.1, 1.0, C, false).unwrap();
+    assert_abs_diff_eq!(
+        c.cov[0][0],
+        bound.cov_xy[0][0],
+        epsilon = 1e-3 * bound.cov_xy[0][0]
+    );
+    // SNR on some reports only is refused, as a sigma on some is.
+    let mut mixed = with_snr(1.0);
+    mixed[3].snr = None;
+    assert!(locate_ml(&data(&tr, mixed), &MlOptions::default()).is_err());
+}

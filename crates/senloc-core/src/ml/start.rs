@@ -114,6 +114,36 @@ pub fn closed_form_start(rows: &[StartRow], bias: Option<f64>) -> Option<(f64, f
     (out.0.is_finite() && out.1.is_finite()).then_some(out)
 }
 
+/// Why the closed-form start found no point, by its true cause: weights (or sigmas) that
+/// leave the floating range, or bearing lines that do not cross (with the conditioning of
+/// their directions: 0 for exactly parallel).
+fn start_failure(rows: &[StartRow]) -> CoreError {
+    let (lo, hi) = rows
+        .iter()
+        .map(|r| r.w)
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), w| {
+            (lo.min(w), hi.max(w))
+        });
+    if !(lo > 0.0 && hi.is_finite()) || hi / lo > 1e15 {
+        return Degeneracy::WeightsOutOfRange { ratio: hi / lo }.into();
+    }
+    let (mut cc, mut cs, mut ss) = (0.0, 0.0, 0.0);
+    for r in rows {
+        let (s, c) = r.alpha.sin_cos();
+        let w = r.w / hi;
+        cc += w * w * c * c;
+        cs += w * w * c * s;
+        ss += w * w * s * s;
+    }
+    let tr = cc + ss;
+    let cond = if tr > 0.0 {
+        (4.0 * (cc * ss - cs * cs) / (tr * tr)).max(0.0)
+    } else {
+        0.0
+    };
+    Degeneracy::ParallelLines { cond }.into()
+}
+
 /// The closed-form start, iterated twice on delay-corrected positions with weights
 /// 1/(sigma rho); with a robust loss, the worst residuals are dropped before the last round.
 pub(super) fn start(
@@ -136,8 +166,8 @@ pub(super) fn start(
             w: 1.0 / r.noise(),
         })
         .collect();
-    let fail = || -> CoreError { Degeneracy::ParallelLines { cond: 0.0 }.into() };
-    let (mut x, mut y, mut b) = closed_form_start(&rows, given).ok_or_else(fail)?;
+    let (mut x, mut y, mut b) =
+        closed_form_start(&rows, given).ok_or_else(|| start_failure(&rows))?;
     // One weighted round on delay-corrected positions brings the start close enough for
     // Levenberg-Marquardt; a robust loss gets a second that drops the worst residuals.
     let rounds = if opts.loss == Loss::L2 { 1 } else { 2 };

@@ -406,6 +406,7 @@ pub fn report_skipped(done: &Located, unattributed_bad_rows: usize) {
         );
     }
     let mut by_reason: Vec<(String, usize, usize)> = Vec::new();
+    let mut index: std::collections::HashMap<&str, usize> = std::collections::HashMap::new();
     let groups = done
         .ok
         .iter()
@@ -413,22 +414,33 @@ pub fn report_skipped(done: &Located, unattributed_bad_rows: usize) {
         .chain(done.failed.iter().map(|f| &f.skipped));
     for sensor in groups {
         for g in sensor {
-            match by_reason.iter_mut().find(|(m, _, _)| *m == g.message) {
-                Some(e) => {
-                    e.1 += g.count;
-                    e.2 += 1;
+            match index.get(g.message.as_str()) {
+                Some(&k) => {
+                    by_reason[k].1 += g.count;
+                    by_reason[k].2 += 1;
                 }
-                None => by_reason.push((g.message.clone(), g.count, 1)),
+                None => {
+                    index.insert(&g.message, by_reason.len());
+                    by_reason.push((g.message.clone(), g.count, 1));
+                }
             }
         }
     }
+    // A long list of reasons (a track of many gaps) is cut to the first twenty.
     let total: usize = by_reason.iter().map(|e| e.1).sum();
+    let more = by_reason.len().saturating_sub(20);
+    by_reason.truncate(20);
     if total == 0 {
         return;
     }
     eprintln!("senloc: skipped {total} report(s), each counted in its sensor's n_skipped:");
     for (message, n, sensors) in &by_reason {
         eprintln!("senloc:   {n} of {sensors} sensor(s): {message}");
+    }
+    if more > 0 {
+        eprintln!(
+            "senloc:   ... and {more} more reasons (each sensor's skipped list has them all)"
+        );
     }
 }
 
