@@ -88,14 +88,14 @@ pub struct LocateArgs {
     /// `estimate`, or the sensors' bias in degrees (reported minus true bearing). With ml a
     /// given bias is tested against the bearings; where they contradict it (0.1% level) the
     /// bias is estimated instead, with a warning.
-    #[arg(long, default_value = "estimate", allow_hyphen_values = true)]
-    pub bias: String,
+    #[arg(long, default_value = "estimate", allow_hyphen_values = true, value_parser = parse_bias)]
+    pub bias: BiasMode,
     /// Keep the --bias DEG given even where the bearings contradict it; ml.
     #[arg(long)]
     pub trust_bias: bool,
     /// A prior on the bias, `DEG,SD` in degrees (a compass reading and its accuracy); ml.
-    #[arg(long, allow_hyphen_values = true)]
-    pub bias_prior: Option<String>,
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_prior, value_name = "DEG,SD")]
+    pub bias_prior: Option<(f64, f64)>,
     /// The bearing noise (degrees) of every report without a `sigma` of its own, known
     /// instead of estimated from the residuals (the 95% ellipse then takes the chi-square
     /// quantile, 5.99; with sigma estimated it takes 2 F(2, dof)); ml.
@@ -146,9 +146,9 @@ pub struct LocateArgs {
 
 /// The locator settings of `locate`'s flags.
 pub fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
-    let bias = parse_bias(&a.bias)?;
+    let bias = a.bias;
     let sound_speed = a.sound.speed();
-    let bias_prior = a.bias_prior.as_deref().map(parse_prior).transpose()?;
+    let bias_prior = a.bias_prior;
     if bias_prior.is_some() && matches!(bias, BiasMode::Given(_)) {
         return Err(Failure::Data(anyhow!(
             "--bias-prior is for an estimated bias; with --bias DEG the bias is given"
@@ -227,28 +227,22 @@ pub fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
     Ok(settings)
 }
 
-pub fn parse_bias(s: &str) -> Result<BiasMode, Failure> {
-    if s.eq_ignore_ascii_case("estimate") {
+fn parse_bias(s: &str) -> Result<BiasMode, String> {
+    if s.trim().eq_ignore_ascii_case("estimate") {
         return Ok(BiasMode::Estimate);
     }
     match s.trim().parse::<f64>() {
-        Ok(d) if d.is_finite() => Ok(BiasMode::Given(d.to_radians())),
-        _ => Err(Failure::Data(anyhow!(
-            "--bias '{s}': expected `estimate` or a bias in degrees"
-        ))),
+        Ok(d) if d.is_finite() && d.abs() <= 720.0 => Ok(BiasMode::Given(d.to_radians())),
+        _ => Err("expected `estimate` or a bias in degrees, -720 to 720".into()),
     }
 }
 
-fn parse_prior(s: &str) -> Result<(f64, f64), Failure> {
-    let bad = || {
-        Failure::Data(anyhow!(
-            "--bias-prior '{s}': expected DEG,SD in degrees, e.g. 12.5,3 (SD > 0)"
-        ))
-    };
+fn parse_prior(s: &str) -> Result<(f64, f64), String> {
+    let bad = || "expected DEG,SD in degrees, e.g. 12.5,3 (SD > 0)".to_string();
     let (m, sd) = s.split_once(',').ok_or_else(bad)?;
     let m: f64 = m.trim().parse().map_err(|_| bad())?;
     let sd: f64 = sd.trim().parse().map_err(|_| bad())?;
-    if !m.is_finite() || !sd.is_finite() || sd <= 0.0 {
+    if !m.is_finite() || !sd.is_finite() || sd <= 0.0 || m.abs() > 720.0 || sd > 1e6 {
         return Err(bad());
     }
     Ok((m.to_radians(), sd.to_radians()))
