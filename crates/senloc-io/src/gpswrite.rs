@@ -135,11 +135,22 @@ pub fn write_geo_track_csv<W: Write>(w: W, tracks: &[(String, Vec<GeoFix>)]) -> 
     out.flush()
 }
 
-/// Writes reports like [`crate::write_reports_csv`] but with each time as the RFC 3339
-/// time `epoch + time`, to the nanosecond.
+/// Writes reports like [`crate::write_reports_csv`] (with its `sigma` and `snr` columns
+/// where any row has one) but with each time as the RFC 3339 time `epoch + time`, to the
+/// nanosecond.
 pub fn write_reports_utc_csv<W: Write>(w: W, rows: &[ReportRow], epoch: UtcTime) -> io::Result<()> {
     let mut out = csv::WriterBuilder::new().has_headers(false).from_writer(w);
-    out.write_record(["sensor", "target", "time", "bearing", "weight"])?;
+    let with_sigma = rows.iter().any(|r| r.sigma_deg.is_some());
+    let with_snr = rows.iter().any(|r| r.snr.is_some());
+    let mut header = vec!["sensor", "target", "time", "bearing", "weight"];
+    if with_sigma {
+        header.push("sigma");
+    }
+    if with_snr {
+        header.push("snr");
+    }
+    out.write_record(&header)?;
+    let opt = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
     for r in rows {
         let t = add_seconds(epoch, r.time).ok_or_else(|| {
             io::Error::new(
@@ -147,13 +158,20 @@ pub fn write_reports_utc_csv<W: Write>(w: W, rows: &[ReportRow], epoch: UtcTime)
                 format!("time {} s is out of range", r.time),
             )
         })?;
-        out.write_record([
+        let mut rec = vec![
             r.sensor.clone(),
             r.target.clone().unwrap_or_else(|| "1".into()),
             format_utc(t),
             r.bearing_deg.to_string(),
             r.weight.to_string(),
-        ])?;
+        ];
+        if with_sigma {
+            rec.push(opt(r.sigma_deg));
+        }
+        if with_snr {
+            rec.push(opt(r.snr));
+        }
+        out.write_record(&rec)?;
     }
     out.flush()
 }

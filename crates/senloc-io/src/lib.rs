@@ -4,6 +4,7 @@
 pub mod badrows;
 pub mod dataset;
 pub mod error;
+pub mod filename;
 pub mod geo;
 pub mod gis;
 pub mod gpswrite;

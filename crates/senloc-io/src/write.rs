@@ -263,13 +263,18 @@ fn csv_writer<W: Write>(w: W) -> csv::Writer<W> {
 
 /// Writes reports in the reports CSV format; an absent target is written as "1", the name
 /// an unnamed track's target gets.
-/// A `sigma` column is written when any row has one.
+/// A `sigma` column is written when any row has one, an `snr` column when any row has one
+/// (a row without is left empty there).
 pub fn write_reports_csv<W: Write>(w: W, rows: &[ReportRow]) -> io::Result<()> {
     let mut out = csv_writer(w);
     let with_sigma = rows.iter().any(|r| r.sigma_deg.is_some());
+    let with_snr = rows.iter().any(|r| r.snr.is_some());
     let mut header = vec!["sensor", "target", "time", "bearing", "weight"];
     if with_sigma {
         header.push("sigma");
+    }
+    if with_snr {
+        header.push("snr");
     }
     out.write_record(&header)?;
     for r in rows {
@@ -282,6 +287,9 @@ pub fn write_reports_csv<W: Write>(w: W, rows: &[ReportRow]) -> io::Result<()> {
         ];
         if with_sigma {
             rec.push(opt(r.sigma_deg));
+        }
+        if with_snr {
+            rec.push(opt(r.snr));
         }
         out.write_record(&rec)?;
     }

@@ -58,6 +58,20 @@
 //! Unknown keys are rejected, TOML and type errors come back with toml's line and column,
 //! and values that parse but make no sense are reported with the key that holds them,
 //! e.g. `sensor[2].x` (0-based, in file order).
+//!
+//! A scenario file is read with a bound of its own, [`MAX_SCENARIO_BYTES`] (16 MiB, about
+//! 350,000 `[[sensor]]` tables): parsing TOML takes some 50 times the text in memory (15 MB
+//! of sensors peak at 0.8 GB), so the cap is far below the 1 GiB senloc-io allows a data
+//! file (50 GB once parsed). It lives here, in the one function that reads scenario files
+//! ([`Scenario::load`], which the CLI calls) and in [`Scenario::from_toml_str`], so that
+//! every caller has it. TOML itself refuses NUL and other control bytes, with their line.
+//!
+//! With `write_snr`, each report carries the sensor's signal-to-noise ratio at emission as
+//! the 1975 report's eq. 36 gives it, `S/N = (K2 + SNCPA) / sqrt(D + 1)` with K2 = 0 (the
+//! listing has no K2), D the 3-D distance (m). The noise the simulator draws is then the
+//! report's eq. 35, `sigma = K1 / (S/N)` with `K1 = XK sqrt(SNCPA)` radians for every
+//! report: the listing's `XK / sqrt(SNCPA / (D + 1))` rewritten, the same draw as without
+//! the option.
 
 use crate::error::ScenarioError;
 use senloc_core::sound::speed_of_sound;
@@ -65,6 +79,8 @@ use serde::Deserialize;
 use serde::de::{self, Deserializer, Visitor};
 use std::collections::HashSet;
 use std::fmt;
+use std::fs::File;
+use std::io::Read;
 use std::path::Path;
 
 /// A whole scenario file.
@@ -122,6 +138,16 @@ pub struct Noise {
     pub mean_deg: f64,
     pub k: f64,
     pub sn_cpa: f64,
+    /// Whether each report carries its S/N (eq. 36) for the locator's eq. 35 weights.
+    pub write_snr: bool,
+}
+
+impl Noise {
+    /// The constant K1 of eq. 35 (radians) that the simulated noise follows when the
+    /// reports carry their S/N: `k * sqrt(sn_cpa)`.
+    pub fn k1(&self) -> f64 {
+        self.k * self.sn_cpa.sqrt()
+    }
 }
 
 impl Default for Noise {
@@ -130,6 +156,7 @@ impl Default for Noise {
             mean_deg: 0.0,
             k: 0.0,
             sn_cpa: 1.0,
+            write_snr: false,
         }
     }
 }
@@ -230,6 +257,14 @@ impl Default for LocateSpec {
     }
 }
 
+/// The most bytes [`Scenario::load`] reads from a scenario file and
+/// [`Scenario::from_toml_str`] parses: 16 MiB.
+pub const MAX_SCENARIO_BYTES: u64 = 16 << 20;
+
+/// The largest S/N a reports file may give (senloc-io's `reports::MAX_SNR`): with
+/// `write_snr`, no report may exceed it, so that the file reads back.
+pub const MAX_SNR: f64 = 1e12;
+
 /// Lowest temperature accepted: absolute zero, where the report's linear sound-speed law
 /// has long stopped meaning anything but is still positive.
 const ABSOLUTE_ZERO_C: f64 = -273.15;
@@ -261,17 +296,49 @@ fn positive(key: &str, v: f64) -> Result<f64, ScenarioError> {
 impl Scenario {
     /// Parses and validates a scenario from TOML text.
     pub fn from_toml_str(text: &str) -> Result<Scenario, ScenarioError> {
+        if text.len() as u64 > MAX_SCENARIO_BYTES {
+            return Err(ScenarioError::TooLarge {
+                max_bytes: MAX_SCENARIO_BYTES,
+            });
+        }
         let s: Scenario = toml::from_str(text).map_err(|e| ScenarioError::Parse(Box::new(e)))?;
         s.validate()?;
         Ok(s)
     }
 
-    /// Reads, parses and validates a scenario file.
+    /// Reads, parses and validates a scenario file, reading at most
+    /// [`MAX_SCENARIO_BYTES`] and one byte more; every error names the file once.
     pub fn load(path: impl AsRef<Path>) -> Result<Scenario, ScenarioError> {
         let path = path.as_ref();
-        let text = std::fs::read_to_string(path).map_err(|e| ScenarioError::Io {
+        let io = |e: std::io::Error| ScenarioError::Io {
             path: path.display().to_string(),
-            source: e,
+            error: e,
+        };
+        let file = File::open(path).map_err(io)?;
+        if file.metadata().map_err(io)?.is_dir() {
+            return Err(ScenarioError::Io {
+                path: path.display().to_string(),
+                error: std::io::Error::other("this is a folder, not a file"),
+            });
+        }
+        // A device or a pipe that never ends (`/dev/zero`) stops one byte past the cap.
+        let mut bytes = Vec::new();
+        file.take(MAX_SCENARIO_BYTES + 1)
+            .read_to_end(&mut bytes)
+            .map_err(io)?;
+        if bytes.len() as u64 > MAX_SCENARIO_BYTES {
+            return Err(ScenarioError::TooLarge {
+                max_bytes: MAX_SCENARIO_BYTES,
+            }
+            .in_file(path));
+        }
+        let text = String::from_utf8(bytes).map_err(|e| {
+            let valid = e.utf8_error().valid_up_to();
+            let line = 1 + e.as_bytes()[..valid]
+                .iter()
+                .filter(|&&b| b == b'\n')
+                .count();
+            ScenarioError::NotUtf8 { line }.in_file(path)
         })?;
         Scenario::from_toml_str(&text).map_err(|e| e.in_file(path))
     }
@@ -317,6 +384,20 @@ impl Scenario {
             ));
         }
         positive("noise.sn_cpa", self.noise.sn_cpa)?;
+        if self.noise.write_snr {
+            // S/N falls from SNCPA at D = 0 to SNCPA / sqrt(RANGE + 1) at the edge.
+            let least = self.noise.sn_cpa / (f.range_m + 1.0).sqrt();
+            if self.noise.sn_cpa > MAX_SNR || !least.is_normal() {
+                return Err(invalid(
+                    "noise.sn_cpa",
+                    format!(
+                        "{} with write_snr gives S/N from {least:e} to {:e}; a reports file \
+                         gives S/N up to {MAX_SNR:e} and above zero",
+                        self.noise.sn_cpa, self.noise.sn_cpa
+                    ),
+                ));
+            }
+        }
 
         let e = &self.input_error;
         finite("input_error.course_deg", e.course_deg)?;

@@ -11,6 +11,15 @@
 //! seed whatever the number of threads. Targets are independent (each resets the sensors'
 //! last-report state) and run in parallel; the time loop of one target is sequential
 //! because the termination rule couples its sensors.
+//!
+//! Bounds: the listing's loop runs until every sensor has the target out of range, which
+//! a target that never leaves (or leaves after 10^9 steps) never gives, and its cost is
+//! steps x sensors. [`plan`] bounds both from the geometry before anything runs (each
+//! sensor hears a straight leg over one interval of time) and refuses a scenario past
+//! [`MAX_STEPS`], [`MAX_LOOKS`] or [`MAX_REPORTS`], naming the keys to change; each
+//! target's loop then stops at its planned steps. Memory grows with the reports and the
+//! sensors, not with sensors x targets: each target's reports are kept as a list, then
+//! grouped by sensor with a counting sort.
 
 use crate::error::SimError;
 use crate::scenario::{BiasSpec, Scenario};
@@ -25,11 +34,23 @@ use senloc_core::{
     CoreError, Leg, Observation, SampledTrack, SensorData, TargetPass, Track, TrackSample,
     Trajectory,
 };
+use std::collections::HashMap;
 use std::f64::consts::TAU;
 
-/// The guard on SIMULATE's loop, which the listing does not have: a target that never
-/// leaves every sensor's range would otherwise run forever.
+/// Time steps of all targets together that a simulation may take (each step looks at every
+/// sensor). The listing's loop has no guard: a target that never leaves every sensor's
+/// range would run it forever. The same cap bounds the sampled tracks handed to the locator
+/// (about two samples a step at most, 56 bytes each).
 pub const MAX_STEPS: u64 = 10_000_000;
+
+/// Sensor looks (SENCHK calls: time steps x sensors, summed over the targets) that a
+/// simulation may take: about a minute of one core at the most (a look costs some 30 ns),
+/// and room for 10^5 sensors over a 10^4-step pass.
+pub const MAX_LOOKS: u64 = 2_000_000_000;
+
+/// Reports a simulation may give in all (each about 130 bytes in memory, twice that in
+/// the CLI while it writes them).
+pub const MAX_REPORTS: u64 = 10_000_000;
 
 /// SIMULATE's "time of last report" before any report (TLR = -50 s): with FREQ(1) below
 /// 50 s a sensor may report at its first look.
@@ -45,6 +66,8 @@ pub struct SimReport {
     /// Reported (binned) bearing, degrees in [0, 360).
     pub bearing_deg: f64,
     pub weight: f64,
+    /// The sensor's S/N at emission (eq. 36), with the scenario's `noise.write_snr`.
+    pub snr: Option<f64>,
 }
 
 /// Where a sensor really is, and its real bias.
@@ -108,21 +131,19 @@ pub struct Simulation {
     /// The real sensors, in scenario order.
     pub truth: Vec<Truth>,
     pub locator: LocatorInputs,
+    /// SENCHK calls made (time steps x sensors, summed over the targets): the work done,
+    /// never more than [`Plan::looks`].
+    pub looks: u64,
 }
 
 impl Simulation {
-    /// One sensor's reports of one target, in time order, in radians.
+    /// One sensor's reports of one target, in time order, in radians. One pass over the
+    /// reports; for every sensor at once use [`Simulation::all_sensor_data`].
     pub fn observations(&self, sensor: &str, target: &str) -> Vec<Observation> {
         self.reports
             .iter()
             .filter(|r| r.sensor == sensor && r.target == target)
-            .map(|r| Observation {
-                time: r.time,
-                bearing: r.bearing_deg.to_radians(),
-                weight: r.weight,
-                sigma: None,
-                snr: None,
-            })
+            .map(observation)
             .collect()
     }
 
@@ -136,36 +157,112 @@ impl Simulation {
 
     /// A sensor's reports grouped by target, with the tracks in `tracks` (from
     /// [`Simulation::locator_tracks`]); targets the sensor never reported are left out.
+    /// One pass over the reports; for every sensor at once use
+    /// [`Simulation::all_sensor_data`], which makes one pass in all, not one a sensor.
     pub fn sensor_data<'a>(
         &self,
         sensor: &'a str,
         tracks: &'a [(String, Track)],
     ) -> SensorData<'a> {
-        let passes = tracks
+        let mine = self.reports.iter().filter(|r| r.sensor == sensor);
+        SensorData {
+            sensor,
+            passes: group_passes(mine, tracks, &track_index(tracks)),
+        }
+    }
+
+    /// Every sensor's [`SensorData`], in the order of [`Simulation::truth`], in one pass
+    /// over the reports.
+    pub fn all_sensor_data<'a>(&'a self, tracks: &'a [(String, Track)]) -> Vec<SensorData<'a>> {
+        let index = track_index(tracks);
+        let sensor_index: HashMap<&str, usize> = self
+            .truth
             .iter()
-            .map(|(id, track)| TargetPass {
-                target: id.as_str(),
-                track,
-                reports: self.observations(sensor, id),
-            })
-            .filter(|p| !p.reports.is_empty())
+            .enumerate()
+            .map(|(i, t)| (t.sensor.as_str(), i))
             .collect();
-        SensorData { sensor, passes }
+        let mut mine: Vec<Vec<&SimReport>> = vec![Vec::new(); self.truth.len()];
+        for r in &self.reports {
+            if let Some(&i) = sensor_index.get(r.sensor.as_str()) {
+                mine[i].push(r);
+            }
+        }
+        self.truth
+            .iter()
+            .zip(mine)
+            .map(|(t, mine)| SensorData {
+                sensor: t.sensor.as_str(),
+                passes: group_passes(mine.into_iter(), tracks, &index),
+            })
+            .collect()
     }
 
     /// Runs the 1975 SPL on every sensor with the options the scenario suggests (the bias,
     /// when given, from each sensor's truth): the listing's `CALL SPL(NS)` loop.
     pub fn locate_classic_each(&self) -> Vec<(String, Result<ClassicSolution, CoreError>)> {
         let tracks = self.locator_tracks();
+        let data = self.all_sensor_data(&tracks);
         self.truth
             .par_iter()
-            .map(|t| {
-                let data = self.sensor_data(&t.sensor, &tracks);
+            .zip(data)
+            .map(|(t, data)| {
                 let opts = self.locator.options_for(t.bias_deg.to_radians());
                 (t.sensor.clone(), locate_classic(&data, &opts))
             })
             .collect()
     }
+}
+
+fn observation(r: &SimReport) -> Observation {
+    Observation {
+        time: r.time,
+        bearing: r.bearing_deg.to_radians(),
+        weight: r.weight,
+        sigma: None,
+        snr: r.snr,
+    }
+}
+
+/// One sensor's reports as passes over `tracks`, in the order of the tracks, each pass's
+/// reports in the order given; targets without reports (or without a track) are left out.
+fn group_passes<'r, 'a>(
+    reports: impl Iterator<Item = &'r SimReport>,
+    tracks: &'a [(String, Track)],
+    index: &HashMap<&str, usize>,
+) -> Vec<TargetPass<'a>> {
+    // (track index, pass), found by the track index: a target's reports come together in
+    // a simulation, but nothing here depends on it.
+    let mut passes: Vec<(usize, TargetPass<'a>)> = Vec::new();
+    let mut at: HashMap<usize, usize> = HashMap::new();
+    for r in reports {
+        let Some(&ti) = index.get(r.target.as_str()) else {
+            continue;
+        };
+        let k = *at.entry(ti).or_insert_with(|| {
+            let (id, track) = &tracks[ti];
+            passes.push((
+                ti,
+                TargetPass {
+                    target: id.as_str(),
+                    track,
+                    reports: Vec::new(),
+                },
+            ));
+            passes.len() - 1
+        });
+        passes[k].1.reports.push(observation(r));
+    }
+    passes.sort_by_key(|(ti, _)| *ti);
+    passes.into_iter().map(|(_, p)| p).collect()
+}
+
+/// Each track's place in `tracks`, by target id.
+fn track_index(tracks: &[(String, Track)]) -> HashMap<&str, usize> {
+    tracks
+        .iter()
+        .enumerate()
+        .map(|(i, (id, _))| (id.as_str(), i))
+        .collect()
 }
 
 /// The real legs of the targets (SIMULATE's RALA, RXA, RYA, RZA, RTA, RVA).
@@ -235,8 +332,19 @@ struct SensorState {
     alr: f64,
     in_range: bool,
     rng: ChaCha8Rng,
-    /// (reception time, bearing in degrees in [0, 360)).
-    reports: Vec<(f64, f64)>,
+    n_reports: usize,
+}
+
+/// One report as SENCHK gives it.
+#[derive(Debug, Clone, Copy)]
+struct RawReport {
+    /// The sensor's place in the scenario.
+    sensor: usize,
+    /// Reception time (s).
+    time: f64,
+    /// Degrees in [0, 360).
+    bearing_deg: f64,
+    snr: Option<f64>,
 }
 
 /// The constants SENCHK reads from COMMON.
@@ -250,10 +358,18 @@ struct Check {
     k: f64,
     sn_cpa: f64,
     max_reports: usize,
+    write_snr: bool,
 }
 
-/// SUBROUTINE SENCHK for one sensor at emission time `tau`.
-fn senchk(s: &mut SensorState, leg: &Leg, tau: f64, ck: &Check) {
+/// SUBROUTINE SENCHK for sensor `si` at emission time `tau`; a report is pushed to `out`.
+fn senchk(
+    s: &mut SensorState,
+    si: usize,
+    leg: &Leg,
+    tau: f64,
+    ck: &Check,
+    out: &mut Vec<RawReport>,
+) {
     if tau - s.tlr < ck.freq_change {
         return;
     }
@@ -281,26 +397,35 @@ fn senchk(s: &mut SensorState, leg: &Leg, tau: f64, ck: &Check) {
     if tau - s.tlr < ck.freq_same && altau == s.alr {
         return;
     }
-    if s.reports.len() >= ck.max_reports {
+    if s.n_reports >= ck.max_reports {
         return;
     }
     s.tlr = tau;
     s.alr = altau;
+    s.n_reports += 1;
     // The same bearing bin across north is bin k or k + BINS in the listing's unwrapped
     // angle and counts as a change above; only the output is wrapped. Degrees come from the
     // bin number so that they are exact multiples of 360 / BINS.
     let bearing_deg = bin.rem_euclid(ck.bins) * 360.0 / ck.bins;
-    s.reports.push((time, bearing_deg));
+    out.push(RawReport {
+        sensor: si,
+        time,
+        bearing_deg,
+        // Eq. 36 with K2 = 0; with eq. 35 it gives back the sigma drawn above.
+        snr: ck.write_snr.then(|| ck.sn_cpa / (d + 1.0).sqrt()),
+    });
 }
 
-/// Simulates one target's pass; returns each sensor's reports.
+/// Simulates one target's pass, stopping it after `max_steps` steps (its [`Plan`]);
+/// returns its reports in emission order (the sensors interleaved) and the looks made.
 fn simulate_target(
     scenario: &Scenario,
     ti: usize,
     leg: &Leg,
     seed: u64,
     ck: &Check,
-) -> Result<Vec<Vec<(f64, f64)>>, SimError> {
+    max_steps: u64,
+) -> Result<(Vec<RawReport>, u64), SimError> {
     let mut sensors: Vec<SensorState> = scenario
         .sensors
         .iter()
@@ -318,23 +443,24 @@ fn simulate_target(
                 // FREQ(1) exceeds 50 s) keeps the loop going.
                 in_range: true,
                 rng,
-                reports: Vec::new(),
+                n_reports: 0,
             }
         })
         .collect();
     let delta = scenario.field.delta_s;
+    let mut out = Vec::new();
     let mut step: u64 = 0;
     loop {
         // TIME = TIME + DELTA in the listing; a product does not drift over many steps.
         let tau = step as f64 * delta;
-        for s in sensors.iter_mut() {
-            senchk(s, leg, tau, ck);
+        for (si, s) in sensors.iter_mut().enumerate() {
+            senchk(s, si, leg, tau, ck, &mut out);
         }
         step += 1;
         if sensors.iter().all(|s| !s.in_range) {
             break;
         }
-        if step >= MAX_STEPS {
+        if step >= max_steps {
             return Err(SimError::NeverLeavesRange {
                 target: scenario.targets[ti].id.clone(),
                 steps: step,
@@ -342,7 +468,163 @@ fn simulate_target(
             });
         }
     }
-    Ok(sensors.into_iter().map(|s| s.reports).collect())
+    Ok((out, step.saturating_mul(sensors.len() as u64)))
+}
+
+/// The work a scenario takes, bounded from its geometry before any is done (see
+/// [`plan`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Plan {
+    /// Per target, the most time steps its loop can take until every sensor has it out of
+    /// range; the loop stops there.
+    pub steps: Vec<u64>,
+    /// The most SENCHK calls: the sum of `steps` times the sensors.
+    pub looks: u64,
+    /// The most reports the simulation can give.
+    pub reports: u64,
+}
+
+/// Where a sensor hears a straight leg: the emission times (open interval, possibly
+/// empty: `lo >= hi`) at which the target is within `range` (3-D) of it; `None` when it
+/// hears it at every time (a target that stands still within range).
+fn heard(leg: &Leg, sx: f64, sy: f64, range: f64) -> Option<(f64, f64)> {
+    let z = leg.z.abs();
+    let never = Some((f64::INFINITY, f64::NEG_INFINITY));
+    if range <= z {
+        return never;
+    }
+    // The horizontal reach, and the target's path as p(0) + v t along the unit vector e:
+    // within reach while |b + v t| < w, where b is p(0)'s place along e from the sensor's
+    // foot and w the half chord. Every product is taken of square roots so that nothing
+    // overflows on large but finite inputs.
+    let reach = (range - z).sqrt() * (range + z).sqrt();
+    let [x0, y0, _] = leg.position(0.0);
+    let (ax, ay) = (x0 - sx, y0 - sy);
+    let (ex, ey) = (leg.course.sin(), leg.course.cos());
+    let b = ax * ex + ay * ey;
+    let perp = (ax * ey - ay * ex).abs();
+    if !(b.is_finite() && perp.is_finite()) {
+        // Where the target is at time 0 is beyond f64 (a t_ref of 1e308 s).
+        return Some((f64::NAN, f64::NAN));
+    }
+    if perp >= reach {
+        return never;
+    }
+    let w = (reach - perp).sqrt() * (reach + perp).sqrt();
+    if leg.speed == 0.0 {
+        return if b.abs() < w { None } else { never };
+    }
+    Some(((-w - b) / leg.speed, (w - b) / leg.speed))
+}
+
+/// Bounds a scenario's work before any is done: per target the time steps its loop can
+/// take, the sensor looks in all, and the reports, refusing a scenario over
+/// [`MAX_STEPS`], [`MAX_LOOKS`] or [`MAX_REPORTS`] (or one whose target never leaves) with
+/// a message naming the fields to change. Costs a pass over the sensors (and a sort of
+/// those that hear it) per target, stopping as soon as a bound is passed: no more than
+/// the simulation it allows.
+///
+/// A sensor hears a straight leg over one interval of emission times (the leg is a line,
+/// the range a disc). The loop goes on at a step only while some sensor's flag says in
+/// range: before the sensors' first look (at FREQ(1) - 50 s, as TLR starts at -50 s), or
+/// while a sensor hears the target, or for up to FREQ(1) after (a sensor is looked at
+/// again at most FREQ(1) after its last report, and then finds the target gone). So the
+/// loop ends by the end of the stretch of such times that starts at the first look; each
+/// interval is widened by two steps, so that a gap the time grid steps over, or rounding,
+/// never makes the bound short. A sensor reports at most once per FREQ(1) while it hears
+/// the target, and at most `max_reports` times.
+pub fn plan(scenario: &Scenario) -> Result<Plan, SimError> {
+    scenario.validate().map_err(SimError::Scenario)?;
+    let f = &scenario.field;
+    let n_sensors = scenario.sensors.len() as u64;
+    let first_look = (f.freq_change_s + TLR_START).max(0.0);
+    let pad = 2.0 * f.delta_s;
+    let mut steps = Vec::with_capacity(scenario.targets.len());
+    let (mut total_steps, mut looks, mut reports) = (0u64, 0u64, 0u64);
+    // Every target takes two steps at least: a field too large for that is refused before
+    // a sensor is looked at, and otherwise the pass below costs at most half the looks
+    // the simulation would be allowed.
+    let least = n_sensors.saturating_mul(2 * scenario.targets.len() as u64);
+    if least > MAX_LOOKS {
+        return Err(SimError::TooMuchWork {
+            looks: least,
+            sensors: n_sensors,
+            targets: scenario.targets.len(),
+            max_looks: MAX_LOOKS,
+        });
+    }
+    let mut heard_by: Vec<(f64, f64)> = Vec::with_capacity(scenario.sensors.len());
+    for (ti, (id, leg)) in real_legs(scenario).iter().enumerate() {
+        heard_by.clear();
+        let mut unbounded = false;
+        for s in &scenario.sensors {
+            let Some((lo, hi)) = heard(leg, s.x, s.y, f.range_m) else {
+                return Err(SimError::NeverLeaves {
+                    target: id.clone(),
+                    index: ti,
+                    sensor: s.id.clone(),
+                });
+            };
+            if lo.is_nan() || hi.is_nan() {
+                // A leg beyond f64 at time 0.
+                unbounded = true;
+                continue;
+            }
+            // A leg so slow that it is heard for longer than f64 holds has hi = infinity,
+            // and makes the bound infinite below if the loop reaches it.
+            if hi > lo.max(0.0) {
+                heard_by.push((lo, hi));
+            }
+        }
+        // The stretch from the first look: merge the widened intervals in order of start.
+        let mut end = if unbounded { f64::NAN } else { first_look };
+        heard_by.sort_unstable_by(|a, b| a.0.total_cmp(&b.0));
+        let mut target_reports = 0u64;
+        for &(lo, hi) in &heard_by {
+            if lo - pad > end {
+                break;
+            }
+            end = end.max(hi + f.freq_change_s + pad);
+            let len = hi - lo.max(0.0);
+            let n = (len / f.freq_change_s).floor() + 2.0;
+            target_reports = target_reports.saturating_add(n.min(f.max_reports as f64) as u64);
+        }
+        let n = (end / f.delta_s).ceil() + 2.0;
+        let room = MAX_STEPS - total_steps;
+        // NaN (a leg beyond f64) and infinity are refused too.
+        if n.is_nan() || n > room as f64 {
+            return Err(SimError::TooLong {
+                target: id.clone(),
+                index: ti,
+                steps: n,
+                before: total_steps,
+                max_steps: MAX_STEPS,
+            });
+        }
+        let n = n as u64;
+        total_steps += n;
+        looks = looks.saturating_add(n.saturating_mul(n_sensors));
+        if looks > MAX_LOOKS {
+            return Err(SimError::TooMuchWork {
+                looks,
+                sensors: n_sensors,
+                targets: scenario.targets.len(),
+                max_looks: MAX_LOOKS,
+            });
+        }
+        reports = reports.saturating_add(target_reports);
+        if reports > MAX_REPORTS {
+            return Err(SimError::TooManyReports {
+                max_reports: MAX_REPORTS,
+            });
+        }
+        steps.push(n);
+    }
+    Ok(Plan {
+        steps,
+        looks,
+        reports,
+    })
 }
 
 /// Samples the inputed leg every DELTA seconds from t = 0 (the first emission) to at least
@@ -379,9 +661,9 @@ fn sample_leg(
     SampledTrack::new(samples)
 }
 
-/// Runs SIMULATE on a scenario with a seed.
+/// Runs SIMULATE on a scenario with a seed, after [`plan`] has bounded its work.
 pub fn simulate(scenario: &Scenario, seed: u64) -> Result<Simulation, SimError> {
-    scenario.validate().map_err(SimError::Scenario)?;
+    let plan = plan(scenario)?;
     let f = &scenario.field;
     let ck = Check {
         freq_change: f.freq_change_s,
@@ -393,46 +675,59 @@ pub fn simulate(scenario: &Scenario, seed: u64) -> Result<Simulation, SimError> 
         k: scenario.noise.k,
         sn_cpa: scenario.noise.sn_cpa,
         max_reports: f.max_reports,
+        write_snr: scenario.noise.write_snr,
     };
     let real = real_legs(scenario);
-    // by_target[ti][si] = reports of sensor si of target ti.
-    let by_target: Vec<Vec<Vec<(f64, f64)>>> = real
+    // by_target[ti] = target ti's reports, in emission order, the sensors interleaved.
+    let done: Vec<(Vec<RawReport>, u64)> = real
         .par_iter()
         .enumerate()
-        .map(|(ti, (_, leg))| simulate_target(scenario, ti, leg, seed, &ck))
+        .map(|(ti, (_, leg))| simulate_target(scenario, ti, leg, seed, &ck, plan.steps[ti]))
         .collect::<Result<_, _>>()?;
+    let looks = done.iter().map(|(_, n)| n).sum();
+    let by_target: Vec<Vec<RawReport>> = done.into_iter().map(|(r, _)| r).collect();
 
-    let mut reports = Vec::new();
-    for (si, s) in scenario.sensors.iter().enumerate() {
-        for (ti, t) in scenario.targets.iter().enumerate() {
-            // Reception time increases with emission time for a subsonic target, so each
-            // list is already in time order.
-            reports.extend(
-                by_target[ti][si]
-                    .iter()
-                    .map(|&(time, bearing_deg)| SimReport {
-                        sensor: s.id.clone(),
-                        target: t.id.clone(),
-                        time,
-                        bearing_deg,
-                        // The listing's W = .001 scales every weight alike, which cancels in SPL's
-                        // normal equations and weighted bias mean; 1 is the neutral weight.
-                        weight: 1.0,
-                    }),
-            );
+    // Grouped by sensor, then target, then time, by a counting sort on the sensor: target
+    // by target in scenario order, and within a target's list a sensor's reports come in
+    // emission order, which is reception order for a subsonic target.
+    let n_sensors = scenario.sensors.len();
+    let mut start = vec![0usize; n_sensors + 1];
+    for r in by_target.iter().flatten() {
+        start[r.sensor + 1] += 1;
+    }
+    for i in 0..n_sensors {
+        start[i + 1] += start[i];
+    }
+    let mut order = vec![(0usize, 0usize); start[n_sensors]];
+    for (ti, list) in by_target.iter().enumerate() {
+        for (k, r) in list.iter().enumerate() {
+            order[start[r.sensor]] = (ti, k);
+            start[r.sensor] += 1;
         }
     }
+    let reports = order
+        .into_iter()
+        .map(|(ti, k)| {
+            let r = by_target[ti][k];
+            SimReport {
+                sensor: scenario.sensors[r.sensor].id.clone(),
+                target: scenario.targets[ti].id.clone(),
+                time: r.time,
+                bearing_deg: r.bearing_deg,
+                // The listing's W = .001 scales every weight alike, which cancels in SPL's
+                // normal equations and weighted bias mean; 1 is the neutral weight.
+                weight: 1.0,
+                snr: r.snr,
+            }
+        })
+        .collect();
 
     let locator = locator_inputs(scenario);
     let tracks = input_legs(scenario)
         .into_iter()
         .enumerate()
         .map(|(ti, (id, leg))| {
-            let last = by_target[ti]
-                .iter()
-                .flatten()
-                .map(|&(t, _)| t)
-                .fold(0.0, f64::max);
+            let last = by_target[ti].iter().map(|r| r.time).fold(0.0, f64::max);
             sample_leg(&leg, last, f.delta_s, f.range_m, locator.sound_speed)
                 .map(|tr| (id.clone(), tr))
                 .map_err(|error| SimError::Track { target: id, error })
@@ -454,5 +749,6 @@ pub fn simulate(scenario: &Scenario, seed: u64) -> Result<Simulation, SimError> 
         tracks,
         truth,
         locator,
+        looks,
     })
 }

@@ -145,3 +145,63 @@ fn load_names_the_file() {
     assert!(e.to_string().contains("bad.toml"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// How many times `needle` occurs in `hay`.
+fn count(hay: &str, needle: &str) -> usize {
+    hay.matches(needle).count()
+}
+
+#[test]
+fn every_load_error_names_the_file_once() {
+    let dir = std::env::temp_dir().join(format!("senloc-sim-once-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).unwrap();
+    let write = |name: &str, bytes: &[u8]| {
+        let p = dir.join(name);
+        std::fs::write(&p, bytes).unwrap();
+        p
+    };
+    let cases: Vec<(std::path::PathBuf, &str)> = vec![
+        (dir.join("missing.toml"), "cannot read"),
+        (
+            write(
+                "badvalue.toml",
+                GOOD.replace("y = 1000.0", "y = nan").as_bytes(),
+            ),
+            "sensor[2].y",
+        ),
+        (write("badtoml.toml", b"[[sensor]\nid = 1"), "line 1"),
+        (write("nul.toml", b"seed = 1\n\0\n"), "line 2"),
+        (
+            write("latin1.toml", b"seed = 1\n# caf\xe9\n"),
+            "line 2: the file is not UTF-8",
+        ),
+        (dir.clone(), "folder"),
+    ];
+    for (p, what) in cases {
+        let e = Scenario::load(&p).unwrap_err().to_string();
+        let shown = p.display().to_string();
+        assert_eq!(count(&e, &shown), 1, "{e}");
+        assert!(e.contains(what), "{what}: {e}");
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[cfg(unix)]
+#[test]
+fn a_device_that_never_ends_is_refused_at_the_cap() {
+    // /dev/zero is read to 16 MiB and one byte, not to the end of memory.
+    let e = Scenario::load("/dev/zero").unwrap_err();
+    let m = e.to_string();
+    assert!(
+        m.contains("more than 16 MiB") && count(&m, "/dev/zero") == 1,
+        "{m}"
+    );
+}
+
+#[test]
+fn text_beyond_the_cap_is_not_parsed() {
+    use senloc_sim::scenario::MAX_SCENARIO_BYTES;
+    let big = format!("{GOOD}#{}\n", "x".repeat(MAX_SCENARIO_BYTES as usize));
+    let e = Scenario::from_toml_str(&big).unwrap_err();
+    assert!(matches!(e, ScenarioError::TooLarge { .. }), "{e:?}");
+}

@@ -253,6 +253,65 @@ fn bias_offset_is_added_to_the_truth() {
 fn a_target_that_never_leaves_is_an_error() {
     let mut sc = appendix_a();
     sc.targets[0].speed = 0.0;
-    let e = simulate(&sc, 1).unwrap_err();
-    assert!(e.to_string().contains("T1"), "{e}");
+    let e = simulate(&sc, 1).unwrap_err().to_string();
+    assert!(
+        e.contains("T1") && e.contains("target[0].speed") && e.contains("field.range_m"),
+        "{e}"
+    );
+}
+
+#[test]
+fn snr_follows_eq_36_and_the_noise_eq_35() {
+    let mut sc = appendix_a();
+    sc.noise.k = 0.002;
+    sc.noise.sn_cpa = 9.0;
+    // Off by default: no S/N, and the draws are the same either way.
+    let plain = simulate(&sc, 4).unwrap();
+    assert!(plain.reports.iter().all(|r| r.snr.is_none()));
+    sc.noise.write_snr = true;
+    let k1 = sc.noise.k1();
+    assert!((k1 - 0.002 * 3.0).abs() < 1e-15);
+    let sim = simulate(&sc, 4).unwrap();
+    assert_eq!(sim.reports.len(), plain.reports.len());
+    for (a, b) in sim.reports.iter().zip(&plain.reports) {
+        assert_eq!((a.time, a.bearing_deg), (b.time, b.bearing_deg));
+        let (_, d, _) = emission(&sc, a);
+        // Eq. 36 with K2 = 0, D the 3-D distance at emission.
+        let want = 9.0 / (d + 1.0).sqrt();
+        let snr = a.snr.unwrap();
+        assert!((snr - want).abs() < 1e-9 * want, "{snr} vs {want}");
+    }
+    // The observations hand the S/N on to the locator.
+    let tracks = sim.locator_tracks();
+    let data = sim.sensor_data("DR500", &tracks);
+    assert!(data.passes[0].reports.iter().all(|o| o.snr.is_some()));
+    // The bearing errors over K1 / S/N are standard normal (eq. 35): over 10 seeds, some
+    // 1300 reports, the mean square is 1 within four standard errors (sqrt(2 / 1300)).
+    let mut z2 = Vec::new();
+    for seed in 0..10 {
+        let sim = simulate(&sc, seed).unwrap();
+        for r in &sim.reports {
+            let (_, _, truth) = emission(&sc, r);
+            let e = wrap_pi(r.bearing_deg.to_radians() - truth);
+            z2.push((e / (k1 / r.snr.unwrap())).powi(2));
+        }
+    }
+    let m = z2.iter().sum::<f64>() / z2.len() as f64;
+    let tol = 4.0 * (2.0 / z2.len() as f64).sqrt();
+    assert!(
+        (m - 1.0).abs() < tol,
+        "mean square {m} over {} reports",
+        z2.len()
+    );
+}
+
+#[test]
+fn snr_must_read_back() {
+    let mut sc = appendix_a();
+    sc.noise.write_snr = true;
+    sc.noise.sn_cpa = 1e13;
+    let e = simulate(&sc, 1).unwrap_err().to_string();
+    assert!(e.contains("noise.sn_cpa") && e.contains("1e12"), "{e}");
+    sc.noise.write_snr = false;
+    simulate(&sc, 1).unwrap();
 }

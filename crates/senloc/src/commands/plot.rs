@@ -1,8 +1,7 @@
 //! `senloc plot`: a map of every located sensor and one of the whole field, from the
-//! reports, the track and the results that `senloc locate` wrote; [`write_plots`] makes the
-//! same maps for a command that has located the sensors itself.
+//! reports, the track and the results that `senloc locate` wrote; [`write_plots_with`]
+//! makes the same maps for a command that has located the sensors itself.
 
-use std::collections::HashSet;
 use std::path::{Path, PathBuf};
 
 use anyhow::anyhow;
@@ -11,6 +10,7 @@ use senloc_core::propagation::emission;
 use senloc_core::sound::speed_of_sound;
 use senloc_core::uncertainty::Ellipse;
 use senloc_core::{Track, Trajectory};
+use senloc_io::filename::{UniqueNames, sanitise};
 use senloc_io::plot::{
     BearingLines, FieldPlot, ReportMark, SensorLayer, TrackLine, Window, field_plot,
 };
@@ -151,7 +151,7 @@ pub fn write_plots_with(
     let tracks = track_lines(ds);
     let truth_of = |id: &str| truth.and_then(|t| t.iter().find(|r| r.sensor == id));
     let mut files = Vec::new();
-    let mut taken = HashSet::new();
+    let mut taken = UniqueNames::default();
 
     let mut field = FieldPlot::new(format!(
         "Sensor field: {} located{}",
@@ -203,7 +203,7 @@ pub fn write_plots_with(
             }
         }
     }
-    let stem = dir.join(unique("field", &mut taken));
+    let stem = dir.join(taken.name("field"));
     let out = field_plot(&field, &stem).other_ctx("plotting the whole field")?;
     files.extend([out.png, out.svg]);
 
@@ -211,7 +211,7 @@ pub fn write_plots_with(
         .iter()
         .filter(|r| opts.only.as_ref().is_none_or(|o| o.contains(&r.id)))
         .map(|r| {
-            let name = unique(&format!("sensor-{}", sanitise(&r.id)), &mut taken);
+            let name = taken.name(&format!("sensor-{}", sanitise(&r.id)));
             (r, dir.join(name))
         })
         .collect();
@@ -282,38 +282,6 @@ fn id_list<'a>(ids: impl Iterator<Item = &'a str>) -> String {
     } else {
         v.join(", ")
     }
-}
-
-/// A file-name-safe form of a sensor id: letters, digits, '-', '_' and '.' are kept,
-/// anything else becomes '_'.
-pub fn sanitise(id: &str) -> String {
-    let s: String = id
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || matches!(c, '-' | '_' | '.') {
-                c
-            } else {
-                '_'
-            }
-        })
-        .collect();
-    if s.is_empty() || s.chars().all(|c| c == '.') {
-        format!("_{s}")
-    } else {
-        s
-    }
-}
-
-/// `stem`, or `stem-2`, `stem-3` ... when two ids sanitise to the same name.
-fn unique(stem: &str, taken: &mut HashSet<String>) -> String {
-    let mut name = stem.to_string();
-    let mut k = 2;
-    // File systems that ignore case would let "A" and "a" overwrite each other.
-    while !taken.insert(name.to_lowercase()) {
-        name = format!("{stem}-{k}");
-        k += 1;
-    }
-    name
 }
 
 /// Every target's track as a polyline; a parametric leg (which no file gives today) as a
@@ -447,13 +415,12 @@ mod tests {
 
     #[test]
     fn sanitised_names() {
+        // The rules themselves are senloc_io::filename's; these are the plots' names.
         assert_eq!(sanitise("DR100"), "DR100");
         assert_eq!(sanitise("a/b c"), "a_b_c");
-        assert_eq!(sanitise(".."), "_..");
-        assert_eq!(sanitise(""), "_");
-        let mut taken = HashSet::new();
-        assert_eq!(unique("sensor-a", &mut taken), "sensor-a");
-        assert_eq!(unique("sensor-A", &mut taken), "sensor-A-2");
+        let mut taken = UniqueNames::default();
+        assert_eq!(taken.name("sensor-a"), "sensor-a");
+        assert_eq!(taken.name("sensor-A"), "sensor-A-2");
     }
 
     #[test]
