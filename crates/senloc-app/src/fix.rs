@@ -17,6 +17,7 @@ use rayon::prelude::*;
 use senloc_core::fix::{self as core_fix, Fix, FixError, FixOptions, fmt_length};
 use senloc_io::geo::{self, GeoError, LocalFrame};
 use senloc_io::gis::{GisLayers, GisLine, GisPoint, Properties};
+use senloc_io::write::cell;
 use senloc_io::{Ellipse95, ObservationGroup, Observations};
 use serde::Serialize;
 use serde_json::Value;
@@ -525,7 +526,7 @@ fn fixes_csv(run: &FixRun) -> Result<Vec<u8>, FixOutputError> {
     for out in &run.outcomes {
         let row: Vec<String> = match out {
             GroupOutcome::Fixed(r) => vec![
-                r.group.clone(),
+                cell(&r.group),
                 r.x.to_string(),
                 r.y.to_string(),
                 o(r.sd_x),
@@ -547,17 +548,17 @@ fn fixes_csv(run: &FixRun) -> Result<Vec<u8>, FixOutputError> {
                 r.dof.to_string(),
                 r.n_used.to_string(),
                 r.termination.into(),
-                r.on_station.clone().unwrap_or_default(),
-                r.reason.clone().unwrap_or_default(),
-                r.warnings.join("; "),
+                cell(r.on_station.as_deref().unwrap_or_default()),
+                cell(r.reason.as_deref().unwrap_or_default()),
+                cell(&r.warnings.join("; ")),
             ],
             GroupOutcome::Failed(f) => {
                 let mut v = vec![String::new(); FIX_CSV_COLUMNS.len()];
-                v[0] = f.group.clone();
+                v[0] = cell(&f.group);
                 v[9] = f.n.to_string();
                 v[11] = est.into();
                 v[14] = f.status.name().into();
-                v[23] = f.error.clone();
+                v[23] = cell(&f.error);
                 v
             }
         };

@@ -260,6 +260,45 @@ fn locate_one(ds: &Dataset, i: usize, s: &LocateSettings, residuals: bool, hints
     }
 }
 
+/// How many times the field's median rms residual a sensor's may be before it is said to
+/// fit far worse than the others.
+pub const RMS_ABOVE_MEDIAN: f64 = 5.0;
+
+/// Warns on the sensors whose rms residual is far above the field's median (with at least
+/// three sensors to take a median of): one sensor fitting far worse than its neighbours is
+/// a mirrored or misread sensor, reports of another target, or its clock off.
+fn flag_noisy_sensors(done: &mut Located) {
+    let mut rms: Vec<f64> = done
+        .ok
+        .iter()
+        .filter_map(|r| r.rms_residual_deg)
+        .filter(|v| v.is_finite())
+        .collect();
+    if rms.len() < 3 {
+        return;
+    }
+    rms.sort_by(f64::total_cmp);
+    let median = rms[rms.len() / 2];
+    if median <= 0.0 {
+        return;
+    }
+    for r in &mut done.ok {
+        let Some(v) = r.rms_residual_deg else {
+            continue;
+        };
+        if v > RMS_ABOVE_MEDIAN * median {
+            r.warnings.push(format!(
+                "the rms residual, {} degrees, is {:.0} times the field's median ({} degrees): \
+                 this sensor fits far worse than the others; a mirrored or misread sensor, \
+                 reports of another target, or its clock off?",
+                senloc_core::fmt::degrees(v),
+                v / median,
+                senloc_core::fmt::degrees(median)
+            ));
+        }
+    }
+}
+
 fn collect(out: Vec<One>) -> Located {
     let mut done = Located::default();
     for r in out {
@@ -360,6 +399,7 @@ pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool, hints: HintText) 
         Some(f) => locate_on_earth(&l.dataset, s, residuals, f, hints),
         None => locate_planar(&l.dataset, s, residuals, hints),
     };
+    flag_noisy_sensors(&mut done);
     if let Some(e) = l.epoch {
         let t = senloc_io::time::format_utc(e);
         for r in &mut done.ok {

@@ -484,7 +484,7 @@ fn opt<T: ToString>(v: Option<T>) -> String {
 /// A text cell that a spreadsheet would run as a formula (`=`, `+`, `-`, `@` first, or a
 /// tab or carriage return) is written with a leading `'`, as OWASP advises; numbers are
 /// never text cells here, so a negative number is untouched.
-fn cell(text: &str) -> String {
+pub fn cell(text: &str) -> String {
     if text.starts_with(['=', '+', '-', '@', '\t', '\r']) {
         format!("'{text}")
     } else {

@@ -726,3 +726,31 @@ fn other_tools_column_names_and_zoneless_times_with_a_zone() {
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert_eq!(json(&o)["sensors"].as_array().unwrap().len(), 3);
 }
+
+#[test]
+fn a_bad_classic_option_is_said_once_not_once_per_sensor() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = senloc(&[
+        "simulate",
+        s(&root().join("examples/appendix-a.toml")),
+        "--out",
+        s(dir.path()),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = senloc(&[
+        "locate",
+        "--reports",
+        s(&dir.path().join("reports.csv")),
+        "--track",
+        s(&dir.path().join("track.csv")),
+        "--method",
+        "classic",
+        "--passes",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(o.stdout.is_empty());
+    let e = stderr(&o);
+    assert_eq!(e.lines().count(), 1, "{e}");
+    assert!(e.contains("pass(es): SPL needs at least 2"), "{e}");
+}
