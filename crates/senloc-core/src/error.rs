@@ -62,11 +62,19 @@ pub enum CoreError {
     #[error("track: {0}")]
     Track(String),
     #[error(
-        "report at t = {t_rx} s: the sound would have left the target at t = {tau:.3} s, \
-         before the track's first sample at {start} s; extend the track backwards"
+        "report at t = {} s: the sound would have left the target at t = {} s, before the \
+         track's first sample at {} s; extend the track backwards",
+        crate::fmt::seconds(*t_rx),
+        crate::fmt::seconds(*tau),
+        crate::fmt::seconds(*start)
     )]
     EmissionBeforeTrack { t_rx: f64, tau: f64, start: f64 },
-    #[error("report at t = {t} s lies outside the track's time span [{start}, {end}] s")]
+    #[error(
+        "report at t = {} s lies outside the track's time span [{}, {}] s",
+        crate::fmt::seconds(*t),
+        crate::fmt::seconds(*start),
+        crate::fmt::seconds(*end)
+    )]
     OutsideTrack { t: f64, start: f64, end: f64 },
     #[error(
         "the target moves at {speed:.1} m/s, not slower than sound ({c:.1} m/s): the emission \
@@ -74,9 +82,11 @@ pub enum CoreError {
     )]
     Supersonic { speed: f64, c: f64 },
     #[error(
-        "the track moves at {speed:.1} m/s between t = {from} s and t = {to} s, not slower than \
+        "the track moves at {speed:.1} m/s between t = {} s and t = {} s, not slower than \
          sound ({c:.1} m/s): a glitch in the track's fixes there? (the emission time is not \
-         unique)"
+         unique)",
+        crate::fmt::seconds(*from),
+        crate::fmt::seconds(*to)
     )]
     SupersonicSegment {
         speed: f64,

@@ -194,8 +194,9 @@ pub fn load(
                 Some((a, f, line)) => {
                     notes.push(format!(
                         "no --ground-alt given: the sensors' ground altitude is taken as the \
-                         tracks' lowest altitude, {a} m ({}:{line}); give --ground-alt M, in \
+                         tracks' lowest altitude, {} ({}:{line}); give --ground-alt M, in \
                          the tracks' altitude datum, for heights above the real ground",
+                        senloc_core::fmt::metres(a),
                         f.path.display()
                     ));
                     a
