@@ -216,7 +216,12 @@ fn locate_one(ds: &Dataset, i: usize, s: &LocateSettings, residuals: bool, hints
     };
     match s.method {
         Method::Classic => {
-            let sc = locate_screened(&data, c, |d| locate_classic(d, &s.classic), |m| [m.x, m.y]);
+            let sc = locate_screened(
+                &data,
+                c,
+                |d| locate_classic(d, &s.classic),
+                |m| ([m.x, m.y], None),
+            );
             let used = data.n_reports() - sc.skipped.len();
             let skipped = screened_skips(&sc.skipped);
             match &sc.result {
@@ -229,7 +234,12 @@ fn locate_one(ds: &Dataset, i: usize, s: &LocateSettings, residuals: bool, hints
             }
         }
         Method::Ml => {
-            let sc = locate_screened(&data, c, |d| locate_ml(d, &s.ml), |m| [m.x, m.y]);
+            let sc = locate_screened(
+                &data,
+                c,
+                |d| locate_ml(d, &s.ml),
+                |m| ([m.x, m.y], Some(m.emission_times.clone())),
+            );
             let used = data.n_reports() - sc.skipped.len();
             let skipped = screened_skips(&sc.skipped);
             match &sc.result {

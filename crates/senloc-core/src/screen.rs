@@ -145,14 +145,15 @@ impl<S> Screened<S> {
 type Mask = Vec<Vec<bool>>;
 
 /// Solves one sensor with `fit` on the reports its tracks cover at emission, as the
-/// module doc says; `at` gives a solution's position (x, y) and `c` is the speed of sound
-/// (m/s, infinite for none). Tracks that are legs cover every time, so the data go to
-/// `fit` as they are.
+/// module doc says; `at` gives a solution's position (x, y), and the emission times it
+/// found for the reports it was given, in order, where it has them (so they are not
+/// solved for again); `c` is the speed of sound (m/s, infinite for none). Tracks that are
+/// legs cover every time, so the data go to `fit` as they are.
 pub fn locate_screened<S>(
     data: &SensorData<'_>,
     c: f64,
     fit: impl Fn(&SensorData<'_>) -> Result<S, CoreError>,
-    at: impl Fn(&S) -> [f64; 2],
+    at: impl Fn(&S) -> ([f64; 2], Option<Vec<f64>>),
 ) -> Screened<S> {
     let identity = |data: &SensorData<'_>| {
         (
@@ -211,8 +212,9 @@ pub fn locate_screened<S>(
     }
     for _ in 1..MAX_SCREEN_ROUNDS {
         let Ok(sol) = &result else { break };
-        let [x, y] = at(sol);
-        let (next, why) = at_emission(data, x, y, c);
+        let ([x, y], known) = at(sol);
+        let known = known.filter(|k| k.len() == mask.iter().flatten().filter(|u| **u).count());
+        let (next, why) = at_emission(data, (x, y), c, &mask, known.as_deref());
         if next == mask {
             reasons = why;
             break;
@@ -253,26 +255,34 @@ pub fn locate_screened<S>(
 
 /// Which reports the tracks cover at their emission time for a sensor at (x, y), and why
 /// the others are not covered.
+/// `known` are the emission times the fit computed for the reports `used` keeps, in
+/// order, where it gives them: only the others are solved for here.
 fn at_emission(
     data: &SensorData<'_>,
-    x: f64,
-    y: f64,
+    (x, y): (f64, f64),
     c: f64,
+    used: &Mask,
+    known: Option<&[f64]>,
 ) -> (Mask, Vec<Vec<Option<SkipReason>>>) {
     let mut mask = Vec::with_capacity(data.passes.len());
     let mut why = Vec::with_capacity(data.passes.len());
-    for p in &data.passes {
+    let mut next_known = known.map(|k| k.iter());
+    for (p, u) in data.passes.iter().zip(used) {
         let mut m = Vec::with_capacity(p.reports.len());
         let mut w = Vec::with_capacity(p.reports.len());
-        for o in p.reports.iter() {
-            // A track the emission cannot be solved on is left to the fit to report.
-            let reason = emission(p.track, [x, y, 0.0], o.time, c)
-                .ok()
-                .and_then(|e| {
-                    p.track
-                        .uncovered(e.tau)
-                        .map(|u| SkipReason::from_uncovered(u, Some(e.tau)))
-                });
+        for (o, &was_used) in p.reports.iter().zip(u) {
+            let tau = match (&mut next_known, was_used) {
+                (Some(k), true) => k.next().copied(),
+                // A track the emission cannot be solved on is left to the fit to report.
+                _ => emission(p.track, [x, y, 0.0], o.time, c)
+                    .ok()
+                    .map(|e| e.tau),
+            };
+            let reason = tau.and_then(|tau| {
+                p.track
+                    .uncovered(tau)
+                    .map(|u| SkipReason::from_uncovered(u, Some(tau)))
+            });
             m.push(reason.is_none());
             w.push(reason);
         }

@@ -931,7 +931,12 @@ fn reports_emitted_beyond_the_track_are_skipped_by_their_emission_time() {
         ..MlOptions::default()
     };
     let d = data(&sampled, reps.clone());
-    let sc = locate_screened(&d, C, |d| locate_ml(d, &opts), |m| [m.x, m.y]);
+    let sc = locate_screened(
+        &d,
+        C,
+        |d| locate_ml(d, &opts),
+        |m| ([m.x, m.y], Some(m.emission_times.clone())),
+    );
     let sol = sc.result.as_ref().unwrap();
     assert_abs_diff_eq!(sol.x, s.0, epsilon = 1e-3);
     assert_abs_diff_eq!(sol.y, s.1, epsilon = 1e-3);
@@ -971,7 +976,12 @@ fn reports_emitted_beyond_the_track_are_skipped_by_their_emission_time() {
         .collect();
     let gapped = Track::Sampled(SampledTrack::new(samples).unwrap().with_max_gap(10.0));
     let d = data(&gapped, reps.clone());
-    let sc = locate_screened(&d, C, |d| locate_ml(d, &opts), |m| [m.x, m.y]);
+    let sc = locate_screened(
+        &d,
+        C,
+        |d| locate_ml(d, &opts),
+        |m| ([m.x, m.y], Some(m.emission_times.clone())),
+    );
     assert!(sc.result.is_ok());
     let in_gap: Vec<f64> = reps
         .iter()
@@ -1000,7 +1010,12 @@ fn reports_emitted_beyond_the_track_are_skipped_by_their_emission_time() {
     // Shifting the whole scene by 10 m shifts the answer by 10 m and skips the same.
     let shifted = gapped.translated(10.0, -10.0);
     let d2 = data(&shifted, reps);
-    let sc2 = locate_screened(&d2, C, |d| locate_ml(d, &opts), |m| [m.x, m.y]);
+    let sc2 = locate_screened(
+        &d2,
+        C,
+        |d| locate_ml(d, &opts),
+        |m| ([m.x, m.y], Some(m.emission_times.clone())),
+    );
     let (a, b) = (sc.result.unwrap(), sc2.result.unwrap());
     assert_abs_diff_eq!(b.x - a.x, 10.0, epsilon = 1e-6);
     assert_abs_diff_eq!(b.y - a.y, -10.0, epsilon = 1e-6);

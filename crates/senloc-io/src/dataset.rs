@@ -376,15 +376,26 @@ pub fn assemble_in(
     // Passes of the (sensor, target) pairs that occur, with their reports and lines.
     let mut pass_index: HashMap<(usize, usize), usize> = HashMap::new();
     let mut passes: Vec<(usize, usize, Unsorted)> = Vec::new();
+    let mut last_sensor: Option<(&str, usize)> = None;
+    let mut last_pass: Option<(usize, usize, usize)> = None;
     for r in reports {
-        let si = *sensor_index.entry(r.sensor.as_str()).or_insert_with(|| {
-            sensors.push(SensorReports {
-                id: r.sensor.clone(),
-                passes: Vec::new(),
-                skipped: Vec::new(),
-            });
-            sensors.len() - 1
-        });
+        // Files list a sensor's reports together: the last row's sensor is checked first,
+        // which spares the hash of most rows.
+        let si = match last_sensor {
+            Some((name, si)) if name == r.sensor.as_str() => si,
+            _ => {
+                let si = *sensor_index.entry(r.sensor.as_str()).or_insert_with(|| {
+                    sensors.push(SensorReports {
+                        id: r.sensor.clone(),
+                        passes: Vec::new(),
+                        skipped: Vec::new(),
+                    });
+                    sensors.len() - 1
+                });
+                last_sensor = Some((r.sensor.as_str(), si));
+                si
+            }
+        };
         let skip = |reason| LoadSkip {
             line: r.line,
             reason,
@@ -432,10 +443,17 @@ pub fn assemble_in(
                 continue;
             }
         };
-        let k = *pass_index.entry((si, ti)).or_insert_with(|| {
-            passes.push((si, ti, Vec::new()));
-            passes.len() - 1
-        });
+        let k = match last_pass {
+            Some((a, b, k)) if (a, b) == (si, ti) => k,
+            _ => {
+                let k = *pass_index.entry((si, ti)).or_insert_with(|| {
+                    passes.push((si, ti, Vec::new()));
+                    passes.len() - 1
+                });
+                last_pass = Some((si, ti, k));
+                k
+            }
+        };
         passes[k].2.push((
             Observation {
                 time: r.time,

@@ -98,17 +98,20 @@ pub fn parse_time(text: &str) -> Result<TimeValue, String> {
 /// [`parse_time`], with the zone of times that give no UTC offset of their own.
 pub fn parse_time_in(text: &str, zone: Option<Zone>) -> Result<TimeValue, String> {
     let text = text.trim();
+    match text.parse::<f64>() {
+        Ok(s) if s.is_finite() => return Ok(TimeValue::Seconds(s)),
+        Ok(_) => return Err(format!("'{text}' is not a finite number")),
+        Err(_) => {}
+    }
+    if let Ok(t) = DateTime::parse_from_rfc3339(text) {
+        return Ok(TimeValue::Utc(t.with_timezone(&Utc)));
+    }
     if let Some(n) = zoneless(text) {
         return match zone.map(|z| (z, n.and_local_timezone(z))) {
             Some((_, chrono::LocalResult::Single(d))) => Ok(TimeValue::Utc(d.with_timezone(&Utc))),
             Some((z, _)) => Err(format!("'{text}' is not a time in the zone {z}")),
             None => Err(format!("'{text}' has no UTC offset: {NO_OFFSET_FIX}")),
         };
-    }
-    match text.parse::<f64>() {
-        Ok(s) if s.is_finite() => return Ok(TimeValue::Seconds(s)),
-        Ok(_) => return Err(format!("'{text}' is not a finite number")),
-        Err(_) => {}
     }
     parse_rfc3339(text).map(TimeValue::Utc).map_err(|why| {
         format!("'{text}' is neither a number of seconds nor an RFC 3339 time ({why})")

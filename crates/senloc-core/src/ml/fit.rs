@@ -139,6 +139,7 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
         warnings,
         unreliable,
         closest_range_m: closest,
+        emission_times: run.e.tau.clone(),
         n_reports: n,
     })
 }

@@ -82,6 +82,8 @@ pub struct MlSolution {
     /// The closest horizontal range from the estimate to the target while it was heard
     /// (m, at the reports' emission times).
     pub closest_range_m: f64,
+    /// Each report's emission time at the estimate (s), in the order of `residuals`.
+    pub emission_times: Vec<f64>,
     pub n_reports: usize,
 }
 
