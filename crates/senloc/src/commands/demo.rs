@@ -73,11 +73,11 @@ pub fn run(a: &DemoArgs) -> Result<(), Failure> {
         })
         .collect();
     let plots = a.out.join("plots");
-    let opts = super::plot::PlotOptions {
+    let opts = senloc_plot::PlotOptions {
         sound_speed: c,
-        ..super::plot::PlotOptions::default()
+        ..senloc_plot::PlotOptions::default()
     };
-    let files = super::plot::write_plots_with(&ds, &ml.ok, Some(&truth), &plots, &opts)?;
+    let files = super::plot::write_plots(&ds, &ml.ok, Some(&truth), &plots, &opts)?;
 
     let mut out = String::new();
     let _ = writeln!(

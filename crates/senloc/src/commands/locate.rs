@@ -310,12 +310,12 @@ pub fn run(a: &LocateArgs) -> Result<(), Failure> {
         super::emit(&out, Some(p))?;
     }
     if let Some(dir) = &a.plot {
-        let opts = super::plot::PlotOptions {
+        let opts = senloc_plot::PlotOptions {
             sound_speed: settings.sound_speed(),
             failed: done.failed.clone(),
-            ..super::plot::PlotOptions::default()
+            ..senloc_plot::PlotOptions::default()
         };
-        let files = super::plot::write_plots_with(&loaded.dataset, &done.ok, None, dir, &opts)?;
+        let files = super::plot::write_plots(&loaded.dataset, &done.ok, None, dir, &opts)?;
         eprintln!("senloc: wrote {} plots to {}", files.len(), dir.display());
     }
     for r in &done.ok {

@@ -7,7 +7,6 @@ mod fix;
 pub(crate) mod input;
 pub(crate) mod locate;
 pub(crate) mod paper;
-mod paper_figures;
 pub(crate) mod plot;
 pub(crate) mod simulate;
 

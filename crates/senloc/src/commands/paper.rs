@@ -60,7 +60,7 @@ pub fn run(a: &PaperArgs) -> Result<(), Failure> {
         PaperCommand::Fig4 { format } => fig4(*format),
         PaperCommand::Runs { format, out } => {
             if let Some(dir) = out {
-                let files = super::paper_figures::runs_figures(dir)?;
+                let files = runs_figures(dir)?;
                 eprintln!(
                     "senloc: wrote {} figure files to {}",
                     files.len(),
@@ -78,7 +78,8 @@ pub fn run(a: &PaperArgs) -> Result<(), Failure> {
             let res = run_table1(*trials, *seed)?;
             if let Some(dir) = out {
                 write_table1(&res, dir)?;
-                let files = super::paper_figures::table1_figures(&res, dir)?;
+                let files = senloc_plot::paper::table1_figures(&res, dir)
+                    .other_ctx("drawing Figures 16-22")?;
                 eprintln!(
                     "senloc: wrote {} figure files to {}",
                     files.len(),
@@ -92,6 +93,27 @@ pub fn run(a: &PaperArgs) -> Result<(), Failure> {
         }
     };
     super::emit(text.as_bytes(), None)
+}
+
+/// Figures 12, 13 and 15, drawn by senloc-plot from our SPL answers: Run #1 with its bias
+/// set to 0 and to -25 degrees, Run #2 with its bias set to 0 (printed cases 1, 2 and 1).
+fn runs_figures(dir: &Path) -> Result<Vec<PathBuf>, Failure> {
+    let figures = [
+        (12, paper::run1(), 1),
+        (13, paper::run1(), 2),
+        (15, paper::run2(), 1),
+    ];
+    let mut files = Vec::new();
+    for (fig, run, case) in figures {
+        let outcomes = paper::locate_run(&run).data_err()?;
+        let Some(o) = outcomes.get(case) else {
+            continue;
+        };
+        let f = senloc_plot::paper::run_figure(fig, &run, o, dir)
+            .other_ctx(format!("drawing Figure {fig}"))?;
+        files.extend([f.png, f.svg]);
+    }
+    Ok(files)
 }
 
 /// Runs Table 1 with a progress bar on a terminal (none when standard error is piped); a

@@ -8,10 +8,10 @@ use plotters::coord::ranged1d::ValueFormatter;
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
-pub use super::draw::Marker;
-use super::draw::{self, Anchor, DrawResult};
-use super::geom::{self, Window};
-use super::{Figure, PlotError, PlotFiles, palette, write_figure};
+pub use crate::draw::Marker;
+use crate::draw::{self, Anchor, DrawResult, Heading};
+use crate::geom::{self, Window};
+use crate::{Figure, PlotError, PlotFiles, palette, write_figure};
 
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -131,7 +131,15 @@ pub fn line_chart(chart: &LineChart, stem: &Path) -> Result<PlotFiles, PlotError
     write_figure(chart, stem)
 }
 
-const TITLE_SIZE: u32 = 28;
+const HEADING: Heading = Heading {
+    title_size: 28,
+    title_top: 16,
+    note_size: 14,
+    note_line: 20,
+    note_pad: 12,
+    note_inset: 6,
+    note_colour: RGBColor(120, 40, 30),
+};
 const LABEL_SIZE: u32 = 20;
 const TICK_SIZE: u32 = 16;
 const LEGEND_SIZE: u32 = 16;
@@ -275,34 +283,9 @@ impl Figure for LineChart {
         let (w, h) = self.size;
         let (w, h) = (w as i32, h as i32);
         let title_h = 56;
-        let note_lines = self
-            .note
-            .as_deref()
-            .map(|n| geom::wrap(n, ((w - 40) as f64 / (14.0 * 0.55)) as usize))
-            .unwrap_or_default();
-        let note_h = if note_lines.is_empty() {
-            0
-        } else {
-            12 + 20 * note_lines.len() as i32
-        };
-        draw::text(
-            root,
-            &self.title,
-            (w / 2, 16),
-            TITLE_SIZE,
-            BLACK,
-            Anchor::TopCentre,
-        )?;
-        for (i, l) in note_lines.iter().enumerate() {
-            draw::text(
-                root,
-                l,
-                (20, h - note_h + 6 + 20 * i as i32),
-                14,
-                RGBColor(120, 40, 30),
-                Anchor::TopLeft,
-            )?;
-        }
+        let note = HEADING.note(self.note.as_deref(), w);
+        let note_h = note.height;
+        HEADING.draw(root, &self.title, &note, (w, h))?;
         let chart_area = root.clone().shrink(
             (0, title_h),
             (
@@ -350,8 +333,8 @@ impl LineChart {
         let mut mesh = chart.configure_mesh();
         mesh.x_desc(self.x_label.as_str())
             .y_desc(self.y_label.as_str())
-            .axis_desc_style((super::FAMILY, LABEL_SIZE))
-            .label_style((super::FAMILY, TICK_SIZE))
+            .axis_desc_style((crate::FAMILY, LABEL_SIZE))
+            .label_style((crate::FAMILY, TICK_SIZE))
             .x_label_formatter(&xf)
             .y_label_formatter(&yf)
             .x_labels(10)

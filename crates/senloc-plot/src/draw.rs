@@ -1,11 +1,12 @@
-//! Drawing in pixels on the whole figure: markers, plain and dashed polylines, text. The
-//! charts map their data to pixels first, so that legends, insets and maps share these.
+//! Drawing in pixels on the whole figure: markers, plain and dashed polylines, text, and
+//! the title and note that frame every figure. The charts map their data to pixels first,
+//! so that legends, insets and maps share these.
 
 use plotters::coord::Shift;
 use plotters::prelude::*;
 use plotters::style::text_anchor::{HPos, Pos, VPos};
 
-use super::FAMILY;
+use crate::FAMILY;
 
 pub(crate) type DrawResult<DB> =
     Result<(), DrawingAreaErrorKind<<DB as DrawingBackend>::ErrorType>>;
@@ -232,4 +233,76 @@ pub(crate) fn frame<DB: DrawingBackend>(
             stroke_width: 1,
         },
     ))
+}
+
+/// The text every figure frames itself with: a title centred at the top and a note wrapped
+/// under the figure (where the values come from, what was assumed). Charts and maps differ
+/// only in these sizes.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Heading {
+    pub title_size: u32,
+    /// Pixels from the top of the figure to the top of the title.
+    pub title_top: i32,
+    pub note_size: u32,
+    /// Pixels from one line of the note to the next.
+    pub note_line: i32,
+    /// Pixels the note's block takes beyond its lines.
+    pub note_pad: i32,
+    /// Pixels from the top of the note's block to its first line.
+    pub note_inset: i32,
+    pub note_colour: RGBColor,
+}
+
+/// A note wrapped to a figure's width, and the height it takes at the bottom.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct Note {
+    pub lines: Vec<String>,
+    pub height: i32,
+}
+
+impl Heading {
+    /// The note wrapped to a figure `width` pixels wide (20 pixels clear each side); no
+    /// note takes no height.
+    pub fn note(&self, note: Option<&str>, width: i32) -> Note {
+        let chars = (f64::from(width - 40) / (f64::from(self.note_size) * 0.55)) as usize;
+        let lines = note
+            .map(|n| crate::geom::wrap(n, chars))
+            .unwrap_or_default();
+        let height = if lines.is_empty() {
+            0
+        } else {
+            self.note_pad + self.note_line * lines.len() as i32
+        };
+        Note { lines, height }
+    }
+
+    /// Draws the title and the note on a figure of `w` x `h` pixels.
+    pub fn draw<DB: DrawingBackend>(
+        &self,
+        root: &DrawingArea<DB, Shift>,
+        title: &str,
+        note: &Note,
+        (w, h): (i32, i32),
+    ) -> DrawResult<DB> {
+        text(
+            root,
+            title,
+            (w / 2, self.title_top),
+            self.title_size,
+            BLACK,
+            Anchor::TopCentre,
+        )?;
+        let top = h - note.height + self.note_inset;
+        for (i, l) in note.lines.iter().enumerate() {
+            text(
+                root,
+                l,
+                (20, top + self.note_line * i as i32),
+                self.note_size,
+                self.note_colour,
+                Anchor::TopLeft,
+            )?;
+        }
+        Ok(())
+    }
 }

@@ -1,69 +1,15 @@
-//! The plots: files written in both formats, PNGs of the size asked for, SVG text that a
+//! The figures: files written in both formats, PNGs of the size asked for, SVG text that a
 //! reader sees, true aspect on maps, errors instead of panics.
-//!
-//! Set SENLOC_PLOT_KEEP=DIR to keep the plots these tests draw, to look at them.
 
 use std::f64::consts::PI;
-use std::path::{Path, PathBuf};
 
 use senloc_core::uncertainty::Ellipse;
-use senloc_io::plot::{
+use senloc_plot::{
     BearingLines, FieldPlot, LineChart, Marker, PlotError, ReportMark, SensorLayer, Series,
     TrackLine, Window, field_plot, line_chart,
 };
 
-/// A folder for the plots: SENLOC_PLOT_KEEP's when set, else a fresh temporary one.
-fn out_dir() -> (Option<tempfile::TempDir>, PathBuf) {
-    match std::env::var_os("SENLOC_PLOT_KEEP") {
-        Some(d) => {
-            let p = PathBuf::from(d);
-            std::fs::create_dir_all(&p).unwrap();
-            (None, p)
-        }
-        None => {
-            let t = tempfile::tempdir().unwrap();
-            let p = t.path().to_path_buf();
-            (Some(t), p)
-        }
-    }
-}
-
-/// Width and height from a PNG's IHDR chunk, after checking the signature.
-fn png_size(path: &Path) -> (u32, u32) {
-    let b = std::fs::read(path).unwrap();
-    assert!(b.len() > 33, "{} is too short for a PNG", path.display());
-    assert_eq!(
-        &b[..8],
-        b"\x89PNG\r\n\x1a\n",
-        "{} has no PNG signature",
-        path.display()
-    );
-    assert_eq!(
-        &b[12..16],
-        b"IHDR",
-        "{}: first chunk is not IHDR",
-        path.display()
-    );
-    let be = |i: usize| u32::from_be_bytes([b[i], b[i + 1], b[i + 2], b[i + 3]]);
-    (be(16), be(20))
-}
-
-fn svg(path: &Path) -> String {
-    let s = std::fs::read_to_string(path).unwrap();
-    assert!(s.starts_with("<svg"), "{} is not SVG", path.display());
-    s
-}
-
-/// The texts of an SVG's `<text>` elements, trimmed.
-fn texts(svg: &str) -> Vec<String> {
-    svg.split("<text")
-        .skip(1)
-        .filter_map(|t| {
-            let body = t.split_once('>')?.1;
-            Some(body.split("</text>").next()?.trim().to_string())
-        })
-        .collect()
-}
+use crate::util::{out_dir, png_size, svg, texts};
 
 /// A sample of the 1975 report's Figures 16-22: radial error against an error amount, a
 /// line per sensor distance for each method and the printed values as markers. The numbers

@@ -9,9 +9,9 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 use senloc_core::uncertainty::Ellipse;
 
-use super::draw::{self, Anchor, DrawResult, Marker};
-use super::geom::{self, Window};
-use super::{Figure, PlotError, PlotFiles, palette, write_figure};
+use crate::draw::{self, Anchor, DrawResult, Heading, Marker, Note};
+use crate::geom::{self, Window};
+use crate::{Figure, PlotError, PlotFiles, palette, write_figure};
 
 /// A target's track as a polyline (m); clipped to the view when drawn, so a 50 km track
 /// costs nothing.
@@ -106,7 +106,15 @@ pub fn field_plot(plot: &FieldPlot, stem: &Path) -> Result<PlotFiles, PlotError>
     write_figure(plot, stem)
 }
 
-const TITLE_SIZE: u32 = 26;
+const HEADING: Heading = Heading {
+    title_size: 26,
+    title_top: 14,
+    note_size: 15,
+    note_line: 22,
+    note_pad: 10,
+    note_inset: 4,
+    note_colour: RGBColor(150, 40, 30),
+};
 const LABEL_SIZE: u32 = 20;
 const TICK_SIZE: u32 = 16;
 const PANEL_SIZE: u32 = 16;
@@ -126,7 +134,6 @@ const TRACK_COLOURS: [RGBColor; 4] = [
 const SENSOR_COLOURS: [usize; 6] = [0, 3, 2, 1, 4, 6];
 const ESTIMATE_ONE: RGBColor = RGBColor(214, 39, 40);
 const TRUTH: RGBColor = RGBColor(20, 20, 20);
-const NOTE: RGBColor = RGBColor(150, 40, 30);
 
 fn track_colour(i: usize) -> RGBColor {
     TRACK_COLOURS[i % TRACK_COLOURS.len()]
@@ -210,8 +217,7 @@ struct Layout {
     w: i32,
     h: i32,
     title_h: i32,
-    note_lines: Vec<String>,
-    note_h: i32,
+    note: Note,
     map_w: i32,
 }
 
@@ -226,16 +232,8 @@ impl FieldPlot {
     fn layout(&self) -> Layout {
         let w = self.size.0.max(400) as i32;
         let title_h = 54;
-        let note_lines = self
-            .note
-            .as_deref()
-            .map(|n| geom::wrap(n, ((w - 40) as f64 / (15.0 * 0.55)) as usize))
-            .unwrap_or_default();
-        let note_h = if note_lines.is_empty() {
-            0
-        } else {
-            10 + 22 * note_lines.len() as i32
-        };
+        let note = HEADING.note(self.note.as_deref(), w);
+        let note_h = note.height;
         let map_w = (w - PANEL_WIDTH).max(200);
         let max_h = self.size.1.max(300) as i32;
         let h = if self.fit_height {
@@ -262,8 +260,7 @@ impl FieldPlot {
             w,
             h,
             title_h,
-            note_lines,
-            note_h,
+            note,
             map_w,
         }
     }
@@ -280,28 +277,11 @@ impl Figure for FieldPlot {
             w,
             h,
             title_h,
-            note_lines,
-            note_h,
+            note,
             map_w,
         } = self.layout();
-        draw::text(
-            root,
-            &self.title,
-            (w / 2, 14),
-            TITLE_SIZE,
-            BLACK,
-            Anchor::TopCentre,
-        )?;
-        for (i, l) in note_lines.iter().enumerate() {
-            draw::text(
-                root,
-                l,
-                (20, h - note_h + 4 + 22 * i as i32),
-                15,
-                NOTE,
-                Anchor::TopLeft,
-            )?;
-        }
+        HEADING.draw(root, &self.title, &note, (w, h))?;
+        let note_h = note.height;
         let map_area = root.clone().shrink(
             (0, title_h),
             (map_w as u32, (h - title_h - note_h).max(200) as u32),
@@ -382,8 +362,8 @@ impl MapArea {
             .configure_mesh()
             .x_desc(x_desc)
             .y_desc(y_desc)
-            .axis_desc_style((super::FAMILY, label))
-            .label_style((super::FAMILY, tick))
+            .axis_desc_style((crate::FAMILY, label))
+            .label_style((crate::FAMILY, tick))
             .x_label_formatter(&f)
             .y_label_formatter(&f)
             .x_labels((self.px.2 / 110).max(3) as usize)

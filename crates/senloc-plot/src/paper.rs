@@ -1,18 +1,19 @@
-//! The report's figures drawn from our runs: Figures 16-22 (radial error against each
+//! The 1975 report's figures drawn from our runs: Figures 16-22 (radial error against each
 //! error source, from Table 1) and Figures 12, 13 and 15 (bearing lines of Runs #1 and #2,
 //! on the straight tracks recovered from their printed reports).
 
-use crate::exit::{DataContext, Failure, OtherContext};
+use std::path::{Path, PathBuf};
+
 use senloc_core::Trajectory;
-use senloc_io::plot::{
-    BearingLines, FieldPlot, LineChart, Marker, ReportMark, SensorLayer, Series, TrackLine,
-    field_plot, line_chart,
-};
-use senloc_sim::paper;
+use senloc_sim::paper::{self, CaseOutcome, PaperRun};
 use senloc_sim::table1::{
     self, BiasCondition, CONDITIONS, DISTANCES, ErrorType, FINE_BINS, Table1Result,
 };
-use std::path::{Path, PathBuf};
+
+use crate::{
+    BearingLines, FieldPlot, LineChart, Marker, PlotError, PlotFiles, ReportMark, SensorLayer,
+    Series, TrackLine, field_plot, line_chart,
+};
 
 /// Radial errors below this are drawn at it: a log axis has no zero.
 const FLOOR_M: f64 = 0.01;
@@ -38,8 +39,8 @@ fn axis_label(error: ErrorType) -> String {
 
 /// Figures 16-22, one chart per figure and column group that has values: a line per
 /// distance for classic (solid) and ml (dashed), the printed values as markers.
-pub fn table1_figures(res: &Table1Result, dir: &Path) -> Result<Vec<PathBuf>, Failure> {
-    std::fs::create_dir_all(dir).other_ctx(format!("creating {}", dir.display()))?;
+pub fn table1_figures(res: &Table1Result, dir: &Path) -> Result<Vec<PathBuf>, PlotError> {
+    make_folder(dir)?;
     let mut files = Vec::new();
     for &(fig, error, caption) in &table1::FIGURES {
         // The figures plot the runs with fine bins (runs 53-58 repeat XK and BIAS at 256).
@@ -100,7 +101,7 @@ pub fn table1_figures(res: &Table1Result, dir: &Path) -> Result<Vec<PathBuf>, Fa
                 );
             }
             let stem = dir.join(format!("fig{fig}-{}", slug(&cond.label())));
-            let f = line_chart(&chart, &stem).other_ctx(format!("drawing {}", stem.display()))?;
+            let f = line_chart(&chart, &stem)?;
             files.push(f.png);
             files.push(f.svg);
         }
@@ -108,91 +109,86 @@ pub fn table1_figures(res: &Table1Result, dir: &Path) -> Result<Vec<PathBuf>, Fa
     Ok(files)
 }
 
-/// Figures 12, 13 and 15: lines from the target at each report along the bias-corrected
-/// bearing, as the report draws them, with our SPL answer and the truth.
-pub fn runs_figures(dir: &Path) -> Result<Vec<PathBuf>, Failure> {
-    std::fs::create_dir_all(dir).other_ctx(format!("creating {}", dir.display()))?;
-    let mut files = Vec::new();
-    let figures = [
-        (12, paper::run1(), 1),
-        (13, paper::run1(), 2),
-        (15, paper::run2(), 1),
-    ];
-    for (fig, run, case) in figures {
-        let outcomes = paper::locate_run(&run).data_err()?;
-        let Some(o) = outcomes.get(case) else {
-            continue;
-        };
-        let bias = match o.printed.bias {
-            senloc_core::classic::BiasMode::Given(b) => b,
-            senloc_core::classic::BiasMode::Estimate => o.bias_deg.to_radians(),
-        };
-        let t0 = run.reports.first().map_or(0.0, |r| r.time) - 15.0;
-        let t1 = run.reports.last().map_or(0.0, |r| r.time) + 15.0;
-        let track = TrackLine {
-            name: "(recovered)".into(),
-            points: [t0, t1]
-                .iter()
-                .map(|&t| {
-                    let p = run.track.position(t);
-                    [p[0], p[1]]
-                })
-                .collect(),
-        };
-        // Where the truck was when each report's sound left it, seen from our answer.
-        let c = paper::paper_sound_speed();
-        let reports = run
-            .reports
+/// Figure 12, 13 or 15 (`fig`): lines from the target at each report along the
+/// bias-corrected bearing, as the report draws them, with our SPL answer for one printed
+/// case of the run (`outcome`, from `senloc_sim::paper::locate_run`) and the truth;
+/// written to `dir/fig<fig>.png/.svg`.
+pub fn run_figure(
+    fig: u32,
+    run: &PaperRun,
+    outcome: &CaseOutcome,
+    dir: &Path,
+) -> Result<PlotFiles, PlotError> {
+    make_folder(dir)?;
+    let o = outcome;
+    let bias = match o.printed.bias {
+        senloc_core::classic::BiasMode::Given(b) => b,
+        senloc_core::classic::BiasMode::Estimate => o.bias_deg.to_radians(),
+    };
+    let t0 = run.reports.first().map_or(0.0, |r| r.time) - 15.0;
+    let t1 = run.reports.last().map_or(0.0, |r| r.time) + 15.0;
+    let track = TrackLine {
+        name: "(recovered)".into(),
+        points: [t0, t1]
             .iter()
-            .map(|r| {
-                let tau = senloc_core::propagation::emission_time_leg(
-                    &run.track,
-                    [o.x, o.y, 0.0],
-                    r.time,
-                    c,
-                )
-                .unwrap_or(r.time);
-                let p = run.track.position(tau);
-                ReportMark {
-                    track: 0,
-                    target: [p[0], p[1]],
-                    bearing: r.bearing,
-                }
+            .map(|&t| {
+                let p = run.track.position(t);
+                [p[0], p[1]]
             })
-            .collect();
-        let mut plot = FieldPlot::new(format!(
-            "Figure {fig}: simulated SPL lines ({}), {}",
-            run.name, o.printed.label
-        ));
-        plot.note = Some(
-            "track RECOVERED: the report's Figures 11 and 14 are lost; the straight constant-speed \
-             track that best fits the printed reports (the prose's bias and speed, exact delay)"
-                .into(),
-        );
-        plot.tracks = vec![track];
-        plot.bearing_lines = BearingLines::Full;
-        plot.sensors = vec![SensorLayer {
-            id: run.name.to_string(),
-            estimate: Some([o.x, o.y]),
-            ellipse: None,
-            truth: Some([run.truth.x, run.truth.y]),
-            bias,
-            reports,
-            info: vec![
-                format!(
-                    "ours (classic): x {:.2} m, y {:.2} m, {:.2} m from the truth",
-                    o.x, o.y, o.radial_error
-                ),
-                format!(
-                    "printed: x {:.2} m, y {:.2} m, {:.2} m",
-                    o.printed.printed_x, o.printed.printed_y, o.printed.printed_radial_error
-                ),
-            ],
-        }];
-        let stem = dir.join(format!("fig{fig}"));
-        let f = field_plot(&plot, &stem).other_ctx(format!("drawing {}", stem.display()))?;
-        files.push(f.png);
-        files.push(f.svg);
-    }
-    Ok(files)
+            .collect(),
+    };
+    // Where the truck was when each report's sound left it, seen from our answer.
+    let c = paper::paper_sound_speed();
+    let reports = run
+        .reports
+        .iter()
+        .map(|r| {
+            let tau =
+                senloc_core::propagation::emission_time_leg(&run.track, [o.x, o.y, 0.0], r.time, c)
+                    .unwrap_or(r.time);
+            let p = run.track.position(tau);
+            ReportMark {
+                track: 0,
+                target: [p[0], p[1]],
+                bearing: r.bearing,
+            }
+        })
+        .collect();
+    let mut plot = FieldPlot::new(format!(
+        "Figure {fig}: simulated SPL lines ({}), {}",
+        run.name, o.printed.label
+    ));
+    plot.note = Some(
+        "track RECOVERED: the report's Figures 11 and 14 are lost; the straight constant-speed \
+         track that best fits the printed reports (the prose's bias and speed, exact delay)"
+            .into(),
+    );
+    plot.tracks = vec![track];
+    plot.bearing_lines = BearingLines::Full;
+    plot.sensors = vec![SensorLayer {
+        id: run.name.to_string(),
+        estimate: Some([o.x, o.y]),
+        ellipse: None,
+        truth: Some([run.truth.x, run.truth.y]),
+        bias,
+        reports,
+        info: vec![
+            format!(
+                "ours (classic): x {:.2} m, y {:.2} m, {:.2} m from the truth",
+                o.x, o.y, o.radial_error
+            ),
+            format!(
+                "printed: x {:.2} m, y {:.2} m, {:.2} m",
+                o.printed.printed_x, o.printed.printed_y, o.printed.printed_radial_error
+            ),
+        ],
+    }];
+    field_plot(&plot, &dir.join(format!("fig{fig}")))
+}
+
+fn make_folder(dir: &Path) -> Result<(), PlotError> {
+    std::fs::create_dir_all(dir).map_err(|e| PlotError::Folder {
+        dir: dir.to_path_buf(),
+        message: e.to_string(),
+    })
 }

@@ -1,20 +1,27 @@
-//! Plots for reports: line charts (the 1975 report's Figures 16-22) and sensor-field maps
-//! (its Figures 12, 13 and 15), each written as PNG and SVG with the font shipped in the
-//! repository, so that no system font is needed.
+//! Plots of senloc: sensor-field maps (the 1975 report's Figures 12, 13 and 15) and line
+//! charts (its Figures 16-22), each written as PNG and SVG with the font shipped in the
+//! repository, so that no system font is needed; the maps of a data set and its results
+//! ([`write_plots`]); with the `paper` feature, the report's figures from our runs.
+//!
+//! Only this crate knows plotters: senloc-io reads and writes the records, this crate turns
+//! them into pictures.
 //!
 //! ```no_run
-//! use senloc_io::plot::{LineChart, Series, line_chart};
+//! use senloc_plot::{LineChart, Series, line_chart};
 //! let mut chart = LineChart::new("Radial error", "course error (deg)", "radial error (m)");
 //! chart.log_y = true;
 //! chart.series.push(Series::line("classic, 100 m", vec![(0.0, 0.5), (1.0, 43.0)], 0));
 //! let files = line_chart(&chart, std::path::Path::new("fig16"))?; // fig16.png, fig16.svg
-//! # Ok::<(), senloc_io::plot::PlotError>(())
+//! # Ok::<(), senloc_plot::PlotError>(())
 //! ```
 
 mod draw;
 mod field;
 mod geom;
 mod line;
+#[cfg(feature = "paper")]
+pub mod paper;
+mod scene;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -27,10 +34,14 @@ use thiserror::Error;
 pub use field::{BearingLines, FieldPlot, ReportMark, SensorLayer, TrackLine, field_plot};
 pub use geom::Window;
 pub use line::{LineChart, Marker, Series, SeriesStyle, line_chart};
+pub use scene::{PlotOptions, layer_of, track_lines, write_plots};
 
-/// What went wrong writing a plot; every variant names the file.
+/// What went wrong writing a plot; every variant names the file or folder.
 #[derive(Debug, Clone, PartialEq, Eq, Error)]
 pub enum PlotError {
+    /// The folder for the plots could not be made.
+    #[error("{}: could not make the folder for the plots: {message}", dir.display())]
+    Folder { dir: PathBuf, message: String },
     /// Drawing failed before anything was written (a font or backend problem).
     #[error("{}: could not draw the plot: {message}", file.display())]
     Draw { file: PathBuf, message: String },
@@ -66,7 +77,7 @@ impl PlotFiles {
     }
 }
 
-const FONT: &[u8] = include_bytes!("../../../../assets/fonts/DejaVuSans.ttf");
+const FONT: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
 
 /// The family every text of the plots uses. plotters' own defaults ask for "sans-serif",
 /// so registering the shipped font under that name covers them too.
