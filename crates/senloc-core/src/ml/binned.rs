@@ -51,6 +51,128 @@ pub fn bin_nll(r: f64, h: f64, s: f64) -> f64 {
 mod tests {
     use super::*;
 
+    /// `(r, h, s, f, f', f'')` from the closed form
+    /// `f = -ln(Phi((r + h) / s) - Phi((r - h) / s))` and its derivatives, evaluated with
+    /// mpmath at 50 digits and rounded to the nearest double: inside, at the edge of, and
+    /// 10 to 40 sd outside bins (their far edges up to 210 sd), wide and narrow against the
+    /// noise.
+    const CLOSED: [(f64, f64, f64, f64, f64, f64); 11] = [
+        (
+            0.0105,
+            0.01,
+            0.001,
+            1.1759117615936192,
+            1141.0777703680649,
+            731519.592844121,
+        ),
+        (
+            0.03,
+            0.01,
+            0.001,
+            203.91715537109724,
+            20049.753068527847,
+            997536.7383849478,
+        ),
+        (
+            0.05,
+            0.01,
+            0.001,
+            804.6084420137538,
+            40024.96884720727,
+            999377.3316214086,
+        ),
+        (
+            -0.011,
+            0.01,
+            0.001,
+            1.8410216450092622,
+            -1525.1352761609805,
+            800902.334429651,
+        ),
+        (
+            0.002,
+            0.01,
+            0.02,
+            0.9645134194557299,
+            4.597117288485498,
+            2298.621691533018,
+        ),
+        (
+            -0.03,
+            0.01,
+            0.02,
+            1.9957982691807552,
+            -69.15845233157764,
+            2318.1427847484965,
+        ),
+        (
+            0.02,
+            0.0123,
+            0.0005,
+            122.23747905452801,
+            30928.797316095694,
+            3983546.0843807836,
+        ),
+        (
+            0.0,
+            0.01,
+            0.001,
+            1.523970604832105e-23,
+            0.0,
+            1.5389197253412837e-15,
+        ),
+        (
+            0.03,
+            1e-6,
+            0.01,
+            13.936131711287576,
+            299.999999,
+            9999.999966666666,
+        ),
+        (0.0, 1e-6, 0.01, 9.436131726287577, 0.0, 9999.999966666666),
+        (
+            0.011,
+            0.01,
+            1e-4,
+            53.23128515051238,
+            100980.93233962503,
+            99055462.21743436,
+        ),
+    ];
+
+    #[test]
+    fn terms_match_the_closed_form() {
+        for (r, h, s, f, g, c) in CLOSED {
+            let t = bin_term(r, h, s);
+            // Relative, or against the term's own scale (1, 1/s, 1/s^2) where it is near 0.
+            // The cost's worst is the narrowest bin (its probability a difference of two
+            // tails 1500 times larger); the curvature's, 60 sd out, where it is the
+            // difference of terms x^2 larger.
+            let off = |a: f64, b: f64, scale: f64| (a - b).abs() / b.abs().max(scale);
+            let (ef, eg, ec) = (
+                off(t.cost, f, 1.0),
+                off(t.grad, g, 1.0 / s),
+                off(t.curv, c, 1.0 / (s * s)),
+            );
+            assert!(
+                ef <= 1e-12,
+                "cost r {r} h {h} s {s}: {} vs {f} ({ef:e})",
+                t.cost
+            );
+            assert!(
+                eg <= 1e-11,
+                "grad r {r} h {h} s {s}: {} vs {g} ({eg:e})",
+                t.grad
+            );
+            assert!(
+                ec <= 1e-10,
+                "curv r {r} h {h} s {s}: {} vs {c} ({ec:e})",
+                t.curv
+            );
+            assert_eq!(bin_nll(r, h, s), t.cost);
+        }
+    }
+
     #[test]
     fn derivatives_match_finite_differences() {
         for &(h, s) in &[(0.01, 0.001), (0.01, 0.02), (0.0123, 0.0005)] {
@@ -58,19 +180,20 @@ mod tests {
                 -0.03, -0.011, -0.004, 0.0, 0.002, 0.0099, 0.0105, 0.02, 0.05,
             ] {
                 let t = bin_term(r, h, s);
-                let d = 1e-7 * s;
+                let d = 1e-6 * s;
                 let (p, m) = (bin_term(r + d, h, s), bin_term(r - d, h, s));
                 let fd = (p.cost - m.cost) / (2.0 * d);
                 let fd2 = (p.grad - m.grad) / (2.0 * d);
-                // The tail's 1.2e-7 relative error limits the cost's difference quotient, and its
-                // slope's error (1e-4 relative 40 sd out) the gradient's.
+                // The quotients' own rounding and truncation, not the tail's accuracy, set
+                // these: 3e-9 and 7e-7 at worst, 60 sd out. (The rational tail used before
+                // libm's erfc, good to 1.2e-7, needed 1e-3.)
                 assert!(
-                    (t.grad - fd).abs() <= 1e-3 * t.grad.abs() + 2e-6 / s,
+                    (t.grad - fd).abs() <= 1e-8 * (t.grad.abs() + 1.0 / s),
                     "grad h {h} s {s} r {r}: {} vs {fd}",
                     t.grad
                 );
                 assert!(
-                    (t.curv - fd2).abs() <= 1e-3 * t.curv.abs() + 1e-6 / (s * s),
+                    (t.curv - fd2).abs() <= 2e-6 * (t.curv.abs() + 1.0 / (s * s)),
                     "curv h {h} s {s} r {r}: {} vs {fd2}",
                     t.curv
                 );
@@ -80,12 +203,14 @@ mod tests {
 
     #[test]
     fn reduces_to_least_squares_for_narrow_bins_and_a_wall_for_wide_ones() {
-        // h << s: P ~ 2h phi(r/s)/s, so f ~ r^2 / (2 s^2).
+        // h << s: P ~ 2h phi(r/s)/s, so f ~ r^2 / (2 s^2): a rise of 4.5 from 0 to 3 sd,
+        // slope 300 and curvature 1e4. The closed form's exact values (mpmath) differ
+        // from those by (h/s)^2 = 1e-8 relative, which the test must see.
         let t = bin_term(0.03, 1e-6, 0.01);
         let rise = t.cost - bin_term(0.0, 1e-6, 0.01).cost;
-        assert!((rise - 4.5).abs() < 1e-3, "{rise}");
-        assert!((t.grad - 300.0).abs() < 0.1);
-        assert!((t.curv - 1e4).abs() < 10.0);
+        assert!((rise - 4.499999985).abs() < 1e-11, "{rise}");
+        assert!((t.grad - 299.999999).abs() < 1e-9, "{}", t.grad);
+        assert!((t.curv - 9999.999966666666).abs() < 3e-7, "{}", t.curv);
         // h >> s: flat inside the bin, steep outside.
         let inside = bin_term(0.5 * 0.01, 0.01, 1e-4);
         let outside = bin_term(0.011, 0.01, 1e-4);
