@@ -11,7 +11,6 @@ pub mod gis;
 pub mod gpswrite;
 pub mod input;
 pub mod observations;
-pub mod plot;
 pub mod reports;
 mod table;
 pub mod text;
