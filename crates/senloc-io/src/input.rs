@@ -141,6 +141,34 @@ pub fn load(
         .iter()
         .map(|p| read_track_file_in(p, o.track_format, o.time_zone))
         .collect::<Result<_, _>>()?;
+    if files.is_empty() {
+        return Err(InputError::new(first_track, "no track file given").into());
+    }
+    load_parts(reports_path, reports, bad_rows, files, o)
+}
+
+/// [`load`] on reports and track files already read (a front end that holds its data in
+/// memory, like the station, passes what it has): the same checks, frame, time base and
+/// joining, so that the same data give the same data set. `reports_path` names the
+/// reports in messages; `bad_rows` are the reports' skipped bad rows.
+pub fn load_parts(
+    reports_path: &Path,
+    reports: Vec<TimedReport>,
+    bad_rows: Vec<BadRow>,
+    files: Vec<TrackFile>,
+    o: &LoadOptions,
+) -> Result<Loaded, LoadError> {
+    if !o.time_offset.is_finite() {
+        return Err(InputError::new(
+            reports_path,
+            format!("the time offset {} is not a finite number", o.time_offset),
+        )
+        .into());
+    }
+    let Some(first_track) = files.first().map(|f| f.path.clone()) else {
+        return Err(InputError::new(reports_path, "no track file given").into());
+    };
+    let first_track = first_track.as_path();
     let mut notes: Vec<String> = files.iter().flat_map(|f| f.notes.clone()).collect();
 
     let names = name_tracks(&files)?;

@@ -24,7 +24,7 @@ pub use track::{gpx, nmea};
 pub use badrows::{BadRow, BadRows};
 pub use dataset::{Dataset, LoadSkip, LoadSkipReason, SensorPass, SensorReports, assemble};
 pub use error::InputError;
-pub use input::{LoadError, LoadOptions, Loaded, load};
+pub use input::{LoadError, LoadOptions, Loaded, load, load_parts};
 pub use observations::{ObservationGroup, Observations, read_observations};
 pub use reports::{
     REPORT_COLUMNS, ReportRow, TimedReport, parse_reports, parse_reports_timed, read_reports,
