@@ -18,6 +18,23 @@ pub struct InputError {
     /// The column (as named in the header) or the field the problem is in.
     pub field: Option<String>,
     pub message: String,
+    /// What the user can give to fix it, where a front end has words for it: typed, so
+    /// that this crate names no flag (the CLI renders it as one, the station as a
+    /// setting); not part of the displayed message.
+    pub hint: Option<InputHint>,
+}
+
+/// A setting that fixes an input error, for the front end to name in its own terms.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum InputHint {
+    /// The WGS84 origin of the local frame (the point where x = y = 0).
+    Origin,
+    /// The UTC time of second 0 of the inputs in seconds.
+    TimeEpoch,
+    /// The UTC offset of times that give none.
+    TimeZone,
+    /// The sensors' ground altitude.
+    GroundAlt,
 }
 
 impl InputError {
@@ -28,6 +45,7 @@ impl InputError {
             line: None,
             field: None,
             message: message.into(),
+            hint: None,
         }
     }
 
@@ -45,6 +63,11 @@ impl InputError {
 
     pub fn with_field(mut self, field: impl Into<String>) -> Self {
         self.field = Some(field.into());
+        self
+    }
+
+    pub fn with_hint(mut self, hint: InputHint) -> Self {
+        self.hint = Some(hint);
         self
     }
 }

@@ -194,10 +194,11 @@ pub fn load_parts(
                 &local.path,
                 format!(
                     "this track gives x, y in metres but {} gives latitude and longitude: give \
-                     --origin LAT,LON, the point where x = y = 0, to put them in one frame",
+                     the origin, the WGS84 point where x = y = 0, to put them in one frame",
                     g.path.display()
                 ),
             )
+            .with_hint(crate::error::InputHint::Origin)
             .with_line(local.tracks.first().map_or(1, |t| t.first_line))
             .into());
         }
@@ -221,9 +222,9 @@ pub fn load_parts(
             match lowest {
                 Some((a, f, line)) => {
                     notes.push(format!(
-                        "no --ground-alt given: the sensors' ground altitude is taken as the \
-                         tracks' lowest altitude, {} ({}:{line}); give --ground-alt M, in \
-                         the tracks' altitude datum, for heights above the real ground",
+                        "no ground altitude given: the sensors' ground altitude is taken as the \
+                         tracks' lowest altitude, {} ({}:{line}); give it, in the tracks' \
+                         altitude datum, for heights above the real ground",
                         senloc_core::fmt::metres(a),
                         f.path.display()
                     ));
@@ -319,7 +320,7 @@ pub fn load_parts(
             if farthest.0 > FAR_M {
                 notes.push(format!(
                     "{}:{}: target '{name}' reaches {:.0} km from the origin; the flat ground \
-                     frame is meant for fields within about 20 km (give --origin near the \
+                     frame is meant for fields within about 20 km (give an origin near the \
                      sensors)",
                     f.path.display(),
                     farthest.1,
@@ -381,7 +382,7 @@ pub fn load_parts(
         epoch_source,
         origin_source: frame.map(|_| {
             if o.origin.is_some() {
-                "--origin".to_string()
+                "given".to_string()
             } else {
                 "the centroid of the WGS84 track samples".to_string()
             }
@@ -540,7 +541,7 @@ fn time_base(
     if let Some(e) = o.time_epoch {
         return Ok((
             Some(e),
-            Some("--time-epoch: the UTC time of second 0 of the inputs in seconds".into()),
+            Some("given: the UTC time of second 0 of the inputs in seconds".into()),
         ));
     }
     if !any_utc {
@@ -548,7 +549,7 @@ fn time_base(
     }
     let fix = format!(
         "give RFC 3339 times (such as {RFC3339_EXAMPLE}), or say which UTC time second 0 is \
-         with --time-epoch RFC3339"
+         (the time epoch)"
     );
     if report_kind == TimeKind::Seconds {
         let track = utc_track.map_or_else(String::new, |f| f.path.display().to_string());
@@ -560,7 +561,8 @@ fn time_base(
                 "the report times are seconds but the track {track} gives UTC times: seconds \
                  cannot be matched to UTC times; {fix}"
             ),
-        ));
+        )
+        .with_hint(crate::error::InputHint::TimeEpoch));
     }
     if let Some(f) = seconds_track {
         return Err(InputError::at(
@@ -572,7 +574,8 @@ fn time_base(
                  cannot be matched to UTC times; {fix}",
                 reports_path.display()
             ),
-        ));
+        )
+        .with_hint(crate::error::InputHint::TimeEpoch));
     }
     let earliest = reports
         .iter()

@@ -790,7 +790,12 @@ impl Row<'_, '_> {
             } else {
                 m
             };
-            self.error(name, m)
+            let e = self.error(name, m);
+            if time::lacks_offset(v) {
+                e.with_hint(crate::error::InputHint::TimeZone)
+            } else {
+                e
+            }
         })
     }
 }

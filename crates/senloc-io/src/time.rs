@@ -120,7 +120,12 @@ pub fn parse_time_in(text: &str, zone: Option<Zone>) -> Result<TimeValue, String
 
 /// What to do about a time with no UTC offset.
 const NO_OFFSET_FIX: &str = "add Z for UTC, e.g. 2024-05-14T09:30:07.25Z, or give the zone of \
-                             such times (--time-zone +02:00)";
+                             such times (+02:00, say)";
+
+/// Whether a time fails for want of a UTC offset alone (so that a zone would fix it).
+pub fn lacks_offset(text: &str) -> bool {
+    zoneless(text.trim()).is_some()
+}
 
 /// A date and time with no UTC offset, as `2024-05-14T11:30:00` or `2024-05-14 11:30:00`.
 fn zoneless(text: &str) -> Option<NaiveDateTime> {
@@ -214,7 +219,7 @@ mod tests {
         );
         let e = parse_time_in("2024-05-14T11:30:00", None).unwrap_err();
         assert!(
-            e.contains("add Z for UTC") && e.contains("--time-zone"),
+            e.contains("add Z for UTC") && e.contains("the zone of such times"),
             "{e}"
         );
     }

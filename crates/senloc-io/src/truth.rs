@@ -121,8 +121,8 @@ pub fn parse_truth_in(
                 path,
                 "the truth gives x, y in metres but the tracks are WGS84 and the frame's \
                  origin was not given, so these metres are in some other frame: give the \
-                 origin the truth was made in (the point where x = y = 0, as given to \
-                 simulate --geodetic), or the truth in lat, lon (truth-latlon.csv)",
+                 origin the truth was made in (the point where x = y = 0, the simulation's \
+                 origin), or the truth in lat, lon (truth-latlon.csv)",
             )
             .with_line(1));
         }

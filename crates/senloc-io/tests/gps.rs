@@ -182,7 +182,7 @@ fn seconds_do_not_meet_utc_without_an_epoch() {
     assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("time")), "{e}");
     assert!(
         e.message.contains("seconds cannot be matched to UTC times")
-            && e.message.contains("--time-epoch"),
+            && e.hint == Some(senloc_io::error::InputHint::TimeEpoch),
         "{e}"
     );
     let l = load(
@@ -195,7 +195,7 @@ fn seconds_do_not_meet_utc_without_an_epoch() {
     )
     .unwrap();
     assert_eq!(l.dataset.sensors[0].passes[0].reports[0].time, 5.0);
-    assert!(l.epoch_source.unwrap().starts_with("--time-epoch"));
+    assert!(l.epoch_source.unwrap().starts_with("given"));
 
     // A local track in seconds beside UTC reports is refused the same way, at the track.
     let local = text(dir.path(), "l.csv", "time,x,y\n0,0,0\n100,1000,0\n");
@@ -312,7 +312,8 @@ fn local_and_geodetic_tracks_need_an_origin() {
     let tracks = [gpx, local];
     let e = input_err(load(&r, &tracks, &opts()));
     assert!(e.file.ends_with("l.csv"), "{e}");
-    assert!(e.message.contains("give --origin LAT,LON"), "{e}");
+    assert!(e.message.contains("give the origin"), "{e}");
+    assert_eq!(e.hint, Some(senloc_io::error::InputHint::Origin));
     let l = load(
         &r,
         &tracks,

@@ -164,7 +164,7 @@ fn without_ground_altitude_the_lowest_fix_is_assumed_and_said() {
     let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     let w = v["input_warnings"][0].as_str().unwrap();
     assert!(w.contains("lowest altitude, 450 m"), "{w}");
-    assert!(stderr(&o).contains("senloc: warning: no --ground-alt given"));
+    assert!(stderr(&o).contains("senloc: warning: no ground altitude given"));
 }
 
 #[test]

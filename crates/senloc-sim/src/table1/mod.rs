@@ -152,9 +152,9 @@ pub struct Table1Result {
 /// Why Table 1 cannot be run.
 #[derive(Debug, Error)]
 pub enum Table1Error {
-    #[error("--trials {0}: the Monte Carlo runs need at least 1 trial")]
+    #[error("the Monte Carlo runs need at least 1 trial, not {0}")]
     NoTrials(usize),
-    #[error("--trials {0}: at most {MAX_TRIALS} trials per cell")]
+    #[error("at most {MAX_TRIALS} trials per cell, not {0}")]
     TooManyTrials(usize),
     #[error("Table 1 has no run {0} (runs are 1-58)")]
     UnknownRun(u32),

@@ -57,7 +57,7 @@ pub fn run(a: &CrlbArgs) -> Result<(), Failure> {
     let loaded = a.input.load_with(&a.input.load_options())?;
     let ds = &loaded.dataset;
     let truth = senloc_io::truth::read_truth_in(&a.truth, loaded.truth_frame(), ds.track_extent())
-        .data_err()?;
+        .map_err(super::input::input_failure)?;
     let by_id: HashMap<&str, &senloc_io::TruthRow> =
         truth.iter().map(|t| (t.sensor.as_str(), t)).collect();
     let mut rows = Vec::new();

@@ -92,7 +92,7 @@ pub fn run(a: &FixArgs) -> Result<(), Failure> {
             "--rays draws the bearing rays in --format geojson or kml"
         )));
     }
-    let obs = senloc_io::read_observations(&a.observations).data_err()?;
+    let obs = senloc_io::read_observations(&a.observations).map_err(super::input::input_failure)?;
     if format.is_geographic() && !obs.geodetic && settings.origin.is_none() {
         return Err(Failure::Data(anyhow!(
             "--format {} places the fixes on the earth, but the stations are x, y in local \

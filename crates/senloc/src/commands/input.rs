@@ -7,8 +7,10 @@ use std::path::PathBuf;
 use anyhow::anyhow;
 use clap::ValueEnum;
 use senloc_core::sound::speed_of_sound;
+use senloc_io::badrows::LISTED_BAD_ROWS;
+use senloc_io::error::InputHint;
 use senloc_io::time::UtcTime;
-use senloc_io::{LoadError, LoadOptions, Loaded, TrackFormat};
+use senloc_io::{InputError, LoadError, LoadOptions, Loaded, TrackFormat};
 
 use crate::exit::Failure;
 
@@ -103,14 +105,53 @@ impl InputArgs {
     }
 }
 
+/// The flag that gives what an input error asks for.
+fn hint_flag(h: InputHint) -> &'static str {
+    match h {
+        InputHint::Origin => "--origin LAT,LON",
+        InputHint::TimeEpoch => "--time-epoch RFC3339",
+        InputHint::TimeZone => "--time-zone +HH:MM",
+        InputHint::GroundAlt => "--ground-alt M",
+    }
+}
+
+/// An input error as the CLI says it: the message, and the flag that fixes it.
+pub fn render_input(e: &InputError) -> String {
+    match e.hint {
+        Some(h) => format!("{e} ({})", hint_flag(h)),
+        None => e.to_string(),
+    }
+}
+
+/// An input error as a failure of bad data (exit 2), in the CLI's words.
+pub fn input_failure(e: InputError) -> Failure {
+    Failure::Data(anyhow!(render_input(&e)))
+}
+
 /// The CLI's words for a data set that could not be loaded.
 pub fn load_failure(e: LoadError) -> Failure {
     match e {
-        LoadError::BadRows(b) => Failure::Data(anyhow!(
-            "{b}\ngive --skip-bad-rows to locate from the good rows (each bad one counted \
-             against its sensor), and --rejects FILE to keep the bad ones with their reason"
-        )),
-        LoadError::Input(e) => Failure::Data(e.into()),
+        LoadError::BadRows(b) => {
+            let n = b.rows.len();
+            let mut text = format!(
+                "{}: {n} bad row{} (and {} good)",
+                b.file.display(),
+                if n == 1 { "" } else { "s" },
+                b.good
+            );
+            for r in b.rows.iter().take(LISTED_BAD_ROWS) {
+                text.push_str(&format!("\n  {}", render_input(&r.error)));
+            }
+            if n > LISTED_BAD_ROWS {
+                text.push_str(&format!("\n  ... and {} more", n - LISTED_BAD_ROWS));
+            }
+            Failure::Data(anyhow!(
+                "{text}\ngive --skip-bad-rows to locate from the good rows (each bad one \
+                 counted against its sensor), and --rejects FILE to keep the bad ones with \
+                 their reason"
+            ))
+        }
+        LoadError::Input(e) => input_failure(e),
     }
 }
 

@@ -121,7 +121,7 @@ fn runs_figures(dir: &Path) -> Result<Vec<PathBuf>, Failure> {
 pub(crate) fn run_table1(trials: usize, seed: u64) -> Result<Table1Result, Failure> {
     let pb = super::bench::progress(table1::total_trials(trials), "table 1");
     let tick = || pb.inc(1);
-    let res = table1::run_table1(trials, seed, &tick).data_err();
+    let res = table1::run_table1(trials, seed, &tick).data_ctx(format!("--trials {trials}"));
     pb.finish_and_clear();
     res
 }

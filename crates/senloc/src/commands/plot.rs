@@ -105,7 +105,7 @@ pub fn run(a: &PlotArgs) -> Result<(), Failure> {
         .as_deref()
         .map(|t| senloc_io::truth::read_truth_in(t, loaded.truth_frame(), ds.track_extent()))
         .transpose()
-        .data_err()?;
+        .map_err(crate::commands::input::input_failure)?;
     let opts = PlotOptions {
         sound_speed,
         note: a.note.clone(),
