@@ -12,5 +12,5 @@ fuzz_target!(|data: &[u8]| {
     };
     let p = Path::new("reports.csv");
     let _ = senloc_io::parse_reports_timed(text, p);
-    let _ = senloc_io::parse_reports(text, p);
+    let _ = senloc_io::parse_reports_all(text, p);
 });

@@ -12,7 +12,6 @@ fuzz_target!(|data: &[u8]| {
     };
     let p = Path::new("track.csv");
     let _ = senloc_io::parse_track_file(text, p, Some(TrackFormat::Csv));
-    let _ = senloc_io::parse_track(text, p);
     // The reader chosen by content, as `load` does.
     let _ = senloc_io::parse_track_file(text, p, None);
 });

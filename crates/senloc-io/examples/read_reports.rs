@@ -6,8 +6,13 @@ fn main() {
         std::process::exit(2);
     };
     let t = std::time::Instant::now();
-    match senloc_io::read_reports(std::path::Path::new(&path)) {
-        Ok(rows) => println!("{} rows in {:.3} s", rows.len(), t.elapsed().as_secs_f64()),
+    match senloc_io::read_reports_all(std::path::Path::new(&path)) {
+        Ok((rows, bad)) => println!(
+            "{} rows and {} bad in {:.3} s",
+            rows.len(),
+            bad.len(),
+            t.elapsed().as_secs_f64()
+        ),
         Err(e) => {
             eprintln!("{e}");
             std::process::exit(2);

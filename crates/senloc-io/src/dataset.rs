@@ -267,7 +267,8 @@ fn next_up(t: f64) -> f64 {
 /// span holds its time (or, where none does, the one that ended less than
 /// [`LATE_REPORT_S`] before it). Reports that cannot be matched are skipped and counted
 /// against their sensor; errors are kept for what makes the whole file unusable.
-pub fn assemble(
+#[cfg(test)]
+pub(crate) fn assemble(
     reports: &[ReportRow],
     reports_path: &Path,
     tracks: &TrackSet,

@@ -22,19 +22,19 @@ pub mod write;
 pub use track::{gpx, nmea};
 
 pub use badrows::{BadRow, BadRows};
-pub use dataset::{Dataset, LoadSkip, LoadSkipReason, SensorPass, SensorReports, assemble};
+pub use dataset::{Dataset, LoadSkip, LoadSkipReason, SensorPass, SensorReports};
 pub use error::InputError;
 pub use input::{LoadError, LoadOptions, Loaded, load, load_parts};
 pub use observations::{ObservationGroup, Observations, read_observations};
 pub use reports::{
-    REPORT_COLUMNS, ReportRow, TimedReport, parse_reports, parse_reports_timed, read_reports,
-    read_reports_timed,
+    REPORT_COLUMNS, ReportRow, TimedReport, parse_reports_all, parse_reports_timed,
+    read_reports_all, read_reports_timed,
 };
 pub use table::Column;
 pub use text::{MAX_INPUT_BYTES, read_text};
 pub use track::{
-    NamedTrack, RawTrack, SamplePos, TRACK_COLUMNS, TrackFile, TrackFormat, TrackSet, parse_track,
-    parse_track_file, read_track, read_track_file,
+    NamedTrack, RawTrack, SamplePos, TRACK_COLUMNS, TrackFile, TrackFormat, TrackSet,
+    parse_track_file, read_track_file,
 };
 pub use truth::read_truth;
 pub use write::{

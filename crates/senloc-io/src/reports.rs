@@ -93,14 +93,10 @@ pub struct TimedReport {
     pub time: TimeValue,
 }
 
-/// Reads a reports CSV file whose times are seconds.
-pub fn read_reports(path: &Path) -> Result<Vec<ReportRow>, InputError> {
-    parse_reports(&crate::text::read_text(path)?, path)
-}
-
 /// Parses the text of a reports CSV whose times are seconds; `path` is only used in
 /// messages. Reports with RFC 3339 times need the data set's epoch: [`crate::input::load`].
-pub fn parse_reports(text: &str, path: &Path) -> Result<Vec<ReportRow>, InputError> {
+#[cfg(test)]
+pub(crate) fn parse_reports(text: &str, path: &Path) -> Result<Vec<ReportRow>, InputError> {
     parse_reports_timed(text, path)?
         .into_iter()
         .map(|r| match r.time {

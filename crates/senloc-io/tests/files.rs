@@ -4,9 +4,25 @@ use std::path::Path;
 
 use senloc_core::{SampledTrack, Track, TrackSample, Trajectory};
 use senloc_io::{
-    ReportRow, SensorFailure, SensorResult, assemble, read_reports, read_track, write_reports_csv,
+    LoadOptions, ReportRow, SensorFailure, SensorResult, load, write_reports_csv,
     write_results_json, write_track_csv,
 };
+
+/// The reports of a text whose times are seconds, as rows.
+fn parse_reports(text: &str, p: &Path) -> Result<Vec<ReportRow>, senloc_io::InputError> {
+    Ok(senloc_io::parse_reports_timed(text, p)?
+        .into_iter()
+        .map(|r| r.row)
+        .collect())
+}
+
+/// The reports of a file whose times are seconds, as rows.
+fn read_reports(p: &Path) -> Result<Vec<ReportRow>, senloc_io::InputError> {
+    Ok(senloc_io::read_reports_timed(p)?
+        .into_iter()
+        .map(|r| r.row)
+        .collect())
+}
 
 fn sample(t: f64, x: f64, y: f64, z: f64) -> TrackSample {
     TrackSample { t, x, y, z }
@@ -70,8 +86,8 @@ fn reports_without_target_come_back_as_target_1() {
     write_reports_csv(&mut buf, &rows).unwrap();
     let text = String::from_utf8(buf).unwrap();
     assert_eq!(text, "sensor,target,time,bearing,weight\ns,1,1,2,1\n");
-    let back = senloc_io::parse_reports(&text, Path::new("r.csv")).unwrap();
-    assert_eq!(back[0].target.as_deref(), Some("1"));
+    let back = senloc_io::parse_reports_timed(&text, Path::new("r.csv")).unwrap();
+    assert_eq!(back[0].row.target.as_deref(), Some("1"));
 }
 
 #[test]
@@ -95,12 +111,10 @@ fn track_round_trip_and_assembly() {
     let dir = tempfile::tempdir().unwrap();
     let tpath = dir.path().join("track.csv");
     write_track_csv(std::fs::File::create(&tpath).unwrap(), &tracks).unwrap();
-    let set = read_track(&tpath).unwrap();
-    assert_eq!(set.targets.len(), 2);
-    assert_eq!(set.targets[0].id.as_deref(), Some("alpha"));
-    assert_eq!(set.targets[0].track, Track::Sampled(a));
-    assert_eq!(set.targets[1].track, Track::Sampled(b));
-    assert_eq!(set.targets[1].first_line, 5);
+    let file = senloc_io::read_track_file(&tpath, None).unwrap();
+    assert_eq!(file.tracks.len(), 2);
+    assert_eq!(file.tracks[0].id.as_deref(), Some("alpha"));
+    assert_eq!(file.tracks[1].first_line, 5);
 
     let rpath = dir.path().join("reports.csv");
     std::fs::write(
@@ -108,8 +122,11 @@ fn track_round_trip_and_assembly() {
         "sensor,target,time,bearing\ns,beta,0,90\ns,alpha,50,45\n",
     )
     .unwrap();
-    let reports = read_reports(&rpath).unwrap();
-    let d = assemble(&reports, &rpath, &set).unwrap();
+    let loaded = load(&rpath, &[tpath], &LoadOptions::default()).unwrap();
+    let d = &loaded.dataset;
+    // The tracks come back exactly, through the loader.
+    assert_eq!(d.tracks[0].1, Track::Sampled(a));
+    assert_eq!(d.tracks[1].1, Track::Sampled(b));
     let data = d.sensor_data(0);
     assert_eq!(data.passes.len(), 2);
     assert_eq!(data.passes[0].target, "alpha");
@@ -128,7 +145,7 @@ fn file_errors_name_the_file() {
 
     let latin1 = dir.path().join("latin1.csv");
     std::fs::write(&latin1, b"time,x,y\n0,0,0\n1,0,0\n# caf\xe9\n").unwrap();
-    let e = read_track(&latin1).unwrap_err();
+    let e = senloc_io::read_track_file(&latin1, None).unwrap_err();
     assert_eq!(e.line, Some(4), "{e}");
     assert!(e.message.contains("not UTF-8"), "{e}");
     assert!(
@@ -202,7 +219,7 @@ fn big_files_parse_in_chunks_with_the_right_lines() {
         text.push_str(&format!("s{},{}.25,{}\n", i % 7, i, (i % 360) as f64 + 0.5));
     }
     assert!(text.len() > 2 << 20);
-    let rows = senloc_io::parse_reports(&text, Path::new("big.csv")).unwrap();
+    let rows = parse_reports(&text, Path::new("big.csv")).unwrap();
     assert_eq!(rows.len(), 120_000);
     for (i, r) in rows.iter().enumerate().step_by(9973) {
         assert_eq!(r.line, i + 2);
@@ -214,12 +231,12 @@ fn big_files_parse_in_chunks_with_the_right_lines() {
     lines[99_001] = "s1,oops,3".into();
     lines[110_001] = "s1,4".into();
     let bad = lines.join("\n") + "\n";
-    let e = senloc_io::parse_reports(&bad, Path::new("big.csv")).unwrap_err();
+    let e = parse_reports(&bad, Path::new("big.csv")).unwrap_err();
     assert_eq!(e.line, Some(99_002), "{e}");
     assert_eq!(e.field.as_deref(), Some("time"));
     lines[99_001] = "s1,5,3".into();
     let bad = lines.join("\n") + "\n";
-    let e = senloc_io::parse_reports(&bad, Path::new("big.csv")).unwrap_err();
+    let e = parse_reports(&bad, Path::new("big.csv")).unwrap_err();
     assert_eq!(e.line, Some(110_002), "{e}");
     assert!(e.message.contains("2 fields"), "{e}");
 }

@@ -44,11 +44,24 @@ fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
     p
 }
 
+/// A local track CSV, through the reader of every track format.
+fn parse_track(text: &str, p: &Path) -> Result<senloc_io::TrackFile, InputError> {
+    senloc_io::parse_track_file(text, p, Some(TrackFormat::Csv))
+}
+
+/// Reports as rows, the first bad row the error.
+fn parse_reports(text: &str, p: &Path) -> Result<Vec<senloc_io::ReportRow>, InputError> {
+    Ok(senloc_io::parse_reports_timed(text, p)?
+        .into_iter()
+        .map(|r| r.row)
+        .collect())
+}
+
 /// Every reader of senloc-io on one text; each gives a value or an error.
 fn every_reader(text: &str) {
     let p = Path::new("x");
     let _ = senloc_io::parse_reports_timed(text, p);
-    let _ = senloc_io::parse_reports(text, p);
+    let _ = senloc_io::parse_reports_all(text, p);
     for format in [
         None,
         Some(TrackFormat::Csv),
@@ -57,7 +70,6 @@ fn every_reader(text: &str) {
     ] {
         let _ = senloc_io::parse_track_file(text, p, format);
     }
-    let _ = senloc_io::parse_track(text, p);
     let _ = senloc_io::truth::parse_truth(text, p);
     let _ = senloc_io::observations::parse_observations(text, p);
 }
@@ -76,9 +88,8 @@ fn dev_zero_is_refused_by_every_reader_at_its_first_bytes() {
         );
     };
     check(senloc_io::read_text(zero).unwrap_err());
-    check(senloc_io::read_reports(zero).unwrap_err());
+    check(senloc_io::read_reports_all(zero).unwrap_err());
     check(senloc_io::read_reports_timed(zero).unwrap_err());
-    check(senloc_io::read_track(zero).unwrap_err());
     check(senloc_io::read_track_file(zero, None).unwrap_err());
     check(senloc_io::read_truth(zero).unwrap_err());
     check(senloc_io::read_observations(zero).unwrap_err());
@@ -232,7 +243,7 @@ fn track_values_beyond_sense_name_file_line_and_field() {
         assert!(e.message.starts_with(what), "{e}");
     }
     // The same through the reader of local tracks.
-    let e = senloc_io::parse_track("time,x,y\n0,0,0\n1e308,1,0\n", p).unwrap_err();
+    let e = parse_track("time,x,y\n0,0,0\n1e308,1,0\n", p).unwrap_err();
     assert_eq!(e.line, Some(3));
 }
 
@@ -241,7 +252,7 @@ fn long_values_are_cut_in_messages() {
     let p = Path::new("r.csv");
     let cell = "7".repeat(10_000_000) + "x";
     let text = format!("sensor,time,bearing\na,0,{cell}\n");
-    let e = senloc_io::parse_reports(&text, p).unwrap_err();
+    let e = parse_reports(&text, p).unwrap_err();
     assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("bearing")));
     assert!(e.message.len() < 200, "{} bytes", e.message.len());
     assert_eq!(
@@ -252,13 +263,13 @@ fn long_values_are_cut_in_messages() {
         )
     );
     let text = format!("time,x,y\n0,0,0\n{cell},1,0\n");
-    let e = senloc_io::parse_track(&text, Path::new("t.csv")).unwrap_err();
+    let e = parse_track(&text, Path::new("t.csv")).unwrap_err();
     assert_eq!((e.line, e.field.as_deref()), (Some(3), Some("time")));
     assert!(e.message.len() < 300, "{} bytes", e.message.len());
     assert!(e.message.contains("(10000001 characters)"), "{e}");
     // 400 nines read as a number, infinite: said readably and briefly too.
     let text = format!("time,x,y\n0,0,0\n1,{},0\n", "9".repeat(400));
-    let e = senloc_io::parse_track(&text, Path::new("t.csv")).unwrap_err();
+    let e = parse_track(&text, Path::new("t.csv")).unwrap_err();
     assert!(
         e.message
             .ends_with("(400 characters) is not a finite number"),
@@ -270,7 +281,7 @@ fn long_values_are_cut_in_messages() {
 fn an_unterminated_quote_is_named_as_such() {
     let p = Path::new("r.csv");
     let text = "sensor,time,bearing\na,0,90\nb,1,\"45\nc,2,30\nd,3,10\n";
-    let e = senloc_io::parse_reports(text, p).unwrap_err();
+    let e = parse_reports(text, p).unwrap_err();
     assert_eq!(
         (e.line, e.field.as_deref()),
         (Some(3), Some("bearing")),
@@ -282,10 +293,9 @@ fn an_unterminated_quote_is_named_as_such() {
         "{e}"
     );
     // In the header, and after CRLF line ends and blank lines.
-    let e = senloc_io::parse_reports("sensor,\"time,bearing\r\n\r\na,0,90\r\n", p).unwrap_err();
+    let e = parse_reports("sensor,\"time,bearing\r\n\r\na,0,90\r\n", p).unwrap_err();
     assert_eq!((e.line, e.field.as_deref()), (Some(1), None), "{e}");
-    let e = senloc_io::parse_reports("sensor,time,bearing\r\n\r\na,0,90\r\n\"b,1,2\r\n", p)
-        .unwrap_err();
+    let e = parse_reports("sensor,time,bearing\r\n\r\na,0,90\r\n\"b,1,2\r\n", p).unwrap_err();
     assert_eq!(
         (e.line, e.field.as_deref()),
         (Some(4), Some("sensor")),
@@ -293,7 +303,7 @@ fn an_unterminated_quote_is_named_as_such() {
     );
     // Closed quotes, doubled quotes inside them, and quotes inside a value are no error.
     let ok = "sensor,time,bearing\n\"a \"\"x\"\"\",0,90\nb\"c,1,\"45\"\n";
-    let rows = senloc_io::parse_reports(ok, p).unwrap();
+    let rows = parse_reports(ok, p).unwrap();
     assert_eq!(rows[0].sensor, "a \"x\"");
     assert_eq!(rows[1].sensor, "b\"c");
 }

@@ -7,11 +7,9 @@ use std::cmp::Ordering;
 use std::collections::HashMap;
 use std::path::Path;
 
-use senloc_core::{SampledTrack, Track, TrackSample};
-
 use super::{
-    NamedTrack, RawSample, RawTrack, SamplePos, TrackSet, altitude_problem, check_intervals,
-    latitude_problem, local_problem, longitude_problem, order_message, seconds_problem, time_cmp,
+    RawSample, RawTrack, SamplePos, altitude_problem, check_intervals, latitude_problem,
+    local_problem, longitude_problem, order_message, seconds_problem, time_cmp,
 };
 use crate::error::InputError;
 use crate::table::{self, Column};
@@ -225,7 +223,10 @@ pub fn parse_track_csv_in(
 /// Parses the text of a track CSV of local x, y and seconds; `path` is only used in
 /// messages. Geodetic or UTC tracks need the data set's origin and epoch:
 /// [`crate::input::load`] reads those.
-pub fn parse_track(text: &str, path: &Path) -> Result<TrackSet, InputError> {
+#[cfg(test)]
+pub(crate) fn parse_track(text: &str, path: &Path) -> Result<super::TrackSet, InputError> {
+    use super::{NamedTrack, TrackSet};
+    use senloc_core::{SampledTrack, Track, TrackSample};
     let raw = parse_track_csv(text, path)?;
     let targets = raw
         .into_iter()
@@ -256,8 +257,10 @@ pub fn parse_track(text: &str, path: &Path) -> Result<TrackSet, InputError> {
 
 #[cfg(test)]
 mod tests {
+    use super::super::{NamedTrack, TrackSet};
     use super::*;
     use senloc_core::Trajectory;
+    use senloc_core::{Track, TrackSample};
 
     fn parse(text: &str) -> Result<TrackSet, InputError> {
         parse_track(text, Path::new("t.csv"))

@@ -27,7 +27,9 @@ pub mod csv;
 pub mod gpx;
 pub mod nmea;
 
-pub use self::csv::{GEO_TRACK_COLUMNS, TRACK_COLUMNS, parse_track, parse_track_csv};
+#[cfg(test)]
+pub(crate) use self::csv::parse_track;
+pub use self::csv::{GEO_TRACK_COLUMNS, TRACK_COLUMNS, parse_track_csv};
 
 /// The largest magnitude (s) of a time given in seconds.
 pub const MAX_SECONDS: f64 = 1e10;
@@ -197,11 +199,6 @@ pub fn parse_track_file_in(
         tracks,
         notes,
     })
-}
-
-/// Reads a track CSV file of local x, y and seconds, as senloc always did.
-pub fn read_track(path: &Path) -> Result<TrackSet, InputError> {
-    parse_track(&read_text(path)?, path)
 }
 
 /// A time as messages show it: seconds in a readable form, UTC in RFC 3339.

@@ -559,9 +559,9 @@ mod tests {
         let sc = Scenario::load(&scenario).unwrap();
         assert!(sc.noise.write_snr);
         let sim = senloc_sim::simulate(&sc, sc.seed.unwrap()).unwrap();
-        let rows = senloc_io::read_reports(&out.join("reports.csv")).unwrap();
+        let rows = senloc_io::read_reports_timed(&out.join("reports.csv")).unwrap();
         assert_eq!(rows.len(), sim.reports.len());
-        for (row, r) in rows.iter().zip(&sim.reports) {
+        for (row, r) in rows.iter().map(|t| &t.row).zip(&sim.reports) {
             assert_eq!(row.snr, r.snr);
             assert!(row.snr.is_some());
         }
