@@ -5,6 +5,9 @@
 //! Front ends turn their own inputs (flags, HTTP requests) into the typed options here and
 //! render the typed errors; nothing in this crate knows a flag name or an HTTP status.
 
+// A library prints nothing: its callers decide what reaches the terminal.
+#![warn(clippy::print_stdout, clippy::print_stderr)]
+
 pub mod fix;
 pub mod output;
 pub mod pipeline;

@@ -9,6 +9,8 @@
 //! - a target course is a compass angle: velocity = speed * (sin course, cos course);
 //! - time is in seconds in one epoch per data set.
 
+// A library prints nothing: its callers decide what reaches the terminal.
+#![warn(clippy::print_stdout, clippy::print_stderr)]
 // Index loops over 2x2 and 3x3 matrices read like the formulas they implement.
 #![allow(clippy::needless_range_loop)]
 

@@ -1,6 +1,9 @@
 //! File formats of senloc: reports and tracks in (CSV, GPX, NMEA; local metres or WGS84),
 //! with errors that name the file, line and field; JSON, CSV, GeoJSON and KML results out.
 
+// A library prints nothing: its callers decide what reaches the terminal.
+#![warn(clippy::print_stdout, clippy::print_stderr)]
+
 pub mod badrows;
 pub mod dataset;
 pub mod error;

@@ -200,7 +200,7 @@ const CHUNK_BYTES: usize = 1 << 20;
 
 impl<'a> Table<'a> {
     /// The table with `zone` for its times that give no UTC offset.
-    pub fn with_zone(mut self, zone: Option<time::Zone>) -> Self {
+    pub(crate) fn with_zone(mut self, zone: Option<time::Zone>) -> Self {
         self.zone = zone;
         self
     }
@@ -343,7 +343,7 @@ impl<'a> Table<'a> {
 
     /// Maps every data row, in file order, through `f`, in parallel for big files; the
     /// error returned is the one of the earliest bad row.
-    pub fn map_rows<T: Send>(
+    pub(crate) fn map_rows<T: Send>(
         &self,
         f: impl Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync,
     ) -> Result<Vec<T>, InputError> {
@@ -360,7 +360,7 @@ impl<'a> Table<'a> {
     /// Maps every data row through `f` like [`Table::map_rows`], but goes on past bad rows
     /// and returns them all, in file order, beside the good ones; each is counted against
     /// the value of column `owner` where it can be read.
-    pub fn map_rows_all<T: Send>(
+    pub(crate) fn map_rows_all<T: Send>(
         &self,
         owner: &str,
         f: impl Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync,
@@ -714,7 +714,12 @@ impl Table<'_> {
     /// The error of a row met again after [`Table::map_rows`], located at its line and
     /// spelled as the header spells the column; building it only when needed keeps the
     /// per-row cost of big files down.
-    pub fn error_at(&self, line: usize, field: &str, message: impl Into<String>) -> InputError {
+    pub(crate) fn error_at(
+        &self,
+        line: usize,
+        field: &str,
+        message: impl Into<String>,
+    ) -> InputError {
         let shown = self
             .position(field)
             .and_then(|p| self.header.get(p))
@@ -722,7 +727,7 @@ impl Table<'_> {
         InputError::at(self.path, line, shown, message)
     }
 
-    pub fn has(&self, name: &str) -> bool {
+    pub(crate) fn has(&self, name: &str) -> bool {
         self.position(name).is_some()
     }
 
@@ -735,7 +740,7 @@ impl Table<'_> {
 }
 
 impl Row<'_, '_> {
-    pub fn error(&self, field: &str, message: impl Into<String>) -> InputError {
+    pub(crate) fn error(&self, field: &str, message: impl Into<String>) -> InputError {
         InputError::at(self.table.path, self.line, self.shown(field), message)
     }
 
@@ -748,7 +753,7 @@ impl Row<'_, '_> {
     }
 
     /// The non-empty text of a column; `None` when the header has no such column.
-    pub fn text(&self, name: &str) -> Result<Option<&str>, InputError> {
+    pub(crate) fn text(&self, name: &str) -> Result<Option<&str>, InputError> {
         let Some(pos) = self.table.position(name) else {
             return Ok(None);
         };
@@ -758,13 +763,13 @@ impl Row<'_, '_> {
         }
     }
 
-    pub fn required_text(&self, name: &str) -> Result<&str, InputError> {
+    pub(crate) fn required_text(&self, name: &str) -> Result<&str, InputError> {
         self.text(name)?
             .ok_or_else(|| self.error(name, "the column is missing"))
     }
 
     /// A finite number from a column; `None` when the header has no such column.
-    pub fn number(&self, name: &str) -> Result<Option<f64>, InputError> {
+    pub(crate) fn number(&self, name: &str) -> Result<Option<f64>, InputError> {
         let Some(v) = self.text(name)? else {
             return Ok(None);
         };
@@ -775,13 +780,13 @@ impl Row<'_, '_> {
         }
     }
 
-    pub fn required_number(&self, name: &str) -> Result<f64, InputError> {
+    pub(crate) fn required_number(&self, name: &str) -> Result<f64, InputError> {
         self.number(name)?
             .ok_or_else(|| self.error(name, "the column is missing"))
     }
 
     /// A time from a required column: seconds, or an RFC 3339 time.
-    pub fn time(&self, name: &str) -> Result<TimeValue, InputError> {
+    pub(crate) fn time(&self, name: &str) -> Result<TimeValue, InputError> {
         let v = self.required_text(name)?;
         time::parse_time_in(v, self.table.zone).map_err(|m| {
             // The time reader's message quotes the value whole; a long one is cut here.

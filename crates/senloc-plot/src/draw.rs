@@ -263,7 +263,7 @@ pub(crate) struct Note {
 impl Heading {
     /// The note wrapped to a figure `width` pixels wide (20 pixels clear each side); no
     /// note takes no height.
-    pub fn note(&self, note: Option<&str>, width: i32) -> Note {
+    pub(crate) fn note(&self, note: Option<&str>, width: i32) -> Note {
         let chars = (f64::from(width - 40) / (f64::from(self.note_size) * 0.55)) as usize;
         let lines = note
             .map(|n| crate::geom::wrap(n, chars))
@@ -277,7 +277,7 @@ impl Heading {
     }
 
     /// Draws the title and the note on a figure of `w` x `h` pixels.
-    pub fn draw<DB: DrawingBackend>(
+    pub(crate) fn draw<DB: DrawingBackend>(
         &self,
         root: &DrawingArea<DB, Shift>,
         title: &str,

@@ -103,7 +103,7 @@ impl Window {
 }
 
 /// The part of the segment a-b inside the window (Liang–Barsky), or `None`.
-pub fn clip_segment(a: [f64; 2], b: [f64; 2], w: &Window) -> Option<([f64; 2], [f64; 2])> {
+pub(crate) fn clip_segment(a: [f64; 2], b: [f64; 2], w: &Window) -> Option<([f64; 2], [f64; 2])> {
     if !a.iter().chain(b.iter()).all(|v| v.is_finite()) {
         return None;
     }
@@ -137,7 +137,7 @@ pub fn clip_segment(a: [f64; 2], b: [f64; 2], w: &Window) -> Option<([f64; 2], [
 
 /// The pieces of a polyline inside the window, each a polyline of its own; a long track
 /// becomes the few hundred metres that the view shows.
-pub fn clip_polyline(points: &[[f64; 2]], w: &Window) -> Vec<Vec<[f64; 2]>> {
+pub(crate) fn clip_polyline(points: &[[f64; 2]], w: &Window) -> Vec<Vec<[f64; 2]>> {
     let mut pieces: Vec<Vec<[f64; 2]>> = Vec::new();
     let mut current: Vec<[f64; 2]> = Vec::new();
     for seg in points.windows(2) {
@@ -169,7 +169,7 @@ pub fn clip_polyline(points: &[[f64; 2]], w: &Window) -> Vec<Vec<[f64; 2]>> {
 /// A closed outline of the ellipse around `centre`, `n` points plus the first again.
 ///
 /// The orientation is a compass angle: the major axis points along (sin o, cos o).
-pub fn ellipse_outline(centre: [f64; 2], e: &Ellipse, n: usize) -> Vec<[f64; 2]> {
+pub(crate) fn ellipse_outline(centre: [f64; 2], e: &Ellipse, n: usize) -> Vec<[f64; 2]> {
     let (so, co) = e.orientation.sin_cos();
     let major = [so, co];
     let minor = [co, -so];
@@ -186,7 +186,7 @@ pub fn ellipse_outline(centre: [f64; 2], e: &Ellipse, n: usize) -> Vec<[f64; 2]>
 }
 
 /// Whether an ellipse can be drawn: finite, non-negative axes.
-pub fn ellipse_is_drawable(e: &Ellipse) -> bool {
+pub(crate) fn ellipse_is_drawable(e: &Ellipse) -> bool {
     e.semi_major.is_finite()
         && e.semi_minor.is_finite()
         && e.orientation.is_finite()
@@ -195,7 +195,7 @@ pub fn ellipse_is_drawable(e: &Ellipse) -> bool {
 }
 
 /// Decimals that tell ticks about `span / 10` apart from each other.
-pub fn tick_decimals(span: f64) -> usize {
+pub(crate) fn tick_decimals(span: f64) -> usize {
     if !(span.is_finite() && span > 0.0) {
         return 0;
     }
@@ -204,7 +204,7 @@ pub fn tick_decimals(span: f64) -> usize {
 
 /// A tick label with at most `decimals` decimals (trailing zeros dropped, so that whole
 /// ticks read "1", "2"), never "-0".
-pub fn tick_label(v: f64, decimals: usize) -> String {
+pub(crate) fn tick_label(v: f64, decimals: usize) -> String {
     let mut s = format!("{v:.decimals$}");
     if s.contains('.') {
         s = s.trim_end_matches('0').trim_end_matches('.').to_string();
@@ -213,7 +213,7 @@ pub fn tick_label(v: f64, decimals: usize) -> String {
 }
 
 /// A tick label on a log axis: 0.1, 1, 10, 1000, 2e+04 ...
-pub fn log_tick_label(v: f64) -> String {
+pub(crate) fn log_tick_label(v: f64) -> String {
     if !v.is_finite() || v <= 0.0 {
         return String::new();
     }
@@ -237,7 +237,7 @@ pub fn log_tick_label(v: f64) -> String {
 
 /// A length with its unit and the digits that matter: 512 m, 26.0 m, 4.89 m, 11.7 mm,
 /// 0.0046 mm.
-pub fn length(v: f64) -> String {
+pub(crate) fn length(v: f64) -> String {
     let a = v.abs();
     if !v.is_finite() {
         "?".into()
@@ -270,7 +270,7 @@ pub fn length(v: f64) -> String {
 
 /// Breaks `text` into lines of at most `width` characters at spaces (a longer word keeps
 /// a line of its own).
-pub fn wrap(text: &str, width: usize) -> Vec<String> {
+pub(crate) fn wrap(text: &str, width: usize) -> Vec<String> {
     let mut lines = Vec::new();
     let mut line = String::new();
     for word in text.split_whitespace() {

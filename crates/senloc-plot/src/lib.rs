@@ -15,6 +15,9 @@
 //! # Ok::<(), senloc_plot::PlotError>(())
 //! ```
 
+// A library prints nothing: its callers decide what reaches the terminal.
+#![warn(clippy::print_stdout, clippy::print_stderr)]
+
 mod draw;
 mod field;
 mod geom;

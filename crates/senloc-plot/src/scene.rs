@@ -240,7 +240,7 @@ pub fn layer_of(ds: &Dataset, r: &SensorResult, truth: Option<&TruthRow>, c: f64
 }
 
 /// [`layer_of`] with the sensor's reports already found (`None`: it has none).
-pub fn layer_of_sensor(
+pub(crate) fn layer_of_sensor(
     ds: &Dataset,
     sensor: Option<&SensorReports>,
     r: &SensorResult,

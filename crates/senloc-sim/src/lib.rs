@@ -4,6 +4,9 @@
 //! Everything random is seeded: the same scenario and seed give the same reports on any
 //! number of threads.
 
+// A library prints nothing: its callers decide what reaches the terminal.
+#![warn(clippy::print_stdout, clippy::print_stderr)]
+
 pub mod error;
 pub mod montecarlo;
 pub mod paper;

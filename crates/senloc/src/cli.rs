@@ -3,24 +3,24 @@
 use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
-pub use crate::commands::bench::BenchArgs;
-pub use crate::commands::crlb::CrlbArgs;
-pub use crate::commands::locate::LocateArgs;
-pub use crate::commands::paper::PaperArgs;
-pub use crate::commands::plot::PlotArgs;
-pub use crate::commands::simulate::SimulateArgs;
+pub(crate) use crate::commands::bench::BenchArgs;
+pub(crate) use crate::commands::crlb::CrlbArgs;
+pub(crate) use crate::commands::locate::LocateArgs;
+pub(crate) use crate::commands::paper::PaperArgs;
+pub(crate) use crate::commands::plot::PlotArgs;
+pub(crate) use crate::commands::simulate::SimulateArgs;
 
 /// Locate unattended bearing sensors, and their compass bias, from the bearings they report
 /// while a target of known track passes by.
 #[derive(Debug, Parser)]
 #[command(name = "senloc", version, about, long_about = None)]
-pub struct Cli {
+pub(crate) struct Cli {
     #[command(subcommand)]
     pub command: Command,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum Command {
+pub(crate) enum Command {
     /// Simulate a sensor field (the 1975 report's SIMULATE/SENCHK) from a scenario file.
     Simulate(SimulateArgs),
     /// Locate every sensor in a reports file against a target track.
@@ -61,13 +61,13 @@ impl From<Method> for senloc_app::Method {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum OutFormat {
+pub(crate) enum OutFormat {
     Json,
     Csv,
 }
 
 #[derive(Debug, clap::Args)]
-pub struct DemoArgs {
+pub(crate) struct DemoArgs {
     /// Folder for the files the demo writes and uses.
     #[arg(long, default_value = "senloc-demo")]
     pub out: PathBuf,
@@ -81,7 +81,7 @@ pub struct DemoArgs {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum FixEstimatorArg {
+pub(crate) enum FixEstimatorArg {
     /// Lenth's von Mises maximum likelihood.
     Mle,
     /// Lenth's Huber M-estimator.
@@ -128,7 +128,7 @@ cannot be written, ...).";
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = FIX_AFTER_HELP)]
-pub struct FixArgs {
+pub(crate) struct FixArgs {
     /// Observations CSV: group, the station as x, y (local metres) or lat, lon (WGS84
     /// degrees), bearing (degrees from the station toward the emitter; against true north
     /// with lat, lon), optional station (a name for the messages).

@@ -6,11 +6,11 @@ use std::fmt::Display;
 
 /// The exit code of a run whose results were written with some sensors failed or
 /// unreliable.
-pub const PARTIAL: i32 = 3;
+pub(crate) const PARTIAL: i32 = 3;
 
 /// A failure, with the exit code it maps to.
 #[derive(Debug)]
-pub enum Failure {
+pub(crate) enum Failure {
     /// The user's data or arguments are wrong, and nothing was written: exit 2.
     Data(anyhow::Error),
     /// The results were written, but some sensors (or fixes) failed or are unreliable:
@@ -21,14 +21,14 @@ pub enum Failure {
 }
 
 impl Failure {
-    pub fn code(&self) -> i32 {
+    pub(crate) fn code(&self) -> i32 {
         match self {
             Failure::Data(_) => 2,
             Failure::Partial(_) => PARTIAL,
             Failure::Other(_) => 1,
         }
     }
-    pub fn message(&self) -> String {
+    pub(crate) fn message(&self) -> String {
         let e = match self {
             Failure::Data(e) | Failure::Partial(e) | Failure::Other(e) => e,
         };
@@ -38,7 +38,7 @@ impl Failure {
 }
 
 /// Marks an error as the user's data or arguments being wrong.
-pub trait DataContext<T> {
+pub(crate) trait DataContext<T> {
     fn data_err(self) -> Result<T, Failure>;
     fn data_ctx<C: Display + Send + Sync + 'static>(self, c: C) -> Result<T, Failure>;
 }
@@ -53,7 +53,7 @@ impl<T, E: Into<anyhow::Error>> DataContext<T> for Result<T, E> {
 }
 
 /// Marks an error as an environment failure (exit 1).
-pub trait OtherContext<T> {
+pub(crate) trait OtherContext<T> {
     fn other_ctx<C: Display + Send + Sync + 'static>(self, c: C) -> Result<T, Failure>;
 }
 

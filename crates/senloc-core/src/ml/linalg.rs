@@ -1,11 +1,11 @@
 //! Tiny dense linear algebra for 2x2 and 3x3 symmetric systems, the sizes the locator needs.
 
 /// A symmetric matrix of size 2 or 3, stored full, row-major.
-pub type Sym = [[f64; 3]; 3];
+pub(super) type Sym = [[f64; 3]; 3];
 
 /// Inverse of the leading `n` x `n` block of a symmetric positive (semi)definite matrix;
 /// `None` when it is singular to working precision.
-pub fn inv_sym(a: &Sym, n: usize) -> Option<Sym> {
+pub(crate) fn inv_sym(a: &Sym, n: usize) -> Option<Sym> {
     let mut out = [[0.0; 3]; 3];
     match n {
         1 => {
@@ -50,7 +50,7 @@ pub fn inv_sym(a: &Sym, n: usize) -> Option<Sym> {
 }
 
 /// `a * v` on the leading `n` block.
-pub fn mul_vec(a: &Sym, v: &[f64; 3], n: usize) -> [f64; 3] {
+pub(super) fn mul_vec(a: &Sym, v: &[f64; 3], n: usize) -> [f64; 3] {
     let mut out = [0.0; 3];
     for i in 0..n {
         for j in 0..n {

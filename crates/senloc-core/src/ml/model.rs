@@ -35,7 +35,7 @@ pub fn predict(track: &Track, sx: f64, sy: f64, t: f64, c: f64) -> Result<Predic
 
 /// [`predict`] for a solver that calls it again and again for one report: `hint` carries
 /// the track segment of the last emission from call to call (`usize::MAX` for none).
-pub fn predict_hinted(
+pub(super) fn predict_hinted(
     track: &Track,
     sx: f64,
     sy: f64,

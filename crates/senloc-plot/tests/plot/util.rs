@@ -4,7 +4,7 @@
 use std::path::{Path, PathBuf};
 
 /// A folder for the plots: SENLOC_PLOT_KEEP's when set, else a fresh temporary one.
-pub fn out_dir() -> (Option<tempfile::TempDir>, PathBuf) {
+pub(crate) fn out_dir() -> (Option<tempfile::TempDir>, PathBuf) {
     match std::env::var_os("SENLOC_PLOT_KEEP") {
         Some(d) => {
             let p = PathBuf::from(d);
@@ -20,7 +20,7 @@ pub fn out_dir() -> (Option<tempfile::TempDir>, PathBuf) {
 }
 
 /// Width and height from a PNG's IHDR chunk, after checking the signature.
-pub fn png_size(path: &Path) -> (u32, u32) {
+pub(crate) fn png_size(path: &Path) -> (u32, u32) {
     let b = std::fs::read(path).unwrap();
     assert!(b.len() > 33, "{} is too short for a PNG", path.display());
     assert_eq!(
@@ -39,14 +39,14 @@ pub fn png_size(path: &Path) -> (u32, u32) {
     (be(16), be(20))
 }
 
-pub fn svg(path: &Path) -> String {
+pub(crate) fn svg(path: &Path) -> String {
     let s = std::fs::read_to_string(path).unwrap();
     assert!(s.starts_with("<svg"), "{} is not SVG", path.display());
     s
 }
 
 /// The texts of an SVG's `<text>` elements, trimmed.
-pub fn texts(svg: &str) -> Vec<String> {
+pub(crate) fn texts(svg: &str) -> Vec<String> {
     svg.split("<text")
         .skip(1)
         .filter_map(|t| {

@@ -18,13 +18,13 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 #[derive(Debug, clap::Args)]
-pub struct BenchArgs {
+pub(crate) struct BenchArgs {
     #[command(subcommand)]
     pub what: BenchCommand,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum BenchCommand {
+pub(crate) enum BenchCommand {
     /// RMSE / CRLB of ml and classic on the appendix A field (bias unknown, a report a
     /// second, sigma 0.5 and 2 degrees).
     Accuracy {
@@ -60,7 +60,7 @@ pub enum BenchCommand {
     },
 }
 
-pub fn run(a: &BenchArgs) -> Result<(), Failure> {
+pub(crate) fn run(a: &BenchArgs) -> Result<(), Failure> {
     match &a.what {
         BenchCommand::Accuracy { trials, seed } => accuracy(*trials, *seed),
         BenchCommand::Locate {

@@ -25,7 +25,7 @@ struct BoundRow {
 
 /// The Cramér–Rao bound at each sensor's true position, in the same frame as `locate`.
 #[derive(Debug, clap::Args)]
-pub struct CrlbArgs {
+pub(crate) struct CrlbArgs {
     /// Truth CSV as `senloc simulate` writes it: sensor, x, y (m, in the data's frame) or
     /// sensor, lat, lon (WGS84, e.g. truth-latlon.csv), optional bias_deg.
     #[arg(long)]
@@ -46,7 +46,7 @@ pub struct CrlbArgs {
     pub format: OutFormat,
 }
 
-pub fn run(a: &CrlbArgs) -> Result<(), Failure> {
+pub(crate) fn run(a: &CrlbArgs) -> Result<(), Failure> {
     if !(a.sigma.is_finite() && a.sigma > 0.0 && a.sigma <= 180.0) {
         return Err(Failure::Data(anyhow!(
             "--sigma {}: expected a bearing noise in degrees, greater than 0 and at most 180",

@@ -15,7 +15,7 @@ use senloc_core::ml::{MlOptions, NoiseModel};
 use senloc_sim::Scenario;
 use std::fmt::Write;
 
-pub fn run(a: &DemoArgs) -> Result<(), Failure> {
+pub(super) fn run(a: &DemoArgs) -> Result<(), Failure> {
     let mut scenario = Scenario::from_toml_str(APPENDIX_A).data_ctx("examples/appendix-a.toml")?;
     if !a.xk.is_finite() || a.xk < 0.0 {
         return Err(Failure::Data(anyhow!(

@@ -73,7 +73,7 @@ fn settings(a: &FixArgs) -> Result<FixSettings, Failure> {
     })
 }
 
-pub fn run(a: &FixArgs) -> Result<(), Failure> {
+pub(super) fn run(a: &FixArgs) -> Result<(), Failure> {
     if let Some(out) = &a.output {
         senloc_io::files::check_outputs(
             &[("--observations", a.observations.as_path())],

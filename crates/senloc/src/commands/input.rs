@@ -15,7 +15,7 @@ use senloc_io::{InputError, LoadError, LoadOptions, Loaded, TrackFormat};
 use crate::exit::Failure;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum TrackFormatArg {
+pub(crate) enum TrackFormatArg {
     /// GPX 1.1 (trk/trkseg/trkpt with time, ele).
     Gpx,
     /// NMEA 0183 (RMC, GGA; any talker).
@@ -26,7 +26,7 @@ pub enum TrackFormatArg {
 
 /// The reports, the tracks and how to put them in one frame and on one time base.
 #[derive(Debug, Clone, clap::Args)]
-pub struct InputArgs {
+pub(crate) struct InputArgs {
     /// Reports CSV: columns sensor, time (s, or RFC 3339 UTC), bearing (deg, as reported),
     /// optional target, weight, sigma (deg), snr; `#` starts a comment line.
     #[arg(long)]
@@ -77,7 +77,7 @@ pub struct InputArgs {
 
 impl InputArgs {
     /// The reading options these flags ask for.
-    pub fn load_options(&self) -> LoadOptions {
+    pub(crate) fn load_options(&self) -> LoadOptions {
         LoadOptions {
             track_format: self.track_format.map(|f| match f {
                 TrackFormatArg::Gpx => TrackFormat::Gpx,
@@ -96,7 +96,7 @@ impl InputArgs {
 
     /// Loads the data set with `options` (these flags' own, or adjusted by the caller);
     /// the notes on the input go to standard error.
-    pub fn load_with(&self, options: &LoadOptions) -> Result<Loaded, Failure> {
+    pub(crate) fn load_with(&self, options: &LoadOptions) -> Result<Loaded, Failure> {
         let l = senloc_io::load(&self.reports, &self.track, options).map_err(load_failure)?;
         for n in &l.notes {
             eprintln!("senloc: warning: {n}");
@@ -116,7 +116,7 @@ fn hint_flag(h: InputHint) -> &'static str {
 }
 
 /// An input error as the CLI says it: the message, and the flag that fixes it.
-pub fn render_input(e: &InputError) -> String {
+pub(crate) fn render_input(e: &InputError) -> String {
     match e.hint {
         Some(h) => format!("{e} ({})", hint_flag(h)),
         None => e.to_string(),
@@ -124,12 +124,12 @@ pub fn render_input(e: &InputError) -> String {
 }
 
 /// An input error as a failure of bad data (exit 2), in the CLI's words.
-pub fn input_failure(e: InputError) -> Failure {
+pub(crate) fn input_failure(e: InputError) -> Failure {
     Failure::Data(anyhow!(render_input(&e)))
 }
 
 /// The CLI's words for a data set that could not be loaded.
-pub fn load_failure(e: LoadError) -> Failure {
+pub(crate) fn load_failure(e: LoadError) -> Failure {
     match e {
         LoadError::BadRows(b) => {
             let n = b.rows.len();
@@ -157,7 +157,7 @@ pub fn load_failure(e: LoadError) -> Failure {
 
 /// The speed of sound, from the air temperature or given.
 #[derive(Debug, Clone, clap::Args)]
-pub struct SoundArgs {
+pub(crate) struct SoundArgs {
     /// Air temperature (Celsius, -90 to 70) for the speed of sound (default 15: 340.5 m/s).
     #[arg(long, conflicts_with = "sound_speed", allow_hyphen_values = true, value_parser = parse_temperature)]
     pub temperature: Option<f64>,
@@ -168,7 +168,7 @@ pub struct SoundArgs {
 
 impl SoundArgs {
     /// The speed of sound (m/s; infinite for none).
-    pub fn speed(&self) -> f64 {
+    pub(crate) fn speed(&self) -> f64 {
         match (self.sound_speed, self.temperature) {
             (Some(c), _) => c,
             (None, Some(t)) => speed_of_sound(t),
@@ -177,12 +177,12 @@ impl SoundArgs {
     }
 
     /// Whether either flag was given.
-    pub fn given(&self) -> bool {
+    pub(crate) fn given(&self) -> bool {
         self.sound_speed.is_some() || self.temperature.is_some()
     }
 
     /// The temperature the speed came from, when it came from one.
-    pub fn temperature_c(&self) -> Option<f64> {
+    pub(crate) fn temperature_c(&self) -> Option<f64> {
         self.temperature.filter(|_| self.sound_speed.is_none())
     }
 }

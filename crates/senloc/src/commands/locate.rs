@@ -11,13 +11,13 @@ use senloc_core::ml::{Loss, MlOptions, NoiseModel};
 use senloc_core::warning::Hint;
 use senloc_io::Status;
 
-pub use super::input::{InputArgs, SoundArgs};
+pub(crate) use super::input::{InputArgs, SoundArgs};
 use std::io::IsTerminal;
 use std::path::Path;
 use std::path::PathBuf;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum NoiseArg {
+pub(crate) enum NoiseArg {
     /// The same sigma for every report (or each report's own `sigma`).
     Constant,
     /// Sigma grows as sqrt(D + 1) with the range D (m).
@@ -25,7 +25,7 @@ pub enum NoiseArg {
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum LossArg {
+pub(crate) enum LossArg {
     /// Least squares: the maximum likelihood under Gaussian noise.
     L2,
     /// Huber (k = 1.345): resists wild bearings.
@@ -76,7 +76,7 @@ cannot be written, ...).";
 
 #[derive(Debug, clap::Args)]
 #[command(after_help = LOCATE_AFTER_HELP)]
-pub struct LocateArgs {
+pub(crate) struct LocateArgs {
     #[command(flatten)]
     pub input: InputArgs,
     /// With --format geojson or kml: a line per report, from the sensor along its bearing
@@ -145,7 +145,7 @@ pub struct LocateArgs {
 }
 
 /// The locator settings of `locate`'s flags.
-pub fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
+pub(crate) fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
     let bias = a.bias;
     let sound_speed = a.sound.speed();
     let bias_prior = a.bias_prior;
@@ -261,7 +261,7 @@ impl From<LocateFormat> for ResultFormat {
 }
 
 /// The CLI's words for an output error: what to give to put local metres on the earth.
-pub fn output_failure(e: OutputError) -> Failure {
+pub(crate) fn output_failure(e: OutputError) -> Failure {
     match e {
         OutputError::NoOrigin { format } => Failure::Data(anyhow!(
             "--format {} places the sensors on the earth, but the tracks give x, y in local \
@@ -273,7 +273,7 @@ pub fn output_failure(e: OutputError) -> Failure {
 }
 
 /// The words of the command line for what a user can do about a warning.
-pub fn cli_hint(h: Hint) -> Option<String> {
+pub(crate) fn cli_hint(h: Hint) -> Option<String> {
     Some(
         match h {
             Hint::BiasPrior => "--bias-prior DEG,SD gives a compass reading",
@@ -316,7 +316,7 @@ fn check_files(a: &LocateArgs) -> Result<(), Failure> {
     Ok(())
 }
 
-pub fn run(a: &LocateArgs) -> Result<(), Failure> {
+pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
     check_files(a)?;
     let settings = settings_from_args(a)?;
     let options = a.input.load_options();
@@ -392,7 +392,7 @@ pub fn run(a: &LocateArgs) -> Result<(), Failure> {
 }
 
 /// Sums up on standard error the reports left out, by reason, over every sensor.
-pub fn report_skipped(done: &Located, unattributed_bad_rows: usize) {
+pub(crate) fn report_skipped(done: &Located, unattributed_bad_rows: usize) {
     if unattributed_bad_rows > 0 {
         eprintln!(
             "senloc: skipped {unattributed_bad_rows} bad row(s) that name no sensor (see \
@@ -440,7 +440,7 @@ pub fn report_skipped(done: &Located, unattributed_bad_rows: usize) {
 
 /// Names every sensor that could not be located or is unreliable; a partial result
 /// (exit 3) when any is.
-pub fn report_failures(reports: &Path, done: &Located) -> Result<(), Failure> {
+pub(crate) fn report_failures(reports: &Path, done: &Located) -> Result<(), Failure> {
     let unreliable = done
         .ok
         .iter()

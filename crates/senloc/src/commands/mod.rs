@@ -16,7 +16,7 @@ use crate::exit::Failure;
 /// The report's appendix A field, shipped inside the binary so the demo runs anywhere.
 pub(crate) const APPENDIX_A: &str = include_str!("../../../../examples/appendix-a.toml");
 
-pub fn run(cli: Cli) -> Result<(), Failure> {
+pub(crate) fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
         Command::Simulate(a) => simulate::run(&a),
         Command::Locate(a) => locate::run(&a),

@@ -9,19 +9,19 @@ use std::fmt::Write;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, clap::Args)]
-pub struct PaperArgs {
+pub(crate) struct PaperArgs {
     #[command(subcommand)]
     pub what: PaperCommand,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum TableFormat {
+pub(crate) enum TableFormat {
     Md,
     Csv,
 }
 
 #[derive(Debug, Subcommand)]
-pub enum PaperCommand {
+pub(crate) enum PaperCommand {
     /// Figure 4: the bearing error due to the speed of sound (eq. 13), computed beside the
     /// printed values, with every disagreement marked.
     Fig4 {
@@ -55,7 +55,7 @@ pub enum PaperCommand {
     },
 }
 
-pub fn run(a: &PaperArgs) -> Result<(), Failure> {
+pub(crate) fn run(a: &PaperArgs) -> Result<(), Failure> {
     let text = match &a.what {
         PaperCommand::Fig4 { format } => fig4(*format),
         PaperCommand::Runs { format, out } => {
@@ -146,7 +146,7 @@ fn write_table1(res: &Table1Result, dir: &Path) -> Result<(), Failure> {
 }
 
 /// Figure 4 as a table of `printed / computed` cells, disagreements marked.
-pub fn fig4(format: TableFormat) -> String {
+pub(crate) fn fig4(format: TableFormat) -> String {
     let rows = paper::fig4();
     let mut out = String::new();
     match format {

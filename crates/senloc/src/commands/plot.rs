@@ -13,7 +13,7 @@ use crate::commands::input::{InputArgs, SoundArgs};
 use crate::exit::{DataContext, Failure, OtherContext};
 
 #[derive(Debug, clap::Args)]
-pub struct PlotArgs {
+pub(crate) struct PlotArgs {
     /// The reports and tracks `locate` read. The frame (origin, ground altitude), the time
     /// offset, the largest gap and the speed of sound are those the results file records,
     /// unless given here.
@@ -45,7 +45,7 @@ pub struct PlotArgs {
     pub window: Option<String>,
 }
 
-pub fn run(a: &PlotArgs) -> Result<(), Failure> {
+pub(crate) fn run(a: &PlotArgs) -> Result<(), Failure> {
     let window = a.window.as_deref().map(parse_window).transpose()?;
     let ResultsFile {
         sensors: results,
@@ -173,7 +173,7 @@ fn parse_window(s: &str) -> Result<Window, Failure> {
 
 /// Reads the results JSON of `senloc locate`; errors name the file and, where they can,
 /// the line, the sensor and the field.
-pub fn read_results(path: &Path) -> Result<ResultsFile, Failure> {
+pub(crate) fn read_results(path: &Path) -> Result<ResultsFile, Failure> {
     let text = std::fs::read_to_string(path)
         .data_ctx(format!("{}: cannot read the results", path.display()))?;
     parse_results(&text, path)

@@ -23,7 +23,7 @@ use std::path::Path;
 use std::path::PathBuf;
 
 #[derive(Debug, clap::Args)]
-pub struct SimulateArgs {
+pub(crate) struct SimulateArgs {
     /// Scenario file (TOML; see examples/appendix-a.toml).
     pub scenario: PathBuf,
     /// Seed of the random noise (default: the scenario's `seed`, else 1).
@@ -49,7 +49,7 @@ pub struct SimulateArgs {
 }
 
 /// Writes reports.csv, track.csv and truth.csv of a simulation into `dir`.
-pub fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failure> {
+pub(crate) fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failure> {
     std::fs::create_dir_all(dir).other_ctx(format!("creating {}", dir.display()))?;
     let create = |name: &str| {
         let p = dir.join(name);
@@ -76,12 +76,12 @@ pub fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failure> {
 
 /// The most GPS fixes `--geodetic` writes, all tracks together (about 35 MB of GPX, NMEA
 /// and lat/lon CSV).
-pub const MAX_GEO_FIXES: u64 = 100_000;
+pub(crate) const MAX_GEO_FIXES: u64 = 100_000;
 
 /// When the geodetic tracks get their fixes: whole seconds after the epoch, every `step`
 /// seconds from the first whole second of each track's span, and its last whole second.
 #[derive(Debug, Clone, PartialEq)]
-pub struct FixPlan {
+pub(crate) struct FixPlan {
     /// Seconds between fixes: 1 unless the fixes would pass the cap.
     pub step: f64,
     /// Per track, the times (s) of its fixes.
@@ -93,7 +93,7 @@ impl FixPlan {
     /// whole-second step that keeps them under it. Every track with a whole second in its
     /// span keeps both its ends; that takes two fixes a track, so more than
     /// `max_fixes / 2` such tracks are refused.
-    pub fn new(spans: &[(f64, f64)], max_fixes: u64) -> Result<FixPlan, String> {
+    pub(crate) fn new(spans: &[(f64, f64)], max_fixes: u64) -> Result<FixPlan, String> {
         // Whole seconds: the first and last of each span, when it holds one.
         let whole: Vec<Option<(f64, f64)>> = spans
             .iter()
@@ -134,7 +134,7 @@ impl FixPlan {
     }
 
     /// The fixes in all.
-    pub fn len(&self) -> usize {
+    pub(crate) fn len(&self) -> usize {
         self.times.iter().map(Vec::len).sum()
     }
 }
@@ -142,7 +142,7 @@ impl FixPlan {
 /// What `write_geodetic` needs planned before anything is written: the fix times, the
 /// NMEA file of each target, and the epoch checked against every time.
 #[derive(Debug, Clone)]
-pub struct GeoPlan {
+pub(crate) struct GeoPlan {
     pub fixes: FixPlan,
     /// Per track, the NMEA file's name (in `--out`).
     pub nmea: Vec<String>,
@@ -150,7 +150,11 @@ pub struct GeoPlan {
 
 /// Plans the geodetic files of `sim` with at most `max_fixes` fixes; refuses (as bad
 /// input, before anything is written) a plan that cannot be kept.
-pub fn plan_geodetic(sim: &Simulation, epoch: UtcTime, max_fixes: u64) -> Result<GeoPlan, Failure> {
+pub(crate) fn plan_geodetic(
+    sim: &Simulation,
+    epoch: UtcTime,
+    max_fixes: u64,
+) -> Result<GeoPlan, Failure> {
     let spans: Vec<(f64, f64)> = sim.tracks.iter().map(|(_, t)| t.span()).collect();
     let fixes =
         FixPlan::new(&spans, max_fixes).map_err(|e| Failure::Data(anyhow!("--geodetic: {e}")))?;
@@ -180,7 +184,7 @@ pub fn plan_geodetic(sim: &Simulation, epoch: UtcTime, max_fixes: u64) -> Result
 /// are straight between their samples, so nothing is lost). Truth biases are against true
 /// north: the simulator's bearings are grid bearings of the flat field, which on the earth
 /// are off true north by the convergence at the sensor.
-pub fn write_geodetic(
+pub(crate) fn write_geodetic(
     sim: &Simulation,
     dir: &Path,
     frame: &LocalFrame,
@@ -277,7 +281,7 @@ fn parse_lat_lon(s: &str) -> Result<(f64, f64), Failure> {
     Ok((lat, lon))
 }
 
-pub fn run(a: &SimulateArgs) -> Result<(), Failure> {
+pub(crate) fn run(a: &SimulateArgs) -> Result<(), Failure> {
     let geodetic = match &a.geodetic {
         Some(g) => {
             let (lat, lon) = parse_lat_lon(g)?;
