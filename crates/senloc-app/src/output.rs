@@ -173,6 +173,14 @@ pub fn format_located(
     Ok(buf)
 }
 
+/// A rounded number never shows as "-0.000".
+fn no_negative_zero(s: String) -> String {
+    match s.strip_prefix('-') {
+        Some(rest) if rest.chars().all(|c| c == '0' || c == '.') => rest.to_string(),
+        _ => s,
+    }
+}
+
 /// The located sensors as a table for a terminal, as the demo prints them: id, position
 /// (x, y, or latitude and longitude on the earth) to a tenth of its standard deviation,
 /// bias, 95% ellipse, status; warnings, reasons and errors as numbered notes below.
@@ -239,7 +247,7 @@ pub fn located_table(done: &Located) -> String {
             r.n_reports.to_string(),
             p,
             q,
-            format!("{:.*}", bias_d, r.bias_deg),
+            no_negative_zero(format!("{:.*}", bias_d, r.bias_deg)),
             ell,
             at,
             r.status.as_str().into(),

@@ -23,6 +23,40 @@ pub struct Bound {
 /// bearing (delay included) with respect to (x, y, bias). With the bias unknown the
 /// position bound is the inverse of the Schur complement, i.e. the position block of
 /// `F^-1`; with it known, `A^-1` of the position block `A`.
+///
+/// # Examples
+///
+/// ```
+/// use senloc_core::angle::bearing;
+/// use senloc_core::propagation::emission_time;
+/// use senloc_core::{Leg, Observation, SensorData, TargetPass, Track, Trajectory};
+///
+/// // A target flying east at 50 m/s, 200 m up; a sensor 500 m north of its track,
+/// // rotated 3 degrees; sound at 340.5 m/s.
+/// let c = 340.5;
+/// let track = Track::Leg(Leg { course: 90f64.to_radians(), speed: 50.0,
+///     x_ref: 0.0, y_ref: 0.0, t_ref: 0.0, z: 200.0 });
+/// let (sx, sy, bias) = (2500.0, 500.0, 3f64.to_radians());
+/// let reports: Vec<Observation> = (0..100)
+///     .map(|k| {
+///         let t = k as f64;
+///         let tau = emission_time(&track, [sx, sy, 0.0], t, c).unwrap();
+///         let p = track.position(tau);
+///         Observation::new(t, bearing(sx, sy, p[0], p[1]) + bias)
+///     })
+///     .collect();
+/// let data = SensorData {
+///     sensor: "DR500",
+///     passes: vec![TargetPass { target: "T1", track: &track, reports }],
+/// };
+/// use senloc_core::bound::crlb;
+/// let unknown = crlb(&data, sx, sy, 1f64.to_radians(), c, false).unwrap();
+/// let known = crlb(&data, sx, sy, 1f64.to_radians(), c, true).unwrap();
+/// // Knowing the bias never hurts; the bound scales with the noise.
+/// assert!(known.rmse <= unknown.rmse);
+/// let half = crlb(&data, sx, sy, 0.5f64.to_radians(), c, false).unwrap();
+/// assert!((half.rmse - unknown.rmse / 2.0).abs() < 1e-9 * unknown.rmse);
+/// ```
 pub fn crlb(
     data: &SensorData<'_>,
     x: f64,

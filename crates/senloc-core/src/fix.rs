@@ -994,6 +994,20 @@ fn nearest_stations(p: &Problem<'_>, s: [f64; 2], m: usize, tol: f64) -> Vec<usi
 }
 
 /// Locates the source of one group of bearings.
+///
+/// # Examples
+///
+/// ```
+/// use senloc_core::angle::bearing;
+/// use senloc_core::fix::{FixEstimator, FixOptions, StationBearing, fix};
+/// // Four stations around an emitter at (300, 400), exact bearings.
+/// let obs: Vec<StationBearing> = [(0.0, 0.0), (1000.0, 0.0), (0.0, 1000.0), (1000.0, 800.0)]
+///     .iter()
+///     .map(|&(x, y)| StationBearing { x, y, bearing: bearing(x, y, 300.0, 400.0) })
+///     .collect();
+/// let f = fix(&obs, &FixOptions::new(FixEstimator::Mle)).unwrap();
+/// assert!((f.x - 300.0).abs() < 1e-6 && (f.y - 400.0).abs() < 1e-6);
+/// ```
 pub fn fix(obs: &[StationBearing], opts: &FixOptions) -> Result<Fix, FixError> {
     opts.validate()?;
     let n = obs.len();

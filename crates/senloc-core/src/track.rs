@@ -208,7 +208,7 @@ impl SampledTrack {
         ([a.x + f * v[0], a.y + f * v[1], a.z + f * v[2]], v)
     }
 
-    /// Index `i` of the segment [samples[i], samples[i+1]] that serves time `t`
+    /// Index `i` of the segment `[samples[i], samples[i+1]]` that serves time `t`
     /// (end segments serve the times beyond the span).
     pub fn segment_of(&self, t: f64) -> usize {
         let n = self.samples.len();

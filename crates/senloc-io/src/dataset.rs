@@ -276,7 +276,8 @@ pub(crate) fn assemble(
     assemble_in(reports, reports_path, tracks, None).map(|(d, _)| d)
 }
 
-/// [`assemble`], with the UTC time of second 0 (when the data set has one) for messages;
+/// Matches each report to its target's track and groups the reports by sensor and target,
+/// with the UTC time of second 0 (when the data set has one) for messages;
 /// also returns the notes on what was assumed.
 pub fn assemble_in(
     reports: &[ReportRow],

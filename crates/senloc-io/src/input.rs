@@ -113,6 +113,26 @@ fn stem(p: &Path) -> String {
 }
 
 /// Reads the reports and the track files and joins them into a data set.
+///
+/// # Examples
+///
+/// ```
+/// use senloc_io::{LoadOptions, load};
+/// let dir = tempfile::tempdir().unwrap();
+/// let reports = dir.path().join("reports.csv");
+/// let track = dir.path().join("track.gpx");
+/// std::fs::write(&reports, "sensor,time,bearing\n\
+///     S1,2024-05-14T09:30:01Z,10\nS1,2024-05-14T09:30:02Z,12\nS1,2024-05-14T09:30:03Z,15\n")
+///     .unwrap();
+/// std::fs::write(&track, r#"<gpx version="1.1" creator="t"><trk><name>truck</name><trkseg>
+/// <trkpt lat="45.070" lon="7.680"><time>2024-05-14T09:30:00Z</time></trkpt>
+/// <trkpt lat="45.070" lon="7.681"><time>2024-05-14T09:30:05Z</time></trkpt>
+/// </trkseg></trk></gpx>"#).unwrap();
+/// let l = load(&reports, &[track], &LoadOptions::default()).unwrap();
+/// // One sensor, its three reports joined to the only track, on the earth.
+/// assert_eq!(l.dataset.sensors[0].n_reports(), 3);
+/// assert!(l.frame.is_some() && l.epoch.is_some());
+/// ```
 pub fn load(
     reports_path: &Path,
     track_paths: &[PathBuf],

@@ -308,6 +308,38 @@ fn update(st: &mut State, sums: &Sums, acc: &BiasSums, last_cond: &mut f64) {
 }
 
 /// Runs the 1975 Sensor Position Locator on one sensor's reports.
+///
+/// # Examples
+///
+/// ```
+/// use senloc_core::angle::bearing;
+/// use senloc_core::propagation::emission_time;
+/// use senloc_core::{Leg, Observation, SensorData, TargetPass, Track, Trajectory};
+///
+/// // A target flying east at 50 m/s, 200 m up; a sensor 500 m north of its track,
+/// // rotated 3 degrees; sound at 340.5 m/s.
+/// let c = 340.5;
+/// let track = Track::Leg(Leg { course: 90f64.to_radians(), speed: 50.0,
+///     x_ref: 0.0, y_ref: 0.0, t_ref: 0.0, z: 200.0 });
+/// let (sx, sy, bias) = (2500.0, 500.0, 3f64.to_radians());
+/// let reports: Vec<Observation> = (0..100)
+///     .map(|k| {
+///         let t = k as f64;
+///         let tau = emission_time(&track, [sx, sy, 0.0], t, c).unwrap();
+///         let p = track.position(tau);
+///         Observation::new(t, bearing(sx, sy, p[0], p[1]) + bias)
+///     })
+///     .collect();
+/// let data = SensorData {
+///     sensor: "DR500",
+///     passes: vec![TargetPass { target: "T1", track: &track, reports }],
+/// };
+/// use senloc_core::classic::{ClassicOptions, locate_classic};
+/// let sol = locate_classic(&data, &ClassicOptions { sound_speed: c, ..ClassicOptions::default() })
+///     .unwrap();
+/// // Exact reports: the 1975 method, with its lag-angle correction, lands within a metre.
+/// assert!((sol.x - sx).hypot(sol.y - sy) < 1.0, "{} {}", sol.x, sol.y);
+/// ```
 pub fn locate_classic(
     data: &SensorData<'_>,
     opts: &ClassicOptions,

@@ -48,6 +48,38 @@ use crate::report::SensorData;
 /// Every report of the sensor, from every target, enters one fit; each residual recomputes
 /// the exact emission time for the current sensor position. A given bias is tested
 /// against the bearings unless [`MlOptions::check_given_bias`] is off.
+///
+/// # Examples
+///
+/// ```
+/// use senloc_core::angle::bearing;
+/// use senloc_core::propagation::emission_time;
+/// use senloc_core::{Leg, Observation, SensorData, TargetPass, Track, Trajectory};
+///
+/// // A target flying east at 50 m/s, 200 m up; a sensor 500 m north of its track,
+/// // rotated 3 degrees; sound at 340.5 m/s.
+/// let c = 340.5;
+/// let track = Track::Leg(Leg { course: 90f64.to_radians(), speed: 50.0,
+///     x_ref: 0.0, y_ref: 0.0, t_ref: 0.0, z: 200.0 });
+/// let (sx, sy, bias) = (2500.0, 500.0, 3f64.to_radians());
+/// let reports: Vec<Observation> = (0..100)
+///     .map(|k| {
+///         let t = k as f64;
+///         let tau = emission_time(&track, [sx, sy, 0.0], t, c).unwrap();
+///         let p = track.position(tau);
+///         Observation::new(t, bearing(sx, sy, p[0], p[1]) + bias)
+///     })
+///     .collect();
+/// let data = SensorData {
+///     sensor: "DR500",
+///     passes: vec![TargetPass { target: "T1", track: &track, reports }],
+/// };
+/// use senloc_core::ml::{MlOptions, locate_ml};
+/// let sol = locate_ml(&data, &MlOptions { sound_speed: c, ..MlOptions::default() }).unwrap();
+/// assert!((sol.x - sx).abs() < 1e-3 && (sol.y - sy).abs() < 1e-3);
+/// assert!((sol.bias - bias).abs() < 1e-7);
+/// assert!(sol.converged && sol.unreliable.is_empty());
+/// ```
 pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
     let sol = fit::fit(data, opts)?;
     Ok(match opts.bias {

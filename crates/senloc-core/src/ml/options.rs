@@ -45,7 +45,7 @@ pub struct MlOptions {
     pub diagnostics: bool,
     /// With the bias given, test it against the bearings: where the bias they imply
     /// differs from it at the 0.1% level ([`GIVEN_BIAS_LEVEL`]), the answer is the fit with
-    /// the bias estimated, with a [`Warning::GivenBiasRejected`]. Off: the given bias is
+    /// the bias estimated, with a [`crate::warning::Warning::GivenBiasRejected`]. Off: the given bias is
     /// taken as exact whatever the bearings say.
     pub check_given_bias: bool,
 }
