@@ -62,7 +62,7 @@ fn bench(c: &mut Criterion) {
             passes: vec![TargetPass {
                 target: "t",
                 track,
-                reports,
+                reports: reports.into(),
             }],
         };
         let ml = MlOptions {

@@ -67,7 +67,7 @@ pub fn crlb(
 ) -> Result<Bound, CoreError> {
     let mut f = [[0.0; 3]; 3];
     for pass in &data.passes {
-        for o in &pass.reports {
+        for o in pass.reports.iter() {
             let p = predict(pass.track, x, y, o.time, sound_speed)?;
             let s = o.sigma.unwrap_or(sigma) / o.weight.sqrt();
             let h = [p.d_dx, p.d_dy, 1.0];

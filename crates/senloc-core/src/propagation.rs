@@ -9,25 +9,6 @@
 use crate::error::CoreError;
 use crate::track::{Leg, SampledTrack, Track, Trajectory};
 
-/// How bearings relate to the target's position in time.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Propagation {
-    /// Sound at speed `c` (m/s): the bearing points where the target was at emission.
-    Acoustic { c: f64 },
-    /// No delay (radio direction finders).
-    Instant,
-}
-
-impl Propagation {
-    /// The wave speed, infinite when there is no delay.
-    pub fn speed(&self) -> f64 {
-        match self {
-            Propagation::Acoustic { c } => *c,
-            Propagation::Instant => f64::INFINITY,
-        }
-    }
-}
-
 fn sub(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0] - b[0], a[1] - b[1], a[2] - b[2]]
 }

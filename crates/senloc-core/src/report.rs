@@ -1,5 +1,7 @@
 //! Sensor reports, and one sensor's reports grouped by the target they heard.
 
+use std::borrow::Cow;
+
 use crate::angle::span;
 use crate::error::Degeneracy;
 use crate::track::Track;
@@ -39,8 +41,9 @@ pub struct TargetPass<'a> {
     /// The target's name, for messages.
     pub target: &'a str,
     pub track: &'a Track,
-    /// Reports in increasing time order.
-    pub reports: Vec<Observation>,
+    /// Reports in increasing time order: borrowed from a data set, or owned where they
+    /// were made for the pass (a subset, a test).
+    pub reports: Cow<'a, [Observation]>,
 }
 
 /// All the reports of one sensor, by target.

@@ -48,7 +48,7 @@ fn solve(track: &Track, reports: Vec<Observation>, bias: BiasMode) -> (f64, f64,
         passes: vec![TargetPass {
             target: "t",
             track,
-            reports,
+            reports: reports.into(),
         }],
     };
     let opts = ClassicOptions {
@@ -175,7 +175,7 @@ mod degenerate {
             passes: vec![TargetPass {
                 target: "t",
                 track,
-                reports,
+                reports: reports.into(),
             }],
         };
         let opts = ClassicOptions {
@@ -304,7 +304,7 @@ mod degenerate {
                 passes: vec![TargetPass {
                     target: "t",
                     track: &tr,
-                    reports: r.clone(),
+                    reports: r.clone().into(),
                 }],
             };
             assert!(matches!(
@@ -328,7 +328,7 @@ fn increments_follow_the_listing() {
         passes: vec![TargetPass {
             target: "t",
             track: &tr,
-            reports: reps,
+            reports: reps.into(),
         }],
     };
     let s = locate_classic(&data, &ClassicOptions::default()).unwrap();
@@ -339,7 +339,7 @@ fn increments_follow_the_listing() {
     assert!(every_2s.len() > 50);
     every_2s.truncate(50);
     let fifty = TargetPass {
-        reports: every_2s,
+        reports: every_2s.into(),
         ..data.passes[0].clone()
     };
     let s50 = locate_classic(
@@ -376,7 +376,7 @@ fn zero_angle_difference_raises_the_increment() {
         passes: vec![TargetPass {
             target: "t",
             track: &tr,
-            reports: reps,
+            reports: reps.into(),
         }],
     };
     let opts = ClassicOptions {
@@ -464,7 +464,7 @@ fn the_update_runs_at_the_end_of_every_chain_as_the_listing_does() {
         passes: vec![TargetPass {
             target: "t",
             track: &tr,
-            reports,
+            reports: reports.into(),
         }],
     };
     let opts = ClassicOptions {
@@ -502,7 +502,7 @@ fn with_the_bias_estimated_the_first_pass_already_places_the_sensor() {
         passes: vec![TargetPass {
             target: "t",
             track: &tr,
-            reports: reps,
+            reports: reps.into(),
         }],
     };
     let opts = ClassicOptions {

@@ -42,7 +42,7 @@ fn data<'a>(track: &'a Track, reports: Vec<Observation>) -> SensorData<'a> {
         passes: vec![TargetPass {
             target: "t",
             track,
-            reports,
+            reports: reports.into(),
         }],
     }
 }

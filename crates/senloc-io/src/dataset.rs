@@ -159,7 +159,7 @@ impl Dataset {
                     TargetPass {
                         target,
                         track,
-                        reports: p.reports.clone(),
+                        reports: std::borrow::Cow::Borrowed(&p.reports),
                     }
                 })
                 .collect(),

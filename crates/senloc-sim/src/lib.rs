@@ -16,7 +16,7 @@ pub mod table1;
 
 pub use error::{ScenarioError, SimError};
 pub use scenario::{
-    BiasSpec, Field, InputError, LocateSpec, Noise, Scenario, SensorSpec, TargetSpec,
+    BiasSpec, Field, InputPerturbation, LocateSpec, Noise, Scenario, SensorSpec, TargetSpec,
 };
 pub use simulate::{
     LocatorBias, LocatorInputs, SimReport, Simulation, Truth, input_legs, locator_inputs,

@@ -86,7 +86,7 @@ impl McField {
                 .map(|(track, reports)| TargetPass {
                     target: "mc",
                     track,
-                    reports,
+                    reports: reports.into(),
                 })
                 .collect(),
         }

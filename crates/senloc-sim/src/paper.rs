@@ -676,7 +676,7 @@ pub fn locate_run_on(run: &PaperRun, track: &Leg) -> Result<Vec<CaseOutcome>, Co
         passes: vec![TargetPass {
             target: "truck",
             track: &track,
-            reports: run.reports.clone(),
+            reports: run.reports.as_slice().into(),
         }],
     };
     run.cases

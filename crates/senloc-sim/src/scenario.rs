@@ -99,7 +99,7 @@ pub struct Scenario {
     #[serde(default, rename = "target")]
     pub targets: Vec<TargetSpec>,
     #[serde(default)]
-    pub input_error: InputError,
+    pub input_error: InputPerturbation,
     #[serde(default)]
     pub locate: LocateSpec,
 }
@@ -187,10 +187,11 @@ pub struct TargetSpec {
     pub speed: f64,
 }
 
-/// The errors in what the locator is told (the listing's SAVE(4..9, NRUN)).
+/// The perturbation of what the locator is told, against the truth (the listing's
+/// SAVE(4..9, NRUN)): the `[input_error]` table of a scenario.
 #[derive(Debug, Clone, Default, PartialEq, Deserialize)]
 #[serde(default, deny_unknown_fields)]
-pub struct InputError {
+pub struct InputPerturbation {
     pub course_deg: f64,
     pub x: f64,
     pub y: f64,
@@ -541,7 +542,7 @@ mod tests {
         let s = Scenario::from_toml_str(MINIMAL).unwrap();
         assert_eq!(s.field, Field::default());
         assert_eq!(s.noise, Noise::default());
-        assert_eq!(s.input_error, InputError::default());
+        assert_eq!(s.input_error, InputPerturbation::default());
         assert_eq!(s.locate, LocateSpec::default());
         assert_eq!(s.seed, None);
         assert_eq!(s.sensors[0].bias_deg, 0.0);

@@ -246,12 +246,12 @@ fn group_passes<'r, 'a>(
                 TargetPass {
                     target: id.as_str(),
                     track,
-                    reports: Vec::new(),
+                    reports: Vec::new().into(),
                 },
             ));
             passes.len() - 1
         });
-        passes[k].1.reports.push(observation(r));
+        passes[k].1.reports.to_mut().push(observation(r));
     }
     passes.sort_by_key(|(ti, _)| *ti);
     passes.into_iter().map(|(_, p)| p).collect()

@@ -35,7 +35,7 @@ fn scenario() -> Scenario {
 fn with_sigma<'a>(data: &SensorData<'a>, k1: f64) -> SensorData<'a> {
     let mut d = data.clone();
     for p in &mut d.passes {
-        for o in &mut p.reports {
+        for o in p.reports.to_mut() {
             o.sigma = Some(k1 / o.snr.unwrap());
         }
     }
@@ -46,7 +46,7 @@ fn with_sigma<'a>(data: &SensorData<'a>, k1: f64) -> SensorData<'a> {
 fn without_snr<'a>(data: &SensorData<'a>) -> SensorData<'a> {
     let mut d = data.clone();
     for p in &mut d.passes {
-        for o in &mut p.reports {
+        for o in p.reports.to_mut() {
             o.snr = None;
         }
     }
@@ -59,7 +59,7 @@ fn without_snr<'a>(data: &SensorData<'a>) -> SensorData<'a> {
 fn sandwich_trace(data: &SensorData<'_>, x: f64, y: f64, c: f64) -> f64 {
     let (mut a, mut b) = ([[0.0; 3]; 3], [[0.0; 3]; 3]);
     for p in &data.passes {
-        for o in &p.reports {
+        for o in p.reports.iter() {
             let pr = predict(p.track, x, y, o.time, c).unwrap();
             let h = [pr.d_dx, pr.d_dy, 1.0];
             let s2 = o.sigma.unwrap().powi(2);
