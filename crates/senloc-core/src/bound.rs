@@ -47,7 +47,7 @@ pub struct Bound {
 ///     .collect();
 /// let data = SensorData {
 ///     sensor: "DR500",
-///     passes: vec![TargetPass { target: "T1", track: &track, reports }],
+///     passes: vec![TargetPass { target: "T1", track: &track, reports: reports.into() }],
 /// };
 /// use senloc_core::bound::crlb;
 /// let unknown = crlb(&data, sx, sy, 1f64.to_radians(), c, false).unwrap();

@@ -332,7 +332,7 @@ fn update(st: &mut State, sums: &Sums, acc: &BiasSums, last_cond: &mut f64) {
 ///     .collect();
 /// let data = SensorData {
 ///     sensor: "DR500",
-///     passes: vec![TargetPass { target: "T1", track: &track, reports }],
+///     passes: vec![TargetPass { target: "T1", track: &track, reports: reports.into() }],
 /// };
 /// use senloc_core::classic::{ClassicOptions, locate_classic};
 /// let sol = locate_classic(&data, &ClassicOptions { sound_speed: c, ..ClassicOptions::default() })

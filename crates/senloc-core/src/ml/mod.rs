@@ -72,7 +72,7 @@ use crate::report::SensorData;
 ///     .collect();
 /// let data = SensorData {
 ///     sensor: "DR500",
-///     passes: vec![TargetPass { target: "T1", track: &track, reports }],
+///     passes: vec![TargetPass { target: "T1", track: &track, reports: reports.into() }],
 /// };
 /// use senloc_core::ml::{MlOptions, locate_ml};
 /// let sol = locate_ml(&data, &MlOptions { sound_speed: c, ..MlOptions::default() }).unwrap();
