@@ -90,6 +90,7 @@ impl LocateSettings {
                 match self.ml.noise {
                     NoiseModel::Constant => "constant",
                     NoiseModel::SqrtRange => "range",
+                    NoiseModel::Elevation => "elevation",
                 }
                 .to_string()
             }),

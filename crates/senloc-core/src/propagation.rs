@@ -79,7 +79,25 @@ pub fn emission_sampled_from(
     c: f64,
     start: Option<usize>,
 ) -> Result<(Emission, usize), CoreError> {
+    emission_in_wind_from(tr, s, t, c, [0.0, 0.0], start)
+}
+
+/// [`emission_sampled_from`] in a wind `w` (east, north; m/s): the air carries the sound,
+/// so the wavefront that left the target at `p(tau)` is, at `t`, a sphere of radius
+/// `c (t - tau)` about `p(tau) + w (t - tau)`. The emission time solves
+/// `|s - p(tau) - w (t - tau)| = c (t - tau)`: on a segment of velocity `v` the same
+/// quadratic as without wind, for the velocity `v - w` relative to the air, so the walk
+/// and its proof stand with `|v - w| < c`.
+pub fn emission_in_wind_from(
+    tr: &SampledTrack,
+    s: [f64; 3],
+    t: f64,
+    c: f64,
+    w: [f64; 2],
+    start: Option<usize>,
+) -> Result<(Emission, usize), CoreError> {
     let smp = tr.samples();
+    let air = |v: [f64; 3]| [v[0] - w[0], v[1] - w[1], v[2]];
     if !c.is_finite() {
         let (p, v) = tr.state(t);
         return Ok((Emission { tau: t, p, v }, tr.segment_of(t)));
@@ -90,7 +108,7 @@ pub fn emission_sampled_from(
             // The root for the segment under t: exact on a straight stretch, so the walk
             // below usually ends where it starts.
             let (p_t, v_t) = tr.state(t);
-            tr.segment_of(t - linear_delay(sub(p_t, s), v_t, c))
+            tr.segment_of(t - linear_delay(sub(p_t, s), air(v_t), c))
         }
     };
     let mut dir = 0i8;
@@ -98,8 +116,10 @@ pub fn emission_sampled_from(
         let (a, b) = (&smp[k], &smp[k + 1]);
         let v = tr.segment_velocity(k);
         // Only the segments the sound comes from matter: one GPS glitch elsewhere on a
-        // long track must not stop every sensor.
-        let speed = dot(v, v).sqrt();
+        // long track must not stop every sensor. What must be subsonic is the motion
+        // through the air.
+        let va = air(v);
+        let speed = dot(va, va).sqrt();
         if speed >= c {
             return Err(CoreError::SupersonicSegment {
                 speed,
@@ -114,7 +134,7 @@ pub fn emission_sampled_from(
             a.y + v[1] * (t - a.t),
             a.z + v[2] * (t - a.t),
         ];
-        let tau = t - linear_delay(sub(pk, s), v, c);
+        let tau = t - linear_delay(sub(pk, s), va, c);
         let below = tau < a.t && k > 0;
         let above = tau > b.t && k + 2 < smp.len();
         if below && dir <= 0 {
@@ -128,6 +148,38 @@ pub fn emission_sampled_from(
             let p = [a.x + f * v[0], a.y + f * v[1], a.z + f * v[2]];
             return Ok((Emission { tau, p, v }, k));
         }
+    }
+}
+
+/// Emission on any track in a wind `w` (east, north; m/s), extrapolating a sampled track
+/// beyond its ends: see [`emission_in_wind_from`].
+pub fn emission_in_wind(
+    track: &Track,
+    s: [f64; 3],
+    t: f64,
+    c: f64,
+    w: [f64; 2],
+) -> Result<Emission, CoreError> {
+    match track {
+        Track::Leg(l) => {
+            let tau = if !c.is_finite() {
+                t
+            } else {
+                let v = l.velocity(t);
+                let va = [v[0] - w[0], v[1] - w[1], v[2]];
+                let speed = dot(va, va).sqrt();
+                if speed >= c {
+                    return Err(CoreError::Supersonic { speed, c });
+                }
+                t - linear_delay(sub(l.position(t), s), va, c)
+            };
+            Ok(Emission {
+                tau,
+                p: l.position(tau),
+                v: l.velocity(tau),
+            })
+        }
+        Track::Sampled(tr) => emission_in_wind_from(tr, s, t, c, w, None).map(|(e, _)| e),
     }
 }
 

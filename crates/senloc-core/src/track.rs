@@ -84,6 +84,9 @@ pub struct SampledTrack {
     /// The segments longer than the largest gap allowed, in time order: the track there
     /// is a straight line between two fixes, a guess that no report may rest on.
     long_gaps: Vec<usize>,
+    /// The standard deviation (m, per horizontal axis) of the fixes' common error, where
+    /// it is known (a GPS log's HDOP): see [`SampledTrack::with_position_sigma`].
+    position_sigma: Option<f64>,
 }
 
 /// How far (s) beyond either end of a sampled track an emission may fall and still be
@@ -144,7 +147,21 @@ impl SampledTrack {
             velocities,
             max_speed,
             long_gaps: Vec::new(),
+            position_sigma: None,
         })
+    }
+
+    /// The track with the standard deviation (m, per horizontal axis) of its fixes'
+    /// common error: a GPS offset that stays over a pass, which does not average out over
+    /// its reports but moves the answer one for one.
+    pub fn with_position_sigma(mut self, sigma: f64) -> Self {
+        self.position_sigma = (sigma.is_finite() && sigma >= 0.0).then_some(sigma);
+        self
+    }
+
+    /// The fixes' common error, where known.
+    pub fn position_sigma(&self) -> Option<f64> {
+        self.position_sigma
     }
 
     /// The track with the segments longer than `max_gap` (s) marked as gaps: emissions in
@@ -262,6 +279,15 @@ pub enum Track {
 }
 
 impl Track {
+    /// The standard deviation (m, per axis) of the track's common position error, where
+    /// it is known; none for a leg.
+    pub fn position_sigma(&self) -> Option<f64> {
+        match self {
+            Track::Leg(_) => None,
+            Track::Sampled(s) => s.position_sigma(),
+        }
+    }
+
     /// Whether the track knows where the target was at `t` (a leg always does); see
     /// [`SampledTrack::uncovered`].
     pub fn uncovered(&self, t: f64) -> Option<Uncovered> {
@@ -293,6 +319,7 @@ impl Track {
                 velocities: s.velocities.clone(),
                 max_speed: s.max_speed,
                 long_gaps: s.long_gaps.clone(),
+                position_sigma: s.position_sigma,
             }),
         }
     }

@@ -77,6 +77,9 @@ pub enum Warning {
     RmsAboveSigma { rms_deg: f64, sigma_deg: f64 },
     /// The classic locator's triplet biases disagree (eq. 9's spread).
     BiasSpread { spread_deg: f64 },
+    /// The clock offset is barely told from the position: one straight leg at one speed
+    /// cannot say whether the sensor is further along the track or its clock is late.
+    ClockConfounded { inflation: f64, sd_s: f64 },
 }
 
 impl Warning {
@@ -170,6 +173,14 @@ impl fmt::Display for Warning {
                 crate::fmt::degrees(*rms_deg),
                 rms_deg / sigma_deg,
                 crate::fmt::degrees(*sigma_deg)
+            ),
+            Warning::ClockConfounded { inflation, sd_s } => write!(
+                f,
+                "the clock offset is barely told from the position (known only to ± {} s): \
+                 not knowing it inflates the position uncertainty {inflation:.1}x; a second \
+                 leg in another direction or at another speed separates them, or the offset \
+                 measured and given",
+                crate::fmt::rounded(*sd_s, 3)
             ),
             Warning::BiasSpread { spread_deg } => write!(
                 f,

@@ -12,13 +12,19 @@ use super::problem::{Eval, Problem};
 use super::solution::ReportResidual;
 use crate::error::{CoreError, Degeneracy};
 
-/// The covariance of (x, y, bias) and the Fisher information without the prior.
+/// The covariance of the parameters (in their slots) and the Fisher information without
+/// the prior.
 pub(super) struct Covariance {
-    pub(super) cov: [[f64; 3]; 3],
+    pub(super) cov: Sym,
     pub(super) info: Sym,
 }
 
-/// The covariance at evaluation `e` with noise scale `sigma`.
+/// The covariance at evaluation `e` with noise scale `sigma`: the bearings' share, and the
+/// track's where its position error is known (the option's, or each track's own). A track
+/// offset `d` of pass `k` moves the answer by `S_k d`, `S_k = F^-1 sum_i J_i w_i J_i,xy^T`
+/// (over the pass's reports; `J_i,xy` the position columns, since offsetting the track is
+/// moving the sensor the other way): one for one with a single pass, shared by the passes'
+/// weights otherwise; `sigma_k^2 S_k S_k^T` is added for each.
 pub(super) fn covariance(
     prob: &Problem<'_>,
     e: &Eval,
@@ -28,7 +34,7 @@ pub(super) fn covariance(
     let np = prob.np;
     let n = prob.n();
     let loss = opts.loss;
-    let mut info = [[0.0; 3]; 3];
+    let mut info = [[0.0; 4]; 4];
     let (mut s_psi2, mut s_dpsi) = (0.0, 0.0);
     for i in 0..n {
         let sd = prob.sd(i, sigma);
@@ -49,16 +55,54 @@ pub(super) fn covariance(
         a / (b * b)
     };
     let mut prior_info = info;
-    if let (Some((_, sd)), 3) = (opts.bias_prior, np) {
-        prior_info[2][2] += 1.0 / (sd * sd) / kfac;
+    if let (Some((_, sd)), Some(k)) = (opts.bias_prior, prob.bias_slot) {
+        prior_info[k][k] += 1.0 / (sd * sd) / kfac;
     }
     let Some(inv) = inv_sym(&prior_info, np) else {
         return Err(Degeneracy::SingularInformation.into());
     };
-    let mut cov = [[0.0; 3]; 3];
+    let mut cov = [[0.0; 4]; 4];
     for a in 0..np {
         for b in 0..np {
             cov[a][b] = kfac * inv[a][b];
+        }
+    }
+    // The track's share, pass by pass.
+    let passes = prob.reps.iter().map(|r| r.pass).max().map_or(0, |m| m + 1);
+    for k in 0..passes {
+        let Some(track) = prob.reps.iter().find(|r| r.pass == k).map(|r| r.track) else {
+            continue;
+        };
+        let Some(st) = track.position_sigma().or(opts.track_sigma) else {
+            continue;
+        };
+        if st == 0.0 {
+            continue;
+        }
+        // m = sum_i J_i w_i J_i,xy^T over the pass (np x 2).
+        let mut m = [[0.0; 2]; 4];
+        for (i, rep) in prob.reps.iter().enumerate() {
+            if rep.pass != k {
+                continue;
+            }
+            let sd = prob.sd(i, sigma);
+            let w = 1.0 / (sd * sd);
+            for a in 0..np {
+                for c in 0..2 {
+                    m[a][c] += e.j[i][a] * w * e.j[i][c];
+                }
+            }
+        }
+        let mut sens = [[0.0; 2]; 4];
+        for a in 0..np {
+            for c in 0..2 {
+                sens[a][c] = (0..np).map(|b| inv[a][b] * m[b][c]).sum();
+            }
+        }
+        for a in 0..np {
+            for b in 0..np {
+                cov[a][b] += st * st * (sens[a][0] * sens[b][0] + sens[a][1] * sens[b][1]);
+            }
         }
     }
     Ok(Covariance { cov, info })

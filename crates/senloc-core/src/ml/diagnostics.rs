@@ -3,12 +3,13 @@
 //! sensor that reports counter-clockwise.
 
 use super::linalg::Sym;
+use super::linalg::inv_sym;
 use super::options::MlOptions;
 use super::problem::{Eval, Problem};
 use crate::bias::BiasMode;
 use crate::error::CoreError;
 use crate::report::{Observation, SensorData, TargetPass};
-use crate::warning::{Warning, small_span_warning, track_near_warning};
+use crate::warning::{SPAN_INFLATION_LIMIT, Warning, small_span_warning, track_near_warning};
 
 /// What the diagnostics look at: the problem, its evaluation at the answer, the Fisher
 /// information there, the data and options it was fitted with, the rms residual and the
@@ -23,12 +24,77 @@ pub(super) struct Context<'c, 'd> {
     pub(super) sigma: f64,
 }
 
+impl Context<'_, '_> {
+    /// The factor from the information's unit noise to the answer's: the estimated sigma,
+    /// or 1 where the reports give theirs.
+    fn sigma_scale(&self) -> f64 {
+        if self.prob.sigma_known {
+            1.0
+        } else {
+            self.sigma
+        }
+    }
+}
+
+/// The information with slot `k` removed (the slots above it move down one).
+fn drop_slot(info: &Sym, n: usize, k: usize) -> Sym {
+    let mut out = [[0.0; 4]; 4];
+    let idx: Vec<usize> = (0..n).filter(|&i| i != k).collect();
+    for (a, &i) in idx.iter().enumerate() {
+        for (b, &j) in idx.iter().enumerate() {
+            out[a][b] = info[i][j];
+        }
+    }
+    out
+}
+
+/// The information of the other slots with slot `k` eliminated (the Schur complement:
+/// what they are known to with `k` unknown); the slots keep their places.
+fn eliminate(info: &Sym, n: usize, k: Option<usize>) -> Sym {
+    let Some(k) = k else { return *info };
+    let mut out = *info;
+    let d = info[k][k];
+    if d > 0.0 {
+        for i in 0..n {
+            for j in 0..n {
+                out[i][j] -= info[i][k] * info[k][j] / d;
+            }
+        }
+    }
+    out
+}
+
 /// Adds the diagnostics' warnings.
 pub(super) fn diagnose(c: &Context<'_, '_>, warnings: &mut Vec<Warning>) -> Result<(), CoreError> {
     let (prob, e) = (c.prob, c.e);
     let n = e.r.len();
-    if prob.np == 3 && c.opts.bias_prior.is_none() {
-        warnings.extend(small_span_warning(c.info, &e.theta));
+    // The position's information with the bias (x, y, bias), the clock offset eliminated
+    // where it is free (its Schur complement), for the span test.
+    if let (Some(kb), None) = (prob.bias_slot, c.opts.bias_prior) {
+        let reduced = eliminate(c.info, prob.np, prob.clock_slot);
+        let mut info3 = [[0.0; 3]; 3];
+        let keep = [0, 1, kb];
+        for (a, &i) in keep.iter().enumerate() {
+            for (b, &j) in keep.iter().enumerate() {
+                info3[a][b] = reduced[i][j];
+            }
+        }
+        warnings.extend(small_span_warning(&info3, &e.theta));
+    }
+    // A clock offset barely told from the position: how much not knowing it costs.
+    if let Some(kc) = prob.clock_slot {
+        let without = drop_slot(c.info, prob.np, kc);
+        if let (Some(full), Some(known)) =
+            (inv_sym(c.info, prob.np), inv_sym(&without, prob.np - 1))
+        {
+            let inflation = ((full[0][0] + full[1][1]) / (known[0][0] + known[1][1])).sqrt();
+            if inflation > SPAN_INFLATION_LIMIT || !inflation.is_finite() {
+                warnings.push(Warning::ClockConfounded {
+                    inflation,
+                    sd_s: full[kc][kc].max(0.0).sqrt() * c.sigma_scale(),
+                });
+            }
+        }
     }
     warnings.extend(track_near_warning(&e.rho));
     // A fit far worse than the noise: is the sensor mirrored?

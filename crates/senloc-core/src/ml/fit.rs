@@ -4,7 +4,7 @@
 
 use super::covariance::{covariance, residual_rows};
 use super::diagnostics::{Context, diagnose};
-use super::linalg::inv_sym;
+use super::linalg::{Sym, inv_sym};
 use super::lm::LmRun;
 use super::loss::Loss;
 use super::options::{MlOptions, NoiseModel};
@@ -111,18 +111,30 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
         n,
         prob.np,
         !prob.sigma_known,
-        estimating.then(|| cov.cov[2][2].sqrt()),
+        prob.bias_slot.map(|k| cov.cov[k][k].sqrt()),
         ellipse.semi_major,
         closest,
         run.termination.converged(),
     );
+    // The public covariance is (x, y, bias); the clock's variance beside it.
+    let mut cov3 = [[0.0; 3]; 3];
+    let slots = [Some(0), Some(1), prob.bias_slot];
+    for (a, sa) in slots.iter().enumerate() {
+        for (b, sb) in slots.iter().enumerate() {
+            if let (Some(i), Some(j)) = (sa, sb) {
+                cov3[a][b] = cov.cov[*i][*j];
+            }
+        }
+    }
 
     Ok(MlSolution {
         x: run.p[0],
         y: run.p[1],
         bias: wrap_pi(prob.bias_of(&run.p)),
         bias_estimated: estimating,
-        cov: cov.cov,
+        cov: cov3,
+        clock_offset: prob.clock_slot.map(|k| run.p[k]),
+        sd_clock: prob.clock_slot.map(|k| cov.cov[k][k].sqrt()),
         sigma: if prob.sigma_known {
             // The reports' own: report the rms of their sigmas.
             (prob.reps.iter().map(|r| r.noise().powi(2)).sum::<f64>() / n as f64).sqrt()
@@ -149,7 +161,7 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
 /// from the residuals until it settles, as are the weights of a range-dependent noise
 /// model. Plain least squares without a prior does not depend on the scale, and takes one
 /// round.
-fn m_stages(prob: &Problem<'_>, opts: &MlOptions, p0: [f64; 3]) -> Result<LmRun, CoreError> {
+fn m_stages(prob: &Problem<'_>, opts: &MlOptions, p0: [f64; 4]) -> Result<LmRun, CoreError> {
     let needs_scale = !prob.sigma_known && (opts.loss != Loss::L2 || opts.bias_prior.is_some());
     let needs_rounds = needs_scale || opts.noise != NoiseModel::Constant;
     let stages: &[Loss] = if opts.loss.redescending() {
@@ -200,7 +212,7 @@ fn moved_from_least_squares(
     prob: &Problem<'_>,
     run: &LmRun,
     sigma: f64,
-    cov: &[[f64; 3]; 3],
+    cov: &Sym,
     max_iter: usize,
 ) -> Result<f64, CoreError> {
     let e = prob.eval(&run.p)?;
@@ -209,12 +221,12 @@ fn moved_from_least_squares(
     let Some(inv) = inv_sym(cov, np) else {
         return Ok(f64::INFINITY);
     };
-    let mut d = [0.0; 3];
+    let mut d = [0.0; 4];
     for a in 0..np {
         d[a] = l2.p[a] - run.p[a];
     }
-    if np == 3 {
-        d[2] = wrap_pi(d[2]);
+    if let Some(k) = prob.bias_slot {
+        d[k] = wrap_pi(d[k]);
     }
     let mut q = 0.0;
     for a in 0..np {
@@ -235,7 +247,7 @@ fn wild_bearings(
     prob: &Problem<'_>,
     e: &super::problem::Eval,
     sigma: f64,
-    cov: &[[f64; 3]; 3],
+    cov: &Sym,
 ) -> Option<Warning> {
     let n = prob.n();
     let np = prob.np;
@@ -254,7 +266,7 @@ fn wild_bearings(
         // The answer without report i: dp = C g / (1 - h), g its gradient contribution.
         let sd = prob.sd(i, sigma);
         let j = &e.j[i];
-        let mut cj = [0.0; 3];
+        let mut cj = [0.0; 4];
         for a in 0..np {
             for b in 0..np {
                 cj[a] += cov[a][b] * j[b];

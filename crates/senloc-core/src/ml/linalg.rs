@@ -1,57 +1,65 @@
-//! Tiny dense linear algebra for 2x2 and 3x3 symmetric systems, the sizes the locator needs.
+//! Tiny dense linear algebra for the small symmetric systems the locator needs (up to
+//! four unknowns: x, y, the bias, a clock offset), by Cholesky: they are positive
+//! (semi)definite information matrices, and a pivot that vanishes beside its diagonal
+//! is the honest test of an unknown the data do not fix.
 
-/// A symmetric matrix of size 2 or 3, stored full, row-major.
-pub(super) type Sym = [[f64; 3]; 3];
+/// A symmetric 4x4 matrix, stored full, row-major; the leading `n` x `n` block is used.
+pub(super) type Sym = [[f64; 4]; 4];
 
 /// Inverse of the leading `n` x `n` block of a symmetric positive (semi)definite matrix;
-/// `None` when it is singular to working precision.
-pub(crate) fn inv_sym(a: &Sym, n: usize) -> Option<Sym> {
-    let mut out = [[0.0; 3]; 3];
-    match n {
-        1 => {
-            if a[0][0].is_nan() || a[0][0] <= 0.0 {
-                return None;
+/// `None` when it is singular to working precision (a pivot below 1e-14 of its diagonal
+/// entry, or not finite).
+pub(crate) fn inv_sym<const M: usize>(a: &[[f64; M]; M], n: usize) -> Option<[[f64; M]; M]> {
+    if n == 0 || n > M {
+        return None;
+    }
+    // Cholesky: a = L L^T.
+    let mut l = [[0.0; M]; M];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = a[i][j];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
             }
-            out[0][0] = 1.0 / a[0][0];
-        }
-        2 => {
-            let d = a[0][0] * a[1][1] - a[0][1] * a[1][0];
-            let scale = a[0][0] * a[1][1];
-            if !d.is_finite() || d <= 1e-14 * scale {
-                return None;
+            if i == j {
+                if !s.is_finite() || !(s > 1e-14 * a[i][i].abs()) {
+                    return None;
+                }
+                l[i][i] = s.sqrt();
+            } else {
+                l[i][j] = s / l[j][j];
             }
-            out[0][0] = a[1][1] / d;
-            out[1][1] = a[0][0] / d;
-            out[0][1] = -a[0][1] / d;
-            out[1][0] = out[0][1];
         }
-        3 => {
-            let c00 = a[1][1] * a[2][2] - a[1][2] * a[2][1];
-            let c01 = a[1][2] * a[2][0] - a[1][0] * a[2][2];
-            let c02 = a[1][0] * a[2][1] - a[1][1] * a[2][0];
-            let d = a[0][0] * c00 + a[0][1] * c01 + a[0][2] * c02;
-            let scale = a[0][0] * a[1][1] * a[2][2];
-            if !d.is_finite() || d <= 1e-14 * scale {
-                return None;
+    }
+    // L^-1, then a^-1 = L^-T L^-1.
+    let mut li = [[0.0; M]; M];
+    for i in 0..n {
+        li[i][i] = 1.0 / l[i][i];
+        for j in 0..i {
+            let mut s = 0.0;
+            for k in j..i {
+                s -= l[i][k] * li[k][j];
             }
-            out[0][0] = c00 / d;
-            out[0][1] = c01 / d;
-            out[0][2] = c02 / d;
-            out[1][1] = (a[0][0] * a[2][2] - a[0][2] * a[2][0]) / d;
-            out[1][2] = (a[0][2] * a[1][0] - a[0][0] * a[1][2]) / d;
-            out[2][2] = (a[0][0] * a[1][1] - a[0][1] * a[1][0]) / d;
-            out[1][0] = out[0][1];
-            out[2][0] = out[0][2];
-            out[2][1] = out[1][2];
+            li[i][j] = s / l[i][i];
         }
-        _ => return None,
+    }
+    let mut out = [[0.0; M]; M];
+    for i in 0..n {
+        for j in 0..=i {
+            let mut s = 0.0;
+            for k in i..n {
+                s += li[k][i] * li[k][j];
+            }
+            out[i][j] = s;
+            out[j][i] = s;
+        }
     }
     Some(out)
 }
 
-/// `a * v` on the leading `n` block.
-pub(super) fn mul_vec(a: &Sym, v: &[f64; 3], n: usize) -> [f64; 3] {
-    let mut out = [0.0; 3];
+/// `a v` on the leading `n` entries.
+pub(super) fn mul_vec(a: &Sym, v: &[f64; 4], n: usize) -> [f64; 4] {
+    let mut out = [0.0; 4];
     for i in 0..n {
         for j in 0..n {
             out[i] += a[i][j] * v[j];
@@ -63,22 +71,36 @@ pub(super) fn mul_vec(a: &Sym, v: &[f64; 3], n: usize) -> [f64; 3] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use approx::assert_abs_diff_eq;
 
     #[test]
-    fn inverse_times_matrix_is_identity() {
-        let a: Sym = [[4.0, 1.0, 0.5], [1.0, 3.0, -0.2], [0.5, -0.2, 2.0]];
-        for n in 1..=3 {
-            let inv = inv_sym(&a, n).unwrap();
-            for i in 0..n {
-                for j in 0..n {
-                    let s: f64 = (0..n).map(|k| a[i][k] * inv[k][j]).sum();
-                    assert_abs_diff_eq!(s, if i == j { 1.0 } else { 0.0 }, epsilon = 1e-12);
-                }
+    fn inverse_of_a_known_matrix() {
+        let a: [[f64; 3]; 3] = [[4.0, 1.0, 0.5], [1.0, 3.0, -0.2], [0.5, -0.2, 2.0]];
+        let inv = inv_sym(&a, 3).unwrap();
+        for i in 0..3 {
+            for j in 0..3 {
+                let p: f64 = (0..3).map(|k| a[i][k] * inv[k][j]).sum();
+                assert!((p - f64::from(u8::from(i == j))).abs() < 1e-12);
             }
         }
-        let singular: Sym = [[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
-        assert!(inv_sym(&singular, 2).is_none());
+        let b: Sym = [
+            [4.0, 1.0, 0.5, 0.1],
+            [1.0, 3.0, -0.2, 0.3],
+            [0.5, -0.2, 2.0, -0.4],
+            [0.1, 0.3, -0.4, 1.5],
+        ];
+        let inv = inv_sym(&b, 4).unwrap();
+        for i in 0..4 {
+            for j in 0..4 {
+                let p: f64 = (0..4).map(|k| b[i][k] * inv[k][j]).sum();
+                assert!((p - f64::from(u8::from(i == j))).abs() < 1e-12);
+            }
+        }
+        // The leading 2x2 block alone: its closed form.
+        let inv2 = inv_sym(&b, 2).unwrap();
+        let d = 4.0 * 3.0 - 1.0;
+        assert!((inv2[0][0] - 3.0 / d).abs() < 1e-15 && (inv2[0][1] + 1.0 / d).abs() < 1e-15);
+        let singular: [[f64; 3]; 3] = [[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         assert!(inv_sym(&singular, 3).is_none());
+        assert!(inv_sym(&singular, 1).is_some());
     }
 }

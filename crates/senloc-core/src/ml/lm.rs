@@ -14,7 +14,7 @@ use crate::error::CoreError;
 
 /// Where a run of Levenberg-Marquardt ended.
 pub(super) struct LmRun {
-    pub(super) p: [f64; 3],
+    pub(super) p: [f64; 4],
     pub(super) e: Eval,
     pub(super) iterations: usize,
     pub(super) termination: Termination,
@@ -28,7 +28,7 @@ impl Problem<'_> {
     /// evaluation).
     pub(super) fn lm(
         &self,
-        mut p: [f64; 3],
+        mut p: [f64; 4],
         mut e: Eval,
         sigma: f64,
         obj: &Objective<'_>,
@@ -62,7 +62,11 @@ impl Problem<'_> {
                     let tiny = |a: usize, abs: f64| {
                         d[a].abs() < abs || d[a].abs() < 1e-3 * inv[a][a].max(0.0).sqrt()
                     };
-                    let small = tiny(0, 1e-4) && tiny(1, 1e-4) && (self.np < 3 || tiny(2, 1e-9));
+                    // A tenth of a millimetre, a nanoradian, a microsecond.
+                    let small = tiny(0, 1e-4)
+                        && tiny(1, 1e-4)
+                        && self.bias_slot.is_none_or(|k| tiny(k, 1e-9))
+                        && self.clock_slot.is_none_or(|k| tiny(k, 1e-6));
                     let flat = cost - cq <= 1e-15 * cost.max(1e-300);
                     p = q;
                     e = eq;

@@ -34,7 +34,7 @@ mod start;
 pub use crate::warning::Warning;
 pub(crate) use linalg::inv_sym;
 pub use loss::Loss;
-pub use model::{Prediction, predict};
+pub use model::{Medium, Prediction, predict, predict_in};
 pub use options::{GIVEN_BIAS_LEVEL, GIVEN_BIAS_MIN_DOF, MlOptions, NoiseModel};
 pub use solution::{MlSolution, ReportResidual, Termination};
 pub use start::closed_form_start;

@@ -1,83 +1,150 @@
 //! The bearing model with the exact propagation delay, and its analytic derivatives.
+//!
+//! The model, in a wind `w` (horizontal, m/s) with sound at `c` (m/s) in the air: the
+//! sound heard at the sensor `S` at reception time `t` left the target at `tau`, where
+//! `|A - S| = c (t - tau)` and `A = p(tau) + w (t - tau)` is the centre the air has
+//! carried the wavefront to; the sensor hears the wave along its normal, so the model
+//! bearing is the compass bearing from `S` to `A`. Without wind `A` is the target at
+//! emission. With `r = A - S`, `u = r / |r|`, `v_a = v - w` the target's velocity through
+//! the air and `D = c + u . v_a` (positive while the target is subsonic in the air):
+//! - `d tau / d S = u / D`, so `d theta / d S = grad(theta) . (v_a (u / D) - I)`;
+//! - `d tau / d t = (c - u . w) / D`, so `d theta / d t = grad(theta) . (v_a d tau/dt + w)`
+//!   (a clock offset `delta` of the reports, `t = t_report - delta`, gives
+//!   `d theta / d delta = - d theta / d t`);
+//! - `d theta / d w_j = (t - tau) (grad_j(theta) - g u_j / D)` with
+//!   `g = grad(theta) . v_a`.
+//!
+//! `grad(theta) = (r_y, -r_x) / rho^2` with `rho` the horizontal range. The sensor stands
+//! `sensor_z` above the ground plane the track's z is measured from.
 
 use crate::error::CoreError;
-use crate::propagation::{Emission, emission, emission_sampled_from};
+use crate::propagation::{Emission, emission_in_wind, emission_in_wind_from};
 use crate::track::Track;
 
-/// The model bearing of one report and its gradient with respect to the sensor position.
+/// The model bearing of one report and its derivatives.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Prediction {
-    /// Bearing (radians) from the sensor to the target at emission time.
+    /// Bearing (radians) from the sensor to the (wind-carried) source.
     pub theta: f64,
     pub d_dx: f64,
     pub d_dy: f64,
-    /// Horizontal distance from the sensor to the target at emission (m).
+    /// With respect to the reception time (rad/s): a clock offset's column is its negative.
+    pub d_dt: f64,
+    /// With respect to the wind's east and north components (rad per m/s).
+    pub d_dw: [f64; 2],
+    /// Horizontal distance from the sensor to the source (m).
     pub rho: f64,
+    /// Height of the source above the sensor (m).
+    pub dz: f64,
     /// Emission time (s).
     pub tau: f64,
     /// Target position at emission.
     pub p: [f64; 3],
 }
 
-/// Predicts the bearing a sensor at (`sx`, `sy`, 0) sees for a reception at `t`.
-///
-/// With `e, n` the east and north offsets of the target from the sensor and
-/// `rho^2 = e^2 + n^2`: `d theta/d x0 = -n / rho^2`, `d theta/d y0 = e / rho^2`; the
-/// delay moves the emission time by `u / (c + u.v)` per metre of sensor motion (u the unit
-/// vector from the sensor to the target), which adds `g u_h / (c + u.v)` with
-/// `g = (n vx - e vy) / rho^2`. On a sampled track the emission time may fall before the
-/// first sample while the solver explores; the track is then extrapolated (the caller
-/// checks the final answer).
-pub fn predict(track: &Track, sx: f64, sy: f64, t: f64, c: f64) -> Result<Prediction, CoreError> {
-    let em = emission(track, [sx, sy, 0.0], t, c)?;
-    Ok(from_emission(em, sx, sy, c))
+/// What the model assumes beyond the track: the speed of sound (m/s; infinite for none),
+/// the wind (east, north; m/s) and the sensor's height above the ground plane (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Medium {
+    pub c: f64,
+    pub wind: [f64; 2],
+    pub sensor_z: f64,
 }
 
-/// [`predict`] for a solver that calls it again and again for one report: `hint` carries
-/// the track segment of the last emission from call to call (`usize::MAX` for none).
-pub(super) fn predict_hinted(
+impl Medium {
+    /// Still air at `c`, the sensor on the ground.
+    pub fn still(c: f64) -> Self {
+        Medium {
+            c,
+            wind: [0.0, 0.0],
+            sensor_z: 0.0,
+        }
+    }
+}
+
+/// Predicts the bearing a sensor at (`sx`, `sy`, 0) sees for a reception at `t`, in still
+/// air at `c`.
+///
+/// On a sampled track the emission time may fall before the first sample while the solver
+/// explores; the track is then extrapolated (the caller checks the final answer).
+pub fn predict(track: &Track, sx: f64, sy: f64, t: f64, c: f64) -> Result<Prediction, CoreError> {
+    predict_in(track, sx, sy, t, &Medium::still(c))
+}
+
+/// [`predict`] in a medium: wind, sensor height.
+pub fn predict_in(
     track: &Track,
     sx: f64,
     sy: f64,
     t: f64,
-    c: f64,
+    m: &Medium,
+) -> Result<Prediction, CoreError> {
+    let em = emission_in_wind(track, [sx, sy, m.sensor_z], t, m.c, m.wind)?;
+    Ok(from_emission(em, sx, sy, t, m))
+}
+
+/// [`predict_in`] for a solver that calls it again and again for one report: `hint`
+/// carries the track segment of the last emission from call to call (`usize::MAX` for
+/// none).
+pub(super) fn predict_in_hinted(
+    track: &Track,
+    sx: f64,
+    sy: f64,
+    t: f64,
+    m: &Medium,
     hint: &mut usize,
 ) -> Result<Prediction, CoreError> {
+    let s = [sx, sy, m.sensor_z];
     let em = match track {
         Track::Sampled(tr) => {
             let start = (*hint != usize::MAX).then_some(*hint);
-            let (em, k) = emission_sampled_from(tr, [sx, sy, 0.0], t, c, start)?;
+            let (em, k) = emission_in_wind_from(tr, s, t, m.c, m.wind, start)?;
             *hint = k;
             em
         }
-        Track::Leg(_) => emission(track, [sx, sy, 0.0], t, c)?,
+        Track::Leg(_) => emission_in_wind(track, s, t, m.c, m.wind)?,
     };
-    Ok(from_emission(em, sx, sy, c))
+    Ok(from_emission(em, sx, sy, t, m))
 }
 
-fn from_emission(em: Emission, sx: f64, sy: f64, c: f64) -> Prediction {
+fn from_emission(em: Emission, sx: f64, sy: f64, t: f64, m: &Medium) -> Prediction {
     let (tau, p) = (em.tau, em.p);
-    let (e, n) = (p[0] - sx, p[1] - sy);
+    let d = if m.c.is_finite() { t - tau } else { 0.0 };
+    let w = [m.wind[0], m.wind[1], 0.0];
+    // The wave's centre, and the sensor's view of it.
+    let a = [p[0] + w[0] * d, p[1] + w[1] * d, p[2]];
+    let (e, n, z) = (a[0] - sx, a[1] - sy, a[2] - m.sensor_z);
     let rho2 = e * e + n * n;
     let theta = e.atan2(n);
-    let mut d_dx = -n / rho2;
-    let mut d_dy = e / rho2;
-    if c.is_finite() {
-        let v = em.v;
-        let r3 = (rho2 + p[2] * p[2]).sqrt();
+    let grad = [n / rho2, -e / rho2];
+    let (mut d_dx, mut d_dy) = (-grad[0], -grad[1]);
+    let va = [em.v[0] - w[0], em.v[1] - w[1], em.v[2]];
+    let gv = grad[0] * va[0] + grad[1] * va[1];
+    let mut d_dt = gv;
+    let mut d_dw = [0.0, 0.0];
+    if m.c.is_finite() {
+        let r3 = (rho2 + z * z).sqrt();
         if r3 > 0.0 {
-            let u = [e / r3, n / r3, p[2] / r3];
-            let denom = c + u[0] * v[0] + u[1] * v[1] + u[2] * v[2];
-            let g = (n * v[0] - e * v[1]) / rho2;
-            d_dx += g * u[0] / denom;
-            d_dy += g * u[1] / denom;
+            let u = [e / r3, n / r3, z / r3];
+            let denom = m.c + u[0] * va[0] + u[1] * va[1] + u[2] * va[2];
+            d_dx += gv * u[0] / denom;
+            d_dy += gv * u[1] / denom;
+            let dtau_dt = (m.c - u[0] * w[0] - u[1] * w[1]) / denom;
+            d_dt = gv * dtau_dt + grad[0] * w[0] + grad[1] * w[1];
+            d_dw = [
+                d * (grad[0] - gv * u[0] / denom),
+                d * (grad[1] - gv * u[1] / denom),
+            ];
         }
     }
     Prediction {
         theta,
         d_dx,
         d_dy,
+        d_dt,
+        d_dw,
         rho: rho2.sqrt(),
+        dz: z,
         tau,
         p,
     }
@@ -137,5 +204,77 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn wind_time_and_height_derivatives_match_finite_differences() {
+        let sampled = Track::Sampled(
+            SampledTrack::new(vec![
+                TrackSample {
+                    t: 0.0,
+                    x: -2000.0,
+                    y: 0.0,
+                    z: 100.0,
+                },
+                TrackSample {
+                    t: 20.0,
+                    x: -500.0,
+                    y: 300.0,
+                    z: 120.0,
+                },
+                TrackSample {
+                    t: 60.0,
+                    x: 1500.0,
+                    y: -200.0,
+                    z: 80.0,
+                },
+            ])
+            .unwrap(),
+        );
+        let m = Medium {
+            c: 331.0,
+            wind: [7.0, -4.0],
+            sensor_z: 12.0,
+        };
+        let (sx, sy) = (200.0, 400.0);
+        for &t in &[5.0, 15.0, 30.0, 45.0] {
+            let p = predict_in(&sampled, sx, sy, t, &m).unwrap();
+            let th = |dx: f64, dy: f64, dt: f64, dw: [f64; 2]| {
+                let mm = Medium {
+                    wind: [m.wind[0] + dw[0], m.wind[1] + dw[1]],
+                    ..m
+                };
+                predict_in(&sampled, sx + dx, sy + dy, t + dt, &mm)
+                    .unwrap()
+                    .theta
+            };
+            let h = 1e-4;
+            let fd = |a: f64, b: f64| wrap_pi(a - b) / (2.0 * h);
+            assert_abs_diff_eq!(
+                p.d_dx,
+                fd(th(h, 0.0, 0.0, [0.0; 2]), th(-h, 0.0, 0.0, [0.0; 2])),
+                epsilon = 1e-8
+            );
+            assert_abs_diff_eq!(
+                p.d_dt,
+                fd(th(0.0, 0.0, h, [0.0; 2]), th(0.0, 0.0, -h, [0.0; 2])),
+                epsilon = 1e-8
+            );
+            for j in 0..2 {
+                let mut dw = [0.0; 2];
+                dw[j] = h;
+                let mut mw = [0.0; 2];
+                mw[j] = -h;
+                assert_abs_diff_eq!(
+                    p.d_dw[j],
+                    fd(th(0.0, 0.0, 0.0, dw), th(0.0, 0.0, 0.0, mw)),
+                    epsilon = 1e-8
+                );
+            }
+        }
+        // In still air the wind and the height change nothing but what they must.
+        let still = predict_in(&sampled, sx, sy, 30.0, &Medium::still(331.0)).unwrap();
+        let old = predict(&sampled, sx, sy, 30.0, 331.0).unwrap();
+        assert_eq!(still, old);
     }
 }

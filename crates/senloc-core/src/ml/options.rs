@@ -13,6 +13,10 @@ pub enum NoiseModel {
     /// at emission: the report's own sensor model (eq. 35-37, signal to noise falling with
     /// range). The weights follow the current estimate, so they are refined with it.
     SqrtRange,
+    /// Sigma grows as `1 / cos(elevation)`: an azimuth-only sensor measures the bearing of
+    /// a source above it less well, as the horizontal part of the wave's direction shrinks
+    /// (capped at 80 degrees of elevation).
+    Elevation,
 }
 
 /// Options of the modern locator.
@@ -40,6 +44,18 @@ pub struct MlOptions {
     /// The constant K1 of the report's eq. 35 (radians): with every report giving its SNR,
     /// each report's noise is `K1 / snr`, known instead of K1 being estimated like sigma.
     pub k1: Option<f64>,
+    /// Estimate a constant clock offset (s) between the reports' clock and the track's,
+    /// beside the position: identifiable only with legs in different directions or speeds
+    /// (a warning says when the data barely tell it from the position).
+    pub estimate_clock: bool,
+    /// The wind (east, north; m/s) that carries the sound: see [`super::model`].
+    pub wind: [f64; 2],
+    /// The sensor's height above the ground plane the track's z is measured from (m).
+    pub sensor_height: f64,
+    /// The GPS error of the target's track (m, standard deviation per axis), for tracks
+    /// that give none of their own: a common offset over each pass, which does not average
+    /// out, propagated into the covariance.
+    pub track_sigma: Option<f64>,
     pub max_iter: usize,
     /// Run the diagnostics (mirror check, identifiability); off inside the diagnostics.
     pub diagnostics: bool,
@@ -68,6 +84,10 @@ impl Default for MlOptions {
             noise: NoiseModel::Constant,
             sigma: None,
             k1: None,
+            estimate_clock: false,
+            wind: [0.0, 0.0],
+            sensor_height: 0.0,
+            track_sigma: None,
             max_iter: 100,
             diagnostics: true,
             check_given_bias: true,
@@ -90,6 +110,27 @@ impl MlOptions {
                 return Err(CoreError::InvalidOption(
                     "the bias prior needs a finite mean and a positive standard deviation".into(),
                 ));
+            }
+        }
+        if !(self.wind.iter().all(|w| w.is_finite() && w.abs() < 100.0)) {
+            return Err(CoreError::InvalidOption(format!(
+                "a wind of {}, {} m/s is beyond any the sound could be heard in",
+                crate::fmt::number(self.wind[0]),
+                crate::fmt::number(self.wind[1])
+            )));
+        }
+        if !(self.sensor_height.is_finite() && self.sensor_height.abs() <= 10_000.0) {
+            return Err(CoreError::InvalidOption(format!(
+                "a sensor height of {} m is beyond sense",
+                crate::fmt::number(self.sensor_height)
+            )));
+        }
+        if let Some(t) = self.track_sigma {
+            if !(t.is_finite() && (0.0..=1e4).contains(&t)) {
+                return Err(CoreError::InvalidOption(format!(
+                    "a track error of {} m is beyond sense",
+                    crate::fmt::number(t)
+                )));
             }
         }
         if let Some(k) = self.k1 {

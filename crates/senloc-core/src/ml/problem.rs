@@ -7,7 +7,7 @@ use std::cell::Cell;
 use super::binned::bin_term;
 use super::linalg::Sym;
 use super::loss::Loss;
-use super::model::predict_hinted;
+use super::model::{Medium, predict_in_hinted};
 use super::options::{MlOptions, NoiseModel};
 use crate::angle::wrap_pi;
 use crate::bias::BiasMode;
@@ -42,14 +42,18 @@ impl Rep<'_> {
 /// Residuals and Jacobian rows at one parameter point.
 pub(super) struct Eval {
     pub(super) r: Vec<f64>,
-    pub(super) j: Vec<[f64; 3]>,
+    /// d r / d p over the parameter slots (x, y, then the bias and the clock offset where
+    /// they are free: see [`Problem::bias_slot`]).
+    pub(super) j: Vec<[f64; 4]>,
     pub(super) rho: Vec<f64>,
     pub(super) tau: Vec<f64>,
     pub(super) theta: Vec<f64>,
     /// Target positions at emission.
     pub(super) p: Vec<[f64; 2]>,
-    /// 3-D distances from the sensor to the target at emission.
+    /// 3-D distances from the sensor to the source at emission.
     pub(super) d: Vec<f64>,
+    /// Heights of the source above the sensor (m).
+    pub(super) dz: Vec<f64>,
 }
 
 /// What Levenberg-Marquardt minimises.
@@ -61,12 +65,19 @@ pub(super) enum Objective<'s> {
     Binned { half: f64, s: &'s [f64] },
 }
 
+/// One sensor's problem. The parameters are slots of a vector of four: x and y, then the
+/// bias where it is estimated, then the clock offset where it is; `np` are used.
 pub(super) struct Problem<'a> {
     pub(super) reps: Vec<Rep<'a>>,
     pub(super) np: usize,
+    /// The bias's slot, where it is estimated.
+    pub(super) bias_slot: Option<usize>,
+    /// The clock offset's slot (s: the reports' clock minus the track's), where it is
+    /// estimated.
+    pub(super) clock_slot: Option<usize>,
     pub(super) fixed_bias: f64,
     pub(super) sigma_known: bool,
-    pub(super) c: f64,
+    pub(super) medium: Medium,
     pub(super) prior: Option<(f64, f64)>,
     pub(super) noise: NoiseModel,
 }
@@ -79,19 +90,47 @@ impl Problem<'_> {
             return 0.0;
         }
         let mut change: f64 = 0.0;
-        for (rep, d) in self.reps.iter().zip(&e.d) {
-            let k = (d + 1.0).sqrt();
+        for ((rep, d), (rho, dz)) in self.reps.iter().zip(&e.d).zip(e.rho.iter().zip(&e.dz)) {
+            let k = match self.noise {
+                // The report's eq. 37: signal to noise falls with range.
+                NoiseModel::SqrtRange => (d + 1.0).sqrt(),
+                // An azimuth-only sensor's noise grows as 1 / cos(elevation); capped at 80
+                // degrees, where the model is no guide.
+                NoiseModel::Elevation => {
+                    let cos = (rho / d.max(f64::MIN_POSITIVE)).max(0.0);
+                    let _ = dz;
+                    1.0 / cos.max(10f64.to_radians().sin())
+                }
+                NoiseModel::Constant => 1.0,
+            };
             change = change.max((k / rep.kf.get() - 1.0).abs());
             rep.kf.set(k);
         }
         change
     }
 
-    pub(super) fn bias_of(&self, p: &[f64; 3]) -> f64 {
-        if self.np == 3 { p[2] } else { self.fixed_bias }
+    pub(super) fn bias_of(&self, p: &[f64; 4]) -> f64 {
+        self.bias_slot.map_or(self.fixed_bias, |k| p[k])
     }
 
-    pub(super) fn eval(&self, p: &[f64; 3]) -> Result<Eval, CoreError> {
+    /// The clock offset at `p` (s; 0 where it is not estimated).
+    pub(super) fn clock_of(&self, p: &[f64; 4]) -> f64 {
+        self.clock_slot.map_or(0.0, |k| p[k])
+    }
+
+    /// The parameter vector of a position, a bias and a clock offset, each in its slot.
+    pub(super) fn point(&self, x: f64, y: f64, bias: f64, clock: f64) -> [f64; 4] {
+        let mut p = [x, y, 0.0, 0.0];
+        if let Some(k) = self.bias_slot {
+            p[k] = bias;
+        }
+        if let Some(k) = self.clock_slot {
+            p[k] = clock;
+        }
+        p
+    }
+
+    pub(super) fn eval(&self, p: &[f64; 4]) -> Result<Eval, CoreError> {
         let n = self.reps.len();
         let mut e = Eval {
             r: Vec::with_capacity(n),
@@ -101,19 +140,38 @@ impl Problem<'_> {
             theta: Vec::with_capacity(n),
             p: Vec::with_capacity(n),
             d: Vec::with_capacity(n),
+            dz: Vec::with_capacity(n),
         };
         let b = self.bias_of(p);
+        let delta = self.clock_of(p);
         for rep in &self.reps {
             let mut hint = rep.hint.get();
-            let pr = predict_hinted(rep.track, p[0], p[1], rep.t, self.c, &mut hint)?;
+            // The report's time is the track's plus the clock offset.
+            let pr = predict_in_hinted(
+                rep.track,
+                p[0],
+                p[1],
+                rep.t - delta,
+                &self.medium,
+                &mut hint,
+            )?;
             rep.hint.set(hint);
             e.r.push(wrap_pi(rep.alpha - pr.theta - b));
-            e.j.push([-pr.d_dx, -pr.d_dy, -1.0]);
+            let mut j = [-pr.d_dx, -pr.d_dy, 0.0, 0.0];
+            if let Some(k) = self.bias_slot {
+                j[k] = -1.0;
+            }
+            if let Some(k) = self.clock_slot {
+                // r = alpha - theta(t - delta) - b, so dr / d delta = + d theta / d t.
+                j[k] = pr.d_dt;
+            }
+            e.j.push(j);
             e.rho.push(pr.rho);
             e.tau.push(pr.tau);
             e.theta.push(pr.theta);
             e.p.push([pr.p[0], pr.p[1]]);
-            e.d.push(pr.rho.hypot(pr.p[2]));
+            e.d.push(pr.rho.hypot(pr.dz));
+            e.dz.push(pr.dz);
         }
         Ok(e)
     }
@@ -127,7 +185,7 @@ impl Problem<'_> {
         }
     }
 
-    pub(super) fn cost(&self, e: &Eval, p: &[f64; 3], sigma: f64, obj: &Objective<'_>) -> f64 {
+    pub(super) fn cost(&self, e: &Eval, p: &[f64; 4], sigma: f64, obj: &Objective<'_>) -> f64 {
         let mut c: f64 = match obj {
             Objective::M(loss) => (0..e.r.len())
                 .map(|i| loss.rho(e.r[i] / self.sd(i, sigma)))
@@ -136,8 +194,8 @@ impl Problem<'_> {
                 .map(|i| bin_term(e.r[i], *half, s[i]).cost)
                 .sum(),
         };
-        if let (Some((m, sd)), 3) = (self.prior, self.np) {
-            c += 0.5 * (wrap_pi(p[2] - m) / sd).powi(2);
+        if let (Some((m, sd)), Some(k)) = (self.prior, self.bias_slot) {
+            c += 0.5 * (wrap_pi(p[k] - m) / sd).powi(2);
         }
         c
     }
@@ -147,12 +205,12 @@ impl Problem<'_> {
     pub(super) fn normal(
         &self,
         e: &Eval,
-        p: &[f64; 3],
+        p: &[f64; 4],
         sigma: f64,
         obj: &Objective<'_>,
-    ) -> (Sym, [f64; 3]) {
-        let mut h = [[0.0; 3]; 3];
-        let mut g = [0.0; 3];
+    ) -> (Sym, [f64; 4]) {
+        let mut h = [[0.0; 4]; 4];
+        let mut g = [0.0; 4];
         for i in 0..e.r.len() {
             // (curvature, gradient) of the report's term in its residual.
             let (w, gi) = match obj {
@@ -177,9 +235,9 @@ impl Problem<'_> {
                 }
             }
         }
-        if let (Some((m, sd)), 3) = (self.prior, self.np) {
-            h[2][2] += 1.0 / (sd * sd);
-            g[2] += wrap_pi(p[2] - m) / (sd * sd);
+        if let (Some((m, sd)), Some(k)) = (self.prior, self.bias_slot) {
+            h[k][k] += 1.0 / (sd * sd);
+            g[k] += wrap_pi(p[k] - m) / (sd * sd);
         }
         (h, g)
     }
@@ -289,21 +347,27 @@ impl<'a> Problem<'a> {
                 });
             }
         }
-        let np = if matches!(opts.bias, BiasMode::Estimate) {
-            3
-        } else {
-            2
-        };
+        let bias_slot = matches!(opts.bias, BiasMode::Estimate).then_some(2);
+        let clock_slot = opts
+            .estimate_clock
+            .then_some(2 + usize::from(bias_slot.is_some()));
+        let np = 2 + usize::from(bias_slot.is_some()) + usize::from(clock_slot.is_some());
         let at_reception = check_geometry(&reps, np)?;
         let prob = Problem {
             reps,
             np,
+            bias_slot,
+            clock_slot,
             fixed_bias: match opts.bias {
                 BiasMode::Given(b) => b,
                 BiasMode::Estimate => 0.0,
             },
             sigma_known,
-            c: opts.sound_speed,
+            medium: Medium {
+                c: opts.sound_speed,
+                wind: opts.wind,
+                sensor_z: opts.sensor_height,
+            },
             prior: opts.bias_prior,
             noise: opts.noise,
         };

@@ -63,7 +63,13 @@ pub struct MlSolution {
     pub bias: f64,
     pub bias_estimated: bool,
     /// Covariance of (x, y, bias) (m^2, m rad, rad^2); the bias row is zero when given.
+    /// With a clock offset estimated, this is its marginal (the offset's uncertainty is
+    /// in it).
     pub cov: [[f64; 3]; 3],
+    /// The clock offset (s: the reports' clock minus the track's), where estimated.
+    pub clock_offset: Option<f64>,
+    /// Its standard deviation (s).
+    pub sd_clock: Option<f64>,
     /// Bearing noise (radians): estimated from the residuals, or the reports' own.
     pub sigma: f64,
     pub sigma_estimated: bool,

@@ -150,7 +150,7 @@ pub(super) fn start(
     prob: &Problem<'_>,
     opts: &MlOptions,
     at_reception: &[[f64; 2]],
-) -> Result<[f64; 3], CoreError> {
+) -> Result<[f64; 4], CoreError> {
     let given = match opts.bias {
         BiasMode::Given(b) => Some(b),
         BiasMode::Estimate => None,
@@ -172,7 +172,7 @@ pub(super) fn start(
     // Levenberg-Marquardt; a robust loss gets a second that drops the worst residuals.
     let rounds = if opts.loss == Loss::L2 { 1 } else { 2 };
     for round in 0..rounds {
-        let e = prob.eval(&[x, y, b])?;
+        let e = prob.eval(&prob.point(x, y, b, 0.0))?;
         prob.refresh_noise(&e);
         let cut = if round == 0 {
             f64::INFINITY
@@ -202,7 +202,8 @@ pub(super) fn start(
             b = m;
         }
     }
-    Ok([x, y, b])
+    // A clock offset starts at none: the offsets it would show are seconds at most.
+    Ok(prob.point(x, y, b, 0.0))
 }
 
 #[cfg(test)]
