@@ -22,7 +22,7 @@ pub(crate) fn inv_sym<const M: usize>(a: &[[f64; M]; M], n: usize) -> Option<[[f
                 s -= l[i][k] * l[j][k];
             }
             if i == j {
-                if !s.is_finite() || !(s > 1e-14 * a[i][i].abs()) {
+                if !s.is_finite() || s <= 1e-14 * a[i][i].abs() {
                     return None;
                 }
                 l[i][i] = s.sqrt();
