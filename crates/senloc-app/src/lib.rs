@@ -16,6 +16,7 @@ pub mod table;
 
 pub use output::{OutputError, ResultFormat, format_located, located_table, rays, results_meta};
 pub use pipeline::{
-    HintText, Located, classic_record, locate, locate_on_earth, locate_planar, ml_record, no_hints,
+    HintText, Located, classic_record, estimate_wind, locate, locate_on_earth, locate_planar,
+    ml_record, no_hints,
 };
 pub use settings::{LocateSettings, Method};

@@ -113,6 +113,7 @@ pub fn results_meta(l: &Loaded, run: Option<&RunMeta>) -> ResultsMeta {
         input_warnings: l.notes.clone(),
         run: run.cloned(),
         unattributed_bad_rows: l.bad_rows.iter().filter(|b| b.owner.is_none()).count(),
+        wind: None,
     }
 }
 
@@ -126,7 +127,8 @@ pub fn format_located(
     sound_speed: f64,
     run: Option<&RunMeta>,
 ) -> Result<Vec<u8>, OutputError> {
-    let meta = results_meta(l, run);
+    let mut meta = results_meta(l, run);
+    meta.wind = done.wind.clone();
     let mut buf = Vec::new();
     match format {
         ResultFormat::Json => {
@@ -187,7 +189,9 @@ fn no_negative_zero(s: String) -> String {
 pub fn located_table(done: &Located) -> String {
     let geo = done.ok.iter().any(|r| r.lat.is_some());
     let (a, b) = if geo { ("lat", "lon") } else { ("x m", "y m") };
-    let mut t = TextTable::new(&[
+    // The clock offset's column only where one was estimated: the common case stays narrow.
+    let clock = done.ok.iter().any(|r| r.clock_offset_s.is_some());
+    let mut columns = vec![
         ("sensor", Align::Left),
         ("n", Align::Right),
         (a, Align::Right),
@@ -197,7 +201,12 @@ pub fn located_table(done: &Located) -> String {
         ("at deg", Align::Right),
         ("status", Align::Left),
         ("notes", Align::Left),
-    ]);
+    ];
+    const CLOCK_AT: usize = 5;
+    if clock {
+        columns.insert(CLOCK_AT, ("clock s", Align::Right));
+    }
+    let mut t = TextTable::new(&columns);
     let mut notes: Vec<String> = Vec::new();
     let mut note = |text: String| {
         notes.push(text);
@@ -242,7 +251,7 @@ pub fn located_table(done: &Located) -> String {
                 why.join("; ")
             )));
         }
-        t.push(vec![
+        let mut row = vec![
             r.id.clone(),
             r.n_reports.to_string(),
             p,
@@ -252,11 +261,19 @@ pub fn located_table(done: &Located) -> String {
             at,
             r.status.as_str().into(),
             marks.join(" "),
-        ]);
+        ];
+        if clock {
+            let c = match (r.clock_offset_s, r.sd_clock_s) {
+                (Some(c), sd) => no_negative_zero(format!("{c:.*}", decimals_for(sd))),
+                (None, _) => "-".into(),
+            };
+            row.insert(CLOCK_AT, c);
+        }
+        t.push(row);
     }
     for f in &done.failed {
         let mark = note(format!("{}: {}", f.id, f.error));
-        t.push(vec![
+        let mut row = vec![
             f.id.clone(),
             f.n_reports.to_string(),
             "-".into(),
@@ -266,7 +283,11 @@ pub fn located_table(done: &Located) -> String {
             "-".into(),
             "failed".into(),
             mark,
-        ]);
+        ];
+        if clock {
+            row.insert(CLOCK_AT, "-".into());
+        }
+        t.push(row);
     }
     let unreliable = done
         .ok
@@ -283,6 +304,25 @@ pub fn located_table(done: &Located) -> String {
         done.failed.len(),
         if geo { ", against true north" } else { "" }
     ));
+    if clock {
+        out.push_str("Clock: the reports' clock minus the track's.\n");
+    }
+    if let Some(w) = &done.wind {
+        match (w.sd_east_m_s, w.sd_north_m_s) {
+            (Some(se), Some(sn)) => out.push_str(&format!(
+                "Wind (estimated from {} sensors): {} ± {} m/s east, {} ± {} m/s north.\n",
+                w.sensors,
+                fmt_sig(w.east_m_s, 3),
+                fmt_sig(se, 2),
+                fmt_sig(w.north_m_s, 3),
+                fmt_sig(sn, 2)
+            )),
+            _ => out.push_str(&format!(
+                "Wind: {}\n",
+                w.note.as_deref().unwrap_or("taken as given")
+            )),
+        }
+    }
     if !notes.is_empty() {
         out.push('\n');
         for (k, n) in notes.iter().enumerate() {

@@ -4,7 +4,9 @@
 use rayon::prelude::*;
 use senloc_core::SensorData;
 use senloc_core::classic::{BiasMode, ClassicSolution, locate_classic};
-use senloc_core::ml::{MlSolution, locate_ml};
+use senloc_core::ml::{
+    MlSolution, WindOutcome, WindShare, locate_ml, solve_field_wind, wind_share,
+};
 use senloc_core::reliability::{Unreliable, assess_classic};
 use senloc_core::screen::locate_screened;
 use senloc_core::warning::Hint;
@@ -12,6 +14,7 @@ use senloc_io::geo::LocalFrame;
 use senloc_io::write::SKIP_LINES_LISTED;
 use senloc_io::{
     Dataset, Ellipse95, Loaded, ResidualRow, SensorFailure, SensorResult, SkipGroup, Status,
+    WindMeta,
 };
 
 use crate::settings::{LocateSettings, Method};
@@ -23,6 +26,8 @@ pub struct Located {
     pub failed: Vec<SensorFailure>,
     /// Each report's residual, when asked for (ml).
     pub residuals: Vec<ResidualRow>,
+    /// The field's wind, where it was estimated.
+    pub wind: Option<WindMeta>,
 }
 
 /// How a front end names what a user can do about a warning ([`Hint`]): the CLI by its
@@ -70,6 +75,8 @@ pub fn ml_record(id: &str, s: &MlSolution, hints: HintText) -> SensorResult {
         iterations: Some(s.iterations),
         converged: Some(s.converged),
         termination: Some(s.termination.code().to_string()),
+        clock_offset_s: s.clock_offset,
+        sd_clock_s: s.sd_clock.filter(|_| known),
         warnings: s
             .warnings
             .iter()
@@ -169,8 +176,16 @@ type One = Result<(SensorResult, Vec<ResidualRow>), SensorFailure>;
 
 /// Locates sensor `i` of a data set on the reports its tracks cover at emission
 /// ([`locate_screened`]); the reports left out while loading and while screening are
-/// counted in the record with their reasons.
-fn locate_one(ds: &Dataset, i: usize, s: &LocateSettings, residuals: bool, hints: HintText) -> One {
+/// counted in the record with their reasons. With the covariance of an estimated wind
+/// (m/s, east and north), the answer's own covariance includes it.
+fn locate_one_in(
+    ds: &Dataset,
+    i: usize,
+    s: &LocateSettings,
+    residuals: bool,
+    hints: HintText,
+    wind_cov: Option<&[[f64; 2]; 2]>,
+) -> One {
     let sensor = &ds.sensors[i];
     let data = ds.sensor_data(i);
     let c = s.sound_speed();
@@ -244,6 +259,25 @@ fn locate_one(ds: &Dataset, i: usize, s: &LocateSettings, residuals: bool, hints
             let skipped = screened_skips(&sc.skipped);
             match &sc.result {
                 Ok(sol) => {
+                    let mut sol = sol.clone();
+                    if let Some(cw) = wind_cov {
+                        // The wind's uncertainty moves the answer too: M Cw M^T.
+                        if let Ok(share) = wind_share(&sc.kept(&data), &s.ml, &sol) {
+                            let m = share.moves;
+                            for a in 0..3 {
+                                for b in 0..3 {
+                                    let mut v = 0.0;
+                                    for c in 0..2 {
+                                        for d in 0..2 {
+                                            v += m[a][c] * cw[c][d] * m[b][d];
+                                        }
+                                    }
+                                    sol.cov[a][b] += v;
+                                }
+                            }
+                        }
+                    }
+                    let sol = &sol;
                     let rows = if residuals {
                         sol.residuals
                             .iter()
@@ -268,6 +302,70 @@ fn locate_one(ds: &Dataset, i: usize, s: &LocateSettings, residuals: bool, hints
             }
         }
     }
+}
+
+/// The field's wind by Gauss-Newton over its sensors ([`solve_field_wind`]), each solved
+/// screened, in parallel, at every step. Where the sensors do not fix it, the wind given
+/// stands and the record says why. Returns the settings at the wind found.
+pub fn estimate_wind(ds: &Dataset, s: &LocateSettings) -> (LocateSettings, WindMeta) {
+    let given = s.ml.wind;
+    let c = s.sound_speed();
+    let f = solve_field_wind(given, |w| {
+        let mut at = *s;
+        at.ml.wind = w;
+        let shares: Vec<Option<WindShare>> = (0..ds.sensors.len())
+            .into_par_iter()
+            .map(|i| {
+                let data = ds.sensor_data(i);
+                let sc = locate_screened(
+                    &data,
+                    c,
+                    |d| locate_ml(d, &at.ml),
+                    |m| ([m.x, m.y], Some(m.emission_times.clone())),
+                );
+                let sol = sc.result.as_ref().ok()?;
+                wind_share(&sc.kept(&data), &at.ml, sol).ok()
+            })
+            .collect();
+        shares.into_iter().flatten().collect()
+    });
+    let mut out = *s;
+    out.ml.wind = f.wind;
+    let given_text = format!(
+        "{}, {} m/s",
+        senloc_core::fmt::rounded(given[0], 1),
+        senloc_core::fmt::rounded(given[1], 1)
+    );
+    let (cov, note) = match f.outcome {
+        WindOutcome::Estimated { cov } => (Some(cov), None),
+        WindOutcome::TooUncertain { sd } => (
+            None,
+            Some(format!(
+                "the sensors fix the wind only to ± {} m/s: it is taken as given ({given_text}); \
+                 more sensors, or passes in more directions, fix it",
+                senloc_core::fmt::rounded(sd, 1)
+            )),
+        ),
+        WindOutcome::NotFixed => (
+            None,
+            Some(format!(
+                "the sensors do not fix the wind (fewer than two give it information): it is \
+                 taken as given ({given_text})"
+            )),
+        ),
+    };
+    let meta = WindMeta {
+        east_m_s: f.wind[0],
+        north_m_s: f.wind[1],
+        sd_east_m_s: cov.map(|c| c[0][0].sqrt()),
+        sd_north_m_s: cov.map(|c| c[1][1].sqrt()),
+        cov: cov.unwrap_or([[0.0; 2]; 2]),
+        estimated: cov.is_some(),
+        sensors: f.sensors,
+        steps: f.steps,
+        note,
+    };
+    (out, meta)
 }
 
 /// How many times the field's median rms residual a sensor's may be before it is said to
@@ -331,10 +429,20 @@ pub fn locate_planar(
     residuals: bool,
     hints: HintText,
 ) -> Located {
+    locate_planar_in(ds, s, residuals, hints, None)
+}
+
+fn locate_planar_in(
+    ds: &Dataset,
+    s: &LocateSettings,
+    residuals: bool,
+    hints: HintText,
+    wind_cov: Option<&[[f64; 2]; 2]>,
+) -> Located {
     collect(
         (0..ds.sensors.len())
             .into_par_iter()
-            .map(|i| locate_one(ds, i, s, residuals, hints))
+            .map(|i| locate_one_in(ds, i, s, residuals, hints, wind_cov))
             .collect(),
     )
 }
@@ -365,6 +473,17 @@ pub fn locate_on_earth(
     frame: &LocalFrame,
     hints: HintText,
 ) -> Located {
+    locate_on_earth_in(ds, s, residuals, frame, hints, None)
+}
+
+fn locate_on_earth_in(
+    ds: &Dataset,
+    s: &LocateSettings,
+    residuals: bool,
+    frame: &LocalFrame,
+    hints: HintText,
+    wind_cov: Option<&[[f64; 2]; 2]>,
+) -> Located {
     let given = match s.method {
         Method::Classic => !matches!(s.classic.bias, BiasMode::Estimate),
         Method::Ml => !matches!(s.ml.bias, BiasMode::Estimate) || s.ml.bias_prior.is_some(),
@@ -376,14 +495,15 @@ pub fn locate_on_earth(
                 let (lat, lon) = frame.ground_to_geodetic(r.x, r.y);
                 (lat, lon, frame.convergence(lat, lon))
             };
-            let first = locate_one(ds, i, s, residuals, hints)?;
+            let first = locate_one_in(ds, i, s, residuals, hints, wind_cov)?;
             let (mut r, rows) = if given {
-                locate_one(
+                locate_one_in(
                     ds,
                     i,
                     &settings_in_frame(s, on_earth(&first.0).2),
                     residuals,
                     hints,
+                    wind_cov,
                 )?
             } else {
                 first
@@ -405,10 +525,19 @@ pub fn locate_on_earth(
 /// Locates every sensor of a loaded data set: on the earth when it has a frame, in its
 /// plane otherwise; each record carries the data set's UTC epoch when it has one.
 pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool, hints: HintText) -> Located {
-    let mut done = match &l.frame {
-        Some(f) => locate_on_earth(&l.dataset, s, residuals, f, hints),
-        None => locate_planar(&l.dataset, s, residuals, hints),
+    let (s, wind) = if s.method == Method::Ml && s.ml.estimate_wind {
+        let (s, w) = estimate_wind(&l.dataset, s);
+        (s, Some(w))
+    } else {
+        (*s, None)
     };
+    let s = &s;
+    let wind_cov = wind.as_ref().filter(|w| w.estimated).map(|w| w.cov);
+    let mut done = match &l.frame {
+        Some(f) => locate_on_earth_in(&l.dataset, s, residuals, f, hints, wind_cov.as_ref()),
+        None => locate_planar_in(&l.dataset, s, residuals, hints, wind_cov.as_ref()),
+    };
+    done.wind = wind;
     flag_noisy_sensors(&mut done);
     if let Some(e) = l.epoch {
         let t = senloc_io::time::format_utc(e);

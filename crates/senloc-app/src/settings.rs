@@ -85,6 +85,13 @@ impl LocateSettings {
                 .filter(|_| ml)
                 .map(|w| (std::f64::consts::TAU / w).round() as u32),
             sigma_deg: self.ml.sigma.filter(|_| ml).map(f64::to_degrees),
+            wind_m_s: (ml && (self.ml.wind != [0.0, 0.0] || self.ml.estimate_wind))
+                .then_some(self.ml.wind),
+            estimate_wind: ml && self.ml.estimate_wind,
+            estimate_clock: ml && self.ml.estimate_clock,
+            sensor_height_m: (self.ml.sensor_height != 0.0).then_some(self.ml.sensor_height),
+            track_sigma_m: self.ml.track_sigma.filter(|_| ml),
+            track_sigma_uere_m: load.track_sigma_from_hdop.filter(|_| ml),
             k1_deg: self.ml.k1.filter(|_| ml).map(f64::to_degrees),
             noise_model: ml.then(|| {
                 match self.ml.noise {

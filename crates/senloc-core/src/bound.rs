@@ -1,7 +1,9 @@
-//! The Cramér–Rao lower bound of a sensor's position and bias.
+//! The Cramér–Rao lower bound of a sensor's position and bias, and of the unknowns beyond
+//! the 1975 model: a clock offset, the field's wind, and the common-mode GPS error of the
+//! target's track carried as a nuisance.
 
 use crate::error::CoreError;
-use crate::ml::{inv_sym, predict};
+use crate::ml::{Medium, NoiseModel, inv_sym, predict, predict_in};
 use crate::report::SensorData;
 
 /// The bound at the truth.
@@ -13,6 +15,8 @@ pub struct Bound {
     pub rmse: f64,
     /// Bound on the bias standard deviation (radians); `None` with the bias known.
     pub sd_bias: Option<f64>,
+    /// Bound on the clock offset's standard deviation (s), where it is unknown.
+    pub sd_clock: Option<f64>,
 }
 
 /// The CRLB for a sensor at (`x`, `y`) hearing the reports' targets at the reports'
@@ -87,5 +91,252 @@ pub fn crlb(
         cov_xy,
         rmse: (inv[0][0] + inv[1][1]).sqrt(),
         sd_bias: (!bias_known).then(|| inv[2][2].sqrt()),
+        sd_clock: None,
+    })
+}
+
+/// What the bound of [`crlb_with`] assumes beyond the reports.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct BoundModel {
+    /// The sound speed, the wind and the sensor's height the truth is in.
+    pub medium: Medium,
+    pub bias_known: bool,
+    /// The sensor's clock offset is an unknown (at `clock_offset`, s: the reports' clock
+    /// minus the track's).
+    pub clock_unknown: bool,
+    pub clock_offset: f64,
+    /// How each report's noise scales with the geometry.
+    pub noise: NoiseModel,
+    /// The track's GPS error (m per axis, common to a pass): not an unknown but a nuisance
+    /// the answer carries one for one, added to the bound as the fit's covariance adds it.
+    pub track_sigma: Option<f64>,
+}
+
+impl BoundModel {
+    /// The 1975 model: still air at `c`, the sensor on the ground, no clock offset.
+    pub fn still(c: f64, bias_known: bool) -> Self {
+        BoundModel {
+            medium: Medium::still(c),
+            bias_known,
+            clock_unknown: false,
+            clock_offset: 0.0,
+            noise: NoiseModel::Constant,
+            track_sigma: None,
+        }
+    }
+}
+
+/// The Fisher information of one sensor at its truth: its own unknowns (x, y, then the
+/// bias and the clock offset where unknown; `np` of them), their cross terms with the
+/// field's wind, and the wind's own.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Information {
+    pub own: [[f64; 4]; 4],
+    pub cross: [[f64; 2]; 4],
+    pub wind: [[f64; 2]; 2],
+    pub np: usize,
+    /// Slots of the bias and the clock offset in `own`, where unknown.
+    pub bias_slot: Option<usize>,
+    pub clock_slot: Option<usize>,
+    /// Per pass with a track error: the pass's `sum_i h_i h_i,xy^T / s_i^2` (np x 2), how
+    /// a common shift of its track moves the information, with its sigma (m).
+    track: Vec<([[f64; 2]; 4], f64)>,
+}
+
+/// The Fisher information of a sensor at (`x`, `y`) with bearing noise `sigma` (radians; a
+/// report's own sigma overrides, its weight divides the variance). The bias does not enter:
+/// it shifts every bearing alike.
+pub fn information(
+    data: &SensorData<'_>,
+    x: f64,
+    y: f64,
+    sigma: f64,
+    m: &BoundModel,
+) -> Result<Information, CoreError> {
+    let bias_slot = (!m.bias_known).then_some(2);
+    let clock_slot = m
+        .clock_unknown
+        .then_some(2 + usize::from(bias_slot.is_some()));
+    let np = 2 + usize::from(bias_slot.is_some()) + usize::from(clock_slot.is_some());
+    let mut info = Information {
+        own: [[0.0; 4]; 4],
+        cross: [[0.0; 2]; 4],
+        wind: [[0.0; 2]; 2],
+        np,
+        bias_slot,
+        clock_slot,
+        track: Vec::new(),
+    };
+    for pass in &data.passes {
+        let mut pass_m = [[0.0; 2]; 4];
+        for o in pass.reports.iter() {
+            let p = predict_in(pass.track, x, y, o.time - m.clock_offset, &m.medium)?;
+            let d = p.rho.hypot(p.dz);
+            let k = match m.noise {
+                NoiseModel::Constant => 1.0,
+                NoiseModel::SqrtRange => (d + 1.0).sqrt(),
+                NoiseModel::Elevation => {
+                    1.0 / (p.rho / d.max(f64::MIN_POSITIVE)).max(10f64.to_radians().sin())
+                }
+            };
+            let s = o.sigma.unwrap_or(sigma) * k / o.weight.sqrt();
+            let w = 1.0 / (s * s);
+            let mut h = [p.d_dx, p.d_dy, 0.0, 0.0];
+            if let Some(b) = bias_slot {
+                h[b] = 1.0;
+            }
+            if let Some(c) = clock_slot {
+                h[c] = -p.d_dt;
+            }
+            let hw = p.d_dw;
+            for a in 0..np {
+                for b in 0..np {
+                    info.own[a][b] += w * h[a] * h[b];
+                }
+                for c in 0..2 {
+                    info.cross[a][c] += w * h[a] * hw[c];
+                    pass_m[a][c] += w * h[a] * h[c];
+                }
+            }
+            for c in 0..2 {
+                for e in 0..2 {
+                    info.wind[c][e] += w * hw[c] * hw[e];
+                }
+            }
+        }
+        if let Some(st) = pass.track.position_sigma().or(m.track_sigma) {
+            if st > 0.0 {
+                info.track.push((pass_m, st));
+            }
+        }
+    }
+    Ok(info)
+}
+
+impl Information {
+    /// The covariance bound of the sensor's own unknowns (np x np), the track error
+    /// added: `F^-1 + sum_k sigma_k^2 F^-1 M_k M_k^T F^-1` over the passes.
+    pub fn covariance(&self) -> Result<[[f64; 4]; 4], CoreError> {
+        let np = self.np;
+        let inv = inv_sym(&self.own, np).ok_or(CoreError::Degenerate(
+            crate::Degeneracy::SingularInformation,
+        ))?;
+        let mut cov = inv;
+        for (m, st) in &self.track {
+            let mut sens = [[0.0; 2]; 4];
+            for a in 0..np {
+                for c in 0..2 {
+                    sens[a][c] = (0..np).map(|b| inv[a][b] * m[b][c]).sum();
+                }
+            }
+            for a in 0..np {
+                for b in 0..np {
+                    cov[a][b] += st * st * (sens[a][0] * sens[b][0] + sens[a][1] * sens[b][1]);
+                }
+            }
+        }
+        Ok(cov)
+    }
+
+    /// The bound of a covariance of the sensor's unknowns.
+    fn bound_of(&self, cov: &[[f64; 4]; 4]) -> Bound {
+        Bound {
+            cov_xy: [[cov[0][0], cov[0][1]], [cov[1][0], cov[1][1]]],
+            rmse: (cov[0][0] + cov[1][1]).sqrt(),
+            sd_bias: self.bias_slot.map(|b| cov[b][b].sqrt()),
+            sd_clock: self.clock_slot.map(|c| cov[c][c].sqrt()),
+        }
+    }
+
+    /// The information on the wind with this sensor's own unknowns eliminated (the Schur
+    /// complement `W - C^T F^-1 C`), and how its unknowns move per m/s of wind
+    /// (`-F^-1 C`, np x 2).
+    pub fn wind_share(&self) -> Result<WindInformation, CoreError> {
+        let np = self.np;
+        let inv = inv_sym(&self.own, np).ok_or(CoreError::Degenerate(
+            crate::Degeneracy::SingularInformation,
+        ))?;
+        let mut moves = [[0.0; 2]; 4];
+        for a in 0..np {
+            for c in 0..2 {
+                moves[a][c] = -(0..np).map(|b| inv[a][b] * self.cross[b][c]).sum::<f64>();
+            }
+        }
+        let mut schur = self.wind;
+        for c in 0..2 {
+            for e in 0..2 {
+                schur[c][e] += (0..np).map(|b| self.cross[b][c] * moves[b][e]).sum::<f64>();
+            }
+        }
+        Ok(WindInformation { schur, moves })
+    }
+}
+
+/// One sensor's information on the field's wind, its own unknowns eliminated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WindInformation {
+    /// `W - C^T F^-1 C` ((m/s)^-2).
+    pub schur: [[f64; 2]; 2],
+    /// How the sensor's unknowns move per m/s of wind, `-F^-1 C` (np x 2).
+    pub moves: [[f64; 2]; 4],
+}
+
+/// The bound of one sensor in a model with a clock offset, a wind (known), the sensor's
+/// height, a noise model and the track's GPS error.
+pub fn crlb_with(
+    data: &SensorData<'_>,
+    x: f64,
+    y: f64,
+    sigma: f64,
+    m: &BoundModel,
+) -> Result<Bound, CoreError> {
+    let info = information(data, x, y, sigma, m)?;
+    Ok(info.bound_of(&info.covariance()?))
+}
+
+/// The bound of a field whose wind is an unknown shared by its sensors: the wind's
+/// covariance (m/s squared), the inverse of the sum of the sensors' Schur complements, and
+/// each sensor's bound with the wind's uncertainty added (`M C_w M^T`). A sensor whose own
+/// information is singular is left `None` and gives no share.
+#[derive(Debug, Clone, PartialEq)]
+pub struct FieldBound {
+    pub wind_cov: [[f64; 2]; 2],
+    pub sensors: Vec<Option<Bound>>,
+}
+
+/// [`FieldBound`] of the sensors' information; `None` when they do not fix the wind.
+pub fn field_bound(sensors: &[Information]) -> Option<FieldBound> {
+    let shares: Vec<_> = sensors.iter().map(|s| s.wind_share().ok()).collect();
+    let mut h = [[0.0; 2]; 2];
+    for sh in shares.iter().flatten() {
+        let sc = &sh.schur;
+        for c in 0..2 {
+            for e in 0..2 {
+                h[c][e] += sc[c][e];
+            }
+        }
+    }
+    let cw = inv_sym(&h, 2)?;
+    let out = sensors
+        .iter()
+        .zip(&shares)
+        .map(|(s, share)| {
+            let mv = &share.as_ref()?.moves;
+            let mut cov = s.covariance().ok()?;
+            for a in 0..s.np {
+                for b in 0..s.np {
+                    for c in 0..2 {
+                        for e in 0..2 {
+                            cov[a][b] += mv[a][c] * cw[c][e] * mv[b][e];
+                        }
+                    }
+                }
+            }
+            Some(s.bound_of(&cov))
+        })
+        .collect();
+    Some(FieldBound {
+        wind_cov: cw,
+        sensors: out,
     })
 }

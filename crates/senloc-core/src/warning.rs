@@ -31,6 +31,8 @@ pub enum Hint {
     RobustLoss,
     /// Give the bearing noise (sigma) instead of estimating it.
     GiveSigma,
+    /// Give the clock offset, measured, instead of estimating it.
+    GiveClock,
 }
 
 /// How many standard deviations a least-squares residual may reach before the bearing is
@@ -80,6 +82,9 @@ pub enum Warning {
     /// The clock offset is barely told from the position: one straight leg at one speed
     /// cannot say whether the sensor is further along the track or its clock is late.
     ClockConfounded { inflation: f64, sd_s: f64 },
+    /// The clock offset cannot be told from the position at all (one straight leg at a
+    /// constant speed): the sensor was solved with the offset given (`offset_s`).
+    ClockNotIdentifiable { offset_s: f64 },
 }
 
 impl Warning {
@@ -91,6 +96,9 @@ impl Warning {
             Warning::GivenBiasRejected { .. } => Some(Hint::TrustBias),
             Warning::WildBearings { .. } => Some(Hint::RobustLoss),
             Warning::RmsAboveSigma { .. } => Some(Hint::Residuals),
+            Warning::ClockConfounded { .. } | Warning::ClockNotIdentifiable { .. } => {
+                Some(Hint::GiveClock)
+            }
             _ => None,
         }
     }
@@ -181,6 +189,14 @@ impl fmt::Display for Warning {
                  leg in another direction or at another speed separates them, or the offset \
                  measured and given",
                 crate::fmt::rounded(*sd_s, 3)
+            ),
+            Warning::ClockNotIdentifiable { offset_s } => write!(
+                f,
+                "the clock offset cannot be told from the position on these passes (a \
+                 straight leg at one speed: a late clock and a sensor further along the track \
+                 give the same bearings), so it was not estimated but taken as {} s; a second \
+                 leg in another direction or at another speed separates them",
+                crate::fmt::number(*offset_s)
             ),
             Warning::BiasSpread { spread_deg } => write!(
                 f,

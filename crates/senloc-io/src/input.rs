@@ -68,7 +68,14 @@ pub struct LoadOptions {
     /// Skip the reports' bad rows (counted against their sensors, and kept in
     /// [`Loaded::bad_rows`]) instead of failing with all of them listed.
     pub skip_bad_rows: bool,
+    /// Take each track's GPS error (m per axis) from its fixes' HDOP: the rms HDOP times
+    /// this user equivalent range error (m), over sqrt 2 (HDOP times UERE is the horizontal
+    /// radial error, two axes). A track with no HDOP is refused.
+    pub track_sigma_from_hdop: Option<f64>,
 }
+
+/// A user equivalent range error (m) of a consumer GPS receiver, for track errors from HDOP.
+pub const DEFAULT_UERE_M: f64 = 5.0;
 
 /// Why a data set could not be loaded.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -79,6 +86,16 @@ pub enum LoadError {
     /// The reports have bad rows, and skipping them was not asked for.
     #[error(transparent)]
     BadRows(#[from] BadRows),
+}
+
+/// A track's GPS error per axis (m) from the rms HDOP of its fixes that give one.
+fn hdop_sigma(t: &crate::track::RawTrack, uere: f64) -> Option<f64> {
+    let (mut sum, mut n) = (0.0, 0usize);
+    for h in t.samples.iter().filter_map(|s| s.hdop) {
+        sum += h * h;
+        n += 1;
+    }
+    (n > 0).then(|| (sum / n as f64).sqrt() * uere / std::f64::consts::SQRT_2)
 }
 
 /// A data set and what was assumed to build it.
@@ -369,6 +386,30 @@ pub fn load_parts(
                     ));
                 }
             }
+            let track = match o.track_sigma_from_hdop {
+                Some(uere) => {
+                    let sigma = hdop_sigma(t, uere).ok_or_else(|| {
+                        InputError::new(
+                            &f.path,
+                            format!(
+                                "target '{name}' has no HDOP in its fixes (GPX <hdop>, the \
+                                     NMEA GGA field, a CSV hdop column) to take its GPS error \
+                                     from: give the error in metres instead"
+                            ),
+                        )
+                        .with_line(t.first_line)
+                    })?;
+                    notes.push(format!(
+                        "{}: target '{name}': GPS error {} m per axis, from its rms HDOP \
+                             and a UERE of {} m",
+                        f.path.display(),
+                        senloc_core::fmt::rounded(sigma, 2),
+                        senloc_core::fmt::number(uere)
+                    ));
+                    track.with_position_sigma(sigma)
+                }
+                None => track,
+            };
             targets.push(NamedTrack {
                 id: Some(name),
                 track: Track::Sampled(track),

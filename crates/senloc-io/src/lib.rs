@@ -27,7 +27,7 @@ pub use track::{gpx, nmea};
 pub use badrows::{BadRow, BadRows};
 pub use dataset::{Dataset, LoadSkip, LoadSkipReason, SensorPass, SensorReports};
 pub use error::InputError;
-pub use input::{LoadError, LoadOptions, Loaded, load, load_parts};
+pub use input::{DEFAULT_UERE_M, LoadError, LoadOptions, Loaded, load, load_parts};
 pub use observations::{ObservationGroup, Observations, read_observations};
 pub use reports::{
     REPORT_COLUMNS, ReportRow, TimedReport, parse_reports_all, parse_reports_timed,
@@ -42,7 +42,7 @@ pub use track::{
 pub use truth::read_truth;
 pub use write::{
     Ellipse95, OriginMeta, ResidualRow, ResultsFile, ResultsMeta, RunMeta, SensorFailure,
-    SensorResult, SkipGroup, Status, TruthRow, write_reports_csv, write_residuals_csv,
+    SensorResult, SkipGroup, Status, TruthRow, WindMeta, write_reports_csv, write_residuals_csv,
     write_results_csv, write_results_json, write_results_json_meta, write_track_csv,
     write_truth_csv,
 };

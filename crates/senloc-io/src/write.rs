@@ -131,6 +131,12 @@ pub struct SensorResult {
     /// How the solver stopped (ml): `step_small`, `cost_flat`, `no_descent_at_minimum`,
     /// `no_descent`, `max_iterations`.
     pub termination: Option<String>,
+    /// The clock offset (s, the reports' clock minus the track's) and its standard
+    /// deviation, where it was estimated (ml).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub clock_offset_s: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sd_clock_s: Option<f64>,
 }
 
 /// What the whole answer was computed in, written beside the sensors in JSON (and in the
@@ -155,6 +161,29 @@ pub struct ResultsMeta {
     /// Bad rows of the reports skipped that no sensor could be named for.
     #[serde(skip_serializing_if = "is_zero")]
     pub unattributed_bad_rows: usize,
+    /// The field's wind, where it was asked to be estimated.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub wind: Option<WindMeta>,
+}
+
+/// The wind the field was solved in (m/s, east and north of the frame), estimated from
+/// every sensor's bearings or, where they do not fix it, the one given (`note` says why).
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct WindMeta {
+    pub east_m_s: f64,
+    pub north_m_s: f64,
+    pub sd_east_m_s: Option<f64>,
+    pub sd_north_m_s: Option<f64>,
+    /// The covariance of (east, north) ((m/s)^2).
+    pub cov: [[f64; 2]; 2],
+    /// Whether the data fixed it (else it is the one given).
+    pub estimated: bool,
+    /// The sensors whose bearings it rests on.
+    pub sensors: usize,
+    /// Gauss-Newton steps taken.
+    pub steps: usize,
+    pub note: Option<String>,
 }
 
 fn is_zero(n: &usize) -> bool {
@@ -186,6 +215,17 @@ pub struct RunMeta {
     pub sigma_deg: Option<f64>,
     /// The K1 of eq. 35 given (degrees): each report's noise K1 / SNR (ml).
     pub k1_deg: Option<f64>,
+    /// The wind given (east, north; m/s), or the start of its estimate (ml).
+    pub wind_m_s: Option<[f64; 2]>,
+    pub estimate_wind: bool,
+    /// Whether a clock offset was estimated per sensor (ml).
+    pub estimate_clock: bool,
+    /// The sensors' height above the ground plane (m).
+    pub sensor_height_m: Option<f64>,
+    /// The track's GPS error given (m per axis; ml), where it was.
+    pub track_sigma_m: Option<f64>,
+    /// The UERE (m) each track's GPS error was taken from with its HDOP, where it was.
+    pub track_sigma_uere_m: Option<f64>,
     /// ml's noise model: `constant`, `range`.
     pub noise_model: Option<String>,
     /// classic's NPASS and increment factor M.
@@ -505,7 +545,8 @@ fn skipped_cell(groups: &[SkipGroup]) -> String {
 /// absent values are empty. Columns `lat`, `lon`, `origin_lat`, `origin_lon`,
 /// `ground_alt_m`, `convergence_deg` follow when any sensor is on the earth, and
 /// `time_epoch` when any has one; then `status`, `status_reasons`, `n_skipped`, `skipped`
-/// (each reason with its count), `termination` and `error`. Text that a spreadsheet would
+/// (each reason with its count), `termination`, `clock_offset_s` and `sd_clock_s` when any
+/// sensor's clock was estimated, and `error`. Text that a spreadsheet would
 /// run as a formula starts with `'`.
 pub fn write_results_csv<W: Write>(
     w: W,
@@ -515,6 +556,7 @@ pub fn write_results_csv<W: Write>(
     let mut out = csv_writer(w);
     let geo = ok.iter().any(|r| r.lat.is_some());
     let epoch = ok.iter().any(|r| r.time_epoch.is_some());
+    let clock = ok.iter().any(|r| r.clock_offset_s.is_some());
     let mut header = vec![
         "id",
         "x",
@@ -560,8 +602,11 @@ pub fn write_results_csv<W: Write>(
         "n_skipped",
         "skipped",
         "termination",
-        "error",
     ]);
+    if clock {
+        header.extend(["clock_offset_s", "sd_clock_s"]);
+    }
+    header.push("error");
     out.write_record(&header)?;
     for r in ok {
         let increments = r
@@ -612,8 +657,11 @@ pub fn write_results_csv<W: Write>(
             r.n_skipped.to_string(),
             cell(&skipped_cell(&r.skipped)),
             r.termination.clone().unwrap_or_default(),
-            String::new(),
         ]);
+        if clock {
+            rec.extend([opt(r.clock_offset_s), opt(r.sd_clock_s)]);
+        }
+        rec.push(String::new());
         out.write_record(&rec)?;
     }
     for f in failed {
@@ -633,8 +681,11 @@ pub fn write_results_csv<W: Write>(
             f.n_skipped.to_string(),
             cell(&skipped_cell(&f.skipped)),
             String::new(),
-            cell(&f.error),
         ]);
+        if clock {
+            rec.extend([String::new(), String::new()]);
+        }
+        rec.push(cell(&f.error));
         out.write_record(&rec)?;
     }
     out.flush()
@@ -763,6 +814,8 @@ mod tests {
                 lines: vec![7, 9],
             }],
             termination: Some("step_small".into()),
+            clock_offset_s: Some(0.25),
+            sd_clock_s: Some(0.01),
         };
         let failed = SensorFailure {
             n_reports: 1,
@@ -792,6 +845,12 @@ mod tests {
                 bins: Some(512),
                 sigma_deg: Some(0.5),
                 k1_deg: None,
+                wind_m_s: Some([3.0, -1.0]),
+                estimate_wind: true,
+                estimate_clock: true,
+                sensor_height_m: Some(2.0),
+                track_sigma_m: Some(3.0),
+                track_sigma_uere_m: None,
                 noise_model: Some("range".into()),
                 passes: None,
                 increment: None,
@@ -800,6 +859,17 @@ mod tests {
                 skip_bad_rows: true,
             }),
             unattributed_bad_rows: 4,
+            wind: Some(WindMeta {
+                east_m_s: 3.5,
+                north_m_s: -1.25,
+                sd_east_m_s: Some(0.5),
+                sd_north_m_s: Some(0.75),
+                cov: [[0.25, 0.01], [0.01, 0.5625]],
+                estimated: true,
+                sensors: 12,
+                steps: 4,
+                note: None,
+            }),
         };
         let mut buf = Vec::new();
         write_results_json_meta(

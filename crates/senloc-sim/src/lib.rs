@@ -7,6 +7,7 @@
 // A library prints nothing: its callers decide what reaches the terminal.
 #![warn(clippy::print_stdout, clippy::print_stderr)]
 
+pub mod beyond;
 pub mod error;
 pub mod montecarlo;
 pub mod paper;

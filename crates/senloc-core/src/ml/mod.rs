@@ -14,7 +14,8 @@
 //!   binned stage (`binned_stage`, the exact likelihood of binned bearings, `binned`), the
 //!   noise, the covariance (`covariance`), the residuals and the diagnostics
 //!   (`diagnostics`);
-//! - `given_bias`: with the bias given, the test of it against the bearings.
+//! - `given_bias`: with the bias given, the test of it against the bearings;
+//! - `wind`: a sensor's share of the field's wind, for the joint estimate.
 
 pub mod binned;
 mod binned_stage;
@@ -30,6 +31,7 @@ mod options;
 mod problem;
 mod solution;
 mod start;
+mod wind;
 
 pub use crate::warning::Warning;
 pub(crate) use linalg::inv_sym;
@@ -38,6 +40,9 @@ pub use model::{Medium, Prediction, predict, predict_in};
 pub use options::{GIVEN_BIAS_LEVEL, GIVEN_BIAS_MIN_DOF, MlOptions, NoiseModel};
 pub use solution::{MlSolution, ReportResidual, Termination};
 pub use start::closed_form_start;
+pub use wind::{
+    FieldWind, MAX_WIND_SD, MAX_WIND_STEPS, WindOutcome, WindShare, solve_field_wind, wind_share,
+};
 
 use crate::bias::BiasMode;
 use crate::error::CoreError;
@@ -81,7 +86,23 @@ use crate::report::SensorData;
 /// assert!(sol.converged && sol.unreliable.is_empty());
 /// ```
 pub fn locate_ml(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
-    let sol = fit::fit(data, opts)?;
+    let sol = match fit::fit(data, opts) {
+        // Exactly confounded with the position (a straight leg at one speed): solve with
+        // the offset given rather than fail the sensor, and say so.
+        Err(CoreError::Degenerate(crate::Degeneracy::SingularInformation))
+            if opts.estimate_clock =>
+        {
+            let o = MlOptions {
+                estimate_clock: false,
+                ..*opts
+            };
+            let mut sol = fit::fit(data, &o)?;
+            sol.warnings
+                .push(Warning::ClockNotIdentifiable { offset_s: 0.0 });
+            sol
+        }
+        r => r?,
+    };
     Ok(match opts.bias {
         BiasMode::Given(_) => given_bias::test_given_bias(data, opts, sol),
         BiasMode::Estimate => sol,

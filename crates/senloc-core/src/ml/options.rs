@@ -48,8 +48,14 @@ pub struct MlOptions {
     /// beside the position: identifiable only with legs in different directions or speeds
     /// (a warning says when the data barely tell it from the position).
     pub estimate_clock: bool,
-    /// The wind (east, north; m/s) that carries the sound: see [`super::model`].
+    /// The wind (east, north; m/s) that carries the sound: the sound heard at
+    /// reception time left the target at the emission time [`crate::propagation::emission_in_wind`]
+    /// solves, and the sensor hears it from where the air has carried the wavefront.
     pub wind: [f64; 2],
+    /// Estimate the wind, shared by the sensors of a field, from `wind` as the start: a
+    /// field-level unknown, which a front end's pipeline estimates over all its sensors
+    /// ([`super::wind_share`]); one sensor's fit takes `wind` as given.
+    pub estimate_wind: bool,
     /// The sensor's height above the ground plane the track's z is measured from (m).
     pub sensor_height: f64,
     /// The GPS error of the target's track (m, standard deviation per axis), for tracks
@@ -86,6 +92,7 @@ impl Default for MlOptions {
             k1: None,
             estimate_clock: false,
             wind: [0.0, 0.0],
+            estimate_wind: false,
             sensor_height: 0.0,
             track_sigma: None,
             max_iter: 100,

@@ -90,7 +90,7 @@ impl Problem<'_> {
             return 0.0;
         }
         let mut change: f64 = 0.0;
-        for ((rep, d), (rho, dz)) in self.reps.iter().zip(&e.d).zip(e.rho.iter().zip(&e.dz)) {
+        for ((rep, d), rho) in self.reps.iter().zip(&e.d).zip(&e.rho) {
             let k = match self.noise {
                 // The report's eq. 37: signal to noise falls with range.
                 NoiseModel::SqrtRange => (d + 1.0).sqrt(),
@@ -98,7 +98,6 @@ impl Problem<'_> {
                 // degrees, where the model is no guide.
                 NoiseModel::Elevation => {
                     let cos = (rho / d.max(f64::MIN_POSITIVE)).max(0.0);
-                    let _ = dz;
                     1.0 / cos.max(10f64.to_radians().sin())
                 }
                 NoiseModel::Constant => 1.0,

@@ -37,6 +37,10 @@ pub const TRACK_COLUMNS: &[Column] = &[
         name: "target",
         required: false,
     },
+    Column {
+        name: "hdop",
+        required: false,
+    },
 ];
 
 /// The columns of a geodetic (GPS) track CSV.
@@ -59,6 +63,10 @@ pub const GEO_TRACK_COLUMNS: &[Column] = &[
     },
     Column {
         name: "target",
+        required: false,
+    },
+    Column {
+        name: "hdop",
         required: false,
     },
 ];
@@ -129,6 +137,7 @@ pub fn parse_track_csv_in(
                 line: row.line,
                 time,
                 pos,
+                hdop: row.number("hdop")?.filter(|h| *h > 0.0 && *h < 100.0),
             },
         ))
     })?;
@@ -358,7 +367,8 @@ mod tests {
         assert_eq!(e.field.as_deref(), Some("zz"));
         assert!(e.message.contains("(did you mean 'z'?)"), "{e}");
         assert!(
-            e.message.ends_with("known columns: time, x, y, z, target"),
+            e.message
+                .ends_with("known columns: time, x, y, z, target, hdop"),
             "{e}"
         );
         let e = err("time,x\n0,0\n1,0\n");

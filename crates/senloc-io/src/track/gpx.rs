@@ -78,6 +78,7 @@ enum Tag {
     Trkpt,
     Time,
     Ele,
+    Hdop,
     Wpt,
     Rte,
     Other,
@@ -93,6 +94,7 @@ impl Tag {
             b"trkpt" => Tag::Trkpt,
             b"time" => Tag::Time,
             b"ele" => Tag::Ele,
+            b"hdop" => Tag::Hdop,
             b"wpt" => Tag::Wpt,
             b"rte" => Tag::Rte,
             _ => Tag::Other,
@@ -114,6 +116,7 @@ enum Gather {
     Name,
     Time,
     Ele,
+    Hdop,
 }
 
 /// A `trkpt` being read.
@@ -123,6 +126,7 @@ struct Point {
     lon: Option<String>,
     time: Option<(String, usize)>,
     ele: Option<(String, usize)>,
+    hdop: Option<String>,
 }
 
 /// A `trk` being read.
@@ -229,6 +233,12 @@ fn sample(path: &Path, p: &Point) -> Result<(RawSample, bool), InputError> {
             line: p.line,
             time: TimeValue::Utc(time),
             pos: SamplePos::Geodetic { lat, lon, alt },
+            // An HDOP that is no positive number is no dilution to scale an error by.
+            hdop: p
+                .hdop
+                .as_deref()
+                .and_then(|h| h.trim().parse::<f64>().ok())
+                .filter(|h| h.is_finite() && *h > 0.0 && *h < 100.0),
         },
         alt.is_some(),
     ))
@@ -432,6 +442,7 @@ impl Doc<'_> {
                     lon,
                     time: None,
                     ele: None,
+                    hdop: None,
                 });
             }
             (Some(Tag::Trkpt), Tag::Time, 4)
@@ -443,6 +454,11 @@ impl Doc<'_> {
                 if self.point.as_ref().is_some_and(|p| p.ele.is_none()) =>
             {
                 start_gather = Some(Gather::Ele);
+            }
+            (Some(Tag::Trkpt), Tag::Hdop, 4)
+                if self.point.as_ref().is_some_and(|p| p.hdop.is_none()) =>
+            {
+                start_gather = Some(Gather::Hdop);
             }
             _ => {}
         }
@@ -498,6 +514,11 @@ impl Doc<'_> {
                     Gather::Ele => {
                         if let Some(p) = self.point.as_mut() {
                             p.ele = Some((g.text, g.line));
+                        }
+                    }
+                    Gather::Hdop => {
+                        if let Some(p) = self.point.as_mut() {
+                            p.hdop = Some(g.text);
                         }
                     }
                 }

@@ -107,6 +107,9 @@ pub struct RawSample {
     pub line: usize,
     pub time: TimeValue,
     pub pos: SamplePos,
+    /// The fix's horizontal dilution of precision, where the file gives it (GPX `hdop`,
+    /// NMEA GGA field 8).
+    pub hdop: Option<f64>,
 }
 
 /// One target's samples as its file gave them, in strictly increasing time order, at least
@@ -407,6 +410,7 @@ mod tests {
                         y: 0.0,
                         z: 0.0,
                     },
+                    hdop: None,
                 })
                 .collect(),
         }

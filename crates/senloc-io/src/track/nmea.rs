@@ -44,6 +44,8 @@ struct Fix {
     lat: f64,
     lon: f64,
     alt: Option<f64>,
+    /// GGA's horizontal dilution of precision, where given and sensible.
+    hdop: Option<f64>,
 }
 
 struct Line<'a> {
@@ -191,6 +193,7 @@ fn parse_rmc(l: &Line<'_>, f: &[&str]) -> Result<Parsed, InputError> {
         lat: l.angle("latitude", field(f, 3), field(f, 4), 2, 'N', 'S')?,
         lon: l.angle("longitude", field(f, 5), field(f, 6), 3, 'E', 'W')?,
         alt: None,
+        hdop: None,
     }))
 }
 
@@ -239,6 +242,11 @@ fn parse_gga(l: &Line<'_>, f: &[&str]) -> Result<Parsed, InputError> {
         lat: l.angle("latitude", field(f, 2), field(f, 3), 2, 'N', 'S')?,
         lon: l.angle("longitude", field(f, 4), field(f, 5), 3, 'E', 'W')?,
         alt,
+        // An HDOP that is no positive number is no dilution to scale an error by.
+        hdop: field(f, 8)
+            .parse::<f64>()
+            .ok()
+            .filter(|h| h.is_finite() && *h > 0.0 && *h < 100.0),
     }))
 }
 
@@ -496,6 +504,7 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
             line: fx.line,
             time,
             pos,
+            hdop: fx.hdop,
         });
     }
     if !repeats.is_empty() {

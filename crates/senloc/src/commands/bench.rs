@@ -131,11 +131,57 @@ fn accuracy(trials: u64, seed: u64) -> Result<(), Failure> {
         }
     }
     let worst = rows.iter().map(|r| r.4.rmse / r.3).fold(0.0f64, f64::max);
+    println!("\nworst ml/CRLB {worst:.3} (goal <= 1.05)");
+    beyond(trials, seed)?;
     println!(
-        "\nworst ml/CRLB {worst:.3} (goal <= 1.05); {:.1} s on {} threads",
+        "\n{:.1} s on {} threads",
         start.elapsed().as_secs_f64(),
         rayon::current_num_threads()
     );
+    Ok(())
+}
+
+/// The unknowns beyond the 1975 model against their bounds ([`senloc_sim::beyond`]); the
+/// wind's trials each solve a field of six sensors at every Gauss-Newton step, so they
+/// are a tenth as many.
+fn beyond(trials: u64, seed: u64) -> Result<(), Failure> {
+    let wind_trials = (trials / 10).max(1);
+    let pb = progress(trials * 4 + wind_trials, "beyond the 1975 model");
+    let tick = || pb.inc(1);
+    let mut rows = senloc_sim::beyond::clock(trials, seed, &tick).data_ctx("the clock field")?;
+    rows.extend(senloc_sim::beyond::wind(wind_trials, seed, &tick).data_ctx("the wind field")?);
+    rows.extend(
+        senloc_sim::beyond::track_error(trials, seed, &tick).data_ctx("the GPS error field")?,
+    );
+    pb.finish_and_clear();
+    println!(
+        "\nBeyond the 1975 model: a clock offset (one sensor, two crossing legs), the field's \
+         wind\n(six sensors, {wind_trials} trials) and a 3 m GPS error of the track (the \
+         appendix A sensors); CRLB is\nthe bound's sd (an unknown) or rms radial error (a \
+         position, the track error carried).\n"
+    );
+    println!("| what | truth | CRLB | ml RMSE | ml/CRLB | 95% coverage |");
+    println!("|---|---|---|---|---|---|");
+    for r in &rows {
+        println!(
+            "| {} | {} | {:.4} {u} | {:.4} {u} | {:.3} | {} |",
+            r.what,
+            r.truth
+                .map_or("-".to_string(), |t| format!("{t} {}", r.unit)),
+            r.bound,
+            r.rmse,
+            r.rmse / r.bound,
+            r.coverage
+                .map_or("-".to_string(), |c| format!("{:.1}%", 100.0 * c)),
+            u = r.unit
+        );
+        if r.failures > 0 {
+            println!(
+                "  ({} of {} trials failed and are left out)",
+                r.failures, r.trials
+            );
+        }
+    }
     Ok(())
 }
 

@@ -1,6 +1,7 @@
 //! `senloc crlb`: the Cramér–Rao bound of each sensor, at its true position.
 
-use super::input::{InputArgs, SoundArgs};
+use super::input::{EstimateArg, InputArgs, ModelArgs, SoundArgs};
+use super::locate::NoiseArg;
 use crate::cli::OutFormat;
 use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
@@ -21,6 +22,19 @@ struct BoundRow {
     sd_y: f64,
     cov_xy: f64,
     sd_bias_deg: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    sd_clock_s: Option<f64>,
+}
+
+/// The bound of the field's wind, with `--estimate wind`.
+#[derive(Debug, Serialize)]
+struct WindBound {
+    east_m_s: f64,
+    north_m_s: f64,
+    sd_east_m_s: f64,
+    sd_north_m_s: f64,
+    cov: [[f64; 2]; 2],
+    sensors: usize,
 }
 
 /// The Cramér–Rao bound at each sensor's true position, in the same frame as `locate`.
@@ -42,6 +56,15 @@ pub(crate) struct CrlbArgs {
     pub bias_known: bool,
     #[command(flatten)]
     pub sound: SoundArgs,
+    /// The model beyond the 1975 report's, as for `locate`: with `--estimate clock` the
+    /// clock offset is an unknown, with `--estimate wind` the field's wind is (the bound of
+    /// every sensor then includes the wind's uncertainty), `--track-sigma` adds the track's
+    /// GPS error.
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// How the bearing noise depends on the geometry, as for `locate`.
+    #[arg(long, value_enum, default_value_t = NoiseArg::Constant)]
+    pub noise_model: NoiseArg,
     #[arg(long, value_enum, default_value_t = OutFormat::Json)]
     pub format: OutFormat,
 }
@@ -54,13 +77,33 @@ pub(crate) fn run(a: &CrlbArgs) -> Result<(), Failure> {
         )));
     }
     let c = a.sound.speed();
-    let loaded = a.input.load_with(&a.input.load_options())?;
+    let mut options = a.input.load_options();
+    options.track_sigma_from_hdop = a.model.hdop_uere();
+    let loaded = a.input.load_with(&options)?;
+    let model = senloc_core::bound::BoundModel {
+        medium: senloc_core::ml::Medium {
+            c,
+            wind: a.model.wind.unwrap_or([0.0, 0.0]),
+            sensor_z: a.model.sensor_height.unwrap_or(0.0),
+        },
+        bias_known: a.bias_known,
+        clock_unknown: a.model.estimates(EstimateArg::Clock),
+        clock_offset: 0.0,
+        noise: match a.noise_model {
+            NoiseArg::Constant => senloc_core::ml::NoiseModel::Constant,
+            NoiseArg::Range => senloc_core::ml::NoiseModel::SqrtRange,
+            NoiseArg::Elevation => senloc_core::ml::NoiseModel::Elevation,
+        },
+        track_sigma: a.model.track_sigma_m(),
+    };
+    let wind_unknown = a.model.estimates(EstimateArg::Wind);
     let ds = &loaded.dataset;
     let truth = senloc_io::truth::read_truth_in(&a.truth, loaded.truth_frame(), ds.track_extent())
         .map_err(super::input::input_failure)?;
     let by_id: HashMap<&str, &senloc_io::TruthRow> =
         truth.iter().map(|t| (t.sensor.as_str(), t)).collect();
     let mut rows = Vec::new();
+    let mut infos = Vec::new();
     for (i, s) in ds.sensors.iter().enumerate() {
         let Some(t) = by_id.get(s.id.as_str()) else {
             eprintln!(
@@ -71,8 +114,11 @@ pub(crate) fn run(a: &CrlbArgs) -> Result<(), Failure> {
             continue;
         };
         let data = ds.sensor_data(i);
-        let b = senloc_core::bound::crlb(&data, t.x, t.y, a.sigma.to_radians(), c, a.bias_known)
+        let info = senloc_core::bound::information(&data, t.x, t.y, a.sigma.to_radians(), &model)
             .data_ctx(format!("sensor '{}'", s.id))?;
+        let b = senloc_core::bound::crlb_with(&data, t.x, t.y, a.sigma.to_radians(), &model)
+            .data_ctx(format!("sensor '{}'", s.id))?;
+        infos.push(info);
         rows.push(BoundRow {
             id: s.id.clone(),
             n_reports: data.n_reports(),
@@ -83,21 +129,54 @@ pub(crate) fn run(a: &CrlbArgs) -> Result<(), Failure> {
             sd_y: b.cov_xy[1][1].sqrt(),
             cov_xy: b.cov_xy[0][1],
             sd_bias_deg: b.sd_bias.map(f64::to_degrees),
+            sd_clock_s: b.sd_clock,
         });
     }
+    let mut wind = None;
+    if wind_unknown {
+        let fb = senloc_core::bound::field_bound(&infos).ok_or_else(|| {
+            Failure::Data(anyhow!(
+                "--estimate wind: these sensors' reports do not fix the wind (it needs sensors \
+                 on both sides of passes in more than one direction)"
+            ))
+        })?;
+        for (r, b) in rows.iter_mut().zip(&fb.sensors) {
+            if let Some(b) = b {
+                r.crlb_rmse_m = b.rmse;
+                r.sd_x = b.cov_xy[0][0].sqrt();
+                r.sd_y = b.cov_xy[1][1].sqrt();
+                r.cov_xy = b.cov_xy[0][1];
+                r.sd_bias_deg = b.sd_bias.map(f64::to_degrees);
+                r.sd_clock_s = b.sd_clock;
+            }
+        }
+        wind = Some(WindBound {
+            east_m_s: model.medium.wind[0],
+            north_m_s: model.medium.wind[1],
+            sd_east_m_s: fb.wind_cov[0][0].sqrt(),
+            sd_north_m_s: fb.wind_cov[1][1].sqrt(),
+            cov: fb.wind_cov,
+            sensors: fb.sensors.iter().filter(|b| b.is_some()).count(),
+        });
+    }
+    let clock = model.clock_unknown;
     let mut out = Vec::new();
     match a.format {
         OutFormat::Json => {
-            serde_json::to_writer_pretty(&mut out, &serde_json::json!({ "bounds": rows }))
-                .other_ctx("formatting")?;
+            let doc = match &wind {
+                Some(w) => serde_json::json!({ "bounds": rows, "wind": w }),
+                None => serde_json::json!({ "bounds": rows }),
+            };
+            serde_json::to_writer_pretty(&mut out, &doc).other_ctx("formatting")?;
             out.push(b'\n');
         }
         OutFormat::Csv => {
             out.extend_from_slice(
-                b"id,n_reports,bias_known,sigma_deg,crlb_rmse_m,sd_x,sd_y,cov_xy,sd_bias_deg\n",
+                b"id,n_reports,bias_known,sigma_deg,crlb_rmse_m,sd_x,sd_y,cov_xy,sd_bias_deg",
             );
+            out.extend_from_slice(if clock { b",sd_clock_s\n" } else { b"\n" });
             for r in &rows {
-                let _ = writeln!(
+                let _ = write!(
                     out,
                     "{},{},{},{},{},{},{},{},{}",
                     r.id,
@@ -110,6 +189,14 @@ pub(crate) fn run(a: &CrlbArgs) -> Result<(), Failure> {
                     r.cov_xy,
                     r.sd_bias_deg.map(|v| v.to_string()).unwrap_or_default()
                 );
+                if clock {
+                    let _ = write!(
+                        out,
+                        ",{}",
+                        r.sd_clock_s.map(|v| v.to_string()).unwrap_or_default()
+                    );
+                }
+                out.push(b'\n');
             }
         }
     }

@@ -91,6 +91,7 @@ impl InputArgs {
             time_zone: self.time_zone,
             max_gap: self.max_gap,
             skip_bad_rows: self.skip_bad_rows,
+            track_sigma_from_hdop: None,
         }
     }
 
@@ -184,6 +185,115 @@ impl SoundArgs {
     /// The temperature the speed came from, when it came from one.
     pub(crate) fn temperature_c(&self) -> Option<f64> {
         self.temperature.filter(|_| self.sound_speed.is_none())
+    }
+}
+
+/// What `--estimate` adds to the unknowns.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum EstimateArg {
+    /// A constant offset of each sensor's clock from the track's (s).
+    Clock,
+    /// The wind, one for the whole field (m/s east and north).
+    Wind,
+}
+
+/// The track's GPS error: metres per axis, or from the fixes' HDOP times a UERE.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) enum TrackSigmaArg {
+    Metres(f64),
+    Hdop { uere: f64 },
+}
+
+/// What the model assumes beyond the 1975 report's: the wind, the sensors' height, the
+/// track's GPS error, and which of them (and the clock) are unknowns (`locate`, `crlb`).
+#[derive(Debug, Clone, clap::Args)]
+pub(crate) struct ModelArgs {
+    /// Add to the unknowns: `clock` (a constant offset between each sensor's clock and the
+    /// track's; needs legs in different directions or at different speeds, or it is said
+    /// not to be identifiable) or `wind` (one for the field, shared by its sensors, from
+    /// --wind as the start; kept as given where the sensors do not fix it). Repeat for
+    /// both; ml.
+    #[arg(long, value_enum, value_name = "clock|wind")]
+    pub estimate: Vec<EstimateArg>,
+    /// The wind, E,N in m/s toward the east and north: the air carries the sound, so the
+    /// sound reaches the sensor from where the wind has carried the wavefront's centre
+    /// (default 0,0); ml.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_wind, value_name = "E,N")]
+    pub wind: Option<[f64; 2]>,
+    /// The target track's GPS error, carried into the covariance and the ellipses (a
+    /// shift common to a pass, which more reports do not average out): metres per axis,
+    /// or `hdop[:UERE]` for each track's rms HDOP times a user equivalent range error
+    /// (default 5 m) over sqrt 2; ml.
+    #[arg(long, value_parser = parse_track_sigma, value_name = "M|hdop[:UERE]")]
+    pub track_sigma: Option<TrackSigmaArg>,
+    /// The sensors' height (m) above the ground the track's altitude is measured from (a
+    /// mast, a tree); the delay and the elevation are from there; ml.
+    #[arg(long, value_parser = finite_metres)]
+    pub sensor_height: Option<f64>,
+}
+
+impl ModelArgs {
+    pub(crate) fn estimates(&self, e: EstimateArg) -> bool {
+        self.estimate.contains(&e)
+    }
+
+    /// Whether any flag was given (they belong to ml).
+    pub(crate) fn given(&self) -> bool {
+        !self.estimate.is_empty()
+            || self.wind.is_some()
+            || self.track_sigma.is_some()
+            || self.sensor_height.is_some()
+    }
+
+    /// The track error in metres, where given so.
+    pub(crate) fn track_sigma_m(&self) -> Option<f64> {
+        match self.track_sigma {
+            Some(TrackSigmaArg::Metres(m)) => Some(m),
+            _ => None,
+        }
+    }
+
+    /// The UERE to take the tracks' errors from their HDOP, where asked.
+    pub(crate) fn hdop_uere(&self) -> Option<f64> {
+        match self.track_sigma {
+            Some(TrackSigmaArg::Hdop { uere }) => Some(uere),
+            _ => None,
+        }
+    }
+}
+
+fn parse_wind(s: &str) -> Result<[f64; 2], String> {
+    let bad = || "expected E,N in m/s, e.g. 3,-1.5 (each within 100)".to_string();
+    let (e, n) = s.split_once(',').ok_or_else(bad)?;
+    let e: f64 = e.trim().parse().map_err(|_| bad())?;
+    let n: f64 = n.trim().parse().map_err(|_| bad())?;
+    if !(e.is_finite() && n.is_finite() && e.abs() <= 100.0 && n.abs() <= 100.0) {
+        return Err(bad());
+    }
+    Ok([e, n])
+}
+
+fn parse_track_sigma(s: &str) -> Result<TrackSigmaArg, String> {
+    let bad = || {
+        "expected metres per axis (0 to 1000, e.g. 3), or hdop or hdop:UERE (UERE in m, \
+         0.1 to 100, e.g. hdop:5)"
+            .to_string()
+    };
+    let t = s.trim();
+    if let Some(rest) = t.strip_prefix("hdop").or_else(|| t.strip_prefix("HDOP")) {
+        let uere = match rest.strip_prefix(':') {
+            Some(u) => u.trim().parse::<f64>().map_err(|_| bad())?,
+            None if rest.is_empty() => senloc_io::DEFAULT_UERE_M,
+            None => return Err(bad()),
+        };
+        if !(0.1..=100.0).contains(&uere) {
+            return Err(bad());
+        }
+        return Ok(TrackSigmaArg::Hdop { uere });
+    }
+    match t.parse::<f64>() {
+        Ok(m) if (0.0..=1000.0).contains(&m) => Ok(TrackSigmaArg::Metres(m)),
+        _ => Err(bad()),
     }
 }
 

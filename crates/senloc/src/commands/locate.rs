@@ -11,7 +11,7 @@ use senloc_core::ml::{Loss, MlOptions, NoiseModel};
 use senloc_core::warning::Hint;
 use senloc_io::Status;
 
-pub(crate) use super::input::{InputArgs, SoundArgs};
+pub(crate) use super::input::{EstimateArg, InputArgs, ModelArgs, SoundArgs};
 use std::io::IsTerminal;
 use std::path::Path;
 use std::path::PathBuf;
@@ -22,6 +22,9 @@ pub(crate) enum NoiseArg {
     Constant,
     /// Sigma grows as sqrt(D + 1) with the range D (m).
     Range,
+    /// Sigma grows as 1 / cos(elevation): an azimuth-only sensor hears a source high
+    /// above it less well (capped at 80 degrees).
+    Elevation,
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -114,8 +117,9 @@ pub(crate) struct LocateArgs {
     /// noise; ml.
     #[arg(long)]
     pub bins: Option<u32>,
-    /// How the bearing noise depends on range: `constant`, or `range` for sigma growing as
-    /// sqrt(D + 1), D the 3-D distance in m (the 1975 report's eq. 37); ml.
+    /// How the bearing noise depends on the geometry: `constant`; `range` for sigma growing
+    /// as sqrt(D + 1), D the 3-D distance in m (the 1975 report's eq. 37); `elevation` for
+    /// sigma growing as 1 / cos(elevation) of the source above the sensor; ml.
     #[arg(long, value_enum, default_value_t = NoiseArg::Constant)]
     pub noise_model: NoiseArg,
     /// Write each report's residual here (CSV: sensor, target, time, residual_deg,
@@ -129,6 +133,8 @@ pub(crate) struct LocateArgs {
     pub plot: Option<PathBuf>,
     #[command(flatten)]
     pub sound: SoundArgs,
+    #[command(flatten)]
+    pub model: ModelArgs,
     /// Passes over the reports (the report's NPASS); classic.
     #[arg(long, default_value_t = 5)]
     pub passes: usize,
@@ -174,12 +180,14 @@ pub(crate) fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failu
             || a.noise_model != NoiseArg::Constant
             || a.residuals.is_some()
             || a.sigma.is_some()
-            || a.k1.is_some())
+            || a.k1.is_some()
+            || a.model.given())
     {
         return Err(Failure::Data(anyhow!(
-            "--bias-prior, --trust-bias, --loss, --bins, --noise-model, --sigma, --k1 and \
-             --residuals belong to --method ml; the 1975 method has no such options (it takes \
-             a given bias as exact)"
+            "--bias-prior, --trust-bias, --loss, --bins, --noise-model, --sigma, --k1, \
+             --estimate, --wind, --track-sigma, --sensor-height and --residuals belong to \
+             --method ml; the 1975 method has no such options (it takes a given bias as \
+             exact)"
         )));
     }
     let degrees = |flag: &str, v: Option<f64>| match v {
@@ -215,10 +223,16 @@ pub(crate) fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failu
             noise: match a.noise_model {
                 NoiseArg::Constant => NoiseModel::Constant,
                 NoiseArg::Range => NoiseModel::SqrtRange,
+                NoiseArg::Elevation => NoiseModel::Elevation,
             },
             check_given_bias: !a.trust_bias,
             sigma,
             k1,
+            estimate_clock: a.model.estimates(EstimateArg::Clock),
+            estimate_wind: a.model.estimates(EstimateArg::Wind),
+            wind: a.model.wind.unwrap_or([0.0, 0.0]),
+            sensor_height: a.model.sensor_height.unwrap_or(0.0),
+            track_sigma: a.model.track_sigma_m(),
             ..MlOptions::default()
         },
         temperature_c: a.sound.temperature_c(),
@@ -282,6 +296,7 @@ pub(crate) fn cli_hint(h: Hint) -> Option<String> {
             Hint::GiveBias => "--bias DEG gives it",
             Hint::RobustLoss => "--loss huber or --loss andrews",
             Hint::GiveSigma => "--sigma DEG, or a sigma column, gives the noise",
+            Hint::GiveClock => "--time-offset S gives a measured offset",
         }
         .to_string(),
     )
@@ -319,7 +334,8 @@ fn check_files(a: &LocateArgs) -> Result<(), Failure> {
 pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
     check_files(a)?;
     let settings = settings_from_args(a)?;
-    let options = a.input.load_options();
+    let mut options = a.input.load_options();
+    options.track_sigma_from_hdop = a.model.hdop_uere();
     let format = match a.format {
         Some(f) => ResultFormat::from(f),
         None if a.output.is_none() && std::io::stdout().is_terminal() => ResultFormat::Table,
