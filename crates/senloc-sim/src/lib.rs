@@ -11,8 +11,10 @@ pub mod beyond;
 pub mod error;
 pub mod montecarlo;
 pub mod paper;
+pub mod route;
 pub mod scenario;
 pub mod simulate;
+pub mod survey;
 pub mod table1;
 
 pub use error::{ScenarioError, SimError};

@@ -54,7 +54,7 @@ pub const MAX_REPORTS: u64 = 10_000_000;
 
 /// SIMULATE's "time of last report" before any report (TLR = -50 s): with FREQ(1) below
 /// 50 s a sensor may report at its first look.
-const TLR_START: f64 = -50.0;
+pub(crate) const TLR_START: f64 = -50.0;
 
 /// One report as the sensor gave it.
 #[derive(Debug, Clone, PartialEq)]
@@ -325,7 +325,7 @@ pub fn locator_inputs(scenario: &Scenario) -> LocatorInputs {
 
 /// A sensor's state during one target's pass (SIMULATE's TLR, ALR, MFLAG and the NREP
 /// count), with its random stream.
-struct SensorState {
+pub(crate) struct SensorState {
     x: f64,
     y: f64,
     bias: f64,
@@ -336,37 +336,57 @@ struct SensorState {
     n_reports: usize,
 }
 
+impl SensorState {
+    /// A sensor before a target's pass: nothing reported yet.
+    pub(crate) fn new(s: &crate::scenario::SensorSpec, rng: ChaCha8Rng) -> Self {
+        SensorState {
+            x: s.x,
+            y: s.y,
+            bias: s.bias_deg.to_radians(),
+            tlr: TLR_START,
+            alr: 0.0,
+            // MFLAG = 0 as SIMULATE sets it: a sensor not looked at yet (only when
+            // FREQ(1) exceeds 50 s) keeps the loop going.
+            in_range: true,
+            rng,
+            n_reports: 0,
+        }
+    }
+}
+
 /// One report as SENCHK gives it.
 #[derive(Debug, Clone, Copy)]
-struct RawReport {
+pub(crate) struct RawReport {
     /// The sensor's place in the scenario.
-    sensor: usize,
+    pub(crate) sensor: usize,
     /// Reception time (s).
-    time: f64,
+    pub(crate) time: f64,
     /// Degrees in [0, 360).
-    bearing_deg: f64,
-    snr: Option<f64>,
+    pub(crate) bearing_deg: f64,
+    pub(crate) snr: Option<f64>,
 }
 
 /// The constants SENCHK reads from COMMON.
-struct Check {
-    freq_change: f64,
-    freq_same: f64,
-    range: f64,
-    bins: f64,
-    c_real: f64,
-    mean: f64,
-    k: f64,
-    sn_cpa: f64,
-    max_reports: usize,
-    write_snr: bool,
+pub(crate) struct Check {
+    pub(crate) freq_change: f64,
+    pub(crate) freq_same: f64,
+    pub(crate) range: f64,
+    pub(crate) bins: f64,
+    pub(crate) c_real: f64,
+    pub(crate) mean: f64,
+    pub(crate) k: f64,
+    pub(crate) sn_cpa: f64,
+    pub(crate) max_reports: usize,
+    pub(crate) write_snr: bool,
+    /// A constant sigma (radians) in place of the range model (routes only).
+    pub(crate) constant_sigma: Option<f64>,
 }
 
 /// SUBROUTINE SENCHK for sensor `si` at emission time `tau`; a report is pushed to `out`.
-fn senchk(
+pub(crate) fn senchk<T: Trajectory + ?Sized>(
     s: &mut SensorState,
     si: usize,
-    leg: &Leg,
+    leg: &T,
     tau: f64,
     ck: &Check,
     out: &mut Vec<RawReport>,
@@ -385,7 +405,9 @@ fn senchk(
     }
     s.in_range = true;
     let time = tau + d / ck.c_real;
-    let sigma = ck.k / (ck.sn_cpa / (d + 1.0)).sqrt();
+    let sigma = ck
+        .constant_sigma
+        .unwrap_or_else(|| ck.k / (ck.sn_cpa / (d + 1.0)).sqrt());
     // One normal per candidate report, drawn where the listing calls NORMAL: after the
     // FREQ(1) and range tests, before the FREQ(2) and report-count tests, so a candidate
     // that is then dropped still uses up its draw.
@@ -677,6 +699,7 @@ pub fn simulate(scenario: &Scenario, seed: u64) -> Result<Simulation, SimError> 
         sn_cpa: scenario.noise.sn_cpa,
         max_reports: f.max_reports,
         write_snr: scenario.noise.write_snr,
+        constant_sigma: None,
     };
     let real = real_legs(scenario);
     // by_target[ti] = target ti's reports, in emission order, the sensors interleaved.

@@ -1,0 +1,174 @@
+//! Survey planning against independent expectations: the planner's information equals
+//! the core bound ([`senloc_core::bound::crlb`]) on the reports the simulator gives along
+//! the route, its 95% radius matches Monte Carlo of the ml locator on simulated reports
+//! (seeded) within 10%, and a shifted field gives the same plan shifted.
+
+use rayon::prelude::*;
+use senloc_core::bound::crlb;
+use senloc_core::ml::{MlOptions, locate_ml};
+use senloc_sim::route::{Route, RouteNoise, simulate_route};
+use senloc_sim::survey::{PlanNoise, PlanRules, SampledRoute, predict};
+use senloc_sim::{Field, SensorSpec};
+
+/// An aircraft at 200 m: east along y = 0, then north along x = 5000, 50 m/s.
+const ROUTE: &str = r#"
+[[leg]]
+id = "east"
+course_deg = 90.0
+x = -1000.0
+y = 0.0
+z = 200.0
+speed = 50.0
+duration_s = 160.0
+
+[[leg]]
+id = "north"
+course_deg = 0.0
+x = 4500.0
+y = -2500.0
+z = 200.0
+speed = 50.0
+duration_s = 130.0
+"#;
+
+fn field() -> Field {
+    Field {
+        bins: 1_000_000_000,
+        ..Field::default()
+    }
+}
+
+fn rules(sigma: f64) -> PlanRules {
+    PlanRules {
+        bin_width: 0.0,
+        ..PlanRules::of(&field(), &Default::default(), Some(sigma), false)
+    }
+}
+
+fn sensors(points: &[[f64; 2]]) -> Vec<SensorSpec> {
+    points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| SensorSpec {
+            id: format!("S{i}"),
+            x: p[0],
+            y: p[1],
+            bias_deg: 2.0,
+        })
+        .collect()
+}
+
+const POINTS: [[f64; 2]; 4] = [
+    [1500.0, 800.0],
+    [3000.0, 300.0],
+    [2500.0, 1800.0],
+    [3800.0, -600.0],
+];
+
+#[test]
+fn the_plan_is_the_core_bound_on_the_simulated_reports() {
+    let sigma = 1f64.to_radians();
+    let route = Route::from_toml_str(ROUTE, None).unwrap();
+    let pred = predict(&SampledRoute::new(&route, &rules(sigma)).unwrap(), &POINTS);
+    let sim = simulate_route(
+        &route,
+        &sensors(&POINTS),
+        &field(),
+        RouteNoise::Constant(sigma),
+        0.0,
+        1,
+    )
+    .unwrap();
+    let tracks = sim.locator_tracks();
+    for (i, data) in sim.all_sensor_data(&tracks).iter().enumerate() {
+        let n: usize = data.passes.iter().map(|p| p.reports.len()).sum();
+        assert_eq!(n as u32, pred[i].reports, "sensor {i}: reports");
+        let b = crlb(
+            data,
+            POINTS[i][0],
+            POINTS[i][1],
+            sigma,
+            sim.locator.sound_speed,
+            false,
+        )
+        .unwrap();
+        let rel = (pred[i].rmse / b.rmse - 1.0).abs();
+        assert!(
+            rel < 1e-6,
+            "sensor {i}: plan {} vs crlb {}",
+            pred[i].rmse,
+            b.rmse
+        );
+    }
+}
+
+#[test]
+fn the_plan_moves_with_the_field() {
+    let sigma = 0.5f64.to_radians();
+    let route = Route::from_toml_str(ROUTE, None).unwrap();
+    let shifted = ROUTE
+        .replace("x = -1000.0", "x = -990.0")
+        .replace("x = 4500.0", "x = 4510.0")
+        .replace("y = 0.0", "y = 20.0")
+        .replace("y = -2500.0", "y = -2480.0");
+    let moved = Route::from_toml_str(&shifted, None).unwrap();
+    let r = rules(sigma);
+    let a = predict(&SampledRoute::new(&route, &r).unwrap(), &POINTS);
+    let pts: Vec<[f64; 2]> = POINTS.iter().map(|p| [p[0] + 10.0, p[1] + 20.0]).collect();
+    let b = predict(&SampledRoute::new(&moved, &r).unwrap(), &pts);
+    for (a, b) in a.iter().zip(&b) {
+        assert_eq!(a.reports, b.reports);
+        assert!((a.r95 / b.r95 - 1.0).abs() < 1e-6, "{} vs {}", a.r95, b.r95);
+    }
+}
+
+#[test]
+fn the_plan_matches_monte_carlo_of_the_ml_locator() {
+    let sigma = 1f64.to_radians();
+    let route = Route::from_toml_str(ROUTE, None).unwrap();
+    let mut r = rules(sigma);
+    r.noise = PlanNoise::Constant(sigma);
+    let pred = predict(&SampledRoute::new(&route, &r).unwrap(), &POINTS);
+    let trials = 2000u64;
+    let specs = sensors(&POINTS);
+    // Radial errors per sensor, trial by trial (each trial its own seed).
+    let errors: Vec<Vec<f64>> = (0..trials)
+        .into_par_iter()
+        .map(|trial| {
+            let sim = simulate_route(
+                &route,
+                &specs,
+                &field(),
+                RouteNoise::Constant(sigma),
+                0.0,
+                trial,
+            )
+            .unwrap();
+            let tracks = sim.locator_tracks();
+            let opts = MlOptions {
+                sound_speed: sim.locator.sound_speed,
+                sigma: Some(sigma),
+                ..MlOptions::default()
+            };
+            sim.all_sensor_data(&tracks)
+                .iter()
+                .enumerate()
+                .map(|(i, d)| {
+                    let s = locate_ml(d, &opts).unwrap();
+                    (s.x - POINTS[i][0]).hypot(s.y - POINTS[i][1])
+                })
+                .collect()
+        })
+        .collect();
+    for (i, p) in pred.iter().enumerate() {
+        let mut e: Vec<f64> = errors.iter().map(|t| t[i]).collect();
+        e.sort_by(f64::total_cmp);
+        let q95 = e[(0.95 * trials as f64) as usize];
+        let ratio = q95 / p.r95;
+        eprintln!(
+            "sensor {i} at {:?}: {} reports, predicted r95 {:.2} m, Monte Carlo {:.2} m, ratio {ratio:.3}",
+            POINTS[i], p.reports, p.r95, q95
+        );
+        assert!((ratio - 1.0).abs() < 0.10, "sensor {i}: ratio {ratio}");
+    }
+}
