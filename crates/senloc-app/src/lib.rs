@@ -11,6 +11,7 @@
 pub mod fix;
 pub mod output;
 pub mod pipeline;
+pub mod plan;
 pub mod settings;
 pub mod table;
 
