@@ -24,6 +24,7 @@ mod geom;
 mod line;
 #[cfg(feature = "paper")]
 pub mod paper;
+mod plan;
 mod scene;
 
 use std::path::{Path, PathBuf};
@@ -37,6 +38,7 @@ use thiserror::Error;
 pub use field::{BearingLines, FieldPlot, ReportMark, SensorLayer, TrackLine, field_plot};
 pub use geom::Window;
 pub use line::{LineChart, Marker, Series, SeriesStyle, line_chart};
+pub use plan::{HeatMap, MAX_DRAWN_CELLS, heat_map};
 pub use scene::{PlotOptions, layer_of, track_lines, write_plots};
 
 /// What went wrong writing a plot; every variant names the file or folder.
