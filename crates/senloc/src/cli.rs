@@ -7,6 +7,7 @@ pub(crate) use crate::commands::bench::BenchArgs;
 pub(crate) use crate::commands::crlb::CrlbArgs;
 pub(crate) use crate::commands::locate::LocateArgs;
 pub(crate) use crate::commands::paper::PaperArgs;
+pub(crate) use crate::commands::plan::PlanArgs;
 pub(crate) use crate::commands::plot::PlotArgs;
 pub(crate) use crate::commands::simulate::SimulateArgs;
 
@@ -41,6 +42,9 @@ pub(crate) enum Command {
     /// Maps of each located sensor and of the whole field (PNG and SVG), from the reports,
     /// the track and the results of `locate`.
     Plot(PlotArgs),
+    /// Plan a survey: the predicted 95% radial error of a route over an area (PNG, SVG,
+    /// GeoJSON, CSV, JSON), and with --suggest the best second leg.
+    Plan(PlanArgs),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

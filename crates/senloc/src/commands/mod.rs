@@ -7,6 +7,7 @@ mod fix;
 pub(crate) mod input;
 pub(crate) mod locate;
 pub(crate) mod paper;
+pub(crate) mod plan;
 pub(crate) mod plot;
 pub(crate) mod simulate;
 
@@ -26,6 +27,7 @@ pub(crate) fn run(cli: Cli) -> Result<(), Failure> {
         Command::Fix(a) => fix::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::Plot(a) => plot::run(&a),
+        Command::Plan(a) => plan::run(&a),
     }
 }
 

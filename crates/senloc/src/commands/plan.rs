@@ -1,0 +1,331 @@
+//! `senloc plan`: the predicted 95% radial error of a planned route over an area, with
+//! `--suggest` the second leg that most reduces the worst of it; thin over
+//! [`senloc_app::plan`] and [`senloc_sim::survey`].
+
+use crate::exit::{DataContext, Failure, OtherContext};
+use anyhow::anyhow;
+use clap::ValueEnum;
+use senloc_app::plan::{self as app, Area, PlanOutcome};
+use senloc_io::geo::LocalFrame;
+use senloc_plot::{HeatMap, heat_map};
+use senloc_sim::route::{OpenLegs, Route};
+use senloc_sim::survey::{PlanRules, SuggestOptions, Suggestion, suggest};
+use senloc_sim::{Field, Noise, Scenario};
+use std::path::{Path, PathBuf};
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub(crate) enum BiasArg {
+    Known,
+    Unknown,
+}
+
+#[derive(Debug, clap::Args)]
+pub(crate) struct PlanArgs {
+    /// The area of interest: a box x_min,y_min,x_max,y_max (m; with --origin
+    /// west,south,east,north in degrees), a GeoJSON file of polygons (the area) or points
+    /// (expected sensors), or a CSV of sensors (id, x, y or lat, lon).
+    #[arg(long, allow_hyphen_values = true)]
+    pub area: String,
+    /// The planned route: route TOML ([[leg]], [[path]]; a scenario file works too), a CSV
+    /// of waypoints (x, y, speed, optional z and pass), or a GPX of timed points (needs
+    /// --origin). The formats: examples/survey-first-leg.toml.
+    #[arg(long)]
+    pub route: PathBuf,
+    /// Constant bearing noise (degrees) of every report; default: the rules' [noise] range
+    /// model where its k is above 0, else 1 degree.
+    #[arg(long)]
+    pub sigma: Option<f64>,
+    /// Whether the locator will know each sensor's compass bias.
+    #[arg(long, value_enum, default_value_t = BiasArg::Unknown)]
+    pub bias: BiasArg,
+    /// Grid spacing (m) over a box or polygons.
+    #[arg(long, default_value_t = 50.0)]
+    pub grid: f64,
+    /// The error (m) a sensor should be located within (95% radial); the share of the
+    /// area at or under it is printed.
+    #[arg(long, default_value_t = 10.0)]
+    pub target_error: f64,
+    /// Search second legs (direction, offset, and height for an aircraft) that most
+    /// reduce the worst predicted error; print before and after and write both maps.
+    #[arg(long)]
+    pub suggest: bool,
+    /// The reporting rules ([field]: range, intervals, cap, bins, temperature; [noise])
+    /// from this scenario file; default: the route file's own tables, else the defaults.
+    #[arg(long)]
+    pub scenario: Option<PathBuf>,
+    /// WGS84 origin of the local frame (LAT,LON): coordinates of the area are then
+    /// lon/lat, and so are the outputs.
+    #[arg(long, allow_hyphen_values = true, value_parser = parse_origin, value_name = "LAT,LON")]
+    pub origin: Option<(f64, f64)>,
+    /// The sensors' ground altitude (m) that a GPX route's elevations are measured from.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub ground_alt: f64,
+    /// Folder for plan.csv, plan.geojson, plan.json, plan.png and plan.svg (and
+    /// plan-suggested.* with --suggest); created if missing.
+    #[arg(long, default_value = "plan")]
+    pub out: PathBuf,
+}
+
+fn parse_origin(s: &str) -> Result<(f64, f64), String> {
+    let bad = || format!("{s:?}: expected LAT,LON in degrees, e.g. 45.07,7.68");
+    let (a, b) = s.split_once(',').ok_or_else(bad)?;
+    let lat: f64 = a.trim().parse().map_err(|_| bad())?;
+    let lon: f64 = b.trim().parse().map_err(|_| bad())?;
+    senloc_io::geo::check_geodetic(lat, lon, 0.0).map_err(|e| format!("{}: {e}", bad()))?;
+    Ok((lat, lon))
+}
+
+/// Whether `--area` is a box of four numbers rather than a file.
+fn is_box(s: &str) -> bool {
+    s.split(',').count() == 4 && s.split(',').all(|p| p.trim().parse::<f64>().is_ok())
+}
+
+pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
+    for (flag, v) in [("--grid", a.grid), ("--target-error", a.target_error)] {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Failure::Data(anyhow!(
+                "{flag} {v}: expected a positive number"
+            )));
+        }
+    }
+    if let Some(s) = a.sigma {
+        if !(s.is_finite() && s > 0.0 && s < 180.0) {
+            return Err(Failure::Data(anyhow!(
+                "--sigma {s}: expected degrees above 0 and under 180"
+            )));
+        }
+    }
+    let frame = a
+        .origin
+        .map(|(lat, lon)| LocalFrame::new(lat, lon, a.ground_alt))
+        .transpose()
+        .data_ctx("--origin")?;
+    let frame = frame.as_ref();
+    let area = if is_box(&a.area) {
+        app::parse_box(&a.area, frame).map_err(|m| Failure::Data(anyhow!("--area {m}")))?
+    } else {
+        app::read_area(Path::new(&a.area), frame).map_err(|e| Failure::Data(anyhow!(e)))?
+    };
+    let scenario_rules = match &a.scenario {
+        Some(p) => {
+            let s = Scenario::load(p).data_err()?;
+            Some((s.field, s.noise))
+        }
+        None => None,
+    };
+    let bounds = area
+        .bounds()
+        .ok_or_else(|| Failure::Data(anyhow!("--area: the area is empty")))?;
+    let field_for_open = scenario_rules
+        .as_ref()
+        .map(|(f, _)| f.clone())
+        .unwrap_or_default();
+    let open = OpenLegs {
+        area: bounds,
+        range: field_for_open.range_m,
+    };
+    let route = app::read_route(&a.route, frame, a.ground_alt, Some(&open)).map_err(|e| {
+        let hint = if e.message.contains("WGS84 origin") {
+            " (--origin LAT,LON)"
+        } else {
+            ""
+        };
+        Failure::Data(anyhow!("{e}{hint}"))
+    })?;
+    let (field, noise): (Field, Noise) = scenario_rules
+        .or_else(|| {
+            route
+                .field
+                .clone()
+                .map(|f| (f, route.noise.clone().unwrap_or_default()))
+        })
+        .or_else(|| route.noise.clone().map(|n| (Field::default(), n)))
+        .unwrap_or_default();
+    let sigma = match a.sigma {
+        Some(s) => Some(s.to_radians()),
+        None if noise.k > 0.0 => None,
+        None => Some(1f64.to_radians()),
+    };
+    let rules = PlanRules::of(&field, &noise, sigma, a.bias == BiasArg::Known);
+    let grid = app::grid(&area, a.grid).map_err(|m| Failure::Data(anyhow!("--area: {m}")))?;
+
+    let outcome = app::plan(&route, &rules, grid.clone(), a.target_error)
+        .map_err(|m| Failure::Data(anyhow!("--route {}: {m}", a.route.display())))?;
+    let suggested = if a.suggest {
+        Some(run_suggest(&route, &rules, &grid, &area, bounds, a)?)
+    } else {
+        None
+    };
+
+    // Everything is known: now write, each file atomically.
+    let out = &a.out;
+    let names = [
+        "plan.csv",
+        "plan.geojson",
+        "plan.json",
+        "plan.png",
+        "plan.svg",
+    ];
+    let mut outputs: Vec<PathBuf> = names.iter().map(|n| out.join(n)).collect();
+    if suggested.is_some() {
+        for n in ["csv", "geojson", "png", "svg"] {
+            outputs.push(out.join(format!("plan-suggested.{n}")));
+        }
+    }
+    let mut inputs: Vec<(&str, &Path)> = vec![("--route", a.route.as_path())];
+    if !is_box(&a.area) {
+        inputs.push(("--area", Path::new(&a.area)));
+    }
+    if let Some(s) = &a.scenario {
+        inputs.push(("--scenario", s.as_path()));
+    }
+    let outs: Vec<(&str, &Path)> = outputs.iter().map(|p| ("--out", p.as_path())).collect();
+    senloc_io::files::check_outputs(&inputs, &outs).map_err(|m| Failure::Data(anyhow!(m)))?;
+    std::fs::create_dir_all(out).other_ctx(format!("creating {}", out.display()))?;
+    let write = |name: &str, bytes: &[u8]| {
+        let p = out.join(name);
+        senloc_io::files::write_atomic(&p, bytes).other_ctx(format!("writing {}", p.display()))
+    };
+    write("plan.csv", app::plan_csv(&outcome, frame).as_bytes())?;
+    write(
+        "plan.geojson",
+        app::plan_geojson(&outcome, frame).as_bytes(),
+    )?;
+    let lines = route.lines();
+    draw(&outcome, &lines, &[], "plan", a, out)?;
+    if let Some((s, after)) = &suggested {
+        write("plan-suggested.csv", app::plan_csv(after, frame).as_bytes())?;
+        write(
+            "plan-suggested.geojson",
+            app::plan_geojson(after, frame).as_bytes(),
+        )?;
+        let leg: Vec<[f64; 2]> = s.pass.track.samples().iter().map(|p| [p.x, p.y]).collect();
+        draw(after, &lines, &[leg], "plan-suggested", a, out)?;
+    }
+    let summary = app::summary_json(
+        &outcome,
+        &rules,
+        &route,
+        suggested.as_ref().map(|(s, o)| (s, o)),
+    );
+    write("plan.json", summary.as_bytes())?;
+
+    print_outcome("plan", &outcome, a.target_error);
+    if let Some((s, after)) = &suggested {
+        println!(
+            "suggested second leg: course {:.0} deg, offset {:.0} m, height {:.0} m, {:.1} m/s \
+             ({} candidates)",
+            s.direction_deg, s.offset_m, s.height_m, s.speed, s.tried
+        );
+        println!(
+            "worst 95% radial error: before {}, after {}",
+            worst_text(&s.before),
+            worst_text(&s.after)
+        );
+        print_outcome("with the suggested leg", after, a.target_error);
+    }
+    println!("wrote {}", out.display());
+    Ok(())
+}
+
+fn worst_text(w: &senloc_sim::survey::Worst) -> String {
+    if w.unlocatable > 0 {
+        format!(
+            "{} point(s) unlocatable (worst of the rest {:.1} m)",
+            w.unlocatable, w.max_r95
+        )
+    } else {
+        format!("{:.1} m", w.max_r95)
+    }
+}
+
+fn print_outcome(what: &str, o: &PlanOutcome, target: f64) {
+    println!(
+        "{what}: {} point(s); 95% radial error median {}, worst {}; share under {target} m: \
+         {:.1}%",
+        o.grid.points.len(),
+        if o.median_r95.is_finite() {
+            format!("{:.1} m", o.median_r95)
+        } else {
+            "unlocatable".into()
+        },
+        worst_text(&o.worst),
+        100.0 * o.share_under
+    );
+}
+
+fn run_suggest(
+    route: &Route,
+    rules: &PlanRules,
+    grid: &app::Grid,
+    area: &Area,
+    bounds: [f64; 4],
+    a: &PlanArgs,
+) -> Result<(Suggestion, PlanOutcome), Failure> {
+    let Some(first) = route.passes.first() else {
+        return Err(Failure::Data(anyhow!(
+            "--suggest: the route has no first leg"
+        )));
+    };
+    let _ = area;
+    let first_only = Route {
+        passes: vec![first.clone()],
+        field: None,
+        noise: None,
+    };
+    let opts = SuggestOptions::around(bounds, first, rules.range);
+    let s = suggest(&first_only, rules, &grid.points, &opts, 2500)
+        .map_err(|m| Failure::Data(anyhow!("--suggest: {m}")))?;
+    let after = app::plan_with(&first_only, &s, rules, grid.clone(), a.target_error)
+        .map_err(|m| Failure::Data(anyhow!("--suggest: {m}")))?;
+    Ok((s, after))
+}
+
+/// Draws a heat map into a temporary folder inside `out`, then renames its files into
+/// place, so that a map is either whole or absent.
+fn draw(
+    o: &PlanOutcome,
+    route: &[Vec<[f64; 2]>],
+    suggested: &[Vec<[f64; 2]>],
+    stem: &str,
+    a: &PlanArgs,
+    out: &Path,
+) -> Result<(), Failure> {
+    let mut map = HeatMap::new(format!(
+        "Predicted 95% radial error{}",
+        if suggested.is_empty() {
+            ""
+        } else {
+            ", with the suggested second leg"
+        }
+    ));
+    map.points = o.grid.points.clone();
+    map.values = o.predictions.iter().map(|p| p.r95).collect();
+    map.spacing = o.grid.spacing;
+    map.route = route.to_vec();
+    map.suggested = suggested.to_vec();
+    map.target = a.target_error;
+    map.note = Some(format!(
+        "{:.1}% of the {} point(s) at or under {} m; Cramér–Rao bound with the reporting \
+         rules and the exact delay, bias {}.",
+        100.0 * o.share_under,
+        o.grid.points.len(),
+        a.target_error,
+        if a.bias == BiasArg::Known {
+            "known"
+        } else {
+            "unknown"
+        }
+    ));
+    let tmp = tempfile::Builder::new()
+        .prefix(".plan-")
+        .tempdir_in(out)
+        .other_ctx(format!("making a temporary folder in {}", out.display()))?;
+    let files = heat_map(&map, &tmp.path().join(stem)).other_ctx("drawing the plan")?;
+    for f in [files.png, files.svg] {
+        let name = f.file_name().map(PathBuf::from).unwrap_or_default();
+        let dest = out.join(name);
+        std::fs::rename(&f, &dest).other_ctx(format!("writing {}", dest.display()))?;
+    }
+    Ok(())
+}
