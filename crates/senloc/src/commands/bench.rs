@@ -58,6 +58,15 @@ pub(crate) enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Times `plan`'s prediction over a grid of this many points (examples/survey.toml's
+    /// two legs and rules), the route sampled once, the points in parallel.
+    Plan {
+        #[arg(long, default_value_t = 100_000)]
+        points: usize,
+        /// Timed runs; the best and the median are printed.
+        #[arg(long, default_value_t = 5)]
+        repeat: usize,
+    },
 }
 
 pub(crate) fn run(a: &BenchArgs) -> Result<(), Failure> {
@@ -71,6 +80,7 @@ pub(crate) fn run(a: &BenchArgs) -> Result<(), Failure> {
             seed,
         } => locate(*sensors, *reports, *method, out.clone(), *seed),
         BenchCommand::Table1 { trials, seed } => table1(*trials, *seed),
+        BenchCommand::Plan { points, repeat } => plan(*points, *repeat),
     }
 }
 
@@ -340,4 +350,53 @@ fn table1(trials: usize, seed: u64) -> Result<(), Failure> {
         senloc_sim::table1::summary(&res)
     );
     super::emit(text.as_bytes(), None)
+}
+
+const SURVEY: &str = include_str!("../../../../examples/survey.toml");
+
+/// `bench plan`: the grid, the sampled route and every point's prediction and summary,
+/// timed together, over a square grid of about `points` points 10 m apart.
+fn plan(points: usize, repeat: usize) -> Result<(), Failure> {
+    use senloc_app::plan::{Area, grid, plan};
+    use senloc_sim::route::{OpenLegs, Route};
+    use senloc_sim::survey::PlanRules;
+    if points == 0 || points > senloc_sim::survey::MAX_POINTS || repeat == 0 {
+        return Err(Failure::Data(anyhow!(
+            "--points {points} --repeat {repeat}: expected 1 to {} points and 1 run at least",
+            senloc_sim::survey::MAX_POINTS
+        )));
+    }
+    let side = (points as f64).sqrt().ceil() * 10.0;
+    let area = Area::Box([0.0, 0.0, side, side]);
+    let s = Scenario::from_toml_str(SURVEY).data_ctx("examples/survey.toml")?;
+    let open = OpenLegs {
+        area: [0.0, 0.0, side, side],
+        range: s.field.range_m,
+    };
+    let route = Route::from_toml_str(SURVEY, Some(&open))
+        .map_err(|e| Failure::Data(anyhow!("examples/survey.toml: {e}")))?;
+    let rules = PlanRules::of(&s.field, &s.noise, None, false);
+    let mut times = Vec::with_capacity(repeat);
+    let mut last = None;
+    for _ in 0..repeat {
+        let t = Instant::now();
+        let g = grid(&area, 10.0).map_err(|m| Failure::Data(anyhow!(m)))?;
+        let o = plan(&route, &rules, g, 10.0).map_err(|m| Failure::Data(anyhow!(m)))?;
+        times.push(t.elapsed().as_secs_f64());
+        last = Some(o);
+    }
+    times.sort_by(f64::total_cmp);
+    let o = last.unwrap_or_else(|| unreachable!());
+    println!(
+        "plan of {} grid points (10 m apart over {side:.0} x {side:.0} m) with \
+         examples/survey.toml's two legs: best {:.3} s, median {:.3} s of {repeat} run(s) on \
+         {} threads; median 95% radius {:.1} m, share under 10 m {:.1}%",
+        o.grid.points.len(),
+        times[0],
+        times[times.len() / 2],
+        rayon::current_num_threads(),
+        o.median_r95,
+        100.0 * o.share_under
+    );
+    Ok(())
 }

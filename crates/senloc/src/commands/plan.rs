@@ -8,9 +8,9 @@ use clap::ValueEnum;
 use senloc_app::plan::{self as app, Area, PlanOutcome};
 use senloc_io::geo::LocalFrame;
 use senloc_plot::{HeatMap, heat_map};
-use senloc_sim::route::{OpenLegs, Route};
+use senloc_sim::route::{OpenLegs, Route, RouteNoise, simulate_route};
 use senloc_sim::survey::{PlanRules, SuggestOptions, Suggestion, suggest};
-use senloc_sim::{Field, Noise, Scenario};
+use senloc_sim::{Field, Noise, Scenario, SensorSpec};
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -64,6 +64,14 @@ pub(crate) struct PlanArgs {
     /// plan-suggested.* with --suggest); created if missing.
     #[arg(long, default_value = "plan")]
     pub out: PathBuf,
+    /// Also simulate the route's reports at the area's sensors (a sensor list), with the
+    /// plan's rules and noise, into this folder (reports.csv, track.csv, truth.csv), for a
+    /// rehearsal with `senloc locate`.
+    #[arg(long)]
+    pub simulate: Option<PathBuf>,
+    /// Seed of the simulated noise.
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
 }
 
 fn parse_origin(s: &str) -> Result<(f64, f64), String> {
@@ -157,6 +165,44 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
         None
     };
 
+    let simulated = match &a.simulate {
+        None => None,
+        Some(_) => {
+            let Area::Points(list) = &area else {
+                return Err(Failure::Data(anyhow!(
+                    "--simulate needs an --area that lists sensors (a CSV or GeoJSON of points)"
+                )));
+            };
+            let sensors: Vec<SensorSpec> = list
+                .iter()
+                .map(|(id, p)| SensorSpec {
+                    id: id.clone(),
+                    x: p[0],
+                    y: p[1],
+                    bias_deg: 0.0,
+                })
+                .collect();
+            let noise_model = match sigma {
+                Some(s) => RouteNoise::Constant(s),
+                None => RouteNoise::Range {
+                    k: noise.k,
+                    sn_cpa: noise.sn_cpa,
+                },
+            };
+            Some(
+                simulate_route(
+                    &route,
+                    &sensors,
+                    &field,
+                    noise_model,
+                    noise.mean_deg,
+                    a.seed,
+                )
+                .data_ctx("--simulate")?,
+            )
+        }
+    };
+
     // Everything is known: now write, each file atomically.
     let out = &a.out;
     let names = [
@@ -170,6 +216,11 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
     if suggested.is_some() {
         for n in ["csv", "geojson", "png", "svg"] {
             outputs.push(out.join(format!("plan-suggested.{n}")));
+        }
+    }
+    if let Some(d) = &a.simulate {
+        for n in ["reports.csv", "track.csv", "truth.csv"] {
+            outputs.push(d.join(n));
         }
     }
     let mut inputs: Vec<(&str, &Path)> = vec![("--route", a.route.as_path())];
@@ -210,6 +261,10 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
     );
     write("plan.json", summary.as_bytes())?;
 
+    if let (Some(sim), Some(dir)) = (&simulated, &a.simulate) {
+        super::simulate::write_simulation(sim, dir)?;
+    }
+
     print_outcome("plan", &outcome, a.target_error);
     if let Some((s, after)) = &suggested {
         println!(
@@ -223,6 +278,14 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
             worst_text(&s.after)
         );
         print_outcome("with the suggested leg", after, a.target_error);
+    }
+    if let (Some(sim), Some(dir)) = (&simulated, &a.simulate) {
+        println!(
+            "simulated {} reports of {} sensors into {}",
+            sim.reports.len(),
+            sim.truth.len(),
+            dir.display()
+        );
     }
     println!("wrote {}", out.display());
     Ok(())

@@ -1,0 +1,360 @@
+//! End-to-end tests of `senloc plan`: bad routes and areas refused with their file and
+//! line (exit 2, nothing written), every output written whole, the GeoJSON a
+//! FeatureCollection QGIS can read, the share under the target error a fraction that
+//! grows with the target, and `--suggest` never making the worst point worse.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn senloc(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_senloc"))
+        .args(args)
+        .output()
+        .expect("run senloc")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+fn example(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../examples")
+        .join(name)
+}
+
+fn s(p: &Path) -> &str {
+    p.to_str().unwrap()
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(dir.join("plan.json")).unwrap()).unwrap()
+}
+
+/// The names in a folder, sorted.
+fn names(dir: &Path) -> Vec<String> {
+    let mut v: Vec<String> = std::fs::read_dir(dir)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    v.sort();
+    v
+}
+
+#[test]
+fn a_bad_route_is_refused_with_its_line_and_nothing_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let route = dir.path().join("route.toml");
+    std::fs::write(
+        &route,
+        "[[leg]]\ncourse_deg = 90.0\nx = 0.0\ny = 0.0\nspeed = 50.0\nduration_s = 100.0\n\n\
+         [[leg]]\ncourse_deg = 0.0\nx = 0.0\ny = 0.0\nspeed = -5.0\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = senloc(&[
+        "plan",
+        "--route",
+        s(&route),
+        "--area=0,0,1000,1000",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(e.contains(&format!("{}:8:", route.display())), "{e}");
+    assert!(e.contains("speed"), "{e}");
+    assert!(!out.exists());
+
+    // A CSV route: the row with the bad speed.
+    let csv = dir.path().join("route.csv");
+    std::fs::write(&csv, "x,y,speed\n0,0,10\n100,0,ten\n200,0,10\n").unwrap();
+    let o = senloc(&[
+        "plan",
+        "--route",
+        s(&csv),
+        "--area=0,0,1000,1000",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(&format!("{}:3:", csv.display())),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+}
+
+#[test]
+fn a_bad_area_is_refused_with_its_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let area = dir.path().join("sensors.csv");
+    std::fs::write(&area, "id,x,y\nA,100,200\nB,abc,300\n").unwrap();
+    let out = dir.path().join("out");
+    let route = example("survey.toml");
+    let o = senloc(&[
+        "plan",
+        "--route",
+        s(&route),
+        "--area",
+        s(&area),
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains(&format!("{}:3:", area.display())),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!out.exists());
+    // A box the wrong way round, and a GeoJSON without an area.
+    let o = senloc(&[
+        "plan",
+        "--route",
+        s(&route),
+        "--area=10,0,0,10",
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let gj = dir.path().join("a.geojson");
+    std::fs::write(&gj, r#"{"type": "FeatureCollection", "features": []}"#).unwrap();
+    let o = senloc(&[
+        "plan",
+        "--route",
+        s(&route),
+        "--area",
+        s(&gj),
+        "--out",
+        s(&out),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!out.exists());
+}
+
+#[test]
+fn the_outputs_are_whole_and_the_geojson_parses() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = senloc(&[
+        "plan",
+        "--route",
+        s(&example("survey.toml")),
+        "--area=0,0,3000,2000",
+        "--grid",
+        "100",
+        "--out",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Every file in place, no temporary left behind.
+    assert_eq!(
+        names(&out),
+        [
+            "plan.csv",
+            "plan.geojson",
+            "plan.json",
+            "plan.png",
+            "plan.svg"
+        ]
+    );
+    let text = std::fs::read_to_string(out.join("plan.geojson")).unwrap();
+    let gj: geojson::GeoJson = text.parse().unwrap();
+    let geojson::GeoJson::FeatureCollection(fc) = gj else {
+        panic!("not a FeatureCollection");
+    };
+    assert_eq!(fc.features.len(), 30 * 20);
+    for f in &fc.features {
+        let g = f.geometry.as_ref().unwrap();
+        assert!(matches!(g.value, geojson::Value::Polygon(_)));
+        let r = f.property("r95_m").unwrap();
+        assert!(r.as_f64().is_some_and(|v| v > 0.0) || r.is_null());
+        assert!(f.property("under_target").unwrap().is_boolean());
+    }
+    let csv = std::fs::read_to_string(out.join("plan.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 1 + 600);
+    assert!(csv.starts_with("x,y,r95_m,rmse_m,reports,under_target\n"));
+    let j = summary(&out);
+    assert_eq!(j["plan"]["points"], 600);
+    assert!(j["rules"]["noise"]["model"] == "sqrt_range", "{j}");
+
+    // On the earth: lon/lat out, sensors as points.
+    let out2 = dir.path().join("geo");
+    let sensors = dir.path().join("s.geojson");
+    std::fs::write(
+        &sensors,
+        r#"{"type": "FeatureCollection", "features": [
+            {"type": "Feature", "properties": {"id": "A"},
+             "geometry": {"type": "Point", "coordinates": [7.6900, 45.0750]}},
+            {"type": "Feature", "properties": {"name": "B"},
+             "geometry": {"type": "Point", "coordinates": [7.7050, 45.0800]}}]}"#,
+    )
+    .unwrap();
+    let o = senloc(&[
+        "plan",
+        "--route",
+        s(&example("survey.toml")),
+        "--area",
+        s(&sensors),
+        "--origin",
+        "45.07,7.68",
+        "--out",
+        s(&out2),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let csv = std::fs::read_to_string(out2.join("plan.csv")).unwrap();
+    assert!(csv.starts_with("id,lon,lat,"), "{csv}");
+    assert!(
+        csv.contains("\nA,7.69") && csv.contains("\nB,7.70"),
+        "{csv}"
+    );
+}
+
+#[test]
+fn the_share_under_the_target_is_a_fraction_that_grows_with_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut last = -1.0;
+    for t in ["2", "10", "30", "100", "100000"] {
+        let out = dir.path().join(t);
+        let o = senloc(&[
+            "plan",
+            "--route",
+            s(&example("survey.toml")),
+            "--area=-500,-500,3500,2500",
+            "--grid",
+            "200",
+            "--target-error",
+            t,
+            "--out",
+            s(&out),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let share = summary(&out)["plan"]["share_under_target"]
+            .as_f64()
+            .unwrap();
+        assert!((0.0..=1.0).contains(&share), "{share}");
+        assert!(share >= last, "target {t}: {share} < {last}");
+        last = share;
+    }
+    // Far above every radius, the whole area is under it.
+    assert_eq!(last, 1.0);
+}
+
+#[test]
+fn suggest_writes_both_maps_and_never_worsens_the_worst_point() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = senloc(&[
+        "plan",
+        "--route",
+        s(&example("survey-first-leg.toml")),
+        "--area=0,0,3000,2000",
+        "--grid",
+        "200",
+        "--suggest",
+        "--out",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let stdout = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        stdout.contains("before") && stdout.contains("after"),
+        "{stdout}"
+    );
+    for f in [
+        "plan-suggested.png",
+        "plan-suggested.svg",
+        "plan-suggested.geojson",
+    ] {
+        assert!(out.join(f).exists(), "{f}");
+    }
+    let j = summary(&out);
+    let before = j["plan"]["max_finite_r95_m"].as_f64().unwrap();
+    let after = j["suggestion"]["plan"]["max_finite_r95_m"]
+        .as_f64()
+        .unwrap();
+    assert_eq!(j["suggestion"]["plan"]["unlocatable"], 0);
+    assert!(after <= before, "{after} > {before}");
+}
+
+#[test]
+fn an_output_over_an_input_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let route = dir.path().join("plan.csv");
+    std::fs::write(&route, "x,y,speed\n0,-500,20\n3000,-500,20\n").unwrap();
+    let before = std::fs::read_to_string(&route).unwrap();
+    let o = senloc(&[
+        "plan",
+        "--route",
+        s(&route),
+        "--area=0,0,1000,1000",
+        "--out",
+        s(dir.path()),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("never writes over an input"),
+        "{}",
+        stderr(&o)
+    );
+    assert_eq!(std::fs::read_to_string(&route).unwrap(), before);
+}
+
+/// Every key of a JSON value, nested.
+fn keys(v: &serde_json::Value, out: &mut Vec<String>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                out.push(k.clone());
+                keys(x, out);
+            }
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| keys(x, out)),
+        _ => {}
+    }
+}
+
+#[test]
+fn every_field_written_is_documented() {
+    let doc =
+        std::fs::read_to_string(Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/output.md"))
+            .unwrap();
+    let plan = doc.split("## `senloc plan`").nth(1).unwrap();
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let sim = dir.path().join("sim");
+    let o = senloc(&[
+        "plan",
+        "--route",
+        s(&example("survey-first-leg.toml")),
+        "--area",
+        s(&example("survey-sensors.csv")),
+        "--suggest",
+        "--simulate",
+        s(&sim),
+        "--out",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(sim.join("reports.csv").exists());
+    let mut all = Vec::new();
+    keys(&summary(&out), &mut all);
+    let gj: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.geojson")).unwrap()).unwrap();
+    for f in gj["features"].as_array().unwrap() {
+        keys(&f["properties"], &mut all);
+    }
+    let csv = std::fs::read_to_string(out.join("plan.csv")).unwrap();
+    all.extend(csv.lines().next().unwrap().split(',').map(str::to_string));
+    all.extend(["x", "y", "lon", "lat"].map(String::from));
+    let missing: Vec<&String> = all
+        .iter()
+        .filter(|k| !plan.contains(&format!("`{k}`")))
+        .collect();
+    assert!(
+        missing.is_empty(),
+        "not in docs/output.md's plan section: {missing:?}"
+    );
+}
