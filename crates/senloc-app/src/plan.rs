@@ -104,7 +104,7 @@ pub fn parse_box(text: &str, frame: Option<&LocalFrame>) -> Result<Area, String>
             "{text:?}: a box is four numbers x_min,y_min,x_max,y_max"
         ));
     };
-    if ![a, b, c, d].iter().all(|x| x.is_finite()) || !(a < c && b < d) {
+    if !([a, b, c, d].iter().all(|x| x.is_finite()) && a < c && b < d) {
         return Err(format!(
             "{text:?}: the box needs x_min < x_max and y_min < y_max, all finite"
         ));
@@ -473,7 +473,7 @@ pub fn grid(area: &Area, spacing: f64) -> Result<Grid, String> {
     let b = area.bounds().ok_or("the area is empty")?;
     let nx = ((b[2] - b[0]) / spacing).ceil().max(1.0);
     let ny = ((b[3] - b[1]) / spacing).ceil().max(1.0);
-    if !(nx * ny <= MAX_POINTS as f64) {
+    if nx.is_nan() || ny.is_nan() || nx * ny > MAX_POINTS as f64 {
         return Err(format!(
             "a {spacing} m grid over {:.0} x {:.0} m is {:.0} points, over {MAX_POINTS}; make \
              the spacing coarser",

@@ -542,7 +542,7 @@ fn check_field(f: &Field) -> Result<(), RouteError> {
             ));
         }
     }
-    if f.bins < 1 || f.max_reports < 1 || !(f.temperature_c > -273.15) {
+    if f.bins < 1 || f.max_reports < 1 || f.temperature_c.is_nan() || f.temperature_c <= -273.15 {
         return Err(err(
             None,
             "field.bins and field.max_reports must be at least 1, field.temperature_c above \

@@ -91,7 +91,7 @@ impl PlanRules {
         let s = match self.noise {
             PlanNoise::Constant(s) | PlanNoise::SqrtRange(s) => s,
         };
-        if !(s.is_finite() && s >= 0.0) || !(self.bin_width.is_finite() && self.bin_width >= 0.0) {
+        if !(s.is_finite() && s >= 0.0 && self.bin_width.is_finite() && self.bin_width >= 0.0) {
             return Err("the bearing noise must be a number of at least 0".into());
         }
         if s == 0.0 && self.bin_width == 0.0 {
@@ -209,14 +209,14 @@ impl PointInfo {
         let (a, b, d) = if bias_known {
             (xx, xy, yy)
         } else {
-            if !(bb > 0.0) {
+            if bb.is_nan() || bb <= 0.0 {
                 return None;
             }
             (xx - xb * xb / bb, xy - xb * yb / bb, yy - yb * yb / bb)
         };
         let det = a * d - b * b;
         // A relative floor: rounding leaves a singular matrix a tiny determinant.
-        if !(det > 1e-12 * (a * d).abs()) || !det.is_finite() {
+        if !det.is_finite() || det <= 1e-12 * (a * d).abs() {
             return None;
         }
         Some([[d / det, -b / det], [-b / det, a / det]])
@@ -393,7 +393,7 @@ pub fn radial95(cov: [[f64; 2]; 2]) -> f64 {
     let m = 0.5 * (a + d);
     let h = (0.25 * (a - d).powi(2) + b * b).sqrt();
     let (l1, l2) = (m + h, (m - h).max(0.0));
-    if !(l1 > 0.0) || !l1.is_finite() {
+    if l1.is_nan() || l1 <= 0.0 || !l1.is_finite() {
         return if l1 == 0.0 { 0.0 } else { f64::INFINITY };
     }
     let s = (l2 / l1).clamp(0.0, 1.0).sqrt() * N_TABLE as f64;

@@ -168,7 +168,7 @@ fn the_outputs_are_whole_and_the_geojson_parses() {
     assert_eq!(fc.features.len(), 30 * 20);
     for f in &fc.features {
         let g = f.geometry.as_ref().unwrap();
-        assert!(matches!(g.value, geojson::Value::Polygon(_)));
+        assert!(matches!(g.value, geojson::GeometryValue::Polygon { .. }));
         let r = f.property("r95_m").unwrap();
         assert!(r.as_f64().is_some_and(|v| v > 0.0) || r.is_null());
         assert!(f.property("under_target").unwrap().is_boolean());
