@@ -26,12 +26,12 @@ pub(crate) struct PlanArgs {
     /// (expected sensors), or a CSV of sensors (id, x, y or lat, lon).
     #[arg(long, allow_hyphen_values = true)]
     pub area: String,
-    /// The planned route: route TOML ([[leg]], [[path]]; a scenario file works too), a CSV
+    /// The planned route: route TOML (leg and path tables; a scenario file works too), a CSV
     /// of waypoints (x, y, speed, optional z and pass), or a GPX of timed points (needs
     /// --origin). The formats: examples/survey-first-leg.toml.
     #[arg(long)]
     pub route: PathBuf,
-    /// Constant bearing noise (degrees) of every report; default: the rules' [noise] range
+    /// Constant bearing noise (degrees) of every report; default: the rules' noise range
     /// model where its k is above 0, else 1 degree.
     #[arg(long)]
     pub sigma: Option<f64>,
@@ -49,7 +49,8 @@ pub(crate) struct PlanArgs {
     /// reduce the worst predicted error; print before and after and write both maps.
     #[arg(long)]
     pub suggest: bool,
-    /// The reporting rules ([field]: range, intervals, cap, bins, temperature; [noise])
+    /// The reporting rules (the field table: range, intervals, cap, bins, temperature; the
+    /// noise table)
     /// from this scenario file; default: the route file's own tables, else the defaults.
     #[arg(long)]
     pub scenario: Option<PathBuf>,
