@@ -496,16 +496,27 @@ pub fn grid(area: &Area, spacing: f64) -> Result<Grid, String> {
             }
         }
         Area::Polygons(polys) => {
-            let edges: Vec<([f64; 2], [f64; 2])> = polys
+            // Edges by their lowest y, swept up the rows with an active list, so that a row
+            // looks only at the edges that span it.
+            let mut edges: Vec<([f64; 2], [f64; 2])> = polys
                 .iter()
                 .flatten()
                 .flat_map(|r| r.windows(2).map(|w| (w[0], w[1])))
+                .filter(|(a, c)| a[1] != c[1])
                 .collect();
+            edges.sort_by(|e, f| e.0[1].min(e.1[1]).total_cmp(&f.0[1].min(f.1[1])));
+            let mut next = 0usize;
+            let mut active: Vec<([f64; 2], [f64; 2])> = Vec::new();
             let mut xs = Vec::new();
             for j in 0..ny {
                 let y = y0 + j as f64 * spacing;
+                while next < edges.len() && edges[next].0[1].min(edges[next].1[1]) <= y {
+                    active.push(edges[next]);
+                    next += 1;
+                }
+                active.retain(|(a, c)| a[1].max(c[1]) >= y);
                 xs.clear();
-                for (a, c) in &edges {
+                for (a, c) in &active {
                     if (a[1] > y) != (c[1] > y) {
                         xs.push(a[0] + (y - a[1]) * (c[0] - a[0]) / (c[1] - a[1]));
                     }

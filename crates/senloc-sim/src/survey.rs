@@ -464,11 +464,15 @@ impl SuggestOptions {
         let half = 0.5 * (area[2] - area[0]).hypot(area[3] - area[1]);
         let reach = half + 0.5 * range;
         let z = first.track.samples().first().map_or(0.0, |s| s.z);
+        // The first leg's mean speed along its path.
         let end = first.track.span().1.max(f64::MIN_POSITIVE);
-        let speed = first.track.samples().last().map_or(0.0, |l| {
-            let f = first.track.samples()[0];
-            (l.x - f.x).hypot(l.y - f.y) / end
-        });
+        let length: f64 = first
+            .track
+            .samples()
+            .windows(2)
+            .map(|w| (w[1].x - w[0].x).hypot(w[1].y - w[0].y))
+            .sum();
+        let speed = length / end;
         SuggestOptions {
             area,
             directions_deg: (0..24).map(|i| f64::from(i) * 15.0).collect(),

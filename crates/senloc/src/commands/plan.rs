@@ -161,7 +161,7 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
     let outcome = app::plan(&route, &rules, grid.clone(), a.target_error)
         .map_err(|m| Failure::Data(anyhow!("--route {}: {m}", a.route.display())))?;
     let suggested = if a.suggest {
-        Some(run_suggest(&route, &rules, &grid, &area, bounds, a)?)
+        Some(run_suggest(&route, &rules, &grid, bounds, a)?)
     } else {
         None
     };
@@ -322,7 +322,6 @@ fn run_suggest(
     route: &Route,
     rules: &PlanRules,
     grid: &app::Grid,
-    area: &Area,
     bounds: [f64; 4],
     a: &PlanArgs,
 ) -> Result<(Suggestion, PlanOutcome), Failure> {
@@ -331,7 +330,6 @@ fn run_suggest(
             "--suggest: the route has no first leg"
         )));
     };
-    let _ = area;
     let first_only = Route {
         passes: vec![first.clone()],
         field: None,
