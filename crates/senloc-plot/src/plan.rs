@@ -15,8 +15,8 @@ use crate::draw::{self, Anchor, DrawResult, Heading, Marker};
 use crate::geom::{self, Window};
 use crate::{Figure, PlotError, PlotFiles, write_figure};
 
-/// The most cells the map draws (a raster of about 250 x 250).
-pub const MAX_DRAWN_CELLS: usize = 62_500;
+/// The most cells the map draws (a raster of 160 x 160: an SVG of about 1.6 MB).
+pub const MAX_DRAWN_CELLS: usize = 25_600;
 
 /// A heat map of a plan.
 #[derive(Debug, Clone, PartialEq)]

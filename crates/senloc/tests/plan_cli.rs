@@ -358,3 +358,56 @@ fn every_field_written_is_documented() {
         "not in docs/output.md's plan section: {missing:?}"
     );
 }
+
+#[test]
+fn a_gpx_route_is_planned_on_the_earth() {
+    let dir = tempfile::tempdir().unwrap();
+    let gpx = dir.path().join("route.gpx");
+    // East along 45.0 N for 5 minutes, 20 m up: about 1.6 km at 5.4 m/s.
+    std::fs::write(
+        &gpx,
+        r#"<?xml version="1.0"?><gpx version="1.1" creator="test"><trk><name>T</name><trkseg>
+<trkpt lat="45.000" lon="7.000"><ele>120</ele><time>2024-05-14T09:30:00Z</time></trkpt>
+<trkpt lat="45.000" lon="7.020"><ele>120</ele><time>2024-05-14T09:35:00Z</time></trkpt>
+</trkseg></trk></gpx>"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let args = |origin: bool| {
+        let mut v = vec![
+            "plan".to_string(),
+            "--route".into(),
+            s(&gpx).into(),
+            "--area=7.002,45.001,7.018,45.006".into(),
+            "--grid".into(),
+            "100".into(),
+            "--ground-alt".into(),
+            "100".into(),
+            "--out".into(),
+            s(&out).into(),
+        ];
+        if origin {
+            v.extend(["--origin".into(), "45.0,7.01".into()]);
+        }
+        v
+    };
+    let run = |v: Vec<String>| senloc(&v.iter().map(String::as_str).collect::<Vec<_>>());
+    let o = run(args(false));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--origin"), "{}", stderr(&o));
+    assert!(!out.exists());
+    let o = run(args(true));
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j = summary(&out);
+    assert_eq!(j["route"]["passes"][0]["id"], "T");
+    assert_eq!(j["route"]["passes"][0]["duration_s"], 300.0);
+    let gj: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("plan.geojson")).unwrap()).unwrap();
+    // Cells in lon/lat inside the box asked for.
+    let c = &gj["features"][0]["geometry"]["coordinates"][0][0];
+    let (lon, lat) = (c[0].as_f64().unwrap(), c[1].as_f64().unwrap());
+    assert!(
+        (7.0..7.02).contains(&lon) && (45.0..45.01).contains(&lat),
+        "{c}"
+    );
+}
