@@ -122,3 +122,57 @@ fn a_waypoint_route_at_listed_sensors_locates_as_planned() {
         );
     }
 }
+
+#[test]
+fn the_plan_of_the_survey_example_matches_its_simulation() {
+    // The range noise model, the 0.1 degree bins, FREQ(2): the scenario as it is.
+    use rayon::prelude::*;
+    let path = example("survey.toml");
+    let sc = Scenario::load(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    let points: Vec<[f64; 2]> = sc.sensors.iter().map(|s| [s.x, s.y]).collect();
+    let open = senloc_sim::route::OpenLegs {
+        area: [300.0, 200.0, 2900.0, 1900.0],
+        range: sc.field.range_m,
+    };
+    let route = Route::from_toml_str(&text, Some(&open)).unwrap();
+    let rules = PlanRules::of(&sc.field, &sc.noise, None, false);
+    let pred = predict(&SampledRoute::new(&route, &rules).unwrap(), &points);
+    let opts = MlOptions {
+        sound_speed: senloc_core::sound::speed_of_sound(sc.field.temperature_c),
+        noise: NoiseModel::SqrtRange,
+        bin_width: Some(std::f64::consts::TAU / sc.field.bins as f64),
+        ..MlOptions::default()
+    };
+    let trials = 1000u64;
+    let errs: Vec<Vec<f64>> = (0..trials)
+        .into_par_iter()
+        .map(|seed| {
+            let sim = simulate(&sc, seed).unwrap();
+            let tracks = sim.locator_tracks();
+            sim.truth
+                .iter()
+                .zip(sim.all_sensor_data(&tracks))
+                .map(|(t, d)| {
+                    let s = locate_ml(&d, &opts).unwrap();
+                    (s.x - t.x).hypot(s.y - t.y)
+                })
+                .collect()
+        })
+        .collect();
+    for (i, p) in pred.iter().enumerate() {
+        let mut e: Vec<f64> = errs.iter().map(|t| t[i]).collect();
+        e.sort_by(f64::total_cmp);
+        let q95 = e[(0.95 * trials as f64) as usize];
+        let ratio = q95 / p.r95;
+        eprintln!(
+            "{}: {} reports planned, r95 {:.2} m planned, {q95:.2} m simulated, ratio {ratio:.3}",
+            sc.sensors[i].id, p.reports, p.r95
+        );
+        assert!(
+            (ratio - 1.0).abs() < 0.10,
+            "{}: ratio {ratio}",
+            sc.sensors[i].id
+        );
+    }
+}
