@@ -372,16 +372,24 @@ pub fn read_area(path: &Path, frame: Option<&LocalFrame>) -> Result<Area, PlanEr
     parse_area(&text, path, frame)
 }
 
-/// Parses a route file: a GPX of timed points (its tracks on the earth: a frame is
-/// needed, heights above `ground_alt`), a CSV of waypoints, or route TOML (see
-/// [`senloc_sim::route`]); `open` bounds legs given without a duration.
-pub fn parse_route(
-    text: &str,
-    path: &Path,
-    frame: Option<&LocalFrame>,
-    ground_alt: f64,
-    open: Option<&OpenLegs>,
-) -> Result<Route, PlanError> {
+/// What a route file needs besides its text.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RouteContext<'a> {
+    /// The local frame, for a GPX route.
+    pub frame: Option<&'a LocalFrame>,
+    /// The sensors' ground altitude (m) a GPX route's elevations are measured from.
+    pub ground_alt: f64,
+    /// Bounds legs given without a duration.
+    pub open: Option<&'a OpenLegs>,
+    /// The speed (m/s) of a GPX route whose points have no times.
+    pub speed: Option<f64>,
+}
+
+/// Parses a route file: a GPX (its tracks of timed points, or without times its routes
+/// and tracks flown at `ctx.speed`; on the earth: a frame is needed, heights above the
+/// ground altitude), a CSV of waypoints, or route TOML (see [`senloc_sim::route`]).
+pub fn parse_route(text: &str, path: &Path, ctx: &RouteContext<'_>) -> Result<Route, PlanError> {
+    let (frame, ground_alt, open) = (ctx.frame, ctx.ground_alt, ctx.open);
     let in_file = |e: senloc_sim::route::RouteError| perr(Some(path), e.line, e.message);
     if senloc_io::track::detect_format(text) == TrackFormat::Gpx {
         let Some(frame) = frame else {
@@ -391,6 +399,9 @@ pub fn parse_route(
                 "a GPX route is on the earth; give the WGS84 origin of the local frame",
             ));
         };
+        if !text.contains("<time") {
+            return untimed_gpx(text, path, frame, ground_alt, ctx.speed);
+        }
         let file = senloc_io::track::parse_track_file(text, path, Some(TrackFormat::Gpx))
             .map_err(|e| perr(None, None, e.to_string()))?;
         let passes = file
@@ -437,14 +448,179 @@ pub fn parse_route(
 }
 
 /// Reads a route file (see [`parse_route`]).
-pub fn read_route(
-    path: &Path,
-    frame: Option<&LocalFrame>,
-    ground_alt: f64,
-    open: Option<&OpenLegs>,
-) -> Result<Route, PlanError> {
+pub fn read_route(path: &Path, ctx: &RouteContext<'_>) -> Result<Route, PlanError> {
     let text = senloc_io::read_text(path).map_err(|e| perr(None, None, e.to_string()))?;
-    parse_route(&text, path, frame, ground_alt, open)
+    parse_route(&text, path, ctx)
+}
+
+/// A GPX of planned points without times: each `rte` (its `rtept`s) and each `trk` (its
+/// `trkpt`s) a pass flown at `speed`, heights from `ele` above `ground_alt` (0 without).
+fn untimed_gpx(
+    text: &str,
+    path: &Path,
+    frame: &LocalFrame,
+    ground_alt: f64,
+    speed: Option<f64>,
+) -> Result<Route, PlanError> {
+    use quick_xml::events::Event;
+    let line_at = |pos: u64| {
+        let pos = usize::try_from(pos).unwrap_or(usize::MAX).min(text.len());
+        1 + text.as_bytes()[..pos]
+            .iter()
+            .filter(|&&b| b == b'\n')
+            .count()
+    };
+    let mut reader = quick_xml::Reader::from_str(text);
+    // (name, first line, points (lat, lon, ele, line))
+    type Pass = (Option<String>, usize, Vec<(f64, f64, Option<f64>, usize)>);
+    let mut passes: Vec<Pass> = Vec::new();
+    let mut stack: Vec<Vec<u8>> = Vec::new();
+    let mut current: Option<Pass> = None;
+    let mut point: Option<(f64, f64, Option<f64>, usize)> = None;
+    let mut total = 0usize;
+    loop {
+        let pos = reader.buffer_position();
+        let ev = reader.read_event().map_err(|e| {
+            perr(
+                Some(path),
+                Some(line_at(reader.error_position())),
+                e.to_string(),
+            )
+        })?;
+        let line = line_at(pos);
+        match ev {
+            Event::Start(ref e) | Event::Empty(ref e) => {
+                let name = e.local_name().as_ref().to_vec();
+                let parent = stack.last().map(Vec::as_slice);
+                match (parent, name.as_slice()) {
+                    (Some(b"gpx"), b"rte" | b"trk") => current = Some((None, line, Vec::new())),
+                    (Some(b"rte"), b"rtept") | (Some(b"trkseg"), b"trkpt") => {
+                        let mut ll = [None, None];
+                        for a in e.attributes().with_checks(false) {
+                            let a = a.map_err(|x| perr(Some(path), Some(line), x.to_string()))?;
+                            let k = match a.key.local_name().as_ref() {
+                                b"lat" => 0,
+                                b"lon" => 1,
+                                _ => continue,
+                            };
+                            ll[k] = std::str::from_utf8(&a.value)
+                                .ok()
+                                .and_then(|v| v.trim().parse::<f64>().ok());
+                        }
+                        let (Some(lat), Some(lon)) = (ll[0], ll[1]) else {
+                            return Err(perr(
+                                Some(path),
+                                Some(line),
+                                "a point needs numeric lat and lon attributes",
+                            ));
+                        };
+                        senloc_io::geo::check_geodetic(lat, lon, 0.0)
+                            .map_err(|x| perr(Some(path), Some(line), x.to_string()))?;
+                        total += 1;
+                        if total > senloc_sim::route::MAX_WAYPOINTS {
+                            return Err(perr(
+                                Some(path),
+                                Some(line),
+                                format!("over {} points", senloc_sim::route::MAX_WAYPOINTS),
+                            ));
+                        }
+                        point = Some((lat, lon, None, line));
+                    }
+                    _ => {}
+                }
+                if matches!(ev, Event::Start(_)) {
+                    if stack.len() >= 64 {
+                        return Err(perr(Some(path), Some(line), "XML nested too deeply"));
+                    }
+                    stack.push(name);
+                } else if let Some(p) = point.take() {
+                    if let Some(c) = current.as_mut() {
+                        c.2.push(p);
+                    }
+                }
+            }
+            Event::Text(t) => {
+                let inside = stack.last().map(Vec::as_slice);
+                if let (Some(b"ele"), Some(p)) = (inside, point.as_mut()) {
+                    let v = t
+                        .xml10_content()
+                        .map_err(|x| perr(Some(path), Some(line), x.to_string()))?;
+                    p.2 = Some(v.trim().parse::<f64>().map_err(|_| {
+                        perr(
+                            Some(path),
+                            Some(line),
+                            format!("ele {:?} is not a number", v.trim()),
+                        )
+                    })?);
+                } else if let (Some(b"name"), Some(c)) = (inside, current.as_mut()) {
+                    if stack.len() == 3 && c.0.is_none() {
+                        let v = t
+                            .xml10_content()
+                            .map_err(|x| perr(Some(path), Some(line), x.to_string()))?;
+                        c.0 = Some(v.trim().to_string());
+                    }
+                }
+            }
+            Event::End(_) => {
+                let name = stack.pop().unwrap_or_default();
+                match name.as_slice() {
+                    b"rtept" | b"trkpt" => {
+                        if let (Some(p), Some(c)) = (point.take(), current.as_mut()) {
+                            c.2.push(p);
+                        }
+                    }
+                    b"rte" | b"trk" if stack.len() == 1 => {
+                        if let Some(c) = current.take() {
+                            if !c.2.is_empty() {
+                                passes.push(c);
+                            }
+                        }
+                    }
+                    _ => {}
+                }
+            }
+            Event::Eof => break,
+            _ => {}
+        }
+    }
+    if passes.is_empty() {
+        return Err(perr(
+            Some(path),
+            None,
+            "the GPX has no route or track with points",
+        ));
+    }
+    let Some(v) = speed.filter(|v| v.is_finite() && *v > 0.0) else {
+        return Err(perr(
+            Some(path),
+            None,
+            "the GPX's points have no times; give the speed the route is flown at",
+        ));
+    };
+    let mut out = Vec::with_capacity(passes.len());
+    for (i, (name, line, pts)) in passes.into_iter().enumerate() {
+        let mut t = 0.0;
+        let mut samples: Vec<TrackSample> = Vec::with_capacity(pts.len());
+        for (lat, lon, ele, _) in pts {
+            let [x, y] = frame.ground_xy(lat, lon);
+            let z = ele.map_or(0.0, |e| e - ground_alt);
+            if let Some(q) = samples.last() {
+                let d = ((x - q.x).powi(2) + (y - q.y).powi(2) + (z - q.z).powi(2)).sqrt();
+                if d == 0.0 {
+                    // A point repeated: the route does not move there.
+                    continue;
+                }
+                t += d / v;
+            }
+            samples.push(TrackSample { t, x, y, z });
+        }
+        out.push((
+            name.unwrap_or_else(|| format!("route{}", i + 1)),
+            line,
+            samples,
+        ));
+    }
+    Route::from_samples(out).map_err(|e| perr(Some(path), e.line, e.message))
 }
 
 /// The points a plan evaluates.

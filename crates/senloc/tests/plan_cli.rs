@@ -403,6 +403,32 @@ fn a_gpx_route_is_planned_on_the_earth() {
     assert_eq!(j["route"]["passes"][0]["duration_s"], 300.0);
     let gj: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("plan.geojson")).unwrap()).unwrap();
+    // Planned points without times: a route flown at --speed.
+    let rte = dir.path().join("planned.gpx");
+    std::fs::write(
+        &rte,
+        r#"<?xml version="1.0"?><gpx version="1.1" creator="test"><rte><name>R</name>
+<rtept lat="45.000" lon="7.000"><ele>120</ele></rtept>
+<rtept lat="45.000" lon="7.020"><ele>120</ele></rtept></rte></gpx>"#,
+    )
+    .unwrap();
+    let out2 = dir.path().join("out2");
+    let mut v = args(true);
+    v[2] = s(&rte).into();
+    let k = v.iter().position(|x| x == s(&out)).unwrap();
+    v[k] = s(&out2).into();
+    let o = run(v.clone());
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--speed"), "{}", stderr(&o));
+    v.extend(["--speed".into(), "10".into()]);
+    let o = run(v);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let j2 = summary(&out2);
+    assert_eq!(j2["route"]["passes"][0]["id"], "R");
+    // 0.02 degree of longitude at 45 N is 1576.6 m: 157.7 s at 10 m/s.
+    let d = j2["route"]["passes"][0]["duration_s"].as_f64().unwrap();
+    assert!((d - 157.66).abs() < 0.1, "{d}");
+
     // Cells in lon/lat inside the box asked for.
     let c = &gj["features"][0]["geometry"]["coordinates"][0][0];
     let (lon, lat) = (c[0].as_f64().unwrap(), c[1].as_f64().unwrap());

@@ -58,6 +58,10 @@ pub(crate) struct PlanArgs {
     /// lon/lat, and so are the outputs.
     #[arg(long, allow_hyphen_values = true, value_parser = parse_origin, value_name = "LAT,LON")]
     pub origin: Option<(f64, f64)>,
+    /// The speed (m/s) a GPX route whose points have no times (planned rtept or trkpt) is
+    /// flown at.
+    #[arg(long)]
+    pub speed: Option<f64>,
     /// The sensors' ground altitude (m) that a GPX route's elevations are measured from.
     #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub ground_alt: f64,
@@ -133,9 +137,17 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
         area: bounds,
         range: field_for_open.range_m,
     };
-    let route = app::read_route(&a.route, frame, a.ground_alt, Some(&open)).map_err(|e| {
+    let ctx = app::RouteContext {
+        frame,
+        ground_alt: a.ground_alt,
+        open: Some(&open),
+        speed: a.speed,
+    };
+    let route = app::read_route(&a.route, &ctx).map_err(|e| {
         let hint = if e.message.contains("WGS84 origin") {
             " (--origin LAT,LON)"
+        } else if e.message.contains("give the speed") {
+            " (--speed M/S)"
         } else {
             ""
         };
