@@ -79,26 +79,44 @@ fn the_plan_is_the_core_bound_on_the_simulated_reports() {
         1,
     )
     .unwrap();
+    let mut known = rules(sigma);
+    known.bias_known = true;
+    let pred_known = predict(&SampledRoute::new(&route, &known).unwrap(), &POINTS);
     let tracks = sim.locator_tracks();
     for (i, data) in sim.all_sensor_data(&tracks).iter().enumerate() {
         let n: usize = data.passes.iter().map(|p| p.reports.len()).sum();
         assert_eq!(n as u32, pred[i].reports, "sensor {i}: reports");
-        let b = crlb(
-            data,
-            POINTS[i][0],
-            POINTS[i][1],
-            sigma,
-            sim.locator.sound_speed,
-            false,
-        )
-        .unwrap();
-        let rel = (pred[i].rmse / b.rmse - 1.0).abs();
-        assert!(
-            rel < 1e-6,
-            "sensor {i}: plan {} vs crlb {}",
-            pred[i].rmse,
-            b.rmse
-        );
+        for (p, bias_known) in [(&pred[i], false), (&pred_known[i], true)] {
+            let b = crlb(
+                data,
+                POINTS[i][0],
+                POINTS[i][1],
+                sigma,
+                sim.locator.sound_speed,
+                bias_known,
+            )
+            .unwrap();
+            let rel = (p.rmse / b.rmse - 1.0).abs();
+            assert!(
+                rel < 1e-6,
+                "sensor {i}, bias known {bias_known}: plan {} vs crlb {}",
+                p.rmse,
+                b.rmse
+            );
+            let c = p.cov.unwrap();
+            for (a, e) in [
+                (c[0][0], b.cov_xy[0][0]),
+                (c[0][1], b.cov_xy[0][1]),
+                (c[1][1], b.cov_xy[1][1]),
+            ] {
+                assert!(
+                    (a - e).abs() < 1e-6 * b.rmse * b.rmse,
+                    "sensor {i}: cov {a} vs {e}"
+                );
+            }
+        }
+        // Knowing the bias never hurts.
+        assert!(pred_known[i].r95 <= pred[i].r95);
     }
 }
 
