@@ -933,6 +933,7 @@ pub fn summary_json(
             "sound_speed_mps": rules.sound_speed,
             "bin_width_deg": rules.bin_width.to_degrees(),
             "bias_known": rules.bias_known,
+            "track_sigma_m": rules.track_sigma,
             "noise": noise,
         },
     });

@@ -58,6 +58,9 @@ pub struct PlanRules {
     /// The width of a bearing bin (radians).
     pub bin_width: f64,
     pub bias_known: bool,
+    /// The track's GPS error (m per axis, common to a pass), carried into the bound; 0 for
+    /// none.
+    pub track_sigma: f64,
 }
 
 impl PlanRules {
@@ -76,6 +79,7 @@ impl PlanRules {
             },
             bin_width: std::f64::consts::TAU / field.bins as f64,
             bias_known,
+            track_sigma: 0.0,
         }
     }
 
@@ -96,6 +100,9 @@ impl PlanRules {
         }
         if s == 0.0 && self.bin_width == 0.0 {
             return Err("with no bearing noise and no bins the bound is zero everywhere".into());
+        }
+        if !(self.track_sigma.is_finite() && self.track_sigma >= 0.0) {
+            return Err("the track's GPS error must be a number of at least 0".into());
         }
         if self.max_reports == 0 {
             return Err("at least one report per pass must be kept".into());
@@ -187,18 +194,26 @@ impl SampledRoute {
 pub struct PointInfo {
     /// Upper triangle of the symmetric 3x3: xx, xy, xb, yy, yb, bb.
     pub f: [f64; 6],
+    /// The track's GPS error carried: `sum_k sigma_k^2 M_k M_k^T` over the passes, `M_k`
+    /// the pass's `sum_i h_i h_i,xy^T / s_i^2` (how a common shift of its track moves the
+    /// information, as [`senloc_core::bound::Information`] has it), upper triangle as `f`.
+    pub g: [f64; 6],
     pub reports: u32,
 }
 
 impl PointInfo {
     /// The information of two independent sets of reports on one sensor.
     pub fn plus(&self, o: &PointInfo) -> PointInfo {
-        let mut f = self.f;
+        let (mut f, mut g) = (self.f, self.g);
         for (a, b) in f.iter_mut().zip(o.f) {
+            *a += b;
+        }
+        for (a, b) in g.iter_mut().zip(o.g) {
             *a += b;
         }
         PointInfo {
             f,
+            g,
             reports: self.reports + o.reports,
         }
     }
@@ -219,7 +234,36 @@ impl PointInfo {
         if !det.is_finite() || det <= 1e-12 * (a * d).abs() {
             return None;
         }
-        Some([[d / det, -b / det], [-b / det, a / det]])
+        let p = [[d / det, -b / det], [-b / det, a / det]];
+        if self.g.iter().all(|v| *v == 0.0) {
+            return Some(p);
+        }
+        // The rows of F^-1 for x and y, [S^-1 | -S^-1 c / bb] (zero bias column with the
+        // bias known), then the carried error R G R^T, as the core bound adds it.
+        let r3 = if bias_known {
+            [0.0, 0.0]
+        } else {
+            [
+                -(p[0][0] * xb + p[0][1] * yb) / bb,
+                -(p[1][0] * xb + p[1][1] * yb) / bb,
+            ]
+        };
+        let r = [[p[0][0], p[0][1], r3[0]], [p[1][0], p[1][1], r3[1]]];
+        let [gxx, gxy, gxb, gyy, gyb, gbb] = self.g;
+        let gm = [[gxx, gxy, gxb], [gxy, gyy, gyb], [gxb, gyb, gbb]];
+        let mut c = p;
+        for i in 0..2 {
+            for j in 0..2 {
+                let mut v = 0.0;
+                for (a, ga) in gm.iter().enumerate() {
+                    for (b, gab) in ga.iter().enumerate() {
+                        v += r[i][a] * gab * r[j][b];
+                    }
+                }
+                c[i][j] += v;
+            }
+        }
+        Some(c)
     }
 }
 
@@ -246,6 +290,8 @@ pub fn point_info(route: &SampledRoute, x: f64, y: f64) -> PointInfo {
         let n = ps.tau.len();
         let mut k = 0usize;
         let mut got = 0usize;
+        // The pass's M (rows x, y, bias; columns x, y).
+        let mut m = [[0.0; 2]; 3];
         while k < n {
             let p = ps.pos[k];
             let (dx, dy, dz) = (p[0] - x, p[1] - y, p[2]);
@@ -285,6 +331,10 @@ pub fn point_info(route: &SampledRoute, x: f64, y: f64) -> PointInfo {
                 f[3] += w * by * by;
                 f[4] += w * by;
                 f[5] += w;
+                for (row, h) in m.iter_mut().zip([bx, by, 1.0]) {
+                    row[0] += w * h * bx;
+                    row[1] += w * h * by;
+                }
             }
             info.reports += 1;
             got += 1;
@@ -298,6 +348,17 @@ pub fn point_info(route: &SampledRoute, x: f64, y: f64) -> PointInfo {
                 j += 1;
             }
             k = j;
+        }
+        if r.track_sigma > 0.0 {
+            let s2 = r.track_sigma * r.track_sigma;
+            let dot = |a: usize, b: usize| s2 * (m[a][0] * m[b][0] + m[a][1] * m[b][1]);
+            let g = &mut info.g;
+            g[0] += dot(0, 0);
+            g[1] += dot(0, 1);
+            g[2] += dot(0, 2);
+            g[3] += dot(1, 1);
+            g[4] += dot(1, 2);
+            g[5] += dot(2, 2);
         }
     }
     info

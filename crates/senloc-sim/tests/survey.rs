@@ -190,3 +190,50 @@ fn the_plan_matches_monte_carlo_of_the_ml_locator() {
         assert!((ratio - 1.0).abs() < 0.10, "sensor {i}: ratio {ratio}");
     }
 }
+
+#[test]
+fn the_track_error_is_carried_as_the_core_bound_carries_it() {
+    use senloc_core::bound::{BoundModel, crlb_with};
+    let sigma = 0.5f64.to_radians();
+    let route = Route::from_toml_str(ROUTE, None).unwrap();
+    let sim = simulate_route(
+        &route,
+        &sensors(&POINTS),
+        &field(),
+        RouteNoise::Constant(sigma),
+        0.0,
+        1,
+    )
+    .unwrap();
+    let tracks = sim.locator_tracks();
+    let data = sim.all_sensor_data(&tracks);
+    for bias_known in [false, true] {
+        let mut r = rules(sigma);
+        r.bias_known = bias_known;
+        r.track_sigma = 3.0;
+        let pred = predict(&SampledRoute::new(&route, &r).unwrap(), &POINTS);
+        r.track_sigma = 0.0;
+        let clean = predict(&SampledRoute::new(&route, &r).unwrap(), &POINTS);
+        for (i, d) in data.iter().enumerate() {
+            let m = BoundModel {
+                track_sigma: Some(3.0),
+                ..BoundModel::still(sim.locator.sound_speed, bias_known)
+            };
+            let b = crlb_with(d, POINTS[i][0], POINTS[i][1], sigma, &m).unwrap();
+            let c = pred[i].cov.unwrap();
+            for (a, e) in [
+                (c[0][0], b.cov_xy[0][0]),
+                (c[0][1], b.cov_xy[0][1]),
+                (c[1][1], b.cov_xy[1][1]),
+            ] {
+                assert!(
+                    (a - e).abs() < 1e-6 * b.rmse * b.rmse,
+                    "sensor {i}, bias known {bias_known}: cov {a} vs {e}"
+                );
+            }
+            // Two passes with independent 3 m offsets: the answer carries them, so the
+            // error is at least a few metres whatever the bearings.
+            assert!(pred[i].rmse > clean[i].rmse);
+        }
+    }
+}

@@ -38,6 +38,10 @@ pub(crate) struct PlanArgs {
     /// Whether the locator will know each sensor's compass bias.
     #[arg(long, value_enum, default_value_t = BiasArg::Unknown)]
     pub bias: BiasArg,
+    /// The GPS error of the target's track (m per axis, common to a pass), carried into
+    /// the prediction: it does not average out over the reports.
+    #[arg(long, default_value_t = 0.0)]
+    pub track_sigma: f64,
     /// Grid spacing (m) over a box or polygons.
     #[arg(long, default_value_t = 50.0)]
     pub grid: f64,
@@ -94,6 +98,12 @@ fn is_box(s: &str) -> bool {
 }
 
 pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
+    if !(a.track_sigma.is_finite() && (0.0..=1000.0).contains(&a.track_sigma)) {
+        return Err(Failure::Data(anyhow!(
+            "--track-sigma {}: expected metres from 0 to 1000",
+            a.track_sigma
+        )));
+    }
     for (flag, v) in [("--grid", a.grid), ("--target-error", a.target_error)] {
         if !(v.is_finite() && v > 0.0) {
             return Err(Failure::Data(anyhow!(
@@ -167,7 +177,10 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
         None if noise.k > 0.0 => None,
         None => Some(1f64.to_radians()),
     };
-    let rules = PlanRules::of(&field, &noise, sigma, a.bias == BiasArg::Known);
+    let rules = PlanRules {
+        track_sigma: a.track_sigma,
+        ..PlanRules::of(&field, &noise, sigma, a.bias == BiasArg::Known)
+    };
     let grid = app::grid(&area, a.grid).map_err(|m| Failure::Data(anyhow!("--area: {m}")))?;
 
     let outcome = app::plan(&route, &rules, grid.clone(), a.target_error)
