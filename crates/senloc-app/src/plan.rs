@@ -915,6 +915,9 @@ pub fn summary_json(
         survey::PlanNoise::SqrtRange(s) => {
             json!({"model": "sqrt_range", "sigma0_deg": s.to_degrees()})
         }
+        survey::PlanNoise::Elevation(s) => {
+            json!({"model": "elevation", "sigma_deg": s.to_degrees()})
+        }
     };
     let mut v = json!({
         "plan": plan_summary(before),
@@ -934,6 +937,7 @@ pub fn summary_json(
             "bin_width_deg": rules.bin_width.to_degrees(),
             "bias_known": rules.bias_known,
             "track_sigma_m": rules.track_sigma,
+            "sensor_height_m": rules.sensor_height,
             "noise": noise,
         },
     });

@@ -26,6 +26,10 @@ use std::sync::OnceLock;
 use crate::route::{Route, RoutePass};
 use crate::scenario::{Field, Noise};
 
+/// The cosine of the steepest elevation the elevation noise model follows (80 degrees), as
+/// the core's model caps it.
+const MIN_COS_ELEVATION: f64 = 0.173_648_177_666_930_33;
+
 /// The most grid points a plan may evaluate (about 100 bytes each while it runs).
 pub const MAX_POINTS: usize = 10_000_000;
 
@@ -40,6 +44,9 @@ pub enum PlanNoise {
     /// `sigma0 * sqrt(D + 1)` radians, D the 3-D distance at emission (m): the report's
     /// range model, `sigma0 = XK / sqrt(SNCPA)`.
     SqrtRange(f64),
+    /// `sigma / cos(elevation)` radians, the elevation capped at 80 degrees: an
+    /// azimuth-only sensor hearing a source above it (the core's `NoiseModel::Elevation`).
+    Elevation(f64),
 }
 
 /// The sensors' reporting rules and what the locator knows.
@@ -61,6 +68,8 @@ pub struct PlanRules {
     /// The track's GPS error (m per axis, common to a pass), carried into the bound; 0 for
     /// none.
     pub track_sigma: f64,
+    /// The sensors' height above the ground plane the route's z is measured from (m).
+    pub sensor_height: f64,
 }
 
 impl PlanRules {
@@ -80,6 +89,7 @@ impl PlanRules {
             bin_width: std::f64::consts::TAU / field.bins as f64,
             bias_known,
             track_sigma: 0.0,
+            sensor_height: 0.0,
         }
     }
 
@@ -93,8 +103,11 @@ impl PlanRules {
             );
         }
         let s = match self.noise {
-            PlanNoise::Constant(s) | PlanNoise::SqrtRange(s) => s,
+            PlanNoise::Constant(s) | PlanNoise::SqrtRange(s) | PlanNoise::Elevation(s) => s,
         };
+        if !self.sensor_height.is_finite() {
+            return Err("the sensors' height must be a finite number".into());
+        }
         if !(s.is_finite() && s >= 0.0 && self.bin_width.is_finite() && self.bin_width >= 0.0) {
             return Err("the bearing noise must be a number of at least 0".into());
         }
@@ -294,7 +307,7 @@ pub fn point_info(route: &SampledRoute, x: f64, y: f64) -> PointInfo {
         let mut m = [[0.0; 2]; 3];
         while k < n {
             let p = ps.pos[k];
-            let (dx, dy, dz) = (p[0] - x, p[1] - y, p[2]);
+            let (dx, dy, dz) = (p[0] - x, p[1] - y, p[2] - r.sensor_height);
             let d = (dx * dx + dy * dy + dz * dz).sqrt();
             if d >= r.range {
                 // Out of range: the target needs at least this many looks to come in.
@@ -322,6 +335,7 @@ pub fn point_info(route: &SampledRoute, x: f64, y: f64) -> PointInfo {
                 let s = match r.noise {
                     PlanNoise::Constant(s) => s,
                     PlanNoise::SqrtRange(s0) => s0 * (d + 1.0).sqrt(),
+                    PlanNoise::Elevation(s) => s / (rho2.sqrt() / d).max(MIN_COS_ELEVATION),
                 };
                 let w = 1.0 / (s * s + bin_var);
                 let f = &mut info.f;

@@ -237,3 +237,79 @@ fn the_track_error_is_carried_as_the_core_bound_carries_it() {
         }
     }
 }
+
+#[test]
+fn a_raised_sensor_and_the_elevation_noise_follow_the_core_bound() {
+    use senloc_core::angle::bearing;
+    use senloc_core::bound::{BoundModel, crlb_with};
+    use senloc_core::ml::{Medium, NoiseModel};
+    use senloc_core::{Observation, SensorData, TargetPass, Track, Trajectory};
+    // Every look reports (a report a second, no range limit, no cap), so the reports are
+    // known here without the planner: the look times, received after the 3-D delay from a
+    // sensor 30 m up.
+    let sigma = 1f64.to_radians();
+    let h = 30.0;
+    let route = Route::from_toml_str(ROUTE, None).unwrap();
+    let mut r = rules(sigma);
+    r.range = 1e6;
+    r.delta = 1.0;
+    r.interval = 1.0;
+    r.max_reports = 100_000;
+    r.sensor_height = h;
+    r.noise = PlanNoise::Elevation(sigma);
+    let pred = predict(&SampledRoute::new(&route, &r).unwrap(), &POINTS);
+    let c = r.sound_speed;
+    let tracks: Vec<Track> = route
+        .passes
+        .iter()
+        .map(|p| Track::Sampled(p.track.clone()))
+        .collect();
+    for (i, [sx, sy]) in POINTS.iter().copied().enumerate() {
+        let passes = route
+            .passes
+            .iter()
+            .zip(&tracks)
+            .map(|(p, tr)| {
+                let end = p.track.samples().last().unwrap().t;
+                let obs: Vec<Observation> = (0..=end.floor() as usize)
+                    .map(|k| {
+                        let tau = k as f64;
+                        let q = tr.position(tau);
+                        let d =
+                            ((q[0] - sx).powi(2) + (q[1] - sy).powi(2) + (q[2] - h).powi(2)).sqrt();
+                        Observation::new(tau + d / c, bearing(sx, sy, q[0], q[1]))
+                    })
+                    .collect();
+                TargetPass {
+                    target: "t",
+                    track: tr,
+                    reports: obs.into(),
+                }
+            })
+            .collect();
+        let data = SensorData {
+            sensor: "s",
+            passes,
+        };
+        let m = BoundModel {
+            medium: Medium {
+                sensor_z: h,
+                ..Medium::still(c)
+            },
+            noise: NoiseModel::Elevation,
+            ..BoundModel::still(c, false)
+        };
+        let b = crlb_with(&data, sx, sy, sigma, &m).unwrap();
+        let p = pred[i].cov.unwrap();
+        for (a, e) in [
+            (p[0][0], b.cov_xy[0][0]),
+            (p[0][1], b.cov_xy[0][1]),
+            (p[1][1], b.cov_xy[1][1]),
+        ] {
+            assert!(
+                (a - e).abs() < 1e-6 * b.rmse * b.rmse,
+                "sensor {i}: cov {a} vs {e}"
+            );
+        }
+    }
+}

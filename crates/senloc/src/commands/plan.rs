@@ -9,7 +9,7 @@ use senloc_app::plan::{self as app, Area, PlanOutcome};
 use senloc_io::geo::LocalFrame;
 use senloc_plot::{HeatMap, heat_map};
 use senloc_sim::route::{OpenLegs, Route, RouteNoise, simulate_route};
-use senloc_sim::survey::{PlanRules, SuggestOptions, Suggestion, suggest};
+use senloc_sim::survey::{PlanNoise, PlanRules, SuggestOptions, Suggestion, suggest};
 use senloc_sim::{Field, Noise, Scenario, SensorSpec};
 use std::path::{Path, PathBuf};
 
@@ -42,6 +42,15 @@ pub(crate) struct PlanArgs {
     /// the prediction: it does not average out over the reports.
     #[arg(long, default_value_t = 0.0)]
     pub track_sigma: f64,
+    /// The sensors' height (m) above the ground plane the route's heights are measured
+    /// from.
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
+    pub sensor_height: f64,
+    /// The bearing noise grows as 1 / cos(elevation) (capped at 80 degrees): an
+    /// azimuth-only sensor hearing an aircraft above it; --sigma (default 1 degree) is the
+    /// noise at the horizon.
+    #[arg(long)]
+    pub elevation_noise: bool,
     /// Grid spacing (m) over a box or polygons.
     #[arg(long, default_value_t = 50.0)]
     pub grid: f64,
@@ -177,10 +186,27 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
         None if noise.k > 0.0 => None,
         None => Some(1f64.to_radians()),
     };
-    let rules = PlanRules {
+    if !(a.sensor_height.is_finite() && a.sensor_height.abs() <= 1e4) {
+        return Err(Failure::Data(anyhow!(
+            "--sensor-height {}: expected metres within 10 km",
+            a.sensor_height
+        )));
+    }
+    let sigma = if a.elevation_noise {
+        Some(sigma.unwrap_or_else(|| a.sigma.unwrap_or(1.0).to_radians()))
+    } else {
+        sigma
+    };
+    let mut rules = PlanRules {
         track_sigma: a.track_sigma,
+        sensor_height: a.sensor_height,
         ..PlanRules::of(&field, &noise, sigma, a.bias == BiasArg::Known)
     };
+    if a.elevation_noise {
+        if let PlanNoise::Constant(s) = rules.noise {
+            rules.noise = PlanNoise::Elevation(s);
+        }
+    }
     let grid = app::grid(&area, a.grid).map_err(|m| Failure::Data(anyhow!("--area: {m}")))?;
 
     let outcome = app::plan(&route, &rules, grid.clone(), a.target_error)
