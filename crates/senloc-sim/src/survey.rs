@@ -532,6 +532,11 @@ pub struct SuggestOptions {
 }
 
 impl SuggestOptions {
+    /// The candidates [`suggest`] evaluates: the grid, then 24 around its best.
+    pub fn candidates(&self) -> usize {
+        self.heights_m.len() * self.directions_deg.len() * self.offsets_m.len() + 24
+    }
+
     /// The default search: every 15 degrees, 11 offsets across the area and its range
     /// margin, and for an aircraft (`z > 0`) half, the same and twice the first leg's
     /// height.
@@ -637,6 +642,7 @@ pub fn suggest(
     points: &[[f64; 2]],
     opts: &SuggestOptions,
     search_points: usize,
+    tick: &dyn Fn(),
 ) -> Result<Suggestion, String> {
     let base = SampledRoute::new(first, rules)?;
     let stride = points.len().div_ceil(search_points.max(1)).max(1);
@@ -666,6 +672,7 @@ pub fn suggest(
             for &o in &opts.offsets_m {
                 let w = eval(d, o, z)?;
                 tried += 1;
+                tick();
                 consider(w, d, o, z, &mut best);
             }
         }
@@ -696,6 +703,7 @@ pub fn suggest(
                 );
                 let w = eval(d, o, z0)?;
                 tried += 1;
+                tick();
                 consider(w, d, o, z0, &mut best);
             }
         }

@@ -387,8 +387,10 @@ fn run_suggest(
         noise: None,
     };
     let opts = SuggestOptions::around(bounds, first, rules.range);
-    let s = suggest(&first_only, rules, &grid.points, &opts, 2500)
+    let pb = super::bench::progress(opts.candidates() as u64, "second legs");
+    let s = suggest(&first_only, rules, &grid.points, &opts, 2500, &|| pb.inc(1))
         .map_err(|m| Failure::Data(anyhow!("--suggest: {m}")))?;
+    pb.finish_and_clear();
     let after = app::plan_with(&first_only, &s, rules, grid.clone(), a.target_error)
         .map_err(|m| Failure::Data(anyhow!("--suggest: {m}")))?;
     Ok((s, after))
