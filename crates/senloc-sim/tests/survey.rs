@@ -313,3 +313,22 @@ fn a_raised_sensor_and_the_elevation_noise_follow_the_core_bound() {
         }
     }
 }
+
+#[test]
+fn the_plan_does_not_depend_on_the_thread_count() {
+    let route = Route::from_toml_str(ROUTE, None).unwrap();
+    let s = SampledRoute::new(&route, &rules(1f64.to_radians())).unwrap();
+    let points: Vec<[f64; 2]> = (0..5000)
+        .map(|i| [f64::from(i % 100) * 40.0, f64::from(i / 100) * 40.0])
+        .collect();
+    let on = |n: usize| {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(n)
+            .build()
+            .unwrap()
+            .install(|| predict(&s, &points))
+    };
+    let one = on(1);
+    let three = on(3);
+    assert_eq!(one, three);
+}
