@@ -296,7 +296,9 @@ pub(crate) fn cli_hint(h: Hint) -> Option<String> {
             Hint::GiveBias => "--bias DEG gives it",
             Hint::RobustLoss => "--loss huber or --loss andrews",
             Hint::GiveSigma => "--sigma DEG, or a sigma column, gives the noise",
-            Hint::GiveClock => "--time-offset S gives a measured offset",
+            Hint::GiveClock => {
+                "--time-offset -S corrects a clock measured S seconds late (clock_offset_s = S)"
+            }
         }
         .to_string(),
     )

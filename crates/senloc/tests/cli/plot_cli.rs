@@ -1,23 +1,10 @@
 //! End-to-end tests of `senloc plot`: simulate, locate, plot; the files it writes and how it
 //! refuses a bad results file.
 
+use crate::util::{s, senloc, stderr};
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn senloc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_senloc"))
-        .args(args)
-        .output()
-        .expect("run senloc")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use std::process::Output;
 
 /// The appendix A field, simulated with seed 3 and located, in a fresh folder.
 struct Field {

@@ -1,16 +1,9 @@
 //! Simulate the appendix A fields noise-free and locate every sensor with the 1975 SPL.
 
+use crate::util::example as load;
 use senloc_core::angle::wrap_pi;
 use senloc_core::classic::locate_classic;
 use senloc_sim::{BiasSpec, Scenario, simulate};
-use std::path::PathBuf;
-
-fn load(name: &str) -> Scenario {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../examples")
-        .join(name);
-    Scenario::load(p).unwrap()
-}
 
 fn check(mut sc: Scenario, bias: BiasSpec, tol_m: f64) {
     sc.locate.bias = bias;

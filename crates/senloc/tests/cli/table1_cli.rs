@@ -1,14 +1,7 @@
 //! `senloc paper table1`, `senloc paper runs` and `senloc bench table1` end to end: output,
 //! files, exit codes.
 
-use std::process::{Command, Output};
-
-fn senloc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_senloc"))
-        .args(args)
-        .output()
-        .expect("run senloc")
-}
+use crate::util::senloc;
 
 fn text(b: &[u8]) -> String {
     String::from_utf8_lossy(b).into_owned()

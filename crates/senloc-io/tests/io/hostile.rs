@@ -6,6 +6,7 @@
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use crate::util::parse_reports;
 use proptest::prelude::*;
 use senloc_io::text::read_text_with_limit;
 use senloc_io::{InputError, LoadOptions, TrackFormat};
@@ -15,26 +16,32 @@ use senloc_io::{InputError, LoadOptions, TrackFormat};
 const SEEDS: &[(&str, &str)] = &[
     (
         "reports",
-        include_str!("../../../fuzz/seeds/reports/reports.csv"),
+        include_str!("../../../../fuzz/seeds/reports/reports.csv"),
     ),
     (
         "reports",
-        include_str!("../../../fuzz/seeds/reports/reports-utc.csv"),
+        include_str!("../../../../fuzz/seeds/reports/reports-utc.csv"),
     ),
     (
         "track_csv",
-        include_str!("../../../fuzz/seeds/track_csv/track.csv"),
+        include_str!("../../../../fuzz/seeds/track_csv/track.csv"),
     ),
     (
         "track_csv",
-        include_str!("../../../fuzz/seeds/track_csv/track-latlon.csv"),
+        include_str!("../../../../fuzz/seeds/track_csv/track-latlon.csv"),
     ),
-    ("gpx", include_str!("../../../fuzz/seeds/gpx/track.gpx")),
-    ("nmea", include_str!("../../../fuzz/seeds/nmea/track.nmea")),
-    ("truth", include_str!("../../../fuzz/seeds/truth/truth.csv")),
+    ("gpx", include_str!("../../../../fuzz/seeds/gpx/track.gpx")),
+    (
+        "nmea",
+        include_str!("../../../../fuzz/seeds/nmea/track.nmea"),
+    ),
+    (
+        "truth",
+        include_str!("../../../../fuzz/seeds/truth/truth.csv"),
+    ),
     (
         "observations",
-        include_str!("../../../fuzz/seeds/observations/observations.csv"),
+        include_str!("../../../../fuzz/seeds/observations/observations.csv"),
     ),
 ];
 
@@ -47,14 +54,6 @@ fn write(dir: &Path, name: &str, bytes: &[u8]) -> PathBuf {
 /// A local track CSV, through the reader of every track format.
 fn parse_track(text: &str, p: &Path) -> Result<senloc_io::TrackFile, InputError> {
     senloc_io::parse_track_file(text, p, Some(TrackFormat::Csv))
-}
-
-/// Reports as rows, the first bad row the error.
-fn parse_reports(text: &str, p: &Path) -> Result<Vec<senloc_io::ReportRow>, InputError> {
-    Ok(senloc_io::parse_reports_timed(text, p)?
-        .into_iter()
-        .map(|r| r.row)
-        .collect())
 }
 
 /// Every reader of senloc-io on one text; each gives a value or an error.

@@ -2,25 +2,12 @@
 //! field on the earth (GPX, NMEA, lat/lon CSV, UTC reports, lat/lon truth), `senloc locate`
 //! finds it from each format, and bad GPS input is refused with file, line and exit 2.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use crate::util::{examples, senloc, stderr, write};
+
+use std::path::Path;
+use std::process::Output;
 
 use geographiclib_rs::{Geodesic, InverseGeodesic};
-
-fn senloc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_senloc"))
-        .args(args)
-        .output()
-        .expect("run senloc")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn examples() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
-}
 
 const ORIGIN: &str = "45.07,7.68";
 const GROUND: &str = "250";
@@ -361,12 +348,6 @@ fn gis_output_of_local_tracks_needs_an_origin() {
     }
     let o = locate(dir.path(), "reports.csv", "track.csv", &["--rays"]);
     assert_eq!(o.status.code(), Some(2));
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_str().unwrap().to_string()
 }
 
 #[test]

@@ -1,22 +1,9 @@
 //! End-to-end tests of the `senloc` binary: exit codes, messages, the files it writes.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use crate::util::{examples, senloc, stderr, write};
 
-fn senloc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_senloc"))
-        .args(args)
-        .output()
-        .expect("run senloc")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn examples() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../examples")
-}
+use std::path::Path;
+use std::process::Output;
 
 /// Simulates the appendix A field into a fresh folder.
 fn simulated() -> tempfile::TempDir {
@@ -31,12 +18,6 @@ fn simulated() -> tempfile::TempDir {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     dir
-}
-
-fn write(dir: &Path, name: &str, text: &str) -> String {
-    let p = dir.join(name);
-    std::fs::write(&p, text).unwrap();
-    p.to_str().unwrap().to_string()
 }
 
 fn json_of(o: &Output) -> serde_json::Value {

@@ -3,7 +3,6 @@
 use approx::assert_abs_diff_eq;
 use senloc_core::angle::{bearing, wrap_pi};
 use senloc_core::classic::{BiasMode, ClassicOptions, Update, locate_classic};
-use senloc_core::propagation::emission_time_leg;
 use senloc_core::sound::speed_of_sound;
 use senloc_core::{Leg, Observation, SensorData, TargetPass, Track};
 
@@ -20,22 +19,16 @@ fn leg(course_deg: f64, x: f64, y: f64, z: f64) -> Leg {
     }
 }
 
-/// Exact reports, one every `dt` seconds of reception time, while within `range` (3-D).
+/// Exact reports, one every `dt` seconds of reception time, while within `range` (3-D);
+/// made by the test kit's bisection, not the library's closed form.
 fn exact_reports(l: &Leg, s: (f64, f64), bias: f64, t_end: f64, dt: f64) -> Vec<Observation> {
     let mut out = Vec::new();
     let mut t = 0.0;
     while t <= t_end {
-        let tau = emission_time_leg(l, [s.0, s.1, 0.0], t, C).unwrap();
-        let p = senloc_core::Trajectory::position(l, tau);
-        let d = ((p[0] - s.0).powi(2) + (p[1] - s.1).powi(2) + p[2].powi(2)).sqrt();
-        if tau >= 0.0 && d < 3000.0 {
-            out.push(Observation {
-                time: t,
-                bearing: bearing(s.0, s.1, p[0], p[1]) + bias,
-                weight: 1.0,
-                sigma: None,
-                snr: None,
-            });
+        let (d, p) = senloc_testkit::emission(l, [s.0, s.1, 0.0], t, C, [0.0, 0.0]);
+        let r = ((p[0] - s.0).powi(2) + (p[1] - s.1).powi(2) + p[2].powi(2)).sqrt();
+        if t - d >= 0.0 && r < 3000.0 {
+            out.push(Observation::new(t, bearing(s.0, s.1, p[0], p[1]) + bias));
         }
         t += dt;
     }

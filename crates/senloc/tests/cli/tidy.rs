@@ -2,12 +2,10 @@
 //! what each crate may depend on, what it may do, that every source file is on the code
 //! map and every module says what it is.
 
+use crate::util::root;
+
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 /// Every `.rs` file under `dir`, recursively.
 fn rust_files(dir: &Path) -> Vec<PathBuf> {
@@ -225,5 +223,31 @@ fn every_source_file_is_on_the_code_map() {
                 );
             }
         }
+    }
+}
+
+#[test]
+fn each_crate_has_one_test_binary() {
+    // Cargo makes a binary of every `tests/*.rs` and every `tests/*/main.rs`: one each
+    // links once, and helpers live in its `util` module instead of copies.
+    for krate in crates() {
+        let Ok(entries) = std::fs::read_dir(root().join("crates").join(&krate).join("tests"))
+        else {
+            continue;
+        };
+        let binaries: Vec<String> = entries
+            .flatten()
+            .map(|e| e.path())
+            .filter(|p| {
+                (p.is_file() && p.extension().is_some_and(|x| x == "rs"))
+                    || p.join("main.rs").is_file()
+            })
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        assert!(
+            binaries.len() <= 1,
+            "{krate} has {} test binaries ({binaries:?}): one, with modules",
+            binaries.len()
+        );
     }
 }

@@ -4,27 +4,14 @@
 //! the fixes RADIOTRK printed, Lenth's 1981 data, stations in latitude and longitude against
 //! GeographicLib, the antimeridian, and every output format, status and exit code.
 
+use crate::util::{json, senloc, stderr, stdout};
+
 use std::collections::HashMap;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::Output;
 
 use geographiclib_rs::{DirectGeodesic, Geodesic, InverseGeodesic};
 use serde_json::Value;
-
-fn senloc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_senloc"))
-        .args(args)
-        .output()
-        .expect("run senloc")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn stdout(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stdout).into_owned()
-}
 
 fn data(name: &str) -> String {
     let p: PathBuf = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../tests/data/fix");
@@ -35,10 +22,6 @@ fn fix(obs: &str, extra: &[&str]) -> Output {
     let mut a = vec!["fix", "--observations", obs];
     a.extend_from_slice(extra);
     senloc(&a)
-}
-
-fn json(o: &Output) -> Value {
-    serde_json::from_slice(&o.stdout).unwrap_or_else(|e| panic!("{e}: {}", stderr(o)))
 }
 
 /// Every group's status, by group, from the JSON.

@@ -4,16 +4,9 @@
 //! (10^7 steps a target whatever the sensors) would take hours where these take
 //! milliseconds; nothing here is timed.
 
+use crate::util::example;
 use senloc_sim::simulate::{MAX_LOOKS, MAX_REPORTS, MAX_STEPS, plan};
 use senloc_sim::{Scenario, SensorSpec, SimError, simulate};
-use std::path::PathBuf;
-
-fn example(name: &str) -> Scenario {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../examples")
-        .join(name);
-    Scenario::load(p).unwrap()
-}
 
 /// Appendix A with `n` more sensors on a grid of `spacing` metres, east of the track's
 /// start and north of it.

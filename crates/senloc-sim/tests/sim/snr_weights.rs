@@ -15,7 +15,7 @@ use senloc_core::bound::crlb;
 use senloc_core::ml::{MlOptions, locate_ml, predict};
 use senloc_core::{SensorData, Track};
 use senloc_sim::{Scenario, simulate};
-use std::path::PathBuf;
+use senloc_testkit::mean_se;
 
 const TRIALS: u64 = 2000;
 const SEED: u64 = 20_250_611;
@@ -23,8 +23,7 @@ const XK: f64 = 0.0005;
 const SN_CPA: f64 = 4.0;
 
 fn scenario() -> Scenario {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../examples/appendix-a.toml");
-    let mut sc = Scenario::load(p).unwrap();
+    let mut sc = crate::util::example("appendix-a.toml");
     sc.noise.k = XK;
     sc.noise.sn_cpa = SN_CPA;
     sc.noise.write_snr = true;
@@ -138,14 +137,6 @@ fn trial(sc: &Scenario, k: u64) -> Vec<Outcome> {
             }
         })
         .collect()
-}
-
-/// Mean and standard error of the mean.
-fn mean_se(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
 }
 
 #[test]

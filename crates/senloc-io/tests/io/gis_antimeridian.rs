@@ -2,20 +2,13 @@
 //! point at longitude 179.999 are cut into a MultiPolygon and a MultiLineString whose parts
 //! meet at 180 and -180 and together are the uncut shape.
 
+use crate::util::signed_area;
 use senloc_io::Ellipse95;
 use senloc_io::geo::LocalFrame;
 use senloc_io::gis::{
     ELLIPSE_VERTICES, GisLayers, GisLine, GisPoint, Properties, ellipse_ring, split_line,
     split_ring, write_layers_geojson, write_layers_kml,
 };
-
-/// Twice the signed area of a ring (about its first vertex): positive counter-clockwise.
-fn signed_area(ring: &[[f64; 2]]) -> f64 {
-    let [x0, y0] = ring[0];
-    ring.windows(2)
-        .map(|w| (w[0][0] - x0) * (w[1][1] - y0) - (w[1][0] - x0) * (w[0][1] - y0))
-        .sum()
-}
 
 /// The ring with longitudes unwrapped east of 0 (as the uncut shape is, on a map centred
 /// on 180).

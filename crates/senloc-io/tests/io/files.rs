@@ -2,19 +2,12 @@
 
 use std::path::Path;
 
+use crate::util::parse_reports;
 use senloc_core::{SampledTrack, Track, TrackSample, Trajectory};
 use senloc_io::{
     LoadOptions, ReportRow, SensorFailure, SensorResult, load, write_reports_csv,
     write_results_json, write_track_csv,
 };
-
-/// The reports of a text whose times are seconds, as rows.
-fn parse_reports(text: &str, p: &Path) -> Result<Vec<ReportRow>, senloc_io::InputError> {
-    Ok(senloc_io::parse_reports_timed(text, p)?
-        .into_iter()
-        .map(|r| r.row)
-        .collect())
-}
 
 /// The reports of a file whose times are seconds, as rows.
 fn read_reports(p: &Path) -> Result<Vec<ReportRow>, senloc_io::InputError> {

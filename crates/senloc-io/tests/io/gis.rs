@@ -2,6 +2,7 @@
 //! counter-clockwise closed exterior rings), KML with the kml crate; the ellipse checked
 //! against GeographicLib distances from the sensor.
 
+use crate::util::signed_area;
 use geographiclib_rs::{Geodesic, InverseGeodesic};
 use senloc_io::geo::LocalFrame;
 use senloc_io::gis::{ELLIPSE_VERTICES, GisInput, LocalRay, write_geojson, write_kml};
@@ -72,15 +73,6 @@ impl Fixture {
             meta: &self.meta,
         }
     }
-}
-
-/// Twice the signed area of a ring in (lon, lat), about its first vertex (against
-/// cancellation): positive when counter-clockwise.
-fn signed_area(ring: &[[f64; 2]]) -> f64 {
-    let [x0, y0] = ring[0];
-    ring.windows(2)
-        .map(|w| (w[0][0] - x0) * (w[1][1] - y0) - (w[1][0] - x0) * (w[0][1] - y0))
-        .sum()
 }
 
 #[test]

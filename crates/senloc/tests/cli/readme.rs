@@ -5,12 +5,10 @@
 //! at the end of a line for the rest of that line, so a transcript shows what matters
 //! without all of a long output.
 
+use crate::util::root;
+
 use std::path::{Path, PathBuf};
 use std::process::Command;
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
 
 /// A README transcript: its first line in README.md, and its commands with the output
 /// each should give.

@@ -1,17 +1,11 @@
 //! The simulator against SIMULATE/SENCHK's rules, on the appendix A field.
 
+use crate::util::example_path as example;
 use senloc_core::Trajectory;
 use senloc_core::angle::{bearing, wrap_pi};
 use senloc_core::propagation::emission_time_leg;
 use senloc_core::sound::speed_of_sound;
 use senloc_sim::{Scenario, SimReport, Simulation, real_legs, simulate};
-use std::path::PathBuf;
-
-fn example(name: &str) -> PathBuf {
-    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
-        .join("../../examples")
-        .join(name)
-}
 
 fn appendix_a() -> Scenario {
     Scenario::load(example("appendix-a.toml")).unwrap()

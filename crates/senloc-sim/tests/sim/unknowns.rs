@@ -2,10 +2,10 @@
 //! reports and the track, the track's GPS error, the sensor's height and the elevation
 //! noise model. Each by Monte Carlo against the Cramér–Rao bound of [`crlb_with`].
 //!
-//! The reports are made here, not by the library: the emission time by bisection on
-//! `|s - p(t - d) - w d| = c d` (no closed form of the library's), the bearing toward the
-//! wind-carried wavefront centre, so the locator's model is checked as well as its
-//! statistics. Seeded; tolerances from the Monte Carlo error of the trials themselves.
+//! The reports are made here, not by the library: the emission time by the test kit's
+//! bisection on `|s - p(t - d) - w d| = c d` (no closed form of the library's), the bearing
+//! toward the wind-carried wavefront centre, so the locator's model is checked as well as
+//! its statistics. Seeded; tolerances from the Monte Carlo error of the trials themselves.
 
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -14,9 +14,8 @@ use rayon::prelude::*;
 use senloc_core::bound::{BoundModel, crlb_with};
 use senloc_core::ml::{Medium, MlOptions, NoiseModel, locate_ml};
 use senloc_core::warning::Warning;
-use senloc_core::{
-    Leg, Observation, SampledTrack, SensorData, TargetPass, Track, TrackSample, Trajectory,
-};
+use senloc_core::{Observation, SampledTrack, SensorData, TargetPass, Track, TrackSample};
+use senloc_testkit::{leg, mean_se, share};
 
 const C: f64 = 340.0;
 
@@ -36,29 +35,9 @@ struct Truth {
     elevation_noise: bool,
 }
 
-/// Emission time by bisection: `f(d) = |s - p(t - d) - w d| - c d` falls from f(0) >= 0,
-/// strictly while the target moves subsonically through the air.
+/// Emission time by bisection (the test kit's, not the library's closed form).
 fn emission(track: &Track, s: [f64; 3], t: f64, w: [f64; 2]) -> (f64, [f64; 3]) {
-    let f = |d: f64| {
-        let p = track.position(t - d);
-        let a = [p[0] + w[0] * d, p[1] + w[1] * d, p[2]];
-        ((a[0] - s[0]).powi(2) + (a[1] - s[1]).powi(2) + (a[2] - s[2]).powi(2)).sqrt() - C * d
-    };
-    let (mut lo, mut hi) = (0.0, 1.0);
-    while f(hi) > 0.0 {
-        hi *= 2.0;
-    }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if f(mid) > 0.0 {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let d = 0.5 * (lo + hi);
-    let p = track.position(t - d);
-    (d, [p[0] + w[0] * d, p[1] + w[1] * d, p[2]])
+    senloc_testkit::emission(track, s, t, C, w)
 }
 
 /// Reports every `dt` s of track time in [t0, t1]: stamped on the sensor's clock, the
@@ -89,31 +68,6 @@ fn reports(
             Observation::new(t + tr.clock, theta + tr.bias + tr.sigma * scale * e)
         })
         .collect()
-}
-
-fn leg(course_deg: f64, speed: f64, through: [f64; 2], z: f64) -> Track {
-    Track::Leg(Leg {
-        course: course_deg.to_radians(),
-        speed,
-        x_ref: through[0],
-        y_ref: through[1],
-        t_ref: 0.0,
-        z,
-    })
-}
-
-/// Mean and standard error of the mean.
-fn mean_se(v: &[f64]) -> (f64, f64) {
-    let n = v.len() as f64;
-    let m = v.iter().sum::<f64>() / n;
-    let var = v.iter().map(|x| (x - m).powi(2)).sum::<f64>() / (n - 1.0);
-    (m, (var / n).sqrt())
-}
-
-/// The share of trials inside the 95% region, and its binomial standard error.
-fn share(hits: usize, n: usize) -> (f64, f64) {
-    let p = hits as f64 / n as f64;
-    (p, (p * (1.0 - p) / n as f64).sqrt())
 }
 
 /// Two legs at right angles and at different speeds: the clock offset moves the source

@@ -2,60 +2,26 @@
 //! every warning, the bound's closed forms.
 
 use approx::assert_abs_diff_eq;
-use senloc_core::angle::{bearing, wrap_pi};
+use senloc_core::angle::wrap_pi;
 use senloc_core::bound::crlb;
 use senloc_core::classic::BiasMode;
 use senloc_core::ml::{Loss, MlOptions, Warning, locate_ml};
 use senloc_core::propagation::emission_time;
-use senloc_core::{
-    Leg, Observation, SampledTrack, SensorData, TargetPass, Track, TrackSample, Trajectory,
-};
+use senloc_core::{Leg, Observation, SampledTrack, Track, TrackSample, Trajectory};
 
 const C: f64 = 340.504;
 
 fn leg(course_deg: f64, x: f64, y: f64, z: f64, speed: f64) -> Track {
-    Track::Leg(Leg {
-        course: course_deg.to_radians(),
-        speed,
-        x_ref: x,
-        y_ref: y,
-        t_ref: 0.0,
-        z,
-    })
+    senloc_testkit::leg(course_deg, speed, [x, y], z)
 }
 
-/// Exact reports at the given reception times (delay included).
+/// Exact reports at the given reception times (delay included; made by the test kit's
+/// bisection, not the library's closed form).
 fn exact(track: &Track, s: (f64, f64), bias: f64, times: &[f64], c: f64) -> Vec<Observation> {
-    times
-        .iter()
-        .map(|&t| {
-            let tau = emission_time(track, [s.0, s.1, 0.0], t, c).unwrap();
-            let p = track.position(tau);
-            Observation::new(t, bearing(s.0, s.1, p[0], p[1]) + bias)
-        })
-        .collect()
+    senloc_testkit::exact_reports(track, [s.0, s.1], bias, times, c)
 }
 
-fn data<'a>(track: &'a Track, reports: Vec<Observation>) -> SensorData<'a> {
-    SensorData {
-        sensor: "s",
-        passes: vec![TargetPass {
-            target: "t",
-            track,
-            reports: reports.into(),
-        }],
-    }
-}
-
-fn times(a: f64, b: f64, dt: f64) -> Vec<f64> {
-    let mut v = Vec::new();
-    let mut t = a;
-    while t <= b {
-        v.push(t);
-        t += dt;
-    }
-    v
-}
+use senloc_testkit::{one_pass as data, times};
 
 #[test]
 fn noise_free_recovery_on_legs_and_samples() {

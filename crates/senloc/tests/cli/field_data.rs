@@ -3,28 +3,11 @@
 //! reports, wild bearings, the 1975 method's diagnostics, exit codes; and every field the
 //! outputs write is documented in docs/output.md.
 
+use crate::util::{json, root, s, senloc, stderr};
+
 use std::collections::BTreeSet;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn senloc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_senloc"))
-        .args(args)
-        .output()
-        .expect("run senloc")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
-
-fn root() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
-}
+use std::path::Path;
+use std::process::Output;
 
 /// The appendix A field simulated on the earth (GPX track, RFC 3339 reports), in a
 /// fresh folder.
@@ -44,11 +27,6 @@ fn geodetic() -> tempfile::TempDir {
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     dir
-}
-
-fn json(o: &Output) -> serde_json::Value {
-    serde_json::from_slice(&o.stdout)
-        .unwrap_or_else(|e| panic!("{e}: {}", String::from_utf8_lossy(&o.stdout)))
 }
 
 /// The GPX with its last `cut` track points removed.
@@ -606,6 +584,58 @@ fn every_field_written_is_documented() {
         "250",
     ]);
     keys(&json(&o), &mut fields);
+    // The unknowns beyond the 1975 model, on two passes that fix them.
+    let t = two_targets();
+    let tp = |n: &str| t.path().join(n);
+    let (t_reports, t_track) = (tp("reports.csv"), tp("track.csv"));
+    let beyond = |extra: &[&str]| {
+        let mut a = vec![
+            "locate",
+            "--reports",
+            s(&t_reports),
+            "--track",
+            s(&t_track),
+            "--estimate",
+            "clock",
+            "--estimate",
+            "wind",
+            "--track-sigma",
+            "3",
+            "--sensor-height",
+            "1",
+        ];
+        a.extend_from_slice(extra);
+        let o = senloc(&a);
+        assert!(o.status.success(), "{}", stderr(&o));
+        o
+    };
+    keys(&json(&beyond(&["--format", "json"])), &mut fields);
+    fields.extend(csv_header(&beyond(&["--format", "csv"])));
+    for format in ["json", "csv"] {
+        let o = senloc(&[
+            "crlb",
+            "--truth",
+            s(&tp("truth.csv")),
+            "--reports",
+            s(&tp("reports.csv")),
+            "--track",
+            s(&tp("track.csv")),
+            "--sigma",
+            "1",
+            "--estimate",
+            "clock",
+            "--estimate",
+            "wind",
+            "--format",
+            format,
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        if format == "json" {
+            keys(&json(&o), &mut fields);
+        } else {
+            fields.extend(csv_header(&o));
+        }
+    }
     // GeoJSON's own structure is RFC 7946's, not ours.
     for own in ["type", "features", "geometry", "coordinates", "properties"] {
         fields.remove(own);
@@ -753,4 +783,231 @@ fn a_bad_classic_option_is_said_once_not_once_per_sensor() {
     let e = stderr(&o);
     assert_eq!(e.lines().count(), 1, "{e}");
     assert!(e.contains("pass(es): SPL needs at least 2"), "{e}");
+}
+
+/// The appendix A field with a second target flying the other way (two passes), simulated
+/// in local metres, in a fresh folder.
+fn two_targets() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let o = senloc(&[
+        "simulate",
+        s(&root().join("examples/appendix-a-two-targets.toml")),
+        "--seed",
+        "3",
+        "--out",
+        s(dir.path()),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    dir
+}
+
+/// The reports file with `dt` seconds added to every report's time: a clock that runs
+/// `dt` late.
+fn shift_times(text: &str, dt: f64) -> String {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap();
+    let col = header.split(',').position(|c| c == "time").unwrap();
+    let mut out = format!("{header}\n");
+    for l in lines {
+        let mut f: Vec<String> = l.split(',').map(str::to_string).collect();
+        let t: f64 = f[col].parse().unwrap();
+        f[col] = format!("{}", t + dt);
+        out.push_str(&f.join(","));
+        out.push('\n');
+    }
+    out
+}
+
+#[test]
+fn a_late_clock_is_estimated_where_two_passes_separate_it() {
+    let d = two_targets();
+    let p = |n: &str| d.path().join(n);
+    let text = std::fs::read_to_string(p("reports.csv")).unwrap();
+    let late = p("late.csv");
+    std::fs::write(&late, shift_times(&text, 0.7)).unwrap();
+    let track = p("track.csv");
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "locate",
+            "--reports",
+            s(&late),
+            "--track",
+            s(&track),
+            "--format",
+            "json",
+        ];
+        a.extend_from_slice(extra);
+        senloc(&a)
+    };
+    let o = run(&["--estimate", "clock"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = json(&o);
+    assert_eq!(v["run"]["estimate_clock"], true);
+    let truth = std::fs::read_to_string(p("truth.csv")).unwrap();
+    for (sensor, line) in v["sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(truth.lines().skip(1))
+    {
+        let off = sensor["clock_offset_s"].as_f64().unwrap();
+        let sd = sensor["sd_clock_s"].as_f64().unwrap();
+        assert!(sd > 0.0 && sd < 0.05, "{sensor}");
+        assert!((off - 0.7).abs() < 4.0 * sd + 1e-3, "{off} ± {sd}");
+        let t: Vec<f64> = line
+            .split(',')
+            .skip(1)
+            .take(2)
+            .map(|x| x.parse().unwrap())
+            .collect();
+        let (x, y) = (sensor["x"].as_f64().unwrap(), sensor["y"].as_f64().unwrap());
+        assert!(
+            ((x - t[0]).powi(2) + (y - t[1]).powi(2)).sqrt() < 0.5,
+            "{sensor}"
+        );
+    }
+    // The offset corrected (`--time-offset` is added to the report times) leaves none to
+    // estimate.
+    let o = run(&["--estimate", "clock", "--time-offset", "-0.7"]);
+    let v = json(&o);
+    for sensor in v["sensors"].as_array().unwrap() {
+        let off = sensor["clock_offset_s"].as_f64().unwrap();
+        assert!(off.abs() < 1e-3, "{sensor}");
+    }
+    // Neither estimated nor corrected, the late clock moves the sensors off their truth.
+    let o = run(&[]);
+    let v = json(&o);
+    assert!(v["sensors"][0].get("clock_offset_s").is_none());
+    let off: Vec<f64> = v["sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(truth.lines().skip(1))
+        .map(|(sensor, line)| {
+            let t: Vec<f64> = line
+                .split(',')
+                .skip(1)
+                .take(2)
+                .map(|x| x.parse().unwrap())
+                .collect();
+            (sensor["x"].as_f64().unwrap() - t[0]).hypot(sensor["y"].as_f64().unwrap() - t[1])
+        })
+        .collect();
+    assert!(off.iter().any(|&e| e > 1.0), "{off:?}");
+}
+
+#[test]
+fn a_clock_on_one_straight_leg_is_said_not_identifiable_with_what_to_do() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = senloc(&[
+        "simulate",
+        s(&root().join("examples/appendix-a.toml")),
+        "--seed",
+        "3",
+        "--out",
+        s(dir.path()),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = senloc(&[
+        "locate",
+        "--reports",
+        s(&dir.path().join("reports.csv")),
+        "--track",
+        s(&dir.path().join("track.csv")),
+        "--estimate",
+        "clock",
+        "--format",
+        "json",
+    ]);
+    let e = stderr(&o);
+    assert!(e.contains("cannot be told from the position"), "{e}");
+    assert!(e.contains("--time-offset"), "{e}");
+    let v = json(&o);
+    for sensor in v["sensors"].as_array().unwrap() {
+        assert_eq!(sensor["status"], "located", "{sensor}");
+    }
+}
+
+#[test]
+fn the_tracks_gps_error_comes_from_its_hdop_or_is_refused_without_it() {
+    let d = geodetic();
+    let gpx = std::fs::read_to_string(d.path().join("track.gpx")).unwrap();
+    let with_hdop = d.path().join("hdop.gpx");
+    std::fs::write(
+        &with_hdop,
+        gpx.replace("</trkpt>", "<hdop>1.5</hdop></trkpt>"),
+    )
+    .unwrap();
+    let reports = d.path().join("reports-utc.csv");
+    let run = |track: &Path, extra: &[&str]| {
+        let mut a = vec![
+            "locate",
+            "--reports",
+            s(&reports),
+            "--track",
+            s(track),
+            "--ground-alt",
+            "250",
+            "--format",
+            "json",
+        ];
+        a.extend_from_slice(extra);
+        senloc(&a)
+    };
+    let plain = json(&run(&with_hdop, &[]));
+    let o = run(&with_hdop, &["--track-sigma", "hdop:4"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // 1.5 x 4 m / sqrt 2 per axis.
+    assert!(stderr(&o).contains("4.24 m"), "{}", stderr(&o));
+    let v = json(&o);
+    assert_eq!(v["run"]["track_sigma_uere_m"], 4.0);
+    for (a, b) in plain["sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(v["sensors"].as_array().unwrap())
+    {
+        // One pass: the track's error adds its variance to the position's, per axis.
+        let (sa, sb) = (a["sd_x"].as_f64().unwrap(), b["sd_x"].as_f64().unwrap());
+        let want = (sa * sa + 4.2426f64.powi(2)).sqrt();
+        assert!((sb - want).abs() < 0.01 * want, "{sa} -> {sb}, want {want}");
+    }
+    let o = run(&d.path().join("track.gpx"), &["--track-sigma", "hdop"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("has no HDOP"), "{}", stderr(&o));
+    assert!(o.stdout.is_empty());
+}
+
+#[test]
+fn the_fields_wind_is_estimated_over_its_sensors_and_refused_for_the_1975_method() {
+    let d = two_targets();
+    let p = |n: &str| d.path().join(n);
+    let (reports, track) = (p("reports.csv"), p("track.csv"));
+    let base = [
+        "locate",
+        "--reports",
+        s(&reports),
+        "--track",
+        s(&track),
+        "--format",
+        "json",
+    ];
+    let mut a = base.to_vec();
+    a.extend_from_slice(&["--estimate", "wind"]);
+    let o = senloc(&a);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v = json(&o);
+    let w = &v["wind"];
+    assert_eq!(w["sensors"], 3, "{w}");
+    // The simulated air is still: the estimate is zero within its uncertainty.
+    for (c, sd) in [("east_m_s", "sd_east_m_s"), ("north_m_s", "sd_north_m_s")] {
+        let (c, sd) = (w[c].as_f64().unwrap(), w[sd].as_f64().unwrap());
+        assert!(sd > 0.0 && c.abs() < 4.0 * sd + 1e-3, "{w}");
+    }
+    assert_eq!(v["run"]["estimate_wind"], true);
+    let mut a = base.to_vec();
+    a.extend_from_slice(&["--method", "classic", "--wind", "3,0"]);
+    let o = senloc(&a);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(o.stdout.is_empty());
 }

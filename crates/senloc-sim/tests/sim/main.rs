@@ -1,0 +1,14 @@
+//! senloc-sim's tests, one test binary: scenarios and their limits, the simulator against
+//! the report's equations, Monte Carlo against the bound, the paper's figures and Table 1,
+//! and what the 1975 model takes as known (clock, wind, GPS error, height).
+
+mod bounds;
+mod end_to_end;
+mod montecarlo;
+mod paper;
+mod scenario_errors;
+mod simulate;
+mod snr_weights;
+mod table1;
+mod unknowns;
+mod util;

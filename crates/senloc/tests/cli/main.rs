@@ -1,0 +1,13 @@
+//! The `senloc` binary's tests, one test binary: the commands end to end, field data as it
+//! comes, fixes, geodetic inputs, plots, the README's transcripts, Table 1, and the tidy
+//! checks of ARCHITECTURE.md's invariants.
+
+mod cli;
+mod field_data;
+mod fix_cli;
+mod geo_cli;
+mod plot_cli;
+mod readme;
+mod table1_cli;
+mod tidy;
+mod util;
