@@ -3,28 +3,13 @@
 //! FeatureCollection QGIS can read, the share under the target error a fraction that
 //! grows with the target, and `--suggest` never making the worst point worse.
 
+use super::util::{s, senloc, stderr};
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
-
-fn senloc(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_senloc"))
-        .args(args)
-        .output()
-        .expect("run senloc")
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 fn example(name: &str) -> PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../examples")
         .join(name)
-}
-
-fn s(p: &Path) -> &str {
-    p.to_str().unwrap()
 }
 
 fn summary(dir: &Path) -> serde_json::Value {
