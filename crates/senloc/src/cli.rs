@@ -9,6 +9,7 @@ pub(crate) use crate::commands::locate::LocateArgs;
 pub(crate) use crate::commands::paper::PaperArgs;
 pub(crate) use crate::commands::plot::PlotArgs;
 pub(crate) use crate::commands::simulate::SimulateArgs;
+pub(crate) use crate::commands::station::StationArgs;
 
 /// Locate unattended bearing sensors, and their compass bias, from the bearings they report
 /// while a target of known track passes by.
@@ -41,6 +42,9 @@ pub(crate) enum Command {
     /// Maps of each located sensor and of the whole field (PNG and SVG), from the reports,
     /// the track and the results of `locate`.
     Plot(PlotArgs),
+    /// The central station: live reports into a database, every estimate kept current, an
+    /// HTTP API and a live map (also export, import, backup of its database).
+    Station(StationArgs),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -9,6 +9,7 @@ pub(crate) mod locate;
 pub(crate) mod paper;
 pub(crate) mod plot;
 pub(crate) mod simulate;
+pub(crate) mod station;
 
 use crate::cli::{Cli, Command};
 use crate::exit::Failure;
@@ -26,6 +27,7 @@ pub(crate) fn run(cli: Cli) -> Result<(), Failure> {
         Command::Fix(a) => fix::run(&a),
         Command::Bench(a) => bench::run(&a),
         Command::Plot(a) => plot::run(&a),
+        Command::Station(a) => station::run(&a),
     }
 }
 

@@ -1,0 +1,557 @@
+//! The station's SQLite database: its schema and versioned migrations, the rows it keeps
+//! (reports, track points, the settings, the history of estimates) and the queries on them.
+//!
+//! The database is opened in WAL mode with `synchronous=FULL`: a transaction that has
+//! committed is on the disk, so a report acknowledged after its commit survives a crash
+//! or a power cut. The schema's version is the highest row of `schema_migrations`; each
+//! migration runs in its own transaction, so a crash in one leaves the older version.
+
+use rusqlite::{Connection, ErrorCode, OptionalExtension, params};
+use std::path::Path;
+
+/// The schema version this build writes; an older database is migrated up to it.
+pub const SCHEMA_VERSION: u32 = 2;
+
+/// The migrations, in order: (version, SQL).
+const MIGRATIONS: &[(u32, &str)] = &[
+    (
+        1,
+        "CREATE TABLE reports (
+            id INTEGER PRIMARY KEY,
+            sensor TEXT NOT NULL,
+            target TEXT NOT NULL,
+            tkey TEXT NOT NULL,
+            t_s REAL,
+            t_ns INTEGER,
+            bearing REAL NOT NULL,
+            weight REAL NOT NULL,
+            sigma REAL,
+            snr REAL,
+            received_ms INTEGER NOT NULL
+        );
+        CREATE UNIQUE INDEX reports_key ON reports(sensor, target, tkey);
+        CREATE TABLE track_points (
+            id INTEGER PRIMARY KEY,
+            target TEXT NOT NULL,
+            tkey TEXT NOT NULL,
+            t_s REAL,
+            t_ns INTEGER,
+            x REAL, y REAL, z REAL,
+            lat REAL, lon REAL, alt REAL,
+            hdop REAL
+        );
+        CREATE UNIQUE INDEX track_key ON track_points(target, tkey);
+        CREATE TABLE settings (key TEXT PRIMARY KEY, value TEXT NOT NULL);",
+    ),
+    (
+        2,
+        "CREATE TABLE estimates (
+            id INTEGER PRIMARY KEY,
+            sensor TEXT NOT NULL,
+            solved_ms INTEGER NOT NULL,
+            config TEXT NOT NULL,
+            record TEXT NOT NULL
+        );
+        CREATE INDEX estimates_sensor ON estimates(sensor, id);",
+    ),
+];
+
+/// How many past estimates of each sensor are kept (older ones are deleted as new ones
+/// come), so that the history stays bounded however long the station runs.
+pub const HISTORY_KEPT: usize = 50;
+
+/// A database error, sorted by what the client can do about it.
+#[derive(Debug, thiserror::Error)]
+pub enum DbError {
+    /// The database cannot take writes now: a full disk, a read-only file, an I/O error.
+    /// Nothing was written; the client may retry later.
+    #[error("the database cannot store data now: {0}")]
+    Unavailable(String),
+    /// Anything else (a bug, a corrupt file).
+    #[error("database error: {0}")]
+    Other(String),
+}
+
+impl From<rusqlite::Error> for DbError {
+    fn from(e: rusqlite::Error) -> Self {
+        let unavailable = matches!(
+            e.sqlite_error_code(),
+            Some(
+                ErrorCode::DiskFull
+                    | ErrorCode::ReadOnly
+                    | ErrorCode::CannotOpen
+                    | ErrorCode::SystemIoFailure
+                    | ErrorCode::DatabaseBusy
+                    | ErrorCode::DatabaseLocked
+                    | ErrorCode::PermissionDenied
+            )
+        );
+        let text = match e.sqlite_error_code() {
+            Some(ErrorCode::DiskFull) => format!("the disk is full ({e})"),
+            Some(ErrorCode::ReadOnly) => format!("the database file is read-only ({e})"),
+            _ => e.to_string(),
+        };
+        if unavailable {
+            DbError::Unavailable(text)
+        } else {
+            DbError::Other(text)
+        }
+    }
+}
+
+/// A time as the station keeps it: seconds in the inputs' own epoch, or a UTC instant
+/// (nanoseconds since 1970). One station holds one kind.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Time {
+    Seconds(f64),
+    UtcNs(i64),
+}
+
+impl Time {
+    /// The text that makes (sensor, target, time) unique: exact, so that a resent report
+    /// matches its first copy bit for bit.
+    pub fn key(self) -> String {
+        match self {
+            // -0 and 0 are one time.
+            Time::Seconds(s) => format!("s{}", if s == 0.0 { 0.0 } else { s }),
+            Time::UtcNs(n) => format!("u{n}"),
+        }
+    }
+    /// The kind's name, as the settings table keeps it.
+    pub fn kind(self) -> &'static str {
+        match self {
+            Time::Seconds(_) => "seconds",
+            Time::UtcNs(_) => "utc",
+        }
+    }
+    /// An order within one kind (seconds, or nanoseconds as f64 for comparisons only).
+    pub fn order(self) -> f64 {
+        match self {
+            Time::Seconds(s) => s,
+            Time::UtcNs(n) => n as f64,
+        }
+    }
+    fn columns(self) -> (Option<f64>, Option<i64>) {
+        match self {
+            Time::Seconds(s) => (Some(s), None),
+            Time::UtcNs(n) => (None, Some(n)),
+        }
+    }
+    fn from_columns(s: Option<f64>, n: Option<i64>) -> Time {
+        match (s, n) {
+            (_, Some(n)) => Time::UtcNs(n),
+            (s, None) => Time::Seconds(s.unwrap_or(0.0)),
+        }
+    }
+}
+
+/// One report, as posted.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Report {
+    pub sensor: String,
+    /// Empty when the report names no target.
+    pub target: String,
+    pub time: Time,
+    pub bearing_deg: f64,
+    pub weight: f64,
+    pub sigma_deg: Option<f64>,
+    pub snr: Option<f64>,
+}
+
+/// A stored report with its row id and the time it was received (ms since 1970).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoredReport {
+    pub id: i64,
+    pub received_ms: i64,
+    pub report: Report,
+}
+
+/// Where a track point is: local metres or WGS84.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Pos {
+    Local {
+        x: f64,
+        y: f64,
+        z: f64,
+    },
+    Geodetic {
+        lat: f64,
+        lon: f64,
+        alt: Option<f64>,
+    },
+}
+
+/// One fix of a target's track.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackPoint {
+    pub time: Time,
+    pub pos: Pos,
+    pub hdop: Option<f64>,
+}
+
+/// A stored track point.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StoredPoint {
+    pub id: i64,
+    pub target: String,
+    pub point: TrackPoint,
+}
+
+/// A batch row the database refuses for what it is (not for the state of the disk).
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{message}")]
+pub struct RowError {
+    /// The row of the batch (0-based), where the error is one row's.
+    pub row: Option<usize>,
+    pub field: &'static str,
+    pub message: String,
+}
+
+/// Why a write did not happen.
+#[derive(Debug, thiserror::Error)]
+pub enum WriteError {
+    #[error(transparent)]
+    Row(#[from] RowError),
+    #[error(transparent)]
+    Db(#[from] DbError),
+}
+
+impl From<rusqlite::Error> for WriteError {
+    fn from(e: rusqlite::Error) -> Self {
+        WriteError::Db(e.into())
+    }
+}
+
+/// Opens (creating it if missing) the database at `path` and migrates it to
+/// [`SCHEMA_VERSION`].
+pub fn open(path: &Path) -> Result<Connection, DbError> {
+    let conn = open_unmigrated(path)?;
+    migrate_to(&conn, SCHEMA_VERSION)?;
+    Ok(conn)
+}
+
+/// Opens the database with the station's pragmas, as it is.
+pub fn open_unmigrated(path: &Path) -> Result<Connection, DbError> {
+    let conn = Connection::open(path)?;
+    conn.busy_timeout(std::time::Duration::from_secs(5))?;
+    // journal_mode answers with the mode set; a read-only file keeps its own.
+    let _mode: String = conn.query_row("PRAGMA journal_mode=WAL", [], |r| r.get(0))?;
+    conn.execute_batch("PRAGMA synchronous=FULL;")?;
+    Ok(conn)
+}
+
+/// The schema version of a database (0: empty).
+pub fn schema_version(conn: &Connection) -> Result<u32, DbError> {
+    conn.execute_batch(
+        "CREATE TABLE IF NOT EXISTS schema_migrations (
+            version INTEGER PRIMARY KEY, applied_ms INTEGER NOT NULL)",
+    )?;
+    let v: Option<u32> = conn.query_row("SELECT MAX(version) FROM schema_migrations", [], |r| {
+        r.get(0)
+    })?;
+    Ok(v.unwrap_or(0))
+}
+
+/// Applies the migrations above the database's version up to `target`, each in its own
+/// transaction. A database newer than this build is refused.
+pub fn migrate_to(conn: &Connection, target: u32) -> Result<(), DbError> {
+    let have = schema_version(conn)?;
+    if have > SCHEMA_VERSION {
+        return Err(DbError::Other(format!(
+            "the database has schema version {have}, newer than this senloc's \
+             {SCHEMA_VERSION}: use a newer senloc"
+        )));
+    }
+    for (v, sql) in MIGRATIONS {
+        if *v <= have || *v > target {
+            continue;
+        }
+        conn.execute_batch("BEGIN IMMEDIATE")?;
+        let r = conn.execute_batch(sql).and_then(|()| {
+            conn.execute(
+                "INSERT INTO schema_migrations (version, applied_ms) VALUES (?1, ?2)",
+                params![v, now_ms()],
+            )
+        });
+        match r {
+            Ok(_) => conn.execute_batch("COMMIT")?,
+            Err(e) => {
+                let _ = conn.execute_batch("ROLLBACK");
+                return Err(e.into());
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Milliseconds since 1970 on the station's clock.
+pub fn now_ms() -> i64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_millis() as i64)
+}
+
+/// A value of the settings table.
+pub fn setting(conn: &Connection, key: &str) -> Result<Option<String>, DbError> {
+    Ok(conn
+        .query_row("SELECT value FROM settings WHERE key = ?1", [key], |r| {
+            r.get(0)
+        })
+        .optional()?)
+}
+
+/// Sets a value of the settings table.
+pub fn set_setting(tx: &Connection, key: &str, value: &str) -> Result<(), DbError> {
+    tx.execute(
+        "INSERT INTO settings (key, value) VALUES (?1, ?2)
+         ON CONFLICT(key) DO UPDATE SET value = excluded.value",
+        params![key, value],
+    )?;
+    Ok(())
+}
+
+/// Checks that a time is of the station's kind (the first time stored decides), and
+/// records the kind when it is the first.
+fn check_time_kind(
+    tx: &Connection,
+    t: Time,
+    row: Option<usize>,
+    kind: &mut Option<String>,
+) -> Result<(), WriteError> {
+    if kind.is_none() {
+        *kind = setting(tx, "time_kind")?;
+    }
+    match kind {
+        Some(k) if k == t.kind() => Ok(()),
+        Some(k) => Err(RowError {
+            row,
+            field: "time",
+            message: format!(
+                "this station's times are {k} (the first data stored decided): a time in {} \
+                 cannot be put beside them",
+                t.kind()
+            ),
+        }
+        .into()),
+        None => {
+            set_setting(tx, "time_kind", t.kind())?;
+            *kind = Some(t.kind().to_string());
+            Ok(())
+        }
+    }
+}
+
+/// Inserts a batch of reports; a report already stored (same sensor, target and time)
+/// is left as it is. Returns (new, duplicate).
+pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize), WriteError> {
+    let mut kind = None;
+    let mut stmt = tx.prepare_cached(
+        "INSERT OR IGNORE INTO reports
+            (sensor, target, tkey, t_s, t_ns, bearing, weight, sigma, snr, received_ms)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10)",
+    )?;
+    let now = now_ms();
+    let mut new = 0;
+    for (i, r) in rows.iter().enumerate() {
+        check_time_kind(tx, r.time, Some(i), &mut kind)?;
+        let (s, n) = r.time.columns();
+        new += stmt.execute(params![
+            r.sensor,
+            r.target,
+            r.time.key(),
+            s,
+            n,
+            r.bearing_deg,
+            r.weight,
+            r.sigma_deg,
+            r.snr,
+            now
+        ])?;
+    }
+    Ok((new, rows.len() - new))
+}
+
+/// Inserts a target's track points; a point at a time already stored is left as it is.
+/// A target's points are all local or all WGS84. Returns (new, duplicate).
+pub fn insert_points(
+    tx: &Connection,
+    target: &str,
+    points: &[TrackPoint],
+) -> Result<(usize, usize), WriteError> {
+    let geodetic: Option<bool> = tx
+        .query_row(
+            "SELECT lat IS NOT NULL FROM track_points WHERE target = ?1 LIMIT 1",
+            [target],
+            |r| r.get(0),
+        )
+        .optional()?;
+    let mut kind = None;
+    let mut stmt = tx.prepare_cached(
+        "INSERT OR IGNORE INTO track_points
+            (target, tkey, t_s, t_ns, x, y, z, lat, lon, alt, hdop)
+         VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
+    )?;
+    let mut new = 0;
+    for (i, p) in points.iter().enumerate() {
+        check_time_kind(tx, p.time, Some(i), &mut kind)?;
+        let is_geo = matches!(p.pos, Pos::Geodetic { .. });
+        if geodetic.is_some_and(|g| g != is_geo) {
+            return Err(RowError {
+                row: Some(i),
+                field: "points",
+                message: format!(
+                    "target '{target}' has {} points stored: a target's track is all local x, \
+                     y or all latitude, longitude",
+                    if is_geo {
+                        "local x, y"
+                    } else {
+                        "latitude, longitude"
+                    }
+                ),
+            }
+            .into());
+        }
+        let (s, n) = p.time.columns();
+        let (x, y, z, lat, lon, alt) = match p.pos {
+            Pos::Local { x, y, z } => (Some(x), Some(y), Some(z), None, None, None),
+            Pos::Geodetic { lat, lon, alt } => (None, None, None, Some(lat), Some(lon), alt),
+        };
+        new += stmt.execute(params![
+            target,
+            p.time.key(),
+            s,
+            n,
+            x,
+            y,
+            z,
+            lat,
+            lon,
+            alt,
+            p.hdop
+        ])?;
+    }
+    Ok((new, points.len() - new))
+}
+
+fn report_of(r: &rusqlite::Row<'_>) -> rusqlite::Result<StoredReport> {
+    Ok(StoredReport {
+        id: r.get(0)?,
+        received_ms: r.get(10)?,
+        report: Report {
+            sensor: r.get(1)?,
+            target: r.get(2)?,
+            time: Time::from_columns(r.get(3)?, r.get(4)?),
+            bearing_deg: r.get(5)?,
+            weight: r.get(6)?,
+            sigma_deg: r.get(7)?,
+            snr: r.get(8)?,
+        },
+    })
+}
+
+const REPORT_COLUMNS: &str =
+    "id, sensor, target, t_s, t_ns, bearing, weight, sigma, snr, 0, received_ms";
+
+/// The reports stored after row `after`, in the order they came, at most `limit`.
+pub fn reports_after(
+    conn: &Connection,
+    after: i64,
+    limit: usize,
+) -> Result<Vec<StoredReport>, DbError> {
+    let mut stmt = conn.prepare_cached(&format!(
+        "SELECT {REPORT_COLUMNS} FROM reports WHERE id > ?1 ORDER BY id LIMIT ?2"
+    ))?;
+    let rows = stmt
+        .query_map(params![after, limit as i64], report_of)?
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows)
+}
+
+/// The track points stored after row `after`, at most `limit`.
+pub fn points_after(
+    conn: &Connection,
+    after: i64,
+    limit: usize,
+) -> Result<Vec<StoredPoint>, DbError> {
+    let mut stmt = conn.prepare_cached(
+        "SELECT id, target, t_s, t_ns, x, y, z, lat, lon, alt, hdop
+         FROM track_points WHERE id > ?1 ORDER BY id LIMIT ?2",
+    )?;
+    let rows = stmt
+        .query_map(params![after, limit as i64], |r| {
+            let lat: Option<f64> = r.get(7)?;
+            let pos = match lat {
+                Some(lat) => Pos::Geodetic {
+                    lat,
+                    lon: r.get(8)?,
+                    alt: r.get(9)?,
+                },
+                None => Pos::Local {
+                    x: r.get(4)?,
+                    y: r.get(5)?,
+                    z: r.get(6)?,
+                },
+            };
+            Ok(StoredPoint {
+                id: r.get(0)?,
+                target: r.get(1)?,
+                point: TrackPoint {
+                    time: Time::from_columns(r.get(2)?, r.get(3)?),
+                    pos,
+                    hdop: r.get(10)?,
+                },
+            })
+        })?
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows)
+}
+
+/// One estimate to keep in the history.
+#[derive(Debug, Clone)]
+pub struct EstimateRow {
+    pub sensor: String,
+    pub solved_ms: i64,
+    /// The settings it was solved with (JSON).
+    pub config: String,
+    /// The record (JSON): the locate fields.
+    pub record: String,
+}
+
+/// Appends estimates to the history, keeping the last [`HISTORY_KEPT`] of each sensor.
+pub fn insert_estimates(tx: &Connection, rows: &[EstimateRow]) -> Result<(), DbError> {
+    let mut ins = tx.prepare_cached(
+        "INSERT INTO estimates (sensor, solved_ms, config, record) VALUES (?1, ?2, ?3, ?4)",
+    )?;
+    let mut prune = tx.prepare_cached(
+        "DELETE FROM estimates WHERE sensor = ?1 AND id <= (SELECT id FROM estimates
+         WHERE sensor = ?1 ORDER BY id DESC LIMIT 1 OFFSET ?2)",
+    )?;
+    for r in rows {
+        ins.execute(params![r.sensor, r.solved_ms, r.config, r.record])?;
+        prune.execute(params![r.sensor, HISTORY_KEPT as i64])?;
+    }
+    Ok(())
+}
+
+/// A sensor's past estimates, newest first: (solved_ms, config JSON, record JSON).
+pub fn history(conn: &Connection, sensor: &str) -> Result<Vec<(i64, String, String)>, DbError> {
+    let mut stmt = conn.prepare_cached(
+        "SELECT solved_ms, config, record FROM estimates WHERE sensor = ?1
+         ORDER BY id DESC LIMIT ?2",
+    )?;
+    let rows = stmt
+        .query_map(params![sensor, HISTORY_KEPT as i64], |r| {
+            Ok((r.get(0)?, r.get(1)?, r.get(2)?))
+        })?
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows)
+}
+
+/// Copies the live database into `dest` with SQLite's online backup: writers go on while
+/// it runs; the copy is one consistent state.
+pub fn backup(conn: &Connection, dest: &Path) -> Result<(), DbError> {
+    let mut out = Connection::open(dest)?;
+    let b = rusqlite::backup::Backup::new(conn, &mut out)?;
+    b.run_to_completion(256, std::time::Duration::from_millis(5), None)?;
+    Ok(())
+}

@@ -1,0 +1,225 @@
+//! The central station: takes bearing reports and target tracks as they arrive over HTTP,
+//! keeps every one in an embedded SQLite database, keeps every sensor's estimate current
+//! with the same library pipeline as `senloc locate` (`senloc_io::load_parts`, then
+//! `senloc_app::locate`), and shows the field on a live map.
+//!
+//! The invariant: a write is acknowledged only after its transaction committed (WAL,
+//! `synchronous=FULL`), so an acknowledged report survives any crash; and an estimate is
+//! what `senloc locate` gives on the same stored data.
+
+pub mod api;
+pub mod config;
+pub mod db;
+pub mod export;
+pub mod map;
+pub mod model;
+pub mod solver;
+pub mod state;
+pub mod writer;
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use crate::config::StationConfig;
+use crate::state::Shared;
+use crate::writer::{Job, Writer};
+
+/// How the station runs.
+#[derive(Debug, Clone)]
+pub struct StationOptions {
+    /// The database file (created if missing, migrated if older).
+    pub db: PathBuf,
+    /// The address to listen on.
+    pub listen: SocketAddr,
+    /// The bearer token every write (and every read unless `public_read`) needs.
+    pub token: Option<String>,
+    pub public_read: bool,
+    /// A tile URL template (`https://host/{z}/{x}/{y}.png`) for the map's base layer.
+    pub tiles: Option<String>,
+    /// A quota on the database's size in pages of 4 KiB (writes beyond fail with 503,
+    /// as on a full disk); `None`: the disk's size.
+    pub max_db_pages: Option<u64>,
+}
+
+impl StationOptions {
+    /// The defaults: `./senloc.sqlite`, `127.0.0.1:8642`, no token.
+    pub fn new() -> StationOptions {
+        StationOptions {
+            db: PathBuf::from("senloc.sqlite"),
+            listen: SocketAddr::from(([127, 0, 0, 1], DEFAULT_PORT)),
+            token: None,
+            public_read: false,
+            tiles: None,
+            max_db_pages: None,
+        }
+    }
+}
+
+impl Default for StationOptions {
+    fn default() -> Self {
+        StationOptions::new()
+    }
+}
+
+/// The port the station listens on unless told.
+pub const DEFAULT_PORT: u16 = 8642;
+
+/// Why the station could not start or stopped.
+#[derive(Debug, thiserror::Error)]
+pub enum StationError {
+    #[error(transparent)]
+    Db(#[from] db::DbError),
+    #[error("{0}")]
+    Io(String),
+}
+
+/// A running station.
+pub struct Station {
+    addr: SocketAddr,
+    rt: tokio::runtime::Runtime,
+    server: tokio::task::JoinHandle<std::io::Result<()>>,
+    stop: Arc<tokio::sync::Notify>,
+    shared: Arc<Shared>,
+    solver: Option<std::thread::JoinHandle<()>>,
+    writer_thread: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Station {
+    /// Opens the database, starts the writer, the solver and the HTTP server.
+    pub fn start(o: &StationOptions) -> Result<Station, StationError> {
+        let conn = db::open(&o.db)?;
+        let config: StationConfig = db::setting(&conn, "config")?
+            .and_then(|t| serde_json::from_str(&t).ok())
+            .unwrap_or_default();
+        let shared = Arc::new(Shared::new(&o.db, config));
+        let s2 = shared.clone();
+        let (writer, writer_thread) = Writer::start(
+            &o.db,
+            Box::new(move |jobs: &[&Job]| {
+                if jobs
+                    .iter()
+                    .any(|j| matches!(j, Job::Reports(_) | Job::Points { .. }))
+                {
+                    s2.poke(false);
+                }
+            }),
+            o.max_db_pages,
+        )?;
+        let s3 = shared.clone();
+        let w2 = writer.clone();
+        let db_path = o.db.clone();
+        let solver = std::thread::Builder::new()
+            .name("senloc-solver".into())
+            .spawn(move || solver::run(&s3, &db_path, &w2))
+            .map_err(|e| StationError::Io(format!("starting the solver: {e}")))?;
+        let app = api::App {
+            shared: shared.clone(),
+            writer,
+            reader: Arc::new(Mutex::new(conn)),
+            token: o.token.as_deref().map(Arc::from),
+            public_read: o.public_read,
+            tiles: o.tiles.as_deref().map(Arc::from),
+        };
+        let rt = tokio::runtime::Builder::new_multi_thread()
+            .enable_all()
+            .thread_name("senloc-http")
+            .build()
+            .map_err(|e| StationError::Io(format!("starting the runtime: {e}")))?;
+        let listener = rt
+            .block_on(tokio::net::TcpListener::bind(o.listen))
+            .map_err(|e| StationError::Io(format!("listening on {}: {e}", o.listen)))?;
+        let addr = listener
+            .local_addr()
+            .map_err(|e| StationError::Io(e.to_string()))?;
+        let stop = Arc::new(tokio::sync::Notify::new());
+        let stop2 = stop.clone();
+        let router = api::router(app);
+        let s4 = shared.clone();
+        let server = rt.spawn(async move {
+            axum::serve(listener, router)
+                .with_graceful_shutdown(async move {
+                    tokio::select! {
+                        () = stop2.notified() => {}
+                        () = terminated() => {}
+                    }
+                    tracing::info!("shutting down: finishing the requests in flight");
+                    s4.closing.send_replace(true);
+                })
+                .await
+        });
+        tracing::info!(%addr, db = %o.db.display(), "senloc station listening");
+        Ok(Station {
+            addr,
+            rt,
+            server,
+            stop,
+            shared,
+            solver: Some(solver),
+            writer_thread: Some(writer_thread),
+        })
+    }
+
+    /// The address it listens on (the port chosen when 0 was given).
+    pub fn addr(&self) -> SocketAddr {
+        self.addr
+    }
+
+    /// Asks for a graceful stop (as SIGTERM does).
+    pub fn shutdown(&self) {
+        self.stop.notify_one();
+    }
+
+    /// Waits until the server stopped (SIGTERM, Ctrl-C or [`Station::shutdown`]), every
+    /// request in flight answered and every write committed.
+    pub fn wait(mut self) -> Result<(), StationError> {
+        let r = self.rt.block_on(&mut self.server);
+        self.shared.stop();
+        if let Some(h) = self.solver.take() {
+            let _ = h.join();
+        }
+        // The router (and its writer handles) went with the server task: the writer thread
+        // ends once its queue is empty.
+        drop(self.rt);
+        if let Some(h) = self.writer_thread.take() {
+            let _ = h.join();
+        }
+        match r {
+            Ok(Ok(())) => Ok(()),
+            Ok(Err(e)) => Err(StationError::Io(e.to_string())),
+            Err(e) => Err(StationError::Io(e.to_string())),
+        }
+    }
+}
+
+/// SIGTERM or Ctrl-C.
+async fn terminated() {
+    #[cfg(unix)]
+    {
+        let mut term =
+            match tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate()) {
+                Ok(s) => s,
+                Err(_) => return std::future::pending().await,
+            };
+        tokio::select! {
+            _ = term.recv() => {}
+            _ = tokio::signal::ctrl_c() => {}
+        }
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = tokio::signal::ctrl_c().await;
+    }
+}
+
+/// Sends the station's logs (one line per request at info) to standard error; `RUST_LOG`
+/// overrides the level.
+pub fn init_logging() {
+    let filter = tracing_subscriber::EnvFilter::try_from_default_env()
+        .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info"));
+    let _ = tracing_subscriber::fmt()
+        .with_env_filter(filter)
+        .with_writer(std::io::stderr)
+        .with_ansi(std::io::IsTerminal::is_terminal(&std::io::stderr()))
+        .try_init();
+}

@@ -1,0 +1,282 @@
+//! The request and response bodies of the HTTP API, with their checks. The OpenAPI
+//! document is generated from these types (utoipa), so the document and the code agree.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
+
+use crate::db::{Pos, Report, RowError, Time, TrackPoint};
+
+/// The largest request body (bytes) the API reads: 16 MiB. A larger one is refused with
+/// 413 before anything is parsed.
+pub const MAX_BODY_BYTES: usize = 16 << 20;
+
+/// The most reports one batch may hold (413 beyond).
+pub const MAX_BATCH_ROWS: usize = 50_000;
+
+/// The longest sensor or target name (characters).
+pub const MAX_NAME_CHARS: usize = 256;
+
+/// A time: seconds (a number) in the inputs' own epoch, or UTC (RFC 3339 text).
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(untagged)]
+pub enum TimeIn {
+    Seconds(f64),
+    Utc(String),
+}
+
+/// One report, with the fields of a reports CSV row.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReportIn {
+    /// The sensor's id.
+    pub sensor: String,
+    /// The target it heard (optional when the field has one track).
+    #[serde(default)]
+    pub target: Option<String>,
+    /// Reception time: seconds, or RFC 3339 UTC text (one kind per station).
+    #[schema(value_type = Object)]
+    pub time: TimeIn,
+    /// The bearing as the sensor reported it (degrees, -720 to 720).
+    pub bearing: f64,
+    /// 0 ignores the report; default 1.
+    #[serde(default)]
+    pub weight: Option<f64>,
+    /// The report's own bearing noise (degrees, > 0).
+    #[serde(default)]
+    pub sigma: Option<f64>,
+    /// The sensor's signal-to-noise ratio for this report (> 0).
+    #[serde(default)]
+    pub snr: Option<f64>,
+}
+
+/// A batch of reports: stored in one transaction, all or none.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct ReportBatch {
+    pub reports: Vec<ReportIn>,
+}
+
+/// What a write stored.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct WriteAck {
+    /// Rows the request held.
+    pub received: usize,
+    /// Rows stored now.
+    pub new: usize,
+    /// Rows already stored (same sensor, target and time; or target and time for track
+    /// points): a resend changes nothing.
+    pub duplicate: usize,
+}
+
+/// One fix of a track: local `x`, `y` (m, `z` above the sensors, default 0) or WGS84
+/// `lat`, `lon` (degrees, `alt` m optional).
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct PointIn {
+    #[schema(value_type = Object)]
+    pub time: TimeIn,
+    #[serde(default)]
+    pub x: Option<f64>,
+    #[serde(default)]
+    pub y: Option<f64>,
+    #[serde(default)]
+    pub z: Option<f64>,
+    #[serde(default)]
+    pub lat: Option<f64>,
+    #[serde(default)]
+    pub lon: Option<f64>,
+    #[serde(default)]
+    pub alt: Option<f64>,
+    #[serde(default)]
+    pub hdop: Option<f64>,
+}
+
+/// Track points of one target, as JSON.
+#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[serde(deny_unknown_fields)]
+pub struct TrackIn {
+    pub target: String,
+    pub points: Vec<PointIn>,
+}
+
+/// An error: what is wrong and where.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct ErrorBody {
+    /// What is wrong, and what to do.
+    pub error: String,
+    /// A stable code: `bad_json`, `bad_value`, `too_large`, `unauthorized`, `not_found`,
+    /// `unsupported_media_type`, `unavailable`, `internal`.
+    pub code: String,
+    /// The field at fault (a JSON path such as `reports[3].bearing`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub field: Option<String>,
+    /// The row of the batch at fault (0-based).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub row: Option<usize>,
+    /// The line of the body (JSON) or of the uploaded file at fault (1-based).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub line: Option<usize>,
+}
+
+fn row_err(row: usize, field: &'static str, message: String) -> RowError {
+    RowError {
+        row: Some(row),
+        field,
+        message,
+    }
+}
+
+/// A name of a sensor or target: not empty, not too long, no control characters.
+pub fn check_name(row: usize, field: &'static str, s: &str) -> Result<(), RowError> {
+    if s.trim().is_empty() {
+        return Err(row_err(row, field, format!("the {field} is empty")));
+    }
+    if s.chars().count() > MAX_NAME_CHARS {
+        return Err(row_err(
+            row,
+            field,
+            format!("the {field} is longer than {MAX_NAME_CHARS} characters"),
+        ));
+    }
+    if s.chars().any(char::is_control) {
+        return Err(row_err(
+            row,
+            field,
+            format!("the {field} holds a control character"),
+        ));
+    }
+    Ok(())
+}
+
+fn number(
+    row: usize,
+    field: &'static str,
+    v: f64,
+    ok: impl Fn(f64) -> bool,
+    expected: &str,
+) -> Result<f64, RowError> {
+    if v.is_finite() && ok(v) {
+        Ok(v)
+    } else {
+        Err(row_err(
+            row,
+            field,
+            format!("{v} is out of range: expected {expected}"),
+        ))
+    }
+}
+
+/// A time as the station keeps it.
+pub fn time_of(row: usize, t: &TimeIn) -> Result<Time, RowError> {
+    match t {
+        TimeIn::Seconds(s) => Ok(Time::Seconds(number(
+            row,
+            "time",
+            *s,
+            |v| v.abs() <= 1e10,
+            "seconds, -1e10 to 1e10",
+        )?)),
+        TimeIn::Utc(text) => {
+            let u = senloc_io::time::parse_rfc3339(text)
+                .map_err(|e| row_err(row, "time", format!("{text:?}: {e}")))?;
+            let n = u.timestamp_nanos_opt().ok_or_else(|| {
+                row_err(
+                    row,
+                    "time",
+                    format!("{text:?} is beyond the years 1677 to 2262"),
+                )
+            })?;
+            Ok(Time::UtcNs(n))
+        }
+    }
+}
+
+impl ReportIn {
+    /// The report as stored, or what is wrong with it (`row` is its place in the batch).
+    pub fn check(&self, row: usize) -> Result<Report, RowError> {
+        check_name(row, "sensor", &self.sensor)?;
+        if let Some(t) = &self.target {
+            check_name(row, "target", t)?;
+        }
+        Ok(Report {
+            sensor: self.sensor.clone(),
+            target: self.target.clone().unwrap_or_default(),
+            time: time_of(row, &self.time)?,
+            bearing_deg: number(
+                row,
+                "bearing",
+                self.bearing,
+                |v| v.abs() <= 720.0,
+                "degrees, -720 to 720",
+            )?,
+            weight: match self.weight {
+                None => 1.0,
+                Some(w) => number(row, "weight", w, |v| (0.0..=1e6).contains(&v), "0 to 1e6")?,
+            },
+            sigma_deg: self
+                .sigma
+                .map(|s| number(row, "sigma", s, |v| v > 0.0 && v <= 1e6, "degrees, > 0"))
+                .transpose()?,
+            snr: self
+                .snr
+                .map(|s| number(row, "snr", s, |v| v > 0.0 && v <= 1e12, "> 0"))
+                .transpose()?,
+        })
+    }
+}
+
+impl PointIn {
+    /// The point as stored, or what is wrong with it.
+    pub fn check(&self, row: usize) -> Result<TrackPoint, RowError> {
+        let time = time_of(row, &self.time)?;
+        let pos = match (self.x, self.y, self.lat, self.lon) {
+            (Some(x), Some(y), None, None) => {
+                if self.alt.is_some() {
+                    return Err(row_err(
+                        row,
+                        "alt",
+                        "alt goes with lat, lon; x, y take z".into(),
+                    ));
+                }
+                let m = |f, v| number(row, f, v, |v| v.abs() <= 1e9, "metres, |v| <= 1e9");
+                Pos::Local {
+                    x: m("x", x)?,
+                    y: m("y", y)?,
+                    z: m("z", self.z.unwrap_or(0.0))?,
+                }
+            }
+            (None, None, Some(lat), Some(lon)) => {
+                if self.z.is_some() {
+                    return Err(row_err(
+                        row,
+                        "z",
+                        "z goes with x, y; lat, lon take alt".into(),
+                    ));
+                }
+                Pos::Geodetic {
+                    lat: number(row, "lat", lat, |v| v.abs() <= 90.0, "-90 to 90")?,
+                    lon: number(row, "lon", lon, |v| v.abs() <= 180.0, "-180 to 180")?,
+                    alt: self
+                        .alt
+                        .map(|a| number(row, "alt", a, |v| v.abs() <= 1e6, "metres"))
+                        .transpose()?,
+                }
+            }
+            _ => {
+                return Err(row_err(
+                    row,
+                    "x",
+                    "a point gives x and y (local metres) or lat and lon (WGS84), one pair".into(),
+                ));
+            }
+        };
+        Ok(TrackPoint {
+            time,
+            pos,
+            hdop: self
+                .hdop
+                .map(|h| number(row, "hdop", h, |v| v > 0.0 && v <= 1e3, "> 0"))
+                .transpose()?,
+        })
+    }
+}

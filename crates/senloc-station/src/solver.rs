@@ -1,0 +1,288 @@
+//! The background re-solver. New data wakes it; it waits a moment for more (debounce),
+//! reads what was stored since its last pass, re-solves the sensors the new data touch
+//! with the library pipeline (`senloc_io::load_parts`, then `senloc_app::locate`), and
+//! publishes their estimates: in memory for the API, in the history table, and as
+//! server-sent events. Ingest never waits for it: it runs on its own thread and reads
+//! through its own connection.
+
+use std::collections::BTreeSet;
+use std::path::Path;
+use std::sync::Arc;
+use std::time::Duration;
+
+use rusqlite::Connection;
+use senloc_app::Located;
+use serde_json::json;
+
+use crate::db::{self, EstimateRow};
+use crate::state::{Outcome, RAYS_KEPT, Ray, SensorState, Shared};
+use crate::writer::{Job, Writer};
+
+/// How long the solver waits after new data for more to come before it solves.
+pub const DEBOUNCE: Duration = Duration::from_millis(50);
+
+/// The most rows one pass reads from each table; the rest are read by the next pass.
+const READ_LIMIT: usize = 500_000;
+
+/// The most points of a track the map gets.
+const MAP_POINTS: usize = 2000;
+
+/// The station's words for what a user can do about a warning.
+pub fn station_hint(h: senloc_core::warning::Hint) -> Option<String> {
+    use senloc_core::warning::Hint;
+    Some(
+        match h {
+            Hint::BiasPrior | Hint::GiveBias => "PUT /v1/config with bias_deg gives the bias",
+            Hint::Residuals => "GET /v1/sensors/{id} lists each report's residual",
+            Hint::TrustBias => return None,
+            Hint::RobustLoss => "PUT /v1/config with loss huber or andrews",
+            Hint::GiveSigma => "a sigma in each report gives the noise",
+            Hint::GiveClock => {
+                "correct the sensor's report times by its measured clock offset before \
+                 posting them"
+            }
+        }
+        .to_string(),
+    )
+}
+
+/// Runs the solver until asked to stop.
+pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
+    let conn = match db::open(db_path) {
+        Ok(c) => c,
+        Err(e) => {
+            tracing::error!("the solver cannot open the database: {e}");
+            return;
+        }
+    };
+    // A restart solves everything once.
+    let mut all = true;
+    loop {
+        if !all {
+            let mut w = shared.wake.lock().unwrap_or_else(|e| e.into_inner());
+            while !w.pending && !w.stop {
+                w = shared.wake_cv.wait(w).unwrap_or_else(|e| e.into_inner());
+            }
+            if w.stop {
+                return;
+            }
+            drop(w);
+            std::thread::sleep(DEBOUNCE);
+        }
+        let mut w = shared.wake.lock().unwrap_or_else(|e| e.into_inner());
+        if w.stop {
+            return;
+        }
+        all |= w.all;
+        w.pending = false;
+        w.all = false;
+        drop(w);
+        if let Err(e) = pass(shared, &conn, writer, all) {
+            tracing::error!("the solver could not read the database: {e}");
+            std::thread::sleep(Duration::from_secs(1));
+            shared.poke(false);
+        }
+        all = false;
+    }
+}
+
+/// One pass: read, solve, publish.
+fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Result<(), db::DbError> {
+    let config = shared
+        .view
+        .read()
+        .unwrap_or_else(|e| e.into_inner())
+        .config
+        .clone();
+    let (inputs, earliest_ms, more) = {
+        let mut cache = shared.cache.lock().unwrap_or_else(|e| e.into_inner());
+        let old_epoch = cache.min_utc_ns.map(|n| n / 1_000_000_000);
+        let reports = db::reports_after(conn, cache.last_report, READ_LIMIT)?;
+        let points = db::points_after(conn, cache.last_point, READ_LIMIT)?;
+        let more = reports.len() == READ_LIMIT || points.len() == READ_LIMIT;
+        let earliest_ms = reports.iter().map(|r| r.received_ms).min();
+        let mut dirty = cache.add_reports(reports);
+        dirty.extend(cache.add_points(points));
+        let epoch_moved = cache.min_utc_ns.map(|n| n / 1_000_000_000) != old_epoch;
+        let sensors: BTreeSet<String> = if all || epoch_moved {
+            cache.all_sensors()
+        } else {
+            dirty
+        };
+        if sensors.is_empty() {
+            return Ok(());
+        }
+        (
+            (cache.inputs(Some(&sensors), &config), sensors),
+            earliest_ms,
+            more,
+        )
+    };
+    let (inputs, sensors) = inputs;
+    let settings = config.settings();
+    let c = settings.sound_speed();
+    let loaded = senloc_io::load_parts(
+        Path::new(crate::state::REPORTS_NAME),
+        inputs.reports,
+        Vec::new(),
+        inputs.files,
+        &inputs.options,
+    );
+    let now = db::now_ms();
+    let loaded = match loaded {
+        Ok(l) => l,
+        Err(e) => {
+            let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
+            v.solve_error = Some(e.to_string());
+            for s in &sensors {
+                if !v.sensors.contains_key(s) {
+                    let n = inputs.waiting.get(s).copied().unwrap_or(0);
+                    v.waiting.insert(s.clone(), n);
+                }
+            }
+            return Ok(());
+        }
+    };
+    let done = senloc_app::locate(&loaded, &settings, true, station_hint);
+    let rays = rays_by_sensor(&loaded, &done, c);
+    let run = settings.run_meta(&inputs.options);
+    let mut meta = senloc_app::results_meta(&loaded, Some(&run));
+    // The time base was pinned to the earliest time stored: say so as locate would.
+    if meta.time_epoch.is_some() {
+        meta.time_epoch_source =
+            Some("the earliest time of the inputs, down to the whole second".into());
+    }
+    let config_text = serde_json::to_string(&config).unwrap_or_default();
+    let mut rows = Vec::new();
+    let mut events = Vec::new();
+    {
+        let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
+        v.solve_error = None;
+        v.meta = Some(meta);
+        v.tracks = loaded
+            .dataset
+            .tracks
+            .iter()
+            .filter_map(|(name, t)| match t {
+                senloc_core::Track::Sampled(s) => {
+                    let p = s.samples();
+                    let step = p.len().div_ceil(MAP_POINTS).max(1);
+                    let mut line: Vec<[f64; 2]> =
+                        p.iter().step_by(step).map(|q| [q.x, q.y]).collect();
+                    if let Some(last) = p.last() {
+                        if (p.len() - 1) % step != 0 {
+                            line.push([last.x, last.y]);
+                        }
+                    }
+                    Some((name.clone(), line))
+                }
+                senloc_core::Track::Leg(_) => None,
+            })
+            .collect();
+        let mut solved: BTreeSet<String> = BTreeSet::new();
+        // Grouped once: a search per sensor would be quadratic in the field's size.
+        let mut residuals_by: std::collections::HashMap<String, Vec<senloc_io::ResidualRow>> =
+            std::collections::HashMap::new();
+        for r in &done.residuals {
+            residuals_by
+                .entry(r.sensor.clone())
+                .or_default()
+                .push(r.clone());
+        }
+        let outcomes = done
+            .ok
+            .iter()
+            .map(|r| (r.id.clone(), Outcome::Located(Box::new(r.clone()))))
+            .chain(
+                done.failed
+                    .iter()
+                    .map(|f| (f.id.clone(), Outcome::Failed(f.clone()))),
+            );
+        for (id, outcome) in outcomes {
+            solved.insert(id.clone());
+            let seq = v.next_seq;
+            v.next_seq += 1;
+            let record = match &outcome {
+                Outcome::Located(r) => serde_json::to_value(r.as_ref()),
+                Outcome::Failed(f) => serde_json::to_value(f),
+            }
+            .unwrap_or_default();
+            events.push(
+                json!({
+                    "sensor": id,
+                    "seq": seq,
+                    "status": record.get("status"),
+                    "x": record.get("x"),
+                    "y": record.get("y"),
+                })
+                .to_string(),
+            );
+            rows.push(EstimateRow {
+                sensor: id.clone(),
+                solved_ms: now,
+                config: config_text.clone(),
+                record: record.to_string(),
+            });
+            let residuals = residuals_by.remove(&id).unwrap_or_default();
+            v.waiting.remove(&id);
+            v.sensors.insert(
+                id.clone(),
+                SensorState {
+                    seq,
+                    solved_ms: now,
+                    config: config.clone(),
+                    outcome,
+                    residuals,
+                    rays: rays.get(&id).cloned().unwrap_or_default(),
+                    n_waiting: inputs.waiting.get(&id).copied().unwrap_or(0),
+                },
+            );
+        }
+        // Sensors asked for that the pipeline did not see: all their reports wait.
+        for s in sensors.difference(&solved) {
+            v.sensors.remove(s);
+            v.waiting
+                .insert(s.clone(), inputs.waiting.get(s).copied().unwrap_or(0));
+        }
+        if let Some(e) = earliest_ms {
+            v.last_lag_ms = db::now_ms() - e;
+            v.max_lag_ms = v.max_lag_ms.max(v.last_lag_ms);
+        }
+        v.solves += 1;
+    }
+    for e in events {
+        let _ = shared.events.send(e);
+    }
+    if !rows.is_empty() {
+        if let Err(e) = writer.write_blocking(Job::Estimates(rows)) {
+            tracing::warn!("the history of estimates could not be stored: {e}");
+        }
+    }
+    if more {
+        shared.poke(false);
+    }
+    Ok(())
+}
+
+/// The latest reports of each located sensor as rays (the library's rays, the last few).
+fn rays_by_sensor(
+    loaded: &senloc_io::Loaded,
+    done: &Located,
+    c: f64,
+) -> std::collections::HashMap<String, Vec<Ray>> {
+    let mut out: std::collections::HashMap<String, Vec<Ray>> = std::collections::HashMap::new();
+    for r in senloc_app::rays(&loaded.dataset, done, c) {
+        out.entry(r.sensor.clone()).or_default().push(Ray {
+            target: r.target,
+            time: r.time,
+            from: r.from,
+            to: r.to,
+        });
+    }
+    for v in out.values_mut() {
+        v.sort_by(|a, b| a.time.total_cmp(&b.time));
+        let cut = v.len().saturating_sub(RAYS_KEPT);
+        v.drain(..cut);
+    }
+    out
+}

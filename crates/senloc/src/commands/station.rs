@@ -1,0 +1,147 @@
+//! `senloc station`: the central station (the `senloc-station` crate) from the command
+//! line: serve the API and the map, or export, import and back up its database.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+
+use anyhow::anyhow;
+
+use crate::exit::Failure;
+
+#[derive(Debug, clap::Args)]
+#[command(args_conflicts_with_subcommands = true)]
+pub(crate) struct StationArgs {
+    #[command(subcommand)]
+    pub op: Option<StationOp>,
+    /// The database file (SQLite; created if missing, migrated if older).
+    #[arg(long, default_value = "senloc.sqlite")]
+    pub db: PathBuf,
+    /// The address to listen on (loopback unless told).
+    #[arg(long, default_value = "127.0.0.1:8642")]
+    pub listen: SocketAddr,
+    /// A bearer token every write needs, and every read unless --public-read (also from
+    /// the SENLOC_TOKEN variable).
+    #[arg(long, conflicts_with = "token_file")]
+    pub token: Option<String>,
+    /// Read the token from this file (its first line).
+    #[arg(long)]
+    pub token_file: Option<PathBuf>,
+    /// Reads (the map, GET requests, the event stream) go without the token.
+    #[arg(long)]
+    pub public_read: bool,
+    /// A tile URL template (https://host/{z}/{x}/{y}.png) for the map's base layer.
+    #[arg(long)]
+    pub tiles: Option<String>,
+    /// A quota on the database's size, in MiB: writes beyond it get 503, as on a full disk.
+    #[arg(long)]
+    pub max_db_mib: Option<u64>,
+}
+
+#[derive(Debug, clap::Subcommand)]
+pub(crate) enum StationOp {
+    /// Write the reports, tracks and estimates as the files `senloc locate` reads.
+    Export {
+        #[arg(long, default_value = "senloc.sqlite")]
+        db: PathBuf,
+        /// The folder to write into (made if missing).
+        #[arg(long)]
+        out: PathBuf,
+    },
+    /// Load a reports CSV and track files (CSV, GPX, NMEA) into the database.
+    Import {
+        #[arg(long, default_value = "senloc.sqlite")]
+        db: PathBuf,
+        #[arg(long)]
+        reports: Option<PathBuf>,
+        #[arg(long)]
+        track: Vec<PathBuf>,
+    },
+    /// Copy the database to a new file with SQLite's online backup (the station may run).
+    Backup {
+        #[arg(long, default_value = "senloc.sqlite")]
+        db: PathBuf,
+        /// The new file.
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+fn op_failure(e: senloc_station::export::OpError) -> Failure {
+    match e {
+        senloc_station::export::OpError::Input(m) => Failure::Data(anyhow!(m)),
+        other => Failure::Other(anyhow!(other)),
+    }
+}
+
+pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
+    match &a.op {
+        Some(StationOp::Export { db, out }) => {
+            let e = senloc_station::export::export(db, out).map_err(op_failure)?;
+            eprintln!(
+                "senloc: wrote {} reports, {} track file(s) and {} estimates to {}",
+                e.reports,
+                e.track_files.len(),
+                e.estimates,
+                out.display()
+            );
+            Ok(())
+        }
+        Some(StationOp::Import { db, reports, track }) => {
+            let i = senloc_station::export::import(db, reports.as_deref(), track)
+                .map_err(op_failure)?;
+            eprintln!(
+                "senloc: stored {} new reports ({} already stored) and {} new track points \
+                 ({} already stored) in {}",
+                i.reports_new,
+                i.reports_duplicate,
+                i.points_new,
+                i.points_duplicate,
+                db.display()
+            );
+            Ok(())
+        }
+        Some(StationOp::Backup { db, out }) => {
+            senloc_station::export::backup(db, out).map_err(op_failure)?;
+            eprintln!("senloc: backed up {} to {}", db.display(), out.display());
+            Ok(())
+        }
+        None => serve(a),
+    }
+}
+
+fn serve(a: &StationArgs) -> Result<(), Failure> {
+    let token = match (&a.token, &a.token_file) {
+        (Some(t), _) => Some(t.clone()),
+        (None, Some(p)) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| Failure::Data(anyhow!("--token-file {}: {e}", p.display())))?;
+            Some(text.lines().next().unwrap_or("").trim().to_string())
+        }
+        (None, None) => std::env::var("SENLOC_TOKEN").ok(),
+    }
+    .filter(|t| !t.is_empty());
+    if !a.listen.ip().is_loopback() && token.is_none() {
+        eprintln!(
+            "senloc: warning: listening on {} (not loopback) without a token: anyone who can \
+             reach it can write reports; give --token",
+            a.listen
+        );
+    }
+    senloc_station::init_logging();
+    let o = senloc_station::StationOptions {
+        db: a.db.clone(),
+        listen: a.listen,
+        token,
+        public_read: a.public_read,
+        tiles: a.tiles.clone(),
+        max_db_pages: a.max_db_mib.map(|m| m.saturating_mul(256)),
+    };
+    let s = senloc_station::Station::start(&o).map_err(|e| Failure::Other(anyhow!(e)))?;
+    println!(
+        "senloc station: listening on http://{}/ (the map is at http://{}/), database {}",
+        s.addr(),
+        s.addr(),
+        a.db.display()
+    );
+    s.wait().map_err(|e| Failure::Other(anyhow!(e)))
+}
