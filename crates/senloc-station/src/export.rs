@@ -111,16 +111,37 @@ pub fn export(db_path: &Path, out: &Path) -> Result<Exported, OpError> {
             ));
         }
     };
+    // A column of the reports file is there for every row or for none: an optional
+    // value some reports give and some do not cannot be written so.
+    let mut optional = Vec::new();
+    for (col, name) in [("sigma", "sigma"), ("snr", "snr")] {
+        let with = count(&format!(
+            "SELECT COUNT(*) FROM reports WHERE {col} IS NOT NULL"
+        ))?;
+        let total = count("SELECT COUNT(*) FROM reports")?;
+        if with > 0 && with < total {
+            return Err(OpError::Input(format!(
+                "{with} of {total} reports give a {name} and the others do not: the reports \
+                 file senloc locate reads has the column for every row or for none"
+            )));
+        }
+        optional.push(with > 0);
+    }
+    let (has_sigma, has_snr) = (optional[0], optional[1]);
     let mut w = csv::Writer::from_writer(Vec::new());
     let csv_err = |e: csv::Error| OpError::Io(format!("formatting the reports: {e}"));
+    let mut header = vec!["sensor"];
     if targeted {
-        w.write_record([
-            "sensor", "target", "time", "bearing", "weight", "sigma", "snr",
-        ])
-    } else {
-        w.write_record(["sensor", "time", "bearing", "weight", "sigma", "snr"])
+        header.push("target");
     }
-    .map_err(csv_err)?;
+    header.extend(["time", "bearing", "weight"]);
+    if has_sigma {
+        header.push("sigma");
+    }
+    if has_snr {
+        header.push("snr");
+    }
+    w.write_record(&header).map_err(csv_err)?;
     // Reports, in the order they came (the order the station solves them in).
     let mut after = 0;
     loop {
@@ -140,9 +161,13 @@ pub fn export(db_path: &Path, out: &Path) -> Result<Exported, OpError> {
                 time_text(p.time),
                 format!("{}", p.bearing_deg),
                 format!("{}", p.weight),
-                opt(p.sigma_deg),
-                opt(p.snr),
             ]);
+            if has_sigma {
+                cells.push(opt(p.sigma_deg));
+            }
+            if has_snr {
+                cells.push(opt(p.snr));
+            }
             w.write_record(&cells).map_err(csv_err)?;
             done.reports += 1;
         }

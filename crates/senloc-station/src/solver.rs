@@ -153,7 +153,39 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
             Some("the earliest time of the inputs, down to the whole second".into());
     }
     let config_text = serde_json::to_string(&config).unwrap_or_default();
-    let mut rows = Vec::new();
+    let outcomes: Vec<(String, Outcome, serde_json::Value)> = done
+        .ok
+        .iter()
+        .map(|r| (r.id.clone(), Outcome::Located(Box::new(r.clone()))))
+        .chain(
+            done.failed
+                .iter()
+                .map(|f| (f.id.clone(), Outcome::Failed(f.clone()))),
+        )
+        .map(|(id, o)| {
+            let record = match &o {
+                Outcome::Located(r) => serde_json::to_value(r.as_ref()),
+                Outcome::Failed(f) => serde_json::to_value(f),
+            }
+            .unwrap_or_default();
+            (id, o, record)
+        })
+        .collect();
+    // The history first: an estimate the API shows is one the history has.
+    let rows: Vec<EstimateRow> = outcomes
+        .iter()
+        .map(|(id, _, record)| EstimateRow {
+            sensor: id.clone(),
+            solved_ms: now,
+            config: config_text.clone(),
+            record: record.to_string(),
+        })
+        .collect();
+    if !rows.is_empty() {
+        if let Err(e) = writer.write_blocking(Job::Estimates(rows)) {
+            tracing::warn!("the history of estimates could not be stored: {e}");
+        }
+    }
     let mut events = Vec::new();
     {
         let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
@@ -189,24 +221,10 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
                 .or_default()
                 .push(r.clone());
         }
-        let outcomes = done
-            .ok
-            .iter()
-            .map(|r| (r.id.clone(), Outcome::Located(Box::new(r.clone()))))
-            .chain(
-                done.failed
-                    .iter()
-                    .map(|f| (f.id.clone(), Outcome::Failed(f.clone()))),
-            );
-        for (id, outcome) in outcomes {
+        for (id, outcome, record) in outcomes {
             solved.insert(id.clone());
             let seq = v.next_seq;
             v.next_seq += 1;
-            let record = match &outcome {
-                Outcome::Located(r) => serde_json::to_value(r.as_ref()),
-                Outcome::Failed(f) => serde_json::to_value(f),
-            }
-            .unwrap_or_default();
             events.push(
                 json!({
                     "sensor": id,
@@ -217,12 +235,6 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
                 })
                 .to_string(),
             );
-            rows.push(EstimateRow {
-                sensor: id.clone(),
-                solved_ms: now,
-                config: config_text.clone(),
-                record: record.to_string(),
-            });
             let residuals = residuals_by.remove(&id).unwrap_or_default();
             v.waiting.remove(&id);
             v.sensors.insert(
@@ -252,11 +264,6 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
     }
     for e in events {
         let _ = shared.events.send(e);
-    }
-    if !rows.is_empty() {
-        if let Err(e) = writer.write_blocking(Job::Estimates(rows)) {
-            tracing::warn!("the history of estimates could not be stored: {e}");
-        }
     }
     if more {
         shared.poke(false);

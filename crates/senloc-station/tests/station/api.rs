@@ -1,0 +1,279 @@
+//! Bad input: each gets a 4xx with a JSON error saying what and where, and a bad batch
+//! writes nothing. A full database gives 503 and keeps what it acknowledged.
+
+use crate::common::{reports, reports_json, start, track, track_json};
+use crate::http::{get, post_json, request};
+use serde_json::json;
+
+fn post_raw(addr: std::net::SocketAddr, path: &str, ctype: &str, body: &[u8]) -> crate::http::Resp {
+    request(addr, "POST", path, &[("Content-Type", ctype)], body)
+}
+
+fn report(bearing: serde_json::Value) -> serde_json::Value {
+    json!({"sensor": "S1", "target": "T1", "time": 1.0, "bearing": bearing})
+}
+
+#[test]
+fn bad_json_says_where() {
+    let st = start(|_| {});
+    let r = post_raw(
+        st.addr,
+        "/v1/reports",
+        "application/json",
+        b"{\"reports\": [\n{\"sensor\": ",
+    );
+    assert_eq!(r.status, 400);
+    let e = r.json();
+    assert_eq!(e["code"], "bad_json");
+    assert_eq!(e["line"], 2);
+    // A wrong type names the field and the row of the batch.
+    let r = post_json(
+        st.addr,
+        "/v1/reports",
+        &json!({"reports": [report(json!(10.0)), report(json!("ten"))]}),
+    );
+    assert_eq!(r.status, 400);
+    let e = r.json();
+    assert_eq!(e["row"], 1, "{e}");
+    assert_eq!(e["field"], "reports[1].bearing", "{e}");
+    // An unknown field is refused, named.
+    let mut bad = report(json!(10.0));
+    bad["bearnig"] = json!(3);
+    let r = post_json(st.addr, "/v1/reports", &json!({"reports": [bad]}));
+    assert_eq!(r.status, 400);
+    assert!(r.json()["error"].as_str().unwrap().contains("bearnig"));
+    let r = post_json(st.addr, "/v1/reports", &json!({"reports": [], "extra": 1}));
+    assert_eq!(r.status, 400);
+    // Non-finite numbers: JSON has none, and a number beyond f64 is refused.
+    for body in [
+        &b"{\"reports\": [{\"sensor\": \"S\", \"time\": 1, \"bearing\": NaN}]}"[..],
+        b"{\"reports\": [{\"sensor\": \"S\", \"time\": 1, \"bearing\": 1e999}]}",
+        b"{\"reports\": [{\"sensor\": \"S\", \"time\": Infinity, \"bearing\": 1}]}",
+    ] {
+        let r = post_raw(st.addr, "/v1/reports", "application/json", body);
+        assert_eq!(r.status, 400, "{}", String::from_utf8_lossy(body));
+        assert_eq!(r.json()["code"], "bad_json");
+    }
+    st.stop();
+}
+
+#[test]
+fn a_value_beyond_sense_names_its_row_and_the_batch_writes_nothing() {
+    let st = start(|_| {});
+    let good = [
+        report(json!(10.0)),
+        json!({"sensor": "S2", "time": 2.0, "bearing": 5}),
+    ];
+    let r = post_json(
+        st.addr,
+        "/v1/reports",
+        &json!({"reports": [good[0], good[1], report(json!(1000.0))]}),
+    );
+    assert_eq!(r.status, 400);
+    let e = r.json();
+    assert_eq!(e["code"], "bad_value");
+    assert_eq!(e["row"], 2);
+    assert_eq!(e["field"], "bearing");
+    // Nothing of the bad batch was stored: the good rows are new now.
+    let r = post_json(st.addr, "/v1/reports", &json!({"reports": good}));
+    assert_eq!(r.json()["new"], 2);
+    // And a resend says so.
+    let r = post_json(st.addr, "/v1/reports", &json!({"reports": good}));
+    let a = r.json();
+    assert_eq!(
+        (a["new"].as_u64(), a["duplicate"].as_u64()),
+        (Some(0), Some(2))
+    );
+    // Other values: an empty sensor, a negative weight, a bad UTC time, mixed kinds.
+    for (row, field) in [
+        (json!({"sensor": "", "time": 1, "bearing": 1}), "sensor"),
+        (
+            json!({"sensor": "S", "time": 1, "bearing": 1, "weight": -1}),
+            "weight",
+        ),
+        (
+            json!({"sensor": "S", "time": 1, "bearing": 1, "sigma": 0}),
+            "sigma",
+        ),
+        (
+            json!({"sensor": "S", "time": "2024-13-01T00:00:00Z", "bearing": 1}),
+            "time",
+        ),
+        (
+            json!({"sensor": "S", "time": "2024-05-01T00:00:00Z", "bearing": 1}),
+            "time",
+        ),
+    ] {
+        let r = post_json(st.addr, "/v1/reports", &json!({"reports": [row]}));
+        assert_eq!(r.status, 400, "{row}");
+        assert_eq!(r.json()["field"], field, "{row}");
+    }
+    st.stop();
+}
+
+#[test]
+fn an_oversize_body_is_refused_with_413() {
+    let st = start(|_| {});
+    let big = vec![b' '; senloc_station::model::MAX_BODY_BYTES + 10];
+    let r = post_raw(st.addr, "/v1/reports", "application/json", &big);
+    assert_eq!(r.status, 413);
+    assert_eq!(r.json()["code"], "too_large");
+    st.stop();
+}
+
+#[test]
+fn an_upload_error_names_its_line() {
+    let st = start(|_| {});
+    let csv = "time,x,y,z\n0,0,0,200\n1,abc,0,200\n2,100,0,200\n";
+    let r = post_raw(st.addr, "/v1/tracks", "text/csv", csv.as_bytes());
+    assert_eq!(r.status, 400);
+    let e = r.json();
+    assert_eq!(e["line"], 3, "{e}");
+    // A good upload, named by the query, and a JSON point with both kinds of position.
+    let csv = "time,x,y,z\n0,0,0,200\n1,50,0,200\n2,100,0,200\n";
+    let r = post_raw(st.addr, "/v1/tracks?target=T9", "text/csv", csv.as_bytes());
+    assert_eq!(r.status, 200);
+    assert_eq!(r.json()["new"], 3);
+    let r = post_json(
+        st.addr,
+        "/v1/tracks",
+        &json!({"target": "T9", "points": [{"time": 5, "x": 1, "y": 2, "lat": 3, "lon": 4}]}),
+    );
+    assert_eq!(r.status, 400);
+    assert_eq!(r.json()["row"], 0);
+    // A GPX upload is read by the GPX reader: a broken one says where.
+    let r = post_raw(
+        st.addr,
+        "/v1/tracks",
+        "application/gpx+xml",
+        b"<gpx><trk><trkseg><trkpt lat=\"x\"",
+    );
+    assert_eq!(r.status, 400);
+    st.stop();
+}
+
+#[test]
+fn unknown_sensor_and_path_are_404_and_bad_settings_400() {
+    let st = start(|_| {});
+    let r = get(st.addr, "/v1/sensors/nobody");
+    assert_eq!(r.status, 404);
+    assert_eq!(r.json()["field"], "id");
+    assert_eq!(get(st.addr, "/v1/nothing").status, 404);
+    for (body, field) in [
+        (json!({"temperature_c": 500}), "temperature_c"),
+        (
+            json!({"sound_speed_m_s": 340, "temperature_c": 10}),
+            "temperature_c",
+        ),
+        (json!({"method": "classic", "loss": "huber"}), "loss"),
+        (json!({"origin": [95, 0]}), "origin"),
+    ] {
+        let r = request(
+            st.addr,
+            "PUT",
+            "/v1/config",
+            &[("Content-Type", "application/json")],
+            body.to_string().as_bytes(),
+        );
+        assert_eq!(r.status, 400, "{body}");
+        assert_eq!(r.json()["field"], field, "{body}");
+    }
+    let r = request(
+        st.addr,
+        "PUT",
+        "/v1/config",
+        &[("Content-Type", "application/json")],
+        b"{\"methd\": \"ml\"}",
+    );
+    assert_eq!(r.status, 400);
+    st.stop();
+}
+
+#[test]
+fn the_openapi_document_lists_every_path() {
+    let st = start(|_| {});
+    let d = get(st.addr, "/v1/openapi.json").json();
+    for p in [
+        "/v1/reports",
+        "/v1/tracks",
+        "/v1/sensors",
+        "/v1/sensors/{id}",
+        "/v1/sensors.geojson",
+        "/v1/sensors.kml",
+        "/v1/events",
+        "/v1/config",
+        "/healthz",
+    ] {
+        assert!(d["paths"].get(p).is_some(), "{p} missing");
+    }
+    assert!(d["components"]["schemas"].get("ReportIn").is_some());
+    st.stop();
+}
+
+#[test]
+fn geojson_needs_an_origin_and_has_the_sensors_with_one() {
+    let st = start(|_| {});
+    post_json(st.addr, "/v1/tracks", &track_json(&track()));
+    post_json(st.addr, "/v1/reports", &reports_json(&reports()));
+    crate::common::wait_for(st.addr, |d| crate::common::n_located(d) == 3);
+    // Local metres without an origin: no place on the earth.
+    assert_eq!(get(st.addr, "/v1/sensors.geojson").status, 409);
+    let r = request(
+        st.addr,
+        "PUT",
+        "/v1/config",
+        &[("Content-Type", "application/json")],
+        b"{\"origin\": [45.07, 7.68]}",
+    );
+    assert_eq!(r.status, 200);
+    crate::common::wait_for(st.addr, |d| {
+        d["sensors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|s| s["lat"].is_number())
+    });
+    let g = get(st.addr, "/v1/sensors.geojson?rays=true").json();
+    assert_eq!(g["type"], "FeatureCollection");
+    let k = get(st.addr, "/v1/sensors.kml");
+    assert_eq!(k.status, 200);
+    assert!(String::from_utf8_lossy(&k.body).contains("<kml"));
+    let m = get(st.addr, "/v1/map").json();
+    assert_eq!(m["sensors"].as_array().unwrap().len(), 3);
+    assert_eq!(m["tracks"].as_array().unwrap().len(), 1);
+    st.stop();
+}
+
+#[test]
+fn a_full_database_gives_503_and_keeps_what_it_acknowledged() {
+    // A quota of 64 pages (256 KiB) stands for a full disk: SQLite fails the same way.
+    let st = start(|o| o.max_db_pages = Some(64));
+    let mut acked = 0usize;
+    let mut refused = None;
+    for k in 0..200 {
+        let rows: Vec<(String, f64, f64)> = (0..500)
+            .map(|i| (format!("S{}", i % 7), f64::from(k * 500 + i), 10.0))
+            .collect();
+        let r = post_json(st.addr, "/v1/reports", &reports_json(&rows));
+        match r.status {
+            200 => acked += r.json()["new"].as_u64().unwrap() as usize,
+            503 => {
+                refused = Some(r.json());
+                break;
+            }
+            s => panic!("status {s}"),
+        }
+    }
+    let e = refused.expect("the quota was reached");
+    assert_eq!(e["code"], "unavailable");
+    assert!(e["error"].as_str().unwrap().contains("full"), "{e}");
+    let db = st.db();
+    let _dir = st.stop();
+    let c = senloc_station::db::open(&db).unwrap();
+    assert_eq!(
+        senloc_station::db::reports_after(&c, 0, 1_000_000)
+            .unwrap()
+            .len(),
+        acked
+    );
+}

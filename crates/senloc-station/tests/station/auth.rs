@@ -1,0 +1,111 @@
+//! Access: with a token, writes need it, and reads too unless reads are public (the map
+//! page and the event stream included); the health check is always open.
+
+use crate::common::start;
+use crate::http::request;
+
+const T: &str = "s3cret-token";
+
+fn status(addr: std::net::SocketAddr, method: &str, path: &str, token: Option<&str>) -> u16 {
+    let auth = token.map(|t| format!("Bearer {t}"));
+    let mut h: Vec<(&str, &str)> = vec![("Content-Type", "application/json")];
+    if let Some(a) = &auth {
+        h.push(("Authorization", a.as_str()));
+    }
+    let body: &[u8] = if method == "GET" {
+        b""
+    } else {
+        b"{\"reports\": []}"
+    };
+    // The event stream never ends: read its head only.
+    if path.starts_with("/v1/events") {
+        use std::io::{BufRead, Write};
+        let mut s = std::net::TcpStream::connect(addr).unwrap();
+        let mut head = format!("GET {path} HTTP/1.1\r\nHost: x\r\n");
+        if let Some(a) = &auth {
+            head.push_str(&format!("Authorization: {a}\r\n"));
+        }
+        head.push_str("\r\n");
+        s.write_all(head.as_bytes()).unwrap();
+        let mut line = String::new();
+        std::io::BufReader::new(s).read_line(&mut line).unwrap();
+        return line.split_whitespace().nth(1).unwrap().parse().unwrap();
+    }
+    request(addr, method, path, &h, body).status
+}
+
+#[test]
+fn a_token_guards_writes_and_reads() {
+    let st = start(|o| o.token = Some(T.into()));
+    let a = st.addr;
+    for (m, p) in [
+        ("POST", "/v1/reports"),
+        ("GET", "/v1/sensors"),
+        ("GET", "/"),
+        ("GET", "/v1/events"),
+        ("GET", "/v1/openapi.json"),
+    ] {
+        assert_eq!(status(a, m, p, None), 401, "{m} {p} without a token");
+        assert_eq!(
+            status(a, m, p, Some("wrong")),
+            401,
+            "{m} {p} with a wrong token"
+        );
+        assert_eq!(
+            status(a, m, p, Some(&T[..T.len() - 1])),
+            401,
+            "{m} {p} with a prefix"
+        );
+        assert_eq!(status(a, m, p, Some(T)), 200, "{m} {p} with the token");
+    }
+    // The map page and the event stream take it in the query too (a browser's links).
+    assert_eq!(status(a, "GET", &format!("/?token={T}"), None), 200);
+    assert_eq!(
+        status(a, "GET", &format!("/v1/events?token={T}"), None),
+        200
+    );
+    assert_eq!(status(a, "GET", "/v1/events?token=nope", None), 401);
+    assert_eq!(status(a, "GET", "/healthz", None), 200);
+    let r = request(a, "GET", "/v1/sensors", &[], b"");
+    assert_eq!(r.json()["code"], "unauthorized");
+    assert!(
+        r.headers
+            .to_ascii_lowercase()
+            .contains("www-authenticate: bearer")
+    );
+    st.stop();
+}
+
+#[test]
+fn public_reads_leave_writes_guarded() {
+    let st = start(|o| {
+        o.token = Some(T.into());
+        o.public_read = true;
+    });
+    let a = st.addr;
+    assert_eq!(status(a, "GET", "/v1/sensors", None), 200);
+    assert_eq!(status(a, "GET", "/", None), 200);
+    assert_eq!(status(a, "GET", "/v1/events", None), 200);
+    assert_eq!(status(a, "POST", "/v1/reports", None), 401);
+    assert_eq!(status(a, "PUT", "/v1/config", None), 401);
+    assert_eq!(status(a, "POST", "/v1/reports", Some(T)), 200);
+    st.stop();
+}
+
+#[test]
+fn without_a_token_everything_is_open_on_loopback() {
+    let st = start(|_| {});
+    assert_eq!(status(st.addr, "POST", "/v1/reports", None), 200);
+    assert_eq!(status(st.addr, "GET", "/", None), 200);
+    st.stop();
+}
+
+#[test]
+fn the_comparison_is_exact() {
+    use senloc_station::api::constant_time_eq as eq;
+    assert!(eq(b"abc", b"abc"));
+    assert!(!eq(b"abc", b"abd"));
+    assert!(!eq(b"abc", b"ab"));
+    assert!(!eq(b"", b"a"));
+    assert!(eq(b"", b""));
+}

@@ -1,0 +1,124 @@
+//! Starting a station on a free loopback port in a temporary folder, and the data of a
+//! small field whose answers are known.
+
+use senloc_station::{Station, StationOptions};
+use std::net::SocketAddr;
+
+/// A running station and its folder.
+pub(crate) struct Running {
+    pub(crate) station: Option<Station>,
+    pub(crate) dir: Option<tempfile::TempDir>,
+    pub(crate) addr: SocketAddr,
+}
+
+impl Running {
+    /// Stops the station gracefully; its folder stays until the value returned goes.
+    pub(crate) fn stop(mut self) -> tempfile::TempDir {
+        if let Some(s) = self.station.take() {
+            s.shutdown();
+            s.wait().expect("a clean stop");
+        }
+        self.dir.take().expect("the folder")
+    }
+    pub(crate) fn db(&self) -> std::path::PathBuf {
+        self.dir
+            .as_ref()
+            .expect("the folder")
+            .path()
+            .join("station.sqlite")
+    }
+}
+
+impl Drop for Running {
+    fn drop(&mut self) {
+        if let Some(s) = self.station.take() {
+            s.shutdown();
+            let _ = s.wait();
+        }
+    }
+}
+
+/// Starts a station; `f` adjusts the options.
+pub(crate) fn start(f: impl FnOnce(&mut StationOptions)) -> Running {
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = StationOptions {
+        db: dir.path().join("station.sqlite"),
+        listen: "127.0.0.1:0".parse().unwrap(),
+        ..StationOptions::new()
+    };
+    f(&mut o);
+    let station = Station::start(&o).expect("the station starts");
+    let addr = station.addr();
+    Running {
+        station: Some(station),
+        dir: Some(dir),
+        addr,
+    }
+}
+
+/// A straight track, (-2000, 0) to (2000, 0) at 50 m/s and 200 m up, one fix a second,
+/// times from -40 s to 40 s: (t, x, y, z).
+pub(crate) fn track() -> Vec<(f64, f64, f64, f64)> {
+    (-40..=40)
+        .map(|i| (f64::from(i), 50.0 * f64::from(i), 0.0, 200.0))
+        .collect()
+}
+
+/// Three sensors' reports on that track, one every 2 s, with a bias of 2 degrees and a
+/// small deterministic noise: (sensor, time, bearing degrees).
+pub(crate) fn reports() -> Vec<(String, f64, f64)> {
+    let sensors = [
+        ("A", 500.0, 300.0),
+        ("B", -300.0, -600.0),
+        ("C", 1000.0, 800.0),
+    ];
+    let mut out = Vec::new();
+    for k in 0..39 {
+        let t = -38.0 + 2.0 * f64::from(k);
+        for (j, (id, sx, sy)) in sensors.iter().enumerate() {
+            let (x, y) = (50.0 * t, 0.0);
+            let b = (x - sx).atan2(y - sy).to_degrees()
+                + 2.0
+                + 0.05 * (7.3 * f64::from(k) + f64::from(j as u32)).sin();
+            out.push(((*id).to_string(), t, b));
+        }
+    }
+    out
+}
+
+/// The track as the JSON `POST /v1/tracks` takes.
+pub(crate) fn track_json(points: &[(f64, f64, f64, f64)]) -> serde_json::Value {
+    serde_json::json!({
+        "target": "T1",
+        "points": points.iter().map(|(t, x, y, z)| serde_json::json!({"time": t, "x": x, "y": y, "z": z})).collect::<Vec<_>>(),
+    })
+}
+
+/// Reports as the JSON `POST /v1/reports` takes.
+pub(crate) fn reports_json(rows: &[(String, f64, f64)]) -> serde_json::Value {
+    serde_json::json!({
+        "reports": rows.iter().map(|(s, t, b)| serde_json::json!({"sensor": s, "target": "T1", "time": t, "bearing": b})).collect::<Vec<_>>(),
+    })
+}
+
+/// Waits (bounded) until `ok` holds of `GET /v1/sensors`; returns the document.
+pub(crate) fn wait_for(
+    addr: SocketAddr,
+    ok: impl Fn(&serde_json::Value) -> bool,
+) -> serde_json::Value {
+    let mut last = serde_json::Value::Null;
+    for _ in 0..400 {
+        let d = crate::http::get(addr, "/v1/sensors").json();
+        if ok(&d) {
+            return d;
+        }
+        last = d;
+        std::thread::sleep(std::time::Duration::from_millis(25));
+    }
+    panic!("the station did not reach the state asked for: {last:#}");
+}
+
+/// The number of located sensors in a sensors document.
+pub(crate) fn n_located(d: &serde_json::Value) -> usize {
+    d["sensors"].as_array().map_or(0, Vec::len)
+}

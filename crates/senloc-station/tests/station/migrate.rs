@@ -1,0 +1,77 @@
+//! The schema: a database made by an older version opens, migrates, and keeps its data.
+
+use senloc_station::db;
+
+#[test]
+fn a_version_1_database_opens_and_migrates_keeping_its_reports() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("old.sqlite");
+    {
+        let mut c = db::open_unmigrated(&path).unwrap();
+        db::migrate_to(&c, 1).unwrap();
+        assert_eq!(db::schema_version(&c).unwrap(), 1);
+        let tx = c.transaction().unwrap();
+        let r = db::Report {
+            sensor: "S1".into(),
+            target: String::new(),
+            time: db::Time::Seconds(1.5),
+            bearing_deg: 10.0,
+            weight: 1.0,
+            sigma_deg: None,
+            snr: None,
+        };
+        assert_eq!(db::insert_reports(&tx, &[r]).unwrap(), (1, 0));
+        tx.commit().unwrap();
+        // Version 1 has no history of estimates.
+        assert!(c.prepare("SELECT * FROM estimates").is_err());
+    }
+    let c = db::open(&path).unwrap();
+    assert_eq!(db::schema_version(&c).unwrap(), db::SCHEMA_VERSION);
+    let rows = db::reports_after(&c, 0, 10).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0].report.sensor, "S1");
+    assert_eq!(rows[0].report.time, db::Time::Seconds(1.5));
+    assert!(db::history(&c, "S1").unwrap().is_empty());
+    drop(c);
+    // Opening again changes nothing, and the station starts on it.
+    let c = db::open(&path).unwrap();
+    assert_eq!(db::schema_version(&c).unwrap(), db::SCHEMA_VERSION);
+    drop(c);
+    let s = senloc_station::Station::start(&senloc_station::StationOptions {
+        db: path.clone(),
+        listen: "127.0.0.1:0".parse().unwrap(),
+        ..senloc_station::StationOptions::new()
+    })
+    .unwrap();
+    let h = crate::http::get(s.addr(), "/healthz").json();
+    assert_eq!(h["schema_version"], db::SCHEMA_VERSION);
+    s.shutdown();
+    s.wait().unwrap();
+}
+
+#[test]
+fn a_newer_database_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("new.sqlite");
+    let c = db::open(&path).unwrap();
+    c.execute(
+        "INSERT INTO schema_migrations (version, applied_ms) VALUES (?1, 0)",
+        [db::SCHEMA_VERSION + 1],
+    )
+    .unwrap();
+    drop(c);
+    let e = db::open(&path).unwrap_err().to_string();
+    assert!(e.contains("newer"), "{e}");
+}
+
+#[test]
+fn the_database_is_in_wal_mode_with_full_sync() {
+    let dir = tempfile::tempdir().unwrap();
+    let c = db::open(&dir.path().join("x.sqlite")).unwrap();
+    let mode: String = c
+        .query_row("PRAGMA journal_mode", [], |r| r.get(0))
+        .unwrap();
+    let sync: i64 = c.query_row("PRAGMA synchronous", [], |r| r.get(0)).unwrap();
+    assert_eq!(mode, "wal");
+    assert_eq!(sync, 2, "synchronous=FULL is 2");
+}

@@ -1,0 +1,259 @@
+//! The station's estimates against the library pipeline run on the same data (what
+//! `senloc locate` runs), the reports that wait for the track, the settings, the events,
+//! and the export that derives the answers again offline.
+
+use crate::common::{n_located, reports, reports_json, start, track, track_json, wait_for};
+use crate::http::{get, post_json, request};
+use senloc_app::{LocateSettings, Method};
+use senloc_core::classic::ClassicOptions;
+use senloc_core::ml::MlOptions;
+use serde_json::json;
+use std::io::{BufRead, BufReader, Write};
+
+/// `senloc locate --reports R --track T` with its defaults, as a library call.
+fn locate_files(reports: &std::path::Path, tracks: &[std::path::PathBuf]) -> senloc_app::Located {
+    let loaded =
+        senloc_io::load(reports, tracks, &senloc_io::LoadOptions::default()).expect("loads");
+    let settings = LocateSettings {
+        method: Method::Ml,
+        classic: ClassicOptions::default(),
+        ml: MlOptions::default(),
+        temperature_c: None,
+    };
+    senloc_app::locate(&loaded, &settings, false, senloc_app::no_hints)
+}
+
+fn write_csvs(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
+    let r = dir.join("reports.csv");
+    let t = dir.join("track.csv");
+    let mut f = std::fs::File::create(&r).unwrap();
+    writeln!(f, "sensor,target,time,bearing").unwrap();
+    for (s, time, b) in reports() {
+        writeln!(f, "{s},T1,{time},{b}").unwrap();
+    }
+    let mut f = std::fs::File::create(&t).unwrap();
+    writeln!(f, "target,time,x,y,z").unwrap();
+    for (time, x, y, z) in track() {
+        writeln!(f, "T1,{time},{x},{y},{z}").unwrap();
+    }
+    (r, t)
+}
+
+fn assert_same(station: &serde_json::Value, lib: &senloc_app::Located) {
+    let sensors = station["sensors"].as_array().unwrap();
+    assert_eq!(sensors.len(), lib.ok.len());
+    for r in &lib.ok {
+        let s = sensors.iter().find(|s| s["id"] == r.id.as_str()).unwrap();
+        let dx = s["x"].as_f64().unwrap() - r.x;
+        let dy = s["y"].as_f64().unwrap() - r.y;
+        assert!(dx.abs() < 1e-9 && dy.abs() < 1e-9, "{}: {dx} {dy}", r.id);
+        assert!((s["bias_deg"].as_f64().unwrap() - r.bias_deg).abs() < 1e-9);
+        assert_eq!(s["n_reports"].as_u64().unwrap() as usize, r.n_reports);
+        let a = s["ellipse95"]["semi_major_m"].as_f64().unwrap();
+        let b = r.ellipse95.unwrap().semi_major_m;
+        assert!((a - b).abs() <= 1e-9 * b.max(1.0));
+    }
+}
+
+#[test]
+fn the_station_gives_what_locate_gives_on_the_same_data_and_export_derives_it_again() {
+    let st = start(|_| {});
+    let a = post_json(st.addr, "/v1/tracks", &track_json(&track()));
+    assert_eq!(a.status, 200);
+    // The reports in three batches, in order.
+    let rows = reports();
+    for chunk in rows.chunks(40) {
+        let a = post_json(st.addr, "/v1/reports", &reports_json(chunk));
+        assert_eq!(a.status, 200, "{}", String::from_utf8_lossy(&a.body));
+    }
+    let d =
+        wait_for(st.addr, |d| {
+            n_located(d) == 3
+                && d["sensors"].as_array().unwrap().iter().all(|s| {
+                    s["n_reports"].as_u64().unwrap() + s["n_skipped"].as_u64().unwrap() == 39
+                })
+        });
+    let dir = tempfile::tempdir().unwrap();
+    let (r, t) = write_csvs(dir.path());
+    let lib = locate_files(&r, &[t]);
+    assert_eq!(lib.ok.len(), 3);
+    assert_same(&d, &lib);
+    // Export (while the station runs) and locate on the files exported.
+    let out = dir.path().join("export");
+    let e = senloc_station::export::export(&st.db(), &out).unwrap();
+    assert_eq!(e.reports, rows.len());
+    let again = locate_files(&out.join("reports.csv"), &e.track_files);
+    assert_same(&d, &again);
+    let est: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("estimates.json")).unwrap())
+            .unwrap();
+    assert_eq!(est["sensors"].as_array().unwrap().len(), 3);
+    // Import into a new database: the same reports, and a second import adds none.
+    let db2 = dir.path().join("copy.sqlite");
+    let i = senloc_station::export::import(&db2, Some(&out.join("reports.csv")), &e.track_files)
+        .unwrap();
+    assert_eq!(i.reports_new, rows.len());
+    let i = senloc_station::export::import(&db2, Some(&out.join("reports.csv")), &e.track_files)
+        .unwrap();
+    assert_eq!((i.reports_new, i.reports_duplicate), (0, rows.len()));
+    // An online backup has every report.
+    let bk = dir.path().join("backup.sqlite");
+    senloc_station::export::backup(&st.db(), &bk).unwrap();
+    let c = senloc_station::db::open(&bk).unwrap();
+    assert_eq!(
+        senloc_station::db::reports_after(&c, 0, 100_000)
+            .unwrap()
+            .len(),
+        rows.len()
+    );
+    st.stop();
+}
+
+#[test]
+fn shifting_the_track_and_the_sensors_by_10_m_shifts_the_estimates_by_10_m() {
+    let run = |shift: f64| {
+        let st = start(|_| {});
+        let pts: Vec<_> = track()
+            .into_iter()
+            .map(|(t, x, y, z)| (t, x + shift, y, z))
+            .collect();
+        assert_eq!(
+            post_json(st.addr, "/v1/tracks", &track_json(&pts)).status,
+            200
+        );
+        assert_eq!(
+            post_json(st.addr, "/v1/reports", &reports_json(&reports())).status,
+            200
+        );
+        let d = wait_for(st.addr, |d| n_located(d) == 3);
+        st.stop();
+        d
+    };
+    let (a, b) = (run(0.0), run(10.0));
+    for s in a["sensors"].as_array().unwrap() {
+        let t = b["sensors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|u| u["id"] == s["id"])
+            .unwrap();
+        let dx = t["x"].as_f64().unwrap() - s["x"].as_f64().unwrap();
+        assert!((dx - 10.0).abs() < 1e-6, "{dx}");
+    }
+}
+
+#[test]
+fn reports_after_the_track_wait_and_are_solved_once_it_catches_up() {
+    let st = start(|_| {});
+    assert_eq!(
+        post_json(st.addr, "/v1/reports", &reports_json(&reports())).status,
+        200
+    );
+    // No track: every sensor waits.
+    let d = wait_for(st.addr, |d| {
+        d["waiting"].as_array().is_some_and(|w| w.len() == 3)
+    });
+    assert_eq!(n_located(&d), 0);
+    let w = get(st.addr, "/v1/sensors/A").json();
+    assert_eq!(w["status"], "waiting");
+    assert_eq!(w["n_waiting"], 39);
+    // Half the track: the reports after its end wait.
+    let all = track();
+    let (first, rest) = all.split_at(41); // up to t = 0
+    assert_eq!(
+        post_json(st.addr, "/v1/tracks", &track_json(first)).status,
+        200
+    );
+    let answered =
+        |d: &serde_json::Value| n_located(d) + d["failed"].as_array().map_or(0, Vec::len) == 3;
+    let d = wait_for(st.addr, answered);
+    for s in d["sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .chain(d["failed"].as_array().unwrap())
+    {
+        // Reports at -38, -36, ..., 0 are placed (20); the 19 after wait.
+        assert_eq!(s["station"]["n_waiting"], 19, "{s}");
+    }
+    assert_eq!(
+        post_json(st.addr, "/v1/tracks", &track_json(rest)).status,
+        200
+    );
+    let d = wait_for(st.addr, |d| {
+        n_located(d) == 3
+            && d["sensors"].as_array().unwrap().iter().all(|s| {
+                s["station"]["n_waiting"] == 0
+                    && s["n_reports"].as_u64().unwrap() + s["n_skipped"].as_u64().unwrap() == 39
+            })
+    });
+    // The history keeps the earlier estimate.
+    let one = get(st.addr, "/v1/sensors/A").json();
+    assert!(one["history"].as_array().unwrap().len() >= 2);
+    assert!(!one["residuals"].as_array().unwrap().is_empty());
+    assert_eq!(n_located(&d), 3);
+    st.stop();
+}
+
+#[test]
+fn settings_change_the_answer_and_are_recorded_with_it() {
+    let st = start(|_| {});
+    post_json(st.addr, "/v1/tracks", &track_json(&track()));
+    post_json(st.addr, "/v1/reports", &reports_json(&reports()));
+    wait_for(st.addr, |d| n_located(d) == 3);
+    let r = request(
+        st.addr,
+        "PUT",
+        "/v1/config",
+        &[("Content-Type", "application/json")],
+        json!({"bias_deg": 2.0, "temperature_c": 20.0})
+            .to_string()
+            .as_bytes(),
+    );
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    let d = wait_for(st.addr, |d| {
+        d["sensors"].as_array().unwrap().iter().all(|s| {
+            // The bias given is tested against the bearings (which ignore the sound's
+            // delay here, so it fails and is estimated, with a warning saying so).
+            s["station"]["config"]["bias_deg"] == 2.0
+                && !s["warnings"].as_array().unwrap().is_empty()
+        })
+    });
+    assert!((d["run"]["temperature_c"].as_f64().unwrap() - 20.0).abs() < 1e-12);
+    assert_eq!(d["run"]["bias"], "2");
+    assert_eq!(get(st.addr, "/v1/config").json()["bias_deg"], 2.0);
+    st.stop();
+}
+
+#[test]
+fn an_event_comes_when_an_estimate_changes() {
+    let st = start(|_| {});
+    let mut s = std::net::TcpStream::connect(st.addr).unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_secs(20)))
+        .unwrap();
+    write!(
+        s,
+        "GET /v1/events HTTP/1.1\r\nHost: x\r\nAccept: text/event-stream\r\n\r\n"
+    )
+    .unwrap();
+    let mut r = BufReader::new(s);
+    let mut line = String::new();
+    r.read_line(&mut line).unwrap();
+    assert!(line.contains("200"), "{line}");
+    post_json(st.addr, "/v1/tracks", &track_json(&track()));
+    post_json(st.addr, "/v1/reports", &reports_json(&reports()));
+    let mut seen = false;
+    for _ in 0..200 {
+        line.clear();
+        if r.read_line(&mut line).unwrap_or(0) == 0 {
+            break;
+        }
+        if line.starts_with("event: estimate") {
+            seen = true;
+            break;
+        }
+    }
+    assert!(seen, "no estimate event");
+    drop(r);
+    st.stop();
+}
