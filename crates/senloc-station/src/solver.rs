@@ -21,6 +21,9 @@ use crate::writer::{Job, Writer};
 /// How long the solver waits after new data for more to come before it solves.
 pub const DEBOUNCE: Duration = Duration::from_millis(50);
 
+/// The longest pause between passes however long the last one took.
+const MAX_PAUSE: Duration = Duration::from_secs(2);
+
 /// The most rows one pass reads from each table; the rest are read by the next pass.
 const READ_LIMIT: usize = 500_000;
 
@@ -57,6 +60,9 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
     };
     // A restart solves everything once.
     let mut all = true;
+    // The last pass's length: the next waits as long, so that on a busy station the
+    // solver takes at most about half the machine and ingest the rest.
+    let mut last = Duration::ZERO;
     loop {
         if !all {
             let mut w = shared.wake.lock().unwrap_or_else(|e| e.into_inner());
@@ -67,7 +73,7 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
                 return;
             }
             drop(w);
-            std::thread::sleep(DEBOUNCE);
+            std::thread::sleep(DEBOUNCE.max(last.min(MAX_PAUSE)));
         }
         let mut w = shared.wake.lock().unwrap_or_else(|e| e.into_inner());
         if w.stop {
@@ -77,7 +83,10 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
         w.pending = false;
         w.all = false;
         drop(w);
-        if let Err(e) = pass(shared, &conn, writer, all) {
+        let t0 = std::time::Instant::now();
+        let r = pass(shared, &conn, writer, all);
+        last = t0.elapsed();
+        if let Err(e) = r {
             tracing::error!("the solver could not read the database: {e}");
             std::thread::sleep(Duration::from_secs(1));
             shared.poke(false);

@@ -1,0 +1,229 @@
+//! The station's load benchmark, over loopback and bounded: 1,000 sensors along a track,
+//! batches of reports posted at a paced rate by a few clients for a fixed time; it says
+//! the sustained ingest (reports/s), the p50 and p99 acknowledgement latency, and the lag
+//! from a report's arrival to the estimate that uses it (the solver's own measure, from
+//! `/healthz`, and the time after the last batch until every report is in an estimate).
+//!
+//! `cargo run --release -p senloc-station --example load -- [SECONDS] [RATE] [SENSORS]`
+//! (defaults 10 s, 20000 reports/s, 1000 sensors).
+
+use std::io::{Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::time::{Duration, Instant};
+
+const BATCH: usize = 200;
+const CLIENTS: usize = 4;
+
+fn post(addr: SocketAddr, path: &str, body: &str) -> (u16, String) {
+    let mut s = TcpStream::connect(addr).expect("connect");
+    s.set_nodelay(true).ok();
+    let req = format!(
+        "POST {path} HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Type: \
+         application/json\r\nContent-Length: {}\r\n\r\n{body}",
+        body.len()
+    );
+    s.write_all(req.as_bytes()).expect("write");
+    let mut buf = String::new();
+    let _ = s.read_to_string(&mut buf);
+    let status = buf
+        .split_whitespace()
+        .nth(1)
+        .and_then(|c| c.parse().ok())
+        .unwrap_or(0);
+    let body = buf.split_once("\r\n\r\n").map_or("", |x| x.1).to_string();
+    (status, body)
+}
+
+fn get(addr: SocketAddr, path: &str) -> serde_json::Value {
+    let mut s = TcpStream::connect(addr).expect("connect");
+    write!(
+        s,
+        "GET {path} HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n"
+    )
+    .expect("write");
+    let mut buf = String::new();
+    let _ = s.read_to_string(&mut buf);
+    let body = buf.split_once("\r\n\r\n").map_or("", |x| x.1);
+    serde_json::from_str(body).unwrap_or(serde_json::Value::Null)
+}
+
+fn pct(v: &mut [f64], p: f64) -> f64 {
+    v.sort_by(f64::total_cmp);
+    if v.is_empty() {
+        return f64::NAN;
+    }
+    v[((v.len() - 1) as f64 * p).round() as usize]
+}
+
+fn main() {
+    let args: Vec<String> = std::env::args().collect();
+    let seconds: f64 = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(10.0);
+    let rate: f64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(20_000.0);
+    let n_sensors: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(1000);
+    // Bounded whatever is asked.
+    let seconds = seconds.clamp(1.0, 120.0);
+    let rate = rate.clamp(100.0, 200_000.0);
+    let dir = tempfile::tempdir().expect("a temporary folder");
+    let o = senloc_station::StationOptions {
+        db: dir.path().join("load.sqlite"),
+        listen: "127.0.0.1:0".parse().expect("loopback"),
+        ..senloc_station::StationOptions::new()
+    };
+    let station = senloc_station::Station::start(&o).expect("the station starts");
+    let addr = station.addr();
+    // A straight track at 50 m/s, 200 m up, a fix a second over 2,400 s.
+    let pts: Vec<serde_json::Value> = (-1200..=1200)
+        .map(|t| serde_json::json!({"time": t, "x": 50.0 * f64::from(t), "y": 0.0, "z": 200.0}))
+        .collect();
+    // `ingest-only` as the fourth argument leaves the track out: every report waits, so
+    // the figures are those of ingest alone.
+    if args.get(4).map(String::as_str) != Some("ingest-only") {
+        let (s, _) = post(
+            addr,
+            "/v1/tracks",
+            &serde_json::json!({"target": "T1", "points": pts}).to_string(),
+        );
+        assert_eq!(s, 200);
+    }
+    // Sensors 100 to 2,000 m off the track, spread along it.
+    let sensors: Vec<(f64, f64)> = (0..n_sensors)
+        .map(|i| {
+            let f = i as f64 / n_sensors as f64;
+            (
+                -40_000.0 + 80_000.0 * f,
+                100.0 + 1900.0 * ((i * 7919) % 1000) as f64 / 1000.0,
+            )
+        })
+        .collect();
+    // The batches, made before the clock starts: each report a sensor's bearing to the
+    // target at a time near it along the track, with a little deterministic noise.
+    let total = (rate * seconds) as usize;
+    let n_batches = total.div_ceil(BATCH);
+    let mut seed: u64 = 42;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let mut counter = vec![0usize; n_sensors];
+    let bodies: Vec<String> = (0..n_batches)
+        .map(|b| {
+            let rows: Vec<String> = (0..BATCH)
+                .map(|k| {
+                    let i = (b * BATCH + k) % n_sensors;
+                    let (sx, sy) = sensors[i];
+                    counter[i] += 1;
+                    // Times within 20 s of the sensor's closest approach, distinct.
+                    let t = sx / 50.0 - 20.0 + counter[i] as f64 * 0.013 + rnd() * 0.01;
+                    let tx = 50.0 * t;
+                    let b = (tx - sx).atan2(-sy).to_degrees() + 0.3 * (rnd() - 0.5);
+                    format!(
+                        "{{\"sensor\":\"S{i}\",\"target\":\"T1\",\"time\":{t},\"bearing\":{b}}}"
+                    )
+                })
+                .collect();
+            format!("{{\"reports\":[{}]}}", rows.join(","))
+        })
+        .collect();
+    let per_client: Vec<Vec<String>> = (0..CLIENTS)
+        .map(|c| bodies.iter().skip(c).step_by(CLIENTS).cloned().collect())
+        .collect();
+    let interval = Duration::from_secs_f64(BATCH as f64 * CLIENTS as f64 / rate);
+    let t0 = Instant::now();
+    let handles: Vec<_> = per_client
+        .into_iter()
+        .enumerate()
+        .map(|(c, bodies)| {
+            std::thread::spawn(move || {
+                let mut lat = Vec::with_capacity(bodies.len());
+                let start = t0 + interval.mul_f64(c as f64 / CLIENTS as f64);
+                for (k, body) in bodies.iter().enumerate() {
+                    let due = start + interval * k as u32;
+                    if let Some(w) = due.checked_duration_since(Instant::now()) {
+                        std::thread::sleep(w);
+                    }
+                    let s = Instant::now();
+                    let (status, _) = post(addr, "/v1/reports", body);
+                    assert_eq!(status, 200);
+                    lat.push(s.elapsed().as_secs_f64() * 1e3);
+                }
+                lat
+            })
+        })
+        .collect();
+    let mut lat: Vec<f64> = Vec::new();
+    let mut max_lag = 0i64;
+    let watcher = {
+        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let s2 = stop.clone();
+        let h = std::thread::spawn(move || {
+            let mut lags = Vec::new();
+            while !s2.load(std::sync::atomic::Ordering::SeqCst) {
+                let h = get(addr, "/healthz");
+                lags.push(h["last_lag_ms"].as_i64().unwrap_or(0));
+                std::thread::sleep(Duration::from_millis(100));
+            }
+            lags
+        });
+        (stop, h)
+    };
+    for h in handles {
+        lat.extend(h.join().expect("a client"));
+    }
+    let elapsed = t0.elapsed().as_secs_f64();
+    // Until every report is in an estimate.
+    let want = (n_batches * BATCH) as u64;
+    let t_last = Instant::now();
+    let mut caught_up = None;
+    for _ in 0..600 {
+        if args.get(4).map(String::as_str) == Some("ingest-only") {
+            break;
+        }
+        let d = get(addr, "/v1/sensors");
+        let used: u64 = d["sensors"]
+            .as_array()
+            .into_iter()
+            .flatten()
+            .chain(d["failed"].as_array().into_iter().flatten())
+            .map(|s| s["n_reports"].as_u64().unwrap_or(0) + s["n_skipped"].as_u64().unwrap_or(0))
+            .sum();
+        if used >= want {
+            caught_up = Some(t_last.elapsed().as_secs_f64());
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+    watcher.0.store(true, std::sync::atomic::Ordering::SeqCst);
+    let lags = watcher.1.join().expect("the watcher");
+    let health = get(addr, "/healthz");
+    max_lag = max_lag.max(health["max_lag_ms"].as_i64().unwrap_or(0));
+    let mut sorted_lags: Vec<f64> = lags.iter().map(|&l| l as f64).collect();
+    let n = lat.len() * BATCH;
+    println!(
+        "senloc station load: {n_sensors} sensors, {n} reports in {elapsed:.2} s over loopback ({CLIENTS} clients, batches of {BATCH})"
+    );
+    println!(
+        "  sustained ingest   {:.0} reports/s (asked {rate:.0})",
+        n as f64 / elapsed
+    );
+    println!(
+        "  ack latency        p50 {:.2} ms, p99 {:.2} ms",
+        pct(&mut lat.clone(), 0.5),
+        pct(&mut lat, 0.99)
+    );
+    println!(
+        "  report -> estimate lag (solver)  median {:.0} ms, max {max_lag} ms over {} solves",
+        pct(&mut sorted_lags, 0.5),
+        health["solves"]
+    );
+    match caught_up {
+        Some(s) => println!(
+            "  every report in an estimate {:.2} s after the last ack",
+            s
+        ),
+        None => println!("  the estimates had not caught up 30 s after the last ack"),
+    }
+    station.shutdown();
+    station.wait().expect("a clean stop");
+}
