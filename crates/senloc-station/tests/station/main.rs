@@ -5,6 +5,7 @@
 mod api;
 mod auth;
 mod common;
+mod documented;
 mod http;
 mod migrate;
 mod pipeline;

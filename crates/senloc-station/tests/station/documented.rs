@@ -1,0 +1,75 @@
+//! Every field the station's API writes is named in docs/output.md.
+
+use crate::common::{n_located, reports, reports_json, start, track, track_json, wait_for};
+use crate::http::{get, post_json};
+
+fn keys(v: &serde_json::Value, out: &mut std::collections::BTreeSet<String>) {
+    match v {
+        serde_json::Value::Object(m) => {
+            for (k, x) in m {
+                out.insert(k.clone());
+                keys(x, out);
+            }
+        }
+        serde_json::Value::Array(a) => a.iter().for_each(|x| keys(x, out)),
+        _ => {}
+    }
+}
+
+#[test]
+fn every_field_the_api_writes_is_documented() {
+    let st = start(|_| {});
+    let mut docs = vec![post_json(st.addr, "/v1/tracks", &track_json(&track())).json()];
+    docs.push(post_json(st.addr, "/v1/reports", &reports_json(&reports())).json());
+    wait_for(st.addr, |d| n_located(d) == 3);
+    // One sensor that waits, one error.
+    docs.push(
+        post_json(
+            st.addr,
+            "/v1/reports",
+            &serde_json::json!({"reports": [{"sensor": "W", "target": "T2", "time": 1, "bearing": 1}]}),
+        )
+        .json(),
+    );
+    wait_for(st.addr, |d| {
+        d["waiting"].as_array().is_some_and(|w| !w.is_empty())
+    });
+    docs.push(
+        post_json(
+            st.addr,
+            "/v1/reports",
+            &serde_json::json!({"reports": [{"sensor": "W", "time": 1, "bearing": 1e3}]}),
+        )
+        .json(),
+    );
+    for p in [
+        "/v1/sensors",
+        "/v1/sensors/A",
+        "/v1/sensors/W",
+        "/v1/map",
+        "/healthz",
+        "/v1/config",
+    ] {
+        docs.push(get(st.addr, p).json());
+    }
+    let page = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/output.md"),
+    )
+    .unwrap();
+    let mut all = std::collections::BTreeSet::new();
+    for d in &docs {
+        keys(d, &mut all);
+    }
+    let missing: Vec<&String> = all
+        .iter()
+        .filter(|k| {
+            !(page.contains(&format!("`{k}`"))
+                || page.contains(&format!(".{k}`"))
+                || page.contains(&format!("`{k}."))
+                || page.contains(&format!("`{k},"))
+                || page.contains(&format!(", {k}`")))
+        })
+        .collect();
+    assert!(missing.is_empty(), "not in docs/output.md: {missing:?}");
+    st.stop();
+}
