@@ -152,7 +152,19 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
             return Ok(());
         }
     };
+    let t_solve = std::time::Instant::now();
     let done = senloc_app::locate(&loaded, &settings, true, station_hint);
+    tracing::debug!(
+        sensors = sensors.len(),
+        reports = loaded
+            .dataset
+            .sensors
+            .iter()
+            .map(|s| s.n_reports())
+            .sum::<usize>(),
+        locate_ms = t_solve.elapsed().as_secs_f64() * 1e3,
+        "solved"
+    );
     let rays = rays_by_sensor(&loaded, &done, c);
     let run = settings.run_meta(&inputs.options);
     let mut meta = senloc_app::results_meta(&loaded, Some(&run));
