@@ -63,6 +63,7 @@ fn main() {
     // Bounded whatever is asked.
     let seconds = seconds.clamp(1.0, 120.0);
     let rate = rate.clamp(100.0, 200_000.0);
+    senloc_station::init_logging();
     let dir = tempfile::tempdir().expect("a temporary folder");
     let o = senloc_station::StationOptions {
         db: dir.path().join("load.sqlite"),
