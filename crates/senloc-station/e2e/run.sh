@@ -30,4 +30,5 @@ for _ in $(seq 1 100); do
 done
 mkdir -p "$here/out"
 STATION="http://127.0.0.1:$port" OUT="$here/out" timeout 120 node "$here/map.mjs"
-echo "e2e: 1 passed, 0 failed (screenshot: $here/out/map.png)"
+echo "screenshot: $here/out/map.png"
+echo "e2e: 1 passed, 0 failed"
