@@ -115,8 +115,8 @@ fn main() {
                     let i = (b * BATCH + k) % n_sensors;
                     let (sx, sy) = sensors[i];
                     counter[i] += 1;
-                    // Times within 20 s of the sensor's closest approach, distinct.
-                    let t = sx / 50.0 - 20.0 + counter[i] as f64 * 0.013 + rnd() * 0.01;
+                    // Times from 20 s before the closest approach on, 0.2 s apart.
+                    let t = sx / 50.0 - 20.0 + counter[i] as f64 * 0.2 + rnd() * 0.01;
                     let tx = 50.0 * t;
                     let b = (tx - sx).atan2(-sy).to_degrees() + 0.3 * (rnd() - 0.5);
                     format!(

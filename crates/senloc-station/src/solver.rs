@@ -86,6 +86,7 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
         let t0 = std::time::Instant::now();
         let r = pass(shared, &conn, writer, all);
         last = t0.elapsed();
+        tracing::debug!(pass_ms = last.as_secs_f64() * 1e3, "pass");
         if let Err(e) = r {
             tracing::error!("the solver could not read the database: {e}");
             std::thread::sleep(Duration::from_secs(1));
@@ -165,6 +166,7 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
         locate_ms = t_solve.elapsed().as_secs_f64() * 1e3,
         "solved"
     );
+    let t_rest = std::time::Instant::now();
     let rays = rays_by_sensor(&loaded, &done, c);
     let run = settings.run_meta(&inputs.options);
     let mut meta = senloc_app::results_meta(&loaded, Some(&run));
@@ -202,6 +204,7 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
             record: record.to_string(),
         })
         .collect();
+    tracing::debug!(ms = t_rest.elapsed().as_secs_f64() * 1e3, "records");
     if !rows.is_empty() {
         if let Err(e) = writer.write_blocking(Job::Estimates(rows)) {
             tracing::warn!("the history of estimates could not be stored: {e}");
