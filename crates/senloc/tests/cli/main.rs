@@ -8,6 +8,7 @@ mod fix_cli;
 mod geo_cli;
 mod plot_cli;
 mod readme;
+mod station_kill;
 mod table1_cli;
 mod tidy;
 mod util;
