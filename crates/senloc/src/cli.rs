@@ -10,6 +10,7 @@ pub(crate) use crate::commands::paper::PaperArgs;
 pub(crate) use crate::commands::plan::PlanArgs;
 pub(crate) use crate::commands::plot::PlotArgs;
 pub(crate) use crate::commands::simulate::SimulateArgs;
+pub(crate) use crate::commands::station::StationArgs;
 
 /// Locate unattended bearing sensors, and their compass bias, from the bearings they report
 /// while a target of known track passes by.
@@ -45,6 +46,9 @@ pub(crate) enum Command {
     /// Plan a survey: the predicted 95% radial error of a route over an area (PNG, SVG,
     /// GeoJSON, CSV, JSON), and with --suggest the best second leg.
     Plan(PlanArgs),
+    /// The central station: live reports into a database, every estimate kept current, an
+    /// HTTP API and a live map (also export, import, backup of its database).
+    Station(StationArgs),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

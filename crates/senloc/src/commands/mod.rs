@@ -10,6 +10,7 @@ pub(crate) mod paper;
 pub(crate) mod plan;
 pub(crate) mod plot;
 pub(crate) mod simulate;
+pub(crate) mod station;
 
 use crate::cli::{Cli, Command};
 use crate::exit::Failure;
@@ -28,6 +29,7 @@ pub(crate) fn run(cli: Cli) -> Result<(), Failure> {
         Command::Bench(a) => bench::run(&a),
         Command::Plot(a) => plot::run(&a),
         Command::Plan(a) => plan::run(&a),
+        Command::Station(a) => station::run(&a),
     }
 }
 

@@ -9,6 +9,7 @@ mod geo_cli;
 mod plan_cli;
 mod plot_cli;
 mod readme;
+mod station_kill;
 mod table1_cli;
 mod tidy;
 mod util;
