@@ -233,3 +233,23 @@ fn big_files_parse_in_chunks_with_the_right_lines() {
     assert_eq!(e.line, Some(110_002), "{e}");
     assert!(e.message.contains("2 fields"), "{e}");
 }
+
+#[cfg(unix)]
+#[test]
+fn an_output_keeps_the_mode_it_replaces_and_a_new_one_is_made_like_any_file() {
+    use std::os::unix::fs::PermissionsExt;
+    let mode = |p: &Path| std::fs::metadata(p).unwrap().permissions().mode() & 0o777;
+    let d = tempfile::tempdir().unwrap();
+    let old = d.path().join("results.json");
+    std::fs::write(&old, "old").unwrap();
+    std::fs::set_permissions(&old, std::fs::Permissions::from_mode(0o640)).unwrap();
+    senloc_io::files::write_atomic(&old, b"new").unwrap();
+    assert_eq!(std::fs::read_to_string(&old).unwrap(), "new");
+    assert_eq!(mode(&old), 0o640);
+    // Not the temporary file's private 0600: what `std::fs::write` gives a new file.
+    let new = d.path().join("new.json");
+    senloc_io::files::write_atomic(&new, b"x").unwrap();
+    let reference = d.path().join("reference");
+    std::fs::write(&reference, "x").unwrap();
+    assert_eq!(mode(&new), mode(&reference));
+}
