@@ -12,6 +12,7 @@ use std::time::Duration;
 
 use rusqlite::Connection;
 use senloc_app::Located;
+use senloc_io::Status;
 use serde_json::json;
 
 use crate::db::{self, EstimateRow};
@@ -20,9 +21,6 @@ use crate::writer::{Job, Writer};
 
 /// How long the solver waits after new data for more to come before it solves.
 pub const DEBOUNCE: Duration = Duration::from_millis(50);
-
-/// The longest pause between passes however long the last one took.
-const MAX_PAUSE: Duration = Duration::from_secs(2);
 
 /// The most rows one pass reads from each table; the rest are read by the next pass.
 const READ_LIMIT: usize = 500_000;
@@ -58,11 +56,25 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
             return;
         }
     };
+    // The solve runs on all cores but one: ingest (the HTTP threads and the writer) keeps a
+    // core however large the pass, so the solver need not pause between passes to leave it
+    // room, and an estimate is at most about two passes behind its report.
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get().saturating_sub(1))
+        .max(1);
+    let pool = match rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .thread_name(|i| format!("senloc-solve-{i}"))
+        .build()
+    {
+        Ok(p) => p,
+        Err(e) => {
+            tracing::error!("the solver cannot start its threads: {e}");
+            return;
+        }
+    };
     // A restart solves everything once.
     let mut all = true;
-    // The last pass's length: the next waits as long, so that on a busy station the
-    // solver takes at most about half the machine and ingest the rest.
-    let mut last = Duration::ZERO;
     loop {
         if !all {
             let mut w = shared.wake.lock().unwrap_or_else(|e| e.into_inner());
@@ -73,7 +85,7 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
                 return;
             }
             drop(w);
-            std::thread::sleep(DEBOUNCE.max(last.min(MAX_PAUSE)));
+            std::thread::sleep(DEBOUNCE);
         }
         let mut w = shared.wake.lock().unwrap_or_else(|e| e.into_inner());
         if w.stop {
@@ -84,9 +96,8 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
         w.all = false;
         drop(w);
         let t0 = std::time::Instant::now();
-        let r = pass(shared, &conn, writer, all);
-        last = t0.elapsed();
-        tracing::debug!(pass_ms = last.as_secs_f64() * 1e3, "pass");
+        let r = pass(shared, &conn, writer, &pool, all);
+        tracing::debug!(pass_ms = t0.elapsed().as_secs_f64() * 1e3, "pass");
         if let Err(e) = r {
             tracing::error!("the solver could not read the database: {e}");
             std::thread::sleep(Duration::from_secs(1));
@@ -97,13 +108,20 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
 }
 
 /// One pass: read, solve, publish.
-fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Result<(), db::DbError> {
+fn pass(
+    shared: &Shared,
+    conn: &Connection,
+    writer: &Writer,
+    pool: &rayon::ThreadPool,
+    all: bool,
+) -> Result<(), db::DbError> {
     let config = shared
         .view
         .read()
         .unwrap_or_else(|e| e.into_inner())
         .config
         .clone();
+    let t_read = std::time::Instant::now();
     let (inputs, earliest_ms, more) = {
         let mut cache = shared.cache.lock().unwrap_or_else(|e| e.into_inner());
         let old_epoch = cache.min_utc_ns.map(|n| n / 1_000_000_000);
@@ -122,22 +140,31 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
         if sensors.is_empty() {
             return Ok(());
         }
-        (
+        tracing::debug!(ms = t_read.elapsed().as_secs_f64() * 1e3, "read");
+        let t_inputs = std::time::Instant::now();
+        let r = (
             (cache.inputs(Some(&sensors), &config), sensors),
             earliest_ms,
             more,
-        )
+        );
+        tracing::debug!(ms = t_inputs.elapsed().as_secs_f64() * 1e3, "inputs");
+        r
     };
+    let t_load = std::time::Instant::now();
     let (inputs, sensors) = inputs;
     let settings = config.settings();
     let c = settings.sound_speed();
-    let loaded = senloc_io::load_parts(
-        Path::new(crate::state::REPORTS_NAME),
-        inputs.reports,
-        Vec::new(),
-        inputs.files,
-        &inputs.options,
-    );
+    let (reports, files) = (inputs.reports, inputs.files);
+    let loaded = pool.install(|| {
+        senloc_io::load_parts(
+            Path::new(crate::state::REPORTS_NAME),
+            reports,
+            Vec::new(),
+            files,
+            &inputs.options,
+        )
+    });
+    tracing::debug!(ms = t_load.elapsed().as_secs_f64() * 1e3, "load_parts");
     let now = db::now_ms();
     let loaded = match loaded {
         Ok(l) => l,
@@ -154,7 +181,7 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
         }
     };
     let t_solve = std::time::Instant::now();
-    let done = senloc_app::locate(&loaded, &settings, true, station_hint);
+    let done = pool.install(|| senloc_app::locate(&loaded, &settings, true, station_hint));
     tracing::debug!(
         sensors = sensors.len(),
         reports = loaded
@@ -176,32 +203,35 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
             Some("the earliest time of the inputs, down to the whole second".into());
     }
     let config_text = serde_json::to_string(&config).unwrap_or_default();
-    let outcomes: Vec<(String, Outcome, serde_json::Value)> = done
-        .ok
-        .iter()
-        .map(|r| (r.id.clone(), Outcome::Located(Box::new(r.clone()))))
-        .chain(
-            done.failed
-                .iter()
-                .map(|f| (f.id.clone(), Outcome::Failed(f.clone()))),
-        )
-        .map(|(id, o)| {
-            let record = match &o {
-                Outcome::Located(r) => serde_json::to_value(r.as_ref()),
-                Outcome::Failed(f) => serde_json::to_value(f),
-            }
-            .unwrap_or_default();
-            (id, o, record)
+    // Moved out of the answer, not cloned, and written straight to text: on a large field
+    // these records are most of a pass's time after the solve itself.
+    let Located {
+        ok,
+        failed,
+        residuals: all_residuals,
+        ..
+    } = done;
+    let outcomes: Vec<(String, Outcome, String, Status, Option<[f64; 2]>)> = ok
+        .into_iter()
+        .map(|r| {
+            let text = serde_json::to_string(&r).unwrap_or_default();
+            let (id, status, xy) = (r.id.clone(), r.status, [r.x, r.y]);
+            (id, Outcome::Located(Box::new(r)), text, status, Some(xy))
         })
+        .chain(failed.into_iter().map(|f| {
+            let text = serde_json::to_string(&f).unwrap_or_default();
+            let (id, status) = (f.id.clone(), f.status);
+            (id, Outcome::Failed(f), text, status, None)
+        }))
         .collect();
     // The history first: an estimate the API shows is one the history has.
     let rows: Vec<EstimateRow> = outcomes
         .iter()
-        .map(|(id, _, record)| EstimateRow {
+        .map(|(id, _, record, _, _)| EstimateRow {
             sensor: id.clone(),
             solved_ms: now,
             config: config_text.clone(),
-            record: record.to_string(),
+            record: record.clone(),
         })
         .collect();
     tracing::debug!(ms = t_rest.elapsed().as_secs_f64() * 1e3, "records");
@@ -239,13 +269,10 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
         // Grouped once: a search per sensor would be quadratic in the field's size.
         let mut residuals_by: std::collections::HashMap<String, Vec<senloc_io::ResidualRow>> =
             std::collections::HashMap::new();
-        for r in &done.residuals {
-            residuals_by
-                .entry(r.sensor.clone())
-                .or_default()
-                .push(r.clone());
+        for r in all_residuals {
+            residuals_by.entry(r.sensor.clone()).or_default().push(r);
         }
-        for (id, outcome, record) in outcomes {
+        for (id, outcome, _, status, xy) in outcomes {
             solved.insert(id.clone());
             let seq = v.next_seq;
             v.next_seq += 1;
@@ -253,9 +280,9 @@ fn pass(shared: &Shared, conn: &Connection, writer: &Writer, all: bool) -> Resul
                 json!({
                     "sensor": id,
                     "seq": seq,
-                    "status": record.get("status"),
-                    "x": record.get("x"),
-                    "y": record.get("y"),
+                    "status": status,
+                    "x": xy.map(|p| p[0]),
+                    "y": xy.map(|p| p[1]),
                 })
                 .to_string(),
             );
