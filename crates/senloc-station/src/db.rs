@@ -533,6 +533,14 @@ pub fn insert_estimates(tx: &Connection, rows: &[EstimateRow]) -> Result<(), DbE
     Ok(())
 }
 
+/// Copies what the log holds into the database file as far as readers allow, without
+/// waiting for (or blocking) the writer. The writer leaves checkpoints to this (see
+/// `writer`), so the log grows only between two calls.
+pub fn checkpoint(conn: &Connection) -> Result<(), DbError> {
+    conn.query_row("PRAGMA wal_checkpoint(PASSIVE)", [], |_| Ok(()))?;
+    Ok(())
+}
+
 /// A sensor's past estimates, newest first: (solved_ms, config JSON, record JSON).
 pub fn history(conn: &Connection, sensor: &str) -> Result<Vec<(i64, String, String)>, DbError> {
     let mut stmt = conn.prepare_cached(

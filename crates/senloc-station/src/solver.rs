@@ -96,7 +96,7 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
         w.all = false;
         drop(w);
         let t0 = std::time::Instant::now();
-        let r = pass(shared, &conn, writer, &pool, all);
+        let r = pass(shared, &conn, writer, &pool, all).and_then(|()| db::checkpoint(&conn));
         tracing::debug!(pass_ms = t0.elapsed().as_secs_f64() * 1e3, "pass");
         if let Err(e) = r {
             tracing::error!("the solver could not read the database: {e}");

@@ -54,6 +54,11 @@ impl Writer {
         max_pages: Option<u64>,
     ) -> Result<(Writer, std::thread::JoinHandle<()>), DbError> {
         let conn = db::open(path)?;
+        // No checkpoint on the commit path: a checkpoint copies the log into the file and
+        // syncs it, a long stall for the batches of that commit. The solver checkpoints
+        // after each pass instead (`db::checkpoint`), from its own connection.
+        conn.execute_batch("PRAGMA wal_autocheckpoint=0;")
+            .map_err(DbError::from)?;
         if let Some(n) = max_pages {
             // A quota on the file's size: past it, writes fail as on a full disk.
             let _: i64 = conn
@@ -168,7 +173,14 @@ fn run(mut conn: Connection, rx: &mpsc::Receiver<(Job, Reply)>, on_commit: &OnCo
                 Err(_) => break,
             }
         }
-        match commit_group(&mut conn, &jobs) {
+        let t0 = std::time::Instant::now();
+        let r = commit_group(&mut conn, &jobs);
+        tracing::debug!(
+            jobs = jobs.len(),
+            ms = t0.elapsed().as_secs_f64() * 1e3,
+            "commit"
+        );
+        match r {
             Ok(results) => {
                 let committed: Vec<&Job> = jobs
                     .iter()
