@@ -240,6 +240,16 @@ pub fn open_unmigrated(path: &Path) -> Result<Connection, DbError> {
     Ok(conn)
 }
 
+/// Opens an existing database read-only, as SQLite opens a file it may not write.
+pub fn open_read_only(path: &Path) -> Result<Connection, DbError> {
+    let conn = Connection::open_with_flags(
+        path,
+        rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY | rusqlite::OpenFlags::SQLITE_OPEN_NO_MUTEX,
+    )?;
+    conn.busy_timeout(std::time::Duration::from_secs(5))?;
+    Ok(conn)
+}
+
 /// The schema version of a database (0: empty).
 pub fn schema_version(conn: &Connection) -> Result<u32, DbError> {
     conn.execute_batch(

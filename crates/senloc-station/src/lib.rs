@@ -40,6 +40,10 @@ pub struct StationOptions {
     /// A quota on the database's size in pages of 4 KiB (writes beyond fail with 503,
     /// as on a full disk); `None`: the disk's size.
     pub max_db_pages: Option<u64>,
+    /// The writer opens the database read-only (`SQLITE_OPEN_READ_ONLY`), as SQLite opens
+    /// a file it may not write: every write then fails as on a read-only file, with 503.
+    /// For tests, which run as root and so cannot make a file read-only with its mode.
+    pub read_only_db: bool,
 }
 
 impl StationOptions {
@@ -52,6 +56,7 @@ impl StationOptions {
             public_read: false,
             tiles: None,
             max_db_pages: None,
+            read_only_db: false,
         }
     }
 }
@@ -105,6 +110,7 @@ impl Station {
                 }
             }),
             o.max_db_pages,
+            o.read_only_db,
         )?;
         let s3 = shared.clone();
         let w2 = writer.clone();

@@ -52,8 +52,13 @@ impl Writer {
         path: &Path,
         on_commit: OnCommit,
         max_pages: Option<u64>,
+        read_only: bool,
     ) -> Result<(Writer, std::thread::JoinHandle<()>), DbError> {
-        let conn = db::open(path)?;
+        let conn = if read_only {
+            db::open_read_only(path)?
+        } else {
+            db::open(path)?
+        };
         // No checkpoint on the commit path: a checkpoint copies the log into the file and
         // syncs it, a long stall for the batches of that commit. The solver checkpoints
         // after each pass instead (`db::checkpoint`), from its own connection.

@@ -1,5 +1,6 @@
 //! Bad input: each gets a 4xx with a JSON error saying what and where, and a bad batch
-//! writes nothing. A full database gives 503 and keeps what it acknowledged.
+//! writes nothing. A full database gives 503 and keeps what it acknowledged; a read-only
+//! one gives 503 and writes nothing.
 
 use crate::common::{reports, reports_json, start, track, track_json};
 use crate::http::{get, post_json, request};
@@ -275,5 +276,38 @@ fn a_full_database_gives_503_and_keeps_what_it_acknowledged() {
             .unwrap()
             .len(),
         acked
+    );
+}
+
+#[test]
+fn a_read_only_database_gives_503_and_writes_nothing() {
+    // The writer opens the file as SQLite opens one it may not write (the tests run as
+    // root, for whom a file's mode forbids nothing).
+    let st = start(|o| o.read_only_db = true);
+    let rows: Vec<(String, f64, f64)> = (0..20)
+        .map(|i| (format!("S{}", i % 3), f64::from(i), 10.0))
+        .collect();
+    let r = post_json(st.addr, "/v1/reports", &reports_json(&rows));
+    assert_eq!(r.status, 503, "{}", String::from_utf8_lossy(&r.body));
+    let e = r.json();
+    assert_eq!(e["code"], "unavailable");
+    assert!(e["error"].as_str().unwrap().contains("read-only"), "{e}");
+    let t = post_json(st.addr, "/v1/tracks", &track_json(&track()));
+    assert_eq!(t.status, 503, "{}", String::from_utf8_lossy(&t.body));
+    assert!(t.json()["error"].as_str().unwrap().contains("read-only"));
+    // Reads go on.
+    assert_eq!(get(st.addr, "/healthz").status, 200);
+    let db = st.db();
+    let _dir = st.stop();
+    let c = senloc_station::db::open(&db).unwrap();
+    assert!(
+        senloc_station::db::reports_after(&c, 0, 10)
+            .unwrap()
+            .is_empty()
+    );
+    assert!(
+        senloc_station::db::points_after(&c, 0, 10)
+            .unwrap()
+            .is_empty()
     );
 }

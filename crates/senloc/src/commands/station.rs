@@ -135,6 +135,7 @@ fn serve(a: &StationArgs) -> Result<(), Failure> {
         public_read: a.public_read,
         tiles: a.tiles.clone(),
         max_db_pages: a.max_db_mib.map(|m| m.saturating_mul(256)),
+        ..senloc_station::StationOptions::new()
     };
     let s = senloc_station::Station::start(&o).map_err(|e| Failure::Other(anyhow!(e)))?;
     println!(
