@@ -107,6 +107,15 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
     }
 }
 
+/// One sensor's answer of a pass, with its record as the history keeps it.
+struct Solved {
+    id: String,
+    outcome: Outcome,
+    record: String,
+    status: Status,
+    xy: Option<[f64; 2]>,
+}
+
 /// One pass: read, solve, publish.
 fn pass(
     shared: &Shared,
@@ -211,27 +220,31 @@ fn pass(
         residuals: all_residuals,
         ..
     } = done;
-    let outcomes: Vec<(String, Outcome, String, Status, Option<[f64; 2]>)> = ok
+    let outcomes: Vec<Solved> = ok
         .into_iter()
-        .map(|r| {
-            let text = serde_json::to_string(&r).unwrap_or_default();
-            let (id, status, xy) = (r.id.clone(), r.status, [r.x, r.y]);
-            (id, Outcome::Located(Box::new(r)), text, status, Some(xy))
+        .map(|r| Solved {
+            record: serde_json::to_string(&r).unwrap_or_default(),
+            id: r.id.clone(),
+            status: r.status,
+            xy: Some([r.x, r.y]),
+            outcome: Outcome::Located(Box::new(r)),
         })
-        .chain(failed.into_iter().map(|f| {
-            let text = serde_json::to_string(&f).unwrap_or_default();
-            let (id, status) = (f.id.clone(), f.status);
-            (id, Outcome::Failed(f), text, status, None)
+        .chain(failed.into_iter().map(|f| Solved {
+            record: serde_json::to_string(&f).unwrap_or_default(),
+            id: f.id.clone(),
+            status: f.status,
+            xy: None,
+            outcome: Outcome::Failed(f),
         }))
         .collect();
     // The history first: an estimate the API shows is one the history has.
     let rows: Vec<EstimateRow> = outcomes
         .iter()
-        .map(|(id, _, record, _, _)| EstimateRow {
-            sensor: id.clone(),
+        .map(|o| EstimateRow {
+            sensor: o.id.clone(),
             solved_ms: now,
             config: config_text.clone(),
-            record: record.clone(),
+            record: o.record.clone(),
         })
         .collect();
     tracing::debug!(ms = t_rest.elapsed().as_secs_f64() * 1e3, "records");
@@ -272,7 +285,14 @@ fn pass(
         for r in all_residuals {
             residuals_by.entry(r.sensor.clone()).or_default().push(r);
         }
-        for (id, outcome, _, status, xy) in outcomes {
+        for Solved {
+            id,
+            outcome,
+            status,
+            xy,
+            ..
+        } in outcomes
+        {
             solved.insert(id.clone());
             let seq = v.next_seq;
             v.next_seq += 1;
