@@ -107,6 +107,42 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
     }
 }
 
+/// The field's median rms residual as the pipeline takes it: over the finite values, with
+/// at least three of them, and positive.
+fn median_rms(values: impl Iterator<Item = f64>) -> Option<f64> {
+    let mut rms: Vec<f64> = values.filter(|v| v.is_finite()).collect();
+    if rms.len() < 3 {
+        return None;
+    }
+    rms.sort_by(f64::total_cmp);
+    let m = rms[rms.len() / 2];
+    (m > 0.0).then_some(m)
+}
+
+/// Whether a warning is the pipeline's "fits far worse than the others".
+fn is_noisy_warning(w: &str) -> bool {
+    w.starts_with("the rms residual, ") && w.contains("times the field's median")
+}
+
+/// Replaces a result's "fits far worse than the field's median" warning by the one the
+/// whole field's median gives (the pipeline's words, last among the warnings as there).
+fn flag_noisy(r: &mut senloc_io::SensorResult, median: Option<f64>) {
+    r.warnings.retain(|w| !is_noisy_warning(w));
+    let (Some(v), Some(median)) = (r.rms_residual_deg, median) else {
+        return;
+    };
+    if v > senloc_app::pipeline::RMS_ABOVE_MEDIAN * median {
+        r.warnings.push(format!(
+            "the rms residual, {} degrees, is {:.0} times the field's median ({} degrees): \
+             this sensor fits far worse than the others; a mirrored or misread sensor, \
+             reports of another target, or its clock off?",
+            senloc_core::fmt::degrees(v),
+            v / median,
+            senloc_core::fmt::degrees(median)
+        ));
+    }
+}
+
 /// One sensor's answer of a pass, with its record as the history keeps it.
 struct Solved {
     id: String,
@@ -190,7 +226,29 @@ fn pass(
         }
     };
     let t_solve = std::time::Instant::now();
-    let done = pool.install(|| senloc_app::locate(&loaded, &settings, true, station_hint));
+    let mut done = pool.install(|| senloc_app::locate(&loaded, &settings, true, station_hint));
+    // The pipeline took the field's median over the sensors of this pass only: take it
+    // again over the whole field, as `senloc locate` on all the data would.
+    let field_median = {
+        let v = shared.view.read().unwrap_or_else(|e| e.into_inner());
+        let others = v
+            .sensors
+            .iter()
+            .filter(|(id, _)| !sensors.contains(*id))
+            .filter_map(|(_, st)| match &st.outcome {
+                Outcome::Located(r) => r.rms_residual_deg,
+                Outcome::Failed(_) => None,
+            });
+        median_rms(
+            done.ok
+                .iter()
+                .filter_map(|r| r.rms_residual_deg)
+                .chain(others),
+        )
+    };
+    for r in &mut done.ok {
+        flag_noisy(r, field_median);
+    }
     tracing::debug!(
         sensors = sensors.len(),
         reports = loaded
@@ -322,6 +380,15 @@ fn pass(
             );
         }
         // Sensors asked for that the pipeline did not see: all their reports wait.
+        // The median moved for the sensors this pass left alone too.
+        for (id, st) in v.sensors.iter_mut() {
+            if sensors.contains(id) {
+                continue;
+            }
+            if let Outcome::Located(r) = &mut st.outcome {
+                flag_noisy(r, field_median);
+            }
+        }
         for s in sensors.difference(&solved) {
             v.sensors.remove(s);
             v.waiting

@@ -257,3 +257,60 @@ fn an_event_comes_when_an_estimate_changes() {
     drop(r);
     st.stop();
 }
+
+#[test]
+fn a_sensor_solved_alone_is_still_weighed_against_the_whole_fields_median() {
+    let st = start(|_| {});
+    assert_eq!(
+        post_json(st.addr, "/v1/tracks", &track_json(&track())).status,
+        200
+    );
+    // Three sensors that fit to about 0.04 degrees, and D with degrees of noise.
+    let mut rows = reports();
+    let noisy = |k: u32| {
+        let t = -38.0 + 2.0 * f64::from(k);
+        let b = (50.0 * t - 200.0).atan2(-500.0).to_degrees() + 3.0 * (2.1 * f64::from(k)).sin();
+        ("D".to_string(), t, b)
+    };
+    rows.extend((0..39).map(noisy));
+    assert_eq!(
+        post_json(st.addr, "/v1/reports", &reports_json(&rows)).status,
+        200
+    );
+    let warned = |d: &serde_json::Value, id: &str| {
+        d["sensors"].as_array().unwrap().iter().any(|s| {
+            s["id"] == id
+                && s["warnings"]
+                    .as_array()
+                    .unwrap()
+                    .iter()
+                    .any(|w| w.as_str().unwrap().contains("times the field's median"))
+        })
+    };
+    let d = wait_for(st.addr, |d| n_located(d) == 4);
+    assert!(warned(&d, "D"), "{d:#}");
+    // One more report of D alone: the pass solves D by itself, and the median is still
+    // the field's.
+    let t: f64 = 39.0;
+    let b = (50.0 * t - 200.0).atan2(-500.0).to_degrees() + 2.5;
+    assert_eq!(
+        post_json(
+            st.addr,
+            "/v1/reports",
+            &reports_json(&[("D".to_string(), t, b)])
+        )
+        .status,
+        200
+    );
+    let d = wait_for(st.addr, |d| {
+        d["sensors"].as_array().unwrap().iter().any(|s| {
+            s["id"] == "D"
+                && s["n_reports"].as_u64().unwrap() + s["n_skipped"].as_u64().unwrap() == 40
+        })
+    });
+    assert!(warned(&d, "D"), "{d:#}");
+    for id in ["A", "B", "C"] {
+        assert!(!warned(&d, id), "{d:#}");
+    }
+    st.stop();
+}
