@@ -6,6 +6,15 @@
 //!
 //! `cargo run --release -p senloc-station --example load -- [SECONDS] [RATE] [SENSORS]`
 //! (defaults 10 s, 20000 reports/s, 1000 sensors).
+//!
+//! Measured on the 2-core development machine while other builds ran (load average 3 to
+//! 3.5), `RUST_LOG=warn ./target/release/examples/load 10 20000 1000` (release build):
+//! 19,900-20,000 reports/s sustained, acknowledgement p50 6-19 ms and p99 62-66 ms, the
+//! solver's lag median 0.7-1.0 s and max 1.7-2.2 s, every report in an estimate 1.0-1.8 s
+//! after the last acknowledgement. The p99 and the lag miss the targets (50 ms, 1 s): every
+//! pass re-solves every sensor the new reports touch from all its reports (all 1,000 here),
+//! so a pass grows with what is stored (about 1 s at 200,000 reports, 0.45 s of it the
+//! library's solve).
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
