@@ -1,7 +1,7 @@
 //! End-to-end tests of `senloc plot`: simulate, locate, plot; the files it writes and how it
 //! refuses a bad results file.
 
-use crate::util::{s, senloc, stderr};
+use crate::util::{names, s, senloc, stderr};
 
 use std::path::{Path, PathBuf};
 use std::process::Output;
@@ -75,15 +75,6 @@ fn assert_png(p: &Path) {
     assert_eq!(&b[12..16], b"IHDR", "{}", p.display());
     let w = u32::from_be_bytes([b[16], b[17], b[18], b[19]]);
     assert_eq!(w, 1600, "{}", p.display());
-}
-
-fn names(dir: &Path) -> Vec<String> {
-    let mut v: Vec<String> = std::fs::read_dir(dir)
-        .unwrap()
-        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
-        .collect();
-    v.sort();
-    v
 }
 
 #[test]
