@@ -259,11 +259,14 @@ fn locate_one_in(
             let skipped = screened_skips(&sc.skipped);
             match &sc.result {
                 Ok(sol) => {
-                    let mut sol = sol.clone();
+                    // Copied only where the wind's uncertainty is added to it: the
+                    // common case, every sensor of a large field, stays a borrow.
+                    let mut sol = std::borrow::Cow::Borrowed(sol);
                     if let Some(cw) = wind_cov {
                         // The wind's uncertainty moves the answer too: M Cw M^T.
                         if let Ok(share) = wind_share(&sc.kept(&data), &s.ml, &sol) {
                             let m = share.moves;
+                            let cov = &mut sol.to_mut().cov;
                             for a in 0..3 {
                                 for b in 0..3 {
                                     let mut v = 0.0;
@@ -272,12 +275,12 @@ fn locate_one_in(
                                             v += m[a][c] * cw[c][d] * m[b][d];
                                         }
                                     }
-                                    sol.cov[a][b] += v;
+                                    cov[a][b] += v;
                                 }
                             }
                         }
                     }
-                    let sol = &sol;
+                    let sol = &*sol;
                     let rows = if residuals {
                         sol.residuals
                             .iter()
@@ -372,38 +375,57 @@ pub fn estimate_wind(ds: &Dataset, s: &LocateSettings) -> (LocateSettings, WindM
 /// fit far worse than the others.
 pub const RMS_ABOVE_MEDIAN: f64 = 5.0;
 
-/// Warns on the sensors whose rms residual is far above the field's median (with at least
-/// three sensors to take a median of): one sensor fitting far worse than its neighbours is
-/// a mirrored or misread sensor, reports of another target, or its clock off.
-fn flag_noisy_sensors(done: &mut Located) {
-    let mut rms: Vec<f64> = done
-        .ok
-        .iter()
-        .filter_map(|r| r.rms_residual_deg)
-        .filter(|v| v.is_finite())
-        .collect();
+/// The field's median rms residual (degrees), over the finite values: `None` with fewer
+/// than three of them, or a median of zero, where no sensor can be said to fit worse.
+pub fn median_rms(values: impl IntoIterator<Item = f64>) -> Option<f64> {
+    let mut rms: Vec<f64> = values.into_iter().filter(|v| v.is_finite()).collect();
     if rms.len() < 3 {
-        return;
+        return None;
     }
     rms.sort_by(f64::total_cmp);
     let median = rms[rms.len() / 2];
-    if median <= 0.0 {
-        return;
+    (median > 0.0).then_some(median)
+}
+
+/// The first words of [`noisy_warning`]'s warning, by which a front end that re-solves
+/// part of a field finds it to replace it.
+const NOISY_WARNING_START: &str = "the rms residual, ";
+
+/// The warning of a sensor whose rms residual `rms_deg` is far above the field's
+/// `median_deg` ([`RMS_ABOVE_MEDIAN`] times): one sensor fitting far worse than its
+/// neighbours is a mirrored or misread sensor, reports of another target, or its clock off.
+pub fn noisy_warning(rms_deg: f64, median_deg: f64) -> Option<String> {
+    (rms_deg > RMS_ABOVE_MEDIAN * median_deg).then(|| {
+        format!(
+            "{NOISY_WARNING_START}{} degrees, is {:.0} times the field's median ({} degrees): \
+             this sensor fits far worse than the others; a mirrored or misread sensor, \
+             reports of another target, or its clock off?",
+            senloc_core::fmt::degrees(rms_deg),
+            rms_deg / median_deg,
+            senloc_core::fmt::degrees(median_deg)
+        )
+    })
+}
+
+/// Whether a warning is [`noisy_warning`]'s.
+pub fn is_noisy_warning(w: &str) -> bool {
+    w.starts_with(NOISY_WARNING_START) && w.contains("times the field's median")
+}
+
+/// Gives a located sensor the warning the field's `median` (from [`median_rms`]) gives it,
+/// in place of any it had (last among its warnings).
+pub fn flag_noisy(r: &mut SensorResult, median: Option<f64>) {
+    r.warnings.retain(|w| !is_noisy_warning(w));
+    if let (Some(v), Some(m)) = (r.rms_residual_deg, median) {
+        r.warnings.extend(noisy_warning(v, m));
     }
+}
+
+/// Warns on the sensors whose rms residual is far above the field's median.
+fn flag_noisy_sensors(done: &mut Located) {
+    let median = median_rms(done.ok.iter().filter_map(|r| r.rms_residual_deg));
     for r in &mut done.ok {
-        let Some(v) = r.rms_residual_deg else {
-            continue;
-        };
-        if v > RMS_ABOVE_MEDIAN * median {
-            r.warnings.push(format!(
-                "the rms residual, {} degrees, is {:.0} times the field's median ({} degrees): \
-                 this sensor fits far worse than the others; a mirrored or misread sensor, \
-                 reports of another target, or its clock off?",
-                senloc_core::fmt::degrees(v),
-                v / median,
-                senloc_core::fmt::degrees(median)
-            ));
-        }
+        flag_noisy(r, median);
     }
 }
 

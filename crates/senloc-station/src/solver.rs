@@ -107,42 +107,6 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
     }
 }
 
-/// The field's median rms residual as the pipeline takes it: over the finite values, with
-/// at least three of them, and positive.
-fn median_rms(values: impl Iterator<Item = f64>) -> Option<f64> {
-    let mut rms: Vec<f64> = values.filter(|v| v.is_finite()).collect();
-    if rms.len() < 3 {
-        return None;
-    }
-    rms.sort_by(f64::total_cmp);
-    let m = rms[rms.len() / 2];
-    (m > 0.0).then_some(m)
-}
-
-/// Whether a warning is the pipeline's "fits far worse than the others".
-fn is_noisy_warning(w: &str) -> bool {
-    w.starts_with("the rms residual, ") && w.contains("times the field's median")
-}
-
-/// Replaces a result's "fits far worse than the field's median" warning by the one the
-/// whole field's median gives (the pipeline's words, last among the warnings as there).
-fn flag_noisy(r: &mut senloc_io::SensorResult, median: Option<f64>) {
-    r.warnings.retain(|w| !is_noisy_warning(w));
-    let (Some(v), Some(median)) = (r.rms_residual_deg, median) else {
-        return;
-    };
-    if v > senloc_app::pipeline::RMS_ABOVE_MEDIAN * median {
-        r.warnings.push(format!(
-            "the rms residual, {} degrees, is {:.0} times the field's median ({} degrees): \
-             this sensor fits far worse than the others; a mirrored or misread sensor, \
-             reports of another target, or its clock off?",
-            senloc_core::fmt::degrees(v),
-            v / median,
-            senloc_core::fmt::degrees(median)
-        ));
-    }
-}
-
 /// One sensor's answer of a pass, with its record as the history keeps it.
 struct Solved {
     id: String,
@@ -239,7 +203,7 @@ fn pass(
                 Outcome::Located(r) => r.rms_residual_deg,
                 Outcome::Failed(_) => None,
             });
-        median_rms(
+        senloc_app::pipeline::median_rms(
             done.ok
                 .iter()
                 .filter_map(|r| r.rms_residual_deg)
@@ -247,7 +211,7 @@ fn pass(
         )
     };
     for r in &mut done.ok {
-        flag_noisy(r, field_median);
+        senloc_app::pipeline::flag_noisy(r, field_median);
     }
     tracing::debug!(
         sensors = sensors.len(),
@@ -386,7 +350,7 @@ fn pass(
                 continue;
             }
             if let Outcome::Located(r) = &mut st.outcome {
-                flag_noisy(r, field_median);
+                senloc_app::pipeline::flag_noisy(r, field_median);
             }
         }
         for s in sensors.difference(&solved) {
