@@ -3,7 +3,7 @@
 //! target's track carried as a nuisance.
 
 use crate::error::CoreError;
-use crate::ml::{Medium, NoiseModel, inv_sym, predict, predict_in};
+use crate::ml::{Medium, NoiseModel, add_offset_share, inv_sym, predict, predict_in};
 use crate::report::SensorData;
 
 /// The bound at the truth.
@@ -223,17 +223,7 @@ impl Information {
         ))?;
         let mut cov = inv;
         for (m, st) in &self.track {
-            let mut sens = [[0.0; 2]; 4];
-            for a in 0..np {
-                for c in 0..2 {
-                    sens[a][c] = (0..np).map(|b| inv[a][b] * m[b][c]).sum();
-                }
-            }
-            for a in 0..np {
-                for b in 0..np {
-                    cov[a][b] += st * st * (sens[a][0] * sens[b][0] + sens[a][1] * sens[b][1]);
-                }
-            }
+            add_offset_share(&mut cov, &inv, m, *st, np);
         }
         Ok(cov)
     }

@@ -5,7 +5,7 @@
 //! factor on the inverse information (Huber 1981, 7.6): `E psi^2 / (E psi')^2`, with the
 //! small-sample correction for the degrees of freedom. A bias prior adds its information.
 
-use super::linalg::{Sym, inv_sym};
+use super::linalg::{Sym, add_offset_share, inv_sym};
 use super::loss::Loss;
 use super::options::MlOptions;
 use super::problem::{Eval, Problem};
@@ -93,17 +93,7 @@ pub(super) fn covariance(
                 }
             }
         }
-        let mut sens = [[0.0; 2]; 4];
-        for a in 0..np {
-            for c in 0..2 {
-                sens[a][c] = (0..np).map(|b| inv[a][b] * m[b][c]).sum();
-            }
-        }
-        for a in 0..np {
-            for b in 0..np {
-                cov[a][b] += st * st * (sens[a][0] * sens[b][0] + sens[a][1] * sens[b][1]);
-            }
-        }
+        add_offset_share(&mut cov, &inv, &m, st, np);
     }
     Ok(Covariance { cov, info })
 }

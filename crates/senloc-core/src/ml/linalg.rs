@@ -4,7 +4,7 @@
 //! is the honest test of an unknown the data do not fix.
 
 /// A symmetric 4x4 matrix, stored full, row-major; the leading `n` x `n` block is used.
-pub(super) type Sym = [[f64; 4]; 4];
+pub(crate) type Sym = [[f64; 4]; 4];
 
 /// Inverse of the leading `n` x `n` block of a symmetric positive (semi)definite matrix;
 /// `None` when it is singular to working precision (a pivot below 1e-14 of its diagonal
@@ -66,6 +66,23 @@ pub(super) fn mul_vec(a: &Sym, v: &[f64; 4], n: usize) -> [f64; 4] {
         }
     }
     out
+}
+
+/// Adds to `cov` (leading `n` x `n`) the covariance a common offset of standard
+/// deviation `sd` per axis gives through the sensitivity `inv m` (`inv` symmetric, `m`
+/// n x 2): `sd^2 (inv m)(inv m)^T`. A pass's track error, in the fit and in the bound.
+pub(crate) fn add_offset_share(cov: &mut Sym, inv: &Sym, m: &[[f64; 2]; 4], sd: f64, n: usize) {
+    let mut sens = [[0.0; 2]; 4];
+    for a in 0..n {
+        for c in 0..2 {
+            sens[a][c] = (0..n).map(|b| inv[a][b] * m[b][c]).sum();
+        }
+    }
+    for a in 0..n {
+        for b in 0..n {
+            cov[a][b] += sd * sd * (sens[a][0] * sens[b][0] + sens[a][1] * sens[b][1]);
+        }
+    }
 }
 
 #[cfg(test)]

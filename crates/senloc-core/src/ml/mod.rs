@@ -34,7 +34,7 @@ mod start;
 mod wind;
 
 pub use crate::warning::Warning;
-pub(crate) use linalg::inv_sym;
+pub(crate) use linalg::{add_offset_share, inv_sym};
 pub use loss::Loss;
 pub use model::{Medium, Prediction, predict, predict_in};
 pub use options::{GIVEN_BIAS_LEVEL, GIVEN_BIAS_MIN_DOF, MlOptions, NoiseModel};
