@@ -36,8 +36,8 @@
 use crate::error::SimError;
 use crate::scenario::{Field, Noise, SensorSpec, TargetSpec};
 use crate::simulate::{
-    Check, LocatorBias, LocatorInputs, MAX_LOOKS, MAX_REPORTS, MAX_STEPS, RawReport, SensorState,
-    SimReport, Simulation, Truth, senchk,
+    Budget, Check, LocatorBias, LocatorInputs, MAX_REPORTS, RawReport, SensorState, SimReport,
+    Simulation, Truth, senchk,
 };
 use rand_chacha::ChaCha8Rng;
 use rand_chacha::rand_core::SeedableRng;
@@ -575,31 +575,10 @@ pub fn simulate_route(
     let c_real = speed_of_sound(field.temperature_c);
     let ns = sensors.len() as u64;
     let mut steps = Vec::with_capacity(route.passes.len());
-    let (mut total, mut looks) = (0u64, 0u64);
+    let mut budget = Budget::new(ns, route.passes.len());
     for (i, p) in route.passes.iter().enumerate() {
         let end = p.track.span().1;
-        let n = (end / field.delta_s).floor() + 1.0;
-        if !(n.is_finite() && n <= (MAX_STEPS - total) as f64) {
-            return Err(SimError::TooLong {
-                target: p.id.clone(),
-                index: i,
-                steps: n,
-                before: total,
-                max_steps: MAX_STEPS,
-            });
-        }
-        let n = n as u64;
-        total += n;
-        looks = looks.saturating_add(n.saturating_mul(ns));
-        if looks > MAX_LOOKS {
-            return Err(SimError::TooMuchWork {
-                looks,
-                sensors: ns,
-                targets: route.passes.len(),
-                max_looks: MAX_LOOKS,
-            });
-        }
-        steps.push(n);
+        steps.push(budget.charge(&p.id, i, (end / field.delta_s).floor() + 1.0)?);
     }
     let most = ns
         .saturating_mul(route.passes.len() as u64)
@@ -691,6 +670,6 @@ pub fn simulate_route(
             passes: 5,
             increment: 4,
         },
-        looks,
+        looks: budget.looks,
     })
 }

@@ -456,18 +456,7 @@ fn simulate_target(
         .map(|(si, s)| {
             let mut rng = ChaCha8Rng::seed_from_u64(seed);
             rng.set_stream(((si as u64) << 32) | ti as u64);
-            SensorState {
-                x: s.x,
-                y: s.y,
-                bias: s.bias_deg.to_radians(),
-                tlr: TLR_START,
-                alr: 0.0,
-                // MFLAG = 0 as SIMULATE sets it: a sensor not looked at yet (only when
-                // FREQ(1) exceeds 50 s) keeps the loop going.
-                in_range: true,
-                rng,
-                n_reports: 0,
-            }
+            SensorState::new(s, rng)
         })
         .collect();
     let delta = scenario.field.delta_s;
@@ -540,6 +529,54 @@ fn heard(leg: &Leg, sx: f64, sy: f64, range: f64) -> Option<(f64, f64)> {
     Some(((-w - b) / leg.speed, (w - b) / leg.speed))
 }
 
+/// The time steps and sensor looks a run has taken so far, charged target by target
+/// against [`MAX_STEPS`] and [`MAX_LOOKS`]: the one place both limits are kept, for the
+/// scenario's legs and a planner's routes alike.
+pub(crate) struct Budget {
+    pub(crate) steps: u64,
+    pub(crate) looks: u64,
+    sensors: u64,
+    targets: usize,
+}
+
+impl Budget {
+    pub(crate) fn new(sensors: u64, targets: usize) -> Self {
+        Budget {
+            steps: 0,
+            looks: 0,
+            sensors,
+            targets,
+        }
+    }
+
+    /// Charges target `index` (`id`) with `n` steps, or says which limit it passes (NaN,
+    /// a leg beyond f64, and infinities are refused too).
+    pub(crate) fn charge(&mut self, id: &str, index: usize, n: f64) -> Result<u64, SimError> {
+        let room = MAX_STEPS - self.steps;
+        if !(n.is_finite() && n <= room as f64) {
+            return Err(SimError::TooLong {
+                target: id.to_string(),
+                index,
+                steps: n,
+                before: self.steps,
+                max_steps: MAX_STEPS,
+            });
+        }
+        let n = n as u64;
+        self.steps += n;
+        self.looks = self.looks.saturating_add(n.saturating_mul(self.sensors));
+        if self.looks > MAX_LOOKS {
+            return Err(SimError::TooMuchWork {
+                looks: self.looks,
+                sensors: self.sensors,
+                targets: self.targets,
+                max_looks: MAX_LOOKS,
+            });
+        }
+        Ok(n)
+    }
+}
+
 /// Bounds a scenario's work before any is done: per target the time steps its loop can
 /// take, the sensor looks in all, and the reports, refusing a scenario over
 /// [`MAX_STEPS`], [`MAX_LOOKS`] or [`MAX_REPORTS`] (or one whose target never leaves) with
@@ -563,7 +600,8 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimError> {
     let first_look = (f.freq_change_s + TLR_START).max(0.0);
     let pad = 2.0 * f.delta_s;
     let mut steps = Vec::with_capacity(scenario.targets.len());
-    let (mut total_steps, mut looks, mut reports) = (0u64, 0u64, 0u64);
+    let mut budget = Budget::new(n_sensors, scenario.targets.len());
+    let mut reports = 0u64;
     // Every target takes two steps at least: a field too large for that is refused before
     // a sensor is looked at, and otherwise the pass below costs at most half the looks
     // the simulation would be allowed.
@@ -612,29 +650,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimError> {
             let n = (len / f.freq_change_s).floor() + 2.0;
             target_reports = target_reports.saturating_add(n.min(f.max_reports as f64) as u64);
         }
-        let n = (end / f.delta_s).ceil() + 2.0;
-        let room = MAX_STEPS - total_steps;
-        // NaN (a leg beyond f64) and infinity are refused too.
-        if n.is_nan() || n > room as f64 {
-            return Err(SimError::TooLong {
-                target: id.clone(),
-                index: ti,
-                steps: n,
-                before: total_steps,
-                max_steps: MAX_STEPS,
-            });
-        }
-        let n = n as u64;
-        total_steps += n;
-        looks = looks.saturating_add(n.saturating_mul(n_sensors));
-        if looks > MAX_LOOKS {
-            return Err(SimError::TooMuchWork {
-                looks,
-                sensors: n_sensors,
-                targets: scenario.targets.len(),
-                max_looks: MAX_LOOKS,
-            });
-        }
+        let n = budget.charge(id, ti, (end / f.delta_s).ceil() + 2.0)?;
         reports = reports.saturating_add(target_reports);
         if reports > MAX_REPORTS {
             return Err(SimError::TooManyReports {
@@ -645,7 +661,7 @@ pub fn plan(scenario: &Scenario) -> Result<Plan, SimError> {
     }
     Ok(Plan {
         steps,
-        looks,
+        looks: budget.looks,
         reports,
     })
 }
