@@ -17,9 +17,7 @@ fi
 if [ ! -d "$here/node_modules/playwright-core" ]; then
   (cd "$here" && npm install --no-audit --no-fund --silent)
 fi
-# The test profile: after `cargo test` (as in CI) the binary is already built, not built
-# again unoptimised.
-cargo build -q --profile test -p senloc --manifest-path "$root/Cargo.toml"
+cargo build -q -p senloc --manifest-path "$root/Cargo.toml"
 bin="$root/target/debug/senloc"
 work="$(mktemp -d)"
 port="$(python3 -c 'import socket; s=socket.socket(); s.bind(("127.0.0.1", 0)); print(s.getsockname()[1])')"
