@@ -15,9 +15,11 @@ pub mod plan;
 pub mod settings;
 pub mod table;
 
-pub use output::{OutputError, ResultFormat, format_located, located_table, rays, results_meta};
+pub use output::{
+    OutputError, ResultFormat, format_located, latest_rays, located_table, rays, results_meta,
+};
 pub use pipeline::{
     HintText, Located, classic_record, estimate_wind, locate, locate_on_earth, locate_planar,
-    ml_record, no_hints,
+    locate_sensors, ml_record, no_hints,
 };
 pub use settings::{LocateSettings, Method};

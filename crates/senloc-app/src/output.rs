@@ -60,6 +60,17 @@ pub enum OutputError {
 /// reported bearing less the frame bias, as long as the horizontal range to the target at
 /// its (approximate) emission time.
 pub fn rays(ds: &Dataset, done: &Located, sound_speed: f64) -> Vec<LocalRay> {
+    rays_of(ds, done, sound_speed, None)
+}
+
+/// The rays of [`rays`] for each located sensor's `n` latest reports only (by reception
+/// time, over all its targets), oldest first: what a live map draws, at a cost that does
+/// not grow with the sensors' stored reports.
+pub fn latest_rays(ds: &Dataset, done: &Located, sound_speed: f64, n: usize) -> Vec<LocalRay> {
+    rays_of(ds, done, sound_speed, Some(n))
+}
+
+fn rays_of(ds: &Dataset, done: &Located, sound_speed: f64, latest: Option<usize>) -> Vec<LocalRay> {
     // One lookup per located sensor: a search through the sensors for each would be
     // quadratic in their number.
     let index: std::collections::HashMap<&str, &senloc_io::SensorReports> =
@@ -70,11 +81,14 @@ pub fn rays(ds: &Dataset, done: &Located, sound_speed: f64) -> Vec<LocalRay> {
             continue;
         };
         let bias = (r.bias_deg - r.convergence_deg.unwrap_or(0.0)).to_radians();
+        let first = out.len();
         for p in &sensor.passes {
             let Some((target, track)) = ds.tracks.get(p.track_index) else {
                 continue;
             };
-            for o in &p.reports {
+            // Each pass is in time order: its latest reports are its last.
+            let skip = latest.map_or(0, |n| p.reports.len().saturating_sub(n));
+            for o in &p.reports[skip..] {
                 let at = |t: f64| {
                     let q = track.position(t);
                     [q[0] - r.x, q[1] - r.y, q[2]]
@@ -93,6 +107,12 @@ pub fn rays(ds: &Dataset, done: &Located, sound_speed: f64) -> Vec<LocalRay> {
                     to: [r.x + length * a.sin(), r.y + length * a.cos()],
                 });
             }
+        }
+        if let Some(n) = latest {
+            let mine = &mut out[first..];
+            mine.sort_by(|a, b| a.time.total_cmp(&b.time));
+            let cut = mine.len().saturating_sub(n);
+            out.drain(first..first + cut);
         }
     }
     out

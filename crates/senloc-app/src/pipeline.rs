@@ -451,22 +451,28 @@ pub fn locate_planar(
     residuals: bool,
     hints: HintText,
 ) -> Located {
-    locate_planar_in(ds, s, residuals, hints, None)
+    locate_planar_in(ds, &all(ds), s, residuals, hints, None)
 }
 
 fn locate_planar_in(
     ds: &Dataset,
+    which: &[usize],
     s: &LocateSettings,
     residuals: bool,
     hints: HintText,
     wind_cov: Option<&[[f64; 2]; 2]>,
 ) -> Located {
     collect(
-        (0..ds.sensors.len())
-            .into_par_iter()
-            .map(|i| locate_one_in(ds, i, s, residuals, hints, wind_cov))
+        which
+            .par_iter()
+            .map(|&i| locate_one_in(ds, i, s, residuals, hints, wind_cov))
             .collect(),
     )
+}
+
+/// Every sensor of a data set, by index.
+fn all(ds: &Dataset) -> Vec<usize> {
+    (0..ds.sensors.len()).collect()
 }
 
 /// The settings with a given bias or a bias prior (against true north) turned into the
@@ -495,11 +501,12 @@ pub fn locate_on_earth(
     frame: &LocalFrame,
     hints: HintText,
 ) -> Located {
-    locate_on_earth_in(ds, s, residuals, frame, hints, None)
+    locate_on_earth_in(ds, &all(ds), s, residuals, frame, hints, None)
 }
 
 fn locate_on_earth_in(
     ds: &Dataset,
+    which: &[usize],
     s: &LocateSettings,
     residuals: bool,
     frame: &LocalFrame,
@@ -510,9 +517,9 @@ fn locate_on_earth_in(
         Method::Classic => !matches!(s.classic.bias, BiasMode::Estimate),
         Method::Ml => !matches!(s.ml.bias, BiasMode::Estimate) || s.ml.bias_prior.is_some(),
     };
-    let out: Vec<One> = (0..ds.sensors.len())
-        .into_par_iter()
-        .map(|i| {
+    let out: Vec<One> = which
+        .par_iter()
+        .map(|&i| {
             let on_earth = |r: &SensorResult| {
                 let (lat, lon) = frame.ground_to_geodetic(r.x, r.y);
                 (lat, lon, frame.convergence(lat, lon))
@@ -547,6 +554,38 @@ fn locate_on_earth_in(
 /// Locates every sensor of a loaded data set: on the earth when it has a frame, in its
 /// plane otherwise; each record carries the data set's UTC epoch when it has one.
 pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool, hints: HintText) -> Located {
+    let mut done = locate_in(l, &all(&l.dataset), s, residuals, hints);
+    flag_noisy_sensors(&mut done);
+    done
+}
+
+/// [`locate`] for some sensors of a loaded data set (indices into its sensors, answered in
+/// that order), for a front end that keeps the answers of the others: each answer is the
+/// one [`locate`] gives that sensor, less the warning of a sensor that fits far worse than
+/// the field's median, which needs the whole field ([`median_rms`], [`flag_noisy`]). An
+/// estimated wind is still estimated from every sensor of the data set.
+pub fn locate_sensors(
+    l: &Loaded,
+    which: &[usize],
+    s: &LocateSettings,
+    residuals: bool,
+    hints: HintText,
+) -> Located {
+    let which: Vec<usize> = which
+        .iter()
+        .copied()
+        .filter(|&i| i < l.dataset.sensors.len())
+        .collect();
+    locate_in(l, &which, s, residuals, hints)
+}
+
+fn locate_in(
+    l: &Loaded,
+    which: &[usize],
+    s: &LocateSettings,
+    residuals: bool,
+    hints: HintText,
+) -> Located {
     let (s, wind) = if s.method == Method::Ml && s.ml.estimate_wind {
         let (s, w) = estimate_wind(&l.dataset, s);
         (s, Some(w))
@@ -556,11 +595,10 @@ pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool, hints: HintText) 
     let s = &s;
     let wind_cov = wind.as_ref().filter(|w| w.estimated).map(|w| w.cov);
     let mut done = match &l.frame {
-        Some(f) => locate_on_earth_in(&l.dataset, s, residuals, f, hints, wind_cov.as_ref()),
-        None => locate_planar_in(&l.dataset, s, residuals, hints, wind_cov.as_ref()),
+        Some(f) => locate_on_earth_in(&l.dataset, which, s, residuals, f, hints, wind_cov.as_ref()),
+        None => locate_planar_in(&l.dataset, which, s, residuals, hints, wind_cov.as_ref()),
     };
     done.wind = wind;
-    flag_noisy_sensors(&mut done);
     if let Some(e) = l.epoch {
         let t = senloc_io::time::format_utc(e);
         for r in &mut done.ok {

@@ -1,4 +1,5 @@
-//! The shared pipeline's invariants at scale: linear paths, whatever the sensor count.
+//! The shared pipeline's invariants: linear paths at scale, whatever the sensor count; a
+//! solve of some sensors of a field gives each the answer a solve of all gives it.
 
 use senloc_app::{Located, rays};
 use senloc_core::{Observation, SampledTrack, Track, TrackSample};
@@ -64,4 +65,117 @@ fn rays_are_linear_in_the_sensors() {
         "rays took {:?}",
         start.elapsed()
     );
+}
+
+/// A field of sensors heard along a straight track, one of them far noisier than the rest
+/// (the field's median then warns on it), as a loaded data set in local metres.
+fn field() -> senloc_io::Loaded {
+    let c = 340.0;
+    let track = senloc_testkit::leg(90.0, 50.0, [0.0, 0.0], 200.0);
+    let times = senloc_testkit::times(-60.0, 60.0, 1.0);
+    let sensors: Vec<SensorReports> = (0..7)
+        .map(|i| {
+            let s = [-1500.0 + 500.0 * i as f64, 300.0 + 150.0 * (i % 3) as f64];
+            let mut reports = senloc_testkit::exact_reports(&track, s, 0.05 * i as f64, &times, c);
+            // A deterministic wobble, 30 times larger on sensor 5.
+            let scale = if i == 5 { 0.3 } else { 0.01 };
+            for (k, o) in reports.iter_mut().enumerate() {
+                o.bearing += scale * (((k * 7 + i * 3) % 11) as f64 - 5.0).to_radians() / 5.0;
+            }
+            let lines = (0..reports.len()).map(|k| 2 + k + 1000 * i).collect();
+            SensorReports {
+                id: format!("S{i}"),
+                passes: vec![SensorPass {
+                    track_index: 0,
+                    reports,
+                    lines,
+                }],
+                skipped: Vec::new(),
+            }
+        })
+        .collect();
+    senloc_io::Loaded {
+        dataset: Dataset {
+            tracks: vec![("T".into(), track)],
+            sensors,
+        },
+        frame: None,
+        epoch: None,
+        epoch_source: None,
+        origin_source: None,
+        geodetic: false,
+        origin_given: false,
+        notes: Vec::new(),
+        bad_rows: Vec::new(),
+    }
+}
+
+fn ml_settings() -> senloc_app::LocateSettings {
+    senloc_app::LocateSettings {
+        method: senloc_app::Method::Ml,
+        classic: senloc_core::classic::ClassicOptions::default(),
+        ml: senloc_core::ml::MlOptions {
+            sound_speed: 340.0,
+            ..senloc_core::ml::MlOptions::default()
+        },
+        temperature_c: None,
+    }
+}
+
+#[test]
+fn some_sensors_get_the_answers_a_solve_of_all_gives_them() {
+    use senloc_app::pipeline::{flag_noisy, is_noisy_warning, median_rms};
+    let l = field();
+    let s = ml_settings();
+    let all = senloc_app::locate(&l, &s, true, senloc_app::no_hints);
+    assert_eq!(all.ok.len(), 7);
+    // The noisy sensor is told so by the field's median.
+    assert!(all.ok[5].warnings.iter().any(|w| is_noisy_warning(w)));
+    let which = [5, 1, 3];
+    let some = senloc_app::locate_sensors(&l, &which, &s, true, senloc_app::no_hints);
+    let ids: Vec<&str> = some.ok.iter().map(|r| r.id.as_str()).collect();
+    assert_eq!(ids, ["S5", "S1", "S3"]);
+    // Without the field, no median warning; given the field's median, the same records.
+    assert!(
+        some.ok
+            .iter()
+            .flat_map(|r| &r.warnings)
+            .all(|w| !is_noisy_warning(w))
+    );
+    let median = median_rms(all.ok.iter().filter_map(|r| r.rms_residual_deg));
+    for (mut r, &i) in some.ok.into_iter().zip(&which) {
+        flag_noisy(&mut r, median);
+        assert_eq!(
+            serde_json::to_value(&r).unwrap(),
+            serde_json::to_value(&all.ok[i]).unwrap()
+        );
+    }
+    // Each sensor's residuals, as the solve of all gives them.
+    for id in ["S5", "S1", "S3"] {
+        let mine: Vec<_> = some.residuals.iter().filter(|r| r.sensor == id).collect();
+        let theirs: Vec<_> = all.residuals.iter().filter(|r| r.sensor == id).collect();
+        assert_eq!(mine.len(), 121);
+        assert_eq!(mine, theirs);
+    }
+    // An index past the field is no sensor.
+    let none = senloc_app::locate_sensors(&l, &[99], &s, true, senloc_app::no_hints);
+    assert!(none.ok.is_empty() && none.failed.is_empty());
+}
+
+#[test]
+fn latest_rays_are_the_last_of_each_sensors_rays() {
+    let l = field();
+    let done = senloc_app::locate(&l, &ml_settings(), false, senloc_app::no_hints);
+    let every = rays(&l.dataset, &done, 340.0);
+    let latest = senloc_app::latest_rays(&l.dataset, &done, 340.0, 3);
+    assert_eq!(latest.len(), 7 * 3);
+    for r in &done.ok {
+        let mine: Vec<_> = every.iter().filter(|x| x.sensor == r.id).collect();
+        let want = &mine[mine.len() - 3..];
+        let got: Vec<_> = latest.iter().filter(|x| x.sensor == r.id).collect();
+        assert_eq!(got, want);
+        // The latest are the last reports heard: 58, 59 and 60 s.
+        let times: Vec<f64> = got.iter().map(|x| x.time).collect();
+        assert_eq!(times, [58.0, 59.0, 60.0]);
+    }
 }

@@ -192,6 +192,7 @@ fn show_span(start: f64, end: f64, epoch: Option<UtcTime>) -> String {
 /// Which of a set of time spans (widened by `before` and `after`) hold a time, the first
 /// two by index: a sweep over the spans' ends cuts the time line into pieces, each with
 /// the spans that hold all of it, so a query is one binary search whatever the overlaps.
+#[derive(Debug, Clone)]
 struct SpanIndex {
     /// Start of each piece, increasing; a piece ends where the next starts.
     starts: Vec<f64>,
@@ -276,6 +277,170 @@ pub(crate) fn assemble(
     assemble_in(reports, reports_path, tracks, None).map(|(d, _)| d)
 }
 
+/// How each report is matched to a track: the rules of [`assemble_in`], kept apart so
+/// that a data set that grows report by report ([`crate::live`]) joins its new reports
+/// exactly as a load of all of them would.
+#[derive(Debug, Clone)]
+pub(crate) struct Join {
+    /// Each track's name in the data set ("1", "2", ... for unnamed ones).
+    names: Vec<String>,
+    /// The track of each target name the reports may give.
+    index_of: HashMap<String, usize>,
+    /// One unnamed track: it takes every report.
+    unnamed_single: bool,
+    n_tracks: usize,
+    /// The tracks holding a time, strictly and with the allowances (several tracks only).
+    strict: Option<SpanIndex>,
+    wide: Option<SpanIndex>,
+    /// The tracks' names, and their spans, as messages list them.
+    known: String,
+    spans: String,
+}
+
+impl Join {
+    /// The rules for `tracks`, given the targets the reports name (in order of first
+    /// appearance); also the notes on what was assumed.
+    fn new(
+        tracks: &TrackSet,
+        report_targets: &[&str],
+        epoch: Option<UtcTime>,
+    ) -> (Join, Vec<String>) {
+        let mut notes = Vec::new();
+        let names: Vec<String> = tracks
+            .targets
+            .iter()
+            .enumerate()
+            .map(|(i, t)| t.id.clone().unwrap_or_else(|| (i + 1).to_string()))
+            .collect();
+        let unnamed_single = matches!(tracks.targets.as_slice(), [only] if only.id.is_none());
+        let mut index_of: HashMap<String, usize> = tracks
+            .targets
+            .iter()
+            .enumerate()
+            .filter_map(|(i, t)| t.id.clone().map(|id| (id, i)))
+            .collect();
+        // One named track, and reports that name one other target: that is the track (a
+        // GPX trk name seldom matches the name the sensors' network gives the target).
+        if let ([only], [named]) = (tracks.targets.as_slice(), report_targets) {
+            if let Some(id) = only.id.as_deref() {
+                if id != *named {
+                    index_of.insert((*named).to_string(), 0);
+                    notes.push(format!(
+                        "the reports name target '{named}' and the only track is '{id}': it \
+                         is taken as that target's track"
+                    ));
+                }
+            }
+        }
+        let known = name_list(names.iter().take(20).map(String::as_str));
+        let spans_text = tracks
+            .targets
+            .iter()
+            .zip(&names)
+            .take(20)
+            .map(|(t, n)| {
+                let (a, b) = t.track.span();
+                format!("'{n}' {}", show_span(a, b, epoch))
+            })
+            .collect::<Vec<_>>()
+            .join(", ");
+        // Reports that name no target, against several tracks: which tracks hold a time.
+        let spans: Vec<(f64, f64)> = tracks.targets.iter().map(|t| t.track.span()).collect();
+        let several = !unnamed_single && tracks.targets.len() > 1;
+        let join = Join {
+            n_tracks: tracks.targets.len(),
+            strict: several.then(|| SpanIndex::new(&spans, 0.0, 0.0)),
+            wide: several.then(|| SpanIndex::new(&spans, END_ALLOWANCE_S, LATE_REPORT_S)),
+            names,
+            index_of,
+            unnamed_single,
+            known,
+            spans: spans_text,
+        };
+        (join, notes)
+    }
+
+    /// Whether the targets the reports name change how reports are matched: with one
+    /// track, a second target named (or a first one other than the track's) does.
+    pub(crate) fn depends_on_targets(&self) -> bool {
+        self.n_tracks == 1
+    }
+
+    /// The track of a report (of nonzero weight), or why it has none.
+    fn target_of(&self, r: &ReportRow) -> Result<usize, LoadSkipReason> {
+        if self.unnamed_single {
+            return Ok(0);
+        }
+        match r.target.as_deref() {
+            Some(t) => self
+                .index_of
+                .get(t)
+                .copied()
+                .ok_or_else(|| LoadSkipReason::UnknownTarget {
+                    target: t.to_string(),
+                    known: self.known.clone(),
+                }),
+            None if self.n_tracks == 1 => Ok(0),
+            None => {
+                let (Some(strict), Some(wide)) = (&self.strict, &self.wide) else {
+                    return Err(LoadSkipReason::OutsideEveryTrack {
+                        spans: self.spans.clone(),
+                    });
+                };
+                let mut hit = strict.covering(r.time);
+                if hit.is_empty() {
+                    hit = wide.covering(r.time);
+                }
+                match hit.as_slice() {
+                    [only] => Ok(*only),
+                    [] => Err(LoadSkipReason::OutsideEveryTrack {
+                        spans: self.spans.clone(),
+                    }),
+                    _ => Err(LoadSkipReason::AmbiguousTarget {
+                        within: name_list(
+                            hit.iter()
+                                .filter_map(|&i| self.names.get(i).map(String::as_str)),
+                        ),
+                    }),
+                }
+            }
+        }
+    }
+
+    /// Where a report goes: `Ok(track index)`, or the reason it is skipped.
+    pub(crate) fn place(&self, r: &ReportRow) -> Result<usize, LoadSkipReason> {
+        if r.weight == 0.0 {
+            return Err(LoadSkipReason::ZeroWeight);
+        }
+        self.target_of(r)
+    }
+}
+
+/// A report row as the estimators take it (bearings in radians).
+pub(crate) fn observation(r: &ReportRow) -> Observation {
+    Observation {
+        time: r.time,
+        bearing: r.bearing_deg.to_radians(),
+        weight: r.weight,
+        sigma: r.sigma_deg.map(f64::to_radians),
+        snr: r.snr,
+    }
+}
+
+/// The targets the reports name, in order of first appearance (a set keeps it linear).
+pub(crate) fn named_targets<'a>(reports: impl IntoIterator<Item = &'a ReportRow>) -> Vec<&'a str> {
+    let mut out: Vec<&str> = Vec::new();
+    let mut seen: HashSet<&str> = HashSet::new();
+    for r in reports {
+        if let Some(t) = r.target.as_deref() {
+            if seen.insert(t) {
+                out.push(t);
+            }
+        }
+    }
+    out
+}
+
 /// Matches each report to its target's track and groups the reports by sensor and target,
 /// with the UTC time of second 0 (when the data set has one) for messages;
 /// also returns the notes on what was assumed.
@@ -285,6 +450,16 @@ pub fn assemble_in(
     tracks: &TrackSet,
     epoch: Option<UtcTime>,
 ) -> Result<(Dataset, Vec<String>), InputError> {
+    assemble_join(reports, reports_path, tracks, epoch).map(|(d, n, _)| (d, n))
+}
+
+/// [`assemble_in`], with the rules it joined by.
+pub(crate) fn assemble_join(
+    reports: &[ReportRow],
+    reports_path: &Path,
+    tracks: &TrackSet,
+    epoch: Option<UtcTime>,
+) -> Result<(Dataset, Vec<String>, Join), InputError> {
     if tracks.targets.is_empty() {
         return Err(InputError::new(
             reports_path,
@@ -294,25 +469,8 @@ pub fn assemble_in(
     if reports.is_empty() {
         return Err(InputError::new(reports_path, "there are no reports"));
     }
-    let mut notes = Vec::new();
-    let names: Vec<String> = tracks
-        .targets
-        .iter()
-        .enumerate()
-        .map(|(i, t)| t.id.clone().unwrap_or_else(|| (i + 1).to_string()))
-        .collect();
+    let report_targets = named_targets(reports);
     let unnamed_single = matches!(tracks.targets.as_slice(), [only] if only.id.is_none());
-
-    // The targets the reports name, in order of first appearance (a set keeps it linear).
-    let mut report_targets: Vec<&str> = Vec::new();
-    let mut seen_targets: HashSet<&str> = HashSet::new();
-    for r in reports {
-        if let Some(t) = r.target.as_deref() {
-            if seen_targets.insert(t) {
-                report_targets.push(t);
-            }
-        }
-    }
     if unnamed_single && report_targets.len() > 1 {
         let first_line = reports
             .iter()
@@ -330,48 +488,7 @@ pub fn assemble_in(
             ),
         ));
     }
-
-    let mut index_of: HashMap<&str, usize> = tracks
-        .targets
-        .iter()
-        .enumerate()
-        .filter_map(|(i, t)| t.id.as_deref().map(|id| (id, i)))
-        .collect();
-    // One named track, and reports that name one other target: that is the track (a GPX
-    // trk name seldom matches the name the sensors' network gives the target).
-    if let ([only], [named]) = (tracks.targets.as_slice(), report_targets.as_slice()) {
-        if let Some(id) = only.id.as_deref() {
-            if id != *named {
-                index_of.insert(named, 0);
-                notes.push(format!(
-                    "the reports name target '{named}' and the only track is '{id}': it is \
-                     taken as that target's track"
-                ));
-            }
-        }
-    }
-    let known = name_list(names.iter().take(20).map(String::as_str));
-    let all_spans = || {
-        tracks
-            .targets
-            .iter()
-            .zip(&names)
-            .take(20)
-            .map(|(t, n)| {
-                let (a, b) = t.track.span();
-                format!("'{n}' {}", show_span(a, b, epoch))
-            })
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-
-    // Untargeted reports against several tracks: which tracks hold a time, built only
-    // when needed.
-    let spans: Vec<(f64, f64)> = tracks.targets.iter().map(|t| t.track.span()).collect();
-    let untargeted =
-        !unnamed_single && tracks.targets.len() > 1 && reports.iter().any(|r| r.target.is_none());
-    let strict_index = untargeted.then(|| SpanIndex::new(&spans, 0.0, 0.0));
-    let wide_index = untargeted.then(|| SpanIndex::new(&spans, END_ALLOWANCE_S, LATE_REPORT_S));
+    let (join, notes) = Join::new(tracks, &report_targets, epoch);
 
     let mut sensor_index: HashMap<&str, usize> = HashMap::new();
     let mut sensors: Vec<SensorReports> = Vec::new();
@@ -398,50 +515,13 @@ pub fn assemble_in(
                 si
             }
         };
-        let skip = |reason| LoadSkip {
-            line: r.line,
-            reason,
-        };
-        if r.weight == 0.0 {
-            sensors[si].skipped.push(skip(LoadSkipReason::ZeroWeight));
-            continue;
-        }
-        let ti = if unnamed_single {
-            Ok(0)
-        } else {
-            match r.target.as_deref() {
-                Some(t) => index_of
-                    .get(t)
-                    .copied()
-                    .ok_or_else(|| LoadSkipReason::UnknownTarget {
-                        target: t.to_string(),
-                        known: known.clone(),
-                    }),
-                None if tracks.targets.len() == 1 => Ok(0),
-                None => {
-                    let (Some(strict), Some(wide)) = (&strict_index, &wide_index) else {
-                        return Err(InputError::new(reports_path, "no track index"));
-                    };
-                    let mut hit = strict.covering(r.time);
-                    if hit.is_empty() {
-                        hit = wide.covering(r.time);
-                    }
-                    match hit.as_slice() {
-                        [only] => Ok(*only),
-                        [] => Err(LoadSkipReason::OutsideEveryTrack { spans: all_spans() }),
-                        _ => Err(LoadSkipReason::AmbiguousTarget {
-                            within: name_list(
-                                hit.iter().filter_map(|&i| names.get(i).map(String::as_str)),
-                            ),
-                        }),
-                    }
-                }
-            }
-        };
-        let ti = match ti {
+        let ti = match join.place(r) {
             Ok(ti) => ti,
             Err(reason) => {
-                sensors[si].skipped.push(skip(reason));
+                sensors[si].skipped.push(LoadSkip {
+                    line: r.line,
+                    reason,
+                });
                 continue;
             }
         };
@@ -456,16 +536,7 @@ pub fn assemble_in(
                 k
             }
         };
-        passes[k].2.push((
-            Observation {
-                time: r.time,
-                bearing: r.bearing_deg.to_radians(),
-                weight: r.weight,
-                sigma: r.sigma_deg.map(f64::to_radians),
-                snr: r.snr,
-            },
-            r.line,
-        ));
+        passes[k].2.push((observation(r), r.line));
     }
     // Each sensor's passes in the order of the tracks.
     passes.sort_by_key(|p| (p.0, p.1));
@@ -481,13 +552,16 @@ pub fn assemble_in(
     }
     Ok((
         Dataset {
-            tracks: names
-                .into_iter()
+            tracks: join
+                .names
+                .iter()
+                .cloned()
                 .zip(tracks.targets.iter().map(|t| t.track.clone()))
                 .collect(),
             sensors,
         },
         notes,
+        join,
     ))
 }
 

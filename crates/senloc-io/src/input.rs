@@ -25,7 +25,7 @@ use std::path::{Path, PathBuf};
 use senloc_core::{SampledTrack, Track, TrackSample};
 
 use crate::badrows::{BadRow, BadRows};
-use crate::dataset::{Dataset, LoadSkip, LoadSkipReason, SensorReports, assemble_in};
+use crate::dataset::{Dataset, Join, LoadSkip, LoadSkipReason, SensorReports, assemble_join};
 use crate::error::InputError;
 use crate::geo::LocalFrame;
 use crate::reports::{TimedReport, read_reports_all_in};
@@ -195,6 +195,17 @@ pub fn load_parts(
     files: Vec<TrackFile>,
     o: &LoadOptions,
 ) -> Result<Loaded, LoadError> {
+    load_parts_join(reports_path, reports, bad_rows, files, o).map(|(l, _)| l)
+}
+
+/// [`load_parts`], with the rules the reports were joined by.
+pub(crate) fn load_parts_join(
+    reports_path: &Path,
+    reports: Vec<TimedReport>,
+    bad_rows: Vec<BadRow>,
+    files: Vec<TrackFile>,
+    o: &LoadOptions,
+) -> Result<(Loaded, Join), LoadError> {
     if !o.time_offset.is_finite() {
         return Err(InputError::new(
             reports_path,
@@ -210,11 +221,7 @@ pub fn load_parts(
 
     let names = name_tracks(&files)?;
     let (epoch, epoch_source) = time_base(&reports, reports_path, &files, o)?;
-    let seconds = |t: &TimeValue| match (t, epoch) {
-        (TimeValue::Seconds(s), _) => *s,
-        (TimeValue::Utc(u), Some(e)) => seconds_between(e, *u),
-        (TimeValue::Utc(_), None) => 0.0,
-    };
+    let seconds = |t: &TimeValue| seconds_on(t, epoch);
 
     // Geometry.
     let geo_files: Vec<&TrackFile> = files
@@ -433,10 +440,10 @@ pub fn load_parts(
             row
         })
         .collect();
-    let (mut dataset, joined) = assemble_in(&rows, reports_path, &set, epoch)?;
+    let (mut dataset, joined, join) = assemble_join(&rows, reports_path, &set, epoch)?;
     notes.extend(joined);
     attribute_bad_rows(&mut dataset, &bad_rows);
-    Ok(Loaded {
+    let loaded = Loaded {
         dataset,
         frame,
         epoch,
@@ -452,7 +459,18 @@ pub fn load_parts(
         origin_given: o.origin.is_some(),
         notes,
         bad_rows,
-    })
+    };
+    Ok((loaded, join))
+}
+
+/// A time on the data set's time base: seconds after `epoch` (a UTC time without an epoch
+/// cannot occur once the time base is checked).
+pub(crate) fn seconds_on(t: &TimeValue, epoch: Option<UtcTime>) -> f64 {
+    match (t, epoch) {
+        (TimeValue::Seconds(s), _) => *s,
+        (TimeValue::Utc(u), Some(e)) => seconds_between(e, *u),
+        (TimeValue::Utc(_), None) => 0.0,
+    }
 }
 
 impl Loaded {

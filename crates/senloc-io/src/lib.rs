@@ -13,6 +13,7 @@ pub mod geo;
 pub mod gis;
 pub mod gpswrite;
 pub mod input;
+pub mod live;
 pub mod observations;
 pub mod reports;
 mod table;
@@ -28,6 +29,7 @@ pub use badrows::{BadRow, BadRows};
 pub use dataset::{Dataset, LoadSkip, LoadSkipReason, SensorPass, SensorReports};
 pub use error::InputError;
 pub use input::{DEFAULT_UERE_M, LoadError, LoadOptions, Loaded, load, load_parts};
+pub use live::{LiveData, Reload};
 pub use observations::{ObservationGroup, Observations, read_observations};
 pub use reports::{
     REPORT_COLUMNS, ReportRow, TimedReport, parse_reports_all, parse_reports_timed,

@@ -227,6 +227,19 @@ fn main() {
         pct(&mut sorted_lags, 0.5),
         health["solves"]
     );
+    println!(
+        "  passes that loaded the data whole  {} of {}",
+        health["loads"], health["solves"]
+    );
+    let size = |suffix: &str| {
+        let p = dir.path().join(format!("load.sqlite{suffix}"));
+        std::fs::metadata(p).map_or(0.0, |m| m.len() as f64 / 1e6)
+    };
+    println!(
+        "  database file {:.1} MB, its log {:.1} MB",
+        size(""),
+        size("-wal")
+    );
     match caught_up {
         Some(s) => println!(
             "  every report in an estimate {:.2} s after the last ack",

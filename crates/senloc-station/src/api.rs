@@ -608,6 +608,7 @@ async fn healthz(State(app): State<App>) -> Response {
         "sensors": v.sensors.len(),
         "waiting": v.waiting.len(),
         "solves": v.solves,
+        "loads": v.loads,
         "last_lag_ms": v.last_lag_ms,
         "max_lag_ms": v.max_lag_ms,
         "solve_error": v.solve_error,

@@ -544,11 +544,14 @@ pub fn insert_estimates(tx: &Connection, rows: &[EstimateRow]) -> Result<(), DbE
 }
 
 /// Copies what the log holds into the database file as far as readers allow, without
-/// waiting for (or blocking) the writer. The writer leaves checkpoints to this (see
-/// `writer`), so the log grows only between two calls.
-pub fn checkpoint(conn: &Connection) -> Result<(), DbError> {
-    conn.query_row("PRAGMA wal_checkpoint(PASSIVE)", [], |_| Ok(()))?;
-    Ok(())
+/// waiting for them: (frames in the log, frames copied). Once every frame is copied, the
+/// next transaction writes the log from its start again, so the log stays as large as
+/// the writes between two checkpoints.
+pub fn checkpoint(conn: &Connection) -> Result<(i64, i64), DbError> {
+    let r = conn.query_row("PRAGMA wal_checkpoint(PASSIVE)", [], |r| {
+        Ok((r.get(1)?, r.get(2)?))
+    })?;
+    Ok(r)
 }
 
 /// A sensor's past estimates, newest first: (solved_ms, config JSON, record JSON).

@@ -1,18 +1,25 @@
 //! The background re-solver. New data wakes it; it waits a moment for more (debounce),
 //! reads what was stored since its last pass, re-solves the sensors the new data touch
-//! with the library pipeline (`senloc_io::load_parts`, then `senloc_app::locate`), and
-//! publishes their estimates: in memory for the API, in the history table, and as
-//! server-sent events. Ingest never waits for it: it runs on its own thread and reads
-//! through its own connection.
+//! with the library pipeline, and publishes their estimates: in memory for the API, in the
+//! history table, and as server-sent events. Ingest never waits for it: it runs on its own
+//! threads, below ingest's priority, and reads through its own connection.
+//!
+//! A pass does not rebuild the data set: it keeps the `senloc_io::LiveData` that
+//! `load_parts` made of the stored reports and adds each pass's new reports to it in place
+//! (the same joining rules), then solves only the touched sensors
+//! (`senloc_app::locate_sensors`, each answered as `senloc_app::locate` answers it). New
+//! track points, new settings, a restart or reports that would move the time base load
+//! the data set whole again. A pass's cost is then the solve of the touched sensors'
+//! reports; nothing of the untouched ones is copied.
 
-use std::collections::BTreeSet;
+use std::collections::{BTreeSet, HashMap};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
 
 use rusqlite::Connection;
 use senloc_app::Located;
-use senloc_io::Status;
+use senloc_io::{LiveData, Status};
 use serde_json::json;
 
 use crate::db::{self, EstimateRow};
@@ -56,15 +63,17 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
             return;
         }
     };
-    // The solve runs on all cores but one: ingest (the HTTP threads and the writer) keeps a
-    // core however large the pass, so the solver need not pause between passes to leave it
-    // room, and an estimate is at most about two passes behind its report.
+    // The solve runs on every core, below ingest's priority: the HTTP threads and the
+    // writer take a core first whenever they have work, so a large pass never delays an
+    // acknowledgement, and the solver has every cycle they leave.
+    lower_priority();
     let threads = std::thread::available_parallelism()
-        .map_or(1, |n| n.get().saturating_sub(1))
+        .map_or(1, |n| n.get())
         .max(1);
     let pool = match rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
         .thread_name(|i| format!("senloc-solve-{i}"))
+        .start_handler(|_| lower_priority())
         .build()
     {
         Ok(p) => p,
@@ -75,6 +84,7 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
     };
     // A restart solves everything once.
     let mut all = true;
+    let mut held = Held::default();
     loop {
         if !all {
             let mut w = shared.wake.lock().unwrap_or_else(|e| e.into_inner());
@@ -96,7 +106,7 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
         w.all = false;
         drop(w);
         let t0 = std::time::Instant::now();
-        let r = pass(shared, &conn, writer, &pool, all).and_then(|()| db::checkpoint(&conn));
+        let r = pass(shared, &conn, writer, &pool, all, &mut held);
         tracing::debug!(pass_ms = t0.elapsed().as_secs_f64() * 1e3, "pass");
         if let Err(e) = r {
             tracing::error!("the solver could not read the database: {e}");
@@ -104,6 +114,24 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
             shared.poke(false);
         }
         all = false;
+    }
+}
+
+/// How far below ingest the solver's threads run (nice values, added to the process's).
+const SOLVER_NICE: i32 = 10;
+
+/// Lowers the calling thread's priority by [`SOLVER_NICE`], where the system allows it.
+fn lower_priority() {
+    // On Linux the nice value belongs to each thread (setpriority(2)): this lowers only the
+    // calling one. Elsewhere the solver runs at the station's priority.
+    #[cfg(target_os = "linux")]
+    {
+        let tid = rustix::thread::gettid();
+        let now = rustix::process::getpriority_process(Some(tid)).unwrap_or(0);
+        if let Err(e) = rustix::process::setpriority_process(Some(tid), (now + SOLVER_NICE).min(19))
+        {
+            tracing::debug!("the solver runs at the station's priority: {e}");
+        }
     }
 }
 
@@ -116,6 +144,18 @@ struct Solved {
     xy: Option<[f64; 2]>,
 }
 
+/// What the solver keeps from pass to pass: the data set the pipeline solves, grown in
+/// place by each pass's new reports and loaded again from the cache only when the tracks,
+/// the time base or the settings change; and how many of each sensor's reports wait for
+/// a track to reach their time.
+#[derive(Default)]
+pub struct Held {
+    live: Option<LiveData>,
+    waiting: HashMap<String, usize>,
+    /// The answer to the last pass's history rows, until they are written.
+    history: Option<crate::writer::Pending>,
+}
+
 /// One pass: read, solve, publish.
 fn pass(
     shared: &Shared,
@@ -123,6 +163,7 @@ fn pass(
     writer: &Writer,
     pool: &rayon::ThreadPool,
     all: bool,
+    held: &mut Held,
 ) -> Result<(), db::DbError> {
     let config = shared
         .view
@@ -131,17 +172,25 @@ fn pass(
         .config
         .clone();
     let t_read = std::time::Instant::now();
-    let (inputs, earliest_ms, more) = {
+    let (sensors, earliest_ms, more, full, options) = {
         let mut cache = shared.cache.lock().unwrap_or_else(|e| e.into_inner());
         let old_epoch = cache.min_utc_ns.map(|n| n / 1_000_000_000);
         let reports = db::reports_after(conn, cache.last_report, READ_LIMIT)?;
         let points = db::points_after(conn, cache.last_point, READ_LIMIT)?;
         let more = reports.len() == READ_LIMIT || points.len() == READ_LIMIT;
         let earliest_ms = reports.iter().map(|r| r.received_ms).min();
+        // New reports alone grow the data set in place; new track points, new settings or
+        // a restart load it all again.
+        let in_place = !all && points.is_empty() && held.live.is_some();
+        let (new_reports, new_waiting) = if in_place {
+            cache.split_new(&reports)
+        } else {
+            (Vec::new(), Vec::new())
+        };
         let mut dirty = cache.add_reports(reports);
         dirty.extend(cache.add_points(points));
         let epoch_moved = cache.min_utc_ns.map(|n| n / 1_000_000_000) != old_epoch;
-        let sensors: BTreeSet<String> = if all || epoch_moved {
+        let mut sensors: BTreeSet<String> = if all || epoch_moved {
             cache.all_sensors()
         } else {
             dirty
@@ -151,48 +200,76 @@ fn pass(
         }
         tracing::debug!(ms = t_read.elapsed().as_secs_f64() * 1e3, "read");
         let t_inputs = std::time::Instant::now();
-        let r = (
-            (cache.inputs(Some(&sensors), &config), sensors),
-            earliest_ms,
-            more,
-        );
-        tracing::debug!(ms = t_inputs.elapsed().as_secs_f64() * 1e3, "inputs");
-        r
-    };
-    let t_load = std::time::Instant::now();
-    let (inputs, sensors) = inputs;
-    let settings = config.settings();
-    let c = settings.sound_speed();
-    let (reports, files) = (inputs.reports, inputs.files);
-    let loaded = pool.install(|| {
-        senloc_io::load_parts(
-            Path::new(crate::state::REPORTS_NAME),
-            reports,
-            Vec::new(),
-            files,
-            &inputs.options,
-        )
-    });
-    tracing::debug!(ms = t_load.elapsed().as_secs_f64() * 1e3, "load_parts");
-    let now = db::now_ms();
-    let loaded = match loaded {
-        Ok(l) => l,
-        Err(e) => {
-            let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
-            v.solve_error = Some(e.to_string());
-            for s in &sensors {
-                if !v.sensors.contains_key(s) {
-                    let n = inputs.waiting.get(s).copied().unwrap_or(0);
-                    v.waiting.insert(s.clone(), n);
+        let options = cache.load_options(&config);
+        let mut full = !in_place || epoch_moved;
+        if let (false, Some(live)) = (full, held.live.as_mut()) {
+            match live.extend(new_reports, &options) {
+                Ok(_) => {
+                    for s in new_waiting {
+                        *held.waiting.entry(s).or_default() += 1;
+                    }
+                }
+                Err(why) => {
+                    tracing::debug!("the data set is loaded again: {why}");
+                    full = true;
                 }
             }
-            return Ok(());
         }
+        if full {
+            let old_frame = held.live.as_ref().and_then(|l| l.loaded().frame);
+            let inputs = cache.inputs(None, &config);
+            held.waiting = inputs.waiting;
+            let loaded = pool.install(|| {
+                LiveData::load(
+                    Path::new(crate::state::REPORTS_NAME),
+                    inputs.reports,
+                    inputs.files,
+                    &inputs.options,
+                )
+            });
+            match loaded {
+                Ok(l) => {
+                    // A moved origin (the centroid of a GPS track that grew) moves every
+                    // sensor, not only those of the new points' target.
+                    if l.loaded().frame != old_frame {
+                        sensors = cache.all_sensors();
+                    }
+                    held.live = Some(l);
+                }
+                Err(e) => {
+                    held.live = None;
+                    let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
+                    v.solve_error = Some(e.to_string());
+                    for s in &sensors {
+                        if !v.sensors.contains_key(s) {
+                            let n = held.waiting.get(s).copied().unwrap_or(0);
+                            v.waiting.insert(s.clone(), n);
+                        }
+                    }
+                    return Ok(());
+                }
+            }
+        }
+        tracing::debug!(ms = t_inputs.elapsed().as_secs_f64() * 1e3, full, "inputs");
+        (sensors, earliest_ms, more, full, options)
     };
+    let Some(live) = held.live.as_ref() else {
+        return Ok(());
+    };
+    let loaded = live.loaded();
+    let which: Vec<usize> = sensors
+        .iter()
+        .filter_map(|id| live.sensor_index(id))
+        .collect();
+    let settings = config.settings();
+    let c = settings.sound_speed();
+    let now = db::now_ms();
     let t_solve = std::time::Instant::now();
-    let mut done = pool.install(|| senloc_app::locate(&loaded, &settings, true, station_hint));
-    // The pipeline took the field's median over the sensors of this pass only: take it
-    // again over the whole field, as `senloc locate` on all the data would.
+    let mut done =
+        pool.install(|| senloc_app::locate_sensors(loaded, &which, &settings, true, station_hint));
+    // The warning of a sensor that fits far worse than the field's median needs the whole
+    // field: the median over this pass's sensors and the others' current estimates, as
+    // `senloc locate` on all the data takes it.
     let field_median = {
         let v = shared.view.read().unwrap_or_else(|e| e.into_inner());
         let others = v
@@ -225,9 +302,9 @@ fn pass(
         "solved"
     );
     let t_rest = std::time::Instant::now();
-    let rays = rays_by_sensor(&loaded, &done, c);
-    let run = settings.run_meta(&inputs.options);
-    let mut meta = senloc_app::results_meta(&loaded, Some(&run));
+    let rays = rays_by_sensor(loaded, &done, c);
+    let run = settings.run_meta(&options);
+    let mut meta = senloc_app::results_meta(loaded, Some(&run));
     // The time base was pinned to the earliest time stored: say so as locate would.
     if meta.time_epoch.is_some() {
         meta.time_epoch_source =
@@ -259,7 +336,6 @@ fn pass(
             outcome: Outcome::Failed(f),
         }))
         .collect();
-    // The history first: an estimate the API shows is one the history has.
     let rows: Vec<EstimateRow> = outcomes
         .iter()
         .map(|o| EstimateRow {
@@ -270,36 +346,28 @@ fn pass(
         })
         .collect();
     tracing::debug!(ms = t_rest.elapsed().as_secs_f64() * 1e3, "records");
-    if !rows.is_empty() {
-        if let Err(e) = writer.write_blocking(Job::Estimates(rows)) {
+    // The history trails the estimates by at most one pass: the last pass's rows are on
+    // the disk before this pass's are queued, so a pass does not wait for its own rows
+    // (the writer puts them between batches of reports), the queue stays bounded, and a
+    // slow disk slows the solver rather than filling memory.
+    let t_history = std::time::Instant::now();
+    if let Some(rx) = held.history.take() {
+        if let Ok(Err(e)) = rx.blocking_recv() {
             tracing::warn!("the history of estimates could not be stored: {e}");
         }
     }
+    if !rows.is_empty() {
+        held.history = writer.submit_blocking(Job::Estimates(rows));
+    }
+    tracing::debug!(ms = t_history.elapsed().as_secs_f64() * 1e3, "history");
     let mut events = Vec::new();
     {
         let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
         v.solve_error = None;
         v.meta = Some(meta);
-        v.tracks = loaded
-            .dataset
-            .tracks
-            .iter()
-            .filter_map(|(name, t)| match t {
-                senloc_core::Track::Sampled(s) => {
-                    let p = s.samples();
-                    let step = p.len().div_ceil(MAP_POINTS).max(1);
-                    let mut line: Vec<[f64; 2]> =
-                        p.iter().step_by(step).map(|q| [q.x, q.y]).collect();
-                    if let Some(last) = p.last() {
-                        if (p.len() - 1) % step != 0 {
-                            line.push([last.x, last.y]);
-                        }
-                    }
-                    Some((name.clone(), line))
-                }
-                senloc_core::Track::Leg(_) => None,
-            })
-            .collect();
+        if full {
+            v.tracks = map_tracks(loaded);
+        }
         let mut solved: BTreeSet<String> = BTreeSet::new();
         // Grouped once: a search per sensor would be quadratic in the field's size.
         let mut residuals_by: std::collections::HashMap<String, Vec<senloc_io::ResidualRow>> =
@@ -339,7 +407,7 @@ fn pass(
                     outcome,
                     residuals,
                     rays: rays.get(&id).cloned().unwrap_or_default(),
-                    n_waiting: inputs.waiting.get(&id).copied().unwrap_or(0),
+                    n_waiting: held.waiting.get(&id).copied().unwrap_or(0),
                 },
             );
         }
@@ -356,13 +424,14 @@ fn pass(
         for s in sensors.difference(&solved) {
             v.sensors.remove(s);
             v.waiting
-                .insert(s.clone(), inputs.waiting.get(s).copied().unwrap_or(0));
+                .insert(s.clone(), held.waiting.get(s).copied().unwrap_or(0));
         }
         if let Some(e) = earliest_ms {
             v.last_lag_ms = db::now_ms() - e;
             v.max_lag_ms = v.max_lag_ms.max(v.last_lag_ms);
         }
         v.solves += 1;
+        v.loads += u64::from(full);
     }
     for e in events {
         let _ = shared.events.send(e);
@@ -374,13 +443,9 @@ fn pass(
 }
 
 /// The latest reports of each located sensor as rays (the library's rays, the last few).
-fn rays_by_sensor(
-    loaded: &senloc_io::Loaded,
-    done: &Located,
-    c: f64,
-) -> std::collections::HashMap<String, Vec<Ray>> {
-    let mut out: std::collections::HashMap<String, Vec<Ray>> = std::collections::HashMap::new();
-    for r in senloc_app::rays(&loaded.dataset, done, c) {
+fn rays_by_sensor(loaded: &senloc_io::Loaded, done: &Located, c: f64) -> HashMap<String, Vec<Ray>> {
+    let mut out: HashMap<String, Vec<Ray>> = HashMap::new();
+    for r in senloc_app::latest_rays(&loaded.dataset, done, c, RAYS_KEPT) {
         out.entry(r.sensor.clone()).or_default().push(Ray {
             target: r.target,
             time: r.time,
@@ -388,10 +453,28 @@ fn rays_by_sensor(
             to: r.to,
         });
     }
-    for v in out.values_mut() {
-        v.sort_by(|a, b| a.time.total_cmp(&b.time));
-        let cut = v.len().saturating_sub(RAYS_KEPT);
-        v.drain(..cut);
-    }
     out
+}
+
+/// Each target's track in local metres, thinned to at most [`MAP_POINTS`] for the map.
+fn map_tracks(loaded: &senloc_io::Loaded) -> Vec<(String, Vec<[f64; 2]>)> {
+    loaded
+        .dataset
+        .tracks
+        .iter()
+        .filter_map(|(name, t)| match t {
+            senloc_core::Track::Sampled(s) => {
+                let p = s.samples();
+                let step = p.len().div_ceil(MAP_POINTS).max(1);
+                let mut line: Vec<[f64; 2]> = p.iter().step_by(step).map(|q| [q.x, q.y]).collect();
+                if let Some(last) = p.last() {
+                    if (p.len() - 1) % step != 0 {
+                        line.push([last.x, last.y]);
+                    }
+                }
+                Some((name.clone(), line))
+            }
+            senloc_core::Track::Leg(_) => None,
+        })
+        .collect()
 }

@@ -70,6 +70,8 @@ pub struct View {
     pub max_lag_ms: i64,
     /// Solves done since the start.
     pub solves: u64,
+    /// Of those, the passes that loaded the stored data whole.
+    pub loads: u64,
     pub next_seq: u64,
 }
 
@@ -155,6 +157,27 @@ fn time_value(t: Time) -> TimeValue {
     match t {
         Time::Seconds(s) => TimeValue::Seconds(s),
         Time::UtcNs(n) => TimeValue::Utc(UtcTime::from_timestamp_nanos(n)),
+    }
+}
+
+/// A stored report as the pipeline takes it; its line is its row id.
+fn timed(r: &StoredReport) -> TimedReport {
+    let p = &r.report;
+    TimedReport {
+        row: ReportRow {
+            sensor: p.sensor.clone(),
+            target: (!p.target.is_empty()).then(|| p.target.clone()),
+            time: match p.time {
+                Time::Seconds(s) => s,
+                Time::UtcNs(_) => 0.0,
+            },
+            bearing_deg: p.bearing_deg,
+            weight: p.weight,
+            sigma_deg: p.sigma_deg,
+            snr: p.snr,
+            line: usize::try_from(r.id).unwrap_or(0),
+        },
+        time: time_value(p.time),
     }
 }
 
@@ -257,28 +280,7 @@ impl Cache {
             }
         }
         picked.sort_by_key(|r| r.id);
-        let reports = picked
-            .into_iter()
-            .map(|r| {
-                let p = &r.report;
-                TimedReport {
-                    row: ReportRow {
-                        sensor: p.sensor.clone(),
-                        target: (!p.target.is_empty()).then(|| p.target.clone()),
-                        time: match p.time {
-                            Time::Seconds(s) => s,
-                            Time::UtcNs(_) => 0.0,
-                        },
-                        bearing_deg: p.bearing_deg,
-                        weight: p.weight,
-                        sigma_deg: p.sigma_deg,
-                        snr: p.snr,
-                        line: usize::try_from(r.id).unwrap_or(0),
-                    },
-                    time: time_value(p.time),
-                }
-            })
-            .collect();
+        let reports = picked.into_iter().map(timed).collect();
         let files = self
             .points
             .iter()
@@ -307,16 +309,51 @@ impl Cache {
                 notes: Vec::new(),
             })
             .collect();
-        let mut options = config.load_options();
-        options.time_epoch = self
-            .min_utc_ns
-            .map(|n| senloc_io::time::floor_second(UtcTime::from_timestamp_nanos(n)));
+        let options = self.load_options(config);
         Inputs {
             reports,
             files,
             options,
             waiting,
         }
+    }
+
+    /// The load options of the settings with the time base pinned to the earliest time
+    /// stored, so that a solve of some sensors puts times where a solve of all would.
+    pub fn load_options(&self, config: &StationConfig) -> LoadOptions {
+        let mut options = config.load_options();
+        options.time_epoch = self
+            .min_utc_ns
+            .map(|n| senloc_io::time::floor_second(UtcTime::from_timestamp_nanos(n)));
+        options
+    }
+
+    /// New reports (in row order) split as [`Cache::inputs`] splits all of them: those the
+    /// tracks reach, as the pipeline takes them, and the sensors of those that wait (one
+    /// entry a report).
+    pub fn split_new(&mut self, rows: &[StoredReport]) -> (Vec<TimedReport>, Vec<String>) {
+        self.sort_points();
+        let ends = self.track_ends();
+        let only = if ends.len() == 1 {
+            ends.values().next().copied()
+        } else {
+            None
+        };
+        let mut picked = Vec::new();
+        let mut waiting = Vec::new();
+        for r in rows {
+            let end = if r.report.target.is_empty() {
+                only
+            } else {
+                ends.get(r.report.target.as_str()).copied()
+            };
+            if end.is_some_and(|e| r.report.time.order() <= e) {
+                picked.push(timed(r));
+            } else {
+                waiting.push(r.report.sensor.clone());
+            }
+        }
+        (picked, waiting)
     }
 
     /// Every sensor with a report.

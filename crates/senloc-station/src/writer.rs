@@ -59,11 +59,17 @@ impl Writer {
         } else {
             db::open(path)?
         };
-        // No checkpoint on the commit path: a checkpoint copies the log into the file and
-        // syncs it, a long stall for the batches of that commit. The solver checkpoints
-        // after each pass instead (`db::checkpoint`), from its own connection.
-        conn.execute_batch("PRAGMA wal_autocheckpoint=0;")
-            .map_err(DbError::from)?;
+        // The writer checkpoints itself, on a clock rather than at each commit past a size
+        // (`CHECKPOINT_EVERY`): a checkpoint by another connection would seldom find the log
+        // still, never reach its end, and the log would grow without bound (1.8 GB in 30 s
+        // at 20,000 reports/s, seen). A log that once grew is cut back after a checkpoint.
+        // The key index is read at every insert: the writer keeps up to 64 MiB of pages in
+        // memory rather than SQLite's 2 MiB.
+        conn.execute_batch(&format!(
+            "PRAGMA wal_autocheckpoint=0; PRAGMA journal_size_limit={WAL_LIMIT_BYTES}; \
+             PRAGMA cache_size=-65536;"
+        ))
+        .map_err(DbError::from)?;
         if let Some(n) = max_pages {
             // A quota on the file's size: past it, writes fail as on a full disk.
             let _: i64 = conn
@@ -100,7 +106,18 @@ impl Writer {
     }
 }
 
+/// The answer to a write, once it is done.
+pub type Pending = oneshot::Receiver<Result<Done, WriteError>>;
+
 impl Writer {
+    /// Queues a job from a thread outside the runtime (waiting while the queue is full);
+    /// `None` when the writer has stopped.
+    pub fn submit_blocking(&self, job: Job) -> Option<Pending> {
+        let (reply, rx) = oneshot::channel();
+        self.tx.send((job, reply)).ok()?;
+        Some(rx)
+    }
+
     /// [`Writer::write`] from a thread outside the runtime.
     pub fn write_blocking(&self, job: Job) -> Result<Done, WriteError> {
         let (reply, rx) = oneshot::channel();
@@ -169,48 +186,161 @@ fn commit_group(
     Ok(out)
 }
 
+/// How often the writer copies the log into the database file: often enough that each
+/// checkpoint is short (a stall of 15 to 35 ms for the batches behind it at 20,000
+/// reports/s, measured) and the log stays small.
+const CHECKPOINT_EVERY: std::time::Duration = std::time::Duration::from_millis(100);
+
+/// The size (bytes) the log is cut back to after a checkpoint.
+const WAL_LIMIT_BYTES: u64 = 64 << 20;
+
+/// Rows of the history one transaction writes: small enough that a batch of reports
+/// arriving meanwhile waits only a few milliseconds for the writer.
+const HISTORY_CHUNK: usize = 100;
+
+/// History rows still to write, with the caller to answer once all are.
+struct HistoryWork {
+    rows: std::collections::VecDeque<EstimateRow>,
+    reply: Reply,
+    written: usize,
+}
+
+/// Writes one chunk of the history in its own transaction. The history is derived data
+/// (any estimate can be solved again from the reports): its commits skip the fsync
+/// (`synchronous=NORMAL` in WAL mode keeps the file consistent), and the next batch of
+/// reports' FULL commit carries them to the disk with it.
+fn history_chunk(conn: &mut Connection, rows: &[EstimateRow]) -> Result<(), DbError> {
+    conn.execute_batch("PRAGMA synchronous=NORMAL;")?;
+    let r = (|| {
+        let tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
+        db::insert_estimates(&tx, rows)?;
+        tx.commit()?;
+        Ok::<(), DbError>(())
+    })();
+    conn.execute_batch("PRAGMA synchronous=FULL;")?;
+    r
+}
+
 fn run(mut conn: Connection, rx: &mpsc::Receiver<(Job, Reply)>, on_commit: &OnCommit) {
-    while let Ok(first) = rx.recv() {
-        let mut jobs = vec![first];
-        while jobs.len() < GROUP_MAX {
-            match rx.try_recv() {
+    // The history is written a chunk at a time between groups of reports and tracks: a
+    // batch waits for at most one chunk, and the history for at most a group per chunk,
+    // however busy ingest is.
+    let mut history: std::collections::VecDeque<HistoryWork> = std::collections::VecDeque::new();
+    let mut open = true;
+    let mut checkpointed = std::time::Instant::now();
+    // Whether anything was written since the last checkpoint: an idle station copies
+    // nothing.
+    let mut written = false;
+    while open || !history.is_empty() {
+        if written && checkpointed.elapsed() >= CHECKPOINT_EVERY {
+            written = false;
+            let t0 = std::time::Instant::now();
+            match db::checkpoint(&conn) {
+                Ok((log, copied)) => tracing::debug!(
+                    log,
+                    copied,
+                    ms = t0.elapsed().as_secs_f64() * 1e3,
+                    "checkpoint"
+                ),
+                Err(e) => tracing::warn!("the log could not be copied into the database: {e}"),
+            }
+            checkpointed = std::time::Instant::now();
+        }
+        let mut jobs = Vec::new();
+        if open && history.is_empty() {
+            // Waits for work, but not past the next checkpoint.
+            match rx.recv_timeout(CHECKPOINT_EVERY) {
                 Ok(j) => jobs.push(j),
-                Err(_) => break,
+                Err(mpsc::RecvTimeoutError::Timeout) => continue,
+                Err(mpsc::RecvTimeoutError::Disconnected) => open = false,
             }
         }
-        let t0 = std::time::Instant::now();
-        let r = commit_group(&mut conn, &jobs);
-        tracing::debug!(
-            jobs = jobs.len(),
-            ms = t0.elapsed().as_secs_f64() * 1e3,
-            "commit"
-        );
-        match r {
-            Ok(results) => {
-                let committed: Vec<&Job> = jobs
-                    .iter()
-                    .zip(&results)
-                    .filter(|(_, r)| r.is_ok())
-                    .map(|((j, _), _)| j)
-                    .collect();
-                on_commit(&committed);
-                for ((_, reply), r) in jobs.into_iter().zip(results) {
-                    let _ = reply.send(r);
+        while open && jobs.len() < GROUP_MAX {
+            match rx.try_recv() {
+                Ok(j) => jobs.push(j),
+                Err(mpsc::TryRecvError::Empty) => break,
+                Err(mpsc::TryRecvError::Disconnected) => open = false,
+            }
+        }
+        let (estimates, jobs): (Vec<_>, Vec<_>) = jobs
+            .into_iter()
+            .partition(|(j, _)| matches!(j, Job::Estimates(_)));
+        for (job, reply) in estimates {
+            if let Job::Estimates(rows) = job {
+                history.push_back(HistoryWork {
+                    rows: rows.into(),
+                    reply,
+                    written: 0,
+                });
+            }
+        }
+        if !jobs.is_empty() {
+            written |= commit_jobs(&mut conn, jobs, on_commit);
+        }
+        let Some(w) = history.front_mut() else {
+            continue;
+        };
+        let n = w.rows.len().min(HISTORY_CHUNK);
+        let chunk: Vec<EstimateRow> = w.rows.drain(..n).collect();
+        match history_chunk(&mut conn, &chunk) {
+            Ok(()) => {
+                written = true;
+                w.written += n;
+                if w.rows.is_empty() {
+                    if let Some(w) = history.pop_front() {
+                        let _ = w.reply.send(Ok(Done {
+                            new: w.written,
+                            duplicate: 0,
+                        }));
+                    }
                 }
             }
             Err(e) => {
-                tracing::error!("a write failed, nothing of it was stored: {e}");
-                let text = e.to_string();
-                let unavailable = matches!(e, DbError::Unavailable(_));
-                for (_, reply) in jobs {
-                    let err = if unavailable {
-                        DbError::Unavailable(text.clone())
-                    } else {
-                        DbError::Other(text.clone())
-                    };
-                    let _ = reply.send(Err(WriteError::Db(err)));
+                tracing::error!("the history of estimates could not be written: {e}");
+                if let Some(w) = history.pop_front() {
+                    let _ = w.reply.send(Err(WriteError::Db(e)));
                 }
             }
+        }
+    }
+}
+
+/// Commits a group of jobs in one transaction and answers each; whether it committed.
+fn commit_jobs(conn: &mut Connection, jobs: Vec<(Job, Reply)>, on_commit: &OnCommit) -> bool {
+    let t0 = std::time::Instant::now();
+    let r = commit_group(conn, &jobs);
+    tracing::debug!(
+        jobs = jobs.len(),
+        ms = t0.elapsed().as_secs_f64() * 1e3,
+        "commit"
+    );
+    match r {
+        Ok(results) => {
+            let committed: Vec<&Job> = jobs
+                .iter()
+                .zip(&results)
+                .filter(|(_, r)| r.is_ok())
+                .map(|((j, _), _)| j)
+                .collect();
+            on_commit(&committed);
+            for ((_, reply), r) in jobs.into_iter().zip(results) {
+                let _ = reply.send(r);
+            }
+            true
+        }
+        Err(e) => {
+            tracing::error!("a write failed, nothing of it was stored: {e}");
+            let text = e.to_string();
+            let unavailable = matches!(e, DbError::Unavailable(_));
+            for (_, reply) in jobs {
+                let err = if unavailable {
+                    DbError::Unavailable(text.clone())
+                } else {
+                    DbError::Other(text.clone())
+                };
+                let _ = reply.send(Err(WriteError::Db(err)));
+            }
+            false
         }
     }
 }

@@ -1,5 +1,6 @@
 //! senloc-io's tests, one test binary: files and their limits, geodesy against
-//! GeographicLib, GIS outputs, GPS logs, hostile inputs (proptest).
+//! GeographicLib, GIS outputs, GPS logs, hostile inputs (proptest), a data set grown in
+//! place against a load of all of it.
 
 mod files;
 mod geodesy;
@@ -7,4 +8,5 @@ mod gis;
 mod gis_antimeridian;
 mod gps;
 mod hostile;
+mod live;
 mod util;

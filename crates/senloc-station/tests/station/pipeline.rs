@@ -109,6 +109,81 @@ fn the_station_gives_what_locate_gives_on_the_same_data_and_export_derives_it_ag
     st.stop();
 }
 
+/// Every report the station has taken into account: in an estimate, skipped, or waiting.
+fn seen(d: &serde_json::Value) -> u64 {
+    let n = |v: &serde_json::Value| v.as_u64().unwrap_or(0);
+    let answered: u64 = d["sensors"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .chain(d["failed"].as_array().into_iter().flatten())
+        .map(|s| n(&s["n_reports"]) + n(&s["n_skipped"]) + n(&s["station"]["n_waiting"]))
+        .sum();
+    let waiting: u64 = d["waiting"]
+        .as_array()
+        .into_iter()
+        .flatten()
+        .map(|w| n(&w["n_waiting"]))
+        .sum();
+    answered + waiting
+}
+
+#[test]
+fn a_field_grown_batch_by_batch_is_solved_as_locate_solves_it_whole() {
+    let st = start(|_| {});
+    let all = track();
+    // Half the track first: the later reports wait for the rest.
+    let (first, rest) = all.split_at(41);
+    assert_eq!(
+        post_json(st.addr, "/v1/tracks", &track_json(first)).status,
+        200
+    );
+    // The latest reports first, a small batch at a time, each solved before the next is
+    // posted: every pass adds its batch to the data set in place, before what is there.
+    let mut rows = reports();
+    rows.reverse();
+    let (early, late) = rows.split_at(rows.len() / 2);
+    let mut posted = 0u64;
+    for chunk in early.chunks(9) {
+        assert_eq!(
+            post_json(st.addr, "/v1/reports", &reports_json(chunk)).status,
+            200
+        );
+        posted += chunk.len() as u64;
+        wait_for(st.addr, |d| seen(d) == posted);
+    }
+    // The rest of the track loads the data set again; then it grows in place once more.
+    assert_eq!(
+        post_json(st.addr, "/v1/tracks", &track_json(rest)).status,
+        200
+    );
+    for chunk in late.chunks(9) {
+        assert_eq!(
+            post_json(st.addr, "/v1/reports", &reports_json(chunk)).status,
+            200
+        );
+        posted += chunk.len() as u64;
+        wait_for(st.addr, |d| seen(d) == posted);
+    }
+    let d = wait_for(st.addr, |d| {
+        n_located(d) == 3
+            && d["sensors"].as_array().unwrap().iter().all(|s| {
+                s["station"]["n_waiting"] == 0
+                    && s["n_reports"].as_u64().unwrap() + s["n_skipped"].as_u64().unwrap() == 39
+            })
+    });
+    let dir = tempfile::tempdir().unwrap();
+    let (r, t) = write_csvs(dir.path());
+    assert_same(&d, &locate_files(&r, &[t]));
+    // The first half's reports all wait (nothing to solve); the second half of the track
+    // loads the data set whole, and each later batch's pass grows it in place.
+    let h = get(st.addr, "/healthz").json();
+    let (solves, loads) = (h["solves"].as_u64().unwrap(), h["loads"].as_u64().unwrap());
+    assert!(loads <= 2, "{h}");
+    assert!(solves >= loads + late.chunks(9).len() as u64 - 1, "{h}");
+    st.stop();
+}
+
 #[test]
 fn shifting_the_track_and_the_sensors_by_10_m_shifts_the_estimates_by_10_m() {
     let run = |shift: f64| {
@@ -187,8 +262,15 @@ fn reports_after_the_track_wait_and_are_solved_once_it_catches_up() {
                     && s["n_reports"].as_u64().unwrap() + s["n_skipped"].as_u64().unwrap() == 39
             })
     });
-    // The history keeps the earlier estimate.
-    let one = get(st.addr, "/v1/sensors/A").json();
+    // The history keeps the earlier estimate (it trails the estimates by at most a pass).
+    let mut one = get(st.addr, "/v1/sensors/A").json();
+    for _ in 0..100 {
+        if one["history"].as_array().unwrap().len() >= 2 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+        one = get(st.addr, "/v1/sensors/A").json();
+    }
     assert!(one["history"].as_array().unwrap().len() >= 2);
     assert!(!one["residuals"].as_array().unwrap().is_empty());
     assert_eq!(n_located(&d), 3);
