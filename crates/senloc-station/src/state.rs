@@ -160,6 +160,25 @@ fn time_value(t: Time) -> TimeValue {
     }
 }
 
+/// The end of each target's track, to tell which reports wait for it.
+struct Reach<'a> {
+    ends: HashMap<&'a str, f64>,
+    /// The end of the only track, which a report naming no target waits for.
+    only: Option<f64>,
+}
+
+impl Reach<'_> {
+    /// Whether the report's track reaches its time (else it waits).
+    fn covers(&self, r: &StoredReport) -> bool {
+        let end = if r.report.target.is_empty() {
+            self.only
+        } else {
+            self.ends.get(r.report.target.as_str()).copied()
+        };
+        end.is_some_and(|e| r.report.time.order() <= e)
+    }
+}
+
 /// A stored report as the pipeline takes it; its line is its row id.
 fn timed(r: &StoredReport) -> TimedReport {
     let p = &r.report;
@@ -235,13 +254,21 @@ impl Cache {
         }
     }
 
-    /// The last time of each target's track that has at least two points.
-    fn track_ends(&self) -> HashMap<&str, f64> {
-        self.points
+    /// How far the tracks reach (their points sorted): the last time of each target's
+    /// track of at least two points.
+    fn reach(&self) -> Reach<'_> {
+        let ends: HashMap<&str, f64> = self
+            .points
             .iter()
             .filter(|(_, v)| v.len() >= 2)
             .filter_map(|(k, v)| Some((k.as_str(), v.last()?.point.time.order())))
-            .collect()
+            .collect();
+        let only = if ends.len() == 1 {
+            ends.values().next().copied()
+        } else {
+            None
+        };
+        Reach { ends, only }
     }
 
     /// The pipeline's inputs for `sensors` (all of them when `None`): their reports the
@@ -250,12 +277,7 @@ impl Cache {
     /// some sensors puts times where a solve of all of them would).
     pub fn inputs(&mut self, sensors: Option<&BTreeSet<String>>, config: &StationConfig) -> Inputs {
         self.sort_points();
-        let ends = self.track_ends();
-        let only = if ends.len() == 1 {
-            ends.values().next().copied()
-        } else {
-            None
-        };
+        let reach = self.reach();
         let mut picked: Vec<&StoredReport> = Vec::new();
         let mut waiting: HashMap<String, usize> = HashMap::new();
         let names: Vec<&String> = match sensors {
@@ -267,12 +289,7 @@ impl Cache {
                 continue;
             };
             for r in rows {
-                let end = if r.report.target.is_empty() {
-                    only
-                } else {
-                    ends.get(r.report.target.as_str()).copied()
-                };
-                if end.is_some_and(|e| r.report.time.order() <= e) {
+                if reach.covers(r) {
                     picked.push(r);
                 } else {
                     *waiting.entry(name.clone()).or_default() += 1;
@@ -333,21 +350,11 @@ impl Cache {
     /// entry a report).
     pub fn split_new(&mut self, rows: &[StoredReport]) -> (Vec<TimedReport>, Vec<String>) {
         self.sort_points();
-        let ends = self.track_ends();
-        let only = if ends.len() == 1 {
-            ends.values().next().copied()
-        } else {
-            None
-        };
+        let reach = self.reach();
         let mut picked = Vec::new();
         let mut waiting = Vec::new();
         for r in rows {
-            let end = if r.report.target.is_empty() {
-                only
-            } else {
-                ends.get(r.report.target.as_str()).copied()
-            };
-            if end.is_some_and(|e| r.report.time.order() <= e) {
+            if reach.covers(r) {
                 picked.push(timed(r));
             } else {
                 waiting.push(r.report.sensor.clone());

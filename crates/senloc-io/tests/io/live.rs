@@ -61,8 +61,8 @@ fn report_lines(rng: &mut Rng, n: usize) -> Vec<String> {
         .map(|_| {
             let sensor = format!("s{}", rng.below(7));
             let target = match rng.below(8) {
-                0 | 1 | 2 => "a",
-                3 | 4 => "b",
+                0..=2 => "a",
+                3..=4 => "b",
                 5 => "zz",
                 // No target named (set so after parsing: a CSV cell cannot be empty).
                 _ => "-",

@@ -138,33 +138,26 @@ fn a_field_grown_batch_by_batch_is_solved_as_locate_solves_it_whole() {
         post_json(st.addr, "/v1/tracks", &track_json(first)).status,
         200
     );
-    // The latest reports first, a small batch at a time, each solved before the next is
-    // posted: every pass adds its batch to the data set in place, before what is there.
+    // The latest reports first, a small batch at a time, each taken in before the next is
+    // posted: they wait for the rest of the track.
     let mut rows = reports();
     rows.reverse();
     let (early, late) = rows.split_at(rows.len() / 2);
     let mut posted = 0u64;
-    for chunk in early.chunks(9) {
-        assert_eq!(
-            post_json(st.addr, "/v1/reports", &reports_json(chunk)).status,
-            200
-        );
-        posted += chunk.len() as u64;
-        wait_for(st.addr, |d| seen(d) == posted);
-    }
-    // The rest of the track loads the data set again; then it grows in place once more.
-    assert_eq!(
-        post_json(st.addr, "/v1/tracks", &track_json(rest)).status,
-        200
-    );
-    for chunk in late.chunks(9) {
-        assert_eq!(
-            post_json(st.addr, "/v1/reports", &reports_json(chunk)).status,
-            200
-        );
-        posted += chunk.len() as u64;
-        wait_for(st.addr, |d| seen(d) == posted);
-    }
+    let mut post_each = |part: &[(String, f64, f64)]| {
+        for chunk in part.chunks(9) {
+            let a = post_json(st.addr, "/v1/reports", &reports_json(chunk));
+            assert_eq!(a.status, 200);
+            posted += chunk.len() as u64;
+            wait_for(st.addr, |d| seen(d) == posted);
+        }
+    };
+    post_each(early);
+    // The rest of the track loads the data set whole; the earlier reports then go into it
+    // in place, each batch before the times already there.
+    let a = post_json(st.addr, "/v1/tracks", &track_json(rest));
+    assert_eq!(a.status, 200);
+    post_each(late);
     let d = wait_for(st.addr, |d| {
         n_located(d) == 3
             && d["sensors"].as_array().unwrap().iter().all(|s| {
