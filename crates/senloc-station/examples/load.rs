@@ -7,14 +7,15 @@
 //! `cargo run --release -p senloc-station --example load -- [SECONDS] [RATE] [SENSORS]`
 //! (defaults 10 s, 20000 reports/s, 1000 sensors).
 //!
-//! Measured on the 2-core development machine while other builds ran (load average 3 to
-//! 3.5), `RUST_LOG=warn ./target/release/examples/load 10 20000 1000` (release build):
-//! 19,900-20,000 reports/s sustained, acknowledgement p50 6-19 ms and p99 62-66 ms, the
-//! solver's lag median 0.7-1.0 s and max 1.7-2.2 s, every report in an estimate 1.0-1.8 s
-//! after the last acknowledgement. The p99 and the lag miss the targets (50 ms, 1 s): every
-//! pass re-solves every sensor the new reports touch from all its reports (all 1,000 here),
-//! so a pass grows with what is stored (about 1 s at 200,000 reports, 0.45 s of it the
-//! library's solve).
+//! Measured on the 2-core development machine, otherwise idle (load average 1.4),
+//! `RUST_LOG=warn ./target/release/examples/load 10 20000 1000` (release build), three
+//! runs: 19,967-20,001 reports/s sustained, acknowledgement p50 5.2-6.0 ms and p99
+//! 26-32 ms, the solver's lag median 347-366 ms and max 465-611 ms, every report in an
+//! estimate 0.27-0.44 s after the last acknowledgement; the data set loaded whole once,
+//! every other pass (50-53) grew it in place. Each pass still solves every sensor the new
+//! reports touch (all 1,000 here) from all its reports, so the lag grows with what the
+//! reporting sensors hold: at 20 s (400,000 reports) p99 42 ms and lag max 0.92 s, at 30 s
+//! (600,000) p99 50 ms and lag max 1.57 s.
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
