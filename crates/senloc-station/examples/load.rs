@@ -7,15 +7,15 @@
 //! `cargo run --release -p senloc-station --example load -- [SECONDS] [RATE] [SENSORS]`
 //! (defaults 10 s, 20000 reports/s, 1000 sensors).
 //!
-//! Measured on the 2-core development machine, otherwise idle (load average 1.4),
+//! Measured on the 2-core development machine, otherwise idle,
 //! `RUST_LOG=warn ./target/release/examples/load 10 20000 1000` (release build), three
-//! runs: 19,967-20,001 reports/s sustained, acknowledgement p50 5.2-6.0 ms and p99
-//! 26-32 ms, the solver's lag median 347-366 ms and max 465-611 ms, every report in an
-//! estimate 0.27-0.44 s after the last acknowledgement; the data set loaded whole once,
-//! every other pass (50-53) grew it in place. Each pass still solves every sensor the new
-//! reports touch (all 1,000 here) from all its reports, so the lag grows with what the
-//! reporting sensors hold: at 20 s (400,000 reports) p99 42 ms and lag max 0.92 s, at 30 s
-//! (600,000) p99 50 ms and lag max 1.57 s.
+//! runs: 19,940-20,004 reports/s sustained, acknowledgement p50 5.3-6.5 ms and p99
+//! 27-40 ms, the solver's lag median 242-323 ms and max 500-546 ms, every report in an
+//! estimate 0.29-0.31 s after the last acknowledgement; the data set loaded whole once,
+//! every other pass (106-132) grew it in place. A pass solves the sensors that waited
+//! longest from all their reports, so the lag grows with what the reporting sensors hold:
+//! at 20 s (400,000 reports) p99 41 ms and lag max 0.54 s, at 30 s (600,000) p99 43 ms
+//! and lag max 0.91 s, at 60 s (1,200,000) p99 56 ms and lag max 1.9 s.
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};

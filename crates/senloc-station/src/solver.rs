@@ -6,11 +6,12 @@
 //!
 //! A pass does not rebuild the data set: it keeps the `senloc_io::LiveData` that
 //! `load_parts` made of the stored reports and adds each pass's new reports to it in place
-//! (the same joining rules), then solves only the touched sensors
-//! (`senloc_app::locate_sensors`, each answered as `senloc_app::locate` answers it). New
-//! track points, new settings, a restart or reports that would move the time base load
-//! the data set whole again. A pass's cost is then the solve of the touched sensors'
-//! reports; nothing of the untouched ones is copied.
+//! (the same joining rules), then solves the touched sensors that have waited longest, up
+//! to a share of reports (`PASS_REPORTS`; `senloc_app::locate_sensors`, each answered as
+//! `senloc_app::locate` answers it), and the next pass takes the rest with what came in
+//! meanwhile. New track points, new settings, a restart or reports that would move the
+//! time base load the data set whole again. A pass's cost is the solve of its sensors'
+//! reports; nothing of the others is copied.
 
 use std::collections::{BTreeSet, HashMap};
 use std::path::Path;
@@ -85,8 +86,10 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
     // A restart solves everything once.
     let mut all = true;
     let mut held = Held::default();
+    // Whether the last pass left sensors to solve: the next starts at once.
+    let mut more = false;
     loop {
-        if !all {
+        if !all && !more {
             let mut w = shared.wake.lock().unwrap_or_else(|e| e.into_inner());
             while !w.pending && !w.stop {
                 w = shared.wake_cv.wait(w).unwrap_or_else(|e| e.into_inner());
@@ -108,11 +111,15 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
         let t0 = std::time::Instant::now();
         let r = pass(shared, &conn, writer, &pool, all, &mut held);
         tracing::debug!(pass_ms = t0.elapsed().as_secs_f64() * 1e3, "pass");
-        if let Err(e) = r {
-            tracing::error!("the solver could not read the database: {e}");
-            std::thread::sleep(Duration::from_secs(1));
-            shared.poke(false);
-        }
+        more = match r {
+            Ok(m) => m,
+            Err(e) => {
+                tracing::error!("the solver could not read the database: {e}");
+                std::thread::sleep(Duration::from_secs(1));
+                shared.poke(false);
+                false
+            }
+        };
         all = false;
     }
 }
@@ -135,6 +142,14 @@ fn lower_priority() {
     }
 }
 
+/// The most reports the sensors of one pass hold between them (a pass takes at least one
+/// sensor, however many its reports). A pass solves the sensors that have waited longest
+/// first; the rest wait for the next pass, which starts at once, after reading what came
+/// in meanwhile. So every sensor is solved once in each round through the waiting ones, a
+/// report waits about one round (not the two of a pass over all of them, when it comes
+/// just after that pass read), and the estimates reach the map a part at a time.
+const PASS_REPORTS: usize = 50_000;
+
 /// One sensor's answer of a pass, with its record as the history keeps it.
 struct Solved {
     id: String,
@@ -154,9 +169,21 @@ pub struct Held {
     waiting: HashMap<String, usize>,
     /// The answer to the last pass's history rows, until they are written.
     history: Option<crate::writer::Pending>,
+    /// The sensors whose estimates do not yet take in all their data, with when the
+    /// earliest of what they have not taken in arrived (ms).
+    pending: HashMap<String, i64>,
 }
 
-/// One pass: read, solve, publish.
+impl Held {
+    /// Marks a sensor to solve, with data that arrived at `ms`.
+    fn mark(&mut self, sensor: String, ms: i64) {
+        let t = self.pending.entry(sensor).or_insert(ms);
+        *t = (*t).min(ms);
+    }
+}
+
+/// One pass: read, solve the sensors that have waited longest, publish. Returns whether
+/// sensors are left to solve.
 fn pass(
     shared: &Shared,
     conn: &Connection,
@@ -164,7 +191,7 @@ fn pass(
     pool: &rayon::ThreadPool,
     all: bool,
     held: &mut Held,
-) -> Result<(), db::DbError> {
+) -> Result<bool, db::DbError> {
     let config = shared
         .view
         .read()
@@ -172,13 +199,22 @@ fn pass(
         .config
         .clone();
     let t_read = std::time::Instant::now();
-    let (sensors, earliest_ms, more, full, options) = {
+    let (more, full, options) = {
         let mut cache = shared.cache.lock().unwrap_or_else(|e| e.into_inner());
         let old_epoch = cache.min_utc_ns.map(|n| n / 1_000_000_000);
         let reports = db::reports_after(conn, cache.last_report, READ_LIMIT)?;
         let points = db::points_after(conn, cache.last_point, READ_LIMIT)?;
         let more = reports.len() == READ_LIMIT || points.len() == READ_LIMIT;
-        let earliest_ms = reports.iter().map(|r| r.received_ms).min();
+        let now = db::now_ms();
+        for r in &reports {
+            if held
+                .pending
+                .get(&r.report.sensor)
+                .is_none_or(|&t| r.received_ms < t)
+            {
+                held.mark(r.report.sensor.clone(), r.received_ms);
+            }
+        }
         // New reports alone grow the data set in place; new track points, new settings or
         // a restart load it all again.
         let in_place = !all && points.is_empty() && held.live.is_some();
@@ -187,16 +223,19 @@ fn pass(
         } else {
             (Vec::new(), Vec::new())
         };
-        let mut dirty = cache.add_reports(reports);
-        dirty.extend(cache.add_points(points));
+        cache.add_reports(reports);
+        // New points may change the answer of every sensor of their target.
+        for s in cache.add_points(points) {
+            held.mark(s, now);
+        }
         let epoch_moved = cache.min_utc_ns.map(|n| n / 1_000_000_000) != old_epoch;
-        let mut sensors: BTreeSet<String> = if all || epoch_moved {
-            cache.all_sensors()
-        } else {
-            dirty
-        };
-        if sensors.is_empty() {
-            return Ok(());
+        if all || epoch_moved {
+            for s in cache.all_sensors() {
+                held.mark(s, now);
+            }
+        }
+        if held.pending.is_empty() {
+            return Ok(more);
         }
         tracing::debug!(ms = t_read.elapsed().as_secs_f64() * 1e3, "read");
         let t_inputs = std::time::Instant::now();
@@ -232,7 +271,9 @@ fn pass(
                     // A moved origin (the centroid of a GPS track that grew) moves every
                     // sensor, not only those of the new points' target.
                     if l.loaded().frame != old_frame {
-                        sensors = cache.all_sensors();
+                        for s in cache.all_sensors() {
+                            held.mark(s, now);
+                        }
                     }
                     held.live = Some(l);
                 }
@@ -240,23 +281,46 @@ fn pass(
                     held.live = None;
                     let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
                     v.solve_error = Some(e.to_string());
-                    for s in &sensors {
+                    for s in held.pending.keys() {
                         if !v.sensors.contains_key(s) {
                             let n = held.waiting.get(s).copied().unwrap_or(0);
                             v.waiting.insert(s.clone(), n);
                         }
                     }
-                    return Ok(());
+                    // Nothing can be solved until new data come.
+                    held.pending.clear();
+                    return Ok(more);
                 }
             }
         }
         tracing::debug!(ms = t_inputs.elapsed().as_secs_f64() * 1e3, full, "inputs");
-        (sensors, earliest_ms, more, full, options)
+        (more, full, options)
     };
     let Some(live) = held.live.as_ref() else {
-        return Ok(());
+        return Ok(more);
     };
     let loaded = live.loaded();
+    // The sensors that have waited longest, up to the pass's share of reports.
+    let mut oldest: Vec<(i64, &String)> = held.pending.iter().map(|(s, &t)| (t, s)).collect();
+    oldest.sort_unstable();
+    let mut sensors: BTreeSet<String> = BTreeSet::new();
+    let mut earliest_ms = None;
+    let mut budget = 0usize;
+    for (t, id) in oldest {
+        let n = live
+            .sensor_index(id)
+            .map_or(0, |i| loaded.dataset.sensors[i].n_reports());
+        if !sensors.is_empty() && budget + n > PASS_REPORTS {
+            break;
+        }
+        budget += n;
+        earliest_ms = Some(earliest_ms.map_or(t, |e: i64| e.min(t)));
+        sensors.insert(id.clone());
+    }
+    for s in &sensors {
+        held.pending.remove(s);
+    }
+    let more = more || !held.pending.is_empty();
     let which: Vec<usize> = sensors
         .iter()
         .filter_map(|id| live.sensor_index(id))
@@ -436,10 +500,7 @@ fn pass(
     for e in events {
         let _ = shared.events.send(e);
     }
-    if more {
-        shared.poke(false);
-    }
-    Ok(())
+    Ok(more)
 }
 
 /// The latest reports of each located sensor as rays (the library's rays, the last few).
