@@ -234,7 +234,9 @@ fn pass(
                 held.mark(s, now);
             }
         }
-        if held.pending.is_empty() {
+        // New points load the data set whole even with no sensor of their target: a GPS
+        // track that grows moves the origin, and every sensor with it, and the map's track.
+        if held.pending.is_empty() && (in_place || held.live.is_none()) {
             return Ok(more);
         }
         tracing::debug!(ms = t_read.elapsed().as_secs_f64() * 1e3, "read");

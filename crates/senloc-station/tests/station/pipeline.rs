@@ -177,6 +177,66 @@ fn a_field_grown_batch_by_batch_is_solved_as_locate_solves_it_whole() {
     st.stop();
 }
 
+/// A GPS track through `(x, y)` metres at `z` m up, at times `ts`, near 45 N 7 E.
+fn gps_track(target: &str, ts: std::ops::RangeInclusive<i32>, y: f64) -> serde_json::Value {
+    let points: Vec<_> = ts
+        .map(|t| {
+            let x = 50.0 * f64::from(t);
+            json!({
+                "time": t,
+                "lat": 45.0 + y / 111_132.954,
+                "lon": 7.0 + x / (111_319.49 * 45f64.to_radians().cos()),
+                "alt": 200.0,
+            })
+        })
+        .collect();
+    json!({ "target": target, "points": points })
+}
+
+#[test]
+fn a_gps_track_that_grows_moves_the_origin_and_every_sensor_with_it() {
+    // Sensor A hears T2 only. T1's track grows later: the origin (the centroid of every GPS
+    // fix) moves, so A's position in the frame moves, though no report of A is new.
+    let st = start(|_| {});
+    let t2 = post_json(st.addr, "/v1/tracks", &gps_track("T2", -40..=40, 0.0));
+    assert_eq!(t2.status, 200);
+    let t1 = post_json(st.addr, "/v1/tracks", &gps_track("T1", -40..=0, 3000.0));
+    assert_eq!(t1.status, 200);
+    let rows: Vec<_> = reports().into_iter().filter(|r| r.0 == "A").collect();
+    let body = json!({
+        "reports": rows.iter().map(|(s, t, b)| json!({"sensor": s, "target": "T2", "time": t, "bearing": b})).collect::<Vec<_>>(),
+    });
+    assert_eq!(post_json(st.addr, "/v1/reports", &body).status, 200);
+    let before = wait_for(st.addr, |d| n_located(d) == 1);
+    let seq = before["sensors"][0]["station"]["seq"].as_u64().unwrap();
+    let t1 = post_json(st.addr, "/v1/tracks", &gps_track("T1", 1..=40, 3000.0));
+    assert_eq!(t1.status, 200);
+    let after = wait_for(st.addr, |d| {
+        n_located(d) == 1
+            && d["sensors"][0]["station"]["seq"].as_u64().unwrap() > seq
+            && d["origin"]["lat"] != before["origin"]["lat"]
+    });
+    // The centroid of the fixes moved: T2's 81 at y = 0 and x from -2 to 2 km, T1's at y =
+    // 3 km and x from -2 km to 0 (41 fixes), then to 2 km (81). So the origin went from
+    // (-41 000 / 122, 3000 * 41 / 122) to (0, 1500) m, and A's frame position moves back by
+    // as much.
+    let d = |k: &str| {
+        after["sensors"][0][k].as_f64().unwrap() - before["sensors"][0][k].as_f64().unwrap()
+    };
+    let (dx, dy) = (-(41_000.0 / 122.0), -(1500.0 - 3000.0 * 41.0 / 122.0));
+    assert!((d("x") - dx).abs() < 2.0, "{} {dx}", d("x"));
+    assert!((d("y") - dy).abs() < 2.0, "{} {dy}", d("y"));
+    // As `senloc locate` on the files the station exports.
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("export");
+    let e = senloc_station::export::export(&st.db(), &out).unwrap();
+    assert_same(
+        &after,
+        &locate_files(&out.join("reports.csv"), &e.track_files),
+    );
+    st.stop();
+}
+
 #[test]
 fn shifting_the_track_and_the_sensors_by_10_m_shifts_the_estimates_by_10_m() {
     let run = |shift: f64| {
