@@ -418,7 +418,7 @@ fn gis(app: &App, format: senloc_app::ResultFormat, rays: bool) -> Result<Vec<u8
     let config = view(app).config.clone();
     let inputs = {
         let mut cache = app.shared.cache.lock().unwrap_or_else(|e| e.into_inner());
-        cache.inputs(None, &config)
+        cache.inputs(&config)
     };
     let loaded = senloc_io::load_parts(
         Path::new(crate::state::REPORTS_NAME),

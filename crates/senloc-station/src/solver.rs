@@ -175,10 +175,15 @@ pub struct Held {
 }
 
 impl Held {
-    /// Marks a sensor to solve, with data that arrived at `ms`.
-    fn mark(&mut self, sensor: String, ms: i64) {
-        let t = self.pending.entry(sensor).or_insert(ms);
-        *t = (*t).min(ms);
+    /// Marks a sensor to solve, with data that arrived at `ms` (its name is copied only
+    /// the first time: this runs for every report).
+    fn mark(&mut self, sensor: &str, ms: i64) {
+        match self.pending.get_mut(sensor) {
+            Some(t) => *t = (*t).min(ms),
+            None => {
+                self.pending.insert(sensor.to_string(), ms);
+            }
+        }
     }
 }
 
@@ -207,13 +212,7 @@ fn pass(
         let more = reports.len() == READ_LIMIT || points.len() == READ_LIMIT;
         let now = db::now_ms();
         for r in &reports {
-            if held
-                .pending
-                .get(&r.report.sensor)
-                .is_none_or(|&t| r.received_ms < t)
-            {
-                held.mark(r.report.sensor.clone(), r.received_ms);
-            }
+            held.mark(&r.report.sensor, r.received_ms);
         }
         // New reports alone grow the data set in place; new track points, new settings or
         // a restart load it all again.
@@ -226,12 +225,12 @@ fn pass(
         cache.add_reports(reports);
         // New points may change the answer of every sensor of their target.
         for s in cache.add_points(points) {
-            held.mark(s, now);
+            held.mark(&s, now);
         }
         let epoch_moved = cache.min_utc_ns.map(|n| n / 1_000_000_000) != old_epoch;
         if all || epoch_moved {
             for s in cache.all_sensors() {
-                held.mark(s, now);
+                held.mark(&s, now);
             }
         }
         // New points load the data set whole even with no sensor of their target: a GPS
@@ -258,7 +257,7 @@ fn pass(
         }
         if full {
             let old_frame = held.live.as_ref().and_then(|l| l.loaded().frame);
-            let inputs = cache.inputs(None, &config);
+            let inputs = cache.inputs(&config);
             held.waiting = inputs.waiting;
             let loaded = pool.install(|| {
                 LiveData::load(
@@ -274,7 +273,7 @@ fn pass(
                     // sensor, not only those of the new points' target.
                     if l.loaded().frame != old_frame {
                         for s in cache.all_sensors() {
-                            held.mark(s, now);
+                            held.mark(&s, now);
                         }
                     }
                     held.live = Some(l);

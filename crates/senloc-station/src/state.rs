@@ -204,15 +204,13 @@ fn timed(r: &StoredReport) -> TimedReport {
 pub const REPORTS_NAME: &str = "station reports";
 
 impl Cache {
-    /// Adds new reports; returns the sensors they touch.
-    pub fn add_reports(&mut self, rows: Vec<StoredReport>) -> BTreeSet<String> {
-        let mut touched = BTreeSet::new();
+    /// Adds new reports.
+    pub fn add_reports(&mut self, rows: Vec<StoredReport>) {
         for r in rows {
             self.last_report = self.last_report.max(r.id);
             if let Time::UtcNs(n) = r.report.time {
                 self.min_utc_ns = Some(self.min_utc_ns.map_or(n, |m| m.min(n)));
             }
-            touched.insert(r.report.sensor.clone());
             self.by_target
                 .entry(r.report.target.clone())
                 .or_default()
@@ -222,7 +220,6 @@ impl Cache {
                 .or_default()
                 .push(r);
         }
-        touched
     }
 
     /// Adds new track points; returns the sensors whose answer they may change.
@@ -271,23 +268,15 @@ impl Cache {
         Reach { ends, only }
     }
 
-    /// The pipeline's inputs for `sensors` (all of them when `None`): their reports the
-    /// tracks reach, every track of at least two points, and the load options of the
-    /// settings with the time base pinned to the earliest time stored (so that a solve of
-    /// some sensors puts times where a solve of all of them would).
-    pub fn inputs(&mut self, sensors: Option<&BTreeSet<String>>, config: &StationConfig) -> Inputs {
+    /// The pipeline's inputs for every stored report: the reports the tracks reach, every
+    /// track of at least two points, and the load options of the settings with the time
+    /// base pinned to the earliest time stored ([`Cache::load_options`]).
+    pub fn inputs(&mut self, config: &StationConfig) -> Inputs {
         self.sort_points();
         let reach = self.reach();
         let mut picked: Vec<&StoredReport> = Vec::new();
         let mut waiting: HashMap<String, usize> = HashMap::new();
-        let names: Vec<&String> = match sensors {
-            Some(s) => s.iter().collect(),
-            None => self.reports.keys().collect(),
-        };
-        for name in names {
-            let Some(rows) = self.reports.get(name) else {
-                continue;
-            };
+        for (name, rows) in &self.reports {
             for r in rows {
                 if reach.covers(r) {
                     picked.push(r);

@@ -117,15 +117,6 @@ impl Writer {
         self.tx.send((job, reply)).ok()?;
         Some(rx)
     }
-
-    /// [`Writer::write`] from a thread outside the runtime.
-    pub fn write_blocking(&self, job: Job) -> Result<Done, WriteError> {
-        let (reply, rx) = oneshot::channel();
-        if self.tx.send((job, reply)).is_err() {
-            return Err(stopping());
-        }
-        rx.blocking_recv().unwrap_or_else(|_| Err(stopping()))
-    }
 }
 
 fn stopping() -> WriteError {
