@@ -1,14 +1,125 @@
-//! Writing output files safely: atomically (a temporary file in the same folder, then a
-//! rename, so a write that fails part-way never leaves a truncated file where the old one
-//! was), and never over an input or another output of the same run.
+//! Writing output files safely, by one rule every command calls: a regular file is replaced
+//! atomically (a temporary file in the same folder, then a rename, so a write that fails
+//! part-way never leaves a truncated file where the old one was); a symbolic link is
+//! followed and its target replaced, the link kept; a FIFO, a device or a socket is opened
+//! and written in place, never replaced; and no output lands on an input or on another
+//! output of the same run.
 
-use std::io::Write;
+use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
 
-/// Writes `bytes` to `path` atomically: into a temporary file beside it, flushed to disk,
-/// then renamed over `path`. On any failure the temporary file is removed and `path` is
-/// as it was.
+/// How many symbolic links an output path may pass through (Linux's own limit, ELOOP).
+pub const MAX_LINK_HOPS: usize = 40;
+
+/// Where an output goes, once its path is resolved.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub enum Destination {
+    /// A regular file, or none yet: replaced (or created) atomically at this path, which is
+    /// the end of any chain of symbolic links (so the links are kept and their target
+    /// replaced).
+    Replace(PathBuf),
+    /// Not a regular file (a FIFO, a character or block device, a socket), or a descriptor
+    /// the process already holds (`/dev/stdout`, `/proc/self/fd/N`): opened at this path and
+    /// written in place; `truncate` when what it reaches is a regular file after all.
+    InPlace {
+        /// The path to open.
+        path: PathBuf,
+        /// Whether to truncate on opening (a regular file reached through a descriptor).
+        truncate: bool,
+    },
+}
+
+/// Whether a path lies in the kernel's descriptor folders, whose links are not paths to
+/// follow by hand but descriptors to reopen (`/dev/stdout` is `/proc/self/fd/1`, which may
+/// name `pipe:[123]`, or a file the shell holds open: replacing that file would leave the
+/// shell writing to a deleted one).
+fn is_descriptor_path(p: &Path) -> bool {
+    p.starts_with("/proc") || p.starts_with("/dev/fd")
+}
+
+/// Resolves `path` to where an output is to be written: follows its symbolic links (at most
+/// [`MAX_LINK_HOPS`]) and tells a regular file (or none) from anything else. A folder is
+/// refused.
+pub fn destination(path: &Path) -> std::io::Result<Destination> {
+    use std::io::{Error, ErrorKind};
+    let mut p = path.to_path_buf();
+    for _ in 0..=MAX_LINK_HOPS {
+        if is_descriptor_path(&p) {
+            let truncate = std::fs::metadata(path).is_ok_and(|m| m.is_file());
+            return Ok(Destination::InPlace {
+                path: path.to_path_buf(),
+                truncate,
+            });
+        }
+        match std::fs::symlink_metadata(&p) {
+            Ok(m) if m.file_type().is_symlink() => {
+                let target = std::fs::read_link(&p)?;
+                p = if target.is_absolute() {
+                    target
+                } else {
+                    match p.parent() {
+                        Some(d) => d.join(target),
+                        None => target,
+                    }
+                };
+            }
+            Ok(m) if m.is_file() => return Ok(Destination::Replace(p)),
+            Ok(m) if m.is_dir() => {
+                return Err(Error::new(
+                    ErrorKind::IsADirectory,
+                    format!("{} is a folder, not a file", path.display()),
+                ));
+            }
+            Ok(_) => {
+                return Ok(Destination::InPlace {
+                    path: p,
+                    truncate: false,
+                });
+            }
+            Err(e) if e.kind() == ErrorKind::NotFound => return Ok(Destination::Replace(p)),
+            Err(e) => return Err(e),
+        }
+    }
+    Err(Error::other(format!(
+        "{} passes through more than {MAX_LINK_HOPS} symbolic links",
+        path.display()
+    )))
+}
+
+/// Writes `bytes` to the output `path` by the rule of this module: a regular file (or a new
+/// one, or the target of a symbolic link) is replaced atomically, keeping the mode of the
+/// file it replaces; a FIFO or device is written in place. On any failure of an atomic
+/// write the temporary file is removed and the file is as it was.
 pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
+    write_with(path, |w| w.write_all(bytes))
+}
+
+/// Writes an output produced piece by piece by `fill` (a buffered writer is passed to it),
+/// by the same rule as [`write_atomic`]: the output is streamed to its temporary file (or
+/// to the FIFO or device), never held whole in memory.
+pub fn write_with<F>(path: &Path, fill: F) -> std::io::Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+{
+    match destination(path)? {
+        Destination::Replace(real) => replace_with(&real, fill),
+        Destination::InPlace { path, truncate } => {
+            let file = std::fs::OpenOptions::new()
+                .write(true)
+                .truncate(truncate)
+                .open(&path)?;
+            let mut w = BufWriter::with_capacity(1 << 16, file);
+            fill(&mut w)?;
+            w.flush()
+        }
+    }
+}
+
+/// The atomic replacement of a regular file at `path` (no link in its last component).
+fn replace_with<F>(path: &Path, fill: F) -> std::io::Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+{
     let dir = match path.parent() {
         Some(d) if !d.as_os_str().is_empty() => d,
         _ => Path::new("."),
@@ -24,10 +135,29 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
         builder.permissions(std::fs::Permissions::from_mode(mode));
     }
     let mut tmp = builder.tempfile_in(dir)?;
-    tmp.write_all(bytes)?;
+    {
+        let mut w = BufWriter::with_capacity(1 << 16, tmp.as_file_mut());
+        fill(&mut w)?;
+        w.flush()?;
+    }
     tmp.as_file().sync_all()?;
     tmp.persist(path).map_err(|e| e.error)?;
     Ok(())
+}
+
+/// Whether `path` is where an output goes to a character device (`/dev/null`, a terminal),
+/// which several outputs of one run may share.
+fn is_char_device(path: &Path) -> bool {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::FileTypeExt;
+        std::fs::metadata(path).is_ok_and(|m| m.file_type().is_char_device())
+    }
+    #[cfg(not(unix))]
+    {
+        let _ = path;
+        false
+    }
 }
 
 /// The identity of a file for comparing paths: its canonical path where it exists (so
@@ -71,7 +201,7 @@ pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Res
             }
         }
         for (ow, other) in &outputs[..i] {
-            if same_file(out, other) {
+            if same_file(out, other) && !is_char_device(out) {
                 return Err(format!(
                     "{what} {} is the same file as {ow} {}: each output needs its own file",
                     out.display(),

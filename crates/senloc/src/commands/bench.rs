@@ -286,7 +286,8 @@ fn locate(
         None,
     )
     .map_err(output_failure)?;
-    std::fs::write(dir.join("results.json"), &buf).other_ctx("writing results.json")?;
+    senloc_io::files::write_atomic(&dir.join("results.json"), &buf)
+        .other_ctx("writing results.json")?;
     let total = t1.elapsed().as_secs_f64();
     let nrep = sim.reports.len();
     let truth: std::collections::HashMap<&str, &senloc_sim::simulate::Truth> =

@@ -140,7 +140,8 @@ fn write_table1(res: &Table1Result, dir: &Path) -> Result<(), Failure> {
     }
     for (name, text) in files {
         let path = dir.join(&name);
-        std::fs::write(&path, text).other_ctx(format!("writing {}", path.display()))?;
+        senloc_io::files::write_atomic(&path, text.as_bytes())
+            .other_ctx(format!("writing {}", path.display()))?;
     }
     Ok(())
 }

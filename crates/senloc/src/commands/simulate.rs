@@ -17,8 +17,6 @@ use senloc_io::gpswrite::{GeoFix, GeoTruthRow};
 use senloc_io::time::UtcTime;
 use senloc_io::{ReportRow, TruthRow};
 use senloc_sim::{Scenario, Simulation};
-use std::fs::File;
-use std::io::BufWriter;
 use std::path::Path;
 use std::path::PathBuf;
 
@@ -51,15 +49,18 @@ pub(crate) struct SimulateArgs {
 /// Writes reports.csv, track.csv and truth.csv of a simulation into `dir`.
 pub(crate) fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failure> {
     std::fs::create_dir_all(dir).other_ctx(format!("creating {}", dir.display()))?;
-    let create = |name: &str| {
+    // Each file by the one output rule (atomic, links followed, devices in place), streamed.
+    let put = |name: &str, fill: &mut dyn FnMut(&mut dyn std::io::Write) -> std::io::Result<()>| {
         let p = dir.join(name);
-        File::create(&p)
-            .map(BufWriter::new)
-            .other_ctx(format!("creating {}", p.display()))
+        senloc_io::files::write_with(&p, |w| fill(w)).other_ctx(format!("writing {}", p.display()))
     };
     let rows = report_rows(sim);
-    senloc_io::write_reports_csv(create("reports.csv")?, &rows).other_ctx("writing reports.csv")?;
-    senloc_io::write_track_csv(create("track.csv")?, &sim.tracks).other_ctx("writing track.csv")?;
+    put("reports.csv", &mut |w| {
+        senloc_io::write_reports_csv(w, &rows)
+    })?;
+    put("track.csv", &mut |w| {
+        senloc_io::write_track_csv(w, &sim.tracks)
+    })?;
     let truth: Vec<TruthRow> = sim
         .truth
         .iter()
@@ -70,7 +71,7 @@ pub(crate) fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failu
             bias_deg: t.bias_deg,
         })
         .collect();
-    senloc_io::write_truth_csv(create("truth.csv")?, &truth).other_ctx("writing truth.csv")?;
+    put("truth.csv", &mut |w| senloc_io::write_truth_csv(w, &truth))?;
     Ok(())
 }
 
@@ -191,11 +192,10 @@ pub(crate) fn write_geodetic(
     epoch: UtcTime,
     plan: &GeoPlan,
 ) -> Result<(), Failure> {
-    let create = |name: &str| {
+    // Each file by the one output rule (atomic, links followed, devices in place), streamed.
+    let put = |name: &str, fill: &mut dyn FnMut(&mut dyn std::io::Write) -> std::io::Result<()>| {
         let p = dir.join(name);
-        File::create(&p)
-            .map(BufWriter::new)
-            .other_ctx(format!("creating {}", p.display()))
+        senloc_io::files::write_with(&p, |w| fill(w)).other_ctx(format!("writing {}", p.display()))
     };
     let mut tracks: Vec<(String, Vec<GeoFix>)> = Vec::new();
     for ((name, track), times) in sim.tracks.iter().zip(&plan.fixes.times) {
@@ -214,19 +214,19 @@ pub(crate) fn write_geodetic(
         }
         tracks.push((name.clone(), fixes));
     }
-    senloc_io::gpswrite::write_gpx(create("track.gpx")?, &tracks).other_ctx("writing track.gpx")?;
+    put("track.gpx", &mut |w| {
+        senloc_io::gpswrite::write_gpx(w, &tracks)
+    })?;
     for ((_, fixes), file) in tracks.iter().zip(&plan.nmea) {
-        senloc_io::gpswrite::write_nmea(create(file)?, fixes)
-            .other_ctx(format!("writing {file}"))?;
+        put(file, &mut |w| senloc_io::gpswrite::write_nmea(w, fixes))?;
     }
-    senloc_io::gpswrite::write_geo_track_csv(create("track-latlon.csv")?, &tracks)
-        .other_ctx("writing track-latlon.csv")?;
-    senloc_io::gpswrite::write_reports_utc_csv(
-        create("reports-utc.csv")?,
-        &report_rows(sim),
-        epoch,
-    )
-    .other_ctx("writing reports-utc.csv")?;
+    put("track-latlon.csv", &mut |w| {
+        senloc_io::gpswrite::write_geo_track_csv(w, &tracks)
+    })?;
+    let rows = report_rows(sim);
+    put("reports-utc.csv", &mut |w| {
+        senloc_io::gpswrite::write_reports_utc_csv(w, &rows, epoch)
+    })?;
     let truth: Vec<GeoTruthRow> = sim
         .truth
         .iter()
@@ -240,8 +240,9 @@ pub(crate) fn write_geodetic(
             }
         })
         .collect();
-    senloc_io::gpswrite::write_geo_truth_csv(create("truth-latlon.csv")?, &truth)
-        .other_ctx("writing truth-latlon.csv")?;
+    put("truth-latlon.csv", &mut |w| {
+        senloc_io::gpswrite::write_geo_truth_csv(w, &truth)
+    })?;
     Ok(())
 }
 
