@@ -1,6 +1,6 @@
 //! senloc-io's tests, one test binary: files and their limits, geodesy against
 //! GeographicLib, GIS outputs, GPS logs, hostile inputs (proptest), a data set grown in
-//! place against a load of all of it.
+//! place against a load of all of it, the one output rule on links, FIFOs and devices.
 
 mod files;
 mod geodesy;
@@ -9,4 +9,5 @@ mod gis_antimeridian;
 mod gps;
 mod hostile;
 mod live;
+mod outputs;
 mod util;

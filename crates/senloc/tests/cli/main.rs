@@ -6,6 +6,7 @@ mod cli;
 mod field_data;
 mod fix_cli;
 mod geo_cli;
+mod outputs_cli;
 mod plan_cli;
 mod plot_cli;
 mod readme;

@@ -1,0 +1,197 @@
+//! The one output rule as a user meets it: `--output` through a symbolic link, onto a
+//! FIFO, onto a device node the test makes (root only; CI runs as root), onto
+//! `/dev/stdout`, and onto an input through a link.
+
+use crate::util::{examples, s, senloc, stderr};
+
+use std::io::Read;
+use std::os::unix::fs::FileTypeExt;
+use std::path::Path;
+use std::process::{Command, Stdio};
+
+/// Simulates the appendix A field into a fresh folder.
+fn field() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let o = senloc(&[
+        "simulate",
+        s(&examples().join("appendix-a.toml")),
+        "--seed",
+        "5",
+        "--out",
+        s(dir.path()),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    dir
+}
+
+fn locate_to(dir: &Path, out: &Path, extra: &[&str]) -> std::process::Output {
+    let reports = dir.join("reports.csv");
+    let track = dir.join("track.csv");
+    let mut a = vec![
+        "locate",
+        "--reports",
+        s(&reports),
+        "--track",
+        s(&track),
+        "--format",
+        "json",
+        "--output",
+        s(out),
+    ];
+    a.extend_from_slice(extra);
+    senloc(&a)
+}
+
+fn is_results(text: &str) -> bool {
+    serde_json::from_str::<serde_json::Value>(text).is_ok_and(|v| v["sensors"].is_array())
+}
+
+#[test]
+fn output_through_a_symlink_replaces_its_target_and_keeps_the_link() {
+    let d = field();
+    let target = d.path().join("kept.json");
+    std::fs::write(&target, "old").unwrap();
+    let link = d.path().join("link.json");
+    std::os::unix::fs::symlink("kept.json", &link).unwrap();
+    let o = locate_to(d.path(), &link, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert!(is_results(&std::fs::read_to_string(&target).unwrap()));
+}
+
+#[test]
+fn output_onto_an_input_through_a_link_is_refused_and_the_input_kept() {
+    let d = field();
+    let reports = d.path().join("reports.csv");
+    let before = std::fs::read(&reports).unwrap();
+    let link = d.path().join("out.json");
+    std::os::unix::fs::symlink("reports.csv", &link).unwrap();
+    let o = locate_to(d.path(), &link, &[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("never writes over an input"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&reports).unwrap(), before);
+}
+
+#[test]
+fn output_onto_a_fifo_streams_into_it_and_the_fifo_stays() {
+    let d = field();
+    let fifo = d.path().join("results.pipe");
+    let made = Command::new("mkfifo").arg(&fifo).status();
+    assert!(made.is_ok_and(|s| s.success()));
+    let reader = {
+        let fifo = fifo.clone();
+        std::thread::spawn(move || {
+            let mut got = String::new();
+            std::fs::File::open(&fifo)
+                .unwrap()
+                .read_to_string(&mut got)
+                .unwrap();
+            got
+        })
+    };
+    let o = locate_to(d.path(), &fifo, &[]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(is_results(&reader.join().unwrap()));
+    assert!(std::fs::metadata(&fifo).unwrap().file_type().is_fifo());
+}
+
+#[test]
+fn output_to_dev_stdout_reaches_the_pipe_and_the_file_behind_it() {
+    let d = field();
+    let reports = d.path().join("reports.csv");
+    let track = d.path().join("track.csv");
+    let args = [
+        "locate",
+        "--reports",
+        s(&reports),
+        "--track",
+        s(&track),
+        "--format",
+        "json",
+        "--output",
+        "/dev/stdout",
+    ];
+    // Standard output a pipe.
+    let o = senloc(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(is_results(&String::from_utf8_lossy(&o.stdout)));
+    // Standard output a file the caller opened (`> out.json`): it gets the results, not a
+    // deleted inode.
+    let out = d.path().join("redirected.json");
+    std::fs::write(&out, "x".repeat(100_000)).unwrap();
+    let status = Command::new(env!("CARGO_BIN_EXE_senloc"))
+        .args(args)
+        .stdout(Stdio::from(
+            std::fs::OpenOptions::new().write(true).open(&out).unwrap(),
+        ))
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let text = std::fs::read_to_string(&out).unwrap();
+    assert!(is_results(&text), "truncated and written in place");
+}
+
+#[test]
+fn output_onto_a_device_node_leaves_the_node() {
+    let d = field();
+    let null = d.path().join("null");
+    let probe = d.path().join("probe");
+    std::fs::write(&probe, "").unwrap();
+    let root = {
+        use std::os::unix::fs::MetadataExt;
+        std::fs::metadata(&probe).unwrap().uid() == 0
+    };
+    if !root {
+        eprintln!("not root: no private device node here (CI runs as root)");
+        return;
+    }
+    let made = Command::new("mknod").arg(&null).args(["c", "1", "3"]).status();
+    assert!(made.is_ok_and(|s| s.success()));
+    let residuals = d.path().join("null-link");
+    std::os::unix::fs::symlink(&null, &residuals).unwrap();
+    let o = locate_to(d.path(), &null, &["--residuals", s(&residuals)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let t = std::fs::symlink_metadata(&null).unwrap().file_type();
+    assert!(t.is_char_device(), "the node was replaced: {t:?}");
+    // A device that cannot take the bytes is an internal error (1), said, and stays.
+    let full = d.path().join("full");
+    let made = Command::new("mknod").arg(&full).args(["c", "1", "7"]).status();
+    assert!(made.is_ok_and(|s| s.success()));
+    let o = locate_to(d.path(), &full, &[]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("full"), "{}", stderr(&o));
+    assert!(
+        std::fs::symlink_metadata(&full)
+            .unwrap()
+            .file_type()
+            .is_char_device()
+    );
+}
+
+#[test]
+fn simulate_writes_its_files_through_links_in_its_folder() {
+    let d = tempfile::tempdir().unwrap();
+    let elsewhere = d.path().join("elsewhere.csv");
+    std::fs::write(&elsewhere, "old").unwrap();
+    let out = d.path().join("field");
+    std::fs::create_dir(&out).unwrap();
+    std::os::unix::fs::symlink(&elsewhere, out.join("reports.csv")).unwrap();
+    let o = senloc(&[
+        "simulate",
+        s(&examples().join("appendix-a.toml")),
+        "--out",
+        s(&out),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(
+        std::fs::symlink_metadata(out.join("reports.csv"))
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
+    assert!(
+        std::fs::read_to_string(&elsewhere)
+            .unwrap()
+            .starts_with("sensor,")
+    );
+}
