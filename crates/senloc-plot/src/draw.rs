@@ -46,6 +46,36 @@ fn pos(a: Anchor) -> Pos {
     }
 }
 
+/// Whether a character cannot stand in a figure's text as it is: a control character
+/// (C0, DEL, C1), which XML 1.0 cannot carry in an SVG even as a character reference (but
+/// for tab and the line ends, which a one-line text shows no better), or one of the two
+/// noncharacters XML 1.0 excludes.
+fn unprintable(c: char) -> bool {
+    c.is_control() || c == '\u{FFFE}' || c == '\u{FFFF}'
+}
+
+/// A text as a figure shows it: every [`unprintable`] character written out as Rust
+/// escapes it (`\u{1}`, `\u{1b}`, `\t`, `\n`), the rule error messages follow
+/// ([`senloc_io::error::show_value`]), so that an id with an ESC in it stays readable
+/// and its SVG well-formed; plotters' SVG backend escapes the markup characters (`<`, `&`,
+/// quotes) itself. Both images of a figure show the same text.
+pub(crate) fn visible(s: &str) -> std::borrow::Cow<'_, str> {
+    if !s.chars().any(unprintable) {
+        return std::borrow::Cow::Borrowed(s);
+    }
+    let mut out = String::with_capacity(s.len() + 8);
+    for c in s.chars() {
+        if unprintable(c) {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    std::borrow::Cow::Owned(out)
+}
+
+/// Draws a text, made [`visible`] first: every text of a figure passes here (axis titles
+/// pass through [`visible`] on their own).
 pub(crate) fn text<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     s: &str,
@@ -57,7 +87,7 @@ pub(crate) fn text<DB: DrawingBackend>(
     let style = TextStyle::from((FAMILY, size).into_font())
         .color(&colour)
         .pos(pos(anchor));
-    root.draw(&Text::new(s.to_string(), at, style))
+    root.draw(&Text::new(visible(s).into_owned(), at, style))
 }
 
 /// A polyline of `width` pixels; dashed with 12 px dashes and 7 px gaps when asked.
@@ -253,6 +283,10 @@ pub(crate) struct Heading {
     pub note_colour: RGBColor,
 }
 
+/// The most lines of a note under a figure; a longer note is cut with an ellipsis, so that
+/// the note never takes the figure over.
+pub(crate) const MAX_NOTE_LINES: usize = 6;
+
 /// A note wrapped to a figure's width, and the height it takes at the bottom.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct Note {
@@ -265,9 +299,15 @@ impl Heading {
     /// note takes no height.
     pub(crate) fn note(&self, note: Option<&str>, width: i32) -> Note {
         let chars = (f64::from(width - 40) / (f64::from(self.note_size) * 0.55)) as usize;
-        let lines = note
+        let mut lines = note
             .map(|n| crate::geom::wrap(n, chars))
             .unwrap_or_default();
+        if lines.len() > MAX_NOTE_LINES {
+            lines.truncate(MAX_NOTE_LINES);
+            if let Some(last) = lines.last_mut() {
+                last.push_str(" …");
+            }
+        }
         let height = if lines.is_empty() {
             0
         } else {

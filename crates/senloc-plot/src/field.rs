@@ -360,8 +360,8 @@ impl MapArea {
         };
         chart
             .configure_mesh()
-            .x_desc(x_desc)
-            .y_desc(y_desc)
+            .x_desc(draw::visible(x_desc))
+            .y_desc(draw::visible(y_desc))
             .axis_desc_style((crate::FAMILY, label))
             .label_style((crate::FAMILY, tick))
             .x_label_formatter(&f)

@@ -103,7 +103,9 @@ pub(crate) trait Figure {
     ) -> Result<(), DrawingAreaErrorKind<DB::ErrorType>>;
 }
 
-/// Draws the figure twice, into `stem.png` and `stem.svg`.
+/// Draws the figure twice, into `stem.png` and `stem.svg`, each drawn whole in memory and
+/// then written by the one output rule ([`senloc_io::files`]): a file replaced atomically,
+/// a symbolic link kept and its target replaced, a FIFO written in place.
 pub(crate) fn write_figure(fig: &impl Figure, stem: &Path) -> Result<PlotFiles, PlotError> {
     let files = PlotFiles::of(stem);
     if !font_ready() {
@@ -119,24 +121,53 @@ pub(crate) fn write_figure(fig: &impl Figure, stem: &Path) -> Result<PlotFiles, 
         file: file.to_path_buf(),
         message: e.to_string(),
     };
+    let (w, h) = fig.size();
+    // A figure's size is its caller's; the bitmap is held whole while it is drawn, so
+    // the size is bounded before it is allocated.
+    let len = (w as usize)
+        .checked_mul(h as usize)
+        .and_then(|n| n.checked_mul(3))
+        .filter(|&n| n <= MAX_PIXELS * 3)
+        .ok_or_else(|| {
+            draw_err(
+                &files.png,
+                &format!("{w} x {h} pixels is more than the {MAX_PIXELS} a plot may have"),
+            )
+        })?;
+    let mut rgb = vec![0u8; len];
     {
-        let root = BitMapBackend::new(&files.png, fig.size()).into_drawing_area();
+        let root = BitMapBackend::with_buffer(&mut rgb, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| draw_err(&files.png, &e))?;
         fig.draw(&root).map_err(|e| draw_err(&files.png, &e))?;
-        root.present().map_err(|e| write_err(&files.png, &e))?;
+        root.present().map_err(|e| draw_err(&files.png, &e))?;
     }
-    // The SVG is drawn into memory and written with std, so that an unwritable path is an
-    // io::Error with its own message rather than a backend's.
+    senloc_io::files::write_with(&files.png, |out| {
+        let mut enc = png::Encoder::new(out, w, h);
+        enc.set_color(png::ColorType::Rgb);
+        enc.set_depth(png::BitDepth::Eight);
+        let mut writer = enc.write_header().map_err(std::io::Error::other)?;
+        writer
+            .write_image_data(&rgb)
+            .map_err(std::io::Error::other)?;
+        writer.finish().map_err(std::io::Error::other)
+    })
+    .map_err(|e| write_err(&files.png, &e))?;
+    drop(rgb);
     let mut text = String::new();
     {
-        let root = SVGBackend::with_string(&mut text, fig.size()).into_drawing_area();
+        let root = SVGBackend::with_string(&mut text, (w, h)).into_drawing_area();
         root.fill(&WHITE).map_err(|e| draw_err(&files.svg, &e))?;
         fig.draw(&root).map_err(|e| draw_err(&files.svg, &e))?;
         root.present().map_err(|e| draw_err(&files.svg, &e))?;
     }
-    std::fs::write(&files.svg, text).map_err(|e| write_err(&files.svg, &e))?;
+    senloc_io::files::write_atomic(&files.svg, text.as_bytes())
+        .map_err(|e| write_err(&files.svg, &e))?;
     Ok(files)
 }
+
+/// The most pixels one plot may have (a 4000 x 4000 image, 48 MB of RGB while it is drawn);
+/// every figure of senloc is far smaller.
+pub const MAX_PIXELS: usize = 16_000_000;
 
 /// The colours of series and sensors (matplotlib's "tab10", which stays apart in print and
 /// for most colour-blind readers); an index wraps around.

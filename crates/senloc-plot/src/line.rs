@@ -331,8 +331,8 @@ impl LineChart {
             }
         };
         let mut mesh = chart.configure_mesh();
-        mesh.x_desc(self.x_label.as_str())
-            .y_desc(self.y_label.as_str())
+        mesh.x_desc(draw::visible(&self.x_label))
+            .y_desc(draw::visible(&self.y_label))
             .axis_desc_style((crate::FAMILY, LABEL_SIZE))
             .label_style((crate::FAMILY, TICK_SIZE))
             .x_label_formatter(&xf)
