@@ -119,6 +119,8 @@ const LABEL_SIZE: u32 = 20;
 const TICK_SIZE: u32 = 16;
 const PANEL_SIZE: u32 = 16;
 const PANEL_WIDTH: i32 = 540;
+/// The most tracks the legend names one by one; the others are counted.
+const LEGEND_TRACKS: usize = 6;
 /// An ellipse whose major semi-axis is shorter than this on the map gets a zoomed inset.
 const INSET_BELOW_PX: f64 = 12.0;
 /// The least size of an inset (pixels) worth drawing.
@@ -166,6 +168,24 @@ impl FieldPlot {
         if let Some(w) = self.window.filter(Window::is_usable) {
             return w;
         }
+        let w = self
+            .points_view()
+            .or_else(|| Window::around(self.tracks.iter().flat_map(|t| t.points.iter().copied())));
+        match w {
+            Some(w) => w.padded(0.08, 100.0),
+            None => Window {
+                x_min: -1000.0,
+                x_max: 1000.0,
+                y_min: -1000.0,
+                y_max: 1000.0,
+            },
+        }
+    }
+
+    /// The smallest window around what the sensors put on the map (the target at each
+    /// report, the estimates with their ellipses, the truths), before any padding; `None`
+    /// when they put nothing there, and the view is the tracks'.
+    pub(crate) fn points_view(&self) -> Option<Window> {
         let mut pts: Vec<[f64; 2]> = Vec::new();
         for s in &self.sensors {
             pts.extend(s.reports.iter().map(|r| r.target));
@@ -177,17 +197,7 @@ impl FieldPlot {
                 }
             }
         }
-        let w = Window::around(pts)
-            .or_else(|| Window::around(self.tracks.iter().flat_map(|t| t.points.iter().copied())));
-        match w {
-            Some(w) => w.padded(0.08, 100.0),
-            None => Window {
-                x_min: -1000.0,
-                x_max: 1000.0,
-                y_min: -1000.0,
-                y_max: 1000.0,
-            },
-        }
+        Window::around(pts)
     }
 
     /// The far end of a report's bias-corrected bearing line, from the target back past the
@@ -266,6 +276,27 @@ impl FieldPlot {
     }
 }
 
+impl FieldPlot {
+    /// The part of the plane the map shows, before it is drawn: the view widened to the
+    /// map's plotting area, whose size is the layout's less the chart's margins and label
+    /// areas (as [`MapArea::build`] finds it from plotters). A scene selects the tracks to
+    /// give a map by it, so that a map costs what it shows.
+    pub(crate) fn shown_window(&self) -> Window {
+        let Layout {
+            h,
+            title_h,
+            note,
+            map_w,
+            ..
+        } = self.layout();
+        let area_h = (h - title_h - note.height).max(200);
+        let pw = map_w - 2 * MAP_MARGIN as i32 - MAP_LABELS.1 as i32;
+        let ph = area_h - 2 * MAP_MARGIN as i32 - MAP_LABELS.0 as i32;
+        self.view()
+            .with_aspect(pw.max(0) as u32, ph.max(0) as u32)
+    }
+}
+
 impl Figure for FieldPlot {
     fn size(&self) -> (u32, u32) {
         let l = self.layout();
@@ -282,15 +313,24 @@ impl Figure for FieldPlot {
         } = self.layout();
         HEADING.draw(root, &self.title, &note, (w, h))?;
         let note_h = note.height;
-        let map_area = root.clone().shrink(
-            (0, title_h),
-            (map_w as u32, (h - title_h - note_h).max(200) as u32),
-        );
+        let map_area = map_area(root, title_h, map_w, h - title_h - note_h);
         let map = MapArea::build(&map_area, self.view(), MAP_MARGIN, MAP_LABELS)?;
         self.draw_map(root, map.mesh(&map_area, "x (m, east)", "y (m, north)")?)?;
         let panel = (map_w + 4, title_h + 8, w - 16, h - note_h - 8);
         self.draw_panel(root, panel, &map)
     }
+}
+
+/// The part of the figure the map takes: under the title, left of the panel, above the
+/// note (`height` pixels less any note, at least 200).
+fn map_area<DB: DrawingBackend>(
+    root: &DrawingArea<DB, Shift>,
+    title_h: i32,
+    map_w: i32,
+    height: i32,
+) -> DrawingArea<DB, Shift> {
+    root.clone()
+        .shrink((0, title_h), (map_w as u32, height.max(200) as u32))
 }
 
 /// A chart area in metres at a true aspect, and the pixel mapping of its plotting area.
@@ -435,7 +475,10 @@ impl Mapper {
         dashed: bool,
     ) -> DrawResult<DB> {
         for piece in geom::clip_polyline(pts, &self.plane_window()) {
-            let px: Vec<(i32, i32)> = piece.iter().map(|&p| self.at(p)).collect();
+            let mut px: Vec<(i32, i32)> = piece.iter().map(|&p| self.at(p)).collect();
+            // Points that fall on one pixel draw nothing more: a track sampled every metre
+            // costs the SVG what its path on the map is long, not what its file is.
+            px.dedup();
             draw::polyline(root, &px, colour, width, dashed)?;
         }
         Ok(())
@@ -604,13 +647,26 @@ impl FieldPlot {
 
         // Legend.
         let mut entries: Vec<(Glyph, String)> = Vec::new();
+        let mut tracks_shown = 0usize;
         for (i, t) in self.tracks.iter().enumerate() {
             if !geom::clip_polyline(&t.points, &view).is_empty() {
-                entries.push((
-                    Glyph::Line(track_colour(i).mix(0.6)),
-                    format!("track {} (arrow: direction of travel)", t.name),
-                ));
+                tracks_shown += 1;
+                if tracks_shown <= LEGEND_TRACKS {
+                    entries.push((
+                        Glyph::Line(track_colour(i).mix(0.6)),
+                        format!("track {} (arrow: direction of travel)", t.name),
+                    ));
+                }
             }
+        }
+        if tracks_shown > LEGEND_TRACKS {
+            entries.push((
+                Glyph::Line(track_colour(LEGEND_TRACKS).mix(0.6)),
+                format!(
+                    "and {} more tracks, named on the map",
+                    tracks_shown - LEGEND_TRACKS
+                ),
+            ));
         }
         let n_reports: usize = self.sensors.iter().map(|s| s.reports.len()).sum();
         if n_reports > 0 {
@@ -916,6 +972,55 @@ impl Glyph {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The window a scene selects tracks by is the one plotters draws: for one sensor and
+    /// for a field, fitted or not, with and without a note, long east-west and north-south.
+    #[test]
+    fn the_shown_window_is_the_one_drawn() {
+        let layer = |id: &str, at: [f64; 2]| SensorLayer {
+            id: id.into(),
+            estimate: Some(at),
+            ellipse: None,
+            truth: None,
+            bias: 0.0,
+            reports: Vec::new(),
+            info: Vec::new(),
+        };
+        let mut cases = Vec::new();
+        for (n, far, note, fit) in [
+            (1, [5000.0, 10.0], None, true),
+            (2, [10.0, 5000.0], Some("a note".to_string()), true),
+            (3, [300.0, 200.0], Some("a longer note ".repeat(40)), false),
+        ] {
+            let mut p = FieldPlot::new("t");
+            p.note = note;
+            p.fit_height = fit;
+            p.sensors.push(layer("a", [0.0, 0.0]));
+            for i in 1..n {
+                p.sensors.push(layer(&format!("s{i}"), [far[0] / f64::from(i), far[1]]));
+            }
+            cases.push(p);
+        }
+        for p in cases {
+            let l = p.layout();
+            let mut text = String::new();
+            let root = SVGBackend::with_string(&mut text, p.size()).into_drawing_area();
+            let area = map_area(&root, l.title_h, l.map_w, l.h - l.title_h - l.note.height);
+            let drawn = MapArea::build(&area, p.view(), MAP_MARGIN, MAP_LABELS)
+                .unwrap()
+                .window;
+            let shown = p.shown_window();
+            let tol = 1e-9 * drawn.width().max(drawn.height());
+            for (a, b) in [
+                (drawn.x_min, shown.x_min),
+                (drawn.x_max, shown.x_max),
+                (drawn.y_min, shown.y_min),
+                (drawn.y_max, shown.y_max),
+            ] {
+                assert!((a - b).abs() <= tol, "{drawn:?} drawn, {shown:?} shown");
+            }
+        }
+    }
 
     /// A bias-corrected bearing drawn from the target passes through the sensor and ends a
     /// little beyond it.

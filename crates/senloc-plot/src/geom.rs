@@ -97,6 +97,11 @@ impl Window {
         }
     }
 
+    /// Whether the two windows share a point (edges included).
+    pub(crate) fn overlaps(&self, o: &Window) -> bool {
+        self.x_min <= o.x_max && o.x_min <= self.x_max && self.y_min <= o.y_max && o.y_min <= self.y_max
+    }
+
     pub fn contains(&self, [x, y]: [f64; 2]) -> bool {
         x >= self.x_min && x <= self.x_max && y >= self.y_min && y <= self.y_max
     }

@@ -14,8 +14,24 @@ use senloc_io::filename::{UniqueNames, sanitise};
 use senloc_io::{Dataset, SensorFailure, SensorReports, SensorResult, TruthRow};
 
 use crate::{
-    BearingLines, FieldPlot, PlotError, ReportMark, SensorLayer, TrackLine, Window, field_plot,
+    BearingLines, FieldPlot, PlotError, PlotFiles, ReportMark, SensorLayer, TrackLine, Window,
+    field_plot,
 };
+
+/// The most sensors a run maps one by one (`sensor-<id>.png/.svg`); the whole field's map
+/// shows every sensor whatever their number. Past it the first ones by id are mapped, and
+/// [`PlotPaths::left_out`] counts the others (`senloc plot --sensor ID` picks them).
+pub const MAX_SENSOR_MAPS: usize = 100;
+/// The most tracks one map draws: those whose box meets the map's frame, in the order of
+/// the data set; the map's panel counts any left out.
+pub const MAX_MAP_TRACKS: usize = 500;
+/// The most reports one map marks (with their bearing lines): past it an evenly spread
+/// part of them, which the panel says; the whole field's map shares it among its sensors
+/// (at least one report each).
+pub const MAX_MAP_REPORTS: usize = 5_000;
+/// Segments of a track per piece: a map takes a track piece by piece, each piece with the
+/// box of its points, so that a long track costs a map only the pieces that it shows.
+const PIECE: usize = 64;
 
 /// What the maps assume beyond the data.
 #[derive(Debug, Clone)]
@@ -24,10 +40,13 @@ pub struct PlotOptions {
     pub sound_speed: f64,
     pub note: Option<String>,
     pub window: Option<Window>,
-    /// Map only these sensors; `None` maps every one.
+    /// Map only these sensors; `None` maps every one (at most `max_maps`).
     pub only: Option<Vec<String>>,
     /// Sensors that could not be located, named on the whole-field map.
     pub failed: Vec<SensorFailure>,
+    /// The most sensors mapped one by one: [`MAX_SENSOR_MAPS`] unless a caller of the
+    /// library wants another bound.
+    pub max_maps: usize,
 }
 
 impl Default for PlotOptions {
@@ -38,14 +57,97 @@ impl Default for PlotOptions {
             window: None,
             only: None,
             failed: Vec::new(),
+            max_maps: MAX_SENSOR_MAPS,
         }
     }
 }
 
-/// Writes `dir/field.png/.svg` (the whole field) and `dir/sensor-<id>.png/.svg` (one per
-/// located sensor, the id made safe by [`sanitise`] and distinct by [`UniqueNames`]), with
+/// The files of a run's maps, known before anything is drawn, so that a caller can check
+/// them against its inputs and other outputs ([`senloc_io::files::check_outputs`]) first.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct PlotPaths {
+    /// The whole field's stem (`dir/field`).
+    field: PathBuf,
+    /// Each mapped sensor: its index among the results and its stem.
+    maps: Vec<(usize, PathBuf)>,
+    /// Sensors that would be mapped but for [`PlotOptions::max_maps`].
+    pub left_out: usize,
+}
+
+impl PlotPaths {
+    /// Every file, the field's first, each map's PNG before its SVG.
+    pub fn files(&self) -> Vec<PathBuf> {
+        std::iter::once(&self.field)
+            .chain(self.maps.iter().map(|(_, s)| s))
+            .flat_map(|s| {
+                let f = PlotFiles::of(s);
+                [f.png, f.svg]
+            })
+            .collect()
+    }
+
+    /// How many sensors get a map of their own.
+    pub fn maps(&self) -> usize {
+        self.maps.len()
+    }
+}
+
+/// The files [`write_plots`] writes into `dir` for these results: `field.png/.svg`, then
+/// `sensor-<id>.png/.svg` for each located sensor asked for (`opts.only`, else all), the
+/// id made safe by [`sanitise`] and distinct by [`UniqueNames`], in the results' order; past
+/// `opts.max_maps` sensors only the first ones by id.
+pub fn plot_paths(results: &[SensorResult], dir: &Path, opts: &PlotOptions) -> PlotPaths {
+    let only: Option<HashSet<&str>> = opts
+        .only
+        .as_ref()
+        .map(|o| o.iter().map(String::as_str).collect());
+    let mut wanted: Vec<usize> = (0..results.len())
+        .filter(|&i| only.as_ref().is_none_or(|o| o.contains(results[i].id.as_str())))
+        .collect();
+    let left_out = wanted.len().saturating_sub(opts.max_maps);
+    if left_out > 0 {
+        wanted.sort_by(|&a, &b| results[a].id.cmp(&results[b].id).then(a.cmp(&b)));
+        wanted.truncate(opts.max_maps);
+        wanted.sort_unstable();
+    }
+    let mut names = UniqueNames::default();
+    let field = dir.join(names.name("field"));
+    let maps = wanted
+        .into_iter()
+        .map(|i| {
+            let name = names.name(&format!("sensor-{}", sanitise(&results[i].id)));
+            (i, dir.join(name))
+        })
+        .collect();
+    PlotPaths {
+        field,
+        maps,
+        left_out,
+    }
+}
+
+/// One map of a run, built and not yet drawn.
+#[derive(Debug, Clone)]
+pub struct Scene {
+    /// Where it goes: `stem.png` and `stem.svg`.
+    pub stem: PathBuf,
+    pub plot: FieldPlot,
+}
+
+/// The maps of a run: the whole field's, then each mapped sensor's.
+#[derive(Debug, Clone)]
+pub struct Scenes {
+    pub field: Scene,
+    pub maps: Vec<Scene>,
+    pub paths: PlotPaths,
+}
+
+/// Writes the maps of [`plot_scenes`]: `dir/field.png/.svg` (the whole field) and
+/// `dir/sensor-<id>.png/.svg` (one per located sensor, [`plot_paths`] names them), with
 /// the options given: the speed of sound `locate` used, a note, a window, the sensors to
-/// map, the sensors that failed. Returns the files written, the field's first.
+/// map, the sensors that failed. Every file goes through [`senloc_io::files`]; a caller
+/// checks [`plot_paths`] against its inputs first. Returns the files written, the
+/// field's first.
 pub fn write_plots(
     ds: &Dataset,
     results: &[SensorResult],
@@ -53,11 +155,43 @@ pub fn write_plots(
     dir: &Path,
     opts: &PlotOptions,
 ) -> Result<Vec<PathBuf>, PlotError> {
+    let scenes = plot_scenes(ds, results, truth, dir, opts);
     std::fs::create_dir_all(dir).map_err(|e| PlotError::Folder {
         dir: dir.to_path_buf(),
         message: e.to_string(),
     })?;
-    let tracks = track_lines(ds);
+    let mut files = Vec::new();
+    let out = field_plot(&scenes.field.plot, &scenes.field.stem)?;
+    files.extend([out.png, out.svg]);
+    // Each map is drawn on its own; many sensors use every core. The files are named
+    // before, and collected in order after, so nothing depends on the threads' timing.
+    let per_sensor: Vec<Result<[PathBuf; 2], PlotError>> = scenes
+        .maps
+        .par_iter()
+        .map(|m| {
+            let out = field_plot(&m.plot, &m.stem)?;
+            Ok([out.png, out.svg])
+        })
+        .collect();
+    for r in per_sensor {
+        files.extend(r?);
+    }
+    Ok(files)
+}
+
+/// The maps of a run, built but not drawn: what each shows is bounded (at most
+/// [`MAX_MAP_TRACKS`] tracks, only the pieces of them in its frame, and
+/// [`MAX_MAP_REPORTS`] reports), so that building and drawing them costs about what the
+/// data set holds plus what the maps show, never sensors times targets.
+pub fn plot_scenes(
+    ds: &Dataset,
+    results: &[SensorResult],
+    truth: Option<&[TruthRow]>,
+    dir: &Path,
+    opts: &PlotOptions,
+) -> Scenes {
+    let paths = plot_paths(results, dir, opts);
+    let tracks = Tracks::new(track_lines(ds));
     // Looked up by id, once each: a search per sensor would be quadratic in the field.
     let truth_by_id: HashMap<&str, &TruthRow> = truth
         .into_iter()
@@ -76,8 +210,6 @@ pub fn write_plots(
             opts.sound_speed,
         )
     };
-    let mut files = Vec::new();
-    let mut names = UniqueNames::default();
 
     let mut field = FieldPlot::new(format!(
         "Sensor field: {} located{}",
@@ -90,7 +222,6 @@ pub fn write_plots(
     ));
     field.note = opts.note.clone();
     field.window = opts.window;
-    field.tracks = tracks.clone();
     field.bearing_lines = BearingLines::None;
     field.info = vec![format!(
         "target at each report placed with sound at {}",
@@ -100,6 +231,18 @@ pub fn write_plots(
         let mut l = layer(r);
         l.info.clear();
         field.sensors.push(l);
+    }
+    let total: usize = field.sensors.iter().map(|s| s.reports.len()).sum();
+    if total > MAX_MAP_REPORTS {
+        for s in &mut field.sensors {
+            let keep = (s.reports.len() * MAX_MAP_REPORTS).div_ceil(total);
+            spread(&mut s.reports, keep);
+        }
+        let kept: usize = field.sensors.iter().map(|s| s.reports.len()).sum();
+        field.info.push(format!(
+            "{kept} of the {total} reports marked, evenly spread (at most about \
+             {MAX_MAP_REPORTS} a map)"
+        ));
     }
     for f in &opts.failed {
         field.sensors.push(SensorLayer {
@@ -130,51 +273,157 @@ pub fn write_plots(
             }
         }
     }
-    let stem = dir.join(names.name("field"));
-    let out = field_plot(&field, &stem)?;
-    files.extend([out.png, out.svg]);
+    tracks.give(&mut field);
+    let field = Scene {
+        stem: paths.field.clone(),
+        plot: field,
+    };
 
-    let only: Option<HashSet<&str>> = opts
-        .only
-        .as_ref()
-        .map(|o| o.iter().map(String::as_str).collect());
-    let wanted: Vec<(&SensorResult, PathBuf)> = results
+    let maps = paths
+        .maps
         .iter()
-        .filter(|r| only.as_ref().is_none_or(|o| o.contains(r.id.as_str())))
-        .map(|r| {
-            let name = names.name(&format!("sensor-{}", sanitise(&r.id)));
-            (r, dir.join(name))
-        })
-        .collect();
-    // Each map is drawn on its own; a field of thousands of sensors uses every core. The
-    // files are named before, and collected in order after, so nothing depends on the
-    // threads' timing.
-    let per_sensor: Vec<Result<[PathBuf; 2], PlotError>> = wanted
-        .par_iter()
-        .map(|(r, stem)| {
-            let layer = layer(r);
+        .map(|(i, stem)| {
+            let r = &results[*i];
+            let mut layer = layer(r);
+            let n = layer.reports.len();
             let mut plot = FieldPlot::new(format!(
                 "Sensor {}: located by {} from {}",
                 r.id,
                 if r.method.is_empty() { "?" } else { &r.method },
-                count(layer.reports.len(), "bearing")
+                count(n, "bearing")
             ));
             plot.note = opts.note.clone();
             plot.window = opts.window;
-            plot.tracks = tracks.clone();
             plot.info = vec![format!(
                 "target placed with sound at {}",
                 speed_text(opts.sound_speed)
             )];
+            if n > MAX_MAP_REPORTS {
+                spread(&mut layer.reports, MAX_MAP_REPORTS);
+                plot.info.push(format!(
+                    "{MAX_MAP_REPORTS} of its {n} reports drawn, evenly spread (at most \
+                     {MAX_MAP_REPORTS} a map)"
+                ));
+            }
             plot.sensors.push(layer);
-            let out = field_plot(&plot, stem)?;
-            Ok([out.png, out.svg])
+            tracks.give(&mut plot);
+            Scene {
+                stem: stem.clone(),
+                plot,
+            }
         })
         .collect();
-    for r in per_sensor {
-        files.extend(r?);
+    Scenes { field, maps, paths }
+}
+
+/// Keeps `keep` of the reports, evenly spread over them (the first always).
+fn spread(reports: &mut Vec<ReportMark>, keep: usize) {
+    let n = reports.len();
+    if n <= keep {
+        return;
     }
-    Ok(files)
+    let kept: Vec<ReportMark> = (0..keep).map(|k| reports[k * n / keep]).collect();
+    *reports = kept;
+}
+
+/// A data set's tracks with the boxes a map selects them by, made once a run: the box of
+/// each track and of each of its pieces of [`PIECE`] segments.
+struct Tracks {
+    lines: Vec<TrackLine>,
+    /// Per track: its box (`None`: no finite point) and its pieces' boxes.
+    boxes: Vec<(Option<Window>, Vec<Option<Window>>)>,
+}
+
+impl Tracks {
+    fn new(lines: Vec<TrackLine>) -> Tracks {
+        let boxes = lines
+            .iter()
+            .map(|t| {
+                let pieces: Vec<Option<Window>> = (0..t.points.len().saturating_sub(1))
+                    .step_by(PIECE)
+                    .map(|a| Window::around(t.points[a..(a + PIECE + 1).min(t.points.len())].iter().copied()))
+                    .collect();
+                let whole = pieces.iter().flatten().copied().reduce(|a, b| Window {
+                    x_min: a.x_min.min(b.x_min),
+                    x_max: a.x_max.max(b.x_max),
+                    y_min: a.y_min.min(b.y_min),
+                    y_max: a.y_max.max(b.y_max),
+                });
+                (whole, pieces)
+            })
+            .collect();
+        Tracks { lines, boxes }
+    }
+
+    /// The box around every track, `None` when no track has a finite point.
+    fn extent(&self) -> Option<Window> {
+        Window::around(
+            self.boxes
+                .iter()
+                .filter_map(|(b, _)| *b)
+                .flat_map(|b| [[b.x_min, b.y_min], [b.x_max, b.y_max]]),
+        )
+    }
+
+    /// Gives the map the tracks of its frame: each track whose box meets the frame, cut to
+    /// the pieces that meet it (a break, a non-finite point, between pieces apart), at most
+    /// [`MAX_MAP_TRACKS`] of them; the others stay in the list empty, so that a report's
+    /// track index still names its track (and its colour). A map with nothing of its own to
+    /// frame it is framed by all the tracks, as [`FieldPlot`]'s view would.
+    fn give(&self, plot: &mut FieldPlot) {
+        if plot.window.is_none() && plot.points_view().is_none() {
+            plot.window = self.extent().map(|w| w.padded(0.08, 100.0));
+        }
+        let frame = plot.shown_window().padded(0.01, 0.0);
+        let mut shown = 0usize;
+        let mut left_out = 0usize;
+        plot.tracks = self
+            .lines
+            .iter()
+            .zip(&self.boxes)
+            .map(|(t, (whole, pieces))| {
+                let empty = TrackLine {
+                    name: String::new(),
+                    points: Vec::new(),
+                };
+                if !whole.is_some_and(|b| b.overlaps(&frame)) {
+                    return empty;
+                }
+                shown += 1;
+                if shown > MAX_MAP_TRACKS {
+                    left_out += 1;
+                    return empty;
+                }
+                let mut points: Vec<[f64; 2]> = Vec::new();
+                let mut end = None;
+                for (k, b) in pieces.iter().enumerate() {
+                    if !b.is_some_and(|b| b.overlaps(&frame)) {
+                        continue;
+                    }
+                    let a = k * PIECE;
+                    let z = (a + PIECE).min(t.points.len() - 1);
+                    if end == Some(a) {
+                        points.extend_from_slice(&t.points[a + 1..=z]);
+                    } else {
+                        if end.is_some() {
+                            points.push([f64::NAN, f64::NAN]);
+                        }
+                        points.extend_from_slice(&t.points[a..=z]);
+                    }
+                    end = Some(z);
+                }
+                TrackLine {
+                    name: t.name.clone(),
+                    points,
+                }
+            })
+            .collect();
+        if left_out > 0 {
+            plot.info.push(format!(
+                "{left_out} more tracks cross the map, not drawn (at most {MAX_MAP_TRACKS} a map)"
+            ));
+        }
+    }
 }
 
 /// An angle with three significant digits but no more than four decimals, never "-0".

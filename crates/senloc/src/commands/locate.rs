@@ -322,15 +322,31 @@ fn check_files(a: &LocateArgs) -> Result<(), Failure> {
     }
     senloc_io::files::check_outputs(&inputs, &outputs).map_err(|e| Failure::Data(anyhow!(e)))?;
     if let Some(dir) = &a.plot {
-        if dir.exists() && !dir.is_dir() {
-            return Err(Failure::Data(anyhow!(
-                "--plot {}: this is a file, not a folder: the plots are written into a folder \
-                 (made if missing); give a folder's name",
-                dir.display()
-            )));
-        }
+        // The maps' names wait for the located sensors; the folder is checked now.
+        let none = senloc_plot::plot_paths(&[], dir, &senloc_plot::PlotOptions::default());
+        check_plots_of(a, dir, &none)?;
     }
     Ok(())
+}
+
+/// [`super::plot::check_plots`] for `locate --plot`: the maps against the inputs and the
+/// other outputs of the run.
+fn check_plots_of(
+    a: &LocateArgs,
+    dir: &Path,
+    paths: &senloc_plot::PlotPaths,
+) -> Result<(), Failure> {
+    let mut inputs: Vec<(&str, &Path)> = vec![("--reports", a.input.reports.as_path())];
+    inputs.extend(a.input.track.iter().map(|t| ("--track", t.as_path())));
+    let outputs: Vec<(&str, &Path)> = [
+        ("--output", &a.output),
+        ("--residuals", &a.residuals),
+        ("--rejects", &a.input.rejects),
+    ]
+    .into_iter()
+    .filter_map(|(f, p)| p.as_deref().map(|p| (f, p)))
+    .collect();
+    super::plot::check_plots("--plot", dir, paths, &inputs, &outputs)
 }
 
 pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
@@ -353,6 +369,16 @@ pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
         return Err(output_failure(OutputError::NoOrigin { format }));
     }
     let done = senloc_app::locate(&loaded, &settings, a.residuals.is_some(), cli_hint);
+    let plot_opts = senloc_plot::PlotOptions {
+        sound_speed: settings.sound_speed(),
+        failed: done.failed.clone(),
+        ..senloc_plot::PlotOptions::default()
+    };
+    // The maps are named now that the located sensors are known, and checked before the
+    // first output is written.
+    if let Some(dir) = &a.plot {
+        check_plots_of(a, dir, &senloc_plot::plot_paths(&done.ok, dir, &plot_opts))?;
+    }
     let run = settings.run_meta(&options);
     let buf = senloc_app::format_located(
         &loaded,
@@ -386,12 +412,7 @@ pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
         super::emit(&out, Some(p))?;
     }
     if let Some(dir) = &a.plot {
-        let opts = senloc_plot::PlotOptions {
-            sound_speed: settings.sound_speed(),
-            failed: done.failed.clone(),
-            ..senloc_plot::PlotOptions::default()
-        };
-        let files = super::plot::write_plots(&loaded.dataset, &done.ok, None, dir, &opts)?;
+        let files = super::plot::write_plots(&loaded.dataset, &done.ok, None, dir, &plot_opts)?;
         eprintln!("senloc: wrote {} plots to {}", files.len(), dir.display());
     }
     for r in &done.ok {

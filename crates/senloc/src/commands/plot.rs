@@ -52,6 +52,24 @@ pub(crate) fn run(a: &PlotArgs) -> Result<(), Failure> {
         failed,
         meta,
     } = read_results(&a.results)?;
+    let mut inputs: Vec<(&str, &Path)> = vec![
+        ("--reports", a.input.reports.as_path()),
+        ("--results", a.results.as_path()),
+    ];
+    inputs.extend(a.input.track.iter().map(|t| ("--track", t.as_path())));
+    inputs.extend(a.truth.iter().map(|t| ("--truth", t.as_path())));
+    // What the maps will be is known from the results alone: checked before anything is
+    // read further or written.
+    let only = (!a.sensors.is_empty()).then(|| a.sensors.clone());
+    let paths = senloc_plot::plot_paths(
+        &results,
+        &a.out,
+        &PlotOptions {
+            only: only.clone(),
+            ..PlotOptions::default()
+        },
+    );
+    check_plots("--out", &a.out, &paths, &inputs, &[])?;
     // The frame, time base and sound of the run that made the results, unless overridden.
     let mut options = a.input.load_options();
     if let Some(o) = &meta.origin {
@@ -110,8 +128,9 @@ pub(crate) fn run(a: &PlotArgs) -> Result<(), Failure> {
         sound_speed,
         note: a.note.clone(),
         window,
-        only: (!a.sensors.is_empty()).then(|| a.sensors.clone()),
+        only,
         failed,
+        ..PlotOptions::default()
     };
     let files = write_plots(ds, &results, truth.as_deref(), &a.out, &opts)?;
     eprintln!(
@@ -124,6 +143,48 @@ pub(crate) fn run(a: &PlotArgs) -> Result<(), Failure> {
             .collect::<Vec<_>>()
             .join(", ")
     );
+    Ok(())
+}
+
+/// Refuses, before anything is written, a plot folder that is a file and a plot file over
+/// an input or another output of the run (`flag` names the folder's option); says on
+/// standard error how many located sensors get no map of their own, past
+/// [`senloc_plot::MAX_SENSOR_MAPS`], and how to map them.
+pub(crate) fn check_plots(
+    flag: &str,
+    dir: &Path,
+    paths: &senloc_plot::PlotPaths,
+    inputs: &[(&str, &Path)],
+    outputs: &[(&str, &Path)],
+) -> Result<(), Failure> {
+    if dir.exists() && !dir.is_dir() {
+        return Err(Failure::Data(anyhow!(
+            "{flag} {}: this is a file, not a folder: the plots are written into a folder \
+             (made if missing); give a folder's name",
+            dir.display()
+        )));
+    }
+    // One plot at a time beside the other outputs: the plots are distinct by their names
+    // (senloc_io::filename::UniqueNames), so comparing them with each other would only
+    // make the check quadratic in their number.
+    let mut with: Vec<(&str, &Path)> = outputs.to_vec();
+    let files = paths.files();
+    for f in &files {
+        with.push((flag, f));
+        senloc_io::files::check_outputs(inputs, &with).map_err(|e| Failure::Data(anyhow!(e)))?;
+        with.pop();
+    }
+    if paths.left_out > 0 {
+        eprintln!(
+            "senloc: {flag} {}: mapping {} sensors one by one, the first by id; {} more get \
+             no map of their own (at most {} a run; the whole field's map shows every one): \
+             `senloc plot --sensor ID` maps the ones you choose",
+            dir.display(),
+            paths.maps(),
+            paths.left_out,
+            senloc_plot::MAX_SENSOR_MAPS
+        );
+    }
     Ok(())
 }
 
