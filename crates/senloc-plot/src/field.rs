@@ -292,8 +292,7 @@ impl FieldPlot {
         let area_h = (h - title_h - note.height).max(200);
         let pw = map_w - 2 * MAP_MARGIN as i32 - MAP_LABELS.1 as i32;
         let ph = area_h - 2 * MAP_MARGIN as i32 - MAP_LABELS.0 as i32;
-        self.view()
-            .with_aspect(pw.max(0) as u32, ph.max(0) as u32)
+        self.view().with_aspect(pw.max(0) as u32, ph.max(0) as u32)
     }
 }
 
@@ -997,7 +996,8 @@ mod tests {
             p.fit_height = fit;
             p.sensors.push(layer("a", [0.0, 0.0]));
             for i in 1..n {
-                p.sensors.push(layer(&format!("s{i}"), [far[0] / f64::from(i), far[1]]));
+                p.sensors
+                    .push(layer(&format!("s{i}"), [far[0] / f64::from(i), far[1]]));
             }
             cases.push(p);
         }

@@ -99,11 +99,122 @@ impl Window {
 
     /// Whether the two windows share a point (edges included).
     pub(crate) fn overlaps(&self, o: &Window) -> bool {
-        self.x_min <= o.x_max && o.x_min <= self.x_max && self.y_min <= o.y_max && o.y_min <= self.y_max
+        self.x_min <= o.x_max
+            && o.x_min <= self.x_max
+            && self.y_min <= o.y_max
+            && o.y_min <= self.y_max
     }
 
     pub fn contains(&self, [x, y]: [f64; 2]) -> bool {
         x >= self.x_min && x <= self.x_max && y >= self.y_min && y <= self.y_max
+    }
+}
+
+/// Boxes packed into a tree (a static R-tree, packed sort-tile-recursive), so that the
+/// boxes meeting a window are found in about the time it takes to list them: a map asks
+/// for the pieces of track in its frame without testing every piece of every track.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct BoxTree {
+    /// The boxes' indices in the tree's order, the leaves.
+    order: Vec<usize>,
+    /// From the leaves up: each level's nodes, a node's box and the range of the level
+    /// below (or of `order`) it holds. The last level is the root alone.
+    levels: Vec<Vec<(Window, std::ops::Range<usize>)>>,
+    boxes: Vec<Window>,
+}
+
+/// Children per node of a [`BoxTree`].
+const FANOUT: usize = 16;
+
+fn union(a: Window, b: &Window) -> Window {
+    Window {
+        x_min: a.x_min.min(b.x_min),
+        x_max: a.x_max.max(b.x_max),
+        y_min: a.y_min.min(b.y_min),
+        y_max: a.y_max.max(b.y_max),
+    }
+}
+
+/// Orders `items` sort-tile-recursive: in vertical slices by the centre's x, each slice by
+/// the centre's y, so that runs of [`FANOUT`] are boxes near each other.
+fn tile<T>(items: &mut [T], centre: impl Fn(&T) -> [f64; 2]) {
+    let n = items.len();
+    let leaves = n.div_ceil(FANOUT).max(1);
+    let slices = (leaves as f64).sqrt().ceil() as usize;
+    let per_slice = (slices * FANOUT).max(1);
+    items.sort_by(|a, b| centre(a)[0].total_cmp(&centre(b)[0]));
+    for slice in items.chunks_mut(per_slice) {
+        slice.sort_by(|a, b| centre(a)[1].total_cmp(&centre(b)[1]));
+    }
+}
+
+impl BoxTree {
+    /// The tree of `boxes` (each a finite window); [`BoxTree::query`] answers with their
+    /// indices.
+    pub(crate) fn new(boxes: Vec<Window>) -> BoxTree {
+        let mut order: Vec<usize> = (0..boxes.len()).collect();
+        tile(&mut order, |&i| boxes[i].centre());
+        let mut levels = Vec::new();
+        let mut below: Vec<(Window, std::ops::Range<usize>)> = order
+            .chunks(FANOUT)
+            .enumerate()
+            .map(|(k, c)| {
+                let b = c
+                    .iter()
+                    .skip(1)
+                    .fold(boxes[c[0]], |u, &i| union(u, &boxes[i]));
+                (b, k * FANOUT..k * FANOUT + c.len())
+            })
+            .collect();
+        while below.len() > 1 {
+            // Each level is tiled again, so its nodes gather near nodes; the ranges point
+            // into the level as it ends up ordered.
+            tile(&mut below, |n| n.0.centre());
+            let above = below
+                .chunks(FANOUT)
+                .enumerate()
+                .map(|(k, c)| {
+                    let b = c.iter().skip(1).fold(c[0].0, |u, n| union(u, &n.0));
+                    (b, k * FANOUT..k * FANOUT + c.len())
+                })
+                .collect();
+            levels.push(below);
+            below = above;
+        }
+        levels.push(below);
+        BoxTree {
+            order,
+            levels,
+            boxes,
+        }
+    }
+
+    /// The indices of the boxes that meet `w`, in no particular order.
+    pub(crate) fn query(&self, w: &Window) -> Vec<usize> {
+        let mut out = Vec::new();
+        if self.boxes.is_empty() {
+            return out;
+        }
+        let top = self.levels.len() - 1;
+        let mut stack: Vec<(usize, usize)> =
+            (0..self.levels[top].len()).map(|i| (top, i)).collect();
+        while let Some((level, i)) = stack.pop() {
+            let (b, range) = &self.levels[level][i];
+            if !b.overlaps(w) {
+                continue;
+            }
+            if level == 0 {
+                out.extend(
+                    self.order[range.clone()]
+                        .iter()
+                        .copied()
+                        .filter(|&k| self.boxes[k].overlaps(w)),
+                );
+            } else {
+                stack.extend(range.clone().map(|j| (level - 1, j)));
+            }
+        }
+        out
     }
 }
 
@@ -296,6 +407,45 @@ pub(crate) fn wrap(text: &str, width: usize) -> Vec<String> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The tree finds exactly the boxes a test of every box finds, for boxes of all sizes
+    /// and windows of all sizes, from a seeded generator.
+    #[test]
+    fn the_box_tree_finds_what_a_scan_finds() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+        let mut next = || {
+            // xorshift64*: enough for spreading test boxes.
+            seed ^= seed >> 12;
+            seed ^= seed << 25;
+            seed ^= seed >> 27;
+            (seed.wrapping_mul(0x2545_f491_4f6c_dd1d) >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let mut rand_box = |scale: f64| {
+            let (x, y) = (1000.0 * next(), 1000.0 * next());
+            let (w, h) = (scale * next(), scale * next());
+            Window {
+                x_min: x,
+                x_max: x + w,
+                y_min: y,
+                y_max: y + h,
+            }
+        };
+        for n in [0, 1, 15, 16, 17, 300, 5000] {
+            let boxes: Vec<Window> = (0..n)
+                .map(|i| rand_box(if i % 50 == 0 { 800.0 } else { 10.0 }))
+                .collect();
+            let tree = BoxTree::new(boxes.clone());
+            for scale in [0.0, 5.0, 100.0, 2000.0] {
+                for _ in 0..20 {
+                    let w = rand_box(scale);
+                    let mut got = tree.query(&w);
+                    got.sort_unstable();
+                    let want: Vec<usize> = (0..n).filter(|&i| boxes[i].overlaps(&w)).collect();
+                    assert_eq!(got, want, "{n} boxes, window {w:?}");
+                }
+            }
+        }
+    }
 
     const W: Window = Window {
         x_min: 0.0,

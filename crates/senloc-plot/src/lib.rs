@@ -148,6 +148,9 @@ pub(crate) fn write_figure(fig: &impl Figure, stem: &Path) -> Result<PlotFiles, 
         let mut enc = png::Encoder::new(out, w, h);
         enc.set_color(png::ColorType::Rgb);
         enc.set_depth(png::BitDepth::Eight);
+        // A filter chosen per line, as plotters' own encoder does: a map of flat colours
+        // and thin lines shrinks to a third of its size with it.
+        enc.set_adaptive_filter(png::AdaptiveFilterType::Adaptive);
         let mut writer = enc.write_header().map_err(std::io::Error::other)?;
         writer
             .write_image_data(&rgb)

@@ -13,6 +13,7 @@ use senloc_core::{Track, Trajectory};
 use senloc_io::filename::{UniqueNames, sanitise};
 use senloc_io::{Dataset, SensorFailure, SensorReports, SensorResult, TruthRow};
 
+use crate::geom::BoxTree;
 use crate::{
     BearingLines, FieldPlot, PlotError, PlotFiles, ReportMark, SensorLayer, TrackLine, Window,
     field_plot,
@@ -102,7 +103,10 @@ pub fn plot_paths(results: &[SensorResult], dir: &Path, opts: &PlotOptions) -> P
         .as_ref()
         .map(|o| o.iter().map(String::as_str).collect());
     let mut wanted: Vec<usize> = (0..results.len())
-        .filter(|&i| only.as_ref().is_none_or(|o| o.contains(results[i].id.as_str())))
+        .filter(|&i| {
+            only.as_ref()
+                .is_none_or(|o| o.contains(results[i].id.as_str()))
+        })
         .collect();
     let left_out = wanted.len().saturating_sub(opts.max_maps);
     if left_out > 0 {
@@ -326,98 +330,113 @@ fn spread(reports: &mut Vec<ReportMark>, keep: usize) {
     *reports = kept;
 }
 
-/// A data set's tracks with the boxes a map selects them by, made once a run: the box of
-/// each track and of each of its pieces of [`PIECE`] segments.
+/// A data set's tracks cut into pieces of [`PIECE`] segments, the pieces' boxes in a
+/// [`BoxTree`], made once a run: a map asks the tree for the pieces in its frame.
 struct Tracks {
     lines: Vec<TrackLine>,
-    /// Per track: its box (`None`: no finite point) and its pieces' boxes.
-    boxes: Vec<(Option<Window>, Vec<Option<Window>>)>,
+    /// Each piece: its track and the range of its points (the last shared with the next).
+    pieces: Vec<(usize, std::ops::RangeInclusive<usize>)>,
+    tree: BoxTree,
+    extent: Option<Window>,
 }
 
 impl Tracks {
     fn new(lines: Vec<TrackLine>) -> Tracks {
-        let boxes = lines
-            .iter()
-            .map(|t| {
-                let pieces: Vec<Option<Window>> = (0..t.points.len().saturating_sub(1))
-                    .step_by(PIECE)
-                    .map(|a| Window::around(t.points[a..(a + PIECE + 1).min(t.points.len())].iter().copied()))
-                    .collect();
-                let whole = pieces.iter().flatten().copied().reduce(|a, b| Window {
-                    x_min: a.x_min.min(b.x_min),
-                    x_max: a.x_max.max(b.x_max),
-                    y_min: a.y_min.min(b.y_min),
-                    y_max: a.y_max.max(b.y_max),
-                });
-                (whole, pieces)
-            })
-            .collect();
-        Tracks { lines, boxes }
-    }
-
-    /// The box around every track, `None` when no track has a finite point.
-    fn extent(&self) -> Option<Window> {
-        Window::around(
-            self.boxes
+        let mut pieces = Vec::new();
+        let mut boxes = Vec::new();
+        for (t, line) in lines.iter().enumerate() {
+            let n = line.points.len();
+            for a in (0..n.saturating_sub(1)).step_by(PIECE) {
+                let z = (a + PIECE).min(n - 1);
+                // A piece with no finite point draws nothing and is left out of the tree.
+                if let Some(b) = Window::around(line.points[a..=z].iter().copied()) {
+                    pieces.push((t, a..=z));
+                    boxes.push(b);
+                }
+            }
+        }
+        let extent = Window::around(
+            boxes
                 .iter()
-                .filter_map(|(b, _)| *b)
                 .flat_map(|b| [[b.x_min, b.y_min], [b.x_max, b.y_max]]),
-        )
+        );
+        Tracks {
+            lines,
+            pieces,
+            tree: BoxTree::new(boxes),
+            extent,
+        }
     }
 
-    /// Gives the map the tracks of its frame: each track whose box meets the frame, cut to
-    /// the pieces that meet it (a break, a non-finite point, between pieces apart), at most
-    /// [`MAX_MAP_TRACKS`] of them; the others stay in the list empty, so that a report's
-    /// track index still names its track (and its colour). A map with nothing of its own to
-    /// frame it is framed by all the tracks, as [`FieldPlot`]'s view would.
+    /// Gives the map the tracks of its frame, in the data set's order: each track with a
+    /// piece in the frame, cut to those pieces (a non-finite point breaks the line between
+    /// pieces apart); at most [`MAX_MAP_TRACKS`] of them, those its sensors heard first;
+    /// and points each report at its track's place in the map's list (for its colour). A
+    /// map with nothing of its own to frame it is framed by all the tracks, as
+    /// [`FieldPlot`]'s view would be.
     fn give(&self, plot: &mut FieldPlot) {
         if plot.window.is_none() && plot.points_view().is_none() {
-            plot.window = self.extent().map(|w| w.padded(0.08, 100.0));
+            plot.window = self.extent.map(|w| w.padded(0.08, 100.0));
         }
         let frame = plot.shown_window().padded(0.01, 0.0);
-        let mut shown = 0usize;
-        let mut left_out = 0usize;
-        plot.tracks = self
-            .lines
+        let mut found = self.tree.query(&frame);
+        found.sort_unstable_by_key(|&k| (self.pieces[k].0, *self.pieces[k].1.start()));
+        // The tracks met, each with its run of pieces in `found`.
+        let mut runs: Vec<(usize, std::ops::Range<usize>)> = Vec::new();
+        for (j, &k) in found.iter().enumerate() {
+            let t = self.pieces[k].0;
+            match runs.last_mut() {
+                Some((last, r)) if *last == t => r.end = j + 1,
+                _ => runs.push((t, j..j + 1)),
+            }
+        }
+        let mut left_out = 0;
+        if runs.len() > MAX_MAP_TRACKS {
+            let heard: HashSet<usize> = plot
+                .sensors
+                .iter()
+                .flat_map(|s| s.reports.iter().map(|r| r.track))
+                .collect();
+            left_out = runs.len() - MAX_MAP_TRACKS;
+            // Stable: the heard ones first, each group in the data set's order.
+            runs.sort_by_key(|(t, _)| !heard.contains(t));
+            runs.truncate(MAX_MAP_TRACKS);
+            runs.sort_unstable_by_key(|(t, _)| *t);
+        }
+        let mut place: HashMap<usize, usize> = HashMap::with_capacity(runs.len());
+        plot.tracks = runs
             .iter()
-            .zip(&self.boxes)
-            .map(|(t, (whole, pieces))| {
-                let empty = TrackLine {
-                    name: String::new(),
-                    points: Vec::new(),
-                };
-                if !whole.is_some_and(|b| b.overlaps(&frame)) {
-                    return empty;
-                }
-                shown += 1;
-                if shown > MAX_MAP_TRACKS {
-                    left_out += 1;
-                    return empty;
-                }
+            .enumerate()
+            .map(|(i, (t, run))| {
+                place.insert(*t, i);
+                let line = &self.lines[*t];
                 let mut points: Vec<[f64; 2]> = Vec::new();
                 let mut end = None;
-                for (k, b) in pieces.iter().enumerate() {
-                    if !b.is_some_and(|b| b.overlaps(&frame)) {
-                        continue;
-                    }
-                    let a = k * PIECE;
-                    let z = (a + PIECE).min(t.points.len() - 1);
+                for &k in &found[run.clone()] {
+                    let (a, z) = (*self.pieces[k].1.start(), *self.pieces[k].1.end());
                     if end == Some(a) {
-                        points.extend_from_slice(&t.points[a + 1..=z]);
+                        points.extend_from_slice(&line.points[a + 1..=z]);
                     } else {
                         if end.is_some() {
                             points.push([f64::NAN, f64::NAN]);
                         }
-                        points.extend_from_slice(&t.points[a..=z]);
+                        points.extend_from_slice(&line.points[a..=z]);
                     }
                     end = Some(z);
                 }
                 TrackLine {
-                    name: t.name.clone(),
+                    name: line.name.clone(),
                     points,
                 }
             })
             .collect();
+        // A report of a track not on the map keeps a colour of its own, past the others.
+        let n = plot.tracks.len();
+        for s in &mut plot.sensors {
+            for r in &mut s.reports {
+                r.track = place.get(&r.track).copied().unwrap_or(n + r.track);
+            }
+        }
         if left_out > 0 {
             plot.info.push(format!(
                 "{left_out} more tracks cross the map, not drawn (at most {MAX_MAP_TRACKS} a map)"

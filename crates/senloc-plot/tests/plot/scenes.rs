@@ -268,3 +268,361 @@ fn a_folder_that_cannot_be_made_is_an_error_naming_it() {
         other => panic!("expected a folder error, got {other:?}"),
     }
 }
+
+/// `n` sensors and `n` targets, target k flying east along y = 4000 k from x = 0 to 5000 m
+/// (a sample a second) and sensor k 300 m north of its middle hearing it `per` times;
+/// each sensor located where it is. A neighbour's track is 3700 m off or more.
+fn rows(n: usize, per: usize) -> (Dataset, Vec<SensorResult>) {
+    let y = |k: usize| 4000.0 * k as f64;
+    let tracks = (0..n)
+        .map(|k| {
+            let samples = (0..=100)
+                .map(|i| TrackSample {
+                    t: f64::from(i),
+                    x: V * f64::from(i),
+                    y: y(k),
+                    z: 0.0,
+                })
+                .collect();
+            (
+                format!("T{k:04}"),
+                Track::Sampled(SampledTrack::new(samples).unwrap()),
+            )
+        })
+        .collect();
+    let sensors = (0..n)
+        .map(|k| SensorReports {
+            id: format!("S{k:04}"),
+            passes: vec![SensorPass {
+                track_index: k,
+                reports: (0..per)
+                    .map(|i| {
+                        let t = 100.0 * (i as f64 + 0.5) / per as f64;
+                        Observation::new(t, (V * t - 2500.0).atan2(-300.0))
+                    })
+                    .collect(),
+                lines: (2..2 + per).collect(),
+            }],
+            skipped: Vec::new(),
+        })
+        .collect();
+    let results = (0..n)
+        .map(|k| SensorResult {
+            x: 2500.0,
+            y: y(k) + 300.0,
+            ..located(&format!("S{k:04}"))
+        })
+        .collect();
+    (Dataset { tracks, sensors }, results)
+}
+
+/// The tracks a map was given, by name (the others stay in its list empty).
+fn drawn_tracks(plot: &senloc_plot::FieldPlot) -> Vec<&str> {
+    plot.tracks
+        .iter()
+        .filter(|t| !t.points.is_empty())
+        .map(|t| t.name.as_str())
+        .collect()
+}
+
+#[test]
+fn building_the_maps_is_linear_in_sensors_and_targets() {
+    let opts = PlotOptions {
+        max_maps: usize::MAX,
+        ..PlotOptions::default()
+    };
+    let dir = std::path::Path::new("unused");
+    let sizes = [rows(40, 40), rows(400, 40)];
+    let time = |(ds, results): &(Dataset, Vec<SensorResult>)| {
+        let t0 = std::time::Instant::now();
+        let scenes = senloc_plot::plot_scenes(ds, results, None, dir, &opts);
+        let dt = t0.elapsed().as_secs_f64();
+        assert_eq!(scenes.maps.len(), results.len());
+        // Each map shows its own sensor's track and no other: the next is 3700 m off a
+        // frame about 3800 m high around the sensor.
+        for (k, m) in scenes.maps.iter().enumerate() {
+            assert_eq!(drawn_tracks(&m.plot), [format!("T{k:04}")], "map {k}");
+        }
+        dt
+    };
+    // The least of several runs, the sizes taking turns: the machine's other work only
+    // ever adds time, and a busy spell then weighs on both.
+    let (mut small, mut large) = (f64::INFINITY, f64::INFINITY);
+    for _ in 0..7 {
+        small = small.min(time(&sizes[0]));
+        large = large.min(time(&sizes[1]));
+    }
+    // Linear is 10; sensors times targets would be 100.
+    assert!(
+        large / small <= 20.0,
+        "40 sensors and targets {small:.4} s, 400 {large:.4} s: ratio {:.1}",
+        large / small
+    );
+}
+
+#[test]
+fn a_map_takes_only_the_pieces_of_a_long_track_in_its_frame() {
+    // One 100 km track sampled every 10 m, a sensor at its middle hearing it within 1 km.
+    let samples: Vec<TrackSample> = (0..=10_000)
+        .map(|i| TrackSample {
+            t: f64::from(i),
+            x: 10.0 * f64::from(i) - 50_000.0,
+            y: 0.0,
+            z: 0.0,
+        })
+        .collect();
+    let times: Vec<f64> = (0..=20).map(|i| 4900.0 + 10.0 * f64::from(i)).collect();
+    let mut ds = dataset(&["S1"], &times);
+    ds.tracks = vec![(
+        "long".into(),
+        Track::Sampled(SampledTrack::new(samples).unwrap()),
+    )];
+    let r = SensorResult {
+        x: 0.0,
+        y: 300.0,
+        ..located("S1")
+    };
+    let opts = PlotOptions {
+        sound_speed: f64::INFINITY,
+        ..PlotOptions::default()
+    };
+    let scenes = senloc_plot::plot_scenes(&ds, &[r], None, std::path::Path::new("x"), &opts);
+    let pts = &scenes.maps[0].plot.tracks[0].points;
+    // Every point the reports span is there, in order, and little more: the frame is a
+    // few km wide, a piece 640 m.
+    let inside: Vec<[f64; 2]> = (0..=200)
+        .map(|i| [10.0 * f64::from(i) - 1000.0, 0.0])
+        .collect();
+    let start = pts
+        .iter()
+        .position(|p| *p == inside[0])
+        .expect("x = -1000 kept");
+    assert_eq!(&pts[start..start + inside.len()], &inside[..]);
+    assert!(pts.len() < 1500, "{} of 10001 points kept", pts.len());
+    // The whole field's map, framed by the same sensor, takes the same few.
+    assert!(scenes.field.plot.tracks[0].points.len() < 1500);
+}
+
+#[test]
+fn past_the_bound_the_first_sensors_by_id_are_mapped() {
+    let ids = ["g", "b", "f", "a", "e", "c", "d"];
+    let results: Vec<SensorResult> = ids.iter().map(|id| located(id)).collect();
+    let dir = std::path::Path::new("plots");
+    let opts = PlotOptions {
+        max_maps: 3,
+        ..PlotOptions::default()
+    };
+    let paths = senloc_plot::plot_paths(&results, dir, &opts);
+    assert_eq!((paths.maps(), paths.left_out), (3, 4));
+    // a, b and c, in the results' order.
+    assert_eq!(
+        file_names(&paths.files()),
+        [
+            "field.png",
+            "field.svg",
+            "sensor-b.png",
+            "sensor-b.svg",
+            "sensor-a.png",
+            "sensor-a.svg",
+            "sensor-c.png",
+            "sensor-c.svg"
+        ]
+    );
+    // The library's own bound.
+    let many: Vec<SensorResult> = (0..senloc_plot::MAX_SENSOR_MAPS + 50)
+        .map(|i| located(&format!("S{i:03}")))
+        .collect();
+    let paths = senloc_plot::plot_paths(&many, dir, &PlotOptions::default());
+    assert_eq!(
+        (paths.maps(), paths.left_out),
+        (senloc_plot::MAX_SENSOR_MAPS, 50)
+    );
+    assert_eq!(paths.files().len(), 2 * (senloc_plot::MAX_SENSOR_MAPS + 1));
+}
+
+#[test]
+fn a_map_draws_at_most_its_bound_of_tracks_and_reports() {
+    use senloc_plot::{MAX_MAP_REPORTS, MAX_MAP_TRACKS};
+    // 600 tracks crossing the sensor's frame north-south, 12,000 reports of the last
+    // (north at 100 m/s from y = -5000 at t = 0).
+    let n_tracks = MAX_MAP_TRACKS + 100;
+    let n_reports = 12_000;
+    let times: Vec<f64> = (0..n_reports).map(|i| f64::from(i) * 1e-3).collect();
+    let mut ds = dataset(&["S1", "S2"], &times);
+    ds.sensors[0].passes[0].track_index = n_tracks - 1;
+    ds.sensors[1].passes[0].reports.truncate(10);
+    ds.tracks = (0..n_tracks)
+        .map(|k| {
+            let x = k as f64 - 300.0;
+            let samples = vec![
+                TrackSample {
+                    t: 0.0,
+                    x,
+                    y: -5000.0,
+                    z: 0.0,
+                },
+                TrackSample {
+                    t: 100.0,
+                    x,
+                    y: 5000.0,
+                    z: 0.0,
+                },
+            ];
+            (
+                format!("T{k}"),
+                Track::Sampled(SampledTrack::new(samples).unwrap()),
+            )
+        })
+        .collect();
+    let results = vec![located("S1"), located("S2")];
+    let opts = PlotOptions {
+        sound_speed: f64::INFINITY,
+        ..PlotOptions::default()
+    };
+    let scenes = senloc_plot::plot_scenes(&ds, &results, None, std::path::Path::new("x"), &opts);
+    let map = &scenes.maps[0].plot;
+    let drawn = drawn_tracks(map);
+    assert_eq!(drawn.len(), MAX_MAP_TRACKS);
+    // The track the sensor heard is kept though it is the last, and its reports point at
+    // it; the others are the first 499, in order.
+    let last = format!("T{}", n_tracks - 1);
+    assert_eq!(drawn.last(), Some(&last.as_str()));
+    assert_eq!(drawn[..3], ["T0", "T1", "T2"]);
+    let r = &map.sensors[0].reports;
+    assert!(r.iter().all(|m| m.track == MAX_MAP_TRACKS - 1));
+    let info = map.info.join(" | ");
+    assert!(info.contains("100 more tracks cross the map"), "{info}");
+    assert_eq!(r.len(), MAX_MAP_REPORTS);
+    assert!(info.contains("5000 of its 12000 reports drawn"), "{info}");
+    // Evenly spread: the first report and every 2.4th after it, on the track at x = 299.
+    assert_eq!(r[0].target, [299.0, -5000.0]);
+    let steps: Vec<f64> = r
+        .windows(2)
+        .map(|w| w[1].target[1] - w[0].target[1])
+        .collect();
+    let (lo, hi) = (100.0 * 2e-3, 100.0 * 3e-3);
+    assert!(
+        steps.iter().all(|&d| d > lo - 1e-9 && d < hi + 1e-9),
+        "{:?}",
+        &steps[..5]
+    );
+    // The field shares the bound: each sensor keeps some, all keep about the bound.
+    let f = &scenes.field.plot;
+    let kept: Vec<usize> = f.sensors.iter().map(|s| s.reports.len()).collect();
+    assert!(kept.iter().all(|&k| k >= 1), "{kept:?}");
+    assert!(
+        kept.iter().sum::<usize>() <= MAX_MAP_REPORTS + f.sensors.len(),
+        "{kept:?}"
+    );
+    assert!(
+        f.info.join(" ").contains("of the 12010 reports marked"),
+        "{:?}",
+        f.info
+    );
+}
+
+#[cfg(unix)]
+#[test]
+fn a_plot_written_through_a_symbolic_link_keeps_the_link() {
+    let (_keep, dir) = out_dir();
+    let dir = dir.join("links");
+    let elsewhere = dir.join("elsewhere");
+    std::fs::create_dir_all(&elsewhere).unwrap();
+    let plots = dir.join("plots");
+    std::fs::create_dir_all(&plots).unwrap();
+    for name in ["field.png", "field.svg"] {
+        let target = elsewhere.join(name);
+        std::fs::write(&target, "old").unwrap();
+        let _ = std::fs::remove_file(plots.join(name));
+        std::os::unix::fs::symlink(&target, plots.join(name)).unwrap();
+    }
+    let ds = dataset(&["S1"], &[-20.0, -10.0, 0.0, 10.0, 20.0]);
+    write_plots(&ds, &[located("S1")], None, &plots, &PlotOptions::default()).unwrap();
+    for name in ["field.png", "field.svg"] {
+        let link = plots.join(name);
+        assert!(
+            std::fs::symlink_metadata(&link)
+                .unwrap()
+                .file_type()
+                .is_symlink(),
+            "{name} is no longer a link"
+        );
+    }
+    assert_eq!(png_size(&elsewhere.join("field.png")).0, 1600);
+    svg(&elsewhere.join("field.svg"));
+    // Nothing but the plots in either folder: no temporary file left behind.
+    let mut names: Vec<String> = std::fs::read_dir(&elsewhere)
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    names.sort();
+    assert_eq!(names, ["field.png", "field.svg"]);
+}
+
+/// Whether `c` is a character XML 1.0 allows in a document (its production 2, Char).
+fn xml_char(c: char) -> bool {
+    matches!(c, '\u{9}' | '\u{A}' | '\u{D}' | '\u{20}'..='\u{D7FF}' | '\u{E000}'..='\u{FFFD}')
+        || c >= '\u{10000}'
+}
+
+/// Reads an SVG through to its end with quick-xml, which checks that every tag closes
+/// the one it should, and checks every character against XML 1.0's Char.
+fn assert_well_formed(path: &std::path::Path) -> String {
+    let text = svg(path);
+    if let Some((i, c)) = text.char_indices().find(|&(_, c)| !xml_char(c)) {
+        panic!(
+            "{}: byte {i}: {c:?} cannot stand in XML 1.0",
+            path.display()
+        );
+    }
+    let mut reader = quick_xml::Reader::from_str(&text);
+    let mut depth = 0i64;
+    loop {
+        match reader.read_event() {
+            Ok(quick_xml::events::Event::Start(_)) => depth += 1,
+            Ok(quick_xml::events::Event::End(_)) => depth -= 1,
+            Ok(quick_xml::events::Event::Eof) => break,
+            Ok(_) => {}
+            Err(e) => panic!(
+                "{}: not well-formed at byte {}: {e}",
+                path.display(),
+                reader.error_position()
+            ),
+        }
+    }
+    assert_eq!(depth, 0, "{}: unclosed elements", path.display());
+    text
+}
+
+#[test]
+fn control_characters_in_ids_leave_the_svg_well_formed_and_visible() {
+    let (_keep, dir) = out_dir();
+    let dir = dir.join("controls");
+    let ids = ["ctl\u{1}id", "esc\u{1b}[31m", "<&'\">", "del\u{7f}\u{85}x"];
+    let ds = dataset(&ids, &[-20.0, -10.0, 0.0, 10.0, 20.0]);
+    let results: Vec<SensorResult> = ids.iter().map(|id| located(id)).collect();
+    let opts = PlotOptions {
+        note: Some("a note with a bell \u{7} in it".into()),
+        ..PlotOptions::default()
+    };
+    let files = write_plots(&ds, &results, None, &dir, &opts).unwrap();
+    let svgs: Vec<&std::path::PathBuf> = files
+        .iter()
+        .filter(|f| f.extension().is_some_and(|e| e == "svg"))
+        .collect();
+    assert_eq!(svgs.len(), 1 + ids.len());
+    let mut all = String::new();
+    for f in svgs {
+        all.push_str(&assert_well_formed(f));
+    }
+    // Each control character written out as Rust escapes it, the markup escaped.
+    for want in [
+        "Sensor ctl\\u{1}id: located by ml",
+        "Sensor esc\\u{1b}[31m: located by ml",
+        "Sensor &lt;&amp;&apos;&quot;&gt;: located by ml",
+        "Sensor del\\u{7f}\\u{85}x: located by ml",
+        "a bell \\u{7} in it",
+    ] {
+        assert!(all.contains(want), "no '{want}' in the SVGs");
+    }
+}

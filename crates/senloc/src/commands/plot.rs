@@ -176,13 +176,13 @@ pub(crate) fn check_plots(
     }
     if paths.left_out > 0 {
         eprintln!(
-            "senloc: {flag} {}: mapping {} sensors one by one, the first by id; {} more get \
-             no map of their own (at most {} a run; the whole field's map shows every one): \
-             `senloc plot --sensor ID` maps the ones you choose",
+            "senloc: {flag} {}: {} sensors mapped one by one (at most {} a run, the first by \
+             id), {} left out; the whole field's map shows every one, and `senloc plot \
+             --sensor ID` maps the ones you choose",
             dir.display(),
             paths.maps(),
-            paths.left_out,
-            senloc_plot::MAX_SENSOR_MAPS
+            senloc_plot::MAX_SENSOR_MAPS,
+            paths.left_out
         );
     }
     Ok(())
