@@ -325,6 +325,23 @@ fn drawn_tracks(plot: &senloc_plot::FieldPlot) -> Vec<&str> {
         .collect()
 }
 
+/// The CPU time of this thread (s), where there is a clock of it; the wall clock elsewhere.
+fn cpu_seconds() -> f64 {
+    #[cfg(unix)]
+    {
+        let t = rustix::time::clock_gettime(rustix::time::ClockId::ThreadCPUTime);
+        t.tv_sec as f64 + t.tv_nsec as f64 * 1e-9
+    }
+    #[cfg(not(unix))]
+    {
+        use std::sync::OnceLock;
+        static START: OnceLock<std::time::Instant> = OnceLock::new();
+        START.get_or_init(std::time::Instant::now).elapsed().as_secs_f64()
+    }
+}
+
+/// Building the maps (the layers, the tracks each map is given) is linear: plot_scenes
+/// builds them on the calling thread, so its CPU time is their cost.
 #[test]
 fn building_the_maps_is_linear_in_sensors_and_targets() {
     let opts = PlotOptions {
@@ -334,9 +351,9 @@ fn building_the_maps_is_linear_in_sensors_and_targets() {
     let dir = std::path::Path::new("unused");
     let sizes = [rows(40, 40), rows(400, 40)];
     let time = |(ds, results): &(Dataset, Vec<SensorResult>)| {
-        let t0 = std::time::Instant::now();
+        let t0 = cpu_seconds();
         let scenes = senloc_plot::plot_scenes(ds, results, None, dir, &opts);
-        let dt = t0.elapsed().as_secs_f64();
+        let dt = cpu_seconds() - t0;
         assert_eq!(scenes.maps.len(), results.len());
         // Each map shows its own sensor's track and no other: the next is 3700 m off a
         // frame about 3800 m high around the sensor.
@@ -345,8 +362,8 @@ fn building_the_maps_is_linear_in_sensors_and_targets() {
         }
         dt
     };
-    // The least of several runs, the sizes taking turns: the machine's other work only
-    // ever adds time, and a busy spell then weighs on both.
+    // The least of several runs, the sizes taking turns: other work on the machine (the
+    // caches it takes) only ever adds time, and a busy spell then weighs on both.
     let (mut small, mut large) = (f64::INFINITY, f64::INFINITY);
     for _ in 0..7 {
         small = small.min(time(&sizes[0]));
