@@ -40,8 +40,8 @@ pub use geom::Window;
 pub use line::{LineChart, Marker, Series, SeriesStyle, line_chart};
 pub use plan::{HeatMap, MAX_DRAWN_CELLS, heat_map};
 pub use scene::{
-    MAX_MAP_REPORTS, MAX_MAP_TRACKS, MAX_SENSOR_MAPS, PlotOptions, PlotPaths, Scene, Scenes,
-    layer_of, plot_paths, plot_scenes, track_lines, write_plots,
+    MAX_FIELD_SENSORS, MAX_MAP_REPORTS, MAX_MAP_TRACKS, MAX_SENSOR_MAPS, PlotOptions, PlotPaths,
+    Scene, Scenes, layer_of, plot_paths, plot_scenes, track_lines, write_plots,
 };
 
 /// What went wrong writing a plot; every variant names the file or folder.

@@ -20,7 +20,7 @@ use crate::{
 };
 
 /// The most sensors a run maps one by one (`sensor-<id>.png/.svg`); the whole field's map
-/// shows every sensor whatever their number. Past it the first ones by id are mapped, and
+/// shows them all (up to [`MAX_FIELD_SENSORS`]). Past it the first ones by id are mapped, and
 /// [`PlotPaths::left_out`] counts the others (`senloc plot --sensor ID` picks them).
 pub const MAX_SENSOR_MAPS: usize = 100;
 /// The most tracks one map draws: those whose box meets the map's frame, in the order of
@@ -30,6 +30,9 @@ pub const MAX_MAP_TRACKS: usize = 500;
 /// part of them, which the panel says; the whole field's map shares it among its sensors
 /// (at least one report each).
 pub const MAX_MAP_REPORTS: usize = 5_000;
+/// The most sensors the whole field's map draws (located, failed and known only from the
+/// truth): past it the first ones by id, which the panel says.
+pub const MAX_FIELD_SENSORS: usize = 2_000;
 /// Segments of a track per piece: a map takes a track piece by piece, each piece with the
 /// box of its points, so that a long track costs a map only the pieces that it shows.
 const PIECE: usize = 64;
@@ -236,18 +239,6 @@ pub fn plot_scenes(
         l.info.clear();
         field.sensors.push(l);
     }
-    let total: usize = field.sensors.iter().map(|s| s.reports.len()).sum();
-    if total > MAX_MAP_REPORTS {
-        for s in &mut field.sensors {
-            let keep = (s.reports.len() * MAX_MAP_REPORTS).div_ceil(total);
-            spread(&mut s.reports, keep);
-        }
-        let kept: usize = field.sensors.iter().map(|s| s.reports.len()).sum();
-        field.info.push(format!(
-            "{kept} of the {total} reports marked, evenly spread (at most about \
-             {MAX_MAP_REPORTS} a map)"
-        ));
-    }
     for f in &opts.failed {
         field.sensors.push(SensorLayer {
             id: f.id.clone(),
@@ -276,6 +267,28 @@ pub fn plot_scenes(
                 });
             }
         }
+    }
+    let all = field.sensors.len();
+    if all > MAX_FIELD_SENSORS {
+        // Stable: a located sensor before a failed one of the same id.
+        field.sensors.sort_by(|a, b| a.id.cmp(&b.id));
+        field.sensors.truncate(MAX_FIELD_SENSORS);
+        field.info.push(format!(
+            "the first {MAX_FIELD_SENSORS} of the {all} sensors by id drawn (at most \
+             {MAX_FIELD_SENSORS} on the field's map)"
+        ));
+    }
+    let total: usize = field.sensors.iter().map(|s| s.reports.len()).sum();
+    if total > MAX_MAP_REPORTS {
+        for s in &mut field.sensors {
+            let keep = (s.reports.len() * MAX_MAP_REPORTS).div_ceil(total);
+            spread(&mut s.reports, keep);
+        }
+        let kept: usize = field.sensors.iter().map(|s| s.reports.len()).sum();
+        field.info.push(format!(
+            "{kept} of the {total} reports marked, evenly spread (at most about \
+             {MAX_MAP_REPORTS} a map)"
+        ));
     }
     tracks.give(&mut field);
     let field = Scene {

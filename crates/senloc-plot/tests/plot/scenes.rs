@@ -646,3 +646,40 @@ fn control_characters_in_ids_leave_the_svg_well_formed_and_visible() {
         assert!(all.contains(want), "no '{want}' in the SVGs");
     }
 }
+
+#[test]
+fn the_field_map_draws_at_most_its_bound_of_sensors_the_first_by_id() {
+    use senloc_plot::MAX_FIELD_SENSORS;
+    let n = MAX_FIELD_SENSORS + 5;
+    // Ids counting down, so that the first by id are the last given.
+    let ids: Vec<String> = (0..n).rev().map(|i| format!("S{i:05}")).collect();
+    let id_refs: Vec<&str> = ids.iter().map(String::as_str).collect();
+    let ds = dataset(&id_refs, &[-10.0, 0.0, 10.0]);
+    let results: Vec<SensorResult> = ids.iter().map(|id| located(id)).collect();
+    let opts = PlotOptions {
+        max_maps: 0,
+        ..PlotOptions::default()
+    };
+    let scenes = senloc_plot::plot_scenes(&ds, &results, None, std::path::Path::new("x"), &opts);
+    let f = &scenes.field.plot;
+    assert_eq!(f.sensors.len(), MAX_FIELD_SENSORS);
+    assert_eq!(f.sensors[0].id, "S00000");
+    assert_eq!(
+        f.sensors.last().map(|s| s.id.as_str()),
+        Some(format!("S{:05}", MAX_FIELD_SENSORS - 1).as_str())
+    );
+    assert!(
+        f.info
+            .iter()
+            .any(|l| l.contains(&format!("the first {MAX_FIELD_SENSORS} of the {n} sensors"))),
+        "{:?}",
+        f.info
+    );
+    assert!(
+        f.title.contains(&format!("{n} sensors located")),
+        "{}",
+        f.title
+    );
+    assert!(scenes.maps.is_empty());
+    assert_eq!(scenes.paths.left_out, n);
+}
