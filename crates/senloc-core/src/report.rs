@@ -61,22 +61,28 @@ impl SensorData<'_> {
 }
 
 /// Rejects data that cannot fix a sensor, before any estimator's arithmetic can hide it:
-/// fewer reports than `unknowns` (2 for a position, 3 with the bias), bearings that never
-/// move, a target that never moved. `points` are the target positions at the reports and
-/// `bearings` the reported bearings, in the same order.
+/// fewer reports than the unknowns (the position's two, and each of `extra`, named as a
+/// message says them: "the bias", "the clock offset"), bearings that never move, a target
+/// that never moved. `points` are the target positions at the reports and `bearings` the
+/// reported bearings, in the same order.
 pub fn check_geometry(
     points: &[[f64; 2]],
     bearings: &[f64],
-    unknowns: usize,
+    extra: &[&str],
 ) -> Result<(), Degeneracy> {
+    let unknowns = 2 + extra.len();
     if points.len() < unknowns {
         return Err(Degeneracy::TooFewReports {
             have: points.len(),
             need: unknowns,
-            why: if unknowns >= 3 {
-                "position and bias need three reports".into()
-            } else {
-                "two bearing lines fix a point".into()
+            why: match extra {
+                [] => "two bearing lines fix a point".into(),
+                _ => {
+                    let mut names = vec!["x", "y"];
+                    names.extend_from_slice(extra);
+                    let last = names.pop().unwrap_or_default();
+                    format!("{} and {last}: {unknowns} unknowns", names.join(", "))
+                }
             },
         });
     }
@@ -96,4 +102,26 @@ pub fn check_geometry(
         return Err(Degeneracy::TargetNeverMoves { extent_m: extent });
     }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn too_few_reports_counts_the_unknowns_estimated() {
+        let points = [[0.0, 0.0], [10.0, 0.0], [20.0, 0.0]];
+        let bearings = [0.1, 0.2, 0.3];
+        let e = check_geometry(&points, &bearings, &["the bias", "the clock offset"]).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "3 usable reports, at least 4 are needed (x, y, the bias and the clock offset: 4 \
+             unknowns)"
+        );
+        let e = check_geometry(&points[..2], &bearings[..2], &["the clock offset"]).unwrap_err();
+        assert!(e.to_string().contains("at least 3 are needed (x, y and the clock offset: 3 unknowns)"), "{e}");
+        let e = check_geometry(&points[..1], &bearings[..1], &[]).unwrap_err();
+        assert!(e.to_string().contains("at least 2 are needed (two bearing lines fix a point)"), "{e}");
+        assert!(check_geometry(&points, &bearings, &["the bias"]).is_ok());
+    }
 }

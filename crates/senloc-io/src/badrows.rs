@@ -57,17 +57,20 @@ impl fmt::Display for BadRows {
 
 impl std::error::Error for BadRows {}
 
-/// Writes bad rows as CSV: `line,field,reason,row`, the row as its file had it.
+/// Writes bad rows as CSV: `file,line,field,reason,row`, the row as its file had it; each
+/// text by the one rule of CSV cells ([`crate::write::cell`]: a formula is quoted).
 pub fn write_rejects_csv<W: Write>(w: W, file: &str, rows: &[BadRow]) -> io::Result<()> {
+    use crate::write::cell;
     let mut out = csv::WriterBuilder::new().has_headers(false).from_writer(w);
     out.write_record(["file", "line", "field", "reason", "row"])?;
+    let file = cell(file);
     for r in rows {
         out.write_record([
-            file,
+            &file,
             &r.line.to_string(),
-            r.error.field.as_deref().unwrap_or(""),
-            &r.error.message,
-            &r.text,
+            &cell(r.error.field.as_deref().unwrap_or("")),
+            &cell(&r.error.message),
+            &cell(&r.text),
         ])?;
     }
     out.flush()

@@ -11,6 +11,7 @@ use chrono::{Datelike, Timelike};
 
 use crate::reports::ReportRow;
 use crate::time::{UtcTime, add_seconds, format_utc};
+use crate::write::cell;
 use crate::track::nmea::with_checksum;
 
 /// One GPS fix.
@@ -21,6 +22,24 @@ pub struct GeoFix {
     pub lon: f64,
     /// Altitude (m), written as GPX `ele`, NMEA GGA altitude, CSV `alt`.
     pub alt: Option<f64>,
+}
+
+/// What about a fix the track readers would refuse, if anything: its time (which field:
+/// `time`) or its altitude (`alt`), each by the readers' own rule, so that a writer checks
+/// before it writes what it cannot take back. Latitudes and longitudes come from
+/// [`crate::geo::LocalFrame`], inside their ranges.
+pub fn fix_problem(f: &GeoFix) -> Option<(&'static str, String)> {
+    if let Some(m) = crate::time::rfc3339_problem(f.time)
+        .or_else(|| crate::track::nmea::nmea_time_problem(f.time))
+    {
+        return Some(("time", m));
+    }
+    if let Some(m) = f.alt.and_then(crate::track::altitude_problem) {
+        return Some(("alt", m));
+    }
+    crate::track::latitude_problem(f.lat)
+        .or_else(|| crate::track::longitude_problem(f.lon))
+        .map(|m| ("position", m))
 }
 
 /// A sensor's true place on the earth and its bias against true north.
@@ -119,6 +138,7 @@ pub fn write_geo_track_csv<W: Write>(w: W, tracks: &[(String, Vec<GeoFix>)]) -> 
     }
     out.write_record(&header)?;
     for (name, fixes) in tracks {
+        let name = cell(name);
         for f in fixes {
             let mut rec = vec![
                 name.clone(),
@@ -159,8 +179,8 @@ pub fn write_reports_utc_csv<W: Write>(w: W, rows: &[ReportRow], epoch: UtcTime)
             )
         })?;
         let mut rec = vec![
-            r.sensor.clone(),
-            r.target.clone().unwrap_or_else(|| "1".into()),
+            cell(&r.sensor),
+            r.target.as_deref().map_or_else(|| "1".into(), cell),
             format_utc(t),
             r.bearing_deg.to_string(),
             r.weight.to_string(),
@@ -182,7 +202,7 @@ pub fn write_geo_truth_csv<W: Write>(w: W, rows: &[GeoTruthRow]) -> io::Result<(
     out.write_record(["sensor", "lat", "lon", "bias_deg"])?;
     for r in rows {
         out.write_record([
-            r.sensor.clone(),
+            cell(&r.sensor),
             r.lat.to_string(),
             r.lon.to_string(),
             r.bias_deg.to_string(),

@@ -757,7 +757,8 @@ impl Row<'_, '_> {
         let Some(pos) = self.table.position(name) else {
             return Ok(None);
         };
-        match self.record.get(pos).map(str::trim) {
+        // A cell senloc's writers quoted against spreadsheet formulas reads as it was.
+        match self.record.get(pos).map(|v| crate::write::uncell(v.trim())) {
             Some(v) if !v.is_empty() => Ok(Some(v)),
             _ => Err(self.error(name, "the value is empty")),
         }

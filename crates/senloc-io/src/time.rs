@@ -62,31 +62,58 @@ pub const RFC3339_EXAMPLE: &str = "2024-05-14T09:30:07.25Z";
 /// wall of the field would show them.
 pub type Zone = chrono::FixedOffset;
 
-/// Parses a zone: `Z`, `UTC`, `+HH:MM`, `-HH:MM`, `+HHMM` or `+HH`.
+/// Parses a UTC offset by RFC 3339's grammar (section 5.6), the one rule for `--time-zone`
+/// and for the offset inside every timestamp: `time-offset = "Z" / time-numoffset`,
+/// `time-numoffset = ("+" / "-") time-hour ":" time-minute`, the hour 00-23 and the minute
+/// 00-59, two digits each; `Z` in either case (RFC 3339 lets it be lower case). Nothing
+/// else is an offset: no `+2`, no `+0200`, no second sign, no `UTC`.
 pub fn parse_zone(text: &str) -> Result<Zone, String> {
     let t = text.trim();
-    if t.eq_ignore_ascii_case("z") || t.eq_ignore_ascii_case("utc") {
-        return Zone::east_opt(0).ok_or_else(|| "no zone".to_string());
-    }
-    let bad = || format!("'{t}' is no UTC offset; expected e.g. +02:00, -05:30 or Z");
-    let (sign, rest) = match t.as_bytes().first() {
-        Some(b'+') => (1, &t[1..]),
-        Some(b'-') => (-1, &t[1..]),
-        _ => return Err(bad()),
+    let bad = |why: &str| {
+        format!(
+            "{} is no UTC offset ({why}); expected +HH:MM or -HH:MM (hour 00-23, minute \
+             00-59), e.g. +02:00 or -05:30, or Z",
+            crate::error::show_value(t)
+        )
     };
-    let digits: String = rest.chars().filter(|c| *c != ':').collect();
-    let (h, m) = match digits.len() {
-        2 => (digits.parse::<i32>().map_err(|_| bad())?, 0),
-        4 => (
-            digits[..2].parse::<i32>().map_err(|_| bad())?,
-            digits[2..].parse::<i32>().map_err(|_| bad())?,
-        ),
-        _ => return Err(bad()),
-    };
-    if h > 14 || m > 59 {
-        return Err(bad());
+    if t == "Z" || t == "z" {
+        return Zone::east_opt(0).ok_or_else(|| bad("no zone"));
     }
-    Zone::east_opt(sign * (h * 3600 + m * 60)).ok_or_else(bad)
+    let b = t.as_bytes();
+    let sign = match b.first() {
+        Some(b'+') => 1,
+        Some(b'-') => -1,
+        _ => return Err(bad("it starts with neither + nor -")),
+    };
+    let two = |i: usize| match (b.get(i), b.get(i + 1)) {
+        (Some(x @ b'0'..=b'9'), Some(y @ b'0'..=b'9')) => Some(i32::from((x - b'0') * 10 + (y - b'0'))),
+        _ => None,
+    };
+    let (Some(h), Some(b':'), Some(m), 6) = (two(1), b.get(3), two(4), b.len()) else {
+        return Err(bad("not two digits, a colon and two digits after the sign"));
+    };
+    if h > 23 {
+        return Err(bad("the hour is beyond 23"));
+    }
+    if m > 59 {
+        return Err(bad("the minute is beyond 59"));
+    }
+    Zone::east_opt(sign * (h * 3600 + m * 60)).ok_or_else(|| bad("out of range"))
+}
+
+/// Splits a date-time into its local part and its offset, the text after the seconds and
+/// their fraction (empty when it has none). The fixed part `YYYY-MM-DDTHH:MM:SS` is 19
+/// bytes; a text too short or not ASCII there has no offset to split off.
+fn split_offset(text: &str) -> (&str, &str) {
+    let b = text.as_bytes();
+    if b.len() < 19 || !text.is_char_boundary(19) {
+        return (text, "");
+    }
+    let end = b[19..]
+        .iter()
+        .position(|c| !(c.is_ascii_digit() || *c == b'.'))
+        .map_or(b.len(), |i| 19 + i);
+    text.split_at(end)
 }
 
 /// A time from a table cell: a finite number of seconds, or an RFC 3339 time with its
@@ -103,9 +130,10 @@ pub fn parse_time_in(text: &str, zone: Option<Zone>) -> Result<TimeValue, String
         Ok(_) => return Err(format!("'{text}' is not a finite number")),
         Err(_) => {}
     }
-    if let Ok(t) = DateTime::parse_from_rfc3339(text) {
-        return Ok(TimeValue::Utc(t.with_timezone(&Utc)));
-    }
+    let err = match parse_rfc3339(text) {
+        Ok(t) => return Ok(TimeValue::Utc(t)),
+        Err(e) => e,
+    };
     if let Some(n) = zoneless(text) {
         return match zone.map(|z| (z, n.and_local_timezone(z))) {
             Some((_, chrono::LocalResult::Single(d))) => Ok(TimeValue::Utc(d.with_timezone(&Utc))),
@@ -113,9 +141,9 @@ pub fn parse_time_in(text: &str, zone: Option<Zone>) -> Result<TimeValue, String
             None => Err(format!("'{text}' has no UTC offset: {NO_OFFSET_FIX}")),
         };
     }
-    parse_rfc3339(text).map(TimeValue::Utc).map_err(|why| {
-        format!("'{text}' is neither a number of seconds nor an RFC 3339 time ({why})")
-    })
+    Err(format!(
+        "'{text}' is neither a number of seconds nor an RFC 3339 time ({err})"
+    ))
 }
 
 /// What to do about a time with no UTC offset.
@@ -134,21 +162,23 @@ fn zoneless(text: &str) -> Option<NaiveDateTime> {
         .find_map(|f| NaiveDateTime::parse_from_str(text, f).ok())
 }
 
-/// An RFC 3339 time such as `2024-05-14T09:30:07.25Z` or `...+02:00`.
+/// An RFC 3339 time such as `2024-05-14T09:30:07.25Z` or `...+02:00`: its offset read by
+/// [`parse_zone`], the rest by chrono's RFC 3339 parser (which, given an offset that rule
+/// takes, reads the same offset).
 pub fn parse_rfc3339(text: &str) -> Result<UtcTime, String> {
     let text = text.trim();
-    match DateTime::parse_from_rfc3339(text) {
-        Ok(t) => Ok(t.with_timezone(&Utc)),
-        Err(e) => {
-            // A time without its zone is the commonest slip; say so rather than "premature
-            // end of input".
-            if zoneless(text).is_some() {
-                Err(format!("the time has no UTC offset: {NO_OFFSET_FIX}"))
-            } else {
-                Err(format!("{e}; expected e.g. {RFC3339_EXAMPLE}"))
-            }
-        }
+    let (_, offset) = split_offset(text);
+    // A time without its zone is the commonest slip; say so rather than "premature end of
+    // input".
+    if offset.is_empty() && zoneless(text).is_some() {
+        return Err(format!("the time has no UTC offset: {NO_OFFSET_FIX}"));
     }
+    if !offset.is_empty() {
+        parse_zone(offset)?;
+    }
+    DateTime::parse_from_rfc3339(text)
+        .map(|t| t.with_timezone(&Utc))
+        .map_err(|e| format!("{e}; expected e.g. {RFC3339_EXAMPLE}"))
 }
 
 /// An xsd:dateTime as GPX files give it: RFC 3339, or without an offset, which the GPX 1.1
@@ -159,6 +189,24 @@ pub fn parse_gpx_time(text: &str) -> Result<UtcTime, String> {
         NaiveDateTime::parse_from_str(text, "%Y-%m-%dT%H:%M:%S%.f")
             .map(|n| n.and_utc())
             .map_err(|_| e)
+    })
+}
+
+/// The years an RFC 3339 time can give: `date-fullyear = 4DIGIT`.
+pub const RFC3339_YEARS: std::ops::RangeInclusive<i32> = 0..=9999;
+
+/// Why `t` cannot be written as an RFC 3339 time that [`parse_rfc3339`] reads back, if it
+/// cannot: the writers' check against the reader's own range.
+pub fn rfc3339_problem(t: UtcTime) -> Option<String> {
+    use chrono::Datelike;
+    (!RFC3339_YEARS.contains(&t.year())).then(|| {
+        format!(
+            "the time falls in the year {}, outside the years {} to {} an RFC 3339 time can \
+             give",
+            t.year(),
+            RFC3339_YEARS.start(),
+            RFC3339_YEARS.end()
+        )
     })
 }
 
@@ -202,7 +250,6 @@ mod tests {
     #[test]
     fn zones_apply_to_times_without_one() {
         let z = parse_zone("+02:00").unwrap();
-        assert_eq!(parse_zone("+0200").unwrap(), z);
         assert_eq!(parse_zone("Z").unwrap().local_minus_utc(), 0);
         assert_eq!(parse_zone("-05:30").unwrap().local_minus_utc(), -19_800);
         assert!(parse_zone("2").is_err() && parse_zone("+25:00").is_err());
@@ -257,6 +304,84 @@ mod tests {
             floor_second(utc("1969-12-31T23:59:59.5Z")),
             utc("1969-12-31T23:59:59Z")
         );
+    }
+
+    #[test]
+    fn offsets_follow_rfc_3339_and_nothing_else() {
+        // RFC 3339's extremes are offsets; the hour's and the minute's bounds hold.
+        assert_eq!(parse_zone("+23:59").unwrap().local_minus_utc(), 86_340);
+        assert_eq!(parse_zone("-23:59").unwrap().local_minus_utc(), -86_340);
+        assert_eq!(parse_zone("-00:00").unwrap().local_minus_utc(), 0);
+        assert_eq!(parse_zone("z").unwrap().local_minus_utc(), 0);
+        // A second sign, one digit, no colon, a name, the bounds passed: none is an offset
+        // (the old parser read "+-1:00" and "-+1:00" as -01:00, "+-0:30" as +00:30).
+        for bad in [
+            "+-1:00", "-+1:00", "+-0:30", "+1:00", "+01:0", "+0100", "+01", "+24:00",
+            "+01:60", "UTC", "01:00", "+01:00:00", "+\u{2212}01:00", "\u{2212}01:00", "",
+        ] {
+            let e = parse_zone(bad).unwrap_err();
+            assert!(e.contains("is no UTC offset") && e.contains("+HH:MM"), "{bad}: {e}");
+        }
+        // The same rule inside a timestamp.
+        assert_eq!(
+            utc("2024-05-14T23:59:00+23:59"),
+            utc("2024-05-14T00:00:00Z")
+        );
+        for bad in [
+            "2024-05-14T09:30:00+-1:00",
+            "2024-05-14T09:30:00.5-+1:00",
+            "2024-05-14T09:30:00+24:00",
+            "2024-05-14T09:30:00\u{2212}01:00",
+        ] {
+            let e = parse_rfc3339(bad).unwrap_err();
+            assert!(e.contains("is no UTC offset"), "{bad}: {e}");
+            let e = parse_time(bad).unwrap_err();
+            assert!(e.contains("is no UTC offset"), "{bad}: {e}");
+        }
+        assert_eq!(
+            parse_rfc3339("2024-05-14t09:30:00.25z"),
+            Ok(utc("2024-05-14T09:30:00.25Z"))
+        );
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn any_text_is_an_offset_or_a_message(t in "\\PC{0,8}|[+\\-\u{2212}Zz0-9:]{0,8}") {
+            match parse_zone(&t) {
+                Ok(z) => {
+                    // Only the grammar's texts pass, and they say what they read.
+                    let tt = t.trim();
+                    proptest::prop_assert!(tt.eq_ignore_ascii_case("z") || tt.len() == 6, "{t}");
+                    proptest::prop_assert!(z.local_minus_utc().abs() < 86_400);
+                }
+                Err(e) => proptest::prop_assert!(e.contains("is no UTC offset"), "{t}: {e}"),
+            }
+        }
+
+        #[test]
+        fn a_valid_offset_round_trips(neg in proptest::bool::ANY, h in 0i32..24, m in 0i32..60) {
+            let text = format!("{}{h:02}:{m:02}", if neg { '-' } else { '+' });
+            let z = parse_zone(&text).unwrap();
+            let secs = (h * 3600 + m * 60) * if neg { -1 } else { 1 };
+            proptest::prop_assert_eq!(z.local_minus_utc(), secs);
+            // The zone as chrono writes it reads back as itself, and so does a time in it.
+            proptest::prop_assert_eq!(parse_zone(&z.to_string()).unwrap(), z);
+            let local = format!("2024-05-14T12:00:00{text}");
+            let t = parse_rfc3339(&local).unwrap();
+            proptest::prop_assert_eq!(
+                seconds_between(t, utc("2024-05-14T12:00:00Z")),
+                f64::from(secs)
+            );
+        }
+
+        #[test]
+        fn an_hour_or_minute_out_of_range_is_refused(h in 0i32..100, m in 0i32..100) {
+            let text = format!("+{h:02}:{m:02}");
+            let r = parse_zone(&text);
+            proptest::prop_assert_eq!(r.is_ok(), h <= 23 && m <= 59, "{}", text);
+            let r = parse_rfc3339(&format!("2024-05-14T12:00:00{text}"));
+            proptest::prop_assert_eq!(r.is_ok(), h <= 23 && m <= 59, "{}", text);
+        }
     }
 
     #[test]

@@ -319,8 +319,8 @@ pub fn write_reports_csv<W: Write>(w: W, rows: &[ReportRow]) -> io::Result<()> {
     out.write_record(&header)?;
     for r in rows {
         let mut rec = vec![
-            r.sensor.clone(),
-            r.target.clone().unwrap_or_else(|| "1".into()),
+            cell(&r.sensor),
+            r.target.as_deref().map_or_else(|| "1".into(), cell),
             r.time.to_string(),
             r.bearing_deg.to_string(),
             r.weight.to_string(),
@@ -360,8 +360,8 @@ pub fn write_residuals_csv<W: Write>(w: W, rows: &[ResidualRow]) -> io::Result<(
     ])?;
     for r in rows {
         out.write_record([
-            r.sensor.as_str(),
-            r.target.as_str(),
+            &cell(&r.sensor),
+            &cell(&r.target),
             &r.time.to_string(),
             &r.residual_deg.to_string(),
             &r.weight.to_string(),
@@ -376,6 +376,7 @@ pub fn write_track_csv<W: Write>(w: W, tracks: &[(String, SampledTrack)]) -> io:
     let mut out = csv_writer(w);
     out.write_record(["target", "time", "x", "y", "z"])?;
     for (id, track) in tracks {
+        let id = cell(id);
         for s in track.samples() {
             out.write_record([
                 id.as_str(),
@@ -395,7 +396,7 @@ pub fn write_truth_csv<W: Write>(w: W, rows: &[TruthRow]) -> io::Result<()> {
     out.write_record(["sensor", "x", "y", "bias_deg"])?;
     for r in rows {
         out.write_record([
-            r.sensor.as_str(),
+            &cell(&r.sensor),
             &r.x.to_string(),
             &r.y.to_string(),
             &r.bias_deg.to_string(),
@@ -521,14 +522,36 @@ fn opt<T: ToString>(v: Option<T>) -> String {
     v.map(|v| v.to_string()).unwrap_or_default()
 }
 
-/// A text cell that a spreadsheet would run as a formula (`=`, `+`, `-`, `@` first, or a
-/// tab or carriage return) is written with a leading `'`, as OWASP advises; numbers are
-/// never text cells here, so a negative number is untouched.
+/// The first characters that make a spreadsheet run a cell as a formula (OWASP's list).
+const FORMULA_STARTS: [char; 6] = ['=', '+', '-', '@', '\t', '\r'];
+
+/// Whether `text`, past any leading `'`, starts as a formula: the cells [`cell`] quotes and
+/// [`uncell`] unquotes, the one test of both so that each undoes the other.
+fn quoted_as_formula(text: &str) -> bool {
+    text.trim_start_matches('\'').starts_with(FORMULA_STARTS)
+}
+
+/// The one rule for every text cell senloc writes to a CSV file: a text a spreadsheet would
+/// run as a formula (`=`, `+`, `-`, `@`, a tab or a carriage return first, past any leading
+/// `'`) gets a leading `'`, as OWASP advises. Numbers are never text cells, so a negative
+/// number is untouched. Every CSV reader undoes it ([`uncell`]), so what is written reads
+/// back as it was: `-5` is written `'-5` and read `-5`, `'=x` is written `''=x`.
 pub fn cell(text: &str) -> String {
-    if text.starts_with(['=', '+', '-', '@', '\t', '\r']) {
+    if quoted_as_formula(text) {
         format!("'{text}")
     } else {
         text.to_string()
+    }
+}
+
+/// The text a cell written by [`cell`] held: one leading `'` dropped where what follows it
+/// starts as a formula. A file written by hand reads as before (`-5` is `-5`, `'x` is
+/// `'x`); only a `'` before a formula character, the spreadsheets' own escape, is taken as
+/// one.
+pub fn uncell(text: &str) -> &str {
+    match text.strip_prefix('\'') {
+        Some(rest) if quoted_as_formula(rest) => rest,
+        _ => text,
     }
 }
 
@@ -694,6 +717,7 @@ pub fn write_results_csv<W: Write>(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use std::path::Path;
 
     fn result(id: &str, full: bool) -> SensorResult {
         SensorResult {
@@ -752,6 +776,87 @@ mod tests {
              \"s,2\",2500.125,-0.1,1.5,48,classic,false,,,,,,,,,,,,,,,,,unreliable,why,3,\
              weight 0: 3,,\n\
              '=cmd,,,,2,,,,,,,,,,,,,,,,,,,failed,,0,,,too few reports\n"
+        );
+    }
+
+    /// Ids a spreadsheet would run, or that look like its escape, and plain ones.
+    const HOSTILE_IDS: [&str; 12] = [
+        "=SUM(A1)", "+1", "-5", "@x", "\tTAB", "\rCR", "'=x", "''+y", "'plain", "DR100", "-",
+        "'",
+    ];
+
+    #[test]
+    fn every_csv_writer_quotes_formulas_and_its_reader_reads_them_back() {
+        for id in HOSTILE_IDS {
+            let quoted = cell(id);
+            // Quoted exactly where a spreadsheet would run it, by the one rule.
+            let runs = id.trim_start_matches('\'').starts_with(['=', '+', '-', '@', '\t', '\r']);
+            assert_eq!(quoted.starts_with('\'') && quoted[1..] == *id, runs, "{id:?}");
+            assert_eq!(uncell(&quoted), id, "{id:?}");
+            assert!(!quoted.starts_with(['=', '+', '-', '@', '\t', '\r']), "{id:?}");
+        }
+        // Reports, truth and tracks: written, read back with the same ids (a tab or CR in
+        // front is trimmed by the readers, as in any file, so those two are left out).
+        let ids: Vec<&str> = HOSTILE_IDS
+            .iter()
+            .copied()
+            .filter(|i| !i.starts_with(['\t', '\r']) && *i != "'" )
+            .collect();
+        let rows: Vec<ReportRow> = ids
+            .iter()
+            .enumerate()
+            .flat_map(|(k, id)| {
+                (0..3).map(move |j| ReportRow {
+                    sensor: id.to_string(),
+                    target: Some(format!("-T{k}")),
+                    time: -(j as f64) - 0.5,
+                    bearing_deg: -10.0 * j as f64,
+                    weight: 1.0,
+                    sigma_deg: None,
+                    snr: None,
+                    line: 0,
+                })
+            })
+            .collect();
+        let mut buf = Vec::new();
+        write_reports_csv(&mut buf, &rows).unwrap();
+        let text = String::from_utf8(buf).unwrap();
+        // Numbers are never quoted.
+        assert!(text.contains(",-0.5,-0,") || text.contains(",-0.5,0,"), "{text}");
+        assert!(text.contains(",-1.5,-10,"), "{text}");
+        let back = crate::reports::parse_reports(&text, Path::new("r.csv")).unwrap();
+        assert_eq!(back.len(), rows.len());
+        for (a, b) in rows.iter().zip(&back) {
+            assert_eq!((&a.sensor, &a.target), (&b.sensor, &b.target));
+            assert_eq!((a.time, a.bearing_deg), (b.time, b.bearing_deg));
+        }
+        let truth: Vec<TruthRow> = ids
+            .iter()
+            .map(|id| TruthRow {
+                sensor: id.to_string(),
+                x: -1.0,
+                y: 2.0,
+                bias_deg: -3.0,
+            })
+            .collect();
+        let mut buf = Vec::new();
+        write_truth_csv(&mut buf, &truth).unwrap();
+        let back = crate::truth::parse_truth(&String::from_utf8(buf).unwrap(), Path::new("t"))
+            .unwrap();
+        assert_eq!(back, truth);
+        let res = vec![ResidualRow {
+            sensor: "=cmd".into(),
+            target: "-T".into(),
+            time: -1.0,
+            residual_deg: -0.5,
+            weight: 1.0,
+            outlier: false,
+        }];
+        let mut buf = Vec::new();
+        write_residuals_csv(&mut buf, &res).unwrap();
+        assert_eq!(
+            String::from_utf8(buf).unwrap().lines().nth(1),
+            Some("'=cmd,'-T,-1,-0.5,1,false")
         );
     }
 

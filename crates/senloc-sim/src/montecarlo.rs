@@ -17,6 +17,11 @@ use senloc_core::ml::{Loss, MlOptions, NoiseModel, locate_ml};
 use senloc_core::propagation::emission_time;
 use senloc_core::{CoreError, Leg, Observation, SensorData, TargetPass, Track, Trajectory};
 
+/// Most trials a run takes: each keeps its outcome (32 bytes) until the summary, so a run
+/// holds at most 32 MB, and at a few thousand trials a second a run this long already
+/// takes minutes a cell.
+pub const MAX_TRIALS: u64 = 1_000_000;
+
 /// One sensor of an idealised Monte Carlo field.
 #[derive(Debug, Clone)]
 pub struct McField {

@@ -461,7 +461,8 @@ fn check_geometry(passes: &[Vec<Point>], estimating: bool) -> Result<(), Degener
     let all: Vec<&Point> = passes.iter().flatten().collect();
     let points: Vec<[f64; 2]> = all.iter().map(|p| [p.x, p.y]).collect();
     let bearings: Vec<f64> = all.iter().map(|p| p.alpha).collect();
-    crate::report::check_geometry(&points, &bearings, if estimating { 3 } else { 2 })?;
+    let extra: &[&str] = if estimating { &["the bias"] } else { &[] };
+    crate::report::check_geometry(&points, &bearings, extra)?;
     if estimating && passes.iter().all(|p| p.len() < 3) {
         return Err(Degeneracy::TooFewReports {
             have: passes.iter().map(Vec::len).max().unwrap_or(0),

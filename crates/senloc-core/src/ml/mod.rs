@@ -37,7 +37,10 @@ pub use crate::warning::Warning;
 pub(crate) use linalg::{add_offset_share, inv_sym};
 pub use loss::Loss;
 pub use model::{Medium, Prediction, predict, predict_in};
-pub use options::{GIVEN_BIAS_LEVEL, GIVEN_BIAS_MIN_DOF, MlOptions, NoiseModel};
+pub use options::{
+    GIVEN_BIAS_LEVEL, GIVEN_BIAS_MIN_DOF, MAX_SENSOR_HEIGHT_M, MlOptions, NoiseModel,
+    sensor_height_problem,
+};
 pub use solution::{MlSolution, ReportResidual, Termination};
 pub use start::closed_form_start;
 pub use wind::{

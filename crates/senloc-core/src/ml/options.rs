@@ -102,6 +102,24 @@ impl Default for MlOptions {
     }
 }
 
+/// The largest sensor height (m) either way: a mast or a tower is tens of metres, a sensor
+/// on a peak above the ground plane of the track a few thousand; beyond this it is a typo
+/// or another unit.
+pub const MAX_SENSOR_HEIGHT_M: f64 = 10_000.0;
+
+/// Why a sensor height (m) is beyond sense, with the range, if it is: the one rule of the
+/// options' check and of every front end's.
+pub fn sensor_height_problem(h: f64) -> Option<String> {
+    (!(h.is_finite() && h.abs() <= MAX_SENSOR_HEIGHT_M)).then(|| {
+        format!(
+            "a sensor height of {} m is beyond sense: expected -{} to {} m",
+            crate::fmt::number(h),
+            crate::fmt::number(MAX_SENSOR_HEIGHT_M),
+            crate::fmt::number(MAX_SENSOR_HEIGHT_M)
+        )
+    })
+}
+
 impl MlOptions {
     /// Checks the options before any sensor is solved, so that a bad option is one error,
     /// not one per sensor.
@@ -126,11 +144,8 @@ impl MlOptions {
                 crate::fmt::number(self.wind[1])
             )));
         }
-        if !(self.sensor_height.is_finite() && self.sensor_height.abs() <= 10_000.0) {
-            return Err(CoreError::InvalidOption(format!(
-                "a sensor height of {} m is beyond sense",
-                crate::fmt::number(self.sensor_height)
-            )));
+        if let Some(m) = sensor_height_problem(self.sensor_height) {
+            return Err(CoreError::InvalidOption(m));
         }
         if let Some(t) = self.track_sigma {
             if !(t.is_finite() && (0.0..=1e4).contains(&t)) {

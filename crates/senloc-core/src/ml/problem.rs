@@ -351,7 +351,15 @@ impl<'a> Problem<'a> {
             .estimate_clock
             .then_some(2 + usize::from(bias_slot.is_some()));
         let np = 2 + usize::from(bias_slot.is_some()) + usize::from(clock_slot.is_some());
-        let at_reception = check_geometry(&reps, np)?;
+        let mut extra = Vec::with_capacity(2);
+        if bias_slot.is_some() {
+            extra.push("the bias");
+        }
+        if clock_slot.is_some() {
+            extra.push("the clock offset");
+        }
+        debug_assert_eq!(np, 2 + extra.len());
+        let at_reception = check_geometry(&reps, &extra)?;
         let prob = Problem {
             reps,
             np,
@@ -396,7 +404,7 @@ impl<'a> Problem<'a> {
 
 /// The shared checks on the reports' target positions at reception and bearings; the
 /// positions are returned for the start, which begins from them.
-fn check_geometry(reps: &[Rep<'_>], np: usize) -> Result<Vec<[f64; 2]>, Degeneracy> {
+fn check_geometry(reps: &[Rep<'_>], extra: &[&str]) -> Result<Vec<[f64; 2]>, Degeneracy> {
     let points: Vec<[f64; 2]> = reps
         .iter()
         .map(|r| {
@@ -405,6 +413,6 @@ fn check_geometry(reps: &[Rep<'_>], np: usize) -> Result<Vec<[f64; 2]>, Degenera
         })
         .collect();
     let bearings: Vec<f64> = reps.iter().map(|r| r.alpha).collect();
-    crate::report::check_geometry(&points, &bearings, np)?;
+    crate::report::check_geometry(&points, &bearings, extra)?;
     Ok(points)
 }

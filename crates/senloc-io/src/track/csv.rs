@@ -137,7 +137,10 @@ pub fn parse_track_csv_in(
                 line: row.line,
                 time,
                 pos,
-                hdop: row.number("hdop")?.filter(|h| *h > 0.0 && *h < 100.0),
+                hdop: match row.text("hdop")? {
+                    Some(h) => super::parse_hdop(h).map_err(|m| row.error("hdop", m))?,
+                    None => None,
+                },
             },
         ))
     })?;

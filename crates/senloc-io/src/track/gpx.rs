@@ -126,7 +126,7 @@ struct Point {
     lon: Option<String>,
     time: Option<(String, usize)>,
     ele: Option<(String, usize)>,
-    hdop: Option<String>,
+    hdop: Option<(String, usize)>,
 }
 
 /// A `trk` being read.
@@ -228,17 +228,18 @@ fn sample(path: &Path, p: &Point) -> Result<(RawSample, bool), InputError> {
         }
         None => None,
     };
+    let hdop = match &p.hdop {
+        Some((h, h_line)) => {
+            super::parse_hdop(h).map_err(|m| InputError::at(path, *h_line, "hdop", m))?
+        }
+        None => None,
+    };
     Ok((
         RawSample {
             line: p.line,
             time: TimeValue::Utc(time),
             pos: SamplePos::Geodetic { lat, lon, alt },
-            // An HDOP that is no positive number is no dilution to scale an error by.
-            hdop: p
-                .hdop
-                .as_deref()
-                .and_then(|h| h.trim().parse::<f64>().ok())
-                .filter(|h| h.is_finite() && *h > 0.0 && *h < 100.0),
+            hdop,
         },
         alt.is_some(),
     ))
@@ -518,7 +519,7 @@ impl Doc<'_> {
                     }
                     Gather::Hdop => {
                         if let Some(p) = self.point.as_mut() {
-                            p.hdop = Some(g.text);
+                            p.hdop = Some((g.text, g.line));
                         }
                     }
                 }

@@ -19,7 +19,7 @@ use std::path::{Path, PathBuf};
 
 use senloc_core::Track;
 
-use crate::error::{InputError, show_number};
+use crate::error::{InputError, show_number, show_value};
 use crate::text::read_text;
 use crate::time::{TimeKind, TimeValue, format_utc, seconds_between};
 
@@ -48,6 +48,12 @@ pub const MIN_ALTITUDE_M: f64 = -1000.0;
 
 /// The highest altitude (m) a track may give.
 pub const MAX_ALTITUDE_M: f64 = 100_000.0;
+
+/// The bound an HDOP stays below. A dilution of precision is a ratio at least near 1: 1-2
+/// is a good fix, above 20 a poor one, and receivers write at most 99.99 (the NMEA field's
+/// two integer digits); 0, a negative, a NaN or 100 and above is no HDOP but a damaged
+/// field, refused with its line like any other.
+pub const MAX_HDOP: f64 = 100.0;
 
 /// Every target of a track file, in order of first appearance.
 #[derive(Debug, Clone, PartialEq)]
@@ -298,6 +304,27 @@ pub(crate) fn altitude_problem(a: f64) -> Option<String> {
     })
 }
 
+/// An HDOP field's value: `None` when empty (the fix gives none), else a finite number
+/// above 0 and below [`MAX_HDOP`], or the message that says why not. The one rule of every
+/// track reader (GPX `hdop`, NMEA GGA field 8, a CSV `hdop` column).
+pub(crate) fn parse_hdop(text: &str) -> Result<Option<f64>, String> {
+    let t = text.trim();
+    if t.is_empty() {
+        return Ok(None);
+    }
+    match t.parse::<f64>() {
+        Ok(h) if h.is_finite() && h > 0.0 && h < MAX_HDOP => Ok(Some(h)),
+        Ok(_) => Err(format!(
+            "HDOP {} is outside the open interval 0 to {}: a dilution of precision is a \
+             finite ratio above 0, below {} (receivers write at most 99.99)",
+            show_value(t),
+            show_number(MAX_HDOP),
+            show_number(MAX_HDOP)
+        )),
+        Err(_) => Err(format!("HDOP {} is not a number", show_value(t))),
+    }
+}
+
 /// Seconds from `a` to `b`, times of one kind.
 fn interval(a: &TimeValue, b: &TimeValue) -> f64 {
     match (a, b) {
@@ -414,6 +441,87 @@ mod tests {
                 })
                 .collect(),
         }
+    }
+
+    /// A track of two fixes in `format`, the second giving the HDOP text `h`; the line of
+    /// that HDOP.
+    fn with_hdop(format: TrackFormat, h: &str) -> (String, usize) {
+        match format {
+            TrackFormat::Gpx => (
+                format!(
+                    "<gpx version=\"1.1\"><trk><trkseg>\n\
+                     <trkpt lat=\"45\" lon=\"7\"><time>2024-05-14T09:30:00Z</time></trkpt>\n\
+                     <trkpt lat=\"45.001\" lon=\"7\"><time>2024-05-14T09:30:01Z</time>\n\
+                     <hdop>{h}</hdop></trkpt>\n</trkseg></trk></gpx>\n"
+                ),
+                4,
+            ),
+            TrackFormat::Nmea => {
+                let s = [
+                    "$GPRMC,093000,A,4500.000,N,00700.000,E,0,0,140524,,".to_string(),
+                    "$GPGGA,093000,4500.000,N,00700.000,E,1,08,1.0,100,M,0,M,,".to_string(),
+                    format!("$GPGGA,093001,4500.060,N,00700.000,E,1,08,{h},100,M,0,M,,"),
+                ];
+                (
+                    s.iter()
+                        .map(|l| nmea::with_checksum(l))
+                        .collect::<Vec<_>>()
+                        .join("\n"),
+                    3,
+                )
+            }
+            _ => (format!("time,x,y,hdop\n0,0,0,1.0\n1,10,0,{h}\n"), 3),
+        }
+    }
+
+    proptest::proptest! {
+        /// Whatever an HDOP field holds, the readers never panic: a finite ratio in (0, 100)
+        /// is read as itself, anything else refused at its file, line and field.
+        #[test]
+        fn an_hdop_is_read_as_itself_or_named(
+            h in "[0-9eE+\\-.naifNAIF]{1,8}|-?[0-9]{1,4}(\\.[0-9]{1,3})?|[a-z]{1,4}",
+            which in 0usize..3,
+        ) {
+            let format = [TrackFormat::Gpx, TrackFormat::Nmea, TrackFormat::Csv][which];
+            let (text, line) = with_hdop(format, &h);
+            let path = Path::new("fixes.any");
+            let got = parse_track_file(&text, path, Some(format));
+            let want = parse_hdop(&h);
+            match (got, want) {
+                (Ok(f), Ok(v)) => {
+                    let s = &f.tracks[0].samples;
+                    proptest::prop_assert_eq!(s[s.len() - 1].hdop, v);
+                    if let Some(v) = v {
+                        proptest::prop_assert!(v > 0.0 && v < MAX_HDOP);
+                        proptest::prop_assert_eq!(Some(v), h.trim().parse::<f64>().ok());
+                    }
+                }
+                (Err(e), Err(m)) => {
+                    proptest::prop_assert_eq!(e.file.as_path(), path);
+                    proptest::prop_assert_eq!(e.line, Some(line), "{}", e);
+                    proptest::prop_assert_eq!(e.field.as_deref(), Some("hdop"), "{}", e);
+                    // NMEA's messages name their sentence first.
+                    proptest::prop_assert!(e.message.ends_with(&m), "{} against {}", e.message, m);
+                }
+                (got, want) => proptest::prop_assert!(false, "{h:?} in {format:?}: {got:?} against {want:?}"),
+            }
+        }
+    }
+
+    #[test]
+    fn hdops_that_are_no_dilution_are_refused_by_every_reader() {
+        for h in ["0", "-1", "1e6", "NaN", "abc", "100", "inf"] {
+            for format in [TrackFormat::Gpx, TrackFormat::Nmea, TrackFormat::Csv] {
+                let (text, line) = with_hdop(format, h);
+                let e = parse_track_file(&text, Path::new("f"), Some(format)).unwrap_err();
+                assert_eq!((e.line, e.field.as_deref()), (Some(line), Some("hdop")), "{e}");
+                assert!(e.message.contains(&format!("HDOP '{h}'")), "{e}");
+            }
+        }
+        for (h, v) in [("0.6", 0.6), ("99.99", 99.99), (" 2 ", 2.0)] {
+            assert_eq!(parse_hdop(h), Ok(Some(v)));
+        }
+        assert_eq!(parse_hdop(""), Ok(None));
     }
 
     #[test]

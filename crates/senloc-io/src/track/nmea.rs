@@ -44,8 +44,34 @@ struct Fix {
     lat: f64,
     lon: f64,
     alt: Option<f64>,
-    /// GGA's horizontal dilution of precision, where given and sensible.
+    /// GGA's horizontal dilution of precision, where given.
     hdop: Option<f64>,
+}
+
+/// The years an NMEA date (ddmmyy) can mean: its two digits are read as 1980 to 2079, GPS
+/// receivers being no older than 1980.
+pub const NMEA_YEARS: std::ops::RangeInclusive<i32> = 1980..=2079;
+
+/// The year of NMEA's two digits `yy` (0-99), within [`NMEA_YEARS`].
+fn nmea_year(yy: i32) -> i32 {
+    let start = *NMEA_YEARS.start();
+    let y = 1900 + yy;
+    if y >= start { y } else { y + 100 }
+}
+
+/// Why a fix at `t` cannot be written to an NMEA log that [`parse_nmea`] reads back at the
+/// same time, if it cannot.
+pub fn nmea_time_problem(t: crate::time::UtcTime) -> Option<String> {
+    use chrono::Datelike;
+    (!NMEA_YEARS.contains(&t.year())).then(|| {
+        format!(
+            "the time falls in the year {}, outside the years {} to {} an NMEA date (two \
+             digits) can give",
+            t.year(),
+            NMEA_YEARS.start(),
+            NMEA_YEARS.end()
+        )
+    })
 }
 
 struct Line<'a> {
@@ -96,8 +122,7 @@ impl Line<'_> {
         }
         let n = |r: std::ops::Range<usize>| s[r].parse::<i32>().map_err(|_| bad());
         let yy = n(4..6)?;
-        // NMEA's two-digit year; GPS receivers exist since 1980.
-        let year = if yy >= 80 { 1900 + yy } else { 2000 + yy };
+        let year = nmea_year(yy);
         NaiveDate::from_ymd_opt(year, n(2..4)? as u32, n(0..2)? as u32).ok_or_else(bad)
     }
 
@@ -242,11 +267,7 @@ fn parse_gga(l: &Line<'_>, f: &[&str]) -> Result<Parsed, InputError> {
         lat: l.angle("latitude", field(f, 2), field(f, 3), 2, 'N', 'S')?,
         lon: l.angle("longitude", field(f, 4), field(f, 5), 3, 'E', 'W')?,
         alt,
-        // An HDOP that is no positive number is no dilution to scale an error by.
-        hdop: field(f, 8)
-            .parse::<f64>()
-            .ok()
-            .filter(|h| h.is_finite() && *h > 0.0 && *h < 100.0),
+        hdop: super::parse_hdop(field(f, 8)).map_err(|m| l.err("hdop", m))?,
     }))
 }
 

@@ -174,8 +174,9 @@ pub fn total_trials(trials: usize) -> u64 {
         .map(|r| {
             u64::from(r.is_deterministic()) + if r.is_monte_carlo() { trials as u64 } else { 0 }
         })
-        .sum::<u64>()
-        * CONDITIONS.len() as u64
+        // Saturating: a count beyond MAX_TRIALS is refused by the run, not by an overflow.
+        .fold(0u64, u64::saturating_add)
+        .saturating_mul(CONDITIONS.len() as u64)
 }
 
 /// The scenario of `row` under `cond`, before any trial's clock phase.

@@ -28,18 +28,21 @@ pub(crate) enum BenchCommand {
     /// RMSE / CRLB of ml and classic on the appendix A field (bias unknown, a report a
     /// second, sigma 0.5 and 2 degrees).
     Accuracy {
-        /// Trials per cell; at 2000 the coverage is known to about 0.5% and RMSE/CRLB
-        /// to about 1.6% (one standard error).
-        #[arg(long, default_value_t = 2000)]
+        /// Trials per cell, 1 to 1,000,000; at 2000 the coverage is known to about 0.5%
+        /// and RMSE/CRLB to about 1.6% (one standard error).
+        #[arg(long, default_value_t = 2000,
+              value_parser = clap::value_parser!(u64).range(1..=senloc_sim::montecarlo::MAX_TRIALS))]
         trials: u64,
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
     /// Times `locate` (parsing included) on a simulated field of many sensors.
     Locate {
+        /// Sensors, 1 to 1,000,000.
         #[arg(long, default_value_t = 10_000)]
         sensors: usize,
-        /// Reports per sensor.
+        /// Reports per sensor, 3 to 10,000 (the simulator's own bound on the reports in
+        /// all applies too).
         #[arg(long, default_value_t = 60)]
         reports: usize,
         #[arg(long, value_enum, default_value_t = Method::Ml)]
@@ -51,7 +54,7 @@ pub(crate) enum BenchCommand {
         seed: u64,
     },
     /// Times `senloc paper table1`: every run of Table 1, with this many trials in each
-    /// Monte Carlo cell.
+    /// Monte Carlo cell (1 to 100,000).
     Table1 {
         #[arg(long, default_value_t = 200)]
         trials: usize,
@@ -61,9 +64,10 @@ pub(crate) enum BenchCommand {
     /// Times `plan`'s prediction over a grid of this many points (examples/survey.toml's
     /// two legs and rules), the route sampled once, the points in parallel.
     Plan {
+        /// Grid points, 1 to 10,000,000.
         #[arg(long, default_value_t = 100_000)]
         points: usize,
-        /// Timed runs; the best and the median are printed.
+        /// Timed runs, 1 to 1000; the best and the median are printed.
         #[arg(long, default_value_t = 5)]
         repeat: usize,
     },
@@ -95,9 +99,16 @@ pub(crate) fn progress(n: u64, what: &str) -> ProgressBar {
     pb
 }
 
+/// The most timed runs of `bench plan`.
+const MAX_REPEAT: usize = 1000;
+
 fn accuracy(trials: u64, seed: u64) -> Result<(), Failure> {
-    if trials == 0 {
-        return Err(Failure::Data(anyhow!("--trials 0: expected at least 1")));
+    // clap keeps the count in range; a caller that does not is told the same.
+    if !(1..=senloc_sim::montecarlo::MAX_TRIALS).contains(&trials) {
+        return Err(Failure::Data(anyhow!(
+            "--trials {trials}: expected 1 to {}",
+            senloc_sim::montecarlo::MAX_TRIALS
+        )));
     }
     let cells = [100.0, 500.0, 1000.0]
         .iter()
@@ -227,7 +238,8 @@ fn locate(
 ) -> Result<(), Failure> {
     if n == 0 || per < 3 || n > 1_000_000 || per > 10_000 {
         return Err(Failure::Data(anyhow!(
-            "expected 1 to 1,000,000 sensors and 3 to 10,000 reports per sensor"
+            "--sensors {n} --reports {per}: expected 1 to 1,000,000 sensors and 3 to 10,000 \
+             reports per sensor"
         )));
     }
     // A temporary folder, removed when the benchmark ends (or fails), unless --out
@@ -361,10 +373,15 @@ fn plan(points: usize, repeat: usize) -> Result<(), Failure> {
     use senloc_app::plan::{Area, grid, plan};
     use senloc_sim::route::{OpenLegs, Route};
     use senloc_sim::survey::PlanRules;
-    if points == 0 || points > senloc_sim::survey::MAX_POINTS || repeat == 0 {
+    if points == 0 || points > senloc_sim::survey::MAX_POINTS {
         return Err(Failure::Data(anyhow!(
-            "--points {points} --repeat {repeat}: expected 1 to {} points and 1 run at least",
+            "--points {points}: expected 1 to {} points",
             senloc_sim::survey::MAX_POINTS
+        )));
+    }
+    if repeat == 0 || repeat > MAX_REPEAT {
+        return Err(Failure::Data(anyhow!(
+            "--repeat {repeat}: expected 1 to {MAX_REPEAT} runs"
         )));
     }
     let side = (points as f64).sqrt().ceil() * 10.0;

@@ -228,7 +228,8 @@ pub(crate) struct ModelArgs {
     pub track_sigma: Option<TrackSigmaArg>,
     /// The sensors' height (m) above the ground the track's altitude is measured from (a
     /// mast, a tree); the delay and the elevation are from there; ml.
-    #[arg(long, value_parser = finite_metres)]
+    /// -10000 to 10000.
+    #[arg(long, allow_hyphen_values = true, value_parser = sensor_height)]
     pub sensor_height: Option<f64>,
 }
 
@@ -324,6 +325,14 @@ fn finite_metres(s: &str) -> Result<f64, String> {
         Ok(v)
     } else {
         Err("expected metres, -100000 to 100000".into())
+    }
+}
+
+fn sensor_height(s: &str) -> Result<f64, String> {
+    let v = number(s)?;
+    match senloc_core::ml::sensor_height_problem(v) {
+        Some(m) => Err(m),
+        None => Ok(v),
     }
 }
 

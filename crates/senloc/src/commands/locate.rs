@@ -447,7 +447,8 @@ pub(crate) fn report_skipped(done: &Located, unattributed_bad_rows: usize) {
     }
     eprintln!("senloc: skipped {total} report(s), each counted in its sensor's n_skipped:");
     for (message, n, sensors) in &by_reason {
-        eprintln!("senloc:   {n} of {sensors} sensor(s): {message}");
+        // The count is of reports, the second of the sensors they came from.
+        eprintln!("senloc:   {n} report(s), from {sensors} sensor(s): {message}");
     }
     if more > 0 {
         eprintln!(

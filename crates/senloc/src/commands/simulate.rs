@@ -141,32 +141,88 @@ impl FixPlan {
 }
 
 /// What `write_geodetic` needs planned before anything is written: the fix times, the
-/// NMEA file of each target, and the epoch checked against every time.
+/// fixes themselves (checked against the readers), and the NMEA file of each target.
 #[derive(Debug, Clone)]
 pub(crate) struct GeoPlan {
     pub fixes: FixPlan,
+    /// Per track, its name and its fixes on the earth.
+    pub tracks: Vec<(String, Vec<GeoFix>)>,
     /// Per track, the NMEA file's name (in `--out`).
     pub nmea: Vec<String>,
 }
 
-/// Plans the geodetic files of `sim` with at most `max_fixes` fixes; refuses (as bad
-/// input, before anything is written) a plan that cannot be kept.
+/// Plans the geodetic files of `sim` placed by `frame` with at most `max_fixes` fixes, and
+/// checks every fix and report time by the readers' own rules
+/// ([`senloc_io::gpswrite::fix_problem`], [`senloc_io::time::rfc3339_problem`]): a plan
+/// whose files `locate` would refuse is refused here, as bad input naming the option, before
+/// anything is written.
 pub(crate) fn plan_geodetic(
     sim: &Simulation,
+    frame: &LocalFrame,
     epoch: UtcTime,
     max_fixes: u64,
 ) -> Result<GeoPlan, Failure> {
     let spans: Vec<(f64, f64)> = sim.tracks.iter().map(|(_, t)| t.span()).collect();
     let fixes =
         FixPlan::new(&spans, max_fixes).map_err(|e| Failure::Data(anyhow!("--geodetic: {e}")))?;
-    for (t0, t1) in spans {
-        for t in [t0, t1] {
-            if senloc_io::time::add_seconds(epoch, t).is_none() {
-                return Err(Failure::Data(anyhow!(
-                    "--epoch plus {} s (a track's end) is out of range",
+    let at = |t: f64| {
+        senloc_io::time::add_seconds(epoch, t).ok_or_else(|| {
+            Failure::Data(anyhow!(
+                "--epoch plus {} s (a time of the simulation) is out of range",
+                senloc_core::fmt::number(t)
+            ))
+        })
+    };
+    // Which option moves what the readers refuse.
+    let refuse = |field: &str, m: String, name: &str| {
+        let flag = if field == "alt" {
+            format!("--ground-alt {}", senloc_core::fmt::number(frame.origin_h))
+        } else if field == "time" {
+            format!("--epoch {}", senloc_io::time::format_utc(epoch))
+        } else {
+            "--geodetic".to_string()
+        };
+        Failure::Data(anyhow!(
+            "{flag}: {name} would be written so that locate refuses it ({m}); nothing was \
+             written"
+        ))
+    };
+    let mut tracks = Vec::with_capacity(sim.tracks.len());
+    for ((id, track), times) in sim.tracks.iter().zip(&fixes.times) {
+        let mut out = Vec::with_capacity(times.len());
+        for &t in times {
+            let [x, y, z] = track.position(t);
+            let (lat, lon) = frame.ground_to_geodetic(x, y);
+            let fix = GeoFix {
+                time: at(t)?,
+                lat,
+                lon,
+                alt: Some(frame.origin_h + z),
+            };
+            if let Some((field, m)) = senloc_io::gpswrite::fix_problem(&fix) {
+                let what = format!(
+                    "target {}'s fix at {} s",
+                    senloc_io::error::show_value(id),
                     senloc_core::fmt::number(t)
-                )));
+                );
+                return Err(refuse(field, m, &what));
             }
+            out.push(fix);
+        }
+        tracks.push((id.clone(), out));
+    }
+    // The reports' times, in RFC 3339 in reports-utc.csv: the first and the last suffice,
+    // the rule being a range of years.
+    let (lo, hi) = sim
+        .reports
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), r| {
+            (a.min(r.time), b.max(r.time))
+        });
+    for t in [lo, hi].into_iter().filter(|t| t.is_finite()) {
+        if let Some(m) = senloc_io::time::rfc3339_problem(at(t)?) {
+            let what = format!("a report at {} s", senloc_core::fmt::number(t));
+            return Err(refuse("time", m, &what));
         }
     }
     let mut names = UniqueNames::default();
@@ -175,7 +231,11 @@ pub(crate) fn plan_geodetic(
         .iter()
         .map(|(id, _)| format!("{}.nmea", names.name(&sanitise(id))))
         .collect();
-    Ok(GeoPlan { fixes, nmea })
+    Ok(GeoPlan {
+        fixes,
+        tracks,
+        nmea,
+    })
 }
 
 /// Writes the simulation placed on the earth: the scenario's ground plane is the ground
@@ -197,31 +257,15 @@ pub(crate) fn write_geodetic(
         let p = dir.join(name);
         senloc_io::files::write_with(&p, |w| fill(w)).other_ctx(format!("writing {}", p.display()))
     };
-    let mut tracks: Vec<(String, Vec<GeoFix>)> = Vec::new();
-    for ((name, track), times) in sim.tracks.iter().zip(&plan.fixes.times) {
-        let mut fixes = Vec::with_capacity(times.len());
-        for &t in times {
-            let [x, y, z] = track.position(t);
-            let (lat, lon) = frame.ground_to_geodetic(x, y);
-            let time = senloc_io::time::add_seconds(epoch, t)
-                .ok_or_else(|| Failure::Data(anyhow!("--epoch plus {t} s is out of range")))?;
-            fixes.push(GeoFix {
-                time,
-                lat,
-                lon,
-                alt: Some(frame.origin_h + z),
-            });
-        }
-        tracks.push((name.clone(), fixes));
-    }
+    let tracks = &plan.tracks;
     put("track.gpx", &mut |w| {
-        senloc_io::gpswrite::write_gpx(w, &tracks)
+        senloc_io::gpswrite::write_gpx(w, tracks)
     })?;
     for ((_, fixes), file) in tracks.iter().zip(&plan.nmea) {
         put(file, &mut |w| senloc_io::gpswrite::write_nmea(w, fixes))?;
     }
     put("track-latlon.csv", &mut |w| {
-        senloc_io::gpswrite::write_geo_track_csv(w, &tracks)
+        senloc_io::gpswrite::write_geo_track_csv(w, tracks)
     })?;
     let rows = report_rows(sim);
     put("reports-utc.csv", &mut |w| {
@@ -300,7 +344,7 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<(), Failure> {
     let sim = senloc_sim::simulate(&scenario, seed)
         .data_ctx(format!("scenario {}", a.scenario.display()))?;
     let geo_plan = match &geodetic {
-        Some((_, epoch)) => Some(plan_geodetic(&sim, *epoch, MAX_GEO_FIXES)?),
+        Some((frame, epoch)) => Some(plan_geodetic(&sim, frame, *epoch, MAX_GEO_FIXES)?),
         None => None,
     };
     write_simulation(&sim, &a.out)?;
@@ -450,7 +494,7 @@ mod tests {
         assert!(t1 - t0 > 5e5, "{t0} {t1}");
         let epoch = senloc_io::time::parse_rfc3339("2024-05-14T09:30:00Z").unwrap();
         let frame = LocalFrame::new(45.07, 7.68, 0.0).unwrap();
-        let plan = plan_geodetic(&sim, epoch, 1000).unwrap();
+        let plan = plan_geodetic(&sim, &frame, epoch, 1000).unwrap();
         assert!(plan.fixes.step > 500.0, "{}", plan.fixes.step);
         let dir = tempfile::tempdir().unwrap();
         write_geodetic(&sim, dir.path(), &frame, epoch, &plan).unwrap();
@@ -517,11 +561,47 @@ mod tests {
         }
         let sim = senloc_sim::simulate(&sc, 1).unwrap();
         let epoch = senloc_io::time::parse_rfc3339("2024-05-14T09:30:00Z").unwrap();
-        let plan = plan_geodetic(&sim, epoch, MAX_GEO_FIXES).unwrap();
+        let frame = LocalFrame::new(45.07, 7.68, 0.0).unwrap();
+        let plan = plan_geodetic(&sim, &frame, epoch, MAX_GEO_FIXES).unwrap();
         assert_eq!(
             plan.nmea,
             ["T1.nmea", "a_b.nmea", "a_b-2.nmea", "A_b-3.nmea"]
         );
+    }
+
+    #[test]
+    fn files_locate_would_refuse_are_not_written() {
+        let dir = tempfile::tempdir().unwrap();
+        let scenario = dir.path().join("a.toml");
+        std::fs::write(&scenario, APPENDIX_A).unwrap();
+        let out = dir.path().join("out");
+        for (epoch, alt, flag, why) in [
+            // Past year 9999: no RFC 3339 time (the tester's case).
+            ("9999-12-31T23:59:59Z", 0.0, "--epoch", "outside the years 0 to 9999"),
+            // NMEA's two-digit year would read 2100 as 2000.
+            ("2100-01-01T00:00:00Z", 0.0, "--epoch", "outside the years 1980 to 2079"),
+            ("1975-01-01T00:00:00Z", 0.0, "--epoch", "outside the years 1980 to 2079"),
+            ("2024-05-14T09:30:00Z", 1e300, "--ground-alt", "outside -1000 to 100000 m"),
+            ("2024-05-14T09:30:00Z", -5000.0, "--ground-alt", "outside -1000 to 100000 m"),
+        ] {
+            let mut a = args(&scenario, &out, true);
+            a.epoch = epoch.into();
+            a.ground_alt = alt;
+            let e = run(&a).unwrap_err();
+            assert_eq!(e.code(), 2, "{epoch} {alt}");
+            let m = e.message();
+            assert!(m.starts_with(flag) && m.contains(why), "{m}");
+            assert!(!out.exists(), "{epoch} {alt}: something was written");
+        }
+        // The extremes the readers take are written, and read back.
+        let mut a = args(&scenario, &out, true);
+        a.epoch = "2079-12-31T23:50:00Z".into();
+        a.ground_alt = 99_000.0;
+        run(&a).unwrap();
+        for f in ["track.gpx", "T1.nmea", "track-latlon.csv"] {
+            senloc_io::read_track_file(&out.join(f), None).unwrap();
+        }
+        senloc_io::read_reports_timed(&out.join("reports-utc.csv")).unwrap();
     }
 
     #[test]

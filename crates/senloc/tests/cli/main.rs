@@ -5,6 +5,7 @@
 mod cli;
 mod field_data;
 mod fix_cli;
+mod formats_cli;
 mod geo_cli;
 mod plan_cli;
 mod plot_cli;
