@@ -346,7 +346,8 @@ pub fn located_table(done: &Located) -> String {
     if !notes.is_empty() {
         out.push('\n');
         for (k, n) in notes.iter().enumerate() {
-            out.push_str(&format!("[{}] {n}\n", k + 1));
+            // Shown like the table's cells: an id's control characters escaped.
+            out.push_str(&format!("[{}] {}\n", k + 1, senloc_io::error::visible(n)));
         }
     }
     out

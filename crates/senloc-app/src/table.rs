@@ -26,9 +26,16 @@ impl TextTable {
         }
     }
 
-    /// Adds a row; missing cells are blank, extra ones dropped.
+    /// Adds a row; missing cells are blank, extra ones dropped. A control character in a
+    /// cell (an id from a file may hold an ANSI escape) is shown as its escape, `\u{1b}`
+    /// ([`senloc_io::error::visible`]), never sent to the terminal.
     pub fn push(&mut self, mut row: Vec<String>) {
         row.resize(self.headers.len(), String::new());
+        for c in &mut row {
+            if let std::borrow::Cow::Owned(v) = senloc_io::error::visible(c) {
+                *c = v;
+            }
+        }
         self.rows.push(row);
     }
 
@@ -133,6 +140,17 @@ mod tests {
              long-id  -1234.5\n"
         );
         assert_eq!(t.len(), 2);
+    }
+
+    #[test]
+    fn control_characters_are_shown_not_sent() {
+        let mut t = TextTable::new(&[("id", Align::Left), ("n", Align::Right)]);
+        t.push(vec!["a\u{1b}[31mred\u{1}".into(), "1".into()]);
+        t.push(vec!["tab\there".into(), "22".into()]);
+        let r = t.render();
+        assert!(!r.chars().any(|c| c.is_control() && c != '\n'), "{r:?}");
+        assert!(r.contains("a\\u{1b}[31mred\\u{1}   1\n"), "{r}");
+        assert!(r.contains(&format!("tab\\there{}22\n", " ".repeat(12))), "{r}");
     }
 
     #[test]

@@ -395,18 +395,7 @@ fn fmt_dof(d: f64) -> String {
     }
 }
 
-/// The 99.9% quantile of chi-square with `d` degrees of freedom: exact for 1 to 4,
-/// Wilson and Hilferty's cube-root normal form above (within 1% there).
-pub fn chi2_999(d: f64) -> f64 {
-    const EXACT: [f64; 4] = [10.828, 13.816, 16.266, 18.467];
-    let k = d.round();
-    if (1.0..=4.0).contains(&k) && (d - k).abs() < 1e-9 {
-        return EXACT[k as usize - 1];
-    }
-    let z = 3.090_232; // the standard normal's 99.9% point
-    let a = 2.0 / (9.0 * d);
-    d * (1.0 - a + z * a.sqrt()).powi(3)
-}
+pub use crate::reliability::chi2_999;
 
 /// A length in words: metres below 10 km, kilometres above, 3 significant digits.
 pub fn fmt_length(m: f64) -> String {
@@ -1252,7 +1241,7 @@ fn finish(
                 .map(|(r, w)| w * pseudo_sq(*r))
                 .sum();
             let chi2 = ss / (sg * sg);
-            if chi2 > chi2_999(dof) {
+            if crate::reliability::noise_contradicted(chi2, dof) {
                 unreliable.push(Unreliable::ResidualsTooLarge {
                     rms_deg: (ss / n_used as f64).sqrt().to_degrees(),
                     sigma_deg: sg.to_degrees(),

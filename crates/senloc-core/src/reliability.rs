@@ -18,6 +18,29 @@ pub const MIN_NOISE_DOF: usize = 3;
 /// unreliable: the triplets then disagree on the bias by more than a right angle's third.
 pub const MAX_BIAS_SPREAD_DEG: f64 = 30.0;
 
+/// The 99.9% quantile of chi-square with `d` degrees of freedom: exact for 1 to 4,
+/// Wilson and Hilferty's cube-root normal form above (within 1% there).
+pub fn chi2_999(d: f64) -> f64 {
+    const EXACT: [f64; 4] = [10.828, 13.816, 16.266, 18.467];
+    let k = d.round();
+    if (1.0..=4.0).contains(&k) && (d - k).abs() < 1e-9 {
+        return EXACT[k as usize - 1];
+    }
+    let z = 3.090_232; // the standard normal's 99.9% point
+    let a = 2.0 / (9.0 * d);
+    d * (1.0 - a + z * a.sqrt()).powi(3)
+}
+
+/// The one rule for a noise that was given, not estimated (both locators, `fix` and
+/// `locate`): the residuals contradict it when their chi-square against it (the sum of
+/// the squared residuals, each over its given standard deviation) passes its 99.9% point on
+/// `dof` degrees of freedom. Under the given noise that happens once in a thousand
+/// answers; past it the ellipses drawn from that noise are too small for the errors.
+/// Fewer than one degree of freedom tests nothing.
+pub fn noise_contradicted(chi2: f64, dof: f64) -> bool {
+    dof >= 1.0 && (chi2 > chi2_999(dof) || chi2.is_nan())
+}
+
 /// Why an answer is unreliable.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Unreliable {
@@ -41,6 +64,14 @@ pub enum Unreliable {
     NotConverged,
     /// The classic locator's triplets disagree on the bias.
     BiasSpread { spread_deg: f64 },
+    /// The bearing noise was given (a sigma, a K1), and the residuals contradict it
+    /// ([`noise_contradicted`]): `rms_deg` against the rms `sigma_deg` given.
+    NoiseContradicted {
+        rms_deg: f64,
+        sigma_deg: f64,
+        chi2: f64,
+        dof: usize,
+    },
 }
 
 impl Unreliable {
@@ -49,6 +80,7 @@ impl Unreliable {
         match self {
             Unreliable::NoNoiseDof { .. } | Unreliable::FewNoiseDof { .. } => Some(Hint::GiveSigma),
             Unreliable::BiasSd { .. } => Some(Hint::BiasPrior),
+            Unreliable::NoiseContradicted { .. } => Some(Hint::EstimateSigma),
             _ => None,
         }
     }
@@ -95,6 +127,22 @@ impl fmt::Display for Unreliable {
             Unreliable::NotConverged => write!(
                 f,
                 "the solver did not converge: the answer is where it stopped"
+            ),
+            Unreliable::NoiseContradicted {
+                rms_deg,
+                sigma_deg,
+                chi2,
+                dof,
+            } => write!(
+                f,
+                "the residuals contradict the bearing noise given: they are {} degrees rms \
+                 against {} degrees (chi-square {} on {dof} degrees of freedom, beyond its \
+                 99.9% point), so the ellipse drawn from that noise is too small for the \
+                 errors; let the noise be estimated from the residuals, or check the track, \
+                 the clock and the sound speed",
+                crate::fmt::degrees(*rms_deg),
+                crate::fmt::degrees(*sigma_deg),
+                crate::fmt::rounded(*chi2, 1)
             ),
             Unreliable::BiasSpread { spread_deg } => write!(
                 f,

@@ -33,15 +33,13 @@ pub enum Hint {
     GiveSigma,
     /// Give the clock offset, measured, instead of estimating it.
     GiveClock,
+    /// Let the bearing noise be estimated from the residuals instead of giving it.
+    EstimateSigma,
 }
 
 /// How many standard deviations a least-squares residual may reach before the bearing is
 /// called wild: under Gaussian noise one report in 16,000 goes beyond 4.
 pub const WILD_BEARING_SD: f64 = 4.0;
-
-/// The rms residual, as a multiple of the noise the reports give, above which the fit is
-/// said to be far worse than the noise.
-pub const RMS_ABOVE_SIGMA: f64 = 3.0;
 
 /// The classic locator's spread of triplet biases (eq. 9, degrees) above which it warns.
 pub const BIAS_SPREAD_WARN_DEG: f64 = 10.0;
@@ -75,8 +73,6 @@ pub enum Warning {
     },
     /// Under least squares, residuals beyond [`WILD_BEARING_SD`] standard deviations.
     WildBearings { n: usize, of: usize, worst_sd: f64 },
-    /// The rms residual is far above the noise the reports give.
-    RmsAboveSigma { rms_deg: f64, sigma_deg: f64 },
     /// The classic locator's triplet biases disagree (eq. 9's spread).
     BiasSpread { spread_deg: f64 },
     /// The clock offset is barely told from the position: one straight leg at one speed
@@ -95,7 +91,6 @@ impl Warning {
             Warning::Outliers { .. } => Some(Hint::Residuals),
             Warning::GivenBiasRejected { .. } => Some(Hint::TrustBias),
             Warning::WildBearings { .. } => Some(Hint::RobustLoss),
-            Warning::RmsAboveSigma { .. } => Some(Hint::Residuals),
             Warning::ClockConfounded { .. } | Warning::ClockNotIdentifiable { .. } => {
                 Some(Hint::GiveClock)
             }
@@ -172,15 +167,6 @@ impl fmt::Display for Warning {
                 "{n} of {of} bearings lie more than {WILD_BEARING_SD} standard deviations \
                  from the fit (the worst {worst_sd:.0}): wild bearings pull a least-squares \
                  answer; a robust loss resists them"
-            ),
-            Warning::RmsAboveSigma { rms_deg, sigma_deg } => write!(
-                f,
-                "the rms residual, {} degrees, is {:.0} times the {} degrees the reports \
-                 give as their noise: the reports' sigma is too small, or the model does not \
-                 fit (a wrong track, clock or sound speed)",
-                crate::fmt::degrees(*rms_deg),
-                rms_deg / sigma_deg,
-                crate::fmt::degrees(*sigma_deg)
             ),
             Warning::ClockConfounded { inflation, sd_s } => write!(
                 f,

@@ -96,7 +96,7 @@ pub fn show_value(value: &str) -> String {
     let mut out = String::with_capacity(kept + 24);
     out.push('\'');
     for c in value.chars().take(kept) {
-        if c.is_control() {
+        if hidden(c) {
             out.extend(c.escape_default());
         } else {
             out.push(c);
@@ -108,6 +108,39 @@ pub fn show_value(value: &str) -> String {
         out.push('\'');
     }
     out
+}
+
+/// Whether a character is shown escaped: a control character (C0, DEL, C1), which would
+/// move a terminal's cursor, colour its text or end a line, and which XML 1.0 cannot carry
+/// (most C0 controls not even as a reference); and U+FFFE and U+FFFF, which XML cannot
+/// carry either.
+fn hidden(c: char) -> bool {
+    c.is_control() || c == '\u{fffe}' || c == '\u{ffff}'
+}
+
+/// Text from a file as a terminal table, a KML document or a GPX name shows it: each
+/// control character (and U+FFFE, U+FFFF) replaced by its Rust escape as visible text, `\t`,
+/// `\u{1b}`; everything else as it is. An id that holds `\u{1b}` as text looks the same
+/// there: these outputs are for reading, and JSON and CSV keep every id exactly.
+///
+/// ```
+/// use senloc_io::error::visible;
+/// assert_eq!(visible("DR100"), "DR100");
+/// assert_eq!(visible("a\u{1b}[31mb\u{1}"), "a\\u{1b}[31mb\\u{1}");
+/// ```
+pub fn visible(text: &str) -> std::borrow::Cow<'_, str> {
+    if !text.chars().any(hidden) {
+        return std::borrow::Cow::Borrowed(text);
+    }
+    let mut out = String::with_capacity(text.len() + 8);
+    for c in text.chars() {
+        if hidden(c) {
+            out.extend(c.escape_default());
+        } else {
+            out.push(c);
+        }
+    }
+    std::borrow::Cow::Owned(out)
 }
 
 /// A number as a message shows it: as Rust prints it (the shortest text that reads back

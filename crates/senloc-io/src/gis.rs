@@ -429,8 +429,18 @@ pub fn write_geojson<W: Write>(w: W, g: &GisInput<'_>) -> io::Result<()> {
 fn text_element(name: &str, content: String) -> kml::types::Element {
     kml::types::Element {
         name: name.into(),
-        content: Some(content),
+        content: Some(xml_text(content)),
         ..Default::default()
+    }
+}
+
+/// Text as a KML document can carry it: XML 1.0 has no place for most control characters,
+/// not even as character references, so each is written as its visible escape (`\u{1b}`,
+/// [`crate::error::visible`]); the kml crate escapes `&`, `<` and `>`.
+fn xml_text(s: String) -> String {
+    match crate::error::visible(&s) {
+        std::borrow::Cow::Borrowed(_) => s,
+        std::borrow::Cow::Owned(v) => v,
     }
 }
 
@@ -441,7 +451,7 @@ fn extended_data(p: &JsonObject) -> kml::types::Element {
         .filter(|(_, v)| !v.is_null())
         .map(|(k, v)| kml::types::Element {
             name: "Data".into(),
-            attrs: HashMap::from([("name".to_string(), k.clone())]),
+            attrs: HashMap::from([("name".to_string(), xml_text(k.clone()))]),
             children: vec![text_element(
                 "value",
                 match v {
@@ -473,8 +483,8 @@ fn placemark(
     geometry: kml::types::Geometry,
 ) -> kml::Kml {
     kml::Kml::Placemark(kml::types::Placemark {
-        name: Some(name),
-        description,
+        name: Some(xml_text(name)),
+        description: description.map(xml_text),
         geometry: Some(geometry),
         children: vec![extended_data(p)],
         ..Default::default()
@@ -542,8 +552,8 @@ pub fn write_layers_kml<W: Write>(mut w: W, g: &GisLayers<'_>) -> io::Result<()>
     }
     for (name, description) in g.unplaced {
         elements.push(kml::Kml::Placemark(kml::types::Placemark {
-            name: Some(name.clone()),
-            description: Some(description.clone()),
+            name: Some(xml_text(name.clone())),
+            description: Some(xml_text(description.clone())),
             ..Default::default()
         }));
     }

@@ -51,8 +51,11 @@ pub struct GeoTruthRow {
     pub bias_deg: f64,
 }
 
+/// Text as XML carries it: its markup escaped, its control characters shown
+/// ([`crate::error::visible`]: XML 1.0 cannot carry most of them at all).
 fn escape(s: &str) -> String {
-    s.replace('&', "&amp;")
+    crate::error::visible(s)
+        .replace('&', "&amp;")
         .replace('<', "&lt;")
         .replace('>', "&gt;")
         .replace('"', "&quot;")

@@ -385,6 +385,18 @@ mod tests {
     }
 
     #[test]
+    fn a_time_is_writable_where_the_reader_takes_it_back() {
+        let last = utc("9999-12-31T23:59:59.999Z");
+        assert_eq!(rfc3339_problem(last), None);
+        assert_eq!(parse_rfc3339(&format_utc(last)), Ok(last));
+        let beyond = add_seconds(last, 1.0).unwrap();
+        let m = rfc3339_problem(beyond).unwrap();
+        assert!(m.contains("year 10000, outside the years 0 to 9999"), "{m}");
+        // What the writer would make of it the reader refuses.
+        assert!(parse_rfc3339(&format_utc(beyond)).is_err());
+    }
+
+    #[test]
     fn gpx_times_without_offset_are_utc() {
         assert_eq!(
             parse_gpx_time("2024-05-14T09:30:07"),

@@ -46,6 +46,7 @@ pub fn station_hint(h: senloc_core::warning::Hint) -> Option<String> {
             Hint::TrustBias => return None,
             Hint::RobustLoss => "PUT /v1/config with loss huber or andrews",
             Hint::GiveSigma => "a sigma in each report gives the noise",
+            Hint::EstimateSigma => "reports without a sigma let the noise be estimated",
             Hint::GiveClock => {
                 "correct the sensor's report times by its measured clock offset before \
                  posting them"

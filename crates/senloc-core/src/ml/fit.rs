@@ -18,7 +18,7 @@ use crate::error::CoreError;
 use crate::reliability::assess;
 use crate::report::SensorData;
 use crate::track::{Track, Trajectory};
-use crate::warning::{RMS_ABOVE_SIGMA, WILD_BEARING_SD, Warning};
+use crate::warning::{WILD_BEARING_SD, Warning};
 
 /// [`super::locate_ml`] without the test of a given bias.
 pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
@@ -64,15 +64,6 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
     if opts.loss == Loss::L2 && n > prob.np {
         warnings.extend(wild_bearings(&prob, &run.e, sigma, &cov.cov));
     }
-    if prob.sigma_known && n > prob.np {
-        let given = (prob.reps.iter().map(|r| r.noise().powi(2)).sum::<f64>() / n as f64).sqrt();
-        if rms > RMS_ABOVE_SIGMA * given {
-            warnings.push(Warning::RmsAboveSigma {
-                rms_deg: rms.to_degrees(),
-                sigma_deg: given.to_degrees(),
-            });
-        }
-    }
     let n_extrap = prob
         .reps
         .iter()
@@ -107,7 +98,7 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
         ],
         ellipse_k2(!prob.sigma_known, prob.dof()),
     );
-    let unreliable = assess(
+    let mut unreliable = assess(
         n,
         prob.np,
         !prob.sigma_known,
@@ -116,6 +107,9 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
         closest,
         run.termination.converged(),
     );
+    if prob.sigma_known {
+        unreliable.extend(known_noise_test(&prob, &run.e, &residuals, opts.loss));
+    }
     // The public covariance is (x, y, bias); the clock's variance beside it.
     let mut cov3 = [[0.0; 3]; 3];
     let slots = [Some(0), Some(1), prob.bias_slot];
@@ -153,6 +147,38 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
         closest_range_m: closest,
         emission_times: run.e.tau.clone(),
         n_reports: n,
+    })
+}
+
+/// A given noise against the residuals ([`crate::reliability::noise_contradicted`]): each
+/// residual over the standard deviation its report was given (its sigma, or K1 / SNR, with
+/// the bins' width^2/12 and its weight), over the reports the loss kept (a robust loss's
+/// rejected reports are not counted: rejecting them is what it was asked to do).
+fn known_noise_test(
+    prob: &Problem<'_>,
+    e: &super::problem::Eval,
+    residuals: &[super::solution::ReportResidual],
+    loss: Loss,
+) -> Option<crate::reliability::Unreliable> {
+    let (mut chi2, mut ss, mut s2, mut used) = (0.0, 0.0, 0.0, 0usize);
+    for (i, rep) in prob.reps.iter().enumerate() {
+        if loss != Loss::L2 && residuals[i].outlier {
+            continue;
+        }
+        let sd = prob.sd(i, 1.0);
+        chi2 += (e.r[i] / sd).powi(2);
+        ss += e.r[i] * e.r[i];
+        s2 += rep.noise().powi(2);
+        used += 1;
+    }
+    let dof = used.saturating_sub(prob.np);
+    crate::reliability::noise_contradicted(chi2, dof as f64).then(|| {
+        crate::reliability::Unreliable::NoiseContradicted {
+            rms_deg: (ss / used as f64).sqrt().to_degrees(),
+            sigma_deg: (s2 / used as f64).sqrt().to_degrees(),
+            chi2,
+            dof,
+        }
     })
 }
 

@@ -220,3 +220,89 @@ fn snr_weights_reach_the_heteroscedastic_bound_and_equal_weights_do_not() {
         k1 * k1
     );
 }
+
+/// Whether the truth lies inside the answer's 95% ellipse: `d' C^-1 d <= k2`.
+fn covers(s: &senloc_core::ml::MlSolution, x: f64, y: f64) -> bool {
+    let c = s.cov;
+    let det = c[0][0] * c[1][1] - c[0][1] * c[1][0];
+    let (dx, dy) = (s.x - x, s.y - y);
+    let q = (c[1][1] * dx * dx - 2.0 * c[0][1] * dx * dy + c[0][0] * dy * dy) / det;
+    q <= s.ellipse_k2()
+}
+
+/// A K1 given (`--k1`) is tested against the residuals by the one rule of a given noise
+/// (`senloc_core::reliability::noise_contradicted`, fix's too): the right K1 leaves the
+/// sensors located with ellipses that hold the truth about 95% of the time; a K1 100 times
+/// too small (ellipses of centimetres for errors of metres) makes every sensor unreliable,
+/// with the reason and the hint to let the noise be estimated.
+#[test]
+fn a_given_k1_the_residuals_contradict_makes_a_sensor_unreliable() {
+    use senloc_core::reliability::Unreliable;
+    use senloc_core::warning::Hint;
+    const N: u64 = 200;
+    let sc = scenario();
+    let k1 = sc.noise.k1();
+    let runs: Vec<Vec<(bool, bool, bool)>> = (0..N)
+        .into_par_iter()
+        .map(|k| {
+            let sim = simulate(&sc, SEED + 7_000 + k).unwrap();
+            let tracks: Vec<(String, Track)> = sim.locator_tracks();
+            let opts = |k1: f64| MlOptions {
+                sound_speed: sim.locator.sound_speed,
+                k1: Some(k1),
+                ..MlOptions::default()
+            };
+            sim.all_sensor_data(&tracks)
+                .iter()
+                .zip(&sim.truth)
+                .map(|(data, t)| {
+                    let right = locate_ml(data, &opts(k1)).unwrap();
+                    let small = locate_ml(data, &opts(k1 / 100.0)).unwrap();
+                    let flagged = |s: &senloc_core::ml::MlSolution| {
+                        s.unreliable
+                            .iter()
+                            .any(|u| matches!(u, Unreliable::NoiseContradicted { .. }))
+                    };
+                    // Too small a K1: the reason, its numbers and its hint.
+                    let u = small
+                        .unreliable
+                        .iter()
+                        .find(|u| matches!(u, Unreliable::NoiseContradicted { .. }))
+                        .unwrap_or_else(|| panic!("{}: {:?}", t.sensor, small.unreliable));
+                    let Unreliable::NoiseContradicted {
+                        rms_deg,
+                        sigma_deg,
+                        dof,
+                        ..
+                    } = u
+                    else {
+                        unreachable!()
+                    };
+                    assert!(rms_deg / sigma_deg > 30.0, "{u}");
+                    assert_eq!(*dof, small.n_reports - 3);
+                    assert_eq!(u.hint(), Some(Hint::EstimateSigma));
+                    assert!(u.to_string().contains("let the noise be estimated"), "{u}");
+                    (flagged(&right), right.unreliable.is_empty(), covers(&right, t.x, t.y))
+                })
+                .collect()
+        })
+        .collect();
+    let all: Vec<&(bool, bool, bool)> = runs.iter().flatten().collect();
+    let n = all.len() as f64;
+    let false_alarms = all.iter().filter(|r| r.0).count();
+    let clean = all.iter().filter(|r| r.1).count() as f64 / n;
+    let coverage = all.iter().filter(|r| r.2).count() as f64 / n;
+    eprintln!(
+        "{} answers with the right K1: {false_alarms} said contradicted, {:.1}% clean, 95% \
+         ellipses cover {:.1}%",
+        all.len(),
+        100.0 * clean,
+        100.0 * coverage
+    );
+    // Under the right noise the test fires once in a thousand answers: of 600, more than 4
+    // would happen with probability below 0.2%.
+    assert!(false_alarms <= 4, "{false_alarms}");
+    assert!(clean > 0.95, "{clean}");
+    // Coverage: 95% with a binomial standard error of 0.9% at 600 answers.
+    assert!((0.92..=0.98).contains(&coverage), "{coverage}");
+}

@@ -55,8 +55,9 @@ pub(crate) struct InputArgs {
     /// reports in seconds beside a GPS track.
     #[arg(long, value_parser = parse_epoch)]
     pub time_epoch: Option<UtcTime>,
-    /// The UTC offset (e.g. +02:00, -05:30, Z) of RFC 3339 times that give none, in the
-    /// reports and CSV tracks (GPX times without one are UTC, as the GPX schema says).
+    /// The UTC offset of RFC 3339 times that give none, in the reports and CSV tracks (GPX
+    /// times without one are UTC, as the GPX schema says): +HH:MM or -HH:MM, the hour 00 to
+    /// 23 and the minute 00 to 59 (RFC 3339's time-numoffset, as inside the times), or Z.
     #[arg(long, allow_hyphen_values = true, value_parser = senloc_io::time::parse_zone)]
     pub time_zone: Option<senloc_io::time::Zone>,
     /// The longest gap (s) between track fixes the track is trusted across (default 10 for

@@ -296,6 +296,10 @@ pub(crate) fn cli_hint(h: Hint) -> Option<String> {
             Hint::GiveBias => "--bias DEG gives it",
             Hint::RobustLoss => "--loss huber or --loss andrews",
             Hint::GiveSigma => "--sigma DEG, or a sigma column, gives the noise",
+            Hint::EstimateSigma => {
+                "leaving out --sigma and --k1 (and the reports' sigma column) has the noise \
+                 estimated"
+            }
             Hint::GiveClock => {
                 "--time-offset -S corrects a clock measured S seconds late (clock_offset_s = S)"
             }

@@ -201,7 +201,7 @@ pub(crate) fn plan_geodetic(
             };
             if let Some((field, m)) = senloc_io::gpswrite::fix_problem(&fix) {
                 let what = format!(
-                    "target {}'s fix at {} s",
+                    "the fix of target {} at {} s",
                     senloc_io::error::show_value(id),
                     senloc_core::fmt::number(t)
                 );
@@ -577,7 +577,7 @@ mod tests {
         let out = dir.path().join("out");
         for (epoch, alt, flag, why) in [
             // Past year 9999: no RFC 3339 time (the tester's case).
-            ("9999-12-31T23:59:59Z", 0.0, "--epoch", "outside the years 0 to 9999"),
+            ("9999-12-31T23:59:59Z", 0.0, "--epoch", "outside the years"),
             // NMEA's two-digit year would read 2100 as 2000.
             ("2100-01-01T00:00:00Z", 0.0, "--epoch", "outside the years 1980 to 2079"),
             ("1975-01-01T00:00:00Z", 0.0, "--epoch", "outside the years 1980 to 2079"),
