@@ -150,7 +150,10 @@ mod tests {
         let r = t.render();
         assert!(!r.chars().any(|c| c.is_control() && c != '\n'), "{r:?}");
         assert!(r.contains("a\\u{1b}[31mred\\u{1}   1\n"), "{r}");
-        assert!(r.contains(&format!("tab\\there{}22\n", " ".repeat(12))), "{r}");
+        assert!(
+            r.contains(&format!("tab\\there{}22\n", " ".repeat(12))),
+            "{r}"
+        );
     }
 
     #[test]

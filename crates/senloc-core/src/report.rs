@@ -119,9 +119,17 @@ mod tests {
              unknowns)"
         );
         let e = check_geometry(&points[..2], &bearings[..2], &["the clock offset"]).unwrap_err();
-        assert!(e.to_string().contains("at least 3 are needed (x, y and the clock offset: 3 unknowns)"), "{e}");
+        assert!(
+            e.to_string()
+                .contains("at least 3 are needed (x, y and the clock offset: 3 unknowns)"),
+            "{e}"
+        );
         let e = check_geometry(&points[..1], &bearings[..1], &[]).unwrap_err();
-        assert!(e.to_string().contains("at least 2 are needed (two bearing lines fix a point)"), "{e}");
+        assert!(
+            e.to_string()
+                .contains("at least 2 are needed (two bearing lines fix a point)"),
+            "{e}"
+        );
         assert!(check_geometry(&points, &bearings, &["the bias"]).is_ok());
     }
 }

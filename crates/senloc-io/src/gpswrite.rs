@@ -11,8 +11,8 @@ use chrono::{Datelike, Timelike};
 
 use crate::reports::ReportRow;
 use crate::time::{UtcTime, add_seconds, format_utc};
-use crate::write::cell;
 use crate::track::nmea::with_checksum;
+use crate::write::cell;
 
 /// One GPS fix.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -86,7 +86,9 @@ pub fn parse_zone(text: &str) -> Result<Zone, String> {
         _ => return Err(bad("it starts with neither + nor -")),
     };
     let two = |i: usize| match (b.get(i), b.get(i + 1)) {
-        (Some(x @ b'0'..=b'9'), Some(y @ b'0'..=b'9')) => Some(i32::from((x - b'0') * 10 + (y - b'0'))),
+        (Some(x @ b'0'..=b'9'), Some(y @ b'0'..=b'9')) => {
+            Some(i32::from((x - b'0') * 10 + (y - b'0')))
+        }
         _ => None,
     };
     let (Some(h), Some(b':'), Some(m), 6) = (two(1), b.get(3), two(4), b.len()) else {
@@ -316,11 +318,27 @@ mod tests {
         // A second sign, one digit, no colon, a name, the bounds passed: none is an offset
         // (the old parser read "+-1:00" and "-+1:00" as -01:00, "+-0:30" as +00:30).
         for bad in [
-            "+-1:00", "-+1:00", "+-0:30", "+1:00", "+01:0", "+0100", "+01", "+24:00",
-            "+01:60", "UTC", "01:00", "+01:00:00", "+\u{2212}01:00", "\u{2212}01:00", "",
+            "+-1:00",
+            "-+1:00",
+            "+-0:30",
+            "+1:00",
+            "+01:0",
+            "+0100",
+            "+01",
+            "+24:00",
+            "+01:60",
+            "UTC",
+            "01:00",
+            "+01:00:00",
+            "+\u{2212}01:00",
+            "\u{2212}01:00",
+            "",
         ] {
             let e = parse_zone(bad).unwrap_err();
-            assert!(e.contains("is no UTC offset") && e.contains("+HH:MM"), "{bad}: {e}");
+            assert!(
+                e.contains("is no UTC offset") && e.contains("+HH:MM"),
+                "{bad}: {e}"
+            );
         }
         // The same rule inside a timestamp.
         assert_eq!(

@@ -544,6 +544,18 @@ pub fn cell(text: &str) -> String {
     }
 }
 
+/// A text field of a CSV line written by hand, not through the csv crate: [`cell`]'s quote
+/// against formulas, then RFC 4180's double quotes where the text holds a comma, a quote or
+/// a line end.
+pub fn csv_text(text: &str) -> String {
+    let c = cell(text);
+    if c.contains([',', '"', '\n', '\r']) {
+        format!("\"{}\"", c.replace('"', "\"\""))
+    } else {
+        c
+    }
+}
+
 /// The text a cell written by [`cell`] held: one leading `'` dropped where what follows it
 /// starts as a formula. A file written by hand reads as before (`-5` is `-5`, `'x` is
 /// `'x`); only a `'` before a formula character, the spreadsheets' own escape, is taken as
@@ -781,8 +793,7 @@ mod tests {
 
     /// Ids a spreadsheet would run, or that look like its escape, and plain ones.
     const HOSTILE_IDS: [&str; 12] = [
-        "=SUM(A1)", "+1", "-5", "@x", "\tTAB", "\rCR", "'=x", "''+y", "'plain", "DR100", "-",
-        "'",
+        "=SUM(A1)", "+1", "-5", "@x", "\tTAB", "\rCR", "'=x", "''+y", "'plain", "DR100", "-", "'",
     ];
 
     #[test]
@@ -790,17 +801,26 @@ mod tests {
         for id in HOSTILE_IDS {
             let quoted = cell(id);
             // Quoted exactly where a spreadsheet would run it, by the one rule.
-            let runs = id.trim_start_matches('\'').starts_with(['=', '+', '-', '@', '\t', '\r']);
-            assert_eq!(quoted.starts_with('\'') && quoted[1..] == *id, runs, "{id:?}");
+            let runs = id
+                .trim_start_matches('\'')
+                .starts_with(['=', '+', '-', '@', '\t', '\r']);
+            assert_eq!(
+                quoted.starts_with('\'') && quoted[1..] == *id,
+                runs,
+                "{id:?}"
+            );
             assert_eq!(uncell(&quoted), id, "{id:?}");
-            assert!(!quoted.starts_with(['=', '+', '-', '@', '\t', '\r']), "{id:?}");
+            assert!(
+                !quoted.starts_with(['=', '+', '-', '@', '\t', '\r']),
+                "{id:?}"
+            );
         }
         // Reports, truth and tracks: written, read back with the same ids (a tab or CR in
         // front is trimmed by the readers, as in any file, so those two are left out).
         let ids: Vec<&str> = HOSTILE_IDS
             .iter()
             .copied()
-            .filter(|i| !i.starts_with(['\t', '\r']) && *i != "'" )
+            .filter(|i| !i.starts_with(['\t', '\r']) && *i != "'")
             .collect();
         let rows: Vec<ReportRow> = ids
             .iter()
@@ -822,7 +842,10 @@ mod tests {
         write_reports_csv(&mut buf, &rows).unwrap();
         let text = String::from_utf8(buf).unwrap();
         // Numbers are never quoted.
-        assert!(text.contains(",-0.5,-0,") || text.contains(",-0.5,0,"), "{text}");
+        assert!(
+            text.contains(",-0.5,-0,") || text.contains(",-0.5,0,"),
+            "{text}"
+        );
         assert!(text.contains(",-1.5,-10,"), "{text}");
         let back = crate::reports::parse_reports(&text, Path::new("r.csv")).unwrap();
         assert_eq!(back.len(), rows.len());
@@ -841,8 +864,8 @@ mod tests {
             .collect();
         let mut buf = Vec::new();
         write_truth_csv(&mut buf, &truth).unwrap();
-        let back = crate::truth::parse_truth(&String::from_utf8(buf).unwrap(), Path::new("t"))
-            .unwrap();
+        let back =
+            crate::truth::parse_truth(&String::from_utf8(buf).unwrap(), Path::new("t")).unwrap();
         assert_eq!(back, truth);
         let res = vec![ResidualRow {
             sensor: "=cmd".into(),
@@ -858,6 +881,10 @@ mod tests {
             String::from_utf8(buf).unwrap().lines().nth(1),
             Some("'=cmd,'-T,-1,-0.5,1,false")
         );
+        // By hand, the same rule and the csv crate's quoting.
+        assert_eq!(csv_text("=a,b"), "\"'=a,b\"");
+        assert_eq!(csv_text("say \"x\""), "\"say \"\"x\"\"\"");
+        assert_eq!(csv_text("DR1"), "DR1");
     }
 
     #[test]

@@ -130,6 +130,14 @@ pub fn parse_track_csv_in(
             }
         };
         let id = row.text("target")?.map(str::to_string);
+        // A bad HDOP does not stop the rows: each is kept, with its error, to count them all.
+        let (hdop, hdop_error) = match row.text("hdop")? {
+            Some(h) => match super::parse_hdop(h) {
+                Ok(v) => (v, None),
+                Err(m) => (None, Some((h.to_string(), row.error("hdop", m)))),
+            },
+            None => (None, None),
+        };
         Ok((
             row.line,
             id,
@@ -137,13 +145,23 @@ pub fn parse_track_csv_in(
                 line: row.line,
                 time,
                 pos,
-                hdop: match row.text("hdop")? {
-                    Some(h) => super::parse_hdop(h).map_err(|m| row.error("hdop", m))?,
-                    None => None,
-                },
+                hdop,
             },
+            hdop_error,
         ))
     })?;
+    // Every bad HDOP of the file, told at once with the first.
+    let mut bad_hdops = super::BadHdops::default();
+    let rows: Vec<_> = rows
+        .into_iter()
+        .map(|(line, id, mut sample, hdop_error)| {
+            if let Some((text, e)) = hdop_error {
+                sample.hdop = bad_hdops.read(&text, line, |_| e);
+            }
+            (line, id, sample)
+        })
+        .collect();
+    bad_hdops.finish()?;
     let mut groups: Vec<Group> = Vec::new();
     let mut by_id: HashMap<Option<String>, usize> = HashMap::new();
     let mut first_kind: Option<(TimeKind, usize)> = None;

@@ -181,7 +181,11 @@ fn number(path: &Path, line: usize, field: &str, text: &str) -> Result<f64, Inpu
 }
 
 /// A finished point as a sample, and whether it has an elevation.
-fn sample(path: &Path, p: &Point) -> Result<(RawSample, bool), InputError> {
+fn sample(
+    path: &Path,
+    p: &Point,
+    bad_hdops: &mut super::BadHdops,
+) -> Result<(RawSample, bool), InputError> {
     let coord = |name: &str, v: &Option<String>| -> Result<f64, InputError> {
         let v = v.as_deref().ok_or_else(|| {
             InputError::at(
@@ -228,12 +232,9 @@ fn sample(path: &Path, p: &Point) -> Result<(RawSample, bool), InputError> {
         }
         None => None,
     };
-    let hdop = match &p.hdop {
-        Some((h, h_line)) => {
-            super::parse_hdop(h).map_err(|m| InputError::at(path, *h_line, "hdop", m))?
-        }
-        None => None,
-    };
+    let hdop = p.hdop.as_ref().and_then(|(h, h_line)| {
+        bad_hdops.read(h, *h_line, |m| InputError::at(path, *h_line, "hdop", m))
+    });
     Ok((
         RawSample {
             line: p.line,
@@ -247,8 +248,13 @@ fn sample(path: &Path, p: &Point) -> Result<(RawSample, bool), InputError> {
 
 /// Adds a finished point to its track: refuses a point that mixes elevations with the
 /// track's other points or comes before the point before it; skips one that repeats it.
-fn add_point(path: &Path, trk: &mut TrackState, p: &Point) -> Result<(), InputError> {
-    let (s, has_ele) = sample(path, p)?;
+fn add_point(
+    path: &Path,
+    trk: &mut TrackState,
+    p: &Point,
+    bad_hdops: &mut super::BadHdops,
+) -> Result<(), InputError> {
+    let (s, has_ele) = sample(path, p, bad_hdops)?;
     match trk.first_ele {
         None => trk.first_ele = Some((has_ele, p.line)),
         Some((had, at)) if had != has_ele => {
@@ -365,6 +371,7 @@ struct Doc<'p> {
     gather: Option<Gathering>,
     finished: Vec<Finished>,
     notes: Vec<String>,
+    bad_hdops: super::BadHdops,
 }
 
 impl Doc<'_> {
@@ -529,7 +536,7 @@ impl Doc<'_> {
         match (tag, depth) {
             (Tag::Trkpt, 4) => {
                 if let (Some(p), Some(t)) = (self.point.take(), self.trk.as_mut()) {
-                    add_point(self.path, t, &p)?;
+                    add_point(self.path, t, &p, &mut self.bad_hdops)?;
                 }
             }
             (Tag::Trk, 2) => {
@@ -626,6 +633,7 @@ pub fn parse_gpx(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>)
         gather: None,
         finished: Vec::new(),
         notes: Vec::new(),
+        bad_hdops: super::BadHdops::default(),
     };
     loop {
         let before = usize::try_from(reader.buffer_position()).unwrap_or(usize::MAX);
@@ -724,6 +732,7 @@ pub fn parse_gpx(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>)
     let Some(root_line) = doc.root_line else {
         return Err(doc.xml_error(1, "the file holds no XML element"));
     };
+    std::mem::take(&mut doc.bad_hdops).finish()?;
 
     let mut notes = Vec::new();
     if doc.wpt + doc.rte > 0 {

@@ -325,6 +325,63 @@ pub(crate) fn parse_hdop(text: &str) -> Result<Option<f64>, String> {
     }
 }
 
+/// Every bad HDOP of a file, found in one pass: the reader keeps going past one (the fix
+/// stays, without an HDOP) and refuses the file at its end with the first, located at its
+/// file, line and field, and the count and lines of all.
+#[derive(Debug, Default)]
+pub(crate) struct BadHdops {
+    first: Option<InputError>,
+    /// The lines of the first few, for the message.
+    lines: Vec<String>,
+    n: usize,
+}
+
+impl BadHdops {
+    /// The HDOP field `text` of the fix at `line`: its value, or `None` with the error kept.
+    pub(crate) fn read(
+        &mut self,
+        text: &str,
+        line: usize,
+        error: impl FnOnce(String) -> InputError,
+    ) -> Option<f64> {
+        match parse_hdop(text) {
+            Ok(h) => h,
+            Err(m) => {
+                self.n += 1;
+                if self.lines.len() < 5 {
+                    self.lines.push(line.to_string());
+                }
+                if self.first.is_none() {
+                    self.first = Some(error(m));
+                }
+                None
+            }
+        }
+    }
+
+    /// The file's verdict: nothing when every HDOP was good.
+    pub(crate) fn finish(self) -> Result<(), InputError> {
+        let Some(mut e) = self.first else {
+            return Ok(());
+        };
+        if self.n > 1 {
+            let lines = self.lines;
+            let more = self.n - lines.len();
+            e.message.push_str(&format!(
+                " ({} bad HDOPs in this file, at lines {}{})",
+                self.n,
+                lines.join(", "),
+                if more > 0 {
+                    format!(" and {more} more")
+                } else {
+                    String::new()
+                }
+            ));
+        }
+        Err(e)
+    }
+}
+
 /// Seconds from `a` to `b`, times of one kind.
 fn interval(a: &TimeValue, b: &TimeValue) -> f64 {
     match (a, b) {
@@ -514,7 +571,11 @@ mod tests {
             for format in [TrackFormat::Gpx, TrackFormat::Nmea, TrackFormat::Csv] {
                 let (text, line) = with_hdop(format, h);
                 let e = parse_track_file(&text, Path::new("f"), Some(format)).unwrap_err();
-                assert_eq!((e.line, e.field.as_deref()), (Some(line), Some("hdop")), "{e}");
+                assert_eq!(
+                    (e.line, e.field.as_deref()),
+                    (Some(line), Some("hdop")),
+                    "{e}"
+                );
                 assert!(e.message.contains(&format!("HDOP '{h}'")), "{e}");
             }
         }
@@ -522,6 +583,42 @@ mod tests {
             assert_eq!(parse_hdop(h), Ok(Some(v)));
         }
         assert_eq!(parse_hdop(""), Ok(None));
+    }
+
+    #[test]
+    fn every_bad_hdop_of_a_file_is_counted_with_the_first() {
+        let gpx = "<gpx version=\"1.1\"><trk><trkseg>\n\
+                   <trkpt lat=\"45\" lon=\"7\"><time>2024-05-14T09:30:00Z</time><hdop>0</hdop></trkpt>\n\
+                   <trkpt lat=\"45.001\" lon=\"7\"><time>2024-05-14T09:30:01Z</time><hdop>1</hdop></trkpt>\n\
+                   <trkpt lat=\"45.002\" lon=\"7\"><time>2024-05-14T09:30:02Z</time><hdop>abc</hdop></trkpt>\n\
+                   </trkseg></trk></gpx>\n";
+        let nmea = [
+            "$GPRMC,093000,A,4500.000,N,00700.000,E,0,0,140524,,",
+            "$GPGGA,093000,4500.000,N,00700.000,E,1,08,0,100,M,0,M,,",
+            "$GPGGA,093001,4500.060,N,00700.000,E,1,08,1.0,100,M,0,M,,",
+            "$GPGGA,093002,4500.120,N,00700.000,E,1,08,abc,100,M,0,M,,",
+        ]
+        .map(nmea::with_checksum)
+        .join("\n");
+        let csv = "time,x,y,hdop\n0,0,0,0\n1,10,0,1\n2,20,0,abc\n";
+        for (format, text, first) in [
+            (TrackFormat::Gpx, gpx.to_string(), 2),
+            (TrackFormat::Nmea, nmea, 2),
+            (TrackFormat::Csv, csv.to_string(), 2),
+        ] {
+            let e = parse_track_file(&text, Path::new("f"), Some(format)).unwrap_err();
+            assert_eq!(
+                (e.line, e.field.as_deref()),
+                (Some(first), Some("hdop")),
+                "{e}"
+            );
+            assert!(e.message.contains("HDOP '0'"), "{e}");
+            assert!(
+                e.message
+                    .ends_with("(2 bad HDOPs in this file, at lines 2, 4)"),
+                "{format:?}: {e}"
+            );
+        }
     }
 
     #[test]

@@ -222,7 +222,11 @@ fn parse_rmc(l: &Line<'_>, f: &[&str]) -> Result<Parsed, InputError> {
     }))
 }
 
-fn parse_gga(l: &Line<'_>, f: &[&str]) -> Result<Parsed, InputError> {
+fn parse_gga(
+    l: &Line<'_>,
+    f: &[&str],
+    bad_hdops: &mut super::BadHdops,
+) -> Result<Parsed, InputError> {
     if f.len() < 10 {
         return Err(l.err(
             "fields",
@@ -267,7 +271,7 @@ fn parse_gga(l: &Line<'_>, f: &[&str]) -> Result<Parsed, InputError> {
         lat: l.angle("latitude", field(f, 2), field(f, 3), 2, 'N', 'S')?,
         lon: l.angle("longitude", field(f, 4), field(f, 5), 3, 'E', 'W')?,
         alt,
-        hdop: super::parse_hdop(field(f, 8)).map_err(|m| l.err("hdop", m))?,
+        hdop: bad_hdops.read(field(f, 8), l.line, |m| l.err("hdop", m)),
     }))
 }
 
@@ -295,6 +299,7 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut fixes = Vec::new();
     let (mut bad_sum, mut no_sum, mut no_fix) = (0usize, 0usize, 0usize);
+    let mut bad_hdops = super::BadHdops::default();
     let mut others: BTreeMap<String, usize> = BTreeMap::new();
     for (i, raw) in text.lines().enumerate() {
         let line = i + 1;
@@ -353,6 +358,7 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
                     kind: "GGA",
                 },
                 &f,
+                &mut bad_hdops,
             )?,
             _ => {
                 *others.entry(short_kind(kind)).or_default() += 1;
@@ -364,6 +370,7 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
             Parsed::NoFix => no_fix += 1,
         }
     }
+    bad_hdops.finish()?;
 
     let mut notes = Vec::new();
     let p = path.display();

@@ -172,8 +172,11 @@ pub fn total_trials(trials: usize) -> u64 {
     TABLE1
         .iter()
         .map(|r| {
-            u64::from(r.is_deterministic())
-                .saturating_add(if r.is_monte_carlo() { trials as u64 } else { 0 })
+            u64::from(r.is_deterministic()).saturating_add(if r.is_monte_carlo() {
+                trials as u64
+            } else {
+                0
+            })
         })
         // Saturating: a count beyond MAX_TRIALS is refused by the run, not by an overflow.
         .fold(0u64, u64::saturating_add)

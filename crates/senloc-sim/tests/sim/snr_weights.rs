@@ -282,7 +282,11 @@ fn a_given_k1_the_residuals_contradict_makes_a_sensor_unreliable() {
                     assert_eq!(*dof, small.n_reports - 3);
                     assert_eq!(u.hint(), Some(Hint::EstimateSigma));
                     assert!(u.to_string().contains("let the noise be estimated"), "{u}");
-                    (flagged(&right), right.unreliable.is_empty(), covers(&right, t.x, t.y))
+                    (
+                        flagged(&right),
+                        right.unreliable.is_empty(),
+                        covers(&right, t.x, t.y),
+                    )
                 })
                 .collect()
         })

@@ -107,17 +107,17 @@ pub(crate) fn run(a: &CrlbArgs) -> Result<(), Failure> {
     for (i, s) in ds.sensors.iter().enumerate() {
         let Some(t) = by_id.get(s.id.as_str()) else {
             eprintln!(
-                "senloc: warning: sensor '{}' has reports but no row in {}",
-                s.id,
+                "senloc: warning: sensor {} has reports but no row in {}",
+                senloc_io::error::show_value(&s.id),
                 a.truth.display()
             );
             continue;
         };
         let data = ds.sensor_data(i);
         let info = senloc_core::bound::information(&data, t.x, t.y, a.sigma.to_radians(), &model)
-            .data_ctx(format!("sensor '{}'", s.id))?;
+            .data_ctx(format!("sensor {}", senloc_io::error::show_value(&s.id)))?;
         let b = senloc_core::bound::crlb_with(&data, t.x, t.y, a.sigma.to_radians(), &model)
-            .data_ctx(format!("sensor '{}'", s.id))?;
+            .data_ctx(format!("sensor {}", senloc_io::error::show_value(&s.id)))?;
         infos.push(info);
         rows.push(BoundRow {
             id: s.id.clone(),
@@ -179,7 +179,7 @@ pub(crate) fn run(a: &CrlbArgs) -> Result<(), Failure> {
                 let _ = write!(
                     out,
                     "{},{},{},{},{},{},{},{},{}",
-                    r.id,
+                    senloc_io::write::csv_text(&r.id),
                     r.n_reports,
                     r.bias_known,
                     r.sigma_deg,

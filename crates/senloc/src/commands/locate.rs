@@ -10,6 +10,7 @@ use senloc_core::classic::{BiasMode, ClassicOptions};
 use senloc_core::ml::{Loss, MlOptions, NoiseModel};
 use senloc_core::warning::Hint;
 use senloc_io::Status;
+use senloc_io::error::show_value;
 
 pub(crate) use super::input::{EstimateArg, InputArgs, ModelArgs, SoundArgs};
 use std::io::IsTerminal;
@@ -400,10 +401,10 @@ pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
     }
     for r in &done.ok {
         for w in &r.warnings {
-            eprintln!("senloc: warning: sensor '{}': {w}", r.id);
+            eprintln!("senloc: warning: sensor {}: {w}", show_value(&r.id));
         }
         for w in &r.status_reasons {
-            eprintln!("senloc: sensor '{}' is unreliable: {w}", r.id);
+            eprintln!("senloc: sensor {} is unreliable: {w}", show_value(&r.id));
         }
     }
     report_skipped(
@@ -474,9 +475,9 @@ pub(crate) fn report_failures(reports: &Path, done: &Located) -> Result<(), Fail
     }
     for f in &done.failed {
         eprintln!(
-            "senloc: {}: sensor '{}': {}",
+            "senloc: {}: sensor {}: {}",
             reports.display(),
-            f.id,
+            show_value(&f.id),
             f.error
         );
     }

@@ -579,10 +579,30 @@ mod tests {
             // Past year 9999: no RFC 3339 time (the tester's case).
             ("9999-12-31T23:59:59Z", 0.0, "--epoch", "outside the years"),
             // NMEA's two-digit year would read 2100 as 2000.
-            ("2100-01-01T00:00:00Z", 0.0, "--epoch", "outside the years 1980 to 2079"),
-            ("1975-01-01T00:00:00Z", 0.0, "--epoch", "outside the years 1980 to 2079"),
-            ("2024-05-14T09:30:00Z", 1e300, "--ground-alt", "outside -1000 to 100000 m"),
-            ("2024-05-14T09:30:00Z", -5000.0, "--ground-alt", "outside -1000 to 100000 m"),
+            (
+                "2100-01-01T00:00:00Z",
+                0.0,
+                "--epoch",
+                "outside the years 1980 to 2079",
+            ),
+            (
+                "1975-01-01T00:00:00Z",
+                0.0,
+                "--epoch",
+                "outside the years 1980 to 2079",
+            ),
+            (
+                "2024-05-14T09:30:00Z",
+                1e300,
+                "--ground-alt",
+                "outside -1000 to 100000 m",
+            ),
+            (
+                "2024-05-14T09:30:00Z",
+                -5000.0,
+                "--ground-alt",
+                "outside -1000 to 100000 m",
+            ),
         ] {
             let mut a = args(&scenario, &out, true);
             a.epoch = epoch.into();
