@@ -393,6 +393,26 @@ mod tests {
         }
 
         #[test]
+        fn an_offset_in_a_file_is_read_or_named_at_its_field(
+            off in "[+\\-\u{2212}]?[0-9]{0,3}:?[0-9]{0,3}|[Zz]|[+\\-][0-9]{2}:[0-9]{2}",
+        ) {
+            let text = format!("sensor,time,bearing\nS1,2024-05-14T12:00:00{off},10\n");
+            let path = std::path::Path::new("r.csv");
+            match crate::reports::parse_reports_timed(&text, path) {
+                Ok(rows) => {
+                    let z = parse_zone(&off).unwrap();
+                    let want = utc("2024-05-14T12:00:00Z") - chrono::TimeDelta::seconds(i64::from(z.local_minus_utc()));
+                    proptest::prop_assert_eq!(rows[0].time, TimeValue::Utc(want));
+                }
+                Err(e) => {
+                    proptest::prop_assert!(parse_zone(&off).is_err(), "{}: {}", off, e);
+                    proptest::prop_assert_eq!(e.line, Some(2));
+                    proptest::prop_assert_eq!(e.field.as_deref(), Some("time"));
+                }
+            }
+        }
+
+        #[test]
         fn an_hour_or_minute_out_of_range_is_refused(h in 0i32..100, m in 0i32..100) {
             let text = format!("+{h:02}:{m:02}");
             let r = parse_zone(&text);

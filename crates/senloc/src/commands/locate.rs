@@ -112,7 +112,7 @@ pub(crate) struct LocateArgs {
     /// Loss of the ml fit.
     #[arg(long, value_enum, default_value_t = LossArg::L2)]
     pub loss: LossArg,
-    /// Bearing bins per circle of the sensors: ml fits the binned reports' exact
+    /// Bearing bins per circle of the sensors (1 to 4294967295): ml fits the binned reports' exact
     /// likelihood (each bearing lies within half a bin of the one reported), which beats
     /// treating the bins as noise of variance width^2/12 where a bin is wider than the
     /// noise; ml.
@@ -136,7 +136,8 @@ pub(crate) struct LocateArgs {
     pub sound: SoundArgs,
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Passes over the reports (the report's NPASS); classic.
+    /// Passes over the reports (the report's NPASS), at most 1000 (at least 2 with the bias
+    /// estimated); classic.
     #[arg(long, default_value_t = 5)]
     pub passes: usize,
     /// Increment factor M of the bias triplets (chains step by 1 + NREP/M reports); classic.

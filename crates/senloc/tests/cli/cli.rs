@@ -369,9 +369,20 @@ fn ml_options_sigma_prior_residuals_loss_and_bins() {
     // The reports' own sigma (2 degrees) is used, not estimated.
     assert!((a["sigma_deg"].as_f64().unwrap() - 2.0).abs() < 1e-9, "{a}");
     assert!((a["x"].as_f64().unwrap() - 2500.0).abs() < 5.0 * a["sd_x"].as_f64().unwrap());
-    // A tight compass prior pins the bias.
-    let v = json(&["--bias-prior", "4,0.001"]);
+    // A tight compass prior pins the bias. Sensor B's bias is -7 degrees, not 4: pinned
+    // there, its residuals contradict the 2 degrees its reports give, and it is unreliable.
+    let o = locate(&r, &t, &["--bias-prior", "4,0.001"]);
+    assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
     assert!((v["sensors"][0]["bias_deg"].as_f64().unwrap() - 4.0).abs() < 0.01);
+    assert_eq!(v["sensors"][0]["status"], "located", "{v}");
+    assert_eq!(v["sensors"][1]["status"], "unreliable", "{v}");
+    assert!(
+        v["sensors"][1]["status_reasons"][0]
+            .as_str()
+            .unwrap()
+            .contains("contradict")
+    );
     // Quantised bearings widen the uncertainty.
     let coarse = json(&["--bins", "64"]);
     assert!(coarse["sensors"][0]["sd_x"].as_f64() > a["sd_x"].as_f64());

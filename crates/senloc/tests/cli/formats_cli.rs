@@ -48,6 +48,26 @@ fn every_count_of_bench_is_capped_in_words() {
     }
 }
 
+#[test]
+fn every_count_of_locate_is_capped_in_words() {
+    let d = field();
+    let r = d.path().join("reports.csv");
+    for (args, says) in [
+        (
+            vec!["--method", "classic", "--passes", "18446744073709551615"],
+            "at most 1000",
+        ),
+        (vec!["--method", "classic", "--passes", "0"], "at least 2"),
+        (vec!["--bins", "4294967296"], "0..=4294967295"),
+        (vec!["--bins", "0"], "at least 1 bin"),
+    ] {
+        let o = locate_flat(d.path(), &r, &args);
+        let e = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {e}");
+        assert!(e.contains(says) && !e.contains("panicked"), "{args:?}: {e}");
+    }
+}
+
 /// The appendix A field simulated, flat and on the earth, in a fresh folder.
 fn field() -> tempfile::TempDir {
     let dir = tempfile::tempdir().unwrap();
