@@ -260,6 +260,18 @@ pub(crate) fn seconds_problem(t: f64) -> Option<String> {
     })
 }
 
+/// What about a local track sample (`t` s, `x`, `y`, `z` m) the track CSV reader would
+/// refuse, if anything: the field and the reader's own message. Writers check with it
+/// before they write what they could not read back.
+pub fn local_sample_problem(t: f64, x: f64, y: f64, z: f64) -> Option<(&'static str, String)> {
+    if let Some(m) = seconds_problem(t) {
+        return Some(("time", m));
+    }
+    [("x", x), ("y", y), ("z", z)]
+        .into_iter()
+        .find_map(|(name, v)| local_problem(name, v).map(|m| (name, m)))
+}
+
 /// Why a local coordinate (`name` x, y or z) is beyond sense, if it is.
 pub(crate) fn local_problem(name: &str, v: f64) -> Option<String> {
     let (limit, what) = if name == "z" {

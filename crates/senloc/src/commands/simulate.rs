@@ -46,8 +46,34 @@ pub(crate) struct SimulateArgs {
     pub epoch: String,
 }
 
-/// Writes reports.csv, track.csv and truth.csv of a simulation into `dir`.
+/// Refuses, as bad input and before anything is written, a simulation whose reports.csv
+/// or track.csv locate would refuse, by the readers' own rules
+/// ([`senloc_io::track::local_sample_problem`], and a file of no reports).
+fn check_flat(sim: &Simulation) -> Result<(), Failure> {
+    if sim.reports.is_empty() {
+        return Err(Failure::Data(anyhow!(
+            "the scenario gives no reports (no sensor hears a target within its range_m), \
+             and locate refuses a reports file without any; nothing was written"
+        )));
+    }
+    for (id, track) in &sim.tracks {
+        for p in track.samples() {
+            if let Some((field, m)) = senloc_io::track::local_sample_problem(p.t, p.x, p.y, p.z) {
+                return Err(Failure::Data(anyhow!(
+                    "the track of target {} would be written with a {field} locate refuses \
+                     ({m}); change the scenario's target; nothing was written",
+                    senloc_io::error::show_value(id)
+                )));
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Writes reports.csv, track.csv and truth.csv of a simulation into `dir`, after checking
+/// that locate reads them.
 pub(crate) fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failure> {
+    check_flat(sim)?;
     std::fs::create_dir_all(dir).other_ctx(format!("creating {}", dir.display()))?;
     // Each file by the one output rule (atomic, links followed, devices in place), streamed.
     let put = |name: &str, fill: &mut dyn FnMut(&mut dyn std::io::Write) -> std::io::Result<()>| {
@@ -612,6 +638,31 @@ mod tests {
             let m = e.message();
             assert!(m.starts_with(flag) && m.contains(why), "{m}");
             assert!(!out.exists(), "{epoch} {alt}: something was written");
+        }
+        // A target out of every sensor's range, or flying 200 km up: no file locate reads.
+        for (edits, why) in [
+            (
+                &[("range_m = 3000.0", "range_m = 10.0")][..],
+                "gives no reports",
+            ),
+            (
+                &[
+                    ("z = 200.0", "z = 200000.0"),
+                    ("range_m = 3000.0", "range_m = 210000.0"),
+                ][..],
+                "a z locate refuses",
+            ),
+        ] {
+            let sc = dir.path().join("b.toml");
+            let text = edits
+                .iter()
+                .fold(APPENDIX_A.to_string(), |t, (a, b)| t.replacen(a, b, 1));
+            std::fs::write(&sc, text).unwrap();
+            let from = edits[0].0;
+            let e = run(&args(&sc, &out, false)).unwrap_err();
+            assert_eq!(e.code(), 2, "{from}");
+            assert!(e.message().contains(why), "{}", e.message());
+            assert!(!out.exists(), "{from}: something was written");
         }
         // The extremes the readers take are written, and read back.
         let mut a = args(&scenario, &out, true);
