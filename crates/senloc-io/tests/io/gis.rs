@@ -181,3 +181,39 @@ fn kml_reads_back() {
         "{text}"
     );
 }
+
+/// XML 1.0 cannot carry most control characters, not even as references: an id that holds
+/// them (an ANSI colour escape, a \x01) is written with each shown as its escape, and the
+/// document stays well-formed (read through by quick-xml, an XML 1.0 parser).
+#[test]
+fn kml_shows_control_characters_and_stays_well_formed() {
+    let mut fx = fixture();
+    fx.sensors[0].id = "A\u{1}\u{1b}[31mB<&>".into();
+    fx.sensors[0].warnings = vec!["tab\there\u{7f}".into()];
+    fx.failed[0].id = "bad\u{0}\u{1f}".into();
+    let mut buf = Vec::new();
+    write_kml(&mut buf, &fx.input()).unwrap();
+    assert!(
+        !buf.iter().any(|c| c.is_ascii_control() && *c != b'\n'),
+        "{}",
+        String::from_utf8_lossy(&buf)
+    );
+    let text = String::from_utf8(buf).unwrap();
+    assert!(
+        text.contains("<name>A\\u{1}\\u{1b}[31mB&lt;&amp;&gt;</name>"),
+        "{text}"
+    );
+    let mut r = quick_xml::Reader::from_str(&text);
+    loop {
+        match r.read_event() {
+            Ok(quick_xml::events::Event::Eof) => break,
+            Ok(quick_xml::events::Event::Text(t)) => {
+                t.xml10_content().unwrap();
+            }
+            Ok(_) => {}
+            Err(e) => panic!("{e}: {text}"),
+        }
+    }
+    let kml: kml::Kml = text.parse().unwrap();
+    assert!(matches!(kml, kml::Kml::KmlDocument(_)));
+}
