@@ -126,7 +126,7 @@ struct Point {
     lon: Option<String>,
     time: Option<(String, usize)>,
     ele: Option<(String, usize)>,
-    hdop: Option<String>,
+    hdop: Option<(String, usize)>,
 }
 
 /// A `trk` being read.
@@ -181,7 +181,11 @@ fn number(path: &Path, line: usize, field: &str, text: &str) -> Result<f64, Inpu
 }
 
 /// A finished point as a sample, and whether it has an elevation.
-fn sample(path: &Path, p: &Point) -> Result<(RawSample, bool), InputError> {
+fn sample(
+    path: &Path,
+    p: &Point,
+    bad_hdops: &mut super::BadHdops,
+) -> Result<(RawSample, bool), InputError> {
     let coord = |name: &str, v: &Option<String>| -> Result<f64, InputError> {
         let v = v.as_deref().ok_or_else(|| {
             InputError::at(
@@ -228,17 +232,15 @@ fn sample(path: &Path, p: &Point) -> Result<(RawSample, bool), InputError> {
         }
         None => None,
     };
+    let hdop = p.hdop.as_ref().and_then(|(h, h_line)| {
+        bad_hdops.read(h, *h_line, |m| InputError::at(path, *h_line, "hdop", m))
+    });
     Ok((
         RawSample {
             line: p.line,
             time: TimeValue::Utc(time),
             pos: SamplePos::Geodetic { lat, lon, alt },
-            // An HDOP that is no positive number is no dilution to scale an error by.
-            hdop: p
-                .hdop
-                .as_deref()
-                .and_then(|h| h.trim().parse::<f64>().ok())
-                .filter(|h| h.is_finite() && *h > 0.0 && *h < 100.0),
+            hdop,
         },
         alt.is_some(),
     ))
@@ -246,8 +248,13 @@ fn sample(path: &Path, p: &Point) -> Result<(RawSample, bool), InputError> {
 
 /// Adds a finished point to its track: refuses a point that mixes elevations with the
 /// track's other points or comes before the point before it; skips one that repeats it.
-fn add_point(path: &Path, trk: &mut TrackState, p: &Point) -> Result<(), InputError> {
-    let (s, has_ele) = sample(path, p)?;
+fn add_point(
+    path: &Path,
+    trk: &mut TrackState,
+    p: &Point,
+    bad_hdops: &mut super::BadHdops,
+) -> Result<(), InputError> {
+    let (s, has_ele) = sample(path, p, bad_hdops)?;
     match trk.first_ele {
         None => trk.first_ele = Some((has_ele, p.line)),
         Some((had, at)) if had != has_ele => {
@@ -364,6 +371,7 @@ struct Doc<'p> {
     gather: Option<Gathering>,
     finished: Vec<Finished>,
     notes: Vec<String>,
+    bad_hdops: super::BadHdops,
 }
 
 impl Doc<'_> {
@@ -518,7 +526,7 @@ impl Doc<'_> {
                     }
                     Gather::Hdop => {
                         if let Some(p) = self.point.as_mut() {
-                            p.hdop = Some(g.text);
+                            p.hdop = Some((g.text, g.line));
                         }
                     }
                 }
@@ -528,7 +536,7 @@ impl Doc<'_> {
         match (tag, depth) {
             (Tag::Trkpt, 4) => {
                 if let (Some(p), Some(t)) = (self.point.take(), self.trk.as_mut()) {
-                    add_point(self.path, t, &p)?;
+                    add_point(self.path, t, &p, &mut self.bad_hdops)?;
                 }
             }
             (Tag::Trk, 2) => {
@@ -625,6 +633,7 @@ pub fn parse_gpx(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>)
         gather: None,
         finished: Vec::new(),
         notes: Vec::new(),
+        bad_hdops: super::BadHdops::default(),
     };
     loop {
         let before = usize::try_from(reader.buffer_position()).unwrap_or(usize::MAX);
@@ -723,6 +732,7 @@ pub fn parse_gpx(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>)
     let Some(root_line) = doc.root_line else {
         return Err(doc.xml_error(1, "the file holds no XML element"));
     };
+    std::mem::take(&mut doc.bad_hdops).finish()?;
 
     let mut notes = Vec::new();
     if doc.wpt + doc.rte > 0 {

@@ -10,6 +10,7 @@ use senloc_core::classic::{BiasMode, ClassicOptions};
 use senloc_core::ml::{Loss, MlOptions, NoiseModel};
 use senloc_core::warning::Hint;
 use senloc_io::Status;
+use senloc_io::error::show_value;
 
 pub(crate) use super::input::{EstimateArg, InputArgs, ModelArgs, SoundArgs};
 use std::io::IsTerminal;
@@ -111,7 +112,7 @@ pub(crate) struct LocateArgs {
     /// Loss of the ml fit.
     #[arg(long, value_enum, default_value_t = LossArg::L2)]
     pub loss: LossArg,
-    /// Bearing bins per circle of the sensors: ml fits the binned reports' exact
+    /// Bearing bins per circle of the sensors (1 to 4294967295): ml fits the binned reports' exact
     /// likelihood (each bearing lies within half a bin of the one reported), which beats
     /// treating the bins as noise of variance width^2/12 where a bin is wider than the
     /// noise; ml.
@@ -135,7 +136,8 @@ pub(crate) struct LocateArgs {
     pub sound: SoundArgs,
     #[command(flatten)]
     pub model: ModelArgs,
-    /// Passes over the reports (the report's NPASS); classic.
+    /// Passes over the reports (the report's NPASS), at most 1000 (at least 2 with the bias
+    /// estimated); classic.
     #[arg(long, default_value_t = 5)]
     pub passes: usize,
     /// Increment factor M of the bias triplets (chains step by 1 + NREP/M reports); classic.
@@ -296,6 +298,10 @@ pub(crate) fn cli_hint(h: Hint) -> Option<String> {
             Hint::GiveBias => "--bias DEG gives it",
             Hint::RobustLoss => "--loss huber or --loss andrews",
             Hint::GiveSigma => "--sigma DEG, or a sigma column, gives the noise",
+            Hint::EstimateSigma => {
+                "leaving out --sigma and --k1 (and the reports' sigma column) has the noise \
+                 estimated"
+            }
             Hint::GiveClock => {
                 "--time-offset -S corrects a clock measured S seconds late (clock_offset_s = S)"
             }
@@ -417,10 +423,10 @@ pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
     }
     for r in &done.ok {
         for w in &r.warnings {
-            eprintln!("senloc: warning: sensor '{}': {w}", r.id);
+            eprintln!("senloc: warning: sensor {}: {w}", show_value(&r.id));
         }
         for w in &r.status_reasons {
-            eprintln!("senloc: sensor '{}' is unreliable: {w}", r.id);
+            eprintln!("senloc: sensor {} is unreliable: {w}", show_value(&r.id));
         }
     }
     report_skipped(
@@ -468,7 +474,8 @@ pub(crate) fn report_skipped(done: &Located, unattributed_bad_rows: usize) {
     }
     eprintln!("senloc: skipped {total} report(s), each counted in its sensor's n_skipped:");
     for (message, n, sensors) in &by_reason {
-        eprintln!("senloc:   {n} of {sensors} sensor(s): {message}");
+        // The count is of reports, the second of the sensors they came from.
+        eprintln!("senloc:   {n} report(s), from {sensors} sensor(s): {message}");
     }
     if more > 0 {
         eprintln!(
@@ -490,9 +497,9 @@ pub(crate) fn report_failures(reports: &Path, done: &Located) -> Result<(), Fail
     }
     for f in &done.failed {
         eprintln!(
-            "senloc: {}: sensor '{}': {}",
+            "senloc: {}: sensor {}: {}",
             reports.display(),
-            f.id,
+            show_value(&f.id),
             f.error
         );
     }
