@@ -46,32 +46,14 @@ fn pos(a: Anchor) -> Pos {
     }
 }
 
-/// Whether a character cannot stand in a figure's text as it is: a control character
-/// (C0, DEL, C1), which XML 1.0 cannot carry in an SVG even as a character reference (but
-/// for tab and the line ends, which a one-line text shows no better), or one of the two
-/// noncharacters XML 1.0 excludes.
-fn unprintable(c: char) -> bool {
-    c.is_control() || c == '\u{FFFE}' || c == '\u{FFFF}'
-}
-
-/// A text as a figure shows it: every [`unprintable`] character written out as Rust
-/// escapes it (`\u{1}`, `\u{1b}`, `\t`, `\n`), the rule error messages follow
-/// ([`senloc_io::error::show_value`]), so that an id with an ESC in it stays readable
-/// and its SVG well-formed; plotters' SVG backend escapes the markup characters (`<`, `&`,
-/// quotes) itself. Both images of a figure show the same text.
+/// A text as a figure shows it: the one rule for showing text from a file
+/// ([`senloc_io::error::visible`]): every control character (C0, DEL, C1) and the two
+/// noncharacters XML 1.0 excludes written out as Rust escapes them (`\u{1}`, `\u{1b}`,
+/// `\t`), so that an id with an ESC in it stays readable and its SVG well-formed (XML 1.0
+/// cannot carry them even as character references); plotters' SVG backend escapes the
+/// markup characters (`<`, `&`, quotes) itself. Both images of a figure show the same text.
 pub(crate) fn visible(s: &str) -> std::borrow::Cow<'_, str> {
-    if !s.chars().any(unprintable) {
-        return std::borrow::Cow::Borrowed(s);
-    }
-    let mut out = String::with_capacity(s.len() + 8);
-    for c in s.chars() {
-        if unprintable(c) {
-            out.extend(c.escape_default());
-        } else {
-            out.push(c);
-        }
-    }
-    std::borrow::Cow::Owned(out)
+    senloc_io::error::visible(s)
 }
 
 /// Draws a text, made [`visible`] first: every text of a figure passes here (axis titles
