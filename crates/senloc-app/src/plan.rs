@@ -9,9 +9,18 @@
 //!
 //! Bounds: a grid of at most [`senloc_sim::survey::MAX_POINTS`] points, found before any
 //! is made; polygons of at most [`MAX_POLYGON_VERTICES`] vertices, filled by scanlines
-//! (rows times edges, never points times edges).
+//! whose crossings (an edge a grid row, never points times edges) are counted from the
+//! edges and bounded by [`MAX_SCAN_CROSSINGS`] before a row is scanned; the work of the
+//! plan (points times looks) bounded by [`senloc_sim::survey::check_work`]. The files are
+//! written a row or a feature at a time into any writer, never built whole.
+//!
+//! What cannot be right is refused, never planned as another shape: a ring that is not
+//! closed, a hole outside its outer ring (both named by feature, polygon and ring), a box
+//! that reads as degrees given without the origin, an area where no cell centre falls, and
+//! on the earth a position beyond locate's [`senloc_io::input::IMPLAUSIBLE_M`] of the
+//! origin.
 
-use std::fmt::{self, Write as _};
+use std::fmt;
 use std::path::{Path, PathBuf};
 
 use senloc_core::TrackSample;
@@ -59,7 +68,7 @@ fn perr(file: Option<&Path>, line: Option<usize>, message: impl Into<String>) ->
 pub enum Area {
     /// `[x_min, y_min, x_max, y_max]`.
     Box([f64; 4]),
-    /// Polygons, each its rings (outer first, then holes), filled even-odd.
+    /// Polygons, each its rings (outer first, then holes inside it), filled even-odd.
     Polygons(Vec<Vec<Vec<[f64; 2]>>>),
     /// Expected sensor positions, with their ids.
     Points(Vec<(String, [f64; 2])>),
@@ -68,10 +77,10 @@ pub enum Area {
 impl Area {
     /// The box around the area.
     pub fn bounds(&self) -> Option<[f64; 4]> {
-        let pts: Vec<[f64; 2]> = match self {
+        let pts: Box<dyn Iterator<Item = [f64; 2]> + '_> = match self {
             Area::Box(b) => return Some(*b),
-            Area::Polygons(p) => p.iter().flatten().flatten().copied().collect(),
-            Area::Points(p) => p.iter().map(|(_, q)| *q).collect(),
+            Area::Polygons(p) => Box::new(p.iter().flatten().flatten().copied()),
+            Area::Points(p) => Box::new(p.iter().map(|(_, q)| *q)),
         };
         let mut b = [
             f64::INFINITY,
@@ -91,44 +100,98 @@ impl Area {
     }
 }
 
+/// The widest a box in local metres may be, in either direction, and still be taken for
+/// metres when its corners would also read as longitudes and latitudes: a box of a metre
+/// or less is degrees given without the frame's origin, never a survey area.
+const DEGREE_BOX_MAX_M: f64 = 1.0;
+
 /// Parses a box `x_min,y_min,x_max,y_max` (metres), or with a frame
-/// `west,south,east,north` (degrees, turned into the polygon of its corners).
+/// `west,south,east,north` (degrees, turned into the polygon of its corners, each within
+/// [`senloc_io::input::IMPLAUSIBLE_M`] of the origin as locate has it).
 pub fn parse_box(text: &str, frame: Option<&LocalFrame>) -> Result<Area, String> {
-    let v: Vec<f64> = text
-        .split(',')
-        .map(|s| s.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| format!("{text:?}: a box is four numbers x_min,y_min,x_max,y_max"))?;
-    let [a, b, c, d] = v[..] else {
-        return Err(format!(
-            "{text:?}: a box is four numbers x_min,y_min,x_max,y_max"
-        ));
+    let four = |n: usize| {
+        format!(
+            "{text:?}: a box is four numbers x_min,y_min,x_max,y_max (with the WGS84 origin \
+             west,south,east,north in degrees), not {n}"
+        )
     };
-    if !([a, b, c, d].iter().all(|x| x.is_finite()) && a < c && b < d) {
+    let parts: Vec<&str> = text.split(',').collect();
+    if parts.len() != 4 {
+        return Err(four(parts.len()));
+    }
+    let mut v = [0.0; 4];
+    for (x, p) in v.iter_mut().zip(&parts) {
+        *x = p
+            .trim()
+            .parse::<f64>()
+            .map_err(|_| format!("{text:?}: {:?} is not a number", p.trim()))?;
+    }
+    let [a, b, c, d] = v;
+    if !(v.iter().all(|x| x.is_finite()) && a < c && b < d) {
         return Err(format!(
             "{text:?}: the box needs x_min < x_max and y_min < y_max, all finite"
         ));
     }
     match frame {
-        None => Ok(Area::Box([a, b, c, d])),
-        Some(f) => {
-            if !(-90.0..=90.0).contains(&b) || !(-90.0..=90.0).contains(&d) {
-                return Err(format!("{text:?}: latitudes must lie in [-90, 90]"));
+        None => {
+            let degrees = senloc_io::geo::check_geodetic(b, a, 0.0).is_ok()
+                && senloc_io::geo::check_geodetic(d, c, 0.0).is_ok();
+            if degrees && c - a <= DEGREE_BOX_MAX_M && d - b <= DEGREE_BOX_MAX_M {
+                return Err(format!(
+                    "{text:?} reads as degrees west,south,east,north, but without the WGS84 \
+                     origin of the local frame a box is metres ({} x {} m here): give the \
+                     origin, or the box in metres",
+                    senloc_core::fmt::rounded(c - a, 3),
+                    senloc_core::fmt::rounded(d - b, 3)
+                ));
             }
-            let ring = [[a, b], [c, b], [c, d], [a, d], [a, b]]
+            Ok(Area::Box([a, b, c, d]))
+        }
+        Some(f) => {
+            for (lat, lon) in [(b, a), (d, c)] {
+                senloc_io::geo::check_geodetic(lat, lon, 0.0)
+                    .map_err(|e| format!("{text:?}: {e}"))?;
+            }
+            let ring: Vec<[f64; 2]> = [[a, b], [c, b], [c, d], [a, d], [a, b]]
                 .iter()
                 .map(|p| f.ground_xy(p[1], p[0]))
                 .collect();
+            for (p, q) in ring.iter().zip([[a, b], [c, b], [c, d], [a, d]]) {
+                near_origin(*p).map_err(|m| {
+                    format!("{text:?}: the corner {}, {} {m}", q[0], q[1])
+                })?;
+            }
             Ok(Area::Polygons(vec![vec![ring]]))
         }
     }
 }
 
-/// A point of a file in the local frame: lon/lat through the frame, else as given.
-fn local(frame: Option<&LocalFrame>, a: f64, b: f64) -> [f64; 2] {
+/// Whether a point of the area in the frame (m) is close enough to the origin to be of one
+/// field, by locate's rule ([`senloc_io::input::IMPLAUSIBLE_M`]); the error completes a
+/// sentence naming the point.
+fn near_origin(p: [f64; 2]) -> Result<(), String> {
+    let d = p[0].hypot(p[1]);
+    if d <= senloc_io::input::IMPLAUSIBLE_M {
+        return Ok(());
+    }
+    Err(format!(
+        "is {:.0} km from the origin, more than the {:.0} km one field can span: give an \
+         origin near the area (latitude and longitude swapped?)",
+        d / 1000.0,
+        senloc_io::input::IMPLAUSIBLE_M / 1000.0
+    ))
+}
+
+/// A point of a file in the local frame: lon/lat through the frame (and near its origin),
+/// else as given.
+fn local(frame: Option<&LocalFrame>, a: f64, b: f64) -> Result<[f64; 2], String> {
     match frame {
-        Some(f) => f.ground_xy(b, a),
-        None => [a, b],
+        Some(f) => {
+            let p = f.ground_xy(b, a);
+            near_origin(p).map_err(|m| format!("position {a}, {b} {m}"))?;
+            Ok(p)
+        }
+        None => Ok([a, b]),
     }
 }
 
@@ -137,28 +200,25 @@ fn json_line(e: &serde_json::Error) -> Option<usize> {
 }
 
 /// Parses an area file: a CSV of sensor positions (`id`, `x`, `y`, or `lat`, `lon` with a
-/// frame), or GeoJSON (Polygon and MultiPolygon geometries are the area; Point and
-/// MultiPoint ones are sensors, their id from a property `id` or `name`).
+/// frame, read by senloc-io's table rules), or GeoJSON (Polygon and MultiPolygon
+/// geometries are the area, each ring closed and each hole inside its outer ring; Point and
+/// MultiPoint ones are sensors, their id from a property `id` or `name`). With a frame,
+/// every position lies within [`senloc_io::input::IMPLAUSIBLE_M`] of the origin.
+///
+/// The GeoJSON is walked on `serde_json`'s tree rather than the `geojson` crate's: a
+/// message names the feature, the polygon and the ring where it is wrong, which the walk
+/// knows as it goes, and the crate would add a second tree and nothing to the ring checks.
 pub fn parse_area(text: &str, path: &Path, frame: Option<&LocalFrame>) -> Result<Area, PlanError> {
     let t = text.trim_start_matches('\u{feff}').trim_start();
     if t.starts_with('{') {
         let v: Value = serde_json::from_str(t)
             .map_err(|e| perr(Some(path), json_line(&e), format!("not GeoJSON: {e}")))?;
-        let mut polys = Vec::new();
-        let mut points = Vec::new();
-        collect_geojson(&v, None, frame, &mut polys, &mut points, 0)
+        let mut acc = Collected::default();
+        collect_geojson(&v, None, frame, &mut acc, 0, &Place::default())
             .map_err(|m| perr(Some(path), None, m))?;
-        let n: usize = polys.iter().flatten().map(Vec::len).sum();
-        if n > MAX_POLYGON_VERTICES {
-            return Err(perr(
-                Some(path),
-                None,
-                format!("the polygons have over {MAX_POLYGON_VERTICES} vertices"),
-            ));
-        }
-        return match (polys.is_empty(), points.is_empty()) {
-            (false, true) => Ok(Area::Polygons(polys)),
-            (true, false) => Ok(Area::Points(points)),
+        return match (acc.polys.is_empty(), acc.points.is_empty()) {
+            (false, true) => Ok(Area::Polygons(acc.polys)),
+            (true, false) => Ok(Area::Points(acc.points)),
             (true, true) => Err(perr(
                 Some(path),
                 None,
@@ -174,60 +234,151 @@ pub fn parse_area(text: &str, path: &Path, frame: Option<&LocalFrame>) -> Result
     parse_points_csv(text, path, frame).map(Area::Points)
 }
 
+/// Where in a GeoJSON the walk is, for messages: "feature 3" (from 0, as the features
+/// array counts), "geometry 1" inside a GeometryCollection, "polygon 2" of a MultiPolygon.
+#[derive(Debug, Clone, Default)]
+struct Place(String);
+
+impl Place {
+    fn then(&self, what: &str, i: usize) -> Place {
+        if self.0.is_empty() {
+            Place(format!("{what} {i}"))
+        } else {
+            Place(format!("{}, {what} {i}", self.0))
+        }
+    }
+
+    /// The place as the start of a message: "feature 3: ".
+    fn prefix(&self) -> String {
+        if self.0.is_empty() {
+            String::new()
+        } else {
+            format!("{}: ", self.0)
+        }
+    }
+}
+
+#[derive(Default)]
+struct Collected {
+    polys: Vec<Vec<Vec<[f64; 2]>>>,
+    points: Vec<(String, [f64; 2])>,
+    vertices: usize,
+}
+
 fn coord(v: &Value, frame: Option<&LocalFrame>) -> Result<[f64; 2], String> {
     let a = v.as_array().ok_or("a position is not an array")?;
     let x = a.first().and_then(Value::as_f64);
     let y = a.get(1).and_then(Value::as_f64);
     match (x, y) {
         (Some(x), Some(y)) if x.is_finite() && y.is_finite() => {
-            if frame.is_some() && !(-90.0..=90.0).contains(&y) {
-                return Err(format!("latitude {y} is out of [-90, 90]"));
+            if frame.is_some() {
+                senloc_io::geo::check_geodetic(y, x, 0.0)
+                    .map_err(|e| format!("position {x}, {y}: {e}"))?;
             }
-            Ok(local(frame, x, y))
+            local(frame, x, y)
         }
         _ => Err("a position needs two numbers".into()),
     }
 }
 
-fn polygon(v: &Value, frame: Option<&LocalFrame>) -> Result<Vec<Vec<[f64; 2]>>, String> {
+/// Whether `p` lies inside `ring` (closed), even-odd.
+fn inside(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
+    let mut odd = false;
+    for w in ring.windows(2) {
+        let (a, c) = (w[0], w[1]);
+        if (a[1] > p[1]) != (c[1] > p[1])
+            && p[0] < a[0] + (p[1] - a[1]) * (c[0] - a[0]) / (c[1] - a[1])
+        {
+            odd = !odd;
+        }
+    }
+    odd
+}
+
+fn polygon(
+    v: &Value,
+    frame: Option<&LocalFrame>,
+    at: &Place,
+    acc: &mut Collected,
+) -> Result<(), String> {
+    let p = at.prefix();
     let rings = v
         .as_array()
-        .ok_or("a Polygon's coordinates are not rings")?;
-    let mut out = Vec::with_capacity(rings.len());
-    for r in rings {
-        let pts = r
+        .ok_or_else(|| format!("{p}a Polygon's coordinates are not rings"))?;
+    let mut out: Vec<Vec<[f64; 2]>> = Vec::with_capacity(rings.len());
+    for (ri, r) in rings.iter().enumerate() {
+        let name = if ri == 0 {
+            format!("{p}ring 0 (the outer ring)")
+        } else {
+            format!("{p}ring {ri} (a hole)")
+        };
+        let positions = r
             .as_array()
-            .ok_or("a ring is not an array")?
+            .ok_or_else(|| format!("{name} is not an array of positions"))?;
+        acc.vertices += positions.len();
+        if acc.vertices > MAX_POLYGON_VERTICES {
+            return Err(format!(
+                "the polygons have over {MAX_POLYGON_VERTICES} vertices"
+            ));
+        }
+        let pts = positions
             .iter()
-            .map(|p| coord(p, frame))
-            .collect::<Result<Vec<_>, _>>()?;
+            .map(|q| coord(q, frame))
+            .collect::<Result<Vec<_>, _>>()
+            .map_err(|m| format!("{name}: {m}"))?;
         if pts.len() < 4 {
             return Err(format!(
-                "a ring has {} positions; GeoJSON rings have at least 4 (closed)",
+                "{name} has {} positions; a GeoJSON ring has at least 4, its last the same as \
+                 its first",
                 pts.len()
+            ));
+        }
+        let (first, last) = (positions[0].clone(), positions[positions.len() - 1].clone());
+        if first != last {
+            return Err(format!(
+                "{name} is not closed: its last position {last} is not its first {first} \
+                 (RFC 7946 3.1.6); repeat the first position at the end"
             ));
         }
         out.push(pts);
     }
-    if out.is_empty() {
-        return Err("a Polygon has no ring".into());
+    let Some(shell) = out.first() else {
+        return Err(format!("{p}a Polygon has no ring"));
+    };
+    // Each hole's first vertex inside the outer ring, a pass over it a hole: bounded like
+    // the scan (holes times outer vertices).
+    let holes = out.len() - 1;
+    if (holes as u64).saturating_mul(shell.len() as u64) > MAX_SCAN_CROSSINGS {
+        return Err(format!(
+            "{p}{holes} holes in an outer ring of {} vertices are more than senloc checks \
+             ({MAX_SCAN_CROSSINGS} vertex tests); split the polygon",
+            shell.len()
+        ));
     }
-    Ok(out)
+    for (ri, hole) in out.iter().enumerate().skip(1) {
+        if !inside(shell, hole[0]) {
+            return Err(format!(
+                "{p}ring {ri} (a hole) lies outside ring 0, its polygon's outer ring: a hole \
+                 must be inside it (give the outside area as a polygon of its own)"
+            ));
+        }
+    }
+    acc.polys.push(out);
+    Ok(())
 }
-
-type Polys = Vec<Vec<Vec<[f64; 2]>>>;
 
 fn collect_geojson(
     v: &Value,
     props: Option<&Value>,
     frame: Option<&LocalFrame>,
-    polys: &mut Polys,
-    points: &mut Vec<(String, [f64; 2])>,
+    acc: &mut Collected,
     depth: usize,
+    at: &Place,
 ) -> Result<(), String> {
     if depth > 8 {
         return Err("GeoJSON nested too deeply".into());
     }
+    let p = at.prefix();
     let kind = v.get("type").and_then(Value::as_str).unwrap_or("");
     let name = |n: usize| {
         props
@@ -237,7 +388,7 @@ fn collect_geojson(
     };
     let coords = || {
         v.get("coordinates")
-            .ok_or(format!("a {kind} has no coordinates"))
+            .ok_or(format!("{p}a {kind} has no coordinates"))
     };
     match kind {
         "FeatureCollection" => {
@@ -246,122 +397,85 @@ fn collect_geojson(
                 .and_then(Value::as_array)
                 .ok_or("a FeatureCollection has no features")?;
             for (i, f) in fs.iter().enumerate() {
-                collect_geojson(f, None, frame, polys, points, depth + 1)
-                    .map_err(|m| format!("feature {i}: {m}"))?;
+                collect_geojson(f, None, frame, acc, depth + 1, &at.then("feature", i))?;
             }
         }
         "Feature" => {
             if let Some(g) = v.get("geometry").filter(|g| !g.is_null()) {
-                collect_geojson(g, v.get("properties"), frame, polys, points, depth + 1)?;
+                collect_geojson(g, v.get("properties"), frame, acc, depth + 1, at)?;
             }
         }
         "GeometryCollection" => {
-            for g in v
+            let gs = v
                 .get("geometries")
                 .and_then(Value::as_array)
-                .ok_or("a GeometryCollection has no geometries")?
-            {
-                collect_geojson(g, props, frame, polys, points, depth + 1)?;
+                .ok_or(format!("{p}a GeometryCollection has no geometries"))?;
+            for (i, g) in gs.iter().enumerate() {
+                collect_geojson(g, props, frame, acc, depth + 1, &at.then("geometry", i))?;
             }
         }
-        "Polygon" => polys.push(polygon(coords()?, frame)?),
+        "Polygon" => polygon(coords()?, frame, at, acc)?,
         "MultiPolygon" => {
-            for p in coords()?.as_array().ok_or("a MultiPolygon is not a list")? {
-                polys.push(polygon(p, frame)?);
+            let ps = coords()?
+                .as_array()
+                .ok_or(format!("{p}a MultiPolygon is not a list"))?;
+            for (i, q) in ps.iter().enumerate() {
+                polygon(q, frame, &at.then("polygon", i), acc)?;
             }
         }
         "Point" => {
-            let id = name(points.len() + 1);
-            points.push((id, coord(coords()?, frame)?));
+            let id = name(acc.points.len() + 1);
+            let q = coord(coords()?, frame).map_err(|m| format!("{p}{m}"))?;
+            acc.points.push((id, q));
         }
         "MultiPoint" => {
-            for p in coords()?.as_array().ok_or("a MultiPoint is not a list")? {
-                let id = format!("{}.{}", name(points.len() + 1), points.len() + 1);
-                points.push((id, coord(p, frame)?));
+            let ps = coords()?
+                .as_array()
+                .ok_or(format!("{p}a MultiPoint is not a list"))?;
+            for q in ps {
+                let n = acc.points.len() + 1;
+                let id = format!("{}.{n}", name(n));
+                let q = coord(q, frame).map_err(|m| format!("{p}{m}"))?;
+                acc.points.push((id, q));
+                if acc.points.len() > MAX_POINTS {
+                    break;
+                }
             }
         }
-        "" => return Err("a GeoJSON object has no type".into()),
+        "" => return Err(format!("{p}a GeoJSON object has no type")),
         _ => {}
     }
-    if points.len() > MAX_POINTS {
+    if acc.points.len() > MAX_POINTS {
         return Err(format!("over {MAX_POINTS} sensors"));
     }
     Ok(())
 }
 
-/// A CSV of sensor positions: `x`, `y` (or `lat`, `lon` with a frame) and an optional
-/// `id` (else S1, S2, ...); `#` starts a comment line.
+/// A CSV of sensor positions, read by senloc-io's table rules
+/// ([`senloc_io::truth::parse_positions`]): `x`, `y` (or `lat`, `lon` with a frame) and an
+/// optional `id` (else S1, S2, ...); the plan's own CSV reads back.
 pub fn parse_points_csv(
     text: &str,
     path: &Path,
     frame: Option<&LocalFrame>,
 ) -> Result<Vec<(String, [f64; 2])>, PlanError> {
-    let at = |line: usize, m: String| perr(Some(path), Some(line), m);
-    let mut rows = text
-        .lines()
-        .enumerate()
-        .map(|(i, l)| (i + 1, l.trim()))
-        .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-    let Some((hl, header)) = rows.next() else {
-        return Err(perr(Some(path), None, "the sensor list is empty"));
-    };
-    let names: Vec<String> = header
-        .trim_start_matches('\u{feff}')
-        .split(',')
-        .map(|s| s.trim().to_ascii_lowercase())
-        .collect();
-    let col = |n: &str| names.iter().position(|c| c == n);
-    let (ca, cb, geo) = match (col("x"), col("y"), col("lon"), col("lat")) {
-        (Some(x), Some(y), _, _) => (x, y, false),
-        (_, _, Some(lon), Some(lat)) => (lon, lat, true),
-        _ => {
-            return Err(at(
-                hl,
-                format!("the header ({header}) needs x and y, or lat and lon, columns"),
-            ));
-        }
-    };
-    if geo && frame.is_none() {
-        return Err(at(
-            hl,
-            "lat/lon positions need the WGS84 origin of the local frame".into(),
+    // The error displays its own file, line and field.
+    let rows = senloc_io::truth::parse_positions(text, path, frame)
+        .map_err(|e| perr(None, None, e.to_string()))?;
+    if rows.len() > MAX_POINTS {
+        return Err(perr(
+            Some(path),
+            Some(rows[MAX_POINTS].line),
+            format!("over {MAX_POINTS} sensors"),
         ));
     }
-    let cid = col("id").or_else(|| col("sensor"));
-    let mut out = Vec::new();
-    for (line, l) in rows {
-        let cells: Vec<&str> = l.split(',').map(str::trim).collect();
-        if cells.len() != names.len() {
-            return Err(at(
-                line,
-                format!("{} fields; the header has {}", cells.len(), names.len()),
-            ));
+    let mut out = Vec::with_capacity(rows.len());
+    for r in rows {
+        if frame.is_some() {
+            near_origin([r.x, r.y])
+                .map_err(|m| perr(Some(path), Some(r.line), format!("sensor '{}' {m}", r.id)))?;
         }
-        let num = |c: usize| -> Result<f64, PlanError> {
-            cells[c]
-                .parse::<f64>()
-                .ok()
-                .filter(|v| v.is_finite())
-                .ok_or_else(|| {
-                    at(
-                        line,
-                        format!("{} = {:?} is not a number", names[c], cells[c]),
-                    )
-                })
-        };
-        let (a, b) = (num(ca)?, num(cb)?);
-        if geo && !(-90.0..=90.0).contains(&b) {
-            return Err(at(line, format!("latitude {b} is out of [-90, 90]")));
-        }
-        let p = if geo { local(frame, a, b) } else { [a, b] };
-        let id = cid.map_or_else(|| format!("S{}", out.len() + 1), |c| cells[c].to_string());
-        out.push((id, p));
-        if out.len() > MAX_POINTS {
-            return Err(at(line, format!("over {MAX_POINTS} sensors")));
-        }
-    }
-    if out.is_empty() {
-        return Err(perr(Some(path), None, "the sensor list has no sensor"));
+        out.push((r.id, [r.x, r.y]));
     }
     Ok(out)
 }
@@ -399,8 +513,10 @@ pub fn parse_route(text: &str, path: &Path, ctx: &RouteContext<'_>) -> Result<Ro
                 "a GPX route is on the earth; give the WGS84 origin of the local frame",
             ));
         };
-        if !text.contains("<time") {
-            return untimed_gpx(text, path, frame, ground_alt, ctx.speed);
+        // Planned points without times are flown at the speed; a <time> elsewhere (the
+        // file's <metadata>) makes no point timed.
+        if let Some(route) = untimed_gpx(text, path, frame, ground_alt, ctx.speed)? {
+            return Ok(route);
         }
         let file = senloc_io::track::parse_track_file(text, path, Some(TrackFormat::Gpx))
             .map_err(|e| perr(None, None, e.to_string()))?;
@@ -454,22 +570,19 @@ pub fn read_route(path: &Path, ctx: &RouteContext<'_>) -> Result<Route, PlanErro
 }
 
 /// A GPX of planned points without times: each `rte` (its `rtept`s) and each `trk` (its
-/// `trkpt`s) a pass flown at `speed`, heights from `ele` above `ground_alt` (0 without).
+/// `trkpt`s) a pass flown at `speed`, heights from `ele` above `ground_alt` (0 without);
+/// `None` where a point has a `<time>` (a timed track, for senloc-io's reader). Linear in
+/// the file: one forward line count ([`senloc_io::text::LineCounter`]).
 fn untimed_gpx(
     text: &str,
     path: &Path,
     frame: &LocalFrame,
     ground_alt: f64,
     speed: Option<f64>,
-) -> Result<Route, PlanError> {
+) -> Result<Option<Route>, PlanError> {
     use quick_xml::events::Event;
-    let line_at = |pos: u64| {
-        let pos = usize::try_from(pos).unwrap_or(usize::MAX).min(text.len());
-        1 + text.as_bytes()[..pos]
-            .iter()
-            .filter(|&&b| b == b'\n')
-            .count()
-    };
+    // One forward pass of the line counter over the file, as the track reader has it.
+    let mut lines = senloc_io::text::LineCounter::new(text);
     let mut reader = quick_xml::Reader::from_str(text);
     // (name, first line, points (lat, lon, ele, line))
     type Pass = (Option<String>, usize, Vec<(f64, f64, Option<f64>, usize)>);
@@ -478,22 +591,24 @@ fn untimed_gpx(
     let mut current: Option<Pass> = None;
     let mut point: Option<(f64, f64, Option<f64>, usize)> = None;
     let mut total = 0usize;
+    let mut timed = false;
     loop {
         let pos = reader.buffer_position();
-        let ev = reader.read_event().map_err(|e| {
-            perr(
-                Some(path),
-                Some(line_at(reader.error_position())),
-                e.to_string(),
-            )
-        })?;
-        let line = line_at(pos);
+        let ev = match reader.read_event() {
+            Ok(ev) => ev,
+            Err(e) => {
+                let at = usize::try_from(reader.error_position()).unwrap_or(usize::MAX);
+                return Err(perr(Some(path), Some(lines.of(at)), e.to_string()));
+            }
+        };
+        let line = lines.of(usize::try_from(pos).unwrap_or(usize::MAX));
         match ev {
             Event::Start(ref e) | Event::Empty(ref e) => {
                 let name = e.local_name().as_ref().to_vec();
                 let parent = stack.last().map(Vec::as_slice);
                 match (parent, name.as_slice()) {
                     (Some(b"gpx"), b"rte" | b"trk") => current = Some((None, line, Vec::new())),
+                    (Some(b"rtept" | b"trkpt"), b"time") => timed = true,
                     (Some(b"rte"), b"rtept") | (Some(b"trkseg"), b"trkpt") => {
                         let mut ll = [None, None];
                         for a in e.attributes().with_checks(false) {
@@ -583,6 +698,9 @@ fn untimed_gpx(
             _ => {}
         }
     }
+    if timed {
+        return Ok(None);
+    }
     if passes.is_empty() {
         return Err(perr(
             Some(path),
@@ -620,7 +738,9 @@ fn untimed_gpx(
             samples,
         ));
     }
-    Route::from_samples(out).map_err(|e| perr(Some(path), e.line, e.message))
+    Route::from_samples(out)
+        .map(Some)
+        .map_err(|e| perr(Some(path), e.line, e.message))
 }
 
 /// The points a plan evaluates.
@@ -633,8 +753,14 @@ pub struct Grid {
     pub spacing: Option<f64>,
 }
 
-/// The grid of an area: cell centres `spacing` apart over its box (inside its polygons),
-/// or its sensors. Refused past [`MAX_POINTS`] before any point is made.
+/// The most row crossings a polygon's scan may take (an edge crosses every grid row its
+/// height spans): about a second of work, and a bound known from the edges alone before
+/// any row is scanned.
+pub const MAX_SCAN_CROSSINGS: u64 = 50_000_000;
+
+/// The grid of an area: cell centres `spacing` apart over its box (each inside the box, or
+/// inside its polygons), or its sensors. Refused past [`MAX_POINTS`] points or
+/// [`MAX_SCAN_CROSSINGS`] crossings before any point is made.
 pub fn grid(area: &Area, spacing: f64) -> Result<Grid, String> {
     if let Area::Points(p) = area {
         return Ok(Grid {
@@ -647,16 +773,29 @@ pub fn grid(area: &Area, spacing: f64) -> Result<Grid, String> {
         return Err(format!("grid spacing {spacing} m: it must be positive"));
     }
     let b = area.bounds().ok_or("the area is empty")?;
-    let nx = ((b[2] - b[0]) / spacing).ceil().max(1.0);
-    let ny = ((b[3] - b[1]) / spacing).ceil().max(1.0);
+    // Cell centres at x0 + i g up to the box's edge: no centre outside it.
+    let (w, h) = (b[2] - b[0], b[3] - b[1]);
+    let nx = (w / spacing + 0.5).floor();
+    let ny = (h / spacing + 0.5).floor();
+    let none_inside = || {
+        format!(
+            "no {spacing} m grid point falls inside the area ({} x {} m): make the spacing \
+             finer",
+            senloc_core::fmt::rounded(w, 3),
+            senloc_core::fmt::rounded(h, 3)
+        )
+    };
     if nx.is_nan() || ny.is_nan() || nx * ny > MAX_POINTS as f64 {
         return Err(format!(
             "a {spacing} m grid over {:.0} x {:.0} m is {:.0} points, over {MAX_POINTS}; make \
              the spacing coarser",
-            b[2] - b[0],
-            b[3] - b[1],
+            w,
+            h,
             nx * ny
         ));
+    }
+    if nx < 1.0 || ny < 1.0 {
+        return Err(none_inside());
     }
     let (nx, ny) = (nx as usize, ny as usize);
     let x0 = b[0] + 0.5 * spacing;
@@ -671,59 +810,88 @@ pub fn grid(area: &Area, spacing: f64) -> Result<Grid, String> {
                 }
             }
         }
-        Area::Polygons(polys) => {
-            // Edges by their lowest y, swept up the rows with an active list, so that a row
-            // looks only at the edges that span it.
-            let mut edges: Vec<([f64; 2], [f64; 2])> = polys
-                .iter()
-                .flatten()
-                .flat_map(|r| r.windows(2).map(|w| (w[0], w[1])))
-                .filter(|(a, c)| a[1] != c[1])
-                .collect();
-            edges.sort_by(|e, f| e.0[1].min(e.1[1]).total_cmp(&f.0[1].min(f.1[1])));
-            let mut next = 0usize;
-            let mut active: Vec<([f64; 2], [f64; 2])> = Vec::new();
-            let mut xs = Vec::new();
-            for j in 0..ny {
-                let y = y0 + j as f64 * spacing;
-                while next < edges.len() && edges[next].0[1].min(edges[next].1[1]) <= y {
-                    active.push(edges[next]);
-                    next += 1;
-                }
-                active.retain(|(a, c)| a[1].max(c[1]) >= y);
-                xs.clear();
-                for (a, c) in &active {
-                    if (a[1] > y) != (c[1] > y) {
-                        xs.push(a[0] + (y - a[1]) * (c[0] - a[0]) / (c[1] - a[1]));
-                    }
-                }
-                xs.sort_by(f64::total_cmp);
-                for pair in xs.chunks_exact(2) {
-                    // Cell centres between the crossings: even-odd inside.
-                    let i0 = ((pair[0] - x0) / spacing).ceil().max(0.0) as usize;
-                    let i1 = ((pair[1] - x0) / spacing).floor();
-                    if i1 < 0.0 {
-                        continue;
-                    }
-                    let i1 = (i1 as usize).min(nx - 1);
-                    for i in i0..=i1 {
-                        points.push([x0 + i as f64 * spacing, y]);
-                    }
-                }
-            }
-        }
+        Area::Polygons(polys) => scan(polys, x0, y0, spacing, nx, ny, &mut points)?,
         Area::Points(_) => unreachable!(),
     }
     if points.is_empty() {
-        return Err(format!(
-            "no {spacing} m grid point falls inside the area; make the spacing finer"
-        ));
+        return Err(none_inside());
     }
     Ok(Grid {
         points,
         ids: None,
         spacing: Some(spacing),
     })
+}
+
+/// The rows `j` (centre `y0 + j g`, `j < ny`) an edge from `ya` to `yb` crosses, half-open
+/// in y as the crossing test is: `y` in `[min, max)`.
+fn rows_of(ya: f64, yb: f64, y0: f64, g: f64, ny: usize) -> std::ops::Range<usize> {
+    let (lo, hi) = (ya.min(yb), ya.max(yb));
+    let first = ((lo - y0) / g).ceil().max(0.0);
+    let end = ((hi - y0) / g).ceil().clamp(0.0, ny as f64);
+    let first = first.min(end);
+    first as usize..end as usize
+}
+
+/// The cell centres inside the polygons (even-odd), row by row: the edges sorted once by
+/// their first row, an active list of those spanning the row, so that a row costs its
+/// crossings; the crossings of all rows are counted from the edges first and bounded.
+fn scan(
+    polys: &[Vec<Vec<[f64; 2]>>],
+    x0: f64,
+    y0: f64,
+    g: f64,
+    nx: usize,
+    ny: usize,
+    points: &mut Vec<[f64; 2]>,
+) -> Result<(), String> {
+    // (first row, end row, a, c) of each edge that crosses a row.
+    let mut edges: Vec<(usize, usize, [f64; 2], [f64; 2])> = polys
+        .iter()
+        .flatten()
+        .flat_map(|r| r.windows(2).map(|w| (w[0], w[1])))
+        .filter_map(|(a, c)| {
+            let rows = rows_of(a[1], c[1], y0, g, ny);
+            (a[1] != c[1] && !rows.is_empty()).then_some((rows.start, rows.end, a, c))
+        })
+        .collect();
+    let crossings: u64 = edges.iter().map(|e| (e.1 - e.0) as u64).sum();
+    if crossings > MAX_SCAN_CROSSINGS {
+        return Err(format!(
+            "the polygons' edges cross the {g} m grid's rows {crossings} times, more than the \
+             {MAX_SCAN_CROSSINGS} senloc scans: make the spacing coarser or simplify the \
+             polygons"
+        ));
+    }
+    edges.sort_unstable_by_key(|e| e.0);
+    let mut next = 0usize;
+    let mut active: Vec<(usize, usize, [f64; 2], [f64; 2])> = Vec::new();
+    let mut xs = Vec::new();
+    for j in 0..ny {
+        let y = y0 + j as f64 * g;
+        while next < edges.len() && edges[next].0 <= j {
+            active.push(edges[next]);
+            next += 1;
+        }
+        active.retain(|e| e.1 > j);
+        xs.clear();
+        for (_, _, a, c) in &active {
+            xs.push(a[0] + (y - a[1]) * (c[0] - a[0]) / (c[1] - a[1]));
+        }
+        xs.sort_unstable_by(f64::total_cmp);
+        for pair in xs.chunks_exact(2) {
+            // Cell centres between the crossings: even-odd inside.
+            let i0 = ((pair[0] - x0) / g).ceil().max(0.0);
+            let i1 = ((pair[1] - x0) / g).floor().min(nx as f64 - 1.0);
+            if i1 < i0 {
+                continue;
+            }
+            for i in i0 as usize..=i1 as usize {
+                points.push([x0 + i as f64 * g, y]);
+            }
+        }
+    }
+    Ok(())
 }
 
 /// A plan: the predictions at every point of a grid, and their summary.
@@ -739,13 +907,15 @@ pub struct PlanOutcome {
     pub median_r95: f64,
 }
 
-/// The plan of a route over a grid.
+/// The plan of a route over a grid; its work (points times looks) bounded before it
+/// starts ([`survey::check_work`]).
 pub fn plan(
     route: &Route,
     rules: &PlanRules,
     grid: Grid,
     target_error: f64,
 ) -> Result<PlanOutcome, String> {
+    survey::check_work(route.passes.iter(), rules, grid.points.len())?;
     let sampled = SampledRoute::new(route, rules)?;
     Ok(outcome(
         survey::predict(&sampled, &grid.points),
@@ -755,12 +925,13 @@ pub fn plan(
 }
 
 fn outcome(predictions: Vec<Prediction>, grid: Grid, target_error: f64) -> PlanOutcome {
-    let r: Vec<f64> = predictions.iter().map(|p| p.r95).collect();
-    let mut sorted = r.clone();
-    sorted.sort_by(f64::total_cmp);
+    let mut sorted: Vec<f64> = predictions.iter().map(|p| p.r95).collect();
+    let share = share_under(&sorted, target_error);
+    let worst = Worst::of(sorted.iter().copied());
+    sorted.sort_unstable_by(f64::total_cmp);
     PlanOutcome {
-        share_under: share_under(&r, target_error),
-        worst: Worst::of(r.iter().copied()),
+        share_under: share,
+        worst,
         median_r95: sorted.get(sorted.len() / 2).copied().unwrap_or(f64::NAN),
         grid,
         predictions,
@@ -776,8 +947,9 @@ pub fn plan_with(
     grid: Grid,
     target_error: f64,
 ) -> Result<PlanOutcome, String> {
-    let sampled =
-        SampledRoute::of_passes(route.passes.iter().chain(std::iter::once(&s.pass)), rules)?;
+    let passes = || route.passes.iter().chain(std::iter::once(&s.pass));
+    survey::check_work(passes(), rules, grid.points.len())?;
+    let sampled = SampledRoute::of_passes(passes(), rules)?;
     Ok(outcome(
         survey::predict(&sampled, &grid.points),
         grid,
@@ -797,41 +969,66 @@ fn fmt_opt(v: f64) -> String {
     }
 }
 
-/// The CSV grid: `x`, `y` (or `lon`, `lat` with a frame), `id` for sensors, `r95_m`,
-/// `rmse_m`, `reports`, `under_target`.
-pub fn plan_csv(o: &PlanOutcome, frame: Option<&LocalFrame>) -> String {
-    let mut s = String::new();
-    let head = if frame.is_some() { "lon,lat" } else { "x,y" };
-    let id = if o.grid.ids.is_some() { "id," } else { "" };
-    let _ = writeln!(s, "{id}{head},r95_m,rmse_m,reports,under_target");
+/// Writes the CSV grid, a row at a time: `x`, `y` (or `lon`, `lat` with a frame), `id` for
+/// sensors, `r95_m`, `rmse_m`, `reports`, `under_target`.
+pub fn write_plan_csv(
+    w: &mut dyn std::io::Write,
+    o: &PlanOutcome,
+    frame: Option<&LocalFrame>,
+) -> std::io::Result<()> {
+    let mut out = csv::Writer::from_writer(w);
+    let mut head: Vec<&str> = Vec::with_capacity(7);
+    if o.grid.ids.is_some() {
+        head.push("id");
+    }
+    head.extend(if frame.is_some() {
+        ["lon", "lat"]
+    } else {
+        ["x", "y"]
+    });
+    head.extend(["r95_m", "rmse_m", "reports", "under_target"]);
+    out.write_record(&head)?;
+    let mut row: Vec<String> = Vec::with_capacity(7);
     for (k, (p, pr)) in o.grid.points.iter().zip(&o.predictions).enumerate() {
+        row.clear();
         if let Some(ids) = &o.grid.ids {
-            let _ = write!(s, "{},", quote(&senloc_io::write::cell(&ids[k])));
+            row.push(senloc_io::write::cell(&ids[k]));
         }
         match frame {
             Some(f) => {
                 let (lat, lon) = f.ground_to_geodetic(p[0], p[1]);
-                let _ = write!(s, "{lon:.8},{lat:.8}");
+                row.push(format!("{lon:.8}"));
+                row.push(format!("{lat:.8}"));
             }
             None => {
-                let _ = write!(s, "{:.3},{:.3}", p[0], p[1]);
+                row.push(format!("{:.3}", p[0]));
+                row.push(format!("{:.3}", p[1]));
             }
         }
-        let _ = writeln!(
-            s,
-            ",{},{},{},{}",
-            fmt_opt(pr.r95),
-            fmt_opt(pr.rmse),
-            pr.reports,
-            u8::from(pr.r95 <= o.target_error)
-        );
+        row.push(fmt_opt(pr.r95));
+        row.push(fmt_opt(pr.rmse));
+        row.push(pr.reports.to_string());
+        row.push(u8::from(pr.r95 <= o.target_error).to_string());
+        out.write_record(&row)?;
     }
-    s
+    out.flush()
 }
 
-/// The GeoJSON grid: a FeatureCollection of the cells as squares (a grid) or of the
-/// sensors as points, each with `r95_m`, `rmse_m`, `reports`, `under_target` (and `id`).
-pub fn plan_geojson(o: &PlanOutcome, frame: Option<&LocalFrame>) -> String {
+/// The CSV grid as a string (see [`write_plan_csv`]).
+pub fn plan_csv(o: &PlanOutcome, frame: Option<&LocalFrame>) -> String {
+    let mut v = Vec::new();
+    let _ = write_plan_csv(&mut v, o, frame);
+    String::from_utf8(v).unwrap_or_default()
+}
+
+/// Writes the GeoJSON grid, a feature at a time: a FeatureCollection of the cells as
+/// squares (a grid) or of the sensors as points, each with `r95_m`, `rmse_m`, `reports`,
+/// `under_target` (and `id`).
+pub fn write_plan_geojson(
+    w: &mut dyn std::io::Write,
+    o: &PlanOutcome,
+    frame: Option<&LocalFrame>,
+) -> std::io::Result<()> {
     let at = |x: f64, y: f64| match frame {
         Some(f) => {
             let (lat, lon) = f.ground_to_geodetic(x, y);
@@ -839,64 +1036,65 @@ pub fn plan_geojson(o: &PlanOutcome, frame: Option<&LocalFrame>) -> String {
         }
         None => json!([round(x, 1e3), round(y, 1e3)]),
     };
-    let features: Vec<Value> = o
-        .grid
-        .points
-        .iter()
-        .zip(&o.predictions)
-        .enumerate()
-        .map(|(k, (p, pr))| {
-            let geometry = match o.grid.spacing {
-                Some(g) => {
-                    let h = 0.5 * g;
-                    let ring: Vec<Value> = [[-h, -h], [h, -h], [h, h], [-h, h], [-h, -h]]
-                        .iter()
-                        .map(|d| at(p[0] + d[0], p[1] + d[1]))
-                        .collect();
-                    json!({"type": "Polygon", "coordinates": [ring]})
-                }
-                None => json!({"type": "Point", "coordinates": at(p[0], p[1])}),
-            };
-            let mut props = json!({
-                "r95_m": num(pr.r95),
-                "rmse_m": num(pr.rmse),
-                "reports": pr.reports,
-                "under_target": pr.r95 <= o.target_error,
-            });
-            if let Some(ids) = &o.grid.ids {
-                props["id"] = json!(ids[k]);
+    w.write_all(br#"{"type":"FeatureCollection","features":["#)?;
+    for (k, (p, pr)) in o.grid.points.iter().zip(&o.predictions).enumerate() {
+        let geometry = match o.grid.spacing {
+            Some(g) => {
+                let h = 0.5 * g;
+                let ring: Vec<Value> = [[-h, -h], [h, -h], [h, h], [-h, h], [-h, -h]]
+                    .iter()
+                    .map(|d| at(p[0] + d[0], p[1] + d[1]))
+                    .collect();
+                json!({"type": "Polygon", "coordinates": [ring]})
             }
-            json!({"type": "Feature", "geometry": geometry, "properties": props})
-        })
-        .collect();
-    let fc = json!({"type": "FeatureCollection", "features": features});
-    let mut s = serde_json::to_string(&fc).unwrap_or_default();
-    s.push('\n');
-    s
+            None => json!({"type": "Point", "coordinates": at(p[0], p[1])}),
+        };
+        let mut props = json!({
+            "r95_m": num(pr.r95),
+            "rmse_m": num(pr.rmse),
+            "reports": pr.reports,
+            "under_target": pr.r95 <= o.target_error,
+        });
+        if let Some(ids) = &o.grid.ids {
+            props["id"] = json!(ids[k]);
+        }
+        if k > 0 {
+            w.write_all(b",")?;
+        }
+        serde_json::to_writer(
+            &mut *w,
+            &json!({"type": "Feature", "geometry": geometry, "properties": props}),
+        )?;
+    }
+    w.write_all(b"]}\n")
 }
 
-/// A CSV cell quoted where it holds a comma, a quote or a line break.
-fn quote(t: &str) -> String {
-    if t.contains([',', '"', '\n', '\r']) {
-        format!("\"{}\"", t.replace('"', "\"\""))
-    } else {
-        t.to_string()
-    }
+/// The GeoJSON grid as a string (see [`write_plan_geojson`]).
+pub fn plan_geojson(o: &PlanOutcome, frame: Option<&LocalFrame>) -> String {
+    let mut v = Vec::new();
+    let _ = write_plan_geojson(&mut v, o, frame);
+    String::from_utf8(v).unwrap_or_default()
 }
 
 fn round(v: f64, scale: f64) -> f64 {
     (v * scale).round() / scale
 }
 
-/// The summary of a plan, as JSON: see docs/output.md, "plan".
+/// The summary of a plan, as JSON: see docs/output.md, "plan". The largest finite radius
+/// is null where no point is locatable.
 pub fn plan_summary(o: &PlanOutcome) -> Value {
+    let max_finite = if o.worst.located > 0 {
+        num(o.worst.max_r95)
+    } else {
+        Value::Null
+    };
     json!({
         "points": o.grid.points.len(),
         "spacing_m": o.grid.spacing,
         "target_error_m": o.target_error,
         "share_under_target": o.share_under,
-        "worst_r95_m": if o.worst.unlocatable > 0 { Value::Null } else { num(o.worst.max_r95) },
-        "max_finite_r95_m": num(o.worst.max_r95),
+        "worst_r95_m": if o.worst.unlocatable > 0 { Value::Null } else { max_finite.clone() },
+        "max_finite_r95_m": max_finite,
         "median_r95_m": num(o.median_r95),
         "unlocatable": o.worst.unlocatable,
     })

@@ -21,6 +21,42 @@ pub const MAX_INPUT_BYTES: u64 = 1 << 30;
 /// How much is read at a time from a file whose size is not known.
 const CHUNK: usize = 1 << 16;
 
+/// Line numbers of byte offsets, counted forward from the last offset asked (offsets asked
+/// in increasing order cost one pass over the text in all): the one line counter of the
+/// XML readers (the GPX tracks here, the planned GPX routes of `senloc-app`).
+pub struct LineCounter<'t> {
+    text: &'t [u8],
+    at: usize,
+    line: usize,
+}
+
+impl<'t> LineCounter<'t> {
+    pub fn new(text: &'t str) -> Self {
+        LineCounter {
+            text: text.as_bytes(),
+            at: 0,
+            line: 1,
+        }
+    }
+
+    /// The line (from 1) of byte offset `byte` (past the end: the last line).
+    pub fn of(&mut self, byte: usize) -> usize {
+        let byte = byte.min(self.text.len());
+        if byte < self.at {
+            // Only an error looks back; count from the start.
+            self.at = 0;
+            self.line = 1;
+        }
+        let newlines = self
+            .text
+            .get(self.at..byte)
+            .map_or(0, |s| s.iter().filter(|&&c| c == b'\n').count());
+        self.line += newlines;
+        self.at = byte;
+        self.line
+    }
+}
+
 /// Reads a whole input file as UTF-8 text, refusing one larger than [`MAX_INPUT_BYTES`],
 /// one that holds a NUL byte, and one that is not UTF-8; each message names the file.
 pub fn read_text(path: &Path) -> Result<String, InputError> {

@@ -184,6 +184,116 @@ pub fn parse_truth(text: &str, path: &Path) -> Result<Vec<TruthRow>, InputError>
     })
 }
 
+/// The columns of a list of expected sensor positions in local metres (`senloc plan`'s
+/// areas): an optional id, x and y, and the columns the plan's own CSV adds, so that a plan
+/// reads back as an area.
+pub const POSITION_COLUMNS: &[Column] = &position_columns("x", "y");
+
+/// [`POSITION_COLUMNS`] in WGS84 degrees.
+pub const POSITION_LATLON_COLUMNS: &[Column] = &position_columns("lon", "lat");
+
+const fn position_columns(a: &'static str, b: &'static str) -> [Column; 9] {
+    const fn opt(name: &'static str) -> Column {
+        Column {
+            name,
+            required: false,
+        }
+    }
+    const fn req(name: &'static str) -> Column {
+        Column {
+            name,
+            required: true,
+        }
+    }
+    [
+        opt("id"),
+        opt("sensor"),
+        req(a),
+        req(b),
+        opt("bias_deg"),
+        opt("r95_m"),
+        opt("rmse_m"),
+        opt("reports"),
+        opt("under_target"),
+    ]
+}
+
+/// One expected sensor position.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Position {
+    /// The `id` (or `sensor`) column, else `S1`, `S2`, ... in file order.
+    pub id: String,
+    /// In the frame (m).
+    pub x: f64,
+    pub y: f64,
+    pub line: usize,
+}
+
+/// Reads a list of expected sensor positions by the table rules every senloc CSV follows
+/// (quoted values, comments, located errors): `x`, `y` in metres, or `lat`, `lon` in
+/// degrees put into `frame` (refused without one). Every bad row is reported at once.
+pub fn parse_positions(
+    text: &str,
+    path: &Path,
+    frame: Option<&crate::geo::LocalFrame>,
+) -> Result<Vec<Position>, crate::LoadError> {
+    let names = table::header_names(text);
+    let degrees = names
+        .iter()
+        .any(|n| matches!(n.as_str(), "lat" | "latitude"));
+    if degrees && frame.is_none() {
+        return Err(InputError::new(
+            path,
+            "the sensors are in latitude and longitude: give the WGS84 origin of the local \
+             frame",
+        )
+        .with_line(1)
+        .with_hint(crate::error::InputHint::Origin)
+        .into());
+    }
+    let columns = if degrees {
+        POSITION_LATLON_COLUMNS
+    } else {
+        POSITION_COLUMNS
+    };
+    let t = table::parse_table(text, path, columns, "sensors")?;
+    let (rows, bad) = t.map_rows_all("id", |row| {
+        let id = match row.text("id")? {
+            Some(v) => Some(v.to_string()),
+            None => row.text("sensor")?.map(str::to_string),
+        };
+        let (x, y) = match frame.filter(|_| degrees) {
+            Some(fr) => {
+                let (lat, lon) = (row.required_number("lat")?, row.required_number("lon")?);
+                crate::geo::check_geodetic(lat, lon, 0.0)
+                    .map_err(|e| row.error("lat", e.to_string()))?;
+                let [x, y] = fr.ground_xy(lat, lon);
+                (x, y)
+            }
+            None => (row.required_number("x")?, row.required_number("y")?),
+        };
+        Ok((id, x, y, row.line))
+    })?;
+    if !bad.is_empty() {
+        return Err(crate::BadRows {
+            file: path.to_path_buf(),
+            rows: bad,
+            good: rows.len(),
+        }
+        .into());
+    }
+    Ok(rows
+        .into_iter()
+        .enumerate()
+        .map(|(k, (id, x, y, line))| Position {
+            id: id.unwrap_or_else(|| format!("S{}", k + 1)),
+            x,
+            y,
+            line,
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -23,14 +23,16 @@ use senloc_core::Trajectory;
 use std::f64::consts::FRAC_PI_2;
 use std::sync::OnceLock;
 
+use crate::error::SimError;
 use crate::route::{Route, RoutePass};
 use crate::scenario::{Field, Noise};
+use crate::simulate::Budget;
 
 /// The cosine of the steepest elevation the elevation noise model follows (80 degrees), as
 /// the core's model caps it.
 const MIN_COS_ELEVATION: f64 = 0.173_648_177_666_930_33;
 
-/// The most grid points a plan may evaluate (about 100 bytes each while it runs).
+/// The most grid points a plan may evaluate (about 200 bytes each while it runs).
 pub const MAX_POINTS: usize = 10_000_000;
 
 /// The most look samples of a route, all passes together (48 bytes each).
@@ -121,6 +123,61 @@ impl PlanRules {
             return Err("at least one report per pass must be kept".into());
         }
         Ok(())
+    }
+}
+
+/// The looks of a pass: `k * delta` from its time 0 to its last waypoint.
+fn looks_of(p: &RoutePass, rules: &PlanRules) -> f64 {
+    (p.track.span().1 / rules.delta).floor() + 1.0
+}
+
+/// Bounds the work of evaluating `points` points on `passes` before any is done, by the
+/// simulator's budget ([`crate::simulate::MAX_STEPS`] looks of the passes, each point
+/// walking each look: [`crate::simulate::MAX_LOOKS`] point-looks in all), the message naming what to change.
+/// Returns the point-looks charged.
+pub fn check_work<'a>(
+    passes: impl Iterator<Item = &'a RoutePass>,
+    rules: &PlanRules,
+    points: usize,
+) -> Result<u64, String> {
+    rules.check()?;
+    let passes: Vec<&RoutePass> = passes.collect();
+    let mut budget = Budget::new(points as u64, passes.len());
+    for (i, p) in passes.iter().enumerate() {
+        budget
+            .charge(&p.id, i, looks_of(p, rules))
+            .map_err(|e| work_message(&e, points, rules, "the plan"))?;
+    }
+    Ok(budget.looks)
+}
+
+/// The budget's refusal in the words of a plan.
+fn work_message(e: &SimError, points: usize, rules: &PlanRules, what: &str) -> String {
+    match e {
+        SimError::TooLong {
+            target,
+            steps,
+            before,
+            max_steps,
+            ..
+        } => format!(
+            "{what}: pass {target} takes {steps:.0} looks of {} s (after {before} looks of \
+             the passes before it), more than the {max_steps} senloc samples: raise \
+             field.delta_s (the look interval) or shorten the route",
+            rules.delta
+        ),
+        SimError::TooMuchWork {
+            looks,
+            targets,
+            max_looks,
+            ..
+        } => format!(
+            "{what} would walk each of its {points} points along the {targets} passes' looks, \
+             over {looks} point-looks, beyond the {max_looks} senloc allows: make the grid \
+             coarser or the area smaller, raise field.delta_s (the look interval), or shorten \
+             the route"
+        ),
+        other => format!("{what}: {other}"),
     }
 }
 
@@ -231,8 +288,14 @@ impl PointInfo {
         }
     }
 
-    /// The position covariance bound (m^2); `None` where the information is singular.
+    /// The position covariance bound (m^2); `None` where the information is singular, or
+    /// where there are fewer reports than unknowns (x, y and an unknown bias): one report
+    /// fixes a line, never a point, whatever rounding leaves in its information.
     pub fn covariance(&self, bias_known: bool) -> Option<[[f64; 2]; 2]> {
+        let unknowns = if bias_known { 2 } else { 3 };
+        if self.reports < unknowns {
+            return None;
+        }
         let [xx, xy, xb, yy, yb, bb] = self.f;
         let (a, b, d) = if bias_known {
             (xx, xy, yy)
@@ -243,8 +306,10 @@ impl PointInfo {
             (xx - xb * xb / bb, xy - xb * yb / bb, yy - yb * yb / bb)
         };
         let det = a * d - b * b;
-        // A relative floor: rounding leaves a singular matrix a tiny determinant.
-        if !det.is_finite() || det <= 1e-12 * (a * d).abs() {
+        // A relative floor, against the information before the bias is eliminated: rounding
+        // leaves a singular matrix a tiny determinant, and its Schur complement tiny terms
+        // whose own product would make any floor pass.
+        if !det.is_finite() || det <= 1e-12 * (xx * yy).abs() {
             return None;
         }
         let p = [[d / det, -b / det], [-b / det, a / det]];
@@ -491,7 +556,9 @@ pub fn share_under(values: &[f64], target: f64) -> f64 {
 pub struct Worst {
     /// Points the route cannot locate a sensor at.
     pub unlocatable: usize,
-    /// The largest finite 95% radius (m); 0 where there is none.
+    /// Points it can: those with a finite radius.
+    pub located: usize,
+    /// The largest finite 95% radius (m); 0 where there is none (`located` is then 0).
     pub max_r95: f64,
 }
 
@@ -499,11 +566,13 @@ impl Worst {
     pub fn of(r95: impl IntoIterator<Item = f64>) -> Worst {
         let mut w = Worst {
             unlocatable: 0,
+            located: 0,
             max_r95: 0.0,
         };
         for r in r95 {
             if r.is_finite() {
                 w.max_r95 = w.max_r95.max(r);
+                w.located += 1;
             } else {
                 w.unlocatable += 1;
             }
@@ -644,9 +713,28 @@ pub fn suggest(
     search_points: usize,
     tick: &dyn Fn(),
 ) -> Result<Suggestion, String> {
-    let base = SampledRoute::new(first, rules)?;
     let stride = points.len().div_ceil(search_points.max(1)).max(1);
     let sub: Vec<[f64; 2]> = points.iter().step_by(stride).copied().collect();
+    // The whole search bounded before it starts: every candidate leg (all are as long)
+    // over the subsample, then the route with the best over every point.
+    check_work(first.passes.iter(), rules, points.len())?;
+    let z0 = opts.heights_m.first().copied().unwrap_or(0.0);
+    let probe = candidate_leg(opts.area, 0.0, 0.0, z0, opts.speed, rules.range)?;
+    let mut budget = Budget::new(sub.len() as u64, opts.candidates());
+    for i in 0..opts.candidates() {
+        budget
+            .charge(&probe.id, i, looks_of(&probe, rules))
+            .map_err(|e| {
+                work_message(&e, sub.len(), rules, "the search for a second leg")
+                    + ", or shorten field.range_m (the legs run past the area by it)"
+            })?;
+    }
+    check_work(
+        first.passes.iter().chain(std::iter::once(&probe)),
+        rules,
+        points.len(),
+    )?;
+    let base = SampledRoute::new(first, rules)?;
     let base_sub = infos(&base, &sub);
     let known = rules.bias_known;
     let eval = |dir: f64, off: f64, z: f64| -> Result<Worst, String> {

@@ -29,44 +29,11 @@ use super::{
     longitude_problem, order_message, plural, show_time, some_lines, time_cmp,
 };
 use crate::error::{InputError, SHOWN_CHARS, show_value};
+use crate::text::LineCounter as Lines;
 use crate::time::{TimeValue, parse_gpx_time};
 
 /// The deepest nesting of elements the reader accepts.
 pub const MAX_DEPTH: usize = 64;
-
-/// Line numbers of byte offsets, counted forward from the last offset asked (offsets asked
-/// in increasing order cost one pass over the text in all).
-struct Lines<'t> {
-    text: &'t [u8],
-    at: usize,
-    line: usize,
-}
-
-impl<'t> Lines<'t> {
-    fn new(text: &'t str) -> Self {
-        Lines {
-            text: text.as_bytes(),
-            at: 0,
-            line: 1,
-        }
-    }
-
-    fn of(&mut self, byte: usize) -> usize {
-        let byte = byte.min(self.text.len());
-        if byte < self.at {
-            // Only an error looks back; count from the start.
-            self.at = 0;
-            self.line = 1;
-        }
-        let newlines = self
-            .text
-            .get(self.at..byte)
-            .map_or(0, |s| s.iter().filter(|&&c| c == b'\n').count());
-        self.line += newlines;
-        self.at = byte;
-        self.line
-    }
-}
 
 /// The elements the reader tells apart.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -101,9 +101,97 @@ fn parse_origin(s: &str) -> Result<(f64, f64), String> {
     Ok((lat, lon))
 }
 
-/// Whether `--area` is a box of four numbers rather than a file.
+/// Whether `--area` is a box (numbers and commas) rather than a file: a file of that name
+/// is the file; any count of numbers is a box, so that a box of three is refused as a box.
 fn is_box(s: &str) -> bool {
-    s.split(',').count() == 4 && s.split(',').all(|p| p.trim().parse::<f64>().is_ok())
+    s.contains(',')
+        && s.split(',').all(|p| p.trim().parse::<f64>().is_ok())
+        && !Path::new(s).exists()
+}
+
+/// Every output of the run, before anything is computed or written: each through the one
+/// output rule (not over an input nor another output, not a folder), and the folders they
+/// go into folders or absent.
+fn check_all_outputs(a: &PlanArgs) -> Result<(), Failure> {
+    let out = &a.out;
+    let mut outputs: Vec<(&str, PathBuf)> = [
+        "plan.csv",
+        "plan.geojson",
+        "plan.json",
+        "plan.png",
+        "plan.svg",
+    ]
+    .iter()
+    .map(|n| ("--out", out.join(n)))
+    .collect();
+    if a.suggest {
+        for n in ["csv", "geojson", "png", "svg"] {
+            outputs.push(("--out", out.join(format!("plan-suggested.{n}"))));
+        }
+    }
+    let mut dirs = vec![("--out", out.as_path())];
+    if let Some(d) = &a.simulate {
+        dirs.push(("--simulate", d.as_path()));
+        for n in ["reports.csv", "track.csv", "truth.csv"] {
+            outputs.push(("--simulate", d.join(n)));
+        }
+    }
+    for (flag, d) in &dirs {
+        if d.exists() && !d.is_dir() {
+            return Err(Failure::Data(anyhow!(
+                "{flag} {}: it is a file, and {flag} names a folder to write into",
+                d.display()
+            )));
+        }
+    }
+    let mut inputs: Vec<(&str, &Path)> = vec![("--route", a.route.as_path())];
+    if !is_box(&a.area) {
+        inputs.push(("--area", Path::new(&a.area)));
+    }
+    if let Some(s) = &a.scenario {
+        inputs.push(("--scenario", s.as_path()));
+    }
+    let outs: Vec<(&str, &Path)> = outputs.iter().map(|(f, p)| (*f, p.as_path())).collect();
+    senloc_io::files::check_outputs(&inputs, &outs).map_err(|m| Failure::Data(anyhow!(m)))?;
+    for (flag, p) in &outs {
+        senloc_io::files::destination(p)
+            .map_err(|e| Failure::Data(anyhow!("{flag} {}: {e}", p.display())))?;
+    }
+    Ok(())
+}
+
+/// The route simulator's refusals in the words of `plan --simulate`: its sensors are the
+/// area's list and its targets the route's passes, not a scenario's tables.
+fn simulate_error(e: senloc_sim::SimError, a: &PlanArgs) -> Failure {
+    use senloc_sim::SimError as E;
+    let area = &a.area;
+    let route = a.route.display();
+    let fix = "(field.delta_s in --scenario)";
+    match e {
+        E::TooLong {
+            target, steps, ..
+        } => Failure::Data(anyhow!(
+            "--simulate: pass {target} of --route {route} takes {steps:.0} look steps, more \
+             than senloc simulates; raise the look interval {fix} or shorten the pass"
+        )),
+        E::TooMuchWork {
+            looks,
+            sensors,
+            targets,
+            max_looks,
+        } => Failure::Data(anyhow!(
+            "--simulate: each of the {sensors} sensors of --area {area} looks at the {targets} \
+             passes of --route {route} at every step, over {looks} looks, beyond the \
+             {max_looks} senloc allows; list fewer sensors, fly fewer or shorter passes, or \
+             raise the look interval {fix}"
+        )),
+        E::TooManyReports { max_reports } => Failure::Data(anyhow!(
+            "--simulate: the sensors of --area {area} could give more than {max_reports} \
+             reports over --route {route}; list fewer sensors, fly fewer passes, or lower \
+             field.max_reports / raise field.freq_change_s in --scenario"
+        )),
+        other => Failure::Data(anyhow!("--simulate: {other}")),
+    }
 }
 
 pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
@@ -127,6 +215,20 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
             )));
         }
     }
+    if !(a.ground_alt.is_finite() && a.ground_alt.abs() <= 1e5) {
+        return Err(Failure::Data(anyhow!(
+            "--ground-alt {}: expected metres, a finite number within 100 km",
+            a.ground_alt
+        )));
+    }
+    if let Some(v) = a.speed {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(Failure::Data(anyhow!(
+                "--speed {v}: expected a positive number of metres per second"
+            )));
+        }
+    }
+    check_all_outputs(a)?;
     let frame = a
         .origin
         .map(|(lat, lon)| LocalFrame::new(lat, lon, a.ground_alt))
@@ -134,9 +236,23 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
         .data_ctx("--origin")?;
     let frame = frame.as_ref();
     let area = if is_box(&a.area) {
-        app::parse_box(&a.area, frame).map_err(|m| Failure::Data(anyhow!("--area {m}")))?
+        app::parse_box(&a.area, frame).map_err(|m| {
+            let hint = if m.contains("WGS84 origin") {
+                " (--origin LAT,LON)"
+            } else {
+                ""
+            };
+            Failure::Data(anyhow!("--area {m}{hint}"))
+        })?
     } else {
-        app::read_area(Path::new(&a.area), frame).map_err(|e| Failure::Data(anyhow!(e)))?
+        app::read_area(Path::new(&a.area), frame).map_err(|e| {
+            let hint = if e.to_string().contains("WGS84 origin") {
+                " (--origin LAT,LON)"
+            } else {
+                ""
+            };
+            Failure::Data(anyhow!("{e}{hint}"))
+        })?
     };
     let scenario_rules = match &a.scenario {
         Some(p) => {
@@ -250,58 +366,32 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
                     noise.mean_deg,
                     a.seed,
                 )
-                .data_ctx("--simulate")?,
+                .map_err(|e| simulate_error(e, a))?,
             )
         }
     };
 
-    // Everything is known: now write, each file atomically.
+    // Everything is known and every output was checked: now write, each file by the one
+    // output rule, streamed.
     let out = &a.out;
-    let names = [
-        "plan.csv",
-        "plan.geojson",
-        "plan.json",
-        "plan.png",
-        "plan.svg",
-    ];
-    let mut outputs: Vec<PathBuf> = names.iter().map(|n| out.join(n)).collect();
-    if suggested.is_some() {
-        for n in ["csv", "geojson", "png", "svg"] {
-            outputs.push(out.join(format!("plan-suggested.{n}")));
-        }
-    }
-    if let Some(d) = &a.simulate {
-        for n in ["reports.csv", "track.csv", "truth.csv"] {
-            outputs.push(d.join(n));
-        }
-    }
-    let mut inputs: Vec<(&str, &Path)> = vec![("--route", a.route.as_path())];
-    if !is_box(&a.area) {
-        inputs.push(("--area", Path::new(&a.area)));
-    }
-    if let Some(s) = &a.scenario {
-        inputs.push(("--scenario", s.as_path()));
-    }
-    let outs: Vec<(&str, &Path)> = outputs.iter().map(|p| ("--out", p.as_path())).collect();
-    senloc_io::files::check_outputs(&inputs, &outs).map_err(|m| Failure::Data(anyhow!(m)))?;
     std::fs::create_dir_all(out).other_ctx(format!("creating {}", out.display()))?;
-    let write = |name: &str, bytes: &[u8]| {
+    let write = |name: &str, fill: &dyn Fn(&mut dyn std::io::Write) -> std::io::Result<()>| {
         let p = out.join(name);
-        senloc_io::files::write_atomic(&p, bytes).other_ctx(format!("writing {}", p.display()))
+        senloc_io::files::write_with(&p, fill).other_ctx(format!("writing {}", p.display()))
     };
-    write("plan.csv", app::plan_csv(&outcome, frame).as_bytes())?;
-    write(
-        "plan.geojson",
-        app::plan_geojson(&outcome, frame).as_bytes(),
-    )?;
+    write("plan.csv", &|w| app::write_plan_csv(w, &outcome, frame))?;
+    write("plan.geojson", &|w| {
+        app::write_plan_geojson(w, &outcome, frame)
+    })?;
     let lines = route.lines();
     draw(&outcome, &lines, &[], "plan", a, out)?;
     if let Some((s, after)) = &suggested {
-        write("plan-suggested.csv", app::plan_csv(after, frame).as_bytes())?;
-        write(
-            "plan-suggested.geojson",
-            app::plan_geojson(after, frame).as_bytes(),
-        )?;
+        write("plan-suggested.csv", &|w| {
+            app::write_plan_csv(w, after, frame)
+        })?;
+        write("plan-suggested.geojson", &|w| {
+            app::write_plan_geojson(w, after, frame)
+        })?;
         let leg: Vec<[f64; 2]> = s.pass.track.samples().iter().map(|p| [p.x, p.y]).collect();
         draw(after, &lines, &[leg], "plan-suggested", a, out)?;
     }
@@ -311,7 +401,7 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
         &route,
         suggested.as_ref().map(|(s, o)| (s, o)),
     );
-    write("plan.json", summary.as_bytes())?;
+    write("plan.json", &|w| w.write_all(summary.as_bytes()))?;
 
     if let (Some(sim), Some(dir)) = (&simulated, &a.simulate) {
         super::simulate::write_simulation(sim, dir)?;
@@ -344,7 +434,9 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
 }
 
 fn worst_text(w: &senloc_sim::survey::Worst) -> String {
-    if w.unlocatable > 0 {
+    if w.located == 0 {
+        format!("all {} point(s) unlocatable", w.unlocatable)
+    } else if w.unlocatable > 0 {
         format!(
             "{} point(s) unlocatable (worst of the rest {:.1} m)",
             w.unlocatable, w.max_r95
@@ -437,10 +529,15 @@ fn draw(
         .tempdir_in(out)
         .other_ctx(format!("making a temporary folder in {}", out.display()))?;
     let files = heat_map(&map, &tmp.path().join(stem)).other_ctx("drawing the plan")?;
+    // Both pictures are drawn before either is written, and each then goes to its place
+    // by the one output rule (a link followed, a FIFO written in place); a picture is of a
+    // fixed size in pixels, whatever the grid.
     for f in [files.png, files.svg] {
         let name = f.file_name().map(PathBuf::from).unwrap_or_default();
         let dest = out.join(name);
-        std::fs::rename(&f, &dest).other_ctx(format!("writing {}", dest.display()))?;
+        let bytes = std::fs::read(&f).other_ctx(format!("reading {}", f.display()))?;
+        senloc_io::files::write_atomic(&dest, &bytes)
+            .other_ctx(format!("writing {}", dest.display()))?;
     }
     Ok(())
 }
