@@ -157,9 +157,8 @@ pub fn parse_box(text: &str, frame: Option<&LocalFrame>) -> Result<Area, String>
                 .map(|p| f.ground_xy(p[1], p[0]))
                 .collect();
             for (p, q) in ring.iter().zip([[a, b], [c, b], [c, d], [a, d]]) {
-                near_origin(*p).map_err(|m| {
-                    format!("{text:?}: the corner {}, {} {m}", q[0], q[1])
-                })?;
+                near_origin(*p)
+                    .map_err(|m| format!("{text:?}: the corner {}, {} {m}", q[0], q[1]))?;
             }
             Ok(Area::Polygons(vec![vec![ring]]))
         }
@@ -845,17 +844,33 @@ fn scan(
     ny: usize,
     points: &mut Vec<[f64; 2]>,
 ) -> Result<(), String> {
-    // (first row, end row, a, c) of each edge that crosses a row.
-    let mut edges: Vec<(usize, usize, [f64; 2], [f64; 2])> = polys
-        .iter()
-        .flatten()
-        .flat_map(|r| r.windows(2).map(|w| (w[0], w[1])))
-        .filter_map(|(a, c)| {
+    // Each edge that crosses a row: its rows and its line, x = x_a + (y - y_a) s.
+    struct Edge {
+        first: u32,
+        end: u32,
+        xa: f64,
+        ya: f64,
+        slope: f64,
+    }
+    let n: usize = polys.iter().flatten().map(Vec::len).sum();
+    let mut edges: Vec<Edge> = Vec::with_capacity(n);
+    for r in polys.iter().flatten() {
+        for w in r.windows(2) {
+            let (a, c) = (w[0], w[1]);
             let rows = rows_of(a[1], c[1], y0, g, ny);
-            (a[1] != c[1] && !rows.is_empty()).then_some((rows.start, rows.end, a, c))
-        })
-        .collect();
-    let crossings: u64 = edges.iter().map(|e| (e.1 - e.0) as u64).sum();
+            if a[1] != c[1] && !rows.is_empty() {
+                edges.push(Edge {
+                    // Rows fit u32: there are at most MAX_POINTS of them.
+                    first: rows.start as u32,
+                    end: rows.end as u32,
+                    xa: a[0],
+                    ya: a[1],
+                    slope: (c[0] - a[0]) / (c[1] - a[1]),
+                });
+            }
+        }
+    }
+    let crossings: u64 = edges.iter().map(|e| u64::from(e.end - e.first)).sum();
     if crossings > MAX_SCAN_CROSSINGS {
         return Err(format!(
             "the polygons' edges cross the {g} m grid's rows {crossings} times, more than the \
@@ -863,21 +878,36 @@ fn scan(
              polygons"
         ));
     }
-    edges.sort_unstable_by_key(|e| e.0);
+    // The edge table by first row, a counting sort: linear in the edges and the rows.
+    let mut starts = vec![0u32; ny + 1];
+    for e in &edges {
+        starts[e.first as usize + 1] += 1;
+    }
+    for j in 0..ny {
+        starts[j + 1] += starts[j];
+    }
+    let mut order = vec![0u32; edges.len()];
+    let mut fill = starts.clone();
+    for (k, e) in edges.iter().enumerate() {
+        let f = &mut fill[e.first as usize];
+        order[*f as usize] = k as u32;
+        *f += 1;
+    }
+    drop(fill);
+    // The points may be as many as the box's cells; only those made are touched.
+    points.reserve(nx * ny);
     let mut next = 0usize;
-    let mut active: Vec<(usize, usize, [f64; 2], [f64; 2])> = Vec::new();
+    let mut active: Vec<&Edge> = Vec::new();
     let mut xs = Vec::new();
     for j in 0..ny {
         let y = y0 + j as f64 * g;
-        while next < edges.len() && edges[next].0 <= j {
-            active.push(edges[next]);
+        while next < order.len() && (next as u32) < starts[j + 1] {
+            active.push(&edges[order[next] as usize]);
             next += 1;
         }
-        active.retain(|e| e.1 > j);
+        active.retain(|e| e.end as usize > j);
         xs.clear();
-        for (_, _, a, c) in &active {
-            xs.push(a[0] + (y - a[1]) * (c[0] - a[0]) / (c[1] - a[1]));
-        }
+        xs.extend(active.iter().map(|e| e.xa + (y - e.ya) * e.slope));
         xs.sort_unstable_by(f64::total_cmp);
         for pair in xs.chunks_exact(2) {
             // Cell centres between the crossings: even-odd inside.
@@ -1184,6 +1214,326 @@ mod tests {
         assert!(!g.points.contains(&[450.0, 450.0]));
         let b = grid(&Area::Box([0.0, 0.0, 1000.0, 1000.0]), 100.0).unwrap();
         assert_eq!(b.points.len(), 100);
+    }
+
+    fn frame() -> LocalFrame {
+        LocalFrame::new(45.07, 7.68, 0.0).unwrap()
+    }
+
+    fn square(x0: f64, y0: f64, s: f64) -> String {
+        format!(
+            "[[{x0},{y0}],[{},{y0}],[{},{}],[{x0},{}],[{x0},{y0}]]",
+            x0 + s,
+            x0 + s,
+            y0 + s,
+            y0 + s
+        )
+    }
+
+    fn area_err(text: &str, frame: Option<&LocalFrame>) -> String {
+        parse_area(text, Path::new("a.geojson"), frame)
+            .unwrap_err()
+            .to_string()
+    }
+
+    #[test]
+    fn an_open_ring_is_refused_by_its_feature_and_ring() {
+        // Feature 1's hole ends short of its start: the fill would be another shape.
+        let open = "[[200,200],[300,200],[300,300],[200,300],[200,210]]";
+        let text = format!(
+            r#"{{"type":"FeatureCollection","features":[
+              {{"type":"Feature","properties":{{}},"geometry":{{"type":"Polygon","coordinates":[{}]}}}},
+              {{"type":"Feature","properties":{{}},"geometry":{{"type":"Polygon","coordinates":[{},{open}]}}}}]}}"#,
+            square(0.0, 0.0, 100.0),
+            square(0.0, 0.0, 1000.0)
+        );
+        let e = area_err(&text, None);
+        assert!(
+            e.starts_with("a.geojson: feature 1: ring 1 (a hole) is not closed"),
+            "{e}"
+        );
+        // A ring of three positions is no ring either.
+        let e = area_err(
+            r#"{"type":"Polygon","coordinates":[[[0,0],[1,0],[0,0]]]}"#,
+            None,
+        );
+        assert!(e.contains("ring 0 (the outer ring) has 3 positions"), "{e}");
+        // Inside a MultiPolygon the polygon is named too.
+        let text = format!(
+            r#"{{"type":"MultiPolygon","coordinates":[[{}],[[[0,0],[5,0],[5,5],[0,5],[0,1]]]]}}"#,
+            square(0.0, 0.0, 1.0)
+        );
+        let e = area_err(&text, None);
+        assert!(
+            e.contains("polygon 1: ring 0 (the outer ring) is not closed"),
+            "{e}"
+        );
+    }
+
+    #[test]
+    fn a_hole_outside_its_shell_is_refused() {
+        let text = format!(
+            r#"{{"type":"Feature","geometry":{{"type":"Polygon","coordinates":[{},{}]}}}}"#,
+            square(0.0, 0.0, 1000.0),
+            square(2000.0, 0.0, 100.0)
+        );
+        let e = area_err(&text, None);
+        assert!(e.contains("ring 1 (a hole) lies outside ring 0"), "{e}");
+        // The same hole inside: 100 cells less 1.
+        let text = format!(
+            r#"{{"type":"Polygon","coordinates":[{},{}]}}"#,
+            square(0.0, 0.0, 1000.0),
+            square(410.0, 410.0, 80.0)
+        );
+        let a = parse_area(&text, Path::new("a.geojson"), None).unwrap();
+        assert_eq!(grid(&a, 100.0).unwrap().points.len(), 99);
+    }
+
+    #[test]
+    fn a_degree_box_without_the_origin_is_refused() {
+        let e = parse_box("7.68,45.07,7.72,45.09", None).unwrap_err();
+        assert!(
+            e.contains("reads as degrees") && e.contains("0.04 x 0.02 m"),
+            "{e}"
+        );
+        // In metres a box of the same numbers scaled is a box.
+        assert_eq!(
+            parse_box("768,4507,772,4509", None).unwrap(),
+            Area::Box([768.0, 4507.0, 772.0, 4509.0])
+        );
+        // With the origin it is the polygon of its corners, about 3.2 x 2.2 km.
+        let f = frame();
+        let Area::Polygons(p) = parse_box("7.68,45.07,7.72,45.09", Some(&f)).unwrap() else {
+            panic!("a polygon")
+        };
+        let c = p[0][0][2];
+        assert!(
+            (c[0] - 3152.0).abs() < 20.0 && (c[1] - 2224.0).abs() < 10.0,
+            "{c:?}"
+        );
+        let e = parse_box("1,2,3", None).unwrap_err();
+        assert!(e.contains("four numbers") && e.contains("not 3"), "{e}");
+    }
+
+    #[test]
+    fn areas_far_from_the_origin_or_off_the_earth_are_refused() {
+        let f = frame();
+        let e = parse_box("-200,45,-199,46", Some(&f)).unwrap_err();
+        assert!(e.contains("longitude"), "{e}");
+        // Thousands of km wide: past locate's limit, whose number is senloc-io's.
+        let e = parse_box("0,40,20,50", Some(&f)).unwrap_err();
+        let km = format!(
+            "{:.0} km one field",
+            senloc_io::input::IMPLAUSIBLE_M / 1000.0
+        );
+        assert!(e.contains(&km), "{e}");
+        let e = area_err(
+            r#"{"type":"Feature","properties":{"id":"far"},"geometry":{"type":"Point","coordinates":[45.07,7.68]}}"#,
+            Some(&f),
+        );
+        assert!(e.contains("km from the origin"), "{e}");
+        let e = parse_points_csv(
+            "id,lat,lon\nA,45.07,7.68\nB,7.68,45.07\n",
+            Path::new("s.csv"),
+            Some(&f),
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(e.starts_with("s.csv:3: sensor 'B' is"), "{e}");
+    }
+
+    #[test]
+    fn no_cell_centre_lies_outside_a_box() {
+        let e = grid(&Area::Box([0.0, 0.0, 10.0, 10.0]), 1e9).unwrap_err();
+        assert!(e.contains("no 1000000000 m grid point falls inside"), "{e}");
+        // 120 m across at 100 m: one centre (50 m in), not a second at 150 m.
+        for (b, g) in [
+            ([0.0, 0.0, 120.0, 120.0], 100.0),
+            ([-3.0, 2.0, 97.5, 41.0], 7.0),
+        ] {
+            let pts = grid(&Area::Box(b), g).unwrap().points;
+            assert!(!pts.is_empty());
+            for p in &pts {
+                assert!(
+                    p[0] >= b[0] && p[0] <= b[2] && p[1] >= b[1] && p[1] <= b[3],
+                    "{p:?}"
+                );
+            }
+            // Every centre of the cells that fit: floor(w / g + 1/2) a row.
+            let per = |w: f64| (w / g + 0.5).floor() as usize;
+            assert_eq!(pts.len(), per(b[2] - b[0]) * per(b[3] - b[1]));
+        }
+    }
+
+    #[test]
+    fn the_plans_own_csv_reads_back_as_an_area() {
+        let ids = ["a,b", "say \"hi\"", "=SUM(A1)", "plain"];
+        let pts: Vec<(String, [f64; 2])> = ids
+            .iter()
+            .enumerate()
+            .map(|(i, id)| (id.to_string(), [i as f64 * 100.0, 50.0]))
+            .collect();
+        let g = grid(&Area::Points(pts.clone()), 50.0).unwrap();
+        let n = g.points.len();
+        let o = outcome(
+            vec![
+                Prediction {
+                    r95: 3.0,
+                    rmse: 1.0,
+                    cov: None,
+                    reports: 4
+                };
+                n
+            ],
+            g,
+            10.0,
+        );
+        let csv = plan_csv(&o, None);
+        let back = parse_points_csv(&csv, Path::new("plan.csv"), None).unwrap();
+        let want: Vec<String> = ids.iter().map(|i| senloc_io::write::cell(i)).collect();
+        let got: Vec<String> = back.iter().map(|(id, _)| id.clone()).collect();
+        assert_eq!(got, want);
+        assert_eq!(back[3].1, [300.0, 50.0]);
+    }
+
+    #[test]
+    fn every_bad_row_of_a_sensor_list_is_named() {
+        let e = parse_points_csv("id,x,y\nA,1,2\nB,abc,3\nC,4,\n", Path::new("s.csv"), None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.csv:3: field 'x'") && e.contains("s.csv:4: field 'y'"),
+            "{e}"
+        );
+    }
+
+    fn untimed(points: usize, comment_bytes: usize) -> String {
+        let mut s = String::from("<?xml version=\"1.0\"?>\n<gpx version=\"1.1\">\n");
+        s.push_str("<metadata><time>2026-01-01T00:00:00Z</time></metadata>\n<rte>\n");
+        s.push_str(&format!("<!-- {} -->\n", "x\n".repeat(comment_bytes / 2)));
+        for i in 0..points {
+            s.push_str(&format!(
+                "<rtept lat=\"{:.6}\" lon=\"7.68\"><ele>100</ele></rtept>\n<!-- {} -->\n",
+                45.07 + i as f64 * 1e-5,
+                "y\n".repeat(comment_bytes / 2 / points.max(1))
+            ));
+        }
+        s.push_str("</rte>\n</gpx>\n");
+        s
+    }
+
+    fn ctx(f: &LocalFrame) -> RouteContext<'_> {
+        RouteContext {
+            frame: Some(f),
+            ground_alt: 0.0,
+            open: None,
+            speed: Some(20.0),
+        }
+    }
+
+    #[test]
+    fn an_untimed_gpx_with_a_timed_metadata_is_flown_at_the_speed() {
+        let f = frame();
+        let r = parse_route(&untimed(3, 0), Path::new("r.gpx"), &ctx(&f)).unwrap();
+        assert_eq!(r.passes.len(), 1);
+        let s = r.passes[0].track.samples();
+        // Two steps of 1e-5 degree of latitude (1.11 m each) at 20 m/s.
+        assert!((s[2].t - 2.0 * 1.1114 / 20.0).abs() < 1e-3, "{:?}", s[2]);
+        // A bad point is named by its line, past the comments.
+        let text = untimed(3, 200).replace("lat=\"45.070010\"", "lat=\"north\"");
+        let e = parse_route(&text, Path::new("r.gpx"), &ctx(&f)).unwrap_err();
+        let want = text.lines().position(|l| l.contains("north")).unwrap() + 1;
+        assert_eq!(e.line, Some(want), "{e}");
+    }
+
+    /// The least of three timings (s) of `f`.
+    fn best(f: &dyn Fn()) -> f64 {
+        (0..3)
+            .map(|_| {
+                let t = std::time::Instant::now();
+                f();
+                t.elapsed().as_secs_f64()
+            })
+            .fold(f64::INFINITY, f64::min)
+            .max(1e-6)
+    }
+
+    /// How many times as long `large` (ten times `small`) takes: the least ratio of a few
+    /// tries, each timing both back to back, so that a machine busy for a moment (or an
+    /// allocator handing fresh pages to the larger) does not fail a linear path, while a
+    /// quadratic one (a ratio near 100) fails every try.
+    fn growth(small: &dyn Fn(), large: &dyn Fn()) -> f64 {
+        let mut least = f64::INFINITY;
+        for _ in 0..7 {
+            least = least.min(best(large) / best(small));
+            if least < 20.0 {
+                break;
+            }
+        }
+        least
+    }
+
+    #[test]
+    fn an_untimed_gpx_is_read_in_linear_time() {
+        let f = frame();
+        for (small, large) in [
+            (untimed(1000, 0), untimed(10_000, 0)),
+            (untimed(3, 80_000), untimed(3, 800_000)),
+        ] {
+            let read = |text: &str| {
+                parse_route(text, Path::new("r.gpx"), &ctx(&f)).unwrap();
+            };
+            let ratio = growth(&|| read(&small), &|| read(&large));
+            assert!(
+                ratio < 20.0,
+                "10 times the file took {ratio:.1} times as long"
+            );
+        }
+    }
+
+    /// A comb of `n` horizontal teeth on a spine: rows grow with the vertices, but each row
+    /// crosses a few edges, so a scan that looks at every edge a row is quadratic. The teeth
+    /// hold whole cells: 2 rows of 2 (x 1.5, 2.5) a tooth, beside 4 of the spine's.
+    fn comb(n: usize) -> Area {
+        let mut ring = vec![[0.0, 0.0]];
+        for j in 0..n {
+            let y = 4.0 * j as f64;
+            ring.extend([[1.0, y], [1.0, y + 1.0], [3.0, y + 1.0], [3.0, y + 3.0]]);
+            ring.extend([[1.0, y + 3.0], [1.0, y + 4.0]]);
+        }
+        ring.extend([[0.0, 4.0 * n as f64], [0.0, 0.0]]);
+        Area::Polygons(vec![vec![ring]])
+    }
+
+    #[test]
+    fn a_polygon_is_scanned_in_linear_time() {
+        let (small, large) = (comb(2_000), comb(20_000));
+        assert_eq!(grid(&small, 1.0).unwrap().points.len(), 2_000 * (2 * 2 + 4));
+        let scan = |a: &Area| {
+            grid(a, 1.0).unwrap();
+        };
+        let ratio = growth(&|| scan(&small), &|| scan(&large));
+        assert!(
+            ratio < 20.0,
+            "10 times the vertices took {ratio:.1} times as long"
+        );
+    }
+
+    #[test]
+    fn a_scan_past_its_crossings_is_refused_before_it_starts() {
+        // A tall comb of 5,000 narrow teeth, 5,000 rows high: 5e7 crossings and more, none
+        // of them a cell.
+        let (n, h) = (5_000usize, 5_001.0);
+        let mut ring = vec![[0.0, 0.0], [2.0 * n as f64, 0.0]];
+        for i in (0..n).rev() {
+            let x = 2.0 * i as f64;
+            ring.extend([[x + 0.2, 0.1], [x + 0.2, h], [x + 0.1, h], [x + 0.1, 0.1]]);
+        }
+        ring.push([0.0, 0.0]);
+        let t = std::time::Instant::now();
+        let e = grid(&Area::Polygons(vec![vec![ring]]), 1.0).unwrap_err();
+        assert!(e.contains("make the spacing coarser"), "{e}");
+        assert!(t.elapsed().as_secs_f64() < 2.0);
     }
 
     #[test]

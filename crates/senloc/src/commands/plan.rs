@@ -168,9 +168,7 @@ fn simulate_error(e: senloc_sim::SimError, a: &PlanArgs) -> Failure {
     let route = a.route.display();
     let fix = "(field.delta_s in --scenario)";
     match e {
-        E::TooLong {
-            target, steps, ..
-        } => Failure::Data(anyhow!(
+        E::TooLong { target, steps, .. } => Failure::Data(anyhow!(
             "--simulate: pass {target} of --route {route} takes {steps:.0} look steps, more \
              than senloc simulates; raise the look interval {fix} or shorten the pass"
         )),
