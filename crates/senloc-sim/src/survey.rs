@@ -172,8 +172,8 @@ fn work_message(e: &SimError, points: usize, rules: &PlanRules, what: &str) -> S
             max_looks,
             ..
         } => format!(
-            "{what} would walk each of its {points} points along the {targets} passes' looks, \
-             over {looks} point-looks, beyond the {max_looks} senloc allows: make the grid \
+            "{what} would walk each of its {points} points along the looks of its {targets} \
+             pass(es), over {looks} point-looks, beyond the {max_looks} senloc allows: make the grid \
              coarser or the area smaller, raise field.delta_s (the look interval), or shorten \
              the route"
         ),

@@ -332,3 +332,57 @@ fn the_plan_does_not_depend_on_the_thread_count() {
     let three = on(3);
     assert_eq!(one, three);
 }
+
+/// A leg of `duration_s` seconds east at 50 m/s, 200 m up, through (0, 0) at its middle.
+fn one_leg(duration_s: f64) -> Route {
+    let text = format!(
+        "[[leg]]\nid = \"L\"\ncourse_deg = 90.0\nx = {}\ny = 0.0\nz = 200.0\nspeed = 50.0\n\
+         duration_s = {duration_s}\n",
+        -25.0 * duration_s
+    );
+    Route::from_toml_str(&text, None).unwrap()
+}
+
+#[test]
+fn the_plans_work_is_bounded_before_it_starts() {
+    use senloc_sim::simulate::MAX_LOOKS;
+    use senloc_sim::survey::check_work;
+    let r = rules(0.01);
+    // Ten hours at a look every 0.5 s: 72,001 looks, each walked by every point.
+    let route = one_leg(36_000.0);
+    let looks = (36_000.0 / r.delta) as u64 + 1;
+    assert_eq!(check_work(route.passes.iter(), &r, 10).unwrap(), 10 * looks);
+    let points = (MAX_LOOKS / looks + 1) as usize;
+    assert_eq!(
+        check_work(route.passes.iter(), &r, points - 1).unwrap(),
+        (points as u64 - 1) * looks
+    );
+    let e = check_work(route.passes.iter(), &r, points).unwrap_err();
+    assert!(
+        e.contains(&format!("each of its {points} points")) && e.contains("field.delta_s"),
+        "{e}"
+    );
+    assert!(e.contains("grid") && e.contains("coarser"), "{e}");
+}
+
+#[test]
+fn fewer_reports_than_unknowns_locate_nothing() {
+    // A leg of a millisecond: one look, one report; it fixes a line through the sensor, so
+    // no point is locatable, bias known or not.
+    let route = one_leg(0.001);
+    for known in [false, true] {
+        let r = PlanRules {
+            bias_known: known,
+            ..rules(0.01)
+        };
+        let s = SampledRoute::new(&route, &r).unwrap();
+        for p in predict(&s, &[[0.0, 500.0], [30.0, -800.0]]) {
+            assert_eq!(p.reports, 1);
+            assert!(p.r95.is_infinite() && p.cov.is_none(), "{p:?}");
+        }
+    }
+    let w = senloc_sim::survey::Worst::of([f64::INFINITY, f64::INFINITY]);
+    assert_eq!((w.unlocatable, w.located), (2, 0));
+    let w = senloc_sim::survey::Worst::of([3.0, f64::INFINITY, 5.0]);
+    assert_eq!((w.unlocatable, w.located, w.max_r95), (1, 2, 5.0));
+}

@@ -323,8 +323,14 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
     }
     let grid = app::grid(&area, a.grid).map_err(|m| Failure::Data(anyhow!("--area: {m}")))?;
 
-    let outcome = app::plan(&route, &rules, grid.clone(), a.target_error)
-        .map_err(|m| Failure::Data(anyhow!("--route {}: {m}", a.route.display())))?;
+    let outcome = app::plan(&route, &rules, grid.clone(), a.target_error).map_err(|m| {
+        if m.starts_with("the plan") {
+            // The work bound: the grid, the area and the rules are as much to change.
+            Failure::Data(anyhow!("{m} (--grid, --area, --scenario)"))
+        } else {
+            Failure::Data(anyhow!("--route {}: {m}", a.route.display()))
+        }
+    })?;
     let suggested = if a.suggest {
         Some(run_suggest(&route, &rules, &grid, bounds, a)?)
     } else {

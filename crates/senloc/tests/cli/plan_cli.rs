@@ -410,3 +410,226 @@ fn a_gpx_route_is_planned_on_the_earth() {
         "{c}"
     );
 }
+
+/// `senloc plan` with these arguments after `--route ROUTE --out OUT`.
+fn plan_with(route: &Path, out: &Path, more: &[&str]) -> std::process::Output {
+    let mut v = vec!["plan", "--route", s(route), "--out", s(out)];
+    v.extend_from_slice(more);
+    senloc(&v)
+}
+
+#[test]
+fn every_output_is_checked_before_anything_is_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let route = example("survey.toml");
+    let sensors = dir.path().join("sensors.csv");
+    std::fs::write(&sensors, "id,x,y\nA,500,500\nB,1500,800\n").unwrap();
+    // --simulate onto a file: refused before the plan is written, the file as it was.
+    let out = dir.path().join("out");
+    let file = dir.path().join("taken.txt");
+    std::fs::write(&file, "mine").unwrap();
+    let o = plan_with(
+        &route,
+        &out,
+        &["--area", s(&sensors), "--simulate", s(&file)],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--simulate"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("os error"), "{}", stderr(&o));
+    assert!(!out.exists());
+    assert_eq!(std::fs::read_to_string(&file).unwrap(), "mine");
+    // An output that is a folder: nothing else written either.
+    std::fs::create_dir_all(out.join("plan.json")).unwrap();
+    let o = plan_with(&route, &out, &["--area=0,0,1000,1000", "--grid", "200"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("plan.json"), "{}", stderr(&o));
+    assert_eq!(names(&out), vec!["plan.json".to_string()]);
+    // With every output free, --simulate writes its three files beside the plan's.
+    let sim = dir.path().join("sim");
+    let out2 = dir.path().join("out2");
+    let o = plan_with(
+        &route,
+        &out2,
+        &["--area", s(&sensors), "--simulate", s(&sim)],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert_eq!(names(&sim), vec!["reports.csv", "track.csv", "truth.csv"]);
+}
+
+#[test]
+fn small_messages_say_what_is_wrong() {
+    let dir = tempfile::tempdir().unwrap();
+    let route = example("survey.toml");
+    let out = dir.path().join("out");
+    let refused = |more: &[&str], want: &str| {
+        let o = plan_with(&route, &out, more);
+        assert_eq!(o.status.code(), Some(2), "{more:?}: {}", stderr(&o));
+        assert!(stderr(&o).contains(want), "{more:?}: {}", stderr(&o));
+        assert!(!out.exists());
+    };
+    refused(
+        &["--area=0,0,1000,1000", "--ground-alt", "NaN"],
+        "--ground-alt NaN: expected metres",
+    );
+    refused(&["--area=1,2,3"], "a box is four numbers");
+    refused(&["--area=7.68,45.07,7.72,45.09"], "--origin LAT,LON");
+    refused(
+        &["--area=0,0,1000,1000", "--grid", "1e9"],
+        "no 1000000000 m grid point",
+    );
+    refused(
+        &["--area=-200,45,-199,46", "--origin", "45.07,7.68"],
+        "longitude",
+    );
+    refused(
+        &["--area=0,40,20,50", "--origin", "45.07,7.68"],
+        "km from the origin",
+    );
+    refused(&["--area=0,0,1000,1000", "--speed=0"], "--speed 0");
+}
+
+#[test]
+fn a_plan_with_no_locatable_point_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    // 200 km from the route, far beyond the sensors' range.
+    let o = plan_with(
+        &example("survey.toml"),
+        &out,
+        &["--area=200000,200000,201000,201000", "--grid", "500"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(text.contains("worst all 4 point(s) unlocatable"), "{text}");
+    assert!(!text.contains("worst of the rest"), "{text}");
+    let j = summary(&out);
+    assert!(j["plan"]["max_finite_r95_m"].is_null(), "{j}");
+    assert!(j["plan"]["worst_r95_m"].is_null(), "{j}");
+    assert_eq!(j["plan"]["unlocatable"], 4);
+}
+
+#[test]
+fn a_plan_past_its_work_is_refused_with_what_to_change() {
+    let dir = tempfile::tempdir().unwrap();
+    // 84 bytes: a leg flown until out of a range of 1000 km.
+    let route = dir.path().join("wide.toml");
+    std::fs::write(
+        &route,
+        "[field]\nrange_m = 1000000.0\n\n[[leg]]\ncourse_deg = 90.0\nx = 0.0\ny = 0.0\nspeed = 10.0\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let t = std::time::Instant::now();
+    let o = plan_with(&route, &out, &["--area=0,0,30000,30000", "--grid", "10"]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("point-looks") && e.contains("field.delta_s") && e.contains("--grid"),
+        "{e}"
+    );
+    assert!(t.elapsed().as_secs_f64() < 10.0);
+    assert!(!out.exists());
+}
+
+#[test]
+fn simulate_speaks_of_the_area_and_the_route() {
+    let dir = tempfile::tempdir().unwrap();
+    let sensors = dir.path().join("many.csv");
+    let mut text = String::from("id,x,y\n");
+    for i in 0..2000 {
+        text.push_str(&format!("S{i},{},{}\n", i * 10, (i % 7) * 10));
+    }
+    std::fs::write(&sensors, text).unwrap();
+    let route = dir.path().join("rep.toml");
+    std::fs::write(
+        &route,
+        "[field]\nmax_reports = 6000\nfreq_change_s = 0.5\n\n[[leg]]\ncourse_deg = 90.0\n\
+         x = -1000.0\ny = 0.0\nspeed = 10.0\nduration_s = 100.0\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let sim = dir.path().join("sim");
+    let o = plan_with(
+        &route,
+        &out,
+        &["--area", s(&sensors), "--simulate", s(&sim)],
+    );
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("sensors of --area") && !e.contains("[[sensor]]"),
+        "{e}"
+    );
+    assert!(!out.exists() && !sim.exists());
+}
+
+#[test]
+fn the_plans_sensor_csv_reads_back_as_its_area() {
+    let dir = tempfile::tempdir().unwrap();
+    let sensors = dir.path().join("sensors.csv");
+    std::fs::write(
+        &sensors,
+        "id,x,y\n\"north, by the river\",500,900\n\"the \"\"old\"\" mast\",1500,800\nC,2500,400\n",
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let route = example("survey.toml");
+    let o = plan_with(&route, &out, &["--area", s(&sensors)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    // Its plan.csv, ids quoted by the CSV rules, is an area again with the same sensors.
+    let again = dir.path().join("again.csv");
+    std::fs::copy(out.join("plan.csv"), &again).unwrap();
+    let out2 = dir.path().join("out2");
+    let o = plan_with(&route, &out2, &["--area", s(&again)]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let ids = |d: &Path| -> Vec<String> {
+        let gj: serde_json::Value =
+            serde_json::from_str(&std::fs::read_to_string(d.join("plan.geojson")).unwrap())
+                .unwrap();
+        gj["features"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|f| f["properties"]["id"].as_str().unwrap().to_string())
+            .collect()
+    };
+    assert_eq!(
+        ids(&out2),
+        vec!["north, by the river", "the \"old\" mast", "C"]
+    );
+    assert_eq!(ids(&out), ids(&out2));
+}
+
+#[test]
+fn an_untimed_gpx_with_a_timed_metadata_is_planned_at_the_speed() {
+    let dir = tempfile::tempdir().unwrap();
+    let rte = dir.path().join("planned.gpx");
+    std::fs::write(
+        &rte,
+        r#"<?xml version="1.0"?><gpx version="1.1" creator="test">
+<metadata><time>2024-05-14T09:30:00Z</time></metadata><rte><name>R</name>
+<rtept lat="45.000" lon="7.000"><ele>120</ele></rtept>
+<rtept lat="45.000" lon="7.020"><ele>120</ele></rtept></rte></gpx>"#,
+    )
+    .unwrap();
+    let out = dir.path().join("out");
+    let o = plan_with(
+        &rte,
+        &out,
+        &[
+            "--area=7.002,45.001,7.018,45.006",
+            "--origin",
+            "45.0,7.01",
+            "--speed",
+            "10",
+            "--grid",
+            "200",
+        ],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+    // 0.02 degree of longitude at 45 N is 1576.6 m: 157.7 s at 10 m/s.
+    let d = summary(&out)["route"]["passes"][0]["duration_s"]
+        .as_f64()
+        .unwrap();
+    assert!((d - 157.66).abs() < 0.1, "{d}");
+}
