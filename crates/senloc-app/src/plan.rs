@@ -1542,3 +1542,129 @@ mod tests {
         assert!(e.contains("coarser"), "{e}");
     }
 }
+
+/// The plan's readers on arbitrary and broken input (proptest, a fixed seed): an
+/// error or a value, never a panic, and a broken row or point named by its line and field.
+#[cfg(test)]
+mod props {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn frame() -> LocalFrame {
+        LocalFrame::new(45.07, 7.68, 0.0).unwrap()
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig {
+            cases: 200,
+            failure_persistence: None,
+            rng_seed: proptest::test_runner::RngSeed::Fixed(18),
+            ..ProptestConfig::default()
+        })]
+
+        #[test]
+        fn the_area_readers_never_panic(text in ".{0,400}", geo in any::<bool>()) {
+            let f = frame();
+            let fr = geo.then_some(&f);
+            for name in ["a.geojson", "a.csv"] {
+                if let Ok(a) = parse_area(&text, Path::new(name), fr) {
+                    let _ = grid(&a, 50.0);
+                }
+            }
+            let json = format!("{{\"type\":\"Polygon\",\"coordinates\":[{text}]}}");
+            let _ = parse_area(&json, Path::new("a.geojson"), fr);
+            if let Ok(a) = parse_box(&text, fr) {
+                let _ = grid(&a, 100.0);
+            }
+        }
+
+        #[test]
+        fn the_route_readers_never_panic(text in ".{0,400}", speed in any::<bool>()) {
+            let f = frame();
+            let open = OpenLegs { area: [0.0, 0.0, 1000.0, 1000.0], range: 3000.0 };
+            let ctx = RouteContext {
+                frame: Some(&f),
+                ground_alt: 0.0,
+                open: Some(&open),
+                speed: speed.then_some(20.0),
+            };
+            for name in ["r.toml", "r.csv"] {
+                let _ = parse_route(&text, Path::new(name), &ctx);
+            }
+            let gpx = format!("<gpx version=\"1.1\"><rte><rtept lat=\"45.07\" lon=\"7.68\">{text}</rtept></rte></gpx>");
+            let _ = parse_route(&gpx, Path::new("r.gpx"), &ctx);
+        }
+
+        #[test]
+        fn a_bad_sensor_row_is_named_by_line_and_field(
+            rows in 1usize..40,
+            bad in 0usize..40,
+            col in 0usize..2,
+            junk in "[a-z]{1,6}",
+        ) {
+            let bad = bad % rows;
+            let mut text = String::from("id,x,y\n# a comment line\n");
+            for i in 0..rows {
+                let (x, y) = if i == bad {
+                    if col == 0 { (junk.clone(), "1".to_string()) } else { ("1".to_string(), junk.clone()) }
+                } else {
+                    (format!("{}", i * 10), "5".to_string())
+                };
+                text.push_str(&format!("\"S,{i}\",{x},{y}\n"));
+            }
+            let e = parse_points_csv(&text, Path::new("s.csv"), None).unwrap_err().to_string();
+            let field = ["x", "y"][col];
+            let want = format!("s.csv:{}: field '{field}'", bad + 3);
+            prop_assert!(e.contains(&want), "{} in {}", want, e);
+        }
+
+        #[test]
+        fn a_bad_gpx_point_is_named_by_its_line(points in 2usize..30, bad in 0usize..30, pad in 0usize..5) {
+            let bad = bad % points;
+            let f = frame();
+            let ctx = RouteContext { frame: Some(&f), ground_alt: 0.0, open: None, speed: Some(10.0) };
+            let mut text = String::from("<?xml version=\"1.0\"?>\n<gpx version=\"1.1\"><rte>\n");
+            let mut line = 0;
+            for i in 0..points {
+                text.push_str(&"<!-- pad -->\n".repeat(pad));
+                if i == bad {
+                    line = text.matches('\n').count() + 1;
+                    text.push_str("<rtept lat=\"91\" lon=\"7.68\"/>\n");
+                } else {
+                    text.push_str(&format!("<rtept lat=\"{}\" lon=\"7.68\"/>\n", 45.0 + i as f64 * 1e-3));
+                }
+            }
+            text.push_str("</rte></gpx>\n");
+            let e = parse_route(&text, Path::new("r.gpx"), &ctx).unwrap_err();
+            prop_assert_eq!(e.line, Some(line), "{}", e);
+        }
+
+        #[test]
+        fn an_open_ring_is_named_wherever_it_is(
+            features in 1usize..6,
+            which in 0usize..6,
+            holes in 0usize..3,
+            ring in 0usize..3,
+        ) {
+            let which = which % features;
+            let ring = ring % (holes + 1);
+            let sq = |x0: f64, s: f64, open: bool| {
+                let end = if open { x0 + 1.0 } else { x0 };
+                format!("[[{x0},{x0}],[{},{x0}],[{},{}],[{x0},{}],[{end},{x0}]]", x0 + s, x0 + s, x0 + s, x0 + s)
+            };
+            let fs: Vec<String> = (0..features)
+                .map(|k| {
+                    let mut rings = vec![sq(0.0, 1000.0, k == which && ring == 0)];
+                    for h in 0..holes {
+                        rings.push(sq(100.0 + 200.0 * h as f64, 100.0, k == which && ring == h + 1));
+                    }
+                    format!("{{\"type\":\"Feature\",\"geometry\":{{\"type\":\"Polygon\",\"coordinates\":[{}]}}}}", rings.join(","))
+                })
+                .collect();
+            let text = format!("{{\"type\":\"FeatureCollection\",\"features\":[{}]}}", fs.join(","));
+            let e = parse_area(&text, Path::new("a.geojson"), None).unwrap_err().to_string();
+            let want = format!("feature {which}: ring {ring} ");
+            prop_assert!(e.contains(&want) && e.contains("not closed"), "{} in {}", want, e);
+        }
+    }
+}
