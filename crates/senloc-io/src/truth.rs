@@ -334,6 +334,41 @@ mod tests {
     }
 
     #[test]
+    fn positions_read_quoted_ids_and_name_every_bad_row() {
+        let p = Path::new("s.csv");
+        let rows = parse_positions(
+            "id,x,y,r95_m\n\"a, b\",1,2,3.5\n# a comment\n,5,6,\n",
+            p,
+            None,
+        );
+        // An empty id is a bad row, named with the others.
+        let e = rows.unwrap_err().to_string();
+        assert!(e.contains("s.csv:4: field 'id'"), "{e}");
+        let rows = parse_positions("x,y\n1,2\n3,4\n", p, None).unwrap();
+        assert_eq!(
+            rows.iter().map(|r| r.id.as_str()).collect::<Vec<_>>(),
+            ["S1", "S2"]
+        );
+        let rows = parse_positions("id,x,y\n\"a, \"\"b\"\"\",1,2\n", p, None).unwrap();
+        assert_eq!(
+            (rows[0].id.as_str(), rows[0].x, rows[0].line),
+            ("a, \"b\"", 1.0, 2)
+        );
+        let e = parse_positions("id,x,y\nA,1,zz\nB,q,2\n", p, None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.csv:2: field 'y'") && e.contains("s.csv:3: field 'x'"),
+            "{e}"
+        );
+        let e = parse_positions("id,lat,lon\nA,45,7\n", p, None).unwrap_err();
+        assert!(e.to_string().contains("WGS84 origin"), "{e}");
+        let fr = crate::geo::LocalFrame::new(45.0, 7.0, 0.0).unwrap();
+        let rows = parse_positions("id,lat,lon\nA,45.001,7\n", p, Some(&fr)).unwrap();
+        assert!((rows[0].y - 111.1).abs() < 0.5, "{rows:?}");
+    }
+
+    #[test]
     fn reads_and_locates_errors() {
         let p = Path::new("truth.csv");
         let rows = parse_truth("sensor,x,y\na,1,2\n", p).unwrap();

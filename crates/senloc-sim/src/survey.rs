@@ -17,6 +17,11 @@
 //! its top speed a step), so a point costs its reports, not the route's length. The
 //! gradient at a sample comes in closed form from the emission geometry (no emission time
 //! to solve). Points run in parallel (rayon) and come back in their order.
+//!
+//! Bounds: the work of a plan, each point walking each look, is charged before any is done
+//! to the simulator's budget ([`check_work`]: at most [`crate::simulate::MAX_LOOKS`]
+//! point-looks), and so is the whole second-leg search; a point costs at most the looks of
+//! the route, so the budget bounds the time too.
 
 use rayon::prelude::*;
 use senloc_core::Trajectory;
