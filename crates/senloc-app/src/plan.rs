@@ -1446,26 +1446,29 @@ mod tests {
         assert_eq!(e.line, Some(want), "{e}");
     }
 
-    /// The least of three timings (s) of `f`.
-    fn best(f: &dyn Fn()) -> f64 {
+    /// The least of three timings (s) of `f` run `times` times.
+    fn best(f: &dyn Fn(), times: usize) -> f64 {
         (0..3)
             .map(|_| {
                 let t = std::time::Instant::now();
-                f();
-                t.elapsed().as_secs_f64()
+                for _ in 0..times {
+                    f();
+                }
+                t.elapsed().as_secs_f64() / times as f64
             })
             .fold(f64::INFINITY, f64::min)
-            .max(1e-6)
+            .max(1e-9)
     }
 
-    /// How many times as long `large` (ten times `small`) takes: the least ratio of a few
-    /// tries, each timing both back to back, so that a machine busy for a moment (or an
-    /// allocator handing fresh pages to the larger) does not fail a linear path, while a
-    /// quadratic one (a ratio near 100) fails every try.
+    /// How many times as long `large` (ten times `small`) takes. The small one is timed ten
+    /// times over, so that both timings are as long and a machine shared with other work
+    /// (builds, the other tests) slows both alike; the least ratio of a few tries, so that
+    /// a moment of it does not fail a linear path, while a quadratic one (a ratio near 100)
+    /// fails every try.
     fn growth(small: &dyn Fn(), large: &dyn Fn()) -> f64 {
         let mut least = f64::INFINITY;
-        for _ in 0..7 {
-            least = least.min(best(large) / best(small));
+        for _ in 0..10 {
+            least = least.min(best(large, 1) / best(small, 10));
             if least < 20.0 {
                 break;
             }
@@ -1507,8 +1510,11 @@ mod tests {
 
     #[test]
     fn a_polygon_is_scanned_in_linear_time() {
-        let (small, large) = (comb(2_000), comb(20_000));
-        assert_eq!(grid(&small, 1.0).unwrap().points.len(), 2_000 * (2 * 2 + 4));
+        let (small, large) = (comb(20_000), comb(200_000));
+        assert_eq!(
+            grid(&small, 1.0).unwrap().points.len(),
+            20_000 * (2 * 2 + 4)
+        );
         let scan = |a: &Area| {
             grid(a, 1.0).unwrap();
         };
