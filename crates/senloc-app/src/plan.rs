@@ -215,6 +215,9 @@ pub fn parse_area(text: &str, path: &Path, frame: Option<&LocalFrame>) -> Result
         let mut acc = Collected::default();
         collect_geojson(&v, None, frame, &mut acc, 0, &Place::default())
             .map_err(|m| perr(Some(path), None, m))?;
+        if frame.is_none() {
+            degrees_without_origin(&acc).map_err(|m| perr(Some(path), None, m))?;
+        }
         return match (acc.polys.is_empty(), acc.points.is_empty()) {
             (false, true) => Ok(Area::Polygons(acc.polys)),
             (true, false) => Ok(Area::Points(acc.points)),
@@ -262,6 +265,47 @@ struct Collected {
     polys: Vec<Vec<Vec<[f64; 2]>>>,
     points: Vec<(String, [f64; 2])>,
     vertices: usize,
+}
+
+/// GeoJSON positions are longitudes and latitudes (RFC 7946): read without the frame's
+/// origin they are metres, and an area whose every position would be a longitude and a
+/// latitude, within a metre or less, is degrees, never a survey area in metres.
+fn degrees_without_origin(acc: &Collected) -> Result<(), String> {
+    let all = || {
+        acc.polys
+            .iter()
+            .flatten()
+            .flatten()
+            .copied()
+            .chain(acc.points.iter().map(|(_, p)| *p))
+    };
+    let mut b = [
+        f64::INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::NEG_INFINITY,
+    ];
+    for p in all() {
+        if senloc_io::geo::check_geodetic(p[1], p[0], 0.0).is_err() {
+            return Ok(());
+        }
+        b = [
+            b[0].min(p[0]),
+            b[1].min(p[1]),
+            b[2].max(p[0]),
+            b[3].max(p[1]),
+        ];
+    }
+    if b[0].is_finite() && b[2] - b[0] <= DEGREE_BOX_MAX_M && b[3] - b[1] <= DEGREE_BOX_MAX_M {
+        return Err(format!(
+            "the GeoJSON's positions read as longitudes and latitudes (as RFC 7946 has them), \
+             but without the WGS84 origin of the local frame they are metres ({} x {} m \
+             here): give the origin, or positions in metres",
+            senloc_core::fmt::rounded(b[2] - b[0], 3),
+            senloc_core::fmt::rounded(b[3] - b[1], 3)
+        ));
+    }
+    Ok(())
 }
 
 fn coord(v: &Value, frame: Option<&LocalFrame>) -> Result<[f64; 2], String> {
@@ -1313,6 +1357,26 @@ mod tests {
         );
         let e = parse_box("1,2,3", None).unwrap_err();
         assert!(e.contains("four numbers") && e.contains("not 3"), "{e}");
+    }
+
+    #[test]
+    fn a_degree_geojson_without_the_origin_is_refused() {
+        let text = r#"{"type":"Polygon","coordinates":[[[7.68,45.07],[7.72,45.07],[7.72,45.09],[7.68,45.09],[7.68,45.07]]]}"#;
+        let e = area_err(text, None);
+        assert!(
+            e.contains("read as longitudes and latitudes") && e.contains("origin"),
+            "{e}"
+        );
+        let f = frame();
+        assert!(parse_area(text, Path::new("a.geojson"), Some(&f)).is_ok());
+        let text = r#"{"type":"Point","coordinates":[7.68,45.07]}"#;
+        assert!(area_err(text, None).contains("read as longitudes"));
+        // Small numbers across more than a metre are metres.
+        let text = format!(
+            r#"{{"type":"Polygon","coordinates":[{}]}}"#,
+            square(0.0, 0.0, 90.0)
+        );
+        assert!(parse_area(&text, Path::new("a.geojson"), None).is_ok());
     }
 
     #[test]

@@ -534,14 +534,15 @@ fn draw(
         .other_ctx(format!("making a temporary folder in {}", out.display()))?;
     let files = heat_map(&map, &tmp.path().join(stem)).other_ctx("drawing the plan")?;
     // Both pictures are drawn before either is written, and each then goes to its place
-    // by the one output rule (a link followed, a FIFO written in place); a picture is of a
-    // fixed size in pixels, whatever the grid.
+    // by the one output rule (a link followed, a FIFO written in place), copied through
+    // a buffer rather than read whole.
     for f in [files.png, files.svg] {
         let name = f.file_name().map(PathBuf::from).unwrap_or_default();
         let dest = out.join(name);
-        let bytes = std::fs::read(&f).other_ctx(format!("reading {}", f.display()))?;
-        senloc_io::files::write_atomic(&dest, &bytes)
-            .other_ctx(format!("writing {}", dest.display()))?;
+        senloc_io::files::write_with(&dest, |w| {
+            std::io::copy(&mut std::fs::File::open(&f)?, w).map(|_| ())
+        })
+        .other_ctx(format!("writing {}", dest.display()))?;
     }
     Ok(())
 }
