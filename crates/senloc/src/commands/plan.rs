@@ -252,6 +252,11 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
             Failure::Data(anyhow!("{e}{hint}"))
         })?
     };
+    if a.simulate.is_some() && !matches!(area, Area::Points(_)) {
+        return Err(Failure::Data(anyhow!(
+            "--simulate needs an --area that lists sensors (a CSV or GeoJSON of points)"
+        )));
+    }
     let scenario_rules = match &a.scenario {
         Some(p) => {
             let s = Scenario::load(p).data_err()?;
