@@ -138,8 +138,8 @@ fn looks_of(p: &RoutePass, rules: &PlanRules) -> f64 {
 
 /// Bounds the work of evaluating `points` points on `passes` before any is done, by the
 /// simulator's budget ([`crate::simulate::MAX_STEPS`] looks of the passes, each point
-/// walking each look: [`crate::simulate::MAX_LOOKS`] point-looks in all), the message naming what to change.
-/// Returns the point-looks charged.
+/// walking each look: [`crate::simulate::MAX_LOOKS`] point-looks in all), the message
+/// naming what to change. Returns the point-looks charged.
 pub fn check_work<'a>(
     passes: impl Iterator<Item = &'a RoutePass>,
     rules: &PlanRules,
@@ -178,9 +178,9 @@ fn work_message(e: &SimError, points: usize, rules: &PlanRules, what: &str) -> S
             ..
         } => format!(
             "{what} would walk each of its {points} points along the looks of its {targets} \
-             pass(es), over {looks} point-looks, beyond the {max_looks} senloc allows: make the grid \
-             coarser or the area smaller, raise field.delta_s (the look interval), or shorten \
-             the route"
+             pass(es), over {looks} point-looks, beyond the {max_looks} senloc allows: make \
+             the grid coarser or the area smaller, raise field.delta_s (the look interval), \
+             or shorten the route"
         ),
         other => format!("{what}: {other}"),
     }
