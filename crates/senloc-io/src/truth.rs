@@ -184,6 +184,116 @@ pub fn parse_truth(text: &str, path: &Path) -> Result<Vec<TruthRow>, InputError>
     })
 }
 
+/// The columns of a list of expected sensor positions in local metres (`senloc plan`'s
+/// areas): an optional id, x and y, and the columns the plan's own CSV adds, so that a plan
+/// reads back as an area.
+pub const POSITION_COLUMNS: &[Column] = &position_columns("x", "y");
+
+/// [`POSITION_COLUMNS`] in WGS84 degrees.
+pub const POSITION_LATLON_COLUMNS: &[Column] = &position_columns("lon", "lat");
+
+const fn position_columns(a: &'static str, b: &'static str) -> [Column; 9] {
+    const fn opt(name: &'static str) -> Column {
+        Column {
+            name,
+            required: false,
+        }
+    }
+    const fn req(name: &'static str) -> Column {
+        Column {
+            name,
+            required: true,
+        }
+    }
+    [
+        opt("id"),
+        opt("sensor"),
+        req(a),
+        req(b),
+        opt("bias_deg"),
+        opt("r95_m"),
+        opt("rmse_m"),
+        opt("reports"),
+        opt("under_target"),
+    ]
+}
+
+/// One expected sensor position.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Position {
+    /// The `id` (or `sensor`) column, else `S1`, `S2`, ... in file order.
+    pub id: String,
+    /// In the frame (m).
+    pub x: f64,
+    pub y: f64,
+    pub line: usize,
+}
+
+/// Reads a list of expected sensor positions by the table rules every senloc CSV follows
+/// (quoted values, comments, located errors): `x`, `y` in metres, or `lat`, `lon` in
+/// degrees put into `frame` (refused without one). Every bad row is reported at once.
+pub fn parse_positions(
+    text: &str,
+    path: &Path,
+    frame: Option<&crate::geo::LocalFrame>,
+) -> Result<Vec<Position>, crate::LoadError> {
+    let names = table::header_names(text);
+    let degrees = names
+        .iter()
+        .any(|n| matches!(n.as_str(), "lat" | "latitude"));
+    if degrees && frame.is_none() {
+        return Err(InputError::new(
+            path,
+            "the sensors are in latitude and longitude: give the WGS84 origin of the local \
+             frame",
+        )
+        .with_line(1)
+        .with_hint(crate::error::InputHint::Origin)
+        .into());
+    }
+    let columns = if degrees {
+        POSITION_LATLON_COLUMNS
+    } else {
+        POSITION_COLUMNS
+    };
+    let t = table::parse_table(text, path, columns, "sensors")?;
+    let (rows, bad) = t.map_rows_all("id", |row| {
+        let id = match row.text("id")? {
+            Some(v) => Some(v.to_string()),
+            None => row.text("sensor")?.map(str::to_string),
+        };
+        let (x, y) = match frame.filter(|_| degrees) {
+            Some(fr) => {
+                let (lat, lon) = (row.required_number("lat")?, row.required_number("lon")?);
+                crate::geo::check_geodetic(lat, lon, 0.0)
+                    .map_err(|e| row.error("lat", e.to_string()))?;
+                let [x, y] = fr.ground_xy(lat, lon);
+                (x, y)
+            }
+            None => (row.required_number("x")?, row.required_number("y")?),
+        };
+        Ok((id, x, y, row.line))
+    })?;
+    if !bad.is_empty() {
+        return Err(crate::BadRows {
+            file: path.to_path_buf(),
+            rows: bad,
+            good: rows.len(),
+        }
+        .into());
+    }
+    Ok(rows
+        .into_iter()
+        .enumerate()
+        .map(|(k, (id, x, y, line))| Position {
+            id: id.unwrap_or_else(|| format!("S{}", k + 1)),
+            x,
+            y,
+            line,
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -221,6 +331,41 @@ mod tests {
         )
         .unwrap_err();
         assert!(e.message.contains("300 km from every track fix"), "{e}");
+    }
+
+    #[test]
+    fn positions_read_quoted_ids_and_name_every_bad_row() {
+        let p = Path::new("s.csv");
+        let rows = parse_positions(
+            "id,x,y,r95_m\n\"a, b\",1,2,3.5\n# a comment\n,5,6,\n",
+            p,
+            None,
+        );
+        // An empty id is a bad row, named with the others.
+        let e = rows.unwrap_err().to_string();
+        assert!(e.contains("s.csv:4: field 'id'"), "{e}");
+        let rows = parse_positions("x,y\n1,2\n3,4\n", p, None).unwrap();
+        assert_eq!(
+            rows.iter().map(|r| r.id.as_str()).collect::<Vec<_>>(),
+            ["S1", "S2"]
+        );
+        let rows = parse_positions("id,x,y\n\"a, \"\"b\"\"\",1,2\n", p, None).unwrap();
+        assert_eq!(
+            (rows[0].id.as_str(), rows[0].x, rows[0].line),
+            ("a, \"b\"", 1.0, 2)
+        );
+        let e = parse_positions("id,x,y\nA,1,zz\nB,q,2\n", p, None)
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("s.csv:2: field 'y'") && e.contains("s.csv:3: field 'x'"),
+            "{e}"
+        );
+        let e = parse_positions("id,lat,lon\nA,45,7\n", p, None).unwrap_err();
+        assert!(e.to_string().contains("WGS84 origin"), "{e}");
+        let fr = crate::geo::LocalFrame::new(45.0, 7.0, 0.0).unwrap();
+        let rows = parse_positions("id,lat,lon\nA,45.001,7\n", p, Some(&fr)).unwrap();
+        assert!((rows[0].y - 111.1).abs() < 0.5, "{rows:?}");
     }
 
     #[test]
