@@ -497,8 +497,7 @@ fn run_suggest(
     Ok((s, after))
 }
 
-/// Draws a heat map into a temporary folder inside `out`, then renames its files into
-/// place, so that a map is either whole or absent.
+/// Draws a heat map into `out`: each picture whole or absent.
 fn draw(
     o: &PlanOutcome,
     route: &[Vec<[f64; 2]>],
@@ -533,21 +532,8 @@ fn draw(
             "unknown"
         }
     ));
-    let tmp = tempfile::Builder::new()
-        .prefix(".plan-")
-        .tempdir_in(out)
-        .other_ctx(format!("making a temporary folder in {}", out.display()))?;
-    let files = heat_map(&map, &tmp.path().join(stem)).other_ctx("drawing the plan")?;
-    // Both pictures are drawn before either is written, and each then goes to its place
-    // by the one output rule (a link followed, a FIFO written in place), copied through
-    // a buffer rather than read whole.
-    for f in [files.png, files.svg] {
-        let name = f.file_name().map(PathBuf::from).unwrap_or_default();
-        let dest = out.join(name);
-        senloc_io::files::write_with(&dest, |w| {
-            std::io::copy(&mut std::fs::File::open(&f)?, w).map(|_| ())
-        })
-        .other_ctx(format!("writing {}", dest.display()))?;
-    }
+    // senloc-plot writes each picture by the one output rule (atomic, a link followed, a
+    // FIFO written in place).
+    heat_map(&map, &out.join(stem)).other_ctx("drawing the plan")?;
     Ok(())
 }
