@@ -1454,7 +1454,9 @@ mod tests {
         );
         let csv = plan_csv(&o, None);
         let back = parse_points_csv(&csv, Path::new("plan.csv"), None).unwrap();
-        let want: Vec<String> = ids.iter().map(|i| senloc_io::write::cell(i)).collect();
+        // The writer quotes a formula and the reader takes the quote off: ids come back as
+        // they were.
+        let want: Vec<String> = ids.iter().map(|i| i.to_string()).collect();
         let got: Vec<String> = back.iter().map(|(id, _)| id.clone()).collect();
         assert_eq!(got, want);
         assert_eq!(back[3].1, [300.0, 50.0]);
