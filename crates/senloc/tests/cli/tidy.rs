@@ -251,3 +251,49 @@ fn each_crate_has_one_test_binary() {
         );
     }
 }
+
+/// The module a source file is, as the README names it: its file stem, or its folder's
+/// name for a `mod.rs`.
+fn module_of(p: &Path) -> String {
+    let stem = p.file_stem().unwrap().to_string_lossy().into_owned();
+    if stem == "mod" {
+        let dir = p.parent().unwrap().file_name().unwrap();
+        return dir.to_string_lossy().into_owned();
+    }
+    stem
+}
+
+#[test]
+fn every_limit_is_in_the_readme() {
+    let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
+    let start = readme.find("### Limits").expect("README has a Limits section");
+    let section = &readme[start..];
+    let section = &section[..section[4..].find("\n### ").map_or(section.len(), |i| i + 4)];
+    let mut missing = Vec::new();
+    for krate in crates() {
+        for f in rust_files(&root().join("crates").join(&krate).join("src")) {
+            let code = code_of(&std::fs::read_to_string(&f).unwrap());
+            for line in code.lines() {
+                let l = line.trim_start();
+                let Some(rest) = l
+                    .strip_prefix("pub const ")
+                    .or_else(|| l.strip_prefix("pub(crate) const "))
+                else {
+                    continue;
+                };
+                let name = rest.split(':').next().unwrap_or("").trim();
+                if !name.starts_with("MAX_") {
+                    continue;
+                }
+                let named = format!("{}::{name}", module_of(&f));
+                if !section.contains(&format!("`{named}`")) {
+                    missing.push(format!("{named} ({})", f.display()));
+                }
+            }
+        }
+    }
+    assert!(
+        missing.is_empty(),
+        "README's Limits section does not list: {missing:#?}"
+    );
+}
