@@ -109,7 +109,10 @@ fn a_fifo_is_written_in_place_and_stays_a_fifo() {
     let d = tempfile::tempdir().unwrap();
     let fifo = d.path().join("pipe");
     let made = std::process::Command::new("mkfifo").arg(&fifo).status();
-    assert!(made.is_ok_and(|s| s.success()), "mkfifo is part of coreutils");
+    assert!(
+        made.is_ok_and(|s| s.success()),
+        "mkfifo is part of coreutils"
+    );
     let reader = {
         let fifo = fifo.clone();
         std::thread::spawn(move || {

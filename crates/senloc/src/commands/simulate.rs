@@ -70,6 +70,16 @@ fn check_flat(sim: &Simulation) -> Result<(), Failure> {
     Ok(())
 }
 
+/// The files [`write_simulation`] writes into its folder.
+const SIM_FILES: [&str; 3] = ["reports.csv", "track.csv", "truth.csv"];
+/// The files [`write_geodetic`] writes beside them (and one NMEA log a target).
+const GEO_FILES: [&str; 4] = [
+    "track.gpx",
+    "track-latlon.csv",
+    "reports-utc.csv",
+    "truth-latlon.csv",
+];
+
 /// Writes reports.csv, track.csv and truth.csv of a simulation into `dir`, after checking
 /// that locate reads them.
 pub(crate) fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failure> {
@@ -373,6 +383,23 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<(), Failure> {
         Some((frame, epoch)) => Some(plan_geodetic(&sim, frame, *epoch, MAX_GEO_FIXES)?),
         None => None,
     };
+    // The scenario may lie in the output folder under an output's name: refused before
+    // anything is written, as every command's outputs are.
+    let mut names: Vec<String> = SIM_FILES.iter().map(|n| n.to_string()).collect();
+    if let Some(plan) = &geo_plan {
+        names.extend(GEO_FILES.iter().map(|n| n.to_string()));
+        names.extend(plan.nmea.iter().cloned());
+    }
+    let paths: Vec<(String, std::path::PathBuf)> = names
+        .into_iter()
+        .map(|n| (format!("--out {n}"), a.out.join(n)))
+        .collect();
+    let outputs: Vec<(&str, &Path)> = paths
+        .iter()
+        .map(|(w, p)| (w.as_str(), p.as_path()))
+        .collect();
+    senloc_io::files::check_outputs(&[("the scenario", a.scenario.as_path())], &outputs)
+        .map_err(|m| Failure::Data(anyhow!(m)))?;
     write_simulation(&sim, &a.out)?;
     if let (Some((frame, epoch)), Some(plan)) = (&geodetic, &geo_plan) {
         write_geodetic(&sim, &a.out, frame, *epoch, plan)?;

@@ -55,7 +55,12 @@ fn output_through_a_symlink_replaces_its_target_and_keeps_the_link() {
     std::os::unix::fs::symlink("kept.json", &link).unwrap();
     let o = locate_to(d.path(), &link, &[]);
     assert!(o.status.success(), "{}", stderr(&o));
-    assert!(std::fs::symlink_metadata(&link).unwrap().file_type().is_symlink());
+    assert!(
+        std::fs::symlink_metadata(&link)
+            .unwrap()
+            .file_type()
+            .is_symlink()
+    );
     assert!(is_results(&std::fs::read_to_string(&target).unwrap()));
 }
 
@@ -68,7 +73,11 @@ fn output_onto_an_input_through_a_link_is_refused_and_the_input_kept() {
     std::os::unix::fs::symlink("reports.csv", &link).unwrap();
     let o = locate_to(d.path(), &link, &[]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("never writes over an input"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("never writes over an input"),
+        "{}",
+        stderr(&o)
+    );
     assert_eq!(std::fs::read(&reports).unwrap(), before);
 }
 
@@ -145,7 +154,10 @@ fn output_onto_a_device_node_leaves_the_node() {
         eprintln!("not root: no private device node here (CI runs as root)");
         return;
     }
-    let made = Command::new("mknod").arg(&null).args(["c", "1", "3"]).status();
+    let made = Command::new("mknod")
+        .arg(&null)
+        .args(["c", "1", "3"])
+        .status();
     assert!(made.is_ok_and(|s| s.success()));
     let residuals = d.path().join("null-link");
     std::os::unix::fs::symlink(&null, &residuals).unwrap();
@@ -155,7 +167,10 @@ fn output_onto_a_device_node_leaves_the_node() {
     assert!(t.is_char_device(), "the node was replaced: {t:?}");
     // A device that cannot take the bytes is an internal error (1), said, and stays.
     let full = d.path().join("full");
-    let made = Command::new("mknod").arg(&full).args(["c", "1", "7"]).status();
+    let made = Command::new("mknod")
+        .arg(&full)
+        .args(["c", "1", "7"])
+        .status();
     assert!(made.is_ok_and(|s| s.success()));
     let o = locate_to(d.path(), &full, &[]);
     assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
@@ -194,4 +209,17 @@ fn simulate_writes_its_files_through_links_in_its_folder() {
             .unwrap()
             .starts_with("sensor,")
     );
+}
+
+#[test]
+fn simulate_never_writes_over_its_own_scenario() {
+    let d = tempfile::tempdir().unwrap();
+    let scenario = d.path().join("truth.csv");
+    std::fs::copy(examples().join("appendix-a.toml"), &scenario).unwrap();
+    let before = std::fs::read(&scenario).unwrap();
+    let o = senloc(&["simulate", s(&scenario), "--out", s(d.path())]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("never writes over an input"), "{}", stderr(&o));
+    assert_eq!(std::fs::read(&scenario).unwrap(), before);
+    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1, "nothing written");
 }

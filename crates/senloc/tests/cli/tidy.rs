@@ -266,7 +266,9 @@ fn module_of(p: &Path) -> String {
 #[test]
 fn every_limit_is_in_the_readme() {
     let readme = std::fs::read_to_string(root().join("README.md")).unwrap();
-    let start = readme.find("### Limits").expect("README has a Limits section");
+    let start = readme
+        .find("### Limits")
+        .expect("README has a Limits section");
     let section = &readme[start..];
     let section = &section[..section[4..].find("\n### ").map_or(section.len(), |i| i + 4)];
     let mut missing = Vec::new();
