@@ -239,11 +239,13 @@ pub enum FixWarning {
     /// highest peak near the stations.
     HigherAway { toward_deg: f64 },
     /// Bearings (their indices, the first few of `count`) whose residual exceeds
-    /// `limit` standard deviations.
+    /// `limit` standard deviations: more than chance puts there (`expected` of them among
+    /// the bearings used, and `count` above the 99.9% point of that Poisson count).
     Outliers {
         indices: Vec<usize>,
         count: usize,
         limit: f64,
+        expected: f64,
     },
 }
 
@@ -275,6 +277,7 @@ impl FixWarning {
                 indices,
                 count,
                 limit,
+                expected,
             } => {
                 let names: Vec<String> = indices.iter().map(|&i| station(i)).collect();
                 let more = if *count > indices.len() {
@@ -284,10 +287,11 @@ impl FixWarning {
                 };
                 format!(
                     "{count} bearing{} more than {limit} standard deviations off the fix \
-                     ({}{more}): a wild bearing pulls the maximum likelihood; a robust \
-                     estimator (Andrews) rejects it",
+                     ({}{more}), where chance puts {} of them: a wild bearing pulls the \
+                     maximum likelihood; a robust estimator (Andrews) rejects it",
                     if *count == 1 { " lies" } else { "s lie" },
-                    names.join(", ")
+                    names.join(", "),
+                    crate::fmt::rounded(*expected, 1)
                 )
             }
         }
@@ -1296,19 +1300,47 @@ fn finish(
     {
         if let Some(sg) = fix.sigma {
             const LIMIT: f64 = 4.0;
+            let used = (0..n).filter(|&i| fix.weights[i] > 0.0).count();
             let wild: Vec<usize> = (0..n)
                 .filter(|&i| fix.weights[i] > 0.0 && fix.residuals[i].abs() > LIMIT * sg)
                 .collect();
-            if !wild.is_empty() {
+            // Among many bearings some lie beyond 4 sd by chance (63 in a million): only a
+            // count chance rarely reaches tells of wild bearings.
+            let expected = used as f64 * 2.0 * crate::normal::upper_tail(LIMIT);
+            if wild.len() > poisson_upper_point(expected, WILD_CHANCE) {
                 fix.warnings.push(FixWarning::Outliers {
                     count: wild.len(),
                     indices: wild.into_iter().take(5).collect(),
                     limit: LIMIT,
+                    expected,
                 });
             }
         }
     }
     Ok(fix)
+}
+
+/// How rarely chance alone may raise the wild-bearing warning.
+const WILD_CHANCE: f64 = 1e-3;
+
+/// The smallest `k` with `P(X > k) <= alpha` for a Poisson count `X` of mean `mean`: the
+/// count beyond which chance alone is that rare.
+pub fn poisson_upper_point(mean: f64, alpha: f64) -> usize {
+    if !(mean.is_finite() && mean > 0.0) {
+        return 0;
+    }
+    // The pmf term by term from k = 0 in log space (no underflow at a large mean); the
+    // walk stops within a few standard deviations past the mean.
+    let (mut ln_p, mut cdf, mut k) = (-mean, 0.0f64, 0usize);
+    let limit = mean + 40.0 * mean.sqrt() + 40.0;
+    loop {
+        cdf += ln_p.exp();
+        if 1.0 - cdf <= alpha || k as f64 > limit {
+            return k;
+        }
+        k += 1;
+        ln_p += mean.ln() - (k as f64).ln();
+    }
 }
 
 #[cfg(test)]

@@ -477,6 +477,70 @@ fn starts_stay_bounded_in_a_big_group() {
     assert!(f.is_reliable());
 }
 
+#[test]
+fn the_poisson_point_of_the_wild_bearing_count_matches_the_tables() {
+    use senloc_core::fix::poisson_upper_point;
+    // P(X <= 5 | 1) = 0.99941 and P(X <= 4 | 1) = 0.99634; P(X <= 21 | 10) = 0.99919 and
+    // P(X <= 20 | 10) = 0.99841 (any Poisson table).
+    assert_eq!(poisson_upper_point(1.0, 1e-3), 5);
+    assert_eq!(poisson_upper_point(10.0, 1e-3), 21);
+    // Few bearings: chance puts none beyond 4 sd, so one is already too many.
+    assert_eq!(poisson_upper_point(8.0 * 6.334e-5, 1e-3), 0);
+    assert_eq!(poisson_upper_point(0.0, 1e-3), 0);
+    // A million bearings: 63 expected, the 99.9% point about 3.09 sd above (88).
+    let k = poisson_upper_point(63.34, 1e-3);
+    assert!((85..=90).contains(&k), "{k}");
+}
+
+#[test]
+fn gaussian_bearings_beyond_4_sd_by_chance_raise_no_warning_and_more_than_chance_do() {
+    // 200,000 Gaussian bearings (sigma given): about 12.7 lie beyond 4 sd by chance, which
+    // is no sign of a wild bearing; 60 more wild ones are.
+    let n = 200_000;
+    let sigma = 1f64.to_radians();
+    let src = (130.0, -70.0);
+    let mut rng = ChaCha8Rng::seed_from_u64(18);
+    let mut obs: Vec<StationBearing> = (0..n)
+        .map(|k| {
+            let t = std::f64::consts::TAU * k as f64 / n as f64;
+            let (x, y) = (2000.0 * t.sin(), 2000.0 * t.cos());
+            let e: f64 = StandardNormal.sample(&mut rng);
+            StationBearing {
+                x,
+                y,
+                bearing: bearing(x, y, src.0, src.1) + sigma * e,
+            }
+        })
+        .collect();
+    let o = opts(FixEstimator::Mle, Some(1.0));
+    let wild = |f: &senloc_core::fix::Fix| {
+        f.warnings
+            .iter()
+            .find(|w| matches!(w, FixWarning::Outliers { .. }))
+            .cloned()
+    };
+    let f = fix(&obs, &o).unwrap();
+    let beyond = f.residuals.iter().filter(|r| r.abs() > 4.0 * sigma).count();
+    assert!(beyond > 0 && beyond < 30, "{beyond} beyond 4 sd");
+    assert_eq!(wild(&f), None, "{beyond} beyond 4 sd is chance");
+    for k in 0..60 {
+        obs[k * 3000].bearing += 10.0 * sigma;
+    }
+    let f = fix(&obs, &o).unwrap();
+    match wild(&f) {
+        Some(FixWarning::Outliers {
+            count, expected, ..
+        }) => {
+            assert!(count >= 60, "{count}");
+            // 2 P(Z > 4) of the bearings used.
+            assert_abs_diff_eq!(expected, n as f64 * 6.334e-5, epsilon = 0.01);
+            let m = wild(&f).unwrap().message(&|i| format!("#{i}"));
+            assert!(m.contains("where chance puts 12.7 of them"), "{m}");
+        }
+        other => panic!("no wild-bearing warning: {other:?}"),
+    }
+}
+
 /// The share of seeded trials whose 95% ellipse holds the emitter.
 fn coverage(stations: &[(f64, f64)], src: (f64, f64), sigma_deg: f64, given: bool) -> f64 {
     let trials = 4000;
