@@ -21,6 +21,7 @@ use senloc_io::write::cell;
 use senloc_io::{Ellipse95, ObservationGroup, Observations};
 use serde::Serialize;
 use serde_json::Value;
+use std::io::Write;
 
 use crate::table::{Align, TextTable, decimals_for, fmt_sig};
 
@@ -150,6 +151,18 @@ pub struct FixSummary {
     pub failed: usize,
 }
 
+impl FixSummary {
+    /// Counts one more group of this status.
+    pub fn add(&mut self, status: FixStatus) {
+        self.groups += 1;
+        match status {
+            FixStatus::Located => self.located += 1,
+            FixStatus::Unreliable => self.unreliable += 1,
+            FixStatus::Failed => self.failed += 1,
+        }
+    }
+}
+
 /// Where the frame's origin came from.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct FixOrigin {
@@ -184,16 +197,9 @@ impl FixRun {
         })
     }
     pub fn summary(&self) -> FixSummary {
-        let mut s = FixSummary {
-            groups: self.outcomes.len(),
-            ..FixSummary::default()
-        };
+        let mut s = FixSummary::default();
         for o in &self.outcomes {
-            match o.status() {
-                FixStatus::Located => s.located += 1,
-                FixStatus::Unreliable => s.unreliable += 1,
-                FixStatus::Failed => s.failed += 1,
-            }
+            s.add(o.status());
         }
         s
     }
@@ -404,29 +410,80 @@ fn solve_group(g: &ObservationGroup, s: &FixSettings, frame: Option<&LocalFrame>
     }
 }
 
-/// Fixes every group of an observations file: the stations put in one frame, the groups
-/// solved in parallel, their outcomes in file order whatever the thread count.
-pub fn fix_observations(
+/// How many groups are solved at a time when the fixes are streamed: enough to keep every
+/// thread busy, few enough that a chunk's outcomes are all that is held while they are
+/// written.
+pub const SOLVE_CHUNK: usize = 4096;
+
+/// A run made ready to solve: the settings checked, the stations put in one frame (as
+/// solved: stations in the frame, bearings against its y axis); nothing solved yet.
+#[derive(Debug, Clone)]
+pub struct PreparedFixes {
+    pub groups: Vec<ObservationGroup>,
+    pub frame: Option<LocalFrame>,
+    pub origin: Option<FixOrigin>,
+    pub settings: FixSettings,
+}
+
+/// Checks the settings and puts the stations in one frame; every error that stops the
+/// whole run is found here, before anything is solved or written.
+pub fn prepare_fixes(
     mut obs: Observations,
     settings: &FixSettings,
-) -> Result<FixRun, FixRunError> {
+) -> Result<PreparedFixes, FixRunError> {
     let mut settings = *settings;
     settings.options.sigma = settings.sigma_deg.map(f64::to_radians);
     settings.options.validate().map_err(FixRunError::Options)?;
     let framed = frame_of(&mut obs, settings.origin)?;
-    let frame = framed.as_ref().map(|f| f.0);
-    let outcomes = obs
-        .groups
-        .par_iter()
-        .map(|g| solve_group(g, &settings, frame.as_ref()))
-        .collect();
-    Ok(FixRun {
-        outcomes,
-        frame,
+    Ok(PreparedFixes {
+        groups: obs.groups,
+        frame: framed.as_ref().map(|f| f.0),
         origin: framed.map(|f| f.1),
         settings,
-        groups: obs.groups,
     })
+}
+
+impl PreparedFixes {
+    /// Solves the groups [`SOLVE_CHUNK`] at a time (in parallel within a chunk) and hands
+    /// each outcome to `f` in file order, whatever the thread count; `f`'s error stops it.
+    pub fn solve_each<E>(
+        &self,
+        mut f: impl FnMut(&ObservationGroup, GroupOutcome) -> Result<(), E>,
+    ) -> Result<(), E> {
+        let frame = self.frame.as_ref();
+        for chunk in self.groups.chunks(SOLVE_CHUNK) {
+            let outcomes: Vec<GroupOutcome> = chunk
+                .par_iter()
+                .map(|g| solve_group(g, &self.settings, frame))
+                .collect();
+            for (g, o) in chunk.iter().zip(outcomes) {
+                f(g, o)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Every group solved, the outcomes held.
+    pub fn solve_all(self) -> FixRun {
+        let mut outcomes = Vec::with_capacity(self.groups.len());
+        let _ = self.solve_each(|_, o| {
+            outcomes.push(o);
+            Ok::<(), std::convert::Infallible>(())
+        });
+        FixRun {
+            outcomes,
+            frame: self.frame,
+            origin: self.origin,
+            settings: self.settings,
+            groups: self.groups,
+        }
+    }
+}
+
+/// Fixes every group of an observations file: the stations put in one frame, the groups
+/// solved in parallel, their outcomes in file order whatever the thread count.
+pub fn fix_observations(obs: Observations, settings: &FixSettings) -> Result<FixRun, FixRunError> {
+    Ok(prepare_fixes(obs, settings)?.solve_all())
 }
 
 /// The formats fixes are written in.
@@ -472,21 +529,83 @@ pub enum FixOutputError {
     Io(#[from] std::io::Error),
 }
 
-/// The run's JSON document.
-pub fn fixes_json(run: &FixRun) -> Value {
-    let fixes: Vec<&FixRecord> = run.fixes().collect();
-    let failed: Vec<&FixFailure> = run.failures().collect();
-    let mut doc = serde_json::json!({
-        "fixes": fixes,
-        "failed": failed,
-        "summary": run.summary(),
-        "estimator": run.settings.options.estimator.name(),
-        "sigma_deg_given": run.settings.sigma_deg,
-    });
-    if let (Some(o), Value::Object(m)) = (&run.origin, &mut doc) {
-        m.insert("origin".into(), serde_json::json!(o));
+/// What a streaming writer does with each outcome, in file order.
+type Each<'a> = &'a mut dyn FnMut(&GroupOutcome) -> std::io::Result<()>;
+
+/// Writes `v` as pretty JSON at the depth of one member of the document's top object.
+fn write_nested<T: Serialize + ?Sized>(
+    w: &mut dyn Write,
+    v: &T,
+    indent: &str,
+    buf: &mut Vec<u8>,
+) -> std::io::Result<()> {
+    buf.clear();
+    serde_json::to_writer_pretty(&mut *buf, v).map_err(std::io::Error::other)?;
+    // A JSON text holds a line break only between its tokens (strings escape theirs), so
+    // each line is indented as a whole.
+    for (k, line) in buf.split(|&c| c == b'\n').enumerate() {
+        if k > 0 {
+            w.write_all(b"\n")?;
+            w.write_all(indent.as_bytes())?;
+        }
+        w.write_all(line)?;
     }
-    doc
+    Ok(())
+}
+
+/// The JSON document of the fixes, written as each chunk is solved: `fixes` (in file
+/// order), `failed`, `summary`, `estimator`, `sigma_deg_given` and, on the earth, `origin`.
+/// Only the failed groups wait for the end, as their JSON text.
+fn stream_json(
+    settings: &FixSettings,
+    origin: Option<&FixOrigin>,
+    outcomes: impl FnOnce(Each<'_>) -> std::io::Result<()>,
+    w: &mut dyn Write,
+) -> std::io::Result<FixSummary> {
+    let mut summary = FixSummary::default();
+    let mut failed: Vec<u8> = Vec::new();
+    let mut buf = Vec::new();
+    w.write_all(b"{\n  \"fixes\": [")?;
+    let mut first = true;
+    outcomes(&mut |o| {
+        summary.add(o.status());
+        match o {
+            GroupOutcome::Fixed(r) => {
+                w.write_all(if first { b"\n    " } else { b",\n    " })?;
+                first = false;
+                write_nested(w, r.as_ref(), "    ", &mut buf)?;
+            }
+            GroupOutcome::Failed(f) => {
+                failed.extend_from_slice(if failed.is_empty() {
+                    b"\n    "
+                } else {
+                    b",\n    "
+                });
+                write_nested(&mut failed, f, "    ", &mut buf)?;
+            }
+        }
+        Ok(())
+    })?;
+    w.write_all(if first { b"],\n" } else { b"\n  ],\n" })?;
+    w.write_all(b"  \"failed\": [")?;
+    w.write_all(&failed)?;
+    w.write_all(if failed.is_empty() {
+        b"],\n"
+    } else {
+        b"\n  ],\n"
+    })?;
+    w.write_all(b"  \"summary\": ")?;
+    write_nested(w, &summary, "  ", &mut buf)?;
+    w.write_all(b",\n  \"estimator\": ")?;
+    write_nested(w, settings.options.estimator.name(), "  ", &mut buf)?;
+    w.write_all(b",\n  \"sigma_deg_given\": ")?;
+    write_nested(w, &settings.sigma_deg, "  ", &mut buf)?;
+    if let Some(o) = origin {
+        w.write_all(b",\n  \"origin\": ")?;
+        write_nested(w, o, "  ", &mut buf)?;
+    }
+    w.write_all(b"\n}\n")?;
+    Ok(summary)
 }
 
 /// The CSV columns; the first 14 are the original contract, in its order.
@@ -518,58 +637,66 @@ pub const FIX_CSV_COLUMNS: &[&str] = &[
     "warnings",
 ];
 
-fn fixes_csv(run: &FixRun) -> Result<Vec<u8>, FixOutputError> {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    w.write_record(FIX_CSV_COLUMNS).map_err(csv_io)?;
+/// One outcome's CSV row, in [`FIX_CSV_COLUMNS`]' order.
+fn csv_row(out: &GroupOutcome, est: &str) -> Vec<String> {
     let o = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
-    let est = run.settings.options.estimator.name();
-    for out in &run.outcomes {
-        let row: Vec<String> = match out {
-            GroupOutcome::Fixed(r) => vec![
-                cell(&r.group),
-                r.x.to_string(),
-                r.y.to_string(),
-                o(r.sd_x),
-                o(r.sd_y),
-                o(r.cov_xy),
-                o(r.ellipse95.map(|e| e.semi_major_m)),
-                o(r.ellipse95.map(|e| e.semi_minor_m)),
-                o(r.ellipse95.map(|e| e.orientation_deg)),
-                r.n.to_string(),
-                o(r.kappa),
-                r.estimator.into(),
-                r.iterations.to_string(),
-                r.converged.to_string(),
-                r.status.name().into(),
-                o(r.lat),
-                o(r.lon),
-                o(r.sigma_deg),
-                r.sigma_estimated.to_string(),
-                r.dof.to_string(),
-                r.n_used.to_string(),
-                r.termination.into(),
-                cell(r.on_station.as_deref().unwrap_or_default()),
-                cell(r.reason.as_deref().unwrap_or_default()),
-                cell(&r.warnings.join("; ")),
-            ],
-            GroupOutcome::Failed(f) => {
-                let mut v = vec![String::new(); FIX_CSV_COLUMNS.len()];
-                v[0] = cell(&f.group);
-                v[9] = f.n.to_string();
-                v[11] = est.into();
-                v[14] = f.status.name().into();
-                v[23] = cell(&f.error);
-                v
-            }
-        };
-        w.write_record(&row).map_err(csv_io)?;
+    match out {
+        GroupOutcome::Fixed(r) => vec![
+            cell(&r.group),
+            r.x.to_string(),
+            r.y.to_string(),
+            o(r.sd_x),
+            o(r.sd_y),
+            o(r.cov_xy),
+            o(r.ellipse95.map(|e| e.semi_major_m)),
+            o(r.ellipse95.map(|e| e.semi_minor_m)),
+            o(r.ellipse95.map(|e| e.orientation_deg)),
+            r.n.to_string(),
+            o(r.kappa),
+            r.estimator.into(),
+            r.iterations.to_string(),
+            r.converged.to_string(),
+            r.status.name().into(),
+            o(r.lat),
+            o(r.lon),
+            o(r.sigma_deg),
+            r.sigma_estimated.to_string(),
+            r.dof.to_string(),
+            r.n_used.to_string(),
+            r.termination.into(),
+            cell(r.on_station.as_deref().unwrap_or_default()),
+            cell(r.reason.as_deref().unwrap_or_default()),
+            cell(&r.warnings.join("; ")),
+        ],
+        GroupOutcome::Failed(f) => {
+            let mut v = vec![String::new(); FIX_CSV_COLUMNS.len()];
+            v[0] = cell(&f.group);
+            v[9] = f.n.to_string();
+            v[11] = est.into();
+            v[14] = f.status.name().into();
+            v[23] = cell(&f.error);
+            v
+        }
     }
-    w.into_inner()
-        .map_err(|e| FixOutputError::Io(std::io::Error::other(e.to_string())))
 }
 
-fn csv_io(e: csv::Error) -> FixOutputError {
-    FixOutputError::Io(std::io::Error::other(e))
+/// The CSV of the fixes, a row written as each group is solved.
+fn stream_csv(
+    settings: &FixSettings,
+    outcomes: impl FnOnce(Each<'_>) -> std::io::Result<()>,
+    w: &mut dyn Write,
+) -> std::io::Result<FixSummary> {
+    let mut out = csv::Writer::from_writer(w);
+    out.write_record(FIX_CSV_COLUMNS)?;
+    let est = settings.options.estimator.name();
+    let mut summary = FixSummary::default();
+    outcomes(&mut |o| {
+        summary.add(o.status());
+        out.write_record(csv_row(o, est))?;
+        Ok(())
+    })?;
+    out.flush()?;
+    Ok(summary)
 }
 
 /// The table of the fixes for a terminal, then the notes its rows point to.
@@ -717,6 +844,39 @@ pub fn fix_rays(run: &FixRun) -> Vec<GisLine> {
     out
 }
 
+/// Writes the fixes of a prepared run to `w` in any format, handing every outcome to
+/// `seen` in file order. JSON and CSV are streamed: a chunk of groups is solved, written
+/// and let go ([`SOLVE_CHUNK`]), so memory holds the groups, one chunk's outcomes and the
+/// failed groups' text, whatever the count. The table (for a terminal) and the GIS formats
+/// (whole documents) are made from every outcome held.
+pub fn write_fixes(
+    p: PreparedFixes,
+    format: FixFormat,
+    with_rays: bool,
+    w: &mut dyn Write,
+    seen: &mut dyn FnMut(&GroupOutcome),
+) -> Result<FixSummary, FixOutputError> {
+    if format.is_geographic() && p.frame.is_none() {
+        return Err(FixOutputError::NoOrigin { format });
+    }
+    let streamed = |f: Each<'_>| {
+        p.solve_each(|_, o| {
+            seen(&o);
+            f(&o)
+        })
+    };
+    match format {
+        FixFormat::Json => Ok(stream_json(&p.settings, p.origin.as_ref(), streamed, w)?),
+        FixFormat::Csv => Ok(stream_csv(&p.settings, streamed, w)?),
+        FixFormat::Table | FixFormat::Geojson | FixFormat::Kml => {
+            let run = p.solve_all();
+            run.outcomes.iter().for_each(&mut *seen);
+            w.write_all(&format_fixes(&run, format, with_rays)?)?;
+            Ok(run.summary())
+        }
+    }
+}
+
 /// Formats the run in any format; `with_rays` adds each bearing's ray to the GIS formats.
 pub fn format_fixes(
     run: &FixRun,
@@ -725,12 +885,17 @@ pub fn format_fixes(
 ) -> Result<Vec<u8>, FixOutputError> {
     match format {
         FixFormat::Json => {
-            let mut buf = serde_json::to_vec_pretty(&fixes_json(run))
-                .map_err(|e| FixOutputError::Io(e.into()))?;
-            buf.push(b'\n');
+            let mut buf = Vec::new();
+            let held = |f: Each<'_>| run.outcomes.iter().try_for_each(f);
+            stream_json(&run.settings, run.origin.as_ref(), held, &mut buf)?;
             Ok(buf)
         }
-        FixFormat::Csv => fixes_csv(run),
+        FixFormat::Csv => {
+            let mut buf = Vec::new();
+            let held = |f: Each<'_>| run.outcomes.iter().try_for_each(f);
+            stream_csv(&run.settings, held, &mut buf)?;
+            Ok(buf)
+        }
         FixFormat::Table => Ok(fixes_table(run).into_bytes()),
         FixFormat::Geojson | FixFormat::Kml => {
             let Some(frame) = &run.frame else {

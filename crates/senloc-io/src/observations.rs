@@ -3,13 +3,20 @@
 //! toward the emitter), optionally `station` (a name for messages).
 //!
 //! Limits: a bearing must lie within [-720, 720] degrees and a coordinate in metres within
-//! 1e8 m (a value beyond is a typo or another unit, not a station).
+//! 1e8 m (a value beyond is a typo or another unit, not a station); the file is read whole
+//! up to [`crate::text::MAX_INPUT_BYTES`].
+//!
+//! Every bad row is found in one pass ([`BadRows`], through [`LoadError::BadRows`]), each
+//! with its file, line and field; an error of the file as a whole (its header) is
+//! [`LoadError::Input`].
 
 use std::path::Path;
 
 use senloc_core::fix::StationBearing;
 
+use crate::badrows::BadRows;
 use crate::error::InputError;
+use crate::input::LoadError;
 use crate::table::{self, Column};
 
 /// The columns of an observations file.
@@ -71,38 +78,38 @@ pub struct Observations {
 }
 
 /// Reads an observations CSV, grouped by `group` in order of first appearance.
-pub fn read_observations(path: &Path) -> Result<Observations, InputError> {
+pub fn read_observations(path: &Path) -> Result<Observations, LoadError> {
     parse_observations(&crate::text::read_text(path)?, path)
 }
 
 /// Parses the text of an observations CSV; `path` is only used in messages.
-pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, InputError> {
+pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, LoadError> {
     let t = table::parse_table(text, path, OBSERVATION_COLUMNS, "observations")?;
     let planar = t.has("x") || t.has("y");
     let geodetic = t.has("lat") || t.has("lon");
     let header_error = |field: &str, message: String| InputError::at(path, 1, field, message);
     if planar && geodetic {
-        return Err(header_error(
+        return Err(LoadError::Input(header_error(
             if t.has("x") { "x" } else { "y" },
             "the stations are given both as x, y and as lat, lon: give one of them (x, y in \
              local metres, or lat, lon in WGS84 degrees)"
                 .into(),
-        ));
+        )));
     }
     let (a, b) = if geodetic { ("lat", "lon") } else { ("x", "y") };
     for c in [a, b] {
         if !t.has(c) {
-            return Err(header_error(
+            return Err(LoadError::Input(header_error(
                 c,
                 format!(
                     "missing column '{c}': the stations' positions are columns x, y (local \
                      metres) or lat, lon (WGS84 degrees)"
                 ),
-            ));
+            )));
         }
     }
     let with_names = t.has("station");
-    let rows = t.map_rows(|row| {
+    let (rows, bad) = t.map_rows_all("group", |row| {
         let g = row.required_text("group")?.to_string();
         let deg = row.required_number("bearing")?;
         if deg.abs() > MAX_BEARING_DEG {
@@ -147,6 +154,13 @@ pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, Input
         };
         Ok((row.line, g, bearing, ll, name))
     })?;
+    if !bad.is_empty() {
+        return Err(LoadError::BadRows(BadRows {
+            file: path.to_path_buf(),
+            rows: bad,
+            good: rows.len(),
+        }));
+    }
     let mut groups: Vec<ObservationGroup> = Vec::new();
     let mut index = std::collections::HashMap::new();
     for (line, g, b, ll, name) in rows {
@@ -175,6 +189,17 @@ pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, Input
 mod tests {
     use super::*;
 
+    /// The one error of a text with one bad row, or of its header.
+    fn one(text: &str) -> InputError {
+        match parse_observations(text, Path::new("o.csv")).unwrap_err() {
+            LoadError::Input(e) => e,
+            LoadError::BadRows(b) => {
+                assert_eq!(b.rows.len(), 1, "{b}");
+                b.rows.into_iter().next().unwrap().error
+            }
+        }
+    }
+
     #[test]
     fn groups_in_order_and_errors_located() {
         let p = Path::new("o.csv");
@@ -186,9 +211,9 @@ mod tests {
         assert_eq!(g[0].lines, vec![2, 4]);
         assert_eq!(g[0].stations, vec![None, None]);
         assert_eq!(g[0].bearings[0].bearing, 90f64.to_radians());
-        let e = parse_observations("group,x,y,bearing\na,0,0,north\n", p).unwrap_err();
+        let e = one("group,x,y,bearing\na,0,0,north\n");
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("bearing")));
-        let e = parse_observations("group,x,y,bearng\n", p).unwrap_err();
+        let e = one("group,x,y,bearng\n");
         assert!(e.message.contains("did you mean"), "{e}");
     }
 
@@ -203,30 +228,54 @@ mod tests {
         assert!(o.geodetic);
         assert_eq!(o.groups[0].lat_lon, vec![[45.0, 7.0], [45.01, 7.02]]);
         assert_eq!(o.groups[0].stations[1].as_deref(), Some("T2"));
-        let e = parse_observations("group,lat,lon,bearing\ng,95,7,10\n", p).unwrap_err();
+        let e = one("group,lat,lon,bearing\ng,95,7,10\n");
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("lat")), "{e}");
-        let e = parse_observations("group,lat,lon,bearing\ng,45,190,10\n", p).unwrap_err();
+        let e = one("group,lat,lon,bearing\ng,45,190,10\n");
         assert_eq!(e.field.as_deref(), Some("lon"), "{e}");
     }
 
     #[test]
     fn positions_must_be_one_kind_and_complete() {
-        let p = Path::new("o.csv");
-        let e = parse_observations("group,x,y,lat,lon,bearing\ng,0,0,1,1,5\n", p).unwrap_err();
+        let e = one("group,x,y,lat,lon,bearing\ng,0,0,1,1,5\n");
         assert!(e.message.contains("both as x, y and as lat, lon"), "{e}");
-        let e = parse_observations("group,x,bearing\ng,0,5\n", p).unwrap_err();
+        let e = one("group,x,bearing\ng,0,5\n");
         assert_eq!(e.field.as_deref(), Some("y"), "{e}");
-        let e = parse_observations("group,bearing\ng,5\n", p).unwrap_err();
+        let e = one("group,bearing\ng,5\n");
         assert!(e.message.contains("x, y (local metres) or lat, lon"), "{e}");
     }
 
     #[test]
     fn absurd_values_are_refused_with_the_field() {
-        let p = Path::new("o.csv");
-        let e = parse_observations("group,x,y,bearing\ng,0,0,1e308\n", p).unwrap_err();
+        let e = one("group,x,y,bearing\ng,0,0,1e308\n");
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("bearing")));
         assert!(e.message.contains("not a bearing in degrees"), "{e}");
-        let e = parse_observations("group,x,y,bearing\ng,0,1e12,5\n", p).unwrap_err();
+        let e = one("group,x,y,bearing\ng,0,1e12,5\n");
         assert_eq!(e.field.as_deref(), Some("y"), "{e}");
+    }
+
+    #[test]
+    fn every_bad_row_is_told_in_one_run_with_its_line_and_field() {
+        let text = "group,x,y,bearing\na,0,0,10\nb,0,zero,10\na,1,1,20\n,2,2,30\nc,3,3,1e9\n";
+        let e = parse_observations(text, Path::new("o.csv")).unwrap_err();
+        let LoadError::BadRows(b) = e else {
+            panic!("{e}")
+        };
+        assert_eq!(b.good, 2);
+        let at: Vec<(usize, Option<&str>)> = b
+            .rows
+            .iter()
+            .map(|r| (r.line, r.error.field.as_deref()))
+            .collect();
+        assert_eq!(
+            at,
+            vec![(3, Some("y")), (5, Some("group")), (6, Some("bearing"))]
+        );
+        assert!(b.rows.iter().all(|r| r.error.file == Path::new("o.csv")));
+        // Counted against the group, where it can be read.
+        assert_eq!(b.rows[0].owner.as_deref(), Some("b"));
+        assert!(
+            b.to_string().starts_with("o.csv: 3 bad rows (and 2 good)"),
+            "{b}"
+        );
     }
 }

@@ -91,7 +91,10 @@ fn dev_zero_is_refused_by_every_reader_at_its_first_bytes() {
     check(senloc_io::read_reports_timed(zero).unwrap_err());
     check(senloc_io::read_track_file(zero, None).unwrap_err());
     check(senloc_io::read_truth(zero).unwrap_err());
-    check(senloc_io::read_observations(zero).unwrap_err());
+    match senloc_io::read_observations(zero) {
+        Err(senloc_io::LoadError::Input(e)) => check(e),
+        other => panic!("expected a file error, got {other:?}"),
+    }
     let dir = tempfile::tempdir().unwrap();
     let track = write(dir.path(), "t.csv", b"time,x,y\n0,0,0\n1,1,0\n");
     match senloc_io::load(zero, &[track], &LoadOptions::default()) {

@@ -4,8 +4,9 @@
 use crate::cli::{FixArgs, FixEstimatorArg, FixFormatArg};
 use crate::exit::{DataContext, Failure};
 use anyhow::anyhow;
-use senloc_app::fix::{FixFormat, FixOutputError, FixSettings, FixStatus, GroupOutcome};
+use senloc_app::fix::{FixFormat, FixOutputError, FixSettings, GroupOutcome};
 use senloc_core::fix::{FixEstimator, FixOptions};
+use senloc_io::LoadError;
 use std::io::IsTerminal;
 
 impl From<FixFormatArg> for FixFormat {
@@ -73,7 +74,69 @@ fn settings(a: &FixArgs) -> Result<FixSettings, Failure> {
     })
 }
 
+/// How many unreliable or failed groups are told on standard error, one line each, before
+/// the rest are only counted (every one is in the output with its status and reason).
+pub(crate) const TOLD_GROUPS: usize = 10;
+
+/// The groups told on standard error: the first [`TOLD_GROUPS`] unreliable or failed ones
+/// (and the warnings of those told), the rest counted.
+struct Told<'a> {
+    file: &'a str,
+    lines: usize,
+    untold: usize,
+}
+
+impl Told<'_> {
+    fn see(&mut self, o: &GroupOutcome) {
+        let mut say = |line: String| {
+            if self.lines < TOLD_GROUPS {
+                eprintln!("{line}");
+                self.lines += 1;
+                true
+            } else {
+                false
+            }
+        };
+        let file = self.file;
+        let told = match o {
+            GroupOutcome::Fixed(r) => {
+                let mut told = true;
+                if let Some(reason) = &r.reason {
+                    told &= say(format!(
+                        "senloc: {file}: group '{}': unreliable: {reason}",
+                        r.group
+                    ));
+                }
+                for w in &r.warnings {
+                    told &= say(format!("senloc: warning: {file}: group '{}': {w}", r.group));
+                }
+                told || (r.reason.is_none() && r.warnings.is_empty())
+            }
+            GroupOutcome::Failed(f) => say(format!(
+                "senloc: {file}: group '{}': failed: {}",
+                f.group, f.error
+            )),
+        };
+        if !told {
+            self.untold += 1;
+        }
+    }
+
+    fn finish(&self) {
+        if self.untold > 0 {
+            eprintln!(
+                "senloc: {}: {} more group{} unreliable, failed or with warnings, not told \
+                 here: each is in the output with its status, reason and warnings",
+                self.file,
+                self.untold,
+                if self.untold == 1 { "" } else { "s" }
+            );
+        }
+    }
+}
+
 pub(super) fn run(a: &FixArgs) -> Result<(), Failure> {
+    // Every output is checked before anything is read or written.
     if let Some(out) = &a.output {
         senloc_io::files::check_outputs(
             &[("--observations", a.observations.as_path())],
@@ -92,7 +155,14 @@ pub(super) fn run(a: &FixArgs) -> Result<(), Failure> {
             "--rays draws the bearing rays in --format geojson or kml"
         )));
     }
-    let obs = senloc_io::read_observations(&a.observations).map_err(super::input::input_failure)?;
+    let obs = senloc_io::read_observations(&a.observations).map_err(|e| match e {
+        LoadError::Input(e) => super::input::input_failure(e),
+        LoadError::BadRows(b) => Failure::Data(anyhow!(
+            "{}\nnothing was fixed: correct the rows named (every group is fixed from a file \
+             without bad rows)",
+            super::input::bad_rows_text(&b)
+        )),
+    })?;
     if format.is_geographic() && !obs.geodetic && settings.origin.is_none() {
         return Err(Failure::Data(anyhow!(
             "--format {} places the fixes on the earth, but the stations are x, y in local \
@@ -101,40 +171,43 @@ pub(super) fn run(a: &FixArgs) -> Result<(), Failure> {
             format.name()
         )));
     }
-    let run = senloc_app::fix::fix_observations(obs, &settings).data_err()?;
-    let buf = senloc_app::fix::format_fixes(&run, format, a.rays).map_err(|e| match e {
-        FixOutputError::NoOrigin { .. } => Failure::Data(anyhow!(e)),
-        FixOutputError::Io(e) => Failure::Other(anyhow!(e).context("formatting the fixes")),
-    })?;
-    super::emit(&buf, a.output.as_deref())?;
-    // The table shows every reason and warning; the other formats get them on stderr.
-    let file = a.observations.display();
-    if format != FixFormat::Table || a.output.is_some() {
-        for o in &run.outcomes {
-            match o {
-                GroupOutcome::Fixed(r) => {
-                    if let Some(reason) = &r.reason {
-                        eprintln!("senloc: {file}: group '{}': unreliable: {reason}", r.group);
-                    }
-                    for w in &r.warnings {
-                        eprintln!("senloc: warning: {file}: group '{}': {w}", r.group);
-                    }
-                }
-                GroupOutcome::Failed(f) => {
-                    eprintln!("senloc: {file}: group '{}': failed: {}", f.group, f.error);
-                }
-            }
-        }
+    let prepared = senloc_app::fix::prepare_fixes(obs, &settings).data_err()?;
+    if format.is_geographic() && prepared.frame.is_none() {
+        return Err(Failure::Data(anyhow!(FixOutputError::NoOrigin { format })));
     }
-    let s = run.summary();
+    let file = a.observations.display().to_string();
+    // The table shows every reason and warning; the other formats tell them on stderr.
+    let tell = format != FixFormat::Table || a.output.is_some();
+    let mut told = Told {
+        file: &file,
+        lines: 0,
+        untold: 0,
+    };
+    let mut summary = None;
+    super::emit_with(a.output.as_deref(), |w| {
+        let mut seen = |o: &GroupOutcome| {
+            if tell {
+                told.see(o);
+            }
+        };
+        let s =
+            senloc_app::fix::write_fixes(prepared, format, a.rays, w, &mut seen).map_err(|e| {
+                match e {
+                    FixOutputError::Io(e) => e,
+                    other => std::io::Error::other(other.to_string()),
+                }
+            })?;
+        summary = Some(s);
+        Ok(())
+    })?;
+    told.finish();
+    // A reader that stopped early stopped the run: nothing more to say.
+    let Some(s) = summary else {
+        return Ok(());
+    };
     if s.located == s.groups {
         return Ok(());
     }
-    debug_assert!(
-        run.outcomes
-            .iter()
-            .any(|o| o.status() != FixStatus::Located)
-    );
     Err(Failure::Partial(anyhow!(
         "{} groups: {} located, {} unreliable, {} failed (every group is in the output with \
          its status)",

@@ -129,29 +129,34 @@ pub(crate) fn input_failure(e: InputError) -> Failure {
     Failure::Data(anyhow!(render_input(&e)))
 }
 
+/// Every bad row of a file in the CLI's words: the count, the first
+/// [`LISTED_BAD_ROWS`] with their line and field (and the flag a hint asks for), the rest
+/// counted.
+pub(crate) fn bad_rows_text(b: &senloc_io::BadRows) -> String {
+    let n = b.rows.len();
+    let mut text = format!(
+        "{}: {n} bad row{} (and {} good)",
+        b.file.display(),
+        if n == 1 { "" } else { "s" },
+        b.good
+    );
+    for r in b.rows.iter().take(LISTED_BAD_ROWS) {
+        text.push_str(&format!("\n  {}", render_input(&r.error)));
+    }
+    if n > LISTED_BAD_ROWS {
+        text.push_str(&format!("\n  ... and {} more", n - LISTED_BAD_ROWS));
+    }
+    text
+}
+
 /// The CLI's words for a data set that could not be loaded.
 pub(crate) fn load_failure(e: LoadError) -> Failure {
     match e {
-        LoadError::BadRows(b) => {
-            let n = b.rows.len();
-            let mut text = format!(
-                "{}: {n} bad row{} (and {} good)",
-                b.file.display(),
-                if n == 1 { "" } else { "s" },
-                b.good
-            );
-            for r in b.rows.iter().take(LISTED_BAD_ROWS) {
-                text.push_str(&format!("\n  {}", render_input(&r.error)));
-            }
-            if n > LISTED_BAD_ROWS {
-                text.push_str(&format!("\n  ... and {} more", n - LISTED_BAD_ROWS));
-            }
-            Failure::Data(anyhow!(
-                "{text}\ngive --skip-bad-rows to locate from the good rows (each bad one \
-                 counted against its sensor), and --rejects FILE to keep the bad ones with \
-                 their reason"
-            ))
-        }
+        LoadError::BadRows(b) => Failure::Data(anyhow!(
+            "{}\ngive --skip-bad-rows to locate from the good rows (each bad one counted \
+             against its sensor), and --rejects FILE to keep the bad ones with their reason",
+            bad_rows_text(&b)
+        )),
         LoadError::Input(e) => input_failure(e),
     }
 }

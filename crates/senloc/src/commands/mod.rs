@@ -51,3 +51,24 @@ pub(crate) fn emit(bytes: &[u8], output: Option<&std::path::Path>) -> Result<(),
         _ => Ok(()),
     }
 }
+
+/// [`emit`] for an output made piece by piece: streamed through
+/// `senloc_io::files::write_with` (a temporary file renamed into place), or to standard
+/// output, never held whole; a reader that stops early is no failure.
+pub(crate) fn emit_with(
+    output: Option<&std::path::Path>,
+    fill: impl FnOnce(&mut dyn std::io::Write) -> std::io::Result<()>,
+) -> Result<(), Failure> {
+    use crate::exit::OtherContext;
+    use std::io::Write as _;
+    if let Some(p) = output {
+        return senloc_io::files::write_with(p, fill).other_ctx(format!("writing {}", p.display()));
+    }
+    let mut out = std::io::BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
+    match fill(&mut out).and_then(|()| out.flush()) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
+            Err(e).other_ctx("writing to standard output")
+        }
+        _ => Ok(()),
+    }
+}
