@@ -320,35 +320,73 @@ pub fn set_setting(tx: &Connection, key: &str, value: &str) -> Result<(), DbErro
     Ok(())
 }
 
+/// The kind of time a station keeps, and whether its stored data decided it (else the
+/// first row of the batch being written did).
+type TimeKind = Option<(String, bool)>;
+
 /// Checks that a time is of the station's kind (the first time stored decides), and
 /// records the kind when it is the first.
 fn check_time_kind(
     tx: &Connection,
     t: Time,
     row: Option<usize>,
-    kind: &mut Option<String>,
+    kind: &mut TimeKind,
 ) -> Result<(), WriteError> {
     if kind.is_none() {
-        *kind = setting(tx, "time_kind")?;
+        *kind = setting(tx, "time_kind")?.map(|k| (k, true));
     }
     match kind {
-        Some(k) if k == t.kind() => Ok(()),
-        Some(k) => Err(RowError {
+        Some((k, _)) if k == t.kind() => Ok(()),
+        Some((k, stored)) => Err(RowError {
             row,
             field: "time",
-            message: format!(
-                "this station's times are {k} (the first data stored decided): a time in {} \
-                 cannot be put beside them",
-                t.kind()
-            ),
+            message: if *stored {
+                format!(
+                    "this station's times are {k} (the first data stored decided): a time in \
+                     {} cannot be put beside them",
+                    t.kind()
+                )
+            } else {
+                format!(
+                    "this batch's first time is in {k}, and a station keeps one kind of time: \
+                     a time in {} cannot be put beside it",
+                    t.kind()
+                )
+            },
         }
         .into()),
         None => {
             set_setting(tx, "time_kind", t.kind())?;
-            *kind = Some(t.kind().to_string());
+            *kind = Some((t.kind().to_string(), false));
             Ok(())
         }
     }
+}
+
+/// The report stored for a sensor, target and time, if any.
+pub fn stored_report(
+    tx: &Connection,
+    sensor: &str,
+    target: &str,
+    time: Time,
+) -> Result<Option<Report>, DbError> {
+    let mut stmt = tx.prepare_cached(
+        "SELECT bearing, weight, sigma, snr FROM reports
+         WHERE sensor = ?1 AND target = ?2 AND tkey = ?3",
+    )?;
+    Ok(stmt
+        .query_row(params![sensor, target, time.key()], |r| {
+            Ok(Report {
+                sensor: sensor.to_string(),
+                target: target.to_string(),
+                time,
+                bearing_deg: r.get(0)?,
+                weight: r.get(1)?,
+                sigma_deg: r.get(2)?,
+                snr: r.get(3)?,
+            })
+        })
+        .optional()?)
 }
 
 /// Inserts a batch of reports; a report already stored (same sensor, target and time)

@@ -3,13 +3,14 @@
 //! offline), import of such files, and an online backup (SQLite's backup API, safe while
 //! the station runs).
 
-use std::collections::BTreeMap;
+use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
 use rusqlite::TransactionBehavior;
 use serde_json::{Value, json};
 
 use crate::db::{self, DbError, Pos, StoredPoint, Time};
+use senloc_io::{BadRow, BadRows};
 
 /// Why an operation failed.
 #[derive(Debug, thiserror::Error)]
@@ -21,6 +22,9 @@ pub enum OpError {
     Input(String),
     #[error("{0}")]
     Io(String),
+    /// Bad rows of the input files, every one.
+    #[error("{0}")]
+    Bad(BadInput),
 }
 
 /// What an export wrote.
@@ -30,6 +34,91 @@ pub struct Exported {
     pub track_files: Vec<PathBuf>,
     pub estimates: usize,
     pub files: Vec<PathBuf>,
+    /// Files of the folder that were there before and are now replaced (with `force`).
+    pub replaced: Vec<PathBuf>,
+    /// `track-*.csv` files of the folder this export did not write (an earlier export's):
+    /// a `--track out/track-*.csv` would take them too.
+    pub stale: Vec<PathBuf>,
+}
+
+/// The database's own files beside it (SQLite's write-ahead log and shared memory), which
+/// no output may replace.
+fn database_files(db_path: &Path) -> Vec<(String, PathBuf)> {
+    let mut out = vec![("--db".to_string(), db_path.to_path_buf())];
+    for suffix in ["-wal", "-shm", "-journal"] {
+        let mut name = db_path.as_os_str().to_os_string();
+        name.push(suffix);
+        out.push((format!("the database's {suffix} file"), PathBuf::from(name)));
+    }
+    out
+}
+
+/// Refuses outputs over the database (or its log files) or over each other, and, without
+/// `force`, over files already in the folder; returns the files that will be replaced.
+fn check_export_outputs(
+    db_path: &Path,
+    out: &Path,
+    outputs: &[PathBuf],
+    force: bool,
+) -> Result<Vec<PathBuf>, OpError> {
+    let inputs = database_files(db_path);
+    let inputs: Vec<(&str, &Path)> = inputs
+        .iter()
+        .map(|(w, p)| (w.as_str(), p.as_path()))
+        .collect();
+    let names: Vec<String> = outputs
+        .iter()
+        .map(|p| format!("the export's {}", file_name(p)))
+        .collect();
+    let outs: Vec<(&str, &Path)> = names
+        .iter()
+        .zip(outputs)
+        .map(|(w, p)| (w.as_str(), p.as_path()))
+        .collect();
+    senloc_io::files::check_outputs(&inputs, &outs)
+        .map_err(|e| OpError::Input(format!("{e}: export into another folder (--out)")))?;
+    let existing: Vec<PathBuf> = outputs
+        .iter()
+        .filter(|p| std::fs::symlink_metadata(p).is_ok())
+        .cloned()
+        .collect();
+    if !existing.is_empty() && !force {
+        let shown: Vec<String> = existing.iter().take(10).map(|p| file_name(p)).collect();
+        let more = if existing.len() > shown.len() {
+            format!(" and {} more", existing.len() - shown.len())
+        } else {
+            String::new()
+        };
+        return Err(OpError::Input(format!(
+            "{} already holds {}{more}, which this export would replace: give --force to \
+             replace them, or export into an empty folder",
+            out.display(),
+            shown.join(", ")
+        )));
+    }
+    Ok(existing)
+}
+
+fn file_name(p: &Path) -> String {
+    p.file_name()
+        .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
+}
+
+/// The `track-*.csv` files of `out` that are not among `written`.
+fn stale_tracks(out: &Path, written: &[PathBuf]) -> Vec<PathBuf> {
+    let Ok(dir) = std::fs::read_dir(out) else {
+        return Vec::new();
+    };
+    let mut stale: Vec<PathBuf> = dir
+        .filter_map(Result::ok)
+        .map(|e| e.path())
+        .filter(|p| {
+            let n = file_name(p);
+            n.starts_with("track-") && n.ends_with(".csv") && !written.contains(p)
+        })
+        .collect();
+    stale.sort();
+    stale
 }
 
 fn time_text(t: Time) -> String {
@@ -71,7 +160,11 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), OpError> {
 /// sensor's latest estimate, with the settings it was solved with) and `config.json`
 /// into `out`. `senloc locate --reports out/reports.csv --track out/track-*.csv` derives
 /// the estimates again.
-pub fn export(db_path: &Path, out: &Path) -> Result<Exported, OpError> {
+///
+/// Every output is checked before any is written: none may be the database or its log
+/// files, and files of those names already in `out` are replaced only with `force` (and
+/// listed in [`Exported::replaced`]).
+pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpError> {
     if !db_path.exists() {
         return Err(OpError::Input(format!(
             "{}: no such database",
@@ -79,8 +172,6 @@ pub fn export(db_path: &Path, out: &Path) -> Result<Exported, OpError> {
         )));
     }
     let conn = db::open(db_path)?;
-    std::fs::create_dir_all(out)
-        .map_err(|e| OpError::Io(format!("making {}: {e}", out.display())))?;
     let mut done = Exported::default();
     let mut points: BTreeMap<String, Vec<StoredPoint>> = BTreeMap::new();
     let mut after = 0;
@@ -176,9 +267,21 @@ pub fn export(db_path: &Path, out: &Path) -> Result<Exported, OpError> {
         .into_inner()
         .map_err(|e| OpError::Io(format!("formatting the reports: {e}")))?;
     let reports = out.join("reports.csv");
+    let tracks: Vec<PathBuf> = points
+        .keys()
+        .enumerate()
+        .map(|(i, t)| out.join(track_file_name(i + 1, t)))
+        .collect();
+    let (est, cfg) = (out.join("estimates.json"), out.join("config.json"));
+    let mut outputs = vec![reports.clone()];
+    outputs.extend(tracks.iter().cloned());
+    outputs.extend([est.clone(), cfg.clone()]);
+    done.replaced = check_export_outputs(db_path, out, &outputs, force)?;
+    std::fs::create_dir_all(out)
+        .map_err(|e| OpError::Io(format!("making {}: {e}", out.display())))?;
     write(&reports, &csv)?;
     done.files.push(reports);
-    for (i, (target, mut pts)) in points.into_iter().enumerate() {
+    for ((target, mut pts), path) in points.into_iter().zip(tracks) {
         pts.sort_by(|a, b| a.point.time.order().total_cmp(&b.point.time.order()));
         let geo = matches!(pts.first().map(|p| p.point.pos), Some(Pos::Geodetic { .. }));
         let mut text = if geo {
@@ -216,7 +319,6 @@ pub fn export(db_path: &Path, out: &Path) -> Result<Exported, OpError> {
             text.push_str(&csv_line(&cells));
             text.push('\n');
         }
-        let path = out.join(track_file_name(i + 1, &target));
         write(&path, text.as_bytes())?;
         done.track_files.push(path.clone());
         done.files.push(path);
@@ -260,15 +362,14 @@ pub fn export(db_path: &Path, out: &Path) -> Result<Exported, OpError> {
         }
     }
     done.estimates = sensors.len() + failed.len();
-    let est = out.join("estimates.json");
     let text = serde_json::to_string_pretty(&json!({ "sensors": sensors, "failed": failed }))
         .unwrap_or_default();
     write(&est, format!("{text}\n").as_bytes())?;
     done.files.push(est);
     let config = db::setting(&conn, "config")?.unwrap_or_else(|| "{}".into());
-    let cfg = out.join("config.json");
     write(&cfg, format!("{config}\n").as_bytes())?;
     done.files.push(cfg);
+    done.stale = stale_tracks(out, &done.track_files);
     Ok(done)
 }
 
@@ -280,57 +381,233 @@ fn csv_line(cells: &[String]) -> String {
     String::from_utf8_lossy(&bytes).trim_end().to_string()
 }
 
+/// The most track files one import reads.
+pub const MAX_IMPORT_TRACK_FILES: usize = 1_000;
+
+/// The most rows (reports and track points together) one import stores, in one
+/// transaction; a larger set is imported in parts.
+pub const MAX_IMPORT_ROWS: usize = 10_000_000;
+
+/// How many conflicting reports an import lists before it only counts the rest.
+pub const LISTED_CONFLICTS: usize = 5;
+
+/// A report of the import whose sensor, target and time are those of a report stored or
+/// earlier in the file, with another bearing (or weight, sigma, SNR): kept out, since which
+/// one is right is not for the station to guess (the API answers such a report with 409).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Conflict {
+    pub file: PathBuf,
+    /// Its line in the reports file.
+    pub line: usize,
+    /// The line of the report it conflicts with, when that is in the file; `None` when it
+    /// is stored.
+    pub with_line: Option<usize>,
+    pub sensor: String,
+    pub target: String,
+    pub time: String,
+    pub bearing_deg: f64,
+    /// The bearing of the report already there.
+    pub with_bearing_deg: f64,
+}
+
+impl std::fmt::Display for Conflict {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let target = if self.target.is_empty() {
+            String::new()
+        } else {
+            format!(", target '{}'", self.target)
+        };
+        write!(
+            f,
+            "{}:{}: sensor '{}'{target}, time {}: bearing {} where {} has {}",
+            self.file.display(),
+            self.line,
+            self.sensor,
+            self.time,
+            self.bearing_deg,
+            match self.with_line {
+                Some(l) => format!("line {l}"),
+                None => "the report stored".to_string(),
+            },
+            self.with_bearing_deg
+        )
+    }
+}
+
 /// What an import stored.
-#[derive(Debug, Clone, Copy, Default)]
+#[derive(Debug, Clone, Default)]
 pub struct Imported {
     pub reports_new: usize,
+    /// Reports already stored or earlier in the file with the same values: a resend.
     pub reports_duplicate: usize,
     pub points_new: usize,
     pub points_duplicate: usize,
+    /// Reports kept out for a conflict, counted.
+    pub conflicts: usize,
+    /// The first [`LISTED_CONFLICTS`] of them.
+    pub conflicts_listed: Vec<Conflict>,
 }
 
-fn time_of(t: senloc_io::time::TimeValue, what: &str) -> Result<Time, OpError> {
+/// Every bad row of every file of an import, the file's rows first, then each track file.
+#[derive(Debug, Clone, PartialEq)]
+pub struct BadInput(pub Vec<senloc_io::LoadError>);
+
+impl std::fmt::Display for BadInput {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        for (k, e) in self.0.iter().enumerate() {
+            if k > 0 {
+                writeln!(f)?;
+            }
+            write!(f, "{e}")?;
+        }
+        Ok(())
+    }
+}
+
+/// A bad row found after reading (a name, a time the station cannot keep).
+fn bad_row(path: &Path, line: usize, owner: Option<&str>, field: &str, m: String) -> BadRow {
+    BadRow {
+        line,
+        owner: owner.map(str::to_string),
+        text: String::new(),
+        error: senloc_io::InputError::at(path, line, field, m),
+    }
+}
+
+/// A time as the station keeps it, or why it cannot be kept.
+fn time_of(t: senloc_io::time::TimeValue) -> Result<Time, String> {
     match t {
         senloc_io::time::TimeValue::Seconds(s) => Ok(Time::Seconds(s)),
         senloc_io::time::TimeValue::Utc(u) => u
             .timestamp_nanos_opt()
             .map(Time::UtcNs)
-            .ok_or_else(|| OpError::Input(format!("{what}: a time beyond 1677 to 2262"))),
+            .ok_or_else(|| "a time beyond the years 1677 to 2262".to_string()),
     }
+}
+
+/// The one kind of time of a station: the stored data's, else the import's first time's.
+struct Kinds {
+    kind: Option<(&'static str, String)>,
+}
+
+impl Kinds {
+    /// Why `t` cannot be stored beside the times already decided, if it cannot.
+    fn check(&mut self, t: Time, here: impl FnOnce() -> String) -> Option<String> {
+        match &self.kind {
+            Some((k, _)) if *k == t.kind() => None,
+            Some((k, from)) => Some(format!(
+                "a time in {}, where {from} is in {k}: a station keeps one kind of time \
+                 (seconds, or UTC)",
+                t.kind()
+            )),
+            None => {
+                self.kind = Some((t.kind(), format!("the first time of this import ({})", here())));
+                None
+            }
+        }
+    }
+}
+
+/// A name of a sensor or target, checked by the API's rule ([`crate::model::check_name`]).
+fn name_error(field: &'static str, name: &str) -> Option<String> {
+    crate::model::check_name(0, field, name).err().map(|e| e.message)
 }
 
 /// Loads a reports CSV and track files (CSV, GPX, NMEA) into the database, in one
 /// transaction; rows already stored are left as they are. A track the file does not
 /// name is called after its file, as `senloc locate` calls it.
+///
+/// Every bad row of every file is found before anything is stored ([`OpError::Bad`]): a
+/// value the readers refuse, a name the API would refuse, a time the station cannot keep
+/// beside the others. A report with the sensor, target and time of one stored (or earlier
+/// in the file) but other values is kept out and listed ([`Imported::conflicts`]); with
+/// the same values it is a duplicate.
 pub fn import(
     db_path: &Path,
     reports: Option<&Path>,
     tracks: &[PathBuf],
 ) -> Result<Imported, OpError> {
+    if tracks.len() > MAX_IMPORT_TRACK_FILES {
+        return Err(OpError::Input(format!(
+            "{} track files: one import reads at most {MAX_IMPORT_TRACK_FILES}; import them \
+             in parts",
+            tracks.len()
+        )));
+    }
     let mut conn = db::open(db_path)?;
+    let mut kinds = Kinds {
+        kind: db::setting(&conn, "time_kind")?.map(|k| {
+            let k = if k == "utc" { "utc" } else { "seconds" };
+            (k, "this station's stored data".to_string())
+        }),
+    };
+    let mut bad: Vec<senloc_io::LoadError> = Vec::new();
     let mut rows = Vec::new();
+    let mut lines = Vec::new();
     if let Some(p) = reports {
-        let timed = senloc_io::read_reports_timed(p).map_err(|e| OpError::Input(e.to_string()))?;
+        let (timed, mut bad_rows) = senloc_io::read_reports_all(p).map_err(|e| {
+            OpError::Bad(BadInput(vec![senloc_io::LoadError::Input(e)]))
+        })?;
         for t in timed {
+            let r = &t.row;
+            let target = r.target.clone().unwrap_or_default();
+            let mut err = |field: &str, m: String| {
+                bad_rows.push(bad_row(p, r.line, Some(&r.sensor), field, m));
+            };
+            if let Some(m) = name_error("sensor", &r.sensor) {
+                err("sensor", m);
+                continue;
+            }
+            if let Some(m) = r.target.as_deref().and_then(|t| name_error("target", t)) {
+                err("target", m);
+                continue;
+            }
+            let time = match time_of(t.time) {
+                Ok(time) => time,
+                Err(m) => {
+                    err("time", m);
+                    continue;
+                }
+            };
+            if let Some(m) = kinds.check(time, || format!("{}:{}", p.display(), r.line)) {
+                err("time", m);
+                continue;
+            }
             rows.push(db::Report {
-                sensor: t.row.sensor.clone(),
-                target: t.row.target.clone().unwrap_or_default(),
-                time: time_of(t.time, &format!("{}:{}", p.display(), t.row.line))?,
-                bearing_deg: t.row.bearing_deg,
-                weight: t.row.weight,
-                sigma_deg: t.row.sigma_deg,
-                snr: t.row.snr,
+                sensor: r.sensor.clone(),
+                target,
+                time,
+                bearing_deg: r.bearing_deg,
+                weight: r.weight,
+                sigma_deg: r.sigma_deg,
+                snr: r.snr,
             });
+            lines.push(r.line);
+        }
+        if !bad_rows.is_empty() {
+            bad_rows.sort_by_key(|b| b.line);
+            bad.push(senloc_io::LoadError::BadRows(BadRows {
+                file: p.to_path_buf(),
+                good: rows.len(),
+                rows: bad_rows,
+            }));
         }
     }
     let mut files = Vec::new();
     let total: usize = tracks.len();
     for p in tracks {
-        let f = senloc_io::read_track_file(p, None).map_err(|e| OpError::Input(e.to_string()))?;
+        let f = match senloc_io::read_track_file(p, None) {
+            Ok(f) => f,
+            Err(e) => {
+                bad.push(senloc_io::LoadError::Input(e));
+                continue;
+            }
+        };
         let stem = p
             .file_stem()
             .map_or_else(|| "track".to_string(), |s| s.to_string_lossy().into_owned());
         let n = f.tracks.len();
+        let (mut bad_rows, mut good) = (Vec::new(), 0);
         for (i, t) in f.tracks.iter().enumerate() {
             let name = match &t.id {
                 Some(id) => id.clone(),
@@ -338,10 +615,26 @@ pub fn import(
                 None if n == 1 => stem.clone(),
                 None => format!("{stem}#{}", i + 1),
             };
+            if let Some(m) = name_error("target", &name) {
+                bad_rows.push(bad_row(p, t.first_line, Some(&name), "target", m));
+                continue;
+            }
             let mut pts = Vec::new();
             for s in &t.samples {
+                let time = match time_of(s.time) {
+                    Ok(time) => time,
+                    Err(m) => {
+                        bad_rows.push(bad_row(p, s.line, Some(&name), "time", m));
+                        continue;
+                    }
+                };
+                if let Some(m) = kinds.check(time, || format!("{}:{}", p.display(), s.line)) {
+                    bad_rows.push(bad_row(p, s.line, Some(&name), "time", m));
+                    continue;
+                }
+                good += 1;
                 pts.push(db::TrackPoint {
-                    time: time_of(s.time, &format!("{}:{}", p.display(), s.line))?,
+                    time,
                     pos: match s.pos {
                         senloc_io::SamplePos::Local { x, y, z } => Pos::Local { x, y, z },
                         senloc_io::SamplePos::Geodetic { lat, lon, alt } => {
@@ -353,11 +646,30 @@ pub fn import(
             }
             files.push((name, pts));
         }
+        if !bad_rows.is_empty() {
+            bad.push(senloc_io::LoadError::BadRows(BadRows {
+                file: p.clone(),
+                rows: bad_rows,
+                good,
+            }));
+        }
+    }
+    if !bad.is_empty() {
+        return Err(OpError::Bad(BadInput(bad)));
+    }
+    let n_rows = rows.len() + files.iter().map(|(_, p)| p.len()).sum::<usize>();
+    if n_rows > MAX_IMPORT_ROWS {
+        return Err(OpError::Input(format!(
+            "{n_rows} reports and track points: one import stores at most {MAX_IMPORT_ROWS} \
+             (in one transaction); import the files in parts"
+        )));
     }
     let tx = conn
         .transaction_with_behavior(TransactionBehavior::Immediate)
         .map_err(DbError::from)?;
     let mut out = Imported::default();
+    let file = reports.map(Path::to_path_buf).unwrap_or_default();
+    let rows = keep_out_conflicts(&tx, rows, &lines, &file, &mut out)?;
     let werr = |e: db::WriteError| match e {
         db::WriteError::Row(r) => OpError::Input(r.to_string()),
         db::WriteError::Db(d) => OpError::Db(d),
@@ -372,6 +684,58 @@ pub fn import(
     }
     tx.commit().map_err(DbError::from)?;
     Ok(out)
+}
+
+/// The reports without those that conflict with one stored or earlier in the file (same
+/// sensor, target and time, other values), which are counted and the first few listed.
+fn keep_out_conflicts(
+    tx: &rusqlite::Connection,
+    rows: Vec<db::Report>,
+    lines: &[usize],
+    file: &Path,
+    out: &mut Imported,
+) -> Result<Vec<db::Report>, OpError> {
+    let same = |a: &db::Report, b: &db::Report| {
+        a.bearing_deg == b.bearing_deg
+            && a.weight == b.weight
+            && a.sigma_deg == b.sigma_deg
+            && a.snr == b.snr
+    };
+    let mut first: HashMap<(String, String, String), usize> = HashMap::new();
+    let mut keep = vec![true; rows.len()];
+    for (i, r) in rows.iter().enumerate() {
+        let key = (r.sensor.clone(), r.target.clone(), r.time.key());
+        let (earlier, with_line) = match first.get(&key) {
+            Some(&j) => (Some(rows[j].clone()), Some(lines[j])),
+            None => {
+                first.insert(key, i);
+                (db::stored_report(tx, &r.sensor, &r.target, r.time)?, None)
+            }
+        };
+        let Some(e) = earlier else { continue };
+        if same(r, &e) {
+            continue;
+        }
+        keep[i] = false;
+        out.conflicts += 1;
+        if out.conflicts_listed.len() < LISTED_CONFLICTS {
+            out.conflicts_listed.push(Conflict {
+                file: file.to_path_buf(),
+                line: lines[i],
+                with_line,
+                sensor: r.sensor.clone(),
+                target: r.target.clone(),
+                time: time_text(r.time),
+                bearing_deg: r.bearing_deg,
+                with_bearing_deg: e.bearing_deg,
+            });
+        }
+    }
+    Ok(rows
+        .into_iter()
+        .zip(keep)
+        .filter_map(|(r, k)| k.then_some(r))
+        .collect())
 }
 
 /// Copies the database at `db_path` to `dest` with SQLite's online backup (the station

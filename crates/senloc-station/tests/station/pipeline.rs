@@ -80,7 +80,7 @@ fn the_station_gives_what_locate_gives_on_the_same_data_and_export_derives_it_ag
     assert_same(&d, &lib);
     // Export (while the station runs) and locate on the files exported.
     let out = dir.path().join("export");
-    let e = senloc_station::export::export(&st.db(), &out).unwrap();
+    let e = senloc_station::export::export(&st.db(), &out, false).unwrap();
     assert_eq!(e.reports, rows.len());
     let again = locate_files(&out.join("reports.csv"), &e.track_files);
     assert_same(&d, &again);
@@ -229,7 +229,7 @@ fn a_gps_track_that_grows_moves_the_origin_and_every_sensor_with_it() {
     // As `senloc locate` on the files the station exports.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("export");
-    let e = senloc_station::export::export(&st.db(), &out).unwrap();
+    let e = senloc_station::export::export(&st.db(), &out, false).unwrap();
     assert_same(
         &after,
         &locate_files(&out.join("reports.csv"), &e.track_files),

@@ -46,6 +46,9 @@ pub(crate) enum StationOp {
         /// The folder to write into (made if missing).
         #[arg(long)]
         out: PathBuf,
+        /// Replace the files of the export's names already in the folder (each is named).
+        #[arg(long)]
+        force: bool,
     },
     /// Load a reports CSV and track files (CSV, GPX, NMEA) into the database.
     Import {
@@ -67,16 +70,41 @@ pub(crate) enum StationOp {
 }
 
 fn op_failure(e: senloc_station::export::OpError) -> Failure {
+    use senloc_station::export::OpError;
     match e {
-        senloc_station::export::OpError::Input(m) => Failure::Data(anyhow!(m)),
+        OpError::Input(m) => Failure::Data(anyhow!(m)),
+        OpError::Bad(b) => {
+            let text: Vec<String> = b
+                .0
+                .iter()
+                .map(|e| match e {
+                    senloc_io::LoadError::BadRows(b) => super::input::bad_rows_text(b),
+                    senloc_io::LoadError::Input(e) => super::input::render_input(e),
+                })
+                .collect();
+            Failure::Data(anyhow!(
+                "{}\nnothing was stored: correct the rows named and import again",
+                text.join("\n")
+            ))
+        }
         other => Failure::Other(anyhow!(other)),
     }
 }
 
 pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
     match &a.op {
-        Some(StationOp::Export { db, out }) => {
-            let e = senloc_station::export::export(db, out).map_err(op_failure)?;
+        Some(StationOp::Export { db, out, force }) => {
+            let e = senloc_station::export::export(db, out, *force).map_err(op_failure)?;
+            for p in &e.replaced {
+                eprintln!("senloc: replaced {}", p.display());
+            }
+            for p in &e.stale {
+                eprintln!(
+                    "senloc: warning: {} is not from this export (an earlier one's track?): \
+                     leave it out of --track, or remove it",
+                    p.display()
+                );
+            }
             eprintln!(
                 "senloc: wrote {} reports, {} track file(s) and {} estimates to {}",
                 e.reports,
@@ -98,7 +126,26 @@ pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
                 i.points_duplicate,
                 db.display()
             );
-            Ok(())
+            if i.conflicts == 0 {
+                return Ok(());
+            }
+            let mut text = format!(
+                "{} report{} kept out: the sensor, target and time of a report stored or \
+                 earlier in the file, with another bearing (or weight, sigma, SNR); say which \
+                 is right by removing the other",
+                i.conflicts,
+                if i.conflicts == 1 { "" } else { "s" }
+            );
+            for c in &i.conflicts_listed {
+                text.push_str(&format!("\n  {c}"));
+            }
+            if i.conflicts > i.conflicts_listed.len() {
+                text.push_str(&format!(
+                    "\n  ... and {} more",
+                    i.conflicts - i.conflicts_listed.len()
+                ));
+            }
+            Err(Failure::Partial(anyhow!(text)))
         }
         Some(StationOp::Backup { db, out }) => {
             senloc_station::export::backup(db, out).map_err(op_failure)?;
