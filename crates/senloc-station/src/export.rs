@@ -100,8 +100,10 @@ fn check_export_outputs(
 }
 
 fn file_name(p: &Path) -> String {
-    p.file_name()
-        .map_or_else(|| p.display().to_string(), |n| n.to_string_lossy().into_owned())
+    p.file_name().map_or_else(
+        || p.display().to_string(),
+        |n| n.to_string_lossy().into_owned(),
+    )
 }
 
 /// The `track-*.csv` files of `out` that are not among `written`.
@@ -501,7 +503,10 @@ impl Kinds {
                 t.kind()
             )),
             None => {
-                self.kind = Some((t.kind(), format!("the first time of this import ({})", here())));
+                self.kind = Some((
+                    t.kind(),
+                    format!("the first time of this import ({})", here()),
+                ));
                 None
             }
         }
@@ -510,7 +515,9 @@ impl Kinds {
 
 /// A name of a sensor or target, checked by the API's rule ([`crate::model::check_name`]).
 fn name_error(field: &'static str, name: &str) -> Option<String> {
-    crate::model::check_name(0, field, name).err().map(|e| e.message)
+    crate::model::check_name(0, field, name)
+        .err()
+        .map(|e| e.message)
 }
 
 /// Loads a reports CSV and track files (CSV, GPX, NMEA) into the database, in one
@@ -545,9 +552,8 @@ pub fn import(
     let mut rows = Vec::new();
     let mut lines = Vec::new();
     if let Some(p) = reports {
-        let (timed, mut bad_rows) = senloc_io::read_reports_all(p).map_err(|e| {
-            OpError::Bad(BadInput(vec![senloc_io::LoadError::Input(e)]))
-        })?;
+        let (timed, mut bad_rows) = senloc_io::read_reports_all(p)
+            .map_err(|e| OpError::Bad(BadInput(vec![senloc_io::LoadError::Input(e)])))?;
         for t in timed {
             let r = &t.row;
             let target = r.target.clone().unwrap_or_default();

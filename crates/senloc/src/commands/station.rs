@@ -74,14 +74,13 @@ fn op_failure(e: senloc_station::export::OpError) -> Failure {
     match e {
         OpError::Input(m) => Failure::Data(anyhow!(m)),
         OpError::Bad(b) => {
-            let text: Vec<String> = b
-                .0
-                .iter()
-                .map(|e| match e {
-                    senloc_io::LoadError::BadRows(b) => super::input::bad_rows_text(b),
-                    senloc_io::LoadError::Input(e) => super::input::render_input(e),
-                })
-                .collect();
+            let text: Vec<String> =
+                b.0.iter()
+                    .map(|e| match e {
+                        senloc_io::LoadError::BadRows(b) => super::input::bad_rows_text(b),
+                        senloc_io::LoadError::Input(e) => super::input::render_input(e),
+                    })
+                    .collect();
             Failure::Data(anyhow!(
                 "{}\nnothing was stored: correct the rows named and import again",
                 text.join("\n")
