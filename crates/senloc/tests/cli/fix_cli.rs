@@ -569,3 +569,115 @@ fn help_states_the_quantile_the_statuses_and_the_exit_codes() {
         assert!(h.contains(s), "'{s}' not in the help:\n{h}");
     }
 }
+
+#[test]
+fn every_bad_row_is_named_at_once_and_nothing_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let obs = dir.path().join("o.csv");
+    std::fs::write(
+        &obs,
+        "group,x,y,bearing\ng,0,0,40\ng,1000,0,fourty\nh,0,,10\n,5,5,5\nh,0,0,900\n",
+    )
+    .unwrap();
+    let out = dir.path().join("fixes.json");
+    let o = fix(obs.to_str().unwrap(), &["--output", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("o.csv: 4 bad rows (and 1 good)"), "{e}");
+    for at in [
+        "o.csv:3: field 'bearing'",
+        "o.csv:4: field 'y'",
+        "o.csv:5: field 'group'",
+        "o.csv:6: field 'bearing'",
+    ] {
+        assert!(e.contains(at), "{at} in:\n{e}");
+    }
+    assert!(!out.exists(), "nothing written");
+    // The output is checked before anything is read: never over the input.
+    let o = fix(obs.to_str().unwrap(), &["--output", obs.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("never writes over an input"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn many_unreliable_groups_tell_a_few_lines_and_count_the_rest() {
+    // 300 groups of 3 bearings without --sigma: each unreliable (1 degree of freedom).
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = String::from("group,x,y,bearing\n");
+    for g in 0..300 {
+        text.push_str(&format!(
+            "g{g},0,0,45\ng{g},1000,0,315\ng{g},500,1000,181\n"
+        ));
+    }
+    let obs = dir.path().join("o.csv");
+    std::fs::write(&obs, text).unwrap();
+    let out = dir.path().join("fixes.csv");
+    let o = fix(
+        obs.to_str().unwrap(),
+        &["--format", "csv", "--output", out.to_str().unwrap()],
+    );
+    assert_eq!(o.status.code(), Some(3));
+    let e = stderr(&o);
+    let told = e.lines().filter(|l| l.contains("group 'g")).count();
+    assert_eq!(told, 10, "{e}");
+    assert!(
+        e.contains("290 more groups unreliable, failed or with warnings"),
+        "{e}"
+    );
+    assert!(e.lines().count() <= 13, "{e}");
+    // Every group is in the output with its status.
+    let csv = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(csv.lines().count(), 301);
+    assert_eq!(
+        csv.lines().filter(|l| l.contains(",unreliable,")).count(),
+        300
+    );
+}
+
+#[test]
+fn streamed_json_and_csv_hold_every_group_in_file_order() {
+    // More groups than one solving chunk, some failing, through both streamed formats.
+    let dir = tempfile::tempdir().unwrap();
+    let n = senloc_app::fix::SOLVE_CHUNK + 7;
+    let mut text = String::from("group,x,y,bearing\n");
+    for g in 0..n {
+        if g % 1000 == 3 {
+            // One bearing: no fix.
+            text.push_str(&format!("g{g},0,0,45\n"));
+            continue;
+        }
+        text.push_str(&format!(
+            "g{g},0,0,45\ng{g},1000,0,315\ng{g},500,1000,180\ng{g},0,1000,135\n"
+        ));
+    }
+    let obs = dir.path().join("o.csv");
+    std::fs::write(&obs, text).unwrap();
+    let o = fix(obs.to_str().unwrap(), &["--format", "json", "--sigma", "2"]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let v = json(&o);
+    let failed = v["failed"].as_array().unwrap();
+    let fixes = v["fixes"].as_array().unwrap();
+    let n_failed = (0..n).filter(|g| g % 1000 == 3).count();
+    assert_eq!(failed.len(), n_failed);
+    assert_eq!(fixes.len(), n - n_failed);
+    assert_eq!(v["summary"]["groups"], n);
+    let order: Vec<usize> = fixes
+        .iter()
+        .map(|r| r["group"].as_str().unwrap()[1..].parse().unwrap())
+        .collect();
+    assert!(order.windows(2).all(|w| w[0] < w[1]), "file order");
+    // The 4 bearings all point at (500, 500): every fix is there.
+    for r in fixes {
+        let (x, y) = (r["x"].as_f64().unwrap(), r["y"].as_f64().unwrap());
+        assert!((x - 500.0).hypot(y - 500.0) < 1e-3, "{r}");
+    }
+    assert_eq!(failed[0]["group"], "g3");
+    let o = fix(obs.to_str().unwrap(), &["--format", "csv", "--sigma", "2"]);
+    let csv = stdout(&o);
+    assert_eq!(csv.lines().count(), n + 1);
+    assert!(csv.lines().nth(4).unwrap().starts_with("g3,"), "{csv:.300}");
+}
