@@ -63,7 +63,7 @@ pub struct ObservationGroup {
     /// The bearings; with geodetic stations `x, y` are 0 until a frame places them.
     pub bearings: Vec<StationBearing>,
     pub lines: Vec<usize>,
-    /// Each bearing's station name, when the file has a `station` column.
+    /// Each bearing's station name, when the file has a `station` column (else empty).
     pub stations: Vec<Option<String>>,
     /// Each station's latitude and longitude (degrees), when the file gives them.
     pub lat_lon: Vec<[f64; 2]>,
@@ -110,7 +110,7 @@ pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, LoadE
     }
     let with_names = t.has("station");
     let (rows, bad) = t.map_rows_all("group", |row| {
-        let g = row.required_text("group")?.to_string();
+        let group = row.required_text("group")?.into();
         let deg = row.required_number("bearing")?;
         if deg.abs() > MAX_BEARING_DEG {
             return Err(row.error(
@@ -122,12 +122,11 @@ pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, LoadE
             ));
         }
         let (p, q) = (row.required_number(a)?, row.required_number(b)?);
-        let (xy, ll) = if geodetic {
+        if geodetic {
             crate::geo::check_geodetic(p, q, 0.0).map_err(|e| {
                 let field = if (-90.0..=90.0).contains(&p) { b } else { a };
                 row.error(field, e.to_string())
             })?;
-            ([0.0, 0.0], Some([p, q]))
         } else {
             for (v, c) in [(p, a), (q, b)] {
                 if v.abs() > MAX_COORDINATE_M {
@@ -140,19 +139,20 @@ pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, LoadE
                     ));
                 }
             }
-            ([p, q], None)
-        };
-        let name = if with_names {
-            Some(row.required_text("station")?.to_string())
+        }
+        let station = if with_names {
+            Some(row.required_text("station")?.into())
         } else {
             None
         };
-        let bearing = StationBearing {
-            x: xy[0],
-            y: xy[1],
-            bearing: deg.to_radians(),
-        };
-        Ok((row.line, g, bearing, ll, name))
+        Ok(Row {
+            line: row.line,
+            group,
+            rad: deg.to_radians(),
+            p,
+            q,
+            station,
+        })
     })?;
     if !bad.is_empty() {
         return Err(LoadError::BadRows(BadRows {
@@ -161,28 +161,69 @@ pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, LoadE
             good: rows.len(),
         }));
     }
-    let mut groups: Vec<ObservationGroup> = Vec::new();
-    let mut index = std::collections::HashMap::new();
-    for (line, g, b, ll, name) in rows {
-        let i = *index.entry(g.clone()).or_insert_with(|| {
-            groups.push(ObservationGroup {
-                group: g,
-                bearings: Vec::new(),
-                lines: Vec::new(),
-                stations: Vec::new(),
-                lat_lon: Vec::new(),
-            });
-            groups.len() - 1
-        });
-        let grp = &mut groups[i];
-        grp.bearings.push(b);
-        grp.lines.push(line);
-        grp.stations.push(name);
-        if let Some(ll) = ll {
-            grp.lat_lon.push(ll);
+    Ok(Observations {
+        geodetic,
+        groups: group_rows(rows, geodetic),
+    })
+}
+
+/// One good row, as small as it can be: a big file holds millions of them at once.
+struct Row {
+    line: usize,
+    group: Box<str>,
+    rad: f64,
+    p: f64,
+    q: f64,
+    station: Option<Box<str>>,
+}
+
+/// The rows grouped by `group` in order of first appearance, each group's vectors sized
+/// once: the index borrows the rows' names (no copy of a name per row), and each group's
+/// name is moved from its first row.
+fn group_rows(rows: Vec<Row>, geodetic: bool) -> Vec<ObservationGroup> {
+    let mut of_row: Vec<u32> = Vec::with_capacity(rows.len());
+    let mut sizes: Vec<u32> = Vec::new();
+    {
+        let mut index: std::collections::HashMap<&str, u32> = std::collections::HashMap::new();
+        for r in &rows {
+            let next = sizes.len() as u32;
+            let g = *index.entry(&r.group).or_insert(next);
+            if g == next {
+                sizes.push(0);
+            }
+            sizes[g as usize] += 1;
+            of_row.push(g);
         }
     }
-    Ok(Observations { geodetic, groups })
+    let mut groups: Vec<ObservationGroup> = Vec::with_capacity(sizes.len());
+    for (r, g) in rows.into_iter().zip(of_row) {
+        let g = g as usize;
+        if g == groups.len() {
+            let n = sizes[g] as usize;
+            groups.push(ObservationGroup {
+                group: r.group.into(),
+                bearings: Vec::with_capacity(n),
+                lines: Vec::with_capacity(n),
+                stations: Vec::with_capacity(if r.station.is_some() { n } else { 0 }),
+                lat_lon: Vec::with_capacity(if geodetic { n } else { 0 }),
+            });
+        }
+        let grp = &mut groups[g];
+        let (x, y) = if geodetic { (0.0, 0.0) } else { (r.p, r.q) };
+        grp.bearings.push(StationBearing {
+            x,
+            y,
+            bearing: r.rad,
+        });
+        grp.lines.push(r.line);
+        if let Some(name) = r.station {
+            grp.stations.push(Some(name.into()));
+        }
+        if geodetic {
+            grp.lat_lon.push([r.p, r.q]);
+        }
+    }
+    groups
 }
 
 #[cfg(test)]
@@ -209,7 +250,7 @@ mod tests {
         assert_eq!(g.len(), 2);
         assert_eq!(g[0].group, "b");
         assert_eq!(g[0].lines, vec![2, 4]);
-        assert_eq!(g[0].stations, vec![None, None]);
+        assert!(g[0].stations.is_empty());
         assert_eq!(g[0].bearings[0].bearing, 90f64.to_radians());
         let e = one("group,x,y,bearing\na,0,0,north\n");
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("bearing")));

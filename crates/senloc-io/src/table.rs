@@ -328,7 +328,12 @@ impl<'a> Table<'a> {
                 .map(|&c| self.parse_chunk(c, f, owner, strict))
                 .collect()
         };
-        let mut out = Vec::new();
+        // One chunk is returned as it is, and several are joined into one allocation of
+        // the right size: a big file's rows are never held twice over while growing.
+        if parts.len() == 1 {
+            return parts.into_iter().next().unwrap_or_default();
+        }
+        let mut out = Vec::with_capacity(parts.iter().map(|p| p.0.len()).sum());
         let mut bad = Vec::new();
         for (rows, b) in parts {
             if strict && !b.is_empty() {

@@ -159,6 +159,56 @@ fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiErro
     Ok(v)
 }
 
+/// The reports of a `POST /v1/reports` body as the route stores them, checked, or the
+/// error it answers (the fuzz target `station_bodies` runs this).
+pub fn reports_body(bytes: &[u8]) -> Result<Vec<db::Report>, ApiError> {
+    let batch: ReportBatch = parse_json(bytes)?;
+    if batch.reports.len() > MAX_BATCH_ROWS {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "too_large",
+            format!(
+                "{} reports in one batch: at most {MAX_BATCH_ROWS}",
+                batch.reports.len()
+            ),
+        ));
+    }
+    Ok(batch
+        .reports
+        .iter()
+        .enumerate()
+        .map(|(i, r)| r.check(i))
+        .collect::<Result<Vec<_>, _>>()?)
+}
+
+/// The target and points of a JSON `POST /v1/tracks` body, checked, or the error the
+/// route answers.
+pub fn track_body(bytes: &[u8]) -> Result<(String, Vec<db::TrackPoint>), ApiError> {
+    let t: TrackIn = parse_json(bytes)?;
+    crate::model::check_name(0, "target", &t.target).map_err(|mut e| {
+        e.row = None;
+        ApiError::from(e)
+    })?;
+    let points = t
+        .points
+        .iter()
+        .enumerate()
+        .map(|(i, p): (usize, &PointIn)| p.check(i))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok((t.target, points))
+}
+
+/// The settings of a `PUT /v1/config` body, checked, or the error the route answers.
+pub fn config_body(bytes: &[u8]) -> Result<StationConfig, ApiError> {
+    let c: StationConfig = parse_json(bytes)?;
+    c.validate().map_err(|e| {
+        let mut a = ApiError::bad(e.to_string());
+        a.1.field = Some(e.field.to_string());
+        a
+    })?;
+    Ok(c)
+}
+
 fn ack(d: crate::writer::Done) -> axum::Json<WriteAck> {
     axum::Json(WriteAck {
         received: d.new + d.duplicate,
@@ -174,23 +224,7 @@ fn ack(d: crate::writer::Done) -> axum::Json<WriteAck> {
               (status = 413, body = ErrorBody), (status = 503, body = ErrorBody)))]
 async fn post_reports(State(app): State<App>, req: Request) -> Result<Response, ApiError> {
     let (_, bytes) = body_bytes(req).await?;
-    let batch: ReportBatch = parse_json(&bytes)?;
-    if batch.reports.len() > MAX_BATCH_ROWS {
-        return Err(ApiError::new(
-            StatusCode::PAYLOAD_TOO_LARGE,
-            "too_large",
-            format!(
-                "{} reports in one batch: at most {MAX_BATCH_ROWS}",
-                batch.reports.len()
-            ),
-        ));
-    }
-    let rows = batch
-        .reports
-        .iter()
-        .enumerate()
-        .map(|(i, r)| r.check(i))
-        .collect::<Result<Vec<_>, _>>()?;
+    let rows = reports_body(&bytes)?;
     let d = app.writer.write(Job::Reports(rows)).await?;
     Ok(ack(d).into_response())
 }
@@ -220,18 +254,7 @@ async fn post_tracks(
         .to_ascii_lowercase();
     let mut jobs: Vec<(String, Vec<crate::db::TrackPoint>)> = Vec::new();
     if ctype.starts_with("application/json") {
-        let t: TrackIn = parse_json(&bytes)?;
-        crate::model::check_name(0, "target", &t.target).map_err(|mut e| {
-            e.row = None;
-            ApiError::from(e)
-        })?;
-        let points = t
-            .points
-            .iter()
-            .enumerate()
-            .map(|(i, p): (usize, &PointIn)| p.check(i))
-            .collect::<Result<Vec<_>, _>>()?;
-        jobs.push((t.target, points));
+        jobs.push(track_body(&bytes)?);
     } else {
         let text = std::str::from_utf8(&bytes)
             .map_err(|e| ApiError::bad(format!("the uploaded track is not UTF-8 text ({e})")))?;
@@ -580,12 +603,7 @@ async fn get_config(State(app): State<App>) -> Response {
               (status = 503, body = ErrorBody)))]
 async fn put_config(State(app): State<App>, req: Request) -> Result<Response, ApiError> {
     let (_, bytes) = body_bytes(req).await?;
-    let c: StationConfig = parse_json(&bytes)?;
-    c.validate().map_err(|e| {
-        let mut a = ApiError::bad(e.to_string());
-        a.1.field = Some(e.field.to_string());
-        a
-    })?;
+    let c = config_body(&bytes)?;
     let text = serde_json::to_string(&c).unwrap_or_default();
     app.writer
         .write(Job::Setting("config".into(), text))

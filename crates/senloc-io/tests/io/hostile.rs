@@ -443,3 +443,113 @@ proptest! {
         let _ = senloc_io::load(&rp, &[tp], &LoadOptions::default());
     }
 }
+
+/// One cell of a generated observations row: a good value, one that is no finite number,
+/// or a number beyond sense.
+#[derive(Debug, Clone)]
+enum Cell {
+    Good(String),
+    Bad(String),
+    Beyond(String),
+}
+
+fn number_cell(good: std::ops::RangeInclusive<f64>, beyond: f64) -> impl Strategy<Value = Cell> {
+    prop_oneof![
+        4 => good.prop_map(|v| Cell::Good(format!("{v}"))),
+        1 => prop_oneof![
+            Just(String::new()),
+            Just("north".to_string()),
+            Just("1e999".to_string()),
+            Just("NaN".to_string()),
+        ]
+        .prop_map(Cell::Bad),
+        1 => prop_oneof![Just(format!("{beyond}")), Just(format!("-{beyond}"))]
+            .prop_map(Cell::Beyond),
+    ]
+}
+
+/// A row (group, x, y, bearing) of an observations file with local stations.
+fn observation_row() -> impl Strategy<Value = [Cell; 4]> {
+    let group = prop_oneof![
+        6 => "[a-z][a-z0-9]{0,3}".prop_map(Cell::Good),
+        1 => prop_oneof![Just(String::new()), Just("  ".to_string())].prop_map(Cell::Bad),
+    ];
+    (
+        group,
+        number_cell(-1e6..=1e6, 2e8),
+        number_cell(-1e6..=1e6, 2e8),
+        number_cell(-720.0..=720.0, 800.0),
+    )
+        .prop_map(|(g, x, y, b)| [g, x, y, b])
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+
+    /// fix's observations reader never panics, names every bad row at once (its line and
+    /// the first field the reader checks that is bad: group, bearing, x, y), and groups the
+    /// good rows of a file without any.
+    #[test]
+    fn the_observations_reader_names_every_bad_row_by_line_and_field(
+        rows in proptest::collection::vec(observation_row(), 1..40),
+    ) {
+        let p = Path::new("obs.csv");
+        let mut text = String::from("group,x,y,bearing\n");
+        let mut expected: Vec<(usize, &str)> = Vec::new();
+        let mut good = 0usize;
+        let mut names = std::collections::BTreeSet::new();
+        for (k, [g, x, y, b]) in rows.iter().enumerate() {
+            let cell = |c: &Cell| match c {
+                Cell::Good(v) | Cell::Bad(v) | Cell::Beyond(v) => v.clone(),
+            };
+            text.push_str(&format!("{},{},{},{}\n", cell(g), cell(x), cell(y), cell(b)));
+            // The order the reader checks a row's fields in: the group, the bearing (read,
+            // then its range), then both coordinates read, then their ranges.
+            let bad = |c: &Cell| matches!(c, Cell::Bad(_));
+            let any = |c: &Cell| !matches!(c, Cell::Good(_));
+            let first_bad = [
+                ("group", any(g)),
+                ("bearing", any(b)),
+                ("x", bad(x)),
+                ("y", bad(y)),
+                ("x", any(x)),
+                ("y", any(y)),
+            ]
+            .into_iter()
+            .find(|(_, is_bad)| *is_bad);
+            match first_bad {
+                Some((field, _)) => expected.push((k + 2, field)),
+                None => {
+                    good += 1;
+                    names.insert(cell(g));
+                }
+            }
+        }
+        match senloc_io::observations::parse_observations(&text, p) {
+            Ok(o) => {
+                prop_assert!(expected.is_empty(), "{expected:?} not found in\n{text}");
+                prop_assert_eq!(o.groups.len(), names.len());
+                let n: usize = o.groups.iter().map(|g| g.bearings.len()).sum();
+                prop_assert_eq!(n, good);
+                for g in &o.groups {
+                    prop_assert!(g.bearings.iter().all(|b| b.bearing.is_finite()));
+                    prop_assert_eq!(g.lines.len(), g.bearings.len());
+                }
+            }
+            Err(senloc_io::LoadError::BadRows(b)) => {
+                let found: Vec<(usize, &str)> = b
+                    .rows
+                    .iter()
+                    .map(|r| (r.line, r.error.field.as_deref().unwrap_or("")))
+                    .collect();
+                prop_assert_eq!(found, expected, "{}", text);
+                prop_assert_eq!(b.good, good);
+                prop_assert!(b.rows.iter().all(|r| r.error.file == p));
+                prop_assert!(b.rows.iter().all(|r| r.error.line == Some(r.line)));
+            }
+            Err(senloc_io::LoadError::Input(e)) => {
+                prop_assert!(false, "a file error for rows: {e}\n{text}");
+            }
+        }
+    }
+}
