@@ -79,11 +79,28 @@ pub struct Observations {
 
 /// Reads an observations CSV, grouped by `group` in order of first appearance.
 pub fn read_observations(path: &Path) -> Result<Observations, LoadError> {
-    parse_observations(&crate::text::read_text(path)?, path)
+    let text = crate::text::read_text(path)?;
+    let (rows, geodetic) = parse_rows(&text, path)?;
+    // The text goes before the groups are made: a big file is never held beside both.
+    drop(text);
+    Ok(Observations {
+        geodetic,
+        groups: group_rows(rows, geodetic),
+    })
 }
 
 /// Parses the text of an observations CSV; `path` is only used in messages.
 pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, LoadError> {
+    let (rows, geodetic) = parse_rows(text, path)?;
+    Ok(Observations {
+        geodetic,
+        groups: group_rows(rows, geodetic),
+    })
+}
+
+/// The good rows of an observations CSV and whether its stations are geodetic, or every
+/// bad row.
+fn parse_rows(text: &str, path: &Path) -> Result<(Vec<Row>, bool), LoadError> {
     let t = table::parse_table(text, path, OBSERVATION_COLUMNS, "observations")?;
     let planar = t.has("x") || t.has("y");
     let geodetic = t.has("lat") || t.has("lon");
@@ -161,10 +178,7 @@ pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, LoadE
             good: rows.len(),
         }));
     }
-    Ok(Observations {
-        geodetic,
-        groups: group_rows(rows, geodetic),
-    })
+    Ok((rows, geodetic))
 }
 
 /// One good row, as small as it can be: a big file holds millions of them at once.
