@@ -80,6 +80,8 @@ fn stored(db: &Path, out: &Path) -> std::collections::HashMap<(usize, usize), us
         .arg(db)
         .arg("--out")
         .arg(out)
+        // Each check exports into the same folder, over the last export.
+        .arg("--force")
         .stderr(Stdio::null())
         .status()
         .unwrap();
