@@ -106,6 +106,13 @@ impl From<WriteError> for ApiError {
     fn from(e: WriteError) -> Self {
         match e {
             WriteError::Row(r) => r.into(),
+            WriteError::Conflict(r) => {
+                let mut a = ApiError::from(r);
+                a.0 = StatusCode::CONFLICT;
+                a.1.code = "conflict".into();
+                a.1.error = format!("{}; nothing of this request was stored", a.1.error);
+                a
+            }
             WriteError::Db(d) => db_error(d),
         }
     }
@@ -218,10 +225,12 @@ fn ack(d: crate::writer::Done) -> axum::Json<WriteAck> {
 }
 
 /// Stores a batch of reports in one transaction (all or none); idempotent on (sensor,
-/// target, time).
+/// target, time): a resend is a duplicate, another report at a stored one's sensor, target
+/// and time is refused with 409 (`conflict`).
 #[utoipa::path(post, path = "/v1/reports", request_body = ReportBatch,
     responses((status = 200, body = WriteAck), (status = 400, body = ErrorBody),
-              (status = 413, body = ErrorBody), (status = 503, body = ErrorBody)))]
+              (status = 409, body = ErrorBody), (status = 413, body = ErrorBody),
+              (status = 503, body = ErrorBody)))]
 async fn post_reports(State(app): State<App>, req: Request) -> Result<Response, ApiError> {
     let (_, bytes) = body_bytes(req).await?;
     let rows = reports_body(&bytes)?;

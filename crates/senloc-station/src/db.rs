@@ -212,6 +212,10 @@ pub struct RowError {
 pub enum WriteError {
     #[error(transparent)]
     Row(#[from] RowError),
+    /// A report with the sensor, target and time of one stored but other values: a resend
+    /// must be the same report, and which of two is right is not for the station to guess.
+    #[error("{0}")]
+    Conflict(RowError),
     #[error(transparent)]
     Db(#[from] DbError),
 }
@@ -363,6 +367,14 @@ fn check_time_kind(
     }
 }
 
+/// Whether two reports of one sensor, target and time say the same (a resend).
+pub fn same_report(a: &Report, b: &Report) -> bool {
+    a.bearing_deg == b.bearing_deg
+        && a.weight == b.weight
+        && a.sigma_deg == b.sigma_deg
+        && a.snr == b.snr
+}
+
 /// The report stored for a sensor, target and time, if any.
 pub fn stored_report(
     tx: &Connection,
@@ -390,7 +402,8 @@ pub fn stored_report(
 }
 
 /// Inserts a batch of reports; a report already stored (same sensor, target and time)
-/// is left as it is. Returns (new, duplicate).
+/// with the same values is left as it is, and one with other values is a
+/// [`WriteError::Conflict`] (the batch is refused). Returns (new, duplicate).
 pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize), WriteError> {
     let mut kind = None;
     let mut stmt = tx.prepare_cached(
@@ -403,7 +416,7 @@ pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize)
     for (i, r) in rows.iter().enumerate() {
         check_time_kind(tx, r.time, Some(i), &mut kind)?;
         let (s, n) = r.time.columns();
-        new += stmt.execute(params![
+        let stored = stmt.execute(params![
             r.sensor,
             r.target,
             r.time.key(),
@@ -415,6 +428,33 @@ pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize)
             r.snr,
             now
         ])?;
+        // Only a report not stored anew pays for the look at the one there.
+        if stored == 0 {
+            if let Some(there) = stored_report(tx, &r.sensor, &r.target, r.time)? {
+                if !same_report(r, &there) {
+                    return Err(WriteError::Conflict(RowError {
+                        row: Some(i),
+                        field: "bearing",
+                        message: format!(
+                            "sensor '{}'{} at this time has a report stored (or earlier in \
+                             the batch) with bearing {} (weight {}), this one {} (weight \
+                             {}): a resend must be the same report",
+                            r.sensor,
+                            if r.target.is_empty() {
+                                String::new()
+                            } else {
+                                format!(", target '{}',", r.target)
+                            },
+                            there.bearing_deg,
+                            there.weight,
+                            r.bearing_deg,
+                            r.weight
+                        ),
+                    }));
+                }
+            }
+        }
+        new += stored;
     }
     Ok((new, rows.len() - new))
 }

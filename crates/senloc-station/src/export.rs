@@ -394,8 +394,9 @@ pub const MAX_IMPORT_ROWS: usize = 10_000_000;
 pub const LISTED_CONFLICTS: usize = 5;
 
 /// A report of the import whose sensor, target and time are those of a report stored or
-/// earlier in the file, with another bearing (or weight, sigma, SNR): kept out, since which
-/// one is right is not for the station to guess (the API answers such a report with 409).
+/// earlier in the file, with another bearing (or weight, sigma, SNR; [`db::same_report`]):
+/// kept out, since which one is right is not for the station to guess (the API refuses
+/// such a batch with 409).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Conflict {
     pub file: PathBuf,
@@ -677,7 +678,7 @@ pub fn import(
     let file = reports.map(Path::to_path_buf).unwrap_or_default();
     let rows = keep_out_conflicts(&tx, rows, &lines, &file, &mut out)?;
     let werr = |e: db::WriteError| match e {
-        db::WriteError::Row(r) => OpError::Input(r.to_string()),
+        db::WriteError::Row(r) | db::WriteError::Conflict(r) => OpError::Input(r.to_string()),
         db::WriteError::Db(d) => OpError::Db(d),
     };
     let (n, d) = db::insert_reports(&tx, &rows).map_err(werr)?;
@@ -701,12 +702,6 @@ fn keep_out_conflicts(
     file: &Path,
     out: &mut Imported,
 ) -> Result<Vec<db::Report>, OpError> {
-    let same = |a: &db::Report, b: &db::Report| {
-        a.bearing_deg == b.bearing_deg
-            && a.weight == b.weight
-            && a.sigma_deg == b.sigma_deg
-            && a.snr == b.snr
-    };
     let mut first: HashMap<(String, String, String), usize> = HashMap::new();
     let mut keep = vec![true; rows.len()];
     for (i, r) in rows.iter().enumerate() {
@@ -719,7 +714,7 @@ fn keep_out_conflicts(
             }
         };
         let Some(e) = earlier else { continue };
-        if same(r, &e) {
+        if db::same_report(r, &e) {
             continue;
         }
         keep[i] = false;

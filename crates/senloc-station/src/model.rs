@@ -64,7 +64,8 @@ pub struct WriteAck {
     /// Rows stored now.
     pub new: usize,
     /// Rows already stored (same sensor, target and time; or target and time for track
-    /// points): a resend changes nothing.
+    /// points): a resend changes nothing. A report with a stored one's sensor, target and
+    /// time but other values is refused (409, `conflict`).
     pub duplicate: usize,
 }
 
@@ -104,8 +105,8 @@ pub struct TrackIn {
 pub struct ErrorBody {
     /// What is wrong, and what to do.
     pub error: String,
-    /// A stable code: `bad_json`, `bad_value`, `too_large`, `unauthorized`, `not_found`,
-    /// `unsupported_media_type`, `unavailable`, `internal`.
+    /// A stable code: `bad_json`, `bad_value`, `conflict`, `too_large`, `unauthorized`,
+    /// `not_found`, `unsupported_media_type`, `unavailable`, `internal`.
     pub code: String,
     /// The field at fault (a JSON path such as `reports[3].bearing`).
     #[serde(skip_serializing_if = "Option::is_none")]

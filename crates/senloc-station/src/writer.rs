@@ -165,10 +165,10 @@ fn commit_group(
                 sp.commit()?;
                 out.push(Ok(d));
             }
-            Err(WriteError::Row(e)) => {
+            Err(e @ (WriteError::Row(_) | WriteError::Conflict(_))) => {
                 sp.rollback()?;
                 drop(sp);
-                out.push(Err(WriteError::Row(e)));
+                out.push(Err(e));
             }
             Err(WriteError::Db(e)) => return Err(e),
         }

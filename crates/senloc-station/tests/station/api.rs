@@ -311,3 +311,41 @@ fn a_read_only_database_gives_503_and_writes_nothing() {
             .is_empty()
     );
 }
+
+#[test]
+fn a_report_contradicting_one_stored_is_refused_with_409_and_a_resend_is_a_duplicate() {
+    let st = start(|_| {});
+    let one = json!({"reports": [report(json!(10.0))]});
+    let r = post_json(st.addr, "/v1/reports", &one);
+    assert_eq!(r.status, 200);
+    // The same report again: a duplicate.
+    let r = post_json(st.addr, "/v1/reports", &one);
+    assert_eq!(r.status, 200);
+    assert_eq!(
+        (r.json()["new"].as_u64(), r.json()["duplicate"].as_u64()),
+        (Some(0), Some(1))
+    );
+    // Another bearing at the same sensor, target and time: 409, and the batch's new report
+    // is not stored either.
+    let mut other = report(json!(11.0));
+    other["time"] = json!(1.0);
+    let mut fresh = report(json!(12.0));
+    fresh["time"] = json!(2.0);
+    let r = post_json(st.addr, "/v1/reports", &json!({"reports": [fresh, other]}));
+    assert_eq!(r.status, 409, "{}", String::from_utf8_lossy(&r.body));
+    let e = r.json();
+    assert_eq!(e["code"], "conflict");
+    assert_eq!(e["row"], 1, "{e}");
+    assert!(e["error"].as_str().unwrap().contains("bearing 10"), "{e}");
+    // Within one batch too.
+    let mut a = report(json!(20.0));
+    a["time"] = json!(5.0);
+    let mut b = report(json!(21.0));
+    b["time"] = json!(5.0);
+    let r = post_json(st.addr, "/v1/reports", &json!({"reports": [a, b]}));
+    assert_eq!(r.status, 409);
+    let dir = st.stop();
+    let c = senloc_station::db::open(&dir.path().join("station.sqlite")).unwrap();
+    let stored = senloc_station::db::reports_after(&c, 0, 100).unwrap();
+    assert_eq!(stored.len(), 1, "only the first report");
+}
