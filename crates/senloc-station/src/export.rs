@@ -221,8 +221,6 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
         optional.push(with > 0);
     }
     let (has_sigma, has_snr) = (optional[0], optional[1]);
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let csv_err = |e: csv::Error| OpError::Io(format!("formatting the reports: {e}"));
     let mut header = vec!["sensor"];
     if targeted {
         header.push("target");
@@ -234,40 +232,6 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
     if has_snr {
         header.push("snr");
     }
-    w.write_record(&header).map_err(csv_err)?;
-    // Reports, in the order they came (the order the station solves them in).
-    let mut after = 0;
-    loop {
-        let rows = db::reports_after(&conn, after, 100_000)?;
-        let Some(last) = rows.last() else { break };
-        after = last.id;
-        for r in rows {
-            let p = &r.report;
-            let mut cells = vec![p.sensor.clone()];
-            if targeted {
-                cells.push(match (&fill, p.target.is_empty()) {
-                    (Some(t), true) => t.clone(),
-                    _ => p.target.clone(),
-                });
-            }
-            cells.extend([
-                time_text(p.time),
-                format!("{}", p.bearing_deg),
-                format!("{}", p.weight),
-            ]);
-            if has_sigma {
-                cells.push(opt(p.sigma_deg));
-            }
-            if has_snr {
-                cells.push(opt(p.snr));
-            }
-            w.write_record(&cells).map_err(csv_err)?;
-            done.reports += 1;
-        }
-    }
-    let csv = w
-        .into_inner()
-        .map_err(|e| OpError::Io(format!("formatting the reports: {e}")))?;
     let reports = out.join("reports.csv");
     let tracks: Vec<PathBuf> = points
         .keys()
@@ -281,7 +245,53 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
     done.replaced = check_export_outputs(db_path, out, &outputs, force)?;
     std::fs::create_dir_all(out)
         .map_err(|e| OpError::Io(format!("making {}: {e}", out.display())))?;
-    write(&reports, &csv)?;
+    // The reports are streamed into the file a page at a time, in the order they came
+    // (the order the station solves them in): a database of any size is never held whole.
+    let mut db_err = None;
+    let written = senloc_io::files::write_with(&reports, |sink| {
+        let mut w = csv::Writer::from_writer(sink);
+        w.write_record(&header)?;
+        let mut after = 0;
+        loop {
+            let rows = match db::reports_after(&conn, after, 100_000) {
+                Ok(rows) => rows,
+                Err(e) => {
+                    db_err = Some(e);
+                    return Err(std::io::Error::other("reading the reports"));
+                }
+            };
+            let Some(last) = rows.last() else { break };
+            after = last.id;
+            for r in rows {
+                let p = &r.report;
+                let mut cells = vec![p.sensor.clone()];
+                if targeted {
+                    cells.push(match (&fill, p.target.is_empty()) {
+                        (Some(t), true) => t.clone(),
+                        _ => p.target.clone(),
+                    });
+                }
+                cells.extend([
+                    time_text(p.time),
+                    format!("{}", p.bearing_deg),
+                    format!("{}", p.weight),
+                ]);
+                if has_sigma {
+                    cells.push(opt(p.sigma_deg));
+                }
+                if has_snr {
+                    cells.push(opt(p.snr));
+                }
+                w.write_record(&cells)?;
+                done.reports += 1;
+            }
+        }
+        w.flush()
+    });
+    if let Some(e) = db_err {
+        return Err(e.into());
+    }
+    written.map_err(|e| OpError::Io(format!("writing {}: {e}", reports.display())))?;
     done.files.push(reports);
     for ((target, mut pts), path) in points.into_iter().zip(tracks) {
         pts.sort_by(|a, b| a.point.time.order().total_cmp(&b.point.time.order()));
