@@ -39,7 +39,8 @@ pub(crate) struct StationArgs {
 
 #[derive(Debug, clap::Subcommand)]
 pub(crate) enum StationOp {
-    /// Write the reports, tracks and estimates as the files `senloc locate` reads.
+    /// Write the reports, tracks and estimates as the files `senloc locate` reads (never
+    /// over the database; over files already in the folder only with --force).
     Export {
         #[arg(long, default_value = "senloc.sqlite")]
         db: PathBuf,
@@ -50,7 +51,10 @@ pub(crate) enum StationOp {
         #[arg(long)]
         force: bool,
     },
-    /// Load a reports CSV and track files (CSV, GPX, NMEA) into the database.
+    /// Load a reports CSV and track files (CSV, GPX, NMEA) into the database, in one
+    /// transaction (at most 1,000 track files and 10,000,000 rows). Every bad row is named
+    /// and nothing stored (exit 2); a report that contradicts one stored or earlier in the
+    /// file (same sensor, target and time, another bearing) is kept out and listed (exit 3).
     Import {
         #[arg(long, default_value = "senloc.sqlite")]
         db: PathBuf,
