@@ -818,37 +818,282 @@ pub fn fixes_table(run: &FixRun) -> String {
 pub fn fix_rays(run: &FixRun) -> Vec<GisLine> {
     let mut out = Vec::new();
     for (g, o) in run.groups.iter().zip(&run.outcomes) {
-        let GroupOutcome::Fixed(r) = o else {
-            continue;
-        };
-        let spread = g
-            .bearings
-            .iter()
-            .map(|b| (b.x - g.bearings[0].x).hypot(b.y - g.bearings[0].y))
-            .fold(0.0, f64::max);
-        for (i, b) in g.bearings.iter().enumerate() {
-            let len = (r.x - b.x).hypot(r.y - b.y).max(0.1 * spread);
-            let (s, c) = b.bearing.sin_cos();
-            let mut p = Properties::new();
-            p.insert("id".into(), g.group.clone().into());
-            p.insert("station".into(), station_label(g, i).into());
-            p.insert("line".into(), g.lines.get(i).copied().unwrap_or(0).into());
-            out.push(GisLine {
-                kind: "ray",
-                name: format!("{} ray {}", g.group, i + 1),
-                points: vec![[b.x, b.y], [b.x + len * s, b.y + len * c]],
-                properties: p,
-            });
+        if let GroupOutcome::Fixed(r) = o {
+            out.extend(group_rays(g, r));
         }
     }
     out
 }
 
+/// The rays of one group's bearings to its fix (see [`fix_rays`]).
+fn group_rays(g: &ObservationGroup, r: &FixRecord) -> Vec<GisLine> {
+    let spread = g
+        .bearings
+        .iter()
+        .map(|b| (b.x - g.bearings[0].x).hypot(b.y - g.bearings[0].y))
+        .fold(0.0, f64::max);
+    let mut out = Vec::with_capacity(g.bearings.len());
+    for (i, b) in g.bearings.iter().enumerate() {
+        let len = (r.x - b.x).hypot(r.y - b.y).max(0.1 * spread);
+        let (s, c) = b.bearing.sin_cos();
+        let mut p = Properties::new();
+        p.insert("id".into(), g.group.clone().into());
+        p.insert("station".into(), station_label(g, i).into());
+        p.insert("line".into(), g.lines.get(i).copied().unwrap_or(0).into());
+        out.push(GisLine {
+            kind: "ray",
+            name: format!("{} ray {}", g.group, i + 1),
+            points: vec![[b.x, b.y], [b.x + len * s, b.y + len * c]],
+            properties: p,
+        });
+    }
+    out
+}
+
+/// How many groups a GIS document is made of at a time: each group's features are whole
+/// trees (every property, an ellipse ring of 72 vertices), some 20 KB, so the document is
+/// written in pieces of this many groups, joined.
+pub const GIS_CHUNK: usize = 256;
+
+/// The description of the fixes' GIS documents.
+const GIS_DESCRIPTION: &str = "emitter fixes from station bearings (senloc fix)";
+
+/// What a GIS writer does with each group and its outcome, in file order.
+type EachGroup<'a> = &'a mut dyn FnMut(&ObservationGroup, &GroupOutcome) -> std::io::Result<()>;
+
+fn fix_point(r: &FixRecord) -> GisPoint {
+    GisPoint {
+        id: r.group.clone(),
+        kind: "fix",
+        x: r.x,
+        y: r.y,
+        ellipse95: r.ellipse95,
+        properties: match serde_json::to_value(r) {
+            Ok(Value::Object(o)) => o,
+            _ => Properties::new(),
+        },
+        description: Some(describe(r)),
+    }
+}
+
+fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
+    hay.windows(needle.len()).position(|w| w == needle)
+}
+
+fn rfind(hay: &[u8], needle: &[u8]) -> Option<usize> {
+    hay.windows(needle.len()).rposition(|w| w == needle)
+}
+
+fn layout_error(what: &str) -> std::io::Error {
+    std::io::Error::other(format!(
+        "the {what} writer's document has an unexpected layout"
+    ))
+}
+
+/// A GIS document written a few groups at a time: each piece is made by senloc-io's own
+/// writer (the one home of the format) as a document of its own, and its features (GeoJSON)
+/// or placemarks (KML) are joined into one document.
+struct GisPieces<'w> {
+    format: FixFormat,
+    frame: LocalFrame,
+    w: &'w mut dyn Write,
+    /// Whether the document's opening is written (and, for GeoJSON, a feature).
+    started: bool,
+    any_feature: bool,
+    /// The KML document's closing, after its last placemark.
+    footer: Option<Vec<u8>>,
+    buf: Vec<u8>,
+}
+
+impl GisPieces<'_> {
+    fn layers<'a>(
+        &'a self,
+        points: &'a [GisPoint],
+        lines: &'a [GisLine],
+        foreign: &'a Properties,
+        unplaced: &'a [(String, String)],
+    ) -> GisLayers<'a> {
+        GisLayers {
+            frame: &self.frame,
+            points,
+            lines,
+            foreign,
+            unplaced,
+            description: Some(GIS_DESCRIPTION),
+        }
+    }
+
+    /// The features of one piece.
+    fn piece(&mut self, points: &[GisPoint], lines: &[GisLine]) -> std::io::Result<()> {
+        if points.is_empty() && lines.is_empty() {
+            return Ok(());
+        }
+        let none = Properties::new();
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.clear();
+        let layers = self.layers(points, lines, &none, &[]);
+        match self.format {
+            FixFormat::Kml => {
+                senloc_io::gis::write_layers_kml(&mut buf, &layers)?;
+                let (Some(i), Some(j)) = (find(&buf, b"<Placemark"), rfind(&buf, b"</Placemark>"))
+                else {
+                    return Err(layout_error("KML"));
+                };
+                let j = j + b"</Placemark>".len();
+                if !self.started {
+                    self.w.write_all(&buf[..i])?;
+                    self.started = true;
+                    self.footer = Some(buf[j..].to_vec());
+                }
+                self.w.write_all(&buf[i..j])?;
+            }
+            _ => {
+                senloc_io::gis::write_layers_geojson(&mut buf, &layers)?;
+                // With no foreign members, the features array runs from the first '['
+                // after its key to the document's last ']'.
+                let (Some(key), Some(end)) = (find(&buf, b"\"features\""), rfind(&buf, b"]"))
+                else {
+                    return Err(layout_error("GeoJSON"));
+                };
+                let Some(open) = buf[key..end].iter().position(|&c| c == b'[') else {
+                    return Err(layout_error("GeoJSON"));
+                };
+                let open = key + open;
+                if !self.started {
+                    self.w.write_all(&buf[..=open])?;
+                    self.started = true;
+                }
+                let inner = &buf[open + 1..end];
+                let trimmed = inner.len()
+                    - inner
+                        .iter()
+                        .rev()
+                        .take_while(|c| c.is_ascii_whitespace())
+                        .count();
+                if trimmed > 0 && inner[..trimmed].iter().any(|c| !c.is_ascii_whitespace()) {
+                    if self.any_feature {
+                        self.w.write_all(b",")?;
+                    }
+                    self.w.write_all(&inner[..trimmed])?;
+                    self.any_feature = true;
+                }
+            }
+        }
+        self.buf = buf;
+        Ok(())
+    }
+
+    /// The failed groups (GeoJSON foreign members, KML placemarks without a place), the
+    /// summary and the origin, and the document's end.
+    fn finish(
+        mut self,
+        failed: &[FixFailure],
+        summary: &FixSummary,
+        origin: Option<&FixOrigin>,
+    ) -> std::io::Result<()> {
+        let mut foreign = Properties::new();
+        foreign.insert("failed".into(), serde_json::json!(failed));
+        foreign.insert("summary".into(), serde_json::json!(summary));
+        if let Some(o) = origin {
+            foreign.insert("origin".into(), serde_json::json!(o));
+        }
+        let unplaced: Vec<(String, String)> = failed
+            .iter()
+            .map(|f| (f.group.clone(), format!("failed: {}", f.error)))
+            .collect();
+        let mut buf = std::mem::take(&mut self.buf);
+        buf.clear();
+        match self.format {
+            FixFormat::Kml => {
+                let layers = self.layers(&[], &[], &foreign, &unplaced);
+                senloc_io::gis::write_layers_kml(&mut buf, &layers)?;
+                let Some(footer) = self.footer.take() else {
+                    // No placed feature: the document of the failed groups is the whole.
+                    return self.w.write_all(&buf);
+                };
+                if let (Some(i), Some(j)) =
+                    (find(&buf, b"<Placemark"), rfind(&buf, b"</Placemark>"))
+                {
+                    self.w.write_all(&buf[i..j + b"</Placemark>".len()])?;
+                }
+                self.w.write_all(&footer)
+            }
+            _ => {
+                let layers = self.layers(&[], &[], &foreign, &[]);
+                senloc_io::gis::write_layers_geojson(&mut buf, &layers)?;
+                if !self.started {
+                    return self.w.write_all(&buf);
+                }
+                // The document of no feature, with the foreign members: its text after the
+                // empty features array closes this one.
+                let (Some(key), Some(close)) = (find(&buf, b"\"features\""), find(&buf, b"]"))
+                else {
+                    return Err(layout_error("GeoJSON"));
+                };
+                if close < key {
+                    return Err(layout_error("GeoJSON"));
+                }
+                self.w
+                    .write_all(if self.any_feature { b"\n  " } else { b"" })?;
+                self.w.write_all(&buf[close..])
+            }
+        }
+    }
+}
+
+/// The GIS document of the fixes, a [`GIS_CHUNK`] of groups at a time.
+fn stream_gis(
+    frame: LocalFrame,
+    origin: Option<&FixOrigin>,
+    format: FixFormat,
+    with_rays: bool,
+    outcomes: impl FnOnce(EachGroup<'_>) -> std::io::Result<()>,
+    w: &mut dyn Write,
+) -> std::io::Result<FixSummary> {
+    let mut out = GisPieces {
+        format,
+        frame,
+        w,
+        started: false,
+        any_feature: false,
+        footer: None,
+        buf: Vec::new(),
+    };
+    let mut summary = FixSummary::default();
+    let mut failed: Vec<FixFailure> = Vec::new();
+    let (mut points, mut lines, mut groups) = (Vec::new(), Vec::new(), 0usize);
+    outcomes(&mut |g, o| {
+        summary.add(o.status());
+        match o {
+            GroupOutcome::Fixed(r) => {
+                points.push(fix_point(r));
+                if with_rays {
+                    lines.extend(group_rays(g, r));
+                }
+            }
+            GroupOutcome::Failed(f) => failed.push(f.clone()),
+        }
+        groups += 1;
+        if groups == GIS_CHUNK {
+            // A piece holds its points, then its rays, as one document would.
+            out.piece(&points, &lines)?;
+            points.clear();
+            lines.clear();
+            groups = 0;
+        }
+        Ok(())
+    })?;
+    out.piece(&points, &lines)?;
+    out.finish(&failed, &summary, origin)?;
+    Ok(summary)
+}
+
 /// Writes the fixes of a prepared run to `w` in any format, handing every outcome to
 /// `seen` in file order. JSON and CSV are streamed: a chunk of groups is solved, written
 /// and let go ([`SOLVE_CHUNK`]), so memory holds the groups, one chunk's outcomes and the
-/// failed groups' text, whatever the count. The table (for a terminal) and the GIS formats
-/// (whole documents) are made from every outcome held.
+/// failed groups' text, whatever the count; GeoJSON and KML too, made by senloc-io's writers
+/// a [`GIS_CHUNK`] of groups at a time. The table (for a terminal) is made from every
+/// outcome held.
 pub fn write_fixes(
     p: PreparedFixes,
     format: FixFormat,
@@ -868,10 +1113,29 @@ pub fn write_fixes(
     match format {
         FixFormat::Json => Ok(stream_json(&p.settings, p.origin.as_ref(), streamed, w)?),
         FixFormat::Csv => Ok(stream_csv(&p.settings, streamed, w)?),
-        FixFormat::Table | FixFormat::Geojson | FixFormat::Kml => {
+        FixFormat::Geojson | FixFormat::Kml => {
+            let Some(frame) = p.frame else {
+                return Err(FixOutputError::NoOrigin { format });
+            };
+            let each = |f: EachGroup<'_>| {
+                p.solve_each(|g, o| {
+                    seen(&o);
+                    f(g, &o)
+                })
+            };
+            Ok(stream_gis(
+                frame,
+                p.origin.as_ref(),
+                format,
+                with_rays,
+                each,
+                w,
+            )?)
+        }
+        FixFormat::Table => {
             let run = p.solve_all();
             run.outcomes.iter().for_each(&mut *seen);
-            w.write_all(&format_fixes(&run, format, with_rays)?)?;
+            w.write_all(fixes_table(&run).as_bytes())?;
             Ok(run.summary())
         }
     }
@@ -898,50 +1162,24 @@ pub fn format_fixes(
         }
         FixFormat::Table => Ok(fixes_table(run).into_bytes()),
         FixFormat::Geojson | FixFormat::Kml => {
-            let Some(frame) = &run.frame else {
+            let Some(frame) = run.frame else {
                 return Err(FixOutputError::NoOrigin { format });
             };
-            let points: Vec<GisPoint> = run
-                .fixes()
-                .map(|r| GisPoint {
-                    id: r.group.clone(),
-                    kind: "fix",
-                    x: r.x,
-                    y: r.y,
-                    ellipse95: r.ellipse95,
-                    properties: match serde_json::to_value(r) {
-                        Ok(Value::Object(o)) => o,
-                        _ => Properties::new(),
-                    },
-                    description: Some(describe(r)),
-                })
-                .collect();
-            let lines = if with_rays { fix_rays(run) } else { Vec::new() };
-            let mut foreign = Properties::new();
-            let failed: Vec<&FixFailure> = run.failures().collect();
-            foreign.insert("failed".into(), serde_json::json!(failed));
-            foreign.insert("summary".into(), serde_json::json!(run.summary()));
-            if let Some(o) = &run.origin {
-                foreign.insert("origin".into(), serde_json::json!(o));
-            }
-            let unplaced: Vec<(String, String)> = run
-                .failures()
-                .map(|f| (f.group.clone(), format!("failed: {}", f.error)))
-                .collect();
-            let layers = GisLayers {
-                frame,
-                points: &points,
-                lines: &lines,
-                foreign: &foreign,
-                unplaced: &unplaced,
-                description: Some("emitter fixes from station bearings (senloc fix)"),
-            };
             let mut buf = Vec::new();
-            if format == FixFormat::Kml {
-                senloc_io::gis::write_layers_kml(&mut buf, &layers)?;
-            } else {
-                senloc_io::gis::write_layers_geojson(&mut buf, &layers)?;
-            }
+            let held = |f: EachGroup<'_>| {
+                run.groups
+                    .iter()
+                    .zip(&run.outcomes)
+                    .try_for_each(|(g, o)| f(g, o))
+            };
+            stream_gis(
+                frame,
+                run.origin.as_ref(),
+                format,
+                with_rays,
+                held,
+                &mut buf,
+            )?;
             Ok(buf)
         }
     }

@@ -681,3 +681,83 @@ fn streamed_json_and_csv_hold_every_group_in_file_order() {
     assert_eq!(csv.lines().count(), n + 1);
     assert!(csv.lines().nth(4).unwrap().starts_with("g3,"), "{csv:.300}");
 }
+
+/// Every placemark of a KML document, however deep.
+fn placemarks(k: &kml::Kml, out: &mut Vec<kml::types::Placemark>) {
+    match k {
+        kml::Kml::KmlDocument(d) => d.elements.iter().for_each(|e| placemarks(e, out)),
+        kml::Kml::Document { elements, .. }
+        | kml::Kml::Folder(kml::types::Folder { elements, .. }) => {
+            elements.iter().for_each(|e| placemarks(e, out));
+        }
+        kml::Kml::Placemark(p) => out.push(p.clone()),
+        _ => {}
+    }
+}
+
+#[test]
+fn geojson_and_kml_written_in_pieces_are_one_document_with_every_group() {
+    // More groups than two GIS pieces, some failing, with their rays.
+    let dir = tempfile::tempdir().unwrap();
+    let n = 2 * senloc_app::fix::GIS_CHUNK + 5;
+    let mut text = String::from("group,x,y,bearing\n");
+    let failing = |g: usize| g % 100 == 7;
+    for g in 0..n {
+        if failing(g) {
+            text.push_str(&format!("g{g},0,0,45\n"));
+            continue;
+        }
+        text.push_str(&format!(
+            "g{g},0,0,45\ng{g},1000,0,315\ng{g},500,1000,180.5\ng{g},0,1000,135\n"
+        ));
+    }
+    let obs = dir.path().join("o.csv");
+    std::fs::write(&obs, text).unwrap();
+    let n_failed = (0..n).filter(|&g| failing(g)).count();
+    let n_fixed = n - n_failed;
+    let args = ["--origin", "45.07,7.68", "--rays", "--sigma", "2"];
+    let mut a = vec!["--format", "geojson"];
+    a.extend(args);
+    let o = fix(obs.to_str().unwrap(), &a);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let gj: geojson::GeoJson = stdout(&o).parse().unwrap();
+    let geojson::GeoJson::FeatureCollection(fc) = gj else {
+        panic!("not a FeatureCollection")
+    };
+    let kind = |f: &geojson::Feature| {
+        f.properties.as_ref().unwrap()["kind"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    let count = |k: &str| fc.features.iter().filter(|f| kind(f) == k).count();
+    assert_eq!(count("fix"), n_fixed);
+    assert_eq!(count("ray"), 4 * n_fixed);
+    let ellipses = count("ellipse95");
+    assert_eq!(fc.features.len(), n_fixed + ellipses + 4 * n_fixed);
+    let fm = fc.foreign_members.as_ref().unwrap();
+    assert_eq!(fm["failed"].as_array().unwrap().len(), n_failed);
+    assert_eq!(fm["summary"]["groups"], n);
+    assert_eq!(fm["origin"]["lat"], 45.07);
+    // The fixes in file order.
+    let ids: Vec<usize> = fc
+        .features
+        .iter()
+        .filter(|f| kind(f) == "fix")
+        .map(|f| {
+            f.properties.as_ref().unwrap()["group"].as_str().unwrap()[1..]
+                .parse()
+                .unwrap()
+        })
+        .collect();
+    assert!(ids.windows(2).all(|w| w[0] < w[1]));
+    let mut a = vec!["--format", "kml"];
+    a.extend(args);
+    let o = fix(obs.to_str().unwrap(), &a);
+    let k: kml::Kml = stdout(&o).parse().unwrap();
+    let mut p = Vec::new();
+    placemarks(&k, &mut p);
+    assert_eq!(p.len(), n_fixed + ellipses + 4 * n_fixed + n_failed);
+    let unplaced = p.iter().filter(|p| p.geometry.is_none()).count();
+    assert_eq!(unplaced, n_failed);
+}
