@@ -249,7 +249,8 @@ struct TrackQuery {
 #[utoipa::path(post, path = "/v1/tracks", request_body = TrackIn,
     params(("target" = Option<String>, Query, description = "the target of an unnamed uploaded track")),
     responses((status = 200, body = WriteAck), (status = 400, body = ErrorBody),
-              (status = 413, body = ErrorBody), (status = 503, body = ErrorBody)))]
+              (status = 409, body = ErrorBody), (status = 413, body = ErrorBody),
+              (status = 503, body = ErrorBody)))]
 async fn post_tracks(
     State(app): State<App>,
     Query(q): Query<TrackQuery>,

@@ -212,8 +212,9 @@ pub struct RowError {
 pub enum WriteError {
     #[error(transparent)]
     Row(#[from] RowError),
-    /// A report with the sensor, target and time of one stored but other values: a resend
-    /// must be the same report, and which of two is right is not for the station to guess.
+    /// A report with the sensor, target and time of one stored but other values, or a
+    /// track point at a stored one's target and time elsewhere: a resend must be the same,
+    /// and which of two is right is not for the station to guess.
     #[error("{0}")]
     Conflict(RowError),
     #[error(transparent)]
@@ -459,8 +460,52 @@ pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize)
     Ok((new, rows.len() - new))
 }
 
-/// Inserts a target's track points; a point at a time already stored is left as it is.
-/// A target's points are all local or all WGS84. Returns (new, duplicate).
+fn pos_text(p: Pos) -> String {
+    match p {
+        Pos::Local { x, y, z } => format!("x {x}, y {y}, z {z}"),
+        Pos::Geodetic { lat, lon, alt } => match alt {
+            Some(a) => format!("lat {lat}, lon {lon}, alt {a}"),
+            None => format!("lat {lat}, lon {lon}"),
+        },
+    }
+}
+
+/// The point stored for a target at a time, if any.
+pub fn stored_point(
+    tx: &Connection,
+    target: &str,
+    time: Time,
+) -> Result<Option<TrackPoint>, DbError> {
+    let mut stmt = tx.prepare_cached(
+        "SELECT x, y, z, lat, lon, alt, hdop FROM track_points WHERE target = ?1 AND tkey = ?2",
+    )?;
+    Ok(stmt
+        .query_row(params![target, time.key()], |r| {
+            let lat: Option<f64> = r.get(3)?;
+            let pos = match lat {
+                Some(lat) => Pos::Geodetic {
+                    lat,
+                    lon: r.get(4)?,
+                    alt: r.get(5)?,
+                },
+                None => Pos::Local {
+                    x: r.get(0)?,
+                    y: r.get(1)?,
+                    z: r.get(2)?,
+                },
+            };
+            Ok(TrackPoint {
+                time,
+                pos,
+                hdop: r.get(6)?,
+            })
+        })
+        .optional()?)
+}
+
+/// Inserts a target's track points; a point at a time already stored is left as it is
+/// when it is the same, and one at another place is a [`WriteError::Conflict`]. A target's
+/// points are all local or all WGS84. Returns (new, duplicate).
 pub fn insert_points(
     tx: &Connection,
     target: &str,
@@ -504,7 +549,7 @@ pub fn insert_points(
             Pos::Local { x, y, z } => (Some(x), Some(y), Some(z), None, None, None),
             Pos::Geodetic { lat, lon, alt } => (None, None, None, Some(lat), Some(lon), alt),
         };
-        new += stmt.execute(params![
+        let stored = stmt.execute(params![
             target,
             p.time.key(),
             s,
@@ -517,6 +562,23 @@ pub fn insert_points(
             alt,
             p.hdop
         ])?;
+        if stored == 0 {
+            if let Some(there) = stored_point(tx, target, p.time)? {
+                if there.pos != p.pos || there.hdop != p.hdop {
+                    return Err(WriteError::Conflict(RowError {
+                        row: Some(i),
+                        field: "points",
+                        message: format!(
+                            "target '{target}' has a point stored at this time (or earlier in \
+                             the batch) at {}, this one at {}: a resend must be the same point",
+                            pos_text(there.pos),
+                            pos_text(p.pos)
+                        ),
+                    }));
+                }
+            }
+        }
+        new += stored;
     }
     Ok((new, points.len() - new))
 }

@@ -636,7 +636,7 @@ pub fn import(
                 bad_rows.push(bad_row(p, t.first_line, Some(&name), "target", m));
                 continue;
             }
-            let mut pts = Vec::new();
+            let (mut pts, mut at) = (Vec::new(), Vec::new());
             for s in &t.samples {
                 let time = match time_of(s.time) {
                     Ok(time) => time,
@@ -650,6 +650,7 @@ pub fn import(
                     continue;
                 }
                 good += 1;
+                at.push(s.line);
                 pts.push(db::TrackPoint {
                     time,
                     pos: match s.pos {
@@ -661,7 +662,7 @@ pub fn import(
                     hdop: s.hdop,
                 });
             }
-            files.push((name, pts));
+            files.push((name, pts, at, p));
         }
         if !bad_rows.is_empty() {
             bad.push(senloc_io::LoadError::BadRows(BadRows {
@@ -674,7 +675,7 @@ pub fn import(
     if !bad.is_empty() {
         return Err(OpError::Bad(BadInput(bad)));
     }
-    let n_rows = rows.len() + files.iter().map(|(_, p)| p.len()).sum::<usize>();
+    let n_rows = rows.len() + files.iter().map(|(_, p, _, _)| p.len()).sum::<usize>();
     if n_rows > MAX_IMPORT_ROWS {
         return Err(OpError::Input(format!(
             "{n_rows} reports and track points: one import stores at most {MAX_IMPORT_ROWS} \
@@ -694,8 +695,19 @@ pub fn import(
     let (n, d) = db::insert_reports(&tx, &rows).map_err(werr)?;
     out.reports_new = n;
     out.reports_duplicate = d;
-    for (name, pts) in &files {
-        let (n, d) = db::insert_points(&tx, name, pts).map_err(werr)?;
+    for (name, pts, at, path) in &files {
+        // A point that contradicts one stored refuses the import: nothing is stored.
+        let (n, d) = db::insert_points(&tx, name, pts).map_err(|e| match e {
+            db::WriteError::Conflict(r) => {
+                let line = r.row.and_then(|i| at.get(i)).copied().unwrap_or(0);
+                OpError::Input(format!(
+                    "{}:{line}: {}; nothing was stored",
+                    path.display(),
+                    r.message
+                ))
+            }
+            other => werr(other),
+        })?;
         out.points_new += n;
         out.points_duplicate += d;
     }

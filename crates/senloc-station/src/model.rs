@@ -65,7 +65,8 @@ pub struct WriteAck {
     pub new: usize,
     /// Rows already stored (same sensor, target and time; or target and time for track
     /// points): a resend changes nothing. A report with a stored one's sensor, target and
-    /// time but other values is refused (409, `conflict`).
+    /// time but other values, or a point elsewhere at a stored time, is refused (409,
+    /// `conflict`).
     pub duplicate: usize,
 }
 

@@ -349,3 +349,31 @@ fn a_report_contradicting_one_stored_is_refused_with_409_and_a_resend_is_a_dupli
     let stored = senloc_station::db::reports_after(&c, 0, 100).unwrap();
     assert_eq!(stored.len(), 1, "only the first report");
 }
+
+#[test]
+fn a_track_point_moved_at_a_stored_time_is_refused_with_409() {
+    let st = start(|_| {});
+    let pts = [(0.0, 0.0, 0.0, 200.0), (1.0, 50.0, 0.0, 200.0)];
+    assert_eq!(
+        post_json(st.addr, "/v1/tracks", &track_json(&pts)).status,
+        200
+    );
+    let r = post_json(st.addr, "/v1/tracks", &track_json(&pts));
+    assert_eq!(r.status, 200);
+    assert_eq!(r.json()["duplicate"], 2);
+    let moved = [(1.0, 60.0, 0.0, 200.0), (2.0, 100.0, 0.0, 200.0)];
+    let r = post_json(st.addr, "/v1/tracks", &track_json(&moved));
+    assert_eq!(r.status, 409, "{}", String::from_utf8_lossy(&r.body));
+    let e = r.json();
+    assert_eq!(
+        (e["code"].as_str(), e["row"].as_u64()),
+        (Some("conflict"), Some(0))
+    );
+    assert!(e["error"].as_str().unwrap().contains("x 50"), "{e}");
+    let dir = st.stop();
+    let c = senloc_station::db::open(&dir.path().join("station.sqlite")).unwrap();
+    assert_eq!(
+        senloc_station::db::points_after(&c, 0, 100).unwrap().len(),
+        2
+    );
+}

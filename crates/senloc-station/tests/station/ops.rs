@@ -227,6 +227,27 @@ fn a_report_that_contradicts_another_is_kept_out_and_a_resend_is_a_duplicate() {
 }
 
 #[test]
+fn a_track_point_moved_at_a_stored_time_refuses_the_import() {
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("s.sqlite");
+    let t = write(d.path(), "t.csv", TRACK);
+    let r = write(d.path(), "r.csv", REPORTS);
+    export::import(&db, None, &[t.clone()]).unwrap();
+    let i = export::import(&db, None, &[t]).unwrap();
+    assert_eq!((i.points_new, i.points_duplicate), (0, 3));
+    let moved = write(d.path(), "t.csv", "time,x,y\n2,25,0\n3,30,0\n");
+    let e = export::import(&db, Some(&r), &[moved.clone()]).unwrap_err();
+    assert!(matches!(e, OpError::Input(_)), "{e}");
+    let m = e.to_string();
+    assert!(
+        m.starts_with(&format!("{}:2: target '1'", moved.display())),
+        "{m}"
+    );
+    assert!(m.contains("x 20") && m.contains("x 25"), "{m}");
+    assert!(stored(&db).is_empty(), "nothing of the import stored: {m}");
+}
+
+#[test]
 fn a_batch_of_two_kinds_of_time_says_the_batch_decided_not_the_store() {
     use senloc_station::db::{self, Report, Time};
     let d = tempfile::tempdir().unwrap();
