@@ -232,11 +232,11 @@ fn a_track_point_moved_at_a_stored_time_refuses_the_import() {
     let db = d.path().join("s.sqlite");
     let t = write(d.path(), "t.csv", TRACK);
     let r = write(d.path(), "r.csv", REPORTS);
-    export::import(&db, None, &[t.clone()]).unwrap();
+    export::import(&db, None, std::slice::from_ref(&t)).unwrap();
     let i = export::import(&db, None, &[t]).unwrap();
     assert_eq!((i.points_new, i.points_duplicate), (0, 3));
     let moved = write(d.path(), "t.csv", "time,x,y\n2,25,0\n3,30,0\n");
-    let e = export::import(&db, Some(&r), &[moved.clone()]).unwrap_err();
+    let e = export::import(&db, Some(&r), std::slice::from_ref(&moved)).unwrap_err();
     assert!(matches!(e, OpError::Input(_)), "{e}");
     let m = e.to_string();
     assert!(
