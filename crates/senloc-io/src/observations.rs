@@ -3,13 +3,20 @@
 //! toward the emitter), optionally `station` (a name for messages).
 //!
 //! Limits: a bearing must lie within [-720, 720] degrees and a coordinate in metres within
-//! 1e8 m (a value beyond is a typo or another unit, not a station).
+//! 1e8 m (a value beyond is a typo or another unit, not a station); the file is read whole
+//! up to [`crate::text::MAX_INPUT_BYTES`].
+//!
+//! Every bad row is found in one pass ([`BadRows`], through [`LoadError::BadRows`]), each
+//! with its file, line and field; an error of the file as a whole (its header) is
+//! [`LoadError::Input`].
 
 use std::path::Path;
 
 use senloc_core::fix::StationBearing;
 
+use crate::badrows::BadRows;
 use crate::error::InputError;
+use crate::input::LoadError;
 use crate::table::{self, Column};
 
 /// The columns of an observations file.
@@ -56,7 +63,7 @@ pub struct ObservationGroup {
     /// The bearings; with geodetic stations `x, y` are 0 until a frame places them.
     pub bearings: Vec<StationBearing>,
     pub lines: Vec<usize>,
-    /// Each bearing's station name, when the file has a `station` column.
+    /// Each bearing's station name, when the file has a `station` column (else empty).
     pub stations: Vec<Option<String>>,
     /// Each station's latitude and longitude (degrees), when the file gives them.
     pub lat_lon: Vec<[f64; 2]>,
@@ -71,39 +78,56 @@ pub struct Observations {
 }
 
 /// Reads an observations CSV, grouped by `group` in order of first appearance.
-pub fn read_observations(path: &Path) -> Result<Observations, InputError> {
-    parse_observations(&crate::text::read_text(path)?, path)
+pub fn read_observations(path: &Path) -> Result<Observations, LoadError> {
+    let text = crate::text::read_text(path)?;
+    let (rows, geodetic) = parse_rows(&text, path)?;
+    // The text goes before the groups are made: a big file is never held beside both.
+    drop(text);
+    Ok(Observations {
+        geodetic,
+        groups: group_rows(rows, geodetic),
+    })
 }
 
 /// Parses the text of an observations CSV; `path` is only used in messages.
-pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, InputError> {
+pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, LoadError> {
+    let (rows, geodetic) = parse_rows(text, path)?;
+    Ok(Observations {
+        geodetic,
+        groups: group_rows(rows, geodetic),
+    })
+}
+
+/// The good rows of an observations CSV and whether its stations are geodetic, or every
+/// bad row.
+fn parse_rows(text: &str, path: &Path) -> Result<(Vec<Row>, bool), LoadError> {
     let t = table::parse_table(text, path, OBSERVATION_COLUMNS, "observations")?;
     let planar = t.has("x") || t.has("y");
     let geodetic = t.has("lat") || t.has("lon");
     let header_error = |field: &str, message: String| InputError::at(path, 1, field, message);
     if planar && geodetic {
-        return Err(header_error(
+        return Err(LoadError::Input(header_error(
             if t.has("x") { "x" } else { "y" },
             "the stations are given both as x, y and as lat, lon: give one of them (x, y in \
              local metres, or lat, lon in WGS84 degrees)"
                 .into(),
-        ));
+        )));
     }
     let (a, b) = if geodetic { ("lat", "lon") } else { ("x", "y") };
     for c in [a, b] {
         if !t.has(c) {
-            return Err(header_error(
+            return Err(LoadError::Input(header_error(
                 c,
                 format!(
                     "missing column '{c}': the stations' positions are columns x, y (local \
                      metres) or lat, lon (WGS84 degrees)"
                 ),
-            ));
+            )));
         }
     }
     let with_names = t.has("station");
-    let rows = t.map_rows(|row| {
-        let g = row.required_text("group")?.to_string();
+    let (rows, bad) = t.map_rows_all("group", |row| {
+        let group = row.required_text("group")?.into();
         let deg = row.required_number("bearing")?;
         if deg.abs() > MAX_BEARING_DEG {
             return Err(row.error(
@@ -115,12 +139,11 @@ pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, Input
             ));
         }
         let (p, q) = (row.required_number(a)?, row.required_number(b)?);
-        let (xy, ll) = if geodetic {
+        if geodetic {
             crate::geo::check_geodetic(p, q, 0.0).map_err(|e| {
                 let field = if (-90.0..=90.0).contains(&p) { b } else { a };
                 row.error(field, e.to_string())
             })?;
-            ([0.0, 0.0], Some([p, q]))
         } else {
             for (v, c) in [(p, a), (q, b)] {
                 if v.abs() > MAX_COORDINATE_M {
@@ -133,47 +156,104 @@ pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, Input
                     ));
                 }
             }
-            ([p, q], None)
-        };
-        let name = if with_names {
-            Some(row.required_text("station")?.to_string())
+        }
+        let station = if with_names {
+            Some(row.required_text("station")?.into())
         } else {
             None
         };
-        let bearing = StationBearing {
-            x: xy[0],
-            y: xy[1],
-            bearing: deg.to_radians(),
-        };
-        Ok((row.line, g, bearing, ll, name))
+        Ok(Row {
+            line: row.line,
+            group,
+            rad: deg.to_radians(),
+            p,
+            q,
+            station,
+        })
     })?;
-    let mut groups: Vec<ObservationGroup> = Vec::new();
-    let mut index = std::collections::HashMap::new();
-    for (line, g, b, ll, name) in rows {
-        let i = *index.entry(g.clone()).or_insert_with(|| {
-            groups.push(ObservationGroup {
-                group: g,
-                bearings: Vec::new(),
-                lines: Vec::new(),
-                stations: Vec::new(),
-                lat_lon: Vec::new(),
-            });
-            groups.len() - 1
-        });
-        let grp = &mut groups[i];
-        grp.bearings.push(b);
-        grp.lines.push(line);
-        grp.stations.push(name);
-        if let Some(ll) = ll {
-            grp.lat_lon.push(ll);
+    if !bad.is_empty() {
+        return Err(LoadError::BadRows(BadRows {
+            file: path.to_path_buf(),
+            rows: bad,
+            good: rows.len(),
+        }));
+    }
+    Ok((rows, geodetic))
+}
+
+/// One good row, as small as it can be: a big file holds millions of them at once.
+struct Row {
+    line: usize,
+    group: Box<str>,
+    rad: f64,
+    p: f64,
+    q: f64,
+    station: Option<Box<str>>,
+}
+
+/// The rows grouped by `group` in order of first appearance, each group's vectors sized
+/// once: the index borrows the rows' names (no copy of a name per row), and each group's
+/// name is moved from its first row.
+fn group_rows(rows: Vec<Row>, geodetic: bool) -> Vec<ObservationGroup> {
+    let mut of_row: Vec<u32> = Vec::with_capacity(rows.len());
+    let mut sizes: Vec<u32> = Vec::new();
+    {
+        let mut index: std::collections::HashMap<&str, u32> = std::collections::HashMap::new();
+        for r in &rows {
+            let next = sizes.len() as u32;
+            let g = *index.entry(&r.group).or_insert(next);
+            if g == next {
+                sizes.push(0);
+            }
+            sizes[g as usize] += 1;
+            of_row.push(g);
         }
     }
-    Ok(Observations { geodetic, groups })
+    let mut groups: Vec<ObservationGroup> = Vec::with_capacity(sizes.len());
+    for (r, g) in rows.into_iter().zip(of_row) {
+        let g = g as usize;
+        if g == groups.len() {
+            let n = sizes[g] as usize;
+            groups.push(ObservationGroup {
+                group: r.group.into(),
+                bearings: Vec::with_capacity(n),
+                lines: Vec::with_capacity(n),
+                stations: Vec::with_capacity(if r.station.is_some() { n } else { 0 }),
+                lat_lon: Vec::with_capacity(if geodetic { n } else { 0 }),
+            });
+        }
+        let grp = &mut groups[g];
+        let (x, y) = if geodetic { (0.0, 0.0) } else { (r.p, r.q) };
+        grp.bearings.push(StationBearing {
+            x,
+            y,
+            bearing: r.rad,
+        });
+        grp.lines.push(r.line);
+        if let Some(name) = r.station {
+            grp.stations.push(Some(name.into()));
+        }
+        if geodetic {
+            grp.lat_lon.push([r.p, r.q]);
+        }
+    }
+    groups
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The one error of a text with one bad row, or of its header.
+    fn one(text: &str) -> InputError {
+        match parse_observations(text, Path::new("o.csv")).unwrap_err() {
+            LoadError::Input(e) => e,
+            LoadError::BadRows(b) => {
+                assert_eq!(b.rows.len(), 1, "{b}");
+                b.rows.into_iter().next().unwrap().error
+            }
+        }
+    }
 
     #[test]
     fn groups_in_order_and_errors_located() {
@@ -184,11 +264,11 @@ mod tests {
         assert_eq!(g.len(), 2);
         assert_eq!(g[0].group, "b");
         assert_eq!(g[0].lines, vec![2, 4]);
-        assert_eq!(g[0].stations, vec![None, None]);
+        assert!(g[0].stations.is_empty());
         assert_eq!(g[0].bearings[0].bearing, 90f64.to_radians());
-        let e = parse_observations("group,x,y,bearing\na,0,0,north\n", p).unwrap_err();
+        let e = one("group,x,y,bearing\na,0,0,north\n");
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("bearing")));
-        let e = parse_observations("group,x,y,bearng\n", p).unwrap_err();
+        let e = one("group,x,y,bearng\n");
         assert!(e.message.contains("did you mean"), "{e}");
     }
 
@@ -203,30 +283,54 @@ mod tests {
         assert!(o.geodetic);
         assert_eq!(o.groups[0].lat_lon, vec![[45.0, 7.0], [45.01, 7.02]]);
         assert_eq!(o.groups[0].stations[1].as_deref(), Some("T2"));
-        let e = parse_observations("group,lat,lon,bearing\ng,95,7,10\n", p).unwrap_err();
+        let e = one("group,lat,lon,bearing\ng,95,7,10\n");
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("lat")), "{e}");
-        let e = parse_observations("group,lat,lon,bearing\ng,45,190,10\n", p).unwrap_err();
+        let e = one("group,lat,lon,bearing\ng,45,190,10\n");
         assert_eq!(e.field.as_deref(), Some("lon"), "{e}");
     }
 
     #[test]
     fn positions_must_be_one_kind_and_complete() {
-        let p = Path::new("o.csv");
-        let e = parse_observations("group,x,y,lat,lon,bearing\ng,0,0,1,1,5\n", p).unwrap_err();
+        let e = one("group,x,y,lat,lon,bearing\ng,0,0,1,1,5\n");
         assert!(e.message.contains("both as x, y and as lat, lon"), "{e}");
-        let e = parse_observations("group,x,bearing\ng,0,5\n", p).unwrap_err();
+        let e = one("group,x,bearing\ng,0,5\n");
         assert_eq!(e.field.as_deref(), Some("y"), "{e}");
-        let e = parse_observations("group,bearing\ng,5\n", p).unwrap_err();
+        let e = one("group,bearing\ng,5\n");
         assert!(e.message.contains("x, y (local metres) or lat, lon"), "{e}");
     }
 
     #[test]
     fn absurd_values_are_refused_with_the_field() {
-        let p = Path::new("o.csv");
-        let e = parse_observations("group,x,y,bearing\ng,0,0,1e308\n", p).unwrap_err();
+        let e = one("group,x,y,bearing\ng,0,0,1e308\n");
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("bearing")));
         assert!(e.message.contains("not a bearing in degrees"), "{e}");
-        let e = parse_observations("group,x,y,bearing\ng,0,1e12,5\n", p).unwrap_err();
+        let e = one("group,x,y,bearing\ng,0,1e12,5\n");
         assert_eq!(e.field.as_deref(), Some("y"), "{e}");
+    }
+
+    #[test]
+    fn every_bad_row_is_told_in_one_run_with_its_line_and_field() {
+        let text = "group,x,y,bearing\na,0,0,10\nb,0,zero,10\na,1,1,20\n,2,2,30\nc,3,3,1e9\n";
+        let e = parse_observations(text, Path::new("o.csv")).unwrap_err();
+        let LoadError::BadRows(b) = e else {
+            panic!("{e}")
+        };
+        assert_eq!(b.good, 2);
+        let at: Vec<(usize, Option<&str>)> = b
+            .rows
+            .iter()
+            .map(|r| (r.line, r.error.field.as_deref()))
+            .collect();
+        assert_eq!(
+            at,
+            vec![(3, Some("y")), (5, Some("group")), (6, Some("bearing"))]
+        );
+        assert!(b.rows.iter().all(|r| r.error.file == Path::new("o.csv")));
+        // Counted against the group, where it can be read.
+        assert_eq!(b.rows[0].owner.as_deref(), Some("b"));
+        assert!(
+            b.to_string().starts_with("o.csv: 3 bad rows (and 2 good)"),
+            "{b}"
+        );
     }
 }

@@ -212,6 +212,11 @@ pub struct RowError {
 pub enum WriteError {
     #[error(transparent)]
     Row(#[from] RowError),
+    /// A report with the sensor, target and time of one stored but other values, or a
+    /// track point at a stored one's target and time elsewhere: a resend must be the same,
+    /// and which of two is right is not for the station to guess.
+    #[error("{0}")]
+    Conflict(RowError),
     #[error(transparent)]
     Db(#[from] DbError),
 }
@@ -320,39 +325,86 @@ pub fn set_setting(tx: &Connection, key: &str, value: &str) -> Result<(), DbErro
     Ok(())
 }
 
+/// The kind of time a station keeps, and whether its stored data decided it (else the
+/// first row of the batch being written did).
+type TimeKind = Option<(String, bool)>;
+
 /// Checks that a time is of the station's kind (the first time stored decides), and
 /// records the kind when it is the first.
 fn check_time_kind(
     tx: &Connection,
     t: Time,
     row: Option<usize>,
-    kind: &mut Option<String>,
+    kind: &mut TimeKind,
 ) -> Result<(), WriteError> {
     if kind.is_none() {
-        *kind = setting(tx, "time_kind")?;
+        *kind = setting(tx, "time_kind")?.map(|k| (k, true));
     }
     match kind {
-        Some(k) if k == t.kind() => Ok(()),
-        Some(k) => Err(RowError {
+        Some((k, _)) if k == t.kind() => Ok(()),
+        Some((k, stored)) => Err(RowError {
             row,
             field: "time",
-            message: format!(
-                "this station's times are {k} (the first data stored decided): a time in {} \
-                 cannot be put beside them",
-                t.kind()
-            ),
+            message: if *stored {
+                format!(
+                    "this station's times are {k} (the first data stored decided): a time in \
+                     {} cannot be put beside them",
+                    t.kind()
+                )
+            } else {
+                format!(
+                    "this batch's first time is in {k}, and a station keeps one kind of time: \
+                     a time in {} cannot be put beside it",
+                    t.kind()
+                )
+            },
         }
         .into()),
         None => {
             set_setting(tx, "time_kind", t.kind())?;
-            *kind = Some(t.kind().to_string());
+            *kind = Some((t.kind().to_string(), false));
             Ok(())
         }
     }
 }
 
+/// Whether two reports of one sensor, target and time say the same (a resend).
+pub fn same_report(a: &Report, b: &Report) -> bool {
+    a.bearing_deg == b.bearing_deg
+        && a.weight == b.weight
+        && a.sigma_deg == b.sigma_deg
+        && a.snr == b.snr
+}
+
+/// The report stored for a sensor, target and time, if any.
+pub fn stored_report(
+    tx: &Connection,
+    sensor: &str,
+    target: &str,
+    time: Time,
+) -> Result<Option<Report>, DbError> {
+    let mut stmt = tx.prepare_cached(
+        "SELECT bearing, weight, sigma, snr FROM reports
+         WHERE sensor = ?1 AND target = ?2 AND tkey = ?3",
+    )?;
+    Ok(stmt
+        .query_row(params![sensor, target, time.key()], |r| {
+            Ok(Report {
+                sensor: sensor.to_string(),
+                target: target.to_string(),
+                time,
+                bearing_deg: r.get(0)?,
+                weight: r.get(1)?,
+                sigma_deg: r.get(2)?,
+                snr: r.get(3)?,
+            })
+        })
+        .optional()?)
+}
+
 /// Inserts a batch of reports; a report already stored (same sensor, target and time)
-/// is left as it is. Returns (new, duplicate).
+/// with the same values is left as it is, and one with other values is a
+/// [`WriteError::Conflict`] (the batch is refused). Returns (new, duplicate).
 pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize), WriteError> {
     let mut kind = None;
     let mut stmt = tx.prepare_cached(
@@ -365,7 +417,7 @@ pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize)
     for (i, r) in rows.iter().enumerate() {
         check_time_kind(tx, r.time, Some(i), &mut kind)?;
         let (s, n) = r.time.columns();
-        new += stmt.execute(params![
+        let stored = stmt.execute(params![
             r.sensor,
             r.target,
             r.time.key(),
@@ -377,12 +429,83 @@ pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize)
             r.snr,
             now
         ])?;
+        // Only a report not stored anew pays for the look at the one there.
+        if stored == 0 {
+            if let Some(there) = stored_report(tx, &r.sensor, &r.target, r.time)? {
+                if !same_report(r, &there) {
+                    return Err(WriteError::Conflict(RowError {
+                        row: Some(i),
+                        field: "bearing",
+                        message: format!(
+                            "sensor '{}'{} at this time has a report stored (or earlier in \
+                             the batch) with bearing {} (weight {}), this one {} (weight \
+                             {}): a resend must be the same report",
+                            r.sensor,
+                            if r.target.is_empty() {
+                                String::new()
+                            } else {
+                                format!(", target '{}',", r.target)
+                            },
+                            there.bearing_deg,
+                            there.weight,
+                            r.bearing_deg,
+                            r.weight
+                        ),
+                    }));
+                }
+            }
+        }
+        new += stored;
     }
     Ok((new, rows.len() - new))
 }
 
-/// Inserts a target's track points; a point at a time already stored is left as it is.
-/// A target's points are all local or all WGS84. Returns (new, duplicate).
+fn pos_text(p: Pos) -> String {
+    match p {
+        Pos::Local { x, y, z } => format!("x {x}, y {y}, z {z}"),
+        Pos::Geodetic { lat, lon, alt } => match alt {
+            Some(a) => format!("lat {lat}, lon {lon}, alt {a}"),
+            None => format!("lat {lat}, lon {lon}"),
+        },
+    }
+}
+
+/// The point stored for a target at a time, if any.
+pub fn stored_point(
+    tx: &Connection,
+    target: &str,
+    time: Time,
+) -> Result<Option<TrackPoint>, DbError> {
+    let mut stmt = tx.prepare_cached(
+        "SELECT x, y, z, lat, lon, alt, hdop FROM track_points WHERE target = ?1 AND tkey = ?2",
+    )?;
+    Ok(stmt
+        .query_row(params![target, time.key()], |r| {
+            let lat: Option<f64> = r.get(3)?;
+            let pos = match lat {
+                Some(lat) => Pos::Geodetic {
+                    lat,
+                    lon: r.get(4)?,
+                    alt: r.get(5)?,
+                },
+                None => Pos::Local {
+                    x: r.get(0)?,
+                    y: r.get(1)?,
+                    z: r.get(2)?,
+                },
+            };
+            Ok(TrackPoint {
+                time,
+                pos,
+                hdop: r.get(6)?,
+            })
+        })
+        .optional()?)
+}
+
+/// Inserts a target's track points; a point at a time already stored is left as it is
+/// when it is the same, and one at another place is a [`WriteError::Conflict`]. A target's
+/// points are all local or all WGS84. Returns (new, duplicate).
 pub fn insert_points(
     tx: &Connection,
     target: &str,
@@ -426,7 +549,7 @@ pub fn insert_points(
             Pos::Local { x, y, z } => (Some(x), Some(y), Some(z), None, None, None),
             Pos::Geodetic { lat, lon, alt } => (None, None, None, Some(lat), Some(lon), alt),
         };
-        new += stmt.execute(params![
+        let stored = stmt.execute(params![
             target,
             p.time.key(),
             s,
@@ -439,6 +562,23 @@ pub fn insert_points(
             alt,
             p.hdop
         ])?;
+        if stored == 0 {
+            if let Some(there) = stored_point(tx, target, p.time)? {
+                if there.pos != p.pos || there.hdop != p.hdop {
+                    return Err(WriteError::Conflict(RowError {
+                        row: Some(i),
+                        field: "points",
+                        message: format!(
+                            "target '{target}' has a point stored at this time (or earlier in \
+                             the batch) at {}, this one at {}: a resend must be the same point",
+                            pos_text(there.pos),
+                            pos_text(p.pos)
+                        ),
+                    }));
+                }
+            }
+        }
+        new += stored;
     }
     Ok((new, points.len() - new))
 }

@@ -569,3 +569,195 @@ fn help_states_the_quantile_the_statuses_and_the_exit_codes() {
         assert!(h.contains(s), "'{s}' not in the help:\n{h}");
     }
 }
+
+#[test]
+fn every_bad_row_is_named_at_once_and_nothing_written() {
+    let dir = tempfile::tempdir().unwrap();
+    let obs = dir.path().join("o.csv");
+    std::fs::write(
+        &obs,
+        "group,x,y,bearing\ng,0,0,40\ng,1000,0,fourty\nh,0,,10\n,5,5,5\nh,0,0,900\n",
+    )
+    .unwrap();
+    let out = dir.path().join("fixes.json");
+    let o = fix(obs.to_str().unwrap(), &["--output", out.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    let e = stderr(&o);
+    assert!(e.contains("o.csv: 4 bad rows (and 1 good)"), "{e}");
+    for at in [
+        "o.csv:3: field 'bearing'",
+        "o.csv:4: field 'y'",
+        "o.csv:5: field 'group'",
+        "o.csv:6: field 'bearing'",
+    ] {
+        assert!(e.contains(at), "{at} in:\n{e}");
+    }
+    assert!(!out.exists(), "nothing written");
+    // The output is checked before anything is read: never over the input.
+    let o = fix(obs.to_str().unwrap(), &["--output", obs.to_str().unwrap()]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("never writes over an input"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn many_unreliable_groups_tell_a_few_lines_and_count_the_rest() {
+    // 300 groups of 3 bearings without --sigma: each unreliable (1 degree of freedom).
+    let dir = tempfile::tempdir().unwrap();
+    let mut text = String::from("group,x,y,bearing\n");
+    for g in 0..300 {
+        text.push_str(&format!(
+            "g{g},0,0,45\ng{g},1000,0,315\ng{g},500,1000,181\n"
+        ));
+    }
+    let obs = dir.path().join("o.csv");
+    std::fs::write(&obs, text).unwrap();
+    let out = dir.path().join("fixes.csv");
+    let o = fix(
+        obs.to_str().unwrap(),
+        &["--format", "csv", "--output", out.to_str().unwrap()],
+    );
+    assert_eq!(o.status.code(), Some(3));
+    let e = stderr(&o);
+    let told = e.lines().filter(|l| l.contains("group 'g")).count();
+    assert_eq!(told, 10, "{e}");
+    assert!(
+        e.contains("290 more groups unreliable, failed or with warnings"),
+        "{e}"
+    );
+    assert!(e.lines().count() <= 13, "{e}");
+    // Every group is in the output with its status.
+    let csv = std::fs::read_to_string(&out).unwrap();
+    assert_eq!(csv.lines().count(), 301);
+    assert_eq!(
+        csv.lines().filter(|l| l.contains(",unreliable,")).count(),
+        300
+    );
+}
+
+#[test]
+fn streamed_json_and_csv_hold_every_group_in_file_order() {
+    // More groups than one solving chunk, some failing, through both streamed formats.
+    let dir = tempfile::tempdir().unwrap();
+    let n = senloc_app::fix::SOLVE_CHUNK + 7;
+    let mut text = String::from("group,x,y,bearing\n");
+    for g in 0..n {
+        if g % 1000 == 3 {
+            // One bearing: no fix.
+            text.push_str(&format!("g{g},0,0,45\n"));
+            continue;
+        }
+        text.push_str(&format!(
+            "g{g},0,0,45\ng{g},1000,0,315\ng{g},500,1000,180\ng{g},0,1000,135\n"
+        ));
+    }
+    let obs = dir.path().join("o.csv");
+    std::fs::write(&obs, text).unwrap();
+    let o = fix(obs.to_str().unwrap(), &["--format", "json", "--sigma", "2"]);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let v = json(&o);
+    let failed = v["failed"].as_array().unwrap();
+    let fixes = v["fixes"].as_array().unwrap();
+    let n_failed = (0..n).filter(|g| g % 1000 == 3).count();
+    assert_eq!(failed.len(), n_failed);
+    assert_eq!(fixes.len(), n - n_failed);
+    assert_eq!(v["summary"]["groups"], n);
+    let order: Vec<usize> = fixes
+        .iter()
+        .map(|r| r["group"].as_str().unwrap()[1..].parse().unwrap())
+        .collect();
+    assert!(order.windows(2).all(|w| w[0] < w[1]), "file order");
+    // The 4 bearings all point at (500, 500): every fix is there.
+    for r in fixes {
+        let (x, y) = (r["x"].as_f64().unwrap(), r["y"].as_f64().unwrap());
+        assert!((x - 500.0).hypot(y - 500.0) < 1e-3, "{r}");
+    }
+    assert_eq!(failed[0]["group"], "g3");
+    let o = fix(obs.to_str().unwrap(), &["--format", "csv", "--sigma", "2"]);
+    let csv = stdout(&o);
+    assert_eq!(csv.lines().count(), n + 1);
+    assert!(csv.lines().nth(4).unwrap().starts_with("g3,"), "{csv:.300}");
+}
+
+/// Every placemark of a KML document, however deep.
+fn placemarks(k: &kml::Kml, out: &mut Vec<kml::types::Placemark>) {
+    match k {
+        kml::Kml::KmlDocument(d) => d.elements.iter().for_each(|e| placemarks(e, out)),
+        kml::Kml::Document { elements, .. }
+        | kml::Kml::Folder(kml::types::Folder { elements, .. }) => {
+            elements.iter().for_each(|e| placemarks(e, out));
+        }
+        kml::Kml::Placemark(p) => out.push(p.clone()),
+        _ => {}
+    }
+}
+
+#[test]
+fn geojson_and_kml_written_in_pieces_are_one_document_with_every_group() {
+    // More groups than two GIS pieces, some failing, with their rays.
+    let dir = tempfile::tempdir().unwrap();
+    let n = 2 * senloc_app::fix::GIS_CHUNK + 5;
+    let mut text = String::from("group,x,y,bearing\n");
+    let failing = |g: usize| g % 100 == 7;
+    for g in 0..n {
+        if failing(g) {
+            text.push_str(&format!("g{g},0,0,45\n"));
+            continue;
+        }
+        text.push_str(&format!(
+            "g{g},0,0,45\ng{g},1000,0,315\ng{g},500,1000,180.5\ng{g},0,1000,135\n"
+        ));
+    }
+    let obs = dir.path().join("o.csv");
+    std::fs::write(&obs, text).unwrap();
+    let n_failed = (0..n).filter(|&g| failing(g)).count();
+    let n_fixed = n - n_failed;
+    let args = ["--origin", "45.07,7.68", "--rays", "--sigma", "2"];
+    let mut a = vec!["--format", "geojson"];
+    a.extend(args);
+    let o = fix(obs.to_str().unwrap(), &a);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+    let gj: geojson::GeoJson = stdout(&o).parse().unwrap();
+    let geojson::GeoJson::FeatureCollection(fc) = gj else {
+        panic!("not a FeatureCollection")
+    };
+    let kind = |f: &geojson::Feature| {
+        f.properties.as_ref().unwrap()["kind"]
+            .as_str()
+            .unwrap()
+            .to_string()
+    };
+    let count = |k: &str| fc.features.iter().filter(|f| kind(f) == k).count();
+    assert_eq!(count("fix"), n_fixed);
+    assert_eq!(count("ray"), 4 * n_fixed);
+    let ellipses = count("ellipse95");
+    assert_eq!(fc.features.len(), n_fixed + ellipses + 4 * n_fixed);
+    let fm = fc.foreign_members.as_ref().unwrap();
+    assert_eq!(fm["failed"].as_array().unwrap().len(), n_failed);
+    assert_eq!(fm["summary"]["groups"], n);
+    assert_eq!(fm["origin"]["lat"], 45.07);
+    // The fixes in file order.
+    let ids: Vec<usize> = fc
+        .features
+        .iter()
+        .filter(|f| kind(f) == "fix")
+        .map(|f| {
+            f.properties.as_ref().unwrap()["group"].as_str().unwrap()[1..]
+                .parse()
+                .unwrap()
+        })
+        .collect();
+    assert!(ids.windows(2).all(|w| w[0] < w[1]));
+    let mut a = vec!["--format", "kml"];
+    a.extend(args);
+    let o = fix(obs.to_str().unwrap(), &a);
+    let k: kml::Kml = stdout(&o).parse().unwrap();
+    let mut p = Vec::new();
+    placemarks(&k, &mut p);
+    assert_eq!(p.len(), n_fixed + ellipses + 4 * n_fixed + n_failed);
+    let unplaced = p.iter().filter(|p| p.geometry.is_none()).count();
+    assert_eq!(unplaced, n_failed);
+}
