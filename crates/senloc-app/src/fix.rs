@@ -25,8 +25,9 @@ use std::io::Write;
 
 use crate::table::{Align, TextTable, decimals_for, fmt_sig};
 
-/// The farthest an origin may lie from every station, and a station from the origin (m).
-pub const MAX_FRAME_DISTANCE_M: f64 = 200_000.0;
+/// The farthest an origin may lie from every station, and a station from the origin (m):
+/// locate's rule for data far from its origin ([`senloc_io::input::IMPLAUSIBLE_M`]).
+pub const MAX_FRAME_DISTANCE_M: f64 = senloc_io::input::IMPLAUSIBLE_M;
 
 /// What the fixes assume.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -219,7 +219,15 @@ fn simulate_never_writes_over_its_own_scenario() {
     let before = std::fs::read(&scenario).unwrap();
     let o = senloc(&["simulate", s(&scenario), "--out", s(d.path())]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
-    assert!(stderr(&o).contains("never writes over an input"), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("never writes over an input"),
+        "{}",
+        stderr(&o)
+    );
     assert_eq!(std::fs::read(&scenario).unwrap(), before);
-    assert_eq!(std::fs::read_dir(d.path()).unwrap().count(), 1, "nothing written");
+    assert_eq!(
+        std::fs::read_dir(d.path()).unwrap().count(),
+        1,
+        "nothing written"
+    );
 }
