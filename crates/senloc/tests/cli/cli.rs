@@ -7,17 +7,7 @@ use std::process::Output;
 
 /// Simulates the appendix A field into a fresh folder.
 fn simulated() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    let o = senloc(&[
-        "simulate",
-        examples().join("appendix-a.toml").to_str().unwrap(),
-        "--seed",
-        "3",
-        "--out",
-        dir.path().to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    dir
+    crate::util::simulated("appendix-a.toml", 3, &[])
 }
 
 fn json_of(o: &Output) -> serde_json::Value {

@@ -12,21 +12,11 @@ use std::process::Output;
 /// The appendix A field simulated on the earth (GPX track, RFC 3339 reports), in a
 /// fresh folder.
 fn geodetic() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    let o = senloc(&[
-        "simulate",
-        s(&root().join("examples/appendix-a.toml")),
-        "--seed",
-        "3",
-        "--out",
-        s(dir.path()),
-        "--geodetic",
-        "45.07,7.68",
-        "--ground-alt",
-        "250",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    dir
+    crate::util::simulated(
+        "appendix-a.toml",
+        3,
+        &["--geodetic", "45.07,7.68", "--ground-alt", "250"],
+    )
 }
 
 /// The GPX with its last `cut` track points removed.
@@ -788,17 +778,7 @@ fn a_bad_classic_option_is_said_once_not_once_per_sensor() {
 /// The appendix A field with a second target flying the other way (two passes), simulated
 /// in local metres, in a fresh folder.
 fn two_targets() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    let o = senloc(&[
-        "simulate",
-        s(&root().join("examples/appendix-a-two-targets.toml")),
-        "--seed",
-        "3",
-        "--out",
-        s(dir.path()),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    dir
+    crate::util::simulated("appendix-a-two-targets.toml", 3, &[])
 }
 
 /// The reports file with `dt` seconds added to every report's time: a clock that runs

@@ -70,19 +70,7 @@ fn every_count_of_locate_is_capped_in_words() {
 
 /// The appendix A field simulated, flat and on the earth, in a fresh folder.
 fn field() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    let o = senloc(&[
-        "simulate",
-        s(&root().join("examples/appendix-a.toml")),
-        "--seed",
-        "3",
-        "--out",
-        s(dir.path()),
-        "--geodetic",
-        "45.07,7.68",
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    dir
+    crate::util::simulated("appendix-a.toml", 3, &["--geodetic", "45.07,7.68"])
 }
 
 fn read(p: &Path) -> String {

@@ -2,7 +2,7 @@
 //! field on the earth (GPX, NMEA, lat/lon CSV, UTC reports, lat/lon truth), `senloc locate`
 //! finds it from each format, and bad GPS input is refused with file, line and exit 2.
 
-use crate::util::{examples, senloc, stderr, write};
+use crate::util::{senloc, stderr, write};
 
 use std::path::Path;
 use std::process::Output;
@@ -15,21 +15,11 @@ const GROUND: &str = "250";
 /// The noise-free appendix A field (100,000 bins) with x = y = 0 at 45.07 N, 7.68 E and
 /// the sensors' ground 250 m above the ellipsoid.
 fn field() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    let o = senloc(&[
-        "simulate",
-        examples().join("appendix-a.toml").to_str().unwrap(),
-        "--seed",
-        "3",
-        "--out",
-        dir.path().to_str().unwrap(),
-        "--geodetic",
-        ORIGIN,
-        "--ground-alt",
-        GROUND,
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    dir
+    crate::util::simulated(
+        "appendix-a.toml",
+        3,
+        &["--geodetic", ORIGIN, "--ground-alt", GROUND],
+    )
 }
 
 struct Truth {

@@ -11,17 +11,7 @@ use std::process::{Command, Stdio};
 
 /// Simulates the appendix A field into a fresh folder.
 fn field() -> tempfile::TempDir {
-    let dir = tempfile::tempdir().unwrap();
-    let o = senloc(&[
-        "simulate",
-        s(&examples().join("appendix-a.toml")),
-        "--seed",
-        "5",
-        "--out",
-        s(dir.path()),
-    ]);
-    assert!(o.status.success(), "{}", stderr(&o));
-    dir
+    crate::util::simulated("appendix-a.toml", 5, &[])
 }
 
 fn locate_to(dir: &Path, out: &Path, extra: &[&str]) -> std::process::Output {

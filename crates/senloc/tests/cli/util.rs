@@ -54,3 +54,23 @@ pub(crate) fn names(dir: &Path) -> Vec<String> {
     v.sort();
     v
 }
+
+/// Simulates `examples/<scenario>` with `seed` (and any further `simulate` options) into a
+/// fresh folder, or panics with its stderr.
+pub(crate) fn simulated(scenario: &str, seed: u32, extra: &[&str]) -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    let seed = seed.to_string();
+    let scenario = examples().join(scenario);
+    let mut args = vec![
+        "simulate",
+        s(&scenario),
+        "--seed",
+        &seed,
+        "--out",
+        s(dir.path()),
+    ];
+    args.extend_from_slice(extra);
+    let o = senloc(&args);
+    assert!(o.status.success(), "{}", stderr(&o));
+    dir
+}
