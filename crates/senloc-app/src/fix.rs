@@ -717,7 +717,8 @@ pub fn fixes_table(run: &FixRun) -> String {
     ]);
     let mut notes: Vec<String> = Vec::new();
     let mut note = |text: String| {
-        notes.push(text);
+        // A note quotes ids and messages from the file: shown, never sent raw.
+        notes.push(senloc_io::error::visible(&text).into_owned());
         format!("[{}]", notes.len())
     };
     for out in &run.outcomes {

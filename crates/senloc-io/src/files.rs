@@ -19,14 +19,29 @@ pub enum Destination {
     /// replaced).
     Replace(PathBuf),
     /// Not a regular file (a FIFO, a character or block device, a socket), or a descriptor
-    /// the process already holds (`/dev/stdout`, `/proc/self/fd/N`): opened at this path and
-    /// written in place; `truncate` when what it reaches is a regular file after all.
+    /// the process holds other than its standard output and error (`/dev/fd/63` of a
+    /// shell's `>(...)`): opened at this path and written in place, never replaced.
     InPlace {
         /// The path to open.
         path: PathBuf,
-        /// Whether to truncate on opening (a regular file reached through a descriptor).
-        truncate: bool,
+        /// Whether to append: a regular file reached through a descriptor is written at its
+        /// end, where its holder's writes go, never truncated.
+        append: bool,
     },
+    /// The process's own standard output or error (`/dev/stdout`, `/dev/fd/1`,
+    /// `/proc/self/fd/2`): written through the handle it inherited, so that the output lands
+    /// where the caller's redirection puts it (`>> log`, `{ echo a; senloc ...; } > f`), as a
+    /// shell's own writes would.
+    Inherited(Stream),
+}
+
+/// One of the process's standard streams.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Stream {
+    /// Standard output.
+    Stdout,
+    /// Standard error.
+    Stderr,
 }
 
 /// Whether a path lies in the kernel's descriptor folders, whose links are not paths to
@@ -37,6 +52,20 @@ fn is_descriptor_path(p: &Path) -> bool {
     p.starts_with("/proc") || p.starts_with("/dev/fd")
 }
 
+/// The standard stream a descriptor path names, if it names one of this process's.
+fn standard_stream(p: &Path) -> Option<Stream> {
+    for dir in ["/proc/self/fd", "/proc/thread-self/fd", "/dev/fd"] {
+        if let Ok(rest) = p.strip_prefix(dir) {
+            return match rest.to_str() {
+                Some("1") => Some(Stream::Stdout),
+                Some("2") => Some(Stream::Stderr),
+                _ => None,
+            };
+        }
+    }
+    None
+}
+
 /// Resolves `path` to where an output is to be written: follows its symbolic links (at most
 /// [`MAX_LINK_HOPS`]) and tells a regular file (or none) from anything else. A folder is
 /// refused.
@@ -45,10 +74,13 @@ pub fn destination(path: &Path) -> std::io::Result<Destination> {
     let mut p = path.to_path_buf();
     for _ in 0..=MAX_LINK_HOPS {
         if is_descriptor_path(&p) {
-            let truncate = std::fs::metadata(path).is_ok_and(|m| m.is_file());
+            if let Some(stream) = standard_stream(&p) {
+                return Ok(Destination::Inherited(stream));
+            }
+            let append = std::fs::metadata(path).is_ok_and(|m| m.is_file());
             return Ok(Destination::InPlace {
                 path: path.to_path_buf(),
-                truncate,
+                append,
             });
         }
         match std::fs::symlink_metadata(&p) {
@@ -73,7 +105,7 @@ pub fn destination(path: &Path) -> std::io::Result<Destination> {
             Ok(_) => {
                 return Ok(Destination::InPlace {
                     path: p,
-                    truncate: false,
+                    append: false,
                 });
             }
             Err(e) if e.kind() == ErrorKind::NotFound => return Ok(Destination::Replace(p)),
@@ -81,9 +113,78 @@ pub fn destination(path: &Path) -> std::io::Result<Destination> {
         }
     }
     Err(Error::other(format!(
-        "{} passes through more than {MAX_LINK_HOPS} symbolic links",
-        path.display()
+        "the path passes through more than {MAX_LINK_HOPS} symbolic links (a loop?)"
     )))
+}
+
+/// Why an output cannot be written at `path`, found before anything is written: a folder,
+/// a loop of links, a name ending in `/`, a folder that is a file (or lies below one).
+/// Folders not made yet are no reason: the commands that write into a folder make it
+/// (`--out DIR`), after checking; [`folder_missing`] is the check of those that do not.
+/// [`check_outputs`] leaves out paths that are folders (a command's output folders).
+/// What only the write itself can tell (no permission, a full disk) is an error of the
+/// write.
+pub fn unwritable(path: &Path) -> Option<String> {
+    if path.as_os_str().to_string_lossy().ends_with('/') {
+        return Some(format!("{} names a folder, not a file", path.display()));
+    }
+    match destination(path) {
+        Err(e) if e.kind() == std::io::ErrorKind::NotADirectory => Some(format!(
+            "{}: a part of its folder is a file, not a folder",
+            path.display()
+        )),
+        Err(e) if e.kind() == std::io::ErrorKind::IsADirectory => Some(e.to_string()),
+        Err(e) => Some(format!("{}: {e}", path.display())),
+        Ok(Destination::Replace(real)) => {
+            // The nearest folder that exists must be a folder.
+            let mut dir = folder_of(&real);
+            loop {
+                match std::fs::metadata(dir) {
+                    Ok(m) if m.is_dir() => return None,
+                    Ok(_) => {
+                        return Some(format!(
+                            "{}: {} is a file, not a folder",
+                            path.display(),
+                            dir.display()
+                        ));
+                    }
+                    Err(_) => match dir.parent() {
+                        Some(up) if !up.as_os_str().is_empty() => dir = up,
+                        _ => return None,
+                    },
+                }
+            }
+        }
+        Ok(_) => None,
+    }
+}
+
+/// The folder a file at `path` lies in (`.` for a bare name).
+fn folder_of(path: &Path) -> &Path {
+    match path.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d,
+        _ => Path::new("."),
+    }
+}
+
+/// Why the file output `path` of a command that makes no folders cannot be written: it is a
+/// folder, or its folder does not exist (said before anything is written, rather than by
+/// the write).
+pub fn folder_missing(path: &Path) -> Option<String> {
+    let real = match destination(path) {
+        Ok(Destination::Replace(real)) => real,
+        Ok(_) => return None,
+        Err(e) if e.kind() == std::io::ErrorKind::IsADirectory => return Some(e.to_string()),
+        Err(_) => return unwritable(path),
+    };
+    let dir = folder_of(&real);
+    (!dir.is_dir()).then(|| {
+        format!(
+            "{}: the folder {} does not exist",
+            path.display(),
+            dir.display()
+        )
+    })
 }
 
 /// Writes `bytes` to the output `path` by the rule of this module: a regular file (or a new
@@ -103,12 +204,22 @@ where
 {
     match destination(path)? {
         Destination::Replace(real) => replace_with(&real, fill),
-        Destination::InPlace { path, truncate } => {
+        Destination::InPlace { path, append } => {
             let file = std::fs::OpenOptions::new()
                 .write(true)
-                .truncate(truncate)
+                .append(append)
                 .open(&path)?;
             let mut w = BufWriter::with_capacity(1 << 16, file);
+            fill(&mut w)?;
+            w.flush()
+        }
+        Destination::Inherited(Stream::Stdout) => {
+            let mut w = BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
+            fill(&mut w)?;
+            w.flush()
+        }
+        Destination::Inherited(Stream::Stderr) => {
+            let mut w = BufWriter::with_capacity(1 << 16, std::io::stderr().lock());
             fill(&mut w)?;
             w.flush()
         }
@@ -134,7 +245,10 @@ where
         let mode = std::fs::metadata(path).map_or(0o666, |m| m.permissions().mode() & 0o7777);
         builder.permissions(std::fs::Permissions::from_mode(mode));
     }
-    let mut tmp = builder.tempfile_in(dir)?;
+    let mut tmp = builder.tempfile_in(dir).map_err(|e| {
+        // The temporary file's name means nothing to the user: the folder does.
+        std::io::Error::new(e.kind(), format!("{} in {}", e.kind(), dir.display()))
+    })?;
     {
         let mut w = BufWriter::with_capacity(1 << 16, tmp.as_file_mut());
         fill(&mut w)?;
@@ -164,6 +278,13 @@ fn is_char_device(path: &Path) -> bool {
 /// `a/../b` and symbolic links compare equal), else its folder's canonical path joined
 /// with its name.
 fn identity(p: &Path) -> PathBuf {
+    // A link to a file not made yet names that file: two outputs, one through a dangling
+    // link, are the same file once the first is written.
+    let resolved = match destination(p) {
+        Ok(Destination::Replace(real)) => real,
+        _ => p.to_path_buf(),
+    };
+    let p = resolved.as_path();
     if let Ok(c) = std::fs::canonicalize(p) {
         return c;
     }
@@ -187,10 +308,19 @@ pub fn same_file(a: &Path, b: &Path) -> bool {
     identity(a) == identity(b)
 }
 
-/// Refuses outputs that would overwrite an input, or each other: `inputs` and `outputs`
-/// are (what it is, path) pairs, e.g. ("--reports", "r.csv"). The error says which two.
+/// Refuses outputs that would overwrite an input, or each other, or that cannot be written
+/// at all ([`unwritable`]): `inputs` and `outputs` are (what it is, path) pairs, e.g.
+/// ("--reports", "r.csv"). The error says which two. Every command calls it before it
+/// writes anything, so that such a run writes nothing and exits 2.
 pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Result<(), String> {
     for (i, (what, out)) in outputs.iter().enumerate() {
+        // A folder among the outputs is a command's output folder (`--plot DIR`); whether a
+        // file output may be a folder is the command's check ([`folder_missing`]).
+        if !out.is_dir() {
+            if let Some(why) = unwritable(out) {
+                return Err(format!("{what} {why}"));
+            }
+        }
         for (iw, inp) in inputs {
             if same_file(out, inp) {
                 return Err(format!(

@@ -522,8 +522,10 @@ fn opt<T: ToString>(v: Option<T>) -> String {
     v.map(|v| v.to_string()).unwrap_or_default()
 }
 
-/// The first characters that make a spreadsheet run a cell as a formula (OWASP's list).
-const FORMULA_STARTS: [char; 6] = ['=', '+', '-', '@', '\t', '\r'];
+/// The first characters that make a spreadsheet run a cell as a formula (OWASP's list), and
+/// `#`, which senloc's readers take as a comment where a line starts: an id `#A` in the
+/// first column would otherwise vanish from the file that holds it.
+const FORMULA_STARTS: [char; 7] = ['=', '+', '-', '@', '\t', '\r', '#'];
 
 /// Whether `text`, past any leading `'`, starts as a formula: the cells [`cell`] quotes and
 /// [`uncell`] unquotes, the one test of both so that each undoes the other.
@@ -533,7 +535,7 @@ fn quoted_as_formula(text: &str) -> bool {
 
 /// The one rule for every text cell senloc writes to a CSV file: a text a spreadsheet would
 /// run as a formula (`=`, `+`, `-`, `@`, a tab or a carriage return first, past any leading
-/// `'`) gets a leading `'`, as OWASP advises. Numbers are never text cells, so a negative
+/// `'`), or one a reader would take for a comment (`#`), gets a leading `'`, as OWASP advises. Numbers are never text cells, so a negative
 /// number is untouched. Every CSV reader undoes it ([`uncell`]), so what is written reads
 /// back as it was: `-5` is written `'-5` and read `-5`, `'=x` is written `''=x`.
 pub fn cell(text: &str) -> String {
@@ -792,18 +794,20 @@ mod tests {
     }
 
     /// Ids a spreadsheet would run, or that look like its escape, and plain ones.
-    const HOSTILE_IDS: [&str; 12] = [
+    const HOSTILE_IDS: [&str; 14] = [
         "=SUM(A1)", "+1", "-5", "@x", "\tTAB", "\rCR", "'=x", "''+y", "'plain", "DR100", "-", "'",
+        "#A", "'#",
     ];
 
     #[test]
     fn every_csv_writer_quotes_formulas_and_its_reader_reads_them_back() {
         for id in HOSTILE_IDS {
             let quoted = cell(id);
-            // Quoted exactly where a spreadsheet would run it, by the one rule.
+            // Quoted exactly where a spreadsheet would run it (or a reader skip it as a
+            // comment), by the one rule.
             let runs = id
                 .trim_start_matches('\'')
-                .starts_with(['=', '+', '-', '@', '\t', '\r']);
+                .starts_with(['=', '+', '-', '@', '\t', '\r', '#']);
             assert_eq!(
                 quoted.starts_with('\'') && quoted[1..] == *id,
                 runs,

@@ -3,6 +3,7 @@
 //! offline), import of such files, and an online backup (SQLite's backup API, safe while
 //! the station runs).
 
+use senloc_io::write::cell;
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -264,11 +265,13 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
             after = last.id;
             for r in rows {
                 let p = &r.report;
-                let mut cells = vec![p.sensor.clone()];
+                // Ids are text cells: quoted against formulas by the one CSV rule, which
+                // every reader undoes.
+                let mut cells = vec![cell(&p.sensor)];
                 if targeted {
                     cells.push(match (&fill, p.target.is_empty()) {
-                        (Some(t), true) => t.clone(),
-                        _ => p.target.clone(),
+                        (Some(t), true) => cell(t),
+                        _ => cell(&p.target),
                     });
                 }
                 cells.extend([
@@ -327,7 +330,7 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
             if has_hdop {
                 cells.push(opt(p.point.hdop));
             }
-            cells.push(target.clone());
+            cells.push(cell(&target));
             text.push_str(&csv_line(&cells));
             text.push('\n');
         }

@@ -151,10 +151,7 @@ fn a_device_node_is_written_in_place_never_replaced() {
     assert!(mknod(&null, 1, 3) && mknod(&full, 1, 7), "mknod as root");
     assert!(matches!(
         destination(&null).unwrap(),
-        Destination::InPlace {
-            truncate: false,
-            ..
-        }
+        Destination::InPlace { append: false, .. }
     ));
     write_atomic(&null, b"{\"a\": 1}\n").unwrap();
     assert_eq!(kind(&null), "char device");
@@ -181,13 +178,82 @@ fn a_device_node_is_written_in_place_never_replaced() {
 }
 
 #[test]
-fn a_descriptor_path_is_reopened_not_replaced() {
+fn the_standard_streams_are_written_through_their_handles() {
     // /dev/stdout and /proc/self/fd/N name what the process holds open: replacing a file
-    // behind one would leave the holder writing to a deleted file.
-    let d = destination(Path::new("/dev/stdout")).unwrap();
-    assert!(matches!(d, Destination::InPlace { .. }), "{d:?}");
-    let d = destination(Path::new("/proc/self/fd/2")).unwrap();
-    assert!(matches!(d, Destination::InPlace { .. }), "{d:?}");
+    // behind one would leave the holder writing to a deleted file, and reopening it would
+    // write at another offset than the caller's (`>> log`).
+    use senloc_io::files::Stream;
+    for (p, want) in [
+        ("/dev/stdout", Stream::Stdout),
+        ("/dev/fd/1", Stream::Stdout),
+        ("/proc/self/fd/1", Stream::Stdout),
+        ("/dev/stderr", Stream::Stderr),
+        ("/proc/self/fd/2", Stream::Stderr),
+    ] {
+        assert_eq!(
+            destination(Path::new(p)).unwrap(),
+            Destination::Inherited(want),
+            "{p}"
+        );
+    }
+    // Through a link of the user's too.
+    let d = tempfile::tempdir().unwrap();
+    let link = d.path().join("out.json");
+    std::os::unix::fs::symlink("/dev/stdout", &link).unwrap();
+    assert_eq!(
+        destination(&link).unwrap(),
+        Destination::Inherited(Stream::Stdout)
+    );
+}
+
+#[test]
+fn two_outputs_through_a_dangling_link_are_one_file() {
+    let d = tempfile::tempdir().unwrap();
+    let a = d.path().join("a.json");
+    let link = d.path().join("al.json");
+    std::os::unix::fs::symlink("a.json", &link).unwrap();
+    let e = check_outputs(&[], &[("--output", &a), ("--residuals", &link)]).unwrap_err();
+    assert!(e.contains("each output needs its own file"), "{e}");
+    // And an input reached through a dangling link's folder chain is still no output.
+    let sub = d.path().join("sub");
+    std::fs::create_dir(&sub).unwrap();
+    std::os::unix::fs::symlink("../a.json", sub.join("b.json")).unwrap();
+    assert!(check_outputs(&[], &[("--output", &a), ("--plot", &sub.join("b.json"))]).is_err());
+}
+
+#[test]
+fn an_output_that_cannot_be_written_is_refused_before_anything() {
+    use senloc_io::files::unwritable;
+    let d = tempfile::tempdir().unwrap();
+    let file = d.path().join("afile");
+    std::fs::write(&file, "x").unwrap();
+    let loop_a = d.path().join("la");
+    std::os::unix::fs::symlink("lb", &loop_a).unwrap();
+    std::os::unix::fs::symlink("la", d.path().join("lb")).unwrap();
+    let trailing = format!("{}/out.json/", d.path().display());
+    for (p, says) in [
+        (file.join("sub/out.json"), "not a folder"),
+        (file.join("out.json"), "not a folder"),
+        (loop_a, "symbolic links"),
+        (Path::new(&trailing).to_path_buf(), "names a folder"),
+    ] {
+        let why = unwritable(&p).unwrap_or_else(|| panic!("{} taken", p.display()));
+        assert!(why.contains(says), "{}: {why}", p.display());
+        let e = check_outputs(&[], &[("--output", &p)]).unwrap_err();
+        assert!(e.starts_with("--output "), "{e}");
+    }
+    assert_eq!(unwritable(&d.path().join("new.json")), None);
+    // A folder not made yet is the business of the commands that make it.
+    let later = d.path().join("nodir/out.json");
+    assert_eq!(unwritable(&later), None);
+    let why = senloc_io::files::folder_missing(&later).unwrap();
+    assert!(why.contains("does not exist"), "{why}");
+    assert_eq!(senloc_io::files::folder_missing(&file), None);
+    let why = senloc_io::files::folder_missing(d.path()).unwrap();
+    assert!(why.contains("is a folder"), "{why}");
+    // A folder is an output folder to check_outputs, which the command makes or fills.
+    assert!(check_outputs(&[], &[("--plot", d.path())]).is_ok());
+    assert_eq!(unwritable(&file), None);
 }
 
 #[test]

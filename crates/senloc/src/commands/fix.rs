@@ -90,7 +90,8 @@ impl Told<'_> {
     fn see(&mut self, o: &GroupOutcome) {
         let mut say = |line: String| {
             if self.lines < TOLD_GROUPS {
-                eprintln!("{line}");
+                // Ids come from the file: shown, never sent to the terminal raw.
+                eprintln!("{}", senloc_io::error::visible(&line));
                 self.lines += 1;
                 true
             } else {
@@ -143,6 +144,9 @@ pub(super) fn run(a: &FixArgs) -> Result<(), Failure> {
             &[("--output", out.as_path())],
         )
         .map_err(|e| Failure::Data(anyhow!(e)))?;
+        if let Some(why) = senloc_io::files::folder_missing(out) {
+            return Err(Failure::Data(anyhow!("--output {why}")));
+        }
     }
     let settings = settings(a)?;
     let format = match a.format {

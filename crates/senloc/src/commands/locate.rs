@@ -327,6 +327,11 @@ fn check_files(a: &LocateArgs) -> Result<(), Failure> {
         }
     }
     senloc_io::files::check_outputs(&inputs, &outputs).map_err(|e| Failure::Data(anyhow!(e)))?;
+    for (flag, p) in outputs.iter().filter(|(f, _)| *f != "--plot") {
+        if let Some(why) = senloc_io::files::folder_missing(p) {
+            return Err(Failure::Data(anyhow!("{flag} {why}")));
+        }
+    }
     if let Some(dir) = &a.plot {
         // The maps' names wait for the located sensors; the folder is checked now.
         let none = senloc_plot::plot_paths(&[], dir, &senloc_plot::PlotOptions::default());

@@ -761,3 +761,40 @@ fn geojson_and_kml_written_in_pieces_are_one_document_with_every_group() {
     let unplaced = p.iter().filter(|p| p.geometry.is_none()).count();
     assert_eq!(unplaced, n_failed);
 }
+
+#[test]
+fn control_characters_in_a_group_id_are_shown_not_sent_in_the_table_and_on_stderr() {
+    let d = tempfile::tempdir().unwrap();
+    let id = "\"g\u{1}\u{1b}[31m\"";
+    let mut text = String::from("group,station,x,y,bearing\n");
+    for (st, x, y, b) in [
+        ("s1", 0, 0, 45),
+        ("s2", 1000, 0, 315),
+        ("s3", 0, 1000, 135),
+        ("s4", 1000, 1000, 225),
+    ] {
+        text.push_str(&format!("{id},{st},{x},{y},{b}\n"));
+    }
+    let obs = d.path().join("fc.csv");
+    std::fs::write(&obs, text).unwrap();
+    let table = d.path().join("fc.txt");
+    let o = crate::util::senloc(&[
+        "fix",
+        "--observations",
+        crate::util::s(&obs),
+        "--format",
+        "table",
+        "--output",
+        crate::util::s(&table),
+    ]);
+    assert!(
+        matches!(o.status.code(), Some(0 | 3)),
+        "{}",
+        crate::util::stderr(&o)
+    );
+    let raw = |b: &[u8]| b.iter().filter(|c| **c == 0x1b || **c == 0x01).count();
+    let t = std::fs::read(&table).unwrap();
+    assert_eq!(raw(&t), 0, "{}", String::from_utf8_lossy(&t));
+    assert_eq!(raw(&o.stderr), 0, "{}", crate::util::stderr(&o));
+    assert!(String::from_utf8_lossy(&t).contains("g\\u{1}\\u{1b}[31m"));
+}

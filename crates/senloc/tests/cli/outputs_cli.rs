@@ -114,20 +114,26 @@ fn output_to_dev_stdout_reaches_the_pipe_and_the_file_behind_it() {
     let o = senloc(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     assert!(is_results(&String::from_utf8_lossy(&o.stdout)));
-    // Standard output a file the caller opened (`> out.json`): it gets the results, not a
-    // deleted inode.
-    let out = d.path().join("redirected.json");
-    std::fs::write(&out, "x".repeat(100_000)).unwrap();
-    let status = Command::new(env!("CARGO_BIN_EXE_senloc"))
-        .args(args)
-        .stdout(Stdio::from(
-            std::fs::OpenOptions::new().write(true).open(&out).unwrap(),
-        ))
-        .status()
-        .unwrap();
+    // Standard output a file the shell holds: the results land where its redirection
+    // puts them, between what the shell writes before and after, as any command's output
+    // would (`>>` appends, a group shares one offset).
+    let bin = env!("CARGO_BIN_EXE_senloc");
+    let quoted: Vec<String> = args.iter().map(|a| format!("'{a}'")).collect();
+    let run = quoted.join(" ");
+    let log = d.path().join("log.txt");
+    std::fs::write(&log, "earlier line\n").unwrap();
+    let script = format!(
+        "{{ echo HEAD; '{bin}' {run}; echo TAIL; }} >> '{}'",
+        log.display()
+    );
+    let status = Command::new("sh").arg("-c").arg(&script).status().unwrap();
     assert!(status.success());
-    let text = std::fs::read_to_string(&out).unwrap();
-    assert!(is_results(&text), "truncated and written in place");
+    let text = std::fs::read_to_string(&log).unwrap();
+    let body = text
+        .strip_prefix("earlier line\nHEAD\n")
+        .and_then(|t| t.strip_suffix("TAIL\n"))
+        .unwrap_or_else(|| panic!("not in order: {text}"));
+    assert!(is_results(body), "{body}");
 }
 
 #[test]
@@ -220,4 +226,61 @@ fn simulate_never_writes_over_its_own_scenario() {
         1,
         "nothing written"
     );
+}
+
+#[test]
+fn two_outputs_one_through_a_link_not_made_yet_are_refused() {
+    let d = field();
+    let link = d.path().join("al.json");
+    std::os::unix::fs::symlink("a.json", &link).unwrap();
+    let a = d.path().join("a.json");
+    let o = locate_to(d.path(), &a, &["--residuals", s(&link)]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("each output needs its own file"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!a.exists());
+    // A plot folder whose field.svg links to the results file.
+    let pd = d.path().join("pd");
+    std::fs::create_dir(&pd).unwrap();
+    std::os::unix::fs::symlink("../o.json", pd.join("field.svg")).unwrap();
+    let out = d.path().join("o.json");
+    let o = locate_to(d.path(), &out, &["--plot", s(&pd)]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!out.exists());
+}
+
+#[test]
+fn outputs_that_cannot_be_written_exit_2_before_anything_is_written() {
+    let d = field();
+    let ok = d.path().join("ok.json");
+    let afile = d.path().join("reports.csv");
+    let trailing = format!("{}/x.json/", d.path().display());
+    for (bad, says) in [
+        (d.path().join("nodir/r.csv"), "does not exist"),
+        (d.path().to_path_buf(), "is a folder"),
+        (afile.join("r.csv"), "not a folder"),
+        (Path::new(&trailing).to_path_buf(), "names a folder"),
+    ] {
+        let o = locate_to(d.path(), &ok, &["--residuals", s(&bad)]);
+        assert_eq!(
+            o.status.code(),
+            Some(2),
+            "{}: {}",
+            bad.display(),
+            stderr(&o)
+        );
+        assert!(
+            stderr(&o).contains(says),
+            "{}: {}",
+            bad.display(),
+            stderr(&o)
+        );
+        assert!(!ok.exists(), "nothing is written");
+    }
+    let o = locate_to(d.path(), &ok, &["--plot", s(&afile.join("sub"))]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(!ok.exists());
 }
