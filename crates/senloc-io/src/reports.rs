@@ -7,7 +7,8 @@
 //! its line and field: a bearing outside +-720 degrees, a time in seconds beyond 1e10
 //! (317 years), a weight other than 0 or 1e-9 to 1e9 (0 means "ignore this report"), a
 //! sigma outside 1e-6 to 180 degrees, an SNR that is not a positive number up to 1e12.
-//! Every bad row of a file is found in one pass.
+//! Every bad row of a file is found in one pass. These checks ([`report_problem`]) are the
+//! one rule of a report's values: the station's JSON check calls them too.
 
 use std::path::Path;
 
@@ -19,8 +20,9 @@ use crate::time::TimeValue;
 /// The largest bearing (degrees, either sign) a report may give: twice round the circle
 /// covers any sensor that does not wrap its output; beyond is a typo.
 pub const MAX_BEARING_DEG: f64 = 720.0;
-/// The largest time (s, either sign) in seconds a report may give.
-pub const MAX_SECONDS: f64 = 1e10;
+/// The largest time (s, either sign) in seconds a report may give: a track's
+/// ([`crate::track::MAX_SECONDS`]), one rule for every time in seconds.
+pub const MAX_SECONDS: f64 = crate::track::MAX_SECONDS;
 /// The range of a weight other than 0: weights are relative, and beyond nine orders of
 /// magnitude either way one report would drown (or vanish beside) all others.
 pub const WEIGHT_RANGE: (f64, f64) = (1e-9, 1e9);
@@ -141,27 +143,92 @@ pub fn read_reports_all_in(
     parse_reports_all_in(&crate::read_text(path)?, path, zone)
 }
 
-/// A number of a row within `[lo, hi]`, or the row's error naming the range.
-fn within(
-    row: &table::Row<'_, '_>,
-    field: &str,
-    v: f64,
-    (lo, hi): (f64, f64),
-    what: &str,
-) -> Result<f64, InputError> {
-    if (lo..=hi).contains(&v) {
-        Ok(v)
+/// Why `v` is outside `[lo, hi]` (or not a number), if it is.
+fn range_problem(v: f64, (lo, hi): (f64, f64), what: &str) -> Option<String> {
+    (!(lo..=hi).contains(&v)).then(|| {
+        format!(
+            "{what} {} is beyond sense: expected {} to {}",
+            senloc_core::fmt::number(v),
+            senloc_core::fmt::number(lo),
+            senloc_core::fmt::number(hi)
+        )
+    })
+}
+
+/// Why a report's bearing (degrees) is beyond sense, if it is.
+pub fn bearing_problem(v: f64) -> Option<String> {
+    range_problem(
+        v,
+        (-MAX_BEARING_DEG, MAX_BEARING_DEG),
+        "the bearing (degrees)",
+    )
+}
+
+/// Why a report's weight is refused, if it is: 0 ("ignore this report") or within
+/// [`WEIGHT_RANGE`].
+pub fn weight_problem(w: f64) -> Option<String> {
+    if w == 0.0 {
+        None
+    } else if w < 0.0 {
+        Some(format!(
+            "a weight must not be negative, got {} (0 ignores the report)",
+            senloc_core::fmt::number(w)
+        ))
     } else {
-        Err(row.error(
-            field,
-            format!(
-                "{what} {} is beyond sense: expected {} to {}",
-                senloc_core::fmt::number(v),
-                senloc_core::fmt::number(lo),
-                senloc_core::fmt::number(hi)
-            ),
+        range_problem(w, WEIGHT_RANGE, "the weight")
+    }
+}
+
+/// Why a report's own sigma (degrees) is refused, if it is: above 0 and within
+/// [`SIGMA_RANGE_DEG`].
+pub fn sigma_problem(v: f64) -> Option<String> {
+    if v > 0.0 {
+        range_problem(v, SIGMA_RANGE_DEG, "sigma (degrees)")
+    } else {
+        Some(format!(
+            "sigma (degrees) must be greater than 0, got {}",
+            senloc_core::fmt::number(v)
         ))
     }
+}
+
+/// Why a report's signal-to-noise ratio is refused, if it is: above 0, up to [`MAX_SNR`].
+pub fn snr_problem(v: f64) -> Option<String> {
+    if v > 0.0 {
+        range_problem(v, (f64::MIN_POSITIVE, MAX_SNR), "the SNR")
+    } else {
+        Some(format!(
+            "the signal-to-noise ratio must be greater than 0, got {}",
+            senloc_core::fmt::number(v)
+        ))
+    }
+}
+
+/// The values of one report, as a reports CSV row or the station's JSON gives them.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReportValues {
+    /// The time, where it is given in seconds (a UTC time has no range of its own).
+    pub seconds: Option<f64>,
+    pub bearing_deg: f64,
+    pub weight: Option<f64>,
+    pub sigma_deg: Option<f64>,
+    pub snr: Option<f64>,
+}
+
+/// The one value rule of a report, for every front end (the reports CSV reader, the
+/// station's JSON check and so `station import`): the field and reason of the first value
+/// refused, in the order time, bearing, weight, sigma, snr; `None` when all are good.
+pub fn report_problem(v: &ReportValues) -> Option<(&'static str, String)> {
+    let time = v.seconds.and_then(crate::track::seconds_problem);
+    let each = [
+        ("time", time),
+        ("bearing", bearing_problem(v.bearing_deg)),
+        ("weight", v.weight.and_then(weight_problem)),
+        ("sigma", v.sigma_deg.and_then(sigma_problem)),
+        ("snr", v.snr.and_then(snr_problem)),
+    ];
+    each.into_iter()
+        .find_map(|(field, m)| m.map(|m| (field, m)))
 }
 
 /// [`read_reports_all`] on the text of a file.
@@ -183,65 +250,34 @@ pub fn parse_reports_all_in(
         let sensor = row.required_text("sensor")?.to_string();
         let target = row.text("target")?.map(str::to_string);
         let time = row.time("time")?;
-        if let TimeValue::Seconds(s) = time {
-            within(row, "time", s, (-MAX_SECONDS, MAX_SECONDS), "the time (s)")?;
-        }
-        let bearing_deg = row.required_number("bearing")?;
-        within(
-            row,
-            "bearing",
-            bearing_deg,
-            (-MAX_BEARING_DEG, MAX_BEARING_DEG),
-            "the bearing (degrees)",
-        )?;
-        let weight = match row.number("weight")? {
-            None => 1.0,
-            Some(0.0) => 0.0,
-            Some(w) if w < 0.0 => {
-                return Err(row.error(
-                    "weight",
-                    format!(
-                        "a weight must not be negative, got {} (0 ignores the report)",
-                        senloc_core::fmt::number(w)
-                    ),
-                ));
-            }
-            Some(w) => within(row, "weight", w, WEIGHT_RANGE, "the weight")?,
+        let seconds = match time {
+            TimeValue::Seconds(s) => Some(s),
+            TimeValue::Utc(_) => None,
         };
-        let sigma_deg = match row.number("sigma")? {
-            None => None,
-            Some(v) if v > 0.0 => {
-                Some(within(row, "sigma", v, SIGMA_RANGE_DEG, "sigma (degrees)")?)
-            }
-            Some(v) => {
-                return Err(row.error(
-                    "sigma",
-                    format!(
-                        "sigma (degrees) must be greater than 0, got {}",
-                        senloc_core::fmt::number(v)
-                    ),
-                ));
-            }
+        // Each value is checked as soon as it is read, the later ones still unset: the
+        // first bad field of the row is the one named, as the station names it.
+        let check = |v: ReportValues| match report_problem(&v) {
+            Some((field, m)) => Err(row.error(field, m)),
+            None => Ok(()),
         };
-        let snr = match row.number("snr")? {
-            None => None,
-            Some(v) if v > 0.0 => Some(within(
-                row,
-                "snr",
-                v,
-                (f64::MIN_POSITIVE, MAX_SNR),
-                "the SNR",
-            )?),
-            Some(v) => {
-                return Err(row.error(
-                    "snr",
-                    format!(
-                        "the signal-to-noise ratio must be greater than 0, got {}",
-                        senloc_core::fmt::number(v)
-                    ),
-                ));
-            }
+        let mut v = ReportValues {
+            seconds,
+            bearing_deg: 0.0,
+            weight: None,
+            sigma_deg: None,
+            snr: None,
         };
+        check(v)?;
+        v.bearing_deg = row.required_number("bearing")?;
+        check(v)?;
+        v.weight = row.number("weight")?;
+        check(v)?;
+        v.sigma_deg = row.number("sigma")?;
+        check(v)?;
+        v.snr = row.number("snr")?;
+        check(v)?;
+        let (bearing_deg, sigma_deg, snr) = (v.bearing_deg, v.sigma_deg, v.snr);
+        let weight = v.weight.unwrap_or(1.0);
         let seconds = match time {
             TimeValue::Seconds(s) => s,
             TimeValue::Utc(_) => 0.0,

@@ -24,7 +24,9 @@ pub enum TimeIn {
     Utc(String),
 }
 
-/// One report, with the fields of a reports CSV row.
+/// One report, with the fields of a reports CSV row, checked by the reports CSV reader's
+/// rules (`senloc_io::reports::report_problem`): what the station takes, `senloc locate`
+/// takes from its export.
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ReportIn {
@@ -33,18 +35,19 @@ pub struct ReportIn {
     /// The target it heard (optional when the field has one track).
     #[serde(default)]
     pub target: Option<String>,
-    /// Reception time: seconds, or RFC 3339 UTC text (one kind per station).
+    /// Reception time: seconds (-1e10 to 1e10), or RFC 3339 UTC text (one kind per
+    /// station).
     #[schema(value_type = Object)]
     pub time: TimeIn,
     /// The bearing as the sensor reported it (degrees, -720 to 720).
     pub bearing: f64,
-    /// 0 ignores the report; default 1.
+    /// 0 ignores the report, else 1e-9 to 1e9; default 1.
     #[serde(default)]
     pub weight: Option<f64>,
-    /// The report's own bearing noise (degrees, > 0).
+    /// The report's own bearing noise (degrees, 1e-6 to 180).
     #[serde(default)]
     pub sigma: Option<f64>,
-    /// The sensor's signal-to-noise ratio for this report (> 0).
+    /// The sensor's signal-to-noise ratio for this report (> 0, up to 1e12).
     #[serde(default)]
     pub snr: Option<f64>,
 }
@@ -70,8 +73,10 @@ pub struct WriteAck {
     pub duplicate: usize,
 }
 
-/// One fix of a track: local `x`, `y` (m, `z` above the sensors, default 0) or WGS84
-/// `lat`, `lon` (degrees, `alt` m optional).
+/// One fix of a track: local `x`, `y` (m, within 1e7; `z` above the sensors, within 1e5,
+/// default 0) or WGS84 `lat`, `lon` (degrees, `alt` -1000 to 100000 m optional); `hdop`
+/// above 0, below 100. Checked by the track readers' rules
+/// (`senloc_io::track::sample_problem`).
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PointIn {
@@ -150,34 +155,33 @@ pub fn check_name(row: usize, field: &'static str, s: &str) -> Result<(), RowErr
     Ok(())
 }
 
-fn number(
-    row: usize,
-    field: &'static str,
-    v: f64,
-    ok: impl Fn(f64) -> bool,
-    expected: &str,
-) -> Result<f64, RowError> {
-    if v.is_finite() && ok(v) {
-        Ok(v)
-    } else {
-        Err(row_err(
-            row,
-            field,
-            format!("{v} is out of range: expected {expected}"),
-        ))
+/// A value rule of senloc-io's (the field and reason of the first value refused) as the
+/// row's error: the station refuses exactly what the CSV readers refuse, in their words.
+fn refused(row: usize, problem: Option<(&'static str, String)>) -> Result<(), RowError> {
+    match problem {
+        Some((field, message)) => Err(row_err(row, field, message)),
+        None => Ok(()),
+    }
+}
+
+/// The seconds of a time given in seconds.
+fn seconds(t: &TimeIn) -> Option<f64> {
+    match t {
+        TimeIn::Seconds(s) => Some(*s),
+        TimeIn::Utc(_) => None,
     }
 }
 
 /// A time as the station keeps it.
 pub fn time_of(row: usize, t: &TimeIn) -> Result<Time, RowError> {
     match t {
-        TimeIn::Seconds(s) => Ok(Time::Seconds(number(
-            row,
-            "time",
-            *s,
-            |v| v.abs() <= 1e10,
-            "seconds, -1e10 to 1e10",
-        )?)),
+        TimeIn::Seconds(s) => {
+            refused(
+                row,
+                senloc_io::track::seconds_problem(*s).map(|m| ("time", m)),
+            )?;
+            Ok(Time::Seconds(*s))
+        }
         TimeIn::Utc(text) => {
             let u = senloc_io::time::parse_rfc3339(text)
                 .map_err(|e| row_err(row, "time", format!("{text:?}: {e}")))?;
@@ -200,29 +204,25 @@ impl ReportIn {
         if let Some(t) = &self.target {
             check_name(row, "target", t)?;
         }
+        let time = time_of(row, &self.time)?;
+        refused(
+            row,
+            senloc_io::reports::report_problem(&senloc_io::reports::ReportValues {
+                seconds: seconds(&self.time),
+                bearing_deg: self.bearing,
+                weight: self.weight,
+                sigma_deg: self.sigma,
+                snr: self.snr,
+            }),
+        )?;
         Ok(Report {
             sensor: self.sensor.clone(),
             target: self.target.clone().unwrap_or_default(),
-            time: time_of(row, &self.time)?,
-            bearing_deg: number(
-                row,
-                "bearing",
-                self.bearing,
-                |v| v.abs() <= 720.0,
-                "degrees, -720 to 720",
-            )?,
-            weight: match self.weight {
-                None => 1.0,
-                Some(w) => number(row, "weight", w, |v| (0.0..=1e6).contains(&v), "0 to 1e6")?,
-            },
-            sigma_deg: self
-                .sigma
-                .map(|s| number(row, "sigma", s, |v| v > 0.0 && v <= 1e6, "degrees, > 0"))
-                .transpose()?,
-            snr: self
-                .snr
-                .map(|s| number(row, "snr", s, |v| v > 0.0 && v <= 1e12, "> 0"))
-                .transpose()?,
+            time,
+            bearing_deg: self.bearing,
+            weight: self.weight.unwrap_or(1.0),
+            sigma_deg: self.sigma,
+            snr: self.snr,
         })
     }
 }
@@ -240,11 +240,10 @@ impl PointIn {
                         "alt goes with lat, lon; x, y take z".into(),
                     ));
                 }
-                let m = |f, v| number(row, f, v, |v| v.abs() <= 1e9, "metres, |v| <= 1e9");
                 Pos::Local {
-                    x: m("x", x)?,
-                    y: m("y", y)?,
-                    z: m("z", self.z.unwrap_or(0.0))?,
+                    x,
+                    y,
+                    z: self.z.unwrap_or(0.0),
                 }
             }
             (None, None, Some(lat), Some(lon)) => {
@@ -256,12 +255,9 @@ impl PointIn {
                     ));
                 }
                 Pos::Geodetic {
-                    lat: number(row, "lat", lat, |v| v.abs() <= 90.0, "-90 to 90")?,
-                    lon: number(row, "lon", lon, |v| v.abs() <= 180.0, "-180 to 180")?,
-                    alt: self
-                        .alt
-                        .map(|a| number(row, "alt", a, |v| v.abs() <= 1e6, "metres"))
-                        .transpose()?,
+                    lat,
+                    lon,
+                    alt: self.alt,
                 }
             }
             _ => {
@@ -272,13 +268,18 @@ impl PointIn {
                 ));
             }
         };
+        let sample = match pos {
+            Pos::Local { x, y, z } => senloc_io::SamplePos::Local { x, y, z },
+            Pos::Geodetic { lat, lon, alt } => senloc_io::SamplePos::Geodetic { lat, lon, alt },
+        };
+        refused(
+            row,
+            senloc_io::track::sample_problem(seconds(&self.time), &sample, self.hdop),
+        )?;
         Ok(TrackPoint {
             time,
             pos,
-            hdop: self
-                .hdop
-                .map(|h| number(row, "hdop", h, |v| v > 0.0 && v <= 1e3, "> 0"))
-                .transpose()?,
+            hdop: self.hdop,
         })
     }
 }

@@ -249,9 +249,10 @@ pub(crate) fn order_message(
     format!("{what}: the samples{of} must be in strictly increasing time order")
 }
 
-/// Why a time in seconds is beyond sense, if it is.
-pub(crate) fn seconds_problem(t: f64) -> Option<String> {
-    (t.abs() > MAX_SECONDS).then(|| {
+/// Why a time in seconds is beyond sense, if it is: the one rule of every time in seconds
+/// (track samples, reports, the station's JSON).
+pub fn seconds_problem(t: f64) -> Option<String> {
+    (!(-MAX_SECONDS..=MAX_SECONDS).contains(&t)).then(|| {
         format!(
             "time {} s is more than 10^10 s (317 years) from second 0: a typo? (times in \
              seconds count from the data set's own second 0)",
@@ -264,22 +265,17 @@ pub(crate) fn seconds_problem(t: f64) -> Option<String> {
 /// refuse, if anything: the field and the reader's own message. Writers check with it
 /// before they write what they could not read back.
 pub fn local_sample_problem(t: f64, x: f64, y: f64, z: f64) -> Option<(&'static str, String)> {
-    if let Some(m) = seconds_problem(t) {
-        return Some(("time", m));
-    }
-    [("x", x), ("y", y), ("z", z)]
-        .into_iter()
-        .find_map(|(name, v)| local_problem(name, v).map(|m| (name, m)))
+    sample_problem(Some(t), &SamplePos::Local { x, y, z }, None)
 }
 
 /// Why a local coordinate (`name` x, y or z) is beyond sense, if it is.
-pub(crate) fn local_problem(name: &str, v: f64) -> Option<String> {
+pub fn local_problem(name: &str, v: f64) -> Option<String> {
     let (limit, what) = if name == "z" {
         (MAX_LOCAL_Z_M, "10^5 m (100 km) above or below the sensors")
     } else {
         (MAX_LOCAL_XY_M, "10^7 m (10 000 km) from the origin")
     };
-    (v.abs() > limit).then(|| {
+    (!(-limit..=limit).contains(&v)).then(|| {
         format!(
             "{name} = {} m is more than {what}, beyond any sensor field: a typo, or not \
              metres?",
@@ -289,13 +285,13 @@ pub(crate) fn local_problem(name: &str, v: f64) -> Option<String> {
 }
 
 /// Why a latitude (degrees) is outside its range, if it is.
-pub(crate) fn latitude_problem(lat: f64) -> Option<String> {
+pub fn latitude_problem(lat: f64) -> Option<String> {
     (!(-90.0..=90.0).contains(&lat))
         .then(|| format!("latitude {} is outside [-90, 90] degrees", show_number(lat)))
 }
 
 /// Why a longitude (degrees) is outside its range, if it is.
-pub(crate) fn longitude_problem(lon: f64) -> Option<String> {
+pub fn longitude_problem(lon: f64) -> Option<String> {
     (!(-180.0..=180.0).contains(&lon)).then(|| {
         format!(
             "longitude {} is outside [-180, 180] degrees",
@@ -305,7 +301,7 @@ pub(crate) fn longitude_problem(lon: f64) -> Option<String> {
 }
 
 /// Why an altitude is beyond sense, if it is.
-pub(crate) fn altitude_problem(a: f64) -> Option<String> {
+pub fn altitude_problem(a: f64) -> Option<String> {
     (!(MIN_ALTITUDE_M..=MAX_ALTITUDE_M).contains(&a)).then(|| {
         format!(
             "altitude {} m is outside {} to {} m: a typo, or not metres (feet?)",
@@ -325,16 +321,53 @@ pub(crate) fn parse_hdop(text: &str) -> Result<Option<f64>, String> {
         return Ok(None);
     }
     match t.parse::<f64>() {
-        Ok(h) if h.is_finite() && h > 0.0 && h < MAX_HDOP => Ok(Some(h)),
-        Ok(_) => Err(format!(
-            "HDOP {} is outside the open interval 0 to {}: a dilution of precision is a \
-             finite ratio above 0, below {} (receivers write at most 99.99)",
-            show_value(t),
-            show_number(MAX_HDOP),
-            show_number(MAX_HDOP)
-        )),
+        Ok(h) => match hdop_outside(h, &show_value(t)) {
+            Some(m) => Err(m),
+            None => Ok(Some(h)),
+        },
         Err(_) => Err(format!("HDOP {} is not a number", show_value(t))),
     }
+}
+
+/// Why an HDOP is refused, if it is: a finite number above 0 and below [`MAX_HDOP`].
+pub fn hdop_problem(h: f64) -> Option<String> {
+    hdop_outside(h, &show_number(h))
+}
+
+/// The HDOP rule, with the value as the message shows it (a field's own text, or a number).
+fn hdop_outside(h: f64, shown: &str) -> Option<String> {
+    (!(h.is_finite() && h > 0.0 && h < MAX_HDOP)).then(|| {
+        format!(
+            "HDOP {shown} is outside the open interval 0 to {}: a dilution of precision is a \
+             finite ratio above 0, below {} (receivers write at most 99.99)",
+            show_number(MAX_HDOP),
+            show_number(MAX_HDOP)
+        )
+    })
+}
+
+/// The one value rule of a track point, for every front end (the track readers, the
+/// station's JSON check and so `station import`): the field and reason of the first value
+/// refused, in the order time (where in seconds), position (x, y, z or lat, lon, alt),
+/// hdop; `None` when all are good.
+pub fn sample_problem(
+    seconds: Option<f64>,
+    pos: &SamplePos,
+    hdop: Option<f64>,
+) -> Option<(&'static str, String)> {
+    if let Some(m) = seconds.and_then(seconds_problem) {
+        return Some(("time", m));
+    }
+    let at = match *pos {
+        SamplePos::Local { x, y, z } => [("x", x), ("y", y), ("z", z)]
+            .into_iter()
+            .find_map(|(name, v)| local_problem(name, v).map(|m| (name, m))),
+        SamplePos::Geodetic { lat, lon, alt } => latitude_problem(lat)
+            .map(|m| ("lat", m))
+            .or_else(|| longitude_problem(lon).map(|m| ("lon", m)))
+            .or_else(|| alt.and_then(altitude_problem).map(|m| ("alt", m))),
+    };
+    at.or_else(|| hdop.and_then(hdop_problem).map(|m| ("hdop", m)))
 }
 
 /// Every bad HDOP of a file, found in one pass: the reader keeps going past one (the fix
