@@ -329,9 +329,11 @@ pub(crate) fn parse_hdop(text: &str) -> Result<Option<f64>, String> {
     }
 }
 
-/// Why an HDOP is refused, if it is: a finite number above 0 and below [`MAX_HDOP`].
+/// Why an HDOP is refused, if it is: a finite number above 0 and below [`MAX_HDOP`]. The
+/// message shows the number as Rust writes it (the shortest text that reads back), as a
+/// field of that text shows it.
 pub fn hdop_problem(h: f64) -> Option<String> {
-    hdop_outside(h, &show_number(h))
+    hdop_outside(h, &show_value(&h.to_string()))
 }
 
 /// The HDOP rule, with the value as the message shows it (a field's own text, or a number).
