@@ -286,8 +286,8 @@ async fn post_tracks(
                 let time = match s.time {
                     senloc_io::time::TimeValue::Seconds(v) => crate::db::Time::Seconds(v),
                     senloc_io::time::TimeValue::Utc(u) => {
-                        crate::db::Time::UtcNs(u.timestamp_nanos_opt().ok_or_else(|| {
-                            let mut a = ApiError::bad("a time beyond the years 1677 to 2262");
+                        crate::db::Time::UtcNs(crate::model::utc_ns(u).map_err(|m| {
+                            let mut a = ApiError::bad(m);
                             a.1.line = Some(s.line);
                             a
                         })?)

@@ -491,10 +491,7 @@ fn bad_row(path: &Path, line: usize, owner: Option<&str>, field: &str, m: String
 fn time_of(t: senloc_io::time::TimeValue) -> Result<Time, String> {
     match t {
         senloc_io::time::TimeValue::Seconds(s) => Ok(Time::Seconds(s)),
-        senloc_io::time::TimeValue::Utc(u) => u
-            .timestamp_nanos_opt()
-            .map(Time::UtcNs)
-            .ok_or_else(|| "a time beyond the years 1677 to 2262".to_string()),
+        senloc_io::time::TimeValue::Utc(u) => crate::model::utc_ns(u).map(Time::UtcNs),
     }
 }
 

@@ -172,6 +172,13 @@ fn seconds(t: &TimeIn) -> Option<f64> {
     }
 }
 
+/// A UTC time as the station keeps it (nanoseconds since 1970), or why it cannot be: the
+/// one rule of the API, its uploads and `station import`.
+pub fn utc_ns(u: senloc_io::time::UtcTime) -> Result<i64, String> {
+    u.timestamp_nanos_opt()
+        .ok_or_else(|| "a time beyond the years 1677 to 2262".to_string())
+}
+
 /// A time as the station keeps it.
 pub fn time_of(row: usize, t: &TimeIn) -> Result<Time, RowError> {
     match t {
@@ -185,13 +192,7 @@ pub fn time_of(row: usize, t: &TimeIn) -> Result<Time, RowError> {
         TimeIn::Utc(text) => {
             let u = senloc_io::time::parse_rfc3339(text)
                 .map_err(|e| row_err(row, "time", format!("{text:?}: {e}")))?;
-            let n = u.timestamp_nanos_opt().ok_or_else(|| {
-                row_err(
-                    row,
-                    "time",
-                    format!("{text:?} is beyond the years 1677 to 2262"),
-                )
-            })?;
+            let n = utc_ns(u).map_err(|m| row_err(row, "time", format!("{text:?}: {m}")))?;
             Ok(Time::UtcNs(n))
         }
     }

@@ -101,7 +101,12 @@ fn reports_csv(rows: &[ReportIn]) -> String {
         let TimeIn::Seconds(t) = r.time else {
             continue;
         };
-        let mut cells = vec![r.sensor.clone(), "T".into(), cell(Some(t)), cell(Some(r.bearing))];
+        let mut cells = vec![
+            r.sensor.clone(),
+            "T".into(),
+            cell(Some(t)),
+            cell(Some(r.bearing)),
+        ];
         if weight {
             // A row without a weight in a file with the column: the default it stands for.
             cells.push(cell(Some(r.weight.unwrap_or(1.0))));
@@ -128,8 +133,7 @@ fn config() -> ProptestConfig {
 }
 
 #[test]
-fn a_report_the_station_takes_locate_takes_after_export_and_one_it_refuses_the_reader_refuses()
-{
+fn a_report_the_station_takes_locate_takes_after_export_and_one_it_refuses_the_reader_refuses() {
     proptest!(config(), |(rows in prop::collection::vec(drawn(), 1..10), sigma in any::<bool>(), snr in any::<bool>())| {
         let ins = reports_in(&rows, sigma, snr);
         let checked: Vec<_> = ins.iter().enumerate().map(|(i, r)| r.check(i)).collect();
@@ -214,7 +218,11 @@ fn point_in(p: &DrawnPoint, time: f64, geo: bool) -> PointIn {
 /// A track CSV of the point as the export writes it, the header naming only the columns
 /// the point gives.
 fn track_csv(p: &DrawnPoint, geo: bool) -> String {
-    let names = if geo { ["lat", "lon", "alt"] } else { ["x", "y", "z"] };
+    let names = if geo {
+        ["lat", "lon", "alt"]
+    } else {
+        ["x", "y", "z"]
+    };
     let mut header = vec!["time", names[0], names[1]];
     let mut cells = vec![cell(Some(p.time)), cell(Some(p.a)), cell(Some(p.b))];
     if p.c.is_some() {
@@ -253,7 +261,7 @@ fn drawn_point(geo: bool) -> BoxedStrategy<DrawnPoint> {
 
 #[test]
 fn a_track_point_the_station_takes_locate_takes_after_export_and_one_it_refuses_the_reader_refuses()
- {
+{
     let points = any::<bool>()
         .prop_flat_map(|geo| (Just(geo), prop::collection::vec(drawn_point(geo), 1..8)));
     proptest!(config(), |((geo, drawn) in points)| {
@@ -333,22 +341,40 @@ fn the_api_refuses_what_the_reader_refuses_with_the_field_named() {
     let st = start(|_| {});
     for (extra, field, reason) in [
         (serde_json::json!({"sigma": 200.0}), "sigma", "beyond sense"),
-        (serde_json::json!({"weight": 1e10}), "weight", "beyond sense"),
-        (serde_json::json!({"weight": 1e-12}), "weight", "beyond sense"),
+        (
+            serde_json::json!({"weight": 1e10}),
+            "weight",
+            "beyond sense",
+        ),
+        (
+            serde_json::json!({"weight": 1e-12}),
+            "weight",
+            "beyond sense",
+        ),
         (serde_json::json!({"snr": 1e13}), "snr", "beyond sense"),
     ] {
         let mut row = serde_json::json!({"sensor": "S", "time": 1, "bearing": 1});
         if let (Some(o), Some(e)) = (row.as_object_mut(), extra.as_object()) {
             o.extend(e.clone());
         }
-        let r = post_json(st.addr, "/v1/reports", &serde_json::json!({"reports": [row]}));
+        let r = post_json(
+            st.addr,
+            "/v1/reports",
+            &serde_json::json!({"reports": [row]}),
+        );
         assert_eq!(r.status, 400, "{row}");
         let e = r.json();
         assert_eq!(e["code"], "bad_value", "{e}");
         assert_eq!(e["field"], field, "{e}");
-        assert!(e["error"].as_str().is_some_and(|m| m.contains(reason)), "{e}");
+        assert!(
+            e["error"].as_str().is_some_and(|m| m.contains(reason)),
+            "{e}"
+        );
     }
-    for (i, (x, hdop, field)) in [(2e7, 1.0, "x"), (0.0, 150.0, "hdop")].into_iter().enumerate() {
+    for (i, (x, hdop, field)) in [(2e7, 1.0, "x"), (0.0, 150.0, "hdop")]
+        .into_iter()
+        .enumerate()
+    {
         let pts = serde_json::json!({"target": format!("P{i}"), "points": [
             {"time": 0, "x": 0, "y": 0}, {"time": 1, "x": x, "y": 0, "hdop": hdop}]});
         let r = post_json(st.addr, "/v1/tracks", &pts);
@@ -358,7 +384,11 @@ fn the_api_refuses_what_the_reader_refuses_with_the_field_named() {
     // The reader's edges are taken.
     let row = serde_json::json!({"sensor": "S", "time": 1e10, "bearing": -720,
         "weight": 1e9, "sigma": 180, "snr": 1e12});
-    let r = post_json(st.addr, "/v1/reports", &serde_json::json!({"reports": [row]}));
+    let r = post_json(
+        st.addr,
+        "/v1/reports",
+        &serde_json::json!({"reports": [row]}),
+    );
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
     st.stop();
 }
