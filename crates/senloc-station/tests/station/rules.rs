@@ -12,12 +12,27 @@ use senloc_station::model::{PointIn, ReportIn, TimeIn};
 use crate::common::start;
 use crate::http::post_json;
 
+/// The f64 just below and just above `v` (f64::next_down and next_up, past the MSRV).
+fn neighbours(v: f64) -> (f64, f64) {
+    let bits = v.to_bits();
+    if v > 0.0 {
+        (f64::from_bits(bits - 1), f64::from_bits(bits + 1))
+    } else if v < 0.0 {
+        (f64::from_bits(bits + 1), f64::from_bits(bits - 1))
+    } else {
+        (-f64::from_bits(1), f64::from_bits(1))
+    }
+}
+
 /// A number that decides a rule: one of `limits`, or the f64 just below or above it; a
 /// number of any size and sign (10^-30 to 10^30); or 0.
 fn near(limits: &'static [f64]) -> impl Strategy<Value = f64> {
     prop_oneof![
         3 => (prop::sample::select(limits), 0usize..3)
-            .prop_map(|(v, k)| [v, v.next_down(), v.next_up()][k]),
+            .prop_map(|(v, k)| {
+                let (below, above) = neighbours(v);
+                [v, below, above][k]
+            }),
         2 => (-30.0f64..30.0, any::<bool>())
             .prop_map(|(e, neg)| if neg { -(10f64.powf(e)) } else { 10f64.powf(e) }),
         1 => Just(0.0),
