@@ -769,6 +769,25 @@ impl Row<'_, '_> {
         }
     }
 
+    /// The text of a column a row may leave empty: an optional value of one fix (a track's
+    /// HDOP or altitude, which GPX and NMEA leave out fix by fix, and which an export of
+    /// fixes with and without one leaves empty); `None` when empty or not in the header.
+    pub(crate) fn optional_text(&self, name: &str) -> Option<&str> {
+        let pos = self.table.position(name)?;
+        self.record
+            .get(pos)
+            .map(|v| crate::write::uncell(v.trim()))
+            .filter(|v| !v.is_empty())
+    }
+
+    /// [`Self::number`] of a column a row may leave empty ([`Self::optional_text`]).
+    pub(crate) fn optional_number(&self, name: &str) -> Result<Option<f64>, InputError> {
+        match self.optional_text(name) {
+            Some(_) => self.number(name),
+            None => Ok(None),
+        }
+    }
+
     pub(crate) fn required_text(&self, name: &str) -> Result<&str, InputError> {
         self.text(name)?
             .ok_or_else(|| self.error(name, "the column is missing"))

@@ -1,7 +1,8 @@
 //! Track CSV files: `time`, `x`, `y` (local metres east and north, `z` above the sensors)
 //! or `time`, `lat`, `lon` (WGS84 degrees, `alt` in metres), with an optional `target`
 //! column for several targets in one file; the CSV rules are those of every table
-//! (`table.rs`).
+//! (`table.rs`), but for `alt` and `hdop`, which a fix may leave empty (it gives none), as
+//! GPX and NMEA fixes leave them out one by one.
 
 use std::cmp::Ordering;
 use std::collections::HashMap;
@@ -114,7 +115,7 @@ pub fn parse_track_csv_in(
             let lat = checked("lat", lat, latitude_problem(lat))?;
             let lon = row.required_number("lon")?;
             let lon = checked("lon", lon, longitude_problem(lon))?;
-            let alt = match row.number("alt")? {
+            let alt = match row.optional_number("alt")? {
                 Some(a) => Some(checked("alt", a, altitude_problem(a))?),
                 None => None,
             };
@@ -131,7 +132,7 @@ pub fn parse_track_csv_in(
         };
         let id = row.text("target")?.map(str::to_string);
         // A bad HDOP does not stop the rows: each is kept, with its error, to count them all.
-        let (hdop, hdop_error) = match row.text("hdop")? {
+        let (hdop, hdop_error) = match row.optional_text("hdop") {
             Some(h) => match super::parse_hdop(h) {
                 Ok(v) => (v, None),
                 Err(m) => (None, Some((h.to_string(), row.error("hdop", m)))),
@@ -400,5 +401,29 @@ mod tests {
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("z")));
         let e = err("time,x,y\n");
         assert!(e.message.starts_with("no track samples"), "{e}");
+    }
+
+    #[test]
+    fn a_fix_may_leave_its_hdop_and_altitude_empty() {
+        let t = parse_track_csv(
+            "time,lat,lon,alt,hdop\n0,50,8,120,1.5\n1,50.001,8,,\n2,50.002,8,130,\n",
+            Path::new("t.csv"),
+        )
+        .unwrap();
+        let got: Vec<_> = t[0]
+            .samples
+            .iter()
+            .map(|s| match s.pos {
+                SamplePos::Geodetic { alt, .. } => (alt, s.hdop),
+                SamplePos::Local { .. } => panic!("lat, lon give WGS84"),
+            })
+            .collect();
+        assert_eq!(
+            got,
+            [(Some(120.0), Some(1.5)), (None, None), (Some(130.0), None)]
+        );
+        // An empty cell is still no position: z, x, lat are not optional by the fix.
+        let e = parse_track_csv("time,lat,lon\n0,,8\n1,50,8\n", Path::new("t.csv")).unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("lat")));
     }
 }

@@ -279,7 +279,7 @@ fn a_track_point_the_station_takes_locate_takes_after_export_and_one_it_refuses_
 {
     let points = any::<bool>()
         .prop_flat_map(|geo| (Just(geo), prop::collection::vec(drawn_point(geo), 1..8)));
-    proptest!(config(), |((geo, drawn) in points)| {
+    proptest!(config(), |((geo, drawn) in points, bare in prop::collection::vec(any::<bool>(), 8))| {
         let dir = tempfile::tempdir().unwrap();
         let dbp = dir.path().join("station.sqlite");
         let mut conn = db::open(&dbp).unwrap();
@@ -305,7 +305,13 @@ fn a_track_point_the_station_takes_locate_takes_after_export_and_one_it_refuses_
                     } else {
                         p.time - 1.0
                     };
-                    let second = point_in(p, other, geo).check(0).unwrap();
+                    // The second gives no HDOP or altitude where `bare` says so: a track
+                    // whose fixes give one and not another is exported with empty cells.
+                    let mut q = p.clone();
+                    if bare.get(i).copied().unwrap_or(false) {
+                        (q.c, q.hdop) = (None, None);
+                    }
+                    let second = point_in(&q, other, geo).check(0).unwrap();
                     let mut pts = vec![first, second];
                     pts.sort_by(|a, b| a.time.order().total_cmp(&b.time.order()));
                     let target = format!("T{i}");
