@@ -22,4 +22,4 @@ pub use pipeline::{
     HintText, Located, classic_record, estimate_wind, locate, locate_on_earth, locate_planar,
     locate_sensors, ml_record, no_hints,
 };
-pub use settings::{LocateSettings, Method};
+pub use settings::{FieldSettings, LocateSettings, Method, SettingsError};
