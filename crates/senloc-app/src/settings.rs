@@ -177,7 +177,10 @@ impl FieldSettings {
             "temperature_c",
             self.temperature_c.and_then(temperature_problem),
         )?;
-        check("ground_alt_m", self.ground_alt_m.and_then(ground_alt_problem))?;
+        check(
+            "ground_alt_m",
+            self.ground_alt_m.and_then(ground_alt_problem),
+        )?;
         check("bias_deg", self.bias_deg.and_then(bias_problem))?;
         if let Some([lat, lon]) = self.origin {
             check(
@@ -273,10 +276,16 @@ impl FieldSettings {
             ));
         }
         let f: FieldSettings = serde_json::from_str(&text).map_err(|e| {
+            // serde's words end with the place, which the front of the message gives.
+            let words = e.to_string();
+            let words = words
+                .rsplit_once(" at line ")
+                .map_or(words.as_str(), |w| w.0);
             format!(
-                "{}: line {}: not the settings of a field: {e}",
+                "{}: line {}, column {}: not the settings of a field: {words}",
                 path.display(),
-                e.line()
+                e.line(),
+                e.column()
             )
         })?;
         f.validate().map_err(|e| {
@@ -296,8 +305,9 @@ pub const MAX_SETTINGS_FILE_BYTES: u64 = 65_536;
 /// The line (1-based) of a JSON text where `field` is named first, else 1.
 fn line_of_field(text: &str, field: &str) -> usize {
     let key = format!("\"{field}\"");
-    text.find(&key)
-        .map_or(1, |at| 1 + text[..at].bytes().filter(|&b| b == b'\n').count())
+    text.find(&key).map_or(1, |at| {
+        1 + text[..at].bytes().filter(|&b| b == b'\n').count()
+    })
 }
 
 /// Which locator solves the sensors.

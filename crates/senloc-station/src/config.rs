@@ -6,3 +6,11 @@
 pub use senloc_app::settings::{
     FieldSettings as StationConfig, LossName, MethodName, SettingsError as ConfigError,
 };
+
+/// The settings stored in the database, as the station solves with them: the defaults
+/// where none are stored, or where the stored text is not settings (a later senloc's).
+pub fn stored(conn: &rusqlite::Connection) -> Result<StationConfig, crate::db::DbError> {
+    Ok(crate::db::setting(conn, "config")?
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default())
+}

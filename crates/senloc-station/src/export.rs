@@ -378,7 +378,8 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
         .unwrap_or_default();
     write(&est, format!("{text}\n").as_bytes())?;
     done.files.push(est);
-    let config = db::setting(&conn, "config")?.unwrap_or_else(|| "{}".into());
+    // The settings the station solves with, in the file `senloc locate --settings` reads.
+    let config = serde_json::to_string_pretty(&crate::config::stored(&conn)?).unwrap_or_default();
     write(&cfg, format!("{config}\n").as_bytes())?;
     done.files.push(cfg);
     done.stale = stale_tracks(out, &done.track_files);

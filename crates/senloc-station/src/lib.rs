@@ -94,9 +94,7 @@ impl Station {
     /// Opens the database, starts the writer, the solver and the HTTP server.
     pub fn start(o: &StationOptions) -> Result<Station, StationError> {
         let conn = db::open(&o.db)?;
-        let config: StationConfig = db::setting(&conn, "config")?
-            .and_then(|t| serde_json::from_str(&t).ok())
-            .unwrap_or_default();
+        let config: StationConfig = crate::config::stored(&conn)?;
         let shared = Arc::new(Shared::new(&o.db, config));
         let s2 = shared.clone();
         let (writer, writer_thread) = Writer::start(

@@ -6,7 +6,6 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 use clap::ValueEnum;
-use senloc_core::sound::speed_of_sound;
 use senloc_io::badrows::LISTED_BAD_ROWS;
 use senloc_io::error::InputHint;
 use senloc_io::time::UtcTime;
@@ -32,9 +31,10 @@ pub(crate) struct InputArgs {
     #[arg(long)]
     pub reports: PathBuf,
     /// Track file: CSV (time, x, y in m, optional z, target; or time, lat, lon, optional
-    /// alt, target), GPX 1.1 or NMEA 0183, chosen by content. Give it again for more
-    /// targets: a file (or a GPX trk) is a target, named by its file (or trk name).
-    #[arg(long, required = true)]
+    /// alt, target), GPX 1.1 or NMEA 0183, chosen by content. Several files for several
+    /// targets (`--track A B`, or `--track A --track B`): a file (or a GPX trk) is a
+    /// target, named by its file (or trk name).
+    #[arg(long, required = true, num_args = 1.., value_name = "FILE")]
     pub track: Vec<PathBuf>,
     /// Read the track files as this format instead of choosing by content.
     #[arg(long, value_enum)]
@@ -176,21 +176,12 @@ pub(crate) struct SoundArgs {
 impl SoundArgs {
     /// The speed of sound (m/s; infinite for none).
     pub(crate) fn speed(&self) -> f64 {
-        match (self.sound_speed, self.temperature) {
-            (Some(c), _) => c,
-            (None, Some(t)) => speed_of_sound(t),
-            (None, None) => speed_of_sound(15.0),
-        }
+        senloc_app::settings::sound_speed_of(self.sound_speed, self.temperature)
     }
 
     /// Whether either flag was given.
     pub(crate) fn given(&self) -> bool {
         self.sound_speed.is_some() || self.temperature.is_some()
-    }
-
-    /// The temperature the speed came from, when it came from one.
-    pub(crate) fn temperature_c(&self) -> Option<f64> {
-        self.temperature.filter(|_| self.sound_speed.is_none())
     }
 }
 
@@ -327,10 +318,9 @@ fn number(s: &str) -> Result<f64, String> {
 
 fn finite_metres(s: &str) -> Result<f64, String> {
     let v = number(s)?;
-    if v.is_finite() && v.abs() <= 1e5 {
-        Ok(v)
-    } else {
-        Err("expected metres, -100000 to 100000".into())
+    match senloc_app::settings::ground_alt_problem(v) {
+        Some(m) => Err(m),
+        None => Ok(v),
     }
 }
 
@@ -366,10 +356,9 @@ fn parse_epoch(s: &str) -> Result<UtcTime, String> {
 
 fn parse_temperature(s: &str) -> Result<f64, String> {
     let t = number(s)?;
-    if t.is_finite() && (-90.0..=70.0).contains(&t) {
-        Ok(t)
-    } else {
-        Err("expected air temperature in Celsius, -90 to 70".into())
+    match senloc_app::settings::temperature_problem(t) {
+        Some(m) => Err(m),
+        None => Ok(t),
     }
 }
 
@@ -378,10 +367,11 @@ fn parse_sound_speed(s: &str) -> Result<f64, String> {
         return Ok(f64::INFINITY);
     }
     match s.trim().parse::<f64>() {
-        // Sound in any gas or liquid a sensor sits in: from 200 m/s (cold heavy gas) to
-        // 2000 m/s (water is 1500).
-        Ok(c) if c.is_finite() && (200.0..=2000.0).contains(&c) => Ok(c),
-        Ok(_) => Err("expected a speed of sound of 200 to 2000 m/s, or `none`".into()),
-        Err(_) => Err("expected a speed in m/s or `none`".into()),
+        // `inf` is no speed: `none` says no propagation delay.
+        Ok(c) if c.is_finite() => match senloc_app::settings::sound_speed_problem(c) {
+            Some(m) => Err(format!("{m}, or `none`")),
+            None => Ok(c),
+        },
+        Ok(_) | Err(_) => Err("expected a speed in m/s or `none`".into()),
     }
 }

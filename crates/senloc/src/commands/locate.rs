@@ -5,9 +5,10 @@ use crate::cli::Method;
 use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
 use clap::ValueEnum;
+use senloc_app::settings::{FieldSettings, LossName, MAX_BIAS_DEG, MethodName};
 use senloc_app::{LocateSettings, Located, OutputError, ResultFormat};
-use senloc_core::classic::{BiasMode, ClassicOptions};
-use senloc_core::ml::{Loss, MlOptions, NoiseModel};
+use senloc_core::classic::BiasMode;
+use senloc_core::ml::{MlOptions, NoiseModel};
 use senloc_core::warning::Hint;
 use senloc_io::Status;
 use senloc_io::error::show_value;
@@ -83,6 +84,14 @@ cannot be written, ...).";
 pub(crate) struct LocateArgs {
     #[command(flatten)]
     pub input: InputArgs,
+    /// The field's settings from a JSON file: the `config.json` `senloc station export`
+    /// writes (the fields of `PUT /v1/config`: sound_speed_m_s or temperature_c, origin,
+    /// ground_alt_m, method, loss, bias_deg; at most 65536 bytes), instead of the flags
+    /// that give the same.
+    #[arg(long, value_name = "FILE", conflicts_with_all = [
+        "method", "loss", "bias", "sound_speed", "temperature", "origin", "ground_alt",
+    ])]
+    pub settings: Option<PathBuf>,
     /// With --format geojson or kml: a line per report, from the sensor along its bearing
     /// less the bias.
     #[arg(long)]
@@ -93,7 +102,7 @@ pub(crate) struct LocateArgs {
     /// given bias is tested against the bearings; where they contradict it (0.1% level) the
     /// bias is estimated instead, with a warning.
     #[arg(long, default_value = "estimate", allow_hyphen_values = true, value_parser = parse_bias)]
-    pub bias: BiasMode,
+    pub bias: BiasArg,
     /// Keep the --bias DEG given even where the bearings contradict it; ml.
     #[arg(long)]
     pub trust_bias: bool,
@@ -152,10 +161,62 @@ pub(crate) struct LocateArgs {
     pub output: Option<PathBuf>,
 }
 
-/// The locator settings of `locate`'s flags.
-pub(crate) fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failure> {
-    let bias = a.bias;
-    let sound_speed = a.sound.speed();
+/// The field's settings `locate`'s flags give (those `--settings FILE` gives instead).
+fn field_of_args(a: &LocateArgs) -> FieldSettings {
+    FieldSettings {
+        sound_speed_m_s: a.sound.sound_speed,
+        temperature_c: a.sound.temperature,
+        origin: a.input.origin.map(|(lat, lon)| [lat, lon]),
+        ground_alt_m: a.input.ground_alt,
+        method: match a.method {
+            Method::Ml => MethodName::Ml,
+            Method::Classic => MethodName::Classic,
+        },
+        loss: match a.loss {
+            LossArg::L2 => LossName::L2,
+            LossArg::Huber => LossName::Huber,
+            LossArg::Andrews => LossName::Andrews,
+            LossArg::Cauchy => LossName::Cauchy,
+        },
+        bias_deg: a.bias.0,
+    }
+}
+
+/// The flag of a field of the settings.
+fn flag_of(field: &str) -> &'static str {
+    match field {
+        "sound_speed_m_s" => "--sound-speed",
+        "temperature_c" => "--temperature",
+        "origin" => "--origin",
+        "ground_alt_m" => "--ground-alt",
+        "loss" => "--loss",
+        "bias_deg" => "--bias",
+        _ => "--method",
+    }
+}
+
+/// The field's settings of the run: `--settings FILE`'s, or the flags'.
+pub(crate) fn field_settings(a: &LocateArgs) -> Result<FieldSettings, Failure> {
+    match &a.settings {
+        Some(p) => FieldSettings::read(p).map_err(|e| Failure::Data(anyhow!("--settings {e}"))),
+        None => {
+            let f = field_of_args(a);
+            f.validate()
+                .map_err(|e| Failure::Data(anyhow!("{}: {}", flag_of(e.field), e.message)))?;
+            Ok(f)
+        }
+    }
+}
+
+/// The locator settings of `locate`'s flags (and `--settings FILE`): the field's settings
+/// built by senloc-app, as the station builds its own, and the options only the command
+/// line gives.
+pub(crate) fn settings_from_args(
+    a: &LocateArgs,
+    field: &FieldSettings,
+) -> Result<LocateSettings, Failure> {
+    let mut settings = field.settings();
+    let bias = settings.ml.bias;
     let bias_prior = a.bias_prior;
     if bias_prior.is_some() && matches!(bias, BiasMode::Given(_)) {
         return Err(Failure::Data(anyhow!(
@@ -174,10 +235,10 @@ pub(crate) fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failu
             "--trust-bias keeps a given bias: it needs --bias DEG"
         )));
     }
-    if a.method == Method::Classic
+    // The loss is the field's (checked with it); these are the command line's own.
+    if settings.method == senloc_app::Method::Classic
         && (bias_prior.is_some()
             || a.trust_bias
-            || a.loss != LossArg::L2
             || a.bins.is_some()
             || a.noise_model != NoiseArg::Constant
             || a.residuals.is_some()
@@ -200,56 +261,47 @@ pub(crate) fn settings_from_args(a: &LocateArgs) -> Result<LocateSettings, Failu
         ))),
         None => Ok(None),
     };
-    let sigma = degrees("--sigma", a.sigma)?;
-    let k1 = degrees("--k1", a.k1)?;
-    let settings = LocateSettings {
-        method: a.method.into(),
-        classic: ClassicOptions {
-            bias,
-            passes: a.passes,
-            increment: a.increment,
-            sound_speed,
-            ..ClassicOptions::default()
+    settings.classic.passes = a.passes;
+    settings.classic.increment = a.increment;
+    settings.ml = MlOptions {
+        bias_prior,
+        bin_width,
+        noise: match a.noise_model {
+            NoiseArg::Constant => NoiseModel::Constant,
+            NoiseArg::Range => NoiseModel::SqrtRange,
+            NoiseArg::Elevation => NoiseModel::Elevation,
         },
-        ml: MlOptions {
-            bias,
-            bias_prior,
-            sound_speed,
-            loss: match a.loss {
-                LossArg::L2 => Loss::L2,
-                LossArg::Huber => Loss::HUBER,
-                LossArg::Andrews => Loss::ANDREWS,
-                LossArg::Cauchy => Loss::CAUCHY,
-            },
-            bin_width,
-            noise: match a.noise_model {
-                NoiseArg::Constant => NoiseModel::Constant,
-                NoiseArg::Range => NoiseModel::SqrtRange,
-                NoiseArg::Elevation => NoiseModel::Elevation,
-            },
-            check_given_bias: !a.trust_bias,
-            sigma,
-            k1,
-            estimate_clock: a.model.estimates(EstimateArg::Clock),
-            estimate_wind: a.model.estimates(EstimateArg::Wind),
-            wind: a.model.wind.unwrap_or([0.0, 0.0]),
-            sensor_height: a.model.sensor_height.unwrap_or(0.0),
-            track_sigma: a.model.track_sigma_m(),
-            ..MlOptions::default()
-        },
-        temperature_c: a.sound.temperature_c(),
+        check_given_bias: !a.trust_bias,
+        sigma: degrees("--sigma", a.sigma)?,
+        k1: degrees("--k1", a.k1)?,
+        estimate_clock: a.model.estimates(EstimateArg::Clock),
+        estimate_wind: a.model.estimates(EstimateArg::Wind),
+        wind: a.model.wind.unwrap_or([0.0, 0.0]),
+        sensor_height: a.model.sensor_height.unwrap_or(0.0),
+        track_sigma: a.model.track_sigma_m(),
+        ..settings.ml
     };
     settings.validate().data_err()?;
     Ok(settings)
 }
 
-fn parse_bias(s: &str) -> Result<BiasMode, String> {
+/// `--bias`: the degrees given, or none for `estimate` (kept in degrees, as the settings
+/// give them, so that the flag and a settings file build the same bias to the bit).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct BiasArg(pub Option<f64>);
+
+fn parse_bias(s: &str) -> Result<BiasArg, String> {
     if s.trim().eq_ignore_ascii_case("estimate") {
-        return Ok(BiasMode::Estimate);
+        return Ok(BiasArg(None));
     }
     match s.trim().parse::<f64>() {
-        Ok(d) if d.is_finite() && d.abs() <= 720.0 => Ok(BiasMode::Given(d.to_radians())),
-        _ => Err("expected `estimate` or a bias in degrees, -720 to 720".into()),
+        Ok(d) => match senloc_app::settings::bias_problem(d) {
+            Some(m) => Err(format!("expected `estimate`; {m}")),
+            None => Ok(BiasArg(Some(d))),
+        },
+        Err(_) => Err(format!(
+            "expected `estimate` or a bias in degrees, -{MAX_BIAS_DEG} to {MAX_BIAS_DEG}"
+        )),
     }
 }
 
@@ -258,7 +310,7 @@ fn parse_prior(s: &str) -> Result<(f64, f64), String> {
     let (m, sd) = s.split_once(',').ok_or_else(bad)?;
     let m: f64 = m.trim().parse().map_err(|_| bad())?;
     let sd: f64 = sd.trim().parse().map_err(|_| bad())?;
-    if !m.is_finite() || !sd.is_finite() || sd <= 0.0 || m.abs() > 720.0 || sd > 1e6 {
+    if !m.is_finite() || !sd.is_finite() || sd <= 0.0 || m.abs() > MAX_BIAS_DEG || sd > 1e6 {
         return Err(bad());
     }
     Ok((m.to_radians(), sd.to_radians()))
@@ -315,6 +367,7 @@ pub(crate) fn cli_hint(h: Hint) -> Option<String> {
 fn check_files(a: &LocateArgs) -> Result<(), Failure> {
     let mut inputs: Vec<(&str, &Path)> = vec![("--reports", a.input.reports.as_path())];
     inputs.extend(a.input.track.iter().map(|t| ("--track", t.as_path())));
+    inputs.extend(a.settings.iter().map(|p| ("--settings", p.as_path())));
     let mut outputs: Vec<(&str, &Path)> = Vec::new();
     for (flag, p) in [
         ("--output", &a.output),
@@ -344,6 +397,7 @@ fn check_plots_of(
 ) -> Result<(), Failure> {
     let mut inputs: Vec<(&str, &Path)> = vec![("--reports", a.input.reports.as_path())];
     inputs.extend(a.input.track.iter().map(|t| ("--track", t.as_path())));
+    inputs.extend(a.settings.iter().map(|p| ("--settings", p.as_path())));
     let outputs: Vec<(&str, &Path)> = [
         ("--output", &a.output),
         ("--residuals", &a.residuals),
@@ -357,8 +411,10 @@ fn check_plots_of(
 
 pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
     check_files(a)?;
-    let settings = settings_from_args(a)?;
+    let field = field_settings(a)?;
+    let settings = settings_from_args(a, &field)?;
     let mut options = a.input.load_options();
+    field.apply_to(&mut options);
     options.track_sigma_from_hdop = a.model.hdop_uere();
     let format = match a.format {
         Some(f) => ResultFormat::from(f),

@@ -115,6 +115,20 @@ pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
                 e.estimates,
                 out.display()
             );
+            let tracks: Vec<String> = e
+                .track_files
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect();
+            if !tracks.is_empty() {
+                eprintln!(
+                    "senloc: derive the estimates again with: senloc locate --settings {} \
+                     --reports {} --track {}",
+                    out.join("config.json").display(),
+                    out.join("reports.csv").display(),
+                    tracks.join(" ")
+                );
+            }
             Ok(())
         }
         Some(StationOp::Import { db, reports, track }) => {
