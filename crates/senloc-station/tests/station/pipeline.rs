@@ -449,3 +449,103 @@ fn a_sensor_solved_alone_is_still_weighed_against_the_whole_fields_median() {
     }
     st.stop();
 }
+
+/// A field of two targets (one flying east along y = 0, one north along x = -800), heard
+/// through air of 330 m/s, with settings of the station's own (that speed, and the Cauchy
+/// loss): its export's `config.json`, read as `senloc locate
+/// --settings` reads it, with the exported reports and both tracks, gives the station's
+/// estimates again to 1e-9 m; the defaults give other answers.
+#[test]
+fn a_two_target_export_with_its_settings_file_derives_the_estimates_again() {
+    let sensors: [(&str, f64, f64); 3] = [
+        ("A", 500.0, 300.0),
+        ("B", -300.0, -600.0),
+        ("C", 1000.0, 800.0),
+    ];
+    let east = |t: f64| (50.0 * t, 0.0, 200.0);
+    let north = |t: f64| (-800.0, 40.0 * t, 300.0);
+    let points = |name: &str, at: &dyn Fn(f64) -> (f64, f64, f64)| {
+        json!({"target": name, "points": (-40..=40).map(|i| {
+            let (x, y, z) = at(f64::from(i));
+            json!({"time": f64::from(i), "x": x, "y": y, "z": z})
+        }).collect::<Vec<_>>()})
+    };
+    let mut rows = Vec::new();
+    for (name, at) in [("EAST", &east as &dyn Fn(f64) -> _), ("NORTH", &north)] {
+        for k in 0..39 {
+            let t = -38.0 + 2.0 * f64::from(k);
+            for (j, (id, sx, sy)) in sensors.iter().enumerate() {
+                // Heard at t, the sound left the target at te, |p(te) - s| = 330 (t - te)
+                // (a contraction: the target is slower than the sound).
+                let mut te = t;
+                for _ in 0..60 {
+                    let (x, y, z) = at(te);
+                    te = t - (x - sx).hypot(y - sy).hypot(z) / 330.0;
+                }
+                let (x, y, _) = at(te);
+                let b = (x - sx).atan2(y - sy).to_degrees()
+                    + 2.0
+                    + 0.05 * (7.3 * f64::from(k) + f64::from(j as u32)).sin();
+                rows.push(json!({"sensor": id, "target": name, "time": t, "bearing": b}));
+            }
+        }
+    }
+    let st = start(|_| {});
+    let config = json!({"sound_speed_m_s": 330.0, "loss": "cauchy"});
+    let r = request(
+        st.addr,
+        "PUT",
+        "/v1/config",
+        &[("Content-Type", "application/json")],
+        config.to_string().as_bytes(),
+    );
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    for t in [points("EAST", &east), points("NORTH", &north)] {
+        assert_eq!(post_json(st.addr, "/v1/tracks", &t).status, 200);
+    }
+    let a = post_json(st.addr, "/v1/reports", &json!({ "reports": rows }));
+    assert_eq!(a.status, 200, "{}", String::from_utf8_lossy(&a.body));
+    let d = wait_for(st.addr, |d| {
+        n_located(d) == 3
+            && d["sensors"].as_array().unwrap().iter().all(|s| {
+                s["n_reports"].as_u64().unwrap() + s["n_skipped"].as_u64().unwrap() == 78
+                    && s["station"]["config"]["loss"] == "cauchy"
+            })
+    });
+    // Each estimate lies within 2 m of its sensor (the noise is 0.05 degree): the delay
+    // of 330 m/s is modelled, as the settings say.
+    for (id, sx, sy) in sensors {
+        let s = d["sensors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|s| s["id"] == id)
+            .unwrap();
+        let (dx, dy) = (s["x"].as_f64().unwrap() - sx, s["y"].as_f64().unwrap() - sy);
+        assert!(dx.hypot(dy) < 2.0, "{id}: {dx} {dy}");
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("export");
+    let e = senloc_station::export::export(&st.db(), &out, false).unwrap();
+    assert_eq!((e.reports, e.track_files.len()), (rows.len(), 2));
+    let field = senloc_app::FieldSettings::read(&out.join("config.json")).unwrap();
+    assert_eq!(field.sound_speed_m_s, Some(330.0));
+    let loaded = senloc_io::load(
+        &out.join("reports.csv"),
+        &e.track_files,
+        &field.load_options(),
+    )
+    .expect("loads");
+    let again = senloc_app::locate(&loaded, &field.settings(), false, senloc_app::no_hints);
+    assert_eq!(again.ok.len(), 3);
+    assert_same(&d, &again);
+    // Without the settings the same files give other estimates.
+    let plain = locate_files(&out.join("reports.csv"), &e.track_files);
+    let moved = plain
+        .ok
+        .iter()
+        .zip(&again.ok)
+        .map(|(p, q)| (p.x - q.x).hypot(p.y - q.y));
+    assert!(moved.fold(0.0, f64::max) > 1e-6);
+    st.stop();
+}
