@@ -60,7 +60,8 @@ pub(crate) enum StationOp {
         db: PathBuf,
         #[arg(long)]
         reports: Option<PathBuf>,
-        #[arg(long)]
+        /// Track files (`--track A B`, or `--track A --track B`).
+        #[arg(long, num_args = 1.., value_name = "FILE")]
         track: Vec<PathBuf>,
     },
     /// Copy the database to a new file with SQLite's online backup (the station may run).

@@ -704,3 +704,210 @@ fn a_wrong_given_bias_is_overruled_unless_trusted() {
         assert!(s["warnings"].as_array().unwrap().is_empty(), "{s}");
     }
 }
+
+/// The two-target field of table 1, simulated, with one track file per target.
+fn two_targets() -> (tempfile::TempDir, String, [String; 2]) {
+    let dir = tempfile::tempdir().unwrap();
+    let o = senloc(&[
+        "simulate",
+        examples().join("table1-two-targets.toml").to_str().unwrap(),
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let all = std::fs::read_to_string(dir.path().join("track.csv")).unwrap();
+    let (head, rows) = all.split_once('\n').unwrap();
+    let file = |target: &str, name: &str| {
+        let mine: String = rows
+            .lines()
+            .filter(|l| l.starts_with(&format!("{target},")))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        assert!(!mine.is_empty());
+        write(dir.path(), name, &format!("{head}\n{mine}"))
+    };
+    let tracks = [file("T1", "t1.csv"), file("T2", "t2.csv")];
+    let reports = dir.path().join("reports.csv").to_str().unwrap().to_string();
+    (dir, reports, tracks)
+}
+
+#[test]
+fn track_takes_several_files_after_one_flag_as_after_one_flag_each() {
+    let (dir, r, [t1, t2]) = two_targets();
+    let whole = dir.path().join("track.csv");
+    let run = |tracks: &[&str]| {
+        let mut a = vec!["locate", "--reports", &r];
+        a.extend_from_slice(tracks);
+        a.extend_from_slice(&["--temperature", "0", "--format", "json"]);
+        let o = senloc(&a);
+        assert_eq!(o.status.code(), Some(0), "{tracks:?}: {}", stderr(&o));
+        let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+        v["sensors"].clone()
+    };
+    let one_flag = run(&["--track", &t1, &t2]);
+    assert_eq!(one_flag.as_array().unwrap().len(), 3);
+    assert_eq!(one_flag, run(&["--track", &t1, "--track", &t2]));
+    // The two targets in one file are the same field.
+    let both = run(&["--track", whole.to_str().unwrap()]);
+    for (a, b) in one_flag
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(both.as_array().unwrap())
+    {
+        let d = (a["x"].as_f64().unwrap() - b["x"].as_f64().unwrap())
+            .hypot(a["y"].as_f64().unwrap() - b["y"].as_f64().unwrap());
+        assert!(d < 1e-9, "{a} {b}");
+    }
+}
+
+#[test]
+fn a_settings_file_gives_what_the_flags_of_the_same_settings_give() {
+    let (dir, r, [t1, t2]) = two_targets();
+    let run = |extra: &[&str]| {
+        let mut a = vec![
+            "locate",
+            "--reports",
+            &r,
+            "--track",
+            &t1,
+            &t2,
+            "--format",
+            "json",
+        ];
+        a.extend_from_slice(extra);
+        senloc(&a)
+    };
+    let file = write(
+        dir.path(),
+        "config.json",
+        r#"{"sound_speed_m_s": 331.5, "loss": "huber", "method": "ml"}"#,
+    );
+    let by_file = run(&["--settings", &file]);
+    assert_eq!(by_file.status.code(), Some(0), "{}", stderr(&by_file));
+    let by_flags = run(&["--sound-speed", "331.5", "--loss", "huber"]);
+    assert_eq!(by_file.stdout, by_flags.stdout);
+    let v: serde_json::Value = serde_json::from_slice(&by_file.stdout).unwrap();
+    assert_eq!(v["run"]["loss"], "huber");
+    assert_eq!(v["run"]["sound_speed_m_s"], 331.5);
+    // The settings matter: the defaults give other answers.
+    assert_ne!(run(&[]).stdout, by_file.stdout);
+}
+
+#[test]
+fn a_bad_settings_file_is_refused_by_file_line_and_field_with_nothing_written() {
+    let (dir, r, [t1, _]) = two_targets();
+    let out = dir.path().join("out.json");
+    let refused = |name: &str, text: &str, extra: &[&str], want: &[&str]| {
+        let file = write(dir.path(), name, text);
+        let mut a = vec![
+            "locate",
+            "--reports",
+            &r,
+            "--track",
+            &t1,
+            "--settings",
+            &file,
+        ];
+        a.extend_from_slice(&["--output", out.to_str().unwrap()]);
+        a.extend_from_slice(extra);
+        let o = senloc(&a);
+        assert_eq!(o.status.code(), Some(2), "{name}: {}", stderr(&o));
+        for w in want {
+            assert!(stderr(&o).contains(w), "{name}: {w}: {}", stderr(&o));
+        }
+        assert!(!out.exists());
+    };
+    // The station's own range of sound speed is the command line's: 200 to 2000 m/s.
+    refused(
+        "slow.json",
+        "{\n  \"sound_speed_m_s\": 150\n}",
+        &[],
+        &["slow.json: line 2", "sound_speed_m_s", "200 to 2000"],
+    );
+    refused(
+        "classic.json",
+        "{\"method\": \"classic\",\n \"loss\": \"huber\"}",
+        &[],
+        &["classic.json: line 2", "loss", "1975 method"],
+    );
+    refused(
+        "typo.json",
+        "{\"sound_sped_m_s\": 340}",
+        &[],
+        &["typo.json: line 1", "unknown field `sound_sped_m_s`"],
+    );
+    refused("both.json", "{}", &["--temperature", "10"], &["--settings"]);
+    refused(
+        "ml.json",
+        "{\"method\": \"classic\"}",
+        &["--sigma", "1"],
+        &["belong to --method ml"],
+    );
+}
+
+#[test]
+fn station_export_says_the_command_that_derives_its_field_again() {
+    let (dir, r, [t1, t2]) = two_targets();
+    let db = dir.path().join("station.sqlite");
+    let db = db.to_str().unwrap();
+    let o = senloc(&[
+        "station",
+        "import",
+        "--db",
+        db,
+        "--reports",
+        &r,
+        "--track",
+        &t1,
+        &t2,
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = dir.path().join("export");
+    let o = senloc(&[
+        "station",
+        "export",
+        "--db",
+        db,
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let e = stderr(&o);
+    let line = e
+        .lines()
+        .find_map(|l| l.split_once("again with: senloc "))
+        .map(|(_, c)| c.to_string())
+        .unwrap_or_else(|| panic!("{e}"));
+    let args: Vec<&str> = line.split_whitespace().collect();
+    assert_eq!(
+        args.iter().filter(|a| a.contains("track-")).count(),
+        2,
+        "{line}"
+    );
+    let mut a = args.clone();
+    a.extend_from_slice(&["--format", "json"]);
+    let again = senloc(&a);
+    assert_eq!(again.status.code(), Some(0), "{line}: {}", stderr(&again));
+    // The same field as the files imported, with the station's (default) settings.
+    let direct = senloc(&[
+        "locate",
+        "--reports",
+        &r,
+        "--track",
+        &t1,
+        &t2,
+        "--format",
+        "json",
+    ]);
+    let sensors = |o: &Output| {
+        serde_json::from_slice::<serde_json::Value>(&o.stdout).unwrap()["sensors"].clone()
+    };
+    let (x, y) = (sensors(&again), sensors(&direct));
+    assert_eq!(x.as_array().unwrap().len(), 3);
+    for (a, b) in x.as_array().unwrap().iter().zip(y.as_array().unwrap()) {
+        let d = (a["x"].as_f64().unwrap() - b["x"].as_f64().unwrap())
+            .hypot(a["y"].as_f64().unwrap() - b["y"].as_f64().unwrap());
+        assert!(d < 1e-9, "{a} {b}");
+    }
+}
