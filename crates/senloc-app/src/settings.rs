@@ -22,8 +22,8 @@ pub const MAX_BIAS_DEG: f64 = 720.0;
 /// The largest ground altitude (m, either way) a user may give.
 pub const MAX_GROUND_ALT_M: f64 = 1e5;
 
-/// Why a speed of sound cannot be taken (an infinite one is no propagation delay, as
-/// `--sound-speed none` asks).
+/// Why a speed of sound cannot be taken (an infinite one is no propagation delay: radio
+/// direction finders).
 pub fn sound_speed_problem(c: f64) -> Option<String> {
     (!(c == f64::INFINITY || SOUND_SPEED_M_S.contains(&c))).then(|| {
         format!(
