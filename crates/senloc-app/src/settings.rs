@@ -79,7 +79,6 @@ pub fn sound_speed_of(speed_m_s: Option<f64>, temperature_c: Option<f64>) -> f64
 
 /// The locator, as the settings name it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum MethodName {
     /// Maximum likelihood (as `senloc locate` by default).
@@ -100,7 +99,6 @@ impl From<MethodName> for Method {
 
 /// The loss of the ml fit, as the settings name it.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
-#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(rename_all = "lowercase")]
 pub enum LossName {
     #[default]
@@ -126,7 +124,6 @@ impl LossName {
 /// the default `senloc locate` takes. The station's `PUT /v1/config` takes them, its
 /// export writes them to `config.json`, and `senloc locate --settings FILE` reads that.
 #[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
-#[cfg_attr(feature = "schema", derive(utoipa::ToSchema))]
 #[serde(deny_unknown_fields)]
 pub struct FieldSettings {
     /// Speed of sound (m/s, 200 to 2000); default: from the temperature.
@@ -257,49 +254,34 @@ impl FieldSettings {
         o
     }
 
-    /// Reads the settings a file gives (the JSON of `PUT /v1/config`, as the station's
-    /// export writes it to `config.json`), checked; the error names the file, the line and
-    /// the field.
-    pub fn read(path: &std::path::Path) -> Result<FieldSettings, String> {
-        use std::io::Read;
-        let mut text = String::new();
-        std::fs::File::open(path)
-            .and_then(|f| {
-                f.take(MAX_SETTINGS_FILE_BYTES + 1)
-                    .read_to_string(&mut text)
-            })
-            .map_err(|e| format!("{}: cannot be read: {e}", path.display()))?;
+    /// The settings a file's text gives (the JSON of `PUT /v1/config`, as the station's
+    /// export writes it to `config.json`; at most [`MAX_SETTINGS_FILE_BYTES`]), checked;
+    /// the error names the file, the line and the field.
+    pub fn parse(text: &str, file: &str) -> Result<FieldSettings, String> {
         if text.len() as u64 > MAX_SETTINGS_FILE_BYTES {
             return Err(format!(
-                "{}: over {MAX_SETTINGS_FILE_BYTES} bytes: not the settings of a field",
-                path.display()
+                "{file}: over {MAX_SETTINGS_FILE_BYTES} bytes: not the settings of a field"
             ));
         }
-        let f: FieldSettings = serde_json::from_str(&text).map_err(|e| {
+        let f: FieldSettings = serde_json::from_str(text).map_err(|e| {
             // serde's words end with the place, which the front of the message gives.
             let words = e.to_string();
             let words = words
                 .rsplit_once(" at line ")
                 .map_or(words.as_str(), |w| w.0);
             format!(
-                "{}: line {}, column {}: not the settings of a field: {words}",
-                path.display(),
+                "{file}: line {}, column {}: not the settings of a field: {words}",
                 e.line(),
                 e.column()
             )
         })?;
-        f.validate().map_err(|e| {
-            format!(
-                "{}: line {}: {e}",
-                path.display(),
-                line_of_field(&text, e.field)
-            )
-        })?;
+        f.validate()
+            .map_err(|e| format!("{file}: line {}: {e}", line_of_field(text, e.field)))?;
         Ok(f)
     }
 }
 
-/// The largest settings file read (bytes): the settings are a few lines.
+/// The largest settings file (bytes): the settings are a few lines.
 pub const MAX_SETTINGS_FILE_BYTES: u64 = 65_536;
 
 /// The line (1-based) of a JSON text where `field` is named first, else 1.

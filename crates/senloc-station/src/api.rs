@@ -601,15 +601,15 @@ async fn get_events(State(app): State<App>) -> Response {
 }
 
 /// The field's settings.
-#[utoipa::path(get, path = "/v1/config", responses((status = 200, body = StationConfig)))]
+#[utoipa::path(get, path = "/v1/config", responses((status = 200, body = crate::config::ConfigSchema)))]
 async fn get_config(State(app): State<App>) -> Response {
     axum::Json(view(&app).config.clone()).into_response()
 }
 
 /// Replaces the field's settings; every sensor is solved again with them, and each
 /// estimate records the settings it was solved with.
-#[utoipa::path(put, path = "/v1/config", request_body = StationConfig,
-    responses((status = 200, body = StationConfig), (status = 400, body = ErrorBody),
+#[utoipa::path(put, path = "/v1/config", request_body = crate::config::ConfigSchema,
+    responses((status = 200, body = crate::config::ConfigSchema), (status = 400, body = ErrorBody),
               (status = 503, body = ErrorBody)))]
 async fn put_config(State(app): State<App>, req: Request) -> Result<Response, ApiError> {
     let (_, bytes) = body_bytes(req).await?;
@@ -688,9 +688,9 @@ async fn not_found() -> ApiError {
         PointIn,
         WriteAck,
         ErrorBody,
-        StationConfig,
-        crate::config::MethodName,
-        crate::config::LossName,
+        crate::config::ConfigSchema,
+        crate::config::MethodSchema,
+        crate::config::LossSchema,
         crate::state::Ray
     ))
 )]

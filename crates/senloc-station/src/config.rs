@@ -1,7 +1,11 @@
 //! The field's settings that change answers (sound speed or temperature, origin, ground
 //! altitude, method, loss, bias), as `PUT /v1/config` takes them and as every estimate
-//! records them: senloc-app's [`FieldSettings`](senloc_app::FieldSettings), the one builder `senloc locate` shares,
-//! so the ranges, the defaults and the rules between them are the same for both.
+//! records them: senloc-app's [`FieldSettings`](senloc_app::FieldSettings), the one builder
+//! `senloc locate` shares, so the ranges, the defaults and the rules between them are the
+//! same for both. Only the OpenAPI document's picture of them is here.
+
+use serde::{Deserialize, Serialize};
+use utoipa::ToSchema;
 
 pub use senloc_app::settings::{
     FieldSettings as StationConfig, LossName, MethodName, SettingsError as ConfigError,
@@ -13,4 +17,98 @@ pub fn stored(conn: &rusqlite::Connection) -> Result<StationConfig, crate::db::D
     Ok(crate::db::setting(conn, "config")?
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or_default())
+}
+
+// The schemas below only describe [`StationConfig`] to the OpenAPI document (utoipa is the
+// station's alone, so the app's types cannot derive it); a test holds them to the type.
+
+/// The locator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[schema(as = MethodName)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum MethodSchema {
+    /// Maximum likelihood (as `senloc locate` by default).
+    Ml,
+    /// The 1975 method.
+    Classic,
+}
+
+/// The loss of the ml fit.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[schema(as = LossName)]
+#[serde(rename_all = "lowercase")]
+pub(crate) enum LossSchema {
+    L2,
+    Huber,
+    Andrews,
+    Cauchy,
+}
+
+/// The settings of the field: every field optional, a missing one takes the default
+/// `senloc locate` takes. `PUT /v1/config` replaces them as a whole.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = StationConfig)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct ConfigSchema {
+    /// Speed of sound (m/s, 200 to 2000); default: from the temperature.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub sound_speed_m_s: Option<f64>,
+    /// Air temperature (Celsius, -90 to 70) for the speed of sound; default 15 (340.5 m/s).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub temperature_c: Option<f64>,
+    /// The WGS84 point of x = y = 0, `[lat, lon]` (degrees); default: the centroid of the
+    /// WGS84 track points.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub origin: Option<[f64; 2]>,
+    /// The sensors' ground altitude (m, -100000 to 100000, in the tracks' datum); default:
+    /// the tracks' lowest.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_alt_m: Option<f64>,
+    /// `ml` (default) or `classic`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<MethodSchema>,
+    /// The loss of the ml fit: `l2` (default), `huber`, `andrews`, `cauchy`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss: Option<LossSchema>,
+    /// The sensors' bias in degrees (-720 to 720), given; absent: estimated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias_deg: Option<f64>,
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Every field and every name of the settings round-trips through the schema's picture
+    /// unchanged, and the other way: the document describes the type, no more, no less.
+    #[test]
+    fn the_schema_describes_the_settings_exactly() {
+        for (method, loss) in [
+            (MethodName::Ml, LossName::L2),
+            (MethodName::Ml, LossName::Huber),
+            (MethodName::Ml, LossName::Andrews),
+            (MethodName::Classic, LossName::Cauchy),
+        ] {
+            let full = StationConfig {
+                sound_speed_m_s: Some(330.0),
+                temperature_c: Some(10.0),
+                origin: Some([45.0, 7.0]),
+                ground_alt_m: Some(200.0),
+                method,
+                loss,
+                bias_deg: Some(2.0),
+            };
+            let v = serde_json::to_value(&full).unwrap();
+            let pic: ConfigSchema = serde_json::from_value(v.clone()).unwrap();
+            assert!(pic.method.is_some() && pic.loss.is_some());
+            let back = serde_json::to_value(&pic).unwrap();
+            assert_eq!(v, back);
+            let again: StationConfig = serde_json::from_value(back).unwrap();
+            assert_eq!(again, full);
+        }
+        let none: ConfigSchema = serde_json::from_str("{}").unwrap();
+        let none: StationConfig =
+            serde_json::from_value(serde_json::to_value(none).unwrap()).unwrap();
+        assert_eq!(none, StationConfig::default());
+    }
 }

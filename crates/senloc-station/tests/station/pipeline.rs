@@ -528,7 +528,8 @@ fn a_two_target_export_with_its_settings_file_derives_the_estimates_again() {
     let out = dir.path().join("export");
     let e = senloc_station::export::export(&st.db(), &out, false).unwrap();
     assert_eq!((e.reports, e.track_files.len()), (rows.len(), 2));
-    let field = senloc_app::FieldSettings::read(&out.join("config.json")).unwrap();
+    let text = std::fs::read_to_string(out.join("config.json")).unwrap();
+    let field = senloc_app::FieldSettings::parse(&text, "config.json").unwrap();
     assert_eq!(field.sound_speed_m_s, Some(330.0));
     let loaded = senloc_io::load(
         &out.join("reports.csv"),

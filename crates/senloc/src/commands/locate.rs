@@ -198,7 +198,19 @@ fn flag_of(field: &str) -> &'static str {
 /// The field's settings of the run: `--settings FILE`'s, or the flags'.
 pub(crate) fn field_settings(a: &LocateArgs) -> Result<FieldSettings, Failure> {
     match &a.settings {
-        Some(p) => FieldSettings::read(p).map_err(|e| Failure::Data(anyhow!("--settings {e}"))),
+        Some(p) => {
+            use std::io::Read;
+            let mut text = String::new();
+            // One byte over the limit is enough to refuse the file.
+            std::fs::File::open(p)
+                .and_then(|f| {
+                    f.take(senloc_app::settings::MAX_SETTINGS_FILE_BYTES + 1)
+                        .read_to_string(&mut text)
+                })
+                .map_err(|e| Failure::Data(anyhow!("--settings {}: {e}", p.display())))?;
+            FieldSettings::parse(&text, &p.display().to_string())
+                .map_err(|e| Failure::Data(anyhow!("--settings {e}")))
+        }
         None => {
             let f = field_of_args(a);
             f.validate()
