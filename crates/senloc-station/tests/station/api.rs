@@ -208,6 +208,35 @@ fn the_openapi_document_lists_every_path() {
         assert!(d["paths"].get(p).is_some(), "{p} missing");
     }
     assert!(d["components"]["schemas"].get("ReportIn").is_some());
+    // The settings' schema has the fields senloc-app's settings (de)serialise, each one.
+    let full = senloc_app::FieldSettings {
+        sound_speed_m_s: Some(330.0),
+        origin: Some([45.0, 7.0]),
+        ground_alt_m: Some(0.0),
+        temperature_c: Some(10.0),
+        bias_deg: Some(1.0),
+        ..senloc_app::FieldSettings::default()
+    };
+    let mut want: Vec<String> = serde_json::to_value(full)
+        .unwrap()
+        .as_object()
+        .unwrap()
+        .keys()
+        .cloned()
+        .collect();
+    let mut got: Vec<String> = d["components"]["schemas"]["StationConfig"]["properties"]
+        .as_object()
+        .expect("a StationConfig schema")
+        .keys()
+        .cloned()
+        .collect();
+    want.sort();
+    got.sort();
+    assert_eq!(got, want);
+    assert_eq!(
+        d["components"]["schemas"]["MethodName"]["enum"],
+        json!(["ml", "classic"])
+    );
     st.stop();
 }
 
