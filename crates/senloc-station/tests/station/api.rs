@@ -168,6 +168,10 @@ fn unknown_sensor_and_path_are_404_and_bad_settings_400() {
         ),
         (json!({"method": "classic", "loss": "huber"}), "loss"),
         (json!({"origin": [95, 0]}), "origin"),
+        // `senloc locate --sound-speed`'s range: 200 to 2000 m/s.
+        (json!({"sound_speed_m_s": 150}), "sound_speed_m_s"),
+        (json!({"sound_speed_m_s": 50000}), "sound_speed_m_s"),
+        (json!({"ground_alt_m": 2e5}), "ground_alt_m"),
     ] {
         let r = request(
             st.addr,
