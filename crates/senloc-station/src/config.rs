@@ -1,31 +1,43 @@
 //! The field's settings that change answers (sound speed or temperature, origin, ground
 //! altitude, method, loss, bias), as `PUT /v1/config` takes them and as every estimate
-//! records them; and how they become the library's options.
+//! records them: senloc-app's [`FieldSettings`](senloc_app::FieldSettings), the one builder
+//! `senloc locate` shares, so the ranges, the defaults and the rules between them are the
+//! same for both. Only the OpenAPI document's picture of them is here.
 
-use senloc_app::{LocateSettings, Method};
-use senloc_core::BiasMode;
-use senloc_core::classic::ClassicOptions;
-use senloc_core::ml::{Loss, MlOptions};
-use senloc_io::LoadOptions;
 use serde::{Deserialize, Serialize};
 use utoipa::ToSchema;
 
+pub use senloc_app::settings::{
+    FieldSettings as StationConfig, LossName, MethodName, SettingsError as ConfigError,
+};
+
+/// The settings stored in the database, as the station solves with them: the defaults
+/// where none are stored, or where the stored text is not settings (a later senloc's).
+pub fn stored(conn: &rusqlite::Connection) -> Result<StationConfig, crate::db::DbError> {
+    Ok(crate::db::setting(conn, "config")?
+        .and_then(|t| serde_json::from_str(&t).ok())
+        .unwrap_or_default())
+}
+
+// The schemas below only describe [`StationConfig`] to the OpenAPI document (utoipa is the
+// station's alone, so the app's types cannot derive it); a test holds them to the type.
+
 /// The locator.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[schema(as = MethodName)]
 #[serde(rename_all = "lowercase")]
-pub enum MethodName {
+pub(crate) enum MethodSchema {
     /// Maximum likelihood (as `senloc locate` by default).
-    #[default]
     Ml,
     /// The 1975 method.
     Classic,
 }
 
 /// The loss of the ml fit.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[schema(as = LossName)]
 #[serde(rename_all = "lowercase")]
-pub enum LossName {
-    #[default]
+pub(crate) enum LossSchema {
     L2,
     Huber,
     Andrews,
@@ -34,10 +46,11 @@ pub enum LossName {
 
 /// The settings of the field: every field optional, a missing one takes the default
 /// `senloc locate` takes. `PUT /v1/config` replaces them as a whole.
-#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize, ToSchema)]
+#[schema(as = StationConfig)]
 #[serde(deny_unknown_fields)]
-pub struct StationConfig {
-    /// Speed of sound (m/s, 1 to 100000); default: from the temperature.
+pub(crate) struct ConfigSchema {
+    /// Speed of sound (m/s, 200 to 2000); default: from the temperature.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub sound_speed_m_s: Option<f64>,
     /// Air temperature (Celsius, -90 to 70) for the speed of sound; default 15 (340.5 m/s).
@@ -47,116 +60,55 @@ pub struct StationConfig {
     /// WGS84 track points.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub origin: Option<[f64; 2]>,
-    /// The sensors' ground altitude (m, in the tracks' datum); default: the tracks' lowest.
+    /// The sensors' ground altitude (m, -100000 to 100000, in the tracks' datum); default:
+    /// the tracks' lowest.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground_alt_m: Option<f64>,
     /// `ml` (default) or `classic`.
-    #[serde(default)]
-    pub method: MethodName,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub method: Option<MethodSchema>,
     /// The loss of the ml fit: `l2` (default), `huber`, `andrews`, `cauchy`.
-    #[serde(default)]
-    pub loss: LossName,
-    /// The sensors' bias in degrees, given; absent: estimated.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub loss: Option<LossSchema>,
+    /// The sensors' bias in degrees (-720 to 720), given; absent: estimated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bias_deg: Option<f64>,
 }
 
-/// A setting out of its range: the field and why.
-#[derive(Debug, Clone, PartialEq, thiserror::Error)]
-#[error("{field}: {message}")]
-pub struct ConfigError {
-    pub field: &'static str,
-    pub message: String,
-}
+#[cfg(test)]
+mod tests {
+    use super::*;
 
-fn within(field: &'static str, v: Option<f64>, lo: f64, hi: f64) -> Result<(), ConfigError> {
-    match v {
-        Some(x) if !(x.is_finite() && (lo..=hi).contains(&x)) => Err(ConfigError {
-            field,
-            message: format!("{x} is out of range: expected {lo} to {hi}"),
-        }),
-        _ => Ok(()),
-    }
-}
-
-impl StationConfig {
-    /// Checks every field's range.
-    pub fn validate(&self) -> Result<(), ConfigError> {
-        within("sound_speed_m_s", self.sound_speed_m_s, 1.0, 1e5)?;
-        within("temperature_c", self.temperature_c, -90.0, 70.0)?;
-        within("ground_alt_m", self.ground_alt_m, -1e4, 1e5)?;
-        within("bias_deg", self.bias_deg, -720.0, 720.0)?;
-        if let Some([lat, lon]) = self.origin {
-            within("origin", Some(lat), -90.0, 90.0)?;
-            within("origin", Some(lon), -180.0, 180.0)?;
+    /// Every field and every name of the settings round-trips through the schema's picture
+    /// unchanged, and the other way: the document describes the type, no more, no less.
+    #[test]
+    fn the_schema_describes_the_settings_exactly() {
+        for (method, loss) in [
+            (MethodName::Ml, LossName::L2),
+            (MethodName::Ml, LossName::Huber),
+            (MethodName::Ml, LossName::Andrews),
+            (MethodName::Classic, LossName::Cauchy),
+        ] {
+            let full = StationConfig {
+                sound_speed_m_s: Some(330.0),
+                temperature_c: Some(10.0),
+                origin: Some([45.0, 7.0]),
+                ground_alt_m: Some(200.0),
+                method,
+                loss,
+                bias_deg: Some(2.0),
+            };
+            let v = serde_json::to_value(&full).unwrap();
+            let pic: ConfigSchema = serde_json::from_value(v.clone()).unwrap();
+            assert!(pic.method.is_some() && pic.loss.is_some());
+            let back = serde_json::to_value(&pic).unwrap();
+            assert_eq!(v, back);
+            let again: StationConfig = serde_json::from_value(back).unwrap();
+            assert_eq!(again, full);
         }
-        if self.sound_speed_m_s.is_some() && self.temperature_c.is_some() {
-            return Err(ConfigError {
-                field: "temperature_c",
-                message: "give the speed of sound or the temperature, not both".into(),
-            });
-        }
-        if self.method == MethodName::Classic && self.loss != LossName::L2 {
-            return Err(ConfigError {
-                field: "loss",
-                message: "the loss belongs to method ml; the 1975 method has none".into(),
-            });
-        }
-        self.settings().validate().map_err(|e| ConfigError {
-            field: "method",
-            message: e.to_string(),
-        })
-    }
-
-    /// The speed of sound these settings assume (m/s).
-    pub fn sound_speed(&self) -> f64 {
-        match (self.sound_speed_m_s, self.temperature_c) {
-            (Some(c), _) => c,
-            (None, Some(t)) => senloc_core::sound::speed_of_sound(t),
-            (None, None) => senloc_core::sound::speed_of_sound(15.0),
-        }
-    }
-
-    /// The locator settings, as `senloc locate` builds them from the same choices.
-    pub fn settings(&self) -> LocateSettings {
-        let bias = match self.bias_deg {
-            Some(d) => BiasMode::Given(d.to_radians()),
-            None => BiasMode::Estimate,
-        };
-        let sound_speed = self.sound_speed();
-        LocateSettings {
-            method: match self.method {
-                MethodName::Ml => Method::Ml,
-                MethodName::Classic => Method::Classic,
-            },
-            classic: ClassicOptions {
-                bias,
-                sound_speed,
-                ..ClassicOptions::default()
-            },
-            ml: MlOptions {
-                bias,
-                sound_speed,
-                loss: match self.loss {
-                    LossName::L2 => Loss::L2,
-                    LossName::Huber => Loss::HUBER,
-                    LossName::Andrews => Loss::ANDREWS,
-                    LossName::Cauchy => Loss::CAUCHY,
-                },
-                ..MlOptions::default()
-            },
-            temperature_c: self
-                .temperature_c
-                .filter(|_| self.sound_speed_m_s.is_none()),
-        }
-    }
-
-    /// The load options of these settings.
-    pub fn load_options(&self) -> LoadOptions {
-        LoadOptions {
-            origin: self.origin.map(|[a, b]| (a, b)),
-            ground_alt: self.ground_alt_m,
-            ..LoadOptions::default()
-        }
+        let none: ConfigSchema = serde_json::from_str("{}").unwrap();
+        let none: StationConfig =
+            serde_json::from_value(serde_json::to_value(none).unwrap()).unwrap();
+        assert_eq!(none, StationConfig::default());
     }
 }

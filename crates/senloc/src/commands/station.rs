@@ -60,7 +60,8 @@ pub(crate) enum StationOp {
         db: PathBuf,
         #[arg(long)]
         reports: Option<PathBuf>,
-        #[arg(long)]
+        /// Track files (`--track A B`, or `--track A --track B`).
+        #[arg(long, num_args = 1.., value_name = "FILE")]
         track: Vec<PathBuf>,
     },
     /// Copy the database to a new file with SQLite's online backup (the station may run).
@@ -115,6 +116,20 @@ pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
                 e.estimates,
                 out.display()
             );
+            let tracks: Vec<String> = e
+                .track_files
+                .iter()
+                .map(|p| p.display().to_string())
+                .collect();
+            if !tracks.is_empty() {
+                eprintln!(
+                    "senloc: derive the estimates again with: senloc locate --settings {} \
+                     --reports {} --track {}",
+                    out.join("config.json").display(),
+                    out.join("reports.csv").display(),
+                    tracks.join(" ")
+                );
+            }
             Ok(())
         }
         Some(StationOp::Import { db, reports, track }) => {
