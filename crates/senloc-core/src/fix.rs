@@ -108,9 +108,7 @@ impl FixEstimator {
     }
 }
 
-/// The 95% quantile of the chi-square distribution with 2 degrees of freedom, `-2 ln 0.05`:
-/// the ellipse's quantile when the bearing error is given.
-pub const CHI2_2_95: f64 = 5.991_464_547_107_979;
+pub use crate::dist::CHI2_2_95;
 
 /// The fewest degrees of freedom (bearings used less the 2 coordinates) from which the
 /// bearing error is estimated; below it an estimated-sigma fix is unreliable.
@@ -502,11 +500,7 @@ impl Fix {
     /// The ellipse's quantile: [`CHI2_2_95`] with the bearing error given, `2 F(2, dof)`
     /// at 95% with it estimated; `None` without the degrees of freedom.
     pub fn quantile95(&self) -> Option<f64> {
-        if !self.sigma_estimated {
-            return Some(CHI2_2_95);
-        }
-        let m = self.dof;
-        (m > 0.0).then(|| m * (0.05f64.powf(-2.0 / m) - 1.0))
+        crate::dist::ellipse95_k2(self.sigma_estimated.then_some(self.dof))
     }
 
     /// The 95% ellipse.
@@ -1497,10 +1491,11 @@ mod tests {
 
     #[test]
     fn chi_square_quantiles() {
-        // -2 ln 0.001 for 2 degrees of freedom; tables for 10 and 30: 29.588, 59.703.
-        assert_abs_diff_eq!(chi2_999(2.0), -2.0 * 0.001f64.ln(), epsilon = 1e-3);
-        assert!((chi2_999(10.0) / 29.588 - 1.0).abs() < 0.01);
-        assert!((chi2_999(30.0) / 59.703 - 1.0).abs() < 0.01);
+        // -2 ln 0.001 for 2 degrees of freedom; NIST's table (1.3.6.7.4) for 10 and 30:
+        // 29.588, 59.703, to its 3 decimals (Wilson-Hilferty's form used before was 1% off).
+        assert_abs_diff_eq!(chi2_999(2.0), -2.0 * 0.001f64.ln(), epsilon = 1e-12);
+        assert_abs_diff_eq!(chi2_999(10.0), 29.588, epsilon = 5e-4);
+        assert_abs_diff_eq!(chi2_999(30.0), 59.703, epsilon = 5e-4);
     }
 
     #[test]

@@ -18,6 +18,7 @@ pub mod angle;
 pub mod bias;
 pub mod bound;
 pub mod classic;
+pub mod dist;
 pub mod error;
 pub mod fix;
 pub mod fmt;

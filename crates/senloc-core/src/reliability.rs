@@ -18,17 +18,10 @@ pub const MIN_NOISE_DOF: usize = 3;
 /// unreliable: the triplets then disagree on the bias by more than a right angle's third.
 pub const MAX_BIAS_SPREAD_DEG: f64 = 30.0;
 
-/// The 99.9% quantile of chi-square with `d` degrees of freedom: exact for 1 to 4,
-/// Wilson and Hilferty's cube-root normal form above (within 1% there).
+/// The 99.9% quantile of chi-square with `d` degrees of freedom, exact
+/// ([`crate::dist::chi2_upper_quantile`]).
 pub fn chi2_999(d: f64) -> f64 {
-    const EXACT: [f64; 4] = [10.828, 13.816, 16.266, 18.467];
-    let k = d.round();
-    if (1.0..=4.0).contains(&k) && (d - k).abs() < 1e-9 {
-        return EXACT[k as usize - 1];
-    }
-    let z = 3.090_232; // the standard normal's 99.9% point
-    let a = 2.0 / (9.0 * d);
-    d * (1.0 - a + z * a.sqrt()).powi(3)
+    crate::dist::chi2_upper_quantile(1e-3, d)
 }
 
 /// The one rule for a noise that was given, not estimated (both locators, `fix` and
@@ -259,8 +252,8 @@ pub fn assess_classic(
             [s2 * inv[0][0], s2 * inv[0][1]],
             [s2 * inv[1][0], s2 * inv[1][1]],
         ];
-        let m = dof as f64;
-        let k2 = m * (0.05f64.powf(-2.0 / m) - 1.0);
+        // dof > 0 here, so the factor exists.
+        let k2 = crate::dist::ellipse95_k2(Some(dof as f64)).unwrap_or(f64::NAN);
         let e = crate::uncertainty::Ellipse::from_cov(cov, k2);
         if e.semi_major.is_nan() || e.semi_major > closest {
             unreliable.push(Unreliable::EllipseBeyondTrack {

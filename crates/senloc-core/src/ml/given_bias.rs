@@ -42,7 +42,7 @@ pub(super) fn test_given_bias(
     let crit = if free.sigma_estimated {
         t_given_bias(free.dof)
     } else {
-        Z_GIVEN_BIAS
+        crate::normal::upper_quantile(0.5 * super::GIVEN_BIAS_LEVEL)
     };
     if !(sd > 0.0 && z.abs() > crit && free.converged) {
         return given;
@@ -70,17 +70,19 @@ pub(super) fn test_given_bias(
     free
 }
 
-/// The standard normal's 1 - GIVEN_BIAS_LEVEL / 2 quantile.
-const Z_GIVEN_BIAS: f64 = 3.290_526_731_491_9;
-
-/// Student's t quantile at 1 - GIVEN_BIAS_LEVEL / 2 with `dof` degrees of freedom, by the
-/// Cornish-Fisher expansion about the normal quantile (Abramowitz & Stegun 26.7.5): 4.577
-/// for 10 dof against the exact 4.587, and closer above.
+/// Student's t quantile at 1 - GIVEN_BIAS_LEVEL / 2 with `dof` degrees of freedom, exact
+/// (4.587 at 10 dof, where the Cornish-Fisher expansion used before gave 4.577).
 fn t_given_bias(dof: usize) -> f64 {
-    let z = Z_GIVEN_BIAS;
-    let v = dof.max(1) as f64;
-    let (z3, z5, z7) = (z.powi(3), z.powi(5), z.powi(7));
-    z + (z3 + z) / (4.0 * v)
-        + (5.0 * z5 + 16.0 * z3 + 3.0 * z) / (96.0 * v * v)
-        + (3.0 * z7 + 19.0 * z5 + 17.0 * z3 - 15.0 * z) / (384.0 * v * v * v)
+    crate::dist::t_two_sided_quantile(super::GIVEN_BIAS_LEVEL, dof.max(1) as f64)
+}
+
+#[cfg(test)]
+mod tests {
+    /// NIST/SEMATECH e-Handbook 1.3.6.7.2, upper tail 0.0005: 4.587 at 10 degrees of
+    /// freedom, 3.850 at 20 (the Cornish-Fisher form used before gave 4.577 at 10).
+    #[test]
+    fn t_point_matches_the_table() {
+        assert!((super::t_given_bias(10) - 4.587).abs() < 5e-4);
+        assert!((super::t_given_bias(20) - 3.850).abs() < 5e-4);
+    }
 }

@@ -101,9 +101,8 @@ impl MlSolution {
     }
 
     /// The factor k^2 of the 95% ellipse `d^T C^-1 d <= k^2`: the chi-square quantile with
-    /// the noise known, and `2 F(2, dof)` with it estimated from the residuals, which keeps
-    /// the coverage honest on short passes (F's quantile has a closed form for 2 and m
-    /// degrees of freedom: `m/2 ((1-p)^(-2/m) - 1)`).
+    /// the noise known, and `2 F(2, dof)` with it estimated from the residuals
+    /// ([`crate::dist::ellipse95_k2`]).
     pub fn ellipse_k2(&self) -> f64 {
         ellipse_k2(self.sigma_estimated, self.dof)
     }
@@ -120,12 +119,12 @@ impl MlSolution {
     }
 }
 
-/// [`MlSolution::ellipse_k2`] for a noise estimated (or not) with `dof` degrees of freedom.
+/// [`MlSolution::ellipse_k2`] for a noise estimated (or not) with `dof` degrees of freedom:
+/// [`crate::dist::ellipse95_k2`]. With an estimated noise and no degrees of freedom the
+/// covariance is zero ([`MlSolution::uncertainty_known`] is false), so any finite factor
+/// draws the same point; the noise-given one keeps it finite.
 pub(crate) fn ellipse_k2(sigma_estimated: bool, dof: usize) -> f64 {
-    if sigma_estimated && dof > 0 {
-        let m = dof as f64;
-        m * (0.05f64.powf(-2.0 / m) - 1.0)
-    } else {
-        -2.0 * 0.05f64.ln()
-    }
+    crate::dist::ellipse95_k2(sigma_estimated.then_some(dof as f64))
+        .or(crate::dist::ellipse95_k2(None))
+        .unwrap_or(f64::NAN)
 }
