@@ -14,8 +14,8 @@
 /// Largest degrees of freedom the exact tails are computed for: the series and continued
 /// fractions need some `sqrt(dof)` terms, bounded by [`max_terms`]. Beyond it (never
 /// reached by a real pass) chi-square's quantile is Wilson-Hilferty's, whose error falls as
-/// `dof^-1.5` (below 1e-9 relative there), and t's is the normal's.
-pub const MAX_EXACT_DOF: f64 = 1e8;
+/// `dof^-1.5` (below 1e-9 relative there), and t's is the normal's (within 1e-8).
+const EXACT_DOF_UP_TO: f64 = 1e8;
 
 /// Relative precision at which a series or a continued fraction stops.
 const EPS: f64 = 1e-16;
@@ -191,7 +191,7 @@ pub fn chi2_upper_quantile(p: f64, dof: f64) -> f64 {
     if !(p > 0.0 && p < 1.0 && dof > 0.0) {
         return f64::NAN;
     }
-    if dof > MAX_EXACT_DOF {
+    if dof > EXACT_DOF_UP_TO {
         let z = crate::normal::upper_quantile(p.min(0.5));
         let z = if p > 0.5 {
             -crate::normal::upper_quantile(1.0 - p)
@@ -210,7 +210,7 @@ pub fn t_two_sided_quantile(alpha: f64, dof: f64) -> f64 {
     if !(alpha > 0.0 && alpha < 1.0 && dof > 0.0) {
         return f64::NAN;
     }
-    if dof > MAX_EXACT_DOF {
+    if dof > EXACT_DOF_UP_TO {
         return crate::normal::upper_quantile(0.5 * alpha);
     }
     invert_decreasing(alpha, 4.0, |t| t_two_sided_tail(t, dof))
@@ -404,7 +404,7 @@ mod tests {
 
     #[test]
     fn huge_dof_stay_bounded_and_continuous() {
-        let (below, above) = (MAX_EXACT_DOF, MAX_EXACT_DOF * (1.0 + 1e-12));
+        let (below, above) = (EXACT_DOF_UP_TO, EXACT_DOF_UP_TO * (1.0 + 1e-12));
         let (a, b) = (
             chi2_upper_quantile(1e-3, below),
             chi2_upper_quantile(1e-3, above),
