@@ -43,6 +43,24 @@ pub enum GeoError {
     Height(f64),
 }
 
+/// The one reader of a `LAT,LON` pair in degrees on a command line (an origin, a
+/// geodetic anchor): two numbers about one comma, checked by [`check_geodetic`]. The error
+/// says what is wrong and what is wanted; the caller names the flag and the value.
+pub fn parse_lat_lon(s: &str) -> Result<(f64, f64), String> {
+    let bad = |why: &str| format!("{why}; expected LAT,LON in degrees, e.g. 45.07,7.68");
+    let (a, b) = s.split_once(',').ok_or_else(|| bad("no comma"))?;
+    let lat: f64 = a
+        .trim()
+        .parse()
+        .map_err(|_| bad("the latitude is not a number"))?;
+    let lon: f64 = b
+        .trim()
+        .parse()
+        .map_err(|_| bad("the longitude is not a number"))?;
+    check_geodetic(lat, lon, 0.0).map_err(|e| bad(&e.to_string()))?;
+    Ok((lat, lon))
+}
+
 /// Checks a latitude, longitude (degrees) and height (m).
 pub fn check_geodetic(lat_deg: f64, lon_deg: f64, h: f64) -> Result<(), GeoError> {
     if !(lat_deg.is_finite() && (-90.0..=90.0).contains(&lat_deg)) {
@@ -228,6 +246,28 @@ pub fn centroid(points: impl IntoIterator<Item = (f64, f64)>) -> Option<(f64, f6
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn lat_lon_pairs_are_read_and_checked() {
+        assert_eq!(parse_lat_lon(" 45.07, 7.68 "), Ok((45.07, 7.68)));
+        assert_eq!(parse_lat_lon("-33.9,-180"), Ok((-33.9, -180.0)));
+        for (s, why) in [
+            ("45.07 7.68", "no comma"),
+            ("north,7.68", "the latitude is not a number"),
+            ("45.07,", "the longitude is not a number"),
+            ("45,7,1", "the longitude is not a number"),
+            ("91,7", "latitude 91 is outside [-90, 90] degrees"),
+            ("45,180.5", "longitude 180.5 is outside [-180, 180] degrees"),
+            ("NaN,7", "latitude NaN is outside"),
+        ] {
+            let e = parse_lat_lon(s).unwrap_err();
+            assert!(e.starts_with(why), "{s}: {e}");
+            assert!(
+                e.ends_with("expected LAT,LON in degrees, e.g. 45.07,7.68"),
+                "{e}"
+            );
+        }
+    }
 
     #[test]
     fn round_trips_at_every_latitude() {

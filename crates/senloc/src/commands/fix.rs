@@ -22,22 +22,7 @@ impl From<FixFormatArg> for FixFormat {
 }
 
 fn parse_origin(s: &str) -> Result<(f64, f64), Failure> {
-    let bad = |why: &str| {
-        Failure::Data(anyhow!(
-            "--origin '{s}': {why}; expected LAT,LON in degrees, e.g. 45.07,7.68"
-        ))
-    };
-    let (a, b) = s.split_once(',').ok_or_else(|| bad("no comma"))?;
-    let lat: f64 = a
-        .trim()
-        .parse()
-        .map_err(|_| bad("the latitude is not a number"))?;
-    let lon: f64 = b
-        .trim()
-        .parse()
-        .map_err(|_| bad("the longitude is not a number"))?;
-    senloc_io::geo::check_geodetic(lat, lon, 0.0).map_err(|e| bad(&e.to_string()))?;
-    Ok((lat, lon))
+    senloc_io::geo::parse_lat_lon(s).map_err(|why| Failure::Data(anyhow!("--origin '{s}': {why}")))
 }
 
 /// The settings of `fix`'s flags.

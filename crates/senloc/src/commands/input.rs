@@ -305,18 +305,7 @@ fn parse_track_sigma(s: &str) -> Result<TrackSigmaArg, String> {
 }
 
 fn parse_origin(s: &str) -> Result<(f64, f64), String> {
-    let bad = |why: &str| format!("{why}; expected LAT,LON in degrees, e.g. 45.07,7.68");
-    let (a, b) = s.split_once(',').ok_or_else(|| bad("no comma"))?;
-    let lat: f64 = a
-        .trim()
-        .parse()
-        .map_err(|_| bad("the latitude is not a number"))?;
-    let lon: f64 = b
-        .trim()
-        .parse()
-        .map_err(|_| bad("the longitude is not a number"))?;
-    senloc_io::geo::check_geodetic(lat, lon, 0.0).map_err(|e| bad(&e.to_string()))?;
-    Ok((lat, lon))
+    senloc_io::geo::parse_lat_lon(s)
 }
 
 fn number(s: &str) -> Result<f64, String> {

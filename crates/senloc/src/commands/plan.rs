@@ -69,7 +69,7 @@ pub(crate) struct PlanArgs {
     pub scenario: Option<PathBuf>,
     /// WGS84 origin of the local frame (LAT,LON): coordinates of the area are then
     /// lon/lat, and so are the outputs.
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_origin, value_name = "LAT,LON")]
+    #[arg(long, allow_hyphen_values = true, value_parser = senloc_io::geo::parse_lat_lon, value_name = "LAT,LON")]
     pub origin: Option<(f64, f64)>,
     /// The speed (m/s) a GPX route whose points have no times (planned rtept or trkpt) is
     /// flown at.
@@ -90,15 +90,6 @@ pub(crate) struct PlanArgs {
     /// Seed of the simulated noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-}
-
-fn parse_origin(s: &str) -> Result<(f64, f64), String> {
-    let bad = || format!("{s:?}: expected LAT,LON in degrees, e.g. 45.07,7.68");
-    let (a, b) = s.split_once(',').ok_or_else(bad)?;
-    let lat: f64 = a.trim().parse().map_err(|_| bad())?;
-    let lon: f64 = b.trim().parse().map_err(|_| bad())?;
-    senloc_io::geo::check_geodetic(lat, lon, 0.0).map_err(|e| format!("{}: {e}", bad()))?;
-    Ok((lat, lon))
 }
 
 /// Whether `--area` is a box (numbers and commas) rather than a file: a file of that name

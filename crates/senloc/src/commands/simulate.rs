@@ -344,22 +344,8 @@ fn report_rows(sim: &Simulation) -> Vec<ReportRow> {
 }
 
 fn parse_lat_lon(s: &str) -> Result<(f64, f64), Failure> {
-    let bad = |why: String| {
-        Failure::Data(anyhow!(
-            "--geodetic '{s}': {why}; expected LAT,LON in degrees, e.g. 45.07,7.68"
-        ))
-    };
-    let (a, b) = s.split_once(',').ok_or_else(|| bad("no comma".into()))?;
-    let lat: f64 = a
-        .trim()
-        .parse()
-        .map_err(|_| bad("the latitude is not a number".into()))?;
-    let lon: f64 = b
-        .trim()
-        .parse()
-        .map_err(|_| bad("the longitude is not a number".into()))?;
-    senloc_io::geo::check_geodetic(lat, lon, 0.0).map_err(|e| bad(e.to_string()))?;
-    Ok((lat, lon))
+    senloc_io::geo::parse_lat_lon(s)
+        .map_err(|why| Failure::Data(anyhow!("--geodetic '{s}': {why}")))
 }
 
 pub(crate) fn run(a: &SimulateArgs) -> Result<(), Failure> {
