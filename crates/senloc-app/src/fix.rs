@@ -23,7 +23,8 @@ use serde::Serialize;
 use serde_json::Value;
 use std::io::Write;
 
-use crate::table::{Align, TextTable, decimals_for, fmt_sig};
+use crate::table::{Align, TextTable, decimals_for};
+use senloc_core::fmt::significant;
 
 /// The farthest an origin may lie from every station, and a station from the origin (m):
 /// locate's rule for data far from its origin ([`senloc_io::input::IMPLAUSIBLE_M`]).
@@ -249,8 +250,8 @@ pub fn station_label(g: &ObservationGroup, i: usize) -> String {
     let b = g.bearings.get(i).map_or([0.0, 0.0], |b| [b.x, b.y]);
     format!(
         "the station at x {}, y {} (line {line})",
-        fmt_sig(b[0], 7),
-        fmt_sig(b[1], 7)
+        significant(b[0], 7),
+        significant(b[1], 7)
     )
 }
 
@@ -736,16 +737,16 @@ pub fn fixes_table(run: &FixRun) -> String {
                     Some(e) => (
                         format!(
                             "{} x {}",
-                            fmt_sig(e.semi_major_m, 3),
-                            fmt_sig(e.semi_minor_m, 3)
+                            significant(e.semi_major_m, 3),
+                            significant(e.semi_minor_m, 3)
                         ),
                         format!("{:.0}", e.orientation_deg),
                     ),
                     None => ("-".into(), "-".into()),
                 };
                 let sigma = match r.sigma_deg {
-                    Some(s) if r.sigma_estimated => fmt_sig(s, 2),
-                    Some(s) => format!("{} given", fmt_sig(s, 2)),
+                    Some(s) if r.sigma_estimated => significant(s, 2),
+                    Some(s) => format!("{} given", significant(s, 2)),
                     None => "-".into(),
                 };
                 let mut marks = Vec::new();
@@ -1191,8 +1192,8 @@ fn describe(r: &FixRecord) -> String {
     if let Some(e) = &r.ellipse95 {
         d.push_str(&format!(
             "; 95% ellipse {} x {} m at {:.0} deg",
-            fmt_sig(e.semi_major_m, 3),
-            fmt_sig(e.semi_minor_m, 3),
+            significant(e.semi_major_m, 3),
+            significant(e.semi_minor_m, 3),
             e.orientation_deg
         ));
     }

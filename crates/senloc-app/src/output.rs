@@ -6,7 +6,8 @@ use senloc_io::gis::{GisInput, LocalRay};
 use senloc_io::{Dataset, Loaded, OriginMeta, ResultsMeta, RunMeta};
 
 use crate::pipeline::Located;
-use crate::table::{Align, TextTable, decimals_for, fmt_sig};
+use crate::table::{Align, TextTable, decimals_for};
+use senloc_core::fmt::significant;
 
 /// The formats results are written in.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -247,8 +248,8 @@ pub fn located_table(done: &Located) -> String {
             Some(e) => (
                 format!(
                     "{} x {}",
-                    fmt_sig(e.semi_major_m, 3),
-                    fmt_sig(e.semi_minor_m, 3)
+                    significant(e.semi_major_m, 3),
+                    significant(e.semi_minor_m, 3)
                 ),
                 format!("{:.0}", e.orientation_deg),
             ),
@@ -332,10 +333,10 @@ pub fn located_table(done: &Located) -> String {
             (Some(se), Some(sn)) => out.push_str(&format!(
                 "Wind (estimated from {} sensors): {} ± {} m/s east, {} ± {} m/s north.\n",
                 w.sensors,
-                fmt_sig(w.east_m_s, 3),
-                fmt_sig(se, 2),
-                fmt_sig(w.north_m_s, 3),
-                fmt_sig(sn, 2)
+                significant(w.east_m_s, 3),
+                significant(se, 2),
+                significant(w.north_m_s, 3),
+                significant(sn, 2)
             )),
             _ => out.push_str(&format!(
                 "Wind: {}\n",

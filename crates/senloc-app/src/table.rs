@@ -94,22 +94,6 @@ impl TextTable {
     }
 }
 
-/// `v` with `digits` significant digits (no exponent within 1e-4 to 1e9).
-pub fn fmt_sig(v: f64, digits: usize) -> String {
-    if !v.is_finite() {
-        return format!("{v}");
-    }
-    if v == 0.0 {
-        return "0".into();
-    }
-    let mag = v.abs().log10().floor() as i64;
-    if !(-4..=9).contains(&mag) {
-        return format!("{:.*e}", digits.saturating_sub(1), v);
-    }
-    let decimals = (digits as i64 - 1 - mag).max(0) as usize;
-    format!("{v:.decimals$}")
-}
-
 /// The decimals that show a value whose standard deviation is `sd` to a tenth of it (0 to
 /// 3 for metres; 1 when no sd is known).
 pub fn decimals_for(sd: Option<f64>) -> usize {
@@ -158,10 +142,6 @@ mod tests {
 
     #[test]
     fn numbers_rounded_to_their_meaning() {
-        assert_eq!(fmt_sig(0.7442093550000001, 3), "0.744");
-        assert_eq!(fmt_sig(1234.567, 3), "1235");
-        assert_eq!(fmt_sig(12.3456, 3), "12.3");
-        assert_eq!(fmt_sig(1e-7, 2), "1.0e-7");
         assert_eq!(decimals_for(Some(25.0)), 0);
         assert_eq!(decimals_for(Some(3.0)), 1);
         assert_eq!(decimals_for(Some(0.04)), 3);

@@ -369,9 +369,9 @@ impl fmt::Display for Unreliable {
                  (chi-square {} on {} degrees of freedom, beyond its 99.9% point): the \
                  ellipse from the given error is too small; a wild bearing (a robust \
                  estimator, Andrews, rejects it) or a larger error than given",
-                sig3(*rms_deg),
-                sig3(*sigma_deg),
-                sig3(*chi2),
+                crate::fmt::figures(*rms_deg, 3),
+                crate::fmt::figures(*sigma_deg, 3),
+                crate::fmt::figures(*chi2, 3),
                 fmt_dof(*dof)
             ),
             Unreliable::EllipseTooLarge {
@@ -405,22 +405,9 @@ pub fn fmt_length(m: f64) -> String {
         return format!("{m} m");
     }
     if m.abs() >= 1e4 {
-        format!("{} km", sig3(m / 1000.0))
+        format!("{} km", crate::fmt::figures(m / 1000.0, 3))
     } else {
-        format!("{} m", sig3(m))
-    }
-}
-
-fn sig3(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    let digits = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
-    let s = format!("{v:.digits$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
+        format!("{} m", crate::fmt::figures(m, 3))
     }
 }
 

@@ -62,15 +62,40 @@ pub fn degrees(a: f64) -> String {
 
 /// Any other number, to six significant figures.
 pub fn number(v: f64) -> String {
+    figures(v, 6)
+}
+
+/// The decimals that show `v` (finite, not zero) to `digits` significant figures (1 to 17).
+fn figure_decimals(v: f64, digits: usize) -> usize {
+    (digits.clamp(1, 17) as i32 - 1 - v.abs().log10().floor() as i32).max(0) as usize
+}
+
+/// `v` to `digits` significant figures for a message, trailing zeros dropped (`12.5`,
+/// `0.0156`): [`rounded`]'s scientific notation below 1e-4 (where the figures would need
+/// more than some nine decimals) and from 1e9 up, and its words for what is not finite.
+pub fn figures(v: f64, digits: usize) -> String {
+    if v == 0.0 || !v.is_finite() || v.abs() < 1e-4 {
+        return rounded(v, 0);
+    }
+    rounded(v, figure_decimals(v, digits))
+}
+
+/// `v` to `digits` significant figures for a column, with the trailing zeros that say so
+/// (`1.50`, `0.0300`): scientific with `digits` figures below 1e-4 and from 1e9 up (as
+/// [`rounded`] switches), the words for what is not finite, never `-0`.
+pub fn significant(v: f64, digits: usize) -> String {
     if v == 0.0 || !v.is_finite() {
         return rounded(v, 0);
     }
-    if v.abs() < 1e-4 {
-        // Below this, six significant figures would need more than nine decimals.
-        return rounded(v, 0);
+    if !(1e-4..1e9).contains(&v.abs()) {
+        return format!("{:.*e}", digits.clamp(1, 17) - 1, v);
     }
-    let digits = (5 - v.abs().log10().floor() as i32).clamp(0, 9) as usize;
-    rounded(v, digits)
+    let d = figure_decimals(v, digits);
+    let s = format!("{v:.d$}");
+    match s.strip_prefix('-') {
+        Some(m) if m.bytes().all(|c| c == b'0' || c == b'.') => m.to_string(),
+        _ => s,
+    }
 }
 
 #[cfg(test)]
@@ -92,6 +117,32 @@ mod tests {
         assert_eq!(number(0.001_234_567), "0.00123457");
         assert_eq!(number(f64::NAN), "NaN");
         assert_eq!(number(f64::NEG_INFINITY), "-infinity");
+    }
+
+    #[test]
+    fn figures_drop_zeros_and_significant_keeps_them() {
+        assert_eq!(figures(0.7442093550000001, 3), "0.744");
+        assert_eq!(figures(1234.567, 3), "1235");
+        assert_eq!(figures(-3.0, 3), "-3");
+        assert_eq!(figures(12_345.0, 3), "12345");
+        assert_eq!(figures(2.5e-7, 3), "2.5e-7");
+        assert_eq!(figures(f64::INFINITY, 3), "infinity");
+        assert_eq!(significant(0.7442093550000001, 3), "0.744");
+        assert_eq!(significant(1234.567, 3), "1235");
+        assert_eq!(significant(12.3456, 3), "12.3");
+        assert_eq!(significant(-3.0, 3), "-3.00");
+        assert_eq!(significant(0.03, 3), "0.0300");
+        assert_eq!(significant(1e-7, 2), "1.0e-7");
+        assert_eq!(significant(2.5e9, 3), "2.50e9");
+        assert_eq!(significant(-0.0, 3), "0");
+        assert_eq!(significant(f64::NAN, 3), "NaN");
+        // Every value in the fixed range reads back within half its last figure.
+        for k in -40..90 {
+            let v = -1.2345678 * 10f64.powf(f64::from(k) / 10.0);
+            let back: f64 = significant(v, 4).parse().unwrap();
+            let half = 0.5 * 10f64.powi(v.abs().log10().floor() as i32 - 3);
+            assert!((back - v).abs() <= half * (1.0 + 1e-9), "{v}: {back}");
+        }
         assert_eq!(rounded(-0.0004, 3), "-4e-4");
         assert_eq!(rounded(-0.0, 3), "0");
     }

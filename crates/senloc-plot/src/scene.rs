@@ -459,6 +459,9 @@ impl Tracks {
 }
 
 /// An angle with three significant digits but no more than four decimals, never "-0".
+/// Apart from [`senloc_core::fmt::significant`] on purpose: a label on a picture stops at
+/// a ten-thousandth of a degree (nothing drawn shows finer, and the label must stay short)
+/// and says `?` where a message would spell the value out.
 fn sig(v: f64) -> String {
     if !v.is_finite() {
         return "?".into();
