@@ -137,20 +137,11 @@ fn opt(v: Option<f64>) -> String {
     v.map(|x| format!("{x}")).unwrap_or_default()
 }
 
-/// A file name for a target's track: its characters that are safe, and its index.
+/// A file name for a target's track: the target made safe by the project's one rule
+/// ([`senloc_io::filename::sanitise`]), and its index, which keeps two targets that
+/// sanitise alike apart.
 fn track_file_name(i: usize, target: &str) -> String {
-    let safe: String = target
-        .chars()
-        .map(|c| {
-            if c.is_ascii_alphanumeric() || c == '-' || c == '_' {
-                c
-            } else {
-                '_'
-            }
-        })
-        .take(64)
-        .collect();
-    format!("track-{i}-{safe}.csv")
+    format!("track-{i}-{}.csv", senloc_io::filename::sanitise(target))
 }
 
 fn write(path: &Path, bytes: &[u8]) -> Result<(), OpError> {
