@@ -265,19 +265,7 @@ fn locate_one_in(
                     if let Some(cw) = wind_cov {
                         // The wind's uncertainty moves the answer too: M Cw M^T.
                         if let Ok(share) = wind_share(&sc.kept(&data), &s.ml, &sol) {
-                            let m = share.moves;
-                            let cov = &mut sol.to_mut().cov;
-                            for a in 0..3 {
-                                for b in 0..3 {
-                                    let mut v = 0.0;
-                                    for c in 0..2 {
-                                        for d in 0..2 {
-                                            v += m[a][c] * cw[c][d] * m[b][d];
-                                        }
-                                    }
-                                    cov[a][b] += v;
-                                }
-                            }
+                            senloc_core::ml::add_spread(&mut sol.to_mut().cov, &share.moves, cw, 3);
                         }
                     }
                     let sol = &*sol;

@@ -242,22 +242,10 @@ impl Information {
     /// complement `W - C^T F^-1 C`), and how its unknowns move per m/s of wind
     /// (`-F^-1 C`, np x 2).
     pub fn wind_share(&self) -> Result<WindInformation, CoreError> {
-        let np = self.np;
-        let inv = inv_sym(&self.own, np).ok_or(CoreError::Degenerate(
-            crate::Degeneracy::SingularInformation,
-        ))?;
-        let mut moves = [[0.0; 2]; 4];
-        for a in 0..np {
-            for c in 0..2 {
-                moves[a][c] = -(0..np).map(|b| inv[a][b] * self.cross[b][c]).sum::<f64>();
-            }
-        }
-        let mut schur = self.wind;
-        for c in 0..2 {
-            for e in 0..2 {
-                schur[c][e] += (0..np).map(|b| self.cross[b][c] * moves[b][e]).sum::<f64>();
-            }
-        }
+        let (schur, moves) = crate::ml::eliminate(&self.own, &self.cross, &self.wind, self.np)
+            .ok_or(CoreError::Degenerate(
+                crate::Degeneracy::SingularInformation,
+            ))?;
         Ok(WindInformation { schur, moves })
     }
 }
@@ -313,15 +301,7 @@ pub fn field_bound(sensors: &[Information]) -> Option<FieldBound> {
         .map(|(s, share)| {
             let mv = &share.as_ref()?.moves;
             let mut cov = s.covariance().ok()?;
-            for a in 0..s.np {
-                for b in 0..s.np {
-                    for c in 0..2 {
-                        for e in 0..2 {
-                            cov[a][b] += mv[a][c] * cw[c][e] * mv[b][e];
-                        }
-                    }
-                }
-            }
+            crate::ml::add_spread(&mut cov, mv, &cw, s.np);
             Some(s.bound_of(&cov))
         })
         .collect();

@@ -68,9 +68,62 @@ pub(super) fn mul_vec(a: &Sym, v: &[f64; 4], n: usize) -> [f64; 4] {
     out
 }
 
+/// Eliminates the leading `n` unknowns from a joint information `[[F, C], [C^T, W]]`
+/// (`F` the leading `n` x `n` of `own`, `C` its `n` x 2 cross terms with two nuisance
+/// unknowns, `W` theirs): the information left on the nuisance, `W - C^T F^-1 C` (the
+/// Schur complement), and how the eliminated unknowns move per unit of it, `-F^-1 C`.
+/// The one elimination of the wind, in a field's estimate and in its bound. `None` when
+/// `F` is singular.
+pub(crate) fn eliminate(
+    own: &Sym,
+    cross: &[[f64; 2]; 4],
+    w: &[[f64; 2]; 2],
+    n: usize,
+) -> Option<([[f64; 2]; 2], [[f64; 2]; 4])> {
+    let inv = inv_sym(own, n)?;
+    let mut moves = [[0.0; 2]; 4];
+    for a in 0..n {
+        for c in 0..2 {
+            moves[a][c] = -(0..n).map(|b| inv[a][b] * cross[b][c]).sum::<f64>();
+        }
+    }
+    let mut schur = *w;
+    for c in 0..2 {
+        for e in 0..2 {
+            schur[c][e] += (0..n).map(|b| cross[b][c] * moves[b][e]).sum::<f64>();
+        }
+    }
+    Some((schur, moves))
+}
+
+/// Adds `S Sigma S^T` to the leading `n` x `n` of `cov`: the covariance that a nuisance
+/// of covariance `sigma` (a field's wind, a track's GPS offset) gives the unknowns that
+/// move with it by `S` (`n` x 2, rows of `s`). The one rule of that update, for the wind
+/// in a field's answers and bound and for a track's offset in the fit and the bound.
+pub fn add_spread<const M: usize>(
+    cov: &mut [[f64; M]; M],
+    s: &[[f64; 2]],
+    sigma: &[[f64; 2]; 2],
+    n: usize,
+) {
+    let n = n.min(M).min(s.len());
+    for a in 0..n {
+        for b in 0..n {
+            let mut v = 0.0;
+            for c in 0..2 {
+                for d in 0..2 {
+                    v += s[a][c] * sigma[c][d] * s[b][d];
+                }
+            }
+            cov[a][b] += v;
+        }
+    }
+}
+
 /// Adds to `cov` (leading `n` x `n`) the covariance a common offset of standard
 /// deviation `sd` per axis gives through the sensitivity `inv m` (`inv` symmetric, `m`
-/// n x 2): `sd^2 (inv m)(inv m)^T`. A pass's track error, in the fit and in the bound.
+/// n x 2): `sd^2 (inv m)(inv m)^T` by [`add_spread`]. A pass's track error, in the fit
+/// and in the bound.
 pub(crate) fn add_offset_share(cov: &mut Sym, inv: &Sym, m: &[[f64; 2]; 4], sd: f64, n: usize) {
     let mut sens = [[0.0; 2]; 4];
     for a in 0..n {
@@ -78,11 +131,8 @@ pub(crate) fn add_offset_share(cov: &mut Sym, inv: &Sym, m: &[[f64; 2]; 4], sd: 
             sens[a][c] = (0..n).map(|b| inv[a][b] * m[b][c]).sum();
         }
     }
-    for a in 0..n {
-        for b in 0..n {
-            cov[a][b] += sd * sd * (sens[a][0] * sens[b][0] + sens[a][1] * sens[b][1]);
-        }
-    }
+    let v = sd * sd;
+    add_spread(cov, &sens, &[[v, 0.0], [0.0, v]], n);
 }
 
 #[cfg(test)]
@@ -119,5 +169,50 @@ mod tests {
         let singular: [[f64; 3]; 3] = [[1.0, 1.0, 0.0], [1.0, 1.0, 0.0], [0.0, 0.0, 1.0]];
         assert!(inv_sym(&singular, 3).is_none());
         assert!(inv_sym(&singular, 1).is_some());
+    }
+
+    /// The elimination against the joint inverse: the nuisance's block of the inverse of
+    /// `[[F, C], [C^T, W]]` is the inverse of the Schur complement, and its cross block is
+    /// the moves times it (block inversion); the spread of that covariance through the
+    /// moves is what the joint inverse adds to `F^-1`.
+    #[test]
+    fn elimination_matches_the_joint_inverse() {
+        let joint: Sym = [
+            [4.0, 1.0, 0.5, 0.1],
+            [1.0, 3.0, -0.2, 0.3],
+            [0.5, -0.2, 2.0, -0.4],
+            [0.1, 0.3, -0.4, 1.5],
+        ];
+        let mut own: Sym = [[0.0; 4]; 4];
+        let mut cross = [[0.0; 2]; 4];
+        for a in 0..2 {
+            for b in 0..2 {
+                own[a][b] = joint[a][b];
+            }
+            cross[a] = [joint[a][2], joint[a][3]];
+        }
+        let w = [[joint[2][2], joint[2][3]], [joint[3][2], joint[3][3]]];
+        let (schur, moves) = eliminate(&own, &cross, &w, 2).unwrap();
+        let full = inv_sym(&joint, 4).unwrap();
+        let cw = inv_sym(&schur, 2).unwrap();
+        for c in 0..2 {
+            for e in 0..2 {
+                assert!((cw[c][e] - full[2 + c][2 + e]).abs() < 1e-12);
+            }
+        }
+        for a in 0..2 {
+            for c in 0..2 {
+                let want: f64 = (0..2).map(|e| moves[a][e] * cw[e][c]).sum();
+                assert!((full[a][2 + c] - want).abs() < 1e-12);
+            }
+        }
+        let mut cov = inv_sym(&own, 2).unwrap();
+        add_spread(&mut cov, &moves, &cw, 2);
+        for a in 0..2 {
+            for b in 0..2 {
+                assert!((cov[a][b] - full[a][b]).abs() < 1e-12, "{a}{b}");
+            }
+        }
+        assert!(eliminate(&[[0.0; 4]; 4], &cross, &w, 2).is_none());
     }
 }

@@ -34,7 +34,8 @@ mod start;
 mod wind;
 
 pub use crate::warning::Warning;
-pub(crate) use linalg::{add_offset_share, inv_sym};
+pub use linalg::add_spread;
+pub(crate) use linalg::{add_offset_share, eliminate, inv_sym};
 pub use loss::Loss;
 pub use model::{Medium, Prediction, predict, predict_in};
 pub use options::{

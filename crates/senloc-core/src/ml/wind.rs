@@ -63,27 +63,14 @@ pub fn wind_share(
             }
         }
     }
-    let Some(inv) = inv_sym(&jj, np) else {
+    let Some((info, a)) = super::linalg::eliminate(&jj, &jk, &kk, np) else {
         return Err(crate::error::Degeneracy::SingularInformation.into());
     };
-    // (J^T W J)^-1 J^T W K, np x 2.
-    let mut a = [[0.0; 2]; 4];
-    for r in 0..np {
-        for c in 0..2 {
-            a[r][c] = (0..np).map(|b| inv[r][b] * jk[b][c]).sum();
-        }
-    }
-    let mut info = kk;
-    for c in 0..2 {
-        for d in 0..2 {
-            info[c][d] -= (0..np).map(|b| jk[b][c] * a[b][d]).sum::<f64>();
-        }
-    }
     let mut moves = [[0.0; 2]; 3];
     let rows = [Some(0), Some(1), prob.bias_slot];
     for (out, slot) in rows.iter().enumerate() {
         if let Some(r) = slot {
-            moves[out] = [-a[*r][0], -a[*r][1]];
+            moves[out] = a[*r];
         }
     }
     Ok(WindShare { info, grad, moves })
