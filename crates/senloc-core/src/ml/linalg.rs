@@ -6,6 +6,9 @@
 /// A symmetric 4x4 matrix, stored full, row-major; the leading `n` x `n` block is used.
 pub(crate) type Sym = [[f64; 4]; 4];
 
+/// A 2x2 matrix: the information or covariance of a two-component nuisance (a wind).
+pub(crate) type Pair = [[f64; 2]; 2];
+
 /// Inverse of the leading `n` x `n` block of a symmetric positive (semi)definite matrix;
 /// `None` when it is singular to working precision (a pivot below 1e-14 of its diagonal
 /// entry, or not finite).
@@ -77,9 +80,9 @@ pub(super) fn mul_vec(a: &Sym, v: &[f64; 4], n: usize) -> [f64; 4] {
 pub(crate) fn eliminate(
     own: &Sym,
     cross: &[[f64; 2]; 4],
-    w: &[[f64; 2]; 2],
+    w: &Pair,
     n: usize,
-) -> Option<([[f64; 2]; 2], [[f64; 2]; 4])> {
+) -> Option<(Pair, [[f64; 2]; 4])> {
     let inv = inv_sym(own, n)?;
     let mut moves = [[0.0; 2]; 4];
     for a in 0..n {
