@@ -172,6 +172,15 @@ impl FixOptions {
 }
 
 /// Why the solver stopped.
+///
+/// Apart from the locator's [`crate::ml::Termination`] for now: the fixer's trust-region
+/// solver has stops that Levenberg-Marquardt on one sensor cannot have (a closed form, a
+/// peak on a station, a walk beyond the stations), and each name is part of its own
+/// output's documented format (`fix`'s "max iterations", `locate`'s `max_iterations`).
+/// Beware that a shared name is not a shared meaning: the fixer's `Converged` (a
+/// negligible step) is the locator's `StepSmall`, its `StepSmall` (no step lowered the
+/// objective, at a peak) the locator's `NoDescent { at_minimum: true }`, its `NoDescent`
+/// the locator's `NoDescent { at_minimum: false }`; only `MaxIterations` is the same.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Termination {
     /// The least-squares intersection, in closed form.
@@ -297,6 +306,13 @@ impl FixWarning {
 }
 
 /// Why a fix cannot carry a trustworthy uncertainty.
+///
+/// Apart from the locator's [`crate::reliability::Unreliable`] on purpose: a fix's
+/// reasons are about bearings at stations (a von Mises spread, stations' reach) and a
+/// sensor's about reports along a track (a bias, the track's side); each front end words
+/// and codes them for its own output. The rules they share have one home each: the 99.9%
+/// point of a given noise ([`crate::reliability::chi2_999`]) and the 95% ellipse
+/// ([`crate::dist::ellipse95_k2`]).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Unreliable {
     /// The bearings used fix the two coordinates exactly (dof 0).

@@ -34,7 +34,8 @@ pub fn noise_contradicted(chi2: f64, dof: f64) -> bool {
     dof >= 1.0 && (chi2 > chi2_999(dof) || chi2.is_nan())
 }
 
-/// Why an answer is unreliable.
+/// Why an answer is unreliable. Apart from the fixer's [`crate::fix::Unreliable`], which
+/// says why (bearings at stations have reasons of their own).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Unreliable {
     /// As many reports as unknowns, with the noise estimated: the fit is exact and no

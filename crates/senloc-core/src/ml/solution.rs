@@ -4,7 +4,8 @@
 use crate::reliability::Unreliable;
 use crate::warning::Warning;
 
-/// Why Levenberg-Marquardt stopped.
+/// Why Levenberg-Marquardt stopped. Apart from the fixer's [`crate::fix::Termination`],
+/// which says why (its trust-region solver has stops this one cannot have).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Termination {
     /// The last step was below a thousandth of the estimate's own standard deviation (or
