@@ -108,9 +108,7 @@ impl FixEstimator {
     }
 }
 
-/// The 95% quantile of the chi-square distribution with 2 degrees of freedom, `-2 ln 0.05`:
-/// the ellipse's quantile when the bearing error is given.
-pub const CHI2_2_95: f64 = 5.991_464_547_107_979;
+pub use crate::dist::CHI2_2_95;
 
 /// The fewest degrees of freedom (bearings used less the 2 coordinates) from which the
 /// bearing error is estimated; below it an estimated-sigma fix is unreliable.
@@ -174,6 +172,15 @@ impl FixOptions {
 }
 
 /// Why the solver stopped.
+///
+/// Apart from the locator's [`crate::ml::Termination`] for now: the fixer's trust-region
+/// solver has stops that Levenberg-Marquardt on one sensor cannot have (a closed form, a
+/// peak on a station, a walk beyond the stations), and each name is part of its own
+/// output's documented format (`fix`'s "max iterations", `locate`'s `max_iterations`).
+/// Beware that a shared name is not a shared meaning: the fixer's `Converged` (a
+/// negligible step) is the locator's `StepSmall`, its `StepSmall` (no step lowered the
+/// objective, at a peak) the locator's `NoDescent { at_minimum: true }`, its `NoDescent`
+/// the locator's `NoDescent { at_minimum: false }`; only `MaxIterations` is the same.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Termination {
     /// The least-squares intersection, in closed form.
@@ -299,6 +306,13 @@ impl FixWarning {
 }
 
 /// Why a fix cannot carry a trustworthy uncertainty.
+///
+/// Apart from the locator's [`crate::reliability::Unreliable`] on purpose: a fix's
+/// reasons are about bearings at stations (a von Mises spread, stations' reach) and a
+/// sensor's about reports along a track (a bias, the track's side); each front end words
+/// and codes them for its own output. The rules they share have one home each: the 99.9%
+/// point of a given noise ([`crate::reliability::chi2_999`]) and the 95% ellipse
+/// ([`crate::dist::ellipse95_k2`]).
 #[derive(Debug, Clone, PartialEq)]
 pub enum Unreliable {
     /// The bearings used fix the two coordinates exactly (dof 0).
@@ -371,9 +385,9 @@ impl fmt::Display for Unreliable {
                  (chi-square {} on {} degrees of freedom, beyond its 99.9% point): the \
                  ellipse from the given error is too small; a wild bearing (a robust \
                  estimator, Andrews, rejects it) or a larger error than given",
-                sig3(*rms_deg),
-                sig3(*sigma_deg),
-                sig3(*chi2),
+                crate::fmt::figures(*rms_deg, 3),
+                crate::fmt::figures(*sigma_deg, 3),
+                crate::fmt::figures(*chi2, 3),
                 fmt_dof(*dof)
             ),
             Unreliable::EllipseTooLarge {
@@ -407,22 +421,9 @@ pub fn fmt_length(m: f64) -> String {
         return format!("{m} m");
     }
     if m.abs() >= 1e4 {
-        format!("{} km", sig3(m / 1000.0))
+        format!("{} km", crate::fmt::figures(m / 1000.0, 3))
     } else {
-        format!("{} m", sig3(m))
-    }
-}
-
-fn sig3(v: f64) -> String {
-    if v == 0.0 {
-        return "0".into();
-    }
-    let digits = (2 - v.abs().log10().floor() as i32).clamp(0, 6) as usize;
-    let s = format!("{v:.digits$}");
-    if s.contains('.') {
-        s.trim_end_matches('0').trim_end_matches('.').to_string()
-    } else {
-        s
+        format!("{} m", crate::fmt::figures(m, 3))
     }
 }
 
@@ -502,11 +503,7 @@ impl Fix {
     /// The ellipse's quantile: [`CHI2_2_95`] with the bearing error given, `2 F(2, dof)`
     /// at 95% with it estimated; `None` without the degrees of freedom.
     pub fn quantile95(&self) -> Option<f64> {
-        if !self.sigma_estimated {
-            return Some(CHI2_2_95);
-        }
-        let m = self.dof;
-        (m > 0.0).then(|| m * (0.05f64.powf(-2.0 / m) - 1.0))
+        crate::dist::ellipse95_k2(self.sigma_estimated.then_some(self.dof))
     }
 
     /// The 95% ellipse.
@@ -1497,10 +1494,11 @@ mod tests {
 
     #[test]
     fn chi_square_quantiles() {
-        // -2 ln 0.001 for 2 degrees of freedom; tables for 10 and 30: 29.588, 59.703.
-        assert_abs_diff_eq!(chi2_999(2.0), -2.0 * 0.001f64.ln(), epsilon = 1e-3);
-        assert!((chi2_999(10.0) / 29.588 - 1.0).abs() < 0.01);
-        assert!((chi2_999(30.0) / 59.703 - 1.0).abs() < 0.01);
+        // -2 ln 0.001 for 2 degrees of freedom; NIST's table (1.3.6.7.4) for 10 and 30:
+        // 29.588, 59.703, to its 3 decimals (Wilson-Hilferty's form used before was 1% off).
+        assert_abs_diff_eq!(chi2_999(2.0), -2.0 * 0.001f64.ln(), epsilon = 1e-12);
+        assert_abs_diff_eq!(chi2_999(10.0), 29.588, epsilon = 5e-4);
+        assert_abs_diff_eq!(chi2_999(30.0), 59.703, epsilon = 5e-4);
     }
 
     #[test]
