@@ -7,7 +7,7 @@ use crate::util::{examples, s, senloc, stderr};
 use std::io::Read;
 use std::os::unix::fs::FileTypeExt;
 use std::path::Path;
-use std::process::{Command, Stdio};
+use std::process::Command;
 
 /// Simulates the appendix A field into a fresh folder.
 fn field() -> tempfile::TempDir {
@@ -283,4 +283,39 @@ fn outputs_that_cannot_be_written_exit_2_before_anything_is_written() {
     let o = locate_to(d.path(), &ok, &["--plot", s(&afile.join("sub"))]);
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(!ok.exists());
+}
+
+#[test]
+fn a_closed_standard_error_changes_no_exit_code() {
+    // A reader of standard error gone before senloc says anything: the run still ends
+    // with its own code (3 here: one sensor is left with too few reports), not a panic.
+    let d = field();
+    let reports = d.path().join("reports.csv");
+    let text = std::fs::read_to_string(&reports).unwrap();
+    let mut lines: Vec<&str> = text.lines().collect();
+    let keep = lines.len() - 1;
+    lines.retain(|l| !l.starts_with("DR1000") || l.contains("sensor"));
+    lines.truncate(keep);
+    let cut = format!("{}\nDR1000,T1,60,10,1\n", lines.join("\n"));
+    std::fs::write(&reports, cut).unwrap();
+    let (r, w) = std::io::pipe().unwrap();
+    drop(r);
+    let out = d.path().join("out.json");
+    let status = Command::new(env!("CARGO_BIN_EXE_senloc"))
+        .args([
+            "locate",
+            "--reports",
+            s(&reports),
+            "--track",
+            s(&d.path().join("track.csv")),
+            "--format",
+            "json",
+            "--output",
+            s(&out),
+        ])
+        .stderr(w)
+        .status()
+        .unwrap();
+    assert_eq!(status.code(), Some(3));
+    assert!(is_results(&std::fs::read_to_string(&out).unwrap()));
 }
