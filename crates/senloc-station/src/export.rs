@@ -537,6 +537,25 @@ pub fn import(
     reports: Option<&Path>,
     tracks: &[PathBuf],
 ) -> Result<Imported, OpError> {
+    // A refused import stores nothing; nor does it leave a new, empty database behind.
+    let existed = db_path.exists();
+    let done = import_into(db_path, reports, tracks);
+    if done.is_err() && !existed {
+        for suffix in ["", "-wal", "-shm", "-journal"] {
+            let mut name = db_path.as_os_str().to_owned();
+            name.push(suffix);
+            let _ = std::fs::remove_file(std::path::PathBuf::from(name));
+        }
+    }
+    done
+}
+
+/// [`import`] into a database that is opened (made, if new) first.
+fn import_into(
+    db_path: &Path,
+    reports: Option<&Path>,
+    tracks: &[PathBuf],
+) -> Result<Imported, OpError> {
     if tracks.len() > MAX_IMPORT_TRACK_FILES {
         return Err(OpError::Input(format!(
             "{} track files: one import reads at most {MAX_IMPORT_TRACK_FILES}; import them \
