@@ -338,6 +338,19 @@ fn inside(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
     odd
 }
 
+/// Whether `p` lies on an edge of `ring` (within a part in 10^9 of the edge's length): a
+/// hole may touch its outer ring.
+fn on_ring(ring: &[[f64; 2]], p: [f64; 2]) -> bool {
+    ring.windows(2).any(|w| {
+        let (a, c) = (w[0], w[1]);
+        let (dx, dy) = (c[0] - a[0], c[1] - a[1]);
+        let len2 = dx * dx + dy * dy;
+        let t = ((p[0] - a[0]) * dx + (p[1] - a[1]) * dy) / len2;
+        let (ex, ey) = (a[0] + t * dx - p[0], a[1] + t * dy - p[1]);
+        len2 > 0.0 && (0.0..=1.0).contains(&t) && (ex * ex + ey * ey) <= 1e-18 * len2
+    })
+}
+
 fn polygon(
     v: &Value,
     frame: Option<&LocalFrame>,
@@ -388,21 +401,33 @@ fn polygon(
     let Some(shell) = out.first() else {
         return Err(format!("{p}a Polygon has no ring"));
     };
-    // Each hole's first vertex inside the outer ring, a pass over it a hole: bounded like
-    // the scan (holes times outer vertices).
-    let holes = out.len() - 1;
-    if (holes as u64).saturating_mul(shell.len() as u64) > MAX_SCAN_CROSSINGS {
+    // Every vertex of every hole inside the outer ring (or on it: a hole may touch it), a
+    // pass over the outer ring a vertex: bounded like the scan (hole vertices times outer
+    // vertices). A hole that crosses its outer ring has a vertex outside it.
+    let hole_vertices: usize = out.iter().skip(1).map(Vec::len).sum();
+    if (hole_vertices as u64).saturating_mul(shell.len() as u64) > MAX_SCAN_CROSSINGS {
         return Err(format!(
-            "{p}{holes} holes in an outer ring of {} vertices are more than senloc checks \
-             ({MAX_SCAN_CROSSINGS} vertex tests); split the polygon",
+            "{p}holes of {hole_vertices} vertices in all in an outer ring of {} vertices are \
+             more than senloc checks ({MAX_SCAN_CROSSINGS} vertex tests); split the polygon",
             shell.len()
         ));
     }
     for (ri, hole) in out.iter().enumerate().skip(1) {
-        if !inside(shell, hole[0]) {
+        let outside = hole
+            .iter()
+            .filter(|&&v| !inside(shell, v) && !on_ring(shell, v))
+            .count();
+        if outside == hole.len() {
             return Err(format!(
                 "{p}ring {ri} (a hole) lies outside ring 0, its polygon's outer ring: a hole \
                  must be inside it (give the outside area as a polygon of its own)"
+            ));
+        }
+        if outside > 0 {
+            return Err(format!(
+                "{p}ring {ri} (a hole) crosses ring 0, its polygon's outer ring ({outside} of \
+                 its {} vertices lie outside it): a hole must be inside it",
+                hole.len()
             ));
         }
     }
@@ -1323,6 +1348,25 @@ mod tests {
         );
         let e = area_err(&text, None);
         assert!(e.contains("ring 1 (a hole) lies outside ring 0"), "{e}");
+        // A hole that crosses its outer ring (the reviewer's case: x 500..1500).
+        let crossing = r#"[[500,500],[1500,500],[1500,600],[500,600],[500,500]]"#;
+        let text = format!(
+            r#"{{"type":"Polygon","coordinates":[{},{crossing}]}}"#,
+            square(0.0, 0.0, 1000.0)
+        );
+        let e = area_err(&text, None);
+        assert!(e.contains("ring 1 (a hole) crosses ring 0"), "{e}");
+        assert!(e.contains("2 of its 5 vertices lie outside"), "{e}");
+        // A hole that touches its outer ring along an edge is a hole.
+        let touching = r#"[[0,400],[200,400],[200,600],[0,600],[0,400]]"#;
+        let text = format!(
+            r#"{{"type":"Polygon","coordinates":[{},{touching}]}}"#,
+            square(0.0, 0.0, 1000.0)
+        );
+        assert!(
+            parse_area(&text, Path::new("a.geojson"), None).is_ok(),
+            "{text}"
+        );
         // The same hole inside: 100 cells less 1.
         let text = format!(
             r#"{{"type":"Polygon","coordinates":[{},{}]}}"#,

@@ -175,11 +175,18 @@ fn every_bad_row_of_every_file_is_named_and_nothing_stored() {
     );
     // Nothing stored, and no new database left behind; one that was there stays.
     for suffix in ["", "-wal", "-shm"] {
-        assert!(!d.path().join(format!("s.sqlite{suffix}")).exists(), "{suffix}");
+        assert!(
+            !d.path().join(format!("s.sqlite{suffix}")).exists(),
+            "{suffix}"
+        );
     }
-    let good = write(d.path(), "good.csv", "sensor,time,bearing
+    let good = write(
+        d.path(),
+        "good.csv",
+        "sensor,time,bearing
 A,0,10
-");
+",
+    );
     export::import(&db, Some(&good), &[]).unwrap();
     assert!(export::import(&db, Some(&r), &[]).is_err());
     assert_eq!(stored(&db).len(), 1, "the earlier import stays");
