@@ -1,7 +1,8 @@
 //! The central station: takes bearing reports and target tracks as they arrive over HTTP,
 //! keeps every one in an embedded SQLite database, keeps every sensor's estimate current
-//! with the same library pipeline as `senloc locate` (`senloc_io::load_parts`, then
-//! `senloc_app::locate`), and shows the field on a live map.
+//! with the same library pipeline as `senloc locate` (`senloc_io::load_parts` into a
+//! `senloc_io::LiveData` that new reports grow in place, then `senloc_app::locate_sensors`
+//! for the sensors they touched), and shows the field on a live map.
 //!
 //! The invariant: a write is acknowledged only after its transaction committed (WAL,
 //! `synchronous=FULL`), so an acknowledged report survives any crash; and an estimate is
