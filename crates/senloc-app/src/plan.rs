@@ -1590,7 +1590,7 @@ mod tests {
     fn an_untimed_gpx_is_read_in_linear_time() {
         let f = frame();
         for (small, large) in [
-            (untimed(1000, 0), untimed(10_000, 0)),
+            (untimed(20_000, 0), untimed(200_000, 0)),
             (untimed(3, 80_000), untimed(3, 800_000)),
         ] {
             let read = |text: &str| {
