@@ -296,11 +296,9 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
         None if noise.k > 0.0 => None,
         None => Some(1f64.to_radians()),
     };
-    if !(a.sensor_height.is_finite() && a.sensor_height.abs() <= 1e4) {
-        return Err(Failure::Data(anyhow!(
-            "--sensor-height {}: expected metres within 10 km",
-            a.sensor_height
-        )));
+    // locate's limit and words (one rule in the core).
+    if let Some(why) = senloc_core::ml::sensor_height_problem(a.sensor_height) {
+        return Err(Failure::Data(anyhow!("--sensor-height: {why}")));
     }
     let sigma = if a.elevation_noise {
         Some(sigma.unwrap_or_else(|| a.sigma.unwrap_or(1.0).to_radians()))
@@ -319,20 +317,8 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
     }
     let grid = app::grid(&area, a.grid).map_err(|m| Failure::Data(anyhow!("--area: {m}")))?;
 
-    let outcome = app::plan(&route, &rules, grid.clone(), a.target_error).map_err(|m| {
-        if m.starts_with("the plan") {
-            // The work bound: the grid, the area and the rules are as much to change.
-            Failure::Data(anyhow!("{m} (--grid, --area, --scenario)"))
-        } else {
-            Failure::Data(anyhow!("--route {}: {m}", a.route.display()))
-        }
-    })?;
-    let suggested = if a.suggest {
-        Some(run_suggest(&route, &rules, &grid, bounds, a)?)
-    } else {
-        None
-    };
-
+    // The simulation first: its limits (reports, looks) refuse a run in a moment, where the
+    // plan may take long before.
     let simulated = match &a.simulate {
         None => None,
         Some(_) => {
@@ -369,6 +355,20 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
                 .map_err(|e| simulate_error(e, a))?,
             )
         }
+    };
+
+    let outcome = app::plan(&route, &rules, grid.clone(), a.target_error).map_err(|m| {
+        if m.starts_with("the plan") {
+            // The work bound: the grid, the area and the rules are as much to change.
+            Failure::Data(anyhow!("{m} (--grid, --area, --scenario)"))
+        } else {
+            Failure::Data(anyhow!("--route {}: {m}", a.route.display()))
+        }
+    })?;
+    let suggested = if a.suggest {
+        Some(run_suggest(&route, &rules, &grid, bounds, a)?)
+    } else {
+        None
     };
 
     // Everything is known and every output was checked: now write, each file by the one
