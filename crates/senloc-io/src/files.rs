@@ -209,21 +209,22 @@ where
                 .write(true)
                 .append(append)
                 .open(&path)?;
-            let mut w = BufWriter::with_capacity(1 << 16, file);
-            fill(&mut w)?;
-            w.flush()
+            stream(file, fill)
         }
-        Destination::Inherited(Stream::Stdout) => {
-            let mut w = BufWriter::with_capacity(1 << 16, std::io::stdout().lock());
-            fill(&mut w)?;
-            w.flush()
-        }
-        Destination::Inherited(Stream::Stderr) => {
-            let mut w = BufWriter::with_capacity(1 << 16, std::io::stderr().lock());
-            fill(&mut w)?;
-            w.flush()
-        }
+        Destination::Inherited(Stream::Stdout) => stream(std::io::stdout().lock(), fill),
+        Destination::Inherited(Stream::Stderr) => stream(std::io::stderr().lock(), fill),
     }
+}
+
+/// `fill` run on `sink` through one buffer, flushed.
+fn stream<W, F>(sink: W, fill: F) -> std::io::Result<()>
+where
+    W: Write,
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+{
+    let mut w = BufWriter::with_capacity(1 << 16, sink);
+    fill(&mut w)?;
+    w.flush()
 }
 
 /// The atomic replacement of a regular file at `path` (no link in its last component).
@@ -231,10 +232,7 @@ fn replace_with<F>(path: &Path, fill: F) -> std::io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
 {
-    let dir = match path.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
+    let dir = folder_of(path);
     let mut builder = tempfile::Builder::new();
     builder.prefix(".senloc-").suffix(".tmp");
     // A temporary file is private (0600); the output is not: it keeps the mode of the file
@@ -249,11 +247,7 @@ where
         // The temporary file's name means nothing to the user: the folder does.
         std::io::Error::new(e.kind(), format!("{} in {}", e.kind(), dir.display()))
     })?;
-    {
-        let mut w = BufWriter::with_capacity(1 << 16, tmp.as_file_mut());
-        fill(&mut w)?;
-        w.flush()?;
-    }
+    stream(tmp.as_file_mut(), fill)?;
     tmp.as_file().sync_all()?;
     tmp.persist(path).map_err(|e| e.error)?;
     Ok(())
@@ -289,31 +283,45 @@ fn identity(p: &Path) -> PathBuf {
         return c;
     }
     let name = p.file_name().map(PathBuf::from).unwrap_or_default();
-    let dir = match p.parent() {
-        Some(d) if !d.as_os_str().is_empty() => d,
-        _ => Path::new("."),
-    };
-    std::fs::canonicalize(dir).map_or_else(|_| p.to_path_buf(), |d| d.join(name))
+    std::fs::canonicalize(folder_of(p)).map_or_else(|_| p.to_path_buf(), |d| d.join(name))
+}
+
+/// What makes two paths the same file: the device and inode of a file that exists (a hard
+/// link too, on Unix), else the [`identity`] of its path.
+#[derive(Debug, Clone, PartialEq, Eq, Hash)]
+enum FileKey {
+    Inode(u64, u64),
+    Path(PathBuf),
+}
+
+fn file_key(p: &Path) -> FileKey {
+    #[cfg(unix)]
+    {
+        use std::os::unix::fs::MetadataExt;
+        if let Ok(m) = std::fs::metadata(p) {
+            return FileKey::Inode(m.dev(), m.ino());
+        }
+    }
+    FileKey::Path(identity(p))
 }
 
 /// Whether two paths name the same file (a hard link too, on Unix).
 pub fn same_file(a: &Path, b: &Path) -> bool {
-    #[cfg(unix)]
-    {
-        use std::os::unix::fs::MetadataExt;
-        if let (Ok(x), Ok(y)) = (std::fs::metadata(a), std::fs::metadata(b)) {
-            return x.dev() == y.dev() && x.ino() == y.ino();
-        }
-    }
-    identity(a) == identity(b)
+    file_key(a) == file_key(b)
 }
 
 /// Refuses outputs that would overwrite an input, or each other, or that cannot be written
 /// at all ([`unwritable`]): `inputs` and `outputs` are (what it is, path) pairs, e.g.
 /// ("--reports", "r.csv"). The error says which two. Every command calls it before it
-/// writes anything, so that such a run writes nothing and exits 2.
+/// writes anything, so that such a run writes nothing and exits 2. Each path is looked at
+/// once (an export of thousands of track files is no quadratic check).
 pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Result<(), String> {
-    for (i, (what, out)) in outputs.iter().enumerate() {
+    use std::collections::HashMap;
+    let mut taken: HashMap<FileKey, (bool, &str, &Path)> = HashMap::new();
+    for &(what, inp) in inputs {
+        taken.entry(file_key(inp)).or_insert((true, what, inp));
+    }
+    for &(what, out) in outputs {
         // A folder among the outputs is a command's output folder (`--plot DIR`); whether a
         // file output may be a folder is the command's check ([`folder_missing`]).
         if !out.is_dir() {
@@ -321,22 +329,26 @@ pub fn check_outputs(inputs: &[(&str, &Path)], outputs: &[(&str, &Path)]) -> Res
                 return Err(format!("{what} {why}"));
             }
         }
-        for (iw, inp) in inputs {
-            if same_file(out, inp) {
+        let key = file_key(out);
+        match taken.get(&key) {
+            Some(&(true, iw, inp)) => {
                 return Err(format!(
                     "{what} {} is the same file as {iw} {}: senloc never writes over an input",
                     out.display(),
                     inp.display()
                 ));
             }
-        }
-        for (ow, other) in &outputs[..i] {
-            if same_file(out, other) && !is_char_device(out) {
+            // Several outputs of one run may share a character device (`/dev/null`).
+            Some(&(false, ow, other)) if !is_char_device(out) => {
                 return Err(format!(
                     "{what} {} is the same file as {ow} {}: each output needs its own file",
                     out.display(),
                     other.display()
                 ));
+            }
+            Some(_) => {}
+            None => {
+                taken.insert(key, (false, what, out));
             }
         }
     }
