@@ -37,19 +37,7 @@ pub(crate) fn run(cli: Cli) -> Result<(), Failure> {
 /// to standard output when none is given; a reader that stops early (`| head`) is no
 /// failure.
 pub(crate) fn emit(bytes: &[u8], output: Option<&std::path::Path>) -> Result<(), Failure> {
-    use crate::exit::OtherContext;
-    use std::io::Write as _;
-    if let Some(p) = output {
-        return senloc_io::files::write_atomic(p, bytes)
-            .other_ctx(format!("writing {}", p.display()));
-    }
-    let mut out = std::io::stdout().lock();
-    match out.write_all(bytes).and_then(|()| out.flush()) {
-        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => {
-            Err(e).other_ctx("writing to standard output")
-        }
-        _ => Ok(()),
-    }
+    emit_with(output, |w| w.write_all(bytes))
 }
 
 /// [`emit`] for an output made piece by piece: streamed through
