@@ -204,9 +204,11 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
             )));
         }
     }
-    if !(a.ground_alt.is_finite() && a.ground_alt.abs() <= 1e5) {
+    // locate's rule for the ground altitude (one in senloc-app's settings).
+    if senloc_app::settings::ground_alt_problem(a.ground_alt).is_some() {
+        let max = senloc_app::settings::MAX_GROUND_ALT_M;
         return Err(Failure::Data(anyhow!(
-            "--ground-alt {}: expected metres, a finite number within 100 km",
+            "--ground-alt {}: expected metres, -{max} to {max}",
             a.ground_alt
         )));
     }
