@@ -16,7 +16,7 @@
 use rayon::prelude::*;
 use senloc_core::fix::{self as core_fix, Fix, FixError, FixOptions, fmt_length};
 use senloc_io::geo::{self, GeoError, LocalFrame};
-use senloc_io::gis::{GisLayers, GisLine, GisPoint, Properties};
+use senloc_io::gis::{GisFormat, GisLine, GisPoint, GisWriter, Properties};
 use senloc_io::write::cell;
 use senloc_io::{Ellipse95, ObservationGroup, Observations};
 use serde::Serialize;
@@ -879,169 +879,24 @@ fn fix_point(r: &FixRecord) -> GisPoint {
     }
 }
 
-fn find(hay: &[u8], needle: &[u8]) -> Option<usize> {
-    hay.windows(needle.len()).position(|w| w == needle)
-}
-
-fn rfind(hay: &[u8], needle: &[u8]) -> Option<usize> {
-    hay.windows(needle.len()).rposition(|w| w == needle)
-}
-
-fn layout_error(what: &str) -> std::io::Error {
-    std::io::Error::other(format!(
-        "the {what} writer's document has an unexpected layout"
-    ))
-}
-
-/// A GIS document written a few groups at a time: each piece is made by senloc-io's own
-/// writer (the one home of the format) as a document of its own, and its features (GeoJSON)
-/// or placemarks (KML) are joined into one document.
-struct GisPieces<'w> {
-    format: FixFormat,
-    frame: LocalFrame,
-    w: &'w mut dyn Write,
-    /// Whether the document's opening is written (and, for GeoJSON, a feature).
-    started: bool,
-    any_feature: bool,
-    /// The KML document's closing, after its last placemark.
-    footer: Option<Vec<u8>>,
-    buf: Vec<u8>,
-}
-
-impl GisPieces<'_> {
-    fn layers<'a>(
-        &'a self,
-        points: &'a [GisPoint],
-        lines: &'a [GisLine],
-        foreign: &'a Properties,
-        unplaced: &'a [(String, String)],
-    ) -> GisLayers<'a> {
-        GisLayers {
-            frame: &self.frame,
-            points,
-            lines,
-            foreign,
-            unplaced,
-            description: Some(GIS_DESCRIPTION),
-        }
+/// The members beside the features (GeoJSON) and the placemarks without a place (KML) of
+/// the failed groups, the summary and the origin.
+fn gis_tail(
+    failed: &[FixFailure],
+    summary: &FixSummary,
+    origin: Option<&FixOrigin>,
+) -> (Properties, Vec<(String, String)>) {
+    let mut foreign = Properties::new();
+    foreign.insert("failed".into(), serde_json::json!(failed));
+    foreign.insert("summary".into(), serde_json::json!(summary));
+    if let Some(o) = origin {
+        foreign.insert("origin".into(), serde_json::json!(o));
     }
-
-    /// The features of one piece.
-    fn piece(&mut self, points: &[GisPoint], lines: &[GisLine]) -> std::io::Result<()> {
-        if points.is_empty() && lines.is_empty() {
-            return Ok(());
-        }
-        let none = Properties::new();
-        let mut buf = std::mem::take(&mut self.buf);
-        buf.clear();
-        let layers = self.layers(points, lines, &none, &[]);
-        match self.format {
-            FixFormat::Kml => {
-                senloc_io::gis::write_layers_kml(&mut buf, &layers)?;
-                let (Some(i), Some(j)) = (find(&buf, b"<Placemark"), rfind(&buf, b"</Placemark>"))
-                else {
-                    return Err(layout_error("KML"));
-                };
-                let j = j + b"</Placemark>".len();
-                if !self.started {
-                    self.w.write_all(&buf[..i])?;
-                    self.started = true;
-                    self.footer = Some(buf[j..].to_vec());
-                }
-                self.w.write_all(&buf[i..j])?;
-            }
-            _ => {
-                senloc_io::gis::write_layers_geojson(&mut buf, &layers)?;
-                // With no foreign members, the features array runs from the first '['
-                // after its key to the document's last ']'.
-                let (Some(key), Some(end)) = (find(&buf, b"\"features\""), rfind(&buf, b"]"))
-                else {
-                    return Err(layout_error("GeoJSON"));
-                };
-                let Some(open) = buf[key..end].iter().position(|&c| c == b'[') else {
-                    return Err(layout_error("GeoJSON"));
-                };
-                let open = key + open;
-                if !self.started {
-                    self.w.write_all(&buf[..=open])?;
-                    self.started = true;
-                }
-                let inner = &buf[open + 1..end];
-                let trimmed = inner.len()
-                    - inner
-                        .iter()
-                        .rev()
-                        .take_while(|c| c.is_ascii_whitespace())
-                        .count();
-                if trimmed > 0 && inner[..trimmed].iter().any(|c| !c.is_ascii_whitespace()) {
-                    if self.any_feature {
-                        self.w.write_all(b",")?;
-                    }
-                    self.w.write_all(&inner[..trimmed])?;
-                    self.any_feature = true;
-                }
-            }
-        }
-        self.buf = buf;
-        Ok(())
-    }
-
-    /// The failed groups (GeoJSON foreign members, KML placemarks without a place), the
-    /// summary and the origin, and the document's end.
-    fn finish(
-        mut self,
-        failed: &[FixFailure],
-        summary: &FixSummary,
-        origin: Option<&FixOrigin>,
-    ) -> std::io::Result<()> {
-        let mut foreign = Properties::new();
-        foreign.insert("failed".into(), serde_json::json!(failed));
-        foreign.insert("summary".into(), serde_json::json!(summary));
-        if let Some(o) = origin {
-            foreign.insert("origin".into(), serde_json::json!(o));
-        }
-        let unplaced: Vec<(String, String)> = failed
-            .iter()
-            .map(|f| (f.group.clone(), format!("failed: {}", f.error)))
-            .collect();
-        let mut buf = std::mem::take(&mut self.buf);
-        buf.clear();
-        match self.format {
-            FixFormat::Kml => {
-                let layers = self.layers(&[], &[], &foreign, &unplaced);
-                senloc_io::gis::write_layers_kml(&mut buf, &layers)?;
-                let Some(footer) = self.footer.take() else {
-                    // No placed feature: the document of the failed groups is the whole.
-                    return self.w.write_all(&buf);
-                };
-                if let (Some(i), Some(j)) =
-                    (find(&buf, b"<Placemark"), rfind(&buf, b"</Placemark>"))
-                {
-                    self.w.write_all(&buf[i..j + b"</Placemark>".len()])?;
-                }
-                self.w.write_all(&footer)
-            }
-            _ => {
-                let layers = self.layers(&[], &[], &foreign, &[]);
-                senloc_io::gis::write_layers_geojson(&mut buf, &layers)?;
-                if !self.started {
-                    return self.w.write_all(&buf);
-                }
-                // The document of no feature, with the foreign members: its text after the
-                // empty features array closes this one.
-                let (Some(key), Some(close)) = (find(&buf, b"\"features\""), find(&buf, b"]"))
-                else {
-                    return Err(layout_error("GeoJSON"));
-                };
-                if close < key {
-                    return Err(layout_error("GeoJSON"));
-                }
-                self.w
-                    .write_all(if self.any_feature { b"\n  " } else { b"" })?;
-                self.w.write_all(&buf[close..])
-            }
-        }
-    }
+    let unplaced = failed
+        .iter()
+        .map(|f| (f.group.clone(), format!("failed: {}", f.error)))
+        .collect();
+    (foreign, unplaced)
 }
 
 /// The GIS document of the fixes, a [`GIS_CHUNK`] of groups at a time.
@@ -1053,15 +908,11 @@ fn stream_gis(
     outcomes: impl FnOnce(EachGroup<'_>) -> std::io::Result<()>,
     w: &mut dyn Write,
 ) -> std::io::Result<FixSummary> {
-    let mut out = GisPieces {
-        format,
-        frame,
-        w,
-        started: false,
-        any_feature: false,
-        footer: None,
-        buf: Vec::new(),
+    let gis_format = match format {
+        FixFormat::Kml => GisFormat::Kml,
+        _ => GisFormat::GeoJson,
     };
+    let mut out = GisWriter::begin(w, gis_format, &frame, Some(GIS_DESCRIPTION))?;
     let mut summary = FixSummary::default();
     let mut failed: Vec<FixFailure> = Vec::new();
     let (mut points, mut lines, mut groups) = (Vec::new(), Vec::new(), 0usize);
@@ -1079,15 +930,16 @@ fn stream_gis(
         groups += 1;
         if groups == GIS_CHUNK {
             // A piece holds its points, then its rays, as one document would.
-            out.piece(&points, &lines)?;
+            out.write(&points, &lines)?;
             points.clear();
             lines.clear();
             groups = 0;
         }
         Ok(())
     })?;
-    out.piece(&points, &lines)?;
-    out.finish(&failed, &summary, origin)?;
+    out.write(&points, &lines)?;
+    let (foreign, unplaced) = gis_tail(&failed, &summary, origin);
+    out.finish(&foreign, &unplaced)?;
     Ok(summary)
 }
 

@@ -16,7 +16,7 @@
 use std::collections::HashMap;
 use std::io::{self, Write};
 
-use geojson::{Feature, FeatureCollection, Geometry, JsonObject, JsonValue};
+use geojson::{Feature, Geometry, JsonObject, JsonValue};
 
 use crate::geo::LocalFrame;
 use crate::write::{Ellipse95, ResultsMeta, SensorFailure, SensorResult};
@@ -290,10 +290,10 @@ struct Named {
 }
 
 /// The features, in order: per point its point then its ellipse; then the lines.
-fn layer_features(g: &GisLayers<'_>) -> Vec<Named> {
+fn layer_features(frame: &LocalFrame, points: &[GisPoint], lines: &[GisLine]) -> Vec<Named> {
     let mut out = Vec::new();
-    for pt in g.points {
-        let [lon, lat] = lon_lat(g.frame, pt.x, pt.y);
+    for pt in points {
+        let [lon, lat] = lon_lat(frame, pt.x, pt.y);
         let mut p = pt.properties.clone();
         p.insert("kind".into(), pt.kind.into());
         out.push(Named {
@@ -304,7 +304,7 @@ fn layer_features(g: &GisLayers<'_>) -> Vec<Named> {
         if let Some(e) = &pt.ellipse95 {
             out.push(Named {
                 feature: feature(
-                    ring_geometry(&ellipse_ring(g.frame, pt.x, pt.y, e)),
+                    ring_geometry(&ellipse_ring(frame, pt.x, pt.y, e)),
                     props([
                         ("kind", "ellipse95".into()),
                         ("id", pt.id.clone().into()),
@@ -318,13 +318,13 @@ fn layer_features(g: &GisLayers<'_>) -> Vec<Named> {
             });
         }
     }
-    for l in g.lines {
+    for l in lines {
         let mut p = l.properties.clone();
         p.insert("kind".into(), l.kind.into());
         let pts: Vec<[f64; 2]> = l
             .points
             .iter()
-            .map(|q| lon_lat(g.frame, q[0], q[1]))
+            .map(|q| lon_lat(frame, q[0], q[1]))
             .collect();
         out.push(Named {
             feature: feature(line_geometry(&pts), p),
@@ -335,17 +335,159 @@ fn layer_features(g: &GisLayers<'_>) -> Vec<Named> {
     out
 }
 
+/// The GeoJSON features of `points` (each point, then its 95% ellipse) and `lines`, in the
+/// order the writers put them.
+pub fn geojson_features(
+    frame: &LocalFrame,
+    points: &[GisPoint],
+    lines: &[GisLine],
+) -> Vec<Feature> {
+    layer_features(frame, points, lines)
+        .into_iter()
+        .map(|n| n.feature)
+        .collect()
+}
+
+/// The two GIS formats.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum GisFormat {
+    /// A GeoJSON FeatureCollection (RFC 7946), pretty-printed.
+    GeoJson,
+    /// A KML 2.2 document.
+    Kml,
+}
+
+/// The KML namespace of the document element.
+const KML_NS: &str = "http://www.opengis.net/kml/2.2";
+
+/// A GIS document written a few layers at a time, so that a run of any size holds one
+/// chunk of its features, not the whole collection: [`GisWriter::begin`], any number of
+/// [`GisWriter::write`], then [`GisWriter::finish`] with what has no place (GeoJSON's
+/// foreign members, KML's unplaced placemarks). The bytes are those of the whole document
+/// made at once (`serde_json`'s pretty printing of the `geojson` crate's FeatureCollection,
+/// the `kml` crate's writer of a KmlDocument), which the tests check; [`write_layers_geojson`]
+/// and [`write_layers_kml`] are this writer with one chunk.
+pub struct GisWriter<'a, W: Write> {
+    w: W,
+    format: GisFormat,
+    frame: &'a LocalFrame,
+    any_feature: bool,
+}
+
+/// `value` pretty-printed, its lines after the first indented by `indent`, as it would be
+/// nested in a pretty-printed document: a JSON text breaks lines only between tokens.
+fn nested_json<T: serde::Serialize>(value: &T, indent: &[u8]) -> io::Result<Vec<u8>> {
+    let text = serde_json::to_vec_pretty(value)?;
+    let mut out = Vec::with_capacity(text.len() + text.len() / 8);
+    for &b in &text {
+        out.push(b);
+        if b == b'\n' {
+            out.extend_from_slice(indent);
+        }
+    }
+    Ok(out)
+}
+
+impl<'a, W: Write> GisWriter<'a, W> {
+    /// Writes the document's opening; `description` is the KML document's.
+    pub fn begin(
+        mut w: W,
+        format: GisFormat,
+        frame: &'a LocalFrame,
+        description: Option<&str>,
+    ) -> io::Result<Self> {
+        match format {
+            GisFormat::GeoJson => {
+                w.write_all(b"{\n  \"type\": \"FeatureCollection\",\n  \"features\": [")?
+            }
+            GisFormat::Kml => {
+                writeln!(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>")?;
+                write!(w, "<kml xmlns=\"{KML_NS}\"><Document>")?;
+                let mut kw = kml::KmlWriter::<_, f64>::from_writer(&mut w);
+                kw.write(&kml::Kml::Element(text_element("name", "senloc".into())))
+                    .map_err(io::Error::other)?;
+                if let Some(d) = description {
+                    kw.write(&kml::Kml::Element(text_element("description", d.into())))
+                        .map_err(io::Error::other)?;
+                }
+            }
+        }
+        Ok(GisWriter {
+            w,
+            format,
+            frame,
+            any_feature: false,
+        })
+    }
+
+    /// Writes the features of `points` (each point, then its ellipse) and then `lines`.
+    pub fn write(&mut self, points: &[GisPoint], lines: &[GisLine]) -> io::Result<()> {
+        for n in layer_features(self.frame, points, lines) {
+            match self.format {
+                GisFormat::GeoJson => {
+                    self.w.write_all(if self.any_feature {
+                        b",\n    "
+                    } else {
+                        b"\n    "
+                    })?;
+                    self.w.write_all(&nested_json(&n.feature, b"    ")?)?;
+                    self.any_feature = true;
+                }
+                GisFormat::Kml => {
+                    let (Some(geom), Some(p)) = (&n.feature.geometry, &n.feature.properties) else {
+                        continue;
+                    };
+                    let Some(geometry) = kml_geometry(&geom.value) else {
+                        continue;
+                    };
+                    kml::KmlWriter::<_, f64>::from_writer(&mut self.w)
+                        .write(&placemark(n.name, n.description, p, geometry))
+                        .map_err(io::Error::other)?;
+                }
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes the members beside the features (GeoJSON) or the placemarks without a place
+    /// (KML), and the document's end, and hands the writer back.
+    pub fn finish(mut self, foreign: &Properties, unplaced: &[(String, String)]) -> io::Result<W> {
+        match self.format {
+            GisFormat::GeoJson => {
+                self.w
+                    .write_all(if self.any_feature { b"\n  ]" } else { b"]" })?;
+                for (k, v) in foreign {
+                    self.w.write_all(b",\n  ")?;
+                    serde_json::to_writer(&mut self.w, k)?;
+                    self.w.write_all(b": ")?;
+                    self.w.write_all(&nested_json(v, b"  ")?)?;
+                }
+                self.w.write_all(b"\n}\n")?;
+            }
+            GisFormat::Kml => {
+                let mut kw = kml::KmlWriter::<_, f64>::from_writer(&mut self.w);
+                for (name, description) in unplaced {
+                    kw.write(&kml::Kml::Placemark(kml::types::Placemark {
+                        name: Some(xml_text(name.clone())),
+                        description: Some(xml_text(description.clone())),
+                        ..Default::default()
+                    }))
+                    .map_err(io::Error::other)?;
+                }
+                self.w.write_all(b"</Document></kml>\n")?;
+            }
+        }
+        self.w.flush()?;
+        Ok(self.w)
+    }
+}
+
 /// Writes a GeoJSON FeatureCollection (RFC 7946), pretty-printed, with the foreign
 /// members.
-pub fn write_layers_geojson<W: Write>(mut w: W, g: &GisLayers<'_>) -> io::Result<()> {
-    let fc = FeatureCollection {
-        bbox: None,
-        features: layer_features(g).into_iter().map(|n| n.feature).collect(),
-        foreign_members: Some(g.foreign.clone()),
-    };
-    serde_json::to_writer_pretty(&mut w, &fc)?;
-    writeln!(w)?;
-    w.flush()
+pub fn write_layers_geojson<W: Write>(w: W, g: &GisLayers<'_>) -> io::Result<()> {
+    let mut out = GisWriter::begin(w, GisFormat::GeoJson, g.frame, g.description)?;
+    out.write(g.points, g.lines)?;
+    out.finish(g.foreign, g.unplaced).map(drop)
 }
 
 fn describe(r: &SensorResult) -> String {
@@ -539,46 +681,10 @@ fn kml_geometry(v: &geojson::GeometryValue) -> Option<kml::types::Geometry> {
 
 /// Writes a KML 2.2 document: the same features as the GeoJSON, as placemarks with their
 /// properties in `ExtendedData`, then the unplaced items as placemarks without geometry.
-pub fn write_layers_kml<W: Write>(mut w: W, g: &GisLayers<'_>) -> io::Result<()> {
-    let mut elements = Vec::new();
-    for n in layer_features(g) {
-        let (Some(geom), Some(p)) = (&n.feature.geometry, &n.feature.properties) else {
-            continue;
-        };
-        let Some(geometry) = kml_geometry(&geom.value) else {
-            continue;
-        };
-        elements.push(placemark(n.name, n.description, p, geometry));
-    }
-    for (name, description) in g.unplaced {
-        elements.push(kml::Kml::Placemark(kml::types::Placemark {
-            name: Some(xml_text(name.clone())),
-            description: Some(xml_text(description.clone())),
-            ..Default::default()
-        }));
-    }
-    let mut doc_children = Vec::new();
-    doc_children.push(kml::Kml::Element(text_element("name", "senloc".into())));
-    if let Some(d) = g.description {
-        doc_children.push(kml::Kml::Element(text_element("description", d.into())));
-    }
-    doc_children.extend(elements);
-    let doc = kml::Kml::KmlDocument(kml::KmlDocument {
-        version: kml::KmlVersion::V22,
-        attrs: HashMap::from([(
-            "xmlns".to_string(),
-            "http://www.opengis.net/kml/2.2".to_string(),
-        )]),
-        elements: vec![kml::Kml::Document {
-            attrs: HashMap::new(),
-            elements: doc_children,
-        }],
-    });
-    writeln!(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>")?;
-    let mut kw = kml::KmlWriter::<_, f64>::from_writer(&mut w);
-    kw.write(&doc).map_err(io::Error::other)?;
-    writeln!(w)?;
-    w.flush()
+pub fn write_layers_kml<W: Write>(w: W, g: &GisLayers<'_>) -> io::Result<()> {
+    let mut out = GisWriter::begin(w, GisFormat::Kml, g.frame, g.description)?;
+    out.write(g.points, g.lines)?;
+    out.finish(g.foreign, g.unplaced).map(drop)
 }
 
 /// Writes a KML 2.2 document: the same features as the GeoJSON, as placemarks with their

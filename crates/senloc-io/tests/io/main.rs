@@ -6,6 +6,7 @@ mod files;
 mod geodesy;
 mod gis;
 mod gis_antimeridian;
+mod gis_stream;
 mod gps;
 mod hostile;
 mod live;
