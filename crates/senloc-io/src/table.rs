@@ -234,14 +234,13 @@ impl<'a> Table<'a> {
 
     /// Parses the rows of `start..end` in order: the good ones through `f`, the bad ones
     /// (a bad value, a row with the wrong number of fields) kept with their error.
-    /// `strict` stops at the first bad row. `owner` names the column (e.g. the sensor) a
+    /// `owner` names the column (e.g. the sensor) a
     /// bad row is counted against, where its value can be read.
     fn parse_chunk<T>(
         &self,
         (start, end): (usize, usize),
         f: &(dyn Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync),
         owner: Option<&str>,
-        strict: bool,
     ) -> (Vec<T>, Vec<BadRow>) {
         let mut reader = reader_builder(false).from_reader(&self.text.as_bytes()[start..end]);
         let mut record = StringRecord::new();
@@ -294,9 +293,6 @@ impl<'a> Table<'a> {
                         .filter(|_| aligned)
                         .and_then(|o| row.text(o).ok().flatten().map(str::to_string));
                     bad.push(self.bad_row(line, error, who));
-                    if strict {
-                        break;
-                    }
                 }
             }
         }
@@ -316,16 +312,15 @@ impl<'a> Table<'a> {
         &self,
         f: &(dyn Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync),
         owner: Option<&str>,
-        strict: bool,
     ) -> (Vec<T>, Vec<BadRow>) {
         use rayon::prelude::*;
         let chunks = self.chunks();
         let parts: Vec<(Vec<T>, Vec<BadRow>)> = if chunks.len() == 1 {
-            vec![self.parse_chunk(chunks[0], f, owner, strict)]
+            vec![self.parse_chunk(chunks[0], f, owner)]
         } else {
             chunks
                 .par_iter()
-                .map(|&c| self.parse_chunk(c, f, owner, strict))
+                .map(|&c| self.parse_chunk(c, f, owner))
                 .collect()
         };
         // One chunk is returned as it is, and several are joined into one allocation of
@@ -336,25 +331,40 @@ impl<'a> Table<'a> {
         let mut out = Vec::with_capacity(parts.iter().map(|p| p.0.len()).sum());
         let mut bad = Vec::new();
         for (rows, b) in parts {
-            if strict && !b.is_empty() {
-                bad.extend(b);
-                break;
-            }
             out.extend(rows);
             bad.extend(b);
         }
         (out, bad)
     }
 
-    /// Maps every data row, in file order, through `f`, in parallel for big files; the
-    /// error returned is the one of the earliest bad row.
+    /// Maps every data row, in file order, through `f`, in parallel for big files. A file
+    /// with bad rows is refused by the error of the earliest, which also tells how many
+    /// there are and the first few others ([`crate::badrows::LISTED_BAD_ROWS`]), so that one
+    /// run names them all (a track or a truth file is all or nothing: a sample left out
+    /// would change the path).
     pub(crate) fn map_rows<T: Send>(
         &self,
         f: impl Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync,
     ) -> Result<Vec<T>, InputError> {
-        let (out, bad) = self.map_chunks(&f, None, true);
-        if let Some(b) = bad.into_iter().next() {
-            return Err(b.error);
+        let (out, bad) = self.map_chunks(&f, None);
+        let n = bad.len();
+        let mut bad = bad.into_iter();
+        if let Some(first) = bad.next() {
+            let mut e = first.error;
+            if n > 1 {
+                e.message
+                    .push_str(&format!(" ({n} bad rows in this file; the others:"));
+                let listed = crate::badrows::LISTED_BAD_ROWS.saturating_sub(1);
+                for b in bad.by_ref().take(listed) {
+                    e.message.push_str(&format!("\n  {}", b.error));
+                }
+                if n - 1 > listed {
+                    e.message
+                        .push_str(&format!("\n  ... and {} more", n - 1 - listed));
+                }
+                e.message.push(')');
+            }
+            return Err(e);
         }
         if out.is_empty() {
             return Err(self.no_rows());
@@ -370,7 +380,7 @@ impl<'a> Table<'a> {
         owner: &str,
         f: impl Fn(&Row<'_, '_>) -> Result<T, InputError> + Sync,
     ) -> Result<(Vec<T>, Vec<BadRow>), InputError> {
-        let (out, bad) = self.map_chunks(&f, Some(owner), false);
+        let (out, bad) = self.map_chunks(&f, Some(owner));
         if out.is_empty() && bad.is_empty() {
             return Err(self.no_rows());
         }

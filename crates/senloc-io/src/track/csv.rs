@@ -426,4 +426,30 @@ mod tests {
         let e = parse_track_csv("time,lat,lon\n0,,8\n1,50,8\n", Path::new("t.csv")).unwrap_err();
         assert_eq!((e.line, e.field.as_deref()), (Some(2), Some("lat")));
     }
+
+    #[test]
+    fn every_bad_row_of_a_track_is_named_in_one_run() {
+        let mut text = String::from("time,x,y\n0,0,0\n1,a,0\n2,0,0\n3,0,b\n4,0,0\n5,c,0\n");
+        let e = parse_track_csv(&text, Path::new("t.csv")).unwrap_err();
+        assert_eq!(
+            (e.line, e.field.as_deref()),
+            (Some(3), Some("x")),
+            "the first"
+        );
+        assert!(e.message.contains("3 bad rows in this file"), "{e}");
+        for (line, field) in [(5, "y"), (7, "x")] {
+            assert!(
+                e.message
+                    .contains(&format!("t.csv:{line}: field '{field}'")),
+                "{line}: {e}"
+            );
+        }
+        // Past the listed ones, the rest are counted.
+        for i in 6..60 {
+            text.push_str(&format!("{i},z,0\n"));
+        }
+        let e = parse_track_csv(&text, Path::new("t.csv")).unwrap_err();
+        assert!(e.message.contains("57 bad rows in this file"), "{e}");
+        assert!(e.message.contains("... and 37 more"), "{e}");
+    }
 }
