@@ -9,12 +9,8 @@ use senloc_app::{Located, rays};
 use senloc_core::{Observation, SampledTrack, Track, TrackSample};
 use senloc_io::{Dataset, SensorPass, SensorReports, SensorResult};
 
-#[test]
-fn rays_are_linear_in_the_sensors() {
-    // 200,000 sensors of one report each, located in the reverse of the file's order: a
-    // search through the sensors per located one would be 2e10 string comparisons
-    // (minutes); one lookup each is a fraction of a second. The bound is generous.
-    let n = 200_000;
+/// `n` sensors of one report each, and their answers in the reverse of the file's order.
+fn many(n: usize) -> (Dataset, Located) {
     let track = Track::Sampled(
         SampledTrack::new(vec![
             TrackSample {
@@ -58,16 +54,32 @@ fn rays_are_linear_in_the_sensors() {
             .collect(),
         ..Located::default()
     };
-    let start = std::time::Instant::now();
+    (ds, done)
+}
+
+#[test]
+fn rays_are_linear_in_the_sensors() {
+    // Sensors located in the reverse of the file's order: a search through the sensors
+    // per located one grows 100-fold from 5,000 to 50,000 sensors; one lookup each,
+    // 10-fold.
+    let (ds, done) = many(50_000);
     let out = rays(&ds, &done, f64::INFINITY);
-    assert_eq!(out.len(), n);
+    assert_eq!(out.len(), 50_000);
     // The first ray is the first located sensor's: straight down to the track.
-    assert_eq!(out[0].sensor, format!("s{}", n - 1));
+    assert_eq!(out[0].sensor, "s49999");
     assert!((out[0].to[1] - 0.0).abs() < 1e-6, "{:?}", out[0]);
+    let (small_ds, small_done) = many(5_000);
+    let ratio = crate::util::growth(
+        &|| {
+            rays(&small_ds, &small_done, f64::INFINITY);
+        },
+        &|| {
+            rays(&ds, &done, f64::INFINITY);
+        },
+    );
     assert!(
-        start.elapsed().as_secs() < 60,
-        "rays took {:?}",
-        start.elapsed()
+        ratio < 20.0,
+        "rays of 10 times the sensors took {ratio:.1} times as long"
     );
 }
 
