@@ -90,7 +90,6 @@ fn each_outside_world_has_one_crate() {
         ("tokio", "senloc-station"),
         ("axum", "senloc-station"),
         ("rusqlite", "senloc-station"),
-        ("tower-http", "senloc-station"),
         ("utoipa", "senloc-station"),
     ];
     for krate in crates() {
