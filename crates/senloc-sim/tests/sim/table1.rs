@@ -1,11 +1,12 @@
 //! Table 1 of the 1975 report against our simulation: the printed values, the honest score
-//! (to the printed digit), eq. 38, the iteration that does not settle, the doubted prints,
-//! the single runs of the bins rows, ml's overruled bias and `--trust-bias`, the paired
-//! comparison of ml with classic, and thread-count independence.
+//! (to the printed digit, held as a floor: a cell brought to the print passes, a cell lost
+//! fails), eq. 38, the iteration that does not settle, the doubted prints, the single runs
+//! of the bins rows, ml's overruled bias and `--trust-bias`, the paired comparison of ml
+//! with classic, and thread-count independence.
 
 use senloc_sim::table1::{
     BiasCondition, CONDITIONS, Cell, Class, Construction, ErrorType, NPASS_SHOWN, Note, RowResult,
-    TABLE1, Table1Error, Table1Result, Verdict, normal_cdf, paired_test, run_table1,
+    TABLE1, TOLERANCES, Table1Error, Table1Result, Verdict, normal_cdf, paired_test, run_table1,
     run_table1_runs, score, to_csv, to_markdown, total_trials,
 };
 use std::sync::OnceLock;
@@ -134,6 +135,13 @@ fn the_scenario_is_the_listings_and_the_appendixs() {
     }
 }
 
+/// The one-target informative cells that agree with the print at each of [`TOLERANCES`]
+/// (to the printed digit, 2%, 5%, 15%) today: a floor, not a pin. A change that brings
+/// more cells to the print passes; raise the floor to the new counts and update [`MISSES`]
+/// with it (`senloc paper table1`'s summary gives both: the headline's counts and the
+/// cells off the printed digit).
+const WITHIN_FLOOR: [usize; 4] = [143, 165, 175, 176];
+
 #[test]
 fn at_least_140_of_the_180_one_target_informative_cells_agree_to_the_printed_digit() {
     // The issue's target, counted by the stated rule: within half a unit of the printed
@@ -143,7 +151,14 @@ fn at_least_140_of_the_180_one_target_informative_cells_agree_to_the_printed_dig
     assert_eq!(s.one_target.n, 180);
     assert_eq!(s.two_targets.n, 180);
     assert!(s.one_target.within[0] >= 140, "{:?}", s.one_target);
-    assert_eq!(s.one_target.within, [143, 165, 175, 176]);
+    for (k, (&got, &floor)) in s.one_target.within.iter().zip(&WITHIN_FLOOR).enumerate() {
+        assert!(
+            got >= floor,
+            "within {}% of the print: {got} cells, fewer than today's {floor}: {:?}",
+            TOLERANCES[k] * 100.0,
+            s.one_target
+        );
+    }
     // Cells that hold by construction are apart: 12 of run 1, 96 of eq. 38, 48 "-".
     let cons: Vec<(usize, usize)> = s.construction.iter().map(|c| (c.n, c.holds)).collect();
     assert_eq!(cons, vec![(12, 12), (96, 96), (48, 48)]);
@@ -151,10 +166,12 @@ fn at_least_140_of_the_180_one_target_informative_cells_agree_to_the_printed_dig
     assert_eq!((s.bins_one_target.n, s.bins_two_targets.n), (42, 42));
 }
 
-/// The one-target informative cells that miss the printed digit, with the tolerance each
-/// meets (index into TOLERANCES: 1 = 2%, 2 = 5%, 3 = 15%; None beyond): pinned against the
-/// printed table. The four beyond 15% or near it are the 20-degree DR100 cells whose
-/// iteration does not settle (runs 2, 9, 14, 21) and run 42's doubted 2.3.
+/// The one-target informative cells that miss the printed digit today, with the tolerance
+/// each meets (index into [`TOLERANCES`]: 1 = 2%, 2 = 5%, 3 = 15%; None beyond): the
+/// floor each cell is held to, every other informative cell being held to the printed
+/// digit. The four beyond 15% or near it are the 20-degree DR100 cells whose iteration
+/// does not settle (runs 2, 9, 14, 21) and run 42's doubted 2.3. A cell brought nearer
+/// the print passes: take it off the list (or lower its tolerance) to hold it there.
 const MISSES: [(u32, usize, Option<usize>); 37] = [
     (2, 3, None),
     (2, 4, Some(1)),
@@ -195,17 +212,37 @@ const MISSES: [(u32, usize, Option<usize>); 37] = [
     (47, 2, Some(2)),
 ];
 
+/// A tolerance index as a rank: 0 to the printed digit, up to one past the widest for a
+/// cell that agrees at none.
+fn rank(within: Option<usize>) -> usize {
+    within.unwrap_or(TOLERANCES.len())
+}
+
 #[test]
-fn the_one_target_misses_are_pinned_against_the_print() {
-    let mut got = Vec::new();
+fn no_one_target_cell_is_further_from_the_print_than_today() {
+    // Every cell in MISSES may come nearer the print (or reach it); no cell outside MISSES
+    // may miss the printed digit, and none in it may miss by more than it does today.
+    for &(run, i, _) in &MISSES {
+        assert_eq!(cell(run, i).class, Class::Informative, "run {run} cell {i}");
+    }
     for r in &table().rows {
         for (i, c) in r.cells.iter().enumerate().take(6) {
-            if c.class == Class::Informative && c.within != Some(0) {
-                got.push((r.row.run, i, c.within));
+            if c.class != Class::Informative {
+                continue;
             }
+            let run = r.row.run;
+            let today = MISSES
+                .iter()
+                .find(|m| (m.0, m.1) == (run, i))
+                .map_or(Some(0), |m| m.2);
+            assert!(
+                rank(c.within) <= rank(today),
+                "run {run} cell {i}: within {:?} of the print, today {today:?} (index into \
+                 TOLERANCES, None beyond)",
+                c.within
+            );
         }
     }
-    assert_eq!(got, MISSES.to_vec());
     // So every ΔV and ΔALA cell, and every bias-set ΔZ and ΔTEMP cell but the doubted one,
     // is within 2% of the print where SPL settles; the bias-calculated ΔZ and ΔTEMP cells
     // at DR500 and DR1000 within 5%.
@@ -452,6 +489,9 @@ fn huge_noise_runs_are_pinned_statistically() {
     // print. The test's 100 trials have a standard error of sd / 10; 4 of them (plus the
     // reference's own, a fifth of that) bound a correct run with probability about 0.99994
     // per value, and catch a change of the noise model or of either locator by a fraction.
+    // A regression pin: where a locator changes on purpose (its bias-calculated branch, as
+    // issue 26 may), regenerate the table from `run_table1_runs(&[13, 56], 2000, 7, ..)`
+    // (each cell's classic.mean, ml.mean and classic.sd) and say why in the commit.
     const REF: [(u32, usize, f64, f64, f64); 24] = [
         // (run, cell, classic mean, ml mean, classic sd)
         (13, 0, 2678.5, 18.8, 12615.4),
