@@ -1,6 +1,7 @@
 //! Emitter fixes through `fix_observations` as `senloc fix` runs them on an observations
-//! file: exact bearings from three known stations land on the source; a group that cannot
-//! be fixed fails alone, with its reason, and the others are fixed in file order.
+//! file: exact bearings from three known stations land on the source, in local metres and
+//! (geodesic azimuths) on the earth; a group that cannot be fixed fails alone, with its
+//! reason, and the others are fixed in file order.
 
 use senloc_app::fix::{FixSettings, FixStatus, GroupOutcome, fix_observations};
 use senloc_core::fix::FixOptions;
@@ -67,4 +68,38 @@ fn exact_bearings_from_three_stations_land_on_the_source() {
     assert!(!failed[0].error.is_empty());
     let s = run.summary();
     assert_eq!((s.groups, s.failed, s.located + s.unreliable), (3, 1, 2));
+}
+
+#[test]
+fn true_bearings_from_stations_on_the_earth_land_on_the_source() {
+    // Stations about 5 km apart given as lat, lon; each bearing the geodesic azimuth to the
+    // source (GeographicLib, not senloc's frame): solved in the stations' local frame with
+    // each bearing turned by the meridians' convergence, the fix is the source to the
+    // plane's approximation over 5 km (under a millimetre; without the convergence, 0.03
+    // degrees here, it would be metres off).
+    use geographiclib_rs::{Geodesic, InverseGeodesic};
+    let g = Geodesic::wgs84();
+    let stations = [(55.0, 12.0), (55.0, 12.08), (55.04, 12.03)];
+    let source = (55.02, 12.05);
+    let mut text = String::from("group,lat,lon,bearing\n");
+    for (lat, lon) in stations {
+        let (_s12, azi1, _azi2, _a12): (f64, f64, f64, f64) =
+            g.inverse(lat, lon, source.0, source.1);
+        text.push_str(&format!("E,{lat},{lon},{azi1}\n"));
+    }
+    let obs = senloc_io::observations::parse_observations(&text, std::path::Path::new("obs.csv"))
+        .unwrap();
+    assert!(obs.geodetic);
+    let settings = FixSettings {
+        options: FixOptions::default(),
+        sigma_deg: Some(1.0),
+        origin: None,
+    };
+    let run = fix_observations(obs, &settings).unwrap();
+    let origin = run.origin.as_ref().unwrap();
+    assert_eq!(origin.source, "the stations' centroid");
+    let f = run.fixes().next().expect("a fix");
+    let (lat, lon) = (f.lat.unwrap(), f.lon.unwrap());
+    let off: f64 = g.inverse(lat, lon, source.0, source.1);
+    assert!(off < 0.01, "{off} m from the source: {lat}, {lon}");
 }
