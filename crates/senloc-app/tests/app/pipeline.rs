@@ -1,9 +1,10 @@
 //! The shared pipeline against independent expectations: a field simulated by senloc-sim
 //! (seeded) is located within its 95% ellipses as often as they promise; moving the whole
-//! field moves every answer by as much; a bad sensor fails alone, counted with its reason,
-//! and a report the track cannot place is skipped with its own; linear paths at scale,
-//! whatever the sensor count; a solve of some sensors of a field gives each the answer a
-//! solve of all gives it.
+//! field moves every answer by as much; a field on the earth is located at its latitude
+//! and longitude, its bias against true north; a bad sensor fails alone, counted with its
+//! reason, and a report the track cannot place is skipped with its own; linear paths at
+//! scale, whatever the sensor count; a solve of some sensors of a field gives each the
+//! answer a solve of all gives it.
 
 use senloc_app::{Located, rays};
 use senloc_core::{Observation, SampledTrack, Track, TrackSample};
@@ -383,4 +384,67 @@ fn a_bad_sensor_fails_alone_and_skips_are_counted_with_their_reasons() {
             ("emitted_after_track", 3, &[5000, 5001, 5002][..])
         ]
     );
+}
+
+#[test]
+fn a_field_on_the_earth_is_located_at_its_latitude_and_longitude() {
+    // A vehicle on the ground drives east through the frame's origin (55 N, 12 E); a
+    // radio direction finder (no propagation delay) at 55.01 N, 12.04 E, 2.6 km east of
+    // the origin, reports the true (geodesic, GeographicLib) azimuth to it every second.
+    // The frame's north is 0.033 degrees off true north there; located on the earth, the
+    // sensor is at its latitude and longitude, its bias 0 against true north, whether the
+    // bias is estimated or given as 0.
+    use geographiclib_rs::{Geodesic, InverseGeodesic};
+    let g = Geodesic::wgs84();
+    let frame = senloc_io::geo::LocalFrame::new(55.0, 12.0, 0.0).unwrap();
+    let sensor = (55.01, 12.04);
+    let track = senloc_testkit::leg(90.0, 20.0, [0.0, 0.0], 0.0);
+    let reports: Vec<Observation> = senloc_testkit::times(-100.0, 400.0, 1.0)
+        .into_iter()
+        .map(|t| {
+            use senloc_core::Trajectory;
+            let p = track.position(t);
+            let (lat, lon) = frame.ground_to_geodetic(p[0], p[1]);
+            let (_s, azi1, _azi2, _a): (f64, f64, f64, f64) =
+                g.inverse(sensor.0, sensor.1, lat, lon);
+            Observation::new(t, azi1.to_radians())
+        })
+        .collect();
+    let lines = (0..reports.len()).map(|k| k + 2).collect();
+    let mut l = crate::util::loaded(Dataset {
+        tracks: vec![("T".into(), track)],
+        sensors: vec![SensorReports {
+            id: "DF".into(),
+            passes: vec![SensorPass {
+                track_index: 0,
+                reports,
+                lines,
+            }],
+            skipped: Vec::new(),
+        }],
+    });
+    l.frame = Some(frame);
+    l.geodetic = true;
+    for bias in [
+        senloc_core::BiasMode::Estimate,
+        senloc_core::BiasMode::Given(0.0),
+    ] {
+        let mut s = sim_settings(senloc_app::Method::Ml, f64::INFINITY);
+        s.ml.noise = senloc_core::ml::NoiseModel::Constant;
+        s.ml.bias = bias;
+        let done = senloc_app::locate(&l, &s, false, senloc_app::no_hints);
+        assert_eq!(done.ok.len(), 1, "{bias:?}: {:?}", done.failed);
+        let r = &done.ok[0];
+        let (lat, lon) = (r.lat.unwrap(), r.lon.unwrap());
+        let off: f64 = g.inverse(lat, lon, sensor.0, sensor.1);
+        assert!(off < 0.01, "{bias:?}: {off} m off: {r:?}");
+        // The plane's approximation leaves 1e-5 degrees, the convergence 3,000 times that.
+        assert!(r.bias_deg.abs() < 1e-4, "{bias:?}: {r:?}");
+        // True north's grid azimuth east of the origin: the meridians converge, by the
+        // longitude difference times the sine of the latitude, westward.
+        let conv = r.convergence_deg.unwrap();
+        let want = -0.04 * 55.005f64.to_radians().sin();
+        assert!((conv - want).abs() < 1e-4, "{conv} vs {want}");
+        assert_eq!((r.origin_lat, r.origin_lon), (Some(55.0), Some(12.0)));
+    }
 }
