@@ -586,7 +586,7 @@ pub fn insert_points(
 fn report_of(r: &rusqlite::Row<'_>) -> rusqlite::Result<StoredReport> {
     Ok(StoredReport {
         id: r.get(0)?,
-        received_ms: r.get(10)?,
+        received_ms: r.get(9)?,
         report: Report {
             sensor: r.get(1)?,
             target: r.get(2)?,
@@ -599,8 +599,9 @@ fn report_of(r: &rusqlite::Row<'_>) -> rusqlite::Result<StoredReport> {
     })
 }
 
+/// The columns [`report_of`] reads, in its order.
 const REPORT_COLUMNS: &str =
-    "id, sensor, target, t_s, t_ns, bearing, weight, sigma, snr, 0, received_ms";
+    "id, sensor, target, t_s, t_ns, bearing, weight, sigma, snr, received_ms";
 
 /// The reports stored after row `after`, in the order they came, at most `limit`.
 pub fn reports_after(

@@ -1,8 +1,9 @@
 //! The central station: takes bearing reports and target tracks as they arrive over HTTP,
 //! keeps every one in an embedded SQLite database, keeps every sensor's estimate current
-//! with the same library pipeline as `senloc locate` (`senloc_io::load_parts` into a
-//! `senloc_io::LiveData` that new reports grow in place, then `senloc_app::locate_sensors`
-//! for the sensors they touched), and shows the field on a live map.
+//! with the same library pipeline as `senloc locate` (`senloc_io::LiveData::load`, which
+//! joins the stored reports to the tracks by `load_parts`' rules, grown in place by each
+//! pass's new reports; then `senloc_app::locate_sensors` for the sensors they touched,
+//! those that waited longest first), and shows the field on a live map.
 //!
 //! The invariant: a write is acknowledged only after its transaction committed (WAL,
 //! `synchronous=FULL`), so an acknowledged report survives any crash; and an estimate is
@@ -80,24 +81,23 @@ pub enum StationError {
     Io(String),
 }
 
-/// A running station.
-pub struct Station {
-    addr: SocketAddr,
-    rt: tokio::runtime::Runtime,
-    server: tokio::task::JoinHandle<std::io::Result<()>>,
-    stop: Arc<tokio::sync::Notify>,
+/// The station without its socket: the database open, the writer and the solver running,
+/// and the router that serves them. [`Station::start`] serves it on a socket; a test may
+/// send its router requests in memory.
+pub struct Engine {
+    app: api::App,
     shared: Arc<Shared>,
     solver: Option<std::thread::JoinHandle<()>>,
     writer_thread: Option<std::thread::JoinHandle<()>>,
 }
 
-impl Station {
-    /// Opens the database, starts the writer, the solver and the HTTP server.
-    pub fn start(o: &StationOptions) -> Result<Station, StationError> {
+impl Engine {
+    /// Opens the database and starts the writer and the solver (`o.listen` is not used).
+    pub fn start(o: &StationOptions) -> Result<Engine, StationError> {
         let conn = db::open(&o.db)?;
         let config: StationConfig = crate::config::stored(&conn)?;
         let shared = Arc::new(Shared::new(&o.db, config));
-        let s2 = shared.clone();
+        let woken_by_commits = shared.clone();
         let (writer, writer_thread) = Writer::start(
             &o.db,
             Box::new(move |jobs: &[&Job]| {
@@ -105,18 +105,18 @@ impl Station {
                     .iter()
                     .any(|j| matches!(j, Job::Reports(_) | Job::Points { .. }))
                 {
-                    s2.poke(false);
+                    woken_by_commits.poke(false);
                 }
             }),
             o.max_db_pages,
             o.read_only_db,
         )?;
-        let s3 = shared.clone();
-        let w2 = writer.clone();
+        let solver_shared = shared.clone();
+        let solver_writer = writer.clone();
         let db_path = o.db.clone();
         let solver = std::thread::Builder::new()
             .name("senloc-solver".into())
-            .spawn(move || solver::run(&s3, &db_path, &w2))
+            .spawn(move || solver::run(&solver_shared, &db_path, &solver_writer))
             .map_err(|e| StationError::Io(format!("starting the solver: {e}")))?;
         let app = api::App {
             shared: shared.clone(),
@@ -126,6 +126,61 @@ impl Station {
             public_read: o.public_read,
             tiles: o.tiles.as_deref().map(Arc::from),
         };
+        Ok(Engine {
+            app,
+            shared,
+            solver: Some(solver),
+            writer_thread: Some(writer_thread),
+        })
+    }
+
+    /// The router of the whole station, on this engine's state.
+    pub fn router(&self) -> axum::Router {
+        api::router(self.app.clone())
+    }
+
+    /// Stops the solver, then the writer once its queue is empty and every router this
+    /// engine gave is gone (each holds a handle to the writer: drop them first, or this
+    /// waits for them).
+    pub fn stop(mut self) {
+        self.stop_solver();
+        let writer_thread = self.writer_thread.take();
+        // The engine's own handle to the writer goes with it.
+        drop(self);
+        if let Some(h) = writer_thread {
+            let _ = h.join();
+        }
+    }
+
+    fn stop_solver(&mut self) {
+        self.shared.stop();
+        if let Some(h) = self.solver.take() {
+            let _ = h.join();
+        }
+    }
+}
+
+/// An engine dropped without [`Engine::stop`] still stops its solver; its writer ends by
+/// itself once the last handle to it goes.
+impl Drop for Engine {
+    fn drop(&mut self) {
+        self.stop_solver();
+    }
+}
+
+/// A running station.
+pub struct Station {
+    addr: SocketAddr,
+    rt: tokio::runtime::Runtime,
+    server: tokio::task::JoinHandle<std::io::Result<()>>,
+    stop: Arc<tokio::sync::Notify>,
+    engine: Engine,
+}
+
+impl Station {
+    /// Opens the database, starts the writer, the solver and the HTTP server.
+    pub fn start(o: &StationOptions) -> Result<Station, StationError> {
+        let engine = Engine::start(o)?;
         let rt = tokio::runtime::Builder::new_multi_thread()
             .enable_all()
             .thread_name("senloc-http")
@@ -138,18 +193,18 @@ impl Station {
             .local_addr()
             .map_err(|e| StationError::Io(e.to_string()))?;
         let stop = Arc::new(tokio::sync::Notify::new());
-        let stop2 = stop.clone();
-        let router = api::router(app);
-        let s4 = shared.clone();
+        let stop_asked = stop.clone();
+        let router = engine.router();
+        let closing = engine.shared.clone();
         let server = rt.spawn(async move {
             axum::serve(listener, router)
                 .with_graceful_shutdown(async move {
                     tokio::select! {
-                        () = stop2.notified() => {}
+                        () = stop_asked.notified() => {}
                         () = terminated() => {}
                     }
                     tracing::info!("shutting down: finishing the requests in flight");
-                    s4.closing.send_replace(true);
+                    closing.closing.send_replace(true);
                 })
                 .await
         });
@@ -159,9 +214,7 @@ impl Station {
             rt,
             server,
             stop,
-            shared,
-            solver: Some(solver),
-            writer_thread: Some(writer_thread),
+            engine,
         })
     }
 
@@ -177,18 +230,20 @@ impl Station {
 
     /// Waits until the server stopped (SIGTERM, Ctrl-C or [`Station::shutdown`]), every
     /// request in flight answered and every write committed.
-    pub fn wait(mut self) -> Result<(), StationError> {
-        let r = self.rt.block_on(&mut self.server);
-        self.shared.stop();
-        if let Some(h) = self.solver.take() {
-            let _ = h.join();
-        }
-        // The router (and its writer handles) went with the server task: the writer thread
-        // ends once its queue is empty.
-        drop(self.rt);
-        if let Some(h) = self.writer_thread.take() {
-            let _ = h.join();
-        }
+    pub fn wait(self) -> Result<(), StationError> {
+        let Station {
+            rt,
+            mut server,
+            engine,
+            ..
+        } = self;
+        let r = rt.block_on(&mut server);
+        // The router (and its writer handles) went with the server task, and the runtime
+        // with whatever else held one: the engine's stop then finds the writer's queue
+        // the last of it.
+        drop(server);
+        drop(rt);
+        engine.stop();
         match r {
             Ok(Ok(())) => Ok(()),
             Ok(Err(e)) => Err(StationError::Io(e.to_string())),

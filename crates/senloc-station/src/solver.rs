@@ -19,12 +19,14 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use rusqlite::Connection;
-use senloc_app::Located;
-use senloc_io::{LiveData, Status};
+use senloc_app::{LocateSettings, Located};
+use senloc_io::reports::TimedReport;
+use senloc_io::{LiveData, LoadOptions, ResidualRow, ResultsMeta, Status};
 use serde_json::json;
 
+use crate::config::StationConfig;
 use crate::db::{self, EstimateRow};
-use crate::state::{Outcome, RAYS_KEPT, Ray, SensorState, Shared};
+use crate::state::{Cache, Outcome, RAYS_KEPT, Ray, SensorState, Shared};
 use crate::writer::{Job, Writer};
 
 /// How long the solver waits after new data for more to come before it solves.
@@ -86,7 +88,7 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
     };
     // A restart solves everything once.
     let mut all = true;
-    let mut held = Held::default();
+    let mut state = SolverState::default();
     // Whether the last pass left sensors to solve: the next starts at once.
     let mut more = false;
     loop {
@@ -110,7 +112,7 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
         w.all = false;
         drop(w);
         let t0 = std::time::Instant::now();
-        let r = pass(shared, &conn, writer, &pool, all, &mut held);
+        let r = pass(shared, &conn, writer, &pool, all, &mut state);
         tracing::debug!(pass_ms = t0.elapsed().as_secs_f64() * 1e3, "pass");
         more = match r {
             Ok(m) => m,
@@ -165,7 +167,7 @@ struct Solved {
 /// the time base or the settings change; and how many of each sensor's reports wait for
 /// a track to reach their time.
 #[derive(Default)]
-pub struct Held {
+struct SolverState {
     live: Option<LiveData>,
     waiting: HashMap<String, usize>,
     /// The answer to the last pass's history rows, until they are written.
@@ -175,7 +177,7 @@ pub struct Held {
     pending: HashMap<String, i64>,
 }
 
-impl Held {
+impl SolverState {
     /// Marks a sensor to solve, with data that arrived at `ms` (its name is copied only
     /// the first time: this runs for every report).
     fn mark(&mut self, sensor: &str, ms: i64) {
@@ -188,15 +190,80 @@ impl Held {
     }
 }
 
-/// One pass: read, solve the sensors that have waited longest, publish. Returns whether
-/// sensors are left to solve.
+/// The rows a pass read from the database, and what they change.
+struct NewRows {
+    /// A table gave [`READ_LIMIT`] rows: the next pass reads on at once.
+    unread: bool,
+    /// The data set grows in place by the new reports: no new track points, no new
+    /// settings, no restart, and a data set to grow.
+    in_place: bool,
+    /// The time base (the earliest UTC second stored) moved.
+    epoch_moved: bool,
+    /// In place only: the new reports the tracks reach, as the pipeline takes them.
+    reports: Vec<TimedReport>,
+    /// In place only: the sensor of each new report that waits for its track.
+    waiting: Vec<String>,
+    /// When the rows were read (ms): the arrival given to the sensors that new points, a
+    /// new time base or a moved origin touch as a whole.
+    now_ms: i64,
+}
+
+/// The data set a pass solves from, as its read left it.
+struct Ready {
+    /// Loaded whole rather than grown in place: the map's tracks are drawn again.
+    loaded_whole: bool,
+    /// The load options it was made with, which the records' run metadata states.
+    options: LoadOptions,
+}
+
+/// What a pass's read leaves: whether rows are left to read, and the data set to solve
+/// from, unless nothing is to be solved.
+struct Read {
+    unread: bool,
+    ready: Option<Ready>,
+}
+
+/// The sensors a pass solves.
+struct Chosen {
+    ids: BTreeSet<String>,
+    /// Their indices in the data set (of those it has).
+    indices: Vec<usize>,
+    /// When the earliest of their data not yet in an estimate arrived (ms).
+    earliest_ms: Option<i64>,
+}
+
+/// What the solve of a pass found, weighed against the whole field.
+struct Solution {
+    done: Located,
+    /// The median rms residual over these answers and the other sensors' estimates.
+    field_median: Option<f64>,
+    /// When the solve started (ms), the time its estimates carry.
+    solved_ms: i64,
+}
+
+/// A pass's answers as the history, the API and the events take them.
+struct Answers {
+    outcomes: Vec<Solved>,
+    /// The history's row of each outcome.
+    rows: Vec<EstimateRow>,
+    residuals: Vec<ResidualRow>,
+    rays: HashMap<String, Vec<Ray>>,
+    meta: ResultsMeta,
+    /// The map's tracks, exactly when the data set was loaded whole (else they stand).
+    tracks: Option<Vec<(String, Vec<[f64; 2]>)>>,
+    field_median: Option<f64>,
+    solved_ms: i64,
+}
+
+/// One pass: read, choose the sensors that have waited longest, solve them, publish.
+/// Returns whether sensors or rows are left for the next pass.
 fn pass(
     shared: &Shared,
     conn: &Connection,
     writer: &Writer,
     pool: &rayon::ThreadPool,
     all: bool,
-    held: &mut Held,
+    state: &mut SolverState,
 ) -> Result<bool, db::DbError> {
     let config = shared
         .view
@@ -204,135 +271,245 @@ fn pass(
         .unwrap_or_else(|e| e.into_inner())
         .config
         .clone();
+    let Read { unread, ready } = read(shared, conn, pool, all, &config, state)?;
+    let (Some(ready), Some(live)) = (ready, state.live.as_ref()) else {
+        return Ok(unread);
+    };
+    let chosen = choose(live, &mut state.pending);
+    let more = unread || !state.pending.is_empty();
+    let settings = config.settings();
+    let solution = solve(shared, pool, live.loaded(), &chosen, &settings);
+    let answers = records(live.loaded(), solution, &config, &settings, &ready);
+    publish(
+        shared,
+        writer,
+        &mut state.history,
+        &state.waiting,
+        &config,
+        &chosen,
+        answers,
+    );
+    Ok(more)
+}
+
+/// Reads what was stored since the last pass into the cache, marks the sensors it
+/// touches, and brings the data set up to it: grown in place, or loaded whole.
+fn read(
+    shared: &Shared,
+    conn: &Connection,
+    pool: &rayon::ThreadPool,
+    all: bool,
+    config: &StationConfig,
+    state: &mut SolverState,
+) -> Result<Read, db::DbError> {
     let t_read = std::time::Instant::now();
-    let (more, full, options) = {
-        let mut cache = shared.cache.lock().unwrap_or_else(|e| e.into_inner());
-        let old_epoch = cache.min_utc_ns.map(|n| n / 1_000_000_000);
-        let reports = db::reports_after(conn, cache.last_report, READ_LIMIT)?;
-        let points = db::points_after(conn, cache.last_point, READ_LIMIT)?;
-        let more = reports.len() == READ_LIMIT || points.len() == READ_LIMIT;
-        let now = db::now_ms();
-        for r in &reports {
-            held.mark(&r.report.sensor, r.received_ms);
-        }
-        // New reports alone grow the data set in place; new track points, new settings or
-        // a restart load it all again.
-        let in_place = !all && points.is_empty() && held.live.is_some();
-        let (new_reports, new_waiting) = if in_place {
-            cache.split_new(&reports)
-        } else {
-            (Vec::new(), Vec::new())
-        };
-        cache.add_reports(reports);
-        // New points may change the answer of every sensor of their target.
-        for s in cache.add_points(points) {
-            held.mark(&s, now);
-        }
-        let epoch_moved = cache.min_utc_ns.map(|n| n / 1_000_000_000) != old_epoch;
-        if all || epoch_moved {
-            for s in cache.all_sensors() {
-                held.mark(&s, now);
-            }
-        }
-        // New points load the data set whole even with no sensor of their target: a GPS
-        // track that grows moves the origin, and every sensor with it, and the map's track.
-        if held.pending.is_empty() && (in_place || held.live.is_none()) {
-            return Ok(more);
-        }
-        tracing::debug!(ms = t_read.elapsed().as_secs_f64() * 1e3, "read");
-        let t_inputs = std::time::Instant::now();
-        let options = cache.load_options(&config);
-        let mut full = !in_place || epoch_moved;
-        if let (false, Some(live)) = (full, held.live.as_mut()) {
-            match live.extend(new_reports, &options) {
-                Ok(_) => {
-                    for s in new_waiting {
-                        *held.waiting.entry(s).or_default() += 1;
-                    }
-                }
-                Err(why) => {
-                    tracing::debug!("the data set is loaded again: {why}");
-                    full = true;
-                }
-            }
-        }
-        if full {
-            let old_frame = held.live.as_ref().and_then(|l| l.loaded().frame);
-            let inputs = cache.inputs(&config);
-            held.waiting = inputs.waiting;
-            let loaded = pool.install(|| {
-                LiveData::load(
-                    Path::new(crate::state::REPORTS_NAME),
-                    inputs.reports,
-                    inputs.files,
-                    &inputs.options,
-                )
-            });
-            match loaded {
-                Ok(l) => {
-                    // A moved origin (the centroid of a GPS track that grew) moves every
-                    // sensor, not only those of the new points' target.
-                    if l.loaded().frame != old_frame {
-                        for s in cache.all_sensors() {
-                            held.mark(&s, now);
-                        }
-                    }
-                    held.live = Some(l);
-                }
-                Err(e) => {
-                    held.live = None;
-                    let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
-                    v.solve_error = Some(e.to_string());
-                    for s in held.pending.keys() {
-                        if !v.sensors.contains_key(s) {
-                            let n = held.waiting.get(s).copied().unwrap_or(0);
-                            v.waiting.insert(s.clone(), n);
-                        }
-                    }
-                    // Nothing can be solved until new data come.
-                    held.pending.clear();
-                    return Ok(more);
-                }
-            }
-        }
-        tracing::debug!(ms = t_inputs.elapsed().as_secs_f64() * 1e3, full, "inputs");
-        (more, full, options)
+    let mut cache = shared.cache.lock().unwrap_or_else(|e| e.into_inner());
+    let rows = take_new_rows(conn, &mut cache, state, all)?;
+    let unread = rows.unread;
+    // New points load the data set whole even with no sensor of their target: a GPS
+    // track that grows moves the origin, and every sensor with it, and the map's track.
+    if state.pending.is_empty() && (rows.in_place || state.live.is_none()) {
+        return Ok(Read {
+            unread,
+            ready: None,
+        });
+    }
+    tracing::debug!(ms = t_read.elapsed().as_secs_f64() * 1e3, "read");
+    let t_inputs = std::time::Instant::now();
+    let ready = refresh(shared, pool, &mut cache, state, config, rows);
+    if let Some(r) = &ready {
+        tracing::debug!(
+            ms = t_inputs.elapsed().as_secs_f64() * 1e3,
+            full = r.loaded_whole,
+            "inputs"
+        );
+    }
+    Ok(Read { unread, ready })
+}
+
+/// Reads the rows stored after the cache's last ones into it and marks the sensors they
+/// may change: a report's sensor, a new point's target's sensors, and every sensor on a
+/// restart, new settings or a moved time base.
+fn take_new_rows(
+    conn: &Connection,
+    cache: &mut Cache,
+    state: &mut SolverState,
+    all: bool,
+) -> Result<NewRows, db::DbError> {
+    let old_epoch = cache.min_utc_ns.map(|n| n / 1_000_000_000);
+    let reports = db::reports_after(conn, cache.last_report, READ_LIMIT)?;
+    let points = db::points_after(conn, cache.last_point, READ_LIMIT)?;
+    let unread = reports.len() == READ_LIMIT || points.len() == READ_LIMIT;
+    let now_ms = db::now_ms();
+    for r in &reports {
+        state.mark(&r.report.sensor, r.received_ms);
+    }
+    // New reports alone grow the data set in place; new track points, new settings or
+    // a restart load it all again.
+    let in_place = !all && points.is_empty() && state.live.is_some();
+    let (new_reports, new_waiting) = if in_place {
+        cache.split_new(&reports)
+    } else {
+        (Vec::new(), Vec::new())
     };
-    let Some(live) = held.live.as_ref() else {
-        return Ok(more);
-    };
+    cache.add_reports(reports);
+    // New points may change the answer of every sensor of their target.
+    for s in cache.add_points(points) {
+        state.mark(&s, now_ms);
+    }
+    let epoch_moved = cache.min_utc_ns.map(|n| n / 1_000_000_000) != old_epoch;
+    if all || epoch_moved {
+        for s in cache.all_sensors() {
+            state.mark(&s, now_ms);
+        }
+    }
+    Ok(NewRows {
+        unread,
+        in_place,
+        epoch_moved,
+        reports: new_reports,
+        waiting: new_waiting,
+        now_ms,
+    })
+}
+
+/// Grows the data set by the new reports where it can, else loads it whole from the
+/// cache; `None` when it cannot be loaded (the error is shown, nothing is left to solve).
+fn refresh(
+    shared: &Shared,
+    pool: &rayon::ThreadPool,
+    cache: &mut Cache,
+    state: &mut SolverState,
+    config: &StationConfig,
+    rows: NewRows,
+) -> Option<Ready> {
+    let options = cache.load_options(config);
+    let mut whole = !rows.in_place || rows.epoch_moved;
+    if let (false, Some(live)) = (whole, state.live.as_mut()) {
+        match live.extend(rows.reports, &options) {
+            // The sensor indices it returns add nothing here: every new report marked its
+            // sensor by name as it was read (those that wait for a track too), and the
+            // solve looks each marked name up.
+            Ok(_touched) => {
+                for s in rows.waiting {
+                    *state.waiting.entry(s).or_default() += 1;
+                }
+            }
+            Err(why) => {
+                tracing::debug!("the data set is loaded again: {why}");
+                whole = true;
+            }
+        }
+    }
+    if whole {
+        if let Err(e) = load_whole(pool, cache, state, config, rows.now_ms) {
+            show_load_error(shared, state, &e);
+            return None;
+        }
+    }
+    Some(Ready {
+        loaded_whole: whole,
+        options,
+    })
+}
+
+/// Loads the data set whole from the cache; a moved origin marks every sensor.
+fn load_whole(
+    pool: &rayon::ThreadPool,
+    cache: &mut Cache,
+    state: &mut SolverState,
+    config: &StationConfig,
+    now_ms: i64,
+) -> Result<(), senloc_io::LoadError> {
+    let old_frame = state.live.as_ref().and_then(|l| l.loaded().frame);
+    let inputs = cache.inputs(config);
+    state.waiting = inputs.waiting;
+    let loaded = pool.install(|| {
+        LiveData::load(
+            Path::new(crate::state::REPORTS_NAME),
+            inputs.reports,
+            inputs.files,
+            &inputs.options,
+        )
+    });
+    match loaded {
+        Ok(l) => {
+            // A moved origin (the centroid of a GPS track that grew) moves every sensor,
+            // not only those of the new points' target.
+            if l.loaded().frame != old_frame {
+                for s in cache.all_sensors() {
+                    state.mark(&s, now_ms);
+                }
+            }
+            state.live = Some(l);
+            Ok(())
+        }
+        Err(e) => {
+            state.live = None;
+            Err(e)
+        }
+    }
+}
+
+/// Shows why the stored data cannot be loaded, and the sensors without an estimate as
+/// waiting; nothing can be solved until new data come.
+fn show_load_error(shared: &Shared, state: &mut SolverState, e: &senloc_io::LoadError) {
+    let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
+    v.solve_error = Some(e.to_string());
+    for s in state.pending.keys() {
+        if !v.sensors.contains_key(s) {
+            let n = state.waiting.get(s).copied().unwrap_or(0);
+            v.waiting.insert(s.clone(), n);
+        }
+    }
+    state.pending.clear();
+}
+
+/// Takes the sensors that have waited longest off the pending ones, up to the pass's
+/// share of reports ([`PASS_REPORTS`], at least one sensor).
+fn choose(live: &LiveData, pending: &mut HashMap<String, i64>) -> Chosen {
     let loaded = live.loaded();
-    // The sensors that have waited longest, up to the pass's share of reports.
-    let mut oldest: Vec<(i64, &String)> = held.pending.iter().map(|(s, &t)| (t, s)).collect();
+    let mut oldest: Vec<(i64, &String)> = pending.iter().map(|(s, &t)| (t, s)).collect();
     oldest.sort_unstable();
-    let mut sensors: BTreeSet<String> = BTreeSet::new();
+    let mut ids: BTreeSet<String> = BTreeSet::new();
     let mut earliest_ms = None;
     let mut budget = 0usize;
     for (t, id) in oldest {
         let n = live
             .sensor_index(id)
             .map_or(0, |i| loaded.dataset.sensors[i].n_reports());
-        if !sensors.is_empty() && budget + n > PASS_REPORTS {
+        if !ids.is_empty() && budget + n > PASS_REPORTS {
             break;
         }
         budget += n;
         earliest_ms = Some(earliest_ms.map_or(t, |e: i64| e.min(t)));
-        sensors.insert(id.clone());
+        ids.insert(id.clone());
     }
-    for s in &sensors {
-        held.pending.remove(s);
+    for s in &ids {
+        pending.remove(s);
     }
-    let more = more || !held.pending.is_empty();
-    let which: Vec<usize> = sensors
-        .iter()
-        .filter_map(|id| live.sensor_index(id))
-        .collect();
-    let settings = config.settings();
-    let c = settings.sound_speed();
-    let now = db::now_ms();
+    let indices = ids.iter().filter_map(|id| live.sensor_index(id)).collect();
+    Chosen {
+        ids,
+        indices,
+        earliest_ms,
+    }
+}
+
+/// Solves the chosen sensors with the library pipeline and weighs each against the
+/// whole field's median fit.
+fn solve(
+    shared: &Shared,
+    pool: &rayon::ThreadPool,
+    loaded: &senloc_io::Loaded,
+    chosen: &Chosen,
+    settings: &LocateSettings,
+) -> Solution {
+    let solved_ms = db::now_ms();
     let t_solve = std::time::Instant::now();
-    let mut done =
-        pool.install(|| senloc_app::locate_sensors(loaded, &which, &settings, true, station_hint));
+    let mut done = pool.install(|| {
+        senloc_app::locate_sensors(loaded, &chosen.indices, settings, true, station_hint)
+    });
     // The warning of a sensor that fits far worse than the field's median needs the whole
     // field: the median over this pass's sensors and the others' current estimates, as
     // `senloc locate` on all the data takes it.
@@ -341,7 +518,7 @@ fn pass(
         let others = v
             .sensors
             .iter()
-            .filter(|(id, _)| !sensors.contains(*id))
+            .filter(|(id, _)| !chosen.ids.contains(*id))
             .filter_map(|(_, st)| match &st.outcome {
                 Outcome::Located(r) => r.rms_residual_deg,
                 Outcome::Failed(_) => None,
@@ -357,7 +534,7 @@ fn pass(
         senloc_app::pipeline::flag_noisy(r, field_median);
     }
     tracing::debug!(
-        sensors = sensors.len(),
+        sensors = chosen.ids.len(),
         reports = loaded
             .dataset
             .sensors
@@ -367,22 +544,43 @@ fn pass(
         locate_ms = t_solve.elapsed().as_secs_f64() * 1e3,
         "solved"
     );
+    Solution {
+        done,
+        field_median,
+        solved_ms,
+    }
+}
+
+/// Turns a solve into what is published: each sensor's outcome and history record, its
+/// residuals and rays, the run's metadata, and the map's tracks after a whole load.
+fn records(
+    loaded: &senloc_io::Loaded,
+    solution: Solution,
+    config: &StationConfig,
+    settings: &LocateSettings,
+    ready: &Ready,
+) -> Answers {
     let t_rest = std::time::Instant::now();
-    let rays = rays_by_sensor(loaded, &done, c);
-    let run = settings.run_meta(&options);
+    let Solution {
+        done,
+        field_median,
+        solved_ms,
+    } = solution;
+    let rays = rays_by_sensor(loaded, &done, settings.sound_speed());
+    let run = settings.run_meta(&ready.options);
     let mut meta = senloc_app::results_meta(loaded, Some(&run));
     // The time base was pinned to the earliest time stored: say so as locate would.
     if meta.time_epoch.is_some() {
         meta.time_epoch_source =
             Some("the earliest time of the inputs, down to the whole second".into());
     }
-    let config_text = serde_json::to_string(&config).unwrap_or_default();
+    let config_text = serde_json::to_string(config).unwrap_or_default();
     // Moved out of the answer, not cloned, and written straight to text: on a large field
     // these records are most of a pass's time after the solve itself.
     let Located {
         ok,
         failed,
-        residuals: all_residuals,
+        residuals,
         ..
     } = done;
     let outcomes: Vec<Solved> = ok
@@ -402,113 +600,169 @@ fn pass(
             outcome: Outcome::Failed(f),
         }))
         .collect();
-    let rows: Vec<EstimateRow> = outcomes
+    let rows = outcomes
         .iter()
         .map(|o| EstimateRow {
             sensor: o.id.clone(),
-            solved_ms: now,
+            solved_ms,
             config: config_text.clone(),
             record: o.record.clone(),
         })
         .collect();
+    let tracks = ready.loaded_whole.then(|| map_tracks(loaded));
     tracing::debug!(ms = t_rest.elapsed().as_secs_f64() * 1e3, "records");
+    Answers {
+        outcomes,
+        rows,
+        residuals,
+        rays,
+        meta,
+        tracks,
+        field_median,
+        solved_ms,
+    }
+}
+
+/// Publishes a pass's answers: the history rows to the writer, the estimates to the
+/// API's view, and an event for each.
+fn publish(
+    shared: &Shared,
+    writer: &Writer,
+    history: &mut Option<crate::writer::Pending>,
+    waiting: &HashMap<String, usize>,
+    config: &StationConfig,
+    chosen: &Chosen,
+    mut answers: Answers,
+) {
+    store_history(writer, history, std::mem::take(&mut answers.rows));
+    let events = show(shared, waiting, config, chosen, answers);
+    for e in events {
+        let _ = shared.events.send(e);
+    }
+}
+
+/// Queues a pass's history rows once the last pass's are on the disk.
+fn store_history(
+    writer: &Writer,
+    history: &mut Option<crate::writer::Pending>,
+    rows: Vec<EstimateRow>,
+) {
     // The history trails the estimates by at most one pass: the last pass's rows are on
     // the disk before this pass's are queued, so a pass does not wait for its own rows
     // (the writer puts them between batches of reports), the queue stays bounded, and a
     // slow disk slows the solver rather than filling memory.
     let t_history = std::time::Instant::now();
-    if let Some(rx) = held.history.take() {
+    if let Some(rx) = history.take() {
         if let Ok(Err(e)) = rx.blocking_recv() {
             tracing::warn!("the history of estimates could not be stored: {e}");
         }
     }
     if !rows.is_empty() {
-        held.history = writer.submit_blocking(Job::Estimates(rows));
+        *history = writer.submit_blocking(Job::Estimates(rows));
     }
     tracing::debug!(ms = t_history.elapsed().as_secs_f64() * 1e3, "history");
+}
+
+/// Puts a pass's answers into the API's view; returns the event text of each estimate.
+fn show(
+    shared: &Shared,
+    waiting: &HashMap<String, usize>,
+    config: &StationConfig,
+    chosen: &Chosen,
+    answers: Answers,
+) -> Vec<String> {
+    let Answers {
+        outcomes,
+        residuals,
+        rays,
+        meta,
+        tracks,
+        field_median,
+        solved_ms,
+        ..
+    } = answers;
+    let loaded_whole = tracks.is_some();
     let mut events = Vec::new();
+    let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
+    v.solve_error = None;
+    v.meta = Some(meta);
+    if let Some(t) = tracks {
+        v.tracks = t;
+    }
+    let mut solved: BTreeSet<String> = BTreeSet::new();
+    // Grouped once: a search per sensor would be quadratic in the field's size.
+    let mut residuals_by: HashMap<String, Vec<ResidualRow>> = HashMap::new();
+    for r in residuals {
+        residuals_by.entry(r.sensor.clone()).or_default().push(r);
+    }
+    for Solved {
+        id,
+        outcome,
+        status,
+        xy,
+        ..
+    } in outcomes
     {
-        let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
-        v.solve_error = None;
-        v.meta = Some(meta);
-        if full {
-            v.tracks = map_tracks(loaded);
-        }
-        let mut solved: BTreeSet<String> = BTreeSet::new();
-        // Grouped once: a search per sensor would be quadratic in the field's size.
-        let mut residuals_by: std::collections::HashMap<String, Vec<senloc_io::ResidualRow>> =
-            std::collections::HashMap::new();
-        for r in all_residuals {
-            residuals_by.entry(r.sensor.clone()).or_default().push(r);
-        }
-        for Solved {
-            id,
-            outcome,
-            status,
-            xy,
-            ..
-        } in outcomes
-        {
-            solved.insert(id.clone());
-            let seq = v.next_seq;
-            v.next_seq += 1;
-            events.push(
-                json!({
-                    "sensor": id,
-                    "seq": seq,
-                    "status": status,
-                    "x": xy.map(|p| p[0]),
-                    "y": xy.map(|p| p[1]),
-                })
-                .to_string(),
-            );
-            let residuals = residuals_by.remove(&id).unwrap_or_default();
-            v.waiting.remove(&id);
-            v.sensors.insert(
-                id.clone(),
-                SensorState {
-                    seq,
-                    solved_ms: now,
-                    config: config.clone(),
-                    outcome,
-                    residuals,
-                    rays: rays.get(&id).cloned().unwrap_or_default(),
-                    n_waiting: held.waiting.get(&id).copied().unwrap_or(0),
-                },
-            );
-        }
-        // Sensors asked for that the pipeline did not see: all their reports wait.
-        // The median moved for the sensors this pass left alone too.
-        for (id, st) in v.sensors.iter_mut() {
-            if sensors.contains(id) {
-                continue;
-            }
-            if let Outcome::Located(r) = &mut st.outcome {
-                senloc_app::pipeline::flag_noisy(r, field_median);
-            }
-        }
-        for s in sensors.difference(&solved) {
-            v.sensors.remove(s);
-            v.waiting
-                .insert(s.clone(), held.waiting.get(s).copied().unwrap_or(0));
-        }
-        if let Some(e) = earliest_ms {
-            v.last_lag_ms = db::now_ms() - e;
-            v.max_lag_ms = v.max_lag_ms.max(v.last_lag_ms);
-        }
-        v.solves += 1;
-        v.loads += u64::from(full);
+        solved.insert(id.clone());
+        let seq = v.next_seq;
+        v.next_seq += 1;
+        events.push(
+            json!({
+                "sensor": id,
+                "seq": seq,
+                "status": status,
+                "x": xy.map(|p| p[0]),
+                "y": xy.map(|p| p[1]),
+            })
+            .to_string(),
+        );
+        let residuals = residuals_by.remove(&id).unwrap_or_default();
+        v.waiting.remove(&id);
+        v.sensors.insert(
+            id.clone(),
+            SensorState {
+                seq,
+                solved_ms,
+                config: config.clone(),
+                outcome,
+                residuals,
+                rays: rays.get(&id).cloned().unwrap_or_default(),
+                n_waiting: waiting.get(&id).copied().unwrap_or(0),
+            },
+        );
     }
-    for e in events {
-        let _ = shared.events.send(e);
+    // The median moved for the sensors this pass left alone too.
+    for (id, st) in v.sensors.iter_mut() {
+        if chosen.ids.contains(id) {
+            continue;
+        }
+        if let Outcome::Located(r) = &mut st.outcome {
+            senloc_app::pipeline::flag_noisy(r, field_median);
+        }
     }
-    Ok(more)
+    // Sensors asked for that the pipeline did not see: all their reports wait.
+    for s in chosen.ids.difference(&solved) {
+        v.sensors.remove(s);
+        v.waiting
+            .insert(s.clone(), waiting.get(s).copied().unwrap_or(0));
+    }
+    if let Some(e) = chosen.earliest_ms {
+        v.last_lag_ms = db::now_ms() - e;
+        v.max_lag_ms = v.max_lag_ms.max(v.last_lag_ms);
+    }
+    v.solves += 1;
+    v.loads += u64::from(loaded_whole);
+    events
 }
 
 /// The latest reports of each located sensor as rays (the library's rays, the last few).
-fn rays_by_sensor(loaded: &senloc_io::Loaded, done: &Located, c: f64) -> HashMap<String, Vec<Ray>> {
+fn rays_by_sensor(
+    loaded: &senloc_io::Loaded,
+    done: &Located,
+    sound_speed: f64,
+) -> HashMap<String, Vec<Ray>> {
     let mut out: HashMap<String, Vec<Ray>> = HashMap::new();
-    for r in senloc_app::latest_rays(&loaded.dataset, done, c, RAYS_KEPT) {
+    for r in senloc_app::latest_rays(&loaded.dataset, done, sound_speed, RAYS_KEPT) {
         out.entry(r.sensor.clone()).or_default().push(Ray {
             target: r.target,
             time: r.time,
