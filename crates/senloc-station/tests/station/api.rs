@@ -1,13 +1,12 @@
 //! Bad input: each gets a 4xx with a JSON error saying what and where, and a bad batch
 //! writes nothing. A full database gives 503 and keeps what it acknowledged; a read-only
-//! one gives 503 and writes nothing.
+//! one gives 503 and writes nothing. Through the router in memory.
 
-use crate::common::{reports, reports_json, start, track, track_json};
-use crate::http::{get, post_json, request};
+use crate::common::{InMemory, in_memory, reports, reports_json, track, track_json};
 use serde_json::json;
 
-fn post_raw(addr: std::net::SocketAddr, path: &str, ctype: &str, body: &[u8]) -> crate::http::Resp {
-    request(addr, "POST", path, &[("Content-Type", ctype)], body)
+fn post_raw(st: &InMemory, path: &str, ctype: &str, body: &[u8]) -> crate::http::Resp {
+    st.request("POST", path, &[("Content-Type", ctype)], body)
 }
 
 fn report(bearing: serde_json::Value) -> serde_json::Value {
@@ -16,9 +15,9 @@ fn report(bearing: serde_json::Value) -> serde_json::Value {
 
 #[test]
 fn bad_json_says_where() {
-    let st = start(|_| {});
+    let st = in_memory(|_| {});
     let r = post_raw(
-        st.addr,
+        &st,
         "/v1/reports",
         "application/json",
         b"{\"reports\": [\n{\"sensor\": ",
@@ -28,8 +27,7 @@ fn bad_json_says_where() {
     assert_eq!(e["code"], "bad_json");
     assert_eq!(e["line"], 2);
     // A wrong type names the field and the row of the batch.
-    let r = post_json(
-        st.addr,
+    let r = st.post_json(
         "/v1/reports",
         &json!({"reports": [report(json!(10.0)), report(json!("ten"))]}),
     );
@@ -40,10 +38,10 @@ fn bad_json_says_where() {
     // An unknown field is refused, named.
     let mut bad = report(json!(10.0));
     bad["bearnig"] = json!(3);
-    let r = post_json(st.addr, "/v1/reports", &json!({"reports": [bad]}));
+    let r = st.post_json("/v1/reports", &json!({"reports": [bad]}));
     assert_eq!(r.status, 400);
     assert!(r.json()["error"].as_str().unwrap().contains("bearnig"));
-    let r = post_json(st.addr, "/v1/reports", &json!({"reports": [], "extra": 1}));
+    let r = st.post_json("/v1/reports", &json!({"reports": [], "extra": 1}));
     assert_eq!(r.status, 400);
     // Non-finite numbers: JSON has none, and a number beyond f64 is refused.
     for body in [
@@ -51,7 +49,7 @@ fn bad_json_says_where() {
         b"{\"reports\": [{\"sensor\": \"S\", \"time\": 1, \"bearing\": 1e999}]}",
         b"{\"reports\": [{\"sensor\": \"S\", \"time\": Infinity, \"bearing\": 1}]}",
     ] {
-        let r = post_raw(st.addr, "/v1/reports", "application/json", body);
+        let r = post_raw(&st, "/v1/reports", "application/json", body);
         assert_eq!(r.status, 400, "{}", String::from_utf8_lossy(body));
         assert_eq!(r.json()["code"], "bad_json");
     }
@@ -60,13 +58,12 @@ fn bad_json_says_where() {
 
 #[test]
 fn a_value_beyond_sense_names_its_row_and_the_batch_writes_nothing() {
-    let st = start(|_| {});
+    let st = in_memory(|_| {});
     let good = [
         report(json!(10.0)),
         json!({"sensor": "S2", "time": 2.0, "bearing": 5}),
     ];
-    let r = post_json(
-        st.addr,
+    let r = st.post_json(
         "/v1/reports",
         &json!({"reports": [good[0], good[1], report(json!(1000.0))]}),
     );
@@ -76,10 +73,10 @@ fn a_value_beyond_sense_names_its_row_and_the_batch_writes_nothing() {
     assert_eq!(e["row"], 2);
     assert_eq!(e["field"], "bearing");
     // Nothing of the bad batch was stored: the good rows are new now.
-    let r = post_json(st.addr, "/v1/reports", &json!({"reports": good}));
+    let r = st.post_json("/v1/reports", &json!({"reports": good}));
     assert_eq!(r.json()["new"], 2);
     // And a resend says so.
-    let r = post_json(st.addr, "/v1/reports", &json!({"reports": good}));
+    let r = st.post_json("/v1/reports", &json!({"reports": good}));
     let a = r.json();
     assert_eq!(
         (a["new"].as_u64(), a["duplicate"].as_u64()),
@@ -105,7 +102,7 @@ fn a_value_beyond_sense_names_its_row_and_the_batch_writes_nothing() {
             "time",
         ),
     ] {
-        let r = post_json(st.addr, "/v1/reports", &json!({"reports": [row]}));
+        let r = st.post_json("/v1/reports", &json!({"reports": [row]}));
         assert_eq!(r.status, 400, "{row}");
         assert_eq!(r.json()["field"], field, "{row}");
     }
@@ -114,9 +111,9 @@ fn a_value_beyond_sense_names_its_row_and_the_batch_writes_nothing() {
 
 #[test]
 fn an_oversize_body_is_refused_with_413() {
-    let st = start(|_| {});
+    let st = in_memory(|_| {});
     let big = vec![b' '; senloc_station::model::MAX_BODY_BYTES + 10];
-    let r = post_raw(st.addr, "/v1/reports", "application/json", &big);
+    let r = post_raw(&st, "/v1/reports", "application/json", &big);
     assert_eq!(r.status, 413);
     assert_eq!(r.json()["code"], "too_large");
     st.stop();
@@ -124,19 +121,18 @@ fn an_oversize_body_is_refused_with_413() {
 
 #[test]
 fn an_upload_error_names_its_line() {
-    let st = start(|_| {});
+    let st = in_memory(|_| {});
     let csv = "time,x,y,z\n0,0,0,200\n1,abc,0,200\n2,100,0,200\n";
-    let r = post_raw(st.addr, "/v1/tracks", "text/csv", csv.as_bytes());
+    let r = post_raw(&st, "/v1/tracks", "text/csv", csv.as_bytes());
     assert_eq!(r.status, 400);
     let e = r.json();
     assert_eq!(e["line"], 3, "{e}");
     // A good upload, named by the query, and a JSON point with both kinds of position.
     let csv = "time,x,y,z\n0,0,0,200\n1,50,0,200\n2,100,0,200\n";
-    let r = post_raw(st.addr, "/v1/tracks?target=T9", "text/csv", csv.as_bytes());
+    let r = post_raw(&st, "/v1/tracks?target=T9", "text/csv", csv.as_bytes());
     assert_eq!(r.status, 200);
     assert_eq!(r.json()["new"], 3);
-    let r = post_json(
-        st.addr,
+    let r = st.post_json(
         "/v1/tracks",
         &json!({"target": "T9", "points": [{"time": 5, "x": 1, "y": 2, "lat": 3, "lon": 4}]}),
     );
@@ -144,7 +140,7 @@ fn an_upload_error_names_its_line() {
     assert_eq!(r.json()["row"], 0);
     // A GPX upload is read by the GPX reader: a broken one says where.
     let r = post_raw(
-        st.addr,
+        &st,
         "/v1/tracks",
         "application/gpx+xml",
         b"<gpx><trk><trkseg><trkpt lat=\"x\"",
@@ -155,11 +151,11 @@ fn an_upload_error_names_its_line() {
 
 #[test]
 fn unknown_sensor_and_path_are_404_and_bad_settings_400() {
-    let st = start(|_| {});
-    let r = get(st.addr, "/v1/sensors/nobody");
+    let st = in_memory(|_| {});
+    let r = st.get("/v1/sensors/nobody");
     assert_eq!(r.status, 404);
     assert_eq!(r.json()["field"], "id");
-    assert_eq!(get(st.addr, "/v1/nothing").status, 404);
+    assert_eq!(st.get("/v1/nothing").status, 404);
     for (body, field) in [
         (json!({"temperature_c": 500}), "temperature_c"),
         (
@@ -173,8 +169,7 @@ fn unknown_sensor_and_path_are_404_and_bad_settings_400() {
         (json!({"sound_speed_m_s": 50000}), "sound_speed_m_s"),
         (json!({"ground_alt_m": 2e5}), "ground_alt_m"),
     ] {
-        let r = request(
-            st.addr,
+        let r = st.request(
             "PUT",
             "/v1/config",
             &[("Content-Type", "application/json")],
@@ -183,8 +178,7 @@ fn unknown_sensor_and_path_are_404_and_bad_settings_400() {
         assert_eq!(r.status, 400, "{body}");
         assert_eq!(r.json()["field"], field, "{body}");
     }
-    let r = request(
-        st.addr,
+    let r = st.request(
         "PUT",
         "/v1/config",
         &[("Content-Type", "application/json")],
@@ -196,8 +190,8 @@ fn unknown_sensor_and_path_are_404_and_bad_settings_400() {
 
 #[test]
 fn the_openapi_document_lists_every_path() {
-    let st = start(|_| {});
-    let d = get(st.addr, "/v1/openapi.json").json();
+    let st = in_memory(|_| {});
+    let d = st.get("/v1/openapi.json").json();
     for p in [
         "/v1/reports",
         "/v1/tracks",
@@ -246,33 +240,32 @@ fn the_openapi_document_lists_every_path() {
 
 #[test]
 fn geojson_needs_an_origin_and_has_the_sensors_with_one() {
-    let st = start(|_| {});
-    post_json(st.addr, "/v1/tracks", &track_json(&track()));
-    post_json(st.addr, "/v1/reports", &reports_json(&reports()));
-    crate::common::wait_for(st.addr, |d| crate::common::n_located(d) == 3);
+    let st = in_memory(|_| {});
+    st.post_json("/v1/tracks", &track_json(&track()));
+    st.post_json("/v1/reports", &reports_json(&reports()));
+    st.wait_for(|d| crate::common::n_located(d) == 3);
     // Local metres without an origin: no place on the earth.
-    assert_eq!(get(st.addr, "/v1/sensors.geojson").status, 409);
-    let r = request(
-        st.addr,
+    assert_eq!(st.get("/v1/sensors.geojson").status, 409);
+    let r = st.request(
         "PUT",
         "/v1/config",
         &[("Content-Type", "application/json")],
         b"{\"origin\": [45.07, 7.68]}",
     );
     assert_eq!(r.status, 200);
-    crate::common::wait_for(st.addr, |d| {
+    st.wait_for(|d| {
         d["sensors"]
             .as_array()
             .unwrap()
             .iter()
             .all(|s| s["lat"].is_number())
     });
-    let g = get(st.addr, "/v1/sensors.geojson?rays=true").json();
+    let g = st.get("/v1/sensors.geojson?rays=true").json();
     assert_eq!(g["type"], "FeatureCollection");
-    let k = get(st.addr, "/v1/sensors.kml");
+    let k = st.get("/v1/sensors.kml");
     assert_eq!(k.status, 200);
     assert!(String::from_utf8_lossy(&k.body).contains("<kml"));
-    let m = get(st.addr, "/v1/map").json();
+    let m = st.get("/v1/map").json();
     assert_eq!(m["sensors"].as_array().unwrap().len(), 3);
     assert_eq!(m["tracks"].as_array().unwrap().len(), 1);
     st.stop();
@@ -281,14 +274,14 @@ fn geojson_needs_an_origin_and_has_the_sensors_with_one() {
 #[test]
 fn a_full_database_gives_503_and_keeps_what_it_acknowledged() {
     // A quota of 64 pages (256 KiB) stands for a full disk: SQLite fails the same way.
-    let st = start(|o| o.max_db_pages = Some(64));
+    let st = in_memory(|o| o.max_db_pages = Some(64));
     let mut acked = 0usize;
     let mut refused = None;
     for k in 0..200 {
         let rows: Vec<(String, f64, f64)> = (0..500)
             .map(|i| (format!("S{}", i % 7), f64::from(k * 500 + i), 10.0))
             .collect();
-        let r = post_json(st.addr, "/v1/reports", &reports_json(&rows));
+        let r = st.post_json("/v1/reports", &reports_json(&rows));
         match r.status {
             200 => acked += r.json()["new"].as_u64().unwrap() as usize,
             503 => {
@@ -316,20 +309,20 @@ fn a_full_database_gives_503_and_keeps_what_it_acknowledged() {
 fn a_read_only_database_gives_503_and_writes_nothing() {
     // The writer opens the file as SQLite opens one it may not write (the tests run as
     // root, for whom a file's mode forbids nothing).
-    let st = start(|o| o.read_only_db = true);
+    let st = in_memory(|o| o.read_only_db = true);
     let rows: Vec<(String, f64, f64)> = (0..20)
         .map(|i| (format!("S{}", i % 3), f64::from(i), 10.0))
         .collect();
-    let r = post_json(st.addr, "/v1/reports", &reports_json(&rows));
+    let r = st.post_json("/v1/reports", &reports_json(&rows));
     assert_eq!(r.status, 503, "{}", String::from_utf8_lossy(&r.body));
     let e = r.json();
     assert_eq!(e["code"], "unavailable");
     assert!(e["error"].as_str().unwrap().contains("read-only"), "{e}");
-    let t = post_json(st.addr, "/v1/tracks", &track_json(&track()));
+    let t = st.post_json("/v1/tracks", &track_json(&track()));
     assert_eq!(t.status, 503, "{}", String::from_utf8_lossy(&t.body));
     assert!(t.json()["error"].as_str().unwrap().contains("read-only"));
     // Reads go on.
-    assert_eq!(get(st.addr, "/healthz").status, 200);
+    assert_eq!(st.get("/healthz").status, 200);
     let db = st.db();
     let _dir = st.stop();
     let c = senloc_station::db::open(&db).unwrap();
@@ -347,12 +340,12 @@ fn a_read_only_database_gives_503_and_writes_nothing() {
 
 #[test]
 fn a_report_contradicting_one_stored_is_refused_with_409_and_a_resend_is_a_duplicate() {
-    let st = start(|_| {});
+    let st = in_memory(|_| {});
     let one = json!({"reports": [report(json!(10.0))]});
-    let r = post_json(st.addr, "/v1/reports", &one);
+    let r = st.post_json("/v1/reports", &one);
     assert_eq!(r.status, 200);
     // The same report again: a duplicate.
-    let r = post_json(st.addr, "/v1/reports", &one);
+    let r = st.post_json("/v1/reports", &one);
     assert_eq!(r.status, 200);
     assert_eq!(
         (r.json()["new"].as_u64(), r.json()["duplicate"].as_u64()),
@@ -364,7 +357,7 @@ fn a_report_contradicting_one_stored_is_refused_with_409_and_a_resend_is_a_dupli
     other["time"] = json!(1.0);
     let mut fresh = report(json!(12.0));
     fresh["time"] = json!(2.0);
-    let r = post_json(st.addr, "/v1/reports", &json!({"reports": [fresh, other]}));
+    let r = st.post_json("/v1/reports", &json!({"reports": [fresh, other]}));
     assert_eq!(r.status, 409, "{}", String::from_utf8_lossy(&r.body));
     let e = r.json();
     assert_eq!(e["code"], "conflict");
@@ -375,7 +368,7 @@ fn a_report_contradicting_one_stored_is_refused_with_409_and_a_resend_is_a_dupli
     a["time"] = json!(5.0);
     let mut b = report(json!(21.0));
     b["time"] = json!(5.0);
-    let r = post_json(st.addr, "/v1/reports", &json!({"reports": [a, b]}));
+    let r = st.post_json("/v1/reports", &json!({"reports": [a, b]}));
     assert_eq!(r.status, 409);
     let dir = st.stop();
     let c = senloc_station::db::open(&dir.path().join("station.sqlite")).unwrap();
@@ -385,17 +378,14 @@ fn a_report_contradicting_one_stored_is_refused_with_409_and_a_resend_is_a_dupli
 
 #[test]
 fn a_track_point_moved_at_a_stored_time_is_refused_with_409() {
-    let st = start(|_| {});
+    let st = in_memory(|_| {});
     let pts = [(0.0, 0.0, 0.0, 200.0), (1.0, 50.0, 0.0, 200.0)];
-    assert_eq!(
-        post_json(st.addr, "/v1/tracks", &track_json(&pts)).status,
-        200
-    );
-    let r = post_json(st.addr, "/v1/tracks", &track_json(&pts));
+    assert_eq!(st.post_json("/v1/tracks", &track_json(&pts)).status, 200);
+    let r = st.post_json("/v1/tracks", &track_json(&pts));
     assert_eq!(r.status, 200);
     assert_eq!(r.json()["duplicate"], 2);
     let moved = [(1.0, 60.0, 0.0, 200.0), (2.0, 100.0, 0.0, 200.0)];
-    let r = post_json(st.addr, "/v1/tracks", &track_json(&moved));
+    let r = st.post_json("/v1/tracks", &track_json(&moved));
     assert_eq!(r.status, 409, "{}", String::from_utf8_lossy(&r.body));
     let e = r.json();
     assert_eq!(

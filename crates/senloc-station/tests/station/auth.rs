@@ -1,43 +1,33 @@
 //! Access: with a token, writes need it, and reads too unless reads are public (the map
-//! page and the event stream included); the health check is always open.
+//! page and the event stream included); the health check is always open. Through the
+//! router in memory: the rules are the router's, not the socket's.
 
-use crate::common::start;
-use crate::http::request;
+use crate::common::{InMemory, in_memory};
 
 const T: &str = "s3cret-token";
 
-fn status(addr: std::net::SocketAddr, method: &str, path: &str, token: Option<&str>) -> u16 {
+fn status(st: &InMemory, method: &str, path: &str, token: Option<&str>) -> u16 {
     let auth = token.map(|t| format!("Bearer {t}"));
     let mut h: Vec<(&str, &str)> = vec![("Content-Type", "application/json")];
     if let Some(a) = &auth {
         h.push(("Authorization", a.as_str()));
+    }
+    // The event stream never ends: its status only.
+    if path.starts_with("/v1/events") {
+        return st.head(method, path, &h);
     }
     let body: &[u8] = if method == "GET" {
         b""
     } else {
         b"{\"reports\": []}"
     };
-    // The event stream never ends: read its head only.
-    if path.starts_with("/v1/events") {
-        use std::io::{BufRead, Write};
-        let mut s = std::net::TcpStream::connect(addr).unwrap();
-        let mut head = format!("GET {path} HTTP/1.1\r\nHost: x\r\n");
-        if let Some(a) = &auth {
-            head.push_str(&format!("Authorization: {a}\r\n"));
-        }
-        head.push_str("\r\n");
-        s.write_all(head.as_bytes()).unwrap();
-        let mut line = String::new();
-        std::io::BufReader::new(s).read_line(&mut line).unwrap();
-        return line.split_whitespace().nth(1).unwrap().parse().unwrap();
-    }
-    request(addr, method, path, &h, body).status
+    st.request(method, path, &h, body).status
 }
 
 #[test]
 fn a_token_guards_writes_and_reads() {
-    let st = start(|o| o.token = Some(T.into()));
-    let a = st.addr;
+    let st = in_memory(|o| o.token = Some(T.into()));
+    let a = &st;
     for (m, p) in [
         ("POST", "/v1/reports"),
         ("GET", "/v1/sensors"),
@@ -66,7 +56,7 @@ fn a_token_guards_writes_and_reads() {
     );
     assert_eq!(status(a, "GET", "/v1/events?token=nope", None), 401);
     assert_eq!(status(a, "GET", "/healthz", None), 200);
-    let r = request(a, "GET", "/v1/sensors", &[], b"");
+    let r = st.get("/v1/sensors");
     assert_eq!(r.json()["code"], "unauthorized");
     assert!(
         r.headers
@@ -78,11 +68,11 @@ fn a_token_guards_writes_and_reads() {
 
 #[test]
 fn public_reads_leave_writes_guarded() {
-    let st = start(|o| {
+    let st = in_memory(|o| {
         o.token = Some(T.into());
         o.public_read = true;
     });
-    let a = st.addr;
+    let a = &st;
     assert_eq!(status(a, "GET", "/v1/sensors", None), 200);
     assert_eq!(status(a, "GET", "/", None), 200);
     assert_eq!(status(a, "GET", "/v1/events", None), 200);
@@ -93,10 +83,10 @@ fn public_reads_leave_writes_guarded() {
 }
 
 #[test]
-fn without_a_token_everything_is_open_on_loopback() {
-    let st = start(|_| {});
-    assert_eq!(status(st.addr, "POST", "/v1/reports", None), 200);
-    assert_eq!(status(st.addr, "GET", "/", None), 200);
+fn without_a_token_everything_is_open() {
+    let st = in_memory(|_| {});
+    assert_eq!(status(&st, "POST", "/v1/reports", None), 200);
+    assert_eq!(status(&st, "GET", "/", None), 200);
     st.stop();
 }
 

@@ -122,3 +122,138 @@ pub(crate) fn wait_for(
 pub(crate) fn n_located(d: &serde_json::Value) -> usize {
     d["sensors"].as_array().map_or(0, Vec::len)
 }
+
+/// A station served in memory: the router it serves, sent each request through tower's
+/// `oneshot`, with no socket (the tests of answers; those of the server keep one).
+pub(crate) struct InMemory {
+    engine: Option<senloc_station::Engine>,
+    rt: tokio::runtime::Runtime,
+    dir: Option<tempfile::TempDir>,
+}
+
+/// Starts a station in memory; `f` adjusts the options (`listen` is not used).
+pub(crate) fn in_memory(f: impl FnOnce(&mut StationOptions)) -> InMemory {
+    let dir = tempfile::tempdir().unwrap();
+    let mut o = StationOptions {
+        db: dir.path().join("station.sqlite"),
+        ..StationOptions::new()
+    };
+    f(&mut o);
+    let engine = senloc_station::Engine::start(&o).expect("the station starts");
+    let rt = tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()
+        .unwrap();
+    InMemory {
+        engine: Some(engine),
+        rt,
+        dir: Some(dir),
+    }
+}
+
+impl InMemory {
+    /// Sends one request to the router and reads the whole answer.
+    pub(crate) fn request(
+        &self,
+        method: &str,
+        path: &str,
+        headers: &[(&str, &str)],
+        body: &[u8],
+    ) -> crate::http::Resp {
+        use tower::ServiceExt;
+        let mut req = axum::http::Request::builder().method(method).uri(path);
+        for (k, v) in headers {
+            req = req.header(*k, *v);
+        }
+        let req = req
+            .body(axum::body::Body::from(body.to_vec()))
+            .expect("a request");
+        let router = self.engine.as_ref().expect("the engine").router();
+        self.rt.block_on(async move {
+            let r = router.oneshot(req).await.expect("the router answers");
+            let status = r.status().as_u16();
+            let headers = r
+                .headers()
+                .iter()
+                .map(|(k, v)| format!("{k}: {}\r\n", v.to_str().unwrap_or("")))
+                .collect();
+            let body = axum::body::to_bytes(r.into_body(), usize::MAX)
+                .await
+                .expect("the body")
+                .to_vec();
+            crate::http::Resp {
+                status,
+                headers,
+                body,
+            }
+        })
+    }
+
+    /// The status and headers of a request, its body left unread (an event stream's
+    /// never ends).
+    pub(crate) fn head(&self, method: &str, path: &str, headers: &[(&str, &str)]) -> u16 {
+        use tower::ServiceExt;
+        let mut req = axum::http::Request::builder().method(method).uri(path);
+        for (k, v) in headers {
+            req = req.header(*k, *v);
+        }
+        let req = req.body(axum::body::Body::empty()).expect("a request");
+        let router = self.engine.as_ref().expect("the engine").router();
+        self.rt.block_on(async move {
+            router
+                .oneshot(req)
+                .await
+                .expect("the router answers")
+                .status()
+                .as_u16()
+        })
+    }
+
+    /// POSTs JSON.
+    pub(crate) fn post_json(&self, path: &str, body: &serde_json::Value) -> crate::http::Resp {
+        self.request(
+            "POST",
+            path,
+            &[("Content-Type", "application/json")],
+            body.to_string().as_bytes(),
+        )
+    }
+
+    /// GETs a path.
+    pub(crate) fn get(&self, path: &str) -> crate::http::Resp {
+        self.request("GET", path, &[], b"")
+    }
+
+    /// Waits (bounded) until `ok` holds of `GET /v1/sensors`; returns the document.
+    pub(crate) fn wait_for(&self, ok: impl Fn(&serde_json::Value) -> bool) -> serde_json::Value {
+        let mut last = serde_json::Value::Null;
+        for _ in 0..400 {
+            let d = self.get("/v1/sensors").json();
+            if ok(&d) {
+                return d;
+            }
+            last = d;
+            std::thread::sleep(std::time::Duration::from_millis(25));
+        }
+        panic!("the station did not reach the state asked for: {last:#}");
+    }
+
+    /// The database file.
+    pub(crate) fn db(&self) -> std::path::PathBuf {
+        self.dir
+            .as_ref()
+            .expect("the folder")
+            .path()
+            .join("station.sqlite")
+    }
+
+    /// Stops the station (every write committed); its folder stays until the value
+    /// returned goes.
+    pub(crate) fn stop(mut self) -> tempfile::TempDir {
+        if let Some(e) = self.engine.take() {
+            e.stop();
+        }
+        self.dir.take().expect("the folder")
+    }
+}

@@ -1,7 +1,6 @@
 //! Every field the station's API writes is named in docs/output.md.
 
-use crate::common::{n_located, reports, reports_json, start, track, track_json, wait_for};
-use crate::http::{get, post_json};
+use crate::common::{in_memory, n_located, reports, reports_json, track, track_json};
 
 fn keys(v: &serde_json::Value, out: &mut std::collections::BTreeSet<String>) {
     match v {
@@ -18,25 +17,23 @@ fn keys(v: &serde_json::Value, out: &mut std::collections::BTreeSet<String>) {
 
 #[test]
 fn every_field_the_api_writes_is_documented() {
-    let st = start(|_| {});
-    let mut docs = vec![post_json(st.addr, "/v1/tracks", &track_json(&track())).json()];
-    docs.push(post_json(st.addr, "/v1/reports", &reports_json(&reports())).json());
-    wait_for(st.addr, |d| n_located(d) == 3);
+    let st = in_memory(|_| {});
+    let mut docs = vec![st.post_json("/v1/tracks", &track_json(&track())).json()];
+    docs.push(
+        st.post_json("/v1/reports", &reports_json(&reports()))
+            .json(),
+    );
+    st.wait_for(|d| n_located(d) == 3);
     // One sensor that waits, one error.
     docs.push(
-        post_json(
-            st.addr,
-            "/v1/reports",
+        st.post_json("/v1/reports",
             &serde_json::json!({"reports": [{"sensor": "W", "target": "T2", "time": 1, "bearing": 1}]}),
         )
         .json(),
     );
-    wait_for(st.addr, |d| {
-        d["waiting"].as_array().is_some_and(|w| !w.is_empty())
-    });
+    st.wait_for(|d| d["waiting"].as_array().is_some_and(|w| !w.is_empty()));
     docs.push(
-        post_json(
-            st.addr,
+        st.post_json(
             "/v1/reports",
             &serde_json::json!({"reports": [{"sensor": "W", "time": 1, "bearing": 1e3}]}),
         )
@@ -50,7 +47,7 @@ fn every_field_the_api_writes_is_documented() {
         "/healthz",
         "/v1/config",
     ] {
-        docs.push(get(st.addr, p).json());
+        docs.push(st.get(p).json());
     }
     let page = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/output.md"),

@@ -1,7 +1,6 @@
-//! Random bodies to every write endpoint never get a 5xx.
+//! Random bodies to every write endpoint never get a 5xx (through the router in memory).
 
-use crate::common::start;
-use crate::http::request;
+use crate::common::in_memory;
 use proptest::prelude::*;
 
 fn json_value() -> impl Strategy<Value = serde_json::Value> {
@@ -57,8 +56,7 @@ fn body() -> impl Strategy<Value = Vec<u8>> {
 
 #[test]
 fn random_bodies_get_no_5xx() {
-    let st = start(|_| {});
-    let addr = st.addr;
+    let st = in_memory(|_| {});
     let config = ProptestConfig {
         cases: 256,
         failure_persistence: None,
@@ -73,7 +71,7 @@ fn random_bodies_get_no_5xx() {
             ("POST", "/v1/tracks?target=T", "application/octet-stream"),
             ("PUT", "/v1/config", "application/json"),
         ][which];
-        let r = request(addr, method, path, &[("Content-Type", ctype)], &b);
+        let r = st.request(method, path, &[("Content-Type", ctype)], &b);
         prop_assert!(r.status >= 200 && r.status < 500, "{} {} gave {}: {}", method, path, r.status, String::from_utf8_lossy(&r.body));
     });
     st.stop();

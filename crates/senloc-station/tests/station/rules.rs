@@ -9,8 +9,7 @@ use proptest::prelude::*;
 use senloc_station::db::{self, Pos, Time};
 use senloc_station::model::{PointIn, ReportIn, TimeIn};
 
-use crate::common::start;
-use crate::http::post_json;
+use crate::common::in_memory;
 
 /// The f64 just below and just above `v` (f64::next_down and next_up, past the MSRV).
 fn neighbours(v: f64) -> (f64, f64) {
@@ -359,7 +358,7 @@ fn a_track_point_the_station_takes_locate_takes_after_export_and_one_it_refuses_
 /// field named and the reader's reason, and takes the reader's edges.
 #[test]
 fn the_api_refuses_what_the_reader_refuses_with_the_field_named() {
-    let st = start(|_| {});
+    let st = in_memory(|_| {});
     for (extra, field, reason) in [
         (serde_json::json!({"sigma": 200.0}), "sigma", "beyond sense"),
         (
@@ -378,11 +377,7 @@ fn the_api_refuses_what_the_reader_refuses_with_the_field_named() {
         if let (Some(o), Some(e)) = (row.as_object_mut(), extra.as_object()) {
             o.extend(e.clone());
         }
-        let r = post_json(
-            st.addr,
-            "/v1/reports",
-            &serde_json::json!({"reports": [row]}),
-        );
+        let r = st.post_json("/v1/reports", &serde_json::json!({"reports": [row]}));
         assert_eq!(r.status, 400, "{row}");
         let e = r.json();
         assert_eq!(e["code"], "bad_value", "{e}");
@@ -398,18 +393,14 @@ fn the_api_refuses_what_the_reader_refuses_with_the_field_named() {
     {
         let pts = serde_json::json!({"target": format!("P{i}"), "points": [
             {"time": 0, "x": 0, "y": 0}, {"time": 1, "x": x, "y": 0, "hdop": hdop}]});
-        let r = post_json(st.addr, "/v1/tracks", &pts);
+        let r = st.post_json("/v1/tracks", &pts);
         assert_eq!(r.status, 400, "{pts}");
         assert_eq!(r.json()["field"], field, "{pts}");
     }
     // The reader's edges are taken.
     let row = serde_json::json!({"sensor": "S", "time": 1e10, "bearing": -720,
         "weight": 1e9, "sigma": 180, "snr": 1e12});
-    let r = post_json(
-        st.addr,
-        "/v1/reports",
-        &serde_json::json!({"reports": [row]}),
-    );
+    let r = st.post_json("/v1/reports", &serde_json::json!({"reports": [row]}));
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
     st.stop();
 }
