@@ -19,25 +19,33 @@ pub fn stored(conn: &rusqlite::Connection) -> Result<StationConfig, crate::db::D
         .unwrap_or_default())
 }
 
-// The schemas below only describe [`StationConfig`] to the OpenAPI document (utoipa is the
-// station's alone, so the app's types cannot derive it); a test holds them to the type.
+// The schemas below only describe [`StationConfig`] to the OpenAPI document. They stay a
+// picture apart from senloc-app's type because utoipa is the station's alone (a tidy rule:
+// one crate per outside world), so the app's types cannot derive it; and a schema built by
+// hand from the type's serde shape would still need the field docs, the ranges and the
+// enum names typed here again, with no compiler to hold them to it. Two tests do: the
+// picture round-trips every settings value (below), and the OpenAPI document's
+// `StationConfig` has each key, type, null-ness and name the type (de)serialises, its
+// descriptions word for word the type's docs (`tests/station/api.rs`).
 
 /// The locator.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[schema(as = MethodName)]
 #[serde(rename_all = "lowercase")]
 pub(crate) enum MethodSchema {
     /// Maximum likelihood (as `senloc locate` by default).
+    #[default]
     Ml,
     /// The 1975 method.
     Classic,
 }
 
 /// The loss of the ml fit.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize, ToSchema)]
 #[schema(as = LossName)]
 #[serde(rename_all = "lowercase")]
 pub(crate) enum LossSchema {
+    #[default]
     L2,
     Huber,
     Andrews,
@@ -65,11 +73,11 @@ pub(crate) struct ConfigSchema {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub ground_alt_m: Option<f64>,
     /// `ml` (default) or `classic`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub method: Option<MethodSchema>,
+    #[serde(default)]
+    pub method: MethodSchema,
     /// The loss of the ml fit: `l2` (default), `huber`, `andrews`, `cauchy`.
-    #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub loss: Option<LossSchema>,
+    #[serde(default)]
+    pub loss: LossSchema,
     /// The sensors' bias in degrees (-720 to 720), given; absent: estimated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bias_deg: Option<f64>,
@@ -100,15 +108,18 @@ mod tests {
             };
             let v = serde_json::to_value(&full).unwrap();
             let pic: ConfigSchema = serde_json::from_value(v.clone()).unwrap();
-            assert!(pic.method.is_some() && pic.loss.is_some());
             let back = serde_json::to_value(&pic).unwrap();
             assert_eq!(v, back);
             let again: StationConfig = serde_json::from_value(back).unwrap();
             assert_eq!(again, full);
         }
         let none: ConfigSchema = serde_json::from_str("{}").unwrap();
-        let none: StationConfig =
-            serde_json::from_value(serde_json::to_value(none).unwrap()).unwrap();
+        let none = serde_json::to_value(none).unwrap();
+        assert_eq!(
+            none,
+            serde_json::to_value(StationConfig::default()).unwrap()
+        );
+        let none: StationConfig = serde_json::from_value(none).unwrap();
         assert_eq!(none, StationConfig::default());
     }
 }

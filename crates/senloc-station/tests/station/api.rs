@@ -206,36 +206,162 @@ fn the_openapi_document_lists_every_path() {
         assert!(d["paths"].get(p).is_some(), "{p} missing");
     }
     assert!(d["components"]["schemas"].get("ReportIn").is_some());
-    // The settings' schema has the fields senloc-app's settings (de)serialise, each one.
-    let full = senloc_app::FieldSettings {
-        sound_speed_m_s: Some(330.0),
-        origin: Some([45.0, 7.0]),
-        ground_alt_m: Some(0.0),
-        temperature_c: Some(10.0),
-        bias_deg: Some(1.0),
-        ..senloc_app::FieldSettings::default()
-    };
-    let mut want: Vec<String> = serde_json::to_value(full)
-        .unwrap()
-        .as_object()
-        .unwrap()
-        .keys()
-        .cloned()
-        .collect();
-    let mut got: Vec<String> = d["components"]["schemas"]["StationConfig"]["properties"]
-        .as_object()
-        .expect("a StationConfig schema")
-        .keys()
-        .cloned()
-        .collect();
-    want.sort();
-    got.sort();
-    assert_eq!(got, want);
-    assert_eq!(
-        d["components"]["schemas"]["MethodName"]["enum"],
-        json!(["ml", "classic"])
-    );
     st.stop();
+}
+
+/// Every method and loss senloc-app names: the `match` stops compiling when one is added,
+/// so a new name cannot miss the schema's check.
+fn every_method_and_loss() -> Vec<(
+    senloc_app::settings::MethodName,
+    senloc_app::settings::LossName,
+)> {
+    use senloc_app::settings::{LossName as L, MethodName as M};
+    let methods = [M::Ml, M::Classic];
+    let losses = [L::L2, L::Huber, L::Andrews, L::Cauchy];
+    for m in methods {
+        match m {
+            M::Ml | M::Classic => {}
+        }
+    }
+    for l in losses {
+        match l {
+            L::L2 | L::Huber | L::Andrews | L::Cauchy => {}
+        }
+    }
+    methods
+        .iter()
+        .flat_map(|&m| losses.iter().map(move |&l| (m, l)))
+        .collect()
+}
+
+/// Whether a schema's `type` (one name or a list) names `t`.
+fn has_type(schema: &serde_json::Value, t: &str) -> bool {
+    match &schema["type"] {
+        serde_json::Value::String(s) => s == t,
+        serde_json::Value::Array(a) => a.iter().any(|x| x == t),
+        _ => false,
+    }
+}
+
+/// The station's `ConfigSchema` is a picture of senloc-app's `FieldSettings` kept apart for
+/// utoipa (see `config.rs`): the OpenAPI document must say what the type does, key by key.
+#[test]
+fn the_settings_schema_says_what_field_settings_serialise() {
+    let st = in_memory(|_| {});
+    let d = st.get("/v1/openapi.json").json();
+    st.stop();
+    let schemas = &d["components"]["schemas"];
+    let config = &schemas["StationConfig"];
+    let props = config["properties"]
+        .as_object()
+        .expect("a StationConfig schema");
+    // `{}` is the default settings: no key may be required.
+    let empty: senloc_app::FieldSettings = serde_json::from_str("{}").unwrap();
+    assert_eq!(empty, senloc_app::FieldSettings::default());
+    assert!(
+        config["required"].as_array().is_none_or(Vec::is_empty),
+        "{config:#}"
+    );
+    assert_eq!(
+        config["additionalProperties"],
+        json!(false),
+        "unknown keys are refused"
+    );
+    let mut values = vec![senloc_app::FieldSettings::default()];
+    for (method, loss) in every_method_and_loss() {
+        values.push(senloc_app::FieldSettings {
+            sound_speed_m_s: Some(330.0),
+            temperature_c: Some(10.0),
+            origin: Some([45.0, 7.0]),
+            ground_alt_m: Some(200.0),
+            method,
+            loss,
+            bias_deg: Some(2.0),
+        });
+    }
+    let mut seen = std::collections::BTreeSet::new();
+    for settings in &values {
+        let v = serde_json::to_value(settings).unwrap();
+        for (key, value) in v.as_object().unwrap() {
+            seen.insert(key.clone());
+            let p = props
+                .get(key)
+                .unwrap_or_else(|| panic!("{key} is not in the schema"));
+            match value {
+                serde_json::Value::Number(_) => assert!(has_type(p, "number"), "{key}: {p}"),
+                serde_json::Value::Array(a) => {
+                    assert!(has_type(p, "array"), "{key}: {p}");
+                    for x in a {
+                        assert!(
+                            x.is_number() && has_type(&p["items"], "number"),
+                            "{key}: {p}"
+                        );
+                    }
+                }
+                serde_json::Value::String(name) => {
+                    // A name: one of the schema's enum, through its reference.
+                    let r = p["oneOf"]
+                        .as_array()
+                        .into_iter()
+                        .flatten()
+                        .chain([p])
+                        .find_map(|x| x["$ref"].as_str())
+                        .unwrap_or_else(|| panic!("{key}: no reference to its names: {p}"));
+                    let target = &schemas[r.trim_start_matches("#/components/schemas/")];
+                    let names = target["enum"].as_array().expect("an enum");
+                    assert!(
+                        names.iter().any(|n| n == name),
+                        "{key}: {name} not in {target}"
+                    );
+                    // And every name of the schema is one the type takes.
+                    for n in names {
+                        let one: senloc_app::FieldSettings =
+                            serde_json::from_value(json!({ key: n }))
+                                .unwrap_or_else(|e| panic!("{key}: {n}: {e}"));
+                        assert_eq!(serde_json::to_value(one).unwrap()[key], *n);
+                    }
+                }
+                other => panic!("{key}: a value of a kind the test knows not: {other}"),
+            }
+        }
+    }
+    // No more keys than the type has, and null where the type takes null, only there.
+    let mut keys: Vec<&String> = props.keys().collect();
+    keys.sort();
+    assert_eq!(keys, seen.iter().collect::<Vec<_>>());
+    for (key, p) in props {
+        let says_null = has_type(p, "null")
+            || p["oneOf"]
+                .as_array()
+                .is_some_and(|o| o.iter().any(|x| has_type(x, "null")));
+        let takes_null =
+            serde_json::from_value::<senloc_app::FieldSettings>(json!({ key: null })).is_ok();
+        assert_eq!(
+            says_null, takes_null,
+            "{key}: null in the schema and the type: {p}"
+        );
+    }
+    // The words too: each description is the type's doc comment of that field.
+    let source = std::fs::read_to_string(
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../senloc-app/src/settings.rs"),
+    )
+    .unwrap();
+    for (key, p) in props {
+        let text = p["description"]
+            .as_str()
+            .or_else(|| {
+                p["oneOf"]
+                    .as_array()?
+                    .iter()
+                    .find_map(|x| x["description"].as_str())
+            })
+            .unwrap_or_else(|| panic!("{key} has no description"));
+        let doc: String = text.lines().map(|l| format!("    /// {l}\n")).collect();
+        assert!(
+            source.contains(&doc),
+            "{key}: the schema says {text:?}, not FieldSettings' doc comment"
+        );
+    }
 }
 
 #[test]
