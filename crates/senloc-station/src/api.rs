@@ -618,11 +618,11 @@ async fn put_config(State(app): State<App>, req: Request) -> Result<Response, Ap
     app.writer
         .write(Job::Setting("config".into(), text))
         .await?;
-    {
-        let mut v = app.shared.view.write().unwrap_or_else(|e| e.into_inner());
-        v.config = c.clone();
-        v.config_version += 1;
-    }
+    app.shared
+        .view
+        .write()
+        .unwrap_or_else(|e| e.into_inner())
+        .config = c.clone();
     app.shared.poke(true);
     Ok(axum::Json(c).into_response())
 }

@@ -96,7 +96,7 @@ impl Engine {
     pub fn start(o: &StationOptions) -> Result<Engine, StationError> {
         let conn = db::open(&o.db)?;
         let config: StationConfig = crate::config::stored(&conn)?;
-        let shared = Arc::new(Shared::new(&o.db, config));
+        let shared = Arc::new(Shared::new(config));
         let woken_by_commits = shared.clone();
         let (writer, writer_thread) = Writer::start(
             &o.db,

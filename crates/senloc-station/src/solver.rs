@@ -637,6 +637,7 @@ fn publish(
     store_history(writer, history, std::mem::take(&mut answers.rows));
     let events = show(shared, waiting, config, chosen, answers);
     for e in events {
+        // An error means no one listens now: an event is for the streams open at the time.
         let _ = shared.events.send(e);
     }
 }

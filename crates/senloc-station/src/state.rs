@@ -3,7 +3,7 @@
 //! every sensor, and the inputs of the library pipeline built from the cache.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::{Condvar, Mutex, RwLock};
 
 use senloc_io::reports::{ReportRow, TimedReport};
@@ -63,7 +63,6 @@ pub struct View {
     /// Why the latest solve could not load the data, when it could not.
     pub solve_error: Option<String>,
     pub config: StationConfig,
-    pub config_version: u64,
     /// The lag (ms) from the earliest report of the latest solve to its estimates.
     pub last_lag_ms: i64,
     /// The largest such lag since the start.
@@ -92,11 +91,11 @@ pub struct Shared {
     pub events: broadcast::Sender<String>,
     /// True once the station shuts down: event streams end, so the server can stop.
     pub closing: tokio::sync::watch::Sender<bool>,
-    pub db_path: PathBuf,
 }
 
 impl Shared {
-    pub fn new(db_path: &Path, config: StationConfig) -> Shared {
+    /// The shared state of a station whose stored settings are `config`, nothing solved yet.
+    pub fn new(config: StationConfig) -> Shared {
         let (events, _) = broadcast::channel(4096);
         Shared {
             view: RwLock::new(View {
@@ -108,7 +107,6 @@ impl Shared {
             wake_cv: Condvar::new(),
             events,
             closing: tokio::sync::watch::Sender::new(false),
-            db_path: db_path.to_path_buf(),
         }
     }
 
