@@ -152,6 +152,7 @@ impl Engine {
         }
     }
 
+    /// Asks the solver to stop and waits for its pass in flight to end.
     fn stop_solver(&mut self) {
         self.shared.stop();
         if let Some(h) = self.solver.take() {

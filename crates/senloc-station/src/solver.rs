@@ -5,13 +5,18 @@
 //! threads, below ingest's priority, and reads through its own connection.
 //!
 //! A pass does not rebuild the data set: it keeps the `senloc_io::LiveData` that
-//! `load_parts` made of the stored reports and adds each pass's new reports to it in place
-//! (the same joining rules), then solves the touched sensors that have waited longest, up
+//! `LiveData::load` made of the stored reports (by `load_parts`' rules) and adds each
+//! pass's new reports to it in place (the same joining rules), then solves the touched sensors that have waited longest, up
 //! to a share of reports (`PASS_REPORTS`; `senloc_app::locate_sensors`, each answered as
 //! `senloc_app::locate` answers it), and the next pass takes the rest with what came in
 //! meanwhile. New track points, new settings, a restart or reports that would move the
 //! time base load the data set whole again. A pass's cost is the solve of its sensors'
 //! reports; nothing of the others is copied.
+//!
+//! A pass is four steps, a function each, with a small type between them: `read` (the new
+//! rows into the cache and the data set, `Read`), `choose` (the sensors that waited
+//! longest, `Chosen`), `solve` (the pipeline and the field's median, `Solution`, put
+//! into records, `Answers`) and `publish` (the history, the API's view, the events).
 
 use std::collections::{BTreeSet, HashMap};
 use std::path::Path;
