@@ -1,4 +1,5 @@
-//! The schema: a database made by an older version opens, migrates, and keeps its data.
+//! The schema: a database made by an older version opens, migrates, and keeps its data;
+//! a stored row reads back as written.
 
 use senloc_station::db;
 
@@ -74,4 +75,36 @@ fn the_database_is_in_wal_mode_with_full_sync() {
     let sync: i64 = c.query_row("PRAGMA synchronous", [], |r| r.get(0)).unwrap();
     assert_eq!(mode, "wal");
     assert_eq!(sync, 2, "synchronous=FULL is 2");
+}
+
+#[test]
+fn a_stored_report_reads_back_every_column_and_when_it_came() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut c = db::open(&dir.path().join("x.sqlite")).unwrap();
+    let r = db::Report {
+        sensor: "S1".into(),
+        target: "T1".into(),
+        time: db::Time::UtcNs(1_700_000_000_123_456_789),
+        bearing_deg: 271.25,
+        weight: 0.5,
+        sigma_deg: Some(1.5),
+        snr: Some(12.0),
+    };
+    let before = db::now_ms();
+    let tx = c.transaction().unwrap();
+    assert_eq!(
+        db::insert_reports(&tx, std::slice::from_ref(&r)).unwrap(),
+        (1, 0)
+    );
+    tx.commit().unwrap();
+    let after = db::now_ms();
+    let rows = db::reports_after(&c, 0, 10).unwrap();
+    assert_eq!(rows.len(), 1);
+    assert_eq!(rows[0].report, r);
+    assert!(rows[0].id > 0);
+    assert!(
+        (before..=after).contains(&rows[0].received_ms),
+        "received at {} outside {before}..={after}",
+        rows[0].received_ms
+    );
 }
