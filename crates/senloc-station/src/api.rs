@@ -283,25 +283,14 @@ async fn post_tracks(
             })?;
             let mut points = Vec::with_capacity(t.samples.len());
             for s in &t.samples {
-                let time = match s.time {
-                    senloc_io::time::TimeValue::Seconds(v) => crate::db::Time::Seconds(v),
-                    senloc_io::time::TimeValue::Utc(u) => {
-                        crate::db::Time::UtcNs(crate::model::utc_ns(u).map_err(|m| {
-                            let mut a = ApiError::bad(m);
-                            a.1.line = Some(s.line);
-                            a
-                        })?)
-                    }
-                };
-                let pos = match s.pos {
-                    senloc_io::SamplePos::Local { x, y, z } => crate::db::Pos::Local { x, y, z },
-                    senloc_io::SamplePos::Geodetic { lat, lon, alt } => {
-                        crate::db::Pos::Geodetic { lat, lon, alt }
-                    }
-                };
+                let time = crate::model::kept_time(s.time).map_err(|m| {
+                    let mut a = ApiError::bad(m);
+                    a.1.line = Some(s.line);
+                    a
+                })?;
                 points.push(crate::db::TrackPoint {
                     time,
-                    pos,
+                    pos: s.pos.into(),
                     hdop: s.hdop,
                 });
             }

@@ -181,6 +181,16 @@ pub enum Pos {
     },
 }
 
+/// A track file's position (an upload or `station import`), as the station keeps it.
+impl From<senloc_io::SamplePos> for Pos {
+    fn from(p: senloc_io::SamplePos) -> Pos {
+        match p {
+            senloc_io::SamplePos::Local { x, y, z } => Pos::Local { x, y, z },
+            senloc_io::SamplePos::Geodetic { lat, lon, alt } => Pos::Geodetic { lat, lon, alt },
+        }
+    }
+}
+
 /// One fix of a target's track.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackPoint {

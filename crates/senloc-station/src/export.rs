@@ -482,14 +482,6 @@ fn bad_row(path: &Path, line: usize, owner: Option<&str>, field: &str, m: String
     }
 }
 
-/// A time as the station keeps it, or why it cannot be kept.
-fn time_of(t: senloc_io::time::TimeValue) -> Result<Time, String> {
-    match t {
-        senloc_io::time::TimeValue::Seconds(s) => Ok(Time::Seconds(s)),
-        senloc_io::time::TimeValue::Utc(u) => crate::model::utc_ns(u).map(Time::UtcNs),
-    }
-}
-
 /// The one kind of time of a station: the stored data's, else the import's first time's.
 struct Kinds {
     kind: Option<(&'static str, String)>,
@@ -590,7 +582,7 @@ fn import_into(
                 err("target", m);
                 continue;
             }
-            let time = match time_of(t.time) {
+            let time = match crate::model::kept_time(t.time) {
                 Ok(time) => time,
                 Err(m) => {
                     err("time", m);
@@ -649,7 +641,7 @@ fn import_into(
             }
             let (mut pts, mut at) = (Vec::new(), Vec::new());
             for s in &t.samples {
-                let time = match time_of(s.time) {
+                let time = match crate::model::kept_time(s.time) {
                     Ok(time) => time,
                     Err(m) => {
                         bad_rows.push(bad_row(p, s.line, Some(&name), "time", m));
@@ -664,12 +656,7 @@ fn import_into(
                 at.push(s.line);
                 pts.push(db::TrackPoint {
                     time,
-                    pos: match s.pos {
-                        senloc_io::SamplePos::Local { x, y, z } => Pos::Local { x, y, z },
-                        senloc_io::SamplePos::Geodetic { lat, lon, alt } => {
-                            Pos::Geodetic { lat, lon, alt }
-                        }
-                    },
+                    pos: s.pos.into(),
                     hdop: s.hdop,
                 });
             }

@@ -179,6 +179,15 @@ pub fn utc_ns(u: senloc_io::time::UtcTime) -> Result<i64, String> {
         .ok_or_else(|| "a time beyond the years 1677 to 2262".to_string())
 }
 
+/// A time read from a file (an upload or `station import`) as the station keeps it, or
+/// why it cannot be kept.
+pub fn kept_time(t: senloc_io::time::TimeValue) -> Result<Time, String> {
+    match t {
+        senloc_io::time::TimeValue::Seconds(s) => Ok(Time::Seconds(s)),
+        senloc_io::time::TimeValue::Utc(u) => utc_ns(u).map(Time::UtcNs),
+    }
+}
+
 /// A time as the station keeps it.
 pub fn time_of(row: usize, t: &TimeIn) -> Result<Time, RowError> {
     match t {
