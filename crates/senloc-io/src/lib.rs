@@ -15,6 +15,7 @@ pub mod gpswrite;
 pub mod input;
 pub mod live;
 pub mod observations;
+pub mod plan;
 pub mod reports;
 mod table;
 pub mod text;

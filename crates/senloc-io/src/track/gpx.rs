@@ -13,6 +13,10 @@
 //! A point repeated at the same time and place as the point before it (some loggers write
 //! each fix twice) is skipped, and a note names its lines; the same time at another place
 //! is an error.
+//!
+//! The same events read a planned route ([`parse_planned`]): a GPX whose points have no
+//! times, each `rte` (its `rtept`s) and each `trk` (its `trkpt`s) a pass, for the plan to
+//! fly at a speed; one reader and one line index, with times or without.
 
 use std::borrow::Cow;
 use std::cmp::Ordering;
@@ -48,6 +52,7 @@ enum Tag {
     Hdop,
     Wpt,
     Rte,
+    Rtept,
     Other,
 }
 
@@ -64,6 +69,7 @@ impl Tag {
             b"hdop" => Tag::Hdop,
             b"wpt" => Tag::Wpt,
             b"rte" => Tag::Rte,
+            b"rtept" => Tag::Rtept,
             _ => Tag::Other,
         }
     }
@@ -147,12 +153,8 @@ fn number(path: &Path, line: usize, field: &str, text: &str) -> Result<f64, Inpu
     }
 }
 
-/// A finished point as a sample, and whether it has an elevation.
-fn sample(
-    path: &Path,
-    p: &Point,
-    bad_hdops: &mut super::BadHdops,
-) -> Result<(RawSample, bool), InputError> {
+/// A point's latitude and longitude, each checked against sense.
+fn lat_lon(path: &Path, p: &Point) -> Result<(f64, f64), InputError> {
     let coord = |name: &str, v: &Option<String>| -> Result<f64, InputError> {
         let v = v.as_deref().ok_or_else(|| {
             InputError::at(
@@ -172,6 +174,30 @@ fn sample(
     if let Some(m) = longitude_problem(lon) {
         return Err(InputError::at(path, p.line, "lon", m));
     }
+    Ok((lat, lon))
+}
+
+/// A point's elevation, where it has one, checked against sense.
+fn elevation(path: &Path, p: &Point) -> Result<Option<f64>, InputError> {
+    match &p.ele {
+        Some((e, e_line)) => {
+            let a = number(path, *e_line, "ele", e)?;
+            if let Some(m) = altitude_problem(a) {
+                return Err(InputError::at(path, *e_line, "ele", m));
+            }
+            Ok(Some(a))
+        }
+        None => Ok(None),
+    }
+}
+
+/// A finished point as a sample, and whether it has an elevation.
+fn sample(
+    path: &Path,
+    p: &Point,
+    bad_hdops: &mut super::BadHdops,
+) -> Result<(RawSample, bool), InputError> {
+    let (lat, lon) = lat_lon(path, p)?;
     let Some((t, t_line)) = &p.time else {
         return Err(InputError::at(
             path,
@@ -189,16 +215,7 @@ fn sample(
             format!("{}: {m}", show_value(t.trim())),
         )
     })?;
-    let alt = match &p.ele {
-        Some((e, e_line)) => {
-            let a = number(path, *e_line, "ele", e)?;
-            if let Some(m) = altitude_problem(a) {
-                return Err(InputError::at(path, *e_line, "ele", m));
-            }
-            Some(a)
-        }
-        None => None,
-    };
+    let alt = elevation(path, p)?;
     let hdop = p.hdop.as_ref().and_then(|(h, h_line)| {
         bad_hdops.read(h, *h_line, |m| InputError::at(path, *h_line, "hdop", m))
     });
@@ -339,6 +356,36 @@ struct Doc<'p> {
     finished: Vec<Finished>,
     notes: Vec<String>,
     bad_hdops: super::BadHdops,
+    /// Reading a planned route: its passes, in place of the tracks.
+    planned: Option<Planned>,
+}
+
+/// A point of a planned route, in degrees (its elevation in metres, where given).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PlannedPoint {
+    pub lat: f64,
+    pub lon: f64,
+    pub ele: Option<f64>,
+    pub line: usize,
+}
+
+/// A pass of a planned route: an `rte` or a `trk`, its name (the first `<name>` it holds),
+/// the line it starts on and its points.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlannedPass {
+    pub name: Option<String>,
+    pub line: usize,
+    pub points: Vec<PlannedPoint>,
+}
+
+/// The reading of a planned route.
+struct Planned {
+    passes: Vec<PlannedPass>,
+    current: Option<PlannedPass>,
+    /// A point has a `<time>`: the file is a timed track, for [`parse_gpx`].
+    timed: bool,
+    points: usize,
+    max_points: usize,
 }
 
 impl Doc<'_> {
@@ -376,7 +423,9 @@ impl Doc<'_> {
         }
         let attr_err = |m: String| self.xml_error(line, m);
         let parent = self.stack.last().map(|o| o.tag);
-        let is_point = (parent, tag, depth) == (Some(Tag::Trkseg), Tag::Trkpt, 3);
+        let planning = self.planned.is_some();
+        let is_point = matches!((parent, tag, depth), (Some(Tag::Trkseg), Tag::Trkpt, 3))
+            || (planning && (parent, tag, depth) == (Some(Tag::Rte), Tag::Rtept, 2));
         if !is_point {
             // Read for form only; a track point's are read below.
             for a in e.attributes().with_checks(false) {
@@ -386,6 +435,25 @@ impl Doc<'_> {
         let mut start_gather = None;
         match (parent, tag, depth) {
             (Some(Tag::Gpx), Tag::Wpt, 1) => self.wpt += 1,
+            (Some(Tag::Gpx), Tag::Rte | Tag::Trk, 1) if planning => {
+                if let Some(p) = self.planned.as_mut() {
+                    p.current = Some(PlannedPass {
+                        name: None,
+                        line,
+                        points: Vec::new(),
+                    });
+                }
+            }
+            (Some(Tag::Rte | Tag::Trk), Tag::Name, 2)
+                if planning
+                    && self
+                        .planned
+                        .as_ref()
+                        .and_then(|p| p.current.as_ref())
+                        .is_some_and(|c| c.name.is_none()) =>
+            {
+                start_gather = Some(Gather::Name);
+            }
             (Some(Tag::Gpx), Tag::Rte, 1) => self.rte += 1,
             (Some(Tag::Gpx), Tag::Trk, 1) => {
                 self.n_trk += 1;
@@ -409,7 +477,7 @@ impl Doc<'_> {
                     t.segments += 1;
                 }
             }
-            (Some(Tag::Trkseg), Tag::Trkpt, 3) => {
+            _ if is_point => {
                 let (lat, lon) = point_attrs(e, attr_err)?;
                 self.point = Some(Point {
                     line,
@@ -420,18 +488,24 @@ impl Doc<'_> {
                     hdop: None,
                 });
             }
+            (Some(Tag::Trkpt | Tag::Rtept), Tag::Time, _) if planning => {
+                // A timed point: the file is a track, read by parse_gpx.
+                if let Some(p) = self.planned.as_mut() {
+                    p.timed = true;
+                }
+            }
             (Some(Tag::Trkpt), Tag::Time, 4)
                 if self.point.as_ref().is_some_and(|p| p.time.is_none()) =>
             {
                 start_gather = Some(Gather::Time);
             }
-            (Some(Tag::Trkpt), Tag::Ele, 4)
+            (Some(Tag::Trkpt), Tag::Ele, 4) | (Some(Tag::Rtept), Tag::Ele, 3)
                 if self.point.as_ref().is_some_and(|p| p.ele.is_none()) =>
             {
                 start_gather = Some(Gather::Ele);
             }
             (Some(Tag::Trkpt), Tag::Hdop, 4)
-                if self.point.as_ref().is_some_and(|p| p.hdop.is_none()) =>
+                if !planning && self.point.as_ref().is_some_and(|p| p.hdop.is_none()) =>
             {
                 start_gather = Some(Gather::Hdop);
             }
@@ -477,8 +551,11 @@ impl Doc<'_> {
             if let Some(g) = self.gather.take() {
                 match g.what {
                     Gather::Name => {
-                        if let Some(t) = self.trk.as_mut() {
-                            t.name = Some(g.text.trim().to_string()).filter(|n| !n.is_empty());
+                        let name = Some(g.text.trim().to_string()).filter(|n| !n.is_empty());
+                        if let Some(c) = self.planned.as_mut().and_then(|p| p.current.as_mut()) {
+                            c.name = name;
+                        } else if let Some(t) = self.trk.as_mut() {
+                            t.name = name;
                         }
                     }
                     Gather::Time => {
@@ -500,6 +577,9 @@ impl Doc<'_> {
             }
             return Ok(());
         }
+        if self.planned.is_some() {
+            return self.close_planned(tag, depth);
+        }
         match (tag, depth) {
             (Tag::Trkpt, 4) => {
                 if let (Some(p), Some(t)) = (self.point.take(), self.trk.as_mut()) {
@@ -509,6 +589,45 @@ impl Doc<'_> {
             (Tag::Trk, 2) => {
                 if let Some(t) = self.trk.take() {
                     self.finish_track(t)?;
+                }
+            }
+            _ => {}
+        }
+        Ok(())
+    }
+
+    /// Closes an element of a planned route: a point joins its pass, a pass the route.
+    fn close_planned(&mut self, tag: Tag, depth: usize) -> Result<(), InputError> {
+        let Some(pl) = self.planned.as_mut() else {
+            return Ok(());
+        };
+        match (tag, depth) {
+            (Tag::Trkpt, 4) | (Tag::Rtept, 3) => {
+                let Some(p) = self.point.take() else {
+                    return Ok(());
+                };
+                let (lat, lon) = lat_lon(self.path, &p)?;
+                let ele = elevation(self.path, &p)?;
+                pl.points += 1;
+                if pl.points > pl.max_points {
+                    return Err(InputError::new(
+                        self.path,
+                        format!("over {} points", pl.max_points),
+                    )
+                    .with_line(p.line));
+                }
+                if let Some(c) = pl.current.as_mut() {
+                    c.points.push(PlannedPoint {
+                        lat,
+                        lon,
+                        ele,
+                        line: p.line,
+                    });
+                }
+            }
+            (Tag::Rte | Tag::Trk, 2) => {
+                if let Some(c) = pl.current.take().filter(|c| !c.points.is_empty()) {
+                    pl.passes.push(c);
                 }
             }
             _ => {}
@@ -585,6 +704,48 @@ fn xml_message(e: &XmlError, open: Option<&Open>) -> String {
 /// "{file stem}#{index}" (1-based, counting every `trk`).
 pub fn parse_gpx(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>), InputError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let doc = read_doc(text, path, None)?;
+    finish_tracks(doc, path)
+}
+
+/// What a GPX route file holds: tracks of timed points (as [`parse_gpx`] reads them), or
+/// the passes of planned points without times.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Planning {
+    Timed(Vec<RawTrack>, Vec<String>),
+    Planned(Vec<PlannedPass>),
+}
+
+/// Parses a GPX route: without a `<time>` in any point (one in the file's `<metadata>`
+/// makes no point timed), each `rte` and `trk` with points a pass of planned points (at
+/// most `max_points` in all, named by their lines as a track's are); with times, the
+/// tracks, as [`parse_gpx`] reads them.
+pub fn parse_planned(text: &str, path: &Path, max_points: usize) -> Result<Planning, InputError> {
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
+    let planned = Planned {
+        passes: Vec::new(),
+        current: None,
+        timed: false,
+        points: 0,
+        max_points,
+    };
+    let doc = read_doc(text, path, Some(planned))?;
+    match doc.planned {
+        Some(p) if !p.timed => Ok(Planning::Planned(p.passes)),
+        _ => {
+            let (tracks, notes) = parse_gpx(text, path)?;
+            Ok(Planning::Timed(tracks, notes))
+        }
+    }
+}
+
+/// Reads the events of a document into its tracks (or with `planned`, its planned passes,
+/// stopping at the first timed point).
+fn read_doc<'p>(
+    text: &str,
+    path: &'p Path,
+    planned: Option<Planned>,
+) -> Result<Doc<'p>, InputError> {
     let bytes = text.as_bytes();
     let mut lines = Lines::new(text);
     let mut reader = Reader::from_str(text);
@@ -601,8 +762,12 @@ pub fn parse_gpx(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>)
         finished: Vec::new(),
         notes: Vec::new(),
         bad_hdops: super::BadHdops::default(),
+        planned,
     };
     loop {
+        if doc.planned.as_ref().is_some_and(|p| p.timed) {
+            return Ok(doc);
+        }
         let before = usize::try_from(reader.buffer_position()).unwrap_or(usize::MAX);
         let event = match reader.read_event() {
             Ok(e) => e,
@@ -696,9 +861,18 @@ pub fn parse_gpx(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>)
             ),
         ));
     }
-    let Some(root_line) = doc.root_line else {
+    if doc.root_line.is_none() {
         return Err(doc.xml_error(1, "the file holds no XML element"));
-    };
+    }
+    Ok(doc)
+}
+
+/// The tracks of a document read, and its notes.
+fn finish_tracks(
+    mut doc: Doc<'_>,
+    path: &Path,
+) -> Result<(Vec<RawTrack>, Vec<String>), InputError> {
+    let root_line = doc.root_line.unwrap_or(1);
     std::mem::take(&mut doc.bad_hdops).finish()?;
 
     let mut notes = Vec::new();

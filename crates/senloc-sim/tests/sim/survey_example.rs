@@ -3,8 +3,8 @@
 //! metres off, not millimetres; a waypoint route simulated at sensors from a list, located
 //! as well as the plan says.
 
-use senloc_app::plan::parse_points_csv;
 use senloc_core::ml::{MlOptions, NoiseModel, locate_ml};
+use senloc_io::plan::parse_points_csv;
 use senloc_sim::route::{Route, RouteNoise, simulate_route};
 use senloc_sim::survey::{PlanRules, SampledRoute, predict};
 use senloc_sim::{Scenario, SensorSpec, simulate};

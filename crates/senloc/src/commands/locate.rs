@@ -265,6 +265,11 @@ pub(crate) fn settings_from_args(
              exact)"
         )));
     }
+    // A report's own sigma's rule (one in senloc-io), as plan has it; --k1 keeps its
+    // range, a noise at an SNR of 1.
+    if let Some(why) = a.sigma.and_then(senloc_io::reports::sigma_problem) {
+        return Err(Failure::Data(anyhow!("--sigma: {why}")));
+    }
     let degrees = |flag: &str, v: Option<f64>| match v {
         Some(s) if s.is_finite() && (1e-6..=1e6).contains(&s) => Ok(Some(s.to_radians())),
         Some(s) => Err(Failure::Data(anyhow!(

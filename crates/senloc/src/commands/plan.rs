@@ -1,6 +1,6 @@
 //! `senloc plan`: the predicted 95% radial error of a planned route over an area, with
 //! `--suggest` the second leg that most reduces the worst of it; thin over
-//! [`senloc_app::plan`] and [`senloc_sim::survey`].
+//! [`senloc_io::plan`] (the files), [`senloc_app::plan`] and [`senloc_sim::survey`].
 
 use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
@@ -184,6 +184,26 @@ fn simulate_error(e: senloc_sim::SimError, a: &PlanArgs) -> Failure {
 }
 
 pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
+    check_flags(a)?;
+    check_all_outputs(a)?;
+    let inputs = read_inputs(a)?;
+    let (rules, sigma) = rules_of(a, &inputs.field, &inputs.noise);
+    let grid =
+        app::grid(&inputs.area, a.grid).map_err(|m| Failure::Data(anyhow!("--area: {m}")))?;
+    // The simulation first: its limits (reports, looks) refuse a run in a moment, where the
+    // plan may take long before.
+    let simulated = simulate(a, &inputs, sigma)?;
+    let (outcome, suggested) = plan_all(a, &inputs, &rules, grid)?;
+    write_outputs(a, &inputs, &rules, &outcome, suggested.as_ref())?;
+    if let (Some(sim), Some(dir)) = (&simulated, &a.simulate) {
+        super::simulate::write_simulation(sim, dir)?;
+    }
+    report(a, &outcome, suggested.as_ref(), simulated.as_ref());
+    Ok(())
+}
+
+/// The flags' own values, before any file is read.
+fn check_flags(a: &PlanArgs) -> Result<(), Failure> {
     if !(a.track_sigma.is_finite() && (0.0..=1000.0).contains(&a.track_sigma)) {
         return Err(Failure::Data(anyhow!(
             "--track-sigma {}: expected metres from 0 to 1000",
@@ -197,12 +217,9 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
             )));
         }
     }
-    if let Some(s) = a.sigma {
-        if !(s.is_finite() && s > 0.0 && s < 180.0) {
-            return Err(Failure::Data(anyhow!(
-                "--sigma {s}: expected degrees above 0 and under 180"
-            )));
-        }
+    if let Some(why) = a.sigma.and_then(senloc_io::reports::sigma_problem) {
+        // A report's own sigma's rule (one in senloc-io), as locate has it.
+        return Err(Failure::Data(anyhow!("--sigma: {why}")));
     }
     // locate's rule for the ground altitude (one in senloc-app's settings).
     if senloc_app::settings::ground_alt_problem(a.ground_alt).is_some() {
@@ -219,31 +236,49 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
             )));
         }
     }
-    check_all_outputs(a)?;
+    // locate's limit and words (one rule in the core).
+    if let Some(why) = senloc_core::ml::sensor_height_problem(a.sensor_height) {
+        return Err(Failure::Data(anyhow!("--sensor-height: {why}")));
+    }
+    Ok(())
+}
+
+/// What the plan is of: the frame, the area, the route and the reporting rules.
+struct Inputs {
+    frame: Option<LocalFrame>,
+    area: Area,
+    bounds: [f64; 4],
+    route: Route,
+    field: Field,
+    noise: Noise,
+}
+
+/// A reader's message with the flag that fixes it, where one does.
+fn with_hint(m: String) -> Failure {
+    let hint = if m.contains("WGS84 origin") {
+        " (--origin LAT,LON)"
+    } else if m.contains("give the speed") {
+        " (--speed M/S)"
+    } else {
+        ""
+    };
+    Failure::Data(anyhow!("{m}{hint}"))
+}
+
+/// Reads the area, the scenario's rules and the route (its open legs bounded by the area
+/// and the rules' range); the rules are the scenario's, else the route file's own tables.
+fn read_inputs(a: &PlanArgs) -> Result<Inputs, Failure> {
     let frame = a
         .origin
         .map(|(lat, lon)| LocalFrame::new(lat, lon, a.ground_alt))
         .transpose()
         .data_ctx("--origin")?;
-    let frame = frame.as_ref();
     let area = if is_box(&a.area) {
-        app::parse_box(&a.area, frame).map_err(|m| {
-            let hint = if m.contains("WGS84 origin") {
-                " (--origin LAT,LON)"
-            } else {
-                ""
-            };
-            Failure::Data(anyhow!("--area {m}{hint}"))
-        })?
+        senloc_io::plan::parse_box(&a.area, frame.as_ref())
+            .map_err(|m| with_hint(format!("--area {m}")))?
     } else {
-        app::read_area(Path::new(&a.area), frame).map_err(|e| {
-            let hint = if e.to_string().contains("WGS84 origin") {
-                " (--origin LAT,LON)"
-            } else {
-                ""
-            };
-            Failure::Data(anyhow!("{e}{hint}"))
-        })?
+        senloc_io::plan::read_area(Path::new(&a.area), frame.as_ref())
+            .map_err(|e| with_hint(e.to_string()))?
     };
     if a.simulate.is_some() && !matches!(area, Area::Points(_)) {
         return Err(Failure::Data(anyhow!(
@@ -260,31 +295,20 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
     let bounds = area
         .bounds()
         .ok_or_else(|| Failure::Data(anyhow!("--area: the area is empty")))?;
-    let field_for_open = scenario_rules
-        .as_ref()
-        .map(|(f, _)| f.clone())
-        .unwrap_or_default();
     let open = OpenLegs {
         area: bounds,
-        range: field_for_open.range_m,
+        range: scenario_rules
+            .as_ref()
+            .map_or_else(|| Field::default().range_m, |(f, _)| f.range_m),
     };
     let ctx = app::RouteContext {
-        frame,
+        frame: frame.as_ref(),
         ground_alt: a.ground_alt,
         open: Some(&open),
         speed: a.speed,
     };
-    let route = app::read_route(&a.route, &ctx).map_err(|e| {
-        let hint = if e.message.contains("WGS84 origin") {
-            " (--origin LAT,LON)"
-        } else if e.message.contains("give the speed") {
-            " (--speed M/S)"
-        } else {
-            ""
-        };
-        Failure::Data(anyhow!("{e}{hint}"))
-    })?;
-    let (field, noise): (Field, Noise) = scenario_rules
+    let route = app::read_route(&a.route, &ctx).map_err(|e| with_hint(e.to_string()))?;
+    let (field, noise) = scenario_rules
         .or_else(|| {
             route
                 .field
@@ -293,73 +317,88 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
         })
         .or_else(|| route.noise.clone().map(|n| (Field::default(), n)))
         .unwrap_or_default();
+    Ok(Inputs {
+        frame,
+        area,
+        bounds,
+        route,
+        field,
+        noise,
+    })
+}
+
+/// The plan's rules from the field's and the flags, and the constant sigma (radians) where
+/// there is one (the rules' range model has none).
+fn rules_of(a: &PlanArgs, field: &Field, noise: &Noise) -> (PlanRules, Option<f64>) {
     let sigma = match a.sigma {
         Some(s) => Some(s.to_radians()),
-        None if noise.k > 0.0 => None,
+        None if noise.k > 0.0 && !a.elevation_noise => None,
         None => Some(1f64.to_radians()),
-    };
-    // locate's limit and words (one rule in the core).
-    if let Some(why) = senloc_core::ml::sensor_height_problem(a.sensor_height) {
-        return Err(Failure::Data(anyhow!("--sensor-height: {why}")));
-    }
-    let sigma = if a.elevation_noise {
-        Some(sigma.unwrap_or_else(|| a.sigma.unwrap_or(1.0).to_radians()))
-    } else {
-        sigma
     };
     let mut rules = PlanRules {
         track_sigma: a.track_sigma,
         sensor_height: a.sensor_height,
-        ..PlanRules::of(&field, &noise, sigma, a.bias == BiasArg::Known)
+        ..PlanRules::of(field, noise, sigma, a.bias == BiasArg::Known)
     };
     if a.elevation_noise {
         if let PlanNoise::Constant(s) = rules.noise {
             rules.noise = PlanNoise::Elevation(s);
         }
     }
-    let grid = app::grid(&area, a.grid).map_err(|m| Failure::Data(anyhow!("--area: {m}")))?;
+    (rules, sigma)
+}
 
-    // The simulation first: its limits (reports, looks) refuse a run in a moment, where the
-    // plan may take long before.
-    let simulated = match &a.simulate {
-        None => None,
-        Some(_) => {
-            let Area::Points(list) = &area else {
-                return Err(Failure::Data(anyhow!(
-                    "--simulate needs an --area that lists sensors (a CSV or GeoJSON of points)"
-                )));
-            };
-            let sensors: Vec<SensorSpec> = list
-                .iter()
-                .map(|(id, p)| SensorSpec {
-                    id: id.clone(),
-                    x: p[0],
-                    y: p[1],
-                    bias_deg: 0.0,
-                })
-                .collect();
-            let noise_model = match sigma {
-                Some(s) => RouteNoise::Constant(s),
-                None => RouteNoise::Range {
-                    k: noise.k,
-                    sn_cpa: noise.sn_cpa,
-                },
-            };
-            Some(
-                simulate_route(
-                    &route,
-                    &sensors,
-                    &field,
-                    noise_model,
-                    noise.mean_deg,
-                    a.seed,
-                )
-                .map_err(|e| simulate_error(e, a))?,
-            )
-        }
+/// With `--simulate`, the route's reports at the area's sensors, by the plan's rules.
+fn simulate(
+    a: &PlanArgs,
+    inputs: &Inputs,
+    sigma: Option<f64>,
+) -> Result<Option<senloc_sim::Simulation>, Failure> {
+    if a.simulate.is_none() {
+        return Ok(None);
+    }
+    let Area::Points(list) = &inputs.area else {
+        return Err(Failure::Data(anyhow!(
+            "--simulate needs an --area that lists sensors (a CSV or GeoJSON of points)"
+        )));
     };
+    let sensors: Vec<SensorSpec> = list
+        .iter()
+        .map(|(id, p)| SensorSpec {
+            id: id.clone(),
+            x: p[0],
+            y: p[1],
+            bias_deg: 0.0,
+        })
+        .collect();
+    let noise = &inputs.noise;
+    let noise_model = match sigma {
+        Some(s) => RouteNoise::Constant(s),
+        None => RouteNoise::Range {
+            k: noise.k,
+            sn_cpa: noise.sn_cpa,
+        },
+    };
+    simulate_route(
+        &inputs.route,
+        &sensors,
+        &inputs.field,
+        noise_model,
+        noise.mean_deg,
+        a.seed,
+    )
+    .map(Some)
+    .map_err(|e| simulate_error(e, a))
+}
 
-    let outcome = app::plan(&route, &rules, grid.clone(), a.target_error).map_err(|m| {
+/// The plan over the grid, and with `--suggest` the second leg and the plan with it.
+fn plan_all(
+    a: &PlanArgs,
+    inputs: &Inputs,
+    rules: &PlanRules,
+    grid: app::Grid,
+) -> Result<(PlanOutcome, Option<(Suggestion, PlanOutcome)>), Failure> {
+    let outcome = app::plan(&inputs.route, rules, grid.clone(), a.target_error).map_err(|m| {
         if m.starts_with("the plan") {
             // The work bound: the grid, the area and the rules are as much to change.
             Failure::Data(anyhow!("{m} (--grid, --area, --scenario)"))
@@ -368,49 +407,63 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
         }
     })?;
     let suggested = if a.suggest {
-        Some(run_suggest(&route, &rules, &grid, bounds, a)?)
+        Some(run_suggest(&inputs.route, rules, &grid, inputs.bounds, a)?)
     } else {
         None
     };
+    Ok((outcome, suggested))
+}
 
-    // Everything is known and every output was checked: now write, each file by the one
-    // output rule, streamed.
+/// Writes every output (each output was checked before anything was computed), each
+/// file by the one output rule, streamed.
+fn write_outputs(
+    a: &PlanArgs,
+    inputs: &Inputs,
+    rules: &PlanRules,
+    outcome: &PlanOutcome,
+    suggested: Option<&(Suggestion, PlanOutcome)>,
+) -> Result<(), Failure> {
     let out = &a.out;
+    let frame = inputs.frame.as_ref();
     std::fs::create_dir_all(out).other_ctx(format!("creating {}", out.display()))?;
     let write = |name: &str, fill: &dyn Fn(&mut dyn std::io::Write) -> std::io::Result<()>| {
         let p = out.join(name);
         senloc_io::files::write_with(&p, fill).other_ctx(format!("writing {}", p.display()))
     };
-    write("plan.csv", &|w| app::write_plan_csv(w, &outcome, frame))?;
-    write("plan.geojson", &|w| {
-        app::write_plan_geojson(w, &outcome, frame)
-    })?;
-    let lines = route.lines();
-    draw(&outcome, &lines, &[], "plan", a, out)?;
-    if let Some((s, after)) = &suggested {
-        write("plan-suggested.csv", &|w| {
-            app::write_plan_csv(w, after, frame)
+    let grid_files = |stem: &str, o: &PlanOutcome| -> Result<(), Failure> {
+        write(&format!("{stem}.csv"), &|w| {
+            app::with_cells(o, |c| senloc_io::plan::write_plan_csv(w, c, frame))
         })?;
-        write("plan-suggested.geojson", &|w| {
-            app::write_plan_geojson(w, after, frame)
-        })?;
+        write(&format!("{stem}.geojson"), &|w| {
+            app::with_cells(o, |c| senloc_io::plan::write_plan_geojson(w, c, frame))
+        })
+    };
+    grid_files("plan", outcome)?;
+    let lines = inputs.route.lines();
+    draw(outcome, &lines, &[], "plan", a, out)?;
+    if let Some((s, after)) = suggested {
+        grid_files("plan-suggested", after)?;
         let leg: Vec<[f64; 2]> = s.pass.track.samples().iter().map(|p| [p.x, p.y]).collect();
         draw(after, &lines, &[leg], "plan-suggested", a, out)?;
     }
     let summary = app::summary_json(
-        &outcome,
-        &rules,
-        &route,
-        suggested.as_ref().map(|(s, o)| (s, o)),
+        outcome,
+        rules,
+        &inputs.route,
+        suggested.map(|(s, o)| (s, o)),
     );
-    write("plan.json", &|w| w.write_all(summary.as_bytes()))?;
+    write("plan.json", &|w| w.write_all(summary.as_bytes()))
+}
 
-    if let (Some(sim), Some(dir)) = (&simulated, &a.simulate) {
-        super::simulate::write_simulation(sim, dir)?;
-    }
-
-    print_outcome("plan", &outcome, a.target_error);
-    if let Some((s, after)) = &suggested {
+/// What the run found, on stdout.
+fn report(
+    a: &PlanArgs,
+    outcome: &PlanOutcome,
+    suggested: Option<&(Suggestion, PlanOutcome)>,
+    simulated: Option<&senloc_sim::Simulation>,
+) {
+    print_outcome("plan", outcome, a.target_error);
+    if let Some((s, after)) = suggested {
         println!(
             "suggested second leg: course {:.0} deg, offset {:.0} m, height {:.0} m, {:.1} m/s \
              ({} candidates)",
@@ -423,7 +476,7 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
         );
         print_outcome("with the suggested leg", after, a.target_error);
     }
-    if let (Some(sim), Some(dir)) = (&simulated, &a.simulate) {
+    if let (Some(sim), Some(dir)) = (simulated, &a.simulate) {
         println!(
             "simulated {} reports of {} sensors into {}",
             sim.reports.len(),
@@ -431,8 +484,7 @@ pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
             dir.display()
         );
     }
-    println!("wrote {}", out.display());
-    Ok(())
+    println!("wrote {}", a.out.display());
 }
 
 fn worst_text(w: &senloc_sim::survey::Worst) -> String {
