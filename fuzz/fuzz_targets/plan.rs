@@ -6,7 +6,8 @@
 use std::path::Path;
 
 use libfuzzer_sys::fuzz_target;
-use senloc_app::plan::{RouteContext, grid, parse_area, parse_box, parse_route};
+use senloc_app::plan::{RouteContext, grid, parse_route};
+use senloc_io::plan::{parse_area, parse_box};
 use senloc_io::geo::LocalFrame;
 use senloc_sim::route::OpenLegs;
 

@@ -656,8 +656,6 @@ mod tests {
     }
 }
 
-/// The plan's readers on arbitrary and broken input (proptest, a fixed seed): an
-
 /// The route dispatch on arbitrary input (proptest, a fixed seed): an error or a value,
 /// never a panic.
 #[cfg(test)]
