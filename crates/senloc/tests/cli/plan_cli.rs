@@ -633,3 +633,48 @@ fn an_untimed_gpx_with_a_timed_metadata_is_planned_at_the_speed() {
         .unwrap();
     assert!((d - 157.66).abs() < 0.1, "{d}");
 }
+
+#[test]
+fn plan_and_locate_take_the_sigma_a_report_may_give() {
+    // One rule for a bearing sigma, the reports CSV's: 1e-6 to 180 degrees, refused by
+    // plan and locate in the same words (locate took up to 1e6, plan under 180).
+    let dir = tempfile::tempdir().unwrap();
+    let route = example("survey.toml");
+    let out = dir.path().join("out");
+    let data = crate::util::simulated("appendix-a.toml", 1, &[]);
+    let p = |f: &str| data.path().join(f).to_str().unwrap().to_string();
+    for (v, want) in [
+        (
+            "200",
+            "--sigma: sigma (degrees) 200 is beyond sense: expected 1e-6 to 180",
+        ),
+        (
+            "0",
+            "--sigma: sigma (degrees) must be greater than 0, got 0",
+        ),
+        ("1e-7", "--sigma: sigma (degrees) 1e-7 is beyond sense"),
+    ] {
+        let o = plan_with(&route, &out, &["--area=0,0,1000,1000", "--sigma", v]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(want), "plan {v}: {}", stderr(&o));
+        let o = senloc(&[
+            "locate",
+            "--reports",
+            &p("reports.csv"),
+            "--track",
+            &p("track.csv"),
+            "--sigma",
+            v,
+        ]);
+        assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+        assert!(stderr(&o).contains(want), "locate {v}: {}", stderr(&o));
+    }
+    assert!(!out.exists());
+    // The top of the range is a report's sigma, so a plan's too.
+    let o = plan_with(
+        &route,
+        &out,
+        &["--area=0,0,1000,1000", "--grid", "500", "--sigma", "180"],
+    );
+    assert!(o.status.success(), "{}", stderr(&o));
+}
