@@ -578,7 +578,9 @@ impl Edge {
 
 /// Edges ordered bottom to top where both span the sweep's x: of two edges that do not
 /// cross, the one below at any x both span is below at every such x, so the order compares
-/// them where the later starts, and at a shared point by their slope.
+/// them where the later starts, and at a shared point by their slope. The order is fixed
+/// while no two edges in the set cross, and the sweep ends at the first crossing it meets,
+/// before one could unsettle the set.
 impl Ord for Edge {
     fn cmp(&self, o: &Edge) -> std::cmp::Ordering {
         let x = self.l[0].max(o.l[0]);
@@ -698,7 +700,7 @@ fn self_crossing(ring: &[[f64; 2]]) -> Option<(usize, usize)> {
 }
 
 #[cfg(test)]
-mod tests {
+pub(super) mod tests {
     use super::*;
 
     fn frame() -> LocalFrame {
@@ -830,7 +832,7 @@ mod tests {
     /// An independent check: every pair of edges that are not neighbours, tested directly,
     /// and every two neighbours for a fold back (the far ends on one side of the shared
     /// vertex, on one line).
-    fn crosses_by_pairs(ring: &[[f64; 2]]) -> bool {
+    pub(super) fn crosses_by_pairs(ring: &[[f64; 2]]) -> bool {
         let n = ring.len() - 1;
         let folds = (0..n).any(|i| {
             let (a, b, c) = (ring[i], ring[i + 1], ring[(i + 2) % n]);
@@ -1006,6 +1008,23 @@ mod props {
             rng_seed: proptest::test_runner::RngSeed::Fixed(18),
             ..ProptestConfig::default()
         })]
+
+        #[test]
+        fn the_sweep_agrees_with_every_pair(
+            pts in proptest::collection::vec((0u8..40, 0u8..40), 3..14),
+            scale in 0.5f64..300.0,
+        ) {
+            // Rings on a grid of 40 (touching and collinear edges are common) scaled by a
+            // factor that is no power of two (the arithmetic rounds).
+            let mut ring: Vec<[f64; 2]> = pts
+                .iter()
+                .map(|&(x, y)| [f64::from(x) * scale, f64::from(y) * scale])
+                .collect();
+            ring.dedup();
+            prop_assume!(ring.len() >= 3 && ring.first() != ring.last());
+            ring.push(ring[0]);
+            prop_assert_eq!(self_crossing(&ring).is_some(), tests::crosses_by_pairs(&ring));
+        }
 
         #[test]
         fn the_area_readers_never_panic(text in ".{0,400}", geo in any::<bool>()) {
