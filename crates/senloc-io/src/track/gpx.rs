@@ -1136,6 +1136,52 @@ mod tests {
     }
 
     #[test]
+    fn a_planned_route_is_read_by_the_same_events() {
+        // An rte and a trk without times: two passes, their points by line; a <time> in
+        // the metadata makes no point timed.
+        let text = format!(
+            "{HEAD}<metadata><time>2024-05-14T09:30:00Z</time></metadata>\n\
+             <rte><name>R</name>\n<rtept lat=\"1\" lon=\"2\"><ele>5</ele></rtept>\n\
+             <rtept lat=\"1.5\" lon=\"2\"/>\n</rte>\n\
+             <trk><trkseg>\n<trkpt lat=\"3\" lon=\"4\"/>\n</trkseg></trk></gpx>\n"
+        );
+        let Planning::Planned(passes) = parse_planned(&text, Path::new("r.gpx"), 10).unwrap()
+        else {
+            panic!("planned points")
+        };
+        assert_eq!(passes.len(), 2);
+        assert_eq!((passes[0].name.as_deref(), passes[0].line), (Some("R"), 4));
+        let p = passes[0].points[0];
+        assert_eq!((p.lat, p.lon, p.ele, p.line), (1.0, 2.0, Some(5.0), 5));
+        assert_eq!(passes[0].points[1].ele, None);
+        assert_eq!(
+            (passes[1].name.as_deref(), passes[1].points[0].line),
+            (None, 9)
+        );
+        // A point's own time makes it a track, read as parse_gpx reads it.
+        let timed = points(
+            &[
+                pt("1", "1", "2024-05-14T09:30:00Z"),
+                pt("1", "2", "2024-05-14T09:30:01Z"),
+            ]
+            .concat(),
+        );
+        let Planning::Timed(tracks, _) = parse_planned(&timed, Path::new("t.gpx"), 10).unwrap()
+        else {
+            panic!("a timed track")
+        };
+        assert_eq!(tracks, parse(&timed).unwrap().0);
+        // A bad latitude is the track reader's message, on its line.
+        let e = parse_planned(
+            &text.replace("lat=\"1.5\"", "lat=\"95\""),
+            Path::new("r.gpx"),
+            10,
+        )
+        .unwrap_err();
+        assert_eq!((e.line, e.field.as_deref()), (Some(6), Some("lat")), "{e}");
+    }
+
+    #[test]
     fn values_beyond_sense_are_refused_readably() {
         let t0 = "2024-05-14T09:30:00Z";
         let e = parse(&points(&pt("1e308", "1", t0))).unwrap_err();
