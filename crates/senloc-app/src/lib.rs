@@ -19,7 +19,7 @@ pub use output::{
     OutputError, ResultFormat, format_located, latest_rays, located_table, rays, results_meta,
 };
 pub use pipeline::{
-    HintText, Located, classic_record, estimate_wind, locate, locate_on_earth, locate_planar,
-    locate_sensors, ml_record, no_hints,
+    HintText, Located, RMS_ABOVE_MEDIAN, classic_record, estimate_wind, locate, locate_on_earth,
+    locate_planar, locate_sensors, ml_record, no_hints,
 };
 pub use settings::{FieldSettings, LocateSettings, Method, SettingsError};

@@ -256,7 +256,8 @@ pub fn located_table(done: &Located) -> String {
             None => ("-".into(), "-".into()),
         };
         let mut marks = Vec::new();
-        for w in r.status_reasons.iter().chain(&r.warnings) {
+        let reasons = r.status_reasons.iter().map(ToString::to_string);
+        for w in reasons.chain(r.warnings.iter().map(ToString::to_string)) {
             marks.push(note(format!("{}: {w}", r.id)));
         }
         if r.n_skipped > 0 {

@@ -1,5 +1,8 @@
 //! Locating every sensor of a data set: in parallel, planar or on the earth, into the
-//! result records every output format writes.
+//! result records every output format writes. The records' warnings and reasons are
+//! typed ([`senloc_io::Note`]): the front end renders them with its words for the hints
+//! ([`Located::rendered`]) where it writes or serves them, and nothing here makes or
+//! looks for a warning's text.
 
 use rayon::prelude::*;
 use senloc_core::SensorData;
@@ -9,11 +12,12 @@ use senloc_core::ml::{
 };
 use senloc_core::reliability::{Unreliable, assess_classic};
 use senloc_core::screen::locate_screened;
-use senloc_core::warning::Hint;
+pub use senloc_core::warning::{HintText, RMS_ABOVE_MEDIAN, no_hints};
+use senloc_core::warning::{Warning, worse_than_field};
 use senloc_io::geo::LocalFrame;
 use senloc_io::write::SKIP_LINES_LISTED;
 use senloc_io::{
-    Dataset, Ellipse95, Loaded, ResidualRow, SensorFailure, SensorResult, SkipGroup, Status,
+    Dataset, Ellipse95, Loaded, Note, ResidualRow, SensorFailure, SensorResult, SkipGroup, Status,
     WindMeta,
 };
 
@@ -30,27 +34,21 @@ pub struct Located {
     pub wind: Option<WindMeta>,
 }
 
-/// How a front end names what a user can do about a warning ([`Hint`]): the CLI by its
-/// flags, the station by its settings. `None` adds nothing to the message.
-pub type HintText = fn(Hint) -> Option<String>;
-
-/// No words for any hint: the messages as the model gives them.
-pub fn no_hints(_: Hint) -> Option<String> {
-    None
-}
-
-/// A message with its hint, when the front end has words for it.
-fn with_hint(message: String, hint: Option<Hint>, hints: HintText) -> String {
-    match hint.and_then(hints) {
-        Some(h) => format!("{message} ({h})"),
-        None => message,
+impl Located {
+    /// The records with their warnings and reasons rendered in a front end's words for
+    /// the hints ([`SensorResult::rendered`]): what the front end writes and prints.
+    pub fn rendered(mut self, hints: HintText) -> Located {
+        for r in &mut self.ok {
+            r.render_notes(hints);
+        }
+        self
     }
 }
 
 /// The output record of an ml solution. Where the noise was estimated from an exact fit
 /// (no residual degrees of freedom), the covariance is zero and means nothing: it is left
 /// out, never given as a confident ellipse.
-pub fn ml_record(id: &str, s: &MlSolution, hints: HintText) -> SensorResult {
+pub fn ml_record(id: &str, s: &MlSolution) -> SensorResult {
     let e = s.ellipse95();
     let known = s.uncertainty_known();
     SensorResult {
@@ -77,14 +75,10 @@ pub fn ml_record(id: &str, s: &MlSolution, hints: HintText) -> SensorResult {
         termination: Some(s.termination.code().to_string()),
         clock_offset_s: s.clock_offset,
         sd_clock_s: s.sd_clock.filter(|_| known),
-        warnings: s
-            .warnings
-            .iter()
-            .map(|w| with_hint(w.to_string(), w.hint(), hints))
-            .collect(),
+        warnings: s.warnings.iter().cloned().map(Note::Typed).collect(),
         ..SensorResult::default()
     }
-    .with_status(&s.unreliable, hints)
+    .with_status(&s.unreliable)
 }
 
 /// The output record of a 1975 solution; `passes` is the NPASS it ran with. The same
@@ -94,7 +88,6 @@ pub fn classic_record(
     s: &ClassicSolution,
     passes: usize,
     c: f64,
-    hints: HintText,
 ) -> SensorResult {
     let (warnings, unreliable) =
         assess_classic(data, (s.x, s.y, s.bias), s.bias_estimated, s.bias_spread, c);
@@ -110,28 +103,22 @@ pub fn classic_record(
         n_triplets: s.bias_estimated.then_some(s.n_triplets),
         increments: Some(s.increments.clone()),
         passes: Some(passes),
-        warnings: warnings
-            .iter()
-            .map(|w| with_hint(w.to_string(), w.hint(), hints))
-            .collect(),
+        warnings: warnings.into_iter().map(Note::Typed).collect(),
         ..SensorResult::default()
     }
-    .with_status(&unreliable, hints)
+    .with_status(&unreliable)
 }
 
 /// Marks a record unreliable with its reasons, where there are any.
 trait WithStatus {
-    fn with_status(self, why: &[Unreliable], hints: HintText) -> Self;
+    fn with_status(self, why: &[Unreliable]) -> Self;
 }
 
 impl WithStatus for SensorResult {
-    fn with_status(mut self, why: &[Unreliable], hints: HintText) -> Self {
+    fn with_status(mut self, why: &[Unreliable]) -> Self {
         if !why.is_empty() {
             self.status = Status::Unreliable;
-            self.status_reasons = why
-                .iter()
-                .map(|u| with_hint(u.to_string(), u.hint(), hints))
-                .collect();
+            self.status_reasons = why.iter().cloned().map(Note::Typed).collect();
         }
         self
     }
@@ -183,7 +170,6 @@ fn locate_one_in(
     i: usize,
     s: &LocateSettings,
     residuals: bool,
-    hints: HintText,
     wind_cov: Option<&[[f64; 2]; 2]>,
 ) -> One {
     let sensor = &ds.sensors[i];
@@ -242,7 +228,7 @@ fn locate_one_in(
             match &sc.result {
                 Ok(sol) => {
                     let kept = sc.kept(&data);
-                    let r = classic_record(&kept, sol, s.classic.passes, c, hints);
+                    let r = classic_record(&kept, sol, s.classic.passes, c);
                     Ok((finish(r, skipped), Vec::new()))
                 }
                 Err(e) => Err(fail(e.clone(), used, skipped)),
@@ -287,7 +273,7 @@ fn locate_one_in(
                     } else {
                         Vec::new()
                     };
-                    Ok((finish(ml_record(data.sensor, sol, hints), skipped), rows))
+                    Ok((finish(ml_record(data.sensor, sol), skipped), rows))
                 }
                 Err(e) => Err(fail(e.clone(), used, skipped)),
             }
@@ -359,10 +345,6 @@ pub fn estimate_wind(ds: &Dataset, s: &LocateSettings) -> (LocateSettings, WindM
     (out, meta)
 }
 
-/// How many times the field's median rms residual a sensor's may be before it is said to
-/// fit far worse than the others.
-pub const RMS_ABOVE_MEDIAN: f64 = 5.0;
-
 /// The field's median rms residual (degrees), over the finite values: `None` with fewer
 /// than three of them, or a median of zero, where no sensor can be said to fit worse.
 pub fn median_rms(values: impl IntoIterator<Item = f64>) -> Option<f64> {
@@ -375,37 +357,15 @@ pub fn median_rms(values: impl IntoIterator<Item = f64>) -> Option<f64> {
     (median > 0.0).then_some(median)
 }
 
-/// The first words of [`noisy_warning`]'s warning, by which a front end that re-solves
-/// part of a field finds it to replace it.
-const NOISY_WARNING_START: &str = "the rms residual, ";
-
-/// The warning of a sensor whose rms residual `rms_deg` is far above the field's
-/// `median_deg` ([`RMS_ABOVE_MEDIAN`] times): one sensor fitting far worse than its
-/// neighbours is a mirrored or misread sensor, reports of another target, or its clock off.
-pub fn noisy_warning(rms_deg: f64, median_deg: f64) -> Option<String> {
-    (rms_deg > RMS_ABOVE_MEDIAN * median_deg).then(|| {
-        format!(
-            "{NOISY_WARNING_START}{} degrees, is {:.0} times the field's median ({} degrees): \
-             this sensor fits far worse than the others; a mirrored or misread sensor, \
-             reports of another target, or its clock off?",
-            senloc_core::fmt::degrees(rms_deg),
-            rms_deg / median_deg,
-            senloc_core::fmt::degrees(median_deg)
-        )
-    })
-}
-
-/// Whether a warning is [`noisy_warning`]'s.
-pub fn is_noisy_warning(w: &str) -> bool {
-    w.starts_with(NOISY_WARNING_START) && w.contains("times the field's median")
-}
-
-/// Gives a located sensor the warning the field's `median` (from [`median_rms`]) gives it,
-/// in place of any it had (last among its warnings).
+/// Gives a located sensor the warning the field's `median` (from [`median_rms`]) gives it
+/// ([`Warning::WorseThanField`]), in place of any it had (last among its warnings). The
+/// old one is found by its variant, so the record must still be typed: a front end
+/// renders after this, never before.
 pub fn flag_noisy(r: &mut SensorResult, median: Option<f64>) {
-    r.warnings.retain(|w| !is_noisy_warning(w));
+    r.warnings
+        .retain(|w| !matches!(w.typed(), Some(Warning::WorseThanField { .. })));
     if let (Some(v), Some(m)) = (r.rms_residual_deg, median) {
-        r.warnings.extend(noisy_warning(v, m));
+        r.warnings.extend(worse_than_field(v, m).map(Note::Typed));
     }
 }
 
@@ -433,13 +393,8 @@ fn collect(out: Vec<One>) -> Located {
 
 /// Locates every sensor of a data set in its own plane, in parallel; the order of the
 /// results is the order of the sensors in the file, whatever the thread count.
-pub fn locate_planar(
-    ds: &Dataset,
-    s: &LocateSettings,
-    residuals: bool,
-    hints: HintText,
-) -> Located {
-    locate_planar_in(ds, &all(ds), s, residuals, hints, None)
+pub fn locate_planar(ds: &Dataset, s: &LocateSettings, residuals: bool) -> Located {
+    locate_planar_in(ds, &all(ds), s, residuals, None)
 }
 
 fn locate_planar_in(
@@ -447,13 +402,12 @@ fn locate_planar_in(
     which: &[usize],
     s: &LocateSettings,
     residuals: bool,
-    hints: HintText,
     wind_cov: Option<&[[f64; 2]; 2]>,
 ) -> Located {
     collect(
         which
             .par_iter()
-            .map(|&i| locate_one_in(ds, i, s, residuals, hints, wind_cov))
+            .map(|&i| locate_one_in(ds, i, s, residuals, wind_cov))
             .collect(),
     )
 }
@@ -487,9 +441,8 @@ pub fn locate_on_earth(
     s: &LocateSettings,
     residuals: bool,
     frame: &LocalFrame,
-    hints: HintText,
 ) -> Located {
-    locate_on_earth_in(ds, &all(ds), s, residuals, frame, hints, None)
+    locate_on_earth_in(ds, &all(ds), s, residuals, frame, None)
 }
 
 fn locate_on_earth_in(
@@ -498,7 +451,6 @@ fn locate_on_earth_in(
     s: &LocateSettings,
     residuals: bool,
     frame: &LocalFrame,
-    hints: HintText,
     wind_cov: Option<&[[f64; 2]; 2]>,
 ) -> Located {
     let given = match s.method {
@@ -512,14 +464,13 @@ fn locate_on_earth_in(
                 let (lat, lon) = frame.ground_to_geodetic(r.x, r.y);
                 (lat, lon, frame.convergence(lat, lon))
             };
-            let first = locate_one_in(ds, i, s, residuals, hints, wind_cov)?;
+            let first = locate_one_in(ds, i, s, residuals, wind_cov)?;
             let (mut r, rows) = if given {
                 locate_one_in(
                     ds,
                     i,
                     &settings_in_frame(s, on_earth(&first.0).2),
                     residuals,
-                    hints,
                     wind_cov,
                 )?
             } else {
@@ -541,8 +492,8 @@ fn locate_on_earth_in(
 
 /// Locates every sensor of a loaded data set: on the earth when it has a frame, in its
 /// plane otherwise; each record carries the data set's UTC epoch when it has one.
-pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool, hints: HintText) -> Located {
-    let mut done = locate_in(l, &all(&l.dataset), s, residuals, hints);
+pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool) -> Located {
+    let mut done = locate_in(l, &all(&l.dataset), s, residuals);
     flag_noisy_sensors(&mut done);
     done
 }
@@ -552,28 +503,16 @@ pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool, hints: HintText) 
 /// one [`locate`] gives that sensor, less the warning of a sensor that fits far worse than
 /// the field's median, which needs the whole field ([`median_rms`], [`flag_noisy`]). An
 /// estimated wind is still estimated from every sensor of the data set.
-pub fn locate_sensors(
-    l: &Loaded,
-    which: &[usize],
-    s: &LocateSettings,
-    residuals: bool,
-    hints: HintText,
-) -> Located {
+pub fn locate_sensors(l: &Loaded, which: &[usize], s: &LocateSettings, residuals: bool) -> Located {
     let which: Vec<usize> = which
         .iter()
         .copied()
         .filter(|&i| i < l.dataset.sensors.len())
         .collect();
-    locate_in(l, &which, s, residuals, hints)
+    locate_in(l, &which, s, residuals)
 }
 
-fn locate_in(
-    l: &Loaded,
-    which: &[usize],
-    s: &LocateSettings,
-    residuals: bool,
-    hints: HintText,
-) -> Located {
+fn locate_in(l: &Loaded, which: &[usize], s: &LocateSettings, residuals: bool) -> Located {
     let (s, wind) = if s.method == Method::Ml && s.ml.estimate_wind {
         let (s, w) = estimate_wind(&l.dataset, s);
         (s, Some(w))
@@ -583,8 +522,8 @@ fn locate_in(
     let s = &s;
     let wind_cov = wind.as_ref().filter(|w| w.estimated).map(|w| w.cov);
     let mut done = match &l.frame {
-        Some(f) => locate_on_earth_in(&l.dataset, which, s, residuals, f, hints, wind_cov.as_ref()),
-        None => locate_planar_in(&l.dataset, which, s, residuals, hints, wind_cov.as_ref()),
+        Some(f) => locate_on_earth_in(&l.dataset, which, s, residuals, f, wind_cov.as_ref()),
+        None => locate_planar_in(&l.dataset, which, s, residuals, wind_cov.as_ref()),
     };
     done.wind = wind;
     if let Some(e) = l.epoch {

@@ -2,6 +2,7 @@
 //! solve of some sensors of a field gives each the answer a solve of all gives it.
 
 use senloc_app::{Located, rays};
+use senloc_core::warning::Warning;
 use senloc_core::{Observation, SampledTrack, Track, TrackSample};
 use senloc_io::{Dataset, SensorPass, SensorReports, SensorResult};
 
@@ -122,17 +123,22 @@ fn ml_settings() -> senloc_app::LocateSettings {
     }
 }
 
+/// Whether a record's warning is the field's median one, by its variant.
+fn is_noisy(w: &senloc_io::WarningNote) -> bool {
+    matches!(w.typed(), Some(Warning::WorseThanField { .. }))
+}
+
 #[test]
 fn some_sensors_get_the_answers_a_solve_of_all_gives_them() {
-    use senloc_app::pipeline::{flag_noisy, is_noisy_warning, median_rms};
+    use senloc_app::pipeline::{flag_noisy, median_rms};
     let l = field();
     let s = ml_settings();
-    let all = senloc_app::locate(&l, &s, true, senloc_app::no_hints);
+    let all = senloc_app::locate(&l, &s, true);
     assert_eq!(all.ok.len(), 7);
     // The noisy sensor is told so by the field's median.
-    assert!(all.ok[5].warnings.iter().any(|w| is_noisy_warning(w)));
+    assert!(all.ok[5].warnings.iter().any(is_noisy));
     let which = [5, 1, 3];
-    let some = senloc_app::locate_sensors(&l, &which, &s, true, senloc_app::no_hints);
+    let some = senloc_app::locate_sensors(&l, &which, &s, true);
     let ids: Vec<&str> = some.ok.iter().map(|r| r.id.as_str()).collect();
     assert_eq!(ids, ["S5", "S1", "S3"]);
     // Without the field, no median warning; given the field's median, the same records.
@@ -140,7 +146,7 @@ fn some_sensors_get_the_answers_a_solve_of_all_gives_them() {
         some.ok
             .iter()
             .flat_map(|r| &r.warnings)
-            .all(|w| !is_noisy_warning(w))
+            .all(|w| !is_noisy(w))
     );
     let median = median_rms(all.ok.iter().filter_map(|r| r.rms_residual_deg));
     for (mut r, &i) in some.ok.into_iter().zip(&which) {
@@ -158,14 +164,68 @@ fn some_sensors_get_the_answers_a_solve_of_all_gives_them() {
         assert_eq!(mine, theirs);
     }
     // An index past the field is no sensor.
-    let none = senloc_app::locate_sensors(&l, &[99], &s, true, senloc_app::no_hints);
+    let none = senloc_app::locate_sensors(&l, &[99], &s, true);
     assert!(none.ok.is_empty() && none.failed.is_empty());
+}
+
+#[test]
+fn the_field_median_warning_is_replaced_by_its_variant_not_its_text() {
+    use senloc_app::pipeline::flag_noisy;
+    use senloc_io::Note;
+    let stale = Warning::WorseThanField {
+        rms_deg: 2.0,
+        median_deg: 0.1,
+    };
+    // A text that reads exactly as a median warning: read back from a file, it is what it
+    // was written as, and no longer the pipeline's to replace.
+    let lookalike = "the rms residual, 2 degrees, is 20 times the field's median (0.1 \
+                     degrees): this sensor fits far worse than the others; a mirrored or \
+                     misread sensor, reports of another target, or its clock off?";
+    assert_eq!(stale.to_string(), lookalike);
+    let other = Warning::NotConverged { iterations: 7 };
+    let mut r = SensorResult {
+        id: "S".into(),
+        rms_residual_deg: Some(3.0),
+        warnings: vec![
+            Note::Typed(stale),
+            Note::Typed(other.clone()),
+            lookalike.into(),
+        ],
+        ..SensorResult::default()
+    };
+    // A new median: the old warning goes wherever it was, the new one comes last, with the
+    // record's rms over the median given (3 / 0.25 = 12 times).
+    flag_noisy(&mut r, Some(0.25));
+    let now = Warning::WorseThanField {
+        rms_deg: 3.0,
+        median_deg: 0.25,
+    };
+    assert_eq!(
+        r.warnings,
+        vec![
+            Note::Typed(other.clone()),
+            lookalike.into(),
+            Note::Typed(now.clone())
+        ]
+    );
+    // Once more with the same median: still one, not two.
+    flag_noisy(&mut r, Some(0.25));
+    assert_eq!(r.warnings.iter().filter(|w| is_noisy(w)).count(), 1);
+    // Within five times the median, or with no median, none; the others stay.
+    flag_noisy(&mut r, Some(0.6));
+    assert_eq!(
+        r.warnings,
+        vec![Note::Typed(other.clone()), lookalike.into()]
+    );
+    flag_noisy(&mut r, Some(0.25));
+    flag_noisy(&mut r, None);
+    assert_eq!(r.warnings, vec![Note::Typed(other), lookalike.into()]);
 }
 
 #[test]
 fn latest_rays_are_the_last_of_each_sensors_rays() {
     let l = field();
-    let done = senloc_app::locate(&l, &ml_settings(), false, senloc_app::no_hints);
+    let done = senloc_app::locate(&l, &ml_settings(), false);
     let every = rays(&l.dataset, &done, 340.0);
     let latest = senloc_app::latest_rays(&l.dataset, &done, 340.0, 3);
     assert_eq!(latest.len(), 7 * 3);

@@ -1,5 +1,8 @@
 //! Warnings: what a user should know about a sensor's answer, and can act on. Both
-//! locators give them; each says what is wrong and what would fix it.
+//! locators give them, and the field gives one (a sensor far worse than its neighbours);
+//! each says what is wrong and what would fix it. They stay typed until a front end
+//! renders them, once, with its own words for the hints ([`HintText`], [`render`]): so
+//! nothing downstream has to find a warning again by its text.
 
 use std::fmt;
 
@@ -36,6 +39,35 @@ pub enum Hint {
     /// Let the bearing noise be estimated from the residuals instead of giving it.
     EstimateSigma,
 }
+
+/// How a front end names what a user can do about a warning ([`Hint`]): the CLI by its
+/// flags, the station by its settings. `None` adds nothing to the message.
+pub type HintText = fn(Hint) -> Option<String>;
+
+/// No words for any hint: the messages as the model gives them.
+pub fn no_hints(_: Hint) -> Option<String> {
+    None
+}
+
+/// A message a front end can render: its text, and what the user can do about it. The
+/// warnings here and [`crate::reliability::Unreliable`]'s reasons both are.
+pub trait Advice: fmt::Display {
+    /// What the user can do, where a front end has words for it.
+    fn advice(&self) -> Option<Hint>;
+}
+
+/// The one rendering of a message with its hint: the hint, where the front end has words
+/// for it, in parentheses after the message.
+pub fn render(message: &impl Advice, hints: HintText) -> String {
+    match message.advice().and_then(hints) {
+        Some(h) => format!("{message} ({h})"),
+        None => message.to_string(),
+    }
+}
+
+/// How many times the field's median rms residual a sensor's may be before it is said to
+/// fit far worse than the others.
+pub const RMS_ABOVE_MEDIAN: f64 = 5.0;
 
 /// How many standard deviations a least-squares residual may reach before the bearing is
 /// called wild: under Gaussian noise one report in 16,000 goes beyond 4.
@@ -81,6 +113,32 @@ pub enum Warning {
     /// The clock offset cannot be told from the position at all (one straight leg at a
     /// constant speed): the sensor was solved with the offset given (`offset_s`).
     ClockNotIdentifiable { offset_s: f64 },
+    /// The sensor's rms residual is far above the field's median ([`RMS_ABOVE_MEDIAN`]
+    /// times): one sensor fitting far worse than its neighbours is a mirrored or misread
+    /// sensor, reports of another target, or its clock off. The field gives it, not the
+    /// sensor's own fit ([`worse_than_field`]).
+    WorseThanField { rms_deg: f64, median_deg: f64 },
+}
+
+/// A [`Warning::WorseThanField`] where the rms residual `rms_deg` is more than
+/// [`RMS_ABOVE_MEDIAN`] times the field's `median_deg`.
+pub fn worse_than_field(rms_deg: f64, median_deg: f64) -> Option<Warning> {
+    (rms_deg > RMS_ABOVE_MEDIAN * median_deg).then_some(Warning::WorseThanField {
+        rms_deg,
+        median_deg,
+    })
+}
+
+impl Advice for Warning {
+    fn advice(&self) -> Option<Hint> {
+        self.hint()
+    }
+}
+
+impl Advice for crate::reliability::Unreliable {
+    fn advice(&self) -> Option<Hint> {
+        self.hint()
+    }
 }
 
 impl Warning {
@@ -183,6 +241,18 @@ impl fmt::Display for Warning {
                  give the same bearings), so it was not estimated but taken as {} s; a second \
                  leg in another direction or at another speed separates them",
                 crate::fmt::number(*offset_s)
+            ),
+            Warning::WorseThanField {
+                rms_deg,
+                median_deg,
+            } => write!(
+                f,
+                "the rms residual, {} degrees, is {:.0} times the field's median ({} degrees): \
+                 this sensor fits far worse than the others; a mirrored or misread sensor, \
+                 reports of another target, or its clock off?",
+                crate::fmt::degrees(*rms_deg),
+                rms_deg / median_deg,
+                crate::fmt::degrees(*median_deg)
             ),
             Warning::BiasSpread { spread_deg } => write!(
                 f,

@@ -43,8 +43,8 @@ pub use track::{
 };
 pub use truth::read_truth;
 pub use write::{
-    Ellipse95, OriginMeta, ResidualRow, ResultsFile, ResultsMeta, RunMeta, SensorFailure,
-    SensorResult, SkipGroup, Status, TruthRow, WindMeta, write_reports_csv, write_residuals_csv,
-    write_results_csv, write_results_json, write_results_json_meta, write_track_csv,
-    write_truth_csv,
+    Ellipse95, Note, OriginMeta, ReasonNote, ResidualRow, ResultsFile, ResultsMeta, RunMeta,
+    SensorFailure, SensorResult, SkipGroup, Status, TruthRow, WarningNote, WindMeta,
+    write_reports_csv, write_residuals_csv, write_results_csv, write_results_json,
+    write_results_json_meta, write_track_csv, write_truth_csv,
 };

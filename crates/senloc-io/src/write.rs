@@ -1,12 +1,25 @@
 //! Writers: reports, tracks and simulated truth as CSV that the readers take back, and the
 //! located sensors as JSON or CSV.
 //!
+//! The result types ([`SensorResult`], [`SensorFailure`], [`Status`], [`RunMeta`]) live
+//! here, not in senloc-app that fills them, because they are a file format: the JSON and
+//! CSV fields are a public contract, and the results file is read back here
+//! ([`parse_results_json`]) by front ends that never run the pipeline (`plot`, `crlb`).
+//! The data still flow one way: readers, core, the app assembling records, the writers;
+//! nothing here calls the app or reads a record it did not write or read from a file.
+//!
+//! A record's warnings and reasons are typed ([`Note`]) until the front end renders them
+//! with its words for the hints ([`SensorResult::rendered`]); a results file read back
+//! holds them as the text it was written with.
+//!
 //! Floats are written with Rust's `{}` (shortest text that reads back to the same value),
 //! so files round-trip exactly.
 
 use std::io::{self, Write};
 
 use senloc_core::SampledTrack;
+use senloc_core::reliability::Unreliable;
+use senloc_core::warning::{Advice, HintText, Warning, no_hints};
 use serde::{Deserialize, Serialize};
 
 use crate::reports::ReportRow;
@@ -45,6 +58,87 @@ impl Status {
             Status::Unreliable => "unreliable",
             Status::Failed => "failed",
         }
+    }
+}
+
+/// A warning or reason of a record: typed ([`Warning`], [`Unreliable`]) from the pipeline
+/// until a front end renders it ([`Note::render`]), or the text it was written with, read
+/// back from a results file. Written as its text: a typed note written as it is has the
+/// model's message without a hint, so a front end renders its records first
+/// ([`SensorResult::rendered`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Note<T> {
+    /// As the pipeline found it.
+    Typed(T),
+    /// Already rendered: read back from a results file, at the edge it came in by.
+    Text(String),
+}
+
+/// A record's warning.
+pub type WarningNote = Note<Warning>;
+
+/// A record's reason for being unreliable.
+pub type ReasonNote = Note<Unreliable>;
+
+impl<T: Advice> Note<T> {
+    /// The text, with the hint in the front end's words ([`senloc_core::warning::render`]);
+    /// a text note is as it was written.
+    pub fn render(&self, hints: HintText) -> String {
+        match self {
+            Note::Typed(t) => senloc_core::warning::render(t, hints),
+            Note::Text(s) => s.clone(),
+        }
+    }
+
+    /// The note rendered, as text.
+    pub fn rendered(&self, hints: HintText) -> Note<T> {
+        Note::Text(self.render(hints))
+    }
+}
+
+impl<T> Note<T> {
+    /// The typed value, where the note was not read back as text.
+    pub fn typed(&self) -> Option<&T> {
+        match self {
+            Note::Typed(t) => Some(t),
+            Note::Text(_) => None,
+        }
+    }
+}
+
+impl<T: Advice> std::fmt::Display for Note<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Note::Typed(t) => f.write_str(&senloc_core::warning::render(t, no_hints)),
+            Note::Text(s) => f.write_str(s),
+        }
+    }
+}
+
+impl<T> From<&str> for Note<T> {
+    fn from(s: &str) -> Self {
+        Note::Text(s.to_string())
+    }
+}
+
+impl<T> From<String> for Note<T> {
+    fn from(s: String) -> Self {
+        Note::Text(s)
+    }
+}
+
+impl<T: Advice> Serialize for Note<T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Note::Text(t) => s.serialize_str(t),
+            Note::Typed(_) => s.collect_str(self),
+        }
+    }
+}
+
+impl<'de, T> Deserialize<'de> for Note<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        String::deserialize(d).map(Note::Text)
     }
 }
 
@@ -93,7 +187,7 @@ pub struct SensorResult {
     pub converged: Option<bool>,
     /// Things about the fit a user should act on; empty when there are none.
     #[serde(default)]
-    pub warnings: Vec<String>,
+    pub warnings: Vec<WarningNote>,
     /// WGS84 latitude and longitude of the sensor (degrees), when the data set is on the
     /// earth (WGS84 tracks, or `--origin`); left out of the JSON otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -122,7 +216,7 @@ pub struct SensorResult {
     pub status: Status,
     /// Why the answer is unreliable, each with what would fix it; empty when located.
     #[serde(default)]
-    pub status_reasons: Vec<String>,
+    pub status_reasons: Vec<ReasonNote>,
     /// Reports of this sensor left out of its fit, and why.
     #[serde(default)]
     pub n_skipped: usize,
@@ -137,6 +231,41 @@ pub struct SensorResult {
     pub clock_offset_s: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sd_clock_s: Option<f64>,
+}
+
+impl SensorResult {
+    /// The record with its warnings and reasons rendered in a front end's words for the
+    /// hints: what it writes, prints or serves.
+    pub fn rendered(&self, hints: HintText) -> SensorResult {
+        SensorResult {
+            warnings: self.warnings.iter().map(|w| w.rendered(hints)).collect(),
+            status_reasons: self
+                .status_reasons
+                .iter()
+                .map(|w| w.rendered(hints))
+                .collect(),
+            ..self.clone()
+        }
+    }
+
+    /// [`SensorResult::rendered`] in place, for a record that is not kept typed.
+    pub fn render_notes(&mut self, hints: HintText) {
+        for w in &mut self.warnings {
+            *w = w.rendered(hints);
+        }
+        for w in &mut self.status_reasons {
+            *w = w.rendered(hints);
+        }
+    }
+}
+
+/// The notes of a CSV cell: each rendered, joined by ` | `.
+fn notes_cell<T: Advice>(notes: &[Note<T>]) -> String {
+    notes
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join(" | ")
 }
 
 /// What the whole answer was computed in, written beside the sensors in JSON (and in the
@@ -673,7 +802,7 @@ pub fn write_results_csv<W: Write>(
             opt(r.rms_residual_deg),
             opt(r.iterations),
             opt(r.converged),
-            cell(&r.warnings.join(" | ")),
+            cell(&notes_cell(&r.warnings)),
         ];
         if geo {
             rec.extend([
@@ -690,7 +819,7 @@ pub fn write_results_csv<W: Write>(
         }
         rec.extend([
             r.status.as_str().to_string(),
-            cell(&r.status_reasons.join(" | ")),
+            cell(&notes_cell(&r.status_reasons)),
             r.n_skipped.to_string(),
             cell(&skipped_cell(&r.skipped)),
             r.termination.clone().unwrap_or_default(),

@@ -22,6 +22,7 @@ use crate::db::{self, DbError, RowError, WriteError};
 use crate::model::{
     ErrorBody, MAX_BATCH_ROWS, MAX_BODY_BYTES, PointIn, ReportBatch, ReportIn, TrackIn, WriteAck,
 };
+use crate::solver::station_hint;
 use crate::state::{Outcome, SensorState, Shared, View};
 use crate::writer::{Job, Writer};
 
@@ -317,9 +318,15 @@ async fn post_tracks(
     Ok(ack(total).into_response())
 }
 
+/// A record's warnings or reasons in the station's words: the held records stay typed
+/// (the field's median warning is replaced by its variant), and are rendered where served.
+fn notes<T: senloc_core::warning::Advice>(n: &[senloc_io::Note<T>]) -> Vec<String> {
+    n.iter().map(|w| w.render(station_hint)).collect()
+}
+
 fn located_value(id: &str, s: &SensorState) -> Value {
     let mut v = match &s.outcome {
-        Outcome::Located(r) => serde_json::to_value(r.as_ref()),
+        Outcome::Located(r) => serde_json::to_value(r.rendered(station_hint)),
         Outcome::Failed(f) => serde_json::to_value(f),
     }
     .unwrap_or_else(|_| json!({ "id": id }));
@@ -472,7 +479,7 @@ fn gis(app: &App, format: senloc_app::ResultFormat, rays: bool) -> Result<Vec<u8
         let v = view(app);
         for s in &loaded.dataset.sensors {
             match v.sensors.get(&s.id).map(|s| &s.outcome) {
-                Some(Outcome::Located(r)) => done.ok.push(r.as_ref().clone()),
+                Some(Outcome::Located(r)) => done.ok.push(r.rendered(station_hint)),
                 Some(Outcome::Failed(f)) => done.failed.push(f.clone()),
                 None => {}
             }
@@ -548,8 +555,8 @@ async fn get_map(State(app): State<App>) -> Response {
             Outcome::Located(r) => json!({
                 "id": id, "status": r.status, "x": r.x, "y": r.y, "lat": r.lat, "lon": r.lon,
                 "bias_deg": r.bias_deg, "n_reports": r.n_reports, "n_waiting": s.n_waiting,
-                "ellipse95": r.ellipse95, "warnings": r.warnings,
-                "status_reasons": r.status_reasons, "rays": s.rays, "seq": s.seq,
+                "ellipse95": r.ellipse95, "warnings": notes(&r.warnings),
+                "status_reasons": notes(&r.status_reasons), "rays": s.rays, "seq": s.seq,
             }),
             Outcome::Failed(f) => json!({
                 "id": id, "status": "failed", "error": f.error, "n_reports": f.n_reports,

@@ -331,8 +331,7 @@ fn pass(
     let c = settings.sound_speed();
     let now = db::now_ms();
     let t_solve = std::time::Instant::now();
-    let mut done =
-        pool.install(|| senloc_app::locate_sensors(loaded, &which, &settings, true, station_hint));
+    let mut done = pool.install(|| senloc_app::locate_sensors(loaded, &which, &settings, true));
     // The warning of a sensor that fits far worse than the field's median needs the whole
     // field: the median over this pass's sensors and the others' current estimates, as
     // `senloc locate` on all the data takes it.
@@ -388,7 +387,7 @@ fn pass(
     let outcomes: Vec<Solved> = ok
         .into_iter()
         .map(|r| Solved {
-            record: serde_json::to_string(&r).unwrap_or_default(),
+            record: serde_json::to_string(&r.rendered(station_hint)).unwrap_or_default(),
             id: r.id.clone(),
             status: r.status,
             xy: Some([r.x, r.y]),

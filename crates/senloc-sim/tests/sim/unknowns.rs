@@ -690,12 +690,11 @@ fn the_fields_wind_is_recovered_at_its_bound() {
         .collect();
     let fb = senloc_core::bound::field_bound(&infos).unwrap();
     let bound_sd = [fb.wind_cov[0][0].sqrt(), fb.wind_cov[1][1].sqrt()];
-    let hints: senloc_app::HintText = |_| None;
     let out: Vec<([f64; 2], [f64; 2], f64)> = (0..TRIALS)
         .into_par_iter()
         .map(|k| {
             let l = field_data(&f, 10_000 + k);
-            let done = senloc_app::locate(&l, &wind_settings(), false, hints);
+            let done = senloc_app::locate(&l, &wind_settings(), false);
             let w = done.wind.unwrap();
             assert!(w.estimated, "{:?}", w.note);
             // Each sensor's position error over its field bound (the wind's part in it).
@@ -749,7 +748,7 @@ fn the_fields_wind_is_recovered_at_its_bound() {
 fn one_sensor_does_not_fix_the_wind_and_is_located_anyway() {
     let f = windy_field(1, [4.0, 0.0]);
     let l = field_data(&f, 3);
-    let done = senloc_app::locate(&l, &wind_settings(), false, |_| None);
+    let done = senloc_app::locate(&l, &wind_settings(), false);
     let w = done.wind.unwrap();
     assert!(!w.estimated);
     assert_eq!((w.east_m_s, w.north_m_s), (0.0, 0.0));

@@ -20,7 +20,7 @@ fn locate_files(reports: &std::path::Path, tracks: &[std::path::PathBuf]) -> sen
         ml: MlOptions::default(),
         temperature_c: None,
     };
-    senloc_app::locate(&loaded, &settings, false, senloc_app::no_hints)
+    senloc_app::locate(&loaded, &settings, false)
 }
 
 fn write_csvs(dir: &std::path::Path) -> (std::path::PathBuf, std::path::PathBuf) {
@@ -537,7 +537,7 @@ fn a_two_target_export_with_its_settings_file_derives_the_estimates_again() {
         &field.load_options(),
     )
     .expect("loads");
-    let again = senloc_app::locate(&loaded, &field.settings(), false, senloc_app::no_hints);
+    let again = senloc_app::locate(&loaded, &field.settings(), false);
     assert_eq!(again.ok.len(), 3);
     assert_same(&d, &again);
     // Without the settings the same files give other estimates.

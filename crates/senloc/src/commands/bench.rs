@@ -287,7 +287,7 @@ fn locate(
     )
     .data_err()?;
     let t_parse = t1.elapsed().as_secs_f64();
-    let done = senloc_app::locate(&loaded, &settings, false, super::locate::cli_hint);
+    let done = senloc_app::locate(&loaded, &settings, false).rendered(super::locate::cli_hint);
     let t_solve = t1.elapsed().as_secs_f64() - t_parse;
     let buf = senloc_app::format_located(
         &loaded,

@@ -57,9 +57,9 @@ pub(super) fn run(a: &DemoArgs) -> Result<(), Failure> {
         },
         temperature_c: None,
     };
-    let classic = locate_planar(&ds, &settings(Method::Classic), false, cli_hint);
+    let classic = locate_planar(&ds, &settings(Method::Classic), false).rendered(cli_hint);
     let classic_status = report_failures(&reports, &classic);
-    let ml = locate_planar(&ds, &settings(Method::Ml), false, cli_hint);
+    let ml = locate_planar(&ds, &settings(Method::Ml), false).rendered(cli_hint);
     let ml_status = report_failures(&reports, &ml);
 
     let truth: Vec<senloc_io::TruthRow> = sim

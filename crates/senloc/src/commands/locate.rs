@@ -447,7 +447,8 @@ pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
     if loaded.frame.is_none() && format.is_geographic() {
         return Err(output_failure(OutputError::NoOrigin { format }));
     }
-    let done = senloc_app::locate(&loaded, &settings, a.residuals.is_some(), cli_hint);
+    // Rendered here, once: every output, map and message below says the hints in flags.
+    let done = senloc_app::locate(&loaded, &settings, a.residuals.is_some()).rendered(cli_hint);
     let plot_opts = senloc_plot::PlotOptions {
         sound_speed: settings.sound_speed(),
         failed: done.failed.clone(),
