@@ -1154,6 +1154,262 @@ mod tests {
         assert_eq!(back.meta, meta);
     }
 
+    /// Each warning and reason the pipeline gives, with the text a user reads for it (the
+    /// messages as the locators word them, written out here by hand) and whether it has
+    /// a hint.
+    fn every_note() -> (
+        Vec<(Warning, &'static str, bool)>,
+        Vec<(Unreliable, &'static str, bool)>,
+    ) {
+        let warnings = vec![
+            (
+                Warning::SmallBearingSpan {
+                    span_deg: 12.34,
+                    inflation: 3.21,
+                },
+                "the bearings span only 12.3 degrees, too little to separate the bias from the \
+                 position: the unknown bias inflates the position uncertainty 3.2x; a second \
+                 leg on the other side of the sensor fixes it, or a compass reading of the bias",
+                true,
+            ),
+            (
+                Warning::TrackNearSensor {
+                    distance_m: 4.26,
+                    typical_range_m: 812.4,
+                },
+                "the track passes within 4.3 m of the sensor (typical range 812 m): bearings \
+                 swing through 180 degrees there and the position along the track is poorly \
+                 fixed; a pass offset to one side fixes it",
+                false,
+            ),
+            (
+                Warning::Mirrored {
+                    rms_deg: 12.5,
+                    mirrored_rms_deg: 0.51,
+                },
+                "the negated bearings fit far better (rms 0.51 vs 12.50 degrees): the sensor \
+                 reports counter-clockwise (mirrored); negate its bearings",
+                false,
+            ),
+            (
+                Warning::NotConverged { iterations: 200 },
+                "the fit did not converge in 200 iterations; the answer is the last iterate \
+                 and may be poor",
+                false,
+            ),
+            (
+                Warning::Outliers {
+                    n: 3,
+                    of: 40,
+                    moved_sd: 1.26,
+                },
+                "3 of 40 reports were down-weighted as outliers, which moved the answer 1.3 \
+                 standard deviations from least squares'",
+                true,
+            ),
+            (
+                Warning::ExtrapolatedTrack { n: 2 },
+                "2 report(s) were emitted just beyond the track's ends; the track was \
+                 extrapolated along its end segments there: give the track the fixes before \
+                 and after the pass",
+                false,
+            ),
+            (
+                Warning::GivenBiasRejected {
+                    given_deg: 5.0,
+                    estimated_deg: 1.234,
+                    sd_deg: 0.25,
+                    z: -15.06,
+                },
+                "the bearings put the bias at 1.23 ± 0.25 degrees, 15.1 standard deviations \
+                 from the 5.00 given: the given bias is wrong (or the data are), so the bias \
+                 was estimated; check the sensor's orientation, or keep the given bias \
+                 whatever the bearings say",
+                true,
+            ),
+            (
+                Warning::WildBearings {
+                    n: 2,
+                    of: 50,
+                    worst_sd: 9.4,
+                },
+                "2 of 50 bearings lie more than 4 standard deviations from the fit (the worst \
+                 9): wild bearings pull a least-squares answer; a robust loss resists them",
+                true,
+            ),
+            (
+                Warning::BiasSpread { spread_deg: 12.26 },
+                "the triplet biases spread 12.3 degrees (eq. 9): the bearings do not agree on \
+                 one bias, so the 1975 answer is poorly fixed; the modern method tells how \
+                 poorly",
+                false,
+            ),
+            (
+                Warning::ClockConfounded {
+                    inflation: 2.04,
+                    sd_s: 0.1234,
+                },
+                "the clock offset is barely told from the position (known only to ± 0.123 s): \
+                 not knowing it inflates the position uncertainty 2.0x; a second leg in \
+                 another direction or at another speed separates them, or the offset measured \
+                 and given",
+                true,
+            ),
+            (
+                Warning::ClockNotIdentifiable { offset_s: 0.0 },
+                "the clock offset cannot be told from the position on these passes (a \
+                 straight leg at one speed: a late clock and a sensor further along the track \
+                 give the same bearings), so it was not estimated but taken as 0 s; a second \
+                 leg in another direction or at another speed separates them",
+                true,
+            ),
+            (
+                Warning::WorseThanField {
+                    rms_deg: 2.0,
+                    median_deg: 0.1,
+                },
+                "the rms residual, 2 degrees, is 20 times the field's median (0.1 degrees): \
+                 this sensor fits far worse than the others; a mirrored or misread sensor, \
+                 reports of another target, or its clock off?",
+                false,
+            ),
+        ];
+        let reasons = vec![
+            (
+                Unreliable::NoNoiseDof { n: 3, unknowns: 3 },
+                "3 reports fix 3 unknowns exactly: no uncertainty can be estimated; give the \
+                 bearing noise, or more reports",
+                true,
+            ),
+            (
+                Unreliable::FewNoiseDof { dof: 2 },
+                "only 2 degree(s) of freedom are left to estimate the bearing noise (at least \
+                 3 are needed for it to mean something): give the bearing noise, or more \
+                 reports",
+                true,
+            ),
+            (
+                Unreliable::BiasSd { sd_deg: 41.6 },
+                "the bias is known only to ± 42 degrees (more than 30): the bearings cannot \
+                 tell the bias from the position; a second leg at an angle, a pass on the \
+                 other side, or a compass reading of the bias fixes it",
+                true,
+            ),
+            (
+                Unreliable::EllipseBeyondTrack {
+                    semi_major_m: 1234.567,
+                    distance_m: 800.0,
+                    bound: true,
+                },
+                "the 95% ellipse of the Cramér-Rao bound at this answer (1234.57 m) is larger \
+                 than the sensor's distance to the track (800 m): the data do not fix the \
+                 sensor; more reports, or a pass closer to it, fix it",
+                false,
+            ),
+            (
+                Unreliable::NotConverged,
+                "the solver did not converge: the answer is where it stopped",
+                false,
+            ),
+            (
+                Unreliable::NoiseContradicted {
+                    rms_deg: 1.5,
+                    sigma_deg: 0.5,
+                    chi2: 812.34,
+                    dof: 97,
+                },
+                "the residuals contradict the bearing noise given: they are 1.5 degrees rms \
+                 against 0.5 degrees (chi-square 812.3 on 97 degrees of freedom, beyond its \
+                 99.9% point), so the ellipse drawn from that noise is too small for the \
+                 errors; let the noise be estimated from the residuals, or check the track, \
+                 the clock and the sound speed",
+                true,
+            ),
+            (
+                Unreliable::BiasSpread { spread_deg: 41.6 },
+                "the triplet biases spread 42 degrees (more than 30): the 1975 method's bias, \
+                 and so its position, are not fixed; the modern method tells by how much",
+                false,
+            ),
+        ];
+        (warnings, reasons)
+    }
+
+    /// A front end's words for the hints, as a test names them; none for the trusted bias,
+    /// as the station has none.
+    fn words(h: senloc_core::warning::Hint) -> Option<String> {
+        (h != senloc_core::warning::Hint::TrustBias).then(|| format!("do {h:?}"))
+    }
+
+    #[test]
+    fn every_note_is_written_as_its_text_with_the_front_ends_hint() {
+        let (warnings, reasons) = every_note();
+        let expect =
+            |text: &str, typed: Option<senloc_core::warning::Hint>| match typed.and_then(words) {
+                Some(h) => format!("{text} ({h})"),
+                None => text.to_string(),
+            };
+        // Which notes have a hint in these words: all that the table says have one, less
+        // the trusted bias's (no words for it).
+        for (w, _, hinted) in &warnings {
+            let worded = *hinted && !matches!(w, Warning::GivenBiasRejected { .. });
+            assert_eq!(w.hint().and_then(words).is_some(), worded, "{w:?}");
+        }
+        for (u, _, hinted) in &reasons {
+            assert_eq!(u.hint().is_some(), *hinted, "{u:?}");
+        }
+        let want_w: Vec<String> = warnings
+            .iter()
+            .map(|(w, t, _)| expect(t, w.hint()))
+            .collect();
+        let want_r: Vec<String> = reasons
+            .iter()
+            .map(|(u, t, _)| expect(t, u.hint()))
+            .collect();
+        let typed = SensorResult {
+            status: Status::Unreliable,
+            warnings: warnings
+                .iter()
+                .map(|(w, _, _)| Note::Typed(w.clone()))
+                .collect(),
+            status_reasons: reasons
+                .iter()
+                .map(|(u, _, _)| Note::Typed(u.clone()))
+                .collect(),
+            ..result("S1", false)
+        };
+        let shown = typed.rendered(words);
+        // JSON: the rendered texts, in order, read back as text notes.
+        let mut buf = Vec::new();
+        write_results_json(&mut buf, std::slice::from_ref(&shown), &[]).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&buf).unwrap();
+        assert_eq!(v["sensors"][0]["warnings"], serde_json::json!(want_w));
+        assert_eq!(v["sensors"][0]["status_reasons"], serde_json::json!(want_r));
+        let back = parse_results_json(std::str::from_utf8(&buf).unwrap(), Path::new("r")).unwrap();
+        assert_eq!(back.sensors, vec![shown.clone()]);
+        assert!(back.sensors[0].warnings.iter().all(|w| w.typed().is_none()));
+        // CSV: joined by " | " in one cell each.
+        let mut buf = Vec::new();
+        write_results_csv(&mut buf, std::slice::from_ref(&shown), &[]).unwrap();
+        let mut rd = csv::Reader::from_reader(buf.as_slice());
+        let header = rd.headers().unwrap().clone();
+        let row = rd.records().next().unwrap().unwrap();
+        let col = |name: &str| &row[header.iter().position(|h| h == name).unwrap()];
+        assert_eq!(col("warnings"), want_w.join(" | "));
+        assert_eq!(col("status_reasons"), want_r.join(" | "));
+        // Written typed, as it is, a note has the model's message and no hint.
+        let mut buf = Vec::new();
+        write_results_json(&mut buf, std::slice::from_ref(&typed), &[]).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&buf).unwrap();
+        let plain: Vec<&str> = warnings.iter().map(|(_, t, _)| *t).collect();
+        assert_eq!(v["sensors"][0]["warnings"], serde_json::json!(plain));
+        // Rendering twice is rendering once: a text note is as it was written.
+        assert_eq!(shown.rendered(words), shown);
+        let mut again = typed.clone();
+        again.render_notes(words);
+        assert_eq!(again, shown);
+    }
+
     #[test]
     fn results_json_errors_name_file_line_sensor_and_field() {
         let err = |t: &str| parse_results_json(t, std::path::Path::new("res.json")).unwrap_err();
