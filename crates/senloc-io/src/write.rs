@@ -6,7 +6,7 @@
 //! CSV fields are a public contract, and the results file is read back here
 //! ([`parse_results_json`]) by front ends that never run the pipeline (`plot`, `crlb`).
 //! The data still flow one way: readers, core, the app assembling records, the writers;
-//! nothing here calls the app or reads a record it did not write or read from a file.
+//! senloc-io never calls the app.
 //!
 //! A record's warnings and reasons are typed ([`Note`]) until the front end renders them
 //! with its words for the hints ([`SensorResult::rendered`]); a results file read back
@@ -1157,10 +1157,10 @@ mod tests {
     /// Each warning and reason the pipeline gives, with the text a user reads for it (the
     /// messages as the locators word them, written out here by hand) and whether it has
     /// a hint.
-    fn every_note() -> (
-        Vec<(Warning, &'static str, bool)>,
-        Vec<(Unreliable, &'static str, bool)>,
-    ) {
+    /// A note, the text a user reads for it, whether it has a hint.
+    type Worded<T> = Vec<(T, &'static str, bool)>;
+
+    fn every_note() -> (Worded<Warning>, Worded<Unreliable>) {
         let warnings = vec![
             (
                 Warning::SmallBearingSpan {

@@ -410,3 +410,55 @@ fn a_track_point_moved_at_a_stored_time_is_refused_with_409() {
         2
     );
 }
+
+#[test]
+fn held_warnings_are_served_in_the_stations_words() {
+    use senloc_core::reliability::Unreliable;
+    use senloc_core::warning::Warning;
+    use senloc_io::{Note, SensorResult, Status};
+    use senloc_station::state::{Outcome, SensorState, View};
+    // The record as the solver holds it: typed, as the pipeline gave it.
+    let wild = Warning::WildBearings {
+        n: 2,
+        of: 50,
+        worst_sd: 9.4,
+    };
+    let record = SensorResult {
+        id: "S".into(),
+        status: Status::Unreliable,
+        warnings: vec![Note::Typed(wild)],
+        status_reasons: vec![Note::Typed(Unreliable::FewNoiseDof { dof: 2 })],
+        ..SensorResult::default()
+    };
+    let mut view = View::default();
+    view.sensors.insert(
+        "S".into(),
+        SensorState {
+            seq: 1,
+            solved_ms: 0,
+            config: Default::default(),
+            outcome: Outcome::Located(Box::new(record)),
+            residuals: Vec::new(),
+            rays: Vec::new(),
+            n_waiting: 0,
+        },
+    );
+    let doc = senloc_station::api::sensors_doc(&view);
+    let s = &doc["sensors"][0];
+    assert_eq!(
+        s["warnings"],
+        json!([
+            "2 of 50 bearings lie more than 4 standard deviations from the fit (the worst 9): \
+             wild bearings pull a least-squares answer; a robust loss resists them (PUT \
+             /v1/config with loss huber or andrews)"
+        ])
+    );
+    assert_eq!(
+        s["status_reasons"],
+        json!([
+            "only 2 degree(s) of freedom are left to estimate the bearing noise (at least 3 \
+             are needed for it to mean something): give the bearing noise, or more reports (a \
+             sigma in each report gives the noise)"
+        ])
+    );
+}
