@@ -1,12 +1,25 @@
 //! Writers: reports, tracks and simulated truth as CSV that the readers take back, and the
 //! located sensors as JSON or CSV.
 //!
+//! The result types ([`SensorResult`], [`SensorFailure`], [`Status`], [`RunMeta`]) live
+//! here, not in senloc-app that fills them, because they are a file format: the JSON and
+//! CSV fields are a public contract, and the results file is read back here
+//! ([`parse_results_json`]) by front ends that never run the pipeline (`plot`, `crlb`).
+//! The data still flow one way: readers, core, the app assembling records, the writers;
+//! senloc-io never calls the app.
+//!
+//! A record's warnings and reasons are typed ([`Note`]) until the front end renders them
+//! with its words for the hints ([`SensorResult::rendered`]); a results file read back
+//! holds them as the text it was written with.
+//!
 //! Floats are written with Rust's `{}` (shortest text that reads back to the same value),
 //! so files round-trip exactly.
 
 use std::io::{self, Write};
 
 use senloc_core::SampledTrack;
+use senloc_core::reliability::Unreliable;
+use senloc_core::warning::{Advice, HintText, Warning, no_hints};
 use serde::{Deserialize, Serialize};
 
 use crate::reports::ReportRow;
@@ -45,6 +58,87 @@ impl Status {
             Status::Unreliable => "unreliable",
             Status::Failed => "failed",
         }
+    }
+}
+
+/// A warning or reason of a record: typed ([`Warning`], [`Unreliable`]) from the pipeline
+/// until a front end renders it ([`Note::render`]), or the text it was written with, read
+/// back from a results file. Written as its text: a typed note written as it is has the
+/// model's message without a hint, so a front end renders its records first
+/// ([`SensorResult::rendered`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum Note<T> {
+    /// As the pipeline found it.
+    Typed(T),
+    /// Already rendered: read back from a results file, at the edge it came in by.
+    Text(String),
+}
+
+/// A record's warning.
+pub type WarningNote = Note<Warning>;
+
+/// A record's reason for being unreliable.
+pub type ReasonNote = Note<Unreliable>;
+
+impl<T: Advice> Note<T> {
+    /// The text, with the hint in the front end's words ([`senloc_core::warning::render`]);
+    /// a text note is as it was written.
+    pub fn render(&self, hints: HintText) -> String {
+        match self {
+            Note::Typed(t) => senloc_core::warning::render(t, hints),
+            Note::Text(s) => s.clone(),
+        }
+    }
+
+    /// The note rendered, as text.
+    pub fn rendered(&self, hints: HintText) -> Note<T> {
+        Note::Text(self.render(hints))
+    }
+}
+
+impl<T> Note<T> {
+    /// The typed value, where the note was not read back as text.
+    pub fn typed(&self) -> Option<&T> {
+        match self {
+            Note::Typed(t) => Some(t),
+            Note::Text(_) => None,
+        }
+    }
+}
+
+impl<T: Advice> std::fmt::Display for Note<T> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Note::Typed(t) => f.write_str(&senloc_core::warning::render(t, no_hints)),
+            Note::Text(s) => f.write_str(s),
+        }
+    }
+}
+
+impl<T> From<&str> for Note<T> {
+    fn from(s: &str) -> Self {
+        Note::Text(s.to_string())
+    }
+}
+
+impl<T> From<String> for Note<T> {
+    fn from(s: String) -> Self {
+        Note::Text(s)
+    }
+}
+
+impl<T: Advice> Serialize for Note<T> {
+    fn serialize<S: serde::Serializer>(&self, s: S) -> Result<S::Ok, S::Error> {
+        match self {
+            Note::Text(t) => s.serialize_str(t),
+            Note::Typed(_) => s.collect_str(self),
+        }
+    }
+}
+
+impl<'de, T> Deserialize<'de> for Note<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        String::deserialize(d).map(Note::Text)
     }
 }
 
@@ -93,7 +187,7 @@ pub struct SensorResult {
     pub converged: Option<bool>,
     /// Things about the fit a user should act on; empty when there are none.
     #[serde(default)]
-    pub warnings: Vec<String>,
+    pub warnings: Vec<WarningNote>,
     /// WGS84 latitude and longitude of the sensor (degrees), when the data set is on the
     /// earth (WGS84 tracks, or `--origin`); left out of the JSON otherwise.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -122,7 +216,7 @@ pub struct SensorResult {
     pub status: Status,
     /// Why the answer is unreliable, each with what would fix it; empty when located.
     #[serde(default)]
-    pub status_reasons: Vec<String>,
+    pub status_reasons: Vec<ReasonNote>,
     /// Reports of this sensor left out of its fit, and why.
     #[serde(default)]
     pub n_skipped: usize,
@@ -137,6 +231,41 @@ pub struct SensorResult {
     pub clock_offset_s: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sd_clock_s: Option<f64>,
+}
+
+impl SensorResult {
+    /// The record with its warnings and reasons rendered in a front end's words for the
+    /// hints: what it writes, prints or serves.
+    pub fn rendered(&self, hints: HintText) -> SensorResult {
+        SensorResult {
+            warnings: self.warnings.iter().map(|w| w.rendered(hints)).collect(),
+            status_reasons: self
+                .status_reasons
+                .iter()
+                .map(|w| w.rendered(hints))
+                .collect(),
+            ..self.clone()
+        }
+    }
+
+    /// [`SensorResult::rendered`] in place, for a record that is not kept typed.
+    pub fn render_notes(&mut self, hints: HintText) {
+        for w in &mut self.warnings {
+            *w = w.rendered(hints);
+        }
+        for w in &mut self.status_reasons {
+            *w = w.rendered(hints);
+        }
+    }
+}
+
+/// The notes of a CSV cell: each rendered, joined by ` | `.
+fn notes_cell<T: Advice>(notes: &[Note<T>]) -> String {
+    notes
+        .iter()
+        .map(ToString::to_string)
+        .collect::<Vec<_>>()
+        .join(" | ")
 }
 
 /// What the whole answer was computed in, written beside the sensors in JSON (and in the
@@ -673,7 +802,7 @@ pub fn write_results_csv<W: Write>(
             opt(r.rms_residual_deg),
             opt(r.iterations),
             opt(r.converged),
-            cell(&r.warnings.join(" | ")),
+            cell(&notes_cell(&r.warnings)),
         ];
         if geo {
             rec.extend([
@@ -690,7 +819,7 @@ pub fn write_results_csv<W: Write>(
         }
         rec.extend([
             r.status.as_str().to_string(),
-            cell(&r.status_reasons.join(" | ")),
+            cell(&notes_cell(&r.status_reasons)),
             r.n_skipped.to_string(),
             cell(&skipped_cell(&r.skipped)),
             r.termination.clone().unwrap_or_default(),
@@ -1023,6 +1152,262 @@ mod tests {
         assert_eq!(back.sensors, vec![full]);
         assert_eq!(back.failed, vec![failed]);
         assert_eq!(back.meta, meta);
+    }
+
+    /// Each warning and reason the pipeline gives, with the text a user reads for it (the
+    /// messages as the locators word them, written out here by hand) and whether it has
+    /// a hint.
+    /// A note, the text a user reads for it, whether it has a hint.
+    type Worded<T> = Vec<(T, &'static str, bool)>;
+
+    fn every_note() -> (Worded<Warning>, Worded<Unreliable>) {
+        let warnings = vec![
+            (
+                Warning::SmallBearingSpan {
+                    span_deg: 12.34,
+                    inflation: 3.21,
+                },
+                "the bearings span only 12.3 degrees, too little to separate the bias from the \
+                 position: the unknown bias inflates the position uncertainty 3.2x; a second \
+                 leg on the other side of the sensor fixes it, or a compass reading of the bias",
+                true,
+            ),
+            (
+                Warning::TrackNearSensor {
+                    distance_m: 4.26,
+                    typical_range_m: 812.4,
+                },
+                "the track passes within 4.3 m of the sensor (typical range 812 m): bearings \
+                 swing through 180 degrees there and the position along the track is poorly \
+                 fixed; a pass offset to one side fixes it",
+                false,
+            ),
+            (
+                Warning::Mirrored {
+                    rms_deg: 12.5,
+                    mirrored_rms_deg: 0.51,
+                },
+                "the negated bearings fit far better (rms 0.51 vs 12.50 degrees): the sensor \
+                 reports counter-clockwise (mirrored); negate its bearings",
+                false,
+            ),
+            (
+                Warning::NotConverged { iterations: 200 },
+                "the fit did not converge in 200 iterations; the answer is the last iterate \
+                 and may be poor",
+                false,
+            ),
+            (
+                Warning::Outliers {
+                    n: 3,
+                    of: 40,
+                    moved_sd: 1.26,
+                },
+                "3 of 40 reports were down-weighted as outliers, which moved the answer 1.3 \
+                 standard deviations from least squares'",
+                true,
+            ),
+            (
+                Warning::ExtrapolatedTrack { n: 2 },
+                "2 report(s) were emitted just beyond the track's ends; the track was \
+                 extrapolated along its end segments there: give the track the fixes before \
+                 and after the pass",
+                false,
+            ),
+            (
+                Warning::GivenBiasRejected {
+                    given_deg: 5.0,
+                    estimated_deg: 1.234,
+                    sd_deg: 0.25,
+                    z: -15.06,
+                },
+                "the bearings put the bias at 1.23 ± 0.25 degrees, 15.1 standard deviations \
+                 from the 5.00 given: the given bias is wrong (or the data are), so the bias \
+                 was estimated; check the sensor's orientation, or keep the given bias \
+                 whatever the bearings say",
+                true,
+            ),
+            (
+                Warning::WildBearings {
+                    n: 2,
+                    of: 50,
+                    worst_sd: 9.4,
+                },
+                "2 of 50 bearings lie more than 4 standard deviations from the fit (the worst \
+                 9): wild bearings pull a least-squares answer; a robust loss resists them",
+                true,
+            ),
+            (
+                Warning::BiasSpread { spread_deg: 12.26 },
+                "the triplet biases spread 12.3 degrees (eq. 9): the bearings do not agree on \
+                 one bias, so the 1975 answer is poorly fixed; the modern method tells how \
+                 poorly",
+                false,
+            ),
+            (
+                Warning::ClockConfounded {
+                    inflation: 2.04,
+                    sd_s: 0.1234,
+                },
+                "the clock offset is barely told from the position (known only to ± 0.123 s): \
+                 not knowing it inflates the position uncertainty 2.0x; a second leg in \
+                 another direction or at another speed separates them, or the offset measured \
+                 and given",
+                true,
+            ),
+            (
+                Warning::ClockNotIdentifiable { offset_s: 0.0 },
+                "the clock offset cannot be told from the position on these passes (a \
+                 straight leg at one speed: a late clock and a sensor further along the track \
+                 give the same bearings), so it was not estimated but taken as 0 s; a second \
+                 leg in another direction or at another speed separates them",
+                true,
+            ),
+            (
+                Warning::WorseThanField {
+                    rms_deg: 2.0,
+                    median_deg: 0.1,
+                },
+                "the rms residual, 2 degrees, is 20 times the field's median (0.1 degrees): \
+                 this sensor fits far worse than the others; a mirrored or misread sensor, \
+                 reports of another target, or its clock off?",
+                false,
+            ),
+        ];
+        let reasons = vec![
+            (
+                Unreliable::NoNoiseDof { n: 3, unknowns: 3 },
+                "3 reports fix 3 unknowns exactly: no uncertainty can be estimated; give the \
+                 bearing noise, or more reports",
+                true,
+            ),
+            (
+                Unreliable::FewNoiseDof { dof: 2 },
+                "only 2 degree(s) of freedom are left to estimate the bearing noise (at least \
+                 3 are needed for it to mean something): give the bearing noise, or more \
+                 reports",
+                true,
+            ),
+            (
+                Unreliable::BiasSd { sd_deg: 41.6 },
+                "the bias is known only to ± 42 degrees (more than 30): the bearings cannot \
+                 tell the bias from the position; a second leg at an angle, a pass on the \
+                 other side, or a compass reading of the bias fixes it",
+                true,
+            ),
+            (
+                Unreliable::EllipseBeyondTrack {
+                    semi_major_m: 1234.567,
+                    distance_m: 800.0,
+                    bound: true,
+                },
+                "the 95% ellipse of the Cramér-Rao bound at this answer (1234.57 m) is larger \
+                 than the sensor's distance to the track (800 m): the data do not fix the \
+                 sensor; more reports, or a pass closer to it, fix it",
+                false,
+            ),
+            (
+                Unreliable::NotConverged,
+                "the solver did not converge: the answer is where it stopped",
+                false,
+            ),
+            (
+                Unreliable::NoiseContradicted {
+                    rms_deg: 1.5,
+                    sigma_deg: 0.5,
+                    chi2: 812.34,
+                    dof: 97,
+                },
+                "the residuals contradict the bearing noise given: they are 1.5 degrees rms \
+                 against 0.5 degrees (chi-square 812.3 on 97 degrees of freedom, beyond its \
+                 99.9% point), so the ellipse drawn from that noise is too small for the \
+                 errors; let the noise be estimated from the residuals, or check the track, \
+                 the clock and the sound speed",
+                true,
+            ),
+            (
+                Unreliable::BiasSpread { spread_deg: 41.6 },
+                "the triplet biases spread 42 degrees (more than 30): the 1975 method's bias, \
+                 and so its position, are not fixed; the modern method tells by how much",
+                false,
+            ),
+        ];
+        (warnings, reasons)
+    }
+
+    /// A front end's words for the hints, as a test names them; none for the trusted bias,
+    /// as the station has none.
+    fn words(h: senloc_core::warning::Hint) -> Option<String> {
+        (h != senloc_core::warning::Hint::TrustBias).then(|| format!("do {h:?}"))
+    }
+
+    #[test]
+    fn every_note_is_written_as_its_text_with_the_front_ends_hint() {
+        let (warnings, reasons) = every_note();
+        let expect =
+            |text: &str, typed: Option<senloc_core::warning::Hint>| match typed.and_then(words) {
+                Some(h) => format!("{text} ({h})"),
+                None => text.to_string(),
+            };
+        // Which notes have a hint in these words: all that the table says have one, less
+        // the trusted bias's (no words for it).
+        for (w, _, hinted) in &warnings {
+            let worded = *hinted && !matches!(w, Warning::GivenBiasRejected { .. });
+            assert_eq!(w.hint().and_then(words).is_some(), worded, "{w:?}");
+        }
+        for (u, _, hinted) in &reasons {
+            assert_eq!(u.hint().is_some(), *hinted, "{u:?}");
+        }
+        let want_w: Vec<String> = warnings
+            .iter()
+            .map(|(w, t, _)| expect(t, w.hint()))
+            .collect();
+        let want_r: Vec<String> = reasons
+            .iter()
+            .map(|(u, t, _)| expect(t, u.hint()))
+            .collect();
+        let typed = SensorResult {
+            status: Status::Unreliable,
+            warnings: warnings
+                .iter()
+                .map(|(w, _, _)| Note::Typed(w.clone()))
+                .collect(),
+            status_reasons: reasons
+                .iter()
+                .map(|(u, _, _)| Note::Typed(u.clone()))
+                .collect(),
+            ..result("S1", false)
+        };
+        let shown = typed.rendered(words);
+        // JSON: the rendered texts, in order, read back as text notes.
+        let mut buf = Vec::new();
+        write_results_json(&mut buf, std::slice::from_ref(&shown), &[]).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&buf).unwrap();
+        assert_eq!(v["sensors"][0]["warnings"], serde_json::json!(want_w));
+        assert_eq!(v["sensors"][0]["status_reasons"], serde_json::json!(want_r));
+        let back = parse_results_json(std::str::from_utf8(&buf).unwrap(), Path::new("r")).unwrap();
+        assert_eq!(back.sensors, vec![shown.clone()]);
+        assert!(back.sensors[0].warnings.iter().all(|w| w.typed().is_none()));
+        // CSV: joined by " | " in one cell each.
+        let mut buf = Vec::new();
+        write_results_csv(&mut buf, std::slice::from_ref(&shown), &[]).unwrap();
+        let mut rd = csv::Reader::from_reader(buf.as_slice());
+        let header = rd.headers().unwrap().clone();
+        let row = rd.records().next().unwrap().unwrap();
+        let col = |name: &str| &row[header.iter().position(|h| h == name).unwrap()];
+        assert_eq!(col("warnings"), want_w.join(" | "));
+        assert_eq!(col("status_reasons"), want_r.join(" | "));
+        // Written typed, as it is, a note has the model's message and no hint.
+        let mut buf = Vec::new();
+        write_results_json(&mut buf, std::slice::from_ref(&typed), &[]).unwrap();
+        let v: serde_json::Value = serde_json::from_slice(&buf).unwrap();
+        let plain: Vec<&str> = warnings.iter().map(|(_, t, _)| *t).collect();
+        assert_eq!(v["sensors"][0]["warnings"], serde_json::json!(plain));
+        // Rendering twice is rendering once: a text note is as it was written.
+        assert_eq!(shown.rendered(words), shown);
+        let mut again = typed.clone();
+        again.render_notes(words);
+        assert_eq!(again, shown);
     }
 
     #[test]

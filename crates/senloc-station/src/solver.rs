@@ -512,9 +512,8 @@ fn solve(
 ) -> Solution {
     let solved_ms = db::now_ms();
     let t_solve = std::time::Instant::now();
-    let mut done = pool.install(|| {
-        senloc_app::locate_sensors(loaded, &chosen.indices, settings, true, station_hint)
-    });
+    let mut done =
+        pool.install(|| senloc_app::locate_sensors(loaded, &chosen.indices, settings, true));
     // The warning of a sensor that fits far worse than the field's median needs the whole
     // field: the median over this pass's sensors and the others' current estimates, as
     // `senloc locate` on all the data takes it.
@@ -591,7 +590,7 @@ fn records(
     let outcomes: Vec<Solved> = ok
         .into_iter()
         .map(|r| Solved {
-            record: serde_json::to_string(&r).unwrap_or_default(),
+            record: serde_json::to_string(&r.rendered(station_hint)).unwrap_or_default(),
             id: r.id.clone(),
             status: r.status,
             xy: Some([r.x, r.y]),

@@ -7,6 +7,7 @@
 //! answer a solve of all gives it.
 
 use senloc_app::{Located, rays};
+use senloc_core::warning::Warning;
 use senloc_core::{Observation, SampledTrack, Track, TrackSample};
 use senloc_io::{Dataset, SensorPass, SensorReports, SensorResult};
 
@@ -129,17 +130,22 @@ fn ml_settings() -> senloc_app::LocateSettings {
     }
 }
 
+/// Whether a record's warning is the field's median one, by its variant.
+fn is_noisy(w: &senloc_io::WarningNote) -> bool {
+    matches!(w.typed(), Some(Warning::WorseThanField { .. }))
+}
+
 #[test]
 fn some_sensors_get_the_answers_a_solve_of_all_gives_them() {
-    use senloc_app::pipeline::{flag_noisy, is_noisy_warning, median_rms};
+    use senloc_app::pipeline::{flag_noisy, median_rms};
     let l = field();
     let s = ml_settings();
-    let all = senloc_app::locate(&l, &s, true, senloc_app::no_hints);
+    let all = senloc_app::locate(&l, &s, true);
     assert_eq!(all.ok.len(), 7);
     // The noisy sensor is told so by the field's median.
-    assert!(all.ok[5].warnings.iter().any(|w| is_noisy_warning(w)));
+    assert!(all.ok[5].warnings.iter().any(is_noisy));
     let which = [5, 1, 3];
-    let some = senloc_app::locate_sensors(&l, &which, &s, true, senloc_app::no_hints);
+    let some = senloc_app::locate_sensors(&l, &which, &s, true);
     let ids: Vec<&str> = some.ok.iter().map(|r| r.id.as_str()).collect();
     assert_eq!(ids, ["S5", "S1", "S3"]);
     // Without the field, no median warning; given the field's median, the same records.
@@ -147,7 +153,7 @@ fn some_sensors_get_the_answers_a_solve_of_all_gives_them() {
         some.ok
             .iter()
             .flat_map(|r| &r.warnings)
-            .all(|w| !is_noisy_warning(w))
+            .all(|w| !is_noisy(w))
     );
     let median = median_rms(all.ok.iter().filter_map(|r| r.rms_residual_deg));
     for (mut r, &i) in some.ok.into_iter().zip(&which) {
@@ -165,14 +171,68 @@ fn some_sensors_get_the_answers_a_solve_of_all_gives_them() {
         assert_eq!(mine, theirs);
     }
     // An index past the field is no sensor.
-    let none = senloc_app::locate_sensors(&l, &[99], &s, true, senloc_app::no_hints);
+    let none = senloc_app::locate_sensors(&l, &[99], &s, true);
     assert!(none.ok.is_empty() && none.failed.is_empty());
+}
+
+#[test]
+fn the_field_median_warning_is_replaced_by_its_variant_not_its_text() {
+    use senloc_app::pipeline::flag_noisy;
+    use senloc_io::Note;
+    let stale = Warning::WorseThanField {
+        rms_deg: 2.0,
+        median_deg: 0.1,
+    };
+    // A text that reads exactly as a median warning: read back from a file, it is what it
+    // was written as, and no longer the pipeline's to replace.
+    let lookalike = "the rms residual, 2 degrees, is 20 times the field's median (0.1 \
+                     degrees): this sensor fits far worse than the others; a mirrored or \
+                     misread sensor, reports of another target, or its clock off?";
+    assert_eq!(stale.to_string(), lookalike);
+    let other = Warning::NotConverged { iterations: 7 };
+    let mut r = SensorResult {
+        id: "S".into(),
+        rms_residual_deg: Some(3.0),
+        warnings: vec![
+            Note::Typed(stale),
+            Note::Typed(other.clone()),
+            lookalike.into(),
+        ],
+        ..SensorResult::default()
+    };
+    // A new median: the old warning goes wherever it was, the new one comes last, with the
+    // record's rms over the median given (3 / 0.25 = 12 times).
+    flag_noisy(&mut r, Some(0.25));
+    let now = Warning::WorseThanField {
+        rms_deg: 3.0,
+        median_deg: 0.25,
+    };
+    assert_eq!(
+        r.warnings,
+        vec![
+            Note::Typed(other.clone()),
+            lookalike.into(),
+            Note::Typed(now.clone())
+        ]
+    );
+    // Once more with the same median: still one, not two.
+    flag_noisy(&mut r, Some(0.25));
+    assert_eq!(r.warnings.iter().filter(|w| is_noisy(w)).count(), 1);
+    // Within five times the median, or with no median, none; the others stay.
+    flag_noisy(&mut r, Some(0.6));
+    assert_eq!(
+        r.warnings,
+        vec![Note::Typed(other.clone()), lookalike.into()]
+    );
+    flag_noisy(&mut r, Some(0.25));
+    flag_noisy(&mut r, None);
+    assert_eq!(r.warnings, vec![Note::Typed(other), lookalike.into()]);
 }
 
 #[test]
 fn latest_rays_are_the_last_of_each_sensors_rays() {
     let l = field();
-    let done = senloc_app::locate(&l, &ml_settings(), false, senloc_app::no_hints);
+    let done = senloc_app::locate(&l, &ml_settings(), false);
     let every = rays(&l.dataset, &done, 340.0);
     let latest = senloc_app::latest_rays(&l.dataset, &done, 340.0, 3);
     assert_eq!(latest.len(), 7 * 3);
@@ -265,9 +325,7 @@ fn a_simulated_field_is_located_within_its_ellipses() {
     let (mut inside, mut n) = (0, 0);
     for seed in 1..=20 {
         let (l, truth, c, _) = simulated(seed);
-        let done = senloc_app::locate(&l, &sim_settings(senloc_app::Method::Ml, c), false, {
-            senloc_app::no_hints
-        });
+        let done = senloc_app::locate(&l, &sim_settings(senloc_app::Method::Ml, c), false);
         assert!(done.failed.is_empty(), "seed {seed}: {:?}", done.failed);
         assert_eq!(done.ok.len(), 3);
         for (r, t) in done.ok.iter().zip(&truth) {
@@ -300,8 +358,8 @@ fn moving_the_field_moves_every_answer_by_as_much() {
     }
     for method in [senloc_app::Method::Ml, senloc_app::Method::Classic] {
         let s = sim_settings(method, c);
-        let a = senloc_app::locate(&l, &s, false, senloc_app::no_hints);
-        let b = senloc_app::locate(&moved, &s, false, senloc_app::no_hints);
+        let a = senloc_app::locate(&l, &s, false);
+        let b = senloc_app::locate(&moved, &s, false);
         assert_eq!(a.ok.len(), 3, "{method:?}: {:?}", a.failed);
         assert_eq!(b.ok.len(), 3, "{method:?}: {:?}", b.failed);
         for (a, b) in a.ok.iter().zip(&b.ok) {
@@ -325,7 +383,7 @@ fn a_bad_sensor_fails_alone_and_skips_are_counted_with_their_reasons() {
     use senloc_io::dataset::{LoadSkip, LoadSkipReason};
     let (mut l, _, c, end) = simulated(5);
     let s = sim_settings(senloc_app::Method::Ml, c);
-    let before = senloc_app::locate(&l, &s, false, senloc_app::no_hints);
+    let before = senloc_app::locate(&l, &s, false);
     assert_eq!(before.ok.len(), 3);
     let dr500 = l.dataset.sensors[1].clone();
     // TWO: two reports, fewer than the three unknowns (x, y, bias).
@@ -352,7 +410,7 @@ fn a_bad_sensor_fails_alone_and_skips_are_counted_with_their_reasons() {
     });
     l.dataset.sensors.insert(1, two);
     l.dataset.sensors.push(late);
-    let done = senloc_app::locate(&l, &s, false, senloc_app::no_hints);
+    let done = senloc_app::locate(&l, &s, false);
     let ids: Vec<&str> = done.ok.iter().map(|r| r.id.as_str()).collect();
     assert_eq!(ids, ["DR100", "DR500", "DR1000", "LATE"]);
     assert_eq!(done.failed.len(), 1);
@@ -432,7 +490,7 @@ fn a_field_on_the_earth_is_located_at_its_latitude_and_longitude() {
         let mut s = sim_settings(senloc_app::Method::Ml, f64::INFINITY);
         s.ml.noise = senloc_core::ml::NoiseModel::Constant;
         s.ml.bias = bias;
-        let done = senloc_app::locate(&l, &s, false, senloc_app::no_hints);
+        let done = senloc_app::locate(&l, &s, false);
         assert_eq!(done.ok.len(), 1, "{bias:?}: {:?}", done.failed);
         let r = &done.ok[0];
         let (lat, lon) = (r.lat.unwrap(), r.lon.unwrap());
