@@ -10,9 +10,18 @@ use crate::warning::Hint;
 /// A bias standard deviation (degrees) above this leaves the bias unknown in all but name.
 pub const MAX_BIAS_SD_DEG: f64 = 30.0;
 
-/// Fewest residual degrees of freedom for an estimated noise to mean something: with 3,
-/// the 95% interval of sigma spans a factor 6.6; with 2 a factor 12, with 1 a factor 71.
-pub const MIN_NOISE_DOF: usize = 3;
+/// Fewest residual degrees of freedom for an estimated bearing noise to mean something,
+/// for both locators (`locate`'s reports, `fix`'s bearings): below it an answer whose
+/// noise is estimated is unreliable.
+///
+/// With `k` degrees of freedom the estimated sigma's relative standard deviation is about
+/// `1 / sqrt(2 k)`: 71% from one degree, where the estimate is off by more than a factor of
+/// 2 in 43% of cases and the 95% ellipse (`2 F(2, 1)`) must be 8 times wider than with
+/// sigma known, so one degree says next to nothing; from 2 it is 50%, and the
+/// `2 F(2, 2)` ellipse, 2.5 times wider, still holds the truth 95 times in 100 (the fixer's
+/// coverage test, and Lenth's four-bearing groups, located). The fixer's 2 won over the
+/// locator's 3, whose only test pinned the threshold itself.
+pub const MIN_NOISE_DOF: usize = 2;
 
 /// The classic locator's triplet-bias spread (eq. 9, degrees) above which its answer is
 /// unreliable: the triplets then disagree on the bias by more than a right angle's third.
@@ -34,8 +43,11 @@ pub fn noise_contradicted(chi2: f64, dof: f64) -> bool {
     dof >= 1.0 && (chi2 > chi2_999(dof) || chi2.is_nan())
 }
 
-/// Why an answer is unreliable. Apart from the fixer's [`crate::fix::Unreliable`], which
-/// says why (bearings at stations have reasons of their own).
+/// Why an answer is unreliable.
+///
+/// Apart from the fixer's [`crate::fix::Unreliable`], whose comment says why; where the
+/// two mean the same thing they share the rule ([`MIN_NOISE_DOF`], [`noise_contradicted`],
+/// [`crate::dist::ellipse95_k2`]) and differ only in the words each output documents.
 #[derive(Debug, Clone, PartialEq)]
 pub enum Unreliable {
     /// As many reports as unknowns, with the noise estimated: the fit is exact and no
@@ -265,4 +277,27 @@ pub fn assess_classic(
         }
     }
     (warnings, unreliable)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dist::{chi2_upper_tail, ellipse95_k2};
+
+    #[test]
+    fn one_degree_of_freedom_says_next_to_nothing_about_the_noise() {
+        // MIN_NOISE_DOF's reasons, from the chi-square law of k s^2 / sigma^2: from one
+        // degree s is off by more than a factor of 2 (s^2 / sigma^2 beyond 4 or below 1/4)
+        // in 42.8% of cases, P(|Z| > 2) + P(|Z| < 1/2) = 0.0455 + 0.3829; from two,
+        // exp(-4) + 1 - exp(-1/4) = 0.2395.
+        let off_by_2 = |k: f64| chi2_upper_tail(4.0 * k, k) + 1.0 - chi2_upper_tail(0.25 * k, k);
+        assert!((off_by_2(1.0) - (0.045_500_3 + 0.382_924_9)).abs() < 1e-6);
+        assert!((off_by_2(2.0) - ((-4f64).exp() + 1.0 - (-0.25f64).exp())).abs() < 1e-9);
+        // The 95% ellipse from one degree, 2 F(2, 1) = 2 (0.05^-2 - 1) / 2 = 399, is 8.2 times
+        // the known-sigma one (sqrt(399 / 5.991)); from two, 2 F(2, 2) = 38, 2.5 times.
+        let widen = |k: f64| (ellipse95_k2(Some(k)).unwrap() / ellipse95_k2(None).unwrap()).sqrt();
+        assert!((widen(1.0) - (399f64 / 5.991_465).sqrt()).abs() < 1e-3);
+        assert!((widen(2.0) - (38f64 / 5.991_465).sqrt()).abs() < 1e-3);
+        assert_eq!(MIN_NOISE_DOF, 2);
+    }
 }

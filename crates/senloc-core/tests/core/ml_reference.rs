@@ -796,8 +796,25 @@ fn three_reports_with_the_bias_estimated_are_unreliable_with_no_uncertainty() {
         sol.unreliable,
         vec![Unreliable::NoNoiseDof { n: 3, unknowns: 3 }]
     );
-    // Five reports leave 2 degrees of freedom: still too few for the noise to mean much.
-    let noisy: Vec<Observation> = exact(
+    // Four reports leave 1 degree of freedom: too few for the noise to mean much (its
+    // estimate off by more than a factor of 2 in 43% of cases).
+    let noisy: Vec<Observation> = exact(&tr, (2500.0, 500.0), 0.1, &[10.0, 35.0, 60.0, 85.0], C)
+        .into_iter()
+        .enumerate()
+        .map(|(i, o)| Observation {
+            bearing: o.bearing + [1e-3, -2e-3, 1.5e-3, -0.5e-3][i],
+            ..o
+        })
+        .collect();
+    let sol = locate_ml(&data(&tr, noisy.clone()), &MlOptions::default()).unwrap();
+    assert!(sol.uncertainty_known());
+    assert!(
+        sol.unreliable.contains(&Unreliable::FewNoiseDof { dof: 1 }),
+        "{:?}",
+        sol.unreliable
+    );
+    // Five leave 2, the fewest an estimated noise needs (`fix`'s rule too): no longer that.
+    let five: Vec<Observation> = exact(
         &tr,
         (2500.0, 500.0),
         0.1,
@@ -811,10 +828,12 @@ fn three_reports_with_the_bias_estimated_are_unreliable_with_no_uncertainty() {
         ..o
     })
     .collect();
-    let sol = locate_ml(&data(&tr, noisy.clone()), &MlOptions::default()).unwrap();
-    assert!(sol.uncertainty_known());
+    let sol = locate_ml(&data(&tr, five), &MlOptions::default()).unwrap();
+    assert_eq!(sol.dof, 2);
     assert!(
-        sol.unreliable.contains(&Unreliable::FewNoiseDof { dof: 2 }),
+        !sol.unreliable
+            .iter()
+            .any(|u| matches!(u, Unreliable::FewNoiseDof { .. })),
         "{:?}",
         sol.unreliable
     );

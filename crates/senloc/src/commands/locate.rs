@@ -70,7 +70,7 @@ it is estimated from the residuals.
 
 Each sensor gets a status: located; unreliable (an answer is given, with the reasons it
 cannot be trusted: no degrees of freedom left for the noise (the ellipse is then left
-out), fewer than 3, a bias standard deviation over 30 degrees, a 95% ellipse larger than
+out), fewer than 2, a bias standard deviation over 30 degrees, a 95% ellipse larger than
 the sensor's distance to the track, no convergence, or with --method classic a triplet
 bias spread over 30 degrees or the Cramér-Rao ellipse at its answer larger than that
 distance); failed (no answer, with the reason). Every sensor appears in every format.
