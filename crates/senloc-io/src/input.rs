@@ -155,16 +155,8 @@ pub fn load(
     track_paths: &[PathBuf],
     o: &LoadOptions,
 ) -> Result<Loaded, LoadError> {
-    if !o.time_offset.is_finite() {
-        return Err(InputError::new(
-            reports_path,
-            format!("the time offset {} is not a finite number", o.time_offset),
-        )
-        .into());
-    }
-    let Some(first_track) = track_paths.first() else {
-        return Err(InputError::new(reports_path, "no track file given").into());
-    };
+    // The time offset and the track files given are checked by `load_parts`, for every
+    // front end.
     let (reports, bad_rows) = read_reports_all_in(reports_path, o.time_zone)?;
     if !bad_rows.is_empty() && !o.skip_bad_rows {
         return Err(BadRows {
@@ -178,9 +170,6 @@ pub fn load(
         .iter()
         .map(|p| read_track_file_in(p, o.track_format, o.time_zone))
         .collect::<Result<_, _>>()?;
-    if files.is_empty() {
-        return Err(InputError::new(first_track, "no track file given").into());
-    }
     load_parts(reports_path, reports, bad_rows, files, o)
 }
 
@@ -198,7 +187,8 @@ pub fn load_parts(
     load_parts_join(reports_path, reports, bad_rows, files, o).map(|(l, _)| l)
 }
 
-/// [`load_parts`], with the rules the reports were joined by.
+/// [`load_parts`], with the rules the reports were joined by: the parts checked, the
+/// targets named, the time base, the ground frame, the tracks in it, then the join.
 pub(crate) fn load_parts_join(
     reports_path: &Path,
     reports: Vec<TimedReport>,
@@ -206,79 +196,171 @@ pub(crate) fn load_parts_join(
     files: Vec<TrackFile>,
     o: &LoadOptions,
 ) -> Result<(Loaded, Join), LoadError> {
+    let first_track = check_parts(reports_path, &files, o)?;
+    let mut notes: Vec<String> = files.iter().flat_map(|f| f.notes.clone()).collect();
+    let names = name_tracks(&files)?;
+    let (epoch, epoch_source) = time_base(&reports, reports_path, &files, o)?;
+    let ground = ground_frame(&files, &names, first_track, o, &mut notes)?;
+    let set = local_tracks(&files, &names, &ground, epoch, o, &mut notes)?;
+    let (mut dataset, joined, join) = join_reports(reports, reports_path, &set, epoch, o)?;
+    notes.extend(joined);
+    attribute_bad_rows(&mut dataset, &bad_rows);
+    let frame = ground.frame;
+    let loaded = Loaded {
+        dataset,
+        frame,
+        epoch,
+        epoch_source,
+        origin_source: frame.map(|_| {
+            if o.origin.is_some() {
+                "given".to_string()
+            } else {
+                "the centroid of the WGS84 track samples".to_string()
+            }
+        }),
+        geodetic: ground.geodetic,
+        origin_given: o.origin.is_some(),
+        notes,
+        bad_rows,
+    };
+    Ok((loaded, join))
+}
+
+/// The options and parts every load needs: a finite time offset and a track file (the
+/// first names the frame's errors).
+fn check_parts<'f>(
+    reports_path: &Path,
+    files: &'f [TrackFile],
+    o: &LoadOptions,
+) -> Result<&'f Path, InputError> {
     if !o.time_offset.is_finite() {
         return Err(InputError::new(
             reports_path,
             format!("the time offset {} is not a finite number", o.time_offset),
-        )
-        .into());
+        ));
     }
-    let Some(first_track) = files.first().map(|f| f.path.clone()) else {
-        return Err(InputError::new(reports_path, "no track file given").into());
-    };
-    let first_track = first_track.as_path();
-    let mut notes: Vec<String> = files.iter().flat_map(|f| f.notes.clone()).collect();
+    match files.first() {
+        Some(f) => Ok(f.path.as_path()),
+        None => Err(InputError::new(reports_path, "no track file given")),
+    }
+}
 
-    let names = name_tracks(&files)?;
-    let (epoch, epoch_source) = time_base(&reports, reports_path, &files, o)?;
-    let seconds = |t: &TimeValue| seconds_on(t, epoch);
+/// Each WGS84 sample of the track files: its file, line, latitude, longitude, altitude.
+fn geo_samples(
+    files: &[TrackFile],
+) -> impl Iterator<Item = (&TrackFile, usize, f64, f64, Option<f64>)> + '_ {
+    files.iter().flat_map(|f| {
+        f.tracks.iter().flat_map(move |t| {
+            t.samples.iter().filter_map(move |s| match s.pos {
+                SamplePos::Geodetic { lat, lon, alt } => Some((f, s.line, lat, lon, alt)),
+                SamplePos::Local { .. } => None,
+            })
+        })
+    })
+}
 
-    // Geometry.
+/// The ground frame the tracks are put in.
+struct Ground {
+    /// The frame, when the tracks are WGS84 or an origin was given.
+    frame: Option<LocalFrame>,
+    /// Whether any track was WGS84.
+    geodetic: bool,
+    /// The sensors' ground altitude (m, in the tracks' datum): z = 0 of the frame.
+    alt: f64,
+}
+
+/// The frame: its origin (given, or the centroid of the WGS84 samples) at the sensors'
+/// ground altitude (given, or the tracks' lowest), with the notes of what was assumed.
+fn ground_frame(
+    files: &[TrackFile],
+    names: &HashMap<PathBuf, Vec<String>>,
+    first_track: &Path,
+    o: &LoadOptions,
+    notes: &mut Vec<String>,
+) -> Result<Ground, InputError> {
     let geo_files: Vec<&TrackFile> = files
         .iter()
         .filter(|f| f.tracks.iter().any(|t| t.is_geodetic()))
         .collect();
     let geodetic = !geo_files.is_empty();
     if let (Some(g), None) = (geo_files.first(), o.origin) {
-        if let Some(local) = files
-            .iter()
-            .find(|f| f.tracks.iter().any(|t| !t.is_geodetic()))
-        {
-            return Err(InputError::new(
-                &local.path,
-                format!(
-                    "this track gives x, y in metres but {} gives latitude and longitude: give \
-                     the origin, the WGS84 point where x = y = 0, to put them in one frame",
-                    g.path.display()
-                ),
-            )
-            .with_hint(crate::error::InputHint::Origin)
-            .with_line(local.tracks.first().map_or(1, |t| t.first_line))
-            .into());
-        }
+        check_one_kind(files, g)?;
     }
-    let geo_samples = || {
-        files.iter().flat_map(|f| {
-            f.tracks.iter().flat_map(move |t| {
-                t.samples.iter().filter_map(move |s| match s.pos {
-                    SamplePos::Geodetic { lat, lon, alt } => Some((f, s.line, lat, lon, alt)),
-                    SamplePos::Local { .. } => None,
-                })
-            })
-        })
-    };
-    let ground_alt = match o.ground_alt {
+    let alt = match o.ground_alt {
         Some(g) => g,
-        None => {
-            let lowest = geo_samples()
-                .filter_map(|(f, line, _, _, alt)| alt.map(|a| (a, f, line)))
-                .min_by(|a, b| a.0.total_cmp(&b.0));
-            match lowest {
-                Some((a, f, line)) => {
-                    notes.push(format!(
-                        "no ground altitude given: the sensors' ground altitude is taken as the \
-                         tracks' lowest altitude, {} ({}:{line}); give it, in the tracks' \
-                         altitude datum, for heights above the real ground",
-                        senloc_core::fmt::metres(a),
-                        f.path.display()
-                    ));
-                    a
-                }
-                None => 0.0,
-            }
-        }
+        None => lowest_altitude(files, notes),
     };
-    for f in &geo_files {
+    note_no_altitudes(&geo_files, names, notes);
+    let origin = match o.origin {
+        Some(p) => Some(p),
+        None if geodetic => {
+            crate::geo::centroid(geo_samples(files).map(|(_, _, lat, lon, _)| (lat, lon)))
+        }
+        None => None,
+    };
+    let frame = origin
+        .map(|(lat, lon)| LocalFrame::new(lat, lon, alt))
+        .transpose()
+        .map_err(|e| InputError::new(first_track, format!("the origin: {e}")))?;
+    if let (Some(fr), Some((lat, lon))) = (&frame, o.origin) {
+        check_origin_near_fixes(
+            fr,
+            (lat, lon),
+            geo_samples(files).map(|(f, line, la, lo, _)| (f, line, la, lo)),
+        )?;
+    }
+    Ok(Ground {
+        frame,
+        geodetic,
+        alt,
+    })
+}
+
+/// Without an origin, x, y tracks cannot sit beside the WGS84 track of file `geo`.
+fn check_one_kind(files: &[TrackFile], geo: &TrackFile) -> Result<(), InputError> {
+    let Some(local) = files
+        .iter()
+        .find(|f| f.tracks.iter().any(|t| !t.is_geodetic()))
+    else {
+        return Ok(());
+    };
+    Err(InputError::new(
+        &local.path,
+        format!(
+            "this track gives x, y in metres but {} gives latitude and longitude: give the \
+             origin, the WGS84 point where x = y = 0, to put them in one frame",
+            geo.path.display()
+        ),
+    )
+    .with_hint(crate::error::InputHint::Origin)
+    .with_line(local.tracks.first().map_or(1, |t| t.first_line)))
+}
+
+/// The tracks' lowest altitude, said in the notes (0 where no track has one).
+fn lowest_altitude(files: &[TrackFile], notes: &mut Vec<String>) -> f64 {
+    let lowest = geo_samples(files)
+        .filter_map(|(f, line, _, _, alt)| alt.map(|a| (a, f, line)))
+        .min_by(|a, b| a.0.total_cmp(&b.0));
+    let Some((a, f, line)) = lowest else {
+        return 0.0;
+    };
+    notes.push(format!(
+        "no ground altitude given: the sensors' ground altitude is taken as the tracks' \
+         lowest altitude, {} ({}:{line}); give it, in the tracks' altitude datum, for heights \
+         above the real ground",
+        senloc_core::fmt::metres(a),
+        f.path.display()
+    ));
+    a
+}
+
+/// A note for each WGS84 target with no altitude at all: it moves at the sensors' height.
+fn note_no_altitudes(
+    geo_files: &[&TrackFile],
+    names: &HashMap<PathBuf, Vec<String>>,
+    notes: &mut Vec<String>,
+) {
+    for f in geo_files {
         for (t, name) in f
             .tracks
             .iter()
@@ -297,126 +379,32 @@ pub(crate) fn load_parts_join(
             }
         }
     }
-    let origin = match o.origin {
-        Some(p) => Some(p),
-        None if geodetic => {
-            crate::geo::centroid(geo_samples().map(|(_, _, lat, lon, _)| (lat, lon)))
-        }
-        None => None,
-    };
-    let frame = origin
-        .map(|(lat, lon)| LocalFrame::new(lat, lon, ground_alt))
-        .transpose()
-        .map_err(|e| InputError::new(first_track, format!("the origin: {e}")))?;
+}
 
-    if let (Some(fr), Some((lat, lon))) = (&frame, o.origin) {
-        check_origin_near_fixes(
-            fr,
-            (lat, lon),
-            geo_samples().map(|(f, line, la, lo, _)| (f, line, la, lo)),
-        )?;
-    }
-
-    // Tracks in the local frame, on the time base.
+/// Every track of every file in the ground frame, on the time base, as a named target.
+fn local_tracks(
+    files: &[TrackFile],
+    names: &HashMap<PathBuf, Vec<String>>,
+    ground: &Ground,
+    epoch: Option<UtcTime>,
+    o: &LoadOptions,
+    notes: &mut Vec<String>,
+) -> Result<TrackSet, InputError> {
     let mut targets = Vec::new();
-    for f in &files {
+    for f in files {
         let file_names = names.get(&f.path).cloned().unwrap_or_default();
         for (t, name) in f.tracks.iter().zip(file_names) {
-            let mut samples = Vec::with_capacity(t.samples.len());
-            let mut farthest: (f64, usize) = (0.0, 0);
-            for s in &t.samples {
-                let (x, y, z) = match (s.pos, &frame) {
-                    (SamplePos::Local { x, y, z }, _) => (x, y, z),
-                    (SamplePos::Geodetic { lat, lon, alt }, Some(fr)) => {
-                        let [x, y] = fr.ground_xy(lat, lon);
-                        (x, y, alt.map_or(0.0, |a| a - ground_alt))
-                    }
-                    (SamplePos::Geodetic { .. }, None) => {
-                        return Err(InputError::new(&f.path, "no origin for the WGS84 track")
-                            .with_line(s.line)
-                            .into());
-                    }
-                };
-                let d = x.hypot(y);
-                if t.is_geodetic() && d > farthest.0 {
-                    farthest = (d, s.line);
-                }
-                samples.push(TrackSample {
-                    t: seconds(&s.time),
-                    x,
-                    y,
-                    z,
-                });
-            }
-            if farthest.0 > IMPLAUSIBLE_M {
-                return Err(InputError::new(
-                    &f.path,
-                    format!(
-                        "target '{name}' has a fix {:.0} km from the origin, more than the {:.0} \
-                         km one field can span: a fix from elsewhere (a GPS glitch)? remove it",
-                        farthest.0 / 1000.0,
-                        IMPLAUSIBLE_M / 1000.0
-                    ),
-                )
-                .with_line(farthest.1)
-                .into());
-            }
-            if farthest.0 > FAR_M {
-                notes.push(format!(
-                    "{}:{}: target '{name}' reaches {:.0} km from the origin; the flat ground \
-                     frame is meant for fields within about 20 km (give an origin near the \
-                     sensors)",
-                    f.path.display(),
-                    farthest.1,
-                    farthest.0 / 1000.0
-                ));
-            }
+            let samples = framed_samples(f, t, &name, ground, epoch, notes)?;
             let mut track = SampledTrack::new(samples)
                 .map_err(|e| InputError::new(&f.path, e.to_string()).with_line(t.first_line))?;
             if let Some(g) = o.max_gap.or(t.is_geodetic().then_some(DEFAULT_MAX_GAP_S)) {
                 track = track.with_max_gap(g);
-                let lines: Vec<usize> = t.samples.iter().map(|s| s.line).collect();
-                let mut k = 0;
-                for (from, to) in track.long_gaps() {
-                    // The gaps come in time order: find each one's fixes walking on.
-                    while k + 1 < track.samples().len() && track.samples()[k].t < from {
-                        k += 1;
-                    }
-                    notes.push(format!(
-                        "{}:{}: target '{name}' has a gap of {} between fixes (to line {}), \
-                         longer than the {} allowed: the reports emitted in it are skipped",
-                        f.path.display(),
-                        lines.get(k).copied().unwrap_or(0),
-                        senloc_core::fmt::duration(to - from),
-                        lines.get(k + 1).copied().unwrap_or(0),
-                        senloc_core::fmt::duration(g)
-                    ));
-                }
+                note_gaps(f, t, &name, &track, g, notes);
             }
-            let track = match o.track_sigma_from_hdop {
-                Some(uere) => {
-                    let sigma = hdop_sigma(t, uere).ok_or_else(|| {
-                        InputError::new(
-                            &f.path,
-                            format!(
-                                "target '{name}' has no HDOP in its fixes (GPX <hdop>, the \
-                                     NMEA GGA field, a CSV hdop column) to take its GPS error \
-                                     from: give the error in metres instead"
-                            ),
-                        )
-                        .with_line(t.first_line)
-                    })?;
-                    notes.push(format!(
-                        "{}: target '{name}': GPS error {} m per axis, from its rms HDOP \
-                             and a UERE of {} m",
-                        f.path.display(),
-                        senloc_core::fmt::rounded(sigma, 2),
-                        senloc_core::fmt::number(uere)
-                    ));
-                    track.with_position_sigma(sigma)
-                }
-                None => track,
-            };
+            if let Some(uere) = o.track_sigma_from_hdop {
+                let sigma = track_sigma(f, t, &name, uere, notes)?;
+                track = track.with_position_sigma(sigma);
+            }
             targets.push(NamedTrack {
                 id: Some(name),
                 track: Track::Sampled(track),
@@ -425,42 +413,148 @@ pub(crate) fn load_parts_join(
         }
     }
     // The only track keeps the old rule: unnamed, it takes every report.
-    if let ([only], [file]) = (targets.as_mut_slice(), files.as_slice()) {
+    if let ([only], [file]) = (targets.as_mut_slice(), files) {
         if file.tracks.first().is_some_and(|t| t.id.is_none()) {
             only.id = None;
         }
     }
-    let set = TrackSet { targets };
+    Ok(TrackSet { targets })
+}
 
+/// A track's samples in the ground frame and on the time base; a WGS84 fix too far for
+/// one field is refused, one far enough to distort the flat frame noted.
+fn framed_samples(
+    f: &TrackFile,
+    t: &crate::track::RawTrack,
+    name: &str,
+    ground: &Ground,
+    epoch: Option<UtcTime>,
+    notes: &mut Vec<String>,
+) -> Result<Vec<TrackSample>, InputError> {
+    let mut samples = Vec::with_capacity(t.samples.len());
+    let mut farthest: (f64, usize) = (0.0, 0);
+    for s in &t.samples {
+        let (x, y, z) = match (s.pos, &ground.frame) {
+            (SamplePos::Local { x, y, z }, _) => (x, y, z),
+            (SamplePos::Geodetic { lat, lon, alt }, Some(fr)) => {
+                let [x, y] = fr.ground_xy(lat, lon);
+                (x, y, alt.map_or(0.0, |a| a - ground.alt))
+            }
+            // WGS84 samples whose centroid is no point (antipodal fixes) give no origin.
+            (SamplePos::Geodetic { .. }, None) => {
+                return Err(
+                    InputError::new(&f.path, "no origin for the WGS84 track").with_line(s.line)
+                );
+            }
+        };
+        let d = x.hypot(y);
+        if t.is_geodetic() && d > farthest.0 {
+            farthest = (d, s.line);
+        }
+        samples.push(TrackSample {
+            t: seconds_on(&s.time, epoch),
+            x,
+            y,
+            z,
+        });
+    }
+    if farthest.0 > IMPLAUSIBLE_M {
+        return Err(InputError::new(
+            &f.path,
+            format!(
+                "target '{name}' has a fix {:.0} km from the origin, more than the {:.0} km one \
+                 field can span: a fix from elsewhere (a GPS glitch)? remove it",
+                farthest.0 / 1000.0,
+                IMPLAUSIBLE_M / 1000.0
+            ),
+        )
+        .with_line(farthest.1));
+    }
+    if farthest.0 > FAR_M {
+        notes.push(format!(
+            "{}:{}: target '{name}' reaches {:.0} km from the origin; the flat ground frame is \
+             meant for fields within about 20 km (give an origin near the sensors)",
+            f.path.display(),
+            farthest.1,
+            farthest.0 / 1000.0
+        ));
+    }
+    Ok(samples)
+}
+
+/// A note for each gap of `track` longer than `max_gap` (s), with the lines of its fixes.
+fn note_gaps(
+    f: &TrackFile,
+    t: &crate::track::RawTrack,
+    name: &str,
+    track: &SampledTrack,
+    max_gap: f64,
+    notes: &mut Vec<String>,
+) {
+    let lines: Vec<usize> = t.samples.iter().map(|s| s.line).collect();
+    let mut k = 0;
+    for (from, to) in track.long_gaps() {
+        // The gaps come in time order: find each one's fixes walking on.
+        while k + 1 < track.samples().len() && track.samples()[k].t < from {
+            k += 1;
+        }
+        notes.push(format!(
+            "{}:{}: target '{name}' has a gap of {} between fixes (to line {}), longer than \
+             the {} allowed: the reports emitted in it are skipped",
+            f.path.display(),
+            lines.get(k).copied().unwrap_or(0),
+            senloc_core::fmt::duration(to - from),
+            lines.get(k + 1).copied().unwrap_or(0),
+            senloc_core::fmt::duration(max_gap)
+        ));
+    }
+}
+
+/// A track's GPS error per axis (m) from its HDOP and the `uere`, said in the notes; an
+/// error for a track with no HDOP.
+fn track_sigma(
+    f: &TrackFile,
+    t: &crate::track::RawTrack,
+    name: &str,
+    uere: f64,
+    notes: &mut Vec<String>,
+) -> Result<f64, InputError> {
+    let sigma = hdop_sigma(t, uere).ok_or_else(|| {
+        InputError::new(
+            &f.path,
+            format!(
+                "target '{name}' has no HDOP in its fixes (GPX <hdop>, the NMEA GGA field, a \
+                 CSV hdop column) to take its GPS error from: give the error in metres instead"
+            ),
+        )
+        .with_line(t.first_line)
+    })?;
+    notes.push(format!(
+        "{}: target '{name}': GPS error {} m per axis, from its rms HDOP and a UERE of {} m",
+        f.path.display(),
+        senloc_core::fmt::rounded(sigma, 2),
+        senloc_core::fmt::number(uere)
+    ));
+    Ok(sigma)
+}
+
+/// The reports on the time base (their offset added), joined to the targets.
+fn join_reports(
+    reports: Vec<TimedReport>,
+    reports_path: &Path,
+    set: &TrackSet,
+    epoch: Option<UtcTime>,
+    o: &LoadOptions,
+) -> Result<(Dataset, Vec<String>, Join), InputError> {
     let rows: Vec<_> = reports
         .into_iter()
         .map(|r| {
             let mut row = r.row;
-            row.time = seconds(&r.time) + o.time_offset;
+            row.time = seconds_on(&r.time, epoch) + o.time_offset;
             row
         })
         .collect();
-    let (mut dataset, joined, join) = assemble_join(&rows, reports_path, &set, epoch)?;
-    notes.extend(joined);
-    attribute_bad_rows(&mut dataset, &bad_rows);
-    let loaded = Loaded {
-        dataset,
-        frame,
-        epoch,
-        epoch_source,
-        origin_source: frame.map(|_| {
-            if o.origin.is_some() {
-                "given".to_string()
-            } else {
-                "the centroid of the WGS84 track samples".to_string()
-            }
-        }),
-        geodetic,
-        origin_given: o.origin.is_some(),
-        notes,
-        bad_rows,
-    };
-    Ok((loaded, join))
+    assemble_join(&rows, reports_path, set, epoch)
 }
 
 /// A time on the data set's time base: seconds after `epoch` (a UTC time without an epoch
@@ -630,8 +724,9 @@ fn time_base(
         "give RFC 3339 times (such as {RFC3339_EXAMPLE}), or say which UTC time second 0 is \
          (the time epoch)"
     );
-    if report_kind == TimeKind::Seconds {
-        let track = utc_track.map_or_else(String::new, |f| f.path.display().to_string());
+    // Reports in seconds here mean a UTC track (else no time was UTC): the track is named.
+    if let (TimeKind::Seconds, Some(utc)) = (report_kind, utc_track) {
+        let track = utc.path.display();
         return Err(InputError::at(
             reports_path,
             reports.first().map_or(1, |r| r.row.line),

@@ -287,6 +287,7 @@ fn short_kind(s: &str) -> String {
     }
 }
 
+/// Whether `given` (after the `*`) is the two hex digits of the XOR of `body`'s bytes.
 fn checksum_ok(body: &str, given: &str) -> bool {
     let Ok(want) = u8::from_str_radix(given.trim(), 16) else {
         return false;
@@ -294,122 +295,188 @@ fn checksum_ok(body: &str, given: &str) -> bool {
     given.trim().len() == 2 && body.bytes().fold(0u8, |a, c| a ^ c) == want
 }
 
-/// Parses an NMEA log into its one track (unnamed) and the notes on what was skipped.
+/// Parses an NMEA log into its one track (unnamed) and the notes on what was skipped:
+/// the sentences read, the fixes dated from RMC, the GGA or RMC fixes chosen, then the
+/// track.
 pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>), InputError> {
+    let (fixes, skipped) = read_sentences(text, path)?;
+    let p = path.display();
+    let mut notes = skipped.notes(&p);
+    let dated = date_fixes(&fixes, path)?;
+    let use_kind = choose_kind(&dated, &p, &mut notes);
+    let samples = samples_of(dated, use_kind, path, &mut notes)?;
+    if samples.len() < 2 {
+        return Err(InputError::new(
+            path,
+            format!(
+                "the log has {} with a position; a track needs at least 2",
+                plural(samples.len(), "fix", "fixes")
+            ),
+        ));
+    }
+    let track = RawTrack {
+        id: None,
+        first_line: samples.first().map_or(1, |s| s.line),
+        samples,
+    };
+    check_intervals(&track, path, "time")?;
+    Ok((vec![track], notes))
+}
+
+/// The sentences a log skipped, counted for the notes.
+#[derive(Default)]
+struct Skipped {
+    bad_checksum: usize,
+    no_checksum: usize,
+    no_fix: usize,
+    /// Sentences of other types, by type.
+    others: BTreeMap<String, usize>,
+}
+
+impl Skipped {
+    /// A note for each kind skipped, in `p`'s name.
+    fn notes(&self, p: &std::path::Display<'_>) -> Vec<String> {
+        let mut notes = Vec::new();
+        if self.bad_checksum > 0 {
+            notes.push(format!(
+                "{p}: skipped {} with bad checksums",
+                plural(self.bad_checksum, "NMEA sentence", "NMEA sentences")
+            ));
+        }
+        if self.no_checksum > 0 {
+            notes.push(format!(
+                "{p}: skipped {} without a checksum (a line cut short?)",
+                plural(self.no_checksum, "NMEA sentence", "NMEA sentences")
+            ));
+        }
+        if self.no_fix > 0 {
+            notes.push(format!(
+                "{p}: skipped {} without a fix (RMC status V, GGA quality 0)",
+                plural(self.no_fix, "sentence", "sentences")
+            ));
+        }
+        if !self.others.is_empty() {
+            let n: usize = self.others.values().sum();
+            const LISTED: usize = 10;
+            let mut kinds = self
+                .others
+                .iter()
+                .take(LISTED)
+                .map(|(k, v)| format!("{k} {v}"))
+                .collect::<Vec<_>>()
+                .join(", ");
+            if self.others.len() > LISTED {
+                kinds.push_str(&format!(" and {} more types", self.others.len() - LISTED));
+            }
+            notes.push(format!(
+                "{p}: ignored {} of other types ({kinds}): senloc reads RMC and GGA",
+                plural(n, "sentence", "sentences")
+            ));
+        }
+        notes
+    }
+}
+
+/// What one line of a log holds, once its checksum is checked.
+enum Sentence {
+    Blank,
+    Fix(Fix),
+    NoFix,
+    BadChecksum,
+    NoChecksum,
+    /// A sentence of another type, as the notes name it.
+    Other(String),
+}
+
+/// The fixes of the log's sentences, in file order, and what was skipped.
+fn read_sentences(text: &str, path: &Path) -> Result<(Vec<Fix>, Skipped), InputError> {
     let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     let mut fixes = Vec::new();
-    let (mut bad_sum, mut no_sum, mut no_fix) = (0usize, 0usize, 0usize);
+    let mut skipped = Skipped::default();
     let mut bad_hdops = super::BadHdops::default();
-    let mut others: BTreeMap<String, usize> = BTreeMap::new();
     for (i, raw) in text.lines().enumerate() {
-        let line = i + 1;
-        let s = raw.trim();
-        if s.is_empty() {
-            continue;
-        }
-        if s.starts_with('!') {
-            // Encapsulated sentences (AIS, ...) carry no fix of this receiver.
-            *others
-                .entry("!".to_string() + s.get(3..6).unwrap_or(""))
-                .or_default() += 1;
-            continue;
-        }
-        if !s.starts_with('$') {
-            return Err(InputError::new(
-                path,
-                format!(
-                    "{} is not an NMEA sentence (they start with '$'); an NMEA log holds one \
-                     sentence per line",
-                    show_value(s)
-                ),
-            )
-            .with_line(line));
-        }
-        let Some(star) = s.rfind('*') else {
-            no_sum += 1;
-            continue;
-        };
-        let body = &s[1..star];
-        if !checksum_ok(body, &s[star + 1..]) {
-            bad_sum += 1;
-            continue;
-        }
-        let f: Vec<&str> = body.split(',').collect();
-        let address = f.first().copied().unwrap_or("");
-        if address.len() < 5 || address.starts_with('P') {
-            *others.entry(short_kind(address)).or_default() += 1;
-            continue;
-        }
-        // `get`, not indexing: the address may hold non-ASCII bytes.
-        let kind = address.get(address.len() - 3..).unwrap_or("");
-        let parsed = match kind {
-            "RMC" => parse_rmc(
-                &Line {
-                    path,
-                    line,
-                    kind: "RMC",
-                },
-                &f,
-            )?,
-            "GGA" => parse_gga(
-                &Line {
-                    path,
-                    line,
-                    kind: "GGA",
-                },
-                &f,
-                &mut bad_hdops,
-            )?,
-            _ => {
-                *others.entry(short_kind(kind)).or_default() += 1;
-                continue;
-            }
-        };
-        match parsed {
-            Parsed::Fix(fx) => fixes.push(fx),
-            Parsed::NoFix => no_fix += 1,
+        match sentence(raw.trim(), path, i + 1, &mut bad_hdops)? {
+            Sentence::Blank => {}
+            Sentence::Fix(fx) => fixes.push(fx),
+            Sentence::NoFix => skipped.no_fix += 1,
+            Sentence::BadChecksum => skipped.bad_checksum += 1,
+            Sentence::NoChecksum => skipped.no_checksum += 1,
+            Sentence::Other(kind) => *skipped.others.entry(kind).or_default() += 1,
         }
     }
     bad_hdops.finish()?;
+    Ok((fixes, skipped))
+}
 
-    let mut notes = Vec::new();
-    let p = path.display();
-    if bad_sum > 0 {
-        notes.push(format!(
-            "{p}: skipped {} with bad checksums",
-            plural(bad_sum, "NMEA sentence", "NMEA sentences")
-        ));
+/// Line `line` of the log, `s` (trimmed): a blank, a sentence skipped, or one parsed.
+fn sentence(
+    s: &str,
+    path: &Path,
+    line: usize,
+    bad_hdops: &mut super::BadHdops,
+) -> Result<Sentence, InputError> {
+    if s.is_empty() {
+        return Ok(Sentence::Blank);
     }
-    if no_sum > 0 {
-        notes.push(format!(
-            "{p}: skipped {} without a checksum (a line cut short?)",
-            plural(no_sum, "NMEA sentence", "NMEA sentences")
-        ));
+    if s.starts_with('!') {
+        // Encapsulated sentences (AIS, ...) carry no fix of this receiver.
+        return Ok(Sentence::Other("!".to_string() + s.get(3..6).unwrap_or("")));
     }
-    if no_fix > 0 {
-        notes.push(format!(
-            "{p}: skipped {} without a fix (RMC status V, GGA quality 0)",
-            plural(no_fix, "sentence", "sentences")
-        ));
+    if !s.starts_with('$') {
+        return Err(InputError::new(
+            path,
+            format!(
+                "{} is not an NMEA sentence (they start with '$'); an NMEA log holds one \
+                 sentence per line",
+                show_value(s)
+            ),
+        )
+        .with_line(line));
     }
-    if !others.is_empty() {
-        let n: usize = others.values().sum();
-        const LISTED: usize = 10;
-        let mut kinds = others
-            .iter()
-            .take(LISTED)
-            .map(|(k, v)| format!("{k} {v}"))
-            .collect::<Vec<_>>()
-            .join(", ");
-        if others.len() > LISTED {
-            kinds.push_str(&format!(" and {} more types", others.len() - LISTED));
-        }
-        notes.push(format!(
-            "{p}: ignored {} of other types ({kinds}): senloc reads RMC and GGA",
-            plural(n, "sentence", "sentences")
-        ));
+    let Some(star) = s.rfind('*') else {
+        return Ok(Sentence::NoChecksum);
+    };
+    let body = &s[1..star];
+    if !checksum_ok(body, &s[star + 1..]) {
+        return Ok(Sentence::BadChecksum);
     }
+    let f: Vec<&str> = body.split(',').collect();
+    let address = f.first().copied().unwrap_or("");
+    if address.len() < 5 || address.starts_with('P') {
+        return Ok(Sentence::Other(short_kind(address)));
+    }
+    // `get`, not indexing: the address may hold non-ASCII bytes.
+    let kind = address.get(address.len() - 3..).unwrap_or("");
+    let parsed = match kind {
+        "RMC" => parse_rmc(
+            &Line {
+                path,
+                line,
+                kind: "RMC",
+            },
+            &f,
+        )?,
+        "GGA" => parse_gga(
+            &Line {
+                path,
+                line,
+                kind: "GGA",
+            },
+            &f,
+            bad_hdops,
+        )?,
+        _ => return Ok(Sentence::Other(short_kind(kind))),
+    };
+    Ok(match parsed {
+        Parsed::Fix(fx) => Sentence::Fix(fx),
+        Parsed::NoFix => Sentence::NoFix,
+    })
+}
 
+/// Each fix with its date: RMC's own; a GGA's from the RMC before it, a day later where
+/// midnight passed, and before the first RMC the day before it where the clock reads
+/// later. A log with no RMC fix has no date and is refused.
+fn date_fixes(fixes: &[Fix], path: &Path) -> Result<Vec<(NaiveDateTime, Fix)>, InputError> {
     let Some(first_rmc) = fixes.iter().find(|f| f.kind == Kind::Rmc).copied() else {
         let line = fixes.first().map_or(1, |f| f.line);
         return Err(InputError::new(
@@ -424,7 +491,7 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
     let mut date = anchor.date();
     let mut prev: Option<NaiveDateTime> = None;
     let mut dated = Vec::with_capacity(fixes.len());
-    for fx in &fixes {
+    for fx in fixes {
         let dt = if let Some(d) = fx.date {
             date = d;
             NaiveDateTime::new(d, fx.tod)
@@ -442,40 +509,57 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
         prev = Some(dt);
         dated.push((dt, *fx));
     }
+    Ok(dated)
+}
 
-    let use_kind = if fixes.iter().any(|f| f.kind == Kind::Gga) {
-        Kind::Gga
-    } else {
-        Kind::Rmc
-    };
-    if use_kind == Kind::Gga {
-        // RMC fixes at times no GGA fix has are left out: say so, with their lines, since
-        // they would have made the track longer or denser.
-        let gga_times: HashSet<NaiveDateTime> = dated
-            .iter()
-            .filter(|(_, f)| f.kind == Kind::Gga)
-            .map(|(t, _)| *t)
-            .collect();
-        let left_out: Vec<String> = dated
-            .iter()
-            .filter(|(t, f)| f.kind == Kind::Rmc && !gga_times.contains(t))
-            .map(|(_, f)| format!("line {}", f.line))
-            .collect();
-        if !left_out.is_empty() {
-            let rmc = dated.iter().filter(|(_, f)| f.kind == Kind::Rmc).count();
-            notes.push(format!(
-                "{p}: the track is the GGA fixes (they give altitudes); {} of the {} are at \
-                 times no GGA fix has and were left out ({})",
-                left_out.len(),
-                plural(rmc, "RMC fix", "RMC fixes"),
-                some_lines(&left_out)
-            ));
-        }
+/// Whose fixes make the track: GGA's where the log has any (they give altitudes), else
+/// RMC's; a note names the RMC fixes at times no GGA fix has, which are left out.
+fn choose_kind(
+    dated: &[(NaiveDateTime, Fix)],
+    p: &std::path::Display<'_>,
+    notes: &mut Vec<String>,
+) -> Kind {
+    if !dated.iter().any(|(_, f)| f.kind == Kind::Gga) {
+        return Kind::Rmc;
     }
+    // Said, with their lines, since they would have made the track longer or denser.
+    let gga_times: HashSet<NaiveDateTime> = dated
+        .iter()
+        .filter(|(_, f)| f.kind == Kind::Gga)
+        .map(|(t, _)| *t)
+        .collect();
+    let left_out: Vec<String> = dated
+        .iter()
+        .filter(|(t, f)| f.kind == Kind::Rmc && !gga_times.contains(t))
+        .map(|(_, f)| format!("line {}", f.line))
+        .collect();
+    if !left_out.is_empty() {
+        let rmc = dated.iter().filter(|(_, f)| f.kind == Kind::Rmc).count();
+        notes.push(format!(
+            "{p}: the track is the GGA fixes (they give altitudes); {} of the {} are at times \
+             no GGA fix has and were left out ({})",
+            left_out.len(),
+            plural(rmc, "RMC fix", "RMC fixes"),
+            some_lines(&left_out)
+        ));
+    }
+    Kind::Gga
+}
+
+/// The track's samples from the fixes of `kind`, in time order: every fix with an
+/// altitude or none without one, a fix repeated at the same time and place skipped (and
+/// noted), one at the same time elsewhere or earlier refused.
+fn samples_of(
+    dated: Vec<(NaiveDateTime, Fix)>,
+    kind: Kind,
+    path: &Path,
+    notes: &mut Vec<String>,
+) -> Result<Vec<RawSample>, InputError> {
     let mut samples: Vec<RawSample> = Vec::new();
     let mut repeats: Vec<String> = Vec::new();
+    // Whether the first fix had an altitude, and its line.
     let mut alt_line: Option<(bool, usize)> = None;
-    for (dt, fx) in dated.into_iter().filter(|(_, f)| f.kind == use_kind) {
+    for (dt, fx) in dated.into_iter().filter(|(_, f)| f.kind == kind) {
         let time = TimeValue::Utc(dt.and_utc());
         let pos = SamplePos::Geodetic {
             lat: fx.lat,
@@ -537,27 +621,13 @@ pub fn parse_nmea(text: &str, path: &Path) -> Result<(Vec<RawTrack>, Vec<String>
     }
     if !repeats.is_empty() {
         notes.push(format!(
-            "{p}: skipped {}, each at the same time and place as the fix before it: {}",
+            "{}: skipped {}, each at the same time and place as the fix before it: {}",
+            path.display(),
             plural(repeats.len(), "repeated fix", "repeated fixes"),
             some_lines(&repeats)
         ));
     }
-    if samples.len() < 2 {
-        return Err(InputError::new(
-            path,
-            format!(
-                "the log has {} with a position; a track needs at least 2",
-                plural(samples.len(), "fix", "fixes")
-            ),
-        ));
-    }
-    let track = RawTrack {
-        id: None,
-        first_line: samples.first().map_or(1, |s| s.line),
-        samples,
-    };
-    check_intervals(&track, path, "time")?;
-    Ok((vec![track], notes))
+    Ok(samples)
 }
 
 /// Appends `*hh`, the checksum, to a sentence body (`$` included, `*` not).
