@@ -9,7 +9,8 @@ use super::{
     Unreliable, kappa_from_resultant,
 };
 
-/// The fix's uncertainty, warnings and reliability.
+/// The fix's uncertainty, warnings and reliability, at the run's end or on the station
+/// the likelihood peaks on (its bearing's index and how many were taken there).
 pub(super) fn finish(
     p: &Problem<'_>,
     run: Run,
@@ -17,27 +18,18 @@ pub(super) fn finish(
     opts: &FixOptions,
 ) -> Result<Fix, FixError> {
     let n = p.n();
-    let colocated_tol = p.colocated_tol();
     let mut weights = run.weights;
     let mut warnings = Vec::new();
-    let mut termination = run.termination;
-    let s = match on_station {
+    let (s, termination) = match on_station {
         Some((k, count)) => {
-            let at = p.pts[k];
-            for i in 0..n {
-                if (p.pts[i][0] - at[0]).hypot(p.pts[i][1] - at[1]) <= colocated_tol {
-                    weights[i] = 0.0;
-                }
-            }
-            let first = (0..n).find(|&i| weights[i] == 0.0).unwrap_or(k);
+            let first = drop_station(p, k, &mut weights);
             warnings.push(FixWarning::PeaksOnStation {
                 index: first,
                 colocated: count,
             });
-            termination = Termination::OnStation;
-            at
+            (p.pts[k], Termination::OnStation)
         }
-        None => run.s,
+        None => (run.s, run.termination),
     };
     if termination == Termination::Diverged || s[0].hypot(s[1]) > MAX_REACH * p.spread {
         return Err(FixError::NoCrossing {
@@ -50,84 +42,32 @@ pub(super) fn finish(
         .map(|i| (s[0] - p.pts[i][0]).hypot(s[1] - p.pts[i][1]))
         .fold(0.0, f64::max);
     let n_used = weights.iter().filter(|&&w| w > 0.0).count();
-    let n_w: f64 = weights.iter().sum();
     // The bearings a robust estimator rejected (weight 0) or a station's own at a peak on
     // it carry no degree of freedom; a down-weighted one still does.
     let dof = n_used as f64 - 2.0;
     let mut unreliable = Vec::new();
     let (kappa, sigma_estimated) = match opts.sigma {
         Some(sg) => (1.0 / (sg * sg), false),
-        None => {
-            if dof <= 1e-9 {
-                unreliable.push(Unreliable::NoDegreesOfFreedom { n_used });
-                (f64::NAN, true)
-            } else {
-                let c = residuals
-                    .iter()
-                    .zip(&weights)
-                    .map(|(r, w)| w * r.cos())
-                    .sum::<f64>()
-                    / n_w;
-                let corrected = 1.0 - (n_used as f64 / dof) * (1.0 - c);
-                let k = kappa_from_resultant(corrected);
-                if dof < MIN_NOISE_DOF as f64 - 1e-9 {
-                    unreliable.push(Unreliable::FewDegreesOfFreedom { n_used, dof });
-                }
-                if k.is_infinite() {
-                    unreliable.push(Unreliable::ZeroSpread { n_used });
-                } else if k <= 0.0 {
-                    unreliable.push(Unreliable::NoConcentration { n_used });
-                }
-                (k, true)
-            }
-        }
+        None => (
+            estimated_kappa(&residuals, &weights, dof, &mut unreliable),
+            true,
+        ),
     };
     let sigma = (kappa.is_finite() && kappa > 0.0).then(|| 1.0 / kappa.sqrt());
     let cov = if kappa.is_finite() && kappa > 0.0 {
-        let mut info = [[0.0; 2]; 2];
-        for i in 0..n {
-            let (_, g) = p.mu(i, s);
-            for a in 0..2 {
-                for b in 0..2 {
-                    info[a][b] += weights[i] * g[a] * g[b];
-                }
-            }
-        }
-        let det = info[0][0] * info[1][1] - info[0][1] * info[1][0];
-        if det.is_finite() && det > 1e-12 * info[0][0] * info[1][1] && det > 0.0 {
-            Some([
-                [info[1][1] / det / kappa, -info[0][1] / det / kappa],
-                [-info[1][0] / det / kappa, info[0][0] / det / kappa],
-            ])
-        } else {
+        let cov = covariance(p, s, &weights, kappa);
+        if cov.is_none() {
             unreliable.push(Unreliable::SingularInformation);
-            None
         }
+        cov
     } else {
         None
     };
     if !termination.converged() {
         unreliable.push(Unreliable::NotConverged(termination));
     }
-    // The residuals against a given error: a chi-square on dof degrees of freedom.
     if let Some(sg) = opts.sigma {
-        if dof >= 1.0 {
-            let ss: f64 = residuals
-                .iter()
-                .zip(&weights)
-                .filter(|(_, w)| **w > 0.0)
-                .map(|(r, w)| w * pseudo_sq(*r))
-                .sum();
-            let chi2 = ss / (sg * sg);
-            if crate::reliability::noise_contradicted(chi2, dof) {
-                unreliable.push(Unreliable::ResidualsTooLarge {
-                    rms_deg: (ss / n_used as f64).sqrt().to_degrees(),
-                    sigma_deg: sg.to_degrees(),
-                    chi2,
-                    dof,
-                });
-            }
-        }
+        unreliable.extend(given_noise_contradicted(&residuals, &weights, sg, dof));
     }
     let mut fix = Fix {
         x: s[0] + p.ox,
@@ -162,25 +102,125 @@ pub(super) fn finish(
         && (!sigma_estimated || dof >= 4.0)
     {
         if let Some(sg) = fix.sigma {
-            const LIMIT: f64 = 4.0;
-            let used = (0..n).filter(|&i| fix.weights[i] > 0.0).count();
-            let wild: Vec<usize> = (0..n)
-                .filter(|&i| fix.weights[i] > 0.0 && fix.residuals[i].abs() > LIMIT * sg)
-                .collect();
-            // Among many bearings some lie beyond 4 sd by chance (63 in a million): only a
-            // count chance rarely reaches tells of wild bearings.
-            let expected = used as f64 * 2.0 * crate::normal::upper_tail(LIMIT);
-            if wild.len() > poisson_upper_point(expected, WILD_CHANCE) {
-                fix.warnings.push(FixWarning::Outliers {
-                    count: wild.len(),
-                    indices: wild.into_iter().take(5).collect(),
-                    limit: LIMIT,
-                    expected,
-                });
-            }
+            fix.warnings
+                .extend(wild_bearings(&fix.residuals, &fix.weights, sg));
         }
     }
     Ok(fix)
+}
+
+/// Zero weight for the bearings taken at station `k` (their own bearings say nothing of a
+/// source at their position); the first of them.
+fn drop_station(p: &Problem<'_>, k: usize, weights: &mut [f64]) -> usize {
+    let at = p.pts[k];
+    let tol = p.colocated_tol();
+    for (w, q) in weights.iter_mut().zip(&p.pts) {
+        if (q[0] - at[0]).hypot(q[1] - at[1]) <= tol {
+            *w = 0.0;
+        }
+    }
+    weights.iter().position(|&w| w == 0.0).unwrap_or(k)
+}
+
+/// Kappa from the residuals' weighted mean cosine, `1 - C` corrected by `n / dof` for the
+/// two coordinates fitted (as `RSS / (n - 2)` is); with the reasons, if any, that the
+/// estimate means nothing. NaN without a degree of freedom.
+fn estimated_kappa(
+    residuals: &[f64],
+    weights: &[f64],
+    dof: f64,
+    unreliable: &mut Vec<Unreliable>,
+) -> f64 {
+    let n_used = weights.iter().filter(|&&w| w > 0.0).count();
+    if dof <= 1e-9 {
+        unreliable.push(Unreliable::NoDegreesOfFreedom { n_used });
+        return f64::NAN;
+    }
+    let n_w: f64 = weights.iter().sum();
+    let c = residuals
+        .iter()
+        .zip(weights)
+        .map(|(r, w)| w * r.cos())
+        .sum::<f64>()
+        / n_w;
+    let corrected = 1.0 - (n_used as f64 / dof) * (1.0 - c);
+    let k = kappa_from_resultant(corrected);
+    if dof < MIN_NOISE_DOF as f64 - 1e-9 {
+        unreliable.push(Unreliable::FewDegreesOfFreedom { n_used, dof });
+    }
+    if k.is_infinite() {
+        unreliable.push(Unreliable::ZeroSpread { n_used });
+    } else if k <= 0.0 {
+        unreliable.push(Unreliable::NoConcentration { n_used });
+    }
+    k
+}
+
+/// The inverse of the weighted information `sum w g g^T` at `s`, over `kappa`; `None`
+/// where the bearings used are parallel there.
+fn covariance(p: &Problem<'_>, s: [f64; 2], weights: &[f64], kappa: f64) -> Option<[[f64; 2]; 2]> {
+    let mut info = [[0.0; 2]; 2];
+    for (i, w) in weights.iter().enumerate() {
+        let (_, g) = p.mu(i, s);
+        for a in 0..2 {
+            for b in 0..2 {
+                info[a][b] += w * g[a] * g[b];
+            }
+        }
+    }
+    let det = info[0][0] * info[1][1] - info[0][1] * info[1][0];
+    (det.is_finite() && det > 1e-12 * info[0][0] * info[1][1] && det > 0.0).then(|| {
+        [
+            [info[1][1] / det / kappa, -info[0][1] / det / kappa],
+            [-info[1][0] / det / kappa, info[0][0] / det / kappa],
+        ]
+    })
+}
+
+/// The residuals against a given error `sg`: their chi-square on `dof` degrees of freedom
+/// beyond its 99.9% point ([`crate::reliability::noise_contradicted`], the locator's rule).
+fn given_noise_contradicted(
+    residuals: &[f64],
+    weights: &[f64],
+    sg: f64,
+    dof: f64,
+) -> Option<Unreliable> {
+    if dof < 1.0 {
+        return None;
+    }
+    let n_used = weights.iter().filter(|&&w| w > 0.0).count();
+    let ss: f64 = residuals
+        .iter()
+        .zip(weights)
+        .filter(|(_, w)| **w > 0.0)
+        .map(|(r, w)| w * pseudo_sq(*r))
+        .sum();
+    let chi2 = ss / (sg * sg);
+    crate::reliability::noise_contradicted(chi2, dof).then(|| Unreliable::ResidualsTooLarge {
+        rms_deg: (ss / n_used as f64).sqrt().to_degrees(),
+        sigma_deg: sg.to_degrees(),
+        chi2,
+        dof,
+    })
+}
+
+/// The bearings used whose residual passes 4 `sg`, where more of them lie there than
+/// chance puts.
+fn wild_bearings(residuals: &[f64], weights: &[f64], sg: f64) -> Option<FixWarning> {
+    const LIMIT: f64 = 4.0;
+    let used = weights.iter().filter(|&&w| w > 0.0).count();
+    let wild: Vec<usize> = (0..residuals.len())
+        .filter(|&i| weights[i] > 0.0 && residuals[i].abs() > LIMIT * sg)
+        .collect();
+    // Among many bearings some lie beyond 4 sd by chance (63 in a million): only a count
+    // chance rarely reaches tells of wild bearings.
+    let expected = used as f64 * 2.0 * crate::normal::upper_tail(LIMIT);
+    (wild.len() > poisson_upper_point(expected, WILD_CHANCE)).then(|| FixWarning::Outliers {
+        count: wild.len(),
+        indices: wild.into_iter().take(5).collect(),
+        limit: LIMIT,
+        expected,
+    })
 }
 
 /// How rarely chance alone may raise the wild-bearing warning.

@@ -89,13 +89,17 @@ pub use crate::dist::CHI2_2_95;
 pub use crate::reliability::{MIN_NOISE_DOF, chi2_999};
 pub use assess::poisson_upper_point;
 pub use kappa::{bessel_ratio, kappa_from_resultant};
-pub use options::{FixEstimator, FixOptions, MAX_REACH, StationBearing};
+pub use options::{FixEstimator, FixOptions, StationBearing};
 pub use solution::{Fix, FixError, FixWarning, Termination, fmt_length};
 pub use unreliable::Unreliable;
 
 use problem::Problem;
 use trust::{Run, descend};
 use weights::{Weighting, median_pseudo};
+
+/// A fix farther than this many times the stations' spread from them is no crossing.
+// Here, not in `options`, so that the README's limits name it `fix::MAX_REACH`.
+pub const MAX_REACH: f64 = 1e4;
 
 /// Locates the source of one group of bearings.
 ///

@@ -44,9 +44,6 @@ impl FixEstimator {
     }
 }
 
-/// A fix farther than this many times the stations' spread from them is no crossing.
-pub const MAX_REACH: f64 = 1e4;
-
 /// What the solver assumes.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FixOptions {
