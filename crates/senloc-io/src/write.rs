@@ -1282,9 +1282,9 @@ mod tests {
                 true,
             ),
             (
-                Unreliable::FewNoiseDof { dof: 2 },
-                "only 2 degree(s) of freedom are left to estimate the bearing noise (at least \
-                 3 are needed for it to mean something): give the bearing noise, or more \
+                Unreliable::FewNoiseDof { dof: 1 },
+                "only 1 degree(s) of freedom are left to estimate the bearing noise (at least \
+                 2 are needed for it to mean something): give the bearing noise, or more \
                  reports",
                 true,
             ),

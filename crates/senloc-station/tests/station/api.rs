@@ -543,7 +543,7 @@ fn held_warnings_are_served_in_the_stations_words() {
         id: "S".into(),
         status: Status::Unreliable,
         warnings: vec![Note::Typed(wild)],
-        status_reasons: vec![Note::Typed(Unreliable::FewNoiseDof { dof: 2 })],
+        status_reasons: vec![Note::Typed(Unreliable::FewNoiseDof { dof: 1 })],
         ..SensorResult::default()
     };
     let mut view = View::default();
@@ -572,7 +572,7 @@ fn held_warnings_are_served_in_the_stations_words() {
     assert_eq!(
         s["status_reasons"],
         json!([
-            "only 2 degree(s) of freedom are left to estimate the bearing noise (at least 3 \
+            "only 1 degree(s) of freedom are left to estimate the bearing noise (at least 2 \
              are needed for it to mean something): give the bearing noise, or more reports (a \
              sigma in each report gives the noise)"
         ])
