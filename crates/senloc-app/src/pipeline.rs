@@ -159,19 +159,20 @@ fn skip_groups(
     (total, groups)
 }
 
-type One = Result<(SensorResult, Vec<ResidualRow>), SensorFailure>;
+/// One sensor's answer (its record and residual rows) or why it has none.
+type SensorOutcome = Result<(SensorResult, Vec<ResidualRow>), SensorFailure>;
 
 /// Locates sensor `i` of a data set on the reports its tracks cover at emission
 /// ([`locate_screened`]); the reports left out while loading and while screening are
 /// counted in the record with their reasons. With the covariance of an estimated wind
 /// (m/s, east and north), the answer's own covariance includes it.
-fn locate_one_in(
+fn locate_sensor(
     ds: &Dataset,
     i: usize,
     s: &LocateSettings,
     residuals: bool,
     wind_cov: Option<&[[f64; 2]; 2]>,
-) -> One {
+) -> SensorOutcome {
     let sensor = &ds.sensors[i];
     let data = ds.sensor_data(i);
     let c = s.sound_speed();
@@ -286,7 +287,7 @@ fn locate_one_in(
 /// stands and the record says why. Returns the settings at the wind found.
 pub fn estimate_wind(ds: &Dataset, s: &LocateSettings) -> (LocateSettings, WindMeta) {
     let given = s.ml.wind;
-    let c = s.sound_speed();
+    let sound_speed = s.sound_speed();
     let f = solve_field_wind(given, |w| {
         let mut at = *s;
         at.ml.wind = w;
@@ -296,7 +297,7 @@ pub fn estimate_wind(ds: &Dataset, s: &LocateSettings) -> (LocateSettings, WindM
                 let data = ds.sensor_data(i);
                 let sc = locate_screened(
                     &data,
-                    c,
+                    sound_speed,
                     |d| locate_ml(d, &at.ml),
                     |m| ([m.x, m.y], Some(m.emission_times.clone())),
                 );
@@ -334,8 +335,8 @@ pub fn estimate_wind(ds: &Dataset, s: &LocateSettings) -> (LocateSettings, WindM
     let meta = WindMeta {
         east_m_s: f.wind[0],
         north_m_s: f.wind[1],
-        sd_east_m_s: cov.map(|c| c[0][0].sqrt()),
-        sd_north_m_s: cov.map(|c| c[1][1].sqrt()),
+        sd_east_m_s: cov.map(|m| m[0][0].sqrt()),
+        sd_north_m_s: cov.map(|m| m[1][1].sqrt()),
         cov: cov.unwrap_or([[0.0; 2]; 2]),
         estimated: cov.is_some(),
         sensors: f.sensors,
@@ -377,7 +378,7 @@ fn flag_noisy_sensors(done: &mut Located) {
     }
 }
 
-fn collect(out: Vec<One>) -> Located {
+fn collect(out: Vec<SensorOutcome>) -> Located {
     let mut done = Located::default();
     for r in out {
         match r {
@@ -394,10 +395,10 @@ fn collect(out: Vec<One>) -> Located {
 /// Locates every sensor of a data set in its own plane, in parallel; the order of the
 /// results is the order of the sensors in the file, whatever the thread count.
 pub fn locate_planar(ds: &Dataset, s: &LocateSettings, residuals: bool) -> Located {
-    locate_planar_in(ds, &all(ds), s, residuals, None)
+    locate_planar_sensors(ds, &all(ds), s, residuals, None)
 }
 
-fn locate_planar_in(
+fn locate_planar_sensors(
     ds: &Dataset,
     which: &[usize],
     s: &LocateSettings,
@@ -407,7 +408,7 @@ fn locate_planar_in(
     collect(
         which
             .par_iter()
-            .map(|&i| locate_one_in(ds, i, s, residuals, wind_cov))
+            .map(|&i| locate_sensor(ds, i, s, residuals, wind_cov))
             .collect(),
     )
 }
@@ -442,10 +443,10 @@ pub fn locate_on_earth(
     residuals: bool,
     frame: &LocalFrame,
 ) -> Located {
-    locate_on_earth_in(ds, &all(ds), s, residuals, frame, None)
+    locate_on_earth_sensors(ds, &all(ds), s, residuals, frame, None)
 }
 
-fn locate_on_earth_in(
+fn locate_on_earth_sensors(
     ds: &Dataset,
     which: &[usize],
     s: &LocateSettings,
@@ -457,16 +458,16 @@ fn locate_on_earth_in(
         Method::Classic => !matches!(s.classic.bias, BiasMode::Estimate),
         Method::Ml => !matches!(s.ml.bias, BiasMode::Estimate) || s.ml.bias_prior.is_some(),
     };
-    let out: Vec<One> = which
+    let out: Vec<SensorOutcome> = which
         .par_iter()
         .map(|&i| {
             let on_earth = |r: &SensorResult| {
                 let (lat, lon) = frame.ground_to_geodetic(r.x, r.y);
                 (lat, lon, frame.convergence(lat, lon))
             };
-            let first = locate_one_in(ds, i, s, residuals, wind_cov)?;
+            let first = locate_sensor(ds, i, s, residuals, wind_cov)?;
             let (mut r, rows) = if given {
-                locate_one_in(
+                locate_sensor(
                     ds,
                     i,
                     &settings_in_frame(s, on_earth(&first.0).2),
@@ -493,7 +494,7 @@ fn locate_on_earth_in(
 /// Locates every sensor of a loaded data set: on the earth when it has a frame, in its
 /// plane otherwise; each record carries the data set's UTC epoch when it has one.
 pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool) -> Located {
-    let mut done = locate_in(l, &all(&l.dataset), s, residuals);
+    let mut done = locate_listed(l, &all(&l.dataset), s, residuals);
     flag_noisy_sensors(&mut done);
     done
 }
@@ -509,10 +510,10 @@ pub fn locate_sensors(l: &Loaded, which: &[usize], s: &LocateSettings, residuals
         .copied()
         .filter(|&i| i < l.dataset.sensors.len())
         .collect();
-    locate_in(l, &which, s, residuals)
+    locate_listed(l, &which, s, residuals)
 }
 
-fn locate_in(l: &Loaded, which: &[usize], s: &LocateSettings, residuals: bool) -> Located {
+fn locate_listed(l: &Loaded, which: &[usize], s: &LocateSettings, residuals: bool) -> Located {
     let (s, wind) = if s.method == Method::Ml && s.ml.estimate_wind {
         let (s, w) = estimate_wind(&l.dataset, s);
         (s, Some(w))
@@ -522,8 +523,8 @@ fn locate_in(l: &Loaded, which: &[usize], s: &LocateSettings, residuals: bool) -
     let s = &s;
     let wind_cov = wind.as_ref().filter(|w| w.estimated).map(|w| w.cov);
     let mut done = match &l.frame {
-        Some(f) => locate_on_earth_in(&l.dataset, which, s, residuals, f, wind_cov.as_ref()),
-        None => locate_planar_in(&l.dataset, which, s, residuals, wind_cov.as_ref()),
+        Some(f) => locate_on_earth_sensors(&l.dataset, which, s, residuals, f, wind_cov.as_ref()),
+        None => locate_planar_sensors(&l.dataset, which, s, residuals, wind_cov.as_ref()),
     };
     done.wind = wind;
     if let Some(e) = l.epoch {

@@ -3,7 +3,7 @@
 //! target's track carried as a nuisance.
 
 use crate::error::CoreError;
-use crate::ml::{Medium, NoiseModel, add_offset_share, inv_sym, predict, predict_in};
+use crate::ml::{Medium, NoiseModel, add_offset_share, inv_sym, predict, predict_in_medium};
 use crate::report::SensorData;
 
 /// The bound at the truth.
@@ -170,7 +170,7 @@ pub fn information(
     for pass in &data.passes {
         let mut pass_m = [[0.0; 2]; 4];
         for o in pass.reports.iter() {
-            let p = predict_in(pass.track, x, y, o.time - m.clock_offset, &m.medium)?;
+            let p = predict_in_medium(pass.track, x, y, o.time - m.clock_offset, &m.medium)?;
             let d = p.rho.hypot(p.dz);
             let k = match m.noise {
                 NoiseModel::Constant => 1.0,

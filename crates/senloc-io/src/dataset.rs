@@ -274,10 +274,10 @@ pub(crate) fn assemble(
     reports_path: &Path,
     tracks: &TrackSet,
 ) -> Result<Dataset, InputError> {
-    assemble_in(reports, reports_path, tracks, None).map(|(d, _)| d)
+    assemble_with_epoch(reports, reports_path, tracks, None).map(|(d, _)| d)
 }
 
-/// How each report is matched to a track: the rules of [`assemble_in`], kept apart so
+/// How each report is matched to a track: the rules of [`assemble_with_epoch`], kept apart so
 /// that a data set that grows report by report ([`crate::live`]) joins its new reports
 /// exactly as a load of all of them would.
 #[derive(Debug, Clone)]
@@ -444,7 +444,7 @@ pub(crate) fn named_targets<'a>(reports: impl IntoIterator<Item = &'a ReportRow>
 /// Matches each report to its target's track and groups the reports by sensor and target,
 /// with the UTC time of second 0 (when the data set has one) for messages;
 /// also returns the notes on what was assumed.
-pub fn assemble_in(
+pub fn assemble_with_epoch(
     reports: &[ReportRow],
     reports_path: &Path,
     tracks: &TrackSet,
@@ -453,7 +453,7 @@ pub fn assemble_in(
     assemble_join(reports, reports_path, tracks, epoch).map(|(d, n, _)| (d, n))
 }
 
-/// [`assemble_in`], with the rules it joined by.
+/// [`assemble_with_epoch`], with the rules it joined by.
 pub(crate) fn assemble_join(
     reports: &[ReportRow],
     reports_path: &Path,
@@ -713,7 +713,7 @@ mod tests {
             Path::new("t.csv"),
         )
         .unwrap();
-        let (d, notes) = assemble_in(&r, Path::new("r.csv"), &t, None).unwrap();
+        let (d, notes) = assemble_with_epoch(&r, Path::new("r.csv"), &t, None).unwrap();
         assert_eq!(d.sensors[0].passes[0].reports.len(), 1);
         assert_eq!(
             notes,
@@ -768,7 +768,7 @@ mod tests {
         let r = parse_reports("sensor,time,bearing\ns,500.5,10\n", Path::new("r.csv")).unwrap();
         let t = parse_track(TWO, Path::new("t.csv")).unwrap();
         let epoch = crate::time::parse_rfc3339("2024-05-14T09:30:00Z").ok();
-        let (d, _) = assemble_in(&r, Path::new("r.csv"), &t, epoch).unwrap();
+        let (d, _) = assemble_with_epoch(&r, Path::new("r.csv"), &t, epoch).unwrap();
         assert_eq!(
             skips(&d)[0].2,
             "no target named, and the time lies outside every track ('a' \

@@ -28,11 +28,13 @@ use crate::badrows::{BadRow, BadRows};
 use crate::dataset::{Dataset, Join, LoadSkip, LoadSkipReason, SensorReports, assemble_join};
 use crate::error::InputError;
 use crate::geo::LocalFrame;
-use crate::reports::{TimedReport, read_reports_all_in};
+use crate::reports::{TimedReport, read_reports_all_in_zone};
 use crate::time::{
     RFC3339_EXAMPLE, TimeKind, TimeValue, UtcTime, add_seconds, floor_second, seconds_between,
 };
-use crate::track::{NamedTrack, SamplePos, TrackFile, TrackFormat, TrackSet, read_track_file_in};
+use crate::track::{
+    NamedTrack, SamplePos, TrackFile, TrackFormat, TrackSet, read_track_file_in_zone,
+};
 
 /// The largest gap (s) between two fixes of a GPS track that a report may fall in, unless
 /// told otherwise.
@@ -157,7 +159,7 @@ pub fn load(
 ) -> Result<Loaded, LoadError> {
     // The time offset and the track files given are checked by `load_parts`, for every
     // front end.
-    let (reports, bad_rows) = read_reports_all_in(reports_path, o.time_zone)?;
+    let (reports, bad_rows) = read_reports_all_in_zone(reports_path, o.time_zone)?;
     if !bad_rows.is_empty() && !o.skip_bad_rows {
         return Err(BadRows {
             file: reports_path.to_path_buf(),
@@ -168,7 +170,7 @@ pub fn load(
     }
     let files: Vec<TrackFile> = track_paths
         .iter()
-        .map(|p| read_track_file_in(p, o.track_format, o.time_zone))
+        .map(|p| read_track_file_in_zone(p, o.track_format, o.time_zone))
         .collect::<Result<_, _>>()?;
     load_parts(reports_path, reports, bad_rows, files, o)
 }

@@ -132,15 +132,15 @@ pub fn parse_reports_timed(text: &str, path: &Path) -> Result<Vec<TimedReport>, 
 /// Reads a reports CSV file, going on past bad rows: the good reports and every bad row,
 /// each counted against its sensor where that can be read.
 pub fn read_reports_all(path: &Path) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
-    read_reports_all_in(path, None)
+    read_reports_all_in_zone(path, None)
 }
 
 /// [`read_reports_all`], with the zone of times that give no UTC offset.
-pub fn read_reports_all_in(
+pub fn read_reports_all_in_zone(
     path: &Path,
     zone: Option<crate::time::Zone>,
 ) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
-    parse_reports_all_in(&crate::read_text(path)?, path, zone)
+    parse_reports_all_in_zone(&crate::read_text(path)?, path, zone)
 }
 
 /// Why `v` is outside `[lo, hi]` (or not a number), if it is.
@@ -236,11 +236,11 @@ pub fn parse_reports_all(
     text: &str,
     path: &Path,
 ) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
-    parse_reports_all_in(text, path, None)
+    parse_reports_all_in_zone(text, path, None)
 }
 
 /// [`parse_reports_all`], with the zone of times that give no UTC offset.
-pub fn parse_reports_all_in(
+pub fn parse_reports_all_in_zone(
     text: &str,
     path: &Path,
     zone: Option<crate::time::Zone>,

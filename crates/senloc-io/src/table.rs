@@ -823,7 +823,7 @@ impl Row<'_, '_> {
     /// A time from a required column: seconds, or an RFC 3339 time.
     pub(crate) fn time(&self, name: &str) -> Result<TimeValue, InputError> {
         let v = self.required_text(name)?;
-        time::parse_time_in(v, self.table.zone).map_err(|m| {
+        time::parse_time_in_zone(v, self.table.zone).map_err(|m| {
             // The time reader's message quotes the value whole; a long one is cut here.
             let m = if v.chars().nth(SHOWN_CHARS).is_some() {
                 m.replacen(&format!("'{v}'"), &show_value(v), 1)

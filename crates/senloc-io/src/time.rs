@@ -121,11 +121,11 @@ fn split_offset(text: &str) -> (&str, &str) {
 /// A time from a table cell: a finite number of seconds, or an RFC 3339 time with its
 /// offset. The error is the message, without a location.
 pub fn parse_time(text: &str) -> Result<TimeValue, String> {
-    parse_time_in(text, None)
+    parse_time_in_zone(text, None)
 }
 
 /// [`parse_time`], with the zone of times that give no UTC offset of their own.
-pub fn parse_time_in(text: &str, zone: Option<Zone>) -> Result<TimeValue, String> {
+pub fn parse_time_in_zone(text: &str, zone: Option<Zone>) -> Result<TimeValue, String> {
     let text = text.trim();
     match text.parse::<f64>() {
         Ok(s) if s.is_finite() => return Ok(TimeValue::Seconds(s)),
@@ -255,18 +255,18 @@ mod tests {
         assert_eq!(parse_zone("Z").unwrap().local_minus_utc(), 0);
         assert_eq!(parse_zone("-05:30").unwrap().local_minus_utc(), -19_800);
         assert!(parse_zone("2").is_err() && parse_zone("+25:00").is_err());
-        let t = parse_time_in("2024-05-14T11:30:00", Some(z)).unwrap();
+        let t = parse_time_in_zone("2024-05-14T11:30:00", Some(z)).unwrap();
         assert_eq!(
             t,
             TimeValue::Utc(parse_rfc3339("2024-05-14T09:30:00Z").unwrap())
         );
         // A time with its own offset keeps it.
-        let t = parse_time_in("2024-05-14T11:30:00+01:00", Some(z)).unwrap();
+        let t = parse_time_in_zone("2024-05-14T11:30:00+01:00", Some(z)).unwrap();
         assert_eq!(
             t,
             TimeValue::Utc(parse_rfc3339("2024-05-14T10:30:00Z").unwrap())
         );
-        let e = parse_time_in("2024-05-14T11:30:00", None).unwrap_err();
+        let e = parse_time_in_zone("2024-05-14T11:30:00", None).unwrap_err();
         assert!(
             e.contains("add Z for UTC") && e.contains("the zone of such times"),
             "{e}"

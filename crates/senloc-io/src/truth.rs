@@ -1,7 +1,7 @@
 //! Reading truth files, as `senloc simulate` writes them, for the bound and for
 //! comparisons: `sensor,x,y[,bias_deg]` in local metres, or `sensor,lat,lon[,bias_deg]` in
 //! WGS84 (`truth-latlon.csv`), chosen by the header. A truth must be in the frame of the
-//! data it is compared with: [`read_truth_in`] refuses a truth in metres beside a frame
+//! data it is compared with: [`read_truth_in_frame`] refuses a truth in metres beside a frame
 //! whose origin was not given (the metres would be in some other frame), a truth in
 //! degrees without a frame, and sensors more than [`crate::input::IMPLAUSIBLE_M`] from
 //! every track fix (a truth of another field, or degrees read as metres).
@@ -68,16 +68,16 @@ pub enum TruthFrame<'a> {
 /// Reads a truth CSV in metres or degrees into the data's frame; `extent` is the box
 /// (x min, x max, y min, y max) of the data's track fixes, against which every sensor is
 /// checked.
-pub fn read_truth_in(
+pub fn read_truth_in_frame(
     path: &Path,
     frame: TruthFrame<'_>,
     extent: Option<[f64; 4]>,
 ) -> Result<Vec<TruthRow>, InputError> {
-    parse_truth_in(&crate::text::read_text(path)?, path, frame, extent)
+    parse_truth_in_frame(&crate::text::read_text(path)?, path, frame, extent)
 }
 
-/// [`read_truth_in`] on the text of a file.
-pub fn parse_truth_in(
+/// [`read_truth_in_frame`] on the text of a file.
+pub fn parse_truth_in_frame(
     text: &str,
     path: &Path,
     frame: TruthFrame<'_>,
@@ -308,22 +308,25 @@ mod tests {
         };
         let box_ = Some([-1000.0, 1000.0, -1000.0, 1000.0]);
         // Degrees go through the frame: 0.001 degree north is 111 m.
-        let rows = parse_truth_in("sensor,lat,lon\na,45.001,7\n", p, earth(false), box_).unwrap();
+        let rows =
+            parse_truth_in_frame("sensor,lat,lon\na,45.001,7\n", p, earth(false), box_).unwrap();
         assert!(
             (rows[0].y - 111.1).abs() < 0.5 && rows[0].x.abs() < 1e-6,
             "{rows:?}"
         );
-        let e = parse_truth_in("sensor,lat,lon\na,45,7\n", p, TruthFrame::Local, None).unwrap_err();
+        let e = parse_truth_in_frame("sensor,lat,lon\na,45,7\n", p, TruthFrame::Local, None)
+            .unwrap_err();
         assert!(e.message.contains("no origin"), "{e}");
         // Metres beside a frame whose origin was a centroid: refused.
-        let e = parse_truth_in("sensor,x,y\na,1,2\n", p, earth(false), box_).unwrap_err();
+        let e = parse_truth_in_frame("sensor,x,y\na,1,2\n", p, earth(false), box_).unwrap_err();
         assert!(e.message.contains("in some other frame"), "{e}");
-        assert!(parse_truth_in("sensor,x,y\na,1,2\n", p, earth(true), box_).is_ok());
+        assert!(parse_truth_in_frame("sensor,x,y\na,1,2\n", p, earth(true), box_).is_ok());
         // Swapped degrees land thousands of km away.
-        let e = parse_truth_in("sensor,lat,lon\na,7,45\n", p, earth(false), box_).unwrap_err();
+        let e =
+            parse_truth_in_frame("sensor,lat,lon\na,7,45\n", p, earth(false), box_).unwrap_err();
         assert_eq!(e.line, Some(2));
         assert!(e.message.starts_with("sensor 'a' is"), "{e}");
-        let e = parse_truth_in(
+        let e = parse_truth_in_frame(
             "sensor,x,y\na,3e5,0\n",
             p,
             TruthFrame::Local,

@@ -407,12 +407,12 @@ impl Scenario {
         finite("input_error.z", e.z)?;
         finite("input_error.speed", e.speed)?;
         finite("input_error.temperature_c", e.temperature_c)?;
-        let t_in = f.temperature_c + e.temperature_c;
-        if t_in <= ABSOLUTE_ZERO_C {
+        let t_told = f.temperature_c + e.temperature_c;
+        if t_told <= ABSOLUTE_ZERO_C {
             return Err(invalid(
                 "input_error.temperature_c",
                 format!(
-                    "the locator would be told {t_in} C (field.temperature_c + \
+                    "the locator would be told {t_told} C (field.temperature_c + \
                      input_error.temperature_c), below absolute zero"
                 ),
             ));
@@ -442,7 +442,7 @@ impl Scenario {
             return Err(invalid("target", "at least one [[target]] table is needed"));
         }
         let c_real = speed_of_sound(f.temperature_c);
-        let c_in = speed_of_sound(t_in);
+        let c_told = speed_of_sound(t_told);
         let mut ids = HashSet::new();
         for (i, t) in self.targets.iter().enumerate() {
             let key = |k: &str| format!("target[{i}].{k}");
@@ -477,13 +477,13 @@ impl Scenario {
                     ),
                 ));
             }
-            let v_in = t.speed + e.speed;
-            if !(0.0..c_in).contains(&v_in) {
+            let v_told = t.speed + e.speed;
+            if !(0.0..c_told).contains(&v_told) {
                 return Err(invalid(
                     "input_error.speed",
                     format!(
-                        "target[{i}] would be told to move at {v_in} m/s (speed + \
-                         input_error.speed); it must lie in [0, {c_in:.2}) m/s, the speed of \
+                        "target[{i}] would be told to move at {v_told} m/s (speed + \
+                         input_error.speed); it must lie in [0, {c_told:.2}) m/s, the speed of \
                          sound the locator is told"
                     ),
                 ));

@@ -678,13 +678,13 @@ fn sample_leg(
     last_reception: f64,
     delta: f64,
     range: f64,
-    c_in: f64,
+    c_told: f64,
 ) -> Result<SampledTrack, CoreError> {
     let at = |t: f64| {
         let [x, y, z] = leg.position(t);
         TrackSample { t, x, y, z }
     };
-    let lead_in = -(2.0 * range / c_in).max(delta);
+    let lead_in = -(2.0 * range / c_told).max(delta);
     let steps = (last_reception.max(0.0) / delta).ceil();
     if steps.is_nan() || steps >= MAX_STEPS as f64 {
         return Err(CoreError::Track(format!(

@@ -37,7 +37,7 @@ pub use crate::warning::Warning;
 pub use linalg::add_spread;
 pub(crate) use linalg::{add_offset_share, eliminate, inv_sym};
 pub use loss::Loss;
-pub use model::{Medium, Prediction, predict, predict_in};
+pub use model::{Medium, Prediction, predict, predict_in_medium};
 pub use options::{
     GIVEN_BIAS_LEVEL, GIVEN_BIAS_MIN_DOF, MAX_SENSOR_HEIGHT_M, MlOptions, NoiseModel,
     sensor_height_problem,

@@ -68,11 +68,11 @@ impl Medium {
 /// On a sampled track the emission time may fall before the first sample while the solver
 /// explores; the track is then extrapolated (the caller checks the final answer).
 pub fn predict(track: &Track, sx: f64, sy: f64, t: f64, c: f64) -> Result<Prediction, CoreError> {
-    predict_in(track, sx, sy, t, &Medium::still(c))
+    predict_in_medium(track, sx, sy, t, &Medium::still(c))
 }
 
 /// [`predict`] in a medium: wind, sensor height.
-pub fn predict_in(
+pub fn predict_in_medium(
     track: &Track,
     sx: f64,
     sy: f64,
@@ -83,7 +83,7 @@ pub fn predict_in(
     Ok(from_emission(em, sx, sy, t, m))
 }
 
-/// [`predict_in`] for a solver that calls it again and again for one report: `hint`
+/// [`predict_in_medium`] for a solver that calls it again and again for one report: `hint`
 /// carries the track segment of the last emission from call to call (`usize::MAX` for
 /// none).
 pub(super) fn predict_in_hinted(
@@ -238,13 +238,13 @@ mod tests {
         };
         let (sx, sy) = (200.0, 400.0);
         for &t in &[5.0, 15.0, 30.0, 45.0] {
-            let p = predict_in(&sampled, sx, sy, t, &m).unwrap();
+            let p = predict_in_medium(&sampled, sx, sy, t, &m).unwrap();
             let th = |dx: f64, dy: f64, dt: f64, dw: [f64; 2]| {
                 let mm = Medium {
                     wind: [m.wind[0] + dw[0], m.wind[1] + dw[1]],
                     ..m
                 };
-                predict_in(&sampled, sx + dx, sy + dy, t + dt, &mm)
+                predict_in_medium(&sampled, sx + dx, sy + dy, t + dt, &mm)
                     .unwrap()
                     .theta
             };
@@ -273,7 +273,7 @@ mod tests {
             }
         }
         // In still air the wind and the height change nothing but what they must.
-        let still = predict_in(&sampled, sx, sy, 30.0, &Medium::still(331.0)).unwrap();
+        let still = predict_in_medium(&sampled, sx, sy, 30.0, &Medium::still(331.0)).unwrap();
         let old = predict(&sampled, sx, sy, 30.0, 331.0).unwrap();
         assert_eq!(still, old);
     }

@@ -42,7 +42,8 @@ pub fn wind_share(
     let mut grad = [0.0; 2];
     let delta = prob.clock_of(&p);
     for (i, rep) in prob.reps.iter().enumerate() {
-        let pr = super::model::predict_in(rep.track, p[0], p[1], rep.t - delta, &prob.medium)?;
+        let pr =
+            super::model::predict_in_medium(rep.track, p[0], p[1], rep.t - delta, &prob.medium)?;
         // r = alpha - theta - b, so dr / dw = - d theta / dw.
         let k = [-pr.d_dw[0], -pr.d_dw[1]];
         let sd = prob.sd(i, sigma);

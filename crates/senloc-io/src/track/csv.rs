@@ -82,11 +82,11 @@ struct Group {
 /// Parses a track CSV of either kind: `x`, `y` columns give local metres, `lat`, `lon`
 /// columns WGS84; `time` is seconds or RFC 3339 (one kind per file).
 pub fn parse_track_csv(text: &str, path: &Path) -> Result<Vec<RawTrack>, InputError> {
-    parse_track_csv_in(text, path, None)
+    parse_track_csv_in_zone(text, path, None)
 }
 
 /// [`parse_track_csv`], with the zone of times that give no UTC offset.
-pub fn parse_track_csv_in(
+pub fn parse_track_csv_in_zone(
     text: &str,
     path: &Path,
     zone: Option<crate::time::Zone>,

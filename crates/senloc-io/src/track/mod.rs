@@ -168,16 +168,16 @@ pub fn detect_format(text: &str) -> TrackFormat {
 
 /// Reads a track file of any format; `format` overrides the choice by content.
 pub fn read_track_file(path: &Path, format: Option<TrackFormat>) -> Result<TrackFile, InputError> {
-    read_track_file_in(path, format, None)
+    read_track_file_in_zone(path, format, None)
 }
 
 /// [`read_track_file`], with the zone of CSV times that give no UTC offset.
-pub fn read_track_file_in(
+pub fn read_track_file_in_zone(
     path: &Path,
     format: Option<TrackFormat>,
     zone: Option<crate::time::Zone>,
 ) -> Result<TrackFile, InputError> {
-    parse_track_file_in(&read_text(path)?, path, format, zone)
+    parse_track_file_in_zone(&read_text(path)?, path, format, zone)
 }
 
 /// Parses the text of a track file of any format; `path` is used in messages.
@@ -186,11 +186,11 @@ pub fn parse_track_file(
     path: &Path,
     format: Option<TrackFormat>,
 ) -> Result<TrackFile, InputError> {
-    parse_track_file_in(text, path, format, None)
+    parse_track_file_in_zone(text, path, format, None)
 }
 
 /// [`parse_track_file`], with the zone of CSV times that give no UTC offset.
-pub fn parse_track_file_in(
+pub fn parse_track_file_in_zone(
     text: &str,
     path: &Path,
     format: Option<TrackFormat>,
@@ -200,7 +200,7 @@ pub fn parse_track_file_in(
     let (tracks, notes) = match format {
         TrackFormat::Gpx => gpx::parse_gpx(text, path)?,
         TrackFormat::Nmea => nmea::parse_nmea(text, path)?,
-        TrackFormat::Csv => (csv::parse_track_csv_in(text, path, zone)?, Vec::new()),
+        TrackFormat::Csv => (csv::parse_track_csv_in_zone(text, path, zone)?, Vec::new()),
     };
     Ok(TrackFile {
         path: path.to_path_buf(),

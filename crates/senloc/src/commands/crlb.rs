@@ -98,8 +98,9 @@ pub(crate) fn run(a: &CrlbArgs) -> Result<(), Failure> {
     };
     let wind_unknown = a.model.estimates(EstimateArg::Wind);
     let ds = &loaded.dataset;
-    let truth = senloc_io::truth::read_truth_in(&a.truth, loaded.truth_frame(), ds.track_extent())
-        .map_err(super::input::input_failure)?;
+    let truth =
+        senloc_io::truth::read_truth_in_frame(&a.truth, loaded.truth_frame(), ds.track_extent())
+            .map_err(super::input::input_failure)?;
     let by_id: HashMap<&str, &senloc_io::TruthRow> =
         truth.iter().map(|t| (t.sensor.as_str(), t)).collect();
     let mut rows = Vec::new();

@@ -121,7 +121,7 @@ pub(crate) fn run(a: &PlotArgs) -> Result<(), Failure> {
     let truth = a
         .truth
         .as_deref()
-        .map(|t| senloc_io::truth::read_truth_in(t, loaded.truth_frame(), ds.track_extent()))
+        .map(|t| senloc_io::truth::read_truth_in_frame(t, loaded.truth_frame(), ds.track_extent()))
         .transpose()
         .map_err(crate::commands::input::input_failure)?;
     let opts = PlotOptions {
