@@ -42,8 +42,9 @@ pub struct RouteContext<'a> {
 
 /// Parses a route file: a GPX (read by [`senloc_io::plan::parse_gpx_route`]: its tracks of
 /// timed points, or without times its routes and tracks flown at `ctx.speed`; on the
-/// earth, so a frame is needed), a CSV of waypoints, or route TOML (both
-/// [`senloc_sim::route`]'s).
+/// earth, so a frame is needed), a CSV of waypoints (read by
+/// [`senloc_io::plan::parse_route_csv`]), or route TOML ([`senloc_sim::route`]'s, by the
+/// `toml` crate, as its scenarios are).
 pub fn parse_route(text: &str, path: &Path, ctx: &RouteContext<'_>) -> Result<Route, PlanError> {
     let in_file = |e: senloc_sim::route::RouteError| PlanError::new(Some(path), e.line, e.message);
     if senloc_io::track::detect_format(text) == TrackFormat::Gpx {
@@ -67,7 +68,9 @@ pub fn parse_route(text: &str, path: &Path, ctx: &RouteContext<'_>) -> Result<Ro
         .extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("csv"));
     if is_csv {
-        Route::from_csv_str(text).map_err(in_file)
+        let waypoints =
+            senloc_io::plan::parse_route_csv(text, path, senloc_sim::route::MAX_WAYPOINTS)?;
+        Route::from_waypoints(waypoints).map_err(in_file)
     } else {
         Route::from_toml_str(text, ctx.open).map_err(in_file)
     }

@@ -25,9 +25,10 @@
 //! points = [[0.0, 2000.0], [3000.0, 2500.0, 10.0], [6000.0, 2000.0]]
 //! ```
 //!
-//! A route CSV has a header with `x`, `y` and `speed` (m/s, from this waypoint to the
-//! next; the last row's is read past) and optionally `z` and `pass` (a new id starts a new
-//! pass); `#` starts a comment line. Every error names its line.
+//! A route CSV (read by senloc-io's `plan::parse_route_csv`, into [`Route::from_waypoints`])
+//! has a header with `x`, `y` and `speed` (m/s, from this waypoint to the next; the last
+//! row's is read past) and optionally `z` and `pass` (a new id starts a new pass); `#`
+//! starts a comment line. Every error names its line.
 //!
 //! Bounds: a route holds at most [`MAX_WAYPOINTS`] points in all; the simulator along it
 //! is bounded as the scenario simulator is ([`crate::simulate::MAX_STEPS`],
@@ -394,57 +395,23 @@ impl Route {
         })
     }
 
-    /// Parses a route CSV's text: `x`, `y`, `speed`, optionally `z` and `pass`.
-    pub fn from_csv_str(text: &str) -> Result<Route, RouteError> {
-        let mut lines = text
-            .lines()
-            .enumerate()
-            .map(|(i, l)| (i + 1, l.trim()))
-            .filter(|(_, l)| !l.is_empty() && !l.starts_with('#'));
-        let Some((hline, header)) = lines.next() else {
-            return Err(err(None, "the route CSV is empty"));
-        };
-        let names: Vec<String> = header
-            .trim_start_matches('\u{feff}')
-            .split(',')
-            .map(|s| s.trim().to_ascii_lowercase())
-            .collect();
-        let col = |n: &str| names.iter().position(|c| c == n);
-        let (Some(cx), Some(cy), Some(cv)) = (col("x"), col("y"), col("speed")) else {
-            return Err(err(
-                Some(hline),
-                format!(
-                    "the header ({header}) needs the columns x, y and speed (and may have z \
-                     and pass)"
-                ),
-            ));
-        };
-        let (cz, cp) = (col("z"), col("pass"));
+    /// A route of waypoints in file order, as senloc-io reads a route CSV: each `(pass,
+    /// line, [x, y, z], speed)`, a new pass id starting a new pass, each waypoint flown to
+    /// the next at its speed (the last one's is read past).
+    pub fn from_waypoints(
+        waypoints: impl IntoIterator<Item = (String, usize, [f64; 3], f64)>,
+    ) -> Result<Route, RouteError> {
         // (id, first line, points, speeds, lines)
         type Building = (String, usize, Vec<[f64; 3]>, Vec<f64>, Vec<usize>);
         let mut building: Vec<Building> = Vec::new();
         let mut total = 0usize;
-        for (line, l) in lines {
-            let cells: Vec<&str> = l.split(',').map(str::trim).collect();
-            if cells.len() != names.len() {
-                return Err(err(
-                    Some(line),
-                    format!("{} fields; the header has {}", cells.len(), names.len()),
-                ));
+        for (id, line, p, v) in waypoints {
+            for (n, c) in ["x", "y", "z", "speed"]
+                .into_iter()
+                .zip([p[0], p[1], p[2], v])
+            {
+                finite(line, n, c)?;
             }
-            let num = |c: usize, n: &str| -> Result<f64, RouteError> {
-                let v: f64 = cells[c].parse().map_err(|_| {
-                    err(Some(line), format!("{n} = {:?} is not a number", cells[c]))
-                })?;
-                finite(line, n, v)
-            };
-            let p = [
-                num(cx, "x")?,
-                num(cy, "y")?,
-                cz.map(|c| num(c, "z")).transpose()?.unwrap_or(0.0),
-            ];
-            let v = num(cv, "speed")?;
-            let id = cp.map_or("route", |c| cells[c]).to_string();
             total += 1;
             if total > MAX_WAYPOINTS {
                 return Err(err(Some(line), format!("over {MAX_WAYPOINTS} waypoints")));
@@ -461,7 +428,7 @@ impl Route {
             b.4.push(line);
         }
         if building.is_empty() {
-            return Err(err(None, "the route CSV has no waypoint"));
+            return Err(err(None, "the route has no waypoint"));
         }
         let mut passes = Vec::with_capacity(building.len());
         for (id, line, pts, speeds, lines) in building {

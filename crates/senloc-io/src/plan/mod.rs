@@ -19,7 +19,9 @@ pub use out::{
     OutcomeSummary, PassSummary, PlanCell, PlanCells, RulesSummary, SuggestionSummary, plan_csv,
     plan_geojson, plan_summary, summary_json, write_plan_csv, write_plan_geojson,
 };
-pub use route::{GpxRoute, RoutePass, parse_gpx_route};
+pub use route::{
+    GpxRoute, ROUTE_COLUMNS, RoutePass, RouteWaypoint, parse_gpx_route, parse_route_csv,
+};
 
 /// What is wrong with a planning input: the file and line where known.
 #[derive(Debug, Clone, PartialEq, Eq)]

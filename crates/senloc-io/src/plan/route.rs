@@ -2,7 +2,10 @@
 //! first point), or planned points without times (each `rte` and `trk` a pass) flown at a
 //! given speed; heights are elevations above the sensors' ground altitude. Both are read
 //! by [`crate::track::gpx`]'s one reader and its line index, so a bad point is named by its
-//! line in time linear in the file. The passes become senloc-sim's `Route` in senloc-app.
+//! line in time linear in the file. Its waypoint CSVs (`x`, `y`, `speed`, optionally `z`
+//! and `pass`) are read by the table rules every CSV of the project is read by (quoted
+//! cells, comments, every bad row named at once). The passes and waypoints become
+//! senloc-sim's `Route` in senloc-app.
 
 use std::path::Path;
 
@@ -11,11 +14,78 @@ use senloc_core::TrackSample;
 use super::PlanError;
 use crate::geo::LocalFrame;
 use crate::gpx::{PlannedPass, Planning, parse_planned};
+use crate::table::{self, Column};
 use crate::time::TimeValue;
 use crate::track::SamplePos;
 
 /// A pass of a route: its id, the line it starts on and its timed samples in the frame.
 pub type RoutePass = (String, usize, Vec<TrackSample>);
+
+/// A waypoint of a route CSV: its pass, its line, its position (x, y, z in m) and the speed
+/// (m/s) flown from it to the next (the last one's is read past).
+pub type RouteWaypoint = (String, usize, [f64; 3], f64);
+
+/// The columns of a route CSV.
+pub const ROUTE_COLUMNS: &[Column] = &[
+    Column {
+        name: "x",
+        required: true,
+    },
+    Column {
+        name: "y",
+        required: true,
+    },
+    Column {
+        name: "speed",
+        required: true,
+    },
+    Column {
+        name: "z",
+        required: false,
+    },
+    Column {
+        name: "pass",
+        required: false,
+    },
+];
+
+/// Parses a route CSV into its waypoints in file order (a pass without an id is `route`);
+/// over `max_points` waypoints is refused at the line past the limit, before the rows
+/// are read into memory.
+pub fn parse_route_csv(
+    text: &str,
+    path: &Path,
+    max_points: usize,
+) -> Result<Vec<RouteWaypoint>, PlanError> {
+    // A row is a line that is neither blank nor a comment; the header is the first.
+    let rows = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| {
+            let l = l.trim();
+            !l.is_empty() && !l.starts_with('#')
+        })
+        .skip(1);
+    if let Some((i, _)) = rows.clone().nth(max_points) {
+        return Err(PlanError::new(
+            Some(path),
+            Some(i + 1),
+            format!("over {max_points} waypoints"),
+        ));
+    }
+    let t = table::parse_table(text, path, ROUTE_COLUMNS, "waypoints")
+        .map_err(|e| PlanError::located(&e))?;
+    t.map_rows(|row| {
+        let point = [
+            row.required_number("x")?,
+            row.required_number("y")?,
+            row.number("z")?.unwrap_or(0.0),
+        ];
+        let pass = row.text("pass")?.unwrap_or("route").to_string();
+        Ok((pass, row.line, point, row.required_number("speed")?))
+    })
+    .map_err(|e| PlanError::located(&e))
+}
 
 /// What a GPX route needs besides its text.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -116,6 +186,56 @@ fn flown(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_route_csv_is_read_by_the_table_rules() {
+        let text = "\u{feff}# a survey\nx,y,speed,pass\n0,0,20,\"leg, north\"\n\n100,0,20,\"leg, north\"\n\
+                    # the second\n0,50,15,\"=SUM(A1)\"\n200,50,15,\"=SUM(A1)\"\n";
+        let w = parse_route_csv(text, Path::new("r.csv"), 10).unwrap();
+        let got: Vec<(&str, usize, [f64; 3], f64)> = w
+            .iter()
+            .map(|(p, l, x, v)| (p.as_str(), *l, *x, *v))
+            .collect();
+        assert_eq!(
+            got,
+            [
+                ("leg, north", 3, [0.0, 0.0, 0.0], 20.0),
+                ("leg, north", 5, [100.0, 0.0, 0.0], 20.0),
+                ("=SUM(A1)", 7, [0.0, 50.0, 0.0], 15.0),
+                ("=SUM(A1)", 8, [200.0, 50.0, 0.0], 15.0),
+            ]
+        );
+        // Every bad row in one run, each by its line and field.
+        let e = parse_route_csv(
+            "x,y,speed\n0,a,20\n1,0,20\nb,0,20\n",
+            Path::new("r.csv"),
+            10,
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            e.contains("r.csv:2: field 'y'") && e.contains("r.csv:4: field 'x'"),
+            "{e}"
+        );
+        assert!(e.contains("2 bad rows"), "{e}");
+        let e = parse_route_csv("x,y\n0,0\n", Path::new("r.csv"), 10).unwrap_err();
+        assert!(e.to_string().contains("speed"), "{e}");
+    }
+
+    #[test]
+    fn a_route_csv_past_its_limit_is_refused_at_the_line_past_it() {
+        let mut text = String::from("x,y,speed\n# comment\n");
+        for i in 0..5 {
+            text.push_str(&format!("{i},0,20\n"));
+        }
+        assert_eq!(
+            parse_route_csv(&text, Path::new("r.csv"), 5).unwrap().len(),
+            5
+        );
+        let e = parse_route_csv(&text, Path::new("r.csv"), 4).unwrap_err();
+        assert_eq!(e.line, Some(7), "{e}");
+        assert!(e.to_string().contains("over 4 waypoints"), "{e}");
+    }
 
     fn frame() -> LocalFrame {
         LocalFrame::new(45.07, 7.68, 0.0).unwrap()

@@ -57,8 +57,10 @@ fn the_survey_example_locates_within_its_ellipses() {
 
 #[test]
 fn a_waypoint_route_at_listed_sensors_locates_as_planned() {
-    let route_text = std::fs::read_to_string(example("survey-route.csv")).unwrap();
-    let route = Route::from_csv_str(&route_text).unwrap();
+    let route_path = example("survey-route.csv");
+    let route_text = std::fs::read_to_string(&route_path).unwrap();
+    let waypoints = senloc_io::plan::parse_route_csv(&route_text, &route_path, 1000).unwrap();
+    let route = Route::from_waypoints(waypoints).unwrap();
     let list_path = example("survey-sensors.csv");
     let list = parse_points_csv(
         &std::fs::read_to_string(&list_path).unwrap(),
