@@ -53,7 +53,8 @@ pub fn parse_route(text: &str, path: &Path, ctx: &RouteContext<'_>) -> Result<Ro
                 Some(path),
                 None,
                 "a GPX route is on the earth; give the WGS84 origin of the local frame",
-            ));
+            )
+            .with_hint(senloc_io::error::InputHint::Origin));
         };
         let gpx = GpxRoute {
             frame,
@@ -278,14 +279,25 @@ pub struct PlanOutcome {
 
 /// The plan of a route over a grid; its work (points times looks) bounded before it
 /// starts ([`survey::check_work`]).
+/// Why a plan was not made.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum PlanRefusal {
+    /// The bound on work: the grid, the area and the rules ask for too much of it.
+    #[error("{0}")]
+    Work(String),
+    /// The route cannot be sampled by the rules.
+    #[error("{0}")]
+    Route(String),
+}
+
 pub fn plan(
     route: &Route,
     rules: &PlanRules,
     grid: Grid,
     target_error: f64,
-) -> Result<PlanOutcome, String> {
-    survey::check_work(route.passes.iter(), rules, grid.points.len())?;
-    let sampled = SampledRoute::new(route, rules)?;
+) -> Result<PlanOutcome, PlanRefusal> {
+    survey::check_work(route.passes.iter(), rules, grid.points.len()).map_err(PlanRefusal::Work)?;
+    let sampled = SampledRoute::new(route, rules).map_err(PlanRefusal::Route)?;
     Ok(outcome(
         survey::predict(&sampled, &grid.points),
         grid,
@@ -315,10 +327,10 @@ pub fn plan_with(
     rules: &PlanRules,
     grid: Grid,
     target_error: f64,
-) -> Result<PlanOutcome, String> {
+) -> Result<PlanOutcome, PlanRefusal> {
     let passes = || route.passes.iter().chain(std::iter::once(&s.pass));
-    survey::check_work(passes(), rules, grid.points.len())?;
-    let sampled = SampledRoute::of_passes(passes(), rules)?;
+    survey::check_work(passes(), rules, grid.points.len()).map_err(PlanRefusal::Work)?;
+    let sampled = SampledRoute::of_passes(passes(), rules).map_err(PlanRefusal::Route)?;
     Ok(outcome(
         survey::predict(&sampled, &grid.points),
         grid,

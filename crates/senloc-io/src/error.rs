@@ -35,6 +35,8 @@ pub enum InputHint {
     TimeZone,
     /// The sensors' ground altitude.
     GroundAlt,
+    /// The speed a planned route without times is flown at.
+    Speed,
 }
 
 impl InputError {

@@ -16,6 +16,7 @@ use std::path::Path;
 use geojson::{GeoJson, Geometry, GeometryValue, JsonObject, JsonValue, Position};
 
 use super::PlanError;
+use crate::error::InputHint;
 use crate::geo::{LocalFrame, check_geodetic};
 use crate::input::IMPLAUSIBLE_M;
 
@@ -79,7 +80,8 @@ fn bounds_of(pts: impl Iterator<Item = [f64; 2]>) -> Option<[f64; 4]> {
 /// Parses a box `x_min,y_min,x_max,y_max` (metres), or with a frame
 /// `west,south,east,north` (degrees, turned into the polygon of its corners, each within
 /// [`IMPLAUSIBLE_M`] of the origin as locate has it).
-pub fn parse_box(text: &str, frame: Option<&LocalFrame>) -> Result<Area, String> {
+pub fn parse_box(text: &str, frame: Option<&LocalFrame>) -> Result<Area, PlanError> {
+    let bad = |m: String| PlanError::new(None, None, m);
     let four = |n: usize| {
         format!(
             "{text:?}: a box is four numbers x_min,y_min,x_max,y_max (with the WGS84 origin \
@@ -88,38 +90,39 @@ pub fn parse_box(text: &str, frame: Option<&LocalFrame>) -> Result<Area, String>
     };
     let parts: Vec<&str> = text.split(',').collect();
     if parts.len() != 4 {
-        return Err(four(parts.len()));
+        return Err(bad(four(parts.len())));
     }
     let mut v = [0.0; 4];
     for (x, p) in v.iter_mut().zip(&parts) {
         *x = p
             .trim()
             .parse::<f64>()
-            .map_err(|_| format!("{text:?}: {:?} is not a number", p.trim()))?;
+            .map_err(|_| bad(format!("{text:?}: {:?} is not a number", p.trim())))?;
     }
     let [a, b, c, d] = v;
     if !(v.iter().all(|x| x.is_finite()) && a < c && b < d) {
-        return Err(format!(
+        return Err(bad(format!(
             "{text:?}: the box needs x_min < x_max and y_min < y_max, all finite"
-        ));
+        )));
     }
     match frame {
         None => {
             let degrees = check_geodetic(b, a, 0.0).is_ok() && check_geodetic(d, c, 0.0).is_ok();
             if degrees && c - a <= DEGREE_BOX_MAX_M && d - b <= DEGREE_BOX_MAX_M {
-                return Err(format!(
+                return Err(bad(format!(
                     "{text:?} reads as degrees west,south,east,north, but without the WGS84 \
                      origin of the local frame a box is metres ({} x {} m here): give the \
                      origin, or the box in metres",
                     senloc_core::fmt::rounded(c - a, 3),
                     senloc_core::fmt::rounded(d - b, 3)
-                ));
+                ))
+                .with_hint(InputHint::Origin));
             }
             Ok(Area::Box([a, b, c, d]))
         }
         Some(f) => {
             for (lat, lon) in [(b, a), (d, c)] {
-                check_geodetic(lat, lon, 0.0).map_err(|e| format!("{text:?}: {e}"))?;
+                check_geodetic(lat, lon, 0.0).map_err(|e| bad(format!("{text:?}: {e}")))?;
             }
             let ring: Vec<[f64; 2]> = [[a, b], [c, b], [c, d], [a, d], [a, b]]
                 .iter()
@@ -127,7 +130,7 @@ pub fn parse_box(text: &str, frame: Option<&LocalFrame>) -> Result<Area, String>
                 .collect();
             for (p, q) in ring.iter().zip([[a, b], [c, b], [c, d], [a, d]]) {
                 near_origin(*p)
-                    .map_err(|m| format!("{text:?}: the corner {}, {} {m}", q[0], q[1]))?;
+                    .map_err(|m| bad(format!("{text:?}: the corner {}, {} {m}", q[0], q[1])))?;
             }
             Ok(Area::Polygons(vec![vec![ring]]))
         }
@@ -196,7 +199,7 @@ pub fn parse_area(text: &str, path: &Path, frame: Option<&LocalFrame>) -> Result
             .map_err(whole)?,
     }
     if frame.is_none() {
-        degrees_without_origin(&acc).map_err(whole)?;
+        degrees_without_origin(&acc).map_err(|m| whole(m).with_hint(InputHint::Origin))?;
     }
     match (acc.polys.is_empty(), acc.points.is_empty()) {
         (false, true) => Ok(Area::Polygons(acc.polys)),
@@ -911,6 +914,8 @@ pub(super) mod tests {
     #[test]
     fn a_degree_box_without_the_origin_is_refused() {
         let e = parse_box("7.68,45.07,7.72,45.09", None).unwrap_err();
+        assert_eq!(e.hint, Some(InputHint::Origin), "the origin fixes it");
+        let e = e.message;
         assert!(
             e.contains("reads as degrees") && e.contains("0.04 x 0.02 m"),
             "{e}"
@@ -931,6 +936,8 @@ pub(super) mod tests {
             "{c:?}"
         );
         let e = parse_box("1,2,3", None).unwrap_err();
+        assert_eq!(e.hint, None, "no origin fixes a count");
+        let e = e.message;
         assert!(e.contains("four numbers") && e.contains("not 3"), "{e}");
     }
 
@@ -957,10 +964,10 @@ pub(super) mod tests {
     #[test]
     fn areas_far_from_the_origin_or_off_the_earth_are_refused() {
         let f = frame();
-        let e = parse_box("-200,45,-199,46", Some(&f)).unwrap_err();
+        let e = parse_box("-200,45,-199,46", Some(&f)).unwrap_err().message;
         assert!(e.contains("longitude"), "{e}");
         // Thousands of km wide: past locate's limit, whose number is senloc-io's.
-        let e = parse_box("0,40,20,50", Some(&f)).unwrap_err();
+        let e = parse_box("0,40,20,50", Some(&f)).unwrap_err().message;
         let km = format!("{:.0} km one field", IMPLAUSIBLE_M / 1000.0);
         assert!(e.contains(&km), "{e}");
         let e = area_err(

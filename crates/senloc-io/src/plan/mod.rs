@@ -29,6 +29,8 @@ pub struct PlanError {
     pub file: Option<PathBuf>,
     pub line: Option<usize>,
     pub message: String,
+    /// What the user can give to fix it, typed for the front end to name (not displayed).
+    pub hint: Option<crate::error::InputHint>,
 }
 
 impl fmt::Display for PlanError {
@@ -54,6 +56,7 @@ impl From<crate::InputError> for PlanError {
             file: Some(e.file),
             line: e.line,
             message,
+            hint: e.hint,
         }
     }
 }
@@ -65,7 +68,14 @@ impl PlanError {
             file: file.map(Path::to_path_buf),
             line,
             message: message.into(),
+            hint: None,
         }
+    }
+
+    /// The error with the setting that fixes it.
+    pub fn with_hint(mut self, hint: crate::error::InputHint) -> Self {
+        self.hint = Some(hint);
+        self
     }
 
     /// An error that displays its own place (senloc-io's [`crate::InputError`] and

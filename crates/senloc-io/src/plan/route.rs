@@ -73,8 +73,7 @@ pub fn parse_route_csv(
             format!("over {max_points} waypoints"),
         ));
     }
-    let t = table::parse_table(text, path, ROUTE_COLUMNS, "waypoints")
-        .map_err(|e| PlanError::located(&e))?;
+    let t = table::parse_table(text, path, ROUTE_COLUMNS, "waypoints").map_err(PlanError::from)?;
     t.map_rows(|row| {
         let point = [
             row.required_number("x")?,
@@ -84,7 +83,7 @@ pub fn parse_route_csv(
         let pass = row.text("pass")?.unwrap_or("route").to_string();
         Ok((pass, row.line, point, row.required_number("speed")?))
     })
-    .map_err(|e| PlanError::located(&e))
+    .map_err(PlanError::from)
 }
 
 /// What a GPX route needs besides its text.
@@ -159,7 +158,8 @@ fn flown(
             Some(path),
             None,
             "the GPX's points have no times; give the speed the route is flown at",
-        ));
+        )
+        .with_hint(crate::error::InputHint::Speed));
     };
     let mut out = Vec::with_capacity(passes.len());
     for (i, pass) in passes.into_iter().enumerate() {

@@ -108,12 +108,13 @@ impl InputArgs {
 }
 
 /// The flag that gives what an input error asks for.
-fn hint_flag(h: InputHint) -> &'static str {
+pub(crate) fn hint_flag(h: InputHint) -> &'static str {
     match h {
         InputHint::Origin => "--origin LAT,LON",
         InputHint::TimeEpoch => "--time-epoch RFC3339",
         InputHint::TimeZone => "--time-zone +HH:MM",
         InputHint::GroundAlt => "--ground-alt M",
+        InputHint::Speed => "--speed M/S",
     }
 }
 

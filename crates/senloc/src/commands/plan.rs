@@ -5,7 +5,7 @@
 use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
 use clap::ValueEnum;
-use senloc_app::plan::{self as app, Area, PlanOutcome};
+use senloc_app::plan::{self as app, Area, PlanError, PlanOutcome, PlanRefusal};
 use senloc_io::geo::LocalFrame;
 use senloc_plot::{HeatMap, heat_map};
 use senloc_sim::route::{OpenLegs, Route, RouteNoise, simulate_route};
@@ -253,16 +253,12 @@ struct Inputs {
     noise: Noise,
 }
 
-/// A reader's message with the flag that fixes it, where one does.
-fn with_hint(m: String) -> Failure {
-    let hint = if m.contains("WGS84 origin") {
-        " (--origin LAT,LON)"
-    } else if m.contains("give the speed") {
-        " (--speed M/S)"
-    } else {
-        ""
-    };
-    Failure::Data(anyhow!("{m}{hint}"))
+/// A reader's error with the flag that fixes it, where one does (its typed hint).
+fn with_hint(e: PlanError, prefix: &str) -> Failure {
+    match e.hint {
+        Some(h) => Failure::Data(anyhow!("{prefix}{e} ({})", super::input::hint_flag(h))),
+        None => Failure::Data(anyhow!("{prefix}{e}")),
+    }
 }
 
 /// Reads the area, the scenario's rules and the route (its open legs bounded by the area
@@ -274,11 +270,10 @@ fn read_inputs(a: &PlanArgs) -> Result<Inputs, Failure> {
         .transpose()
         .data_ctx("--origin")?;
     let area = if is_box(&a.area) {
-        senloc_io::plan::parse_box(&a.area, frame.as_ref())
-            .map_err(|m| with_hint(format!("--area {m}")))?
+        senloc_io::plan::parse_box(&a.area, frame.as_ref()).map_err(|e| with_hint(e, "--area "))?
     } else {
         senloc_io::plan::read_area(Path::new(&a.area), frame.as_ref())
-            .map_err(|e| with_hint(e.to_string()))?
+            .map_err(|e| with_hint(e, ""))?
     };
     if a.simulate.is_some() && !matches!(area, Area::Points(_)) {
         return Err(Failure::Data(anyhow!(
@@ -307,7 +302,7 @@ fn read_inputs(a: &PlanArgs) -> Result<Inputs, Failure> {
         open: Some(&open),
         speed: a.speed,
     };
-    let route = app::read_route(&a.route, &ctx).map_err(|e| with_hint(e.to_string()))?;
+    let route = app::read_route(&a.route, &ctx).map_err(|e| with_hint(e, ""))?;
     let (field, noise) = scenario_rules
         .or_else(|| {
             route
@@ -398,14 +393,12 @@ fn plan_all(
     rules: &PlanRules,
     grid: app::Grid,
 ) -> Result<(PlanOutcome, Option<(Suggestion, PlanOutcome)>), Failure> {
-    let outcome = app::plan(&inputs.route, rules, grid.clone(), a.target_error).map_err(|m| {
-        if m.starts_with("the plan") {
+    let outcome =
+        app::plan(&inputs.route, rules, grid.clone(), a.target_error).map_err(|e| match e {
             // The work bound: the grid, the area and the rules are as much to change.
-            Failure::Data(anyhow!("{m} (--grid, --area, --scenario)"))
-        } else {
-            Failure::Data(anyhow!("--route {}: {m}", a.route.display()))
-        }
-    })?;
+            PlanRefusal::Work(m) => Failure::Data(anyhow!("{m} (--grid, --area, --scenario)")),
+            PlanRefusal::Route(m) => Failure::Data(anyhow!("--route {}: {m}", a.route.display())),
+        })?;
     let suggested = if a.suggest {
         Some(run_suggest(&inputs.route, rules, &grid, inputs.bounds, a)?)
     } else {

@@ -472,7 +472,11 @@ fn small_messages_say_what_is_wrong() {
         "--ground-alt NaN: expected metres",
     );
     refused(&["--area=1,2,3"], "a box is four numbers");
-    refused(&["--area=7.68,45.07,7.72,45.09"], "--origin LAT,LON");
+    // The flag that fixes it comes from the error's typed hint, not from its words: a
+    // count of numbers is not fixed by an origin, though the message names the origin.
+    let o = plan_with(&route, &out, &["--area=1,2,3"]);
+    assert!(!stderr(&o).contains("(--origin"), "{}", stderr(&o));
+    refused(&["--area=7.68,45.07,7.72,45.09"], "(--origin LAT,LON)");
     refused(
         &["--area=0,0,1000,1000", "--grid", "1e9"],
         "no 1000000000 m grid point",
