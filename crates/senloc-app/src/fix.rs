@@ -23,6 +23,7 @@ use serde::Serialize;
 use serde_json::Value;
 use std::io::Write;
 
+use crate::output::OutputFormat;
 use crate::table::{Align, TextTable, decimals_for};
 use senloc_core::fmt::significant;
 
@@ -488,36 +489,6 @@ pub fn fix_observations(obs: Observations, settings: &FixSettings) -> Result<Fix
     Ok(prepare_fixes(obs, settings)?.solve_all())
 }
 
-/// The formats fixes are written in.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum FixFormat {
-    /// JSON: fixes, failed, summary (and the origin on the earth).
-    Json,
-    /// CSV: one row per group, failed ones included.
-    Csv,
-    /// A GeoJSON FeatureCollection (RFC 7946): fixes, 95% ellipses, rays.
-    Geojson,
-    /// KML: the same features, failed groups as placemarks without a place.
-    Kml,
-    /// A table for a terminal.
-    Table,
-}
-
-impl FixFormat {
-    pub fn is_geographic(self) -> bool {
-        matches!(self, FixFormat::Geojson | FixFormat::Kml)
-    }
-    pub fn name(self) -> &'static str {
-        match self {
-            FixFormat::Json => "json",
-            FixFormat::Csv => "csv",
-            FixFormat::Geojson => "geojson",
-            FixFormat::Kml => "kml",
-            FixFormat::Table => "table",
-        }
-    }
-}
-
 /// Why fixes could not be formatted.
 #[derive(Debug, thiserror::Error)]
 pub enum FixOutputError {
@@ -526,7 +497,7 @@ pub enum FixOutputError {
          origin ties them to the earth",
         format.name()
     )]
-    NoOrigin { format: FixFormat },
+    NoOrigin { format: OutputFormat },
     #[error("formatting the fixes: {0}")]
     Io(#[from] std::io::Error),
 }
@@ -903,13 +874,13 @@ fn gis_tail(
 fn stream_gis(
     frame: LocalFrame,
     origin: Option<&FixOrigin>,
-    format: FixFormat,
+    format: OutputFormat,
     with_rays: bool,
     outcomes: impl FnOnce(EachGroup<'_>) -> std::io::Result<()>,
     w: &mut dyn Write,
 ) -> std::io::Result<FixSummary> {
     let gis_format = match format {
-        FixFormat::Kml => GisFormat::Kml,
+        OutputFormat::Kml => GisFormat::Kml,
         _ => GisFormat::GeoJson,
     };
     let mut out = GisWriter::begin(w, gis_format, &frame, Some(GIS_DESCRIPTION))?;
@@ -951,7 +922,7 @@ fn stream_gis(
 /// outcome held.
 pub fn write_fixes(
     p: PreparedFixes,
-    format: FixFormat,
+    format: OutputFormat,
     with_rays: bool,
     w: &mut dyn Write,
     seen: &mut dyn FnMut(&GroupOutcome),
@@ -966,9 +937,9 @@ pub fn write_fixes(
         })
     };
     match format {
-        FixFormat::Json => Ok(stream_json(&p.settings, p.origin.as_ref(), streamed, w)?),
-        FixFormat::Csv => Ok(stream_csv(&p.settings, streamed, w)?),
-        FixFormat::Geojson | FixFormat::Kml => {
+        OutputFormat::Json => Ok(stream_json(&p.settings, p.origin.as_ref(), streamed, w)?),
+        OutputFormat::Csv => Ok(stream_csv(&p.settings, streamed, w)?),
+        OutputFormat::Geojson | OutputFormat::Kml => {
             let Some(frame) = p.frame else {
                 return Err(FixOutputError::NoOrigin { format });
             };
@@ -987,7 +958,7 @@ pub fn write_fixes(
                 w,
             )?)
         }
-        FixFormat::Table => {
+        OutputFormat::Table => {
             let run = p.solve_all();
             run.outcomes.iter().for_each(&mut *seen);
             w.write_all(fixes_table(&run).as_bytes())?;
@@ -999,24 +970,24 @@ pub fn write_fixes(
 /// Formats the run in any format; `with_rays` adds each bearing's ray to the GIS formats.
 pub fn format_fixes(
     run: &FixRun,
-    format: FixFormat,
+    format: OutputFormat,
     with_rays: bool,
 ) -> Result<Vec<u8>, FixOutputError> {
     match format {
-        FixFormat::Json => {
+        OutputFormat::Json => {
             let mut buf = Vec::new();
             let held = |f: Each<'_>| run.outcomes.iter().try_for_each(f);
             stream_json(&run.settings, run.origin.as_ref(), held, &mut buf)?;
             Ok(buf)
         }
-        FixFormat::Csv => {
+        OutputFormat::Csv => {
             let mut buf = Vec::new();
             let held = |f: Each<'_>| run.outcomes.iter().try_for_each(f);
             stream_csv(&run.settings, held, &mut buf)?;
             Ok(buf)
         }
-        FixFormat::Table => Ok(fixes_table(run).into_bytes()),
-        FixFormat::Geojson | FixFormat::Kml => {
+        OutputFormat::Table => Ok(fixes_table(run).into_bytes()),
+        OutputFormat::Geojson | OutputFormat::Kml => {
             let Some(frame) = run.frame else {
                 return Err(FixOutputError::NoOrigin { format });
             };

@@ -9,35 +9,48 @@ use crate::pipeline::Located;
 use crate::table::{Align, TextTable, decimals_for};
 use senloc_core::fmt::significant;
 
-/// The formats results are written in.
+/// The formats answers are written in, located sensors (`locate`, the station) and
+/// emitter fixes (`fix`) alike.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ResultFormat {
-    /// JSON: sensors, failed, and the time base, origin and input warnings when present.
+pub enum OutputFormat {
+    /// JSON: the answers, the failed ones, and the run's record (time base, origin, input
+    /// warnings; a fix's summary).
     Json,
-    /// CSV: one row per sensor.
+    /// CSV: one row per answer.
     Csv,
-    /// A GeoJSON FeatureCollection (RFC 7946): sensors, 95% ellipses, rays, tracks.
+    /// A GeoJSON FeatureCollection (RFC 7946): points, 95% ellipses, rays (and a locate's
+    /// tracks).
     Geojson,
-    /// KML for Google Earth: the same features.
+    /// KML for Google Earth: the same features (failed fixes as placemarks without a place).
     Kml,
     /// A table for a terminal: id, position, bias, 95% ellipse, status, with the
     /// warnings and reasons as numbered notes below.
     Table,
 }
 
-impl ResultFormat {
+impl OutputFormat {
+    /// The format asked for, else the table where the answers go to a terminal and JSON
+    /// where they go to a file or a pipe.
+    pub fn chosen(asked: Option<OutputFormat>, to_terminal: bool) -> OutputFormat {
+        match asked {
+            Some(f) => f,
+            None if to_terminal => OutputFormat::Table,
+            None => OutputFormat::Json,
+        }
+    }
+
     /// Whether the format places the sensors on the earth (and so needs a frame).
     pub fn is_geographic(self) -> bool {
-        matches!(self, ResultFormat::Geojson | ResultFormat::Kml)
+        matches!(self, OutputFormat::Geojson | OutputFormat::Kml)
     }
     /// The format's name, as the outputs and messages give it.
     pub fn name(self) -> &'static str {
         match self {
-            ResultFormat::Json => "json",
-            ResultFormat::Csv => "csv",
-            ResultFormat::Geojson => "geojson",
-            ResultFormat::Kml => "kml",
-            ResultFormat::Table => "table",
+            OutputFormat::Json => "json",
+            OutputFormat::Csv => "csv",
+            OutputFormat::Geojson => "geojson",
+            OutputFormat::Kml => "kml",
+            OutputFormat::Table => "table",
         }
     }
 }
@@ -51,7 +64,7 @@ pub enum OutputError {
          origin ties them to the earth",
         format.name()
     )]
-    NoOrigin { format: ResultFormat },
+    NoOrigin { format: OutputFormat },
     /// Writing into the buffer failed.
     #[error("formatting the results: {0}")]
     Io(#[from] std::io::Error),
@@ -143,7 +156,7 @@ pub fn results_meta(l: &Loaded, run: Option<&RunMeta>) -> ResultsMeta {
 pub fn format_located(
     l: &Loaded,
     done: &Located,
-    format: ResultFormat,
+    format: OutputFormat,
     with_rays: bool,
     sound_speed: f64,
     run: Option<&RunMeta>,
@@ -152,12 +165,12 @@ pub fn format_located(
     meta.wind = done.wind.clone();
     let mut buf = Vec::new();
     match format {
-        ResultFormat::Json => {
+        OutputFormat::Json => {
             senloc_io::write_results_json_meta(&mut buf, &done.ok, &done.failed, &meta)?
         }
-        ResultFormat::Csv => senloc_io::write_results_csv(&mut buf, &done.ok, &done.failed)?,
-        ResultFormat::Table => buf.extend_from_slice(located_table(done).as_bytes()),
-        ResultFormat::Geojson | ResultFormat::Kml => {
+        OutputFormat::Csv => senloc_io::write_results_csv(&mut buf, &done.ok, &done.failed)?,
+        OutputFormat::Table => buf.extend_from_slice(located_table(done).as_bytes()),
+        OutputFormat::Geojson | OutputFormat::Kml => {
             let Some(frame) = &l.frame else {
                 return Err(OutputError::NoOrigin { format });
             };
@@ -186,7 +199,7 @@ pub fn format_located(
                 tracks: &tracks,
                 meta: &meta,
             };
-            if format == ResultFormat::Kml {
+            if format == OutputFormat::Kml {
                 senloc_io::gis::write_kml(&mut buf, &g)?
             } else {
                 senloc_io::gis::write_geojson(&mut buf, &g)?

@@ -443,7 +443,7 @@ struct GisQuery {
 }
 
 /// GeoJSON or KML of every sensor, as `senloc locate --format geojson|kml` writes it.
-fn gis(app: &App, format: senloc_app::ResultFormat, rays: bool) -> Result<Vec<u8>, ApiError> {
+fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8>, ApiError> {
     let config = view(app).config.clone();
     let inputs = {
         let mut cache = app.shared.cache.lock().unwrap_or_else(|e| e.into_inner());
@@ -489,7 +489,7 @@ fn gis(app: &App, format: senloc_app::ResultFormat, rays: bool) -> Result<Vec<u8
 
 async fn gis_response(
     app: App,
-    format: senloc_app::ResultFormat,
+    format: senloc_app::OutputFormat,
     rays: bool,
     ctype: &'static str,
 ) -> Result<Response, ApiError> {
@@ -511,7 +511,7 @@ async fn get_geojson(
 ) -> Result<Response, ApiError> {
     gis_response(
         app,
-        senloc_app::ResultFormat::Geojson,
+        senloc_app::OutputFormat::Geojson,
         q.rays.unwrap_or(false),
         "application/geo+json",
     )
@@ -525,7 +525,7 @@ async fn get_geojson(
 async fn get_kml(State(app): State<App>, Query(q): Query<GisQuery>) -> Result<Response, ApiError> {
     gis_response(
         app,
-        senloc_app::ResultFormat::Kml,
+        senloc_app::OutputFormat::Kml,
         q.rays.unwrap_or(false),
         "application/vnd.google-earth.kml+xml",
     )

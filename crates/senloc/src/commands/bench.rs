@@ -9,7 +9,7 @@ use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
 use clap::Subcommand;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
-use senloc_app::{LocateSettings, ResultFormat};
+use senloc_app::{LocateSettings, OutputFormat};
 use senloc_core::classic::{BiasMode, ClassicOptions};
 use senloc_core::ml::{Loss, MlOptions};
 use senloc_sim::montecarlo::{McField, McMethod, run as mc_run};
@@ -292,7 +292,7 @@ fn locate(
     let buf = senloc_app::format_located(
         &loaded,
         &done,
-        ResultFormat::Json,
+        OutputFormat::Json,
         false,
         settings.sound_speed(),
         None,

@@ -4,19 +4,20 @@
 use crate::cli::{FixArgs, FixEstimatorArg, FixFormatArg};
 use crate::exit::{DataContext, Failure};
 use anyhow::anyhow;
-use senloc_app::fix::{FixFormat, FixOutputError, FixSettings, GroupOutcome};
+use senloc_app::OutputFormat;
+use senloc_app::fix::{FixOutputError, FixSettings, GroupOutcome};
 use senloc_core::fix::{FixEstimator, FixOptions};
 use senloc_io::LoadError;
 use std::io::IsTerminal;
 
-impl From<FixFormatArg> for FixFormat {
+impl From<FixFormatArg> for OutputFormat {
     fn from(f: FixFormatArg) -> Self {
         match f {
-            FixFormatArg::Json => FixFormat::Json,
-            FixFormatArg::Csv => FixFormat::Csv,
-            FixFormatArg::Geojson => FixFormat::Geojson,
-            FixFormatArg::Kml => FixFormat::Kml,
-            FixFormatArg::Table => FixFormat::Table,
+            FixFormatArg::Json => OutputFormat::Json,
+            FixFormatArg::Csv => OutputFormat::Csv,
+            FixFormatArg::Geojson => OutputFormat::Geojson,
+            FixFormatArg::Kml => OutputFormat::Kml,
+            FixFormatArg::Table => OutputFormat::Table,
         }
     }
 }
@@ -134,11 +135,10 @@ pub(super) fn run(a: &FixArgs) -> Result<(), Failure> {
         }
     }
     let settings = settings(a)?;
-    let format = match a.format {
-        Some(f) => FixFormat::from(f),
-        None if a.output.is_none() && std::io::stdout().is_terminal() => FixFormat::Table,
-        None => FixFormat::Json,
-    };
+    let format = OutputFormat::chosen(
+        a.format.map(OutputFormat::from),
+        a.output.is_none() && std::io::stdout().is_terminal(),
+    );
     if a.rays && !format.is_geographic() {
         return Err(Failure::Data(anyhow!(
             "--rays draws the bearing rays in --format geojson or kml"
@@ -166,7 +166,7 @@ pub(super) fn run(a: &FixArgs) -> Result<(), Failure> {
     }
     let file = a.observations.display().to_string();
     // The table shows every reason and warning; the other formats tell them on stderr.
-    let tell = format != FixFormat::Table || a.output.is_some();
+    let tell = format != OutputFormat::Table || a.output.is_some();
     let mut told = Told {
         file: &file,
         lines: 0,

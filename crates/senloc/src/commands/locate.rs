@@ -6,7 +6,7 @@ use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
 use clap::ValueEnum;
 use senloc_app::settings::{FieldSettings, LossName, MAX_BIAS_DEG, MethodName};
-use senloc_app::{LocateSettings, Located, OutputError, ResultFormat};
+use senloc_app::{LocateSettings, Located, OutputError, OutputFormat};
 use senloc_core::classic::BiasMode;
 use senloc_core::ml::{MlOptions, NoiseModel};
 use senloc_core::warning::Hint;
@@ -333,14 +333,14 @@ fn parse_prior(s: &str) -> Result<(f64, f64), String> {
     Ok((m.to_radians(), sd.to_radians()))
 }
 
-impl From<LocateFormat> for ResultFormat {
+impl From<LocateFormat> for OutputFormat {
     fn from(f: LocateFormat) -> Self {
         match f {
-            LocateFormat::Json => ResultFormat::Json,
-            LocateFormat::Csv => ResultFormat::Csv,
-            LocateFormat::Geojson => ResultFormat::Geojson,
-            LocateFormat::Kml => ResultFormat::Kml,
-            LocateFormat::Table => ResultFormat::Table,
+            LocateFormat::Json => OutputFormat::Json,
+            LocateFormat::Csv => OutputFormat::Csv,
+            LocateFormat::Geojson => OutputFormat::Geojson,
+            LocateFormat::Kml => OutputFormat::Kml,
+            LocateFormat::Table => OutputFormat::Table,
         }
     }
 }
@@ -438,11 +438,10 @@ pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
     let mut options = a.input.load_options();
     field.apply_to(&mut options);
     options.track_sigma_from_hdop = a.model.hdop_uere();
-    let format = match a.format {
-        Some(f) => ResultFormat::from(f),
-        None if a.output.is_none() && std::io::stdout().is_terminal() => ResultFormat::Table,
-        None => ResultFormat::Json,
-    };
+    let format = OutputFormat::chosen(
+        a.format.map(OutputFormat::from),
+        a.output.is_none() && std::io::stdout().is_terminal(),
+    );
     if a.rays && !format.is_geographic() {
         return Err(Failure::Data(anyhow!(
             "--rays draws bearing rays in --format geojson or kml"
