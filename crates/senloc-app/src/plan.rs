@@ -586,36 +586,6 @@ mod tests {
         assert_eq!(e.line, Some(3), "{e}");
     }
 
-    /// The least of three timings (s) of `f` run `times` times.
-    fn best(f: &dyn Fn(), times: usize) -> f64 {
-        (0..3)
-            .map(|_| {
-                let t = std::time::Instant::now();
-                for _ in 0..times {
-                    f();
-                }
-                t.elapsed().as_secs_f64() / times as f64
-            })
-            .fold(f64::INFINITY, f64::min)
-            .max(1e-9)
-    }
-
-    /// How many times as long `large` (ten times `small`) takes. The small one is timed ten
-    /// times over, so that both timings are as long and a machine shared with other work
-    /// (builds, the other tests) slows both alike; the least ratio of a few tries, so that
-    /// a moment of it does not fail a linear path, while a quadratic one (a ratio near 100)
-    /// fails every try.
-    fn growth(small: &dyn Fn(), large: &dyn Fn()) -> f64 {
-        let mut least = f64::INFINITY;
-        for _ in 0..10 {
-            least = least.min(best(large, 1) / best(small, 10));
-            if least < 20.0 {
-                break;
-            }
-        }
-        least
-    }
-
     /// A comb of `n` horizontal teeth on a spine: rows grow with the vertices, but each row
     /// crosses a few edges, so a scan that looks at every edge a row is quadratic. The teeth
     /// hold whole cells: 2 rows of 2 (x 1.5, 2.5) a tooth, beside 4 of the spine's.
@@ -640,7 +610,7 @@ mod tests {
         let scan = |a: &Area| {
             grid(a, 1.0).unwrap();
         };
-        let ratio = growth(&|| scan(&small), &|| scan(&large));
+        let ratio = senloc_testkit::growth(&|| scan(&small), &|| scan(&large));
         assert!(
             ratio < 20.0,
             "10 times the vertices took {ratio:.1} times as long"

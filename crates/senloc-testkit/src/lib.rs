@@ -1,5 +1,6 @@
 //! What senloc's test suites share (a dev-dependency only, never published): the report's
-//! appendix A field, reports made exactly, and Monte Carlo summaries.
+//! appendix A field, reports made exactly, Monte Carlo summaries, and the growth ratio of a
+//! path's time (how the tests tell a linear path from a quadratic one without timing it).
 //!
 //! The reports are made by bisection on the propagation equation, not by the library's
 //! closed form or segment walk, so a test that locates them checks the library's model
@@ -154,4 +155,35 @@ mod tests {
         assert!((v[10] - 1.0).abs() < 1e-12);
         assert!(times(2.0, 1.0, 0.5).is_empty());
     }
+}
+
+/// The least of three timings (s) of `f` run `times` times.
+fn best(f: &dyn Fn(), times: usize) -> f64 {
+    (0..3)
+        .map(|_| {
+            let t = std::time::Instant::now();
+            for _ in 0..times {
+                f();
+            }
+            t.elapsed().as_secs_f64() / times as f64
+        })
+        .fold(f64::INFINITY, f64::min)
+        .max(1e-9)
+}
+
+/// How many times as long `large` (ten times `small`) takes: no time is asserted, only the
+/// growth, so a test of a linear path asks for a ratio under 20. The small one is timed ten
+/// times over, so that both timings are as long and a machine shared with other work
+/// (builds, the other tests) slows both alike; the least ratio of a few tries, so that a
+/// moment of it does not fail a linear path, while a quadratic one (a ratio near 100) fails
+/// every try.
+pub fn growth(small: &dyn Fn(), large: &dyn Fn()) -> f64 {
+    let mut least = f64::INFINITY;
+    for _ in 0..10 {
+        least = least.min(best(large, 1) / best(small, 10));
+        if least < 20.0 {
+            break;
+        }
+    }
+    least
 }

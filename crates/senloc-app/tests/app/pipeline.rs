@@ -71,7 +71,7 @@ fn rays_are_linear_in_the_sensors() {
     assert_eq!(out[0].sensor, "s49999");
     assert!((out[0].to[1] - 0.0).abs() < 1e-6, "{:?}", out[0]);
     let (small_ds, small_done) = many(5_000);
-    let ratio = crate::util::growth(
+    let ratio = senloc_testkit::growth(
         &|| {
             rays(&small_ds, &small_done, f64::INFINITY);
         },
