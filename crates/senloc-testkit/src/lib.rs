@@ -131,32 +131,6 @@ pub fn share(hits: usize, n: usize) -> (f64, f64) {
     (p, (p * (1.0 - p) / n as f64).sqrt())
 }
 
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn the_bisection_meets_the_propagation_equation() {
-        let f = appendix_a();
-        let s = [2500.0, 500.0, 0.0];
-        for t in [0.0, 50.0, 120.0] {
-            let (d, a) = emission(&f.track, s, t, C_15C, [3.0, -2.0]);
-            let r = ((a[0] - s[0]).powi(2) + (a[1] - s[1]).powi(2) + a[2].powi(2)).sqrt();
-            assert!((r - C_15C * d).abs() < 1e-6, "{r} vs {}", C_15C * d);
-            let p = f.track.position(t - d);
-            assert!((a[0] - p[0] - 3.0 * d).abs() < 1e-9);
-        }
-    }
-
-    #[test]
-    fn times_land_on_both_ends() {
-        let v = times(0.0, 1.0, 0.1);
-        assert_eq!(v.len(), 11);
-        assert!((v[10] - 1.0).abs() < 1e-12);
-        assert!(times(2.0, 1.0, 0.5).is_empty());
-    }
-}
-
 /// The least of three timings (s) of `f` run `times` times.
 fn best(f: &dyn Fn(), times: usize) -> f64 {
     (0..3)
@@ -186,4 +160,30 @@ pub fn growth(small: &dyn Fn(), large: &dyn Fn()) -> f64 {
         }
     }
     least
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_bisection_meets_the_propagation_equation() {
+        let f = appendix_a();
+        let s = [2500.0, 500.0, 0.0];
+        for t in [0.0, 50.0, 120.0] {
+            let (d, a) = emission(&f.track, s, t, C_15C, [3.0, -2.0]);
+            let r = ((a[0] - s[0]).powi(2) + (a[1] - s[1]).powi(2) + a[2].powi(2)).sqrt();
+            assert!((r - C_15C * d).abs() < 1e-6, "{r} vs {}", C_15C * d);
+            let p = f.track.position(t - d);
+            assert!((a[0] - p[0] - 3.0 * d).abs() < 1e-9);
+        }
+    }
+
+    #[test]
+    fn times_land_on_both_ends() {
+        let v = times(0.0, 1.0, 0.1);
+        assert_eq!(v.len(), 11);
+        assert!((v[10] - 1.0).abs() < 1e-12);
+        assert!(times(2.0, 1.0, 0.5).is_empty());
+    }
 }
