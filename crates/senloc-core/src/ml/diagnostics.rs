@@ -3,7 +3,7 @@
 //! sensor that reports counter-clockwise.
 
 use super::linalg::Sym;
-use super::linalg::inv_sym;
+use super::linalg::{eliminate_slot, inv_sym};
 use super::options::MlOptions;
 use super::problem::{Eval, Problem};
 use crate::bias::BiasMode;
@@ -48,22 +48,6 @@ fn drop_slot(info: &Sym, n: usize, k: usize) -> Sym {
     out
 }
 
-/// The information of the other slots with slot `k` eliminated (the Schur complement:
-/// what they are known to with `k` unknown); the slots keep their places.
-fn eliminate(info: &Sym, n: usize, k: Option<usize>) -> Sym {
-    let Some(k) = k else { return *info };
-    let mut out = *info;
-    let d = info[k][k];
-    if d > 0.0 {
-        for i in 0..n {
-            for j in 0..n {
-                out[i][j] -= info[i][k] * info[k][j] / d;
-            }
-        }
-    }
-    out
-}
-
 /// Adds the diagnostics' warnings.
 pub(super) fn diagnose(c: &Context<'_, '_>, warnings: &mut Vec<Warning>) -> Result<(), CoreError> {
     let (prob, e) = (c.prob, c.e);
@@ -71,7 +55,9 @@ pub(super) fn diagnose(c: &Context<'_, '_>, warnings: &mut Vec<Warning>) -> Resu
     // The position's information with the bias (x, y, bias), the clock offset eliminated
     // where it is free (its Schur complement), for the span test.
     if let (Some(kb), None) = (prob.bias_slot, c.opts.bias_prior) {
-        let reduced = eliminate(c.info, prob.np, prob.clock_slot);
+        let reduced = prob
+            .clock_slot
+            .map_or(*c.info, |k| eliminate_slot(c.info, prob.np, k));
         let mut info3 = [[0.0; 3]; 3];
         let keep = [0, 1, kb];
         for (a, &i) in keep.iter().enumerate() {

@@ -99,6 +99,24 @@ pub(crate) fn eliminate(
     Some((schur, moves))
 }
 
+/// The information of the other unknowns with unknown `k` eliminated: the one-slot Schur
+/// complement `I - I[.,k] I[k,.] / I[k,k]`, what they are known to with `k` unknown; the
+/// slots keep their places (and `k`'s row and column become 0). [`eliminate`] is the same
+/// rule for a block of unknowns onto a two-component nuisance. Where `k` carries no
+/// information, nothing is taken from the others.
+pub(crate) fn eliminate_slot(info: &Sym, n: usize, k: usize) -> Sym {
+    let mut out = *info;
+    let d = info[k][k];
+    if d > 0.0 {
+        for i in 0..n {
+            for j in 0..n {
+                out[i][j] -= info[i][k] * info[k][j] / d;
+            }
+        }
+    }
+    out
+}
+
 /// Adds `S Sigma S^T` to the leading `n` x `n` of `cov`: the covariance that a nuisance
 /// of covariance `sigma` (a field's wind, a track's GPS offset) gives the unknowns that
 /// move with it by `S` (`n` x 2, rows of `s`). The one rule of that update, for the wind
@@ -178,6 +196,36 @@ mod tests {
     /// `[[F, C], [C^T, W]]` is the inverse of the Schur complement, and its cross block is
     /// the moves times it (block inversion); the spread of that covariance through the
     /// moves is what the joint inverse adds to `F^-1`.
+    /// The inverse of a slot-eliminated information over the kept slots is the joint
+    /// inverse's block of them (block inversion).
+    #[test]
+    fn a_slot_eliminated_is_the_joint_inverse_without_it() {
+        let joint: Sym = [
+            [4.0, 1.0, 0.5, 0.1],
+            [1.0, 3.0, -0.2, 0.3],
+            [0.5, -0.2, 2.0, -0.4],
+            [0.1, 0.3, -0.4, 1.5],
+        ];
+        let full = inv_sym(&joint, 4).unwrap();
+        for k in 0..4 {
+            let reduced = eliminate_slot(&joint, 4, k);
+            let keep: Vec<usize> = (0..4).filter(|&i| i != k).collect();
+            let mut sub: Sym = [[0.0; 4]; 4];
+            for (a, &i) in keep.iter().enumerate() {
+                assert!(reduced[i][k].abs() < 1e-12 && reduced[k][i].abs() < 1e-12);
+                for (b, &j) in keep.iter().enumerate() {
+                    sub[a][b] = reduced[i][j];
+                }
+            }
+            let inv = inv_sym(&sub, 3).unwrap();
+            for (a, &i) in keep.iter().enumerate() {
+                for (b, &j) in keep.iter().enumerate() {
+                    assert!((inv[a][b] - full[i][j]).abs() < 1e-12, "{k}: {i} {j}");
+                }
+            }
+        }
+    }
+
     #[test]
     fn elimination_matches_the_joint_inverse() {
         let joint: Sym = [
