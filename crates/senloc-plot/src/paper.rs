@@ -18,6 +18,10 @@ use crate::{
 /// Radial errors below this are drawn at it: a log axis has no zero.
 const FLOOR_M: f64 = 0.01;
 
+/// A figure's file-name part from a condition's label ("bias error" -> "bias-error"). Apart
+/// from senloc-io's `filename::sanitise` on purpose: these are the program's own labels,
+/// never a user's id (nothing to escape, no two alike), and the figures' documented names
+/// join words with '-' where the sanitiser writes '_'.
 fn slug(s: &str) -> String {
     s.chars()
         .map(|c| if c.is_ascii_alphanumeric() { c } else { '-' })

@@ -40,8 +40,6 @@ use crate::simulate::{
     Budget, Check, LocatorBias, LocatorInputs, MAX_REPORTS, RawReport, SensorState, SimReport,
     Simulation, Truth, senchk,
 };
-use rand_chacha::ChaCha8Rng;
-use rand_chacha::rand_core::SeedableRng;
 use rayon::prelude::*;
 use senloc_core::sound::speed_of_sound;
 use senloc_core::{Leg, SampledTrack, TrackSample, Trajectory};
@@ -580,11 +578,7 @@ pub fn simulate_route(
             let mut state: Vec<SensorState> = sensors
                 .iter()
                 .enumerate()
-                .map(|(si, s)| {
-                    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-                    rng.set_stream(((si as u64) << 32) | pi as u64);
-                    SensorState::new(s, rng)
-                })
+                .map(|(si, s)| SensorState::new(s, crate::simulate::sensor_rng(seed, si, pi)))
                 .collect();
             let mut out = Vec::new();
             for step in 0..steps[pi] {

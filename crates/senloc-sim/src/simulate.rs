@@ -439,6 +439,16 @@ pub(crate) fn senchk<T: Trajectory + ?Sized>(
     });
 }
 
+/// The random stream of sensor `sensor` on pass (or target) `pass` of a run seeded `seed`:
+/// one ChaCha8 stream each, so that a sensor's noise on a pass does not depend on the other
+/// sensors, the other passes or the thread that simulates it; the scenario simulator and the
+/// route simulator (a plan's rehearsal) draw the same noise for the same sensor and pass.
+pub(crate) fn sensor_rng(seed: u64, sensor: usize, pass: usize) -> ChaCha8Rng {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    rng.set_stream(((sensor as u64) << 32) | pass as u64);
+    rng
+}
+
 /// Simulates one target's pass, stopping it after `max_steps` steps (its [`Plan`]);
 /// returns its reports in emission order (the sensors interleaved) and the looks made.
 fn simulate_target(
@@ -453,11 +463,7 @@ fn simulate_target(
         .sensors
         .iter()
         .enumerate()
-        .map(|(si, s)| {
-            let mut rng = ChaCha8Rng::seed_from_u64(seed);
-            rng.set_stream(((si as u64) << 32) | ti as u64);
-            SensorState::new(s, rng)
-        })
+        .map(|(si, s)| SensorState::new(s, sensor_rng(seed, si, ti)))
         .collect();
     let delta = scenario.field.delta_s;
     let mut out = Vec::new();
