@@ -12,14 +12,16 @@ use super::Unreliable;
 
 /// Why the solver stopped.
 ///
-/// Apart from the locator's [`crate::ml::Termination`] for now: the fixer's trust-region
-/// solver has stops that Levenberg-Marquardt on one sensor cannot have (a closed form, a
-/// peak on a station, a walk beyond the stations), and each name is part of its own
-/// output's documented format (`fix`'s "max iterations", `locate`'s `max_iterations`).
-/// Beware that a shared name is not a shared meaning: the fixer's `Converged` (a
-/// negligible step) is the locator's `StepSmall`, its `StepSmall` (no step lowered the
-/// objective, at a peak) the locator's `NoDescent { at_minimum: true }`, its `NoDescent`
-/// the locator's `NoDescent { at_minimum: false }`; only `MaxIterations` is the same.
+/// Apart from the locator's [`crate::ml::Termination`]: the fixer's trust-region solver
+/// has stops that Levenberg-Marquardt on one sensor cannot have (a closed form, a peak on
+/// a station, a walk beyond the stations), and each variant's words are part of its own
+/// command's documented output (`fix`'s "converged", "step small", "max iterations";
+/// `locate`'s `step_small`, `max_iterations`), which renaming a variant to the other's
+/// would leave saying another thing than its name. What each stop means in the other's
+/// terms: the fixer's `Converged` (a negligible step) is the locator's `StepSmall`, its
+/// `StepSmall` (no step lowered the objective, at a peak) the locator's
+/// `NoDescent { at_minimum: true }`, its `NoDescent` the locator's
+/// `NoDescent { at_minimum: false }`, and `MaxIterations` is the same in both.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Termination {
     /// The least-squares intersection, in closed form.
