@@ -6,8 +6,10 @@
 //! Lines starting with `#` are comments. Values beyond sense are bad rows, each named with
 //! its line and field: a bearing outside +-720 degrees, a time in seconds beyond 1e10
 //! (317 years), a weight other than 0 or 1e-9 to 1e9 (0 means "ignore this report"), a
-//! sigma outside 1e-6 to 180 degrees, an SNR that is not a positive number up to 1e12.
-//! Every bad row of a file is found in one pass. These checks ([`report_problem`]) are the
+//! sigma outside 1e-6 to 180 degrees, an SNR that is not a positive number up to 1e12, a
+//! sensor or target name that is empty or longer than [`MAX_NAME_CHARS`], a UTC time
+//! outside the years [`crate::time::utc_problem`] takes. An empty `sigma` or `snr` cell
+//! is a report that gives none, as the reports writer writes it. Every bad row of a file is found in one pass. These checks ([`report_problem`]) are the
 //! one rule of a report's values: the station's JSON check calls them too.
 
 use std::path::Path;
@@ -30,6 +32,9 @@ pub const WEIGHT_RANGE: (f64, f64) = (1e-9, 1e9);
 pub const SIGMA_RANGE_DEG: (f64, f64) = (1e-6, 180.0);
 /// The largest signal-to-noise ratio a report may give.
 pub const MAX_SNR: f64 = 1e12;
+/// The longest sensor or target name (characters): room for any id a sensor or a
+/// tracker gives, and a bound on what one name costs every table, file name and map.
+pub const MAX_NAME_CHARS: usize = 256;
 
 /// The columns of a reports file, in the order the messages list them.
 pub const REPORT_COLUMNS: &[Column] = &[
@@ -204,6 +209,38 @@ pub fn snr_problem(v: f64) -> Option<String> {
     }
 }
 
+/// Why a sensor's or target's name (`field` says which) is refused, if it is: empty (or
+/// blank) or longer than [`MAX_NAME_CHARS`]; the one name rule of the reports and track
+/// readers, the station's JSON check and `station import`. Control characters are taken:
+/// ids from the field are read as they are, and every edge that shows one (the table,
+/// JSON, KML, plots) escapes it.
+pub fn name_problem(field: &str, name: &str) -> Option<String> {
+    if name.trim().is_empty() {
+        Some(format!("the {field} is empty"))
+    } else if name.chars().count() > MAX_NAME_CHARS {
+        Some(format!(
+            "the {field} is longer than {MAX_NAME_CHARS} characters"
+        ))
+    } else {
+        None
+    }
+}
+
+/// The name in a row's `field` column, by [`name_problem`]; `None` when the header has
+/// no such column.
+pub(crate) fn name_cell(row: &table::Row, field: &str) -> Result<Option<String>, InputError> {
+    let problem = |v: &str| name_problem(field, v).map(|m| row.error(field, m));
+    match row.text(field) {
+        Ok(None) => Ok(None),
+        Ok(Some(v)) => match problem(v) {
+            Some(e) => Err(e),
+            None => Ok(Some(v.to_string())),
+        },
+        // An empty cell, the one error of `text`: refused in the name rule's words.
+        Err(e) => Err(problem("").unwrap_or(e)),
+    }
+}
+
 /// The values of one report, as a reports CSV row or the station's JSON gives them.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ReportValues {
@@ -247,8 +284,9 @@ pub fn parse_reports_all_in_zone(
 ) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
     let t = table::parse_table(text, path, REPORT_COLUMNS, "reports")?.with_zone(zone);
     let (rows, mut bad) = t.map_rows_all("sensor", |row| {
-        let sensor = row.required_text("sensor")?.to_string();
-        let target = row.text("target")?.map(str::to_string);
+        let sensor = name_cell(row, "sensor")?
+            .ok_or_else(|| row.error("sensor", "the column is missing"))?;
+        let target = name_cell(row, "target")?;
         let time = row.time("time")?;
         let seconds = match time {
             TimeValue::Seconds(s) => Some(s),
@@ -272,9 +310,11 @@ pub fn parse_reports_all_in_zone(
         check(v)?;
         v.weight = row.number("weight")?;
         check(v)?;
-        v.sigma_deg = row.number("sigma")?;
+        // An empty sigma or snr is a report that gives none, as the writer writes it and
+        // as the station takes a report without one beside others with one.
+        v.sigma_deg = row.optional_number("sigma")?;
         check(v)?;
-        v.snr = row.number("snr")?;
+        v.snr = row.optional_number("snr")?;
         check(v)?;
         let (bearing_deg, sigma_deg, snr) = (v.bearing_deg, v.sigma_deg, v.snr);
         let weight = v.weight.unwrap_or(1.0);
@@ -476,6 +516,39 @@ mod tests {
             parse("sensor,time,bearing\ns,1,2\n").unwrap()[0]
                 .sigma_deg
                 .is_none()
+        );
+    }
+
+    #[test]
+    fn an_empty_sigma_or_snr_is_none_beside_given_ones() {
+        let rows = parse("sensor,time,bearing,sigma,snr\ns,1,2,0.5,\ns,2,3,,12\n").unwrap();
+        let got: Vec<_> = rows.iter().map(|r| (r.sigma_deg, r.snr)).collect();
+        assert_eq!(got, vec![(Some(0.5), None), (None, Some(12.0))]);
+    }
+
+    #[test]
+    fn names_are_not_empty_nor_longer_than_the_limit() {
+        let at = "é".repeat(MAX_NAME_CHARS);
+        let rows = parse(&format!(
+            "sensor,time,bearing,target\n{at},1,2,\"a,\"\"b\"\"\"\n"
+        ))
+        .unwrap();
+        assert_eq!(
+            (rows[0].sensor.as_str(), rows[0].target.as_deref()),
+            (at.as_str(), Some("a,\"b\""))
+        );
+        let e = err(&format!("sensor,time,bearing\n{at}x,1,2\n"));
+        located(&e, 2, "sensor");
+        assert_eq!(e.message, "the sensor is longer than 256 characters");
+        let e = err("sensor,time,bearing,target\ns,1,2,  \n");
+        located(&e, 2, "target");
+        assert_eq!(e.message, "the target is empty");
+        let e = err("sensor,time,bearing\n\"\",1,2\n");
+        assert_eq!(e.message, "the sensor is empty");
+        // Control characters are ids as the field gave them: the edges escape them.
+        assert_eq!(
+            parse("sensor,time,bearing\na\u{1b}b,1,2\n").unwrap()[0].sensor,
+            "a\u{1b}b"
         );
     }
 

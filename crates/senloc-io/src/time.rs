@@ -133,12 +133,14 @@ pub fn parse_time_in_zone(text: &str, zone: Option<Zone>) -> Result<TimeValue, S
         Err(_) => {}
     }
     let err = match parse_rfc3339(text) {
-        Ok(t) => return Ok(TimeValue::Utc(t)),
+        Ok(t) => return kept(t).map(TimeValue::Utc),
         Err(e) => e,
     };
     if let Some(n) = zoneless(text) {
         return match zone.map(|z| (z, n.and_local_timezone(z))) {
-            Some((_, chrono::LocalResult::Single(d))) => Ok(TimeValue::Utc(d.with_timezone(&Utc))),
+            Some((_, chrono::LocalResult::Single(d))) => {
+                kept(d.with_timezone(&Utc)).map(TimeValue::Utc)
+            }
             Some((z, _)) => Err(format!("'{text}' is not a time in the zone {z}")),
             None => Err(format!("'{text}' has no UTC offset: {NO_OFFSET_FIX}")),
         };
@@ -184,23 +186,63 @@ pub fn parse_rfc3339(text: &str) -> Result<UtcTime, String> {
 }
 
 /// An xsd:dateTime as GPX files give it: RFC 3339, or without an offset, which the GPX 1.1
-/// schema defines to be UTC.
+/// schema defines to be UTC; a time [`utc_problem`] refuses is refused.
 pub fn parse_gpx_time(text: &str) -> Result<UtcTime, String> {
     let text = text.trim();
-    parse_rfc3339(text).or_else(|e| {
-        NaiveDateTime::parse_from_str(text, "%Y-%m-%dT%H:%M:%S%.f")
-            .map(|n| n.and_utc())
-            .map_err(|_| e)
+    parse_rfc3339(text)
+        .or_else(|e| {
+            NaiveDateTime::parse_from_str(text, "%Y-%m-%dT%H:%M:%S%.f")
+                .map(|n| n.and_utc())
+                .map_err(|_| e)
+        })
+        .and_then(kept)
+}
+
+/// Why a UTC time is refused as an input's, if it is: outside the instants of 64-bit
+/// nanoseconds since 1970, 1677-09-21T00:12:43.145224192Z to
+/// 2262-04-11T23:47:16.854775807Z. Why that range: the station keeps every time so, and no
+/// GPS log or bearing report of a real field lies beyond, so one range for every reader
+/// (the CSV tables, GPX, the station's JSON and `station import`; NMEA's two-digit years
+/// cannot leave it) means a time one front end takes, every other takes too. The message
+/// names the time itself, so that every front end refuses it in the same words.
+pub fn utc_problem(t: UtcTime) -> Option<String> {
+    t.timestamp_nanos_opt().is_none().then(|| {
+        format!(
+            "the time {} is outside the years 1677 to 2262 senloc takes (64-bit nanoseconds \
+             since 1970: {} to {})",
+            format_utc(t),
+            format_utc(first_utc()),
+            format_utc(last_utc())
+        )
     })
+}
+
+/// The first instant [`utc_problem`] takes.
+fn first_utc() -> UtcTime {
+    DateTime::from_timestamp_nanos(i64::MIN)
+}
+
+/// The last instant [`utc_problem`] takes.
+fn last_utc() -> UtcTime {
+    DateTime::from_timestamp_nanos(i64::MAX)
+}
+
+/// `t` where [`utc_problem`] takes it, else its refusal.
+fn kept(t: UtcTime) -> Result<UtcTime, String> {
+    utc_problem(t).map_or(Ok(t), Err)
 }
 
 /// The years an RFC 3339 time can give: `date-fullyear = 4DIGIT`.
 pub const RFC3339_YEARS: std::ops::RangeInclusive<i32> = 0..=9999;
 
-/// Why `t` cannot be written as an RFC 3339 time that [`parse_rfc3339`] reads back, if it
-/// cannot: the writers' check against the reader's own range.
+/// Why `t` cannot be written as an RFC 3339 time that the readers take back, if it
+/// cannot: the writers' check against the readers' own range ([`utc_problem`], inside
+/// the years RFC 3339 can give).
 pub fn rfc3339_problem(t: UtcTime) -> Option<String> {
     use chrono::Datelike;
+    if let Some(m) = utc_problem(t) {
+        return Some(m);
+    }
     (!RFC3339_YEARS.contains(&t.year())).then(|| {
         format!(
             "the time falls in the year {}, outside the years {} to {} an RFC 3339 time can \
@@ -424,14 +466,37 @@ mod tests {
 
     #[test]
     fn a_time_is_writable_where_the_reader_takes_it_back() {
-        let last = utc("9999-12-31T23:59:59.999Z");
-        assert_eq!(rfc3339_problem(last), None);
-        assert_eq!(parse_rfc3339(&format_utc(last)), Ok(last));
-        let beyond = add_seconds(last, 1.0).unwrap();
-        let m = rfc3339_problem(beyond).unwrap();
-        assert!(m.contains("year 10000, outside the years 0 to 9999"), "{m}");
-        // What the writer would make of it the reader refuses.
-        assert!(parse_rfc3339(&format_utc(beyond)).is_err());
+        // The two ends of 64-bit nanoseconds since 1970, by hand from i64::MIN and MAX.
+        let last = utc("2262-04-11T23:47:16.854775807Z");
+        let first = utc("1677-09-21T00:12:43.145224192Z");
+        for t in [first, last] {
+            assert_eq!(rfc3339_problem(t), None);
+            assert_eq!(parse_time(&format_utc(t)), Ok(TimeValue::Utc(t)));
+        }
+        for beyond in [
+            add_seconds(last, 1e-9).unwrap(),
+            add_seconds(first, -1e-9).unwrap(),
+            utc("9999-12-31T23:59:59.999Z"),
+        ] {
+            let m = rfc3339_problem(beyond).unwrap();
+            assert!(m.contains("outside the years 1677 to 2262"), "{m}");
+            // What the writer would make of it every reader refuses, in the same words.
+            assert_eq!(parse_time(&format_utc(beyond)), Err(m.clone()));
+            assert_eq!(parse_gpx_time(&format_utc(beyond)), Err(m.clone()));
+            assert_eq!(utc_problem(beyond), Some(m));
+        }
+        let m = utc_problem(utc("2263-01-01T00:00:00Z")).unwrap();
+        assert_eq!(
+            m,
+            "the time 2263-01-01T00:00:00Z is outside the years 1677 to 2262 senloc takes \
+             (64-bit nanoseconds since 1970: 1677-09-21T00:12:43.145224192Z to \
+             2262-04-11T23:47:16.854775807Z)"
+        );
+        // A time without an offset in a zone, or in a GPX file, is held to the same range.
+        let z = parse_zone("+02:00").unwrap();
+        assert!(parse_time_in_zone("1676-06-01T00:00:00", Some(z)).is_err());
+        assert!(parse_gpx_time("2262-12-01T00:00:00").is_err());
+        assert!(parse_gpx_time("2262-01-01T00:00:00").is_ok());
     }
 
     #[test]

@@ -130,7 +130,7 @@ pub fn parse_track_csv_in_zone(
                 z: checked("z", z, local_problem("z", z))?,
             }
         };
-        let id = row.text("target")?.map(str::to_string);
+        let id = crate::reports::name_cell(row, "target")?;
         // A bad HDOP does not stop the rows: each is kept, with its error, to count them all.
         let (hdop, hdop_error) = match row.optional_text("hdop") {
             Some(h) => match super::parse_hdop(h) {
