@@ -13,8 +13,9 @@ pub const MAX_BODY_BYTES: usize = 16 << 20;
 /// The most reports one batch may hold (413 beyond).
 pub const MAX_BATCH_ROWS: usize = 50_000;
 
-/// The longest sensor or target name (characters).
-pub const MAX_NAME_CHARS: usize = 256;
+/// The longest sensor or target name (characters): the readers' own
+/// ([`senloc_io::reports::MAX_NAME_CHARS`]).
+pub use senloc_io::reports::MAX_NAME_CHARS;
 
 /// A time: seconds (a number) in the inputs' own epoch, or UTC (RFC 3339 text).
 #[derive(Debug, Clone, Deserialize, ToSchema)]
@@ -133,26 +134,13 @@ fn row_err(row: usize, field: &'static str, message: String) -> RowError {
     }
 }
 
-/// A name of a sensor or target: not empty, not too long, no control characters.
+/// A name of a sensor or target, by the readers' one name rule
+/// ([`senloc_io::reports::name_problem`]): not empty, not too long.
 pub fn check_name(row: usize, field: &'static str, s: &str) -> Result<(), RowError> {
-    if s.trim().is_empty() {
-        return Err(row_err(row, field, format!("the {field} is empty")));
-    }
-    if s.chars().count() > MAX_NAME_CHARS {
-        return Err(row_err(
-            row,
-            field,
-            format!("the {field} is longer than {MAX_NAME_CHARS} characters"),
-        ));
-    }
-    if s.chars().any(char::is_control) {
-        return Err(row_err(
-            row,
-            field,
-            format!("the {field} holds a control character"),
-        ));
-    }
-    Ok(())
+    refused(
+        row,
+        senloc_io::reports::name_problem(field, s).map(|m| (field, m)),
+    )
 }
 
 /// A value rule of senloc-io's (the field and reason of the first value refused) as the
@@ -173,10 +161,12 @@ fn seconds(t: &TimeIn) -> Option<f64> {
 }
 
 /// A UTC time as the station keeps it (nanoseconds since 1970), or why it cannot be: the
-/// one rule of the API, its uploads and `station import`.
+/// readers' one rule ([`senloc_io::time::utc_problem`]), for the API, its uploads and
+/// `station import`.
 pub fn utc_ns(u: senloc_io::time::UtcTime) -> Result<i64, String> {
+    // The rule refuses exactly the times that have no such nanoseconds.
     u.timestamp_nanos_opt()
-        .ok_or_else(|| "a time beyond the years 1677 to 2262".to_string())
+        .ok_or_else(|| senloc_io::time::utc_problem(u).unwrap_or_default())
 }
 
 /// A time read from a file (an upload or `station import`) as the station keeps it, or
@@ -201,7 +191,8 @@ pub fn time_of(row: usize, t: &TimeIn) -> Result<Time, RowError> {
         TimeIn::Utc(text) => {
             let u = senloc_io::time::parse_rfc3339(text)
                 .map_err(|e| row_err(row, "time", format!("{text:?}: {e}")))?;
-            let n = utc_ns(u).map_err(|m| row_err(row, "time", format!("{text:?}: {m}")))?;
+            // The rule's message names the time: the reader's words, unquoted.
+            let n = utc_ns(u).map_err(|m| row_err(row, "time", m))?;
             Ok(Time::UtcNs(n))
         }
     }

@@ -55,56 +55,144 @@ fn cell(v: Option<f64>) -> String {
     v.map(|v| format!("{v}")).unwrap_or_default()
 }
 
+/// A name that decides a rule, for row `i` (the row in it where the rule allows, so that
+/// no two rows meet): empty or blank; 256 and 257 characters (two bytes each); control
+/// characters; quotes, commas and formula starts a spreadsheet would run; or plain.
+fn name(kind: usize, i: usize) -> String {
+    let long = |n: usize| {
+        let head = i.to_string();
+        head.clone() + &"é".repeat(n - head.chars().count())
+    };
+    match kind {
+        0 => String::new(),
+        1 => "  ".into(),
+        2 => long(senloc_station::model::MAX_NAME_CHARS),
+        3 => long(senloc_station::model::MAX_NAME_CHARS + 1),
+        4 => format!("S{i}\u{1b}[31m\u{1}"),
+        5 => format!("S\"{i}\""),
+        6 => format!("S,{i}"),
+        7 => format!("=SUM(A{i})"),
+        8 => format!("-{i}"),
+        9 => format!("@{i}\t+"),
+        _ => format!("S{i}"),
+    }
+}
+
+const NAME_KINDS: usize = 12;
+
+/// An RFC 3339 time that decides the UTC rule: either end of 64-bit nanoseconds since
+/// 1970 or the nanosecond past it, or any instant of the years 1676, 1677, 2262, 2263 (and
+/// 2024), in UTC or with an offset.
+fn utc_text() -> impl Strategy<Value = String> {
+    prop_oneof![
+        1 => prop::sample::select(vec![
+            "1677-09-21T00:12:43.145224192Z",
+            "1677-09-21T00:12:43.145224191Z",
+            "2262-04-11T23:47:16.854775807Z",
+            "2262-04-12T01:47:16.854775808+02:00",
+        ])
+        .prop_map(str::to_string),
+        3 => (
+            prop::sample::select(vec![1676, 1677, 2024, 2262, 2263]),
+            (1u32..13, 1u32..29, 0u32..24, 0u32..60, 0u32..60, 0u32..1_000_000_000),
+            prop::sample::select(vec!["Z", "+02:00", "-05:30"]),
+        )
+            .prop_map(|(y, (mo, d, h, mi, s, ns), z)| {
+                format!("{y:04}-{mo:02}-{d:02}T{h:02}:{mi:02}:{s:02}.{ns:09}{z}")
+            }),
+    ]
+}
+
 #[derive(Debug, Clone)]
 struct Drawn {
+    sensor: usize,
+    target: usize,
     time: f64,
+    utc: String,
     bearing: f64,
     weight: Option<f64>,
-    sigma: f64,
-    snr: f64,
+    sigma: (f64, bool),
+    snr: (f64, bool),
 }
 
 fn drawn() -> impl Strategy<Value = Drawn> {
     (
+        (0..NAME_KINDS, 0..NAME_KINDS),
         near(TIMES),
+        utc_text(),
         near(BEARINGS),
         prop::option::of(near(WEIGHTS)),
-        near(SIGMAS),
-        near(SNRS),
+        (near(SIGMAS), any::<bool>()),
+        (near(SNRS), any::<bool>()),
     )
-        .prop_map(|(time, bearing, weight, sigma, snr)| Drawn {
-            time,
-            bearing,
-            weight,
-            sigma,
-            snr,
-        })
+        .prop_map(
+            |((sensor, target), time, utc, bearing, weight, sigma, snr)| Drawn {
+                sensor,
+                target,
+                time,
+                utc,
+                bearing,
+                weight,
+                sigma,
+                snr,
+            },
+        )
 }
 
-/// The reports of `rows`, each its own sensor so that no two meet; sigma and snr given by
-/// every report or by none, as the reports file has a column for all or for none.
-fn reports_in(rows: &[Drawn], sigma: bool, snr: bool) -> Vec<ReportIn> {
+/// Which reports give a sigma (or an snr): none, all, or each as it was drawn.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Given {
+    None,
+    All,
+    Some,
+}
+
+fn given(g: Given, (v, drawn): (f64, bool)) -> Option<f64> {
+    match g {
+        Given::None => None,
+        Given::All => Some(v),
+        Given::Some => drawn.then_some(v),
+    }
+}
+
+fn givens() -> impl Strategy<Value = Given> {
+    prop::sample::select(vec![Given::None, Given::All, Given::Some])
+}
+
+/// The reports of `rows`, each its own sensor so that no two meet, their times in seconds
+/// or (`utc`) RFC 3339 as one reports file gives one kind; sigma and snr given as
+/// `sigma` and `snr` say.
+fn reports_in(rows: &[Drawn], utc: bool, sigma: Given, snr: Given) -> Vec<ReportIn> {
     rows.iter()
         .enumerate()
         .map(|(i, d)| ReportIn {
-            sensor: format!("S{i}"),
-            target: Some("T".into()),
-            time: TimeIn::Seconds(d.time),
+            sensor: name(d.sensor, i),
+            target: Some(name(d.target, i)),
+            time: if utc {
+                TimeIn::Utc(d.utc.clone())
+            } else {
+                TimeIn::Seconds(d.time)
+            },
             bearing: d.bearing,
             weight: d.weight,
-            sigma: sigma.then_some(d.sigma),
-            snr: snr.then_some(d.snr),
+            sigma: given(sigma, d.sigma),
+            snr: given(snr, d.snr),
         })
         .collect()
 }
 
-/// The same reports as one reports CSV, row `i` on line `i + 2`.
+/// A text cell quoted as CSV quotes it.
+fn quoted(s: &str) -> String {
+    format!("\"{}\"", s.replace('"', "\"\""))
+}
+
+/// The same reports as one reports CSV, row `i` on line `i + 2`; a report without a sigma
+/// or snr leaves its cell empty where others give one.
 fn reports_csv(rows: &[ReportIn]) -> String {
     let mut header = vec!["sensor", "target", "time", "bearing"];
     let weight = rows.iter().any(|r| r.weight.is_some());
-    let (sigma, snr) = rows
-        .first()
-        .map_or((false, false), |r| (r.sigma.is_some(), r.snr.is_some()));
+    let sigma = rows.iter().any(|r| r.sigma.is_some());
+    let snr = rows.iter().any(|r| r.snr.is_some());
     for (on, name) in [(weight, "weight"), (sigma, "sigma"), (snr, "snr")] {
         if on {
             header.push(name);
@@ -112,13 +200,14 @@ fn reports_csv(rows: &[ReportIn]) -> String {
     }
     let mut text = header.join(",") + "\n";
     for r in rows {
-        let TimeIn::Seconds(t) = r.time else {
-            continue;
+        let time = match &r.time {
+            TimeIn::Seconds(t) => cell(Some(*t)),
+            TimeIn::Utc(u) => u.clone(),
         };
         let mut cells = vec![
-            r.sensor.clone(),
-            "T".into(),
-            cell(Some(t)),
+            quoted(&r.sensor),
+            quoted(r.target.as_deref().unwrap_or_default()),
+            time,
             cell(Some(r.bearing)),
         ];
         if weight {
@@ -137,6 +226,14 @@ fn reports_csv(rows: &[ReportIn]) -> String {
     text
 }
 
+/// A time the reader gave, as the station keeps it.
+fn kept(t: senloc_io::time::TimeValue) -> Option<Time> {
+    match t {
+        senloc_io::time::TimeValue::Seconds(s) => Some(Time::Seconds(s)),
+        senloc_io::time::TimeValue::Utc(u) => u.timestamp_nanos_opt().map(Time::UtcNs),
+    }
+}
+
 fn config() -> ProptestConfig {
     ProptestConfig {
         cases: 64,
@@ -148,8 +245,8 @@ fn config() -> ProptestConfig {
 
 #[test]
 fn a_report_the_station_takes_locate_takes_after_export_and_one_it_refuses_the_reader_refuses() {
-    proptest!(config(), |(rows in prop::collection::vec(drawn(), 1..10), sigma in any::<bool>(), snr in any::<bool>())| {
-        let ins = reports_in(&rows, sigma, snr);
+    proptest!(config(), |(rows in prop::collection::vec(drawn(), 1..10), utc in any::<bool>(), sigma in givens(), snr in givens())| {
+        let ins = reports_in(&rows, utc, sigma, snr);
         let checked: Vec<_> = ins.iter().enumerate().map(|(i, r)| r.check(i)).collect();
         // The reader on the same values: every row the station refuses is a bad row of the
         // file, with the station's field and reason; every other row is read as it was.
@@ -178,8 +275,13 @@ fn a_report_the_station_takes_locate_takes_after_export_and_one_it_refuses_the_r
         prop_assert!(bad.next().is_none() && good.next().is_none());
 
         // What the station took, stored and exported, is read back whole and unchanged.
-        let taken: Vec<db::Report> = checked.into_iter().filter_map(Result::ok).collect();
-        if taken.is_empty() {
+        let mut taken: Vec<db::Report> = checked.into_iter().filter_map(Result::ok).collect();
+        // The export still refuses reports of which some give a sigma (or snr) and some do
+        // not (export.rs), although the reader now takes them: those stop at the reader.
+        let mixed = |f: fn(&db::Report) -> bool| {
+            taken.iter().any(f) && !taken.iter().all(f)
+        };
+        if taken.is_empty() || mixed(|r| r.sigma_deg.is_some()) || mixed(|r| r.snr.is_some()) {
             return Ok(());
         }
         let dir = tempfile::tempdir().unwrap();
@@ -191,13 +293,17 @@ fn a_report_the_station_takes_locate_takes_after_export_and_one_it_refuses_the_r
         drop(conn);
         let out = dir.path().join("out");
         senloc_station::export::export(&dbp, &out, false).unwrap();
-        let (read, bad) = senloc_io::read_reports_all(&out.join("reports.csv")).unwrap();
+        let (mut read, bad) = senloc_io::read_reports_all(&out.join("reports.csv")).unwrap();
         prop_assert!(bad.is_empty(), "locate refuses the export: {:?}", bad.first().map(|b| b.error.to_string()));
         prop_assert_eq!(read.len(), taken.len());
+        // The export's order is its own; each sensor is one report's.
+        read.sort_by(|a, b| a.row.sensor.cmp(&b.row.sensor));
+        taken.sort_by(|a, b| a.sensor.cmp(&b.sensor));
         for (r, t) in read.iter().zip(&taken) {
+            prop_assert_eq!(kept(r.time), Some(t.time));
             let r = &r.row;
             prop_assert_eq!(&r.sensor, &t.sensor);
-            prop_assert_eq!(Time::Seconds(r.time), t.time);
+            prop_assert_eq!(r.target.as_deref(), Some(t.target.as_str()));
             prop_assert_eq!(r.bearing_deg, t.bearing_deg);
             prop_assert_eq!(r.weight, t.weight);
             prop_assert_eq!(r.sigma_deg, t.sigma_deg);
