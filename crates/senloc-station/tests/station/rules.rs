@@ -9,7 +9,7 @@ use proptest::prelude::*;
 use senloc_station::db::{self, Pos, Time};
 use senloc_station::model::{PointIn, ReportIn, TimeIn};
 
-use crate::common::in_memory;
+use crate::common::{in_memory, n_located, reports, track, track_json};
 
 /// The f64 just below and just above `v` (f64::next_down and next_up, past the MSRV).
 fn neighbours(v: f64) -> (f64, f64) {
@@ -508,5 +508,58 @@ fn the_api_refuses_what_the_reader_refuses_with_the_field_named() {
         "weight": 1e9, "sigma": 180, "snr": 1e12});
     let r = st.post_json("/v1/reports", &serde_json::json!({"reports": [row]}));
     assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    st.stop();
+}
+
+/// Reports of which some give a sigma and some do not: the station solves each sensor as
+/// `locate` solves a reports file with empty sigma cells (the reader reads them as not
+/// given): a sensor whose reports all give one, or none, is located; one that mixes them
+/// fails, in locate's words (`senloc locate` on such a file: "22 of 44 reports give a
+/// sigma: give it for all of a sensor's reports or for none").
+#[test]
+fn reports_with_and_without_a_sigma_are_solved_as_locate_solves_them() {
+    let st = in_memory(|_| {});
+    st.post_json("/v1/tracks", &track_json(&track()));
+    let mut n_c = (0, 0);
+    let rows: Vec<_> = reports()
+        .into_iter()
+        .enumerate()
+        .map(|(i, (s, t, b))| {
+            let sigma = match s.as_str() {
+                "A" => true,
+                "B" => false,
+                _ => {
+                    n_c.1 += 1;
+                    n_c.0 += usize::from(i % 2 == 0);
+                    i % 2 == 0
+                }
+            };
+            let mut r = serde_json::json!({"sensor": s, "target": "T1", "time": t, "bearing": b});
+            if let (true, Some(o)) = (sigma, r.as_object_mut()) {
+                o.insert("sigma".into(), serde_json::json!(0.5));
+            }
+            r
+        })
+        .collect();
+    let r = st.post_json("/v1/reports", &serde_json::json!({ "reports": rows }));
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    let d =
+        st.wait_for(|d| n_located(d) == 2 && d["failed"].as_array().is_some_and(|f| f.len() == 1));
+    let ids: Vec<_> = d["sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| s["id"].as_str().unwrap_or_default().to_string())
+        .collect();
+    assert_eq!(ids, ["A", "B"], "{d:#}");
+    let failed = &d["failed"][0];
+    let want = format!(
+        "{} of {} reports give a sigma: give it for all of a sensor's reports or for none",
+        n_c.0, n_c.1
+    );
+    assert!(
+        failed.to_string().contains(&want),
+        "{failed:#} lacks {want:?}"
+    );
     st.stop();
 }
