@@ -526,6 +526,29 @@ pub(crate) fn plural(n: usize, one: &str, many: &str) -> String {
 mod tests {
     use super::*;
 
+    #[test]
+    fn a_track_csv_target_is_held_to_the_reports_name_rule() {
+        let p = std::path::Path::new("t.csv");
+        let at = "é".repeat(crate::reports::MAX_NAME_CHARS);
+        let set =
+            parse_track_csv(&format!("target,time,x,y\n{at},0,0,0\n{at},1,1,0\n"), p).unwrap();
+        assert_eq!(set[0].id.as_deref(), Some(at.as_str()));
+        for (cell, message) in [
+            (format!("{at}x"), "the target is longer than 256 characters"),
+            ("\" \"".to_string(), "the target is empty"),
+        ] {
+            let e = parse_track_csv(&format!("target,time,x,y\n{cell},0,0,0\n"), p).unwrap_err();
+            assert_eq!(
+                (e.line, e.field.as_deref(), e.message.as_str()),
+                (Some(2), Some("target"), message)
+            );
+        }
+        // UTC times beyond 64-bit nanoseconds are refused as the reports reader refuses them.
+        let e = parse_track_csv("time,x,y\n2263-01-01T00:00:00Z,0,0\n", p).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("time"));
+        assert!(e.message.contains("outside the years 1677 to 2262"), "{e}");
+    }
+
     fn track(times: &[f64]) -> RawTrack {
         RawTrack {
             id: None,
