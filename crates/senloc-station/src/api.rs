@@ -203,7 +203,8 @@ pub fn track_body(bytes: &[u8]) -> Result<(String, Vec<db::TrackPoint>), ApiErro
         .enumerate()
         .map(|(i, p): (usize, &PointIn)| p.check(i))
         .collect::<Result<Vec<_>, _>>()?;
-    Ok((t.target, points))
+    // Kept as the CSV readers read it back (a cell is trimmed), so an export is the same.
+    Ok((t.target.trim().to_string(), points))
 }
 
 /// The settings of a `PUT /v1/config` body, checked, or the error the route answers.

@@ -216,9 +216,16 @@ impl ReportIn {
                 snr: self.snr,
             }),
         )?;
+        // Names kept as the CSV readers read them back (a cell is trimmed), so that an
+        // export reads back as the same sensor and target.
         Ok(Report {
-            sensor: self.sensor.clone(),
-            target: self.target.clone().unwrap_or_default(),
+            sensor: self.sensor.trim().to_string(),
+            target: self
+                .target
+                .as_deref()
+                .map(str::trim)
+                .unwrap_or_default()
+                .to_string(),
             time,
             bearing_deg: self.bearing,
             weight: self.weight.unwrap_or(1.0),

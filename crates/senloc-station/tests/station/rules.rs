@@ -57,7 +57,8 @@ fn cell(v: Option<f64>) -> String {
 
 /// A name that decides a rule, for row `i` (the row in it where the rule allows, so that
 /// no two rows meet): empty or blank; 256 and 257 characters (two bytes each); control
-/// characters; quotes, commas and formula starts a spreadsheet would run; or plain.
+/// characters; quotes, commas and formula starts a spreadsheet would run; white space at
+/// its ends (kept trimmed, as a CSV cell is read); or plain.
 fn name(kind: usize, i: usize) -> String {
     let long = |n: usize| {
         let head = i.to_string();
@@ -74,6 +75,7 @@ fn name(kind: usize, i: usize) -> String {
         7 => format!("=SUM(A{i})"),
         8 => format!("-{i}"),
         9 => format!("@{i}\t+"),
+        10 => format!("  S{i} "),
         _ => format!("S{i}"),
     }
 }
