@@ -40,6 +40,34 @@ pub struct Exported {
     /// `track-*.csv` files of the folder this export did not write (an earlier export's):
     /// a `--track out/track-*.csv` would take them too.
     pub stale: Vec<PathBuf>,
+    /// Targets whose track the station leaves out of its solve, and so the export too.
+    pub left_out: Vec<LeftOut>,
+}
+
+/// A target whose track has too few points for the station's solve
+/// ([`crate::state::track_is_solved`]): the export writes no track file for it, since
+/// `senloc locate` would refuse the track.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LeftOut {
+    pub target: String,
+    /// The points of its track.
+    pub points: usize,
+    /// The reports that name it, which wait for its track.
+    pub reports: usize,
+}
+
+impl std::fmt::Display for LeftOut {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "target '{}': its track has {} point(s), and a track needs at least {}, so the \
+             station solves without it; its {} report(s) wait for its track",
+            self.target,
+            self.points,
+            crate::state::MIN_TRACK_POINTS,
+            self.reports
+        )
+    }
 }
 
 /// The database's own files beside it (SQLite's write-ahead log and shared memory), which
@@ -150,10 +178,17 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), OpError> {
         .map_err(|e| OpError::Io(format!("writing {}: {e}", path.display())))
 }
 
-/// Writes `reports.csv`, one `track-N-NAME.csv` per target, `estimates.json` (each
-/// sensor's latest estimate, with the settings it was solved with) and `config.json`
-/// into `out`. `senloc locate --reports out/reports.csv --track out/track-*.csv` derives
-/// the estimates again.
+/// Writes `reports.csv`, one `track-N-NAME.csv` per target the station solves with,
+/// `estimates.json` (each sensor's latest estimate, with the settings it was solved with)
+/// and `config.json` (those settings) into `out`. `senloc locate --settings out/config.json
+/// --reports out/reports.csv --track out/track-1-A.csv out/track-2-B.csv ...` (every track
+/// file written, [`Exported::track_files`]) derives the estimates again.
+///
+/// A target whose track the station leaves out of its solve (fewer than
+/// [`crate::state::MIN_TRACK_POINTS`] points) has no track file, since `senloc locate`
+/// would refuse it; it is listed in [`Exported::left_out`]. Its reports stay in
+/// `reports.csv`: the station keeps them waiting for their track, and `senloc locate` skips
+/// them as naming a target without one, so neither solves with them.
 ///
 /// Every output is checked before any is written: none may be the database or its log
 /// files, and files of those names already in `out` are replaced only with `force` (and
@@ -167,63 +202,9 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
     }
     let conn = db::open(db_path)?;
     let mut done = Exported::default();
-    let mut points: BTreeMap<String, Vec<StoredPoint>> = BTreeMap::new();
-    let mut after = 0;
-    loop {
-        let rows = db::points_after(&conn, after, 100_000)?;
-        let Some(last) = rows.last() else { break };
-        after = last.id;
-        for p in rows {
-            points.entry(p.target.clone()).or_default().push(p);
-        }
-    }
-    let only_target = (points.len() == 1)
-        .then(|| points.keys().next().cloned())
-        .flatten();
-    let count = |sql: &str| -> Result<i64, DbError> { Ok(conn.query_row(sql, [], |r| r.get(0))?) };
-    let untargeted = count("SELECT COUNT(*) FROM reports WHERE target = ''")? > 0;
-    let targeted = count("SELECT COUNT(*) FROM reports WHERE target != ''")? > 0;
-    // A report that names no target takes the only track; with targets in the file, its
-    // row names that track.
-    let fill = match (untargeted && targeted, &only_target) {
-        (false, _) => None,
-        (true, Some(t)) => Some(t.clone()),
-        (true, None) => {
-            return Err(OpError::Input(
-                "some reports name their target and some do not, with several tracks: the \
-                 files senloc locate reads cannot say which track those take"
-                    .into(),
-            ));
-        }
-    };
-    // A column of the reports file is there for every row or for none: an optional
-    // value some reports give and some do not cannot be written so.
-    let mut optional = Vec::new();
-    for (col, name) in [("sigma", "sigma"), ("snr", "snr")] {
-        let with = count(&format!(
-            "SELECT COUNT(*) FROM reports WHERE {col} IS NOT NULL"
-        ))?;
-        let total = count("SELECT COUNT(*) FROM reports")?;
-        if with > 0 && with < total {
-            return Err(OpError::Input(format!(
-                "{with} of {total} reports give a {name} and the others do not: the reports \
-                 file senloc locate reads has the column for every row or for none"
-            )));
-        }
-        optional.push(with > 0);
-    }
-    let (has_sigma, has_snr) = (optional[0], optional[1]);
-    let mut header = vec!["sensor"];
-    if targeted {
-        header.push("target");
-    }
-    header.extend(["time", "bearing", "weight"]);
-    if has_sigma {
-        header.push("sigma");
-    }
-    if has_snr {
-        header.push("snr");
-    }
+    let (points, left_out) = solved_tracks(&conn)?;
+    done.left_out = left_out;
+    let layout = ReportLayout::of(&conn, &points)?;
     let reports = out.join("reports.csv");
     let tracks: Vec<PathBuf> = points
         .keys()
@@ -237,15 +218,178 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
     done.replaced = check_export_outputs(db_path, out, &outputs, force)?;
     std::fs::create_dir_all(out)
         .map_err(|e| OpError::Io(format!("making {}: {e}", out.display())))?;
-    // The reports are streamed into the file a page at a time, in the order they came
-    // (the order the station solves them in): a database of any size is never held whole.
+    done.reports = write_reports(&conn, &reports, &layout)?;
+    done.files.push(reports);
+    for ((target, pts), path) in points.into_iter().zip(tracks) {
+        write_track(&path, &target, pts)?;
+        done.track_files.push(path.clone());
+        done.files.push(path);
+    }
+    done.estimates = write_estimates(&conn, &est)?;
+    done.files.push(est);
+    // The settings the station solves with, in the file `senloc locate --settings` reads.
+    let config = serde_json::to_string_pretty(&crate::config::stored(&conn)?).unwrap_or_default();
+    write(&cfg, format!("{config}\n").as_bytes())?;
+    done.files.push(cfg);
+    done.stale = stale_tracks(out, &done.track_files);
+    Ok(done)
+}
+
+/// Every stored track point, by target: the tracks the station solves with
+/// ([`crate::state::track_is_solved`]), and the targets it leaves out.
+fn solved_tracks(
+    conn: &rusqlite::Connection,
+) -> Result<(BTreeMap<String, Vec<StoredPoint>>, Vec<LeftOut>), OpError> {
+    let mut points: BTreeMap<String, Vec<StoredPoint>> = BTreeMap::new();
+    let mut after = 0;
+    loop {
+        let rows = db::points_after(conn, after, 100_000)?;
+        let Some(last) = rows.last() else { break };
+        after = last.id;
+        for p in rows {
+            points.entry(p.target.clone()).or_default().push(p);
+        }
+    }
+    let mut left_out = Vec::new();
+    for (target, pts) in &points {
+        if !crate::state::track_is_solved(pts.len()) {
+            let reports: i64 = conn
+                .query_row(
+                    "SELECT COUNT(*) FROM reports WHERE target = ?1",
+                    [target],
+                    |r| r.get(0),
+                )
+                .map_err(DbError::from)?;
+            left_out.push(LeftOut {
+                target: target.clone(),
+                points: pts.len(),
+                reports: usize::try_from(reports).unwrap_or(0),
+            });
+        }
+    }
+    points.retain(|_, pts| crate::state::track_is_solved(pts.len()));
+    Ok((points, left_out))
+}
+
+/// The columns of the exported reports file, and the target a report naming none takes.
+struct ReportLayout {
+    /// Whether some report names its target (then every row gives one).
+    targeted: bool,
+    /// The target written for a report that names none, beside reports that do.
+    fill: Option<String>,
+    has_sigma: bool,
+    has_snr: bool,
+}
+
+impl ReportLayout {
+    /// The layout of the stored reports, written beside the tracks `points`; refuses
+    /// reports the files `senloc locate` reads cannot hold.
+    fn of(
+        conn: &rusqlite::Connection,
+        points: &BTreeMap<String, Vec<StoredPoint>>,
+    ) -> Result<Self, OpError> {
+        // As the station does, a report naming no target takes the only track it solves
+        // with (a left-out track is none).
+        let only_target = (points.len() == 1)
+            .then(|| points.keys().next().cloned())
+            .flatten();
+        let count =
+            |sql: &str| -> Result<i64, DbError> { Ok(conn.query_row(sql, [], |r| r.get(0))?) };
+        let untargeted = count("SELECT COUNT(*) FROM reports WHERE target = ''")? > 0;
+        let targeted = count("SELECT COUNT(*) FROM reports WHERE target != ''")? > 0;
+        // A report that names no target takes the only track; with targets in the file, its
+        // row names that track.
+        let fill = match (untargeted && targeted, &only_target) {
+            (false, _) => None,
+            (true, Some(t)) => Some(t.clone()),
+            (true, None) => {
+                return Err(OpError::Input(
+                    "some reports name their target and some do not, with several tracks: the \
+                     files senloc locate reads cannot say which track those take"
+                        .into(),
+                ));
+            }
+        };
+        // A column of the reports file is there for every row or for none: an optional
+        // value some reports give and some do not cannot be written so.
+        let total = count("SELECT COUNT(*) FROM reports")?;
+        let mut optional = Vec::new();
+        for name in ["sigma", "snr"] {
+            let with = count(&format!(
+                "SELECT COUNT(*) FROM reports WHERE {name} IS NOT NULL"
+            ))?;
+            if with > 0 && with < total {
+                return Err(OpError::Input(format!(
+                    "{with} of {total} reports give a {name} and the others do not: the \
+                     reports file senloc locate reads has the column for every row or for none"
+                )));
+            }
+            optional.push(with > 0);
+        }
+        Ok(ReportLayout {
+            targeted,
+            fill,
+            has_sigma: optional[0],
+            has_snr: optional[1],
+        })
+    }
+
+    fn header(&self) -> Vec<&'static str> {
+        let mut header = vec!["sensor"];
+        if self.targeted {
+            header.push("target");
+        }
+        header.extend(["time", "bearing", "weight"]);
+        if self.has_sigma {
+            header.push("sigma");
+        }
+        if self.has_snr {
+            header.push("snr");
+        }
+        header
+    }
+
+    fn cells(&self, p: &db::Report) -> Vec<String> {
+        // Ids are text cells: quoted against formulas by the one CSV rule, which every
+        // reader undoes.
+        let mut cells = vec![cell(&p.sensor)];
+        if self.targeted {
+            cells.push(match (&self.fill, p.target.is_empty()) {
+                (Some(t), true) => cell(t),
+                _ => cell(&p.target),
+            });
+        }
+        cells.extend([
+            time_text(p.time),
+            format!("{}", p.bearing_deg),
+            format!("{}", p.weight),
+        ]);
+        if self.has_sigma {
+            cells.push(opt(p.sigma_deg));
+        }
+        if self.has_snr {
+            cells.push(opt(p.snr));
+        }
+        cells
+    }
+}
+
+/// Streams the reports into `path` a page at a time, in the order they came (the order
+/// the station solves them in): a database of any size is never held whole. Returns how
+/// many were written.
+fn write_reports(
+    conn: &rusqlite::Connection,
+    path: &Path,
+    layout: &ReportLayout,
+) -> Result<usize, OpError> {
     let mut db_err = None;
-    let written = senloc_io::files::write_with(&reports, |sink| {
+    let mut n = 0;
+    let written = senloc_io::files::write_with(path, |sink| {
         let mut w = csv::Writer::from_writer(sink);
-        w.write_record(&header)?;
+        w.write_record(layout.header())?;
         let mut after = 0;
         loop {
-            let rows = match db::reports_after(&conn, after, 100_000) {
+            let rows = match db::reports_after(conn, after, 100_000) {
                 Ok(rows) => rows,
                 Err(e) => {
                     db_err = Some(e);
@@ -255,29 +399,8 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
             let Some(last) = rows.last() else { break };
             after = last.id;
             for r in rows {
-                let p = &r.report;
-                // Ids are text cells: quoted against formulas by the one CSV rule, which
-                // every reader undoes.
-                let mut cells = vec![cell(&p.sensor)];
-                if targeted {
-                    cells.push(match (&fill, p.target.is_empty()) {
-                        (Some(t), true) => cell(t),
-                        _ => cell(&p.target),
-                    });
-                }
-                cells.extend([
-                    time_text(p.time),
-                    format!("{}", p.bearing_deg),
-                    format!("{}", p.weight),
-                ]);
-                if has_sigma {
-                    cells.push(opt(p.sigma_deg));
-                }
-                if has_snr {
-                    cells.push(opt(p.snr));
-                }
-                w.write_record(&cells)?;
-                done.reports += 1;
+                w.write_record(layout.cells(&r.report))?;
+                n += 1;
             }
         }
         w.flush()
@@ -285,51 +408,55 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
     if let Some(e) = db_err {
         return Err(e.into());
     }
-    written.map_err(|e| OpError::Io(format!("writing {}: {e}", reports.display())))?;
-    done.files.push(reports);
-    for ((target, mut pts), path) in points.into_iter().zip(tracks) {
-        pts.sort_by(|a, b| a.point.time.order().total_cmp(&b.point.time.order()));
-        let geo = matches!(pts.first().map(|p| p.point.pos), Some(Pos::Geodetic { .. }));
-        let mut text = if geo {
-            String::from("time,lat,lon,alt,hdop,target\n")
-        } else {
-            String::from("time,x,y,z,hdop,target\n")
-        };
-        let has_hdop = pts.iter().any(|p| p.point.hdop.is_some());
-        let has_alt = pts
-            .iter()
-            .any(|p| matches!(p.point.pos, Pos::Geodetic { alt: Some(_), .. }));
-        if !has_hdop {
-            text = text.replace("hdop,", "");
-        }
-        if geo && !has_alt {
-            text = text.replace("alt,", "");
-        }
-        for p in &pts {
-            let mut cells: Vec<String> = vec![time_text(p.point.time)];
-            match p.point.pos {
-                Pos::Local { x, y, z } => {
-                    cells.extend([format!("{x}"), format!("{y}"), format!("{z}")]);
-                }
-                Pos::Geodetic { lat, lon, alt } => {
-                    cells.extend([format!("{lat}"), format!("{lon}")]);
-                    if has_alt {
-                        cells.push(opt(alt));
-                    }
-                }
-            }
-            if has_hdop {
-                cells.push(opt(p.point.hdop));
-            }
-            cells.push(cell(&target));
-            text.push_str(&csv_line(&cells));
-            text.push('\n');
-        }
-        write(&path, text.as_bytes())?;
-        done.track_files.push(path.clone());
-        done.files.push(path);
+    written.map_err(|e| OpError::Io(format!("writing {}: {e}", path.display())))?;
+    Ok(n)
+}
+
+/// Writes one target's track, its points in time order, with the columns its points give.
+fn write_track(path: &Path, target: &str, mut pts: Vec<StoredPoint>) -> Result<(), OpError> {
+    pts.sort_by(|a, b| a.point.time.order().total_cmp(&b.point.time.order()));
+    let geo = matches!(pts.first().map(|p| p.point.pos), Some(Pos::Geodetic { .. }));
+    let mut text = if geo {
+        String::from("time,lat,lon,alt,hdop,target\n")
+    } else {
+        String::from("time,x,y,z,hdop,target\n")
+    };
+    let has_hdop = pts.iter().any(|p| p.point.hdop.is_some());
+    let has_alt = pts
+        .iter()
+        .any(|p| matches!(p.point.pos, Pos::Geodetic { alt: Some(_), .. }));
+    if !has_hdop {
+        text = text.replace("hdop,", "");
     }
-    // The latest estimate of each sensor, from the history.
+    if geo && !has_alt {
+        text = text.replace("alt,", "");
+    }
+    for p in &pts {
+        let mut cells: Vec<String> = vec![time_text(p.point.time)];
+        match p.point.pos {
+            Pos::Local { x, y, z } => {
+                cells.extend([format!("{x}"), format!("{y}"), format!("{z}")]);
+            }
+            Pos::Geodetic { lat, lon, alt } => {
+                cells.extend([format!("{lat}"), format!("{lon}")]);
+                if has_alt {
+                    cells.push(opt(alt));
+                }
+            }
+        }
+        if has_hdop {
+            cells.push(opt(p.point.hdop));
+        }
+        cells.push(cell(target));
+        text.push_str(&csv_line(&cells));
+        text.push('\n');
+    }
+    write(path, text.as_bytes())
+}
+
+/// Writes the latest estimate of each sensor, from the history, with the settings it was
+/// solved with; returns how many.
+fn write_estimates(conn: &rusqlite::Connection, path: &Path) -> Result<usize, OpError> {
     let mut stmt = conn
         .prepare(
             "SELECT sensor, solved_ms, config, record FROM estimates WHERE id IN
@@ -367,17 +494,11 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
             sensors.push(rec);
         }
     }
-    done.estimates = sensors.len() + failed.len();
+    let n = sensors.len() + failed.len();
     let text = serde_json::to_string_pretty(&json!({ "sensors": sensors, "failed": failed }))
         .unwrap_or_default();
-    write(&est, format!("{text}\n").as_bytes())?;
-    done.files.push(est);
-    // The settings the station solves with, in the file `senloc locate --settings` reads.
-    let config = serde_json::to_string_pretty(&crate::config::stored(&conn)?).unwrap_or_default();
-    write(&cfg, format!("{config}\n").as_bytes())?;
-    done.files.push(cfg);
-    done.stale = stale_tracks(out, &done.track_files);
-    Ok(done)
+    write(path, format!("{text}\n").as_bytes())?;
+    Ok(n)
 }
 
 /// One CSV line: cells quoted where they hold a comma, a quote or a line break.

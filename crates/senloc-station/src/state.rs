@@ -158,6 +158,16 @@ fn time_value(t: Time) -> TimeValue {
     }
 }
 
+/// The fewest points of a track the station solves with: one point is no path (the track
+/// readers refuse such a track, so an export leaves it out as the solve does).
+pub const MIN_TRACK_POINTS: usize = 2;
+
+/// Whether a target's track of `points` points takes part in the solve; the one rule the
+/// solve and the export ([`crate::export::export`]) share.
+pub fn track_is_solved(points: usize) -> bool {
+    points >= MIN_TRACK_POINTS
+}
+
 /// The end of each target's track, to tell which reports wait for it.
 struct Reach<'a> {
     ends: HashMap<&'a str, f64>,
@@ -250,12 +260,12 @@ impl Cache {
     }
 
     /// How far the tracks reach (their points sorted): the last time of each target's
-    /// track of at least two points.
+    /// track of at least [`MIN_TRACK_POINTS`] points.
     fn reach(&self) -> Reach<'_> {
         let ends: HashMap<&str, f64> = self
             .points
             .iter()
-            .filter(|(_, v)| v.len() >= 2)
+            .filter(|(_, v)| track_is_solved(v.len()))
             .filter_map(|(k, v)| Some((k.as_str(), v.last()?.point.time.order())))
             .collect();
         let only = if ends.len() == 1 {
@@ -267,8 +277,8 @@ impl Cache {
     }
 
     /// The pipeline's inputs for every stored report: the reports the tracks reach, every
-    /// track of at least two points, and the load options of the settings with the time
-    /// base pinned to the earliest time stored ([`Cache::load_options`]).
+    /// track of at least [`MIN_TRACK_POINTS`] points, and the load options of the settings
+    /// with the time base pinned to the earliest time stored ([`Cache::load_options`]).
     pub fn inputs(&mut self, config: &StationConfig) -> Inputs {
         self.sort_points();
         let reach = self.reach();
@@ -288,7 +298,7 @@ impl Cache {
         let files = self
             .points
             .iter()
-            .filter(|(_, v)| v.len() >= 2)
+            .filter(|(_, v)| track_is_solved(v.len()))
             .map(|(target, v)| TrackFile {
                 path: PathBuf::from(format!("station track {target}")),
                 format: TrackFormat::Csv,

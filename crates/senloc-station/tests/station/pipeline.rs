@@ -550,3 +550,67 @@ fn a_two_target_export_with_its_settings_file_derives_the_estimates_again() {
     assert!(moved.fold(0.0, f64::max) > 1e-6);
     st.stop();
 }
+
+/// A target whose track has one point is left out of the station's solve; the export
+/// leaves out its track file as well (`senloc locate` refuses a one-point track), names it
+/// in its summary, and its files, read as `senloc locate --settings` reads them, give the
+/// station's estimates again to 1e-9 m.
+#[test]
+fn an_export_leaves_out_a_one_point_track_as_the_station_does_and_derives_the_estimates() {
+    let st = start(|_| {});
+    assert_eq!(
+        post_json(st.addr, "/v1/tracks", &track_json(&track())).status,
+        200
+    );
+    let lone =
+        json!({"target": "LONE", "points": [{"time": 0.0, "x": 10.0, "y": 20.0, "z": 30.0}]});
+    assert_eq!(post_json(st.addr, "/v1/tracks", &lone).status, 200);
+    let rows = reports();
+    assert_eq!(
+        post_json(st.addr, "/v1/reports", &reports_json(&rows)).status,
+        200
+    );
+    let waiting = json!({"reports": [
+        {"sensor": "A", "target": "LONE", "time": 0.0, "bearing": 10.0},
+        {"sensor": "B", "target": "LONE", "time": 0.0, "bearing": 20.0},
+    ]});
+    assert_eq!(post_json(st.addr, "/v1/reports", &waiting).status, 200);
+    let d =
+        wait_for(st.addr, |d| {
+            n_located(d) == 3
+                && d["sensors"].as_array().unwrap().iter().all(|s| {
+                    s["n_reports"].as_u64().unwrap() + s["n_skipped"].as_u64().unwrap() == 39
+                })
+        });
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("export");
+    let e = senloc_station::export::export(&st.db(), &out, false).unwrap();
+    assert_eq!(e.track_files, vec![out.join("track-1-T1.csv")]);
+    assert_eq!(
+        e.left_out,
+        vec![senloc_station::export::LeftOut {
+            target: "LONE".into(),
+            points: 1,
+            reports: 2,
+        }]
+    );
+    let said = e.left_out[0].to_string();
+    assert!(
+        said.starts_with("target 'LONE': its track has 1 point(s)"),
+        "{said}"
+    );
+    // Every report is kept, the two that wait for LONE's track among them.
+    assert_eq!(e.reports, rows.len() + 2);
+    let text = std::fs::read_to_string(out.join("config.json")).unwrap();
+    let field = senloc_app::FieldSettings::parse(&text, "config.json").unwrap();
+    let loaded = senloc_io::load(
+        &out.join("reports.csv"),
+        &e.track_files,
+        &field.load_options(),
+    )
+    .expect("loads");
+    let again = senloc_app::locate(&loaded, &field.settings(), false);
+    assert_eq!(again.ok.len(), 3);
+    assert_same(&d, &again);
+    st.stop();
+}
