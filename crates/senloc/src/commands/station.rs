@@ -95,6 +95,13 @@ fn op_failure(e: senloc_station::export::OpError) -> Failure {
     }
 }
 
+/// A path as one word of a POSIX shell, so the command printed can be pasted whatever the
+/// path holds: in single quotes, inside which only a quote itself needs care (`'\''`
+/// closes the quoting, gives a quote, and opens it again).
+fn shell_quoted(p: &std::path::Path) -> String {
+    format!("'{}'", p.display().to_string().replace('\'', "'\\''"))
+}
+
 pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
     match &a.op {
         Some(StationOp::Export { db, out, force }) => {
@@ -116,17 +123,16 @@ pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
                 e.estimates,
                 out.display()
             );
-            let tracks: Vec<String> = e
-                .track_files
-                .iter()
-                .map(|p| p.display().to_string())
-                .collect();
+            for l in &e.left_out {
+                eprintln!("senloc: left out the track of {l}");
+            }
+            let tracks: Vec<String> = e.track_files.iter().map(|p| shell_quoted(p)).collect();
             if !tracks.is_empty() {
                 eprintln!(
                     "senloc: derive the estimates again with: senloc locate --settings {} \
                      --reports {} --track {}",
-                    out.join("config.json").display(),
-                    out.join("reports.csv").display(),
+                    shell_quoted(&out.join("config.json")),
+                    shell_quoted(&out.join("reports.csv")),
                     tracks.join(" ")
                 );
             }

@@ -853,7 +853,8 @@ fn station_export_says_the_command_that_derives_its_field_again() {
         &t2,
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
-    let out = dir.path().join("export");
+    // A folder whose name a shell would split and unquote: the command printed quotes it.
+    let out = dir.path().join("the export's  files");
     let o = senloc(&[
         "station",
         "export",
@@ -869,15 +870,14 @@ fn station_export_says_the_command_that_derives_its_field_again() {
         .find_map(|l| l.split_once("again with: senloc "))
         .map(|(_, c)| c.to_string())
         .unwrap_or_else(|| panic!("{e}"));
-    let args: Vec<&str> = line.split_whitespace().collect();
-    assert_eq!(
-        args.iter().filter(|a| a.contains("track-")).count(),
-        2,
-        "{line}"
-    );
-    let mut a = args.clone();
-    a.extend_from_slice(&["--format", "json"]);
-    let again = senloc(&a);
+    assert_eq!(line.matches("track-").count(), 2, "{line}");
+    // Run as pasted into a POSIX shell (the binary is `$0`, so only the line is parsed).
+    let again = std::process::Command::new("sh")
+        .arg("-c")
+        .arg(format!("\"$0\" {line} --format json"))
+        .arg(env!("CARGO_BIN_EXE_senloc"))
+        .output()
+        .unwrap();
     assert_eq!(again.status.code(), Some(0), "{line}: {}", stderr(&again));
     // The same field as the files imported, with the station's (default) settings.
     let direct = senloc(&[
