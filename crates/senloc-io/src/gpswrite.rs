@@ -162,18 +162,7 @@ pub fn write_geo_track_csv<W: Write>(w: W, tracks: &[(String, Vec<GeoFix>)]) -> 
 /// where any row has one) but with each time as the RFC 3339 time `epoch + time`, to the
 /// nanosecond.
 pub fn write_reports_utc_csv<W: Write>(w: W, rows: &[ReportRow], epoch: UtcTime) -> io::Result<()> {
-    let mut out = csv::WriterBuilder::new().has_headers(false).from_writer(w);
-    let with_sigma = rows.iter().any(|r| r.sigma_deg.is_some());
-    let with_snr = rows.iter().any(|r| r.snr.is_some());
-    let mut header = vec!["sensor", "target", "time", "bearing", "weight"];
-    if with_sigma {
-        header.push("sigma");
-    }
-    if with_snr {
-        header.push("snr");
-    }
-    out.write_record(&header)?;
-    let opt = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
+    let mut out = crate::write::ReportsCsvWriter::new(w, crate::write::whole_file_columns(rows))?;
     for r in rows {
         let t = add_seconds(epoch, r.time).ok_or_else(|| {
             io::Error::new(
@@ -181,22 +170,10 @@ pub fn write_reports_utc_csv<W: Write>(w: W, rows: &[ReportRow], epoch: UtcTime)
                 format!("time {} s is out of range", r.time),
             )
         })?;
-        let mut rec = vec![
-            cell(&r.sensor),
-            r.target.as_deref().map_or_else(|| "1".into(), cell),
-            format_utc(t),
-            r.bearing_deg.to_string(),
-            r.weight.to_string(),
-        ];
-        if with_sigma {
-            rec.push(opt(r.sigma_deg));
-        }
-        if with_snr {
-            rec.push(opt(r.snr));
-        }
-        out.write_record(&rec)?;
+        let (target, time) = (r.target.as_deref().unwrap_or("1"), format_utc(t));
+        out.write(&crate::write::ReportCells::of(r, target, &time))?;
     }
-    out.flush()
+    out.finish()
 }
 
 /// Writes `sensor,lat,lon,bias_deg`.

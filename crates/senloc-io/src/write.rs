@@ -430,39 +430,131 @@ fn csv_writer<W: Write>(w: W) -> csv::Writer<W> {
     csv::WriterBuilder::new().has_headers(false).from_writer(w)
 }
 
+/// The optional columns of a reports CSV file: each is there for every row or for none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ReportColumns {
+    pub target: bool,
+    pub sigma: bool,
+    pub snr: bool,
+}
+
+impl ReportColumns {
+    /// The header: `sensor[,target],time,bearing,weight[,sigma][,snr]`.
+    pub fn header(self) -> Vec<&'static str> {
+        let mut header = vec!["sensor"];
+        if self.target {
+            header.push("target");
+        }
+        header.extend(["time", "bearing", "weight"]);
+        if self.sigma {
+            header.push("sigma");
+        }
+        if self.snr {
+            header.push("snr");
+        }
+        header
+    }
+}
+
+/// One row of a reports CSV file, as [`ReportsCsvWriter::write`] takes it.
+#[derive(Debug, Clone, Copy)]
+pub struct ReportCells<'a> {
+    /// A text cell ([`cell`]), as the target is.
+    pub sensor: &'a str,
+    pub target: &'a str,
+    /// The time as the file gives it: seconds, or an RFC 3339 UTC time.
+    pub time: &'a str,
+    pub bearing_deg: f64,
+    pub weight: f64,
+    pub sigma_deg: Option<f64>,
+    pub snr: Option<f64>,
+}
+
+impl<'a> ReportCells<'a> {
+    /// A report read from a file, with its target and time cells.
+    pub fn of(r: &'a ReportRow, target: &'a str, time: &'a str) -> Self {
+        ReportCells {
+            sensor: &r.sensor,
+            target,
+            time,
+            bearing_deg: r.bearing_deg,
+            weight: r.weight,
+            sigma_deg: r.sigma_deg,
+            snr: r.snr,
+        }
+    }
+}
+
+/// The one writer of the reports CSV format, a row at a time (so a caller with more rows
+/// than it holds, such as the station's export, streams them), which the whole-file
+/// writers use too.
+pub struct ReportsCsvWriter<W: Write> {
+    out: csv::Writer<W>,
+    columns: ReportColumns,
+}
+
+impl<W: Write> ReportsCsvWriter<W> {
+    /// Starts the file: writes its header.
+    pub fn new(w: W, columns: ReportColumns) -> io::Result<Self> {
+        let mut out = csv_writer(w);
+        out.write_record(columns.header())?;
+        Ok(ReportsCsvWriter { out, columns })
+    }
+
+    /// Writes one report; a row without a sigma or SNR the file has a column for leaves it
+    /// empty, and its target is left out where the file has no such column.
+    pub fn write(&mut self, r: &ReportCells<'_>) -> io::Result<()> {
+        let mut rec = vec![cell(r.sensor)];
+        if self.columns.target {
+            rec.push(cell(r.target));
+        }
+        rec.extend([
+            r.time.to_string(),
+            r.bearing_deg.to_string(),
+            r.weight.to_string(),
+        ]);
+        if self.columns.sigma {
+            rec.push(opt(r.sigma_deg));
+        }
+        if self.columns.snr {
+            rec.push(opt(r.snr));
+        }
+        self.out.write_record(&rec)?;
+        Ok(())
+    }
+
+    /// Flushes what is written.
+    pub fn finish(mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+}
+
+/// The columns of whole-file writers: a target for every row (an absent one is written as
+/// "1", the name an unnamed track's target gets), a `sigma` column when any row has one,
+/// an `snr` column when any row has one.
+pub(crate) fn whole_file_columns(rows: &[ReportRow]) -> ReportColumns {
+    ReportColumns {
+        target: true,
+        sigma: rows.iter().any(|r| r.sigma_deg.is_some()),
+        snr: rows.iter().any(|r| r.snr.is_some()),
+    }
+}
+
 /// Writes reports in the reports CSV format; an absent target is written as "1", the name
 /// an unnamed track's target gets.
 /// A `sigma` column is written when any row has one, an `snr` column when any row has one
 /// (a row without is left empty there).
 pub fn write_reports_csv<W: Write>(w: W, rows: &[ReportRow]) -> io::Result<()> {
-    let mut out = csv_writer(w);
-    let with_sigma = rows.iter().any(|r| r.sigma_deg.is_some());
-    let with_snr = rows.iter().any(|r| r.snr.is_some());
-    let mut header = vec!["sensor", "target", "time", "bearing", "weight"];
-    if with_sigma {
-        header.push("sigma");
-    }
-    if with_snr {
-        header.push("snr");
-    }
-    out.write_record(&header)?;
+    let mut out = ReportsCsvWriter::new(w, whole_file_columns(rows))?;
     for r in rows {
-        let mut rec = vec![
-            cell(&r.sensor),
-            r.target.as_deref().map_or_else(|| "1".into(), cell),
-            r.time.to_string(),
-            r.bearing_deg.to_string(),
-            r.weight.to_string(),
-        ];
-        if with_sigma {
-            rec.push(opt(r.sigma_deg));
-        }
-        if with_snr {
-            rec.push(opt(r.snr));
-        }
-        out.write_record(&rec)?;
+        let time = r.time.to_string();
+        out.write(&ReportCells::of(
+            r,
+            r.target.as_deref().unwrap_or("1"),
+            &time,
+        ))?;
     }
-    out.flush()
+    out.finish()
 }
 
 /// One report's fit, for `--residuals`.
@@ -1452,6 +1544,37 @@ mod tests {
         assert_eq!(s["status"], "located");
         assert_eq!(s["warnings"], serde_json::json!([]));
         assert_eq!(s["ellipse95"], serde_json::Value::Null);
+    }
+
+    /// The row writer leaves out the columns the file has not, writes the time cell as
+    /// given, quotes ids against formulas and leaves an absent sigma empty.
+    #[test]
+    fn the_reports_row_writer_writes_only_the_columns_asked() {
+        let mut buf = Vec::new();
+        let columns = ReportColumns {
+            target: false,
+            sigma: true,
+            snr: false,
+        };
+        let mut w = ReportsCsvWriter::new(&mut buf, columns).unwrap();
+        let row = |sensor, sigma_deg| ReportCells {
+            sensor,
+            target: "ignored",
+            time: "2026-01-02T03:04:05.000000006Z",
+            bearing_deg: 12.5,
+            weight: 1.0,
+            sigma_deg,
+            snr: Some(3.0),
+        };
+        w.write(&row("=A", Some(0.5))).unwrap();
+        w.write(&row("B,C", None)).unwrap();
+        w.finish().unwrap();
+        assert_eq!(
+            String::from_utf8(buf).unwrap(),
+            "sensor,time,bearing,weight,sigma\n\
+             '=A,2026-01-02T03:04:05.000000006Z,12.5,1,0.5\n\
+             \"B,C\",2026-01-02T03:04:05.000000006Z,12.5,1,\n"
+        );
     }
 
     #[test]

@@ -3,7 +3,7 @@
 //! offline), import of such files, and an online backup (SQLite's backup API, safe while
 //! the station runs).
 
-use senloc_io::write::cell;
+use senloc_io::write::{ReportCells, ReportColumns, ReportsCsvWriter, cell};
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -273,12 +273,10 @@ fn solved_tracks(
 
 /// The columns of the exported reports file, and the target a report naming none takes.
 struct ReportLayout {
-    /// Whether some report names its target (then every row gives one).
-    targeted: bool,
+    /// A target column where some report names its target (then every row gives one).
+    columns: ReportColumns,
     /// The target written for a report that names none, beside reports that do.
     fill: Option<String>,
-    has_sigma: bool,
-    has_snr: bool,
 }
 
 impl ReportLayout {
@@ -327,56 +325,27 @@ impl ReportLayout {
             optional.push(with > 0);
         }
         Ok(ReportLayout {
-            targeted,
+            columns: ReportColumns {
+                target: targeted,
+                sigma: optional[0],
+                snr: optional[1],
+            },
             fill,
-            has_sigma: optional[0],
-            has_snr: optional[1],
         })
     }
 
-    fn header(&self) -> Vec<&'static str> {
-        let mut header = vec!["sensor"];
-        if self.targeted {
-            header.push("target");
+    /// The target cell of a stored report.
+    fn target<'a>(&'a self, p: &'a db::Report) -> &'a str {
+        match (&self.fill, p.target.is_empty()) {
+            (Some(t), true) => t,
+            _ => &p.target,
         }
-        header.extend(["time", "bearing", "weight"]);
-        if self.has_sigma {
-            header.push("sigma");
-        }
-        if self.has_snr {
-            header.push("snr");
-        }
-        header
-    }
-
-    fn cells(&self, p: &db::Report) -> Vec<String> {
-        // Ids are text cells: quoted against formulas by the one CSV rule, which every
-        // reader undoes.
-        let mut cells = vec![cell(&p.sensor)];
-        if self.targeted {
-            cells.push(match (&self.fill, p.target.is_empty()) {
-                (Some(t), true) => cell(t),
-                _ => cell(&p.target),
-            });
-        }
-        cells.extend([
-            time_text(p.time),
-            format!("{}", p.bearing_deg),
-            format!("{}", p.weight),
-        ]);
-        if self.has_sigma {
-            cells.push(opt(p.sigma_deg));
-        }
-        if self.has_snr {
-            cells.push(opt(p.snr));
-        }
-        cells
     }
 }
 
 /// Streams the reports into `path` a page at a time, in the order they came (the order
-/// the station solves them in): a database of any size is never held whole. Returns how
-/// many were written.
+/// the station solves them in), through senloc-io's one reports writer: a database of any
+/// size is never held whole. Returns how many were written.
 fn write_reports(
     conn: &rusqlite::Connection,
     path: &Path,
@@ -385,8 +354,7 @@ fn write_reports(
     let mut db_err = None;
     let mut n = 0;
     let written = senloc_io::files::write_with(path, |sink| {
-        let mut w = csv::Writer::from_writer(sink);
-        w.write_record(layout.header())?;
+        let mut w = ReportsCsvWriter::new(sink, layout.columns)?;
         let mut after = 0;
         loop {
             let rows = match db::reports_after(conn, after, 100_000) {
@@ -399,11 +367,21 @@ fn write_reports(
             let Some(last) = rows.last() else { break };
             after = last.id;
             for r in rows {
-                w.write_record(layout.cells(&r.report))?;
+                let p = &r.report;
+                let time = time_text(p.time);
+                w.write(&ReportCells {
+                    sensor: &p.sensor,
+                    target: layout.target(p),
+                    time: &time,
+                    bearing_deg: p.bearing_deg,
+                    weight: p.weight,
+                    sigma_deg: p.sigma_deg,
+                    snr: p.snr,
+                })?;
                 n += 1;
             }
         }
-        w.flush()
+        w.finish()
     });
     if let Some(e) = db_err {
         return Err(e.into());
