@@ -131,31 +131,26 @@ pub fn write_nmea<W: Write>(mut w: W, fixes: &[GeoFix]) -> io::Result<()> {
 /// Writes a lat/lon track CSV: `target,time,lat,lon[,alt]`, times in RFC 3339; `alt` when
 /// every fix has one.
 pub fn write_geo_track_csv<W: Write>(w: W, tracks: &[(String, Vec<GeoFix>)]) -> io::Result<()> {
-    let mut out = csv::WriterBuilder::new().has_headers(false).from_writer(w);
     let with_alt = tracks
         .iter()
         .all(|(_, f)| f.iter().all(|f| f.alt.is_some()));
-    let mut header = vec!["target", "time", "lat", "lon"];
-    if with_alt {
-        header.push("alt");
-    }
-    out.write_record(&header)?;
+    let columns = crate::write::TrackColumns {
+        geodetic: true,
+        alt: with_alt,
+        hdop: false,
+    };
+    let mut out = crate::write::TrackCsvWriter::new(w, columns)?;
     for (name, fixes) in tracks {
-        let name = cell(name);
         for f in fixes {
-            let mut rec = vec![
-                name.clone(),
-                format_utc(f.time),
-                f.lat.to_string(),
-                f.lon.to_string(),
-            ];
-            if let (true, Some(a)) = (with_alt, f.alt) {
-                rec.push(a.to_string());
-            }
-            out.write_record(&rec)?;
+            let pos = crate::track::SamplePos::Geodetic {
+                lat: f.lat,
+                lon: f.lon,
+                alt: f.alt,
+            };
+            out.write(name, &format_utc(f.time), pos, None)?;
         }
     }
-    out.flush()
+    out.finish()
 }
 
 /// Writes reports like [`crate::write_reports_csv`] (with its `sigma` and `snr` columns

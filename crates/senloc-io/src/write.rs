@@ -23,6 +23,7 @@ use senloc_core::warning::{Advice, HintText, Warning, no_hints};
 use serde::{Deserialize, Serialize};
 
 use crate::reports::ReportRow;
+use crate::track::SamplePos;
 
 /// The true position and bias of a simulated sensor.
 #[derive(Debug, Clone, PartialEq, Serialize)]
@@ -592,23 +593,111 @@ pub fn write_residuals_csv<W: Write>(w: W, rows: &[ResidualRow]) -> io::Result<(
     out.flush()
 }
 
+/// The columns of a track CSV file: `target,time,x,y,z[,hdop]`, or with `geodetic`
+/// `target,time,lat,lon[,alt][,hdop]`; each optional column is there for every row or for
+/// none.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct TrackColumns {
+    pub geodetic: bool,
+    /// An `alt` column (of a geodetic file).
+    pub alt: bool,
+    pub hdop: bool,
+}
+
+impl TrackColumns {
+    /// The header of the file.
+    pub fn header(self) -> Vec<&'static str> {
+        let mut header = vec!["target", "time"];
+        if self.geodetic {
+            header.extend(["lat", "lon"]);
+            if self.alt {
+                header.push("alt");
+            }
+        } else {
+            header.extend(["x", "y", "z"]);
+        }
+        if self.hdop {
+            header.push("hdop");
+        }
+        header
+    }
+}
+
+/// The one writer of the track CSV format, a row at a time, which the whole-file writers
+/// use too.
+pub struct TrackCsvWriter<W: Write> {
+    out: csv::Writer<W>,
+    columns: TrackColumns,
+}
+
+impl<W: Write> TrackCsvWriter<W> {
+    /// Starts the file: writes its header.
+    pub fn new(w: W, columns: TrackColumns) -> io::Result<Self> {
+        let mut out = csv_writer(w);
+        out.write_record(columns.header())?;
+        Ok(TrackCsvWriter { out, columns })
+    }
+
+    /// Writes one point of `target`'s track, its time cell as `time` (seconds, or RFC 3339
+    /// UTC); an absent altitude or HDOP the file has a column for is left empty. A
+    /// position of the other kind than the file's is an error, not a row of wrong columns.
+    pub fn write(
+        &mut self,
+        target: &str,
+        time: &str,
+        pos: SamplePos,
+        hdop: Option<f64>,
+    ) -> io::Result<()> {
+        let mut rec = vec![cell(target), time.to_string()];
+        match (pos, self.columns.geodetic) {
+            (SamplePos::Local { x, y, z }, false) => {
+                rec.extend([x.to_string(), y.to_string(), z.to_string()]);
+            }
+            (SamplePos::Geodetic { lat, lon, alt }, true) => {
+                rec.extend([lat.to_string(), lon.to_string()]);
+                if self.columns.alt {
+                    rec.push(opt(alt));
+                }
+            }
+            _ => {
+                return Err(io::Error::new(
+                    io::ErrorKind::InvalidInput,
+                    "a local and a geodetic position in one track file",
+                ));
+            }
+        }
+        if self.columns.hdop {
+            rec.push(opt(hdop));
+        }
+        self.out.write_record(&rec)?;
+        Ok(())
+    }
+
+    /// Flushes what is written.
+    pub fn finish(mut self) -> io::Result<()> {
+        self.out.flush()
+    }
+}
+
 /// Writes named tracks in the track CSV format.
 pub fn write_track_csv<W: Write>(w: W, tracks: &[(String, SampledTrack)]) -> io::Result<()> {
-    let mut out = csv_writer(w);
-    out.write_record(["target", "time", "x", "y", "z"])?;
+    let columns = TrackColumns {
+        geodetic: false,
+        alt: false,
+        hdop: false,
+    };
+    let mut out = TrackCsvWriter::new(w, columns)?;
     for (id, track) in tracks {
-        let id = cell(id);
         for s in track.samples() {
-            out.write_record([
-                id.as_str(),
-                &s.t.to_string(),
-                &s.x.to_string(),
-                &s.y.to_string(),
-                &s.z.to_string(),
-            ])?;
+            let pos = SamplePos::Local {
+                x: s.x,
+                y: s.y,
+                z: s.z,
+            };
+            out.write(id, &s.t.to_string(), pos, None)?;
         }
     }
-    out.flush()
+    out.finish()
 }
 
 /// Writes the true sensor positions and biases of a simulation.
@@ -1574,6 +1663,37 @@ mod tests {
             "sensor,time,bearing,weight,sigma\n\
              '=A,2026-01-02T03:04:05.000000006Z,12.5,1,0.5\n\
              \"B,C\",2026-01-02T03:04:05.000000006Z,12.5,1,\n"
+        );
+    }
+
+    /// The track row writer writes the columns asked, leaves an absent altitude or HDOP
+    /// empty, and refuses a position of the other kind than the file's.
+    #[test]
+    fn the_track_row_writer_writes_only_the_columns_asked() {
+        let mut buf = Vec::new();
+        let columns = TrackColumns {
+            geodetic: true,
+            alt: true,
+            hdop: true,
+        };
+        let mut w = TrackCsvWriter::new(&mut buf, columns).unwrap();
+        let at = |alt| SamplePos::Geodetic {
+            lat: 59.5,
+            lon: -10.25,
+            alt,
+        };
+        w.write("-T", "0.5", at(Some(12.0)), None).unwrap();
+        w.write("-T", "1.5", at(None), Some(0.9)).unwrap();
+        let local = SamplePos::Local {
+            x: 1.0,
+            y: 2.0,
+            z: 3.0,
+        };
+        assert!(w.write("-T", "2.5", local, None).is_err());
+        w.finish().unwrap();
+        assert_eq!(
+            String::from_utf8(buf).unwrap(),
+            "target,time,lat,lon,alt,hdop\n'-T,0.5,59.5,-10.25,12,\n'-T,1.5,59.5,-10.25,,0.9\n"
         );
     }
 

@@ -3,7 +3,9 @@
 //! offline), import of such files, and an online backup (SQLite's backup API, safe while
 //! the station runs).
 
-use senloc_io::write::{ReportCells, ReportColumns, ReportsCsvWriter, cell};
+use senloc_io::write::{
+    ReportCells, ReportColumns, ReportsCsvWriter, TrackColumns, TrackCsvWriter,
+};
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -11,7 +13,7 @@ use rusqlite::TransactionBehavior;
 use serde_json::{Value, json};
 
 use crate::db::{self, DbError, Pos, StoredPoint, Time};
-use senloc_io::{BadRow, BadRows};
+use senloc_io::{BadRow, BadRows, SamplePos};
 
 /// Why an operation failed.
 #[derive(Debug, thiserror::Error)]
@@ -160,10 +162,6 @@ fn time_text(t: Time) -> String {
             senloc_io::time::format_utc(senloc_io::time::UtcTime::from_timestamp_nanos(n))
         }
     }
-}
-
-fn opt(v: Option<f64>) -> String {
-    v.map(|x| format!("{x}")).unwrap_or_default()
 }
 
 /// A file name for a target's track: the target made safe by the project's one rule
@@ -390,46 +388,39 @@ fn write_reports(
     Ok(n)
 }
 
-/// Writes one target's track, its points in time order, with the columns its points give.
+/// Writes one target's track, its points in time order, with the columns its points give,
+/// through senloc-io's one track writer.
 fn write_track(path: &Path, target: &str, mut pts: Vec<StoredPoint>) -> Result<(), OpError> {
     pts.sort_by(|a, b| a.point.time.order().total_cmp(&b.point.time.order()));
-    let geo = matches!(pts.first().map(|p| p.point.pos), Some(Pos::Geodetic { .. }));
-    let mut text = if geo {
-        String::from("time,lat,lon,alt,hdop,target\n")
-    } else {
-        String::from("time,x,y,z,hdop,target\n")
+    let columns = TrackColumns {
+        geodetic: matches!(pts.first().map(|p| p.point.pos), Some(Pos::Geodetic { .. })),
+        alt: pts
+            .iter()
+            .any(|p| matches!(p.point.pos, Pos::Geodetic { alt: Some(_), .. })),
+        hdop: pts.iter().any(|p| p.point.hdop.is_some()),
     };
-    let has_hdop = pts.iter().any(|p| p.point.hdop.is_some());
-    let has_alt = pts
-        .iter()
-        .any(|p| matches!(p.point.pos, Pos::Geodetic { alt: Some(_), .. }));
-    if !has_hdop {
-        text = text.replace("hdop,", "");
-    }
-    if geo && !has_alt {
-        text = text.replace("alt,", "");
-    }
-    for p in &pts {
-        let mut cells: Vec<String> = vec![time_text(p.point.time)];
-        match p.point.pos {
-            Pos::Local { x, y, z } => {
-                cells.extend([format!("{x}"), format!("{y}"), format!("{z}")]);
-            }
-            Pos::Geodetic { lat, lon, alt } => {
-                cells.extend([format!("{lat}"), format!("{lon}")]);
-                if has_alt {
-                    cells.push(opt(alt));
-                }
-            }
+    let written = senloc_io::files::write_with(path, |sink| {
+        let mut w = TrackCsvWriter::new(sink, columns)?;
+        for p in &pts {
+            w.write(
+                target,
+                &time_text(p.point.time),
+                sample_pos(p.point.pos),
+                p.point.hdop,
+            )?;
         }
-        if has_hdop {
-            cells.push(opt(p.point.hdop));
-        }
-        cells.push(cell(target));
-        text.push_str(&csv_line(&cells));
-        text.push('\n');
+        w.finish()
+    });
+    written.map_err(|e| OpError::Io(format!("writing {}: {e}", path.display())))
+}
+
+/// A stored position as senloc-io's writers take it (the inverse of `db`'s `From`, kept
+/// here since db.rs converts only the way in).
+fn sample_pos(p: Pos) -> SamplePos {
+    match p {
+        Pos::Local { x, y, z } => SamplePos::Local { x, y, z },
+        Pos::Geodetic { lat, lon, alt } => SamplePos::Geodetic { lat, lon, alt },
     }
-    write(path, text.as_bytes())
 }
 
 /// Writes the latest estimate of each sensor, from the history, with the settings it was
@@ -477,14 +468,6 @@ fn write_estimates(conn: &rusqlite::Connection, path: &Path) -> Result<usize, Op
         .unwrap_or_default();
     write(path, format!("{text}\n").as_bytes())?;
     Ok(n)
-}
-
-/// One CSV line: cells quoted where they hold a comma, a quote or a line break.
-fn csv_line(cells: &[String]) -> String {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.write_record(cells);
-    let bytes = w.into_inner().unwrap_or_default();
-    String::from_utf8_lossy(&bytes).trim_end().to_string()
 }
 
 /// The most track files one import reads.
