@@ -233,12 +233,13 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
     Ok(done)
 }
 
+/// Each target's stored track points.
+type Tracks = BTreeMap<String, Vec<StoredPoint>>;
+
 /// Every stored track point, by target: the tracks the station solves with
 /// ([`crate::state::track_is_solved`]), and the targets it leaves out.
-fn solved_tracks(
-    conn: &rusqlite::Connection,
-) -> Result<(BTreeMap<String, Vec<StoredPoint>>, Vec<LeftOut>), OpError> {
-    let mut points: BTreeMap<String, Vec<StoredPoint>> = BTreeMap::new();
+fn solved_tracks(conn: &rusqlite::Connection) -> Result<(Tracks, Vec<LeftOut>), OpError> {
+    let mut points: Tracks = BTreeMap::new();
     let mut after = 0;
     loop {
         let rows = db::points_after(conn, after, 100_000)?;
@@ -280,10 +281,7 @@ struct ReportLayout {
 impl ReportLayout {
     /// The layout of the stored reports, written beside the tracks `points`; refuses
     /// reports the files `senloc locate` reads cannot hold.
-    fn of(
-        conn: &rusqlite::Connection,
-        points: &BTreeMap<String, Vec<StoredPoint>>,
-    ) -> Result<Self, OpError> {
+    fn of(conn: &rusqlite::Connection, points: &Tracks) -> Result<Self, OpError> {
         // As the station does, a report naming no target takes the only track it solves
         // with (a left-out track is none).
         let only_target = (points.len() == 1)
