@@ -643,56 +643,98 @@ fn import_into(
         }),
     };
     let mut bad: Vec<senloc_io::LoadError> = Vec::new();
-    let mut rows = Vec::new();
-    let mut lines = Vec::new();
-    if let Some(p) = reports {
-        let (timed, mut bad_rows) = senloc_io::read_reports_all(p)
-            .map_err(|e| OpError::Bad(BadInput(vec![senloc_io::LoadError::Input(e)])))?;
-        for t in timed {
-            let r = &t.row;
-            let target = r.target.clone().unwrap_or_default();
-            let mut err = |field: &str, m: String| {
-                bad_rows.push(bad_row(p, r.line, Some(&r.sensor), field, m));
-            };
-            if let Some(m) = name_error("sensor", &r.sensor) {
-                err("sensor", m);
-                continue;
-            }
-            if let Some(m) = r.target.as_deref().and_then(|t| name_error("target", t)) {
-                err("target", m);
-                continue;
-            }
-            let time = match crate::model::kept_time(t.time) {
-                Ok(time) => time,
-                Err(m) => {
-                    err("time", m);
-                    continue;
-                }
-            };
-            if let Some(m) = kinds.check(time, || format!("{}:{}", p.display(), r.line)) {
+    let (rows, lines) = match reports {
+        Some(p) => read_import_reports(p, &mut kinds, &mut bad)?,
+        None => (Vec::new(), Vec::new()),
+    };
+    let files = read_import_tracks(tracks, &mut kinds, &mut bad);
+    if !bad.is_empty() {
+        return Err(OpError::Bad(BadInput(bad)));
+    }
+    let n_rows = rows.len() + files.iter().map(|f| f.points.len()).sum::<usize>();
+    if n_rows > MAX_IMPORT_ROWS {
+        return Err(OpError::Input(format!(
+            "{n_rows} reports and track points: one import stores at most {MAX_IMPORT_ROWS} \
+             (in one transaction); import the files in parts"
+        )));
+    }
+    let file = reports.map(Path::to_path_buf).unwrap_or_default();
+    store_import(&mut conn, rows, &lines, &file, &files)
+}
+
+/// The reports of an import's reports file the station can store, with their lines; the
+/// rows it cannot are added to `bad`.
+fn read_import_reports(
+    p: &Path,
+    kinds: &mut Kinds,
+    bad: &mut Vec<senloc_io::LoadError>,
+) -> Result<(Vec<db::Report>, Vec<usize>), OpError> {
+    let (mut rows, mut lines) = (Vec::new(), Vec::new());
+    let (timed, mut bad_rows) = senloc_io::read_reports_all(p)
+        .map_err(|e| OpError::Bad(BadInput(vec![senloc_io::LoadError::Input(e)])))?;
+    for t in timed {
+        let r = &t.row;
+        let target = r.target.clone().unwrap_or_default();
+        let mut err = |field: &str, m: String| {
+            bad_rows.push(bad_row(p, r.line, Some(&r.sensor), field, m));
+        };
+        if let Some(m) = name_error("sensor", &r.sensor) {
+            err("sensor", m);
+            continue;
+        }
+        if let Some(m) = r.target.as_deref().and_then(|t| name_error("target", t)) {
+            err("target", m);
+            continue;
+        }
+        let time = match crate::model::kept_time(t.time) {
+            Ok(time) => time,
+            Err(m) => {
                 err("time", m);
                 continue;
             }
-            rows.push(db::Report {
-                sensor: r.sensor.clone(),
-                target,
-                time,
-                bearing_deg: r.bearing_deg,
-                weight: r.weight,
-                sigma_deg: r.sigma_deg,
-                snr: r.snr,
-            });
-            lines.push(r.line);
+        };
+        if let Some(m) = kinds.check(time, || format!("{}:{}", p.display(), r.line)) {
+            err("time", m);
+            continue;
         }
-        if !bad_rows.is_empty() {
-            bad_rows.sort_by_key(|b| b.line);
-            bad.push(senloc_io::LoadError::BadRows(BadRows {
-                file: p.to_path_buf(),
-                good: rows.len(),
-                rows: bad_rows,
-            }));
-        }
+        rows.push(db::Report {
+            sensor: r.sensor.clone(),
+            target,
+            time,
+            bearing_deg: r.bearing_deg,
+            weight: r.weight,
+            sigma_deg: r.sigma_deg,
+            snr: r.snr,
+        });
+        lines.push(r.line);
     }
+    if !bad_rows.is_empty() {
+        bad_rows.sort_by_key(|b| b.line);
+        bad.push(senloc_io::LoadError::BadRows(BadRows {
+            file: p.to_path_buf(),
+            good: rows.len(),
+            rows: bad_rows,
+        }));
+    }
+    Ok((rows, lines))
+}
+
+/// One track of an import: its name, its points and their lines in `path`.
+struct ImportTrack<'a> {
+    name: String,
+    points: Vec<db::TrackPoint>,
+    lines: Vec<usize>,
+    path: &'a Path,
+}
+
+/// The tracks of an import's track files the station can store; a file it cannot read,
+/// and the rows it cannot store, are added to `bad`. A track the file does not name is
+/// called after its file, as `senloc locate` calls it.
+fn read_import_tracks<'a>(
+    tracks: &'a [PathBuf],
+    kinds: &mut Kinds,
+    bad: &mut Vec<senloc_io::LoadError>,
+) -> Vec<ImportTrack<'a>> {
     let mut files = Vec::new();
     let total: usize = tracks.len();
     for p in tracks {
@@ -740,7 +782,12 @@ fn import_into(
                     hdop: s.hdop,
                 });
             }
-            files.push((name, pts, at, p));
+            files.push(ImportTrack {
+                name,
+                points: pts,
+                lines: at,
+                path: p,
+            });
         }
         if !bad_rows.is_empty() {
             bad.push(senloc_io::LoadError::BadRows(BadRows {
@@ -750,22 +797,23 @@ fn import_into(
             }));
         }
     }
-    if !bad.is_empty() {
-        return Err(OpError::Bad(BadInput(bad)));
-    }
-    let n_rows = rows.len() + files.iter().map(|(_, p, _, _)| p.len()).sum::<usize>();
-    if n_rows > MAX_IMPORT_ROWS {
-        return Err(OpError::Input(format!(
-            "{n_rows} reports and track points: one import stores at most {MAX_IMPORT_ROWS} \
-             (in one transaction); import the files in parts"
-        )));
-    }
+    files
+}
+
+/// Stores an import's checked reports (from `file`, at `lines`) and tracks in one
+/// transaction: all of it, or nothing.
+fn store_import(
+    conn: &mut rusqlite::Connection,
+    rows: Vec<db::Report>,
+    lines: &[usize],
+    file: &Path,
+    files: &[ImportTrack<'_>],
+) -> Result<Imported, OpError> {
     let tx = conn
         .transaction_with_behavior(TransactionBehavior::Immediate)
         .map_err(DbError::from)?;
     let mut out = Imported::default();
-    let file = reports.map(Path::to_path_buf).unwrap_or_default();
-    let rows = keep_out_conflicts(&tx, rows, &lines, &file, &mut out)?;
+    let rows = keep_out_conflicts(&tx, rows, lines, file, &mut out)?;
     let werr = |e: db::WriteError| match e {
         db::WriteError::Row(r) | db::WriteError::Conflict(r) => OpError::Input(r.to_string()),
         db::WriteError::Db(d) => OpError::Db(d),
@@ -773,14 +821,14 @@ fn import_into(
     let (n, d) = db::insert_reports(&tx, &rows).map_err(werr)?;
     out.reports_new = n;
     out.reports_duplicate = d;
-    for (name, pts, at, path) in &files {
+    for t in files {
         // A point that contradicts one stored refuses the import: nothing is stored.
-        let (n, d) = db::insert_points(&tx, name, pts).map_err(|e| match e {
+        let (n, d) = db::insert_points(&tx, &t.name, &t.points).map_err(|e| match e {
             db::WriteError::Conflict(r) => {
-                let line = r.row.and_then(|i| at.get(i)).copied().unwrap_or(0);
+                let line = r.row.and_then(|i| t.lines.get(i)).copied().unwrap_or(0);
                 OpError::Input(format!(
                     "{}:{line}: {}; nothing was stored",
-                    path.display(),
+                    t.path.display(),
                     r.message
                 ))
             }
