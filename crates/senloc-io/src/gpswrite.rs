@@ -131,49 +131,33 @@ pub fn write_nmea<W: Write>(mut w: W, fixes: &[GeoFix]) -> io::Result<()> {
 /// Writes a lat/lon track CSV: `target,time,lat,lon[,alt]`, times in RFC 3339; `alt` when
 /// every fix has one.
 pub fn write_geo_track_csv<W: Write>(w: W, tracks: &[(String, Vec<GeoFix>)]) -> io::Result<()> {
-    let mut out = csv::WriterBuilder::new().has_headers(false).from_writer(w);
     let with_alt = tracks
         .iter()
         .all(|(_, f)| f.iter().all(|f| f.alt.is_some()));
-    let mut header = vec!["target", "time", "lat", "lon"];
-    if with_alt {
-        header.push("alt");
-    }
-    out.write_record(&header)?;
+    let columns = crate::write::TrackColumns {
+        geodetic: true,
+        alt: with_alt,
+        hdop: false,
+    };
+    let mut out = crate::write::TrackCsvWriter::new(w, columns)?;
     for (name, fixes) in tracks {
-        let name = cell(name);
         for f in fixes {
-            let mut rec = vec![
-                name.clone(),
-                format_utc(f.time),
-                f.lat.to_string(),
-                f.lon.to_string(),
-            ];
-            if let (true, Some(a)) = (with_alt, f.alt) {
-                rec.push(a.to_string());
-            }
-            out.write_record(&rec)?;
+            let pos = crate::track::SamplePos::Geodetic {
+                lat: f.lat,
+                lon: f.lon,
+                alt: f.alt,
+            };
+            out.write(name, &format_utc(f.time), pos, None)?;
         }
     }
-    out.flush()
+    out.finish()
 }
 
 /// Writes reports like [`crate::write_reports_csv`] (with its `sigma` and `snr` columns
 /// where any row has one) but with each time as the RFC 3339 time `epoch + time`, to the
 /// nanosecond.
 pub fn write_reports_utc_csv<W: Write>(w: W, rows: &[ReportRow], epoch: UtcTime) -> io::Result<()> {
-    let mut out = csv::WriterBuilder::new().has_headers(false).from_writer(w);
-    let with_sigma = rows.iter().any(|r| r.sigma_deg.is_some());
-    let with_snr = rows.iter().any(|r| r.snr.is_some());
-    let mut header = vec!["sensor", "target", "time", "bearing", "weight"];
-    if with_sigma {
-        header.push("sigma");
-    }
-    if with_snr {
-        header.push("snr");
-    }
-    out.write_record(&header)?;
-    let opt = |v: Option<f64>| v.map(|v| v.to_string()).unwrap_or_default();
+    let mut out = crate::write::ReportsCsvWriter::new(w, crate::write::whole_file_columns(rows))?;
     for r in rows {
         let t = add_seconds(epoch, r.time).ok_or_else(|| {
             io::Error::new(
@@ -181,22 +165,10 @@ pub fn write_reports_utc_csv<W: Write>(w: W, rows: &[ReportRow], epoch: UtcTime)
                 format!("time {} s is out of range", r.time),
             )
         })?;
-        let mut rec = vec![
-            cell(&r.sensor),
-            r.target.as_deref().map_or_else(|| "1".into(), cell),
-            format_utc(t),
-            r.bearing_deg.to_string(),
-            r.weight.to_string(),
-        ];
-        if with_sigma {
-            rec.push(opt(r.sigma_deg));
-        }
-        if with_snr {
-            rec.push(opt(r.snr));
-        }
-        out.write_record(&rec)?;
+        let (target, time) = (r.target.as_deref().unwrap_or("1"), format_utc(t));
+        out.write(&crate::write::ReportCells::of(r, target, &time))?;
     }
-    out.flush()
+    out.finish()
 }
 
 /// Writes `sensor,lat,lon,bias_deg`.

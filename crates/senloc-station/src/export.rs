@@ -3,7 +3,9 @@
 //! offline), import of such files, and an online backup (SQLite's backup API, safe while
 //! the station runs).
 
-use senloc_io::write::cell;
+use senloc_io::write::{
+    ReportCells, ReportColumns, ReportsCsvWriter, TrackColumns, TrackCsvWriter,
+};
 use std::collections::{BTreeMap, HashMap};
 use std::path::{Path, PathBuf};
 
@@ -11,7 +13,7 @@ use rusqlite::TransactionBehavior;
 use serde_json::{Value, json};
 
 use crate::db::{self, DbError, Pos, StoredPoint, Time};
-use senloc_io::{BadRow, BadRows};
+use senloc_io::{BadRow, BadRows, SamplePos};
 
 /// Why an operation failed.
 #[derive(Debug, thiserror::Error)]
@@ -40,6 +42,34 @@ pub struct Exported {
     /// `track-*.csv` files of the folder this export did not write (an earlier export's):
     /// a `--track out/track-*.csv` would take them too.
     pub stale: Vec<PathBuf>,
+    /// Targets whose track the station leaves out of its solve, and so the export too.
+    pub left_out: Vec<LeftOut>,
+}
+
+/// A target whose track has too few points for the station's solve
+/// ([`crate::state::track_is_solved`]): the export writes no track file for it, since
+/// `senloc locate` would refuse the track.
+#[derive(Debug, Clone, PartialEq)]
+pub struct LeftOut {
+    pub target: String,
+    /// The points of its track.
+    pub points: usize,
+    /// The reports that name it, which wait for its track.
+    pub reports: usize,
+}
+
+impl std::fmt::Display for LeftOut {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "target '{}': its track has {} point(s), and a track needs at least {}, so the \
+             station solves without it; its {} report(s) wait for its track",
+            self.target,
+            self.points,
+            crate::state::MIN_TRACK_POINTS,
+            self.reports
+        )
+    }
 }
 
 /// The database's own files beside it (SQLite's write-ahead log and shared memory), which
@@ -134,10 +164,6 @@ fn time_text(t: Time) -> String {
     }
 }
 
-fn opt(v: Option<f64>) -> String {
-    v.map(|x| format!("{x}")).unwrap_or_default()
-}
-
 /// A file name for a target's track: the target made safe by the project's one rule
 /// ([`senloc_io::filename::sanitise`]), and its index, which keeps two targets that
 /// sanitise alike apart.
@@ -150,10 +176,17 @@ fn write(path: &Path, bytes: &[u8]) -> Result<(), OpError> {
         .map_err(|e| OpError::Io(format!("writing {}: {e}", path.display())))
 }
 
-/// Writes `reports.csv`, one `track-N-NAME.csv` per target, `estimates.json` (each
-/// sensor's latest estimate, with the settings it was solved with) and `config.json`
-/// into `out`. `senloc locate --reports out/reports.csv --track out/track-*.csv` derives
-/// the estimates again.
+/// Writes `reports.csv`, one `track-N-NAME.csv` per target the station solves with,
+/// `estimates.json` (each sensor's latest estimate, with the settings it was solved with)
+/// and `config.json` (those settings) into `out`. `senloc locate --settings out/config.json
+/// --reports out/reports.csv --track out/track-1-A.csv out/track-2-B.csv ...` (every track
+/// file written, [`Exported::track_files`]) derives the estimates again.
+///
+/// A target whose track the station leaves out of its solve (fewer than
+/// [`crate::state::MIN_TRACK_POINTS`] points) has no track file, since `senloc locate`
+/// would refuse it; it is listed in [`Exported::left_out`]. Its reports stay in
+/// `reports.csv`: the station keeps them waiting for their track, and `senloc locate` skips
+/// them as naming a target without one, so neither solves with them.
 ///
 /// Every output is checked before any is written: none may be the database or its log
 /// files, and files of those names already in `out` are replaced only with `force` (and
@@ -167,63 +200,9 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
     }
     let conn = db::open(db_path)?;
     let mut done = Exported::default();
-    let mut points: BTreeMap<String, Vec<StoredPoint>> = BTreeMap::new();
-    let mut after = 0;
-    loop {
-        let rows = db::points_after(&conn, after, 100_000)?;
-        let Some(last) = rows.last() else { break };
-        after = last.id;
-        for p in rows {
-            points.entry(p.target.clone()).or_default().push(p);
-        }
-    }
-    let only_target = (points.len() == 1)
-        .then(|| points.keys().next().cloned())
-        .flatten();
-    let count = |sql: &str| -> Result<i64, DbError> { Ok(conn.query_row(sql, [], |r| r.get(0))?) };
-    let untargeted = count("SELECT COUNT(*) FROM reports WHERE target = ''")? > 0;
-    let targeted = count("SELECT COUNT(*) FROM reports WHERE target != ''")? > 0;
-    // A report that names no target takes the only track; with targets in the file, its
-    // row names that track.
-    let fill = match (untargeted && targeted, &only_target) {
-        (false, _) => None,
-        (true, Some(t)) => Some(t.clone()),
-        (true, None) => {
-            return Err(OpError::Input(
-                "some reports name their target and some do not, with several tracks: the \
-                 files senloc locate reads cannot say which track those take"
-                    .into(),
-            ));
-        }
-    };
-    // A column of the reports file is there for every row or for none: an optional
-    // value some reports give and some do not cannot be written so.
-    let mut optional = Vec::new();
-    for (col, name) in [("sigma", "sigma"), ("snr", "snr")] {
-        let with = count(&format!(
-            "SELECT COUNT(*) FROM reports WHERE {col} IS NOT NULL"
-        ))?;
-        let total = count("SELECT COUNT(*) FROM reports")?;
-        if with > 0 && with < total {
-            return Err(OpError::Input(format!(
-                "{with} of {total} reports give a {name} and the others do not: the reports \
-                 file senloc locate reads has the column for every row or for none"
-            )));
-        }
-        optional.push(with > 0);
-    }
-    let (has_sigma, has_snr) = (optional[0], optional[1]);
-    let mut header = vec!["sensor"];
-    if targeted {
-        header.push("target");
-    }
-    header.extend(["time", "bearing", "weight"]);
-    if has_sigma {
-        header.push("sigma");
-    }
-    if has_snr {
-        header.push("snr");
-    }
+    let (points, left_out) = solved_tracks(&conn)?;
+    done.left_out = left_out;
+    let layout = ReportLayout::of(&conn, &points)?;
     let reports = out.join("reports.csv");
     let tracks: Vec<PathBuf> = points
         .keys()
@@ -237,15 +216,144 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
     done.replaced = check_export_outputs(db_path, out, &outputs, force)?;
     std::fs::create_dir_all(out)
         .map_err(|e| OpError::Io(format!("making {}: {e}", out.display())))?;
-    // The reports are streamed into the file a page at a time, in the order they came
-    // (the order the station solves them in): a database of any size is never held whole.
+    done.reports = write_reports(&conn, &reports, &layout)?;
+    done.files.push(reports);
+    for ((target, pts), path) in points.into_iter().zip(tracks) {
+        write_track(&path, &target, pts)?;
+        done.track_files.push(path.clone());
+        done.files.push(path);
+    }
+    done.estimates = write_estimates(&conn, &est)?;
+    done.files.push(est);
+    // The settings the station solves with, in the file `senloc locate --settings` reads.
+    let config = serde_json::to_string_pretty(&crate::config::stored(&conn)?).unwrap_or_default();
+    write(&cfg, format!("{config}\n").as_bytes())?;
+    done.files.push(cfg);
+    done.stale = stale_tracks(out, &done.track_files);
+    Ok(done)
+}
+
+/// Each target's stored track points.
+type Tracks = BTreeMap<String, Vec<StoredPoint>>;
+
+/// Every stored track point, by target: the tracks the station solves with
+/// ([`crate::state::track_is_solved`]), and the targets it leaves out.
+fn solved_tracks(conn: &rusqlite::Connection) -> Result<(Tracks, Vec<LeftOut>), OpError> {
+    let mut points: Tracks = BTreeMap::new();
+    let mut after = 0;
+    loop {
+        let rows = db::points_after(conn, after, 100_000)?;
+        let Some(last) = rows.last() else { break };
+        after = last.id;
+        for p in rows {
+            points.entry(p.target.clone()).or_default().push(p);
+        }
+    }
+    let mut left_out = Vec::new();
+    for (target, pts) in &points {
+        if !crate::state::track_is_solved(pts.len()) {
+            let reports: i64 = conn
+                .query_row(
+                    "SELECT COUNT(*) FROM reports WHERE target = ?1",
+                    [target],
+                    |r| r.get(0),
+                )
+                .map_err(DbError::from)?;
+            left_out.push(LeftOut {
+                target: target.clone(),
+                points: pts.len(),
+                reports: usize::try_from(reports).unwrap_or(0),
+            });
+        }
+    }
+    points.retain(|_, pts| crate::state::track_is_solved(pts.len()));
+    Ok((points, left_out))
+}
+
+/// The columns of the exported reports file, and the target a report naming none takes.
+struct ReportLayout {
+    /// A target column where some report names its target (then every row gives one).
+    columns: ReportColumns,
+    /// The target written for a report that names none, beside reports that do.
+    fill: Option<String>,
+}
+
+impl ReportLayout {
+    /// The layout of the stored reports, written beside the tracks `points`; refuses
+    /// reports the files `senloc locate` reads cannot hold.
+    fn of(conn: &rusqlite::Connection, points: &Tracks) -> Result<Self, OpError> {
+        // As the station does, a report naming no target takes the only track it solves
+        // with (a left-out track is none).
+        let only_target = (points.len() == 1)
+            .then(|| points.keys().next().cloned())
+            .flatten();
+        let count =
+            |sql: &str| -> Result<i64, DbError> { Ok(conn.query_row(sql, [], |r| r.get(0))?) };
+        let untargeted = count("SELECT COUNT(*) FROM reports WHERE target = ''")? > 0;
+        let targeted = count("SELECT COUNT(*) FROM reports WHERE target != ''")? > 0;
+        // A report that names no target takes the only track; with targets in the file, its
+        // row names that track.
+        let fill = match (untargeted && targeted, &only_target) {
+            (false, _) => None,
+            (true, Some(t)) => Some(t.clone()),
+            (true, None) => {
+                return Err(OpError::Input(
+                    "some reports name their target and some do not, with several tracks: the \
+                     files senloc locate reads cannot say which track those take"
+                        .into(),
+                ));
+            }
+        };
+        // A column of the reports file is there for every row or for none: an optional
+        // value some reports give and some do not cannot be written so.
+        let total = count("SELECT COUNT(*) FROM reports")?;
+        let mut optional = Vec::new();
+        for name in ["sigma", "snr"] {
+            let with = count(&format!(
+                "SELECT COUNT(*) FROM reports WHERE {name} IS NOT NULL"
+            ))?;
+            if with > 0 && with < total {
+                return Err(OpError::Input(format!(
+                    "{with} of {total} reports give a {name} and the others do not: the \
+                     reports file senloc locate reads has the column for every row or for none"
+                )));
+            }
+            optional.push(with > 0);
+        }
+        Ok(ReportLayout {
+            columns: ReportColumns {
+                target: targeted,
+                sigma: optional[0],
+                snr: optional[1],
+            },
+            fill,
+        })
+    }
+
+    /// The target cell of a stored report.
+    fn target<'a>(&'a self, p: &'a db::Report) -> &'a str {
+        match (&self.fill, p.target.is_empty()) {
+            (Some(t), true) => t,
+            _ => &p.target,
+        }
+    }
+}
+
+/// Streams the reports into `path` a page at a time, in the order they came (the order
+/// the station solves them in), through senloc-io's one reports writer: a database of any
+/// size is never held whole. Returns how many were written.
+fn write_reports(
+    conn: &rusqlite::Connection,
+    path: &Path,
+    layout: &ReportLayout,
+) -> Result<usize, OpError> {
     let mut db_err = None;
-    let written = senloc_io::files::write_with(&reports, |sink| {
-        let mut w = csv::Writer::from_writer(sink);
-        w.write_record(&header)?;
+    let mut n = 0;
+    let written = senloc_io::files::write_with(path, |sink| {
+        let mut w = ReportsCsvWriter::new(sink, layout.columns)?;
         let mut after = 0;
         loop {
-            let rows = match db::reports_after(&conn, after, 100_000) {
+            let rows = match db::reports_after(conn, after, 100_000) {
                 Ok(rows) => rows,
                 Err(e) => {
                     db_err = Some(e);
@@ -256,80 +364,66 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
             after = last.id;
             for r in rows {
                 let p = &r.report;
-                // Ids are text cells: quoted against formulas by the one CSV rule, which
-                // every reader undoes.
-                let mut cells = vec![cell(&p.sensor)];
-                if targeted {
-                    cells.push(match (&fill, p.target.is_empty()) {
-                        (Some(t), true) => cell(t),
-                        _ => cell(&p.target),
-                    });
-                }
-                cells.extend([
-                    time_text(p.time),
-                    format!("{}", p.bearing_deg),
-                    format!("{}", p.weight),
-                ]);
-                if has_sigma {
-                    cells.push(opt(p.sigma_deg));
-                }
-                if has_snr {
-                    cells.push(opt(p.snr));
-                }
-                w.write_record(&cells)?;
-                done.reports += 1;
+                let time = time_text(p.time);
+                w.write(&ReportCells {
+                    sensor: &p.sensor,
+                    target: layout.target(p),
+                    time: &time,
+                    bearing_deg: p.bearing_deg,
+                    weight: p.weight,
+                    sigma_deg: p.sigma_deg,
+                    snr: p.snr,
+                })?;
+                n += 1;
             }
         }
-        w.flush()
+        w.finish()
     });
     if let Some(e) = db_err {
         return Err(e.into());
     }
-    written.map_err(|e| OpError::Io(format!("writing {}: {e}", reports.display())))?;
-    done.files.push(reports);
-    for ((target, mut pts), path) in points.into_iter().zip(tracks) {
-        pts.sort_by(|a, b| a.point.time.order().total_cmp(&b.point.time.order()));
-        let geo = matches!(pts.first().map(|p| p.point.pos), Some(Pos::Geodetic { .. }));
-        let mut text = if geo {
-            String::from("time,lat,lon,alt,hdop,target\n")
-        } else {
-            String::from("time,x,y,z,hdop,target\n")
-        };
-        let has_hdop = pts.iter().any(|p| p.point.hdop.is_some());
-        let has_alt = pts
+    written.map_err(|e| OpError::Io(format!("writing {}: {e}", path.display())))?;
+    Ok(n)
+}
+
+/// Writes one target's track, its points in time order, with the columns its points give,
+/// through senloc-io's one track writer.
+fn write_track(path: &Path, target: &str, mut pts: Vec<StoredPoint>) -> Result<(), OpError> {
+    pts.sort_by(|a, b| a.point.time.order().total_cmp(&b.point.time.order()));
+    let columns = TrackColumns {
+        geodetic: matches!(pts.first().map(|p| p.point.pos), Some(Pos::Geodetic { .. })),
+        alt: pts
             .iter()
-            .any(|p| matches!(p.point.pos, Pos::Geodetic { alt: Some(_), .. }));
-        if !has_hdop {
-            text = text.replace("hdop,", "");
-        }
-        if geo && !has_alt {
-            text = text.replace("alt,", "");
-        }
+            .any(|p| matches!(p.point.pos, Pos::Geodetic { alt: Some(_), .. })),
+        hdop: pts.iter().any(|p| p.point.hdop.is_some()),
+    };
+    let written = senloc_io::files::write_with(path, |sink| {
+        let mut w = TrackCsvWriter::new(sink, columns)?;
         for p in &pts {
-            let mut cells: Vec<String> = vec![time_text(p.point.time)];
-            match p.point.pos {
-                Pos::Local { x, y, z } => {
-                    cells.extend([format!("{x}"), format!("{y}"), format!("{z}")]);
-                }
-                Pos::Geodetic { lat, lon, alt } => {
-                    cells.extend([format!("{lat}"), format!("{lon}")]);
-                    if has_alt {
-                        cells.push(opt(alt));
-                    }
-                }
-            }
-            if has_hdop {
-                cells.push(opt(p.point.hdop));
-            }
-            cells.push(cell(&target));
-            text.push_str(&csv_line(&cells));
-            text.push('\n');
+            w.write(
+                target,
+                &time_text(p.point.time),
+                sample_pos(p.point.pos),
+                p.point.hdop,
+            )?;
         }
-        write(&path, text.as_bytes())?;
-        done.track_files.push(path.clone());
-        done.files.push(path);
+        w.finish()
+    });
+    written.map_err(|e| OpError::Io(format!("writing {}: {e}", path.display())))
+}
+
+/// A stored position as senloc-io's writers take it (the inverse of `db`'s `From`, kept
+/// here since db.rs converts only the way in).
+fn sample_pos(p: Pos) -> SamplePos {
+    match p {
+        Pos::Local { x, y, z } => SamplePos::Local { x, y, z },
+        Pos::Geodetic { lat, lon, alt } => SamplePos::Geodetic { lat, lon, alt },
     }
-    // The latest estimate of each sensor, from the history.
+}
+
+/// Writes the latest estimate of each sensor, from the history, with the settings it was
+/// solved with; returns how many.
+fn write_estimates(conn: &rusqlite::Connection, path: &Path) -> Result<usize, OpError> {
     let mut stmt = conn
         .prepare(
             "SELECT sensor, solved_ms, config, record FROM estimates WHERE id IN
@@ -367,25 +461,11 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
             sensors.push(rec);
         }
     }
-    done.estimates = sensors.len() + failed.len();
+    let n = sensors.len() + failed.len();
     let text = serde_json::to_string_pretty(&json!({ "sensors": sensors, "failed": failed }))
         .unwrap_or_default();
-    write(&est, format!("{text}\n").as_bytes())?;
-    done.files.push(est);
-    // The settings the station solves with, in the file `senloc locate --settings` reads.
-    let config = serde_json::to_string_pretty(&crate::config::stored(&conn)?).unwrap_or_default();
-    write(&cfg, format!("{config}\n").as_bytes())?;
-    done.files.push(cfg);
-    done.stale = stale_tracks(out, &done.track_files);
-    Ok(done)
-}
-
-/// One CSV line: cells quoted where they hold a comma, a quote or a line break.
-fn csv_line(cells: &[String]) -> String {
-    let mut w = csv::Writer::from_writer(Vec::new());
-    let _ = w.write_record(cells);
-    let bytes = w.into_inner().unwrap_or_default();
-    String::from_utf8_lossy(&bytes).trim_end().to_string()
+    write(path, format!("{text}\n").as_bytes())?;
+    Ok(n)
 }
 
 /// The most track files one import reads.
@@ -563,56 +643,98 @@ fn import_into(
         }),
     };
     let mut bad: Vec<senloc_io::LoadError> = Vec::new();
-    let mut rows = Vec::new();
-    let mut lines = Vec::new();
-    if let Some(p) = reports {
-        let (timed, mut bad_rows) = senloc_io::read_reports_all(p)
-            .map_err(|e| OpError::Bad(BadInput(vec![senloc_io::LoadError::Input(e)])))?;
-        for t in timed {
-            let r = &t.row;
-            let target = r.target.clone().unwrap_or_default();
-            let mut err = |field: &str, m: String| {
-                bad_rows.push(bad_row(p, r.line, Some(&r.sensor), field, m));
-            };
-            if let Some(m) = name_error("sensor", &r.sensor) {
-                err("sensor", m);
-                continue;
-            }
-            if let Some(m) = r.target.as_deref().and_then(|t| name_error("target", t)) {
-                err("target", m);
-                continue;
-            }
-            let time = match crate::model::kept_time(t.time) {
-                Ok(time) => time,
-                Err(m) => {
-                    err("time", m);
-                    continue;
-                }
-            };
-            if let Some(m) = kinds.check(time, || format!("{}:{}", p.display(), r.line)) {
+    let (rows, lines) = match reports {
+        Some(p) => read_import_reports(p, &mut kinds, &mut bad)?,
+        None => (Vec::new(), Vec::new()),
+    };
+    let files = read_import_tracks(tracks, &mut kinds, &mut bad);
+    if !bad.is_empty() {
+        return Err(OpError::Bad(BadInput(bad)));
+    }
+    let n_rows = rows.len() + files.iter().map(|f| f.points.len()).sum::<usize>();
+    if n_rows > MAX_IMPORT_ROWS {
+        return Err(OpError::Input(format!(
+            "{n_rows} reports and track points: one import stores at most {MAX_IMPORT_ROWS} \
+             (in one transaction); import the files in parts"
+        )));
+    }
+    let file = reports.map(Path::to_path_buf).unwrap_or_default();
+    store_import(&mut conn, rows, &lines, &file, &files)
+}
+
+/// The reports of an import's reports file the station can store, with their lines; the
+/// rows it cannot are added to `bad`.
+fn read_import_reports(
+    p: &Path,
+    kinds: &mut Kinds,
+    bad: &mut Vec<senloc_io::LoadError>,
+) -> Result<(Vec<db::Report>, Vec<usize>), OpError> {
+    let (mut rows, mut lines) = (Vec::new(), Vec::new());
+    let (timed, mut bad_rows) = senloc_io::read_reports_all(p)
+        .map_err(|e| OpError::Bad(BadInput(vec![senloc_io::LoadError::Input(e)])))?;
+    for t in timed {
+        let r = &t.row;
+        let target = r.target.clone().unwrap_or_default();
+        let mut err = |field: &str, m: String| {
+            bad_rows.push(bad_row(p, r.line, Some(&r.sensor), field, m));
+        };
+        if let Some(m) = name_error("sensor", &r.sensor) {
+            err("sensor", m);
+            continue;
+        }
+        if let Some(m) = r.target.as_deref().and_then(|t| name_error("target", t)) {
+            err("target", m);
+            continue;
+        }
+        let time = match crate::model::kept_time(t.time) {
+            Ok(time) => time,
+            Err(m) => {
                 err("time", m);
                 continue;
             }
-            rows.push(db::Report {
-                sensor: r.sensor.clone(),
-                target,
-                time,
-                bearing_deg: r.bearing_deg,
-                weight: r.weight,
-                sigma_deg: r.sigma_deg,
-                snr: r.snr,
-            });
-            lines.push(r.line);
+        };
+        if let Some(m) = kinds.check(time, || format!("{}:{}", p.display(), r.line)) {
+            err("time", m);
+            continue;
         }
-        if !bad_rows.is_empty() {
-            bad_rows.sort_by_key(|b| b.line);
-            bad.push(senloc_io::LoadError::BadRows(BadRows {
-                file: p.to_path_buf(),
-                good: rows.len(),
-                rows: bad_rows,
-            }));
-        }
+        rows.push(db::Report {
+            sensor: r.sensor.clone(),
+            target,
+            time,
+            bearing_deg: r.bearing_deg,
+            weight: r.weight,
+            sigma_deg: r.sigma_deg,
+            snr: r.snr,
+        });
+        lines.push(r.line);
     }
+    if !bad_rows.is_empty() {
+        bad_rows.sort_by_key(|b| b.line);
+        bad.push(senloc_io::LoadError::BadRows(BadRows {
+            file: p.to_path_buf(),
+            good: rows.len(),
+            rows: bad_rows,
+        }));
+    }
+    Ok((rows, lines))
+}
+
+/// One track of an import: its name, its points and their lines in `path`.
+struct ImportTrack<'a> {
+    name: String,
+    points: Vec<db::TrackPoint>,
+    lines: Vec<usize>,
+    path: &'a Path,
+}
+
+/// The tracks of an import's track files the station can store; a file it cannot read,
+/// and the rows it cannot store, are added to `bad`. A track the file does not name is
+/// called after its file, as `senloc locate` calls it.
+fn read_import_tracks<'a>(
+    tracks: &'a [PathBuf],
+    kinds: &mut Kinds,
+    bad: &mut Vec<senloc_io::LoadError>,
+) -> Vec<ImportTrack<'a>> {
     let mut files = Vec::new();
     let total: usize = tracks.len();
     for p in tracks {
@@ -660,7 +782,12 @@ fn import_into(
                     hdop: s.hdop,
                 });
             }
-            files.push((name, pts, at, p));
+            files.push(ImportTrack {
+                name,
+                points: pts,
+                lines: at,
+                path: p,
+            });
         }
         if !bad_rows.is_empty() {
             bad.push(senloc_io::LoadError::BadRows(BadRows {
@@ -670,22 +797,23 @@ fn import_into(
             }));
         }
     }
-    if !bad.is_empty() {
-        return Err(OpError::Bad(BadInput(bad)));
-    }
-    let n_rows = rows.len() + files.iter().map(|(_, p, _, _)| p.len()).sum::<usize>();
-    if n_rows > MAX_IMPORT_ROWS {
-        return Err(OpError::Input(format!(
-            "{n_rows} reports and track points: one import stores at most {MAX_IMPORT_ROWS} \
-             (in one transaction); import the files in parts"
-        )));
-    }
+    files
+}
+
+/// Stores an import's checked reports (from `file`, at `lines`) and tracks in one
+/// transaction: all of it, or nothing.
+fn store_import(
+    conn: &mut rusqlite::Connection,
+    rows: Vec<db::Report>,
+    lines: &[usize],
+    file: &Path,
+    files: &[ImportTrack<'_>],
+) -> Result<Imported, OpError> {
     let tx = conn
         .transaction_with_behavior(TransactionBehavior::Immediate)
         .map_err(DbError::from)?;
     let mut out = Imported::default();
-    let file = reports.map(Path::to_path_buf).unwrap_or_default();
-    let rows = keep_out_conflicts(&tx, rows, &lines, &file, &mut out)?;
+    let rows = keep_out_conflicts(&tx, rows, lines, file, &mut out)?;
     let werr = |e: db::WriteError| match e {
         db::WriteError::Row(r) | db::WriteError::Conflict(r) => OpError::Input(r.to_string()),
         db::WriteError::Db(d) => OpError::Db(d),
@@ -693,14 +821,14 @@ fn import_into(
     let (n, d) = db::insert_reports(&tx, &rows).map_err(werr)?;
     out.reports_new = n;
     out.reports_duplicate = d;
-    for (name, pts, at, path) in &files {
+    for t in files {
         // A point that contradicts one stored refuses the import: nothing is stored.
-        let (n, d) = db::insert_points(&tx, name, pts).map_err(|e| match e {
+        let (n, d) = db::insert_points(&tx, &t.name, &t.points).map_err(|e| match e {
             db::WriteError::Conflict(r) => {
-                let line = r.row.and_then(|i| at.get(i)).copied().unwrap_or(0);
+                let line = r.row.and_then(|i| t.lines.get(i)).copied().unwrap_or(0);
                 OpError::Input(format!(
                     "{}:{line}: {}; nothing was stored",
-                    path.display(),
+                    t.path.display(),
                     r.message
                 ))
             }
