@@ -304,20 +304,13 @@ impl ReportLayout {
                 ));
             }
         };
-        // A column of the reports file is there for every row or for none: an optional
-        // value some reports give and some do not cannot be written so.
-        let total = count("SELECT COUNT(*) FROM reports")?;
+        // An optional column is written where any report gives its value; a report
+        // without it has an empty cell, which the reports reader reads as not given.
         let mut optional = Vec::new();
         for name in ["sigma", "snr"] {
             let with = count(&format!(
                 "SELECT COUNT(*) FROM reports WHERE {name} IS NOT NULL"
             ))?;
-            if with > 0 && with < total {
-                return Err(OpError::Input(format!(
-                    "{with} of {total} reports give a {name} and the others do not: the \
-                     reports file senloc locate reads has the column for every row or for none"
-                )));
-            }
             optional.push(with > 0);
         }
         Ok(ReportLayout {

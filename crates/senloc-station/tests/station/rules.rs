@@ -278,12 +278,9 @@ fn a_report_the_station_takes_locate_takes_after_export_and_one_it_refuses_the_r
 
         // What the station took, stored and exported, is read back whole and unchanged.
         let mut taken: Vec<db::Report> = checked.into_iter().filter_map(Result::ok).collect();
-        // The export still refuses reports of which some give a sigma (or snr) and some do
-        // not (export.rs), although the reader now takes them: those stop at the reader.
-        let mixed = |f: fn(&db::Report) -> bool| {
-            taken.iter().any(f) && !taken.iter().all(f)
-        };
-        if taken.is_empty() || mixed(|r| r.sigma_deg.is_some()) || mixed(|r| r.snr.is_some()) {
+        // Reports of which some give a sigma (or snr) and some do not are exported too: a
+        // report without one has an empty cell, read back as not given.
+        if taken.is_empty() {
             return Ok(());
         }
         let dir = tempfile::tempdir().unwrap();
