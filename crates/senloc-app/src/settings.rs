@@ -264,11 +264,7 @@ impl FieldSettings {
             ));
         }
         let f: FieldSettings = serde_json::from_str(text).map_err(|e| {
-            // serde's words end with the place, which the front of the message gives.
-            let words = e.to_string();
-            let words = words
-                .rsplit_once(" at line ")
-                .map_or(words.as_str(), |w| w.0);
+            let words = senloc_io::error::json_words(&e);
             format!(
                 "{file}: line {}, column {}: not the settings of a field: {words}",
                 e.line(),

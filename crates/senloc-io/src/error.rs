@@ -81,6 +81,18 @@ pub const SHOWN_CHARS: usize = 80;
 /// How many characters of a longer value [`show_value`] keeps.
 const KEPT_CHARS: usize = 60;
 
+/// serde_json's words for an error without the " at line L column C" they end with: each
+/// reader of JSON names the place itself, before the message and in its file's own lines
+/// (a file read from past a byte-order mark or blank lines, a line of a larger file), so
+/// the place is never said twice or twice differently.
+pub fn json_words(e: &serde_json::Error) -> String {
+    let words = e.to_string();
+    match words.rsplit_once(" at line ") {
+        Some((w, _)) => w.to_string(),
+        None => words,
+    }
+}
+
 /// A value from a file as a message shows it: in quotes, whole when it has at most
 /// [`SHOWN_CHARS`] characters, else its first characters, an ellipsis and its length.
 /// Control characters are escaped so that the message stays on one line.

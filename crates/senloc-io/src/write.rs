@@ -749,13 +749,7 @@ pub fn parse_results_json(
     let r: ResultsFile = serde_path_to_error::deserialize(de).map_err(|e| {
         let at = e.path().to_string();
         let inner = e.into_inner();
-        // serde_json's message ends with " at line L column C": the location is given
-        // before the message instead.
-        let message = inner.to_string();
-        let message = message
-            .rsplit_once(" at line ")
-            .map_or(message.as_str(), |(m, _)| m)
-            .to_string();
+        let message = crate::error::json_words(&inner);
         let err = if inner.is_syntax() || inner.is_eof() {
             crate::InputError::new(
                 path,

@@ -172,7 +172,12 @@ pub fn parse_area(text: &str, path: &Path, frame: Option<&LocalFrame>) -> Result
     let skipped = body[..body.len() - t.len()].matches('\n').count();
     let g: GeoJson = serde_json::from_str(t).map_err(|e| {
         let line = (e.line() > 0).then_some(e.line() + skipped);
-        PlanError::new(Some(path), line, format!("not GeoJSON: {e}"))
+        let words = crate::error::json_words(&e);
+        PlanError::new(
+            Some(path),
+            line,
+            format!("not GeoJSON (column {}): {words}", e.column()),
+        )
     })?;
     let mut acc = Collected {
         frame,
@@ -909,6 +914,19 @@ pub(super) mod tests {
         let j = n / 2;
         ring[6 * j + 4] = [2.0, 4.0 * j as f64 + 6.0];
         assert!(self_crossing(&ring).is_some());
+    }
+
+    #[test]
+    fn broken_geojson_is_named_by_the_files_line_once() {
+        let e = parse_area(
+            "\n\n{\"type\": \"Polygon\",\n  \"coordinates\": [[}",
+            Path::new("a.geojson"),
+            None,
+        )
+        .unwrap_err();
+        assert_eq!(e.line, Some(4), "{e}");
+        assert!(!e.message.contains("at line"), "the place said once: {e}");
+        assert!(e.message.starts_with("not GeoJSON (column"), "{e}");
     }
 
     #[test]
