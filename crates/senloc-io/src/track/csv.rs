@@ -8,10 +8,7 @@ use std::cmp::Ordering;
 use std::collections::HashMap;
 use std::path::Path;
 
-use super::{
-    RawSample, RawTrack, SamplePos, altitude_problem, check_intervals, latitude_problem,
-    local_problem, longitude_problem, order_message, seconds_problem, time_cmp,
-};
+use super::{RawSample, RawTrack, SamplePos, check_intervals, order_message, time_cmp};
 use crate::error::InputError;
 use crate::table::{self, Column};
 use crate::time::{TimeKind, TimeValue};
@@ -101,35 +98,27 @@ pub fn parse_track_csv_in_zone(
     let t = table::parse_table(text, path, columns, "track samples")?.with_zone(zone);
     let rows = t.map_rows(|row| {
         let time = row.time("time")?;
-        if let TimeValue::Seconds(s) = time {
-            if let Some(m) = seconds_problem(s) {
-                return Err(row.error("time", m));
-            }
-        }
-        let checked = |name: &str, v: f64, problem: Option<String>| match problem {
-            Some(m) => Err(row.error(name, m)),
-            None => Ok(v),
-        };
         let pos = if geodetic {
-            let lat = row.required_number("lat")?;
-            let lat = checked("lat", lat, latitude_problem(lat))?;
-            let lon = row.required_number("lon")?;
-            let lon = checked("lon", lon, longitude_problem(lon))?;
-            let alt = match row.optional_number("alt")? {
-                Some(a) => Some(checked("alt", a, altitude_problem(a))?),
-                None => None,
-            };
-            SamplePos::Geodetic { lat, lon, alt }
+            SamplePos::Geodetic {
+                lat: row.required_number("lat")?,
+                lon: row.required_number("lon")?,
+                alt: row.optional_number("alt")?,
+            }
         } else {
-            let x = row.required_number("x")?;
-            let y = row.required_number("y")?;
-            let z = row.number("z")?.unwrap_or(0.0);
             SamplePos::Local {
-                x: checked("x", x, local_problem("x", x))?,
-                y: checked("y", y, local_problem("y", y))?,
-                z: checked("z", z, local_problem("z", z))?,
+                x: row.required_number("x")?,
+                y: row.required_number("y")?,
+                z: row.number("z")?.unwrap_or(0.0),
             }
         };
+        // The one value rule of a track point (the station's too); the HDOP apart, below.
+        let seconds = match time {
+            TimeValue::Seconds(s) => Some(s),
+            TimeValue::Utc(_) => None,
+        };
+        if let Some((field, m)) = super::sample_problem(seconds, &pos, None) {
+            return Err(row.error(field, m));
+        }
         let id = crate::reports::name_cell(row, "target")?;
         // A bad HDOP does not stop the rows: each is kept, with its error, to count them all.
         let (hdop, hdop_error) = match row.optional_text("hdop") {
