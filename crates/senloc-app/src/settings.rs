@@ -258,35 +258,22 @@ impl FieldSettings {
     /// export writes it to `config.json`; at most [`MAX_SETTINGS_FILE_BYTES`]), checked;
     /// the error names the file, the line and the field.
     pub fn parse(text: &str, file: &str) -> Result<FieldSettings, String> {
-        if text.len() as u64 > MAX_SETTINGS_FILE_BYTES {
-            return Err(format!(
-                "{file}: over {MAX_SETTINGS_FILE_BYTES} bytes: not the settings of a field"
-            ));
-        }
-        let f: FieldSettings = serde_json::from_str(text).map_err(|e| {
-            let words = senloc_io::error::json_words(&e);
-            format!(
-                "{file}: line {}, column {}: not the settings of a field: {words}",
-                e.line(),
-                e.column()
-            )
+        let f: FieldSettings = senloc_io::text::parse_json_doc(
+            text,
+            file,
+            MAX_SETTINGS_FILE_BYTES,
+            "the settings of a field",
+        )?;
+        f.validate().map_err(|e| {
+            let line = senloc_io::text::line_of_key(text, e.field);
+            format!("{file}: line {line}: {e}")
         })?;
-        f.validate()
-            .map_err(|e| format!("{file}: line {}: {e}", line_of_field(text, e.field)))?;
         Ok(f)
     }
 }
 
 /// The largest settings file (bytes): the settings are a few lines.
 pub const MAX_SETTINGS_FILE_BYTES: u64 = 65_536;
-
-/// The line (1-based) of a JSON text where `field` is named first, else 1.
-fn line_of_field(text: &str, field: &str) -> usize {
-    let key = format!("\"{field}\"");
-    text.find(&key).map_or(1, |at| {
-        1 + text[..at].bytes().filter(|&b| b == b'\n').count()
-    })
-}
 
 /// Which locator solves the sensors.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -146,6 +146,36 @@ fn show_bytes(n: u64) -> String {
     format!("{n} bytes")
 }
 
+/// A small JSON document (a settings file) read into `T` by serde: at most `max_bytes`;
+/// an error names the file, the line and the column, and says the text is not `what`.
+pub fn parse_json_doc<T: serde::de::DeserializeOwned>(
+    text: &str,
+    file: &str,
+    max_bytes: u64,
+    what: &str,
+) -> Result<T, String> {
+    if text.len() as u64 > max_bytes {
+        return Err(format!("{file}: over {max_bytes} bytes: not {what}"));
+    }
+    serde_json::from_str(text).map_err(|e| {
+        format!(
+            "{file}: line {}, column {}: not {what}: {}",
+            e.line(),
+            e.column(),
+            crate::error::json_words(&e)
+        )
+    })
+}
+
+/// The line (1-based) of a JSON text where `key` is first named, else 1: where a value
+/// refused after parsing is shown.
+pub fn line_of_key(text: &str, key: &str) -> usize {
+    let quoted = format!("\"{key}\"");
+    text.find(&quoted).map_or(1, |at| {
+        1 + text[..at].bytes().filter(|&b| b == b'\n').count()
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
