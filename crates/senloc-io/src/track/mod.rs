@@ -202,6 +202,16 @@ pub fn parse_track_file_in_zone(
         TrackFormat::Nmea => nmea::parse_nmea(text, path)?,
         TrackFormat::Csv => (csv::parse_track_csv_in_zone(text, path, zone)?, Vec::new()),
     };
+    // A log's track name is its target's: held to the one name rule (a CSV's cells are,
+    // row by row), as the station holds an uploaded log's.
+    for t in &tracks {
+        if let Some(m) =
+            t.id.as_deref()
+                .and_then(|id| crate::reports::name_problem("target", id))
+        {
+            return Err(InputError::at(path, t.first_line, "target", m));
+        }
+    }
     Ok(TrackFile {
         path: path.to_path_buf(),
         format,
@@ -547,6 +557,26 @@ mod tests {
         let e = parse_track_csv("time,x,y\n2263-01-01T00:00:00Z,0,0\n", p).unwrap_err();
         assert_eq!(e.field.as_deref(), Some("time"));
         assert!(e.message.contains("outside the years 1677 to 2262"), "{e}");
+    }
+
+    #[test]
+    fn a_gpx_tracks_name_is_held_to_the_name_rule() {
+        let gpx = |name: &str| {
+            format!(
+                "<?xml version=\"1.0\"?>\n<gpx version=\"1.1\">\n<trk><name>{name}</name><trkseg>\n\
+                 <trkpt lat=\"45\" lon=\"7\"><time>2026-01-01T00:00:00Z</time></trkpt>\n\
+                 <trkpt lat=\"45.001\" lon=\"7\"><time>2026-01-01T00:00:10Z</time></trkpt>\n\
+                 </trkseg></trk>\n</gpx>\n"
+            )
+        };
+        let p = std::path::Path::new("t.gpx");
+        let at = "é".repeat(crate::reports::MAX_NAME_CHARS);
+        let f = parse_track_file(&gpx(&at), p, None).unwrap();
+        assert_eq!(f.tracks[0].id.as_deref(), Some(at.as_str()));
+        let e = parse_track_file(&gpx(&format!("{at}x")), p, None).unwrap_err();
+        assert_eq!(e.field.as_deref(), Some("target"), "{e}");
+        assert_eq!(e.message, "the target is longer than 256 characters");
+        assert!(e.line.is_some(), "{e}");
     }
 
     fn track(times: &[f64]) -> RawTrack {
