@@ -238,15 +238,9 @@ impl SensorResult {
     /// The record with its warnings and reasons rendered in a front end's words for the
     /// hints: what it writes, prints or serves.
     pub fn rendered(&self, hints: HintText) -> SensorResult {
-        SensorResult {
-            warnings: self.warnings.iter().map(|w| w.rendered(hints)).collect(),
-            status_reasons: self
-                .status_reasons
-                .iter()
-                .map(|w| w.rendered(hints))
-                .collect(),
-            ..self.clone()
-        }
+        let mut r = self.clone();
+        r.render_notes(hints);
+        r
     }
 
     /// [`SensorResult::rendered`] in place, for a record that is not kept typed.
@@ -839,8 +833,8 @@ fn quoted_as_formula(text: &str) -> bool {
 
 /// The one rule for every text cell senloc writes to a CSV file: a text a spreadsheet would
 /// run as a formula (`=`, `+`, `-`, `@`, a tab or a carriage return first, past any leading
-/// `'`), or one a reader would take for a comment (`#`), gets a leading `'`, as OWASP advises. Numbers are never text cells, so a negative
-/// number is untouched. Every CSV reader undoes it ([`uncell`]), so what is written reads
+/// `'`), or one a reader would take for a comment (`#`), gets a leading `'`, as OWASP
+/// advises. Numbers are never text cells, so a negative number is untouched. Every CSV reader undoes it ([`uncell`]), so what is written reads
 /// back as it was: `-5` is written `'-5` and read `-5`, `'=x` is written `''=x`.
 pub fn cell(text: &str) -> String {
     if quoted_as_formula(text) {

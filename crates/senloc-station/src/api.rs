@@ -292,7 +292,7 @@ async fn post_tracks(
                 })?;
                 points.push(crate::db::TrackPoint {
                     time,
-                    pos: s.pos.into(),
+                    pos: s.pos,
                     hdop: s.hdop,
                 });
             }

@@ -166,30 +166,9 @@ pub struct StoredReport {
     pub report: Report,
 }
 
-/// Where a track point is: local metres or WGS84.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Pos {
-    Local {
-        x: f64,
-        y: f64,
-        z: f64,
-    },
-    Geodetic {
-        lat: f64,
-        lon: f64,
-        alt: Option<f64>,
-    },
-}
-
-/// A track file's position (an upload or `station import`), as the station keeps it.
-impl From<senloc_io::SamplePos> for Pos {
-    fn from(p: senloc_io::SamplePos) -> Pos {
-        match p {
-            senloc_io::SamplePos::Local { x, y, z } => Pos::Local { x, y, z },
-            senloc_io::SamplePos::Geodetic { lat, lon, alt } => Pos::Geodetic { lat, lon, alt },
-        }
-    }
-}
+/// Where a track point is: local metres or WGS84, as the track readers give it (one type,
+/// so a file's point is kept and written back without a conversion).
+pub use senloc_io::SamplePos as Pos;
 
 /// One fix of a target's track.
 #[derive(Debug, Clone, Copy, PartialEq)]

@@ -13,7 +13,7 @@ use rusqlite::TransactionBehavior;
 use serde_json::{Value, json};
 
 use crate::db::{self, DbError, Pos, StoredPoint, Time};
-use senloc_io::{BadRow, BadRows, SamplePos};
+use senloc_io::{BadRow, BadRows};
 
 /// Why an operation failed.
 #[derive(Debug, thiserror::Error)]
@@ -306,18 +306,17 @@ impl ReportLayout {
         };
         // An optional column is written where any report gives its value; a report
         // without it has an empty cell, which the reports reader reads as not given.
-        let mut optional = Vec::new();
-        for name in ["sigma", "snr"] {
-            let with = count(&format!(
+        let given = |name: &str| {
+            count(&format!(
                 "SELECT COUNT(*) FROM reports WHERE {name} IS NOT NULL"
-            ))?;
-            optional.push(with > 0);
-        }
+            ))
+            .map(|n| n > 0)
+        };
         Ok(ReportLayout {
             columns: ReportColumns {
                 target: targeted,
-                sigma: optional[0],
-                snr: optional[1],
+                sigma: given("sigma")?,
+                snr: given("snr")?,
             },
             fill,
         })
@@ -393,25 +392,11 @@ fn write_track(path: &Path, target: &str, mut pts: Vec<StoredPoint>) -> Result<(
     let written = senloc_io::files::write_with(path, |sink| {
         let mut w = TrackCsvWriter::new(sink, columns)?;
         for p in &pts {
-            w.write(
-                target,
-                &time_text(p.point.time),
-                sample_pos(p.point.pos),
-                p.point.hdop,
-            )?;
+            w.write(target, &time_text(p.point.time), p.point.pos, p.point.hdop)?;
         }
         w.finish()
     });
     written.map_err(|e| OpError::Io(format!("writing {}: {e}", path.display())))
-}
-
-/// A stored position as senloc-io's writers take it (the inverse of `db`'s `From`, kept
-/// here since db.rs converts only the way in).
-fn sample_pos(p: Pos) -> SamplePos {
-    match p {
-        Pos::Local { x, y, z } => SamplePos::Local { x, y, z },
-        Pos::Geodetic { lat, lon, alt } => SamplePos::Geodetic { lat, lon, alt },
-    }
 }
 
 /// Writes the latest estimate of each sensor, from the history, with the settings it was
@@ -771,7 +756,7 @@ fn read_import_tracks<'a>(
                 at.push(s.line);
                 pts.push(db::TrackPoint {
                     time,
-                    pos: s.pos.into(),
+                    pos: s.pos,
                     hdop: s.hdop,
                 });
             }
