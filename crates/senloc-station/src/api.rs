@@ -387,7 +387,7 @@ async fn get_sensor(
     let current = {
         let v = view(&app);
         match v.sensors.get(&id) {
-            Some(s) => Some((located_value(&id, s), s.residuals.clone(), s.rays.clone())),
+            Some(s) => Some((located_value(&id, s), s.residuals.rows(), s.rays.clone())),
             None if v.waiting.contains_key(&id) => None,
             None => {
                 let mut e = ApiError::new(

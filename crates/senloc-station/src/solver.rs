@@ -689,6 +689,8 @@ fn show(
     let loaded_whole = tracks.is_some();
     let mut events = Vec::new();
     let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
+    // The version read with the settings is the one to stamp; mem stamps it (see the brief).
+    let settings_version = v.settings_version;
     v.solve_error = None;
     v.meta = Some(meta);
     if let Some(t) = tracks {
@@ -729,8 +731,9 @@ fn show(
                 seq,
                 solved_ms,
                 config: config.clone(),
+                settings_version,
                 outcome,
-                residuals,
+                residuals: crate::state::Residuals::from_rows(residuals),
                 rays: rays.get(&id).cloned().unwrap_or_default(),
                 n_waiting: waiting.get(&id).copied().unwrap_or(0),
             },

@@ -43,11 +43,39 @@ pub struct SensorState {
     pub seq: u64,
     pub solved_ms: i64,
     pub config: StationConfig,
+    /// The version of the settings this estimate was solved with ([`View::settings_version`]).
+    pub settings_version: u64,
     pub outcome: Outcome,
-    pub residuals: Vec<ResidualRow>,
+    pub residuals: Residuals,
     pub rays: Vec<Ray>,
     /// Reports of the sensor waiting for the track to reach their time.
     pub n_waiting: usize,
+}
+
+/// A sensor's residuals, one per report of its latest estimate.
+#[derive(Debug, Clone, Default)]
+pub struct Residuals(Vec<ResidualRow>);
+
+impl Residuals {
+    /// The residuals of these rows.
+    pub fn from_rows(rows: Vec<ResidualRow>) -> Residuals {
+        Residuals(rows)
+    }
+
+    /// The rows, as the API lists them.
+    pub fn rows(&self) -> Vec<ResidualRow> {
+        self.0.clone()
+    }
+
+    /// How many.
+    pub fn len(&self) -> usize {
+        self.0.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.0.is_empty()
+    }
 }
 
 /// Everything the API shows.
@@ -63,6 +91,9 @@ pub struct View {
     /// Why the latest solve could not load the data, when it could not.
     pub solve_error: Option<String>,
     pub config: StationConfig,
+    /// The version of the current settings: 1 for the defaults of a new database, one more
+    /// with every `PUT /v1/config`. An estimate solved with an older one is `resolving`.
+    pub settings_version: u64,
     /// The lag (ms) from the earliest report of the latest solve to its estimates.
     pub last_lag_ms: i64,
     /// The largest such lag since the start.
