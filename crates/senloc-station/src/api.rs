@@ -8,7 +8,7 @@ use std::sync::{Arc, Mutex};
 
 use axum::Router;
 use axum::extract::{Query, Request, State};
-use axum::http::{HeaderMap, HeaderValue, Method, StatusCode, header};
+use axum::http::{HeaderMap, HeaderValue, StatusCode, header};
 use axum::middleware::{self, Next};
 use axum::response::sse::{Event, KeepAlive, Sse};
 use axum::response::{Html, IntoResponse, Response};
@@ -39,6 +39,8 @@ pub struct App {
     pub public_read: bool,
     /// A tile URL template for the map's base layer.
     pub tiles: Option<Arc<str>>,
+    /// The socket's connections, for `/healthz`.
+    pub connections: Arc<crate::serve::Connections>,
 }
 
 /// An error answer.
@@ -638,6 +640,9 @@ async fn healthz(State(app): State<App>) -> Response {
         "max_lag_ms": v.max_lag_ms,
         "solve_error": v.solve_error,
         "schema_version": db::SCHEMA_VERSION,
+        "connections": app.connections.open(),
+        "max_connections": app.connections.cap(),
+        "connections_evicted": app.connections.evicted(),
     }))
     .into_response()
 }
@@ -693,57 +698,6 @@ async fn not_found() -> ApiError {
 )]
 pub struct ApiDoc;
 
-/// Byte strings equal, in time that depends on their lengths only.
-pub fn constant_time_eq(a: &[u8], b: &[u8]) -> bool {
-    let mut diff = a.len() ^ b.len();
-    for i in 0..a.len().max(b.len()) {
-        let x = a.get(i).copied().unwrap_or(0);
-        let y = b.get(i).copied().unwrap_or(0);
-        diff |= usize::from(x ^ y);
-    }
-    diff == 0
-}
-
-/// The token a request carries: `Authorization: Bearer T`, or `?token=T` (for the map
-/// page's links and EventSource, which cannot set headers).
-fn token_of(req: &Request) -> Option<String> {
-    if let Some(h) = req
-        .headers()
-        .get(header::AUTHORIZATION)
-        .and_then(|v| v.to_str().ok())
-    {
-        return h.strip_prefix("Bearer ").map(|t| t.trim().to_string());
-    }
-    req.uri().query().and_then(|q| {
-        q.split('&')
-            .find_map(|kv| kv.strip_prefix("token=").map(str::to_string))
-    })
-}
-
-async fn auth(State(app): State<App>, req: Request, next: Next) -> Response {
-    let Some(token) = app.token.as_deref() else {
-        return next.run(req).await;
-    };
-    let write = !matches!(*req.method(), Method::GET | Method::HEAD);
-    if req.uri().path() == "/healthz" || (!write && app.public_read) {
-        return next.run(req).await;
-    }
-    match token_of(&req) {
-        Some(t) if constant_time_eq(t.as_bytes(), token.as_bytes()) => next.run(req).await,
-        _ => ApiError::new(
-            StatusCode::UNAUTHORIZED,
-            "unauthorized",
-            if write {
-                "this station takes writes with its token only: send Authorization: Bearer TOKEN"
-            } else {
-                "this station's reads need its token: send Authorization: Bearer TOKEN, or \
-                 ?token=TOKEN"
-            },
-        )
-        .into_response(),
-    }
-}
-
 /// One log line per request, at info.
 async fn log(req: Request, next: Next) -> Response {
     let method = req.method().clone();
@@ -776,7 +730,7 @@ pub fn router(app: App) -> Router {
         .route("/v1/events", get(get_events))
         .route("/v1/config", get(get_config).put(put_config))
         .fallback(not_found)
-        .layer(middleware::from_fn_with_state(app.clone(), auth))
+        .layer(middleware::from_fn_with_state(app.clone(), crate::auth::auth))
         .layer(middleware::from_fn(log))
         .with_state(app)
 }

@@ -7,14 +7,19 @@
 //!
 //! The invariant: a write is acknowledged only after its transaction committed (WAL,
 //! `synchronous=FULL`), so an acknowledged report survives any crash; and an estimate is
-//! what `senloc locate` gives on the same stored data.
+//! what `senloc locate` gives on the same stored data. One station serves a database at
+//! a time ([`lock`]); its socket is served with timeouts and a connection cap
+//! ([`serve`]).
 
 pub mod api;
+pub mod auth;
 pub mod config;
 pub mod db;
 pub mod export;
+pub mod lock;
 pub mod map;
 pub mod model;
+pub mod serve;
 pub mod solver;
 pub mod state;
 pub mod writer;
@@ -22,6 +27,7 @@ pub mod writer;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
+use std::time::Duration;
 
 use crate::config::StationConfig;
 use crate::state::Shared;
@@ -34,9 +40,25 @@ pub struct StationOptions {
     pub db: PathBuf,
     /// The address to listen on.
     pub listen: SocketAddr,
-    /// The bearer token every write (and every read unless `public_read`) needs.
+    /// The bearer token every write (and every read unless `public_read`) needs; held to
+    /// [`auth::token_rule`] (as given: an empty or blank one is refused at start).
     pub token: Option<String>,
     pub public_read: bool,
+    /// Listening on an address other than loopback without a token is refused unless this
+    /// says the station is meant to be open.
+    pub open: bool,
+    /// A request's head must be complete within this (default 10 s).
+    pub header_timeout: Duration,
+    /// A request's whole body must arrive within this of its head, else 408 (default 60 s).
+    pub body_timeout: Duration,
+    /// A keep-alive connection idle this long after its last answer is closed (default
+    /// 60 s).
+    pub idle_timeout: Duration,
+    /// The most connections served at once (default and most [`serve::MAX_CONNECTIONS`];
+    /// lower where the open-file limit is).
+    pub max_connections: usize,
+    /// After a stop is asked, requests in flight have this long to finish (default 10 s).
+    pub shutdown_deadline: Duration,
     /// A tile URL template (`https://host/{z}/{x}/{y}.png`) for the map's base layer.
     pub tiles: Option<String>,
     /// A quota on the database's size in pages of 4 KiB (writes beyond fail with 503,
@@ -56,6 +78,12 @@ impl StationOptions {
             listen: SocketAddr::from(([127, 0, 0, 1], DEFAULT_PORT)),
             token: None,
             public_read: false,
+            open: false,
+            header_timeout: Duration::from_secs(10),
+            body_timeout: Duration::from_secs(60),
+            idle_timeout: Duration::from_secs(60),
+            max_connections: serve::MAX_CONNECTIONS,
+            shutdown_deadline: Duration::from_secs(10),
             tiles: None,
             max_db_pages: None,
             read_only_db: false,
@@ -77,6 +105,13 @@ pub const DEFAULT_PORT: u16 = 8642;
 pub enum StationError {
     #[error(transparent)]
     Db(#[from] db::DbError),
+    /// Another station serves the database, or its lock file is not the station's own.
+    #[error(transparent)]
+    Lock(#[from] lock::LockError),
+    /// The options refused: a token against [`auth::token_rule`], an address other than
+    /// loopback without a token or `open`. The caller's usage is at fault.
+    #[error("{0}")]
+    Usage(String),
     #[error("{0}")]
     Io(String),
 }
@@ -89,11 +124,22 @@ pub struct Engine {
     shared: Arc<Shared>,
     solver: Option<std::thread::JoinHandle<()>>,
     writer_thread: Option<std::thread::JoinHandle<()>>,
+    connections: Arc<serve::Connections>,
+    /// Held until the writer's last commit (dropped after it in [`Engine::stop`]).
+    lock: Option<lock::StationLock>,
 }
 
 impl Engine {
     /// Opens the database and starts the writer and the solver (`o.listen` is not used).
     pub fn start(o: &StationOptions) -> Result<Engine, StationError> {
+        let token = match &o.token {
+            Some(t) => Some(
+                auth::token_rule(t).map_err(|e| StationError::Usage(format!("the token: {e}")))?,
+            ),
+            None => None,
+        };
+        // Before the database opens: a second station must not even migrate it.
+        let lock = lock::StationLock::take(&o.db, o.listen)?;
         let conn = db::open(&o.db)?;
         let config: StationConfig = crate::config::stored(&conn)?;
         let shared = Arc::new(Shared::new(config));
@@ -118,19 +164,23 @@ impl Engine {
             .name("senloc-solver".into())
             .spawn(move || solver::run(&solver_shared, &db_path, &solver_writer))
             .map_err(|e| StationError::Io(format!("starting the solver: {e}")))?;
+        let connections = Arc::new(serve::Connections::default());
         let app = api::App {
             shared: shared.clone(),
             writer,
             reader: Arc::new(Mutex::new(conn)),
-            token: o.token.as_deref().map(Arc::from),
+            token: token.as_deref().map(Arc::from),
             public_read: o.public_read,
             tiles: o.tiles.as_deref().map(Arc::from),
+            connections: connections.clone(),
         };
         Ok(Engine {
             app,
             shared,
             solver: Some(solver),
             writer_thread: Some(writer_thread),
+            connections,
+            lock: Some(lock),
         })
     }
 
@@ -145,11 +195,14 @@ impl Engine {
     pub fn stop(mut self) {
         self.stop_solver();
         let writer_thread = self.writer_thread.take();
+        let lock = self.lock.take();
         // The engine's own handle to the writer goes with it.
         drop(self);
         if let Some(h) = writer_thread {
             let _ = h.join();
         }
+        // Only now may another station open the database.
+        drop(lock);
     }
 
     /// Asks the solver to stop and waits for its pass in flight to end.
@@ -173,7 +226,7 @@ impl Drop for Engine {
 pub struct Station {
     addr: SocketAddr,
     rt: tokio::runtime::Runtime,
-    server: tokio::task::JoinHandle<std::io::Result<()>>,
+    server: tokio::task::JoinHandle<()>,
     stop: Arc<tokio::sync::Notify>,
     engine: Engine,
 }
@@ -181,6 +234,15 @@ pub struct Station {
 impl Station {
     /// Opens the database, starts the writer, the solver and the HTTP server.
     pub fn start(o: &StationOptions) -> Result<Station, StationError> {
+        if !o.listen.ip().is_loopback() && o.token.is_none() && !o.open {
+            return Err(StationError::Usage(format!(
+                "{} is not a loopback address, and there is no token: anyone who reaches it \
+                 could write reports and change the settings. Give a token (--token, \
+                 --token-file or SENLOC_TOKEN), or say the station is meant to be open \
+                 (--open)",
+                o.listen
+            )));
+        }
         let engine = Engine::start(o)?;
         let rt = tokio::runtime::Builder::new_multi_thread()
             .enable_all()
@@ -193,22 +255,35 @@ impl Station {
         let addr = listener
             .local_addr()
             .map_err(|e| StationError::Io(e.to_string()))?;
+        if let Some(l) = &engine.lock {
+            l.name(addr)?;
+        }
         let stop = Arc::new(tokio::sync::Notify::new());
         let stop_asked = stop.clone();
         let router = engine.router();
         let closing = engine.shared.clone();
-        let server = rt.spawn(async move {
-            axum::serve(listener, router)
-                .with_graceful_shutdown(async move {
-                    tokio::select! {
-                        () = stop_asked.notified() => {}
-                        () = terminated() => {}
-                    }
-                    tracing::info!("shutting down: finishing the requests in flight");
-                    closing.closing.send_replace(true);
-                })
-                .await
-        });
+        let limits = serve::Limits {
+            header_timeout: o.header_timeout,
+            body_timeout: o.body_timeout,
+            idle_timeout: o.idle_timeout,
+            max_connections: o.max_connections,
+            shutdown_deadline: o.shutdown_deadline,
+        };
+        let server = rt.spawn(serve::serve(
+            listener,
+            router,
+            limits,
+            engine.connections.clone(),
+            async move {
+                tokio::select! {
+                    () = stop_asked.notified() => {}
+                    () = terminated() => {}
+                }
+            },
+            move || {
+                closing.closing.send_replace(true);
+            },
+        ));
         tracing::info!(%addr, db = %o.db.display(), "senloc station listening");
         Ok(Station {
             addr,
@@ -245,11 +320,7 @@ impl Station {
         drop(server);
         drop(rt);
         engine.stop();
-        match r {
-            Ok(Ok(())) => Ok(()),
-            Ok(Err(e)) => Err(StationError::Io(e.to_string())),
-            Err(e) => Err(StationError::Io(e.to_string())),
-        }
+        r.map_err(|e| StationError::Io(e.to_string()))
     }
 }
 

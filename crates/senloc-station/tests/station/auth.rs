@@ -92,7 +92,7 @@ fn without_a_token_everything_is_open() {
 
 #[test]
 fn the_comparison_is_exact() {
-    use senloc_station::api::constant_time_eq as eq;
+    use senloc_station::auth::constant_time_eq as eq;
     assert!(eq(b"abc", b"abc"));
     assert!(!eq(b"abc", b"abd"));
     assert!(!eq(b"abc", b"ab"));

@@ -14,6 +14,7 @@ mod common;
 mod documented;
 mod http;
 mod migrate;
+mod network;
 mod ops;
 mod pipeline;
 mod props;

@@ -3,6 +3,7 @@
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
+use std::time::Duration;
 
 use anyhow::anyhow;
 
@@ -16,16 +17,40 @@ pub(crate) struct StationArgs {
     /// The database file (SQLite; created if missing, migrated if older).
     #[arg(long, default_value = "senloc.sqlite")]
     pub db: PathBuf,
-    /// The address to listen on (loopback unless told).
+    /// The address to listen on (loopback unless told; any other address needs a token,
+    /// or --open).
     #[arg(long, default_value = "127.0.0.1:8642")]
     pub listen: SocketAddr,
     /// A bearer token every write needs, and every read unless --public-read (also from
-    /// the SENLOC_TOKEN variable).
+    /// the SENLOC_TOKEN variable): printable ASCII without spaces; an empty or blank one
+    /// is refused.
     #[arg(long, conflicts_with = "token_file")]
     pub token: Option<String>,
-    /// Read the token from this file (its first line).
+    /// Read the token from this file (its first line, trimmed).
     #[arg(long)]
     pub token_file: Option<PathBuf>,
+    /// Listen on an address other than loopback without a token: anyone who reaches it
+    /// may write.
+    #[arg(long)]
+    pub open: bool,
+    /// Seconds a request's head (request line and headers) may take to arrive.
+    #[arg(long, value_name = "SECONDS", default_value = "10", value_parser = seconds)]
+    pub header_timeout: Duration,
+    /// Seconds a request's whole body may take to arrive after its head (else 408).
+    #[arg(long, value_name = "SECONDS", default_value = "60", value_parser = seconds)]
+    pub body_timeout: Duration,
+    /// Seconds a keep-alive connection may stay idle between requests.
+    #[arg(long, value_name = "SECONDS", default_value = "60", value_parser = seconds)]
+    pub idle_timeout: Duration,
+    /// The most connections served at once (at most 4096, and lower where the open-file
+    /// limit is); at the cap the connection that waited longest without a request closes.
+    #[arg(long, value_name = "N", default_value_t = senloc_station::serve::MAX_CONNECTIONS,
+          value_parser = clap::value_parser!(u32).range(1..=4096).map(|n| n as usize))]
+    pub max_connections: usize,
+    /// Seconds after SIGTERM (or Ctrl-C) for the requests in flight to finish before the
+    /// station drops them and stops.
+    #[arg(long, value_name = "SECONDS", default_value = "10", value_parser = seconds)]
+    pub shutdown_deadline: Duration,
     /// Reads (the map, GET requests, the event stream) go without the token.
     #[arg(long)]
     pub public_read: bool,
@@ -72,6 +97,51 @@ pub(crate) enum StationOp {
         #[arg(long)]
         out: PathBuf,
     },
+}
+
+/// A duration given in seconds (a fraction allowed): more than 0, at most a day.
+fn seconds(s: &str) -> Result<Duration, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number of seconds"))?;
+    if !(v > 0.0 && v <= 86_400.0) {
+        return Err(format!("{s} s: give more than 0 and at most 86400 seconds"));
+    }
+    Ok(Duration::from_secs_f64(v))
+}
+
+/// The token, from the flag, the file or the variable, held to the station's rule; an
+/// error names where it came from.
+fn token(a: &StationArgs) -> Result<Option<String>, Failure> {
+    let (text, from) = match (&a.token, &a.token_file) {
+        (Some(t), _) => (t.clone(), "--token".to_string()),
+        (None, Some(p)) => {
+            let text = std::fs::read_to_string(p)
+                .map_err(|e| Failure::Data(anyhow!("--token-file {}: {e}", p.display())))?;
+            (
+                text.lines().next().unwrap_or("").to_string(),
+                format!("--token-file {} (its first line)", p.display()),
+            )
+        }
+        (None, None) => match std::env::var("SENLOC_TOKEN") {
+            Ok(t) => (t, "SENLOC_TOKEN".to_string()),
+            Err(std::env::VarError::NotPresent) => return Ok(None),
+            Err(std::env::VarError::NotUnicode(_)) => {
+                return Err(Failure::Data(anyhow!(
+                    "SENLOC_TOKEN: not UTF-8 text: give a token of printable ASCII characters"
+                )));
+            }
+        },
+    };
+    senloc_station::auth::token_rule(&text)
+        .map(Some)
+        .map_err(|e| {
+            Failure::Data(anyhow!(
+                "{from}: {e}: give a token of printable ASCII characters without spaces, or \
+                 none at all for a station on loopback"
+            ))
+        })
 }
 
 fn op_failure(e: senloc_station::export::OpError) -> Failure {
@@ -181,20 +251,11 @@ pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
 }
 
 fn serve(a: &StationArgs) -> Result<(), Failure> {
-    let token = match (&a.token, &a.token_file) {
-        (Some(t), _) => Some(t.clone()),
-        (None, Some(p)) => {
-            let text = std::fs::read_to_string(p)
-                .map_err(|e| Failure::Data(anyhow!("--token-file {}: {e}", p.display())))?;
-            Some(text.lines().next().unwrap_or("").trim().to_string())
-        }
-        (None, None) => std::env::var("SENLOC_TOKEN").ok(),
-    }
-    .filter(|t| !t.is_empty());
-    if !a.listen.ip().is_loopback() && token.is_none() {
+    let token = token(a)?;
+    if !a.listen.ip().is_loopback() && token.is_none() && a.open {
         eprintln!(
-            "senloc: warning: listening on {} (not loopback) without a token: anyone who can \
-             reach it can write reports; give --token",
+            "senloc: warning: listening on {} (not loopback) without a token (--open): anyone \
+             who can reach it can write reports and change the settings",
             a.listen
         );
     }
@@ -204,11 +265,20 @@ fn serve(a: &StationArgs) -> Result<(), Failure> {
         listen: a.listen,
         token,
         public_read: a.public_read,
+        open: a.open,
+        header_timeout: a.header_timeout,
+        body_timeout: a.body_timeout,
+        idle_timeout: a.idle_timeout,
+        max_connections: a.max_connections,
+        shutdown_deadline: a.shutdown_deadline,
         tiles: a.tiles.clone(),
         max_db_pages: a.max_db_mib.map(|m| m.saturating_mul(256)),
         ..senloc_station::StationOptions::new()
     };
-    let s = senloc_station::Station::start(&o).map_err(|e| Failure::Other(anyhow!(e)))?;
+    let s = senloc_station::Station::start(&o).map_err(|e| match e {
+        senloc_station::StationError::Usage(m) => Failure::Data(anyhow!(m)),
+        e => Failure::Other(anyhow!(e)),
+    })?;
     println!(
         "senloc station: listening on http://{}/ (the map is at http://{}/), database {}",
         s.addr(),

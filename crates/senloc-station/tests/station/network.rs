@@ -1,0 +1,404 @@
+//! The station facing a network, over real loopback sockets: stalled and slow clients
+//! lock no one out (the header, body and idle timeouts, the connection cap and its
+//! eviction), a stop ends within its deadline whatever the clients do with every
+//! acknowledged batch stored, one station per database, and the token's rules.
+
+use std::io::{ErrorKind, Read, Write};
+use std::net::{SocketAddr, TcpStream};
+use std::path::Path;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use senloc_station::lock::LockError;
+use senloc_station::{Engine, Station, StationError, StationOptions};
+
+use crate::common::{in_memory, start};
+use crate::http::{get, try_request};
+
+/// A head that never ends.
+const HALF_HEAD: &[u8] = b"POST /v1/reports HTTP/1.1\r\nHost: x\r\nContent-Le";
+
+/// A batch of 5 reports of sensor `N{n}`.
+fn batch(n: usize) -> String {
+    let rows: Vec<String> = (0..5)
+        .map(|k| {
+            format!(
+                "{{\"sensor\":\"N{n}\",\"target\":\"T1\",\"time\":{k},\"bearing\":{}}}",
+                10 + k
+            )
+        })
+        .collect();
+    format!("{{\"reports\":[{}]}}", rows.join(","))
+}
+
+/// POSTs batch `n`; whether all of it was acknowledged, and how long the answer took.
+fn post(addr: SocketAddr, n: usize) -> (bool, Duration) {
+    let t0 = Instant::now();
+    let r = try_request(
+        addr,
+        "POST",
+        "/v1/reports",
+        &[("Content-Type", "application/json")],
+        batch(n).as_bytes(),
+    );
+    let ok = r.is_ok_and(|r| r.status == 200 && r.json()["received"] == 5);
+    (ok, t0.elapsed())
+}
+
+/// The reports stored of sensor `N{n}`.
+fn stored(db: &Path, n: usize) -> i64 {
+    let c = rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+        .expect("the database opens");
+    c.query_row(
+        "SELECT count(*) FROM reports WHERE sensor = ?1",
+        [format!("N{n}")],
+        |r| r.get(0),
+    )
+    .expect("a count")
+}
+
+/// Connects and sends `bytes`, leaving the connection open.
+fn stalled(addr: SocketAddr, bytes: &[u8]) -> TcpStream {
+    let mut s = TcpStream::connect_timeout(&addr, Duration::from_secs(5)).expect("a connection");
+    s.write_all(bytes).expect("the bytes sent");
+    s
+}
+
+/// Whether the station closed `s` by `deadline` (an end of file, or a reset: a socket
+/// closed with bytes unread); what it sent before is kept in `got`.
+fn closed_by(s: &mut TcpStream, deadline: Instant, got: &mut Vec<u8>) -> bool {
+    let mut buf = [0u8; 1024];
+    loop {
+        // Past the deadline, a last look that waits a moment only.
+        let left = deadline
+            .saturating_duration_since(Instant::now())
+            .max(Duration::from_millis(1));
+        s.set_read_timeout(Some(left)).expect("a read timeout");
+        match s.read(&mut buf) {
+            Ok(0) => return true,
+            Ok(n) => got.extend_from_slice(&buf[..n]),
+            Err(e) if matches!(e.kind(), ErrorKind::WouldBlock | ErrorKind::TimedOut) => {
+                return false;
+            }
+            Err(e) if e.kind() == ErrorKind::Interrupted => {}
+            Err(_) => return true,
+        }
+    }
+}
+
+#[test]
+fn stalled_and_slow_clients_lock_no_one_out() {
+    // The test holds both ends of every connection.
+    senloc_station::serve::raise_open_file_limit();
+    let timeout = Duration::from_secs(2);
+    let st = start(|o| {
+        o.header_timeout = timeout;
+        o.body_timeout = timeout;
+        o.idle_timeout = timeout;
+        // Well below the 1,100 stalled connections: the eviction runs even where opening
+        // them takes most of the timeout (a loaded machine).
+        o.max_connections = 300;
+    });
+    let addr = st.addr;
+    let t0 = Instant::now();
+    let mut stalls: Vec<TcpStream> = (0..1100).map(|_| stalled(addr, HALF_HEAD)).collect();
+    let all_stalled = Instant::now();
+    let slow_head = b"POST /v1/reports HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+                      Content-Length: 100000\r\n\r\n{\"reports\":[";
+    let slow: Vec<TcpStream> = (0..100).map(|_| stalled(addr, slow_head)).collect();
+    let slow_sent = Instant::now();
+    let slow = Arc::new(Mutex::new(slow));
+    let done = Arc::new(AtomicBool::new(false));
+    // The slow bodies trickle a byte each every 100 ms, at most for 10 s.
+    let trickle = {
+        let (slow, done) = (slow.clone(), done.clone());
+        std::thread::spawn(move || {
+            for _ in 0..100 {
+                if done.load(Ordering::Relaxed) {
+                    return;
+                }
+                for s in slow.lock().unwrap().iter_mut() {
+                    let _ = s.write_all(b" ");
+                }
+                std::thread::sleep(Duration::from_millis(100));
+            }
+        })
+    };
+    let mut slowest = Duration::ZERO;
+    for n in 0..20 {
+        let (ok, took) = post(addr, n);
+        assert!(ok, "batch {n} not acknowledged");
+        assert!(took < Duration::from_secs(1), "batch {n} took {took:?}");
+        slowest = slowest.max(took);
+    }
+    let h = get(addr, "/healthz");
+    assert_eq!(h.status, 200);
+    let h = h.json();
+    assert_eq!(h["max_connections"], 300, "{h}");
+    let open = h["connections"].as_u64().expect("connections open");
+    // Those being closed for a new one count until they are gone: a few over at most.
+    assert!(open <= 300 + 5, "{open} open over the cap of 300");
+    let evicted = h["connections_evicted"].as_u64().expect("connections evicted");
+    assert!(evicted > 0, "{h}");
+    eprintln!(
+        "1,100 stalled opened in {:?}; acknowledgement at most {slowest:?} among them and \
+         100 slow bodies; {open} open, {evicted} evicted",
+        all_stalled - t0
+    );
+    // Every stalled connection is closed within the timeout of its start (a margin for
+    // the sweep and a loaded machine); the evicted ones long before.
+    let deadline = all_stalled + timeout + Duration::from_millis(1500);
+    let mut got = Vec::new();
+    let mut open_still = 0;
+    for s in &mut stalls {
+        if !closed_by(s, deadline, &mut got) {
+            open_still += 1;
+        }
+    }
+    assert_eq!(open_still, 0, "stalled connections still open after the timeout");
+    assert!(got.is_empty() || got.starts_with(b"HTTP/1.1 408"));
+    // The slow bodies are answered 408 (or closed) within the body timeout.
+    let deadline = slow_sent + timeout + Duration::from_millis(1500);
+    let mut answered_408 = 0;
+    for s in slow.lock().unwrap().iter_mut() {
+        let mut got = Vec::new();
+        assert!(closed_by(s, deadline, &mut got), "a slow body still open");
+        if got.starts_with(b"HTTP/1.1 408") {
+            answered_408 += 1;
+            assert!(String::from_utf8_lossy(&got).contains("\"code\":\"timeout\""));
+        }
+    }
+    done.store(true, Ordering::Relaxed);
+    trickle.join().unwrap();
+    eprintln!("{answered_408} of 100 slow bodies read their 408");
+    // The station still serves.
+    assert!(post(addr, 99).0);
+    let db = st.db();
+    let _dir = st.stop();
+    for n in (0..20).chain([99]) {
+        assert_eq!(stored(&db, n), 5, "batch {n}");
+    }
+}
+
+#[test]
+fn an_idle_keep_alive_closes_sooner_than_a_head_half_sent() {
+    let st = start(|o| {
+        o.header_timeout = Duration::from_millis(1500);
+        o.idle_timeout = Duration::from_millis(300);
+    });
+    let addr = st.addr;
+    // A request answered on a kept connection, then nothing.
+    let mut idle = stalled(addr, b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+    let t0 = Instant::now();
+    let mut half = stalled(addr, HALF_HEAD);
+    let mut got = Vec::new();
+    assert!(closed_by(&mut idle, t0 + Duration::from_millis(1200), &mut got));
+    assert!(got.starts_with(b"HTTP/1.1 200"), "the request was answered");
+    // The half-sent head has its header timeout, not the idle one.
+    let mut none = Vec::new();
+    assert!(!closed_by(&mut half, t0 + Duration::from_millis(1000), &mut none));
+    assert!(closed_by(&mut half, t0 + Duration::from_millis(3000), &mut none));
+    st.stop();
+}
+
+#[test]
+fn a_stop_ends_within_its_deadline_and_keeps_every_acknowledged_batch() {
+    let deadline = Duration::from_secs(1);
+    let st = start(|o| {
+        // Clients that outlast the deadline: only the deadline stops them.
+        o.header_timeout = Duration::from_secs(60);
+        o.body_timeout = Duration::from_secs(60);
+        o.shutdown_deadline = deadline;
+    });
+    let addr = st.addr;
+    let db = st.db();
+    let _half: Vec<TcpStream> = (0..50).map(|_| stalled(addr, HALF_HEAD)).collect();
+    // Heads complete, bodies never: requests in flight that do not finish.
+    let slow_head = b"POST /v1/reports HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+                      Content-Length: 1000\r\n\r\n{";
+    let _slow: Vec<TcpStream> = (0..10).map(|_| stalled(addr, slow_head)).collect();
+    // Writers go on posting through the stop; what they had acknowledged must be stored.
+    let acked = Arc::new(Mutex::new(Vec::new()));
+    let writers: Vec<_> = (0..3)
+        .map(|w| {
+            let acked = acked.clone();
+            std::thread::spawn(move || {
+                for k in 0..2000 {
+                    let n = 1000 * (w + 1) + k;
+                    if !post(addr, n).0 {
+                        return;
+                    }
+                    acked.lock().unwrap().push(n);
+                }
+            })
+        })
+        .collect();
+    // Some batches in before the stop.
+    for _ in 0..400 {
+        if acked.lock().unwrap().len() >= 10 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let t0 = Instant::now();
+    let mut running = st;
+    let station = running.station.take().expect("the station");
+    station.shutdown();
+    station.wait().expect("a clean stop");
+    let took = t0.elapsed();
+    eprintln!("stopped in {took:?} (deadline {deadline:?})");
+    assert!(
+        took < deadline + Duration::from_secs(2),
+        "the stop took {took:?}"
+    );
+    for w in writers {
+        w.join().unwrap();
+    }
+    let acked = acked.lock().unwrap().clone();
+    assert!(acked.len() >= 10, "{} batches acknowledged", acked.len());
+    for n in &acked {
+        assert_eq!(stored(&db, *n), 5, "acknowledged batch {n}");
+    }
+    drop(running);
+}
+
+#[test]
+fn a_second_station_on_one_database_is_refused_naming_the_first() {
+    let st = start(|_| {});
+    let db = st.db();
+    let o = StationOptions {
+        db: db.clone(),
+        listen: "127.0.0.1:0".parse().unwrap(),
+        ..StationOptions::new()
+    };
+    let Err(e) = Station::start(&o) else {
+        panic!("a second station started on one database");
+    };
+    let text = e.to_string();
+    match e {
+        StationError::Lock(LockError::Held { db: d, pid, addr }) => {
+            assert_eq!(d, db);
+            assert_eq!(pid, std::process::id().to_string());
+            assert_eq!(addr, st.addr.to_string(), "the bound address, its port chosen");
+        }
+        other => panic!("not the lock's refusal: {other}"),
+    }
+    assert!(text.contains(&db.display().to_string()), "{text}");
+    assert!(text.contains(&st.addr.to_string()), "{text}");
+    // An engine without a socket is refused too.
+    assert!(matches!(
+        Engine::start(&o),
+        Err(StationError::Lock(LockError::Held { .. }))
+    ));
+    // Export and backup read beside it.
+    assert!(post(st.addr, 1).0);
+    let out = tempfile::tempdir().unwrap();
+    let e = senloc_station::export::export(&db, &out.path().join("export"), false)
+        .expect("export beside a running station");
+    assert_eq!(e.reports, 5);
+    senloc_station::export::backup(&db, &out.path().join("copy.sqlite"))
+        .expect("backup beside a running station");
+    assert_eq!(stored(&out.path().join("copy.sqlite"), 1), 5);
+    let dir = st.stop();
+    // Once it stopped, the database is free.
+    let again = Station::start(&o).expect("a start after the first stopped");
+    again.shutdown();
+    again.wait().unwrap();
+    drop(dir);
+}
+
+#[test]
+fn a_lock_file_that_is_not_the_stations_own_is_refused_not_followed() {
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("s.sqlite");
+    let elsewhere = dir.path().join("elsewhere");
+    std::fs::write(&elsewhere, "keep me").unwrap();
+    let lock = senloc_station::lock::lock_path(&db);
+    std::os::unix::fs::symlink(&elsewhere, &lock).unwrap();
+    let o = StationOptions {
+        db: db.clone(),
+        ..StationOptions::new()
+    };
+    let r = Engine::start(&o);
+    assert!(
+        matches!(&r, Err(StationError::Lock(LockError::NotAFile { what, .. })) if *what == "a symbolic link"),
+        "{:?}",
+        r.err()
+    );
+    assert_eq!(std::fs::read_to_string(&elsewhere).unwrap(), "keep me");
+    assert!(!db.exists(), "the database was opened before the lock");
+    std::fs::remove_file(&lock).unwrap();
+    std::fs::create_dir(&lock).unwrap();
+    assert!(matches!(
+        Engine::start(&o),
+        Err(StationError::Lock(LockError::NotAFile { what: "a folder", .. }))
+    ));
+}
+
+#[test]
+fn a_token_is_held_to_one_rule_and_read_in_any_case_and_encoding() {
+    for bad in ["", "   ", "two words"] {
+        let o = StationOptions {
+            token: Some(bad.into()),
+            db: tempfile::tempdir().unwrap().path().join("s.sqlite"),
+            ..StationOptions::new()
+        };
+        assert!(
+            matches!(Engine::start(&o), Err(StationError::Usage(_))),
+            "the token {bad:?} taken"
+        );
+    }
+    // A base64 token with the characters a query must encode.
+    let t = "a+b/c=d==";
+    let st = in_memory(|o| o.token = Some(t.into()));
+    for scheme in ["Bearer", "bearer", "BEARER", "bEaReR"] {
+        let auth = format!("{scheme} {t}");
+        let r = st.request("GET", "/v1/sensors", &[("Authorization", &auth)], b"");
+        assert_eq!(r.status, 200, "{scheme}");
+    }
+    assert_eq!(
+        st.request("GET", "/v1/sensors", &[("Authorization", "Basic x")], b"")
+            .status,
+        401
+    );
+    // encodeURIComponent's form, as the map page sends it.
+    assert_eq!(st.get("/v1/sensors?token=a%2Bb%2Fc%3Dd%3D%3D").status, 200);
+    // The event stream never ends: its status only.
+    assert_eq!(
+        st.head("GET", "/v1/events?x=1&token=a%2Bb%2Fc%3Dd%3D%3D", &[]),
+        200
+    );
+    // Undecoded, `+` is a space: not the token.
+    assert_eq!(st.get("/v1/sensors?token=a+b/c=d==").status, 401);
+    st.stop();
+}
+
+#[test]
+fn an_address_other_than_loopback_needs_a_token_or_open() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = StationOptions {
+        db: dir.path().join("s.sqlite"),
+        listen: "0.0.0.0:0".parse().unwrap(),
+        ..StationOptions::new()
+    };
+    let Err(StationError::Usage(m)) = Station::start(&o) else {
+        panic!("an open station on 0.0.0.0 started");
+    };
+    assert!(m.contains("--open") && m.contains("--token"), "{m}");
+    assert!(!o.db.exists(), "nothing opened before the refusal");
+    for o in [
+        StationOptions {
+            open: true,
+            ..o.clone()
+        },
+        StationOptions {
+            token: Some("t0k".into()),
+            ..o.clone()
+        },
+    ] {
+        let s = Station::start(&o).expect("starts");
+        s.shutdown();
+        s.wait().unwrap();
+    }
+}
