@@ -730,7 +730,10 @@ pub fn router(app: App) -> Router {
         .route("/v1/events", get(get_events))
         .route("/v1/config", get(get_config).put(put_config))
         .fallback(not_found)
-        .layer(middleware::from_fn_with_state(app.clone(), crate::auth::auth))
+        .layer(middleware::from_fn_with_state(
+            app.clone(),
+            crate::auth::auth,
+        ))
         .layer(middleware::from_fn(log))
         .with_state(app)
 }

@@ -185,8 +185,7 @@ impl Registry {
     fn sweep(&self) {
         let now = self.now();
         for c in self.lock().values() {
-            if !c.closing.load(Ordering::Relaxed) && self.deadline(c).is_some_and(|d| d <= now)
-            {
+            if !c.closing.load(Ordering::Relaxed) && self.deadline(c).is_some_and(|d| d <= now) {
                 c.close();
             }
         }
@@ -324,7 +323,9 @@ impl http_body::Body for TimedBody {
         }
         if this.timer.as_mut().poll(cx).is_ready() {
             this.timed_out.store(true, Ordering::Relaxed);
-            return Poll::Ready(Some(Err("the request's body did not arrive in time".into())));
+            return Poll::Ready(Some(
+                Err("the request's body did not arrive in time".into()),
+            ));
         }
         Poll::Pending
     }

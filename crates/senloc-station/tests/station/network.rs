@@ -139,7 +139,9 @@ fn stalled_and_slow_clients_lock_no_one_out() {
     let open = h["connections"].as_u64().expect("connections open");
     // Those being closed for a new one count until they are gone: a few over at most.
     assert!(open <= 300 + 5, "{open} open over the cap of 300");
-    let evicted = h["connections_evicted"].as_u64().expect("connections evicted");
+    let evicted = h["connections_evicted"]
+        .as_u64()
+        .expect("connections evicted");
     assert!(evicted > 0, "{h}");
     eprintln!(
         "1,100 stalled opened in {:?}; acknowledgement at most {slowest:?} among them and \
@@ -156,7 +158,10 @@ fn stalled_and_slow_clients_lock_no_one_out() {
             open_still += 1;
         }
     }
-    assert_eq!(open_still, 0, "stalled connections still open after the timeout");
+    assert_eq!(
+        open_still, 0,
+        "stalled connections still open after the timeout"
+    );
     assert!(got.is_empty() || got.starts_with(b"HTTP/1.1 408"));
     // The slow bodies are answered 408 (or closed) within the body timeout.
     let deadline = slow_sent + timeout + Duration::from_millis(1500);
@@ -193,12 +198,24 @@ fn an_idle_keep_alive_closes_sooner_than_a_head_half_sent() {
     let t0 = Instant::now();
     let mut half = stalled(addr, HALF_HEAD);
     let mut got = Vec::new();
-    assert!(closed_by(&mut idle, t0 + Duration::from_millis(1200), &mut got));
+    assert!(closed_by(
+        &mut idle,
+        t0 + Duration::from_millis(1200),
+        &mut got
+    ));
     assert!(got.starts_with(b"HTTP/1.1 200"), "the request was answered");
     // The half-sent head has its header timeout, not the idle one.
     let mut none = Vec::new();
-    assert!(!closed_by(&mut half, t0 + Duration::from_millis(1000), &mut none));
-    assert!(closed_by(&mut half, t0 + Duration::from_millis(3000), &mut none));
+    assert!(!closed_by(
+        &mut half,
+        t0 + Duration::from_millis(1000),
+        &mut none
+    ));
+    assert!(closed_by(
+        &mut half,
+        t0 + Duration::from_millis(3000),
+        &mut none
+    ));
     st.stop();
 }
 
@@ -280,7 +297,11 @@ fn a_second_station_on_one_database_is_refused_naming_the_first() {
         StationError::Lock(LockError::Held { db: d, pid, addr }) => {
             assert_eq!(d, db);
             assert_eq!(pid, std::process::id().to_string());
-            assert_eq!(addr, st.addr.to_string(), "the bound address, its port chosen");
+            assert_eq!(
+                addr,
+                st.addr.to_string(),
+                "the bound address, its port chosen"
+            );
         }
         other => panic!("not the lock's refusal: {other}"),
     }
@@ -332,7 +353,10 @@ fn a_lock_file_that_is_not_the_stations_own_is_refused_not_followed() {
     std::fs::create_dir(&lock).unwrap();
     assert!(matches!(
         Engine::start(&o),
-        Err(StationError::Lock(LockError::NotAFile { what: "a folder", .. }))
+        Err(StationError::Lock(LockError::NotAFile {
+            what: "a folder",
+            ..
+        }))
     ));
 }
 

@@ -45,7 +45,7 @@ pub(crate) struct StationArgs {
     /// The most connections served at once (at most 4096, and lower where the open-file
     /// limit is); at the cap the connection that waited longest without a request closes.
     #[arg(long, value_name = "N", default_value_t = senloc_station::serve::MAX_CONNECTIONS,
-          value_parser = clap::value_parser!(u32).range(1..=4096).map(|n| n as usize))]
+          value_parser = connections)]
     pub max_connections: usize,
     /// Seconds after SIGTERM (or Ctrl-C) for the requests in flight to finish before the
     /// station drops them and stops.
@@ -109,6 +109,15 @@ fn seconds(s: &str) -> Result<Duration, String> {
         return Err(format!("{s} s: give more than 0 and at most 86400 seconds"));
     }
     Ok(Duration::from_secs_f64(v))
+}
+
+/// A connection cap: 1 to [`senloc_station::serve::MAX_CONNECTIONS`].
+fn connections(s: &str) -> Result<usize, String> {
+    let most = senloc_station::serve::MAX_CONNECTIONS;
+    match s.trim().parse::<usize>() {
+        Ok(n) if (1..=most).contains(&n) => Ok(n),
+        _ => Err(format!("{s}: give a count of 1 to {most}")),
+    }
 }
 
 /// The token, from the flag, the file or the variable, held to the station's rule; an

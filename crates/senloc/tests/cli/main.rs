@@ -12,6 +12,7 @@ mod plan_cli;
 mod plot_cli;
 mod readme;
 mod station_kill;
+mod station_net;
 mod table1_cli;
 mod tidy;
 mod util;
