@@ -16,7 +16,9 @@
 //!   option. At the cap a new connection is still served: the connection that has waited
 //!   longest without a complete request (a slow loris, or an idle keep-alive) is closed
 //!   for it, so that stalled clients can never lock out the others; only when every open
-//!   connection has a request in flight is the new one closed unanswered. An `accept`
+//!   connection has a request in flight is the new one closed unanswered. Those being
+//!   closed hold their socket until their task ends: past the cap by
+//!   [`CLOSING_AT_MOST`], the loop accepts nothing until one is gone. An `accept`
 //!   error (out of files, EMFILE) closes such a waiting connection too and waits 50 ms
 //!   rather than trying again at once.
 //! - **Stop**: accepting stops at once (the socket closes), connections without a
@@ -53,6 +55,11 @@ pub const MAX_HEAD_BYTES: usize = 64 * 1024;
 /// limit: the database and its log through three connections, the lock file, the
 /// runtime's own, the logs, with room to spare.
 pub const FD_RESERVE: u64 = 128;
+
+/// Connections being closed (for new ones at the cap) that may still hold their socket
+/// while new ones are accepted: the open count is at most the cap plus this, which the
+/// reserve of files covers.
+pub const CLOSING_AT_MOST: usize = 32;
 
 /// How the accept loop serves.
 #[derive(Debug, Clone)]
@@ -436,7 +443,9 @@ pub async fn serve(
             biased;
             () = &mut stop => break,
             Some(_) = tasks.join_next(), if !tasks.is_empty() => {}
-            r = listener.accept() => match r {
+            // Past the cap by as many being closed as it allows, no accept until one is
+            // gone (the kernel's queue holds the new ones meanwhile).
+            r = listener.accept(), if reg.gauge.open() < cap + CLOSING_AT_MOST => match r {
                 Ok((stream, _)) => {
                     if reg.gauge.open() >= cap && !reg.evict_oldest() {
                         // Every connection has a request in flight: this one waits for none.

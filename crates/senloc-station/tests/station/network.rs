@@ -137,8 +137,13 @@ fn stalled_and_slow_clients_lock_no_one_out() {
     let h = h.json();
     assert_eq!(h["max_connections"], 300, "{h}");
     let open = h["connections"].as_u64().expect("connections open");
-    // Those being closed for a new one count until they are gone: a few over at most.
-    assert!(open <= 300 + 5, "{open} open over the cap of 300");
+    // Those being closed for a new one count until they are gone: at most
+    // `serve::CLOSING_AT_MOST` over.
+    let most = 300 + senloc_station::serve::CLOSING_AT_MOST;
+    assert!(
+        open <= most as u64,
+        "{open} open, over the cap of 300 and those closing"
+    );
     let evicted = h["connections_evicted"]
         .as_u64()
         .expect("connections evicted");
@@ -358,6 +363,22 @@ fn a_lock_file_that_is_not_the_stations_own_is_refused_not_followed() {
             ..
         }))
     ));
+    // A FIFO neither hangs the start nor is written.
+    std::fs::remove_dir(&lock).unwrap();
+    rustix::fs::mkfifoat(
+        rustix::fs::CWD,
+        &lock,
+        rustix::fs::Mode::from_raw_mode(0o600),
+    )
+    .unwrap();
+    assert!(matches!(
+        Engine::start(&o),
+        Err(StationError::Lock(LockError::NotAFile {
+            what: "a FIFO",
+            ..
+        }))
+    ));
+    assert!(!db.exists());
 }
 
 #[test]
