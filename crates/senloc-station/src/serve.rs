@@ -527,6 +527,12 @@ async fn connection(
             let r = hyper::service::Service::call(&inner, Request::from_parts(parts, body)).await;
             let r = match r {
                 Ok(r) if timed_out.load(Ordering::Relaxed) => {
+                    // The router's log line gave the status it answered first.
+                    tracing::info!(
+                        status = 408,
+                        limit_s = body_timeout.as_secs_f64(),
+                        "a request's body came too slowly: answered 408 instead"
+                    );
                     drop(r);
                     body_timeout_answer(body_timeout)
                 }

@@ -447,3 +447,15 @@ fn an_address_other_than_loopback_needs_a_token_or_open() {
         s.wait().unwrap();
     }
 }
+
+#[test]
+fn the_cap_is_the_least_of_the_option_the_constant_and_the_file_limit_less_a_reserve() {
+    use senloc_station::serve::{FD_RESERVE, MAX_CONNECTIONS, connection_cap};
+    assert_eq!(connection_cap(100_000, None), MAX_CONNECTIONS);
+    assert_eq!(connection_cap(10, Some(1 << 20)), 10);
+    // The common limit of 1,024 open files, when the hard one is no higher.
+    assert_eq!(connection_cap(MAX_CONNECTIONS, Some(1024)), 1024 - 128);
+    assert_eq!(FD_RESERVE, 128);
+    // Too few files for any: one still, so the station answers at all.
+    assert_eq!(connection_cap(MAX_CONNECTIONS, Some(50)), 1);
+}
