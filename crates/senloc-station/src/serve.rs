@@ -175,16 +175,15 @@ impl Registry {
         }
         let ms = |d: Duration| u64::try_from(d.as_millis()).unwrap_or(u64::MAX);
         let first = c.first_byte.load(Ordering::Relaxed);
-        Some(if first > 0 {
+        let since = c.waiting_since.load(Ordering::Relaxed);
+        Some(if !c.served.load(Ordering::Relaxed) {
+            // The first request's head is timed from the connection's start: a byte sent
+            // late must not buy a second timeout.
+            since.saturating_add(ms(self.limits.header_timeout))
+        } else if first > 0 {
             (first - 1).saturating_add(ms(self.limits.header_timeout))
-        } else if c.served.load(Ordering::Relaxed) {
-            c.waiting_since
-                .load(Ordering::Relaxed)
-                .saturating_add(ms(self.limits.idle_timeout))
         } else {
-            c.waiting_since
-                .load(Ordering::Relaxed)
-                .saturating_add(ms(self.limits.header_timeout))
+            since.saturating_add(ms(self.limits.idle_timeout))
         })
     }
 
@@ -462,11 +461,16 @@ pub async fn serve(
                     ));
                 }
                 Err(e) => {
+                    // EMFILE, ENFILE: out of files, which the waiting connection that
+                    // waited longest gives back.
+                    let out_of_files = matches!(e.raw_os_error(), Some(23 | 24));
                     if last_warned.is_none_or(|t| t.elapsed() >= Duration::from_secs(1)) {
-                        tracing::warn!("accept error: {e}; closing the connection that waited longest");
+                        tracing::warn!(out_of_files, "accept error: {e}; trying again in 50 ms");
                         last_warned = Some(Instant::now());
                     }
-                    reg.evict_oldest();
+                    if out_of_files {
+                        reg.evict_oldest();
+                    }
                     tokio::time::sleep(Duration::from_millis(50)).await;
                 }
             }

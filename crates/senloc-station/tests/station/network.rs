@@ -221,7 +221,49 @@ fn an_idle_keep_alive_closes_sooner_than_a_head_half_sent() {
         t0 + Duration::from_millis(3000),
         &mut none
     ));
+    // On a kept connection, a next request begun has its header timeout from its first
+    // byte, not the idle one.
+    let mut kept = stalled(addr, b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
+    let answer = read_answer(&mut kept);
+    assert!(answer.starts_with(b"HTTP/1.1 200"));
+    kept.write_all(b"GET /healthz HTTP/1.1\r\nHo").unwrap();
+    let t1 = Instant::now();
+    assert!(!closed_by(
+        &mut kept,
+        t1 + Duration::from_millis(1000),
+        &mut none
+    ));
+    assert!(closed_by(
+        &mut kept,
+        t1 + Duration::from_millis(3000),
+        &mut none
+    ));
     st.stop();
+}
+
+/// Reads one answer with a Content-Length off a kept connection.
+fn read_answer(s: &mut TcpStream) -> Vec<u8> {
+    s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    let mut got = Vec::new();
+    let mut buf = [0u8; 4096];
+    for _ in 0..100 {
+        if let Some(end) = got.windows(4).position(|w| w == b"\r\n\r\n") {
+            let head = String::from_utf8_lossy(&got[..end]).to_ascii_lowercase();
+            let n: usize = head
+                .split("content-length:")
+                .nth(1)
+                .and_then(|r| r.split_whitespace().next())
+                .and_then(|v| v.parse().ok())
+                .expect("a content length");
+            if got.len() >= end + 4 + n {
+                return got;
+            }
+        }
+        let k = s.read(&mut buf).expect("the answer");
+        assert!(k > 0, "closed before the answer ended");
+        got.extend_from_slice(&buf[..k]);
+    }
+    panic!("no whole answer")
 }
 
 #[test]
