@@ -70,11 +70,14 @@ pub fn token_of(req: &Request) -> Option<String> {
         .get(header::AUTHORIZATION)
         .and_then(|v| v.to_str().ok())
     {
-        let h = h.trim_start();
-        let (scheme, rest) = h.split_once([' ', '\t'])?;
-        return scheme
-            .eq_ignore_ascii_case("bearer")
-            .then(|| rest.trim().to_string());
+        // Another scheme (a proxy's Basic) leaves the query to say.
+        let bearer = h
+            .trim_start()
+            .split_once([' ', '\t'])
+            .filter(|(scheme, _)| scheme.eq_ignore_ascii_case("bearer"));
+        if let Some((_, rest)) = bearer {
+            return Some(rest.trim().to_string());
+        }
     }
     Query::<TokenQuery>::try_from_uri(req.uri())
         .ok()

@@ -449,6 +449,17 @@ fn a_token_is_held_to_one_rule_and_read_in_any_case_and_encoding() {
             .status,
         401
     );
+    // Another scheme's header leaves the query to say.
+    assert_eq!(
+        st.request(
+            "GET",
+            "/v1/sensors?token=a%2Bb%2Fc%3Dd%3D%3D",
+            &[("Authorization", "Basic x")],
+            b""
+        )
+        .status,
+        200
+    );
     // encodeURIComponent's form, as the map page sends it.
     assert_eq!(st.get("/v1/sensors?token=a%2Bb%2Fc%3Dd%3D%3D").status, 200);
     // The event stream never ends: its status only.
