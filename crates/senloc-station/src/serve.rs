@@ -19,8 +19,8 @@
 //!   connection has a request in flight is the new one closed unanswered. Those being
 //!   closed hold their socket until their task ends: past the cap by
 //!   [`CLOSING_AT_MOST`], the loop accepts nothing until one is gone. An `accept`
-//!   error (out of files, EMFILE) closes such a waiting connection too and waits 50 ms
-//!   rather than trying again at once.
+//!   error waits 50 ms rather than trying again at once; out of files (EMFILE, ENFILE),
+//!   it closes such a waiting connection too.
 //! - **Stop**: accepting stops at once (the socket closes), connections without a
 //!   request in flight are closed, requests in flight have until the deadline to finish,
 //!   then what is left is dropped. A write is acknowledged only after its commit, and
@@ -452,8 +452,12 @@ pub async fn serve(
                         continue;
                     }
                     next_id += 1;
+                    // Counted here, not in its task: tasks not yet run must count
+                    // against the cap too.
+                    let conn = reg.add(next_id);
                     tasks.spawn(connection(
                         next_id,
+                        conn,
                         stream,
                         router.clone(),
                         reg.clone(),
@@ -507,12 +511,12 @@ pub async fn serve(
 /// comes.
 async fn connection(
     id: u64,
+    conn: Arc<Conn>,
     stream: TcpStream,
     router: axum::Router,
     reg: Arc<Registry>,
     mut closing: tokio::sync::watch::Receiver<bool>,
 ) {
-    let conn = reg.add(id);
     let _ = stream.set_nodelay(true);
     let inner = TowerToHyperService::new(router);
     let body_timeout = reg.limits.body_timeout;
