@@ -3,7 +3,8 @@
 //! an address other than loopback without a token needs --open; a second station on one
 //! database is refused naming the first, while export and backup work beside it; SIGTERM
 //! with half-sent requests open stops it within --shutdown-deadline, every acknowledged
-//! batch stored.
+//! batch stored; under the common limit of 1,024 open files, 1,100 stalled connections
+//! lock out neither a POST nor `/healthz`.
 
 use std::io::{BufRead, BufReader, Read, Write};
 use std::net::{SocketAddr, TcpStream};
@@ -241,4 +242,66 @@ fn sigterm_stops_within_the_deadline_and_keeps_every_acknowledged_batch() {
         .args(["-TERM", &again.id().to_string()])
         .status();
     assert!(ended_within(&mut again, Duration::from_secs(15)).is_some());
+}
+
+#[test]
+fn at_the_common_file_limit_1100_stalled_connections_lock_no_one_out() {
+    // The test holds its 1,100 ends.
+    senloc_station::serve::raise_open_file_limit();
+    let dir = tempfile::tempdir().unwrap();
+    let db = dir.path().join("s.sqlite");
+    // The station under the common limit of 1,024 open files, which it cannot raise.
+    let mut child = Command::new("sh")
+        .arg("-c")
+        .arg(
+            "ulimit -n 1024 || exit 97; exec \"$0\" station --db \"$1\" --listen 127.0.0.1:0 \
+             --token t0k --shutdown-deadline 1",
+        )
+        .arg(env!("CARGO_BIN_EXE_senloc"))
+        .arg(&db)
+        .env("RUST_LOG", "warn")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr: SocketAddr = line
+        .split("http://")
+        .nth(1)
+        .and_then(|r| r.split('/').next())
+        .and_then(|a| a.parse().ok())
+        .unwrap_or_else(|| panic!("no address in {line:?}"));
+    let stalled: Vec<TcpStream> = (0..1100)
+        .map(|_| {
+            let mut c = TcpStream::connect(addr).unwrap();
+            c.write_all(b"POST /v1/reports HTTP/1.1\r\nHost: x\r\nContent-Le")
+                .unwrap();
+            c
+        })
+        .collect();
+    for n in 0..5 {
+        let t0 = Instant::now();
+        assert!(post(addr, "t0k", n), "batch {n}");
+        assert!(t0.elapsed() < Duration::from_secs(1), "{:?}", t0.elapsed());
+    }
+    let mut c = TcpStream::connect(addr).unwrap();
+    c.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+    c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
+        .unwrap();
+    let mut h = String::new();
+    let _ = c.read_to_string(&mut h);
+    assert!(h.starts_with("HTTP/1.1 200"), "{h}");
+    // 1,024 files less the reserve of 128.
+    assert!(h.contains("\"max_connections\":896"), "{h}");
+    let _ = Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status();
+    assert!(
+        ended_within(&mut child, Duration::from_secs(5)).is_some_and(|(_, ok)| ok),
+        "SIGTERM with 1,100 stalled connections"
+    );
+    drop(stalled);
 }
