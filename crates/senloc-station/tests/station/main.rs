@@ -3,11 +3,11 @@
 //! pipeline run on the same data, export, and a full database; export and import of
 //! files (outputs never over the database, every bad row, conflicting reports); one value
 //! rule for the station and the readers; stalled and slow clients, the stop's deadline,
-//! one station per database and the token's rules (network.rs, over real sockets). The answers of the API (status codes, JSON
-//! errors, access, the OpenAPI document, random bodies) go through the router in memory
-//! (tower's `oneshot`, `common::in_memory`); the estimates against the pipeline, the
-//! event stream and the migrated database's start go through a real socket, as a client
-//! meets them.
+//! one station per database and the token's rules (network.rs). The answers of the API
+//! (status codes, JSON errors, access, the OpenAPI document, random bodies) go through
+//! the router in memory (tower's `oneshot`, `common::in_memory`); the estimates against
+//! the pipeline, the event stream, the migrated database's start and the network's
+//! rules go through a real socket, as a client meets them.
 
 mod api;
 mod auth;
