@@ -20,7 +20,8 @@ use utoipa::OpenApi;
 use crate::config::StationConfig;
 use crate::db::{self, DbError, RowError, WriteError};
 use crate::model::{
-    ErrorBody, MAX_BATCH_ROWS, MAX_BODY_BYTES, PointIn, ReportBatch, ReportIn, TrackIn, WriteAck,
+    ConfigAnswer, ErrorBody, MAX_BATCH_ROWS, MAX_BODY_BYTES, PointIn, ReportBatch, ReportIn,
+    TrackIn, WriteAck,
 };
 use crate::solver::station_hint;
 use crate::state::{Outcome, SensorState, Shared, View};
@@ -119,9 +120,27 @@ impl From<WriteError> for ApiError {
     }
 }
 
-/// Reads a body of at most [`MAX_BODY_BYTES`].
+/// Reads a body of at most [`MAX_BODY_BYTES`]: one whose `Content-Length` says more is
+/// refused before a byte of it is read, and one without is cut off at the limit.
 async fn body_bytes(req: Request) -> Result<(HeaderMap, axum::body::Bytes), ApiError> {
     let (parts, body) = req.into_parts();
+    let declared = parts
+        .headers
+        .get(header::CONTENT_LENGTH)
+        .and_then(|v| v.to_str().ok())
+        .and_then(|t| t.trim().parse::<u64>().ok());
+    if let Some(n) = declared.filter(|&n| n > MAX_BODY_BYTES as u64) {
+        return Err(ApiError::new(
+            StatusCode::PAYLOAD_TOO_LARGE,
+            "too_large",
+            format!(
+                "the body is {} MiB (its Content-Length), more than the {} MiB one request \
+                 may hold: send smaller batches",
+                senloc_core::fmt::rounded(n as f64 / f64::from(1u32 << 20), 1),
+                MAX_BODY_BYTES >> 20
+            ),
+        ));
+    }
     let bytes = axum::body::to_bytes(body, MAX_BODY_BYTES)
         .await
         .map_err(|_| {
@@ -218,6 +237,34 @@ pub fn config_body(bytes: &[u8]) -> Result<StationConfig, ApiError> {
     Ok(c)
 }
 
+/// A query's parameters, or the error naming the parameter at fault (axum's own answer
+/// is plain text).
+fn query_of<T>(
+    q: Result<Query<T>, axum::extract::rejection::QueryRejection>,
+) -> Result<T, ApiError> {
+    q.map(|Query(t)| t).map_err(|e| {
+        let text = e.body_text();
+        // axum's words: "Failed to deserialize query string: rays: provided string was
+        // not `true` or `false`", the parameter before the reason.
+        let words = text
+            .strip_prefix("Failed to deserialize query string: ")
+            .unwrap_or(&text);
+        let named = words
+            .split_once(": ")
+            .filter(|(p, _)| p.chars().all(|c| c.is_ascii_alphanumeric() || c == '_'));
+        let mut a = ApiError::new(
+            StatusCode::BAD_REQUEST,
+            "bad_query",
+            match named {
+                Some((p, why)) => format!("the query parameter {p}: {why}"),
+                None => format!("the query: {words}"),
+            },
+        );
+        a.1.field = named.map(|(p, _)| p.to_string());
+        a
+    })
+}
+
 fn ack(d: crate::writer::Done) -> axum::Json<WriteAck> {
     axum::Json(WriteAck {
         received: d.new + d.duplicate,
@@ -230,9 +277,13 @@ fn ack(d: crate::writer::Done) -> axum::Json<WriteAck> {
 /// target, time): a resend is a duplicate, another report at a stored one's sensor, target
 /// and time is refused with 409 (`conflict`).
 #[utoipa::path(post, path = "/v1/reports", request_body = ReportBatch,
-    responses((status = 200, body = WriteAck), (status = 400, body = ErrorBody),
-              (status = 409, body = ErrorBody), (status = 413, body = ErrorBody),
-              (status = 503, body = ErrorBody)))]
+    security(("bearer" = []), ("token_query" = [])),
+    responses((status = 200, description = "stored (committed)", body = WriteAck),
+              (status = 400, description = "a bad body or row: nothing stored", body = ErrorBody),
+              (status = 401, description = "no token, or the wrong one", body = ErrorBody),
+              (status = 409, description = "a row contradicts one stored or earlier in the batch: nothing stored", body = ErrorBody),
+              (status = 413, description = "the body or the batch is too large", body = ErrorBody),
+              (status = 503, description = "the database cannot store data now: send again later", body = ErrorBody)))]
 async fn post_reports(State(app): State<App>, req: Request) -> Result<Response, ApiError> {
     let (_, bytes) = body_bytes(req).await?;
     let rows = reports_body(&bytes)?;
@@ -248,16 +299,28 @@ struct TrackQuery {
 /// Stores track points: JSON (`TrackIn`), or a GPX, NMEA or CSV file read by senloc's
 /// readers (errors give the file's line). A track the file does not name takes the
 /// `target` query parameter, else the name `1`.
-#[utoipa::path(post, path = "/v1/tracks", request_body = TrackIn,
+#[utoipa::path(post, path = "/v1/tracks",
+    request_body(description = "JSON track points (`TrackIn`), or a GPX, NMEA or CSV track file",
+        content(
+            (TrackIn = "application/json"),
+            (String = "application/gpx+xml"),
+            (String = "application/vnd.nmea.0183"),
+            (String = "text/csv"),
+            (String = "text/plain"))),
     params(("target" = Option<String>, Query, description = "the target of an unnamed uploaded track")),
-    responses((status = 200, body = WriteAck), (status = 400, body = ErrorBody),
-              (status = 409, body = ErrorBody), (status = 413, body = ErrorBody),
-              (status = 503, body = ErrorBody)))]
+    security(("bearer" = []), ("token_query" = [])),
+    responses((status = 200, description = "stored (committed)", body = WriteAck),
+              (status = 400, description = "a bad body, file line or query: nothing stored", body = ErrorBody),
+              (status = 401, description = "no token, or the wrong one", body = ErrorBody),
+              (status = 409, description = "a point contradicts one stored: nothing stored", body = ErrorBody),
+              (status = 413, description = "the body is too large", body = ErrorBody),
+              (status = 503, description = "the database cannot store data now: send again later", body = ErrorBody)))]
 async fn post_tracks(
     State(app): State<App>,
-    Query(q): Query<TrackQuery>,
+    q: Result<Query<TrackQuery>, axum::extract::rejection::QueryRejection>,
     req: Request,
 ) -> Result<Response, ApiError> {
+    let q = query_of(q)?;
     let (headers, bytes) = body_bytes(req).await?;
     let ctype = headers
         .get(header::CONTENT_TYPE)
@@ -314,13 +377,34 @@ fn notes<T: senloc_core::warning::Advice>(n: &[senloc_io::Note<T>]) -> Vec<Strin
     n.iter().map(|w| w.render(station_hint)).collect()
 }
 
-fn located_value(id: &str, s: &SensorState) -> Value {
+/// Whether an estimate was solved with older settings than the current ones, and why it
+/// then is `resolving`: its fields for the API and the map.
+fn freshness(s: &SensorState, current: u64) -> serde_json::Map<String, Value> {
+    let mut o = serde_json::Map::new();
+    let resolving = s.settings_version < current;
+    o.insert("settings_version".into(), json!(s.settings_version));
+    o.insert("resolving".into(), json!(resolving));
+    if resolving {
+        o.insert(
+            "resolving_reason".into(),
+            json!(format!(
+                "solved with settings version {}; the settings are version {} now (PUT \
+                 /v1/config), and its estimate with them follows",
+                s.settings_version, current
+            )),
+        );
+    }
+    o
+}
+
+fn located_value(id: &str, s: &SensorState, current: u64) -> Value {
     let mut v = match &s.outcome {
         Outcome::Located(r) => serde_json::to_value(r.rendered(station_hint)),
         Outcome::Failed(f) => serde_json::to_value(f),
     }
     .unwrap_or_else(|_| json!({ "id": id }));
     if let Some(o) = v.as_object_mut() {
+        o.extend(freshness(s, current));
         o.insert(
             "station".into(),
             json!({
@@ -340,8 +424,8 @@ pub fn sensors_doc(v: &View) -> Value {
     let mut failed = Vec::new();
     for (id, s) in &v.sensors {
         match s.outcome {
-            Outcome::Located(_) => sensors.push(located_value(id, s)),
-            Outcome::Failed(_) => failed.push(located_value(id, s)),
+            Outcome::Located(_) => sensors.push(located_value(id, s, v.settings_version)),
+            Outcome::Failed(_) => failed.push(located_value(id, s, v.settings_version)),
         }
     }
     let mut doc = json!({ "sensors": sensors, "failed": failed });
@@ -358,6 +442,7 @@ pub fn sensors_doc(v: &View) -> Value {
                 .map(|(id, n)| json!({ "id": id, "n_waiting": n }))
                 .collect(),
         );
+        o.insert("settings_version".into(), json!(v.settings_version));
         if let Some(e) = &v.solve_error {
             o.insert("solve_error".into(), json!(e));
         }
@@ -370,7 +455,10 @@ fn view(app: &App) -> std::sync::RwLockReadGuard<'_, View> {
 }
 
 /// The current estimate of every sensor, with the fields of `senloc locate` JSON.
-#[utoipa::path(get, path = "/v1/sensors", responses((status = 200, body = Object)))]
+#[utoipa::path(get, path = "/v1/sensors",
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "every sensor's estimate", body = crate::model::SensorsAnswer),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
 async fn get_sensors(State(app): State<App>) -> Response {
     let doc = sensors_doc(&view(&app));
     axum::Json(doc).into_response()
@@ -379,15 +467,29 @@ async fn get_sensors(State(app): State<App>) -> Response {
 /// One sensor: its estimate, each report's residual, and its past estimates.
 #[utoipa::path(get, path = "/v1/sensors/{id}",
     params(("id" = String, Path, description = "the sensor's id")),
-    responses((status = 200, body = Object), (status = 404, body = ErrorBody)))]
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "the sensor", body = crate::model::SensorAnswer),
+              (status = 400, description = "the id cannot be read (not UTF-8)", body = ErrorBody),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
+              (status = 404, description = "no such sensor has reported", body = ErrorBody),
+              (status = 503, description = "the history cannot be read now", body = ErrorBody)))]
 async fn get_sensor(
     State(app): State<App>,
-    axum::extract::Path(id): axum::extract::Path<String>,
+    id: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Response, ApiError> {
+    let axum::extract::Path(id) = id.map_err(|e| {
+        let mut a = ApiError::new(StatusCode::BAD_REQUEST, "bad_path", e.body_text());
+        a.1.field = Some("id".into());
+        a
+    })?;
     let current = {
         let v = view(&app);
         match v.sensors.get(&id) {
-            Some(s) => Some((located_value(&id, s), s.residuals.rows(), s.rays.clone())),
+            Some(s) => Some((
+                located_value(&id, s, v.settings_version),
+                s.residuals.rows(),
+                s.rays.clone(),
+            )),
             None if v.waiting.contains_key(&id) => None,
             None => {
                 let mut e = ApiError::new(
@@ -505,11 +607,16 @@ async fn gis_response(
 /// Every sensor as GeoJSON (`?rays=true` adds the bearing rays).
 #[utoipa::path(get, path = "/v1/sensors.geojson",
     params(("rays" = Option<bool>, Query, description = "add each report's ray")),
-    responses((status = 200, body = Object), (status = 409, body = ErrorBody)))]
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "a GeoJSON FeatureCollection, as `senloc locate --format geojson` writes it", content_type = "application/geo+json", body = Object),
+              (status = 400, description = "a bad query parameter", body = ErrorBody),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
+              (status = 409, description = "the data cannot be loaded, or has no origin on the earth", body = ErrorBody)))]
 async fn get_geojson(
     State(app): State<App>,
-    Query(q): Query<GisQuery>,
+    q: Result<Query<GisQuery>, axum::extract::rejection::QueryRejection>,
 ) -> Result<Response, ApiError> {
+    let q = query_of(q)?;
     gis_response(
         app,
         senloc_app::OutputFormat::Geojson,
@@ -522,8 +629,16 @@ async fn get_geojson(
 /// Every sensor as KML (`?rays=true` adds the bearing rays).
 #[utoipa::path(get, path = "/v1/sensors.kml",
     params(("rays" = Option<bool>, Query, description = "add each report's ray")),
-    responses((status = 200, body = String), (status = 409, body = ErrorBody)))]
-async fn get_kml(State(app): State<App>, Query(q): Query<GisQuery>) -> Result<Response, ApiError> {
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "KML, as `senloc locate --format kml` writes it", content_type = "application/vnd.google-earth.kml+xml", body = String),
+              (status = 400, description = "a bad query parameter", body = ErrorBody),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
+              (status = 409, description = "the data cannot be loaded, or has no origin on the earth", body = ErrorBody)))]
+async fn get_kml(
+    State(app): State<App>,
+    q: Result<Query<GisQuery>, axum::extract::rejection::QueryRejection>,
+) -> Result<Response, ApiError> {
+    let q = query_of(q)?;
     gis_response(
         app,
         senloc_app::OutputFormat::Kml,
@@ -535,13 +650,16 @@ async fn get_kml(State(app): State<App>, Query(q): Query<GisQuery>) -> Result<Re
 
 /// What the map draws: each sensor's estimate, 95% ellipse, status and latest rays, and
 /// each track, in local metres.
-#[utoipa::path(get, path = "/v1/map", responses((status = 200, body = Object)))]
+#[utoipa::path(get, path = "/v1/map",
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "what the map draws", body = crate::model::MapAnswer),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
 async fn get_map(State(app): State<App>) -> Response {
     let v = view(&app);
     let sensors: Vec<Value> = v
         .sensors
         .iter()
-        .map(|(id, s)| match &s.outcome {
+        .map(|(id, s)| (s, match &s.outcome {
             Outcome::Located(r) => json!({
                 "id": id, "status": r.status, "x": r.x, "y": r.y, "lat": r.lat, "lon": r.lon,
                 "bias_deg": r.bias_deg, "n_reports": r.n_reports, "n_waiting": s.n_waiting,
@@ -552,6 +670,12 @@ async fn get_map(State(app): State<App>) -> Response {
                 "id": id, "status": "failed", "error": f.error, "n_reports": f.n_reports,
                 "n_waiting": s.n_waiting, "seq": s.seq,
             }),
+        }))
+        .map(|(s, mut m)| {
+            if let Some(o) = m.as_object_mut() {
+                o.extend(freshness(s, v.settings_version));
+            }
+            m
         })
         .chain(
             v.waiting
@@ -569,13 +693,17 @@ async fn get_map(State(app): State<App>) -> Response {
         "tracks": tracks,
         "tiles": app.tiles.as_deref(),
         "origin": v.meta.as_ref().and_then(|m| m.origin.clone()),
+        "settings_version": v.settings_version,
     }))
     .into_response()
 }
 
 /// Server-sent events: an `estimate` event (JSON: sensor, seq, status, x, y) each time a
 /// sensor's estimate changes; `lagged` when this client fell behind (refetch).
-#[utoipa::path(get, path = "/v1/events", responses((status = 200, content_type = "text/event-stream", body = String)))]
+#[utoipa::path(get, path = "/v1/events",
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "the event stream", content_type = "text/event-stream", body = String),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
 async fn get_events(State(app): State<App>) -> Response {
     let rx = app.shared.events.subscribe();
     let closing = app.shared.closing.subscribe();
@@ -597,35 +725,51 @@ async fn get_events(State(app): State<App>) -> Response {
         .into_response()
 }
 
-/// The field's settings.
-#[utoipa::path(get, path = "/v1/config", responses((status = 200, body = crate::config::ConfigSchema)))]
+/// The field's settings (a key left out takes its default).
+#[utoipa::path(get, path = "/v1/config",
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "the settings", body = crate::config::ConfigSchema),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
 async fn get_config(State(app): State<App>) -> Response {
     axum::Json(view(&app).config.clone()).into_response()
 }
 
-/// Replaces the field's settings; every sensor is solved again with them, and each
-/// estimate records the settings it was solved with.
+/// Replaces the field's settings, all of them: a key the body leaves out takes its
+/// default, not its value before (there is no partial change). Answers every setting and
+/// their new version; every sensor is solved again with them, and until its new estimate
+/// comes, each estimate solved with older settings says it is `resolving`.
 #[utoipa::path(put, path = "/v1/config", request_body = crate::config::ConfigSchema,
-    responses((status = 200, body = crate::config::ConfigSchema), (status = 400, body = ErrorBody),
-              (status = 503, body = ErrorBody)))]
+    security(("bearer" = []), ("token_query" = [])),
+    responses((status = 200, description = "stored: every setting and their version", body = ConfigAnswer),
+              (status = 400, description = "a bad body or setting: nothing stored", body = ErrorBody),
+              (status = 401, description = "no token, or the wrong one", body = ErrorBody),
+              (status = 413, description = "the body is too large", body = ErrorBody),
+              (status = 503, description = "the database cannot store data now: send again later", body = ErrorBody)))]
 async fn put_config(State(app): State<App>, req: Request) -> Result<Response, ApiError> {
     let (_, bytes) = body_bytes(req).await?;
     let c = config_body(&bytes)?;
     let text = serde_json::to_string(&c).unwrap_or_default();
-    app.writer
-        .write(Job::Setting("config".into(), text))
-        .await?;
-    app.shared
-        .view
-        .write()
-        .unwrap_or_else(|e| e.into_inner())
-        .config = c.clone();
+    let d = app.writer.write(Job::Config(text)).await?;
+    {
+        let mut v = app.shared.view.write().unwrap_or_else(|e| e.into_inner());
+        // Two PUTs may commit in one order and reach here in the other: the later
+        // version wins, as it did in the database.
+        if d.version > v.settings_version {
+            v.config = c.clone();
+            v.settings_version = d.version;
+        }
+    }
     app.shared.poke(true);
-    Ok(axum::Json(c).into_response())
+    Ok(axum::Json(ConfigAnswer {
+        settings_version: d.version,
+        config: c,
+    })
+    .into_response())
 }
 
 /// Liveness and the solver's state: always open (no token).
-#[utoipa::path(get, path = "/healthz", responses((status = 200, body = Object)))]
+#[utoipa::path(get, path = "/healthz", security(()),
+    responses((status = 200, description = "the station is up", body = crate::model::Health)))]
 async fn healthz(State(app): State<App>) -> Response {
     let v = view(&app);
     axum::Json(json!({
@@ -658,6 +802,97 @@ async fn not_found() -> ApiError {
     )
 }
 
+/// The code of an error answer the HTTP layer made itself (a method the path does not
+/// take, a body it refused), by its status.
+fn code_of(status: StatusCode) -> &'static str {
+    match status {
+        StatusCode::METHOD_NOT_ALLOWED => "method_not_allowed",
+        StatusCode::NOT_FOUND => "not_found",
+        StatusCode::PAYLOAD_TOO_LARGE => "too_large",
+        StatusCode::UNAUTHORIZED => "unauthorized",
+        StatusCode::SERVICE_UNAVAILABLE => "unavailable",
+        StatusCode::BAD_REQUEST => "bad_request",
+        s if s.is_client_error() => code_of(StatusCode::BAD_REQUEST),
+        _ => "internal",
+    }
+}
+
+/// Every error is JSON: an answer of axum's own (a 405 with an empty body, a rejection in
+/// plain text) is given an [`ErrorBody`] with its words, its headers (`Allow`) kept.
+async fn json_errors(req: Request, next: Next) -> Response {
+    let method = req.method().clone();
+    let r = next.run(req).await;
+    let status = r.status();
+    let is_json = r
+        .headers()
+        .get(header::CONTENT_TYPE)
+        .and_then(|v| v.to_str().ok())
+        .is_some_and(|t| t.starts_with("application/json"));
+    if !(status.is_client_error() || status.is_server_error()) || is_json {
+        return r;
+    }
+    let (mut parts, body) = r.into_parts();
+    // axum's own bodies are a line; a longer one is not read.
+    let text = axum::body::to_bytes(body, 4096)
+        .await
+        .map(|b| String::from_utf8_lossy(&b).trim().to_string())
+        .unwrap_or_default();
+    // The router adds the `Allow` header after this layer (it wraps each route's
+    // handlers): the message points to it rather than naming the methods.
+    let error = if status == StatusCode::METHOD_NOT_ALLOWED {
+        format!("this path does not take {method}: the Allow header names the methods it takes")
+    } else if text.is_empty() {
+        status
+            .canonical_reason()
+            .unwrap_or("the request was refused")
+            .to_string()
+    } else {
+        text
+    };
+    let e = ApiError::new(status, code_of(status), error).into_response();
+    let (p, b) = e.into_parts();
+    parts.headers.insert(
+        header::CONTENT_TYPE,
+        HeaderValue::from_static("application/json"),
+    );
+    parts.headers.remove(header::CONTENT_LENGTH);
+    for (k, v) in &p.headers {
+        if k != header::CONTENT_TYPE {
+            parts.headers.insert(k.clone(), v.clone());
+        }
+    }
+    Response::from_parts(parts, b)
+}
+
+/// The security schemes: the bearer token, or the same token as `?token=` (for the map
+/// page's links and its event stream, which cannot set a header).
+struct Security;
+
+impl utoipa::Modify for Security {
+    fn modify(&self, doc: &mut utoipa::openapi::OpenApi) {
+        use utoipa::openapi::security::{ApiKey, ApiKeyValue, HttpAuthScheme, HttpBuilder};
+        let c = doc.components.get_or_insert_with(Default::default);
+        c.add_security_scheme(
+            "bearer",
+            utoipa::openapi::security::SecurityScheme::Http(
+                HttpBuilder::new()
+                    .scheme(HttpAuthScheme::Bearer)
+                    .description(Some(
+                        "the station's token (`--token`): every write needs it, and every \
+                         read unless the station's reads are public",
+                    ))
+                    .build(),
+            ),
+        );
+        c.add_security_scheme(
+            "token_query",
+            utoipa::openapi::security::SecurityScheme::ApiKey(ApiKey::Query(
+                ApiKeyValue::with_description("token", "the same token, as `?token=`"),
+            )),
+        );
+    }
+}
+
 /// The OpenAPI document of the API.
 #[derive(OpenApi)]
 #[openapi(
@@ -678,13 +913,29 @@ async fn not_found() -> ApiError {
         put_config,
         healthz
     ),
+    modifiers(&Security),
     components(schemas(
         ReportBatch,
         ReportIn,
         TrackIn,
         PointIn,
+        crate::model::TimeIn,
         WriteAck,
         ErrorBody,
+        crate::model::ErrorCode,
+        ConfigAnswer,
+        crate::model::SensorsAnswer,
+        crate::model::SensorAnswer,
+        crate::model::Estimate,
+        crate::model::EstimateStatus,
+        crate::model::EstimateStation,
+        crate::model::Waiting,
+        crate::model::Residual,
+        crate::model::PastEstimate,
+        crate::model::MapAnswer,
+        crate::model::MapSensor,
+        crate::model::MapTrack,
+        crate::model::Health,
         crate::config::ConfigSchema,
         crate::config::MethodSchema,
         crate::config::LossSchema,
@@ -777,6 +1028,7 @@ pub fn router(app: App) -> Router {
         .route("/v1/config", get(get_config).put(put_config))
         .fallback(not_found)
         .layer(middleware::from_fn_with_state(app.clone(), auth))
+        .layer(middleware::from_fn(json_errors))
         .layer(middleware::from_fn(log))
         .with_state(app)
 }

@@ -11,12 +11,28 @@ pub use senloc_app::settings::{
     FieldSettings as StationConfig, LossName, MethodName, SettingsError as ConfigError,
 };
 
+/// The settings table's key of the field's settings (JSON).
+pub const CONFIG_KEY: &str = "config";
+
+/// The settings table's key of the settings' version: 1 for a database that never had
+/// `PUT /v1/config`, one more with each (the writer stores both in one transaction).
+pub const VERSION_KEY: &str = "config_version";
+
 /// The settings stored in the database, as the station solves with them: the defaults
 /// where none are stored, or where the stored text is not settings (a later senloc's).
 pub fn stored(conn: &rusqlite::Connection) -> Result<StationConfig, crate::db::DbError> {
-    Ok(crate::db::setting(conn, "config")?
+    Ok(crate::db::setting(conn, CONFIG_KEY)?
         .and_then(|t| serde_json::from_str(&t).ok())
         .unwrap_or_default())
+}
+
+/// The version of the stored settings: 1 where none was stored (a new database, or one
+/// from before versions, whose settings are then its first).
+pub fn stored_version(conn: &rusqlite::Connection) -> Result<u64, crate::db::DbError> {
+    Ok(crate::db::setting(conn, VERSION_KEY)?
+        .and_then(|t| t.parse::<u64>().ok())
+        .filter(|&v| v >= 1)
+        .unwrap_or(1))
 }
 
 // The schemas below only describe [`StationConfig`] to the OpenAPI document. They stay a

@@ -372,28 +372,76 @@ pub fn stored_report(
     target: &str,
     time: Time,
 ) -> Result<Option<Report>, DbError> {
+    Ok(stored_report_row(tx, sensor, target, time)?.map(|(_, r)| r))
+}
+
+/// [`stored_report`] with its row id.
+fn stored_report_row(
+    tx: &Connection,
+    sensor: &str,
+    target: &str,
+    time: Time,
+) -> Result<Option<(i64, Report)>, DbError> {
     let mut stmt = tx.prepare_cached(
-        "SELECT bearing, weight, sigma, snr FROM reports
+        "SELECT id, bearing, weight, sigma, snr FROM reports
          WHERE sensor = ?1 AND target = ?2 AND tkey = ?3",
     )?;
     Ok(stmt
         .query_row(params![sensor, target, time.key()], |r| {
-            Ok(Report {
-                sensor: sensor.to_string(),
-                target: target.to_string(),
-                time,
-                bearing_deg: r.get(0)?,
-                weight: r.get(1)?,
-                sigma_deg: r.get(2)?,
-                snr: r.get(3)?,
-            })
+            Ok((
+                r.get(0)?,
+                Report {
+                    sensor: sensor.to_string(),
+                    target: target.to_string(),
+                    time,
+                    bearing_deg: r.get(1)?,
+                    weight: r.get(2)?,
+                    sigma_deg: r.get(3)?,
+                    snr: r.get(4)?,
+                },
+            ))
         })
         .optional()?)
 }
 
+/// Two values that differ, each rounded by `show` where that still tells them apart, else
+/// written out whole (a bearing of 10.0001 against 10.0002 must not read as 10 against 10).
+fn two_values(a: f64, b: f64, show: fn(f64) -> String) -> (String, String) {
+    let (x, y) = (show(a), show(b));
+    if x == y && a.to_bits() != b.to_bits() {
+        (a.to_string(), b.to_string())
+    } else {
+        (x, y)
+    }
+}
+
+/// What a report says, for a conflict's message: its bearing, and what else it gives.
+fn report_values(r: &Report, other: &Report) -> String {
+    use senloc_core::fmt::{degrees, number};
+    let (b, _) = two_values(r.bearing_deg, other.bearing_deg, degrees);
+    let (w, _) = two_values(r.weight, other.weight, number);
+    let mut s = format!("bearing {b}, weight {w}");
+    let opt = |v: Option<f64>, o: Option<f64>, show: fn(f64) -> String| match (v, o) {
+        (Some(v), Some(o)) => two_values(v, o, show).0,
+        (Some(v), None) => show(v),
+        (None, _) => "none".into(),
+    };
+    if r.sigma_deg.is_some() || other.sigma_deg.is_some() {
+        s.push_str(&format!(
+            ", sigma {}",
+            opt(r.sigma_deg, other.sigma_deg, degrees)
+        ));
+    }
+    if r.snr.is_some() || other.snr.is_some() {
+        s.push_str(&format!(", snr {}", opt(r.snr, other.snr, number)));
+    }
+    s
+}
+
 /// Inserts a batch of reports; a report already stored (same sensor, target and time)
 /// with the same values is left as it is, and one with other values is a
-/// [`WriteError::Conflict`] (the batch is refused). Returns (new, duplicate).
+/// [`WriteError::Conflict`] (the batch is refused) naming both: the stored one, or the
+/// batch's earlier row. Returns (new, duplicate).
 pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize), WriteError> {
     let mut kind = None;
     let mut stmt = tx.prepare_cached(
@@ -403,6 +451,9 @@ pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize)
     )?;
     let now = now_ms();
     let mut new = 0;
+    // The row ids this batch stored, with their rows: ids grow within a transaction, so
+    // a report met again is the batch's own when its id is here (found by a search).
+    let mut ours: Vec<(i64, usize)> = Vec::new();
     for (i, r) in rows.iter().enumerate() {
         check_time_kind(tx, r.time, Some(i), &mut kind)?;
         let (s, n) = r.time.columns();
@@ -418,30 +469,36 @@ pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize)
             r.snr,
             now
         ])?;
-        // Only a report not stored anew pays for the look at the one there.
-        if stored == 0 {
-            if let Some(there) = stored_report(tx, &r.sensor, &r.target, r.time)? {
-                if !same_report(r, &there) {
-                    return Err(WriteError::Conflict(RowError {
-                        row: Some(i),
-                        field: "bearing",
-                        message: format!(
-                            "sensor '{}'{} at this time has a report stored (or earlier in \
-                             the batch) with bearing {} (weight {}), this one {} (weight \
-                             {}): a resend must be the same report",
-                            r.sensor,
-                            if r.target.is_empty() {
-                                String::new()
-                            } else {
-                                format!(", target '{}',", r.target)
-                            },
-                            there.bearing_deg,
-                            there.weight,
-                            r.bearing_deg,
-                            r.weight
-                        ),
-                    }));
-                }
+        if stored > 0 {
+            ours.push((tx.last_insert_rowid(), i));
+        } else if let Some((id, there)) = stored_report_row(tx, &r.sensor, &r.target, r.time)? {
+            // Only a report not stored anew pays for the look at the one there.
+            if !same_report(r, &there) {
+                let earlier = ours
+                    .binary_search_by_key(&id, |&(id, _)| id)
+                    .ok()
+                    .map(|k| ours[k].1);
+                let whose = match earlier {
+                    Some(j) => format!("row {j} of this batch"),
+                    None => "a report stored before".to_string(),
+                };
+                return Err(WriteError::Conflict(RowError {
+                    row: Some(i),
+                    field: "bearing",
+                    message: format!(
+                        "sensor '{}'{} at this time: {whose} has {}, row {i} has {}: a resend \
+                         must be the same report, and which of two is right is not for the \
+                         station to guess",
+                        r.sensor,
+                        if r.target.is_empty() {
+                            String::new()
+                        } else {
+                            format!(", target '{}',", r.target)
+                        },
+                        report_values(&there, r),
+                        report_values(r, &there),
+                    ),
+                }));
             }
         }
         new += stored;
@@ -449,12 +506,25 @@ pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize)
     Ok((new, rows.len() - new))
 }
 
+/// A point's place for a message: metres to the millimetre, degrees to 1e-7 (1 cm), with
+/// senloc's rounding (an absurd value in scientific notation).
 fn pos_text(p: Pos) -> String {
+    use senloc_core::fmt::rounded;
     match p {
-        Pos::Local { x, y, z } => format!("x {x}, y {y}, z {z}"),
+        Pos::Local { x, y, z } => format!(
+            "x {}, y {}, z {}",
+            rounded(x, 3),
+            rounded(y, 3),
+            rounded(z, 3)
+        ),
         Pos::Geodetic { lat, lon, alt } => match alt {
-            Some(a) => format!("lat {lat}, lon {lon}, alt {a}"),
-            None => format!("lat {lat}, lon {lon}"),
+            Some(a) => format!(
+                "lat {}, lon {}, alt {}",
+                rounded(lat, 7),
+                rounded(lon, 7),
+                rounded(a, 3)
+            ),
+            None => format!("lat {}, lon {}", rounded(lat, 7), rounded(lon, 7)),
         },
     }
 }

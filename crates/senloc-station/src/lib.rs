@@ -96,7 +96,13 @@ impl Engine {
     pub fn start(o: &StationOptions) -> Result<Engine, StationError> {
         let conn = db::open(&o.db)?;
         let config: StationConfig = crate::config::stored(&conn)?;
+        let version = crate::config::stored_version(&conn)?;
         let shared = Arc::new(Shared::new(config));
+        shared
+            .view
+            .write()
+            .unwrap_or_else(|e| e.into_inner())
+            .settings_version = version;
         let woken_by_commits = shared.clone();
         let (writer, writer_thread) = Writer::start(
             &o.db,

@@ -18,12 +18,40 @@ pub const MAX_BATCH_ROWS: usize = 50_000;
 pub use senloc_io::reports::MAX_NAME_CHARS;
 
 /// A time: seconds (a number) in the inputs' own epoch, or UTC (RFC 3339 text).
-#[derive(Debug, Clone, Deserialize, ToSchema)]
+#[derive(Debug, Clone, Deserialize)]
 #[serde(untagged)]
 pub enum TimeIn {
     Seconds(f64),
     Utc(String),
 }
+
+// Written by hand: the derive would describe the enum's Rust shape, where the JSON is a
+// number or a string (serde's untagged), and the string's format is RFC 3339's.
+impl utoipa::PartialSchema for TimeIn {
+    fn schema() -> utoipa::openapi::RefOr<utoipa::openapi::schema::Schema> {
+        use utoipa::openapi::schema::{
+            KnownFormat, ObjectBuilder, OneOfBuilder, SchemaFormat, Type,
+        };
+        OneOfBuilder::new()
+            .item(
+                ObjectBuilder::new()
+                    .schema_type(Type::Number)
+                    .description(Some("seconds in the inputs' own epoch (-1e10 to 1e10)")),
+            )
+            .item(
+                ObjectBuilder::new()
+                    .schema_type(Type::String)
+                    .format(Some(SchemaFormat::KnownFormat(KnownFormat::DateTime)))
+                    .description(Some("UTC, RFC 3339 (2024-05-01T12:00:00.250Z)")),
+            )
+            .description(Some(
+                "A time: seconds (a number) or UTC (RFC 3339 text); one kind per station",
+            ))
+            .into()
+    }
+}
+
+impl ToSchema for TimeIn {}
 
 /// One report, with the fields of a reports CSV row, checked by the reports CSV reader's
 /// rules (`senloc_io::reports::report_problem`): what the station takes, `senloc locate`
@@ -38,7 +66,6 @@ pub struct ReportIn {
     pub target: Option<String>,
     /// Reception time: seconds (-1e10 to 1e10), or RFC 3339 UTC text (one kind per
     /// station).
-    #[schema(value_type = Object)]
     pub time: TimeIn,
     /// The bearing as the sensor reported it (degrees, -720 to 720).
     pub bearing: f64,
@@ -81,7 +108,6 @@ pub struct WriteAck {
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct PointIn {
-    #[schema(value_type = Object)]
     pub time: TimeIn,
     #[serde(default)]
     pub x: Option<f64>,
@@ -112,8 +138,8 @@ pub struct TrackIn {
 pub struct ErrorBody {
     /// What is wrong, and what to do.
     pub error: String,
-    /// A stable code: `bad_json`, `bad_value`, `conflict`, `too_large`, `unauthorized`,
-    /// `not_found`, `unsupported_media_type`, `unavailable`, `internal`.
+    /// A stable code, one of [`ErrorCode`]'s.
+    #[schema(value_type = ErrorCode)]
     pub code: String,
     /// The field at fault (a JSON path such as `reports[3].bearing`).
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -124,6 +150,222 @@ pub struct ErrorBody {
     /// The line of the body (JSON) or of the uploaded file at fault (1-based).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub line: Option<usize>,
+}
+
+/// Every code an [`ErrorBody`] carries, for the OpenAPI document (the station sends them
+/// as text; a test finds every code the API's source sends among these).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
+#[serde(rename_all = "snake_case")]
+pub enum ErrorCode {
+    /// The body is not JSON, or not of the request's shape (400).
+    BadJson,
+    /// A value is beyond sense or breaks a rule of the readers (400).
+    BadValue,
+    /// A query parameter is not of its type (400).
+    BadQuery,
+    /// A path parameter cannot be read (400).
+    BadPath,
+    /// Any other request the HTTP layer refused (400).
+    BadRequest,
+    /// The token is missing or wrong (401).
+    Unauthorized,
+    /// No such path, or no such sensor (404).
+    NotFound,
+    /// The path takes other methods: the `Allow` header names them (405).
+    MethodNotAllowed,
+    /// A report or point contradicts one stored or earlier in the batch (409).
+    Conflict,
+    /// The stored data cannot be loaded into a data set now (409).
+    NotSolvable,
+    /// The data set has no place on the earth (no origin) for GeoJSON or KML (409).
+    NoOrigin,
+    /// The body or the batch is too large (413).
+    TooLarge,
+    /// The database cannot store data now: send again later (503).
+    Unavailable,
+    /// A fault of the station's (500).
+    Internal,
+}
+
+/// What `PUT /v1/config` stored: every setting (the whole set, replaced) and their new
+/// version, which the estimates solved with them name.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct ConfigAnswer {
+    /// The version of these settings (one more than the ones they replaced).
+    pub settings_version: u64,
+    /// The settings, all of them: a key left out of the request takes its default.
+    #[schema(value_type = crate::config::ConfigSchema)]
+    pub config: crate::config::StationConfig,
+}
+
+// The pictures below only describe the GET answers to the OpenAPI document: those answers
+// are built from senloc-io's records (the fields of `senloc locate` JSON, docs/output.md),
+// which cannot derive utoipa's schemas. Each names the fields a client relies on, its
+// objects open to the record's other fields; the station's tests check every answer they
+// receive against them.
+
+/// A located sensor's state (`located`, or `unreliable` with `status_reasons`).
+#[derive(Debug, Clone, Copy, Serialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum EstimateStatus {
+    Located,
+    Unreliable,
+    Failed,
+    /// No estimate yet: every report waits for a track to reach its time.
+    Waiting,
+}
+
+/// The station's part of an estimate.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct EstimateStation {
+    /// The station-wide number of this estimate.
+    pub seq: u64,
+    /// When it was solved (ms since 1970).
+    pub solved_ms: i64,
+    /// Reports of the sensor waiting for the track to reach their time.
+    pub n_waiting: usize,
+    /// The settings it was solved with.
+    #[schema(value_type = crate::config::ConfigSchema)]
+    pub config: crate::config::StationConfig,
+}
+
+/// One sensor's estimate: the fields of `senloc locate` JSON (docs/output.md; those of a
+/// failed sensor when `status` is `failed`), and the station's.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct Estimate {
+    pub id: String,
+    pub status: EstimateStatus,
+    /// Local metres (not for a failed sensor).
+    pub x: Option<f64>,
+    pub y: Option<f64>,
+    pub bias_deg: Option<f64>,
+    pub n_reports: usize,
+    /// Why a failed sensor has no estimate.
+    pub error: Option<String>,
+    pub warnings: Option<Vec<String>>,
+    pub status_reasons: Option<Vec<String>>,
+    /// The settings version the estimate was solved with.
+    pub settings_version: u64,
+    /// True while the estimate was solved with older settings than the station's
+    /// current: a new one is being solved.
+    pub resolving: bool,
+    /// Why it is resolving (only then).
+    pub resolving_reason: Option<String>,
+    pub station: EstimateStation,
+}
+
+/// A sensor with no estimate yet.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct Waiting {
+    pub id: String,
+    /// Its reports waiting for a track.
+    pub n_waiting: usize,
+}
+
+/// `GET /v1/sensors`: the fields of `senloc locate` JSON (`sensors`, `failed`, and the
+/// run's: `run`, `origin`, `time_epoch`...), and the station's.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct SensorsAnswer {
+    pub sensors: Vec<Estimate>,
+    pub failed: Vec<Estimate>,
+    pub waiting: Vec<Waiting>,
+    /// The version of the station's current settings (an estimate solved with an older
+    /// one is `resolving`).
+    pub settings_version: u64,
+    /// Why the latest solve could not load the data, when it could not.
+    pub solve_error: Option<String>,
+}
+
+/// A report's residual in the sensor's latest estimate.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct Residual {
+    pub sensor: String,
+    pub target: String,
+    pub time: f64,
+    pub residual_deg: f64,
+    pub weight: f64,
+    pub outlier: bool,
+}
+
+/// A past estimate of a sensor.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct PastEstimate {
+    pub solved_ms: i64,
+    /// The settings it was solved with.
+    #[schema(value_type = Option<Object>)]
+    pub config: Option<serde_json::Value>,
+    /// The `senloc locate` record.
+    #[schema(value_type = Option<Object>)]
+    pub record: Option<serde_json::Value>,
+}
+
+/// `GET /v1/sensors/{id}`: the sensor's estimate (as in `GET /v1/sensors`) with each
+/// report's residual, its latest rays and its past estimates; or, for a sensor that waits,
+/// `status` `waiting`, `n_waiting` and the history.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct SensorAnswer {
+    pub id: String,
+    pub status: EstimateStatus,
+    pub settings_version: Option<u64>,
+    pub resolving: Option<bool>,
+    pub resolving_reason: Option<String>,
+    pub n_waiting: Option<usize>,
+    pub residuals: Option<Vec<Residual>>,
+    pub rays: Option<Vec<crate::state::Ray>>,
+    pub history: Vec<PastEstimate>,
+}
+
+/// A sensor on the map.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct MapSensor {
+    pub id: String,
+    pub status: EstimateStatus,
+    pub x: Option<f64>,
+    pub y: Option<f64>,
+    pub n_waiting: usize,
+    pub settings_version: Option<u64>,
+    /// Drawn as resolving (greyed) while true.
+    pub resolving: Option<bool>,
+    pub resolving_reason: Option<String>,
+    pub rays: Option<Vec<crate::state::Ray>>,
+}
+
+/// A target's track on the map (local metres, thinned).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct MapTrack {
+    pub target: String,
+    pub points: Vec<[f64; 2]>,
+}
+
+/// `GET /v1/map`: what the map draws.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct MapAnswer {
+    pub sensors: Vec<MapSensor>,
+    pub tracks: Vec<MapTrack>,
+    /// The tile URL template of the base layer, if any.
+    pub tiles: Option<String>,
+    /// The WGS84 origin of the local metres, when the data set has one.
+    #[schema(value_type = Option<Object>)]
+    pub origin: Option<serde_json::Value>,
+    /// The version of the station's current settings.
+    pub settings_version: u64,
+}
+
+/// `GET /healthz`: liveness and the solver's state.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct Health {
+    pub ok: bool,
+    /// Sensors with an estimate.
+    pub sensors: usize,
+    /// Sensors with none yet.
+    pub waiting: usize,
+    pub solves: u64,
+    /// Passes that loaded the stored data whole.
+    pub loads: u64,
+    pub last_lag_ms: i64,
+    pub max_lag_ms: i64,
+    pub solve_error: Option<String>,
+    pub schema_version: u32,
 }
 
 fn row_err(row: usize, field: &'static str, message: String) -> RowError {

@@ -23,8 +23,9 @@ pub enum Job {
         target: String,
         points: Vec<TrackPoint>,
     },
-    /// A setting (key, JSON value).
-    Setting(String, String),
+    /// The field's settings (JSON), replacing the stored ones; their version goes up by
+    /// one in the same transaction, so a version always names one set of settings.
+    Config(String),
     Estimates(Vec<EstimateRow>),
 }
 
@@ -33,6 +34,8 @@ pub enum Job {
 pub struct Done {
     pub new: usize,
     pub duplicate: usize,
+    /// The settings' version a [`Job::Config`] stored (0 for the other jobs).
+    pub version: u64,
 }
 
 type Reply = oneshot::Sender<Result<Done, WriteError>>;
@@ -127,17 +130,28 @@ fn apply(tx: &Connection, job: &Job) -> Result<Done, WriteError> {
     match job {
         Job::Reports(rows) => {
             let (new, duplicate) = db::insert_reports(tx, rows)?;
-            Ok(Done { new, duplicate })
+            Ok(Done {
+                new,
+                duplicate,
+                version: 0,
+            })
         }
         Job::Points { target, points } => {
             let (new, duplicate) = db::insert_points(tx, target, points)?;
-            Ok(Done { new, duplicate })
+            Ok(Done {
+                new,
+                duplicate,
+                version: 0,
+            })
         }
-        Job::Setting(k, v) => {
-            db::set_setting(tx, k, v)?;
+        Job::Config(text) => {
+            let version = crate::config::stored_version(tx)?.saturating_add(1);
+            db::set_setting(tx, crate::config::CONFIG_KEY, text)?;
+            db::set_setting(tx, crate::config::VERSION_KEY, &version.to_string())?;
             Ok(Done {
                 new: 1,
                 duplicate: 0,
+                version,
             })
         }
         Job::Estimates(rows) => {
@@ -145,6 +159,7 @@ fn apply(tx: &Connection, job: &Job) -> Result<Done, WriteError> {
             Ok(Done {
                 new: rows.len(),
                 duplicate: 0,
+                version: 0,
             })
         }
     }
@@ -282,6 +297,7 @@ fn run(mut conn: Connection, rx: &mpsc::Receiver<(Job, Reply)>, on_commit: &OnCo
                         let _ = w.reply.send(Ok(Done {
                             new: w.written,
                             duplicate: 0,
+                            version: 0,
                         }));
                     }
                 }

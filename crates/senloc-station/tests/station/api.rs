@@ -494,12 +494,42 @@ fn a_report_contradicting_one_stored_is_refused_with_409_and_a_resend_is_a_dupli
     a["time"] = json!(5.0);
     let mut b = report(json!(21.0));
     b["time"] = json!(5.0);
-    let r = st.post_json("/v1/reports", &json!({"reports": [a, b]}));
+    let r = st.post_json("/v1/reports", &json!({"reports": [a.clone(), b]}));
     assert_eq!(r.status, 409);
+    // Both rows named: the earlier one of the batch, and the one refused.
+    let e = r.json();
+    assert_eq!(e["row"], 1, "{e}");
+    let text = e["error"].as_str().unwrap();
+    assert!(
+        text.contains("row 0 of this batch has bearing 20")
+            && text.contains("row 1 has bearing 21"),
+        "{e}"
+    );
+    // Against a stored one, the message says so.
+    assert!(
+        st.post_json("/v1/reports", &json!({"reports": [report(json!(13.0))]}))
+            .json()["error"]
+            .as_str()
+            .unwrap()
+            .contains("a report stored before has bearing 10, weight 1, row 0 has bearing 13"),
+    );
+    // The same row twice in one batch is one report and a duplicate, never a conflict.
+    let mut c = a.clone();
+    c["time"] = json!(6.0);
+    let r = st.post_json("/v1/reports", &json!({"reports": [c.clone(), c]}));
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    assert_eq!(
+        (r.json()["new"].as_u64(), r.json()["duplicate"].as_u64()),
+        (Some(1), Some(1))
+    );
     let dir = st.stop();
     let c = senloc_station::db::open(&dir.path().join("station.sqlite")).unwrap();
     let stored = senloc_station::db::reports_after(&c, 0, 100).unwrap();
-    assert_eq!(stored.len(), 1, "only the first report");
+    assert_eq!(
+        stored.len(),
+        2,
+        "only the first report, and the one sent twice"
+    );
 }
 
 #[test]
@@ -578,4 +608,242 @@ fn held_warnings_are_served_in_the_stations_words() {
              sigma in each report gives the noise)"
         ])
     );
+}
+
+#[test]
+fn every_error_is_json_a_405_and_a_bad_query_too() {
+    let st = in_memory(|_| {});
+    // A path that takes other methods: 405, JSON, the methods it takes in Allow.
+    let r = st.request("DELETE", "/v1/reports", &[], b"");
+    assert_eq!(r.status, 405);
+    let e = r.json();
+    assert_eq!(e["code"], "method_not_allowed", "{e}");
+    assert!(e["error"].as_str().unwrap().contains("DELETE"), "{e}");
+    assert!(
+        r.headers.to_ascii_lowercase().contains("allow: post"),
+        "{}",
+        r.headers
+    );
+    let r = st.request("POST", "/v1/sensors", &[], b"");
+    assert_eq!(
+        (r.status, r.json()["code"].as_str()),
+        (405, Some("method_not_allowed"))
+    );
+    // A query parameter of the wrong type: 400, JSON, the parameter named.
+    let r = st.get("/v1/sensors.geojson?rays=maybe");
+    assert_eq!(r.status, 400);
+    let e = r.json();
+    assert_eq!(
+        (e["code"].as_str(), e["field"].as_str()),
+        (Some("bad_query"), Some("rays")),
+        "{e}"
+    );
+    let r = st.get("/v1/sensors.kml?rays=2");
+    assert_eq!(
+        (r.status, r.json()["code"].as_str()),
+        (400, Some("bad_query"))
+    );
+    // A path parameter that is not UTF-8 once decoded.
+    let r = st.get("/v1/sensors/%FF");
+    assert_eq!(r.status, 400);
+    let e = r.json();
+    assert_eq!(
+        (e["code"].as_str(), e["field"].as_str()),
+        (Some("bad_path"), Some("id")),
+        "{e}"
+    );
+    st.stop();
+}
+
+#[test]
+fn a_body_declared_too_large_is_refused_before_it_is_read() {
+    let st = in_memory(|_| {});
+    // The header alone decides: the few bytes sent are never looked at.
+    let len = (100u64 << 20).to_string();
+    for (method, path) in [
+        ("POST", "/v1/reports"),
+        ("POST", "/v1/tracks"),
+        ("PUT", "/v1/config"),
+    ] {
+        let r = st.request(
+            method,
+            path,
+            &[
+                ("Content-Type", "application/json"),
+                ("Content-Length", &len),
+            ],
+            b"{}",
+        );
+        assert_eq!(r.status, 413, "{method} {path}");
+        let e = r.json();
+        assert_eq!(e["code"], "too_large");
+        assert!(e["error"].as_str().unwrap().contains("100 MiB"), "{e}");
+    }
+    st.stop();
+    // Over a socket: a client that declares 100 MB and sends none of it is answered at once.
+    let running = crate::common::start(|_| {});
+    let mut s = std::net::TcpStream::connect(running.addr).unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_secs(10)))
+        .unwrap();
+    use std::io::{Read, Write};
+    write!(
+        s,
+        "POST /v1/reports HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\nContent-Length: {len}\r\n\r\n"
+    )
+    .unwrap();
+    let mut buf = [0u8; 4096];
+    let n = s.read(&mut buf).expect("an answer before the body");
+    let head = String::from_utf8_lossy(&buf[..n]);
+    assert!(head.starts_with("HTTP/1.1 413"), "{head}");
+    assert!(head.contains("too_large"), "{head}");
+}
+
+#[test]
+fn an_absurd_number_is_written_short() {
+    let st = in_memory(|_| {});
+    let r = st.post_json("/v1/reports", &json!({"reports": [report(json!(-1e308))]}));
+    assert_eq!(r.status, 400);
+    let text = r.json()["error"].as_str().unwrap().to_string();
+    assert!(text.contains("-1e308") && text.len() < 200, "{text}");
+    st.stop();
+}
+
+#[test]
+fn settings_have_a_version_kept_across_a_restart() {
+    let st = in_memory(|_| {});
+    assert_eq!(st.get("/v1/sensors").json()["settings_version"], 1);
+    let put = |st: &InMemory, body: serde_json::Value| {
+        st.request(
+            "PUT",
+            "/v1/config",
+            &[("Content-Type", "application/json")],
+            body.to_string().as_bytes(),
+        )
+    };
+    let r = put(&st, json!({"bias_deg": 2.0, "loss": "huber"}));
+    assert_eq!(r.status, 200);
+    let a = r.json();
+    assert_eq!(a["settings_version"], 2, "{a}");
+    assert_eq!(a["config"]["bias_deg"], 2.0);
+    assert_eq!(a["config"]["loss"], "huber");
+    // A PUT replaces them all: the bias left out goes back to its default (estimated).
+    let a = put(&st, json!({"temperature_c": 20.0})).json();
+    assert_eq!(a["settings_version"], 3);
+    assert!(a["config"].get("bias_deg").is_none(), "{a}");
+    assert_eq!(a["config"]["loss"], "l2", "{a}");
+    assert_eq!(st.get("/v1/config").json(), a["config"]);
+    // A bad one stores nothing, and the version stays.
+    assert_eq!(put(&st, json!({"temperature_c": 500})).status, 400);
+    assert_eq!(st.get("/v1/sensors").json()["settings_version"], 3);
+    assert_eq!(st.get("/v1/map").json()["settings_version"], 3);
+    let dir = st.stop();
+    let st = crate::common::in_memory_in(dir, |_| {});
+    assert_eq!(st.get("/v1/sensors").json()["settings_version"], 3);
+    assert_eq!(st.get("/v1/config").json()["temperature_c"], 20.0);
+    assert_eq!(put(&st, json!({})).json()["settings_version"], 4);
+    st.stop();
+}
+
+#[test]
+fn an_estimate_solved_with_older_settings_says_it_is_resolving() {
+    let st = in_memory(|_| {});
+    st.post_json("/v1/tracks", &track_json(&track()));
+    st.post_json("/v1/reports", &reports_json(&reports()));
+    let d = st.wait_for(|d| crate::common::n_located(d) == 3);
+    for s in d["sensors"].as_array().unwrap() {
+        assert_eq!(
+            (s["settings_version"].as_u64(), s["resolving"].as_bool()),
+            (Some(1), Some(false)),
+            "{s}"
+        );
+        assert!(s.get("resolving_reason").is_none());
+    }
+    let r = st.request(
+        "PUT",
+        "/v1/config",
+        &[("Content-Type", "application/json")],
+        b"{\"temperature_c\": 25}",
+    );
+    assert_eq!(r.json()["settings_version"], 2);
+    // Each sensor is resolving or solved anew, never an old estimate said to be current;
+    // in the end every one is solved with version 2.
+    let d = st.wait_for(|d| {
+        d["sensors"].as_array().unwrap().iter().all(|s| {
+            let v = s["settings_version"].as_u64().unwrap();
+            assert_eq!(s["resolving"].as_bool(), Some(v < 2), "{s}");
+            if v < 2 {
+                assert!(
+                    s["resolving_reason"]
+                        .as_str()
+                        .unwrap()
+                        .contains("version 2"),
+                    "{s}"
+                );
+            }
+            v == 2 && s["station"]["config"]["temperature_c"] == 25.0
+        })
+    });
+    assert_eq!(d["settings_version"], 2);
+    let one = st.get("/v1/sensors/A").json();
+    assert_eq!(
+        (one["settings_version"].as_u64(), one["resolving"].as_bool()),
+        (Some(2), Some(false))
+    );
+    let m = st.get("/v1/map").json();
+    assert!(
+        m["sensors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .all(|s| s["resolving"] == false)
+    );
+    st.stop();
+}
+
+#[test]
+fn the_api_and_the_map_say_resolving_from_the_versions() {
+    use senloc_io::{SensorResult, Status};
+    use senloc_station::state::{Outcome, SensorState, View};
+    let state = |version| SensorState {
+        seq: 1,
+        solved_ms: 0,
+        config: Default::default(),
+        settings_version: version,
+        outcome: Outcome::Located(Box::new(SensorResult {
+            id: "S".into(),
+            status: Status::Located,
+            ..SensorResult::default()
+        })),
+        residuals: Default::default(),
+        rays: Vec::new(),
+        n_waiting: 0,
+    };
+    let mut view = View {
+        settings_version: 3,
+        ..View::default()
+    };
+    view.sensors.insert("OLD".into(), state(2));
+    view.sensors.insert("NEW".into(), state(3));
+    let doc = senloc_station::api::sensors_doc(&view);
+    let by: std::collections::BTreeMap<&str, &serde_json::Value> = doc["sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(["NEW", "OLD"])
+        .map(|(s, id)| (id, s))
+        .collect();
+    assert_eq!(by["OLD"]["resolving"], true);
+    assert_eq!(by["OLD"]["settings_version"], 2);
+    assert!(
+        by["OLD"]["resolving_reason"]
+            .as_str()
+            .unwrap()
+            .contains("version 3")
+    );
+    assert_eq!(by["NEW"]["resolving"], false);
+    assert_eq!(doc["settings_version"], 3);
+    // The map page greys such a sensor and labels it.
+    let page = senloc_station::map::PAGE;
+    assert!(page.contains("s.resolving ? \"#aaa\""));
+    assert!(page.contains("(resolving)"));
 }

@@ -133,7 +133,14 @@ pub(crate) struct InMemory {
 
 /// Starts a station in memory; `f` adjusts the options (`listen` is not used).
 pub(crate) fn in_memory(f: impl FnOnce(&mut StationOptions)) -> InMemory {
-    let dir = tempfile::tempdir().unwrap();
+    in_memory_in(tempfile::tempdir().unwrap(), f)
+}
+
+/// [`in_memory`] on the database a stopped one left in `dir` (a restart).
+pub(crate) fn in_memory_in(
+    dir: tempfile::TempDir,
+    f: impl FnOnce(&mut StationOptions),
+) -> InMemory {
     let mut o = StationOptions {
         db: dir.path().join("station.sqlite"),
         ..StationOptions::new()
@@ -170,10 +177,11 @@ impl InMemory {
             .body(axum::body::Body::from(body.to_vec()))
             .expect("a request");
         let router = self.engine.as_ref().expect("the engine").router();
+        let (method, path) = (method.to_string(), path.to_string());
         self.rt.block_on(async move {
             let r = router.oneshot(req).await.expect("the router answers");
             let status = r.status().as_u16();
-            let headers = r
+            let headers: String = r
                 .headers()
                 .iter()
                 .map(|(k, v)| format!("{k}: {}\r\n", v.to_str().unwrap_or("")))
@@ -182,6 +190,8 @@ impl InMemory {
                 .await
                 .expect("the body")
                 .to_vec();
+            // Every answer a suite receives is held to the OpenAPI document.
+            crate::openapi::check(&method, &path, status, &headers, &body);
             crate::http::Resp {
                 status,
                 headers,

@@ -92,6 +92,10 @@ pub(crate) fn try_request(
     } else {
         raw.to_vec()
     };
+    // Every answer a suite receives is held to the OpenAPI document.
+    if status != 0 {
+        crate::openapi::check(method, path, status, &headers, &body);
+    }
     Ok(Resp {
         status,
         headers,

@@ -2,7 +2,8 @@
 //! bad input (and random bodies), access with a token, the estimates against the library
 //! pipeline run on the same data, export, and a full database; export and import of
 //! files (outputs never over the database, every bad row, conflicting reports); one value
-//! rule for the station and the readers. The answers of the API (status codes, JSON
+//! rule for the station and the readers; every answer received held to the OpenAPI
+//! document, and the document to OpenAPI 3.1. The answers of the API (status codes, JSON
 //! errors, access, the OpenAPI document, random bodies) go through the router in memory
 //! (tower's `oneshot`, `common::in_memory`); the estimates against the pipeline, the
 //! event stream and the migrated database's start go through a real socket, as a client
@@ -14,6 +15,7 @@ mod common;
 mod documented;
 mod http;
 mod migrate;
+mod openapi;
 mod ops;
 mod pipeline;
 mod props;
