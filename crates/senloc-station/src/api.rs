@@ -283,7 +283,8 @@ fn ack(d: crate::writer::Done) -> axum::Json<WriteAck> {
               (status = 401, description = "no token, or the wrong one", body = ErrorBody),
               (status = 409, description = "a row contradicts one stored or earlier in the batch: nothing stored", body = ErrorBody),
               (status = 413, description = "the body or the batch is too large", body = ErrorBody),
-              (status = 503, description = "the database cannot store data now: send again later", body = ErrorBody)))]
+              (status = 503, description = "the database cannot store data now: send again later", body = ErrorBody),
+              (status = 500, description = "a fault of the station's: nothing of the request was stored", body = ErrorBody)))]
 async fn post_reports(State(app): State<App>, req: Request) -> Result<Response, ApiError> {
     let (_, bytes) = body_bytes(req).await?;
     let rows = reports_body(&bytes)?;
@@ -314,7 +315,8 @@ struct TrackQuery {
               (status = 401, description = "no token, or the wrong one", body = ErrorBody),
               (status = 409, description = "a point contradicts one stored: nothing stored", body = ErrorBody),
               (status = 413, description = "the body is too large", body = ErrorBody),
-              (status = 503, description = "the database cannot store data now: send again later", body = ErrorBody)))]
+              (status = 503, description = "the database cannot store data now: send again later", body = ErrorBody),
+              (status = 500, description = "a fault of the station's: nothing of the request was stored", body = ErrorBody)))]
 async fn post_tracks(
     State(app): State<App>,
     q: Result<Query<TrackQuery>, axum::extract::rejection::QueryRejection>,
@@ -472,13 +474,21 @@ async fn get_sensors(State(app): State<App>) -> Response {
               (status = 400, description = "the id cannot be read (not UTF-8)", body = ErrorBody),
               (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
               (status = 404, description = "no such sensor has reported", body = ErrorBody),
-              (status = 503, description = "the history cannot be read now", body = ErrorBody)))]
+              (status = 503, description = "the history cannot be read now", body = ErrorBody),
+              (status = 500, description = "a fault of the station's", body = ErrorBody)))]
 async fn get_sensor(
     State(app): State<App>,
     id: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Response, ApiError> {
     let axum::extract::Path(id) = id.map_err(|e| {
-        let mut a = ApiError::new(StatusCode::BAD_REQUEST, "bad_path", e.body_text());
+        let mut a = ApiError::new(
+            StatusCode::BAD_REQUEST,
+            "bad_path",
+            format!(
+                "the sensor's id in the path cannot be read: {}",
+                e.body_text()
+            ),
+        );
         a.1.field = Some("id".into());
         a
     })?;
@@ -611,7 +621,8 @@ async fn gis_response(
     responses((status = 200, description = "a GeoJSON FeatureCollection, as `senloc locate --format geojson` writes it", content_type = "application/geo+json", body = Object),
               (status = 400, description = "a bad query parameter", body = ErrorBody),
               (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
-              (status = 409, description = "the data cannot be loaded, or has no origin on the earth", body = ErrorBody)))]
+              (status = 409, description = "the data cannot be loaded, or has no origin on the earth", body = ErrorBody),
+              (status = 500, description = "a fault of the station's", body = ErrorBody)))]
 async fn get_geojson(
     State(app): State<App>,
     q: Result<Query<GisQuery>, axum::extract::rejection::QueryRejection>,
@@ -633,7 +644,8 @@ async fn get_geojson(
     responses((status = 200, description = "KML, as `senloc locate --format kml` writes it", content_type = "application/vnd.google-earth.kml+xml", body = String),
               (status = 400, description = "a bad query parameter", body = ErrorBody),
               (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
-              (status = 409, description = "the data cannot be loaded, or has no origin on the earth", body = ErrorBody)))]
+              (status = 409, description = "the data cannot be loaded, or has no origin on the earth", body = ErrorBody),
+              (status = 500, description = "a fault of the station's", body = ErrorBody)))]
 async fn get_kml(
     State(app): State<App>,
     q: Result<Query<GisQuery>, axum::extract::rejection::QueryRejection>,
@@ -744,7 +756,8 @@ async fn get_config(State(app): State<App>) -> Response {
               (status = 400, description = "a bad body or setting: nothing stored", body = ErrorBody),
               (status = 401, description = "no token, or the wrong one", body = ErrorBody),
               (status = 413, description = "the body is too large", body = ErrorBody),
-              (status = 503, description = "the database cannot store data now: send again later", body = ErrorBody)))]
+              (status = 503, description = "the database cannot store data now: send again later", body = ErrorBody),
+              (status = 500, description = "a fault of the station's: nothing of the request was stored", body = ErrorBody)))]
 async fn put_config(State(app): State<App>, req: Request) -> Result<Response, ApiError> {
     let (_, bytes) = body_bytes(req).await?;
     let c = config_body(&bytes)?;
