@@ -138,7 +138,7 @@ pub struct TrackIn {
 pub struct ErrorBody {
     /// What is wrong, and what to do.
     pub error: String,
-    /// A stable code, one of [`ErrorCode`]'s.
+    /// A stable code (the `ErrorCode` schema lists them all, with when each is sent).
     #[schema(value_type = ErrorCode)]
     pub code: String,
     /// The field at fault (a JSON path such as `reports[3].bearing`).
@@ -152,8 +152,13 @@ pub struct ErrorBody {
     pub line: Option<usize>,
 }
 
-/// Every code an [`ErrorBody`] carries, for the OpenAPI document (the station sends them
-/// as text; a test finds every code the API's source sends among these).
+/// Every code an error carries, by status: `bad_json`, `bad_value`, `bad_query`,
+/// `bad_path`, `bad_request` (400); `unauthorized` (401); `not_found` (404);
+/// `method_not_allowed` (405); `conflict`, `not_solvable`, `no_origin` (409); `too_large`
+/// (413); `internal` (500); `unavailable` (503: send again later).
+///
+/// The station sends them as text; a test finds every code the API's source sends among
+/// these, and each of these sent.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, ToSchema)]
 #[serde(rename_all = "snake_case")]
 pub enum ErrorCode {

@@ -210,14 +210,16 @@ impl InMemory {
         }
         let req = req.body(axum::body::Body::empty()).expect("a request");
         let router = self.engine.as_ref().expect("the engine").router();
-        self.rt.block_on(async move {
+        let status = self.rt.block_on(async move {
             router
                 .oneshot(req)
                 .await
                 .expect("the router answers")
                 .status()
                 .as_u16()
-        })
+        });
+        crate::openapi::check_status(method, path, status);
+        status
     }
 
     /// POSTs JSON.

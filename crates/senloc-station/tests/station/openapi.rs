@@ -92,14 +92,32 @@ fn valid(schema: &Value, body: &Value, what: &str) {
 /// operation's answer must be one of its statuses, in one of that status's media types,
 /// a JSON body valid against its schema.
 pub(crate) fn check(method: &str, path: &str, status: u16, headers: &str, body: &[u8]) {
+    check_answer(method, path, status, Some((headers, body)));
+}
+
+/// [`check`] of an answer whose body was left unread (an event stream's): its status only.
+pub(crate) fn check_status(method: &str, path: &str, status: u16) {
+    check_answer(method, path, status, None);
+}
+
+fn check_answer(method: &str, path: &str, status: u16, read: Option<(&str, &[u8])>) {
     let path = path.split('?').next().unwrap_or(path);
     let what = format!("{method} {path} answered {status}");
     let method = match method.to_ascii_lowercase() {
         m if m == "head" => "get".to_string(),
         m => m,
     };
-    let json: Option<Value> = serde_json::from_slice(body).ok();
     let op = template_of(path).and_then(|t| doc()["paths"][t].get(&method));
+    let Some((headers, body)) = read else {
+        if let Some(op) = op {
+            assert!(
+                op["responses"].get(status.to_string()).is_some(),
+                "{what}, a status its operation in the OpenAPI document lacks"
+            );
+        }
+        return;
+    };
+    let json: Option<Value> = serde_json::from_slice(body).ok();
     let Some(op) = op else {
         if status >= 400 {
             let body = json.unwrap_or_else(|| panic!("{what}: an error that is not JSON"));
