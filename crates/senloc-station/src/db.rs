@@ -474,14 +474,7 @@ pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize)
         } else if let Some((id, there)) = stored_report_row(tx, &r.sensor, &r.target, r.time)? {
             // Only a report not stored anew pays for the look at the one there.
             if !same_report(r, &there) {
-                let earlier = ours
-                    .binary_search_by_key(&id, |&(id, _)| id)
-                    .ok()
-                    .map(|k| ours[k].1);
-                let whose = match earlier {
-                    Some(j) => format!("row {j} of this batch"),
-                    None => "a report stored before".to_string(),
-                };
+                let whose = holder(batch_row(&ours, id), "a report");
                 return Err(WriteError::Conflict(RowError {
                     row: Some(i),
                     field: "bearing",
@@ -529,14 +522,15 @@ fn pos_text(p: Pos) -> String {
     }
 }
 
-/// The point stored for a target at a time, if any.
+/// The point stored for a target at a time, if any, with its row id.
 pub fn stored_point(
     tx: &Connection,
     target: &str,
     time: Time,
-) -> Result<Option<TrackPoint>, DbError> {
+) -> Result<Option<(i64, TrackPoint)>, DbError> {
     let mut stmt = tx.prepare_cached(
-        "SELECT x, y, z, lat, lon, alt, hdop FROM track_points WHERE target = ?1 AND tkey = ?2",
+        "SELECT x, y, z, lat, lon, alt, hdop, id FROM track_points
+         WHERE target = ?1 AND tkey = ?2",
     )?;
     Ok(stmt
         .query_row(params![target, time.key()], |r| {
@@ -553,13 +547,33 @@ pub fn stored_point(
                     z: r.get(2)?,
                 },
             };
-            Ok(TrackPoint {
-                time,
-                pos,
-                hdop: r.get(6)?,
-            })
+            Ok((
+                r.get(7)?,
+                TrackPoint {
+                    time,
+                    pos,
+                    hdop: r.get(6)?,
+                },
+            ))
         })
         .optional()?)
+}
+
+/// The row of this batch that stored row id `id`, if one did: `ours` holds the ids the
+/// batch stored, in order (ids grow within a transaction), with their rows.
+fn batch_row(ours: &[(i64, usize)], id: i64) -> Option<usize> {
+    ours.binary_search_by_key(&id, |&(id, _)| id)
+        .ok()
+        .map(|k| ours[k].1)
+}
+
+/// Who holds a key a row contradicts: an earlier row of the batch, or the stored data
+/// (`what`: a report, a point).
+fn holder(earlier: Option<usize>, what: &str) -> String {
+    match earlier {
+        Some(j) => format!("row {j} of this batch"),
+        None => format!("{what} stored before"),
+    }
 }
 
 /// Inserts a target's track points; a point at a time already stored is left as it is
@@ -584,6 +598,8 @@ pub fn insert_points(
          VALUES (?1, ?2, ?3, ?4, ?5, ?6, ?7, ?8, ?9, ?10, ?11)",
     )?;
     let mut new = 0;
+    // As in `insert_reports`: the ids this batch stored, to name an earlier row.
+    let mut ours: Vec<(i64, usize)> = Vec::new();
     for (i, p) in points.iter().enumerate() {
         check_time_kind(tx, p.time, Some(i), &mut kind)?;
         let is_geo = matches!(p.pos, Pos::Geodetic { .. });
@@ -621,20 +637,28 @@ pub fn insert_points(
             alt,
             p.hdop
         ])?;
-        if stored == 0 {
-            if let Some(there) = stored_point(tx, target, p.time)? {
-                if there.pos != p.pos || there.hdop != p.hdop {
-                    return Err(WriteError::Conflict(RowError {
-                        row: Some(i),
-                        field: "points",
-                        message: format!(
-                            "target '{target}' has a point stored at this time (or earlier in \
-                             the batch) at {}, this one at {}: a resend must be the same point",
-                            pos_text(there.pos),
-                            pos_text(p.pos)
-                        ),
-                    }));
-                }
+        if stored > 0 {
+            ours.push((tx.last_insert_rowid(), i));
+        } else if let Some((id, there)) = stored_point(tx, target, p.time)? {
+            // Only a point not stored anew pays for the look at the one there.
+            if there.pos != p.pos || there.hdop != p.hdop {
+                let hdop = |h: Option<f64>| {
+                    h.map(|h| format!(", hdop {}", senloc_core::fmt::number(h)))
+                        .unwrap_or_default()
+                };
+                return Err(WriteError::Conflict(RowError {
+                    row: Some(i),
+                    field: "points",
+                    message: format!(
+                        "target '{target}' at this time: {} is at {}{}, row {i} at {}{}: a \
+                         resend must be the same point",
+                        holder(batch_row(&ours, id), "a point"),
+                        pos_text(there.pos),
+                        hdop(there.hdop),
+                        pos_text(p.pos),
+                        hdop(p.hdop)
+                    ),
+                }));
             }
         }
         new += stored;

@@ -548,7 +548,25 @@ fn a_track_point_moved_at_a_stored_time_is_refused_with_409() {
         (e["code"].as_str(), e["row"].as_u64()),
         (Some("conflict"), Some(0))
     );
-    assert!(e["error"].as_str().unwrap().contains("x 50"), "{e}");
+    assert!(
+        e["error"]
+            .as_str()
+            .unwrap()
+            .contains("a point stored before is at x 50, y 0, z 200, row 0 at x 60"),
+        "{e}"
+    );
+    // Within one batch: both rows named.
+    let twice = [(7.0, 1.0, 0.0, 200.0), (7.0, 2.0, 0.0, 200.0)];
+    let r = st.post_json("/v1/tracks", &track_json(&twice));
+    assert_eq!(r.status, 409);
+    let e = r.json();
+    assert!(
+        e["error"]
+            .as_str()
+            .unwrap()
+            .contains("row 0 of this batch is at x 1, y 0, z 200, row 1 at x 2"),
+        "{e}"
+    );
     let dir = st.stop();
     let c = senloc_station::db::open(&dir.path().join("station.sqlite")).unwrap();
     assert_eq!(
@@ -701,10 +719,27 @@ fn a_body_declared_too_large_is_refused_before_it_is_read() {
 #[test]
 fn an_absurd_number_is_written_short() {
     let st = in_memory(|_| {});
-    let r = st.post_json("/v1/reports", &json!({"reports": [report(json!(-1e308))]}));
-    assert_eq!(r.status, 400);
-    let text = r.json()["error"].as_str().unwrap().to_string();
-    assert!(text.contains("-1e308") && text.len() < 200, "{text}");
+    let absurd = [
+        ("/v1/reports", json!({"reports": [report(json!(-1e308))]})),
+        (
+            "/v1/reports",
+            json!({"reports": [{"sensor": "S", "time": -1e308, "bearing": 1}]}),
+        ),
+        (
+            "/v1/reports",
+            json!({"reports": [{"sensor": "S", "time": 1, "bearing": 1, "weight": 1e308}]}),
+        ),
+        (
+            "/v1/tracks",
+            json!({"target": "T", "points": [{"time": 1, "x": -1e308, "y": 0}]}),
+        ),
+    ];
+    for (path, body) in absurd {
+        let r = st.post_json(path, &body);
+        assert_eq!(r.status, 400, "{body}");
+        let text = r.json()["error"].as_str().unwrap().to_string();
+        assert!(text.contains("e308") && text.len() < 300, "{text}");
+    }
     st.stop();
 }
 
