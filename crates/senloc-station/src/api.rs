@@ -710,8 +710,10 @@ async fn get_map(State(app): State<App>) -> Response {
     .into_response()
 }
 
-/// Server-sent events: an `estimate` event (JSON: sensor, seq, status, x, y) each time a
-/// sensor's estimate changes; `lagged` when this client fell behind (refetch).
+/// Server-sent events: an `estimate` event (JSON: sensor, seq, status, x, y,
+/// settings_version, resolving) each time a sensor's estimate changes, and for each
+/// estimate that a `PUT /v1/config` leaves resolving; `lagged` when this client fell
+/// behind (refetch).
 #[utoipa::path(get, path = "/v1/events",
     security(("bearer" = []), ("token_query" = []), ()),
     responses((status = 200, description = "the event stream", content_type = "text/event-stream", body = String),
@@ -746,6 +748,31 @@ async fn get_config(State(app): State<App>) -> Response {
     axum::Json(view(&app).config.clone()).into_response()
 }
 
+/// An `estimate` event for every estimate solved with older settings than the current
+/// ones, saying it is resolving.
+fn resolving_events(v: &View) -> Vec<String> {
+    v.sensors
+        .iter()
+        .filter(|(_, s)| s.settings_version < v.settings_version)
+        .map(|(id, s)| {
+            let (status, xy) = match &s.outcome {
+                Outcome::Located(r) => (json!(r.status), Some([r.x, r.y])),
+                Outcome::Failed(_) => (json!("failed"), None),
+            };
+            json!({
+                "sensor": id,
+                "seq": s.seq,
+                "status": status,
+                "x": xy.map(|p| p[0]),
+                "y": xy.map(|p| p[1]),
+                "settings_version": s.settings_version,
+                "resolving": true,
+            })
+            .to_string()
+        })
+        .collect()
+}
+
 /// Replaces the field's settings, all of them: a key the body leaves out takes its
 /// default, not its value before (there is no partial change). Answers every setting and
 /// their new version; every sensor is solved again with them, and until its new estimate
@@ -763,7 +790,7 @@ async fn put_config(State(app): State<App>, req: Request) -> Result<Response, Ap
     let c = config_body(&bytes)?;
     let text = serde_json::to_string(&c).unwrap_or_default();
     let d = app.writer.write(Job::Config(text)).await?;
-    {
+    let resolving = {
         let mut v = app.shared.view.write().unwrap_or_else(|e| e.into_inner());
         // Two PUTs may commit in one order and reach here in the other: the later
         // version wins, as it did in the database.
@@ -771,6 +798,12 @@ async fn put_config(State(app): State<App>, req: Request) -> Result<Response, Ap
             v.config = c.clone();
             v.settings_version = d.version;
         }
+        resolving_events(&v)
+    };
+    // A client that follows the events (the map) learns at once that every estimate
+    // solved before is now resolving, not only when each new one comes.
+    for e in resolving {
+        let _ = app.shared.events.send(e);
     }
     app.shared.poke(true);
     Ok(axum::Json(ConfigAnswer {

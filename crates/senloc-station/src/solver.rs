@@ -720,6 +720,8 @@ fn show(
                 "status": status,
                 "x": xy.map(|p| p[0]),
                 "y": xy.map(|p| p[1]),
+                "settings_version": settings_version,
+                "resolving": false,
             })
             .to_string(),
         );

@@ -882,3 +882,64 @@ fn the_api_and_the_map_say_resolving_from_the_versions() {
     assert!(page.contains("s.resolving ? \"#aaa\""));
     assert!(page.contains("(resolving)"));
 }
+
+#[test]
+fn the_events_name_the_version_and_a_put_says_each_old_estimate_is_resolving() {
+    use std::io::{BufRead, Write};
+    let st = crate::common::start(|_| {});
+    crate::http::post_json(st.addr, "/v1/tracks", &track_json(&track()));
+    crate::http::post_json(st.addr, "/v1/reports", &reports_json(&reports()));
+    crate::common::wait_for(st.addr, |d| crate::common::n_located(d) == 3);
+    let mut s = std::net::TcpStream::connect(st.addr).unwrap();
+    s.set_read_timeout(Some(std::time::Duration::from_secs(20)))
+        .unwrap();
+    write!(
+        s,
+        "GET /v1/events HTTP/1.1\r\nHost: x\r\nAccept: text/event-stream\r\n\r\n"
+    )
+    .unwrap();
+    let mut r = std::io::BufReader::new(s);
+    let mut line = String::new();
+    r.read_line(&mut line).unwrap();
+    assert!(line.contains("200"), "{line}");
+    let put = crate::http::request(
+        st.addr,
+        "PUT",
+        "/v1/config",
+        &[("Content-Type", "application/json")],
+        b"{\"temperature_c\": 25}",
+    );
+    assert_eq!(put.status, 200);
+    // Each sensor's estimate first said to be resolving (version 1), then solved anew
+    // (version 2, not resolving).
+    let mut resolving = std::collections::BTreeSet::new();
+    let mut fresh = std::collections::BTreeSet::new();
+    for _ in 0..2000 {
+        line.clear();
+        if r.read_line(&mut line).unwrap_or(0) == 0 || fresh.len() == 3 {
+            break;
+        }
+        let Some(data) = line.strip_prefix("data: ") else {
+            continue;
+        };
+        let e: serde_json::Value = serde_json::from_str(data.trim()).unwrap();
+        let id = e["sensor"].as_str().unwrap().to_string();
+        match (e["settings_version"].as_u64(), e["resolving"].as_bool()) {
+            (Some(1), Some(true)) => {
+                assert!(
+                    !fresh.contains(&id),
+                    "{e}: resolving after its new estimate"
+                );
+                resolving.insert(id);
+            }
+            (Some(2), Some(false)) => {
+                fresh.insert(id);
+            }
+            _ => panic!("an event that names no version, or the wrong one: {e}"),
+        }
+    }
+    assert_eq!(resolving.len(), 3, "{resolving:?}");
+    assert_eq!(fresh.len(), 3, "{fresh:?}");
+    drop(r);
+    st.stop();
+}
