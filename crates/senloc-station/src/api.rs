@@ -832,10 +832,20 @@ async fn healthz(State(app): State<App>) -> Response {
     .into_response()
 }
 
+/// This document (OpenAPI 3.1).
+#[utoipa::path(get, path = "/v1/openapi.json",
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "the OpenAPI document", body = Object),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
 async fn openapi() -> Response {
     axum::Json(ApiDoc::openapi()).into_response()
 }
 
+/// The live map (HTML with its own script; `?token=` is passed on to its requests).
+#[utoipa::path(get, path = "/",
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "the map page", content_type = "text/html", body = String),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
 async fn map_page() -> Html<&'static str> {
     Html(crate::map::PAGE)
 }
@@ -957,7 +967,9 @@ impl utoipa::Modify for Security {
         get_events,
         get_config,
         put_config,
-        healthz
+        healthz,
+        openapi,
+        map_page
     ),
     modifiers(&Security),
     components(schemas(

@@ -86,9 +86,9 @@ fn valid(schema: &Value, body: &Value, what: &str) {
     );
 }
 
-/// Holds one answer to the document. A path or method the document does not have (the map
-/// page, the document itself, an unknown path, a method a path does not take) may only
-/// answer an error, and that an [`ErrorBody`](senloc_station::model::ErrorBody); an
+/// Holds one answer to the document. A path or method the document does not have (an
+/// unknown path, a method a path does not take) may only answer an error, and that an
+/// [`ErrorBody`](senloc_station::model::ErrorBody); an
 /// operation's answer must be one of its statuses, in one of that status's media types,
 /// a JSON body valid against its schema.
 pub(crate) fn check(method: &str, path: &str, status: u16, headers: &str, body: &[u8]) {
@@ -119,14 +119,13 @@ fn check_answer(method: &str, path: &str, status: u16, read: Option<(&str, &[u8]
     };
     let json: Option<Value> = serde_json::from_slice(body).ok();
     let Some(op) = op else {
-        if status >= 400 {
-            let body = json.unwrap_or_else(|| panic!("{what}: an error that is not JSON"));
-            valid(
-                &json!({"$ref": "#/components/schemas/ErrorBody"}),
-                &body,
-                &what,
-            );
-        }
+        assert!(status >= 400, "{what}, a path or method the document lacks");
+        let body = json.unwrap_or_else(|| panic!("{what}: an error that is not JSON"));
+        valid(
+            &json!({"$ref": "#/components/schemas/ErrorBody"}),
+            &body,
+            &what,
+        );
         return;
     };
     let answer = op["responses"]
@@ -209,6 +208,7 @@ fn the_checker_refuses_what_the_document_does_not_say() {
         br#"{"error":"x","code":"not_found"}"#
     ));
     assert!(refused("GET", "/v1/nothing", 404, "", b"not json"));
+    assert!(refused("GET", "/v1/nothing", 200, json, b"{}"));
 }
 
 #[test]
