@@ -23,6 +23,8 @@ pub enum Job {
         target: String,
         points: Vec<TrackPoint>,
     },
+    /// A setting (key, value) of the settings table.
+    Setting(String, String),
     /// The field's settings (JSON), replacing the stored ones; their version goes up by
     /// one in the same transaction, so a version always names one set of settings.
     Config(String),
@@ -141,6 +143,14 @@ fn apply(tx: &Connection, job: &Job) -> Result<Done, WriteError> {
             Ok(Done {
                 new,
                 duplicate,
+                version: 0,
+            })
+        }
+        Job::Setting(k, v) => {
+            db::set_setting(tx, k, v)?;
+            Ok(Done {
+                new: 1,
+                duplicate: 0,
                 version: 0,
             })
         }
