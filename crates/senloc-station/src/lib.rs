@@ -142,7 +142,13 @@ impl Engine {
         let lock = lock::StationLock::take(&o.db, o.listen)?;
         let conn = db::open(&o.db)?;
         let config: StationConfig = crate::config::stored(&conn)?;
+        let version = crate::config::stored_version(&conn)?;
         let shared = Arc::new(Shared::new(config));
+        shared
+            .view
+            .write()
+            .unwrap_or_else(|e| e.into_inner())
+            .settings_version = version;
         let woken_by_commits = shared.clone();
         let (writer, writer_thread) = Writer::start(
             &o.db,

@@ -3,7 +3,8 @@
 //! pipeline run on the same data, export, and a full database; export and import of
 //! files (outputs never over the database, every bad row, conflicting reports); one value
 //! rule for the station and the readers; stalled and slow clients, the stop's deadline,
-//! one station per database and the token's rules (network.rs). The answers of the API
+//! one station per database and the token's rules (network.rs); every answer received held
+//! to the OpenAPI document, and the document to OpenAPI 3.1 (openapi.rs). The answers of the API
 //! (status codes, JSON errors, access, the OpenAPI document, random bodies) go through
 //! the router in memory (tower's `oneshot`, `common::in_memory`); the estimates against
 //! the pipeline, the event stream, the migrated database's start and the network's
@@ -16,6 +17,7 @@ mod documented;
 mod http;
 mod migrate;
 mod network;
+mod openapi;
 mod ops;
 mod pipeline;
 mod props;
