@@ -30,7 +30,7 @@ pub use badrows::{BadRow, BadRows};
 pub use dataset::{Dataset, LoadSkip, LoadSkipReason, SensorPass, SensorReports};
 pub use error::InputError;
 pub use input::{DEFAULT_UERE_M, LoadError, LoadOptions, Loaded, load, load_parts};
-pub use live::{LiveData, Reload};
+pub use live::{LiveData, Reload, TrackGrowth};
 pub use observations::{ObservationGroup, Observations, read_observations};
 pub use reports::{
     REPORT_COLUMNS, ReportRow, TimedReport, parse_reports_all, parse_reports_timed,

@@ -20,7 +20,8 @@ use crate::dataset::{Join, LoadSkip, SensorPass, SensorReports, named_targets, o
 use crate::input::{LoadError, LoadOptions, Loaded, load_parts_join, seconds_on};
 use crate::reports::TimedReport;
 use crate::time::{TimeValue, add_seconds};
-use crate::track::TrackFile;
+use crate::track::{RawSample, SamplePos, TrackFile};
+use senloc_core::Trajectory;
 
 /// Why new reports cannot be added in place: the caller loads all of them again.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -33,6 +34,22 @@ pub enum Reload {
     /// A report names a target the others did not, beside the only track: which track the
     /// reports go to may change.
     Targets,
+    /// No origin was given and the tracks are WGS84: the frame's origin, the centroid of
+    /// every fix, moves with each new one (pin it with [`LoadOptions::origin`]).
+    Origin,
+    /// The points are of a target with no track yet: the tracks' indices may change.
+    NewTrack,
+    /// A fix below the tracks' lowest altitude (or the first altitude) moves the sensors'
+    /// ground, and with it every height (pin it with [`LoadOptions::ground_alt`]).
+    Ground,
+    /// A point of the other kind (local x, y beside latitude, longitude) in a track.
+    Kind,
+    /// A load of all the data refuses the new points (a time repeated, a fix too far from
+    /// the origin, a value out of range): a load says which.
+    Refused,
+    /// Reports that name no target are matched to one of several tracks by the tracks'
+    /// spans, which the new points change.
+    Spans,
 }
 
 impl fmt::Display for Reload {
@@ -41,8 +58,28 @@ impl fmt::Display for Reload {
             Reload::Options => "the load options changed",
             Reload::TimeBase => "a report's time moves the time base",
             Reload::Targets => "a report names a new target beside the only track",
+            Reload::Origin => "no origin is given and the WGS84 tracks' centroid moves",
+            Reload::NewTrack => "the points are of a target with no track yet",
+            Reload::Ground => "a fix moves the tracks' lowest altitude, the sensors' ground",
+            Reload::Kind => "a point is of the other kind (x, y beside latitude, longitude)",
+            Reload::Refused => "a load of all the data refuses the new points",
+            Reload::Spans => {
+                "the new points move a track's span, by which reports naming no target are \
+                 matched"
+            }
         })
     }
+}
+
+/// What new points of a track changed, for the caller to re-solve.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackGrowth {
+    /// Sensors (indices) whose reports on this track the new points may change: those with
+    /// a report in a span the new points change (interpolation neighbours), or all of the
+    /// track's sensors when its GPS sigma comes from HDOP (it moves with every fix).
+    pub sensors: Vec<usize>,
+    /// The track's last time after the growth.
+    pub end: f64,
 }
 
 /// A loaded data set that takes more reports in place.
@@ -93,6 +130,43 @@ impl LiveData {
     /// The index in [`Loaded::dataset`] of a sensor.
     pub fn sensor_index(&self, id: &str) -> Option<usize> {
         self.sensor_index.get(id).copied()
+    }
+
+    /// The last time of a target's track on the data set's time base (s), if it has one.
+    pub fn track_end(&self, target: &str) -> Option<f64> {
+        self.loaded
+            .dataset
+            .tracks
+            .iter()
+            .find(|(n, _)| n == target)
+            .map(|(_, t)| t.span().1)
+    }
+
+    /// Adds points (in any order) to the track of `target`, loaded with options `o`: the
+    /// sensors whose answers they may change and the track's new end, or why they cannot
+    /// be added in place, in which case nothing was added.
+    pub fn extend_track(
+        &mut self,
+        target: &str,
+        samples: Vec<RawSample>,
+        o: &LoadOptions,
+    ) -> Result<TrackGrowth, Reload> {
+        if *o != self.options {
+            return Err(Reload::Options);
+        }
+        if self.track_end(target).is_none() {
+            return Err(Reload::NewTrack);
+        }
+        if o.origin.is_none()
+            && (self.loaded.geodetic
+                || samples
+                    .iter()
+                    .any(|s| matches!(s.pos, SamplePos::Geodetic { .. })))
+        {
+            return Err(Reload::Origin);
+        }
+        // Not yet grown in place.
+        Err(Reload::Refused)
     }
 
     /// Adds reports, loaded with options `o`: the indices of the sensors they touch
