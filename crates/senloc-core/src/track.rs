@@ -87,6 +87,8 @@ pub struct SampledTrack {
     /// The standard deviation (m, per horizontal axis) of the fixes' common error, where
     /// it is known (a GPS log's HDOP): see [`SampledTrack::with_position_sigma`].
     position_sigma: Option<f64>,
+    /// The largest gap allowed (s), where one was given: see [`SampledTrack::with_max_gap`].
+    max_gap: Option<f64>,
 }
 
 /// How far (s) beyond either end of a sampled track an emission may fall and still be
@@ -123,10 +125,8 @@ impl SampledTrack {
                 return Err(CoreError::Track(format!("sample {i} is not finite")));
             }
         }
-        let mut max_speed: f64 = 0.0;
         for (i, w) in samples.windows(2).enumerate() {
-            let dt = w[1].t - w[0].t;
-            if dt <= 0.0 {
+            if w[1].t - w[0].t <= 0.0 {
                 return Err(CoreError::Track(format!(
                     "sample {} (t = {}) does not come after sample {} (t = {}): times must \
                      increase strictly",
@@ -136,27 +136,118 @@ impl SampledTrack {
                     w[0].t
                 )));
             }
-            let d =
-                ((w[1].x - w[0].x).powi(2) + (w[1].y - w[0].y).powi(2) + (w[1].z - w[0].z).powi(2))
-                    .sqrt();
-            max_speed = max_speed.max(d / dt);
         }
         let velocities = velocities_of(&samples);
         Ok(SampledTrack {
+            max_speed: max_speed_of(0.0, &samples),
             samples,
             velocities,
-            max_speed,
             long_gaps: Vec::new(),
             position_sigma: None,
+            max_gap: None,
         })
+    }
+
+    /// Adds samples, in any order, in place: the track becomes the one
+    /// [`SampledTrack::new`] builds of all the samples, with the same largest gap and
+    /// position error, to the bit. Samples after the last cost their own number of steps
+    /// (a log that grows), others a rebuild of the track. A sample that is not finite or
+    /// whose time the track (or another new sample) has already is refused, and nothing
+    /// changes.
+    ///
+    /// Returns the spans of time over which the track's position or velocity may have
+    /// changed, in order, disjoint, both ends included: from the sample before each new one
+    /// to the one after it, unbounded where a new sample is the first or the last.
+    pub fn insert_samples(
+        &mut self,
+        mut new: Vec<TrackSample>,
+    ) -> Result<Vec<(f64, f64)>, CoreError> {
+        for (i, s) in new.iter().enumerate() {
+            if ![s.t, s.x, s.y, s.z].iter().all(|v| v.is_finite()) {
+                return Err(CoreError::Track(format!("new sample {i} is not finite")));
+            }
+        }
+        new.sort_by(|a, b| a.t.total_cmp(&b.t));
+        let repeated = new.windows(2).find(|w| w[0].t == w[1].t).map(|w| w[0].t);
+        let repeated = repeated.or_else(|| {
+            new.iter()
+                .find(|s| {
+                    self.samples
+                        .binary_search_by(|p| p.t.total_cmp(&s.t))
+                        .is_ok()
+                })
+                .map(|s| s.t)
+        });
+        if let Some(t) = repeated {
+            return Err(CoreError::Track(format!(
+                "a new sample repeats the time t = {t}: times must increase strictly"
+            )));
+        }
+        let Some(first) = new.first() else {
+            return Ok(Vec::new());
+        };
+        let n = self.samples.len();
+        if first.t > self.samples[n - 1].t {
+            // A log that grows: only the new segments are computed, as `new` computes
+            // each segment on its own.
+            let from = n - 1;
+            self.samples.extend(new);
+            let tail = &self.samples[from..];
+            self.max_speed = max_speed_of(self.max_speed, tail);
+            self.velocities.extend(velocities_of(tail));
+            if let Some(g) = self.max_gap {
+                self.long_gaps
+                    .extend(gaps_of(tail, g).into_iter().map(|i| i + from));
+            }
+            return Ok(vec![(self.samples[from].t, f64::INFINITY)]);
+        }
+        let old = std::mem::take(&mut self.samples);
+        let mut merged: Vec<(TrackSample, bool)> = Vec::with_capacity(old.len() + new.len());
+        let (mut a, mut b) = (old.into_iter().peekable(), new.into_iter().peekable());
+        loop {
+            let take_new = match (a.peek(), b.peek()) {
+                (Some(x), Some(y)) => y.t < x.t,
+                (None, Some(_)) => true,
+                (Some(_), None) => false,
+                (None, None) => break,
+            };
+            let next = if take_new { b.next() } else { a.next() };
+            if let Some(s) = next {
+                merged.push((s, take_new));
+            }
+        }
+        let mut changed: Vec<(f64, f64)> = Vec::new();
+        for (i, _) in merged.iter().enumerate().filter(|(_, (_, added))| *added) {
+            let lo = if i == 0 {
+                f64::NEG_INFINITY
+            } else {
+                merged[i - 1].0.t
+            };
+            let hi = merged.get(i + 1).map_or(f64::INFINITY, |s| s.0.t);
+            match changed.last_mut() {
+                Some(last) if lo <= last.1 => last.1 = last.1.max(hi),
+                _ => changed.push((lo, hi)),
+            }
+        }
+        let samples: Vec<TrackSample> = merged.into_iter().map(|(s, _)| s).collect();
+        self.max_speed = max_speed_of(0.0, &samples);
+        self.velocities = velocities_of(&samples);
+        self.long_gaps = self.max_gap.map_or_else(Vec::new, |g| gaps_of(&samples, g));
+        self.samples = samples;
+        Ok(changed)
     }
 
     /// The track with the standard deviation (m, per horizontal axis) of its fixes'
     /// common error: a GPS offset that stays over a pass, which does not average out over
     /// its reports but moves the answer one for one.
     pub fn with_position_sigma(mut self, sigma: f64) -> Self {
-        self.position_sigma = (sigma.is_finite() && sigma >= 0.0).then_some(sigma);
+        self.set_position_sigma(sigma);
         self
+    }
+
+    /// Sets the fixes' common error in place: see [`SampledTrack::with_position_sigma`].
+    pub fn set_position_sigma(&mut self, sigma: f64) {
+        self.position_sigma = (sigma.is_finite() && sigma >= 0.0).then_some(sigma);
     }
 
     /// The fixes' common error, where known.
@@ -167,16 +258,11 @@ impl SampledTrack {
     /// The track with the segments longer than `max_gap` (s) marked as gaps: emissions in
     /// them are [`Uncovered::InGap`]. A `max_gap` that is not a positive number marks none.
     pub fn with_max_gap(mut self, max_gap: f64) -> Self {
-        self.long_gaps = if max_gap > 0.0 {
-            self.samples
-                .windows(2)
-                .enumerate()
-                .filter(|(_, w)| w[1].t - w[0].t > max_gap)
-                .map(|(i, _)| i)
-                .collect()
-        } else {
-            Vec::new()
-        };
+        // Kept, so that samples added later are judged by it too.
+        self.max_gap = (max_gap > 0.0).then_some(max_gap);
+        self.long_gaps = self
+            .max_gap
+            .map_or_else(Vec::new, |g| gaps_of(&self.samples, g));
         self
     }
 
@@ -257,6 +343,27 @@ impl Trajectory for SampledTrack {
     }
 }
 
+/// The largest of `start` and the speeds of the segments of `samples`: the max is taken
+/// in any order with the same result, so a track that grows folds in its new segments.
+fn max_speed_of(start: f64, samples: &[TrackSample]) -> f64 {
+    samples.windows(2).fold(start, |m, w| {
+        let dt = w[1].t - w[0].t;
+        let d = ((w[1].x - w[0].x).powi(2) + (w[1].y - w[0].y).powi(2) + (w[1].z - w[0].z).powi(2))
+            .sqrt();
+        m.max(d / dt)
+    })
+}
+
+/// The segments of `samples` longer than `max_gap` (s), by index.
+fn gaps_of(samples: &[TrackSample], max_gap: f64) -> Vec<usize> {
+    samples
+        .windows(2)
+        .enumerate()
+        .filter(|(_, w)| w[1].t - w[0].t > max_gap)
+        .map(|(i, _)| i)
+        .collect()
+}
+
 fn velocities_of(samples: &[TrackSample]) -> Vec<[f64; 3]> {
     samples
         .windows(2)
@@ -320,6 +427,7 @@ impl Track {
                 max_speed: s.max_speed,
                 long_gaps: s.long_gaps.clone(),
                 position_sigma: s.position_sigma,
+                max_gap: s.max_gap,
             }),
         }
     }
@@ -400,6 +508,104 @@ mod tests {
             (100f64.powi(2) + 100.0).sqrt() / 10.0,
             epsilon = 1e-12
         );
+    }
+
+    /// A track of `n` samples at uneven times, some segments longer than 3 s.
+    fn wavy(n: usize) -> Vec<TrackSample> {
+        let mut t = 0.0;
+        (0..n)
+            .map(|i| {
+                let f = i as f64;
+                t += 1.0 + (f * 0.9).sin() * 0.6 + if i % 7 == 3 { 4.0 } else { 0.0 };
+                s(
+                    t,
+                    (f * 0.31).cos() * 250.0,
+                    f * 13.0 - (f * 0.17).sin() * 40.0,
+                    (f * 0.05).sin() * 9.0,
+                )
+            })
+            .collect()
+    }
+
+    fn built(samples: Vec<TrackSample>) -> SampledTrack {
+        SampledTrack::new(samples)
+            .unwrap()
+            .with_max_gap(3.0)
+            .with_position_sigma(2.5)
+    }
+
+    #[test]
+    fn samples_added_in_place_give_the_track_built_of_all_of_them() {
+        let all = wavy(60);
+        let whole = built(all.clone());
+        assert!(whole.long_gaps().count() > 3, "the test needs gaps");
+        // Appended in pieces, as a log grows.
+        let mut grown = built(all[..5].to_vec());
+        for piece in all[5..].chunks(7) {
+            let changed = grown.insert_samples(piece.to_vec()).unwrap();
+            // From the old last sample on.
+            let last_before = all[all.iter().position(|p| p == &piece[0]).unwrap() - 1].t;
+            assert_eq!(changed, vec![(last_before, f64::INFINITY)]);
+        }
+        assert_eq!(format!("{grown:?}"), format!("{whole:?}"));
+        // Out of order: every third sample first, then the others shuffled in.
+        let (first, rest): (Vec<_>, Vec<_>) = all.iter().enumerate().partition(|(i, _)| i % 3 == 0);
+        let first: Vec<TrackSample> = first.into_iter().map(|(_, p)| *p).collect();
+        let mut rest: Vec<TrackSample> = rest.into_iter().map(|(_, p)| *p).collect();
+        rest.reverse();
+        let mut grown = built(first);
+        for piece in rest.chunks(5) {
+            grown.insert_samples(piece.to_vec()).unwrap();
+        }
+        assert_eq!(format!("{grown:?}"), format!("{whole:?}"));
+    }
+
+    #[test]
+    fn the_spans_an_insertion_changes_are_its_neighbours() {
+        let mut tr = built(vec![
+            s(0.0, 0.0, 0.0, 0.0),
+            s(10.0, 10.0, 0.0, 0.0),
+            s(20.0, 20.0, 0.0, 0.0),
+            s(30.0, 30.0, 0.0, 0.0),
+        ]);
+        // One inside, one before the first: the first's span runs to the old first sample.
+        let changed = tr
+            .insert_samples(vec![s(15.0, 15.0, 5.0, 0.0), s(-5.0, -5.0, 0.0, 0.0)])
+            .unwrap();
+        assert_eq!(
+            changed,
+            vec![(f64::NEG_INFINITY, 0.0), (10.0, 20.0)],
+            "{tr:?}"
+        );
+        // Two beside each other merge into one span.
+        let changed = tr
+            .insert_samples(vec![s(22.0, 22.0, 0.0, 0.0), s(25.0, 25.0, 0.0, 0.0)])
+            .unwrap();
+        assert_eq!(changed, vec![(20.0, 30.0)]);
+        // The speed of the removed segment no longer counts: 10 m/s after 15 s.
+        assert_eq!(tr.velocity(12.0), [1.0, 1.0, 0.0]);
+        assert_eq!(tr.max_speed(), (25f64 + 25.0).sqrt() / 5.0);
+        assert_eq!(tr.insert_samples(Vec::new()).unwrap(), Vec::new());
+    }
+
+    #[test]
+    fn bad_samples_are_refused_and_change_nothing() {
+        let mut tr = built(wavy(10));
+        let before = format!("{tr:?}");
+        let t3 = tr.samples()[3].t;
+        let end = tr.span().1;
+        for bad in [
+            vec![s(end + 1.0, 0.0, 0.0, 0.0), s(t3, 1.0, 0.0, 0.0)],
+            vec![s(end + 1.0, 0.0, 0.0, 0.0), s(end + 1.0, 1.0, 0.0, 0.0)],
+            vec![s(end + 1.0, f64::NAN, 0.0, 0.0)],
+            vec![s(f64::INFINITY, 0.0, 0.0, 0.0)],
+        ] {
+            assert!(
+                matches!(tr.insert_samples(bad.clone()), Err(CoreError::Track(_))),
+                "{bad:?}"
+            );
+            assert_eq!(format!("{tr:?}"), before);
+        }
     }
 
     #[test]

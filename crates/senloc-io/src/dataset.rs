@@ -333,31 +333,42 @@ impl Join {
             }
         }
         let known = name_list(names.iter().take(20).map(String::as_str));
-        let spans_text = tracks
-            .targets
-            .iter()
-            .zip(&names)
-            .take(20)
-            .map(|(t, n)| {
-                let (a, b) = t.track.span();
-                format!("'{n}' {}", show_span(a, b, epoch))
-            })
-            .collect::<Vec<_>>()
-            .join(", ");
-        // Reports that name no target, against several tracks: which tracks hold a time.
         let spans: Vec<(f64, f64)> = tracks.targets.iter().map(|t| t.track.span()).collect();
-        let several = !unnamed_single && tracks.targets.len() > 1;
-        let join = Join {
+        let mut join = Join {
             n_tracks: tracks.targets.len(),
-            strict: several.then(|| SpanIndex::new(&spans, 0.0, 0.0)),
-            wide: several.then(|| SpanIndex::new(&spans, END_ALLOWANCE_S, LATE_REPORT_S)),
+            strict: None,
+            wide: None,
             names,
             index_of,
             unnamed_single,
             known,
-            spans: spans_text,
+            spans: String::new(),
         };
+        join.set_spans(&spans, epoch);
         (join, notes)
+    }
+
+    /// Sets the tracks' spans (each track's first and last time, in order), by which
+    /// reports naming no target are matched, and the text messages list them in.
+    pub(crate) fn set_spans(&mut self, spans: &[(f64, f64)], epoch: Option<UtcTime>) {
+        self.spans = self
+            .names
+            .iter()
+            .zip(spans)
+            .take(20)
+            .map(|(n, &(a, b))| format!("'{n}' {}", show_span(a, b, epoch)))
+            .collect::<Vec<_>>()
+            .join(", ");
+        // Reports that name no target, against several tracks: which tracks hold a time.
+        let several = !self.unnamed_single && self.n_tracks > 1;
+        self.strict = several.then(|| SpanIndex::new(spans, 0.0, 0.0));
+        self.wide = several.then(|| SpanIndex::new(spans, END_ALLOWANCE_S, LATE_REPORT_S));
+    }
+
+    /// Whether a report naming no target is matched by the tracks' spans (several
+    /// tracks), which then change how it is joined as they grow.
+    pub(crate) fn by_spans(&self) -> bool {
+        self.strict.is_some()
     }
 
     /// Whether the targets the reports name change how reports are matched: with one

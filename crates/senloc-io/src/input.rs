@@ -33,7 +33,7 @@ use crate::time::{
     RFC3339_EXAMPLE, TimeKind, TimeValue, UtcTime, add_seconds, floor_second, seconds_between,
 };
 use crate::track::{
-    NamedTrack, SamplePos, TrackFile, TrackFormat, TrackSet, read_track_file_in_zone,
+    NamedTrack, RawSample, SamplePos, TrackFile, TrackFormat, TrackSet, read_track_file_in_zone,
 };
 
 /// The largest gap (s) between two fixes of a GPS track that a report may fall in, unless
@@ -90,14 +90,37 @@ pub enum LoadError {
     BadRows(#[from] BadRows),
 }
 
-/// A track's GPS error per axis (m) from the rms HDOP of its fixes that give one.
-fn hdop_sigma(t: &crate::track::RawTrack, uere: f64) -> Option<f64> {
-    let (mut sum, mut n) = (0.0, 0usize);
-    for h in t.samples.iter().filter_map(|s| s.hdop) {
-        sum += h * h;
-        n += 1;
+/// The HDOP of a track's fixes as its GPS error is taken from it: the sum of the squares,
+/// in time order, of the fixes that give one. Kept apart so that a track that grows adds
+/// its new fixes' squares to the sum and reaches the sum of all of them to the bit.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub(crate) struct HdopSum {
+    sum: f64,
+    n: usize,
+}
+
+impl HdopSum {
+    /// The sum of samples in time order.
+    pub(crate) fn of<'a>(samples: impl IntoIterator<Item = &'a RawSample>) -> Self {
+        let mut h = HdopSum::default();
+        for s in samples {
+            h.add(s);
+        }
+        h
     }
-    (n > 0).then(|| (sum / n as f64).sqrt() * uere / std::f64::consts::SQRT_2)
+
+    /// Adds a fix after the others.
+    pub(crate) fn add(&mut self, s: &RawSample) {
+        if let Some(h) = s.hdop {
+            self.sum += h * h;
+            self.n += 1;
+        }
+    }
+
+    /// The GPS error per axis (m) from the rms HDOP and the `uere`; none without HDOP.
+    pub(crate) fn sigma(&self, uere: f64) -> Option<f64> {
+        (self.n > 0).then(|| (self.sum / self.n as f64).sqrt() * uere / std::f64::consts::SQRT_2)
+    }
 }
 
 /// A data set and what was assumed to build it.
@@ -186,7 +209,7 @@ pub fn load_parts(
     files: Vec<TrackFile>,
     o: &LoadOptions,
 ) -> Result<Loaded, LoadError> {
-    load_parts_join(reports_path, reports, bad_rows, files, o).map(|(l, _)| l)
+    load_parts_join(reports_path, reports, bad_rows, &files, o).map(|(l, _, _)| l)
 }
 
 /// [`load_parts`], with the rules the reports were joined by: the parts checked, the
@@ -195,15 +218,15 @@ pub(crate) fn load_parts_join(
     reports_path: &Path,
     reports: Vec<TimedReport>,
     bad_rows: Vec<BadRow>,
-    files: Vec<TrackFile>,
+    files: &[TrackFile],
     o: &LoadOptions,
-) -> Result<(Loaded, Join), LoadError> {
-    let first_track = check_parts(reports_path, &files, o)?;
+) -> Result<(Loaded, Join, Ground), LoadError> {
+    let first_track = check_parts(reports_path, files, o)?;
     let mut notes: Vec<String> = files.iter().flat_map(|f| f.notes.clone()).collect();
-    let names = name_tracks(&files)?;
-    let (epoch, epoch_source) = time_base(&reports, reports_path, &files, o)?;
-    let ground = ground_frame(&files, &names, first_track, o, &mut notes)?;
-    let set = local_tracks(&files, &names, &ground, epoch, o, &mut notes)?;
+    let names = name_tracks(files)?;
+    let (epoch, epoch_source) = time_base(&reports, reports_path, files, o)?;
+    let ground = ground_frame(files, &names, first_track, o, &mut notes)?;
+    let set = local_tracks(files, &names, &ground, epoch, o, &mut notes)?;
     let (mut dataset, joined, join) = join_reports(reports, reports_path, &set, epoch, o)?;
     notes.extend(joined);
     attribute_bad_rows(&mut dataset, &bad_rows);
@@ -225,7 +248,7 @@ pub(crate) fn load_parts_join(
         notes,
         bad_rows,
     };
-    Ok((loaded, join))
+    Ok((loaded, join, ground))
 }
 
 /// The options and parts every load needs: a finite time offset and a track file (the
@@ -262,9 +285,10 @@ fn geo_samples(
 }
 
 /// The ground frame the tracks are put in.
-struct Ground {
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Ground {
     /// The frame, when the tracks are WGS84 or an origin was given.
-    frame: Option<LocalFrame>,
+    pub(crate) frame: Option<LocalFrame>,
     /// Whether any track was WGS84.
     geodetic: bool,
     /// The sensors' ground altitude (m, in the tracks' datum): z = 0 of the frame.
@@ -340,20 +364,26 @@ fn check_one_kind(files: &[TrackFile], geo: &TrackFile) -> Result<(), InputError
 
 /// The tracks' lowest altitude, said in the notes (0 where no track has one).
 fn lowest_altitude(files: &[TrackFile], notes: &mut Vec<String>) -> f64 {
+    // The first of the lowest, files and fixes in order (a track that grows keeps to it).
     let lowest = geo_samples(files)
         .filter_map(|(f, line, _, _, alt)| alt.map(|a| (a, f, line)))
         .min_by(|a, b| a.0.total_cmp(&b.0));
     let Some((a, f, line)) = lowest else {
         return 0.0;
     };
-    notes.push(format!(
+    notes.push(lowest_note(a, &f.path, line));
+    a
+}
+
+/// The note of the ground altitude taken as the tracks' lowest, `a` at `path`:`line`.
+pub(crate) fn lowest_note(a: f64, path: &Path, line: usize) -> String {
+    format!(
         "no ground altitude given: the sensors' ground altitude is taken as the tracks' \
          lowest altitude, {} ({}:{line}); give it, in the tracks' altitude datum, for heights \
          above the real ground",
         senloc_core::fmt::metres(a),
-        f.path.display()
-    ));
-    a
+        path.display()
+    )
 }
 
 /// A note for each WGS84 target with no altitude at all: it moves at the sensors' height.
@@ -368,19 +398,34 @@ fn note_no_altitudes(
             .iter()
             .zip(names.get(&f.path).into_iter().flatten())
         {
-            let no_alt = t
-                .samples
-                .iter()
-                .all(|s| matches!(s.pos, SamplePos::Geodetic { alt: None, .. }));
-            if t.is_geodetic() && no_alt {
-                notes.push(format!(
-                    "{}: target '{name}' has no altitudes: it is taken at the sensors' height \
-                     (z = 0), as for a ground vehicle",
-                    f.path.display()
-                ));
+            if has_no_altitude(t) {
+                notes.push(no_altitude_note(&f.path, name));
             }
         }
     }
+}
+
+/// Whether a track is WGS84 with no altitude at all: then it is said in the notes.
+pub(crate) fn has_no_altitude(t: &crate::track::RawTrack) -> bool {
+    t.is_geodetic()
+        && t.samples
+            .iter()
+            .all(|s| matches!(s.pos, SamplePos::Geodetic { alt: None, .. }))
+}
+
+/// The note of a WGS84 target `name` of file `path` with no altitudes.
+pub(crate) fn no_altitude_note(path: &Path, name: &str) -> String {
+    format!(
+        "{}: target '{name}' has no altitudes: it is taken at the sensors' height (z = 0), as \
+         for a ground vehicle",
+        path.display()
+    )
+}
+
+/// The largest gap (s) a track's reports may fall in: given, or the default for a GPS
+/// track; none for local x, y tracks without one given.
+pub(crate) fn max_gap_of(o: &LoadOptions, geodetic: bool) -> Option<f64> {
+    o.max_gap.or(geodetic.then_some(DEFAULT_MAX_GAP_S))
 }
 
 /// Every track of every file in the ground frame, on the time base, as a named target.
@@ -399,7 +444,7 @@ fn local_tracks(
             let samples = framed_samples(f, t, &name, ground, epoch, notes)?;
             let mut track = SampledTrack::new(samples)
                 .map_err(|e| InputError::new(&f.path, e.to_string()).with_line(t.first_line))?;
-            if let Some(g) = o.max_gap.or(t.is_geodetic().then_some(DEFAULT_MAX_GAP_S)) {
+            if let Some(g) = max_gap_of(o, t.is_geodetic()) {
                 track = track.with_max_gap(g);
                 note_gaps(f, t, &name, &track, g, notes);
             }
@@ -436,52 +481,71 @@ fn framed_samples(
     let mut samples = Vec::with_capacity(t.samples.len());
     let mut farthest: (f64, usize) = (0.0, 0);
     for s in &t.samples {
-        let (x, y, z) = match (s.pos, &ground.frame) {
-            (SamplePos::Local { x, y, z }, _) => (x, y, z),
-            (SamplePos::Geodetic { lat, lon, alt }, Some(fr)) => {
-                let [x, y] = fr.ground_xy(lat, lon);
-                (x, y, alt.map_or(0.0, |a| a - ground.alt))
-            }
-            // WGS84 samples whose centroid is no point (antipodal fixes) give no origin.
-            (SamplePos::Geodetic { .. }, None) => {
-                return Err(
-                    InputError::new(&f.path, "no origin for the WGS84 track").with_line(s.line)
-                );
-            }
-        };
-        let d = x.hypot(y);
+        let (sample, d) = frame_sample(&f.path, s, ground, epoch)?;
         if t.is_geodetic() && d > farthest.0 {
             farthest = (d, s.line);
         }
-        samples.push(TrackSample {
-            t: seconds_on(&s.time, epoch),
-            x,
-            y,
-            z,
-        });
+        samples.push(sample);
     }
-    if farthest.0 > IMPLAUSIBLE_M {
+    notes.extend(far_note(&f.path, name, farthest)?);
+    Ok(samples)
+}
+
+/// A sample in the ground frame and on the time base, with its distance (m) from the
+/// origin on the ground.
+pub(crate) fn frame_sample(
+    path: &Path,
+    s: &RawSample,
+    ground: &Ground,
+    epoch: Option<UtcTime>,
+) -> Result<(TrackSample, f64), InputError> {
+    let (x, y, z) = match (s.pos, &ground.frame) {
+        (SamplePos::Local { x, y, z }, _) => (x, y, z),
+        (SamplePos::Geodetic { lat, lon, alt }, Some(fr)) => {
+            let [x, y] = fr.ground_xy(lat, lon);
+            (x, y, alt.map_or(0.0, |a| a - ground.alt))
+        }
+        // WGS84 samples whose centroid is no point (antipodal fixes) give no origin.
+        (SamplePos::Geodetic { .. }, None) => {
+            return Err(InputError::new(path, "no origin for the WGS84 track").with_line(s.line));
+        }
+    };
+    let sample = TrackSample {
+        t: seconds_on(&s.time, epoch),
+        x,
+        y,
+        z,
+    };
+    Ok((sample, x.hypot(y)))
+}
+
+/// What the farthest fix of WGS84 target `name` of file `path`, `d` m from the origin at
+/// line `line`, says: an error beyond one field, a note where the flat frame distorts.
+pub(crate) fn far_note(
+    path: &Path,
+    name: &str,
+    (d, line): (f64, usize),
+) -> Result<Option<String>, InputError> {
+    if d > IMPLAUSIBLE_M {
         return Err(InputError::new(
-            &f.path,
+            path,
             format!(
                 "target '{name}' has a fix {:.0} km from the origin, more than the {:.0} km one \
                  field can span: a fix from elsewhere (a GPS glitch)? remove it",
-                farthest.0 / 1000.0,
+                d / 1000.0,
                 IMPLAUSIBLE_M / 1000.0
             ),
         )
-        .with_line(farthest.1));
+        .with_line(line));
     }
-    if farthest.0 > FAR_M {
-        notes.push(format!(
-            "{}:{}: target '{name}' reaches {:.0} km from the origin; the flat ground frame is \
-             meant for fields within about 20 km (give an origin near the sensors)",
-            f.path.display(),
-            farthest.1,
-            farthest.0 / 1000.0
-        ));
-    }
-    Ok(samples)
+    Ok((d > FAR_M).then(|| {
+        format!(
+            "{}:{line}: target '{name}' reaches {:.0} km from the origin; the flat ground frame \
+             is meant for fields within about 20 km (give an origin near the sensors)",
+            path.display(),
+            d / 1000.0
+        )
+    }))
 }
 
 /// A note for each gap of `track` longer than `max_gap` (s), with the lines of its fixes.
@@ -500,16 +564,32 @@ fn note_gaps(
         while k + 1 < track.samples().len() && track.samples()[k].t < from {
             k += 1;
         }
-        notes.push(format!(
-            "{}:{}: target '{name}' has a gap of {} between fixes (to line {}), longer than \
-             the {} allowed: the reports emitted in it are skipped",
-            f.path.display(),
+        let at = (
             lines.get(k).copied().unwrap_or(0),
-            senloc_core::fmt::duration(to - from),
             lines.get(k + 1).copied().unwrap_or(0),
-            senloc_core::fmt::duration(max_gap)
-        ));
+        );
+        notes.push(gap_note(&f.path, name, at, (from, to), max_gap));
     }
+}
+
+/// The note of a gap of target `name` of file `path` from time `from` to `to` between the
+/// fixes at lines `at`, longer than `max_gap` (s).
+pub(crate) fn gap_note(
+    path: &Path,
+    name: &str,
+    at: (usize, usize),
+    (from, to): (f64, f64),
+    max_gap: f64,
+) -> String {
+    format!(
+        "{}:{}: target '{name}' has a gap of {} between fixes (to line {}), longer than the {} \
+         allowed: the reports emitted in it are skipped",
+        path.display(),
+        at.0,
+        senloc_core::fmt::duration(to - from),
+        at.1,
+        senloc_core::fmt::duration(max_gap)
+    )
 }
 
 /// A track's GPS error per axis (m) from its HDOP and the `uere`, said in the notes; an
@@ -521,7 +601,7 @@ fn track_sigma(
     uere: f64,
     notes: &mut Vec<String>,
 ) -> Result<f64, InputError> {
-    let sigma = hdop_sigma(t, uere).ok_or_else(|| {
+    let sigma = HdopSum::of(&t.samples).sigma(uere).ok_or_else(|| {
         InputError::new(
             &f.path,
             format!(
@@ -531,13 +611,19 @@ fn track_sigma(
         )
         .with_line(t.first_line)
     })?;
-    notes.push(format!(
+    notes.push(sigma_note(&f.path, name, sigma, uere));
+    Ok(sigma)
+}
+
+/// The note of target `name` of file `path` whose GPS error `sigma` (m per axis) comes
+/// from its HDOP and the `uere` (m).
+pub(crate) fn sigma_note(path: &Path, name: &str, sigma: f64, uere: f64) -> String {
+    format!(
         "{}: target '{name}': GPS error {} m per axis, from its rms HDOP and a UERE of {} m",
-        f.path.display(),
+        path.display(),
         senloc_core::fmt::rounded(sigma, 2),
         senloc_core::fmt::number(uere)
-    ));
-    Ok(sigma)
+    )
 }
 
 /// The reports on the time base (their offset added), joined to the targets.

@@ -198,3 +198,435 @@ fn a_new_target_beside_the_only_track_asks_for_a_reload() {
     assert_eq!(s.skipped.len(), 1);
     assert_eq!(s.skipped[0].reason.code(), "unknown_target");
 }
+
+// --- Tracks grown in place (`LiveData::extend_track`) against a load of all of it. ---
+
+use proptest::prelude::*;
+use senloc_core::{Track, Trajectory};
+use senloc_io::time::{TimeValue, add_seconds, parse_rfc3339};
+use senloc_io::track::{RawSample, RawTrack, SamplePos, TrackFormat};
+use senloc_io::{Loaded, ReportRow, TrackGrowth};
+
+/// How the times of a case are given.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Times {
+    Seconds,
+    /// UTC, the epoch taken from the data.
+    Utc,
+    /// UTC, the epoch given (as the station pins it).
+    UtcPinned,
+}
+
+/// One case: the tracks' points (target, time in s, sample without its line), the
+/// reports (target, time, ...), and the options.
+struct Case {
+    targets: Vec<&'static str>,
+    /// Each target's points in time order: (time s, position, hdop).
+    points: Vec<Vec<(f64, SamplePos, Option<f64>)>>,
+    /// Reports: sensor, target, time (s), bearing, weight.
+    reports: Vec<(String, Option<&'static str>, f64, f64, f64)>,
+    times: Times,
+    options: LoadOptions,
+}
+
+const ORIGIN: (f64, f64) = (45.07, 7.68);
+
+fn utc(secs: f64) -> TimeValue {
+    let base = parse_rfc3339("2024-05-14T09:30:00.25Z").unwrap();
+    TimeValue::Utc(add_seconds(base, secs).unwrap())
+}
+
+impl Case {
+    fn time(&self, s: f64) -> TimeValue {
+        match self.times {
+            Times::Seconds => TimeValue::Seconds(s),
+            Times::Utc | Times::UtcPinned => utc(s),
+        }
+    }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn case(
+    seed: u64,
+    geodetic: bool,
+    origin: bool,
+    hdop: bool,
+    two: bool,
+    ground_given: bool,
+    times: u8,
+    untargeted: bool,
+) -> Case {
+    let mut rng = Rng(seed | 1);
+    let targets = if two { vec!["a", "b"] } else { vec!["a"] };
+    let mut points = Vec::new();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for _ in &targets {
+        let n = 4 + rng.below(30) as usize;
+        let mut t = rng.below(20) as f64 * 0.5 - 5.0;
+        let (mut x, mut y) = (rng.below(2000) as f64 - 1000.0, rng.below(2000) as f64);
+        let with_alt = rng.below(3) != 0;
+        let mut v = Vec::new();
+        for i in 0..n {
+            // Most fixes 0.25-2 s apart, some gaps past the 10 s a GPS track allows.
+            t += if rng.below(8) == 0 {
+                12.0 + rng.below(20) as f64
+            } else {
+                0.25 * (1 + rng.below(8)) as f64
+            };
+            x += rng.below(100) as f64 - 50.0;
+            y += rng.below(100) as f64 - 50.0;
+            // Now and then a fix beyond the 50 km the flat frame is noted for.
+            let far = if rng.below(15) == 0 {
+                55_000.0 + rng.below(50) as f64 * 1000.0
+            } else {
+                0.0
+            };
+            let pos = if geodetic {
+                SamplePos::Geodetic {
+                    lat: ORIGIN.0 + y / 111_000.0,
+                    lon: ORIGIN.1 + (x + far) / 78_600.0,
+                    // Few altitudes, so that the lowest is often shared.
+                    alt: with_alt.then(|| 250.0 + rng.below(6) as f64),
+                }
+            } else {
+                SamplePos::Local {
+                    x: x + far,
+                    y,
+                    z: rng.below(100) as f64,
+                }
+            };
+            // The first fix always gives an HDOP: a track without one is refused.
+            let h =
+                (hdop && (i == 0 || rng.below(5) != 0)).then(|| 0.8 + rng.below(30) as f64 * 0.1);
+            v.push((t, pos, h));
+        }
+        lo = lo.min(v[0].0);
+        hi = hi.max(t);
+        points.push(v);
+    }
+    let m = 20 + rng.below(60) as usize;
+    let reports = (0..m)
+        .map(|_| {
+            let sensor = format!("s{}", rng.below(5));
+            let target = if untargeted && rng.below(5) == 0 {
+                None
+            } else {
+                Some(targets[rng.below(targets.len() as u64) as usize])
+            };
+            let time = lo - 5.0 + rng.below(((hi - lo + 10.0) * 4.0) as u64 + 1) as f64 * 0.25;
+            let bearing = rng.below(3600) as f64 / 10.0;
+            let weight = if rng.below(10) == 0 { 0.0 } else { 1.0 };
+            (sensor, target, time, bearing, weight)
+        })
+        .collect();
+    let times = [Times::Seconds, Times::Utc, Times::UtcPinned][usize::from(times % 3)];
+    let options = LoadOptions {
+        origin: origin.then_some(ORIGIN),
+        ground_alt: ground_given.then_some(240.0),
+        track_sigma_from_hdop: hdop.then_some(5.0),
+        time_epoch: (times == Times::UtcPinned)
+            .then(|| parse_rfc3339("2024-05-14T09:29:00Z").unwrap()),
+        ..LoadOptions::default()
+    };
+    Case {
+        targets,
+        points,
+        reports,
+        times,
+        options,
+    }
+}
+
+/// The station's track files: one a target, its points (line, target index, point
+/// index) sorted by time.
+fn files_of(c: &Case, fed: &[(usize, usize, usize)]) -> Vec<TrackFile> {
+    c.targets
+        .iter()
+        .enumerate()
+        .filter_map(|(ti, name)| {
+            let mut mine: Vec<&(usize, usize, usize)> = fed.iter().filter(|p| p.1 == ti).collect();
+            mine.sort_by(|a, b| c.points[a.1][a.2].0.total_cmp(&c.points[b.1][b.2].0));
+            let samples: Vec<RawSample> = mine.iter().map(|&&p| sample(c, p)).collect();
+            (samples.len() >= 2).then(|| TrackFile {
+                path: format!("station track {name}").into(),
+                format: TrackFormat::Csv,
+                tracks: vec![RawTrack {
+                    id: Some(name.to_string()),
+                    first_line: samples[0].line,
+                    samples,
+                }],
+                notes: (ti == 1)
+                    .then(|| "a reader's note".to_string())
+                    .into_iter()
+                    .collect(),
+            })
+        })
+        .collect()
+}
+
+fn sample(c: &Case, (line, ti, pi): (usize, usize, usize)) -> RawSample {
+    let (t, pos, hdop) = c.points[ti][pi];
+    RawSample {
+        line,
+        time: c.time(t),
+        pos,
+        hdop,
+    }
+}
+
+fn report(c: &Case, i: usize) -> TimedReport {
+    let (sensor, target, time, bearing, weight) = &c.reports[i];
+    TimedReport {
+        row: ReportRow {
+            sensor: sensor.clone(),
+            target: target.map(str::to_string),
+            time: match c.times {
+                Times::Seconds => *time,
+                _ => 0.0,
+            },
+            bearing_deg: *bearing,
+            weight: *weight,
+            sigma_deg: None,
+            snr: None,
+            line: 10_000 + i,
+        },
+        time: c.time(*time),
+    }
+}
+
+/// A data set with its sensors in the order of their names (one grown in place lists a
+/// sensor first heard late last), in full, to the bit.
+fn canon(l: &Loaded) -> String {
+    let mut c = l.clone();
+    c.dataset.sensors.sort_by(|a, b| a.id.cmp(&b.id));
+    format!("{c:?}")
+}
+
+fn load_all(
+    c: &Case,
+    reports: &[usize],
+    points: &[(usize, usize, usize)],
+) -> Result<LiveData, senloc_io::LoadError> {
+    let mut rs = reports.to_vec();
+    rs.sort_unstable();
+    LiveData::load(
+        Path::new(REPORTS),
+        rs.iter().map(|&i| report(c, i)).collect(),
+        files_of(c, points),
+        &c.options,
+    )
+}
+
+/// Whether the track knows the same of every time a report of `p` may have been
+/// emitted at (received up to a minute after): position, velocity, coverage.
+fn same_for(before: &Track, after: &Track, times: &[f64]) -> bool {
+    times.iter().all(|&t| {
+        [0.0, 0.25, 0.5, 1.0, 1.5, 3.0, 10.0, 30.0, 59.0]
+            .iter()
+            .all(|off| {
+                let e = t - off;
+                before.position(e) == after.position(e)
+                    && before.velocity(e) == after.velocity(e)
+                    && before.uncovered(e) == after.uncovered(e)
+            })
+    }) && before.position_sigma() == after.position_sigma()
+}
+
+/// What became of a case's batches of points.
+#[derive(Debug, Default)]
+struct Outcome {
+    in_place: usize,
+    reloads: usize,
+}
+
+/// Grows a data set as the station does (track points in batches, and after each the
+/// reports the tracks now reach), loading it whole again where it says so; then checks
+/// it against a load of all of it.
+fn grow_and_compare(c: &Case, seed: u64) -> Result<Outcome, TestCaseError> {
+    let mut rng = Rng(seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1);
+    let mut line = 1usize;
+    let mut first: Vec<(usize, usize, usize)> = Vec::new();
+    let mut later: Vec<(usize, usize)> = Vec::new();
+    for (ti, v) in c.points.iter().enumerate() {
+        let cut = 2 + rng.below(v.len() as u64 - 1) as usize;
+        for pi in 0..v.len() {
+            if pi < cut || rng.below(6) == 0 {
+                first.push((line, ti, pi));
+                line += 1;
+            } else {
+                later.push((ti, pi));
+            }
+        }
+    }
+    // Points come mostly in order, some late.
+    for k in 0..later.len() {
+        if rng.below(5) == 0 {
+            let j = k + rng.below((later.len() - k) as u64) as usize;
+            later.swap(k, j);
+        }
+    }
+    let mut fed_points = first.clone();
+    let report_cut = 1 + rng.below(c.reports.len() as u64) as usize;
+    // The reports the points fed reach, not fed yet, in line order.
+    let reach = |points: &[(usize, usize, usize)], fed: &[usize], upto: usize| -> Vec<usize> {
+        let end = |ti: usize| {
+            points
+                .iter()
+                .filter(|p| p.1 == ti)
+                .map(|p| c.points[ti][p.2].0)
+                .fold(f64::NEG_INFINITY, f64::max)
+        };
+        (0..upto)
+            .filter(|i| !fed.contains(i))
+            .filter(|&i| {
+                let (_, target, time, _, _) = &c.reports[i];
+                match target {
+                    Some(t) => time <= &end(c.targets.iter().position(|x| x == t).unwrap_or(0)),
+                    None => (0..c.targets.len()).all(|ti| *time <= end(ti)),
+                }
+            })
+            .collect()
+    };
+    let mut fed_reports = reach(&fed_points, &[], report_cut);
+    let Ok(mut live) = load_all(c, &fed_reports, &fed_points) else {
+        // A first part a load refuses (no report the tracks reach) is no case.
+        return Ok(Outcome::default());
+    };
+    let mut out = Outcome::default();
+    let mut at = 0;
+    while at < later.len() {
+        let len = 1 + rng.below(5) as usize;
+        let batch: Vec<(usize, usize, usize)> = later[at..(at + len).min(later.len())]
+            .iter()
+            .map(|&(ti, pi)| {
+                line += 1;
+                (line, ti, pi)
+            })
+            .collect();
+        at += len;
+        // One target a batch, as a post gives them.
+        for ti in 0..c.targets.len() {
+            let mine: Vec<(usize, usize, usize)> =
+                batch.iter().copied().filter(|p| p.1 == ti).collect();
+            if mine.is_empty() {
+                continue;
+            }
+            let before = live.loaded().clone();
+            let target = c.targets[ti];
+            let got = live.extend_track(
+                target,
+                mine.iter().map(|&p| sample(c, p)).collect(),
+                &c.options,
+            );
+            fed_points.extend(mine.iter().copied());
+            match got {
+                Ok(TrackGrowth { sensors, end }) => {
+                    out.in_place += 1;
+                    let k = live
+                        .loaded()
+                        .dataset
+                        .tracks
+                        .iter()
+                        .position(|(n, _)| n == target)
+                        .unwrap();
+                    let (old, new) = (
+                        &before.dataset.tracks[k].1,
+                        &live.loaded().dataset.tracks[k].1,
+                    );
+                    prop_assert_eq!(Some(end), live.track_end(target));
+                    prop_assert_eq!(end, new.span().1);
+                    // Every sensor left out knows the same of the track at its reports.
+                    for (si, s) in live.loaded().dataset.sensors.iter().enumerate() {
+                        if sensors.contains(&si) {
+                            continue;
+                        }
+                        for p in s.passes.iter().filter(|p| p.track_index == k) {
+                            let times: Vec<f64> = p.reports.iter().map(|o| o.time).collect();
+                            prop_assert!(
+                                same_for(old, new, &times),
+                                "sensor {} left out of {:?}",
+                                s.id,
+                                sensors
+                            );
+                        }
+                    }
+                }
+                Err(why) => {
+                    out.reloads += 1;
+                    prop_assert_eq!(canon(live.loaded()), canon(&before), "{} changed it", why);
+                    let whole = load_all(c, &fed_reports, &fed_points);
+                    if why == Reload::Refused {
+                        prop_assert!(whole.is_err(), "refused, and a load takes it");
+                        return Ok(out);
+                    }
+                    // Kept to the cases the station meets: these reasons only.
+                    let expected = match why {
+                        Reload::Origin => c.options.origin.is_none(),
+                        Reload::Ground => c.options.ground_alt.is_none(),
+                        Reload::TimeBase => c.times == Times::Utc,
+                        Reload::Spans => c.targets.len() == 2,
+                        _ => false,
+                    };
+                    prop_assert!(expected, "{:?} in {:?}", why, c.options);
+                    match whole {
+                        Ok(w) => live = w,
+                        Err(_) => return Ok(out),
+                    }
+                }
+            }
+        }
+        let upto = report_cut + (c.reports.len() - report_cut) * at.min(later.len()) / later.len();
+        let new = reach(&fed_points, &fed_reports, upto);
+        if !new.is_empty() {
+            fed_reports.extend(new.iter().copied());
+            let got = live.extend(new.iter().map(|&i| report(c, i)).collect(), &c.options);
+            if got.is_err() {
+                match load_all(c, &fed_reports, &fed_points) {
+                    Ok(w) => live = w,
+                    Err(_) => return Ok(out),
+                }
+            }
+        }
+    }
+    let whole = load_all(c, &fed_reports, &fed_points);
+    let whole = match whole {
+        Ok(w) => w,
+        Err(e) => {
+            return Err(TestCaseError::fail(format!(
+                "grown in place, and a load refuses it: {e}"
+            )));
+        }
+    };
+    prop_assert_eq!(canon(live.loaded()), canon(whole.loaded()));
+    Ok(out)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig {
+        cases: 400,
+        failure_persistence: None,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(20),
+        ..ProptestConfig::default()
+    })]
+
+    #[test]
+    fn a_track_grown_in_place_is_the_track_loaded_whole(
+        seed in any::<u64>(),
+        geodetic in any::<bool>(),
+        origin in proptest::bool::weighted(0.75),
+        hdop in any::<bool>(),
+        two in any::<bool>(),
+        ground_given in any::<bool>(),
+        times in 0u8..3,
+        untargeted in proptest::bool::weighted(0.2),
+    ) {
+        let c = case(seed, geodetic, origin, hdop, two, ground_given, times, untargeted);
+        let out = grow_and_compare(&c, seed)?;
+        // Where the station pins what moves (the origin, the ground, the epoch), every
+        // batch grows in place.
+        let pinned = !geodetic || (origin && ground_given);
+        if pinned && !untargeted && c.times != Times::Utc {
+            prop_assert_eq!(out.reloads, 0);
+        }
+    }
+}
