@@ -1,16 +1,43 @@
-//! A data set that grows as reports come, for a front end that takes them live (the
-//! station): new reports are put on the time base and joined to the tracks by the rules a
-//! load of all of them follows ([`crate::load_parts`]), and added to their sensors' passes in
-//! place, so that a front end re-solves only the sensors they touch and copies nothing of
-//! the rest.
+//! A data set that grows as reports and track points come, for a front end that takes
+//! them live (the station): new reports are put on the time base and joined to the tracks
+//! by the rules a load of all of them follows ([`crate::load_parts`]), and added to their
+//! sensors' passes in place; new points of a track are put in the ground frame and on the
+//! time base by those rules too and put into the track where their times fall. A front end
+//! re-solves only the sensors they touch, and nothing of the rest is copied.
 //!
-//! It says when it cannot ([`Reload`]): reports that would change how every report is put
-//! on the time base or joined (a UTC time before the epoch, a time of the other kind, a
-//! target named beside the only track, other options) ask for a load of all of them again.
-//! Reports at one time keep the order of their line numbers, which are taken to grow in
-//! the order the reports came (as a file's do), so that the passes are those of a load of
-//! every report in that order. A sensor first heard in an extension comes after the
-//! others.
+//! The rule: a data set loaded from some of the data and grown by the rest is, to the
+//! bit, the data set a load of all of it gives (tracks, passes, skipped reports, notes;
+//! only the order of the sensors differs, a sensor first heard in an extension coming
+//! after the others), or the growth says why it cannot be ([`Reload`]) and changes
+//! nothing, and the caller loads all of it again:
+//! - reports: a UTC time before the epoch or a time of the other kind (`TimeBase`), a
+//!   target named beside the only track (`Targets`), other options (`Options`). Reports at
+//!   one time keep the order of their line numbers, which are taken to grow in the order
+//!   the reports came (as a file's do), so that the passes are those of a load of every
+//!   report in that order;
+//! - track points ([`LiveData::extend_track`], in any order; those before the track's
+//!   end are put in their place): a target with no track yet (`NewTrack`; a track needs
+//!   two points, and a new one renumbers the tracks), no origin given beside WGS84 points
+//!   (`Origin`: the centroid moves with every fix; pin it with [`LoadOptions::origin`]),
+//!   a fix below the tracks' lowest altitude when no ground altitude is given (`Ground`:
+//!   every height moves; pin it with [`LoadOptions::ground_alt`]), a point of the other
+//!   kind than its track's (`Kind`), a point before the epoch or of the other kind of time
+//!   (`TimeBase`), a time the track has already or a fix too far for one field (`Refused`:
+//!   a load of all of it refuses it, and says why), and a track's span moved while a
+//!   report naming no target is matched by the spans of several tracks (`Spans`);
+//! - what a load notes of a track is said again as it grows, in the load's order: its
+//!   farthest fix past 50 km, its gaps longer than the largest allowed (named by their
+//!   fixes' lines), its GPS error from HDOP, a WGS84 track with no altitude, and the fix
+//!   whose altitude is the sensors' ground (the first of the lowest).
+//!
+//! A growth names the sensors whose answers the new points may change
+//! ([`TrackGrowth::sensors`]): those with a report on the track received from the point
+//! before a new one to a minute after the point after it (the sound's travel from a target
+//! beyond any acoustic sensor's range; [`crate::dataset::LATE_REPORT_S`]), from the start
+//! when a new point is the first, to the end when it is the last; every sensor of the track
+//! when its GPS error comes from HDOP and moved. Points after the track's last cost their
+//! own number of steps whatever the track's length; points before it a rebuild of that
+//! track alone.
 
 use std::collections::{BTreeSet, HashMap, HashSet};
 use std::fmt;
@@ -255,6 +282,12 @@ impl LiveData {
         o: &LoadOptions,
     ) -> Result<TrackGrowth, Reload> {
         let (k, framed) = self.check_points(target, samples, o)?;
+        if framed.is_empty() {
+            return Ok(TrackGrowth {
+                sensors: Vec::new(),
+                end: self.track_end(target).unwrap_or(f64::NAN),
+            });
+        }
         let Some((_, Track::Sampled(tr))) = self.loaded.dataset.tracks.get_mut(k) else {
             return Err(Reload::NewTrack);
         };
@@ -312,9 +345,11 @@ impl LiveData {
                 .collect();
             self.join.set_spans(&spans, self.loaded.epoch);
         }
-        let track = &self.loaded.dataset.tracks[k].1;
-        let sensors = self.on_track[k]
-            .iter()
+        let sensors = self
+            .on_track
+            .get(k)
+            .into_iter()
+            .flatten()
             .copied()
             .filter(|&si| {
                 all_sensors
@@ -327,7 +362,7 @@ impl LiveData {
             .collect();
         Ok(TrackGrowth {
             sensors,
-            end: track.span().1,
+            end: self.track_end(target).unwrap_or(f64::NAN),
         })
     }
 
@@ -350,7 +385,9 @@ impl LiveData {
         if o.origin.is_none() && (self.loaded.geodetic || samples.iter().any(is_geodetic)) {
             return Err(Reload::Origin);
         }
-        let lt = &self.tracks[k];
+        let Some(lt) = self.tracks.get(k) else {
+            return Err(Reload::NewTrack);
+        };
         if lt.mixed || samples.iter().any(|s| is_geodetic(s) != lt.geodetic) {
             return Err(Reload::Kind);
         }

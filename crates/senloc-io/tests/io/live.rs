@@ -630,3 +630,254 @@ proptest! {
         }
     }
 }
+
+/// Two local tracks, 'a' and 'b', from 0 to 10 s; one report of sensor S on 'a' at 5 s.
+fn two_tracks(o: &LoadOptions, untargeted: bool) -> LiveData {
+    let mut r = reports("sensor,target,time,bearing\nS,a,5,10\nT,a,9,20\n");
+    if untargeted {
+        r[1].row.target = None;
+    }
+    let t = "target,time,x,y\na,0,0,0\na,10,100,0\nb,0,0,0\nb,10,0,100\n";
+    LiveData::load(Path::new(REPORTS), r, track(t), o).unwrap()
+}
+
+fn local(line: usize, t: f64, x: f64) -> RawSample {
+    RawSample {
+        line,
+        time: TimeValue::Seconds(t),
+        pos: SamplePos::Local { x, y: 0.0, z: 0.0 },
+        hdop: None,
+    }
+}
+
+#[test]
+fn each_reason_for_a_reload_leaves_the_data_set_as_it_was() {
+    let o = LoadOptions {
+        origin: Some(ORIGIN),
+        ..LoadOptions::default()
+    };
+    let mut live = two_tracks(&o, false);
+    let was = canon(live.loaded());
+    let geo = RawSample {
+        line: 9,
+        time: TimeValue::Seconds(20.0),
+        pos: SamplePos::Geodetic {
+            lat: ORIGIN.0,
+            lon: ORIGIN.1,
+            alt: None,
+        },
+        hdop: None,
+    };
+    let cases: Vec<(&str, Vec<RawSample>, LoadOptions, Reload)> = vec![
+        (
+            "a",
+            vec![local(9, 20.0, 5.0)],
+            LoadOptions::default(),
+            Reload::Options,
+        ),
+        ("zz", vec![local(9, 20.0, 5.0)], o.clone(), Reload::NewTrack),
+        ("a", vec![geo], o.clone(), Reload::Kind),
+        // The second repeats a time of the track: the first is not kept either.
+        (
+            "a",
+            vec![local(9, 20.0, 5.0), local(10, 10.0, 5.0)],
+            o.clone(),
+            Reload::Refused,
+        ),
+        (
+            "a",
+            vec![local(9, 20.0, 5.0), local(10, 20.0, 6.0)],
+            o.clone(),
+            Reload::Refused,
+        ),
+        (
+            "a",
+            vec![local(9, 20.0, f64::NAN)],
+            o.clone(),
+            Reload::Refused,
+        ),
+        (
+            "a",
+            vec![RawSample {
+                time: utc(20.0),
+                ..local(9, 20.0, 5.0)
+            }],
+            o.clone(),
+            Reload::TimeBase,
+        ),
+    ];
+    for (target, points, opts, why) in cases {
+        assert_eq!(live.extend_track(target, points, &opts), Err(why));
+        assert_eq!(canon(live.loaded()), was, "{why}");
+    }
+    // A repeated time is refused by a load of all of it too.
+    let t = "target,time,x,y\na,0,0,0\na,10,100,0\na,10,5,0\n";
+    assert!(parse_track_file(t, Path::new("track.csv"), None).is_err());
+    // A report naming no target, beside two tracks: their spans match it.
+    let mut live = two_tracks(&o, true);
+    assert_eq!(
+        live.extend_track("a", vec![local(9, 20.0, 5.0)], &o),
+        Err(Reload::Spans)
+    );
+    // Within the span the spans stay.
+    assert!(
+        live.extend_track("a", vec![local(9, 5.0, 60.0)], &o)
+            .is_ok()
+    );
+}
+
+#[test]
+fn wgs84_points_need_the_origin_and_the_ground_pinned() {
+    let gpx = |alt: &str| {
+        format!(
+            r#"<gpx version="1.1" creator="t"><trk><name>a</name><trkseg>
+<trkpt lat="45.070" lon="7.680"><ele>{alt}</ele><time>2024-05-14T09:30:00Z</time></trkpt>
+<trkpt lat="45.070" lon="7.681"><ele>300</ele><time>2024-05-14T09:30:05Z</time></trkpt>
+</trkseg></trk></gpx>"#
+        )
+    };
+    let files = |alt: &str| vec![parse_track_file(&gpx(alt), Path::new("a.gpx"), None).unwrap()];
+    let r = reports("sensor,target,time,bearing\nS,a,2024-05-14T09:30:02Z,10\n");
+    let fix = |alt: f64| RawSample {
+        line: 20,
+        time: utc(10.0),
+        pos: SamplePos::Geodetic {
+            lat: 45.07,
+            lon: 7.682,
+            alt: Some(alt),
+        },
+        hdop: None,
+    };
+    let free = LoadOptions::default();
+    let mut live = LiveData::load(Path::new(REPORTS), r.clone(), files("290"), &free).unwrap();
+    assert_eq!(
+        live.extend_track("a", vec![fix(295.0)], &free),
+        Err(Reload::Origin)
+    );
+    let pinned = LoadOptions {
+        origin: Some((45.07, 7.68)),
+        ..LoadOptions::default()
+    };
+    let mut live = LiveData::load(Path::new(REPORTS), r.clone(), files("290"), &pinned).unwrap();
+    // Below the lowest fix the sensors' ground moves; above it nothing does.
+    assert_eq!(
+        live.extend_track("a", vec![fix(280.0)], &pinned),
+        Err(Reload::Ground)
+    );
+    let grown = live.extend_track("a", vec![fix(295.0)], &pinned).unwrap();
+    assert_eq!(grown.end, live.track_end("a").unwrap());
+    // The report at 2 s is before the old last fix at 5 s: the new one does not reach it.
+    assert_eq!(grown.sensors, Vec::<usize>::new());
+    let mut all = files("290");
+    all[0].tracks[0].samples.push(fix(295.0));
+    let whole = load_parts(Path::new(REPORTS), r, Vec::new(), all, &pinned).unwrap();
+    assert_eq!(canon(live.loaded()), canon(&whole));
+}
+
+#[test]
+fn the_sensors_named_are_those_the_new_points_may_move() {
+    let o = LoadOptions::default();
+    let mut live = two_tracks(&o, false);
+    // After the end (10 s): S's report at 5 s and T's at 9 s were emitted before it.
+    let g = live
+        .extend_track("a", vec![local(9, 20.0, 200.0)], &o)
+        .unwrap();
+    assert_eq!((g.sensors, g.end), (vec![], 20.0));
+    // Between 10 and 20 s: neither report (5 and 9 s) was received after 10 s.
+    let g = live
+        .extend_track("a", vec![local(10, 15.0, 150.0)], &o)
+        .unwrap();
+    assert_eq!(g.sensors, Vec::<usize>::new());
+    // Between 0 and 10 s: both.
+    let g = live
+        .extend_track("a", vec![local(11, 7.0, 70.0)], &o)
+        .unwrap();
+    assert_eq!(g.sensors, vec![0, 1]);
+    // Before the start: every report up to a minute after the old first fix.
+    let g = live
+        .extend_track("a", vec![local(12, -3.0, -30.0)], &o)
+        .unwrap();
+    assert_eq!((g.sensors, g.end), (vec![0, 1], 20.0));
+    // The other track: no sensor reports on it.
+    let g = live
+        .extend_track("b", vec![local(13, 4.0, 0.0)], &o)
+        .unwrap();
+    assert_eq!(g.sensors, Vec::<usize>::new());
+    // With the GPS error from HDOP, a fix that moves it moves every sensor of the track.
+    let hdop = "target,time,x,y,hdop\na,0,0,0,1.5\na,10,100,0,1.5\n";
+    let o = LoadOptions {
+        track_sigma_from_hdop: Some(5.0),
+        ..LoadOptions::default()
+    };
+    let r = reports("sensor,target,time,bearing\nS,a,5,10\n");
+    let mut live = LiveData::load(Path::new(REPORTS), r, track(hdop), &o).unwrap();
+    let same_hdop = RawSample {
+        hdop: Some(1.5),
+        ..local(9, 20.0, 200.0)
+    };
+    let g = live.extend_track("a", vec![same_hdop], &o).unwrap();
+    assert_eq!(g.sensors, Vec::<usize>::new());
+    let other = RawSample {
+        hdop: Some(3.0),
+        ..local(10, 30.0, 300.0)
+    };
+    let g = live.extend_track("a", vec![other], &o).unwrap();
+    assert_eq!(g.sensors, vec![0]);
+}
+
+#[test]
+fn a_point_added_costs_the_same_whatever_the_track_length() {
+    // A GPS log with its notes' rules on (origin given, gaps, HDOP): points appended one
+    // by one, as a logger posts them, to a track 10 times as long, 10 times as many: 10
+    // times the work, not 100.
+    let o = LoadOptions {
+        origin: Some(ORIGIN),
+        ground_alt: Some(0.0),
+        track_sigma_from_hdop: Some(5.0),
+        ..LoadOptions::default()
+    };
+    let fix = |i: usize| RawSample {
+        line: i + 1,
+        time: TimeValue::Seconds(i as f64),
+        pos: SamplePos::Geodetic {
+            lat: ORIGIN.0 + (i as f64 * 0.37).sin() * 0.01,
+            lon: ORIGIN.1 + i as f64 * 1e-5,
+            alt: Some(300.0),
+        },
+        hdop: Some(1.0 + (i % 7) as f64 * 0.1),
+    };
+    let grown = |n: usize, added: usize| {
+        let file = TrackFile {
+            path: "log.gpx".into(),
+            format: TrackFormat::Gpx,
+            tracks: vec![RawTrack {
+                id: Some("a".into()),
+                first_line: 1,
+                samples: (0..n).map(fix).collect(),
+            }],
+            notes: Vec::new(),
+        };
+        let r = reports("sensor,target,time,bearing\nS,a,5,10\nT,a,50,20\n");
+        let live = LiveData::load(Path::new(REPORTS), r, vec![file], &o).unwrap();
+        let points: Vec<RawSample> = (n..n + added).map(fix).collect();
+        (live, points)
+    };
+    // Ten times as many points as the track has, so that the clone of the data set (and
+    // the vectors' doublings, amortised) weigh little beside the points' own work: were
+    // a point's work the track's length, the large one would take 100 times as long.
+    let (small, small_points) = grown(1_000, 10_000);
+    let (large, large_points) = grown(10_000, 100_000);
+    let run = |base: &LiveData, points: &[RawSample]| {
+        let mut l = base.clone();
+        for p in points {
+            l.extend_track("a", vec![*p], &o).unwrap();
+        }
+    };
+    let ratio = senloc_testkit::growth(&|| run(&small, &small_points), &|| {
+        run(&large, &large_points)
+    });
+    assert!(
+        ratio < 20.0,
+        "10 times the points on a track 10 times as long took {ratio:.1} times as long"
+    );
+}
