@@ -288,7 +288,7 @@ fn geo_samples(
 #[derive(Debug, Clone, Copy)]
 pub(crate) struct Ground {
     /// The frame, when the tracks are WGS84 or an origin was given.
-    pub(crate) frame: Option<LocalFrame>,
+    frame: Option<LocalFrame>,
     /// Whether any track was WGS84.
     geodetic: bool,
     /// The sensors' ground altitude (m, in the tracks' datum): z = 0 of the frame.
