@@ -603,7 +603,7 @@ fn grow_and_compare(c: &Case, seed: u64) -> Result<Outcome, TestCaseError> {
 
 proptest! {
     #![proptest_config(ProptestConfig {
-        cases: 400,
+        cases: 1000,
         failure_persistence: None,
         rng_seed: proptest::test_runner::RngSeed::Fixed(20),
         ..ProptestConfig::default()
