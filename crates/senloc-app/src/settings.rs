@@ -149,6 +149,10 @@ pub struct FieldSettings {
     /// The sensors' bias in degrees (-720 to 720), given; absent: estimated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bias_deg: Option<f64>,
+    /// Estimate the field's wind from every sensor's bearings (`--estimate wind`, ml
+    /// only); default false: no wind.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub estimate_wind: bool,
 }
 
 /// A setting that cannot be taken: the field (as [`FieldSettings`] names it) and why.
@@ -193,6 +197,12 @@ impl FieldSettings {
                 message: "give the speed of sound or the temperature, not both".into(),
             });
         }
+        if self.method == MethodName::Classic && self.estimate_wind {
+            return Err(SettingsError {
+                field: "estimate_wind",
+                message: "the wind belongs to method ml; the 1975 method has none".into(),
+            });
+        }
         if self.method == MethodName::Classic && self.loss != LossName::L2 {
             return Err(SettingsError {
                 field: "loss",
@@ -229,6 +239,7 @@ impl FieldSettings {
                 bias,
                 sound_speed,
                 loss: self.loss.loss(),
+                estimate_wind: self.estimate_wind,
                 ..MlOptions::default()
             },
             temperature_c: self

@@ -4,8 +4,13 @@
 //! from a report's arrival to the estimate that uses it (the solver's own measure, from
 //! `/healthz`, and the time after the last batch until every report is in an estimate).
 //!
-//! `cargo run --release -p senloc-station --example load -- [SECONDS] [RATE] [SENSORS]`
-//! (defaults 10 s, 20000 reports/s, 1000 sensors).
+//! `cargo run --release -p senloc-station --example load -- [SECONDS] [RATE] [SENSORS]
+//! [MODE]` (defaults 10 s, 20000 reports/s, 1000 sensors). MODE `ingest-only` posts no
+//! track (every report waits: ingest's figures alone); `live` grows the target's track
+//! twice a second past its end while a second GPS logger (target T2) posts 20 points a
+//! second, as a live field does. The output gives the whole-reload count, the
+//! acknowledgement and lag percentiles, and the process's resident memory (VmRSS, VmHWM:
+//! the station's, since the batches are made as they are posted).
 //!
 //! Measured on the 2-core development machine, otherwise idle,
 //! `RUST_LOG=warn ./target/release/examples/load 10 20000 1000` (release build), three
@@ -57,6 +62,45 @@ fn get(addr: SocketAddr, path: &str) -> serde_json::Value {
     serde_json::from_str(body).unwrap_or(serde_json::Value::Null)
 }
 
+/// Batch `b` of the run: row k is sensor (b * BATCH + k) mod n's next report, 0.2 s after
+/// its last, from 20 s before the target's closest approach, with a little noise (a
+/// xorshift seeded by the batch's number).
+fn batch(sensors: &[(f64, f64)], b: usize) -> String {
+    let n_sensors = sensors.len();
+    let mut seed: u64 = (42 ^ (b as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)) | 1;
+    let mut rnd = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let rows: Vec<String> = (0..BATCH)
+        .map(|k| {
+            let n = b * BATCH + k;
+            let i = n % n_sensors;
+            let counter = n / n_sensors + 1;
+            let (sx, sy) = sensors[i];
+            let t = sx / 50.0 - 20.0 + counter as f64 * 0.2 + rnd() * 0.01;
+            let tx = 50.0 * t;
+            let b = (tx - sx).atan2(-sy).to_degrees() + 0.3 * (rnd() - 0.5);
+            format!("{{\"sensor\":\"S{i}\",\"target\":\"T1\",\"time\":{t},\"bearing\":{b}}}")
+        })
+        .collect();
+    format!("{{\"reports\":[{}]}}", rows.join(","))
+}
+
+/// The process's resident memory and its peak (MiB), from /proc/self/status (Linux).
+fn rss() -> (f64, f64) {
+    let text = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+    let field = |name: &str| {
+        text.lines()
+            .find_map(|l| l.strip_prefix(name))
+            .and_then(|v| v.trim().trim_end_matches("kB").trim().parse::<f64>().ok())
+            .map_or(f64::NAN, |kb| kb / 1024.0)
+    };
+    (field("VmRSS:"), field("VmHWM:"))
+}
+
 fn pct(v: &mut [f64], p: f64) -> f64 {
     v.sort_by(f64::total_cmp);
     if v.is_empty() {
@@ -73,6 +117,9 @@ fn main() {
     // Bounded whatever is asked.
     let seconds = seconds.clamp(1.0, 120.0);
     let rate = rate.clamp(100.0, 200_000.0);
+    // The fourth argument: `ingest-only` (no track: every report waits, the figures are
+    // ingest's alone) or `live` (the tracks grow while the reports come).
+    let mode = args.get(4).map(String::as_str);
     senloc_station::init_logging();
     let dir = tempfile::tempdir().expect("a temporary folder");
     let o = senloc_station::StationOptions {
@@ -86,9 +133,7 @@ fn main() {
     let pts: Vec<serde_json::Value> = (-1200..=1200)
         .map(|t| serde_json::json!({"time": t, "x": 50.0 * f64::from(t), "y": 0.0, "z": 200.0}))
         .collect();
-    // `ingest-only` as the fourth argument leaves the track out: every report waits, so
-    // the figures are those of ingest alone.
-    if args.get(4).map(String::as_str) != Some("ingest-only") {
+    if mode != Some("ingest-only") {
         let (s, _) = post(
             addr,
             "/v1/tracks",
@@ -106,56 +151,69 @@ fn main() {
             )
         })
         .collect();
-    // The batches, made before the clock starts: each report a sensor's bearing to the
-    // target at a time near it along the track, with a little deterministic noise.
+    // The batches, each made by its client just before it is posted (a pure function of
+    // its number, so the process holds no more of them than the station's own memory):
+    // each report a sensor's bearing to the target at a time near it along the track,
+    // with a little deterministic noise.
     let total = (rate * seconds) as usize;
     let n_batches = total.div_ceil(BATCH);
-    let mut seed: u64 = 42;
-    let mut rnd = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        (seed >> 11) as f64 / (1u64 << 53) as f64
-    };
-    let mut counter = vec![0usize; n_sensors];
-    let bodies: Vec<String> = (0..n_batches)
-        .map(|b| {
-            let rows: Vec<String> = (0..BATCH)
-                .map(|k| {
-                    let i = (b * BATCH + k) % n_sensors;
-                    let (sx, sy) = sensors[i];
-                    counter[i] += 1;
-                    // Times from 20 s before the closest approach on, 0.2 s apart.
-                    let t = sx / 50.0 - 20.0 + counter[i] as f64 * 0.2 + rnd() * 0.01;
-                    let tx = 50.0 * t;
-                    let b = (tx - sx).atan2(-sy).to_degrees() + 0.3 * (rnd() - 0.5);
-                    format!(
-                        "{{\"sensor\":\"S{i}\",\"target\":\"T1\",\"time\":{t},\"bearing\":{b}}}"
-                    )
-                })
-                .collect();
-            format!("{{\"reports\":[{}]}}", rows.join(","))
-        })
-        .collect();
-    let per_client: Vec<Vec<String>> = (0..CLIENTS)
-        .map(|c| bodies.iter().skip(c).step_by(CLIENTS).cloned().collect())
-        .collect();
+    let sensors = std::sync::Arc::new(sensors);
     let interval = Duration::from_secs_f64(BATCH as f64 * CLIENTS as f64 / rate);
+    let rss_before = rss();
     let t0 = Instant::now();
-    let handles: Vec<_> = per_client
-        .into_iter()
-        .enumerate()
-        .map(|(c, bodies)| {
+    let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+    // The live modes: the target's track grows twice a second past its end, and a second
+    // GPS logger (target T2, no reports) posts 20 points a second.
+    let loggers: Vec<std::thread::JoinHandle<usize>> = if mode == Some("live") {
+        let s1 = stop.clone();
+        let s2 = stop.clone();
+        vec![
             std::thread::spawn(move || {
-                let mut lat = Vec::with_capacity(bodies.len());
+                let mut k = 0usize;
+                while !s1.load(std::sync::atomic::Ordering::SeqCst) {
+                    let t = 1200.0 + 0.5 * (k + 1) as f64;
+                    let body = serde_json::json!({"target": "T1", "points": [
+                        {"time": t, "x": 50.0 * t, "y": 0.0, "z": 200.0}]});
+                    assert_eq!(post(addr, "/v1/tracks", &body.to_string()).0, 200);
+                    k += 1;
+                    std::thread::sleep(Duration::from_millis(500));
+                }
+                k
+            }),
+            std::thread::spawn(move || {
+                let mut k = 0usize;
+                let start = Instant::now();
+                while !s2.load(std::sync::atomic::Ordering::SeqCst) {
+                    let t = 0.05 * k as f64;
+                    let body = serde_json::json!({"target": "T2", "points": [
+                        {"time": t, "x": 3000.0 + 10.0 * t, "y": 5000.0 - 5.0 * t, "z": 100.0}]});
+                    assert_eq!(post(addr, "/v1/tracks", &body.to_string()).0, 200);
+                    k += 1;
+                    let due = start + Duration::from_millis(50 * k as u64);
+                    if let Some(w) = due.checked_duration_since(Instant::now()) {
+                        std::thread::sleep(w);
+                    }
+                }
+                k
+            }),
+        ]
+    } else {
+        Vec::new()
+    };
+    let handles: Vec<_> = (0..CLIENTS)
+        .map(|c| {
+            let sensors = sensors.clone();
+            std::thread::spawn(move || {
+                let mut lat = Vec::new();
                 let start = t0 + interval.mul_f64(c as f64 / CLIENTS as f64);
-                for (k, body) in bodies.iter().enumerate() {
+                for (k, b) in (c..n_batches).step_by(CLIENTS).enumerate() {
+                    let body = batch(&sensors, b);
                     let due = start + interval * k as u32;
                     if let Some(w) = due.checked_duration_since(Instant::now()) {
                         std::thread::sleep(w);
                     }
                     let s = Instant::now();
-                    let (status, _) = post(addr, "/v1/reports", body);
+                    let (status, _) = post(addr, "/v1/reports", &body);
                     assert_eq!(status, 200);
                     lat.push(s.elapsed().as_secs_f64() * 1e3);
                 }
@@ -183,12 +241,17 @@ fn main() {
         lat.extend(h.join().expect("a client"));
     }
     let elapsed = t0.elapsed().as_secs_f64();
+    stop.store(true, std::sync::atomic::Ordering::SeqCst);
+    let track_posts: Vec<usize> = loggers
+        .into_iter()
+        .map(|h| h.join().expect("a logger"))
+        .collect();
     // Until every report is in an estimate.
     let want = (n_batches * BATCH) as u64;
     let t_last = Instant::now();
     let mut caught_up = None;
     for _ in 0..600 {
-        if args.get(4).map(String::as_str) == Some("ingest-only") {
+        if mode == Some("ingest-only") {
             break;
         }
         let d = get(addr, "/v1/sensors");
@@ -224,13 +287,23 @@ fn main() {
         pct(&mut lat, 0.99)
     );
     println!(
-        "  report -> estimate lag (solver)  median {:.0} ms, max {max_lag} ms over {} solves",
+        "  report -> estimate lag (solver)  median {:.0} ms, p99 {:.0} ms, max {max_lag} ms over {} solves",
         pct(&mut sorted_lags, 0.5),
+        pct(&mut sorted_lags, 0.99),
         health["solves"]
     );
     println!(
         "  passes that loaded the data whole  {} of {}",
         health["loads"], health["solves"]
+    );
+    if let [t1, t2] = track_posts[..] {
+        println!("  track posts        T1 {t1} (a point each 0.5 s), T2 {t2} (20 points/s)");
+    }
+    let (rss_now, hwm) = rss();
+    println!(
+        "  resident memory    {rss_now:.1} MiB (peak {hwm:.1} MiB), {:.1} MiB before the reports: {:.0} bytes a report",
+        rss_before.0,
+        (rss_now - rss_before.0) * 1024.0 * 1024.0 / n as f64
     );
     let size = |suffix: &str| {
         let p = dir.path().join(format!("load.sqlite{suffix}"));

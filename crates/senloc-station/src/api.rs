@@ -444,28 +444,25 @@ struct GisQuery {
 }
 
 /// GeoJSON or KML of every sensor, as `senloc locate --format geojson|kml` writes it.
+/// A GIS document of the solver's current state: the data set its latest pass solved from
+/// and the view's estimates, so a request costs the document's writing, never a load of
+/// the stored data (and a 409 is answered at once).
 fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8>, ApiError> {
-    let config = view(app).config.clone();
-    let inputs = {
-        let mut cache = app.shared.cache.lock().unwrap_or_else(|e| e.into_inner());
-        cache.inputs(&config)
-    };
-    let loaded = senloc_io::load_parts(
-        Path::new(crate::state::REPORTS_NAME),
-        inputs.reports,
-        Vec::new(),
-        inputs.files,
-        &inputs.options,
-    )
-    .map_err(|e| {
-        ApiError::new(
+    let current = app.shared.current.read().unwrap_or_else(|e| e.into_inner());
+    let Some(cur) = current.as_ref() else {
+        let why = view(app)
+            .solve_error
+            .clone()
+            .unwrap_or_else(|| "nothing is loaded yet".to_string());
+        return Err(ApiError::new(
             StatusCode::CONFLICT,
             "not_solvable",
-            format!("the stored data cannot be loaded: {e}"),
-        )
-    })?;
+            format!("the stored data cannot be loaded: {why}"),
+        ));
+    };
+    let loaded = cur.live.loaded();
     let mut done = senloc_app::Located::default();
-    {
+    let config = {
         let v = view(app);
         for s in &loaded.dataset.sensors {
             match v.sensors.get(&s.id).map(|s| &s.outcome) {
@@ -474,11 +471,13 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
                 None => {}
             }
         }
-    }
+        done.wind = v.meta.as_ref().and_then(|m| m.wind.clone());
+        v.config.clone()
+    };
     let settings = config.settings();
-    let run = settings.run_meta(&inputs.options);
+    let run = settings.run_meta(&cur.options);
     senloc_app::format_located(
-        &loaded,
+        loaded,
         &done,
         format,
         rays,

@@ -81,6 +81,10 @@ pub(crate) struct ConfigSchema {
     /// The sensors' bias in degrees (-720 to 720), given; absent: estimated.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub bias_deg: Option<f64>,
+    /// Estimate the field's wind from every sensor's bearings (`--estimate wind`, ml
+    /// only); default false: no wind.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub estimate_wind: bool,
 }
 
 #[cfg(test)]
@@ -105,6 +109,7 @@ mod tests {
                 method,
                 loss,
                 bias_deg: Some(2.0),
+                estimate_wind: method == MethodName::Ml,
             };
             let v = serde_json::to_value(&full).unwrap();
             let pic: ConfigSchema = serde_json::from_value(v.clone()).unwrap();

@@ -314,6 +314,23 @@ pub fn set_setting(tx: &Connection, key: &str, value: &str) -> Result<(), DbErro
     Ok(())
 }
 
+/// The settings table's key of the frame's origin the station keeps when its settings give
+/// none (`[lat, lon, ground altitude]`, JSON).
+const PINNED_ORIGIN: &str = "pinned_origin";
+
+/// The origin the station keeps when its settings give none: that of the first whole load
+/// with a frame (`[lat, lon, ground altitude]`), so that a GPS track that grows does not
+/// move it, and a restart and an export use the same.
+pub fn pinned_origin(conn: &Connection) -> Result<Option<[f64; 3]>, DbError> {
+    Ok(setting(conn, PINNED_ORIGIN)?.and_then(|t| serde_json::from_str(&t).ok()))
+}
+
+/// Keeps the origin (see [`pinned_origin`]).
+pub fn set_pinned_origin(conn: &Connection, origin: [f64; 3]) -> Result<(), DbError> {
+    let text = serde_json::to_string(&origin).map_err(|e| DbError::Other(e.to_string()))?;
+    set_setting(conn, PINNED_ORIGIN, &text)
+}
+
 /// The kind of time a station keeps, and whether its stored data decided it (else the
 /// first row of the batch being written did).
 type TimeKind = Option<(String, bool)>;
@@ -603,6 +620,24 @@ pub fn reports_after(
     ))?;
     let rows = stmt
         .query_map(params![after, limit as i64], report_of)?
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows)
+}
+
+/// The reports stored after row `after` up to row `upto`, in the order they came, at most
+/// `limit`: a whole load reads the stored reports a part at a time, up to where its pass
+/// read.
+pub fn reports_upto(
+    conn: &Connection,
+    after: i64,
+    upto: i64,
+    limit: usize,
+) -> Result<Vec<StoredReport>, DbError> {
+    let mut stmt = conn.prepare_cached(&format!(
+        "SELECT {REPORT_COLUMNS} FROM reports WHERE id > ?1 AND id <= ?2 ORDER BY id LIMIT ?3"
+    ))?;
+    let rows = stmt
+        .query_map(params![after, upto, limit as i64], report_of)?
         .collect::<Result<Vec<_>, _>>()?;
     Ok(rows)
 }

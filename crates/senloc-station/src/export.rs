@@ -226,7 +226,10 @@ pub fn export(db_path: &Path, out: &Path, force: bool) -> Result<Exported, OpErr
     done.estimates = write_estimates(&conn, &est)?;
     done.files.push(est);
     // The settings the station solves with, in the file `senloc locate --settings` reads.
-    let config = serde_json::to_string_pretty(&crate::config::stored(&conn)?).unwrap_or_default();
+    // With the origin it keeps where they give none, so locate's frame is the station's.
+    let config =
+        crate::state::with_pinned(&crate::config::stored(&conn)?, db::pinned_origin(&conn)?);
+    let config = serde_json::to_string_pretty(&config).unwrap_or_default();
     write(&cfg, format!("{config}\n").as_bytes())?;
     done.files.push(cfg);
     done.stale = stale_tracks(out, &done.track_files);

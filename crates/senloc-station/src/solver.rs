@@ -25,20 +25,19 @@ use std::time::Duration;
 
 use rusqlite::Connection;
 use senloc_app::{LocateSettings, Located};
-use senloc_io::reports::TimedReport;
-use senloc_io::{LiveData, LoadOptions, ResidualRow, ResultsMeta, Status};
+use senloc_io::{LiveData, LoadOptions, ResidualRow, ResultsMeta, Status, WindMeta};
 use serde_json::json;
 
 use crate::config::StationConfig;
-use crate::db::{self, EstimateRow};
-use crate::state::{Cache, Outcome, RAYS_KEPT, Ray, SensorState, Shared};
+use crate::db::{self, EstimateRow, StoredReport};
+use crate::state::{Current, Inputs, Outcome, RAYS_KEPT, Ray, SensorState, Shared, Store};
 use crate::writer::{Job, Writer};
 
 /// How long the solver waits after new data for more to come before it solves.
 pub const DEBOUNCE: Duration = Duration::from_millis(50);
 
 /// The most rows one pass reads from each table; the rest are read by the next pass.
-const READ_LIMIT: usize = 500_000;
+const READ_LIMIT: usize = 100_000;
 
 /// The most points of a track the map gets.
 const MAP_POINTS: usize = 2000;
@@ -93,7 +92,17 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
     };
     // A restart solves everything once.
     let mut all = true;
-    let mut state = SolverState::default();
+    let mut state = SolverState {
+        started_ms: db::now_ms(),
+        ..SolverState::default()
+    };
+    state.store.pinned = match db::pinned_origin(&conn) {
+        Ok(p) => p,
+        Err(e) => {
+            tracing::error!("the solver cannot read the kept origin: {e}");
+            return;
+        }
+    };
     // Whether the last pass left sensors to solve: the next starts at once.
     let mut more = false;
     loop {
@@ -167,25 +176,31 @@ struct Solved {
     xy: Option<[f64; 2]>,
 }
 
-/// What the solver keeps from pass to pass: the data set the pipeline solves, grown in
-/// place by each pass's new reports and loaded again from the cache only when the tracks,
-/// the time base or the settings change; and how many of each sensor's reports wait for
-/// a track to reach their time.
+/// What the solver keeps from pass to pass: what it holds of the stored data (the data
+/// set it solves is in [`Shared::current`], grown in place by each pass's new reports and
+/// loaded again from the database only when the tracks, the time base or the settings
+/// change), and what its estimates have yet to take in.
 #[derive(Default)]
 struct SolverState {
-    live: Option<LiveData>,
-    waiting: HashMap<String, usize>,
+    store: Store,
     /// The answer to the last pass's history rows, until they are written.
     history: Option<crate::writer::Pending>,
     /// The sensors whose estimates do not yet take in all their data, with when the
     /// earliest of what they have not taken in arrived (ms).
     pending: HashMap<String, i64>,
+    /// When the solver started (ms): data stored before it count as arriving then, so
+    /// the lag after a restart is counted from the restart, not across the downtime.
+    started_ms: i64,
+    /// The field's wind of the latest pass, where it is estimated: when it moves, every
+    /// sensor is solved again with it.
+    wind: Option<WindMeta>,
 }
 
 impl SolverState {
     /// Marks a sensor to solve, with data that arrived at `ms` (its name is copied only
     /// the first time: this runs for every report).
     fn mark(&mut self, sensor: &str, ms: i64) {
+        let ms = ms.max(self.started_ms);
         match self.pending.get_mut(sensor) {
             Some(t) => *t = (*t).min(ms),
             None => {
@@ -204,10 +219,10 @@ struct NewRows {
     in_place: bool,
     /// The time base (the earliest UTC second stored) moved.
     epoch_moved: bool,
-    /// In place only: the new reports the tracks reach, as the pipeline takes them.
-    reports: Vec<TimedReport>,
-    /// In place only: the sensor of each new report that waits for its track.
-    waiting: Vec<String>,
+    /// Only reports are new: no track points, no new settings, no restart.
+    reports_only: bool,
+    /// The new reports, in row order (a whole load reads them from the database again).
+    reports: Vec<StoredReport>,
     /// When the rows were read (ms): the arrival given to the sensors that new points, a
     /// new time base or a moved origin touch as a whole.
     now_ms: i64,
@@ -260,6 +275,14 @@ struct Answers {
     solved_ms: i64,
 }
 
+/// The settings a pass solves with, and their version ([`crate::state::View`]'s), read
+/// together at its start: a `PUT /v1/config` that lands during the pass is the next
+/// pass's, and this pass's estimates say they were solved with the older version.
+struct PassSettings {
+    config: StationConfig,
+    version: u64,
+}
+
 /// One pass: read, choose the sensors that have waited longest, solve them, publish.
 /// Returns whether sensors or rows are left for the next pass.
 fn pass(
@@ -270,35 +293,54 @@ fn pass(
     all: bool,
     state: &mut SolverState,
 ) -> Result<bool, db::DbError> {
-    let config = shared
-        .view
-        .read()
-        .unwrap_or_else(|e| e.into_inner())
-        .config
-        .clone();
-    let Read { unread, ready } = read(shared, conn, pool, all, &config, state)?;
-    let (Some(ready), Some(live)) = (ready, state.live.as_ref()) else {
+    let ps = {
+        let v = shared.view.read().unwrap_or_else(|e| e.into_inner());
+        PassSettings {
+            config: v.config.clone(),
+            version: v.settings_version,
+        }
+    };
+    let config = &ps.config;
+    let Read { unread, ready } = read(shared, conn, pool, all, config, state)?;
+    let Some(ready) = ready else {
+        return Ok(unread);
+    };
+    let current = shared.current.read().unwrap_or_else(|e| e.into_inner());
+    let Some(live) = current.as_ref().map(|c| &c.live) else {
         return Ok(unread);
     };
     let chosen = choose(live, &mut state.pending);
-    let more = unread || !state.pending.is_empty();
     let settings = config.settings();
     let solution = solve(shared, pool, live.loaded(), &chosen, &settings);
-    let answers = records(live.loaded(), solution, &config, &settings, &ready);
+    // The wind is the field's: estimated anew from every sensor in each pass. When it
+    // moves, the answers of the sensors this pass left alone rest on the old one, so
+    // they are solved again (as `senloc locate` would solve them all with the new one).
+    if solution.done.wind != state.wind {
+        let now = db::now_ms();
+        for s in live.loaded().dataset.sensors.iter() {
+            if !chosen.ids.contains(&s.id) {
+                state.mark(&s.id, now);
+            }
+        }
+        state.wind = solution.done.wind.clone();
+    }
+    let more = unread || !state.pending.is_empty();
+    let answers = records(live.loaded(), solution, config, &settings, &ready);
+    drop(current);
     publish(
         shared,
         writer,
         &mut state.history,
-        &state.waiting,
-        &config,
+        state.store.n_waiting(),
+        &ps,
         &chosen,
         answers,
     );
     Ok(more)
 }
 
-/// Reads what was stored since the last pass into the cache, marks the sensors it
-/// touches, and brings the data set up to it: grown in place, or loaded whole.
+/// Reads what was stored since the last pass, marks the sensors it touches, and brings
+/// the data set up to it: grown in place, or loaded whole.
 fn read(
     shared: &Shared,
     conn: &Connection,
@@ -308,12 +350,16 @@ fn read(
     state: &mut SolverState,
 ) -> Result<Read, db::DbError> {
     let t_read = std::time::Instant::now();
-    let mut cache = shared.cache.lock().unwrap_or_else(|e| e.into_inner());
-    let rows = take_new_rows(conn, &mut cache, state, all)?;
+    let has_live = shared
+        .current
+        .read()
+        .unwrap_or_else(|e| e.into_inner())
+        .is_some();
+    let rows = take_new_rows(conn, state, all, has_live)?;
     let unread = rows.unread;
     // New points load the data set whole even with no sensor of their target: a GPS
     // track that grows moves the origin, and every sensor with it, and the map's track.
-    if state.pending.is_empty() && (rows.in_place || state.live.is_none()) {
+    if state.pending.is_empty() && (rows.in_place || !has_live) {
         return Ok(Read {
             unread,
             ready: None,
@@ -321,7 +367,7 @@ fn read(
     }
     tracing::debug!(ms = t_read.elapsed().as_secs_f64() * 1e3, "read");
     let t_inputs = std::time::Instant::now();
-    let ready = refresh(shared, pool, &mut cache, state, config, rows);
+    let ready = refresh(shared, conn, pool, state, config, rows)?;
     if let Some(r) = &ready {
         tracing::debug!(
             ms = t_inputs.elapsed().as_secs_f64() * 1e3,
@@ -332,18 +378,18 @@ fn read(
     Ok(Read { unread, ready })
 }
 
-/// Reads the rows stored after the cache's last ones into it and marks the sensors they
-/// may change: a report's sensor, a new point's target's sensors, and every sensor on a
-/// restart, new settings or a moved time base.
+/// Reads the rows stored after the last ones read and marks the sensors they may change:
+/// a report's sensor, a new point's target's sensors, and every sensor on a restart, new
+/// settings or a moved time base.
 fn take_new_rows(
     conn: &Connection,
-    cache: &mut Cache,
     state: &mut SolverState,
     all: bool,
+    has_live: bool,
 ) -> Result<NewRows, db::DbError> {
-    let old_epoch = cache.min_utc_ns.map(|n| n / 1_000_000_000);
-    let reports = db::reports_after(conn, cache.last_report, READ_LIMIT)?;
-    let points = db::points_after(conn, cache.last_point, READ_LIMIT)?;
+    let old_epoch = state.store.epoch_second();
+    let reports = db::reports_after(conn, state.store.last_report, READ_LIMIT)?;
+    let points = db::points_after(conn, state.store.last_point, READ_LIMIT)?;
     let unread = reports.len() == READ_LIMIT || points.len() == READ_LIMIT;
     let now_ms = db::now_ms();
     for r in &reports {
@@ -351,20 +397,16 @@ fn take_new_rows(
     }
     // New reports alone grow the data set in place; new track points, new settings or
     // a restart load it all again.
-    let in_place = !all && points.is_empty() && state.live.is_some();
-    let (new_reports, new_waiting) = if in_place {
-        cache.split_new(&reports)
-    } else {
-        (Vec::new(), Vec::new())
-    };
-    cache.add_reports(reports);
+    let reports_only = !all && points.is_empty();
+    let in_place = reports_only && has_live;
+    state.store.note_reports(&reports);
     // New points may change the answer of every sensor of their target.
-    for s in cache.add_points(points) {
+    for s in state.store.add_points(points) {
         state.mark(&s, now_ms);
     }
-    let epoch_moved = cache.min_utc_ns.map(|n| n / 1_000_000_000) != old_epoch;
+    let epoch_moved = state.store.epoch_second() != old_epoch;
     if all || epoch_moved {
-        for s in cache.all_sensors() {
+        for s in state.store.all_sensors() {
             state.mark(&s, now_ms);
         }
     }
@@ -372,98 +414,211 @@ fn take_new_rows(
         unread,
         in_place,
         epoch_moved,
-        reports: new_reports,
-        waiting: new_waiting,
+        reports_only,
+        reports,
         now_ms,
     })
 }
 
 /// Grows the data set by the new reports where it can, else loads it whole from the
-/// cache; `None` when it cannot be loaded (the error is shown, nothing is left to solve).
+/// database; `None` when it cannot be loaded (the error is shown, nothing is left to
+/// solve).
 fn refresh(
     shared: &Shared,
+    conn: &Connection,
     pool: &rayon::ThreadPool,
-    cache: &mut Cache,
     state: &mut SolverState,
     config: &StationConfig,
     rows: NewRows,
-) -> Option<Ready> {
-    let options = cache.load_options(config);
+) -> Result<Option<Ready>, db::DbError> {
+    let mut options = state.store.load_options(config);
+    // With no track there is nothing to load: new reports only join the waiting ones (a
+    // station fed before its track is posted does not read every report again a pass).
+    if rows.reports_only && !state.store.has_track() {
+        state.store.split(rows.reports);
+        show_load_error(shared, state, &LoadFailure::NoTrack.to_string());
+        return Ok(None);
+    }
     let mut whole = !rows.in_place || rows.epoch_moved;
-    if let (false, Some(live)) = (whole, state.live.as_mut()) {
-        match live.extend(rows.reports, &options) {
-            // The sensor indices it returns add nothing here: every new report marked its
-            // sensor by name as it was read (those that wait for a track too), and the
-            // solve looks each marked name up.
-            Ok(_touched) => {
-                for s in rows.waiting {
-                    *state.waiting.entry(s).or_default() += 1;
+    if !whole {
+        let mut current = shared.current.write().unwrap_or_else(|e| e.into_inner());
+        match current.as_mut() {
+            Some(c) => {
+                let reached = state.store.split(rows.reports);
+                // The sensor indices it returns add nothing here: every new report marked
+                // its sensor by name as it was read (those that wait for a track too),
+                // and the solve looks each marked name up.
+                if let Err(why) = c.live.extend(reached, &options) {
+                    tracing::debug!("the data set is loaded again: {why}");
+                    whole = true;
                 }
             }
-            Err(why) => {
-                tracing::debug!("the data set is loaded again: {why}");
-                whole = true;
-            }
+            None => whole = true,
         }
     }
     if whole {
-        if let Err(e) = load_whole(pool, cache, state, config, rows.now_ms) {
-            show_load_error(shared, state, &e);
-            return None;
+        match load_whole(shared, conn, pool, state, config, rows.now_ms) {
+            // The options of the load: the origin may have been kept in it.
+            Ok(()) => options = state.store.load_options(config),
+            Err(LoadFailure::Db(e)) => return Err(e),
+            Err(e) => {
+                show_load_error(shared, state, &e.to_string());
+                return Ok(None);
+            }
         }
     }
-    Some(Ready {
+    Ok(Some(Ready {
         loaded_whole: whole,
         options,
-    })
+    }))
 }
 
-/// Loads the data set whole from the cache; a moved origin marks every sensor.
+/// How many stored reports a whole load reads at a time: the load holds a part's rows as
+/// the pipeline takes them, never every report's at once.
+const LOAD_CHUNK: usize = 50_000;
+
+/// Why the stored data could not be loaded whole.
+#[derive(Debug, thiserror::Error)]
+enum LoadFailure {
+    #[error("no track posted yet (POST /v1/tracks): each report waits for its target's track")]
+    NoTrack,
+    #[error(transparent)]
+    Load(#[from] senloc_io::LoadError),
+    #[error(transparent)]
+    Db(#[from] db::DbError),
+}
+
+/// Loads the data set whole from the database, a part at a time: the first part the
+/// tracks reach is loaded, the others are added to it in place by the rules of a load
+/// of all of them (`LiveData::extend`); only where that cannot be (a target named later
+/// beside the only track) are they loaded at once. A moved origin marks every sensor.
 fn load_whole(
+    shared: &Shared,
+    conn: &Connection,
     pool: &rayon::ThreadPool,
-    cache: &mut Cache,
     state: &mut SolverState,
     config: &StationConfig,
     now_ms: i64,
-) -> Result<(), senloc_io::LoadError> {
-    let old_frame = state.live.as_ref().and_then(|l| l.loaded().frame);
-    let inputs = cache.inputs(config);
-    state.waiting = inputs.waiting;
-    let loaded = pool.install(|| {
-        LiveData::load(
-            Path::new(crate::state::REPORTS_NAME),
-            inputs.reports,
-            inputs.files,
-            &inputs.options,
-        )
-    });
+) -> Result<(), LoadFailure> {
+    let old_frame = shared
+        .current
+        .read()
+        .unwrap_or_else(|e| e.into_inner())
+        .as_ref()
+        .and_then(|c| c.live.loaded().frame);
+    let mut loaded = load_parts_from_db(conn, pool, &mut state.store, config, LOAD_CHUNK);
+    // The first load with a frame whose origin the settings do not give: its origin is
+    // kept from now on (a GPS track that grows would move the centroid, and every sensor
+    // with it), and the data set is loaded again about it.
+    if let (Ok(c), None, None) = (&loaded, config.origin, state.store.pinned) {
+        if let Some(f) = c.live.loaded().frame {
+            let pin = [f.origin_lat, f.origin_lon, f.origin_h];
+            match db::set_pinned_origin(conn, pin) {
+                Ok(()) => {
+                    state.store.pinned = Some(pin);
+                    loaded = load_parts_from_db(conn, pool, &mut state.store, config, LOAD_CHUNK);
+                }
+                Err(e) => tracing::warn!("the frame's origin could not be kept: {e}"),
+            }
+        }
+    }
+    let mut current = shared.current.write().unwrap_or_else(|e| e.into_inner());
     match loaded {
-        Ok(l) => {
+        Ok(c) => {
             // A moved origin (the centroid of a GPS track that grew) moves every sensor,
             // not only those of the new points' target.
-            if l.loaded().frame != old_frame {
-                for s in cache.all_sensors() {
+            if c.live.loaded().frame != old_frame {
+                for s in state.store.all_sensors() {
                     state.mark(&s, now_ms);
                 }
             }
-            state.live = Some(l);
+            *current = Some(c);
             Ok(())
         }
         Err(e) => {
-            state.live = None;
+            *current = None;
             Err(e)
         }
     }
 }
 
+/// The reading and loading of [`load_whole`]: the data set of every stored report up to
+/// the store's last, the waiting ones kept in the store.
+fn load_parts_from_db(
+    conn: &Connection,
+    pool: &rayon::ThreadPool,
+    store: &mut Store,
+    config: &StationConfig,
+    chunk: usize,
+) -> Result<Current, LoadFailure> {
+    store.clear_waiting();
+    let Inputs { files, options } = store.inputs(config);
+    let path = Path::new(crate::state::REPORTS_NAME);
+    let upto = store.last_report;
+    let mut live: Option<LiveData> = None;
+    let mut in_parts = true;
+    let mut after = 0;
+    loop {
+        let rows = db::reports_upto(conn, after, upto, chunk)?;
+        let Some(last) = rows.last() else { break };
+        after = last.id;
+        let n = rows.len();
+        let reached = store.split(rows);
+        if in_parts && !reached.is_empty() {
+            match live.as_mut() {
+                None => {
+                    let files = files.clone();
+                    live = Some(pool.install(|| LiveData::load(path, reached, files, &options))?);
+                }
+                Some(l) => {
+                    if let Err(why) = l.extend(reached, &options) {
+                        tracing::debug!("the stored reports are loaded at once: {why}");
+                        in_parts = false;
+                        live = None;
+                    }
+                }
+            }
+        }
+        if n < chunk {
+            break;
+        }
+    }
+    if files.is_empty() {
+        return Err(LoadFailure::NoTrack);
+    }
+    if !in_parts {
+        store.clear_waiting();
+        let mut reached = Vec::new();
+        let mut after = 0;
+        loop {
+            let rows = db::reports_upto(conn, after, upto, chunk)?;
+            let Some(last) = rows.last() else { break };
+            after = last.id;
+            let n = rows.len();
+            reached.extend(store.split(rows));
+            if n < chunk {
+                break;
+            }
+        }
+        live = Some(pool.install(|| LiveData::load(path, reached, files.clone(), &options))?);
+    }
+    let live = match live {
+        Some(l) => l,
+        // No report the tracks reach: the load's own word on that.
+        None => pool.install(|| LiveData::load(path, Vec::new(), files, &options))?,
+    };
+    Ok(Current { live, options })
+}
+
 /// Shows why the stored data cannot be loaded, and the sensors without an estimate as
 /// waiting; nothing can be solved until new data come.
-fn show_load_error(shared: &Shared, state: &mut SolverState, e: &senloc_io::LoadError) {
+fn show_load_error(shared: &Shared, state: &mut SolverState, why: &str) {
     let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
-    v.solve_error = Some(e.to_string());
+    v.solve_error = Some(why.to_string());
+    let n_waiting = state.store.n_waiting();
     for s in state.pending.keys() {
         if !v.sensors.contains_key(s) {
-            let n = state.waiting.get(s).copied().unwrap_or(0);
+            let n = n_waiting.get(s).copied().unwrap_or(0);
             v.waiting.insert(s.clone(), n);
         }
     }
@@ -573,6 +728,14 @@ fn records(
     let rays = rays_by_sensor(loaded, &done, settings.sound_speed());
     let run = settings.run_meta(&ready.options);
     let mut meta = senloc_app::results_meta(loaded, Some(&run));
+    // The field's wind, as locate's results state it.
+    meta.wind = done.wind.clone();
+    // An origin the settings do not give is the one kept from the first load with a frame.
+    if let (None, Some(o)) = (config.origin, meta.origin.as_mut()) {
+        o.source = "the centroid of the WGS84 track samples of the station's first load with \
+                    them, kept since"
+            .into();
+    }
     // The time base was pinned to the earliest time stored: say so as locate would.
     if meta.time_epoch.is_some() {
         meta.time_epoch_source =
@@ -634,12 +797,12 @@ fn publish(
     writer: &Writer,
     history: &mut Option<crate::writer::Pending>,
     waiting: &HashMap<String, usize>,
-    config: &StationConfig,
+    ps: &PassSettings,
     chosen: &Chosen,
     mut answers: Answers,
 ) {
     store_history(writer, history, std::mem::take(&mut answers.rows));
-    let events = show(shared, waiting, config, chosen, answers);
+    let events = show(shared, waiting, ps, chosen, answers);
     for e in events {
         // An error means no one listens now: an event is for the streams open at the time.
         let _ = shared.events.send(e);
@@ -672,7 +835,7 @@ fn store_history(
 fn show(
     shared: &Shared,
     waiting: &HashMap<String, usize>,
-    config: &StationConfig,
+    ps: &PassSettings,
     chosen: &Chosen,
     answers: Answers,
 ) -> Vec<String> {
@@ -689,8 +852,6 @@ fn show(
     let loaded_whole = tracks.is_some();
     let mut events = Vec::new();
     let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
-    // The version read with the settings is the one to stamp; mem stamps it (see the brief).
-    let settings_version = v.settings_version;
     v.solve_error = None;
     v.meta = Some(meta);
     if let Some(t) = tracks {
@@ -730,8 +891,8 @@ fn show(
             SensorState {
                 seq,
                 solved_ms,
-                config: config.clone(),
-                settings_version,
+                config: ps.config.clone(),
+                settings_version: ps.version,
                 outcome,
                 residuals: crate::state::Residuals::from_rows(residuals),
                 rays: rays.get(&id).cloned().unwrap_or_default(),
@@ -802,4 +963,149 @@ fn map_tracks(loaded: &senloc_io::Loaded) -> Vec<(String, Vec<[f64; 2]>)> {
             senloc_core::Track::Leg(_) => None,
         })
         .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::db::{Pos, Report, Time, TrackPoint};
+
+    /// A database of a track from -40 s to 40 s and reports of three sensors interleaved
+    /// from -38 s to 58 s (those after 40 s wait), and a fourth sensor first heard late.
+    fn field(conn: &Connection) -> Vec<Report> {
+        let points: Vec<TrackPoint> = (-40..=40)
+            .map(|i| TrackPoint {
+                time: Time::Seconds(f64::from(i)),
+                pos: Pos::Local {
+                    x: 50.0 * f64::from(i),
+                    y: 0.0,
+                    z: 200.0,
+                },
+                hdop: None,
+            })
+            .collect();
+        db::insert_points(conn, "T1", &points).unwrap();
+        let mut rows = Vec::new();
+        for k in 0..49 {
+            let t = -38.0 + 2.0 * f64::from(k);
+            for (j, s) in ["A", "B", "C"].iter().enumerate() {
+                rows.push(Report {
+                    sensor: (*s).to_string(),
+                    target: "T1".into(),
+                    time: Time::Seconds(t),
+                    bearing_deg: 10.0 * f64::from(j as u32) + 0.5 * t,
+                    weight: 1.0,
+                    sigma_deg: None,
+                    snr: None,
+                });
+            }
+        }
+        for k in 0..5 {
+            rows.push(Report {
+                sensor: "D".into(),
+                target: "T1".into(),
+                time: Time::Seconds(f64::from(k)),
+                bearing_deg: 100.0 + f64::from(k),
+                weight: 1.0,
+                sigma_deg: Some(0.5),
+                snr: None,
+            });
+        }
+        db::insert_reports(conn, &rows).unwrap();
+        rows
+    }
+
+    /// A whole load read from the database a few rows at a time is the load of every
+    /// report at once (the library's `load_parts`), and keeps the reports past the
+    /// track's end waiting.
+    #[test]
+    fn a_whole_load_in_parts_is_the_load_of_all_at_once() {
+        let dir = tempfile::tempdir().unwrap();
+        let conn = db::open(&dir.path().join("s.sqlite")).unwrap();
+        let rows = field(&conn);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let config = StationConfig::default();
+        let reached: Vec<senloc_io::reports::TimedReport> = rows
+            .iter()
+            .enumerate()
+            .filter(|(_, r)| r.time.order() <= 40.0)
+            .map(|(i, r)| senloc_io::reports::TimedReport {
+                row: senloc_io::reports::ReportRow {
+                    sensor: r.sensor.clone(),
+                    target: Some(r.target.clone()),
+                    time: r.time.order(),
+                    bearing_deg: r.bearing_deg,
+                    weight: r.weight,
+                    sigma_deg: r.sigma_deg,
+                    snr: r.snr,
+                    line: i + 1,
+                },
+                time: senloc_io::time::TimeValue::Seconds(r.time.order()),
+            })
+            .collect();
+        for chunk in [7, 100, 1_000_000] {
+            let mut store = Store::default();
+            store.note_reports(&db::reports_after(&conn, 0, 1_000_000).unwrap());
+            store.add_points(db::points_after(&conn, 0, 1_000_000).unwrap());
+            let got = load_parts_from_db(&conn, &pool, &mut store, &config, chunk).unwrap();
+            let Inputs { files, options } = store.inputs(&config);
+            let want = senloc_io::load_parts(
+                Path::new(crate::state::REPORTS_NAME),
+                reached.clone(),
+                Vec::new(),
+                files,
+                &options,
+            )
+            .unwrap();
+            assert_eq!(got.live.loaded().dataset, want.dataset, "parts of {chunk}");
+            // 9 reports of each of A, B and C after 40 s.
+            let mut waiting: Vec<(String, usize)> = store
+                .n_waiting()
+                .iter()
+                .map(|(s, n)| (s.clone(), *n))
+                .collect();
+            waiting.sort();
+            let three = |s: &str| (s.to_string(), 9);
+            assert_eq!(waiting, vec![three("A"), three("B"), three("C")]);
+        }
+    }
+
+    /// The waiting reports a grown track reaches come off the waiting ones in row order,
+    /// as the pipeline takes them; the rest still wait.
+    #[test]
+    fn a_grown_track_takes_the_reports_it_reaches_off_the_waiting_ones() {
+        let dir = tempfile::tempdir().unwrap();
+        let conn = db::open(&dir.path().join("s.sqlite")).unwrap();
+        field(&conn);
+        let mut store = Store::default();
+        let reports = db::reports_after(&conn, 0, 1_000_000).unwrap();
+        store.note_reports(&reports);
+        store.add_points(db::points_after(&conn, 0, 1_000_000).unwrap());
+        let reached = store.split(reports);
+        assert_eq!(reached.len(), 3 * 40 + 5);
+        let more: Vec<TrackPoint> = (41..=50)
+            .map(|i| TrackPoint {
+                time: Time::Seconds(f64::from(i)),
+                pos: Pos::Local {
+                    x: 50.0 * f64::from(i),
+                    y: 0.0,
+                    z: 200.0,
+                },
+                hdop: None,
+            })
+            .collect();
+        db::insert_points(&conn, "T1", &more).unwrap();
+        let touched = store.add_points(db::points_after(&conn, store.last_point, 100).unwrap());
+        assert_eq!(touched.len(), 4);
+        let now = store.take_reached();
+        // 42 s to 50 s: five times of three sensors.
+        let times: Vec<f64> = now.iter().map(|r| r.row.time).collect();
+        assert_eq!(now.len(), 15, "{times:?}");
+        assert!(now.windows(2).all(|w| w[0].row.line < w[1].row.line));
+        assert!(times.iter().all(|&t| (42.0..=50.0).contains(&t)));
+        assert!(store.n_waiting().values().all(|&n| n == 4));
+    }
 }

@@ -1,6 +1,7 @@
-//! What the station holds in memory: every stored report and track point (a cache of the
-//! database, filled from it by row id, so a restart rebuilds it), the current estimate of
-//! every sensor, and the inputs of the library pipeline built from the cache.
+//! What the station holds in memory: the current estimate of every sensor, the data set
+//! the solver solves, and of the stored data only what the solve needs beside it (the
+//! track points, the reports that wait for a track, compactly), read from the database by
+//! row id, so a restart rebuilds it.
 
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::PathBuf;
@@ -9,12 +10,12 @@ use std::sync::{Condvar, Mutex, RwLock};
 use senloc_io::reports::{ReportRow, TimedReport};
 use senloc_io::time::{TimeValue, UtcTime};
 use senloc_io::track::{RawSample, RawTrack, SamplePos, TrackFile, TrackFormat};
-use senloc_io::{LoadOptions, ResidualRow, ResultsMeta, SensorFailure, SensorResult};
+use senloc_io::{LiveData, LoadOptions, ResidualRow, ResultsMeta, SensorFailure, SensorResult};
 use serde::Serialize;
 use tokio::sync::broadcast;
 
 use crate::config::StationConfig;
-use crate::db::{Pos, StoredPoint, StoredReport, Time};
+use crate::db::{Pos, Report, StoredPoint, StoredReport, Time, TrackPoint};
 
 /// A sensor's answer: located (perhaps unreliable), or failed with the reason.
 #[derive(Debug, Clone)]
@@ -52,29 +53,81 @@ pub struct SensorState {
     pub n_waiting: usize,
 }
 
-/// A sensor's residuals, one per report of its latest estimate.
+/// A sensor's residuals, one per report of its latest estimate, kept compactly: the
+/// sensor's name and each target's once, a row of numbers per report (a field of 10^6
+/// reports would otherwise hold two strings a report).
 #[derive(Debug, Clone, Default)]
-pub struct Residuals(Vec<ResidualRow>);
+pub struct Residuals {
+    sensor: String,
+    targets: Vec<String>,
+    rows: Vec<Residual>,
+}
+
+/// One report's residual, its target an index into [`Residuals`]' targets.
+#[derive(Debug, Clone, Copy)]
+struct Residual {
+    time: f64,
+    residual_deg: f64,
+    weight: f64,
+    target: u32,
+    outlier: bool,
+}
 
 impl Residuals {
-    /// The residuals of these rows.
+    /// The residuals of these rows (one sensor's).
     pub fn from_rows(rows: Vec<ResidualRow>) -> Residuals {
-        Residuals(rows)
+        let mut out = Residuals {
+            sensor: rows.first().map(|r| r.sensor.clone()).unwrap_or_default(),
+            targets: Vec::new(),
+            rows: Vec::with_capacity(rows.len()),
+        };
+        for r in rows {
+            // A sensor hears few targets: a look along them beats a map.
+            let target = match out.targets.iter().position(|t| *t == r.target) {
+                Some(i) => i,
+                None => {
+                    out.targets.push(r.target);
+                    out.targets.len() - 1
+                }
+            };
+            out.rows.push(Residual {
+                time: r.time,
+                residual_deg: r.residual_deg,
+                weight: r.weight,
+                target: u32::try_from(target).unwrap_or(u32::MAX),
+                outlier: r.outlier,
+            });
+        }
+        out
     }
 
     /// The rows, as the API lists them.
     pub fn rows(&self) -> Vec<ResidualRow> {
-        self.0.clone()
+        self.rows
+            .iter()
+            .map(|r| ResidualRow {
+                sensor: self.sensor.clone(),
+                target: self
+                    .targets
+                    .get(r.target as usize)
+                    .cloned()
+                    .unwrap_or_default(),
+                time: r.time,
+                residual_deg: r.residual_deg,
+                weight: r.weight,
+                outlier: r.outlier,
+            })
+            .collect()
     }
 
     /// How many.
     pub fn len(&self) -> usize {
-        self.0.len()
+        self.rows.len()
     }
 
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
-        self.0.is_empty()
+        self.rows.is_empty()
     }
 }
 
@@ -113,10 +166,19 @@ pub struct Wake {
     pub stop: bool,
 }
 
+/// The data set the solver's latest pass solved from, with the load options it was made
+/// with: the GIS documents are drawn from it and the view's estimates, never by loading
+/// the stored data again.
+pub struct Current {
+    pub live: LiveData,
+    pub options: LoadOptions,
+}
+
 /// The state every thread shares.
 pub struct Shared {
     pub view: RwLock<View>,
-    pub cache: Mutex<Cache>,
+    /// Written by the solver only, between its solves; read by the GIS documents.
+    pub current: RwLock<Option<Current>>,
     pub wake: Mutex<Wake>,
     pub wake_cv: Condvar,
     pub events: broadcast::Sender<String>,
@@ -133,7 +195,7 @@ impl Shared {
                 config,
                 ..View::default()
             }),
-            cache: Mutex::new(Cache::default()),
+            current: RwLock::new(None),
             wake: Mutex::new(Wake::default()),
             wake_cv: Condvar::new(),
             events,
@@ -157,29 +219,61 @@ impl Shared {
     }
 }
 
-/// The stored data, in memory.
-#[derive(Debug, Default)]
-pub struct Cache {
-    pub last_report: i64,
-    pub last_point: i64,
-    /// Each sensor's reports, in the order they came.
-    pub reports: HashMap<String, Vec<StoredReport>>,
-    /// The sensors that report on each target ("" for none named).
-    pub by_target: HashMap<String, BTreeSet<String>>,
-    /// Each target's points, sorted by time when `sorted`.
-    pub points: BTreeMap<String, Vec<StoredPoint>>,
-    pub unsorted: BTreeSet<String>,
-    /// The earliest UTC time stored (ns), when the times are UTC.
-    pub min_utc_ns: Option<i64>,
+/// A report that waits for its track to reach its time, as compact as it can be kept:
+/// its sensor an index into [`Store`]'s names, its target the key it is kept under.
+#[derive(Debug, Clone, Copy)]
+struct Waiting {
+    id: i64,
+    sensor: u32,
+    time: Time,
+    bearing_deg: f64,
+    weight: f64,
+    sigma_deg: Option<f64>,
+    snr: Option<f64>,
 }
 
-/// The inputs of one solve.
+/// What the solver keeps of the stored data: where its reading stands, which sensors
+/// report on which target, the track points (few beside the reports), and the reports
+/// that wait for a track. The reports a track reaches are not kept here: they are in the
+/// data set the solver solves, and a whole load reads them from the database again.
+#[derive(Debug, Default)]
+pub struct Store {
+    pub last_report: i64,
+    pub last_point: i64,
+    /// The sensors that report on each target ("" for none named).
+    by_target: HashMap<String, BTreeSet<String>>,
+    /// Each target's points (row id, point), sorted by time unless named in `unsorted`.
+    points: BTreeMap<String, Vec<(i64, TrackPoint)>>,
+    unsorted: BTreeSet<String>,
+    /// The earliest UTC time stored (ns), when the times are UTC.
+    min_utc_ns: Option<i64>,
+    /// The reports waiting for their track, by target ("" for none named), in row order.
+    waiting: HashMap<String, Vec<Waiting>>,
+    /// The names of the sensors, indexed by [`Waiting::sensor`].
+    names: Vec<String>,
+    name_index: HashMap<String, u32>,
+    /// How many reports of each sensor wait.
+    n_waiting: HashMap<String, usize>,
+    /// The origin kept where the settings give none ([`crate::db::pinned_origin`]).
+    pub pinned: Option<[f64; 3]>,
+}
+
+/// The settings with the kept origin where they give none: `[lat, lon]` as the origin and
+/// its altitude as the ground's (unless the settings give that). The solve and the export's
+/// `config.json` take the same.
+pub fn with_pinned(config: &StationConfig, pinned: Option<[f64; 3]>) -> StationConfig {
+    let mut c = config.clone();
+    if let (None, Some([lat, lon, alt])) = (c.origin, pinned) {
+        c.origin = Some([lat, lon]);
+        c.ground_alt_m = c.ground_alt_m.or(Some(alt));
+    }
+    c
+}
+
+/// The inputs of one whole load but the reports, which are read from the database.
 pub struct Inputs {
-    pub reports: Vec<TimedReport>,
     pub files: Vec<TrackFile>,
     pub options: LoadOptions,
-    /// Reports that wait for their track, per sensor.
-    pub waiting: HashMap<String, usize>,
 }
 
 fn time_value(t: Time) -> TimeValue {
@@ -200,27 +294,26 @@ pub fn track_is_solved(points: usize) -> bool {
 }
 
 /// The end of each target's track, to tell which reports wait for it.
-struct Reach<'a> {
-    ends: HashMap<&'a str, f64>,
+struct Reach {
+    ends: HashMap<String, f64>,
     /// The end of the only track, which a report naming no target waits for.
     only: Option<f64>,
 }
 
-impl Reach<'_> {
-    /// Whether the report's track reaches its time (else it waits).
-    fn covers(&self, r: &StoredReport) -> bool {
-        let end = if r.report.target.is_empty() {
+impl Reach {
+    /// Whether the track of a report of `target` reaches `time` (else it waits).
+    fn covers(&self, target: &str, time: Time) -> bool {
+        let end = if target.is_empty() {
             self.only
         } else {
-            self.ends.get(r.report.target.as_str()).copied()
+            self.ends.get(target).copied()
         };
-        end.is_some_and(|e| r.report.time.order() <= e)
+        end.is_some_and(|e| time.order() <= e)
     }
 }
 
-/// A stored report as the pipeline takes it; its line is its row id.
-fn timed(r: &StoredReport) -> TimedReport {
-    let p = &r.report;
+/// A report as the pipeline takes it; its line is its row id.
+fn timed(id: i64, p: &Report) -> TimedReport {
     TimedReport {
         row: ReportRow {
             sensor: p.sensor.clone(),
@@ -233,7 +326,7 @@ fn timed(r: &StoredReport) -> TimedReport {
             weight: p.weight,
             sigma_deg: p.sigma_deg,
             snr: p.snr,
-            line: usize::try_from(r.id).unwrap_or(0),
+            line: usize::try_from(id).unwrap_or(0),
         },
         time: time_value(p.time),
     }
@@ -242,22 +335,22 @@ fn timed(r: &StoredReport) -> TimedReport {
 /// The name the reports file has in messages of the pipeline.
 pub const REPORTS_NAME: &str = "station reports";
 
-impl Cache {
-    /// Adds new reports.
-    pub fn add_reports(&mut self, rows: Vec<StoredReport>) {
+impl Store {
+    /// Takes note of new reports (in row order): the cursor, the earliest time, which
+    /// sensor reports on which target. The reports themselves go to [`Store::split`].
+    pub fn note_reports(&mut self, rows: &[StoredReport]) {
         for r in rows {
             self.last_report = self.last_report.max(r.id);
             if let Time::UtcNs(n) = r.report.time {
                 self.min_utc_ns = Some(self.min_utc_ns.map_or(n, |m| m.min(n)));
             }
-            self.by_target
-                .entry(r.report.target.clone())
-                .or_default()
-                .insert(r.report.sensor.clone());
-            self.reports
-                .entry(r.report.sensor.clone())
-                .or_default()
-                .push(r);
+            let sensors = match self.by_target.get_mut(r.report.target.as_str()) {
+                Some(s) => s,
+                None => self.by_target.entry(r.report.target.clone()).or_default(),
+            };
+            if !sensors.contains(r.report.sensor.as_str()) {
+                sensors.insert(r.report.sensor.clone());
+            }
         }
     }
 
@@ -269,9 +362,12 @@ impl Cache {
             if let Time::UtcNs(n) = p.point.time {
                 self.min_utc_ns = Some(self.min_utc_ns.map_or(n, |m| m.min(n)));
             }
-            targets.insert(p.target.clone());
             self.unsorted.insert(p.target.clone());
-            self.points.entry(p.target.clone()).or_default().push(p);
+            self.points
+                .entry(p.target.clone())
+                .or_default()
+                .push((p.id, p.point));
+            targets.insert(p.target);
         }
         let mut touched = BTreeSet::new();
         for t in targets.iter().map(String::as_str).chain([""]) {
@@ -285,19 +381,20 @@ impl Cache {
     fn sort_points(&mut self) {
         for t in std::mem::take(&mut self.unsorted) {
             if let Some(v) = self.points.get_mut(&t) {
-                v.sort_by(|a, b| a.point.time.order().total_cmp(&b.point.time.order()));
+                v.sort_by(|a, b| a.1.time.order().total_cmp(&b.1.time.order()));
             }
         }
     }
 
     /// How far the tracks reach (their points sorted): the last time of each target's
     /// track of at least [`MIN_TRACK_POINTS`] points.
-    fn reach(&self) -> Reach<'_> {
-        let ends: HashMap<&str, f64> = self
+    fn reach(&mut self) -> Reach {
+        self.sort_points();
+        let ends: HashMap<String, f64> = self
             .points
             .iter()
             .filter(|(_, v)| track_is_solved(v.len()))
-            .filter_map(|(k, v)| Some((k.as_str(), v.last()?.point.time.order())))
+            .filter_map(|(k, v)| Some((k.clone(), v.last()?.1.time.order())))
             .collect();
         let only = if ends.len() == 1 {
             ends.values().next().copied()
@@ -307,25 +404,109 @@ impl Cache {
         Reach { ends, only }
     }
 
-    /// The pipeline's inputs for every stored report: the reports the tracks reach, every
-    /// track of at least [`MIN_TRACK_POINTS`] points, and the load options of the settings
-    /// with the time base pinned to the earliest time stored ([`Cache::load_options`]).
-    pub fn inputs(&mut self, config: &StationConfig) -> Inputs {
-        self.sort_points();
+    /// The sensor's index among the names of waiting reports.
+    fn name(&mut self, sensor: &str) -> u32 {
+        if let Some(&i) = self.name_index.get(sensor) {
+            return i;
+        }
+        let i = u32::try_from(self.names.len()).unwrap_or(u32::MAX);
+        self.names.push(sensor.to_string());
+        self.name_index.insert(sensor.to_string(), i);
+        i
+    }
+
+    /// Splits reports (in row order) by the tracks as they stand: those the tracks reach,
+    /// as the pipeline takes them, are returned; the others are kept to wait.
+    pub fn split(&mut self, rows: Vec<StoredReport>) -> Vec<TimedReport> {
         let reach = self.reach();
-        let mut picked: Vec<&StoredReport> = Vec::new();
-        let mut waiting: HashMap<String, usize> = HashMap::new();
-        for (name, rows) in &self.reports {
-            for r in rows {
-                if reach.covers(r) {
-                    picked.push(r);
-                } else {
-                    *waiting.entry(name.clone()).or_default() += 1;
+        let mut picked = Vec::with_capacity(rows.len());
+        for r in rows {
+            let p = &r.report;
+            if reach.covers(&p.target, p.time) {
+                picked.push(timed(r.id, p));
+                continue;
+            }
+            let sensor = self.name(&p.sensor);
+            match self.n_waiting.get_mut(p.sensor.as_str()) {
+                Some(n) => *n += 1,
+                None => {
+                    self.n_waiting.insert(p.sensor.clone(), 1);
+                }
+            }
+            let w = Waiting {
+                id: r.id,
+                sensor,
+                time: p.time,
+                bearing_deg: p.bearing_deg,
+                weight: p.weight,
+                sigma_deg: p.sigma_deg,
+                snr: p.snr,
+            };
+            match self.waiting.get_mut(p.target.as_str()) {
+                Some(v) => v.push(w),
+                None => {
+                    self.waiting.insert(p.target.clone(), vec![w]);
                 }
             }
         }
-        picked.sort_by_key(|r| r.id);
-        let reports = picked.into_iter().map(timed).collect();
+        picked
+    }
+
+    /// Takes the waiting reports the tracks now reach off the waiting ones (in row order),
+    /// as the pipeline takes them.
+    pub fn take_reached(&mut self) -> Vec<TimedReport> {
+        let reach = self.reach();
+        let mut out: Vec<TimedReport> = Vec::new();
+        for (target, list) in &mut self.waiting {
+            if !list.iter().any(|w| reach.covers(target, w.time)) {
+                continue;
+            }
+            let (now, still): (Vec<Waiting>, Vec<Waiting>) =
+                list.drain(..).partition(|w| reach.covers(target, w.time));
+            *list = still;
+            for w in now {
+                let sensor = self
+                    .names
+                    .get(w.sensor as usize)
+                    .cloned()
+                    .unwrap_or_default();
+                if let Some(n) = self.n_waiting.get_mut(&sensor) {
+                    *n = n.saturating_sub(1);
+                }
+                let report = Report {
+                    sensor,
+                    target: target.clone(),
+                    time: w.time,
+                    bearing_deg: w.bearing_deg,
+                    weight: w.weight,
+                    sigma_deg: w.sigma_deg,
+                    snr: w.snr,
+                };
+                out.push(timed(w.id, &report));
+            }
+        }
+        self.waiting.retain(|_, v| !v.is_empty());
+        self.n_waiting.retain(|_, n| *n > 0);
+        out.sort_by_key(|r| r.row.line);
+        out
+    }
+
+    /// Forgets the waiting reports: a whole load splits every report again.
+    pub fn clear_waiting(&mut self) {
+        self.waiting.clear();
+        self.n_waiting.clear();
+    }
+
+    /// How many reports of each sensor wait for a track.
+    pub fn n_waiting(&self) -> &HashMap<String, usize> {
+        &self.n_waiting
+    }
+
+    /// The inputs of a whole load but the reports: every track of at least
+    /// [`MIN_TRACK_POINTS`] points, and the load options of the settings with the time
+    /// base pinned to the earliest time stored ([`Store::load_options`]).
+    pub fn inputs(&mut self, config: &StationConfig) -> Inputs {
+        self.sort_points();
         let files = self
             .points
             .iter()
@@ -335,64 +516,53 @@ impl Cache {
                 format: TrackFormat::Csv,
                 tracks: vec![RawTrack {
                     id: Some(target.clone()),
-                    first_line: usize::try_from(v[0].id).unwrap_or(0),
-                    samples: v
-                        .iter()
-                        .map(|p| RawSample {
-                            line: usize::try_from(p.id).unwrap_or(0),
-                            time: time_value(p.point.time),
-                            pos: match p.point.pos {
-                                Pos::Local { x, y, z } => SamplePos::Local { x, y, z },
-                                Pos::Geodetic { lat, lon, alt } => {
-                                    SamplePos::Geodetic { lat, lon, alt }
-                                }
-                            },
-                            hdop: p.point.hdop,
-                        })
-                        .collect(),
+                    first_line: usize::try_from(v[0].0).unwrap_or(0),
+                    samples: v.iter().map(|(id, p)| raw_sample(*id, p)).collect(),
                 }],
                 notes: Vec::new(),
             })
             .collect();
-        let options = self.load_options(config);
         Inputs {
-            reports,
             files,
-            options,
-            waiting,
+            options: self.load_options(config),
         }
     }
 
     /// The load options of the settings with the time base pinned to the earliest time
     /// stored, so that a solve of some sensors puts times where a solve of all would.
     pub fn load_options(&self, config: &StationConfig) -> LoadOptions {
-        let mut options = config.load_options();
+        let mut options = with_pinned(config, self.pinned).load_options();
         options.time_epoch = self
             .min_utc_ns
             .map(|n| senloc_io::time::floor_second(UtcTime::from_timestamp_nanos(n)));
         options
     }
 
-    /// New reports (in row order) split as [`Cache::inputs`] splits all of them: those the
-    /// tracks reach, as the pipeline takes them, and the sensors of those that wait (one
-    /// entry a report).
-    pub fn split_new(&mut self, rows: &[StoredReport]) -> (Vec<TimedReport>, Vec<String>) {
-        self.sort_points();
-        let reach = self.reach();
-        let mut picked = Vec::new();
-        let mut waiting = Vec::new();
-        for r in rows {
-            if reach.covers(r) {
-                picked.push(timed(r));
-            } else {
-                waiting.push(r.report.sensor.clone());
-            }
-        }
-        (picked, waiting)
+    /// Whether any track takes part in a solve.
+    pub fn has_track(&self) -> bool {
+        self.points.values().any(|v| track_is_solved(v.len()))
+    }
+
+    /// The earliest UTC second stored, the time base.
+    pub fn epoch_second(&self) -> Option<i64> {
+        self.min_utc_ns.map(|n| n.div_euclid(1_000_000_000))
     }
 
     /// Every sensor with a report.
     pub fn all_sensors(&self) -> BTreeSet<String> {
-        self.reports.keys().cloned().collect()
+        self.by_target.values().flatten().cloned().collect()
+    }
+}
+
+/// A stored point as the track readers give it; its line is its row id.
+fn raw_sample(id: i64, p: &TrackPoint) -> RawSample {
+    RawSample {
+        line: usize::try_from(id).unwrap_or(0),
+        time: time_value(p.time),
+        pos: match p.pos {
+            Pos::Local { x, y, z } => SamplePos::Local { x, y, z },
+            Pos::Geodetic { lat, lon, alt } => SamplePos::Geodetic { lat, lon, alt },
+        },
+        hdop: p.hdop,
     }
 }

@@ -15,6 +15,7 @@ fn from_flags() -> FieldSettings {
         method: MethodName::Ml,
         loss: LossName::Huber,
         bias_deg: Some(3.5),
+        estimate_wind: false,
     }
 }
 

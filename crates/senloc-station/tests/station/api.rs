@@ -277,6 +277,7 @@ fn the_settings_schema_says_what_field_settings_serialise() {
             method,
             loss,
             bias_deg: Some(2.0),
+            estimate_wind: method == senloc_app::settings::MethodName::Ml,
         });
     }
     let mut seen = std::collections::BTreeSet::new();
@@ -289,6 +290,7 @@ fn the_settings_schema_says_what_field_settings_serialise() {
                 .unwrap_or_else(|| panic!("{key} is not in the schema"));
             match value {
                 serde_json::Value::Number(_) => assert!(has_type(p, "number"), "{key}: {p}"),
+                serde_json::Value::Bool(_) => assert!(has_type(p, "boolean"), "{key}: {p}"),
                 serde_json::Value::Array(a) => {
                     assert!(has_type(p, "array"), "{key}: {p}");
                     for x in a {

@@ -193,10 +193,13 @@ fn gps_track(target: &str, ts: std::ops::RangeInclusive<i32>, y: f64) -> serde_j
     json!({ "target": target, "points": points })
 }
 
+/// The frame's origin is kept from the first load with one (the settings give none): a
+/// GPS track that grows, which would move the centroid of the fixes, moves neither the
+/// origin nor the sensors; the export's `config.json` gives that origin, so `senloc locate
+/// --settings` on the export gives the station's estimates.
 #[test]
-fn a_gps_track_that_grows_moves_the_origin_and_every_sensor_with_it() {
-    // Sensor A hears T2 only. T1's track grows later: the origin (the centroid of every GPS
-    // fix) moves, so A's position in the frame moves, though no report of A is new.
+fn a_gps_track_that_grows_keeps_the_origin_and_every_sensor_where_it_was() {
+    // Sensor A hears T2 only. T1's track grows later.
     let st = start(|_| {});
     let t2 = post_json(st.addr, "/v1/tracks", &gps_track("T2", -40..=40, 0.0));
     assert_eq!(t2.status, 200);
@@ -208,33 +211,62 @@ fn a_gps_track_that_grows_moves_the_origin_and_every_sensor_with_it() {
     });
     assert_eq!(post_json(st.addr, "/v1/reports", &body).status, 200);
     let before = wait_for(st.addr, |d| n_located(d) == 1);
-    let seq = before["sensors"][0]["station"]["seq"].as_u64().unwrap();
+    // The centroid of the fixes first posted: T2's 81 at y = 0 and x from -2 to 2 km, T1's
+    // 41 at y = 3 km and x from -2 km to 0; T1's 40 more would move it to (0, 1500) m.
+    let lat0 = 45.0 + 3000.0 * 41.0 / 122.0 / 111_132.954;
+    assert!(
+        (before["origin"]["lat"].as_f64().unwrap() - lat0).abs() < 1e-4,
+        "{}",
+        before["origin"]
+    );
     let t1 = post_json(st.addr, "/v1/tracks", &gps_track("T1", 1..=40, 3000.0));
     assert_eq!(t1.status, 200);
-    let after = wait_for(st.addr, |d| {
-        n_located(d) == 1
-            && d["sensors"][0]["station"]["seq"].as_u64().unwrap() > seq
-            && d["origin"]["lat"] != before["origin"]["lat"]
-    });
-    // The centroid of the fixes moved: T2's 81 at y = 0 and x from -2 to 2 km, T1's at y =
-    // 3 km and x from -2 km to 0 (41 fixes), then to 2 km (81). So the origin went from
-    // (-41 000 / 122, 3000 * 41 / 122) to (0, 1500) m, and A's frame position moves back by
-    // as much.
-    let d = |k: &str| {
-        after["sensors"][0][k].as_f64().unwrap() - before["sensors"][0][k].as_f64().unwrap()
+    let n_points = |m: &serde_json::Value| {
+        m["tracks"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|t| t["target"] == "T1")
+            .map_or(0, |t| t["points"].as_array().unwrap().len())
     };
-    let (dx, dy) = (-(41_000.0 / 122.0), -(1500.0 - 3000.0 * 41.0 / 122.0));
-    assert!((d("x") - dx).abs() < 2.0, "{} {dx}", d("x"));
-    assert!((d("y") - dy).abs() < 2.0, "{} {dy}", d("y"));
-    // As `senloc locate` on the files the station exports.
+    for _ in 0..400 {
+        if n_points(&get(st.addr, "/v1/map").json()) == 81 {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(25));
+    }
+    assert_eq!(n_points(&get(st.addr, "/v1/map").json()), 81);
+    let after = get(st.addr, "/v1/sensors").json();
+    assert_eq!(after["origin"], before["origin"]);
+    for k in ["x", "y"] {
+        assert_eq!(after["sensors"][0][k], before["sensors"][0][k], "{k}");
+    }
+    // As `senloc locate --settings config.json` on the files the station exports.
     let dir = tempfile::tempdir().unwrap();
     let out = dir.path().join("export");
     let e = senloc_station::export::export(&st.db(), &out, false).unwrap();
+    let text = std::fs::read_to_string(out.join("config.json")).unwrap();
+    let field = senloc_app::FieldSettings::parse(&text, "config.json").unwrap();
+    let origin = field.origin.expect("the kept origin");
+    assert_eq!(Some(origin[0]), before["origin"]["lat"].as_f64(), "{text}");
+    let loaded = senloc_io::load(
+        &out.join("reports.csv"),
+        &e.track_files,
+        &field.load_options(),
+    )
+    .expect("loads");
     assert_same(
         &after,
-        &locate_files(&out.join("reports.csv"), &e.track_files),
+        &senloc_app::locate(&loaded, &field.settings(), false),
     );
+    // A restart keeps it too.
+    let db = st.db();
+    let dir2 = st.stop();
+    let st = start(|o| o.db = db.clone());
+    let again = wait_for(st.addr, |d| n_located(d) == 1);
+    assert_eq!(again["origin"], before["origin"]);
     st.stop();
+    drop(dir2);
 }
 
 #[test]
@@ -613,4 +645,178 @@ fn an_export_leaves_out_a_one_point_track_as_the_station_does_and_derives_the_es
     assert_eq!(again.ok.len(), 3);
     assert_same(&d, &again);
     st.stop();
+}
+
+/// With the field's wind estimated (`estimate_wind` in the settings), the sensors posted
+/// one batch each, each solved before the next comes: every later batch moves the wind,
+/// and the sensors solved before it are solved again with the new one, so each ends with
+/// the answer `senloc locate --settings config.json` gives on the export, to 1e-9 m.
+#[test]
+fn with_the_wind_estimated_every_sensor_ends_with_locates_answer_on_the_export() {
+    let sensors: [(&str, f64, f64); 3] = [
+        ("A", 500.0, 300.0),
+        ("B", -300.0, -600.0),
+        ("C", 1000.0, 800.0),
+    ];
+    let east = |t: f64| (50.0 * t, 0.0, 200.0);
+    let north = |t: f64| (-800.0, 40.0 * t, 300.0);
+    let points = |name: &str, at: &dyn Fn(f64) -> (f64, f64, f64)| {
+        json!({"target": name, "points": (-40..=40).map(|i| {
+            let (x, y, z) = at(f64::from(i));
+            json!({"time": f64::from(i), "x": x, "y": y, "z": z})
+        }).collect::<Vec<_>>()})
+    };
+    // Each sensor's bearings, heard in a wind of 4 m/s (the sound left the target at te,
+    // |p(te) + w (t - te) - s| = 330 (t - te)): a field whose wind the data fix.
+    let wind = (4.0, 0.0);
+    let mut batches: Vec<Vec<serde_json::Value>> = vec![Vec::new(); sensors.len()];
+    for (name, at) in [("EAST", &east as &dyn Fn(f64) -> _), ("NORTH", &north)] {
+        for k in 0..39 {
+            let t = -38.0 + 2.0 * f64::from(k);
+            for (j, (id, sx, sy)) in sensors.iter().enumerate() {
+                let mut te = t;
+                for _ in 0..80 {
+                    let (x, y, z) = at(te);
+                    let dt = t - te;
+                    let (wx, wy) = (x + wind.0 * dt, y + wind.1 * dt);
+                    te = t - (wx - sx).hypot(wy - sy).hypot(z) / 330.0;
+                }
+                let (x, y, _) = at(te);
+                let b = (x - sx).atan2(y - sy).to_degrees()
+                    + 2.0
+                    + 0.05 * (7.3 * f64::from(k) + f64::from(j as u32)).sin();
+                batches[j].push(json!({"sensor": id, "target": name, "time": t, "bearing": b}));
+            }
+        }
+    }
+    let st = start(|_| {});
+    let config = json!({"sound_speed_m_s": 330.0, "estimate_wind": true});
+    let r = request(
+        st.addr,
+        "PUT",
+        "/v1/config",
+        &[("Content-Type", "application/json")],
+        config.to_string().as_bytes(),
+    );
+    assert_eq!(r.status, 200, "{}", String::from_utf8_lossy(&r.body));
+    for t in [points("EAST", &east), points("NORTH", &north)] {
+        assert_eq!(post_json(st.addr, "/v1/tracks", &t).status, 200);
+    }
+    for (j, rows) in batches.iter().enumerate() {
+        let a = post_json(st.addr, "/v1/reports", &json!({ "reports": rows }));
+        assert_eq!(a.status, 200, "{}", String::from_utf8_lossy(&a.body));
+        wait_for(st.addr, |d| n_located(d) == j + 1);
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("export");
+    let e = senloc_station::export::export(&st.db(), &out, false).unwrap();
+    let text = std::fs::read_to_string(out.join("config.json")).unwrap();
+    let field = senloc_app::FieldSettings::parse(&text, "config.json").unwrap();
+    assert!(field.estimate_wind, "{text}");
+    let loaded = senloc_io::load(
+        &out.join("reports.csv"),
+        &e.track_files,
+        &field.load_options(),
+    )
+    .expect("loads");
+    let again = senloc_app::locate(&loaded, &field.settings(), false);
+    assert_eq!(again.ok.len(), 3);
+    let w = again.wind.clone().expect("the wind is estimated");
+    assert!(w.estimated, "{w:?}");
+    let same = |d: &serde_json::Value| {
+        let sensors = d["sensors"].as_array().unwrap();
+        sensors.len() == again.ok.len()
+            && again.ok.iter().all(|r| {
+                sensors.iter().any(|s| {
+                    s["id"] == r.id.as_str()
+                        && (s["x"].as_f64().unwrap() - r.x).abs() < 1e-9
+                        && (s["y"].as_f64().unwrap() - r.y).abs() < 1e-9
+                })
+            })
+    };
+    let d = wait_for(st.addr, same);
+    assert_same(&d, &again);
+    assert_eq!(d["wind"]["east_m_s"].as_f64(), Some(w.east_m_s), "{d}");
+    st.stop();
+}
+
+/// Reports with no track posted wait, and the station says so in its own words (not the
+/// CLI's "no track file given"); the GIS documents answer 409 with the same words.
+#[test]
+fn a_station_without_a_track_says_so_in_its_own_words() {
+    let st = start(|_| {});
+    assert_eq!(
+        post_json(st.addr, "/v1/reports", &reports_json(&reports())).status,
+        200
+    );
+    let d = wait_for(st.addr, |d| {
+        d["waiting"].as_array().map_or(0, Vec::len) == 3
+            && d["waiting"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|w| w["n_waiting"] == 39)
+    });
+    let why = d["solve_error"].as_str().unwrap_or_default();
+    assert!(
+        why.starts_with("no track posted yet (POST /v1/tracks)"),
+        "{d}"
+    );
+    assert!(!why.contains("track file"), "{why}");
+    let g = get(st.addr, "/v1/sensors.geojson");
+    assert_eq!(g.status, 409);
+    let e = g.json();
+    assert_eq!(e["code"], "not_solvable", "{e}");
+    assert!(
+        e["error"].as_str().unwrap().contains("no track posted yet"),
+        "{e}"
+    );
+    // The track comes: every report is solved.
+    assert_eq!(
+        post_json(st.addr, "/v1/tracks", &track_json(&track())).status,
+        200
+    );
+    let d = wait_for(st.addr, |d| n_located(d) == 3);
+    assert!(d.get("solve_error").is_none(), "{d}");
+    st.stop();
+}
+
+/// The lag after a restart is counted from the restart: the reports stored before it
+/// arrive, for the lag, when the station starts again, so `last_lag_ms` is at most the
+/// time since the start, never the downtime with it.
+#[test]
+fn the_lag_after_a_restart_is_counted_from_the_restart() {
+    let st = start(|_| {});
+    assert_eq!(
+        post_json(st.addr, "/v1/tracks", &track_json(&track())).status,
+        200
+    );
+    assert_eq!(
+        post_json(st.addr, "/v1/reports", &reports_json(&reports())).status,
+        200
+    );
+    wait_for(st.addr, |d| n_located(d) == 3);
+    let db = st.db();
+    let dir = st.stop();
+    // Down for a while: the old rule would count this in the lag.
+    std::thread::sleep(std::time::Duration::from_millis(1500));
+    let ms = || {
+        std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .unwrap()
+            .as_millis() as i64
+    };
+    let before_start = ms();
+    let st = start(|o| o.db = db.clone());
+    wait_for(st.addr, |d| n_located(d) == 3);
+    let h = get(st.addr, "/healthz").json();
+    let since_start = ms() - before_start;
+    let lag = h["last_lag_ms"].as_i64().unwrap();
+    assert!(
+        lag <= since_start,
+        "lag {lag} ms, {since_start} ms since the start: {h}"
+    );
+    assert!(h["max_lag_ms"].as_i64().unwrap() <= since_start, "{h}");
+    st.stop();
+    drop(dir);
 }

@@ -179,6 +179,7 @@ fn field_of_args(a: &LocateArgs) -> FieldSettings {
             LossArg::Cauchy => LossName::Cauchy,
         },
         bias_deg: a.bias.0,
+        estimate_wind: a.model.estimates(EstimateArg::Wind),
     }
 }
 
@@ -191,6 +192,7 @@ fn flag_of(field: &str) -> &'static str {
         "ground_alt_m" => "--ground-alt",
         "loss" => "--loss",
         "bias_deg" => "--bias",
+        "estimate_wind" => "--estimate",
         _ => "--method",
     }
 }
@@ -292,7 +294,8 @@ pub(crate) fn settings_from_args(
         sigma: degrees("--sigma", a.sigma)?,
         k1: degrees("--k1", a.k1)?,
         estimate_clock: a.model.estimates(EstimateArg::Clock),
-        estimate_wind: a.model.estimates(EstimateArg::Wind),
+        // A settings file's word counts as the flag's.
+        estimate_wind: a.model.estimates(EstimateArg::Wind) || field.estimate_wind,
         wind: a.model.wind.unwrap_or([0.0, 0.0]),
         sensor_height: a.model.sensor_height.unwrap_or(0.0),
         track_sigma: a.model.track_sigma_m(),
