@@ -18,7 +18,7 @@
 //! longest, `Chosen`), `solve` (the pipeline and the field's median, `Solution`, put
 //! into records, `Answers`) and `publish` (the history, the API's view, the events).
 
-use std::collections::{BTreeSet, HashMap};
+use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 use std::sync::Arc;
 use std::time::Duration;
@@ -223,6 +223,11 @@ struct NewRows {
     reports_only: bool,
     /// The new reports, in row order (a whole load reads them from the database again).
     reports: Vec<StoredReport>,
+    /// The new track points by target, as the track readers give them (in place, each
+    /// target's track grows by them).
+    points: BTreeMap<String, Vec<senloc_io::track::RawSample>>,
+    /// The sensors of the new points' targets: a whole load solves them again.
+    touched: BTreeSet<String>,
     /// When the rows were read (ms): the arrival given to the sensors that new points, a
     /// new time base or a moved origin touch as a whole.
     now_ms: i64,
@@ -230,8 +235,10 @@ struct NewRows {
 
 /// The data set a pass solves from, as its read left it.
 struct Ready {
-    /// Loaded whole rather than grown in place: the map's tracks are drawn again.
+    /// Loaded whole rather than grown in place.
     loaded_whole: bool,
+    /// Loaded whole or a track grown: the map's tracks are drawn again.
+    tracks_changed: bool,
     /// The load options it was made with, which the records' run metadata states.
     options: LoadOptions,
 }
@@ -269,8 +276,11 @@ struct Answers {
     residuals: Vec<ResidualRow>,
     rays: HashMap<String, Vec<Ray>>,
     meta: ResultsMeta,
-    /// The map's tracks, exactly when the data set was loaded whole (else they stand).
+    /// The map's tracks, exactly when the data set was loaded whole or a track grew (else
+    /// they stand).
     tracks: Option<Vec<(String, Vec<[f64; 2]>)>>,
+    /// Whether the data set was loaded whole (counted in the view's loads).
+    loaded_whole: bool,
     field_median: Option<f64>,
     solved_ms: i64,
 }
@@ -359,7 +369,10 @@ fn read(
     let unread = rows.unread;
     // New points load the data set whole even with no sensor of their target: a GPS
     // track that grows moves the origin, and every sensor with it, and the map's track.
-    if state.pending.is_empty() && (rows.in_place || !has_live) {
+    // Nothing to do: no sensor to solve, and no track to grow (new points with no sensor
+    // of theirs still grow a track in place, and the map's track with it).
+    let unmarked = state.pending.is_empty() && rows.touched.is_empty();
+    if unmarked && ((rows.in_place && rows.points.is_empty()) || !has_live) {
         return Ok(Read {
             unread,
             ready: None,
@@ -398,12 +411,20 @@ fn take_new_rows(
     // New reports alone grow the data set in place; new track points, new settings or
     // a restart load it all again.
     let reports_only = !all && points.is_empty();
-    let in_place = reports_only && has_live;
+    // New reports and track points grow the data set in place; new settings or a restart
+    // load it all again.
+    let in_place = !all && has_live;
     state.store.note_reports(&reports);
-    // New points may change the answer of every sensor of their target.
-    for s in state.store.add_points(points) {
-        state.mark(&s, now_ms);
+    let mut by_target: BTreeMap<String, Vec<senloc_io::track::RawSample>> = BTreeMap::new();
+    for p in &points {
+        by_target
+            .entry(p.target.clone())
+            .or_default()
+            .push(crate::state::raw_sample(p.id, &p.point));
     }
+    // New points may change the answer of every sensor of their target when the data set
+    // is loaded whole; grown in place, the growth says which.
+    let touched = state.store.add_points(points);
     let epoch_moved = state.store.epoch_second() != old_epoch;
     if all || epoch_moved {
         for s in state.store.all_sensors() {
@@ -416,6 +437,8 @@ fn take_new_rows(
         epoch_moved,
         reports_only,
         reports,
+        points: by_target,
+        touched,
         now_ms,
     })
 }
@@ -440,10 +463,22 @@ fn refresh(
         return Ok(None);
     }
     let mut whole = !rows.in_place || rows.epoch_moved;
+    let tracks_grown = !rows.points.is_empty();
     if !whole {
         let mut current = shared.current.write().unwrap_or_else(|e| e.into_inner());
         match current.as_mut() {
             Some(c) => {
+                if let Err(why) =
+                    grow_tracks(&mut c.live, state, &options, rows.points, rows.now_ms)
+                {
+                    tracing::debug!("the data set is loaded again: {why}");
+                    whole = true;
+                }
+            }
+            None => whole = true,
+        }
+        match current.as_mut() {
+            Some(c) if !whole => {
                 let reached = state.store.split(rows.reports);
                 // The sensor indices it returns add nothing here: every new report marked
                 // its sensor by name as it was read (those that wait for a track too),
@@ -453,10 +488,13 @@ fn refresh(
                     whole = true;
                 }
             }
-            None => whole = true,
+            _ => whole = true,
         }
     }
     if whole {
+        for s in &rows.touched {
+            state.mark(s, rows.now_ms);
+        }
         match load_whole(shared, conn, pool, state, config, rows.now_ms) {
             // The options of the load: the origin may have been kept in it.
             Ok(()) => options = state.store.load_options(config),
@@ -469,8 +507,46 @@ fn refresh(
     }
     Ok(Some(Ready {
         loaded_whole: whole,
+        tracks_changed: whole || tracks_grown,
         options,
     }))
+}
+
+/// Grows the data set's tracks by the new points in place (`LiveData::extend_track`),
+/// marks the sensors whose answers they change, and adds the waiting reports the grown
+/// tracks now reach (`LiveData::extend`), marking theirs; on a `Reload` nothing more is
+/// tried (the caller loads whole, which reads every report again).
+fn grow_tracks(
+    live: &mut LiveData,
+    state: &mut SolverState,
+    options: &LoadOptions,
+    points: BTreeMap<String, Vec<senloc_io::track::RawSample>>,
+    now_ms: i64,
+) -> Result<(), senloc_io::Reload> {
+    if points.is_empty() {
+        return Ok(());
+    }
+    for (target, samples) in points {
+        // A target of one point has no track yet: its points wait in the store until a
+        // second makes one (then the track is new, and the data set is loaded whole).
+        if live.track_end(&target).is_none() && !state.store.is_solved_track(&target) {
+            continue;
+        }
+        let grown = live.extend_track(&target, samples, options)?;
+        for i in grown.sensors {
+            if let Some(s) = live.loaded().dataset.sensors.get(i) {
+                let id = s.id.clone();
+                state.mark(&id, now_ms);
+            }
+        }
+    }
+    let reached = state.store.take_reached();
+    let names: BTreeSet<String> = reached.iter().map(|r| r.row.sensor.clone()).collect();
+    live.extend(reached, options)?;
+    for s in names {
+        state.mark(&s, now_ms);
+    }
+    Ok(())
 }
 
 /// How many stored reports a whole load reads at a time: the load holds a part's rows as
@@ -776,7 +852,7 @@ fn records(
             record: o.record.clone(),
         })
         .collect();
-    let tracks = ready.loaded_whole.then(|| map_tracks(loaded));
+    let tracks = ready.tracks_changed.then(|| map_tracks(loaded));
     tracing::debug!(ms = t_rest.elapsed().as_secs_f64() * 1e3, "records");
     Answers {
         outcomes,
@@ -785,6 +861,7 @@ fn records(
         rays,
         meta,
         tracks,
+        loaded_whole: ready.loaded_whole,
         field_median,
         solved_ms,
     }
@@ -845,11 +922,12 @@ fn show(
         rays,
         meta,
         tracks,
+        loaded_whole,
         field_median,
         solved_ms,
         ..
     } = answers;
-    let loaded_whole = tracks.is_some();
+
     let mut events = Vec::new();
     let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
     v.solve_error = None;

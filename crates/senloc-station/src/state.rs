@@ -538,6 +538,13 @@ impl Store {
         options
     }
 
+    /// Whether the target's track takes part in a solve.
+    pub fn is_solved_track(&self, target: &str) -> bool {
+        self.points
+            .get(target)
+            .is_some_and(|v| track_is_solved(v.len()))
+    }
+
     /// Whether any track takes part in a solve.
     pub fn has_track(&self) -> bool {
         self.points.values().any(|v| track_is_solved(v.len()))
@@ -555,7 +562,7 @@ impl Store {
 }
 
 /// A stored point as the track readers give it; its line is its row id.
-fn raw_sample(id: i64, p: &TrackPoint) -> RawSample {
+pub fn raw_sample(id: i64, p: &TrackPoint) -> RawSample {
     RawSample {
         line: usize::try_from(id).unwrap_or(0),
         time: time_value(p.time),
