@@ -370,9 +370,10 @@ fn read(
     // New points load the data set whole even with no sensor of their target: a GPS
     // track that grows moves the origin, and every sensor with it, and the map's track.
     // Nothing to do: no sensor to solve, and no track to grow (new points with no sensor
-    // of theirs still grow a track in place, and the map's track with it).
+    // of theirs still grow a track in place, and the map's track with it, or may reach
+    // the waiting reports of a station with nothing loaded yet).
     let unmarked = state.pending.is_empty() && rows.touched.is_empty();
-    if unmarked && ((rows.in_place && rows.points.is_empty()) || !has_live) {
+    if unmarked && rows.points.is_empty() && (rows.in_place || !has_live) {
         return Ok(Read {
             unread,
             ready: None,
@@ -558,6 +559,11 @@ const LOAD_CHUNK: usize = 50_000;
 enum LoadFailure {
     #[error("no track posted yet (POST /v1/tracks): each report waits for its target's track")]
     NoTrack,
+    #[error(
+        "no report yet that a track reaches: each waits until its target's track (POST \
+         /v1/tracks) reaches its time"
+    )]
+    NoneReached,
     #[error(transparent)]
     Load(#[from] senloc_io::LoadError),
     #[error(transparent)]
@@ -678,11 +684,9 @@ fn load_parts_from_db(
         }
         live = Some(pool.install(|| LiveData::load(path, reached, files.clone(), &options))?);
     }
-    let live = match live {
-        Some(l) => l,
-        // No report the tracks reach: the load's own word on that.
-        None => pool.install(|| LiveData::load(path, Vec::new(), files, &options))?,
-    };
+    // No report the tracks reach: nothing to solve, in the station's words (a load of no
+    // reports would say "there are no reports").
+    let live = live.ok_or(LoadFailure::NoneReached)?;
     Ok(Current { live, options })
 }
 

@@ -771,6 +771,18 @@ fn a_station_without_a_track_says_so_in_its_own_words() {
         e["error"].as_str().unwrap().contains("no track posted yet"),
         "{e}"
     );
+    // A track of another target: still no report a track reaches.
+    let other = json!({"target": "T0", "points": [
+        {"time": 0.0, "x": 0.0, "y": 0.0, "z": 100.0},
+        {"time": 1.0, "x": 10.0, "y": 0.0, "z": 100.0},
+    ]});
+    assert_eq!(post_json(st.addr, "/v1/tracks", &other).status, 200);
+    let d = wait_for(st.addr, |d| {
+        d["solve_error"]
+            .as_str()
+            .is_some_and(|e| e.starts_with("no report yet that a track reaches"))
+    });
+    assert_eq!(d["waiting"].as_array().unwrap().len(), 3, "{d}");
     // The track comes: every report is solved.
     assert_eq!(
         post_json(st.addr, "/v1/tracks", &track_json(&track())).status,
