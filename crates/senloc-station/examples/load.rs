@@ -30,10 +30,14 @@ const BATCH: usize = 200;
 const CLIENTS: usize = 4;
 
 fn post(addr: SocketAddr, path: &str, body: &str) -> (u16, String) {
+    request(addr, "POST", path, body)
+}
+
+fn request(addr: SocketAddr, method: &str, path: &str, body: &str) -> (u16, String) {
     let mut s = TcpStream::connect(addr).expect("connect");
     s.set_nodelay(true).ok();
     let req = format!(
-        "POST {path} HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Type: \
+        "{method} {path} HTTP/1.1\r\nHost: x\r\nConnection: close\r\nContent-Type: \
          application/json\r\nContent-Length: {}\r\n\r\n{body}",
         body.len()
     );
@@ -133,6 +137,12 @@ fn main() {
     let pts: Vec<serde_json::Value> = (-1200..=1200)
         .map(|t| serde_json::json!({"time": t, "x": 50.0 * f64::from(t), "y": 0.0, "z": 200.0}))
         .collect();
+    // A live field's tracks are GPS logs: the field has an origin on the earth, so the
+    // GIS documents have a place to put the sensors.
+    if mode == Some("live") {
+        let (s, _) = request(addr, "PUT", "/v1/config", r#"{"origin": [45.0, 7.0]}"#);
+        assert_eq!(s, 200);
+    }
     if mode != Some("ingest-only") {
         let (s, _) = post(
             addr,
@@ -299,6 +309,19 @@ fn main() {
     if let [t1, t2] = track_posts[..] {
         println!("  track posts        T1 {t1} (a point each 0.5 s), T2 {t2} (20 points/s)");
     }
+    // The GIS document of every sensor, served from the solver's current state.
+    let mut gis_ms: Vec<f64> = Vec::new();
+    let mut gis_status = 0;
+    for _ in 0..5 {
+        let s = Instant::now();
+        gis_status = request(addr, "GET", "/v1/sensors.geojson", "").0;
+        gis_ms.push(s.elapsed().as_secs_f64() * 1e3);
+    }
+    println!(
+        "  GET /v1/sensors.geojson  {gis_status} in median {:.1} ms, max {:.1} ms (5 requests)",
+        pct(&mut gis_ms.clone(), 0.5),
+        pct(&mut gis_ms, 1.0)
+    );
     let (rss_now, hwm) = rss();
     println!(
         "  resident memory    {rss_now:.1} MiB (peak {hwm:.1} MiB), {:.1} MiB before the reports: {:.0} bytes a report",

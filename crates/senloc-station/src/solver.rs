@@ -5,16 +5,24 @@
 //! threads, below ingest's priority, and reads through its own connection.
 //!
 //! A pass does not rebuild the data set: it keeps the `senloc_io::LiveData` that
-//! `LiveData::load` made of the stored reports (by `load_parts`' rules) and adds each
-//! pass's new reports to it in place (the same joining rules), then solves the touched sensors that have waited longest, up
-//! to a share of reports (`PASS_REPORTS`; `senloc_app::locate_sensors`, each answered as
-//! `senloc_app::locate` answers it), and the next pass takes the rest with what came in
-//! meanwhile. New track points, new settings, a restart or reports that would move the
-//! time base load the data set whole again. A pass's cost is the solve of its sensors'
-//! reports; nothing of the others is copied.
+//! `LiveData::load` made of the stored reports (by `load_parts`' rules) and grows it in
+//! place by each pass's new track points (`LiveData::extend_track`), the waiting reports
+//! they reach and the new reports (`LiveData::extend`; the same joining rules), then
+//! solves the touched sensors that have waited longest, up to a share of reports
+//! (`PASS_REPORTS`; `senloc_app::locate_sensors`, each answered as `senloc_app::locate`
+//! answers it), and the next pass takes the rest with what came in meanwhile. New
+//! settings, a restart, a new track, or data the library cannot add in place (a `Reload`)
+//! load the data set whole again, from the database a part at a time. A pass's cost is the
+//! solve of its sensors' reports; nothing of the others is copied. Where the settings
+//! estimate the field's wind, a pass whose wind moved solves every other sensor again.
+//!
+//! In memory it keeps only what the solve needs: the data set (in `Shared::current`, where
+//! the GIS documents read it), the track points, and the reports waiting for a track,
+//! compactly (`state::Store`); the reports a track reaches are read from the database
+//! again only by a whole load.
 //!
 //! A pass is four steps, a function each, with a small type between them: `read` (the new
-//! rows into the cache and the data set, `Read`), `choose` (the sensors that waited
+//! rows into the store and the data set, `Read`), `choose` (the sensors that waited
 //! longest, `Chosen`), `solve` (the pipeline and the field's median, `Solution`, put
 //! into records, `Answers`) and `publish` (the history, the API's view, the events).
 
