@@ -219,6 +219,7 @@ fn a_gps_track_that_grows_keeps_the_origin_and_every_sensor_where_it_was() {
         "{}",
         before["origin"]
     );
+    let loads = get(st.addr, "/healthz").json()["loads"].clone();
     let t1 = post_json(st.addr, "/v1/tracks", &gps_track("T1", 1..=40, 3000.0));
     assert_eq!(t1.status, 200);
     let n_points = |m: &serde_json::Value| {
@@ -238,6 +239,8 @@ fn a_gps_track_that_grows_keeps_the_origin_and_every_sensor_where_it_was() {
     assert_eq!(n_points(&get(st.addr, "/v1/map").json()), 81);
     let after = get(st.addr, "/v1/sensors").json();
     assert_eq!(after["origin"], before["origin"]);
+    // The kept origin lets the track grow in place: no whole load.
+    assert_eq!(get(st.addr, "/healthz").json()["loads"], loads);
     for k in ["x", "y"] {
         assert_eq!(after["sensors"][0][k], before["sensors"][0][k], "{k}");
     }
@@ -359,6 +362,13 @@ fn reports_after_the_track_wait_and_are_solved_once_it_catches_up() {
     assert!(one["history"].as_array().unwrap().len() >= 2);
     assert!(!one["residuals"].as_array().unwrap().is_empty());
     assert_eq!(n_located(&d), 3);
+    // The rest of the track grew the data set in place, the waiting reports put into it:
+    // one whole load (the first half's), and the answers `senloc locate` gives on all of it.
+    let h = get(st.addr, "/healthz").json();
+    assert_eq!(h["loads"], 1, "{h}");
+    let dir = tempfile::tempdir().unwrap();
+    let (r, t) = write_csvs(dir.path());
+    assert_same(&d, &locate_files(&r, &[t]));
     st.stop();
 }
 
