@@ -9,8 +9,8 @@
 //! track (every report waits: ingest's figures alone); `live` grows the target's track
 //! twice a second past its end while a second GPS logger (target T2) posts 20 points a
 //! second, as a live field does. The output gives the whole-reload count, the
-//! acknowledgement and lag percentiles, and the process's resident memory (VmRSS, VmHWM:
-//! the station's, since the batches are made as they are posted).
+//! acknowledgement and lag percentiles, and the station's resident memory (VmRSS, VmHWM of
+//! its process: the program runs the station in a child process of its own, `serve DB`).
 //!
 //! Measured on the 2-core development machine, otherwise idle,
 //! `RUST_LOG=warn ./target/release/examples/load 10 20000 1000` (release build), three
@@ -93,9 +93,9 @@ fn batch(sensors: &[(f64, f64)], b: usize) -> String {
     format!("{{\"reports\":[{}]}}", rows.join(","))
 }
 
-/// The process's resident memory and its peak (MiB), from /proc/self/status (Linux).
-fn rss() -> (f64, f64) {
-    let text = std::fs::read_to_string("/proc/self/status").unwrap_or_default();
+/// A process's resident memory and its peak (MiB), from /proc/PID/status (Linux).
+fn rss(pid: u32) -> (f64, f64) {
+    let text = std::fs::read_to_string(format!("/proc/{pid}/status")).unwrap_or_default();
     let field = |name: &str| {
         text.lines()
             .find_map(|l| l.strip_prefix(name))
@@ -103,6 +103,59 @@ fn rss() -> (f64, f64) {
             .map_or(f64::NAN, |kb| kb / 1024.0)
     };
     (field("VmRSS:"), field("VmHWM:"))
+}
+
+/// The station of the run, in a process of its own (this program with `serve DB`), so
+/// that its memory is the station's alone, not the clients' too.
+struct Served {
+    child: std::process::Child,
+    addr: SocketAddr,
+}
+
+impl Served {
+    fn start(db: &std::path::Path) -> Served {
+        use std::io::BufRead;
+        let mut child = std::process::Command::new(std::env::current_exe().expect("this program"))
+            .arg("serve")
+            .arg(db)
+            // As `senloc station` runs itself (crates/senloc's bound_malloc_arenas).
+            .env("MALLOC_ARENA_MAX", "2")
+            .stdin(std::process::Stdio::piped())
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .expect("the station's process starts");
+        let mut line = String::new();
+        std::io::BufReader::new(child.stdout.take().expect("its output"))
+            .read_line(&mut line)
+            .expect("its address");
+        let addr = line.trim().parse().expect("an address");
+        Served { child, addr }
+    }
+
+    /// Stops the station (its input closed) and waits for it.
+    fn stop(mut self) {
+        drop(self.child.stdin.take());
+        let status = self.child.wait().expect("the station's process ends");
+        assert!(status.success(), "the station stopped with {status}");
+    }
+}
+
+/// `serve DB`: runs a station on DB at a free loopback port, says its address, and stops
+/// when its input closes.
+fn serve(db: &str) {
+    senloc_station::init_logging();
+    let o = senloc_station::StationOptions {
+        db: db.into(),
+        listen: "127.0.0.1:0".parse().expect("loopback"),
+        ..senloc_station::StationOptions::new()
+    };
+    let station = senloc_station::Station::start(&o).expect("the station starts");
+    println!("{}", station.addr());
+    let _ = std::io::stdout().flush();
+    let mut rest = Vec::new();
+    let _ = std::io::stdin().read_to_end(&mut rest);
+    station.shutdown();
+    station.wait().expect("a clean stop");
 }
 
 fn pct(v: &mut [f64], p: f64) -> f64 {
@@ -115,6 +168,10 @@ fn pct(v: &mut [f64], p: f64) -> f64 {
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
+    if let (Some("serve"), Some(db)) = (args.get(1).map(String::as_str), args.get(2)) {
+        serve(db);
+        return;
+    }
     let seconds: f64 = args.get(1).and_then(|a| a.parse().ok()).unwrap_or(10.0);
     let rate: f64 = args.get(2).and_then(|a| a.parse().ok()).unwrap_or(20_000.0);
     let n_sensors: usize = args.get(3).and_then(|a| a.parse().ok()).unwrap_or(1000);
@@ -124,15 +181,9 @@ fn main() {
     // The fourth argument: `ingest-only` (no track: every report waits, the figures are
     // ingest's alone) or `live` (the tracks grow while the reports come).
     let mode = args.get(4).map(String::as_str);
-    senloc_station::init_logging();
     let dir = tempfile::tempdir().expect("a temporary folder");
-    let o = senloc_station::StationOptions {
-        db: dir.path().join("load.sqlite"),
-        listen: "127.0.0.1:0".parse().expect("loopback"),
-        ..senloc_station::StationOptions::new()
-    };
-    let station = senloc_station::Station::start(&o).expect("the station starts");
-    let addr = station.addr();
+    let station = Served::start(&dir.path().join("load.sqlite"));
+    let (addr, pid) = (station.addr, station.child.id());
     // A straight track at 50 m/s, 200 m up, a fix a second over 2,400 s.
     let pts: Vec<serde_json::Value> = (-1200..=1200)
         .map(|t| serde_json::json!({"time": t, "x": 50.0 * f64::from(t), "y": 0.0, "z": 200.0}))
@@ -169,7 +220,7 @@ fn main() {
     let n_batches = total.div_ceil(BATCH);
     let sensors = std::sync::Arc::new(sensors);
     let interval = Duration::from_secs_f64(BATCH as f64 * CLIENTS as f64 / rate);
-    let rss_before = rss();
+    let rss_before = rss(pid);
     let t0 = Instant::now();
     let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
     // The live modes: the target's track grows twice a second past its end, and a second
@@ -251,6 +302,7 @@ fn main() {
         lat.extend(h.join().expect("a client"));
     }
     let elapsed = t0.elapsed().as_secs_f64();
+    let rss_at_last_ack = rss(pid);
     stop.store(true, std::sync::atomic::Ordering::SeqCst);
     let track_posts: Vec<usize> = loggers
         .into_iter()
@@ -322,9 +374,10 @@ fn main() {
         pct(&mut gis_ms.clone(), 0.5),
         pct(&mut gis_ms, 1.0)
     );
-    let (rss_now, hwm) = rss();
+    let (rss_now, hwm) = rss(pid);
     println!(
-        "  resident memory    {rss_now:.1} MiB (peak {hwm:.1} MiB), {:.1} MiB before the reports: {:.0} bytes a report",
+        "  station's resident memory  {rss_now:.1} MiB (peak {hwm:.1} MiB), {:.1} MiB at the last ack, {:.1} MiB before the reports: {:.0} bytes a report",
+        rss_at_last_ack.0,
         rss_before.0,
         (rss_now - rss_before.0) * 1024.0 * 1024.0 / n as f64
     );
@@ -344,6 +397,5 @@ fn main() {
         ),
         None => println!("  the estimates had not caught up 30 s after the last ack"),
     }
-    station.shutdown();
-    station.wait().expect("a clean stop");
+    station.stop();
 }

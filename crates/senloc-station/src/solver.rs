@@ -44,8 +44,10 @@ use crate::writer::{Job, Writer};
 /// How long the solver waits after new data for more to come before it solves.
 pub const DEBOUNCE: Duration = Duration::from_millis(50);
 
-/// The most rows one pass reads from each table; the rest are read by the next pass.
-const READ_LIMIT: usize = 100_000;
+/// The most rows one pass reads from each table; the rest are read by the next pass, which
+/// starts at once. It bounds what a pass holds of the rows as read (2.5 s of reports at
+/// 20,000 a second), as the station's memory is bounded.
+const READ_LIMIT: usize = 50_000;
 
 /// The most points of a track the map gets.
 const MAP_POINTS: usize = 2000;
@@ -375,8 +377,6 @@ fn read(
         .is_some();
     let rows = take_new_rows(conn, state, all, has_live)?;
     let unread = rows.unread;
-    // New points load the data set whole even with no sensor of their target: a GPS
-    // track that grows moves the origin, and every sensor with it, and the map's track.
     // Nothing to do: no sensor to solve, and no track to grow (new points with no sensor
     // of theirs still grow a track in place, and the map's track with it, or may reach
     // the waiting reports of a station with nothing loaded yet).
@@ -417,8 +417,6 @@ fn take_new_rows(
     for r in &reports {
         state.mark(&r.report.sensor, r.received_ms);
     }
-    // New reports alone grow the data set in place; new track points, new settings or
-    // a restart load it all again.
     let reports_only = !all && points.is_empty();
     // New reports and track points grow the data set in place; new settings or a restart
     // load it all again.
@@ -452,8 +450,8 @@ fn take_new_rows(
     })
 }
 
-/// Grows the data set by the new reports where it can, else loads it whole from the
-/// database; `None` when it cannot be loaded (the error is shown, nothing is left to
+/// Grows the data set by the new points and reports where it can, else loads it whole
+/// from the database; `None` when it cannot be loaded (the error is shown, nothing is left to
 /// solve).
 fn refresh(
     shared: &Shared,

@@ -332,6 +332,29 @@ fn timed(id: i64, p: &Report) -> TimedReport {
     }
 }
 
+/// [`timed`] of a report read, its strings moved rather than copied (this runs for every
+/// report a pass reads).
+fn timed_owned(r: StoredReport) -> TimedReport {
+    let StoredReport { id, report, .. } = r;
+    let time = time_value(report.time);
+    TimedReport {
+        row: ReportRow {
+            sensor: report.sensor,
+            target: (!report.target.is_empty()).then_some(report.target),
+            time: match report.time {
+                Time::Seconds(s) => s,
+                Time::UtcNs(_) => 0.0,
+            },
+            bearing_deg: report.bearing_deg,
+            weight: report.weight,
+            sigma_deg: report.sigma_deg,
+            snr: report.snr,
+            line: usize::try_from(id).unwrap_or(0),
+        },
+        time,
+    }
+}
+
 /// The name the reports file has in messages of the pipeline.
 pub const REPORTS_NAME: &str = "station reports";
 
@@ -423,7 +446,7 @@ impl Store {
         for r in rows {
             let p = &r.report;
             if reach.covers(&p.target, p.time) {
-                picked.push(timed(r.id, p));
+                picked.push(timed_owned(r));
                 continue;
             }
             let sensor = self.name(&p.sensor);

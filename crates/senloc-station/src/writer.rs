@@ -63,11 +63,12 @@ impl Writer {
         // (`CHECKPOINT_EVERY`): a checkpoint by another connection would seldom find the log
         // still, never reach its end, and the log would grow without bound (1.8 GB in 30 s
         // at 20,000 reports/s, seen). A log that once grew is cut back after a checkpoint.
-        // The key index is read at every insert: the writer keeps up to 64 MiB of pages in
-        // memory rather than SQLite's 2 MiB.
+        // The key index is read at every insert: the writer keeps up to 16 MiB of pages in
+        // memory rather than SQLite's 2 MiB (the pages each sensor's inserts go to; the
+        // rest are in the system's file cache, outside the station's bounded memory).
         conn.execute_batch(&format!(
             "PRAGMA wal_autocheckpoint=0; PRAGMA journal_size_limit={WAL_LIMIT_BYTES}; \
-             PRAGMA cache_size=-65536;"
+             PRAGMA cache_size=-16384;"
         ))
         .map_err(DbError::from)?;
         if let Some(n) = max_pages {

@@ -176,7 +176,10 @@ pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
             eprintln!("senloc: backed up {} to {}", db.display(), out.display());
             Ok(())
         }
-        None => serve(a),
+        None => {
+            bound_malloc_arenas();
+            serve(a)
+        }
     }
 }
 
@@ -216,4 +219,29 @@ fn serve(a: &StationArgs) -> Result<(), Failure> {
         a.db.display()
     );
     s.wait().map_err(|e| Failure::Other(anyhow!(e)))
+}
+
+/// The glibc allocator keeps a heap (an arena) for each of up to 8 threads a core, each
+/// holding on to its own peak: a station's many threads (HTTP, writer, solver and its pool)
+/// held 280 MiB after 10^6 reports where the data take 150. Two arenas keep the station's
+/// memory bounded (154 MiB then). The variable is read when the allocator starts, so the
+/// station runs itself again with it (exec, the same process), unless it is set already.
+fn bound_malloc_arenas() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    {
+        use std::os::unix::process::CommandExt;
+        const VAR: &str = "MALLOC_ARENA_MAX";
+        if std::env::var_os(VAR).is_some() {
+            return;
+        }
+        let Ok(exe) = std::env::current_exe() else {
+            return;
+        };
+        let err = std::process::Command::new(exe)
+            .args(std::env::args_os().skip(1))
+            .env(VAR, "2")
+            .exec();
+        // Only a failed exec returns: the station runs with the allocator as it is.
+        eprintln!("senloc: warning: could not bound the allocator's arenas: {err}");
+    }
 }
