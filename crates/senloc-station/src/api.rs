@@ -462,8 +462,21 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
     };
     let loaded = cur.live.loaded();
     let mut done = senloc_app::Located::default();
-    let config = {
+    let (config, key) = {
         let v = view(app);
+        let key = crate::state::GisKey {
+            solves: v.solves,
+            settings_version: v.settings_version,
+            kml: format == senloc_app::OutputFormat::Kml,
+        };
+        // Without rays a document is kept for the pass it shows (with them it grows with
+        // the reports, and is made each time).
+        if !rays {
+            let cached = app.shared.gis.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some((_, doc)) = cached.iter().find(|(k, _)| *k == key) {
+                return Ok(doc.clone());
+            }
+        }
         for s in &loaded.dataset.sensors {
             match v.sensors.get(&s.id).map(|s| &s.outcome) {
                 Some(Outcome::Located(r)) => done.ok.push(r.rendered(station_hint)),
@@ -472,11 +485,11 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
             }
         }
         done.wind = v.meta.as_ref().and_then(|m| m.wind.clone());
-        v.config.clone()
+        (v.config.clone(), key)
     };
     let settings = config.settings();
     let run = settings.run_meta(&cur.options);
-    senloc_app::format_located(
+    let doc = senloc_app::format_located(
         loaded,
         &done,
         format,
@@ -484,7 +497,15 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
         settings.sound_speed(),
         Some(&run),
     )
-    .map_err(|e| ApiError::new(StatusCode::CONFLICT, "no_origin", e.to_string()))
+    .map_err(|e| ApiError::new(StatusCode::CONFLICT, "no_origin", e.to_string()))?;
+    if !rays {
+        let mut cached = app.shared.gis.lock().unwrap_or_else(|e| e.into_inner());
+        cached.retain(|(k, _)| {
+            (k.solves, k.settings_version) == (key.solves, key.settings_version) && k.kml != key.kml
+        });
+        cached.push((key, doc.clone()));
+    }
+    Ok(doc)
 }
 
 async fn gis_response(

@@ -174,11 +174,24 @@ pub struct Current {
     pub options: LoadOptions,
 }
 
+/// What a GIS document was made of: the pass published ([`View::solves`]), the settings'
+/// version, and the format (KML or GeoJSON).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct GisKey {
+    pub solves: u64,
+    pub settings_version: u64,
+    pub kml: bool,
+}
+
 /// The state every thread shares.
 pub struct Shared {
     pub view: RwLock<View>,
     /// Written by the solver only, between its solves; read by the GIS documents.
     pub current: RwLock<Option<Current>>,
+    /// The GIS documents (without rays) of the latest published pass, by format: a
+    /// document costs its sensors' ellipses on the earth (72 points each), so it is made
+    /// once a pass, not once a request.
+    pub gis: Mutex<Vec<(GisKey, Vec<u8>)>>,
     pub wake: Mutex<Wake>,
     pub wake_cv: Condvar,
     pub events: broadcast::Sender<String>,
@@ -196,6 +209,7 @@ impl Shared {
                 ..View::default()
             }),
             current: RwLock::new(None),
+            gis: Mutex::new(Vec::new()),
             wake: Mutex::new(Wake::default()),
             wake_cv: Condvar::new(),
             events,

@@ -219,6 +219,21 @@ fn a_gps_track_that_grows_keeps_the_origin_and_every_sensor_where_it_was() {
         "{}",
         before["origin"]
     );
+    // The GIS document of the current state: made once a pass, the same bytes again.
+    let g1 = get(st.addr, "/v1/sensors.geojson");
+    assert_eq!(g1.status, 200);
+    assert_eq!(get(st.addr, "/v1/sensors.geojson").body, g1.body);
+    let line_points = |g: &serde_json::Value, target: &str| {
+        g["features"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|f| f["geometry"]["type"] == "LineString" && f.to_string().contains(target))
+            .map_or(0, |f| {
+                f["geometry"]["coordinates"].as_array().unwrap().len()
+            })
+    };
+    assert_eq!(line_points(&g1.json(), "T1"), 41, "{}", g1.json());
     let loads = get(st.addr, "/healthz").json()["loads"].clone();
     let t1 = post_json(st.addr, "/v1/tracks", &gps_track("T1", 1..=40, 3000.0));
     assert_eq!(t1.status, 200);
@@ -241,6 +256,11 @@ fn a_gps_track_that_grows_keeps_the_origin_and_every_sensor_where_it_was() {
     assert_eq!(after["origin"], before["origin"]);
     // The kept origin lets the track grow in place: no whole load.
     assert_eq!(get(st.addr, "/healthz").json()["loads"], loads);
+    // The GIS document shows the grown track.
+    assert_eq!(
+        line_points(&get(st.addr, "/v1/sensors.geojson").json(), "T1"),
+        81
+    );
     for k in ["x", "y"] {
         assert_eq!(after["sensors"][0][k], before["sensors"][0][k], "{k}");
     }
