@@ -12,15 +12,16 @@
 //! acknowledgement and lag percentiles, and the station's resident memory (VmRSS, VmHWM of
 //! its process: the program runs the station in a child process of its own, `serve DB`).
 //!
-//! Measured on the 2-core development machine, otherwise idle,
-//! `RUST_LOG=warn ./target/release/examples/load 10 20000 1000` (release build), three
-//! runs: 19,940-20,004 reports/s sustained, acknowledgement p50 5.3-6.5 ms and p99
-//! 27-40 ms, the solver's lag median 242-323 ms and max 500-546 ms, every report in an
-//! estimate 0.29-0.31 s after the last acknowledgement; the data set loaded whole once,
-//! every other pass (106-132) grew it in place. A pass solves the sensors that waited
-//! longest from all their reports, so the lag grows with what the reporting sensors hold:
-//! at 20 s (400,000 reports) p99 41 ms and lag max 0.54 s, at 30 s (600,000) p99 43 ms
-//! and lag max 0.91 s, at 60 s (1,200,000) p99 56 ms and lag max 1.9 s.
+//! Measured on the 2-core development machine while three other builds ran (noisy
+//! figures), release build, `RUST_LOG=warn ./target/release/examples/load 20 20000 1000
+//! live`: 20,006 reports/s sustained, acknowledgement p99 27-29 ms, the solver's lag p99
+//! 404-443 ms, 2 whole loads in 438-443 passes (the first, and the second logger's new
+//! track), the station's memory 120-124 MiB. `... load 50 20000 1000` (10^6 reports):
+//! 161.6 MiB resident (160 bytes a report), acknowledgement p99 46 ms, lag p99 1.9 s;
+//! with `live` 170.8 MiB, p99 31 ms, lag p99 1.1 s, the GeoJSON of 1,000 sensors made in
+//! 98 ms by the first request of a pass and served in 4 ms after it. A pass solves the
+//! sensors that waited longest from all their reports, so the lag grows with what the
+//! reporting sensors hold.
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
@@ -369,10 +370,11 @@ fn main() {
         gis_status = request(addr, "GET", "/v1/sensors.geojson", "").0;
         gis_ms.push(s.elapsed().as_secs_f64() * 1e3);
     }
+    // The first request of a pass makes the document; the others are served it again.
     println!(
-        "  GET /v1/sensors.geojson  {gis_status} in median {:.1} ms, max {:.1} ms (5 requests)",
-        pct(&mut gis_ms.clone(), 0.5),
-        pct(&mut gis_ms, 1.0)
+        "  GET /v1/sensors.geojson  {gis_status}: the first in {:.1} ms, the next 4 in median {:.1} ms",
+        gis_ms[0],
+        pct(&mut gis_ms[1..].to_vec(), 0.5)
     );
     let (rss_now, hwm) = rss(pid);
     println!(
