@@ -560,29 +560,39 @@ struct GisQuery {
 }
 
 /// GeoJSON or KML of every sensor, as `senloc locate --format geojson|kml` writes it.
+/// A GIS document of the solver's current state: the data set its latest pass solved from
+/// and the view's estimates, so a request costs the document's writing, never a load of
+/// the stored data (and a 409 is answered at once).
 fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8>, ApiError> {
-    let config = view(app).config.clone();
-    let inputs = {
-        let mut cache = app.shared.cache.lock().unwrap_or_else(|e| e.into_inner());
-        cache.inputs(&config)
-    };
-    let loaded = senloc_io::load_parts(
-        Path::new(crate::state::REPORTS_NAME),
-        inputs.reports,
-        Vec::new(),
-        inputs.files,
-        &inputs.options,
-    )
-    .map_err(|e| {
-        ApiError::new(
+    let current = app.shared.current.read().unwrap_or_else(|e| e.into_inner());
+    let Some(cur) = current.as_ref() else {
+        let why = view(app)
+            .solve_error
+            .clone()
+            .unwrap_or_else(|| "nothing is loaded yet".to_string());
+        return Err(ApiError::new(
             StatusCode::CONFLICT,
             "not_solvable",
-            format!("the stored data cannot be loaded: {e}"),
-        )
-    })?;
+            format!("the stored data cannot be loaded: {why}"),
+        ));
+    };
+    let loaded = cur.live.loaded();
     let mut done = senloc_app::Located::default();
-    {
+    let (config, key) = {
         let v = view(app);
+        let key = crate::state::GisKey {
+            solves: v.solves,
+            settings_version: v.settings_version,
+            kml: format == senloc_app::OutputFormat::Kml,
+        };
+        // Without rays a document is kept for the pass it shows (with them it grows with
+        // the reports, and is made each time).
+        if !rays {
+            let cached = app.shared.gis.lock().unwrap_or_else(|e| e.into_inner());
+            if let Some((_, doc)) = cached.iter().find(|(k, _)| *k == key) {
+                return Ok(doc.clone());
+            }
+        }
         for s in &loaded.dataset.sensors {
             match v.sensors.get(&s.id).map(|s| &s.outcome) {
                 Some(Outcome::Located(r)) => done.ok.push(r.rendered(station_hint)),
@@ -590,18 +600,28 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
                 None => {}
             }
         }
-    }
+        done.wind = v.meta.as_ref().and_then(|m| m.wind.clone());
+        (v.config.clone(), key)
+    };
     let settings = config.settings();
-    let run = settings.run_meta(&inputs.options);
-    senloc_app::format_located(
-        &loaded,
+    let run = settings.run_meta(&cur.options);
+    let doc = senloc_app::format_located(
+        loaded,
         &done,
         format,
         rays,
         settings.sound_speed(),
         Some(&run),
     )
-    .map_err(|e| ApiError::new(StatusCode::CONFLICT, "no_origin", e.to_string()))
+    .map_err(|e| ApiError::new(StatusCode::CONFLICT, "no_origin", e.to_string()))?;
+    if !rays {
+        let mut cached = app.shared.gis.lock().unwrap_or_else(|e| e.into_inner());
+        cached.retain(|(k, _)| {
+            (k.solves, k.settings_version) == (key.solves, key.settings_version) && k.kml != key.kml
+        });
+        cached.push((key, doc.clone()));
+    }
+    Ok(doc)
 }
 
 async fn gis_response(
