@@ -945,6 +945,7 @@ fn show(
     if let Some(t) = tracks {
         v.tracks = t;
     }
+    let current_version = v.settings_version;
     let mut solved: BTreeSet<String> = BTreeSet::new();
     // Grouped once: a search per sensor would be quadratic in the field's size.
     let mut residuals_by: HashMap<String, Vec<ResidualRow>> = HashMap::new();
@@ -969,8 +970,9 @@ fn show(
                 "status": status,
                 "x": xy.map(|p| p[0]),
                 "y": xy.map(|p| p[1]),
-                "settings_version": settings_version,
-                "resolving": false,
+                "settings_version": ps.version,
+                // A PUT that landed during the pass already makes this estimate old.
+                "resolving": ps.version < current_version,
             })
             .to_string(),
         );
