@@ -192,18 +192,19 @@ fn parse_json<T: serde::de::DeserializeOwned>(bytes: &[u8]) -> Result<T, ApiErro
 /// error it answers (the fuzz target `station_bodies` runs this).
 pub fn reports_body(bytes: &[u8]) -> Result<Vec<db::Report>, ApiError> {
     let batch: ReportBatch = parse_json(bytes)?;
-    if batch.reports.len() > MAX_BATCH_ROWS {
+    if batch.reports.total > MAX_BATCH_ROWS {
         return Err(ApiError::new(
             StatusCode::PAYLOAD_TOO_LARGE,
             "too_large",
             format!(
                 "{} reports in one batch: at most {MAX_BATCH_ROWS}",
-                batch.reports.len()
+                batch.reports.total
             ),
         ));
     }
     Ok(batch
         .reports
+        .items
         .iter()
         .enumerate()
         .map(|(i, r)| r.check(i))
@@ -843,20 +844,21 @@ async fn put_config(State(app): State<App>, req: Request) -> Result<Response, Ap
     responses((status = 200, description = "the station is up", body = crate::model::Health)))]
 async fn healthz(State(app): State<App>) -> Response {
     let v = view(&app);
-    axum::Json(json!({
-        "ok": true,
-        "sensors": v.sensors.len(),
-        "waiting": v.waiting.len(),
-        "solves": v.solves,
-        "loads": v.loads,
-        "last_lag_ms": v.last_lag_ms,
-        "max_lag_ms": v.max_lag_ms,
-        "solve_error": v.solve_error,
-        "schema_version": db::SCHEMA_VERSION,
-        "connections": app.connections.open(),
-        "max_connections": app.connections.cap(),
-        "connections_evicted": app.connections.evicted(),
-    }))
+    // The document's schema, filled: the answer cannot drift from it.
+    axum::Json(crate::model::Health {
+        ok: true,
+        sensors: v.sensors.len(),
+        waiting: v.waiting.len(),
+        solves: v.solves,
+        loads: v.loads,
+        last_lag_ms: v.last_lag_ms,
+        max_lag_ms: v.max_lag_ms,
+        solve_error: v.solve_error.clone(),
+        schema_version: db::SCHEMA_VERSION,
+        connections: app.connections.open(),
+        max_connections: app.connections.cap(),
+        connections_evicted: app.connections.evicted(),
+    })
     .into_response()
 }
 

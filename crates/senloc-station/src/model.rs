@@ -84,7 +84,54 @@ pub struct ReportIn {
 #[derive(Debug, Clone, Deserialize, ToSchema)]
 #[serde(deny_unknown_fields)]
 pub struct ReportBatch {
-    pub reports: Vec<ReportIn>,
+    #[schema(value_type = Vec<ReportIn>)]
+    pub reports: Capped<ReportIn>,
+}
+
+/// A JSON list of which at most [`MAX_BATCH_ROWS`] items are kept and the rest only counted
+/// (read past, not held), so that a batch too large is refused before its rows expand in
+/// memory (a 16 MiB body holds some 470,000 short reports, several times its size parsed).
+#[derive(Debug, Clone, Default)]
+pub struct Capped<T> {
+    /// The first [`MAX_BATCH_ROWS`] items.
+    pub items: Vec<T>,
+    /// How many the list held.
+    pub total: usize,
+}
+
+impl<'de, T: Deserialize<'de>> Deserialize<'de> for Capped<T> {
+    fn deserialize<D: serde::Deserializer<'de>>(d: D) -> Result<Self, D::Error> {
+        struct Visit<T>(std::marker::PhantomData<T>);
+        impl<'de, T: Deserialize<'de>> serde::de::Visitor<'de> for Visit<T> {
+            type Value = Capped<T>;
+            fn expecting(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+                f.write_str("a list")
+            }
+            fn visit_seq<A: serde::de::SeqAccess<'de>>(
+                self,
+                mut seq: A,
+            ) -> Result<Self::Value, A::Error> {
+                let mut out = Capped {
+                    items: Vec::new(),
+                    total: 0,
+                };
+                while out.total < MAX_BATCH_ROWS {
+                    match seq.next_element()? {
+                        Some(x) => {
+                            out.items.push(x);
+                            out.total += 1;
+                        }
+                        None => return Ok(out),
+                    }
+                }
+                while seq.next_element::<serde::de::IgnoredAny>()?.is_some() {
+                    out.total += 1;
+                }
+                Ok(out)
+            }
+        }
+        d.deserialize_seq(Visit(std::marker::PhantomData))
+    }
 }
 
 /// What a write stored.
@@ -154,8 +201,8 @@ pub struct ErrorBody {
 
 /// Every code an error carries, by status: `bad_json`, `bad_value`, `bad_query`,
 /// `bad_path`, `bad_request` (400); `unauthorized` (401); `not_found` (404);
-/// `method_not_allowed` (405); `conflict`, `not_solvable`, `no_origin` (409); `too_large`
-/// (413); `internal` (500); `unavailable` (503: send again later).
+/// `method_not_allowed` (405); `timeout` (408); `conflict`, `not_solvable`, `no_origin`
+/// (409); `too_large` (413); `internal` (500); `unavailable` (503: send again later).
 ///
 /// The station sends them as text; a test finds every code the API's source sends among
 /// these, and each of these sent.
@@ -373,6 +420,12 @@ pub struct Health {
     pub max_lag_ms: i64,
     pub solve_error: Option<String>,
     pub schema_version: u32,
+    /// Connections open now.
+    pub connections: usize,
+    /// The most open at once (`--max-connections`, at most the file limit less a reserve).
+    pub max_connections: usize,
+    /// Connections closed since the start to make room for new ones at the cap.
+    pub connections_evicted: u64,
 }
 
 fn row_err(row: usize, field: &'static str, message: String) -> RowError {

@@ -119,6 +119,49 @@ fn an_oversize_body_is_refused_with_413() {
     st.stop();
 }
 
+/// A batch of more rows than a batch may hold is refused by its count, the rows past the
+/// limit read past, not held; rows past the limit that are not even reports do not change
+/// the answer (they are never parsed as reports).
+#[test]
+fn a_batch_past_its_row_limit_is_refused_with_its_count() {
+    use senloc_station::model::MAX_BATCH_ROWS;
+    let row = r#"{"sensor":"S1","target":"T1","time":1.0,"bearing":10.0}"#;
+    let mut body = String::from(r#"{"reports":["#);
+    for i in 0..MAX_BATCH_ROWS + 2 {
+        if i > 0 {
+            body.push(',');
+        }
+        // The last row is no report at all.
+        body.push_str(if i == MAX_BATCH_ROWS + 1 {
+            "[1,2]"
+        } else {
+            row
+        });
+    }
+    body.push_str("]}");
+    let e = senloc_station::api::reports_body(body.as_bytes()).unwrap_err();
+    let v = serde_json::to_value(&e.1).unwrap();
+    assert_eq!(e.0, 413);
+    assert_eq!(v["code"], "too_large");
+    assert_eq!(
+        v["error"],
+        format!(
+            "{} reports in one batch: at most {MAX_BATCH_ROWS}",
+            MAX_BATCH_ROWS + 2
+        )
+    );
+    // At the limit the batch is taken.
+    let mut at = String::from(r#"{"reports":["#);
+    at.push_str(&vec![row; MAX_BATCH_ROWS].join(","));
+    at.push_str("]}");
+    assert_eq!(
+        senloc_station::api::reports_body(at.as_bytes())
+            .unwrap()
+            .len(),
+        MAX_BATCH_ROWS
+    );
+}
+
 #[test]
 fn an_upload_error_names_its_line() {
     let st = in_memory(|_| {});
