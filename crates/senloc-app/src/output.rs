@@ -161,6 +161,21 @@ pub fn format_located(
     sound_speed: f64,
     run: Option<&RunMeta>,
 ) -> Result<Vec<u8>, OutputError> {
+    format_located_made(l, done, format, with_rays, sound_speed, run, &[])
+}
+
+/// [`format_located`] with the GIS features of some located sensors made before
+/// (`made[i]` for `done.ok[i]`, [`senloc_io::gis::MadeFeatures`]): the same bytes, the
+/// sensors made before copied rather than made again.
+pub fn format_located_made(
+    l: &Loaded,
+    done: &Located,
+    format: OutputFormat,
+    with_rays: bool,
+    sound_speed: f64,
+    run: Option<&RunMeta>,
+    made: &[Option<&senloc_io::gis::MadeFeatures>],
+) -> Result<Vec<u8>, OutputError> {
     let mut meta = results_meta(l, run);
     meta.wind = done.wind.clone();
     let mut buf = Vec::new();
@@ -198,6 +213,7 @@ pub fn format_located(
                 rays: &ray_list,
                 tracks: &tracks,
                 meta: &meta,
+                made,
             };
             if format == OutputFormat::Kml {
                 senloc_io::gis::write_kml(&mut buf, &g)?

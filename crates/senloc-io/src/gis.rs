@@ -50,6 +50,48 @@ pub struct GisInput<'a> {
     /// Each target's track in the local frame (x, y).
     pub tracks: &'a [(String, Vec<[f64; 2]>)],
     pub meta: &'a ResultsMeta,
+    /// Features made before for some of `sensors` ([`MadeFeatures`], by sensor index):
+    /// written as they are where made in this frame, made now for the others. Empty: all
+    /// made now.
+    pub made: &'a [Option<&'a MadeFeatures>],
+}
+
+/// One located sensor's features (its point, then its 95% ellipse) as the GIS writers
+/// write them, made once and written into many documents: a front end that keeps its
+/// sensors' answers (the station) makes a sensor's features when it solves it, so that a
+/// document of a thousand sensors is a copy of their bytes, not a thousand ellipses taken
+/// onto the earth (72 points each, a Newton inverse of the ground frame per point) at
+/// every request. The bytes are those [`GisWriter::write`] writes for the sensor.
+#[derive(Debug, Clone, PartialEq)]
+pub struct MadeFeatures {
+    frame: LocalFrame,
+    /// Each feature's pretty-printed GeoJSON, nested as in a document.
+    geojson: Vec<Vec<u8>>,
+    /// The placemarks' KML.
+    kml: Vec<u8>,
+}
+
+impl MadeFeatures {
+    /// The features of located sensor `r` in `frame` (`r` as the document shows it: its
+    /// notes rendered).
+    pub fn of(frame: &LocalFrame, r: &SensorResult) -> io::Result<MadeFeatures> {
+        let mut geojson = Vec::new();
+        let mut kml = Vec::new();
+        for n in layer_features(frame, &[sensor_point(r)], &[]) {
+            geojson.push(nested_json(&n.feature, b"    ")?);
+            write_placemark(&mut kml, n)?;
+        }
+        Ok(MadeFeatures {
+            frame: *frame,
+            geojson,
+            kml,
+        })
+    }
+
+    /// The frame they were made in.
+    pub fn frame(&self) -> &LocalFrame {
+        &self.frame
+    }
 }
 
 /// The ellipse as a closed ring of [lon, lat], counter-clockwise.
@@ -433,18 +475,31 @@ impl<'a, W: Write> GisWriter<'a, W> {
                     self.w.write_all(&nested_json(&n.feature, b"    ")?)?;
                     self.any_feature = true;
                 }
-                GisFormat::Kml => {
-                    let (Some(geom), Some(p)) = (&n.feature.geometry, &n.feature.properties) else {
-                        continue;
-                    };
-                    let Some(geometry) = kml_geometry(&geom.value) else {
-                        continue;
-                    };
-                    kml::KmlWriter::<_, f64>::from_writer(&mut self.w)
-                        .write(&placemark(n.name, n.description, p, geometry))
-                        .map_err(io::Error::other)?;
+                GisFormat::Kml => write_placemark(&mut self.w, n)?,
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes features made before ([`MadeFeatures::of`]) as [`GisWriter::write`] would
+    /// write them; features made in another frame are refused.
+    pub fn write_made(&mut self, m: &MadeFeatures) -> io::Result<()> {
+        if m.frame != *self.frame {
+            return Err(io::Error::other("features made in another frame"));
+        }
+        match self.format {
+            GisFormat::GeoJson => {
+                for f in &m.geojson {
+                    self.w.write_all(if self.any_feature {
+                        b",\n    "
+                    } else {
+                        b"\n    "
+                    })?;
+                    self.w.write_all(f)?;
+                    self.any_feature = true;
                 }
             }
+            GisFormat::Kml => self.w.write_all(&m.kml)?,
         }
         Ok(())
     }
@@ -482,6 +537,19 @@ impl<'a, W: Write> GisWriter<'a, W> {
     }
 }
 
+/// A feature as a KML placemark (none for a feature without a geometry KML has).
+fn write_placemark<W: Write>(w: W, n: Named) -> io::Result<()> {
+    let (Some(geom), Some(p)) = (&n.feature.geometry, &n.feature.properties) else {
+        return Ok(());
+    };
+    let Some(geometry) = kml_geometry(&geom.value) else {
+        return Ok(());
+    };
+    kml::KmlWriter::<_, f64>::from_writer(w)
+        .write(&placemark(n.name, n.description, p, geometry))
+        .map_err(io::Error::other)
+}
+
 /// Writes a GeoJSON FeatureCollection (RFC 7946), pretty-printed, with the foreign
 /// members.
 pub fn write_layers_geojson<W: Write>(w: W, g: &GisLayers<'_>) -> io::Result<()> {
@@ -504,24 +572,40 @@ fn describe(r: &SensorResult) -> String {
     d
 }
 
-/// The located sensors' layers: each sensor, its rays, the tracks.
-fn sensor_layers(g: &GisInput<'_>) -> (Vec<GisPoint>, Vec<GisLine>) {
-    let points = g
-        .sensors
-        .iter()
-        .map(|r| GisPoint {
-            id: r.id.clone(),
-            kind: "sensor",
-            x: r.x,
-            y: r.y,
-            ellipse95: r.ellipse95,
-            properties: match serde_json::to_value(r) {
-                Ok(JsonValue::Object(o)) => o,
-                _ => JsonObject::new(),
-            },
-            description: Some(describe(r)),
-        })
-        .collect();
+/// A located sensor as a GIS point.
+fn sensor_point(r: &SensorResult) -> GisPoint {
+    GisPoint {
+        id: r.id.clone(),
+        kind: "sensor",
+        x: r.x,
+        y: r.y,
+        ellipse95: r.ellipse95,
+        properties: match serde_json::to_value(r) {
+            Ok(JsonValue::Object(o)) => o,
+            _ => JsonObject::new(),
+        },
+        description: Some(describe(r)),
+    }
+}
+
+/// Writes the sensors' points (made before where [`GisInput::made`] has them in this
+/// frame), then the lines.
+fn write_sensor_layers<W: Write>(
+    out: &mut GisWriter<'_, W>,
+    g: &GisInput<'_>,
+    lines: &[GisLine],
+) -> io::Result<()> {
+    for (i, r) in g.sensors.iter().enumerate() {
+        match g.made.get(i).copied().flatten() {
+            Some(m) if m.frame == *g.frame => out.write_made(m)?,
+            _ => out.write(&[sensor_point(r)], &[])?,
+        }
+    }
+    out.write(&[], lines)
+}
+
+/// The lines beside the located sensors: their rays, the tracks.
+fn sensor_lines(g: &GisInput<'_>) -> Vec<GisLine> {
     let mut lines: Vec<GisLine> = g
         .rays
         .iter()
@@ -543,7 +627,7 @@ fn sensor_layers(g: &GisInput<'_>) -> (Vec<GisPoint>, Vec<GisLine>) {
         points: pts.clone(),
         properties: props([("target", name.clone().into())]),
     }));
-    (points, lines)
+    lines
 }
 
 /// Writes a GeoJSON FeatureCollection (RFC 7946), pretty-printed, with the failed sensors
@@ -554,18 +638,10 @@ pub fn write_geojson<W: Write>(w: W, g: &GisInput<'_>) -> io::Result<()> {
     if let Ok(JsonValue::Object(m)) = serde_json::to_value(g.meta) {
         foreign.extend(m);
     }
-    let (points, lines) = sensor_layers(g);
-    write_layers_geojson(
-        w,
-        &GisLayers {
-            frame: g.frame,
-            points: &points,
-            lines: &lines,
-            foreign: &foreign,
-            unplaced: &[],
-            description: None,
-        },
-    )
+    let lines = sensor_lines(g);
+    let mut out = GisWriter::begin(w, GisFormat::GeoJson, g.frame, None)?;
+    write_sensor_layers(&mut out, g, &lines)?;
+    out.finish(&foreign, &[]).map(drop)
 }
 
 fn text_element(name: &str, content: String) -> kml::types::Element {
@@ -690,21 +766,13 @@ pub fn write_layers_kml<W: Write>(w: W, g: &GisLayers<'_>) -> io::Result<()> {
 /// Writes a KML 2.2 document: the same features as the GeoJSON, as placemarks with their
 /// properties in `ExtendedData`.
 pub fn write_kml<W: Write>(w: W, g: &GisInput<'_>) -> io::Result<()> {
-    let (points, lines) = sensor_layers(g);
+    let lines = sensor_lines(g);
     let description = g
         .meta
         .time_epoch
         .as_ref()
         .map(|t| format!("times are seconds after {t}"));
-    write_layers_kml(
-        w,
-        &GisLayers {
-            frame: g.frame,
-            points: &points,
-            lines: &lines,
-            foreign: &JsonObject::new(),
-            unplaced: &[],
-            description: description.as_deref(),
-        },
-    )
+    let mut out = GisWriter::begin(w, GisFormat::Kml, g.frame, description.as_deref())?;
+    write_sensor_layers(&mut out, g, &lines)?;
+    out.finish(&JsonObject::new(), &[]).map(drop)
 }

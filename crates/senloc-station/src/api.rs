@@ -579,6 +579,9 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
     };
     let loaded = cur.live.loaded();
     let mut done = senloc_app::Located::default();
+    // Each located sensor's features as the solver made them with its estimate: the
+    // document copies them (a thousand ellipses taken onto the earth would take 0.1 s).
+    let mut made: Vec<Option<std::sync::Arc<senloc_io::gis::MadeFeatures>>> = Vec::new();
     let (config, key) = {
         let v = view(app);
         let key = crate::state::GisKey {
@@ -595,10 +598,15 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
             }
         }
         for s in &loaded.dataset.sensors {
-            match v.sensors.get(&s.id).map(|s| &s.outcome) {
-                Some(Outcome::Located(r)) => done.ok.push(r.rendered(station_hint)),
-                Some(Outcome::Failed(f)) => done.failed.push(f.clone()),
-                None => {}
+            let Some(st) = v.sensors.get(&s.id) else {
+                continue;
+            };
+            match &st.outcome {
+                Outcome::Located(r) => {
+                    done.ok.push(r.rendered(station_hint));
+                    made.push(st.gis.clone());
+                }
+                Outcome::Failed(f) => done.failed.push(f.clone()),
             }
         }
         done.wind = v.meta.as_ref().and_then(|m| m.wind.clone());
@@ -606,13 +614,16 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
     };
     let settings = config.settings();
     let run = settings.run_meta(&cur.options);
-    let doc = senloc_app::format_located(
+    let made: Vec<Option<&senloc_io::gis::MadeFeatures>> =
+        made.iter().map(|m| m.as_deref()).collect();
+    let doc = senloc_app::format_located_made(
         loaded,
         &done,
         format,
         rays,
         settings.sound_speed(),
         Some(&run),
+        &made,
     )
     .map_err(|e| ApiError::new(StatusCode::CONFLICT, "no_origin", e.to_string()))?;
     if !rays {

@@ -33,6 +33,7 @@ use std::time::Duration;
 
 use rusqlite::Connection;
 use senloc_app::{LocateSettings, Located};
+use senloc_io::gis::MadeFeatures;
 use senloc_io::{LiveData, LoadOptions, ResidualRow, ResultsMeta, Status, WindMeta};
 use serde_json::json;
 
@@ -184,6 +185,8 @@ struct Solved {
     record: String,
     status: Status,
     xy: Option<[f64; 2]>,
+    /// Its GIS features, made with the estimate ([`SensorState::gis`]).
+    gis: Option<Arc<MadeFeatures>>,
 }
 
 /// What the solver keeps from pass to pass: what it holds of the stored data (the data
@@ -838,18 +841,29 @@ fn records(
     } = done;
     let outcomes: Vec<Solved> = ok
         .into_iter()
-        .map(|r| Solved {
-            record: serde_json::to_string(&r.rendered(station_hint)).unwrap_or_default(),
-            id: r.id.clone(),
-            status: r.status,
-            xy: Some([r.x, r.y]),
-            outcome: Outcome::Located(Box::new(r)),
+        .map(|r| {
+            let shown = r.rendered(station_hint);
+            Solved {
+                record: serde_json::to_string(&shown).unwrap_or_default(),
+                // Made here, a sensor at a time as it is solved, so that a GIS document of
+                // the whole field copies them (`api::gis`).
+                gis: loaded
+                    .frame
+                    .as_ref()
+                    .and_then(|f| MadeFeatures::of(f, &shown).ok())
+                    .map(Arc::new),
+                id: r.id.clone(),
+                status: r.status,
+                xy: Some([r.x, r.y]),
+                outcome: Outcome::Located(Box::new(r)),
+            }
         })
         .chain(failed.into_iter().map(|f| Solved {
             record: serde_json::to_string(&f).unwrap_or_default(),
             id: f.id.clone(),
             status: f.status,
             xy: None,
+            gis: None,
             outcome: Outcome::Failed(f),
         }))
         .collect();
@@ -957,6 +971,7 @@ fn show(
         outcome,
         status,
         xy,
+        gis,
         ..
     } in outcomes
     {
@@ -989,6 +1004,7 @@ fn show(
                 residuals: crate::state::Residuals::from_rows(residuals),
                 rays: rays.get(&id).cloned().unwrap_or_default(),
                 n_waiting: waiting.get(&id).copied().unwrap_or(0),
+                gis,
             },
         );
     }
@@ -998,7 +1014,12 @@ fn show(
             continue;
         }
         if let Outcome::Located(r) = &mut st.outcome {
+            let before = r.warnings.clone();
             senloc_app::pipeline::flag_noisy(r, field_median);
+            // Its features show its warnings: made again when asked for.
+            if r.warnings != before {
+                st.gis = None;
+            }
         }
     }
     // Sensors asked for that the pipeline did not see: all their reports wait.

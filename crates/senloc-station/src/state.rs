@@ -51,6 +51,9 @@ pub struct SensorState {
     pub rays: Vec<Ray>,
     /// Reports of the sensor waiting for the track to reach their time.
     pub n_waiting: usize,
+    /// The estimate's GIS features, made when it was solved (none where the field has no
+    /// place on the earth, or its warnings changed since: made when asked for).
+    pub gis: Option<std::sync::Arc<senloc_io::gis::MadeFeatures>>,
 }
 
 /// A sensor's residuals, one per report of its latest estimate, kept compactly: the

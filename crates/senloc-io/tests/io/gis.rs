@@ -71,6 +71,7 @@ impl Fixture {
             rays: &self.rays,
             tracks: &self.tracks,
             meta: &self.meta,
+            made: &[],
         }
     }
 }
@@ -216,4 +217,50 @@ fn kml_shows_control_characters_and_stays_well_formed() {
     }
     let kml: kml::Kml = text.parse().unwrap();
     assert!(matches!(kml, kml::Kml::KmlDocument(_)));
+}
+
+/// Features made before and written as they are give the document made at once, byte for
+/// byte, in both formats; those made in another frame are made again, not copied.
+#[test]
+fn features_made_before_give_the_same_document() {
+    use senloc_io::gis::MadeFeatures;
+    let mut fx = fixture();
+    let mut second = sensor(&fx.frame);
+    second.id = "S2".into();
+    second.x += 250.0;
+    second.y -= 120.0;
+    fx.sensors.push(second);
+    let fresh = |f: fn(&mut Vec<u8>, &GisInput<'_>) -> std::io::Result<()>, g: GisInput<'_>| {
+        let mut out = Vec::new();
+        f(&mut out, &g).unwrap();
+        out
+    };
+    let geo: fn(&mut Vec<u8>, &GisInput<'_>) -> std::io::Result<()> = |w, g| write_geojson(w, g);
+    let kml: fn(&mut Vec<u8>, &GisInput<'_>) -> std::io::Result<()> = |w, g| write_kml(w, g);
+    let here = MadeFeatures::of(&fx.frame, &fx.sensors[1]).unwrap();
+    let elsewhere_frame = LocalFrame::new(46.0, 7.0, 250.0).unwrap();
+    let elsewhere = MadeFeatures::of(&elsewhere_frame, &fx.sensors[0]).unwrap();
+    assert_ne!(here.frame(), elsewhere.frame());
+    for f in [geo, kml] {
+        let whole = fresh(f, fx.input());
+        // The second sensor made before, the first made in another frame (made again).
+        let made = [Some(&elsewhere), Some(&here)];
+        let mut g = fx.input();
+        g.made = &made;
+        assert_eq!(
+            String::from_utf8(fresh(f, g)).unwrap(),
+            String::from_utf8(whole.clone()).unwrap()
+        );
+        // Fewer made than sensors: the rest made now.
+        let made = [None];
+        let mut g = fx.input();
+        g.made = &made;
+        assert_eq!(fresh(f, g), whole);
+    }
+    // Features made for one sensor are its own: a document with them in another sensor's
+    // place differs (the copy is not blind to what it copies).
+    let wrong = [Some(&here), Some(&here)];
+    let mut g = fx.input();
+    g.made = &wrong;
+    assert_ne!(fresh(geo, g), fresh(geo, fx.input()));
 }

@@ -649,6 +649,7 @@ fn held_warnings_are_served_in_the_stations_words() {
             settings_version: 1,
             outcome: Outcome::Located(Box::new(record)),
             residuals: Default::default(),
+            gis: None,
             rays: Vec::new(),
             n_waiting: 0,
         },
@@ -897,6 +898,7 @@ fn the_api_and_the_map_say_resolving_from_the_versions() {
         residuals: Default::default(),
         rays: Vec::new(),
         n_waiting: 0,
+        gis: None,
     };
     let mut view = View {
         settings_version: 3,

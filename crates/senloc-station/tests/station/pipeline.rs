@@ -278,10 +278,65 @@ fn a_gps_track_that_grows_keeps_the_origin_and_every_sensor_where_it_was() {
         &field.load_options(),
     )
     .expect("loads");
-    assert_same(
-        &after,
-        &senloc_app::locate(&loaded, &field.settings(), false),
+    let mut lib = senloc_app::locate(&loaded, &field.settings(), false);
+    assert_same(&after, &lib);
+    // Its GIS document (each sensor's features made as it was solved, and copied) is the
+    // one locate writes of the same answers, to rounding.
+    lib.ok = lib
+        .ok
+        .iter()
+        .map(|r| r.rendered(senloc_station::solver::station_hint))
+        .collect();
+    let doc = senloc_app::format_located(
+        &loaded,
+        &lib,
+        senloc_app::OutputFormat::Geojson,
+        false,
+        field.settings().sound_speed(),
+        None,
+    )
+    .unwrap();
+    let doc: serde_json::Value = serde_json::from_slice(&doc).unwrap();
+    let g = get(st.addr, "/v1/sensors.geojson").json();
+    assert_eq!(
+        g["features"].as_array().unwrap().len(),
+        doc["features"].as_array().unwrap().len()
     );
+    // The station's answer and locate's differ in the last bits only.
+    fn close(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
+        use serde_json::Value as V;
+        match (a, b) {
+            (V::Number(x), V::Number(y)) => {
+                let (x, y) = (x.as_f64().unwrap(), y.as_f64().unwrap());
+                assert!((x - y).abs() <= 1e-9 * x.abs().max(1.0), "{at}: {x} {y}");
+            }
+            (V::Array(x), V::Array(y)) => {
+                assert_eq!(x.len(), y.len(), "{at}");
+                for (i, (p, q)) in x.iter().zip(y).enumerate() {
+                    close(p, q, &format!("{at}[{i}]"));
+                }
+            }
+            (V::Object(x), V::Object(y)) => {
+                for (k, p) in x {
+                    // Lines are the station's row ids there, the export's CSV lines here.
+                    if k == "lines" || k == "line" {
+                        continue;
+                    }
+                    close(p, y.get(k).unwrap_or(&V::Null), &format!("{at}.{k}"));
+                }
+            }
+            _ => assert_eq!(a, b, "{at}"),
+        }
+    }
+    for (i, (a, b)) in g["features"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .zip(doc["features"].as_array().unwrap())
+        .enumerate()
+    {
+        close(a, b, &format!("features[{i}]"));
+    }
     // A restart keeps it too.
     let db = st.db();
     let dir2 = st.stop();
