@@ -827,11 +827,32 @@ pub fn history(conn: &Connection, sensor: &str) -> Result<Vec<(i64, String, Stri
     Ok(rows)
 }
 
-/// Copies the live database into `dest` with SQLite's online backup: writers go on while
-/// it runs; the copy is one consistent state.
+/// Copies the live database into `dest` with SQLite's online backup, in one step: one
+/// read transaction, a snapshot of the log, which writers beside it do not disturb. (A
+/// copy in steps starts again whenever another connection writes between two of them,
+/// and beside a busy station never ends.) The copy is one consistent state, the one
+/// committed when the step began.
 pub fn backup(conn: &Connection, dest: &Path) -> Result<(), DbError> {
+    use rusqlite::backup::StepResult;
     let mut out = Connection::open(dest)?;
     let b = rusqlite::backup::Backup::new(conn, &mut out)?;
-    b.run_to_completion(256, std::time::Duration::from_millis(5), None)?;
-    Ok(())
+    // Busy only while the step cannot begin its read (another connection recovering the
+    // log, or the copy's own file locked): a few tries, then the error.
+    for _ in 0..BACKUP_TRIES {
+        match b.step(-1)? {
+            StepResult::Done => return Ok(()),
+            StepResult::More => {}
+            StepResult::Busy | StepResult::Locked => {
+                std::thread::sleep(std::time::Duration::from_millis(50));
+            }
+            _ => {}
+        }
+    }
+    Err(DbError::Unavailable(format!(
+        "the backup could not begin its read in {BACKUP_TRIES} tries (the database is \
+         busy): try again"
+    )))
 }
+
+/// Tries of a backup's one step while the database is busy (50 ms apart).
+const BACKUP_TRIES: usize = 100;

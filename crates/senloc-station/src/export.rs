@@ -592,15 +592,51 @@ pub fn import(
 ) -> Result<Imported, OpError> {
     // A refused import stores nothing; nor does it leave a new, empty database behind.
     let existed = db_path.exists();
+    // Beside a running station an import would hold the database's write lock through
+    // its one transaction, and the station's writes would wait (then fail: `database is
+    // locked`); and the station would not know the rows came. So it is refused.
+    let lock = crate::lock::StationLock::take(db_path, crate::lock::Holder::Import)
+        .map_err(|e| import_refused(db_path, e))?;
     let done = import_into(db_path, reports, tracks);
     if done.is_err() && !existed {
         for suffix in ["", "-wal", "-shm", "-journal"] {
-            let mut name = db_path.as_os_str().to_owned();
-            name.push(suffix);
-            let _ = std::fs::remove_file(std::path::PathBuf::from(name));
+            let _ = std::fs::remove_file(with_suffix(db_path, suffix));
         }
     }
+    // Released after the import's connection closed (see the lock's module).
+    drop(lock);
     done
+}
+
+/// `path` with `suffix` added to its name.
+fn with_suffix(path: &Path, suffix: &str) -> PathBuf {
+    let mut name = path.as_os_str().to_owned();
+    name.push(suffix);
+    PathBuf::from(name)
+}
+
+/// An import's refusal when the lock cannot be taken: held by a station, it says to stop
+/// it or post the data to it.
+fn import_refused(db_path: &Path, e: crate::lock::LockError) -> OpError {
+    use crate::lock::LockError;
+    match e {
+        LockError::Held { pid, addr, .. } => OpError::Input(format!(
+            "a station serves the database {} (pid {pid}, listening on {addr}): an import \
+             beside it would stall its writes, and it would not see the rows. Stop it \
+             first, or POST the data to it (POST /v1/reports, POST /v1/tracks)",
+            db_path.display()
+        )),
+        LockError::HeldElsewhere { .. } => OpError::Input(format!(
+            "a station or an import holds the database {} (under another name, a hard \
+             link?): stop it first, or POST the data to the station (POST /v1/reports, \
+             POST /v1/tracks)",
+            db_path.display()
+        )),
+        e @ (LockError::Importing { .. }
+        | LockError::NotADatabase { .. }
+        | LockError::NotAFile { .. }) => OpError::Input(e.to_string()),
+        e @ LockError::Io { .. } => OpError::Io(e.to_string()),
+    }
 }
 
 /// [`import`] into a database that is opened (made, if new) first.
@@ -869,21 +905,36 @@ fn keep_out_conflicts(
 }
 
 /// Copies the database at `db_path` to `dest` with SQLite's online backup (the station
-/// may be running: the copy is one consistent state). `dest` must not exist.
+/// may be running: the copy is one consistent state). `dest` must not exist; a failed
+/// backup removes what it wrote.
 pub fn backup(db_path: &Path, dest: &Path) -> Result<(), OpError> {
-    if dest.exists() {
-        return Err(OpError::Input(format!(
-            "{}: already exists; a backup is written to a new file",
-            dest.display()
-        )));
-    }
     if !db_path.exists() {
         return Err(OpError::Input(format!(
             "{}: no such database",
             db_path.display()
         )));
     }
-    let conn = db::open_unmigrated(db_path)?;
-    db::backup(&conn, dest)?;
-    Ok(())
+    // Made here, new (never over a file that came meanwhile): the only file a failed
+    // backup may remove.
+    match std::fs::OpenOptions::new()
+        .write(true)
+        .create_new(true)
+        .open(dest)
+    {
+        Ok(_) => {}
+        Err(e) if e.kind() == std::io::ErrorKind::AlreadyExists => {
+            return Err(OpError::Input(format!(
+                "{}: already exists; a backup is written to a new file",
+                dest.display()
+            )));
+        }
+        Err(e) => return Err(OpError::Io(format!("{}: {e}", dest.display()))),
+    }
+    let done = db::open_unmigrated(db_path).and_then(|conn| db::backup(&conn, dest));
+    if done.is_err() {
+        for suffix in ["", "-journal", "-wal", "-shm"] {
+            let _ = std::fs::remove_file(with_suffix(dest, suffix));
+        }
+    }
+    done.map_err(OpError::from)
 }

@@ -139,7 +139,7 @@ impl Engine {
             None => None,
         };
         // Before the database opens: a second station must not even migrate it.
-        let lock = lock::StationLock::take(&o.db, o.listen)?;
+        let lock = lock::StationLock::take(&o.db, lock::Holder::Station)?;
         let conn = db::open(&o.db)?;
         let config: StationConfig = crate::config::stored(&conn)?;
         let version = crate::config::stored_version(&conn)?;
@@ -255,9 +255,16 @@ impl Station {
             .thread_name("senloc-http")
             .build()
             .map_err(|e| StationError::Io(format!("starting the runtime: {e}")))?;
-        let listener = rt
-            .block_on(tokio::net::TcpListener::bind(o.listen))
-            .map_err(|e| StationError::Io(format!("listening on {}: {e}", o.listen)))?;
+        let listener = match rt.block_on(tokio::net::TcpListener::bind(o.listen)) {
+            Ok(l) => l,
+            Err(e) => {
+                // Stopped, not dropped: the writer's connection closes before the lock
+                // (and its note) goes.
+                drop(rt);
+                engine.stop();
+                return Err(StationError::Io(format!("listening on {}: {e}", o.listen)));
+            }
+        };
         let addr = listener
             .local_addr()
             .map_err(|e| StationError::Io(e.to_string()))?;

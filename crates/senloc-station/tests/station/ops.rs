@@ -305,3 +305,221 @@ fn an_import_of_too_many_track_files_is_refused_before_reading_any() {
     assert!(matches!(e, OpError::Input(_)), "{e}");
     assert!(e.to_string().contains("at most 1000"), "{e}");
 }
+
+/// A second station through another name of the database (a symbolic link, a hard link)
+/// is refused: the lock is on the file, not on its name. Through the link the first
+/// station's note is found and named; through a hard link it is not, and the refusal
+/// still names the database. A start that fails to bind leaves no pid in the note.
+#[test]
+fn a_second_station_through_a_link_to_the_database_is_refused() {
+    use senloc_station::lock::LockError;
+    use senloc_station::{Station, StationError, StationOptions};
+    let st = crate::common::start(|_| {});
+    let db = st.db();
+    let dir = db.parent().unwrap().to_path_buf();
+    let other = dir.join("other");
+    std::fs::create_dir(&other).unwrap();
+    let link = other.join("station.sqlite");
+    std::os::unix::fs::symlink(&db, &link).unwrap();
+    let hard = dir.join("hard.sqlite");
+    std::fs::hard_link(&db, &hard).unwrap();
+    let on = |p: &Path| StationOptions {
+        db: p.to_path_buf(),
+        listen: "127.0.0.1:0".parse().unwrap(),
+        ..StationOptions::new()
+    };
+    match Station::start(&on(&link)) {
+        Err(StationError::Lock(LockError::Held { db: d, pid, addr })) => {
+            assert_eq!(d, link);
+            assert_eq!(pid, std::process::id().to_string());
+            assert_eq!(addr, st.addr.to_string());
+        }
+        Err(other) => panic!("not the lock's refusal: {other}"),
+        Ok(_) => panic!("a second station started through a symbolic link"),
+    }
+    match Station::start(&on(&hard)) {
+        Err(StationError::Lock(e @ LockError::HeldElsewhere { .. })) => {
+            let text = e.to_string();
+            assert!(text.contains(&hard.display().to_string()), "{text}");
+            assert!(text.contains("another station"), "{text}");
+        }
+        Err(other) => panic!("not the lock's refusal: {other}"),
+        Ok(_) => panic!("a second station started through a hard link"),
+    }
+    // Neither refused start wrote a log of its own beside its name.
+    assert!(!PathBuf::from(format!("{}-wal", hard.display())).exists());
+    let kept = st.stop();
+    // A start that fails to bind (the port is taken) leaves no pid in the note.
+    let taken = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+    let o = StationOptions {
+        listen: taken.local_addr().unwrap(),
+        ..on(&db)
+    };
+    assert!(matches!(Station::start(&o), Err(StationError::Io(_))));
+    let note = senloc_station::lock::lock_path(&db);
+    assert_eq!(
+        std::fs::read_to_string(&note).unwrap(),
+        "",
+        "{}",
+        note.display()
+    );
+    drop(kept);
+}
+
+/// The database's path leads to a FIFO: refused without hanging, nothing written.
+#[test]
+fn a_database_that_is_a_fifo_is_refused() {
+    use senloc_station::lock::LockError;
+    use senloc_station::{Engine, StationError, StationOptions};
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("s.sqlite");
+    rustix::fs::mkfifoat(rustix::fs::CWD, &db, rustix::fs::Mode::from_raw_mode(0o600)).unwrap();
+    let r = Engine::start(&StationOptions {
+        db: db.clone(),
+        ..StationOptions::new()
+    });
+    assert!(
+        matches!(
+            &r,
+            Err(StationError::Lock(LockError::NotADatabase {
+                what: "a FIFO",
+                ..
+            }))
+        ),
+        "{:?}",
+        r.err()
+    );
+}
+
+/// An import beside a running station is refused, naming it and saying what to do;
+/// nothing is stored. Once it stopped, the import goes through.
+#[test]
+fn an_import_beside_a_running_station_is_refused_naming_it() {
+    let st = crate::common::start(|_| {});
+    let db = st.db();
+    let d = tempfile::tempdir().unwrap();
+    let r = write(d.path(), "in.csv", REPORTS);
+    let Err(OpError::Input(text)) = export::import(&db, Some(&r), &[]) else {
+        panic!("an import beside a running station was not refused");
+    };
+    for part in [
+        db.display().to_string(),
+        std::process::id().to_string(),
+        st.addr.to_string(),
+        "Stop it".to_string(),
+        "POST /v1/reports".to_string(),
+    ] {
+        assert!(text.contains(&part), "{part} not in: {text}");
+    }
+    let kept = st.stop();
+    assert!(stored(&db).is_empty());
+    let i = export::import(&db, Some(&r), &[]).expect("an import once the station stopped");
+    assert_eq!(i.reports_new, 3);
+    // The import let go of the database: a station starts on it.
+    let s = senloc_station::Station::start(&senloc_station::StationOptions {
+        db: db.clone(),
+        listen: "127.0.0.1:0".parse().unwrap(),
+        ..senloc_station::StationOptions::new()
+    })
+    .expect("a station after the import");
+    s.shutdown();
+    s.wait().unwrap();
+    drop(kept);
+}
+
+/// A backup beside a connection that commits without pause ends (in steps it would start
+/// again at each commit, and end only once the writes stop), and the copy is whole: it
+/// passes SQLite's integrity check and holds every row committed before it began, as one
+/// unbroken run from the first.
+#[test]
+fn a_backup_beside_continuous_writes_ends_whole() {
+    use std::sync::Arc;
+    use std::sync::atomic::{AtomicBool, AtomicI64, Ordering};
+    let d = tempfile::tempdir().unwrap();
+    let db = d.path().join("s.sqlite");
+    {
+        let c = senloc_station::db::open(&db).unwrap();
+        c.execute_batch(
+            "CREATE TABLE filler (id INTEGER PRIMARY KEY, pad BLOB);
+             CREATE TABLE w (id INTEGER PRIMARY KEY, v INTEGER);",
+        )
+        .unwrap();
+        // About 2,500 pages: ten steps of 256 for a copy in steps.
+        let tx = c.unchecked_transaction().unwrap();
+        for _ in 0..2_500 {
+            tx.execute("INSERT INTO filler (pad) VALUES (zeroblob(4000))", [])
+                .unwrap();
+        }
+        tx.commit().unwrap();
+    }
+    let done = Arc::new(AtomicBool::new(false));
+    let committed = Arc::new(AtomicI64::new(0));
+    // Bounded, so that a backup that cannot end while writes go on fails the test rather
+    // than hanging it: the writer stops after this many commits, far more than a
+    // one-step copy of 10 MB waits for.
+    const MOST: i64 = 200_000;
+    let writer = {
+        let (db, done, committed) = (db.clone(), done.clone(), committed.clone());
+        std::thread::spawn(move || {
+            let c = senloc_station::db::open(&db).unwrap();
+            let mut n = 0;
+            while !done.load(Ordering::SeqCst) && n < MOST {
+                n += 1;
+                c.execute("INSERT INTO w (id, v) VALUES (?1, ?1)", [n])
+                    .unwrap();
+                committed.store(n, Ordering::SeqCst);
+            }
+            n
+        })
+    };
+    while committed.load(Ordering::SeqCst) < 100 {
+        std::thread::yield_now();
+    }
+    let before = committed.load(Ordering::SeqCst);
+    let copy = d.path().join("copy.sqlite");
+    export::backup(&db, &copy).expect("the backup ends");
+    let at_end = committed.load(Ordering::SeqCst);
+    done.store(true, Ordering::SeqCst);
+    let written = writer.join().unwrap();
+    assert!(
+        at_end < MOST && at_end > before,
+        "the backup ended only after the writes: {before} rows before it, {at_end} at its \
+         end, {written} in all"
+    );
+    // The copy is one file: no journal or log of an unfinished copy beside it.
+    for suffix in ["-journal", "-wal"] {
+        assert!(!PathBuf::from(format!("{}{suffix}", copy.display())).exists());
+    }
+    let c = rusqlite::Connection::open(&copy).unwrap();
+    let ok: String = c
+        .query_row("PRAGMA integrity_check", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(ok, "ok");
+    let (n, top): (i64, i64) = c
+        .query_row("SELECT count(*), coalesce(max(id), 0) FROM w", [], |r| {
+            Ok((r.get(0)?, r.get(1)?))
+        })
+        .unwrap();
+    assert!(
+        top >= before,
+        "{top} rows copied, {before} committed before"
+    );
+    assert_eq!(n, top, "the rows copied are one run from the first");
+    let filler: i64 = c
+        .query_row("SELECT count(*) FROM filler", [], |r| r.get(0))
+        .unwrap();
+    assert_eq!(filler, 2_500);
+}
+
+/// A failed backup (the source is not a database) leaves no partial copy behind.
+#[test]
+fn a_failed_backup_removes_its_partial_copy() {
+    let d = tempfile::tempdir().unwrap();
+    let db = write(d.path(), "s.sqlite", &"not a database\n".repeat(400));
+    let copy = d.path().join("copy.sqlite");
+    assert!(export::backup(&db, &copy).is_err());
+    for suffix in ["", "-journal", "-wal"] {
+        let p = PathBuf::from(format!("{}{suffix}", copy.display()));
+        assert!(!p.exists(), "{} left", p.display());
+    }
+}

@@ -263,6 +263,7 @@ pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
 }
 
 fn serve(a: &StationArgs) -> Result<(), Failure> {
+    use senloc_station::lock::LockError;
     let token = token(a)?;
     if !a.listen.ip().is_loopback() && token.is_none() && a.open {
         eprintln!(
@@ -289,6 +290,11 @@ fn serve(a: &StationArgs) -> Result<(), Failure> {
     };
     let s = senloc_station::Station::start(&o).map_err(|e| match e {
         senloc_station::StationError::Usage(m) => Failure::Data(anyhow!(m)),
+        // Another station (or an import) holds the database, or its path or note is not
+        // a file: the operator can fix it, and nothing was written.
+        senloc_station::StationError::Lock(l) if !matches!(l, LockError::Io { .. }) => {
+            Failure::Data(anyhow!(l))
+        }
         e => Failure::Other(anyhow!(e)),
     })?;
     println!(
