@@ -1,7 +1,8 @@
 //! `senloc station` facing a network, the real binary: a token empty or blank from the
 //! flag, the file or the variable is refused at start naming where it came from (exit 2);
 //! an address other than loopback without a token needs --open; a second station on one
-//! database is refused naming the first, while export and backup work beside it; SIGTERM
+//! database, or an import into it, is refused naming the first (exit 2), while export
+//! and backup work beside it; SIGTERM
 //! with half-sent requests open stops it within --shutdown-deadline, every acknowledged
 //! batch stored; under the common limit of 1,024 open files, 1,100 stalled connections
 //! lock out neither a POST nor `/healthz`.
@@ -177,12 +178,33 @@ fn sigterm_stops_within_the_deadline_and_keeps_every_acknowledged_batch() {
             "60",
         ],
     );
-    // A second station on the same database is refused, naming the first.
+    // A second station on the same database is refused, naming the first: a usage
+    // problem the operator can fix, nothing written (exit 2).
     let o = senloc(&["station", "--db", s(&db), "--listen", "127.0.0.1:0"]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     let e = stderr(&o);
     assert!(
         e.contains(s(&db)) && e.contains(&child.id().to_string()) && e.contains(&addr.to_string()),
+        "{e}"
+    );
+    // So is an import beside it, which says to stop it or post the data (exit 2).
+    let reports = dir.path().join("in.csv");
+    std::fs::write(&reports, "sensor,time,bearing\nI,0,1\n").unwrap();
+    let o = senloc(&[
+        "station",
+        "import",
+        "--db",
+        s(&db),
+        "--reports",
+        s(&reports),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains(s(&db))
+            && e.contains(&child.id().to_string())
+            && e.contains(&addr.to_string())
+            && e.contains("POST /v1/reports"),
         "{e}"
     );
     let mut acked = Vec::new();
