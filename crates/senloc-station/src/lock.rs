@@ -88,17 +88,6 @@ pub enum LockError {
     Io { path: PathBuf, message: String },
 }
 
-impl LockError {
-    /// Whether the database is held by another station or import (the operator can stop
-    /// it, or wait), rather than the lock failing.
-    pub fn is_held(&self) -> bool {
-        matches!(
-            self,
-            LockError::Held { .. } | LockError::Importing { .. } | LockError::HeldElsewhere { .. }
-        )
-    }
-}
-
 /// The note of a database: beside its real name (its links resolved), else (before the
 /// database exists) beside the real name of its folder.
 pub fn lock_path(db: &Path) -> PathBuf {
@@ -171,8 +160,10 @@ fn open_db(db: &Path) -> Result<(std::fs::File, bool), LockError> {
         Err(e) if e == rustix::io::Errno::NOENT => {}
         Err(e) => return Err(io(e.into())),
     }
-    // NONBLOCK: a FIFO put there since does not hang the open.
-    let flags = OFlags::RDWR | OFlags::NONBLOCK | OFlags::CLOEXEC;
+    // Read only: flock needs no more, and a database the station may not write is then
+    // refused by SQLite with its own words. NONBLOCK: a FIFO put there since does not
+    // hang the open.
+    let flags = OFlags::RDONLY | OFlags::NONBLOCK | OFlags::CLOEXEC;
     let (fd, made) = match rustix::fs::open(db, flags, Mode::empty()) {
         Ok(fd) => (fd, false),
         Err(e) if e == rustix::io::Errno::NOENT => {
