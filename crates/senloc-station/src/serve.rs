@@ -13,10 +13,12 @@
 //! - **Connection cap**: at start the soft limit on open files is raised to the hard one,
 //!   and connections are capped at that limit less [`FD_RESERVE`] (the database's files,
 //!   the writer's, the solver's, the logs), and at most [`MAX_CONNECTIONS`] and the
-//!   option. At the cap a new connection is still served: the connection that has waited
-//!   longest without a complete request (a slow loris, or an idle keep-alive) is closed
-//!   for it, so that stalled clients can never lock out the others; only when every open
-//!   connection has a request in flight is the new one closed unanswered. Those being
+//!   option. At the cap a new connection is always served: the connection that has
+//!   waited longest without a complete request (a slow loris, or an idle keep-alive) is
+//!   closed for it; if every one has a request in flight, the oldest of those whose body
+//!   is still coming or whose answer is being sent (an event stream, a slow reader), and
+//!   only if there is none, the oldest request the router is working on. So neither
+//!   stalled heads, slow bodies nor event streams can lock out the others. Those being
 //!   closed hold their socket until their task ends: past the cap by
 //!   [`CLOSING_AT_MOST`], the loop accepts nothing until one is gone. An `accept`
 //!   error waits 50 ms rather than trying again at once; out of files (EMFILE, ENFILE),
@@ -134,6 +136,11 @@ pub fn connection_cap(asked: usize, files: Option<u64>) -> usize {
 struct Conn {
     /// A request's head is complete and its answer not yet sent.
     in_flight: AtomicBool,
+    /// What the request in flight is doing ([`BODY`], [`HANDLED`], [`ANSWERING`]), and
+    /// since when: at the cap, a body still coming or an answer being sent is closed
+    /// before a request the router is working on.
+    phase: std::sync::atomic::AtomicU8,
+    phase_since: AtomicU64,
     /// It has been answered before (the idle timeout applies between requests).
     served: AtomicBool,
     /// When it began to wait for a request (its start, or its last answer's end).
@@ -144,7 +151,19 @@ struct Conn {
     close: tokio::sync::Notify,
 }
 
+/// A request's body is still coming.
+const BODY: u8 = 1;
+/// The body is complete and the router is working on the answer.
+const HANDLED: u8 = 2;
+/// The answer's head is out and its body being sent (an event stream's is endless).
+const ANSWERING: u8 = 3;
+
 impl Conn {
+    fn enter(&self, phase: u8, now: u64) {
+        self.phase_since.store(now, Ordering::Relaxed);
+        self.phase.store(phase, Ordering::Relaxed);
+    }
+
     fn close(&self) {
         self.closing.store(true, Ordering::Relaxed);
         self.close.notify_one();
@@ -197,14 +216,25 @@ impl Registry {
         }
     }
 
-    /// Closes the connection that has waited longest without a complete request; false
-    /// when every one has a request in flight.
+    /// Closes a connection for a new one: the one that has waited longest without a
+    /// complete request; if every one has a request in flight, the oldest whose body is
+    /// still coming or whose answer is being sent (an event stream), else the oldest the
+    /// router is working on. False only when every open one is already being closed.
     fn evict_oldest(&self) -> bool {
         let conns = self.lock();
+        let rank = |c: &Conn| {
+            if !c.in_flight.load(Ordering::Relaxed) {
+                (0, c.waiting_since.load(Ordering::Relaxed))
+            } else if c.phase.load(Ordering::Relaxed) == HANDLED {
+                (2, c.phase_since.load(Ordering::Relaxed))
+            } else {
+                (1, c.phase_since.load(Ordering::Relaxed))
+            }
+        };
         let oldest = conns
             .values()
-            .filter(|c| !c.closing.load(Ordering::Relaxed) && !c.in_flight.load(Ordering::Relaxed))
-            .min_by_key(|c| c.waiting_since.load(Ordering::Relaxed));
+            .filter(|c| !c.closing.load(Ordering::Relaxed))
+            .min_by_key(|c| rank(c));
         match oldest {
             Some(c) => {
                 c.close();
@@ -233,6 +263,8 @@ impl Registry {
     fn add(&self, id: u64) -> Arc<Conn> {
         let c = Arc::new(Conn {
             in_flight: AtomicBool::new(false),
+            phase: std::sync::atomic::AtomicU8::new(0),
+            phase_since: AtomicU64::new(0),
             served: AtomicBool::new(false),
             waiting_since: AtomicU64::new(self.now()),
             first_byte: AtomicU64::new(0),
@@ -311,6 +343,8 @@ type BoxError = Box<dyn std::error::Error + Send + Sync>;
 /// A request's body that fails once its time is out, and says so.
 struct TimedBody {
     inner: Incoming,
+    conn: Arc<Conn>,
+    reg: Arc<Registry>,
     timer: Pin<Box<tokio::time::Sleep>>,
     timed_out: Arc<AtomicBool>,
 }
@@ -325,6 +359,11 @@ impl http_body::Body for TimedBody {
     ) -> Poll<Option<Result<http_body::Frame<Self::Data>, Self::Error>>> {
         let this = self.get_mut();
         if let Poll::Ready(f) = Pin::new(&mut this.inner).poll_frame(cx) {
+            if (f.is_none() || this.inner.is_end_stream())
+                && this.conn.phase.load(Ordering::Relaxed) == BODY
+            {
+                this.conn.enter(HANDLED, this.reg.now());
+            }
             return Poll::Ready(f.map(|r| r.map_err(BoxError::from)));
         }
         if this.timer.as_mut().poll(cx).is_ready() {
@@ -447,7 +486,8 @@ pub async fn serve(
             r = listener.accept(), if reg.gauge.open() < cap + CLOSING_AT_MOST => match r {
                 Ok((stream, _)) => {
                     if reg.gauge.open() >= cap && !reg.evict_oldest() {
-                        // Every connection has a request in flight: this one waits for none.
+                        // Every open connection is being closed already: this one waits
+                        // for none of them.
                         drop(stream);
                         continue;
                     }
@@ -524,11 +564,19 @@ async fn connection(
     let svc = hyper::service::service_fn(move |req: Request<Incoming>| {
         let (conn, reg, inner) = (svc_conn.clone(), svc_reg.clone(), inner.clone());
         async move {
+            let (parts, body) = req.into_parts();
+            let phase = if http_body::Body::is_end_stream(&body) {
+                HANDLED
+            } else {
+                BODY
+            };
+            conn.enter(phase, reg.now());
             conn.in_flight.store(true, Ordering::Relaxed);
             let timed_out = Arc::new(AtomicBool::new(false));
-            let (parts, body) = req.into_parts();
             let body = Body::new(TimedBody {
                 inner: body,
+                conn: conn.clone(),
+                reg: reg.clone(),
                 timer: Box::pin(tokio::time::sleep(body_timeout)),
                 timed_out: timed_out.clone(),
             });
@@ -548,6 +596,7 @@ async fn connection(
                 Err(e) => match e {},
             };
             let (parts, body) = r.into_parts();
+            conn.enter(ANSWERING, reg.now());
             Ok::<_, std::convert::Infallible>(Response::from_parts(
                 parts,
                 Answer {

@@ -191,6 +191,64 @@ fn stalled_and_slow_clients_lock_no_one_out() {
     }
 }
 
+/// Fills a station of cap 20 with 20 connections made by `open`, each with a request in
+/// flight, then checks that POSTs are acknowledged within 1 s and `/healthz` answers.
+fn busy_connections_lock_no_one_out(open: impl Fn(SocketAddr) -> TcpStream) {
+    let st = start(|o| {
+        // Only the cap may free a place: no timeout runs out during the test.
+        o.header_timeout = Duration::from_secs(60);
+        o.body_timeout = Duration::from_secs(60);
+        o.idle_timeout = Duration::from_secs(60);
+        o.max_connections = 20;
+    });
+    let addr = st.addr;
+    let busy: Vec<TcpStream> = (0..20).map(|_| open(addr)).collect();
+    // Time for the station to read their heads (a request of its own would take a place):
+    // then each has a request in flight, and the cap is full.
+    std::thread::sleep(Duration::from_millis(500));
+    for n in 0..5 {
+        let (ok, took) = post(addr, 500 + n);
+        assert!(ok, "batch {n} not acknowledged");
+        assert!(took < Duration::from_secs(1), "batch {n} took {took:?}");
+    }
+    let h = get(addr, "/healthz");
+    assert_eq!(h.status, 200);
+    assert!(
+        h.json()["connections_evicted"].as_u64() > Some(0),
+        "{}",
+        h.json()
+    );
+    drop(busy);
+    let db = st.db();
+    let _dir = st.stop();
+    for n in 0..5 {
+        assert_eq!(stored(&db, 500 + n), 5, "batch {n}");
+    }
+}
+
+#[test]
+fn at_the_cap_event_streams_lock_no_one_out() {
+    busy_connections_lock_no_one_out(|addr| {
+        let mut s = stalled(addr, b"GET /v1/events HTTP/1.1\r\nHost: x\r\n\r\n");
+        // The stream's head is out: its answer is in flight.
+        s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        let mut buf = [0u8; 256];
+        assert!(s.read(&mut buf).expect("the stream's head") > 0);
+        s
+    });
+}
+
+#[test]
+fn at_the_cap_slow_bodies_lock_no_one_out() {
+    busy_connections_lock_no_one_out(|addr| {
+        stalled(
+            addr,
+            b"POST /v1/reports HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+              Content-Length: 100000\r\n\r\n{\"reports\":[",
+        )
+    });
+}
+
 #[test]
 fn an_idle_keep_alive_closes_sooner_than_a_head_half_sent() {
     let st = start(|o| {
