@@ -27,7 +27,7 @@ pub mod writer;
 use std::net::SocketAddr;
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use crate::config::StationConfig;
 use crate::state::Shared;
@@ -198,14 +198,40 @@ impl Engine {
     /// Stops the solver, then the writer once its queue is empty and every router this
     /// engine gave is gone (each holds a handle to the writer: drop them first, or this
     /// waits for them).
-    pub fn stop(mut self) {
-        self.stop_solver();
+    pub fn stop(self) {
+        self.stop_by(None);
+    }
+
+    /// Stops as [`Engine::stop`] does, but waits for nothing past `deadline`: the solver
+    /// is asked to stop and waited for until then only (past it, it is left to end with
+    /// the process: it writes only through the writer); the writer drains its queue
+    /// until then, and past it ends the transaction it is in after the job it is on and
+    /// answers the jobs still queued with its stopping error, so nothing is acknowledged
+    /// that was not stored. `None`: no deadline.
+    pub fn stop_by(mut self, deadline: Option<Instant>) {
+        self.shared.stop();
+        let solver = self.solver.take();
         let writer_thread = self.writer_thread.take();
         let lock = self.lock.take();
-        // The engine's own handle to the writer goes with it.
+        let writer = self.app.writer.clone();
+        // The engine's own handle to the writer goes with it (its drop finds no solver to
+        // wait for).
         drop(self);
+        if let Some(h) = solver {
+            if until_finished(&h, deadline) {
+                let _ = h.join();
+            } else {
+                tracing::warn!("the stop's deadline passed: the solver's pass is left unfinished");
+            }
+        }
         if let Some(h) = writer_thread {
+            if !until_finished(&h, deadline) {
+                writer.halt();
+            }
+            drop(writer);
             let _ = h.join();
+        } else {
+            drop(writer);
         }
         // Only now may another station open the database.
         drop(lock);
@@ -218,6 +244,21 @@ impl Engine {
             let _ = h.join();
         }
     }
+}
+
+/// Waits until the thread ended or the deadline passed; whether it ended (at once, with
+/// no deadline: the caller joins it).
+fn until_finished(h: &std::thread::JoinHandle<()>, deadline: Option<Instant>) -> bool {
+    let Some(d) = deadline else {
+        return true;
+    };
+    while !h.is_finished() {
+        if Instant::now() >= d {
+            return false;
+        }
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    true
 }
 
 /// An engine dropped without [`Engine::stop`] still stops its solver; its writer ends by
@@ -234,6 +275,9 @@ pub struct Station {
     rt: tokio::runtime::Runtime,
     server: tokio::task::JoinHandle<()>,
     stop: Arc<tokio::sync::Notify>,
+    /// When the stop was asked: the deadline runs from it.
+    stop_asked_at: Arc<Mutex<Option<Instant>>>,
+    shutdown_deadline: Duration,
     engine: Engine,
 }
 
@@ -268,6 +312,8 @@ impl Station {
         let stop_asked = stop.clone();
         let router = engine.router();
         let closing = engine.shared.clone();
+        let stop_asked_at = Arc::new(Mutex::new(None));
+        let asked_at = stop_asked_at.clone();
         let limits = serve::Limits {
             header_timeout: o.header_timeout,
             body_timeout: o.body_timeout,
@@ -287,6 +333,7 @@ impl Station {
                 }
             },
             move || {
+                *asked_at.lock().unwrap_or_else(|e| e.into_inner()) = Some(Instant::now());
                 closing.closing.send_replace(true);
             },
         ));
@@ -296,6 +343,8 @@ impl Station {
             rt,
             server,
             stop,
+            stop_asked_at,
+            shutdown_deadline: o.shutdown_deadline,
             engine,
         })
     }
@@ -310,22 +359,29 @@ impl Station {
         self.stop.notify_one();
     }
 
-    /// Waits until the server stopped (SIGTERM, Ctrl-C or [`Station::shutdown`]), every
-    /// request in flight answered and every write committed.
+    /// Waits until the server stopped (SIGTERM, Ctrl-C or [`Station::shutdown`]): within
+    /// the shutdown deadline of the stop (and the job the writer is on), every request in
+    /// flight answered or dropped, every acknowledged write committed
+    /// ([`Engine::stop_by`]).
     pub fn wait(self) -> Result<(), StationError> {
         let Station {
             rt,
             mut server,
+            stop_asked_at,
+            shutdown_deadline,
             engine,
             ..
         } = self;
         let r = rt.block_on(&mut server);
+        let asked = *stop_asked_at.lock().unwrap_or_else(|e| e.into_inner());
+        let deadline = asked.unwrap_or_else(Instant::now) + shutdown_deadline;
         // The router (and its writer handles) went with the server task, and the runtime
         // with whatever else held one: the engine's stop then finds the writer's queue
-        // the last of it.
+        // the last of it. A request waiting on a blocking thread for room in the writer's
+        // full queue is not waited for (it holds the writer open until the deadline's halt).
         drop(server);
-        drop(rt);
-        engine.stop();
+        rt.shutdown_background();
+        engine.stop_by(Some(deadline));
         r.map_err(|e| StationError::Io(e.to_string()))
     }
 }

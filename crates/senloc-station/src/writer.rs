@@ -5,6 +5,8 @@
 //! returned: an acknowledged batch is on the disk.
 
 use std::path::Path;
+use std::sync::Arc;
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::mpsc;
 
 use rusqlite::{Connection, TransactionBehavior};
@@ -49,6 +51,9 @@ pub type OnCommit = Box<dyn Fn(&[&Job]) + Send>;
 #[derive(Clone)]
 pub struct Writer {
     tx: mpsc::SyncSender<(Job, Reply)>,
+    /// Set at a stop's deadline: the writer ends the transaction it is in after the job
+    /// it is on, and answers every job still queued with its stopping error.
+    halt: Arc<AtomicBool>,
 }
 
 impl Writer {
@@ -84,11 +89,20 @@ impl Writer {
         }
         // A bounded queue: a flood of requests waits in the HTTP layer, not in memory here.
         let (tx, rx) = mpsc::sync_channel::<(Job, Reply)>(4096);
+        let halt = Arc::new(AtomicBool::new(false));
+        let halted = halt.clone();
         let h = std::thread::Builder::new()
             .name("senloc-writer".into())
-            .spawn(move || run(conn, &rx, &on_commit))
+            .spawn(move || run(conn, &rx, &on_commit, &halted))
             .map_err(|e| DbError::Other(format!("starting the writer: {e}")))?;
-        Ok((Writer { tx }, h))
+        Ok((Writer { tx, halt }, h))
+    }
+
+    /// Tells the writer to stop now, whoever still holds a handle: it commits the job it
+    /// is on with those before it in its transaction, answers the rest with its stopping
+    /// error (nothing is acknowledged that was not stored), and ends.
+    pub fn halt(&self) {
+        self.halt.store(true, Ordering::Relaxed);
     }
 
     /// Writes a job and waits for its commit.
@@ -181,10 +195,17 @@ fn apply(tx: &Connection, job: &Job) -> Result<Done, WriteError> {
 fn commit_group(
     conn: &mut Connection,
     jobs: &[(Job, Reply)],
+    halt: &AtomicBool,
 ) -> Result<Vec<Result<Done, WriteError>>, DbError> {
     let mut tx = conn.transaction_with_behavior(TransactionBehavior::Immediate)?;
     let mut out = Vec::with_capacity(jobs.len());
     for (job, _) in jobs {
+        // Past a stop's deadline the transaction ends with the jobs done so far; a big
+        // group would otherwise hold the stop for seconds.
+        if halt.load(Ordering::Relaxed) {
+            out.push(Err(stopping()));
+            continue;
+        }
         let mut sp = tx.savepoint()?;
         match apply(&sp, job) {
             Ok(d) => {
@@ -238,7 +259,12 @@ fn history_chunk(conn: &mut Connection, rows: &[EstimateRow]) -> Result<(), DbEr
     r
 }
 
-fn run(mut conn: Connection, rx: &mpsc::Receiver<(Job, Reply)>, on_commit: &OnCommit) {
+fn run(
+    mut conn: Connection,
+    rx: &mpsc::Receiver<(Job, Reply)>,
+    on_commit: &OnCommit,
+    halt: &AtomicBool,
+) {
     // The history is written a chunk at a time between groups of reports and tracks: a
     // batch waits for at most one chunk, and the history for at most a group per chunk,
     // however busy ingest is.
@@ -249,6 +275,10 @@ fn run(mut conn: Connection, rx: &mpsc::Receiver<(Job, Reply)>, on_commit: &OnCo
     // nothing.
     let mut written = false;
     while open || !history.is_empty() {
+        if halt.load(Ordering::Relaxed) {
+            answer_stopping(rx, history);
+            return;
+        }
         if written && checkpointed.elapsed() >= CHECKPOINT_EVERY {
             written = false;
             let t0 = std::time::Instant::now();
@@ -292,7 +322,7 @@ fn run(mut conn: Connection, rx: &mpsc::Receiver<(Job, Reply)>, on_commit: &OnCo
             }
         }
         if !jobs.is_empty() {
-            written |= commit_jobs(&mut conn, jobs, on_commit);
+            written |= commit_jobs(&mut conn, jobs, on_commit, halt);
         }
         let Some(w) = history.front_mut() else {
             continue;
@@ -324,9 +354,14 @@ fn run(mut conn: Connection, rx: &mpsc::Receiver<(Job, Reply)>, on_commit: &OnCo
 }
 
 /// Commits a group of jobs in one transaction and answers each; whether it committed.
-fn commit_jobs(conn: &mut Connection, jobs: Vec<(Job, Reply)>, on_commit: &OnCommit) -> bool {
+fn commit_jobs(
+    conn: &mut Connection,
+    jobs: Vec<(Job, Reply)>,
+    on_commit: &OnCommit,
+    halt: &AtomicBool,
+) -> bool {
     let t0 = std::time::Instant::now();
-    let r = commit_group(conn, &jobs);
+    let r = commit_group(conn, &jobs, halt);
     tracing::debug!(
         jobs = jobs.len(),
         ms = t0.elapsed().as_secs_f64() * 1e3,
@@ -361,4 +396,25 @@ fn commit_jobs(conn: &mut Connection, jobs: Vec<(Job, Reply)>, on_commit: &OnCom
             false
         }
     }
+}
+
+/// At a halt: every job still queued, and the history not yet written, answered with the
+/// stopping error. The queue is read until empty, not until every handle is gone (the
+/// solver may still hold one, mid-pass).
+fn answer_stopping(
+    rx: &mpsc::Receiver<(Job, Reply)>,
+    history: std::collections::VecDeque<HistoryWork>,
+) {
+    let mut refused = history.len();
+    for w in history {
+        let _ = w.reply.send(Err(stopping()));
+    }
+    while let Ok((_, reply)) = rx.try_recv() {
+        refused += 1;
+        let _ = reply.send(Err(stopping()));
+    }
+    tracing::warn!(
+        refused,
+        "the stop's deadline passed: the writes still queued were refused, none stored"
+    );
 }

@@ -385,6 +385,104 @@ fn a_stop_ends_within_its_deadline_and_keeps_every_acknowledged_batch() {
     drop(running);
 }
 
+/// A batch of the most rows a batch may hold: 100 sensors `B{n}-{s}`, 500 reports each
+/// on the common track's times.
+fn big_batch(n: usize) -> String {
+    let mut rows = Vec::with_capacity(senloc_station::model::MAX_BATCH_ROWS);
+    for s in 0..100 {
+        for i in 0..500 {
+            let t = -40.0 + 0.16 * f64::from(i);
+            rows.push(format!(
+                "{{\"sensor\":\"B{n}-{s}\",\"target\":\"T1\",\"time\":{t},\"bearing\":{}}}",
+                (s * 7 + i) % 360
+            ));
+        }
+    }
+    format!("{{\"reports\":[{}]}}", rows.join(","))
+}
+
+/// The reports stored of big batch `n`.
+fn stored_big(db: &Path, n: usize) -> i64 {
+    let c = rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+        .expect("the database opens");
+    c.query_row(
+        "SELECT count(*) FROM reports WHERE sensor LIKE ?1",
+        [format!("B{n}-%")],
+        |r| r.get(0),
+    )
+    .expect("a count")
+}
+
+#[test]
+fn a_stop_bounds_the_writers_queue_and_the_solvers_pass_by_its_deadline() {
+    let deadline = Duration::from_secs(1);
+    let st = start(|o| {
+        o.header_timeout = Duration::from_secs(60);
+        o.body_timeout = Duration::from_secs(60);
+        o.shutdown_deadline = deadline;
+    });
+    let addr = st.addr;
+    let db = st.db();
+    let t = crate::http::post_json(
+        addr,
+        "/v1/tracks",
+        &crate::common::track_json(&crate::common::track()),
+    );
+    assert_eq!(t.status, 200);
+    let acked = Arc::new(Mutex::new(Vec::new()));
+    let writers: Vec<_> = (0..24)
+        .map(|w| {
+            let acked = acked.clone();
+            std::thread::spawn(move || {
+                for k in 0..100 {
+                    let n = 1000 * (w + 1) + k;
+                    let r = try_request(
+                        addr,
+                        "POST",
+                        "/v1/reports",
+                        &[("Content-Type", "application/json")],
+                        big_batch(n).as_bytes(),
+                    );
+                    if !r.is_ok_and(|r| r.status == 200 && r.json()["received"] == 50_000) {
+                        return;
+                    }
+                    acked.lock().unwrap().push(n);
+                }
+            })
+        })
+        .collect();
+    // Batches stored, a pass over them under way, and the writer's queue full of more.
+    for _ in 0..1000 {
+        if acked.lock().unwrap().len() >= 8 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let t0 = Instant::now();
+    let mut running = st;
+    let station = running.station.take().expect("the station");
+    station.shutdown();
+    station.wait().expect("a clean stop");
+    let took = t0.elapsed();
+    eprintln!("stopped in {took:?} (deadline {deadline:?})");
+    // The margin: the job the writer is on (one batch), the connections' and the
+    // runtime's end. Without a bound on the writer's queue and the solver's pass, this
+    // stop took 5.4 s (24 clients).
+    assert!(
+        took < deadline + Duration::from_millis(800),
+        "the stop took {took:?}"
+    );
+    for w in writers {
+        w.join().unwrap();
+    }
+    let acked = acked.lock().unwrap().clone();
+    assert!(acked.len() >= 8, "{} batches acknowledged", acked.len());
+    for n in &acked {
+        assert_eq!(stored_big(&db, *n), 50_000, "acknowledged batch {n}");
+    }
+    drop(running);
+}
+
 #[test]
 fn a_second_station_on_one_database_is_refused_naming_the_first() {
     let st = start(|_| {});
