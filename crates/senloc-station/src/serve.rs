@@ -25,9 +25,17 @@
 //!   it closes such a waiting connection too.
 //! - **Stop**: accepting stops at once (the socket closes), connections without a
 //!   request in flight are closed, requests in flight have until the deadline to finish,
-//!   then what is left is dropped. A write is acknowledged only after its commit, and
-//!   the writer drains its queue after the server stopped, so every acknowledged write is
-//!   stored.
+//!   then what is left is dropped. The deadline bounds the whole stop
+//!   ([`crate::Engine::stop_by`]): the writer drains its queue until it, then ends its
+//!   transaction after the job it is on and answers the jobs still queued with its
+//!   stopping error; the solver is not waited for past it. A write is acknowledged only
+//!   after its commit, so every acknowledged write is stored.
+//! - **Errors of hyper's own** (a request line that does not parse, a bad
+//!   `Content-Length`, a head over [`MAX_HEAD_BYTES`] or with over 100 header fields, hyper's
+//!   default) are answered by
+//!   hyper before any service sees the request: 400 or 431 with an empty body, not the
+//!   station's JSON error (hyper 1 offers no hook to write them), and the connection
+//!   closed.
 
 use std::collections::HashMap;
 use std::future::Future;
@@ -50,7 +58,8 @@ use tokio::net::{TcpListener, TcpStream};
 pub const MAX_CONNECTIONS: usize = 4096;
 
 /// The largest request head (request line and headers) taken; a longer one is answered
-/// 431 by hyper.
+/// 431 by hyper (its `max_header_size`: its read buffer's limit alone let heads of over
+/// 100 KB through, read in one go).
 pub const MAX_HEAD_BYTES: usize = 64 * 1024;
 
 /// Open files kept for the rest of the station when the cap is derived from the file
@@ -613,7 +622,9 @@ async fn connection(
         reg: reg.clone(),
     });
     let mut b = hyper::server::conn::http1::Builder::new();
-    b.max_buf_size(MAX_HEAD_BYTES).keep_alive(true);
+    b.max_buf_size(MAX_HEAD_BYTES)
+        .max_header_size(MAX_HEAD_BYTES)
+        .keep_alive(true);
     let http = b.serve_connection(io, svc);
     tokio::pin!(http);
     let mut stopping = *closing.borrow();

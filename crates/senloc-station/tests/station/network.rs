@@ -249,6 +249,42 @@ fn at_the_cap_slow_bodies_lock_no_one_out() {
     });
 }
 
+/// The status a raw request gets, with a header `X-Pad` of `pad` bytes and `extra` more
+/// header fields.
+fn status_of_head(addr: SocketAddr, pad: usize, extra: usize) -> String {
+    let mut head = format!(
+        "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Pad: {}\r\n",
+        "a".repeat(pad)
+    );
+    for k in 0..extra {
+        head.push_str(&format!("X-F{k}: 1\r\n"));
+    }
+    head.push_str("Connection: close\r\n\r\n");
+    let mut s = stalled(addr, head.as_bytes());
+    let mut got = Vec::new();
+    closed_by(&mut s, Instant::now() + Duration::from_secs(5), &mut got);
+    String::from_utf8_lossy(&got)
+        .lines()
+        .next()
+        .unwrap_or("")
+        .to_string()
+}
+
+#[test]
+fn the_head_is_held_to_its_stated_size_and_header_count() {
+    use senloc_station::serve::MAX_HEAD_BYTES;
+    // hyper's default count of header fields, which the station keeps.
+    let max_headers = 100;
+    let st = start(|_| {});
+    let addr = st.addr;
+    // Just under the limits, answered; just over either, 431.
+    assert!(status_of_head(addr, MAX_HEAD_BYTES - 1024, 0).starts_with("HTTP/1.1 200"));
+    assert!(status_of_head(addr, MAX_HEAD_BYTES + 1024, 0).starts_with("HTTP/1.1 431"));
+    assert!(status_of_head(addr, 10, max_headers - 4).starts_with("HTTP/1.1 200"));
+    assert!(status_of_head(addr, 10, max_headers).starts_with("HTTP/1.1 431"));
+    st.stop();
+}
+
 #[test]
 fn an_idle_keep_alive_closes_sooner_than_a_head_half_sent() {
     let st = start(|o| {
