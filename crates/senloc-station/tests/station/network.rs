@@ -191,6 +191,100 @@ fn stalled_and_slow_clients_lock_no_one_out() {
     }
 }
 
+/// Fills a station of cap 20 with 20 connections made by `open`, each with a request in
+/// flight, then checks that POSTs are acknowledged within 1 s and `/healthz` answers.
+fn busy_connections_lock_no_one_out(open: impl Fn(SocketAddr) -> TcpStream) {
+    let st = start(|o| {
+        // Only the cap may free a place: no timeout runs out during the test.
+        o.header_timeout = Duration::from_secs(60);
+        o.body_timeout = Duration::from_secs(60);
+        o.idle_timeout = Duration::from_secs(60);
+        o.max_connections = 20;
+    });
+    let addr = st.addr;
+    let busy: Vec<TcpStream> = (0..20).map(|_| open(addr)).collect();
+    // Time for the station to read their heads (a request of its own would take a place):
+    // then each has a request in flight, and the cap is full.
+    std::thread::sleep(Duration::from_millis(500));
+    for n in 0..5 {
+        let (ok, took) = post(addr, 500 + n);
+        assert!(ok, "batch {n} not acknowledged");
+        assert!(took < Duration::from_secs(1), "batch {n} took {took:?}");
+    }
+    let h = get(addr, "/healthz");
+    assert_eq!(h.status, 200);
+    assert!(
+        h.json()["connections_evicted"].as_u64() > Some(0),
+        "{}",
+        h.json()
+    );
+    drop(busy);
+    let db = st.db();
+    let _dir = st.stop();
+    for n in 0..5 {
+        assert_eq!(stored(&db, 500 + n), 5, "batch {n}");
+    }
+}
+
+#[test]
+fn at_the_cap_event_streams_lock_no_one_out() {
+    busy_connections_lock_no_one_out(|addr| {
+        let mut s = stalled(addr, b"GET /v1/events HTTP/1.1\r\nHost: x\r\n\r\n");
+        // The stream's head is out: its answer is in flight.
+        s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
+        let mut buf = [0u8; 256];
+        assert!(s.read(&mut buf).expect("the stream's head") > 0);
+        s
+    });
+}
+
+#[test]
+fn at_the_cap_slow_bodies_lock_no_one_out() {
+    busy_connections_lock_no_one_out(|addr| {
+        stalled(
+            addr,
+            b"POST /v1/reports HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n\
+              Content-Length: 100000\r\n\r\n{\"reports\":[",
+        )
+    });
+}
+
+/// The status a raw request gets, with a header `X-Pad` of `pad` bytes and `extra` more
+/// header fields.
+fn status_of_head(addr: SocketAddr, pad: usize, extra: usize) -> String {
+    let mut head = format!(
+        "GET /healthz HTTP/1.1\r\nHost: x\r\nX-Pad: {}\r\n",
+        "a".repeat(pad)
+    );
+    for k in 0..extra {
+        head.push_str(&format!("X-F{k}: 1\r\n"));
+    }
+    head.push_str("Connection: close\r\n\r\n");
+    let mut s = stalled(addr, head.as_bytes());
+    let mut got = Vec::new();
+    closed_by(&mut s, Instant::now() + Duration::from_secs(5), &mut got);
+    String::from_utf8_lossy(&got)
+        .lines()
+        .next()
+        .unwrap_or("")
+        .to_string()
+}
+
+#[test]
+fn the_head_is_held_to_its_stated_size_and_header_count() {
+    use senloc_station::serve::MAX_HEAD_BYTES;
+    // hyper's default count of header fields, which the station keeps.
+    let max_headers = 100;
+    let st = start(|_| {});
+    let addr = st.addr;
+    // Just under the limits, answered; just over either, 431.
+    assert!(status_of_head(addr, MAX_HEAD_BYTES - 1024, 0).starts_with("HTTP/1.1 200"));
+    assert!(status_of_head(addr, MAX_HEAD_BYTES + 1024, 0).starts_with("HTTP/1.1 431"));
+    assert!(status_of_head(addr, 10, max_headers - 4).starts_with("HTTP/1.1 200"));
+    assert!(status_of_head(addr, 10, max_headers).starts_with("HTTP/1.1 431"));
+    st.stop();
+}
+
 #[test]
 fn an_idle_keep_alive_closes_sooner_than_a_head_half_sent() {
     let st = start(|o| {
@@ -323,6 +417,104 @@ fn a_stop_ends_within_its_deadline_and_keeps_every_acknowledged_batch() {
     assert!(acked.len() >= 10, "{} batches acknowledged", acked.len());
     for n in &acked {
         assert_eq!(stored(&db, *n), 5, "acknowledged batch {n}");
+    }
+    drop(running);
+}
+
+/// A batch of the most rows a batch may hold: 100 sensors `B{n}-{s}`, 500 reports each
+/// on the common track's times.
+fn big_batch(n: usize) -> String {
+    let mut rows = Vec::with_capacity(senloc_station::model::MAX_BATCH_ROWS);
+    for s in 0..100 {
+        for i in 0..500 {
+            let t = -40.0 + 0.16 * f64::from(i);
+            rows.push(format!(
+                "{{\"sensor\":\"B{n}-{s}\",\"target\":\"T1\",\"time\":{t},\"bearing\":{}}}",
+                (s * 7 + i) % 360
+            ));
+        }
+    }
+    format!("{{\"reports\":[{}]}}", rows.join(","))
+}
+
+/// The reports stored of big batch `n`.
+fn stored_big(db: &Path, n: usize) -> i64 {
+    let c = rusqlite::Connection::open_with_flags(db, rusqlite::OpenFlags::SQLITE_OPEN_READ_ONLY)
+        .expect("the database opens");
+    c.query_row(
+        "SELECT count(*) FROM reports WHERE sensor LIKE ?1",
+        [format!("B{n}-%")],
+        |r| r.get(0),
+    )
+    .expect("a count")
+}
+
+#[test]
+fn a_stop_bounds_the_writers_queue_and_the_solvers_pass_by_its_deadline() {
+    let deadline = Duration::from_secs(1);
+    let st = start(|o| {
+        o.header_timeout = Duration::from_secs(60);
+        o.body_timeout = Duration::from_secs(60);
+        o.shutdown_deadline = deadline;
+    });
+    let addr = st.addr;
+    let db = st.db();
+    let t = crate::http::post_json(
+        addr,
+        "/v1/tracks",
+        &crate::common::track_json(&crate::common::track()),
+    );
+    assert_eq!(t.status, 200);
+    let acked = Arc::new(Mutex::new(Vec::new()));
+    let writers: Vec<_> = (0..24)
+        .map(|w| {
+            let acked = acked.clone();
+            std::thread::spawn(move || {
+                for k in 0..100 {
+                    let n = 1000 * (w + 1) + k;
+                    let r = try_request(
+                        addr,
+                        "POST",
+                        "/v1/reports",
+                        &[("Content-Type", "application/json")],
+                        big_batch(n).as_bytes(),
+                    );
+                    if !r.is_ok_and(|r| r.status == 200 && r.json()["received"] == 50_000) {
+                        return;
+                    }
+                    acked.lock().unwrap().push(n);
+                }
+            })
+        })
+        .collect();
+    // Batches stored, a pass over them under way, and the writer's queue full of more.
+    for _ in 0..1000 {
+        if acked.lock().unwrap().len() >= 8 {
+            break;
+        }
+        std::thread::sleep(Duration::from_millis(10));
+    }
+    let t0 = Instant::now();
+    let mut running = st;
+    let station = running.station.take().expect("the station");
+    station.shutdown();
+    station.wait().expect("a clean stop");
+    let took = t0.elapsed();
+    eprintln!("stopped in {took:?} (deadline {deadline:?})");
+    // The margin: the job the writer is on (one batch), the connections' and the
+    // runtime's end. Without a bound on the writer's queue and the solver's pass, this
+    // stop took 5.4 s (24 clients).
+    assert!(
+        took < deadline + Duration::from_millis(800),
+        "the stop took {took:?}"
+    );
+    for w in writers {
+        w.join().unwrap();
+    }
+    let acked = acked.lock().unwrap().clone();
+    assert!(acked.len() >= 8, "{} batches acknowledged", acked.len());
+    for n in &acked {
+        assert_eq!(stored_big(&db, *n), 50_000, "acknowledged batch {n}");
     }
     drop(running);
 }
