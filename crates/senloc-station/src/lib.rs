@@ -213,7 +213,10 @@ impl Engine {
         let solver = self.solver.take();
         let writer_thread = self.writer_thread.take();
         let lock = self.lock.take();
-        let writer = self.app.writer.clone();
+        // Not a handle: one kept here would keep the writer from ending when its queue is
+        // empty and every other handle is gone, so the stop would always wait for the
+        // deadline.
+        let halter = self.app.writer.halter();
         // The engine's own handle to the writer goes with it (its drop finds no solver to
         // wait for).
         drop(self);
@@ -226,12 +229,9 @@ impl Engine {
         }
         if let Some(h) = writer_thread {
             if !until_finished(&h, deadline) {
-                writer.halt();
+                halter.halt();
             }
-            drop(writer);
             let _ = h.join();
-        } else {
-            drop(writer);
         }
         // Only now may another station open the database.
         drop(lock);

@@ -31,7 +31,7 @@
 //!   stopping error; the solver is not waited for past it. A write is acknowledged only
 //!   after its commit, so every acknowledged write is stored.
 //! - **Errors of hyper's own** (a request line that does not parse, a bad
-//!   `Content-Length`, a head over [`MAX_HEAD_BYTES`] or with over 100 header fields, hyper's
+//!   `Content-Length`, a head over [`MAX_HEAD_BYTES`] or with over [`MAX_HEADERS`] fields, hyper's
 //!   default) are answered by
 //!   hyper before any service sees the request: 400 or 431 with an empty body, not the
 //!   station's JSON error (hyper 1 offers no hook to write them), and the connection
@@ -61,6 +61,9 @@ pub const MAX_CONNECTIONS: usize = 4096;
 /// 431 by hyper (its `max_header_size`: its read buffer's limit alone let heads of over
 /// 100 KB through, read in one go).
 pub const MAX_HEAD_BYTES: usize = 64 * 1024;
+
+/// The most header fields a request may have; more are answered 431 by hyper.
+pub const MAX_HEADERS: usize = 100;
 
 /// Open files kept for the rest of the station when the cap is derived from the file
 /// limit: the database and its log through three connections, the lock file, the
@@ -624,6 +627,7 @@ async fn connection(
     let mut b = hyper::server::conn::http1::Builder::new();
     b.max_buf_size(MAX_HEAD_BYTES)
         .max_header_size(MAX_HEAD_BYTES)
+        .max_headers(MAX_HEADERS)
         .keep_alive(true);
     let http = b.serve_connection(io, svc);
     tokio::pin!(http);

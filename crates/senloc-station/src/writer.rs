@@ -47,6 +47,17 @@ type Reply = oneshot::Sender<Result<Done, WriteError>>;
 /// Called after each commit, with the jobs that committed (to wake the solver).
 pub type OnCommit = Box<dyn Fn(&[&Job]) + Send>;
 
+/// Halts a writer ([`Writer::halter`]) without holding it open.
+#[derive(Debug, Clone)]
+pub struct Halter(Arc<AtomicBool>);
+
+impl Halter {
+    /// As [`Writer::halt`].
+    pub fn halt(&self) {
+        self.0.store(true, Ordering::Relaxed);
+    }
+}
+
 /// The handle through which requests reach the writer thread.
 #[derive(Clone)]
 pub struct Writer {
@@ -103,6 +114,12 @@ impl Writer {
     /// error (nothing is acknowledged that was not stored), and ends.
     pub fn halt(&self) {
         self.halt.store(true, Ordering::Relaxed);
+    }
+
+    /// A way to [`Writer::halt`] it later that is no handle: the writer ends by itself once
+    /// the last handle goes, which one kept only to halt it would prevent.
+    pub fn halter(&self) -> Halter {
+        Halter(self.halt.clone())
     }
 
     /// Writes a job and waits for its commit.

@@ -274,7 +274,7 @@ fn status_of_head(addr: SocketAddr, pad: usize, extra: usize) -> String {
 fn the_head_is_held_to_its_stated_size_and_header_count() {
     use senloc_station::serve::MAX_HEAD_BYTES;
     // hyper's default count of header fields, which the station keeps.
-    let max_headers = 100;
+    let max_headers = senloc_station::serve::MAX_HEADERS;
     let st = start(|_| {});
     let addr = st.addr;
     // Just under the limits, answered; just over either, 431.
@@ -418,6 +418,25 @@ fn a_stop_ends_within_its_deadline_and_keeps_every_acknowledged_batch() {
     for n in &acked {
         assert_eq!(stored(&db, *n), 5, "acknowledged batch {n}");
     }
+    drop(running);
+}
+
+/// A stop with nothing in flight ends at once, not at its deadline (the writer ends when its
+/// queue is empty and its last handle goes; nothing waits for the deadline to halt it).
+#[test]
+fn a_stop_with_nothing_in_flight_does_not_wait_for_its_deadline() {
+    let deadline = Duration::from_secs(30);
+    let st = start(|o| o.shutdown_deadline = deadline);
+    let db = st.db();
+    assert!(post(st.addr, 7).0);
+    let t0 = Instant::now();
+    let mut running = st;
+    let station = running.station.take().expect("the station");
+    station.shutdown();
+    station.wait().expect("a clean stop");
+    let took = t0.elapsed();
+    assert!(took < Duration::from_secs(5), "the stop took {took:?}");
+    assert_eq!(stored(&db, 7), 5);
     drop(running);
 }
 
