@@ -1083,10 +1083,9 @@ mod tests {
     use super::*;
     use crate::db::{Pos, Report, Time, TrackPoint};
 
-    /// A database of a track from -40 s to 40 s and reports of three sensors interleaved
-    /// from -38 s to 58 s (those after 40 s wait), and a fourth sensor first heard late.
-    fn field(conn: &Connection) -> Vec<Report> {
-        let points: Vec<TrackPoint> = (-40..=40)
+    /// Points of a track along x at 50 m/s, 200 m up, at whole seconds.
+    fn line_points(seconds: std::ops::RangeInclusive<i32>) -> Vec<TrackPoint> {
+        seconds
             .map(|i| TrackPoint {
                 time: Time::Seconds(f64::from(i)),
                 pos: Pos::Local {
@@ -1096,7 +1095,13 @@ mod tests {
                 },
                 hdop: None,
             })
-            .collect();
+            .collect()
+    }
+
+    /// A database of a track from -40 s to 40 s and reports of three sensors interleaved
+    /// from -38 s to 58 s (those after 40 s wait), and a fourth sensor first heard late.
+    fn field(conn: &Connection) -> Vec<Report> {
+        let points = line_points(-40..=40);
         db::insert_points(conn, "T1", &points).unwrap();
         let mut rows = Vec::new();
         for k in 0..49 {
@@ -1199,17 +1204,7 @@ mod tests {
         store.add_points(db::points_after(&conn, 0, 1_000_000).unwrap());
         let reached = store.split(reports);
         assert_eq!(reached.len(), 3 * 40 + 5);
-        let more: Vec<TrackPoint> = (41..=50)
-            .map(|i| TrackPoint {
-                time: Time::Seconds(f64::from(i)),
-                pos: Pos::Local {
-                    x: 50.0 * f64::from(i),
-                    y: 0.0,
-                    z: 200.0,
-                },
-                hdop: None,
-            })
-            .collect();
+        let more = line_points(41..=50);
         db::insert_points(&conn, "T1", &more).unwrap();
         let touched = store.add_points(db::points_after(&conn, store.last_point, 100).unwrap());
         assert_eq!(touched.len(), 4);

@@ -4,7 +4,7 @@
 //! batch in part; at the end SIGTERM stops it cleanly after the batches in flight.
 
 use std::collections::HashSet;
-use std::io::{BufRead, BufReader, Read, Write};
+use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
 use std::path::Path;
 use std::process::{Child, Command, Stdio};
@@ -16,27 +16,9 @@ const WRITERS: usize = 3;
 const BATCH: usize = 20;
 const KILLS: usize = 20;
 
+/// Starts `senloc station` on a free loopback port; its address.
 fn spawn(db: &Path) -> (Child, SocketAddr) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_senloc"))
-        .args(["station", "--db"])
-        .arg(db)
-        .args(["--listen", "127.0.0.1:0"])
-        .env("RUST_LOG", "warn")
-        .stdout(Stdio::piped())
-        .stderr(Stdio::null())
-        .spawn()
-        .expect("senloc station starts");
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr = line
-        .split("http://")
-        .nth(1)
-        .and_then(|r| r.split('/').next())
-        .and_then(|a| a.parse().ok())
-        .unwrap_or_else(|| panic!("no address in {line:?}"));
-    (child, addr)
+    crate::util::spawn_station(db, &[])
 }
 
 /// POSTs a batch; true when the station acknowledged all of it.

@@ -1,7 +1,9 @@
 //! Helpers the CLI tests share: running the binary, the repository's folders.
 
+use std::io::{BufRead, BufReader};
+use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
 
 /// Runs the `senloc` binary of this build with `args`.
 pub(crate) fn senloc(args: &[&str]) -> Output {
@@ -73,4 +75,30 @@ pub(crate) fn simulated(scenario: &str, seed: u32, extra: &[&str]) -> tempfile::
     let o = senloc(&args);
     assert!(o.status.success(), "{}", stderr(&o));
     dir
+}
+
+/// Starts `senloc station` on a free loopback port with `extra` flags; its address.
+pub(crate) fn spawn_station(db: &Path, extra: &[&str]) -> (Child, SocketAddr) {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_senloc"))
+        .args(["station", "--db"])
+        .arg(db)
+        .args(["--listen", "127.0.0.1:0"])
+        .args(extra)
+        .env("RUST_LOG", "warn")
+        .env_remove("SENLOC_TOKEN")
+        .stdout(Stdio::piped())
+        .stderr(Stdio::null())
+        .spawn()
+        .expect("senloc station starts");
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let addr = line
+        .split("http://")
+        .nth(1)
+        .and_then(|r| r.split('/').next())
+        .and_then(|a| a.parse().ok())
+        .unwrap_or_else(|| panic!("no address in {line:?}"));
+    (child, addr)
 }
