@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use senloc_station::lock::LockError;
 use senloc_station::{Engine, Station, StationError, StationOptions};
 
-use crate::common::{in_memory, start};
+use crate::common::{Running, in_memory, start};
 use crate::http::{get, try_request};
 
 /// A head that never ends.
@@ -393,8 +393,27 @@ fn a_stop_ends_within_its_deadline_and_keeps_every_acknowledged_batch() {
         })
         .collect();
     // Some batches in before the stop.
-    for _ in 0..400 {
-        if acked.lock().unwrap().len() >= 10 {
+    let (took, acked, _stopped) = stop_once_acked(st, &acked, 10, writers);
+    assert!(
+        took < deadline + Duration::from_secs(2),
+        "the stop took {took:?}"
+    );
+    for n in &acked {
+        assert_eq!(stored(&db, *n), 5, "acknowledged batch {n}");
+    }
+}
+
+/// Waits (boundedly) for `at_least` batches acknowledged, stops the station and times the
+/// stop, then waits for the writers: the stop's time, the batches acknowledged, and the
+/// stopped station (its database lives as long as it).
+fn stop_once_acked(
+    st: Running,
+    acked: &Mutex<Vec<usize>>,
+    at_least: usize,
+    writers: Vec<std::thread::JoinHandle<()>>,
+) -> (Duration, Vec<usize>, Running) {
+    for _ in 0..1000 {
+        if acked.lock().unwrap().len() >= at_least {
             break;
         }
         std::thread::sleep(Duration::from_millis(10));
@@ -405,20 +424,17 @@ fn a_stop_ends_within_its_deadline_and_keeps_every_acknowledged_batch() {
     station.shutdown();
     station.wait().expect("a clean stop");
     let took = t0.elapsed();
-    eprintln!("stopped in {took:?} (deadline {deadline:?})");
-    assert!(
-        took < deadline + Duration::from_secs(2),
-        "the stop took {took:?}"
-    );
+    eprintln!("stopped in {took:?}");
     for w in writers {
         w.join().unwrap();
     }
     let acked = acked.lock().unwrap().clone();
-    assert!(acked.len() >= 10, "{} batches acknowledged", acked.len());
-    for n in &acked {
-        assert_eq!(stored(&db, *n), 5, "acknowledged batch {n}");
-    }
-    drop(running);
+    assert!(
+        acked.len() >= at_least,
+        "{} batches acknowledged",
+        acked.len()
+    );
+    (took, acked, running)
 }
 
 /// A stop with nothing in flight ends at once, not at its deadline (the writer ends when its
@@ -507,19 +523,7 @@ fn a_stop_bounds_the_writers_queue_and_the_solvers_pass_by_its_deadline() {
         })
         .collect();
     // Batches stored, a pass over them under way, and the writer's queue full of more.
-    for _ in 0..1000 {
-        if acked.lock().unwrap().len() >= 8 {
-            break;
-        }
-        std::thread::sleep(Duration::from_millis(10));
-    }
-    let t0 = Instant::now();
-    let mut running = st;
-    let station = running.station.take().expect("the station");
-    station.shutdown();
-    station.wait().expect("a clean stop");
-    let took = t0.elapsed();
-    eprintln!("stopped in {took:?} (deadline {deadline:?})");
+    let (took, acked, _stopped) = stop_once_acked(st, &acked, 8, writers);
     // The margin: the job the writer is on (one batch), the connections' and the
     // runtime's end. Without a bound on the writer's queue and the solver's pass, this
     // stop took 5.4 s (24 clients).
@@ -527,15 +531,9 @@ fn a_stop_bounds_the_writers_queue_and_the_solvers_pass_by_its_deadline() {
         took < deadline + Duration::from_millis(800),
         "the stop took {took:?}"
     );
-    for w in writers {
-        w.join().unwrap();
-    }
-    let acked = acked.lock().unwrap().clone();
-    assert!(acked.len() >= 8, "{} batches acknowledged", acked.len());
     for n in &acked {
         assert_eq!(stored_big(&db, *n), 50_000, "acknowledged batch {n}");
     }
-    drop(running);
 }
 
 #[test]
