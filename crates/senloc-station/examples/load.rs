@@ -12,16 +12,15 @@
 //! acknowledgement and lag percentiles, and the station's resident memory (VmRSS, VmHWM of
 //! its process: the program runs the station in a child process of its own, `serve DB`).
 //!
-//! Measured on the 2-core development machine while three other builds ran (noisy
-//! figures), release build, `RUST_LOG=warn ./target/release/examples/load 20 20000 1000
-//! live`: 20,006 reports/s sustained, acknowledgement p99 27-29 ms, the solver's lag p99
-//! 404-443 ms, 2 whole loads in 438-443 passes (the first, and the second logger's new
-//! track), the station's memory 120-124 MiB. `... load 50 20000 1000` (10^6 reports):
-//! 161.6 MiB resident (160 bytes a report), acknowledgement p99 46 ms, lag p99 1.9 s;
-//! with `live` 170.8 MiB, p99 31 ms, lag p99 1.1 s, the GeoJSON of 1,000 sensors made in
-//! 98 ms by the first request of a pass and served in 4 ms after it. A pass solves the
-//! sensors that waited longest from all their reports, so the lag grows with what the
-//! reporting sensors hold.
+//! Measured on the 2-core development machine, otherwise idle, release build,
+//! `RUST_LOG=warn ./target/release/examples/load 20 20000 1000 live`: 20,006 reports/s
+//! sustained, acknowledgement p99 19.8 ms, the solver's lag p99 658 ms, 2 whole loads in
+//! 210 passes (the first, and the second logger's new track), the GeoJSON of 1,000 sensors
+//! in 19.8 ms at the first request after a pass and 4.2 ms after, the station's memory 147
+//! MiB. `... load 50 20000 1000` (10^6 reports): 160.7 MiB resident (158 bytes a report),
+//! acknowledgement p99 33 ms, lag p99 1.1 s; with `live` 192.2 MiB, p99 29 ms, lag p99
+//! 1.4 s, the GeoJSON in 25 ms (5 ms after). A pass solves the sensors that waited longest
+//! from all their reports, so the lag grows with what the reporting sensors hold.
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
