@@ -633,6 +633,29 @@ fn load_whole(
     }
 }
 
+/// Hands `f` the stored reports up to row `upto`, in row order, `chunk` rows at a time: a
+/// whole load holds one part of the rows read, not all of them.
+fn each_part(
+    conn: &Connection,
+    upto: i64,
+    chunk: usize,
+    mut f: impl FnMut(Vec<StoredReport>) -> Result<(), LoadFailure>,
+) -> Result<(), LoadFailure> {
+    let mut after = 0;
+    loop {
+        let rows = db::reports_upto(conn, after, upto, chunk)?;
+        let Some(last) = rows.last() else {
+            return Ok(());
+        };
+        after = last.id;
+        let n = rows.len();
+        f(rows)?;
+        if n < chunk {
+            return Ok(());
+        }
+    }
+}
+
 /// The reading and loading of [`load_whole`]: the data set of every stored report up to
 /// the store's last, the waiting ones kept in the store.
 fn load_parts_from_db(
@@ -648,12 +671,7 @@ fn load_parts_from_db(
     let upto = store.last_report;
     let mut live: Option<LiveData> = None;
     let mut in_parts = true;
-    let mut after = 0;
-    loop {
-        let rows = db::reports_upto(conn, after, upto, chunk)?;
-        let Some(last) = rows.last() else { break };
-        after = last.id;
-        let n = rows.len();
+    each_part(conn, upto, chunk, |rows| {
         let reached = store.split(rows);
         if in_parts && !reached.is_empty() {
             match live.as_mut() {
@@ -670,27 +688,18 @@ fn load_parts_from_db(
                 }
             }
         }
-        if n < chunk {
-            break;
-        }
-    }
+        Ok(())
+    })?;
     if files.is_empty() {
         return Err(LoadFailure::NoTrack);
     }
     if !in_parts {
         store.clear_waiting();
         let mut reached = Vec::new();
-        let mut after = 0;
-        loop {
-            let rows = db::reports_upto(conn, after, upto, chunk)?;
-            let Some(last) = rows.last() else { break };
-            after = last.id;
-            let n = rows.len();
+        each_part(conn, upto, chunk, |rows| {
             reached.extend(store.split(rows));
-            if n < chunk {
-                break;
-            }
-        }
+            Ok(())
+        })?;
         live = Some(pool.install(|| LiveData::load(path, reached, files.clone(), &options))?);
     }
     // No report the tracks reach: nothing to solve, in the station's words (a load of no
