@@ -91,6 +91,14 @@ impl StationOptions {
     }
 }
 
+impl StationOptions {
+    /// Whether anyone beyond this machine could reach the station with no token: the one
+    /// rule behind the refusal without `open` and the CLI's warning with it.
+    pub fn unguarded(&self) -> bool {
+        !self.listen.ip().is_loopback() && self.token.is_none()
+    }
+}
+
 impl Default for StationOptions {
     fn default() -> Self {
         StationOptions::new()
@@ -284,7 +292,7 @@ pub struct Station {
 impl Station {
     /// Opens the database, starts the writer, the solver and the HTTP server.
     pub fn start(o: &StationOptions) -> Result<Station, StationError> {
-        if !o.listen.ip().is_loopback() && o.token.is_none() && !o.open {
+        if o.unguarded() && !o.open {
             return Err(StationError::Usage(format!(
                 "{} is not a loopback address, and there is no token: anyone who reaches it \
                  could write reports and change the settings. Give a token (--token, \

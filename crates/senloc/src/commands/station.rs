@@ -265,13 +265,6 @@ pub(crate) fn run(a: &StationArgs) -> Result<(), Failure> {
 fn serve(a: &StationArgs) -> Result<(), Failure> {
     use senloc_station::lock::LockError;
     let token = token(a)?;
-    if !a.listen.ip().is_loopback() && token.is_none() && a.open {
-        eprintln!(
-            "senloc: warning: listening on {} (not loopback) without a token (--open): anyone \
-             who can reach it can write reports and change the settings",
-            a.listen
-        );
-    }
     senloc_station::init_logging();
     let o = senloc_station::StationOptions {
         db: a.db.clone(),
@@ -288,6 +281,13 @@ fn serve(a: &StationArgs) -> Result<(), Failure> {
         max_db_pages: a.max_db_mib.map(|m| m.saturating_mul(256)),
         ..senloc_station::StationOptions::new()
     };
+    if o.unguarded() && o.open {
+        eprintln!(
+            "senloc: warning: listening on {} (not loopback) without a token (--open): anyone \
+             who can reach it can write reports and change the settings",
+            a.listen
+        );
+    }
     let s = senloc_station::Station::start(&o).map_err(|e| match e {
         senloc_station::StationError::Usage(m) => Failure::Data(anyhow!(m)),
         // Another station (or an import) holds the database, or its path or note is not
