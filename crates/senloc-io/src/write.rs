@@ -798,22 +798,76 @@ pub fn write_results_json<W: Write>(
 }
 
 /// [`write_results_json`] with the time base, origin and input warnings after `failed`.
+///
+/// The bytes are serde_json's pretty document of the whole; the records are made in
+/// parallel, a block of them per task, and put in place: a field of 10^5 sensors is 90
+/// MB of text, a third of a second on one core.
 pub fn write_results_json_meta<W: Write>(
     mut w: W,
     ok: &[SensorResult],
     failed: &[SensorFailure],
     meta: &ResultsMeta,
 ) -> io::Result<()> {
+    // The frame: the document with both lists empty, whose first lines hold them.
+    let mut frame = Vec::new();
     serde_json::to_writer_pretty(
-        &mut w,
+        &mut frame,
         &Results {
-            sensors: ok,
-            failed,
+            sensors: &[],
+            failed: &[],
             meta,
         },
     )?;
+    const HEAD: &[u8] = b"{\n  \"sensors\": [],\n  \"failed\": []";
+    let Some(rest) = frame.strip_prefix(HEAD) else {
+        return Err(io::Error::other(
+            "the results document does not start with its lists",
+        ));
+    };
+    w.write_all(b"{\n  \"sensors\": ")?;
+    write_pretty_list(&mut w, ok)?;
+    w.write_all(b",\n  \"failed\": ")?;
+    write_pretty_list(&mut w, failed)?;
+    w.write_all(rest)?;
     writeln!(w)?;
     w.flush()
+}
+
+/// A list as serde_json pretty-prints it as a field of a top-level object (its items four
+/// spaces in), the items made in parallel blocks. JSON text holds no raw line end (a
+/// string's is escaped), so indenting is putting spaces after each one.
+fn write_pretty_list<W: Write, T: Serialize + Sync>(w: &mut W, items: &[T]) -> io::Result<()> {
+    use rayon::prelude::*;
+    if items.is_empty() {
+        return w.write_all(b"[]");
+    }
+    const BLOCK: usize = 256;
+    let blocks: Vec<io::Result<Vec<u8>>> = items
+        .par_chunks(BLOCK)
+        .map(|block| {
+            let mut out = Vec::with_capacity(block.len() * 1024);
+            let mut one = Vec::with_capacity(1024);
+            for item in block {
+                one.clear();
+                serde_json::to_writer_pretty(&mut one, item)?;
+                out.extend_from_slice(b",\n    ");
+                for line in one.split_inclusive(|&b| b == b'\n') {
+                    out.extend_from_slice(line);
+                    if line.ends_with(b"\n") {
+                        out.extend_from_slice(b"    ");
+                    }
+                }
+            }
+            Ok(out)
+        })
+        .collect();
+    w.write_all(b"[")?;
+    for (i, block) in blocks.into_iter().enumerate() {
+        let block = block?;
+        // Each item is led by ",\n    "; the first of the list by "\n    ".
+        w.write_all(if i == 0 { &block[1..] } else { &block })?;
+    }
+    w.write_all(b"\n  ]")
 }
 
 fn opt<T: ToString>(v: Option<T>) -> String {
@@ -1321,6 +1375,43 @@ mod tests {
         assert_eq!(back.sensors, vec![full]);
         assert_eq!(back.failed, vec![failed]);
         assert_eq!(back.meta, meta);
+    }
+
+    /// The document made in parallel blocks is serde_json's pretty text of the whole, byte
+    /// for byte: empty lists, one record, and many crossing the blocks, with ids that hold
+    /// line ends, quotes and letters beyond ASCII.
+    #[test]
+    fn results_json_in_blocks_is_serde_jsons_pretty_document() {
+        let meta = ResultsMeta {
+            time_epoch: Some("2024-05-14T09:30:00Z".into()),
+            input_warnings: vec!["a\nb".into()],
+            unattributed_bad_rows: 2,
+            ..ResultsMeta::default()
+        };
+        let many: Vec<SensorResult> = (0..700)
+            .map(|i| result(&format!("s{i}\n\"é"), i % 3 == 0))
+            .collect();
+        let failed: Vec<SensorFailure> = (0..300)
+            .map(|i| SensorFailure::new(format!("f{i}"), "too few\nreports"))
+            .collect();
+        for (ok, bad, meta) in [
+            (&many[..0], &failed[..0], &ResultsMeta::default()),
+            (&many[..1], &failed[..0], &meta),
+            (&many[..0], &failed[..1], &meta),
+            (&many[..], &failed[..], &meta),
+            (&many[..257], &failed[..256], &ResultsMeta::default()),
+        ] {
+            let mut whole = serde_json::to_vec_pretty(&Results {
+                sensors: ok,
+                failed: bad,
+                meta,
+            })
+            .unwrap();
+            whole.push(b'\n');
+            let mut buf = Vec::new();
+            write_results_json_meta(&mut buf, ok, bad, meta).unwrap();
+            assert!(buf == whole, "{} and {} records", ok.len(), bad.len());
+        }
     }
 
     /// Each warning and reason the pipeline gives, with the text a user reads for it (the
