@@ -48,8 +48,15 @@ pub(crate) enum BenchCommand {
         #[arg(long, value_enum, default_value_t = Method::Ml)]
         method: Method,
         /// Keep the generated files here (default: a temporary folder).
-        #[arg(long)]
+        #[arg(long, conflicts_with = "from")]
         out: Option<PathBuf>,
+        /// Time the files an earlier `--out DIR` kept (reports.csv, track.csv) instead of
+        /// simulating a field; --sensors and --reports are then not used.
+        #[arg(long)]
+        from: Option<PathBuf>,
+        /// Timed runs, 1 to 1000: the best and the median of each phase are printed.
+        #[arg(long, default_value_t = 3)]
+        repeat: usize,
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
@@ -81,8 +88,20 @@ pub(crate) fn run(a: &BenchArgs) -> Result<(), Failure> {
             reports,
             method,
             out,
+            from,
+            repeat,
             seed,
-        } => locate(*sensors, *reports, *method, out.clone(), *seed),
+        } => locate(
+            &LocateBench {
+                n: *sensors,
+                per: *reports,
+                method: *method,
+                out: out.clone(),
+                from: from.clone(),
+                repeat: *repeat,
+            },
+            *seed,
+        ),
         BenchCommand::Table1 { trials, seed } => table1(*trials, *seed),
         BenchCommand::Plan { points, repeat } => plan(*points, *repeat),
     }
@@ -229,81 +248,172 @@ fn big_field(n: usize, per: usize) -> Result<Scenario, Failure> {
     Ok(s)
 }
 
-fn locate(
+/// What `bench locate` times.
+struct LocateBench {
     n: usize,
     per: usize,
     method: Method,
     out: Option<PathBuf>,
-    seed: u64,
-) -> Result<(), Failure> {
-    if n == 0 || per < 3 || n > 1_000_000 || per > 10_000 {
+    from: Option<PathBuf>,
+    repeat: usize,
+}
+
+/// The CPU time (s) the process has used, user and system, all threads: where the
+/// system tells it (Linux's `/proc/self/stat`, in clock ticks taken as 100 a second).
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    // The command name may hold spaces: fields are counted past its closing parenthesis.
+    let rest = &stat[stat.rfind(')')? + 2..];
+    let mut f = rest.split(' ').skip(11);
+    let user: f64 = f.next()?.parse().ok()?;
+    let system: f64 = f.next()?.parse().ok()?;
+    Some((user + system) / 100.0)
+}
+
+/// One phase of a timed run: wall seconds and, where known, CPU seconds.
+#[derive(Clone, Copy, Default)]
+struct Phase {
+    wall: f64,
+    cpu: Option<f64>,
+}
+
+/// Times `f` as a phase.
+fn phase<T>(f: impl FnOnce() -> T) -> (T, Phase) {
+    let (c0, t0) = (cpu_seconds(), Instant::now());
+    let out = f();
+    let wall = t0.elapsed().as_secs_f64();
+    let cpu = cpu_seconds().zip(c0).map(|(b, a)| b - a);
+    (out, Phase { wall, cpu })
+}
+
+/// The best and the median of one phase over the runs, with its CPU share in the
+/// median run (100% is one core busy).
+fn phase_line(name: &str, runs: &[Phase]) -> String {
+    let mut v: Vec<Phase> = runs.to_vec();
+    v.sort_by(|a, b| a.wall.total_cmp(&b.wall));
+    let best = v.first().copied().unwrap_or_default();
+    let median = v.get(v.len() / 2).copied().unwrap_or_default();
+    let share = match median.cpu {
+        Some(c) if median.wall >= 0.02 => format!(", CPU {:.0}%", 100.0 * c / median.wall),
+        _ => String::new(),
+    };
+    format!(
+        "  {name:<14} best {:.3} s, median {:.3} s{share}",
+        best.wall, median.wall
+    )
+}
+
+fn locate(b: &LocateBench, seed: u64) -> Result<(), Failure> {
+    let LocateBench { n, per, method, .. } = *b;
+    if b.from.is_none() && (n == 0 || per < 3 || n > 1_000_000 || per > 10_000) {
         return Err(Failure::Data(anyhow!(
             "--sensors {n} --reports {per}: expected 1 to 1,000,000 sensors and 3 to 10,000 \
              reports per sensor"
         )));
     }
+    if b.repeat == 0 || b.repeat > MAX_REPEAT {
+        return Err(Failure::Data(anyhow!(
+            "--repeat {}: expected 1 to {MAX_REPEAT} runs",
+            b.repeat
+        )));
+    }
     // A temporary folder, removed when the benchmark ends (or fails), unless --out
-    // keeps the files.
-    let temp = match &out {
-        Some(_) => None,
-        None => Some(
+    // keeps the files or --from gives them.
+    let temp = match (&b.out, &b.from) {
+        (None, None) => Some(
             tempfile::Builder::new()
                 .prefix("senloc-bench-")
                 .tempdir()
                 .other_ctx("making a temporary folder")?,
         ),
+        _ => None,
     };
-    let dir = match (&out, &temp) {
-        (Some(d), _) => d.clone(),
-        (None, Some(t)) => t.path().to_path_buf(),
-        (None, None) => return Err(Failure::Other(anyhow!("no folder for the benchmark"))),
+    let dir = match (&b.from, &b.out, &temp) {
+        (Some(d), _, _) | (None, Some(d), _) => d.clone(),
+        (None, None, Some(t)) => t.path().to_path_buf(),
+        (None, None, None) => return Err(Failure::Other(anyhow!("no folder for the benchmark"))),
     };
-    let t0 = Instant::now();
-    let scenario = big_field(n, per)?;
-    let sim = senloc_sim::simulate(&scenario, seed).data_ctx("simulating the field")?;
-    write_simulation(&sim, &dir)?;
-    let t_sim = t0.elapsed().as_secs_f64();
     let reports = dir.join("reports.csv");
     let track = dir.join("track.csv");
+    // The field simulated (and its truth kept, for the error), or the files given.
+    let (truth, sound_speed, simulated) = match &b.from {
+        Some(_) => (
+            Vec::new(),
+            MlOptions::default().sound_speed,
+            "files given".to_string(),
+        ),
+        None => {
+            let t0 = Instant::now();
+            let scenario = big_field(n, per)?;
+            let sim = senloc_sim::simulate(&scenario, seed).data_ctx("simulating the field")?;
+            write_simulation(&sim, &dir)?;
+            let took = t0.elapsed().as_secs_f64();
+            (
+                sim.truth,
+                sim.locator.sound_speed,
+                format!("simulated in {took:.2} s"),
+            )
+        }
+    };
     let settings = LocateSettings {
         method: method.into(),
         classic: ClassicOptions {
             bias: BiasMode::Estimate,
-            sound_speed: sim.locator.sound_speed,
+            sound_speed,
             ..ClassicOptions::default()
         },
         ml: MlOptions {
-            sound_speed: sim.locator.sound_speed,
+            sound_speed,
             ..MlOptions::default()
         },
         temperature_c: None,
     };
-    // The timed part: what `senloc locate` does, parsing and output included.
-    let t1 = Instant::now();
-    let loaded = senloc_io::load(
-        &reports,
-        std::slice::from_ref(&track),
-        &senloc_io::LoadOptions::default(),
-    )
-    .data_err()?;
-    let t_parse = t1.elapsed().as_secs_f64();
-    let done = senloc_app::locate(&loaded, &settings, false).rendered(super::locate::cli_hint);
-    let t_solve = t1.elapsed().as_secs_f64() - t_parse;
-    let buf = senloc_app::format_located(
-        &loaded,
-        &done,
-        OutputFormat::Json,
-        false,
-        settings.sound_speed(),
-        None,
-    )
-    .map_err(output_failure)?;
-    senloc_io::files::write_atomic(&dir.join("results.json"), &buf)
-        .other_ctx("writing results.json")?;
-    let total = t1.elapsed().as_secs_f64();
-    let nrep = sim.reports.len();
+    // The timed part: what `senloc locate` does, parsing and output included, each
+    // phase apart.
+    let mut phases: [Vec<Phase>; 5] = Default::default();
+    let mut last = None;
+    for _ in 0..b.repeat {
+        let (total, t_all) = phase(|| -> Result<_, Failure> {
+            let (loaded, t_load) = phase(|| {
+                senloc_io::load(
+                    &reports,
+                    std::slice::from_ref(&track),
+                    &senloc_io::LoadOptions::default(),
+                )
+            });
+            let loaded = loaded.data_err()?;
+            let (done, t_solve) = phase(|| {
+                senloc_app::locate(&loaded, &settings, false).rendered(super::locate::cli_hint)
+            });
+            let (buf, t_format) = phase(|| {
+                senloc_app::format_located(
+                    &loaded,
+                    &done,
+                    OutputFormat::Json,
+                    false,
+                    settings.sound_speed(),
+                    None,
+                )
+            });
+            let buf = buf.map_err(output_failure)?;
+            let (written, t_write) =
+                phase(|| senloc_io::files::write_atomic(&dir.join("results.json"), &buf));
+            written.other_ctx("writing results.json")?;
+            let nrep: usize = loaded.dataset.sensors.iter().map(|s| s.n_reports()).sum();
+            Ok((nrep, done, [t_load, t_solve, t_format, t_write]))
+        });
+        let (nrep, done, p) = total?;
+        for (all, one) in phases.iter_mut().zip(p.iter().chain([&t_all])) {
+            all.push(*one);
+        }
+        last = Some((nrep, done));
+    }
+    let Some((nrep, done)) = last else {
+        return Err(Failure::Other(anyhow!("no timed run")));
+    };
+    let n_sensors = done.ok.len() + done.failed.len();
     let truth: std::collections::HashMap<&str, &senloc_sim::simulate::Truth> =
-        sim.truth.iter().map(|t| (t.sensor.as_str(), t)).collect();
+        truth.iter().map(|t| (t.sensor.as_str(), t)).collect();
     let errs: Vec<f64> = done
         .ok
         .iter()
@@ -312,26 +422,49 @@ fn locate(
             Some((r.x - t.x).hypot(r.y - t.y))
         })
         .collect();
-    let mean_err = errs.iter().sum::<f64>() / errs.len().max(1) as f64;
+    let best = phases[4]
+        .iter()
+        .map(|p| p.wall)
+        .fold(f64::INFINITY, f64::min);
+    let names = ["read and join", "solve", "format JSON", "write", "total"];
+    let lines: Vec<String> = names
+        .iter()
+        .zip(&phases)
+        .map(|(name, runs)| phase_line(name, runs))
+        .collect();
     println!(
-        "locate --method {}: {} sensors, {nrep} reports ({:.1} per sensor); simulated in {t_sim:.2} s\n\
-         read and check {t_parse:.3} s, solve {t_solve:.3} s, write {:.3} s; total {total:.3} s on {} \
-         threads: {:.0} reports/s, {:.0} sensors/s\n\
-         {} located, {} failed, mean radial error {mean_err:.2} m\n\
+        "locate --method {}: {n_sensors} sensors, {nrep} reports ({:.1} per sensor); {simulated}\n\
+         {} run(s) on {} threads:\n{}\n\
+         best: {:.0} reports/s, {:.0} sensors/s, {:.1} µs a sensor on each thread in the solve\n\
+         {} located, {} failed{}\n\
          {}",
         if method == Method::Ml {
             "ml"
         } else {
             "classic"
         },
-        sim.truth.len(),
-        nrep as f64 / sim.truth.len() as f64,
-        total - t_parse - t_solve,
+        nrep as f64 / n_sensors.max(1) as f64,
+        b.repeat,
         rayon::current_num_threads(),
-        nrep as f64 / total,
-        sim.truth.len() as f64 / total,
+        lines.join("\n"),
+        nrep as f64 / best,
+        n_sensors as f64 / best,
+        1e6 * phases[1]
+            .iter()
+            .map(|p| p.wall)
+            .fold(f64::INFINITY, f64::min)
+            * rayon::current_num_threads() as f64
+            / n_sensors.max(1) as f64,
         done.ok.len(),
         done.failed.len(),
+        if errs.is_empty() {
+            String::new()
+        } else {
+            format!(
+                ", mean radial error {:.2} m",
+                errs.iter().sum::<f64>() / errs.len() as f64
+            )
+        },
         if temp.is_some() {
             "the generated files are removed (give --out DIR to keep them, and time the CLI \
              itself on them)"

@@ -656,6 +656,53 @@ fn hostile_inputs_are_refused_not_crashed_on() {
     assert_eq!(o.status.code(), Some(2));
 }
 
+/// `bench locate` times each phase of every run, and `--from` times the files an earlier
+/// `--out` kept: the same sensors and reports.
+#[test]
+fn bench_locate_phases_and_the_files_kept() {
+    let dir = tempfile::tempdir().unwrap();
+    let kept = dir.path().join("f");
+    let o = senloc(&[
+        "bench",
+        "locate",
+        "--sensors",
+        "40",
+        "--reports",
+        "8",
+        "--repeat",
+        "2",
+        "--out",
+        kept.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let first = String::from_utf8_lossy(&o.stdout).to_string();
+    for phase in ["read and join", "solve", "format JSON", "write", "total"] {
+        assert!(first.contains(&format!("  {phase}")), "{first}");
+    }
+    // The field's size as the first run read it: the same files give the same again.
+    let size = first
+        .split(": ")
+        .nth(1)
+        .and_then(|t| t.split(" (").next())
+        .unwrap()
+        .to_string();
+    assert!(size.ends_with(" reports"), "{first}");
+    assert!(first.contains("2 run(s)"), "{first}");
+    assert!(first.contains("mean radial error"), "{first}");
+    let o = senloc(&[
+        "bench",
+        "locate",
+        "--from",
+        kept.to_str().unwrap(),
+        "--repeat",
+        "1",
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let again = String::from_utf8_lossy(&o.stdout).to_string();
+    assert!(again.contains(&size), "{size}: {again}");
+    assert!(again.contains("files given"), "{again}");
+}
+
 #[test]
 fn a_wrong_given_bias_is_overruled_unless_trusted() {
     // The appendix A field's sensors have bias 0; the compass says 3 degrees.

@@ -42,6 +42,7 @@ fn every_count_of_bench_is_capped_in_words() {
             "1 to 1,000,000 sensors",
         ),
         (vec!["bench", "locate", "--reports", HUGE], "3 to 10,000"),
+        (vec!["bench", "locate", "--repeat", HUGE], "1 to 1000 runs"),
     ] {
         let e = refused(&args);
         assert!(e.contains(says), "{args:?}: {e}");
