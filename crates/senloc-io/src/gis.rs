@@ -75,9 +75,23 @@ impl MadeFeatures {
     /// The features of located sensor `r` in `frame` (`r` as the document shows it: its
     /// notes rendered).
     pub fn of(frame: &LocalFrame, r: &SensorResult) -> io::Result<MadeFeatures> {
+        Self::with_properties(frame, r, &Properties::new())
+    }
+
+    /// [`MadeFeatures::of`] with `extra` among the point's properties, after the record's
+    /// (a front end's own facts about the estimate: the station's settings version).
+    pub fn with_properties(
+        frame: &LocalFrame,
+        r: &SensorResult,
+        extra: &Properties,
+    ) -> io::Result<MadeFeatures> {
+        let mut point = sensor_point(r);
+        point
+            .properties
+            .extend(extra.iter().map(|(k, v)| (k.clone(), v.clone())));
         let mut geojson = Vec::new();
         let mut kml = Vec::new();
-        for n in layer_features(frame, &[sensor_point(r)], &[]) {
+        for n in layer_features(frame, &[point], &[]) {
             geojson.push(nested_json(&n.feature, b"    ")?);
             write_placemark(&mut kml, n)?;
         }

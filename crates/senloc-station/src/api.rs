@@ -49,7 +49,8 @@ pub struct App {
 pub struct ApiError(pub StatusCode, pub ErrorBody);
 
 impl ApiError {
-    fn new(status: StatusCode, code: &str, error: impl Into<String>) -> ApiError {
+    /// An error of `status` with `code` (one of [`ErrorBody`]'s codes) and its message.
+    pub(crate) fn new(status: StatusCode, code: &str, error: impl Into<String>) -> ApiError {
         ApiError(
             status,
             ErrorBody {
@@ -528,11 +529,13 @@ async fn get_sensor(
     .map_err(db_error)?;
     let history: Vec<Value> = history
         .into_iter()
-        .map(|(ms, config, record)| {
+        .map(|e| {
             json!({
-                "solved_ms": ms,
-                "config": serde_json::from_str::<Value>(&config).unwrap_or(Value::Null),
-                "record": serde_json::from_str::<Value>(&record).unwrap_or(Value::Null),
+                "solved_ms": e.solved_ms,
+                // Null for an estimate stored before the versions were kept.
+                "settings_version": e.settings_version,
+                "config": serde_json::from_str::<Value>(&e.config).unwrap_or(Value::Null),
+                "record": serde_json::from_str::<Value>(&e.record).unwrap_or(Value::Null),
             })
         })
         .collect();
@@ -578,10 +581,14 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
         ));
     };
     let loaded = cur.live.loaded();
+    let t0 = std::time::Instant::now();
     let mut done = senloc_app::Located::default();
     // Each located sensor's features as the solver made them with its estimate: the
     // document copies them (a thousand ellipses taken onto the earth would take 0.1 s).
     let mut made: Vec<Option<std::sync::Arc<senloc_io::gis::MadeFeatures>>> = Vec::new();
+    // Those made here (their warnings changed since they were solved): kept for the next
+    // documents, by sensor and estimate.
+    let mut made_now = Vec::new();
     let (config, key) = {
         let v = view(app);
         let key = crate::state::GisKey {
@@ -603,8 +610,16 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
             };
             match &st.outcome {
                 Outcome::Located(r) => {
-                    done.ok.push(r.rendered(station_hint));
-                    made.push(st.gis.clone());
+                    let shown = r.rendered(station_hint);
+                    let m = st.gis.clone().or_else(|| {
+                        let m = loaded.frame.as_ref().and_then(|f| {
+                            crate::state::gis_features(f, &shown, st.settings_version)
+                        });
+                        made_now.push((s.id.clone(), st.seq, m.clone()));
+                        m
+                    });
+                    done.ok.push(shown);
+                    made.push(m);
                 }
                 Outcome::Failed(f) => done.failed.push(f.clone()),
             }
@@ -612,9 +627,10 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
         done.wind = v.meta.as_ref().and_then(|m| m.wind.clone());
         (v.config.clone(), key)
     };
+    let t_features = t0.elapsed();
     let settings = config.settings();
     let run = settings.run_meta(&cur.options);
-    let made: Vec<Option<&senloc_io::gis::MadeFeatures>> =
+    let made_refs: Vec<Option<&senloc_io::gis::MadeFeatures>> =
         made.iter().map(|m| m.as_deref()).collect();
     let doc = senloc_app::format_located_made(
         loaded,
@@ -623,9 +639,28 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
         rays,
         settings.sound_speed(),
         Some(&run),
-        &made,
+        &made_refs,
     )
     .map_err(|e| ApiError::new(StatusCode::CONFLICT, "no_origin", e.to_string()))?;
+    tracing::debug!(
+        features_ms = t_features.as_secs_f64() * 1e3,
+        made = made_now.len(),
+        ms = t0.elapsed().as_secs_f64() * 1e3,
+        "GIS document"
+    );
+    if !made_now.is_empty() {
+        let mut v = app.shared.view.write().unwrap_or_else(|e| e.into_inner());
+        // A pass published since may have changed their warnings again.
+        let same_pass = v.solves == key.solves;
+        for (id, seq, m) in made_now.into_iter().filter(|_| same_pass) {
+            if let Some(st) = v.sensors.get_mut(&id) {
+                // Only onto the estimate they were made of, while it still has none.
+                if st.seq == seq && st.gis.is_none() {
+                    st.gis = m;
+                }
+            }
+        }
+    }
     if !rays {
         let mut cached = app.shared.gis.lock().unwrap_or_else(|e| e.into_inner());
         cached.retain(|(k, _)| {
@@ -654,7 +689,7 @@ async fn gis_response(
 #[utoipa::path(get, path = "/v1/sensors.geojson",
     params(("rays" = Option<bool>, Query, description = "add each report's ray")),
     security(("bearer" = []), ("token_query" = []), ()),
-    responses((status = 200, description = "a GeoJSON FeatureCollection, as `senloc locate --format geojson` writes it", content_type = "application/geo+json", body = Object),
+    responses((status = 200, description = "a GeoJSON FeatureCollection, as `senloc locate --format geojson` writes it", content_type = "application/geo+json", body = crate::model::GisCollection),
               (status = 400, description = "a bad query parameter", body = ErrorBody),
               (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
               (status = 409, description = "the data cannot be loaded, or has no origin on the earth", body = ErrorBody),
@@ -1026,6 +1061,12 @@ impl utoipa::Modify for Security {
         crate::model::SensorsAnswer,
         crate::model::SensorAnswer,
         crate::model::Estimate,
+        crate::model::GisCollection,
+        crate::model::GisCollectionType,
+        crate::model::GisFeature,
+        crate::model::GisFeatureType,
+        crate::model::GisKind,
+        crate::model::GisProperties,
         crate::model::EstimateStatus,
         crate::model::EstimateStation,
         crate::model::Waiting,

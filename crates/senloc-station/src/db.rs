@@ -10,7 +10,7 @@ use rusqlite::{Connection, ErrorCode, OptionalExtension, params};
 use std::path::Path;
 
 /// The schema version this build writes; an older database is migrated up to it.
-pub const SCHEMA_VERSION: u32 = 2;
+pub const SCHEMA_VERSION: u32 = 3;
 
 /// The migrations, in order: (version, SQL).
 const MIGRATIONS: &[(u32, &str)] = &[
@@ -53,6 +53,12 @@ const MIGRATIONS: &[(u32, &str)] = &[
             record TEXT NOT NULL
         );
         CREATE INDEX estimates_sensor ON estimates(sensor, id);",
+    ),
+    // The settings version each estimate was solved with; the rows of older builds have
+    // none (null).
+    (
+        3,
+        "ALTER TABLE estimates ADD COLUMN settings_version INTEGER;",
     ),
 ];
 
@@ -376,10 +382,20 @@ fn check_time_kind(
 
 /// Whether two reports of one sensor, target and time say the same (a resend).
 pub fn same_report(a: &Report, b: &Report) -> bool {
-    a.bearing_deg == b.bearing_deg
-        && a.weight == b.weight
-        && a.sigma_deg == b.sigma_deg
-        && a.snr == b.snr
+    differing_field(a, b).is_none()
+}
+
+/// The first value in which two reports of one key differ, by its name in a batch's rows
+/// (`bearing`, `weight`, `sigma`, `snr`); `None` when they are the same report.
+pub fn differing_field(a: &Report, b: &Report) -> Option<&'static str> {
+    [
+        ("bearing", a.bearing_deg == b.bearing_deg),
+        ("weight", a.weight == b.weight),
+        ("sigma", a.sigma_deg == b.sigma_deg),
+        ("snr", a.snr == b.snr),
+    ]
+    .into_iter()
+    .find_map(|(field, same)| (!same).then_some(field))
 }
 
 /// The report stored for a sensor, target and time, if any.
@@ -490,11 +506,11 @@ pub fn insert_reports(tx: &Connection, rows: &[Report]) -> Result<(usize, usize)
             ours.push((tx.last_insert_rowid(), i));
         } else if let Some((id, there)) = stored_report_row(tx, &r.sensor, &r.target, r.time)? {
             // Only a report not stored anew pays for the look at the one there.
-            if !same_report(r, &there) {
+            if let Some(field) = differing_field(r, &there) {
                 let whose = holder(batch_row(&ours, id), "a report");
                 return Err(WriteError::Conflict(RowError {
                     row: Some(i),
-                    field: "bearing",
+                    field,
                     message: format!(
                         "sensor '{}'{} at this time: {whose} has {}, row {i} has {}: a resend \
                          must be the same report, and which of two is right is not for the \
@@ -782,21 +798,57 @@ pub struct EstimateRow {
     pub solved_ms: i64,
     /// The settings it was solved with (JSON).
     pub config: String,
+    /// The version of those settings (`View::settings_version` when it was solved).
+    pub settings_version: u64,
     /// The record (JSON): the locate fields.
     pub record: String,
+}
+
+/// An estimate read back from the history.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PastEstimate {
+    pub sensor: String,
+    pub solved_ms: i64,
+    /// The version of the settings it was solved with; `None` for an estimate stored by a
+    /// build before schema version 3, which did not keep it.
+    pub settings_version: Option<u64>,
+    /// The settings (JSON).
+    pub config: String,
+    /// The record (JSON).
+    pub record: String,
+}
+
+fn past_estimate(r: &rusqlite::Row<'_>) -> rusqlite::Result<PastEstimate> {
+    Ok(PastEstimate {
+        sensor: r.get(0)?,
+        solved_ms: r.get(1)?,
+        // Stored as SQLite's integer (i64); a version is never negative.
+        settings_version: r
+            .get::<_, Option<i64>>(2)?
+            .and_then(|v| u64::try_from(v).ok()),
+        config: r.get(3)?,
+        record: r.get(4)?,
+    })
 }
 
 /// Appends estimates to the history, keeping the last [`HISTORY_KEPT`] of each sensor.
 pub fn insert_estimates(tx: &Connection, rows: &[EstimateRow]) -> Result<(), DbError> {
     let mut ins = tx.prepare_cached(
-        "INSERT INTO estimates (sensor, solved_ms, config, record) VALUES (?1, ?2, ?3, ?4)",
+        "INSERT INTO estimates (sensor, solved_ms, config, record, settings_version)
+         VALUES (?1, ?2, ?3, ?4, ?5)",
     )?;
     let mut prune = tx.prepare_cached(
         "DELETE FROM estimates WHERE sensor = ?1 AND id <= (SELECT id FROM estimates
          WHERE sensor = ?1 ORDER BY id DESC LIMIT 1 OFFSET ?2)",
     )?;
     for r in rows {
-        ins.execute(params![r.sensor, r.solved_ms, r.config, r.record])?;
+        ins.execute(params![
+            r.sensor,
+            r.solved_ms,
+            r.config,
+            r.record,
+            i64::try_from(r.settings_version).unwrap_or(i64::MAX)
+        ])?;
         prune.execute(params![r.sensor, HISTORY_KEPT as i64])?;
     }
     Ok(())
@@ -813,16 +865,26 @@ pub fn checkpoint(conn: &Connection) -> Result<(i64, i64), DbError> {
     Ok(r)
 }
 
-/// A sensor's past estimates, newest first: (solved_ms, config JSON, record JSON).
-pub fn history(conn: &Connection, sensor: &str) -> Result<Vec<(i64, String, String)>, DbError> {
+/// A sensor's past estimates, newest first.
+pub fn history(conn: &Connection, sensor: &str) -> Result<Vec<PastEstimate>, DbError> {
     let mut stmt = conn.prepare_cached(
-        "SELECT solved_ms, config, record FROM estimates WHERE sensor = ?1
-         ORDER BY id DESC LIMIT ?2",
+        "SELECT sensor, solved_ms, settings_version, config, record FROM estimates
+         WHERE sensor = ?1 ORDER BY id DESC LIMIT ?2",
     )?;
     let rows = stmt
-        .query_map(params![sensor, HISTORY_KEPT as i64], |r| {
-            Ok((r.get(0)?, r.get(1)?, r.get(2)?))
-        })?
+        .query_map(params![sensor, HISTORY_KEPT as i64], past_estimate)?
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(rows)
+}
+
+/// The latest estimate of each sensor, by sensor.
+pub fn latest_estimates(conn: &Connection) -> Result<Vec<PastEstimate>, DbError> {
+    let mut stmt = conn.prepare(
+        "SELECT sensor, solved_ms, settings_version, config, record FROM estimates
+         WHERE id IN (SELECT MAX(id) FROM estimates GROUP BY sensor) ORDER BY sensor",
+    )?;
+    let rows = stmt
+        .query_map([], past_estimate)?
         .collect::<Result<Vec<_>, _>>()?;
     Ok(rows)
 }

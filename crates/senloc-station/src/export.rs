@@ -405,34 +405,18 @@ fn write_track(path: &Path, target: &str, mut pts: Vec<StoredPoint>) -> Result<(
 /// Writes the latest estimate of each sensor, from the history, with the settings it was
 /// solved with; returns how many.
 fn write_estimates(conn: &rusqlite::Connection, path: &Path) -> Result<usize, OpError> {
-    let mut stmt = conn
-        .prepare(
-            "SELECT sensor, solved_ms, config, record FROM estimates WHERE id IN
-             (SELECT MAX(id) FROM estimates GROUP BY sensor) ORDER BY sensor",
-        )
-        .map_err(DbError::from)?;
-    let rows = stmt
-        .query_map([], |r| {
-            Ok((
-                r.get::<_, String>(0)?,
-                r.get::<_, i64>(1)?,
-                r.get::<_, String>(2)?,
-                r.get::<_, String>(3)?,
-            ))
-        })
-        .map_err(DbError::from)?
-        .collect::<Result<Vec<_>, _>>()
-        .map_err(DbError::from)?;
     let mut sensors = Vec::new();
     let mut failed = Vec::new();
-    for (_, ms, config, record) in rows {
-        let mut rec: Value = serde_json::from_str(&record).unwrap_or(Value::Null);
+    for e in db::latest_estimates(conn)? {
+        let mut rec: Value = serde_json::from_str(&e.record).unwrap_or(Value::Null);
         if let Some(o) = rec.as_object_mut() {
+            // Where the API's estimate has it (null: stored before versions were kept).
+            o.insert("settings_version".into(), json!(e.settings_version));
             o.insert(
                 "station".into(),
                 json!({
-                    "solved_ms": ms,
-                    "config": serde_json::from_str::<Value>(&config).unwrap_or(Value::Null),
+                    "solved_ms": e.solved_ms,
+                    "config": serde_json::from_str::<Value>(&e.config).unwrap_or(Value::Null),
                 }),
             );
         }

@@ -97,7 +97,53 @@ impl StationOptions {
     pub fn unguarded(&self) -> bool {
         !self.listen.ip().is_loopback() && self.token.is_none()
     }
+
+    /// The rule of a timeout or the stop's deadline (`what` names it in the message): more
+    /// than 0 (a zero timeout would close every connection at once) and at most
+    /// [`MAX_TIMEOUT`]. The start and the CLI's flags hold the options to it.
+    pub fn timeout_rule(what: &str, d: Duration) -> Result<Duration, String> {
+        if d.is_zero() || d > MAX_TIMEOUT {
+            return Err(format!(
+                "{what} of {} s: give more than 0 and at most {} seconds",
+                d.as_secs_f64(),
+                MAX_TIMEOUT.as_secs()
+            ));
+        }
+        Ok(d)
+    }
+
+    /// The rule of the connection cap: 1 to [`serve::MAX_CONNECTIONS`] (the cap served
+    /// may be lower still where the open-file limit is: [`serve::connection_cap`]).
+    pub fn connections_rule(n: usize) -> Result<usize, String> {
+        let most = serve::MAX_CONNECTIONS;
+        if !(1..=most).contains(&n) {
+            return Err(format!(
+                "a connection cap of {n}: give a count of 1 to {most}"
+            ));
+        }
+        Ok(n)
+    }
+
+    /// The timeouts and the cap held to their rules ([`StationOptions::timeout_rule`],
+    /// [`StationOptions::connections_rule`]): the first refused, as [`StationError::Usage`].
+    /// [`Engine::start`] checks them before anything opens (and the token against
+    /// [`auth::token_rule`]).
+    pub fn check(&self) -> Result<(), StationError> {
+        for (what, d) in [
+            ("the header timeout", self.header_timeout),
+            ("the body timeout", self.body_timeout),
+            ("the idle timeout", self.idle_timeout),
+            ("the stop's deadline", self.shutdown_deadline),
+        ] {
+            Self::timeout_rule(what, d).map_err(StationError::Usage)?;
+        }
+        Self::connections_rule(self.max_connections).map_err(StationError::Usage)?;
+        Ok(())
+    }
 }
+
+/// The longest a timeout or the stop's deadline may be (a day): longer is no timeout.
+pub const MAX_TIMEOUT: Duration = Duration::from_secs(86_400);
 
 impl Default for StationOptions {
     fn default() -> Self {
@@ -140,6 +186,7 @@ pub struct Engine {
 impl Engine {
     /// Opens the database and starts the writer and the solver (`o.listen` is not used).
     pub fn start(o: &StationOptions) -> Result<Engine, StationError> {
+        o.check()?;
         let token = match &o.token {
             Some(t) => Some(
                 auth::token_rule(t).map_err(|e| StationError::Usage(format!("the token: {e}")))?,

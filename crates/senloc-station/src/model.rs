@@ -345,6 +345,10 @@ pub struct Residual {
 #[derive(Debug, Clone, Serialize, ToSchema)]
 pub struct PastEstimate {
     pub solved_ms: i64,
+    /// The settings version it was solved with (null for an estimate stored by a
+    /// station before schema version 3, which did not keep it).
+    #[schema(required = true)]
+    pub settings_version: Option<u64>,
     /// The settings it was solved with.
     #[schema(value_type = Option<Object>)]
     pub config: Option<serde_json::Value>,
@@ -367,6 +371,66 @@ pub struct SensorAnswer {
     pub residuals: Option<Vec<Residual>>,
     pub rays: Option<Vec<crate::state::Ray>>,
     pub history: Vec<PastEstimate>,
+}
+
+/// `GET /v1/sensors.geojson`: a GeoJSON FeatureCollection (RFC 7946) as `senloc locate
+/// --format geojson` writes it (docs/output.md), each sensor's point with the settings
+/// version its estimate was solved with.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct GisCollection {
+    #[serde(rename = "type")]
+    #[schema(rename = "type")]
+    pub kind: GisCollectionType,
+    pub features: Vec<GisFeature>,
+    /// The sensors with no estimate (the `senloc locate` records of failed sensors).
+    #[schema(value_type = Vec<Object>)]
+    pub failed: Vec<serde_json::Value>,
+}
+
+/// A FeatureCollection's `type`.
+#[derive(Debug, Clone, Copy, Serialize, ToSchema)]
+pub enum GisCollectionType {
+    FeatureCollection,
+}
+
+/// A feature's `type`.
+#[derive(Debug, Clone, Copy, Serialize, ToSchema)]
+pub enum GisFeatureType {
+    Feature,
+}
+
+/// One feature of the GIS document: a sensor's point (with its record's fields), its 95%
+/// ellipse, a ray or a track.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct GisFeature {
+    #[serde(rename = "type")]
+    #[schema(rename = "type")]
+    pub kind: GisFeatureType,
+    /// A GeoJSON geometry (WGS84 longitude, latitude).
+    #[schema(value_type = Object)]
+    pub geometry: serde_json::Value,
+    pub properties: GisProperties,
+}
+
+/// What a feature is.
+#[derive(Debug, Clone, Copy, Serialize, ToSchema)]
+#[serde(rename_all = "lowercase")]
+pub enum GisKind {
+    Sensor,
+    Ellipse95,
+    Ray,
+    Track,
+}
+
+/// A feature's properties: on a sensor's point the fields of its `senloc locate` record
+/// and the station's `settings_version`; open to the record's other fields.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct GisProperties {
+    pub kind: GisKind,
+    /// The sensor's id (points, ellipses, rays).
+    pub id: Option<String>,
+    /// On a sensor's point: the version of the settings its estimate was solved with.
+    pub settings_version: Option<u64>,
 }
 
 /// A sensor on the map.

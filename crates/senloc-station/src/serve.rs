@@ -431,24 +431,22 @@ impl http_body::Body for Answer {
     }
 }
 
-/// The answer to a request whose body came too slowly.
+/// The answer to a request whose body came too slowly: the API's one error shape
+/// ([`crate::api::ApiError`]), and the connection closed.
 fn body_timeout_answer(limit: Duration) -> Response<Body> {
-    let body = serde_json::json!({
-        "error": format!(
+    use axum::response::IntoResponse;
+    let mut r = crate::api::ApiError::new(
+        StatusCode::REQUEST_TIMEOUT,
+        "timeout",
+        format!(
             "the request's body did not arrive within {} s: nothing of it was stored; send \
              it again, faster or in smaller parts",
             limit.as_secs_f64()
         ),
-        "code": "timeout",
-    });
-    let mut r = Response::new(Body::from(body.to_string()));
-    *r.status_mut() = StatusCode::REQUEST_TIMEOUT;
-    let h = r.headers_mut();
-    h.insert(
-        header::CONTENT_TYPE,
-        HeaderValue::from_static("application/json"),
-    );
-    h.insert(header::CONNECTION, HeaderValue::from_static("close"));
+    )
+    .into_response();
+    r.headers_mut()
+        .insert(header::CONNECTION, HeaderValue::from_static("close"));
     r
 }
 

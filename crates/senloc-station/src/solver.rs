@@ -323,14 +323,41 @@ fn pass(
             version: v.settings_version,
         }
     };
+    let (more, solved) = solve_pass(shared, conn, pool, all, state, &ps)?;
+    if let Some((chosen, answers)) = solved {
+        publish(
+            shared,
+            writer,
+            &mut state.history,
+            state.store.n_waiting(),
+            &ps,
+            &chosen,
+            answers,
+        );
+    }
+    Ok(more)
+}
+
+/// A pass up to its publication, solved with the settings `ps` (a `PUT /v1/config` may land
+/// meanwhile: the answers name `ps`'s version, not the one current when they are shown).
+/// Whether sensors or rows are left, and the sensors solved with their answers (none
+/// where nothing was to be solved).
+fn solve_pass(
+    shared: &Shared,
+    conn: &Connection,
+    pool: &rayon::ThreadPool,
+    all: bool,
+    state: &mut SolverState,
+    ps: &PassSettings,
+) -> Result<(bool, Option<(Chosen, Answers)>), db::DbError> {
     let config = &ps.config;
     let Read { unread, ready } = read(shared, conn, pool, all, config, state)?;
     let Some(ready) = ready else {
-        return Ok(unread);
+        return Ok((unread, None));
     };
     let current = shared.current.read().unwrap_or_else(|e| e.into_inner());
     let Some(live) = current.as_ref().map(|c| &c.live) else {
-        return Ok(unread);
+        return Ok((unread, None));
     };
     let chosen = choose(live, &mut state.pending);
     let settings = config.settings();
@@ -348,18 +375,8 @@ fn pass(
         state.wind = solution.done.wind.clone();
     }
     let more = unread || !state.pending.is_empty();
-    let answers = records(live.loaded(), solution, config, &settings, &ready);
-    drop(current);
-    publish(
-        shared,
-        writer,
-        &mut state.history,
-        state.store.n_waiting(),
-        &ps,
-        &chosen,
-        answers,
-    );
-    Ok(more)
+    let answers = records(live.loaded(), solution, ps, &settings, &ready);
+    Ok((more, Some((chosen, answers))))
 }
 
 /// Reads what was stored since the last pass, marks the sensors it touches, and brings
@@ -813,10 +830,11 @@ fn solve(
 fn records(
     loaded: &senloc_io::Loaded,
     solution: Solution,
-    config: &StationConfig,
+    ps: &PassSettings,
     settings: &LocateSettings,
     ready: &Ready,
 ) -> Answers {
+    let (config, version) = (&ps.config, ps.version);
     let t_rest = std::time::Instant::now();
     let Solution {
         done,
@@ -859,8 +877,7 @@ fn records(
                 gis: loaded
                     .frame
                     .as_ref()
-                    .and_then(|f| MadeFeatures::of(f, &shown).ok())
-                    .map(Arc::new),
+                    .and_then(|f| crate::state::gis_features(f, &shown, version)),
                 id: r.id.clone(),
                 status: r.status,
                 xy: Some([r.x, r.y]),
@@ -882,6 +899,7 @@ fn records(
             sensor: o.id.clone(),
             solved_ms,
             config: config_text.clone(),
+            settings_version: version,
             record: o.record.clone(),
         })
         .collect();
@@ -1224,5 +1242,77 @@ mod tests {
         assert!(now.windows(2).all(|w| w[0].row.line < w[1].row.line));
         assert!(times.iter().all(|&t| (42.0..=50.0).contains(&t)));
         assert!(store.n_waiting().values().all(|&n| n == 4));
+    }
+
+    /// An estimate solved with settings a `PUT /v1/config` replaced while it was solved
+    /// names the settings it was solved with (version 1) and says it is resolving, in the
+    /// view, the history row and the event; the next pass's, solved with the new ones
+    /// (version 2), is current. Stamping the answers with the version current when they
+    /// are shown (2) would call the old estimate current: this fails then.
+    #[test]
+    fn an_estimate_solved_before_a_put_names_its_version_and_is_resolving() {
+        let dir = tempfile::tempdir().unwrap();
+        let conn = db::open(&dir.path().join("s.sqlite")).unwrap();
+        field(&conn);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let shared = Shared::new(StationConfig::default());
+        shared.view.write().unwrap().settings_version = 1;
+        let mut state = SolverState::default();
+        let settings = |version| PassSettings {
+            config: StationConfig::default(),
+            version,
+        };
+        let old = settings(1);
+        let (_, solved) = solve_pass(&shared, &conn, &pool, true, &mut state, &old).unwrap();
+        let (chosen, answers) = solved.expect("sensors to solve");
+        assert!(!answers.rows.is_empty());
+        assert!(answers.rows.iter().all(|r| r.settings_version == 1));
+        // The PUT lands while the pass solved.
+        shared.view.write().unwrap().settings_version = 2;
+        let events = show(&shared, state.store.n_waiting(), &old, &chosen, answers);
+        assert!(!events.is_empty());
+        for e in &events {
+            let e: serde_json::Value = serde_json::from_str(e).unwrap();
+            assert_eq!(
+                (e["settings_version"].as_u64(), e["resolving"].as_bool()),
+                (Some(1), Some(true)),
+                "{e}"
+            );
+        }
+        let doc = crate::api::sensors_doc(&shared.view.read().unwrap());
+        let located = doc["sensors"].as_array().unwrap();
+        assert!(!located.is_empty(), "{doc}");
+        for s in located {
+            assert_eq!(
+                (s["settings_version"].as_u64(), s["resolving"].as_bool()),
+                (Some(1), Some(true)),
+                "{s}"
+            );
+        }
+        assert_eq!(doc["settings_version"], 2);
+        // Solved again with the new settings: current, every one.
+        let new = settings(2);
+        for k in 0..10 {
+            let (more, solved) =
+                solve_pass(&shared, &conn, &pool, k == 0, &mut state, &new).unwrap();
+            if let Some((chosen, answers)) = solved {
+                assert!(answers.rows.iter().all(|r| r.settings_version == 2));
+                show(&shared, state.store.n_waiting(), &new, &chosen, answers);
+            }
+            if !more {
+                break;
+            }
+        }
+        let doc = crate::api::sensors_doc(&shared.view.read().unwrap());
+        for s in doc["sensors"].as_array().unwrap() {
+            assert_eq!(
+                (s["settings_version"].as_u64(), s["resolving"].as_bool()),
+                (Some(2), Some(false)),
+                "{s}"
+            );
+        }
     }
 }

@@ -56,6 +56,21 @@ pub struct SensorState {
     pub gis: Option<std::sync::Arc<senloc_io::gis::MadeFeatures>>,
 }
 
+/// A located sensor's GIS features as the station serves them: its record as shown (`shown`,
+/// its notes in the station's words) with the settings version it was solved with among the
+/// point's properties. `None` where they cannot be made (drawn again when asked for).
+pub fn gis_features(
+    frame: &senloc_io::geo::LocalFrame,
+    shown: &senloc_io::SensorResult,
+    settings_version: u64,
+) -> Option<std::sync::Arc<senloc_io::gis::MadeFeatures>> {
+    let mut extra = senloc_io::gis::Properties::new();
+    extra.insert("settings_version".into(), settings_version.into());
+    senloc_io::gis::MadeFeatures::with_properties(frame, shown, &extra)
+        .ok()
+        .map(std::sync::Arc::new)
+}
+
 /// A sensor's residuals, one per report of its latest estimate, kept compactly: the
 /// sensor's name and each target's once, a row of numbers per report (a field of 10^6
 /// reports would otherwise hold two strings a report).

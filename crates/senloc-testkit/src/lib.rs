@@ -5,6 +5,12 @@
 //! The reports are made by bisection on the propagation equation, not by the library's
 //! closed form or segment walk, so a test that locates them checks the library's model
 //! rather than reusing it.
+//!
+//! With the feature `oas`, the module `oas` holds HTTP answers to an OpenAPI document: the one
+//! checker of the station's suites and the CLI's.
+
+#[cfg(feature = "oas")]
+pub mod oas;
 
 use senloc_core::angle::bearing;
 use senloc_core::{Leg, Observation, SensorData, TargetPass, Track, Trajectory};

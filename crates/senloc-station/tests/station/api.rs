@@ -870,6 +870,35 @@ fn an_estimate_solved_with_older_settings_says_it_is_resolving() {
         (one["settings_version"].as_u64(), one["resolving"].as_bool()),
         (Some(2), Some(false))
     );
+    // The history names the version of each past estimate: the latest's is stored a
+    // pass after it is shown, the first ones were solved with version 1.
+    let mut history = Vec::new();
+    for _ in 0..200 {
+        history = st.get("/v1/sensors/A").json()["history"]
+            .as_array()
+            .unwrap()
+            .clone();
+        if history.first().is_some_and(|h| h["settings_version"] == 2) {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let versions: Vec<u64> = history
+        .iter()
+        .map(|h| h["settings_version"].as_u64().expect("a version"))
+        .collect();
+    assert_eq!(versions.first(), Some(&2), "{history:?}");
+    assert_eq!(versions.last(), Some(&1), "{history:?}");
+    assert!(
+        versions.windows(2).all(|w| w[0] >= w[1]),
+        "newest first: {versions:?}"
+    );
+    for h in &history {
+        let v = h["settings_version"].as_u64().unwrap();
+        let t = h["config"]["temperature_c"].as_f64();
+        // Version 2 is the PUT's 25 C; version 1 the default (none given).
+        assert_eq!(v == 2, t == Some(25.0), "{h}");
+    }
     let m = st.get("/v1/map").json();
     assert!(
         m["sensors"]

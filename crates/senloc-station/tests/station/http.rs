@@ -23,22 +23,6 @@ impl Resp {
     }
 }
 
-fn dechunk(mut b: &[u8]) -> Vec<u8> {
-    let mut out = Vec::new();
-    loop {
-        let Some(i) = b.windows(2).position(|w| w == b"\r\n") else {
-            return out;
-        };
-        let n = usize::from_str_radix(std::str::from_utf8(&b[..i]).unwrap_or("0").trim(), 16)
-            .unwrap_or(0);
-        if n == 0 || b.len() < i + 2 + n {
-            return out;
-        }
-        out.extend_from_slice(&b[i + 2..i + 2 + n]);
-        b = &b[(i + 4 + n).min(b.len())..];
-    }
-}
-
 /// Sends one request and reads the whole answer.
 pub(crate) fn request(
     addr: SocketAddr,
@@ -73,33 +57,13 @@ pub(crate) fn try_request(
     let _ = s.write_all(body);
     let mut buf = Vec::new();
     let _ = s.read_to_end(&mut buf);
-    let split = buf
-        .windows(4)
-        .position(|w| w == b"\r\n\r\n")
-        .ok_or_else(|| std::io::Error::other("no header in the answer"))?;
-    let headers = String::from_utf8_lossy(&buf[..split]).to_string();
-    let status = headers
-        .split_whitespace()
-        .nth(1)
-        .and_then(|c| c.parse().ok())
-        .unwrap_or(0);
-    let raw = &buf[split + 4..];
-    let body = if headers
-        .to_ascii_lowercase()
-        .contains("transfer-encoding: chunked")
-    {
-        dechunk(raw)
-    } else {
-        raw.to_vec()
-    };
     // Every answer a suite receives is held to the OpenAPI document.
-    if status != 0 {
-        crate::openapi::check(method, path, status, &headers, &body);
-    }
+    let a = crate::openapi::check_raw(method, path, &buf)
+        .ok_or_else(|| std::io::Error::other("no whole answer"))?;
     Ok(Resp {
-        status,
-        headers,
-        body,
+        status: a.status,
+        headers: a.headers,
+        body: a.body,
     })
 }
 

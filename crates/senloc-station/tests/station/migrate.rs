@@ -108,3 +108,63 @@ fn a_stored_report_reads_back_every_column_and_when_it_came() {
         rows[0].received_ms
     );
 }
+
+/// A history stored before the settings versions were kept (schema 2) migrates with no
+/// version (null); the estimates stored after name theirs, in the history and in the
+/// export's `estimates.json`.
+#[test]
+fn a_version_2_history_migrates_with_no_settings_version_and_new_estimates_name_theirs() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("v2.sqlite");
+    {
+        let c = db::open_unmigrated(&path).unwrap();
+        db::migrate_to(&c, 2).unwrap();
+        for sensor in ["OLD", "BOTH"] {
+            c.execute(
+                "INSERT INTO estimates (sensor, solved_ms, config, record) VALUES (?1, 5, '{}', ?2)",
+                [sensor, &format!("{{\"id\":\"{sensor}\",\"status\":\"located\"}}")],
+            )
+            .unwrap();
+        }
+        // Version 2 has no column for it.
+        assert!(c.prepare("SELECT settings_version FROM estimates").is_err());
+    }
+    let c = db::open(&path).unwrap();
+    assert_eq!(db::schema_version(&c).unwrap(), 3);
+    let old = db::history(&c, "OLD").unwrap();
+    assert_eq!(old.len(), 1);
+    assert_eq!(old[0].settings_version, None);
+    assert_eq!(old[0].solved_ms, 5);
+    db::insert_estimates(
+        &c,
+        &[db::EstimateRow {
+            sensor: "BOTH".into(),
+            solved_ms: 9,
+            config: "{}".into(),
+            settings_version: 7,
+            record: "{\"id\":\"BOTH\",\"status\":\"located\"}".into(),
+        }],
+    )
+    .unwrap();
+    let both = db::history(&c, "BOTH").unwrap();
+    let versions: Vec<(i64, Option<u64>)> = both
+        .iter()
+        .map(|e| (e.solved_ms, e.settings_version))
+        .collect();
+    assert_eq!(versions, [(9, Some(7)), (5, None)], "newest first");
+    drop(c);
+    let out = dir.path().join("export");
+    let e = senloc_station::export::export(&path, &out, false).unwrap();
+    assert_eq!(e.estimates, 2);
+    let est: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("estimates.json")).unwrap())
+            .unwrap();
+    let by: std::collections::BTreeMap<&str, &serde_json::Value> = est["sensors"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|s| (s["id"].as_str().unwrap(), &s["settings_version"]))
+        .collect();
+    assert_eq!(by["BOTH"], &serde_json::json!(7));
+    assert_eq!(by["OLD"], &serde_json::Value::Null);
+}

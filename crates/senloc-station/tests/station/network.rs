@@ -156,18 +156,22 @@ fn stalled_and_slow_clients_lock_no_one_out() {
     // Every stalled connection is closed within the timeout of its start (a margin for
     // the sweep and a loaded machine); the evicted ones long before.
     let deadline = all_stalled + timeout + Duration::from_millis(1500);
-    let mut got = Vec::new();
     let mut open_still = 0;
     for s in &mut stalls {
+        let mut got = Vec::new();
         if !closed_by(s, deadline, &mut got) {
             open_still += 1;
+        }
+        // A stalled head is closed, or answered 408 as the document says.
+        assert!(got.is_empty() || got.starts_with(b"HTTP/1.1 408"));
+        if !got.is_empty() {
+            crate::openapi::check_raw("POST", "/v1/reports", &got);
         }
     }
     assert_eq!(
         open_still, 0,
         "stalled connections still open after the timeout"
     );
-    assert!(got.is_empty() || got.starts_with(b"HTTP/1.1 408"));
     // The slow bodies are answered 408 (or closed) within the body timeout.
     let deadline = slow_sent + timeout + Duration::from_millis(1500);
     let mut answered_408 = 0;
@@ -176,7 +180,8 @@ fn stalled_and_slow_clients_lock_no_one_out() {
         assert!(closed_by(s, deadline, &mut got), "a slow body still open");
         if got.starts_with(b"HTTP/1.1 408") {
             answered_408 += 1;
-            assert!(String::from_utf8_lossy(&got).contains("\"code\":\"timeout\""));
+            let a = crate::openapi::check_raw("POST", "/v1/reports", &got).expect("a whole 408");
+            assert_eq!(a.json()["code"], "timeout");
         }
     }
     done.store(true, Ordering::Relaxed);
@@ -233,7 +238,15 @@ fn at_the_cap_event_streams_lock_no_one_out() {
         // The stream's head is out: its answer is in flight.
         s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
         let mut buf = [0u8; 256];
-        assert!(s.read(&mut buf).expect("the stream's head") > 0);
+        let n = s.read(&mut buf).expect("the stream's head");
+        assert!(n > 0);
+        // The stream never ends: its status only.
+        let status = String::from_utf8_lossy(&buf[..n])
+            .split_whitespace()
+            .nth(1)
+            .and_then(|c| c.parse().ok())
+            .expect("a status line");
+        crate::openapi::check_status("GET", "/v1/events", status);
         s
     });
 }
@@ -263,6 +276,11 @@ fn status_of_head(addr: SocketAddr, pad: usize, extra: usize) -> String {
     let mut s = stalled(addr, head.as_bytes());
     let mut got = Vec::new();
     closed_by(&mut s, Instant::now() + Duration::from_secs(5), &mut got);
+    // hyper's own 431 has an empty body, no station's answer (serve.rs says so): the
+    // document holds the station's.
+    if !got.starts_with(b"HTTP/1.1 431") {
+        crate::openapi::check_raw("GET", "/healthz", &got);
+    }
     String::from_utf8_lossy(&got)
         .lines()
         .next()
@@ -303,6 +321,7 @@ fn an_idle_keep_alive_closes_sooner_than_a_head_half_sent() {
         &mut got
     ));
     assert!(got.starts_with(b"HTTP/1.1 200"), "the request was answered");
+    crate::openapi::check_raw("GET", "/healthz", &got);
     // The half-sent head has its header timeout, not the idle one.
     let mut none = Vec::new();
     assert!(!closed_by(
@@ -320,6 +339,7 @@ fn an_idle_keep_alive_closes_sooner_than_a_head_half_sent() {
     let mut kept = stalled(addr, b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
     let answer = read_answer(&mut kept);
     assert!(answer.starts_with(b"HTTP/1.1 200"));
+    crate::openapi::check_raw("GET", "/healthz", &answer);
     kept.write_all(b"GET /healthz HTTP/1.1\r\nHo").unwrap();
     let t1 = Instant::now();
     assert!(!closed_by(

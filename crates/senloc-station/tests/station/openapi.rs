@@ -1,148 +1,53 @@
 //! The OpenAPI document against what the station does: every answer the suites receive (the
-//! request helpers of `common` and `http` call [`check`]) is held to the document's
+//! request helpers of `common` and `http` call [`check`], the raw sockets of `network`
+//! [`check_raw`]; the checker is `senloc_testkit::oas`'s, the one the CLI's suites use on
+//! the binary's answers) is held to the document's
 //! operation for its path and method, its status listed there and its JSON body valid
 //! against that status's schema; and the document itself valid against the OpenAPI 3.1
 //! schema (vendored in `oas/`, see its README).
 
-use std::collections::HashMap;
-use std::sync::{Arc, Mutex, OnceLock};
+use std::sync::{Arc, OnceLock};
 
+use senloc_testkit::oas::Document;
 use serde_json::{Value, json};
 use utoipa::OpenApi;
 
-/// The document, as the station serves it.
-fn doc() -> &'static Value {
-    static DOC: OnceLock<Value> = OnceLock::new();
+/// The document, as the station serves it, with the checker of `senloc_testkit::oas` (the
+/// one the CLI's suites use too).
+fn document() -> &'static Document {
+    static DOC: OnceLock<Document> = OnceLock::new();
     DOC.get_or_init(|| {
-        serde_json::to_value(senloc_station::api::ApiDoc::openapi()).expect("the document")
+        Document::new(
+            serde_json::to_value(senloc_station::api::ApiDoc::openapi()).expect("the document"),
+        )
     })
 }
 
-/// A validator of one schema of the document, its `$ref`s resolved to the document's
-/// components (the schema is wrapped in a root that holds them).
+fn doc() -> &'static Value {
+    document().value()
+}
+
 fn validator(schema: &Value) -> Arc<jsonschema::Validator> {
-    static CACHE: OnceLock<Mutex<HashMap<String, Arc<jsonschema::Validator>>>> = OnceLock::new();
-    let key = schema.to_string();
-    let cache = CACHE.get_or_init(Default::default);
-    if let Some(v) = cache.lock().unwrap().get(&key) {
-        return v.clone();
-    }
-    let root = json!({
-        "$schema": "https://json-schema.org/draft/2020-12/schema",
-        "components": doc()["components"],
-        "allOf": [schema],
-    });
-    let v = Arc::new(
-        jsonschema::options()
-            .with_draft(jsonschema::Draft::Draft202012)
-            .build(&root)
-            .unwrap_or_else(|e| panic!("the document's schema {schema} does not compile: {e}")),
-    );
-    cache.lock().unwrap().insert(key, v.clone());
-    v
+    document().validator(schema)
 }
 
-/// The document's path that `path` (no query) is an instance of: the path itself, else a
-/// template whose `{name}` segments take any one segment.
-fn template_of(path: &str) -> Option<&'static str> {
-    let paths = doc()["paths"].as_object()?;
-    if let Some((k, _)) = paths.get_key_value(path) {
-        return Some(k.as_str());
-    }
-    let segs: Vec<&str> = path.split('/').collect();
-    paths.keys().map(String::as_str).find(|t| {
-        let ts: Vec<&str> = t.split('/').collect();
-        ts.len() == segs.len()
-            && ts
-                .iter()
-                .zip(&segs)
-                .all(|(t, s)| (t.starts_with('{') && t.ends_with('}')) || t == s)
-    })
-}
-
-/// The `Content-Type` of an answer's header text, without its parameters.
-fn media_type(headers: &str) -> Option<String> {
-    headers.lines().find_map(|l| {
-        let (k, v) = l.split_once(':')?;
-        k.trim().eq_ignore_ascii_case("content-type").then(|| {
-            v.split(';')
-                .next()
-                .unwrap_or("")
-                .trim()
-                .to_ascii_lowercase()
-        })
-    })
-}
-
-fn valid(schema: &Value, body: &Value, what: &str) {
-    let v = validator(schema);
-    let errors: Vec<String> = v
-        .iter_errors(body)
-        .map(|e| format!("{} at {}", e, e.instance_path()))
-        .collect();
-    assert!(
-        errors.is_empty(),
-        "{what}: the body is not what the OpenAPI document says: {errors:#?}\nbody: {body:#}"
-    );
-}
-
-/// Holds one answer to the document. A path or method the document does not have (an
-/// unknown path, a method a path does not take) may only answer an error, and that an
-/// [`ErrorBody`](senloc_station::model::ErrorBody); an
-/// operation's answer must be one of its statuses, in one of that status's media types,
-/// a JSON body valid against its schema.
+/// Holds one answer to the document ([`Document::check`]).
 pub(crate) fn check(method: &str, path: &str, status: u16, headers: &str, body: &[u8]) {
-    check_answer(method, path, status, Some((headers, body)));
+    document().check(method, path, status, headers, body);
 }
 
 /// [`check`] of an answer whose body was left unread (an event stream's): its status only.
 pub(crate) fn check_status(method: &str, path: &str, status: u16) {
-    check_answer(method, path, status, None);
+    document().check_status(method, path, status);
 }
 
-fn check_answer(method: &str, path: &str, status: u16, read: Option<(&str, &[u8])>) {
-    let path = path.split('?').next().unwrap_or(path);
-    let what = format!("{method} {path} answered {status}");
-    let method = match method.to_ascii_lowercase() {
-        m if m == "head" => "get".to_string(),
-        m => m,
-    };
-    let op = template_of(path).and_then(|t| doc()["paths"][t].get(&method));
-    let Some((headers, body)) = read else {
-        if let Some(op) = op {
-            assert!(
-                op["responses"].get(status.to_string()).is_some(),
-                "{what}, a status its operation in the OpenAPI document lacks"
-            );
-        }
-        return;
-    };
-    let json: Option<Value> = serde_json::from_slice(body).ok();
-    let Some(op) = op else {
-        assert!(status >= 400, "{what}, a path or method the document lacks");
-        let body = json.unwrap_or_else(|| panic!("{what}: an error that is not JSON"));
-        valid(
-            &json!({"$ref": "#/components/schemas/ErrorBody"}),
-            &body,
-            &what,
-        );
-        return;
-    };
-    let answer = op["responses"]
-        .get(status.to_string())
-        .unwrap_or_else(|| panic!("{what}, a status its operation in the OpenAPI document lacks"));
-    // An answer with no body read (an event stream's head) has nothing more to check.
-    if body.is_empty() && method == "get" && status == 200 && json.is_none() {
-        return;
-    }
-    let media = media_type(headers).unwrap_or_else(|| panic!("{what} with no Content-Type"));
-    let content = answer["content"]
-        .get(&media)
-        .unwrap_or_else(|| panic!("{what} in {media}, which the document does not list there"));
-    if media.ends_with("json") {
-        let body = json.unwrap_or_else(|| panic!("{what}: {media} that is not JSON"));
-        valid(&content["schema"], &body, &what);
-    }
+/// [`check`] of an answer's bytes as read off a raw socket (`None`: no whole head came).
+pub(crate) fn check_raw(
+    method: &str,
+    path: &str,
+    raw: &[u8],
+) -> Option<senloc_testkit::oas::Answer> {
+    document().check_raw(method, path, raw)
 }
 
 #[test]

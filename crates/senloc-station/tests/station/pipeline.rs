@@ -297,11 +297,38 @@ fn a_gps_track_that_grows_keeps_the_origin_and_every_sensor_where_it_was() {
     )
     .unwrap();
     let doc: serde_json::Value = serde_json::from_slice(&doc).unwrap();
-    let g = get(st.addr, "/v1/sensors.geojson").json();
+    let mut g = get(st.addr, "/v1/sensors.geojson").json();
     assert_eq!(
         g["features"].as_array().unwrap().len(),
         doc["features"].as_array().unwrap().len()
     );
+    // Beyond locate's fields, each sensor's point names the settings version its estimate
+    // was solved with, as the API's estimate does.
+    let versions: std::collections::HashMap<String, serde_json::Value> =
+        get(st.addr, "/v1/sensors").json()["sensors"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|s| {
+                (
+                    s["id"].as_str().unwrap().to_string(),
+                    s["settings_version"].clone(),
+                )
+            })
+            .collect();
+    let mut points = 0;
+    for f in g["features"].as_array_mut().unwrap() {
+        let p = f["properties"].as_object_mut().unwrap();
+        if p["kind"] == "sensor" {
+            let v = p.remove("settings_version").expect("a settings version");
+            assert_eq!(v, versions[p["id"].as_str().unwrap()], "{p:?}");
+            assert!(v.as_u64().is_some_and(|v| v >= 1));
+            points += 1;
+        } else {
+            assert!(p.get("settings_version").is_none(), "{p:?}");
+        }
+    }
+    assert_eq!(points, versions.len());
     // The station's answer and locate's differ in the last bits only.
     fn close(a: &serde_json::Value, b: &serde_json::Value, at: &str) {
         use serde_json::Value as V;

@@ -99,25 +99,27 @@ pub(crate) enum StationOp {
     },
 }
 
-/// A duration given in seconds (a fraction allowed): more than 0, at most a day.
+/// A duration given in seconds (a fraction allowed), held to the station's rule
+/// ([`senloc_station::StationOptions::timeout_rule`]).
 fn seconds(s: &str) -> Result<Duration, String> {
     let v: f64 = s
         .trim()
         .parse()
         .map_err(|_| format!("{s:?} is not a number of seconds"))?;
-    if !(v > 0.0 && v <= 86_400.0) {
-        return Err(format!("{s} s: give more than 0 and at most 86400 seconds"));
-    }
-    Ok(Duration::from_secs_f64(v))
+    // Beyond what a Duration holds (or negative): out of the rule's range, said by it.
+    let d = Duration::try_from_secs_f64(v.max(0.0))
+        .unwrap_or(senloc_station::MAX_TIMEOUT + Duration::from_secs(1));
+    senloc_station::StationOptions::timeout_rule("a timeout", d)
 }
 
-/// A connection cap: 1 to [`senloc_station::serve::MAX_CONNECTIONS`].
+/// A connection cap, held to the station's rule
+/// ([`senloc_station::StationOptions::connections_rule`]).
 fn connections(s: &str) -> Result<usize, String> {
-    let most = senloc_station::serve::MAX_CONNECTIONS;
-    match s.trim().parse::<usize>() {
-        Ok(n) if (1..=most).contains(&n) => Ok(n),
-        _ => Err(format!("{s}: give a count of 1 to {most}")),
-    }
+    let n = s
+        .trim()
+        .parse::<usize>()
+        .map_err(|_| format!("{s:?} is not a count of connections"))?;
+    senloc_station::StationOptions::connections_rule(n)
 }
 
 /// The token, from the flag, the file or the variable, held to the station's rule; an

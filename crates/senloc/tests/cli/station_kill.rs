@@ -35,9 +35,11 @@ fn post(addr: SocketAddr, body: &str) -> bool {
     if s.write_all(req.as_bytes()).is_err() {
         return false;
     }
-    let mut buf = String::new();
-    let _ = s.read_to_string(&mut buf);
-    buf.starts_with("HTTP/1.1 200") && buf.contains(&format!("\"received\":{BATCH}"))
+    let mut buf = Vec::new();
+    let _ = s.read_to_end(&mut buf);
+    // A station killed mid-answer leaves no whole answer: not acknowledged.
+    crate::util::checked("POST", "/v1/reports", &buf)
+        .is_some_and(|a| a.status == 200 && a.json()["received"] == BATCH)
 }
 
 fn batch_body(w: usize, b: usize) -> String {

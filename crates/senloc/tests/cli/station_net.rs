@@ -34,9 +34,10 @@ fn post(addr: SocketAddr, token: &str, n: usize) -> bool {
     if s.write_all(req.as_bytes()).is_err() {
         return false;
     }
-    let mut buf = String::new();
-    let _ = s.read_to_string(&mut buf);
-    buf.starts_with("HTTP/1.1 200") && buf.contains("\"received\":4")
+    let mut buf = Vec::new();
+    let _ = s.read_to_end(&mut buf);
+    crate::util::checked("POST", "/v1/reports", &buf)
+        .is_some_and(|a| a.status == 200 && a.json()["received"] == 4)
 }
 
 /// The sensors of the reports an export of `db` holds, with their counts.
@@ -287,11 +288,12 @@ fn at_the_common_file_limit_1100_stalled_connections_lock_no_one_out() {
     c.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
     c.write_all(b"GET /healthz HTTP/1.1\r\nHost: x\r\nConnection: close\r\n\r\n")
         .unwrap();
-    let mut h = String::new();
-    let _ = c.read_to_string(&mut h);
-    assert!(h.starts_with("HTTP/1.1 200"), "{h}");
+    let mut h = Vec::new();
+    let _ = c.read_to_end(&mut h);
+    let h = crate::util::checked("GET", "/healthz", &h).expect("an answer");
+    assert_eq!(h.status, 200);
     // 1,024 files less the reserve of 128.
-    assert!(h.contains("\"max_connections\":896"), "{h}");
+    assert_eq!(h.json()["max_connections"], 896, "{}", h.json());
     let _ = Command::new("kill")
         .args(["-TERM", &child.id().to_string()])
         .status();

@@ -1,4 +1,5 @@
-//! Helpers the CLI tests share: running the binary, the repository's folders.
+//! Helpers the CLI tests share: running the binary, the repository's folders, the
+//! station's answers held to its OpenAPI document.
 
 use std::io::{BufRead, BufReader};
 use std::net::SocketAddr;
@@ -101,4 +102,23 @@ pub(crate) fn spawn_station(db: &Path, extra: &[&str]) -> (Child, SocketAddr) {
         .and_then(|a| a.parse().ok())
         .unwrap_or_else(|| panic!("no address in {line:?}"));
     (child, addr)
+}
+
+/// The station's OpenAPI document with the one checker the station's own suites use
+/// (`senloc_testkit::oas`).
+fn document() -> &'static senloc_testkit::oas::Document {
+    static DOC: std::sync::OnceLock<senloc_testkit::oas::Document> = std::sync::OnceLock::new();
+    DOC.get_or_init(|| {
+        use utoipa::OpenApi;
+        senloc_testkit::oas::Document::new(
+            serde_json::to_value(senloc_station::api::ApiDoc::openapi()).expect("the document"),
+        )
+    })
+}
+
+/// An answer of the station read off a socket (`raw`, to `method path`), held to its
+/// OpenAPI document: every answer a CLI suite receives goes through here. `None` where no
+/// whole answer came (the connection closed, the station killed): nothing to check.
+pub(crate) fn checked(method: &str, path: &str, raw: &[u8]) -> Option<senloc_testkit::oas::Answer> {
+    document().check_raw(method, path, raw)
 }
