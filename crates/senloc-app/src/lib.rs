@@ -16,8 +16,8 @@ pub mod settings;
 pub mod table;
 
 pub use output::{
-    OutputError, OutputFormat, format_located, format_located_made, latest_rays, located_table,
-    rays, results_meta,
+    MadeBefore, OutputError, OutputFormat, format_located, format_located_made, latest_rays,
+    located_table, rays, results_meta,
 };
 pub use pipeline::{
     HintText, Located, RMS_ABOVE_MEDIAN, classic_record, estimate_wind, locate, locate_on_earth,

@@ -161,12 +161,31 @@ pub fn format_located(
     sound_speed: f64,
     run: Option<&RunMeta>,
 ) -> Result<Vec<u8>, OutputError> {
-    format_located_made(l, done, format, with_rays, sound_speed, run, &[])
+    format_located_made(
+        l,
+        done,
+        format,
+        with_rays,
+        sound_speed,
+        run,
+        &MadeBefore::default(),
+    )
 }
 
-/// [`format_located`] with the GIS features of some located sensors made before
-/// (`made[i]` for `done.ok[i]`, [`senloc_io::gis::MadeFeatures`]): the same bytes, the
-/// sensors made before copied rather than made again.
+/// GIS features made before ([`senloc_io::gis::MadeFeatures`]) that a document copies
+/// rather than makes again.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct MadeBefore<'a> {
+    /// `sensors[i]` for `done.ok[i]`.
+    pub sensors: &'a [Option<&'a senloc_io::gis::MadeFeatures>],
+    /// Tracks by target name ([`senloc_io::gis::MadeFeatures::track`]): used where they
+    /// have the track's points.
+    pub tracks: &'a [(&'a str, &'a senloc_io::gis::MadeFeatures)],
+}
+
+/// [`format_located`] with the GIS features of some located sensors and tracks made
+/// before ([`MadeBefore`]): the same bytes, what was made before copied rather than made
+/// again.
 pub fn format_located_made(
     l: &Loaded,
     done: &Located,
@@ -174,7 +193,7 @@ pub fn format_located_made(
     with_rays: bool,
     sound_speed: f64,
     run: Option<&RunMeta>,
-    made: &[Option<&senloc_io::gis::MadeFeatures>],
+    made: &MadeBefore<'_>,
 ) -> Result<Vec<u8>, OutputError> {
     let mut meta = results_meta(l, run);
     meta.wind = done.wind.clone();
@@ -206,6 +225,10 @@ pub fn format_located_made(
                     Track::Leg(_) => None,
                 })
                 .collect();
+            let made_tracks: Vec<Option<&senloc_io::gis::MadeFeatures>> = tracks
+                .iter()
+                .map(|(name, _)| made.tracks.iter().find(|(n, _)| n == name).map(|(_, m)| *m))
+                .collect();
             let g = GisInput {
                 frame,
                 sensors: &done.ok,
@@ -213,7 +236,8 @@ pub fn format_located_made(
                 rays: &ray_list,
                 tracks: &tracks,
                 meta: &meta,
-                made,
+                made: made.sensors,
+                made_tracks: &made_tracks,
             };
             if format == OutputFormat::Kml {
                 senloc_io::gis::write_kml(&mut buf, &g)?

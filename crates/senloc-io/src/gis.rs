@@ -54,6 +54,10 @@ pub struct GisInput<'a> {
     /// written as they are where made in this frame, made now for the others. Empty: all
     /// made now.
     pub made: &'a [Option<&'a MadeFeatures>],
+    /// Features made before for some of `tracks` ([`MadeFeatures::track`], by track
+    /// index): written where made in this frame of as many points, made now for the
+    /// others. Empty: all made now.
+    pub made_tracks: &'a [Option<&'a MadeFeatures>],
 }
 
 /// One located sensor's features (its point, then its 95% ellipse) as the GIS writers
@@ -65,6 +69,8 @@ pub struct GisInput<'a> {
 #[derive(Debug, Clone, PartialEq)]
 pub struct MadeFeatures {
     frame: LocalFrame,
+    /// The points of the line they were made of (a track's; 0 for a sensor's).
+    line_points: usize,
     /// Each feature's pretty-printed GeoJSON, nested as in a document.
     geojson: Vec<Vec<u8>>,
     /// The placemarks' KML.
@@ -97,9 +103,33 @@ impl MadeFeatures {
         }
         Ok(MadeFeatures {
             frame: *frame,
+            line_points: 0,
             geojson,
             kml,
         })
+    }
+
+    /// The feature of target `name`'s track through `points` (local x, y) in `frame`, as
+    /// the GIS writers write it: a track of thousands of fixes is as many points taken
+    /// onto the earth, made once while it stands rather than at every document.
+    pub fn track(frame: &LocalFrame, name: &str, points: &[[f64; 2]]) -> io::Result<MadeFeatures> {
+        let mut geojson = Vec::new();
+        let mut kml = Vec::new();
+        for n in layer_features(frame, &[], &[track_line(name, points)]) {
+            geojson.push(nested_json(&n.feature, b"    ")?);
+            write_placemark(&mut kml, n)?;
+        }
+        Ok(MadeFeatures {
+            frame: *frame,
+            line_points: points.len(),
+            geojson,
+            kml,
+        })
+    }
+
+    /// The points of the track they were made of (0 for a sensor's features).
+    pub fn line_points(&self) -> usize {
+        self.line_points
     }
 
     /// The frame they were made in.
@@ -603,25 +633,28 @@ fn sensor_point(r: &SensorResult) -> GisPoint {
 }
 
 /// Writes the sensors' points (made before where [`GisInput::made`] has them in this
-/// frame), then the lines.
-fn write_sensor_layers<W: Write>(
-    out: &mut GisWriter<'_, W>,
-    g: &GisInput<'_>,
-    lines: &[GisLine],
-) -> io::Result<()> {
+/// frame), then the rays, then the tracks (made before where [`GisInput::made_tracks`] has
+/// them in this frame, of as many points).
+fn write_sensor_layers<W: Write>(out: &mut GisWriter<'_, W>, g: &GisInput<'_>) -> io::Result<()> {
     for (i, r) in g.sensors.iter().enumerate() {
         match g.made.get(i).copied().flatten() {
             Some(m) if m.frame == *g.frame => out.write_made(m)?,
             _ => out.write(&[sensor_point(r)], &[])?,
         }
     }
-    out.write(&[], lines)
+    out.write(&[], &ray_lines(g))?;
+    for (i, (name, pts)) in g.tracks.iter().enumerate() {
+        match g.made_tracks.get(i).copied().flatten() {
+            Some(m) if m.frame == *g.frame && m.line_points == pts.len() => out.write_made(m)?,
+            _ => out.write(&[], &[track_line(name, pts)])?,
+        }
+    }
+    Ok(())
 }
 
-/// The lines beside the located sensors: their rays, the tracks.
-fn sensor_lines(g: &GisInput<'_>) -> Vec<GisLine> {
-    let mut lines: Vec<GisLine> = g
-        .rays
+/// The rays beside the located sensors.
+fn ray_lines(g: &GisInput<'_>) -> Vec<GisLine> {
+    g.rays
         .iter()
         .map(|ray| GisLine {
             kind: "ray",
@@ -634,14 +667,17 @@ fn sensor_lines(g: &GisInput<'_>) -> Vec<GisLine> {
                 ("bearing_deg", ray.bearing_deg.into()),
             ]),
         })
-        .collect();
-    lines.extend(g.tracks.iter().map(|(name, pts)| GisLine {
+        .collect()
+}
+
+/// Target `name`'s track as a GIS line.
+fn track_line(name: &str, pts: &[[f64; 2]]) -> GisLine {
+    GisLine {
         kind: "track",
         name: format!("track {name}"),
-        points: pts.clone(),
-        properties: props([("target", name.clone().into())]),
-    }));
-    lines
+        points: pts.to_vec(),
+        properties: props([("target", name.to_string().into())]),
+    }
 }
 
 /// Writes a GeoJSON FeatureCollection (RFC 7946), pretty-printed, with the failed sensors
@@ -652,9 +688,8 @@ pub fn write_geojson<W: Write>(w: W, g: &GisInput<'_>) -> io::Result<()> {
     if let Ok(JsonValue::Object(m)) = serde_json::to_value(g.meta) {
         foreign.extend(m);
     }
-    let lines = sensor_lines(g);
     let mut out = GisWriter::begin(w, GisFormat::GeoJson, g.frame, None)?;
-    write_sensor_layers(&mut out, g, &lines)?;
+    write_sensor_layers(&mut out, g)?;
     out.finish(&foreign, &[]).map(drop)
 }
 
@@ -780,13 +815,12 @@ pub fn write_layers_kml<W: Write>(w: W, g: &GisLayers<'_>) -> io::Result<()> {
 /// Writes a KML 2.2 document: the same features as the GeoJSON, as placemarks with their
 /// properties in `ExtendedData`.
 pub fn write_kml<W: Write>(w: W, g: &GisInput<'_>) -> io::Result<()> {
-    let lines = sensor_lines(g);
     let description = g
         .meta
         .time_epoch
         .as_ref()
         .map(|t| format!("times are seconds after {t}"));
     let mut out = GisWriter::begin(w, GisFormat::Kml, g.frame, description.as_deref())?;
-    write_sensor_layers(&mut out, g, &lines)?;
+    write_sensor_layers(&mut out, g)?;
     out.finish(&JsonObject::new(), &[]).map(drop)
 }

@@ -567,7 +567,11 @@ struct GisQuery {
 /// A GIS document of the solver's current state: the data set its latest pass solved from
 /// and the view's estimates, so a request costs the document's writing, never a load of
 /// the stored data (and a 409 is answered at once).
-fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8>, ApiError> {
+fn gis(
+    app: &App,
+    format: senloc_app::OutputFormat,
+    rays: bool,
+) -> Result<axum::body::Bytes, ApiError> {
     let current = app.shared.current.read().unwrap_or_else(|e| e.into_inner());
     let Some(cur) = current.as_ref() else {
         let why = view(app)
@@ -589,6 +593,9 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
     // Those made here (their warnings changed since they were solved): kept for the next
     // documents, by sensor and estimate.
     let mut made_now = Vec::new();
+    // The tracks' features as the solver made them (used where they have the points of
+    // the data set's tracks).
+    let tracks;
     let (config, key) = {
         let v = view(app);
         let key = crate::state::GisKey {
@@ -625,6 +632,7 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
             }
         }
         done.wind = v.meta.as_ref().and_then(|m| m.wind.clone());
+        tracks = v.gis_tracks.clone();
         (v.config.clone(), key)
     };
     let t_features = t0.elapsed();
@@ -632,6 +640,8 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
     let run = settings.run_meta(&cur.options);
     let made_refs: Vec<Option<&senloc_io::gis::MadeFeatures>> =
         made.iter().map(|m| m.as_deref()).collect();
+    let track_refs: Vec<(&str, &senloc_io::gis::MadeFeatures)> =
+        tracks.iter().map(|(n, m)| (n.as_str(), &**m)).collect();
     let doc = senloc_app::format_located_made(
         loaded,
         &done,
@@ -639,15 +649,21 @@ fn gis(app: &App, format: senloc_app::OutputFormat, rays: bool) -> Result<Vec<u8
         rays,
         settings.sound_speed(),
         Some(&run),
-        &made_refs,
+        &senloc_app::MadeBefore {
+            sensors: &made_refs,
+            tracks: &track_refs,
+        },
     )
     .map_err(|e| ApiError::new(StatusCode::CONFLICT, "no_origin", e.to_string()))?;
+    let doc = axum::body::Bytes::from(doc);
     tracing::debug!(
         features_ms = t_features.as_secs_f64() * 1e3,
         made = made_now.len(),
         ms = t0.elapsed().as_secs_f64() * 1e3,
         "GIS document"
     );
+    // No lock of the data set is held while the view's is taken to write.
+    drop(current);
     if !made_now.is_empty() {
         let mut v = app.shared.view.write().unwrap_or_else(|e| e.into_inner());
         // A pass published since may have changed their warnings again.

@@ -100,13 +100,13 @@ impl StationOptions {
 
     /// The rule of a timeout or the stop's deadline (`what` names it in the message): more
     /// than 0 (a zero timeout would close every connection at once) and at most
-    /// [`MAX_TIMEOUT`]. The start and the CLI's flags hold the options to it.
+    /// [`serve::MAX_TIMEOUT`]. The start and the CLI's flags hold the options to it.
     pub fn timeout_rule(what: &str, d: Duration) -> Result<Duration, String> {
-        if d.is_zero() || d > MAX_TIMEOUT {
+        if d.is_zero() || d > serve::MAX_TIMEOUT {
             return Err(format!(
                 "{what} of {} s: give more than 0 and at most {} seconds",
                 d.as_secs_f64(),
-                MAX_TIMEOUT.as_secs()
+                serve::MAX_TIMEOUT.as_secs()
             ));
         }
         Ok(d)
@@ -141,9 +141,6 @@ impl StationOptions {
         Ok(())
     }
 }
-
-/// The longest a timeout or the stop's deadline may be (a day): longer is no timeout.
-pub const MAX_TIMEOUT: Duration = Duration::from_secs(86_400);
 
 impl Default for StationOptions {
     fn default() -> Self {

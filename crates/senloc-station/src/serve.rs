@@ -57,6 +57,10 @@ use tokio::net::{TcpListener, TcpStream};
 /// buffers of up to [`MAX_HEAD_BYTES`], so this bounds their memory too.
 pub const MAX_CONNECTIONS: usize = 4096;
 
+/// The longest a header, body or idle timeout or the stop's deadline may be (a day): a
+/// longer one is no timeout ([`crate::StationOptions::timeout_rule`]).
+pub const MAX_TIMEOUT: Duration = Duration::from_secs(86_400);
+
 /// The largest request head (request line and headers) taken; a longer one is answered
 /// 431 by hyper (its `max_header_size`: its read buffer's limit alone let heads of over
 /// 100 KB through, read in one go).

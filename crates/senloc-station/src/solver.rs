@@ -292,6 +292,8 @@ struct Answers {
     /// The map's tracks, exactly when the data set was loaded whole or a track grew (else
     /// they stand).
     tracks: Option<Vec<(String, Vec<[f64; 2]>)>>,
+    /// The tracks' GIS features, made exactly when the map's tracks are.
+    gis_tracks: Option<Vec<(String, Arc<MadeFeatures>)>>,
     /// Whether the data set was loaded whole (counted in the view's loads).
     loaded_whole: bool,
     field_median: Option<f64>,
@@ -904,6 +906,7 @@ fn records(
         })
         .collect();
     let tracks = ready.tracks_changed.then(|| map_tracks(loaded));
+    let gis_tracks = ready.tracks_changed.then(|| gis_tracks(loaded));
     tracing::debug!(ms = t_rest.elapsed().as_secs_f64() * 1e3, "records");
     Answers {
         outcomes,
@@ -912,6 +915,7 @@ fn records(
         rays,
         meta,
         tracks,
+        gis_tracks,
         loaded_whole: ready.loaded_whole,
         field_median,
         solved_ms,
@@ -973,6 +977,7 @@ fn show(
         rays,
         meta,
         tracks,
+        gis_tracks,
         loaded_whole,
         field_median,
         solved_ms,
@@ -985,6 +990,9 @@ fn show(
     v.meta = Some(meta);
     if let Some(t) = tracks {
         v.tracks = t;
+    }
+    if let Some(t) = gis_tracks {
+        v.gis_tracks = t;
     }
     let current_version = v.settings_version;
     let mut solved: BTreeSet<String> = BTreeSet::new();
@@ -1083,6 +1091,26 @@ fn rays_by_sensor(
 }
 
 /// Each target's track in local metres, thinned to at most [`MAP_POINTS`] for the map.
+fn gis_tracks(loaded: &senloc_io::Loaded) -> Vec<(String, Arc<MadeFeatures>)> {
+    let Some(frame) = &loaded.frame else {
+        return Vec::new();
+    };
+    loaded
+        .dataset
+        .tracks
+        .iter()
+        .filter_map(|(name, t)| match t {
+            senloc_core::Track::Sampled(s) => {
+                let points: Vec<[f64; 2]> = s.samples().iter().map(|p| [p.x, p.y]).collect();
+                MadeFeatures::track(frame, name, &points)
+                    .ok()
+                    .map(|m| (name.clone(), Arc::new(m)))
+            }
+            senloc_core::Track::Leg(_) => None,
+        })
+        .collect()
+}
+
 fn map_tracks(loaded: &senloc_io::Loaded) -> Vec<(String, Vec<[f64; 2]>)> {
     loaded
         .dataset

@@ -157,6 +157,10 @@ pub struct View {
     pub waiting: BTreeMap<String, usize>,
     /// Each target's track in local metres, thinned for the map.
     pub tracks: Vec<(String, Vec<[f64; 2]>)>,
+    /// Each target's track as the GIS documents show it (every fix), made by the solver
+    /// when the tracks change ([`senloc_io::gis::MadeFeatures::track`]): a document copies
+    /// them rather than taking thousands of fixes onto the earth at each request.
+    pub gis_tracks: Vec<(String, std::sync::Arc<senloc_io::gis::MadeFeatures>)>,
     /// The time base, origin and input notes of the latest solve.
     pub meta: Option<ResultsMeta>,
     /// Why the latest solve could not load the data, when it could not.
@@ -208,8 +212,8 @@ pub struct Shared {
     pub current: RwLock<Option<Current>>,
     /// The GIS documents (without rays) of the latest published pass, by format: a
     /// document costs its sensors' ellipses on the earth (72 points each), so it is made
-    /// once a pass, not once a request.
-    pub gis: Mutex<Vec<(GisKey, Vec<u8>)>>,
+    /// once a pass, not once a request (shared bytes: a request's copy is a count).
+    pub gis: Mutex<Vec<(GisKey, axum::body::Bytes)>>,
     pub wake: Mutex<Wake>,
     pub wake_cv: Condvar,
     pub events: broadcast::Sender<String>,

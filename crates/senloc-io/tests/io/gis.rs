@@ -72,6 +72,7 @@ impl Fixture {
             tracks: &self.tracks,
             meta: &self.meta,
             made: &[],
+            made_tracks: &[],
         }
     }
 }
@@ -263,4 +264,40 @@ fn features_made_before_give_the_same_document() {
     let mut g = fx.input();
     g.made = &wrong;
     assert_ne!(fresh(geo, g), fresh(geo, fx.input()));
+    // A track made before is written as made where it has the track's points; one of
+    // another length (the track grew since) or frame is made again.
+    assert!(!fx.tracks.is_empty(), "the fixture has a track");
+    let (name, pts) = &fx.tracks[0];
+    let track = MadeFeatures::track(&fx.frame, name, pts).unwrap();
+    assert_eq!(track.line_points(), pts.len());
+    let shorter = MadeFeatures::track(&fx.frame, name, &pts[..pts.len() - 1]).unwrap();
+    let moved = MadeFeatures::track(&elsewhere_frame, name, pts).unwrap();
+    for f in [geo, kml] {
+        let whole = fresh(f, fx.input());
+        for (m, same) in [(&track, true), (&shorter, false), (&moved, false)] {
+            let made = [Some(m)];
+            let mut g = fx.input();
+            g.made_tracks = &made;
+            assert_eq!(fresh(f, g), whole, "made again where it does not fit");
+            // Where it fits it is copied: in another track's place it shows.
+            if same {
+                let mut other = fx.tracks.clone();
+                other[0].1[0][0] += 1000.0;
+                let mut g = fx.input();
+                g.tracks = &other;
+                let made = [Some(m)];
+                g.made_tracks = &made;
+                assert_ne!(
+                    fresh(f, g),
+                    fresh(
+                        f,
+                        GisInput {
+                            tracks: &other,
+                            ..fx.input()
+                        }
+                    )
+                );
+            }
+        }
+    }
 }

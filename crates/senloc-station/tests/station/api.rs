@@ -558,6 +558,22 @@ fn a_report_contradicting_one_stored_is_refused_with_409_and_a_resend_is_a_dupli
             .unwrap()
             .contains("a report stored before has bearing 10, weight 1, row 0 has bearing 13"),
     );
+    // The field named is the one that differs.
+    let e = st
+        .post_json("/v1/reports", &json!({"reports": [report(json!(13.0))]}))
+        .json();
+    assert_eq!(e["field"], "bearing", "{e}");
+    for (field, value) in [
+        ("weight", json!(0.5)),
+        ("sigma", json!(2.0)),
+        ("snr", json!(9.0)),
+    ] {
+        let mut same_bearing = report(json!(10.0));
+        same_bearing[field] = value;
+        let e = st.post_json("/v1/reports", &json!({"reports": [same_bearing]}));
+        assert_eq!(e.status, 409, "{field}");
+        assert_eq!(e.json()["field"], field, "{}", e.json());
+    }
     // The same row twice in one batch is one report and a duplicate, never a conflict.
     let mut c = a.clone();
     c["time"] = json!(6.0);

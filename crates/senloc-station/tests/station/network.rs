@@ -741,3 +741,74 @@ fn the_cap_is_the_least_of_the_option_the_constant_and_the_file_limit_less_a_res
     // Too few files for any: one still, so the station answers at all.
     assert_eq!(connection_cap(MAX_CONNECTIONS, Some(50)), 1);
 }
+
+/// The timeouts and the cap have one rule, the library's: a start with one out of range
+/// is refused naming it (the CLI's flags call the same rule), before anything opens.
+#[test]
+fn a_timeout_of_zero_or_a_cap_over_the_most_is_refused_at_start_naming_it() {
+    use senloc_station::serve::{MAX_CONNECTIONS, MAX_TIMEOUT};
+    let dir = tempfile::tempdir().unwrap();
+    let base = StationOptions {
+        db: dir.path().join("s.sqlite"),
+        listen: "127.0.0.1:0".parse().unwrap(),
+        ..StationOptions::new()
+    };
+    let refused = |o: StationOptions, says: &str| {
+        let Err(StationError::Usage(m)) = Engine::start(&o) else {
+            panic!("started with an option out of range ({says})");
+        };
+        assert!(m.contains(says), "{m}");
+        assert!(!o.db.exists(), "the database opened before the refusal");
+    };
+    let day_and_a_bit = MAX_TIMEOUT + Duration::from_millis(1);
+    refused(
+        StationOptions {
+            header_timeout: Duration::ZERO,
+            ..base.clone()
+        },
+        "the header timeout",
+    );
+    refused(
+        StationOptions {
+            body_timeout: day_and_a_bit,
+            ..base.clone()
+        },
+        "the body timeout",
+    );
+    refused(
+        StationOptions {
+            idle_timeout: Duration::ZERO,
+            ..base.clone()
+        },
+        "the idle timeout",
+    );
+    refused(
+        StationOptions {
+            shutdown_deadline: Duration::ZERO,
+            ..base.clone()
+        },
+        "the stop's deadline",
+    );
+    for cap in [0, MAX_CONNECTIONS + 1] {
+        refused(
+            StationOptions {
+                max_connections: cap,
+                ..base.clone()
+            },
+            &format!("{MAX_CONNECTIONS}"),
+        );
+    }
+    // The edges of the ranges are taken.
+    assert_eq!(
+        StationOptions::timeout_rule("x", MAX_TIMEOUT),
+        Ok(MAX_TIMEOUT)
+    );
+    assert_eq!(
+        StationOptions::connections_rule(MAX_CONNECTIONS),
+        Ok(MAX_CONNECTIONS)
+    );
+    assert_eq!(StationOptions::connections_rule(1), Ok(1));
+    let tiny = Duration::from_nanos(1);
+    assert_eq!(StationOptions::timeout_rule("x", tiny), Ok(tiny));
+    assert!(base.check().is_ok(), "the defaults are in range");
+}

@@ -108,7 +108,7 @@ fn seconds(s: &str) -> Result<Duration, String> {
         .map_err(|_| format!("{s:?} is not a number of seconds"))?;
     // Beyond what a Duration holds (or negative): out of the rule's range, said by it.
     let d = Duration::try_from_secs_f64(v.max(0.0))
-        .unwrap_or(senloc_station::MAX_TIMEOUT + Duration::from_secs(1));
+        .unwrap_or(senloc_station::serve::MAX_TIMEOUT + Duration::from_secs(1));
     senloc_station::StationOptions::timeout_rule("a timeout", d)
 }
 
