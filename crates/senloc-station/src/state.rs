@@ -56,6 +56,21 @@ pub struct SensorState {
     pub gis: Option<std::sync::Arc<senloc_io::gis::MadeFeatures>>,
 }
 
+/// A located sensor's GIS features as the station serves them: its record as shown (`shown`,
+/// its notes in the station's words) with the settings version it was solved with among the
+/// point's properties. `None` where they cannot be made (drawn again when asked for).
+pub fn gis_features(
+    frame: &senloc_io::geo::LocalFrame,
+    shown: &senloc_io::SensorResult,
+    settings_version: u64,
+) -> Option<std::sync::Arc<senloc_io::gis::MadeFeatures>> {
+    let mut extra = senloc_io::gis::Properties::new();
+    extra.insert("settings_version".into(), settings_version.into());
+    senloc_io::gis::MadeFeatures::with_properties(frame, shown, &extra)
+        .ok()
+        .map(std::sync::Arc::new)
+}
+
 /// A sensor's residuals, one per report of its latest estimate, kept compactly: the
 /// sensor's name and each target's once, a row of numbers per report (a field of 10^6
 /// reports would otherwise hold two strings a report).
@@ -142,6 +157,10 @@ pub struct View {
     pub waiting: BTreeMap<String, usize>,
     /// Each target's track in local metres, thinned for the map.
     pub tracks: Vec<(String, Vec<[f64; 2]>)>,
+    /// Each target's track as the GIS documents show it (every fix), made by the solver
+    /// when the tracks change ([`senloc_io::gis::MadeFeatures::track`]): a document copies
+    /// them rather than taking thousands of fixes onto the earth at each request.
+    pub gis_tracks: Vec<(String, std::sync::Arc<senloc_io::gis::MadeFeatures>)>,
     /// The time base, origin and input notes of the latest solve.
     pub meta: Option<ResultsMeta>,
     /// Why the latest solve could not load the data, when it could not.
@@ -193,8 +212,8 @@ pub struct Shared {
     pub current: RwLock<Option<Current>>,
     /// The GIS documents (without rays) of the latest published pass, by format: a
     /// document costs its sensors' ellipses on the earth (72 points each), so it is made
-    /// once a pass, not once a request.
-    pub gis: Mutex<Vec<(GisKey, Vec<u8>)>>,
+    /// once a pass, not once a request (shared bytes: a request's copy is a count).
+    pub gis: Mutex<Vec<(GisKey, axum::body::Bytes)>>,
     pub wake: Mutex<Wake>,
     pub wake_cv: Condvar,
     pub events: broadcast::Sender<String>,

@@ -558,6 +558,22 @@ fn a_report_contradicting_one_stored_is_refused_with_409_and_a_resend_is_a_dupli
             .unwrap()
             .contains("a report stored before has bearing 10, weight 1, row 0 has bearing 13"),
     );
+    // The field named is the one that differs.
+    let e = st
+        .post_json("/v1/reports", &json!({"reports": [report(json!(13.0))]}))
+        .json();
+    assert_eq!(e["field"], "bearing", "{e}");
+    for (field, value) in [
+        ("weight", json!(0.5)),
+        ("sigma", json!(2.0)),
+        ("snr", json!(9.0)),
+    ] {
+        let mut same_bearing = report(json!(10.0));
+        same_bearing[field] = value;
+        let e = st.post_json("/v1/reports", &json!({"reports": [same_bearing]}));
+        assert_eq!(e.status, 409, "{field}");
+        assert_eq!(e.json()["field"], field, "{}", e.json());
+    }
     // The same row twice in one batch is one report and a duplicate, never a conflict.
     let mut c = a.clone();
     c["time"] = json!(6.0);
@@ -870,6 +886,35 @@ fn an_estimate_solved_with_older_settings_says_it_is_resolving() {
         (one["settings_version"].as_u64(), one["resolving"].as_bool()),
         (Some(2), Some(false))
     );
+    // The history names the version of each past estimate: the latest's is stored a
+    // pass after it is shown, the first ones were solved with version 1.
+    let mut history = Vec::new();
+    for _ in 0..200 {
+        history = st.get("/v1/sensors/A").json()["history"]
+            .as_array()
+            .unwrap()
+            .clone();
+        if history.first().is_some_and(|h| h["settings_version"] == 2) {
+            break;
+        }
+        std::thread::sleep(std::time::Duration::from_millis(50));
+    }
+    let versions: Vec<u64> = history
+        .iter()
+        .map(|h| h["settings_version"].as_u64().expect("a version"))
+        .collect();
+    assert_eq!(versions.first(), Some(&2), "{history:?}");
+    assert_eq!(versions.last(), Some(&1), "{history:?}");
+    assert!(
+        versions.windows(2).all(|w| w[0] >= w[1]),
+        "newest first: {versions:?}"
+    );
+    for h in &history {
+        let v = h["settings_version"].as_u64().unwrap();
+        let t = h["config"]["temperature_c"].as_f64();
+        // Version 2 is the PUT's 25 C; version 1 the default (none given).
+        assert_eq!(v == 2, t == Some(25.0), "{h}");
+    }
     let m = st.get("/v1/map").json();
     assert!(
         m["sensors"]

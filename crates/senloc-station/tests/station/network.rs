@@ -156,18 +156,22 @@ fn stalled_and_slow_clients_lock_no_one_out() {
     // Every stalled connection is closed within the timeout of its start (a margin for
     // the sweep and a loaded machine); the evicted ones long before.
     let deadline = all_stalled + timeout + Duration::from_millis(1500);
-    let mut got = Vec::new();
     let mut open_still = 0;
     for s in &mut stalls {
+        let mut got = Vec::new();
         if !closed_by(s, deadline, &mut got) {
             open_still += 1;
+        }
+        // A stalled head is closed, or answered 408 as the document says.
+        assert!(got.is_empty() || got.starts_with(b"HTTP/1.1 408"));
+        if !got.is_empty() {
+            crate::openapi::check_raw("POST", "/v1/reports", &got);
         }
     }
     assert_eq!(
         open_still, 0,
         "stalled connections still open after the timeout"
     );
-    assert!(got.is_empty() || got.starts_with(b"HTTP/1.1 408"));
     // The slow bodies are answered 408 (or closed) within the body timeout.
     let deadline = slow_sent + timeout + Duration::from_millis(1500);
     let mut answered_408 = 0;
@@ -176,7 +180,8 @@ fn stalled_and_slow_clients_lock_no_one_out() {
         assert!(closed_by(s, deadline, &mut got), "a slow body still open");
         if got.starts_with(b"HTTP/1.1 408") {
             answered_408 += 1;
-            assert!(String::from_utf8_lossy(&got).contains("\"code\":\"timeout\""));
+            let a = crate::openapi::check_raw("POST", "/v1/reports", &got).expect("a whole 408");
+            assert_eq!(a.json()["code"], "timeout");
         }
     }
     done.store(true, Ordering::Relaxed);
@@ -233,7 +238,15 @@ fn at_the_cap_event_streams_lock_no_one_out() {
         // The stream's head is out: its answer is in flight.
         s.set_read_timeout(Some(Duration::from_secs(5))).unwrap();
         let mut buf = [0u8; 256];
-        assert!(s.read(&mut buf).expect("the stream's head") > 0);
+        let n = s.read(&mut buf).expect("the stream's head");
+        assert!(n > 0);
+        // The stream never ends: its status only.
+        let status = String::from_utf8_lossy(&buf[..n])
+            .split_whitespace()
+            .nth(1)
+            .and_then(|c| c.parse().ok())
+            .expect("a status line");
+        crate::openapi::check_status("GET", "/v1/events", status);
         s
     });
 }
@@ -263,6 +276,11 @@ fn status_of_head(addr: SocketAddr, pad: usize, extra: usize) -> String {
     let mut s = stalled(addr, head.as_bytes());
     let mut got = Vec::new();
     closed_by(&mut s, Instant::now() + Duration::from_secs(5), &mut got);
+    // hyper's own 431 has an empty body, no station's answer (serve.rs says so): the
+    // document holds the station's.
+    if !got.starts_with(b"HTTP/1.1 431") {
+        crate::openapi::check_raw("GET", "/healthz", &got);
+    }
     String::from_utf8_lossy(&got)
         .lines()
         .next()
@@ -303,6 +321,7 @@ fn an_idle_keep_alive_closes_sooner_than_a_head_half_sent() {
         &mut got
     ));
     assert!(got.starts_with(b"HTTP/1.1 200"), "the request was answered");
+    crate::openapi::check_raw("GET", "/healthz", &got);
     // The half-sent head has its header timeout, not the idle one.
     let mut none = Vec::new();
     assert!(!closed_by(
@@ -320,6 +339,7 @@ fn an_idle_keep_alive_closes_sooner_than_a_head_half_sent() {
     let mut kept = stalled(addr, b"GET /healthz HTTP/1.1\r\nHost: x\r\n\r\n");
     let answer = read_answer(&mut kept);
     assert!(answer.starts_with(b"HTTP/1.1 200"));
+    crate::openapi::check_raw("GET", "/healthz", &answer);
     kept.write_all(b"GET /healthz HTTP/1.1\r\nHo").unwrap();
     let t1 = Instant::now();
     assert!(!closed_by(
@@ -720,4 +740,75 @@ fn the_cap_is_the_least_of_the_option_the_constant_and_the_file_limit_less_a_res
     assert_eq!(FD_RESERVE, 128);
     // Too few files for any: one still, so the station answers at all.
     assert_eq!(connection_cap(MAX_CONNECTIONS, Some(50)), 1);
+}
+
+/// The timeouts and the cap have one rule, the library's: a start with one out of range
+/// is refused naming it (the CLI's flags call the same rule), before anything opens.
+#[test]
+fn a_timeout_of_zero_or_a_cap_over_the_most_is_refused_at_start_naming_it() {
+    use senloc_station::serve::{MAX_CONNECTIONS, MAX_TIMEOUT};
+    let dir = tempfile::tempdir().unwrap();
+    let base = StationOptions {
+        db: dir.path().join("s.sqlite"),
+        listen: "127.0.0.1:0".parse().unwrap(),
+        ..StationOptions::new()
+    };
+    let refused = |o: StationOptions, says: &str| {
+        let Err(StationError::Usage(m)) = Engine::start(&o) else {
+            panic!("started with an option out of range ({says})");
+        };
+        assert!(m.contains(says), "{m}");
+        assert!(!o.db.exists(), "the database opened before the refusal");
+    };
+    let day_and_a_bit = MAX_TIMEOUT + Duration::from_millis(1);
+    refused(
+        StationOptions {
+            header_timeout: Duration::ZERO,
+            ..base.clone()
+        },
+        "the header timeout",
+    );
+    refused(
+        StationOptions {
+            body_timeout: day_and_a_bit,
+            ..base.clone()
+        },
+        "the body timeout",
+    );
+    refused(
+        StationOptions {
+            idle_timeout: Duration::ZERO,
+            ..base.clone()
+        },
+        "the idle timeout",
+    );
+    refused(
+        StationOptions {
+            shutdown_deadline: Duration::ZERO,
+            ..base.clone()
+        },
+        "the stop's deadline",
+    );
+    for cap in [0, MAX_CONNECTIONS + 1] {
+        refused(
+            StationOptions {
+                max_connections: cap,
+                ..base.clone()
+            },
+            &format!("{MAX_CONNECTIONS}"),
+        );
+    }
+    // The edges of the ranges are taken.
+    assert_eq!(
+        StationOptions::timeout_rule("x", MAX_TIMEOUT),
+        Ok(MAX_TIMEOUT)
+    );
+    assert_eq!(
+        StationOptions::connections_rule(MAX_CONNECTIONS),
+        Ok(MAX_CONNECTIONS)
+    );
+    assert_eq!(StationOptions::connections_rule(1), Ok(1));
+    let tiny = Duration::from_nanos(1);
+    assert_eq!(StationOptions::timeout_rule("x", tiny), Ok(tiny));
+    assert!(base.check().is_ok(), "the defaults are in range");
 }
