@@ -11,6 +11,14 @@ pub fn wrap_pi(a: f64) -> f64 {
     if a > -PI && a <= PI {
         return a;
     }
+    // One turn out (a difference of two wrapped angles and a bias): one subtraction, exact
+    // since |a| and TAU are within a factor of two (Sterbenz), without fmod's division.
+    if a > PI && a <= 3.0 * PI {
+        return a - TAU;
+    }
+    if a > -3.0 * PI && a <= -PI {
+        return a + TAU;
+    }
     let r = a.rem_euclid(TAU);
     if r > PI { r - TAU } else { r }
 }
@@ -81,6 +89,22 @@ mod tests {
         assert!(wrap_2pi(-1e-300) < TAU);
         assert_abs_diff_eq!(wrap_2pi(-PI / 2.0), 1.5 * PI, epsilon = 1e-12);
         assert_abs_diff_eq!(wrap_around(0.0, 2.0 * TAU), 2.0 * TAU, epsilon = 1e-12);
+    }
+
+    #[test]
+    fn one_turn_out_wraps_as_the_remainder_does() {
+        // The subtraction of one turn against rem_euclid's remainder: the same angle in
+        // (-pi, pi], to the last bit or one (the remainder's own rounding).
+        for k in 0..20_001 {
+            let a = -3.0 * PI + 6.0 * PI * k as f64 / 20_000.0;
+            let w = wrap_pi(a);
+            let r = a.rem_euclid(TAU);
+            let want = if r > PI { r - TAU } else { r };
+            assert!(w > -PI && w <= PI, "{a} -> {w}");
+            assert!((w - want).abs() <= 4.0 * f64::EPSILON, "{a}: {w} vs {want}");
+        }
+        assert_eq!(wrap_pi(3.0 * PI), 3.0 * PI - TAU);
+        assert_eq!(wrap_pi(-PI), PI);
     }
 
     #[test]

@@ -96,19 +96,54 @@ pub fn emission_in_wind_from(
     w: [f64; 2],
     start: Option<usize>,
 ) -> Result<(Emission, usize), CoreError> {
+    emission_in_wind_near(tr, s, t, c, w, start, None)
+}
+
+/// [`emission_in_wind_from`] with, where no `start` is given, the searches for the
+/// segments of `t` and of the first guess at the emission begun from segment `near` (a
+/// cursor: [`SampledTrack::segment_near`]) rather than over the whole track. The answer is
+/// the same for any `near`. Inlined into the solver's evaluation: returned through
+/// memory, its result cost more than its arithmetic.
+#[inline(always)]
+pub(crate) fn emission_in_wind_near(
+    tr: &SampledTrack,
+    s: [f64; 3],
+    t: f64,
+    c: f64,
+    w: [f64; 2],
+    start: Option<usize>,
+    near: Option<usize>,
+) -> Result<(Emission, usize), CoreError> {
     let smp = tr.samples();
     let air = |v: [f64; 3]| [v[0] - w[0], v[1] - w[1], v[2]];
+    let (p_t, v_t, k_t) = match (start, near) {
+        (Some(k), _) if k + 1 < smp.len() && c.is_finite() => {
+            // The walk starts there: the state at t is not needed.
+            ([0.0; 3], [0.0; 3], k)
+        }
+        (_, Some(n)) => tr.state_near(t, n),
+        _ => {
+            let (p, v) = tr.state(t);
+            (p, v, tr.segment_of(t))
+        }
+    };
     if !c.is_finite() {
-        let (p, v) = tr.state(t);
-        return Ok((Emission { tau: t, p, v }, tr.segment_of(t)));
+        return Ok((
+            Emission {
+                tau: t,
+                p: p_t,
+                v: v_t,
+            },
+            k_t,
+        ));
     }
     let mut k = match start {
         Some(k) if k + 1 < smp.len() => k,
         _ => {
             // The root for the segment under t: exact on a straight stretch, so the walk
             // below usually ends where it starts.
-            let (p_t, v_t) = tr.state(t);
-            tr.segment_of(t - linear_delay(sub(p_t, s), air(v_t), c))
+            let guess = t - linear_delay(sub(p_t, s), air(v_t), c);
+            tr.segment_near(guess, k_t)
         }
     };
     let mut dir = 0i8;
@@ -119,8 +154,9 @@ pub fn emission_in_wind_from(
         // long track must not stop every sensor. What must be subsonic is the motion
         // through the air.
         let va = air(v);
-        let speed = dot(va, va).sqrt();
-        if speed >= c {
+        // Compared squared: the root is taken only for the error.
+        if dot(va, va) >= c * c {
+            let speed = dot(va, va).sqrt();
             return Err(CoreError::SupersonicSegment {
                 speed,
                 c,
@@ -409,6 +445,33 @@ mod tests {
                     assert_abs_diff_eq!(a.p[i], p[i], epsilon = 1e-6);
                 }
                 assert_eq!(a.v, tr.velocity(a.tau.clamp(0.0, 198.999)));
+            }
+        }
+    }
+
+    #[test]
+    fn a_search_from_a_nearby_segment_finds_the_same_emission() {
+        // The first guess's searches started from any segment (the solver's cursor at the
+        // reception) give the emission the searches over the whole track give.
+        let samples: Vec<TrackSample> = (0..300)
+            .map(|i| TrackSample {
+                t: 0.5 * i as f64,
+                x: 25.0 * i as f64,
+                y: 40.0 * (0.05 * i as f64).sin(),
+                z: 150.0,
+            })
+            .collect();
+        let tr = SampledTrack::new(samples).unwrap();
+        for &(sx, sy) in &[(2000.0, 600.0), (5000.0, -1500.0)] {
+            for &t in &[-3.0, 20.0, 75.25, 149.5, 160.0] {
+                let s = [sx, sy, 10.0];
+                let (e0, k0) = emission_in_wind_from(&tr, s, t, 340.0, [4.0, -2.0], None).unwrap();
+                for near in [0, 17, 150, 298, 5000] {
+                    let (e, k) =
+                        emission_in_wind_near(&tr, s, t, 340.0, [4.0, -2.0], None, Some(near))
+                            .unwrap();
+                    assert_eq!((e, k), (e0, k0), "t {t} from {near}");
+                }
             }
         }
     }

@@ -241,7 +241,7 @@ pub fn assess_classic(
     }
     let n = rhos.len();
     if np == 3 {
-        warnings.extend(small_span_warning(&info, &thetas));
+        warnings.extend(small_span_warning(&info, || thetas));
     }
     warnings.extend(track_near_warning(&rhos));
     if let Some(s) = bias_spread.filter(|_| bias_estimated) {

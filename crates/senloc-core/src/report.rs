@@ -2,7 +2,7 @@
 
 use std::borrow::Cow;
 
-use crate::angle::span;
+use crate::angle::{span, wrap_pi};
 use crate::error::Degeneracy;
 use crate::track::Track;
 
@@ -86,7 +86,12 @@ pub fn check_geometry(
             },
         });
     }
-    let sp = span(bearings);
+    // The span is at least any bearing's angle from the first: where one stands clear of
+    // it, the span (a sort) is not needed to tell that the bearings move.
+    let moves = bearings
+        .iter()
+        .any(|&a| wrap_pi(a - bearings[0]).abs() > 1e-9);
+    let sp = if moves { 1.0 } else { span(bearings) };
     if sp < 1e-12 {
         return Err(Degeneracy::BearingsDoNotMove {
             n: bearings.len(),
@@ -94,10 +99,18 @@ pub fn check_geometry(
         });
     }
     let [x0, y0] = points[0];
-    let extent = points
+    // Likewise the extent: compared squared, its root taken only near the threshold.
+    let far = points
         .iter()
-        .map(|p| (p[0] - x0).hypot(p[1] - y0))
-        .fold(0.0, f64::max);
+        .any(|p| (p[0] - x0).powi(2) + (p[1] - y0).powi(2) > 4e-6);
+    let extent = if far {
+        1.0
+    } else {
+        points
+            .iter()
+            .map(|p| (p[0] - x0).hypot(p[1] - y0))
+            .fold(0.0, f64::max)
+    };
     if extent < 1e-3 {
         return Err(Degeneracy::TargetNeverMoves { extent_m: extent });
     }

@@ -176,39 +176,53 @@ pub fn locate_screened<S>(
     // First the reports the track covers at reception. A report received before the
     // track's start (less the allowance) was surely emitted before it; without a delay
     // the reception time is the emission time.
-    let mut reasons: Vec<Vec<Option<SkipReason>>> = data
+    let uncovered: Vec<Vec<Option<Uncovered>>> = data
         .passes
         .iter()
         .map(|p| {
             p.reports
                 .iter()
-                .map(|o| {
-                    let u = p.track.uncovered(o.time)?;
+                .map(|o| p.track.uncovered(o.time))
+                .collect()
+        })
+        .collect();
+    let mut reasons: Vec<Vec<Option<SkipReason>>> = data
+        .passes
+        .iter()
+        .zip(&uncovered)
+        .map(|(p, us)| {
+            p.reports
+                .iter()
+                .zip(us)
+                .map(|(o, u)| {
+                    let u = (*u)?;
                     let sure = !c.is_finite() || matches!(u, Uncovered::BeforeStart { .. });
                     sure.then(|| SkipReason::from_uncovered(u, (!c.is_finite()).then_some(o.time)))
                 })
                 .collect()
         })
         .collect();
-    let at_reception: Mask = data
-        .passes
+    let at_reception: Mask = uncovered
         .iter()
-        .map(|p| {
-            p.reports
-                .iter()
-                .map(|o| p.track.uncovered(o.time).is_none())
-                .collect()
-        })
+        .map(|us| us.iter().map(Option::is_none).collect())
         .collect();
     let sure: Mask = reasons
         .iter()
         .map(|r| r.iter().map(Option::is_none).collect())
         .collect();
+    // Every report kept and no pass empty: the data as given, not a copy of them.
+    let fit_on = |mask: &Mask| {
+        if mask.iter().flatten().all(|u| *u) && data.passes.iter().all(|p| !p.reports.is_empty()) {
+            fit(data)
+        } else {
+            fit(&subset(data, mask).0)
+        }
+    };
     let mut mask = at_reception;
-    let mut result = fit(&subset(data, &mask).0);
+    let mut result = fit_on(&mask);
     if result.is_err() && mask != sure {
         mask = sure;
-        result = fit(&subset(data, &mask).0);
+        result = fit_on(&mask);
     }
     for _ in 1..MAX_SCREEN_ROUNDS {
         let Ok(sol) = &result else { break };
@@ -221,9 +235,9 @@ pub fn locate_screened<S>(
         }
         mask = next;
         reasons = why;
-        result = fit(&subset(data, &mask).0);
+        result = fit_on(&mask);
     }
-    let (_, pass_of, index_of) = subset(data, &mask);
+    let (pass_of, index_of) = kept_indices(data, mask.as_slice());
     let mut skipped = Vec::new();
     for (pi, (p, used)) in data.passes.iter().zip(&mask).enumerate() {
         for (k, (o, &u)) in p.reports.iter().zip(used).enumerate() {
@@ -295,22 +309,19 @@ fn at_emission(
 /// The data with only the reports `mask` keeps, passes left empty dropped; and for each
 /// kept pass its index in `data`, and for each kept report its index in its pass.
 fn subset<'a>(data: &SensorData<'a>, mask: &Mask) -> (SensorData<'a>, Vec<usize>, Vec<Vec<usize>>) {
-    let mut passes = Vec::new();
-    let mut pass_of = Vec::new();
-    let mut index_of = Vec::new();
-    for (pi, (p, used)) in data.passes.iter().zip(mask).enumerate() {
-        let idx: Vec<usize> = (0..p.reports.len()).filter(|&k| used[k]).collect();
-        if idx.is_empty() {
-            continue;
-        }
-        passes.push(TargetPass {
-            target: p.target,
-            track: p.track,
-            reports: idx.iter().map(|&k| p.reports[k]).collect(),
-        });
-        pass_of.push(pi);
-        index_of.push(idx);
-    }
+    let (pass_of, index_of) = kept_indices(data, mask);
+    let passes = pass_of
+        .iter()
+        .zip(&index_of)
+        .map(|(&pi, idx)| {
+            let p = &data.passes[pi];
+            TargetPass {
+                target: p.target,
+                track: p.track,
+                reports: idx.iter().map(|&k| p.reports[k]).collect(),
+            }
+        })
+        .collect();
     (
         SensorData {
             sensor: data.sensor,
@@ -319,4 +330,20 @@ fn subset<'a>(data: &SensorData<'a>, mask: &Mask) -> (SensorData<'a>, Vec<usize>
         pass_of,
         index_of,
     )
+}
+
+/// [`subset`]'s indices alone: for each pass `mask` keeps a report of, its index in
+/// `data`, and the indices of the reports kept in it.
+fn kept_indices(data: &SensorData<'_>, mask: &[Vec<bool>]) -> (Vec<usize>, Vec<Vec<usize>>) {
+    let mut pass_of = Vec::new();
+    let mut index_of = Vec::new();
+    for (pi, (p, used)) in data.passes.iter().zip(mask).enumerate() {
+        let idx: Vec<usize> = (0..p.reports.len()).filter(|&k| used[k]).collect();
+        if idx.is_empty() {
+            continue;
+        }
+        pass_of.push(pi);
+        index_of.push(idx);
+    }
+    (pass_of, index_of)
 }

@@ -319,11 +319,84 @@ impl SampledTrack {
         let k = self.samples.partition_point(|s| s.t <= t);
         k.clamp(1, n - 1) - 1
     }
+
+    /// [`SampledTrack::segment_of`] searched from segment `near` (a cursor: the answer of
+    /// a nearby time, as a sensor's reports in time order give), in steps that double
+    /// away from it: a few comparisons where `t` is near, never more than twice the
+    /// binary search's. Any `near` gives the same answer as `segment_of`.
+    pub fn segment_near(&self, t: f64, near: usize) -> usize {
+        if t.is_nan() {
+            return self.segment_of(t);
+        }
+        let smp = &self.samples;
+        let last = smp.len() - 2;
+        let k = near.min(last);
+        // Segment i serves t where (i == 0 or t_i <= t) and (i == last or t < t_i+1).
+        let starts_before = |i: usize| i == 0 || smp[i].t <= t;
+        let ends_after = |i: usize| i == last || t < smp[i + 1].t;
+        if starts_before(k) {
+            if ends_after(k) {
+                return k;
+            }
+            // Later: gallop up to a segment that ends after t, then bisect.
+            let (mut lo, mut step) = (k + 1, 1);
+            let mut hi = loop {
+                let h = (k + step).min(last);
+                if ends_after(h) {
+                    break h;
+                }
+                lo = h + 1;
+                step *= 2;
+            };
+            // The answer lies in [lo, hi]: the first segment that ends after t.
+            while lo < hi {
+                let m = lo + (hi - lo) / 2;
+                if ends_after(m) {
+                    hi = m;
+                } else {
+                    lo = m + 1;
+                }
+            }
+            hi
+        } else {
+            // Earlier: gallop down to a segment that starts before t, then bisect.
+            let (mut hi, mut step) = (k - 1, 1);
+            let mut lo = loop {
+                let l = k.saturating_sub(step);
+                if starts_before(l) {
+                    break l;
+                }
+                hi = l - 1;
+                step *= 2;
+            };
+            // The answer lies in [lo, hi]: the last segment that starts before t.
+            while lo < hi {
+                let m = lo + (hi - lo).div_ceil(2);
+                if starts_before(m) {
+                    lo = m;
+                } else {
+                    hi = m - 1;
+                }
+            }
+            lo
+        }
+    }
+
+    /// [`SampledTrack::state`] with the search started at segment `near`
+    /// ([`SampledTrack::segment_near`]); returns the segment beside the state.
+    pub fn state_near(&self, t: f64, near: usize) -> ([f64; 3], [f64; 3], usize) {
+        let i = self.segment_near(t, near);
+        let a = &self.samples[i];
+        let v = self.velocities[i];
+        let f = t - a.t;
+        ([a.x + f * v[0], a.y + f * v[1], a.z + f * v[2]], v, i)
+    }
 }
 
-impl Trajectory for SampledTrack {
-    fn position(&self, t: f64) -> [f64; 3] {
-        let i = self.segment_of(t);
+impl SampledTrack {
+    /// The position at `t` on segment `i` (the one [`SampledTrack::segment_of`] gives, or
+    /// its neighbour's line beyond it): interpolated between the segment's samples.
+    pub fn position_on(&self, t: f64, i: usize) -> [f64; 3] {
         let (a, b) = (&self.samples[i], &self.samples[i + 1]);
         let f = (t - a.t) / (b.t - a.t);
         [
@@ -331,6 +404,12 @@ impl Trajectory for SampledTrack {
             a.y + f * (b.y - a.y),
             a.z + f * (b.z - a.z),
         ]
+    }
+}
+
+impl Trajectory for SampledTrack {
+    fn position(&self, t: f64) -> [f64; 3] {
+        self.position_on(t, self.segment_of(t))
     }
     fn velocity(&self, t: f64) -> [f64; 3] {
         self.velocities[self.segment_of(t)]
@@ -467,6 +546,28 @@ mod tests {
 
     fn s(t: f64, x: f64, y: f64, z: f64) -> TrackSample {
         TrackSample { t, x, y, z }
+    }
+
+    #[test]
+    fn a_search_from_any_segment_finds_the_binary_searchs_segment() {
+        // Uneven samples; times before, on, between and after them, from every start.
+        let tr = SampledTrack::new(wavy(40)).unwrap();
+        let ts: Vec<f64> = tr.samples().iter().map(|p| p.t).collect();
+        let mut times = vec![ts[0] - 50.0, ts[ts.len() - 1] + 50.0, f64::NAN];
+        for w in ts.windows(2) {
+            times.extend([w[0], 0.5 * (w[0] + w[1]), w[1] - 1e-9]);
+        }
+        for &t in &times {
+            let want = tr.segment_of(t);
+            for near in (0..ts.len() + 3).chain([usize::MAX]) {
+                assert_eq!(tr.segment_near(t, near), want, "t {t} from {near}");
+            }
+            let (p, v, k) = tr.state_near(t, 7);
+            assert_eq!((p, v, k), {
+                let (p, v) = tr.state(t);
+                (p, v, want)
+            });
+        }
     }
 
     #[test]

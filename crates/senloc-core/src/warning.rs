@@ -266,12 +266,16 @@ impl fmt::Display for Warning {
 
 /// A [`Warning::SmallBearingSpan`] where the bias, unknown, inflates the position's
 /// standard error more than [`SPAN_INFLATION_LIMIT`] times; `info` is the Fisher
-/// information of (x, y, bias) and `thetas` the model bearings.
-pub(crate) fn small_span_warning(info: &[[f64; 3]; 3], thetas: &[f64]) -> Option<Warning> {
+/// information of (x, y, bias) and `thetas` gives the model bearings (asked for only
+/// where the warning is given).
+pub(crate) fn small_span_warning(
+    info: &[[f64; 3]; 3],
+    thetas: impl FnOnce() -> Vec<f64>,
+) -> Option<Warning> {
     let (full, known) = (inv_sym(info, 3)?, inv_sym(info, 2)?);
     let inflation = ((full[0][0] + full[1][1]) / (known[0][0] + known[1][1])).sqrt();
     (inflation > SPAN_INFLATION_LIMIT).then(|| Warning::SmallBearingSpan {
-        span_deg: span(thetas).to_degrees(),
+        span_deg: span(&thetas()).to_degrees(),
         inflation,
     })
 }
@@ -282,11 +286,13 @@ pub(crate) fn track_near_warning(rhos: &[f64]) -> Option<Warning> {
     if rhos.is_empty() {
         return None;
     }
-    let mut sorted = rhos.to_vec();
-    sorted.sort_by(f64::total_cmp);
-    let median = sorted[sorted.len() / 2];
-    (sorted[0] < NEAR_TRACK_SHARE * median).then(|| Warning::TrackNearSensor {
-        distance_m: sorted[0],
+    // The closest and the median by selection, not a sort.
+    let mut v = rhos.to_vec();
+    let closest = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let h = v.len() / 2;
+    let median = *v.select_nth_unstable_by(h, f64::total_cmp).1;
+    (closest < NEAR_TRACK_SHARE * median).then_some(Warning::TrackNearSensor {
+        distance_m: closest,
         typical_range_m: median,
     })
 }

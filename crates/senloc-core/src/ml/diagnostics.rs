@@ -17,6 +17,8 @@ use crate::warning::{SPAN_INFLATION_LIMIT, Warning, small_span_warning, track_ne
 pub(super) struct Context<'c, 'd> {
     pub(super) prob: &'c Problem<'d>,
     pub(super) e: &'c Eval,
+    /// The answer's parameters.
+    pub(super) p: &'c [f64; 4],
     pub(super) info: &'c Sym,
     pub(super) data: &'c SensorData<'d>,
     pub(super) opts: &'c MlOptions,
@@ -65,7 +67,14 @@ pub(super) fn diagnose(c: &Context<'_, '_>, warnings: &mut Vec<Warning>) -> Resu
                 info3[a][b] = reduced[i][j];
             }
         }
-        warnings.extend(small_span_warning(&info3, &e.theta));
+        // The model bearings, from the residuals (r = alpha - b - theta).
+        let b = prob.bias_of(c.p);
+        let thetas = || {
+            (prob.reps.iter().zip(&e.r))
+                .map(|(rep, r)| rep.alpha - b - r)
+                .collect()
+        };
+        warnings.extend(small_span_warning(&info3, thetas));
     }
     // A clock offset barely told from the position: how much not knowing it costs.
     if let Some(kc) = prob.clock_slot {

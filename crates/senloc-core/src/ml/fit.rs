@@ -80,6 +80,7 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
         let ctx = Context {
             prob: &prob,
             e: &run.e,
+            p: &run.p,
             info: &cov.info,
             data,
             opts,
@@ -282,11 +283,14 @@ fn wild_bearings(
     } else {
         prob.mad_sigma(e)
     };
-    let limit = WILD_BEARING_SD.max(crate::normal::upper_quantile(1e-3 / (2.0 * n as f64)));
+    // The limit is the larger of WILD_BEARING_SD and the normal quantile of
+    // 1e-3 / (2 n); beyond the floor, a residual is compared with the quantile by its
+    // tail (smaller past it), one tail a residual rather than the quantile's search.
+    let ln_level = (1e-3 / (2.0 * n as f64)).ln();
     let (mut count, mut worst) = (0, 0.0f64);
     for i in 0..n {
         let u = (e.r[i] / prob.sd(i, robust)).abs();
-        if u <= limit {
+        if u <= WILD_BEARING_SD || crate::normal::ln_upper_tail(u) >= ln_level {
             continue;
         }
         // The answer without report i: dp = C g / (1 - h), g its gradient contribution.

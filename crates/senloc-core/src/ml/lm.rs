@@ -23,6 +23,9 @@ pub(super) struct LmRun {
 /// Damping tries per iteration before the step is given up.
 const MAX_DAMPING_TRIES: usize = 30;
 
+/// The step, in the estimate's standard deviations, below which the fit has converged.
+const STEP_SD: f64 = 1e-2;
+
 impl Problem<'_> {
     /// Levenberg-Marquardt on the IRLS cost at a fixed sigma from `p` (`e` its
     /// evaluation).
@@ -36,8 +39,15 @@ impl Problem<'_> {
     ) -> Result<LmRun, CoreError> {
         let mut cost = self.cost(&e, &p, sigma, obj);
         let mut lambda = 1e-3;
+        // The trial point's evaluation, its buffers reused from step to step.
+        let mut eq = Eval::with_capacity(self.n());
         for it in 1..=max_iter {
             let (h, g) = self.normal(&e, &p, sigma, obj);
+            // The residuals' own scale against sigma's, at most one: where the bearings
+            // fit far better than sigma says (noise-free data, a sigma estimated at the
+            // start), the estimate's deviation, and with it the tolerance, is as much
+            // smaller.
+            let fit = self.fit_scale(&e, sigma);
             let mut accepted = false;
             for _ in 0..MAX_DAMPING_TRIES {
                 let mut hd = h;
@@ -53,14 +63,17 @@ impl Problem<'_> {
                 for a in 0..self.np {
                     q[a] -= d[a];
                 }
-                let eq = self.eval(&q)?;
+                self.eval_into(&q, &mut eq)?;
                 let cq = self.cost(&eq, &q, sigma, obj);
                 if cq <= cost {
-                    // Converged once the step is a thousandth of the estimate's own
-                    // standard deviation (inv ~ the covariance), or below a tenth of a
-                    // millimetre and a nanoradian: far below any answer's uncertainty.
+                    // Converged once the step is a hundredth of the estimate's own
+                    // standard deviation (inv ~ the covariance, times the fit's scale), or
+                    // below a tenth of a millimetre and a nanoradian: far below any
+                    // answer's uncertainty. The step is taken; Gauss-Newton's next, what
+                    // remains, is smaller again by about as much. From the closed-form
+                    // start this is two steps.
                     let tiny = |a: usize, abs: f64| {
-                        d[a].abs() < abs || d[a].abs() < 1e-3 * inv[a][a].max(0.0).sqrt()
+                        d[a].abs() < abs || d[a].abs() < STEP_SD * fit * inv[a][a].max(0.0).sqrt()
                     };
                     // A tenth of a millimetre, a nanoradian, a microsecond.
                     let small = tiny(0, 1e-4)
@@ -69,7 +82,7 @@ impl Problem<'_> {
                         && self.clock_slot.is_none_or(|k| tiny(k, 1e-6));
                     let flat = cost - cq <= 1e-15 * cost.max(1e-300);
                     p = q;
-                    e = eq;
+                    std::mem::swap(&mut e, &mut eq);
                     cost = cq;
                     lambda = (lambda / 3.0).max(1e-12);
                     accepted = true;

@@ -18,7 +18,7 @@
 //! `sensor_z` above the ground plane the track's z is measured from.
 
 use crate::error::CoreError;
-use crate::propagation::{Emission, emission_in_wind, emission_in_wind_from};
+use crate::propagation::{Emission, emission_in_wind, emission_in_wind_near};
 use crate::track::Track;
 
 /// The model bearing of one report and its derivatives.
@@ -83,31 +83,77 @@ pub fn predict_in_medium(
     Ok(from_emission(em, sx, sy, t, m))
 }
 
-/// [`predict_in_medium`] for a solver that calls it again and again for one report: `hint`
-/// carries the track segment of the last emission from call to call (`usize::MAX` for
-/// none).
-pub(super) fn predict_in_hinted(
+/// A report's model short of the bearing itself: where the sensor sees the wave's centre
+/// (`east`, `north` of it), and the bearing's derivatives. The solver takes the residual
+/// from it against the reported bearing, one arctangent of a small angle, and never
+/// needs the bearing.
+#[derive(Debug, Clone, Copy)]
+pub(super) struct View {
+    pub(super) east: f64,
+    pub(super) north: f64,
+    pub(super) d_dx: f64,
+    pub(super) d_dy: f64,
+    pub(super) d_dt: f64,
+    pub(super) d_dw: [f64; 2],
+    pub(super) rho: f64,
+    pub(super) dz: f64,
+    /// The 3-D distance from the sensor to the wave's centre (m).
+    pub(super) dist: f64,
+    pub(super) tau: f64,
+    pub(super) p: [f64; 3],
+}
+
+impl View {
+    fn prediction(self) -> Prediction {
+        Prediction {
+            // libm's atan2 (within an ulp, as the C library's): the C library's saves and
+            // restores the rounding mode on every call.
+            theta: libm::atan2(self.east, self.north),
+            d_dx: self.d_dx,
+            d_dy: self.d_dy,
+            d_dt: self.d_dt,
+            d_dw: self.d_dw,
+            rho: self.rho,
+            dz: self.dz,
+            tau: self.tau,
+            p: self.p,
+        }
+    }
+}
+
+/// The emission of one report for a solver that asks again and again: `hint` carries the
+/// track segment of the last emission from call to call (`usize::MAX` for none), and
+/// `near` a segment near the reception's, where known, to search from without one. `s`
+/// is the sensor (x, y, height).
+#[inline(always)]
+pub(super) fn emission_hinted(
     track: &Track,
-    sx: f64,
-    sy: f64,
+    s: [f64; 3],
     t: f64,
     m: &Medium,
     hint: &mut usize,
-) -> Result<Prediction, CoreError> {
-    let s = [sx, sy, m.sensor_z];
-    let em = match track {
+    near: Option<usize>,
+) -> Result<Emission, CoreError> {
+    match track {
         Track::Sampled(tr) => {
             let start = (*hint != usize::MAX).then_some(*hint);
-            let (em, k) = emission_in_wind_from(tr, s, t, m.c, m.wind, start)?;
+            let (em, k) = emission_in_wind_near(tr, s, t, m.c, m.wind, start, near)?;
             *hint = k;
-            em
+            Ok(em)
         }
-        Track::Leg(_) => emission_in_wind(track, s, t, m.c, m.wind)?,
-    };
-    Ok(from_emission(em, sx, sy, t, m))
+        Track::Leg(_) => emission_in_wind(track, s, t, m.c, m.wind),
+    }
 }
 
 fn from_emission(em: Emission, sx: f64, sy: f64, t: f64, m: &Medium) -> Prediction {
+    view(em, sx, sy, t, m).prediction()
+}
+
+/// The [`View`] of emission `em` from a sensor at (`sx`, `sy`) for a reception at `t`.
+/// Inlined into the solver's evaluation, which drops what it does not use (the wind's
+/// derivatives).
+#[inline(always)]
+pub(super) fn view(em: Emission, sx: f64, sy: f64, t: f64, m: &Medium) -> View {
     let (tau, p) = (em.tau, em.p);
     let d = if m.c.is_finite() { t - tau } else { 0.0 };
     let w = [m.wind[0], m.wind[1], 0.0];
@@ -115,36 +161,45 @@ fn from_emission(em: Emission, sx: f64, sy: f64, t: f64, m: &Medium) -> Predicti
     let a = [p[0] + w[0] * d, p[1] + w[1] * d, p[2]];
     let (e, n, z) = (a[0] - sx, a[1] - sy, a[2] - m.sensor_z);
     let rho2 = e * e + n * n;
-    let theta = e.atan2(n);
-    let grad = [n / rho2, -e / rho2];
-    let (mut d_dx, mut d_dy) = (-grad[0], -grad[1]);
     let va = [em.v[0] - w[0], em.v[1] - w[1], em.v[2]];
+    let finite = m.c.is_finite();
+    // With r = (e, n, z) and |r| = c (t - tau) (the emission's own equation), u / D is
+    // r / D' with D' = c |r| + r . v_a = |r| D: one reciprocal, of rho^2 D', serves both
+    // rho^2 and D'.
+    let r3 = if finite {
+        m.c * d
+    } else {
+        (rho2 + z * z).sqrt()
+    };
+    let dd = m.c * r3 + e * va[0] + n * va[1] + z * va[2];
+    let moving = finite && r3 > 0.0;
+    let inv = 1.0 / (rho2 * if moving { dd } else { 1.0 });
+    let inv_rho2 = if moving { dd * inv } else { inv };
+    let grad = [n * inv_rho2, -e * inv_rho2];
+    let (mut d_dx, mut d_dy) = (-grad[0], -grad[1]);
     let gv = grad[0] * va[0] + grad[1] * va[1];
     let mut d_dt = gv;
     let mut d_dw = [0.0, 0.0];
-    if m.c.is_finite() {
-        let r3 = (rho2 + z * z).sqrt();
-        if r3 > 0.0 {
-            let u = [e / r3, n / r3, z / r3];
-            let denom = m.c + u[0] * va[0] + u[1] * va[1] + u[2] * va[2];
-            d_dx += gv * u[0] / denom;
-            d_dy += gv * u[1] / denom;
-            let dtau_dt = (m.c - u[0] * w[0] - u[1] * w[1]) / denom;
-            d_dt = gv * dtau_dt + grad[0] * w[0] + grad[1] * w[1];
-            d_dw = [
-                d * (grad[0] - gv * u[0] / denom),
-                d * (grad[1] - gv * u[1] / denom),
-            ];
-        }
+    if moving {
+        let inv_dd = rho2 * inv;
+        // d tau / d S = u / D = r / D', times d theta / d tau = g.
+        let k = gv * inv_dd;
+        d_dx += k * e;
+        d_dy += k * n;
+        let dtau_dt = (m.c * r3 - e * w[0] - n * w[1]) * inv_dd;
+        d_dt = gv * dtau_dt + grad[0] * w[0] + grad[1] * w[1];
+        d_dw = [d * (grad[0] - k * e), d * (grad[1] - k * n)];
     }
-    Prediction {
-        theta,
+    View {
+        east: e,
+        north: n,
         d_dx,
         d_dy,
         d_dt,
         d_dw,
         rho: rho2.sqrt(),
         dz: z,
+        dist: r3,
         tau,
         p,
     }

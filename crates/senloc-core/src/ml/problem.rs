@@ -7,7 +7,7 @@ use std::cell::Cell;
 use super::binned::bin_term;
 use super::linalg::Sym;
 use super::loss::Loss;
-use super::model::{Medium, predict_in_hinted};
+use super::model::{Medium, emission_hinted, view};
 use super::options::{MlOptions, NoiseModel};
 use crate::angle::wrap_pi;
 use crate::bias::BiasMode;
@@ -19,6 +19,8 @@ pub(super) struct Rep<'a> {
     pub(super) track: &'a Track,
     pub(super) t: f64,
     pub(super) alpha: f64,
+    /// The reported bearing's sine and cosine, for the residual.
+    pub(super) sin_cos: (f64, f64),
     /// The report's standard deviation relative to the common sigma (1/sqrt(weight)),
     /// or its absolute one (radians) when the reports carry sigma.
     pub(super) scale: f64,
@@ -28,6 +30,9 @@ pub(super) struct Rep<'a> {
     pub(super) index: usize,
     /// The track segment of this report's last emission, to start the next search there.
     pub(super) hint: Cell<usize>,
+    /// The segment of a sampled track at the report's reception, to search from for its
+    /// first emission.
+    pub(super) rx_segment: Option<usize>,
     /// The noise model's factor on `scale` at the current estimate (1 for constant noise).
     pub(super) kf: Cell<f64>,
 }
@@ -47,13 +52,36 @@ pub(super) struct Eval {
     pub(super) j: Vec<[f64; 4]>,
     pub(super) rho: Vec<f64>,
     pub(super) tau: Vec<f64>,
-    pub(super) theta: Vec<f64>,
     /// Target positions at emission.
     pub(super) p: Vec<[f64; 2]>,
     /// 3-D distances from the sensor to the source at emission.
     pub(super) d: Vec<f64>,
-    /// Heights of the source above the sensor (m).
-    pub(super) dz: Vec<f64>,
+    /// The emissions themselves, between the evaluation's two passes.
+    em: Vec<crate::propagation::Emission>,
+}
+
+impl Eval {
+    pub(super) fn with_capacity(n: usize) -> Self {
+        Eval {
+            r: Vec::with_capacity(n),
+            j: Vec::with_capacity(n),
+            rho: Vec::with_capacity(n),
+            tau: Vec::with_capacity(n),
+            p: Vec::with_capacity(n),
+            d: Vec::with_capacity(n),
+            em: Vec::with_capacity(n),
+        }
+    }
+
+    fn clear(&mut self) {
+        self.r.clear();
+        self.j.clear();
+        self.rho.clear();
+        self.tau.clear();
+        self.p.clear();
+        self.d.clear();
+        self.em.clear();
+    }
 }
 
 /// What Levenberg-Marquardt minimises.
@@ -130,32 +158,70 @@ impl Problem<'_> {
     }
 
     pub(super) fn eval(&self, p: &[f64; 4]) -> Result<Eval, CoreError> {
-        let n = self.reps.len();
-        let mut e = Eval {
-            r: Vec::with_capacity(n),
-            j: Vec::with_capacity(n),
-            rho: Vec::with_capacity(n),
-            tau: Vec::with_capacity(n),
-            theta: Vec::with_capacity(n),
-            p: Vec::with_capacity(n),
-            d: Vec::with_capacity(n),
-            dz: Vec::with_capacity(n),
-        };
-        let b = self.bias_of(p);
+        let mut e = Eval::with_capacity(self.reps.len());
+        self.eval_into(p, &mut e)?;
+        Ok(e)
+    }
+
+    /// [`Problem::eval`] into `e`, reusing its buffers: Levenberg-Marquardt evaluates
+    /// again and again, and need not allocate for each trial point.
+    pub(super) fn eval_into(&self, p: &[f64; 4], e: &mut Eval) -> Result<(), CoreError> {
+        self.eval_with::<true>(p, e)
+    }
+
+    /// Where the sound of each report left the target, for a sensor at `p`: the emission
+    /// times, the target positions, the ranges and distances of an [`Eval`], without the
+    /// residuals and the Jacobian (left empty), as the start needs them.
+    pub(super) fn emissions(&self, p: &[f64; 4]) -> Result<Eval, CoreError> {
+        let mut e = Eval::with_capacity(self.reps.len());
+        self.eval_with::<false>(p, &mut e)?;
+        Ok(e)
+    }
+
+    fn eval_with<const FULL: bool>(&self, p: &[f64; 4], e: &mut Eval) -> Result<(), CoreError> {
+        e.clear();
+        let (sin_b, cos_b) = libm::sincos(self.bias_of(p));
         let delta = self.clock_of(p);
+        // Two passes: the emissions (a search and a root each), then the model and the
+        // residuals from them. Short loops of independent reports let the processor
+        // overlap one report's divisions and roots with the next's.
         for rep in &self.reps {
             let mut hint = rep.hint.get();
             // The report's time is the track's plus the clock offset.
-            let pr = predict_in_hinted(
+            let em = emission_hinted(
                 rep.track,
-                p[0],
-                p[1],
+                [p[0], p[1], self.medium.sensor_z],
                 rep.t - delta,
                 &self.medium,
                 &mut hint,
+                rep.rx_segment,
             )?;
             rep.hint.set(hint);
-            e.r.push(wrap_pi(rep.alpha - pr.theta - b));
+            e.em.push(em);
+        }
+        for (rep, em) in self.reps.iter().zip(&e.em) {
+            let pr = view(*em, p[0], p[1], rep.t - delta, &self.medium);
+            e.rho.push(pr.rho);
+            e.tau.push(pr.tau);
+            e.p.push([pr.p[0], pr.p[1]]);
+            e.d.push(pr.dist);
+            if !FULL {
+                continue;
+            }
+            // The residual alpha - b - theta as the angle from the model's direction
+            // (east, north) to the reported one less the bias, (sin, cos)(alpha - b): an
+            // arctangent near zero, exact without the model bearing's own.
+            let (sin_a, cos_a) = rep.sin_cos;
+            let (s, c) = (sin_a * cos_b - cos_a * sin_b, cos_a * cos_b + sin_a * sin_b);
+            let (east, north) = (pr.east, pr.north);
+            let (y, x) = (s * north - c * east, c * north + s * east);
+            // atan2 is the arctangent of y / x for x > 0, as libm computes it: the
+            // residual of a report within 90 degrees of its model skips atan2's cases.
+            e.r.push(if x > 0.0 {
+                libm::atan(y / x)
+            } else {
+                wrap_pi(libm::atan2(y, x))
+            });
             let mut j = [-pr.d_dx, -pr.d_dy, 0.0, 0.0];
             if let Some(k) = self.bias_slot {
                 j[k] = -1.0;
@@ -165,14 +231,8 @@ impl Problem<'_> {
                 j[k] = pr.d_dt;
             }
             e.j.push(j);
-            e.rho.push(pr.rho);
-            e.tau.push(pr.tau);
-            e.theta.push(pr.theta);
-            e.p.push([pr.p[0], pr.p[1]]);
-            e.d.push(pr.rho.hypot(pr.dz));
-            e.dz.push(pr.dz);
         }
-        Ok(e)
+        Ok(())
     }
 
     /// Standard deviation of report i given the common sigma.
@@ -241,16 +301,30 @@ impl Problem<'_> {
         (h, g)
     }
 
+    /// The residuals' root mean square in their standard deviations at `sigma` (over the
+    /// degrees of freedom), capped at one.
+    pub(super) fn fit_scale(&self, e: &Eval, sigma: f64) -> f64 {
+        let chi2: f64 = (0..e.r.len())
+            .map(|i| (e.r[i] / self.sd(i, sigma)).powi(2))
+            .sum();
+        (chi2 / self.dof().max(1) as f64).min(1.0).sqrt()
+    }
+
     /// Robust scale of the residuals relative to the reports' scales (1.4826 MAD).
     pub(super) fn mad_sigma(&self, e: &Eval) -> f64 {
         let mut a: Vec<f64> = (0..e.r.len())
             .map(|i| (e.r[i] / self.reps[i].noise()).abs())
             .collect();
-        a.sort_by(f64::total_cmp);
-        let m = if a.len() % 2 == 1 {
-            a[a.len() / 2]
+        // The middle one or two by selection, not a sort.
+        let (h, odd) = (a.len() / 2, a.len() % 2 == 1);
+        let (below, mid, _) = a.select_nth_unstable_by(h, f64::total_cmp);
+        let upper = *mid;
+        let m = if odd {
+            upper
         } else {
-            0.5 * (a[a.len() / 2 - 1] + a[a.len() / 2])
+            // The largest below the upper middle is the lower middle.
+            let lower = below.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            0.5 * (lower + upper)
         };
         (1.4826 * m).max(1e-9)
     }
@@ -274,18 +348,6 @@ impl<'a> Problem<'a> {
         opts: &MlOptions,
     ) -> Result<(Self, Vec<[f64; 2]>), CoreError> {
         let n = data.n_reports();
-        let with_snr = data
-            .passes
-            .iter()
-            .flat_map(|p| p.reports.iter())
-            .filter(|o| o.snr.is_some())
-            .count();
-        if with_snr != 0 && with_snr != n {
-            return Err(CoreError::InvalidOption(format!(
-                "{with_snr} of {n} reports give an SNR: give it for all of a sensor's reports \
-                 or for none"
-            )));
-        }
         // Eq. 35: the noise is K1 / SNR; each report's scale relative to K1 is 1 / SNR.
         let snr_scale = |o: &crate::report::Observation| o.snr.map_or(1.0, |s| 1.0 / s);
         let own = |o: &crate::report::Observation| {
@@ -293,12 +355,19 @@ impl<'a> Problem<'a> {
                 .or_else(|| opts.k1.zip(o.snr).map(|(k, s)| k / s))
                 .or(opts.sigma)
         };
-        let with_sigma = data
-            .passes
-            .iter()
-            .flat_map(|p| p.reports.iter())
-            .filter(|o| own(o).is_some())
-            .count();
+        // One pass for the counts the checks need and the weights' sum.
+        let (mut with_snr, mut with_sigma, mut sum_w) = (0usize, 0usize, 0.0);
+        for o in data.passes.iter().flat_map(|p| p.reports.iter()) {
+            with_snr += usize::from(o.snr.is_some());
+            with_sigma += usize::from(own(o).is_some());
+            sum_w += o.weight;
+        }
+        if with_snr != 0 && with_snr != n {
+            return Err(CoreError::InvalidOption(format!(
+                "{with_snr} of {n} reports give an SNR: give it for all of a sensor's reports \
+                 or for none"
+            )));
+        }
         if with_sigma != 0 && with_sigma != n {
             return Err(CoreError::InvalidOption(format!(
                 "{with_sigma} of {n} reports give a sigma: give it for all of a sensor's \
@@ -312,36 +381,37 @@ impl<'a> Problem<'a> {
         // range.
         let mean_w = if sigma_known {
             1.0
+        } else if sum_w > 0.0 && sum_w.is_finite() {
+            sum_w / n as f64
         } else {
-            let s: f64 = data
-                .passes
-                .iter()
-                .flat_map(|p| p.reports.iter())
-                .map(|o| o.weight)
-                .sum();
-            if s > 0.0 && s.is_finite() {
-                s / n as f64
-            } else {
-                1.0
-            }
+            1.0
         };
         let mut reps = Vec::with_capacity(n);
         for (pi, pass) in data.passes.iter().enumerate() {
             for (k, o) in pass.reports.iter().enumerate() {
-                let w = (o.weight / mean_w).max(f64::MIN_POSITIVE);
+                // A weight equal to the mean (every weight alike) is exactly one: the
+                // divisions are skipped, not changed.
+                let w = if o.weight == mean_w {
+                    1.0
+                } else {
+                    (o.weight / mean_w).max(f64::MIN_POSITIVE)
+                };
                 let scale = match own(o) {
                     Some(s) if sigma_known => ((s * s + q2) / w).sqrt(),
+                    _ if w == 1.0 => snr_scale(o),
                     _ => snr_scale(o) / w.sqrt(),
                 };
                 reps.push(Rep {
                     track: pass.track,
                     t: o.time,
                     alpha: o.bearing,
+                    sin_cos: libm::sincos(o.bearing),
                     scale,
                     weight: w,
                     pass: pi,
                     index: k,
                     hint: Cell::new(usize::MAX),
+                    rx_segment: None,
                     kf: Cell::new(1.0),
                 });
             }
@@ -359,7 +429,7 @@ impl<'a> Problem<'a> {
             extra.push("the clock offset");
         }
         debug_assert_eq!(np, 2 + extra.len());
-        let at_reception = check_geometry(&reps, &extra)?;
+        let at_reception = check_geometry(&mut reps, &extra)?;
         let prob = Problem {
             reps,
             np,
@@ -403,12 +473,25 @@ impl<'a> Problem<'a> {
 }
 
 /// The shared checks on the reports' target positions at reception and bearings; the
-/// positions are returned for the start, which begins from them.
-fn check_geometry(reps: &[Rep<'_>], extra: &[&str]) -> Result<Vec<[f64; 2]>, Degeneracy> {
+/// positions are returned for the start, which begins from them. Each report on a sampled
+/// track keeps its reception's segment, found from its predecessor's in the pass.
+fn check_geometry(reps: &mut [Rep<'_>], extra: &[&str]) -> Result<Vec<[f64; 2]>, Degeneracy> {
+    let mut cursor: Option<(usize, usize)> = None;
     let points: Vec<[f64; 2]> = reps
-        .iter()
+        .iter_mut()
         .map(|r| {
-            let p = r.track.position(r.t);
+            let p = match r.track {
+                Track::Sampled(tr) => {
+                    let k = match cursor {
+                        Some((pass, k)) if pass == r.pass => tr.segment_near(r.t, k),
+                        _ => tr.segment_of(r.t),
+                    };
+                    cursor = Some((r.pass, k));
+                    r.rx_segment = Some(k);
+                    tr.position_on(r.t, k)
+                }
+                Track::Leg(_) => r.track.position(r.t),
+            };
             [p[0], p[1]]
         })
         .collect();

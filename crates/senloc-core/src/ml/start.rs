@@ -15,14 +15,30 @@ use crate::angle::wrap_pi;
 use crate::bias::BiasMode;
 use crate::error::{CoreError, Degeneracy};
 
-/// One row of the start: a target position, the reported bearing, and a row weight
+/// One row of the start: a target position, the reported bearing (with its sine and
+/// cosine, which the solver computes once for every round), and a row weight
 /// (`1 / (sigma rho)` makes the algebraic residual approximate the angular one).
 #[derive(Debug, Clone, Copy)]
 pub struct StartRow {
     pub px: f64,
     pub py: f64,
     pub alpha: f64,
+    /// `alpha`'s sine and cosine.
+    pub sin_cos: (f64, f64),
     pub w: f64,
+}
+
+impl StartRow {
+    /// The row of a target at (`px`, `py`) seen at bearing `alpha`, with weight `w`.
+    pub fn new(px: f64, py: f64, alpha: f64, w: f64) -> Self {
+        StartRow {
+            px,
+            py,
+            alpha,
+            sin_cos: libm::sincos(alpha),
+            w,
+        }
+    }
 }
 
 /// (x0, y0, bias) from the rows; with `bias` given only the position is solved for.
@@ -38,7 +54,7 @@ pub fn closed_form_start(rows: &[StartRow], bias: Option<f64>) -> Option<(f64, f
     // Accumulate P^T P, P^T Q, Q^T Q with P = [p1 p2] (u, w part), Q = [-cos a, sin a].
     let (mut pp, mut pq, mut qq) = ([[0.0; 2]; 2], [[0.0; 2]; 2], [[0.0; 2]; 2]);
     for r in rows {
-        let (sa, ca) = r.alpha.sin_cos();
+        let (sa, ca) = r.sin_cos;
         let (px, py) = (r.px - cx, r.py - cy);
         let p = [r.w * (px * ca - py * sa), r.w * (px * sa + py * ca)];
         let q = [-r.w * ca, r.w * sa];
@@ -99,11 +115,13 @@ pub fn closed_form_start(rows: &[StartRow], bias: Option<f64>) -> Option<(f64, f
     if bias.is_none() {
         // b -> b + pi flips (u, w) and (A, B) but leaves the lines, hence (x0, y0), as
         // they are; keep the branch where the targets lie ahead along the bearings.
+        // (sin, cos)(alpha - b) from alpha's and (w, u) = (sin, cos) b.
         let ahead: f64 = rows
             .iter()
             .map(|r| {
-                let th = r.alpha - bias_est;
-                (r.px - cx - x0) * th.sin() + (r.py - cy - y0) * th.cos()
+                let (sa, ca) = r.sin_cos;
+                let (sin_th, cos_th) = (sa * u - ca * w, ca * u + sa * w);
+                (r.px - cx - x0) * sin_th + (r.py - cy - y0) * cos_th
             })
             .sum();
         if ahead < 0.0 {
@@ -129,7 +147,7 @@ fn start_failure(rows: &[StartRow]) -> CoreError {
     }
     let (mut cc, mut cs, mut ss) = (0.0, 0.0, 0.0);
     for r in rows {
-        let (s, c) = r.alpha.sin_cos();
+        let (s, c) = r.sin_cos;
         let w = r.w / hi;
         cc += w * w * c * c;
         cs += w * w * c * s;
@@ -163,6 +181,7 @@ pub(super) fn start(
             px: p[0],
             py: p[1],
             alpha: r.alpha,
+            sin_cos: r.sin_cos,
             w: 1.0 / r.noise(),
         })
         .collect();
@@ -172,7 +191,13 @@ pub(super) fn start(
     // Levenberg-Marquardt; a robust loss gets a second that drops the worst residuals.
     let rounds = if opts.loss == Loss::L2 { 1 } else { 2 };
     for round in 0..rounds {
-        let e = prob.eval(&prob.point(x, y, b, 0.0))?;
+        // Least squares' round needs only where the sound left the targets.
+        let at = prob.point(x, y, b, 0.0);
+        let e = if opts.loss == Loss::L2 {
+            prob.emissions(&at)?
+        } else {
+            prob.eval(&at)?
+        };
         prob.refresh_noise(&e);
         let cut = if round == 0 {
             f64::INFINITY
@@ -181,13 +206,14 @@ pub(super) fn start(
         };
         rows.clear();
         for (i, r) in prob.reps.iter().enumerate() {
-            if (e.r[i] / r.noise()).abs() > cut {
+            if cut < f64::INFINITY && (e.r[i] / r.noise()).abs() > cut {
                 continue;
             }
             rows.push(StartRow {
                 px: e.p[i][0],
                 py: e.p[i][1],
                 alpha: r.alpha,
+                sin_cos: r.sin_cos,
                 w: 1.0 / (r.noise() * e.rho[i].max(1.0)),
             });
         }
@@ -214,12 +240,7 @@ mod tests {
 
     fn rows(s: (f64, f64), b: f64, pts: &[(f64, f64)]) -> Vec<StartRow> {
         pts.iter()
-            .map(|&(px, py)| StartRow {
-                px,
-                py,
-                alpha: bearing(s.0, s.1, px, py) + b,
-                w: 1.0,
-            })
+            .map(|&(px, py)| StartRow::new(px, py, bearing(s.0, s.1, px, py) + b, 1.0))
             .collect()
     }
 
@@ -256,12 +277,7 @@ mod tests {
     #[test]
     fn parallel_bearings_give_none() {
         let r: Vec<StartRow> = (0..5)
-            .map(|i| StartRow {
-                px: i as f64 * 10.0,
-                py: 0.0,
-                alpha: 0.7,
-                w: 1.0,
-            })
+            .map(|i| StartRow::new(i as f64 * 10.0, 0.0, 0.7, 1.0))
             .collect();
         assert!(closed_form_start(&r, Some(0.0)).is_none());
     }
