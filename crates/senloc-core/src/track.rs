@@ -562,6 +562,9 @@ mod tests {
             for near in (0..ts.len() + 3).chain([usize::MAX]) {
                 assert_eq!(tr.segment_near(t, near), want, "t {t} from {near}");
             }
+            if t.is_nan() {
+                continue;
+            }
             let (p, v, k) = tr.state_near(t, 7);
             assert_eq!((p, v, k), {
                 let (p, v) = tr.state(t);

@@ -355,11 +355,15 @@ impl<'a> Problem<'a> {
                 .or_else(|| opts.k1.zip(o.snr).map(|(k, s)| k / s))
                 .or(opts.sigma)
         };
-        // One pass for the counts the checks need and the weights' sum.
+        // One pass for the counts the checks need and the weights' sum. Whether a report
+        // has a sigma is asked without the division `own` makes: a division by an absent
+        // SNR's leftover bits can cost a hundred cycles.
         let (mut with_snr, mut with_sigma, mut sum_w) = (0usize, 0usize, 0.0);
         for o in data.passes.iter().flat_map(|p| p.reports.iter()) {
             with_snr += usize::from(o.snr.is_some());
-            with_sigma += usize::from(own(o).is_some());
+            let has_own =
+                o.sigma.is_some() || (opts.k1.is_some() && o.snr.is_some()) || opts.sigma.is_some();
+            with_sigma += usize::from(has_own);
             sum_w += o.weight;
         }
         if with_snr != 0 && with_snr != n {
@@ -396,10 +400,12 @@ impl<'a> Problem<'a> {
                 } else {
                     (o.weight / mean_w).max(f64::MIN_POSITIVE)
                 };
-                let scale = match own(o) {
-                    Some(s) if sigma_known => ((s * s + q2) / w).sqrt(),
-                    _ if w == 1.0 => snr_scale(o),
-                    _ => snr_scale(o) / w.sqrt(),
+                let own = if sigma_known { own(o) } else { None };
+                let snr = if with_snr == 0 { 1.0 } else { snr_scale(o) };
+                let scale = match own {
+                    Some(s) => ((s * s + q2) / w).sqrt(),
+                    None if w == 1.0 => snr,
+                    None => snr / w.sqrt(),
                 };
                 reps.push(Rep {
                     track: pass.track,
