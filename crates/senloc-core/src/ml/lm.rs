@@ -47,7 +47,7 @@ impl Problem<'_> {
             // fit far better than sigma says (noise-free data, a sigma estimated at the
             // start), the estimate's deviation, and with it the tolerance, is as much
             // smaller.
-            let fit = self.fit_scale(&e, sigma);
+            let fit = self.fit_scale(&e, &p, sigma, obj, cost);
             let mut accepted = false;
             for _ in 0..MAX_DAMPING_TRIES {
                 let mut hd = h;

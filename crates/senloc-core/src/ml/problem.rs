@@ -245,7 +245,7 @@ impl Problem<'_> {
     }
 
     pub(super) fn cost(&self, e: &Eval, p: &[f64; 4], sigma: f64, obj: &Objective<'_>) -> f64 {
-        let mut c: f64 = match obj {
+        let c: f64 = match obj {
             Objective::M(loss) => (0..e.r.len())
                 .map(|i| loss.rho(e.r[i] / self.sd(i, sigma)))
                 .sum(),
@@ -253,10 +253,7 @@ impl Problem<'_> {
                 .map(|i| bin_term(e.r[i], *half, s[i]).cost)
                 .sum(),
         };
-        if let (Some((m, sd)), Some(k)) = (self.prior, self.bias_slot) {
-            c += 0.5 * (wrap_pi(p[k] - m) / sd).powi(2);
-        }
-        c
+        c + self.prior_cost(p)
     }
 
     /// Gauss-Newton normal equations with IRLS weights (Newton's, per report, for binned
@@ -302,12 +299,31 @@ impl Problem<'_> {
     }
 
     /// The residuals' root mean square in their standard deviations at `sigma` (over the
-    /// degrees of freedom), capped at one.
-    pub(super) fn fit_scale(&self, e: &Eval, sigma: f64) -> f64 {
-        let chi2: f64 = (0..e.r.len())
-            .map(|i| (e.r[i] / self.sd(i, sigma)).powi(2))
-            .sum();
-        (chi2 / self.dof().max(1) as f64).min(1.0).sqrt()
+    /// degrees of freedom), capped at one. `cost` is `obj`'s at `e` and `p`: least
+    /// squares' is half that sum of squares, less the prior's term.
+    pub(super) fn fit_scale(
+        &self,
+        e: &Eval,
+        p: &[f64; 4],
+        sigma: f64,
+        obj: &Objective<'_>,
+        cost: f64,
+    ) -> f64 {
+        let chi2: f64 = match obj {
+            Objective::M(Loss::L2) => 2.0 * (cost - self.prior_cost(p)),
+            _ => (0..e.r.len())
+                .map(|i| (e.r[i] / self.sd(i, sigma)).powi(2))
+                .sum(),
+        };
+        (chi2.max(0.0) / self.dof().max(1) as f64).min(1.0).sqrt()
+    }
+
+    /// The bias prior's term of the costs at `p` (0 without a prior).
+    fn prior_cost(&self, p: &[f64; 4]) -> f64 {
+        match (self.prior, self.bias_slot) {
+            (Some((m, sd)), Some(k)) => 0.5 * (wrap_pi(p[k] - m) / sd).powi(2),
+            _ => 0.0,
+        }
     }
 
     /// Robust scale of the residuals relative to the reports' scales (1.4826 MAD).
