@@ -41,9 +41,10 @@ pub(super) fn covariance(
         let u = e.r[i] / sd;
         s_psi2 += loss.psi(u).powi(2);
         s_dpsi += loss.dpsi(u);
+        let w = 1.0 / (sd * sd);
         for a in 0..np {
             for b in 0..np {
-                info[a][b] += e.j[i][a] * e.j[i][b] / (sd * sd);
+                info[a][b] += e.j[i][a] * e.j[i][b] * w;
             }
         }
     }

@@ -284,9 +284,11 @@ impl Problem<'_> {
                 }
             };
             let ji = &e.j[i];
-            for a in 0..self.np {
+            // All four slots, the unused ones zero in every row: fixed loops the compiler
+            // unrolls, the used entries summed as they would be alone.
+            for a in 0..4 {
                 g[a] += gi * ji[a];
-                for b in 0..self.np {
+                for b in 0..4 {
                     h[a][b] += w * ji[a] * ji[b];
                 }
             }
