@@ -24,8 +24,8 @@ use crate::warning::{WILD_BEARING_SD, Warning};
 pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
     opts.validate()?;
     let (prob, at_reception) = Problem::new(data, opts)?;
-    let p0 = start(&prob, opts, &at_reception)?;
-    let mut run = m_stages(&prob, opts, p0)?;
+    let (p0, spare) = start(&prob, opts, &at_reception)?;
+    let mut run = m_stages(&prob, opts, p0, spare)?;
     // Binned reports: refine by their exact likelihood, from the least-squares answer. A
     // robust loss keeps its own objective, since under the interval likelihood one wild
     // bearing would weigh as much as its distance from its bin.
@@ -187,8 +187,13 @@ fn known_noise_test(
 /// from `p0`. The robust weights and a bias prior need a noise scale: it is re-estimated
 /// from the residuals until it settles, as are the weights of a range-dependent noise
 /// model. Plain least squares without a prior does not depend on the scale, and takes one
-/// round.
-fn m_stages(prob: &Problem<'_>, opts: &MlOptions, p0: [f64; 4]) -> Result<LmRun, CoreError> {
+/// round. `spare` is an evaluation whose buffers the first is made in.
+fn m_stages(
+    prob: &Problem<'_>,
+    opts: &MlOptions,
+    p0: [f64; 4],
+    spare: super::problem::Eval,
+) -> Result<LmRun, CoreError> {
     let needs_scale = !prob.sigma_known && (opts.loss != Loss::L2 || opts.bias_prior.is_some());
     let needs_rounds = needs_scale || opts.noise != NoiseModel::Constant;
     let stages: &[Loss] = if opts.loss.redescending() {
@@ -196,7 +201,8 @@ fn m_stages(prob: &Problem<'_>, opts: &MlOptions, p0: [f64; 4]) -> Result<LmRun,
     } else {
         std::slice::from_ref(&opts.loss)
     };
-    let e = prob.eval(&p0)?;
+    let mut e = spare;
+    prob.eval_into(&p0, &mut e)?;
     prob.refresh_noise(&e);
     let mut sigma = if prob.sigma_known {
         1.0

@@ -185,18 +185,31 @@ impl Problem<'_> {
         // Two passes: the emissions (a search and a root each), then the model and the
         // residuals from them. Short loops of independent reports let the processor
         // overlap one report's divisions and roots with the next's.
+        // A report's first emission is searched for from its predecessor's in the pass:
+        // their delays differ by a fraction of a second, so the walk starts a segment or
+        // two from the root (the walk finds the same root from any segment).
+        let mut previous: Option<(usize, f64, usize)> = None;
         for rep in &self.reps {
             let mut hint = rep.hint.get();
             // The report's time is the track's plus the clock offset.
+            let t = rep.t - delta;
+            if let (usize::MAX, Track::Sampled(tr), Some((pass, delay, k))) =
+                (hint, rep.track, previous)
+            {
+                if pass == rep.pass && k != usize::MAX {
+                    hint = tr.segment_near(t - delay, k);
+                }
+            }
             let em = emission_hinted(
                 rep.track,
                 [p[0], p[1], self.medium.sensor_z],
-                rep.t - delta,
+                t,
                 &self.medium,
                 &mut hint,
                 rep.rx_segment,
             )?;
             rep.hint.set(hint);
+            previous = Some((rep.pass, t - em.tau, hint));
             e.em.push(em);
         }
         for (rep, em) in self.reps.iter().zip(&e.em) {

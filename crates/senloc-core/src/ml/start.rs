@@ -10,7 +10,7 @@
 
 use super::loss::Loss;
 use super::options::MlOptions;
-use super::problem::Problem;
+use super::problem::{Eval, Problem};
 use crate::angle::wrap_pi;
 use crate::bias::BiasMode;
 use crate::error::{CoreError, Degeneracy};
@@ -164,11 +164,12 @@ fn start_failure(rows: &[StartRow]) -> CoreError {
 
 /// The closed-form start, iterated twice on delay-corrected positions with weights
 /// 1/(sigma rho); with a robust loss, the worst residuals are dropped before the last round.
+/// Returns the start and its last evaluation, whose buffers the fit reuses.
 pub(super) fn start(
     prob: &Problem<'_>,
     opts: &MlOptions,
     at_reception: &[[f64; 2]],
-) -> Result<[f64; 4], CoreError> {
+) -> Result<([f64; 4], Eval), CoreError> {
     let given = match opts.bias {
         BiasMode::Given(b) => Some(b),
         BiasMode::Estimate => None,
@@ -190,6 +191,7 @@ pub(super) fn start(
     // One weighted round on delay-corrected positions brings the start close enough for
     // Levenberg-Marquardt; a robust loss gets a second that drops the worst residuals.
     let rounds = if opts.loss == Loss::L2 { 1 } else { 2 };
+    let mut last = None;
     for round in 0..rounds {
         // Least squares' round needs only where the sound left the targets.
         let at = prob.point(x, y, b, 0.0);
@@ -217,11 +219,13 @@ pub(super) fn start(
                 w: 1.0 / (r.noise() * e.rho[i].max(1.0)),
             });
         }
+        last = Some(e);
         match closed_form_start(&rows, given) {
             Some(s) => (x, y, b) = s,
             None => break,
         }
     }
+    let spare = last.unwrap_or_else(|| Eval::with_capacity(prob.n()));
     if let Some((m, _)) = opts.bias_prior {
         if given.is_none() && wrap_pi(b - m).abs() > std::f64::consts::FRAC_PI_2 {
             // The data's branch contradicts the compass: trust the compass for the start.
@@ -229,7 +233,7 @@ pub(super) fn start(
         }
     }
     // A clock offset starts at none: the offsets it would show are seconds at most.
-    Ok(prob.point(x, y, b, 0.0))
+    Ok((prob.point(x, y, b, 0.0), spare))
 }
 
 #[cfg(test)]
