@@ -24,8 +24,8 @@ use crate::warning::{WILD_BEARING_SD, Warning};
 pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution, CoreError> {
     opts.validate()?;
     let (prob, at_reception) = Problem::new(data, opts)?;
-    let p0 = start(&prob, opts, &at_reception)?;
-    let mut run = m_stages(&prob, opts, p0)?;
+    let (p0, spare) = start(&prob, opts, &at_reception)?;
+    let mut run = m_stages(&prob, opts, p0, spare)?;
     // Binned reports: refine by their exact likelihood, from the least-squares answer. A
     // robust loss keeps its own objective, since under the interval likelihood one wild
     // bearing would weigh as much as its distance from its bin.
@@ -80,6 +80,7 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
         let ctx = Context {
             prob: &prob,
             e: &run.e,
+            p: &run.p,
             info: &cov.info,
             data,
             opts,
@@ -186,8 +187,13 @@ fn known_noise_test(
 /// from `p0`. The robust weights and a bias prior need a noise scale: it is re-estimated
 /// from the residuals until it settles, as are the weights of a range-dependent noise
 /// model. Plain least squares without a prior does not depend on the scale, and takes one
-/// round.
-fn m_stages(prob: &Problem<'_>, opts: &MlOptions, p0: [f64; 4]) -> Result<LmRun, CoreError> {
+/// round. `spare` is an evaluation whose buffers the first is made in.
+fn m_stages(
+    prob: &Problem<'_>,
+    opts: &MlOptions,
+    p0: [f64; 4],
+    spare: super::problem::Eval,
+) -> Result<LmRun, CoreError> {
     let needs_scale = !prob.sigma_known && (opts.loss != Loss::L2 || opts.bias_prior.is_some());
     let needs_rounds = needs_scale || opts.noise != NoiseModel::Constant;
     let stages: &[Loss] = if opts.loss.redescending() {
@@ -195,7 +201,8 @@ fn m_stages(prob: &Problem<'_>, opts: &MlOptions, p0: [f64; 4]) -> Result<LmRun,
     } else {
         std::slice::from_ref(&opts.loss)
     };
-    let e = prob.eval(&p0)?;
+    let mut e = spare;
+    prob.eval_into(&p0, &mut e)?;
     prob.refresh_noise(&e);
     let mut sigma = if prob.sigma_known {
         1.0
@@ -282,11 +289,14 @@ fn wild_bearings(
     } else {
         prob.mad_sigma(e)
     };
-    let limit = WILD_BEARING_SD.max(crate::normal::upper_quantile(1e-3 / (2.0 * n as f64)));
+    // The limit is the larger of WILD_BEARING_SD and the normal quantile of
+    // 1e-3 / (2 n); beyond the floor, a residual is compared with the quantile by its
+    // tail (smaller past it), one tail a residual rather than the quantile's search.
+    let ln_level = (1e-3 / (2.0 * n as f64)).ln();
     let (mut count, mut worst) = (0, 0.0f64);
     for i in 0..n {
         let u = (e.r[i] / prob.sd(i, robust)).abs();
-        if u <= limit {
+        if u <= WILD_BEARING_SD || crate::normal::ln_upper_tail(u) >= ln_level {
             continue;
         }
         // The answer without report i: dp = C g / (1 - h), g its gradient contribution.
