@@ -16,11 +16,9 @@ use senloc_core::{Observation, SensorData, TargetPass, Track, Trajectory};
 
 use crate::error::InputError;
 use crate::reports::ReportRow;
+use crate::reports::scan::{CompactReports, NONE};
 use crate::time::{UtcTime, add_seconds, format_utc};
 use crate::track::TrackSet;
-
-/// One sensor's reports of one track, with their lines, in file order.
-type Unsorted = Vec<(Observation, usize)>;
 
 /// How long (s) after a track's last fix a report naming no target may still be matched
 /// to that track when no track spans its time: sound heard a minute after the last fix
@@ -383,38 +381,47 @@ impl Join {
             return Ok(0);
         }
         match r.target.as_deref() {
-            Some(t) => self
-                .index_of
-                .get(t)
-                .copied()
-                .ok_or_else(|| LoadSkipReason::UnknownTarget {
-                    target: t.to_string(),
-                    known: self.known.clone(),
-                }),
-            None if self.n_tracks == 1 => Ok(0),
-            None => {
-                let (Some(strict), Some(wide)) = (&self.strict, &self.wide) else {
-                    return Err(LoadSkipReason::OutsideEveryTrack {
-                        spans: self.spans.clone(),
-                    });
-                };
-                let mut hit = strict.covering(r.time);
-                if hit.is_empty() {
-                    hit = wide.covering(r.time);
-                }
-                match hit.as_slice() {
-                    [only] => Ok(*only),
-                    [] => Err(LoadSkipReason::OutsideEveryTrack {
-                        spans: self.spans.clone(),
-                    }),
-                    _ => Err(LoadSkipReason::AmbiguousTarget {
-                        within: name_list(
-                            hit.iter()
-                                .filter_map(|&i| self.names.get(i).map(String::as_str)),
-                        ),
-                    }),
-                }
-            }
+            Some(t) => self.named(t),
+            None => self.unnamed(r.time),
+        }
+    }
+
+    /// The track of a report that names target `t` (unless one unnamed track takes all).
+    fn named(&self, t: &str) -> Result<usize, LoadSkipReason> {
+        self.index_of
+            .get(t)
+            .copied()
+            .ok_or_else(|| LoadSkipReason::UnknownTarget {
+                target: t.to_string(),
+                known: self.known.clone(),
+            })
+    }
+
+    /// The track of a report at `time` (s, on the time base) that names no target.
+    fn unnamed(&self, time: f64) -> Result<usize, LoadSkipReason> {
+        if self.n_tracks == 1 {
+            return Ok(0);
+        }
+        let (Some(strict), Some(wide)) = (&self.strict, &self.wide) else {
+            return Err(LoadSkipReason::OutsideEveryTrack {
+                spans: self.spans.clone(),
+            });
+        };
+        let mut hit = strict.covering(time);
+        if hit.is_empty() {
+            hit = wide.covering(time);
+        }
+        match hit.as_slice() {
+            [only] => Ok(*only),
+            [] => Err(LoadSkipReason::OutsideEveryTrack {
+                spans: self.spans.clone(),
+            }),
+            _ => Err(LoadSkipReason::AmbiguousTarget {
+                within: name_list(
+                    hit.iter()
+                        .filter_map(|&i| self.names.get(i).map(String::as_str)),
+                ),
+            }),
         }
     }
 
@@ -429,12 +436,23 @@ impl Join {
 
 /// A report row as the estimators take it (bearings in radians).
 pub(crate) fn observation(r: &ReportRow) -> Observation {
+    observation_of(r.time, r.bearing_deg, r.weight, r.sigma_deg, r.snr)
+}
+
+/// A report's values as the estimators take them: the one conversion (degrees to radians).
+fn observation_of(
+    time: f64,
+    bearing_deg: f64,
+    weight: f64,
+    sigma_deg: Option<f64>,
+    snr: Option<f64>,
+) -> Observation {
     Observation {
-        time: r.time,
-        bearing: r.bearing_deg.to_radians(),
-        weight: r.weight,
-        sigma: r.sigma_deg.map(f64::to_radians),
-        snr: r.snr,
+        time,
+        bearing: bearing_deg.to_radians(),
+        weight,
+        sigma: sigma_deg.map(f64::to_radians),
+        snr,
     }
 }
 
@@ -471,22 +489,58 @@ pub(crate) fn assemble_join(
     tracks: &TrackSet,
     epoch: Option<UtcTime>,
 ) -> Result<(Dataset, Vec<String>, Join), InputError> {
+    assemble_compact(
+        CompactReports::from_rows(reports),
+        reports_path,
+        tracks,
+        epoch,
+        None,
+    )
+}
+
+/// The targets the reports name, in order of first appearance, by index.
+fn first_targets(reports: &CompactReports) -> Vec<u32> {
+    let mut seen = vec![false; reports.targets.len()];
+    let mut out = Vec::new();
+    for (_, r) in reports.rows() {
+        if let Some(s) = seen.get_mut(r.target as usize) {
+            if !*s {
+                *s = true;
+                out.push(r.target);
+            }
+        }
+    }
+    out
+}
+
+/// [`assemble_join`] on compact reports, consumed block by block so that the rows and the
+/// passes they fill are not both held whole. `base`: the epoch and the offset (s) that put
+/// the reports' times on the time base, or `None` where they are on it already.
+pub(crate) fn assemble_compact(
+    mut reports: CompactReports,
+    reports_path: &Path,
+    tracks: &TrackSet,
+    epoch: Option<UtcTime>,
+    base: Option<(Option<UtcTime>, f64)>,
+) -> Result<(Dataset, Vec<String>, Join), InputError> {
     if tracks.targets.is_empty() {
         return Err(InputError::new(
             reports_path,
             "the track file gives no target",
         ));
     }
-    if reports.is_empty() {
+    if reports.len() == 0 {
         return Err(InputError::new(reports_path, "there are no reports"));
     }
-    let report_targets = named_targets(reports);
+    let target_ids = first_targets(&reports);
+    let report_targets: Vec<&str> = target_ids.iter().map(|&t| reports.targets.get(t)).collect();
     let unnamed_single = matches!(tracks.targets.as_slice(), [only] if only.id.is_none());
     if unnamed_single && report_targets.len() > 1 {
+        let second = target_ids.get(1).copied();
         let first_line = reports
-            .iter()
-            .find(|r| r.target.as_deref() == report_targets.get(1).copied())
-            .map_or(1, |r| r.line);
+            .rows()
+            .find(|(_, r)| Some(r.target) == second)
+            .map_or(1, |(_, r)| usize::try_from(r.line).unwrap_or(usize::MAX));
         return Err(InputError::at(
             reports_path,
             first_line,
@@ -500,66 +554,118 @@ pub(crate) fn assemble_join(
         ));
     }
     let (join, notes) = Join::new(tracks, &report_targets, epoch);
+    // A named target's track depends on the name alone: found once a name.
+    let by_target: Vec<Result<usize, LoadSkipReason>> = (0..reports.targets.len())
+        .map(|t| join.named(reports.targets.get(t as u32)))
+        .collect();
 
-    let mut sensor_index: HashMap<&str, usize> = HashMap::new();
+    // First pass: each report's time on the base, its sensor (in order of first
+    // appearance) and its track or the reason it has none; each pass's size counted.
+    let mut sensor_of: Vec<u32> = vec![NONE; reports.sensors.len()];
     let mut sensors: Vec<SensorReports> = Vec::new();
-    // Passes of the (sensor, target) pairs that occur, with their reports and lines.
-    let mut pass_index: HashMap<(usize, usize), usize> = HashMap::new();
-    let mut passes: Vec<(usize, usize, Unsorted)> = Vec::new();
-    let mut last_sensor: Option<(&str, usize)> = None;
-    let mut last_pass: Option<(usize, usize, usize)> = None;
-    for r in reports {
-        // Files list a sensor's reports together: the last row's sensor is checked first,
-        // which spares the hash of most rows.
-        let si = match last_sensor {
-            Some((name, si)) if name == r.sensor.as_str() => si,
-            _ => {
-                let si = *sensor_index.entry(r.sensor.as_str()).or_insert_with(|| {
+    let mut pass_index: HashMap<(usize, usize), u32> = HashMap::new();
+    let mut passes: Vec<(usize, usize, usize)> = Vec::new();
+    let mut last_pass: Option<(usize, usize, u32)> = None;
+    let names = &reports.sensors;
+    for block in &mut reports.blocks {
+        for k in 0..block.rows.len() {
+            let mut r = block.rows[k];
+            if let Some((e, offset)) = base {
+                r.time = crate::input::seconds_on(&block.time(&r), e) + offset;
+            }
+            let g = r.sensor as usize;
+            let si = match sensor_of.get(g) {
+                Some(&si) if si != NONE => si as usize,
+                _ => {
                     sensors.push(SensorReports {
-                        id: r.sensor.clone(),
+                        id: names.get(r.sensor).to_string(),
                         passes: Vec::new(),
                         skipped: Vec::new(),
                     });
-                    sensors.len() - 1
-                });
-                last_sensor = Some((r.sensor.as_str(), si));
-                si
+                    let si = sensors.len() - 1;
+                    if let Some(slot) = sensor_of.get_mut(g) {
+                        *slot = u32::try_from(si).unwrap_or(NONE);
+                    }
+                    si
+                }
+            };
+            let placed = if r.weight == 0.0 {
+                Err(LoadSkipReason::ZeroWeight)
+            } else if unnamed_single {
+                Ok(0)
+            } else {
+                match by_target.get(r.target as usize) {
+                    Some(t) => t.clone(),
+                    None => join.unnamed(r.time),
+                }
+            };
+            match placed {
+                Ok(ti) => {
+                    let k = match last_pass {
+                        Some((a, b, k)) if (a, b) == (si, ti) => k,
+                        _ => {
+                            let k = *pass_index.entry((si, ti)).or_insert_with(|| {
+                                passes.push((si, ti, 0));
+                                u32::try_from(passes.len() - 1).unwrap_or(NONE)
+                            });
+                            last_pass = Some((si, ti, k));
+                            k
+                        }
+                    };
+                    if let Some(p) = passes.get_mut(k as usize) {
+                        p.2 += 1;
+                    }
+                    r.sensor = k;
+                    r.target = 0;
+                }
+                Err(reason) => {
+                    sensors[si].skipped.push(LoadSkip {
+                        line: usize::try_from(r.line).unwrap_or(usize::MAX),
+                        reason,
+                    });
+                    r.target = NONE;
+                }
             }
-        };
-        let ti = match join.place(r) {
-            Ok(ti) => ti,
-            Err(reason) => {
-                sensors[si].skipped.push(LoadSkip {
-                    line: r.line,
-                    reason,
-                });
+            block.rows[k] = r;
+        }
+    }
+    drop(pass_index);
+    // Second pass: each report into its pass, each block dropped once read; a pass is
+    // made, to its size, at its first report.
+    let mut filled: Vec<Option<SensorPass>> = (0..passes.len()).map(|_| None).collect();
+    for block in std::mem::take(&mut reports.blocks) {
+        for r in &block.rows {
+            if r.target == NONE {
                 continue;
             }
-        };
-        let k = match last_pass {
-            Some((a, b, k)) if (a, b) == (si, ti) => k,
-            _ => {
-                let k = *pass_index.entry((si, ti)).or_insert_with(|| {
-                    passes.push((si, ti, Vec::new()));
-                    passes.len() - 1
-                });
-                last_pass = Some((si, ti, k));
-                k
-            }
-        };
-        passes[k].2.push((observation(r), r.line));
+            let k = r.sensor as usize;
+            let (Some(slot), Some(&(_, ti, n))) = (filled.get_mut(k), passes.get(k)) else {
+                continue;
+            };
+            let p = slot.get_or_insert_with(|| SensorPass {
+                track_index: ti,
+                reports: Vec::with_capacity(n),
+                lines: Vec::with_capacity(n),
+            });
+            p.reports.push(observation_of(
+                r.time,
+                r.bearing_deg,
+                r.weight,
+                r.sigma(),
+                r.snr(),
+            ));
+            p.lines.push(usize::try_from(r.line).unwrap_or(usize::MAX));
+        }
     }
     // Each sensor's passes in the order of the tracks.
-    passes.sort_by_key(|p| (p.0, p.1));
-    for (si, ti, mut reps) in passes {
-        // Stable, so reports at one time keep their file order.
-        reps.sort_by(|a, b| a.0.time.total_cmp(&b.0.time));
-        let (reports, lines) = reps.into_iter().unzip();
-        sensors[si].passes.push(SensorPass {
-            track_index: ti,
-            reports,
-            lines,
-        });
+    let mut order: Vec<usize> = (0..passes.len()).collect();
+    order.sort_by_key(|&k| (passes[k].0, passes[k].1));
+    for k in order {
+        let Some(mut p) = filled.get_mut(k).and_then(Option::take) else {
+            continue;
+        };
+        sort_by_time(&mut p);
+        sensors[passes[k].0].passes.push(p);
     }
     Ok((
         Dataset {
@@ -574,6 +680,20 @@ pub(crate) fn assemble_join(
         notes,
         join,
     ))
+}
+
+/// A pass's reports sorted by time, stably (reports at one time keep their file order);
+/// most files list them in time order already, which costs one look.
+fn sort_by_time(p: &mut SensorPass) {
+    if p.reports
+        .is_sorted_by(|a, b| a.time.total_cmp(&b.time).is_le())
+    {
+        return;
+    }
+    let mut order: Vec<usize> = (0..p.reports.len()).collect();
+    order.sort_by(|&a, &b| p.reports[a].time.total_cmp(&p.reports[b].time));
+    p.reports = order.iter().map(|&k| p.reports[k]).collect();
+    p.lines = order.iter().map(|&k| p.lines[k]).collect();
 }
 
 #[cfg(test)]

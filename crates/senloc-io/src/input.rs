@@ -25,10 +25,11 @@ use std::path::{Path, PathBuf};
 use senloc_core::{SampledTrack, Track, TrackSample};
 
 use crate::badrows::{BadRow, BadRows};
-use crate::dataset::{Dataset, Join, LoadSkip, LoadSkipReason, SensorReports, assemble_join};
+use crate::dataset::{Dataset, Join, LoadSkip, LoadSkipReason, SensorReports, assemble_compact};
 use crate::error::InputError;
 use crate::geo::LocalFrame;
-use crate::reports::{TimedReport, read_reports_all_in_zone};
+use crate::reports::TimedReport;
+use crate::reports::scan::{CompactReports, read_compact};
 use crate::time::{
     RFC3339_EXAMPLE, TimeKind, TimeValue, UtcTime, add_seconds, floor_second, seconds_between,
 };
@@ -182,7 +183,7 @@ pub fn load(
 ) -> Result<Loaded, LoadError> {
     // The time offset and the track files given are checked by `load_parts`, for every
     // front end.
-    let (reports, bad_rows) = read_reports_all_in_zone(reports_path, o.time_zone)?;
+    let (reports, bad_rows) = read_compact(reports_path, o.time_zone)?;
     if !bad_rows.is_empty() && !o.skip_bad_rows {
         return Err(BadRows {
             file: reports_path.to_path_buf(),
@@ -195,7 +196,7 @@ pub fn load(
         .iter()
         .map(|p| read_track_file_in_zone(p, o.track_format, o.time_zone))
         .collect::<Result<_, _>>()?;
-    load_parts(reports_path, reports, bad_rows, files, o)
+    load_compact_join(reports_path, reports, bad_rows, &files, o).map(|(l, _, _)| l)
 }
 
 /// [`load`] on reports and track files already read (a front end that holds its data in
@@ -217,6 +218,18 @@ pub fn load_parts(
 pub(crate) fn load_parts_join(
     reports_path: &Path,
     reports: Vec<TimedReport>,
+    bad_rows: Vec<BadRow>,
+    files: &[TrackFile],
+    o: &LoadOptions,
+) -> Result<(Loaded, Join, Ground), LoadError> {
+    let reports = CompactReports::from_timed(reports);
+    load_compact_join(reports_path, reports, bad_rows, files, o)
+}
+
+/// [`load_parts_join`] on compact reports, the one path of every load.
+fn load_compact_join(
+    reports_path: &Path,
+    reports: CompactReports,
     bad_rows: Vec<BadRow>,
     files: &[TrackFile],
     o: &LoadOptions,
@@ -628,21 +641,19 @@ pub(crate) fn sigma_note(path: &Path, name: &str, sigma: f64, uere: f64) -> Stri
 
 /// The reports on the time base (their offset added), joined to the targets.
 fn join_reports(
-    reports: Vec<TimedReport>,
+    reports: CompactReports,
     reports_path: &Path,
     set: &TrackSet,
     epoch: Option<UtcTime>,
     o: &LoadOptions,
 ) -> Result<(Dataset, Vec<String>, Join), InputError> {
-    let rows: Vec<_> = reports
-        .into_iter()
-        .map(|r| {
-            let mut row = r.row;
-            row.time = seconds_on(&r.time, epoch) + o.time_offset;
-            row
-        })
-        .collect();
-    assemble_join(&rows, reports_path, set, epoch)
+    assemble_compact(
+        reports,
+        reports_path,
+        set,
+        epoch,
+        Some((epoch, o.time_offset)),
+    )
 }
 
 /// A time on the data set's time base: seconds after `epoch` (a UTC time without an epoch
@@ -786,12 +797,12 @@ fn name_tracks(files: &[TrackFile]) -> Result<HashMap<PathBuf, Vec<String>>, Inp
 
 /// The epoch and how it was chosen; an error where seconds meet UTC times without one.
 fn time_base(
-    reports: &[TimedReport],
+    reports: &CompactReports,
     reports_path: &Path,
     files: &[TrackFile],
     o: &LoadOptions,
 ) -> Result<(Option<UtcTime>, Option<String>), InputError> {
-    let report_kind = reports.first().map_or(TimeKind::Seconds, |r| r.time.kind());
+    let report_kind = reports.first.map_or(TimeKind::Seconds, |(k, _)| k);
     let utc_track = files
         .iter()
         .find(|f| f.tracks.iter().any(|t| t.time_kind() == TimeKind::Utc));
@@ -817,7 +828,7 @@ fn time_base(
         let track = utc.path.display();
         return Err(InputError::at(
             reports_path,
-            reports.first().map_or(1, |r| r.row.line),
+            reports.first.map_or(1, |(_, line)| line),
             "time",
             format!(
                 "the report times are seconds but the track {track} gives UTC times: seconds \
@@ -840,8 +851,8 @@ fn time_base(
         .with_hint(crate::error::InputHint::TimeEpoch));
     }
     let earliest = reports
-        .iter()
-        .filter_map(|r| match r.time {
+        .rows()
+        .filter_map(|(b, r)| match b.time(r) {
             TimeValue::Utc(u) => add_seconds(u, o.time_offset),
             TimeValue::Seconds(_) => None,
         })

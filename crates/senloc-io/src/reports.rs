@@ -19,6 +19,8 @@ use crate::error::InputError;
 use crate::table::{self, Column};
 use crate::time::TimeValue;
 
+pub(crate) mod scan;
+
 /// The largest bearing (degrees, either sign) a report may give: twice round the circle
 /// covers any sensor that does not wrap its output; beyond is a typo.
 pub const MAX_BEARING_DEG: f64 = 720.0;
@@ -35,6 +37,15 @@ pub const MAX_SNR: f64 = 1e12;
 /// The longest sensor or target name (characters): room for any id a sensor or a
 /// tracker gives, and a bound on what one name costs every table, file name and map.
 pub const MAX_NAME_CHARS: usize = 256;
+
+/// The most bytes of a reports file `load` reads (64 GiB, 10^9 reports or so): it is read
+/// a block at a time, so the limit is what the reports cost once read, not the text. A
+/// file the block reader leaves to the csv reader whole (a quoted field, a NUL byte, text
+/// that is not UTF-8, a pipe) keeps [`crate::text::MAX_INPUT_BYTES`].
+pub const MAX_REPORTS_BYTES: u64 = 64 << 30;
+/// The most rows (good and bad) of a reports file `load` reads: 10^9, some 64 GB once read,
+/// which no machine senloc runs on holds.
+pub const MAX_REPORTS: usize = 1_000_000_000;
 
 /// The columns of a reports file, in the order the messages list them.
 pub const REPORT_COLUMNS: &[Column] = &[
@@ -268,6 +279,62 @@ pub fn report_problem(v: &ReportValues) -> Option<(&'static str, String)> {
         .find_map(|(field, m)| m.map(|m| (field, m)))
 }
 
+/// One row of a reports CSV read by the value rules ([`name_problem`], the time reader,
+/// [`report_problem`]): the report, or the error of its first bad field.
+pub(crate) fn report_of_row(row: &table::Row) -> Result<TimedReport, InputError> {
+    let sensor =
+        name_cell(row, "sensor")?.ok_or_else(|| row.error("sensor", "the column is missing"))?;
+    let target = name_cell(row, "target")?;
+    let time = row.time("time")?;
+    let seconds = match time {
+        TimeValue::Seconds(s) => Some(s),
+        TimeValue::Utc(_) => None,
+    };
+    // Each value is checked as soon as it is read, the later ones still unset: the
+    // first bad field of the row is the one named, as the station names it.
+    let check = |v: ReportValues| match report_problem(&v) {
+        Some((field, m)) => Err(row.error(field, m)),
+        None => Ok(()),
+    };
+    let mut v = ReportValues {
+        seconds,
+        bearing_deg: 0.0,
+        weight: None,
+        sigma_deg: None,
+        snr: None,
+    };
+    check(v)?;
+    v.bearing_deg = row.required_number("bearing")?;
+    check(v)?;
+    v.weight = row.number("weight")?;
+    check(v)?;
+    // An empty sigma or snr is a report that gives none, as the writer writes it and
+    // as the station takes a report without one beside others with one.
+    v.sigma_deg = row.optional_number("sigma")?;
+    check(v)?;
+    v.snr = row.optional_number("snr")?;
+    check(v)?;
+    let (bearing_deg, sigma_deg, snr) = (v.bearing_deg, v.sigma_deg, v.snr);
+    let weight = v.weight.unwrap_or(1.0);
+    let seconds = match time {
+        TimeValue::Seconds(s) => s,
+        TimeValue::Utc(_) => 0.0,
+    };
+    Ok(TimedReport {
+        row: ReportRow {
+            sensor,
+            target,
+            time: seconds,
+            bearing_deg,
+            weight,
+            sigma_deg,
+            snr,
+            line: row.line,
+        },
+        time,
+    })
+}
+
 /// [`read_reports_all`] on the text of a file.
 pub fn parse_reports_all(
     text: &str,
@@ -283,59 +350,7 @@ pub fn parse_reports_all_in_zone(
     zone: Option<crate::time::Zone>,
 ) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
     let t = table::parse_table(text, path, REPORT_COLUMNS, "reports")?.with_zone(zone);
-    let (rows, mut bad) = t.map_rows_all("sensor", |row| {
-        let sensor = name_cell(row, "sensor")?
-            .ok_or_else(|| row.error("sensor", "the column is missing"))?;
-        let target = name_cell(row, "target")?;
-        let time = row.time("time")?;
-        let seconds = match time {
-            TimeValue::Seconds(s) => Some(s),
-            TimeValue::Utc(_) => None,
-        };
-        // Each value is checked as soon as it is read, the later ones still unset: the
-        // first bad field of the row is the one named, as the station names it.
-        let check = |v: ReportValues| match report_problem(&v) {
-            Some((field, m)) => Err(row.error(field, m)),
-            None => Ok(()),
-        };
-        let mut v = ReportValues {
-            seconds,
-            bearing_deg: 0.0,
-            weight: None,
-            sigma_deg: None,
-            snr: None,
-        };
-        check(v)?;
-        v.bearing_deg = row.required_number("bearing")?;
-        check(v)?;
-        v.weight = row.number("weight")?;
-        check(v)?;
-        // An empty sigma or snr is a report that gives none, as the writer writes it and
-        // as the station takes a report without one beside others with one.
-        v.sigma_deg = row.optional_number("sigma")?;
-        check(v)?;
-        v.snr = row.optional_number("snr")?;
-        check(v)?;
-        let (bearing_deg, sigma_deg, snr) = (v.bearing_deg, v.sigma_deg, v.snr);
-        let weight = v.weight.unwrap_or(1.0);
-        let seconds = match time {
-            TimeValue::Seconds(s) => s,
-            TimeValue::Utc(_) => 0.0,
-        };
-        Ok(TimedReport {
-            row: ReportRow {
-                sensor,
-                target,
-                time: seconds,
-                bearing_deg,
-                weight,
-                sigma_deg,
-                snr,
-                line: row.line,
-            },
-            time,
-        })
-    })?;
+    let (rows, mut bad) = t.map_rows_all("sensor", report_of_row)?;
     // One kind of time per file: the first good row's kind rules.
     let first = rows.first().map(|r| (r.time.kind(), r.row.line));
     let mut out = Vec::with_capacity(rows.len());
@@ -343,22 +358,13 @@ pub fn parse_reports_all_in_zone(
     for r in rows {
         if let Some((kind, at)) = first {
             if r.time.kind() != kind {
-                let error = t.error_at(
+                mixed.push(mixed_time(
+                    &t,
                     r.row.line,
-                    "time",
-                    format!(
-                        "this time is {} but line {at} gives {}: the times of one file must \
-                         all be of one kind",
-                        r.time.kind().describe(),
-                        kind.describe()
-                    ),
-                );
-                mixed.push(BadRow {
-                    line: r.row.line,
-                    owner: Some(r.row.sensor.clone()),
-                    text: String::new(),
-                    error,
-                });
+                    &r.row.sensor,
+                    r.time.kind(),
+                    (kind, at),
+                ));
                 continue;
             }
         }
@@ -369,6 +375,34 @@ pub fn parse_reports_all_in_zone(
         bad.sort_by_key(|b| b.line);
     }
     Ok((out, bad))
+}
+
+/// The bad row of a report at `line` of sensor `sensor` whose time is of kind `kind`
+/// where the file's first good row, at line `first.1`, gives times of kind `first.0`.
+pub(crate) fn mixed_time(
+    t: &table::Table,
+    line: usize,
+    sensor: &str,
+    kind: crate::time::TimeKind,
+    first: (crate::time::TimeKind, usize),
+) -> BadRow {
+    let error = t.error_at(
+        line,
+        "time",
+        format!(
+            "this time is {} but line {} gives {}: the times of one file must all be of one \
+             kind",
+            kind.describe(),
+            first.1,
+            first.0.describe()
+        ),
+    );
+    BadRow {
+        line,
+        owner: Some(sensor.to_string()),
+        text: String::new(),
+        error,
+    }
 }
 
 #[cfg(test)]

@@ -276,15 +276,7 @@ impl<'a> Table<'a> {
             let result = if aligned {
                 f(&row)
             } else {
-                Err(InputError::new(
-                    self.path,
-                    format!(
-                        "this row has {} fields but the header has {}",
-                        record.len(),
-                        self.header.len()
-                    ),
-                )
-                .with_line(line))
+                Err(self.width_error(record.len(), line))
             };
             match result {
                 Ok(v) => out.push(v),
@@ -306,6 +298,67 @@ impl<'a> Table<'a> {
             text: self.lines.text_of(line, MAX_REJECT_BYTES),
             error,
         }
+    }
+
+    /// The zone of times that give no UTC offset.
+    pub(crate) fn zone(&self) -> Option<time::Zone> {
+        self.zone
+    }
+
+    /// The width of the header: a row of another width is a bad row.
+    pub(crate) fn width(&self) -> usize {
+        self.header.len()
+    }
+
+    /// The position in a record of column `name`, if the header has it.
+    pub(crate) fn column(&self, name: &str) -> Option<usize> {
+        self.position(name)
+    }
+
+    /// Runs the rule `f` on one record (a data row read elsewhere, at `line`, whose raw
+    /// bytes without their line end are `raw`) as [`Table::map_rows_all`] runs it on each
+    /// of its own: the value, or the bad row with its error, owner and text.
+    pub(crate) fn one_row<T>(
+        &self,
+        record: &StringRecord,
+        line: usize,
+        raw: &[u8],
+        owner: &str,
+        f: impl Fn(&Row<'_, '_>) -> Result<T, InputError>,
+    ) -> Result<T, BadRow> {
+        let row = Row {
+            table: self,
+            line,
+            record,
+        };
+        let aligned = record.len() == self.header.len();
+        let result = if aligned {
+            f(&row)
+        } else {
+            Err(self.width_error(record.len(), line))
+        };
+        result.map_err(|error| {
+            let who = Some(owner)
+                .filter(|_| aligned)
+                .and_then(|o| row.text(o).ok().flatten().map(str::to_string));
+            BadRow {
+                line,
+                owner: who,
+                text: reject_text(raw),
+                error,
+            }
+        })
+    }
+
+    fn width_error(&self, len: usize, line: usize) -> InputError {
+        InputError::new(
+            self.path,
+            format!(
+                "this row has {len} fields but the header has {}",
+                self.header.len()
+            ),
+        )
+        .with_line(line)
     }
 
     fn map_chunks<T: Send>(
@@ -387,7 +440,7 @@ impl<'a> Table<'a> {
         Ok((out, bad))
     }
 
-    fn no_rows(&self) -> InputError {
+    pub(crate) fn no_rows(&self) -> InputError {
         InputError::new(
             self.path,
             format!("no {}: the file has a header but no data rows", self.what),
@@ -477,17 +530,29 @@ impl<'t> LineIndex<'t> {
         let to = self.starts.get(line).copied().unwrap_or(self.text.len());
         let raw = &self.text[from..to.max(from)];
         let raw = raw.strip_suffix(b"\n").unwrap_or(raw);
-        let raw = raw.strip_suffix(b"\r").unwrap_or(raw);
-        let mut end = raw.len().min(max);
-        while end > 0 && std::str::from_utf8(&raw[..end]).is_err() {
-            end -= 1;
-        }
-        String::from_utf8_lossy(&raw[..end]).into_owned()
+        cut_text(raw, max)
     }
 
     fn of_record(&self, r: &StringRecord) -> Option<usize> {
         r.position().and_then(|p| self.of_byte(p.byte()))
     }
+}
+
+/// A bad row's text as the rejects file keeps it: its bytes without the line end, cut to
+/// [`MAX_REJECT_BYTES`] at a character boundary.
+pub(crate) fn reject_text(raw: &[u8]) -> String {
+    let raw = raw.strip_suffix(b"\n").unwrap_or(raw);
+    cut_text(raw, MAX_REJECT_BYTES)
+}
+
+/// `raw` without a final `\r`, cut to at most `max` bytes at a character boundary.
+fn cut_text(raw: &[u8], max: usize) -> String {
+    let raw = raw.strip_suffix(b"\r").unwrap_or(raw);
+    let mut end = raw.len().min(max);
+    while end > 0 && std::str::from_utf8(&raw[..end]).is_err() {
+        end -= 1;
+    }
+    String::from_utf8_lossy(&raw[..end]).into_owned()
 }
 
 /// `offset`: where in the text the failing reader started.
@@ -718,6 +783,54 @@ fn levenshtein(a: &str, b: &str) -> usize {
     prev[b.len()]
 }
 
+/// A number as `str::parse::<f64>` reads it (`None` where it reads none), the one number
+/// parser of the tables: a plain decimal of at most 19 digits whose digits fit a double
+/// exactly (up to 2^53) and whose fraction has at most 22 digits is one correctly rounded
+/// division of two exact doubles (Clinger's fast path), so it gives the bits std gives;
+/// everything else (exponents, long mantissas, `inf`, `nan`, odd forms) is std's.
+pub(crate) fn decimal(s: &str) -> Option<f64> {
+    /// Powers of ten that a double holds exactly.
+    const POW10: [f64; 23] = [
+        1e0, 1e1, 1e2, 1e3, 1e4, 1e5, 1e6, 1e7, 1e8, 1e9, 1e10, 1e11, 1e12, 1e13, 1e14, 1e15, 1e16,
+        1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
+    ];
+    let b = s.as_bytes();
+    let (negative, digits) = match b.first() {
+        Some(b'-') => (true, &b[1..]),
+        Some(b'+') => (false, &b[1..]),
+        _ => (false, b),
+    };
+    let mut mantissa: u64 = 0;
+    let mut count = 0usize;
+    let mut fraction: Option<usize> = None;
+    let mut plain = !digits.is_empty() && digits.len() <= 20;
+    if plain {
+        for (i, &c) in digits.iter().enumerate() {
+            match c {
+                // Twenty digits could pass u64: such a number is std's.
+                b'0'..=b'9' if count < 19 => {
+                    mantissa = mantissa * 10 + u64::from(c - b'0');
+                    count += 1;
+                }
+                // A point with digits on both sides: "1." and ".5" are std's.
+                b'.' if fraction.is_none() && i > 0 && i + 1 < digits.len() => {
+                    fraction = Some(digits.len() - i - 1);
+                }
+                _ => {
+                    plain = false;
+                    break;
+                }
+            }
+        }
+    }
+    let scale = fraction.unwrap_or(0);
+    if plain && mantissa <= 1 << 53 && scale < POW10.len() {
+        let v = mantissa as f64 / POW10[scale];
+        return Some(if negative { -v } else { v });
+    }
+    s.parse::<f64>().ok()
+}
+
 /// One data row of a table, with located accessors for its values.
 pub(crate) struct Row<'t, 'r> {
     table: &'t Table<'t>,
@@ -808,10 +921,10 @@ impl Row<'_, '_> {
         let Some(v) = self.text(name)? else {
             return Ok(None);
         };
-        match v.parse::<f64>() {
-            Ok(x) if x.is_finite() => Ok(Some(x)),
-            Ok(_) => Err(self.error(name, format!("{} is not a finite number", show_value(v)))),
-            Err(_) => Err(self.error(name, format!("{} is not a number", show_value(v)))),
+        match decimal(v) {
+            Some(x) if x.is_finite() => Ok(Some(x)),
+            Some(_) => Err(self.error(name, format!("{} is not a finite number", show_value(v)))),
+            None => Err(self.error(name, format!("{} is not a number", show_value(v)))),
         }
     }
 
@@ -850,6 +963,66 @@ mod tests {
         assert_eq!(levenshtein("bearing", "bering"), 1);
         assert_eq!(levenshtein("", "abc"), 3);
         assert_eq!(levenshtein("time", "time"), 0);
+    }
+
+    #[test]
+    fn decimals_read_as_std_reads_them() {
+        for s in [
+            "0",
+            "-0",
+            "+0",
+            "1",
+            "-1.5",
+            "8.907825393007483",
+            "10.617461616381135",
+            "9007199254740992",
+            "9007199254740993",
+            "0.1",
+            "1.",
+            ".5",
+            "1e3",
+            "12345678901234567890",
+            "1234567890123456789",
+            "0.0000000000000000000001",
+            "00000000000000000001.5",
+            "inf",
+            "-NaN",
+            "",
+            "-",
+            "+",
+            ".",
+            "1..2",
+            "1.2.3",
+            "1,5",
+            " 1",
+            "1_0",
+            "0x10",
+        ] {
+            assert_eq!(
+                decimal(s).map(f64::to_bits),
+                s.parse::<f64>().ok().map(f64::to_bits),
+                "{s:?}"
+            );
+        }
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn every_decimal_std_reads_gives_its_bits(
+            s in "[+-]?[0-9]{0,22}(\\.[0-9]{0,24})?",
+            x in proptest::num::f64::ANY,
+        ) {
+            proptest::prop_assert_eq!(
+                decimal(&s).map(f64::to_bits),
+                s.parse::<f64>().ok().map(f64::to_bits)
+            );
+            for t in [x.to_string(), format!("{x:e}"), format!("{x:.3}")] {
+                proptest::prop_assert_eq!(
+                    decimal(&t).map(f64::to_bits),
+                    t.parse::<f64>().ok().map(f64::to_bits)
+                );
+            }
+        }
     }
 
     #[test]

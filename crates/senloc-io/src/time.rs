@@ -127,10 +127,10 @@ pub fn parse_time(text: &str) -> Result<TimeValue, String> {
 /// [`parse_time`], with the zone of times that give no UTC offset of their own.
 pub fn parse_time_in_zone(text: &str, zone: Option<Zone>) -> Result<TimeValue, String> {
     let text = text.trim();
-    match text.parse::<f64>() {
-        Ok(s) if s.is_finite() => return Ok(TimeValue::Seconds(s)),
-        Ok(_) => return Err(format!("'{text}' is not a finite number")),
-        Err(_) => {}
+    match crate::table::decimal(text) {
+        Some(s) if s.is_finite() => return Ok(TimeValue::Seconds(s)),
+        Some(_) => return Err(format!("'{text}' is not a finite number")),
+        None => {}
     }
     let err = match parse_rfc3339(text) {
         Ok(t) => return kept(t).map(TimeValue::Utc),
