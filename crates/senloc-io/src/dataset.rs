@@ -16,9 +16,10 @@ use senloc_core::{Observation, SensorData, TargetPass, Track, Trajectory};
 
 use crate::error::InputError;
 use crate::reports::ReportRow;
-use crate::reports::scan::{CompactReports, NONE};
+use crate::reports::scan::{Block, Compact, CompactReports, NONE};
 use crate::time::{UtcTime, add_seconds, format_utc};
 use crate::track::TrackSet;
+use rayon::prelude::*;
 
 /// How long (s) after a track's last fix a report naming no target may still be matched
 /// to that track when no track spans its time: sound heard a minute after the last fix
@@ -500,6 +501,9 @@ pub(crate) fn assemble_join(
 
 /// The targets the reports name, in order of first appearance, by index.
 fn first_targets(reports: &CompactReports) -> Vec<u32> {
+    if reports.in_order {
+        return (0..u32::try_from(reports.targets.len()).unwrap_or(NONE)).collect();
+    }
     let mut seen = vec![false; reports.targets.len()];
     let mut out = Vec::new();
     for (_, r) in reports.rows() {
@@ -559,94 +563,119 @@ pub(crate) fn assemble_compact(
         .map(|t| join.named(reports.targets.get(t as u32)))
         .collect();
 
-    // First pass: each report's time on the base, its sensor (in order of first
-    // appearance) and its track or the reason it has none; each pass's size counted.
+    // Each report's time on the base and its track ([`NONE`] where it has none) in its
+    // `utc` slot, which the time no longer needs: rows apart, so in parallel.
+    let place = |r: &Compact| {
+        if r.weight == 0.0 {
+            Err(LoadSkipReason::ZeroWeight)
+        } else if unnamed_single {
+            Ok(0)
+        } else {
+            match by_target.get(r.target as usize) {
+                Some(t) => t.clone(),
+                None => join.unnamed(r.time),
+            }
+        }
+    };
+    reports.blocks.par_iter_mut().for_each(|block| {
+        let Block { rows, utc } = block;
+        for r in rows.iter_mut() {
+            if let Some((e, offset)) = base {
+                r.time = crate::input::seconds_on(&Block::time_in(utc, r), e) + offset;
+            }
+            r.utc = match place(r) {
+                Ok(ti) => u32::try_from(ti).unwrap_or(NONE),
+                Err(_) => NONE,
+            };
+        }
+    });
+    // In file order: each sensor at its first report, each report's pass (its index in
+    // the `sensor` slot) and each pass's size, each skipped report with its reason.
     let mut sensor_of: Vec<u32> = vec![NONE; reports.sensors.len()];
     let mut sensors: Vec<SensorReports> = Vec::new();
     let mut pass_index: HashMap<(usize, usize), u32> = HashMap::new();
     let mut passes: Vec<(usize, usize, usize)> = Vec::new();
     let mut last_pass: Option<(usize, usize, u32)> = None;
+    let mut last_sensor: (u32, usize) = (NONE, 0);
     let names = &reports.sensors;
     for block in &mut reports.blocks {
-        for k in 0..block.rows.len() {
-            let mut r = block.rows[k];
-            if let Some((e, offset)) = base {
-                r.time = crate::input::seconds_on(&block.time(&r), e) + offset;
-            }
-            let g = r.sensor as usize;
-            let si = match sensor_of.get(g) {
-                Some(&si) if si != NONE => si as usize,
+        for r in &mut block.rows {
+            let si = match last_sensor {
+                (g, si) if g == r.sensor => si,
                 _ => {
-                    sensors.push(SensorReports {
-                        id: names.get(r.sensor).to_string(),
-                        passes: Vec::new(),
-                        skipped: Vec::new(),
-                    });
-                    let si = sensors.len() - 1;
-                    if let Some(slot) = sensor_of.get_mut(g) {
-                        *slot = u32::try_from(si).unwrap_or(NONE);
-                    }
+                    let g = r.sensor as usize;
+                    let si = match sensor_of.get(g) {
+                        Some(&si) if si != NONE => si as usize,
+                        _ => {
+                            sensors.push(SensorReports {
+                                id: names.get(r.sensor).to_string(),
+                                passes: Vec::new(),
+                                skipped: Vec::new(),
+                            });
+                            let si = sensors.len() - 1;
+                            if let Some(slot) = sensor_of.get_mut(g) {
+                                *slot = u32::try_from(si).unwrap_or(NONE);
+                            }
+                            si
+                        }
+                    };
+                    last_sensor = (r.sensor, si);
                     si
                 }
             };
-            let placed = if r.weight == 0.0 {
-                Err(LoadSkipReason::ZeroWeight)
-            } else if unnamed_single {
-                Ok(0)
-            } else {
-                match by_target.get(r.target as usize) {
-                    Some(t) => t.clone(),
-                    None => join.unnamed(r.time),
-                }
-            };
-            match placed {
-                Ok(ti) => {
-                    let k = match last_pass {
-                        Some((a, b, k)) if (a, b) == (si, ti) => k,
-                        _ => {
-                            let k = *pass_index.entry((si, ti)).or_insert_with(|| {
-                                passes.push((si, ti, 0));
-                                u32::try_from(passes.len() - 1).unwrap_or(NONE)
-                            });
-                            last_pass = Some((si, ti, k));
-                            k
-                        }
-                    };
-                    if let Some(p) = passes.get_mut(k as usize) {
-                        p.2 += 1;
-                    }
-                    r.sensor = k;
-                    r.target = 0;
-                }
-                Err(reason) => {
+            if r.utc == NONE {
+                if let Err(reason) = place(r) {
                     sensors[si].skipped.push(LoadSkip {
                         line: usize::try_from(r.line).unwrap_or(usize::MAX),
                         reason,
                     });
-                    r.target = NONE;
                 }
+                continue;
             }
-            block.rows[k] = r;
+            let ti = r.utc as usize;
+            let k = match last_pass {
+                Some((a, b, k)) if (a, b) == (si, ti) => k,
+                _ => {
+                    let k = *pass_index.entry((si, ti)).or_insert_with(|| {
+                        passes.push((si, ti, 0));
+                        u32::try_from(passes.len() - 1).unwrap_or(NONE)
+                    });
+                    last_pass = Some((si, ti, k));
+                    k
+                }
+            };
+            if let Some(p) = passes.get_mut(k as usize) {
+                p.2 += 1;
+            }
+            r.sensor = k;
         }
     }
     drop(pass_index);
-    // Second pass: each report into its pass, each block dropped once read; a pass is
-    // made, to its size, at its first report.
-    let mut filled: Vec<Option<SensorPass>> = (0..passes.len()).map(|_| None).collect();
+    // Each report into its pass, each block dropped once read; a pass is made, to its
+    // size, at its first report, and whether it is in time order is seen as it fills.
+    let mut filled: Vec<Option<(SensorPass, bool)>> = (0..passes.len()).map(|_| None).collect();
     for block in std::mem::take(&mut reports.blocks) {
         for r in &block.rows {
-            if r.target == NONE {
+            if r.utc == NONE {
                 continue;
             }
             let k = r.sensor as usize;
             let (Some(slot), Some(&(_, ti, n))) = (filled.get_mut(k), passes.get(k)) else {
                 continue;
             };
-            let p = slot.get_or_insert_with(|| SensorPass {
-                track_index: ti,
-                reports: Vec::with_capacity(n),
-                lines: Vec::with_capacity(n),
+            let (p, sorted) = slot.get_or_insert_with(|| {
+                (
+                    SensorPass {
+                        track_index: ti,
+                        reports: Vec::with_capacity(n),
+                        lines: Vec::with_capacity(n),
+                    },
+                    true,
+                )
             });
+            if let Some(last) = p.reports.last() {
+                *sorted &= last.time.total_cmp(&r.time).is_le();
+            }
             p.reports.push(observation_of(
                 r.time,
                 r.bearing_deg,
@@ -661,10 +690,12 @@ pub(crate) fn assemble_compact(
     let mut order: Vec<usize> = (0..passes.len()).collect();
     order.sort_by_key(|&k| (passes[k].0, passes[k].1));
     for k in order {
-        let Some(mut p) = filled.get_mut(k).and_then(Option::take) else {
+        let Some((mut p, sorted)) = filled.get_mut(k).and_then(Option::take) else {
             continue;
         };
-        sort_by_time(&mut p);
+        if !sorted {
+            sort_by_time(&mut p);
+        }
         sensors[passes[k].0].passes.push(p);
     }
     Ok((
@@ -682,14 +713,8 @@ pub(crate) fn assemble_compact(
     ))
 }
 
-/// A pass's reports sorted by time, stably (reports at one time keep their file order);
-/// most files list them in time order already, which costs one look.
+/// A pass's reports sorted by time, stably (reports at one time keep their file order).
 fn sort_by_time(p: &mut SensorPass) {
-    if p.reports
-        .is_sorted_by(|a, b| a.time.total_cmp(&b.time).is_le())
-    {
-        return;
-    }
     let mut order: Vec<usize> = (0..p.reports.len()).collect();
     order.sort_by(|&a, &b| p.reports[a].time.total_cmp(&p.reports[b].time));
     p.reports = order.iter().map(|&k| p.reports[k]).collect();

@@ -850,8 +850,11 @@ fn time_base(
         )
         .with_hint(crate::error::InputHint::TimeEpoch));
     }
+    // Only a file of UTC times gives any (every report is of its first's kind).
+    let utc_reports = reports.first.is_some_and(|(k, _)| k == TimeKind::Utc);
     let earliest = reports
         .rows()
+        .take_while(|_| utc_reports)
         .filter_map(|(b, r)| match b.time(r) {
             TimeValue::Utc(u) => add_seconds(u, o.time_offset),
             TimeValue::Seconds(_) => None,

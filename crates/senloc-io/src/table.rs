@@ -325,7 +325,7 @@ impl<'a> Table<'a> {
         raw: &[u8],
         owner: &str,
         f: impl Fn(&Row<'_, '_>) -> Result<T, InputError>,
-    ) -> Result<T, BadRow> {
+    ) -> Result<T, Box<BadRow>> {
         let row = Row {
             table: self,
             line,
@@ -341,12 +341,12 @@ impl<'a> Table<'a> {
             let who = Some(owner)
                 .filter(|_| aligned)
                 .and_then(|o| row.text(o).ok().flatten().map(str::to_string));
-            BadRow {
+            Box::new(BadRow {
                 line,
                 owner: who,
                 text: reject_text(raw),
                 error,
-            }
+            })
         })
     }
 
@@ -795,38 +795,38 @@ pub(crate) fn decimal(s: &str) -> Option<f64> {
         1e17, 1e18, 1e19, 1e20, 1e21, 1e22,
     ];
     let b = s.as_bytes();
-    let (negative, digits) = match b.first() {
+    let (negative, d) = match b.first() {
         Some(b'-') => (true, &b[1..]),
         Some(b'+') => (false, &b[1..]),
         _ => (false, b),
     };
-    let mut mantissa: u64 = 0;
-    let mut count = 0usize;
-    let mut fraction: Option<usize> = None;
-    let mut plain = !digits.is_empty() && digits.len() <= 20;
-    if plain {
-        for (i, &c) in digits.iter().enumerate() {
-            match c {
-                // Twenty digits could pass u64: such a number is std's.
-                b'0'..=b'9' if count < 19 => {
-                    mantissa = mantissa * 10 + u64::from(c - b'0');
-                    count += 1;
-                }
-                // A point with digits on both sides: "1." and ".5" are std's.
-                b'.' if fraction.is_none() && i > 0 && i + 1 < digits.len() => {
-                    fraction = Some(digits.len() - i - 1);
-                }
-                _ => {
-                    plain = false;
-                    break;
-                }
-            }
+    if !d.is_empty() && d.len() <= 20 {
+        // Digits, a point, digits: wrapping, as more than 19 digits are std's anyway.
+        let mut m: u64 = 0;
+        let mut i = 0;
+        while let Some(c) = d.get(i).filter(|c| c.is_ascii_digit()) {
+            m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+            i += 1;
         }
-    }
-    let scale = fraction.unwrap_or(0);
-    if plain && mantissa <= 1 << 53 && scale < POW10.len() {
-        let v = mantissa as f64 / POW10[scale];
-        return Some(if negative { -v } else { v });
+        let whole = i;
+        let mut scale = 0;
+        let mut plain = whole > 0;
+        if plain && i < d.len() {
+            // A point with digits on both sides: "1." and ".5" are std's.
+            plain = d[i] == b'.';
+            i += 1;
+            let from = i;
+            while let Some(c) = d.get(i).filter(|c| c.is_ascii_digit()) {
+                m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+                i += 1;
+            }
+            scale = i - from;
+            plain &= scale > 0 && i == d.len();
+        }
+        if plain && whole + scale <= 19 && m <= 1 << 53 && scale < POW10.len() {
+            let v = m as f64 / POW10[scale];
+            return Some(if negative { -v } else { v });
+        }
     }
     s.parse::<f64>().ok()
 }

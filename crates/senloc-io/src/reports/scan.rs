@@ -93,7 +93,12 @@ pub(crate) struct Block {
 impl Block {
     /// The time of a row as the file gave it.
     pub(crate) fn time(&self, r: &Compact) -> TimeValue {
-        match self.utc.get(r.utc as usize) {
+        Block::time_in(&self.utc, r)
+    }
+
+    /// [`Block::time`] of a row whose block's UTC times are `utc`.
+    pub(crate) fn time_in(utc: &[UtcTime], r: &Compact) -> TimeValue {
+        match utc.get(r.utc as usize) {
             Some(u) if r.utc != NONE => TimeValue::Utc(*u),
             _ => TimeValue::Seconds(r.time),
         }
@@ -140,13 +145,28 @@ impl Names {
 }
 
 /// The good reports of a file, compact, in file order.
-#[derive(Debug, Clone, Default)]
+#[derive(Debug, Clone)]
 pub(crate) struct CompactReports {
     pub sensors: Names,
     pub targets: Names,
     pub blocks: Vec<Block>,
     /// The kind and line of the first report: every other is of that kind.
     pub first: Option<(TimeKind, usize)>,
+    /// Whether the names were given in the order the reports name them first (not so
+    /// where a report was taken out after its names were).
+    pub in_order: bool,
+}
+
+impl Default for CompactReports {
+    fn default() -> Self {
+        CompactReports {
+            sensors: Names::default(),
+            targets: Names::default(),
+            blocks: Vec::new(),
+            first: None,
+            in_order: true,
+        }
+    }
 }
 
 impl CompactReports {
@@ -335,13 +355,34 @@ fn scan(
                 .map(|t| parse_part(t, &table, &cols))
                 .collect()
         };
+        let Some(mut parsed) = parsed.into_iter().collect::<Option<Vec<Part>>>() else {
+            return Ok(None);
+        };
+        // The names into the file's tables, in order (first appearance is file order); the
+        // rows renamed and their lines placed in parallel.
+        let mut maps = Vec::with_capacity(parsed.len());
+        for part in &parsed {
+            let smap: Vec<u32> = part
+                .sensors
+                .list
+                .iter()
+                .map(|n| out.sensors.intern(n))
+                .collect();
+            let tmap: Vec<u32> = part
+                .targets
+                .list
+                .iter()
+                .map(|n| out.targets.intern(n))
+                .collect();
+            maps.push((smap, tmap, line));
+            line += part.lines;
+        }
+        parsed
+            .par_iter_mut()
+            .zip(maps.par_iter())
+            .for_each(|(part, (smap, tmap, first))| remap(part, smap, tmap, *first));
         for part in parsed {
-            let Some(part) = part else {
-                return Ok(None);
-            };
-            let lines = part.lines;
-            mixed |= merge(&mut out, &mut bad, part, line, &table);
-            line += lines;
+            mixed |= merge(&mut out, &mut bad, part, &table);
         }
         if out.len() + bad.len() > MAX_REPORTS {
             return Err(InputError::new(
@@ -456,6 +497,8 @@ struct Part {
     sensors: Names,
     targets: Names,
     bad: Vec<BadRow>,
+    /// Whether the rows give times in seconds, and UTC times.
+    kinds: (bool, bool),
 }
 
 /// A cell's text as the table rules read it: trimmed, a spreadsheet's escape undone.
@@ -506,14 +549,16 @@ fn parse_part(bytes: &[u8], table: &Table, c: &Cols) -> Option<Part> {
         return None;
     }
     let text = std::str::from_utf8(bytes).ok()?;
-    let lines = newlines(bytes);
     let mut part = Part {
-        lines,
-        rows: Vec::with_capacity(usize::try_from(lines).ok()? + 1),
+        lines: 0,
+        // Room for the most rows the bytes can hold (six bytes a row): pages never written
+        // cost nothing, and the rest is given back below.
+        rows: Vec::with_capacity(bytes.len() / 6 + 1),
         utc: Vec::new(),
         sensors: Names::default(),
         targets: Names::default(),
         bad: Vec::new(),
+        kinds: (false, false),
     };
     let mut record = StringRecord::new();
     // The raw sensor and target cells of the last row taken, with their indices: most
@@ -533,6 +578,7 @@ fn parse_part(bytes: &[u8], table: &Table, c: &Cols) -> Option<Part> {
         let mut from = pos;
         let mut i = pos;
         let end = loop {
+            i = next_special(bytes, i);
             match bytes.get(i) {
                 None => {
                     pos = len;
@@ -646,10 +692,41 @@ fn parse_part(bytes: &[u8], table: &Table, c: &Cols) -> Option<Part> {
                     utc,
                 });
             }
-            Err(b) => part.bad.push(b),
+            Err(b) => part.bad.push(*b),
         }
     }
+    part.rows.shrink_to_fit();
+    part.lines = line - u64::from(bytes.last().is_some_and(|&c| c != b'\n'));
     Some(part)
+}
+
+/// The first byte at or after `i` that is a comma, a line feed or a carriage return (the
+/// end of `bytes` if none): eight bytes at a time, a byte equal to `c` being a zero byte
+/// of the word XOR `c` in every lane, found by the borrow of subtracting one from each
+/// (the lowest lane flagged is always a true one).
+fn next_special(bytes: &[u8], mut i: usize) -> usize {
+    const ONES: u64 = 0x0101_0101_0101_0101;
+    const HIGH: u64 = 0x8080_8080_8080_8080;
+    let zero = |v: u64| v.wrapping_sub(ONES) & !v & HIGH;
+    while let Some(w) = bytes.get(i..i + 8) {
+        let mut lanes = [0u8; 8];
+        lanes.copy_from_slice(w);
+        let v = u64::from_le_bytes(lanes);
+        let m = zero(v ^ (ONES * u64::from(b',')))
+            | zero(v ^ (ONES * u64::from(b'\n')))
+            | zero(v ^ (ONES * u64::from(b'\r')));
+        if m != 0 {
+            return i + (m.trailing_zeros() / 8) as usize;
+        }
+        i += 8;
+    }
+    while let Some(&c) = bytes.get(i) {
+        if matches!(c, b',' | b'\n' | b'\r') {
+            return i;
+        }
+        i += 1;
+    }
+    i
 }
 
 /// A row the fast path took.
@@ -705,52 +782,29 @@ fn fast<'l>(f: &[&'l str; MAX_FIELDS], c: &Cols, zone: Option<Zone>) -> Option<F
 /// Adds a part's reports and bad rows to the file's, its names put in the file's tables;
 /// a report whose time is not of the first report's kind is a bad row. Whether there was
 /// one (the bad rows are then out of line order).
-fn merge(
-    out: &mut CompactReports,
-    bad: &mut Vec<BadRow>,
-    part: Part,
-    first_line: u64,
-    table: &Table,
-) -> bool {
+fn merge(out: &mut CompactReports, bad: &mut Vec<BadRow>, part: Part, table: &Table) -> bool {
     let Part {
         mut rows,
         utc,
-        sensors,
-        targets,
-        bad: mut part_bad,
+        bad: part_bad,
+        kinds,
         ..
     } = part;
-    let shift = usize::try_from(first_line).unwrap_or(usize::MAX);
-    for b in &mut part_bad {
-        b.line = b.line.saturating_add(shift);
-        b.error.line = b.error.line.map(|l| l.saturating_add(shift));
-    }
-    let smap: Vec<u32> = sensors.list.iter().map(|n| out.sensors.intern(n)).collect();
-    let tmap: Vec<u32> = targets.list.iter().map(|n| out.targets.intern(n)).collect();
-    for r in &mut rows {
-        r.line += first_line;
-        r.sensor = smap.get(r.sensor as usize).copied().unwrap_or(NONE);
-        if r.target != NONE {
-            r.target = tmap.get(r.target as usize).copied().unwrap_or(NONE);
-        }
-    }
-    let kind_of = |r: &Compact| {
-        if r.utc == NONE {
-            TimeKind::Seconds
-        } else {
-            TimeKind::Utc
-        }
-    };
     if out.first.is_none() {
         out.first = rows
             .first()
             .map(|r| (kind_of(r), usize::try_from(r.line).unwrap_or(usize::MAX)));
     }
-    let mut mixed = false;
     bad.extend(part_bad);
+    let mut mixed = false;
     if let Some(first) = out.first {
-        if rows.iter().any(|r| kind_of(r) != first.0) {
+        let other = match first.0 {
+            TimeKind::Seconds => kinds.1,
+            TimeKind::Utc => kinds.0,
+        };
+        if other {
             mixed = true;
+            out.in_order = false;
             rows.retain(|r| {
                 let kind = kind_of(r);
                 if kind == first.0 {
@@ -770,6 +824,39 @@ fn merge(
     }
     out.blocks.push(Block { rows, utc });
     mixed
+}
+
+fn kind_of(r: &Compact) -> TimeKind {
+    if r.utc == NONE {
+        TimeKind::Seconds
+    } else {
+        TimeKind::Utc
+    }
+}
+
+/// A part's rows and bad rows put at their lines (the part's first is `first_line`) and
+/// their names at their indices in the file's tables (`smap`, `tmap`); the kinds of time
+/// the rows give noted.
+fn remap(part: &mut Part, smap: &[u32], tmap: &[u32], first_line: u64) {
+    let shift = usize::try_from(first_line).unwrap_or(usize::MAX);
+    for b in &mut part.bad {
+        b.line = b.line.saturating_add(shift);
+        b.error.line = b.error.line.map(|l| l.saturating_add(shift));
+    }
+    let (mut seconds, mut utc) = (false, false);
+    for r in &mut part.rows {
+        r.line += first_line;
+        r.sensor = smap.get(r.sensor as usize).copied().unwrap_or(NONE);
+        if r.target != NONE {
+            r.target = tmap.get(r.target as usize).copied().unwrap_or(NONE);
+        }
+        if r.utc == NONE {
+            seconds = true;
+        } else {
+            utc = true;
+        }
+    }
+    part.kinds = (seconds, utc);
 }
 
 #[cfg(test)]
@@ -908,6 +995,54 @@ mod tests {
             read_compact(&p, None).unwrap_err(),
             super::super::read_reports_all(&p).unwrap_err()
         );
+    }
+
+    #[test]
+    fn load_by_blocks_gives_the_data_set_of_the_whole_text_reader() {
+        use crate::input::{LoadError, LoadOptions, load, load_parts};
+        let dir = tempfile::tempdir().unwrap();
+        let track = dir.path().join("t.csv");
+        std::fs::write(
+            &track,
+            "target,time,x,y\na,0,0,0\na,100,1000,0\nb,50,0,0\nb,150,0,500\n",
+        )
+        .unwrap();
+        let reports = dir.path().join("r.csv");
+        let mut text = String::from("sensor,target,time,bearing,weight\n");
+        for i in 0..3000usize {
+            // Sensors in runs and back again, times out of order, some weights 0, some
+            // rows bad (an empty target), some targets unknown.
+            let s = (i / 40) % 7;
+            let t = ["a", "b", "a", "", "c"][i % 5];
+            let time = (i * 37 % 200) as f64 * 0.75;
+            let w = if i % 11 == 0 { 0 } else { 1 };
+            text.push_str(&format!("s{s},{t},{time},{},{w}\n", i % 360));
+        }
+        std::fs::write(&reports, &text).unwrap();
+        for skip_bad_rows in [false, true] {
+            let o = LoadOptions {
+                skip_bad_rows,
+                time_offset: 0.5,
+                ..LoadOptions::default()
+            };
+            let got = load(&reports, std::slice::from_ref(&track), &o);
+            let want = (|| {
+                let (rows, bad) = super::super::read_reports_all(&reports)?;
+                if !bad.is_empty() && !skip_bad_rows {
+                    return Err(LoadError::BadRows(crate::BadRows {
+                        file: reports.clone(),
+                        good: rows.len(),
+                        rows: bad,
+                    }));
+                }
+                let files = vec![crate::track::read_track_file(&track, None)?];
+                load_parts(&reports, rows, bad, files, &o)
+            })();
+            assert_eq!(got, want);
+            if let Ok(l) = got {
+                assert_eq!(l.dataset.sensors.len(), 7);
+            }
+        }
     }
 
     #[test]
