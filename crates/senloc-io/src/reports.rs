@@ -9,8 +9,11 @@
 //! sigma outside 1e-6 to 180 degrees, an SNR that is not a positive number up to 1e12, a
 //! sensor or target name that is empty or longer than [`MAX_NAME_CHARS`], a UTC time
 //! outside the years [`crate::time::utc_problem`] takes. An empty `sigma` or `snr` cell
-//! is a report that gives none, as the reports writer writes it. Every bad row of a file is found in one pass. These checks ([`report_problem`]) are the
-//! one rule of a report's values: the station's JSON check calls them too.
+//! is a report that gives none, as the reports writer writes it. Every bad row of a file is
+//! found in one pass. These checks ([`report_problem`]) are the one rule of a report's
+//! values: the station's JSON check calls them too, and `load`'s block reader (`scan`,
+//! compact rows, files up to [`MAX_REPORTS_BYTES`]) reads every row it does not take
+//! plainly by `report_of_row`.
 
 use std::path::Path;
 

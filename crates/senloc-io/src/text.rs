@@ -1,5 +1,8 @@
 //! Reading an input file as text, with a bound: every reader of senloc-io takes its file
-//! through [`read_text`], which reads at most [`MAX_INPUT_BYTES`] (1 GiB) and one byte more.
+//! through [`read_text`], which reads at most [`MAX_INPUT_BYTES`] (1 GiB) and one byte more;
+//! the one other is the reports file of `load`, read a block at a time up to
+//! [`crate::reports::MAX_REPORTS_BYTES`] ([`crate::reports`]'s block reader), which leaves
+//! to [`read_text`] every file it would not read as this reader does.
 //!
 //! A regular file larger than the cap is refused from its size, before anything is read;
 //! a device or a pipe (`/dev/zero`, a FIFO that never ends) is read until the cap is passed

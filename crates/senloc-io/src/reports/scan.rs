@@ -290,6 +290,7 @@ fn scan(
         _ => return Ok(None),
     }
     let mut buf: Vec<u8> = Vec::with_capacity(block + (64 << 10));
+    let mut spare: Vec<u8> = Vec::with_capacity(block + (64 << 10));
     let mut eof = false;
     // The header: the first line that is neither blank nor a comment, whole.
     let head_end = loop {
@@ -346,15 +347,33 @@ fn scan(
                 ),
             ));
         }
-        let parts = split(&buf[..cut], threads, min_part);
-        let parsed: Vec<Option<Part>> = if parts.len() == 1 {
-            parts.iter().map(|t| parse_part(t, &table, &cols)).collect()
-        } else {
-            parts
-                .par_iter()
-                .map(|t| parse_part(t, &table, &cols))
-                .collect()
-        };
+        // The next block is read while this one is parsed.
+        spare.clear();
+        spare.extend_from_slice(&buf[cut..]);
+        let (parsed, next) = rayon::join(
+            || {
+                let parts = split(&buf[..cut], threads, min_part);
+                let parsed: Vec<Option<Part>> = if parts.len() == 1 {
+                    parts.iter().map(|t| parse_part(t, &table, &cols)).collect()
+                } else {
+                    parts
+                        .par_iter()
+                        .map(|t| parse_part(t, &table, &cols))
+                        .collect()
+                };
+                parsed
+            },
+            || {
+                let mut ended = eof;
+                while spare.len() < block && !ended {
+                    let want = block - spare.len();
+                    ended = read_more(&mut file, &mut spare, want)?;
+                }
+                Ok::<bool, std::io::Error>(ended)
+            },
+        );
+        std::mem::swap(&mut buf, &mut spare);
+        eof = next.map_err(cannot)?;
         let Some(mut parsed) = parsed.into_iter().collect::<Option<Vec<Part>>>() else {
             return Ok(None);
         };
@@ -393,7 +412,6 @@ fn scan(
                 ),
             ));
         }
-        buf.drain(..cut);
         if eof && buf.is_empty() {
             break;
         }
@@ -545,9 +563,7 @@ fn name<'l>(s: &'l str, field: &str) -> Option<&'l str> {
 /// The parsed rows of one part (`None`: the csv reader must read the file), its lines
 /// counted from 0.
 fn parse_part(bytes: &[u8], table: &Table, c: &Cols) -> Option<Part> {
-    if needs_csv_reader(bytes) {
-        return None;
-    }
+    // Quotes and NUL bytes are met by the cut itself.
     let text = std::str::from_utf8(bytes).ok()?;
     let mut part = Part {
         lines: 0,
@@ -597,6 +613,7 @@ fn parse_part(bytes: &[u8], table: &Table, c: &Cols) -> Option<Part> {
                 }
                 // A lone carriage return ends a line for the csv reader.
                 Some(b'\r') if bytes.get(i + 1) != Some(&b'\n') => return None,
+                Some(b'"' | 0) => return None,
                 Some(_) => {}
             }
             i += 1;
@@ -700,8 +717,9 @@ fn parse_part(bytes: &[u8], table: &Table, c: &Cols) -> Option<Part> {
     Some(part)
 }
 
-/// The first byte at or after `i` that is a comma, a line feed or a carriage return (the
-/// end of `bytes` if none): eight bytes at a time, a byte equal to `c` being a zero byte
+/// The first byte at or after `i` that is a comma, a line feed, a carriage return, a quote
+/// or a NUL byte (the end of `bytes` if none): eight bytes at a time, a byte equal to `c`
+/// being a zero byte
 /// of the word XOR `c` in every lane, found by the borrow of subtracting one from each
 /// (the lowest lane flagged is always a true one).
 fn next_special(bytes: &[u8], mut i: usize) -> usize {
@@ -714,14 +732,16 @@ fn next_special(bytes: &[u8], mut i: usize) -> usize {
         let v = u64::from_le_bytes(lanes);
         let m = zero(v ^ (ONES * u64::from(b',')))
             | zero(v ^ (ONES * u64::from(b'\n')))
-            | zero(v ^ (ONES * u64::from(b'\r')));
+            | zero(v ^ (ONES * u64::from(b'\r')))
+            | zero(v ^ (ONES * u64::from(b'"')))
+            | zero(v);
         if m != 0 {
             return i + (m.trailing_zeros() / 8) as usize;
         }
         i += 8;
     }
     while let Some(&c) = bytes.get(i) {
-        if matches!(c, b',' | b'\n' | b'\r') {
+        if matches!(c, b',' | b'\n' | b'\r' | b'"' | 0) {
             return i;
         }
         i += 1;
@@ -986,6 +1006,14 @@ mod tests {
             std::fs::write(&p, text).unwrap();
             let got = read_compact(&p, None).map(|(c, bad)| (timed(&c), bad));
             assert_eq!(got, super::super::read_reports_all(&p));
+        }
+        // Met late, after blocks were read: the whole file is the csv reader's still.
+        let rows: String = (0..50).map(|i| format!("s,{i},2\n")).collect();
+        for late in ["\"s\",51,2\n", "s,51\u{0},2\n", "s,51,2\r"] {
+            let text = format!("sensor,time,bearing\n{rows}{late}");
+            for block in [16, 64] {
+                assert!(!same(&text, block), "{text:?}");
+            }
         }
         let dir = tempfile::tempdir().unwrap();
         let p = dir.path().join("r.csv");
