@@ -320,6 +320,7 @@ fn scan(
     let mut mixed = false;
     let mut total: u64 = head_end as u64;
     let threads = rayon::current_num_threads().max(1);
+    let mut good = 0usize;
     loop {
         while buf.len() < block && !eof {
             let want = block - buf.len();
@@ -402,8 +403,9 @@ fn scan(
             .for_each(|(part, (smap, tmap, first))| remap(part, smap, tmap, *first));
         for part in parsed {
             mixed |= merge(&mut out, &mut bad, part, &table);
+            good += out.blocks.last().map_or(0, |b| b.rows.len());
         }
-        if out.len() + bad.len() > MAX_REPORTS {
+        if good + bad.len() > MAX_REPORTS {
             return Err(InputError::new(
                 path,
                 format!(
