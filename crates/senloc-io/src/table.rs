@@ -804,10 +804,7 @@ pub(crate) fn decimal(s: &str) -> Option<f64> {
         // Digits, a point, digits: wrapping, as more than 19 digits are std's anyway.
         let mut m: u64 = 0;
         let mut i = 0;
-        while let Some(c) = d.get(i).filter(|c| c.is_ascii_digit()) {
-            m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
-            i += 1;
-        }
+        digits(d, &mut i, &mut m);
         let whole = i;
         let mut scale = 0;
         let mut plain = whole > 0;
@@ -816,10 +813,7 @@ pub(crate) fn decimal(s: &str) -> Option<f64> {
             plain = d[i] == b'.';
             i += 1;
             let from = i;
-            while let Some(c) = d.get(i).filter(|c| c.is_ascii_digit()) {
-                m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
-                i += 1;
-            }
+            digits(d, &mut i, &mut m);
             scale = i - from;
             plain &= scale > 0 && i == d.len();
         }
@@ -829,6 +823,37 @@ pub(crate) fn decimal(s: &str) -> Option<f64> {
         }
     }
     s.parse::<f64>().ok()
+}
+
+/// The decimal digits of `d` from `*i` on added to `m` (wrapping), `*i` moved past them:
+/// eight at a time where eight follow (the digits of a word turned into their value by
+/// three multiplications, as fast_float does), which halves the chain of multiplications
+/// a long number costs.
+fn digits(d: &[u8], i: &mut usize, m: &mut u64) {
+    const ZEROS: u64 = 0x3030_3030_3030_3030;
+    while let Some(w) = d.get(*i..*i + 8) {
+        let mut lanes = [0u8; 8];
+        lanes.copy_from_slice(w);
+        let b = u64::from_le_bytes(lanes);
+        // Every byte 0x30 to 0x39: its high nibble 3, and 3 still once 6 is added.
+        let all_digits = (b & 0xF0F0_F0F0_F0F0_F0F0) == ZEROS
+            && (b.wrapping_add(0x0606_0606_0606_0606) & 0xF0F0_F0F0_F0F0_F0F0) == ZEROS;
+        if !all_digits {
+            break;
+        }
+        let v = b - ZEROS;
+        let v = v.wrapping_mul(10).wrapping_add(v >> 8);
+        let v = (v & 0x0000_00FF_0000_00FF)
+            .wrapping_mul(100 + (1_000_000 << 32))
+            .wrapping_add(((v >> 16) & 0x0000_00FF_0000_00FF).wrapping_mul(1 + (10_000 << 32)))
+            >> 32;
+        *m = m.wrapping_mul(100_000_000).wrapping_add(v);
+        *i += 8;
+    }
+    while let Some(c) = d.get(*i).filter(|c| c.is_ascii_digit()) {
+        *m = m.wrapping_mul(10).wrapping_add(u64::from(c - b'0'));
+        *i += 1;
+    }
 }
 
 /// One data row of a table, with located accessors for its values.
