@@ -3,15 +3,21 @@
 //!
 //! The file is read a block at a time (about [`BLOCK`] bytes, cut after a line end, the line
 //! count carried on), each block split at line ends into one part per thread, and each part
-//! parsed into [`Compact`] rows (56 to 64 bytes: the values as doubles, the line, the
-//! sensor and the target as indices into tables of names, interned) before the block is
-//! dropped; the text is never held whole, and the rows are folded into the data set's
-//! passes block by block ([`crate::dataset`]), so that at no time are the text, the rows
-//! and the data set all held.
+//! parsed into [`Compact`] rows (64 bytes: the values as doubles, the line, the sensor and
+//! the target as indices into tables of names, interned) before the block is dropped; the
+//! text is never held whole, and the rows are folded into the data set's passes block by
+//! block ([`crate::dataset`]), each block dropped once folded, so that the rows and the
+//! data set are not both held whole either where a file lists a sensor's reports together
+//! (a pass is made at its first report: a file whose sensors take turns, sorted by time,
+//! has most passes made while most rows are still held).
 //!
 //! Fields are cut by hand at commas rather than by the csv crate: without quotes a CSV
-//! line is its commas, which a byte search cuts several times faster than the crate's
-//! state machine, and its records would still need a copy out per row. What that cut
+//! line is its commas, which one pass eight bytes at a time finds (with the line ends,
+//! quotes and NUL bytes that send a file back to the csv reader) and hands out as slices
+//! of the block, where the crate steps a state machine a byte and copies each record out
+//! of its buffer. On the 23 MB field of `senloc bench locate`, `load` by this reader runs
+//! at about 300 MB/s on 2 threads, the csv reader's path (`read_reports_all`, rows alone)
+//! at about 100 (`cargo bench -p senloc-io --bench parse`). What that cut
 //! cannot read the same way is left to the csv reader of [`crate::table`] whole, as
 //! before: a file with a quote (a quoted field may hold a comma or a line end), a NUL byte,
 //! bytes that are not UTF-8 or a lone carriage return (all of which that reader names), and
