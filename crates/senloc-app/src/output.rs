@@ -195,15 +195,54 @@ pub fn format_located_made(
     run: Option<&RunMeta>,
     made: &MadeBefore<'_>,
 ) -> Result<Vec<u8>, OutputError> {
+    let mut buf = Vec::new();
+    write_located_made(&mut buf, l, done, format, with_rays, sound_speed, run, made)?;
+    Ok(buf)
+}
+
+/// [`format_located`] written to `buf` as it is made: a large field's document is never
+/// held whole (the CLI streams it into its output file).
+pub fn write_located(
+    buf: &mut dyn std::io::Write,
+    l: &Loaded,
+    done: &Located,
+    format: OutputFormat,
+    with_rays: bool,
+    sound_speed: f64,
+    run: Option<&RunMeta>,
+) -> Result<(), OutputError> {
+    write_located_made(
+        buf,
+        l,
+        done,
+        format,
+        with_rays,
+        sound_speed,
+        run,
+        &MadeBefore::default(),
+    )
+}
+
+/// [`format_located_made`] written to `buf` as it is made.
+#[allow(clippy::too_many_arguments)]
+pub fn write_located_made(
+    mut buf: &mut dyn std::io::Write,
+    l: &Loaded,
+    done: &Located,
+    format: OutputFormat,
+    with_rays: bool,
+    sound_speed: f64,
+    run: Option<&RunMeta>,
+    made: &MadeBefore<'_>,
+) -> Result<(), OutputError> {
     let mut meta = results_meta(l, run);
     meta.wind = done.wind.clone();
-    let mut buf = Vec::new();
     match format {
         OutputFormat::Json => {
             senloc_io::write_results_json_meta(&mut buf, &done.ok, &done.failed, &meta)?
         }
         OutputFormat::Csv => senloc_io::write_results_csv(&mut buf, &done.ok, &done.failed)?,
-        OutputFormat::Table => buf.extend_from_slice(located_table(done).as_bytes()),
+        OutputFormat::Table => buf.write_all(located_table(done).as_bytes())?,
         OutputFormat::Geojson | OutputFormat::Kml => {
             let Some(frame) = &l.frame else {
                 return Err(OutputError::NoOrigin { format });
@@ -246,7 +285,7 @@ pub fn format_located_made(
             }
         }
     }
-    Ok(buf)
+    Ok(())
 }
 
 /// A rounded number never shows as "-0.000".

@@ -378,15 +378,26 @@ fn flag_noisy_sensors(done: &mut Located) {
     }
 }
 
-fn collect(out: Vec<SensorOutcome>) -> Located {
+/// The outcome of every sensor of `which`, in that order, solved in parallel a wave at a
+/// time and moved into the answer before the next: a field's records are held once (with
+/// the outcomes of one wave beside them), never as a list of all outcomes and the answer
+/// at once.
+fn solve_in_waves(which: &[usize], solve: impl Fn(usize) -> SensorOutcome + Sync) -> Located {
+    // Thousands of sensors a wave keep both threads busy to within a sensor's solve.
+    const WAVE: usize = 4096;
     let mut done = Located::default();
-    for r in out {
-        match r {
-            Ok((v, rows)) => {
-                done.ok.push(v);
-                done.residuals.extend(rows);
+    // Capacity untouched is memory never used: the located list may take every sensor.
+    done.ok.reserve_exact(which.len());
+    for wave in which.chunks(WAVE) {
+        let out: Vec<SensorOutcome> = wave.par_iter().map(|&i| solve(i)).collect();
+        for r in out {
+            match r {
+                Ok((v, rows)) => {
+                    done.ok.push(v);
+                    done.residuals.extend(rows);
+                }
+                Err(f) => done.failed.push(f),
             }
-            Err(f) => done.failed.push(f),
         }
     }
     done
@@ -405,12 +416,7 @@ fn locate_planar_sensors(
     residuals: bool,
     wind_cov: Option<&[[f64; 2]; 2]>,
 ) -> Located {
-    collect(
-        which
-            .par_iter()
-            .map(|&i| locate_sensor(ds, i, s, residuals, wind_cov))
-            .collect(),
-    )
+    solve_in_waves(which, |i| locate_sensor(ds, i, s, residuals, wind_cov))
 }
 
 /// Every sensor of a data set, by index.
@@ -458,37 +464,33 @@ fn locate_on_earth_sensors(
         Method::Classic => !matches!(s.classic.bias, BiasMode::Estimate),
         Method::Ml => !matches!(s.ml.bias, BiasMode::Estimate) || s.ml.bias_prior.is_some(),
     };
-    let out: Vec<SensorOutcome> = which
-        .par_iter()
-        .map(|&i| {
-            let on_earth = |r: &SensorResult| {
-                let (lat, lon) = frame.ground_to_geodetic(r.x, r.y);
-                (lat, lon, frame.convergence(lat, lon))
-            };
-            let first = locate_sensor(ds, i, s, residuals, wind_cov)?;
-            let (mut r, rows) = if given {
-                locate_sensor(
-                    ds,
-                    i,
-                    &settings_in_frame(s, on_earth(&first.0).2),
-                    residuals,
-                    wind_cov,
-                )?
-            } else {
-                first
-            };
-            let (lat, lon, g) = on_earth(&r);
-            r.bias_deg += g.to_degrees();
-            r.lat = Some(lat);
-            r.lon = Some(lon);
-            r.origin_lat = Some(frame.origin_lat);
-            r.origin_lon = Some(frame.origin_lon);
-            r.ground_alt_m = Some(frame.origin_h);
-            r.convergence_deg = Some(g.to_degrees());
-            Ok((r, rows))
-        })
-        .collect();
-    collect(out)
+    solve_in_waves(which, |i| {
+        let on_earth = |r: &SensorResult| {
+            let (lat, lon) = frame.ground_to_geodetic(r.x, r.y);
+            (lat, lon, frame.convergence(lat, lon))
+        };
+        let first = locate_sensor(ds, i, s, residuals, wind_cov)?;
+        let (mut r, rows) = if given {
+            locate_sensor(
+                ds,
+                i,
+                &settings_in_frame(s, on_earth(&first.0).2),
+                residuals,
+                wind_cov,
+            )?
+        } else {
+            first
+        };
+        let (lat, lon, g) = on_earth(&r);
+        r.bias_deg += g.to_degrees();
+        r.lat = Some(lat);
+        r.lon = Some(lon);
+        r.origin_lat = Some(frame.origin_lat);
+        r.origin_lon = Some(frame.origin_lon);
+        r.ground_alt_m = Some(frame.origin_h);
+        r.convergence_deg = Some(g.to_degrees());
+        Ok((r, rows))
+    })
 }
 
 /// Locates every sensor of a loaded data set: on the earth when it has a frame, in its

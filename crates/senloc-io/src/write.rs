@@ -842,30 +842,37 @@ fn write_pretty_list<W: Write, T: Serialize + Sync>(w: &mut W, items: &[T]) -> i
         return w.write_all(b"[]");
     }
     const BLOCK: usize = 256;
-    let blocks: Vec<io::Result<Vec<u8>>> = items
-        .par_chunks(BLOCK)
-        .map(|block| {
-            let mut out = Vec::with_capacity(block.len() * 1024);
-            let mut one = Vec::with_capacity(1024);
-            for item in block {
-                one.clear();
-                serde_json::to_writer_pretty(&mut one, item)?;
-                out.extend_from_slice(b",\n    ");
-                for line in one.split_inclusive(|&b| b == b'\n') {
-                    out.extend_from_slice(line);
-                    if line.ends_with(b"\n") {
-                        out.extend_from_slice(b"    ");
+    // Blocks made a wave at a time and written before the next: what is held is a wave
+    // (a few MB), never the whole list's text.
+    const WAVE: usize = 16 * BLOCK;
+    w.write_all(b"[")?;
+    let mut first = true;
+    for wave in items.chunks(WAVE) {
+        let blocks: Vec<io::Result<Vec<u8>>> = wave
+            .par_chunks(BLOCK)
+            .map(|block| {
+                let mut out = Vec::with_capacity(block.len() * 1024);
+                let mut one = Vec::with_capacity(1024);
+                for item in block {
+                    one.clear();
+                    serde_json::to_writer_pretty(&mut one, item)?;
+                    out.extend_from_slice(b",\n    ");
+                    for line in one.split_inclusive(|&b| b == b'\n') {
+                        out.extend_from_slice(line);
+                        if line.ends_with(b"\n") {
+                            out.extend_from_slice(b"    ");
+                        }
                     }
                 }
-            }
-            Ok(out)
-        })
-        .collect();
-    w.write_all(b"[")?;
-    for (i, block) in blocks.into_iter().enumerate() {
-        let block = block?;
-        // Each item is led by ",\n    "; the first of the list by "\n    ".
-        w.write_all(if i == 0 { &block[1..] } else { &block })?;
+                Ok(out)
+            })
+            .collect();
+        for block in blocks {
+            let block = block?;
+            // Each item is led by ",\n    "; the first of the list by "\n    ".
+            w.write_all(if first { &block[1..] } else { &block })?;
+            first = false;
+        }
     }
     w.write_all(b"\n  ]")
 }
@@ -1379,7 +1386,7 @@ mod tests {
 
     /// The document made in parallel blocks is serde_json's pretty text of the whole, byte
     /// for byte: empty lists, one record, and many crossing the blocks, with ids that hold
-    /// line ends, quotes and letters beyond ASCII.
+    /// line ends, quotes and letters beyond ASCII, in more than one wave of blocks.
     #[test]
     fn results_json_in_blocks_is_serde_jsons_pretty_document() {
         let meta = ResultsMeta {
@@ -1388,7 +1395,7 @@ mod tests {
             unattributed_bad_rows: 2,
             ..ResultsMeta::default()
         };
-        let many: Vec<SensorResult> = (0..700)
+        let many: Vec<SensorResult> = (0..4200)
             .map(|i| result(&format!("s{i}\n\"é"), i % 3 == 0))
             .collect();
         let failed: Vec<SensorFailure> = (0..300)

@@ -270,11 +270,22 @@ fn cpu_seconds() -> Option<f64> {
     Some((user + system) / 100.0)
 }
 
-/// One phase of a timed run: wall seconds and, where known, CPU seconds.
+/// The process's peak resident memory so far (bytes), where the system tells it
+/// (Linux's `VmHWM`).
+fn peak_rss() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// One phase of a timed run: wall seconds, where known CPU seconds, and the peak
+/// resident memory at its end.
 #[derive(Clone, Copy, Default)]
 struct Phase {
     wall: f64,
     cpu: Option<f64>,
+    peak: Option<u64>,
 }
 
 /// Times `f` as a phase.
@@ -283,12 +294,14 @@ fn phase<T>(f: impl FnOnce() -> T) -> (T, Phase) {
     let out = f();
     let wall = t0.elapsed().as_secs_f64();
     let cpu = cpu_seconds().zip(c0).map(|(b, a)| b - a);
-    (out, Phase { wall, cpu })
+    let peak = peak_rss();
+    (out, Phase { wall, cpu, peak })
 }
 
 /// The best and the median of one phase over the runs, with its CPU share in the
-/// median run (100% is one core busy).
-fn phase_line(name: &str, runs: &[Phase]) -> String {
+/// median run (100% is one core busy), and the peak memory at the end of the first run's
+/// phase in bytes a report (later runs reuse what the first freed).
+fn phase_line(name: &str, runs: &[Phase], reports: usize) -> String {
     let mut v: Vec<Phase> = runs.to_vec();
     v.sort_by(|a, b| a.wall.total_cmp(&b.wall));
     let best = v.first().copied().unwrap_or_default();
@@ -297,8 +310,16 @@ fn phase_line(name: &str, runs: &[Phase]) -> String {
         Some(c) if median.wall >= 0.02 => format!(", CPU {:.0}%", 100.0 * c / median.wall),
         _ => String::new(),
     };
+    let peak = match runs.first().and_then(|p| p.peak) {
+        Some(b) => format!(
+            ", peak {:.0} MB ({:.0} B a report)",
+            b as f64 / 1e6,
+            b as f64 / reports.max(1) as f64
+        ),
+        None => String::new(),
+    };
     format!(
-        "  {name:<14} best {:.3} s, median {:.3} s{share}",
+        "  {name:<14} best {:.3} s, median {:.3} s{share}{peak}",
         best.wall, median.wall
     )
 }
@@ -430,7 +451,7 @@ fn locate(b: &LocateBench, seed: u64) -> Result<(), Failure> {
     let lines: Vec<String> = names
         .iter()
         .zip(&phases)
-        .map(|(name, runs)| phase_line(name, runs))
+        .map(|(name, runs)| phase_line(name, runs, nrep))
         .collect();
     println!(
         "locate --method {}: {n_sensors} sensors, {nrep} reports ({:.1} per sensor); {simulated}\n\

@@ -467,16 +467,24 @@ pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
         check_plots_of(a, dir, &senloc_plot::plot_paths(&done.ok, dir, &plot_opts))?;
     }
     let run = settings.run_meta(&options);
-    let buf = senloc_app::format_located(
-        &loaded,
-        &done,
-        format,
-        a.rays,
-        settings.sound_speed(),
-        Some(&run),
-    )
-    .map_err(output_failure)?;
-    super::emit(&buf, a.output.as_deref())?;
+    // Streamed into the output as it is made (a large field's document is never held
+    // whole); the only output error beside the writing's own, no origin for a map, was
+    // refused above, before anything was written.
+    super::emit_with(a.output.as_deref(), |w| {
+        senloc_app::write_located(
+            w,
+            &loaded,
+            &done,
+            format,
+            a.rays,
+            settings.sound_speed(),
+            Some(&run),
+        )
+        .map_err(|e| match e {
+            OutputError::Io(e) => e,
+            other => std::io::Error::other(other.to_string()),
+        })
+    })?;
     if let Some(p) = &a.input.rejects {
         let mut out = Vec::new();
         senloc_io::badrows::write_rejects_csv(
