@@ -161,15 +161,9 @@ pub fn format_located(
     sound_speed: f64,
     run: Option<&RunMeta>,
 ) -> Result<Vec<u8>, OutputError> {
-    format_located_made(
-        l,
-        done,
-        format,
-        with_rays,
-        sound_speed,
-        run,
-        &MadeBefore::default(),
-    )
+    let mut buf = Vec::new();
+    write_located(&mut buf, l, done, format, with_rays, sound_speed, run)?;
+    Ok(buf)
 }
 
 /// GIS features made before ([`senloc_io::gis::MadeFeatures`]) that a document copies

@@ -91,37 +91,14 @@ fn bench(c: &mut Criterion) {
     }
 }
 
-/// The sensors of `senloc bench locate`'s field of `n` sensors (its `big_field`: four
-/// rows along the appendix A track, a report every 2 s, at most `per`). The whole field is
-/// simulated: the target's run ends when no sensor hears it, so a few sensors alone would
-/// not be heard as they are in the field.
-fn big_field(n: usize, per: usize) -> senloc_sim::Scenario {
-    let mut s =
-        senloc_sim::Scenario::from_toml_str(include_str!("../../../examples/appendix-a.toml"))
-            .expect("appendix A scenario");
-    let rows = 4;
-    let cols = n.div_ceil(rows);
-    let offsets = [-400.0, -150.0, 150.0, 400.0];
-    let spacing = 50_000.0 / cols as f64;
-    s.sensors = (0..n)
-        .map(|i| senloc_sim::scenario::SensorSpec {
-            id: format!("S{i:05}"),
-            x: 3000.0 + spacing * (i / rows) as f64,
-            y: offsets[i % rows],
-            bias_deg: ((i * 37) % 21) as f64 - 10.0,
-        })
-        .collect();
-    s.field.freq_change_s = 2.0;
-    s.field.range_m = 3100.0;
-    s.field.max_reports = per;
-    s.noise.k = 0.0005;
-    s
-}
-
 /// One sensor of the 10,000 x 60 field, located as the pipeline's `locate_sensor` does
 /// with the default settings: screened by emission time, ml with its diagnostics.
 fn bench_field(c: &mut Criterion) {
-    let sim = senloc_sim::simulate(&big_field(10_000, 60), 1).expect("simulation");
+    let sim = senloc_sim::simulate(
+        &senloc_sim::scenario::bench_field(10_000, 60).expect("the bench field"),
+        1,
+    )
+    .expect("simulation");
     let tracks = sim.locator_tracks();
     let ml = MlOptions {
         sound_speed: sim.locator.sound_speed,

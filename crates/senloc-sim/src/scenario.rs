@@ -519,6 +519,35 @@ impl Scenario {
     }
 }
 
+/// The 1975 report's appendix A field (`examples/appendix-a.toml`), the one text every
+/// front end and bench starts from.
+pub const APPENDIX_A_TOML: &str = include_str!("../../../examples/appendix-a.toml");
+
+/// The field `senloc bench locate` times and the solve bench takes its sensors from: the
+/// appendix A target, `n` sensors in four rows along its 50 km leg (400 and 150 m either
+/// side), each hearing a report every 2 s over the ~122 s it hears the target, at most
+/// `per`.
+pub fn bench_field(n: usize, per: usize) -> Result<Scenario, ScenarioError> {
+    let mut s = Scenario::from_toml_str(APPENDIX_A_TOML)?;
+    let rows = 4;
+    let cols = n.div_ceil(rows).max(1);
+    let offsets = [-400.0, -150.0, 150.0, 400.0];
+    let spacing = 50_000.0 / cols as f64;
+    s.sensors = (0..n)
+        .map(|i| SensorSpec {
+            id: format!("S{i:05}"),
+            x: 3000.0 + spacing * (i / rows) as f64,
+            y: offsets[i % rows],
+            bias_deg: ((i * 37) % 21) as f64 - 10.0,
+        })
+        .collect();
+    s.field.freq_change_s = 2.0;
+    s.field.range_m = 3100.0;
+    s.field.max_reports = per;
+    s.noise.k = 0.0005;
+    Ok(s)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,7 +1,6 @@
 //! `senloc bench`: accuracy against the Cramér–Rao bound, and the speed of `locate` and of
 //! the whole of Table 1.
 
-use super::APPENDIX_A;
 use super::locate::output_failure;
 use super::simulate::write_simulation;
 use crate::cli::Method;
@@ -12,8 +11,8 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use senloc_app::{LocateSettings, OutputFormat};
 use senloc_core::classic::{BiasMode, ClassicOptions};
 use senloc_core::ml::{Loss, MlOptions};
+use senloc_sim::Scenario;
 use senloc_sim::montecarlo::{McField, McMethod, run as mc_run};
-use senloc_sim::{Scenario, SensorSpec};
 use std::path::PathBuf;
 use std::time::Instant;
 
@@ -225,29 +224,6 @@ fn beyond(trials: u64, seed: u64) -> Result<(), Failure> {
     Ok(())
 }
 
-/// A field of `n` sensors along a straight 50 km leg, each hearing about `per` reports.
-fn big_field(n: usize, per: usize) -> Result<Scenario, Failure> {
-    let mut s = Scenario::from_toml_str(APPENDIX_A).data_ctx("examples/appendix-a.toml")?;
-    let rows = 4;
-    let cols = n.div_ceil(rows);
-    let offsets = [-400.0, -150.0, 150.0, 400.0];
-    let spacing = 50_000.0 / cols as f64;
-    s.sensors = (0..n)
-        .map(|i| SensorSpec {
-            id: format!("S{i:05}"),
-            x: 3000.0 + spacing * (i / rows) as f64,
-            y: offsets[i % rows],
-            bias_deg: ((i * 37) % 21) as f64 - 10.0,
-        })
-        .collect();
-    // Reports every 2 s over the ~122 s each sensor hears the target, capped at `per`.
-    s.field.freq_change_s = 2.0;
-    s.field.range_m = 3100.0;
-    s.field.max_reports = per;
-    s.noise.k = 0.0005;
-    Ok(s)
-}
-
 /// What `bench locate` times.
 struct LocateBench {
     n: usize,
@@ -301,7 +277,7 @@ fn phase<T>(f: impl FnOnce() -> T) -> (T, Phase) {
 /// The best and the median of one phase over the runs, with its CPU share in the
 /// median run (100% is one core busy), and the peak memory at the end of the first run's
 /// phase in bytes a report (later runs reuse what the first freed).
-fn phase_line(name: &str, runs: &[Phase], reports: usize) -> String {
+fn phase_line(name: &str, runs: &[Phase], reports: Option<usize>) -> String {
     let mut v: Vec<Phase> = runs.to_vec();
     v.sort_by(|a, b| a.wall.total_cmp(&b.wall));
     let best = v.first().copied().unwrap_or_default();
@@ -310,8 +286,8 @@ fn phase_line(name: &str, runs: &[Phase], reports: usize) -> String {
         Some(c) if median.wall >= 0.02 => format!(", CPU {:.0}%", 100.0 * c / median.wall),
         _ => String::new(),
     };
-    let peak = match runs.first().and_then(|p| p.peak) {
-        Some(b) => format!(
+    let peak = match runs.first().and_then(|p| p.peak).zip(reports) {
+        Some((b, reports)) => format!(
             ", peak {:.0} MB ({:.0} B a report)",
             b as f64 / 1e6,
             b as f64 / reports.max(1) as f64
@@ -365,7 +341,8 @@ fn locate(b: &LocateBench, seed: u64) -> Result<(), Failure> {
         ),
         None => {
             let t0 = Instant::now();
-            let scenario = big_field(n, per)?;
+            let scenario =
+                senloc_sim::scenario::bench_field(n, per).data_ctx("examples/appendix-a.toml")?;
             let sim = senloc_sim::simulate(&scenario, seed).data_ctx("simulating the field")?;
             write_simulation(&sim, &dir)?;
             let took = t0.elapsed().as_secs_f64();
@@ -451,7 +428,9 @@ fn locate(b: &LocateBench, seed: u64) -> Result<(), Failure> {
     let lines: Vec<String> = names
         .iter()
         .zip(&phases)
-        .map(|(name, runs)| phase_line(name, runs, nrep))
+        // A field simulated in this process makes its peak: memory is shown for files
+        // given (--from) only.
+        .map(|(name, runs)| phase_line(name, runs, b.from.is_some().then_some(nrep)))
         .collect();
     println!(
         "locate --method {}: {n_sensors} sensors, {nrep} reports ({:.1} per sensor); {simulated}\n\

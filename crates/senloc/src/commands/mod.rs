@@ -16,7 +16,7 @@ use crate::cli::{Cli, Command};
 use crate::exit::Failure;
 
 /// The report's appendix A field, shipped inside the binary so the demo runs anywhere.
-pub(crate) const APPENDIX_A: &str = include_str!("../../../../examples/appendix-a.toml");
+pub(crate) const APPENDIX_A: &str = senloc_sim::scenario::APPENDIX_A_TOML;
 
 pub(crate) fn run(cli: Cli) -> Result<(), Failure> {
     match cli.command {
