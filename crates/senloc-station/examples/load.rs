@@ -13,14 +13,15 @@
 //! its process: the program runs the station in a child process of its own, `serve DB`).
 //!
 //! Measured on the 2-core development machine, otherwise idle, release build,
-//! `RUST_LOG=warn ./target/release/examples/load 20 20000 1000 live`: 20,006 reports/s
-//! sustained, acknowledgement p99 19.8 ms, the solver's lag p99 658 ms, 2 whole loads in
-//! 210 passes (the first, and the second logger's new track), the GeoJSON of 1,000 sensors
-//! in 19.8 ms at the first request after a pass and 4.2 ms after, the station's memory 147
-//! MiB. `... load 50 20000 1000` (10^6 reports): 160.7 MiB resident (158 bytes a report),
-//! acknowledgement p99 33 ms, lag p99 1.1 s; with `live` 192.2 MiB, p99 29 ms, lag p99
-//! 1.4 s, the GeoJSON in 25 ms (5 ms after). A pass solves the sensors that waited longest
-//! from all their reports, so the lag grows with what the reporting sensors hold.
+//! `RUST_LOG=warn ./target/release/examples/load 20 20000 1000 live`: 20,004 reports/s
+//! sustained, acknowledgement p99 30 ms, the solver's lag p99 665 ms, 2 whole loads in
+//! 222 passes (the first, and the second logger's new track), the GeoJSON of 1,000 sensors
+//! received in 17.7 ms at the first request after a pass and 4.0 ms after, the station's
+//! memory 144 MiB. `... load 50 20000 1000 live` (10^6 reports): 207.6 MiB resident,
+//! acknowledgement p99 35 ms, lag p99 1.0 s, the GeoJSON made in 9.3 ms by the station and
+//! received in 22-25 ms here; without `live` 159 MiB (157 bytes a report), p99 45 ms, lag
+//! p99 0.65 s. A pass solves the sensors that waited longest from all their reports, so
+//! the lag grows with what the reporting sensors hold.
 
 use std::io::{Read, Write};
 use std::net::{SocketAddr, TcpStream};
