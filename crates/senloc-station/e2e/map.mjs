@@ -30,6 +30,9 @@ const browser = await chromium.launch({
 try {
   const context = await browser.newContext({ viewport: { width: 1200, height: 700 } });
   const page = await context.newPage();
+  // The page's own errors and messages, in the test's output: a failed draw says why.
+  page.on("pageerror", (e) => console.log("page error:", e.message));
+  page.on("console", (m) => console.log("page console:", m.type(), m.text()));
   await page.goto(station + "/");
   // First a few reports near the closest approach, then the rest of the pass.
   await post("/v1/reports", { reports: reports.slice(16, 23) });
