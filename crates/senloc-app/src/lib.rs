@@ -17,7 +17,7 @@ pub mod table;
 
 pub use output::{
     MadeBefore, OutputError, OutputFormat, format_located, format_located_made, latest_rays,
-    located_table, rays, results_meta, write_located, write_located_made,
+    located_table, rays, results_meta, write_located,
 };
 pub use pipeline::{
     HintText, Located, RMS_ABOVE_MEDIAN, classic_record, estimate_wind, locate, locate_on_earth,

@@ -217,9 +217,10 @@ pub fn write_located(
     )
 }
 
-/// [`format_located_made`] written to `buf` as it is made.
+/// [`format_located_made`] written to `buf` as it is made: the one body of every results
+/// writer here.
 #[allow(clippy::too_many_arguments)]
-pub fn write_located_made(
+fn write_located_made(
     mut buf: &mut dyn std::io::Write,
     l: &Loaded,
     done: &Located,

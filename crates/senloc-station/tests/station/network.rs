@@ -397,23 +397,8 @@ fn a_stop_ends_within_its_deadline_and_keeps_every_acknowledged_batch() {
                       Content-Length: 1000\r\n\r\n{";
     let _slow: Vec<TcpStream> = (0..10).map(|_| stalled(addr, slow_head)).collect();
     // Writers go on posting through the stop; what they had acknowledged must be stored.
-    let acked = Arc::new(Mutex::new(Vec::new()));
-    let writers: Vec<_> = (0..3)
-        .map(|w| {
-            let acked = acked.clone();
-            std::thread::spawn(move || {
-                for k in 0..2000 {
-                    let n = 1000 * (w + 1) + k;
-                    if !post(addr, n).0 {
-                        return;
-                    }
-                    acked.lock().unwrap().push(n);
-                }
-            })
-        })
-        .collect();
     // Some batches in before the stop.
-    let (took, acked, _stopped) = stop_once_acked(st, &acked, 10, writers);
+    let (took, acked, _stopped) = stop_once_acked(st, (3, 2000), 10, move |n| post(addr, n).0);
     assert!(
         took < deadline + Duration::from_secs(2),
         "the stop took {took:?}"
@@ -423,15 +408,33 @@ fn a_stop_ends_within_its_deadline_and_keeps_every_acknowledged_batch() {
     }
 }
 
-/// Waits (boundedly) for `at_least` batches acknowledged, stops the station and times the
-/// stop, then waits for the writers: the stop's time, the batches acknowledged, and the
+/// Starts `n_writers` writers posting up to `batches` batches each through `post` (true:
+/// acknowledged), waits (boundedly) for `at_least` batches acknowledged, stops the station
+/// and times the stop, then waits for the writers: the stop's time, the batches acknowledged, and the
 /// stopped station (its database lives as long as it).
 fn stop_once_acked(
     st: Running,
-    acked: &Mutex<Vec<usize>>,
+    (n_writers, batches): (usize, usize),
     at_least: usize,
-    writers: Vec<std::thread::JoinHandle<()>>,
+    post: impl Fn(usize) -> bool + Send + Sync + 'static,
 ) -> (Duration, Vec<usize>, Running) {
+    // Each writer posts its batches (numbered 1000 (w + 1) + k) until one is refused.
+    let post = Arc::new(post);
+    let acked = Arc::new(Mutex::new(Vec::new()));
+    let writers: Vec<_> = (0..n_writers)
+        .map(|w| {
+            let (acked, post) = (acked.clone(), post.clone());
+            std::thread::spawn(move || {
+                for k in 0..batches {
+                    let n = 1000 * (w + 1) + k;
+                    if !post(n) {
+                        return;
+                    }
+                    acked.lock().unwrap().push(n);
+                }
+            })
+        })
+        .collect();
     for _ in 0..1000 {
         if acked.lock().unwrap().len() >= at_least {
             break;
@@ -520,30 +523,17 @@ fn a_stop_bounds_the_writers_queue_and_the_solvers_pass_by_its_deadline() {
         &crate::common::track_json(&crate::common::track()),
     );
     assert_eq!(t.status, 200);
-    let acked = Arc::new(Mutex::new(Vec::new()));
-    let writers: Vec<_> = (0..24)
-        .map(|w| {
-            let acked = acked.clone();
-            std::thread::spawn(move || {
-                for k in 0..100 {
-                    let n = 1000 * (w + 1) + k;
-                    let r = try_request(
-                        addr,
-                        "POST",
-                        "/v1/reports",
-                        &[("Content-Type", "application/json")],
-                        big_batch(n).as_bytes(),
-                    );
-                    if !r.is_ok_and(|r| r.status == 200 && r.json()["received"] == 50_000) {
-                        return;
-                    }
-                    acked.lock().unwrap().push(n);
-                }
-            })
-        })
-        .collect();
     // Batches stored, a pass over them under way, and the writer's queue full of more.
-    let (took, acked, _stopped) = stop_once_acked(st, &acked, 8, writers);
+    let (took, acked, _stopped) = stop_once_acked(st, (24, 100), 8, move |n| {
+        let r = try_request(
+            addr,
+            "POST",
+            "/v1/reports",
+            &[("Content-Type", "application/json")],
+            big_batch(n).as_bytes(),
+        );
+        r.is_ok_and(|r| r.status == 200 && r.json()["received"] == 50_000)
+    });
     // The margin: the job the writer is on (one batch), the connections' and the
     // runtime's end. Without a bound on the writer's queue and the solver's pass, this
     // stop took 5.4 s (24 clients).
