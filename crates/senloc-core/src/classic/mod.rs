@@ -4,5 +4,5 @@
 mod spl;
 mod triplet;
 
-pub use spl::{BiasMode, ClassicOptions, ClassicSolution, Update, locate_classic};
+pub use spl::{BiasMode, ClassicOptions, ClassicSolution, TripletWeight, Update, locate_classic};
 pub use triplet::triplet_bias;

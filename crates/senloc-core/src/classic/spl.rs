@@ -24,9 +24,15 @@
 //!   target's INC by one and restarts SPL from its first pass (`GO TO 401`).
 //! - A chain of fewer than two reports still reaches the update (the listing's update
 //!   stands at the end of the NFIRST loop, and nothing survives that would skip it).
-//! - The cross-reference puts W2 and W3 on the line that accumulates the bias, so a triplet's
-//!   bias enters eq. 8 with weight `W2 * W3` (the ENTER-adjusted weights of its last two
-//!   reports). The chain then shifts (1 <- 2, 2 <- 3), so triplets are consecutive even when
+//! - A triplet's bias enters eq. 8 with weight `W2`, the ENTER-adjusted weight of its
+//!   middle report ([`TripletWeight::Middle`]). The cross-reference puts W2 on line 00056
+//!   (`BSI`, twice, with `BS`: the bias sum) and on line 00057 (`WI`, twice: the weight sum),
+//!   and W3 on 00056 only; `ALROT = BSI / WI` (line 00070) is the weighted mean of eq. 8 only
+//!   if one weight enters both sums, and the weight sum names W2 alone. Read with `W2 * W3`
+//!   in both sums ([`TripletWeight::LastTwo`], the reading before), Table 1's bias-calculated
+//!   cells of the dZ, dV and dTEMP runs lean 3-10% from the print at DR500 and DR1000 (143
+//!   of the 180 one-target cells to the printed digit); with W2, 162 (`senloc paper
+//!   table1`). The chain then shifts (1 <- 2, 2 <- 3), so triplets are consecutive even when
 //!   one is skipped.
 //! - Eq. 9 as printed takes a square root inside the sum, which is undefined for values
 //!   below the mean; we read it as the weighted standard deviation
@@ -57,6 +63,18 @@ pub enum Update {
     PerPass,
 }
 
+/// The weight a triplet's bias enters eq. 8 with (see the module comment).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum TripletWeight {
+    /// `W2`, the ENTER-adjusted weight of the triplet's middle report: the listing's
+    /// reading (the default).
+    #[default]
+    Middle,
+    /// `W2 * W3`, the product of its last two reports' weights: the reading before, kept for
+    /// comparison, never the default.
+    LastTwo,
+}
+
 /// SPL's options.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ClassicOptions {
@@ -69,6 +87,8 @@ pub struct ClassicOptions {
     pub sound_speed: f64,
     /// When the bias and position are updated: per chain, as the listing does.
     pub update: Update,
+    /// The weight of each triplet's bias in the mean: `W2`, as the listing does.
+    pub triplet_weight: TripletWeight,
 }
 
 impl Default for ClassicOptions {
@@ -80,6 +100,7 @@ impl Default for ClassicOptions {
             increment: 4,
             sound_speed: speed_of_sound(15.0),
             update: Update::PerChain,
+            triplet_weight: TripletWeight::Middle,
         }
     }
 }
@@ -190,6 +211,7 @@ struct State {
     x0: f64,
     y0: f64,
     c: f64,
+    triplet_weight: TripletWeight,
 }
 
 /// ENTER: corrects one report for the speed of sound, enters its line into the sums and
@@ -277,7 +299,10 @@ fn walk_chain(
             let course = (p3.x - p1.x).atan2(p3.y - p1.y);
             if let Some(bs) = triplet_bias(a1, a2, a3, course, d12, d23) {
                 let bs = wrap_around(bs, st.alrot);
-                let w = w2 * w3;
+                let w = match st.triplet_weight {
+                    TripletWeight::Middle => w2,
+                    TripletWeight::LastTwo => w2 * w3,
+                };
                 acc.b += w * bs;
                 acc.b2 += w * bs * bs;
                 acc.w += w;
@@ -386,6 +411,7 @@ pub fn locate_classic(
         x0: 0.0,
         y0: 0.0,
         c: opts.sound_speed,
+        triplet_weight: opts.triplet_weight,
     };
     let mut restarts = 0;
     let mut spread = None;

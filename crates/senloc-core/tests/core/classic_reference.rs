@@ -2,7 +2,7 @@
 
 use approx::assert_abs_diff_eq;
 use senloc_core::angle::{bearing, wrap_pi};
-use senloc_core::classic::{BiasMode, ClassicOptions, Update, locate_classic};
+use senloc_core::classic::{BiasMode, ClassicOptions, TripletWeight, Update, locate_classic};
 use senloc_core::sound::speed_of_sound;
 use senloc_core::{Leg, Observation, SensorData, TargetPass, Track};
 
@@ -519,4 +519,48 @@ fn with_the_bias_estimated_the_first_pass_already_places_the_sensor() {
     for s in [&chain, &pass] {
         assert!((s.x - 2500.0).hypot(s.y - 500.0) < 1.0, "{s:?}");
     }
+}
+
+#[test]
+fn triplets_are_weighted_by_their_middle_report_and_the_earlier_reading_is_an_option() {
+    // Noise-free, every triplet gives the same bias, so either weighting recovers it; with
+    // perturbed bearings the triplets disagree and the two weightings give two means.
+    let l = leg(90.0, 0.0, 0.0, 200.0);
+    let tr = Track::Leg(l);
+    let bias = 9f64.to_radians();
+    let exact = exact_reports(&l, (2500.0, 1000.0), bias, 120.0, 2.5);
+    let run = |reports: Vec<Observation>, triplet_weight| {
+        let data = SensorData {
+            sensor: "s",
+            passes: vec![TargetPass {
+                target: "t",
+                track: &tr,
+                reports: reports.into(),
+            }],
+        };
+        let opts = ClassicOptions {
+            sound_speed: C,
+            triplet_weight,
+            ..ClassicOptions::default()
+        };
+        locate_classic(&data, &opts).unwrap()
+    };
+    assert_eq!(
+        ClassicOptions::default().triplet_weight,
+        TripletWeight::Middle,
+        "W2 is the default"
+    );
+    for w in [TripletWeight::Middle, TripletWeight::LastTwo] {
+        let s = run(exact.clone(), w);
+        assert!(
+            wrap_pi(s.bias - bias).abs() < 0.5f64.to_radians(),
+            "{w:?}: {s:?}"
+        );
+    }
+    let (m, t) = (
+        run(perturbed(exact.clone()), TripletWeight::Middle),
+        run(perturbed(exact), TripletWeight::LastTwo),
+    );
+    assert_eq!(m.n_triplets, t.n_triplets);
+    assert!((m.bias - t.bias).abs() > 1e-6, "{m:?} {t:?}");
 }

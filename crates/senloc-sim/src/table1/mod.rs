@@ -29,8 +29,8 @@ pub use printed::{
 };
 pub use render::{CHOICES, FIGURES, figure_csv, summary, to_csv, to_markdown};
 pub use score::{
-    Class, Construction, ConstructionTally, Score, TOLERANCES, Tally, class, half_unit, score,
-    within,
+    Class, Construction, ConstructionTally, RoundOrCut, Score, TOLERANCES, Tally, class,
+    cut_agrees, half_unit, score, within,
 };
 pub use stats::{MIN_PAIRS, PairedTest, Stat, TEST_LEVEL, Verdict, normal_cdf, paired_test};
 

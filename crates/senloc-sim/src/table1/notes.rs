@@ -2,7 +2,7 @@
 //! numbers behind it.
 
 use super::printed::{CONDITIONS, DISTANCES, Table1Row};
-use super::score::Class;
+use super::score::{Class, cut_agrees};
 use super::{Cell, NPASS_SHOWN};
 use std::fmt::Write;
 
@@ -18,6 +18,9 @@ pub enum Note {
     TwoTargets,
     /// Runs 13 and 56: the noise is so large that one printed draw says little.
     HugeNoise,
+    /// A one-target cell off the printed digit that agrees if the printed value was cut
+    /// rather than rounded (the table is rounded: see [`super::score::RoundOrCut`]).
+    Cut,
 }
 
 /// Two-target cells.
@@ -50,6 +53,16 @@ pub fn notes(row: &Table1Row, i: usize, cell: &Cell) -> Vec<Note> {
     let scored = matches!(cell.class, Class::Informative | Class::BinsClock0);
     if CONDITIONS[i / 3].targets == 2 && scored && cell.agrees == Some(false) {
         out.push(Note::TwoTargets);
+    }
+    let cut = cell
+        .scored_value()
+        .and_then(|v| cut_agrees(v, cell.printed_text));
+    if CONDITIONS[i / 3].targets == 1
+        && cell.class == Class::Informative
+        && cell.agrees == Some(false)
+        && cut == Some(true)
+    {
+        out.push(Note::Cut);
     }
     out
 }
@@ -94,6 +107,12 @@ pub fn text(note: Note, row: &Table1Row, i: usize, cell: &Cell) -> String {
         }),
         Note::TwoTargets => NOTE_T2.into(),
         Note::HugeNoise => NOTE_HUGE_NOISE.into(),
+        Note::Cut => format!(
+            "{}: printed {}, ours {:.3}, which gives the print if cut to its last digit rather              than rounded. The listing prints each radial error to five decimals (FORMAT              F12.5), so the table's digits were written by hand; most cells are plainly              rounded (see the score), so this one is scored as a miss.",
+            where_(row, i),
+            cell.printed_text,
+            cell.scored_value().unwrap_or(f64::NAN)
+        ),
     }
 }
 

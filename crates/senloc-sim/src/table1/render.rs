@@ -24,7 +24,9 @@ Choices (each written, with the text behind it, in examples/table1.toml and
 table1-two-targets.toml):
 - SPL updates the bias mean and the position at the end of every chain, as the listing's
   lines 00068-00077 stand (senloc-core classic/spl.rs); NPASS 5, M 4 (the listing's example:
-  NREP = 50 gives INC = 13).
+  NREP = 50 gives INC = 13); each triplet's bias enters the mean with W2, its middle
+  report's ENTER-adjusted weight (the cross-reference's weight sum, line 00057, names W2
+  alone).
 - a report at most every 2.0 s (FREQ(1)), so each sensor reaches the listing's cap of 50
   reports per target and INC = 1 + 50/4 = 13, the listing's own example; DELTA 0.5 s,
   FREQ(2) 5 s, RANGE 3000 m; the air at 0 C (appendix A: \"temp = 0 degrees\").
@@ -333,6 +335,17 @@ fn score_text(res: &Table1Result) -> String {
         "- **One target (the headline): {}.**",
         s.one_target.describe()
     );
+    let rc = s.round_or_cut;
+    let _ = writeln!(
+        out,
+        "- Rounded, not cut: the listing prints each radial error to five decimals (OUTPUT: \
+         `FORMAT (1H,10X,12HRADIAL ERROR,8X,F12.5)`), so the table's digits were written by \
+         hand and its FORMAT statements cannot say how. The cells do: of the {} one-target \
+         cells, {} give the print only if ours is rounded, {} only if it is cut, {} either \
+         way and {} neither; so the table is rounded and scored so, and the {} that agree only \
+         if cut are marked in the notes.",
+        s.one_target.n, rc.rounded_only, rc.cut_only, rc.both, rc.neither, rc.cut_only
+    );
     let _ = writeln!(
         out,
         "- Two targets (the second track is our guess; not in the headline): {}.",
@@ -394,6 +407,9 @@ fn one_target_misses(res: &Table1Result) -> Vec<String> {
                 }
                 if c.doubt.is_some() {
                     t.push_str(", print doubted");
+                }
+                if c.notes.contains(&notes::Note::Cut) {
+                    t.push_str(", agrees if cut");
                 }
                 out.push(t);
             }

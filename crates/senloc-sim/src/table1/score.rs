@@ -124,6 +124,33 @@ pub fn within(value: f64, printed: &str) -> Option<usize> {
         .position(|&t| d <= half_unit(printed) + t * p.abs())
 }
 
+/// Whether `value`, cut (toward zero) at the printed value's last digit rather than
+/// rounded, gives the printed value; `None` when `printed` is no number.
+///
+/// The listing prints each radial error with five decimals (OUTPUT, `625 FORMAT (1H,10X,
+/// 12HRADIAL ERROR,8X,F12.5)`), so the table's two to four digits were written from those
+/// by hand, and the FORMAT statements cannot say whether they were rounded or cut: the
+/// cells do ([`RoundOrCut`]).
+pub fn cut_agrees(value: f64, printed: &str) -> Option<bool> {
+    let p: f64 = printed.parse().ok()?;
+    let decimals = printed.split_once('.').map_or(0, |(_, f)| f.len());
+    let scale = 10f64.powi(decimals as i32);
+    // A value printed as 4.0 may be 3.9999999 in binary: a nanounit of slack.
+    let cut = (value.abs() * scale + 1e-9).floor() / scale;
+    Some((cut - p.abs()).abs() < 0.5 / scale)
+}
+
+/// The one-target informative cells by how their printed value is reached from ours:
+/// rounded (the score's rule), cut, both or neither. Cells that agree only if rounded
+/// outnumber those that agree only if cut where the table was rounded.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct RoundOrCut {
+    pub both: usize,
+    pub rounded_only: usize,
+    pub cut_only: usize,
+    pub neither: usize,
+}
+
 /// Counts of agreement at each tolerance over a set of scored cells.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub struct Tally {
@@ -143,7 +170,7 @@ impl Tally {
         }
     }
 
-    /// "143 of 180 to the printed digit, 165 within 2%, ..." .
+    /// "162 of 180 to the printed digit, 175 within 2%, ..." .
     pub fn describe(&self) -> String {
         format!(
             "{} of {} to the printed digit, {} within 2%, {} within 5%, {} within 15%",
@@ -175,6 +202,8 @@ pub struct Score {
     pub construction: Vec<ConstructionTally>,
     /// Single printed draws (noise runs), not scored.
     pub draws: usize,
+    /// The one-target informative cells, rounded against cut.
+    pub round_or_cut: RoundOrCut,
 }
 
 /// Counts every cell of `res` by its class.
@@ -186,6 +215,7 @@ pub fn score(res: &Table1Result) -> Score {
         bins_two_targets: Tally::default(),
         construction: Vec::new(),
         draws: 0,
+        round_or_cut: RoundOrCut::default(),
     };
     let kinds = [
         Construction::NoError,
@@ -205,7 +235,19 @@ pub fn score(res: &Table1Result) -> Score {
             let two = CONDITIONS[i / 3].targets == 2;
             match c.class {
                 Class::Informative if two => s.two_targets.add(c.within),
-                Class::Informative => s.one_target.add(c.within),
+                Class::Informative => {
+                    s.one_target.add(c.within);
+                    if let Some(v) = c.scored_value() {
+                        let rounded = c.within == Some(0);
+                        let rc = &mut s.round_or_cut;
+                        match (rounded, cut_agrees(v, c.printed_text) == Some(true)) {
+                            (true, true) => rc.both += 1,
+                            (true, false) => rc.rounded_only += 1,
+                            (false, true) => rc.cut_only += 1,
+                            (false, false) => rc.neither += 1,
+                        }
+                    }
+                }
                 Class::BinsClock0 if two => s.bins_two_targets.add(c.within),
                 Class::BinsClock0 => s.bins_one_target.add(c.within),
                 Class::Construction(k) => {
@@ -227,6 +269,19 @@ pub fn score(res: &Table1Result) -> Score {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn cutting_against_rounding() {
+        assert_eq!(cut_agrees(43.67, "43"), Some(true));
+        assert_eq!(within(43.67, "43"), Some(1));
+        assert_eq!(cut_agrees(46.99, "47"), Some(false));
+        assert_eq!(cut_agrees(0.652, "0.6"), Some(true));
+        assert_eq!(cut_agrees(0.599, "0.6"), Some(false));
+        // 4.0 from a value a hair under it in binary, and a whole value cut to itself.
+        assert_eq!(cut_agrees(3.99999999999, "4.0"), Some(true));
+        assert_eq!(cut_agrees(1190.852, "1190"), Some(true));
+        assert_eq!(cut_agrees(1.0, "-"), None);
+    }
 
     #[test]
     fn half_units_and_tolerances() {

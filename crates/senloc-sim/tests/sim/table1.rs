@@ -140,17 +140,18 @@ fn the_scenario_is_the_listings_and_the_appendixs() {
 /// more cells to the print passes; raise the floor to the new counts and update [`MISSES`]
 /// with it (`senloc paper table1`'s summary gives both: the headline's counts and the
 /// cells off the printed digit).
-const WITHIN_FLOOR: [usize; 4] = [143, 165, 175, 176];
+const WITHIN_FLOOR: [usize; 4] = [162, 175, 175, 176];
 
 #[test]
-fn at_least_140_of_the_180_one_target_informative_cells_agree_to_the_printed_digit() {
+fn at_least_155_of_the_180_one_target_informative_cells_agree_to_the_printed_digit() {
     // The issue's target, counted by the stated rule: within half a unit of the printed
     // value's last digit (no tolerance), the single deterministic run of SPL as the listing
-    // runs it (per-chain update, 2.0 s, 50 reports, INC 13, 0 C, first halves +).
+    // runs it (per-chain update, triplets weighted by W2, 2.0 s, 50 reports, INC 13, 0 C,
+    // first halves +).
     let s = score(table());
     assert_eq!(s.one_target.n, 180);
     assert_eq!(s.two_targets.n, 180);
-    assert!(s.one_target.within[0] >= 140, "{:?}", s.one_target);
+    assert!(s.one_target.within[0] >= 155, "{:?}", s.one_target);
     for (k, (&got, &floor)) in s.one_target.within.iter().zip(&WITHIN_FLOOR).enumerate() {
         assert!(
             got >= floor,
@@ -170,9 +171,10 @@ fn at_least_140_of_the_180_one_target_informative_cells_agree_to_the_printed_dig
 /// each meets (index into [`TOLERANCES`]: 1 = 2%, 2 = 5%, 3 = 15%; None beyond): the
 /// floor each cell is held to, every other informative cell being held to the printed
 /// digit. The four beyond 15% or near it are the 20-degree DR100 cells whose iteration
-/// does not settle (runs 2, 9, 14, 21) and run 42's doubted 2.3. A cell brought nearer
-/// the print passes: take it off the list (or lower its tolerance) to hold it there.
-const MISSES: [(u32, usize, Option<usize>); 37] = [
+/// does not settle (runs 2, 9, 14, 21) and run 42's doubted 2.3; twelve more agree if the
+/// printed value was cut rather than rounded (`Note::Cut`). A cell brought nearer the print
+/// passes: take it off the list (or lower its tolerance) to hold it there.
+const MISSES: [(u32, usize, Option<usize>); 18] = [
     (2, 3, None),
     (2, 4, Some(1)),
     (8, 3, Some(1)),
@@ -184,32 +186,13 @@ const MISSES: [(u32, usize, Option<usize>); 37] = [
     (18, 0, Some(1)),
     (21, 3, Some(3)),
     (21, 4, Some(1)),
-    (30, 1, Some(2)),
-    (30, 2, Some(2)),
-    (31, 1, Some(2)),
-    (31, 2, Some(1)),
-    (34, 1, Some(2)),
-    (34, 2, Some(1)),
-    (35, 1, Some(1)),
-    (35, 2, Some(2)),
-    (36, 1, Some(1)),
-    (36, 2, Some(1)),
-    (37, 2, Some(1)),
+    (37, 1, Some(1)),
     (37, 4, Some(1)),
-    (38, 2, Some(1)),
     (38, 5, Some(1)),
-    (39, 2, Some(1)),
-    (42, 1, Some(1)),
-    (42, 2, Some(2)),
+    (39, 1, Some(1)),
+    (41, 1, Some(1)),
     (42, 4, None),
-    (43, 1, Some(1)),
-    (43, 2, Some(2)),
-    (44, 2, Some(1)),
-    (45, 2, Some(2)),
     (46, 0, Some(1)),
-    (46, 2, Some(2)),
-    (47, 1, Some(1)),
-    (47, 2, Some(2)),
 ];
 
 /// A tolerance index as a rank: 0 to the printed digit, up to one past the widest for a
@@ -243,9 +226,9 @@ fn no_one_target_cell_is_further_from_the_print_than_today() {
             );
         }
     }
-    // So every ΔV and ΔALA cell, and every bias-set ΔZ and ΔTEMP cell but the doubted one,
-    // is within 2% of the print where SPL settles; the bias-calculated ΔZ and ΔTEMP cells
-    // at DR500 and DR1000 within 5%.
+    // So every ΔV and ΔALA cell, and every ΔZ and ΔTEMP cell but the doubted one, is
+    // within 2% of the print where SPL settles, and every bias-calculated ΔZ and ΔTEMP cell
+    // but run 46 DR100 (0.652 printed 0.6: cut) to the printed digit.
 }
 
 #[test]
@@ -477,16 +460,42 @@ fn notes_are_where_they_belong() {
                 c.notes.contains(&Note::HugeNoise),
                 matches!(r.row.run, 13 | 56)
             );
+            if c.notes.contains(&Note::Cut) {
+                assert!(i < 6 && c.class == Class::Informative && c.agrees == Some(false));
+            }
         }
     }
+}
+
+#[test]
+fn the_table_is_rounded_not_cut_and_the_cells_that_agree_only_if_cut_are_noted() {
+    // Rounding and cutting give the same digit for about half the cells; of the rest, a
+    // table written by rounding agrees far more often rounded than cut.
+    let s = score(table());
+    let rc = s.round_or_cut;
+    assert_eq!(rc.both + rc.rounded_only + rc.cut_only + rc.neither, 180);
+    assert_eq!(rc.both + rc.rounded_only, s.one_target.within[0]);
+    assert!(rc.rounded_only > 4 * rc.cut_only, "{rc:?}");
+    let noted = table()
+        .rows
+        .iter()
+        .flat_map(|r| r.cells.iter().take(6))
+        .filter(|c| c.notes.contains(&Note::Cut))
+        .count();
+    assert_eq!(noted, rc.cut_only);
+    // Run 17's DR100 with the bias calculated: 43.67 m, printed 43 (a cut 43.67).
+    let c = cell(17, 0);
+    assert!((c.scored_value().unwrap() - 43.67).abs() < 0.01);
+    assert!(c.notes.contains(&Note::Cut));
 }
 
 #[test]
 fn huge_noise_runs_are_pinned_statistically() {
     // OUR OWN reference means of classic and ml (told the sqrt(D + 1) noise model), from
     // 2000 trials with another seed (7), regenerated when issue 11 changed the scenario
-    // (2.0 s, 0 C, mirrored field) and SPL's update: a check against drift, not against the
-    // print. The test's 100 trials have a standard error of sd / 10; 4 of them (plus the
+    // (2.0 s, 0 C, mirrored field) and SPL's update, and when issue 26 weighted SPL's
+    // triplets by W2 (the bias-calculated cells 0-2 and 6-8; the others are unchanged): a
+    // check against drift, not against the print. The test's 100 trials have a standard error of sd / 10; 4 of them (plus the
     // reference's own, a fifth of that) bound a correct run with probability about 0.99994
     // per value, and catch a change of the noise model or of either locator by a fraction.
     // A regression pin: where a locator changes on purpose (its bias-calculated branch, as
@@ -494,27 +503,27 @@ fn huge_noise_runs_are_pinned_statistically() {
     // (each cell's classic.mean, ml.mean and classic.sd) and say why in the commit.
     const REF: [(u32, usize, f64, f64, f64); 24] = [
         // (run, cell, classic mean, ml mean, classic sd)
-        (13, 0, 2678.5, 18.8, 12615.4),
-        (13, 1, 1774.9, 87.1, 3382.7),
-        (13, 2, 2768.4, 211.7, 11804.4),
+        (13, 0, 2189.8, 18.8, 8444.3),
+        (13, 1, 1569.1, 87.1, 4308.2),
+        (13, 2, 2273.4, 211.7, 6881.9),
         (13, 3, 2225.9, 18.3, 12551.8),
         (13, 4, 1319.6, 69.0, 3241.9),
         (13, 5, 1765.3, 146.9, 4907.4),
-        (13, 6, 1415.5, 17.8, 3451.5),
-        (13, 7, 756.2, 70.9, 2685.9),
-        (13, 8, 919.4, 120.1, 2256.6),
+        (13, 6, 1216.4, 17.8, 3733.0),
+        (13, 7, 455.7, 70.9, 1143.9),
+        (13, 8, 598.2, 120.1, 1612.5),
         (13, 9, 2078.0, 17.2, 21954.4),
         (13, 10, 645.6, 62.0, 7518.2),
         (13, 11, 673.8, 93.4, 4394.2),
-        (56, 0, 3104.0, 19.1, 16624.9),
-        (56, 1, 1700.3, 85.9, 2527.3),
-        (56, 2, 2431.7, 207.1, 4067.0),
+        (56, 0, 2449.5, 19.1, 6584.8),
+        (56, 1, 1958.7, 85.9, 14374.8),
+        (56, 2, 2046.4, 207.1, 3688.2),
         (56, 3, 2020.3, 19.4, 5404.9),
         (56, 4, 1269.5, 69.8, 1962.4),
         (56, 5, 1737.5, 144.5, 3316.0),
-        (56, 6, 1736.7, 17.7, 5428.4),
-        (56, 7, 834.2, 71.4, 3375.9),
-        (56, 8, 1037.8, 113.4, 3260.2),
+        (56, 6, 1518.8, 17.7, 5252.2),
+        (56, 7, 477.7, 71.4, 1626.2),
+        (56, 8, 604.9, 113.4, 1465.9),
         (56, 9, 1493.1, 17.4, 5230.6),
         (56, 10, 997.2, 58.1, 17388.4),
         (56, 11, 565.6, 94.7, 1961.8),
@@ -563,10 +572,16 @@ fn ml_is_no_worse_than_classic_in_any_row_with_noise_bins_or_bias() {
             );
         }
     }
-    // With the bias calculated in runs 2-9 both are at the 100,000 bins' floor.
+    // With the bias calculated in runs 2-9 both are at the 100,000 bins' floor: a bin is
+    // 6.3 cm wide at 1000 m, and where one of them lands nearer by luck the other is within
+    // a third of that.
     for run in 2..=9 {
         for c in &row(run).cells[..3] {
-            assert!(c.ml.mean <= c.classic.mean + 0.01, "run {run}: {c:?}");
+            assert!(
+                c.ml.mean <= 0.05 && c.classic.mean <= 0.05,
+                "run {run}: {c:?}"
+            );
+            assert!(c.ml.mean <= c.classic.mean + 0.02, "run {run}: {c:?}");
         }
     }
     // The coarse bins (runs 48-52: 1024 down to 64 bins per circle) are where least squares
