@@ -121,6 +121,9 @@ pub struct Cell {
     /// radial error after NPASS = 1 ..= [`NPASS_SHOWN`] passes (`None` where SPL gave no
     /// answer, or cannot run that few passes).
     pub unsettled: Option<Vec<Option<f64>>>,
+    /// A one-target informative cell off the printed digit that no other note explains:
+    /// the radial error after NPASS = 1 ..= [`NPASS_SHOWN`] passes, as for `unsettled`.
+    pub npass: Option<Vec<Option<f64>>>,
     pub notes: Vec<Note>,
 }
 
@@ -443,6 +446,14 @@ pub fn run_table1_runs(
                 c.unsettled = Some(npass_sequence(&r.row, i).map_err(sim_err(&r.row, i / 3))?);
             }
             c.notes = notes::notes(&r.row, i, c);
+            if c.notes.is_empty()
+                && i < 6
+                && c.class == Class::Informative
+                && c.agrees == Some(false)
+            {
+                c.npass = Some(npass_sequence(&r.row, i).map_err(sim_err(&r.row, i / 3))?);
+                c.notes.push(Note::Unexplained);
+            }
         }
     }
     Ok(Table1Result { trials, seed, rows })
@@ -543,6 +554,7 @@ fn make_cell(row: &Table1Row, i: usize, single: Option<SensorTrial>, mc: &[Senso
         within,
         agrees,
         unsettled,
+        npass: None,
         notes: Vec::new(),
     }
 }

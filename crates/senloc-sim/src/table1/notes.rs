@@ -2,7 +2,7 @@
 //! numbers behind it.
 
 use super::printed::{CONDITIONS, DISTANCES, Table1Row};
-use super::score::{Class, cut_agrees};
+use super::score::{Class, cut_agrees, within};
 use super::{Cell, NPASS_SHOWN};
 use std::fmt::Write;
 
@@ -21,6 +21,9 @@ pub enum Note {
     /// A one-target cell off the printed digit that agrees if the printed value was cut
     /// rather than rounded (the table is rounded: see [`super::score::RoundOrCut`]).
     Cut,
+    /// A one-target cell off the printed digit that no other note explains: how far, and
+    /// what other NPASS give ([`Cell::npass`]).
+    Unexplained,
 }
 
 /// Two-target cells.
@@ -107,6 +110,7 @@ pub fn text(note: Note, row: &Table1Row, i: usize, cell: &Cell) -> String {
         }),
         Note::TwoTargets => NOTE_T2.into(),
         Note::HugeNoise => NOTE_HUGE_NOISE.into(),
+        Note::Unexplained => unexplained(row, i, cell),
         Note::Cut => format!(
             "{}: printed {}, ours {:.3}, which gives the print if cut to its last digit rather              than rounded. The listing prints each radial error to five decimals (FORMAT              F12.5), so the table's digits were written by hand; most cells are plainly              rounded (see the score), so this one is scored as a miss.",
             where_(row, i),
@@ -144,29 +148,69 @@ fn not_settled(row: &Table1Row, i: usize, cell: &Cell) -> String {
             ""
         }
     );
-    s.push_str(". The text does not give NPASS (the scenario says 5); ");
-    match cell.printed {
-        Some(p) => {
-            let near: Vec<String> = seq
-                .iter()
-                .enumerate()
-                .filter(|(_, v)| v.is_some_and(|v| (v - p).abs() <= 0.1 * p))
-                .map(|(k, _)| (k + 1).to_string())
-                .collect();
-            if near.is_empty() {
-                let _ = write!(
-                    s,
-                    "no NPASS up to {NPASS_SHOWN} comes within 10% of the printed {p}."
-                );
-            } else {
-                let _ = write!(
-                    s,
-                    "within 10% of the printed {p} at NPASS = {}.",
-                    near.join(", ")
-                );
-            }
-        }
-        None => s.push_str("nothing is printed here."),
+    s.push_str(". ");
+    s.push_str(&npass_text(seq, cell.printed_text));
+    s
+}
+
+/// A miss no other note explains: the numbers, settled, and what NPASS would give.
+fn unexplained(row: &Table1Row, i: usize, cell: &Cell) -> String {
+    let seq = cell.npass.as_deref().unwrap_or(&[]);
+    let v = cell.scored_value().unwrap_or(f64::NAN);
+    let step = cell.single.map_or(0.0, |s| s.classic_last_step);
+    let off = cell.printed.map_or(String::new(), |p| {
+        format!(" ({:+.1}% of the print)", 100.0 * (v - p) / p)
+    });
+    let mut s = format!(
+        "{}: printed {}, ours {v:.2}{off}, and settled (its last pass moves {} m). No reading \
+         tried explains it (nor does cutting the print); the radial error after NPASS = \
+         1..{NPASS_SHOWN} passes is {} m. ",
+        where_(row, i),
+        cell.printed_text,
+        metres(Some(step)),
+        seq.iter()
+            .map(|&v| metres(v))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    s.push_str(&npass_text(seq, cell.printed_text));
+    s
+}
+
+/// Which NPASS give the printed value to its digit, or within 10% of it (the text gives
+/// no NPASS).
+fn npass_text(seq: &[Option<f64>], printed_text: &str) -> String {
+    let mut s = String::from("The text does not give NPASS (the scenario says 5); ");
+    let Ok(p) = printed_text.parse::<f64>() else {
+        s.push_str("nothing is printed here.");
+        return s;
+    };
+    let passes = |keep: &dyn Fn(f64) -> bool| -> Vec<String> {
+        seq.iter()
+            .enumerate()
+            .filter(|(_, v)| v.is_some_and(keep))
+            .map(|(k, _)| (k + 1).to_string())
+            .collect()
+    };
+    let digit = passes(&|v| within(v, printed_text) == Some(0));
+    let near = passes(&|v| (v - p).abs() <= 0.1 * p);
+    if !digit.is_empty() {
+        let _ = write!(
+            s,
+            "the printed {printed_text} to its digit at NPASS = {}.",
+            digit.join(", ")
+        );
+    } else if near.is_empty() {
+        let _ = write!(
+            s,
+            "no NPASS up to {NPASS_SHOWN} comes within 10% of the printed {p}."
+        );
+    } else {
+        let _ = write!(
+            s,
+            "none to the printed digit; within 10% of the printed {p} at NPASS = {}.",
+            near.join(", ")
+        );
     }
     s
 }

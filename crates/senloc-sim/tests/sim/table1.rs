@@ -463,6 +463,11 @@ fn notes_are_where_they_belong() {
             if c.notes.contains(&Note::Cut) {
                 assert!(i < 6 && c.class == Class::Informative && c.agrees == Some(false));
             }
+            // Every one-target miss is explained by a note, with its numbers.
+            if i < 6 && c.class == Class::Informative && c.agrees == Some(false) {
+                assert!(!c.notes.is_empty(), "run {} cell {i}", r.row.run);
+            }
+            assert_eq!(c.notes.contains(&Note::Unexplained), c.npass.is_some());
         }
     }
 }
