@@ -40,6 +40,12 @@ pub struct App {
     pub public_read: bool,
     /// A tile URL template for the map's base layer.
     pub tiles: Option<Arc<str>>,
+    /// The MBTiles file the station serves as the base layer (`--mbtiles`).
+    pub mbtiles: Option<Arc<crate::mbtiles::Mbtiles>>,
+    /// When each sensor's newest report was stored (ms since the epoch, this process's
+    /// own clock; empty after a restart until reports come): the map's "resolving" (an
+    /// estimate older than the newest report) and "silent".
+    pub received: Arc<Mutex<std::collections::HashMap<String, i64>>>,
     /// The socket's connections, for `/healthz`.
     pub connections: Arc<crate::serve::Connections>,
 }
@@ -293,7 +299,18 @@ fn ack(d: crate::writer::Done) -> axum::Json<WriteAck> {
 async fn post_reports(State(app): State<App>, req: Request) -> Result<Response, ApiError> {
     let (_, bytes) = body_bytes(req).await?;
     let rows = reports_body(&bytes)?;
+    let mut sensors: Vec<String> = rows.iter().map(|r| r.sensor.clone()).collect();
+    sensors.sort_unstable();
+    sensors.dedup();
     let d = app.writer.write(Job::Reports(rows)).await?;
+    // Only a batch that stored something makes an estimate due (a resend changes none).
+    if d.new > 0 {
+        let now = db::now_ms();
+        let mut r = app.received.lock().unwrap_or_else(|e| e.into_inner());
+        for s in sensors {
+            r.insert(s, now);
+        }
+    }
     Ok(ack(d).into_response())
 }
 
@@ -754,48 +771,128 @@ async fn get_kml(
     responses((status = 200, description = "what the map draws", body = crate::model::MapAnswer),
               (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
 async fn get_map(State(app): State<App>) -> Response {
+    // Each track's last fix (time and place) and heading, from the data set the solver
+    // holds; taken before the view's lock, as `gis` takes them.
+    let ends: std::collections::HashMap<String, Value> = {
+        let current = app.shared.current.read().unwrap_or_else(|e| e.into_inner());
+        current
+            .as_ref()
+            .map(|c| {
+                c.live
+                    .loaded()
+                    .dataset
+                    .tracks
+                    .iter()
+                    .filter_map(|(name, t)| match t {
+                        senloc_core::Track::Sampled(s) => {
+                            let p = s.samples();
+                            let last = p.last()?;
+                            // The heading over the last fixes that moved (a logger at rest
+                            // repeats its place).
+                            let prev = p
+                                .iter()
+                                .rev()
+                                .skip(1)
+                                .find(|q| (q.x - last.x).hypot(q.y - last.y) > 0.5);
+                            let heading = prev.map(|q| {
+                                (last.x - q.x)
+                                    .atan2(last.y - q.y)
+                                    .to_degrees()
+                                    .rem_euclid(360.0)
+                            });
+                            Some((
+                                name.clone(),
+                                json!({ "time": last.t, "x": last.x, "y": last.y,
+                                        "heading_deg": heading, "n_points": p.len() }),
+                            ))
+                        }
+                        senloc_core::Track::Leg(_) => None,
+                    })
+                    .collect()
+            })
+            .unwrap_or_default()
+    };
+    let received = app
+        .received
+        .lock()
+        .unwrap_or_else(|e| e.into_inner())
+        .clone();
+    let geojson = app
+        .shared
+        .current
+        .read()
+        .unwrap_or_else(|e| e.into_inner())
+        .as_ref()
+        .is_some_and(|c| c.live.loaded().frame.is_some());
     let v = view(&app);
+    let mut newest_solved: Option<i64> = None;
     let sensors: Vec<Value> = v
         .sensors
         .iter()
-        .map(|(id, s)| (s, match &s.outcome {
+        .map(|(id, s)| (id, s, match &s.outcome {
             Outcome::Located(r) => json!({
                 "id": id, "status": r.status, "x": r.x, "y": r.y, "lat": r.lat, "lon": r.lon,
-                "bias_deg": r.bias_deg, "n_reports": r.n_reports, "n_waiting": s.n_waiting,
+                "bias_deg": r.bias_deg, "sd_bias_deg": r.sd_bias_deg, "sd_x": r.sd_x,
+                "sd_y": r.sd_y, "n_reports": r.n_reports, "n_skipped": r.n_skipped,
+                "n_waiting": s.n_waiting,
                 "ellipse95": r.ellipse95, "warnings": notes(&r.warnings),
                 "status_reasons": notes(&r.status_reasons), "rays": s.rays, "seq": s.seq,
             }),
             Outcome::Failed(f) => json!({
                 "id": id, "status": "failed", "error": f.error, "n_reports": f.n_reports,
-                "n_waiting": s.n_waiting, "seq": s.seq,
+                "n_skipped": f.n_skipped, "n_waiting": s.n_waiting, "seq": s.seq,
             }),
         }))
-        .map(|(s, mut m)| {
+        .map(|(id, s, mut m)| {
+            newest_solved = newest_solved.max(Some(s.solved_ms));
             if let Some(o) = m.as_object_mut() {
                 o.extend(freshness(s, v.settings_version));
+                o.insert("solved_ms".into(), json!(s.solved_ms));
+                o.insert("received_ms".into(), json!(received.get(id)));
+                // The newest report the estimate rests on, in the data's own seconds.
+                let last = s.rays.iter().map(|r| r.time).fold(f64::NAN, f64::max);
+                o.insert("last_report_time".into(), json!(last.is_finite().then_some(last)));
             }
             m
         })
-        .chain(
-            v.waiting
-                .iter()
-                .map(|(id, n)| json!({ "id": id, "status": "waiting", "n_waiting": n })),
-        )
+        .chain(v.waiting.iter().map(|(id, n)| {
+            json!({ "id": id, "status": "waiting", "n_waiting": n,
+                    "received_ms": received.get(id) })
+        }))
         .collect();
     let tracks: Vec<Value> = v
         .tracks
         .iter()
-        .map(|(t, p)| json!({ "target": t, "points": p }))
+        .map(|(t, p)| json!({ "target": t, "points": p, "last": ends.get(t) }))
         .collect();
+    let tiles = match &app.mbtiles {
+        Some(m) => json!({
+            "url": "/v1/tiles/{z}/{x}/{y}", "min_zoom": m.min_zoom, "max_zoom": m.max_zoom,
+            "bounds": m.bounds, "name": m.name,
+        }),
+        None => json!(app.tiles.as_deref().map(|u| json!({ "url": u }))),
+    };
     axum::Json(json!({
         "sensors": sensors,
         "tracks": tracks,
-        "tiles": app.tiles.as_deref(),
+        "tiles": app.mbtiles.as_ref().map_or_else(|| json!(app.tiles.as_deref()), |_| json!("/v1/tiles/{z}/{x}/{y}")),
+        "base_layer": tiles,
         "origin": v.meta.as_ref().and_then(|m| m.origin.clone()),
+        "time_epoch": v.meta.as_ref().and_then(|m| m.time_epoch.clone()),
         "settings_version": v.settings_version,
+        "now_ms": db::now_ms(),
+        "newest_solved_ms": newest_solved,
+        "newest_received_ms": received.values().max(),
+        "silent_after_s": SILENT_AFTER_S,
+        "geojson": geojson,
+        "solve_error": v.solve_error,
     }))
     .into_response()
 }
+
+/// A sensor whose newest report was stored longer ago than this (seconds) is shown as
+/// "silent" on the map.
+pub const SILENT_AFTER_S: u64 = 60;
 
 /// Server-sent events: an `estimate` event (JSON: sensor, seq, status, x, y,
 /// settings_version, resolving) each time a sensor's estimate changes, and for each
@@ -933,13 +1030,121 @@ async fn openapi() -> Response {
     axum::Json(ApiDoc::openapi()).into_response()
 }
 
-/// The live map (HTML with its own script; `?token=` is passed on to its requests).
-#[utoipa::path(get, path = "/",
-    security(("bearer" = []), ("token_query" = []), ()),
-    responses((status = 200, description = "the map page", content_type = "text/html", body = String),
-              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
+/// The live map (HTML with its script on the vendored Leaflet). Served without the token
+/// (it holds no data): on a token station it asks for the token and sends it with every
+/// request it makes.
+#[utoipa::path(get, path = "/", security(()),
+    responses((status = 200, description = "the map page", content_type = "text/html", body = String)))]
 async fn map_page() -> Html<&'static str> {
     Html(crate::map::PAGE)
+}
+
+/// A file the map page loads (Leaflet, vendored; its licence; the icon), from the binary.
+#[utoipa::path(get, path = "/assets/{name}", security(()),
+    params(("name" = String, Path, description = "the file's name: leaflet.js, leaflet.css, leaflet-LICENSE.txt, favicon.svg")),
+    responses((status = 200, description = "the file", content_type = "text/plain", body = String),
+              (status = 404, description = "no such file", body = ErrorBody)))]
+async fn get_asset(
+    axum::extract::Path(name): axum::extract::Path<String>,
+) -> Result<Response, ApiError> {
+    let Some((ctype, body)) = crate::map::asset(&name) else {
+        let names: Vec<&str> = crate::map::asset_names().collect();
+        return Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "not_found",
+            format!("no file '{name}' here: the files are {}", names.join(", ")),
+        ));
+    };
+    Ok((
+        [
+            (header::CONTENT_TYPE, ctype),
+            // The files change only with the binary.
+            (header::CACHE_CONTROL, "public, max-age=3600"),
+        ],
+        body,
+    )
+        .into_response())
+}
+
+/// The page's icon (SVG).
+#[utoipa::path(get, path = "/favicon.ico", security(()),
+    responses((status = 200, description = "the icon", content_type = "image/svg+xml", body = String)))]
+async fn favicon() -> Response {
+    (
+        [
+            (header::CONTENT_TYPE, "image/svg+xml"),
+            (header::CACHE_CONTROL, "public, max-age=3600"),
+        ],
+        crate::map::FAVICON,
+    )
+        .into_response()
+}
+
+/// One raster tile of the base layer from the station's MBTiles file (`--mbtiles`), in
+/// XYZ numbering (`y` may end in the tiles' extension, `.png`).
+#[utoipa::path(get, path = "/v1/tiles/{z}/{x}/{y}",
+    params(("z" = u32, Path, description = "zoom"), ("x" = u64, Path, description = "column, from the west"),
+           ("y" = String, Path, description = "row, from the north (an extension such as `.png` may follow)")),
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "the tile", content_type = "image/png", body = Vec<u8>),
+              (status = 400, description = "a zoom, column or row out of range or not a number", body = ErrorBody),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
+              (status = 404, description = "no tile there, or the station serves no tiles (no --mbtiles)", body = ErrorBody),
+              (status = 500, description = "the file's tile cannot be read, or is too large", body = ErrorBody)))]
+async fn get_tile(
+    State(app): State<App>,
+    axum::extract::Path((z, x, y)): axum::extract::Path<(String, String, String)>,
+) -> Result<Response, ApiError> {
+    let Some(m) = app.mbtiles.clone() else {
+        return Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "not_found",
+            "this station serves no tiles: start it with --mbtiles FILE",
+        ));
+    };
+    let number = |field: &str, t: &str| {
+        t.parse::<u64>().map_err(|_| {
+            let mut a = ApiError::new(
+                StatusCode::BAD_REQUEST,
+                "bad_path",
+                format!(
+                    "the tile's {field} '{}' is not a whole number",
+                    t.chars().take(40).collect::<String>()
+                ),
+            );
+            a.1.field = Some(field.to_string());
+            a
+        })
+    };
+    let y = y.split_once('.').map_or(y.as_str(), |(n, _)| n);
+    let (zn, xn, yn) = (number("z", &z)?, number("x", &x)?, number("y", y)?);
+    let zn = u32::try_from(zn).unwrap_or(u32::MAX);
+    let ctype = m.media_type;
+    let got = tokio::task::spawn_blocking(move || m.tile(zn, xn, yn))
+        .await
+        .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", e.to_string()))?;
+    use crate::mbtiles::{MAX_TILE_BYTES, TileError};
+    match got {
+        Ok(bytes) => Ok(([(header::CONTENT_TYPE, ctype)], bytes).into_response()),
+        Err(TileError::Bad(why)) => Err(ApiError::new(StatusCode::BAD_REQUEST, "bad_path", why)),
+        Err(TileError::Missing) => Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "not_found",
+            format!("the MBTiles file has no tile {zn}/{xn}/{yn}"),
+        )),
+        Err(TileError::TooLarge(n)) => Err(ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            format!(
+                "the MBTiles file's tile {zn}/{xn}/{yn} is {n} bytes, more than the {MAX_TILE_BYTES} served"
+            ),
+        )),
+        Err(TileError::Read(e)) => Err(ApiError::new(
+            StatusCode::INTERNAL_SERVER_ERROR,
+            "internal",
+            format!("the MBTiles file cannot be read: {e}"),
+        )),
+    }
 }
 
 async fn not_found() -> ApiError {
@@ -1061,7 +1266,10 @@ impl utoipa::Modify for Security {
         put_config,
         healthz,
         openapi,
-        map_page
+        map_page,
+        get_asset,
+        favicon,
+        get_tile
     ),
     modifiers(&Security),
     components(schemas(
@@ -1091,6 +1299,8 @@ impl utoipa::Modify for Security {
         crate::model::MapAnswer,
         crate::model::MapSensor,
         crate::model::MapTrack,
+        crate::model::MapTrackEnd,
+        crate::model::MapBaseLayer,
         crate::model::Health,
         crate::config::ConfigSchema,
         crate::config::MethodSchema,
@@ -1120,6 +1330,9 @@ async fn log(req: Request, next: Next) -> Response {
 pub fn router(app: App) -> Router {
     Router::new()
         .route("/", get(map_page))
+        .route("/favicon.ico", get(favicon))
+        .route("/assets/{name}", get(get_asset))
+        .route("/v1/tiles/{z}/{x}/{y}", get(get_tile))
         .route("/healthz", get(healthz))
         .route("/v1/openapi.json", get(openapi))
         .route("/v1/reports", post(post_reports))

@@ -85,13 +85,18 @@ pub fn token_of(req: &Request) -> Option<String> {
 }
 
 /// Asks for the token where the station has one: every write, and every read unless
-/// reads are public; the health check is always open.
+/// reads are public; the health check, the map page and its files are always open.
 pub(crate) async fn auth(State(app): State<App>, req: Request, next: Next) -> Response {
     let Some(token) = app.token.as_deref() else {
         return next.run(req).await;
     };
     let write = !matches!(*req.method(), Method::GET | Method::HEAD);
-    if req.uri().path() == "/healthz" || (!write && app.public_read) {
+    // The page and its files hold no data: a browser gets them without the token, and
+    // the page asks for it (the data it then fetches needs it).
+    let path = req.uri().path();
+    let open = path == "/healthz"
+        || (!write && (path == "/" || path == "/favicon.ico" || path.starts_with("/assets/")));
+    if open || (!write && app.public_read) {
         return next.run(req).await;
     }
     match token_of(&req) {

@@ -18,6 +18,7 @@ pub mod db;
 pub mod export;
 pub mod lock;
 pub mod map;
+pub mod mbtiles;
 pub mod model;
 pub mod serve;
 pub mod solver;
@@ -61,6 +62,9 @@ pub struct StationOptions {
     pub shutdown_deadline: Duration,
     /// A tile URL template (`https://host/{z}/{x}/{y}.png`) for the map's base layer.
     pub tiles: Option<String>,
+    /// An MBTiles file of raster tiles the station serves itself as the map's base layer
+    /// (`/v1/tiles/{z}/{x}/{y}`), for a field without internet; it wins over `tiles`.
+    pub mbtiles: Option<PathBuf>,
     /// A quota on the database's size in pages of 4 KiB (writes beyond fail with 503,
     /// as on a full disk); `None`: the disk's size.
     pub max_db_pages: Option<u64>,
@@ -85,6 +89,7 @@ impl StationOptions {
             max_connections: serve::MAX_CONNECTIONS,
             shutdown_deadline: Duration::from_secs(10),
             tiles: None,
+            mbtiles: None,
             max_db_pages: None,
             read_only_db: false,
         }
@@ -190,6 +195,13 @@ impl Engine {
             ),
             None => None,
         };
+        // A file that cannot serve tiles stops the start, before the database is touched.
+        let mbtiles = match &o.mbtiles {
+            Some(p) => Some(Arc::new(
+                mbtiles::Mbtiles::open(p).map_err(StationError::Usage)?,
+            )),
+            None => None,
+        };
         // Before the database opens: a second station must not even migrate it.
         let lock = lock::StationLock::take(&o.db, lock::Holder::Station)?;
         let conn = db::open(&o.db)?;
@@ -230,6 +242,8 @@ impl Engine {
             token: token.as_deref().map(Arc::from),
             public_read: o.public_read,
             tiles: o.tiles.as_deref().map(Arc::from),
+            mbtiles,
+            received: Arc::default(),
             connections: connections.clone(),
         };
         Ok(Engine {

@@ -440,12 +440,49 @@ pub struct MapSensor {
     pub status: EstimateStatus,
     pub x: Option<f64>,
     pub y: Option<f64>,
+    /// WGS84 degrees, when the field is on the earth.
+    pub lat: Option<f64>,
+    pub lon: Option<f64>,
+    pub bias_deg: Option<f64>,
+    pub sd_bias_deg: Option<f64>,
+    pub sd_x: Option<f64>,
+    pub sd_y: Option<f64>,
+    #[schema(value_type = Option<Object>)]
+    pub ellipse95: Option<serde_json::Value>,
+    /// Reports its estimate used, and those left out of it.
+    pub n_reports: Option<usize>,
+    pub n_skipped: Option<usize>,
     pub n_waiting: usize,
+    pub warnings: Option<Vec<String>>,
+    pub status_reasons: Option<Vec<String>>,
+    /// Why it failed.
+    pub error: Option<String>,
+    pub seq: Option<u64>,
     pub settings_version: Option<u64>,
     /// Drawn as resolving (greyed) while true.
     pub resolving: Option<bool>,
     pub resolving_reason: Option<String>,
     pub rays: Option<Vec<crate::state::Ray>>,
+    /// When its estimate was solved (ms since the epoch, the station's clock).
+    pub solved_ms: Option<i64>,
+    /// When its newest report was stored (ms since the epoch, the station's clock; null
+    /// before any since the station started).
+    pub received_ms: Option<i64>,
+    /// The time of the newest report its estimate rests on (the reports' own seconds).
+    pub last_report_time: Option<f64>,
+}
+
+/// A track's last fix and heading.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct MapTrackEnd {
+    /// Its time (the reports' seconds).
+    pub time: f64,
+    pub x: f64,
+    pub y: f64,
+    /// The direction of travel over the last fixes that moved (degrees clockwise from
+    /// the frame's y, north); null for a target at rest.
+    pub heading_deg: Option<f64>,
+    pub n_points: usize,
 }
 
 /// A target's track on the map (local metres, thinned).
@@ -453,6 +490,21 @@ pub struct MapSensor {
 pub struct MapTrack {
     pub target: String,
     pub points: Vec<[f64; 2]>,
+    /// Its last fix (null where the solver's data set has none yet).
+    pub last: Option<MapTrackEnd>,
+}
+
+/// The map's base layer.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct MapBaseLayer {
+    /// The tile URL template (`{z}/{x}/{y}`): `--tiles`, or the station's own
+    /// `/v1/tiles/{z}/{x}/{y}` with `--mbtiles`.
+    pub url: String,
+    pub min_zoom: Option<u32>,
+    pub max_zoom: Option<u32>,
+    /// `[west, south, east, north]` degrees.
+    pub bounds: Option<[f64; 4]>,
+    pub name: Option<String>,
 }
 
 /// `GET /v1/map`: what the map draws.
@@ -462,11 +514,26 @@ pub struct MapAnswer {
     pub tracks: Vec<MapTrack>,
     /// The tile URL template of the base layer, if any.
     pub tiles: Option<String>,
+    pub base_layer: Option<MapBaseLayer>,
     /// The WGS84 origin of the local metres, when the data set has one.
     #[schema(value_type = Option<Object>)]
     pub origin: Option<serde_json::Value>,
+    /// The UTC time of second 0 of the reports' times (RFC 3339), when they have one.
+    pub time_epoch: Option<String>,
     /// The version of the station's current settings.
     pub settings_version: u64,
+    /// The station's clock now (ms since the epoch): ages are told against it.
+    pub now_ms: i64,
+    /// The newest estimate's and the newest report's times (ms, the station's clock).
+    pub newest_solved_ms: Option<i64>,
+    pub newest_received_ms: Option<i64>,
+    /// A sensor with no report stored for this long is shown as silent.
+    pub silent_after_s: u64,
+    /// Whether `/v1/sensors.geojson` and `.kml` can be served now (a data set on the
+    /// earth is loaded).
+    pub geojson: bool,
+    /// Why the stored data cannot be solved now, if so.
+    pub solve_error: Option<String>,
 }
 
 /// `GET /healthz`: liveness and the solver's state.

@@ -57,6 +57,10 @@ pub(crate) struct StationArgs {
     /// A tile URL template (https://host/{z}/{x}/{y}.png) for the map's base layer.
     #[arg(long)]
     pub tiles: Option<String>,
+    /// An MBTiles file (raster tiles) the station serves itself as the map's base layer,
+    /// for a field without internet (wins over --tiles).
+    #[arg(long, value_name = "FILE")]
+    pub mbtiles: Option<PathBuf>,
     /// A quota on the database's size, in MiB: writes beyond it get 503, as on a full disk.
     #[arg(long)]
     pub max_db_mib: Option<u64>,
@@ -280,6 +284,7 @@ fn serve(a: &StationArgs) -> Result<(), Failure> {
         max_connections: a.max_connections,
         shutdown_deadline: a.shutdown_deadline,
         tiles: a.tiles.clone(),
+        mbtiles: a.mbtiles.clone(),
         max_db_pages: a.max_db_mib.map(|m| m.saturating_mul(256)),
         ..senloc_station::StationOptions::new()
     };
