@@ -1042,7 +1042,8 @@ async fn map_page() -> Html<&'static str> {
 /// A file the map page loads (Leaflet, vendored; its licence; the icon), from the binary.
 #[utoipa::path(get, path = "/assets/{name}", security(()),
     params(("name" = String, Path, description = "the file's name: leaflet.js, leaflet.css, leaflet-LICENSE.txt, favicon.svg")),
-    responses((status = 200, description = "the file", content_type = "text/plain", body = String),
+    responses((status = 200, description = "the file",
+                  content((String = "text/javascript"), (String = "text/css"), (String = "text/plain"), (String = "image/svg+xml"))),
               (status = 404, description = "no such file", body = ErrorBody)))]
 async fn get_asset(
     axum::extract::Path(name): axum::extract::Path<String>,

@@ -2,7 +2,7 @@
 //! writes nothing. A full database gives 503 and keeps what it acknowledged; a read-only
 //! one gives 503 and writes nothing. Through the router in memory.
 
-use crate::common::{InMemory, in_memory, reports, reports_json, track, track_json};
+use crate::common::{InMemory, in_memory, n_located, reports, reports_json, track, track_json};
 use serde_json::json;
 
 fn post_raw(st: &InMemory, path: &str, ctype: &str, body: &[u8]) -> crate::http::Resp {
@@ -971,8 +971,8 @@ fn the_api_and_the_map_say_resolving_from_the_versions() {
     assert_eq!(doc["settings_version"], 3);
     // The map page greys such a sensor and labels it.
     let page = senloc_station::map::PAGE;
-    assert!(page.contains("s.resolving ? \"#aaa\""));
-    assert!(page.contains("(resolving)"));
+    assert!(page.contains("if (s.resolving || newer) return \"resolving\";"));
+    assert!(page.contains("resolving: \"#999\""));
 }
 
 #[test]
@@ -1033,5 +1033,145 @@ fn the_events_name_the_version_and_a_put_says_each_old_estimate_is_resolving() {
     assert_eq!(resolving.len(), 3, "{resolving:?}");
     assert_eq!(fresh.len(), 3, "{fresh:?}");
     drop(r);
+    st.stop();
+}
+
+/// An MBTiles file of `tiles` (zoom, column, TMS row, bytes) and `format`.
+fn mbtiles_file(dir: &std::path::Path, tiles: &[(u32, u32, u32, &[u8])]) -> std::path::PathBuf {
+    let p = dir.join("base.mbtiles");
+    let c = rusqlite::Connection::open(&p).unwrap();
+    c.execute_batch(
+        "CREATE TABLE metadata (name TEXT, value TEXT);
+         CREATE TABLE tiles (zoom_level INTEGER, tile_column INTEGER, tile_row INTEGER,
+                             tile_data BLOB);
+         INSERT INTO metadata VALUES ('format', 'png'), ('name', 'field');",
+    )
+    .unwrap();
+    for (z, x, row, b) in tiles {
+        c.execute(
+            "INSERT INTO tiles VALUES (?1, ?2, ?3, ?4)",
+            rusqlite::params![z, x, row, b],
+        )
+        .unwrap();
+    }
+    p
+}
+
+#[test]
+fn mbtiles_tiles_are_served_in_xyz_numbering_and_every_refusal_is_json() {
+    let dir = tempfile::tempdir().unwrap();
+    // At zoom 2 the XYZ row 0 (the north) is the file's TMS row 3.
+    let file = mbtiles_file(dir.path(), &[(2, 1, 3, b"north"), (2, 1, 0, b"south")]);
+    let st = in_memory(|o| o.mbtiles = Some(file.clone()));
+    let r = st.get("/v1/tiles/2/1/0.png");
+    assert_eq!(r.status, 200);
+    assert_eq!(r.body, b"north");
+    assert!(
+        r.headers.contains("content-type: image/png"),
+        "{}",
+        r.headers
+    );
+    assert_eq!(st.get("/v1/tiles/2/1/3").body, b"south");
+    for (path, status, code) in [
+        ("/v1/tiles/2/2/2", 404, "not_found"),
+        ("/v1/tiles/2/4/0", 400, "bad_path"),
+        ("/v1/tiles/99/0/0", 400, "bad_path"),
+        ("/v1/tiles/a/0/0", 400, "bad_path"),
+        ("/v1/tiles/2/-1/0", 400, "bad_path"),
+        ("/v1/tiles/2/99999999999999999999999/0", 400, "bad_path"),
+    ] {
+        let r = st.get(path);
+        assert_eq!(r.status, status, "{path}");
+        assert_eq!(r.json()["code"], code, "{path}");
+    }
+    let m = st.get("/v1/map").json();
+    assert_eq!(m["tiles"], "/v1/tiles/{z}/{x}/{y}");
+    assert_eq!(m["base_layer"]["max_zoom"], 2);
+    assert_eq!(m["base_layer"]["name"], "field");
+    st.stop();
+    // Without --mbtiles there are none, in JSON.
+    let st = in_memory(|_| {});
+    let r = st.get("/v1/tiles/0/0/0");
+    assert_eq!(
+        (r.status, r.json()["code"].as_str()),
+        (404, Some("not_found"))
+    );
+    assert!(st.get("/v1/map").json()["base_layer"].is_null());
+    st.stop();
+}
+
+#[test]
+fn a_file_that_cannot_serve_tiles_stops_the_start() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = senloc_station::StationOptions {
+        db: dir.path().join("s.sqlite"),
+        mbtiles: Some(dir.path().join("missing.mbtiles")),
+        ..senloc_station::StationOptions::new()
+    };
+    let e = senloc_station::Engine::start(&o).err().expect("refused");
+    assert!(e.to_string().contains("no such file"), "{e}");
+}
+
+#[test]
+fn the_page_its_files_and_icon_are_served_from_the_binary() {
+    let st = in_memory(|_| {});
+    let page = st.get("/");
+    let text = String::from_utf8_lossy(&page.body).to_string();
+    assert!(text.contains("/assets/leaflet.js") && text.contains("/favicon.ico"));
+    let js = st.get("/assets/leaflet.js");
+    assert_eq!(js.status, 200);
+    assert!(js.headers.contains("text/javascript"));
+    assert!(String::from_utf8_lossy(&js.body).contains("version=\"1.9.4\""));
+    let lic = st.get("/assets/leaflet-LICENSE.txt");
+    assert!(String::from_utf8_lossy(&lic.body).contains("Volodymyr Agafonkin"));
+    let icon = st.get("/favicon.ico");
+    assert_eq!(icon.status, 200);
+    assert!(icon.headers.contains("image/svg+xml"));
+    let r = st.get("/assets/nothing.js");
+    assert_eq!(
+        (r.status, r.json()["code"].as_str()),
+        (404, Some("not_found"))
+    );
+    st.stop();
+}
+
+#[test]
+fn the_map_tells_ages_tracks_and_whether_geojson_is_served() {
+    let st = in_memory(|_| {});
+    let m = st.get("/v1/map").json();
+    // An empty station: nothing newest, nothing to export.
+    assert!(m["newest_received_ms"].is_null() && m["newest_solved_ms"].is_null());
+    assert_eq!(m["geojson"], false);
+    st.post_json("/v1/tracks", &track_json(&track()));
+    let before = m["now_ms"].as_i64().unwrap();
+    st.post_json("/v1/reports", &reports_json(&reports()));
+    st.wait_for(|d| n_located(d) == 3);
+    let m = st.get("/v1/map").json();
+    let received = m["newest_received_ms"].as_i64().unwrap();
+    let solved = m["newest_solved_ms"].as_i64().unwrap();
+    // The reports were stored after the empty answer, and solved after they were stored.
+    assert!(
+        before <= received && received <= solved,
+        "{before} {received} {solved}"
+    );
+    assert!(solved <= m["now_ms"].as_i64().unwrap());
+    for s in m["sensors"].as_array().unwrap() {
+        assert_eq!(s["received_ms"].as_i64(), Some(received), "{s}");
+        assert!(s["n_skipped"].is_u64() && s["sd_x"].is_number(), "{s}");
+    }
+    // The track's last fix is its last point, and its heading its direction (common's
+    // track runs along x).
+    let t = track();
+    let (lt, lx, ly, _) = t[t.len() - 1];
+    let last = &m["tracks"][0]["last"];
+    assert_eq!(last["time"].as_f64(), Some(lt));
+    assert_eq!(
+        (last["x"].as_f64(), last["y"].as_f64()),
+        (Some(lx), Some(ly))
+    );
+    let (_, px, py, _) = t[t.len() - 2];
+    let heading = (lx - px).atan2(ly - py).to_degrees().rem_euclid(360.0);
+    assert!((last["heading_deg"].as_f64().unwrap() - heading).abs() < 1e-9);
+    assert_eq!(last["n_points"].as_u64(), Some(t.len() as u64));
     st.stop();
 }

@@ -31,7 +31,7 @@ fn a_token_guards_writes_and_reads() {
     for (m, p) in [
         ("POST", "/v1/reports"),
         ("GET", "/v1/sensors"),
-        ("GET", "/"),
+        ("GET", "/v1/map"),
         ("GET", "/v1/events"),
         ("GET", "/v1/openapi.json"),
     ] {
@@ -48,8 +48,19 @@ fn a_token_guards_writes_and_reads() {
         );
         assert_eq!(status(a, m, p, Some(T)), 200, "{m} {p} with the token");
     }
-    // The map page and the event stream take it in the query too (a browser's links).
-    assert_eq!(status(a, "GET", &format!("/?token={T}"), None), 200);
+    // The page and its files hold no data: open, so the page can ask for the token.
+    for p in [
+        "/",
+        "/favicon.ico",
+        "/assets/leaflet.js",
+        "/assets/leaflet.css",
+    ] {
+        assert_eq!(status(a, "GET", p, None), 200, "{p} without a token");
+    }
+    // Only reads: a write to them still needs the token.
+    assert_eq!(status(a, "POST", "/", None), 401);
+    // The event stream and the data take it in the query too (a browser's links).
+    assert_eq!(status(a, "GET", &format!("/v1/map?token={T}"), None), 200);
     assert_eq!(
         status(a, "GET", &format!("/v1/events?token={T}"), None),
         200
@@ -98,4 +109,12 @@ fn the_comparison_is_exact() {
     assert!(!eq(b"abc", b"ab"));
     assert!(!eq(b"", b"a"));
     assert!(eq(b"", b""));
+}
+
+#[test]
+fn the_page_asks_for_the_token_in_a_form_kept_for_the_tab() {
+    // What the browser meets on a token station: a form, not 401 JSON (the e2e fills it).
+    let page = senloc_station::map::PAGE;
+    assert!(page.contains("<form id=\"login\""));
+    assert!(page.contains("sessionStorage.setItem(\"senloc-token\""));
 }

@@ -144,7 +144,9 @@ fn every_guarded_route_has_the_bearer_scheme_and_401() {
     );
     for (path, item) in d["paths"].as_object().unwrap() {
         for (method, op) in item.as_object().unwrap() {
-            if path == "/healthz" {
+            // The health check, and the page and its files (they hold no data: the page
+            // asks for the token itself).
+            if ["/healthz", "/", "/favicon.ico", "/assets/{name}"].contains(&path.as_str()) {
                 assert!(op["responses"].get("401").is_none());
                 continue;
             }
