@@ -150,6 +150,15 @@ try {
   const scale1 = await page.textContent(".leaflet-control-scale-line");
   check("zooming in changes the scale bar", scale0 !== scale1 && /m$/.test(scale1), [scale0, scale1]);
   check("a north arrow", (await page.textContent("#north")).includes("N"));
+  // Pan: a drag moves the view.
+  const c0 = await page.evaluate(() => { const c = map.getCenter(); return [c.lat, c.lng]; });
+  const mb = await page.$eval("#map", (e) => { const r = e.getBoundingClientRect(); return [r.x + r.width / 2, r.y + r.height / 2]; });
+  await page.mouse.move(mb[0], mb[1]);
+  await page.mouse.down();
+  await page.mouse.move(mb[0] + 60, mb[1] + 40, { steps: 5 });
+  await page.mouse.up();
+  const c1 = await page.evaluate(() => { const c = map.getCenter(); return [c.lat, c.lng]; });
+  check("a drag pans the map (west and north)", c1[1] < c0[1] && c1[0] > c0[0], [c0, c1]);
   const box = await page.$eval("#map", (e) => { const r = e.getBoundingClientRect(); return [r.x, r.y, r.width, r.height]; });
   await page.mouse.move(box[0] + box[2] / 2 + 30, box[1] + box[3] / 2 + 20);
   const cur = await page.textContent("#cursor");
@@ -306,7 +315,8 @@ try {
   await b.page.screenshot({ path: OUT + "/map-1000.png" });
   console.log("1,000 sensors / 100,000 reports: posted in " + posted + " ms, all estimated " + solved + " ms after the first post");
   console.log("  first render: " + firstT.since_load_ms.toFixed(0) + " ms after the page's script started (fetch " + firstT.fetch_ms.toFixed(0) + " ms, draw " + firstT.render_ms.toFixed(0) + " ms)");
-  console.log("  an update applied: fetch " + upd.fetch_ms.toFixed(0) + " ms, draw " + upd.render_ms.toFixed(0) + " ms; a zoom step redrawn in " + zoomMs.toFixed(0) + " ms");
+  console.log("  an update applied: fetch " + upd.fetch_ms.toFixed(0) + " ms, draw " + upd.render_ms.toFixed(0) + " ms (map " + upd.map_ms.toFixed(0) + ", table " + upd.table_ms.toFixed(0) + "); a zoom step redrawn in " + zoomMs.toFixed(0) + " ms");
+  console.log("  (first draw: map " + firstT.map_ms.toFixed(0) + " ms, table " + firstT.table_ms.toFixed(0) + " ms)");
   await b.context.close();
   await big.stop();
 } catch (e) {

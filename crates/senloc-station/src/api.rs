@@ -1053,7 +1053,11 @@ async fn get_asset(
         return Err(ApiError::new(
             StatusCode::NOT_FOUND,
             "not_found",
-            format!("no file '{name}' here: the files are {}", names.join(", ")),
+            format!(
+                "no file '{}' here: the files are {}",
+                name.chars().take(80).collect::<String>(),
+                names.join(", ")
+            ),
         ));
     };
     Ok((
