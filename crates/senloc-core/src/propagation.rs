@@ -187,6 +187,50 @@ pub(crate) fn emission_in_wind_near(
     }
 }
 
+/// The walk of [`emission_in_wind_near`] begun on segment `k` (one the track has), with
+/// sound at a finite `c`: the emission time and its segment, in registers where the solver
+/// inlines it (a `Result` of an [`Emission`] went through memory, and reading it back cost
+/// more than the root). `None` where a segment the sound comes from is supersonic in the
+/// air: [`emission_in_wind_near`] then gives the error. The same arithmetic, so the same
+/// root to the bit.
+#[inline(always)]
+pub(crate) fn emission_root_from(
+    tr: &SampledTrack,
+    s: [f64; 3],
+    t: f64,
+    c: f64,
+    w: [f64; 2],
+    mut k: usize,
+) -> Option<(f64, usize)> {
+    let smp = tr.samples();
+    let mut dir = 0i8;
+    loop {
+        let (a, b) = (&smp[k], &smp[k + 1]);
+        let v = tr.segment_velocity(k);
+        let va = [v[0] - w[0], v[1] - w[1], v[2]];
+        if dot(va, va) >= c * c {
+            return None;
+        }
+        let pk = [
+            a.x + v[0] * (t - a.t),
+            a.y + v[1] * (t - a.t),
+            a.z + v[2] * (t - a.t),
+        ];
+        let tau = t - linear_delay(sub(pk, s), va, c);
+        let below = tau < a.t && k > 0;
+        let above = tau > b.t && k + 2 < smp.len();
+        if below && dir <= 0 {
+            k -= 1;
+            dir = -1;
+        } else if above && dir >= 0 {
+            k += 1;
+            dir = 1;
+        } else {
+            return Some((tau, k));
+        }
+    }
+}
+
 /// Emission on any track in a wind `w` (east, north; m/s), extrapolating a sampled track
 /// beyond its ends: see [`emission_in_wind_from`].
 pub fn emission_in_wind(

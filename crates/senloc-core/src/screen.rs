@@ -173,6 +173,33 @@ pub fn locate_screened<S>(
             index_of,
         };
     }
+    // Nearly always every report is covered at reception and at emission: then the one fit
+    // on the data as given is the answer, told without the masks. Where the emissions
+    // leave the track, the screening below goes on from this fit, the one it makes first.
+    let mut first = None;
+    let covered_at_reception = data.passes.iter().all(|p| {
+        !p.reports.is_empty()
+            && p.reports
+                .iter()
+                .all(|o| p.track.uncovered(o.time).is_none())
+    });
+    if covered_at_reception {
+        let result = fit(data);
+        let settled = match &result {
+            Ok(sol) => covered_at_emission(data, at(sol), c),
+            Err(_) => true,
+        };
+        if settled {
+            let (pass_of, index_of) = identity(data);
+            return Screened {
+                result,
+                skipped: Vec::new(),
+                pass_of,
+                index_of,
+            };
+        }
+        first = Some(result);
+    }
     // First the reports the track covers at reception. A report received before the
     // track's start (less the allowance) was surely emitted before it; without a delay
     // the reception time is the emission time.
@@ -219,7 +246,10 @@ pub fn locate_screened<S>(
         }
     };
     let mut mask = at_reception;
-    let mut result = fit_on(&mask);
+    let mut result = match first {
+        Some(r) => r,
+        None => fit_on(&mask),
+    };
     if result.is_err() && mask != sure {
         mask = sure;
         result = fit_on(&mask);
@@ -265,6 +295,29 @@ pub fn locate_screened<S>(
         pass_of,
         index_of,
     }
+}
+
+/// Whether the tracks cover every report of `data` at its emission time for a sensor at
+/// `xy`, as [`at_emission`] judges them all used: from the fit's emission times, where it
+/// gives one for each report, or solved for here.
+fn covered_at_emission(
+    data: &SensorData<'_>,
+    (xy, known): ([f64; 2], Option<Vec<f64>>),
+    c: f64,
+) -> bool {
+    let n = data.n_reports();
+    let mut known = known.filter(|k| k.len() == n).map(Vec::into_iter);
+    data.passes.iter().all(|p| {
+        p.reports.iter().all(|o| {
+            let tau = match &mut known {
+                Some(k) => k.next(),
+                None => emission(p.track, [xy[0], xy[1], 0.0], o.time, c)
+                    .ok()
+                    .map(|e| e.tau),
+            };
+            tau.is_none_or(|tau| p.track.uncovered(tau).is_none())
+        })
+    })
 }
 
 /// Which reports the tracks cover at their emission time for a sensor at (x, y), and why

@@ -12,6 +12,7 @@ use super::options::{MlOptions, NoiseModel};
 use crate::angle::wrap_pi;
 use crate::bias::BiasMode;
 use crate::error::{CoreError, Degeneracy};
+use crate::propagation::{Emission, emission_root_from};
 use crate::report::SensorData;
 use crate::track::{Track, Trajectory};
 
@@ -57,7 +58,7 @@ pub(super) struct Eval {
     /// 3-D distances from the sensor to the source at emission.
     pub(super) d: Vec<f64>,
     /// The emissions themselves, between the evaluation's two passes.
-    em: Vec<crate::propagation::Emission>,
+    em: Vec<Emission>,
 }
 
 impl Eval {
@@ -73,16 +74,62 @@ impl Eval {
         }
     }
 
-    fn clear(&mut self) {
-        self.r.clear();
-        self.j.clear();
-        self.rho.clear();
-        self.tau.clear();
-        self.p.clear();
-        self.d.clear();
-        self.em.clear();
+    /// Sets every buffer's length to `n` (the residuals and the Jacobian to none unless
+    /// `full`), their contents to be overwritten.
+    fn resize(&mut self, n: usize, full: bool) {
+        let m = if full { n } else { 0 };
+        self.r.resize(m, 0.0);
+        self.j.resize(m, [0.0; 4]);
+        self.rho.resize(n, 0.0);
+        self.tau.resize(n, 0.0);
+        self.p.resize(n, [0.0; 2]);
+        self.d.resize(n, 0.0);
+        self.em.resize(
+            n,
+            Emission {
+                tau: 0.0,
+                p: [0.0; 3],
+                v: [0.0; 3],
+            },
+        );
     }
 }
+
+/// The angle `atan2(y, x)` of a residual's direction, in (-pi, pi]. Within 90 degrees of
+/// the model (x > 0) it is the arctangent of z = y / x (atan2's own for x > 0, without its
+/// cases): libm's, but within [`SMALL_RESIDUAL`] (nearly every residual: the bearings'
+/// noise is a degree or two) the arctangent's Taylor series to z^15, in registers rather
+/// than a call. The
+/// series alternates with falling terms, so its truncation is below the first term left
+/// out, z^17 / 17 <= 2^-64 / 17 |z| (3e-21 |z|), far below an ulp (1.1e-16 |z|): what is
+/// left is the rounding of its eight terms, within two ulps of the true arctangent, as
+/// libm's is within one.
+#[inline(always)]
+fn residual_angle(y: f64, x: f64) -> f64 {
+    if x > 0.0 {
+        let z = y / x;
+        if z.abs() <= SMALL_RESIDUAL {
+            let z2 = z * z;
+            // 1 - z^2/3 + z^4/5 - ... - z^14/15, by Estrin's scheme: four short chains
+            // rather than one of seven.
+            let z4 = z2 * z2;
+            let z8 = z4 * z4;
+            let a = 1.0 - z2 * (1.0 / 3.0);
+            let b = 1.0 / 5.0 - z2 * (1.0 / 7.0);
+            let c = 1.0 / 9.0 - z2 * (1.0 / 11.0);
+            let d = 1.0 / 13.0 - z2 * (1.0 / 15.0);
+            let q = (a + z4 * b) + z8 * (c + z4 * d);
+            z * q
+        } else {
+            libm::atan(z)
+        }
+    } else {
+        wrap_pi(libm::atan2(y, x))
+    }
+}
+
+/// The largest |y / x| (1/16) [`residual_angle`] takes by its series.
+const SMALL_RESIDUAL: f64 = 0.0625;
 
 /// What Levenberg-Marquardt minimises.
 pub(super) enum Objective<'s> {
@@ -179,7 +226,10 @@ impl Problem<'_> {
     }
 
     fn eval_with<const FULL: bool>(&self, p: &[f64; 4], e: &mut Eval) -> Result<(), CoreError> {
-        e.clear();
+        let n = self.reps.len();
+        // Every buffer sized once and written in place: no length to check and bump for
+        // each report (in the first evaluation into a buffer only, a fill).
+        e.resize(n, FULL);
         let (sin_b, cos_b) = libm::sincos(self.bias_of(p));
         let delta = self.clock_of(p);
         // Two passes: the emissions (a search and a root each), then the model and the
@@ -189,10 +239,31 @@ impl Problem<'_> {
         // their delays differ by a fraction of a second, so the walk starts a segment or
         // two from the root (the walk finds the same root from any segment).
         let mut previous: Option<(usize, f64, usize)> = None;
-        for rep in &self.reps {
+        let s3 = [p[0], p[1], self.medium.sensor_z];
+        let (c, wind) = (self.medium.c, self.medium.wind);
+        for (rep, slot) in self.reps.iter().zip(&mut e.em[..n]) {
             let mut hint = rep.hint.get();
             // The report's time is the track's plus the clock offset.
             let t = rep.t - delta;
+            // Asked again with its last segment, as every evaluation after the first is: the
+            // walk alone, its answer kept in registers.
+            if let Track::Sampled(tr) = rep.track {
+                if c.is_finite() && hint.checked_add(1).is_some_and(|h| h < tr.samples().len()) {
+                    if let Some((tau, k)) = emission_root_from(tr, s3, t, c, wind, hint) {
+                        let v = tr.segment_velocity(k);
+                        let a = &tr.samples()[k];
+                        let f = tau - a.t;
+                        *slot = Emission {
+                            tau,
+                            p: [a.x + f * v[0], a.y + f * v[1], a.z + f * v[2]],
+                            v,
+                        };
+                        rep.hint.set(k);
+                        previous = Some((rep.pass, t - tau, k));
+                        continue;
+                    }
+                }
+            }
             if let (usize::MAX, Track::Sampled(tr), Some((pass, delay, k))) =
                 (hint, rep.track, previous)
             {
@@ -210,17 +281,33 @@ impl Problem<'_> {
             )?;
             rep.hint.set(hint);
             previous = Some((rep.pass, t - em.tau, hint));
-            e.em.push(em);
+            *slot = em;
         }
-        for (rep, em) in self.reps.iter().zip(&e.em) {
-            let pr = view(*em, p[0], p[1], rep.t - delta, &self.medium);
-            e.rho.push(pr.rho);
-            e.tau.push(pr.tau);
-            e.p.push([pr.p[0], pr.p[1]]);
-            e.d.push(pr.dist);
-            if !FULL {
-                continue;
+        let (rho, tau, at, dist) = (
+            &mut e.rho[..n],
+            &mut e.tau[..n],
+            &mut e.p[..n],
+            &mut e.d[..n],
+        );
+        let ems = &e.em[..n];
+        if !FULL {
+            for i in 0..n {
+                let pr = view(ems[i], p[0], p[1], self.reps[i].t - delta, &self.medium);
+                rho[i] = pr.rho;
+                tau[i] = pr.tau;
+                at[i] = [pr.p[0], pr.p[1]];
+                dist[i] = pr.dist;
             }
+            return Ok(());
+        }
+        let (r, jac) = (&mut e.r[..n], &mut e.j[..n]);
+        for i in 0..n {
+            let rep = &self.reps[i];
+            let pr = view(ems[i], p[0], p[1], rep.t - delta, &self.medium);
+            rho[i] = pr.rho;
+            tau[i] = pr.tau;
+            at[i] = [pr.p[0], pr.p[1]];
+            dist[i] = pr.dist;
             // The residual alpha - b - theta as the angle from the model's direction
             // (east, north) to the reported one less the bias, (sin, cos)(alpha - b): an
             // arctangent near zero, exact without the model bearing's own.
@@ -228,22 +315,20 @@ impl Problem<'_> {
             let (s, c) = (sin_a * cos_b - cos_a * sin_b, cos_a * cos_b + sin_a * sin_b);
             let (east, north) = (pr.east, pr.north);
             let (y, x) = (s * north - c * east, c * north + s * east);
-            // atan2 is the arctangent of y / x for x > 0, as libm computes it: the
-            // residual of a report within 90 degrees of its model skips atan2's cases.
-            e.r.push(if x > 0.0 {
-                libm::atan(y / x)
-            } else {
-                wrap_pi(libm::atan2(y, x))
-            });
-            let mut j = [-pr.d_dx, -pr.d_dy, 0.0, 0.0];
-            if let Some(k) = self.bias_slot {
-                j[k] = -1.0;
-            }
-            if let Some(k) = self.clock_slot {
-                // r = alpha - theta(t - delta) - b, so dr / d delta = + d theta / d t.
-                j[k] = pr.d_dt;
-            }
-            e.j.push(j);
+            r[i] = residual_angle(y, x);
+            // The bias's column -1, the clock's + d theta / d t (r = alpha - theta(t - delta)
+            // - b): chosen by the slots rather than written at an index, which put the row
+            // through the stack.
+            let slot = |k: usize| {
+                if self.bias_slot == Some(k) {
+                    -1.0
+                } else if self.clock_slot == Some(k) {
+                    pr.d_dt
+                } else {
+                    0.0
+                }
+            };
+            jac[i] = [-pr.d_dx, -pr.d_dy, slot(2), slot(3)];
         }
         Ok(())
     }
@@ -283,6 +368,14 @@ impl Problem<'_> {
         for i in 0..e.r.len() {
             // (curvature, gradient) of the report's term in its residual.
             let (w, gi) = match obj {
+                // Least squares' weight is u / u, one wherever u is finite: the division
+                // skipped, not changed.
+                Objective::M(Loss::L2) => {
+                    let sd = self.sd(i, sigma);
+                    let u = e.r[i] / sd;
+                    let w = if u.is_finite() { 1.0 } else { f64::NAN } / (sd * sd);
+                    (w, w * e.r[i])
+                }
                 Objective::M(loss) => {
                     let sd = self.sd(i, sigma);
                     let w = loss.weight(e.r[i] / sd) / (sd * sd);
