@@ -388,9 +388,13 @@ fn solve_in_waves(which: &[usize], solve: impl Fn(usize) -> SensorOutcome + Sync
     let mut done = Located::default();
     // Capacity untouched is memory never used: the located list may take every sensor.
     done.ok.reserve_exact(which.len());
+    // One wave's outcomes, its room reused by every wave (its pages touched once).
+    let mut out: Vec<SensorOutcome> = Vec::new();
     for wave in which.chunks(WAVE) {
-        let out: Vec<SensorOutcome> = wave.par_iter().map(|&i| solve(i)).collect();
-        for r in out {
+        wave.par_iter()
+            .map(|&i| solve(i))
+            .collect_into_vec(&mut out);
+        for r in out.drain(..) {
             match r {
                 Ok((v, rows)) => {
                     done.ok.push(v);

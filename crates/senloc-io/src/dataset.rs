@@ -521,7 +521,7 @@ fn first_targets(reports: &CompactReports) -> Vec<u32> {
 /// passes they fill are not both held whole. `base`: the epoch and the offset (s) that put
 /// the reports' times on the time base, or `None` where they are on it already.
 pub(crate) fn assemble_compact(
-    mut reports: CompactReports,
+    reports: CompactReports,
     reports_path: &Path,
     tracks: &TrackSet,
     epoch: Option<UtcTime>,
@@ -562,9 +562,7 @@ pub(crate) fn assemble_compact(
     let by_target: Vec<Result<usize, LoadSkipReason>> = (0..reports.targets.len())
         .map(|t| join.named(reports.targets.get(t as u32)))
         .collect();
-
-    // Each report's time on the base and its track ([`NONE`] where it has none) in its
-    // `utc` slot, which the time no longer needs: rows apart, so in parallel.
+    // Where each report goes: its track, or why it has none.
     let place = |r: &Compact| {
         if r.weight == 0.0 {
             Err(LoadSkipReason::ZeroWeight)
@@ -577,127 +575,7 @@ pub(crate) fn assemble_compact(
             }
         }
     };
-    reports.blocks.par_iter_mut().for_each(|block| {
-        let Block { rows, utc } = block;
-        for r in rows.iter_mut() {
-            if let Some((e, offset)) = base {
-                r.time = crate::input::seconds_on(&Block::time_in(utc, r), e) + offset;
-            }
-            r.utc = match place(r) {
-                Ok(ti) => u32::try_from(ti).unwrap_or(NONE),
-                Err(_) => NONE,
-            };
-        }
-    });
-    // In file order: each sensor at its first report, each report's pass (its index in
-    // the `sensor` slot) and each pass's size, each skipped report with its reason.
-    let mut sensor_of: Vec<u32> = vec![NONE; reports.sensors.len()];
-    let mut sensors: Vec<SensorReports> = Vec::new();
-    let mut pass_index: HashMap<(usize, usize), u32> = HashMap::new();
-    let mut passes: Vec<(usize, usize, usize)> = Vec::new();
-    let mut last_pass: Option<(usize, usize, u32)> = None;
-    let mut last_sensor: (u32, usize) = (NONE, 0);
-    let names = &reports.sensors;
-    for block in &mut reports.blocks {
-        for r in &mut block.rows {
-            let si = match last_sensor {
-                (g, si) if g == r.sensor => si,
-                _ => {
-                    let g = r.sensor as usize;
-                    let si = match sensor_of.get(g) {
-                        Some(&si) if si != NONE => si as usize,
-                        _ => {
-                            sensors.push(SensorReports {
-                                id: names.get(r.sensor).to_string(),
-                                passes: Vec::new(),
-                                skipped: Vec::new(),
-                            });
-                            let si = sensors.len() - 1;
-                            if let Some(slot) = sensor_of.get_mut(g) {
-                                *slot = u32::try_from(si).unwrap_or(NONE);
-                            }
-                            si
-                        }
-                    };
-                    last_sensor = (r.sensor, si);
-                    si
-                }
-            };
-            if r.utc == NONE {
-                if let Err(reason) = place(r) {
-                    sensors[si].skipped.push(LoadSkip {
-                        line: usize::try_from(r.line).unwrap_or(usize::MAX),
-                        reason,
-                    });
-                }
-                continue;
-            }
-            let ti = r.utc as usize;
-            let k = match last_pass {
-                Some((a, b, k)) if (a, b) == (si, ti) => k,
-                _ => {
-                    let k = *pass_index.entry((si, ti)).or_insert_with(|| {
-                        passes.push((si, ti, 0));
-                        u32::try_from(passes.len() - 1).unwrap_or(NONE)
-                    });
-                    last_pass = Some((si, ti, k));
-                    k
-                }
-            };
-            if let Some(p) = passes.get_mut(k as usize) {
-                p.2 += 1;
-            }
-            r.sensor = k;
-        }
-    }
-    drop(pass_index);
-    // Each report into its pass, each block dropped once read; a pass is made, to its
-    // size, at its first report, and whether it is in time order is seen as it fills.
-    let mut filled: Vec<Option<(SensorPass, bool)>> = (0..passes.len()).map(|_| None).collect();
-    for block in std::mem::take(&mut reports.blocks) {
-        for r in &block.rows {
-            if r.utc == NONE {
-                continue;
-            }
-            let k = r.sensor as usize;
-            let (Some(slot), Some(&(_, ti, n))) = (filled.get_mut(k), passes.get(k)) else {
-                continue;
-            };
-            let (p, sorted) = slot.get_or_insert_with(|| {
-                (
-                    SensorPass {
-                        track_index: ti,
-                        reports: Vec::with_capacity(n),
-                        lines: Vec::with_capacity(n),
-                    },
-                    true,
-                )
-            });
-            if let Some(last) = p.reports.last() {
-                *sorted &= last.time.total_cmp(&r.time).is_le();
-            }
-            p.reports.push(observation_of(
-                r.time,
-                r.bearing_deg,
-                r.weight,
-                r.sigma(),
-                r.snr(),
-            ));
-            p.lines.push(usize::try_from(r.line).unwrap_or(usize::MAX));
-        }
-    }
-    // Each sensor's passes in the order of the tracks.
-    let mut order: Vec<usize> = (0..passes.len()).collect();
-    order.sort_by_key(|&k| (passes[k].0, passes[k].1));
-    for k in order {
-        let Some((mut p, sorted)) = filled.get_mut(k).and_then(Option::take) else {
-            continue;
-        };
-        if !sorted {
-            sort_by_time(&mut p);
-        }
-        sensors[passes[k].0].passes.push(p);
-    }
+    let sensors = fold_by_sensor(reports, base, &place);
     Ok((
         Dataset {
             tracks: join
@@ -711,6 +589,262 @@ pub(crate) fn assemble_compact(
         notes,
         join,
     ))
+}
+
+/// A run of consecutive rows of one block with one sensor and one track ([`NONE`]: rows
+/// skipped), by where they are: the unit the fold below works in, so that a file that
+/// lists a sensor's reports together costs a step a pass, not a step a row.
+#[derive(Debug, Clone, Copy)]
+struct Run {
+    /// The sensor's index in the file's names.
+    sensor: u32,
+    track: u32,
+    block: u32,
+    start: u32,
+    len: u32,
+}
+
+/// The runs of one block, in row order.
+fn runs_of(block: &Block, b: u32) -> Vec<Run> {
+    let mut out: Vec<Run> = Vec::new();
+    for (i, r) in block.rows.iter().enumerate() {
+        match out.last_mut() {
+            Some(run) if run.sensor == r.sensor && run.track == r.utc => run.len += 1,
+            _ => out.push(Run {
+                sensor: r.sensor,
+                track: r.utc,
+                block: b,
+                start: u32::try_from(i).unwrap_or(u32::MAX),
+                len: 1,
+            }),
+        }
+    }
+    out
+}
+
+/// One pass in the making: its sensor and track, its size, and where its runs are.
+struct PassPlan {
+    sensor: usize,
+    track: usize,
+    n: usize,
+    /// The first and last block it has rows in.
+    blocks: (u32, u32),
+}
+
+/// The rows of compact reports, their times put on the time base (`base`, as
+/// [`assemble_compact`] takes it) and each placed on its track (`place`), grouped into each
+/// sensor's passes: sensors in order of their first report,
+/// each sensor's passes in the order of the tracks, each pass's reports sorted by time
+/// (ties in file order), each skipped report with its reason (`place`'s) in file order.
+///
+/// In three steps, the first and last on every thread: each block's rows are placed and
+/// its runs (rows of one sensor and track) found; the runs, in file order, name the sensors and passes
+/// (a step a run); then each pass is filled from its runs, in parallel over the passes, a
+/// block's worth at a time (the passes whose last rows are in it), and each block is
+/// dropped once no pass still to fill has rows in it: where a file lists a sensor's
+/// reports together, the rows and the passes are not both held whole. What each step
+/// computes depends on the rows alone, never on which thread ran it.
+fn fold_by_sensor(
+    mut reports: CompactReports,
+    base: Option<(Option<UtcTime>, f64)>,
+    place: &(impl Fn(&Compact) -> Result<usize, LoadSkipReason> + Sync),
+) -> Vec<SensorReports> {
+    // Each report's time on the base and its track ([`NONE`] where it has none) in its
+    // `utc` slot, which the time no longer needs, then the block's runs: rows apart, so
+    // in parallel.
+    let runs: Vec<Vec<Run>> = reports
+        .blocks
+        .par_iter_mut()
+        .enumerate()
+        .map(|(b, block)| {
+            let Block { rows, utc } = block;
+            for r in rows.iter_mut() {
+                if let Some((e, offset)) = base {
+                    r.time = crate::input::seconds_on(&Block::time_in(utc, r), e) + offset;
+                }
+                r.utc = match place(r) {
+                    Ok(ti) => u32::try_from(ti).unwrap_or(NONE),
+                    Err(_) => NONE,
+                };
+            }
+            runs_of(block, u32::try_from(b).unwrap_or(u32::MAX))
+        })
+        .collect();
+    let mut sensor_of: Vec<u32> = vec![NONE; reports.sensors.len()];
+    let mut sensors: Vec<SensorReports> = Vec::new();
+    let mut pass_index: HashMap<(usize, usize), u32> = HashMap::new();
+    let mut plans: Vec<PassPlan> = Vec::new();
+    // Each run's pass (in file order, the runs of skipped rows left out).
+    let mut run_pass: Vec<(u32, Run)> = Vec::new();
+    let mut last_pass: Option<(usize, usize, u32)> = None;
+    let mut last_sensor: (u32, usize) = (NONE, 0);
+    let names = &reports.sensors;
+    for run in runs.iter().flatten() {
+        let si = match last_sensor {
+            (g, si) if g == run.sensor => si,
+            _ => {
+                let g = run.sensor as usize;
+                let si = match sensor_of.get(g) {
+                    Some(&si) if si != NONE => si as usize,
+                    _ => {
+                        sensors.push(SensorReports {
+                            id: names.get(run.sensor).to_string(),
+                            passes: Vec::new(),
+                            skipped: Vec::new(),
+                        });
+                        let si = sensors.len() - 1;
+                        if let Some(slot) = sensor_of.get_mut(g) {
+                            *slot = u32::try_from(si).unwrap_or(NONE);
+                        }
+                        si
+                    }
+                };
+                last_sensor = (run.sensor, si);
+                si
+            }
+        };
+        if run.track == NONE {
+            let rows = reports
+                .blocks
+                .get(run.block as usize)
+                .and_then(|b| {
+                    b.rows
+                        .get(run.start as usize..(run.start + run.len) as usize)
+                })
+                .unwrap_or(&[]);
+            for r in rows {
+                if let Err(reason) = place(r) {
+                    sensors[si].skipped.push(LoadSkip {
+                        line: usize::try_from(r.line).unwrap_or(usize::MAX),
+                        reason,
+                    });
+                }
+            }
+            continue;
+        }
+        let ti = run.track as usize;
+        let k = match last_pass {
+            Some((a, b, k)) if (a, b) == (si, ti) => k,
+            _ => {
+                let k = *pass_index.entry((si, ti)).or_insert_with(|| {
+                    plans.push(PassPlan {
+                        sensor: si,
+                        track: ti,
+                        n: 0,
+                        blocks: (run.block, run.block),
+                    });
+                    u32::try_from(plans.len() - 1).unwrap_or(NONE)
+                });
+                last_pass = Some((si, ti, k));
+                k
+            }
+        };
+        if let Some(p) = plans.get_mut(k as usize) {
+            p.n += run.len as usize;
+            p.blocks.1 = run.block;
+        }
+        run_pass.push((k, *run));
+    }
+    drop(pass_index);
+    drop(runs);
+    // Each pass's runs together, in file order (a stable counting sort by pass).
+    let mut first_run: Vec<usize> = vec![0; plans.len() + 1];
+    for &(k, _) in &run_pass {
+        first_run[k as usize + 1] += 1;
+    }
+    for k in 0..plans.len() {
+        first_run[k + 1] += first_run[k];
+    }
+    let mut at = first_run.clone();
+    let mut by_pass: Vec<Run> = vec![
+        Run {
+            sensor: 0,
+            track: 0,
+            block: 0,
+            start: 0,
+            len: 0
+        };
+        run_pass.len()
+    ];
+    for (k, run) in run_pass {
+        by_pass[at[k as usize]] = run;
+        at[k as usize] += 1;
+    }
+    drop(at);
+    // The passes by the block of their last rows; a block is needed until the first
+    // block of every pass after it in that order is past it.
+    let mut order: Vec<usize> = (0..plans.len()).collect();
+    order.sort_by_key(|&k| plans[k].blocks.1);
+    let mut keep_from: Vec<u32> = vec![u32::MAX; order.len() + 1];
+    for (j, &k) in order.iter().enumerate().rev() {
+        keep_from[j] = keep_from[j + 1].min(plans[k].blocks.0);
+    }
+    let fill = |k: usize, blocks: &[Block]| -> SensorPass {
+        let plan = &plans[k];
+        let mut p = SensorPass {
+            track_index: plan.track,
+            reports: Vec::with_capacity(plan.n),
+            lines: Vec::with_capacity(plan.n),
+        };
+        let mut sorted = true;
+        for run in &by_pass[first_run[k]..first_run[k + 1]] {
+            let rows = blocks
+                .get(run.block as usize)
+                .and_then(|b| {
+                    b.rows
+                        .get(run.start as usize..(run.start + run.len) as usize)
+                })
+                .unwrap_or(&[]);
+            for r in rows {
+                if let Some(last) = p.reports.last() {
+                    sorted &= last.time.total_cmp(&r.time).is_le();
+                }
+                p.reports.push(observation_of(
+                    r.time,
+                    r.bearing_deg,
+                    r.weight,
+                    r.sigma(),
+                    r.snr(),
+                ));
+                p.lines.push(usize::try_from(r.line).unwrap_or(usize::MAX));
+            }
+        }
+        if !sorted {
+            sort_by_time(&mut p);
+        }
+        p
+    };
+    let mut filled: Vec<Option<SensorPass>> = (0..plans.len()).map(|_| None).collect();
+    let mut dropped = 0usize;
+    let mut j = 0usize;
+    while j < order.len() {
+        let last = plans[order[j]].blocks.1;
+        let end = j + order[j..].partition_point(|&k| plans[k].blocks.1 == last);
+        let made: Vec<SensorPass> = order[j..end]
+            .par_iter()
+            .map(|&k| fill(k, &reports.blocks))
+            .collect();
+        for (&k, p) in order[j..end].iter().zip(made) {
+            filled[k] = Some(p);
+        }
+        j = end;
+        // The blocks before the first one a pass still to fill reads are done with.
+        let keep = (keep_from[j] as usize).min(reports.blocks.len());
+        while dropped < keep {
+            reports.blocks[dropped] = Block::default();
+            dropped += 1;
+        }
+    }
+    drop(reports);
+    // Each sensor's passes in the order of the tracks.
+    let mut by_sensor: Vec<usize> = (0..plans.len()).collect();
+    by_sensor.sort_by_key(|&k| (plans[k].sensor, plans[k].track));
+    for k in by_sensor {
+        if let Some(p) = filled.get_mut(k).and_then(Option::take) {
+            sensors[plans[k].sensor].passes.push(p);
+        }
+    }
+    sensors
 }
 
 /// A pass's reports sorted by time, stably (reports at one time keep their file order).
@@ -950,6 +1084,46 @@ mod tests {
         let ix = SpanIndex::new(&many, 0.0, 0.0);
         assert_eq!(ix.covering(0.0), vec![0, 1]);
         assert_eq!(ix.covering(9_999.0), vec![9_999]);
+    }
+
+    /// The reports of `rows` cut into blocks of `k` rows, as the reader hands them over.
+    fn in_blocks(rows: &[ReportRow], k: usize) -> CompactReports {
+        let mut c = CompactReports::from_rows(rows);
+        let all = std::mem::take(&mut c.blocks);
+        c.blocks = all
+            .into_iter()
+            .flat_map(|b| b.rows)
+            .collect::<Vec<_>>()
+            .chunks(k)
+            .map(|rows| Block {
+                rows: rows.to_vec(),
+                utc: Vec::new(),
+            })
+            .collect();
+        c
+    }
+
+    #[test]
+    fn the_blocks_a_file_is_read_in_do_not_change_the_data_set() {
+        // Sensors listed together, sensors taking turns, passes that span blocks, times
+        // out of order, skipped rows between: cut anywhere, the same data set.
+        let mut reports = String::from("sensor,target,time,bearing,weight\n");
+        for i in 0..40 {
+            let s = if i < 20 { i / 7 } else { i % 3 };
+            let t = if i % 5 == 0 { "b" } else { "a" };
+            let w = if i % 11 == 0 { 0 } else { 1 };
+            reports.push_str(&format!("s{s},{t},{},{},{w}\n", (i * 37) % 50, i));
+        }
+        reports.push_str("s9,c,1,1,1\n");
+        let r = parse_reports(&reports, Path::new("r.csv")).unwrap();
+        let t = parse_track(TWO, Path::new("t.csv")).unwrap();
+        let one = assemble(&r, Path::new("r.csv"), &t).unwrap();
+        assert_eq!(one.sensors.iter().map(|s| s.n_reports()).sum::<usize>(), 36);
+        for k in [1, 2, 3, 7, 16, 41] {
+            let (d, _, _) =
+                assemble_compact(in_blocks(&r, k), Path::new("r.csv"), &t, None, None).unwrap();
+            assert_eq!(d, one, "blocks of {k} rows");
+        }
     }
 
     #[test]

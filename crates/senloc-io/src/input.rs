@@ -183,7 +183,25 @@ pub fn load(
 ) -> Result<Loaded, LoadError> {
     // The time offset and the track files given are checked by `load_parts`, for every
     // front end.
-    let (reports, bad_rows) = read_compact(reports_path, o.time_zone)?;
+    let read_tracks = || -> Result<Vec<TrackFile>, InputError> {
+        track_paths
+            .iter()
+            .map(|p| read_track_file_in_zone(p, o.track_format, o.time_zone))
+            .collect()
+    };
+    // The tracks are read while the reports are (the reports' blocks leave a thread free
+    // at their ends), where they are plain files: a pipe is read only once the reports
+    // are known good, as ever. The reports' errors still come first.
+    let plain = track_paths
+        .iter()
+        .all(|p| std::fs::metadata(p).is_ok_and(|m| m.is_file()));
+    let (read, tracks) = if plain {
+        let (r, t) = rayon::join(|| read_compact(reports_path, o.time_zone), read_tracks);
+        (r, Some(t))
+    } else {
+        (read_compact(reports_path, o.time_zone), None)
+    };
+    let (reports, bad_rows) = read?;
     if !bad_rows.is_empty() && !o.skip_bad_rows {
         return Err(BadRows {
             file: reports_path.to_path_buf(),
@@ -192,10 +210,10 @@ pub fn load(
         }
         .into());
     }
-    let files: Vec<TrackFile> = track_paths
-        .iter()
-        .map(|p| read_track_file_in_zone(p, o.track_format, o.time_zone))
-        .collect::<Result<_, _>>()?;
+    let files: Vec<TrackFile> = match tracks {
+        Some(t) => t?,
+        None => read_tracks()?,
+    };
     load_compact_join(reports_path, reports, bad_rows, &files, o).map(|(l, _, _)| l)
 }
 
@@ -682,29 +700,32 @@ impl Loaded {
 /// Counts each skipped bad row against its sensor (a sensor all of whose rows are bad
 /// still appears, with no reports), in file order.
 fn attribute_bad_rows(ds: &mut Dataset, bad: &[BadRow]) {
-    let mut index: HashMap<String, usize> = ds
-        .sensors
-        .iter()
-        .enumerate()
-        .map(|(i, s)| (s.id.clone(), i))
-        .collect();
-    for b in bad {
-        let Some(owner) = &b.owner else { continue };
-        let i = *index.entry(owner.clone()).or_insert_with(|| {
-            ds.sensors.push(SensorReports {
-                id: owner.clone(),
-                passes: Vec::new(),
-                skipped: Vec::new(),
+    // Without bad rows there is nothing to attribute: no index of every sensor's name.
+    if !bad.is_empty() {
+        let mut index: HashMap<String, usize> = ds
+            .sensors
+            .iter()
+            .enumerate()
+            .map(|(i, s)| (s.id.clone(), i))
+            .collect();
+        for b in bad {
+            let Some(owner) = &b.owner else { continue };
+            let i = *index.entry(owner.clone()).or_insert_with(|| {
+                ds.sensors.push(SensorReports {
+                    id: owner.clone(),
+                    passes: Vec::new(),
+                    skipped: Vec::new(),
+                });
+                ds.sensors.len() - 1
             });
-            ds.sensors.len() - 1
-        });
-        ds.sensors[i].skipped.push(LoadSkip {
-            line: b.line,
-            reason: LoadSkipReason::BadRow {
-                field: b.error.field.clone(),
-                message: b.error.message.clone(),
-            },
-        });
+            ds.sensors[i].skipped.push(LoadSkip {
+                line: b.line,
+                reason: LoadSkipReason::BadRow {
+                    field: b.error.field.clone(),
+                    message: b.error.message.clone(),
+                },
+            });
+        }
     }
     for s in &mut ds.sensors {
         s.skipped.sort_by_key(|k| k.line);

@@ -368,7 +368,7 @@ fn locate(b: &LocateBench, seed: u64) -> Result<(), Failure> {
     };
     // The timed part: what `senloc locate` does, parsing and output included, each
     // phase apart.
-    let mut phases: [Vec<Phase>; 5] = Default::default();
+    let mut phases: [Vec<Phase>; 6] = Default::default();
     let mut last = None;
     for _ in 0..b.repeat {
         let (total, t_all) = phase(|| -> Result<_, Failure> {
@@ -398,7 +398,10 @@ fn locate(b: &LocateBench, seed: u64) -> Result<(), Failure> {
                 phase(|| senloc_io::files::write_atomic(&dir.join("results.json"), &buf));
             written.other_ctx("writing results.json")?;
             let nrep: usize = loaded.dataset.sensors.iter().map(|s| s.n_reports()).sum();
-            Ok((nrep, done, [t_load, t_solve, t_format, t_write]))
+            // What a run frees at its end (the data set and the text), apart: the answers
+            // are kept for the error below.
+            let ((), t_free) = phase(|| drop((loaded, buf)));
+            Ok((nrep, done, [t_load, t_solve, t_format, t_write, t_free]))
         });
         let (nrep, done, p) = total?;
         for (all, one) in phases.iter_mut().zip(p.iter().chain([&t_all])) {
@@ -420,11 +423,18 @@ fn locate(b: &LocateBench, seed: u64) -> Result<(), Failure> {
             Some((r.x - t.x).hypot(r.y - t.y))
         })
         .collect();
-    let best = phases[4]
+    let best = phases[5]
         .iter()
         .map(|p| p.wall)
         .fold(f64::INFINITY, f64::min);
-    let names = ["read and join", "solve", "format JSON", "write", "total"];
+    let names = [
+        "read and join",
+        "solve",
+        "format JSON",
+        "write",
+        "free",
+        "total",
+    ];
     let lines: Vec<String> = names
         .iter()
         .zip(&phases)
