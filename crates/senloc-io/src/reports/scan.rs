@@ -2,14 +2,16 @@
 //! [`super::MAX_REPORTS_BYTES`]: the one reader of `load`, in parallel on every thread.
 //!
 //! The file is read a block at a time (about [`BLOCK`] bytes, cut after a line end, the line
-//! count carried on), each block split at line ends into one part per thread, and each part
-//! parsed into [`Compact`] rows (64 bytes: the values as doubles, the line, the sensor and
-//! the target as indices into tables of names, interned) before the block is dropped; the
-//! text is never held whole, and the rows are folded into the data set's passes block by
-//! block ([`crate::dataset`]), each block dropped once folded, so that the rows and the
-//! data set are not both held whole either where a file lists a sensor's reports together
-//! (a pass is made at its first report: a file whose sensors take turns, sorted by time,
-//! has most passes made while most rows are still held).
+//! count carried on), each block split at line ends into a few parts per thread (the thread
+//! that reads the next block meanwhile takes fewer of them), and each part parsed into
+//! [`Compact`] rows (64 bytes: the values as doubles, the line, the sensor and the target as
+//! indices into tables of names, interned) before the block is dropped; the text is never
+//! held whole, and the rows are folded into the data set's passes a block at a time
+//! ([`crate::dataset`]), each block dropped once no pass still to be made has rows in it, so
+//! that the rows and the data set are not both held whole either where a file lists a
+//! sensor's reports together (a pass is made once its last report's block is reached: a
+//! file whose sensors take turns, sorted by time, has its passes made while its rows are
+//! all held).
 //!
 //! Fields are cut by hand at commas rather than by the csv crate: without quotes a CSV
 //! line is its commas, which one pass eight bytes at a time finds (with the line ends,
@@ -56,6 +58,9 @@ const BLOCK: usize = 4 << 20;
 
 /// Below this many bytes a block is one part: a thread's start costs more than it saves.
 const MIN_PART: usize = 256 << 10;
+
+/// How many parts a block is cut into for each thread, at most.
+const PARTS_A_THREAD: usize = 4;
 
 /// One report, compact: its values, its line, and its names as indices.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -359,7 +364,9 @@ fn scan(
         spare.extend_from_slice(&buf[cut..]);
         let (parsed, next) = rayon::join(
             || {
-                let parts = split(&buf[..cut], threads, min_part);
+                // Parts a few a thread: the thread that reads the next block takes fewer
+                // of them, where a part a thread would leave the other idle meanwhile.
+                let parts = split(&buf[..cut], threads * PARTS_A_THREAD, min_part);
                 let parsed: Vec<Option<Part>> = if parts.len() == 1 {
                     parts.iter().map(|t| parse_part(t, &table, &cols)).collect()
                 } else {
@@ -468,7 +475,7 @@ fn split(bytes: &[u8], n: usize, min_part: usize) -> Vec<&[u8]> {
     if n < 2 || bytes.len() < min_part * 2 {
         return vec![bytes];
     }
-    let size = bytes.len().div_ceil(n);
+    let size = bytes.len().div_ceil(n).max(min_part);
     let mut out = Vec::with_capacity(n);
     let mut from = 0usize;
     while from < bytes.len() {
