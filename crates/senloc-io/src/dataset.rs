@@ -779,13 +779,16 @@ fn fold_by_sensor(
     for (j, &k) in order.iter().enumerate().rev() {
         keep_from[j] = keep_from[j + 1].min(plans[k].blocks.0);
     }
-    let fill = |k: usize, blocks: &[Block]| -> SensorPass {
-        let plan = &plans[k];
-        let mut p = SensorPass {
-            track_index: plan.track,
-            reports: Vec::with_capacity(plan.n),
-            lines: Vec::with_capacity(plan.n),
-        };
+    // A pass's room is taken here, on the calling thread, and only filled on the others:
+    // a worker's own heap grows a page range at a time, each growth a change to the
+    // process's map that stops the other thread's page faults meanwhile, and memory freed
+    // where it was taken is freed cheaper at the run's end.
+    let room = |k: usize| SensorPass {
+        track_index: plans[k].track,
+        reports: Vec::with_capacity(plans[k].n),
+        lines: Vec::with_capacity(plans[k].n),
+    };
+    let fill = |k: usize, p: &mut SensorPass, blocks: &[Block]| {
         let mut sorted = true;
         for run in &by_pass[first_run[k]..first_run[k + 1]] {
             let rows = blocks
@@ -810,9 +813,8 @@ fn fold_by_sensor(
             }
         }
         if !sorted {
-            sort_by_time(&mut p);
+            sort_by_time(p);
         }
-        p
     };
     let mut filled: Vec<Option<SensorPass>> = (0..plans.len()).map(|_| None).collect();
     let mut dropped = 0usize;
@@ -820,11 +822,11 @@ fn fold_by_sensor(
     while j < order.len() {
         let last = plans[order[j]].blocks.1;
         let end = j + order[j..].partition_point(|&k| plans[k].blocks.1 == last);
-        let made: Vec<SensorPass> = order[j..end]
-            .par_iter()
-            .map(|&k| fill(k, &reports.blocks))
-            .collect();
-        for (&k, p) in order[j..end].iter().zip(made) {
+        let mut made: Vec<(usize, SensorPass)> =
+            order[j..end].iter().map(|&k| (k, room(k))).collect();
+        made.par_iter_mut()
+            .for_each(|(k, p)| fill(*k, p, &reports.blocks));
+        for (k, p) in made {
             filled[k] = Some(p);
         }
         j = end;
