@@ -9,10 +9,12 @@
 #![warn(clippy::print_stdout, clippy::print_stderr)]
 
 pub mod fix;
+pub mod options;
 pub mod output;
 pub mod pipeline;
 pub mod plan;
 pub mod settings;
+pub mod simulation;
 pub mod table;
 
 pub use output::{
@@ -21,6 +23,6 @@ pub use output::{
 };
 pub use pipeline::{
     HintText, Located, RMS_ABOVE_MEDIAN, classic_record, estimate_wind, locate, locate_on_earth,
-    locate_planar, locate_sensors, ml_record, no_hints,
+    locate_planar, locate_sensors, locate_until, ml_record, no_hints,
 };
 pub use settings::{FieldSettings, LocateSettings, Method, SettingsError};

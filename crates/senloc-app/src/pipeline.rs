@@ -378,17 +378,30 @@ fn flag_noisy_sensors(done: &mut Located) {
     }
 }
 
+/// A stop hook that never stops.
+fn never_stop() -> bool {
+    false
+}
+
 /// The outcome of every sensor of `which`, in that order, solved in parallel a wave at a
 /// time and moved into the answer before the next: a field's records are held once (with
 /// the outcomes of one wave beside them), never as a list of all outcomes and the answer
-/// at once.
-fn solve_in_waves(which: &[usize], solve: impl Fn(usize) -> SensorOutcome + Sync) -> Located {
+/// at once. `should_stop` is asked (on the calling thread) before each wave: `None` once it
+/// says stop (a front end's interrupt, Python's Ctrl-C).
+fn solve_in_waves_until(
+    which: &[usize],
+    solve: impl Fn(usize) -> SensorOutcome + Sync,
+    should_stop: &dyn Fn() -> bool,
+) -> Option<Located> {
     // Thousands of sensors a wave keep both threads busy to within a sensor's solve.
     const WAVE: usize = 4096;
     let mut done = Located::default();
     // Capacity untouched is memory never used: the located list may take every sensor.
     done.ok.reserve_exact(which.len());
     for wave in which.chunks(WAVE) {
+        if should_stop() {
+            return None;
+        }
         let out: Vec<SensorOutcome> = wave.par_iter().map(|&i| solve(i)).collect();
         for r in out {
             match r {
@@ -400,13 +413,13 @@ fn solve_in_waves(which: &[usize], solve: impl Fn(usize) -> SensorOutcome + Sync
             }
         }
     }
-    done
+    Some(done)
 }
 
 /// Locates every sensor of a data set in its own plane, in parallel; the order of the
 /// results is the order of the sensors in the file, whatever the thread count.
 pub fn locate_planar(ds: &Dataset, s: &LocateSettings, residuals: bool) -> Located {
-    locate_planar_sensors(ds, &all(ds), s, residuals, None)
+    locate_planar_sensors(ds, &all(ds), s, residuals, None, &never_stop).unwrap_or_default()
 }
 
 fn locate_planar_sensors(
@@ -415,8 +428,13 @@ fn locate_planar_sensors(
     s: &LocateSettings,
     residuals: bool,
     wind_cov: Option<&[[f64; 2]; 2]>,
-) -> Located {
-    solve_in_waves(which, |i| locate_sensor(ds, i, s, residuals, wind_cov))
+    should_stop: &dyn Fn() -> bool,
+) -> Option<Located> {
+    solve_in_waves_until(
+        which,
+        |i| locate_sensor(ds, i, s, residuals, wind_cov),
+        should_stop,
+    )
 }
 
 /// Every sensor of a data set, by index.
@@ -449,7 +467,8 @@ pub fn locate_on_earth(
     residuals: bool,
     frame: &LocalFrame,
 ) -> Located {
-    locate_on_earth_sensors(ds, &all(ds), s, residuals, frame, None)
+    locate_on_earth_sensors(ds, &all(ds), s, residuals, frame, None, &never_stop)
+        .unwrap_or_default()
 }
 
 fn locate_on_earth_sensors(
@@ -459,12 +478,13 @@ fn locate_on_earth_sensors(
     residuals: bool,
     frame: &LocalFrame,
     wind_cov: Option<&[[f64; 2]; 2]>,
-) -> Located {
+    should_stop: &dyn Fn() -> bool,
+) -> Option<Located> {
     let given = match s.method {
         Method::Classic => !matches!(s.classic.bias, BiasMode::Estimate),
         Method::Ml => !matches!(s.ml.bias, BiasMode::Estimate) || s.ml.bias_prior.is_some(),
     };
-    solve_in_waves(which, |i| {
+    let solve = |i| {
         let on_earth = |r: &SensorResult| {
             let (lat, lon) = frame.ground_to_geodetic(r.x, r.y);
             (lat, lon, frame.convergence(lat, lon))
@@ -490,15 +510,27 @@ fn locate_on_earth_sensors(
         r.ground_alt_m = Some(frame.origin_h);
         r.convergence_deg = Some(g.to_degrees());
         Ok((r, rows))
-    })
+    };
+    solve_in_waves_until(which, solve, should_stop)
 }
 
 /// Locates every sensor of a loaded data set: on the earth when it has a frame, in its
 /// plane otherwise; each record carries the data set's UTC epoch when it has one.
 pub fn locate(l: &Loaded, s: &LocateSettings, residuals: bool) -> Located {
-    let mut done = locate_listed(l, &all(&l.dataset), s, residuals);
+    locate_until(l, s, residuals, &never_stop).unwrap_or_default()
+}
+
+/// [`locate`], asking `should_stop` (on the calling thread) between waves of sensors:
+/// `None` when it said stop before the last (an interrupt).
+pub fn locate_until(
+    l: &Loaded,
+    s: &LocateSettings,
+    residuals: bool,
+    should_stop: &dyn Fn() -> bool,
+) -> Option<Located> {
+    let mut done = locate_listed(l, &all(&l.dataset), s, residuals, should_stop)?;
     flag_noisy_sensors(&mut done);
-    done
+    Some(done)
 }
 
 /// [`locate`] for some sensors of a loaded data set (indices into its sensors, answered in
@@ -512,10 +544,16 @@ pub fn locate_sensors(l: &Loaded, which: &[usize], s: &LocateSettings, residuals
         .copied()
         .filter(|&i| i < l.dataset.sensors.len())
         .collect();
-    locate_listed(l, &which, s, residuals)
+    locate_listed(l, &which, s, residuals, &never_stop).unwrap_or_default()
 }
 
-fn locate_listed(l: &Loaded, which: &[usize], s: &LocateSettings, residuals: bool) -> Located {
+fn locate_listed(
+    l: &Loaded,
+    which: &[usize],
+    s: &LocateSettings,
+    residuals: bool,
+    should_stop: &dyn Fn() -> bool,
+) -> Option<Located> {
     let (s, wind) = if s.method == Method::Ml && s.ml.estimate_wind {
         let (s, w) = estimate_wind(&l.dataset, s);
         (s, Some(w))
@@ -525,8 +563,23 @@ fn locate_listed(l: &Loaded, which: &[usize], s: &LocateSettings, residuals: boo
     let s = &s;
     let wind_cov = wind.as_ref().filter(|w| w.estimated).map(|w| w.cov);
     let mut done = match &l.frame {
-        Some(f) => locate_on_earth_sensors(&l.dataset, which, s, residuals, f, wind_cov.as_ref()),
-        None => locate_planar_sensors(&l.dataset, which, s, residuals, wind_cov.as_ref()),
+        Some(f) => locate_on_earth_sensors(
+            &l.dataset,
+            which,
+            s,
+            residuals,
+            f,
+            wind_cov.as_ref(),
+            should_stop,
+        )?,
+        None => locate_planar_sensors(
+            &l.dataset,
+            which,
+            s,
+            residuals,
+            wind_cov.as_ref(),
+            should_stop,
+        )?,
     };
     done.wind = wind;
     if let Some(e) = l.epoch {
@@ -535,5 +588,5 @@ fn locate_listed(l: &Loaded, which: &[usize], s: &LocateSettings, residuals: boo
             r.time_epoch = Some(t.clone());
         }
     }
-    done
+    Some(done)
 }

@@ -213,6 +213,32 @@ pub fn load_parts(
     load_parts_join(reports_path, reports, bad_rows, &files, o).map(|(l, _, _)| l)
 }
 
+/// [`load`] on named columns instead of files (a data frame's, an Arrow table's): the
+/// reports and each track read by the files' header and value rules
+/// ([`crate::reports::columns`]), then [`load_parts`]'s checks, frame, time base and join.
+pub fn load_columns(
+    reports: &crate::reports::columns::ColumnTable<'_>,
+    tracks: &[crate::reports::columns::ColumnTable<'_>],
+    o: &LoadOptions,
+) -> Result<Loaded, LoadError> {
+    use crate::reports::columns::{read_report_columns, read_track_columns};
+    let path = PathBuf::from(&reports.name);
+    let (timed, bad_rows) = read_report_columns(reports, o.time_zone)?;
+    if !bad_rows.is_empty() && !o.skip_bad_rows {
+        return Err(BadRows {
+            file: path,
+            rows: bad_rows,
+            good: timed.len(),
+        }
+        .into());
+    }
+    let files: Vec<TrackFile> = tracks
+        .iter()
+        .map(|t| read_track_columns(t, o.time_zone))
+        .collect::<Result<_, _>>()?;
+    load_parts(&path, timed, bad_rows, files, o)
+}
+
 /// [`load_parts`], with the rules the reports were joined by: the parts checked, the
 /// targets named, the time base, the ground frame, the tracks in it, then the join.
 pub(crate) fn load_parts_join(

@@ -29,7 +29,7 @@ pub use track::{gpx, nmea};
 pub use badrows::{BadRow, BadRows};
 pub use dataset::{Dataset, LoadSkip, LoadSkipReason, SensorPass, SensorReports};
 pub use error::InputError;
-pub use input::{DEFAULT_UERE_M, LoadError, LoadOptions, Loaded, load, load_parts};
+pub use input::{DEFAULT_UERE_M, LoadError, LoadOptions, Loaded, load, load_columns, load_parts};
 pub use live::{LiveData, Reload, TrackGrowth};
 pub use observations::{ObservationGroup, Observations, read_observations};
 pub use reports::{

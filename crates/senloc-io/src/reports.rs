@@ -22,6 +22,7 @@ use crate::error::InputError;
 use crate::table::{self, Column};
 use crate::time::TimeValue;
 
+pub mod columns;
 pub(crate) mod scan;
 
 /// The largest bearing (degrees, either sign) a report may give: twice round the circle
@@ -380,6 +381,22 @@ pub fn parse_reports_all_in_zone(
     Ok((out, bad))
 }
 
+/// Why a time of kind `kind` is refused where the first good row, at `first.1` (a `place`,
+/// `line` or `row`), gives times of kind `first.0`.
+pub(crate) fn mixed_time_message(
+    kind: crate::time::TimeKind,
+    first: (crate::time::TimeKind, usize),
+    place: &str,
+) -> String {
+    format!(
+        "this time is {} but {place} {} gives {}: the times of one file must all be of one \
+         kind",
+        kind.describe(),
+        first.1,
+        first.0.describe()
+    )
+}
+
 /// The bad row of a report at `line` of sensor `sensor` whose time is of kind `kind`
 /// where the file's first good row, at line `first.1`, gives times of kind `first.0`.
 pub(crate) fn mixed_time(
@@ -389,17 +406,7 @@ pub(crate) fn mixed_time(
     kind: crate::time::TimeKind,
     first: (crate::time::TimeKind, usize),
 ) -> BadRow {
-    let error = t.error_at(
-        line,
-        "time",
-        format!(
-            "this time is {} but line {} gives {}: the times of one file must all be of one \
-             kind",
-            kind.describe(),
-            first.1,
-            first.0.describe()
-        ),
-    );
+    let error = t.error_at(line, "time", mixed_time_message(kind, first, "line"));
     BadRow {
         line,
         owner: Some(sensor.to_string()),

@@ -601,7 +601,10 @@ fn known_list(columns: &[Column]) -> String {
         .join(", ")
 }
 
-fn match_header(
+/// The positions of `columns` in `header` (names and aliases, case-insensitive), with
+/// the messages of a header that repeats, lacks or mistypes a column: the one header rule
+/// of a file and of named columns ([`crate::reports::columns`]).
+pub(crate) fn match_header(
     header: &[String],
     columns: &[Column],
     path: &Path,
@@ -961,21 +964,31 @@ impl Row<'_, '_> {
     /// A time from a required column: seconds, or an RFC 3339 time.
     pub(crate) fn time(&self, name: &str) -> Result<TimeValue, InputError> {
         let v = self.required_text(name)?;
-        time::parse_time_in_zone(v, self.table.zone).map_err(|m| {
-            // The time reader's message quotes the value whole; a long one is cut here.
-            let m = if v.chars().nth(SHOWN_CHARS).is_some() {
-                m.replacen(&format!("'{v}'"), &show_value(v), 1)
-            } else {
-                m
-            };
-            let e = self.error(name, m);
-            if time::lacks_offset(v) {
-                e.with_hint(crate::error::InputHint::TimeZone)
-            } else {
-                e
-            }
-        })
+        time_cell(v, self.table.zone, |m| self.error(name, m))
     }
+}
+
+/// A time cell `v` read by the time reader in `zone`: the time, or `error` of its message
+/// (a long value cut) with the zone's hint where `v` gives no UTC offset.
+pub(crate) fn time_cell(
+    v: &str,
+    zone: Option<time::Zone>,
+    error: impl FnOnce(String) -> InputError,
+) -> Result<TimeValue, InputError> {
+    time::parse_time_in_zone(v, zone).map_err(|m| {
+        // The time reader's message quotes the value whole; a long one is cut here.
+        let m = if v.chars().nth(SHOWN_CHARS).is_some() {
+            m.replacen(&format!("'{v}'"), &show_value(v), 1)
+        } else {
+            m
+        };
+        let e = error(m);
+        if time::lacks_offset(v) {
+            e.with_hint(crate::error::InputHint::TimeZone)
+        } else {
+            e
+        }
+    })
 }
 
 #[cfg(test)]

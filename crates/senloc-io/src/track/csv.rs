@@ -152,6 +152,21 @@ pub fn parse_track_csv_in_zone(
         })
         .collect();
     bad_hdops.finish()?;
+    group_samples(rows, t.has("target"), path, |line, field, m| {
+        t.error_at(line, field, m)
+    })
+}
+
+/// The samples of a track table, in row order, grouped by target into tracks: one kind of
+/// time in the table, strictly increasing times in each track, at least two samples, no
+/// interval far beyond the median. The one rule of a track CSV and of named track columns
+/// ([`crate::reports::columns`]); `error_at` locates an error at a row and column.
+pub(crate) fn group_samples(
+    rows: Vec<(usize, Option<String>, RawSample)>,
+    has_target: bool,
+    path: &Path,
+    error_at: impl Fn(usize, &str, String) -> InputError,
+) -> Result<Vec<RawTrack>, InputError> {
     let mut groups: Vec<Group> = Vec::new();
     let mut by_id: HashMap<Option<String>, usize> = HashMap::new();
     let mut first_kind: Option<(TimeKind, usize)> = None;
@@ -160,7 +175,7 @@ pub fn parse_track_csv_in_zone(
         match first_kind {
             None => first_kind = Some((kind, line)),
             Some((k, at)) if k != kind => {
-                return Err(t.error_at(
+                return Err(error_at(
                     line,
                     "time",
                     format!(
@@ -195,7 +210,7 @@ pub fn parse_track_csv_in_zone(
                     g.id.as_ref()
                         .map(|id| format!(" of target '{id}'"))
                         .unwrap_or_default();
-                return Err(t.error_at(
+                return Err(error_at(
                     line,
                     "time",
                     order_message(&sample.time, &prev.time, g.last_line, &of),
@@ -206,7 +221,6 @@ pub fn parse_track_csv_in_zone(
         g.last_line = line;
     }
 
-    let has_target = t.has("target");
     groups
         .into_iter()
         .map(|g| {
@@ -234,7 +248,7 @@ pub fn parse_track_csv_in_zone(
                 samples: g.samples,
             };
             check_intervals(&track, path, "time")
-                .map_err(|e| t.error_at(e.line.unwrap_or(0), "time", e.message))?;
+                .map_err(|e| error_at(e.line.unwrap_or(0), "time", e.message))?;
             Ok(track)
         })
         .collect()

@@ -6,6 +6,7 @@ use std::path::PathBuf;
 
 use anyhow::anyhow;
 use clap::ValueEnum;
+use senloc_app::options::TrackSigma;
 use senloc_io::badrows::LISTED_BAD_ROWS;
 use senloc_io::error::InputHint;
 use senloc_io::time::UtcTime;
@@ -236,14 +237,6 @@ impl ModelArgs {
         self.estimate.contains(&e)
     }
 
-    /// Whether any flag was given (they belong to ml).
-    pub(crate) fn given(&self) -> bool {
-        !self.estimate.is_empty()
-            || self.wind.is_some()
-            || self.track_sigma.is_some()
-            || self.sensor_height.is_some()
-    }
-
     /// The track error in metres, where given so.
     pub(crate) fn track_sigma_m(&self) -> Option<f64> {
         match self.track_sigma {
@@ -266,10 +259,10 @@ fn parse_wind(s: &str) -> Result<[f64; 2], String> {
     let (e, n) = s.split_once(',').ok_or_else(bad)?;
     let e: f64 = e.trim().parse().map_err(|_| bad())?;
     let n: f64 = n.trim().parse().map_err(|_| bad())?;
-    if !(e.is_finite() && n.is_finite() && e.abs() <= 100.0 && n.abs() <= 100.0) {
-        return Err(bad());
+    match senloc_app::options::wind_problem([e, n]) {
+        Some(m) => Err(m),
+        None => Ok([e, n]),
     }
-    Ok([e, n])
 }
 
 fn parse_track_sigma(s: &str) -> Result<TrackSigmaArg, String> {
@@ -285,14 +278,17 @@ fn parse_track_sigma(s: &str) -> Result<TrackSigmaArg, String> {
             None if rest.is_empty() => senloc_io::DEFAULT_UERE_M,
             None => return Err(bad()),
         };
-        if !(0.1..=100.0).contains(&uere) {
-            return Err(bad());
-        }
-        return Ok(TrackSigmaArg::Hdop { uere });
+        return match senloc_app::options::track_sigma_problem(TrackSigma::Hdop { uere }) {
+            Some(m) => Err(m),
+            None => Ok(TrackSigmaArg::Hdop { uere }),
+        };
     }
     match t.parse::<f64>() {
-        Ok(m) if (0.0..=1000.0).contains(&m) => Ok(TrackSigmaArg::Metres(m)),
-        _ => Err(bad()),
+        Ok(m) => match senloc_app::options::track_sigma_problem(TrackSigma::Metres(m)) {
+            Some(why) => Err(why),
+            None => Ok(TrackSigmaArg::Metres(m)),
+        },
+        Err(_) => Err(bad()),
     }
 }
 
@@ -324,19 +320,17 @@ fn sensor_height(s: &str) -> Result<f64, String> {
 
 fn finite_seconds(s: &str) -> Result<f64, String> {
     let v = number(s)?;
-    if v.is_finite() && v.abs() <= 1e9 {
-        Ok(v)
-    } else {
-        Err("expected seconds, at most 1e9 either way".into())
+    match senloc_app::options::time_offset_problem(v) {
+        Some(m) => Err(m),
+        None => Ok(v),
     }
 }
 
 fn positive_seconds(s: &str) -> Result<f64, String> {
     let v = number(s)?;
-    if v.is_finite() && v > 0.0 {
-        Ok(v)
-    } else {
-        Err("expected a number of seconds greater than 0".into())
+    match senloc_app::options::max_gap_problem(v) {
+        Some(m) => Err(m),
+        None => Ok(v),
     }
 }
 

@@ -2,13 +2,11 @@
 //! locates every sensor, writes the results (JSON, CSV, GeoJSON, KML).
 
 use crate::cli::Method;
-use crate::exit::{DataContext, Failure, OtherContext};
+use crate::exit::{Failure, OtherContext};
 use anyhow::anyhow;
 use clap::ValueEnum;
 use senloc_app::settings::{FieldSettings, LossName, MAX_BIAS_DEG, MethodName};
 use senloc_app::{LocateSettings, Located, OutputError, OutputFormat};
-use senloc_core::classic::BiasMode;
-use senloc_core::ml::{MlOptions, NoiseModel};
 use senloc_core::warning::Hint;
 use senloc_io::Status;
 use senloc_io::error::show_value;
@@ -229,80 +227,58 @@ pub(crate) fn settings_from_args(
     a: &LocateArgs,
     field: &FieldSettings,
 ) -> Result<LocateSettings, Failure> {
-    let mut settings = field.settings();
-    let bias = settings.ml.bias;
-    let bias_prior = a.bias_prior;
-    if bias_prior.is_some() && matches!(bias, BiasMode::Given(_)) {
-        return Err(Failure::Data(anyhow!(
-            "--bias-prior is for an estimated bias; with --bias DEG the bias is given"
-        )));
+    locate_options(a)
+        .settings(field)
+        .map_err(|e| Failure::Data(anyhow!(e.render(option_flag))))
+}
+
+/// The flag of an option of `locate`.
+fn option_flag(o: senloc_app::options::Opt) -> &'static str {
+    use senloc_app::options::Opt;
+    match o {
+        Opt::Method => "--method",
+        Opt::Bias => "--bias",
+        Opt::BiasPrior => "--bias-prior",
+        Opt::TrustBias => "--trust-bias",
+        Opt::Loss => "--loss",
+        Opt::Bins => "--bins",
+        Opt::NoiseModel => "--noise-model",
+        Opt::Sigma => "--sigma",
+        Opt::K1 => "--k1",
+        Opt::Estimate => "--estimate",
+        Opt::Wind => "--wind",
+        Opt::TrackSigma => "--track-sigma",
+        Opt::SensorHeight => "--sensor-height",
+        Opt::Residuals => "--residuals",
     }
-    let bin_width = match a.bins {
-        Some(0) => {
-            return Err(Failure::Data(anyhow!("--bins 0: expected at least 1 bin")));
-        }
-        Some(n) => Some(std::f64::consts::TAU / f64::from(n)),
-        None => None,
-    };
-    if a.trust_bias && !matches!(bias, BiasMode::Given(_)) {
-        return Err(Failure::Data(anyhow!(
-            "--trust-bias keeps a given bias: it needs --bias DEG"
-        )));
-    }
-    // The loss is the field's (checked with it); these are the command line's own.
-    if settings.method == senloc_app::Method::Classic
-        && (bias_prior.is_some()
-            || a.trust_bias
-            || a.bins.is_some()
-            || a.noise_model != NoiseArg::Constant
-            || a.residuals.is_some()
-            || a.sigma.is_some()
-            || a.k1.is_some()
-            || a.model.given())
-    {
-        return Err(Failure::Data(anyhow!(
-            "--bias-prior, --trust-bias, --loss, --bins, --noise-model, --sigma, --k1, \
-             --estimate, --wind, --track-sigma, --sensor-height and --residuals belong to \
-             --method ml; the 1975 method has no such options (it takes a given bias as \
-             exact)"
-        )));
-    }
-    // A report's own sigma's rule (one in senloc-io), as plan has it; --k1 keeps its
-    // range, a noise at an SNR of 1.
-    if let Some(why) = a.sigma.and_then(senloc_io::reports::sigma_problem) {
-        return Err(Failure::Data(anyhow!("--sigma: {why}")));
-    }
-    let degrees = |flag: &str, v: Option<f64>| match v {
-        Some(s) if s.is_finite() && (1e-6..=1e6).contains(&s) => Ok(Some(s.to_radians())),
-        Some(s) => Err(Failure::Data(anyhow!(
-            "{flag} {}: expected degrees, 1e-6 to 1e6",
-            senloc_core::fmt::number(s)
-        ))),
-        None => Ok(None),
-    };
-    settings.classic.passes = a.passes;
-    settings.classic.increment = a.increment;
-    settings.ml = MlOptions {
-        bias_prior,
-        bin_width,
-        noise: match a.noise_model {
-            NoiseArg::Constant => NoiseModel::Constant,
-            NoiseArg::Range => NoiseModel::SqrtRange,
-            NoiseArg::Elevation => NoiseModel::Elevation,
+}
+
+/// `locate`'s own options (beyond the field's settings), as senloc-app types them.
+pub(crate) fn locate_options(a: &LocateArgs) -> senloc_app::options::LocateOptions {
+    use senloc_app::options::{LocateOptions, NoiseModelName, TrackSigma};
+    LocateOptions {
+        bias_prior: a.bias_prior,
+        trust_bias: a.trust_bias,
+        sigma_deg: a.sigma,
+        k1_deg: a.k1,
+        bins: a.bins,
+        noise_model: match a.noise_model {
+            NoiseArg::Constant => NoiseModelName::Constant,
+            NoiseArg::Range => NoiseModelName::Range,
+            NoiseArg::Elevation => NoiseModelName::Elevation,
         },
-        check_given_bias: !a.trust_bias,
-        sigma: degrees("--sigma", a.sigma)?,
-        k1: degrees("--k1", a.k1)?,
+        residuals: a.residuals.is_some(),
+        passes: a.passes,
+        increment: a.increment,
         estimate_clock: a.model.estimates(EstimateArg::Clock),
-        // A settings file's word counts as the flag's.
-        estimate_wind: a.model.estimates(EstimateArg::Wind) || field.estimate_wind,
-        wind: a.model.wind.unwrap_or([0.0, 0.0]),
-        sensor_height: a.model.sensor_height.unwrap_or(0.0),
-        track_sigma: a.model.track_sigma_m(),
-        ..settings.ml
-    };
-    settings.validate().data_err()?;
-    Ok(settings)
+        estimate_wind: a.model.estimates(EstimateArg::Wind),
+        wind: a.model.wind,
+        track_sigma: a.model.track_sigma.map(|t| match t {
+            super::input::TrackSigmaArg::Metres(m) => TrackSigma::Metres(m),
+            super::input::TrackSigmaArg::Hdop { uere } => TrackSigma::Hdop { uere },
+        }),
+        sensor_height: a.model.sensor_height,
+    }
 }
 
 /// `--bias`: the degrees given, or none for `estimate` (kept in degrees, as the settings

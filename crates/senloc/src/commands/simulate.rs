@@ -15,7 +15,7 @@ use senloc_io::filename::{UniqueNames, sanitise};
 use senloc_io::geo::LocalFrame;
 use senloc_io::gpswrite::{GeoFix, GeoTruthRow};
 use senloc_io::time::UtcTime;
-use senloc_io::{ReportRow, TruthRow};
+use senloc_io::ReportRow;
 use senloc_sim::{Scenario, Simulation};
 use std::path::Path;
 use std::path::PathBuf;
@@ -50,24 +50,10 @@ pub(crate) struct SimulateArgs {
 /// or track.csv locate would refuse, by the readers' own rules
 /// ([`senloc_io::track::local_sample_problem`], and a file of no reports).
 fn check_flat(sim: &Simulation) -> Result<(), Failure> {
-    if sim.reports.is_empty() {
-        return Err(Failure::Data(anyhow!(
-            "the scenario gives no reports (no sensor hears a target within its range_m), \
-             and locate refuses a reports file without any; nothing was written"
-        )));
+    match senloc_app::simulation::flat_problem(sim) {
+        Some(m) => Err(Failure::Data(anyhow!(m))),
+        None => Ok(()),
     }
-    for (id, track) in &sim.tracks {
-        for p in track.samples() {
-            if let Some((field, m)) = senloc_io::track::local_sample_problem(p.t, p.x, p.y, p.z) {
-                return Err(Failure::Data(anyhow!(
-                    "the track of target {} would be written with a {field} locate refuses \
-                     ({m}); change the scenario's target; nothing was written",
-                    senloc_io::error::show_value(id)
-                )));
-            }
-        }
-    }
-    Ok(())
 }
 
 /// The files [`write_simulation`] writes into its folder.
@@ -97,16 +83,7 @@ pub(crate) fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failu
     put("track.csv", &mut |w| {
         senloc_io::write_track_csv(w, &sim.tracks)
     })?;
-    let truth: Vec<TruthRow> = sim
-        .truth
-        .iter()
-        .map(|t| TruthRow {
-            sensor: t.sensor.clone(),
-            x: t.x,
-            y: t.y,
-            bias_deg: t.bias_deg,
-        })
-        .collect();
+    let truth = senloc_app::simulation::truth_rows(sim);
     put("truth.csv", &mut |w| senloc_io::write_truth_csv(w, &truth))?;
     Ok(())
 }
@@ -327,20 +304,7 @@ pub(crate) fn write_geodetic(
 }
 
 fn report_rows(sim: &Simulation) -> Vec<ReportRow> {
-    sim.reports
-        .iter()
-        .enumerate()
-        .map(|(i, r)| ReportRow {
-            sensor: r.sensor.clone(),
-            target: Some(r.target.clone()),
-            time: r.time,
-            bearing_deg: r.bearing_deg,
-            weight: r.weight,
-            sigma_deg: None,
-            snr: r.snr,
-            line: i + 2,
-        })
-        .collect()
+    senloc_app::simulation::report_rows(sim)
 }
 
 fn parse_lat_lon(s: &str) -> Result<(f64, f64), Failure> {

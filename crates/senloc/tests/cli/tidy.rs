@@ -91,6 +91,8 @@ fn each_outside_world_has_one_crate() {
         ("axum", "senloc-station"),
         ("rusqlite", "senloc-station"),
         ("utoipa", "senloc-station"),
+        ("pyo3", "senloc-py"),
+        ("numpy", "senloc-py"),
     ];
     for krate in crates() {
         let deps = dependencies(&krate);

@@ -1,0 +1,552 @@
+//! The Python binding of senloc (`senloc._senloc`): named columns borrowed from numpy
+//! arrays (and lists of text) into senloc-io's column reader, keyword options into
+//! senloc-app's typed settings, senloc-app's pipeline run with the GIL released, the
+//! results back as the CLI's JSON document. Nothing here is a rule of its own: every check
+//! and message is the library's; the Python package (`python/senloc`) shapes the results.
+
+use std::sync::Mutex;
+
+use numpy::PyReadonlyArray1;
+use pyo3::create_exception;
+use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
+use pyo3::prelude::*;
+use pyo3::types::{PyDict, PyList, PyTuple};
+
+use senloc_app::options::{LocateOptions, NoiseModelName, TrackSigma};
+use senloc_app::settings::{FieldSettings, LossName, MethodName};
+use senloc_app::{LocateSettings, OutputFormat};
+use senloc_core::warning::Hint;
+use senloc_io::reports::columns::{ColumnTable, NamedColumn, Values};
+use senloc_io::{InputError, LoadError, LoadOptions};
+
+create_exception!(
+    _senloc,
+    SenlocInputError,
+    PyValueError,
+    "Bad input: a table, row or column senloc refuses (the message names them)."
+);
+
+/// One column as Python gave it: a numpy array borrowed, or text copied.
+enum Held<'py> {
+    F64(PyReadonlyArray1<'py, f64>),
+    I64(PyReadonlyArray1<'py, i64>),
+    Text(Vec<Option<String>>),
+}
+
+/// A table's columns as Python gave them, held while their slices are lent out.
+struct HeldTable<'py> {
+    name: String,
+    columns: Vec<(String, Held<'py>)>,
+}
+
+impl<'py> HeldTable<'py> {
+    /// A dict of column name to a 1-D numpy array (f64 or i64, borrowed) or a list of
+    /// str / None.
+    fn of(name: String, d: &Bound<'py, PyDict>) -> PyResult<Self> {
+        let mut columns = Vec::with_capacity(d.len());
+        for (k, v) in d.iter() {
+            let key: String = k.extract()?;
+            let held = if let Ok(a) = v.extract::<PyReadonlyArray1<'py, f64>>() {
+                Held::F64(a)
+            } else if let Ok(a) = v.extract::<PyReadonlyArray1<'py, i64>>() {
+                Held::I64(a)
+            } else if let Ok(t) = v.extract::<Vec<Option<String>>>() {
+                Held::Text(t)
+            } else {
+                return Err(SenlocInputError::new_err(format!(
+                    "{name}: column '{key}': expected numbers (float64 or int64) or text"
+                )));
+            };
+            columns.push((key, held));
+        }
+        Ok(HeldTable { name, columns })
+    }
+
+    /// The table as senloc-io's column reader takes it, borrowing the arrays.
+    fn view(&self) -> PyResult<ColumnTable<'_>> {
+        let mut columns = Vec::with_capacity(self.columns.len());
+        for (name, h) in &self.columns {
+            let values = match h {
+                Held::F64(a) => Values::F64(a.as_slice().map_err(|e| {
+                    SenlocInputError::new_err(format!("{}: column '{name}': {e}", self.name))
+                })?),
+                Held::I64(a) => Values::I64(a.as_slice().map_err(|e| {
+                    SenlocInputError::new_err(format!("{}: column '{name}': {e}", self.name))
+                })?),
+                Held::Text(t) => Values::Text(t),
+            };
+            columns.push(NamedColumn { name, values });
+        }
+        Ok(ColumnTable {
+            name: self.name.clone(),
+            columns,
+        })
+    }
+}
+
+/// The keyword options of a run, by the CLI's flag names in snake_case.
+struct Kw<'a, 'py>(&'a Bound<'py, PyDict>);
+
+impl<'py> Kw<'_, 'py> {
+    fn get<T: FromPyObjectOwned<'py>>(&self, name: &str) -> PyResult<Option<T>> {
+        match self.0.get_item(name)? {
+            Some(v) if !v.is_none() => v.extract::<T>().map(Some).map_err(|e| {
+                let e: PyErr = e.into();
+                SenlocInputError::new_err(format!("{name}: {e}"))
+            }),
+            _ => Ok(None),
+        }
+    }
+
+    fn flag(&self, name: &str) -> PyResult<bool> {
+        Ok(self.get::<bool>(name)?.unwrap_or(false))
+    }
+}
+
+fn bad(option: &str, why: impl std::fmt::Display) -> PyErr {
+    SenlocInputError::new_err(format!("{option}: {why}"))
+}
+
+/// A value checked by the rule that returns why it is refused.
+fn checked<T: Copy>(option: &str, v: Option<T>, problem: impl Fn(T) -> Option<String>) -> PyResult<Option<T>> {
+    match v {
+        Some(x) => match problem(x) {
+            Some(why) => Err(bad(option, why)),
+            None => Ok(Some(x)),
+        },
+        None => Ok(None),
+    }
+}
+
+/// The field's settings of the keywords (or of `settings`, a `config.json` text).
+fn field_settings(kw: &Kw<'_, '_>) -> PyResult<FieldSettings> {
+    if let Some(text) = kw.get::<String>("settings")? {
+        return FieldSettings::parse(&text, "settings").map_err(|e| bad("settings", e));
+    }
+    let bias = match kw.0.get_item("bias")? {
+        None => None,
+        Some(v) if v.is_none() => None,
+        Some(v) => match v.extract::<f64>() {
+            Ok(d) => Some(d),
+            Err(_) => match v.extract::<String>() {
+                Ok(s) if s.trim().eq_ignore_ascii_case("estimate") => None,
+                _ => return Err(bad("bias", "expected \"estimate\" or a bias in degrees")),
+            },
+        },
+    };
+    let sound_speed = match kw.0.get_item("sound_speed")? {
+        None => None,
+        Some(v) if v.is_none() => None,
+        Some(v) => match v.extract::<f64>() {
+            Ok(c) => Some(c),
+            Err(_) => match v.extract::<String>() {
+                Ok(s) if s.trim().eq_ignore_ascii_case("none") => Some(f64::INFINITY),
+                _ => return Err(bad("sound_speed", "expected a speed in m/s or \"none\"")),
+            },
+        },
+    };
+    let method = match kw.get::<String>("method")?.as_deref() {
+        None | Some("ml") => MethodName::Ml,
+        Some("classic") => MethodName::Classic,
+        Some(m) => return Err(bad("method", format!("'{m}': expected \"ml\" or \"classic\""))),
+    };
+    let loss = match kw.get::<String>("loss")?.as_deref() {
+        None | Some("l2") => LossName::L2,
+        Some("huber") => LossName::Huber,
+        Some("andrews") => LossName::Andrews,
+        Some("cauchy") => LossName::Cauchy,
+        Some(l) => {
+            return Err(bad(
+                "loss",
+                format!("'{l}': expected \"l2\", \"huber\", \"andrews\" or \"cauchy\""),
+            ));
+        }
+    };
+    let f = FieldSettings {
+        sound_speed_m_s: sound_speed,
+        temperature_c: kw.get::<f64>("temperature")?,
+        origin: kw.get::<(f64, f64)>("origin")?.map(|(a, b)| [a, b]),
+        ground_alt_m: kw.get::<f64>("ground_alt")?,
+        method,
+        loss,
+        bias_deg: bias,
+        estimate_wind: estimates(kw)?.1,
+    };
+    if f.sound_speed_m_s.is_some() && f.temperature_c.is_some() {
+        return Err(bad("sound_speed", "give sound_speed or temperature, not both"));
+    }
+    f.validate().map_err(|e| bad(option_of(e.field), e.message))?;
+    Ok(f)
+}
+
+/// The keyword of a field of the settings.
+fn option_of(field: &str) -> &'static str {
+    match field {
+        "sound_speed_m_s" => "sound_speed",
+        "temperature_c" => "temperature",
+        "origin" => "origin",
+        "ground_alt_m" => "ground_alt",
+        "loss" => "loss",
+        "bias_deg" => "bias",
+        "estimate_wind" => "estimate",
+        _ => "method",
+    }
+}
+
+/// `estimate`: "clock", "wind", or a list of them.
+fn estimates(kw: &Kw<'_, '_>) -> PyResult<(bool, bool)> {
+    let words: Vec<String> = match kw.0.get_item("estimate")? {
+        None => Vec::new(),
+        Some(v) if v.is_none() => Vec::new(),
+        Some(v) => match v.extract::<String>() {
+            Ok(s) => vec![s],
+            Err(_) => v
+                .extract::<Vec<String>>()
+                .map_err(|_| bad("estimate", "expected \"clock\", \"wind\" or a list of them"))?,
+        },
+    };
+    let mut out = (false, false);
+    for w in words {
+        match w.as_str() {
+            "clock" => out.0 = true,
+            "wind" => out.1 = true,
+            other => return Err(bad("estimate", format!("'{other}': expected \"clock\" or \"wind\""))),
+        }
+    }
+    Ok(out)
+}
+
+/// `track_sigma`: metres per axis, or "hdop" / "hdop:UERE".
+fn track_sigma(kw: &Kw<'_, '_>) -> PyResult<Option<TrackSigma>> {
+    let Some(v) = kw.0.get_item("track_sigma")?.filter(|v| !v.is_none()) else {
+        return Ok(None);
+    };
+    let t = if let Ok(m) = v.extract::<f64>() {
+        TrackSigma::Metres(m)
+    } else {
+        let s: String = v.extract().map_err(|_| bad("track_sigma", "expected metres or \"hdop[:UERE]\""))?;
+        let rest = s.trim().strip_prefix("hdop").ok_or_else(|| bad("track_sigma", "expected metres or \"hdop[:UERE]\""))?;
+        let uere = match rest.strip_prefix(':') {
+            Some(u) => u.trim().parse::<f64>().map_err(|_| bad("track_sigma", "expected hdop:UERE, the UERE in m"))?,
+            None if rest.is_empty() => senloc_io::DEFAULT_UERE_M,
+            None => return Err(bad("track_sigma", "expected metres or \"hdop[:UERE]\"")),
+        };
+        TrackSigma::Hdop { uere }
+    };
+    match senloc_app::options::track_sigma_problem(t) {
+        Some(why) => Err(bad("track_sigma", why)),
+        None => Ok(Some(t)),
+    }
+}
+
+/// `locate`'s own options of the keywords.
+fn locate_options(kw: &Kw<'_, '_>) -> PyResult<LocateOptions> {
+    let (estimate_clock, estimate_wind) = estimates(kw)?;
+    let noise_model = match kw.get::<String>("noise_model")?.as_deref() {
+        None | Some("constant") => NoiseModelName::Constant,
+        Some("range") => NoiseModelName::Range,
+        Some("elevation") => NoiseModelName::Elevation,
+        Some(n) => {
+            return Err(bad(
+                "noise_model",
+                format!("'{n}': expected \"constant\", \"range\" or \"elevation\""),
+            ));
+        }
+    };
+    let prior = kw.get::<(f64, f64)>("bias_prior")?;
+    if let Some((m, sd)) = prior {
+        if !m.is_finite() || !sd.is_finite() || sd <= 0.0 || m.abs() > senloc_app::settings::MAX_BIAS_DEG || sd > 1e6 {
+            return Err(bad("bias_prior", "expected (DEG, SD) in degrees, e.g. (12.5, 3) (SD > 0)"));
+        }
+    }
+    let d = LocateOptions::default();
+    Ok(LocateOptions {
+        bias_prior: prior.map(|(m, sd)| (m.to_radians(), sd.to_radians())),
+        trust_bias: kw.flag("trust_bias")?,
+        sigma_deg: kw.get::<f64>("sigma")?,
+        k1_deg: kw.get::<f64>("k1")?,
+        bins: kw.get::<u32>("bins")?,
+        noise_model,
+        residuals: kw.flag("residuals")?,
+        passes: kw.get::<usize>("passes")?.unwrap_or(d.passes),
+        increment: kw.get::<usize>("increment")?.unwrap_or(d.increment),
+        estimate_clock,
+        estimate_wind,
+        wind: checked("wind", kw.get::<(f64, f64)>("wind")?.map(|(e, n)| [e, n]), senloc_app::options::wind_problem)?,
+        track_sigma: track_sigma(kw)?,
+        sensor_height: checked("sensor_height", kw.get::<f64>("sensor_height")?, senloc_core::ml::sensor_height_problem)?,
+    })
+}
+
+/// The keyword of an option of `locate`.
+fn keyword(o: senloc_app::options::Opt) -> &'static str {
+    use senloc_app::options::Opt;
+    match o {
+        Opt::Method => "method",
+        Opt::Bias => "bias",
+        Opt::BiasPrior => "bias_prior",
+        Opt::TrustBias => "trust_bias",
+        Opt::Loss => "loss",
+        Opt::Bins => "bins",
+        Opt::NoiseModel => "noise_model",
+        Opt::Sigma => "sigma",
+        Opt::K1 => "k1",
+        Opt::Estimate => "estimate",
+        Opt::Wind => "wind",
+        Opt::TrackSigma => "track_sigma",
+        Opt::SensorHeight => "sensor_height",
+        Opt::Residuals => "residuals",
+    }
+}
+
+/// The reading options of the keywords.
+fn load_options(kw: &Kw<'_, '_>, field: &FieldSettings, o: &LocateOptions) -> PyResult<LoadOptions> {
+    let time_epoch = match kw.get::<String>("time_epoch")? {
+        Some(t) => Some(senloc_io::time::parse_rfc3339(&t).map_err(|e| bad("time_epoch", e))?),
+        None => None,
+    };
+    let time_zone = match kw.get::<String>("time_zone")? {
+        Some(z) => Some(senloc_io::time::parse_zone(&z).map_err(|e| bad("time_zone", e))?),
+        None => None,
+    };
+    let mut options = LoadOptions {
+        track_format: None,
+        origin: None,
+        ground_alt: None,
+        time_offset: checked("time_offset", kw.get::<f64>("time_offset")?, senloc_app::options::time_offset_problem)?.unwrap_or(0.0),
+        time_epoch,
+        time_zone,
+        max_gap: checked("max_gap", kw.get::<f64>("max_gap")?, senloc_app::options::max_gap_problem)?,
+        skip_bad_rows: kw.flag("skip_bad_rows")?,
+        track_sigma_from_hdop: None,
+    };
+    field.apply_to(&mut options);
+    options.track_sigma_from_hdop = o.hdop_uere();
+    Ok(options)
+}
+
+/// What a user of the Python package can do about a warning, in its keywords.
+fn py_hint(h: Hint) -> Option<String> {
+    Some(
+        match h {
+            Hint::BiasPrior => "bias_prior=(DEG, SD) gives a compass reading",
+            Hint::Residuals => "residuals=True shows each report's residual",
+            Hint::TrustBias => "trust_bias=True keeps the given bias",
+            Hint::GiveBias => "bias=DEG gives it",
+            Hint::RobustLoss => "loss=\"huber\" or loss=\"andrews\"",
+            Hint::GiveSigma => "sigma=DEG, or a sigma column, gives the noise",
+            Hint::EstimateSigma => {
+                "leaving out sigma and k1 (and the reports' sigma column) has the noise estimated"
+            }
+            Hint::GiveClock => {
+                "time_offset=-S corrects a clock measured S seconds late (clock_offset_s = S)"
+            }
+        }
+        .to_string(),
+    )
+}
+
+/// The keyword that gives what an input error asks for.
+fn hint_option(h: senloc_io::error::InputHint) -> &'static str {
+    use senloc_io::error::InputHint;
+    match h {
+        InputHint::Origin => "origin=(LAT, LON)",
+        InputHint::TimeEpoch => "time_epoch=\"RFC3339\"",
+        InputHint::TimeZone => "time_zone=\"+HH:MM\"",
+        InputHint::GroundAlt => "ground_alt=M",
+        InputHint::Speed => "speed=M/S",
+    }
+}
+
+/// An input error in the package's words: the table (where a file would be), the row
+/// (where a line would be), the column.
+fn input_words(e: &InputError) -> String {
+    let mut s = e.file.display().to_string();
+    if let Some(l) = e.line {
+        s.push_str(&format!(" row {l}"));
+    }
+    if let Some(f) = &e.field {
+        s.push_str(&format!(", column '{f}'"));
+    }
+    s.push_str(": ");
+    s.push_str(&e.message);
+    if let Some(h) = e.hint {
+        s.push_str(&format!(" (give {})", hint_option(h)));
+    }
+    s
+}
+
+/// The exception of a load error: `SenlocInputError` with `table`, `row`, `column` (of the
+/// first error) and `errors` (every bad row as `(row, column, message)`).
+fn load_error(py: Python<'_>, e: LoadError) -> PyErr {
+    let (message, rows): (String, Vec<&InputError>) = match &e {
+        LoadError::Input(e) => (input_words(e), vec![e]),
+        LoadError::BadRows(b) => {
+            let n = b.rows.len();
+            let mut text = format!(
+                "{}: {n} bad row{} (and {} good)",
+                b.file.display(),
+                if n == 1 { "" } else { "s" },
+                b.good
+            );
+            for r in b.rows.iter().take(senloc_io::badrows::LISTED_BAD_ROWS) {
+                text.push_str(&format!("\n  {}", input_words(&r.error)));
+            }
+            if n > senloc_io::badrows::LISTED_BAD_ROWS {
+                text.push_str(&format!("\n  ... and {} more", n - senloc_io::badrows::LISTED_BAD_ROWS));
+            }
+            text.push_str(
+                "\ngive skip_bad_rows=True to locate from the good rows (each bad one counted \
+                 against its sensor)",
+            );
+            (text, b.rows.iter().map(|r| &r.error).collect())
+        }
+    };
+    let err = SenlocInputError::new_err(message);
+    let v = err.value(py);
+    let first = rows.first();
+    let _ = v.setattr("table", first.map(|e| e.file.display().to_string()));
+    let _ = v.setattr("row", first.and_then(|e| e.line));
+    let _ = v.setattr("column", first.and_then(|e| e.field.clone()));
+    let all: Vec<(Option<usize>, Option<String>, String)> = rows
+        .iter()
+        .map(|e| (e.line, e.field.clone(), e.message.clone()))
+        .collect();
+    let _ = v.setattr("errors", all);
+    err
+}
+
+/// Locates every sensor of the reports (a dict of columns) joined to the tracks (a list
+/// of (name, dict of columns)), with the keyword options; returns the CLI's JSON document,
+/// the residuals CSV (empty unless asked), the input notes, and the rejected rows CSV.
+#[pyfunction]
+#[pyo3(signature = (reports, tracks, options))]
+fn locate<'py>(
+    py: Python<'py>,
+    reports: &Bound<'py, PyDict>,
+    tracks: &Bound<'py, PyList>,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<(String, String, Vec<String>, String)> {
+    let kw = Kw(options);
+    let field = field_settings(&kw)?;
+    let opts = locate_options(&kw)?;
+    let settings: LocateSettings = opts
+        .settings(&field)
+        .map_err(|e| SenlocInputError::new_err(e.render(keyword)))?;
+    let load = load_options(&kw, &field, &opts)?;
+    let rep = HeldTable::of("reports".into(), reports)?;
+    let mut held = Vec::with_capacity(tracks.len());
+    for t in tracks.iter() {
+        let t = t.cast::<PyTuple>()?;
+        let name: String = t.get_item(0)?.extract()?;
+        let cols = t.get_item(1)?;
+        held.push(HeldTable::of(name, cols.cast::<PyDict>()?)?);
+    }
+    let rep_view = rep.view()?;
+    let track_views: Vec<ColumnTable<'_>> = held.iter().map(HeldTable::view).collect::<PyResult<_>>()?;
+    let residuals = opts.residuals;
+    let interrupt: Mutex<Option<PyErr>> = Mutex::new(None);
+    let stop = || {
+        Python::attach(|py| match py.check_signals() {
+            Ok(()) => false,
+            Err(e) => {
+                if let Ok(mut g) = interrupt.lock() {
+                    *g = Some(e);
+                }
+                true
+            }
+        })
+    };
+    type Out = Result<Option<(String, String, Vec<String>, String)>, String>;
+    let out: Result<Out, LoadError> = py.detach(|| {
+        let loaded = senloc_io::load_columns(&rep_view, &track_views, &load)?;
+        let Some(done) = senloc_app::locate_until(&loaded, &settings, residuals, &stop) else {
+            return Ok(Ok(None));
+        };
+        let done = done.rendered(py_hint);
+        let run = settings.run_meta(&load);
+        let json = match senloc_app::format_located(
+            &loaded,
+            &done,
+            OutputFormat::Json,
+            false,
+            settings.sound_speed(),
+            Some(&run),
+        ) {
+            Ok(b) => b,
+            Err(e) => return Ok(Err(e.to_string())),
+        };
+        let mut res = Vec::new();
+        if residuals {
+            if let Err(e) = senloc_io::write_residuals_csv(&mut res, &done.residuals) {
+                return Ok(Err(e.to_string()));
+            }
+        }
+        let mut rejects = Vec::new();
+        if !loaded.bad_rows.is_empty() {
+            if let Err(e) = senloc_io::badrows::write_rejects_csv(&mut rejects, "reports", &loaded.bad_rows) {
+                return Ok(Err(e.to_string()));
+            }
+        }
+        Ok(Ok(Some((
+            String::from_utf8_lossy(&json).into_owned(),
+            String::from_utf8_lossy(&res).into_owned(),
+            loaded.notes.clone(),
+            String::from_utf8_lossy(&rejects).into_owned(),
+        ))))
+    });
+    match out {
+        Err(e) => Err(load_error(py, e)),
+        Ok(Err(e)) => Err(PyRuntimeError::new_err(e)),
+        Ok(Ok(None)) => Err(interrupt
+            .into_inner()
+            .ok()
+            .flatten()
+            .unwrap_or_else(|| PyKeyboardInterrupt::new_err("interrupted"))),
+        Ok(Ok(Some(v))) => Ok(v),
+    }
+}
+
+/// Simulates a scenario (`kind`: "path" of a TOML file, "toml" text, or "json" text of its
+/// table) with `seed` (default: the scenario's, else 1): the texts of reports.csv, track.csv
+/// and truth.csv as `senloc simulate` writes them.
+#[pyfunction]
+#[pyo3(signature = (scenario, kind, seed=None))]
+fn simulate(py: Python<'_>, scenario: String, kind: &str, seed: Option<u64>) -> PyResult<(String, String, String)> {
+    let parsed = match kind {
+        "path" => senloc_sim::Scenario::load(&scenario),
+        "toml" => senloc_sim::Scenario::from_toml_str(&scenario),
+        _ => {
+            let v: toml::Value = serde_json::from_str(&scenario).map_err(|e| bad("scenario", e))?;
+            let text = toml::to_string(&v).map_err(|e| bad("scenario", e))?;
+            senloc_sim::Scenario::from_toml_str(&text)
+        }
+    }
+    .map_err(|e| SenlocInputError::new_err(e.to_string()))?;
+    let seed = seed.or(parsed.seed).unwrap_or(1);
+    let out = py.detach(|| -> Result<[Vec<u8>; 3], String> {
+        let sim = senloc_sim::simulate(&parsed, seed).map_err(|e| e.to_string())?;
+        if let Some(m) = senloc_app::simulation::flat_problem(&sim) {
+            return Err(m);
+        }
+        senloc_app::simulation::flat_csvs(&sim).map_err(|e| e.to_string())
+    });
+    let [r, t, u] = out.map_err(SenlocInputError::new_err)?;
+    let text = |b: Vec<u8>| String::from_utf8_lossy(&b).into_owned();
+    Ok((text(r), text(t), text(u)))
+}
+
+/// The version of senloc the module was built from.
+#[pyfunction]
+fn version() -> &'static str {
+    env!("CARGO_PKG_VERSION")
+}
+
+#[pymodule]
+fn _senloc(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    m.add("SenlocInputError", m.py().get_type::<SenlocInputError>())?;
+    m.add_function(wrap_pyfunction!(locate, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(version, m)?)?;
+    Ok(())
+}

@@ -1,0 +1,374 @@
+"""senloc from Python: locate bearing-only sensors from pandas, pyarrow or numpy data.
+
+The work is done by senloc's Rust pipeline (the one the ``senloc`` command runs), with the
+GIL released; the inputs take the CLI's column names and aliases, the options the CLI's flag
+names in snake_case with the same defaults, and the results hold every field the CLI's JSON
+gives (docs/output.md).
+
+>>> import senloc
+>>> senloc.__version__
+'0.1.0'
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import warnings as _warnings
+from typing import Any, Dict, Iterable, List, Mapping, Optional
+
+import numpy as np
+
+from . import _senloc
+
+__version__: str = _senloc.version()
+
+InputError = _senloc.SenlocInputError
+"""Bad input (a ``ValueError``): the message names the table, the row (1-based, as
+``df.iloc[row - 1]``) and the column; the attributes ``table``, ``row``, ``column`` give the
+first, ``errors`` every bad row as ``(row, column, message)``."""
+
+
+class SenlocWarning(UserWarning):
+    """What a run assumed or skipped, and why an answer cannot be trusted."""
+
+
+__all__ = [
+    "InputError",
+    "Results",
+    "SenlocWarning",
+    "locate",
+    "simulate",
+]
+
+# The columns of the sensors table, in the order of docs/output.md's CSV (the JSON's fields
+# flattened), failed sensors included.
+SENSOR_COLUMNS = [
+    "id", "x", "y", "bias_deg", "n_reports", "method", "bias_estimated",
+    "bias_spread_deg", "n_triplets", "increments", "passes", "sd_x", "sd_y", "cov_xy",
+    "sd_bias_deg", "ellipse95_semi_major_m", "ellipse95_semi_minor_m",
+    "ellipse95_orientation_deg", "sigma_deg", "rms_residual_deg", "iterations",
+    "converged", "warnings", "lat", "lon", "origin_lat", "origin_lon", "ground_alt_m",
+    "convergence_deg", "time_epoch", "status", "status_reasons", "n_skipped", "skipped",
+    "termination", "clock_offset_s", "sd_clock_s", "error",
+]
+
+
+def _is_table(v: Any) -> bool:
+    mod = type(v).__module__
+    return (
+        (mod.startswith("pandas") and type(v).__name__ == "DataFrame")
+        or (mod.startswith("pyarrow") and type(v).__name__ in ("Table", "RecordBatch"))
+        or (isinstance(v, Mapping) and not any(_is_table(x) for x in v.values()))
+    )
+
+
+def _text(values: Iterable[Any]) -> List[Optional[str]]:
+    out: List[Optional[str]] = []
+    for v in values:
+        if v is None or (isinstance(v, float) and math.isnan(v)):
+            out.append(None)
+        elif isinstance(v, str):
+            out.append(v)
+        elif hasattr(v, "isoformat"):
+            out.append(_iso(v))
+        else:
+            out.append(str(v))
+    return out
+
+
+def _iso(t: Any) -> str:
+    # A tz-aware time as UTC with Z; a naive one without an offset (time_zone applies).
+    if getattr(t, "tzinfo", None) is not None:
+        import datetime as _dt
+
+        t = t.astimezone(_dt.timezone.utc).replace(tzinfo=None)
+        return t.isoformat() + "Z"
+    return t.isoformat()
+
+
+def _array(v: Any) -> Any:
+    """A column as the binding takes it: float64 or int64 arrays as they are (no copy),
+    other numbers as float64, times and text as a list of str / None."""
+    a = np.asarray(v) if not isinstance(v, np.ndarray) else v
+    if a.ndim != 1:
+        raise InputError(f"expected a column of one dimension, got shape {a.shape}")
+    if a.dtype == np.float64 or a.dtype == np.int64:
+        return np.ascontiguousarray(a)
+    if a.dtype.kind in "iub":
+        return a.astype(np.int64)
+    if a.dtype.kind == "f":
+        return a.astype(np.float64)
+    if a.dtype.kind == "M":
+        import pandas as pd
+
+        return _text(pd.to_datetime(a).to_pydatetime())
+    return _text(a.tolist())
+
+
+def _columns(table: Any, what: str) -> Dict[str, Any]:
+    """The named columns of a pandas DataFrame, a pyarrow Table or a dict of arrays."""
+    mod = type(table).__module__
+    if mod.startswith("pandas"):
+        cols: Dict[str, Any] = {}
+        for name in table.columns:
+            s = table[name]
+            if str(s.dtype).startswith("datetime64"):
+                cols[str(name)] = _text(s.dt.to_pydatetime().tolist()) if s.dt.tz is None else _text(
+                    s.dt.tz_convert("UTC").dt.to_pydatetime().tolist()
+                )
+            elif s.dtype.kind in "fiub":
+                cols[str(name)] = _array(s.to_numpy())
+            else:
+                cols[str(name)] = _text(s.tolist())
+        return cols
+    if mod.startswith("pyarrow"):
+        import pyarrow as pa
+
+        cols = {}
+        for name in table.column_names:
+            c = table.column(name)
+            t = c.type
+            if pa.types.is_floating(t) or pa.types.is_integer(t):
+                if c.null_count:
+                    c = c.cast(pa.float64()).fill_null(float("nan"))
+                # One chunk without nulls is taken without a copy.
+                cols[name] = _array(c.to_numpy())
+            elif pa.types.is_timestamp(t):
+                cols[name] = _text(c.to_pylist())
+            else:
+                cols[name] = _text(c.to_pylist())
+        return cols
+    if isinstance(table, Mapping):
+        return {str(k): _array(v) if not isinstance(v, list) else _array_or_text(v) for k, v in table.items()}
+    raise TypeError(f"{what}: expected a pandas DataFrame, a pyarrow Table or a dict of arrays")
+
+
+def _array_or_text(v: list) -> Any:
+    if all(isinstance(x, (int, float)) and not isinstance(x, bool) for x in v):
+        return np.asarray(v, dtype=np.float64 if any(isinstance(x, float) for x in v) else np.int64)
+    return _text(v)
+
+
+def _tracks(track: Any) -> list:
+    """The tracks as (name, columns): one table is `track`; a list names each `track1`,
+    `track2`, ...; a dict of tables names each by its key (as a file's name names it)."""
+    if _is_table(track):
+        return [("track", _columns(track, "track"))]
+    if isinstance(track, Mapping):
+        return [(str(k), _columns(v, f"track {k}")) for k, v in track.items()]
+    if isinstance(track, (list, tuple)):
+        return [(f"track{i + 1}", _columns(t, f"track {i + 1}")) for i, t in enumerate(track)]
+    raise TypeError("track: expected a table, a list of tables or a dict of named tables")
+
+
+_OPTIONS = {
+    "method", "bias", "trust_bias", "bias_prior", "sigma", "k1", "loss", "bins",
+    "noise_model", "residuals", "passes", "increment", "sound_speed", "temperature",
+    "origin", "ground_alt", "time_offset", "time_epoch", "time_zone", "max_gap",
+    "skip_bad_rows", "estimate", "wind", "track_sigma", "sensor_height", "settings",
+}
+
+
+def locate(reports: Any, track: Any, **options: Any) -> "Results":
+    """Locate every sensor of ``reports`` from the ``track`` of the target(s).
+
+    ``reports``: a pandas DataFrame, a pyarrow Table or a dict of numpy arrays with the
+    columns of a reports CSV (``sensor``, ``time``, ``bearing``, optional ``target``,
+    ``weight``, ``sigma``, ``snr``; the CLI's aliases such as ``sensor_id``, ``azimuth`` and
+    ``timestamp`` too). ``track``: one such table (``time``, ``x``, ``y`` [``z``] or ``time``,
+    ``lat``, ``lon`` [``alt``], optional ``target``, ``hdop``), a list of them, or a dict of
+    named ones (several targets). Times are seconds, or RFC 3339 text / datetimes.
+
+    Options are ``senloc locate``'s flags in snake_case, with the same defaults:
+    ``method="ml"``, ``bias="estimate"``, ``trust_bias``, ``bias_prior=(DEG, SD)``,
+    ``sigma``, ``k1``, ``loss="l2"``, ``bins``, ``noise_model="constant"``,
+    ``residuals=False``, ``passes=5``, ``increment=4``, ``sound_speed`` (m/s or ``"none"``),
+    ``temperature``, ``origin=(LAT, LON)``, ``ground_alt``, ``time_offset=0``,
+    ``time_epoch``, ``time_zone``, ``max_gap``, ``skip_bad_rows=False``,
+    ``estimate="clock"|"wind"|[...]``, ``wind=(E, N)``, ``track_sigma`` (m or
+    ``"hdop[:UERE]"``), ``sensor_height``, ``settings`` (a ``config.json`` text).
+
+    Returns :class:`Results`. Raises :class:`InputError` (a ``ValueError``) for bad input,
+    naming the table, row and column; warnings go through :mod:`warnings`
+    (:class:`SenlocWarning`). Ctrl-C stops a long run between waves of sensors.
+
+    >>> import numpy as np, senloc
+    >>> t = np.arange(0.0, 61.0)
+    >>> track = {"time": t, "x": 50.0 * t - 1500.0, "y": np.full_like(t, 1000.0)}
+    >>> import math
+    >>> xs = 50.0 * t[1:60:3] - 1500.0
+    >>> bearings = [math.degrees(math.atan2(x, 1000.0)) + 2.0 for x in xs]
+    >>> reports = {"sensor": ["S1"] * len(xs), "time": t[1:60:3], "bearing": bearings}
+    >>> r = senloc.locate(reports, track, sound_speed="none")
+    >>> round(float(r.sensors.x[0]), 6), round(float(r.sensors.y[0]), 6)
+    (0.0, 0.0)
+    >>> round(float(r.sensors.bias_deg[0]), 9)
+    2.0
+    """
+    unknown = sorted(set(options) - _OPTIONS)
+    if unknown:
+        raise TypeError(f"locate() got unknown option(s) {', '.join(unknown)}")
+    opts = dict(options)
+    if isinstance(opts.get("settings"), Mapping):
+        opts["settings"] = json.dumps(opts["settings"])
+    doc, residuals, notes, rejects = _senloc.locate(
+        _columns(reports, "reports"), _tracks(track), opts
+    )
+    r = Results(json.loads(doc), residuals_csv=residuals, rejects_csv=rejects)
+    for n in notes:
+        _warnings.warn(n, SenlocWarning, stacklevel=2)
+    for s in r.document.get("sensors", []):
+        for w in s.get("warnings", []):
+            _warnings.warn(f"sensor {s['id']}: {_note(w)}", SenlocWarning, stacklevel=2)
+        for w in s.get("status_reasons", []):
+            _warnings.warn(f"sensor {s['id']} is unreliable: {_note(w)}", SenlocWarning, stacklevel=2)
+    for f in r.document.get("failed", []):
+        _warnings.warn(f"sensor {f['id']}: {f['error']}", SenlocWarning, stacklevel=2)
+    return r
+
+
+def simulate(scenario: Any, seed: Optional[int] = None) -> Any:
+    """Simulate a scenario (a TOML file's path, TOML text, or a dict of its table) with
+    ``seed`` (default: the scenario's ``seed``, else 1), as ``senloc simulate`` does: a
+    named tuple ``(reports, track, truth)`` of DataFrames, the very rows of the CLI's
+    reports.csv, track.csv and truth.csv.
+
+    >>> import senloc
+    >>> sim = senloc.simulate("examples/appendix-a.toml") # doctest: +SKIP
+    >>> sim = senloc.simulate({"sensors": [{"id": "S1", "x": 0, "y": 0, "bias_deg": 3}],
+    ...     "targets": [{"id": "T1", "start": [-2000, 1000], "velocity": [50, 0],
+    ...                  "duration_s": 80, "report_interval_s": 2}],
+    ...     "noise": {"sigma_deg": 0.5}}, seed=1) # doctest: +SKIP
+    """
+    import os
+    from collections import namedtuple
+
+    if isinstance(scenario, Mapping):
+        kind, text = "json", json.dumps(scenario)
+    elif isinstance(scenario, os.PathLike) or (
+        isinstance(scenario, str) and "\n" not in scenario and scenario.endswith(".toml")
+    ):
+        kind, text = "path", os.fspath(scenario)
+    else:
+        kind, text = "toml", str(scenario)
+    reports, track, truth = _senloc.simulate(text, kind, seed)
+    Simulated = namedtuple("Simulated", ["reports", "track", "truth"])
+    return Simulated(_csv(reports), _csv(track), _csv(truth))
+
+
+def _note(w: Any) -> str:
+    return w if isinstance(w, str) else w.get("message", str(w))
+
+
+def _flat(s: Mapping[str, Any]) -> Dict[str, Any]:
+    row = {k: s.get(k) for k in SENSOR_COLUMNS}
+    e = s.get("ellipse95") or {}
+    row["ellipse95_semi_major_m"] = e.get("semi_major_m")
+    row["ellipse95_semi_minor_m"] = e.get("semi_minor_m")
+    row["ellipse95_orientation_deg"] = e.get("orientation_deg")
+    row["warnings"] = [_note(w) for w in s.get("warnings", [])]
+    row["status_reasons"] = [_note(w) for w in s.get("status_reasons", [])]
+    row["skipped"] = list(s.get("skipped", []))
+    return row
+
+
+class Results:
+    """The results of a run: :attr:`sensors` (a DataFrame, one row per sensor, failed ones
+    included, every field of docs/output.md), :attr:`run` (the settings), :attr:`warnings`
+    (the input warnings), :attr:`covariance` (each sensor's 2x2 position covariance, m²),
+    :attr:`residuals` and :attr:`rejects` (DataFrames, when asked / when rows were
+    skipped), and :attr:`document`, the CLI's JSON document itself."""
+
+    def __init__(self, document: Dict[str, Any], residuals_csv: str = "", rejects_csv: str = "") -> None:
+        import pandas as pd
+
+        self.document: Dict[str, Any] = document
+        rows = [_flat(s) for s in document.get("sensors", [])]
+        rows += [_flat(f) for f in document.get("failed", [])]
+        self.sensors = pd.DataFrame(rows, columns=SENSOR_COLUMNS)
+        self.run: Dict[str, Any] = document.get("run", {})
+        self.warnings: List[str] = [_note(w) for w in document.get("input_warnings", [])]
+        self.time_epoch: Optional[str] = document.get("time_epoch")
+        self.origin: Optional[Dict[str, Any]] = document.get("origin")
+        self.wind: Optional[Dict[str, Any]] = document.get("wind")
+        self.unattributed_bad_rows: int = document.get("unattributed_bad_rows", 0)
+        cov = np.full((len(rows), 2, 2), np.nan)
+        for i, r in enumerate(rows):
+            if r["sd_x"] is not None and r["sd_y"] is not None:
+                c = r["cov_xy"] if r["cov_xy"] is not None else 0.0
+                cov[i] = [[r["sd_x"] ** 2, c], [c, r["sd_y"] ** 2]]
+        self.covariance: np.ndarray = cov
+        self.residuals = _csv(residuals_csv)
+        self.rejects = _csv(rejects_csv)
+
+    def __len__(self) -> int:
+        return len(self.sensors)
+
+    def __repr__(self) -> str:
+        n = self.sensors.status.value_counts().to_dict() if len(self.sensors) else {}
+        return f"<senloc.Results: {len(self)} sensors {n}>"
+
+    def _repr_html_(self) -> str:
+        shown = self.sensors.drop(columns=["skipped"])
+        return (
+            f"<p><b>senloc</b>: {len(self)} sensors, method {self.run.get('method')}</p>"
+            + shown.to_html(max_rows=50, na_rep="")
+        )
+
+    def to_json(self) -> str:
+        """The CLI's JSON document (``senloc locate --format json``)."""
+        return json.dumps(self.document)
+
+    def plot(self, ax: Any = None, track: Any = None) -> Any:
+        """Draw the sensors and their 95% ellipses (and a track's x, y when given) with
+        matplotlib; returns the axes."""
+        try:
+            import matplotlib.pyplot as plt
+            from matplotlib.patches import Ellipse
+        except ImportError as e:  # pragma: no cover - matplotlib is optional
+            raise ImportError("Results.plot() needs matplotlib: pip install matplotlib") from e
+        if ax is None:
+            _, ax = plt.subplots()
+        s = self.sensors[self.sensors.status != "failed"]
+        if track is not None:
+            cols = _columns(track, "track")
+            if "x" in cols and "y" in cols:
+                ax.plot(cols["x"], cols["y"], "-", color="0.6", lw=1, label="track")
+        colours = s.status.map({"located": "tab:blue", "unreliable": "tab:orange"}).fillna("tab:red")
+        ax.scatter(s.x, s.y, c=list(colours), s=12, zorder=3, label="sensors")
+        for _, r in s.iterrows():
+            if r.ellipse95_semi_major_m is not None and not pd_isna(r.ellipse95_semi_major_m):
+                ax.add_patch(
+                    Ellipse(
+                        (r.x, r.y),
+                        2 * r.ellipse95_semi_major_m,
+                        2 * r.ellipse95_semi_minor_m,
+                        # Compass orientation of the major axis to matplotlib's angle.
+                        angle=90.0 - r.ellipse95_orientation_deg,
+                        fill=False,
+                        color="tab:blue",
+                        lw=0.8,
+                    )
+                )
+        ax.set_aspect("equal")
+        ax.set_xlabel("x (m, east)")
+        ax.set_ylabel("y (m, north)")
+        return ax
+
+
+def pd_isna(v: Any) -> bool:
+    try:
+        return bool(math.isnan(v))
+    except TypeError:
+        return v is None
+
+
+def _csv(text: str) -> Any:
+    if not text:
+        return None
+    import io
+
+    import pandas as pd
+
+    return pd.read_csv(io.StringIO(text), float_precision="round_trip", keep_default_na=False, na_values=[""])

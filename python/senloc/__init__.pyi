@@ -1,0 +1,87 @@
+"""Type stubs of senloc's Python package."""
+
+import os
+from typing import Any, Dict, List, Mapping, NamedTuple, Optional, Sequence, Tuple, Union
+
+import numpy as np
+import pandas as pd
+
+__version__: str
+
+class InputError(ValueError):
+    """Bad input: the message names the table, row and column."""
+
+    table: Optional[str]
+    row: Optional[int]
+    column: Optional[str]
+    errors: List[Tuple[Optional[int], Optional[str], str]]
+
+class SenlocWarning(UserWarning): ...
+
+Table = Union["pd.DataFrame", Any, Mapping[str, Any]]
+"""A pandas DataFrame, a pyarrow Table or a dict of numpy arrays / lists."""
+
+SENSOR_COLUMNS: List[str]
+
+class Results:
+    """The results of a run (see docs/python.md)."""
+
+    document: Dict[str, Any]
+    sensors: pd.DataFrame
+    run: Dict[str, Any]
+    warnings: List[str]
+    time_epoch: Optional[str]
+    origin: Optional[Dict[str, Any]]
+    wind: Optional[Dict[str, Any]]
+    unattributed_bad_rows: int
+    covariance: np.ndarray
+    residuals: Optional[pd.DataFrame]
+    rejects: Optional[pd.DataFrame]
+    def __init__(self, document: Dict[str, Any], residuals_csv: str = ..., rejects_csv: str = ...) -> None: ...
+    def __len__(self) -> int: ...
+    def _repr_html_(self) -> str: ...
+    def to_json(self) -> str:
+        """The CLI's JSON document."""
+    def plot(self, ax: Any = ..., track: Optional[Table] = ...) -> Any:
+        """Draw the sensors and their 95% ellipses with matplotlib."""
+
+def locate(
+    reports: Table,
+    track: Union[Table, Sequence[Table], Mapping[str, Table]],
+    *,
+    method: str = "ml",
+    bias: Union[str, float] = "estimate",
+    trust_bias: bool = False,
+    bias_prior: Optional[Tuple[float, float]] = None,
+    sigma: Optional[float] = None,
+    k1: Optional[float] = None,
+    loss: str = "l2",
+    bins: Optional[int] = None,
+    noise_model: str = "constant",
+    residuals: bool = False,
+    passes: int = 5,
+    increment: int = 4,
+    sound_speed: Union[None, float, str] = None,
+    temperature: Optional[float] = None,
+    origin: Optional[Tuple[float, float]] = None,
+    ground_alt: Optional[float] = None,
+    time_offset: float = 0.0,
+    time_epoch: Optional[str] = None,
+    time_zone: Optional[str] = None,
+    max_gap: Optional[float] = None,
+    skip_bad_rows: bool = False,
+    estimate: Union[None, str, Sequence[str]] = None,
+    wind: Optional[Tuple[float, float]] = None,
+    track_sigma: Union[None, float, str] = None,
+    sensor_height: Optional[float] = None,
+    settings: Union[None, str, Mapping[str, Any]] = None,
+) -> Results:
+    """Locate every sensor of the reports from the track(s); see docs/python.md."""
+
+class Simulated(NamedTuple):
+    reports: pd.DataFrame
+    track: pd.DataFrame
+    truth: pd.DataFrame
+
+def simulate(scenario: Union[str, "os.PathLike[str]", Mapping[str, Any]], seed: Optional[int] = None) -> Simulated:
+    """Simulate a scenario as `senloc simulate` does: (reports, track, truth)."""
