@@ -37,6 +37,7 @@ __all__ = [
     "InputError",
     "Results",
     "SenlocWarning",
+    "crlb",
     "locate",
     "simulate",
 ]
@@ -87,6 +88,17 @@ def _iso(t: Any) -> str:
     return t.isoformat()
 
 
+def _coded(s: Any) -> Any:
+    """A pandas text (or categorical) column as int64 codes into its distinct values
+    (-1 missing): each distinct name crosses into Rust once."""
+    import pandas as pd
+
+    if isinstance(s.dtype, pd.CategoricalDtype):
+        return (s.cat.codes.to_numpy().astype(np.int64), _text(s.cat.categories.tolist()))
+    codes, uniques = pd.factorize(s, use_na_sentinel=True)
+    return (codes.astype(np.int64, copy=False), _text(list(uniques)))
+
+
 def _array(v: Any) -> Any:
     """A column as the binding takes it: float64 or int64 arrays as they are (no copy),
     other numbers as float64, times and text as a list of str / None."""
@@ -120,7 +132,7 @@ def _columns(table: Any, what: str) -> Dict[str, Any]:
             elif s.dtype.kind in "fiub":
                 cols[str(name)] = _array(s.to_numpy())
             else:
-                cols[str(name)] = _text(s.tolist())
+                cols[str(name)] = _coded(s)
         return cols
     if mod.startswith("pyarrow"):
         import pyarrow as pa
@@ -134,8 +146,12 @@ def _columns(table: Any, what: str) -> Dict[str, Any]:
                     c = c.cast(pa.float64()).fill_null(float("nan"))
                 # One chunk without nulls is taken without a copy.
                 cols[name] = _array(c.to_numpy())
-            elif pa.types.is_timestamp(t):
-                cols[name] = _text(c.to_pylist())
+            elif pa.types.is_string(t) or pa.types.is_large_string(t) or pa.types.is_dictionary(t):
+                enc = c.combine_chunks()
+                if not pa.types.is_dictionary(enc.type):
+                    enc = enc.dictionary_encode()
+                codes = enc.indices.fill_null(-1).to_numpy(zero_copy_only=False).astype(np.int64)
+                cols[name] = (codes, _text(enc.dictionary.to_pylist()))
             else:
                 cols[name] = _text(c.to_pylist())
         return cols
@@ -228,6 +244,47 @@ def locate(reports: Any, track: Any, **options: Any) -> "Results":
     return r
 
 
+_CRLB_OPTIONS = {
+    "sigma", "bias_known", "sound_speed", "temperature", "origin", "ground_alt",
+    "time_offset", "time_epoch", "time_zone", "max_gap", "skip_bad_rows", "estimate",
+    "wind", "track_sigma", "sensor_height", "noise_model",
+}
+
+
+def crlb(reports: Any, track: Any, truth: Any, **options: Any) -> Any:
+    """The Cramér–Rao bound of each sensor at its true position, as ``senloc crlb``:
+    ``truth`` is a table (or a truth CSV's path) of ``sensor``, ``x``, ``y`` (or ``lat``,
+    ``lon``), ``bias_deg``; ``sigma`` (degrees) is required; the other options are the
+    CLI's (``bias_known``, ``sound_speed``, ``temperature``, ``estimate``, ``wind``,
+    ``track_sigma``, ``sensor_height``, ``noise_model``, and the reading options of
+    :func:`locate`). Returns a DataFrame of the bounds (``id``, ``n_reports``,
+    ``bias_known``, ``sigma_deg``, ``crlb_rmse_m``, ``sd_x``, ``sd_y``, ``cov_xy``,
+    ``sd_bias_deg``, ``sd_clock_s``), the field's wind bound in ``.attrs["wind"]``.
+    """
+    import os
+
+    import pandas as pd
+
+    unknown = sorted(set(options) - _CRLB_OPTIONS)
+    if unknown:
+        raise TypeError(f"crlb() got unknown option(s) {', '.join(unknown)}")
+    if isinstance(truth, (str, os.PathLike)):
+        with open(truth, encoding="utf-8") as f:
+            text = f.read()
+    else:
+        if type(truth).__module__.startswith("pyarrow"):
+            truth = truth.to_pandas()
+        text = pd.DataFrame(truth).to_csv(index=False)
+    doc, no_truth = _senloc.crlb(_columns(reports, "reports"), _tracks(track), text, dict(options))
+    for s in no_truth:
+        _warnings.warn(f"sensor {s} has reports but no row in the truth", SenlocWarning, stacklevel=2)
+    d = json.loads(doc)
+    df = pd.DataFrame(d["bounds"])
+    df.attrs["wind"] = d.get("wind")
+    df.attrs["document"] = d
+    return df
+
+
 def simulate(scenario: Any, seed: Optional[int] = None) -> Any:
     """Simulate a scenario (a TOML file's path, TOML text, or a dict of its table) with
     ``seed`` (default: the scenario's ``seed``, else 1), as ``senloc simulate`` does: a
@@ -261,18 +318,6 @@ def _note(w: Any) -> str:
     return w if isinstance(w, str) else w.get("message", str(w))
 
 
-def _flat(s: Mapping[str, Any]) -> Dict[str, Any]:
-    row = {k: s.get(k) for k in SENSOR_COLUMNS}
-    e = s.get("ellipse95") or {}
-    row["ellipse95_semi_major_m"] = e.get("semi_major_m")
-    row["ellipse95_semi_minor_m"] = e.get("semi_minor_m")
-    row["ellipse95_orientation_deg"] = e.get("orientation_deg")
-    row["warnings"] = [_note(w) for w in s.get("warnings", [])]
-    row["status_reasons"] = [_note(w) for w in s.get("status_reasons", [])]
-    row["skipped"] = list(s.get("skipped", []))
-    return row
-
-
 class Results:
     """The results of a run: :attr:`sensors` (a DataFrame, one row per sensor, failed ones
     included, every field of docs/output.md), :attr:`run` (the settings), :attr:`warnings`
@@ -284,20 +329,27 @@ class Results:
         import pandas as pd
 
         self.document: Dict[str, Any] = document
-        rows = [_flat(s) for s in document.get("sensors", [])]
-        rows += [_flat(f) for f in document.get("failed", [])]
-        self.sensors = pd.DataFrame(rows, columns=SENSOR_COLUMNS)
+        entries = list(document.get("sensors", [])) + list(document.get("failed", []))
+        # Column by column: one pass a field over the sensors.
+        data: Dict[str, list] = {k: [e.get(k) for e in entries] for k in SENSOR_COLUMNS}
+        ellipses = [e.get("ellipse95") or {} for e in entries]
+        for k in ("semi_major_m", "semi_minor_m", "orientation_deg"):
+            data["ellipse95_" + k] = [el.get(k) for el in ellipses]
+        for k in ("warnings", "status_reasons"):
+            data[k] = [[_note(w) for w in e.get(k, [])] for e in entries]
+        data["skipped"] = [list(e.get("skipped", [])) for e in entries]
+        self.sensors = pd.DataFrame(data, columns=SENSOR_COLUMNS)
         self.run: Dict[str, Any] = document.get("run", {})
         self.warnings: List[str] = [_note(w) for w in document.get("input_warnings", [])]
         self.time_epoch: Optional[str] = document.get("time_epoch")
         self.origin: Optional[Dict[str, Any]] = document.get("origin")
         self.wind: Optional[Dict[str, Any]] = document.get("wind")
         self.unattributed_bad_rows: int = document.get("unattributed_bad_rows", 0)
-        cov = np.full((len(rows), 2, 2), np.nan)
-        for i, r in enumerate(rows):
-            if r["sd_x"] is not None and r["sd_y"] is not None:
-                c = r["cov_xy"] if r["cov_xy"] is not None else 0.0
-                cov[i] = [[r["sd_x"] ** 2, c], [c, r["sd_y"] ** 2]]
+        num = lambda k: np.array([np.nan if v is None else v for v in data[k]], dtype=np.float64)
+        sx, sy, cxy = num("sd_x"), num("sd_y"), num("cov_xy")
+        cov = np.empty((len(entries), 2, 2))
+        cov[:, 0, 0], cov[:, 1, 1] = sx * sx, sy * sy
+        cov[:, 0, 1] = cov[:, 1, 0] = np.where(np.isnan(sx), np.nan, np.nan_to_num(cxy))
         self.covariance: np.ndarray = cov
         self.residuals = _csv(residuals_csv)
         self.rejects = _csv(rejects_csv)

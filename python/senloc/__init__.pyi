@@ -85,3 +85,27 @@ class Simulated(NamedTuple):
 
 def simulate(scenario: Union[str, "os.PathLike[str]", Mapping[str, Any]], seed: Optional[int] = None) -> Simulated:
     """Simulate a scenario as `senloc simulate` does: (reports, track, truth)."""
+
+def crlb(
+    reports: Table,
+    track: Union[Table, Sequence[Table], Mapping[str, Table]],
+    truth: Union[Table, str, "os.PathLike[str]"],
+    *,
+    sigma: float,
+    bias_known: bool = False,
+    sound_speed: Union[None, float, str] = None,
+    temperature: Optional[float] = None,
+    origin: Optional[Tuple[float, float]] = None,
+    ground_alt: Optional[float] = None,
+    time_offset: float = 0.0,
+    time_epoch: Optional[str] = None,
+    time_zone: Optional[str] = None,
+    max_gap: Optional[float] = None,
+    skip_bad_rows: bool = False,
+    estimate: Union[None, str, Sequence[str]] = None,
+    wind: Optional[Tuple[float, float]] = None,
+    track_sigma: Union[None, float, str] = None,
+    sensor_height: Optional[float] = None,
+    noise_model: str = "constant",
+) -> pd.DataFrame:
+    """The Cramér–Rao bound of each sensor at its true position, as `senloc crlb`."""

@@ -120,3 +120,16 @@ def test_simulate_gives_the_cli_files(cli, tmp_path):
 def test_a_bad_scenario_is_an_input_error():
     with pytest.raises(senloc.InputError):
         senloc.simulate("this is = not [ toml")
+
+
+@pytest.mark.parametrize("flags,options", [
+    (["--sigma", "0.5"], {"sigma": 0.5}),
+    (["--sigma", "1", "--bias-known", "--temperature", "20"], {"sigma": 1.0, "bias_known": True, "temperature": 20.0}),
+])
+def test_crlb_matches_the_cli(cli, field, flags, options):
+    p = run_cli(cli, "crlb", "--reports", field / "reports.csv", "--track", field / "track.csv",
+                "--truth", field / "truth.csv", *flags)
+    want = json.loads(p.stdout)
+    got = senloc.crlb(read(field / "reports.csv"), read(field / "track.csv"), read(field / "truth.csv"), **options)
+    same(want, got.attrs["document"])
+    assert list(got.id) == [b["id"] for b in want["bounds"]]

@@ -282,8 +282,7 @@ pub fn time_offset_problem(v: f64) -> Option<String> {
 
 /// Why a largest track gap (s) is refused, if it is: a finite number above 0.
 pub fn max_gap_problem(v: f64) -> Option<String> {
-    (!(v.is_finite() && v > 0.0))
-        .then(|| "expected a number of seconds greater than 0".to_string())
+    (!(v.is_finite() && v > 0.0)).then(|| "expected a number of seconds greater than 0".to_string())
 }
 
 #[cfg(test)]

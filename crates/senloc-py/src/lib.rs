@@ -31,6 +31,7 @@ enum Held<'py> {
     F64(PyReadonlyArray1<'py, f64>),
     I64(PyReadonlyArray1<'py, i64>),
     Text(Vec<Option<String>>),
+    Coded(PyReadonlyArray1<'py, i64>, Vec<Option<String>>),
 }
 
 /// A table's columns as Python gave them, held while their slices are lent out.
@@ -40,8 +41,8 @@ struct HeldTable<'py> {
 }
 
 impl<'py> HeldTable<'py> {
-    /// A dict of column name to a 1-D numpy array (f64 or i64, borrowed) or a list of
-    /// str / None.
+    /// A dict of column name to a 1-D numpy array (f64 or i64, borrowed), a list of
+    /// str / None, or a tuple (codes, names): int64 codes into a list of str (-1 missing).
     fn of(name: String, d: &Bound<'py, PyDict>) -> PyResult<Self> {
         let mut columns = Vec::with_capacity(d.len());
         for (k, v) in d.iter() {
@@ -50,6 +51,10 @@ impl<'py> HeldTable<'py> {
                 Held::F64(a)
             } else if let Ok(a) = v.extract::<PyReadonlyArray1<'py, i64>>() {
                 Held::I64(a)
+            } else if let Ok((codes, names)) =
+                v.extract::<(PyReadonlyArray1<'py, i64>, Vec<Option<String>>)>()
+            {
+                Held::Coded(codes, names)
             } else if let Ok(t) = v.extract::<Vec<Option<String>>>() {
                 Held::Text(t)
             } else {
@@ -74,6 +79,12 @@ impl<'py> HeldTable<'py> {
                     SenlocInputError::new_err(format!("{}: column '{name}': {e}", self.name))
                 })?),
                 Held::Text(t) => Values::Text(t),
+                Held::Coded(c, names) => Values::Coded {
+                    codes: c.as_slice().map_err(|e| {
+                        SenlocInputError::new_err(format!("{}: column '{name}': {e}", self.name))
+                    })?,
+                    names,
+                },
             };
             columns.push(NamedColumn { name, values });
         }
@@ -108,7 +119,11 @@ fn bad(option: &str, why: impl std::fmt::Display) -> PyErr {
 }
 
 /// A value checked by the rule that returns why it is refused.
-fn checked<T: Copy>(option: &str, v: Option<T>, problem: impl Fn(T) -> Option<String>) -> PyResult<Option<T>> {
+fn checked<T: Copy>(
+    option: &str,
+    v: Option<T>,
+    problem: impl Fn(T) -> Option<String>,
+) -> PyResult<Option<T>> {
     match v {
         Some(x) => match problem(x) {
             Some(why) => Err(bad(option, why)),
@@ -148,7 +163,12 @@ fn field_settings(kw: &Kw<'_, '_>) -> PyResult<FieldSettings> {
     let method = match kw.get::<String>("method")?.as_deref() {
         None | Some("ml") => MethodName::Ml,
         Some("classic") => MethodName::Classic,
-        Some(m) => return Err(bad("method", format!("'{m}': expected \"ml\" or \"classic\""))),
+        Some(m) => {
+            return Err(bad(
+                "method",
+                format!("'{m}': expected \"ml\" or \"classic\""),
+            ));
+        }
     };
     let loss = match kw.get::<String>("loss")?.as_deref() {
         None | Some("l2") => LossName::L2,
@@ -173,9 +193,13 @@ fn field_settings(kw: &Kw<'_, '_>) -> PyResult<FieldSettings> {
         estimate_wind: estimates(kw)?.1,
     };
     if f.sound_speed_m_s.is_some() && f.temperature_c.is_some() {
-        return Err(bad("sound_speed", "give sound_speed or temperature, not both"));
+        return Err(bad(
+            "sound_speed",
+            "give sound_speed or temperature, not both",
+        ));
     }
-    f.validate().map_err(|e| bad(option_of(e.field), e.message))?;
+    f.validate()
+        .map_err(|e| bad(option_of(e.field), e.message))?;
     Ok(f)
 }
 
@@ -210,7 +234,12 @@ fn estimates(kw: &Kw<'_, '_>) -> PyResult<(bool, bool)> {
         match w.as_str() {
             "clock" => out.0 = true,
             "wind" => out.1 = true,
-            other => return Err(bad("estimate", format!("'{other}': expected \"clock\" or \"wind\""))),
+            other => {
+                return Err(bad(
+                    "estimate",
+                    format!("'{other}': expected \"clock\" or \"wind\""),
+                ));
+            }
         }
     }
     Ok(out)
@@ -224,10 +253,18 @@ fn track_sigma(kw: &Kw<'_, '_>) -> PyResult<Option<TrackSigma>> {
     let t = if let Ok(m) = v.extract::<f64>() {
         TrackSigma::Metres(m)
     } else {
-        let s: String = v.extract().map_err(|_| bad("track_sigma", "expected metres or \"hdop[:UERE]\""))?;
-        let rest = s.trim().strip_prefix("hdop").ok_or_else(|| bad("track_sigma", "expected metres or \"hdop[:UERE]\""))?;
+        let s: String = v
+            .extract()
+            .map_err(|_| bad("track_sigma", "expected metres or \"hdop[:UERE]\""))?;
+        let rest = s
+            .trim()
+            .strip_prefix("hdop")
+            .ok_or_else(|| bad("track_sigma", "expected metres or \"hdop[:UERE]\""))?;
         let uere = match rest.strip_prefix(':') {
-            Some(u) => u.trim().parse::<f64>().map_err(|_| bad("track_sigma", "expected hdop:UERE, the UERE in m"))?,
+            Some(u) => u
+                .trim()
+                .parse::<f64>()
+                .map_err(|_| bad("track_sigma", "expected hdop:UERE, the UERE in m"))?,
             None if rest.is_empty() => senloc_io::DEFAULT_UERE_M,
             None => return Err(bad("track_sigma", "expected metres or \"hdop[:UERE]\"")),
         };
@@ -255,8 +292,16 @@ fn locate_options(kw: &Kw<'_, '_>) -> PyResult<LocateOptions> {
     };
     let prior = kw.get::<(f64, f64)>("bias_prior")?;
     if let Some((m, sd)) = prior {
-        if !m.is_finite() || !sd.is_finite() || sd <= 0.0 || m.abs() > senloc_app::settings::MAX_BIAS_DEG || sd > 1e6 {
-            return Err(bad("bias_prior", "expected (DEG, SD) in degrees, e.g. (12.5, 3) (SD > 0)"));
+        if !m.is_finite()
+            || !sd.is_finite()
+            || sd <= 0.0
+            || m.abs() > senloc_app::settings::MAX_BIAS_DEG
+            || sd > 1e6
+        {
+            return Err(bad(
+                "bias_prior",
+                "expected (DEG, SD) in degrees, e.g. (12.5, 3) (SD > 0)",
+            ));
         }
     }
     let d = LocateOptions::default();
@@ -272,9 +317,17 @@ fn locate_options(kw: &Kw<'_, '_>) -> PyResult<LocateOptions> {
         increment: kw.get::<usize>("increment")?.unwrap_or(d.increment),
         estimate_clock,
         estimate_wind,
-        wind: checked("wind", kw.get::<(f64, f64)>("wind")?.map(|(e, n)| [e, n]), senloc_app::options::wind_problem)?,
+        wind: checked(
+            "wind",
+            kw.get::<(f64, f64)>("wind")?.map(|(e, n)| [e, n]),
+            senloc_app::options::wind_problem,
+        )?,
         track_sigma: track_sigma(kw)?,
-        sensor_height: checked("sensor_height", kw.get::<f64>("sensor_height")?, senloc_core::ml::sensor_height_problem)?,
+        sensor_height: checked(
+            "sensor_height",
+            kw.get::<f64>("sensor_height")?,
+            senloc_core::ml::sensor_height_problem,
+        )?,
     })
 }
 
@@ -300,7 +353,11 @@ fn keyword(o: senloc_app::options::Opt) -> &'static str {
 }
 
 /// The reading options of the keywords.
-fn load_options(kw: &Kw<'_, '_>, field: &FieldSettings, o: &LocateOptions) -> PyResult<LoadOptions> {
+fn load_options(
+    kw: &Kw<'_, '_>,
+    field: &FieldSettings,
+    o: &LocateOptions,
+) -> PyResult<LoadOptions> {
     let time_epoch = match kw.get::<String>("time_epoch")? {
         Some(t) => Some(senloc_io::time::parse_rfc3339(&t).map_err(|e| bad("time_epoch", e))?),
         None => None,
@@ -313,10 +370,19 @@ fn load_options(kw: &Kw<'_, '_>, field: &FieldSettings, o: &LocateOptions) -> Py
         track_format: None,
         origin: None,
         ground_alt: None,
-        time_offset: checked("time_offset", kw.get::<f64>("time_offset")?, senloc_app::options::time_offset_problem)?.unwrap_or(0.0),
+        time_offset: checked(
+            "time_offset",
+            kw.get::<f64>("time_offset")?,
+            senloc_app::options::time_offset_problem,
+        )?
+        .unwrap_or(0.0),
         time_epoch,
         time_zone,
-        max_gap: checked("max_gap", kw.get::<f64>("max_gap")?, senloc_app::options::max_gap_problem)?,
+        max_gap: checked(
+            "max_gap",
+            kw.get::<f64>("max_gap")?,
+            senloc_app::options::max_gap_problem,
+        )?,
         skip_bad_rows: kw.flag("skip_bad_rows")?,
         track_sigma_from_hdop: None,
     };
@@ -393,7 +459,10 @@ fn load_error(py: Python<'_>, e: LoadError) -> PyErr {
                 text.push_str(&format!("\n  {}", input_words(&r.error)));
             }
             if n > senloc_io::badrows::LISTED_BAD_ROWS {
-                text.push_str(&format!("\n  ... and {} more", n - senloc_io::badrows::LISTED_BAD_ROWS));
+                text.push_str(&format!(
+                    "\n  ... and {} more",
+                    n - senloc_io::badrows::LISTED_BAD_ROWS
+                ));
             }
             text.push_str(
                 "\ngive skip_bad_rows=True to locate from the good rows (each bad one counted \
@@ -434,16 +503,10 @@ fn locate<'py>(
         .settings(&field)
         .map_err(|e| SenlocInputError::new_err(e.render(keyword)))?;
     let load = load_options(&kw, &field, &opts)?;
-    let rep = HeldTable::of("reports".into(), reports)?;
-    let mut held = Vec::with_capacity(tracks.len());
-    for t in tracks.iter() {
-        let t = t.cast::<PyTuple>()?;
-        let name: String = t.get_item(0)?.extract()?;
-        let cols = t.get_item(1)?;
-        held.push(HeldTable::of(name, cols.cast::<PyDict>()?)?);
-    }
+    let (rep, held) = hold(reports, tracks)?;
     let rep_view = rep.view()?;
-    let track_views: Vec<ColumnTable<'_>> = held.iter().map(HeldTable::view).collect::<PyResult<_>>()?;
+    let track_views: Vec<ColumnTable<'_>> =
+        held.iter().map(HeldTable::view).collect::<PyResult<_>>()?;
     let residuals = opts.residuals;
     let interrupt: Mutex<Option<PyErr>> = Mutex::new(None);
     let stop = || {
@@ -484,7 +547,9 @@ fn locate<'py>(
         }
         let mut rejects = Vec::new();
         if !loaded.bad_rows.is_empty() {
-            if let Err(e) = senloc_io::badrows::write_rejects_csv(&mut rejects, "reports", &loaded.bad_rows) {
+            if let Err(e) =
+                senloc_io::badrows::write_rejects_csv(&mut rejects, "reports", &loaded.bad_rows)
+            {
                 return Ok(Err(e.to_string()));
             }
         }
@@ -512,7 +577,12 @@ fn locate<'py>(
 /// and truth.csv as `senloc simulate` writes them.
 #[pyfunction]
 #[pyo3(signature = (scenario, kind, seed=None))]
-fn simulate(py: Python<'_>, scenario: String, kind: &str, seed: Option<u64>) -> PyResult<(String, String, String)> {
+fn simulate(
+    py: Python<'_>,
+    scenario: String,
+    kind: &str,
+    seed: Option<u64>,
+) -> PyResult<(String, String, String)> {
     let parsed = match kind {
         "path" => senloc_sim::Scenario::load(&scenario),
         "toml" => senloc_sim::Scenario::from_toml_str(&scenario),
@@ -536,6 +606,71 @@ fn simulate(py: Python<'_>, scenario: String, kind: &str, seed: Option<u64>) -> 
     Ok((text(r), text(t), text(u)))
 }
 
+/// The Cramér–Rao bound of each sensor of the reports (joined to the tracks) at its true
+/// position in `truth` (a truth CSV's text), with the keyword options of `senloc crlb`:
+/// the CLI's JSON document and the sensors the truth leaves out.
+#[pyfunction]
+#[pyo3(signature = (reports, tracks, truth, options))]
+fn crlb<'py>(
+    py: Python<'py>,
+    reports: &Bound<'py, PyDict>,
+    tracks: &Bound<'py, PyList>,
+    truth: String,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<(String, Vec<String>)> {
+    let kw = Kw(options);
+    let sigma = kw
+        .get::<f64>("sigma")?
+        .ok_or_else(|| bad("sigma", "the bearing noise (degrees) is needed"))?;
+    senloc_app::crlb::check_sigma(sigma).map_err(|e| bad("sigma", e))?;
+    let field = field_settings(&kw)?;
+    let opts = locate_options(&kw)?;
+    let model = senloc_app::crlb::bound_model(field.sound_speed(), kw.flag("bias_known")?, &opts);
+    let wind_unknown = opts.estimate_wind;
+    let load = load_options(&kw, &field, &opts)?;
+    let (rep, held) = hold(reports, tracks)?;
+    let rep_view = rep.view()?;
+    let track_views: Vec<ColumnTable<'_>> =
+        held.iter().map(HeldTable::view).collect::<PyResult<_>>()?;
+    let out = py.detach(
+        || -> Result<Result<(String, Vec<String>), String>, LoadError> {
+            let loaded = senloc_io::load_columns(&rep_view, &track_views, &load)?;
+            let truth = senloc_io::truth::parse_truth_in_frame(
+                &truth,
+                std::path::Path::new("truth"),
+                loaded.truth_frame(),
+                loaded.dataset.track_extent(),
+            )?;
+            Ok(
+                senloc_app::crlb::crlb(&loaded, &truth, sigma, &model, wind_unknown)
+                    .map(|b| (senloc_app::crlb::bounds_json(&b).to_string(), b.no_truth))
+                    .map_err(|e| e.to_string()),
+            )
+        },
+    );
+    match out {
+        Err(e) => Err(load_error(py, e)),
+        Ok(Err(e)) => Err(SenlocInputError::new_err(e)),
+        Ok(Ok(v)) => Ok(v),
+    }
+}
+
+/// The reports and tracks of a call, held while their columns are lent out.
+fn hold<'py>(
+    reports: &Bound<'py, PyDict>,
+    tracks: &Bound<'py, PyList>,
+) -> PyResult<(HeldTable<'py>, Vec<HeldTable<'py>>)> {
+    let rep = HeldTable::of("reports".into(), reports)?;
+    let mut held = Vec::with_capacity(tracks.len());
+    for t in tracks.iter() {
+        let t = t.cast::<PyTuple>()?;
+        let name: String = t.get_item(0)?.extract()?;
+        let cols = t.get_item(1)?;
+        held.push(HeldTable::of(name, cols.cast::<PyDict>()?)?);
+    }
+    Ok((rep, held))
+}
+
 /// The version of senloc the module was built from.
 #[pyfunction]
 fn version() -> &'static str {
@@ -547,6 +682,7 @@ fn _senloc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SenlocInputError", m.py().get_type::<SenlocInputError>())?;
     m.add_function(wrap_pyfunction!(locate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(crlb, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     Ok(())
 }

@@ -27,6 +27,12 @@ pub enum Values<'a> {
     I64(&'a [i64]),
     /// Text (names, RFC 3339 times); `None` is a missing value.
     Text(&'a [Option<String>]),
+    /// Text as codes into its distinct values (a pandas categorical, an Arrow dictionary):
+    /// a code outside `names` (-1) is a missing value.
+    Coded {
+        codes: &'a [i64],
+        names: &'a [Option<String>],
+    },
 }
 
 impl Values<'_> {
@@ -35,6 +41,7 @@ impl Values<'_> {
             Values::F64(v) => v.len(),
             Values::I64(v) => v.len(),
             Values::Text(v) => v.len(),
+            Values::Coded { codes, .. } => codes.len(),
         }
     }
 }
@@ -75,7 +82,11 @@ struct Matched<'t, 'a> {
 impl<'t, 'a> Matched<'t, 'a> {
     fn new(table: &'t ColumnTable<'a>, known: &'static [Column]) -> Result<Self, InputError> {
         let path = Path::new(&table.name);
-        let header: Vec<String> = table.columns.iter().map(|c| c.name.trim().to_string()).collect();
+        let header: Vec<String> = table
+            .columns
+            .iter()
+            .map(|c| c.name.trim().to_string())
+            .collect();
         let positions = table::match_header(&header, known, path, 0).map_err(|mut e| {
             // Named columns have no header line.
             e.line = None;
@@ -139,6 +150,17 @@ impl<'t, 'a> Matched<'t, 'a> {
                 Some(t) if !t.trim().is_empty() => Cell::Text(t.trim()),
                 _ => Cell::Empty,
             },
+            Values::Coded { codes, names } => {
+                let name = codes
+                    .get(row)
+                    .and_then(|&c| usize::try_from(c).ok())
+                    .and_then(|c| names.get(c))
+                    .and_then(Option::as_deref);
+                match name {
+                    Some(t) if !t.trim().is_empty() => Cell::Text(t.trim()),
+                    _ => Cell::Empty,
+                }
+            }
         })
     }
 
@@ -214,6 +236,13 @@ impl<'t, 'a> Matched<'t, 'a> {
                 }),
                 Values::I64(v) => v.get(row).map_or(String::new(), i64::to_string),
                 Values::Text(v) => v.get(row).cloned().flatten().unwrap_or_default(),
+                Values::Coded { codes, names } => codes
+                    .get(row)
+                    .and_then(|&c| usize::try_from(c).ok())
+                    .and_then(|c| names.get(c))
+                    .cloned()
+                    .flatten()
+                    .unwrap_or_default(),
             })
             .collect();
         cells.join(",")
@@ -230,13 +259,17 @@ pub fn read_report_columns(
 ) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
     let m = Matched::new(table, REPORT_COLUMNS)?;
     if m.rows == 0 {
-        return Err(InputError::new(m.path(), "no reports: the table has no rows"));
+        return Err(InputError::new(
+            m.path(),
+            "no reports: the table has no rows",
+        ));
     }
     let mut out: Vec<TimedReport> = Vec::with_capacity(m.rows);
     let mut bad = Vec::new();
     let mut first: Option<(crate::time::TimeKind, usize)> = None;
     for row in 0..m.rows {
-        let owner = m.name("sensor", row).ok().flatten();
+        // The sensor a bad row is counted against, read only for a bad row.
+        let owner = || m.name("sensor", row).ok().flatten();
         match report_of(&m, row, zone) {
             Ok(r) => {
                 let kind = r.time.kind();
@@ -245,7 +278,7 @@ pub fn read_report_columns(
                         let message = crate::reports::mixed_time_message(kind, (k, at), "row");
                         bad.push(BadRow {
                             line: row + 1,
-                            owner,
+                            owner: Some(r.row.sensor),
                             text: m.row_text(row),
                             error: m.error(row, "time", message),
                         });
@@ -259,7 +292,7 @@ pub fn read_report_columns(
             }
             Err(error) => bad.push(BadRow {
                 line: row + 1,
-                owner,
+                owner: owner(),
                 text: m.row_text(row),
                 error,
             }),
@@ -270,7 +303,11 @@ pub fn read_report_columns(
 
 /// One report of the table, checked value by value in the file reader's order: the first
 /// bad field is the one named.
-fn report_of(m: &Matched<'_, '_>, row: usize, zone: Option<Zone>) -> Result<TimedReport, InputError> {
+fn report_of(
+    m: &Matched<'_, '_>,
+    row: usize,
+    zone: Option<Zone>,
+) -> Result<TimedReport, InputError> {
     let sensor = m
         .name("sensor", row)?
         .ok_or_else(|| m.error(row, "sensor", "the column is missing"))?;
@@ -334,7 +371,10 @@ pub fn read_track_columns(
     };
     let m = Matched::new(table, known)?;
     if m.rows == 0 {
-        return Err(InputError::new(m.path(), "no track samples: the table has no rows"));
+        return Err(InputError::new(
+            m.path(),
+            "no track samples: the table has no rows",
+        ));
     }
     let mut rows = Vec::with_capacity(m.rows);
     let mut bad_hdops = crate::track::BadHdops::default();
@@ -368,9 +408,8 @@ pub fn read_track_columns(
             Some(Cell::Number(x)) => Some(x.to_string()),
             Some(Cell::Whole(i)) => Some(i.to_string()),
         };
-        let hdop = hdop_text.and_then(|h| {
-            bad_hdops.read(&h, row + 1, |message| m.error(row, "hdop", message))
-        });
+        let hdop = hdop_text
+            .and_then(|h| bad_hdops.read(&h, row + 1, |message| m.error(row, "hdop", message)));
         rows.push((
             row + 1,
             id,
@@ -433,9 +472,16 @@ mod tests {
             .collect();
         assert_eq!(
             at,
-            [(2, Some("azimuth")), (3, Some("Sensor_ID")), (4, Some("azimuth"))]
+            [
+                (2, Some("azimuth")),
+                (3, Some("Sensor_ID")),
+                (4, Some("azimuth"))
+            ]
         );
-        assert_eq!(bad[0].error.message, crate::reports::bearing_problem(800.0).unwrap());
+        assert_eq!(
+            bad[0].error.message,
+            crate::reports::bearing_problem(800.0).unwrap()
+        );
         assert_eq!(bad[2].error.message, "the value is empty");
         assert_eq!(bad[1].owner, None);
         assert_eq!(bad[2].owner.as_deref(), Some("A"));

@@ -3,41 +3,12 @@
 use super::input::{EstimateArg, InputArgs, ModelArgs, SoundArgs};
 use super::locate::NoiseArg;
 use crate::cli::OutFormat;
-use crate::exit::{DataContext, Failure, OtherContext};
+use crate::exit::{Failure, OtherContext};
 use anyhow::anyhow;
-use serde::Serialize;
-use std::collections::HashMap;
 use std::io::Write;
 use std::path::PathBuf;
 
 /// One sensor's bound. Field names are a contract, like `locate`'s.
-#[derive(Debug, Serialize)]
-struct BoundRow {
-    id: String,
-    n_reports: usize,
-    bias_known: bool,
-    sigma_deg: f64,
-    crlb_rmse_m: f64,
-    sd_x: f64,
-    sd_y: f64,
-    cov_xy: f64,
-    sd_bias_deg: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    sd_clock_s: Option<f64>,
-}
-
-/// The bound of the field's wind, with `--estimate wind`.
-#[derive(Debug, Serialize)]
-struct WindBound {
-    east_m_s: f64,
-    north_m_s: f64,
-    sd_east_m_s: f64,
-    sd_north_m_s: f64,
-    cov: [[f64; 2]; 2],
-    sensors: usize,
-}
-
-/// The Cramér–Rao bound at each sensor's true position, in the same frame as `locate`.
 #[derive(Debug, clap::Args)]
 pub(crate) struct CrlbArgs {
     /// Truth CSV as `senloc simulate` writes it: sensor, x, y (m, in the data's frame) or
@@ -70,104 +41,70 @@ pub(crate) struct CrlbArgs {
 }
 
 pub(crate) fn run(a: &CrlbArgs) -> Result<(), Failure> {
-    if !(a.sigma.is_finite() && a.sigma > 0.0 && a.sigma <= 180.0) {
+    if senloc_app::crlb::check_sigma(a.sigma).is_err() {
         return Err(Failure::Data(anyhow!(
-            "--sigma {}: expected a bearing noise in degrees, greater than 0 and at most 180",
-            senloc_core::fmt::number(a.sigma)
+            "--sigma {}: {}",
+            senloc_core::fmt::number(a.sigma),
+            senloc_app::crlb::CrlbError::Sigma
         )));
     }
     let c = a.sound.speed();
     let mut options = a.input.load_options();
     options.track_sigma_from_hdop = a.model.hdop_uere();
     let loaded = a.input.load_with(&options)?;
-    let model = senloc_core::bound::BoundModel {
-        medium: senloc_core::ml::Medium {
-            c,
-            wind: a.model.wind.unwrap_or([0.0, 0.0]),
-            sensor_z: a.model.sensor_height.unwrap_or(0.0),
+    let model = senloc_app::crlb::bound_model(
+        c,
+        a.bias_known,
+        &senloc_app::options::LocateOptions {
+            noise_model: match a.noise_model {
+                NoiseArg::Constant => senloc_app::options::NoiseModelName::Constant,
+                NoiseArg::Range => senloc_app::options::NoiseModelName::Range,
+                NoiseArg::Elevation => senloc_app::options::NoiseModelName::Elevation,
+            },
+            estimate_clock: a.model.estimates(EstimateArg::Clock),
+            wind: a.model.wind,
+            sensor_height: a.model.sensor_height,
+            track_sigma: a.model.track_sigma.map(|t| match t {
+                super::input::TrackSigmaArg::Metres(m) => {
+                    senloc_app::options::TrackSigma::Metres(m)
+                }
+                super::input::TrackSigmaArg::Hdop { uere } => {
+                    senloc_app::options::TrackSigma::Hdop { uere }
+                }
+            }),
+            ..senloc_app::options::LocateOptions::default()
         },
-        bias_known: a.bias_known,
-        clock_unknown: a.model.estimates(EstimateArg::Clock),
-        clock_offset: 0.0,
-        noise: match a.noise_model {
-            NoiseArg::Constant => senloc_core::ml::NoiseModel::Constant,
-            NoiseArg::Range => senloc_core::ml::NoiseModel::SqrtRange,
-            NoiseArg::Elevation => senloc_core::ml::NoiseModel::Elevation,
-        },
-        track_sigma: a.model.track_sigma_m(),
-    };
+    );
     let wind_unknown = a.model.estimates(EstimateArg::Wind);
     let ds = &loaded.dataset;
     let truth =
         senloc_io::truth::read_truth_in_frame(&a.truth, loaded.truth_frame(), ds.track_extent())
             .map_err(super::input::input_failure)?;
-    let by_id: HashMap<&str, &senloc_io::TruthRow> =
-        truth.iter().map(|t| (t.sensor.as_str(), t)).collect();
-    let mut rows = Vec::new();
-    let mut infos = Vec::new();
-    for (i, s) in ds.sensors.iter().enumerate() {
-        let Some(t) = by_id.get(s.id.as_str()) else {
-            eprintln!(
-                "senloc: warning: sensor {} has reports but no row in {}",
-                senloc_io::error::show_value(&s.id),
-                a.truth.display()
-            );
-            continue;
-        };
-        let data = ds.sensor_data(i);
-        let info = senloc_core::bound::information(&data, t.x, t.y, a.sigma.to_radians(), &model)
-            .data_ctx(format!("sensor {}", senloc_io::error::show_value(&s.id)))?;
-        let b = senloc_core::bound::crlb_with(&data, t.x, t.y, a.sigma.to_radians(), &model)
-            .data_ctx(format!("sensor {}", senloc_io::error::show_value(&s.id)))?;
-        infos.push(info);
-        rows.push(BoundRow {
-            id: s.id.clone(),
-            n_reports: data.n_reports(),
-            bias_known: a.bias_known,
-            sigma_deg: a.sigma,
-            crlb_rmse_m: b.rmse,
-            sd_x: b.cov_xy[0][0].sqrt(),
-            sd_y: b.cov_xy[1][1].sqrt(),
-            cov_xy: b.cov_xy[0][1],
-            sd_bias_deg: b.sd_bias.map(f64::to_degrees),
-            sd_clock_s: b.sd_clock,
-        });
-    }
-    let mut wind = None;
-    if wind_unknown {
-        let fb = senloc_core::bound::field_bound(&infos).ok_or_else(|| {
-            Failure::Data(anyhow!(
-                "--estimate wind: these sensors' reports do not fix the wind (it needs sensors \
-                 on both sides of passes in more than one direction)"
-            ))
-        })?;
-        for (r, b) in rows.iter_mut().zip(&fb.sensors) {
-            if let Some(b) = b {
-                r.crlb_rmse_m = b.rmse;
-                r.sd_x = b.cov_xy[0][0].sqrt();
-                r.sd_y = b.cov_xy[1][1].sqrt();
-                r.cov_xy = b.cov_xy[0][1];
-                r.sd_bias_deg = b.sd_bias.map(f64::to_degrees);
-                r.sd_clock_s = b.sd_clock;
+    let bounds = senloc_app::crlb::crlb(&loaded, &truth, a.sigma, &model, wind_unknown).map_err(
+        |e| match e {
+            senloc_app::crlb::CrlbError::Sigma => Failure::Data(anyhow!(
+                "--sigma {}: {e}",
+                senloc_core::fmt::number(a.sigma)
+            )),
+            senloc_app::crlb::CrlbError::WindNotFixed => {
+                Failure::Data(anyhow!("--estimate wind: {e}"))
             }
-        }
-        wind = Some(WindBound {
-            east_m_s: model.medium.wind[0],
-            north_m_s: model.medium.wind[1],
-            sd_east_m_s: fb.wind_cov[0][0].sqrt(),
-            sd_north_m_s: fb.wind_cov[1][1].sqrt(),
-            cov: fb.wind_cov,
-            sensors: fb.sensors.iter().filter(|b| b.is_some()).count(),
-        });
+            other => Failure::Data(anyhow!(other)),
+        },
+    )?;
+    for id in &bounds.no_truth {
+        eprintln!(
+            "senloc: warning: sensor {} has reports but no row in {}",
+            senloc_io::error::show_value(id),
+            a.truth.display()
+        );
     }
+    let rows = &bounds.rows;
     let clock = model.clock_unknown;
     let mut out = Vec::new();
     match a.format {
         OutFormat::Json => {
-            let doc = match &wind {
-                Some(w) => serde_json::json!({ "bounds": rows, "wind": w }),
-                None => serde_json::json!({ "bounds": rows }),
-            };
+            let doc = senloc_app::crlb::bounds_json(&bounds);
             serde_json::to_writer_pretty(&mut out, &doc).other_ctx("formatting")?;
             out.push(b'\n');
         }
@@ -176,7 +113,7 @@ pub(crate) fn run(a: &CrlbArgs) -> Result<(), Failure> {
                 b"id,n_reports,bias_known,sigma_deg,crlb_rmse_m,sd_x,sd_y,cov_xy,sd_bias_deg",
             );
             out.extend_from_slice(if clock { b",sd_clock_s\n" } else { b"\n" });
-            for r in &rows {
+            for r in rows {
                 let _ = write!(
                     out,
                     "{},{},{},{},{},{},{},{},{}",

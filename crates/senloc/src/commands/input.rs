@@ -237,14 +237,6 @@ impl ModelArgs {
         self.estimate.contains(&e)
     }
 
-    /// The track error in metres, where given so.
-    pub(crate) fn track_sigma_m(&self) -> Option<f64> {
-        match self.track_sigma {
-            Some(TrackSigmaArg::Metres(m)) => Some(m),
-            _ => None,
-        }
-    }
-
     /// The UERE to take the tracks' errors from their HDOP, where asked.
     pub(crate) fn hdop_uere(&self) -> Option<f64> {
         match self.track_sigma {

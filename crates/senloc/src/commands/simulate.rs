@@ -11,11 +11,11 @@
 use crate::exit::{DataContext, Failure, OtherContext};
 use anyhow::anyhow;
 use senloc_core::Trajectory;
+use senloc_io::ReportRow;
 use senloc_io::filename::{UniqueNames, sanitise};
 use senloc_io::geo::LocalFrame;
 use senloc_io::gpswrite::{GeoFix, GeoTruthRow};
 use senloc_io::time::UtcTime;
-use senloc_io::ReportRow;
 use senloc_sim::{Scenario, Simulation};
 use std::path::Path;
 use std::path::PathBuf;
