@@ -11,6 +11,8 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 "$python" -m venv "$work/venv"
 venv="$work/venv/bin"
+# The build backend runs the venv's `maturin` command.
+export PATH="$venv:$PATH"
 "$venv/python" -m pip install -q --upgrade pip
 "$venv/python" -m pip install -q -r python/requirements-test.txt
 # maturin is among the requirements: no second download into an isolated build env.
