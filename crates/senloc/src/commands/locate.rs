@@ -498,7 +498,12 @@ pub(crate) fn run(a: &LocateArgs) -> Result<(), Failure> {
         &done,
         loaded.bad_rows.iter().filter(|b| b.owner.is_none()).count(),
     );
-    report_failures(&a.input.reports, &done)
+    let outcome = report_failures(&a.input.reports, &done);
+    // `locate::run` is the process's last work (main exits right after it) and these hold
+    // only memory: the kernel takes it back at exit at once, where freeing a large field's
+    // data set block by block would run on one thread after the last byte is written.
+    std::mem::forget((loaded, done));
+    outcome
 }
 
 /// Sums up on standard error the reports left out, by reason, over every sensor.
