@@ -137,7 +137,7 @@ pub(crate) fn emission_in_wind_near(
             k_t,
         ));
     }
-    let mut k = match start {
+    let k = match start {
         Some(k) if k + 1 < smp.len() => k,
         _ => {
             // The root for the segment under t: exact on a straight stretch, so the walk
@@ -146,53 +146,41 @@ pub(crate) fn emission_in_wind_near(
             tr.segment_near(guess, k_t)
         }
     };
-    let mut dir = 0i8;
-    loop {
-        let (a, b) = (&smp[k], &smp[k + 1]);
-        let v = tr.segment_velocity(k);
-        // Only the segments the sound comes from matter: one GPS glitch elsewhere on a
-        // long track must not stop every sensor. What must be subsonic is the motion
-        // through the air.
-        let va = air(v);
-        // Compared squared: the root is taken only for the error.
-        if dot(va, va) >= c * c {
-            let speed = dot(va, va).sqrt();
-            return Err(CoreError::SupersonicSegment {
-                speed,
+    // Only the segments the sound comes from matter: one GPS glitch elsewhere on a long
+    // track must not stop every sensor. What must be subsonic is the motion through the air.
+    match emission_root_from(tr, s, t, c, w, k) {
+        Ok((tau, k)) => Ok((emission_on_segment(tr, tau, k), k)),
+        Err(k) => {
+            let va = air(tr.segment_velocity(k));
+            Err(CoreError::SupersonicSegment {
+                speed: dot(va, va).sqrt(),
                 c,
-                from: a.t,
-                to: b.t,
-            });
-        }
-        // The segment's line, extended to time t.
-        let pk = [
-            a.x + v[0] * (t - a.t),
-            a.y + v[1] * (t - a.t),
-            a.z + v[2] * (t - a.t),
-        ];
-        let tau = t - linear_delay(sub(pk, s), va, c);
-        let below = tau < a.t && k > 0;
-        let above = tau > b.t && k + 2 < smp.len();
-        if below && dir <= 0 {
-            k -= 1;
-            dir = -1;
-        } else if above && dir >= 0 {
-            k += 1;
-            dir = 1;
-        } else {
-            let f = tau - a.t;
-            let p = [a.x + f * v[0], a.y + f * v[1], a.z + f * v[2]];
-            return Ok((Emission { tau, p, v }, k));
+                from: smp[k].t,
+                to: smp[k + 1].t,
+            })
         }
     }
 }
 
-/// The walk of [`emission_in_wind_near`] begun on segment `k` (one the track has), with
+/// The emission at time `tau` on segment `k` of a sampled track (the walk's answer).
+#[inline(always)]
+pub(crate) fn emission_on_segment(tr: &SampledTrack, tau: f64, k: usize) -> Emission {
+    let v = tr.segment_velocity(k);
+    let a = &tr.samples()[k];
+    let f = tau - a.t;
+    Emission {
+        tau,
+        p: [a.x + f * v[0], a.y + f * v[1], a.z + f * v[2]],
+        v,
+    }
+}
+
+/// The walk from segment `k` (one the track has) to the segment the sound left from, with
 /// sound at a finite `c`: the emission time and its segment, in registers where the solver
 /// inlines it (a `Result` of an [`Emission`] went through memory, and reading it back cost
-/// more than the root). `None` where a segment the sound comes from is supersonic in the
-/// air: [`emission_in_wind_near`] then gives the error. The same arithmetic, so the same
-/// root to the bit.
+/// more than the root). `Err(k)`: segment `k`, one the sound comes from, is supersonic in
+/// the air ([`emission_in_wind_near`] makes the error of it). The one walk of every
+/// emission on a sampled track.
 #[inline(always)]
 pub(crate) fn emission_root_from(
     tr: &SampledTrack,
@@ -201,7 +189,7 @@ pub(crate) fn emission_root_from(
     c: f64,
     w: [f64; 2],
     mut k: usize,
-) -> Option<(f64, usize)> {
+) -> Result<(f64, usize), usize> {
     let smp = tr.samples();
     let mut dir = 0i8;
     loop {
@@ -209,7 +197,7 @@ pub(crate) fn emission_root_from(
         let v = tr.segment_velocity(k);
         let va = [v[0] - w[0], v[1] - w[1], v[2]];
         if dot(va, va) >= c * c {
-            return None;
+            return Err(k);
         }
         let pk = [
             a.x + v[0] * (t - a.t),
@@ -226,7 +214,7 @@ pub(crate) fn emission_root_from(
             k += 1;
             dir = 1;
         } else {
-            return Some((tau, k));
+            return Ok((tau, k));
         }
     }
 }

@@ -12,7 +12,7 @@ use super::options::{MlOptions, NoiseModel};
 use crate::angle::wrap_pi;
 use crate::bias::BiasMode;
 use crate::error::{CoreError, Degeneracy};
-use crate::propagation::{Emission, emission_root_from};
+use crate::propagation::{Emission, emission_on_segment, emission_root_from};
 use crate::report::SensorData;
 use crate::track::{Track, Trajectory};
 
@@ -249,15 +249,8 @@ impl Problem<'_> {
             // walk alone, its answer kept in registers.
             if let Track::Sampled(tr) = rep.track {
                 if c.is_finite() && hint.checked_add(1).is_some_and(|h| h < tr.samples().len()) {
-                    if let Some((tau, k)) = emission_root_from(tr, s3, t, c, wind, hint) {
-                        let v = tr.segment_velocity(k);
-                        let a = &tr.samples()[k];
-                        let f = tau - a.t;
-                        *slot = Emission {
-                            tau,
-                            p: [a.x + f * v[0], a.y + f * v[1], a.z + f * v[2]],
-                            v,
-                        };
+                    if let Ok((tau, k)) = emission_root_from(tr, s3, t, c, wind, hint) {
+                        *slot = emission_on_segment(tr, tau, k);
                         rep.hint.set(k);
                         previous = Some((rep.pass, t - tau, k));
                         continue;
