@@ -167,8 +167,17 @@ try {
   // Dots at the field's scale, ellipses true to scale once zoomed to a sensor.
   check("an ellipse too small to see is a dot at the field's scale", shown0 === false);
 
-  // Keyboard: into the table, down a row, Enter centres the map on that sensor.
-  const before = await page.evaluate(() => { const c = map.getCenter(); return [c.lat, c.lng, map.getZoom()]; });
+  // Keyboard: into the table, down a row, Enter centres the map on that sensor. The view
+  // to come back to is read once the drag's inertia has stopped (a bounded wait).
+  const view = () => page.evaluate(() => { const c = map.getCenter(); return [c.lat, c.lng, map.getZoom()]; });
+  let before = await view();
+  for (let i = 0; i < 50; i++) {
+    await page.waitForTimeout(100);
+    const now = await view();
+    const still = now.every((v, k) => Math.abs(v - before[k]) < 1e-9);
+    before = now;
+    if (still) break;
+  }
   await page.focus("#rows tr:first-child");
   await page.keyboard.press("ArrowDown");
   const focused = await page.evaluate(() => document.activeElement.dataset.id);
