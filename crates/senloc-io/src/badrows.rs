@@ -35,23 +35,32 @@ pub struct BadRows {
     pub good: usize,
 }
 
-impl fmt::Display for BadRows {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+impl BadRows {
+    /// The message of every bad row: the count, the first [`LISTED_BAD_ROWS`] each in the
+    /// words `each` gives it (a front end names its own options in the hints), the rest
+    /// counted. The one shape of the message for every front end.
+    pub fn message_with(&self, each: impl Fn(&InputError) -> String) -> String {
         let n = self.rows.len();
-        write!(
-            f,
+        let mut text = format!(
             "{}: {n} bad row{} (and {} good)",
             self.file.display(),
             if n == 1 { "" } else { "s" },
             self.good
-        )?;
+        );
         for r in self.rows.iter().take(LISTED_BAD_ROWS) {
-            write!(f, "\n  {}", r.error)?;
+            text.push_str("\n  ");
+            text.push_str(&each(&r.error));
         }
         if n > LISTED_BAD_ROWS {
-            write!(f, "\n  ... and {} more", n - LISTED_BAD_ROWS)?;
+            text.push_str(&format!("\n  ... and {} more", n - LISTED_BAD_ROWS));
         }
-        Ok(())
+        text
+    }
+}
+
+impl fmt::Display for BadRows {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(&self.message_with(|e| e.to_string()))
     }
 }
 

@@ -448,22 +448,7 @@ fn load_error(py: Python<'_>, e: LoadError) -> PyErr {
     let (message, rows): (String, Vec<&InputError>) = match &e {
         LoadError::Input(e) => (input_words(e), vec![e]),
         LoadError::BadRows(b) => {
-            let n = b.rows.len();
-            let mut text = format!(
-                "{}: {n} bad row{} (and {} good)",
-                b.file.display(),
-                if n == 1 { "" } else { "s" },
-                b.good
-            );
-            for r in b.rows.iter().take(senloc_io::badrows::LISTED_BAD_ROWS) {
-                text.push_str(&format!("\n  {}", input_words(&r.error)));
-            }
-            if n > senloc_io::badrows::LISTED_BAD_ROWS {
-                text.push_str(&format!(
-                    "\n  ... and {} more",
-                    n - senloc_io::badrows::LISTED_BAD_ROWS
-                ));
-            }
+            let mut text = b.message_with(input_words);
             text.push_str(
                 "\ngive skip_bad_rows=True to locate from the good rows (each bad one counted \
                  against its sensor)",

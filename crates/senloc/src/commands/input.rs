@@ -7,7 +7,6 @@ use std::path::PathBuf;
 use anyhow::anyhow;
 use clap::ValueEnum;
 use senloc_app::options::TrackSigma;
-use senloc_io::badrows::LISTED_BAD_ROWS;
 use senloc_io::error::InputHint;
 use senloc_io::time::UtcTime;
 use senloc_io::{InputError, LoadError, LoadOptions, Loaded, TrackFormat};
@@ -133,23 +132,10 @@ pub(crate) fn input_failure(e: InputError) -> Failure {
 }
 
 /// Every bad row of a file in the CLI's words: the count, the first
-/// [`LISTED_BAD_ROWS`] with their line and field (and the flag a hint asks for), the rest
+/// [`senloc_io::badrows::LISTED_BAD_ROWS`] with their line and field (and the flag a hint asks for), the rest
 /// counted.
 pub(crate) fn bad_rows_text(b: &senloc_io::BadRows) -> String {
-    let n = b.rows.len();
-    let mut text = format!(
-        "{}: {n} bad row{} (and {} good)",
-        b.file.display(),
-        if n == 1 { "" } else { "s" },
-        b.good
-    );
-    for r in b.rows.iter().take(LISTED_BAD_ROWS) {
-        text.push_str(&format!("\n  {}", render_input(&r.error)));
-    }
-    if n > LISTED_BAD_ROWS {
-        text.push_str(&format!("\n  ... and {} more", n - LISTED_BAD_ROWS));
-    }
-    text
+    b.message_with(render_input)
 }
 
 /// The CLI's words for a data set that could not be loaded.
