@@ -283,19 +283,68 @@ pub fn report_problem(v: &ReportValues) -> Option<(&'static str, String)> {
         .find_map(|(field, m)| m.map(|m| (field, m)))
 }
 
-/// One row of a reports CSV read by the value rules ([`name_problem`], the time reader,
-/// [`report_problem`]): the report, or the error of its first bad field.
+/// The cells of one report row, however it is held (a CSV line, a row of named columns):
+/// what [`report_of_cells`] reads a report from.
+pub(crate) trait ReportCells {
+    /// The name in a `field` column, by [`name_problem`]; `None` without the column.
+    fn name(&self, field: &str) -> Result<Option<String>, InputError>;
+    /// The row's time (`time`).
+    fn time(&self) -> Result<TimeValue, InputError>;
+    /// A number that must be there.
+    fn required_number(&self, field: &str) -> Result<f64, InputError>;
+    /// A number whose column may be absent (an empty cell is an error).
+    fn number(&self, field: &str) -> Result<Option<f64>, InputError>;
+    /// A number that may be absent or empty.
+    fn optional_number(&self, field: &str) -> Result<Option<f64>, InputError>;
+    /// An error at this row and `field`.
+    fn error(&self, field: &str, message: String) -> InputError;
+    /// The row's 1-based line (or row) for messages and the report.
+    fn line(&self) -> usize;
+}
+
+impl ReportCells for table::Row<'_, '_> {
+    fn name(&self, field: &str) -> Result<Option<String>, InputError> {
+        name_cell(self, field)
+    }
+    fn time(&self) -> Result<TimeValue, InputError> {
+        table::Row::time(self, "time")
+    }
+    fn required_number(&self, field: &str) -> Result<f64, InputError> {
+        table::Row::required_number(self, field)
+    }
+    fn number(&self, field: &str) -> Result<Option<f64>, InputError> {
+        table::Row::number(self, field)
+    }
+    fn optional_number(&self, field: &str) -> Result<Option<f64>, InputError> {
+        table::Row::optional_number(self, field)
+    }
+    fn error(&self, field: &str, message: String) -> InputError {
+        table::Row::error(self, field, message)
+    }
+    fn line(&self) -> usize {
+        self.line
+    }
+}
+
+/// One row of a reports CSV read by the value rules: see [`report_of_cells`].
 pub(crate) fn report_of_row(row: &table::Row) -> Result<TimedReport, InputError> {
-    let sensor =
-        name_cell(row, "sensor")?.ok_or_else(|| row.error("sensor", "the column is missing"))?;
-    let target = name_cell(row, "target")?;
-    let time = row.time("time")?;
+    report_of_cells(row)
+}
+
+/// One report row read by the value rules ([`name_problem`], the time reader,
+/// [`report_problem`]), each value checked as soon as it is read, the later ones still
+/// unset: the report, or the error of its first bad field (as the station names it). The
+/// one order of the checks for every reader of reports.
+pub(crate) fn report_of_cells(row: &impl ReportCells) -> Result<TimedReport, InputError> {
+    let sensor = row
+        .name("sensor")?
+        .ok_or_else(|| row.error("sensor", "the column is missing".into()))?;
+    let target = row.name("target")?;
+    let time = row.time()?;
     let seconds = match time {
         TimeValue::Seconds(s) => Some(s),
         TimeValue::Utc(_) => None,
     };
-    // Each value is checked as soon as it is read, the later ones still unset: the
-    // first bad field of the row is the one named, as the station names it.
     let check = |v: ReportValues| match report_problem(&v) {
         Some((field, m)) => Err(row.error(field, m)),
         None => Ok(()),
@@ -318,22 +367,16 @@ pub(crate) fn report_of_row(row: &table::Row) -> Result<TimedReport, InputError>
     check(v)?;
     v.snr = row.optional_number("snr")?;
     check(v)?;
-    let (bearing_deg, sigma_deg, snr) = (v.bearing_deg, v.sigma_deg, v.snr);
-    let weight = v.weight.unwrap_or(1.0);
-    let seconds = match time {
-        TimeValue::Seconds(s) => s,
-        TimeValue::Utc(_) => 0.0,
-    };
     Ok(TimedReport {
         row: ReportRow {
             sensor,
             target,
-            time: seconds,
-            bearing_deg,
-            weight,
-            sigma_deg,
-            snr,
-            line: row.line,
+            time: seconds.unwrap_or(0.0),
+            bearing_deg: v.bearing_deg,
+            weight: v.weight.unwrap_or(1.0),
+            sigma_deg: v.sigma_deg,
+            snr: v.snr,
+            line: row.line(),
         },
         time,
     })

@@ -12,7 +12,7 @@ use std::path::Path;
 
 use crate::badrows::BadRow;
 use crate::error::{InputError, show_value};
-use crate::reports::{REPORT_COLUMNS, ReportRow, ReportValues, TimedReport, name_problem};
+use crate::reports::{REPORT_COLUMNS, ReportCells, TimedReport, name_problem, report_of_cells};
 use crate::table::{self, Column};
 use crate::time::{TimeValue, Zone};
 use crate::track::csv::{GEO_TRACK_COLUMNS, TRACK_COLUMNS, group_samples};
@@ -301,6 +301,38 @@ pub fn read_report_columns(
     Ok((out, bad))
 }
 
+/// One row of a table of reports as [`ReportCells`], for [`report_of_cells`]: the file
+/// reader's checks in its order.
+struct ColumnRow<'m, 't, 'a> {
+    m: &'m Matched<'t, 'a>,
+    row: usize,
+    zone: Option<Zone>,
+}
+
+impl ReportCells for ColumnRow<'_, '_, '_> {
+    fn name(&self, field: &str) -> Result<Option<String>, InputError> {
+        self.m.name(field, self.row)
+    }
+    fn time(&self) -> Result<TimeValue, InputError> {
+        self.m.time("time", self.row, self.zone)
+    }
+    fn required_number(&self, field: &str) -> Result<f64, InputError> {
+        self.m.required_number(field, self.row)
+    }
+    fn number(&self, field: &str) -> Result<Option<f64>, InputError> {
+        self.m.number(field, self.row, false)
+    }
+    fn optional_number(&self, field: &str) -> Result<Option<f64>, InputError> {
+        self.m.number(field, self.row, true)
+    }
+    fn error(&self, field: &str, message: String) -> InputError {
+        self.m.error(self.row, field, message)
+    }
+    fn line(&self) -> usize {
+        self.row + 1
+    }
+}
+
 /// One report of the table, checked value by value in the file reader's order: the first
 /// bad field is the one named.
 fn report_of(
@@ -308,48 +340,7 @@ fn report_of(
     row: usize,
     zone: Option<Zone>,
 ) -> Result<TimedReport, InputError> {
-    let sensor = m
-        .name("sensor", row)?
-        .ok_or_else(|| m.error(row, "sensor", "the column is missing"))?;
-    let target = m.name("target", row)?;
-    let time = m.time("time", row, zone)?;
-    let seconds = match time {
-        TimeValue::Seconds(s) => Some(s),
-        TimeValue::Utc(_) => None,
-    };
-    let check = |v: ReportValues| match crate::reports::report_problem(&v) {
-        Some((field, message)) => Err(m.error(row, field, message)),
-        None => Ok(()),
-    };
-    let mut v = ReportValues {
-        seconds,
-        bearing_deg: 0.0,
-        weight: None,
-        sigma_deg: None,
-        snr: None,
-    };
-    check(v)?;
-    v.bearing_deg = m.required_number("bearing", row)?;
-    check(v)?;
-    v.weight = m.number("weight", row, false)?;
-    check(v)?;
-    v.sigma_deg = m.number("sigma", row, true)?;
-    check(v)?;
-    v.snr = m.number("snr", row, true)?;
-    check(v)?;
-    Ok(TimedReport {
-        row: ReportRow {
-            sensor,
-            target,
-            time: seconds.unwrap_or(0.0),
-            bearing_deg: v.bearing_deg,
-            weight: v.weight.unwrap_or(1.0),
-            sigma_deg: v.sigma_deg,
-            snr: v.snr,
-            line: row + 1,
-        },
-        time,
-    })
+    report_of_cells(&ColumnRow { m, row, zone })
 }
 
 /// A track as a table of named columns: `time`, `x`, `y` (optional `z`) in local metres or
