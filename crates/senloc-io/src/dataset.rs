@@ -604,6 +604,19 @@ struct Run {
     len: u32,
 }
 
+impl Run {
+    /// The run's rows in the blocks read (none where a block was dropped).
+    fn rows<'a>(&self, blocks: &'a [Block]) -> &'a [Compact] {
+        blocks
+            .get(self.block as usize)
+            .and_then(|b| {
+                b.rows
+                    .get(self.start as usize..(self.start + self.len) as usize)
+            })
+            .unwrap_or(&[])
+    }
+}
+
 /// The runs of one block, in row order.
 fn runs_of(block: &Block, b: u32) -> Vec<Run> {
     let mut out: Vec<Run> = Vec::new();
@@ -704,15 +717,7 @@ fn fold_by_sensor(
             }
         };
         if run.track == NONE {
-            let rows = reports
-                .blocks
-                .get(run.block as usize)
-                .and_then(|b| {
-                    b.rows
-                        .get(run.start as usize..(run.start + run.len) as usize)
-                })
-                .unwrap_or(&[]);
-            for r in rows {
+            for r in run.rows(&reports.blocks) {
                 if let Err(reason) = place(r) {
                     sensors[si].skipped.push(LoadSkip {
                         line: usize::try_from(r.line).unwrap_or(usize::MAX),
@@ -791,14 +796,7 @@ fn fold_by_sensor(
     let fill = |k: usize, p: &mut SensorPass, blocks: &[Block]| {
         let mut sorted = true;
         for run in &by_pass[first_run[k]..first_run[k + 1]] {
-            let rows = blocks
-                .get(run.block as usize)
-                .and_then(|b| {
-                    b.rows
-                        .get(run.start as usize..(run.start + run.len) as usize)
-                })
-                .unwrap_or(&[]);
-            for r in rows {
+            for r in run.rows(blocks) {
                 if let Some(last) = p.reports.last() {
                     sorted &= last.time.total_cmp(&r.time).is_le();
                 }
