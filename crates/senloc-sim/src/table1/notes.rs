@@ -91,6 +91,14 @@ fn metres(v: Option<f64>) -> String {
     })
 }
 
+/// Radial errors after NPASS = 1, 2, ... as a list ("-" where SPL gave none).
+fn metres_list(seq: &[Option<f64>]) -> String {
+    seq.iter()
+        .map(|&v| metres(v))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
 /// The text of `note` on cell `i` of `row`.
 pub fn text(note: Note, row: &Table1Row, i: usize, cell: &Cell) -> String {
     match note {
@@ -138,10 +146,7 @@ fn not_settled(row: &Table1Row, i: usize, cell: &Cell) -> String {
             "settles only slowly"
         },
         metres(Some(step)),
-        seq.iter()
-            .map(|&v| metres(v))
-            .collect::<Vec<_>>()
-            .join(", "),
+        metres_list(seq),
         if seq.first().is_some_and(Option::is_none) {
             " (\"-\": with the bias estimated, SPL here runs at least 2 passes)"
         } else {
@@ -168,10 +173,7 @@ fn unexplained(row: &Table1Row, i: usize, cell: &Cell) -> String {
         where_(row, i),
         cell.printed_text,
         metres(Some(step)),
-        seq.iter()
-            .map(|&v| metres(v))
-            .collect::<Vec<_>>()
-            .join(", ")
+        metres_list(seq)
     );
     s.push_str(&npass_text(seq, cell.printed_text));
     s
