@@ -34,10 +34,12 @@ class SenlocWarning(UserWarning):
 
 
 __all__ = [
+    "FixResults",
     "InputError",
     "Results",
     "SenlocWarning",
     "crlb",
+    "fix",
     "locate",
     "simulate",
 ]
@@ -228,19 +230,21 @@ def locate(reports: Any, track: Any, **options: Any) -> "Results":
     opts = dict(options)
     if isinstance(opts.get("settings"), Mapping):
         opts["settings"] = json.dumps(opts["settings"])
-    doc, residuals, notes, rejects = _senloc.locate(
+    columns, document, residuals, notes, rejects = _senloc.locate(
         _columns(reports, "reports"), _tracks(track), opts
     )
-    r = Results(json.loads(doc), residuals_csv=residuals, rejects_csv=rejects)
+    r = Results(columns, json.loads(document.meta()), document.json, residuals_csv=residuals, rejects_csv=rejects)
     for n in notes:
         _warnings.warn(n, SenlocWarning, stacklevel=2)
-    for s in r.document.get("sensors", []):
-        for w in s.get("warnings", []):
-            _warnings.warn(f"sensor {s['id']}: {_note(w)}", SenlocWarning, stacklevel=2)
-        for w in s.get("status_reasons", []):
-            _warnings.warn(f"sensor {s['id']} is unreliable: {_note(w)}", SenlocWarning, stacklevel=2)
-    for f in r.document.get("failed", []):
-        _warnings.warn(f"sensor {f['id']}: {f['error']}", SenlocWarning, stacklevel=2)
+    ids, status = columns["id"], columns["status"]
+    for i, (ws, rs) in enumerate(zip(columns["warnings"], columns["status_reasons"])):
+        for w in ws:
+            _warnings.warn(f"sensor {ids[i]}: {w}", SenlocWarning, stacklevel=2)
+        for w in rs:
+            _warnings.warn(f"sensor {ids[i]} is unreliable: {w}", SenlocWarning, stacklevel=2)
+    for i, e in enumerate(columns["error"]):
+        if status[i] == "failed":
+            _warnings.warn(f"sensor {ids[i]}: {e}", SenlocWarning, stacklevel=2)
     return r
 
 
@@ -314,6 +318,117 @@ def simulate(scenario: Any, seed: Optional[int] = None) -> Any:
     return Simulated(_csv(reports), _csv(track), _csv(truth))
 
 
+# The columns of the fixes table: every field of a fix in docs/output.md (`ellipse95`
+# flattened as the CSV flattens it), then a failed group's `error`; one row a group, in the
+# observations' order of first appearance.
+FIX_COLUMNS = [
+    "id", "group", "status", "x", "y", "lat", "lon", "sd_x", "sd_y", "cov_xy",
+    "ellipse95_semi_major_m", "ellipse95_semi_minor_m", "ellipse95_orientation_deg",
+    "ellipse_quantile", "n", "n_used", "kappa", "sigma_deg", "sigma_estimated", "dof",
+    "estimator", "iterations", "starts", "converged", "termination", "on_station", "reason",
+    "warnings", "line", "error",
+]
+
+_FIX_OPTIONS = {"estimator", "tuning", "sigma", "origin"}
+
+
+def fix(observations: Any, **options: Any) -> "FixResults":
+    """Fix each emitter from bearings taken at known stations, as ``senloc fix`` does
+    (Lenth 1981): one fix a ``group``.
+
+    ``observations``: a pandas DataFrame, a pyarrow Table or a dict of numpy arrays with the
+    columns of an observations CSV: ``group``, the station as ``x``, ``y`` (local metres) or
+    ``lat``, ``lon`` (WGS84 degrees), ``bearing`` (degrees from the station toward the
+    emitter), optional ``station`` (a name for messages); the CLI's aliases too.
+
+    Options are ``senloc fix``'s flags in snake_case, with the same defaults:
+    ``estimator="mle"`` (``"huber"``, ``"andrews"``, ``"lsq"``), ``tuning=1.5`` (the
+    M-estimators' constant), ``sigma`` (the bearing error in degrees, when known; else
+    estimated from each group), ``origin=(LAT, LON)`` (the local frame's origin: with x, y
+    stations it puts the fixes on the earth; with lat, lon stations it replaces their
+    centroid).
+
+    Returns :class:`FixResults`. Raises :class:`InputError` (a ``ValueError``) for bad input,
+    naming the table, row and column of every bad row; each unreliable or failed group's
+    reason and warnings go through :mod:`warnings` (:class:`SenlocWarning`).
+
+    >>> import math, senloc
+    >>> stations = [(0.0, 0.0), (1000.0, 0.0), (0.0, 1000.0)]
+    >>> obs = {"group": ["E1"] * 3, "x": [p[0] for p in stations],
+    ...        "y": [p[1] for p in stations],
+    ...        "bearing": [math.degrees(math.atan2(500.0 - x, 2000.0 - y)) for x, y in stations]}
+    >>> r = senloc.fix(obs, sigma=1.0)
+    >>> f = r.fixes.iloc[0]
+    >>> f.group, round(float(f.x), 6), round(float(f.y), 6)
+    ('E1', 500.0, 2000.0)
+    """
+    unknown = sorted(set(options) - _FIX_OPTIONS)
+    if unknown:
+        raise TypeError(f"fix() got unknown option(s) {', '.join(unknown)}")
+    doc = _senloc.fix(_columns(observations, "observations"), dict(options))
+    r = FixResults(json.loads(doc))
+    for e in r.document.get("fixes", []):
+        if e.get("reason"):
+            _warnings.warn(f"group {e['group']}: unreliable: {e['reason']}", SenlocWarning, stacklevel=2)
+        for w in e.get("warnings", []):
+            _warnings.warn(f"group {e['group']}: {w}", SenlocWarning, stacklevel=2)
+    for e in r.document.get("failed", []):
+        _warnings.warn(f"group {e['group']}: failed: {e['error']}", SenlocWarning, stacklevel=2)
+    return r
+
+
+class FixResults:
+    """The fixes of a run: :attr:`fixes` (a DataFrame, one row a group, failed ones
+    included: every field of docs/output.md's ``senloc fix`` section), :attr:`summary`
+    (counts by status), :attr:`estimator`, :attr:`sigma_deg_given`, :attr:`origin` (the
+    frame's origin on the earth, or None), :attr:`covariance` (each fix's 2x2 position
+    covariance, m²; NaN without one) and :attr:`document`, the CLI's JSON document."""
+
+    def __init__(self, document: Dict[str, Any]) -> None:
+        import pandas as pd
+
+        self.document: Dict[str, Any] = document
+        entries = list(document.get("fixes", [])) + list(document.get("failed", []))
+        data: Dict[str, list] = {k: [e.get(k) for e in entries] for k in FIX_COLUMNS}
+        ellipses = [e.get("ellipse95") or {} for e in entries]
+        for k in ("semi_major_m", "semi_minor_m", "orientation_deg"):
+            data["ellipse95_" + k] = [el.get(k) for el in ellipses]
+        data["warnings"] = [list(e.get("warnings", [])) for e in entries]
+        self.fixes = pd.DataFrame(data, columns=FIX_COLUMNS)
+        self.summary: Dict[str, int] = document.get("summary", {})
+        self.estimator: str = document.get("estimator", "")
+        self.sigma_deg_given: Optional[float] = document.get("sigma_deg_given")
+        self.origin: Optional[Dict[str, Any]] = document.get("origin")
+        self.covariance: np.ndarray = _covariance(data)
+
+    def __len__(self) -> int:
+        return len(self.fixes)
+
+    def __repr__(self) -> str:
+        return f"<senloc.FixResults: {len(self)} groups {self.summary}>"
+
+    def _repr_html_(self) -> str:
+        return (
+            f"<p><b>senloc fix</b>: {len(self)} groups, estimator {self.estimator}</p>"
+            + self.fixes.to_html(max_rows=50, na_rep="")
+        )
+
+    def to_json(self) -> str:
+        """The CLI's JSON document (``senloc fix --format json``)."""
+        return json.dumps(self.document)
+
+
+def _covariance(data: Dict[str, Any]) -> np.ndarray:
+    """Each row's 2x2 position covariance (m²) from ``sd_x``, ``sd_y``, ``cov_xy``; NaN
+    where there is none."""
+    num = lambda k: np.array([np.nan if v is None else v for v in data[k]], dtype=np.float64) if not isinstance(data[k], np.ndarray) else data[k]
+    sx, sy, cxy = num("sd_x"), num("sd_y"), num("cov_xy")
+    cov = np.empty((len(sx), 2, 2))
+    cov[:, 0, 0], cov[:, 1, 1] = sx * sx, sy * sy
+    cov[:, 0, 1] = cov[:, 1, 0] = np.where(np.isnan(sx), np.nan, np.nan_to_num(cxy))
+    return cov
+
+
 def _note(w: Any) -> str:
     return w if isinstance(w, str) else w.get("message", str(w))
 
@@ -323,36 +438,41 @@ class Results:
     included, every field of docs/output.md), :attr:`run` (the settings), :attr:`warnings`
     (the input warnings), :attr:`covariance` (each sensor's 2x2 position covariance, m²),
     :attr:`residuals` and :attr:`rejects` (DataFrames, when asked / when rows were
-    skipped), and :attr:`document`, the CLI's JSON document itself."""
+    skipped), and :attr:`document`, the CLI's JSON document itself (made when first
+    asked for).
 
-    def __init__(self, document: Dict[str, Any], residuals_csv: str = "", rejects_csv: str = "") -> None:
+    The columns come from the binding as arrays (numbers, NaN where a sensor has none)
+    and lists (text, flags, lists), gathered in Rust from the run's records: no JSON text
+    is made or read unless :attr:`document` is asked for."""
+
+    def __init__(
+        self,
+        columns: Dict[str, Any],
+        meta: Dict[str, Any],
+        document: Any = None,
+        residuals_csv: str = "",
+        rejects_csv: str = "",
+    ) -> None:
         import pandas as pd
 
-        self.document: Dict[str, Any] = document
-        entries = list(document.get("sensors", [])) + list(document.get("failed", []))
-        # Column by column: one pass a field over the sensors.
-        data: Dict[str, list] = {k: [e.get(k) for e in entries] for k in SENSOR_COLUMNS}
-        ellipses = [e.get("ellipse95") or {} for e in entries]
-        for k in ("semi_major_m", "semi_minor_m", "orientation_deg"):
-            data["ellipse95_" + k] = [el.get(k) for el in ellipses]
-        for k in ("warnings", "status_reasons"):
-            data[k] = [[_note(w) for w in e.get(k, [])] for e in entries]
-        data["skipped"] = [list(e.get("skipped", [])) for e in entries]
-        self.sensors = pd.DataFrame(data, columns=SENSOR_COLUMNS)
-        self.run: Dict[str, Any] = document.get("run", {})
-        self.warnings: List[str] = [_note(w) for w in document.get("input_warnings", [])]
-        self.time_epoch: Optional[str] = document.get("time_epoch")
-        self.origin: Optional[Dict[str, Any]] = document.get("origin")
-        self.wind: Optional[Dict[str, Any]] = document.get("wind")
-        self.unattributed_bad_rows: int = document.get("unattributed_bad_rows", 0)
-        num = lambda k: np.array([np.nan if v is None else v for v in data[k]], dtype=np.float64)
-        sx, sy, cxy = num("sd_x"), num("sd_y"), num("cov_xy")
-        cov = np.empty((len(entries), 2, 2))
-        cov[:, 0, 0], cov[:, 1, 1] = sx * sx, sy * sy
-        cov[:, 0, 1] = cov[:, 1, 0] = np.where(np.isnan(sx), np.nan, np.nan_to_num(cxy))
-        self.covariance: np.ndarray = cov
+        self.sensors = pd.DataFrame(columns, columns=SENSOR_COLUMNS, copy=False)
+        self._document = document
+        self.run: Dict[str, Any] = meta.get("run", {})
+        self.warnings: List[str] = [_note(w) for w in meta.get("input_warnings", [])]
+        self.time_epoch: Optional[str] = meta.get("time_epoch")
+        self.origin: Optional[Dict[str, Any]] = meta.get("origin")
+        self.wind: Optional[Dict[str, Any]] = meta.get("wind")
+        self.unattributed_bad_rows: int = meta.get("unattributed_bad_rows", 0)
+        self.covariance: np.ndarray = _covariance(columns)
         self.residuals = _csv(residuals_csv)
         self.rejects = _csv(rejects_csv)
+
+    @property
+    def document(self) -> Dict[str, Any]:
+        """The CLI's JSON document (``senloc locate --format json``) as a dict."""
+        if callable(self._document):
+            self._document = json.loads(self._document())
+        return self._document
 
     def __len__(self) -> int:
         return len(self.sensors)

@@ -22,6 +22,7 @@ Table = Union["pd.DataFrame", Any, Mapping[str, Any]]
 """A pandas DataFrame, a pyarrow Table or a dict of numpy arrays / lists."""
 
 SENSOR_COLUMNS: List[str]
+FIX_COLUMNS: List[str]
 
 class Results:
     """The results of a run (see docs/python.md)."""
@@ -37,7 +38,17 @@ class Results:
     covariance: np.ndarray
     residuals: Optional[pd.DataFrame]
     rejects: Optional[pd.DataFrame]
-    def __init__(self, document: Dict[str, Any], residuals_csv: str = ..., rejects_csv: str = ...) -> None: ...
+    def __init__(
+        self,
+        columns: Mapping[str, Any],
+        meta: Mapping[str, Any],
+        document: Any = ...,
+        residuals_csv: str = ...,
+        rejects_csv: str = ...,
+    ) -> None: ...
+    @property
+    def document(self) -> Dict[str, Any]:
+        """The CLI's JSON document, made when first asked for."""
     def __len__(self) -> int: ...
     def _repr_html_(self) -> str: ...
     def to_json(self) -> str:
@@ -109,3 +120,29 @@ def crlb(
     noise_model: str = "constant",
 ) -> pd.DataFrame:
     """The Cramér–Rao bound of each sensor at its true position, as `senloc crlb`."""
+
+class FixResults:
+    """The fixes of a run (see docs/python.md)."""
+
+    document: Dict[str, Any]
+    fixes: pd.DataFrame
+    summary: Dict[str, int]
+    estimator: str
+    sigma_deg_given: Optional[float]
+    origin: Optional[Dict[str, Any]]
+    covariance: np.ndarray
+    def __init__(self, document: Dict[str, Any]) -> None: ...
+    def __len__(self) -> int: ...
+    def _repr_html_(self) -> str: ...
+    def to_json(self) -> str:
+        """The CLI's JSON document (`senloc fix --format json`)."""
+
+def fix(
+    observations: Table,
+    *,
+    estimator: str = "mle",
+    tuning: float = 1.5,
+    sigma: Optional[float] = None,
+    origin: Optional[Tuple[float, float]] = None,
+) -> FixResults:
+    """Fix each group's emitter from bearings at known stations, as `senloc fix`."""

@@ -40,6 +40,32 @@ def same(a, b, path="doc"):
         assert a == b, f"{path}: {a!r} != {b!r}"
 
 
+def same_columns(want, results):
+    """Every field of every sensor of the CLI's document (`sensors`, then `failed`) equals
+    its cell of `results.sensors` (gathered in Rust, not from the JSON): numbers to 1e-12,
+    a field the document leaves out a NaN or None cell, `ellipse95` flattened."""
+    entries = list(want["sensors"]) + list(want["failed"])
+    df = results.sensors
+    assert len(df) == len(entries)
+    for col in senloc.SENSOR_COLUMNS:
+        cells = df[col].tolist()
+        for i, e in enumerate(entries):
+            if col.startswith("ellipse95_"):
+                v = (e.get("ellipse95") or {}).get(col[len("ellipse95_"):])
+            elif col in ("warnings", "status_reasons"):
+                v = e.get(col, [])
+            elif col == "skipped":
+                v = e.get(col, [])
+            else:
+                v = e.get(col)
+            got = cells[i]
+            where = f"sensors[{i}].{col}"
+            if v is None:
+                assert got is None or (isinstance(got, float) and math.isnan(got)), (where, got)
+            else:
+                same({col: v}, {col: got}, where)
+
+
 def cli_doc(cli, reports, tracks, *flags):
     args = ["locate", "--reports", reports, "--track", *tracks, "--format", "json", *flags]
     p = run_cli(cli, *args, check=False)
@@ -64,6 +90,7 @@ CASES = [
 def test_local_field_from_pandas_matches_the_cli(cli, field, flags, options):
     want = cli_doc(cli, field / "reports.csv", [field / "track.csv"], *flags)
     got = senloc.locate(read(field / "reports.csv"), read(field / "track.csv"), **options)
+    same_columns(want, got)
     same(want, got.document)
 
 
@@ -83,13 +110,16 @@ def test_utc_reports_on_a_gps_track_match_the_cli(cli, field):
     got = senloc.locate(read(field / "reports-utc.csv"), {"track-latlon": read(field / "track-latlon.csv")})
     # The input warnings name the table where the CLI names the file.
     assert len(want.pop("input_warnings", [])) == len(got.document.pop("input_warnings", []))
+    same_columns(want, got)
     same(want, got.document)
 
 
 def test_two_targets_match_the_cli(cli, two_targets):
     d = two_targets
     want = cli_doc(cli, d / "reports.csv", [d / "track.csv"])
-    same(want, senloc.locate(read(d / "reports.csv"), read(d / "track.csv")).document)
+    got = senloc.locate(read(d / "reports.csv"), read(d / "track.csv"))
+    same_columns(want, got)
+    same(want, got.document)
 
 
 def test_every_field_of_the_cli_csv_is_a_column(cli, field):

@@ -14,7 +14,7 @@
 //! longitude swapped, the second a frame too wide for one plane.
 
 use rayon::prelude::*;
-use senloc_core::fix::{self as core_fix, Fix, FixError, FixOptions, fmt_length};
+use senloc_core::fix::{self as core_fix, Fix, FixError, FixEstimator, FixOptions, fmt_length};
 use senloc_io::geo::{self, GeoError, LocalFrame};
 use senloc_io::gis::{GisFormat, GisLine, GisPoint, GisWriter, Properties};
 use senloc_io::write::cell;
@@ -42,6 +42,111 @@ pub struct FixSettings {
     /// stations it places them on the earth; with lat, lon stations it replaces their
     /// centroid.
     pub origin: Option<(f64, f64)>,
+}
+
+/// The estimator a front end names (the CLI's `--estimator`, Python's `estimator=`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FixEstimatorName {
+    Mle,
+    Huber,
+    Andrews,
+    Lsq,
+}
+
+impl FixEstimatorName {
+    /// Every estimator, by the name the outputs give it.
+    pub const ALL: [(&'static str, FixEstimatorName); 4] = [
+        ("mle", FixEstimatorName::Mle),
+        ("huber", FixEstimatorName::Huber),
+        ("andrews", FixEstimatorName::Andrews),
+        ("lsq", FixEstimatorName::Lsq),
+    ];
+
+    /// The estimator of a name (as the outputs give it), if one.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.iter().find(|(n, _)| *n == name).map(|(_, e)| *e)
+    }
+}
+
+/// The M-estimators' tuning constant when none is given (Lenth's 1.5).
+pub const DEFAULT_TUNING: f64 = 1.5;
+
+/// An option of `fix`, as a front end names it ([`FixSettingsError::render`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum FixOpt {
+    Tuning,
+    Sigma,
+}
+
+/// A refused option of `fix`: which (none for the solver's own check), its value, and
+/// why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[error("{value}: {message}")]
+pub struct FixSettingsError {
+    pub option: Option<FixOpt>,
+    pub value: String,
+    pub message: String,
+}
+
+impl FixSettingsError {
+    /// The error in a front end's words, the option named by `name` (`--tuning 0: ...`).
+    pub fn render(&self, name: fn(FixOpt) -> &'static str) -> String {
+        match self.option {
+            Some(o) => format!("{} {}: {}", name(o), self.value, self.message),
+            None => self.message.clone(),
+        }
+    }
+}
+
+impl FixSettings {
+    /// The settings of a front end's options, checked: the tuning constant positive
+    /// (whatever the estimator), the bearing error (degrees) above 0 and below 90, then
+    /// the solver's own check.
+    pub fn new(
+        estimator: FixEstimatorName,
+        tuning: f64,
+        sigma_deg: Option<f64>,
+        origin: Option<(f64, f64)>,
+    ) -> Result<FixSettings, FixSettingsError> {
+        if !(tuning.is_finite() && tuning > 0.0) {
+            return Err(FixSettingsError {
+                option: Some(FixOpt::Tuning),
+                value: tuning.to_string(),
+                message: "expected a positive constant".into(),
+            });
+        }
+        if let Some(s) = sigma_deg {
+            if !(s.is_finite() && s > 0.0 && s < 90.0) {
+                return Err(FixSettingsError {
+                    option: Some(FixOpt::Sigma),
+                    value: s.to_string(),
+                    message: "expected the bearing error in degrees, above 0 and below 90".into(),
+                });
+            }
+        }
+        let estimator = match estimator {
+            FixEstimatorName::Mle => FixEstimator::Mle,
+            FixEstimatorName::Huber => FixEstimator::Huber(tuning),
+            FixEstimatorName::Andrews => FixEstimator::Andrews(tuning),
+            FixEstimatorName::Lsq => FixEstimator::Lsq,
+        };
+        let options = FixOptions {
+            estimator,
+            sigma: sigma_deg.map(f64::to_radians),
+            ..FixOptions::default()
+        };
+        // The checks above are the solver's, in the options' words; this one is the rest.
+        options.validate().map_err(|e| FixSettingsError {
+            option: None,
+            value: String::new(),
+            message: e.to_string(),
+        })?;
+        Ok(FixSettings {
+            options,
+            sigma_deg,
+            origin,
+        })
+    }
 }
 
 /// A group's status.

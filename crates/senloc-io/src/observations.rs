@@ -102,75 +102,13 @@ pub fn parse_observations(text: &str, path: &Path) -> Result<Observations, LoadE
 /// bad row.
 fn parse_rows(text: &str, path: &Path) -> Result<(Vec<Row>, bool), LoadError> {
     let t = table::parse_table(text, path, OBSERVATION_COLUMNS, "observations")?;
-    let planar = t.has("x") || t.has("y");
-    let geodetic = t.has("lat") || t.has("lon");
-    let header_error = |field: &str, message: String| InputError::at(path, 1, field, message);
-    if planar && geodetic {
-        return Err(LoadError::Input(header_error(
-            if t.has("x") { "x" } else { "y" },
-            "the stations are given both as x, y and as lat, lon: give one of them (x, y in \
-             local metres, or lat, lon in WGS84 degrees)"
-                .into(),
-        )));
-    }
-    let (a, b) = if geodetic { ("lat", "lon") } else { ("x", "y") };
-    for c in [a, b] {
-        if !t.has(c) {
-            return Err(LoadError::Input(header_error(
-                c,
-                format!(
-                    "missing column '{c}': the stations' positions are columns x, y (local \
-                     metres) or lat, lon (WGS84 degrees)"
-                ),
-            )));
-        }
-    }
+    let geodetic = positions_kind(
+        |c| t.has(c),
+        |field, message| InputError::at(path, 1, field, message),
+    )
+    .map_err(LoadError::Input)?;
     let with_names = t.has("station");
-    let (rows, bad) = t.map_rows_all("group", |row| {
-        let group = row.required_text("group")?.into();
-        let deg = row.required_number("bearing")?;
-        if deg.abs() > MAX_BEARING_DEG {
-            return Err(row.error(
-                "bearing",
-                format!(
-                    "{deg} is not a bearing in degrees (expected within [-{MAX_BEARING_DEG}, \
-                     {MAX_BEARING_DEG}])"
-                ),
-            ));
-        }
-        let (p, q) = (row.required_number(a)?, row.required_number(b)?);
-        if geodetic {
-            crate::geo::check_geodetic(p, q, 0.0).map_err(|e| {
-                let field = if (-90.0..=90.0).contains(&p) { b } else { a };
-                row.error(field, e.to_string())
-            })?;
-        } else {
-            for (v, c) in [(p, a), (q, b)] {
-                if v.abs() > MAX_COORDINATE_M {
-                    return Err(row.error(
-                        c,
-                        format!(
-                            "{v} m is beyond any station (|{c}| up to {MAX_COORDINATE_M:e} m): \
-                             another unit?"
-                        ),
-                    ));
-                }
-            }
-        }
-        let station = if with_names {
-            Some(row.required_text("station")?.into())
-        } else {
-            None
-        };
-        Ok(Row {
-            line: row.line,
-            group,
-            rad: deg.to_radians(),
-            p,
-            q,
-            station,
-        })
-    })?;
+    let (rows, bad) = t.map_rows_all("group", |row| row_of(row, geodetic, with_names))?;
     if !bad.is_empty() {
         return Err(LoadError::BadRows(BadRows {
             file: path.to_path_buf(),
@@ -181,8 +119,123 @@ fn parse_rows(text: &str, path: &Path) -> Result<(Vec<Row>, bool), LoadError> {
     Ok((rows, geodetic))
 }
 
+/// Whether the stations are geodetic (`lat`, `lon`) rather than `x`, `y`, by the columns a
+/// table has (`has`), or the header's error (`header_error` of the column and message):
+/// both kinds given, or one of a kind's two columns missing. One rule for a file and a
+/// table of named columns.
+pub(crate) fn positions_kind(
+    has: impl Fn(&str) -> bool,
+    header_error: impl Fn(&str, String) -> InputError,
+) -> Result<bool, InputError> {
+    let planar = has("x") || has("y");
+    let geodetic = has("lat") || has("lon");
+    if planar && geodetic {
+        return Err(header_error(
+            if has("x") { "x" } else { "y" },
+            "the stations are given both as x, y and as lat, lon: give one of them (x, y in \
+             local metres, or lat, lon in WGS84 degrees)"
+                .into(),
+        ));
+    }
+    let (a, b) = if geodetic { ("lat", "lon") } else { ("x", "y") };
+    for c in [a, b] {
+        if !has(c) {
+            return Err(header_error(
+                c,
+                format!(
+                    "missing column '{c}': the stations' positions are columns x, y (local \
+                     metres) or lat, lon (WGS84 degrees)"
+                ),
+            ));
+        }
+    }
+    Ok(geodetic)
+}
+
+/// The cells of one observation row, however it is held (a CSV line, a row of named
+/// columns): what [`row_of`] reads an observation from.
+pub(crate) trait ObservationCells {
+    /// Text that must be there (not empty).
+    fn required_text(&self, field: &str) -> Result<String, InputError>;
+    /// A finite number that must be there.
+    fn required_number(&self, field: &str) -> Result<f64, InputError>;
+    /// An error at this row and `field`.
+    fn error(&self, field: &str, message: String) -> InputError;
+    /// The row's 1-based line (or row) for messages.
+    fn line(&self) -> usize;
+}
+
+impl ObservationCells for table::Row<'_, '_> {
+    fn required_text(&self, field: &str) -> Result<String, InputError> {
+        table::Row::required_text(self, field).map(str::to_string)
+    }
+    fn required_number(&self, field: &str) -> Result<f64, InputError> {
+        table::Row::required_number(self, field)
+    }
+    fn error(&self, field: &str, message: String) -> InputError {
+        table::Row::error(self, field, message)
+    }
+    fn line(&self) -> usize {
+        self.line
+    }
+}
+
+/// One observation row read by the value rules, in one order for every reader: the
+/// group, the bearing (within [`MAX_BEARING_DEG`]), the station's position (WGS84, or
+/// within [`MAX_COORDINATE_M`]), its name.
+pub(crate) fn row_of(
+    row: &impl ObservationCells,
+    geodetic: bool,
+    with_names: bool,
+) -> Result<Row, InputError> {
+    let (a, b) = if geodetic { ("lat", "lon") } else { ("x", "y") };
+    let group = row.required_text("group")?.into();
+    let deg = row.required_number("bearing")?;
+    if deg.abs() > MAX_BEARING_DEG {
+        return Err(row.error(
+            "bearing",
+            format!(
+                "{deg} is not a bearing in degrees (expected within [-{MAX_BEARING_DEG}, \
+                 {MAX_BEARING_DEG}])"
+            ),
+        ));
+    }
+    let (p, q) = (row.required_number(a)?, row.required_number(b)?);
+    if geodetic {
+        crate::geo::check_geodetic(p, q, 0.0).map_err(|e| {
+            let field = if (-90.0..=90.0).contains(&p) { b } else { a };
+            row.error(field, e.to_string())
+        })?;
+    } else {
+        for (v, c) in [(p, a), (q, b)] {
+            if v.abs() > MAX_COORDINATE_M {
+                return Err(row.error(
+                    c,
+                    format!(
+                        "{v} m is beyond any station (|{c}| up to {MAX_COORDINATE_M:e} m): \
+                         another unit?"
+                    ),
+                ));
+            }
+        }
+    }
+    let station = if with_names {
+        Some(row.required_text("station")?.into())
+    } else {
+        None
+    };
+    Ok(Row {
+        line: row.line(),
+        group,
+        rad: deg.to_radians(),
+        p,
+        q,
+        station,
+    })
+}
+
 /// One good row, as small as it can be: a big file holds millions of them at once.
-struct Row {
+pub(crate) struct Row {
     line: usize,
     group: Box<str>,
     rad: f64,
@@ -194,7 +247,7 @@ struct Row {
 /// The rows grouped by `group` in order of first appearance, each group's vectors sized
 /// once: the index borrows the rows' names (no copy of a name per row), and each group's
 /// name is moved from its first row.
-fn group_rows(rows: Vec<Row>, geodetic: bool) -> Vec<ObservationGroup> {
+pub(crate) fn group_rows(rows: Vec<Row>, geodetic: bool) -> Vec<ObservationGroup> {
     let mut of_row: Vec<u32> = Vec::with_capacity(rows.len());
     let mut sizes: Vec<u32> = Vec::new();
     {

@@ -6,7 +6,7 @@
 
 use std::sync::Mutex;
 
-use numpy::PyReadonlyArray1;
+use numpy::{PyArray1, PyReadonlyArray1};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -17,6 +17,7 @@ use senloc_app::settings::{FieldSettings, LossName, MethodName};
 use senloc_app::{LocateSettings, OutputFormat};
 use senloc_core::warning::Hint;
 use senloc_io::reports::columns::{ColumnTable, NamedColumn, Values};
+use senloc_io::write::{ResultsMeta, SensorFailure, SensorResult};
 use senloc_io::{InputError, LoadError, LoadOptions};
 
 create_exception!(
@@ -445,14 +446,22 @@ fn input_words(e: &InputError) -> String {
 /// The exception of a load error: `SenlocInputError` with `table`, `row`, `column` (of the
 /// first error) and `errors` (every bad row as `(row, column, message)`).
 fn load_error(py: Python<'_>, e: LoadError) -> PyErr {
+    load_error_then(
+        py,
+        e,
+        "give skip_bad_rows=True to locate from the good rows (each bad one counted against \
+         its sensor)",
+    )
+}
+
+/// [`load_error`] with `after` said after the bad rows.
+fn load_error_then(py: Python<'_>, e: LoadError, after: &str) -> PyErr {
     let (message, rows): (String, Vec<&InputError>) = match &e {
         LoadError::Input(e) => (input_words(e), vec![e]),
         LoadError::BadRows(b) => {
             let mut text = b.message_with(input_words);
-            text.push_str(
-                "\ngive skip_bad_rows=True to locate from the good rows (each bad one counted \
-                 against its sensor)",
-            );
+            text.push('\n');
+            text.push_str(after);
             (text, b.rows.iter().map(|r| &r.error).collect())
         }
     };
@@ -470,9 +479,211 @@ fn load_error(py: Python<'_>, e: LoadError) -> PyErr {
     err
 }
 
+/// A run's results as the CLI writes them, kept for the JSON document a caller may ask
+/// for ([`Document::json`]): the records and the document's other members.
+#[pyclass(frozen, module = "senloc._senloc")]
+struct Document {
+    ok: Vec<SensorResult>,
+    failed: Vec<SensorFailure>,
+    meta: ResultsMeta,
+}
+
+#[pymethods]
+impl Document {
+    /// The CLI's JSON document (`senloc locate --format json`) of the run.
+    fn json(&self, py: Python<'_>) -> PyResult<String> {
+        let out = py.detach(|| {
+            let mut buf = Vec::new();
+            senloc_io::write_results_json_meta(&mut buf, &self.ok, &self.failed, &self.meta)
+                .map(|()| buf)
+        });
+        out.map(|b| String::from_utf8_lossy(&b).into_owned())
+            .map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+
+    /// The document's members beside `sensors` and `failed`, as JSON text.
+    fn meta(&self) -> PyResult<String> {
+        serde_json::to_string(&self.meta).map_err(|e| PyRuntimeError::new_err(e.to_string()))
+    }
+}
+
+/// One column of the sensors table as it is gathered, sensor by sensor.
+enum Col {
+    /// Numbers; NaN where a sensor has none (a numpy float64 array).
+    F64(Vec<f64>),
+    /// Counts (a numpy int64 array).
+    I64(Vec<i64>),
+    /// Python objects (text, None, flags, lists).
+    Obj(Vec<Py<PyAny>>),
+}
+
+/// The sensors table's columns, by name in the order of the package's `SENSOR_COLUMNS`,
+/// gathered in one pass over the records (located, then failed), as the JSON writes each
+/// field: a value a record leaves out is NaN (numbers) or None.
+fn sensor_columns<'py>(
+    py: Python<'py>,
+    ok: &[SensorResult],
+    failed: &[SensorFailure],
+) -> PyResult<Bound<'py, PyDict>> {
+    let n = ok.len() + failed.len();
+    let nan = f64::NAN;
+    let o = |v: Option<f64>| v.unwrap_or(nan);
+    #[allow(clippy::cast_precision_loss)]
+    let u = |v: Option<usize>| v.map_or(nan, |k| k as f64);
+    let none = || py.None();
+    let text = |t: &str| -> Py<PyAny> { pyo3::types::PyString::new(py, t).into_any().unbind() };
+    let opt_text = |t: Option<&str>| t.map_or_else(none, text);
+    let flag = |b: Option<bool>| -> Py<PyAny> {
+        match b {
+            Some(b) => pyo3::types::PyBool::new(py, b)
+                .to_owned()
+                .into_any()
+                .unbind(),
+            None => py.None(),
+        }
+    };
+    let skipped = |groups: &[senloc_io::write::SkipGroup]| -> PyResult<Py<PyAny>> {
+        let l = PyList::empty(py);
+        for g in groups {
+            let d = PyDict::new(py);
+            d.set_item("reason", &g.reason)?;
+            d.set_item("message", &g.message)?;
+            d.set_item("count", g.count)?;
+            d.set_item("lines", &g.lines)?;
+            l.append(d)?;
+        }
+        Ok(l.into_any().unbind())
+    };
+    let notes =
+        |v: Vec<String>| -> PyResult<Py<PyAny>> { Ok(PyList::new(py, v)?.into_any().unbind()) };
+    macro_rules! cols {
+        ($($name:literal => $kind:ident),* $(,)?) => {
+            [$(($name, Col::$kind(Vec::with_capacity(n)))),*]
+        };
+    }
+    let mut c = cols![
+        "id" => Obj, "x" => F64, "y" => F64, "bias_deg" => F64, "n_reports" => I64,
+        "method" => Obj, "bias_estimated" => Obj, "bias_spread_deg" => F64,
+        "n_triplets" => F64, "increments" => Obj, "passes" => F64, "sd_x" => F64,
+        "sd_y" => F64, "cov_xy" => F64, "sd_bias_deg" => F64,
+        "ellipse95_semi_major_m" => F64, "ellipse95_semi_minor_m" => F64,
+        "ellipse95_orientation_deg" => F64, "sigma_deg" => F64, "rms_residual_deg" => F64,
+        "iterations" => F64, "converged" => Obj, "warnings" => Obj, "lat" => F64,
+        "lon" => F64, "origin_lat" => F64, "origin_lon" => F64, "ground_alt_m" => F64,
+        "convergence_deg" => F64, "time_epoch" => Obj, "status" => Obj,
+        "status_reasons" => Obj, "n_skipped" => I64, "skipped" => Obj,
+        "termination" => Obj, "clock_offset_s" => F64, "sd_clock_s" => F64, "error" => Obj,
+    ];
+    for r in ok {
+        let e = r.ellipse95;
+        let mut k = 0;
+        let mut push = |v: Cell| {
+            match (&mut c[k].1, v) {
+                (Col::F64(col), Cell::F(x)) => col.push(x),
+                (Col::I64(col), Cell::I(x)) => col.push(x),
+                (Col::Obj(col), Cell::O(x)) => col.push(x),
+                // The table below names each column's kind once: a mismatch is a bug
+                // here, shown as a missing value rather than a crash.
+                (Col::F64(col), _) => col.push(nan),
+                (Col::I64(col), _) => col.push(0),
+                (Col::Obj(col), _) => col.push(py.None()),
+            }
+            k += 1;
+        };
+        push(Cell::O(text(&r.id)));
+        push(Cell::F(r.x));
+        push(Cell::F(r.y));
+        push(Cell::F(r.bias_deg));
+        push(Cell::I(i64::try_from(r.n_reports).unwrap_or(i64::MAX)));
+        push(Cell::O(text(&r.method)));
+        push(Cell::O(flag(Some(r.bias_estimated))));
+        push(Cell::F(o(r.bias_spread_deg)));
+        push(Cell::F(u(r.n_triplets)));
+        push(Cell::O(match &r.increments {
+            Some(v) => PyList::new(py, v)?.into_any().unbind(),
+            None => none(),
+        }));
+        push(Cell::F(u(r.passes)));
+        push(Cell::F(o(r.sd_x)));
+        push(Cell::F(o(r.sd_y)));
+        push(Cell::F(o(r.cov_xy)));
+        push(Cell::F(o(r.sd_bias_deg)));
+        push(Cell::F(o(e.map(|e| e.semi_major_m))));
+        push(Cell::F(o(e.map(|e| e.semi_minor_m))));
+        push(Cell::F(o(e.map(|e| e.orientation_deg))));
+        push(Cell::F(o(r.sigma_deg)));
+        push(Cell::F(o(r.rms_residual_deg)));
+        push(Cell::F(u(r.iterations)));
+        push(Cell::O(flag(r.converged)));
+        push(Cell::O(notes(
+            r.warnings.iter().map(ToString::to_string).collect(),
+        )?));
+        push(Cell::F(o(r.lat)));
+        push(Cell::F(o(r.lon)));
+        push(Cell::F(o(r.origin_lat)));
+        push(Cell::F(o(r.origin_lon)));
+        push(Cell::F(o(r.ground_alt_m)));
+        push(Cell::F(o(r.convergence_deg)));
+        push(Cell::O(opt_text(r.time_epoch.as_deref())));
+        push(Cell::O(text(r.status.as_str())));
+        push(Cell::O(notes(
+            r.status_reasons.iter().map(ToString::to_string).collect(),
+        )?));
+        push(Cell::I(i64::try_from(r.n_skipped).unwrap_or(i64::MAX)));
+        push(Cell::O(skipped(&r.skipped)?));
+        push(Cell::O(opt_text(r.termination.as_deref())));
+        push(Cell::F(o(r.clock_offset_s)));
+        push(Cell::F(o(r.sd_clock_s)));
+        push(Cell::O(none()));
+    }
+    for f in failed {
+        for (name, col) in &mut c {
+            match (*name, col) {
+                ("id", Col::Obj(v)) => v.push(text(&f.id)),
+                ("status", Col::Obj(v)) => v.push(text(f.status.as_str())),
+                ("error", Col::Obj(v)) => v.push(text(&f.error)),
+                ("skipped", Col::Obj(v)) => v.push(skipped(&f.skipped)?),
+                ("warnings" | "status_reasons", Col::Obj(v)) => {
+                    v.push(PyList::empty(py).into_any().unbind());
+                }
+                ("n_reports", Col::I64(v)) => {
+                    v.push(i64::try_from(f.n_reports).unwrap_or(i64::MAX))
+                }
+                ("n_skipped", Col::I64(v)) => {
+                    v.push(i64::try_from(f.n_skipped).unwrap_or(i64::MAX))
+                }
+                (_, Col::F64(v)) => v.push(nan),
+                (_, Col::I64(v)) => v.push(0),
+                (_, Col::Obj(v)) => v.push(py.None()),
+            }
+        }
+    }
+    let d = PyDict::new(py);
+    for (name, col) in c {
+        match col {
+            Col::F64(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Col::I64(v) => d.set_item(name, PyArray1::from_vec(py, v))?,
+            Col::Obj(v) => d.set_item(name, PyList::new(py, v)?)?,
+        }
+    }
+    Ok(d)
+}
+
+/// One value pushed into a column.
+enum Cell {
+    F(f64),
+    I(i64),
+    O(Py<PyAny>),
+}
+
+/// What `locate` hands back: the sensors' columns, the run's [`Document`], the residuals
+/// CSV, the input notes and the rejected rows CSV.
+type LocateOut<'py> = (Bound<'py, PyDict>, Document, String, Vec<String>, String);
+
 /// Locates every sensor of the reports (a dict of columns) joined to the tracks (a list
-/// of (name, dict of columns)), with the keyword options; returns the CLI's JSON document,
-/// the residuals CSV (empty unless asked), the input notes, and the rejected rows CSV.
+/// of (name, dict of columns)), with the keyword options: the sensors table's columns
+/// (gathered in Rust, see [`sensor_columns`]), the [`Document`] of the run, the residuals
+/// CSV (empty unless asked), the input notes, and the rejected rows CSV.
 #[pyfunction]
 #[pyo3(signature = (reports, tracks, options))]
 fn locate<'py>(
@@ -480,7 +691,7 @@ fn locate<'py>(
     reports: &Bound<'py, PyDict>,
     tracks: &Bound<'py, PyList>,
     options: &Bound<'py, PyDict>,
-) -> PyResult<(String, String, Vec<String>, String)> {
+) -> PyResult<LocateOut<'py>> {
     let kw = Kw(options);
     let field = field_settings(&kw)?;
     let opts = locate_options(&kw)?;
@@ -505,7 +716,7 @@ fn locate<'py>(
             }
         })
     };
-    type Out = Result<Option<(String, String, Vec<String>, String)>, String>;
+    type Out = Result<Option<(Document, String, Vec<String>, String)>, String>;
     let out: Result<Out, LoadError> = py.detach(|| {
         let loaded = senloc_io::load_columns(&rep_view, &track_views, &load)?;
         let Some(done) = senloc_app::locate_until(&loaded, &settings, residuals, &stop) else {
@@ -513,17 +724,9 @@ fn locate<'py>(
         };
         let done = done.rendered(py_hint);
         let run = settings.run_meta(&load);
-        let json = match senloc_app::format_located(
-            &loaded,
-            &done,
-            OutputFormat::Json,
-            false,
-            settings.sound_speed(),
-            Some(&run),
-        ) {
-            Ok(b) => b,
-            Err(e) => return Ok(Err(e.to_string())),
-        };
+        // The document's members as the CLI's writer makes them (format_located's JSON).
+        let mut meta = senloc_app::results_meta(&loaded, Some(&run));
+        meta.wind = done.wind.clone();
         let mut res = Vec::new();
         if residuals {
             if let Err(e) = senloc_io::write_residuals_csv(&mut res, &done.residuals) {
@@ -539,7 +742,11 @@ fn locate<'py>(
             }
         }
         Ok(Ok(Some((
-            String::from_utf8_lossy(&json).into_owned(),
+            Document {
+                ok: done.ok,
+                failed: done.failed,
+                meta,
+            },
             String::from_utf8_lossy(&res).into_owned(),
             loaded.notes.clone(),
             String::from_utf8_lossy(&rejects).into_owned(),
@@ -553,7 +760,10 @@ fn locate<'py>(
             .ok()
             .flatten()
             .unwrap_or_else(|| PyKeyboardInterrupt::new_err("interrupted"))),
-        Ok(Ok(Some(v))) => Ok(v),
+        Ok(Ok(Some((doc, res, notes, rejects)))) => {
+            let cols = sensor_columns(py, &doc.ok, &doc.failed)?;
+            Ok((cols, doc, res, notes, rejects))
+        }
     }
 }
 
@@ -640,6 +850,67 @@ fn crlb<'py>(
     }
 }
 
+/// Fixes every group of the observations (a dict of columns: `group`, `x`, `y` or `lat`,
+/// `lon`, `bearing`, optional `station`) with the keyword options of `senloc fix`
+/// (`estimator`, `tuning`, `sigma`, `origin`): the CLI's JSON document.
+#[pyfunction]
+#[pyo3(signature = (observations, options))]
+fn fix<'py>(
+    py: Python<'py>,
+    observations: &Bound<'py, PyDict>,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<String> {
+    use senloc_app::fix::{FixEstimatorName, FixOpt, FixSettings};
+    let kw = Kw(options);
+    let estimator = match kw.get::<String>("estimator")? {
+        None => FixEstimatorName::Mle,
+        Some(e) => FixEstimatorName::from_name(&e).ok_or_else(|| {
+            let names: Vec<String> = FixEstimatorName::ALL
+                .iter()
+                .map(|(n, _)| format!("\"{n}\""))
+                .collect();
+            bad("estimator", format!("'{e}': expected {}", names.join(", ")))
+        })?,
+    };
+    let settings = FixSettings::new(
+        estimator,
+        kw.get::<f64>("tuning")?
+            .unwrap_or(senloc_app::fix::DEFAULT_TUNING),
+        kw.get::<f64>("sigma")?,
+        kw.get::<(f64, f64)>("origin")?,
+    )
+    .map_err(|e| {
+        SenlocInputError::new_err(e.render(|o| match o {
+            FixOpt::Tuning => "tuning",
+            FixOpt::Sigma => "sigma",
+        }))
+    })?;
+    let held = HeldTable::of("observations".into(), observations)?;
+    let view = held.view()?;
+    let out = py.detach(|| -> Result<Result<String, String>, LoadError> {
+        let obs = senloc_io::reports::columns::read_observation_columns(&view)?;
+        let run = match senloc_app::fix::fix_observations(obs, &settings) {
+            Ok(r) => r,
+            Err(e) => return Ok(Err(e.to_string())),
+        };
+        Ok(
+            senloc_app::fix::format_fixes(&run, OutputFormat::Json, false)
+                .map(|b| String::from_utf8_lossy(&b).into_owned())
+                .map_err(|e| e.to_string()),
+        )
+    });
+    match out {
+        Err(e) => Err(load_error_then(
+            py,
+            e,
+            "nothing was fixed: correct the rows named (every group is fixed from a table \
+             without bad rows)",
+        )),
+        Ok(Err(e)) => Err(SenlocInputError::new_err(e)),
+        Ok(Ok(v)) => Ok(v),
+    }
+}
+
 /// The reports and tracks of a call, held while their columns are lent out.
 fn hold<'py>(
     reports: &Bound<'py, PyDict>,
@@ -665,9 +936,11 @@ fn version() -> &'static str {
 #[pymodule]
 fn _senloc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("SenlocInputError", m.py().get_type::<SenlocInputError>())?;
+    m.add_class::<Document>()?;
     m.add_function(wrap_pyfunction!(locate, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(crlb, m)?)?;
+    m.add_function(wrap_pyfunction!(fix, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     Ok(())
 }

@@ -103,3 +103,30 @@ fn true_bearings_from_stations_on_the_earth_land_on_the_source() {
     let off: f64 = g.inverse(lat, lon, source.0, source.1);
     assert!(off < 0.01, "{off} m from the source: {lat}, {lon}");
 }
+
+#[test]
+fn the_settings_of_a_front_end_are_checked_once_here_and_named_its_way() {
+    use senloc_app::fix::{DEFAULT_TUNING, FixEstimatorName, FixOpt};
+    use senloc_core::fix::FixEstimator;
+    let s = FixSettings::new(FixEstimatorName::Huber, 2.0, Some(3.0), None).unwrap();
+    assert_eq!(s.options.estimator, FixEstimator::Huber(2.0));
+    assert_eq!(s.options.sigma, Some(3f64.to_radians()));
+    assert_eq!(s.sigma_deg, Some(3.0));
+    // Every name the outputs give is an estimator, and the default tuning is Lenth's.
+    for (name, e) in FixEstimatorName::ALL {
+        assert_eq!(FixEstimatorName::from_name(name), Some(e));
+        let s = FixSettings::new(e, DEFAULT_TUNING, None, None).unwrap();
+        assert_eq!(s.options.estimator.name(), name);
+    }
+    assert_eq!(FixEstimatorName::from_name("median"), None);
+    let flag = |o: FixOpt| match o {
+        FixOpt::Tuning => "--tuning",
+        FixOpt::Sigma => "--sigma",
+    };
+    // The tuning is checked whatever the estimator (a typo is caught before it matters).
+    let e = FixSettings::new(FixEstimatorName::Mle, 0.0, None, None).unwrap_err();
+    assert_eq!(e.render(flag), "--tuning 0: expected a positive constant");
+    let e = FixSettings::new(FixEstimatorName::Mle, 1.5, Some(90.0), None).unwrap_err();
+    assert_eq!(e.option, Some(FixOpt::Sigma));
+    assert!(e.render(flag).starts_with("--sigma 90: "), "{}", e.render(flag));
+}

@@ -10,8 +10,10 @@
 
 use std::path::Path;
 
-use crate::badrows::BadRow;
+use crate::badrows::{BadRow, BadRows};
 use crate::error::{InputError, show_value};
+use crate::input::LoadError;
+use crate::observations::{self, OBSERVATION_COLUMNS, Observations};
 use crate::reports::{REPORT_COLUMNS, ReportCells, TimedReport, name_problem, report_of_cells};
 use crate::table::{self, Column};
 use crate::time::{TimeValue, Zone};
@@ -220,6 +222,17 @@ impl<'t, 'a> Matched<'t, 'a> {
         }
     }
 
+    /// Text that must be there: a text cell, or a number cell as its digits.
+    fn required_text(&self, name: &str, row: usize) -> Result<String, InputError> {
+        match self.cell(name, row) {
+            None => Err(self.error(row, name, "the column is missing")),
+            Some(Cell::Empty) => Err(self.error(row, name, "the value is empty")),
+            Some(Cell::Text(t)) => Ok(t.to_string()),
+            Some(Cell::Whole(i)) => Ok(i.to_string()),
+            Some(Cell::Number(x)) => Ok(x.to_string()),
+        }
+    }
+
     /// The row as a rejects file shows it: its cells joined by commas.
     fn row_text(&self, row: usize) -> String {
         let cells: Vec<String> = self
@@ -341,6 +354,71 @@ fn report_of(
     zone: Option<Zone>,
 ) -> Result<TimedReport, InputError> {
     report_of_cells(&ColumnRow { m, row, zone })
+}
+
+/// Station bearings as a table of named columns ([`OBSERVATION_COLUMNS`] and their
+/// aliases: `group`, `x`, `y` or `lat`, `lon`, `bearing`, optional `station`), by the
+/// observations file's rules ([`crate::observations`]: the same header rule, the same
+/// value checks in the same order, every bad row found), grouped in order of first
+/// appearance.
+pub fn read_observation_columns(table: &ColumnTable<'_>) -> Result<Observations, LoadError> {
+    let m = Matched::new(table, OBSERVATION_COLUMNS)?;
+    if m.rows == 0 {
+        return Err(LoadError::Input(InputError::new(
+            m.path(),
+            "no observations: the table has no rows",
+        )));
+    }
+    let geodetic = observations::positions_kind(
+        |c| m.has(c),
+        |field, message| InputError::new(m.path(), message).with_field(field),
+    )?;
+    let with_names = m.has("station");
+    let mut rows = Vec::with_capacity(m.rows);
+    let mut bad = Vec::new();
+    for row in 0..m.rows {
+        match observations::row_of(&ObservationRow { m: &m, row }, geodetic, with_names) {
+            Ok(r) => rows.push(r),
+            Err(error) => bad.push(BadRow {
+                line: row + 1,
+                owner: m.required_text("group", row).ok(),
+                text: m.row_text(row),
+                error,
+            }),
+        }
+    }
+    if !bad.is_empty() {
+        return Err(LoadError::BadRows(BadRows {
+            file: m.path().to_path_buf(),
+            rows: bad,
+            good: rows.len(),
+        }));
+    }
+    Ok(Observations {
+        geodetic,
+        groups: observations::group_rows(rows, geodetic),
+    })
+}
+
+/// One row of a table of observations as [`observations::ObservationCells`].
+struct ObservationRow<'m, 't, 'a> {
+    m: &'m Matched<'t, 'a>,
+    row: usize,
+}
+
+impl observations::ObservationCells for ObservationRow<'_, '_, '_> {
+    fn required_text(&self, field: &str) -> Result<String, InputError> {
+        self.m.required_text(field, self.row)
+    }
+    fn required_number(&self, field: &str) -> Result<f64, InputError> {
+        self.m.required_number(field, self.row)
+    }
+    fn error(&self, field: &str, message: String) -> InputError {
+        self.m.error(self.row, field, message)
+    }
+    fn line(&self) -> usize {
+        self.row + 1
+    }
 }
 
 /// A track as a table of named columns: `time`, `x`, `y` (optional `z`) in local metres or
@@ -491,6 +569,79 @@ mod tests {
         let e = read_report_columns(&t, None).unwrap_err();
         assert!(e.message.contains("'sensor'"), "{e}");
         assert_eq!(e.line, None);
+    }
+
+    #[test]
+    fn observations_as_columns_read_as_the_file_reads_them() {
+        let groups = text(&["b", "a", "b"]);
+        let stations = text(&["T1", "T2", "T3"]);
+        let x = [0.0, 1.0, 2.0];
+        let y = [0.0, 1.0, 2.0];
+        let bearings = [90.0, 0.0, 45.0];
+        let col = |name, values| NamedColumn { name, values };
+        let t = ColumnTable {
+            name: "observations".into(),
+            columns: vec![
+                col("Group", Values::Text(&groups)),
+                col("station", Values::Text(&stations)),
+                col("x", Values::F64(&x)),
+                col("y", Values::F64(&y)),
+                col("azimuth", Values::F64(&bearings)),
+            ],
+        };
+        let got = read_observation_columns(&t).unwrap();
+        let file = crate::observations::parse_observations(
+            "group,station,x,y,bearing\nb,T1,0,0,90\na,T2,1,1,0\nb,T3,2,2,45\n",
+            Path::new("o.csv"),
+        )
+        .unwrap();
+        assert_eq!(got.geodetic, file.geodetic);
+        assert_eq!(got.groups.len(), file.groups.len());
+        for (g, f) in got.groups.iter().zip(&file.groups) {
+            assert_eq!(
+                (&g.group, &g.bearings, &g.stations),
+                (&f.group, &f.bearings, &f.stations)
+            );
+            // A file's line counts its header; a table's row does not.
+            let lines: Vec<usize> = f.lines.iter().map(|l| l - 1).collect();
+            assert_eq!(g.lines, lines);
+        }
+        // Every bad row, with the file reader's message and the caller's column name.
+        let bad = [800.0, 0.0, f64::NAN];
+        let t = ColumnTable {
+            name: "observations".into(),
+            columns: vec![
+                col("group", Values::Text(&groups)),
+                col("x", Values::F64(&x)),
+                col("y", Values::F64(&y)),
+                col("azimuth", Values::F64(&bad)),
+            ],
+        };
+        let LoadError::BadRows(b) = read_observation_columns(&t).unwrap_err() else {
+            panic!("expected bad rows")
+        };
+        let at: Vec<(usize, Option<&str>)> = b
+            .rows
+            .iter()
+            .map(|r| (r.line, r.error.field.as_deref()))
+            .collect();
+        assert_eq!(at, [(1, Some("azimuth")), (3, Some("azimuth"))]);
+        assert!(b.rows[0].error.message.contains("not a bearing in degrees"));
+        assert_eq!(b.rows[1].owner.as_deref(), Some("b"));
+        // Both kinds of position is the file's header error.
+        let t = ColumnTable {
+            name: "observations".into(),
+            columns: vec![
+                col("group", Values::Text(&groups)),
+                col("x", Values::F64(&x)),
+                col("lat", Values::F64(&y)),
+                col("bearing", Values::F64(&bearings)),
+            ],
+        };
+        let LoadError::Input(e) = read_observation_columns(&t).unwrap_err() else {
+            panic!("expected a header error")
+        };
+        assert!(e.message.contains("both as x, y and as lat, lon"), "{e}");
     }
 
     #[test]

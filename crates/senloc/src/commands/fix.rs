@@ -5,8 +5,7 @@ use crate::cli::{FixArgs, FixEstimatorArg, FixFormatArg};
 use crate::exit::{DataContext, Failure};
 use anyhow::anyhow;
 use senloc_app::OutputFormat;
-use senloc_app::fix::{FixOutputError, FixSettings, GroupOutcome};
-use senloc_core::fix::{FixEstimator, FixOptions};
+use senloc_app::fix::{FixEstimatorName, FixOpt, FixOutputError, FixSettings, GroupOutcome};
 use senloc_io::LoadError;
 use std::io::IsTerminal;
 
@@ -26,37 +25,20 @@ fn parse_origin(s: &str) -> Result<(f64, f64), Failure> {
     senloc_io::geo::parse_lat_lon(s).map_err(|why| Failure::Data(anyhow!("--origin '{s}': {why}")))
 }
 
-/// The settings of `fix`'s flags.
+/// The settings of `fix`'s flags, by the library's checks.
 fn settings(a: &FixArgs) -> Result<FixSettings, Failure> {
-    if !(a.tuning.is_finite() && a.tuning > 0.0) {
-        return Err(Failure::Data(anyhow!(
-            "--tuning {}: expected a positive constant",
-            a.tuning
-        )));
-    }
-    if let Some(s) = a.sigma {
-        if !(s.is_finite() && s > 0.0 && s < 90.0) {
-            return Err(Failure::Data(anyhow!(
-                "--sigma {s}: expected the bearing error in degrees, above 0 and below 90"
-            )));
-        }
-    }
     let estimator = match a.estimator {
-        FixEstimatorArg::Mle => FixEstimator::Mle,
-        FixEstimatorArg::Huber => FixEstimator::Huber(a.tuning),
-        FixEstimatorArg::Andrews => FixEstimator::Andrews(a.tuning),
-        FixEstimatorArg::Lsq => FixEstimator::Lsq,
+        FixEstimatorArg::Mle => FixEstimatorName::Mle,
+        FixEstimatorArg::Huber => FixEstimatorName::Huber,
+        FixEstimatorArg::Andrews => FixEstimatorName::Andrews,
+        FixEstimatorArg::Lsq => FixEstimatorName::Lsq,
     };
-    let options = FixOptions {
-        estimator,
-        sigma: a.sigma.map(f64::to_radians),
-        ..FixOptions::default()
-    };
-    options.validate().data_err()?;
-    Ok(FixSettings {
-        options,
-        sigma_deg: a.sigma,
-        origin: a.origin.as_deref().map(parse_origin).transpose()?,
+    let origin = a.origin.as_deref().map(parse_origin).transpose()?;
+    FixSettings::new(estimator, a.tuning, a.sigma, origin).map_err(|e| {
+        Failure::Data(anyhow!(e.render(|o| match o {
+            FixOpt::Tuning => "--tuning",
+            FixOpt::Sigma => "--sigma",
+        })))
     })
 }
 
