@@ -15,7 +15,7 @@ use senloc_core::screen::locate_screened;
 pub use senloc_core::warning::{HintText, RMS_ABOVE_MEDIAN, no_hints};
 use senloc_core::warning::{Warning, worse_than_field};
 use senloc_io::geo::LocalFrame;
-use senloc_io::write::SKIP_LINES_LISTED;
+use senloc_io::write::{Covariance, SKIP_LINES_LISTED};
 use senloc_io::{
     Dataset, Ellipse95, Loaded, Note, ResidualRow, SensorFailure, SensorResult, SkipGroup, Status,
     WindMeta,
@@ -42,6 +42,30 @@ impl Located {
             r.render_notes(hints);
         }
         self
+    }
+}
+
+/// The full covariance of an ml solution as the results give it: the bias in degrees,
+/// as `bias_deg`, the rest as the core has it (m, s).
+pub fn covariance_record(s: &MlSolution) -> Covariance {
+    let mut m = s.covariance();
+    let clock = m.len() == 4;
+    let scale = [1.0, 1.0, 180.0 / std::f64::consts::PI, 1.0];
+    for (i, row) in m.iter_mut().enumerate() {
+        for (j, v) in row.iter_mut().enumerate() {
+            *v *= scale[i] * scale[j];
+        }
+    }
+    let mut parameters = vec!["x", "y", "bias"];
+    let mut units = vec!["m", "m", "deg"];
+    if clock {
+        parameters.push("clock");
+        units.push("s");
+    }
+    Covariance {
+        parameters: parameters.into_iter().map(String::from).collect(),
+        units: units.into_iter().map(String::from).collect(),
+        matrix: m,
     }
 }
 
@@ -75,6 +99,7 @@ pub fn ml_record(id: &str, s: &MlSolution) -> SensorResult {
         termination: Some(s.termination.code().to_string()),
         clock_offset_s: s.clock_offset,
         sd_clock_s: s.sd_clock.filter(|_| known),
+        covariance: known.then(|| covariance_record(s)),
         warnings: s.warnings.iter().cloned().map(Note::Typed).collect(),
         ..SensorResult::default()
     }

@@ -232,6 +232,21 @@ pub struct SensorResult {
     pub clock_offset_s: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sd_clock_s: Option<f64>,
+    /// The full covariance of the sensor's unknowns (ml, where the uncertainty is known):
+    /// what a later step that carries the field's uncertainty reads.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub covariance: Option<Covariance>,
+}
+
+/// A sensor's covariance as a matrix: the unknowns it covers, in order (`x`, `y`, `bias`,
+/// and `clock` where estimated), their units (m, m, degrees as `bias_deg`, s) and the
+/// symmetric matrix, row by row. The bias row and column are zero where the bias was
+/// given.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+pub struct Covariance {
+    pub parameters: Vec<String>,
+    pub units: Vec<String>,
+    pub matrix: Vec<Vec<f64>>,
 }
 
 impl SensorResult {
@@ -784,8 +799,63 @@ pub fn parse_results_json(
                 ));
             }
         }
+        if let Some(c) = &s.covariance {
+            c.check().map_err(|why| bad("covariance", why))?;
+        }
     }
     Ok(r)
+}
+
+impl Covariance {
+    /// The unknowns a covariance may name, in the order they come.
+    pub const PARAMETERS: [&'static str; 4] = ["x", "y", "bias", "clock"];
+
+    /// Whether a covariance read from a file is one: parameters named and ordered as the
+    /// writer does (`x`, `y`, `bias`[, `clock`]), a unit each, a square matrix of their
+    /// size, finite, symmetric, and no negative variance.
+    pub fn check(&self) -> Result<(), String> {
+        let k = self.parameters.len();
+        if !(3..=4).contains(&k)
+            || self
+                .parameters
+                .iter()
+                .zip(Self::PARAMETERS)
+                .any(|(a, b)| a != b)
+        {
+            return Err(format!(
+                "parameters {:?}: expected [\"x\", \"y\", \"bias\"] or with \"clock\" after",
+                self.parameters
+            ));
+        }
+        if self.units.len() != k {
+            return Err(format!("{} units for {k} parameters", self.units.len()));
+        }
+        if self.matrix.len() != k || self.matrix.iter().any(|r| r.len() != k) {
+            return Err(format!("expected a {k}x{k} matrix, one row per parameter"));
+        }
+        for i in 0..k {
+            if self.matrix[i][i].is_nan() || self.matrix[i][i] < 0.0 {
+                return Err(format!(
+                    "the variance of {} is {}: expected 0 or more",
+                    self.parameters[i],
+                    senloc_core::fmt::number(self.matrix[i][i])
+                ));
+            }
+            for j in 0..k {
+                let (a, b) = (self.matrix[i][j], self.matrix[j][i]);
+                if !a.is_finite() || a.abs() >= MAX_RESULT_M * MAX_RESULT_M {
+                    return Err(format!(
+                        "entry ({i}, {j}) is {}: expected a finite covariance",
+                        senloc_core::fmt::number(a)
+                    ));
+                }
+                if (a - b).abs() > 1e-9 * (a.abs() + b.abs()) {
+                    return Err(format!("not symmetric at ({i}, {j}): {a} and {b}"));
+                }
+            }
+        }
+        Ok(())
+    }
 }
 
 /// Writes `{"sensors": [...], "failed": [...]}`, pretty-printed, with a final newline.
@@ -1311,6 +1381,16 @@ mod tests {
             termination: Some("step_small".into()),
             clock_offset_s: Some(0.25),
             sd_clock_s: Some(0.01),
+            covariance: Some(Covariance {
+                parameters: ["x", "y", "bias", "clock"].map(String::from).to_vec(),
+                units: ["m", "m", "deg", "s"].map(String::from).to_vec(),
+                matrix: vec![
+                    vec![1.0, 0.1, 0.05, 0.001],
+                    vec![0.1, 4.0, -0.1, 0.002],
+                    vec![0.05, -0.1, 0.04, 0.0],
+                    vec![0.001, 0.002, 0.0, 1e-4],
+                ],
+            }),
         };
         let failed = SensorFailure {
             n_reports: 1,
@@ -1704,6 +1784,38 @@ mod tests {
         assert_eq!(e.field.as_deref(), Some("ellipse95"));
     }
 
+    /// A covariance that is not one (wrong names, shape, asymmetric, a negative variance)
+    /// is refused with the sensor and the field named.
+    #[test]
+    fn a_results_covariance_that_is_not_one_is_refused() {
+        let err = |cov: &str| {
+            let text = format!(
+                "{{\"sensors\": [{{\"id\": \"s\", \"x\": 1, \"y\": 1, \"bias_deg\": 0, \
+                 \"covariance\": {cov}}}]}}"
+            );
+            parse_results_json(&text, std::path::Path::new("res.json")).unwrap_err()
+        };
+        let ok = "{\"parameters\": [\"x\", \"y\", \"bias\"], \"units\": [\"m\", \"m\", \"deg\"], \
+                  \"matrix\": [[1, 0.5, 0], [0.5, 2, 0], [0, 0, 0.1]]}";
+        let text = format!(
+            "{{\"sensors\": [{{\"id\": \"s\", \"x\": 1, \"y\": 1, \"bias_deg\": 0, \"covariance\": {ok}}}]}}"
+        );
+        let r = parse_results_json(&text, std::path::Path::new("res.json")).unwrap();
+        assert_eq!(r.sensors[0].covariance.as_ref().unwrap().matrix[0][1], 0.5);
+        for (cov, says) in [
+            (ok.replace("\"bias\"]", "\"clock\"]"), "parameters"),
+            (ok.replace("[0, 0, 0.1]]", "[0, 0, 0.1], [0, 0, 0]]"), "3x3"),
+            (ok.replace("[0.5, 2, 0]", "[0.4, 2, 0]"), "not symmetric"),
+            (ok.replace("0.1]]", "-0.1]]"), "variance of bias"),
+            (ok.replace("\"deg\"]", "\"deg\", \"s\"]"), "units"),
+        ] {
+            let e = err(&cov);
+            assert_eq!(e.field.as_deref(), Some("covariance"), "{e}");
+            assert!(e.to_string().contains(says), "{e} lacks {says}");
+            assert!(e.to_string().contains("sensor 's'"), "{e}");
+        }
+    }
+
     #[test]
     fn results_json_has_every_field() {
         let mut buf = Vec::new();
@@ -1715,7 +1827,9 @@ mod tests {
         let s = &v["sensors"][0];
         assert_eq!(s["bias_spread_deg"], serde_json::Value::Null);
         assert_eq!(s["increments"], serde_json::Value::Null);
+        // The covariance is left out where there is none (classic, or an exact fit).
         assert_eq!(s.as_object().map(|o| o.len()), Some(26));
+        assert!(s.get("covariance").is_none());
         assert_eq!(s["status"], "located");
         assert_eq!(s["warnings"], serde_json::json!([]));
         assert_eq!(s["ellipse95"], serde_json::Value::Null);

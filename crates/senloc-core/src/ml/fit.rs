@@ -130,6 +130,10 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
         cov: cov3,
         clock_offset: prob.clock_slot.map(|k| run.p[k]),
         sd_clock: prob.clock_slot.map(|k| cov.cov[k][k].sqrt()),
+        cov_clock: prob.clock_slot.map(|k| {
+            let at = |s: Option<usize>| s.map_or(0.0, |i| cov.cov[k][i]);
+            [at(Some(0)), at(Some(1)), at(prob.bias_slot), cov.cov[k][k]]
+        }),
         sigma: if prob.sigma_known {
             // The reports' own: report the rms of their sigmas.
             (prob.reps.iter().map(|r| r.noise().powi(2)).sum::<f64>() / n as f64).sqrt()

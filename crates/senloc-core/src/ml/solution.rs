@@ -71,6 +71,9 @@ pub struct MlSolution {
     pub clock_offset: Option<f64>,
     /// Its standard deviation (s).
     pub sd_clock: Option<f64>,
+    /// The clock offset's row of the covariance of (x, y, bias, clock) (m s, m s, rad s,
+    /// s^2), where estimated: with `cov` the full 4x4 ([`MlSolution::covariance`]).
+    pub cov_clock: Option<[f64; 4]>,
     /// Bearing noise (radians): estimated from the residuals, or the reports' own.
     pub sigma: f64,
     pub sigma_estimated: bool,
@@ -106,6 +109,21 @@ impl MlSolution {
     /// ([`crate::dist::ellipse95_k2`]).
     pub fn ellipse_k2(&self) -> f64 {
         ellipse_k2(self.sigma_estimated, self.dof)
+    }
+
+    /// The full covariance of the unknowns (x, y, bias[, clock]) in m, rad and s: `cov`,
+    /// bordered by the clock's row where it was estimated. What a later step that carries
+    /// the field's uncertainty (tracking, a consider covariance) needs; the bias row is
+    /// zero where the bias was given.
+    pub fn covariance(&self) -> Vec<Vec<f64>> {
+        let mut m: Vec<Vec<f64>> = self.cov.iter().map(|r| r.to_vec()).collect();
+        if let Some(c) = self.cov_clock {
+            for (row, v) in m.iter_mut().zip(c) {
+                row.push(v);
+            }
+            m.push(c.to_vec());
+        }
+        m
     }
 
     /// The 95% error ellipse of the position.

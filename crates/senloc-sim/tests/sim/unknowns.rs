@@ -79,6 +79,88 @@ fn crossing_legs() -> [Track; 2] {
     ]
 }
 
+/// `e' C^-1 e` by Gaussian elimination with partial pivoting (the test's own, not the
+/// library's linear algebra).
+fn mahalanobis2(e: &[f64], c: &[Vec<f64>]) -> f64 {
+    let n = e.len();
+    let mut a: Vec<Vec<f64>> = (0..n)
+        .map(|i| {
+            let mut r = c[i].clone();
+            r.push(e[i]);
+            r
+        })
+        .collect();
+    for k in 0..n {
+        let p = (k..n)
+            .max_by(|&i, &j| a[i][k].abs().total_cmp(&a[j][k].abs()))
+            .unwrap();
+        a.swap(k, p);
+        let pivot = a[k].clone();
+        for row in a.iter_mut().skip(k + 1) {
+            let f = row[k] / pivot[k];
+            for (v, q) in row.iter_mut().zip(&pivot).skip(k) {
+                *v -= f * q;
+            }
+        }
+    }
+    let mut x = vec![0.0; n];
+    for k in (0..n).rev() {
+        let s: f64 = (k + 1..n).map(|j| a[k][j] * x[j]).sum();
+        x[k] = (a[k][n] - s) / a[k][k];
+    }
+    e.iter().zip(&x).map(|(a, b)| a * b).sum()
+}
+
+/// The full covariance of (x, y, bias, clock) against the trials' errors: symmetric, its
+/// diagonal the reported standard deviations, `e' C^-1 e` distributed as chi-square with
+/// 4 degrees of freedom (mean 4, 95% under 9.488) — which only holds if the cross terms
+/// are right too — and each correlation the sample's within its Monte Carlo error.
+fn full_covariance_is_calibrated(full: &[([f64; 4], Vec<Vec<f64>>)]) {
+    let n = full.len() as f64;
+    for (_, c) in full {
+        assert_eq!(c.len(), 4);
+        for i in 0..4 {
+            for j in 0..4 {
+                assert_eq!(c[i][j], c[j][i], "not symmetric: {c:?}");
+            }
+        }
+    }
+    let m2: Vec<f64> = full.iter().map(|(e, c)| mahalanobis2(e, c)).collect();
+    let (m, se) = mean_se(&m2);
+    let (cover, sec) = share(m2.iter().filter(|&&d| d < 9.488).count(), m2.len());
+    let mut sample = [[0.0; 4]; 4];
+    let mut reported = [[0.0; 4]; 4];
+    for (e, c) in full {
+        for i in 0..4 {
+            for j in 0..4 {
+                sample[i][j] += e[i] * e[j] / n;
+                reported[i][j] += c[i][j] / n;
+            }
+        }
+    }
+    let corr = |c: &[[f64; 4]; 4], i: usize, j: usize| c[i][j] / (c[i][i] * c[j][j]).sqrt();
+    eprintln!(
+        "full covariance: mean e'C^-1 e {m:.3} +- {se:.3} (4), inside 95% {cover:.3} +- {sec:.3}"
+    );
+    assert!(
+        (m - 4.0).abs() < 3.0 * se + 0.2,
+        "e'C^-1 e mean {m} +- {se}"
+    );
+    assert!(
+        (0.93..=0.97).contains(&cover),
+        "full-covariance coverage {cover}"
+    );
+    for i in 0..4 {
+        for j in i + 1..4 {
+            let (r, s) = (corr(&reported, i, j), corr(&sample, i, j));
+            eprintln!("  corr({i},{j}): reported {r:.3}, sample {s:.3}");
+            // The sample correlation's standard error is about (1 - r^2) / sqrt(n).
+            let tol = 4.0 * (1.0 - r * r) / n.sqrt() + 0.02;
+            assert!((r - s).abs() < tol, "corr({i},{j}) reported {r} sample {s}");
+        }
+    }
+}
+
 #[test]
 fn a_clock_offset_is_recovered_at_its_bound() {
     const TRIALS: u64 = 600;
@@ -129,21 +211,33 @@ fn a_clock_offset_is_recovered_at_its_bound() {
     };
     let bound = crlb_with(&data_of(&reps0), tr.x, tr.y, tr.sigma, &model).unwrap();
     let sd_clock = bound.sd_clock.unwrap();
-    let out: Vec<(f64, f64, f64, bool)> = (0..TRIALS)
+    let full: Vec<([f64; 4], Vec<Vec<f64>>)> = (0..TRIALS)
         .into_par_iter()
         .map(|k| {
             let reps = make(&mut ChaCha8Rng::seed_from_u64(1000 + k));
             let sol = locate_ml(&data_of(&reps), &opts).unwrap();
-            let dc = sol.clock_offset.unwrap() - tr.clock;
-            let d2 = (sol.x - tr.x).powi(2) + (sol.y - tr.y).powi(2);
+            let e = [
+                sol.x - tr.x,
+                sol.y - tr.y,
+                senloc_core::angle::wrap_pi(sol.bias - tr.bias),
+                sol.clock_offset.unwrap() - tr.clock,
+            ];
+            (e, sol.covariance())
+        })
+        .collect();
+    let out: Vec<(f64, f64, f64, bool)> = full
+        .iter()
+        .map(|(e, c)| {
+            let sd = c[3][3].sqrt();
             (
-                dc,
-                d2,
-                sol.sd_clock.unwrap(),
-                (dc / sol.sd_clock.unwrap()).abs() < 1.96,
+                e[3],
+                e[0].powi(2) + e[1].powi(2),
+                sd,
+                (e[3] / sd).abs() < 1.96,
             )
         })
         .collect();
+    full_covariance_is_calibrated(&full);
     let dcs: Vec<f64> = out.iter().map(|o| o.0).collect();
     let z2: Vec<f64> = out.iter().map(|o| (o.0 / sd_clock).powi(2)).collect();
     let pos: Vec<f64> = out.iter().map(|o| o.1 / bound.rmse.powi(2)).collect();

@@ -833,6 +833,7 @@ fn a_late_clock_is_estimated_where_two_passes_separate_it() {
         let off = sensor["clock_offset_s"].as_f64().unwrap();
         let sd = sensor["sd_clock_s"].as_f64().unwrap();
         assert!(sd > 0.0 && sd < 0.05, "{sensor}");
+        covariance_agrees_with_the_sds(sensor, &["x", "y", "bias", "clock"]);
         assert!((off - 0.7).abs() < 4.0 * sd + 1e-3, "{off} ± {sd}");
         let t: Vec<f64> = line
             .split(',')
@@ -858,6 +859,7 @@ fn a_late_clock_is_estimated_where_two_passes_separate_it() {
     let o = run(&[]);
     let v = json(&o);
     assert!(v["sensors"][0].get("clock_offset_s").is_none());
+    covariance_agrees_with_the_sds(&v["sensors"][0], &["x", "y", "bias"]);
     let off: Vec<f64> = v["sensors"]
         .as_array()
         .unwrap()
@@ -874,6 +876,36 @@ fn a_late_clock_is_estimated_where_two_passes_separate_it() {
         })
         .collect();
     assert!(off.iter().any(|&e| e > 1.0), "{off:?}");
+}
+
+/// The results' full covariance (docs/output.md) names its unknowns, and its diagonal
+/// and x-y entry are the record's own `sd_x`, `sd_y`, `cov_xy`, `sd_bias_deg` and
+/// `sd_clock_s`; it is symmetric with correlations inside [-1, 1].
+fn covariance_agrees_with_the_sds(sensor: &serde_json::Value, names: &[&str]) {
+    let c = &sensor["covariance"];
+    assert_eq!(c["parameters"], serde_json::json!(names), "{sensor}");
+    let units = ["m", "m", "deg", "s"];
+    assert_eq!(
+        c["units"],
+        serde_json::json!(units[..names.len()]),
+        "{sensor}"
+    );
+    let m: Vec<Vec<f64>> = serde_json::from_value(c["matrix"].clone()).unwrap();
+    let sd = |k: &str| sensor[k].as_f64().unwrap();
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-12 * a.abs().max(b.abs());
+    assert!(close(m[0][0], sd("sd_x").powi(2)), "{sensor}");
+    assert!(close(m[1][1], sd("sd_y").powi(2)), "{sensor}");
+    assert!(close(m[0][1], sd("cov_xy")), "{sensor}");
+    assert!(close(m[2][2], sd("sd_bias_deg").powi(2)), "{sensor}");
+    if names.len() == 4 {
+        assert!(close(m[3][3], sd("sd_clock_s").powi(2)), "{sensor}");
+    }
+    for i in 0..names.len() {
+        for j in 0..names.len() {
+            assert_eq!(m[i][j], m[j][i]);
+            assert!(m[i][j].abs() <= (m[i][i] * m[j][j]).sqrt() * (1.0 + 1e-12));
+        }
+    }
 }
 
 #[test]
