@@ -1,7 +1,8 @@
 """Times `senloc.locate` on the 10,000 x 60 field (the files `senloc bench locate --out DIR`
 writes) from pandas, against the CLI's in-process time (`senloc bench locate --from DIR`,
-its `total`) and a scipy `least_squares` loop over the sensors, in one run; prints the
-ratios. Not a test: nothing is asserted.
+its `total`) and a scipy `least_squares` loop over the sensors, in one run, the two
+interleaved (one of each per round, best of --repeat); prints the ratios. Not a test:
+nothing is asserted.
 
     python python/bench/bench_locate.py [--senloc BIN] [--dir DIR] [--repeat N] [--scipy-sensors N]
 
@@ -89,21 +90,25 @@ def main():
     reports = pd.read_csv(d / "reports.csv", float_precision="round_trip")
     track = pd.read_csv(d / "track.csv", float_precision="round_trip")
     n_sensors = reports["sensor"].nunique()
-    times = []
+    # Interleaved, best of --repeat each: one senloc.locate, then one in-process CLI run,
+    # so that a machine's changing load falls on both alike.
+    times, cli_times = [], []
     for _ in range(a.repeat):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             t0 = time.perf_counter()
             r = senloc.locate(reports, track)
             times.append(time.perf_counter() - t0)
+        cli_times.append(cli_total(cli, d, 1)[0])
     py_best = min(times)
-    cli_best, cli_out = cli_total(cli, d, a.repeat)
+    cli_best = min(cli_times)
     k = min(a.scipy_sensors, n_sensors)
     sp = scipy_loop(reports, track, k) * n_sensors / k
     print(f"field: {n_sensors} sensors, {len(reports)} reports ({d}); {os.cpu_count()} CPUs")
     print(f"senloc.locate from pandas: best {py_best:.3f} s of {a.repeat} "
           f"(median {sorted(times)[len(times) // 2]:.3f} s); {int((r.sensors.status == 'located').sum())} located")
-    print(f"CLI in-process (senloc bench locate --from, total): best {cli_best:.3f} s")
+    print(f"CLI in-process (senloc bench locate --from, total): best {cli_best:.3f} s of {a.repeat} "
+          f"(median {sorted(cli_times)[len(cli_times) // 2]:.3f} s)")
     print(f"scipy least_squares loop: {sp:.2f} s for the field ({k} sensors timed, scaled)")
     print(f"ratio senloc.locate / CLI: {py_best / cli_best:.2f} (target <= 1.2)")
     print(f"ratio scipy loop / senloc.locate: {sp / py_best:.1f}x")

@@ -230,10 +230,11 @@ def locate(reports: Any, track: Any, **options: Any) -> "Results":
     opts = dict(options)
     if isinstance(opts.get("settings"), Mapping):
         opts["settings"] = json.dumps(opts["settings"])
-    columns, document, residuals, notes, rejects = _senloc.locate(
+    columns, full, document, residuals, notes, rejects = _senloc.locate(
         _columns(reports, "reports"), _tracks(track), opts
     )
-    r = Results(columns, json.loads(document.meta()), document.json, residuals_csv=residuals, rejects_csv=rejects)
+    r = Results(columns, json.loads(document.meta()), document.json, residuals_csv=residuals,
+                rejects_csv=rejects, full_covariance=full)
     for n in notes:
         _warnings.warn(n, SenlocWarning, stacklevel=2)
     ids, status = columns["id"], columns["status"]
@@ -437,9 +438,12 @@ class Results:
     """The results of a run: :attr:`sensors` (a DataFrame, one row per sensor, failed ones
     included, every field of docs/output.md), :attr:`run` (the settings), :attr:`warnings`
     (the input warnings), :attr:`covariance` (each sensor's 2x2 position covariance, m²),
-    :attr:`residuals` and :attr:`rejects` (DataFrames, when asked / when rows were
-    skipped), and :attr:`document`, the CLI's JSON document itself (made when first
-    asked for).
+    :attr:`full_covariance` (each sensor's full covariance of the unknowns named by
+    :attr:`covariance_parameters`, ``x``, ``y``, ``bias`` and ``clock`` where estimated,
+    in :attr:`covariance_units`: an (n, k, k) array, NaN for a sensor without one: the
+    JSON's ``covariance``), :attr:`residuals` and :attr:`rejects` (DataFrames, when asked
+    / when rows were skipped), and :attr:`document`, the CLI's JSON document itself (made
+    when first asked for).
 
     The columns come from the binding as arrays (numbers, NaN where a sensor has none)
     and lists (text, flags, lists), gathered in Rust from the run's records: no JSON text
@@ -452,10 +456,16 @@ class Results:
         document: Any = None,
         residuals_csv: str = "",
         rejects_csv: str = "",
+        full_covariance: Any = None,
     ) -> None:
         import pandas as pd
 
         self.sensors = pd.DataFrame(columns, columns=SENSOR_COLUMNS, copy=False)
+        if full_covariance is None:
+            full_covariance = (np.full((len(self.sensors), 3, 3), np.nan), ["x", "y", "bias"], ["m", "m", "deg"])
+        self.full_covariance: np.ndarray = full_covariance[0]
+        self.covariance_parameters: List[str] = list(full_covariance[1])
+        self.covariance_units: List[str] = list(full_covariance[2])
         self._document = document
         self.run: Dict[str, Any] = meta.get("run", {})
         self.warnings: List[str] = [_note(w) for w in meta.get("input_warnings", [])]

@@ -36,6 +36,10 @@ class Results:
     wind: Optional[Dict[str, Any]]
     unattributed_bad_rows: int
     covariance: np.ndarray
+    full_covariance: np.ndarray
+    """(n, k, k): each sensor's covariance of `covariance_parameters` (NaN without one)."""
+    covariance_parameters: List[str]
+    covariance_units: List[str]
     residuals: Optional[pd.DataFrame]
     rejects: Optional[pd.DataFrame]
     def __init__(
@@ -45,6 +49,7 @@ class Results:
         document: Any = ...,
         residuals_csv: str = ...,
         rejects_csv: str = ...,
+        full_covariance: Optional[Tuple[np.ndarray, Sequence[str], Sequence[str]]] = ...,
     ) -> None: ...
     @property
     def document(self) -> Dict[str, Any]:

@@ -5,6 +5,7 @@ hints of warnings are in each front end's own words, so warnings are compared by
 import json
 import math
 
+import numpy as np
 import pandas as pd
 import pyarrow.csv as pacsv
 import pytest
@@ -66,6 +67,30 @@ def same_columns(want, results):
                 same({col: v}, {col: got}, where)
 
 
+def same_covariance(want, results):
+    """Each sensor's full covariance array equals the CLI's `covariance` matrix to 1e-12,
+    with its parameters; NaN where the CLI gives none."""
+    entries = list(want["sensors"]) + list(want["failed"])
+    full = results.full_covariance
+    assert full.shape[0] == len(entries)
+    k = full.shape[1]
+    assert full.shape == (len(entries), k, k) and k in (3, 4)
+    assert results.covariance_parameters == ["x", "y", "bias", "clock"][:k]
+    seen = 0
+    for i, e in enumerate(entries):
+        c = e.get("covariance")
+        if c is None:
+            assert np.all(np.isnan(full[i])), i
+            continue
+        seen += 1
+        assert c["parameters"] == results.covariance_parameters
+        assert c["units"] == results.covariance_units
+        np.testing.assert_allclose(full[i], np.asarray(c["matrix"]), rtol=1e-12, atol=1e-12)
+        # The position block is the 2x2 covariance the table's sd_x, sd_y, cov_xy give.
+        np.testing.assert_allclose(full[i][:2, :2], results.covariance[i], rtol=1e-9, atol=1e-12)
+    return seen
+
+
 def cli_doc(cli, reports, tracks, *flags):
     args = ["locate", "--reports", reports, "--track", *tracks, "--format", "json", *flags]
     p = run_cli(cli, *args, check=False)
@@ -91,6 +116,11 @@ def test_local_field_from_pandas_matches_the_cli(cli, field, flags, options):
     want = cli_doc(cli, field / "reports.csv", [field / "track.csv"], *flags)
     got = senloc.locate(read(field / "reports.csv"), read(field / "track.csv"), **options)
     same_columns(want, got)
+    n = same_covariance(want, got)
+    assert n > 0 or options.get("method") == "classic"
+    # The clock is among the parameters where the CLI estimated one.
+    clocked = any(s.get("clock_offset_s") is not None for s in want["sensors"])
+    assert got.full_covariance.shape[1:] == ((4, 4) if clocked else (3, 3))
     same(want, got.document)
 
 

@@ -6,7 +6,7 @@
 
 use std::sync::Mutex;
 
-use numpy::{PyArray1, PyReadonlyArray1};
+use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray1};
 use pyo3::create_exception;
 use pyo3::exceptions::{PyKeyboardInterrupt, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
@@ -669,6 +669,40 @@ fn sensor_columns<'py>(
     Ok(d)
 }
 
+/// The sensors' full covariances: the (n, k, k) array, the parameters' names and units.
+type FullCovariance<'py> = (Bound<'py, PyAny>, Vec<String>, Vec<String>);
+
+/// The full covariance of every sensor (located then failed), as the JSON's `covariance`
+/// gives it: an (n, k, k) float64 array (NaN for a sensor without one; a sensor of fewer
+/// parameters padded with NaN), its parameters' names and units; `None` when no sensor
+/// has one.
+fn covariances<'py>(
+    py: Python<'py>,
+    ok: &[SensorResult],
+    n_failed: usize,
+) -> PyResult<Option<FullCovariance<'py>>> {
+    let widest = ok
+        .iter()
+        .filter_map(|r| r.covariance.as_ref())
+        .max_by_key(|c| c.parameters.len());
+    let Some(widest) = widest else {
+        return Ok(None);
+    };
+    let k = widest.parameters.len();
+    let n = ok.len() + n_failed;
+    let mut v = vec![f64::NAN; n * k * k];
+    for (s, r) in ok.iter().enumerate() {
+        let Some(c) = &r.covariance else { continue };
+        for (i, row) in c.matrix.iter().enumerate().take(k) {
+            for (j, x) in row.iter().enumerate().take(k) {
+                v[(s * k + i) * k + j] = *x;
+            }
+        }
+    }
+    let a = PyArray1::from_vec(py, v).reshape([n, k, k])?.into_any();
+    Ok(Some((a, widest.parameters.clone(), widest.units.clone())))
+}
+
 /// One value pushed into a column.
 enum Cell {
     F(f64),
@@ -676,9 +710,17 @@ enum Cell {
     O(Py<PyAny>),
 }
 
-/// What `locate` hands back: the sensors' columns, the run's [`Document`], the residuals
-/// CSV, the input notes and the rejected rows CSV.
-type LocateOut<'py> = (Bound<'py, PyDict>, Document, String, Vec<String>, String);
+/// What `locate` hands back: the sensors' columns, their full covariances
+/// ([`covariances`]), the run's [`Document`], the residuals CSV, the input notes and the
+/// rejected rows CSV.
+type LocateOut<'py> = (
+    Bound<'py, PyDict>,
+    Option<FullCovariance<'py>>,
+    Document,
+    String,
+    Vec<String>,
+    String,
+);
 
 /// Locates every sensor of the reports (a dict of columns) joined to the tracks (a list
 /// of (name, dict of columns)), with the keyword options: the sensors table's columns
@@ -762,7 +804,8 @@ fn locate<'py>(
             .unwrap_or_else(|| PyKeyboardInterrupt::new_err("interrupted"))),
         Ok(Ok(Some((doc, res, notes, rejects)))) => {
             let cols = sensor_columns(py, &doc.ok, &doc.failed)?;
-            Ok((cols, doc, res, notes, rejects))
+            let cov = covariances(py, &doc.ok, doc.failed.len())?;
+            Ok((cols, cov, doc, res, notes, rejects))
         }
     }
 }
