@@ -128,5 +128,9 @@ fn the_settings_of_a_front_end_are_checked_once_here_and_named_its_way() {
     assert_eq!(e.render(flag), "--tuning 0: expected a positive constant");
     let e = FixSettings::new(FixEstimatorName::Mle, 1.5, Some(90.0), None).unwrap_err();
     assert_eq!(e.option, Some(FixOpt::Sigma));
-    assert!(e.render(flag).starts_with("--sigma 90: "), "{}", e.render(flag));
+    assert!(
+        e.render(flag).starts_with("--sigma 90: "),
+        "{}",
+        e.render(flag)
+    );
 }
