@@ -243,7 +243,7 @@ pub fn assess_classic(
     if np == 3 {
         warnings.extend(small_span_warning(&info, || thetas));
     }
-    warnings.extend(track_near_warning(&rhos));
+    warnings.extend(track_near_warning(rhos.iter().copied()));
     if let Some(s) = bias_spread.filter(|_| bias_estimated) {
         let deg = s.to_degrees();
         if deg > BIAS_SPREAD_WARN_DEG {

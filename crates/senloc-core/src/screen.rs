@@ -177,12 +177,10 @@ pub fn locate_screened<S>(
     // on the data as given is the answer, told without the masks. Where the emissions
     // leave the track, the screening below goes on from this fit, the one it makes first.
     let mut first = None;
-    let covered_at_reception = data.passes.iter().all(|p| {
-        !p.reports.is_empty()
-            && p.reports
-                .iter()
-                .all(|o| p.track.uncovered(o.time).is_none())
-    });
+    let covered_at_reception = data
+        .passes
+        .iter()
+        .all(|p| !p.reports.is_empty() && p.track.covers_all(p.reports.iter().map(|o| o.time)));
     if covered_at_reception {
         let result = fit(data);
         let settled = match &result {
@@ -306,17 +304,23 @@ fn covered_at_emission(
     c: f64,
 ) -> bool {
     let n = data.n_reports();
-    let mut known = known.filter(|k| k.len() == n).map(Vec::into_iter);
-    data.passes.iter().all(|p| {
-        p.reports.iter().all(|o| {
-            let tau = match &mut known {
-                Some(k) => k.next(),
-                None => emission(p.track, [xy[0], xy[1], 0.0], o.time, c)
-                    .ok()
-                    .map(|e| e.tau),
+    let known = known.filter(|k| k.len() == n);
+    let mut start = 0;
+    data.passes.iter().all(|p| match &known {
+        // The pass's emission times, in order, are the next of the fit's.
+        Some(k) => {
+            let end = start + p.reports.len();
+            let Some(taus) = k.get(start..end) else {
+                return false;
             };
-            tau.is_none_or(|tau| p.track.uncovered(tau).is_none())
-        })
+            start = end;
+            p.track.covers_all(taus.iter().copied())
+        }
+        None => p.reports.iter().all(|o| {
+            emission(p.track, [xy[0], xy[1], 0.0], o.time, c)
+                .ok()
+                .is_none_or(|e| p.track.uncovered(e.tau).is_none())
+        }),
     })
 }
 

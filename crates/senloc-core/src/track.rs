@@ -483,6 +483,26 @@ impl Track {
         }
     }
 
+    /// Whether the track covers every one of `times` ([`Track::uncovered`] is none for
+    /// each). On a track without long gaps that is their least and greatest within its
+    /// span and the allowance, told by a comparison a time rather than a test each (a NaN
+    /// time, which [`Track::uncovered`] calls covered, is passed over by both).
+    pub fn covers_all(&self, times: impl IntoIterator<Item = f64>) -> bool {
+        match self {
+            Track::Leg(_) => true,
+            Track::Sampled(s) if s.long_gaps.is_empty() => {
+                let (lo, hi) = times
+                    .into_iter()
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), t| {
+                        (lo.min(t), hi.max(t))
+                    });
+                let (start, end) = s.span();
+                lo >= start - END_ALLOWANCE_S && hi <= end + END_ALLOWANCE_S
+            }
+            Track::Sampled(s) => times.into_iter().all(|t| s.uncovered(t).is_none()),
+        }
+    }
+
     /// Shifts the whole track by (dx, dy): used by invariance tests and by the simulator's
     /// input errors.
     pub fn translated(&self, dx: f64, dy: f64) -> Track {

@@ -282,12 +282,12 @@ pub(crate) fn small_span_warning(
 
 /// A [`Warning::TrackNearSensor`] where the closest range to the target, among `rhos`
 /// (horizontal ranges at emission), is below [`NEAR_TRACK_SHARE`] of the median.
-pub(crate) fn track_near_warning(rhos: &[f64]) -> Option<Warning> {
-    if rhos.is_empty() {
+pub(crate) fn track_near_warning(rhos: impl IntoIterator<Item = f64>) -> Option<Warning> {
+    let mut v: Vec<f64> = rhos.into_iter().collect();
+    if v.is_empty() {
         return None;
     }
     // The closest and the median by selection, not a sort.
-    let mut v = rhos.to_vec();
     let closest = v.iter().copied().fold(f64::INFINITY, f64::min);
     let h = v.len() / 2;
     let median = *v.select_nth_unstable_by(h, f64::total_cmp).1;

@@ -91,7 +91,7 @@ pub(super) fn diagnose(c: &Context<'_, '_>, warnings: &mut Vec<Warning>) -> Resu
             }
         }
     }
-    warnings.extend(track_near_warning(&e.rho));
+    warnings.extend(track_near_warning(e.rho2.iter().map(|r2| r2.sqrt())));
     // A fit far worse than the noise: is the sensor mirrored?
     let poor = if prob.sigma_known {
         let chi2: f64 = (0..n)

@@ -90,7 +90,14 @@ pub(super) fn fit(data: &SensorData<'_>, opts: &MlOptions) -> Result<MlSolution,
         diagnose(&ctx, &mut warnings)?;
     }
 
-    let closest = run.e.rho.iter().copied().fold(f64::INFINITY, f64::min);
+    // The root of the least squared range: the root is monotone.
+    let closest = run
+        .e
+        .rho2
+        .iter()
+        .copied()
+        .fold(f64::INFINITY, f64::min)
+        .sqrt();
     let estimating = matches!(opts.bias, BiasMode::Estimate);
     let ellipse = crate::uncertainty::Ellipse::from_cov(
         [

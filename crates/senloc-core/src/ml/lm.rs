@@ -37,17 +37,20 @@ impl Problem<'_> {
         obj: &Objective<'_>,
         max_iter: usize,
     ) -> Result<LmRun, CoreError> {
-        let mut cost = self.cost(&e, &p, sigma, obj);
+        // Each report's 1 / sd at this sigma, once for the run.
+        let mut inv_sd = Vec::with_capacity(self.n());
+        self.inv_sds(sigma, &mut inv_sd);
+        let mut cost = self.cost(&e, &p, &inv_sd, obj);
         let mut lambda = 1e-3;
         // The trial point's evaluation, its buffers reused from step to step.
         let mut eq = Eval::with_capacity(self.n());
         for it in 1..=max_iter {
-            let (h, g) = self.normal(&e, &p, sigma, obj);
+            let (h, g) = self.normal(&e, &p, &inv_sd, obj);
             // The residuals' own scale against sigma's, at most one: where the bearings
             // fit far better than sigma says (noise-free data, a sigma estimated at the
             // start), the estimate's deviation, and with it the tolerance, is as much
             // smaller.
-            let fit = self.fit_scale(&e, &p, sigma, obj, cost);
+            let fit = self.fit_scale(&e, &p, &inv_sd, obj, cost);
             let mut accepted = false;
             for _ in 0..MAX_DAMPING_TRIES {
                 let mut hd = h;
@@ -64,7 +67,7 @@ impl Problem<'_> {
                     q[a] -= d[a];
                 }
                 self.eval_into(&q, &mut eq)?;
-                let cq = self.cost(&eq, &q, sigma, obj);
+                let cq = self.cost(&eq, &q, &inv_sd, obj);
                 if cq <= cost {
                     // Converged once the step is a hundredth of the estimate's own
                     // standard deviation (inv ~ the covariance, times the fit's scale), or

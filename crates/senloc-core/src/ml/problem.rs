@@ -51,7 +51,10 @@ pub(super) struct Eval {
     /// d r / d p over the parameter slots (x, y, then the bias and the clock offset where
     /// they are free: see [`Problem::bias_slot`]).
     pub(super) j: Vec<[f64; 4]>,
-    pub(super) rho: Vec<f64>,
+    /// Squared horizontal ranges from the sensor to the source: the solver's evaluations
+    /// never need the range itself, whose root is taken where it is used (the root is
+    /// monotone, so the closest range is the root of the least square).
+    pub(super) rho2: Vec<f64>,
     pub(super) tau: Vec<f64>,
     /// Target positions at emission.
     pub(super) p: Vec<[f64; 2]>,
@@ -66,7 +69,7 @@ impl Eval {
         Eval {
             r: Vec::with_capacity(n),
             j: Vec::with_capacity(n),
-            rho: Vec::with_capacity(n),
+            rho2: Vec::with_capacity(n),
             tau: Vec::with_capacity(n),
             p: Vec::with_capacity(n),
             d: Vec::with_capacity(n),
@@ -80,7 +83,7 @@ impl Eval {
         let m = if full { n } else { 0 };
         self.r.resize(m, 0.0);
         self.j.resize(m, [0.0; 4]);
-        self.rho.resize(n, 0.0);
+        self.rho2.resize(n, 0.0);
         self.tau.resize(n, 0.0);
         self.p.resize(n, [0.0; 2]);
         self.d.resize(n, 0.0);
@@ -165,14 +168,14 @@ impl Problem<'_> {
             return 0.0;
         }
         let mut change: f64 = 0.0;
-        for ((rep, d), rho) in self.reps.iter().zip(&e.d).zip(&e.rho) {
+        for ((rep, d), rho2) in self.reps.iter().zip(&e.d).zip(&e.rho2) {
             let k = match self.noise {
                 // The report's eq. 37: signal to noise falls with range.
                 NoiseModel::SqrtRange => (d + 1.0).sqrt(),
                 // An azimuth-only sensor's noise grows as 1 / cos(elevation); capped at 80
                 // degrees, where the model is no guide.
                 NoiseModel::Elevation => {
-                    let cos = (rho / d.max(f64::MIN_POSITIVE)).max(0.0);
+                    let cos = (rho2.sqrt() / d.max(f64::MIN_POSITIVE)).max(0.0);
                     1.0 / cos.max(10f64.to_radians().sin())
                 }
                 NoiseModel::Constant => 1.0,
@@ -276,8 +279,8 @@ impl Problem<'_> {
             previous = Some((rep.pass, t - em.tau, hint));
             *slot = em;
         }
-        let (rho, tau, at, dist) = (
-            &mut e.rho[..n],
+        let (rho2, tau, at, dist) = (
+            &mut e.rho2[..n],
             &mut e.tau[..n],
             &mut e.p[..n],
             &mut e.d[..n],
@@ -286,7 +289,7 @@ impl Problem<'_> {
         if !FULL {
             for i in 0..n {
                 let pr = view(ems[i], p[0], p[1], self.reps[i].t - delta, &self.medium);
-                rho[i] = pr.rho;
+                rho2[i] = pr.east * pr.east + pr.north * pr.north;
                 tau[i] = pr.tau;
                 at[i] = [pr.p[0], pr.p[1]];
                 dist[i] = pr.dist;
@@ -297,7 +300,7 @@ impl Problem<'_> {
         for i in 0..n {
             let rep = &self.reps[i];
             let pr = view(ems[i], p[0], p[1], rep.t - delta, &self.medium);
-            rho[i] = pr.rho;
+            rho2[i] = pr.east * pr.east + pr.north * pr.north;
             tau[i] = pr.tau;
             at[i] = [pr.p[0], pr.p[1]];
             dist[i] = pr.dist;
@@ -335,11 +338,18 @@ impl Problem<'_> {
         }
     }
 
-    pub(super) fn cost(&self, e: &Eval, p: &[f64; 4], sigma: f64, obj: &Objective<'_>) -> f64 {
+    /// Each report's reciprocal standard deviation at `sigma` (1 / [`Problem::sd`]), into
+    /// `out`: a run at a fixed sigma divides by them at every evaluation, and multiplies by
+    /// these instead.
+    pub(super) fn inv_sds(&self, sigma: f64, out: &mut Vec<f64>) {
+        out.clear();
+        out.extend((0..self.n()).map(|i| 1.0 / self.sd(i, sigma)));
+    }
+
+    /// The objective at `e` and `p`; `inv_sd` from [`Problem::inv_sds`] at the run's sigma.
+    pub(super) fn cost(&self, e: &Eval, p: &[f64; 4], inv_sd: &[f64], obj: &Objective<'_>) -> f64 {
         let c: f64 = match obj {
-            Objective::M(loss) => (0..e.r.len())
-                .map(|i| loss.rho(e.r[i] / self.sd(i, sigma)))
-                .sum(),
+            Objective::M(loss) => (e.r.iter().zip(inv_sd)).map(|(r, s)| loss.rho(r * s)).sum(),
             Objective::Binned { half, s } => (0..e.r.len())
                 .map(|i| bin_term(e.r[i], *half, s[i]).cost)
                 .sum(),
@@ -353,45 +363,16 @@ impl Problem<'_> {
         &self,
         e: &Eval,
         p: &[f64; 4],
-        sigma: f64,
+        inv_sd: &[f64],
         obj: &Objective<'_>,
     ) -> (Sym, [f64; 4]) {
-        let mut h = [[0.0; 4]; 4];
-        let mut g = [0.0; 4];
-        for i in 0..e.r.len() {
-            // (curvature, gradient) of the report's term in its residual.
-            let (w, gi) = match obj {
-                // Least squares' weight is u / u, one wherever u is finite: the division
-                // skipped, not changed.
-                Objective::M(Loss::L2) => {
-                    let sd = self.sd(i, sigma);
-                    let u = e.r[i] / sd;
-                    let w = if u.is_finite() { 1.0 } else { f64::NAN } / (sd * sd);
-                    (w, w * e.r[i])
-                }
-                Objective::M(loss) => {
-                    let sd = self.sd(i, sigma);
-                    let w = loss.weight(e.r[i] / sd) / (sd * sd);
-                    (w, w * e.r[i])
-                }
-                Objective::Binned { half, s } => {
-                    let t = bin_term(e.r[i], *half, s[i]);
-                    // Deep inside its bin a report's term is flat; a floor of 1% of the
-                    // least-squares curvature keeps the steps finite there.
-                    let floor = 0.01 / (half * half / 3.0 + s[i] * s[i]);
-                    (t.curv.max(floor), t.grad)
-                }
-            };
-            let ji = &e.j[i];
-            // All four slots, the unused ones zero in every row: fixed loops the compiler
-            // unrolls, the used entries summed as they would be alone.
-            for a in 0..4 {
-                g[a] += gi * ji[a];
-                for b in 0..4 {
-                    h[a][b] += w * ji[a] * ji[b];
-                }
-            }
-        }
+        // The loops over the slots the problem uses, known to the compiler: the unused
+        // slots' sums (zero rows) skipped rather than added.
+        let (mut h, mut g) = match self.np {
+            2 => normal_sums::<2>(e, inv_sd, obj),
+            3 => normal_sums::<3>(e, inv_sd, obj),
+            _ => normal_sums::<4>(e, inv_sd, obj),
+        };
         if let (Some((m, sd)), Some(k)) = (self.prior, self.bias_slot) {
             h[k][k] += 1.0 / (sd * sd);
             g[k] += wrap_pi(p[k] - m) / (sd * sd);
@@ -401,20 +382,19 @@ impl Problem<'_> {
 
     /// The residuals' root mean square in their standard deviations at `sigma` (over the
     /// degrees of freedom), capped at one. `cost` is `obj`'s at `e` and `p`: least
-    /// squares' is half that sum of squares, less the prior's term.
+    /// squares' is half that sum of squares, less the prior's term; `inv_sd` as for
+    /// [`Problem::cost`].
     pub(super) fn fit_scale(
         &self,
         e: &Eval,
         p: &[f64; 4],
-        sigma: f64,
+        inv_sd: &[f64],
         obj: &Objective<'_>,
         cost: f64,
     ) -> f64 {
         let chi2: f64 = match obj {
             Objective::M(Loss::L2) => 2.0 * (cost - self.prior_cost(p)),
-            _ => (0..e.r.len())
-                .map(|i| (e.r[i] / self.sd(i, sigma)).powi(2))
-                .sum(),
+            _ => (e.r.iter().zip(inv_sd)).map(|(r, s)| (r * s).powi(2)).sum(),
         };
         (chi2.max(0.0) / self.dof().max(1) as f64).min(1.0).sqrt()
     }
@@ -453,6 +433,61 @@ impl Problem<'_> {
             .sum();
         (s / dof.max(1) as f64).sqrt().max(1e-12)
     }
+}
+
+/// [`Problem::normal`]'s sums over the reports in the first `N` slots, the objective's
+/// case chosen once rather than at every report.
+fn normal_sums<const N: usize>(e: &Eval, inv_sd: &[f64], obj: &Objective<'_>) -> (Sym, [f64; 4]) {
+    match obj {
+        // Least squares' weight is u / u, one wherever u is finite: the division skipped,
+        // not changed.
+        Objective::M(Loss::L2) => accumulate::<N>(&e.j, |i| {
+            let s = inv_sd[i];
+            let u = e.r[i] * s;
+            let w = if u.is_finite() { s * s } else { f64::NAN };
+            (w, w * e.r[i])
+        }),
+        Objective::M(loss) => accumulate::<N>(&e.j, |i| {
+            let s = inv_sd[i];
+            let w = loss.weight(e.r[i] * s) * (s * s);
+            (w, w * e.r[i])
+        }),
+        Objective::Binned { half, s } => accumulate::<N>(&e.j, |i| {
+            let t = bin_term(e.r[i], *half, s[i]);
+            // Deep inside its bin a report's term is flat; a floor of 1% of the
+            // least-squares curvature keeps the steps finite there.
+            let floor = 0.01 / (half * half / 3.0 + s[i] * s[i]);
+            (t.curv.max(floor), t.grad)
+        }),
+    }
+}
+
+/// Sum over the rows `j` of `w j j^T` and `gi j`, (`w`, `gi`) = `term(i)` (a report's
+/// curvature and gradient in its residual), in the first `N` slots. The lower triangle
+/// (what the Cholesky factorisation reads) is summed, the upper copied from it.
+#[inline(always)]
+fn accumulate<const N: usize>(
+    j: &[[f64; 4]],
+    term: impl Fn(usize) -> (f64, f64),
+) -> (Sym, [f64; 4]) {
+    let mut h = [[0.0; 4]; 4];
+    let mut g = [0.0; 4];
+    for (i, ji) in j.iter().enumerate() {
+        let (w, gi) = term(i);
+        for a in 0..N {
+            g[a] += gi * ji[a];
+            let wa = w * ji[a];
+            for b in 0..=a {
+                h[a][b] += wa * ji[b];
+            }
+        }
+    }
+    for a in 0..N {
+        for b in 0..a {
+            h[b][a] = h[a][b];
+        }
+    }
+    (h, g)
 }
 
 impl<'a> Problem<'a> {

@@ -216,7 +216,7 @@ pub(super) fn start(
                 py: e.p[i][1],
                 alpha: r.alpha,
                 sin_cos: r.sin_cos,
-                w: 1.0 / (r.noise() * e.rho[i].max(1.0)),
+                w: 1.0 / (r.noise() * e.rho2[i].sqrt().max(1.0)),
             });
         }
         last = Some(e);
