@@ -30,6 +30,7 @@ pub mod report;
 pub mod screen;
 pub mod sound;
 pub mod track;
+pub mod tracking;
 pub mod uncertainty;
 pub mod warning;
 
