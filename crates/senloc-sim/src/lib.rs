@@ -16,6 +16,7 @@ pub mod scenario;
 pub mod simulate;
 pub mod survey;
 pub mod table1;
+pub mod targets;
 
 pub use error::{ScenarioError, SimError};
 pub use scenario::{
