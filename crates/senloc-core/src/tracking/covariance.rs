@@ -15,7 +15,7 @@
 //! known, and with their covariance carried.
 
 use super::banded::Banded;
-use super::model::{Seen, seen};
+use super::model::{Seen, air_speed_bound, seen};
 use super::solve::{Fit, OUTLIER_SD, Problem, add_prior, row};
 use super::spline::Spline;
 use super::{TrackOptions, TrackReport, TrackSensor};
@@ -180,11 +180,12 @@ pub fn track_bound(
         })
         .collect();
     let mut sn = Vec::with_capacity(reports.len());
+    let vmax = air_speed_bound(truth, &opts.medium);
     for r in &reports {
         let s = sensors.get(r.sensor).ok_or_else(|| {
             CoreError::InvalidOption(format!("a report (t = {}) names no sensor", r.t))
         })?;
-        sn.push(seen(truth, [s.x, s.y], r.t, &opts.medium)?);
+        sn.push(seen(truth, [s.x, s.y], r.t, &opts.medium, vmax)?);
     }
     let used = vec![true; reports.len()];
     let prob = Problem {

@@ -297,15 +297,21 @@ pub fn track(
     })
 }
 
-/// The output times: every `step` from the first knot to the last.
+/// The output times: the multiples of `step` from the first knot to the last (whole
+/// steps of the data set's clock, so two tracks of one record line up).
 pub fn output_times(spline: &Spline, step: f64) -> Result<Vec<f64>, CoreError> {
-    let n = ((spline.t_end() - spline.t0) / step).floor();
-    if n.is_nan() || n < 0.0 || n >= MAX_TRACK_POINTS as f64 {
+    let first = (spline.t0 / step).ceil();
+    let last = (spline.t_end() / step).floor();
+    let n = last - first;
+    if n.is_nan() || n >= MAX_TRACK_POINTS as f64 {
         return Err(CoreError::InvalidOption(format!(
             "over {MAX_TRACK_POINTS} output points: a longer step"
         )));
     }
+    if n < 0.0 {
+        return Ok(Vec::new());
+    }
     Ok((0..=n as usize)
-        .map(|k| spline.t0 + k as f64 * step)
+        .map(|k| (first + k as f64) * step)
         .collect())
 }

@@ -36,11 +36,18 @@ pub struct Seen {
 /// The emission time of the sound heard at `s` (x, y) at `t`, in the medium `m`:
 /// the root of `f(tau) = |p(tau) + w (t - tau) - S| - c (t - tau)`, increasing while
 /// subsonic, by Newton kept inside a bracket.
-pub fn emission_on(spline: &Spline, s: [f64; 2], t: f64, m: &Medium) -> Result<f64, CoreError> {
+/// `vmax` bounds the path's speed through the air ([`air_speed_bound`]), computed once
+/// for all the reports of one evaluation.
+pub fn emission_on(
+    spline: &Spline,
+    s: [f64; 2],
+    t: f64,
+    m: &Medium,
+    vmax: f64,
+) -> Result<f64, CoreError> {
     if !m.c.is_finite() {
         return Ok(t);
     }
-    let vmax = spline.max_speed() + m.wind[0].hypot(m.wind[1]);
     if vmax >= m.c {
         return Err(CoreError::Supersonic {
             speed: vmax,
@@ -90,9 +97,21 @@ pub fn emission_on(spline: &Spline, s: [f64; 2], t: f64, m: &Medium) -> Result<f
     Ok(tau)
 }
 
-/// The model bearing of a report heard at `t` by a sensor at `s`, with its derivatives.
-pub fn seen(spline: &Spline, s: [f64; 2], t: f64, m: &Medium) -> Result<Seen, CoreError> {
-    let tau = emission_on(spline, s, t, m)?;
+/// A bound on the path's speed through the air (m/s).
+pub fn air_speed_bound(spline: &Spline, m: &Medium) -> f64 {
+    spline.max_speed() + m.wind[0].hypot(m.wind[1])
+}
+
+/// The model bearing of a report heard at `t` by a sensor at `s`, with its derivatives;
+/// `vmax` as for [`emission_on`].
+pub fn seen(
+    spline: &Spline,
+    s: [f64; 2],
+    t: f64,
+    m: &Medium,
+    vmax: f64,
+) -> Result<Seen, CoreError> {
+    let tau = emission_on(spline, s, t, m, vmax)?;
     let basis = spline.basis(tau);
     let (p, v) = spline.eval(tau);
     let d = if m.c.is_finite() { t - tau } else { 0.0 };
@@ -169,7 +188,7 @@ mod tests {
         let sp = curve();
         let m = Medium::still(340.0);
         for &t in &[3.0, 11.0, 20.5, 33.0] {
-            let a = emission_on(&sp, [300.0, -900.0], t, &m).unwrap();
+            let a = emission_on(&sp, [300.0, -900.0], t, &m, air_speed_bound(&sp, &m)).unwrap();
             let b = emission_time_newton(&On(&sp), [300.0, -900.0, 0.0], t, 340.0).unwrap();
             assert!((a - b).abs() < 1e-8, "{a} {b}");
         }
@@ -185,7 +204,7 @@ mod tests {
         };
         let s = [250.0, -700.0];
         let t = 17.3;
-        let a = seen(&sp, s, t, &m).unwrap();
+        let a = seen(&sp, s, t, &m, air_speed_bound(&sp, &m)).unwrap();
         let h = 1e-4;
         for i in 0..4 {
             for c in 0..2 {
@@ -193,9 +212,10 @@ mod tests {
                 p.ctrl[a.basis.first + i][c] += h;
                 let mut q = sp.clone();
                 q.ctrl[a.basis.first + i][c] -= h;
-                let num =
-                    wrap_pi(seen(&p, s, t, &m).unwrap().theta - seen(&q, s, t, &m).unwrap().theta)
-                        / (2.0 * h);
+                let num = wrap_pi(
+                    seen(&p, s, t, &m, air_speed_bound(&p, &m)).unwrap().theta
+                        - seen(&q, s, t, &m, air_speed_bound(&q, &m)).unwrap().theta,
+                ) / (2.0 * h);
                 assert!(
                     (num - a.d_ctrl[i][c]).abs() < 1e-9,
                     "{i} {c}: {num} {}",
@@ -209,7 +229,12 @@ mod tests {
             let mut sp2 = s;
             sp2[c] -= h;
             let num = wrap_pi(
-                seen(&sp, sp1, t, &m).unwrap().theta - seen(&sp, sp2, t, &m).unwrap().theta,
+                seen(&sp, sp1, t, &m, air_speed_bound(&sp, &m))
+                    .unwrap()
+                    .theta
+                    - seen(&sp, sp2, t, &m, air_speed_bound(&sp, &m))
+                        .unwrap()
+                        .theta,
             ) / (2.0 * h);
             assert!(
                 (num - a.d_sensor[c]).abs() < 1e-9,

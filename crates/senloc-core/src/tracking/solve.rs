@@ -7,7 +7,7 @@
 //! second term the weak acceleration prior of [`TrackOptions::accel_sd`].
 
 use super::banded::Banded;
-use super::model::{Seen, seen};
+use super::model::{Seen, air_speed_bound, seen};
 use super::spline::Spline;
 use super::{TrackOptions, TrackReport, TrackSensor};
 use crate::angle::wrap_pi;
@@ -48,9 +48,10 @@ impl Problem<'_> {
     pub fn evaluate(&self, sp: &Spline) -> Result<Eval, CoreError> {
         let mut out = Vec::with_capacity(self.reports.len());
         let mut r = Vec::with_capacity(self.reports.len());
+        let vmax = air_speed_bound(sp, &self.opts.medium);
         for rep in self.reports {
             let s = &self.sensors[rep.sensor];
-            let v = seen(sp, [s.x, s.y], rep.t, &self.opts.medium)?;
+            let v = seen(sp, [s.x, s.y], rep.t, &self.opts.medium, vmax)?;
             r.push(wrap_pi(rep.bearing - s.bias - v.theta));
             out.push(v);
         }

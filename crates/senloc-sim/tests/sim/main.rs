@@ -12,5 +12,6 @@ mod snr_weights;
 mod survey;
 mod survey_example;
 mod table1;
+mod tracking;
 mod unknowns;
 mod util;
