@@ -17,6 +17,7 @@ pub mod plan;
 pub mod settings;
 pub mod simulation;
 pub mod table;
+pub mod tracking;
 
 pub use output::{
     MadeBefore, OutputError, OutputFormat, format_located, format_located_made, latest_rays,

@@ -11,6 +11,7 @@ pub(crate) use crate::commands::plan::PlanArgs;
 pub(crate) use crate::commands::plot::PlotArgs;
 pub(crate) use crate::commands::simulate::SimulateArgs;
 pub(crate) use crate::commands::station::StationArgs;
+pub(crate) use crate::commands::track::TrackArgs;
 
 /// Locate unattended bearing sensors, and their compass bias, from the bearings they report
 /// while a target of known track passes by.
@@ -49,6 +50,9 @@ pub(crate) enum Command {
     /// The central station: live reports into a database, every estimate kept current, an
     /// HTTP API and a live map (also export, import, backup of its database).
     Station(StationArgs),
+    /// Track targets nobody logged from a located field's reports: each path with its 95%
+    /// ellipses (the field's uncertainty carried) and its gaps.
+    Track(TrackArgs),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

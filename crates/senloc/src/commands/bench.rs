@@ -77,6 +77,16 @@ pub(crate) enum BenchCommand {
         #[arg(long, default_value_t = 5)]
         repeat: usize,
     },
+    /// Times `track`'s solve: a vehicle on a curved road for 10 minutes, heard by 20
+    /// sensors (about 12,000 reports), the path, its gaps and its covariance with the
+    /// field's uncertainty.
+    Track {
+        /// Timed runs, 1 to 1000; the best and the median are printed.
+        #[arg(long, default_value_t = 5)]
+        repeat: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
 pub(crate) fn run(a: &BenchArgs) -> Result<(), Failure> {
@@ -103,6 +113,7 @@ pub(crate) fn run(a: &BenchArgs) -> Result<(), Failure> {
         ),
         BenchCommand::Table1 { trials, seed } => table1(*trials, *seed),
         BenchCommand::Plan { points, repeat } => plan(*points, *repeat),
+        BenchCommand::Track { repeat, seed } => track_bench(*repeat, *seed),
     }
 }
 
@@ -558,6 +569,112 @@ fn plan(points: usize, repeat: usize) -> Result<(), Failure> {
         rayon::current_num_threads(),
         o.median_r95,
         100.0 * o.share_under
+    );
+    Ok(())
+}
+
+/// `bench track`: 20 sensors on a 3 x 2 km grid, a vehicle at 15 m/s for 10 minutes on a
+/// road curving through them, a report a second from each sensor in range (4 km), bearing
+/// sd 2 degrees, each sensor 5 m and 0.5 degrees uncertain.
+fn track_bench(repeat: usize, seed: u64) -> Result<(), Failure> {
+    use senloc_core::tracking::{TrackOptions, TrackReport, TrackSensor, track};
+    use senloc_sim::SensorSpec;
+    use senloc_sim::targets::{Hearing, Target, curved_route, simulate_targets};
+    if repeat == 0 || repeat > MAX_REPEAT {
+        return Err(Failure::Data(anyhow!(
+            "--repeat {repeat}: expected 1 to {MAX_REPEAT} runs"
+        )));
+    }
+    let specs: Vec<SensorSpec> = (0..20)
+        .map(|i| SensorSpec {
+            id: format!("S{i}"),
+            x: -1500.0 + 750.0 * (i % 5) as f64,
+            y: -900.0 + 600.0 * (i / 5) as f64,
+            bias_deg: (i as f64 * 1.7).sin() * 3.0,
+        })
+        .collect();
+    // 9 km of road at 15 m/s: 10 minutes.
+    let wp = [
+        [-3000.0, -1500.0],
+        [-1500.0, 200.0],
+        [0.0, -500.0],
+        [1500.0, 600.0],
+        [2500.0, -400.0],
+        [1000.0, -1300.0],
+        [-500.0, 1200.0],
+    ];
+    let road = curved_route(&wp, 15.0, 0.0, 0.5).other_ctx("the bench's road")?;
+    let end = senloc_core::Trajectory::span(&road).1;
+    let target = Target {
+        id: "V".into(),
+        track: road,
+    };
+    let hearing = Hearing {
+        sigma_deg: 2.0,
+        interval_s: 1.0,
+        range_m: 4000.0,
+        c: 340.0,
+        wind: [0.0, 0.0],
+        labelled: true,
+        clutter_per_s: 0.0,
+    };
+    let sim = simulate_targets(std::slice::from_ref(&target), &specs, &hearing, seed)
+        .other_ctx("simulating the bench's reports")?;
+    let reports: Vec<TrackReport> = sim
+        .iter()
+        .filter(|r| r.time <= 600.0)
+        .map(|r| TrackReport {
+            sensor: r.sensor[1..].parse().unwrap_or(0),
+            t: r.time,
+            bearing: r.bearing_deg.to_radians(),
+        })
+        .collect();
+    let sensors: Vec<TrackSensor> = specs
+        .iter()
+        .map(|s| TrackSensor {
+            x: s.x,
+            y: s.y,
+            bias: s.bias_deg.to_radians(),
+            sigma: 2f64.to_radians(),
+            cov: [
+                [25.0, 0.0, 0.0],
+                [0.0, 25.0, 0.0],
+                [0.0, 0.0, 0.5f64.to_radians().powi(2)],
+            ],
+            clock: 0.0,
+        })
+        .collect();
+    let opts = TrackOptions::new(senloc_core::ml::Medium::still(340.0));
+    let mut times = Vec::with_capacity(repeat);
+    let mut last = None;
+    for _ in 0..repeat {
+        let t = Instant::now();
+        let sol = track(&sensors, &reports, &opts).map_err(|e| Failure::Other(anyhow!("{e}")))?;
+        times.push(t.elapsed().as_secs_f64());
+        last = Some(sol);
+    }
+    times.sort_by(f64::total_cmp);
+    let sol = last.unwrap_or_else(|| unreachable!());
+    let mut sq = 0.0;
+    let mut n = 0usize;
+    for p in &sol.points {
+        if p.t > 10.0 && p.t < end.min(600.0) - 10.0 {
+            let q = senloc_core::Trajectory::position(&target.track, p.t);
+            sq += (p.pos[0] - q[0]).powi(2) + (p.pos[1] - q[1]).powi(2);
+            n += 1;
+        }
+    }
+    println!(
+        "track of {} reports (20 sensors, 10 minutes of a vehicle at 15 m/s): best {:.3} s, \
+         median {:.3} s of {repeat} run(s); {} knots, {} iterations, {} gaps, position RMSE \
+         {:.1} m",
+        reports.len(),
+        times[0],
+        times[times.len() / 2],
+        sol.spline.ctrl.len(),
+        sol.iterations,
+        sol.gaps.len(),
+        (sq / n.max(1) as f64).sqrt()
     );
     Ok(())
 }

@@ -11,6 +11,7 @@ pub(crate) mod plan;
 pub(crate) mod plot;
 pub(crate) mod simulate;
 pub(crate) mod station;
+pub(crate) mod track;
 
 use crate::cli::{Cli, Command};
 use crate::exit::Failure;
@@ -30,6 +31,7 @@ pub(crate) fn run(cli: Cli) -> Result<(), Failure> {
         Command::Plot(a) => plot::run(&a),
         Command::Plan(a) => plan::run(&a),
         Command::Station(a) => station::run(&a),
+        Command::Track(a) => track::run(&a),
     }
 }
 

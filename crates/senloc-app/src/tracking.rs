@@ -1,0 +1,377 @@
+//! Tracking targets with a located field (`senloc track`): the field's results and the
+//! targets' reports turned into the tracker's inputs, each target tracked, and the paths
+//! written (CSV; GeoJSON of the path, its gaps and its ellipses).
+//!
+//! The field's uncertainty: each sensor's covariance of (x, y, bias) from its results
+//! record: `sd_x`, `sd_y`, `cov_xy` and `sd_bias_deg` (the cross terms between position
+//! and bias taken as zero where the record does not give them). A sensor with no
+//! covariance (the classic method's) or no bearing noise is left out, and said so: taken
+//! as exact it would make the ellipses too small.
+
+use senloc_core::ml::{Loss, Medium};
+use senloc_core::tracking::{
+    GapReason, PointStatus, TrackOptions, TrackReport, TrackSensor, TrackSolution, track,
+};
+use senloc_core::uncertainty::Ellipse;
+use senloc_io::reports::TimedReport;
+use senloc_io::write::{ResultsFile, SensorResult};
+use std::io::{self, Write};
+
+/// Most targets one run tracks (each labelled target is its own path).
+pub const MAX_TRACK_TARGETS: usize = 10_000;
+
+/// What `track` needs beyond the files.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TrackSettings {
+    /// Sound speed (m/s; infinite for none), wind (east, north; m/s), sensors' height (m).
+    pub medium: Medium,
+    /// Seconds added to every report time.
+    pub time_offset: f64,
+    /// Every sensor's bearing noise (degrees), instead of each one's `sigma_deg`.
+    pub sigma_deg: Option<f64>,
+    pub knot_spacing_s: Option<f64>,
+    pub step_s: f64,
+    pub min_crossing_deg: f64,
+    pub loss: Loss,
+}
+
+impl TrackSettings {
+    /// The tracker's options.
+    pub fn options(&self) -> TrackOptions {
+        TrackOptions {
+            knot_spacing_s: self.knot_spacing_s,
+            step_s: self.step_s,
+            min_crossing_deg: self.min_crossing_deg,
+            loss: self.loss,
+            ..TrackOptions::new(self.medium)
+        }
+    }
+}
+
+/// Why a run cannot track.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum TrackRunError {
+    #[error("{0}")]
+    Input(String),
+    #[error("over {MAX_TRACK_TARGETS} targets in the reports")]
+    TooManyTargets,
+}
+
+/// One target's outcome.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Tracked {
+    pub target: String,
+    pub result: Result<TrackSolution, String>,
+}
+
+/// The whole run.
+#[derive(Debug, Clone, PartialEq)]
+pub struct TrackRun {
+    pub targets: Vec<Tracked>,
+    /// Sensors of the field left out, and why; reports of sensors the field does not
+    /// hold, counted.
+    pub notes: Vec<String>,
+    pub reports_unplaced: usize,
+}
+
+impl TrackRun {
+    /// Whether everything was tracked with no gap and no note (exit 0), or something is
+    /// to be read (exit 3).
+    pub fn complete(&self) -> bool {
+        self.notes.is_empty()
+            && self.reports_unplaced == 0
+            && self.targets.iter().all(|t| {
+                t.result
+                    .as_ref()
+                    .is_ok_and(|s| s.gaps.is_empty() && s.converged)
+            })
+    }
+}
+
+/// The covariance of (x, y, bias rad) of a results record, where it has one.
+pub fn sensor_covariance(s: &SensorResult) -> Option<[[f64; 3]; 3]> {
+    let (sx, sy) = (s.sd_x?, s.sd_y?);
+    let cxy = s.cov_xy.unwrap_or(0.0);
+    // A bias that was given, not estimated, is exact.
+    let sb = if s.bias_estimated {
+        s.sd_bias_deg?.to_radians()
+    } else {
+        0.0
+    };
+    Some([
+        [sx * sx, cxy, 0.0],
+        [cxy, sy * sy, 0.0],
+        [0.0, 0.0, sb * sb],
+    ])
+}
+
+/// The field's sensors as the tracker takes them, by id; the ones left out, with why.
+pub fn field_sensors(
+    field: &ResultsFile,
+    sigma_deg: Option<f64>,
+) -> (Vec<(String, TrackSensor)>, Vec<String>) {
+    let mut out = Vec::new();
+    let mut notes = Vec::new();
+    for s in &field.sensors {
+        let Some(cov) = sensor_covariance(s) else {
+            notes.push(format!(
+                "sensor {} has no covariance in the field's results (located by the classic \
+                 method?): its reports are left out, since taken as exact it would make the \
+                 ellipses too small",
+                s.id
+            ));
+            continue;
+        };
+        let Some(sigma) = sigma_deg.or(s.sigma_deg).filter(|v| *v > 0.0) else {
+            notes.push(format!(
+                "sensor {} has no bearing noise in the field's results: its reports are left \
+                 out (give the noise for every sensor)",
+                s.id
+            ));
+            continue;
+        };
+        // On the earth the bias is against true north; in the frame, less the convergence.
+        let bias = s.bias_deg - s.convergence_deg.unwrap_or(0.0);
+        out.push((
+            s.id.clone(),
+            TrackSensor {
+                x: s.x,
+                y: s.y,
+                bias: bias.to_radians(),
+                sigma: sigma.to_radians(),
+                cov,
+                clock: 0.0,
+            },
+        ));
+    }
+    (out, notes)
+}
+
+/// Tracks every target of `reports` (one path per `target` label; all of them one path
+/// when the file has none).
+pub fn track_reports(
+    field: &ResultsFile,
+    reports: &[TimedReport],
+    settings: &TrackSettings,
+) -> Result<TrackRun, TrackRunError> {
+    let (sensors, notes) = field_sensors(field, settings.sigma_deg);
+    let epoch = match &field.meta.time_epoch {
+        Some(e) => Some(
+            senloc_io::time::parse_rfc3339(e)
+                .map_err(|m| TrackRunError::Input(format!("the field's time_epoch: {m}")))?,
+        ),
+        None => None,
+    };
+    if epoch.is_none()
+        && reports
+            .iter()
+            .any(|r| matches!(r.time, senloc_io::time::TimeValue::Utc(_)))
+    {
+        return Err(TrackRunError::Input(
+            "the reports give RFC 3339 times but the field's results have no time_epoch to \
+             put them on its time base: give the reports in the field's seconds"
+                .into(),
+        ));
+    }
+    // Sensor ids to indices once (not a search per report).
+    let by_id: std::collections::HashMap<&str, usize> = sensors
+        .iter()
+        .enumerate()
+        .map(|(i, s)| (s.0.as_str(), i))
+        .collect();
+    let mut groups: std::collections::BTreeMap<String, Vec<TrackReport>> = Default::default();
+    let mut unplaced = 0;
+    for r in reports {
+        if r.row.weight == 0.0 {
+            continue;
+        }
+        let Some(&k) = by_id.get(r.row.sensor.as_str()) else {
+            unplaced += 1;
+            continue;
+        };
+        let t = r.time.seconds_since(epoch, None) + settings.time_offset;
+        let key = r.row.target.clone().unwrap_or_else(|| "target".into());
+        if !groups.contains_key(&key) && groups.len() >= MAX_TRACK_TARGETS {
+            return Err(TrackRunError::TooManyTargets);
+        }
+        groups.entry(key).or_default().push(TrackReport {
+            sensor: k,
+            t,
+            bearing: r.row.bearing_deg.to_radians(),
+        });
+    }
+    let field_sensors: Vec<TrackSensor> = sensors.iter().map(|s| s.1).collect();
+    let opts = settings.options();
+    use rayon::prelude::*;
+    let groups: Vec<(String, Vec<TrackReport>)> = groups.into_iter().collect();
+    let targets = groups
+        .par_iter()
+        .map(|(target, reps)| Tracked {
+            target: target.clone(),
+            result: track(&field_sensors, reps, &opts).map_err(|e| e.to_string()),
+        })
+        .collect();
+    Ok(TrackRun {
+        targets,
+        notes,
+        reports_unplaced: unplaced,
+    })
+}
+
+/// A gap's reason in words.
+pub fn gap_words(r: &GapReason) -> String {
+    match r {
+        GapReason::NotHeard => "no sensor heard the target".into(),
+        GapReason::OneSensor => "only one sensor heard the target: a bearing fixes no point".into(),
+        GapReason::NarrowAngle { angle_deg } => format!(
+            "the sensors' lines cross at {angle_deg:.1} degrees at most: too narrow to fix a point"
+        ),
+    }
+}
+
+fn sub2(c: &[[f64; 4]; 4], a: usize) -> [[f64; 2]; 2] {
+    [[c[a][a], c[a][a + 1]], [c[a + 1][a], c[a + 1][a + 1]]]
+}
+
+/// Writes the paths as CSV: one row per target and output time. A gap's row gives the
+/// time, `gap` and its reason, and no position: a gap is never a confident path.
+pub fn write_track_csv<W: Write>(w: W, run: &TrackRun) -> io::Result<()> {
+    let mut out = csv::Writer::from_writer(w);
+    out.write_record([
+        "target",
+        "t",
+        "x",
+        "y",
+        "vx",
+        "vy",
+        "sd_x",
+        "sd_y",
+        "cov_xy",
+        "sd_vx",
+        "sd_vy",
+        "semi_major_m",
+        "semi_minor_m",
+        "orientation_deg",
+        "sd_x_exact",
+        "sd_y_exact",
+        "status",
+        "reason",
+    ])?;
+    let k2 = senloc_core::dist::CHI2_2_95;
+    for tr in &run.targets {
+        let Ok(sol) = &tr.result else { continue };
+        for p in &sol.points {
+            let f = |v: f64| format!("{v:.3}");
+            let mut row = vec![tr.target.clone(), format!("{:.3}", p.t)];
+            match p.status {
+                PointStatus::Tracked => {
+                    let c = &p.cov;
+                    let e = Ellipse::from_cov(sub2(c, 0), k2);
+                    row.extend([
+                        f(p.pos[0]),
+                        f(p.pos[1]),
+                        f(p.vel[0]),
+                        f(p.vel[1]),
+                        f(c[0][0].sqrt()),
+                        f(c[1][1].sqrt()),
+                        f(c[0][1]),
+                        f(c[2][2].sqrt()),
+                        f(c[3][3].sqrt()),
+                        f(e.semi_major),
+                        f(e.semi_minor),
+                        format!("{:.2}", e.orientation.to_degrees()),
+                        f(p.cov_exact[0][0].sqrt()),
+                        f(p.cov_exact[1][1].sqrt()),
+                        "tracked".into(),
+                        String::new(),
+                    ]);
+                }
+                PointStatus::Gap(r) => {
+                    row.extend(std::iter::repeat_n(String::new(), 14));
+                    row.extend(["gap".into(), r.code().into()]);
+                }
+            }
+            out.write_record(&row)?;
+        }
+    }
+    out.flush()
+}
+
+/// The paths as GeoJSON features on the earth: each tracked run of a path as a line
+/// (`kind` "path"), each gap as a line of the path's guess (`kind` "gap", with its
+/// reason: drawn apart so no one reads it as tracked), and a 95% ellipse every
+/// `ellipse_every` points of the tracked runs (`kind` "track_point").
+pub fn track_geojson(
+    frame: &senloc_io::geo::LocalFrame,
+    run: &TrackRun,
+    ellipse_every: usize,
+) -> serde_json::Value {
+    use senloc_io::gis::{GisLine, GisPoint, Properties, geojson_features};
+    use senloc_io::write::Ellipse95;
+    let k2 = senloc_core::dist::CHI2_2_95;
+    let mut points = Vec::new();
+    let mut lines = Vec::new();
+    for tr in &run.targets {
+        let Ok(sol) = &tr.result else { continue };
+        let mut run_pts: Vec<[f64; 2]> = Vec::new();
+        let mut state: Option<PointStatus> = None;
+        let mut flush = |pts: &mut Vec<[f64; 2]>, st: Option<PointStatus>| {
+            if pts.len() >= 2 {
+                let mut props = Properties::new();
+                props.insert("target".into(), tr.target.clone().into());
+                let kind = match st {
+                    Some(PointStatus::Gap(r)) => {
+                        props.insert("reason".into(), r.code().into());
+                        props.insert("reason_text".into(), gap_words(&r).into());
+                        "gap"
+                    }
+                    _ => "path",
+                };
+                lines.push(GisLine {
+                    kind,
+                    name: format!("{} {kind}", tr.target),
+                    points: std::mem::take(pts),
+                    properties: props,
+                });
+            }
+            pts.clear();
+        };
+        for (i, p) in sol.points.iter().enumerate() {
+            if state.is_some() && state != Some(p.status) {
+                let last = run_pts.last().copied();
+                flush(&mut run_pts, state);
+                // The runs meet: the next one starts where this one ended.
+                run_pts.extend(last);
+            }
+            state = Some(p.status);
+            run_pts.push(p.pos);
+            if p.status == PointStatus::Tracked && ellipse_every > 0 && i % ellipse_every == 0 {
+                let e = Ellipse::from_cov(sub2(&p.cov, 0), k2);
+                let mut props = Properties::new();
+                props.insert("target".into(), tr.target.clone().into());
+                props.insert("t".into(), p.t.into());
+                props.insert("vx".into(), p.vel[0].into());
+                props.insert("vy".into(), p.vel[1].into());
+                points.push(GisPoint {
+                    id: format!("{} t={}", tr.target, p.t),
+                    kind: "track_point",
+                    x: p.pos[0],
+                    y: p.pos[1],
+                    ellipse95: Some(Ellipse95 {
+                        semi_major_m: e.semi_major,
+                        semi_minor_m: e.semi_minor,
+                        orientation_deg: e.orientation.to_degrees(),
+                    }),
+                    properties: props,
+                    description: None,
+                });
+            }
+        }
+        flush(&mut run_pts, state);
+    }
+    let features = geojson_features(frame, &points, &lines);
+    serde_json::json!({
+        "type": "FeatureCollection",
+        "features": features,
+    })
+}
