@@ -3,8 +3,9 @@
 //! written (CSV; GeoJSON of the path, its gaps and its ellipses).
 //!
 //! The field's uncertainty: each sensor's covariance of (x, y, bias) from its results
-//! record: `sd_x`, `sd_y`, `cov_xy` and `sd_bias_deg` (the cross terms between position
-//! and bias taken as zero where the record does not give them). A sensor with no
+//! record's `covariance` matrix, or from `sd_x`, `sd_y`, `cov_xy` and `sd_bias_deg` (the
+//! cross terms between position and bias taken as zero) in a file written before it.
+//! A sensor's estimated clock offset is taken off its reports' times. A sensor with no
 //! covariance (the classic method's) or no bearing noise is left out, and said so: taken
 //! as exact it would make the ellipses too small.
 
@@ -88,8 +89,19 @@ impl TrackRun {
     }
 }
 
-/// The covariance of (x, y, bias rad) of a results record, where it has one.
+/// The covariance of (x, y, bias rad) of a results record, where it has one: its
+/// `covariance` matrix (the bias in degrees there), or else `sd_x`, `sd_y`, `cov_xy` and
+/// `sd_bias_deg` with the cross terms of position and bias taken as zero. With a clock the
+/// (x, y, bias) block is the marginal; the clock's own share of the path is not carried.
 pub fn sensor_covariance(s: &SensorResult) -> Option<[[f64; 3]; 3]> {
+    if let Some(c) = &s.covariance
+        && c.check().is_ok()
+    {
+        let scale = |i: usize| if i == 2 { 1f64.to_radians() } else { 1.0 };
+        return Some(std::array::from_fn(|i| {
+            std::array::from_fn(|j| c.matrix[i][j] * scale(i) * scale(j))
+        }));
+    }
     let (sx, sy) = (s.sd_x?, s.sd_y?);
     let cxy = s.cov_xy.unwrap_or(0.0);
     // A bias that was given, not estimated, is exact.
@@ -140,7 +152,7 @@ pub fn field_sensors(
                 bias: bias.to_radians(),
                 sigma: sigma.to_radians(),
                 cov,
-                clock: 0.0,
+                clock: s.clock_offset_s.unwrap_or(0.0),
             },
         ));
     }

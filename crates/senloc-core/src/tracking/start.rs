@@ -147,7 +147,9 @@ pub fn start(prob: &Problem<'_>, h: f64) -> Result<Spline, CoreError> {
     let t_first = tau[order[0]];
     let t_last = tau[order[order.len() - 1]];
     let t0 = t_first - 0.5 * h;
-    let spans = ((t_last + 0.5 * h - t0) / h).ceil().max(1.0);
+    // The last emission in the last span (times past it fall in it too): no span after
+    // the record that no report could reach.
+    let spans = ((t_last - t0) / h).ceil().max(1.0);
     if spans > MAX_TRACK_SPANS as f64 {
         return Err(CoreError::InvalidOption(format!(
             "the record needs over {MAX_TRACK_SPANS} knot spans: a wider knot spacing"

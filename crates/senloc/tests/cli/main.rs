@@ -15,4 +15,5 @@ mod station_kill;
 mod station_net;
 mod table1_cli;
 mod tidy;
+mod track_cli;
 mod util;
