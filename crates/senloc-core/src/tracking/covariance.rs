@@ -62,7 +62,7 @@ fn covs(
         if !used[i] {
             continue;
         }
-        let sd = sensors[reports[i].sensor].sigma;
+        let sd = sensors[reports[i].sensor].sigma / reports[i].weight.sqrt();
         let (idx, jac) = row(s);
         a.add_outer(&idx, &jac, 1.0 / (sd * sd));
     }
@@ -104,7 +104,7 @@ fn covs(
         let mut bcols = [vec![0.0; n], vec![0.0; n], vec![0.0; n]];
         while k < by_sensor.len() && by_sensor[k].0 == sensor {
             let i = by_sensor[k].1;
-            let sd = sensors[sensor].sigma;
+            let sd = sensors[sensor].sigma / reports[i].weight.sqrt();
             let (idx, jac) = row(&seen[i]);
             let js = [seen[i].d_sensor[0], seen[i].d_sensor[1], 1.0];
             for (c, col) in bcols.iter_mut().enumerate() {

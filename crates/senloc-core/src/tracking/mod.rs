@@ -24,6 +24,7 @@
 //! too stiff for a manoeuvre shorter than the knot spacing, is bounded by the rule of
 //! [`knot_spacing`].
 
+pub mod associate;
 pub mod banded;
 pub mod covariance;
 pub mod coverage;
@@ -71,6 +72,22 @@ pub struct TrackReport {
     pub sensor: usize,
     pub t: f64,
     pub bearing: f64,
+    /// The report's weight in (0, 1]: 1 for a report of this target; less for one the
+    /// association shares between paths (its probability of being this target's, as in
+    /// JPDA). Its bearing's sd is the sensor's over `sqrt(weight)`.
+    pub weight: f64,
+}
+
+impl TrackReport {
+    /// A report of weight 1.
+    pub fn new(sensor: usize, t: f64, bearing: f64) -> Self {
+        TrackReport {
+            sensor,
+            t,
+            bearing,
+            weight: 1.0,
+        }
+    }
 }
 
 /// How to track.
@@ -197,7 +214,13 @@ fn check(
         .into());
     }
     for r in reports {
-        if r.sensor >= sensors.len() || !r.t.is_finite() || !r.bearing.is_finite() {
+        if r.sensor >= sensors.len()
+            || !r.t.is_finite()
+            || !r.bearing.is_finite()
+            || r.weight.is_nan()
+            || r.weight <= 0.0
+            || r.weight > 1.0
+        {
             return bad(format!(
                 "a report (t = {}) names no sensor or is not finite",
                 r.t

@@ -42,7 +42,8 @@ pub struct Fit {
 
 impl Problem<'_> {
     pub fn sd(&self, i: usize) -> f64 {
-        self.sensors[self.reports[i].sensor].sigma
+        let r = &self.reports[i];
+        self.sensors[r.sensor].sigma / r.weight.sqrt()
     }
 
     pub fn evaluate(&self, sp: &Spline) -> Result<Eval, CoreError> {

@@ -63,6 +63,7 @@ fn reports(sensors: &[TrackSensor], deaf: &[usize], wild: bool) -> Vec<TrackRepo
                 sensor: k,
                 t,
                 bearing: (p[0] - s.x).atan2(p[1] - s.y) + s.bias + wobble + extra,
+                weight: 1.0,
             });
         }
     }

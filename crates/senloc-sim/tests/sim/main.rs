@@ -2,6 +2,7 @@
 //! the report's equations, Monte Carlo against the bound, the paper's figures and Table 1,
 //! and what the 1975 model takes as known (clock, wind, GPS error, height).
 
+mod association;
 mod bounds;
 mod end_to_end;
 mod montecarlo;

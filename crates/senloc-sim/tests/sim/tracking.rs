@@ -140,6 +140,7 @@ fn reports_of(seed: u64, specs: &[SensorSpec], v: &Target) -> Vec<TrackReport> {
             sensor: specs.iter().position(|s| s.id == r.sensor).unwrap(),
             t: r.time,
             bearing: r.bearing_deg.to_radians(),
+            weight: 1.0,
         })
         .collect()
 }
