@@ -1,6 +1,9 @@
 //! Tracking targets with a located field (`senloc track`): the field's results and the
 //! targets' reports turned into the tracker's inputs, each target tracked, and the paths
-//! written (CSV; GeoJSON of the path, its gaps and its ellipses).
+//! written (CSV; GeoJSON of the path, its gaps and its ellipses). Reports that name their
+//! target give one path per label; reports that name none are associated
+//! ([`senloc_core::tracking::associate`]): paths `T1`, `T2`, ... and the reports that fit
+//! none counted as clutter.
 //!
 //! The field's uncertainty: each sensor's covariance of (x, y, bias) from its results
 //! record's `covariance` matrix, or from `sd_x`, `sd_y`, `cov_xy` and `sd_bias_deg` (the
@@ -10,6 +13,7 @@
 //! as exact it would make the ellipses too small.
 
 use senloc_core::ml::{Loss, Medium};
+use senloc_core::tracking::associate::{AssociateOptions, associate};
 use senloc_core::tracking::{
     GapReason, PointStatus, TrackOptions, TrackReport, TrackSensor, TrackSolution, track,
 };
@@ -73,6 +77,17 @@ pub struct TrackRun {
     /// hold, counted.
     pub notes: Vec<String>,
     pub reports_unplaced: usize,
+    /// Where the reports named no target: how they were associated.
+    pub association: Option<AssociationCounts>,
+}
+
+/// How unlabelled reports were associated: to one path, shared between two (weighted),
+/// or to none (clutter).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct AssociationCounts {
+    pub assigned: usize,
+    pub shared: usize,
+    pub clutter: usize,
 }
 
 impl TrackRun {
@@ -193,6 +208,7 @@ pub fn track_reports(
         .collect();
     let mut groups: std::collections::BTreeMap<String, Vec<TrackReport>> = Default::default();
     let mut unplaced = 0;
+    let mut labelled = false;
     for r in reports {
         if r.row.weight == 0.0 {
             continue;
@@ -206,14 +222,47 @@ pub fn track_reports(
         if !groups.contains_key(&key) && groups.len() >= MAX_TRACK_TARGETS {
             return Err(TrackRunError::TooManyTargets);
         }
-        groups.entry(key).or_default().push(TrackReport {
-            sensor: k,
-            t,
-            bearing: r.row.bearing_deg.to_radians(),
-        });
+        if r.row.target.is_some() {
+            labelled = true;
+        }
+        groups
+            .entry(key)
+            .or_default()
+            .push(TrackReport::new(k, t, r.row.bearing_deg.to_radians()));
     }
     let field_sensors: Vec<TrackSensor> = sensors.iter().map(|s| s.1).collect();
     let opts = settings.options();
+    if !labelled && let Some((_, reps)) = groups.iter().next() {
+        let out = associate(&field_sensors, reps, &AssociateOptions::new(opts))
+            .map_err(|e| TrackRunError::Input(e.to_string()))?;
+        let clutter = out.clutter;
+        let mut run = TrackRun {
+            targets: out
+                .tracks
+                .into_iter()
+                .enumerate()
+                .map(|(k, sol)| Tracked {
+                    target: format!("T{}", k + 1),
+                    result: Ok(sol),
+                })
+                .collect(),
+            notes,
+            reports_unplaced: unplaced,
+            association: Some(AssociationCounts {
+                assigned: out.assigned,
+                shared: out.shared,
+                clutter,
+            }),
+        };
+        if run.targets.is_empty() {
+            run.notes.push(format!(
+                "no target found: none of the {} reports' bearings cross often enough at \
+                 one place to start a path",
+                reps.len()
+            ));
+        }
+        return Ok(run);
+    }
     use rayon::prelude::*;
     let groups: Vec<(String, Vec<TrackReport>)> = groups.into_iter().collect();
     let targets = groups
@@ -227,6 +276,7 @@ pub fn track_reports(
         targets,
         notes,
         reports_unplaced: unplaced,
+        association: None,
     })
 }
 

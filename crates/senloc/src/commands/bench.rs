@@ -623,10 +623,12 @@ fn track_bench(repeat: usize, seed: u64) -> Result<(), Failure> {
     let reports: Vec<TrackReport> = sim
         .iter()
         .filter(|r| r.time <= 600.0)
-        .map(|r| TrackReport {
-            sensor: r.sensor[1..].parse().unwrap_or(0),
-            t: r.time,
-            bearing: r.bearing_deg.to_radians(),
+        .map(|r| {
+            TrackReport::new(
+                r.sensor[1..].parse().unwrap_or(0),
+                r.time,
+                r.bearing_deg.to_radians(),
+            )
         })
         .collect();
     let sensors: Vec<TrackSensor> = specs

@@ -158,6 +158,12 @@ pub(crate) fn run(a: &TrackArgs) -> Result<(), Failure> {
     };
     let run =
         track_reports(&field, &reports, &settings).map_err(|e| Failure::Data(anyhow!("{e}")))?;
+    if run.targets.is_empty() && run.association.is_some() {
+        return Err(Failure::Data(anyhow!(
+            "{}",
+            run.notes.last().cloned().unwrap_or_default()
+        )));
+    }
     if run.targets.is_empty() {
         return Err(Failure::Data(anyhow!(
             "no report names a sensor of the field ({} reports of other sensors)",
@@ -208,6 +214,16 @@ fn frame_of(field: &senloc_io::write::ResultsFile) -> Result<senloc_io::geo::Loc
 fn say(run: &TrackRun) {
     for n in &run.notes {
         eprintln!("senloc: warning: {n}");
+    }
+    if let Some(a) = run.association {
+        eprintln!(
+            "senloc: the reports name no target: {} paths found; {} reports assigned to one, \
+             {} shared between two (weighted), {} fit none (clutter)",
+            run.targets.len(),
+            a.assigned,
+            a.shared,
+            a.clutter
+        );
     }
     if run.reports_unplaced > 0 {
         eprintln!(
