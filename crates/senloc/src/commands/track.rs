@@ -158,13 +158,9 @@ pub(crate) fn run(a: &TrackArgs) -> Result<(), Failure> {
     };
     let run =
         track_reports(&field, &reports, &settings).map_err(|e| Failure::Data(anyhow!("{e}")))?;
-    if run.targets.is_empty() && run.association.is_some() {
-        return Err(Failure::Data(anyhow!(
-            "{}",
-            run.notes.last().cloned().unwrap_or_default()
-        )));
-    }
-    if run.targets.is_empty() {
+    // Unlabelled reports in which no path is found are a result (exit 3, the note says
+    // why), not bad input: the file was read and every report weighed.
+    if run.targets.is_empty() && run.association.is_none() {
         return Err(Failure::Data(anyhow!(
             "no report names a sensor of the field ({} reports of other sensors)",
             run.reports_unplaced
