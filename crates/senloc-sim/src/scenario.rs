@@ -102,6 +102,58 @@ pub struct Scenario {
     pub input_error: InputPerturbation,
     #[serde(default)]
     pub locate: LocateSpec,
+    /// Non-cooperative vehicles (no GPS track written): what `senloc track` follows.
+    #[serde(default, rename = "vehicle")]
+    pub vehicles: Vec<VehicleSpec>,
+    /// How the field hears the vehicles.
+    #[serde(default)]
+    pub traffic: TrafficSpec,
+}
+
+/// A vehicle nobody logs: driven at a constant speed along the smooth curve through its
+/// waypoints ([`crate::targets::curved_route`]), on the ground (z = 0).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct VehicleSpec {
+    pub id: String,
+    /// The road: `[[x, y], ...]` in metres, 2 to
+    /// [`MAX_CURVE_WAYPOINTS`](crate::targets::MAX_CURVE_WAYPOINTS) points.
+    pub waypoints: Vec<[f64; 2]>,
+    /// m/s, above 0 and below the speed of sound.
+    pub speed: f64,
+    /// When it is at its first waypoint (s).
+    #[serde(default)]
+    pub t_start: f64,
+}
+
+/// The `[traffic]` table: how the sensors hear the vehicles (their reports are made
+/// apart from the GPS targets', as [`crate::targets::simulate_targets`] makes them).
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct TrafficSpec {
+    /// Bearing noise sd (degrees).
+    pub sigma_deg: f64,
+    /// One report per sensor per this many seconds of emission while in range.
+    pub interval_s: f64,
+    /// Horizontal range (m) within which a sensor hears a vehicle; default the field's
+    /// `range_m`.
+    pub range_m: Option<f64>,
+    /// Whether the reports name their vehicle (a `target` column).
+    pub labelled: bool,
+    /// Clutter reports per sensor per second, bearings uniform on the circle.
+    pub clutter_per_s: f64,
+}
+
+impl Default for TrafficSpec {
+    fn default() -> Self {
+        TrafficSpec {
+            sigma_deg: 2.0,
+            interval_s: 1.0,
+            range_m: None,
+            labelled: true,
+            clutter_per_s: 0.0,
+        }
+    }
 }
 
 /// The simulation's field parameters (INPUT's RANGE, DELTA, FREQ, RTEMP and BINS).
@@ -485,6 +537,65 @@ impl Scenario {
                         "target[{i}] would be told to move at {v_told} m/s (speed + \
                          input_error.speed); it must lie in [0, {c_told:.2}) m/s, the speed of \
                          sound the locator is told"
+                    ),
+                ));
+            }
+        }
+
+        let tr = &self.traffic;
+        finite("traffic.sigma_deg", tr.sigma_deg)?;
+        if tr.sigma_deg < 0.0 {
+            return Err(invalid("traffic.sigma_deg", "must not be negative"));
+        }
+        positive("traffic.interval_s", tr.interval_s)?;
+        if let Some(r) = tr.range_m {
+            positive("traffic.range_m", r)?;
+        }
+        finite("traffic.clutter_per_s", tr.clutter_per_s)?;
+        if tr.clutter_per_s < 0.0 {
+            return Err(invalid("traffic.clutter_per_s", "must not be negative"));
+        }
+        if tr.labelled && tr.clutter_per_s > 0.0 {
+            return Err(invalid(
+                "traffic.clutter_per_s",
+                "clutter is a report nobody can name: give labelled = false with clutter, \
+                 or clutter_per_s = 0",
+            ));
+        }
+        let mut vids = HashSet::new();
+        for (i, v) in self.vehicles.iter().enumerate() {
+            let key = |k: &str| format!("vehicle[{i}].{k}");
+            if v.id.trim().is_empty() {
+                return Err(invalid(key("id"), "the id must not be empty"));
+            }
+            if !vids.insert(v.id.as_str()) {
+                return Err(invalid(
+                    key("id"),
+                    format!("the id \"{}\" is used twice", v.id),
+                ));
+            }
+            let n = v.waypoints.len();
+            if !(2..=crate::targets::MAX_CURVE_WAYPOINTS).contains(&n)
+                || v.waypoints.iter().flatten().any(|c| !c.is_finite())
+                || v.waypoints.windows(2).any(|w| w[0] == w[1])
+            {
+                return Err(invalid(
+                    key("waypoints"),
+                    format!(
+                        "{n} waypoints: a road needs 2 to {} finite [x, y] points, no two \
+                         in a row the same",
+                        crate::targets::MAX_CURVE_WAYPOINTS
+                    ),
+                ));
+            }
+            finite(&key("speed"), v.speed)?;
+            finite(&key("t_start"), v.t_start)?;
+            if !(v.speed > 0.0 && v.speed < c_real) {
+                return Err(invalid(
+                    key("speed"),
+                    format!(
+                        "{} m/s must be above 0 and below the speed of sound ({c_real:.2} m/s)",
+                        v.speed
                     ),
                 ));
             }

@@ -282,9 +282,81 @@ pub fn simulate_targets(
     Ok(out)
 }
 
+/// A scenario's vehicles as driven, and the reports the field makes of them.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Traffic {
+    pub vehicles: Vec<Target>,
+    pub reports: Vec<TargetReport>,
+}
+
+/// The seed's stream of the traffic, apart from the GPS targets' simulation of the same
+/// seed (which numbers its streams from 0).
+const TRAFFIC_STREAM: u64 = 0x7472_6166_6669_6300;
+
+/// The sample step (s) of a vehicle's road: at 50 m/s, 5 m of arc.
+const ROUTE_DT_S: f64 = 0.1;
+
+/// The `[[vehicle]]` tables of a scenario (checked by [`Scenario::validate`]) driven on
+/// their roads and heard by its sensors as `[traffic]` says, in real air at the field's
+/// `temperature_c` without wind; `None` when the scenario has no vehicle.
+///
+/// [`Scenario::validate`]: crate::scenario::Scenario::validate
+pub fn simulate_traffic(
+    sc: &crate::scenario::Scenario,
+    seed: u64,
+) -> Result<Option<Traffic>, TargetsError> {
+    if sc.vehicles.is_empty() {
+        return Ok(None);
+    }
+    let vehicles = sc
+        .vehicles
+        .iter()
+        .map(|v| {
+            Ok(Target {
+                id: v.id.clone(),
+                track: curved_route(&v.waypoints, v.speed, v.t_start, ROUTE_DT_S)?,
+            })
+        })
+        .collect::<Result<Vec<_>, TargetsError>>()?;
+    let t = &sc.traffic;
+    let hearing = Hearing {
+        sigma_deg: t.sigma_deg,
+        interval_s: t.interval_s,
+        range_m: t.range_m.unwrap_or(sc.field.range_m),
+        c: senloc_core::sound::speed_of_sound(sc.field.temperature_c),
+        wind: [0.0, 0.0],
+        labelled: t.labelled,
+        clutter_per_s: t.clutter_per_s,
+    };
+    let reports = simulate_targets(&vehicles, &sc.sensors, &hearing, seed ^ TRAFFIC_STREAM)?;
+    Ok(Some(Traffic { vehicles, reports }))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_scenarios_vehicles_are_driven_and_heard() {
+        let text = format!(
+            "{}\n[traffic]\nsigma_deg = 0.0\nlabelled = false\n\n[[vehicle]]\nid = \"V\"\n\
+             waypoints = [[0.0, -500.0], [2500.0, -200.0], [5000.0, -500.0]]\nspeed = 20.0\n",
+            crate::scenario::APPENDIX_A_TOML
+        );
+        let sc = crate::scenario::Scenario::from_toml_str(&text).unwrap();
+        let tr = simulate_traffic(&sc, 1).unwrap().unwrap();
+        assert_eq!(tr.vehicles.len(), 1);
+        // About 5 km at 20 m/s: some 250 s, each of the 3 sensors hearing a report a
+        // second while it is within 3000 m.
+        let n = tr.reports.len();
+        assert!((300..800).contains(&n), "{n}");
+        assert!(tr.reports.iter().all(|r| r.target.is_none()));
+        let bad = text.replace("speed = 20.0", "speed = 400.0");
+        let e = crate::scenario::Scenario::from_toml_str(&bad)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("vehicle[0].speed"), "{e}");
+    }
 
     #[test]
     fn a_curved_route_is_driven_at_its_speed_through_its_waypoints() {

@@ -88,6 +88,25 @@ pub(crate) fn write_simulation(sim: &Simulation, dir: &Path) -> Result<(), Failu
     Ok(())
 }
 
+/// The files [`write_traffic`] writes beside them when the scenario has vehicles.
+const TRAFFIC_FILES: [&str; 2] = ["vehicles.csv", "vehicles-truth.csv"];
+
+/// Writes vehicles.csv (the vehicles' reports, for `track`) and vehicles-truth.csv
+/// (their paths) into `dir`.
+fn write_traffic(t: &senloc_sim::targets::Traffic, dir: &Path) -> Result<(), Failure> {
+    let rows = senloc_app::simulation::traffic_report_rows(t);
+    let tracks = senloc_app::simulation::traffic_tracks(t);
+    let p = dir.join("vehicles.csv");
+    senloc_io::files::write_with(&p, |w| {
+        senloc_app::simulation::write_traffic_reports(w, &rows)
+    })
+    .other_ctx(format!("writing {}", p.display()))?;
+    let p = dir.join("vehicles-truth.csv");
+    senloc_io::files::write_with(&p, |w| senloc_io::write_track_csv(w, &tracks))
+        .other_ctx(format!("writing {}", p.display()))?;
+    Ok(())
+}
+
 /// The most GPS fixes `--geodetic` writes, all tracks together (about 35 MB of GPX, NMEA
 /// and lat/lon CSV).
 pub(crate) const MAX_GEO_FIXES: u64 = 100_000;
@@ -329,6 +348,8 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<(), Failure> {
     let seed = a.seed.or(scenario.seed).unwrap_or(1);
     let sim = senloc_sim::simulate(&scenario, seed)
         .data_ctx(format!("scenario {}", a.scenario.display()))?;
+    let traffic = senloc_sim::targets::simulate_traffic(&scenario, seed)
+        .data_ctx(format!("scenario {}: its vehicles", a.scenario.display()))?;
     let geo_plan = match &geodetic {
         Some((frame, epoch)) => Some(plan_geodetic(&sim, frame, *epoch, MAX_GEO_FIXES)?),
         None => None,
@@ -336,6 +357,9 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<(), Failure> {
     // The scenario may lie in the output folder under an output's name: refused before
     // anything is written, as every command's outputs are.
     let mut names: Vec<String> = SIM_FILES.iter().map(|n| n.to_string()).collect();
+    if traffic.is_some() {
+        names.extend(TRAFFIC_FILES.iter().map(|n| n.to_string()));
+    }
     if let Some(plan) = &geo_plan {
         names.extend(GEO_FILES.iter().map(|n| n.to_string()));
         names.extend(plan.nmea.iter().cloned());
@@ -351,6 +375,9 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<(), Failure> {
     senloc_io::files::check_outputs(&[("the scenario", a.scenario.as_path())], &outputs)
         .map_err(|m| Failure::Data(anyhow!(m)))?;
     write_simulation(&sim, &a.out)?;
+    if let Some(t) = &traffic {
+        write_traffic(t, &a.out)?;
+    }
     if let (Some((frame, epoch)), Some(plan)) = (&geodetic, &geo_plan) {
         write_geodetic(&sim, &a.out, frame, *epoch, plan)?;
     }
@@ -363,6 +390,19 @@ pub(crate) fn run(a: &SimulateArgs) -> Result<(), Failure> {
         s = sim.truth.len(),
         t = sim.locator.temperature_c
     );
+    if let Some(t) = &traffic {
+        let clutter = t.reports.iter().filter(|r| r.source.is_none()).count();
+        eprintln!(
+            "senloc: and {n} reports of {v} vehicle{s} nobody logged ({clutter} of them clutter) \
+             to {out}/vehicles.csv, their paths to {out}/vehicles-truth.csv; track them, once \
+             the field is located (--format json --output field.json), with: senloc track \
+             --field field.json --reports {out}/vehicles.csv --temperature {t}",
+            n = t.reports.len(),
+            v = t.vehicles.len(),
+            s = if t.vehicles.len() == 1 { "" } else { "s" },
+            t = sim.locator.temperature_c
+        );
+    }
     if scenario.noise.write_snr && scenario.noise.k > 0.0 {
         let k1 = scenario.noise.k1().to_degrees();
         eprintln!(

@@ -16,4 +16,5 @@ mod station_net;
 mod table1_cli;
 mod tidy;
 mod track_cli;
+mod track_example;
 mod util;

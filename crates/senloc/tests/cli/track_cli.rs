@@ -136,7 +136,12 @@ fn one_sensor_is_not_a_path_and_bad_input_is_exit_2() {
     // Unlabelled: one sensor's lines never cross, so no path starts; a result, exit 3.
     assert_eq!(o.status.code(), Some(3), "{}", stderr(&o));
     assert!(stderr(&o).contains("no target found"), "{}", stderr(&o));
-    assert_eq!(stdout(&o).lines().count(), 1, "the header alone: {}", stdout(&o));
+    assert_eq!(
+        stdout(&o).lines().count(),
+        1,
+        "the header alone: {}",
+        stdout(&o)
+    );
     // GeoJSON of a field with no origin: refused before anything is written.
     let o = senloc(&[
         "track",
