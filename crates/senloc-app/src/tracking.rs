@@ -1,6 +1,7 @@
 //! Tracking targets with a located field (`senloc track`): the field's results and the
 //! targets' reports turned into the tracker's inputs, each target tracked, and the paths
-//! written (CSV; GeoJSON of the path, its gaps and its ellipses). Reports that name their
+//! written (CSV; on the earth also GeoJSON and KML of the path, its gaps and its
+//! ellipses, and GPX of its tracked stretches; the places of the reports a map draws). Reports that name their
 //! target give one path per label; reports that name none are associated
 //! ([`senloc_core::tracking::associate`]): paths `T1`, `T2`, ... and the reports that fit
 //! none counted as clutter.
@@ -13,13 +14,17 @@
 //! as exact it would make the ellipses too small.
 
 use senloc_core::ml::{Loss, Medium};
-use senloc_core::tracking::associate::{AssociateOptions, associate};
+use senloc_core::tracking::associate::{AssociateOptions, Label, associate};
 use senloc_core::tracking::{
-    GapReason, PointStatus, TrackOptions, TrackReport, TrackSensor, TrackSolution, track,
+    GapReason, PointStatus, TrackOptions, TrackPoint, TrackReport, TrackSensor, TrackSolution,
+    track,
 };
 use senloc_core::uncertainty::Ellipse;
+use senloc_io::geo::LocalFrame;
+use senloc_io::gis::{GisFormat, GisLine, GisPoint, GisWriter, Properties};
 use senloc_io::reports::TimedReport;
-use senloc_io::write::{ResultsFile, SensorResult};
+use senloc_io::time::UtcTime;
+use senloc_io::write::{Ellipse95, ResultsFile, SensorResult};
 use std::io::{self, Write};
 
 /// Most targets one run tracks (each labelled target is its own path).
@@ -67,12 +72,18 @@ pub enum TrackRunError {
 pub struct Tracked {
     pub target: String,
     pub result: Result<TrackSolution, String>,
+    /// The reports the path was fitted to (a shared one with the path it fits best),
+    /// their `sensor` an index into [`TrackRun::sensors`]: what a map draws the rays of.
+    pub reports: Vec<TrackReport>,
 }
 
 /// The whole run.
 #[derive(Debug, Clone, PartialEq)]
 pub struct TrackRun {
     pub targets: Vec<Tracked>,
+    /// The field's sensors the tracker took, by [`TrackReport::sensor`] index, with their
+    /// ids.
+    pub sensors: Vec<(String, TrackSensor)>,
     /// Sensors of the field left out, and why; reports of sensors the field does not
     /// hold, counted.
     pub notes: Vec<String>,
@@ -182,13 +193,7 @@ pub fn track_reports(
     settings: &TrackSettings,
 ) -> Result<TrackRun, TrackRunError> {
     let (sensors, notes) = field_sensors(field, settings.sigma_deg);
-    let epoch = match &field.meta.time_epoch {
-        Some(e) => Some(
-            senloc_io::time::parse_rfc3339(e)
-                .map_err(|m| TrackRunError::Input(format!("the field's time_epoch: {m}")))?,
-        ),
-        None => None,
-    };
+    let epoch = field_epoch(field)?;
     if epoch.is_none()
         && reports
             .iter()
@@ -236,16 +241,38 @@ pub fn track_reports(
         let out = associate(&field_sensors, reps, &AssociateOptions::new(opts))
             .map_err(|e| TrackRunError::Input(e.to_string()))?;
         let clutter = out.clutter;
+        // Each path's own reports, by the association's labels: a shared report goes to
+        // the path it fits best, clutter to none.
+        let mut own: Vec<Vec<TrackReport>> = vec![Vec::new(); out.tracks.len()];
+        for (r, label) in reps.iter().zip(&out.labels) {
+            let k = match *label {
+                Label::Target(k) => k,
+                Label::Shared { paths, weights } => {
+                    if weights[0] >= weights[1] {
+                        paths[0]
+                    } else {
+                        paths[1]
+                    }
+                }
+                Label::Clutter => continue,
+            };
+            if let Some(v) = own.get_mut(k) {
+                v.push(*r);
+            }
+        }
         let mut run = TrackRun {
             targets: out
                 .tracks
                 .into_iter()
+                .zip(own)
                 .enumerate()
-                .map(|(k, sol)| Tracked {
+                .map(|(k, (sol, reports))| Tracked {
                     target: format!("T{}", k + 1),
                     result: Ok(sol),
+                    reports,
                 })
                 .collect(),
+            sensors,
             notes,
             reports_unplaced: unplaced,
             association: Some(AssociationCounts {
@@ -266,14 +293,16 @@ pub fn track_reports(
     use rayon::prelude::*;
     let groups: Vec<(String, Vec<TrackReport>)> = groups.into_iter().collect();
     let targets = groups
-        .par_iter()
+        .into_par_iter()
         .map(|(target, reps)| Tracked {
-            target: target.clone(),
-            result: track(&field_sensors, reps, &opts).map_err(|e| e.to_string()),
+            result: track(&field_sensors, &reps, &opts).map_err(|e| e.to_string()),
+            target,
+            reports: reps,
         })
         .collect();
     Ok(TrackRun {
         targets,
+        sensors,
         notes,
         reports_unplaced: unplaced,
         association: None,
@@ -295,11 +324,77 @@ fn sub2(c: &[[f64; 4]; 4], a: usize) -> [[f64; 2]; 2] {
     [[c[a][a], c[a][a + 1]], [c[a + 1][a], c[a + 1][a + 1]]]
 }
 
+/// A tracked point's 95% ellipse of position.
+fn ellipse95(p: &TrackPoint) -> Ellipse {
+    Ellipse::from_cov(sub2(&p.cov, 0), senloc_core::dist::CHI2_2_95)
+}
+
+/// The UTC time of the field's second 0, where its results give one (`time_epoch`): the
+/// paths' times are seconds on that base.
+pub fn field_epoch(field: &ResultsFile) -> Result<Option<UtcTime>, TrackRunError> {
+    field
+        .meta
+        .time_epoch
+        .as_deref()
+        .map(|e| {
+            senloc_io::time::parse_rfc3339(e)
+                .map_err(|m| TrackRunError::Input(format!("the field's time_epoch: {m}")))
+        })
+        .transpose()
+}
+
+/// The field's frame on the earth: the results' `origin`, else the origin its sensors'
+/// records carry (`origin_lat`, `origin_lon`, `ground_alt_m`); `None` for a field in
+/// local metres with no origin, which no geodetic output can place.
+pub fn field_frame(field: &ResultsFile) -> Result<Option<LocalFrame>, TrackRunError> {
+    let (lat, lon, h) = match &field.meta.origin {
+        Some(o) => (o.lat, o.lon, o.ground_alt_m),
+        None => match field
+            .sensors
+            .iter()
+            .find(|s| s.origin_lat.is_some() && s.origin_lon.is_some())
+        {
+            Some(s) => (
+                s.origin_lat.unwrap_or(0.0),
+                s.origin_lon.unwrap_or(0.0),
+                s.ground_alt_m.unwrap_or(0.0),
+            ),
+            None => return Ok(None),
+        },
+    };
+    LocalFrame::new(lat, lon, h)
+        .map(Some)
+        .map_err(|e| TrackRunError::Input(format!("the field's origin: {e}")))
+}
+
+/// The tracked stretches of a path: each run of consecutive tracked points (a gap ends
+/// one), as ranges of [`TrackSolution::points`].
+pub fn tracked_stretches(points: &[TrackPoint]) -> Vec<std::ops::Range<usize>> {
+    let mut out = Vec::new();
+    let mut start = None;
+    for (i, p) in points.iter().enumerate() {
+        match (p.status, start) {
+            (PointStatus::Tracked, None) => start = Some(i),
+            (PointStatus::Gap(_), Some(a)) => {
+                out.push(a..i);
+                start = None;
+            }
+            _ => {}
+        }
+    }
+    if let Some(a) = start {
+        out.push(a..points.len());
+    }
+    out
+}
+
 /// Writes the paths as CSV: one row per target and output time. A gap's row gives the
-/// time, `gap` and its reason, and no position: a gap is never a confident path.
-pub fn write_track_csv<W: Write>(w: W, run: &TrackRun) -> io::Result<()> {
+/// time, `gap` and its reason, and no position: a gap is never a confident path. With
+/// the field on the earth (`frame`), each tracked row ends with its WGS84 `lat`, `lon`
+/// (degrees, 9 decimals: 0.1 mm).
+pub fn write_track_csv<W: Write>(w: W, run: &TrackRun, frame: Option<&LocalFrame>) -> io::Result<()> {
     let mut out = csv::Writer::from_writer(w);
-    out.write_record([
+    let mut header = vec![
         "target",
         "t",
         "x",
@@ -318,8 +413,11 @@ pub fn write_track_csv<W: Write>(w: W, run: &TrackRun) -> io::Result<()> {
         "sd_y_exact",
         "status",
         "reason",
-    ])?;
-    let k2 = senloc_core::dist::CHI2_2_95;
+    ];
+    if frame.is_some() {
+        header.extend(["lat", "lon"]);
+    }
+    out.write_record(&header)?;
     for tr in &run.targets {
         let Ok(sol) = &tr.result else { continue };
         for p in &sol.points {
@@ -328,7 +426,7 @@ pub fn write_track_csv<W: Write>(w: W, run: &TrackRun) -> io::Result<()> {
             match p.status {
                 PointStatus::Tracked => {
                     let c = &p.cov;
-                    let e = Ellipse::from_cov(sub2(c, 0), k2);
+                    let e = ellipse95(p);
                     row.extend([
                         f(p.pos[0]),
                         f(p.pos[1]),
@@ -347,10 +445,17 @@ pub fn write_track_csv<W: Write>(w: W, run: &TrackRun) -> io::Result<()> {
                         "tracked".into(),
                         String::new(),
                     ]);
+                    if let Some(fr) = frame {
+                        let (lat, lon) = fr.ground_to_geodetic(p.pos[0], p.pos[1]);
+                        row.extend([format!("{lat:.9}"), format!("{lon:.9}")]);
+                    }
                 }
                 PointStatus::Gap(r) => {
                     row.extend(std::iter::repeat_n(String::new(), 14));
                     row.extend(["gap".into(), r.code().into()]);
+                    if frame.is_some() {
+                        row.extend([String::new(), String::new()]);
+                    }
                 }
             }
             out.write_record(&row)?;
@@ -359,18 +464,11 @@ pub fn write_track_csv<W: Write>(w: W, run: &TrackRun) -> io::Result<()> {
     out.flush()
 }
 
-/// The paths as GeoJSON features on the earth: each tracked run of a path as a line
+/// The paths as GIS layers in the local frame: each tracked run of a path as a line
 /// (`kind` "path"), each gap as a line of the path's guess (`kind` "gap", with its
 /// reason: drawn apart so no one reads it as tracked), and a 95% ellipse every
-/// `ellipse_every` points of the tracked runs (`kind` "track_point").
-pub fn track_geojson(
-    frame: &senloc_io::geo::LocalFrame,
-    run: &TrackRun,
-    ellipse_every: usize,
-) -> serde_json::Value {
-    use senloc_io::gis::{GisLine, GisPoint, Properties, geojson_features};
-    use senloc_io::write::Ellipse95;
-    let k2 = senloc_core::dist::CHI2_2_95;
+/// `ellipse_every` points of the tracked runs (`kind` "track_point"; none for 0).
+pub fn track_layers(run: &TrackRun, ellipse_every: usize) -> (Vec<GisPoint>, Vec<GisLine>) {
     let mut points = Vec::new();
     let mut lines = Vec::new();
     for tr in &run.targets {
@@ -408,7 +506,7 @@ pub fn track_geojson(
             state = Some(p.status);
             run_pts.push(p.pos);
             if p.status == PointStatus::Tracked && ellipse_every > 0 && i % ellipse_every == 0 {
-                let e = Ellipse::from_cov(sub2(&p.cov, 0), k2);
+                let e = ellipse95(p);
                 let mut props = Properties::new();
                 props.insert("target".into(), tr.target.clone().into());
                 props.insert("t".into(), p.t.into());
@@ -431,9 +529,178 @@ pub fn track_geojson(
         }
         flush(&mut run_pts, state);
     }
-    let features = geojson_features(frame, &points, &lines);
-    serde_json::json!({
-        "type": "FeatureCollection",
-        "features": features,
-    })
+    (points, lines)
+}
+
+/// Writes the paths on the earth as GeoJSON (a FeatureCollection, with the field's
+/// `time_epoch` as a foreign member where it has one) or KML (placemarks; the document's
+/// description says the time base): the layers of [`track_layers`], through the GIS
+/// writer every map of senloc shares ([`senloc_io::gis::GisWriter`]: ellipses as
+/// polygons, lines and rings cut at the antimeridian).
+pub fn write_track_gis<W: Write>(
+    w: W,
+    format: GisFormat,
+    frame: &LocalFrame,
+    run: &TrackRun,
+    ellipse_every: usize,
+    epoch: Option<UtcTime>,
+) -> io::Result<()> {
+    let (points, lines) = track_layers(run, ellipse_every);
+    let epoch = epoch.map(senloc_io::time::format_utc);
+    let mut foreign = Properties::new();
+    if let Some(e) = &epoch {
+        foreign.insert("time_epoch".into(), e.clone().into());
+    }
+    let description = epoch.map(|e| format!("times are seconds after {e}"));
+    let mut out = GisWriter::begin(w, format, frame, description.as_deref())?;
+    out.write(&points, &lines)?;
+    out.finish(&foreign, &[]).map(drop)
+}
+
+/// Writes the paths as GPX 1.1 ([`senloc_io::gpswrite::GpxWriter`]): a `trk` per target
+/// with a tracked stretch (a failed target, or one that is all gap, has none), a `trkseg`
+/// per tracked stretch (a gap ends one: a GPS tool draws no line across it), each point at
+/// its WGS84 place with its RFC 3339 `time` where the field's time base is absolute
+/// (`epoch`), its 95% ellipse in words (`desc`), and in `extensions`
+/// ([`senloc_io::gpswrite::GPX_EXTENSIONS_NS`]) its time in seconds, velocity, standard
+/// deviations and ellipse. The track's `desc` names its gaps.
+pub fn write_track_gpx<W: Write>(
+    w: W,
+    frame: &LocalFrame,
+    run: &TrackRun,
+    epoch: Option<UtcTime>,
+) -> io::Result<()> {
+    use senloc_io::gpswrite::{GpxPoint, GpxWriter};
+    let mut out = GpxWriter::begin(w, true)?;
+    for tr in &run.targets {
+        let Ok(sol) = &tr.result else { continue };
+        let stretches = tracked_stretches(&sol.points);
+        if stretches.is_empty() {
+            continue;
+        }
+        let desc = (!sol.gaps.is_empty()).then(|| {
+            sol.gaps
+                .iter()
+                .map(|g| {
+                    format!(
+                        "gap from t = {:.1} to {:.1} s: {}",
+                        g.from,
+                        g.to,
+                        gap_words(&g.reason)
+                    )
+                })
+                .collect::<Vec<_>>()
+                .join("; ")
+        });
+        out.begin_track(&tr.target, desc.as_deref())?;
+        for r in stretches {
+            let mut bad = None;
+            let points = sol.points[r].iter().map(|p| {
+                let (lat, lon) = frame.ground_to_geodetic(p.pos[0], p.pos[1]);
+                let e = ellipse95(p);
+                let time = epoch.and_then(|e| {
+                    let t = senloc_io::time::add_seconds(e, p.t);
+                    if t.is_none() {
+                        bad = Some(p.t);
+                    }
+                    t
+                });
+                GpxPoint {
+                    lat,
+                    lon,
+                    ele: None,
+                    time,
+                    desc: Some(format!(
+                        "t = {:.3} s; 95% ellipse {:.1} x {:.1} m, major axis toward {:.1} deg",
+                        p.t,
+                        e.semi_major,
+                        e.semi_minor,
+                        e.orientation.to_degrees()
+                    )),
+                    extensions: vec![
+                        ("t_s", p.t),
+                        ("vx_m_s", p.vel[0]),
+                        ("vy_m_s", p.vel[1]),
+                        ("sd_x_m", p.cov[0][0].sqrt()),
+                        ("sd_y_m", p.cov[1][1].sqrt()),
+                        ("cov_xy_m2", p.cov[0][1]),
+                        ("semi_major_m", e.semi_major),
+                        ("semi_minor_m", e.semi_minor),
+                        ("orientation_deg", e.orientation.to_degrees()),
+                    ],
+                }
+            });
+            out.segment(points)?;
+            if let Some(t) = bad {
+                return Err(io::Error::new(
+                    io::ErrorKind::InvalidInput,
+                    format!("t = {t} s after the field's time_epoch is no UTC time"),
+                ));
+            }
+        }
+        out.end_track()?;
+    }
+    out.finish().map(drop)
+}
+
+/// Where a map draws one report's ray: the path's place when the report's sound left it
+/// (`at`, m), the sensor (an index into [`TrackRun::sensors`]), the bearing as reported
+/// (radians), and the path (an index into [`TrackRun::targets`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ReportPlace {
+    pub path: usize,
+    pub sensor: usize,
+    pub at: [f64; 2],
+    pub bearing: f64,
+}
+
+/// The places of at most about `max` reports, evenly spread over each path's own
+/// (shared out by their numbers, at least one each): a report whose sound left the path
+/// in a gap, or that no emission time fits, has none. The emission time is solved on the
+/// path's spline in `medium` after the sensor's clock is taken off, as the tracker does.
+pub fn report_places(run: &TrackRun, medium: &Medium, max: usize) -> Vec<ReportPlace> {
+    let total: usize = run.targets.iter().map(|t| t.reports.len()).sum();
+    let mut out = Vec::new();
+    for (k, tr) in run.targets.iter().enumerate() {
+        let Ok(sol) = &tr.result else { continue };
+        let n = tr.reports.len();
+        let keep = if total > max {
+            (n * max).div_ceil(total.max(1)).min(n)
+        } else {
+            n
+        };
+        let vmax = senloc_core::tracking::model::air_speed_bound(&sol.spline, medium);
+        for j in 0..keep {
+            let r = &tr.reports[j * n / keep];
+            let Some((_, s)) = run.sensors.get(r.sensor) else {
+                continue;
+            };
+            let Ok(tau) = senloc_core::tracking::model::emission_on(
+                &sol.spline,
+                [s.x, s.y],
+                r.t - s.clock,
+                medium,
+                vmax,
+            ) else {
+                continue;
+            };
+            // Tracked there: the output point nearest the emission is.
+            let i = sol.points.partition_point(|p| p.t < tau);
+            let near = [i.checked_sub(1), Some(i)]
+                .into_iter()
+                .flatten()
+                .filter_map(|i| sol.points.get(i))
+                .min_by(|a, b| (a.t - tau).abs().total_cmp(&(b.t - tau).abs()));
+            if near.is_none_or(|p| p.status != PointStatus::Tracked) {
+                continue;
+            }
+            out.push(ReportPlace {
+                path: k,
+                sensor: r.sensor,
+                at: sol.spline.eval(tau).0,
+                bearing: r.bearing,
+            });
+        }
+    }
+    out
 }

@@ -1,6 +1,7 @@
 //! Writers of real-world files: GPS tracks as GPX, NMEA and lat/lon CSV, reports with
 //! RFC 3339 times, and truth in latitude and longitude. `senloc simulate --geodetic` uses
-//! them to make fixtures whose answer is known; the readers take every one back.
+//! them to make fixtures whose answer is known; the readers take every one back. The GPX
+//! writer ([`GpxWriter`]) is the project's one: `senloc track` writes its paths with it.
 //!
 //! Precision: GPX and CSV positions as Rust prints f64 (exact); NMEA positions with 7
 //! decimals of minutes (0.2 mm), times to the millisecond, altitudes to the millimetre.
@@ -61,30 +62,129 @@ fn escape(s: &str) -> String {
         .replace('"', "&quot;")
 }
 
-/// Writes a GPX 1.1 file, one `trk` (named) per target.
-pub fn write_gpx<W: Write>(mut w: W, tracks: &[(String, Vec<GeoFix>)]) -> io::Result<()> {
-    writeln!(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>")?;
-    writeln!(
-        w,
-        "<gpx version=\"1.1\" creator=\"senloc\" xmlns=\"http://www.topografix.com/GPX/1/1\">"
-    )?;
-    for (name, fixes) in tracks {
-        writeln!(
+/// The namespace of senloc's GPX extensions (a tracked point's velocity, standard
+/// deviations and 95% ellipse, `senloc track --format gpx`): GPX 1.1 keeps such facts in
+/// a point's `<extensions>`, each element in its writer's own namespace, which readers
+/// that do not know it skip.
+pub const GPX_EXTENSIONS_NS: &str = "https://example.invalid/senloc/gpx/1";
+
+/// One point of a GPX track as [`GpxWriter`] writes it.
+#[derive(Debug, Clone, PartialEq)]
+pub struct GpxPoint {
+    pub lat: f64,
+    pub lon: f64,
+    /// Altitude (m), written as `ele`.
+    pub ele: Option<f64>,
+    /// Where the time base is absolute; no `time` element otherwise.
+    pub time: Option<UtcTime>,
+    /// Words a GPS tool shows beside the point (`desc`).
+    pub desc: Option<String>,
+    /// `<senloc:NAME>value</senloc:NAME>` in the point's `extensions`
+    /// ([`GPX_EXTENSIONS_NS`]); a value that is not finite is left out.
+    pub extensions: Vec<(&'static str, f64)>,
+}
+
+impl From<&GeoFix> for GpxPoint {
+    fn from(f: &GeoFix) -> Self {
+        GpxPoint {
+            lat: f.lat,
+            lon: f.lon,
+            ele: f.alt,
+            time: Some(f.time),
+            desc: None,
+            extensions: Vec::new(),
+        }
+    }
+}
+
+/// The one GPX 1.1 writer: tracks written a segment at a time ([`GpxWriter::begin`],
+/// then per track [`GpxWriter::begin_track`], any number of [`GpxWriter::segment`],
+/// [`GpxWriter::end_track`], and [`GpxWriter::finish`]), so that no document is held
+/// whole. The simulator's fixtures ([`write_gpx`]) and the tracker's paths use it alike;
+/// the elements come in the order the GPX 1.1 schema gives them (`ele`, `time`, `desc`,
+/// `extensions`).
+pub struct GpxWriter<W: Write> {
+    w: W,
+}
+
+impl<W: Write> GpxWriter<W> {
+    /// Writes the document's opening; `extensions` declares [`GPX_EXTENSIONS_NS`] (as
+    /// `senloc:`) for points that carry some.
+    pub fn begin(mut w: W, extensions: bool) -> io::Result<Self> {
+        writeln!(w, "<?xml version=\"1.0\" encoding=\"UTF-8\"?>")?;
+        write!(
             w,
-            "  <trk>\n    <name>{}</name>\n    <trkseg>",
-            escape(name)
+            "<gpx version=\"1.1\" creator=\"senloc\" xmlns=\"http://www.topografix.com/GPX/1/1\""
         )?;
-        for f in fixes {
-            write!(w, "      <trkpt lat=\"{}\" lon=\"{}\">", f.lat, f.lon)?;
-            if let Some(a) = f.alt {
+        if extensions {
+            write!(w, " xmlns:senloc=\"{GPX_EXTENSIONS_NS}\"")?;
+        }
+        writeln!(w, ">")?;
+        Ok(GpxWriter { w })
+    }
+
+    /// Opens a `trk` named `name`, with a `desc` when given.
+    pub fn begin_track(&mut self, name: &str, desc: Option<&str>) -> io::Result<()> {
+        write!(self.w, "  <trk>\n    <name>{}</name>\n", escape(name))?;
+        if let Some(d) = desc {
+            writeln!(self.w, "    <desc>{}</desc>", escape(d))?;
+        }
+        Ok(())
+    }
+
+    /// Writes one `trkseg` of `points`.
+    pub fn segment<P: std::borrow::Borrow<GpxPoint>>(
+        &mut self,
+        points: impl IntoIterator<Item = P>,
+    ) -> io::Result<()> {
+        writeln!(self.w, "    <trkseg>")?;
+        for p in points {
+            let p = p.borrow();
+            let w = &mut self.w;
+            write!(w, "      <trkpt lat=\"{}\" lon=\"{}\">", p.lat, p.lon)?;
+            if let Some(a) = p.ele {
                 write!(w, "<ele>{a}</ele>")?;
             }
-            writeln!(w, "<time>{}</time></trkpt>", format_utc(f.time))?;
+            if let Some(t) = p.time {
+                write!(w, "<time>{}</time>", format_utc(t))?;
+            }
+            if let Some(d) = &p.desc {
+                write!(w, "<desc>{}</desc>", escape(d))?;
+            }
+            if p.extensions.iter().any(|(_, v)| v.is_finite()) {
+                write!(w, "<extensions>")?;
+                for (name, v) in p.extensions.iter().filter(|(_, v)| v.is_finite()) {
+                    write!(w, "<senloc:{name}>{v}</senloc:{name}>")?;
+                }
+                write!(w, "</extensions>")?;
+            }
+            writeln!(w, "</trkpt>")?;
         }
-        writeln!(w, "    </trkseg>\n  </trk>")?;
+        writeln!(self.w, "    </trkseg>")
     }
-    writeln!(w, "</gpx>")?;
-    w.flush()
+
+    /// Closes the `trk`.
+    pub fn end_track(&mut self) -> io::Result<()> {
+        writeln!(self.w, "  </trk>")
+    }
+
+    /// Writes the document's end and hands the writer back.
+    pub fn finish(mut self) -> io::Result<W> {
+        writeln!(self.w, "</gpx>")?;
+        self.w.flush()?;
+        Ok(self.w)
+    }
+}
+
+/// Writes a GPX 1.1 file, one `trk` (named) per target, one `trkseg` each.
+pub fn write_gpx<W: Write>(w: W, tracks: &[(String, Vec<GeoFix>)]) -> io::Result<()> {
+    let mut out = GpxWriter::begin(w, false)?;
+    for (name, fixes) in tracks {
+        out.begin_track(name, None)?;
+        out.segment(fixes.iter().map(GpxPoint::from))?;
+        out.end_track()?;
+    }
+    out.finish().map(drop)
 }
 
 /// `ddmm.mmmmmmm,N` or `dddmm.mmmmmmm,E`.

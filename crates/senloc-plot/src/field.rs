@@ -50,6 +50,20 @@ pub struct SensorLayer {
     pub info: Vec<String>,
 }
 
+/// A tracked path (`senloc track`): its tracked stretches drawn solid, its gaps dashed
+/// (the path's guess there, never to be read as tracked), and 95% ellipses along it; in
+/// the colour of the track of the same index, which its reports' marks share.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct PathLayer {
+    pub name: String,
+    /// Each tracked stretch, in time order (m).
+    pub stretches: Vec<Vec<[f64; 2]>>,
+    /// Each gap, the path's guess across it (m).
+    pub gaps: Vec<Vec<[f64; 2]>>,
+    /// 95% ellipses of position along the tracked stretches: centre (m) and ellipse.
+    pub ellipses: Vec<([f64; 2], Ellipse)>,
+}
+
 /// Which bearing lines a map draws.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum BearingLines {
@@ -68,6 +82,8 @@ pub struct FieldPlot {
     /// A line under the map, e.g. "track ASSUMED: not given in the report".
     pub note: Option<String>,
     pub tracks: Vec<TrackLine>,
+    /// Tracked paths, drawn over the tracks (a tracker's map has paths and no tracks).
+    pub paths: Vec<PathLayer>,
     pub sensors: Vec<SensorLayer>,
     pub bearing_lines: BearingLines,
     /// The part of the plane to show; by default the target positions at the reports, the
@@ -91,6 +107,7 @@ impl FieldPlot {
             title: title.into(),
             note: None,
             tracks: Vec::new(),
+            paths: Vec::new(),
             sensors: Vec::new(),
             bearing_lines: BearingLines::Full,
             window: None,
@@ -136,6 +153,8 @@ const TRACK_COLOURS: [RGBColor; 4] = [
 const SENSOR_COLOURS: [usize; 6] = [0, 3, 2, 1, 4, 6];
 const ESTIMATE_ONE: RGBColor = RGBColor(214, 39, 40);
 const TRUTH: RGBColor = RGBColor(20, 20, 20);
+/// A path's gaps: grey and dashed, whatever the path's colour.
+const GAP: RGBColor = RGBColor(150, 150, 150);
 
 fn track_colour(i: usize) -> RGBColor {
     TRACK_COLOURS[i % TRACK_COLOURS.len()]
@@ -187,6 +206,13 @@ impl FieldPlot {
     /// when they put nothing there, and the view is the tracks'.
     pub(crate) fn points_view(&self) -> Option<Window> {
         let mut pts: Vec<[f64; 2]> = Vec::new();
+        for p in &self.paths {
+            pts.extend(p.stretches.iter().flatten().copied());
+            for (c, e) in &p.ellipses {
+                pts.push([c[0] - e.semi_major, c[1] - e.semi_major]);
+                pts.push([c[0] + e.semi_major, c[1] + e.semi_major]);
+            }
+        }
         for s in &self.sensors {
             pts.extend(s.reports.iter().map(|r| r.target));
             for c in [s.estimate, s.truth].into_iter().flatten() {
@@ -514,6 +540,34 @@ impl FieldPlot {
             m.polyline(root, &t.points, colour.mix(0.6), 2, false)?;
             self.track_arrow(root, &m, t, colour)?;
         }
+        for (i, p) in self.paths.iter().enumerate() {
+            let colour = track_colour(i);
+            for g in &p.gaps {
+                m.polyline(root, g, GAP.mix(0.8), 2, true)?;
+            }
+            for (c, e) in &p.ellipses {
+                if finite(*c) && geom::ellipse_is_drawable(e) && e.semi_major > 0.0 {
+                    m.polyline(
+                        root,
+                        &geom::ellipse_outline(*c, e, 48),
+                        colour.mix(0.5),
+                        1,
+                        false,
+                    )?;
+                }
+            }
+            for st in &p.stretches {
+                m.polyline(root, st, colour.mix(0.9), 3, false)?;
+            }
+            // The arrow and the name on the longest stretch, as a track has them.
+            if let Some(longest) = p.stretches.iter().max_by_key(|s| s.len()) {
+                let line = TrackLine {
+                    name: p.name.clone(),
+                    points: longest.clone(),
+                };
+                self.track_arrow(root, &m, &line, colour)?;
+            }
+        }
         if self.bearing_lines != BearingLines::None {
             let alpha = if self.bearing_lines == BearingLines::Full {
                 0.45
@@ -665,6 +719,33 @@ impl FieldPlot {
                     "and {} more tracks, named on the map",
                     tracks_shown - LEGEND_TRACKS
                 ),
+            ));
+        }
+        for (i, p) in self.paths.iter().enumerate().take(LEGEND_TRACKS) {
+            entries.push((
+                Glyph::Line(track_colour(i).mix(0.9)),
+                format!("path {} as tracked (arrow: direction of travel)", p.name),
+            ));
+        }
+        if self.paths.len() > LEGEND_TRACKS {
+            entries.push((
+                Glyph::Line(track_colour(LEGEND_TRACKS).mix(0.9)),
+                format!(
+                    "and {} more paths, named on the map",
+                    self.paths.len() - LEGEND_TRACKS
+                ),
+            ));
+        }
+        if self.paths.iter().any(|p| !p.gaps.is_empty()) {
+            entries.push((
+                Glyph::Dashed(GAP.mix(0.8)),
+                "gap: too few sensors or too narrow an angle (the path's guess, dashed)".into(),
+            ));
+        }
+        if let Some(i) = self.paths.iter().position(|p| !p.ellipses.is_empty()) {
+            entries.push((
+                Glyph::Ellipse(track_colour(i)),
+                "95% ellipses along the path".into(),
             ));
         }
         let n_reports: usize = self.sensors.iter().map(|s| s.reports.len()).sum();
@@ -935,6 +1016,7 @@ struct InsetPlan {
 /// A legend sample.
 enum Glyph {
     Line(RGBAColor),
+    Dashed(RGBAColor),
     Dot(RGBColor),
     Marker(Marker, RGBColor),
     Ellipse(RGBColor),
@@ -948,6 +1030,7 @@ impl Glyph {
     ) -> DrawResult<DB> {
         match *self {
             Glyph::Line(c) => draw::polyline(root, &[(x - 14, y), (x + 14, y)], c, 2, false),
+            Glyph::Dashed(c) => draw::polyline(root, &[(x - 16, y), (x + 16, y)], c, 2, true),
             Glyph::Dot(c) => root.draw(&Circle::new((x, y), 4, c.filled())),
             Glyph::Marker(mk, c) => draw::marker(root, (x, y), mk, c, 6),
             Glyph::Ellipse(c) => {

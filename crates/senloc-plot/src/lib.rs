@@ -1,7 +1,7 @@
 //! Plots of senloc: sensor-field maps (the 1975 report's Figures 12, 13 and 15) and line
 //! charts (its Figures 16-22), each written as PNG and SVG with the font shipped in the
 //! repository, so that no system font is needed; the maps of a data set and its results
-//! ([`write_plots`]); with the `paper` feature, the report's figures from our runs.
+//! ([`write_plots`]); the map of a tracking run ([`write_track_plot`]); with the `paper` feature, the report's figures from our runs.
 //!
 //! Only this crate knows plotters: senloc-io reads and writes the records, this crate turns
 //! them into pictures.
@@ -26,6 +26,7 @@ mod line;
 pub mod paper;
 mod plan;
 mod scene;
+mod track;
 
 use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
@@ -35,13 +36,19 @@ use plotters::prelude::*;
 use plotters::style::FontStyle;
 use thiserror::Error;
 
-pub use field::{BearingLines, FieldPlot, ReportMark, SensorLayer, TrackLine, field_plot};
+pub use field::{
+    BearingLines, FieldPlot, PathLayer, ReportMark, SensorLayer, TrackLine, field_plot,
+};
 pub use geom::Window;
 pub use line::{LineChart, Marker, Series, SeriesStyle, line_chart};
 pub use plan::{HeatMap, MAX_DRAWN_CELLS, heat_map};
 pub use scene::{
     MAX_FIELD_SENSORS, MAX_MAP_REPORTS, MAX_MAP_TRACKS, MAX_SENSOR_MAPS, PlotOptions, PlotPaths,
     Scene, Scenes, layer_of, plot_paths, plot_scenes, track_lines, write_plots,
+};
+pub use track::{
+    MAX_PATH_ELLIPSES, MAX_TRACK_RAYS, PathInput, PathRay, TrackPlotOptions, track_plot,
+    track_plot_paths, write_track_plot,
 };
 
 /// What went wrong writing a plot; every variant names the file or folder.

@@ -79,6 +79,15 @@ pub struct PlotPaths {
 }
 
 impl PlotPaths {
+    /// The paths of one map at `stem` (`stem.png`, `stem.svg`) and no sensor's.
+    pub(crate) fn single(stem: PathBuf) -> PlotPaths {
+        PlotPaths {
+            field: stem,
+            maps: Vec::new(),
+            left_out: 0,
+        }
+    }
+
     /// Every file, the field's first, each map's PNG before its SVG.
     pub fn files(&self) -> Vec<PathBuf> {
         std::iter::once(&self.field)
