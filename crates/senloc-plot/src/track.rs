@@ -58,6 +58,24 @@ pub fn track_plot_paths(dir: &Path) -> PlotPaths {
     PlotPaths::single(dir.join("track"))
 }
 
+/// A located sensor's 95% ellipse: its record's, or else the one its standard deviations
+/// give (a results file written by hand, or before the ellipse was kept).
+fn sensor_ellipse(s: &SensorResult) -> Option<Ellipse> {
+    if let Some(e) = s.ellipse95 {
+        return Some(Ellipse {
+            semi_major: e.semi_major_m,
+            semi_minor: e.semi_minor_m,
+            orientation: e.orientation_deg.to_radians(),
+        });
+    }
+    let (sx, sy) = (s.sd_x?, s.sd_y?);
+    let c = s.cov_xy.unwrap_or(0.0);
+    Some(Ellipse::from_cov(
+        [[sx * sx, c], [c, sy * sy]],
+        senloc_core::dist::CHI2_2_95,
+    ))
+}
+
 fn ellipse_of(p: &senloc_core::tracking::TrackPoint) -> Ellipse {
     let c = &p.cov;
     Ellipse::from_cov(
@@ -117,11 +135,7 @@ pub fn track_plot(
         plot.sensors.push(SensorLayer {
             id: s.id.clone(),
             estimate: Some([s.x, s.y]),
-            ellipse: s.ellipse95.map(|e| Ellipse {
-                semi_major: e.semi_major_m,
-                semi_minor: e.semi_minor_m,
-                orientation: e.orientation_deg.to_radians(),
-            }),
+            ellipse: sensor_ellipse(s),
             truth: None,
             // The rays are drawn in the frame: the bias less the convergence.
             bias: (s.bias_deg - s.convergence_deg.unwrap_or(0.0)).to_radians(),

@@ -232,7 +232,7 @@ impl ModelArgs {
     }
 }
 
-fn parse_wind(s: &str) -> Result<[f64; 2], String> {
+pub(crate) fn parse_wind(s: &str) -> Result<[f64; 2], String> {
     let bad = || "expected E,N in m/s, e.g. 3,-1.5 (each within 100)".to_string();
     let (e, n) = s.split_once(',').ok_or_else(bad)?;
     let e: f64 = e.trim().parse().map_err(|_| bad())?;
@@ -274,7 +274,7 @@ fn parse_origin(s: &str) -> Result<(f64, f64), String> {
     senloc_io::geo::parse_lat_lon(s)
 }
 
-fn number(s: &str) -> Result<f64, String> {
+pub(crate) fn number(s: &str) -> Result<f64, String> {
     s.trim()
         .parse::<f64>()
         .map_err(|_| format!("'{}' is not a number", senloc_io::error::show_value(s)))
@@ -288,7 +288,7 @@ fn finite_metres(s: &str) -> Result<f64, String> {
     }
 }
 
-fn sensor_height(s: &str) -> Result<f64, String> {
+pub(crate) fn sensor_height(s: &str) -> Result<f64, String> {
     let v = number(s)?;
     match senloc_core::ml::sensor_height_problem(v) {
         Some(m) => Err(m),
@@ -296,7 +296,7 @@ fn sensor_height(s: &str) -> Result<f64, String> {
     }
 }
 
-fn finite_seconds(s: &str) -> Result<f64, String> {
+pub(crate) fn finite_seconds(s: &str) -> Result<f64, String> {
     let v = number(s)?;
     match senloc_app::options::time_offset_problem(v) {
         Some(m) => Err(m),

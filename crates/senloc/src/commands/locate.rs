@@ -170,12 +170,7 @@ fn field_of_args(a: &LocateArgs) -> FieldSettings {
             Method::Ml => MethodName::Ml,
             Method::Classic => MethodName::Classic,
         },
-        loss: match a.loss {
-            LossArg::L2 => LossName::L2,
-            LossArg::Huber => LossName::Huber,
-            LossArg::Andrews => LossName::Andrews,
-            LossArg::Cauchy => LossName::Cauchy,
-        },
+        loss: a.loss.into(),
         bias_deg: a.bias.0,
         estimate_wind: a.model.estimates(EstimateArg::Wind),
     }
@@ -310,6 +305,17 @@ fn parse_prior(s: &str) -> Result<(f64, f64), String> {
         return Err(bad());
     }
     Ok((m.to_radians(), sd.to_radians()))
+}
+
+impl From<LossArg> for LossName {
+    fn from(a: LossArg) -> Self {
+        match a {
+            LossArg::L2 => LossName::L2,
+            LossArg::Huber => LossName::Huber,
+            LossArg::Andrews => LossName::Andrews,
+            LossArg::Cauchy => LossName::Cauchy,
+        }
+    }
 }
 
 impl From<LocateFormat> for OutputFormat {

@@ -2,24 +2,50 @@
 //! field (its results JSON), with each point's 95% ellipse carrying the field's own
 //! uncertainty; gaps where too few sensors, or too narrow an angle, hear the target.
 
-use crate::commands::input::SoundArgs;
+use crate::commands::input::{SoundArgs, finite_seconds, number, parse_wind, sensor_height};
 use crate::commands::locate::LossArg;
 use crate::exit::{Failure, OtherContext};
 use anyhow::anyhow;
 use clap::ValueEnum;
 use senloc_app::settings::LossName;
-use senloc_app::tracking::{TrackRun, TrackSettings, gap_words, track_geojson, track_reports};
+use senloc_app::tracking::{
+    TrackRun, TrackSettings, field_epoch, field_frame, gap_words, report_places, track_reports,
+};
 use senloc_core::ml::Medium;
-use std::path::PathBuf;
+use senloc_io::gis::GisFormat;
+use std::path::{Path, PathBuf};
 
 /// Output formats of `track`.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub(crate) enum TrackFormat {
-    /// CSV: target, t, x, y, vx, vy, sds, the 95% ellipse, status and gap reason.
+    /// CSV: target, t, x, y, vx, vy, sds, the 95% ellipse, status and gap reason (and
+    /// lat, lon when the field is on the earth).
     Csv,
     /// A GeoJSON FeatureCollection: each path's tracked runs, its gaps (apart), and 95%
     /// ellipses along it.
     Geojson,
+    /// KML for Google Earth: the same features (tracked runs and gaps as LineStrings, the
+    /// ellipses as polygons).
+    Kml,
+    /// GPX 1.1: a trk per target, a trkseg per tracked stretch (a gap ends one), times in
+    /// RFC 3339 when the field has a time_epoch, the ellipse in desc and extensions.
+    Gpx,
+}
+
+impl TrackFormat {
+    fn name(self) -> &'static str {
+        match self {
+            TrackFormat::Csv => "csv",
+            TrackFormat::Geojson => "geojson",
+            TrackFormat::Kml => "kml",
+            TrackFormat::Gpx => "gpx",
+        }
+    }
+
+    /// Whether the format places the paths on the earth (and so needs the field's origin).
+    fn is_geographic(self) -> bool {
+        !matches!(self, TrackFormat::Csv)
+    }
 }
 
 const TRACK_AFTER_HELP: &str = "\
@@ -50,11 +76,11 @@ pub(crate) struct TrackArgs {
     /// Wind E,N (m/s) carrying the sound.
     #[arg(long, allow_hyphen_values = true, value_parser = parse_wind, value_name = "E,N")]
     pub wind: Option<[f64; 2]>,
-    /// The sensors' height above the ground the targets move on (m).
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_height, default_value_t = 0.0)]
+    /// The sensors' height above the ground the targets move on (m), -10000 to 10000.
+    #[arg(long, allow_hyphen_values = true, value_parser = sensor_height, default_value_t = 0.0)]
     pub sensor_height: f64,
     /// Seconds added to every report time.
-    #[arg(long, allow_hyphen_values = true, value_parser = parse_offset, default_value_t = 0.0)]
+    #[arg(long, allow_hyphen_values = true, value_parser = finite_seconds, default_value_t = 0.0)]
     pub time_offset: f64,
     /// Every sensor's bearing noise (degrees), instead of each one's sigma_deg in the field.
     #[arg(long, value_parser = positive)]
@@ -72,18 +98,18 @@ pub(crate) struct TrackArgs {
     pub loss: LossArg,
     #[arg(long, value_enum, default_value_t = TrackFormat::Csv)]
     pub format: TrackFormat,
-    /// With --format geojson: an ellipse every this many output points.
+    /// With --format geojson or kml and --plot: a 95% ellipse every this many output
+    /// points (0: none; a map draws at most 2000).
     #[arg(long, default_value_t = 10)]
     pub ellipse_every: usize,
+    /// Draw the run into this folder: track.png and track.svg (the sensors as located
+    /// with their ellipses, each path with its gaps and ellipses, the rays of up to 1000
+    /// reports).
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
     /// Write here instead of standard output.
     #[arg(long, short)]
     pub output: Option<PathBuf>,
-}
-
-fn number(s: &str) -> Result<f64, String> {
-    s.trim()
-        .parse::<f64>()
-        .map_err(|_| format!("'{}' is not a number", senloc_io::error::show_value(s)))
 }
 
 fn positive(s: &str) -> Result<f64, String> {
@@ -95,33 +121,40 @@ fn positive(s: &str) -> Result<f64, String> {
     }
 }
 
-fn parse_wind(s: &str) -> Result<[f64; 2], String> {
-    let bad = || "expected E,N in m/s, e.g. 3,-1.5".to_string();
-    let (e, n) = s.split_once(',').ok_or_else(bad)?;
-    let w = [number(e).map_err(|_| bad())?, number(n).map_err(|_| bad())?];
-    match senloc_app::options::wind_problem(w) {
-        Some(m) => Err(m),
-        None => Ok(w),
+/// The CLI's words for a geodetic format asked of a field with no place on the earth.
+fn no_origin(format: TrackFormat) -> Failure {
+    Failure::Data(anyhow!(
+        "--format {} places the paths on the earth, but the field's results are in local \
+         metres with no origin: locate the field with --origin LAT,LON",
+        format.name()
+    ))
+}
+
+/// Refuses, before anything is read or written, outputs over the inputs or each other, and
+/// a plot folder that is a file (the one output rule, as `locate` keeps it).
+fn check_files(a: &TrackArgs) -> Result<(), Failure> {
+    let inputs: Vec<(&str, &Path)> = vec![
+        ("--field", a.field.as_path()),
+        ("--reports", a.reports.as_path()),
+    ];
+    let outputs: Vec<(&str, &Path)> = a
+        .output
+        .iter()
+        .map(|p| ("--output", p.as_path()))
+        .collect();
+    let mut all = outputs.clone();
+    all.extend(a.plot.iter().map(|p| ("--plot", p.as_path())));
+    senloc_io::files::check_outputs(&inputs, &all).map_err(|e| Failure::Data(anyhow!(e)))?;
+    for (flag, p) in &outputs {
+        if let Some(why) = senloc_io::files::folder_missing(p) {
+            return Err(Failure::Data(anyhow!("{flag} {why}")));
+        }
     }
-}
-
-fn parse_height(s: &str) -> Result<f64, String> {
-    let v = number(s)?;
-    senloc_core::ml::sensor_height_problem(v).map_or(Ok(v), Err)
-}
-
-fn parse_offset(s: &str) -> Result<f64, String> {
-    let v = number(s)?;
-    senloc_app::options::time_offset_problem(v).map_or(Ok(v), Err)
-}
-
-fn loss_of(a: LossArg) -> LossName {
-    match a {
-        LossArg::L2 => LossName::L2,
-        LossArg::Huber => LossName::Huber,
-        LossArg::Andrews => LossName::Andrews,
-        LossArg::Cauchy => LossName::Cauchy,
+    if let Some(dir) = &a.plot {
+        let paths = senloc_plot::track_plot_paths(dir);
+        super::plot::check_plots("--plot", dir, &paths, &inputs, &outputs)?;
     }
+    Ok(())
 }
 
 pub(crate) fn run(a: &TrackArgs) -> Result<(), Failure> {
@@ -131,30 +164,33 @@ pub(crate) fn run(a: &TrackArgs) -> Result<(), Failure> {
             a.min_crossing
         )));
     }
+    check_files(a)?;
     let text = senloc_io::read_text(&a.field).map_err(crate::commands::input::input_failure)?;
     let field = senloc_io::write::parse_results_json(&text, &a.field)
         .map_err(crate::commands::input::input_failure)?;
+    let frame = field_frame(&field).map_err(|e| Failure::Data(anyhow!("{e}")))?;
+    if a.format.is_geographic() && frame.is_none() {
+        return Err(no_origin(a.format));
+    }
+    let epoch = field_epoch(&field).map_err(|e| Failure::Data(anyhow!("{e}")))?;
     let (reports, bad) = senloc_io::reports::read_reports_all(&a.reports)
         .map_err(crate::commands::input::input_failure)?;
     if let Some(b) = bad.into_iter().next() {
         return Err(crate::commands::input::input_failure(b.error));
     }
+    let medium = Medium {
+        c: a.sound.speed(),
+        wind: a.wind.unwrap_or([0.0, 0.0]),
+        sensor_z: a.sensor_height,
+    };
     let settings = TrackSettings {
-        medium: Medium {
-            c: a.sound.speed(),
-            wind: a.wind.unwrap_or([0.0, 0.0]),
-            sensor_z: a.sensor_height,
-        },
+        medium,
         time_offset: a.time_offset,
         sigma_deg: a.sigma,
         knot_spacing_s: a.knots,
         step_s: a.step,
         min_crossing_deg: a.min_crossing,
-        loss: loss_of(a.loss).loss(),
-    };
-    let frame = match a.format {
-        TrackFormat::Geojson => Some(frame_of(&field)?),
-        TrackFormat::Csv => None,
+        loss: LossName::from(a.loss).loss(),
     };
     let run =
         track_reports(&field, &reports, &settings).map_err(|e| Failure::Data(anyhow!("{e}")))?;
@@ -170,17 +206,33 @@ pub(crate) fn run(a: &TrackArgs) -> Result<(), Failure> {
             run.reports_unplaced
         )));
     }
-    let mut bytes = Vec::new();
-    match frame {
-        Some(f) => {
-            let v = track_geojson(&f, &run, a.ellipse_every);
-            serde_json::to_writer_pretty(&mut bytes, &v).other_ctx("formatting the GeoJSON")?;
-            bytes.push(b'\n');
-        }
-        None => senloc_app::tracking::write_track_csv(&mut bytes, &run)
-            .other_ctx("formatting the CSV")?,
+    // Streamed into the output as it is made; a geodetic format without a frame was
+    // refused above, before anything was written.
+    super::emit_with(a.output.as_deref(), |w| match (a.format, frame.as_ref()) {
+        (TrackFormat::Csv, f) => senloc_app::tracking::write_track_csv(w, &run, f),
+        (TrackFormat::Geojson, Some(f)) => senloc_app::tracking::write_track_gis(
+            w,
+            GisFormat::GeoJson,
+            f,
+            &run,
+            a.ellipse_every,
+            epoch,
+        ),
+        (TrackFormat::Kml, Some(f)) => senloc_app::tracking::write_track_gis(
+            w,
+            GisFormat::Kml,
+            f,
+            &run,
+            a.ellipse_every,
+            epoch,
+        ),
+        (TrackFormat::Gpx, Some(f)) => senloc_app::tracking::write_track_gpx(w, f, &run, epoch),
+        (_, None) => Err(std::io::Error::other("no frame for a geodetic format")),
+    })?;
+    if let Some(dir) = &a.plot {
+        let files = write_plot(a, &field, &run, &medium, dir)?;
+        eprintln!("senloc: wrote {} plots to {}", files.len(), dir.display());
     }
-    super::emit(&bytes, a.output.as_deref())?;
     say(&run);
     if run.complete() {
         Ok(())
@@ -191,23 +243,71 @@ pub(crate) fn run(a: &TrackArgs) -> Result<(), Failure> {
     }
 }
 
-/// The field's frame on the earth, from its results' origin.
-fn frame_of(field: &senloc_io::write::ResultsFile) -> Result<senloc_io::geo::LocalFrame, Failure> {
-    let s = field.sensors.iter().find(|s| s.origin_lat.is_some());
-    let (lat, lon, h) = match s {
-        Some(s) => (
-            s.origin_lat.unwrap_or(0.0),
-            s.origin_lon.unwrap_or(0.0),
-            s.ground_alt_m.unwrap_or(0.0),
-        ),
-        None => {
-            return Err(Failure::Data(anyhow!(
-                "--format geojson places the paths on the earth, but the field's results \
-                 are in local metres with no origin: locate the field with --origin LAT,LON"
-            )));
+/// The tracking map: the field's sensors the tracker took, the paths, and the rays of
+/// an evenly spread part of the reports.
+fn write_plot(
+    a: &TrackArgs,
+    field: &senloc_io::write::ResultsFile,
+    run: &TrackRun,
+    medium: &Medium,
+    dir: &Path,
+) -> Result<Vec<PathBuf>, Failure> {
+    let by_id: std::collections::HashMap<&str, &senloc_io::SensorResult> =
+        field.sensors.iter().map(|s| (s.id.as_str(), s)).collect();
+    // The map's sensors in the run's order, so that a ray's sensor index is the run's.
+    let sensors: Vec<senloc_io::SensorResult> = run
+        .sensors
+        .iter()
+        .filter_map(|(id, _)| by_id.get(id.as_str()).map(|s| (*s).clone()))
+        .collect();
+    if sensors.len() != run.sensors.len() {
+        return Err(Failure::Other(anyhow!(
+            "a tracked sensor is missing from the field"
+        )));
+    }
+    let paths: Vec<senloc_plot::PathInput<'_>> = run
+        .targets
+        .iter()
+        .filter_map(|t| {
+            t.result.as_ref().ok().map(|s| senloc_plot::PathInput {
+                name: &t.target,
+                solution: s,
+            })
+        })
+        .collect();
+    // Ray paths are indices of the run's targets; the map's are of the paths it has.
+    let mut place = vec![usize::MAX; run.targets.len()];
+    let mut k = 0;
+    for (i, t) in run.targets.iter().enumerate() {
+        if t.result.is_ok() {
+            place[i] = k;
+            k += 1;
         }
+    }
+    let rays: Vec<senloc_plot::PathRay> =
+        report_places(run, medium, senloc_plot::MAX_TRACK_RAYS)
+            .into_iter()
+            .map(|r| senloc_plot::PathRay {
+                path: place[r.path],
+                sensor: r.sensor,
+                at: r.at,
+                bearing: r.bearing,
+            })
+            .collect();
+    let speed = if medium.c.is_finite() {
+        format!("{:.1} m/s", medium.c)
+    } else {
+        "no delay".into()
     };
-    senloc_io::geo::LocalFrame::new(lat, lon, h).map_err(|e| Failure::Data(anyhow!("{e}")))
+    let opts = senloc_plot::TrackPlotOptions {
+        ellipse_every: a.ellipse_every,
+        info: vec![format!(
+            "each ray from the path where the report's sound left it (sound at {speed}), \
+             back through its sensor"
+        )],
+        ..Default::default()
+    };
+    senloc_plot::write_track_plot(&sensors, &paths, &rays, dir, &opts).other_ctx("plotting")
 }
 
 /// What a user should know, on standard error.
