@@ -392,7 +392,11 @@ pub fn tracked_stretches(points: &[TrackPoint]) -> Vec<std::ops::Range<usize>> {
 /// time, `gap` and its reason, and no position: a gap is never a confident path. With
 /// the field on the earth (`frame`), each tracked row ends with its WGS84 `lat`, `lon`
 /// (degrees, 9 decimals: 0.1 mm).
-pub fn write_track_csv<W: Write>(w: W, run: &TrackRun, frame: Option<&LocalFrame>) -> io::Result<()> {
+pub fn write_track_csv<W: Write>(
+    w: W,
+    run: &TrackRun,
+    frame: Option<&LocalFrame>,
+) -> io::Result<()> {
     let mut out = csv::Writer::from_writer(w);
     let mut header = vec![
         "target",

@@ -137,11 +137,7 @@ fn check_files(a: &TrackArgs) -> Result<(), Failure> {
         ("--field", a.field.as_path()),
         ("--reports", a.reports.as_path()),
     ];
-    let outputs: Vec<(&str, &Path)> = a
-        .output
-        .iter()
-        .map(|p| ("--output", p.as_path()))
-        .collect();
+    let outputs: Vec<(&str, &Path)> = a.output.iter().map(|p| ("--output", p.as_path())).collect();
     let mut all = outputs.clone();
     all.extend(a.plot.iter().map(|p| ("--plot", p.as_path())));
     senloc_io::files::check_outputs(&inputs, &all).map_err(|e| Failure::Data(anyhow!(e)))?;
@@ -284,16 +280,15 @@ fn write_plot(
             k += 1;
         }
     }
-    let rays: Vec<senloc_plot::PathRay> =
-        report_places(run, medium, senloc_plot::MAX_TRACK_RAYS)
-            .into_iter()
-            .map(|r| senloc_plot::PathRay {
-                path: place[r.path],
-                sensor: r.sensor,
-                at: r.at,
-                bearing: r.bearing,
-            })
-            .collect();
+    let rays: Vec<senloc_plot::PathRay> = report_places(run, medium, senloc_plot::MAX_TRACK_RAYS)
+        .into_iter()
+        .map(|r| senloc_plot::PathRay {
+            path: place[r.path],
+            sensor: r.sensor,
+            at: r.at,
+            bearing: r.bearing,
+        })
+        .collect();
     let speed = if medium.c.is_finite() {
         format!("{:.1} m/s", medium.c)
     } else {
