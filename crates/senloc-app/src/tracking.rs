@@ -708,3 +708,34 @@ pub fn report_places(run: &TrackRun, medium: &Medium, max: usize) -> Vec<ReportP
     }
     out
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(t: f64, status: PointStatus) -> TrackPoint {
+        TrackPoint {
+            t,
+            pos: [t, 0.0],
+            vel: [1.0, 0.0],
+            cov: [[0.0; 4]; 4],
+            cov_exact: [[0.0; 4]; 4],
+            status,
+        }
+    }
+
+    /// A gap ends a stretch; a path that starts or ends in a gap has its stretches
+    /// between.
+    #[test]
+    fn stretches_are_the_runs_of_tracked_points() {
+        let (ok, gap) = (PointStatus::Tracked, PointStatus::Gap(GapReason::OneSensor));
+        let pts: Vec<TrackPoint> = [gap, ok, ok, gap, gap, ok, ok, ok, gap, ok]
+            .iter()
+            .enumerate()
+            .map(|(i, s)| point(i as f64, *s))
+            .collect();
+        assert_eq!(tracked_stretches(&pts), vec![1..3, 5..8, 9..10]);
+        assert!(tracked_stretches(&pts[..1]).is_empty());
+        assert_eq!(tracked_stretches(&pts[1..3]), vec![0..2]);
+    }
+}

@@ -290,6 +290,37 @@ pub fn write_geo_truth_csv<W: Write>(w: W, rows: &[GeoTruthRow]) -> io::Result<(
 mod tests {
     use super::*;
 
+    /// Segments, descriptions and extensions as GPX 1.1 orders them; the project's reader
+    /// takes the track back, its segments joined; a value that is not finite is left out.
+    #[test]
+    fn gpx_writer_writes_segments_and_extensions() {
+        let t0 = crate::time::parse_rfc3339("2024-05-01T12:00:00Z").unwrap();
+        let pt = |k: f64, ext: f64| GpxPoint {
+            lat: 48.0 + k * 1e-4,
+            lon: 11.0,
+            ele: None,
+            time: add_seconds(t0, k),
+            desc: Some("a <b> & c".into()),
+            extensions: vec![("semi_major_m", ext)],
+        };
+        let mut out = GpxWriter::begin(Vec::new(), true).unwrap();
+        out.begin_track("T<1>", Some("gap from 2 to 3 s")).unwrap();
+        out.segment([pt(0.0, 1.5), pt(1.0, f64::NAN)]).unwrap();
+        out.segment([pt(4.0, 2.5)]).unwrap();
+        out.end_track().unwrap();
+        let text = String::from_utf8(out.finish().unwrap()).unwrap();
+        assert_eq!(text.matches("<trkseg>").count(), 2);
+        assert_eq!(text.matches("<senloc:semi_major_m>").count(), 2);
+        assert!(text.contains("xmlns:senloc=\"https://example.invalid/senloc/gpx/1\""));
+        assert!(text.contains("<name>T&lt;1&gt;</name>"));
+        assert!(text.contains("</time><desc>a &lt;b&gt; &amp; c</desc><extensions>"));
+        let (tracks, _) =
+            crate::track::gpx::parse_gpx(&text, std::path::Path::new("t.gpx")).unwrap();
+        assert_eq!(tracks.len(), 1);
+        assert_eq!(tracks[0].samples.len(), 3);
+        assert_eq!(tracks[0].id.as_deref(), Some("T<1>"));
+    }
+
     #[test]
     fn nmea_angles_carry_rounded_minutes() {
         assert_eq!(nmea_angle(48.1173, 2, 'N', 'S'), "4807.0380000,N");
