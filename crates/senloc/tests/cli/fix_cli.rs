@@ -156,8 +156,9 @@ fn the_otter_survey_fixes_every_group_and_says_which_to_trust() {
         f56["reason"].as_str().unwrap().contains("barely cross"),
         "{f56}"
     );
-    // Messages speak of stations and bearings, never of tracks, legs or sensors.
-    let all = stdout(&o) + &stderr(&o);
+    // Messages speak of stations and bearings, never of tracks, legs or sensors (the
+    // file's own path, which names the checkout's folder, is not the messages' words).
+    let all = (stdout(&o) + &stderr(&o)).replace(&data("otter-synthetic.csv"), "FILE");
     for word in ["track", " leg", "sensor", "reports"] {
         assert!(!all.contains(word), "'{word}' in the output");
     }
