@@ -296,9 +296,35 @@ pub fn emission_time_newton<T: Trajectory + ?Sized>(
     if f_hi <= 0.0 {
         return Ok(t);
     }
-    // |p(tau) - s| <= |p(t) - s| + vmax (t - tau), so f(tau) <= 0 at t - r0 / (c - vmax).
-    let mut lo = t - f_hi / (c - vmax);
-    let mut hi = t;
+    Ok(bracketed_newton(
+        f,
+        t,
+        f_hi,
+        c,
+        vmax,
+        1e-9 * c.max(1.0) * 1e-3,
+        1e-13 * t.abs().max(1.0),
+    ))
+}
+
+/// The emission time: the root of `f` (value and derivative; increasing, with
+/// `f(t) = f_hi > 0`) by Newton steps kept inside a bracket that shrinks each step, a
+/// bisection where a step would leave it, until `|f| < f_tol` or the bracket is under
+/// `t_tol`. The bracket starts at `t - f_hi / (c - vmax) ..= t`: the path moves at most
+/// `vmax`, so the distance at `tau` is at most `f_hi + vmax (t - tau)`, and `f <= 0` there.
+/// The one root finder of every emission time on a path (a sampled track, the tracker's
+/// spline).
+#[inline]
+pub(crate) fn bracketed_newton(
+    f: impl Fn(f64) -> (f64, f64),
+    t: f64,
+    f_hi: f64,
+    c: f64,
+    vmax: f64,
+    f_tol: f64,
+    t_tol: f64,
+) -> f64 {
+    let (mut lo, mut hi) = (t - f_hi / (c - vmax), t);
     let mut tau = t - f_hi / c;
     for _ in 0..100 {
         let (fv, dfv) = f(tau);
@@ -307,8 +333,8 @@ pub fn emission_time_newton<T: Trajectory + ?Sized>(
         } else {
             lo = tau;
         }
-        if fv.abs() < 1e-9 * c.max(1.0) * 1e-3 || hi - lo < 1e-13 * t.abs().max(1.0) {
-            return Ok(tau);
+        if fv.abs() < f_tol || hi - lo < t_tol {
+            break;
         }
         let step = tau - fv / dfv;
         tau = if step > lo && step < hi {
@@ -317,7 +343,7 @@ pub fn emission_time_newton<T: Trajectory + ?Sized>(
             0.5 * (lo + hi)
         };
     }
-    Ok(tau)
+    tau
 }
 
 /// Emission time on a [`Track`]: closed form on a leg, Newton on samples. On a sampled

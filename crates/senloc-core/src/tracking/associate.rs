@@ -677,6 +677,21 @@ fn fit_all(
     (paths, tracks)
 }
 
+/// Whether two paths are within three cells of each other at three quarters of 21
+/// evenly spread times of `lo..hi`.
+fn run_together(a: &Path, b: &Path, lo: f64, hi: f64, cell: f64) -> bool {
+    let n = 20;
+    let close = (0..=n)
+        .filter(|k| {
+            let t = lo + (hi - lo) * *k as f64 / n as f64;
+            let (p, _) = a.spline.eval(t);
+            let (q, _) = b.spline.eval(t);
+            (p[0] - q[0]).hypot(p[1] - q[1]) < 3.0 * cell
+        })
+        .count();
+    close * 4 >= 3 * (n + 1)
+}
+
 /// Two fitted paths that agree (within three cells) at three quarters of their common
 /// time, over at least [`MIN_COMMON_S`], are one target: the weaker (fewer reports) and
 /// the stronger, or `None`.
@@ -689,16 +704,7 @@ fn same_target(paths: &[Path], tracks: &[TrackSolution], cell: f64) -> Option<(u
             if hi - lo < MIN_COMMON_S {
                 continue;
             }
-            let n = 20;
-            let close = (0..=n)
-                .filter(|k| {
-                    let t = lo + (hi - lo) * *k as f64 / n as f64;
-                    let (p, _) = a.spline.eval(t);
-                    let (q, _) = b.spline.eval(t);
-                    (p[0] - q[0]).hypot(p[1] - q[1]) < 3.0 * cell
-                })
-                .count();
-            if close * 4 >= 3 * (n + 1) {
+            if run_together(a, b, lo, hi, cell) {
                 let (wi, wj) = (tracks[i].residuals.len(), tracks[j].residuals.len());
                 return Some(if wi < wj { (i, j) } else { (j, i) });
             }
@@ -771,16 +777,7 @@ fn drop_duplicates(paths: &mut Vec<Path>, weight: &[usize], cell: f64) -> Vec<bo
             if hi - lo <= 0.5 * shorter {
                 continue;
             }
-            let n = 20;
-            let close = (0..=n)
-                .filter(|k| {
-                    let t = lo + (hi - lo) * *k as f64 / n as f64;
-                    let (p, _) = a.spline.eval(t);
-                    let (q, _) = b.spline.eval(t);
-                    (p[0] - q[0]).hypot(p[1] - q[1]) < 3.0 * cell
-                })
-                .count();
-            if close * 4 >= 3 * (n + 1) {
+            if run_together(a, b, lo, hi, cell) {
                 let (wi, wj) = (weight[i], weight[j]);
                 if wi < wj || (wi == wj && i > j) {
                     keep[i] = false;

@@ -75,26 +75,15 @@ pub fn emission_on(
     if f_hi <= 0.0 {
         return Ok(t);
     }
-    let (mut lo, mut hi) = (t - f_hi / (m.c - vmax), t);
-    let mut tau = t - f_hi / m.c;
-    for _ in 0..100 {
-        let (fv, dfv) = f(tau);
-        if fv > 0.0 {
-            hi = tau;
-        } else {
-            lo = tau;
-        }
-        if fv.abs() < 1e-9 || hi - lo < 1e-12 * t.abs().max(1.0) {
-            break;
-        }
-        let step = tau - fv / dfv;
-        tau = if step > lo && step < hi {
-            step
-        } else {
-            0.5 * (lo + hi)
-        };
-    }
-    Ok(tau)
+    Ok(crate::propagation::bracketed_newton(
+        f,
+        t,
+        f_hi,
+        m.c,
+        vmax,
+        1e-9,
+        1e-12 * t.abs().max(1.0),
+    ))
 }
 
 /// A bound on the path's speed through the air (m/s).

@@ -5,6 +5,7 @@
 //! to the right path, clutter is left as clutter, and each path's RMSE is within 1.2x of
 //! tracking the same reports with their labels.
 
+use crate::util::sensors;
 use senloc_core::Trajectory;
 use senloc_core::ml::Medium;
 use senloc_core::tracking::associate::{AssociateOptions, Label, associate};
@@ -14,32 +15,6 @@ use senloc_sim::targets::{Hearing, Target, TargetReport, curved_route, simulate_
 
 const C: f64 = 340.0;
 const SIGMA_DEG: f64 = 2.0;
-
-fn sensors() -> Vec<SensorSpec> {
-    let at = [
-        (-1500.0, 300.0, 3.0),
-        (-1000.0, -400.0, -2.0),
-        (-600.0, 500.0, 5.0),
-        (-200.0, -300.0, 0.5),
-        (200.0, 600.0, -4.0),
-        (500.0, -500.0, 1.5),
-        (900.0, 250.0, -1.0),
-        (1300.0, -300.0, 2.5),
-        (1600.0, 500.0, -3.5),
-        (-1300.0, -900.0, 4.0),
-        (0.0, 1000.0, -0.5),
-        (1100.0, 900.0, 1.0),
-    ];
-    at.iter()
-        .enumerate()
-        .map(|(i, &(x, y, b))| SensorSpec {
-            id: format!("S{i}"),
-            x,
-            y,
-            bias_deg: b,
-        })
-        .collect()
-}
 
 /// The sensors as a located field would give them; here exact (a small covariance), so
 /// that the test measures the association, not the calibration.

@@ -5,6 +5,7 @@
 //! field's uncertainty carried, the 95% ellipses' coverage, and the coverage the sensors
 //! taken as exact would give.
 
+use crate::util::sensors;
 use senloc_core::bound::{BoundModel, information};
 use senloc_core::ml::{Medium, MlOptions, locate_ml};
 use senloc_core::tracking::{
@@ -17,32 +18,6 @@ use senloc_sim::targets::{Hearing, Target, curved_route, simulate_targets};
 const C: f64 = 340.0;
 const SIGMA_DEG: f64 = 2.0;
 const CHI2_2_95: f64 = senloc_core::dist::CHI2_2_95;
-
-fn sensors() -> Vec<SensorSpec> {
-    let at = [
-        (-1500.0, 300.0, 3.0),
-        (-1000.0, -400.0, -2.0),
-        (-600.0, 500.0, 5.0),
-        (-200.0, -300.0, 0.5),
-        (200.0, 600.0, -4.0),
-        (500.0, -500.0, 1.5),
-        (900.0, 250.0, -1.0),
-        (1300.0, -300.0, 2.5),
-        (1600.0, 500.0, -3.5),
-        (-1300.0, -900.0, 4.0),
-        (0.0, 1000.0, -0.5),
-        (1100.0, 900.0, 1.0),
-    ];
-    at.iter()
-        .enumerate()
-        .map(|(i, &(x, y, b))| SensorSpec {
-            id: format!("S{i}"),
-            x,
-            y,
-            bias_deg: b,
-        })
-        .collect()
-}
 
 fn hearing() -> Hearing {
     Hearing {
