@@ -36,11 +36,13 @@ class SenlocWarning(UserWarning):
 __all__ = [
     "FixResults",
     "InputError",
+    "PlanResults",
     "Results",
     "SenlocWarning",
     "crlb",
     "fix",
     "locate",
+    "plan",
     "simulate",
 ]
 
@@ -317,6 +319,124 @@ def simulate(scenario: Any, seed: Optional[int] = None) -> Any:
     reports, track, truth = _senloc.simulate(text, kind, seed)
     Simulated = namedtuple("Simulated", ["reports", "track", "truth"])
     return Simulated(_csv(reports), _csv(track), _csv(truth))
+
+
+_PLAN_OPTIONS = {
+    "scenario", "sigma", "bias", "track_sigma", "sensor_height", "elevation_noise", "grid",
+    "target_error", "suggest", "origin", "speed", "ground_alt",
+}
+
+
+def _plan_area(area: Any) -> tuple:
+    """The area as the binding takes it: ("arg", text) for a path or a box's text,
+    ("box", (x_min, y_min, x_max, y_max)), or ("text", text, name) for a GeoJSON dict or
+    a table of sensors (``id``, ``x``, ``y`` or ``lat``, ``lon``)."""
+    import os
+
+    if isinstance(area, (str, os.PathLike)):
+        return ("arg", os.fspath(area))
+    if isinstance(area, Mapping) and "type" in area:
+        return ("text", json.dumps(area), "area.geojson")
+    if isinstance(area, (tuple, list, np.ndarray)) and len(area) == 4 and not _is_table(area):
+        return ("box", tuple(float(v) for v in area))
+    return ("text", _table_csv(area, "area"), "area.csv")
+
+
+def _plan_route(route: Any) -> tuple:
+    """The route as the binding takes it: ("file", path), or ("text", text, name) for
+    route TOML text or a table of waypoints (``x``, ``y``, ``speed``, optional ``z``,
+    ``pass``)."""
+    import os
+
+    if isinstance(route, os.PathLike) or (isinstance(route, str) and "\n" not in route):
+        return ("file", os.fspath(route))
+    if isinstance(route, str):
+        return ("text", route, "route.toml")
+    return ("text", _table_csv(route, "route"), "route.csv")
+
+
+def _table_csv(table: Any, what: str) -> str:
+    """A table's rows as a CSV's text, every number to 17 significant digits (exact)."""
+    import pandas as pd
+
+    if type(table).__module__.startswith("pyarrow"):
+        table = table.to_pandas()
+    if not (isinstance(table, Mapping) or type(table).__module__.startswith("pandas")):
+        raise TypeError(f"{what}: expected a path, a pandas DataFrame, a pyarrow Table or a dict of columns")
+    return pd.DataFrame(table).to_csv(index=False, float_format="%.17g")
+
+
+def plan(area: Any, route: Any, **options: Any) -> "PlanResults":
+    """The predicted 95% radial error of a planned route over an area, as ``senloc plan``
+    does; with ``suggest=True`` also the second leg that most reduces the worst of it.
+
+    ``area``: as ``--area`` takes it (a path: a GeoJSON of polygons or points, a CSV of
+    sensors; or a box's text ``"x_min,y_min,x_max,y_max"``), a box as a tuple of four
+    numbers (m; with ``origin`` west, south, east, north in degrees), a GeoJSON dict, or a
+    table of expected sensors (``id``, ``x``, ``y`` or ``lat``, ``lon``). ``route``: a
+    route file's path (route TOML, a CSV of waypoints, a GPX), route TOML text, or a table
+    of waypoints (``x``, ``y``, ``speed``, optional ``z``, ``pass``).
+
+    Options are ``senloc plan``'s flags in snake_case, with the same defaults:
+    ``scenario`` (a scenario file of the reporting rules), ``sigma`` (degrees; default
+    the rules' noise range model where its k is above 0, else 1), ``bias="unknown"``
+    (``"known"``), ``track_sigma=0``, ``sensor_height=0``, ``elevation_noise=False``,
+    ``grid=50``, ``target_error=10``, ``suggest=False``, ``origin=(LAT, LON)``,
+    ``speed`` (m/s of a GPX route without times), ``ground_alt=0``.
+
+    Returns :class:`PlanResults`. Raises :class:`InputError` (a ``ValueError``) for bad
+    input, naming the file, line and field (``table``, ``row``, ``column``).
+
+    >>> import senloc
+    >>> waypoints = {"x": [-1500.0, 1500.0], "y": [1000.0, 1000.0], "speed": [50.0, 50.0]}
+    >>> p = senloc.plan((-1000, -1000, 1000, 1000), waypoints, grid=250, sigma=1.0)
+    >>> len(p.grid), list(p.grid.columns)
+    (64, ['x', 'y', 'r95_m', 'rmse_m', 'reports', 'under_target'])
+    >>> p.summary["plan"]["points"]
+    64
+    """
+    unknown = sorted(set(options) - _PLAN_OPTIONS)
+    if unknown:
+        raise TypeError(f"plan() got unknown option(s) {', '.join(unknown)}")
+    import os
+
+    opts = dict(options)
+    scenario = opts.pop("scenario", None)
+    if scenario is not None:
+        scenario = os.fspath(scenario)
+    csv, suggested, summary = _senloc.plan(_plan_area(area), _plan_route(route), scenario, opts)
+    return PlanResults(csv, suggested, json.loads(summary))
+
+
+class PlanResults:
+    """A survey plan: :attr:`grid` (a DataFrame, one row a point: every column of the
+    CLI's plan.csv), :attr:`summary` (the CLI's plan.json as a dict), and with
+    ``suggest=True`` :attr:`suggestion` (the suggested second leg, the summary's
+    ``suggestion``) and :attr:`suggested_grid` (plan-suggested.csv's rows); None
+    without."""
+
+    def __init__(self, csv: str, suggested_csv: Optional[str], summary: Dict[str, Any]) -> None:
+        self.grid = _csv(csv)
+        self.suggested_grid = _csv(suggested_csv) if suggested_csv else None
+        self.summary: Dict[str, Any] = summary
+        self.suggestion: Optional[Dict[str, Any]] = summary.get("suggestion")
+
+    def __len__(self) -> int:
+        return len(self.grid)
+
+    def __repr__(self) -> str:
+        p = self.summary.get("plan", {})
+        return f"<senloc.PlanResults: {len(self)} points, share under target {p.get('share_under_target')}>"
+
+    def _repr_html_(self) -> str:
+        return (
+            f"<p><b>senloc plan</b>: {len(self)} points</p>"
+            + self.grid.to_html(max_rows=50, na_rep="")
+        )
+
+    def to_json(self) -> str:
+        """The CLI's plan.json."""
+        return json.dumps(self.summary)
 
 
 # The columns of the fixes table: every field of a fix in docs/output.md (`ellipse95`

@@ -151,3 +151,45 @@ def fix(
     origin: Optional[Tuple[float, float]] = None,
 ) -> FixResults:
     """Fix each group's emitter from bearings at known stations, as `senloc fix`."""
+
+class PlanResults:
+    """A survey plan (see docs/python.md): the grid's predictions and the summary."""
+
+    grid: pd.DataFrame
+    """One row a point: every column of the CLI's plan.csv."""
+    suggested_grid: Optional[pd.DataFrame]
+    """With `suggest=True`, plan-suggested.csv's rows; else None."""
+    summary: Dict[str, Any]
+    """The CLI's plan.json."""
+    suggestion: Optional[Dict[str, Any]]
+    """With `suggest=True`, the suggested second leg (the summary's `suggestion`)."""
+    def __init__(self, csv: str, suggested_csv: Optional[str], summary: Dict[str, Any]) -> None: ...
+    def __len__(self) -> int: ...
+    def _repr_html_(self) -> str: ...
+    def to_json(self) -> str:
+        """The CLI's plan.json."""
+
+Area = Union[str, "os.PathLike[str]", Tuple[float, float, float, float], Mapping[str, Any], Table]
+"""A path or box text (as `--area`), a box tuple, a GeoJSON dict or a table of sensors."""
+
+Route = Union[str, "os.PathLike[str]", Table]
+"""A route file's path, route TOML text, or a table of waypoints (x, y, speed, [z, pass])."""
+
+def plan(
+    area: Area,
+    route: Route,
+    *,
+    scenario: Union[None, str, "os.PathLike[str]"] = None,
+    sigma: Optional[float] = None,
+    bias: str = "unknown",
+    track_sigma: float = 0.0,
+    sensor_height: float = 0.0,
+    elevation_noise: bool = False,
+    grid: float = 50.0,
+    target_error: float = 10.0,
+    suggest: bool = False,
+    origin: Optional[Tuple[float, float]] = None,
+    speed: Optional[float] = None,
+    ground_alt: float = 0.0,
+) -> PlanResults:
+    """The predicted 95% radial error of a planned route over an area, as `senloc plan`."""

@@ -14,6 +14,7 @@ pub mod options;
 pub mod output;
 pub mod pipeline;
 pub mod plan;
+pub mod plan_run;
 pub mod settings;
 pub mod simulation;
 pub mod table;

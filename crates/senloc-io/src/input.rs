@@ -239,14 +239,14 @@ pub fn load_columns(
     tracks: &[crate::reports::columns::ColumnTable<'_>],
     o: &LoadOptions,
 ) -> Result<Loaded, LoadError> {
-    use crate::reports::columns::{read_report_columns, read_track_columns};
+    use crate::reports::columns::{read_report_columns_compact, read_track_columns};
     let path = PathBuf::from(&reports.name);
-    let (timed, bad_rows) = read_report_columns(reports, o.time_zone)?;
+    let (compact, bad_rows) = read_report_columns_compact(reports, o.time_zone)?;
     if !bad_rows.is_empty() && !o.skip_bad_rows {
         return Err(BadRows {
             file: path,
             rows: bad_rows,
-            good: timed.len(),
+            good: compact.len(),
         }
         .into());
     }
@@ -254,7 +254,7 @@ pub fn load_columns(
         .iter()
         .map(|t| read_track_columns(t, o.time_zone))
         .collect::<Result<_, _>>()?;
-    load_parts(&path, timed, bad_rows, files, o)
+    load_compact_join(&path, compact, bad_rows, &files, o).map(|(l, _, _)| l)
 }
 
 /// [`load_parts`], with the rules the reports were joined by: the parts checked, the

@@ -954,6 +954,150 @@ fn fix<'py>(
     }
 }
 
+/// The keyword of an option of `plan`.
+fn plan_keyword(o: senloc_app::plan_run::PlanOpt) -> &'static str {
+    use senloc_app::plan_run::PlanOpt;
+    match o {
+        PlanOpt::Area => "area",
+        PlanOpt::Route => "route",
+        PlanOpt::Scenario => "scenario",
+        PlanOpt::Sigma => "sigma",
+        PlanOpt::TrackSigma => "track_sigma",
+        PlanOpt::SensorHeight => "sensor_height",
+        PlanOpt::Grid => "grid",
+        PlanOpt::TargetError => "target_error",
+        PlanOpt::Suggest => "suggest",
+        PlanOpt::Origin => "origin",
+        PlanOpt::Speed => "speed",
+        PlanOpt::GroundAlt => "ground_alt",
+        PlanOpt::Simulate => "simulate",
+    }
+}
+
+/// `plan`'s options of the keywords (the CLI's defaults where one is not given).
+fn plan_options(kw: &Kw<'_, '_>) -> PyResult<senloc_app::plan_run::PlanOptions> {
+    let d = senloc_app::plan_run::PlanOptions::default();
+    let bias_known = match kw.get::<String>("bias")?.as_deref() {
+        None | Some("unknown") => false,
+        Some("known") => true,
+        Some(b) => {
+            return Err(bad(
+                "bias",
+                format!("'{b}': expected \"known\" or \"unknown\""),
+            ));
+        }
+    };
+    Ok(senloc_app::plan_run::PlanOptions {
+        sigma_deg: kw.get::<f64>("sigma")?,
+        bias_known,
+        track_sigma: kw.get::<f64>("track_sigma")?.unwrap_or(d.track_sigma),
+        sensor_height: kw.get::<f64>("sensor_height")?.unwrap_or(d.sensor_height),
+        elevation_noise: kw.flag("elevation_noise")?,
+        grid: kw.get::<f64>("grid")?.unwrap_or(d.grid),
+        target_error: kw.get::<f64>("target_error")?.unwrap_or(d.target_error),
+        suggest: kw.flag("suggest")?,
+        origin: kw.get::<(f64, f64)>("origin")?,
+        speed: kw.get::<f64>("speed")?,
+        ground_alt: kw.get::<f64>("ground_alt")?.unwrap_or(d.ground_alt),
+    })
+}
+
+/// A plan's failure as `SenlocInputError`: the message in the package's keywords, and for
+/// a file's error its `table` (the file), `row` (its line) and `column` (the field).
+fn plan_error(py: Python<'_>, e: &senloc_app::plan_run::PlanFailure) -> PyErr {
+    let err =
+        SenlocInputError::new_err(e.render(plan_keyword, |h| format!("give {}", hint_option(h))));
+    let v = err.value(py);
+    let located = e.located();
+    let _ = v.setattr(
+        "table",
+        located.and_then(|l| l.file.as_ref().map(|f| f.display().to_string())),
+    );
+    let _ = v.setattr("row", located.and_then(|l| l.line));
+    let _ = v.setattr("column", located.and_then(|l| l.field.clone()));
+    let errors: Vec<(Option<usize>, Option<String>, String)> = located
+        .map(|l| (l.line, l.field.clone(), l.message.clone()))
+        .into_iter()
+        .collect();
+    let _ = v.setattr("errors", errors);
+    err
+}
+
+/// Plans a survey as `senloc plan` does: `area` is `("arg", text)` (as `--area` takes
+/// it: a box or a file's path), `("box", (x_min, y_min, x_max, y_max))` or `("text",
+/// text, name)` (a file's text, read by its name's extension); `route` is `("file",
+/// path)` or `("text", text, name)`; `scenario` the path of the rules' scenario file.
+/// Returns the plan's CSV, the suggested leg's plan CSV (with `suggest`) and the summary's
+/// JSON, as the CLI writes plan.csv, plan-suggested.csv and plan.json.
+#[pyfunction]
+#[pyo3(signature = (area, route, scenario, options))]
+fn plan<'py>(
+    py: Python<'py>,
+    area: &Bound<'py, PyTuple>,
+    route: &Bound<'py, PyTuple>,
+    scenario: Option<String>,
+    options: &Bound<'py, PyDict>,
+) -> PyResult<(String, Option<String>, String)> {
+    use senloc_app::plan_run::{AreaSource, NoProgress, RouteSource};
+    use std::path::{Path, PathBuf};
+    let kw = Kw(options);
+    let o = plan_options(&kw)?;
+    let area_kind: String = area.get_item(0)?.extract()?;
+    let (area_text, area_name, area_box): (String, PathBuf, Option<[f64; 4]>) =
+        match area_kind.as_str() {
+            "box" => {
+                let b: (f64, f64, f64, f64) = area
+                    .get_item(1)?
+                    .extract()
+                    .map_err(|_| bad("area", "expected a box (x_min, y_min, x_max, y_max)"))?;
+                (String::new(), PathBuf::new(), Some([b.0, b.1, b.2, b.3]))
+            }
+            "text" => (
+                area.get_item(1)?.extract()?,
+                PathBuf::from(area.get_item(2)?.extract::<String>()?),
+                None,
+            ),
+            _ => (area.get_item(1)?.extract()?, PathBuf::new(), None),
+        };
+    let route_kind: String = route.get_item(0)?.extract()?;
+    let route_first: String = route.get_item(1)?.extract()?;
+    let route_name: Option<String> = if route_kind == "text" {
+        Some(route.get_item(2)?.extract()?)
+    } else {
+        None
+    };
+    let out = py.detach(|| {
+        let area = match (area_kind.as_str(), area_box) {
+            (_, Some(b)) => AreaSource::Box(b),
+            ("text", None) => AreaSource::Text {
+                text: &area_text,
+                path: &area_name,
+            },
+            _ => AreaSource::Arg(&area_text),
+        };
+        let route = match &route_name {
+            Some(n) => RouteSource::Text {
+                text: &route_first,
+                path: Path::new(n),
+            },
+            None => RouteSource::File(Path::new(&route_first)),
+        };
+        let done = senloc_app::plan_run::run(
+            &area,
+            &route,
+            scenario.as_deref().map(Path::new),
+            &o,
+            &NoProgress,
+        )?;
+        Ok::<_, senloc_app::plan_run::PlanFailure>((
+            done.csv(false).unwrap_or_default(),
+            done.csv(true),
+            done.summary_json(),
+        ))
+    });
+    out.map_err(|e| plan_error(py, &e))
+}
+
 /// The reports and tracks of a call, held while their columns are lent out.
 fn hold<'py>(
     reports: &Bound<'py, PyDict>,
@@ -984,6 +1128,7 @@ fn _senloc(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(crlb, m)?)?;
     m.add_function(wrap_pyfunction!(fix, m)?)?;
+    m.add_function(wrap_pyfunction!(plan, m)?)?;
     m.add_function(wrap_pyfunction!(version, m)?)?;
     Ok(())
 }

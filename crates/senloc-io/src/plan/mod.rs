@@ -29,6 +29,8 @@ pub struct PlanError {
     pub file: Option<PathBuf>,
     pub line: Option<usize>,
     pub message: String,
+    /// The field (column) the error is in, where it is one; its message names it too.
+    pub field: Option<String>,
     /// What the user can give to fix it, typed for the front end to name (not displayed).
     pub hint: Option<crate::error::InputHint>,
 }
@@ -56,6 +58,7 @@ impl From<crate::InputError> for PlanError {
             file: Some(e.file),
             line: e.line,
             message,
+            field: e.field,
             hint: e.hint,
         }
     }
@@ -68,6 +71,7 @@ impl PlanError {
             file: file.map(Path::to_path_buf),
             line,
             message: message.into(),
+            field: None,
             hint: None,
         }
     }

@@ -14,6 +14,7 @@ use crate::badrows::{BadRow, BadRows};
 use crate::error::{InputError, show_value};
 use crate::input::LoadError;
 use crate::observations::{self, OBSERVATION_COLUMNS, Observations};
+use crate::reports::scan::{Block, Compact, CompactReports, NONE, Names};
 use crate::reports::{REPORT_COLUMNS, ReportCells, TimedReport, name_problem, report_of_cells};
 use crate::table::{self, Column};
 use crate::time::{TimeValue, Zone};
@@ -265,11 +266,362 @@ impl<'t, 'a> Matched<'t, 'a> {
 /// Every report of a table of named columns ([`REPORT_COLUMNS`] and their aliases) read by
 /// the reports file's value rules ([`name_problem`], the time reader,
 /// [`crate::reports::report_problem`]), with every bad row; the first good row's kind of
-/// time rules the table.
+/// time rules the table. The reports as [`read_report_columns_compact`] reads them.
 pub fn read_report_columns(
     table: &ColumnTable<'_>,
     zone: Option<Zone>,
 ) -> Result<(Vec<TimedReport>, Vec<BadRow>), InputError> {
+    let (c, bad) = read_report_columns_compact(table, zone)?;
+    let out = c
+        .rows()
+        .map(|(b, r)| TimedReport {
+            row: crate::reports::ReportRow {
+                sensor: c.sensors.get(r.sensor).to_string(),
+                target: (r.target != NONE).then(|| c.targets.get(r.target).to_string()),
+                time: r.time,
+                bearing_deg: r.bearing_deg,
+                weight: r.weight,
+                sigma_deg: r.sigma(),
+                snr: r.snr(),
+                line: usize::try_from(r.line).unwrap_or(usize::MAX),
+            },
+            time: b.time(r),
+        })
+        .collect();
+    Ok((out, bad))
+}
+
+/// Below this many rows a table is read in one part: a thread's start costs more.
+const MIN_PART_ROWS: usize = 16 * 1024;
+
+/// How many parts the rows are cut into for each thread, at most.
+const PARTS_A_THREAD: usize = 4;
+
+/// A name column resolved once: a coded column's distinct names checked once each (`None`
+/// where the name rule refuses one, or the code is a missing value), a text column read
+/// a row at a time; any other kind (numbers as names) read by the one rule.
+enum NameCol<'a> {
+    Absent,
+    Coded {
+        codes: &'a [i64],
+        names: Vec<Option<&'a str>>,
+    },
+    Text(&'a [Option<String>]),
+    Other,
+}
+
+impl<'a> NameCol<'a> {
+    fn of(c: Option<&NamedColumn<'a>>, field: &str) -> Self {
+        let taken = |t: Option<&'a str>| {
+            let t = t?.trim();
+            (!t.is_empty() && name_problem(field, t).is_none()).then_some(t)
+        };
+        match c.map(|c| c.values) {
+            None => NameCol::Absent,
+            Some(Values::Coded { codes, names }) => NameCol::Coded {
+                codes,
+                names: names.iter().map(|n| taken(n.as_deref())).collect(),
+            },
+            Some(Values::Text(t)) => NameCol::Text(t),
+            Some(_) => NameCol::Other,
+        }
+    }
+}
+
+/// A number column resolved once; text numbers (and a missing column that must be there)
+/// are read by the one rule.
+#[derive(Clone, Copy)]
+enum NumCol<'a> {
+    Absent,
+    F64(&'a [f64]),
+    I64(&'a [i64]),
+    Other,
+}
+
+impl<'a> NumCol<'a> {
+    fn of(c: Option<&NamedColumn<'a>>) -> Self {
+        match c.map(|c| c.values) {
+            None => NumCol::Absent,
+            Some(Values::F64(v)) => NumCol::F64(v),
+            Some(Values::I64(v)) => NumCol::I64(v),
+            Some(_) => NumCol::Other,
+        }
+    }
+
+    /// A finite number as [`Matched::number`] takes it: `Some(Some(x))`; `Some(None)` for
+    /// an empty cell where `optional` (or no column); `None` where the fast path leaves
+    /// the row to the one rule.
+    fn at(self, row: usize, optional: bool) -> Option<Option<f64>> {
+        match self {
+            NumCol::Absent => Some(None),
+            NumCol::F64(v) => {
+                let x = *v.get(row)?;
+                if x.is_nan() {
+                    optional.then_some(None)
+                } else {
+                    x.is_finite().then_some(Some(x))
+                }
+            }
+            #[allow(clippy::cast_precision_loss)]
+            NumCol::I64(v) => v.get(row).map(|&i| Some(i as f64)),
+            NumCol::Other => None,
+        }
+    }
+}
+
+/// The report columns resolved once, for the fast path.
+struct Resolved<'a> {
+    sensor: NameCol<'a>,
+    target: NameCol<'a>,
+    time: TimeCol<'a>,
+    bearing: NumCol<'a>,
+    weight: NumCol<'a>,
+    sigma: NumCol<'a>,
+    snr: NumCol<'a>,
+}
+
+/// The time column resolved once: numbers as seconds, text by the time reader.
+enum TimeCol<'a> {
+    Num(NumCol<'a>),
+    Text(&'a [Option<String>]),
+    Coded {
+        codes: &'a [i64],
+        names: &'a [Option<String>],
+    },
+}
+
+/// One part's reports, their names in the part's own tables (in order of first
+/// appearance), and its bad rows.
+struct ColumnPart {
+    rows: Vec<Compact>,
+    utc: Vec<crate::time::UtcTime>,
+    sensors: Names,
+    targets: Names,
+    bad: Vec<BadRow>,
+}
+
+/// A name the fast path took at a row, not yet interned.
+#[derive(Clone, Copy)]
+enum NameAt<'a> {
+    /// No such column.
+    Absent,
+    /// A code of a coded column whose name the rule takes.
+    Code(usize),
+    /// A text cell: the cell as given, and the name (trimmed).
+    Text(&'a str, &'a str),
+}
+
+impl<'a> NameCol<'a> {
+    /// The name at `row` where the name rule takes it as it is; `None` where the one rule
+    /// must read the row.
+    fn at(&self, row: usize) -> Option<NameAt<'a>> {
+        match self {
+            NameCol::Absent => Some(NameAt::Absent),
+            NameCol::Coded { codes, names } => {
+                let k = usize::try_from(*codes.get(row)?).ok()?;
+                names.get(k).copied().flatten().map(|_| NameAt::Code(k))
+            }
+            NameCol::Text(t) => {
+                let v: &'a str = t.get(row)?.as_deref()?;
+                let trimmed = v.trim();
+                if trimmed.is_empty()
+                    || (trimmed.len() > crate::reports::MAX_NAME_CHARS
+                        && name_problem("name", trimmed).is_some())
+                {
+                    return None;
+                }
+                Some(NameAt::Text(v, trimmed))
+            }
+            NameCol::Other => None,
+        }
+    }
+
+    /// The index of a name taken at a row, interned in `names` (in order of first
+    /// appearance): `codes` caches a coded column's indices, `last` a text column's last
+    /// cell.
+    fn intern(
+        &self,
+        at: NameAt<'a>,
+        names: &mut Names,
+        codes: &mut [u32],
+        last: &mut (&'a str, u32),
+    ) -> u32 {
+        match (at, self) {
+            (NameAt::Code(k), NameCol::Coded { names: n, .. }) => {
+                let Some(slot) = codes.get_mut(k) else {
+                    return NONE;
+                };
+                if *slot == NONE {
+                    *slot = names.intern(n.get(k).copied().flatten().unwrap_or(""));
+                }
+                *slot
+            }
+            (NameAt::Text(raw, name), _) => {
+                if last.1 != NONE && last.0 == raw {
+                    return last.1;
+                }
+                let i = names.intern(name);
+                *last = (raw, i);
+                i
+            }
+            _ => NONE,
+        }
+    }
+}
+
+/// A row read as [`report_of_cells`] reads it, where every value is plainly good (its
+/// names not yet interned); `None` for anything else, which that rule reads (and names).
+fn fast_row<'a>(
+    c: &Resolved<'a>,
+    row: usize,
+    zone: Option<Zone>,
+) -> Option<(
+    NameAt<'a>,
+    NameAt<'a>,
+    TimeValue,
+    crate::reports::ReportValues,
+)> {
+    let sensor = c.sensor.at(row)?;
+    let target = c.target.at(row)?;
+    let time = match &c.time {
+        TimeCol::Num(n) => TimeValue::Seconds(n.at(row, false)??),
+        TimeCol::Text(t) => {
+            let v = t.get(row)?.as_deref()?.trim();
+            crate::time::parse_time_in_zone(v, zone).ok()?
+        }
+        TimeCol::Coded { codes, names } => {
+            let k = usize::try_from(*codes.get(row)?).ok()?;
+            let v = names.get(k)?.as_deref()?.trim();
+            crate::time::parse_time_in_zone(v, zone).ok()?
+        }
+    };
+    let values = crate::reports::ReportValues {
+        seconds: match time {
+            TimeValue::Seconds(s) => Some(s),
+            TimeValue::Utc(_) => None,
+        },
+        bearing_deg: c.bearing.at(row, false)??,
+        weight: c.weight.at(row, false)?,
+        sigma_deg: c.sigma.at(row, true)?,
+        snr: c.snr.at(row, true)?,
+    };
+    if crate::reports::report_problem(&values).is_some() {
+        return None;
+    }
+    Some((sensor, target, time, values))
+}
+
+/// The reports of rows `rows`: each by the fast path where every value is plainly good,
+/// else by the one rule of a row ([`report_of_cells`]), which gives the same value or
+/// names the bad field.
+fn read_part(
+    m: &Matched<'_, '_>,
+    c: &Resolved<'_>,
+    rows: std::ops::Range<usize>,
+    zone: Option<Zone>,
+) -> ColumnPart {
+    let code_slots = |n: &NameCol<'_>| match n {
+        NameCol::Coded { names, .. } => vec![NONE; names.len()],
+        _ => Vec::new(),
+    };
+    let mut part = ColumnPart {
+        rows: Vec::with_capacity(rows.len()),
+        utc: Vec::new(),
+        sensors: Names::default(),
+        targets: Names::default(),
+        bad: Vec::new(),
+    };
+    let mut sensor_codes = code_slots(&c.sensor);
+    let mut target_codes = code_slots(&c.target);
+    let mut last_sensor: (&str, u32) = ("", NONE);
+    let mut last_target: (&str, u32) = ("", NONE);
+    for row in rows {
+        let fast = fast_row(c, row, zone);
+        // The names interned only once the row is taken: a bad row's are not the table's.
+        if let Some((sensor, target, time, v)) = fast {
+            let sensor = c.sensor.intern(
+                sensor,
+                &mut part.sensors,
+                &mut sensor_codes,
+                &mut last_sensor,
+            );
+            let target = c.target.intern(
+                target,
+                &mut part.targets,
+                &mut target_codes,
+                &mut last_target,
+            );
+            let (seconds, utc) = match time {
+                TimeValue::Seconds(s) => (s, NONE),
+                TimeValue::Utc(u) => {
+                    part.utc.push(u);
+                    (0.0, u32::try_from(part.utc.len() - 1).unwrap_or(NONE))
+                }
+            };
+            part.rows.push(Compact {
+                time: seconds,
+                bearing_deg: v.bearing_deg,
+                weight: v.weight.unwrap_or(1.0),
+                sigma_deg: v.sigma_deg.unwrap_or(f64::NAN),
+                snr: v.snr.unwrap_or(f64::NAN),
+                line: row as u64 + 1,
+                sensor,
+                target,
+                utc,
+            });
+            continue;
+        }
+        match report_of(m, row, zone) {
+            Ok(r) => {
+                let sensor = part.sensors.intern(&r.row.sensor);
+                last_sensor = ("", NONE);
+                let target = r
+                    .row
+                    .target
+                    .as_deref()
+                    .map_or(NONE, |t| part.targets.intern(t));
+                last_target = ("", NONE);
+                let utc = match r.time {
+                    TimeValue::Seconds(_) => NONE,
+                    TimeValue::Utc(u) => {
+                        part.utc.push(u);
+                        u32::try_from(part.utc.len() - 1).unwrap_or(NONE)
+                    }
+                };
+                part.rows.push(Compact {
+                    time: r.row.time,
+                    bearing_deg: r.row.bearing_deg,
+                    weight: r.row.weight,
+                    sigma_deg: r.row.sigma_deg.unwrap_or(f64::NAN),
+                    snr: r.row.snr.unwrap_or(f64::NAN),
+                    line: row as u64 + 1,
+                    sensor,
+                    target,
+                    utc,
+                });
+            }
+            Err(error) => part.bad.push(BadRow {
+                line: row + 1,
+                // The sensor a bad row is counted against.
+                owner: m.name("sensor", row).ok().flatten(),
+                text: m.row_text(row),
+                error,
+            }),
+        }
+    }
+    part
+}
+
+/// [`read_report_columns`]'s reports, compact (their names interned, in order of first
+/// appearance): the rows cut into parts read in parallel, each column resolved to its
+/// typed values once and a coded column's names checked once each; a row that is not
+/// plainly good is read by the one rule of a row, so that every bad row is named with
+/// its row and column as ever.
+pub(crate) fn read_report_columns_compact(
+    table: &ColumnTable<'_>,
+    zone: Option<Zone>,
+) -> Result<(CompactReports, Vec<BadRow>), InputError> {
+    use rayon::prelude::*;
     let m = Matched::new(table, REPORT_COLUMNS)?;
     if m.rows == 0 {
         return Err(InputError::new(
@@ -277,39 +629,117 @@ pub fn read_report_columns(
             "no reports: the table has no rows",
         ));
     }
-    let mut out: Vec<TimedReport> = Vec::with_capacity(m.rows);
-    let mut bad = Vec::new();
-    let mut first: Option<(crate::time::TimeKind, usize)> = None;
-    for row in 0..m.rows {
-        // The sensor a bad row is counted against, read only for a bad row.
-        let owner = || m.name("sensor", row).ok().flatten();
-        match report_of(&m, row, zone) {
-            Ok(r) => {
-                let kind = r.time.kind();
-                match first {
-                    Some((k, at)) if k != kind => {
-                        let message = crate::reports::mixed_time_message(kind, (k, at), "row");
-                        bad.push(BadRow {
-                            line: row + 1,
-                            owner: Some(r.row.sensor),
-                            text: m.row_text(row),
-                            error: m.error(row, "time", message),
-                        });
-                    }
-                    Some(_) => out.push(r),
-                    None => {
-                        first = Some((kind, row + 1));
-                        out.push(r);
-                    }
+    let time = match m.column("time").map(|c| c.values) {
+        Some(Values::Text(t)) => TimeCol::Text(t),
+        Some(Values::Coded { codes, names }) => TimeCol::Coded { codes, names },
+        other => TimeCol::Num(match other {
+            Some(Values::F64(v)) => NumCol::F64(v),
+            Some(Values::I64(v)) => NumCol::I64(v),
+            _ => NumCol::Other,
+        }),
+    };
+    let resolved = Resolved {
+        sensor: NameCol::of(m.column("sensor"), "sensor"),
+        target: NameCol::of(m.column("target"), "target"),
+        time,
+        // A required column that is missing is the one rule's to name.
+        bearing: match NumCol::of(m.column("bearing")) {
+            NumCol::Absent => NumCol::Other,
+            n => n,
+        },
+        weight: NumCol::of(m.column("weight")),
+        sigma: NumCol::of(m.column("sigma")),
+        snr: NumCol::of(m.column("snr")),
+    };
+    let threads = rayon::current_num_threads().max(1);
+    let n_parts = (m.rows / MIN_PART_ROWS).clamp(1, threads * PARTS_A_THREAD);
+    let size = m.rows.div_ceil(n_parts);
+    let ranges: Vec<std::ops::Range<usize>> = (0..n_parts)
+        .map(|k| k * size..((k + 1) * size).min(m.rows))
+        .filter(|r| !r.is_empty())
+        .collect();
+    let mut parts: Vec<ColumnPart> = if ranges.len() == 1 {
+        ranges
+            .into_iter()
+            .map(|r| read_part(&m, &resolved, r, zone))
+            .collect()
+    } else {
+        ranges
+            .into_par_iter()
+            .map(|r| read_part(&m, &resolved, r, zone))
+            .collect()
+    };
+    // The parts' names into the table's, in order (first appearance is row order), the
+    // rows renamed in parallel.
+    let mut out = CompactReports::default();
+    let maps: Vec<(Vec<u32>, Vec<u32>)> = parts
+        .iter()
+        .map(|p| {
+            (
+                p.sensors.iter().map(|n| out.sensors.intern(n)).collect(),
+                p.targets.iter().map(|n| out.targets.intern(n)).collect(),
+            )
+        })
+        .collect();
+    parts
+        .par_iter_mut()
+        .zip(maps.par_iter())
+        .for_each(|(p, (smap, tmap))| {
+            for r in &mut p.rows {
+                r.sensor = smap.get(r.sensor as usize).copied().unwrap_or(NONE);
+                if r.target != NONE {
+                    r.target = tmap.get(r.target as usize).copied().unwrap_or(NONE);
                 }
             }
-            Err(error) => bad.push(BadRow {
-                line: row + 1,
-                owner: owner(),
-                text: m.row_text(row),
-                error,
-            }),
+        });
+    // One kind of time a table: the first good row's rules; another is a bad row.
+    let mut bad = Vec::new();
+    let mut mixed = false;
+    for p in parts {
+        let ColumnPart {
+            mut rows,
+            utc,
+            bad: part_bad,
+            ..
+        } = p;
+        bad.extend(part_bad);
+        let kind = |r: &Compact| {
+            if r.utc == NONE {
+                crate::time::TimeKind::Seconds
+            } else {
+                crate::time::TimeKind::Utc
+            }
+        };
+        if out.first.is_none() {
+            out.first = rows
+                .first()
+                .map(|r| (kind(r), usize::try_from(r.line).unwrap_or(usize::MAX)));
         }
+        if let Some(first) = out.first {
+            if rows.iter().any(|r| kind(r) != first.0) {
+                mixed = true;
+                out.in_order = false;
+                rows.retain(|r| {
+                    let k = kind(r);
+                    if k == first.0 {
+                        return true;
+                    }
+                    let row = usize::try_from(r.line).unwrap_or(usize::MAX) - 1;
+                    let message = crate::reports::mixed_time_message(k, first, "row");
+                    bad.push(BadRow {
+                        line: row + 1,
+                        owner: Some(out.sensors.get(r.sensor).to_string()),
+                        text: m.row_text(row),
+                        error: m.error(row, "time", message),
+                    });
+                    false
+                });
+            }
+        }
+        out.blocks.push(Block { rows, utc });
+    }
+    if mixed {
+        bad.sort_by_key(|b| b.line);
     }
     Ok((out, bad))
 }
@@ -554,6 +984,96 @@ mod tests {
         assert_eq!(bad[2].error.message, "the value is empty");
         assert_eq!(bad[1].owner, None);
         assert_eq!(bad[2].owner.as_deref(), Some("A"));
+    }
+
+    /// The reports and bad rows of the one rule read row by row, as the reader was before
+    /// its parts and fast path.
+    fn row_by_row(t: &ColumnTable<'_>) -> (Vec<TimedReport>, Vec<(usize, Option<String>)>) {
+        let m = Matched::new(t, REPORT_COLUMNS).unwrap();
+        let (mut good, mut bad) = (Vec::new(), Vec::new());
+        let mut first = None;
+        for row in 0..m.rows {
+            match report_of(&m, row, None) {
+                Ok(r) if first.is_none_or(|k| k == r.time.kind()) => {
+                    first = Some(r.time.kind());
+                    good.push(r);
+                }
+                Ok(_) => bad.push((row + 1, Some("time".to_string()))),
+                Err(e) => bad.push((row + 1, e.field)),
+            }
+        }
+        (good, bad)
+    }
+
+    #[test]
+    fn parts_in_parallel_read_as_the_one_rule_row_by_row() {
+        // Coded sensors, text targets, times and bearings as numbers, over several parts;
+        // bad rows of every kind spread through them, a name first seen on a bad row.
+        let n = 3 * MIN_PART_ROWS + 123;
+        let names: Vec<Option<String>> = (0..50)
+            .map(|i| Some(format!("S{i}")))
+            .chain([Some("  ".into()), Some("x".repeat(300)), None])
+            .collect();
+        let mut codes: Vec<i64> = (0..n).map(|i| ((i / 7) % 50) as i64).collect();
+        let targets: Vec<Option<String>> = (0..n)
+            .map(|i| Some(if i % 3 == 0 { " T1 " } else { "T2" }.to_string()))
+            .collect();
+        let times: Vec<f64> = (0..n).map(|i| i as f64 * 0.5).collect();
+        let mut bearings: Vec<f64> = (0..n).map(|i| (i % 360) as f64).collect();
+        let mut weights: Vec<i64> = vec![1; n];
+        let mut sigmas: Vec<f64> = vec![f64::NAN; n];
+        for (k, i) in [
+            5,
+            999,
+            MIN_PART_ROWS,
+            MIN_PART_ROWS + 1,
+            2 * MIN_PART_ROWS + 7,
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            match k % 5 {
+                0 => bearings[i] = 800.0,
+                1 => codes[i] = 50 + (i as i64 % 3),
+                2 => weights[i] = -1,
+                3 => sigmas[i] = 0.0,
+                _ => bearings[i] = f64::NAN,
+            }
+        }
+        codes[3] = 51;
+        sigmas[10] = 0.5;
+        let col = |name, values| NamedColumn { name, values };
+        let t = ColumnTable {
+            name: "reports".into(),
+            columns: vec![
+                col(
+                    "sensor",
+                    Values::Coded {
+                        codes: &codes,
+                        names: &names,
+                    },
+                ),
+                col("target", Values::Text(&targets)),
+                col("time", Values::F64(&times)),
+                col("bearing", Values::F64(&bearings)),
+                col("weight", Values::I64(&weights)),
+                col("sigma", Values::F64(&sigmas)),
+            ],
+        };
+        let (good, bad) = read_report_columns(&t, None).unwrap();
+        let (want_good, want_bad) = row_by_row(&t);
+        assert_eq!(good, want_good);
+        let got_bad: Vec<(usize, Option<String>)> = bad
+            .iter()
+            .map(|b| (b.line, b.error.field.clone()))
+            .collect();
+        assert_eq!(got_bad, want_bad);
+        assert!(bad.iter().all(|b| !b.text.is_empty()));
+        // The names in order of first appearance of a good row.
+        let (c, _) = read_report_columns_compact(&t, None).unwrap();
+        assert_eq!(c.sensors.get(0), "S0");
+        assert_eq!(c.sensors.len(), 50);
+        assert_eq!(c.targets.get(0), "T1");
     }
 
     #[test]

@@ -150,6 +150,11 @@ impl Names {
         self.list.get(i as usize).map_or("", |n| n)
     }
 
+    /// The names in order of their indices.
+    pub(crate) fn iter(&self) -> impl Iterator<Item = &str> {
+        self.list.iter().map(|n| &**n)
+    }
+
     pub(crate) fn len(&self) -> usize {
         self.list.len()
     }

@@ -1,16 +1,17 @@
 //! `senloc plan`: the predicted 95% radial error of a planned route over an area, with
-//! `--suggest` the second leg that most reduces the worst of it; thin over
-//! [`senloc_io::plan`] (the files), [`senloc_app::plan`] and [`senloc_sim::survey`].
+//! `--suggest` the second leg that most reduces the worst of it; flags into
+//! [`senloc_app::plan_run`] (the options, their checks and defaults, the run), the outputs
+//! written and the results printed.
 
-use crate::exit::{DataContext, Failure, OtherContext};
+use crate::exit::{Failure, OtherContext};
 use anyhow::anyhow;
 use clap::ValueEnum;
-use senloc_app::plan::{self as app, Area, PlanError, PlanOutcome, PlanRefusal};
-use senloc_io::geo::LocalFrame;
+use senloc_app::plan::{self as app, PlanOutcome};
+use senloc_app::plan_run::{
+    self, AreaSource, PlanFailure, PlanOpt, PlanOptions, PlanRun, Progress, RouteSource,
+};
 use senloc_plot::{HeatMap, heat_map};
-use senloc_sim::route::{OpenLegs, Route, RouteNoise, simulate_route};
-use senloc_sim::survey::{PlanNoise, PlanRules, SuggestOptions, Suggestion, suggest};
-use senloc_sim::{Field, Noise, Scenario, SensorSpec};
+use senloc_sim::survey::Suggestion;
 use std::path::{Path, PathBuf};
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
@@ -52,11 +53,11 @@ pub(crate) struct PlanArgs {
     #[arg(long)]
     pub elevation_noise: bool,
     /// Grid spacing (m) over a box or polygons.
-    #[arg(long, default_value_t = 50.0)]
+    #[arg(long, default_value_t = plan_run::DEFAULT_GRID_M)]
     pub grid: f64,
     /// The error (m) a sensor should be located within (95% radial); the share of the
     /// area at or under it is printed.
-    #[arg(long, default_value_t = 10.0)]
+    #[arg(long, default_value_t = plan_run::DEFAULT_TARGET_ERROR_M)]
     pub target_error: f64,
     /// Search second legs (direction, offset, and height for an aircraft) that most
     /// reduce the worst predicted error; print before and after and write both maps.
@@ -90,14 +91,6 @@ pub(crate) struct PlanArgs {
     /// Seed of the simulated noise.
     #[arg(long, default_value_t = 1)]
     pub seed: u64,
-}
-
-/// Whether `--area` is a box (numbers and commas) rather than a file: a file of that name
-/// is the file; any count of numbers is a box, so that a box of three is refused as a box.
-fn is_box(s: &str) -> bool {
-    s.contains(',')
-        && s.split(',').all(|p| p.trim().parse::<f64>().is_ok())
-        && !Path::new(s).exists()
 }
 
 /// Every output of the run, before anything is computed or written: each through the one
@@ -136,8 +129,8 @@ fn check_all_outputs(a: &PlanArgs) -> Result<(), Failure> {
         }
     }
     let mut inputs: Vec<(&str, &Path)> = vec![("--route", a.route.as_path())];
-    if !is_box(&a.area) {
-        inputs.push(("--area", Path::new(&a.area)));
+    if let Some(p) = AreaSource::Arg(&a.area).file() {
+        inputs.push(("--area", p));
     }
     if let Some(s) = &a.scenario {
         inputs.push(("--scenario", s.as_path()));
@@ -183,239 +176,110 @@ fn simulate_error(e: senloc_sim::SimError, a: &PlanArgs) -> Failure {
     }
 }
 
+/// The CLI's names of the plan's options: its flags.
+fn flag(o: PlanOpt) -> &'static str {
+    match o {
+        PlanOpt::Area => "--area",
+        PlanOpt::Route => "--route",
+        PlanOpt::Scenario => "--scenario",
+        PlanOpt::Sigma => "--sigma",
+        PlanOpt::TrackSigma => "--track-sigma",
+        PlanOpt::SensorHeight => "--sensor-height",
+        PlanOpt::Grid => "--grid",
+        PlanOpt::TargetError => "--target-error",
+        PlanOpt::Suggest => "--suggest",
+        PlanOpt::Origin => "--origin",
+        PlanOpt::Speed => "--speed",
+        PlanOpt::GroundAlt => "--ground-alt",
+        PlanOpt::Simulate => "--simulate",
+    }
+}
+
+fn failure(e: &PlanFailure) -> Failure {
+    Failure::Data(anyhow!(
+        "{}",
+        e.render(flag, |h| super::input::hint_flag(h).to_string())
+    ))
+}
+
+/// The options of the flags.
+fn options(a: &PlanArgs) -> PlanOptions {
+    PlanOptions {
+        sigma_deg: a.sigma,
+        bias_known: a.bias == BiasArg::Known,
+        track_sigma: a.track_sigma,
+        sensor_height: a.sensor_height,
+        elevation_noise: a.elevation_noise,
+        grid: a.grid,
+        target_error: a.target_error,
+        suggest: a.suggest,
+        origin: a.origin,
+        speed: a.speed,
+        ground_alt: a.ground_alt,
+    }
+}
+
+/// The search's progress on a terminal.
+struct Bar(std::sync::OnceLock<indicatif::ProgressBar>);
+
+impl Progress for Bar {
+    fn start(&self, total: u64) {
+        let _ = self.0.set(super::bench::progress(total, "second legs"));
+    }
+    fn tick(&self) {
+        if let Some(pb) = self.0.get() {
+            pb.inc(1);
+        }
+    }
+}
+
 pub(crate) fn run(a: &PlanArgs) -> Result<(), Failure> {
-    check_flags(a)?;
+    let o = options(a);
+    o.check().map_err(|e| failure(&e))?;
     check_all_outputs(a)?;
-    let inputs = read_inputs(a)?;
-    let (rules, sigma) = rules_of(a, &inputs.field, &inputs.noise);
-    let grid =
-        app::grid(&inputs.area, a.grid).map_err(|m| Failure::Data(anyhow!("--area: {m}")))?;
+    let prepared = plan_run::prepare(
+        &AreaSource::Arg(&a.area),
+        &RouteSource::File(&a.route),
+        a.scenario.as_deref(),
+        &o,
+        a.simulate.is_some(),
+    )
+    .map_err(|e| failure(&e))?;
     // The simulation first: its limits (reports, looks) refuse a run in a moment, where the
     // plan may take long before.
-    let simulated = simulate(a, &inputs, sigma)?;
-    let (outcome, suggested) = plan_all(a, &inputs, &rules, grid)?;
-    write_outputs(a, &inputs, &rules, &outcome, suggested.as_ref())?;
+    let simulated = match &a.simulate {
+        Some(_) => Some(
+            prepared
+                .simulate(a.seed)
+                .map_err(|e| failure(&e))?
+                .map_err(|e| simulate_error(e, a))?,
+        ),
+        None => None,
+    };
+    let bar = Bar(std::sync::OnceLock::new());
+    let done = prepared.plan(&bar).map_err(|e| failure(&e))?;
+    if let Some(pb) = bar.0.get() {
+        pb.finish_and_clear();
+    }
+    write_outputs(a, &done)?;
     if let (Some(sim), Some(dir)) = (&simulated, &a.simulate) {
         super::simulate::write_simulation(sim, dir)?;
     }
-    report(a, &outcome, suggested.as_ref(), simulated.as_ref());
+    report(
+        a,
+        &done.outcome,
+        done.suggested.as_ref(),
+        simulated.as_ref(),
+    );
     Ok(())
-}
-
-/// The flags' own values, before any file is read.
-fn check_flags(a: &PlanArgs) -> Result<(), Failure> {
-    if !(a.track_sigma.is_finite() && (0.0..=1000.0).contains(&a.track_sigma)) {
-        return Err(Failure::Data(anyhow!(
-            "--track-sigma {}: expected metres from 0 to 1000",
-            a.track_sigma
-        )));
-    }
-    for (flag, v) in [("--grid", a.grid), ("--target-error", a.target_error)] {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(Failure::Data(anyhow!(
-                "{flag} {v}: expected a positive number"
-            )));
-        }
-    }
-    if let Some(why) = a.sigma.and_then(senloc_io::reports::sigma_problem) {
-        // A report's own sigma's rule (one in senloc-io), as locate has it.
-        return Err(Failure::Data(anyhow!("--sigma: {why}")));
-    }
-    // locate's rule for the ground altitude (one in senloc-app's settings).
-    if senloc_app::settings::ground_alt_problem(a.ground_alt).is_some() {
-        let max = senloc_app::settings::MAX_GROUND_ALT_M;
-        return Err(Failure::Data(anyhow!(
-            "--ground-alt {}: expected metres, -{max} to {max}",
-            a.ground_alt
-        )));
-    }
-    if let Some(v) = a.speed {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(Failure::Data(anyhow!(
-                "--speed {v}: expected a positive number of metres per second"
-            )));
-        }
-    }
-    // locate's limit and words (one rule in the core).
-    if let Some(why) = senloc_core::ml::sensor_height_problem(a.sensor_height) {
-        return Err(Failure::Data(anyhow!("--sensor-height: {why}")));
-    }
-    Ok(())
-}
-
-/// What the plan is of: the frame, the area, the route and the reporting rules.
-struct Inputs {
-    frame: Option<LocalFrame>,
-    area: Area,
-    bounds: [f64; 4],
-    route: Route,
-    field: Field,
-    noise: Noise,
-}
-
-/// A reader's error with the flag that fixes it, where one does (its typed hint).
-fn with_hint(e: PlanError, prefix: &str) -> Failure {
-    match e.hint {
-        Some(h) => Failure::Data(anyhow!("{prefix}{e} ({})", super::input::hint_flag(h))),
-        None => Failure::Data(anyhow!("{prefix}{e}")),
-    }
-}
-
-/// Reads the area, the scenario's rules and the route (its open legs bounded by the area
-/// and the rules' range); the rules are the scenario's, else the route file's own tables.
-fn read_inputs(a: &PlanArgs) -> Result<Inputs, Failure> {
-    let frame = a
-        .origin
-        .map(|(lat, lon)| LocalFrame::new(lat, lon, a.ground_alt))
-        .transpose()
-        .data_ctx("--origin")?;
-    let area = if is_box(&a.area) {
-        senloc_io::plan::parse_box(&a.area, frame.as_ref()).map_err(|e| with_hint(e, "--area "))?
-    } else {
-        senloc_io::plan::read_area(Path::new(&a.area), frame.as_ref())
-            .map_err(|e| with_hint(e, ""))?
-    };
-    if a.simulate.is_some() && !matches!(area, Area::Points(_)) {
-        return Err(Failure::Data(anyhow!(
-            "--simulate needs an --area that lists sensors (a CSV or GeoJSON of points)"
-        )));
-    }
-    let scenario_rules = match &a.scenario {
-        Some(p) => {
-            let s = Scenario::load(p).data_err()?;
-            Some((s.field, s.noise))
-        }
-        None => None,
-    };
-    let bounds = area
-        .bounds()
-        .ok_or_else(|| Failure::Data(anyhow!("--area: the area is empty")))?;
-    let open = OpenLegs {
-        area: bounds,
-        range: scenario_rules
-            .as_ref()
-            .map_or_else(|| Field::default().range_m, |(f, _)| f.range_m),
-    };
-    let ctx = app::RouteContext {
-        frame: frame.as_ref(),
-        ground_alt: a.ground_alt,
-        open: Some(&open),
-        speed: a.speed,
-    };
-    let route = app::read_route(&a.route, &ctx).map_err(|e| with_hint(e, ""))?;
-    let (field, noise) = scenario_rules
-        .or_else(|| {
-            route
-                .field
-                .clone()
-                .map(|f| (f, route.noise.clone().unwrap_or_default()))
-        })
-        .or_else(|| route.noise.clone().map(|n| (Field::default(), n)))
-        .unwrap_or_default();
-    Ok(Inputs {
-        frame,
-        area,
-        bounds,
-        route,
-        field,
-        noise,
-    })
-}
-
-/// The plan's rules from the field's and the flags, and the constant sigma (radians) where
-/// there is one (the rules' range model has none).
-fn rules_of(a: &PlanArgs, field: &Field, noise: &Noise) -> (PlanRules, Option<f64>) {
-    let sigma = match a.sigma {
-        Some(s) => Some(s.to_radians()),
-        None if noise.k > 0.0 && !a.elevation_noise => None,
-        None => Some(1f64.to_radians()),
-    };
-    let mut rules = PlanRules {
-        track_sigma: a.track_sigma,
-        sensor_height: a.sensor_height,
-        ..PlanRules::of(field, noise, sigma, a.bias == BiasArg::Known)
-    };
-    if a.elevation_noise {
-        if let PlanNoise::Constant(s) = rules.noise {
-            rules.noise = PlanNoise::Elevation(s);
-        }
-    }
-    (rules, sigma)
-}
-
-/// With `--simulate`, the route's reports at the area's sensors, by the plan's rules.
-fn simulate(
-    a: &PlanArgs,
-    inputs: &Inputs,
-    sigma: Option<f64>,
-) -> Result<Option<senloc_sim::Simulation>, Failure> {
-    if a.simulate.is_none() {
-        return Ok(None);
-    }
-    let Area::Points(list) = &inputs.area else {
-        return Err(Failure::Data(anyhow!(
-            "--simulate needs an --area that lists sensors (a CSV or GeoJSON of points)"
-        )));
-    };
-    let sensors: Vec<SensorSpec> = list
-        .iter()
-        .map(|(id, p)| SensorSpec {
-            id: id.clone(),
-            x: p[0],
-            y: p[1],
-            bias_deg: 0.0,
-        })
-        .collect();
-    let noise = &inputs.noise;
-    let noise_model = match sigma {
-        Some(s) => RouteNoise::Constant(s),
-        None => RouteNoise::Range {
-            k: noise.k,
-            sn_cpa: noise.sn_cpa,
-        },
-    };
-    simulate_route(
-        &inputs.route,
-        &sensors,
-        &inputs.field,
-        noise_model,
-        noise.mean_deg,
-        a.seed,
-    )
-    .map(Some)
-    .map_err(|e| simulate_error(e, a))
-}
-
-/// The plan over the grid, and with `--suggest` the second leg and the plan with it.
-fn plan_all(
-    a: &PlanArgs,
-    inputs: &Inputs,
-    rules: &PlanRules,
-    grid: app::Grid,
-) -> Result<(PlanOutcome, Option<(Suggestion, PlanOutcome)>), Failure> {
-    let outcome =
-        app::plan(&inputs.route, rules, grid.clone(), a.target_error).map_err(|e| match e {
-            // The work bound: the grid, the area and the rules are as much to change.
-            PlanRefusal::Work(m) => Failure::Data(anyhow!("{m} (--grid, --area, --scenario)")),
-            PlanRefusal::Route(m) => Failure::Data(anyhow!("--route {}: {m}", a.route.display())),
-        })?;
-    let suggested = if a.suggest {
-        Some(run_suggest(&inputs.route, rules, &grid, inputs.bounds, a)?)
-    } else {
-        None
-    };
-    Ok((outcome, suggested))
 }
 
 /// Writes every output (each output was checked before anything was computed), each
 /// file by the one output rule, streamed.
-fn write_outputs(
-    a: &PlanArgs,
-    inputs: &Inputs,
-    rules: &PlanRules,
-    outcome: &PlanOutcome,
-    suggested: Option<&(Suggestion, PlanOutcome)>,
-) -> Result<(), Failure> {
+fn write_outputs(a: &PlanArgs, done: &PlanRun) -> Result<(), Failure> {
+    let inputs = &done.prepared.inputs;
+    let outcome = &done.outcome;
+    let suggested = done.suggested.as_ref();
     let out = &a.out;
     let frame = inputs.frame.as_ref();
     std::fs::create_dir_all(out).other_ctx(format!("creating {}", out.display()))?;
@@ -439,12 +303,7 @@ fn write_outputs(
         let leg: Vec<[f64; 2]> = s.pass.track.samples().iter().map(|p| [p.x, p.y]).collect();
         draw(after, &lines, &[leg], "plan-suggested", a, out)?;
     }
-    let summary = app::summary_json(
-        outcome,
-        rules,
-        &inputs.route,
-        suggested.map(|(s, o)| (s, o)),
-    );
+    let summary = done.summary_json();
     write("plan.json", &|w| w.write_all(summary.as_bytes()))
 }
 
@@ -506,33 +365,6 @@ fn print_outcome(what: &str, o: &PlanOutcome, target: f64) {
         worst_text(&o.worst),
         100.0 * o.share_under
     );
-}
-
-fn run_suggest(
-    route: &Route,
-    rules: &PlanRules,
-    grid: &app::Grid,
-    bounds: [f64; 4],
-    a: &PlanArgs,
-) -> Result<(Suggestion, PlanOutcome), Failure> {
-    let Some(first) = route.passes.first() else {
-        return Err(Failure::Data(anyhow!(
-            "--suggest: the route has no first leg"
-        )));
-    };
-    let first_only = Route {
-        passes: vec![first.clone()],
-        field: None,
-        noise: None,
-    };
-    let opts = SuggestOptions::around(bounds, first, rules.range);
-    let pb = super::bench::progress(opts.candidates() as u64, "second legs");
-    let s = suggest(&first_only, rules, &grid.points, &opts, 2500, &|| pb.inc(1))
-        .map_err(|m| Failure::Data(anyhow!("--suggest: {m}")))?;
-    pb.finish_and_clear();
-    let after = app::plan_with(&first_only, &s, rules, grid.clone(), a.target_error)
-        .map_err(|m| Failure::Data(anyhow!("--suggest: {m}")))?;
-    Ok((s, after))
 }
 
 /// Draws a heat map into `out`: each picture whole or absent.
