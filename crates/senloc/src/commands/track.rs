@@ -317,9 +317,10 @@ fn say(run: &TrackRun) {
     }
     if let Some(a) = run.association {
         eprintln!(
-            "senloc: the reports name no target: {} paths found; {} reports assigned to one, \
+            "senloc: the reports name no target: {} path{} found; {} reports assigned to one, \
              {} shared between two (weighted), {} fit none (clutter)",
             run.targets.len(),
+            if run.targets.len() == 1 { "" } else { "s" },
             a.assigned,
             a.shared,
             a.clutter

@@ -64,7 +64,7 @@ fn the_tracking_example_finds_the_vehicle_within_its_ellipses() {
         s(&path),
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
-    assert!(stderr(&o).contains("1 paths found"), "{}", stderr(&o));
+    assert!(stderr(&o).contains("1 path found"), "{}", stderr(&o));
 
     let truth: Vec<(f64, f64, f64)> =
         rows(&std::fs::read_to_string(out.join("vehicles-truth.csv")).unwrap())
