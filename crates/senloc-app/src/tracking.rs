@@ -137,9 +137,18 @@ pub fn field_sensors(
     field: &ResultsFile,
     sigma_deg: Option<f64>,
 ) -> (Vec<(String, TrackSensor)>, Vec<String>) {
+    records_sensors(&field.sensors, sigma_deg)
+}
+
+/// [`field_sensors`] of sensor records held apart from a results file (the station's
+/// current estimates): the one rule for both.
+pub fn records_sensors<'a>(
+    records: impl IntoIterator<Item = &'a SensorResult>,
+    sigma_deg: Option<f64>,
+) -> (Vec<(String, TrackSensor)>, Vec<String>) {
     let mut out = Vec::new();
     let mut notes = Vec::new();
-    for s in &field.sensors {
+    for s in records {
         let Some(cov) = sensor_covariance(s) else {
             notes.push(format!(
                 "sensor {} has no covariance in the field's results (located by the classic \
@@ -181,8 +190,20 @@ pub fn track_reports(
     reports: &[TimedReport],
     settings: &TrackSettings,
 ) -> Result<TrackRun, TrackRunError> {
-    let (sensors, notes) = field_sensors(field, settings.sigma_deg);
-    let epoch = match &field.meta.time_epoch {
+    track_with_records(&field.sensors, &field.meta, reports, settings)
+}
+
+/// [`track_reports`] with the field's records and its metadata (time base) held apart
+/// from a results file: the station tracks with its current estimates this way, without
+/// copying them into one.
+pub fn track_with_records<'a>(
+    records: impl IntoIterator<Item = &'a SensorResult>,
+    meta: &senloc_io::write::ResultsMeta,
+    reports: &[TimedReport],
+    settings: &TrackSettings,
+) -> Result<TrackRun, TrackRunError> {
+    let (sensors, notes) = records_sensors(records, settings.sigma_deg);
+    let epoch = match &meta.time_epoch {
         Some(e) => Some(
             senloc_io::time::parse_rfc3339(e)
                 .map_err(|m| TrackRunError::Input(format!("the field's time_epoch: {m}")))?,
@@ -295,6 +316,17 @@ fn sub2(c: &[[f64; 4]; 4], a: usize) -> [[f64; 2]; 2] {
     [[c[a][a], c[a][a + 1]], [c[a + 1][a], c[a + 1][a + 1]]]
 }
 
+/// A path point's 95% ellipse of position (the field's uncertainty carried), as the CSV
+/// and the GeoJSON give it.
+pub fn point_ellipse95(p: &senloc_core::tracking::TrackPoint) -> senloc_io::write::Ellipse95 {
+    let e = Ellipse::from_cov(sub2(&p.cov, 0), senloc_core::dist::CHI2_2_95);
+    senloc_io::write::Ellipse95 {
+        semi_major_m: e.semi_major,
+        semi_minor_m: e.semi_minor,
+        orientation_deg: e.orientation.to_degrees(),
+    }
+}
+
 /// Writes the paths as CSV: one row per target and output time. A gap's row gives the
 /// time, `gap` and its reason, and no position: a gap is never a confident path.
 pub fn write_track_csv<W: Write>(w: W, run: &TrackRun) -> io::Result<()> {
@@ -369,8 +401,6 @@ pub fn track_geojson(
     ellipse_every: usize,
 ) -> serde_json::Value {
     use senloc_io::gis::{GisLine, GisPoint, Properties, geojson_features};
-    use senloc_io::write::Ellipse95;
-    let k2 = senloc_core::dist::CHI2_2_95;
     let mut points = Vec::new();
     let mut lines = Vec::new();
     for tr in &run.targets {
@@ -408,7 +438,6 @@ pub fn track_geojson(
             state = Some(p.status);
             run_pts.push(p.pos);
             if p.status == PointStatus::Tracked && ellipse_every > 0 && i % ellipse_every == 0 {
-                let e = Ellipse::from_cov(sub2(&p.cov, 0), k2);
                 let mut props = Properties::new();
                 props.insert("target".into(), tr.target.clone().into());
                 props.insert("t".into(), p.t.into());
@@ -419,11 +448,7 @@ pub fn track_geojson(
                     kind: "track_point",
                     x: p.pos[0],
                     y: p.pos[1],
-                    ellipse95: Some(Ellipse95 {
-                        semi_major_m: e.semi_major,
-                        semi_minor_m: e.semi_minor,
-                        orientation_deg: e.orientation.to_degrees(),
-                    }),
+                    ellipse95: Some(point_ellipse95(p)),
                     properties: props,
                     description: None,
                 });

@@ -227,6 +227,32 @@ try {
   await page.addScriptTag({ content: AXE });
   const axe = await page.evaluate(async () => (await axe.run(document, { runOnly: { type: "tag", values: ["wcag2a", "wcag2aa"] } })).violations.map((v) => ({ id: v.id, n: v.nodes.length, at: v.nodes.slice(0, 3).map((n) => n.target.join(" ")) })));
   check("axe-core finds no WCAG 2 A/AA violation (contrast included)", axe.length === 0, axe);
+  // A target nobody logged: reports of "V" (no track) from located sensors are tracked as
+  // they come; the map draws its path with ellipses and labels it with its age.
+  const at = (t) => [-300 + 10 * t, 150];
+  const vReports = [];
+  const heardBy = [["A", 500, 300, 2], ["S3", ...where.S3, 3 % 3 - 1], ["S6", ...where.S6, 6 % 3 - 1], ["S9", ...where.S9, 9 % 3 - 1]];
+  for (let k = 0; k <= 30; k++) for (const [id, sx, sy, b] of heardBy) {
+    const t = 2 * k;
+    let tau = t;
+    for (let i = 0; i < 30; i++) { const p = at(tau); tau = t - Math.hypot(p[0] - sx, p[1] - sy) / 340.3; }
+    const p = at(tau);
+    vReports.push({ sensor: id, target: "V", time: t, bearing: bearing(sx, sy, p[0], p[1]) + b });
+  }
+  await post(st, "/v1/reports", { reports: vReports });
+  await page.waitForFunction(() => senloc.paths && senloc.paths.paths.some((p) => p.target === "V" && p.points.length > 5) && document.querySelector(".pathlabel"), null, { timeout: 60000 })
+    .catch(async (e) => { console.log(JSON.stringify(await (await fetch(st.url + "/v1/paths")).json()).slice(0, 2000)); throw e; });
+  const plabel = await page.textContent(".pathlabel");
+  check("an untracked target's path is labelled with its id and age", /^V · \d+ s ago$/.test(plabel.trim()), plabel);
+  const drawn = await page.evaluate(() => senloc.pathsDrawn);
+  check("its path is drawn as a line with ellipses", drawn.lines >= 1 && drawn.ellipses >= 2 && drawn.labels === 1, drawn);
+  const control = await page.textContent(".leaflet-control-layers");
+  check("the paths have a layer toggle", control.includes("untracked paths"), control);
+  await page.click(".leaflet-control-layers label:has-text('untracked paths') input");
+  check("the toggle hides the paths", !(await page.evaluate(() => senloc.pathsShown())) && !(await page.$(".pathlabel")));
+  await page.click(".leaflet-control-layers label:has-text('untracked paths') input");
+  check("and shows them again", await page.evaluate(() => senloc.pathsShown()));
+  check("the side lists the path", (await page.textContent("#paths")).includes("V"));
   await page.screenshot({ path: OUT + "/map-1400x900.png" });
   // A phone.
   const phone = await open(st.url + "/", { width: 390, height: 844 });

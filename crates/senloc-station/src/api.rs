@@ -890,14 +890,62 @@ async fn get_map(State(app): State<App>) -> Response {
     .into_response()
 }
 
+/// The paths of the targets that have no GPS track: their waiting reports of the latest
+/// window tracked with the located field (`senloc track`'s tracker), each path's points
+/// with their 95% ellipses, its gaps and its age. No paths is an answer with the reason.
+#[utoipa::path(get, path = "/v1/paths",
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "every untracked target's path", body = crate::model::PathsAnswer),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
+async fn get_paths(State(app): State<App>) -> Response {
+    let paths = view(&app).paths.clone();
+    axum::Json(&paths.answer).into_response()
+}
+
+/// The paths as GeoJSON, as `senloc track --format geojson` writes them.
+#[utoipa::path(get, path = "/v1/paths.geojson",
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "a GeoJSON FeatureCollection of the paths, their gaps and ellipses", content_type = "application/geo+json", body = crate::model::PathsCollection),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
+              (status = 409, description = "the field has no origin on the earth", body = ErrorBody)))]
+async fn get_paths_geojson(State(app): State<App>) -> Result<Response, ApiError> {
+    let (paths, on_earth) = {
+        let on_earth = app
+            .shared
+            .current
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .as_ref()
+            .is_some_and(|c| c.live.loaded().frame.is_some());
+        (view(&app).paths.clone(), on_earth)
+    };
+    let bytes = match &paths.geojson {
+        Some(b) => b.clone(),
+        // No path, on a field on the earth: an empty collection.
+        None if on_earth => {
+            axum::body::Bytes::from_static(b"{\"type\":\"FeatureCollection\",\"features\":[]}")
+        }
+        None => {
+            return Err(ApiError::new(
+                StatusCode::CONFLICT,
+                "no_origin",
+                "the field has no place on the earth (no WGS84 track, no origin in the \
+                 settings): GET /v1/paths gives the paths in local metres",
+            ));
+        }
+    };
+    Ok(([(header::CONTENT_TYPE, "application/geo+json")], bytes).into_response())
+}
+
 /// A sensor whose newest report was stored longer ago than this (seconds) is shown as
 /// "silent" on the map.
 pub const SILENT_AFTER_S: u64 = 60;
 
 /// Server-sent events: an `estimate` event (JSON: sensor, seq, status, x, y,
 /// settings_version, resolving) each time a sensor's estimate changes, and for each
-/// estimate that a `PUT /v1/config` leaves resolving; `lagged` when this client fell
-/// behind (refetch).
+/// estimate that a `PUT /v1/config` leaves resolving; `paths` (JSON: seq, paths, targets,
+/// reason) each time the untracked targets' paths change (`GET /v1/paths`); `lagged` when
+/// this client fell behind (refetch).
 #[utoipa::path(get, path = "/v1/events",
     security(("bearer" = []), ("token_query" = []), ()),
     responses((status = 200, description = "the event stream", content_type = "text/event-stream", body = String),
@@ -912,7 +960,7 @@ async fn get_events(State(app): State<App>) -> Response {
             _ = closing.wait_for(|c| *c) => return None,
         };
         let ev = match got {
-            Ok(data) => Event::default().event("estimate").data(data),
+            Ok((name, data)) => Event::default().event(name).data(data),
             Err(RecvError::Lagged(n)) => Event::default().event("lagged").data(n.to_string()),
             Err(RecvError::Closed) => return None,
         };
@@ -988,7 +1036,7 @@ async fn put_config(State(app): State<App>, req: Request) -> Result<Response, Ap
     // A client that follows the events (the map) learns at once that every estimate
     // solved before is now resolving, not only when each new one comes.
     for e in resolving {
-        let _ = app.shared.events.send(e);
+        let _ = app.shared.events.send(("estimate", e));
     }
     app.shared.poke(true);
     Ok(axum::Json(ConfigAnswer {
@@ -1266,6 +1314,8 @@ impl utoipa::Modify for Security {
         get_geojson,
         get_kml,
         get_map,
+        get_paths,
+        get_paths_geojson,
         get_events,
         get_config,
         put_config,
@@ -1307,6 +1357,13 @@ impl utoipa::Modify for Security {
         crate::model::MapTrackEnd,
         crate::model::MapBaseLayer,
         crate::model::Health,
+        crate::model::PathsAnswer,
+        crate::model::PathTrack,
+        crate::model::PathPoint,
+        crate::model::PathGap,
+        crate::model::PathEllipse,
+        crate::model::PathsCollection,
+        crate::model::PathFeature,
         crate::config::ConfigSchema,
         crate::config::MethodSchema,
         crate::config::LossSchema,
@@ -1347,6 +1404,8 @@ pub fn router(app: App) -> Router {
         .route("/v1/sensors.kml", get(get_kml))
         .route("/v1/sensors/{id}", get(get_sensor))
         .route("/v1/map", get(get_map))
+        .route("/v1/paths", get(get_paths))
+        .route("/v1/paths.geojson", get(get_paths_geojson))
         .route("/v1/events", get(get_events))
         .route("/v1/config", get(get_config).put(put_config))
         .fallback(not_found)

@@ -20,6 +20,7 @@ pub mod lock;
 pub mod map;
 pub mod mbtiles;
 pub mod model;
+pub mod paths;
 pub mod serve;
 pub mod solver;
 pub mod state;

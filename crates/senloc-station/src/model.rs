@@ -724,3 +724,120 @@ impl PointIn {
         })
     }
 }
+
+/// A path point's 95% ellipse of position (metres; the field's uncertainty carried).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+pub struct PathEllipse {
+    pub semi_major_m: f64,
+    pub semi_minor_m: f64,
+    /// Compass direction of the major axis, degrees in [0, 180).
+    pub orientation_deg: f64,
+}
+
+/// One point of a tracked path: tracked (a position, its velocity and 95% ellipse), or in
+/// a gap (the path's guess only, with the reason: never a confident position).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct PathPoint {
+    /// Emission time (s, the field's time base: after `time_epoch` where it has one).
+    pub t: f64,
+    /// Local metres (east, north) of the station's frame.
+    pub x: f64,
+    pub y: f64,
+    /// WGS84 degrees, where the station's frame has an origin on the earth.
+    pub lat: Option<f64>,
+    pub lon: Option<f64>,
+    /// Velocity (m/s, east and north).
+    pub vx: f64,
+    pub vy: f64,
+    /// `tracked` or `gap`.
+    pub status: String,
+    /// A gap's reason (`not_heard`, `one_sensor`, `narrow_angle`).
+    pub reason: Option<String>,
+    /// The 95% ellipse of a tracked point (null in a gap).
+    pub ellipse95: Option<PathEllipse>,
+}
+
+/// A span of a path that is not tracked, and why.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct PathGap {
+    pub from: f64,
+    pub to: f64,
+    /// `not_heard`, `one_sensor` or `narrow_angle`.
+    pub reason: String,
+    /// The reason in words.
+    pub reason_text: String,
+}
+
+/// One target's path.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct PathTrack {
+    pub target: String,
+    /// Seconds of report time from this target's latest report in the window to the
+    /// newest report of any untracked target (`window_end`): 0 for the latest heard.
+    pub age_s: f64,
+    /// The time of its latest report in the window (the reports' own seconds; the field's
+    /// time base for UTC times).
+    pub last_report_time: f64,
+    /// Its reports in the window that the tracker took.
+    pub n_reports: usize,
+    /// Whether the fit converged.
+    pub converged: bool,
+    /// Why no path could be made of its reports (then `points` is empty).
+    pub error: Option<String>,
+    /// The path, one point every `step_s` (at most `MAX_PATH_POINTS`).
+    pub points: Vec<PathPoint>,
+    pub gaps: Vec<PathGap>,
+}
+
+/// `GET /v1/paths`: the paths of the targets with no GPS track, from their waiting
+/// reports in the latest window, tracked with the located field.
+#[derive(Debug, Clone, Default, Serialize, ToSchema)]
+pub struct PathsAnswer {
+    pub paths: Vec<PathTrack>,
+    /// Why there are no paths, where there are none (too few sensors located, no
+    /// untracked report, ...).
+    pub reason: Option<String>,
+    /// Sensors of the field left out, targets and reports left out by the bounds.
+    pub notes: Vec<String>,
+    /// The version of the settings the field's estimates used were solved with (the
+    /// oldest of them; null where no sensor was used).
+    pub settings_version: Option<u64>,
+    /// The located, reliable sensors the field lent the tracker.
+    pub n_sensors: usize,
+    /// The window: reports of time in `[window_end - window_s, window_end]` are tracked.
+    pub window_s: f64,
+    pub window_end: Option<f64>,
+    /// The output step of the paths (s).
+    pub step_s: f64,
+    /// The UTC time of second 0 of the times, where they have one.
+    pub time_epoch: Option<String>,
+    /// The station-wide number of this set of paths (one more each time they change).
+    pub seq: u64,
+    /// When they were made (ms since the epoch, the station's clock).
+    pub made_ms: i64,
+}
+
+/// `GET /v1/paths.geojson`: the paths as GeoJSON (`senloc track --format geojson`): each
+/// tracked run of a path (`kind` path), each gap (`kind` gap) and a 95% ellipse every few
+/// points (`kind` track_point and its ellipse).
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct PathsCollection {
+    #[serde(rename = "type")]
+    #[schema(rename = "type")]
+    pub kind: GisCollectionType,
+    pub features: Vec<PathFeature>,
+}
+
+/// One feature of the paths' GeoJSON.
+#[derive(Debug, Clone, Serialize, ToSchema)]
+pub struct PathFeature {
+    #[serde(rename = "type")]
+    #[schema(rename = "type")]
+    pub kind: GisFeatureType,
+    /// A GeoJSON geometry (WGS84 longitude, latitude).
+    #[schema(value_type = Object)]
+    pub geometry: serde_json::Value,
+    /// `kind` (path, gap, track_point, ellipse95) and `target`, with the rest open.
+    #[schema(value_type = Object)]
+    pub properties: serde_json::Value,
+}

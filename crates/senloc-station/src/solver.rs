@@ -207,6 +207,11 @@ struct SolverState {
     /// The field's wind of the latest pass, where it is estimated: when it moves, every
     /// sensor is solved again with it.
     wind: Option<WindMeta>,
+    /// What the published paths were made of: the store's generation, the passes
+    /// published and the settings' version; they are made again only when it moves.
+    paths_key: Option<(u64, u64, u64)>,
+    /// The number of the latest paths made.
+    paths_seq: u64,
 }
 
 impl SolverState {
@@ -337,7 +342,92 @@ fn pass(
             answers,
         );
     }
+    // The paths follow the estimates and the waiting reports; while rows are left to read
+    // they wait for the last of them (a backlog is not tracked a part at a time).
+    if !more {
+        update_paths(shared, pool, state, &ps);
+    }
     Ok(more)
+}
+
+/// Makes the paths of the untracked targets again where the waiting reports, the tracks,
+/// the estimates or the settings changed since they were made; publishes them, with a
+/// `paths` event.
+fn update_paths(
+    shared: &Shared,
+    pool: &rayon::ThreadPool,
+    state: &mut SolverState,
+    ps: &PassSettings,
+) {
+    let solves = shared.view.read().unwrap_or_else(|e| e.into_inner()).solves;
+    let key = (state.store.generation(), solves, ps.version);
+    if state.paths_key == Some(key) {
+        return;
+    }
+    state.paths_key = Some(key);
+    let t0 = std::time::Instant::now();
+    let untracked = state.store.untracked(
+        crate::paths::PATH_WINDOW_S,
+        crate::paths::MAX_PATH_TARGETS,
+        crate::paths::MAX_PATH_REPORTS,
+    );
+    // The records of the sensors the window's reports name, copied out of the view so
+    // that its lock is not held while the tracker runs.
+    let heard: BTreeSet<&str> = untracked
+        .reports
+        .iter()
+        .map(|r| r.row.sensor.as_str())
+        .collect();
+    let (records, meta): (Vec<(senloc_io::SensorResult, u64)>, Option<ResultsMeta>) = {
+        let v = shared.view.read().unwrap_or_else(|e| e.into_inner());
+        let records = heard
+            .iter()
+            .filter_map(|id| v.sensors.get(*id))
+            .filter_map(|st| match &st.outcome {
+                Outcome::Located(r) => Some(((**r).clone(), st.settings_version)),
+                Outcome::Failed(_) => None,
+            })
+            .collect();
+        (records, v.meta.clone())
+    };
+    let frame = shared
+        .current
+        .read()
+        .unwrap_or_else(|e| e.into_inner())
+        .as_ref()
+        .and_then(|c| c.live.loaded().frame);
+    let field = crate::paths::Field {
+        records: records.iter().map(|(r, v)| (r, *v)).collect(),
+        meta: meta.as_ref(),
+        frame,
+        sound_speed: ps.config.sound_speed(),
+    };
+    let seq = state.paths_seq + 1;
+    let made = pool.install(|| crate::paths::make(&field, untracked, seq, db::now_ms()));
+    let changed = {
+        let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
+        // Nothing to say twice: an empty answer for the same reason is no change.
+        let same = v.paths.answer.paths.is_empty()
+            && made.answer.paths.is_empty()
+            && v.paths.answer.reason == made.answer.reason
+            && v.paths.answer.notes == made.answer.notes;
+        if !same || v.paths.answer.seq == 0 {
+            v.paths = Arc::new(made);
+            state.paths_seq = seq;
+            Some(json!({
+                "seq": seq,
+                "paths": v.paths.answer.paths.len(),
+                "targets": v.paths.answer.paths.iter().map(|p| p.target.as_str()).collect::<Vec<_>>(),
+                "reason": v.paths.answer.reason,
+            }))
+        } else {
+            None
+        }
+    };
+    tracing::debug!(ms = t0.elapsed().as_secs_f64() * 1e3, "paths");
+    if let Some(e) = changed {
+        let _ = shared.events.send(("paths", e.to_string()));
+    }
 }
 
 /// A pass up to its publication, solved with the settings `ps` (a `PUT /v1/config` may land
@@ -937,7 +1027,7 @@ fn publish(
     let events = show(shared, waiting, ps, chosen, answers);
     for e in events {
         // An error means no one listens now: an event is for the streams open at the time.
-        let _ = shared.events.send(e);
+        let _ = shared.events.send(("estimate", e));
     }
 }
 

@@ -166,6 +166,9 @@ pub struct View {
     /// Why the latest solve could not load the data, when it could not.
     pub solve_error: Option<String>,
     pub config: StationConfig,
+    /// The paths of the targets with no GPS track, as the solver last made them
+    /// ([`crate::paths`]).
+    pub paths: std::sync::Arc<crate::paths::Published>,
     /// The version of the current settings: 1 for the defaults of a new database, one more
     /// with every `PUT /v1/config`. An estimate solved with an older one is `resolving`.
     pub settings_version: u64,
@@ -216,7 +219,8 @@ pub struct Shared {
     pub gis: Mutex<Vec<(GisKey, axum::body::Bytes)>>,
     pub wake: Mutex<Wake>,
     pub wake_cv: Condvar,
-    pub events: broadcast::Sender<String>,
+    /// Each event's name (`estimate`, `paths`) and its data (JSON).
+    pub events: broadcast::Sender<(&'static str, String)>,
     /// True once the station shuts down: event streams end, so the server can stop.
     pub closing: tokio::sync::watch::Sender<bool>,
 }
@@ -292,6 +296,34 @@ pub struct Store {
     n_waiting: HashMap<String, usize>,
     /// The origin kept where the settings give none ([`crate::db::pinned_origin`]).
     pub pinned: Option<[f64; 3]>,
+    /// One more each time the waiting reports or the tracks change: the paths of the
+    /// untracked targets are made again only then (or with new estimates).
+    generation: u64,
+}
+
+/// The waiting reports of the targets with no track, in the latest window
+/// ([`Store::untracked`]).
+#[derive(Debug, Default)]
+pub struct Untracked {
+    /// As the pipeline takes them, in row order.
+    pub reports: Vec<TimedReport>,
+    /// The newest report time of any untracked target (s): the window's end.
+    pub window_end: Option<f64>,
+    /// Each target's latest report time in the window (s).
+    pub last: BTreeMap<String, f64>,
+    /// Reports before the window, and targets and reports beyond the bounds, left out.
+    pub before_window: usize,
+    pub targets_dropped: usize,
+    pub reports_dropped: usize,
+}
+
+/// A stored time in seconds (UTC times as seconds since 1970): the window is told in the
+/// reports' own time.
+pub fn seconds_of(t: Time) -> f64 {
+    match t {
+        Time::Seconds(s) => s,
+        Time::UtcNs(n) => n as f64 * 1e-9,
+    }
 }
 
 /// The settings with the kept origin where they give none: `[lat, lon]` as the origin and
@@ -427,6 +459,7 @@ impl Store {
                 .or_default()
                 .push((p.id, p.point));
             targets.insert(p.target);
+            self.generation += 1;
         }
         let mut touched = BTreeSet::new();
         for t in targets.iter().map(String::as_str).chain([""]) {
@@ -507,6 +540,7 @@ impl Store {
                     self.waiting.insert(p.target.clone(), vec![w]);
                 }
             }
+            self.generation += 1;
         }
         picked
     }
@@ -547,6 +581,9 @@ impl Store {
         self.waiting.retain(|_, v| !v.is_empty());
         self.n_waiting.retain(|_, n| *n > 0);
         out.sort_by_key(|r| r.row.line);
+        if !out.is_empty() {
+            self.generation += 1;
+        }
         out
     }
 
@@ -554,6 +591,113 @@ impl Store {
     pub fn clear_waiting(&mut self) {
         self.waiting.clear();
         self.n_waiting.clear();
+        self.generation += 1;
+    }
+
+    /// The number of the waiting reports' and tracks' current state ([`Store::untracked`]
+    /// gives the same answer while it stands).
+    pub fn generation(&self) -> u64 {
+        self.generation
+    }
+
+    /// The waiting reports of the targets that have no track taking part in the solve
+    /// (those a track will reach are left for the solve), of weight above 0 and naming a
+    /// target (a report naming none waits for the only track), whose times lie within
+    /// `window_s` of the newest of them; of at most `max_targets` targets (the latest
+    /// heard) and `max_reports` reports (the latest).
+    pub fn untracked(&self, window_s: f64, max_targets: usize, max_reports: usize) -> Untracked {
+        let mut out = Untracked::default();
+        let lists: Vec<(&String, &Vec<Waiting>)> = self
+            .waiting
+            .iter()
+            .filter(|(t, _)| !t.is_empty() && !self.is_solved_track(t))
+            .collect();
+        let end = lists
+            .iter()
+            .flat_map(|(_, v)| v.iter())
+            .filter(|w| w.weight > 0.0)
+            .map(|w| seconds_of(w.time))
+            .fold(f64::NEG_INFINITY, f64::max);
+        if !end.is_finite() {
+            return out;
+        }
+        out.window_end = Some(end);
+        let from = end - window_s;
+        // Each target's latest report in the window, the latest heard first.
+        let mut heard: Vec<(f64, &String, &Vec<Waiting>)> = lists
+            .into_iter()
+            .filter_map(|(t, v)| {
+                let last = v
+                    .iter()
+                    .filter(|w| w.weight > 0.0)
+                    .map(|w| seconds_of(w.time))
+                    .filter(|&s| s >= from)
+                    .fold(f64::NEG_INFINITY, f64::max);
+                if last.is_finite() {
+                    Some((last, t, v))
+                } else {
+                    out.before_window += v.len();
+                    None
+                }
+            })
+            .collect();
+        heard.sort_by(|a, b| b.0.total_cmp(&a.0).then_with(|| a.1.cmp(b.1)));
+        if heard.len() > max_targets {
+            out.targets_dropped = heard.len() - max_targets;
+            for (_, _, v) in heard.drain(max_targets..) {
+                out.reports_dropped += v.len();
+            }
+        }
+        let mut picked: Vec<(f64, i64, &String, &Waiting)> = Vec::new();
+        for (last, t, v) in heard {
+            out.last.insert(t.clone(), last);
+            for w in v {
+                let s = seconds_of(w.time);
+                if w.weight <= 0.0 {
+                    continue;
+                }
+                if s < from {
+                    out.before_window += 1;
+                    continue;
+                }
+                picked.push((s, w.id, t, w));
+            }
+        }
+        if picked.len() > max_reports {
+            // The latest reports are kept: the window's newest part is the live one.
+            picked.sort_by(|a, b| b.0.total_cmp(&a.0));
+            out.reports_dropped += picked.len() - max_reports;
+            picked.truncate(max_reports);
+        }
+        picked.sort_by_key(|p| p.1);
+        out.reports = picked
+            .into_iter()
+            .map(|(_, id, target, w)| {
+                let report = Report {
+                    sensor: self
+                        .names
+                        .get(w.sensor as usize)
+                        .cloned()
+                        .unwrap_or_default(),
+                    target: target.clone(),
+                    time: w.time,
+                    bearing_deg: w.bearing_deg,
+                    weight: w.weight,
+                    sigma_deg: w.sigma_deg,
+                    snr: w.snr,
+                };
+                timed(id, &report)
+            })
+            .collect();
+        // Targets whose every report in the window was cut by the cap have no path.
+        let kept: BTreeSet<&str> = out
+            .reports
+            .iter()
+            .filter_map(|r| r.row.target.as_deref())
+            .collect();
+        let kept: BTreeSet<String> = kept.into_iter().map(String::from).collect();
+        out.last.retain(|t, _| kept.contains(t));
+        out
     }
 
     /// How many reports of each sensor wait for a track.

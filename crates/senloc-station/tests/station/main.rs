@@ -19,6 +19,7 @@ mod migrate;
 mod network;
 mod openapi;
 mod ops;
+mod paths;
 mod pipeline;
 mod props;
 mod rules;
