@@ -148,9 +148,18 @@ pub fn field_sensors(
     field: &ResultsFile,
     sigma_deg: Option<f64>,
 ) -> (Vec<(String, TrackSensor)>, Vec<String>) {
+    records_sensors(&field.sensors, sigma_deg)
+}
+
+/// [`field_sensors`] of sensor records held apart from a results file (the station's
+/// current estimates): the one rule for both.
+pub fn records_sensors<'a>(
+    records: impl IntoIterator<Item = &'a SensorResult>,
+    sigma_deg: Option<f64>,
+) -> (Vec<(String, TrackSensor)>, Vec<String>) {
     let mut out = Vec::new();
     let mut notes = Vec::new();
-    for s in &field.sensors {
+    for s in records {
         let Some(cov) = sensor_covariance(s) else {
             notes.push(format!(
                 "sensor {} has no covariance in the field's results (located by the classic \
@@ -192,8 +201,20 @@ pub fn track_reports(
     reports: &[TimedReport],
     settings: &TrackSettings,
 ) -> Result<TrackRun, TrackRunError> {
-    let (sensors, notes) = field_sensors(field, settings.sigma_deg);
-    let epoch = field_epoch(field)?;
+    track_with_records(&field.sensors, &field.meta, reports, settings)
+}
+
+/// [`track_reports`] with the field's records and its metadata (time base) held apart
+/// from a results file: the station tracks with its current estimates this way, without
+/// copying them into one.
+pub fn track_with_records<'a>(
+    records: impl IntoIterator<Item = &'a SensorResult>,
+    meta: &senloc_io::write::ResultsMeta,
+    reports: &[TimedReport],
+    settings: &TrackSettings,
+) -> Result<TrackRun, TrackRunError> {
+    let (sensors, notes) = records_sensors(records, settings.sigma_deg);
+    let epoch = meta_epoch(meta)?;
     if epoch.is_none()
         && reports
             .iter()
@@ -332,9 +353,12 @@ fn ellipse95(p: &TrackPoint) -> Ellipse {
 /// The UTC time of the field's second 0, where its results give one (`time_epoch`): the
 /// paths' times are seconds on that base.
 pub fn field_epoch(field: &ResultsFile) -> Result<Option<UtcTime>, TrackRunError> {
-    field
-        .meta
-        .time_epoch
+    meta_epoch(&field.meta)
+}
+
+/// [`field_epoch`] of a field's metadata held apart from its results file.
+pub fn meta_epoch(meta: &senloc_io::write::ResultsMeta) -> Result<Option<UtcTime>, TrackRunError> {
+    meta.time_epoch
         .as_deref()
         .map(|e| {
             senloc_io::time::parse_rfc3339(e)
@@ -386,6 +410,17 @@ pub fn tracked_stretches(points: &[TrackPoint]) -> Vec<std::ops::Range<usize>> {
         out.push(a..points.len());
     }
     out
+}
+
+/// A path point's 95% ellipse of position (the field's uncertainty carried), as every
+/// output of the paths gives it.
+pub fn point_ellipse95(p: &TrackPoint) -> Ellipse95 {
+    let e = ellipse95(p);
+    Ellipse95 {
+        semi_major_m: e.semi_major,
+        semi_minor_m: e.semi_minor,
+        orientation_deg: e.orientation.to_degrees(),
+    }
 }
 
 /// Writes the paths as CSV: one row per target and output time. A gap's row gives the
@@ -510,7 +545,6 @@ pub fn track_layers(run: &TrackRun, ellipse_every: usize) -> (Vec<GisPoint>, Vec
             state = Some(p.status);
             run_pts.push(p.pos);
             if p.status == PointStatus::Tracked && ellipse_every > 0 && i % ellipse_every == 0 {
-                let e = ellipse95(p);
                 let mut props = Properties::new();
                 props.insert("target".into(), tr.target.clone().into());
                 props.insert("t".into(), p.t.into());
@@ -521,11 +555,7 @@ pub fn track_layers(run: &TrackRun, ellipse_every: usize) -> (Vec<GisPoint>, Vec
                     kind: "track_point",
                     x: p.pos[0],
                     y: p.pos[1],
-                    ellipse95: Some(Ellipse95 {
-                        semi_major_m: e.semi_major,
-                        semi_minor_m: e.semi_minor,
-                        orientation_deg: e.orientation.to_degrees(),
-                    }),
+                    ellipse95: Some(point_ellipse95(p)),
                     properties: props,
                     description: None,
                 });
