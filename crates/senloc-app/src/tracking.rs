@@ -30,6 +30,11 @@ use std::io::{self, Write};
 /// Most targets one run tracks (each labelled target is its own path).
 pub const MAX_TRACK_TARGETS: usize = 10_000;
 
+/// The least crossing angle (degrees) of two sensors' lines for a span to be tracked,
+/// unless told otherwise: every front end's default (`track --min-crossing`, the
+/// station's paths).
+pub const DEFAULT_MIN_CROSSING_DEG: f64 = 15.0;
+
 /// What `track` needs beyond the files.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TrackSettings {

@@ -42,10 +42,6 @@ pub const MAX_PATH_POINTS: usize = 400;
 /// The GeoJSON draws a 95% ellipse every this many points of a path (every 10 s).
 pub const PATH_ELLIPSE_EVERY: usize = 5;
 
-/// The least crossing angle (degrees) of two sensors' lines for a span to be tracked, as
-/// `senloc track` takes it by default.
-const MIN_CROSSING_DEG: f64 = 15.0;
-
 /// What the solver publishes of the paths: the answer of `GET /v1/paths` and the GeoJSON
 /// document of `/v1/paths.geojson` (made once here, not at every request; `None` where
 /// the station's frame has no place on the earth).
@@ -89,7 +85,7 @@ pub fn settings(field: &Field<'_>) -> TrackSettings {
         sigma_deg: None,
         knot_spacing_s: None,
         step_s: PATH_STEP_S,
-        min_crossing_deg: MIN_CROSSING_DEG,
+        min_crossing_deg: senloc_app::tracking::DEFAULT_MIN_CROSSING_DEG,
         loss: senloc_app::settings::LossName::Huber.loss(),
     }
 }

@@ -92,7 +92,7 @@ pub(crate) struct TrackArgs {
     #[arg(long, value_parser = positive, default_value_t = 1.0)]
     pub step: f64,
     /// The least crossing angle (degrees) of two sensors' lines for a span to be tracked.
-    #[arg(long, default_value_t = 15.0)]
+    #[arg(long, default_value_t = senloc_app::tracking::DEFAULT_MIN_CROSSING_DEG)]
     pub min_crossing: f64,
     #[arg(long, value_enum, default_value_t = LossArg::Huber)]
     pub loss: LossArg,
