@@ -266,7 +266,7 @@ impl<'t, 'a> Matched<'t, 'a> {
 /// Every report of a table of named columns ([`REPORT_COLUMNS`] and their aliases) read by
 /// the reports file's value rules ([`name_problem`], the time reader,
 /// [`crate::reports::report_problem`]), with every bad row; the first good row's kind of
-/// time rules the table. The reports as [`read_report_columns_compact`] reads them.
+/// time rules the table. The reports as the parallel compact reader (`read_report_columns_compact`) reads them.
 pub fn read_report_columns(
     table: &ColumnTable<'_>,
     zone: Option<Zone>,
