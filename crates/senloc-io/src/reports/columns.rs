@@ -14,7 +14,7 @@ use crate::badrows::{BadRow, BadRows};
 use crate::error::{InputError, show_value};
 use crate::input::LoadError;
 use crate::observations::{self, OBSERVATION_COLUMNS, Observations};
-use crate::reports::scan::{Block, Compact, CompactReports, NONE, Names};
+use crate::reports::scan::{Block, Compact, CompactReports, NONE, Names, compact_of};
 use crate::reports::{REPORT_COLUMNS, ReportCells, TimedReport, name_problem, report_of_cells};
 use crate::table::{self, Column};
 use crate::time::{TimeValue, Zone};
@@ -573,32 +573,19 @@ fn read_part(
         }
         match report_of(m, row, zone) {
             Ok(r) => {
-                let sensor = part.sensors.intern(&r.row.sensor);
                 last_sensor = ("", NONE);
-                let target = r
-                    .row
-                    .target
-                    .as_deref()
-                    .map_or(NONE, |t| part.targets.intern(t));
                 last_target = ("", NONE);
-                let utc = match r.time {
-                    TimeValue::Seconds(_) => NONE,
-                    TimeValue::Utc(u) => {
-                        part.utc.push(u);
-                        u32::try_from(part.utc.len() - 1).unwrap_or(NONE)
-                    }
-                };
-                part.rows.push(Compact {
-                    time: r.row.time,
-                    bearing_deg: r.row.bearing_deg,
-                    weight: r.row.weight,
-                    sigma_deg: r.row.sigma_deg.unwrap_or(f64::NAN),
-                    snr: r.row.snr.unwrap_or(f64::NAN),
-                    line: row as u64 + 1,
-                    sensor,
-                    target,
-                    utc,
-                });
+                // `None` only past 2^32 UTC times in one part: a table whose times alone
+                // would fill 32 GiB, which no caller's memory gets to.
+                if let Some(c) = compact_of(
+                    &r,
+                    row as u64 + 1,
+                    &mut part.sensors,
+                    &mut part.targets,
+                    &mut part.utc,
+                ) {
+                    part.rows.push(c);
+                }
             }
             Err(error) => part.bad.push(BadRow {
                 line: row + 1,

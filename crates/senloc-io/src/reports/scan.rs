@@ -702,32 +702,16 @@ fn parse_part(bytes: &[u8], table: &Table, c: &Cols) -> Option<Part> {
         let at = usize::try_from(at).ok()?;
         match table.one_row(&record, at, raw, "sensor", super::report_of_row) {
             Ok(r) => {
-                let sensor = part.sensors.intern(&r.row.sensor);
                 last_sensor = ("", NONE);
-                let target = r
-                    .row
-                    .target
-                    .as_deref()
-                    .map_or(NONE, |t| part.targets.intern(t));
                 last_target = ("", NONE);
-                let utc = match r.time {
-                    TimeValue::Seconds(_) => NONE,
-                    TimeValue::Utc(u) => {
-                        part.utc.push(u);
-                        u32::try_from(part.utc.len() - 1).ok()?
-                    }
-                };
-                part.rows.push(Compact {
-                    time: r.row.time,
-                    bearing_deg: r.row.bearing_deg,
-                    weight: r.row.weight,
-                    sigma_deg: r.row.sigma_deg.unwrap_or(f64::NAN),
-                    snr: r.row.snr.unwrap_or(f64::NAN),
-                    line: r.row.line as u64,
-                    sensor,
-                    target,
-                    utc,
-                });
+                let c = compact_of(
+                    &r,
+                    r.row.line as u64,
+                    &mut part.sensors,
+                    &mut part.targets,
+                    &mut part.utc,
+                )?;
+                part.rows.push(c);
             }
             Err(b) => part.bad.push(*b),
         }
@@ -735,6 +719,39 @@ fn parse_part(bytes: &[u8], table: &Table, c: &Cols) -> Option<Part> {
     part.rows.shrink_to_fit();
     part.lines = line - u64::from(bytes.last().is_some_and(|&c| c != b'\n'));
     Some(part)
+}
+
+/// A report the one row rule read (`line` its line, 1-based) as a compact row: its names
+/// interned in `sensors` and `targets`, its UTC time, where it gives one, kept in `utc`;
+/// `None` past a part's 2^32 UTC times (more rows than a reports file may hold). The one
+/// home of that step for the CSV reader and the column reader alike.
+pub(crate) fn compact_of(
+    r: &super::TimedReport,
+    line: u64,
+    sensors: &mut Names,
+    targets: &mut Names,
+    utc: &mut Vec<UtcTime>,
+) -> Option<Compact> {
+    let sensor = sensors.intern(&r.row.sensor);
+    let target = r.row.target.as_deref().map_or(NONE, |t| targets.intern(t));
+    let utc = match r.time {
+        TimeValue::Seconds(_) => NONE,
+        TimeValue::Utc(u) => {
+            utc.push(u);
+            u32::try_from(utc.len() - 1).ok()?
+        }
+    };
+    Some(Compact {
+        time: r.row.time,
+        bearing_deg: r.row.bearing_deg,
+        weight: r.row.weight,
+        sigma_deg: r.row.sigma_deg.unwrap_or(f64::NAN),
+        snr: r.row.snr.unwrap_or(f64::NAN),
+        line,
+        sensor,
+        target,
+        utc,
+    })
 }
 
 /// The first byte at or after `i` that is a comma, a line feed, a carriage return, a quote
