@@ -262,8 +262,11 @@ try {
   await phone.context.close();
   // Silent: no report for the stated time (the page's ?silent=2 for the test).
   const quiet = await open(st.url + "/?silent=2");
-  await quiet.page.waitForFunction(() => document.querySelector("#rows td.silent"), null, { timeout: 15000 });
-  check("sensors with no report for the stated time are silent", (await quiet.page.$$("#rows td.silent")).length >= 12);
+  // All but those that heard V: its reports wait for a GPS track it will never have, so
+  // they stay "resolving" (the state that says the estimate cannot use them yet).
+  const quietN = 12 - heardBy.length;
+  await quiet.page.waitForFunction((n) => document.querySelectorAll("#rows td.silent").length >= n, quietN, { timeout: 15000 });
+  check("sensors with no report for the stated time are silent", (await quiet.page.$$("#rows td.silent")).length >= quietN);
   await quiet.context.close();
   // The station stops: the map greys its data and says since when.
   await st.stop();
