@@ -14,7 +14,7 @@ use crate::badrows::{BadRow, BadRows};
 use crate::error::{InputError, show_value};
 use crate::input::LoadError;
 use crate::observations::{self, OBSERVATION_COLUMNS, Observations};
-use crate::reports::scan::{Block, Compact, CompactReports, NONE, Names, compact_of};
+use crate::reports::scan::{Block, Compact, CompactReports, NONE, Names, compact_of, compact_time};
 use crate::reports::{REPORT_COLUMNS, ReportCells, TimedReport, name_problem, report_of_cells};
 use crate::table::{self, Column};
 use crate::time::{TimeValue, Zone};
@@ -551,13 +551,7 @@ fn read_part(
                 &mut target_codes,
                 &mut last_target,
             );
-            let (seconds, utc) = match time {
-                TimeValue::Seconds(s) => (s, NONE),
-                TimeValue::Utc(u) => {
-                    part.utc.push(u);
-                    (0.0, u32::try_from(part.utc.len() - 1).unwrap_or(NONE))
-                }
-            };
+            let (seconds, utc) = compact_time(time, &mut part.utc).unwrap_or((0.0, NONE));
             part.rows.push(Compact {
                 time: seconds,
                 bearing_deg: v.bearing_deg,

@@ -209,13 +209,7 @@ impl CompactReports {
         let Some(block) = self.blocks.last_mut() else {
             return;
         };
-        let (seconds, utc) = match time {
-            TimeValue::Seconds(s) => (s, NONE),
-            TimeValue::Utc(u) => {
-                block.utc.push(u);
-                (0.0, u32::try_from(block.utc.len() - 1).unwrap_or(NONE))
-            }
-        };
+        let (seconds, utc) = compact_time(time, &mut block.utc).unwrap_or((0.0, NONE));
         block.rows.push(Compact {
             time: seconds,
             bearing_deg: row.bearing_deg,
@@ -672,13 +666,7 @@ fn parse_part(bytes: &[u8], table: &Table, c: &Cols) -> Option<Part> {
                     },
                     _ => NONE,
                 };
-                let (time, utc) = match r.time {
-                    TimeValue::Seconds(s) => (s, NONE),
-                    TimeValue::Utc(u) => {
-                        part.utc.push(u);
-                        (0.0, u32::try_from(part.utc.len() - 1).ok()?)
-                    }
-                };
+                let (time, utc) = compact_time(r.time, &mut part.utc)?;
                 part.rows.push(Compact {
                     time,
                     bearing_deg: r.values.bearing_deg,
@@ -721,6 +709,18 @@ fn parse_part(bytes: &[u8], table: &Table, c: &Cols) -> Option<Part> {
     Some(part)
 }
 
+/// A time as a compact row keeps it: seconds with no UTC index, or 0 and the index of the
+/// UTC time pushed on `utc`; `None` past 2^32 UTC times. The one home of that layout.
+pub(crate) fn compact_time(time: TimeValue, utc: &mut Vec<UtcTime>) -> Option<(f64, u32)> {
+    match time {
+        TimeValue::Seconds(s) => Some((s, NONE)),
+        TimeValue::Utc(u) => {
+            utc.push(u);
+            Some((0.0, u32::try_from(utc.len() - 1).ok()?))
+        }
+    }
+}
+
 /// A report the one row rule read (`line` its line, 1-based) as a compact row: its names
 /// interned in `sensors` and `targets`, its UTC time, where it gives one, kept in `utc`;
 /// `None` past a part's 2^32 UTC times (more rows than a reports file may hold). The one
@@ -734,13 +734,7 @@ pub(crate) fn compact_of(
 ) -> Option<Compact> {
     let sensor = sensors.intern(&r.row.sensor);
     let target = r.row.target.as_deref().map_or(NONE, |t| targets.intern(t));
-    let utc = match r.time {
-        TimeValue::Seconds(_) => NONE,
-        TimeValue::Utc(u) => {
-            utc.push(u);
-            u32::try_from(utc.len() - 1).ok()?
-        }
-    };
+    let (_, utc) = compact_time(r.time, utc)?;
     Some(Compact {
         time: r.row.time,
         bearing_deg: r.row.bearing_deg,
