@@ -475,6 +475,16 @@ pub fn sensors_doc(v: &View) -> Value {
     doc
 }
 
+/// Whether the solver's data set has a frame on the earth (its GeoJSON can be made).
+fn on_earth(app: &App) -> bool {
+    app.shared
+        .current
+        .read()
+        .unwrap_or_else(|e| e.into_inner())
+        .as_ref()
+        .is_some_and(|c| c.live.loaded().frame.is_some())
+}
+
 fn view(app: &App) -> std::sync::RwLockReadGuard<'_, View> {
     app.shared.view.read().unwrap_or_else(|e| e.into_inner())
 }
@@ -817,13 +827,7 @@ async fn get_map(State(app): State<App>) -> Response {
         .lock()
         .unwrap_or_else(|e| e.into_inner())
         .clone();
-    let geojson = app
-        .shared
-        .current
-        .read()
-        .unwrap_or_else(|e| e.into_inner())
-        .as_ref()
-        .is_some_and(|c| c.live.loaded().frame.is_some());
+    let geojson = on_earth(&app);
     let v = view(&app);
     let mut newest_solved: Option<i64> = None;
     let sensors: Vec<Value> = v
@@ -909,16 +913,8 @@ async fn get_paths(State(app): State<App>) -> Response {
               (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
               (status = 409, description = "the field has no origin on the earth", body = ErrorBody)))]
 async fn get_paths_geojson(State(app): State<App>) -> Result<Response, ApiError> {
-    let (paths, on_earth) = {
-        let on_earth = app
-            .shared
-            .current
-            .read()
-            .unwrap_or_else(|e| e.into_inner())
-            .as_ref()
-            .is_some_and(|c| c.live.loaded().frame.is_some());
-        (view(&app).paths.clone(), on_earth)
-    };
+    let on_earth = on_earth(&app);
+    let paths = view(&app).paths.clone();
     let bytes = match &paths.geojson {
         Some(b) => b.clone(),
         // No path, on a field on the earth: an empty collection.
