@@ -199,25 +199,28 @@ pub fn records_sensors<'a>(
     (out, notes)
 }
 
-/// Tracks every target of `reports` (one path per `target` label; all of them one path
-/// when the file has none).
-pub fn track_reports(
-    field: &ResultsFile,
-    reports: &[TimedReport],
-    settings: &TrackSettings,
-) -> Result<TrackRun, TrackRunError> {
-    track_with_records(&field.sensors, &field.meta, reports, settings)
+/// The reports of a run on the field's sensors and time base, by target.
+struct Grouped {
+    sensors: Vec<(String, TrackSensor)>,
+    notes: Vec<String>,
+    /// Each target's reports (`target` for all of them when none is named).
+    groups: std::collections::BTreeMap<String, Vec<TrackReport>>,
+    /// Reports of sensors the field does not hold (or left out).
+    unplaced: usize,
+    /// Whether any report names its target.
+    labelled: bool,
 }
 
-/// [`track_reports`] with the field's records and its metadata (time base) held apart
-/// from a results file: the station tracks with its current estimates this way, without
-/// copying them into one.
-pub fn track_with_records<'a>(
+/// The one rule by which a run's reports reach the tracker (or the bound): the field's
+/// usable sensors, each report's time on the field's time base plus the offset, reports
+/// of weight 0 dropped, reports of other sensors counted, at most
+/// [`MAX_TRACK_TARGETS`] targets.
+fn group_reports<'a>(
     records: impl IntoIterator<Item = &'a SensorResult>,
     meta: &senloc_io::write::ResultsMeta,
     reports: &[TimedReport],
     settings: &TrackSettings,
-) -> Result<TrackRun, TrackRunError> {
+) -> Result<Grouped, TrackRunError> {
     let (sensors, notes) = records_sensors(records, settings.sigma_deg);
     let epoch = meta_epoch(meta)?;
     if epoch.is_none()
@@ -261,6 +264,41 @@ pub fn track_with_records<'a>(
             .or_default()
             .push(TrackReport::new(k, t, r.row.bearing_deg.to_radians()));
     }
+    Ok(Grouped {
+        sensors,
+        notes,
+        groups,
+        unplaced,
+        labelled,
+    })
+}
+
+/// Tracks every target of `reports` (one path per `target` label; all of them one path
+/// when the file has none).
+pub fn track_reports(
+    field: &ResultsFile,
+    reports: &[TimedReport],
+    settings: &TrackSettings,
+) -> Result<TrackRun, TrackRunError> {
+    track_with_records(&field.sensors, &field.meta, reports, settings)
+}
+
+/// [`track_reports`] with the field's records and its metadata (time base) held apart
+/// from a results file: the station tracks with its current estimates this way, without
+/// copying them into one.
+pub fn track_with_records<'a>(
+    records: impl IntoIterator<Item = &'a SensorResult>,
+    meta: &senloc_io::write::ResultsMeta,
+    reports: &[TimedReport],
+    settings: &TrackSettings,
+) -> Result<TrackRun, TrackRunError> {
+    let Grouped {
+        sensors,
+        notes,
+        groups,
+        unplaced,
+        labelled,
+    } = group_reports(records, meta, reports, settings)?;
     let field_sensors: Vec<TrackSensor> = sensors.iter().map(|s| s.1).collect();
     let opts = settings.options();
     if !labelled && let Some((_, reps)) = groups.iter().next() {
@@ -333,6 +371,133 @@ pub fn track_with_records<'a>(
         reports_unplaced: unplaced,
         association: None,
     })
+}
+
+/// The Cramér–Rao bound along known paths (`senloc track --bound`): for each target of
+/// `reports` its path in `paths` (by name; an only path takes reports that name no
+/// target, or a single target), the bound at the tracker's output times with the
+/// field's uncertainty carried (`cov`) and with the sensors exact (`cov_exact`), in the
+/// tracker's own result so every output of `track` writes it. The bearings give only
+/// the residuals. A target with no path, and reports outside a path's samples, are in
+/// the notes (exit 3 for the CLI).
+pub fn bound_reports(
+    field: &ResultsFile,
+    reports: &[TimedReport],
+    settings: &TrackSettings,
+    paths: &[senloc_io::input::KnownPath],
+) -> Result<TrackRun, TrackRunError> {
+    let Grouped {
+        sensors,
+        mut notes,
+        groups,
+        unplaced,
+        labelled,
+    } = group_reports(&field.sensors, &field.meta, reports, settings)?;
+    // The matching rule of `locate`'s tracks: by name, except that an only path takes
+    // reports that name no target, and an only unnamed path the one target named.
+    let only = match paths {
+        [one] if !labelled || one.0.is_none() => Some(&one.1),
+        _ => None,
+    };
+    if !labelled && only.is_none() && !groups.is_empty() {
+        return Err(TrackRunError::Input(format!(
+            "the reports name no target but the paths file holds {} paths: add a target \
+             column to the reports, naming each report's path",
+            paths.len()
+        )));
+    }
+    if labelled && only.is_some() && groups.len() > 1 {
+        return Err(TrackRunError::Input(format!(
+            "the paths file has one unnamed path but the reports name {} targets: add a \
+             target column to the paths file",
+            groups.len()
+        )));
+    }
+    let by_name: std::collections::HashMap<&str, &senloc_core::SampledTrack> = paths
+        .iter()
+        .filter_map(|(n, t)| n.as_deref().map(|n| (n, t)))
+        .collect();
+    let field_sensors: Vec<TrackSensor> = sensors.iter().map(|s| s.1).collect();
+    let opts = settings.options();
+    use rayon::prelude::*;
+    // Reports that name no target are the only path's, and take its name.
+    let only_name = paths
+        .first()
+        .and_then(|p| p.0.clone())
+        .filter(|_| !labelled);
+    let groups: Vec<(String, Vec<TrackReport>)> = groups
+        .into_iter()
+        .map(|(k, v)| (only_name.clone().unwrap_or(k), v))
+        .collect();
+    let done: Vec<(Tracked, usize)> = groups
+        .into_par_iter()
+        .map(|(target, reps)| {
+            let path = by_name.get(target.as_str()).copied().or(only);
+            let (result, outside) = match path {
+                None => (
+                    Err("no path of this name in the paths file: no bound".to_string()),
+                    0,
+                ),
+                Some(p) => {
+                    let samples: Vec<(f64, [f64; 2])> =
+                        p.samples().iter().map(|s| (s.t, [s.x, s.y])).collect();
+                    match senloc_core::tracking::path_bound(&field_sensors, &reps, &opts, &samples)
+                    {
+                        Ok(b) => (Ok(b.solution), b.outside),
+                        Err(e) => (Err(e.to_string()), 0),
+                    }
+                }
+            };
+            (
+                Tracked {
+                    target,
+                    result,
+                    reports: reps,
+                },
+                outside,
+            )
+        })
+        .collect();
+    let mut targets = Vec::with_capacity(done.len());
+    for (t, outside) in done {
+        if outside > 0 {
+            notes.push(format!(
+                "target {}: {outside} reports whose sound left the target before its path's \
+                 first sample or after its last: left out of the bound",
+                t.target
+            ));
+        }
+        targets.push(t);
+    }
+    Ok(TrackRun {
+        targets,
+        sensors,
+        notes,
+        reports_unplaced: unplaced,
+        association: None,
+    })
+}
+
+/// The root mean square over a path's tracked points of the position sd `sqrt(sd_x^2 + sd_y^2)`, with the field's uncertainty and with the
+/// sensors exact, and how many points: the one figure of a bound (`track --bound`'s
+/// summary), `None` where no point is tracked.
+pub fn rms_position_sd(sol: &TrackSolution) -> Option<(f64, f64, usize)> {
+    let tracked: Vec<&TrackPoint> = sol
+        .points
+        .iter()
+        .filter(|p| p.status == PointStatus::Tracked)
+        .collect();
+    let n = tracked.len();
+    if n == 0 {
+        return None;
+    }
+    let mean =
+        |f: &dyn Fn(&TrackPoint) -> f64| tracked.iter().map(|p| f(p)).sum::<f64>() / n as f64;
+    Some((
+        mean(&|p| p.cov[0][0] + p.cov[1][1]).sqrt(),
+        mean(&|p| p.cov_exact[0][0] + p.cov_exact[1][1]).sqrt(),
+        n,
+    ))
 }
 
 /// A gap's reason in words.

@@ -525,6 +525,56 @@ fn local_tracks(
     Ok(TrackSet { targets })
 }
 
+/// A known path: its name in its file (`None` for an unnamed one) and its samples.
+pub type KnownPath = (Option<String>, SampledTrack);
+
+/// The paths of a track file put in a located field's frame (`frame`, where the field is
+/// on the earth) and on its time base (`epoch`, the UTC time of its second 0, where it
+/// has one), by the rules the tracks of a data set are put there: what a bound along
+/// known paths (`senloc track --bound`) reads them with. Each path keeps the name its
+/// file gives it (`None` for an unnamed one); the notes say what was assumed.
+pub fn read_paths_in_frame(
+    path: &Path,
+    frame: Option<&LocalFrame>,
+    epoch: Option<UtcTime>,
+) -> Result<(Vec<KnownPath>, Vec<String>), InputError> {
+    let file = read_track_file_in_zone(path, None, None)?;
+    let ground = Ground {
+        frame: frame.copied(),
+        geodetic: file.tracks.iter().any(|t| t.is_geodetic()),
+        alt: frame.map_or(0.0, |f| f.origin_h),
+    };
+    let mut notes = file.notes.clone();
+    let mut out = Vec::with_capacity(file.tracks.len());
+    for (k, t) in file.tracks.iter().enumerate() {
+        let first = t.samples.first().map_or(t.first_line, |s| s.line);
+        if t.is_geodetic() && frame.is_none() {
+            return Err(InputError::at(
+                path,
+                first,
+                "lat",
+                "this path gives latitude and longitude, but the field is in local metres \
+                 with no origin: give the path in the field's x, y",
+            ));
+        }
+        if epoch.is_none() && t.time_kind() == TimeKind::Utc {
+            return Err(InputError::at(
+                path,
+                first,
+                "time",
+                "this path gives UTC times, but the field has no time_epoch to put them on \
+                 its time base: give them in the field's seconds",
+            ));
+        }
+        let name = t.id.clone().unwrap_or_else(|| format!("path {}", k + 1));
+        let samples = framed_samples(&file, t, &name, &ground, epoch, &mut notes)?;
+        let track = SampledTrack::new(samples)
+            .map_err(|e| InputError::new(path, e.to_string()).with_line(t.first_line))?;
+        out.push((t.id.clone(), track));
+    }
+    Ok((out, notes))
+}
+
 /// A track's samples in the ground frame and on the time base; a WGS84 fix too far for
 /// one field is refused, one far enough to distort the flat frame noted.
 fn framed_samples(

@@ -84,6 +84,9 @@ pub struct FieldPlot {
     pub tracks: Vec<TrackLine>,
     /// Tracked paths, drawn over the tracks (a tracker's map has paths and no tracks).
     pub paths: Vec<PathLayer>,
+    /// The paths are known (true) paths and their ellipses a bound, not a tracker's
+    /// estimate and its uncertainty (the legend says which).
+    pub paths_known: bool,
     pub sensors: Vec<SensorLayer>,
     pub bearing_lines: BearingLines,
     /// The part of the plane to show; by default the target positions at the reports, the
@@ -108,6 +111,7 @@ impl FieldPlot {
             note: None,
             tracks: Vec::new(),
             paths: Vec::new(),
+            paths_known: false,
             sensors: Vec::new(),
             bearing_lines: BearingLines::Full,
             window: None,
@@ -724,7 +728,11 @@ impl FieldPlot {
         for (i, p) in self.paths.iter().enumerate().take(LEGEND_TRACKS) {
             entries.push((
                 Glyph::Line(track_colour(i).mix(0.9)),
-                format!("path {} as tracked (arrow: direction of travel)", p.name),
+                if self.paths_known {
+                    format!("path {} as known (arrow: direction of travel)", p.name)
+                } else {
+                    format!("path {} as tracked (arrow: direction of travel)", p.name)
+                },
             ));
         }
         if self.paths.len() > LEGEND_TRACKS {
@@ -745,7 +753,11 @@ impl FieldPlot {
         if let Some(i) = self.paths.iter().position(|p| !p.ellipses.is_empty()) {
             entries.push((
                 Glyph::Ellipse(track_colour(i)),
-                "95% ellipses along the path".into(),
+                if self.paths_known {
+                    "the bound's 95% ellipses along the path".into()
+                } else {
+                    "95% ellipses along the path".into()
+                },
             ));
         }
         let n_reports: usize = self.sensors.iter().map(|s| s.reports.len()).sum();

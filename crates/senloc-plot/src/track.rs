@@ -51,6 +51,9 @@ pub struct TrackPlotOptions {
     pub ellipse_every: usize,
     /// Lines for the panel (the sound speed, the reports left out, ...).
     pub info: Vec<String>,
+    /// The paths are known ones and their ellipses the Cramér–Rao bound
+    /// (`track --bound`), not tracked ones.
+    pub bound: bool,
 }
 
 /// The files of the tracking map: `dir/track.png` and `dir/track.svg`.
@@ -93,7 +96,12 @@ pub fn track_plot(
     opts: &TrackPlotOptions,
 ) -> FieldPlot {
     let mut plot = FieldPlot::new(format!(
-        "Tracking: {} path{} through {} sensor{}",
+        "{}: {} path{} through {} sensor{}",
+        if opts.bound {
+            "The bound of tracking"
+        } else {
+            "Tracking"
+        },
         paths.len(),
         if paths.len() == 1 { "" } else { "s" },
         sensors.len(),
@@ -103,6 +111,7 @@ pub fn track_plot(
     plot.window = opts.window;
     plot.info = opts.info.clone();
     plot.bearing_lines = BearingLines::Thin;
+    plot.paths_known = opts.bound;
     let shown = &paths[..paths.len().min(MAX_MAP_TRACKS)];
     if paths.len() > shown.len() {
         plot.info.push(format!(

@@ -3,6 +3,7 @@
 //! their lines at the path reaches the least one; otherwise it is a gap, with the reason.
 
 use super::Gap;
+use super::model::Seen;
 use super::solve::{Fit, OUTLIER_SD, Problem};
 use super::spline::Spline;
 
@@ -52,14 +53,26 @@ pub fn widest_crossing(a: &mut [f64]) -> f64 {
     best
 }
 
-/// Each span's gap reason (`None`: tracked).
+/// Each span's gap reason (`None`: tracked) of a fitted path, its outliers left out.
 pub fn spans(prob: &Problem<'_>, fit: &Fit) -> Vec<Option<GapReason>> {
-    let sp = &fit.spline;
+    spans_of(prob, &fit.spline, &fit.eval.seen, &|i| {
+        (fit.eval.r[i] / prob.sd(i)).abs() <= OUTLIER_SD
+    })
+}
+
+/// Each span's gap reason on the path `sp`, from the reports (`seen` on it) that `used`
+/// keeps.
+pub fn spans_of(
+    prob: &Problem<'_>,
+    sp: &Spline,
+    seen: &[Seen],
+    used: &dyn Fn(usize) -> bool,
+) -> Vec<Option<GapReason>> {
     let n = sp.spans();
     // (span, sensor) of each inlying report, sorted: distinct sensors per span in one pass.
     let mut hits: Vec<(usize, usize)> = (0..prob.reports.len())
-        .filter(|&i| (fit.eval.r[i] / prob.sd(i)).abs() <= OUTLIER_SD)
-        .map(|i| (sp.span_of(fit.eval.seen[i].tau), prob.reports[i].sensor))
+        .filter(|&i| used(i))
+        .map(|i| (sp.span_of(seen[i].tau), prob.reports[i].sensor))
         .collect();
     hits.sort_unstable();
     hits.dedup();

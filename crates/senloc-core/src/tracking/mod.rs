@@ -14,7 +14,9 @@
 //! 6. [`covariance`]: per-time position and velocity covariance with the sensors taken as
 //!    exact, and with their (x, y, bias) covariance carried (the consider covariance
 //!    `C = A^-1 + A^-1 B Cs B' A^-1`); the same at a given path is the bound
-//!    ([`track_bound`]).
+//!    ([`track_bound`]);
+//! 7. [`bound`]: the bound along a known path laid out as the tracker lays out a path
+//!    ([`path_bound`]: `senloc track --bound`).
 //!
 //! Why a spline rather than a constant-velocity smoother: the reports come at arbitrary
 //! times from many sensors and each one's emission time falls anywhere on the path, which
@@ -26,6 +28,7 @@
 
 pub mod associate;
 pub mod banded;
+pub mod bound;
 pub mod covariance;
 pub mod coverage;
 pub mod model;
@@ -35,6 +38,7 @@ pub mod start;
 #[cfg(test)]
 mod tests;
 
+pub use bound::{PathBound, path_bound};
 pub use covariance::{PointBound, track_bound};
 pub use coverage::GapReason;
 pub use spline::Spline;

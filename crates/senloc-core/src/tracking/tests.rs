@@ -164,3 +164,123 @@ fn the_field_uncertainty_only_widens_and_the_bound_is_met() {
         assert!((r - 1.0).abs() < 0.05, "{} {r}", p.t);
     }
 }
+
+/// The arc sampled every half second over `[from, to]`, as a GPS log or the simulator's
+/// truth gives it, shifted by `d`.
+fn arc_samples(from: f64, to: f64, d: [f64; 2]) -> Vec<(f64, [f64; 2])> {
+    let n = ((to - from) * 2.0) as usize;
+    (0..=n)
+        .map(|k| {
+            let t = from + k as f64 * 0.5;
+            let p = Arc.position(t);
+            (t, [p[0] + d[0], p[1] + d[1]])
+        })
+        .collect()
+}
+
+#[test]
+fn the_bound_along_a_path_is_the_least_squares_trackers_covariance() {
+    let mut sensors = field();
+    for s in &mut sensors {
+        s.cov = [
+            [16.0, 2.0, 0.0],
+            [2.0, 9.0, 0.0],
+            [0.0, 0.0, 0.2f64.to_radians().powi(2)],
+        ];
+    }
+    let opts = TrackOptions {
+        loss: Loss::L2,
+        ..TrackOptions::new(crate::ml::Medium::still(340.0))
+    };
+    let reps = reports(&sensors, &[], false);
+    let sol = track(&sensors, &reps, &opts).unwrap();
+    let pb = path_bound(&sensors, &reps, &opts, &arc_samples(-30.0, 150.0, [0.0; 2])).unwrap();
+    assert_eq!(pb.outside, 0);
+    let b = &pb.solution;
+    // The tracker's knots: its start placed them from estimated emissions, these from
+    // the true ones.
+    assert_eq!(b.spline.h, sol.spline.h);
+    assert_eq!(b.spline.ctrl.len(), sol.spline.ctrl.len());
+    assert!((b.spline.t0 - sol.spline.t0).abs() < 0.05);
+    assert_eq!(b.points.len(), sol.points.len());
+    let mut n = 0;
+    for (p, q) in b.points.iter().zip(&sol.points) {
+        assert_eq!(p.t, q.t);
+        assert_eq!(p.status, PointStatus::Tracked, "{}", p.t);
+        // The true path, to the spline's fit of an arc.
+        let truth = Arc.position(p.t);
+        assert!((p.pos[0] - truth[0]).hypot(p.pos[1] - truth[1]) < 0.05);
+        if p.t > 10.0 && p.t < 105.0 {
+            n += 1;
+            for k in 0..4 {
+                let r = (q.cov[k][k] / p.cov[k][k]).sqrt();
+                assert!((r - 1.0).abs() < 0.05, "t {} k {k}: {r}", p.t);
+                let r = (q.cov_exact[k][k] / p.cov_exact[k][k]).sqrt();
+                assert!((r - 1.0).abs() < 0.05, "t {} k {k} exact: {r}", p.t);
+                assert!(p.cov[k][k] > p.cov_exact[k][k]);
+            }
+        }
+    }
+    assert!(n > 90, "{n}");
+    // The residuals are the reports' wobble: +-1 sd about the true bearings.
+    for (r, rep) in b.residuals.iter().zip(&reps) {
+        let sd = sensors[rep.sensor].sigma;
+        assert!((r.abs() / sd - 1.0).abs() < 0.02, "{r}");
+    }
+}
+
+#[test]
+fn the_bound_moves_with_the_field_and_counts_reports_the_path_does_not_reach() {
+    let sensors = field();
+    let opts = TrackOptions::new(crate::ml::Medium::still(340.0));
+    let reps = reports(&sensors, &[], false);
+    let here = path_bound(&sensors, &reps, &opts, &arc_samples(-30.0, 150.0, [0.0; 2])).unwrap();
+    let d = [250.0, -130.0];
+    let moved: Vec<TrackSensor> = sensors
+        .iter()
+        .map(|s| TrackSensor {
+            x: s.x + d[0],
+            y: s.y + d[1],
+            ..*s
+        })
+        .collect();
+    let there = path_bound(&moved, &reps, &opts, &arc_samples(-30.0, 150.0, d)).unwrap();
+    assert_eq!(here.solution.points.len(), there.solution.points.len());
+    for (p, q) in here.solution.points.iter().zip(&there.solution.points) {
+        assert!((q.pos[0] - p.pos[0] - d[0]).abs() < 1e-6);
+        assert!((q.pos[1] - p.pos[1] - d[1]).abs() < 1e-6);
+        for k in 0..4 {
+            for j in 0..4 {
+                let scale = p.cov[k][k].max(p.cov[j][j]);
+                assert!((q.cov[k][j] - p.cov[k][j]).abs() < 1e-6 * scale);
+            }
+        }
+    }
+    // A path logged only from 40 s: the reports whose sound left the target before are
+    // left out and counted, and the bound starts where the path does.
+    let late = path_bound(&sensors, &reps, &opts, &arc_samples(40.0, 150.0, [0.0; 2])).unwrap();
+    let before = reps
+        .iter()
+        .filter(|r| {
+            let s = &sensors[r.sensor];
+            emission_time_newton(&Arc, [s.x, s.y, 0.0], r.t, 340.0).unwrap() < 40.0
+        })
+        .count();
+    assert_eq!(late.outside, before);
+    assert!(before > 100, "{before}");
+    assert!(late.solution.points[0].t >= 40.0 - late.solution.spline.h);
+    // A span one sensor hears is the tracker's gap here too.
+    let deaf = reports(&sensors, &[1, 2, 3, 4], false);
+    let gap = path_bound(&sensors, &deaf, &opts, &arc_samples(-30.0, 150.0, [0.0; 2])).unwrap();
+    assert!(
+        gap.solution
+            .points
+            .iter()
+            .filter(|p| p.t > 75.0 && p.t < 100.0)
+            .all(|p| p.status == PointStatus::Gap(GapReason::OneSensor))
+    );
+    assert!(
+        path_bound(&sensors, &reps, &opts, &arc_samples(0.0, 0.0, [0.0; 2])).is_err(),
+        "one sample is no path"
+    );
+}

@@ -56,6 +56,11 @@ results (sd_x, sd_y, cov_xy, sd_bias_deg); sd_x_exact, sd_y_exact are what it wo
 with the sensors taken as exact. A span heard by fewer than two sensors, or only at a
 crossing angle under --min-crossing, is a gap: its rows give the reason and no position.
 
+With --bound PATHS the rows are the Cramér–Rao bound along the known paths instead (the
+same columns and formats; x, y the true path, the sds and ellipses the bound with the
+field's uncertainty, sd_x_exact, sd_y_exact with the sensors exact), for least squares
+on these reports' sensors and times; stderr gives each path's RMS of the bound.
+
 Exit codes: 0 every target tracked over its whole record; 3 the paths were written but a
 target has a gap, failed or did not converge, or a sensor or report was left out; 2 bad
 input or usage, nothing written; 1 an internal error (a file that cannot be written, ...).";
@@ -107,6 +112,14 @@ pub(crate) struct TrackArgs {
     /// reports).
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Instead of tracking, the Cramér–Rao bound along the targets' known paths in this
+    /// track file (CSV of t, x, y in the field's metres or time, lat, lon; GPX; NMEA; a
+    /// target column naming each path, as `simulate` writes vehicles-truth.csv): the rows
+    /// are the true path, their sds and ellipses the bound with the field's uncertainty
+    /// carried, sd_x_exact, sd_y_exact the bound with the sensors exact. The reports give
+    /// only their sensors and times (and the residuals); least squares.
+    #[arg(long, value_name = "PATHS")]
+    pub bound: Option<PathBuf>,
     /// Write here instead of standard output.
     #[arg(long, short)]
     pub output: Option<PathBuf>,
@@ -133,10 +146,11 @@ fn no_origin(format: TrackFormat) -> Failure {
 /// Refuses, before anything is read or written, outputs over the inputs or each other, and
 /// a plot folder that is a file (the one output rule, as `locate` keeps it).
 fn check_files(a: &TrackArgs) -> Result<(), Failure> {
-    let inputs: Vec<(&str, &Path)> = vec![
+    let mut inputs: Vec<(&str, &Path)> = vec![
         ("--field", a.field.as_path()),
         ("--reports", a.reports.as_path()),
     ];
+    inputs.extend(a.bound.iter().map(|p| ("--bound", p.as_path())));
     let outputs: Vec<(&str, &Path)> = a.output.iter().map(|p| ("--output", p.as_path())).collect();
     let mut all = outputs.clone();
     all.extend(a.plot.iter().map(|p| ("--plot", p.as_path())));
@@ -197,8 +211,23 @@ pub(crate) fn run(a: &TrackArgs) -> Result<(), Failure> {
         min_crossing_deg: a.min_crossing,
         loss: LossName::from(a.loss).loss(),
     };
-    let run =
-        track_reports(&field, &reports, &settings).map_err(|e| Failure::Data(anyhow!("{e}")))?;
+    let run = match &a.bound {
+        None => track_reports(&field, &reports, &settings),
+        Some(p) => {
+            let (paths, notes) = senloc_io::input::read_paths_in_frame(p, frame.as_ref(), epoch)
+                .map_err(crate::commands::input::input_failure)?;
+            for n in notes {
+                eprintln!("senloc: note: {n}");
+            }
+            // The bound is of the least-squares tracker, every report counted.
+            let settings = TrackSettings {
+                loss: senloc_core::ml::Loss::L2,
+                ..settings
+            };
+            senloc_app::tracking::bound_reports(&field, &reports, &settings, &paths)
+        }
+    }
+    .map_err(|e| Failure::Data(anyhow!("{e}")))?;
     // Unlabelled reports in which no path is found are a result (exit 3, the note says
     // why), not bad input: the file was read and every report weighed.
     if run.targets.is_empty() && run.association.is_none() {
@@ -234,7 +263,7 @@ pub(crate) fn run(a: &TrackArgs) -> Result<(), Failure> {
         let files = write_plot(a, &field, &run, &medium, dir)?;
         eprintln!("senloc: wrote {} plots to {}", files.len(), dir.display());
     }
-    say(&run);
+    say(&run, a.bound.is_some());
     if run.complete() {
         Ok(())
     } else {
@@ -301,6 +330,7 @@ fn write_plot(
     };
     let opts = senloc_plot::TrackPlotOptions {
         ellipse_every: a.ellipse_every,
+        bound: a.bound.is_some(),
         info: vec![format!(
             "each ray from the path where the report's sound left it (sound at {speed}), \
              back through its sensor"
@@ -310,8 +340,8 @@ fn write_plot(
     senloc_plot::write_track_plot(&sensors, &paths, &rays, dir, &opts).other_ctx("plotting")
 }
 
-/// What a user should know, on standard error.
-fn say(run: &TrackRun) {
+/// What a user should know, on standard error; of a bound (`bound`), each path's figure.
+fn say(run: &TrackRun, bound: bool) {
     for n in &run.notes {
         eprintln!("senloc: warning: {n}");
     }
@@ -336,19 +366,26 @@ fn say(run: &TrackRun) {
     for t in &run.targets {
         match &t.result {
             Err(e) => eprintln!("senloc: target {}: failed: {e}", t.target),
+            Ok(s) if bound => {
+                match senloc_app::tracking::rms_position_sd(s) {
+                    Some((with, exact, n)) => eprintln!(
+                        "senloc: target {}: the bound along its path, RMS over {n} tracked \
+                         points: {with:.2} m with the field's uncertainty, {exact:.2} m with \
+                         the sensors exact",
+                        t.target
+                    ),
+                    None => eprintln!(
+                        "senloc: target {}: no point of its path is tracked: no bound",
+                        t.target
+                    ),
+                }
+                say_gaps(&t.target, s);
+            }
             Ok(s) => {
                 if !s.converged {
                     eprintln!("senloc: target {}: did not converge", t.target);
                 }
-                for g in &s.gaps {
-                    eprintln!(
-                        "senloc: target {}: gap from t = {:.1} to {:.1} s: {}",
-                        t.target,
-                        g.from,
-                        g.to,
-                        gap_words(&g.reason)
-                    );
-                }
+                say_gaps(&t.target, s);
                 if s.outliers > 0 {
                     eprintln!(
                         "senloc: target {}: {} wild bearings (over 4 sd) carried no weight",
@@ -357,5 +394,16 @@ fn say(run: &TrackRun) {
                 }
             }
         }
+    }
+}
+
+fn say_gaps(target: &str, s: &senloc_core::tracking::TrackSolution) {
+    for g in &s.gaps {
+        eprintln!(
+            "senloc: target {target}: gap from t = {:.1} to {:.1} s: {}",
+            g.from,
+            g.to,
+            gap_words(&g.reason)
+        );
     }
 }
