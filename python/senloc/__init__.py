@@ -385,7 +385,9 @@ def plan(area: Any, route: Any, **options: Any) -> "PlanResults":
     ``speed`` (m/s of a GPX route without times), ``ground_alt=0``.
 
     Returns :class:`PlanResults`. Raises :class:`InputError` (a ``ValueError``) for bad
-    input, naming the file, line and field (``table``, ``row``, ``column``).
+    input, naming the file, line and field (``table``, ``row``, ``column``). The GIL is
+    released while the plan is made; Ctrl-C stops it between blocks of grid points or
+    candidate legs.
 
     >>> import senloc
     >>> waypoints = {"x": [-1500.0, 1500.0], "y": [1000.0, 1000.0], "speed": [50.0, 50.0]}

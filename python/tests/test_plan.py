@@ -104,3 +104,47 @@ def test_bad_input_names_the_file_line_and_field(tmp_path):
         senloc.plan((0, 0, 1000, 1000), EX / "survey-route.csv", bias="maybe")
     with pytest.raises(TypeError, match="unknown option"):
         senloc.plan((0, 0, 1000, 1000), EX / "survey-route.csv", spacing=10)
+
+
+class _Stop(Exception):
+    """What the test's SIGINT handler raises: told apart from anything else."""
+
+
+@pytest.mark.parametrize("options", [{"grid": 5}, {"grid": 10, "suggest": True}],
+                         ids=["grid", "suggest"])
+def test_ctrl_c_interrupts_a_long_plan(options):
+    # 1.44 million grid points (about 3 s on 2 cores), or the search for a second leg:
+    # the interrupt, 0.1 s in, is seen between blocks of points or candidates. A profile
+    # hook marks the compiled call's start and end, so the handler knows that the run
+    # took the signal while it ran, not the Python after it ended (that would be the
+    # hook's own code, the first Python to run once the call returns).
+    import signal
+    import sys
+    import threading
+
+    waypoints = {"x": [-1500.0, 1500.0], "y": [1000.0, 1000.0], "speed": [50.0, 50.0]}
+    compiled = senloc._senloc.plan
+    state = {"running": False, "taken": []}
+
+    def profile(frame, event, arg):
+        if arg is compiled and event == "c_call":
+            state["running"] = True
+        elif arg is compiled and event in ("c_return", "c_exception"):
+            state["running"] = False
+
+    def handler(signum, frame):
+        state["taken"].append((state["running"], frame.f_code.co_name))
+        raise _Stop()
+
+    old = signal.signal(signal.SIGINT, handler)
+    timer = threading.Timer(0.1, lambda: signal.raise_signal(signal.SIGINT))
+    sys.setprofile(profile)
+    timer.start()
+    try:
+        with pytest.raises(_Stop):
+            senloc.plan((-3000, -3000, 3000, 3000), waypoints, sigma=1.0, **options)
+    finally:
+        sys.setprofile(None)
+        timer.cancel()
+        signal.signal(signal.SIGINT, old)
+    assert state["taken"] == [(True, "plan")], state

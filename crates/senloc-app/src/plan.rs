@@ -288,21 +288,26 @@ pub enum PlanRefusal {
     /// The route cannot be sampled by the rules.
     #[error("{0}")]
     Route(String),
+    /// The front end said to stop (its `go_on` said no): an interrupt, not a result.
+    #[error("stopped")]
+    Stopped,
 }
 
+/// The plan of a route over the grid; `go_on` is asked between blocks of the grid's
+/// points (on the calling thread: a front end's interrupt), [`PlanRefusal::Stopped`] once
+/// it says no.
 pub fn plan(
     route: &Route,
     rules: &PlanRules,
     grid: Grid,
     target_error: f64,
+    go_on: &dyn Fn() -> bool,
 ) -> Result<PlanOutcome, PlanRefusal> {
     survey::check_work(route.passes.iter(), rules, grid.points.len()).map_err(PlanRefusal::Work)?;
     let sampled = SampledRoute::new(route, rules).map_err(PlanRefusal::Route)?;
-    Ok(outcome(
-        survey::predict(&sampled, &grid.points),
-        grid,
-        target_error,
-    ))
+    let predictions =
+        survey::predict_until(&sampled, &grid.points, go_on).ok_or(PlanRefusal::Stopped)?;
+    Ok(outcome(predictions, grid, target_error))
 }
 
 fn outcome(predictions: Vec<Prediction>, grid: Grid, target_error: f64) -> PlanOutcome {
@@ -320,22 +325,22 @@ fn outcome(predictions: Vec<Prediction>, grid: Grid, target_error: f64) -> PlanO
     }
 }
 
-/// The plan of a route with a suggested second leg added, on the same grid.
+/// The plan of a route with a suggested second leg added, on the same grid; `go_on` as
+/// for [`plan`].
 pub fn plan_with(
     route: &Route,
     s: &Suggestion,
     rules: &PlanRules,
     grid: Grid,
     target_error: f64,
+    go_on: &dyn Fn() -> bool,
 ) -> Result<PlanOutcome, PlanRefusal> {
     let passes = || route.passes.iter().chain(std::iter::once(&s.pass));
     survey::check_work(passes(), rules, grid.points.len()).map_err(PlanRefusal::Work)?;
     let sampled = SampledRoute::of_passes(passes(), rules).map_err(PlanRefusal::Route)?;
-    Ok(outcome(
-        survey::predict(&sampled, &grid.points),
-        grid,
-        target_error,
-    ))
+    let predictions =
+        survey::predict_until(&sampled, &grid.points, go_on).ok_or(PlanRefusal::Stopped)?;
+    Ok(outcome(predictions, grid, target_error))
 }
 
 /// The plan's points and predictions as senloc-io's writers take them, handed to `f`.

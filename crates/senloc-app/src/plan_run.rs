@@ -124,6 +124,8 @@ pub enum PlanFailure {
     Work(String),
     /// The route cannot be sampled by the rules.
     Route { route: String, why: String },
+    /// The front end's [`Progress::go_on`] said to stop.
+    Stopped,
 }
 
 impl PlanFailure {
@@ -164,6 +166,7 @@ impl PlanFailure {
             PlanFailure::Route { route, why } => {
                 format!("{} {route}: {why}", name(PlanOpt::Route))
             }
+            PlanFailure::Stopped => "stopped before the plan was made".into(),
         }
     }
 
@@ -474,6 +477,12 @@ pub struct PlanRun {
 pub trait Progress: Sync {
     fn start(&self, total: u64);
     fn tick(&self);
+    /// Whether to go on, asked often on the calling thread (between candidates and blocks
+    /// of the grid): a front end's interrupt (Python's Ctrl-C) says no, and the run ends
+    /// in [`PlanFailure::Stopped`].
+    fn go_on(&self) -> bool {
+        true
+    }
 }
 
 /// No progress shown.
@@ -529,6 +538,7 @@ impl Prepared {
             &self.rules,
             self.grid.clone(),
             o.target_error,
+            &|| progress.go_on(),
         )
         .map_err(|e| self.refusal(e))?;
         let suggested = if o.suggest {
@@ -546,6 +556,7 @@ impl Prepared {
     fn refusal(&self, e: PlanRefusal) -> PlanFailure {
         match e {
             PlanRefusal::Work(m) => PlanFailure::Work(m),
+            PlanRefusal::Stopped => PlanFailure::Stopped,
             PlanRefusal::Route(why) => PlanFailure::Route {
                 route: self.inputs.route_name.display().to_string(),
                 why,
@@ -572,16 +583,22 @@ impl Prepared {
             &opts,
             SUGGEST_SEARCH_POINTS,
             &|| progress.tick(),
+            &|| progress.go_on(),
         )
-        .map_err(|m| option_why(PlanOpt::Suggest, m))?;
+        .map_err(|m| option_why(PlanOpt::Suggest, m))?
+        .ok_or(PlanFailure::Stopped)?;
         let after = app::plan_with(
             &first_only,
             &s,
             &self.rules,
             self.grid.clone(),
             self.options.target_error,
+            &|| progress.go_on(),
         )
-        .map_err(|m| option_why(PlanOpt::Suggest, m.to_string()))?;
+        .map_err(|m| match m {
+            PlanRefusal::Stopped => PlanFailure::Stopped,
+            m => option_why(PlanOpt::Suggest, m.to_string()),
+        })?;
         Ok((s, after))
     }
 }

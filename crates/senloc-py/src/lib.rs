@@ -746,18 +746,8 @@ fn locate<'py>(
     let track_views: Vec<ColumnTable<'_>> =
         held.iter().map(HeldTable::view).collect::<PyResult<_>>()?;
     let residuals = opts.residuals;
-    let interrupt: Mutex<Option<PyErr>> = Mutex::new(None);
-    let stop = || {
-        Python::attach(|py| match py.check_signals() {
-            Ok(()) => false,
-            Err(e) => {
-                if let Ok(mut g) = interrupt.lock() {
-                    *g = Some(e);
-                }
-                true
-            }
-        })
-    };
+    let interrupt = Interrupt::default();
+    let stop = || interrupt.stopped();
     type Out = Result<Option<(Document, String, Vec<String>, String)>, String>;
     let out: Result<Out, LoadError> = py.detach(|| {
         let loaded = senloc_io::load_columns(&rep_view, &track_views, &load)?;
@@ -797,11 +787,7 @@ fn locate<'py>(
     match out {
         Err(e) => Err(load_error(py, e)),
         Ok(Err(e)) => Err(PyRuntimeError::new_err(e)),
-        Ok(Ok(None)) => Err(interrupt
-            .into_inner()
-            .ok()
-            .flatten()
-            .unwrap_or_else(|| PyKeyboardInterrupt::new_err("interrupted"))),
+        Ok(Ok(None)) => Err(interrupt.error()),
         Ok(Ok(Some((doc, res, notes, rejects)))) => {
             let cols = sensor_columns(py, &doc.ok, &doc.failed)?;
             let cov = covariances(py, &doc.ok, doc.failed.len())?;
@@ -1002,6 +988,46 @@ fn plan_options(kw: &Kw<'_, '_>) -> PyResult<senloc_app::plan_run::PlanOptions> 
     })
 }
 
+/// Python's Ctrl-C seen from a run that has let go of the GIL: asked on the thread that
+/// called in (where Python delivers signals), it takes the GIL for a moment to look, and
+/// keeps the exception the signal handler raised (KeyboardInterrupt, or whatever a
+/// handler of the user's raised) to give back.
+#[derive(Default)]
+struct Interrupt(Mutex<Option<PyErr>>);
+
+impl Interrupt {
+    /// Whether a signal handler has raised since the run began.
+    fn stopped(&self) -> bool {
+        Python::attach(|py| match py.check_signals() {
+            Ok(()) => false,
+            Err(e) => {
+                if let Ok(mut g) = self.0.lock() {
+                    *g = Some(e);
+                }
+                true
+            }
+        })
+    }
+
+    /// The exception to raise for a run that stopped.
+    fn error(self) -> PyErr {
+        self.0
+            .into_inner()
+            .ok()
+            .flatten()
+            .unwrap_or_else(|| PyKeyboardInterrupt::new_err("interrupted"))
+    }
+}
+
+/// A plan's progress as Python sees it: nothing shown, the interrupt looked at.
+impl senloc_app::plan_run::Progress for Interrupt {
+    fn start(&self, _: u64) {}
+    fn tick(&self) {}
+    fn go_on(&self) -> bool {
+        !self.stopped()
+    }
+}
+
 /// A plan's failure as `SenlocInputError`: the message in the package's keywords, and for
 /// a file's error its `table` (the file), `row` (its line) and `column` (the field).
 fn plan_error(py: Python<'_>, e: &senloc_app::plan_run::PlanFailure) -> PyErr {
@@ -1038,7 +1064,7 @@ fn plan<'py>(
     scenario: Option<String>,
     options: &Bound<'py, PyDict>,
 ) -> PyResult<(String, Option<String>, String)> {
-    use senloc_app::plan_run::{AreaSource, NoProgress, RouteSource};
+    use senloc_app::plan_run::{AreaSource, PlanFailure, RouteSource};
     use std::path::{Path, PathBuf};
     let kw = Kw(options);
     let o = plan_options(&kw)?;
@@ -1066,6 +1092,7 @@ fn plan<'py>(
     } else {
         None
     };
+    let interrupt = Interrupt::default();
     let out = py.detach(|| {
         let area = match (area_kind.as_str(), area_box) {
             (_, Some(b)) => AreaSource::Box(b),
@@ -1087,7 +1114,7 @@ fn plan<'py>(
             &route,
             scenario.as_deref().map(Path::new),
             &o,
-            &NoProgress,
+            &interrupt,
         )?;
         Ok::<_, senloc_app::plan_run::PlanFailure>((
             done.csv(false).unwrap_or_default(),
@@ -1095,7 +1122,11 @@ fn plan<'py>(
             done.summary_json(),
         ))
     });
-    out.map_err(|e| plan_error(py, &e))
+    match out {
+        Err(PlanFailure::Stopped) => Err(interrupt.error()),
+        Err(e) => Err(plan_error(py, &e)),
+        Ok(v) => Ok(v),
+    }
 }
 
 /// The reports and tracks of a call, held while their columns are lent out.

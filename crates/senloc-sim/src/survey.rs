@@ -477,12 +477,35 @@ pub fn infos(route: &SampledRoute, points: &[[f64; 2]]) -> Vec<PointInfo> {
 
 /// The prediction at every point, in parallel, in the points' order.
 pub fn predict(route: &SampledRoute, points: &[[f64; 2]]) -> Vec<Prediction> {
+    predict_until(route, points, &|| true).unwrap_or_default()
+}
+
+/// Points a block of [`predict_until`] holds: a few milliseconds of work on a short
+/// route, so a stop is seen soon, and enough for every thread to share a block.
+pub const PREDICT_BLOCK: usize = 16_384;
+
+/// [`predict`], asking `go_on` between blocks of [`PREDICT_BLOCK`] points (on the calling
+/// thread, where a front end can look at its interrupt): `None` once it says no. The
+/// predictions are the same either way.
+pub fn predict_until(
+    route: &SampledRoute,
+    points: &[[f64; 2]],
+    go_on: &dyn Fn() -> bool,
+) -> Option<Vec<Prediction>> {
     let known = route.rules.bias_known;
-    points
-        .par_iter()
-        .with_min_len(256)
-        .map(|p| prediction(&point_info(route, p[0], p[1]), known))
-        .collect()
+    let mut out = Vec::with_capacity(points.len());
+    for block in points.chunks(PREDICT_BLOCK) {
+        if !go_on() {
+            return None;
+        }
+        out.par_extend(
+            block
+                .par_iter()
+                .with_min_len(256)
+                .map(|p| prediction(&point_info(route, p[0], p[1]), known)),
+        );
+    }
+    Some(out)
 }
 
 /// P(|e| < r) for a 2-D normal error with covariance eigenvalues 1 and `q` (0 <= q <= 1):
@@ -709,7 +732,9 @@ pub fn candidate_leg(
 /// The second leg that most reduces the worst predicted error over `points`, given the
 /// route so far (`first`): a grid search over directions, offsets and heights, then a
 /// finer one around the best. The search runs on at most `search_points` of the points
-/// (every k-th); the answer is evaluated on all of them.
+/// (every k-th); the answer is evaluated on all of them. `tick` after each candidate
+/// tried; `go_on` asked before each and between blocks of the points (on the calling
+/// thread): `None` once it says no.
 pub fn suggest(
     first: &Route,
     rules: &PlanRules,
@@ -717,7 +742,8 @@ pub fn suggest(
     opts: &SuggestOptions,
     search_points: usize,
     tick: &dyn Fn(),
-) -> Result<Suggestion, String> {
+    go_on: &dyn Fn() -> bool,
+) -> Result<Option<Suggestion>, String> {
     let stride = points.len().div_ceil(search_points.max(1)).max(1);
     let sub: Vec<[f64; 2]> = points.iter().step_by(stride).copied().collect();
     // The whole search bounded before it starts: every candidate leg (all are as long)
@@ -763,6 +789,9 @@ pub fn suggest(
     for &z in &opts.heights_m {
         for &d in &opts.directions_deg {
             for &o in &opts.offsets_m {
+                if !go_on() {
+                    return Ok(None);
+                }
                 let w = eval(d, o, z)?;
                 tried += 1;
                 tick();
@@ -794,6 +823,9 @@ pub fn suggest(
                     d0 + f64::from(i) * dstep / 3.0,
                     o0 + f64::from(j) * ostep / 3.0,
                 );
+                if !go_on() {
+                    return Ok(None);
+                }
                 let w = eval(d, o, z0)?;
                 tried += 1;
                 tick();
@@ -803,10 +835,16 @@ pub fn suggest(
     }
     let (_, d, o, z) = best.unwrap_or_else(|| unreachable!());
     let pass = candidate_leg(opts.area, d, o, z, opts.speed, rules.range)?;
-    let before = Worst::of(predict(&base, points).iter().map(|p| p.r95));
+    let Some(before) = predict_until(&base, points, go_on) else {
+        return Ok(None);
+    };
+    let before = Worst::of(before.iter().map(|p| p.r95));
     let both = SampledRoute::of_passes(first.passes.iter().chain(std::iter::once(&pass)), rules)?;
-    let after = Worst::of(predict(&both, points).iter().map(|p| p.r95));
-    Ok(Suggestion {
+    let Some(after) = predict_until(&both, points, go_on) else {
+        return Ok(None);
+    };
+    let after = Worst::of(after.iter().map(|p| p.r95));
+    Ok(Some(Suggestion {
         direction_deg: d.rem_euclid(360.0),
         offset_m: o,
         height_m: z,
@@ -815,7 +853,7 @@ pub fn suggest(
         before,
         after,
         tried,
-    })
+    }))
 }
 
 #[cfg(test)]

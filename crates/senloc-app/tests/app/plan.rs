@@ -107,7 +107,7 @@ fn the_predicted_error_at_a_point_is_the_core_bound() {
     let r = rules();
     let g = grid(&Area::Box([1000.0, 200.0, 3000.0, 1200.0]), 500.0).unwrap();
     let points = g.points.clone();
-    let o = plan(&east, &r, g, 20.0).unwrap();
+    let o = plan(&east, &r, g, 20.0, &|| true).unwrap();
     assert_eq!(o.predictions.len(), points.len());
     let track = Track::Sampled(east.passes[0].track.clone());
     for (p, pred) in points.iter().zip(&o.predictions) {
@@ -162,7 +162,7 @@ fn a_second_pass_lowers_the_error_and_never_raises_it() {
     let north = route(NORTH);
     let r = rules();
     let area = Area::Box([1000.0, 200.0, 3000.0, 1200.0]);
-    let one = plan(&east, &r, grid(&area, 250.0).unwrap(), 20.0).unwrap();
+    let one = plan(&east, &r, grid(&area, 250.0).unwrap(), 20.0, &|| true).unwrap();
     let leg = Suggestion {
         direction_deg: 0.0,
         offset_m: 0.0,
@@ -173,7 +173,7 @@ fn a_second_pass_lowers_the_error_and_never_raises_it() {
         after: Worst::of([]),
         tried: 1,
     };
-    let two = plan_with(&east, &leg, &r, grid(&area, 250.0).unwrap(), 20.0).unwrap();
+    let two = plan_with(&east, &leg, &r, grid(&area, 250.0).unwrap(), 20.0, &|| true).unwrap();
     assert_eq!(one.grid, two.grid);
     let mut lower = 0;
     for (a, b) in one.predictions.iter().zip(&two.predictions) {
@@ -195,7 +195,7 @@ fn a_sensors_prediction_is_its_own() {
     let east = route(EAST);
     let r = rules();
     let box_grid = grid(&Area::Box([1000.0, 200.0, 3000.0, 1200.0]), 500.0).unwrap();
-    let on_grid = plan(&east, &r, box_grid.clone(), 20.0).unwrap();
+    let on_grid = plan(&east, &r, box_grid.clone(), 20.0, &|| true).unwrap();
     let sensors = |n: usize| {
         Area::Points(
             box_grid.points[..n]
@@ -205,8 +205,8 @@ fn a_sensors_prediction_is_its_own() {
                 .collect(),
         )
     };
-    let few = plan(&east, &r, grid(&sensors(2), 0.0).unwrap(), 20.0).unwrap();
-    let all = plan(&east, &r, grid(&sensors(8), 0.0).unwrap(), 20.0).unwrap();
+    let few = plan(&east, &r, grid(&sensors(2), 0.0).unwrap(), 20.0, &|| true).unwrap();
+    let all = plan(&east, &r, grid(&sensors(8), 0.0).unwrap(), 20.0, &|| true).unwrap();
     assert_eq!(
         few.grid,
         Grid {

@@ -386,3 +386,44 @@ fn fewer_reports_than_unknowns_locate_nothing() {
     let w = senloc_sim::survey::Worst::of([3.0, f64::INFINITY, 5.0]);
     assert_eq!((w.unlocatable, w.located, w.max_r95), (1, 2, 5.0));
 }
+
+/// A plan asked to stop stops between blocks of points, and one that goes on gives the
+/// predictions of `predict`, bit for bit, however its blocks fall.
+#[test]
+fn a_plan_stops_between_blocks_when_told_and_is_the_same_when_not() {
+    use senloc_sim::survey::{PREDICT_BLOCK, predict_until};
+    use std::sync::atomic::{AtomicUsize, Ordering};
+    let route = Route::from_toml_str(ROUTE, None).unwrap();
+    let sampled = SampledRoute::new(&route, &rules(1.0)).unwrap();
+    let n = 2 * PREDICT_BLOCK + 17;
+    let points: Vec<[f64; 2]> = (0..n)
+        .map(|k| {
+            [
+                -2000.0 + (k % 300) as f64 * 25.0,
+                -1500.0 + (k / 300) as f64 * 25.0,
+            ]
+        })
+        .collect();
+    let asked = AtomicUsize::new(0);
+    let whole = predict_until(&sampled, &points, &|| {
+        asked.fetch_add(1, Ordering::Relaxed);
+        true
+    })
+    .unwrap();
+    assert_eq!(asked.load(Ordering::Relaxed), 3, "asked once a block");
+    let each: Vec<_> = points
+        .chunks(1000)
+        .flat_map(|c| predict(&sampled, c))
+        .collect();
+    assert_eq!(whole.len(), n);
+    for (a, b) in whole.iter().zip(&each) {
+        assert_eq!(a.r95.to_bits(), b.r95.to_bits());
+        assert_eq!(a.reports, b.reports);
+    }
+    let asked = AtomicUsize::new(0);
+    let stopped = predict_until(&sampled, &points, &|| {
+        asked.fetch_add(1, Ordering::Relaxed) < 1
+    });
+    assert!(stopped.is_none());
+    assert_eq!(asked.load(Ordering::Relaxed), 2, "no block after the no");
+}

@@ -553,7 +553,7 @@ fn plan(points: usize, repeat: usize) -> Result<(), Failure> {
     for _ in 0..repeat {
         let t = Instant::now();
         let g = grid(&area, 10.0).map_err(|m| Failure::Data(anyhow!(m)))?;
-        let o = plan(&route, &rules, g, 10.0).map_err(|m| Failure::Data(anyhow!(m)))?;
+        let o = plan(&route, &rules, g, 10.0, &|| true).map_err(|m| Failure::Data(anyhow!(m)))?;
         times.push(t.elapsed().as_secs_f64());
         last = Some(o);
     }
