@@ -17,6 +17,7 @@
 pub mod angle;
 pub mod bias;
 pub mod bound;
+pub mod calibrate;
 pub mod classic;
 pub mod dist;
 pub mod error;

@@ -23,7 +23,7 @@ mod covariance;
 mod diagnostics;
 mod fit;
 mod given_bias;
-mod linalg;
+pub(crate) mod linalg;
 mod lm;
 mod loss;
 mod model;

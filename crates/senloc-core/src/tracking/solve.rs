@@ -70,7 +70,7 @@ fn prior_sd(h: f64, accel_sd: f64) -> f64 {
     accel_sd * h * h
 }
 
-fn prior_cost(sp: &Spline, accel_sd: f64) -> f64 {
+pub(crate) fn prior_cost(sp: &Spline, accel_sd: f64) -> f64 {
     let s = prior_sd(sp.h, accel_sd);
     sp.ctrl
         .windows(3)

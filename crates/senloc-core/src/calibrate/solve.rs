@@ -1,0 +1,607 @@
+//! The joint solve: Levenberg-Marquardt with iteratively reweighted robust weights on the
+//! block-arrow normal equations, the paths eliminated.
+//!
+//! With `p_k` a path's control points and `s` the sensors' (x, y, bias), the normal
+//! matrix is `[[P, B], [B', Q]]`, `P` block diagonal (a banded block a path), `B` the
+//! couplings (path `k`, sensor `i` where `i` heard `k`), `Q` block diagonal (3x3 a sensor:
+//! its reports and its anchor). Then `S = Q - B' P^-1 B` (the sensors' reduced system),
+//! `S ds = g_s - B' P^-1 g_p`, and `dp_k = P_k^-1 (g_k - B_k ds)`. Each path costs a
+//! banded factorisation and three solves per sensor that heard it; `S` is dense over
+//! the sensors.
+
+use super::dense::Dense;
+use super::gauge::{motion_sds, unfixed};
+use super::{
+    CalError, CalOptions, CalSensor, Calibration, MAX_CAL_REPORTS, MAX_CAL_SENSORS,
+    MAX_CAL_TARGETS, SensorEstimate,
+};
+use crate::angle::wrap_pi;
+use crate::error::{CoreError, Degeneracy};
+use crate::ml::Loss;
+use crate::tracking::banded::Banded;
+use crate::tracking::model::{Seen, air_speed_bound, seen};
+use crate::tracking::solve::{OUTLIER_SD, add_prior, prior_cost, row};
+use crate::tracking::{Spline, TrackReport, TrackSensor, track};
+
+/// The state: each sensor's (x, y, bias) and each kept path.
+#[derive(Clone)]
+struct State {
+    s: Vec<[f64; 3]>,
+    p: Vec<Spline>,
+}
+
+/// The problem: the sensors, the kept vehicles' reports (clocks taken off), the options.
+struct Problem<'a> {
+    sensors: &'a [CalSensor],
+    targets: Vec<Vec<TrackReport>>,
+    opts: &'a CalOptions,
+}
+
+/// Every report evaluated on one state: per path, its reports' model and residuals.
+struct Eval {
+    seen: Vec<Vec<Seen>>,
+    r: Vec<Vec<f64>>,
+}
+
+/// One path's part of the normal equations.
+struct PathSystem {
+    a: Banded,
+    g: Vec<f64>,
+    /// The sensors that heard it (sorted), and for each its coupling columns `B_ki`
+    /// (rows of the path's parameters, three columns).
+    heard: Vec<usize>,
+    b: Vec<Vec<[f64; 3]>>,
+}
+
+/// The whole normal system of one state.
+struct System {
+    paths: Vec<PathSystem>,
+    q: Vec<[[f64; 3]; 3]>,
+    gs: Vec<[f64; 3]>,
+}
+
+impl Problem<'_> {
+    fn sd(&self, r: &TrackReport) -> f64 {
+        self.sensors[r.sensor].sigma / r.weight.sqrt()
+    }
+
+    fn evaluate(&self, st: &State) -> Result<Eval, CoreError> {
+        let m = &self.opts.track.medium;
+        let mut seen_all = Vec::with_capacity(self.targets.len());
+        let mut r_all = Vec::with_capacity(self.targets.len());
+        for (reps, sp) in self.targets.iter().zip(&st.p) {
+            let vmax = air_speed_bound(sp, m);
+            let mut sv = Vec::with_capacity(reps.len());
+            let mut rv = Vec::with_capacity(reps.len());
+            for rep in reps {
+                let s = st.s[rep.sensor];
+                let v = seen(sp, [s[0], s[1]], rep.t, m, vmax)?;
+                rv.push(wrap_pi(rep.bearing - s[2] - v.theta));
+                sv.push(v);
+            }
+            seen_all.push(sv);
+            r_all.push(rv);
+        }
+        Ok(Eval {
+            seen: seen_all,
+            r: r_all,
+        })
+    }
+
+    fn cost(&self, st: &State, e: &Eval, loss: Loss) -> f64 {
+        let mut c = 0.0;
+        for (reps, r) in self.targets.iter().zip(&e.r) {
+            for (rep, ri) in reps.iter().zip(r) {
+                c += loss.rho(ri / self.sd(rep));
+            }
+        }
+        for sp in &st.p {
+            c += prior_cost(sp, self.opts.track.accel_sd);
+        }
+        for (s, cs) in st.s.iter().zip(self.sensors) {
+            if let Some(pr) = &cs.prior {
+                let d: [f64; 3] = std::array::from_fn(|i| s[i] - pr.mean[i]);
+                let mut q = 0.0;
+                for i in 0..3 {
+                    for j in 0..3 {
+                        q += d[i] * pr.info[i][j] * d[j];
+                    }
+                }
+                c += 0.5 * q;
+            }
+        }
+        c
+    }
+
+    /// The normal equations at `st`, each report weighted by `weight` of its standardised
+    /// residual (a loss's IRLS weight; the covariance's inlier indicator).
+    /// The paths' acceleration prior counts `prior` times (1; a millionth where only what
+    /// the reports and anchors fix is asked, [`unfixed`]).
+    fn system(&self, st: &State, e: &Eval, weight: &dyn Fn(f64) -> f64, prior: f64) -> System {
+        let n_s = self.sensors.len();
+        let mut q = vec![[[0.0; 3]; 3]; n_s];
+        let mut gs = vec![[0.0; 3]; n_s];
+        let mut paths = Vec::with_capacity(self.targets.len());
+        for (k, reps) in self.targets.iter().enumerate() {
+            let sp = &st.p[k];
+            let np = 2 * sp.ctrl.len();
+            let mut a = Banded::zeros(np);
+            let mut g = vec![0.0; np];
+            let mut heard: Vec<usize> = reps.iter().map(|r| r.sensor).collect();
+            heard.sort_unstable();
+            heard.dedup();
+            let mut b = vec![vec![[0.0; 3]; np]; heard.len()];
+            for (i, rep) in reps.iter().enumerate() {
+                let sd = self.sd(rep);
+                let res = e.r[k][i];
+                let w = weight(res / sd) / (sd * sd);
+                let sv = &e.seen[k][i];
+                let (idx, jac) = row(sv);
+                let js = [sv.d_sensor[0], sv.d_sensor[1], 1.0];
+                a.add_outer(&idx, &jac, w);
+                for m in 0..8 {
+                    g[idx[m]] += w * jac[m] * res;
+                }
+                let h = heard.binary_search(&rep.sensor).unwrap_or(0);
+                for m in 0..8 {
+                    for c in 0..3 {
+                        b[h][idx[m]][c] += w * jac[m] * js[c];
+                    }
+                }
+                for c in 0..3 {
+                    for d in 0..3 {
+                        q[rep.sensor][c][d] += w * js[c] * js[d];
+                    }
+                    gs[rep.sensor][c] += w * js[c] * res;
+                }
+            }
+            add_prior(&mut a, Some(&mut g), sp, self.opts.track.accel_sd, prior);
+            paths.push(PathSystem { a, g, heard, b });
+        }
+        for (i, cs) in self.sensors.iter().enumerate() {
+            if let Some(pr) = &cs.prior {
+                for c in 0..3 {
+                    for d in 0..3 {
+                        q[i][c][d] += pr.info[c][d];
+                        gs[i][c] -= pr.info[c][d] * (st.s[i][d] - pr.mean[d]);
+                    }
+                }
+            }
+        }
+        System { paths, q, gs }
+    }
+}
+
+/// A path's `P^-1 g` and `P^-1 B` (three columns a heard sensor).
+type Back = (Vec<f64>, Vec<[Vec<f64>; 3]>);
+
+/// The paths eliminated: the sensors' reduced system and right-hand side, and each
+/// path's factor, `P^-1 g` and `P^-1 B` for the back-substitution.
+struct Reduced {
+    s: Dense,
+    rhs: Vec<f64>,
+    back: Vec<Back>,
+}
+
+/// Reduces `sys` with the damping `lambda` (a share of each diagonal entry); `None` where
+/// a path's block is not positive definite.
+fn reduce(sys: &System, lambda: f64) -> Option<Reduced> {
+    let n_s = sys.q.len();
+    let mut s = Dense::zeros(3 * n_s);
+    let mut rhs = vec![0.0; 3 * n_s];
+    for (i, (qi, gi)) in sys.q.iter().zip(&sys.gs).enumerate() {
+        for c in 0..3 {
+            for d in 0..3 {
+                s.add(3 * i + c, 3 * i + d, qi[c][d]);
+            }
+            s.add(3 * i + c, 3 * i + c, lambda * qi[c][c].max(1e-12));
+            rhs[3 * i + c] = gi[c];
+        }
+    }
+    let mut back = Vec::with_capacity(sys.paths.len());
+    for ps in &sys.paths {
+        let n = ps.a.n();
+        let mut a = ps.a.clone();
+        for i in 0..n {
+            a.add(i, i, lambda * ps.a.get(i, i).max(1e-12));
+        }
+        let l = a.cholesky()?;
+        let y = l.solve_factored(&ps.g);
+        let x: Vec<[Vec<f64>; 3]> =
+            ps.b.iter()
+                .map(|bj| {
+                    std::array::from_fn(|c| {
+                        l.solve_factored(&bj.iter().map(|r| r[c]).collect::<Vec<_>>())
+                    })
+                })
+                .collect();
+        for (hi, &i) in ps.heard.iter().enumerate() {
+            for c in 0..3 {
+                let bic = &ps.b[hi];
+                rhs[3 * i + c] -= (0..n).map(|r| bic[r][c] * y[r]).sum::<f64>();
+                for (hj, &j) in ps.heard.iter().enumerate() {
+                    for d in 0..3 {
+                        let v: f64 = (0..n).map(|r| bic[r][c] * x[hj][d][r]).sum();
+                        s.add(3 * i + c, 3 * j + d, -v);
+                    }
+                }
+            }
+        }
+        back.push((y, x));
+    }
+    Some(Reduced { s, rhs, back })
+}
+
+/// The state moved by the reduced system's solution.
+fn step(st: &State, red: &Reduced, paths: &[PathSystem], l: &Dense) -> (State, f64) {
+    let ds = l.solve_factored(&red.rhs);
+    let mut out = st.clone();
+    let mut biggest = 0.0f64;
+    for (i, s) in out.s.iter_mut().enumerate() {
+        for c in 0..3 {
+            s[c] += ds[3 * i + c];
+        }
+        biggest = biggest.max(ds[3 * i].abs()).max(ds[3 * i + 1].abs());
+    }
+    for ((sp, (y, x)), ps) in out.p.iter_mut().zip(&red.back).zip(paths) {
+        let mut dp = y.clone();
+        for (hj, &j) in ps.heard.iter().enumerate() {
+            for d in 0..3 {
+                for (r, v) in dp.iter_mut().enumerate() {
+                    *v -= x[hj][d][r] * ds[3 * j + d];
+                }
+            }
+        }
+        for (k, c) in sp.ctrl.iter_mut().enumerate() {
+            c[0] += dp[2 * k];
+            c[1] += dp[2 * k + 1];
+            biggest = biggest.max(dp[2 * k].abs()).max(dp[2 * k + 1].abs());
+        }
+    }
+    (out, biggest)
+}
+
+fn check(sensors: &[CalSensor], targets: &[Vec<TrackReport>]) -> Result<(), CoreError> {
+    let bad = |m: String| Err(CoreError::InvalidOption(m));
+    if sensors.len() > MAX_CAL_SENSORS {
+        return bad(format!(
+            "over {MAX_CAL_SENSORS} sensors for one calibration"
+        ));
+    }
+    if targets.len() > MAX_CAL_TARGETS {
+        return bad(format!(
+            "over {MAX_CAL_TARGETS} vehicles for one calibration"
+        ));
+    }
+    if targets.iter().map(Vec::len).sum::<usize>() > MAX_CAL_REPORTS {
+        return bad(format!(
+            "over {MAX_CAL_REPORTS} reports for one calibration"
+        ));
+    }
+    for s in sensors {
+        let prior_ok = s.prior.is_none_or(|p| {
+            p.mean
+                .iter()
+                .chain(p.info.iter().flatten())
+                .all(|v| v.is_finite())
+        });
+        if ![s.x, s.y, s.bias, s.sigma, s.clock]
+            .iter()
+            .all(|v| v.is_finite())
+            || s.sigma <= 0.0
+            || !prior_ok
+        {
+            return bad(
+                "a sensor's position, bias, sigma, clock or anchor is not finite, or its \
+                 sigma is not positive"
+                    .into(),
+            );
+        }
+    }
+    for r in targets.iter().flatten() {
+        let ok = r.sensor < sensors.len()
+            && r.t.is_finite()
+            && r.bearing.is_finite()
+            && r.weight > 0.0
+            && r.weight <= 1.0;
+        if !ok {
+            return bad(format!(
+                "a report (t = {}) names no sensor or is not finite",
+                r.t
+            ));
+        }
+    }
+    Ok(())
+}
+
+/// The reports with each sensor's clock taken off (true reception times).
+fn received(sensors: &[CalSensor], reps: &[TrackReport]) -> Vec<TrackReport> {
+    reps.iter()
+        .map(|r| TrackReport {
+            t: r.t - sensors[r.sensor].clock,
+            ..*r
+        })
+        .collect()
+}
+
+/// The sensors' positions where a motion is measured: those the unknowns move.
+fn positions(st: &State) -> Vec<[f64; 2]> {
+    st.s.iter().map(|s| [s[0], s[1]]).collect()
+}
+
+/// Sensors no report reaches and with no anchor are left as they are: they are not
+/// unknowns (their block would be empty). Their indices in `sensors`, and a sensor's
+/// place among the unknowns.
+fn unknowns(sensors: &[CalSensor], targets: &[Vec<TrackReport>]) -> (Vec<usize>, Vec<usize>) {
+    let mut heard = vec![false; sensors.len()];
+    for r in targets.iter().flatten() {
+        heard[r.sensor] = true;
+    }
+    let kept: Vec<usize> = (0..sensors.len())
+        .filter(|&i| heard[i] || sensors[i].prior.is_some())
+        .collect();
+    let mut place = vec![usize::MAX; sensors.len()];
+    for (k, &i) in kept.iter().enumerate() {
+        place[i] = k;
+    }
+    (kept, place)
+}
+
+pub(super) fn calibrate(
+    sensors: &[CalSensor],
+    targets: &[Vec<TrackReport>],
+    opts: &CalOptions,
+) -> Result<Calibration, CalError> {
+    check(sensors, targets)?;
+    let (kept, place) = unknowns(sensors, targets);
+    let sub: Vec<CalSensor> = kept.iter().map(|&i| sensors[i]).collect();
+    // Each vehicle's start: the tracker's path with the field as it stands.
+    let field: Vec<TrackSensor> = sensors
+        .iter()
+        .map(|s| TrackSensor {
+            x: s.x,
+            y: s.y,
+            bias: s.bias,
+            sigma: s.sigma,
+            cov: [[0.0; 3]; 3],
+            clock: s.clock,
+        })
+        .collect();
+    let mut paths: Vec<Result<Spline, String>> = Vec::with_capacity(targets.len());
+    let mut reps_kept = Vec::new();
+    let mut starts = Vec::new();
+    for reps in targets {
+        match track(&field, reps, &opts.track) {
+            Ok(sol) => {
+                paths.push(Ok(sol.spline.clone()));
+                starts.push(sol.spline);
+                reps_kept.push(
+                    received(sensors, reps)
+                        .into_iter()
+                        .map(|r| TrackReport {
+                            sensor: place[r.sensor],
+                            ..r
+                        })
+                        .collect::<Vec<_>>(),
+                );
+            }
+            Err(e) => paths.push(Err(e.to_string())),
+        }
+    }
+    let prob = Problem {
+        sensors: &sub,
+        targets: reps_kept,
+        opts,
+    };
+    let mut st = State {
+        s: sub.iter().map(|s| [s.x, s.y, s.bias]).collect(),
+        p: starts,
+    };
+    let loss = opts.track.loss;
+    let huber = if loss == Loss::L2 {
+        Loss::L2
+    } else {
+        Loss::HUBER
+    };
+    let mut e = prob.evaluate(&st)?;
+    // What the anchors leave free, before any step: the reduced system at the start.
+    // The paths' prior nearly left out: a regulariser, not an anchor (at full weight it
+    // holds a straight road's heading to some hundreds of metres at a field's edge).
+    let sys = prob.system(&st, &e, &|u| huber.weight(u), 1e-6);
+    let red = reduce(&sys, 0.0).ok_or(CoreError::Degenerate(Degeneracy::SingularInformation))?;
+    let free = unfixed(&red.s, &positions(&st));
+    if !free.is_empty() {
+        return Err(CalError::Unfixed(free));
+    }
+    // Huber first; a redescending loss from its answer, as the tracker and locate do.
+    let (s2, e2, mut iterations, mut converged) = run(&prob, st, e, huber)?;
+    st = s2;
+    e = e2;
+    if loss != huber {
+        let (s3, e3, its, conv) = run(&prob, st, e, loss)?;
+        st = s3;
+        e = e3;
+        iterations += its;
+        converged = conv;
+    }
+    // The covariance: the reduced system at the answer, the sandwich factor of a robust
+    // loss, the outliers out of the information.
+    let n_rep: usize = prob.targets.iter().map(Vec::len).sum();
+    let mut u_all = Vec::with_capacity(n_rep);
+    for (reps, r) in prob.targets.iter().zip(&e.r) {
+        for (rep, ri) in reps.iter().zip(r) {
+            u_all.push(ri / prob.sd(rep));
+        }
+    }
+    let kfac = if loss == Loss::L2 {
+        1.0
+    } else {
+        let s_psi2: f64 = u_all.iter().map(|&x| loss.psi(x).powi(2)).sum();
+        let s_dpsi: f64 = u_all.iter().map(|&x| loss.dpsi(x)).sum();
+        let n_par = 3 * sub.len() + st.p.iter().map(|p| 2 * p.ctrl.len()).sum::<usize>();
+        let dof = n_rep.saturating_sub(n_par).max(1);
+        let a = s_psi2 / dof as f64;
+        let b = (s_dpsi / n_rep.max(1) as f64).max(1e-6);
+        a / (b * b)
+    };
+    let inlier = |u: f64| if u.abs() <= OUTLIER_SD { 1.0 } else { 0.0 };
+    let sys = prob.system(&st, &e, &inlier, 1.0);
+    let red = reduce(&sys, 0.0).ok_or(CoreError::Degenerate(Degeneracy::SingularInformation))?;
+    let l = red
+        .s
+        .cholesky()
+        .ok_or(CoreError::Degenerate(Degeneracy::SingularInformation))?;
+    let blocks = l.inverse_blocks::<3>();
+    let motions = motion_sds(&l, &positions(&st))
+        .into_iter()
+        .map(|(m, sd)| (m, sd * kfac.sqrt()))
+        .collect();
+    let mut counts = vec![(0usize, 0usize); sub.len()];
+    for (reps, r) in prob.targets.iter().zip(&e.r) {
+        for (rep, ri) in reps.iter().zip(r) {
+            counts[rep.sensor].0 += 1;
+            if (ri / prob.sd(rep)).abs() > OUTLIER_SD {
+                counts[rep.sensor].1 += 1;
+            }
+        }
+    }
+    let out = sensors
+        .iter()
+        .enumerate()
+        .map(|(i, s)| match place[i] {
+            usize::MAX => SensorEstimate {
+                x: s.x,
+                y: s.y,
+                bias: s.bias,
+                cov: None,
+                reports: 0,
+                outliers: 0,
+            },
+            k => SensorEstimate {
+                x: st.s[k][0],
+                y: st.s[k][1],
+                bias: st.s[k][2],
+                cov: Some(std::array::from_fn(|a| {
+                    std::array::from_fn(|b| blocks[k][a][b] * kfac)
+                })),
+                reports: counts[k].0,
+                outliers: counts[k].1,
+            },
+        })
+        .collect();
+    // The kept paths as solved, in their vehicles' places.
+    let mut solved = st.p.into_iter();
+    for p in paths.iter_mut().filter(|p| p.is_ok()) {
+        if let Some(sp) = solved.next() {
+            *p = Ok(sp);
+        }
+    }
+    Ok(Calibration {
+        sensors: out,
+        paths,
+        motions,
+        iterations,
+        converged,
+    })
+}
+
+/// One robust fit from `st` with `loss`.
+fn run(
+    prob: &Problem<'_>,
+    mut st: State,
+    mut e: Eval,
+    loss: Loss,
+) -> Result<(State, Eval, usize, bool), CoreError> {
+    let mut cost = prob.cost(&st, &e, loss);
+    let mut lambda = 1e-6;
+    for it in 0..prob.opts.max_iterations {
+        let sys = prob.system(&st, &e, &|u| loss.weight(u), 1.0);
+        let mut accepted = false;
+        for _ in 0..12 {
+            let Some(red) = reduce(&sys, lambda) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let Some(l) = red.s.cholesky() else {
+                lambda *= 10.0;
+                continue;
+            };
+            let (trial, biggest) = step(&st, &red, &sys.paths, &l);
+            // A step that makes a path supersonic or puts it on a sensor is refused.
+            let Ok(te) = prob.evaluate(&trial) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let tc = prob.cost(&trial, &te, loss);
+            if tc <= cost {
+                let flat = cost - tc <= 1e-12 * cost.max(1e-300);
+                st = trial;
+                e = te;
+                cost = tc;
+                lambda = (lambda * 0.1).max(1e-12);
+                accepted = true;
+                if biggest < 1e-4 || flat {
+                    return Ok((st, e, it + 1, true));
+                }
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !accepted {
+            return Ok((st, e, it + 1, true));
+        }
+    }
+    let n = prob.opts.max_iterations;
+    Ok((st, e, n, false))
+}
+
+pub(super) fn bound(
+    sensors: &[CalSensor],
+    targets: &[Vec<TrackReport>],
+    paths: &[Spline],
+    opts: &CalOptions,
+) -> Result<Vec<Option<[[f64; 3]; 3]>>, CalError> {
+    check(sensors, targets)?;
+    if paths.len() != targets.len() {
+        return Err(CoreError::InvalidOption("a path for every vehicle".into()).into());
+    }
+    let (kept, place) = unknowns(sensors, targets);
+    let sub: Vec<CalSensor> = kept.iter().map(|&i| sensors[i]).collect();
+    let prob = Problem {
+        sensors: &sub,
+        targets: targets
+            .iter()
+            .map(|reps| {
+                received(sensors, reps)
+                    .into_iter()
+                    .map(|r| TrackReport {
+                        sensor: place[r.sensor],
+                        ..r
+                    })
+                    .collect()
+            })
+            .collect(),
+        opts,
+    };
+    let st = State {
+        s: sub.iter().map(|s| [s.x, s.y, s.bias]).collect(),
+        p: paths.to_vec(),
+    };
+    let e = prob.evaluate(&st)?;
+    let gauge = prob.system(&st, &e, &|_| 1.0, 1e-6);
+    let red = reduce(&gauge, 0.0).ok_or(CoreError::Degenerate(Degeneracy::SingularInformation))?;
+    let free = unfixed(&red.s, &positions(&st));
+    if !free.is_empty() {
+        return Err(CalError::Unfixed(free));
+    }
+    let sys = prob.system(&st, &e, &|_| 1.0, 1.0);
+    let red = reduce(&sys, 0.0).ok_or(CoreError::Degenerate(Degeneracy::SingularInformation))?;
+    let l = red
+        .s
+        .cholesky()
+        .ok_or(CoreError::Degenerate(Degeneracy::SingularInformation))?;
+    let blocks = l.inverse_blocks::<3>();
+    Ok((0..sensors.len())
+        .map(|i| (place[i] != usize::MAX).then(|| blocks[place[i]]))
+        .collect())
+}
