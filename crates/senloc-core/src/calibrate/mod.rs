@@ -77,6 +77,19 @@ impl Prior {
             info: std::array::from_fn(|i| std::array::from_fn(|j| inv[i][j])),
         })
     }
+
+    /// The covariance the information stands for; `None` where it is singular (an anchor
+    /// of only some of the unknowns).
+    pub fn covariance(&self) -> Option<[[f64; 3]; 3]> {
+        let mut m = [[0.0; 4]; 4];
+        for i in 0..3 {
+            for j in 0..3 {
+                m[i][j] = self.info[i][j];
+            }
+        }
+        let inv = crate::ml::linalg::inv_sym(&m, 3)?;
+        Some(std::array::from_fn(|i| std::array::from_fn(|j| inv[i][j])))
+    }
 }
 
 /// A sensor of the field: where calibration starts (its current estimate), its bearing

@@ -35,13 +35,26 @@ struct Problem<'a> {
     sensors: &'a [CalSensor],
     targets: Vec<Vec<TrackReport>>,
     opts: &'a CalOptions,
+    /// Each report's sd, its range's share ([`SOURCE_EXTENT_M`]) set once at the start:
+    /// an sd that moved with the unknowns would make the cost one that Gauss-Newton's
+    /// steps do not descend.
+    sds: Vec<Vec<f64>>,
 }
 
-/// Every report evaluated on one state: per path, its reports' model and residuals.
+/// Every report evaluated on one state: per path, its reports' model, residuals and sd.
 struct Eval {
     seen: Vec<Vec<Seen>>,
     r: Vec<Vec<f64>>,
+    sd: Vec<Vec<f64>>,
 }
+
+/// The size (m) of a vehicle as a source of sound: a bearing to it from closer than some
+/// metres is not a bearing to a point. Each report's sd is `sqrt(sd^2 + (E / rho)^2)`,
+/// `rho` its range at the start: beyond 100 m it adds under 1% to a degree's variance, but a road
+/// over a sensor (a range of centimetres, which the simulator and real traffic both
+/// give) no longer carries 10^15 times the information of the rest, which no factor
+/// holds in double precision.
+pub const SOURCE_EXTENT_M: f64 = 0.5;
 
 /// One path's part of the normal equations.
 struct PathSystem {
@@ -69,30 +82,38 @@ impl Problem<'_> {
         let m = &self.opts.track.medium;
         let mut seen_all = Vec::with_capacity(self.targets.len());
         let mut r_all = Vec::with_capacity(self.targets.len());
-        for (reps, sp) in self.targets.iter().zip(&st.p) {
+        let mut sd_all = Vec::with_capacity(self.targets.len());
+        for (k, (reps, sp)) in self.targets.iter().zip(&st.p).enumerate() {
             let vmax = air_speed_bound(sp, m);
             let mut sv = Vec::with_capacity(reps.len());
             let mut rv = Vec::with_capacity(reps.len());
-            for rep in reps {
+            let mut dv = Vec::with_capacity(reps.len());
+            for (i, rep) in reps.iter().enumerate() {
                 let s = st.s[rep.sensor];
                 let v = seen(sp, [s[0], s[1]], rep.t, m, vmax)?;
                 rv.push(wrap_pi(rep.bearing - s[2] - v.theta));
+                dv.push(match self.sds.get(k).and_then(|d| d.get(i)) {
+                    Some(&d) => d,
+                    None => self.sd(rep).hypot(SOURCE_EXTENT_M / v.rho),
+                });
                 sv.push(v);
             }
             seen_all.push(sv);
             r_all.push(rv);
+            sd_all.push(dv);
         }
         Ok(Eval {
             seen: seen_all,
             r: r_all,
+            sd: sd_all,
         })
     }
 
     fn cost(&self, st: &State, e: &Eval, loss: Loss) -> f64 {
         let mut c = 0.0;
-        for (reps, r) in self.targets.iter().zip(&e.r) {
-            for (rep, ri) in reps.iter().zip(r) {
-                c += loss.rho(ri / self.sd(rep));
+        for (r, sd) in e.r.iter().zip(&e.sd) {
+            for (ri, si) in r.iter().zip(sd) {
+                c += loss.rho(ri / si);
             }
         }
         for sp in &st.p {
@@ -132,7 +153,7 @@ impl Problem<'_> {
             heard.dedup();
             let mut b = vec![vec![[0.0; 3]; np]; heard.len()];
             for (i, rep) in reps.iter().enumerate() {
-                let sd = self.sd(rep);
+                let sd = e.sd[k][i];
                 let res = e.r[k][i];
                 let w = weight(res / sd) / (sd * sd);
                 let sv = &e.seen[k][i];
@@ -388,10 +409,11 @@ pub(super) fn calibrate(
             Err(e) => paths.push(Err(e.to_string())),
         }
     }
-    let prob = Problem {
+    let mut prob = Problem {
         sensors: &sub,
         targets: reps_kept,
         opts,
+        sds: Vec::new(),
     };
     let mut st = State {
         s: sub.iter().map(|s| [s.x, s.y, s.bias]).collect(),
@@ -404,6 +426,7 @@ pub(super) fn calibrate(
         Loss::HUBER
     };
     let mut e = prob.evaluate(&st)?;
+    prob.sds = e.sd.clone();
     // What the anchors leave free, before any step: the reduced system at the start.
     // The paths' prior nearly left out: a regulariser, not an anchor (at full weight it
     // holds a straight road's heading to some hundreds of metres at a field's edge).
@@ -428,9 +451,9 @@ pub(super) fn calibrate(
     // loss, the outliers out of the information.
     let n_rep: usize = prob.targets.iter().map(Vec::len).sum();
     let mut u_all = Vec::with_capacity(n_rep);
-    for (reps, r) in prob.targets.iter().zip(&e.r) {
-        for (rep, ri) in reps.iter().zip(r) {
-            u_all.push(ri / prob.sd(rep));
+    for (r, sd) in e.r.iter().zip(&e.sd) {
+        for (ri, si) in r.iter().zip(sd) {
+            u_all.push(ri / si);
         }
     }
     let kfac = if loss == Loss::L2 {
@@ -457,10 +480,10 @@ pub(super) fn calibrate(
         .map(|(m, sd)| (m, sd * kfac.sqrt()))
         .collect();
     let mut counts = vec![(0usize, 0usize); sub.len()];
-    for (reps, r) in prob.targets.iter().zip(&e.r) {
-        for (rep, ri) in reps.iter().zip(r) {
+    for ((reps, r), sd) in prob.targets.iter().zip(&e.r).zip(&e.sd) {
+        for ((rep, ri), si) in reps.iter().zip(r).zip(sd) {
             counts[rep.sensor].0 += 1;
-            if (ri / prob.sd(rep)).abs() > OUTLIER_SD {
+            if (ri / si).abs() > OUTLIER_SD {
                 counts[rep.sensor].1 += 1;
             }
         }
@@ -534,13 +557,15 @@ fn run(
             };
             let tc = prob.cost(&trial, &te, loss);
             if tc <= cost {
-                let flat = cost - tc <= 1e-12 * cost.max(1e-300);
+                // In the likelihood's units: a gain of 1e-3 moves no unknown by more than
+                // 0.05 of its sd.
+                let flat = cost - tc <= 1e-3;
                 st = trial;
                 e = te;
                 cost = tc;
                 lambda = (lambda * 0.1).max(1e-12);
                 accepted = true;
-                if biggest < 1e-4 || flat {
+                if biggest < 1e-3 || flat {
                     return Ok((st, e, it + 1, true));
                 }
                 break;
@@ -582,6 +607,7 @@ pub(super) fn bound(
             })
             .collect(),
         opts,
+        sds: Vec::new(),
     };
     let st = State {
         s: sub.iter().map(|s| [s.x, s.y, s.bias]).collect(),

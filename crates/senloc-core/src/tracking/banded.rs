@@ -69,7 +69,6 @@ impl Banded {
     pub fn cholesky(&self) -> Option<Banded> {
         let n = self.n();
         let mut l = Banded::zeros(n);
-        let scale = (0..n).map(|i| self.a[i][0].abs()).fold(0.0, f64::max);
         for i in 0..n {
             for d in (0..=BAND.min(i)).rev() {
                 let j = i - d;
@@ -80,7 +79,9 @@ impl Banded {
                     s -= l.a[i][i - k] * l.a[j][j - k];
                 }
                 if d == 0 {
-                    if s.is_nan() || s <= 1e-14 * scale || !s.is_finite() {
+                    // Against the row's own diagonal: a path that passes a sensor within
+                    // metres has entries there 10^15 times those of its quiet spans.
+                    if s.is_nan() || s <= 1e-14 * self.a[i][0].abs() || !s.is_finite() {
                         return None;
                     }
                     l.a[i][0] = s.sqrt();
