@@ -8,6 +8,7 @@
 // A library prints nothing: its callers decide what reaches the terminal.
 #![warn(clippy::print_stdout, clippy::print_stderr)]
 
+pub mod calibration;
 pub mod crlb;
 pub mod fix;
 pub mod options;

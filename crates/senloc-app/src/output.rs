@@ -148,6 +148,7 @@ pub fn results_meta(l: &Loaded, run: Option<&RunMeta>) -> ResultsMeta {
         run: run.cloned(),
         unattributed_bad_rows: l.bad_rows.iter().filter(|b| b.owner.is_none()).count(),
         wind: None,
+        calibration: None,
     }
 }
 

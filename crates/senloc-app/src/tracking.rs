@@ -222,6 +222,33 @@ fn group_reports<'a>(
     settings: &TrackSettings,
 ) -> Result<Grouped, TrackRunError> {
     let (sensors, notes) = records_sensors(records, settings.sigma_deg);
+    let ids: Vec<&str> = sensors.iter().map(|s| s.0.as_str()).collect();
+    let (groups, unplaced, labelled) = group_by_target(&ids, meta, reports, settings)?;
+    Ok(Grouped {
+        sensors,
+        notes,
+        groups,
+        unplaced,
+        labelled,
+    })
+}
+
+/// Each target's reports (`target` for all when none is named), `sensor` the index of
+/// its id in `ids`; the reports of other sensors counted; whether any names its target.
+pub(crate) type TargetGroups = (
+    std::collections::BTreeMap<String, Vec<TrackReport>>,
+    usize,
+    bool,
+);
+
+/// [`group_reports`] on the sensors' ids alone: the one rule for the tracker and the
+/// calibration.
+pub(crate) fn group_by_target(
+    ids: &[&str],
+    meta: &senloc_io::write::ResultsMeta,
+    reports: &[TimedReport],
+    settings: &TrackSettings,
+) -> Result<TargetGroups, TrackRunError> {
     let epoch = meta_epoch(meta)?;
     if epoch.is_none()
         && reports
@@ -235,11 +262,8 @@ fn group_reports<'a>(
         ));
     }
     // Sensor ids to indices once (not a search per report).
-    let by_id: std::collections::HashMap<&str, usize> = sensors
-        .iter()
-        .enumerate()
-        .map(|(i, s)| (s.0.as_str(), i))
-        .collect();
+    let by_id: std::collections::HashMap<&str, usize> =
+        ids.iter().enumerate().map(|(i, s)| (*s, i)).collect();
     let mut groups: std::collections::BTreeMap<String, Vec<TrackReport>> = Default::default();
     let mut unplaced = 0;
     let mut labelled = false;
@@ -264,13 +288,33 @@ fn group_reports<'a>(
             .or_default()
             .push(TrackReport::new(k, t, r.row.bearing_deg.to_radians()));
     }
-    Ok(Grouped {
-        sensors,
-        notes,
-        groups,
-        unplaced,
-        labelled,
-    })
+    Ok((groups, unplaced, labelled))
+}
+
+/// Each associated path's own reports, by the association's labels: a shared report goes
+/// to the path it fits best, clutter to none.
+pub(crate) fn own_reports(
+    out: &senloc_core::tracking::associate::Association,
+    reps: &[TrackReport],
+) -> Vec<Vec<TrackReport>> {
+    let mut own: Vec<Vec<TrackReport>> = vec![Vec::new(); out.tracks.len()];
+    for (r, label) in reps.iter().zip(&out.labels) {
+        let k = match *label {
+            Label::Target(k) => k,
+            Label::Shared { paths, weights } => {
+                if weights[0] >= weights[1] {
+                    paths[0]
+                } else {
+                    paths[1]
+                }
+            }
+            Label::Clutter => continue,
+        };
+        if let Some(v) = own.get_mut(k) {
+            v.push(*r);
+        }
+    }
+    own
 }
 
 /// Tracks every target of `reports` (one path per `target` label; all of them one path
@@ -305,25 +349,7 @@ pub fn track_with_records<'a>(
         let out = associate(&field_sensors, reps, &AssociateOptions::new(opts))
             .map_err(|e| TrackRunError::Input(e.to_string()))?;
         let clutter = out.clutter;
-        // Each path's own reports, by the association's labels: a shared report goes to
-        // the path it fits best, clutter to none.
-        let mut own: Vec<Vec<TrackReport>> = vec![Vec::new(); out.tracks.len()];
-        for (r, label) in reps.iter().zip(&out.labels) {
-            let k = match *label {
-                Label::Target(k) => k,
-                Label::Shared { paths, weights } => {
-                    if weights[0] >= weights[1] {
-                        paths[0]
-                    } else {
-                        paths[1]
-                    }
-                }
-                Label::Clutter => continue,
-            };
-            if let Some(v) = own.get_mut(k) {
-                v.push(*r);
-            }
-        }
+        let own = own_reports(&out, reps);
         let mut run = TrackRun {
             targets: out
                 .tracks

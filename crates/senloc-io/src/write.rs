@@ -236,6 +236,23 @@ pub struct SensorResult {
     /// what a later step that carries the field's uncertainty reads.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub covariance: Option<Covariance>,
+    /// What calibration from traffic (`senloc calibrate`) did to the record, where it ran.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<SensorCalibration>,
+}
+
+/// A sensor refined by calibration from traffic: how far it moved, its position sd
+/// (`sqrt(sd_x^2 + sd_y^2)`) before and after, and the traffic reports it rests on.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct SensorCalibration {
+    pub moved_m: f64,
+    pub bias_change_deg: f64,
+    /// `None` where the record had no uncertainty (an unanchored start).
+    pub sd_before_m: Option<f64>,
+    pub sd_after_m: f64,
+    pub traffic_reports: usize,
+    pub outliers: usize,
 }
 
 /// A sensor's covariance as a matrix: the unknowns it covers, in order (`x`, `y`, `bias`,
@@ -303,6 +320,40 @@ pub struct ResultsMeta {
     /// The field's wind, where it was asked to be estimated.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub wind: Option<WindMeta>,
+    /// The calibration from traffic that refined the field, where one did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub calibration: Option<CalibrationMeta>,
+}
+
+/// A calibration from traffic: the vehicles it solved with, those left out and why, the
+/// solve, and how well the anchors fix each motion of the whole field.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct CalibrationMeta {
+    pub vehicles: usize,
+    pub vehicles_left_out: Vec<LeftOut>,
+    pub reports: usize,
+    pub iterations: usize,
+    pub converged: bool,
+    /// Each motion of the whole field (`translation_x`, `translation_y`, `rotation`,
+    /// `scale`) and its sd (m of RMS motion of the sensors).
+    pub motions: Vec<MotionSd>,
+}
+
+/// A vehicle left out of a calibration, and why.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct LeftOut {
+    pub vehicle: String,
+    pub reason: String,
+}
+
+/// A motion of the whole field and its sd.
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
+#[serde(default)]
+pub struct MotionSd {
+    pub motion: String,
+    pub sd_m: f64,
 }
 
 /// The wind the field was solved in (m/s, east and north of the frame), estimated from
@@ -1391,6 +1442,14 @@ mod tests {
                     vec![0.001, 0.002, 0.0, 1e-4],
                 ],
             }),
+            calibration: Some(SensorCalibration {
+                moved_m: 3.5,
+                bias_change_deg: -0.25,
+                sd_before_m: Some(10.0),
+                sd_after_m: 4.0,
+                traffic_reports: 321,
+                outliers: 2,
+            }),
         };
         let failed = SensorFailure {
             n_reports: 1,
@@ -1444,6 +1503,20 @@ mod tests {
                 sensors: 12,
                 steps: 4,
                 note: None,
+            }),
+            calibration: Some(CalibrationMeta {
+                vehicles: 3,
+                vehicles_left_out: vec![LeftOut {
+                    vehicle: "T4".into(),
+                    reason: "too few reports".into(),
+                }],
+                reports: 900,
+                iterations: 6,
+                converged: true,
+                motions: vec![MotionSd {
+                    motion: "scale".into(),
+                    sd_m: 1.5,
+                }],
             }),
         };
         let mut buf = Vec::new();

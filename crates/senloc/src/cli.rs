@@ -4,6 +4,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use std::path::PathBuf;
 
 pub(crate) use crate::commands::bench::BenchArgs;
+pub(crate) use crate::commands::calibrate::CalibrateArgs;
 pub(crate) use crate::commands::crlb::CrlbArgs;
 pub(crate) use crate::commands::locate::LocateArgs;
 pub(crate) use crate::commands::paper::PaperArgs;
@@ -53,6 +54,9 @@ pub(crate) enum Command {
     /// Track targets nobody logged from a located field's reports: each path with its 95%
     /// ellipses (the field's uncertainty carried) and its gaps.
     Track(TrackArgs),
+    /// Refine a located field from ordinary traffic: every sensor's position and bias
+    /// solved jointly with the paths of the vehicles it heard (bundle adjustment).
+    Calibrate(CalibrateArgs),
 }
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]

@@ -22,8 +22,9 @@
 //! 2. [`gauge`]: what the anchors leave free (translation, rotation, scale), detected on
 //!    the reduced system before any step is taken, and refused by name;
 //! 3. each sensor's covariance: the diagonal blocks of the reduced system's inverse (the
-//!    paths unknown, their uncertainty carried), with Huber's scalar sandwich factor for
-//!    a robust loss; [`calibration_bound`] is the same at the truth with least squares.
+//!    paths unknown, their uncertainty carried), Huber's scalar sandwich factor of a
+//!    robust loss applied to the reports' information (not the anchors', which come from
+//!    elsewhere); [`calibration_bound`] is the same at the truth with least squares.
 
 pub mod dense;
 pub mod gauge;

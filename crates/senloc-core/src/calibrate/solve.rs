@@ -467,18 +467,24 @@ pub(super) fn calibrate(
         let b = (s_dpsi / n_rep.max(1) as f64).max(1e-6);
         a / (b * b)
     };
-    let inlier = |u: f64| if u.abs() <= OUTLIER_SD { 1.0 } else { 0.0 };
-    let sys = prob.system(&st, &e, &inlier, 1.0);
+    // The factor scales the reports' information (and the paths' prior, as the tracker
+    // scales it), not the anchors': they are information from elsewhere, which a wider
+    // spread of the traffic's residuals says nothing of.
+    let inlier = |u: f64| {
+        if u.abs() <= OUTLIER_SD {
+            1.0 / kfac
+        } else {
+            0.0
+        }
+    };
+    let sys = prob.system(&st, &e, &inlier, 1.0 / kfac);
     let red = reduce(&sys, 0.0).ok_or(CoreError::Degenerate(Degeneracy::SingularInformation))?;
     let l = red
         .s
         .cholesky()
         .ok_or(CoreError::Degenerate(Degeneracy::SingularInformation))?;
     let blocks = l.inverse_blocks::<3>();
-    let motions = motion_sds(&l, &positions(&st))
-        .into_iter()
-        .map(|(m, sd)| (m, sd * kfac.sqrt()))
-        .collect();
+    let motions = motion_sds(&l, &positions(&st)).into_iter().collect();
     let mut counts = vec![(0usize, 0usize); sub.len()];
     for ((reps, r), sd) in prob.targets.iter().zip(&e.r).zip(&e.sd) {
         for ((rep, ri), si) in reps.iter().zip(r).zip(sd) {
@@ -505,7 +511,7 @@ pub(super) fn calibrate(
                 y: st.s[k][1],
                 bias: st.s[k][2],
                 cov: Some(std::array::from_fn(|a| {
-                    std::array::from_fn(|b| blocks[k][a][b] * kfac)
+                    std::array::from_fn(|b| blocks[k][a][b])
                 })),
                 reports: counts[k].0,
                 outliers: counts[k].1,

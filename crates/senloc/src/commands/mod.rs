@@ -1,6 +1,7 @@
 //! One module per subcommand; `run` dispatches.
 
 pub(crate) mod bench;
+pub(crate) mod calibrate;
 pub(crate) mod crlb;
 mod demo;
 mod fix;
@@ -32,6 +33,7 @@ pub(crate) fn run(cli: Cli) -> Result<(), Failure> {
         Command::Plan(a) => plan::run(&a),
         Command::Station(a) => station::run(&a),
         Command::Track(a) => track::run(&a),
+        Command::Calibrate(a) => calibrate::run(&a),
     }
 }
 

@@ -65,17 +65,10 @@ Exit codes: 0 every target tracked over its whole record; 3 the paths were writt
 target has a gap, failed or did not converge, or a sensor or report was left out; 2 bad
 input or usage, nothing written; 1 an internal error (a file that cannot be written, ...).";
 
+/// What `track` and `calibrate` share: the sound, the wind, the time base, the sensors'
+/// noise and the path model of the vehicles.
 #[derive(Debug, clap::Args)]
-#[command(after_help = TRACK_AFTER_HELP)]
-pub(crate) struct TrackArgs {
-    /// The located field: the results JSON of `senloc locate` (ml).
-    #[arg(long)]
-    pub field: PathBuf,
-    /// Reports CSV of the targets: sensor, time (s in the field's time base, or RFC 3339
-    /// when the field has a time_epoch), bearing (deg, as reported), optional target (one
-    /// path per target; all one path without the column), weight.
-    #[arg(long)]
-    pub reports: PathBuf,
+pub(crate) struct PathArgs {
     #[command(flatten)]
     pub sound: SoundArgs,
     /// Wind E,N (m/s) carrying the sound.
@@ -93,14 +86,88 @@ pub(crate) struct TrackArgs {
     /// Knot spacing of the path (s; default: 4, widened until a span holds 8 reports).
     #[arg(long, value_parser = positive)]
     pub knots: Option<f64>,
-    /// Output step (s).
-    #[arg(long, value_parser = positive, default_value_t = 1.0)]
-    pub step: f64,
     /// The least crossing angle (degrees) of two sensors' lines for a span to be tracked.
     #[arg(long, default_value_t = senloc_app::tracking::DEFAULT_MIN_CROSSING_DEG)]
     pub min_crossing: f64,
     #[arg(long, value_enum, default_value_t = LossArg::Huber)]
     pub loss: LossArg,
+}
+
+impl PathArgs {
+    /// The app's settings, with the output step `step` (s); the least crossing angle
+    /// checked.
+    pub(crate) fn settings(&self, step: f64) -> Result<TrackSettings, Failure> {
+        if !(0.0..=90.0).contains(&self.min_crossing) {
+            return Err(Failure::Data(anyhow!(
+                "--min-crossing {} must lie in 0 to 90 degrees",
+                self.min_crossing
+            )));
+        }
+        Ok(TrackSettings {
+            medium: Medium {
+                c: self.sound.speed(),
+                wind: self.wind.unwrap_or([0.0, 0.0]),
+                sensor_z: self.sensor_height,
+            },
+            time_offset: self.time_offset,
+            sigma_deg: self.sigma,
+            knot_spacing_s: self.knots,
+            step_s: step,
+            min_crossing_deg: self.min_crossing,
+            loss: LossName::from(self.loss).loss(),
+        })
+    }
+}
+
+/// The located field's results and the vehicles' reports, read; every bad row of the
+/// reports in one message.
+pub(crate) fn read_field_and_reports(
+    field: &Path,
+    reports: &Path,
+) -> Result<
+    (
+        senloc_io::write::ResultsFile,
+        Vec<senloc_io::reports::TimedReport>,
+    ),
+    Failure,
+> {
+    let text = senloc_io::read_text(field).map_err(crate::commands::input::input_failure)?;
+    let parsed = senloc_io::write::parse_results_json(&text, field)
+        .map_err(crate::commands::input::input_failure)?;
+    let (rows, bad) = senloc_io::reports::read_reports_all(reports)
+        .map_err(crate::commands::input::input_failure)?;
+    // Every bad row at once, in the one message shape of every front end.
+    if !bad.is_empty() {
+        let b = senloc_io::BadRows {
+            file: reports.to_path_buf(),
+            good: rows.len(),
+            rows: bad,
+        };
+        return Err(Failure::Data(anyhow!(
+            "{}",
+            crate::commands::input::bad_rows_text(&b)
+        )));
+    }
+    Ok((parsed, rows))
+}
+
+#[derive(Debug, clap::Args)]
+#[command(after_help = TRACK_AFTER_HELP)]
+pub(crate) struct TrackArgs {
+    /// The located field: the results JSON of `senloc locate` (ml).
+    #[arg(long)]
+    pub field: PathBuf,
+    /// Reports CSV of the targets: sensor, time (s in the field's time base, or RFC 3339
+    /// when the field has a time_epoch), bearing (deg, as reported), optional target (one
+    /// path per target; all one path without the column), weight.
+    #[arg(long)]
+    pub reports: PathBuf,
+    /// The sound, the wind, the time base and the path model.
+    #[command(flatten)]
+    pub path: PathArgs,
+    /// Output step (s).
+    #[arg(long, value_parser = positive, default_value_t = 1.0)]
+    pub step: f64,
     #[arg(long, value_enum, default_value_t = TrackFormat::Csv)]
     pub format: TrackFormat,
     /// With --format geojson or kml and --plot: a 95% ellipse every this many output
@@ -125,7 +192,7 @@ pub(crate) struct TrackArgs {
     pub output: Option<PathBuf>,
 }
 
-fn positive(s: &str) -> Result<f64, String> {
+pub(crate) fn positive(s: &str) -> Result<f64, String> {
     let v = number(s)?;
     if v > 0.0 && v.is_finite() {
         Ok(v)
@@ -168,49 +235,15 @@ fn check_files(a: &TrackArgs) -> Result<(), Failure> {
 }
 
 pub(crate) fn run(a: &TrackArgs) -> Result<(), Failure> {
-    if !(0.0..=90.0).contains(&a.min_crossing) {
-        return Err(Failure::Data(anyhow!(
-            "--min-crossing {} must lie in 0 to 90 degrees",
-            a.min_crossing
-        )));
-    }
+    let settings = a.path.settings(a.step)?;
     check_files(a)?;
-    let text = senloc_io::read_text(&a.field).map_err(crate::commands::input::input_failure)?;
-    let field = senloc_io::write::parse_results_json(&text, &a.field)
-        .map_err(crate::commands::input::input_failure)?;
+    let (field, reports) = read_field_and_reports(&a.field, &a.reports)?;
     let frame = field_frame(&field).map_err(|e| Failure::Data(anyhow!("{e}")))?;
     if a.format.is_geographic() && frame.is_none() {
         return Err(no_origin(a.format));
     }
     let epoch = field_epoch(&field).map_err(|e| Failure::Data(anyhow!("{e}")))?;
-    let (reports, bad) = senloc_io::reports::read_reports_all(&a.reports)
-        .map_err(crate::commands::input::input_failure)?;
-    // Every bad row at once, in the one message shape of every front end.
-    if !bad.is_empty() {
-        let b = senloc_io::BadRows {
-            file: a.reports.clone(),
-            good: reports.len(),
-            rows: bad,
-        };
-        return Err(Failure::Data(anyhow!(
-            "{}",
-            crate::commands::input::bad_rows_text(&b)
-        )));
-    }
-    let medium = Medium {
-        c: a.sound.speed(),
-        wind: a.wind.unwrap_or([0.0, 0.0]),
-        sensor_z: a.sensor_height,
-    };
-    let settings = TrackSettings {
-        medium,
-        time_offset: a.time_offset,
-        sigma_deg: a.sigma,
-        knot_spacing_s: a.knots,
-        step_s: a.step,
-        min_crossing_deg: a.min_crossing,
-        loss: LossName::from(a.loss).loss(),
-    };
+    let medium = settings.medium;
     let run = match &a.bound {
         None => track_reports(&field, &reports, &settings),
         Some(p) => {

@@ -2,6 +2,7 @@
 //! comes, fixes, geodetic inputs, plots, the README's transcripts, Table 1, and the tidy
 //! checks of ARCHITECTURE.md's invariants.
 
+mod calibrate_cli;
 mod cli;
 mod field_data;
 mod fix_cli;

@@ -1,0 +1,280 @@
+//! Calibrating a located field from ordinary traffic (`senloc calibrate`): the field's
+//! results and the vehicles' reports turned into the joint solve's inputs
+//! ([`senloc_core::calibrate`]), and the refined field written back as results.
+//!
+//! The anchors: each sensor's record brings its estimate and covariance of (x, y, bias)
+//! (as [`crate::tracking::sensor_covariance`] reads it) as a prior: the GPS-logged
+//! passes `locate` used, to second order. A sensor without one (the classic method's)
+//! starts at its estimate, unanchored. Surveyed sensors (`known`) add their position's
+//! information. The vehicles: one per `target` label; reports that name none are
+//! associated with the field as it stands, as `track` does.
+//!
+//! The refined record keeps the locate run's status, warnings and counts; its position,
+//! bias, sds, ellipse and covariance are the calibration's, and `calibration` says how
+//! far it moved and how much surer it is.
+
+use crate::tracking::{TrackRunError, TrackSettings, group_by_target, own_reports};
+use senloc_core::calibrate::{CalError, CalOptions, CalSensor, Prior, calibrate};
+use senloc_core::tracking::associate::{AssociateOptions, associate};
+use senloc_core::tracking::{TrackReport, TrackSensor};
+use senloc_core::uncertainty::Ellipse;
+use senloc_io::reports::TimedReport;
+use senloc_io::write::{
+    CalibrationMeta, Covariance, Ellipse95, LeftOut, MotionSd, ResultsFile, SensorCalibration,
+};
+
+/// A surveyed sensor: its position in the field's frame (m) and that position's sd (m).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Surveyed {
+    pub id: String,
+    pub x: f64,
+    pub y: f64,
+    pub sd_m: f64,
+}
+
+/// Why a field cannot be calibrated.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+pub enum CalibrateError {
+    #[error("{0}")]
+    Input(String),
+    /// The anchors leave the field free to move: no answer is given.
+    #[error("{0}")]
+    Unfixed(String),
+    #[error("{0}")]
+    Solve(String),
+}
+
+impl From<TrackRunError> for CalibrateError {
+    fn from(e: TrackRunError) -> Self {
+        CalibrateError::Input(e.to_string())
+    }
+}
+
+/// A calibration run: the refined field, and what a user should know.
+#[derive(Debug, Clone, PartialEq)]
+pub struct CalibrateRun {
+    pub field: ResultsFile,
+    pub notes: Vec<String>,
+    /// Reports of sensors the field does not hold (or left out).
+    pub reports_unplaced: usize,
+    /// How unlabelled reports were associated, where they were.
+    pub association: Option<crate::tracking::AssociationCounts>,
+}
+
+impl CalibrateRun {
+    /// Whether every vehicle was used, the solve converged and nothing was left out.
+    pub fn complete(&self) -> bool {
+        let m = self.field.meta.calibration.as_ref();
+        self.notes.is_empty()
+            && self.reports_unplaced == 0
+            && m.is_some_and(|m| m.converged && m.vehicles_left_out.is_empty())
+    }
+}
+
+/// Adds a surveyed position to a sensor's prior (informations add; the mean is the
+/// information-weighted one).
+fn with_survey(prior: Option<Prior>, s: &Surveyed, bias: f64) -> Option<Prior> {
+    let w = 1.0 / (s.sd_m * s.sd_m);
+    let survey = Prior {
+        mean: [s.x, s.y, bias],
+        info: [[w, 0.0, 0.0], [0.0, w, 0.0], [0.0, 0.0, 0.0]],
+    };
+    let Some(p) = prior else {
+        return Some(survey);
+    };
+    let info: [[f64; 3]; 3] =
+        std::array::from_fn(|i| std::array::from_fn(|j| p.info[i][j] + survey.info[i][j]));
+    let rhs: [f64; 3] = std::array::from_fn(|i| {
+        (0..3)
+            .map(|j| p.info[i][j] * p.mean[j] + survey.info[i][j] * survey.mean[j])
+            .sum()
+    });
+    let joint = Prior {
+        mean: [0.0; 3],
+        info,
+    };
+    let cov = joint.covariance()?;
+    let mean = std::array::from_fn(|i| (0..3).map(|j| cov[i][j] * rhs[j]).sum());
+    Some(Prior { mean, info })
+}
+
+/// Calibrates `field` from the vehicles' `reports`, anchored by the field's own records
+/// and the `surveyed` sensors.
+pub fn calibrate_reports(
+    field: &ResultsFile,
+    reports: &[TimedReport],
+    settings: &TrackSettings,
+    surveyed: &[Surveyed],
+) -> Result<CalibrateRun, CalibrateError> {
+    let mut notes = Vec::new();
+    let survey: std::collections::HashMap<&str, &Surveyed> =
+        surveyed.iter().map(|s| (s.id.as_str(), s)).collect();
+    // The field's sensors as the solve takes them: where each starts, its noise, its
+    // anchor; by index, with the record it came from.
+    let mut sensors: Vec<CalSensor> = Vec::new();
+    let mut records: Vec<usize> = Vec::new();
+    for (k, s) in field.sensors.iter().enumerate() {
+        let Some(sigma) = settings.sigma_deg.or(s.sigma_deg).filter(|v| *v > 0.0) else {
+            notes.push(format!(
+                "sensor {} has no bearing noise in the field's results: left as it is (give \
+                 the noise for every sensor)",
+                s.id
+            ));
+            continue;
+        };
+        let bias = (s.bias_deg - s.convergence_deg.unwrap_or(0.0)).to_radians();
+        let mut prior = crate::tracking::sensor_covariance(s)
+            .and_then(|c| Prior::from_cov([s.x, s.y, bias], c));
+        if let Some(sv) = survey.get(s.id.as_str()) {
+            prior = with_survey(prior, sv, bias);
+        }
+        sensors.push(CalSensor {
+            x: s.x,
+            y: s.y,
+            bias,
+            sigma: sigma.to_radians(),
+            clock: s.clock_offset_s.unwrap_or(0.0),
+            prior,
+        });
+        records.push(k);
+    }
+    for sv in surveyed {
+        if !field.sensors.iter().any(|s| s.id == sv.id) {
+            notes.push(format!(
+                "surveyed sensor {} is not in the field's results: not used",
+                sv.id
+            ));
+        }
+    }
+    let ids: Vec<&str> = records
+        .iter()
+        .map(|&k| field.sensors[k].id.as_str())
+        .collect();
+    let (groups, unplaced, labelled) = group_by_target(&ids, &field.meta, reports, settings)?;
+    let opts = settings.options();
+    let mut association = None;
+    let (names, vehicles): (Vec<String>, Vec<Vec<TrackReport>>) = if labelled {
+        groups.into_iter().unzip()
+    } else {
+        let Some((_, reps)) = groups.into_iter().next() else {
+            return Err(CalibrateError::Input(
+                "no report names a sensor of the field".into(),
+            ));
+        };
+        let as_track: Vec<TrackSensor> = sensors
+            .iter()
+            .map(|s| TrackSensor {
+                x: s.x,
+                y: s.y,
+                bias: s.bias,
+                sigma: s.sigma,
+                cov: [[0.0; 3]; 3],
+                clock: s.clock,
+            })
+            .collect();
+        let out = associate(&as_track, &reps, &AssociateOptions::new(opts))
+            .map_err(|e| CalibrateError::Input(e.to_string()))?;
+        association = Some(crate::tracking::AssociationCounts {
+            assigned: out.assigned,
+            shared: out.shared,
+            clutter: out.clutter,
+        });
+        let own = own_reports(&out, &reps);
+        ((1..=own.len()).map(|k| format!("T{k}")).collect(), own)
+    };
+    if vehicles.is_empty() {
+        return Err(CalibrateError::Input(
+            "no vehicle found in the reports: none of their bearings cross often enough at \
+             one place to start a path"
+                .into(),
+        ));
+    }
+    let cal = calibrate(&sensors, &vehicles, &CalOptions::new(opts)).map_err(|e| match e {
+        CalError::Unfixed(_) => CalibrateError::Unfixed(e.to_string()),
+        CalError::Core(c) => CalibrateError::Solve(c.to_string()),
+    })?;
+    let mut out = field.clone();
+    for ((est, &k), start) in cal.sensors.iter().zip(&records).zip(&sensors) {
+        let Some(c) = est.cov else { continue };
+        let rec = &mut out.sensors[k];
+        let before = rec
+            .sd_x
+            .zip(rec.sd_y)
+            .map(|(a, b)| a.hypot(b))
+            .filter(|_| start.prior.is_some());
+        let conv = rec.convergence_deg.unwrap_or(0.0);
+        let bias_deg = est.bias.to_degrees() + conv;
+        let e = Ellipse::from_cov(
+            [[c[0][0], c[0][1]], [c[1][0], c[1][1]]],
+            senloc_core::dist::CHI2_2_95,
+        );
+        rec.calibration = Some(SensorCalibration {
+            moved_m: (est.x - rec.x).hypot(est.y - rec.y),
+            bias_change_deg: bias_deg - rec.bias_deg,
+            sd_before_m: before,
+            sd_after_m: (c[0][0] + c[1][1]).sqrt(),
+            traffic_reports: est.reports,
+            outliers: est.outliers,
+        });
+        rec.x = est.x;
+        rec.y = est.y;
+        rec.bias_deg = bias_deg;
+        rec.sd_x = Some(c[0][0].sqrt());
+        rec.sd_y = Some(c[1][1].sqrt());
+        rec.cov_xy = Some(c[0][1]);
+        rec.sd_bias_deg = rec.bias_estimated.then(|| c[2][2].sqrt().to_degrees());
+        rec.ellipse95 = Some(Ellipse95 {
+            semi_major_m: e.semi_major,
+            semi_minor_m: e.semi_minor,
+            orientation_deg: e.orientation.to_degrees(),
+        });
+        let deg = 180.0 / std::f64::consts::PI;
+        let scale = [1.0, 1.0, deg];
+        rec.covariance = Some(Covariance {
+            parameters: vec!["x".into(), "y".into(), "bias".into()],
+            units: vec!["m".into(), "m".into(), "deg".into()],
+            matrix: (0..3)
+                .map(|i| (0..3).map(|j| c[i][j] * scale[i] * scale[j]).collect())
+                .collect(),
+        });
+        if let (Some(la), Some(lo)) = (rec.origin_lat, rec.origin_lon)
+            && let Ok(f) = senloc_io::geo::LocalFrame::new(la, lo, rec.ground_alt_m.unwrap_or(0.0))
+        {
+            let (lat, lon) = f.ground_to_geodetic(est.x, est.y);
+            rec.lat = Some(lat);
+            rec.lon = Some(lon);
+        }
+    }
+    let left_out: Vec<LeftOut> = cal
+        .paths
+        .iter()
+        .zip(&names)
+        .filter_map(|(p, n)| {
+            p.as_ref().err().map(|why| LeftOut {
+                vehicle: n.clone(),
+                reason: why.clone(),
+            })
+        })
+        .collect();
+    out.meta.calibration = Some(CalibrationMeta {
+        vehicles: cal.paths.iter().filter(|p| p.is_ok()).count(),
+        vehicles_left_out: left_out,
+        reports: vehicles.iter().map(Vec::len).sum(),
+        iterations: cal.iterations,
+        converged: cal.converged,
+        motions: cal
+            .motions
+            .iter()
+            .map(|(m, sd)| MotionSd {
+                motion: m.code().into(),
+                sd_m: *sd,
+            })
+            .collect(),
+    });
+    Ok(CalibrateRun {
+        field: out,
+        notes,
+        reports_unplaced: unplaced,
+        association,
+    })
+}

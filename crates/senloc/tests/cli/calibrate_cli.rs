@@ -1,0 +1,209 @@
+//! `senloc calibrate` end to end on examples/tracking.toml: the field located by its GPS
+//! pass, refined by the vehicle nobody logged, held to the simulator's truth (which the
+//! solve never sees); the refined field read back by `track`; a field with no anchors
+//! refused by name, and fixed by surveyed sensors.
+
+use crate::util::{examples, root, s, senloc, stderr};
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+
+fn truth(out: &Path) -> HashMap<String, (f64, f64, f64)> {
+    let text = std::fs::read_to_string(out.join("truth.csv")).unwrap();
+    let mut lines = text.lines();
+    let head: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |n: &str| head.iter().position(|h| *h == n).unwrap();
+    lines
+        .map(|l| {
+            let c: Vec<&str> = l.split(',').collect();
+            let f = |n: &str| c[col(n)].parse::<f64>().unwrap();
+            (
+                c[col("sensor")].to_string(),
+                (f("x"), f("y"), f("bias_deg")),
+            )
+        })
+        .collect()
+}
+
+/// RMS position and bias error of a results file against the truth.
+fn errors(results: &Path, truth: &HashMap<String, (f64, f64, f64)>) -> (f64, f64, usize) {
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(results).unwrap()).unwrap();
+    let (mut sp, mut sb, mut n) = (0.0, 0.0, 0);
+    for r in v["sensors"].as_array().unwrap() {
+        let (x, y, b) = truth[r["id"].as_str().unwrap()];
+        let f = |k: &str| r[k].as_f64().unwrap();
+        sp += (f("x") - x).powi(2) + (f("y") - y).powi(2);
+        sb += (f("bias_deg") - b).powi(2);
+        n += 1;
+    }
+    ((sp / n as f64).sqrt(), (sb / n as f64).sqrt(), n)
+}
+
+fn simulated(d: &Path) -> PathBuf {
+    let out = d.join("tr");
+    let sc = examples().join("tracking.toml");
+    let o = senloc(&["simulate", s(&sc), "--out", s(&out)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    out
+}
+
+fn locate(out: &Path, field: &Path, more: &[&str]) {
+    let (reports, track) = (out.join("reports.csv"), out.join("track.csv"));
+    let mut args = vec![
+        "locate",
+        "--reports",
+        s(&reports),
+        "--track",
+        s(&track),
+        "--temperature",
+        "15",
+        "--format",
+        "json",
+        "--output",
+        s(field),
+    ];
+    args.extend(more);
+    let o = senloc(&args);
+    assert!(matches!(o.status.code(), Some(0 | 3)), "{}", stderr(&o));
+}
+
+#[test]
+fn traffic_refines_the_example_field_toward_the_truth() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = simulated(d);
+    let field = d.join("field.json");
+    locate(&out, &field, &[]);
+    let refined = d.join("refined.json");
+    let o = senloc(&[
+        "calibrate",
+        "--field",
+        s(&field),
+        "--reports",
+        s(&out.join("vehicles.csv")),
+        "--temperature",
+        "15",
+        "--output",
+        s(&refined),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("12 sensors refined from 1 vehicles"),
+        "{}",
+        stderr(&o)
+    );
+    let t = truth(&out);
+    let (p0, b0, n0) = errors(&field, &t);
+    let (p1, b1, n1) = errors(&refined, &t);
+    assert_eq!((n0, n1), (12, 12));
+    // One draw: the error falls as the sds do (17 m to 7 m RMS), not to a set figure.
+    assert!(p1 < 0.6 * p0, "position {p0} -> {p1}");
+    assert!(b1 < 0.6 * b0, "bias {b0} -> {b1}");
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&refined).unwrap()).unwrap();
+    let doc = std::fs::read_to_string(root().join("docs/output.md")).unwrap();
+    for r in v["sensors"].as_array().unwrap() {
+        let c = &r["calibration"];
+        let after = c["sd_after_m"].as_f64().unwrap();
+        assert!(after < c["sd_before_m"].as_f64().unwrap());
+        let f = |k: &str| r[k].as_f64().unwrap();
+        assert!((f("sd_x").hypot(f("sd_y")) - after).abs() < 1e-9);
+        for k in c.as_object().unwrap().keys() {
+            assert!(
+                doc.contains(&format!("`{k}`")),
+                "{k} is not in docs/output.md"
+            );
+        }
+    }
+    let meta = &v["calibration"];
+    assert_eq!(meta["vehicles"], 1);
+    assert_eq!(meta["converged"], true);
+    let mut keys: Vec<String> = meta.as_object().unwrap().keys().cloned().collect();
+    keys.extend(["motion".into(), "sd_m".into(), "calibration".into()]);
+    for k in keys {
+        assert!(
+            doc.contains(&format!("`{k}`")),
+            "{k} is not in docs/output.md"
+        );
+    }
+    // The refined field is a field: `track` reads it.
+    let path = d.join("path.csv");
+    let o = senloc(&[
+        "track",
+        "--field",
+        s(&refined),
+        "--reports",
+        s(&out.join("vehicles.csv")),
+        "--temperature",
+        "15",
+        "--output",
+        s(&path),
+    ]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+}
+
+#[test]
+fn a_field_with_no_anchor_is_refused_by_name_and_surveyed_sensors_fix_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let out = simulated(d);
+    // The classic method gives no covariance: no sensor brings an anchor.
+    let field = d.join("classic.json");
+    locate(&out, &field, &["--method", "classic"]);
+    let refined = d.join("refined.json");
+    let vehicles = out.join("vehicles.csv");
+    let run = |more: &[&str]| {
+        let mut args = vec![
+            "calibrate",
+            "--field",
+            s(&field),
+            "--reports",
+            s(&vehicles),
+            "--temperature",
+            "15",
+            "--sigma",
+            "2",
+            "--output",
+            s(&refined),
+        ];
+        args.extend(more);
+        senloc(&args)
+    };
+    let o = run(&[]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    let e = stderr(&o);
+    assert!(
+        e.contains("do not fix the field's translation x, translation y, rotation"),
+        "{e}"
+    );
+    assert!(e.contains("surveyed sensor"), "{e}");
+    assert!(!refined.exists(), "nothing written");
+    // Three sensors surveyed (to 1 m): the field is fixed.
+    let known = d.join("known.csv");
+    let text = std::fs::read_to_string(out.join("truth.csv")).unwrap();
+    let some: Vec<&str> = text.lines().take(4).collect();
+    std::fs::write(&known, some.join("\n") + "\n").unwrap();
+    let o = run(&["--known", s(&known)]);
+    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    // Three surveyed sensors and one vehicle fix the field only so well (the classic
+    // estimates bring no covariance, so the GPS pass counts only as the start): the
+    // errors are what the ellipses say, about 1 sd each (chi-square, 2 dof, mean 2).
+    let t = truth(&out);
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&refined).unwrap()).unwrap();
+    let mut m2 = Vec::new();
+    for r in v["sensors"].as_array().unwrap() {
+        let (x, y, _) = t[r["id"].as_str().unwrap()];
+        let f = |k: &str| r[k].as_f64().unwrap();
+        let (dx, dy) = (f("x") - x, f("y") - y);
+        let (sx, sy, c) = (f("sd_x"), f("sd_y"), f("cov_xy"));
+        let det = sx * sx * sy * sy - c * c;
+        m2.push((dx * dx * sy * sy - 2.0 * dx * dy * c + dy * dy * sx * sx) / det);
+    }
+    assert_eq!(m2.len(), 12);
+    let mean = m2.iter().sum::<f64>() / m2.len() as f64;
+    assert!(
+        (0.5..=5.0).contains(&mean),
+        "mean squared Mahalanobis error {mean}"
+    );
+}
