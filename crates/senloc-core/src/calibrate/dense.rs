@@ -16,6 +16,66 @@ pub struct Dense {
     pub a: Vec<f64>,
 }
 
+/// Columns a panel of the blocked factorisation: its rows (`n x 64` values) stay in the
+/// cache while every row below is updated.
+pub const PANEL: usize = 64;
+
+/// A dot product in eight independent sums (which the compiler keeps in vector
+/// registers), then their sum: a fixed order, so the same on every run.
+fn dot(a: &[f64], b: &[f64]) -> f64 {
+    let mut acc = [0.0f64; 8];
+    let (ca, cb) = (a.chunks_exact(8), b.chunks_exact(8));
+    let (ra, rb) = (ca.remainder(), cb.remainder());
+    for (x, y) in ca.zip(cb) {
+        for l in 0..8 {
+            acc[l] += x[l] * y[l];
+        }
+    }
+    let mut s = 0.0;
+    for (x, y) in ra.iter().zip(rb) {
+        s += x * y;
+    }
+    acc.iter().sum::<f64>() + s
+}
+
+/// `f(first_row, rows)` over the rows of `rows` (each `n` values, the first being row
+/// `first`), in blocks shared out over the cores; each row is touched by one thread.
+/// `triangular`: a row's work grows with its place (a trailing update), so the blocks
+/// are cut where the work, not the rows, is shared evenly.
+fn par_rows(
+    rows: &mut [f64],
+    n: usize,
+    first: usize,
+    triangular: bool,
+    f: &(dyn Fn(usize, &mut [f64]) + Sync),
+) {
+    let count = rows.len() / n.max(1);
+    let threads = std::thread::available_parallelism().map_or(1, |t| t.get());
+    if count < 64 || threads <= 1 {
+        f(first, rows);
+        return;
+    }
+    let cut = |t: usize| -> usize {
+        let share = t as f64 / threads as f64;
+        let at = if triangular { share.sqrt() } else { share };
+        ((count as f64 * at).round() as usize).min(count)
+    };
+    std::thread::scope(|scope| {
+        let mut rest = rows;
+        let mut done = 0;
+        for t in 1..=threads {
+            let end = cut(t).max(done);
+            let (mine, more) = rest.split_at_mut((end - done) * n);
+            rest = more;
+            let start = first + done;
+            done = end;
+            if !mine.is_empty() {
+                scope.spawn(move || f(start, mine));
+            }
+        }
+    });
+}
+
 impl Dense {
     pub fn zeros(n: usize) -> Dense {
         Dense {
@@ -45,27 +105,70 @@ impl Dense {
     /// The lower Cholesky factor (`A = L L'`, the upper triangle left zero); `None` when a
     /// pivot is not positive beyond rounding (`1e-13` of its diagonal entry): the system
     /// does not fix every unknown.
+    ///
+    /// Right-looking by panels of [`PANEL`] columns: the panel factored, then every row
+    /// below it updated by dot products with the panel's rows (which stay in cache), the
+    /// rows shared out over the cores. Each entry is computed by one thread in a fixed
+    /// order: the factor does not depend on the thread count.
     pub fn cholesky(&self) -> Option<Dense> {
         let n = self.n;
-        let mut l = Dense::zeros(n);
-        for j in 0..n {
-            // The diagonal first, from the finished rows' columns < j.
-            let rj: Vec<f64> = l.a[j * n..j * n + j].to_vec();
-            let d = self.get(j, j) - rj.iter().map(|v| v * v).sum::<f64>();
-            if !d.is_finite() || d <= 1e-13 * self.get(j, j).abs() {
-                return None;
+        let mut l = self.clone();
+        // Zero the upper triangle: the factor is lower.
+        for i in 0..n {
+            for j in i + 1..n {
+                l.a[i * n + j] = 0.0;
             }
-            let djj = d.sqrt();
-            l.a[j * n + j] = djj;
-            // Column j below the diagonal: rows j+1.. each a dot product with row j.
-            let (done, rest) = l.a.split_at_mut((j + 1) * n);
-            let rowj = &done[j * n..j * n + j];
-            for (k, ri) in rest.chunks_mut(n).enumerate() {
-                let i = j + 1 + k;
-                let s =
-                    self.a[i * n + j] - ri[..j].iter().zip(rowj).map(|(a, b)| a * b).sum::<f64>();
-                ri[j] = s / djj;
+        }
+        let mut k = 0;
+        while k < n {
+            let kb = PANEL.min(n - k);
+            // The panel's diagonal block, unblocked (its rows already updated).
+            for j in k..k + kb {
+                let d =
+                    l.a[j * n + j] - dot(&l.a[j * n + k..j * n + j], &l.a[j * n + k..j * n + j]);
+                if !d.is_finite() || d <= 1e-13 * self.get(j, j).abs() {
+                    return None;
+                }
+                let djj = d.sqrt();
+                l.a[j * n + j] = djj;
+                for i in j + 1..k + kb {
+                    let s = l.a[i * n + j]
+                        - dot(&l.a[i * n + k..i * n + j], &l.a[j * n + k..j * n + j]);
+                    l.a[i * n + j] = s / djj;
+                }
             }
+            let (top, below) = l.a.split_at_mut((k + kb) * n);
+            let panel = &top[k * n..];
+            // The rows below: their panel columns, a triangular solve each against the
+            // panel's finished rows.
+            let solve = |_: usize, chunk: &mut [f64]| {
+                for ri in chunk.chunks_mut(n) {
+                    for j in k..k + kb {
+                        let lj = &panel[(j - k) * n..(j - k + 1) * n];
+                        let s = ri[j] - dot(&ri[k..j], &lj[k..j]);
+                        ri[j] = s / lj[j];
+                    }
+                }
+            };
+            par_rows(below, n, k + kb, false, &solve);
+            // Then their trailing entries less the panel's share, from a copy of every
+            // row's panel columns side by side.
+            let cols: Vec<f64> = below
+                .chunks(n)
+                .flat_map(|r| r[k..k + kb].iter().copied())
+                .collect();
+            let base = k + kb;
+            let update = |first: usize, chunk: &mut [f64]| {
+                for (r, ri) in chunk.chunks_mut(n).enumerate() {
+                    let i = first + r;
+                    let li = &cols[(i - base) * kb..(i - base + 1) * kb];
+                    for j in base..=i {
+                        ri[j] -= dot(li, &cols[(j - base) * kb..(j - base + 1) * kb]);
+                    }
+                }
+            };
+            par_rows(below, n, base, true, &update);
+            k += kb;
         }
         Some(l)
     }
@@ -165,5 +268,50 @@ mod tests {
             s.add(i, j, 1.0);
         }
         assert!(s.cholesky().is_none());
+    }
+}
+
+#[cfg(test)]
+mod blocked {
+    use super::*;
+
+    /// Several panels and rows enough for the threads: `L L'` is `A` and a solve solves.
+    #[test]
+    fn the_blocked_factor_is_the_matrix_s() {
+        let n = 3 * PANEL + 17;
+        let mut a = Dense::zeros(n);
+        for i in 0..n {
+            for j in 0..n {
+                let s: f64 = (0..8)
+                    .map(|k| {
+                        (((i + 3) * (k + 1)) as f64).sin() * (((j + 3) * (k + 1)) as f64).sin()
+                    })
+                    .sum();
+                a.add(i, j, s + if i == j { 2.0 } else { 0.0 });
+            }
+        }
+        let l = a.cholesky().unwrap();
+        for &(i, j) in &[
+            (0, 0),
+            (5, 3),
+            (70, 64),
+            (n - 1, 2),
+            (n - 1, n - 1),
+            (130, 129),
+        ] {
+            let v: f64 = (0..=j).map(|k| l.get(i, k) * l.get(j, k)).sum();
+            assert!(
+                (v - a.get(i, j)).abs() < 1e-10,
+                "{i} {j}: {v} {}",
+                a.get(i, j)
+            );
+        }
+        assert!((0..n).all(|i| (i + 1..n).all(|j| l.get(i, j) == 0.0)));
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).cos()).collect();
+        let b: Vec<f64> = (0..n)
+            .map(|i| (0..n).map(|j| a.get(i, j) * x[j]).sum())
+            .collect();
+        let got = l.solve_factored(&b);
+        assert!(got.iter().zip(&x).all(|(g, w)| (g - w).abs() < 1e-9));
     }
 }

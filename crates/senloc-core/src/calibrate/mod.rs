@@ -28,6 +28,7 @@
 
 pub mod dense;
 pub mod gauge;
+mod par;
 pub mod solve;
 #[cfg(test)]
 mod tests;

@@ -11,6 +11,7 @@
 
 use super::dense::Dense;
 use super::gauge::{motion_sds, unfixed};
+use super::par::par_map;
 use super::{
     CalError, CalOptions, CalSensor, Calibration, MAX_CAL_REPORTS, MAX_CAL_SENSORS,
     MAX_CAL_TARGETS, SensorEstimate,
@@ -21,7 +22,7 @@ use crate::ml::Loss;
 use crate::tracking::banded::Banded;
 use crate::tracking::model::{Seen, air_speed_bound, seen};
 use crate::tracking::solve::{OUTLIER_SD, add_prior, prior_cost, row};
-use crate::tracking::{Spline, TrackReport, TrackSensor, track};
+use crate::tracking::{Spline, TrackReport, TrackSensor, fit_path};
 
 /// The state: each sensor's (x, y, bias) and each kept path.
 #[derive(Clone)]
@@ -60,10 +61,45 @@ pub const SOURCE_EXTENT_M: f64 = 0.5;
 struct PathSystem {
     a: Banded,
     g: Vec<f64>,
-    /// The sensors that heard it (sorted), and for each its coupling columns `B_ki`
-    /// (rows of the path's parameters, three columns).
+    /// The sensors that heard it (sorted), and for each its coupling columns `B_ki`.
     heard: Vec<usize>,
-    b: Vec<Vec<[f64; 3]>>,
+    b: Vec<Coupling>,
+}
+
+/// A sensor's three coupling columns with a path: nonzero only on the rows of the stretch
+/// of path it heard, `lo..lo + len`, so only those are kept.
+struct Coupling {
+    lo: usize,
+    cols: [Vec<f64>; 3],
+}
+
+impl Coupling {
+    /// The columns of `rows` (every row of the path) less their zero ends.
+    fn of(rows: &[[f64; 3]]) -> Coupling {
+        let nz = |r: &[f64; 3]| r.iter().any(|v| *v != 0.0);
+        let lo = rows.iter().position(nz).unwrap_or(0);
+        let hi = rows.iter().rposition(nz).map_or(lo, |h| h + 1);
+        Coupling {
+            lo,
+            cols: std::array::from_fn(|c| rows[lo..hi].iter().map(|r| r[c]).collect()),
+        }
+    }
+
+    /// The column `c` over all `n` rows.
+    fn full(&self, c: usize, n: usize) -> Vec<f64> {
+        let mut v = vec![0.0; n];
+        v[self.lo..self.lo + self.cols[c].len()].copy_from_slice(&self.cols[c]);
+        v
+    }
+
+    /// `B[:, c]' v`.
+    fn dot(&self, c: usize, v: &[f64]) -> f64 {
+        let col = &self.cols[c];
+        col.iter()
+            .zip(&v[self.lo..self.lo + col.len()])
+            .map(|(a, b)| a * b)
+            .sum()
+    }
 }
 
 /// The whole normal system of one state.
@@ -80,10 +116,9 @@ impl Problem<'_> {
 
     fn evaluate(&self, st: &State) -> Result<Eval, CoreError> {
         let m = &self.opts.track.medium;
-        let mut seen_all = Vec::with_capacity(self.targets.len());
-        let mut r_all = Vec::with_capacity(self.targets.len());
-        let mut sd_all = Vec::with_capacity(self.targets.len());
-        for (k, (reps, sp)) in self.targets.iter().zip(&st.p).enumerate() {
+        type One = Result<(Vec<Seen>, Vec<f64>, Vec<f64>), CoreError>;
+        let each: Vec<One> = par_map(&self.targets, &|k, reps| {
+            let sp = &st.p[k];
             let vmax = air_speed_bound(sp, m);
             let mut sv = Vec::with_capacity(reps.len());
             let mut rv = Vec::with_capacity(reps.len());
@@ -98,15 +133,20 @@ impl Problem<'_> {
                 });
                 sv.push(v);
             }
-            seen_all.push(sv);
-            r_all.push(rv);
-            sd_all.push(dv);
+            Ok((sv, rv, dv))
+        });
+        let mut out = Eval {
+            seen: Vec::with_capacity(each.len()),
+            r: Vec::with_capacity(each.len()),
+            sd: Vec::with_capacity(each.len()),
+        };
+        for one in each {
+            let (sv, rv, dv) = one?;
+            out.seen.push(sv);
+            out.r.push(rv);
+            out.sd.push(dv);
         }
-        Ok(Eval {
-            seen: seen_all,
-            r: r_all,
-            sd: sd_all,
-        })
+        Ok(out)
     }
 
     fn cost(&self, st: &State, e: &Eval, loss: Loss) -> f64 {
@@ -138,12 +178,18 @@ impl Problem<'_> {
     /// residual (a loss's IRLS weight; the covariance's inlier indicator).
     /// The paths' acceleration prior counts `prior` times (1; a millionth where only what
     /// the reports and anchors fix is asked, [`unfixed`]).
-    fn system(&self, st: &State, e: &Eval, weight: &dyn Fn(f64) -> f64, prior: f64) -> System {
+    fn system(
+        &self,
+        st: &State,
+        e: &Eval,
+        weight: &(dyn Fn(f64) -> f64 + Sync),
+        prior: f64,
+    ) -> System {
         let n_s = self.sensors.len();
         let mut q = vec![[[0.0; 3]; 3]; n_s];
         let mut gs = vec![[0.0; 3]; n_s];
-        let mut paths = Vec::with_capacity(self.targets.len());
-        for (k, reps) in self.targets.iter().enumerate() {
+        type One = (PathSystem, Vec<([[f64; 3]; 3], [f64; 3])>);
+        let each: Vec<One> = par_map(&self.targets, &|k, reps| {
             let sp = &st.p[k];
             let np = 2 * sp.ctrl.len();
             let mut a = Banded::zeros(np);
@@ -152,6 +198,7 @@ impl Problem<'_> {
             heard.sort_unstable();
             heard.dedup();
             let mut b = vec![vec![[0.0; 3]; np]; heard.len()];
+            let mut own = vec![([[0.0; 3]; 3], [0.0; 3]); heard.len()];
             for (i, rep) in reps.iter().enumerate() {
                 let sd = e.sd[k][i];
                 let res = e.r[k][i];
@@ -171,13 +218,26 @@ impl Problem<'_> {
                 }
                 for c in 0..3 {
                     for d in 0..3 {
-                        q[rep.sensor][c][d] += w * js[c] * js[d];
+                        own[h].0[c][d] += w * js[c] * js[d];
                     }
-                    gs[rep.sensor][c] += w * js[c] * res;
+                    own[h].1[c] += w * js[c] * res;
                 }
             }
             add_prior(&mut a, Some(&mut g), sp, self.opts.track.accel_sd, prior);
-            paths.push(PathSystem { a, g, heard, b });
+            let b = b.iter().map(|rows| Coupling::of(rows)).collect();
+            (PathSystem { a, g, heard, b }, own)
+        });
+        let mut paths = Vec::with_capacity(each.len());
+        for (ps, own) in each {
+            for (&i, (qi, gi)) in ps.heard.iter().zip(&own) {
+                for c in 0..3 {
+                    for d in 0..3 {
+                        q[i][c][d] += qi[c][d];
+                    }
+                    gs[i][c] += gi[c];
+                }
+            }
+            paths.push(ps);
         }
         for (i, cs) in self.sensors.iter().enumerate() {
             if let Some(pr) = &cs.prior {
@@ -220,49 +280,96 @@ fn reduce(sys: &System, lambda: f64) -> Option<Reduced> {
         }
     }
     let mut back = Vec::with_capacity(sys.paths.len());
-    for ps in &sys.paths {
-        let n = ps.a.n();
-        let mut a = ps.a.clone();
-        for i in 0..n {
-            a.add(i, i, lambda * ps.a.get(i, i).max(1e-12));
-        }
-        let l = a.cholesky()?;
-        let y = l.solve_factored(&ps.g);
-        let x: Vec<[Vec<f64>; 3]> =
-            ps.b.iter()
-                .map(|bj| {
-                    std::array::from_fn(|c| {
-                        l.solve_factored(&bj.iter().map(|r| r[c]).collect::<Vec<_>>())
-                    })
-                })
-                .collect();
-        for (hi, &i) in ps.heard.iter().enumerate() {
-            for c in 0..3 {
-                let bic = &ps.b[hi];
-                rhs[3 * i + c] -= (0..n).map(|r| bic[r][c] * y[r]).sum::<f64>();
-                for (hj, &j) in ps.heard.iter().enumerate() {
-                    for d in 0..3 {
-                        let v: f64 = (0..n).map(|r| bic[r][c] * x[hj][d][r]).sum();
-                        s.add(3 * i + c, 3 * j + d, -v);
+    // Paths a block: their contributions (up to the heard sensors' count squared, times
+    // nine) held at once, then added in the paths' order.
+    const BLOCK: usize = 16;
+    for block in sys.paths.chunks(BLOCK) {
+        let done: Vec<Option<PathReduced>> = par_map(block, &|_, ps| reduce_path(ps, lambda));
+        for (ps, d) in block.iter().zip(done) {
+            let d = d?;
+            let m = ps.heard.len();
+            for (hi, &i) in ps.heard.iter().enumerate() {
+                for c in 0..3 {
+                    rhs[3 * i + c] -= d.rhs[3 * hi + c];
+                    for (hj, &j) in ps.heard.iter().enumerate() {
+                        for e in 0..3 {
+                            s.add(
+                                3 * i + c,
+                                3 * j + e,
+                                -d.s[(3 * hi + c) * 3 * m + 3 * hj + e],
+                            );
+                        }
                     }
                 }
             }
+            back.push(d.back);
         }
-        back.push((y, x));
     }
     Some(Reduced { s, rhs, back })
 }
 
-/// The state moved by the reduced system's solution.
+/// One path eliminated: its part of `B' P^-1 B` over the sensors that heard it (row-major,
+/// three rows and columns a heard sensor), of `B' P^-1 g`, and its back-substitution.
+struct PathReduced {
+    s: Vec<f64>,
+    rhs: Vec<f64>,
+    back: Back,
+}
+
+/// [`reduce`]'s work for one path; `None` where its block is not positive definite.
+fn reduce_path(ps: &PathSystem, lambda: f64) -> Option<PathReduced> {
+    let n = ps.a.n();
+    let mut a = ps.a.clone();
+    for i in 0..n {
+        a.add(i, i, lambda * ps.a.get(i, i).max(1e-12));
+    }
+    let l = a.cholesky()?;
+    let y = l.solve_factored(&ps.g);
+    let x: Vec<[Vec<f64>; 3]> =
+        ps.b.iter()
+            .map(|bj| std::array::from_fn(|c| l.solve_factored(&bj.full(c, n))))
+            .collect();
+    let m = ps.heard.len();
+    let mut s = vec![0.0; 9 * m * m];
+    let mut rhs = vec![0.0; 3 * m];
+    // Once per pair (the product is symmetric), each over the rows of the first one's
+    // stretch only.
+    for hi in 0..m {
+        let bi = &ps.b[hi];
+        for c in 0..3 {
+            rhs[3 * hi + c] = bi.dot(c, &y);
+        }
+        for hj in hi..m {
+            for c in 0..3 {
+                for e in 0..3 {
+                    let v = bi.dot(c, &x[hj][e]);
+                    s[(3 * hi + c) * 3 * m + 3 * hj + e] = v;
+                    s[(3 * hj + e) * 3 * m + 3 * hi + c] = v;
+                }
+            }
+        }
+    }
+    Some(PathReduced {
+        s,
+        rhs,
+        back: (y, x),
+    })
+}
+
+/// The state moved by the reduced system's solution, and the sensors' largest step in
+/// their sds.
 fn step(st: &State, red: &Reduced, paths: &[PathSystem], l: &Dense) -> (State, f64) {
     let ds = l.solve_factored(&red.rhs);
     let mut out = st.clone();
+    // The largest step of a sensor's unknown in its sds (the reduced system's own
+    // curvature: the sd were the others held): what the answer is for.
     let mut biggest = 0.0f64;
     for (i, s) in out.s.iter_mut().enumerate() {
         for c in 0..3 {
             s[c] += ds[3 * i + c];
+            let k = 3 * i + c;
+            biggest = biggest.max(ds[k].abs() * red.s.get(k, k).max(0.0).sqrt());
         }
-        biggest = biggest.max(ds[3 * i].abs()).max(ds[3 * i + 1].abs());
     }
     for ((sp, (y, x)), ps) in out.p.iter_mut().zip(&red.back).zip(paths) {
         let mut dp = y.clone();
@@ -276,7 +383,6 @@ fn step(st: &State, red: &Reduced, paths: &[PathSystem], l: &Dense) -> (State, f
         for (k, c) in sp.ctrl.iter_mut().enumerate() {
             c[0] += dp[2 * k];
             c[1] += dp[2 * k + 1];
-            biggest = biggest.max(dp[2 * k].abs()).max(dp[2 * k + 1].abs());
         }
     }
     (out, biggest)
@@ -391,11 +497,13 @@ pub(super) fn calibrate(
     let mut paths: Vec<Result<Spline, String>> = Vec::with_capacity(targets.len());
     let mut reps_kept = Vec::new();
     let mut starts = Vec::new();
-    for reps in targets {
-        match track(&field, reps, &opts.track) {
-            Ok(sol) => {
-                paths.push(Ok(sol.spline.clone()));
-                starts.push(sol.spline);
+    let fitted: Vec<Result<Spline, CoreError>> =
+        par_map(targets, &|_, reps| fit_path(&field, reps, &opts.track));
+    for (reps, fit) in targets.iter().zip(fitted) {
+        match fit {
+            Ok(sp) => {
+                paths.push(Ok(sp.clone()));
+                starts.push(sp);
                 reps_kept.push(
                     received(sensors, reps)
                         .into_iter()
@@ -546,7 +654,7 @@ fn run(
     for it in 0..prob.opts.max_iterations {
         let sys = prob.system(&st, &e, &|u| loss.weight(u), 1.0);
         let mut accepted = false;
-        for _ in 0..12 {
+        for tries in 0..12 {
             let Some(red) = reduce(&sys, lambda) else {
                 lambda *= 10.0;
                 continue;
@@ -569,9 +677,15 @@ fn run(
                 st = trial;
                 e = te;
                 cost = tc;
-                lambda = (lambda * 0.1).max(1e-12);
+                // A damping that had to grow this iteration is kept for the next: lowering
+                // it again would only buy a refused step (each a whole reduction).
+                if tries == 0 {
+                    lambda = (lambda * 0.1).max(1e-12);
+                }
                 accepted = true;
-                if biggest < 1e-3 || flat {
+                // The sensors moved by under a hundredth of their sd: converged (a path's
+                // unheard ends may still drift on its weak prior, which no sensor feels).
+                if biggest < 0.01 || flat {
                     return Ok((st, e, it + 1, true));
                 }
                 break;

@@ -263,15 +263,14 @@ fn check(
     Ok(())
 }
 
-/// Tracks one target from its reports: the path, its per-time covariance (with and without
-/// the field's uncertainty) and its gaps.
-pub fn track(
+/// The reports with the sensors' clocks removed (true reception times) and the robust
+/// maximum-likelihood path fitted to them.
+fn fitted(
     sensors: &[TrackSensor],
     reports: &[TrackReport],
     opts: &TrackOptions,
-) -> Result<TrackSolution, CoreError> {
+) -> Result<(Vec<TrackReport>, solve::Fit), CoreError> {
     check(sensors, reports, opts)?;
-    // The sensors' clocks removed once: the solver sees true reception times.
     let reports: Vec<TrackReport> = reports
         .iter()
         .map(|r| TrackReport {
@@ -289,6 +288,32 @@ pub fn track(
     };
     let first = start::start(&prob, h)?;
     let fit = solve::fit(&prob, first)?;
+    Ok((reports, fit))
+}
+
+/// The path alone, without its covariance, gaps or output points: where a joint solve
+/// ([`crate::calibrate`]) starts.
+pub fn fit_path(
+    sensors: &[TrackSensor],
+    reports: &[TrackReport],
+    opts: &TrackOptions,
+) -> Result<Spline, CoreError> {
+    fitted(sensors, reports, opts).map(|(_, f)| f.spline)
+}
+
+/// Tracks one target from its reports: the path, its per-time covariance (with and without
+/// the field's uncertainty) and its gaps.
+pub fn track(
+    sensors: &[TrackSensor],
+    reports: &[TrackReport],
+    opts: &TrackOptions,
+) -> Result<TrackSolution, CoreError> {
+    let (reports, fit) = fitted(sensors, reports, opts)?;
+    let prob = solve::Problem {
+        sensors,
+        reports: &reports,
+        opts,
+    };
     let spans = coverage::spans(&prob, &fit);
     let times = output_times(&fit.spline, opts.step_s)?;
     let covs = covariance::at_times(&prob, &fit, &times)?;

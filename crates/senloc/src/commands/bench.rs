@@ -87,6 +87,20 @@ pub(crate) enum BenchCommand {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Times `calibrate`'s joint solve: sensors 250 m apart, each anchored as a GPS pass
+    /// would leave it (10 m, 1 degree), vehicles of 5 minutes at 15 m/s on straight roads
+    /// at every heading, a report every 2 s from each sensor within 800 m, bearing sd 2
+    /// degrees. Prints the time and the sensors' RMSE before and after.
+    Calibrate {
+        /// Sensors, 4 to 2000.
+        #[arg(long, default_value_t = 1000)]
+        sensors: usize,
+        /// Vehicles, 1 to 10000.
+        #[arg(long, default_value_t = 200)]
+        vehicles: usize,
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
 }
 
 pub(crate) fn run(a: &BenchArgs) -> Result<(), Failure> {
@@ -114,6 +128,11 @@ pub(crate) fn run(a: &BenchArgs) -> Result<(), Failure> {
         BenchCommand::Table1 { trials, seed } => table1(*trials, *seed),
         BenchCommand::Plan { points, repeat } => plan(*points, *repeat),
         BenchCommand::Track { repeat, seed } => track_bench(*repeat, *seed),
+        BenchCommand::Calibrate {
+            sensors,
+            vehicles,
+            seed,
+        } => calibrate_bench(*sensors, *vehicles, *seed),
     }
 }
 
@@ -677,6 +696,152 @@ fn track_bench(repeat: usize, seed: u64) -> Result<(), Failure> {
         sol.iterations,
         sol.gaps.len(),
         (sq / n.max(1) as f64).sqrt()
+    );
+    Ok(())
+}
+
+/// `bench calibrate`: see [`BenchCommand::Calibrate`].
+fn calibrate_bench(n_sensors: usize, n_vehicles: usize, seed: u64) -> Result<(), Failure> {
+    use senloc_core::calibrate::{CalOptions, CalSensor, MAX_CAL_SENSORS, Prior, calibrate};
+    use senloc_core::tracking::{TrackOptions, TrackReport};
+    use senloc_sim::SensorSpec;
+    use senloc_sim::targets::{Hearing, Target, curved_route, simulate_targets};
+    if !(4..=MAX_CAL_SENSORS).contains(&n_sensors) {
+        return Err(Failure::Data(anyhow!(
+            "--sensors {n_sensors}: expected 4 to {MAX_CAL_SENSORS}"
+        )));
+    }
+    if !(1..=10_000).contains(&n_vehicles) {
+        return Err(Failure::Data(anyhow!(
+            "--vehicles {n_vehicles}: expected 1 to 10000"
+        )));
+    }
+    // A grid about 5:3, 250 m apart, each sensor moved a little.
+    let cols = ((n_sensors as f64 * 5.0 / 3.0).sqrt().ceil() as usize).max(2);
+    let rows = n_sensors.div_ceil(cols);
+    let (w, h) = (250.0 * (cols - 1) as f64, 250.0 * (rows - 1) as f64);
+    let specs: Vec<SensorSpec> = (0..n_sensors)
+        .map(|k| {
+            let (i, j) = (k % cols, k / cols);
+            let wob = |m: f64| (k as f64 * m).sin() * 40.0;
+            SensorSpec {
+                id: format!("S{k}"),
+                x: 250.0 * i as f64 - w / 2.0 + wob(1.3),
+                y: 250.0 * j as f64 - h / 2.0 + wob(2.1),
+                bias_deg: (k as f64 * 0.7).sin() * 5.0,
+            }
+        })
+        .collect();
+    // Roads of 4.5 km through the field at every heading, spread across it.
+    let vehicles: Vec<Target> = (0..n_vehicles)
+        .map(|k| {
+            let a = (k as f64 * 137.5).to_radians();
+            let (u, nrm) = ([a.sin(), a.cos()], [a.cos(), -a.sin()]);
+            let f = (k as f64 * 0.618).fract() - 0.5;
+            let c = [f * w * 0.8, ((k as f64 * 0.382).fract() - 0.5) * h * 0.8];
+            let off = [c[0] + nrm[0] * 0.0, c[1] + nrm[1] * 0.0];
+            let wp = [
+                [off[0] - u[0] * 2250.0, off[1] - u[1] * 2250.0],
+                [off[0] + u[0] * 2250.0, off[1] + u[1] * 2250.0],
+            ];
+            curved_route(&wp, 15.0, 0.0, 0.5).map(|track| Target {
+                id: format!("V{k}"),
+                track,
+            })
+        })
+        .collect::<Result<_, _>>()
+        .other_ctx("the bench's roads")?;
+    let hearing = Hearing {
+        sigma_deg: 2.0,
+        interval_s: 2.0,
+        range_m: 800.0,
+        c: 340.0,
+        wind: [0.0, 0.0],
+        labelled: true,
+        clutter_per_s: 0.0,
+    };
+    let t_sim = Instant::now();
+    // A vehicle at a time (a stream each): the simulator bounds a call's reports by
+    // every sensor hearing every vehicle throughout.
+    let mut per: Vec<Vec<TrackReport>> = Vec::with_capacity(n_vehicles);
+    for (k, v) in vehicles.iter().enumerate() {
+        let sim = simulate_targets(std::slice::from_ref(v), &specs, &hearing, seed + k as u64)
+            .other_ctx("simulating the bench's reports")?;
+        per.push(
+            sim.iter()
+                .map(|r| {
+                    TrackReport::new(
+                        r.sensor[1..].parse().unwrap_or(0),
+                        r.time,
+                        r.bearing_deg.to_radians(),
+                    )
+                })
+                .collect(),
+        );
+    }
+    let n_reports: usize = per.iter().map(Vec::len).sum();
+    let sim_s = t_sim.elapsed().as_secs_f64();
+    // Each sensor anchored where a GPS pass would leave it: off by up to its sd.
+    let sd = [10.0, 10.0, 1f64.to_radians()];
+    let sensors: Vec<CalSensor> = specs
+        .iter()
+        .enumerate()
+        .map(|(k, s)| {
+            let off = |m: f64| (k as f64 * m + 0.3).sin();
+            let mean = [
+                s.x + sd[0] * off(1.7),
+                s.y + sd[1] * off(2.9),
+                s.bias_deg.to_radians() + sd[2] * off(3.1),
+            ];
+            let cov = [
+                [sd[0] * sd[0], 0.0, 0.0],
+                [0.0, sd[1] * sd[1], 0.0],
+                [0.0, 0.0, sd[2] * sd[2]],
+            ];
+            CalSensor {
+                x: mean[0],
+                y: mean[1],
+                bias: mean[2],
+                sigma: 2f64.to_radians(),
+                clock: 0.0,
+                prior: Prior::from_cov(mean, cov),
+            }
+        })
+        .collect();
+    let opts = CalOptions::new(TrackOptions::new(senloc_core::ml::Medium::still(340.0)));
+    let t = Instant::now();
+    let cal = calibrate(&sensors, &per, &opts).map_err(|e| Failure::Other(anyhow!("{e}")))?;
+    let solve_s = t.elapsed().as_secs_f64();
+    let rms = |f: &dyn Fn(usize) -> (f64, f64)| {
+        let sq: f64 = (0..n_sensors)
+            .map(|k| {
+                let (x, y) = f(k);
+                (x - specs[k].x).powi(2) + (y - specs[k].y).powi(2)
+            })
+            .sum();
+        (sq / n_sensors as f64).sqrt()
+    };
+    let before = rms(&|k| (sensors[k].x, sensors[k].y));
+    let after = rms(&|k| (cal.sensors[k].x, cal.sensors[k].y));
+    let sd_after = (cal
+        .sensors
+        .iter()
+        .filter_map(|s| s.cov.map(|c| c[0][0] + c[1][1]))
+        .sum::<f64>()
+        / n_sensors as f64)
+        .sqrt();
+    println!(
+        "calibrate {n_sensors} sensors with {} of {n_vehicles} vehicles ({n_reports} reports, \
+         simulated in {sim_s:.1} s): solved in {solve_s:.1} s, {} iterations{}; sensors' \
+         position RMSE {before:.2} m as anchored -> {after:.2} m (the solve's sd {sd_after:.2} m \
+         RMS)",
+        cal.paths.iter().filter(|p| p.is_ok()).count(),
+        cal.iterations,
+        if cal.converged {
+            ""
+        } else {
+            " (not converged)"
+        },
     );
     Ok(())
 }
