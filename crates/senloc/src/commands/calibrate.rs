@@ -152,10 +152,11 @@ fn say(run: &senloc_app::calibration::CalibrateRun) {
     let before = rms(&|c| c.sd_before_m);
     let after = rms(&|c| Some(c.sd_after_m)).unwrap_or(f64::NAN);
     eprintln!(
-        "senloc: {} sensors refined from {} vehicles ({} reports, {} iterations{}): position \
+        "senloc: {} sensors refined from {} vehicle{} ({} reports, {} iterations{}): position \
          sd {}{after:.2} m RMS",
         refined.len(),
         m.vehicles,
+        if m.vehicles == 1 { "" } else { "s" },
         m.reports,
         m.iterations,
         if m.converged { "" } else { ", not converged" },

@@ -88,7 +88,7 @@ fn traffic_refines_the_example_field_toward_the_truth() {
     ]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     assert!(
-        stderr(&o).contains("12 sensors refined from 1 vehicles"),
+        stderr(&o).contains("12 sensors refined from 1 vehicle ("),
         "{}",
         stderr(&o)
     );
