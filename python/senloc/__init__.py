@@ -473,7 +473,8 @@ def fix(observations: Any, **options: Any) -> "FixResults":
 
     Returns :class:`FixResults`. Raises :class:`InputError` (a ``ValueError``) for bad input,
     naming the table, row and column of every bad row; each unreliable or failed group's
-    reason and warnings go through :mod:`warnings` (:class:`SenlocWarning`).
+    reason and warnings go through :mod:`warnings` (:class:`SenlocWarning`). Ctrl-C stops a
+    long run between chunks of groups.
 
     >>> import math, senloc
     >>> stations = [(0.0, 0.0), (1000.0, 0.0), (0.0, 1000.0)]

@@ -148,3 +148,54 @@ def test_an_unreliable_group_warns():
     with pytest.warns(senloc.SenlocWarning, match="group E1: unreliable"):
         r = senloc.fix(three_stations())
     assert r.fixes.status[0] == "unreliable" and r.fixes.reason[0]
+
+
+class _Stop(Exception):
+    """What the test's SIGINT handler raises."""
+
+
+def test_ctrl_c_interrupts_a_long_fix():
+    # 400,000 groups of three stations: the interrupt, 0.1 s in, is seen between chunks
+    # of groups. A profile hook marks the compiled call's start and end, so the handler
+    # knows the run took the signal while it ran (after it, the first Python to run is
+    # the hook's own code).
+    import signal
+    import sys
+    import threading
+
+    n = 400_000
+    groups = np.repeat(np.arange(n), 3)
+    sx = np.tile([0.0, 1000.0, 0.0], n)
+    sy = np.tile([0.0, 0.0, 1000.0], n)
+    tx, ty = 400.0 + (groups % 7) * 10.0, 300.0
+    obs = {
+        "group": groups.astype(np.int64),
+        "x": sx,
+        "y": sy,
+        "bearing": np.degrees(np.arctan2(tx - sx, ty - sy)),
+    }
+    compiled = senloc._senloc.fix
+    state = {"running": False, "taken": []}
+
+    def profile(frame, event, arg):
+        if arg is compiled and event == "c_call":
+            state["running"] = True
+        elif arg is compiled and event in ("c_return", "c_exception"):
+            state["running"] = False
+
+    def handler(signum, frame):
+        state["taken"].append((state["running"], frame.f_code.co_name))
+        raise _Stop()
+
+    old = signal.signal(signal.SIGINT, handler)
+    timer = threading.Timer(0.1, lambda: signal.raise_signal(signal.SIGINT))
+    sys.setprofile(profile)
+    timer.start()
+    try:
+        with pytest.raises(_Stop):
+            senloc.fix(obs)
+    finally:
+        sys.setprofile(None)
+        timer.cancel()
+        signal.signal(signal.SIGINT, old)
+    assert state["taken"] == [(True, "fix")], state

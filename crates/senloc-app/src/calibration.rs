@@ -161,17 +161,7 @@ pub fn calibrate_reports(
                 "no report names a sensor of the field".into(),
             ));
         };
-        let as_track: Vec<TrackSensor> = sensors
-            .iter()
-            .map(|s| TrackSensor {
-                x: s.x,
-                y: s.y,
-                bias: s.bias,
-                sigma: s.sigma,
-                cov: [[0.0; 3]; 3],
-                clock: s.clock,
-            })
-            .collect();
+        let as_track: Vec<TrackSensor> = sensors.iter().map(CalSensor::track_sensor).collect();
         let out = associate(&as_track, &reps, &AssociateOptions::new(opts))
             .map_err(|e| CalibrateError::Input(e.to_string()))?;
         association = Some(crate::tracking::AssociationCounts {

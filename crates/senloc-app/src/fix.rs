@@ -573,18 +573,32 @@ impl PreparedFixes {
 
     /// Every group solved, the outcomes held.
     pub fn solve_all(self) -> FixRun {
+        self.solve_until(&|| true)
+            .unwrap_or_else(|| unreachable!("a run told to go on stopped"))
+    }
+
+    /// [`PreparedFixes::solve_all`], asking `go_on` before each chunk of
+    /// [`SOLVE_CHUNK`] groups (on the calling thread: a front end's interrupt); `None`
+    /// once it says no.
+    pub fn solve_until(self, go_on: &dyn Fn() -> bool) -> Option<FixRun> {
         let mut outcomes = Vec::with_capacity(self.groups.len());
-        let _ = self.solve_each(|_, o| {
+        let stopped = self.solve_each(|_, o| {
+            if outcomes.len() % SOLVE_CHUNK == 0 && !go_on() {
+                return Err(());
+            }
             outcomes.push(o);
-            Ok::<(), std::convert::Infallible>(())
+            Ok(())
         });
-        FixRun {
+        if stopped.is_err() {
+            return None;
+        }
+        Some(FixRun {
             outcomes,
             frame: self.frame,
             origin: self.origin,
             settings: self.settings,
             groups: self.groups,
-        }
+        })
     }
 }
 

@@ -916,18 +916,28 @@ fn fix<'py>(
     })?;
     let held = HeldTable::of("observations".into(), observations)?;
     let view = held.view()?;
-    let out = py.detach(|| -> Result<Result<String, String>, LoadError> {
+    let interrupt = Interrupt::default();
+    type Out = Result<Option<Result<String, String>>, LoadError>;
+    let out: Out = py.detach(|| {
         let obs = senloc_io::reports::columns::read_observation_columns(&view)?;
-        let run = match senloc_app::fix::fix_observations(obs, &settings) {
-            Ok(r) => r,
-            Err(e) => return Ok(Err(e.to_string())),
+        let prepared = match senloc_app::fix::prepare_fixes(obs, &settings) {
+            Ok(p) => p,
+            Err(e) => return Ok(Some(Err(e.to_string()))),
         };
-        Ok(
+        let Some(run) = prepared.solve_until(&|| !interrupt.stopped()) else {
+            return Ok(None);
+        };
+        Ok(Some(
             senloc_app::fix::format_fixes(&run, OutputFormat::Json, false)
                 .map(|b| String::from_utf8_lossy(&b).into_owned())
                 .map_err(|e| e.to_string()),
-        )
+        ))
     });
+    let out = match out {
+        Ok(None) => return Err(interrupt.error()),
+        Ok(Some(v)) => Ok(v),
+        Err(e) => Err(e),
+    };
     match out {
         Err(e) => Err(load_error_then(
             py,

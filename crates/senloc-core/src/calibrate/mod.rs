@@ -108,6 +108,21 @@ pub struct CalSensor {
     pub prior: Option<Prior>,
 }
 
+impl CalSensor {
+    /// The sensor as the tracker takes it, exact (its anchor's uncertainty not carried):
+    /// where a vehicle's path starts, and what the association sees.
+    pub fn track_sensor(&self) -> crate::tracking::TrackSensor {
+        crate::tracking::TrackSensor {
+            x: self.x,
+            y: self.y,
+            bias: self.bias,
+            sigma: self.sigma,
+            cov: [[0.0; 3]; 3],
+            clock: self.clock,
+        }
+    }
+}
+
 /// How to calibrate: the tracker's options for the paths (medium, knots, loss, prior).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct CalOptions {

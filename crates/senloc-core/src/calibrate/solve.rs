@@ -443,12 +443,7 @@ fn check(sensors: &[CalSensor], targets: &[Vec<TrackReport>]) -> Result<(), Core
 
 /// The reports with each sensor's clock taken off (true reception times).
 fn received(sensors: &[CalSensor], reps: &[TrackReport]) -> Vec<TrackReport> {
-    reps.iter()
-        .map(|r| TrackReport {
-            t: r.t - sensors[r.sensor].clock,
-            ..*r
-        })
-        .collect()
+    crate::tracking::received(reps, |i| sensors[i].clock)
 }
 
 /// The sensors' positions where a motion is measured: those the unknowns move.
@@ -483,17 +478,7 @@ pub(super) fn calibrate(
     let (kept, place) = unknowns(sensors, targets);
     let sub: Vec<CalSensor> = kept.iter().map(|&i| sensors[i]).collect();
     // Each vehicle's start: the tracker's path with the field as it stands.
-    let field: Vec<TrackSensor> = sensors
-        .iter()
-        .map(|s| TrackSensor {
-            x: s.x,
-            y: s.y,
-            bias: s.bias,
-            sigma: s.sigma,
-            cov: [[0.0; 3]; 3],
-            clock: s.clock,
-        })
-        .collect();
+    let field: Vec<TrackSensor> = sensors.iter().map(CalSensor::track_sensor).collect();
     let mut paths: Vec<Result<Spline, String>> = Vec::with_capacity(targets.len());
     let mut reps_kept = Vec::new();
     let mut starts = Vec::new();

@@ -499,13 +499,7 @@ pub fn associate(
     }
     let min_sin2 = opts.track.min_crossing_deg.to_radians().sin().powi(2);
     // Detection on reception times less the clocks, sorted.
-    let rep: Vec<TrackReport> = reports
-        .iter()
-        .map(|r| TrackReport {
-            t: r.t - sensors[r.sensor].clock,
-            ..*r
-        })
-        .collect();
+    let rep = super::received(reports, |i| sensors[i].clock);
     let mut order: Vec<usize> = (0..rep.len()).collect();
     order.sort_by(|&a, &b| rep[a].t.total_cmp(&rep[b].t).then(a.cmp(&b)));
     let mut windows: Vec<Vec<Detection>> = Vec::new();

@@ -17,7 +17,7 @@ use super::solve::{Problem, fit_points};
 use super::spline::Spline;
 use super::{
     TrackOptions, TrackPoint, TrackReport, TrackSensor, TrackSolution, check, coverage,
-    knot_spacing, output_times,
+    knot_spacing, output_times, received,
 };
 use crate::angle::wrap_pi;
 use crate::error::{CoreError, Degeneracy};
@@ -62,13 +62,7 @@ pub fn path_bound(
     }
     let (a, b) = (first.0, last.0);
     // The sensors' clocks removed once, as the tracker does: true reception times.
-    let received: Vec<TrackReport> = reports
-        .iter()
-        .map(|r| TrackReport {
-            t: r.t - sensors[r.sensor].clock,
-            ..*r
-        })
-        .collect();
+    let received = received(reports, |i| sensors[i].clock);
     let h = opts
         .knot_spacing_s
         .unwrap_or_else(|| knot_spacing(&received));
@@ -132,13 +126,7 @@ fn solution(
     times: &[f64],
     bounds: &[PointBound],
 ) -> Result<TrackSolution, CoreError> {
-    let received: Vec<TrackReport> = reports
-        .iter()
-        .map(|r| TrackReport {
-            t: r.t - sensors[r.sensor].clock,
-            ..*r
-        })
-        .collect();
+    let received = received(reports, |i| sensors[i].clock);
     let vmax = air_speed_bound(&truth, &opts.medium);
     let mut seens = Vec::with_capacity(received.len());
     let mut residuals = Vec::with_capacity(received.len());

@@ -172,13 +172,7 @@ pub fn track_bound(
     truth: &Spline,
     times: &[f64],
 ) -> Result<Vec<PointBound>, CoreError> {
-    let reports: Vec<TrackReport> = reports
-        .iter()
-        .map(|r| TrackReport {
-            t: r.t - sensors.get(r.sensor).map_or(0.0, |s| s.clock),
-            ..*r
-        })
-        .collect();
+    let reports = super::received(reports, |i| sensors.get(i).map_or(0.0, |s| s.clock));
     let mut sn = Vec::with_capacity(reports.len());
     let vmax = air_speed_bound(truth, &opts.medium);
     for r in &reports {

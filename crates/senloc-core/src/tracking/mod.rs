@@ -263,6 +263,19 @@ fn check(
     Ok(())
 }
 
+/// The reports on true reception times: each less its sensor's clock offset,
+/// `clock(sensor)` (the one rule of the tracker, its bound, the association and the
+/// calibration).
+pub fn received(reports: &[TrackReport], clock: impl Fn(usize) -> f64) -> Vec<TrackReport> {
+    reports
+        .iter()
+        .map(|r| TrackReport {
+            t: r.t - clock(r.sensor),
+            ..*r
+        })
+        .collect()
+}
+
 /// The reports with the sensors' clocks removed (true reception times) and the robust
 /// maximum-likelihood path fitted to them.
 fn fitted(
@@ -271,13 +284,7 @@ fn fitted(
     opts: &TrackOptions,
 ) -> Result<(Vec<TrackReport>, solve::Fit), CoreError> {
     check(sensors, reports, opts)?;
-    let reports: Vec<TrackReport> = reports
-        .iter()
-        .map(|r| TrackReport {
-            t: r.t - sensors[r.sensor].clock,
-            ..*r
-        })
-        .collect();
+    let reports = received(reports, |i| sensors[i].clock);
     let h = opts
         .knot_spacing_s
         .unwrap_or_else(|| knot_spacing(&reports));

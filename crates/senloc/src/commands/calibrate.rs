@@ -52,13 +52,7 @@ fn check_files(a: &CalibrateArgs) -> Result<(), Failure> {
     ];
     inputs.extend(a.known.iter().map(|p| ("--known", p.as_path())));
     let outputs: Vec<(&str, &Path)> = a.output.iter().map(|p| ("--output", p.as_path())).collect();
-    senloc_io::files::check_outputs(&inputs, &outputs).map_err(|e| Failure::Data(anyhow!(e)))?;
-    for (flag, p) in &outputs {
-        if let Some(why) = senloc_io::files::folder_missing(p) {
-            return Err(Failure::Data(anyhow!("{flag} {why}")));
-        }
-    }
-    Ok(())
+    crate::commands::track::check_io(&inputs, &outputs, &[])
 }
 
 pub(crate) fn run(a: &CalibrateArgs) -> Result<(), Failure> {

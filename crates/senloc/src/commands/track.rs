@@ -210,6 +210,24 @@ fn no_origin(format: TrackFormat) -> Failure {
     ))
 }
 
+/// The output rule of `track` and `calibrate`: no output (`files`) or folder (`folders`)
+/// over an input or another output, and each file's folder there.
+pub(crate) fn check_io(
+    inputs: &[(&str, &Path)],
+    files: &[(&str, &Path)],
+    folders: &[(&str, &Path)],
+) -> Result<(), Failure> {
+    let mut all = files.to_vec();
+    all.extend_from_slice(folders);
+    senloc_io::files::check_outputs(inputs, &all).map_err(|e| Failure::Data(anyhow!(e)))?;
+    for (flag, p) in files {
+        if let Some(why) = senloc_io::files::folder_missing(p) {
+            return Err(Failure::Data(anyhow!("{flag} {why}")));
+        }
+    }
+    Ok(())
+}
+
 /// Refuses, before anything is read or written, outputs over the inputs or each other, and
 /// a plot folder that is a file (the one output rule, as `locate` keeps it).
 fn check_files(a: &TrackArgs) -> Result<(), Failure> {
@@ -219,14 +237,8 @@ fn check_files(a: &TrackArgs) -> Result<(), Failure> {
     ];
     inputs.extend(a.bound.iter().map(|p| ("--bound", p.as_path())));
     let outputs: Vec<(&str, &Path)> = a.output.iter().map(|p| ("--output", p.as_path())).collect();
-    let mut all = outputs.clone();
-    all.extend(a.plot.iter().map(|p| ("--plot", p.as_path())));
-    senloc_io::files::check_outputs(&inputs, &all).map_err(|e| Failure::Data(anyhow!(e)))?;
-    for (flag, p) in &outputs {
-        if let Some(why) = senloc_io::files::folder_missing(p) {
-            return Err(Failure::Data(anyhow!("{flag} {why}")));
-        }
-    }
+    let plots: Vec<(&str, &Path)> = a.plot.iter().map(|p| ("--plot", p.as_path())).collect();
+    check_io(&inputs, &outputs, &plots)?;
     if let Some(dir) = &a.plot {
         let paths = senloc_plot::track_plot_paths(dir);
         super::plot::check_plots("--plot", dir, &paths, &inputs, &outputs)?;
