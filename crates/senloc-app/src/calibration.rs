@@ -20,7 +20,7 @@ use senloc_core::tracking::{TrackReport, TrackSensor};
 use senloc_core::uncertainty::Ellipse;
 use senloc_io::reports::TimedReport;
 use senloc_io::write::{
-    CalibrationMeta, Covariance, Ellipse95, LeftOut, MotionSd, ResultsFile, SensorCalibration,
+    CalibrationMeta, Ellipse95, LeftOut, MotionSd, ResultsFile, SensorCalibration,
 };
 
 /// A surveyed sensor: its position in the field's frame (m) and that position's sd (m).
@@ -71,31 +71,17 @@ impl CalibrateRun {
     }
 }
 
-/// Adds a surveyed position to a sensor's prior (informations add; the mean is the
-/// information-weighted one).
+/// A sensor's prior with its surveyed position added ([`Prior::and`]).
 fn with_survey(prior: Option<Prior>, s: &Surveyed, bias: f64) -> Option<Prior> {
     let w = 1.0 / (s.sd_m * s.sd_m);
     let survey = Prior {
         mean: [s.x, s.y, bias],
         info: [[w, 0.0, 0.0], [0.0, w, 0.0], [0.0, 0.0, 0.0]],
     };
-    let Some(p) = prior else {
-        return Some(survey);
-    };
-    let info: [[f64; 3]; 3] =
-        std::array::from_fn(|i| std::array::from_fn(|j| p.info[i][j] + survey.info[i][j]));
-    let rhs: [f64; 3] = std::array::from_fn(|i| {
-        (0..3)
-            .map(|j| p.info[i][j] * p.mean[j] + survey.info[i][j] * survey.mean[j])
-            .sum()
-    });
-    let joint = Prior {
-        mean: [0.0; 3],
-        info,
-    };
-    let cov = joint.covariance()?;
-    let mean = std::array::from_fn(|i| (0..3).map(|j| cov[i][j] * rhs[j]).sum());
-    Some(Prior { mean, info })
+    match prior {
+        None => Some(survey),
+        Some(p) => p.and(&survey),
+    }
 }
 
 /// Calibrates `field` from the vehicles' `reports`, anchored by the field's own records
@@ -183,6 +169,7 @@ pub fn calibrate_reports(
         CalError::Unfixed(_) => CalibrateError::Unfixed(e.to_string()),
         CalError::Core(c) => CalibrateError::Solve(c.to_string()),
     })?;
+    let frame = crate::tracking::field_frame(field)?;
     let mut out = field.clone();
     for ((est, &k), start) in cal.sensors.iter().zip(&records).zip(&sensors) {
         let Some(c) = est.cov else { continue };
@@ -213,23 +200,11 @@ pub fn calibrate_reports(
         rec.sd_y = Some(c[1][1].sqrt());
         rec.cov_xy = Some(c[0][1]);
         rec.sd_bias_deg = rec.bias_estimated.then(|| c[2][2].sqrt().to_degrees());
-        rec.ellipse95 = Some(Ellipse95 {
-            semi_major_m: e.semi_major,
-            semi_minor_m: e.semi_minor,
-            orientation_deg: e.orientation.to_degrees(),
-        });
-        let deg = 180.0 / std::f64::consts::PI;
-        let scale = [1.0, 1.0, deg];
-        rec.covariance = Some(Covariance {
-            parameters: vec!["x".into(), "y".into(), "bias".into()],
-            units: vec!["m".into(), "m".into(), "deg".into()],
-            matrix: (0..3)
-                .map(|i| (0..3).map(|j| c[i][j] * scale[i] * scale[j]).collect())
-                .collect(),
-        });
-        if let (Some(la), Some(lo)) = (rec.origin_lat, rec.origin_lon)
-            && let Ok(f) = senloc_io::geo::LocalFrame::new(la, lo, rec.ground_alt_m.unwrap_or(0.0))
-        {
+        rec.ellipse95 = Some(Ellipse95::from(e));
+        rec.covariance = Some(crate::pipeline::covariance_of(
+            c.iter().map(|row| row.to_vec()).collect(),
+        ));
+        if let Some(f) = &frame {
             let (lat, lon) = f.ground_to_geodetic(est.x, est.y);
             rec.lat = Some(lat);
             rec.lon = Some(lon);

@@ -471,11 +471,7 @@ pub fn fix_record(
         sd_x: f.cov.map(|c| c[0][0].sqrt()),
         sd_y: f.cov.map(|c| c[1][1].sqrt()),
         cov_xy: f.cov.map(|c| c[0][1]),
-        ellipse95: e.map(|e| Ellipse95 {
-            semi_major_m: e.semi_major,
-            semi_minor_m: e.semi_minor,
-            orientation_deg: e.orientation.to_degrees(),
-        }),
+        ellipse95: e.map(Ellipse95::from),
         ellipse_quantile: f.cov.and(f.quantile95()),
         n: f.n,
         n_used: f.n_used,

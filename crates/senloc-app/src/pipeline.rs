@@ -48,7 +48,12 @@ impl Located {
 /// The full covariance of an ml solution as the results give it: the bias in degrees,
 /// as `bias_deg`, the rest as the core has it (m, s).
 pub fn covariance_record(s: &MlSolution) -> Covariance {
-    let mut m = s.covariance();
+    covariance_of(s.covariance())
+}
+
+/// The record of a covariance of (x, y, bias rad[, clock s]): the bias in degrees, as
+/// `bias_deg`, the rest as the core has it (m, s).
+pub fn covariance_of(mut m: Vec<Vec<f64>>) -> Covariance {
     let clock = m.len() == 4;
     let scale = [1.0, 1.0, 180.0 / std::f64::consts::PI, 1.0];
     for (i, row) in m.iter_mut().enumerate() {
@@ -87,11 +92,7 @@ pub fn ml_record(id: &str, s: &MlSolution) -> SensorResult {
         sd_y: known.then(|| s.cov[1][1].sqrt()),
         cov_xy: known.then_some(s.cov[0][1]),
         sd_bias_deg: (known && s.bias_estimated).then(|| s.cov[2][2].sqrt().to_degrees()),
-        ellipse95: known.then_some(Ellipse95 {
-            semi_major_m: e.semi_major,
-            semi_minor_m: e.semi_minor,
-            orientation_deg: e.orientation.to_degrees(),
-        }),
+        ellipse95: known.then_some(Ellipse95::from(e)),
         sigma_deg: known.then(|| s.sigma.to_degrees()),
         rms_residual_deg: Some(s.rms_residual.to_degrees()),
         iterations: Some(s.iterations),

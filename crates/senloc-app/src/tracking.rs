@@ -611,12 +611,7 @@ pub fn tracked_stretches(points: &[TrackPoint]) -> Vec<std::ops::Range<usize>> {
 /// A path point's 95% ellipse of position (the field's uncertainty carried), as every
 /// output of the paths gives it.
 pub fn point_ellipse95(p: &TrackPoint) -> Ellipse95 {
-    let e = ellipse95(p);
-    Ellipse95 {
-        semi_major_m: e.semi_major,
-        semi_minor_m: e.semi_minor,
-        orientation_deg: e.orientation.to_degrees(),
-    }
+    Ellipse95::from(ellipse95(p))
 }
 
 /// Writes the paths as CSV: one row per target and output time. A gap's row gives the

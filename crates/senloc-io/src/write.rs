@@ -448,6 +448,17 @@ pub struct Ellipse95 {
     pub orientation_deg: f64,
 }
 
+impl From<senloc_core::uncertainty::Ellipse> for Ellipse95 {
+    /// The record of an ellipse: its semi-axes, its orientation in degrees.
+    fn from(e: senloc_core::uncertainty::Ellipse) -> Self {
+        Ellipse95 {
+            semi_major_m: e.semi_major,
+            semi_minor_m: e.semi_minor,
+            orientation_deg: e.orientation.to_degrees(),
+        }
+    }
+}
+
 /// A sensor that could not be located, and why.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]

@@ -67,30 +67,29 @@ impl Prior {
             }
             c[i][i] = c[i][i].max(*f);
         }
-        let mut m = [[0.0; 4]; 4];
-        for i in 0..3 {
-            for j in 0..3 {
-                m[i][j] = c[i][j];
-            }
-        }
-        let inv = crate::ml::linalg::inv_sym(&m, 3)?;
-        Some(Prior {
-            mean,
-            info: std::array::from_fn(|i| std::array::from_fn(|j| inv[i][j])),
-        })
+        let info = crate::ml::linalg::inv_sym(&c, 3)?;
+        Some(Prior { mean, info })
     }
 
     /// The covariance the information stands for; `None` where it is singular (an anchor
     /// of only some of the unknowns).
     pub fn covariance(&self) -> Option<[[f64; 3]; 3]> {
-        let mut m = [[0.0; 4]; 4];
-        for i in 0..3 {
-            for j in 0..3 {
-                m[i][j] = self.info[i][j];
-            }
-        }
-        let inv = crate::ml::linalg::inv_sym(&m, 3)?;
-        Some(std::array::from_fn(|i| std::array::from_fn(|j| inv[i][j])))
+        crate::ml::linalg::inv_sym(&self.info, 3)
+    }
+
+    /// Two independent anchors of one sensor as one: the informations add and the mean
+    /// is the information-weighted one. `None` where the sum is singular.
+    pub fn and(&self, other: &Prior) -> Option<Prior> {
+        let info: [[f64; 3]; 3] =
+            std::array::from_fn(|i| std::array::from_fn(|j| self.info[i][j] + other.info[i][j]));
+        let rhs: [f64; 3] = std::array::from_fn(|i| {
+            (0..3)
+                .map(|j| self.info[i][j] * self.mean[j] + other.info[i][j] * other.mean[j])
+                .sum()
+        });
+        let cov = crate::ml::linalg::inv_sym(&info, 3)?;
+        let mean = std::array::from_fn(|i| (0..3).map(|j| cov[i][j] * rhs[j]).sum());
+        Some(Prior { mean, info })
     }
 }
 

@@ -441,9 +441,16 @@ fn check(sensors: &[CalSensor], targets: &[Vec<TrackReport>]) -> Result<(), Core
     Ok(())
 }
 
-/// The reports with each sensor's clock taken off (true reception times).
-fn received(sensors: &[CalSensor], reps: &[TrackReport]) -> Vec<TrackReport> {
+/// A vehicle's reports as the solve takes them: on true reception times (each sensor's
+/// clock taken off), each naming its sensor's place among the unknowns (`place`).
+fn local(sensors: &[CalSensor], place: &[usize], reps: &[TrackReport]) -> Vec<TrackReport> {
     crate::tracking::received(reps, |i| sensors[i].clock)
+        .into_iter()
+        .map(|r| TrackReport {
+            sensor: place[r.sensor],
+            ..r
+        })
+        .collect()
 }
 
 /// The sensors' positions where a motion is measured: those the unknowns move.
@@ -489,15 +496,7 @@ pub(super) fn calibrate(
             Ok(sp) => {
                 paths.push(Ok(sp.clone()));
                 starts.push(sp);
-                reps_kept.push(
-                    received(sensors, reps)
-                        .into_iter()
-                        .map(|r| TrackReport {
-                            sensor: place[r.sensor],
-                            ..r
-                        })
-                        .collect::<Vec<_>>(),
-                );
+                reps_kept.push(local(sensors, &place, reps));
             }
             Err(e) => paths.push(Err(e.to_string())),
         }
@@ -701,15 +700,7 @@ pub(super) fn bound(
         sensors: &sub,
         targets: targets
             .iter()
-            .map(|reps| {
-                received(sensors, reps)
-                    .into_iter()
-                    .map(|r| TrackReport {
-                        sensor: place[r.sensor],
-                        ..r
-                    })
-                    .collect()
-            })
+            .map(|reps| local(sensors, &place, reps))
             .collect(),
         opts,
         sds: Vec::new(),

@@ -79,7 +79,10 @@ pub fn path_bound(
     // The emissions on the path over its whole span, to place the knots.
     let whole = fit_points(samples, a, h, spans_over(a, b)?, PATH_SD_M, opts.accel_sd)?;
     let vmax = air_speed_bound(&whole, &opts.medium);
+    // The reports kept, as given (the bound takes the clocks off itself) and on true
+    // reception times (for the residuals and the gaps).
     let mut kept = Vec::with_capacity(reports.len());
+    let mut kept_rx = Vec::with_capacity(reports.len());
     let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
     for (r, rx) in reports.iter().zip(&received) {
         let s = &sensors[r.sensor];
@@ -88,6 +91,7 @@ pub fn path_bound(
             lo = lo.min(tau);
             hi = hi.max(tau);
             kept.push(*r);
+            kept_rx.push(*rx);
         }
     }
     let outside = reports.len() - kept.len();
@@ -112,25 +116,25 @@ pub fn path_bound(
     let truth = fit_points(&within, t0, h, n, PATH_SD_M, opts.accel_sd)?;
     let times = output_times(&truth, opts.step_s)?;
     let bounds = track_bound(sensors, &kept, opts, &truth, &times)?;
-    solution(sensors, &kept, opts, truth, &times, &bounds)
+    solution(sensors, &kept_rx, opts, truth, &times, &bounds)
         .map(|solution| PathBound { solution, outside })
 }
 
-/// The path and its bound in the tracker's result: positions from the true spline,
+/// The path and its bound in the tracker's result (`received`: the reports on true
+/// reception times): positions from the true spline,
 /// the bound as the covariances, the tracker's gaps with every report inlying.
 fn solution(
     sensors: &[TrackSensor],
-    reports: &[TrackReport],
+    received: &[TrackReport],
     opts: &TrackOptions,
     truth: Spline,
     times: &[f64],
     bounds: &[PointBound],
 ) -> Result<TrackSolution, CoreError> {
-    let received = received(reports, |i| sensors[i].clock);
     let vmax = air_speed_bound(&truth, &opts.medium);
     let mut seens = Vec::with_capacity(received.len());
     let mut residuals = Vec::with_capacity(received.len());
-    for r in &received {
+    for r in received {
         let s = &sensors[r.sensor];
         let v = seen(&truth, [s.x, s.y], r.t, &opts.medium, vmax)?;
         residuals.push(wrap_pi(r.bearing - s.bias - v.theta));
@@ -138,7 +142,7 @@ fn solution(
     }
     let prob = Problem {
         sensors,
-        reports: &received,
+        reports: received,
         opts,
     };
     let spans = coverage::spans_of(&prob, &truth, &seens, &|_| true);
