@@ -5,7 +5,9 @@
 // "resolving" and "silent", axe-core's checks, screenshots at 1400x900 and 390x844, and
 // the greyed view once the station stops; (2) a token station on the earth with an
 // MBTiles base layer: the token form, lat/lon, GeoJSON links, the tiles; (3) 1,000 sensors
-// and 100,000 reports: the first render and an update timed and printed (not asserted).
+// and 100,000 reports: the first render and an update timed and printed (not asserted);
+// (4) a station that refines its field from traffic: each sensor's move drawn and
+// labelled, listed, in its detail, toggled, nearer the truth than the pass alone.
 import { spawn } from "node:child_process";
 import { createServer } from "node:net";
 import { readFileSync } from "node:fs";
@@ -275,6 +277,79 @@ try {
   check("with the station unreachable the map is greyed and says since when", /unreachable since \d\d:\d\d:\d\d/.test(conn) && (await page.textContent("#stale")).includes("as of"), conn);
   await page.screenshot({ path: OUT + "/map-unreachable.png" });
   await context.close();
+
+  // ---- (4) refined by traffic: --refine-every ------------------------------------------
+  // Six sensors located by one GPS pass (bearings with a seeded 1 degree noise), then four
+  // vehicles nobody logged crossing the field: the station refines the sensors from them
+  // in the background, and the map draws each sensor's move.
+  const rs = await station("refine", ["--refine-every", "1"]);
+  stations.push(rs);
+  const RS = [["A", 500, 300, 2], ["B", -300, -600, -1], ["C", 1000, 800, 0.5], ["D", -900, 500, 3], ["E", 200, -900, -2], ["F", 1200, -300, 1]];
+  let seed = 20261225;
+  const uni = () => { seed = (seed + 0x6D2B79F5) | 0; let z = Math.imul(seed ^ (seed >>> 15), 1 | seed); z = (z + Math.imul(z ^ (z >>> 7), 61 | z)) ^ z; return (((z ^ (z >>> 14)) >>> 0) + 0.5) / 4294967296; };
+  const gauss = () => Math.sqrt(-2 * Math.log(uni())) * Math.cos(2 * Math.PI * uni());
+  const heard = (target, at, times) => {
+    const out = [];
+    for (const t0 of times) RS.forEach(([id, sx, sy, b], i) => {
+      const t = t0 + 0.01 * i;
+      let tau = t;
+      for (let k = 0; k < 40; k++) { const p = at(tau); tau = t - Math.hypot(p[0] - sx, p[1] - sy) / 340.3; }
+      const p = at(tau);
+      out.push({ sensor: id, target, time: t, bearing: bearing(sx, sy, p[0], p[1]) + b + gauss() });
+    });
+    return out;
+  };
+  const rpts = [];
+  for (let t = -40; t <= 40; t++) rpts.push({ time: t, x: 50 * t, y: 0, z: 0 });
+  await post(rs, "/v1/tracks", { target: "T1", points: rpts });
+  const span = (a, b, dt) => { const v = []; for (let t = a; t <= b + 1e-9; t += dt) v.push(t); return v; };
+  await post(rs, "/v1/reports", { reports: heard("T1", (t) => [50 * t, 0], span(-38, 38, 1)) });
+  const r1 = await open(rs.url + "/");
+  await r1.page.waitForFunction(() => document.querySelectorAll("#rows tr").length === 6 && [...senloc.byId.values()].every((s) => s.x != null), null, { timeout: 60000 });
+  const vehicles = [["V1", (t) => [-1300 + 12 * (t - 100), 400]], ["V2", (t) => [300, -1300 + 12 * (t - 100)]],
+    ["V3", (t) => { const q = 12 * (t - 100) / Math.SQRT2; return [-1000 + q, -1000 + q]; }], ["V4", (t) => [1300 - 12 * (t - 100), -500]]];
+  let traffic = [];
+  for (const [v, at] of vehicles) traffic = traffic.concat(heard(v, at, span(100, 300, 2)));
+  await post(rs, "/v1/reports", { reports: traffic });
+  await r1.page.waitForFunction(() => senloc.refinement && senloc.refinement.sensors.length === 6 && senloc.refinedDrawn && senloc.refinedDrawn.moves === 6, null, { timeout: 60000 })
+    .catch(async (e) => { console.log(JSON.stringify(await (await fetch(rs.url + "/v1/refinement")).json()).slice(0, 2000)); throw e; });
+  const rd = await r1.page.evaluate(() => senloc.refinedDrawn);
+  check("each refined sensor's move is drawn with its ellipse and a label", rd.moves === 6 && rd.ellipses === 6 && rd.labels === 6, rd);
+  const rlabels = await r1.page.$$eval(".refinedlabel", (e) => e.map((x) => x.textContent));
+  check("a refined sensor is labelled with how far the traffic moved it", rlabels.length === 6 && rlabels.every((t) => /^[A-F] ↦ \d+\.\d m$/.test(t)), rlabels);
+  // The refinement against the truth, as the page holds it: nearer than the pass alone.
+  const err = await r1.page.evaluate((truth) => {
+    let a = 0, b = 0;
+    for (const s of senloc.refinement.sensors) {
+      const [, tx, ty] = truth.find((t) => t[0] === s.id), e = senloc.byId.get(s.id);
+      a += (e.x - tx) ** 2 + (e.y - ty) ** 2; b += (s.x - tx) ** 2 + (s.y - ty) ** 2;
+    }
+    return [Math.sqrt(a / 6), Math.sqrt(b / 6)];
+  }, RS);
+  console.log("refined by traffic: the sensors' RMSE " + err[0].toFixed(2) + " m by the pass alone, " + err[1].toFixed(2) + " m refined");
+  check("the refined sensors are nearer the truth than the pass alone put them", err[1] < 0.8 * err[0], err);
+  const side = await r1.page.textContent("#refined");
+  check("the side lists every refined sensor with its move and its sd before and after", (side.match(/moved \d+\.\d m · sd \d+\.\d → \d+\.\d m/g) || []).length === 6, side);
+  check("the side says which refinement it is and what it used", /refinement \d+ at \d\d:\d\d:\d\d .*6 of 6 sensors, 4 vehicles, 2424 reports/.test(await r1.page.textContent("#refined-head")), await r1.page.textContent("#refined-head"));
+  const rctl = await r1.page.textContent(".leaflet-control-layers");
+  check("the refinement has a layer toggle", rctl.includes("refined by traffic"), rctl);
+  await r1.page.click(".leaflet-control-layers label:has-text('refined by traffic') input");
+  check("the toggle hides the refinement", !(await r1.page.evaluate(() => senloc.refinedShown())) && !(await r1.page.$(".refinedlabel")));
+  await r1.page.click(".leaflet-control-layers label:has-text('refined by traffic') input");
+  check("and shows it again", await r1.page.evaluate(() => senloc.refinedShown()) && (await r1.page.$$(".refinedlabel")).length === 6);
+  await r1.page.click("#row-C");
+  await r1.page.waitForSelector("#refined-detail", { timeout: 15000 });
+  const rdet = await r1.page.textContent("#refined-detail");
+  check("a sensor's detail gives its refinement", /^by traffic at \d\d:\d\d:\d\d: x [-\d.]+ m, y [-\d.]+ m; moved \d+\.\d m/.test(rdet), rdet);
+  // The history: every refinement kept, the latest with its sensors.
+  const kept = await (await fetch(rs.url + "/v1/refinements")).json();
+  check("the refinements are kept, newest first", kept.refine_every_s === 1 && kept.refinements.length >= 1 && kept.refinements[0].n_refined === 6, kept);
+  await r1.page.addScriptTag({ content: AXE });
+  const raxe = await r1.page.evaluate(async () => (await axe.run(document, { runOnly: { type: "tag", values: ["wcag2a", "wcag2aa"] } })).violations.map((v) => ({ id: v.id, n: v.nodes.length, at: v.nodes.slice(0, 3).map((n) => n.target.join(" ")) })));
+  check("axe-core finds no WCAG 2 A/AA violation with the refinement shown", raxe.length === 0, raxe);
+  await r1.page.screenshot({ path: OUT + "/map-refined.png" });
+  await r1.context.close();
+  await rs.stop();
 
   // ---- (2) a token station on the earth, its base layer from MBTiles -------------------
   const TOKEN = "e2e-token-123";

@@ -545,15 +545,18 @@ async fn get_sensor(
             }
         }
     };
-    let reader = app.reader.clone();
     let sensor = id.clone();
-    let history = tokio::task::spawn_blocking(move || {
-        let c = reader.lock().unwrap_or_else(|e| e.into_inner());
-        db::history(&c, &sensor)
+    let (history, refined) = read_db(&app, move |c| {
+        Ok((
+            db::history(c, &sensor)?,
+            db::sensor_refinements(c, &sensor)?,
+        ))
     })
-    .await
-    .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", e.to_string()))?
-    .map_err(db_error)?;
+    .await?;
+    let refinements: Vec<Value> = refined
+        .iter()
+        .filter_map(|r| serde_json::from_str::<Value>(r).ok())
+        .collect();
     let history: Vec<Value> = history
         .into_iter()
         .map(|e| {
@@ -572,6 +575,7 @@ async fn get_sensor(
                 o.insert("residuals".into(), json!(residuals));
                 o.insert("rays".into(), json!(rays));
                 o.insert("history".into(), json!(history));
+                o.insert("refinements".into(), json!(refinements));
             }
             v
         }
@@ -580,6 +584,7 @@ async fn get_sensor(
             "status": "waiting",
             "n_waiting": view(&app).waiting.get(&id).copied().unwrap_or(0),
             "history": history,
+            "refinements": refinements,
         }),
     };
     Ok(axum::Json(doc).into_response())
@@ -933,6 +938,119 @@ async fn get_paths_geojson(State(app): State<App>) -> Result<Response, ApiError>
     Ok(([(header::CONTENT_TYPE, "application/geo+json")], bytes).into_response())
 }
 
+/// The latest refinement of the field from its traffic (`senloc station --refine-every`):
+/// each located sensor that heard targets with no GPS track, solved jointly with their
+/// paths as `senloc calibrate` solves them, against the estimate it started from (how far
+/// it moved, its sd before and after). `seq` 0: none made yet, with the reason.
+#[utoipa::path(get, path = "/v1/refinement",
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "the latest refinement", body = crate::model::RefinementAnswer),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
+async fn get_refinement(State(app): State<App>) -> Response {
+    let (a, every) = {
+        let v = view(&app);
+        (v.refinement.clone(), v.refine_every)
+    };
+    if a.seq > 0 {
+        return axum::Json(&*a).into_response();
+    }
+    let none = crate::model::RefinementAnswer {
+        reason: Some(match every {
+            Some(d) => format!(
+                "no refinement yet: the station refines every {} s once traffic of targets \
+                 without a GPS track comes",
+                d.as_secs_f64()
+            ),
+            None => "this station does not refine the field from its traffic: start it with \
+                     --refine-every SECONDS"
+                .into(),
+        }),
+        ..crate::model::RefinementAnswer::default()
+    };
+    axum::Json(none).into_response()
+}
+
+/// Reads the database on a blocking thread through the API's reader.
+async fn read_db<T: Send + 'static>(
+    app: &App,
+    f: impl FnOnce(&rusqlite::Connection) -> Result<T, DbError> + Send + 'static,
+) -> Result<T, ApiError> {
+    let reader = app.reader.clone();
+    tokio::task::spawn_blocking(move || {
+        let c = reader.lock().unwrap_or_else(|e| e.into_inner());
+        f(&c)
+    })
+    .await
+    .map_err(|e| ApiError::new(StatusCode::INTERNAL_SERVER_ERROR, "internal", e.to_string()))?
+    .map_err(db_error)
+}
+
+/// The refinements kept (the latest 50), newest first, each summed up: when, how many
+/// sensors it refined, the median and largest move. `GET /v1/refinements/{seq}` gives one
+/// whole.
+#[utoipa::path(get, path = "/v1/refinements",
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "the refinements kept", body = crate::model::RefinementsAnswer),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
+              (status = 503, description = "the history cannot be read now", body = ErrorBody),
+              (status = 500, description = "a fault of the station's", body = ErrorBody)))]
+async fn get_refinements(State(app): State<App>) -> Result<Response, ApiError> {
+    let every = view(&app).refine_every;
+    let kept = read_db(&app, db::refinement_summaries).await?;
+    Ok(axum::Json(crate::model::RefinementsAnswer {
+        refine_every_s: every.map(|d| d.as_secs_f64()),
+        refinements: kept
+            .iter()
+            .filter_map(|k| crate::refine::summary_of(k))
+            .collect(),
+    })
+    .into_response())
+}
+
+/// One refinement kept, whole.
+#[utoipa::path(get, path = "/v1/refinements/{seq}",
+    params(("seq" = u64, Path, description = "the refinement's number")),
+    security(("bearer" = []), ("token_query" = []), ()),
+    responses((status = 200, description = "the refinement", body = crate::model::RefinementAnswer),
+              (status = 400, description = "the number in the path is not one", body = ErrorBody),
+              (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody),
+              (status = 404, description = "no such refinement is kept", body = ErrorBody),
+              (status = 503, description = "the history cannot be read now", body = ErrorBody),
+              (status = 500, description = "a fault of the station's", body = ErrorBody)))]
+async fn get_refinement_kept(
+    State(app): State<App>,
+    seq: Result<axum::extract::Path<u64>, axum::extract::rejection::PathRejection>,
+) -> Result<Response, ApiError> {
+    let axum::extract::Path(seq) = seq.map_err(|e| {
+        let mut a = ApiError::new(
+            StatusCode::BAD_REQUEST,
+            "bad_path",
+            format!(
+                "the refinement's number in the path cannot be read: {}",
+                e.body_text()
+            ),
+        );
+        a.1.field = Some("seq".into());
+        a
+    })?;
+    let kept = read_db(&app, move |c| db::refinement(c, seq)).await?;
+    match kept.and_then(|(k, sensors)| crate::refine::from_row(&k, &sensors)) {
+        Some(a) => Ok(axum::Json(a).into_response()),
+        None => {
+            let mut e = ApiError::new(
+                StatusCode::NOT_FOUND,
+                "not_found",
+                format!(
+                    "no refinement {seq} is kept (the latest {} are: GET /v1/refinements)",
+                    db::REFINEMENTS_KEPT
+                ),
+            );
+            e.1.field = Some("seq".into());
+            Err(e)
+        }
+    }
+}
+
 /// A sensor whose newest report was stored longer ago than this (seconds) is shown as
 /// "silent" on the map.
 pub const SILENT_AFTER_S: u64 = 60;
@@ -940,8 +1058,9 @@ pub const SILENT_AFTER_S: u64 = 60;
 /// Server-sent events: an `estimate` event (JSON: sensor, seq, status, x, y,
 /// settings_version, resolving) each time a sensor's estimate changes, and for each
 /// estimate that a `PUT /v1/config` leaves resolving; `paths` (JSON: seq, paths, targets,
-/// reason) each time the untracked targets' paths change (`GET /v1/paths`); `lagged` when
-/// this client fell behind (refetch).
+/// reason) each time the untracked targets' paths change (`GET /v1/paths`); `refinement`
+/// (JSON: seq, n_refined, vehicles, reason) each time the field is refined from its
+/// traffic (`GET /v1/refinement`); `lagged` when this client fell behind (refetch).
 #[utoipa::path(get, path = "/v1/events",
     security(("bearer" = []), ("token_query" = []), ()),
     responses((status = 200, description = "the event stream", content_type = "text/event-stream", body = String),
@@ -1312,6 +1431,9 @@ impl utoipa::Modify for Security {
         get_map,
         get_paths,
         get_paths_geojson,
+        get_refinement,
+        get_refinements,
+        get_refinement_kept,
         get_events,
         get_config,
         put_config,
@@ -1360,6 +1482,12 @@ impl utoipa::Modify for Security {
         crate::model::PathEllipse,
         crate::model::PathsCollection,
         crate::model::PathFeature,
+        crate::model::RefinementAnswer,
+        crate::model::RefinementLeftOut,
+        crate::model::RefinedSensor,
+        crate::model::RefinedBump,
+        crate::model::RefinementsAnswer,
+        crate::model::RefinementSummary,
         crate::config::ConfigSchema,
         crate::config::MethodSchema,
         crate::config::LossSchema,
@@ -1402,6 +1530,9 @@ pub fn router(app: App) -> Router {
         .route("/v1/map", get(get_map))
         .route("/v1/paths", get(get_paths))
         .route("/v1/paths.geojson", get(get_paths_geojson))
+        .route("/v1/refinement", get(get_refinement))
+        .route("/v1/refinements", get(get_refinements))
+        .route("/v1/refinements/{seq}", get(get_refinement_kept))
         .route("/v1/events", get(get_events))
         .route("/v1/config", get(get_config).put(put_config))
         .fallback(not_found)

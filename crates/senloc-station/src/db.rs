@@ -10,7 +10,7 @@ use rusqlite::{Connection, ErrorCode, OptionalExtension, params};
 use std::path::Path;
 
 /// The schema version this build writes; an older database is migrated up to it.
-pub const SCHEMA_VERSION: u32 = 3;
+pub const SCHEMA_VERSION: u32 = 4;
 
 /// The migrations, in order: (version, SQL).
 const MIGRATIONS: &[(u32, &str)] = &[
@@ -59,6 +59,23 @@ const MIGRATIONS: &[(u32, &str)] = &[
     (
         3,
         "ALTER TABLE estimates ADD COLUMN settings_version INTEGER;",
+    ),
+    // The refinements from traffic (`--refine-every`): each run's summary, and each
+    // sensor it refined, by sensor for a sensor's history.
+    (
+        4,
+        "CREATE TABLE refinements (
+            id INTEGER PRIMARY KEY,
+            made_ms INTEGER NOT NULL,
+            summary TEXT NOT NULL
+        );
+        CREATE TABLE refined (
+            refinement INTEGER NOT NULL,
+            sensor TEXT NOT NULL,
+            record TEXT NOT NULL
+        );
+        CREATE INDEX refined_run ON refined(refinement);
+        CREATE INDEX refined_sensor ON refined(sensor, refinement);",
     ),
 ];
 
@@ -852,6 +869,94 @@ pub fn insert_estimates(tx: &Connection, rows: &[EstimateRow]) -> Result<(), DbE
         prune.execute(params![r.sensor, HISTORY_KEPT as i64])?;
     }
     Ok(())
+}
+
+/// How many refinements are kept (older ones and their sensors are deleted as new ones
+/// come): the history of the traffic's refinements stays bounded however long the
+/// station runs.
+pub const REFINEMENTS_KEPT: usize = 50;
+
+/// A refinement as the history keeps it: its number, when it was made, its answer
+/// without the sensors (JSON), and each sensor's refined record (id, JSON).
+#[derive(Debug, Clone)]
+pub struct RefinementRow {
+    pub seq: u64,
+    pub made_ms: i64,
+    pub summary: String,
+    pub sensors: Vec<(String, String)>,
+}
+
+/// Stores a refinement, keeping the last [`REFINEMENTS_KEPT`].
+pub fn insert_refinement(tx: &Connection, r: &RefinementRow) -> Result<(), DbError> {
+    let seq = i64::try_from(r.seq).unwrap_or(i64::MAX);
+    tx.execute(
+        "INSERT OR REPLACE INTO refinements (id, made_ms, summary) VALUES (?1, ?2, ?3)",
+        params![seq, r.made_ms, r.summary],
+    )?;
+    tx.execute("DELETE FROM refined WHERE refinement = ?1", params![seq])?;
+    let mut ins =
+        tx.prepare_cached("INSERT INTO refined (refinement, sensor, record) VALUES (?1, ?2, ?3)")?;
+    for (id, rec) in &r.sensors {
+        ins.execute(params![seq, id, rec])?;
+    }
+    let oldest = seq.saturating_sub(REFINEMENTS_KEPT as i64);
+    tx.execute(
+        "DELETE FROM refined WHERE refinement <= ?1",
+        params![oldest],
+    )?;
+    tx.execute("DELETE FROM refinements WHERE id <= ?1", params![oldest])?;
+    Ok(())
+}
+
+/// The number of the latest refinement stored (0: none).
+pub fn last_refinement(conn: &Connection) -> Result<u64, DbError> {
+    let n: Option<i64> = conn.query_row("SELECT MAX(id) FROM refinements", [], |r| r.get(0))?;
+    Ok(n.and_then(|v| u64::try_from(v).ok()).unwrap_or(0))
+}
+
+/// The summaries (JSON) of the refinements kept, newest first.
+pub fn refinement_summaries(conn: &Connection) -> Result<Vec<String>, DbError> {
+    let mut stmt =
+        conn.prepare_cached("SELECT summary FROM refinements ORDER BY id DESC LIMIT ?1")?;
+    let rows = stmt
+        .query_map(params![REFINEMENTS_KEPT as i64], |r| r.get(0))?
+        .collect::<Result<Vec<String>, _>>()?;
+    Ok(rows)
+}
+
+/// One refinement kept: its summary and its sensors' records (JSON, in id order);
+/// `None` where it is not kept.
+pub fn refinement(conn: &Connection, seq: u64) -> Result<Option<(String, Vec<String>)>, DbError> {
+    let Ok(seq) = i64::try_from(seq) else {
+        return Ok(None);
+    };
+    let summary: Option<String> = conn
+        .query_row(
+            "SELECT summary FROM refinements WHERE id = ?1",
+            params![seq],
+            |r| r.get(0),
+        )
+        .optional()?;
+    let Some(summary) = summary else {
+        return Ok(None);
+    };
+    let mut stmt =
+        conn.prepare_cached("SELECT record FROM refined WHERE refinement = ?1 ORDER BY sensor")?;
+    let sensors = stmt
+        .query_map(params![seq], |r| r.get(0))?
+        .collect::<Result<Vec<String>, _>>()?;
+    Ok(Some((summary, sensors)))
+}
+
+/// A sensor's refined records (JSON), newest first.
+pub fn sensor_refinements(conn: &Connection, sensor: &str) -> Result<Vec<String>, DbError> {
+    let mut stmt = conn.prepare_cached(
+        "SELECT record FROM refined WHERE sensor = ?1 ORDER BY refinement DESC LIMIT ?2",
+    )?;
+    let rows = stmt
+        .query_map(params![sensor, REFINEMENTS_KEPT as i64], |r| r.get(0))?
+        .collect::<Result<Vec<String>, _>>()?;
+    Ok(rows)
 }
 
 /// Copies what the log holds into the database file as far as readers allow, without

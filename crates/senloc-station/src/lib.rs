@@ -21,6 +21,7 @@ pub mod map;
 pub mod mbtiles;
 pub mod model;
 pub mod paths;
+pub mod refine;
 pub mod serve;
 pub mod solver;
 pub mod state;
@@ -73,6 +74,9 @@ pub struct StationOptions {
     /// a file it may not write: every write then fails as on a read-only file, with 503.
     /// For tests, which run as root and so cannot make a file read-only with its mode.
     pub read_only_db: bool,
+    /// Refine the field from its traffic this often, in the background ([`refine`]);
+    /// `None` (the default): never. Held to [`refine::every_rule`].
+    pub refine_every: Option<Duration>,
 }
 
 impl StationOptions {
@@ -93,6 +97,7 @@ impl StationOptions {
             mbtiles: None,
             max_db_pages: None,
             read_only_db: false,
+            refine_every: None,
         }
     }
 }
@@ -144,6 +149,9 @@ impl StationOptions {
             Self::timeout_rule(what, d).map_err(StationError::Usage)?;
         }
         Self::connections_rule(self.max_connections).map_err(StationError::Usage)?;
+        if let Some(d) = self.refine_every {
+            refine::every_rule(d).map_err(StationError::Usage)?;
+        }
         Ok(())
     }
 }
@@ -214,6 +222,12 @@ impl Engine {
             .write()
             .unwrap_or_else(|e| e.into_inner())
             .settings_version = version;
+        let last_refinement = solver::load_refinement(&conn, &shared)?;
+        shared
+            .view
+            .write()
+            .unwrap_or_else(|e| e.into_inner())
+            .refine_every = o.refine_every;
         let woken_by_commits = shared.clone();
         let (writer, writer_thread) = Writer::start(
             &o.db,
@@ -231,9 +245,18 @@ impl Engine {
         let solver_shared = shared.clone();
         let solver_writer = writer.clone();
         let db_path = o.db.clone();
+        let refine_every = o.refine_every;
         let solver = std::thread::Builder::new()
             .name("senloc-solver".into())
-            .spawn(move || solver::run(&solver_shared, &db_path, &solver_writer))
+            .spawn(move || {
+                solver::run(
+                    &solver_shared,
+                    &db_path,
+                    &solver_writer,
+                    refine_every,
+                    last_refinement,
+                );
+            })
             .map_err(|e| StationError::Io(format!("starting the solver: {e}")))?;
         let connections = Arc::new(serve::Connections::default());
         let app = api::App {

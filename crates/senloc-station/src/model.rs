@@ -371,6 +371,8 @@ pub struct SensorAnswer {
     pub residuals: Option<Vec<Residual>>,
     pub rays: Option<Vec<crate::state::Ray>>,
     pub history: Vec<PastEstimate>,
+    /// Its refinements from traffic kept (`GET /v1/refinement`), newest first.
+    pub refinements: Vec<RefinedSensor>,
 }
 
 /// `GET /v1/sensors.geojson`: a GeoJSON FeatureCollection (RFC 7946) as `senloc locate
@@ -725,8 +727,9 @@ impl PointIn {
     }
 }
 
-/// A path point's 95% ellipse of position (metres; the field's uncertainty carried).
-#[derive(Debug, Clone, Copy, PartialEq, Serialize, ToSchema)]
+/// A 95% ellipse of position (metres): a path point's (the field's uncertainty carried),
+/// or a refined sensor's.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize, ToSchema)]
 pub struct PathEllipse {
     pub semi_major_m: f64,
     pub semi_minor_m: f64,
@@ -840,4 +843,155 @@ pub struct PathFeature {
     /// `kind` (path, gap, track_point, ellipse95) and `target`, with the rest open.
     #[schema(value_type = Object)]
     pub properties: serde_json::Value,
+}
+
+/// `GET /v1/refinement` (the latest) and `GET /v1/refinements/{seq}` (one kept): the
+/// field refined from its traffic in the background (`senloc station --refine-every`):
+/// the located sensors that heard targets with no GPS track, each position and bias
+/// solved jointly with those targets' paths, anchored by each sensor's own estimate (the
+/// GPS-logged passes it was located with), as `senloc calibrate` solves them. The
+/// located estimates stand as they are (`GET /v1/sensors`); this says where the traffic
+/// puts each sensor, how far that is from its estimate and how much surer it is.
+#[derive(Debug, Clone, Default, Serialize, Deserialize, ToSchema)]
+pub struct RefinementAnswer {
+    /// The station-wide number of this refinement (1, 2, ...; 0: none made yet).
+    pub seq: u64,
+    /// When it was made (ms since the epoch, the station's clock).
+    pub made_ms: i64,
+    /// The version of the settings the estimates it refined were solved with (the oldest
+    /// of them; null where no sensor was lent).
+    pub settings_version: Option<u64>,
+    /// Why nothing was refined, where nothing was (no traffic, too few located sensors,
+    /// anchors that leave the field free to move, ...).
+    pub reason: Option<String>,
+    /// What a user should know: sensors or vehicles left out, bounds reached.
+    pub notes: Vec<String>,
+    /// The window of report time it took the traffic from: `[window_end - window_s,
+    /// window_end]`.
+    pub window_s: f64,
+    pub window_end: Option<f64>,
+    /// The located sensors lent to it (those that heard the window's traffic).
+    pub n_sensors: usize,
+    /// The vehicles whose paths were solved, and the reports of all vehicles used.
+    pub vehicles: usize,
+    pub reports: usize,
+    /// Vehicles whose path could not be solved, with the reason.
+    pub vehicles_left_out: Vec<RefinementLeftOut>,
+    /// The joint solve's iterations, and whether it converged.
+    pub iterations: usize,
+    pub converged: bool,
+    /// How long the refinement took (ms).
+    pub took_ms: f64,
+    /// Each sensor refined, in id order.
+    pub sensors: Vec<RefinedSensor>,
+}
+
+/// A vehicle a refinement could not use.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct RefinementLeftOut {
+    pub vehicle: String,
+    pub reason: String,
+}
+
+/// One sensor as the traffic refined it, against the estimate it started from.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct RefinedSensor {
+    pub id: String,
+    /// The refinement it belongs to (`RefinementAnswer.seq`) and when it was made.
+    pub seq: u64,
+    pub made_ms: i64,
+    /// The refined position (local metres; WGS84 where the field has a place on the
+    /// earth) and bias (degrees, the estimate's convention).
+    pub x: f64,
+    pub y: f64,
+    pub lat: Option<f64>,
+    pub lon: Option<f64>,
+    pub bias_deg: f64,
+    pub sd_x: Option<f64>,
+    pub sd_y: Option<f64>,
+    pub sd_bias_deg: Option<f64>,
+    pub ellipse95: Option<PathEllipse>,
+    /// The estimate it started from: its number (`station.seq` of `GET /v1/sensors`) and position.
+    pub from_seq: u64,
+    pub from_x: f64,
+    pub from_y: f64,
+    /// How far the traffic moved it from that estimate (m), and its bias (degrees).
+    pub moved_m: f64,
+    pub bias_change_deg: f64,
+    /// The position's sd, `hypot(sd_x, sd_y)` (m), before (the estimate's; null where it
+    /// had none) and after.
+    pub sd_before_m: Option<f64>,
+    pub sd_after_m: f64,
+    /// The traffic's reports of it the solve used, and of those, outliers.
+    pub traffic_reports: usize,
+    pub outliers: usize,
+    /// Where the traffic says its bias changed (kicked, blown over): the position and bias
+    /// above are then the sensor's after the change.
+    pub bump: Option<RefinedBump>,
+}
+
+/// A sensor whose bias the traffic says changed.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct RefinedBump {
+    /// The change happened between these report times (s).
+    pub between_s: [f64; 2],
+    pub bias_before_deg: f64,
+    /// Null where too few reports follow the change to solve the sensor after it.
+    pub bias_after_deg: Option<f64>,
+}
+
+/// `GET /v1/refinements`: the refinements kept (the latest 50), newest first, each
+/// without its sensors (`GET /v1/refinements/{seq}` gives them).
+#[derive(Debug, Clone, Default, Serialize, ToSchema)]
+pub struct RefinementsAnswer {
+    /// Whether this station refines (`--refine-every`), and how often (s).
+    pub refine_every_s: Option<f64>,
+    pub refinements: Vec<RefinementSummary>,
+}
+
+/// A kept refinement, without its sensors.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct RefinementSummary {
+    pub seq: u64,
+    pub made_ms: i64,
+    pub settings_version: Option<u64>,
+    pub reason: Option<String>,
+    pub n_sensors: usize,
+    /// The sensors refined.
+    pub n_refined: usize,
+    pub vehicles: usize,
+    pub reports: usize,
+    pub converged: bool,
+    /// The median and largest move of its sensors (m; null where none was refined).
+    pub median_moved_m: Option<f64>,
+    pub max_moved_m: Option<f64>,
+}
+
+impl RefinementAnswer {
+    /// The answer without its sensors, with their moves summed up.
+    pub fn summary(&self) -> RefinementSummary {
+        let mut moved: Vec<f64> = self.sensors.iter().map(|s| s.moved_m).collect();
+        moved.sort_by(f64::total_cmp);
+        let median = (!moved.is_empty()).then(|| {
+            let n = moved.len();
+            if n % 2 == 1 {
+                moved[n / 2]
+            } else {
+                0.5 * (moved[n / 2 - 1] + moved[n / 2])
+            }
+        });
+        RefinementSummary {
+            seq: self.seq,
+            made_ms: self.made_ms,
+            settings_version: self.settings_version,
+            reason: self.reason.clone(),
+            n_sensors: self.n_sensors,
+            n_refined: self.sensors.len(),
+            vehicles: self.vehicles,
+            reports: self.reports,
+            converged: self.converged,
+            median_moved_m: median,
+            max_moved_m: moved.last().copied(),
+        }
+    }
 }

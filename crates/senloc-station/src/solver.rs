@@ -29,7 +29,8 @@
 use std::collections::{BTreeMap, BTreeSet, HashMap};
 use std::path::Path;
 use std::sync::Arc;
-use std::time::Duration;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use rusqlite::Connection;
 use senloc_app::{LocateSettings, Located};
@@ -39,6 +40,7 @@ use serde_json::json;
 
 use crate::config::StationConfig;
 use crate::db::{self, EstimateRow, StoredReport};
+use crate::refine::Job as RefineJob;
 use crate::state::{Current, Inputs, Outcome, RAYS_KEPT, Ray, SensorState, Shared, Store};
 use crate::writer::{Job, Writer};
 
@@ -73,8 +75,16 @@ pub fn station_hint(h: senloc_core::warning::Hint) -> Option<String> {
     )
 }
 
-/// Runs the solver until asked to stop.
-pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
+/// Runs the solver until asked to stop; with `refine_every`, refines the field from its
+/// traffic that often, on a thread of its own ([`crate::refine`]), numbering its
+/// refinements on from `last_refinement`.
+pub fn run(
+    shared: &Arc<Shared>,
+    db_path: &Path,
+    writer: &Writer,
+    refine_every: Option<Duration>,
+    last_refinement: u64,
+) {
     let conn = match db::open(db_path) {
         Ok(c) => c,
         Err(e) => {
@@ -101,8 +111,6 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
             return;
         }
     };
-    // A restart solves everything once.
-    let mut all = true;
     let mut state = SolverState {
         started_ms: db::now_ms(),
         ..SolverState::default()
@@ -114,16 +122,80 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
             return;
         }
     };
+    std::thread::scope(|scope| {
+        let mut refining = refine_every.and_then(|every| {
+            // A rendezvous: the solver hands a refinement over only to an idle refiner.
+            let (tx, rx) = std::sync::mpsc::sync_channel::<RefineJob>(0);
+            let busy = Arc::new(AtomicBool::new(false));
+            let flag = busy.clone();
+            let pool = &pool;
+            let started = std::thread::Builder::new()
+                .name("senloc-refine".into())
+                .spawn_scoped(scope, move || {
+                    refiner(shared, writer, pool, &rx, &flag, last_refinement);
+                });
+            match started {
+                Ok(_) => Some(Refining {
+                    every,
+                    tx,
+                    busy,
+                    next: Instant::now() + every,
+                    key: None,
+                }),
+                Err(e) => {
+                    tracing::error!("the refiner cannot start: {e}");
+                    None
+                }
+            }
+        });
+        solve_loop(shared, &conn, writer, &pool, &mut state, refining.as_mut());
+        // Its channel closed, the refiner ends after the refinement in flight.
+        drop(refining);
+    });
+}
+
+/// The solver's passes until asked to stop, handing the refiner its work when due.
+fn solve_loop(
+    shared: &Shared,
+    conn: &Connection,
+    writer: &Writer,
+    pool: &rayon::ThreadPool,
+    state: &mut SolverState,
+    mut refining: Option<&mut Refining>,
+) {
+    // A restart solves everything once.
+    let mut all = true;
     // Whether the last pass left sensors to solve: the next starts at once.
     let mut more = false;
     loop {
         if !all && !more {
             let mut w = shared.wake.lock().unwrap_or_else(|e| e.into_inner());
             while !w.pending && !w.stop {
-                w = shared.wake_cv.wait(w).unwrap_or_else(|e| e.into_inner());
+                let due = refining
+                    .as_ref()
+                    .map(|r| r.next.saturating_duration_since(Instant::now()));
+                w = match due {
+                    None => shared.wake_cv.wait(w).unwrap_or_else(|e| e.into_inner()),
+                    Some(d) if d.is_zero() => break,
+                    Some(d) => {
+                        shared
+                            .wake_cv
+                            .wait_timeout(w, d)
+                            .unwrap_or_else(|e| e.into_inner())
+                            .0
+                    }
+                };
             }
             if w.stop {
                 return;
+            }
+            if !w.pending {
+                // Woken by the refinement's clock, not by data.
+                drop(w);
+                if let Some(r) = refining.as_deref_mut() {
+                    r.offer(shared, state);
+                }
+                continue;
             }
             drop(w);
             std::thread::sleep(DEBOUNCE);
@@ -137,7 +209,7 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
         w.all = false;
         drop(w);
         let t0 = std::time::Instant::now();
-        let r = pass(shared, &conn, writer, &pool, all, &mut state);
+        let r = pass(shared, conn, writer, pool, all, state);
         tracing::debug!(pass_ms = t0.elapsed().as_secs_f64() * 1e3, "pass");
         more = match r {
             Ok(m) => m,
@@ -149,7 +221,159 @@ pub fn run(shared: &Arc<Shared>, db_path: &Path, writer: &Writer) {
             }
         };
         all = false;
+        if !more {
+            if let Some(r) = refining.as_deref_mut() {
+                r.offer(shared, state);
+            }
+        }
     }
+}
+
+/// The refinement's side in the solver: when the next is due, and what the last was made
+/// of (the store's generation, the passes published and the settings' version, as the
+/// paths'), so that one is made only when its inputs changed.
+struct Refining {
+    every: Duration,
+    tx: std::sync::mpsc::SyncSender<RefineJob>,
+    /// Set by the refiner while it refines.
+    busy: Arc<AtomicBool>,
+    next: Instant,
+    key: Option<(u64, u64, u64)>,
+}
+
+impl Refining {
+    /// Hands the refiner the field and the traffic as they stand, where a refinement is
+    /// due, the refiner idle and the inputs changed since the last one.
+    fn offer(&mut self, shared: &Shared, state: &SolverState) {
+        let now = Instant::now();
+        if now < self.next {
+            return;
+        }
+        if self.busy.load(Ordering::Acquire) {
+            // Asked again soon: the refinement in flight may end any moment.
+            self.next = now + self.every.min(Duration::from_secs(1));
+            return;
+        }
+        let (solves, version, sound_speed) = {
+            let v = shared.view.read().unwrap_or_else(|e| e.into_inner());
+            (v.solves, v.settings_version, v.config.sound_speed())
+        };
+        let key = (state.store.generation(), solves, version);
+        self.next = now + self.every;
+        if self.key == Some(key) {
+            return;
+        }
+        let untracked = state.store.untracked(
+            crate::refine::REFINE_WINDOW_S,
+            crate::refine::MAX_REFINE_TARGETS,
+            crate::refine::MAX_REFINE_REPORTS,
+        );
+        let heard: BTreeSet<&str> = untracked
+            .reports
+            .iter()
+            .map(|r| r.row.sensor.as_str())
+            .collect();
+        let (sensors, meta) = {
+            let v = shared.view.read().unwrap_or_else(|e| e.into_inner());
+            let sensors = heard
+                .iter()
+                .filter_map(|id| v.sensors.get(*id))
+                .filter_map(|st| match &st.outcome {
+                    Outcome::Located(r) if crate::paths::usable(r) => Some(crate::refine::Lent {
+                        record: (**r).clone(),
+                        settings_version: st.settings_version,
+                        seq: st.seq,
+                    }),
+                    _ => None,
+                })
+                .collect();
+            (sensors, v.meta.clone())
+        };
+        let frame = shared
+            .current
+            .read()
+            .unwrap_or_else(|e| e.into_inner())
+            .as_ref()
+            .and_then(|c| c.live.loaded().frame);
+        let job = RefineJob {
+            sensors,
+            meta,
+            frame,
+            sound_speed,
+            untracked,
+        };
+        match self.tx.try_send(job) {
+            Ok(()) => self.key = Some(key),
+            Err(std::sync::mpsc::TrySendError::Full(_)) => {
+                self.next = now + self.every.min(Duration::from_secs(1));
+            }
+            Err(std::sync::mpsc::TrySendError::Disconnected(_)) => {}
+        }
+    }
+}
+
+/// The refiner: each refinement handed over, made below ingest's priority on the
+/// solver's threads, stored in the history, then shown, with a `refinement` event.
+fn refiner(
+    shared: &Shared,
+    writer: &Writer,
+    pool: &rayon::ThreadPool,
+    rx: &std::sync::mpsc::Receiver<RefineJob>,
+    busy: &AtomicBool,
+    mut seq: u64,
+) {
+    lower_priority();
+    for job in rx {
+        busy.store(true, Ordering::Release);
+        seq += 1;
+        let t0 = Instant::now();
+        let made_ms = db::now_ms();
+        let mut answer = pool.install(|| crate::refine::make(job, seq, made_ms));
+        answer.took_ms = t0.elapsed().as_secs_f64() * 1e3;
+        // Kept before it is shown: what the map draws is in the history.
+        match writer
+            .submit_blocking(Job::Refinement(crate::refine::row(&answer)))
+            .map(tokio::sync::oneshot::Receiver::blocking_recv)
+        {
+            Some(Ok(Ok(_))) => {}
+            Some(Ok(Err(e))) => tracing::warn!("the refinement could not be stored: {e}"),
+            _ => tracing::warn!("the refinement could not be stored: the writer stopped"),
+        }
+        let event = json!({
+            "seq": answer.seq,
+            "n_refined": answer.sensors.len(),
+            "vehicles": answer.vehicles,
+            "reason": answer.reason,
+        });
+        tracing::debug!(
+            ms = answer.took_ms,
+            refined = answer.sensors.len(),
+            "refinement"
+        );
+        shared
+            .view
+            .write()
+            .unwrap_or_else(|e| e.into_inner())
+            .refinement = Arc::new(answer);
+        let _ = shared.events.send(("refinement", event.to_string()));
+        busy.store(false, Ordering::Release);
+    }
+}
+
+/// Puts the latest refinement kept into the view (a restarted station shows it, whether
+/// or not it refines); the number of the latest kept (0: none).
+pub fn load_refinement(conn: &Connection, shared: &Shared) -> Result<u64, db::DbError> {
+    let last = db::last_refinement(conn)?;
+    if let Some((kept, sensors)) = db::refinement(conn, last)? {
+        if let Some(a) = crate::refine::from_row(&kept, &sensors) {
+            shared
+                .view
+                .write()
+                .unwrap_or_else(|e| e.into_inner())
+                .refinement = Arc::new(a);
+        }
+    }
+    Ok(last)
 }
 
 /// How far below ingest the solver's threads run (nice values, added to the process's).

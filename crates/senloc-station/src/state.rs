@@ -169,6 +169,11 @@ pub struct View {
     /// The paths of the targets with no GPS track, as the solver last made them
     /// ([`crate::paths`]).
     pub paths: std::sync::Arc<crate::paths::Published>,
+    /// The latest refinement from traffic ([`crate::refine`]), made here or kept in the
+    /// database from before a restart (`seq` 0: none).
+    pub refinement: std::sync::Arc<crate::model::RefinementAnswer>,
+    /// How often the station refines (`--refine-every`); `None`: it does not.
+    pub refine_every: Option<std::time::Duration>,
     /// The version of the current settings: 1 for the defaults of a new database, one more
     /// with every `PUT /v1/config`. An estimate solved with an older one is `resolving`.
     pub settings_version: u64,

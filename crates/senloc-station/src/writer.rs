@@ -31,6 +31,8 @@ pub enum Job {
     /// one in the same transaction, so a version always names one set of settings.
     Config(String),
     Estimates(Vec<EstimateRow>),
+    /// A refinement from traffic, with its sensors ([`crate::refine`]).
+    Refinement(db::RefinementRow),
 }
 
 /// What a write did: rows new and rows already stored.
@@ -200,6 +202,14 @@ fn apply(tx: &Connection, job: &Job) -> Result<Done, WriteError> {
             db::insert_estimates(tx, rows)?;
             Ok(Done {
                 new: rows.len(),
+                duplicate: 0,
+                version: 0,
+            })
+        }
+        Job::Refinement(r) => {
+            db::insert_refinement(tx, r)?;
+            Ok(Done {
+                new: r.sensors.len(),
                 duplicate: 0,
                 version: 0,
             })

@@ -1,4 +1,5 @@
-//! Every field the station's API writes is named in docs/output.md.
+//! Every field the station's API writes is named in docs/output.md (the refinement's:
+//! `refine.rs`, which makes one).
 
 use crate::common::{in_memory, n_located, reports, reports_json, track, track_json};
 
@@ -49,12 +50,18 @@ fn every_field_the_api_writes_is_documented() {
     ] {
         docs.push(st.get(p).json());
     }
+    assert_documented(&docs);
+    st.stop();
+}
+
+/// Every key of the documents `docs` is named in docs/output.md.
+pub(crate) fn assert_documented(docs: &[serde_json::Value]) {
     let page = std::fs::read_to_string(
         std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../docs/output.md"),
     )
     .unwrap();
     let mut all = std::collections::BTreeSet::new();
-    for d in &docs {
+    for d in docs {
         keys(d, &mut all);
     }
     let missing: Vec<&String> = all
@@ -68,5 +75,4 @@ fn every_field_the_api_writes_is_documented() {
         })
         .collect();
     assert!(missing.is_empty(), "not in docs/output.md: {missing:?}");
-    st.stop();
 }

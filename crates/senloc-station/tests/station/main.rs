@@ -22,4 +22,5 @@ mod ops;
 mod paths;
 mod pipeline;
 mod props;
+mod refine;
 mod rules;

@@ -130,7 +130,12 @@ fn a_version_2_history_migrates_with_no_settings_version_and_new_estimates_name_
         assert!(c.prepare("SELECT settings_version FROM estimates").is_err());
     }
     let c = db::open(&path).unwrap();
-    assert_eq!(db::schema_version(&c).unwrap(), 3);
+    assert_eq!(db::schema_version(&c).unwrap(), db::SCHEMA_VERSION);
+    // And on to the refinements of version 4.
+    assert!(
+        c.prepare("SELECT id, made_ms, summary FROM refinements")
+            .is_ok()
+    );
     let old = db::history(&c, "OLD").unwrap();
     assert_eq!(old.len(), 1);
     assert_eq!(old[0].settings_version, None);

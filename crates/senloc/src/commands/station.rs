@@ -64,6 +64,12 @@ pub(crate) struct StationArgs {
     /// A quota on the database's size, in MiB: writes beyond it get 503, as on a full disk.
     #[arg(long)]
     pub max_db_mib: Option<u64>,
+    /// Refine the field from its traffic every this many seconds (1 to 86400), in the
+    /// background: the located sensors that heard targets with no GPS track, solved
+    /// jointly with those targets' paths (as `senloc calibrate` does), drawn on the map
+    /// beside their estimates and kept (GET /v1/refinements). Default: never.
+    #[arg(long, value_name = "SECONDS", value_parser = refine_seconds)]
+    pub refine_every: Option<Duration>,
 }
 
 #[derive(Debug, clap::Subcommand)]
@@ -114,6 +120,18 @@ fn seconds(s: &str) -> Result<Duration, String> {
     let d = Duration::try_from_secs_f64(v.max(0.0))
         .unwrap_or(senloc_station::serve::MAX_TIMEOUT + Duration::from_secs(1));
     senloc_station::StationOptions::timeout_rule("a timeout", d)
+}
+
+/// The time between refinements, held to the station's rule
+/// ([`senloc_station::refine::every_rule`]).
+fn refine_seconds(s: &str) -> Result<Duration, String> {
+    let v: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("{s:?} is not a number of seconds"))?;
+    let d = Duration::try_from_secs_f64(v.max(0.0))
+        .unwrap_or(senloc_station::refine::MAX_REFINE_EVERY + Duration::from_secs(1));
+    senloc_station::refine::every_rule(d)
 }
 
 /// A connection cap, held to the station's rule
@@ -286,6 +304,7 @@ fn serve(a: &StationArgs) -> Result<(), Failure> {
         tiles: a.tiles.clone(),
         mbtiles: a.mbtiles.clone(),
         max_db_pages: a.max_db_mib.map(|m| m.saturating_mul(256)),
+        refine_every: a.refine_every,
         ..senloc_station::StationOptions::new()
     };
     if o.unguarded() && o.open {
