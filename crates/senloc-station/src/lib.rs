@@ -287,7 +287,9 @@ impl Engine {
 
     /// Stops the solver, then the writer once its queue is empty and every router this
     /// engine gave is gone (each holds a handle to the writer: drop them first, or this
-    /// waits for them).
+    /// waits for them). The solver's pass in flight, and with `refine_every` the
+    /// refinement in flight, end first: a refinement of a large field may take a while
+    /// ([`Engine::stop_by`] waits only until its deadline).
     pub fn stop(self) {
         self.stop_by(None);
     }

@@ -14,8 +14,8 @@
 //! much surer it is.
 //!
 //! The solver hands the refiner its inputs when a refinement is due and they changed
-//! since the last one ([`Job`]); the refiner solves on its own thread, below ingest's
-//! priority, so a pass never waits for a refinement. Everything is bounded: the window,
+//! since the last one ([`Job`]); the refiner solves on its own thread (the joint solve
+//! is serial), below ingest's priority, so a pass never waits for a refinement. Everything is bounded: the window,
 //! the vehicles, the reports and the sensors a refinement takes.
 
 use std::collections::BTreeMap;
@@ -224,6 +224,24 @@ pub fn make(job: Job, seq: u64, made_ms: i64) -> RefinementAnswer {
     }
     for (was, now) in lent.iter().zip(&run.field.sensors) {
         let Some(c) = &now.calibration else { continue };
+        // A number that is not one would be written as null, and the answer not read back.
+        if ![
+            now.x,
+            now.y,
+            now.bias_deg,
+            c.moved_m,
+            c.bias_change_deg,
+            c.sd_after_m,
+        ]
+        .iter()
+        .all(|v| v.is_finite())
+        {
+            answer.notes.push(format!(
+                "sensor {}: the joint solve gave no finite refinement: left out",
+                now.id
+            ));
+            continue;
+        }
         answer.sensors.push(RefinedSensor {
             id: now.id.clone(),
             seq,

@@ -128,11 +128,10 @@ pub fn run(
             let (tx, rx) = std::sync::mpsc::sync_channel::<RefineJob>(0);
             let busy = Arc::new(AtomicBool::new(false));
             let flag = busy.clone();
-            let pool = &pool;
             let started = std::thread::Builder::new()
                 .name("senloc-refine".into())
                 .spawn_scoped(scope, move || {
-                    refiner(shared, writer, pool, &rx, &flag, last_refinement);
+                    refiner(shared, writer, &rx, &flag, last_refinement);
                 });
             match started {
                 Ok(_) => Some(Refining {
@@ -312,12 +311,11 @@ impl Refining {
     }
 }
 
-/// The refiner: each refinement handed over, made below ingest's priority on the
-/// solver's threads, stored in the history, then shown, with a `refinement` event.
+/// The refiner: each refinement handed over, made below ingest's priority on its own
+/// thread, stored in the history, then shown, with a `refinement` event.
 fn refiner(
     shared: &Shared,
     writer: &Writer,
-    pool: &rayon::ThreadPool,
     rx: &std::sync::mpsc::Receiver<RefineJob>,
     busy: &AtomicBool,
     mut seq: u64,
@@ -325,37 +323,56 @@ fn refiner(
     lower_priority();
     for job in rx {
         busy.store(true, Ordering::Release);
-        seq += 1;
         let t0 = Instant::now();
         let made_ms = db::now_ms();
-        let mut answer = pool.install(|| crate::refine::make(job, seq, made_ms));
+        // On this thread alone (the joint solve is serial): the solver's pool stays the
+        // passes'. A fault of the solve is an answer with the reason, not a refiner gone.
+        let mut answer = std::panic::catch_unwind(std::panic::AssertUnwindSafe(|| {
+            crate::refine::make(job, seq + 1, made_ms)
+        }))
+        .unwrap_or_else(|_| crate::model::RefinementAnswer {
+            seq: seq + 1,
+            made_ms,
+            reason: Some("the refinement failed: an internal error of the station's".into()),
+            ..crate::model::RefinementAnswer::default()
+        });
         answer.took_ms = t0.elapsed().as_secs_f64() * 1e3;
-        // Kept before it is shown: what the map draws is in the history.
-        match writer
+        // Kept before it is shown: what the map draws is in the history, under the number
+        // it shows. One that cannot be kept is not shown, and its number is used again.
+        let stored = match writer
             .submit_blocking(Job::Refinement(crate::refine::row(&answer)))
             .map(tokio::sync::oneshot::Receiver::blocking_recv)
         {
-            Some(Ok(Ok(_))) => {}
-            Some(Ok(Err(e))) => tracing::warn!("the refinement could not be stored: {e}"),
-            _ => tracing::warn!("the refinement could not be stored: the writer stopped"),
+            Some(Ok(Ok(_))) => true,
+            Some(Ok(Err(e))) => {
+                tracing::warn!("the refinement could not be stored, so is not shown: {e}");
+                false
+            }
+            _ => {
+                tracing::warn!("the refinement could not be stored: the writer stopped");
+                false
+            }
+        };
+        if stored {
+            seq += 1;
+            let event = json!({
+                "seq": answer.seq,
+                "n_refined": answer.sensors.len(),
+                "vehicles": answer.vehicles,
+                "reason": answer.reason,
+            });
+            tracing::debug!(
+                ms = answer.took_ms,
+                refined = answer.sensors.len(),
+                "refinement"
+            );
+            shared
+                .view
+                .write()
+                .unwrap_or_else(|e| e.into_inner())
+                .refinement = Arc::new(answer);
+            let _ = shared.events.send(("refinement", event.to_string()));
         }
-        let event = json!({
-            "seq": answer.seq,
-            "n_refined": answer.sensors.len(),
-            "vehicles": answer.vehicles,
-            "reason": answer.reason,
-        });
-        tracing::debug!(
-            ms = answer.took_ms,
-            refined = answer.sensors.len(),
-            "refinement"
-        );
-        shared
-            .view
-            .write()
-            .unwrap_or_else(|e| e.into_inner())
-            .refinement = Arc::new(answer);
-        let _ = shared.events.send(("refinement", event.to_string()));
         busy.store(false, Ordering::Release);
     }
 }

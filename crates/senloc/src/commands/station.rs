@@ -129,9 +129,14 @@ fn refine_seconds(s: &str) -> Result<Duration, String> {
         .trim()
         .parse()
         .map_err(|_| format!("{s:?} is not a number of seconds"))?;
-    let d = Duration::try_from_secs_f64(v.max(0.0))
-        .unwrap_or(senloc_station::refine::MAX_REFINE_EVERY + Duration::from_secs(1));
-    senloc_station::refine::every_rule(d)
+    let rule = |d| senloc_station::refine::every_rule(d);
+    match Duration::try_from_secs_f64(v) {
+        Ok(d) => rule(d),
+        // Negative, or beyond what a Duration holds: the rule's words, with what was typed.
+        Err(_) => {
+            rule(Duration::ZERO).map_err(|e| e.replacen("0 s", &format!("{} s", s.trim()), 1))
+        }
+    }
 }
 
 /// A connection cap, held to the station's rule
