@@ -267,33 +267,7 @@ impl Refining {
             crate::refine::MAX_REFINE_TARGETS,
             crate::refine::MAX_REFINE_REPORTS,
         );
-        let heard: BTreeSet<&str> = untracked
-            .reports
-            .iter()
-            .map(|r| r.row.sensor.as_str())
-            .collect();
-        let (sensors, meta) = {
-            let v = shared.view.read().unwrap_or_else(|e| e.into_inner());
-            let sensors = heard
-                .iter()
-                .filter_map(|id| v.sensors.get(*id))
-                .filter_map(|st| match &st.outcome {
-                    Outcome::Located(r) if crate::paths::usable(r) => Some(crate::refine::Lent {
-                        record: (**r).clone(),
-                        settings_version: st.settings_version,
-                        seq: st.seq,
-                    }),
-                    _ => None,
-                })
-                .collect();
-            (sensors, v.meta.clone())
-        };
-        let frame = shared
-            .current
-            .read()
-            .unwrap_or_else(|e| e.into_inner())
-            .as_ref()
-            .and_then(|c| c.live.loaded().frame);
+        let (sensors, meta, frame) = lend(shared, &untracked);
         let job = RefineJob {
             sensors,
             meta,
@@ -591,6 +565,47 @@ fn pass(
     Ok(more)
 }
 
+/// The located sensors that `untracked`'s reports name, with the field's run metadata and
+/// frame: copied out of the view, so that its lock is not held while the tracker or the
+/// refinement runs (each keeps the usable ones, `paths::usable`).
+fn lend(
+    shared: &Shared,
+    untracked: &crate::state::Untracked,
+) -> (
+    Vec<crate::refine::Lent>,
+    Option<ResultsMeta>,
+    Option<senloc_io::geo::LocalFrame>,
+) {
+    let heard: BTreeSet<&str> = untracked
+        .reports
+        .iter()
+        .map(|r| r.row.sensor.as_str())
+        .collect();
+    let (lent, meta) = {
+        let v = shared.view.read().unwrap_or_else(|e| e.into_inner());
+        let lent = heard
+            .iter()
+            .filter_map(|id| v.sensors.get(*id))
+            .filter_map(|st| match &st.outcome {
+                Outcome::Located(r) => Some(crate::refine::Lent {
+                    record: (**r).clone(),
+                    settings_version: st.settings_version,
+                    seq: st.seq,
+                }),
+                Outcome::Failed(_) => None,
+            })
+            .collect();
+        (lent, v.meta.clone())
+    };
+    let frame = shared
+        .current
+        .read()
+        .unwrap_or_else(|e| e.into_inner())
+        .as_ref()
+        .and_then(|c| c.live.loaded().frame);
+    (lent, meta, frame)
+}
+
 /// Makes the paths of the untracked targets again where the waiting reports, the tracks,
 /// the estimates or the settings changed since they were made; publishes them, with a
 /// `paths` event.
@@ -612,33 +627,12 @@ fn update_paths(
         crate::paths::MAX_PATH_TARGETS,
         crate::paths::MAX_PATH_REPORTS,
     );
-    // The records of the sensors the window's reports name, copied out of the view so
-    // that its lock is not held while the tracker runs.
-    let heard: BTreeSet<&str> = untracked
-        .reports
-        .iter()
-        .map(|r| r.row.sensor.as_str())
-        .collect();
-    let (records, meta): (Vec<(senloc_io::SensorResult, u64)>, Option<ResultsMeta>) = {
-        let v = shared.view.read().unwrap_or_else(|e| e.into_inner());
-        let records = heard
-            .iter()
-            .filter_map(|id| v.sensors.get(*id))
-            .filter_map(|st| match &st.outcome {
-                Outcome::Located(r) => Some(((**r).clone(), st.settings_version)),
-                Outcome::Failed(_) => None,
-            })
-            .collect();
-        (records, v.meta.clone())
-    };
-    let frame = shared
-        .current
-        .read()
-        .unwrap_or_else(|e| e.into_inner())
-        .as_ref()
-        .and_then(|c| c.live.loaded().frame);
+    let (lent, meta, frame) = lend(shared, &untracked);
     let field = crate::paths::Field {
-        records: records.iter().map(|(r, v)| (r, *v)).collect(),
+        records: lent
+            .iter()
+            .map(|l| (&l.record, l.settings_version))
+            .collect(),
         meta: meta.as_ref(),
         frame,
         sound_speed: ps.config.sound_speed(),
