@@ -947,27 +947,30 @@ async fn get_paths_geojson(State(app): State<App>) -> Result<Response, ApiError>
     responses((status = 200, description = "the latest refinement", body = crate::model::RefinementAnswer),
               (status = 401, description = "no token, or the wrong one (reads need it unless the station's reads are public)", body = ErrorBody)))]
 async fn get_refinement(State(app): State<App>) -> Response {
-    let (a, every) = {
+    let (kept, every, attempt) = {
         let v = view(&app);
-        (v.refinement.clone(), v.refine_every)
+        (
+            v.refinement.clone(),
+            v.refine_every,
+            v.refine_attempt.clone(),
+        )
     };
-    if a.seq > 0 {
-        return axum::Json(&*a).into_response();
-    }
-    let none = crate::model::RefinementAnswer {
-        reason: Some(match every {
-            Some(d) => format!(
-                "no refinement yet: the station refines every {} s once traffic of targets \
-                 without a GPS track comes",
+    let mut a = (*kept).clone();
+    a.refine_every_s = every.map(|d| d.as_secs_f64());
+    if a.seq == 0 {
+        a.reason = Some(match (&attempt, every) {
+            (Some(t), _) => t.reason.clone(),
+            (None, Some(d)) => format!(
+                "no refinement yet: the station tries every {} s, once the data changed",
                 d.as_secs_f64()
             ),
-            None => "this station does not refine the field from its traffic: start it with \
-                     --refine-every SECONDS"
+            (None, None) => "this station does not refine the field from its traffic: start \
+                             it with --refine-every SECONDS"
                 .into(),
-        }),
-        ..crate::model::RefinementAnswer::default()
-    };
-    axum::Json(none).into_response()
+        });
+    }
+    a.latest_attempt = attempt;
+    axum::Json(a).into_response()
 }
 
 /// Reads the database on a blocking thread through the API's reader.
@@ -1009,7 +1012,7 @@ async fn get_refinements(State(app): State<App>) -> Result<Response, ApiError> {
 
 /// One refinement kept, whole.
 #[utoipa::path(get, path = "/v1/refinements/{seq}",
-    params(("seq" = u64, Path, description = "the refinement's number")),
+    params(("seq" = u64, Path, description = "the refinement's number (1, 2, ...)")),
     security(("bearer" = []), ("token_query" = []), ()),
     responses((status = 200, description = "the refinement", body = crate::model::RefinementAnswer),
               (status = 400, description = "the number in the path is not one", body = ErrorBody),
@@ -1019,20 +1022,23 @@ async fn get_refinements(State(app): State<App>) -> Result<Response, ApiError> {
               (status = 500, description = "a fault of the station's", body = ErrorBody)))]
 async fn get_refinement_kept(
     State(app): State<App>,
-    seq: Result<axum::extract::Path<u64>, axum::extract::rejection::PathRejection>,
+    seq: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Response, ApiError> {
-    let axum::extract::Path(seq) = seq.map_err(|e| {
+    let bad = |what: String| {
         let mut a = ApiError::new(
             StatusCode::BAD_REQUEST,
             "bad_path",
             format!(
-                "the refinement's number in the path cannot be read: {}",
-                e.body_text()
+                "the refinement's number in the path: {what}: give 1, 2, ... (GET /v1/refinements lists those kept)"
             ),
         );
         a.1.field = Some("seq".into());
         a
-    })?;
+    };
+    let axum::extract::Path(text) = seq.map_err(|e| bad(e.body_text()))?;
+    let seq: u64 = text
+        .parse()
+        .map_err(|_| bad(format!("{text:?} is not a refinement's number")))?;
     let kept = read_db(&app, move |c| db::refinement(c, seq)).await?;
     match kept.and_then(|(k, sensors)| crate::refine::from_row(&k, &sensors)) {
         Some(a) => Ok(axum::Json(a).into_response()),
@@ -1060,7 +1066,7 @@ pub const SILENT_AFTER_S: u64 = 60;
 /// estimate that a `PUT /v1/config` leaves resolving; `paths` (JSON: seq, paths, targets,
 /// reason) each time the untracked targets' paths change (`GET /v1/paths`); `refinement`
 /// (JSON: seq, n_refined, vehicles, reason) each time the field is refined from its
-/// traffic (`GET /v1/refinement`); `lagged` when this client fell behind (refetch).
+/// traffic, or an attempt refined nothing (`GET /v1/refinement`); `lagged` when this client fell behind (refetch).
 #[utoipa::path(get, path = "/v1/events",
     security(("bearer" = []), ("token_query" = []), ()),
     responses((status = 200, description = "the event stream", content_type = "text/event-stream", body = String),
@@ -1484,6 +1490,7 @@ impl utoipa::Modify for Security {
         crate::model::PathFeature,
         crate::model::RefinementAnswer,
         crate::model::RefinementLeftOut,
+        crate::model::RefineAttempt,
         crate::model::RefinedSensor,
         crate::model::RefinedBump,
         crate::model::RefinementsAnswer,

@@ -436,7 +436,12 @@ impl Station {
                 closing.closing.send_replace(true);
             },
         ));
-        tracing::info!(%addr, db = %o.db.display(), "senloc station listening");
+        tracing::info!(
+            %addr,
+            db = %o.db.display(),
+            refine_every_s = o.refine_every.map(|d| d.as_secs_f64()),
+            "senloc station listening"
+        );
         Ok(Station {
             addr,
             rt,

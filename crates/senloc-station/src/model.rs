@@ -872,7 +872,8 @@ pub struct RefinementAnswer {
     pub window_end: Option<f64>,
     /// The located sensors lent to it (those that heard the window's traffic).
     pub n_sensors: usize,
-    /// The vehicles whose paths were solved, and the reports of all vehicles used.
+    /// The vehicles whose paths were solved, and the reports the refinement used (the
+    /// sum of its sensors' `traffic_reports`).
     pub vehicles: usize,
     pub reports: usize,
     /// Vehicles whose path could not be solved, with the reason.
@@ -884,6 +885,24 @@ pub struct RefinementAnswer {
     pub took_ms: f64,
     /// Each sensor refined, in id order.
     pub sensors: Vec<RefinedSensor>,
+    /// As served by `GET /v1/refinement` (null in a kept one's): how often this station
+    /// refines (s); null where it does not, the answer then one kept from an earlier run.
+    #[serde(default)]
+    pub refine_every_s: Option<f64>,
+    /// As served by `GET /v1/refinement` (null in a kept one's): the latest attempt since
+    /// this refinement, where it refined nothing (such an attempt is neither numbered nor
+    /// kept), with when and why.
+    #[serde(default)]
+    pub latest_attempt: Option<RefineAttempt>,
+}
+
+/// An attempt at a refinement that refined nothing.
+#[derive(Debug, Clone, Serialize, Deserialize, ToSchema)]
+pub struct RefineAttempt {
+    /// When it was made (ms since the epoch, the station's clock).
+    pub made_ms: i64,
+    /// Why it refined nothing.
+    pub reason: String,
 }
 
 /// A vehicle a refinement could not use.
@@ -911,8 +930,11 @@ pub struct RefinedSensor {
     pub sd_y: Option<f64>,
     pub sd_bias_deg: Option<f64>,
     pub ellipse95: Option<PathEllipse>,
-    /// The estimate it started from: its number (`station.seq` of `GET /v1/sensors`) and position.
+    /// The estimate it started from: its number (`station.seq` of `GET /v1/sensors`,
+    /// counted from each start of the station), when it was solved (ms since the epoch:
+    /// its `solved_ms` in the sensor's history) and its position.
     pub from_seq: u64,
+    pub from_solved_ms: i64,
     pub from_x: f64,
     pub from_y: f64,
     /// How far the traffic moved it from that estimate (m), and its bias (degrees).

@@ -13,6 +13,10 @@
 //! map: where the traffic puts each sensor, how far that is from its estimate, and how
 //! much surer it is.
 //!
+//! A refinement that refines no sensor (no traffic yet, too few sensors heard it) is an
+//! attempt, shown with its reason but neither numbered nor kept: the history holds the
+//! refinements that say something.
+//!
 //! The solver hands the refiner its inputs when a refinement is due and they changed
 //! since the last one ([`Job`]); the refiner solves on its own thread (the joint solve
 //! is serial), below ingest's priority, so a pass never waits for a refinement. Everything is bounded: the window,
@@ -67,6 +71,7 @@ pub struct Lent {
     pub record: SensorResult,
     pub settings_version: u64,
     pub seq: u64,
+    pub solved_ms: i64,
 }
 
 /// What a refinement is made of, as the solver hands it over.
@@ -146,9 +151,19 @@ pub fn make(job: Job, seq: u64, made_ms: i64) -> RefinementAnswer {
     answer.n_sensors = lent.len();
     answer.settings_version = lent.iter().map(|s| s.settings_version).min();
     if lent.len() < 2 {
+        let only: Vec<&str> = heard.keys().copied().take(5).collect();
         answer.reason = Some(format!(
-            "{} of the sensors that heard the untracked targets are located (and not \
-             unreliable): a vehicle's path needs two sensors' bearings to cross",
+            "the untracked targets were heard by {} sensor{} ({}{}), {} of them located \
+             (and not unreliable): a vehicle's path needs two located sensors' bearings to \
+             cross",
+            heard.len(),
+            if heard.len() == 1 { "" } else { "s" },
+            only.join(", "),
+            if heard.len() > only.len() {
+                ", ..."
+            } else {
+                ""
+            },
             lent.len()
         ));
         return answer;
@@ -203,7 +218,6 @@ pub fn make(job: Job, seq: u64, made_ms: i64) -> RefinementAnswer {
     answer.notes.extend(run.notes.iter().cloned());
     if let Some(m) = &run.field.meta.calibration {
         answer.vehicles = m.vehicles;
-        answer.reports = m.reports;
         answer.iterations = m.iterations;
         answer.converged = m.converged;
         answer.vehicles_left_out = m
@@ -260,6 +274,7 @@ pub fn make(job: Job, seq: u64, made_ms: i64) -> RefinementAnswer {
                 orientation_deg: e.orientation_deg,
             }),
             from_seq: was.seq,
+            from_solved_ms: was.solved_ms,
             from_x: was.record.x,
             from_y: was.record.y,
             moved_m: c.moved_m,
@@ -275,6 +290,7 @@ pub fn make(job: Job, seq: u64, made_ms: i64) -> RefinementAnswer {
             }),
         });
     }
+    answer.reports = answer.sensors.iter().map(|s| s.traffic_reports).sum();
     if answer.sensors.is_empty() {
         answer.reason = Some("the joint solve refined no sensor".into());
     }

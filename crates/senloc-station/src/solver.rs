@@ -311,6 +311,28 @@ fn refiner(
             ..crate::model::RefinementAnswer::default()
         });
         answer.took_ms = t0.elapsed().as_secs_f64() * 1e3;
+        if answer.sensors.is_empty() {
+            // An attempt: shown with its reason, neither numbered nor kept.
+            let reason = answer
+                .reason
+                .clone()
+                .unwrap_or_else(|| "the joint solve refined no sensor".into());
+            tracing::info!(reason = %reason, "refinement from traffic: nothing refined");
+            let event = json!({
+                "seq": seq,
+                "n_refined": 0,
+                "vehicles": 0,
+                "reason": reason,
+            });
+            shared
+                .view
+                .write()
+                .unwrap_or_else(|e| e.into_inner())
+                .refine_attempt = Some(crate::model::RefineAttempt { made_ms, reason });
+            let _ = shared.events.send(("refinement", event.to_string()));
+            busy.store(false, Ordering::Release);
+            continue;
+        }
         // Kept before it is shown: what the map draws is in the history, under the number
         // it shows. One that cannot be kept is not shown, and its number is used again.
         let stored = match writer
@@ -329,22 +351,26 @@ fn refiner(
         };
         if stored {
             seq += 1;
+            let summary = answer.summary();
+            tracing::info!(
+                seq,
+                sensors = summary.n_refined,
+                vehicles = answer.vehicles,
+                median_moved_m = summary.median_moved_m,
+                ms = answer.took_ms,
+                "refinement from traffic"
+            );
             let event = json!({
                 "seq": answer.seq,
                 "n_refined": answer.sensors.len(),
                 "vehicles": answer.vehicles,
                 "reason": answer.reason,
             });
-            tracing::debug!(
-                ms = answer.took_ms,
-                refined = answer.sensors.len(),
-                "refinement"
-            );
-            shared
-                .view
-                .write()
-                .unwrap_or_else(|e| e.into_inner())
-                .refinement = Arc::new(answer);
+            {
+                let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
+                v.refinement = Arc::new(answer);
+                v.refine_attempt = None;
+            }
             let _ = shared.events.send(("refinement", event.to_string()));
         }
         busy.store(false, Ordering::Release);
@@ -591,6 +617,7 @@ fn lend(
                     record: (**r).clone(),
                     settings_version: st.settings_version,
                     seq: st.seq,
+                    solved_ms: st.solved_ms,
                 }),
                 Outcome::Failed(_) => None,
             })

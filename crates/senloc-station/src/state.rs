@@ -172,6 +172,8 @@ pub struct View {
     /// The latest refinement from traffic ([`crate::refine`]), made here or kept in the
     /// database from before a restart (`seq` 0: none).
     pub refinement: std::sync::Arc<crate::model::RefinementAnswer>,
+    /// The latest attempt since it, where it refined nothing (neither numbered nor kept).
+    pub refine_attempt: Option<crate::model::RefineAttempt>,
     /// How often the station refines (`--refine-every`); `None`: it does not.
     pub refine_every: Option<std::time::Duration>,
     /// The version of the current settings: 1 for the defaults of a new database, one more

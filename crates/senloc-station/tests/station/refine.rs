@@ -159,15 +159,20 @@ fn traffic_refines_the_field_toward_the_truth_and_the_history_keeps_it() {
     let mut noise = Noise(20261225);
     logged_pass(&st, &mut noise);
     st.wait_for(|d| n_located(d) == SENSORS.len());
-    // With no traffic yet, a refinement says there is none to refine with.
-    let none = wait_refinement(&st, |d| d["seq"].as_u64().is_some_and(|s| s >= 1));
+    // With no traffic yet, an attempt says there is none to refine with; it is neither
+    // numbered nor kept.
+    let none = wait_refinement(&st, |d| !d["latest_attempt"].is_null());
     assert!(
         none["reason"]
             .as_str()
             .is_some_and(|r| r.contains("no report of a target without a GPS track")),
         "{none:#}"
     );
+    assert_eq!(none["reason"], none["latest_attempt"]["reason"]);
+    assert_eq!(none["seq"], 0);
     assert_eq!(none["sensors"], json!([]));
+    assert_eq!(none["refine_every_s"], 1.0);
+    assert_eq!(st.get("/v1/refinements").json()["refinements"], json!([]));
     traffic(&st, &mut noise);
     let d = wait_refinement(&st, |d| {
         d["sensors"]
@@ -195,6 +200,7 @@ fn traffic_refines_the_field_toward_the_truth_and_the_history_keeps_it() {
             .unwrap();
         // It starts from the sensor's estimate, and says how far it moved from it.
         assert_eq!(s["from_seq"], rec["station"]["seq"], "{s:#}");
+        assert_eq!(s["from_solved_ms"], rec["station"]["solved_ms"], "{s:#}");
         assert_eq!(f(&s["from_x"]), f(&rec["x"]));
         assert_eq!(f(&s["from_y"]), f(&rec["y"]));
         let moved = (f(&s["x"]) - f(&s["from_x"])).hypot(f(&s["y"]) - f(&s["from_y"]));
@@ -230,8 +236,13 @@ fn traffic_refines_the_field_toward_the_truth_and_the_history_keeps_it() {
     assert_eq!(h["refine_every_s"], 1.0);
     let list = h["refinements"].as_array().unwrap();
     assert_eq!(list[0]["seq"], seq, "{h:#}");
-    assert_eq!(list[0]["n_refined"], SENSORS.len());
-    assert!(list.iter().any(|r| r["seq"] == none["seq"]), "{h:#}");
+    // Only refinements that refined sensors are kept, numbered from 1.
+    assert!(
+        list.iter()
+            .all(|r| r["n_refined"] == SENSORS.len() && r["reason"].is_null()),
+        "{h:#}"
+    );
+    assert_eq!(list[list.len() - 1]["seq"], 1, "{h:#}");
     let mut moved: Vec<f64> = d["sensors"]
         .as_array()
         .unwrap()
@@ -241,12 +252,26 @@ fn traffic_refines_the_field_toward_the_truth_and_the_history_keeps_it() {
     moved.sort_by(f64::total_cmp);
     assert_eq!(f(&list[0]["max_moved_m"]), moved[moved.len() - 1]);
     assert_eq!(f(&list[0]["median_moved_m"]), 0.5 * (moved[2] + moved[3]));
-    assert_eq!(st.get(&format!("/v1/refinements/{seq}")).json(), d);
+    // Kept as served, less what only the live answer says.
+    let served = |mut v: Value| {
+        let o = v.as_object_mut().unwrap();
+        o.remove("refine_every_s");
+        o.remove("latest_attempt");
+        v
+    };
+    assert_eq!(
+        served(st.get(&format!("/v1/refinements/{seq}")).json()),
+        served(d.clone())
+    );
     let r = st.get("/v1/refinements/999999");
     assert_eq!(r.status, 404);
     assert_eq!(r.json()["field"], "seq");
-    let r = st.get("/v1/refinements/abc");
-    assert_eq!(r.status, 400);
+    for bad in ["abc", "-1", "1.5"] {
+        let r = st.get(&format!("/v1/refinements/{bad}"));
+        assert_eq!(r.status, 400);
+        let m = r.json()["error"].as_str().unwrap().to_string();
+        assert!(m.contains("is not a refinement's number"), "{m}");
+    }
     // One sensor's refinements, newest first, in its detail.
     let a = st.get("/v1/sensors/A").json();
     assert_eq!(a["refinements"][0]["seq"], seq, "{a:#}");
@@ -256,7 +281,9 @@ fn traffic_refines_the_field_toward_the_truth_and_the_history_keeps_it() {
     let dir = st.stop();
     let st = in_memory_in(dir, |_| {});
     let again = st.get("/v1/refinement").json();
-    assert_eq!(again, d);
+    assert_eq!(served(again.clone()), served(d.clone()));
+    // Served as one kept from an earlier run: this station does not refine.
+    assert_eq!(again["refine_every_s"], Value::Null);
     let h = st.get("/v1/refinements").json();
     assert_eq!(h["refine_every_s"], Value::Null);
     assert_eq!(h["refinements"][0]["seq"], seq);
