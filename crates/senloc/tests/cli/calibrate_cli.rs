@@ -40,8 +40,19 @@ fn errors(results: &Path, truth: &HashMap<String, (f64, f64, f64)>) -> (f64, f64
 }
 
 fn simulated(d: &Path) -> PathBuf {
+    simulated_with(d, "")
+}
+
+/// The example's sensor S03 (x 2209.0, y 150.2, bias 4.24 degrees).
+const S03: &str = "id = \"S03\"\nx = 2209.0\ny = 150.2\nbias_deg = 4.24\n";
+
+/// The example simulated into `d/tr`, with `s03_more` (TOML lines) added to sensor S03.
+fn simulated_with(d: &Path, s03_more: &str) -> PathBuf {
     let out = d.join("tr");
-    let sc = examples().join("tracking.toml");
+    let text = std::fs::read_to_string(examples().join("tracking.toml")).unwrap();
+    assert!(text.contains(S03));
+    let sc = d.join("scenario.toml");
+    std::fs::write(&sc, text.replace(S03, &format!("{S03}{s03_more}"))).unwrap();
     let o = senloc(&["simulate", s(&sc), "--out", s(&out)]);
     assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
     out
@@ -223,21 +234,7 @@ fn a_bumped_sensor_is_found_and_recorded_as_it_is_after() {
     // of the vehicle's pass (the GPS pass is over by then).
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let text = std::fs::read_to_string(examples().join("tracking.toml")).unwrap();
-    let s03 = "id = \"S03\"\nx = 2209.0\ny = 150.2\nbias_deg = 4.24\n";
-    assert!(text.contains(s03));
-    let sc = d.join("bumped.toml");
-    std::fs::write(
-        &sc,
-        text.replace(
-            s03,
-            &format!("{s03}bump = {{ at_s = 600.0, bias_deg = 8.24 }}\n"),
-        ),
-    )
-    .unwrap();
-    let out = d.join("tr");
-    let o = senloc(&["simulate", s(&sc), "--out", s(&out)]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = simulated_with(d, "bump = { at_s = 600.0, bias_deg = 8.24 }\n");
     let field = d.join("field.json");
     locate(&out, &field, &[]);
     let traffic = out.join("vehicles.csv");
@@ -317,17 +314,7 @@ fn a_bias_of_the_bearing_is_given_as_harmonics_where_asked() {
     // The example with sensor S03's bias 2 cos(bearing) degrees more.
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
-    let text = std::fs::read_to_string(examples().join("tracking.toml")).unwrap();
-    let s03 = "id = \"S03\"\nx = 2209.0\ny = 150.2\nbias_deg = 4.24\n";
-    let sc = d.join("harmonic.toml");
-    std::fs::write(
-        &sc,
-        text.replace(s03, &format!("{s03}harmonics = [[1, 2.0, 0.0]]\n")),
-    )
-    .unwrap();
-    let out = d.join("tr");
-    let o = senloc(&["simulate", s(&sc), "--out", s(&out)]);
-    assert_eq!(o.status.code(), Some(0), "{}", stderr(&o));
+    let out = simulated_with(d, "harmonics = [[1, 2.0, 0.0]]\n");
     let field = d.join("field.json");
     locate(&out, &field, &[]);
     let refined = d.join("refined.json");
