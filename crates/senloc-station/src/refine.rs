@@ -168,8 +168,7 @@ pub fn make(job: Job, seq: u64, made_ms: i64) -> RefinementAnswer {
         ));
         return answer;
     }
-    let empty = ResultsMeta::default();
-    let meta = meta.unwrap_or(empty);
+    let meta = meta.unwrap_or_default();
     let field = ResultsFile {
         sensors: lent.iter().map(|s| s.record.clone()).collect(),
         failed: Vec::new(),

@@ -234,7 +234,8 @@ fn solve_loop(
 struct Refining {
     every: Duration,
     tx: std::sync::mpsc::SyncSender<RefineJob>,
-    /// Set by the refiner while it refines.
+    /// Set by the refiner while it refines: the rendezvous alone would refuse a job to a
+    /// busy refiner only after the job (up to 200,000 reports) was copied out for it.
     busy: Arc<AtomicBool>,
     next: Instant,
     key: Option<(u64, u64, u64)>,
@@ -311,69 +312,72 @@ fn refiner(
             ..crate::model::RefinementAnswer::default()
         });
         answer.took_ms = t0.elapsed().as_secs_f64() * 1e3;
-        if answer.sensors.is_empty() {
+        let (n, vehicles) = (answer.sensors.len(), answer.vehicles);
+        let reason = if n == 0 {
             // An attempt: shown with its reason, neither numbered nor kept.
             let reason = answer
                 .reason
                 .clone()
                 .unwrap_or_else(|| "the joint solve refined no sensor".into());
             tracing::info!(reason = %reason, "refinement from traffic: nothing refined");
-            let event = json!({
-                "seq": seq,
-                "n_refined": 0,
-                "vehicles": 0,
-                "reason": reason,
-            });
             shared
                 .view
                 .write()
                 .unwrap_or_else(|e| e.into_inner())
-                .refine_attempt = Some(crate::model::RefineAttempt { made_ms, reason });
-            let _ = shared.events.send(("refinement", event.to_string()));
-            busy.store(false, Ordering::Release);
-            continue;
-        }
-        // Kept before it is shown: what the map draws is in the history, under the number
-        // it shows. One that cannot be kept is not shown, and its number is used again.
-        let stored = match writer
-            .submit_blocking(Job::Refinement(crate::refine::row(&answer)))
-            .map(tokio::sync::oneshot::Receiver::blocking_recv)
-        {
-            Some(Ok(Ok(_))) => true,
-            Some(Ok(Err(e))) => {
-                tracing::warn!("the refinement could not be stored, so is not shown: {e}");
-                false
-            }
-            _ => {
-                tracing::warn!("the refinement could not be stored: the writer stopped");
-                false
-            }
-        };
-        if stored {
+                .refine_attempt = Some(crate::model::RefineAttempt {
+                made_ms,
+                reason: reason.clone(),
+            });
+            Some(reason)
+        } else if store_refinement(writer, &answer) {
             seq += 1;
             let summary = answer.summary();
             tracing::info!(
                 seq,
                 sensors = summary.n_refined,
-                vehicles = answer.vehicles,
+                vehicles,
                 median_moved_m = summary.median_moved_m,
                 ms = answer.took_ms,
                 "refinement from traffic"
             );
-            let event = json!({
-                "seq": answer.seq,
-                "n_refined": answer.sensors.len(),
-                "vehicles": answer.vehicles,
-                "reason": answer.reason,
-            });
-            {
-                let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
-                v.refinement = Arc::new(answer);
-                v.refine_attempt = None;
-            }
-            let _ = shared.events.send(("refinement", event.to_string()));
-        }
+            let reason = answer.reason.clone();
+            let mut v = shared.view.write().unwrap_or_else(|e| e.into_inner());
+            v.refinement = Arc::new(answer);
+            v.refine_attempt = None;
+            reason
+        } else {
+            busy.store(false, Ordering::Release);
+            continue;
+        };
+        // `seq`: the latest kept refinement's.
+        let event = json!({
+            "seq": seq,
+            "n_refined": n,
+            "vehicles": if n == 0 { 0 } else { vehicles },
+            "reason": reason,
+        });
+        let _ = shared.events.send(("refinement", event.to_string()));
         busy.store(false, Ordering::Release);
+    }
+}
+
+/// Stores a refinement in the history, waiting for its commit; whether it was stored. One
+/// that cannot be kept is not shown (what the map draws is in the history, under the
+/// number it shows), and its number is used again.
+fn store_refinement(writer: &Writer, answer: &crate::model::RefinementAnswer) -> bool {
+    match writer
+        .submit_blocking(Job::Refinement(crate::refine::row(answer)))
+        .map(tokio::sync::oneshot::Receiver::blocking_recv)
+    {
+        Some(Ok(Ok(_))) => true,
+        Some(Ok(Err(e))) => {
+            tracing::warn!("the refinement could not be stored, so is not shown: {e}");
+            false
+        }
+        _ => {
+            tracing::warn!("the refinement could not be stored: the writer stopped");
+            false
+        }
     }
 }
 
