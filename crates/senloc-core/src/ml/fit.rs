@@ -298,6 +298,17 @@ fn wild_bearings(
     let robust = if prob.sigma_known {
         1.0
     } else {
+        // Where the robust scale is surely large enough that no residual stands beyond
+        // WILD_BEARING_SD of it, the scale (a selection) is not needed: the median of
+        // |r| / noise is at least t once more than half of them are, and with it the
+        // scale 1.4826 t, a little above the largest over WILD_BEARING_SD.
+        let a = |i: usize| (e.r[i] / prob.reps[i].noise()).abs();
+        let largest = (0..n).map(a).fold(0.0, f64::max);
+        let t = 1.001 * largest / (WILD_BEARING_SD * 1.4826);
+        let above = (0..n).filter(|&i| a(i) >= t).count();
+        if n > 0 && above > n / 2 + 1 && largest.is_finite() {
+            return None;
+        }
         prob.mad_sigma(e)
     };
     // The limit is the larger of WILD_BEARING_SD and the normal quantile of

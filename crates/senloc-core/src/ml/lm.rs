@@ -7,7 +7,7 @@
 //! Newton's per-report curvature in place of Gauss-Newton's; a 3x3 solve per step is all
 //! the linear algebra.
 
-use super::linalg::{inv_sym, mul_vec};
+use super::linalg::{Sym, inv_sym, mul_vec};
 use super::problem::{Eval, Objective, Problem};
 use super::solution::Termination;
 use crate::error::CoreError;
@@ -25,6 +25,10 @@ const MAX_DAMPING_TRIES: usize = 30;
 
 /// The step, in the estimate's standard deviations, below which the fit has converged.
 const STEP_SD: f64 = 1e-2;
+
+/// The most damping under which a step's size still tells how far the minimum is: the
+/// diagonal grows by at most 1%, and the step shrinks by at most as much.
+const LIGHT_DAMPING: f64 = 1e-2;
 
 impl Problem<'_> {
     /// Levenberg-Marquardt on the IRLS cost at a fixed sigma from `p` (`e` its
@@ -51,8 +55,23 @@ impl Problem<'_> {
             // start), the estimate's deviation, and with it the tolerance, is as much
             // smaller.
             let fit = self.fit_scale(&e, &p, &inv_sd, obj, cost);
+            // Converged once the step is a hundredth of the estimate's own standard
+            // deviation (inv ~ the covariance, times the fit's scale), or below a tenth of
+            // a millimetre, a nanoradian and a microsecond: far below any answer's
+            // uncertainty.
+            // `floors`: whether the absolute sizes count.
+            let small = |d: &[f64; 4], inv: &Sym, floors: bool| {
+                let tiny = |a: usize, abs: f64| {
+                    (floors && d[a].abs() < abs)
+                        || d[a].abs() < STEP_SD * fit * inv[a][a].max(0.0).sqrt()
+                };
+                tiny(0, 1e-4)
+                    && tiny(1, 1e-4)
+                    && self.bias_slot.is_none_or(|k| tiny(k, 1e-9))
+                    && self.clock_slot.is_none_or(|k| tiny(k, 1e-6))
+            };
             let mut accepted = false;
-            for _ in 0..MAX_DAMPING_TRIES {
+            for attempt in 0..MAX_DAMPING_TRIES {
                 let mut hd = h;
                 for a in 0..self.np {
                     hd[a][a] += lambda * h[a][a].max(1e-30);
@@ -62,6 +81,21 @@ impl Problem<'_> {
                     continue;
                 };
                 let d = mul_vec(&inv, &g, self.np);
+                // The step from here is already below the tolerance: `p` is within it of
+                // the minimum, and the evaluation at `p` is the answer's, so the trial
+                // point is not evaluated (one evaluation of the two or three a fit makes).
+                // Asked of the first, lightly damped step only (a step shortened by heavy
+                // damping says nothing of the distance left), and against the estimate's
+                // deviation alone: a step under the absolute floors may still be most of
+                // what the residuals of noise-free bearings are, and is taken.
+                if attempt == 0 && lambda <= LIGHT_DAMPING && small(&d, &inv, false) {
+                    return Ok(LmRun {
+                        p,
+                        e,
+                        iterations: it - 1,
+                        termination: Termination::StepSmall,
+                    });
+                }
                 let mut q = p;
                 for a in 0..self.np {
                     q[a] -= d[a];
@@ -69,20 +103,9 @@ impl Problem<'_> {
                 self.eval_into(&q, &mut eq)?;
                 let cq = self.cost(&eq, &q, &inv_sd, obj);
                 if cq <= cost {
-                    // Converged once the step is a hundredth of the estimate's own
-                    // standard deviation (inv ~ the covariance, times the fit's scale), or
-                    // below a tenth of a millimetre and a nanoradian: far below any
-                    // answer's uncertainty. The step is taken; Gauss-Newton's next, what
-                    // remains, is smaller again by about as much. From the closed-form
-                    // start this is two steps.
-                    let tiny = |a: usize, abs: f64| {
-                        d[a].abs() < abs || d[a].abs() < STEP_SD * fit * inv[a][a].max(0.0).sqrt()
-                    };
-                    // A tenth of a millimetre, a nanoradian, a microsecond.
-                    let small = tiny(0, 1e-4)
-                        && tiny(1, 1e-4)
-                        && self.bias_slot.is_none_or(|k| tiny(k, 1e-9))
-                        && self.clock_slot.is_none_or(|k| tiny(k, 1e-6));
+                    // The step is taken; Gauss-Newton's next, what remains, is smaller
+                    // again by about as much.
+                    let small = small(&d, &inv, true);
                     let flat = cost - cq <= 1e-15 * cost.max(1e-300);
                     p = q;
                     std::mem::swap(&mut e, &mut eq);

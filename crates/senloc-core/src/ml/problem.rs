@@ -64,17 +64,82 @@ pub(super) struct Eval {
     em: Vec<Emission>,
 }
 
+/// Evaluations' buffers a thread keeps for its next fits, at most this many: a fit holds
+/// three at once (four with a robust loss's comparison), its mirror check as many again.
+const SPARE_EVALS: usize = 8;
+
+/// The most reports an evaluation kept for reuse holds room for: a sensor of a million
+/// reports does not leave a hundred megabytes a thread behind it.
+const SPARE_EVAL_REPORTS: usize = 4096;
+
+thread_local! {
+    /// Buffers of evaluations dropped on this thread: a field of thousands of sensors
+    /// makes three evaluations a sensor, and each is seven vectors, fourteen calls to the
+    /// allocator and fresh memory otherwise. What a buffer held is never read: every
+    /// evaluation sets each length and writes every element it keeps.
+    static SPARE: std::cell::RefCell<Vec<Spare>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// An evaluation's buffers, kept for the next (without [`Eval`]'s `Drop`, so that one
+/// dropped here is freed, not kept again).
+struct Spare {
+    r: Vec<f64>,
+    j: Vec<[f64; 4]>,
+    rho2: Vec<f64>,
+    tau: Vec<f64>,
+    p: Vec<[f64; 2]>,
+    d: Vec<f64>,
+    em: Vec<Emission>,
+}
+
 impl Eval {
     pub(super) fn with_capacity(n: usize) -> Self {
-        Eval {
-            r: Vec::with_capacity(n),
-            j: Vec::with_capacity(n),
-            rho2: Vec::with_capacity(n),
-            tau: Vec::with_capacity(n),
-            p: Vec::with_capacity(n),
-            d: Vec::with_capacity(n),
-            em: Vec::with_capacity(n),
+        let spare = SPARE
+            .try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.pop()))
+            .ok()
+            .flatten();
+        match spare {
+            Some(b) => {
+                let mut e = Eval {
+                    r: b.r,
+                    j: b.j,
+                    rho2: b.rho2,
+                    tau: b.tau,
+                    p: b.p,
+                    d: b.d,
+                    em: b.em,
+                };
+                e.reserve(n);
+                e
+            }
+            None => Eval {
+                r: Vec::with_capacity(n),
+                j: Vec::with_capacity(n),
+                rho2: Vec::with_capacity(n),
+                tau: Vec::with_capacity(n),
+                p: Vec::with_capacity(n),
+                d: Vec::with_capacity(n),
+                em: Vec::with_capacity(n),
+            },
         }
+    }
+
+    /// Room for `n` reports in every buffer, emptied.
+    fn reserve(&mut self, n: usize) {
+        self.r.clear();
+        self.j.clear();
+        self.rho2.clear();
+        self.tau.clear();
+        self.p.clear();
+        self.d.clear();
+        self.em.clear();
+        self.r.reserve(n);
+        self.j.reserve(n);
+        self.rho2.reserve(n);
+        self.tau.reserve(n);
+        self.p.reserve(n);
+        self.d.reserve(n);
+        self.em.reserve(n);
     }
 
     /// Sets every buffer's length to `n` (the residuals and the Jacobian to none unless
@@ -95,6 +160,33 @@ impl Eval {
                 v: [0.0; 3],
             },
         );
+    }
+}
+
+impl Drop for Eval {
+    /// Gives the buffers to the thread's spares, where there is room and they are not too
+    /// large; otherwise they are freed.
+    fn drop(&mut self) {
+        if self.em.capacity() == 0 || self.em.capacity() > SPARE_EVAL_REPORTS {
+            return;
+        }
+        let e = Spare {
+            r: std::mem::take(&mut self.r),
+            j: std::mem::take(&mut self.j),
+            rho2: std::mem::take(&mut self.rho2),
+            tau: std::mem::take(&mut self.tau),
+            p: std::mem::take(&mut self.p),
+            d: std::mem::take(&mut self.d),
+            em: std::mem::take(&mut self.em),
+        };
+        // A thread ending (its spares already gone) or a spare list in use frees them.
+        let _ = SPARE.try_with(|s| {
+            if let Ok(mut s) = s.try_borrow_mut() {
+                if s.len() < SPARE_EVALS {
+                    s.push(e);
+                }
+            }
+        });
     }
 }
 

@@ -180,7 +180,11 @@ fn translation_and_rotation_invariance() {
     let (ex, ey) = rot(base.x, base.y);
     assert_abs_diff_eq!(r.x, ex, epsilon = 1e-3);
     assert_abs_diff_eq!(r.y, ey, epsilon = 1e-3);
-    assert_abs_diff_eq!(wrap_pi(r.bias - base.bias), 0.0, epsilon = 1e-9);
+    // Each answer stands within a hundredth of its standard deviation of the same minimum
+    // (the solver's convergence), so the two within two hundredths of each other.
+    let sd_bias = base.cov[2][2].sqrt();
+    assert!(sd_bias > 1e-4, "{sd_bias}");
+    assert_abs_diff_eq!(wrap_pi(r.bias - base.bias), 0.0, epsilon = 0.02 * sd_bias);
     assert_abs_diff_eq!(r.sigma, base.sigma, epsilon = 1e-9);
 }
 
