@@ -1028,14 +1028,12 @@ fn write_pretty_list<W: Write, T: Serialize + Sync>(w: &mut W, items: &[T]) -> i
         return w.write_all(b"[]");
     }
     const BLOCK: usize = 256;
-    // Blocks made a wave at a time and written before the next: what is held is a wave
-    // (a few MB), never the whole list's text.
+    // Blocks made a wave at a time, each wave written while the next is made: what is
+    // held is two waves (a few MB), never the whole list's text, and the writing (one
+    // thread's copy into the file) no longer waits for the making or holds it up.
     const WAVE: usize = 16 * BLOCK;
-    w.write_all(b"[")?;
-    let mut first = true;
-    for wave in items.chunks(WAVE) {
-        let blocks: Vec<io::Result<Vec<u8>>> = wave
-            .par_chunks(BLOCK)
+    let make = |wave: &[T]| -> Vec<io::Result<Vec<u8>>> {
+        wave.par_chunks(BLOCK)
             .map(|block| {
                 let mut out = Vec::with_capacity(block.len() * 1024);
                 let mut one = Vec::with_capacity(1024);
@@ -1052,13 +1050,28 @@ fn write_pretty_list<W: Write, T: Serialize + Sync>(w: &mut W, items: &[T]) -> i
                 }
                 Ok(out)
             })
-            .collect();
-        for block in blocks {
-            let block = block?;
-            // Each item is led by ",\n    "; the first of the list by "\n    ".
-            w.write_all(if first { &block[1..] } else { &block })?;
-            first = false;
-        }
+            .collect()
+    };
+    w.write_all(b"[")?;
+    let mut first = true;
+    let mut waves = items.chunks(WAVE);
+    let mut made = waves.next().map(make);
+    while let Some(blocks) = made.take() {
+        let mut next = None;
+        let written = rayon::in_place_scope(|s| {
+            if let Some(wave) = waves.next() {
+                s.spawn(|_| next = Some(make(wave)));
+            }
+            for block in blocks {
+                let block = block?;
+                // Each item is led by ",\n    "; the first of the list by "\n    ".
+                w.write_all(if first { &block[1..] } else { &block })?;
+                first = false;
+            }
+            Ok::<(), io::Error>(())
+        });
+        written?;
+        made = next;
     }
     w.write_all(b"\n  ]")
 }
