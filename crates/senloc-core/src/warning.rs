@@ -282,17 +282,85 @@ pub(crate) fn small_span_warning(
 
 /// A [`Warning::TrackNearSensor`] where the closest range to the target, among `rhos`
 /// (horizontal ranges at emission), is below [`NEAR_TRACK_SHARE`] of the median.
-pub(crate) fn track_near_warning(rhos: impl IntoIterator<Item = f64>) -> Option<Warning> {
-    let mut v: Vec<f64> = rhos.into_iter().collect();
-    if v.is_empty() {
+pub(crate) fn track_near_warning(
+    rhos: impl IntoIterator<Item = f64, IntoIter: Clone>,
+) -> Option<Warning> {
+    let rhos = rhos.into_iter();
+    let closest = rhos.clone().fold(f64::INFINITY, f64::min);
+    // Nearly always the closest range is no small share of most ranges: where more than
+    // half lie within closest / NEAR_TRACK_SHARE, so does the median, and there is no
+    // warning; the median (a selection) is needed only otherwise.
+    let (mut n, mut within) = (0usize, 0usize);
+    let reach = 0.999 * closest / NEAR_TRACK_SHARE;
+    for r in rhos.clone() {
+        n += 1;
+        within += usize::from(r <= reach);
+    }
+    if n == 0 || (closest.is_finite() && within > n / 2 + 1) {
         return None;
     }
-    // The closest and the median by selection, not a sort.
-    let closest = v.iter().copied().fold(f64::INFINITY, f64::min);
+    let mut v: Vec<f64> = rhos.collect();
+    // The median by selection, not a sort.
     let h = v.len() / 2;
     let median = *v.select_nth_unstable_by(h, f64::total_cmp).1;
     (closest < NEAR_TRACK_SHARE * median).then_some(Warning::TrackNearSensor {
         distance_m: closest,
         typical_range_m: median,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The warning as defined: the closest range below NEAR_TRACK_SHARE of the (upper)
+    /// median of a sorted copy.
+    fn by_definition(rhos: &[f64]) -> Option<(f64, f64)> {
+        let mut v = rhos.to_vec();
+        if v.is_empty() {
+            return None;
+        }
+        v.sort_by(f64::total_cmp);
+        let (closest, median) = (v[0], v[v.len() / 2]);
+        (closest < NEAR_TRACK_SHARE * median).then_some((closest, median))
+    }
+
+    #[test]
+    fn track_near_warning_is_its_definition_with_or_without_the_median() {
+        let median = 1000.0;
+        let edge = NEAR_TRACK_SHARE * median;
+        let mut cases: Vec<Vec<f64>> = vec![
+            vec![],
+            vec![5.0],
+            vec![0.0, 0.0, 0.0],
+            vec![0.0, 10.0, 20.0],
+            vec![40.0, 2000.0],
+        ];
+        // A pass's ranges (a dip to the closest), the closest at, just under and just over
+        // the edge, and well on either side of it.
+        for closest in [1.0, edge * 0.999_999, edge, edge * 1.000_001, 300.0, 999.0] {
+            for n in [3usize, 4, 60, 61] {
+                let v: Vec<f64> = (0..n)
+                    .map(|i| {
+                        let u = (i as f64 / (n - 1) as f64 - 0.5).abs() * 2.0;
+                        closest + (2.0 * median - 2.0 * closest) * u
+                    })
+                    .collect();
+                cases.push(v);
+            }
+            let mut half = vec![closest; 31];
+            half.extend(std::iter::repeat_n(median, 30));
+            cases.push(half);
+        }
+        for v in &cases {
+            let got = track_near_warning(v.iter().copied()).map(|w| match w {
+                Warning::TrackNearSensor {
+                    distance_m,
+                    typical_range_m,
+                } => (distance_m, typical_range_m),
+                other => panic!("{other:?}"),
+            });
+            assert_eq!(got, by_definition(v), "{v:?}");
+        }
+    }
 }
