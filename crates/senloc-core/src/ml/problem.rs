@@ -82,6 +82,7 @@ thread_local! {
 
 /// An evaluation's buffers, kept for the next (without [`Eval`]'s `Drop`, so that one
 /// dropped here is freed, not kept again).
+#[derive(Default)]
 struct Spare {
     r: Vec<f64>,
     j: Vec<[f64; 4]>,
@@ -93,53 +94,37 @@ struct Spare {
 }
 
 impl Eval {
+    /// Buffers with room for `n` reports: a thread's spare, or new ones.
     pub(super) fn with_capacity(n: usize) -> Self {
-        let spare = SPARE
+        let mut b: Spare = SPARE
             .try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.pop()))
             .ok()
-            .flatten();
-        match spare {
-            Some(b) => {
-                let mut e = Eval {
-                    r: b.r,
-                    j: b.j,
-                    rho2: b.rho2,
-                    tau: b.tau,
-                    p: b.p,
-                    d: b.d,
-                    em: b.em,
-                };
-                e.reserve(n);
-                e
-            }
-            None => Eval {
-                r: Vec::with_capacity(n),
-                j: Vec::with_capacity(n),
-                rho2: Vec::with_capacity(n),
-                tau: Vec::with_capacity(n),
-                p: Vec::with_capacity(n),
-                d: Vec::with_capacity(n),
-                em: Vec::with_capacity(n),
-            },
+            .flatten()
+            .unwrap_or_default();
+        // Emptied, then room made: exactly `n` in new buffers, as `with_capacity` gives.
+        b.r.clear();
+        b.j.clear();
+        b.rho2.clear();
+        b.tau.clear();
+        b.p.clear();
+        b.d.clear();
+        b.em.clear();
+        b.r.reserve_exact(n);
+        b.j.reserve_exact(n);
+        b.rho2.reserve_exact(n);
+        b.tau.reserve_exact(n);
+        b.p.reserve_exact(n);
+        b.d.reserve_exact(n);
+        b.em.reserve_exact(n);
+        Eval {
+            r: b.r,
+            j: b.j,
+            rho2: b.rho2,
+            tau: b.tau,
+            p: b.p,
+            d: b.d,
+            em: b.em,
         }
-    }
-
-    /// Room for `n` reports in every buffer, emptied.
-    fn reserve(&mut self, n: usize) {
-        self.r.clear();
-        self.j.clear();
-        self.rho2.clear();
-        self.tau.clear();
-        self.p.clear();
-        self.d.clear();
-        self.em.clear();
-        self.r.reserve(n);
-        self.j.reserve(n);
-        self.rho2.reserve(n);
-        self.tau.reserve(n);
-        self.p.reserve(n);
-        self.d.reserve(n);
-        self.em.reserve(n);
     }
 
     /// Sets every buffer's length to `n` (the residuals and the Jacobian to none unless
