@@ -71,6 +71,12 @@ impl ApiError {
     fn bad(error: impl Into<String>) -> ApiError {
         ApiError::new(StatusCode::BAD_REQUEST, "bad_value", error)
     }
+
+    /// The error with the field (or path part) it is about.
+    fn with_field(mut self, field: impl Into<String>) -> ApiError {
+        self.1.field = Some(field.into());
+        self
+    }
 }
 
 impl IntoResponse for ApiError {
@@ -91,9 +97,9 @@ impl From<RowError> for ApiError {
         let mut a = ApiError::bad(match e.row {
             Some(r) => format!("row {r}: {}: {}", e.field, e.message),
             None => format!("{}: {}", e.field, e.message),
-        });
+        })
+        .with_field(e.field.to_string());
         a.1.row = e.row;
-        a.1.field = Some(e.field.to_string());
         a
     }
 }
@@ -239,11 +245,8 @@ pub fn track_body(bytes: &[u8]) -> Result<(String, Vec<db::TrackPoint>), ApiErro
 /// The settings of a `PUT /v1/config` body, checked, or the error the route answers.
 pub fn config_body(bytes: &[u8]) -> Result<StationConfig, ApiError> {
     let c: StationConfig = parse_json(bytes)?;
-    c.validate().map_err(|e| {
-        let mut a = ApiError::bad(e.to_string());
-        a.1.field = Some(e.field.to_string());
-        a
-    })?;
+    c.validate()
+        .map_err(|e| ApiError::bad(e.to_string()).with_field(e.field))?;
     Ok(c)
 }
 
@@ -514,16 +517,15 @@ async fn get_sensor(
     id: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Response, ApiError> {
     let axum::extract::Path(id) = id.map_err(|e| {
-        let mut a = ApiError::new(
+        ApiError::new(
             StatusCode::BAD_REQUEST,
             "bad_path",
             format!(
                 "the sensor's id in the path cannot be read: {}",
                 e.body_text()
             ),
-        );
-        a.1.field = Some("id".into());
-        a
+        )
+        .with_field("id")
     })?;
     let current = {
         let v = view(&app);
@@ -535,13 +537,12 @@ async fn get_sensor(
             )),
             None if v.waiting.contains_key(&id) => None,
             None => {
-                let mut e = ApiError::new(
+                return Err(ApiError::new(
                     StatusCode::NOT_FOUND,
                     "not_found",
                     format!("no sensor '{id}' has reported to this station"),
-                );
-                e.1.field = Some("id".into());
-                return Err(e);
+                )
+                .with_field("id"));
             }
         }
     };
@@ -1025,15 +1026,13 @@ async fn get_refinement_kept(
     seq: Result<axum::extract::Path<String>, axum::extract::rejection::PathRejection>,
 ) -> Result<Response, ApiError> {
     let bad = |what: String| {
-        let mut a = ApiError::new(
+        ApiError::new(
             StatusCode::BAD_REQUEST,
             "bad_path",
             format!(
                 "the refinement's number in the path: {what}: give 1, 2, ... (GET /v1/refinements lists those kept)"
             ),
-        );
-        a.1.field = Some("seq".into());
-        a
+        ).with_field("seq")
     };
     let axum::extract::Path(text) = seq.map_err(|e| bad(e.body_text()))?;
     let seq: u64 = text
@@ -1042,18 +1041,15 @@ async fn get_refinement_kept(
     let kept = read_db(&app, move |c| db::refinement(c, seq)).await?;
     match kept.and_then(|(k, sensors)| crate::refine::from_row(&k, &sensors)) {
         Some(a) => Ok(axum::Json(a).into_response()),
-        None => {
-            let mut e = ApiError::new(
-                StatusCode::NOT_FOUND,
-                "not_found",
-                format!(
-                    "no refinement {seq} is kept (the latest {} are: GET /v1/refinements)",
-                    db::REFINEMENTS_KEPT
-                ),
-            );
-            e.1.field = Some("seq".into());
-            Err(e)
-        }
+        None => Err(ApiError::new(
+            StatusCode::NOT_FOUND,
+            "not_found",
+            format!(
+                "no refinement {seq} is kept (the latest {} are: GET /v1/refinements)",
+                db::REFINEMENTS_KEPT
+            ),
+        )
+        .with_field("seq")),
     }
 }
 
@@ -1278,16 +1274,15 @@ async fn get_tile(
     };
     let number = |field: &str, t: &str| {
         t.parse::<u64>().map_err(|_| {
-            let mut a = ApiError::new(
+            ApiError::new(
                 StatusCode::BAD_REQUEST,
                 "bad_path",
                 format!(
                     "the tile's {field} '{}' is not a whole number",
                     t.chars().take(40).collect::<String>()
                 ),
-            );
-            a.1.field = Some(field.to_string());
-            a
+            )
+            .with_field(field)
         })
     };
     let y = y.split_once('.').map_or(y.as_str(), |(n, _)| n);
