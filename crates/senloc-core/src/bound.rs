@@ -73,7 +73,7 @@ pub fn crlb(
     for pass in &data.passes {
         for o in pass.reports.iter() {
             let p = predict(pass.track, x, y, o.time, sound_speed)?;
-            let s = o.sigma.unwrap_or(sigma) / o.weight.sqrt();
+            let s = o.sigma().unwrap_or(sigma) / o.weight.sqrt();
             let h = [p.d_dx, p.d_dy, 1.0];
             for a in 0..3 {
                 for b in 0..3 {
@@ -179,7 +179,7 @@ pub fn information(
                     1.0 / (p.rho / d.max(f64::MIN_POSITIVE)).max(10f64.to_radians().sin())
                 }
             };
-            let s = o.sigma.unwrap_or(sigma) * k / o.weight.sqrt();
+            let s = o.sigma().unwrap_or(sigma) * k / o.weight.sqrt();
             let w = 1.0 / (s * s);
             let mut h = [p.d_dx, p.d_dy, 0.0, 0.0];
             if let Some(b) = bias_slot {

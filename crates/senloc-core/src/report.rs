@@ -7,7 +7,12 @@ use crate::error::Degeneracy;
 use crate::track::Track;
 
 /// One bearing report of a sensor, as the sensor gave it.
-#[derive(Debug, Clone, Copy, PartialEq)]
+///
+/// Its own sigma and signal-to-noise ratio, which most sensors never give, are kept as one
+/// `f64` each, "none" a NaN of its own payload ([`Observation::sigma`] and
+/// [`Observation::snr`] give them as options): 40 bytes a report rather than the 56 two
+/// `Option<f64>` take, and a field of 10^8 reports is held in 1.6 GB less.
+#[derive(Clone, Copy)]
 pub struct Observation {
     /// Reception time (s): when the sound reached the sensor.
     pub time: f64,
@@ -15,11 +20,28 @@ pub struct Observation {
     pub bearing: f64,
     /// Weight (the report's W); 1 when the sensor gives none.
     pub weight: f64,
-    /// The report's own bearing noise (radians), where the sensor gives one.
-    pub sigma: Option<f64>,
-    /// The sensor's signal-to-noise ratio for this report, where it gives one: the
-    /// report's noise is `K1 / snr` (the 1975 report's eq. 35), K1 estimated like sigma.
-    pub snr: Option<f64>,
+    /// The report's own bearing noise (radians), or [`NONE_BITS`]'s NaN.
+    sigma: f64,
+    /// The sensor's signal-to-noise ratio for this report, or [`NONE_BITS`]'s NaN.
+    snr: f64,
+}
+
+/// The bits of a value not given: a quiet NaN whose payload no arithmetic makes (a NaN
+/// given as a value is kept as the processor's own NaN, so it stays a NaN given).
+const NONE_BITS: u64 = 0x7ff8_5e1c_0000_0001;
+
+/// An optional value as an [`Observation`] keeps it.
+fn packed(v: Option<f64>) -> f64 {
+    match v {
+        None => f64::from_bits(NONE_BITS),
+        Some(x) if x.to_bits() == NONE_BITS => f64::NAN,
+        Some(x) => x,
+    }
+}
+
+/// The optional value an [`Observation`] keeps as `v`.
+fn unpacked(v: f64) -> Option<f64> {
+    (v.to_bits() != NONE_BITS).then_some(v)
 }
 
 impl Observation {
@@ -29,9 +51,91 @@ impl Observation {
             time,
             bearing,
             weight: 1.0,
-            sigma: None,
-            snr: None,
+            sigma: packed(None),
+            snr: packed(None),
         }
+    }
+
+    /// A report with every value it can carry.
+    pub fn from_parts(
+        time: f64,
+        bearing: f64,
+        weight: f64,
+        sigma: Option<f64>,
+        snr: Option<f64>,
+    ) -> Self {
+        Observation {
+            time,
+            bearing,
+            weight,
+            sigma: packed(sigma),
+            snr: packed(snr),
+        }
+    }
+
+    /// The report's own bearing noise (radians), where the sensor gives one.
+    pub fn sigma(&self) -> Option<f64> {
+        unpacked(self.sigma)
+    }
+
+    /// The sensor's signal-to-noise ratio for this report, where it gives one: the
+    /// report's noise is `K1 / snr` (the 1975 report's eq. 35), K1 estimated like sigma.
+    pub fn snr(&self) -> Option<f64> {
+        unpacked(self.snr)
+    }
+
+    /// The report with its weight set.
+    pub fn with_weight(mut self, weight: f64) -> Self {
+        self.weight = weight;
+        self
+    }
+
+    /// The report with its own sigma set (`None`: none).
+    pub fn with_sigma(mut self, sigma: Option<f64>) -> Self {
+        self.sigma = packed(sigma);
+        self
+    }
+
+    /// The report with its signal-to-noise ratio set (`None`: none).
+    pub fn with_snr(mut self, snr: Option<f64>) -> Self {
+        self.snr = packed(snr);
+        self
+    }
+
+    /// The report with its reception time set.
+    pub fn with_time(mut self, time: f64) -> Self {
+        self.time = time;
+        self
+    }
+
+    /// The report with its bearing set.
+    pub fn with_bearing(mut self, bearing: f64) -> Self {
+        self.bearing = bearing;
+        self
+    }
+}
+
+impl PartialEq for Observation {
+    /// Equal values (a NaN equal to nothing), sigma and SNR compared as the options they
+    /// are.
+    fn eq(&self, other: &Self) -> bool {
+        self.time == other.time
+            && self.bearing == other.bearing
+            && self.weight == other.weight
+            && self.sigma() == other.sigma()
+            && self.snr() == other.snr()
+    }
+}
+
+impl std::fmt::Debug for Observation {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Observation")
+            .field("time", &self.time)
+            .field("bearing", &self.bearing)
+            .field("weight", &self.weight)
+            .field("sigma", &self.sigma())
+            .field("snr", &self.snr())
+            .finish()
     }
 }
 
@@ -120,6 +224,51 @@ pub fn check_geometry(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn a_report_keeps_its_optional_values_as_given() {
+        assert_eq!(std::mem::size_of::<Observation>(), 40);
+        let o = Observation::new(1.0, 0.5);
+        assert_eq!((o.sigma(), o.snr(), o.weight), (None, None, 1.0));
+        let o = Observation::from_parts(2.0, 0.25, 3.0, Some(0.01), Some(12.5));
+        assert_eq!((o.time, o.bearing, o.weight), (2.0, 0.25, 3.0));
+        assert_eq!((o.sigma(), o.snr()), (Some(0.01), Some(12.5)));
+        assert_eq!(o.with_sigma(None).sigma(), None);
+        assert_eq!(o.with_snr(None).snr(), None);
+        assert_eq!(o.with_sigma(None).snr(), Some(12.5));
+        // Every value an option can hold comes back, the extremes and a NaN given (which
+        // the checks then refuse) included; the bits of "none" given as a value come
+        // back a NaN, never as none.
+        for v in [0.0, -0.0, f64::MIN_POSITIVE, f64::MAX, f64::INFINITY, -1.0] {
+            assert_eq!(
+                Observation::new(0.0, 0.0).with_sigma(Some(v)).sigma(),
+                Some(v)
+            );
+            assert_eq!(Observation::new(0.0, 0.0).with_snr(Some(v)).snr(), Some(v));
+        }
+        assert!(
+            Observation::new(0.0, 0.0)
+                .with_sigma(Some(f64::NAN))
+                .sigma()
+                .is_some_and(f64::is_nan)
+        );
+        let none = f64::from_bits(NONE_BITS);
+        assert!(
+            Observation::new(0.0, 0.0)
+                .with_snr(Some(none))
+                .snr()
+                .is_some_and(f64::is_nan)
+        );
+        // Equality as the options' (a NaN equal to nothing), the debug text as theirs.
+        assert_eq!(Observation::new(1.0, 2.0), Observation::new(1.0, 2.0));
+        assert_ne!(
+            Observation::new(1.0, 2.0),
+            Observation::new(1.0, 2.0).with_sigma(Some(0.1))
+        );
+        let nan = Observation::new(1.0, 2.0).with_sigma(Some(f64::NAN));
+        assert_ne!(nan, nan);
+        assert!(format!("{:?}", Observation::new(1.0, 2.0)).contains("sigma: None"));
+    }
 
     #[test]
     fn too_few_reports_counts_the_unknowns_estimated() {

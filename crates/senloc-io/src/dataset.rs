@@ -448,13 +448,13 @@ fn observation_of(
     sigma_deg: Option<f64>,
     snr: Option<f64>,
 ) -> Observation {
-    Observation {
+    Observation::from_parts(
         time,
-        bearing: bearing_deg.to_radians(),
+        bearing_deg.to_radians(),
         weight,
-        sigma: sigma_deg.map(f64::to_radians),
+        sigma_deg.map(f64::to_radians),
         snr,
-    }
+    )
 }
 
 /// The targets the reports name, in order of first appearance (a set keeps it linear).

@@ -112,7 +112,7 @@ impl McField {
                         if self.range_noise {
                             let d =
                                 ((p[0] - sx).powi(2) + (p[1] - sy).powi(2) + p[2] * p[2]).sqrt();
-                            o.sigma = Some(self.sigma * (d + 1.0).sqrt());
+                            o = o.with_sigma(Some(self.sigma * (d + 1.0).sqrt()));
                         }
                         Ok(o)
                     })
@@ -134,10 +134,10 @@ impl McField {
                     let v = (rng.next_u64() >> 11) as f64 / (1u64 << 53) as f64;
                     o.bearing = v * std::f64::consts::TAU;
                 } else {
-                    o.bearing += o.sigma.unwrap_or(self.sigma) * n;
+                    o.bearing += o.sigma().unwrap_or(self.sigma) * n;
                 }
                 // The locator is not told the noise: it estimates it (or its model's scale).
-                o.sigma = None;
+                *o = o.with_sigma(None);
             }
         }
         Ok(reps)

@@ -206,13 +206,7 @@ pub fn paper_options(bias: BiasMode) -> ClassicOptions {
 
 fn observations(rows: &[(f64, f64, f64)]) -> Vec<Observation> {
     rows.iter()
-        .map(|&(time, b, weight)| Observation {
-            time,
-            bearing: b.to_radians(),
-            weight,
-            sigma: None,
-            snr: None,
-        })
+        .map(|&(time, b, weight)| Observation::new(time, b.to_radians()).with_weight(weight))
         .collect()
 }
 

@@ -215,13 +215,7 @@ impl Simulation {
 }
 
 fn observation(r: &SimReport) -> Observation {
-    Observation {
-        time: r.time,
-        bearing: r.bearing_deg.to_radians(),
-        weight: r.weight,
-        sigma: None,
-        snr: r.snr,
-    }
+    Observation::from_parts(r.time, r.bearing_deg.to_radians(), r.weight, None, r.snr)
 }
 
 /// One sensor's reports as passes over `tracks`, in the order of the tracks, each pass's

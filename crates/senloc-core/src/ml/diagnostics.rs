@@ -8,7 +8,7 @@ use super::options::MlOptions;
 use super::problem::{Eval, Problem};
 use crate::bias::BiasMode;
 use crate::error::CoreError;
-use crate::report::{Observation, SensorData, TargetPass};
+use crate::report::{SensorData, TargetPass};
 use crate::warning::{SPAN_INFLATION_LIMIT, Warning, small_span_warning, track_near_warning};
 
 /// What the diagnostics look at: the problem, its evaluation at the answer, the Fisher
@@ -114,10 +114,7 @@ pub(super) fn diagnose(c: &Context<'_, '_>, warnings: &mut Vec<Warning>) -> Resu
                     reports: p
                         .reports
                         .iter()
-                        .map(|o| Observation {
-                            bearing: -o.bearing,
-                            ..*o
-                        })
+                        .map(|o| o.with_bearing(-o.bearing))
                         .collect(),
                 })
                 .collect(),

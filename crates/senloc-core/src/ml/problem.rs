@@ -578,10 +578,10 @@ impl<'a> Problem<'a> {
     ) -> Result<(Self, Vec<[f64; 2]>), CoreError> {
         let n = data.n_reports();
         // Eq. 35: the noise is K1 / SNR; each report's scale relative to K1 is 1 / SNR.
-        let snr_scale = |o: &crate::report::Observation| o.snr.map_or(1.0, |s| 1.0 / s);
+        let snr_scale = |o: &crate::report::Observation| o.snr().map_or(1.0, |s| 1.0 / s);
         let own = |o: &crate::report::Observation| {
-            o.sigma
-                .or_else(|| opts.k1.zip(o.snr).map(|(k, s)| k / s))
+            o.sigma()
+                .or_else(|| opts.k1.zip(o.snr()).map(|(k, s)| k / s))
                 .or(opts.sigma)
         };
         // One pass for the counts the checks need and the weights' sum. Whether a report
@@ -589,9 +589,10 @@ impl<'a> Problem<'a> {
         // SNR's leftover bits can cost a hundred cycles.
         let (mut with_snr, mut with_sigma, mut sum_w) = (0usize, 0usize, 0.0);
         for o in data.passes.iter().flat_map(|p| p.reports.iter()) {
-            with_snr += usize::from(o.snr.is_some());
-            let has_own =
-                o.sigma.is_some() || (opts.k1.is_some() && o.snr.is_some()) || opts.sigma.is_some();
+            with_snr += usize::from(o.snr().is_some());
+            let has_own = o.sigma().is_some()
+                || (opts.k1.is_some() && o.snr().is_some())
+                || opts.sigma.is_some();
             with_sigma += usize::from(has_own);
             sum_w += o.weight;
         }

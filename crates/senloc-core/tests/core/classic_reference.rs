@@ -144,10 +144,7 @@ fn rotating_the_scene_rotates_the_answer() {
             };
             let rr: Vec<Observation> = reps
                 .iter()
-                .map(|o| Observation {
-                    bearing: o.bearing + phi,
-                    ..*o
-                })
+                .map(|o| o.with_bearing(o.bearing + phi))
                 .collect();
             let (x1, y1, b1) = solve(&Track::Leg(lr), rr, bias);
             let (ex, ey) = rotate(x0, y0, phi);
@@ -357,10 +354,7 @@ fn zero_angle_difference_raises_the_increment() {
     let bin = std::f64::consts::TAU / 64.0;
     let reps: Vec<Observation> = exact_reports(&l, (2500.0, 1000.0), 0.0, 200.0, 1.0)
         .into_iter()
-        .map(|o| Observation {
-            bearing: (o.bearing / bin).round() * bin,
-            ..o
-        })
+        .map(|o| o.with_bearing((o.bearing / bin).round() * bin))
         .collect();
     let n = reps.len();
     let tr = Track::Leg(l);

@@ -107,9 +107,8 @@ fn noisy(reps: &[Observation], sd_deg: f64) -> Vec<Observation> {
     // A fixed, deterministic pseudo-noise (no randomness in core tests).
     reps.iter()
         .enumerate()
-        .map(|(i, o)| Observation {
-            bearing: o.bearing + sd_deg.to_radians() * (1.7 * (i as f64) + 0.3).sin() * 1.4,
-            ..*o
+        .map(|(i, o)| {
+            o.with_bearing(o.bearing + sd_deg.to_radians() * (1.7 * (i as f64) + 0.3).sin() * 1.4)
         })
         .collect()
 }
@@ -164,10 +163,7 @@ fn translation_and_rotation_invariance() {
     });
     let rr: Vec<Observation> = reps
         .iter()
-        .map(|o| Observation {
-            bearing: o.bearing + phi,
-            ..*o
-        })
+        .map(|o| o.with_bearing(o.bearing + phi))
         .collect();
     let r = locate_ml(
         &data(&lr, rr),
@@ -218,13 +214,7 @@ fn unknown_bias_costs_more_and_bound_matches_fit_covariance() {
     let unknown = crlb(&data(&tr, reps.clone()), s.0, s.1, sig, C, false).unwrap();
     assert!(unknown.rmse > known.rmse);
     // With each report's sigma given, the fit's covariance at the truth is the bound.
-    let with_sigma: Vec<Observation> = reps
-        .iter()
-        .map(|o| Observation {
-            sigma: Some(sig),
-            ..*o
-        })
-        .collect();
+    let with_sigma: Vec<Observation> = reps.iter().map(|o| o.with_sigma(Some(sig))).collect();
     let sol = locate_ml(
         &data(&tr, with_sigma),
         &MlOptions {
@@ -360,10 +350,7 @@ fn warning_mirrored_sensor() {
     );
     let reps: Vec<Observation> = exact(&tr, (2200.0, 700.0), 0.3, &times(12.0, 115.0, 1.0), C)
         .into_iter()
-        .map(|o| Observation {
-            bearing: -o.bearing,
-            ..o
-        })
+        .map(|o| o.with_bearing(-o.bearing))
         .collect();
     let opts = MlOptions {
         sound_speed: C,
@@ -471,10 +458,7 @@ fn bins_widen_the_noise_model() {
     let tr = leg(90.0, 0.0, 0.0, 200.0, 50.0);
     let reps: Vec<Observation> = exact(&tr, (2500.0, 500.0), 0.0, &times(0.0, 110.0, 1.0), C)
         .into_iter()
-        .map(|o| Observation {
-            sigma: Some(0.5f64.to_radians()),
-            ..o
-        })
+        .map(|o| o.with_sigma(Some(0.5f64.to_radians())))
         .collect();
     let plain = locate_ml(
         &data(&tr, reps.clone()),
@@ -521,10 +505,7 @@ fn degenerate_inputs_are_reported() {
         Err(CoreError::Degenerate(Degeneracy::BearingsDoNotMove { .. }))
     ));
     let mixed = vec![
-        Observation {
-            sigma: Some(0.01),
-            ..Observation::new(0.0, 0.1)
-        },
+        Observation::new(0.0, 0.1).with_sigma(Some(0.01)),
         Observation::new(1.0, 0.2),
         Observation::new(2.0, 0.3),
     ];
@@ -590,13 +571,7 @@ fn weights_are_relative_when_sigma_is_estimated() {
     };
     let base = locate_ml(&data(&tr, reps.clone()), &opts).unwrap();
     for scale in [1e-50, 1e-150, 1e150] {
-        let scaled: Vec<Observation> = reps
-            .iter()
-            .map(|o| Observation {
-                weight: scale,
-                ..*o
-            })
-            .collect();
+        let scaled: Vec<Observation> = reps.iter().map(|o| o.with_weight(scale)).collect();
         let s = locate_ml(&data(&tr, scaled), &opts).unwrap();
         assert_abs_diff_eq!(s.x, base.x, epsilon = 1e-6);
         assert_abs_diff_eq!(s.cov[0][0], base.cov[0][0], epsilon = 1e-9 * base.cov[0][0]);
@@ -676,10 +651,7 @@ fn a_given_bias_the_bearings_contradict_is_estimated_with_a_warning() {
 fn binned(reps: &[Observation], bins: f64) -> Vec<Observation> {
     let w = std::f64::consts::TAU / bins;
     reps.iter()
-        .map(|o| Observation {
-            bearing: (o.bearing / w).round() * w,
-            ..*o
-        })
+        .map(|o| o.with_bearing((o.bearing / w).round() * w))
         .collect()
 }
 
@@ -779,10 +751,7 @@ fn extreme_weights_and_sigmas_name_their_true_cause() {
     let tiny: Vec<Observation> = base
         .iter()
         .enumerate()
-        .map(|(i, o)| Observation {
-            sigma: Some(if i == 5 { 1e-300 } else { 0.01 }),
-            ..*o
-        })
+        .map(|(i, o)| o.with_sigma(Some(if i == 5 { 1e-300 } else { 0.01 })))
         .collect();
     let e = locate_ml(&data(&tr, tiny), &MlOptions::default()).unwrap_err();
     assert!(!e.to_string().contains("parallel"), "{e}");
@@ -805,10 +774,7 @@ fn three_reports_with_the_bias_estimated_are_unreliable_with_no_uncertainty() {
     let noisy: Vec<Observation> = exact(&tr, (2500.0, 500.0), 0.1, &[10.0, 35.0, 60.0, 85.0], C)
         .into_iter()
         .enumerate()
-        .map(|(i, o)| Observation {
-            bearing: o.bearing + [1e-3, -2e-3, 1.5e-3, -0.5e-3][i],
-            ..o
-        })
+        .map(|(i, o)| o.with_bearing(o.bearing + [1e-3, -2e-3, 1.5e-3, -0.5e-3][i]))
         .collect();
     let sol = locate_ml(&data(&tr, noisy.clone()), &MlOptions::default()).unwrap();
     assert!(sol.uncertainty_known());
@@ -827,10 +793,7 @@ fn three_reports_with_the_bias_estimated_are_unreliable_with_no_uncertainty() {
     )
     .into_iter()
     .enumerate()
-    .map(|(i, o)| Observation {
-        bearing: o.bearing + [1e-3, -2e-3, 1.5e-3, -0.5e-3, 1e-3][i],
-        ..o
-    })
+    .map(|(i, o)| o.with_bearing(o.bearing + [1e-3, -2e-3, 1.5e-3, -0.5e-3, 1e-3][i]))
     .collect();
     let sol = locate_ml(&data(&tr, five), &MlOptions::default()).unwrap();
     assert_eq!(sol.dof, 2);
@@ -871,10 +834,7 @@ fn an_ellipse_larger_than_the_distance_to_the_track_is_unreliable() {
     )
     .into_iter()
     .enumerate()
-    .map(|(i, o)| Observation {
-        bearing: o.bearing + 0.02 * [1.0, -1.0, 0.5, -0.5, 1.0, -1.0, 0.3][i],
-        ..o
-    })
+    .map(|(i, o)| o.with_bearing(o.bearing + 0.02 * [1.0, -1.0, 0.5, -0.5, 1.0, -1.0, 0.3][i]))
     .collect();
     let opts = MlOptions {
         sound_speed: f64::INFINITY,
@@ -1023,10 +983,9 @@ fn snr_weights_follow_eq_35() {
     let with_snr = |k: f64| -> Vec<Observation> {
         reps.iter()
             .enumerate()
-            .map(|(i, o)| Observation {
-                bearing: o.bearing + 1e-3 * ((i * 7919 % 13) as f64 - 6.0) / 6.0,
-                snr: Some(k * (1.0 + (i % 5) as f64)),
-                ..*o
+            .map(|(i, o)| {
+                o.with_bearing(o.bearing + 1e-3 * ((i * 7919 % 13) as f64 - 6.0) / 6.0)
+                    .with_snr(Some(k * (1.0 + (i % 5) as f64)))
             })
             .collect()
     };
@@ -1043,11 +1002,7 @@ fn snr_weights_follow_eq_35() {
     assert!(!c.sigma_estimated);
     let own: Vec<Observation> = with_snr(1.0)
         .iter()
-        .map(|o| Observation {
-            sigma: Some(k1 / o.snr.unwrap()),
-            snr: None,
-            ..*o
-        })
+        .map(|o| o.with_sigma(Some(k1 / o.snr().unwrap())).with_snr(None))
         .collect();
     let bound = crlb(&data(&tr, own), s.0, s.1, 1.0, C, false).unwrap();
     assert_abs_diff_eq!(
@@ -1057,6 +1012,6 @@ fn snr_weights_follow_eq_35() {
     );
     // SNR on some reports only is refused, as a sigma on some is.
     let mut mixed = with_snr(1.0);
-    mixed[3].snr = None;
+    mixed[3] = mixed[3].with_snr(None);
     assert!(locate_ml(&data(&tr, mixed), &MlOptions::default()).is_err());
 }

@@ -278,7 +278,7 @@ fn snr_follows_eq_36_and_the_noise_eq_35() {
     // The observations hand the S/N on to the locator.
     let tracks = sim.locator_tracks();
     let data = sim.sensor_data("DR500", &tracks);
-    assert!(data.passes[0].reports.iter().all(|o| o.snr.is_some()));
+    assert!(data.passes[0].reports.iter().all(|o| o.snr().is_some()));
     // The bearing errors over K1 / S/N are standard normal (eq. 35): over 10 seeds, some
     // 1300 reports, the mean square is 1 within four standard errors (sqrt(2 / 1300)).
     let mut z2 = Vec::new();

@@ -35,7 +35,7 @@ fn with_sigma<'a>(data: &SensorData<'a>, k1: f64) -> SensorData<'a> {
     let mut d = data.clone();
     for p in &mut d.passes {
         for o in p.reports.to_mut() {
-            o.sigma = Some(k1 / o.snr.unwrap());
+            *o = o.with_sigma(Some(k1 / o.snr().unwrap()));
         }
     }
     d
@@ -46,7 +46,7 @@ fn without_snr<'a>(data: &SensorData<'a>) -> SensorData<'a> {
     let mut d = data.clone();
     for p in &mut d.passes {
         for o in p.reports.to_mut() {
-            o.snr = None;
+            *o = o.with_snr(None);
         }
     }
     d
@@ -61,7 +61,7 @@ fn sandwich_trace(data: &SensorData<'_>, x: f64, y: f64, c: f64) -> f64 {
         for o in p.reports.iter() {
             let pr = predict(p.track, x, y, o.time, c).unwrap();
             let h = [pr.d_dx, pr.d_dy, 1.0];
-            let s2 = o.sigma.unwrap().powi(2);
+            let s2 = o.sigma().unwrap().powi(2);
             for i in 0..3 {
                 for j in 0..3 {
                     a[i][j] += h[i] * h[j];
