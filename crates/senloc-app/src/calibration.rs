@@ -320,7 +320,7 @@ pub fn calibrate_reports(
             [[c[0][0], c[0][1]], [c[1][0], c[1][1]]],
             senloc_core::dist::CHI2_2_95,
         );
-        rec.calibration = Some(SensorCalibration {
+        rec.calibration = Some(Box::new(SensorCalibration {
             moved_m: (est.x - rec.x).hypot(est.y - rec.y),
             bias_change_deg: bias_deg - rec.bias_deg,
             sd_before_m: before,
@@ -366,7 +366,7 @@ pub fn calibrate_reports(
                     bic: h.bic.clone(),
                 }
             }),
-        });
+        }));
         rec.x = est.x;
         rec.y = est.y;
         rec.bias_deg = bias_deg;

@@ -236,9 +236,10 @@ pub struct SensorResult {
     /// what a later step that carries the field's uncertainty reads.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub covariance: Option<Covariance>,
-    /// What calibration from traffic (`senloc calibrate`) did to the record, where it ran.
+    /// What calibration from traffic (`senloc calibrate`) did to the record, where it ran
+    /// (boxed: most records have none, and a field's records are held together).
     #[serde(default, skip_serializing_if = "Option::is_none")]
-    pub calibration: Option<SensorCalibration>,
+    pub calibration: Option<Box<SensorCalibration>>,
 }
 
 /// A sensor refined by calibration from traffic: how far it moved, its position sd
@@ -1027,15 +1028,20 @@ fn write_pretty_list<W: Write, T: Serialize + Sync>(w: &mut W, items: &[T]) -> i
     if items.is_empty() {
         return w.write_all(b"[]");
     }
-    const BLOCK: usize = 256;
+    const BLOCK: usize = 64;
     // Blocks made a wave at a time, each wave written while the next is made: what is
     // held is two waves (a few MB), never the whole list's text, and the writing (one
-    // thread's copy into the file) no longer waits for the making or holds it up.
+    // thread's copy into the file) no longer waits for the making or holds it up. A
+    // wave's buffers, once written, take the wave after next: fresh memory is the dearest
+    // part of a buffer (a page fault each 4 KiB), and a field's text is tens of MB.
     const WAVE: usize = 16 * BLOCK;
-    let make = |wave: &[T]| -> Vec<io::Result<Vec<u8>>> {
+    let make = |wave: &[T], mut spare: Vec<Vec<u8>>| -> Vec<io::Result<Vec<u8>>> {
+        spare.resize_with(wave.len().div_ceil(BLOCK), Vec::new);
         wave.par_chunks(BLOCK)
-            .map(|block| {
-                let mut out = Vec::with_capacity(block.len() * 1024);
+            .zip(spare.into_par_iter())
+            .map(|(block, mut out)| {
+                out.clear();
+                out.reserve(block.len() * 1024);
                 let mut one = Vec::with_capacity(1024);
                 for item in block {
                     one.clear();
@@ -1055,18 +1061,22 @@ fn write_pretty_list<W: Write, T: Serialize + Sync>(w: &mut W, items: &[T]) -> i
     w.write_all(b"[")?;
     let mut first = true;
     let mut waves = items.chunks(WAVE);
-    let mut made = waves.next().map(make);
+    let mut made = waves.next().map(|wave| make(wave, Vec::new()));
+    let mut written_buffers: Vec<Vec<u8>> = Vec::new();
     while let Some(blocks) = made.take() {
         let mut next = None;
+        let spare = std::mem::take(&mut written_buffers);
         let written = rayon::in_place_scope(|s| {
             if let Some(wave) = waves.next() {
-                s.spawn(|_| next = Some(make(wave)));
+                let next = &mut next;
+                s.spawn(move |_| *next = Some(make(wave, spare)));
             }
             for block in blocks {
                 let block = block?;
                 // Each item is led by ",\n    "; the first of the list by "\n    ".
                 w.write_all(if first { &block[1..] } else { &block })?;
                 first = false;
+                written_buffers.push(block);
             }
             Ok::<(), io::Error>(())
         });
@@ -1520,7 +1530,7 @@ mod tests {
                     vec![0.001, 0.002, 0.0, 1e-4],
                 ],
             }),
-            calibration: Some(SensorCalibration {
+            calibration: Some(Box::new(SensorCalibration {
                 moved_m: 3.5,
                 bias_change_deg: -0.25,
                 sd_before_m: Some(10.0),
@@ -1551,7 +1561,7 @@ mod tests {
                     sd_sin_deg: vec![0.12],
                     bic: vec![330.0, 290.5],
                 }),
-            }),
+            })),
         };
         let failed = SensorFailure {
             n_reports: 1,

@@ -174,7 +174,7 @@ fn say(run: &senloc_app::calibration::CalibrateRun) {
         .field
         .sensors
         .iter()
-        .filter_map(|s| s.calibration.as_ref())
+        .filter_map(|s| s.calibration.as_deref())
         .collect();
     let rms = |f: &dyn Fn(&senloc_io::write::SensorCalibration) -> Option<f64>| {
         let v: Vec<f64> = refined.iter().filter_map(|c| f(c)).collect();
