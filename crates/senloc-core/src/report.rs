@@ -102,12 +102,6 @@ impl Observation {
         self
     }
 
-    /// The report with its reception time set.
-    pub fn with_time(mut self, time: f64) -> Self {
-        self.time = time;
-        self
-    }
-
     /// The report with its bearing set.
     pub fn with_bearing(mut self, bearing: f64) -> Self {
         self.bearing = bearing;

@@ -96,34 +96,25 @@ struct Spare {
 impl Eval {
     /// Buffers with room for `n` reports: a thread's spare, or new ones.
     pub(super) fn with_capacity(n: usize) -> Self {
-        let mut b: Spare = SPARE
+        let b: Spare = SPARE
             .try_with(|s| s.try_borrow_mut().ok().and_then(|mut s| s.pop()))
             .ok()
             .flatten()
             .unwrap_or_default();
         // Emptied, then room made: exactly `n` in new buffers, as `with_capacity` gives.
-        b.r.clear();
-        b.j.clear();
-        b.rho2.clear();
-        b.tau.clear();
-        b.p.clear();
-        b.d.clear();
-        b.em.clear();
-        b.r.reserve_exact(n);
-        b.j.reserve_exact(n);
-        b.rho2.reserve_exact(n);
-        b.tau.reserve_exact(n);
-        b.p.reserve_exact(n);
-        b.d.reserve_exact(n);
-        b.em.reserve_exact(n);
+        fn room<T>(mut v: Vec<T>, n: usize) -> Vec<T> {
+            v.clear();
+            v.reserve_exact(n);
+            v
+        }
         Eval {
-            r: b.r,
-            j: b.j,
-            rho2: b.rho2,
-            tau: b.tau,
-            p: b.p,
-            d: b.d,
-            em: b.em,
+            r: room(b.r, n),
+            j: room(b.j, n),
+            rho2: room(b.rho2, n),
+            tau: room(b.tau, n),
+            p: room(b.p, n),
+            d: room(b.d, n),
+            em: room(b.em, n),
         }
     }
 
